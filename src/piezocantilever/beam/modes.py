@@ -1,0 +1,226 @@
+"""Eigenvalues and mass-orthonormal mode shapes of a clamped-free beam with a
+tip mass (MODEL.md section 2).
+
+The frequency equation, in lambda = beta L and mu = m_t / (m L), is
+
+    1 + cos(lambda) cosh(lambda)
+      + mu lambda (cos(lambda) sinh(lambda) - sin(lambda) cosh(lambda)) = 0.
+
+Divided by cosh(lambda) it reads
+``sech + cos + mu lambda (cos tanh - sin) = 0``, which is bounded for every
+lambda. At lambda = k pi its sign is (-1)^k (sin vanishes, |cos| = 1), so every
+interval (k pi, (k + 1) pi) holds a root, and exactly one: that is the
+interlacing property of the clamped-free beam with tip mass. The roots are
+found there with Brent's method.
+
+Mode shapes are evaluated in the exponential form
+
+    cosh(beta x) - sigma sinh(beta x) = ((1 - sigma) e^{beta x} + (1 + sigma) e^{-beta x}) / 2
+
+with ``1 - sigma = (sin lambda - cos lambda - e^{-lambda}) / (sinh lambda + sin lambda)``
+formed without subtracting near-equal numbers, so they stay accurate for
+hundreds of modes where the textbook formula loses every digit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ..parameters import ParameterError, Sensor
+
+__all__ = ["frequency_equation", "eigenvalues", "ModeSet", "mode_set"]
+
+
+def frequency_equation(lam: np.ndarray | float, mu: float) -> np.ndarray:
+    """The tip-mass frequency equation divided by cosh(lambda) [-].
+
+    Parameters
+    ----------
+    lam : array_like
+        Dimensionless eigenvalue lambda = beta L.
+    mu : float
+        Tip-mass ratio m_t / (m L).
+    """
+    lam = np.asarray(lam, dtype=float)
+    return (1.0 / np.cosh(lam) + np.cos(lam)
+            + mu * lam * (np.cos(lam) * np.tanh(lam) - np.sin(lam)))
+
+
+@lru_cache(maxsize=256)
+def _eigenvalues_cached(n: int, mu: float) -> tuple[float, ...]:
+    roots = []
+    for k in range(n):
+        a, b = k * math.pi, (k + 1) * math.pi
+        if k == 0:
+            a = 1e-12  # lambda = 0 is not a mode; the sign there is still +1
+        roots.append(brentq(lambda x: float(frequency_equation(x, mu)), a, b,
+                            xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200))
+    return tuple(roots)
+
+
+def eigenvalues(n: int, mu: float = 0.0) -> np.ndarray:
+    """The first ``n`` roots lambda_i of the frequency equation.
+
+    Parameters
+    ----------
+    n : int
+        Number of modes, at least 1.
+    mu : float
+        Tip-mass ratio m_t / (m L), not negative.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        lambda_1 < lambda_2 < ... [-].
+
+    Examples
+    --------
+    >>> eigenvalues(4).round(7).tolist()
+    [1.8751041, 4.6940911, 7.8547574, 10.9955407]
+    """
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ParameterError(f"number of modes = {n!r} must be an integer >= 1")
+    if not math.isfinite(mu) or mu < 0:
+        raise ParameterError(f"tip-mass ratio mu = {mu!r} must be finite and >= 0")
+    return np.array(_eigenvalues_cached(int(n), float(mu)))
+
+
+def _scaled_one_minus_sigma(lam: np.ndarray) -> np.ndarray:
+    """(1 - sigma) e^{lambda}, formed without cancellation or overflow.
+
+    1 - sigma = (sin - cos - e^{-lambda}) / (sinh + sin), because
+    sinh - cosh = -e^{-lambda}; and 2 (sinh + sin) e^{-lambda}
+    = 1 - e^{-2 lambda} + 2 sin e^{-lambda}.
+    """
+    e = np.exp(-lam)
+    num = np.sin(lam) - np.cos(lam) - e
+    den = 1.0 - e * e + 2.0 * np.sin(lam) * e
+    return 2.0 * num / den
+
+
+@dataclass(frozen=True)
+class ModeSet:
+    """Mass-orthonormal modes of one beam (MODEL.md sections 2-3).
+
+    The shapes satisfy
+    ``int_0^L m phi_i phi_j dx + m_t phi_i(L) phi_j(L) = delta_ij``,
+    so the modal mass matrix is I and the stiffness is diag(omega_i^2).
+    Arrays of modal quantities have shape (n_modes,).
+    """
+
+    length: float  # L [m]
+    mass_per_length: float  # m [kg/m]
+    tip_mass: float  # m_t [kg]
+    lam: np.ndarray  # lambda_i = beta_i L [-]
+    omega: np.ndarray  # natural frequencies omega_i [rad/s]
+    scale: np.ndarray  # normalisation factor of each shape [1/sqrt(kg)]
+
+    @property
+    def n_modes(self) -> int:
+        return len(self.lam)
+
+    @property
+    def beta(self) -> np.ndarray:
+        """beta_i = lambda_i / L [1/m]."""
+        return self.lam / self.length
+
+    @property
+    def frequencies_hz(self) -> np.ndarray:
+        """omega_i / (2 pi) [Hz]."""
+        return self.omega / (2 * math.pi)
+
+    def shape(self, x: np.ndarray | float, derivative: int = 0) -> np.ndarray:
+        """Mode shapes phi_i^(d)(x), mass-normalised.
+
+        Parameters
+        ----------
+        x : array_like, shape (n_x,)
+            Positions along the beam, 0 <= x <= L [m].
+        derivative : int
+            0 to 3: phi, phi', phi'', phi''' [1/(sqrt(kg) m^d)].
+
+        Returns
+        -------
+        ndarray, shape (n_modes, n_x)
+        """
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        if np.any(x < -1e-12 * self.length) or np.any(x > self.length * (1 + 1e-12)):
+            raise ParameterError(
+                f"positions must lie on the beam [0, {self.length!r}] m, got "
+                f"{x.min()!r} .. {x.max()!r}")
+        return self.scale[:, None] * _unit_shape(self.lam, x / self.length, derivative) \
+            * (self.beta[:, None] ** derivative)
+
+    def tip(self, derivative: int = 0) -> np.ndarray:
+        """phi_i^(d)(L), shape (n_modes,)."""
+        return self.shape(np.array([self.length]), derivative)[:, 0]
+
+
+def _unit_shape(lam: np.ndarray, xi: np.ndarray, derivative: int) -> np.ndarray:
+    """Un-normalised shape derivative divided by beta^d, at xi = x / L.
+
+    With E+ = cosh - sigma sinh and E- = sinh - sigma cosh (of beta x):
+    phi = E+ - cos + sigma sin, phi'/beta = E- + sin + sigma cos,
+    phi''/beta^2 = E+ + cos - sigma sin, phi'''/beta^3 = E- - sin - sigma cos.
+    """
+    lam = np.asarray(lam, dtype=float)[:, None]
+    y = lam * xi[None, :]
+    sigma = _sigma(lam)
+    grow = _scaled_one_minus_sigma(lam) * np.exp(y - lam)  # (1 - sigma) e^{beta x}
+    decay = (1.0 + sigma) * np.exp(-y)
+    e_plus = 0.5 * (grow + decay)
+    e_minus = 0.5 * (grow - decay)
+    c, s = np.cos(y), np.sin(y)
+    if derivative == 0:
+        return e_plus - c + sigma * s
+    if derivative == 1:
+        return e_minus + s + sigma * c
+    if derivative == 2:
+        return e_plus + c - sigma * s
+    if derivative == 3:
+        return e_minus - s - sigma * c
+    raise ParameterError(f"derivative = {derivative!r} must be 0, 1, 2 or 3")
+
+
+def _sigma(lam: np.ndarray) -> np.ndarray:
+    """sigma = (cosh + cos) / (sinh + sin), evaluated without overflow."""
+    e = np.exp(-lam)
+    return (1.0 + e * e + 2.0 * np.cos(lam) * e) / (1.0 - e * e + 2.0 * np.sin(lam) * e)
+
+
+def _gauss_nodes(n_modes: int, length: float) -> tuple[np.ndarray, np.ndarray]:
+    """Composite Gauss-Legendre nodes and weights on [0, L], enough panels to
+    resolve the shortest mode wavelength to machine precision."""
+    panels = max(16, 2 * n_modes)
+    g, w = np.polynomial.legendre.leggauss(20)
+    edges = np.linspace(0.0, length, panels + 1)
+    half = 0.5 * np.diff(edges)
+    mid = 0.5 * (edges[1:] + edges[:-1])
+    x = (mid[:, None] + half[:, None] * g[None, :]).ravel()
+    wt = (half[:, None] * w[None, :]).ravel()
+    return x, wt
+
+
+def mode_set(sensor: Sensor, n_modes: int) -> ModeSet:
+    """The first ``n_modes`` mass-orthonormal modes of ``sensor``'s beam.
+
+    The normalisation integral is evaluated with composite Gauss-Legendre
+    quadrature (20 points on each of max(16, 2 n) panels), exact to round-off
+    for shapes of this smoothness.
+    """
+    lam = eigenvalues(n_modes, sensor.tip_mass_ratio)
+    L = sensor.cantilever.length
+    m = sensor.mass_per_length
+    mt = sensor.cantilever.tip_mass
+    omega = lam ** 2 * sensor.frequency_scale
+    x, wt = _gauss_nodes(n_modes, L)
+    raw = _unit_shape(lam, x / L, 0)
+    raw_tip = _unit_shape(lam, np.array([1.0]), 0)[:, 0]
+    norm = m * (raw ** 2 @ wt) + mt * raw_tip ** 2
+    return ModeSet(length=L, mass_per_length=m, tip_mass=mt, lam=lam, omega=omega,
+                   scale=1.0 / np.sqrt(norm))

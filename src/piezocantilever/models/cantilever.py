@@ -1,0 +1,369 @@
+"""The distributed-parameter (DPM-n) and lumped-parameter (LPM) cantilever
+models in state-space form, with the piezoresistor's voltage as output.
+
+Each model comes in two realisations with the same outputs
+``[voltage, tip_deflection, w@x...]``:
+
+``paper``
+    the paper's input vector U = [S'', f, f', f''] (eqs. 1-12, MODEL.md
+    section 3), state X = [q; q'], for interoperability;
+``realization``
+    the equivalent model with inputs [S'', f] only. For the
+    static-correction form, q_i = eta_i - psi_i f turns the force-derivative
+    inputs into a feedthrough: Y = sum a_i eta_i + D_res f with
+    D_res = D2 - sum a_i psi_i (MODEL.md section 3). Its zero-order-hold
+    discretisation is then exact for piecewise-constant force, with no
+    derivative of f needed. This is what time simulation uses.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from ..beam.exact import exact_response, exact_transfer
+from ..beam.modes import ModeSet, mode_set
+from ..beam.static import (slope_difference_per_base_acceleration,
+                           slope_difference_per_force, tip_load_shape,
+                           tip_load_slope, uniform_load_deflection)
+from ..parameters import ParameterError, Sensor
+from ..readout.piezoresistor import voltage_per_slope
+from .statespace import LinearModel
+
+__all__ = ["CantileverModel", "dpm", "lpm", "FORMS", "INPUTS", "build_model",
+           "exact_frequency_response"]
+
+FORMS = ("classical", "static-correction")
+INPUTS = ("base_acceleration", "force", "force_rate", "force_acceleration")
+_INPUT_UNITS = ("m/s^2", "N", "N/s", "N/s^2")
+
+
+def _check_points(sensor: Sensor, points) -> tuple[float, ...]:
+    pts = tuple(float(p) for p in (points or ()))
+    L = sensor.cantilever.length
+    for p in pts:
+        if not (math.isfinite(p) and 0 <= p <= L * (1 + 1e-12)):
+            raise ParameterError(f"output point x = {p!r} m lies outside the beam [0, {L!r}] m")
+    return pts
+
+
+def _output_names(points) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    names = ("voltage", "tip_deflection") + tuple(f"w@{p:.6g}" for p in points)
+    units = ("V", "m") + ("m",) * len(points)
+    return names, units
+
+
+@dataclass(frozen=True)
+class CantileverModel:
+    """A cantilever sensor model: DPM-n (either form) or the LPM.
+
+    Attributes
+    ----------
+    sensor : Sensor
+    kind : str
+        ``"dpm"`` or ``"lpm"``.
+    form : str
+        ``"classical"``, ``"static-correction"`` or ``"lumped"``.
+    n_modes : int
+    points : tuple of float
+        Positions x [m] of the extra ``w@x`` outputs.
+    paper : LinearModel
+        Inputs [S'', f, f', f''] (the paper's U), states [q; q'].
+    realization : LinearModel
+        Inputs [S'', f], same outputs; the form used for simulation.
+    modes : ModeSet or None
+        The beam modes (DPM only).
+    """
+
+    sensor: Sensor
+    kind: str
+    form: str
+    n_modes: int
+    points: tuple[float, ...]
+    paper: LinearModel
+    realization: LinearModel
+    modes: ModeSet | None
+
+    @property
+    def name(self) -> str:
+        if self.kind == "lpm":
+            return "LPM"
+        return f"DPM-{self.n_modes}" + ("" if self.form == "classical" else " (static corr.)")
+
+    # -- frequency domain ----------------------------------------------------
+    def frequency_response(self, freq_hz, *, input: str = "force",
+                           output: str = "voltage") -> np.ndarray:
+        """Transfer function at ``freq_hz``, shape (n_freq,), complex.
+
+        ``input`` is ``"force"`` [per N] or ``"base-acceleration"``
+        [per m/s^2]; ``output`` is ``"voltage"`` [V], ``"tip-deflection"`` [m]
+        or ``"w@x"``.
+        """
+        rz = self.realization
+        i = _input_position(input)
+        o = rz.output_index(_output_key(output))
+        return rz.frequency_response(freq_hz)[o, i, :]
+
+    def static_gain(self, *, input: str = "force", output: str = "voltage") -> float:
+        """Steady-state output per unit constant input (V/N by default)."""
+        rz = self.realization
+        return float(rz.dc_gain()[rz.output_index(_output_key(output)), _input_position(input)])
+
+    def sensitivity(self) -> float:
+        """Steady-state V_o per N of tip force [V/N]."""
+        return self.static_gain()
+
+    def zeros(self, *, input: str = "force", output: str = "voltage") -> np.ndarray:
+        """Transmission zeros [rad/s] of one input-output channel, sorted by |z|.
+
+        Finite generalised eigenvalues of the Rosenbrock pencil
+        [[A, B], [C, D]] - s [[I, 0], [0, 0]].
+        """
+        rz = self.realization
+        i, o = _input_position(input), rz.output_index(_output_key(output))
+        return _siso_zeros(rz.A, rz.B[:, [i]], rz.C[[o]], rz.D[[o]][:, [i]])
+
+    def is_minimum_phase(self, **channel) -> bool:
+        """True when no zero of the channel lies in the right half plane."""
+        return bool(np.all(self.zeros(**channel).real <= 0))
+
+    def deflection_field(self, x, states: np.ndarray, force: np.ndarray) -> np.ndarray:
+        """w(x, t) from the realisation's states, shape (n_x, n_time) [m].
+
+        Parameters
+        ----------
+        x : array_like, shape (n_x,)
+            Positions on the beam [m].
+        states : ndarray, shape (n_states, n_time)
+            States of :attr:`realization` (as returned by a simulation).
+        force : ndarray, shape (n_time,)
+            Tip force [N] at the same instants (for the feedthrough part).
+        """
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        pts = _check_points(self.sensor, x)
+        if self.kind == "lpm":
+            g = tip_load_shape(self.sensor, np.asarray(pts)) / tip_load_shape(
+                self.sensor, self.sensor.cantilever.length)
+            return g[:, None] * states[0][None, :]
+        phi = self.modes.shape(np.asarray(pts))
+        w = phi.T @ states[: self.n_modes]
+        if self.form == "static-correction":
+            resid = tip_load_shape(self.sensor, np.asarray(pts)) - phi.T @ (
+                self.modes.tip() / self.modes.omega ** 2)
+            w = w + resid[:, None] * np.asarray(force)[None, :]
+        return w
+
+    def simulate(self, t, *, force=None, base_acceleration=None, **options):
+        """Time response by exact ZOH discretisation; see
+        :func:`piezocantilever.models.simulate.simulate`."""
+        from .simulate import simulate
+        return simulate(self, t, force=force, base_acceleration=base_acceleration, **options)
+
+
+def _input_position(name: str) -> int:
+    key = name.replace("-", "_")
+    if key == "force":
+        return 1
+    if key == "base_acceleration":
+        return 0
+    raise ParameterError(f"input = {name!r} must be 'force' or 'base-acceleration'")
+
+
+def _output_key(name: str) -> str:
+    if name.startswith("w@"):
+        return name
+    key = name.replace("-", "_")
+    if key not in ("voltage", "tip_deflection"):
+        raise ParameterError(
+            f"output = {name!r} must be 'voltage', 'tip-deflection' or 'w@X'")
+    return key
+
+
+def _siso_zeros(A, B, C, D) -> np.ndarray:
+    n = A.shape[0]
+    top = np.hstack([A, B])
+    bot = np.hstack([C, D])
+    pencil = np.vstack([top, bot])
+    E = np.zeros_like(pencil)
+    E[:n, :n] = np.eye(n)
+    z = scipy.linalg.eigvals(pencil, E)
+    z = z[np.isfinite(z) & (np.abs(z) < 1e300)]
+    return z[np.argsort(np.abs(z))]
+
+
+def _modal_A(omega: np.ndarray, zeta: np.ndarray) -> np.ndarray:
+    n = len(omega)
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    A[n:, :n] = -np.diag(omega ** 2)
+    A[n:, n:] = -np.diag(2 * zeta * omega)
+    return A
+
+
+def dpm(sensor: Sensor, n_modes: int, *, form: str = "classical",
+        points=()) -> CantileverModel:
+    """The assumed-modes model DPM-n (MODEL.md section 3, paper eqs. 1-12).
+
+    Classical form, w = sum phi_i q_i::
+
+        q_i'' + 2 zeta_i omega_i q_i' + omega_i^2 q_i = -Gamma_i S'' + phi_i(L) f
+        Y = sum a_i q_i
+
+    Static-correction form, w = g f + sum phi_i q_i, psi_i = phi_i(L) / omega_i^2::
+
+        q_i'' + 2 zeta_i omega_i q_i' + omega_i^2 q_i
+            = -Gamma_i S'' - psi_i f'' - 2 zeta_i omega_i psi_i f'
+        Y = sum a_i q_i + D2 f
+
+    with Gamma_i = int m phi_i + m_t phi_i(L), a_i = phi_i'(L2) - phi_i'(L1),
+    D2 = g'(L2) - g'(L1), and V_o = C_pz Y (MODEL.md section 4).
+
+    Parameters
+    ----------
+    sensor : Sensor
+    n_modes : int
+        Number of modes n >= 1.
+    form : {"classical", "static-correction"}
+    points : sequence of float
+        Extra positions x [m] at which w(x) is an output.
+
+    Examples
+    --------
+    >>> from piezocantilever import presets
+    >>> m = dpm(presets.prc400(), 2)
+    >>> m.paper.input_names
+    ('base_acceleration', 'force', 'force_rate', 'force_acceleration')
+    """
+    if form not in FORMS:
+        raise ParameterError(f"form = {form!r} must be one of {list(FORMS)}")
+    if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)) or n_modes < 1:
+        raise ParameterError(f"number of modes = {n_modes!r} must be an integer >= 1")
+    n = int(n_modes)
+    pts = _check_points(sensor, points)
+    ms = mode_set(sensor, n)
+    pr = sensor.piezoresistor
+    L = sensor.cantilever.length
+    zeta = np.array(sensor.damping.zeta(n))
+    omega = ms.omega
+    phiL = ms.tip()
+    gamma = _participation(sensor, ms)
+    a = (ms.shape(np.array([pr.end]), 1) - ms.shape(np.array([pr.start]), 1))[:, 0]
+    cpz = voltage_per_slope(sensor)
+    D2 = slope_difference_per_force(sensor)
+    psi = phiL / omega ** 2
+    phi_pts = ms.shape(np.array(pts)) if pts else np.zeros((n, 0))
+    A = _modal_A(omega, zeta)
+
+    # outputs in terms of q
+    Cq = np.vstack([cpz * a, phiL, phi_pts.T])  # (p, n)
+    C = np.hstack([Cq, np.zeros_like(Cq)])
+    p = C.shape[0]
+    g_out = np.concatenate([[cpz * D2, tip_load_shape(sensor, L)],
+                            tip_load_shape(sensor, np.array(pts)) if pts else []])
+
+    B4 = np.zeros((2 * n, 4))
+    D4 = np.zeros((p, 4))
+    B4[n:, 0] = -gamma
+    if form == "classical":
+        B4[n:, 1] = phiL
+    else:
+        B4[n:, 2] = -2 * zeta * omega * psi
+        B4[n:, 3] = -psi
+        D4[:, 1] = g_out
+    names, units = _output_names(pts)
+    states = tuple(f"q{i + 1}" for i in range(n)) + tuple(f"q{i + 1}_dot" for i in range(n))
+    label = f"DPM-{n}" + ("" if form == "classical" else "-sc")
+    paper = LinearModel(A=A, B=B4, C=C, D=D4, input_names=INPUTS, output_names=names,
+                        state_names=states, input_units=_INPUT_UNITS, output_units=units,
+                        name=label)
+    # two-input realisation: classical states eta, residual feedthrough
+    B2 = np.zeros((2 * n, 2))
+    B2[n:, 0] = -gamma
+    B2[n:, 1] = phiL
+    D2m = np.zeros((p, 2))
+    if form == "static-correction":
+        D2m[:, 1] = g_out - Cq @ psi
+    real = LinearModel(A=A, B=B2, C=C, D=D2m, input_names=INPUTS[:2], output_names=names,
+                       state_names=states, input_units=_INPUT_UNITS[:2], output_units=units,
+                       name=label)
+    return CantileverModel(sensor=sensor, kind="dpm", form=form, n_modes=n, points=pts,
+                           paper=paper, realization=real, modes=ms)
+
+
+def _participation(sensor: Sensor, ms: ModeSet) -> np.ndarray:
+    """Gamma_i = int_0^L m phi_i dx + m_t phi_i(L) [sqrt(kg)], in closed form.
+
+    Integrating EI phi'''' = m omega^2 phi over the beam and using the tip
+    condition EI phi'''(L) = -m_t omega^2 phi(L) gives
+    Gamma_i = -EI phi_i'''(0) / omega_i^2.
+    """
+    return -sensor.bending_stiffness * ms.shape(np.array([0.0]), 3)[:, 0] / ms.omega ** 2
+
+
+def lpm(sensor: Sensor, *, points=()) -> CantileverModel:
+    """The lumped-parameter model the paper compares against (MODEL.md section 5).
+
+    ``m_eff w_L'' + c w_L' + k w_L = f - m_b S''`` with k = 3 EI / L^3,
+    m_eff = k / omega_1^2 (omega_1 with the tip mass), c = m_eff omega_1 / Q_1,
+    m_b = 3 m L / 8 + m_t. The surface stress is taken as uniform over the
+    resistor and equal to its root value for the tip load k w_L:
+    Y_LPM = (k w_L L / EI)(L2 - L1). The deflection elsewhere is the static
+    shape scaled to w_L: w(x) = w_L g(x) / g(L).
+    """
+    pts = _check_points(sensor, points)
+    k = sensor.stiffness
+    ms = mode_set(sensor, 1)
+    w1 = float(ms.omega[0])
+    meff = k / w1 ** 2
+    zeta = sensor.damping.zeta(1)[0]
+    L = sensor.cantilever.length
+    mb = 3 * sensor.beam_mass / 8 + sensor.cantilever.tip_mass
+    pr = sensor.piezoresistor
+    cpz = voltage_per_slope(sensor)
+    y_per_w = k * L / sensor.bending_stiffness * pr.length
+    shape = tip_load_shape(sensor, np.array(pts)) / tip_load_shape(sensor, L) if pts else []
+    A = np.array([[0.0, 1.0], [-w1 ** 2, -2 * zeta * w1]])
+    B2 = np.array([[0.0, 0.0], [-mb / meff, 1.0 / meff]])
+    C = np.vstack([[cpz * y_per_w, 0.0], [1.0, 0.0]] + [[s, 0.0] for s in shape])
+    p = C.shape[0]
+    names, units = _output_names(pts)
+    B4 = np.hstack([B2, np.zeros((2, 2))])
+    states = ("w_L", "w_L_dot")
+    paper = LinearModel(A=A, B=B4, C=C, D=np.zeros((p, 4)), input_names=INPUTS,
+                        output_names=names, state_names=states, input_units=_INPUT_UNITS,
+                        output_units=units, name="LPM")
+    real = LinearModel(A=A, B=B2, C=C, D=np.zeros((p, 2)), input_names=INPUTS[:2],
+                       output_names=names, state_names=states, input_units=_INPUT_UNITS[:2],
+                       output_units=units, name="LPM")
+    return CantileverModel(sensor=sensor, kind="lpm", form="lumped", n_modes=1, points=pts,
+                           paper=paper, realization=real, modes=None)
+
+
+def build_model(sensor: Sensor, *, model: str, n_modes: int = 4, form: str = "classical",
+                points=()) -> CantileverModel:
+    """``dpm`` or ``lpm`` by name (the CLI's ``--model``)."""
+    if model == "dpm":
+        return dpm(sensor, n_modes, form=form, points=points)
+    if model == "lpm":
+        return lpm(sensor, points=points)
+    raise ParameterError(f"model = {model!r} must be 'dpm', 'lpm' or 'exact'")
+
+
+def exact_frequency_response(sensor: Sensor, freq_hz, *, input: str = "force",
+                             output: str = "voltage", loss_factor: float = 0.0) -> np.ndarray:
+    """The exact PDE transfer function (MODEL.md section 9), shape (n_freq,).
+
+    Same channels and units as :meth:`CantileverModel.frequency_response`.
+    """
+    i = _input_position(input)
+    out = _output_key(output)
+    pts = [float(out[2:])] if out.startswith("w@") else None
+    r = exact_response(sensor, freq_hz, loss_factor=loss_factor, points=pts)
+    if out == "voltage":
+        return voltage_per_slope(sensor) * (r.slope_f if i == 1 else r.slope_s)
+    if out == "tip_deflection":
+        return r.tip_f if i == 1 else r.tip_s
+    return (r.w_f if i == 1 else r.w_s)[0]

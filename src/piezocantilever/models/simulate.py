@@ -1,0 +1,211 @@
+"""Time simulation of cantilever models by exact zero-order-hold
+discretisation (no adaptive ODE solver).
+
+The discrete system x[k+1] = Ad x[k] + Bd u[k] is run in its modal
+coordinates: Ad = V diag(lambda) V^{-1}, each modal coordinate is a
+first-order recursion z[k+1] = lambda z[k] + (V^{-1} Bd u)[k], run by
+``scipy.signal.lfilter`` in compiled code. When V is ill-conditioned
+(nearly coincident modes) the dense recursion is run instead
+(MODEL.md section 10).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.signal
+
+from ..parameters import ParameterError
+from .statespace import DiscreteModel, LinearModel
+
+__all__ = ["SimulationResult", "simulate", "simulate_linear", "run_discrete"]
+
+_COND_LIMIT = 1e8
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Signals of one simulation run.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n_time,)
+        Sample instants [s].
+    y : ndarray, shape (n_outputs, n_time)
+        Outputs, named by ``output_names`` (SI units, see ``output_units``).
+    u : ndarray, shape (n_inputs, n_time)
+        Inputs held constant over each sample interval (ZOH).
+    x : ndarray, shape (n_states, n_time), or None
+        States, when requested.
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    x: np.ndarray | None
+    output_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    output_units: tuple[str, ...] = ()
+    input_units: tuple[str, ...] = ()
+    model_name: str = ""
+    extra: dict = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """A signal by name (an output, an input, or ``"time"``), shape (n_time,)."""
+        if name == "time":
+            return self.t
+        if name in self.output_names:
+            return self.y[self.output_names.index(name)]
+        if name in self.input_names:
+            return self.u[self.input_names.index(name)]
+        if name in self.extra:
+            return self.extra[name]
+        raise KeyError(f"no signal {name!r}; have time, {', '.join(self.output_names)}, "
+                       f"{', '.join(self.input_names)}")
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """All signals as named columns: time, outputs, inputs, extras."""
+        cols = {"time": self.t}
+        cols.update({n: self.y[i] for i, n in enumerate(self.output_names)})
+        cols.update({n: self.u[i] for i, n in enumerate(self.input_names)})
+        cols.update(self.extra)
+        return cols
+
+    def to_frame(self):
+        """The signals as a ``pandas.DataFrame`` (pandas is optional)."""
+        try:
+            import pandas as pd
+        except ImportError:  # pragma: no cover
+            raise ImportError("to_frame() needs pandas; use columns() for a dict") from None
+        return pd.DataFrame(self.columns())
+
+    def plot(self, *, outputs=None, ax=None):
+        """Plot the named outputs against time (matplotlib); returns the figure."""
+        from ..plotting import plot_simulation
+        return plot_simulation(self, outputs=outputs, ax=ax)
+
+
+def run_discrete(dm: DiscreteModel, u: np.ndarray, *, x0=None,
+                 return_states: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+    """Run a discrete model over inputs ``u`` of shape (n_inputs, n_time).
+
+    Returns outputs (n_outputs, n_time) and, if asked, states (n_states, n_time).
+    """
+    n = dm.Ad.shape[0]
+    u = np.asarray(u, dtype=float)
+    N = u.shape[1]
+    x0 = np.zeros(n) if x0 is None else np.asarray(x0, dtype=float)
+    lam, V = np.linalg.eig(dm.Ad)
+    y = dm.D @ u
+    if np.linalg.cond(V) < _COND_LIMIT:
+        Vinv_B = np.linalg.solve(V, dm.Bd.astype(complex))
+        z0 = np.linalg.solve(V, x0.astype(complex))
+        CV = dm.C @ V
+        xs = np.zeros((n, N)) if return_states else None
+        for i in range(n):
+            drive = Vinv_B[i] @ u
+            zi = scipy.signal.lfilter([0.0, 1.0], [1.0, -lam[i]], drive,
+                                      zi=np.array([z0[i]]))[0]
+            y += (CV[:, [i]] * zi[None, :]).real
+            if return_states:
+                xs += (V[:, [i]] * zi[None, :]).real
+        return y, xs
+    # dense fallback
+    x = x0.copy()
+    xs = np.empty((n, N)) if return_states else None
+    Bu = dm.Bd @ u
+    for k in range(N):
+        if return_states:
+            xs[:, k] = x
+        y[:, k] += dm.C @ x
+        x = dm.Ad @ x + Bu[:, k]
+    return y, xs
+
+
+def _uniform_dt(t: np.ndarray) -> float:
+    if t.ndim != 1 or len(t) < 2:
+        raise ParameterError("time vector must be 1-D with at least 2 samples")
+    if not np.all(np.isfinite(t)):
+        raise ParameterError("time vector holds non-finite values")
+    d = np.diff(t)
+    dt = float(np.mean(d))
+    if dt <= 0 or np.any(d <= 0):
+        i = int(np.argmax(d <= 0))
+        raise ParameterError(f"time must increase: t[{i + 1}] = {t[i + 1]!r} s follows "
+                             f"t[{i}] = {t[i]!r} s")
+    if np.max(np.abs(d - dt)) > 1e-6 * dt:
+        i = int(np.argmax(np.abs(d - dt)))
+        raise ParameterError(f"time is not uniformly sampled: step {i} is {d[i]!r} s, "
+                             f"the mean step is {dt!r} s")
+    return dt
+
+
+def simulate_linear(model: LinearModel, t, u, *, x0=None,
+                    return_states: bool = False) -> SimulationResult:
+    """Simulate any :class:`LinearModel` on uniform samples ``t`` with ZOH inputs.
+
+    Parameters
+    ----------
+    model : LinearModel
+    t : array_like, shape (n_time,)
+        Uniform sample instants [s].
+    u : array_like, shape (n_inputs, n_time)
+    """
+    t = np.asarray(t, dtype=float)
+    dt = _uniform_dt(t)
+    u = np.atleast_2d(np.asarray(u, dtype=float))
+    if u.shape != (model.n_inputs, len(t)):
+        raise ParameterError(f"inputs have shape {u.shape}, expected "
+                             f"({model.n_inputs}, {len(t)})")
+    if not np.all(np.isfinite(u)):
+        k = int(np.argmax(~np.all(np.isfinite(u), axis=0)))
+        raise ParameterError(f"inputs hold a non-finite value at sample {k} (t = {t[k]!r} s)")
+    y, xs = run_discrete(model.discretize(dt), u, x0=x0, return_states=return_states)
+    return SimulationResult(t=t, y=y, u=u, x=xs, output_names=model.output_names,
+                            input_names=model.input_names, output_units=model.output_units,
+                            input_units=model.input_units, model_name=model.name)
+
+
+def simulate(model, t, *, force=None, base_acceleration=None, x0=None,
+             return_states: bool = False, field_points=None) -> SimulationResult:
+    """Simulate a :class:`~piezocantilever.models.CantileverModel`.
+
+    The force and base acceleration are held constant over each sample
+    interval (ZOH), which the two-input realisation treats exactly
+    (module docstring of :mod:`piezocantilever.models.cantilever`).
+
+    Parameters
+    ----------
+    model : CantileverModel
+    t : array_like, shape (n_time,)
+        Uniform sample instants [s].
+    force : array_like, shape (n_time,), optional
+        Tip force f [N]; zero when omitted.
+    base_acceleration : array_like, shape (n_time,), optional
+        Base acceleration S'' [m/s^2]; zero when omitted.
+    field_points : array_like, shape (n_x,), optional
+        Positions x [m]: adds ``extra["w_field"]`` of shape (n_x, n_time),
+        the deflection field w(x, t).
+
+    Returns
+    -------
+    SimulationResult
+        Outputs ``voltage`` [V], ``tip_deflection`` [m], ``w@x`` [m]; inputs
+        ``base_acceleration`` [m/s^2] and ``force`` [N].
+    """
+    t = np.asarray(t, dtype=float)
+    n = len(t)
+    f = np.zeros(n) if force is None else np.broadcast_to(np.asarray(force, float), (n,))
+    a = np.zeros(n) if base_acceleration is None else \
+        np.broadcast_to(np.asarray(base_acceleration, float), (n,))
+    want_states = return_states or field_points is not None
+    res = simulate_linear(model.realization, t, np.vstack([a, f]), x0=x0,
+                          return_states=want_states)
+    extra = {}
+    if field_points is not None:
+        extra["w_field"] = model.deflection_field(field_points, res.x, f)
+    return SimulationResult(t=res.t, y=res.y, u=res.u, x=res.x if return_states else None,
+                            output_names=res.output_names, input_names=res.input_names,
+                            output_units=res.output_units, input_units=res.input_units,
+                            model_name=model.name, extra=extra)

@@ -1,0 +1,155 @@
+"""A continuous-time linear state-space model with named signals.
+
+    x' = A x + B u,   y = C x + D u
+
+with exports to python-control and scipy, frequency responses, and exact
+zero-order-hold discretisation (MODEL.md section 10).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+
+from ..parameters import ParameterError
+
+__all__ = ["LinearModel", "DiscreteModel", "zoh"]
+
+
+@dataclass(frozen=True)
+class DiscreteModel:
+    """x[k+1] = Ad x[k] + Bd u[k], y[k] = C x[k] + D u[k] (ZOH of a LinearModel)."""
+
+    Ad: np.ndarray  # (n_states, n_states)
+    Bd: np.ndarray  # (n_states, n_inputs)
+    C: np.ndarray  # (n_outputs, n_states)
+    D: np.ndarray  # (n_outputs, n_inputs)
+    dt: float  # sample time [s]
+
+
+def zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation, from expm([[A, B], [0, 0]] dt)."""
+    if not np.isfinite(dt) or dt <= 0:
+        raise ParameterError(f"sample time dt = {dt!r} s must be positive and finite")
+    n, m = B.shape
+    big = np.zeros((n + m, n + m))
+    big[:n, :n] = A * dt
+    big[:n, n:] = B * dt
+    e = scipy.linalg.expm(big)
+    return e[:n, :n], e[:n, n:]
+
+
+@dataclass(frozen=True)
+class LinearModel:
+    """A named continuous-time state-space model.
+
+    Shapes: A (n_states, n_states), B (n_states, n_inputs),
+    C (n_outputs, n_states), D (n_outputs, n_inputs). Units of each signal are
+    SI and given in ``input_units`` / ``output_units``.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    input_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+    state_names: tuple[str, ...]
+    input_units: tuple[str, ...] = field(default=())
+    output_units: tuple[str, ...] = field(default=())
+    name: str = "model"
+
+    def __post_init__(self) -> None:
+        n, m, p = self.A.shape[0], self.B.shape[1], self.C.shape[0]
+        if self.A.shape != (n, n) or self.B.shape != (n, m) or self.C.shape != (p, n) \
+                or self.D.shape != (p, m):
+            raise ParameterError(
+                f"inconsistent state-space shapes A{self.A.shape} B{self.B.shape} "
+                f"C{self.C.shape} D{self.D.shape}")
+        if len(self.input_names) != m or len(self.output_names) != p \
+                or len(self.state_names) != n:
+            raise ParameterError("signal names do not match the matrix shapes")
+
+    @property
+    def n_states(self) -> int:
+        return self.A.shape[0]
+
+    @property
+    def n_inputs(self) -> int:
+        return self.B.shape[1]
+
+    @property
+    def n_outputs(self) -> int:
+        return self.C.shape[0]
+
+    def input_index(self, name: str) -> int:
+        """Position of the input called ``name``."""
+        try:
+            return self.input_names.index(name)
+        except ValueError:
+            raise ParameterError(f"unknown input {name!r}; inputs are {list(self.input_names)}") \
+                from None
+
+    def output_index(self, name: str) -> int:
+        """Position of the output called ``name``."""
+        try:
+            return self.output_names.index(name)
+        except ValueError:
+            raise ParameterError(
+                f"unknown output {name!r}; outputs are {list(self.output_names)}") from None
+
+    def poles(self) -> np.ndarray:
+        """Eigenvalues of A [rad/s], shape (n_states,)."""
+        return np.linalg.eigvals(self.A)
+
+    def frequency_response(self, freq_hz) -> np.ndarray:
+        """G(i 2 pi f) = C (sI - A)^{-1} B + D, shape (n_outputs, n_inputs, n_freq).
+
+        Frequencies must be > 0 [Hz] unless A is invertible.
+        """
+        f = np.atleast_1d(np.asarray(freq_hz, dtype=float))
+        if np.any(~np.isfinite(f)) or np.any(f < 0):
+            raise ParameterError(f"frequencies must be finite and >= 0 Hz, got {f!r}")
+        s = 2j * np.pi * f
+        n = self.n_states
+        eye = np.eye(n)
+        out = np.empty((self.n_outputs, self.n_inputs, len(f)), complex)
+        for k, sk in enumerate(s):
+            out[:, :, k] = self.C @ np.linalg.solve(sk * eye - self.A, self.B) + self.D
+        return out
+
+    def dc_gain(self) -> np.ndarray:
+        """Static gain D - C A^{-1} B, shape (n_outputs, n_inputs)."""
+        return self.D - self.C @ np.linalg.solve(self.A, self.B)
+
+    def discretize(self, dt: float) -> DiscreteModel:
+        """Exact ZOH discretisation with sample time ``dt`` [s]."""
+        Ad, Bd = zoh(self.A, self.B, dt)
+        return DiscreteModel(Ad=Ad, Bd=Bd, C=self.C.copy(), D=self.D.copy(), dt=float(dt))
+
+    def to_control(self):
+        """The model as a ``control.StateSpace`` with named signals."""
+        import control
+        return control.ss(self.A, self.B, self.C, self.D, inputs=list(self.input_names),
+                          outputs=list(self.output_names), states=list(self.state_names),
+                          name=self.name)
+
+    def to_scipy(self):
+        """The model as a ``scipy.signal.StateSpace``."""
+        import scipy.signal
+        return scipy.signal.StateSpace(self.A, self.B, self.C, self.D)
+
+    def select(self, *, inputs=None, outputs=None) -> "LinearModel":
+        """A copy keeping only the named inputs and outputs (same states)."""
+        ii = [self.input_index(n) for n in (inputs or self.input_names)]
+        oo = [self.output_index(n) for n in (outputs or self.output_names)]
+        iu = self.input_units or ("",) * self.n_inputs
+        ou = self.output_units or ("",) * self.n_outputs
+        return LinearModel(A=self.A, B=self.B[:, ii], C=self.C[oo], D=self.D[np.ix_(oo, ii)],
+                           input_names=tuple(self.input_names[i] for i in ii),
+                           output_names=tuple(self.output_names[o] for o in oo),
+                           state_names=self.state_names,
+                           input_units=tuple(iu[i] for i in ii),
+                           output_units=tuple(ou[o] for o in oo), name=self.name)
