@@ -1,0 +1,1 @@
+"""The ``piezocantilever`` command-line tool."""

@@ -1,0 +1,163 @@
+"""Test signals and trajectories with analytic derivatives.
+
+A signal is written ``kind:arg:arg...`` on the command line, SI units:
+
+==============================  ==========================================
+``step:AMP[:T0]``               AMP for t >= T0 (default 0)
+``ramp:RATE``                   RATE t
+``ramp:START:END:DURATION``     from START to END over DURATION, then held
+``sine:AMP:FREQ[:OFFSET]``      OFFSET + AMP sin(2 pi FREQ t)
+``chirp:AMP:F0:F1``             linear chirp F0 -> F1 over the run's duration
+``staircase:START:END:STEPS``   STEPS equal steps from START to END
+``triangle:LOW:HIGH:PERIOD``    triangle wave between LOW and HIGH
+``pulse:AMP:WIDTH[:T0]``        contact-like half-sine pulse of WIDTH
+``zero``                        0
+==============================  ==========================================
+
+Derivatives are analytic where the signal is smooth; at a jump or corner
+the derivative is taken as the one-sided smooth value (no impulses), which
+is stated where it matters (base motion into the beam).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .parameters import ParameterError
+
+__all__ = ["Signal", "parse_signal", "SIGNAL_KINDS"]
+
+SIGNAL_KINDS = ("step", "ramp", "sine", "chirp", "staircase", "triangle", "pulse", "zero")
+
+
+@dataclass(frozen=True)
+class Signal:
+    """A parsed signal: ``kind``, its numeric ``args`` and the run ``duration`` [s]."""
+
+    kind: str
+    args: tuple[float, ...]
+    duration: float | None = None
+    spec: str = ""
+
+    def __call__(self, t, derivative: int = 0) -> np.ndarray:
+        """Value (derivative 0) or time derivative 1 or 2 at times ``t`` [s]."""
+        t = np.asarray(t, dtype=float)
+        fn = getattr(self, f"_{self.kind}")
+        return fn(t, derivative)
+
+    # -- kinds ----------------------------------------------------------------
+    def _zero(self, t, d):
+        return np.zeros_like(t)
+
+    def _step(self, t, d):
+        amp, t0 = self.args[0], (self.args[1] if len(self.args) > 1 else 0.0)
+        return np.where(t >= t0, amp, 0.0) if d == 0 else np.zeros_like(t)
+
+    def _ramp(self, t, d):
+        if len(self.args) == 1:
+            rate = self.args[0]
+            return [rate * t, np.full_like(t, rate), np.zeros_like(t)][d]
+        start, end, dur = self.args
+        tt = np.clip(t, 0.0, dur)
+        inside = (t >= 0) & (t < dur)
+        rate = (end - start) / dur
+        return [start + rate * tt, np.where(inside, rate, 0.0), np.zeros_like(t)][d]
+
+    def _sine(self, t, d):
+        amp, freq = self.args[:2]
+        off = self.args[2] if len(self.args) > 2 else 0.0
+        w = 2 * math.pi * freq
+        return [off + amp * np.sin(w * t), amp * w * np.cos(w * t),
+                -amp * w * w * np.sin(w * t)][d]
+
+    def _chirp(self, t, d):
+        amp, f0, f1 = self.args
+        T = self.duration
+        k = (f1 - f0) / T
+        ph = 2 * math.pi * (f0 * t + 0.5 * k * t * t)
+        dph = 2 * math.pi * (f0 + k * t)
+        ddph = 2 * math.pi * k
+        if d == 0:
+            return amp * np.sin(ph)
+        if d == 1:
+            return amp * dph * np.cos(ph)
+        return amp * (ddph * np.cos(ph) - dph ** 2 * np.sin(ph))
+
+    def _staircase(self, t, d):
+        start, end, steps = self.args
+        n = int(steps)
+        T = self.duration
+        level = np.clip(np.floor(t / (T / n)), 0, n - 1)
+        vals = start + (end - start) * (level + 1) / n
+        return np.where(t >= 0, vals, 0.0) if d == 0 else np.zeros_like(t)
+
+    def _triangle(self, t, d):
+        low, high, period = self.args
+        ph = np.mod(t / period, 1.0)
+        up = ph < 0.5
+        rate = 2 * (high - low) / period
+        if d == 0:
+            return np.where(up, low + rate * ph * period, high - rate * (ph - 0.5) * period)
+        if d == 1:
+            return np.where(up, rate, -rate)
+        return np.zeros_like(t)
+
+    def _pulse(self, t, d):
+        amp, width = self.args[:2]
+        t0 = self.args[2] if len(self.args) > 2 else 0.0
+        w = math.pi / width
+        inside = (t >= t0) & (t <= t0 + width)
+        x = w * (t - t0)
+        return np.where(inside, [amp * np.sin(x), amp * w * np.cos(x),
+                                 -amp * w * w * np.sin(x)][d], 0.0)
+
+
+_ARITY = {"step": (1, 2), "ramp": (1, 3), "sine": (2, 3), "chirp": (3, 3),
+          "staircase": (3, 3), "triangle": (3, 3), "pulse": (2, 3), "zero": (0, 0)}
+
+
+def parse_signal(spec: str, *, duration: float | None = None, name: str = "signal") -> Signal:
+    """Parse ``kind:arg:...`` (see the module table) into a :class:`Signal`.
+
+    Parameters
+    ----------
+    spec : str
+        The specification, e.g. ``"step:100e-9"``.
+    duration : float, optional
+        Length of the run [s]; needed by ``chirp`` and ``staircase``.
+    name : str
+        What the signal is (``"--force"``), for error messages.
+    """
+    parts = [p.strip() for p in str(spec).split(":")]
+    kind = parts[0]
+    if kind not in _ARITY:
+        raise ParameterError(f"{name} = {spec!r}: unknown signal kind {kind!r}; "
+                             f"expected one of {', '.join(SIGNAL_KINDS)}")
+    lo, hi = _ARITY[kind]
+    if not lo <= len(parts) - 1 <= hi or (kind == "ramp" and len(parts) - 1 == 2):
+        raise ParameterError(f"{name} = {spec!r}: {kind} takes "
+                             + (f"{lo}" if lo == hi else f"{lo} to {hi}")
+                             + f" numbers, got {len(parts) - 1}")
+    try:
+        args = tuple(float(p) for p in parts[1:])
+    except ValueError:
+        raise ParameterError(f"{name} = {spec!r}: arguments must be numbers in SI units") \
+            from None
+    if not all(math.isfinite(a) for a in args):
+        raise ParameterError(f"{name} = {spec!r}: arguments must be finite")
+    if kind in ("chirp", "staircase") and (duration is None or duration <= 0):
+        raise ParameterError(f"{name} = {spec!r}: {kind} needs a positive run duration")
+    checks = {"sine": [(1, "frequency")], "chirp": [(1, "start frequency"),
+                                                   (2, "end frequency")],
+              "triangle": [(2, "period")], "pulse": [(1, "width")],
+              "ramp": [(2, "duration")] if len(args) == 3 else []}
+    for i, what in checks.get(kind, []):
+        if args[i] <= 0:
+            raise ParameterError(f"{name} = {spec!r}: the {what} must be > 0, got {args[i]!r}")
+    if kind == "staircase" and (args[2] < 1 or args[2] != int(args[2])):
+        raise ParameterError(f"{name} = {spec!r}: the number of steps must be a whole "
+                             f"number >= 1, got {args[2]!r}")
+    return Signal(kind=kind, args=args, duration=duration, spec=str(spec))
