@@ -42,7 +42,7 @@ _INPUT_UNITS = ("m/s^2", "N", "N/s", "N/s^2")
 
 
 def _check_points(sensor: Sensor, points) -> tuple[float, ...]:
-    pts = tuple(float(p) for p in (points or ()))
+    pts = () if points is None else tuple(float(p) for p in np.atleast_1d(points))
     L = sensor.cantilever.length
     for p in pts:
         if not (math.isfinite(p) and 0 <= p <= L * (1 + 1e-12)):
@@ -183,14 +183,27 @@ def _output_key(name: str) -> str:
 
 
 def _siso_zeros(A, B, C, D) -> np.ndarray:
+    """Finite zeros of a SISO state-space model, sorted by magnitude [rad/s].
+
+    The modal states span many decades (q and q' differ by omega_i), which
+    makes the Rosenbrock pencil ill-conditioned; it is first balanced by a
+    diagonal similarity (``scipy.linalg.matrix_balance``), rescaled in time
+    by the largest pole and in B, C to unit norm, none of which moves the
+    zeros except the known time scale.
+    """
     n = A.shape[0]
-    top = np.hstack([A, B])
-    bot = np.hstack([C, D])
-    pencil = np.vstack([top, bot])
+    Ab, T = scipy.linalg.matrix_balance(A, permute=False, separate=False)
+    t = np.diag(T)
+    Bb, Cb = B / t[:, None], C * t[None, :]
+    c = float(np.max(np.abs(np.linalg.eigvals(Ab)))) or 1.0
+    Ab, Bb = Ab / c, Bb / c
+    nb = np.linalg.norm(Bb) or 1.0
+    nc = np.linalg.norm(Cb) or 1.0
+    pencil = np.block([[Ab, Bb / nb], [Cb / nc, D / (nb * nc)]])
     E = np.zeros_like(pencil)
     E[:n, :n] = np.eye(n)
     z = scipy.linalg.eigvals(pencil, E)
-    z = z[np.isfinite(z) & (np.abs(z) < 1e300)]
+    z = z[np.isfinite(z)] * c
     return z[np.argsort(np.abs(z))]
 
 
