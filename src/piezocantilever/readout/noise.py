@@ -1,28 +1,607 @@
-"""Noise of the piezoresistive readout.
+"""Noise of the piezoresistive readout and the force resolution it allows.
 
-Johnson noise of the bridge: a Wheatstone bridge of four equal arms R seen
-from its output is R/2 + R/2 = R, so its open-circuit voltage noise density
-is sqrt(4 k_B T R) (Nyquist 1928), before the amplifier gain.
+Every source is a one-sided power spectral density of the bridge output
+voltage after the amplifier [V^2/Hz], as a function of frequency f [Hz]. The
+bridge is the one of MODEL.md section 4: four arms, the ``n_active`` active
+ones of resistance R (``piezoresistor.resistance``). The active arms and
+their partners in the same half-bridge are R (that is what makes the signal
+``n V_b / 4 dR/R``); for a quarter or half bridge the two arms of the other
+half-bridge, which only set the reference potential, may have another value
+R_c (``NoiseModel.completion_resistance``).
+
+Johnson noise (Nyquist 1928). Arm j, a Thevenin source of density
+4 k_B T R_j in series with R_j, reaches the output through the divider it
+forms with its half-bridge partner, R_p / (R_j + R_p) = 1/2 for equal arms.
+Each arm thus adds k_B T R_j, and the four arms together
+
+    S_J = G_a^2 4 k_B T (R / 2 + R_c / 2)
+
+which is 4 k_B T R for four equal arms: the bridge's output resistance.
+
+Hooge 1/f noise (Hooge 1969; for piezoresistive cantilevers Harley and
+Kenny, J. MEMS 9, 226, 2000). A resistor of N carriers has resistance
+fluctuations S_R / R^2 = alpha / (N f). In the bridge the output moves by
+dV = V_b dR / (4 R) for one arm (the same divider), so each active arm adds
+
+    S_H = G_a^2 (V_b^2 / 16) alpha / (N f)
+
+and the n active arms fluctuate independently (their PSDs add). Note: Doll,
+Park and Pruitt (J. Appl. Phys. 106, 064310, 2009) and the ``piezod`` code
+write the bridge's Hooge noise as alpha V_b^2 n / (4 N f). That is the
+resistor's own Thevenin 1/f voltage (alpha V_R^2 / (N f) with V_R = V_b / 2,
+Harley and Kenny's form), not yet divided by the half-bridge divider that
+their Johnson term does include; it is 4 times this module's PSD (2 times
+in amplitude). :func:`hooge_resistor_psd` gives the resistor's own value.
+
+Amplifier. Input voltage noise e_n (1 + f_ce / f) and input current noise
+i_n (1 + f_ci / f) flowing in each input's source resistance, R / 2 for the
+active half-bridge and R_c / 2 for the other:
+
+    S_A = G_a^2 [ e_n^2 (1 + f_ce / f) + i_n^2 (1 + f_ci / f) (R^2 + R_c^2) / 4 ]
+
+Thermomechanical noise (fluctuation-dissipation theorem, Callen and Welton
+1951, applied per mode). With mass-normalised modes the modal damping force
+is 2 zeta_i omega_i q_i', so mode i is driven by an independent thermal force
+of one-sided PSD 4 k_B T (2 zeta_i omega_i), and
+
+    S_TM(f) = sum_i |c_i|^2 8 k_B T zeta_i omega_i / |omega_i^2 - omega^2 + 2 j zeta_i omega_i omega|^2
+
+with c_i = C_pz a_i for V_o and c_i = phi_i(L) for the tip deflection. Each
+term integrates over all f to k_B T c_i^2 / omega_i^2, so the tip-deflection
+variance is k_B T sum phi_i(L)^2 / omega_i^2 -> k_B T g(L) = k_B T / k as the
+number of modes grows (equipartition): resonances show in the PSD.
+
+Base sensor. Force estimation subtracts the base-inertia part of V_o using a
+measured base acceleration S'' (MODEL.md section 6). Noise n_a in that
+measurement (white acceleration density, or a displacement sensor's white
+density x_n seen as (2 pi f)^2 x_n) enters the output as |G_S(f)|^2 S_a with
+G_S the S'' -> V_o response.
+
+Force referred. The force noise density is sqrt(S_V) / |G_f(f)| [N/sqrt(Hz)]
+with G_f the DPM's force -> V_o response (static-correction form, exact at
+DC). The minimum detectable force over [f_lo, f_hi] is given two ways: the
+static textbook figure sqrt(int S_V df) / G_f(0), and the dynamic one
+sqrt(int S_V / |G_f|^2 df), which differ once the band nears a resonance.
+
+Self-heating. Each arm dissipates (V_b / 2)^2 / R = V_b^2 / (4 R): the
+bias that raises the signal linearly raises the heat quadratically.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
+import numpy as np
+
+from ..beam.modes import mode_set
+from ..beam.static import (slope_difference_per_base_acceleration,
+                           slope_difference_per_force, tip_deflection_per_base_acceleration,
+                           tip_load_shape)
 from ..parameters import ParameterError, Sensor
+from .piezoresistor import voltage_per_slope
 
-__all__ = ["BOLTZMANN", "bridge_johnson_density"]
+__all__ = ["BOLTZMANN", "ELEMENTARY_CHARGE", "bridge_johnson_density", "Amplifier",
+           "ResistorGeometry", "NoiseModel", "ModalResponse", "modal_response",
+           "johnson_psd", "johnson_arm_psd", "hooge_psd", "hooge_resistor_psd",
+           "amplifier_psd", "thermomechanical_psd", "base_sensor_psd", "NoiseBudget",
+           "noise_budget", "Resolution", "resolution", "band_grid", "bias_power"]
 
 BOLTZMANN = 1.380649e-23  # k_B [J/K], exact in the 2019 SI
+ELEMENTARY_CHARGE = 1.602176634e-19  # q [C], exact in the 2019 SI
+
+SOURCES = ("johnson", "hooge", "amplifier", "thermomechanical", "base_sensor")
 
 
 def bridge_johnson_density(sensor: Sensor, *, temperature: float = 300.0) -> float:
     """Johnson voltage noise density at the amplifier output [V/sqrt(Hz)].
 
-    ``G_a sqrt(4 k_B T R)`` with R the arm resistance (``piezoresistor.resistance``).
-    For R = 800 ohm at 300 K, 3.64 nV/sqrt(Hz) (MODEL.md section 4).
+    ``G_a sqrt(4 k_B T R)`` with R the arm resistance (``piezoresistor.resistance``):
+    four equal arms. For R = 800 ohm at 300 K, 3.64 nV/sqrt(Hz) (MODEL.md section 4).
     """
     if not math.isfinite(temperature) or temperature <= 0:
         raise ParameterError(f"temperature = {temperature!r} K must be positive and finite")
     R = sensor.piezoresistor.resistance
     return sensor.bridge.gain * math.sqrt(4 * BOLTZMANN * temperature * R)
+
+
+def _nonneg(owner: str, name: str, value, unit: str) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{owner}.{name} must be a number, got {value!r}")
+    if not math.isfinite(value) or value < 0:
+        raise ParameterError(f"{owner}.{name} = {value!r} {unit} must be finite and >= 0")
+
+
+def _pos(owner: str, name: str, value, unit: str) -> None:
+    _nonneg(owner, name, value, unit)
+    if value == 0:
+        raise ParameterError(f"{owner}.{name} = 0 {unit} must be positive")
+
+
+@dataclass(frozen=True)
+class Amplifier:
+    """Input-referred noise of the bridge amplifier (its gain is ``bridge.gain``).
+
+    The default is a noiseless amplifier.
+    """
+
+    voltage_density: float = 0.0  # white input voltage noise e_n [V/sqrt(Hz)]
+    current_density: float = 0.0  # white input current noise i_n per input [A/sqrt(Hz)]
+    voltage_corner: float = 0.0  # 1/f corner of e_n, f_ce [Hz]
+    current_corner: float = 0.0  # 1/f corner of i_n, f_ci [Hz]
+
+    def __post_init__(self) -> None:
+        _nonneg("amplifier", "voltage_density", self.voltage_density, "V/sqrt(Hz)")
+        _nonneg("amplifier", "current_density", self.current_density, "A/sqrt(Hz)")
+        _nonneg("amplifier", "voltage_corner", self.voltage_corner, "Hz")
+        _nonneg("amplifier", "current_corner", self.current_corner, "Hz")
+
+
+@dataclass(frozen=True)
+class ResistorGeometry:
+    """Cross-section of a diffused or implanted piezoresistor.
+
+    The resistor's length along the beam is the Sensor's L2 - L1; ``legs``
+    such strips are in series (2 for the usual U-shaped resistor). Give the
+    sheet resistance, or the resistivity (then R_s = rho_e / t_j).
+
+    R = R_s legs l / w  and  N = p legs l w t_j   (uniform-doping model).
+    """
+
+    width: float  # strip width w_p [m]
+    junction_depth: float  # conducting thickness t_j [m]
+    legs: int = 1  # strips of length L2 - L1 in series [-]
+    sheet_resistance: float | None = None  # R_s [ohm/sq]
+    resistivity: float | None = None  # rho_e [ohm m]
+    carrier_concentration: float | None = None  # p or n [1/m^3]
+
+    def __post_init__(self) -> None:
+        _pos("resistor_geometry", "width", self.width, "m")
+        _pos("resistor_geometry", "junction_depth", self.junction_depth, "m")
+        if isinstance(self.legs, bool) or not isinstance(self.legs, int) or self.legs < 1:
+            raise ParameterError(f"resistor_geometry.legs = {self.legs!r} must be an integer >= 1")
+        if (self.sheet_resistance is None) == (self.resistivity is None):
+            raise ParameterError("resistor_geometry needs exactly one of sheet_resistance "
+                                 f"(got {self.sheet_resistance!r}) or resistivity "
+                                 f"(got {self.resistivity!r})")
+        if self.sheet_resistance is not None:
+            _pos("resistor_geometry", "sheet_resistance", self.sheet_resistance, "ohm/sq")
+        if self.resistivity is not None:
+            _pos("resistor_geometry", "resistivity", self.resistivity, "ohm m")
+        if self.carrier_concentration is not None:
+            _pos("resistor_geometry", "carrier_concentration", self.carrier_concentration,
+                 "1/m^3")
+
+    @property
+    def sheet(self) -> float:
+        """R_s [ohm/sq] (rho_e / t_j when the resistivity was given)."""
+        if self.sheet_resistance is not None:
+            return self.sheet_resistance
+        return self.resistivity / self.junction_depth
+
+    def resistance(self, length: float) -> float:
+        """R = R_s legs l / w [ohm] for strips of length ``length`` [m]."""
+        _pos("resistor", "length", length, "m")
+        return self.sheet * self.legs * length / self.width
+
+    def carrier_count(self, length: float) -> float:
+        """N = p legs l w t_j [-]; needs ``carrier_concentration``."""
+        _pos("resistor", "length", length, "m")
+        if self.carrier_concentration is None:
+            raise ParameterError("resistor_geometry.carrier_concentration is not given, so "
+                                 "the carrier count cannot be computed")
+        return (self.carrier_concentration * self.legs * length * self.width
+                * self.junction_depth)
+
+
+@dataclass(frozen=True)
+class NoiseModel:
+    """Noise parameters the Sensor does not hold (SI units).
+
+    Hooge noise needs both ``hooge_alpha`` > 0 and ``carrier_count``; with
+    alpha = 0 it is absent. ``n_modes`` modes shape the thermomechanical and
+    base-sensor terms and the force response.
+    """
+
+    temperature: float = 300.0  # T of the resistors and the beam [K]
+    hooge_alpha: float = 0.0  # Hooge parameter alpha [-]
+    carrier_count: float | None = None  # N, carriers in one active resistor [-]
+    amplifier: Amplifier = field(default_factory=Amplifier)
+    completion_resistance: float | None = None  # R_c of the other half-bridge [ohm]; None -> R
+    base_acceleration_density: float = 0.0  # white S'' sensor noise [m/s^2/sqrt(Hz)]
+    base_displacement_density: float = 0.0  # white S sensor noise [m/sqrt(Hz)]
+    n_modes: int = 6  # modes of the DPM used for the shaped terms [-]
+
+    def __post_init__(self) -> None:
+        _pos("noise", "temperature", self.temperature, "K")
+        _nonneg("noise", "hooge_alpha", self.hooge_alpha, "")
+        if self.carrier_count is not None:
+            _pos("noise", "carrier_count", self.carrier_count, "")
+        if self.hooge_alpha > 0 and self.carrier_count is None:
+            raise ParameterError(f"noise.hooge_alpha = {self.hooge_alpha!r} needs a carrier "
+                                 "count N (give carrier_count, or a ResistorGeometry with "
+                                 "a carrier concentration)")
+        if not isinstance(self.amplifier, Amplifier):
+            raise ParameterError(f"noise.amplifier must be an Amplifier, got {self.amplifier!r}")
+        if self.completion_resistance is not None:
+            _pos("noise", "completion_resistance", self.completion_resistance, "ohm")
+        _nonneg("noise", "base_acceleration_density", self.base_acceleration_density,
+                "m/s^2/sqrt(Hz)")
+        _nonneg("noise", "base_displacement_density", self.base_displacement_density,
+                "m/sqrt(Hz)")
+        if isinstance(self.n_modes, bool) or not isinstance(self.n_modes, int) \
+                or self.n_modes < 1:
+            raise ParameterError(f"noise.n_modes = {self.n_modes!r} must be an integer >= 1")
+
+    @classmethod
+    def from_geometry(cls, sensor: Sensor, geometry: ResistorGeometry, **fields
+                      ) -> tuple["NoiseModel", Sensor]:
+        """A NoiseModel whose carrier count, and a Sensor whose resistance,
+        follow ``geometry`` and the sensor's resistor length L2 - L1."""
+        length = sensor.piezoresistor.length
+        if geometry.carrier_concentration is not None:
+            fields.setdefault("carrier_count", geometry.carrier_count(length))
+        return cls(**fields), sensor.with_piezoresistor(resistance=geometry.resistance(length))
+
+
+def _freq(freq_hz) -> np.ndarray:
+    f = np.atleast_1d(np.asarray(freq_hz, dtype=float))
+    if f.ndim != 1 or f.size == 0 or np.any(~np.isfinite(f)) or np.any(f <= 0):
+        raise ParameterError("frequencies must be a non-empty 1-D array of finite values "
+                             f"> 0 Hz, got {np.asarray(freq_hz)!r}")
+    return f
+
+
+def _completion(sensor: Sensor, noise: NoiseModel) -> float:
+    R = sensor.piezoresistor.resistance
+    if sensor.bridge.active_arms == 4 or noise.completion_resistance is None:
+        return R
+    return noise.completion_resistance
+
+
+def bias_power(sensor: Sensor) -> dict[str, float]:
+    """Self-heating: power per arm V_b^2 / (4 R) and for the whole bridge [W].
+
+    Each arm of an equal-arm half-bridge has V_b / 2 across it. The other
+    half-bridge (R_c) is taken equal to R here.
+    """
+    R, Vb = sensor.piezoresistor.resistance, sensor.bridge.bias
+    per_arm = Vb ** 2 / (4 * R)
+    return {"per_arm_W": per_arm, "active_W": sensor.bridge.active_arms * per_arm,
+            "bridge_W": 4 * per_arm}
+
+
+def johnson_arm_psd(sensor: Sensor, noise: NoiseModel) -> dict[str, float]:
+    """Johnson PSD at the output from each arm [V^2/Hz]: ``G_a^2 k_B T R_j``."""
+    R, Rc = sensor.piezoresistor.resistance, _completion(sensor, noise)
+    kT, g2 = BOLTZMANN * noise.temperature, sensor.bridge.gain ** 2
+    n = sensor.bridge.active_arms
+    arms = {}
+    for j in range(4):
+        # arms 0, 1 form the active half-bridge; 2, 3 the other one
+        Rj = R if (j < 2 or n == 4) else Rc
+        role = "active" if j < n else ("partner" if j < 2 else "completion")
+        arms[f"arm{j + 1}_{role}"] = g2 * kT * Rj
+    return arms
+
+
+def johnson_psd(sensor: Sensor, noise: NoiseModel, freq_hz) -> np.ndarray:
+    """Johnson noise of all four arms, G_a^2 4 k_B T (R/2 + R_c/2) [V^2/Hz], shape (n_freq,)."""
+    f = _freq(freq_hz)
+    return np.full(f.shape, sum(johnson_arm_psd(sensor, noise).values()))
+
+
+def hooge_resistor_psd(sensor: Sensor, noise: NoiseModel, freq_hz) -> np.ndarray:
+    """1/f voltage across one active resistor, alpha (V_b/2)^2 / (N f) [V^2/Hz].
+
+    Harley and Kenny (2000)'s form with the resistor's voltage V_b / 2, not
+    referred to the bridge output and without amplifier gain; shape (n_freq,).
+    """
+    f = _freq(freq_hz)
+    if noise.hooge_alpha == 0:
+        return np.zeros_like(f)
+    return noise.hooge_alpha * (sensor.bridge.bias / 2) ** 2 / (noise.carrier_count * f)
+
+
+def hooge_psd(sensor: Sensor, noise: NoiseModel, freq_hz) -> np.ndarray:
+    """Hooge noise at the output, G_a^2 n V_b^2 alpha / (16 N f) [V^2/Hz], shape (n_freq,)."""
+    f = _freq(freq_hz)
+    if noise.hooge_alpha == 0:
+        return np.zeros_like(f)
+    br = sensor.bridge
+    return (br.gain ** 2 * br.active_arms * br.bias ** 2 * noise.hooge_alpha
+            / (16 * noise.carrier_count * f))
+
+
+def amplifier_psd(sensor: Sensor, noise: NoiseModel, freq_hz) -> np.ndarray:
+    """Amplifier voltage and current noise at the output [V^2/Hz], shape (n_freq,)."""
+    f = _freq(freq_hz)
+    a = noise.amplifier
+    R, Rc = sensor.piezoresistor.resistance, _completion(sensor, noise)
+    v = a.voltage_density ** 2 * (1 + a.voltage_corner / f)
+    i = a.current_density ** 2 * (1 + a.current_corner / f) * (R ** 2 + Rc ** 2) / 4
+    return sensor.bridge.gain ** 2 * (v + i)
+
+
+@dataclass(frozen=True)
+class ModalResponse:
+    """Frequency responses of the DPM-n, evaluated in modal form.
+
+    All arrays have shape (n_freq,), complex. ``force_voltage`` is G_f [V/N]
+    (static-correction form: residual D_res added, exact at DC);
+    ``base_voltage`` is G_S [V/(m/s^2)] with its residual D_res,S
+    (MODEL.md section 3); ``force_tip`` [m/N] and ``base_tip`` [s^2] are
+    the tip deflection relative to the base, with their residuals.
+    ``omega``, ``zeta``, ``voltage_coeff`` (C_pz a_i), ``tip_coeff``
+    (phi_i(L)) and ``participation`` (Gamma_i) have shape (n_modes,).
+    """
+
+    freq: np.ndarray
+    force_voltage: np.ndarray
+    base_voltage: np.ndarray
+    force_tip: np.ndarray
+    base_tip: np.ndarray
+    omega: np.ndarray
+    zeta: np.ndarray
+    voltage_coeff: np.ndarray
+    tip_coeff: np.ndarray
+    participation: np.ndarray
+
+
+def modal_response(sensor: Sensor, freq_hz, *, n_modes: int) -> ModalResponse:
+    """DPM-n responses at ``freq_hz`` [Hz], vectorised over frequency.
+
+    Implements, with H_i = 1 / (omega_i^2 - omega^2 + 2 j zeta_i omega_i omega),
+    G_f = C_pz [D_res + sum a_i phi_i(L) H_i] and
+    G_S = C_pz [D_res,S + sum a_i (-Gamma_i) H_i] (MODEL.md section 3); the
+    same as :meth:`CantileverModel.frequency_response` of
+    ``dpm(sensor, n, form="static-correction")`` for the force, with the
+    base residual added. Gamma_i = -EI phi_i'''(0) / omega_i^2 (the core's
+    closed form).
+    """
+    f = _freq(freq_hz)
+    ms = mode_set(sensor, n_modes)
+    pr = sensor.piezoresistor
+    w = ms.omega
+    zeta = np.array(sensor.damping.zeta(n_modes))
+    a = (ms.shape(np.array([pr.end]), 1) - ms.shape(np.array([pr.start]), 1))[:, 0]
+    phiL = ms.tip()
+    gamma = -sensor.bending_stiffness * ms.shape(np.array([0.0]), 3)[:, 0] / w ** 2
+    cpz = voltage_per_slope(sensor)
+    om = 2 * np.pi * f
+    H = 1.0 / (w[None, :] ** 2 - om[:, None] ** 2 + 2j * (zeta * w)[None, :] * om[:, None])
+    d_res = slope_difference_per_force(sensor) - np.sum(a * phiL / w ** 2)
+    d_res_s = slope_difference_per_base_acceleration(sensor) - np.sum(a * (-gamma) / w ** 2)
+    tip_res = float(tip_load_shape(sensor, sensor.cantilever.length)) - np.sum(phiL ** 2 / w ** 2)
+    tip_res_s = tip_deflection_per_base_acceleration(sensor) - np.sum(phiL * (-gamma) / w ** 2)
+    return ModalResponse(
+        freq=f,
+        force_voltage=cpz * (d_res + H @ (a * phiL)),
+        base_voltage=cpz * (d_res_s + H @ (a * -gamma)),
+        force_tip=tip_res + H @ (phiL * phiL),
+        base_tip=tip_res_s + H @ (phiL * -gamma),
+        omega=w, zeta=zeta, voltage_coeff=cpz * a, tip_coeff=phiL, participation=gamma)
+
+
+def thermomechanical_psd(sensor: Sensor, freq_hz, *, temperature: float = 300.0,
+                         n_modes: int = 6, output: str = "voltage") -> np.ndarray:
+    """Thermomechanical noise from the fluctuation-dissipation theorem per mode.
+
+    ``sum_i c_i^2 8 k_B T zeta_i omega_i |H_i|^2`` (module docstring), with
+    c_i = C_pz a_i for ``output="voltage"`` [V^2/Hz, after the gain] or
+    c_i = phi_i(L) for ``output="tip-deflection"`` [m^2/Hz]. Shape (n_freq,).
+    """
+    _pos("noise", "temperature", temperature, "K")
+    if output not in ("voltage", "tip-deflection"):
+        raise ParameterError(f"output = {output!r} must be 'voltage' or 'tip-deflection'")
+    mr = modal_response(sensor, freq_hz, n_modes=n_modes)
+    return _thermo_from_modal(mr, temperature, output)
+
+
+def _thermo_from_modal(mr: ModalResponse, temperature: float, output: str) -> np.ndarray:
+    c = mr.voltage_coeff if output == "voltage" else mr.tip_coeff
+    om = 2 * np.pi * mr.freq
+    w, z = mr.omega, mr.zeta
+    H2 = 1.0 / ((w[None, :] ** 2 - om[:, None] ** 2) ** 2 + (2 * z * w)[None, :] ** 2
+                * om[:, None] ** 2)
+    return H2 @ (c ** 2 * 8 * BOLTZMANN * temperature * z * w)
+
+
+def base_sensor_psd(sensor: Sensor, noise: NoiseModel, freq_hz) -> np.ndarray:
+    """Base-sensor noise at the output, |G_S|^2 (n_a^2 + (2 pi f)^4 x_n^2) [V^2/Hz]."""
+    mr = modal_response(sensor, freq_hz, n_modes=noise.n_modes)
+    return _base_from_modal(mr, noise)
+
+
+def _base_from_modal(mr: ModalResponse, noise: NoiseModel) -> np.ndarray:
+    om = 2 * np.pi * mr.freq
+    sa = noise.base_acceleration_density ** 2 + om ** 4 * noise.base_displacement_density ** 2
+    return np.abs(mr.base_voltage) ** 2 * sa
+
+
+@dataclass(frozen=True)
+class NoiseBudget:
+    """Output-voltage PSD of each source and their sum.
+
+    Attributes
+    ----------
+    freq : ndarray, shape (n_freq,)
+        Frequencies [Hz].
+    sources : dict of str -> ndarray, shape (n_freq,)
+        PSD of each source at the amplifier output [V^2/Hz], keys
+        ``johnson, hooge, amplifier, thermomechanical, base_sensor``.
+    force_response : ndarray, shape (n_freq,), complex
+        G_f, V_o per N of tip force [V/N].
+    """
+
+    freq: np.ndarray
+    sources: dict
+    force_response: np.ndarray
+
+    @property
+    def total(self) -> np.ndarray:
+        """Sum of all sources [V^2/Hz], shape (n_freq,) (they are uncorrelated)."""
+        return np.sum([self.sources[k] for k in SOURCES], axis=0)
+
+    @property
+    def voltage_density(self) -> np.ndarray:
+        """sqrt(total) [V/sqrt(Hz)], shape (n_freq,)."""
+        return np.sqrt(self.total)
+
+    @property
+    def force_density(self) -> np.ndarray:
+        """Input-referred force noise sqrt(S_V) / |G_f| [N/sqrt(Hz)], shape (n_freq,)."""
+        return self.voltage_density / np.abs(self.force_response)
+
+    def columns(self) -> dict:
+        """CSV-ready columns in SI units."""
+        out = {"frequency_Hz": self.freq}
+        out.update({f"{k}_V2_per_Hz": v for k, v in self.sources.items()})
+        out["total_V2_per_Hz"] = self.total
+        out["force_density_N_per_rtHz"] = self.force_density
+        return out
+
+    def plot(self, ax=None):
+        """Figure of the voltage density of each source (lazy matplotlib import)."""
+        from ..plotting import _pyplot
+        plt = _pyplot()
+        if ax is None:
+            fig, axes = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
+        else:
+            axes = np.atleast_1d(ax)
+            fig = axes[0].figure
+        for k in SOURCES:
+            v = self.sources[k]
+            if np.any(v > 0):
+                axes[0].loglog(self.freq, np.sqrt(v) * 1e9, label=k.replace("_", " "), lw=1)
+        axes[0].loglog(self.freq, self.voltage_density * 1e9, "k", lw=1.6, label="total")
+        axes[0].set_ylabel("output noise [nV/sqrt(Hz)]")
+        axes[0].legend(fontsize=8)
+        axes[0].grid(alpha=0.3, which="both")
+        if len(axes) > 1:
+            axes[1].loglog(self.freq, self.force_density * 1e15, "k", lw=1.2)
+            axes[1].set_ylabel("force noise [fN/sqrt(Hz)]")
+            axes[1].set_xlabel("frequency [Hz]")
+            axes[1].grid(alpha=0.3, which="both")
+        fig.tight_layout()
+        return fig
+
+
+def noise_budget(sensor: Sensor, noise: NoiseModel, freq_hz) -> NoiseBudget:
+    """Every noise source of ``sensor`` read out as described by ``noise``."""
+    f = _freq(freq_hz)
+    mr = modal_response(sensor, f, n_modes=noise.n_modes)
+    g2 = 1.0  # C_pz already holds the amplifier gain
+    sources = {
+        "johnson": johnson_psd(sensor, noise, f),
+        "hooge": hooge_psd(sensor, noise, f),
+        "amplifier": amplifier_psd(sensor, noise, f),
+        "thermomechanical": g2 * _thermo_from_modal(mr, noise.temperature, "voltage"),
+        "base_sensor": _base_from_modal(mr, noise),
+    }
+    return NoiseBudget(freq=f, sources=sources, force_response=mr.force_voltage)
+
+
+def _check_band(band) -> tuple[float, float]:
+    try:
+        lo, hi = (float(band[0]), float(band[1]))
+    except (TypeError, ValueError, IndexError):
+        raise ParameterError(f"band = {band!r} must be two frequencies (f_lo, f_hi) in Hz") \
+            from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
+        raise ParameterError(f"band = ({lo!r}, {hi!r}) Hz must satisfy 0 < f_lo < f_hi")
+    return lo, hi
+
+
+def band_grid(sensor: Sensor, band, *, n_modes: int = 6, points: int = 1500) -> np.ndarray:
+    """Frequencies [Hz] for integrating over ``band``: log-spaced, refined
+    around each resonance inside it (+-40 half-power widths), shape (n,)."""
+    lo, hi = _check_band(band)
+    f = [np.geomspace(lo, hi, points)]
+    ms = mode_set(sensor, n_modes)
+    for fi, z in zip(ms.frequencies_hz, sensor.damping.zeta(n_modes)):
+        u = np.linspace(-40, 40, 801) * z * fi
+        pts = fi + u
+        f.append(pts[(pts > lo) & (pts < hi)])
+    return np.unique(np.concatenate(f))
+
+
+def _integrate(f: np.ndarray, psd: np.ndarray) -> float:
+    return float(np.trapezoid(psd, f))
+
+
+@dataclass(frozen=True)
+class Resolution:
+    """Integrated noise and the minimum detectable force over one band.
+
+    ``rms`` holds each source's rms output voltage over the band [V];
+    ``total_rms`` their root sum of squares [V]. ``sensitivity`` is the
+    static V/N of the DPM (exact static); ``lumped_sensitivity`` the LPM's
+    (MODEL.md section 5). ``mdf_static`` = total_rms / sensitivity [N],
+    the textbook figure; ``mdf_dynamic`` = sqrt(int S_V / |G_f|^2 df) [N];
+    ``mdf_lumped`` = total_rms / lumped_sensitivity [N]; ``thermomechanical_force``
+    the thermomechanical part alone, referred dynamically [N].
+    """
+
+    band: tuple[float, float]
+    rms: dict
+    total_rms: float
+    sensitivity: float
+    lumped_sensitivity: float
+    mdf_static: float
+    mdf_dynamic: float
+    mdf_lumped: float
+    thermomechanical_force: float
+    power: dict
+    temperature: float
+    n_modes: int
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary (SI units, keys name the unit)."""
+        return {
+            "band_Hz": list(self.band),
+            "rms_V": dict(self.rms),
+            "total_rms_V": self.total_rms,
+            "sensitivity_V_per_N": self.sensitivity,
+            "lumped_sensitivity_V_per_N": self.lumped_sensitivity,
+            "mdf_static_N": self.mdf_static,
+            "mdf_dynamic_N": self.mdf_dynamic,
+            "mdf_lumped_N": self.mdf_lumped,
+            "thermomechanical_force_N": self.thermomechanical_force,
+            "power_W": dict(self.power),
+            "temperature_K": self.temperature,
+            "n_modes": self.n_modes,
+        }
+
+
+def _lumped_sensitivity(sensor: Sensor) -> float:
+    """LPM V/N: C_pz (k L / EI)(L2 - L1) / k = C_pz L (L2 - L1) / EI (MODEL.md section 5)."""
+    pr = sensor.piezoresistor
+    return (voltage_per_slope(sensor) * sensor.cantilever.length * pr.length
+            / sensor.bending_stiffness)
+
+
+def resolution(sensor: Sensor, noise: NoiseModel, *, band, points: int = 1500) -> Resolution:
+    """Integrated noise and minimum detectable force over ``band`` = (f_lo, f_hi) [Hz].
+
+    Examples
+    --------
+    >>> from piezocantilever import presets
+    >>> r = resolution(presets.prc400(), NoiseModel(), band=(1, 10e3))
+    >>> 0.2e-9 < r.mdf_static < 0.4e-9
+    True
+    """
+    lo, hi = _check_band(band)
+    f = band_grid(sensor, (lo, hi), n_modes=noise.n_modes, points=points)
+    b = noise_budget(sensor, noise, f)
+    rms = {k: math.sqrt(_integrate(f, v)) for k, v in b.sources.items()}
+    total = math.sqrt(_integrate(f, b.total))
+    sens = voltage_per_slope(sensor) * slope_difference_per_force(sensor)
+    lumped = _lumped_sensitivity(sensor)
+    g2 = np.abs(b.force_response) ** 2
+    return Resolution(
+        band=(lo, hi), rms=rms, total_rms=total, sensitivity=sens, lumped_sensitivity=lumped,
+        mdf_static=total / abs(sens), mdf_dynamic=math.sqrt(_integrate(f, b.total / g2)),
+        mdf_lumped=total / abs(lumped),
+        thermomechanical_force=math.sqrt(_integrate(f, b.sources["thermomechanical"] / g2)),
+        power=bias_power(sensor), temperature=noise.temperature, n_modes=noise.n_modes)
