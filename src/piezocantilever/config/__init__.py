@@ -100,29 +100,29 @@ def parse_quantity(value: Any, dimension: str, *, where: str) -> float:
         out = float(value)
     elif isinstance(value, str):
         ureg = _ureg()
-        import pint
         try:
             q = ureg.Quantity(value)
-        except (pint.errors.PintError, ValueError, TypeError, SyntaxError,
-                AttributeError, KeyError) as exc:
+            if not isinstance(q, ureg.Quantity):
+                q = ureg.Quantity(float(q))
+            if not isinstance(q.magnitude, (int, float)):
+                raise TypeError(f"magnitude {q.magnitude!r} is not a real number")
+        except Exception as exc:  # pint's expression parser raises many kinds
+            exc = str(exc) or type(exc).__name__
             raise ConfigError(f"{where} = {value!r} is not a quantity with units ({exc})") from None
-        if not isinstance(q, ureg.Quantity):
-            out = float(q)
-            if dimension != "number":
-                raise ConfigError(f"{where} = {value!r} has no unit; expected {dimension} "
-                                  f"(write e.g. '{value} {_SI_UNIT.get(dimension, '')}')")
+        target = _SI_UNIT.get(dimension)
+        if dimension == "number":
+            if not q.dimensionless:
+                raise ConfigError(f"{where} = {value!r} must be dimensionless")
+            out = float(q.to("dimensionless").magnitude)
         else:
-            target = _SI_UNIT.get(dimension)
-            if dimension == "number":
-                if not q.dimensionless:
-                    raise ConfigError(f"{where} = {value!r} must be dimensionless")
-                out = float(q.to("dimensionless").magnitude)
-            else:
-                if q.dimensionality != ureg.Quantity(1, target).dimensionality:
-                    raise ConfigError(
-                        f"{where} = {value!r} has dimension {q.dimensionality}, "
-                        f"expected {dimension} (e.g. {target})")
-                out = float(q.to(target).magnitude)
+            if q.dimensionless:
+                raise ConfigError(f"{where} = {value!r} has no unit; expected {dimension} "
+                                  f"(write e.g. '{value} {target}')")
+            if q.dimensionality != ureg.Quantity(1, target).dimensionality:
+                raise ConfigError(
+                    f"{where} = {value!r} has dimension {q.dimensionality}, "
+                    f"expected {dimension} (e.g. {target})")
+            out = float(q.to(target).magnitude)
     else:
         raise ConfigError(f"{where} = {value!r} must be a number or a string with units")
     if not math.isfinite(out):

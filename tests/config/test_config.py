@@ -1,0 +1,134 @@
+"""TOML configuration: units, presets, overrides, and every rule's error."""
+
+import math
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from piezocantilever import ParameterError, Sensor, presets
+from piezocantilever.config import (ConfigError, load_config, load_config_text,
+                                    parse_quantity, sensor_to_dict, write_config)
+
+FULL = """
+[cantilever]
+length = "400 um"
+width = "50 um"
+thickness = "3.5 um"
+tip_mass = "0 kg"
+[material]
+youngs_modulus = "169 GPa"
+density = "2330 kg/m^3"
+poisson_ratio = 0.064
+[piezoresistor]
+start = "0 um"
+end = "133.33 um"
+pi_longitudinal = "71.8e-11 1/Pa"
+pi_transverse = "-66.3e-11 1/Pa"
+[bridge]
+bias = "2 V"
+active_arms = 1
+gain = 1.0
+[damping]
+quality_factor = 160
+"""
+
+
+def test_full_file_equals_preset():
+    s = load_config_text(FULL)
+    p = presets.prc400()
+    assert s.cantilever == p.cantilever and s.material == p.material
+    assert s.offset == pytest.approx(p.offset)
+    assert s.piezoresistor.resistance == 800.0  # optional default
+
+
+def test_preset_with_override():
+    s = load_config_text('preset = "prc400"\n[cantilever]\nthickness = "2 um"\n'
+                         '[damping]\nquality_factor = [100, 200, 300]')
+    assert s.cantilever.thickness == pytest.approx(2e-6)
+    assert s.cantilever.length == pytest.approx(400e-6)
+    assert s.damping.zeta(4) == pytest.approx([1 / 200, 1 / 400, 1 / 600, 1 / 600])
+
+
+def test_si_numbers_and_other_units():
+    s = load_config_text('preset = "prc400"\n[cantilever]\nlength = 0.0005\n'
+                         'width = "0.05 mm"\ntip_mass = "1 ng"\n[bridge]\nbias = "1500 mV"')
+    assert s.cantilever.length == 5e-4
+    assert s.cantilever.width == pytest.approx(5e-5)
+    assert s.cantilever.tip_mass == pytest.approx(1e-12)
+    assert s.bridge.bias == pytest.approx(1.5)
+
+
+def test_round_trip_through_file(tmp_path):
+    s = presets.prc400().with_cantilever(tip_mass=3e-11).with_damping((120.0, 90.0))
+    path = write_config(s, tmp_path / "c.toml", header="fitted")
+    back = load_config(path)
+    assert back == s.with_piezoresistor(offset=s.offset)
+    assert sensor_to_dict(back) == sensor_to_dict(s)
+
+
+@pytest.mark.parametrize("text, match", [
+    ('preset = "prc400"\n[cantilever]\nlength = "400 Pa"', "dimension"),
+    ('preset = "prc400"\n[cantilever]\nlenght = "400 um"', "unknown key cantilever.lenght"),
+    ('preset = "prc400"\n[beam]\nlength = "400 um"', "unknown table"),
+    ('preset = "prc999"', "preset"),
+    ('[cantilever]\nlength = "400 um"', "missing key"),
+    ('preset = "prc400"\n[cantilever]\nlength = "-400 um"', "positive"),
+    ('preset = "prc400"\n[cantilever]\nlength = "nan um"', "finite|positive"),
+    ('preset = "prc400"\n[cantilever]\ntip_mass = "-1 ng"', "negative"),
+    ('preset = "prc400"\n[material]\npoisson_ratio = 0.5', r"\(-1, 0.5\)"),
+    ('preset = "prc400"\n[material]\npoisson_ratio = -1.0', r"\(-1, 0.5\)"),
+    ('preset = "prc400"\n[piezoresistor]\nend = "450 um"', "beyond the beam length"),
+    ('preset = "prc400"\n[piezoresistor]\nstart = "200 um"', "before its end"),
+    ('preset = "prc400"\n[piezoresistor]\nstress_state = "wide"', "narrow"),
+    ('preset = "prc400"\n[bridge]\nactive_arms = 3', "1, 2 or 4"),
+    ('preset = "prc400"\n[damping]\nquality_factor = 0', "positive"),
+    ('preset = "prc400"\n[cantilever]\nlength = "400 blargs"', "not a quantity"),
+    ('preset = "prc400"\n[cantilever]\nlength = "400"', "no unit"),
+    ('preset = "prc400"\n[cantilever\n', "not valid TOML"),
+])
+def test_bad_configs_are_named(text, match):
+    with pytest.raises(ConfigError, match=match):
+        load_config_text(text)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(ConfigError, match="does not exist"):
+        load_config(tmp_path / "nope.toml")
+
+
+def test_error_names_value_and_rule():
+    with pytest.raises(ParameterError) as err:
+        load_config_text('preset = "prc400"\n[piezoresistor]\nend = "450 um"')
+    msg = str(err.value)
+    assert "450 um" in msg and "400 um" in msg
+
+
+@given(value=st.floats(1e-9, 1e3, allow_nan=False), unit=st.sampled_from(
+    [("m", 1.0), ("mm", 1e-3), ("um", 1e-6), ("nm", 1e-9)]))
+@settings(max_examples=50, deadline=None)
+def test_length_parsing_scales(value, unit):
+    name, scale = unit
+    got = parse_quantity(f"{value!r} {name}", "[length]", where="x")
+    assert math.isclose(got, value * scale, rel_tol=1e-12)
+
+
+@given(text=st.text(max_size=20))
+@settings(max_examples=100, deadline=None)
+def test_parser_never_crashes_unexpectedly(text):
+    try:
+        v = parse_quantity(text, "[length]", where="x")
+    except ConfigError:
+        return
+    assert math.isfinite(v)
+
+
+@given(L=st.floats(1e-6, 1e-2), frac=st.floats(0.01, 1.0), h=st.floats(1e-8, 1e-4))
+@settings(max_examples=50, deadline=None)
+def test_valid_sensors_construct(L, frac, h):
+    import dataclasses
+    p = presets.prc400()
+    s = Sensor(cantilever=dataclasses.replace(p.cantilever, length=L, thickness=h),
+               material=p.material,
+               piezoresistor=dataclasses.replace(p.piezoresistor, end=L * frac, offset=None))
+    assert isinstance(s, Sensor) and s.stiffness > 0
