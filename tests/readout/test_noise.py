@@ -1,0 +1,258 @@
+"""Noise sources, integrated noise and force resolution, against numbers
+derived by hand from the published formulas (Nyquist; Hooge; Harley and
+Kenny 2000; Doll, Park and Pruitt 2009; Gabrielson 1993) and equipartition."""
+
+import math
+
+import numpy as np
+import pytest
+
+from piezocantilever import presets
+from piezocantilever.parameters import ParameterError
+from piezocantilever.readout.noise import (Amplifier, NoiseModel, ResistorGeometry,
+                                           amplifier_psd, bias_power,
+                                           bridge_johnson_density, hooge_psd,
+                                           hooge_resistor_psd, johnson_arm_psd,
+                                           johnson_psd, modal_response, noise_budget,
+                                           resolution, thermomechanical_psd)
+
+KB = 1.380649e-23
+
+
+@pytest.fixture(scope="module")
+def sensor():
+    return presets.prc400()
+
+
+def test_johnson_800_ohm_by_hand(sensor):
+    # 4 k_B T R = 4 * 1.380649e-23 * 300 * 800 = 1.32542304e-17 V^2/Hz
+    assert bridge_johnson_density(sensor) == pytest.approx(math.sqrt(1.32542304e-17), rel=1e-12)
+    assert bridge_johnson_density(sensor) == pytest.approx(3.6406e-9, rel=1e-4)
+    psd = johnson_psd(sensor, NoiseModel(), [1.0, 1e3, 1e5])
+    np.testing.assert_allclose(psd, 1.32542304e-17, rtol=1e-12)
+
+
+def test_johnson_of_four_arms_is_thevenin_resistance(sensor):
+    # quarter bridge, completion half of 2 kOhm: R_th = 800 || 800 + 2000 || 2000 = 1400 ohm
+    nm = NoiseModel(completion_resistance=2000.0)
+    assert johnson_psd(sensor, nm, [10.0])[0] == pytest.approx(4 * KB * 300 * 1400, rel=1e-12)
+    arms = johnson_arm_psd(sensor, nm)
+    assert len(arms) == 4
+    assert arms["arm1_active"] == pytest.approx(KB * 300 * 800)
+    assert arms["arm3_completion"] == pytest.approx(KB * 300 * 2000)
+    # a full bridge has no completion arms: R_c is ignored
+    full = sensor.with_bridge(active_arms=4)
+    assert johnson_psd(full, nm, [10.0])[0] == pytest.approx(4 * KB * 300 * 800)
+
+
+def test_gain_scales_every_source_squared(sensor):
+    nm = NoiseModel(hooge_alpha=1e-5, carrier_count=1e9,
+                    amplifier=Amplifier(voltage_density=5e-9))
+    f = np.array([3.0, 300.0, 30e3])
+    b1 = noise_budget(sensor, nm, f)
+    b10 = noise_budget(sensor.with_bridge(gain=10.0), nm, f)
+    for k in b1.sources:
+        np.testing.assert_allclose(b10.sources[k], 100 * b1.sources[k], rtol=1e-10)
+    # and the force-referred noise does not change with the gain
+    np.testing.assert_allclose(b10.force_density, b1.force_density, rtol=1e-10)
+
+
+def test_hooge_from_the_bridge_equation(sensor):
+    # V_out = V_b (R1/(R1+R2) - R3/(R3+R4)); dV/dR1 = V_b R2/(R1+R2)^2 = V_b/(4R)
+    # S_R/R^2 = alpha/(N f)  (Hooge)  =>  S_V = (V_b/(4R))^2 R^2 alpha/(N f)
+    alpha, N, Vb, R = 2e-6, 3.0e10, sensor.bridge.bias, sensor.piezoresistor.resistance
+    nm = NoiseModel(hooge_alpha=alpha, carrier_count=N)
+    f = np.array([1.0, 10.0, 1e3])
+
+    def vout(r1):
+        return Vb * (r1 / (r1 + R) - R / (R + R))
+    dv_dr = (vout(R * (1 + 1e-6)) - vout(R * (1 - 1e-6))) / (2e-6 * R)
+    expected = dv_dr ** 2 * R ** 2 * alpha / (N * f)
+    np.testing.assert_allclose(hooge_psd(sensor, nm, f), expected, rtol=1e-8)
+    # Harley & Kenny's resistor voltage alpha V_R^2/(N f) with V_R = V_b/2 ...
+    np.testing.assert_allclose(hooge_resistor_psd(sensor, nm, f),
+                               alpha * (Vb / 2) ** 2 / (N * f), rtol=1e-12)
+    # ... which is Doll/piezod's bridge figure alpha V_b^2 n/(4 N f): 4x ours (the divider)
+    doll = alpha * Vb ** 2 * 1 / (4 * N * f)
+    np.testing.assert_allclose(hooge_psd(sensor, nm, f), doll / 4, rtol=1e-12)
+    # n active arms add their independent PSDs
+    np.testing.assert_allclose(hooge_psd(sensor.with_bridge(active_arms=4), nm, f),
+                               4 * expected, rtol=1e-8)
+
+
+def test_hooge_integrated_is_logarithmic(sensor):
+    alpha, N = 1e-5, 5e9
+    nm = NoiseModel(hooge_alpha=alpha, carrier_count=N)
+    r = resolution(sensor, nm, band=(1.0, 1e4))
+    by_hand = math.sqrt(alpha * 2.0 ** 2 / (16 * N) * math.log(1e4))
+    assert r.rms["hooge"] == pytest.approx(by_hand, rel=1e-4)
+    # Johnson over 1..10 kHz: sqrt(4kTR * 9999 Hz)
+    assert r.rms["johnson"] == pytest.approx(math.sqrt(1.32542304e-17 * 9999), rel=1e-9)
+
+
+def test_amplifier_noise_by_hand(sensor):
+    amp = Amplifier(voltage_density=8e-9, current_density=40e-15, voltage_corner=10.0)
+    nm = NoiseModel(amplifier=amp, completion_resistance=1000.0)
+    f = np.array([1.0, 10.0, 1e4])
+    # e_n^2 (1 + 10/f) + i_n^2 ((800/2)^2 + (1000/2)^2)
+    expected = 64e-18 * (1 + 10 / f) + (40e-15) ** 2 * (400.0 ** 2 + 500.0 ** 2)
+    np.testing.assert_allclose(amplifier_psd(sensor, nm, f), expected, rtol=1e-12)
+
+
+def test_resolution_of_the_preset_is_about_0p3_nN(sensor):
+    # MODEL.md section 4: Doll's quarter-bridge V/f = (V_b/4) 6 pi_l (L - l_pr/2)/(b h^2)
+    s = sensor.with_piezoresistor(geometric_term=False, end=400e-6 / 3)
+    L, b, h = 400e-6, 50e-6, 3.5e-6
+    v_per_n = 0.5 * 6 * 71.8e-11 * (L - L / 6) / (b * h ** 2)
+    assert v_per_n == pytest.approx(1172.5, rel=1e-3)  # "1.17 kV/N"
+    r = resolution(s, NoiseModel(), band=(1.0, 10e3))
+    assert r.sensitivity == pytest.approx(v_per_n, rel=1e-9)
+    mdf = math.sqrt(4 * KB * 300 * 800 * (10e3 - 1)) / v_per_n
+    assert mdf == pytest.approx(0.31e-9, rel=0.01)
+    # thermomechanical noise adds a little (< 0.1 %) at Q = 160
+    assert r.mdf_static == pytest.approx(mdf, rel=1e-3)
+    # far below f1 = 30 kHz the dynamic figure is the static one within the
+    # (f/f1)^2 roll-up of |G_f|
+    assert r.mdf_dynamic == pytest.approx(r.mdf_static, rel=0.05)
+    assert r.mdf_dynamic < r.mdf_static
+    # LPM over-predicts V/f by 2L/(2L - l_pr) = 1.2 (MODEL.md section 5)
+    assert r.lumped_sensitivity / r.sensitivity == pytest.approx(1.2, rel=1e-9)
+
+
+def test_bias_power_per_arm(sensor):
+    p = bias_power(sensor)
+    assert p["per_arm_W"] == pytest.approx(2.0 ** 2 / (4 * 800))  # 1.25 mW
+    assert p["bridge_W"] == pytest.approx(4 * 1.25e-3)
+
+
+def test_resistor_geometry_by_hand():
+    g = ResistorGeometry(width=5e-6, junction_depth=0.2e-6, legs=2, sheet_resistance=100.0,
+                         carrier_concentration=1e25)
+    assert g.resistance(100e-6) == pytest.approx(100 * 2 * 100 / 5)  # 4 kOhm, 40 squares
+    assert g.carrier_count(100e-6) == pytest.approx(1e25 * 2 * 100e-6 * 5e-6 * 0.2e-6)
+    g2 = ResistorGeometry(width=5e-6, junction_depth=0.2e-6, resistivity=2e-5)
+    assert g2.sheet == pytest.approx(100.0)
+
+
+def test_from_geometry_sets_resistance_and_carriers(sensor):
+    g = ResistorGeometry(width=10e-6, junction_depth=0.3e-6, legs=2, sheet_resistance=30.0,
+                         carrier_concentration=1e25)
+    nm, s = NoiseModel.from_geometry(sensor, g, hooge_alpha=1e-5)
+    lp = sensor.piezoresistor.length
+    assert s.piezoresistor.resistance == pytest.approx(30 * 2 * lp / 10e-6)
+    assert nm.carrier_count == pytest.approx(1e25 * 2 * lp * 10e-6 * 0.3e-6)
+
+
+@pytest.mark.parametrize("q", [5.0, 160.0])
+def test_thermomechanical_equipartition(sensor, q):
+    # int_0^inf S_w df = k_B T / k, as the number of modes grows: mode i holds
+    # 12 / lambda_i^4 of it (phi_i(L)^2 = 4/(mL)), the tail beyond 30 modes ~2e-6
+    s = sensor.with_damping(q)
+    n = 30
+    fi = mode_set_freqs(s, n)
+    zeta = 1 / (2 * q)
+    grids = [np.geomspace(1e-3, 50 * fi[-1], 20000)]
+    for f0 in fi:
+        grids.append(f0 * (1 + zeta * np.sinh(np.linspace(-14, 14, 4001))))
+    f = np.unique(np.concatenate(grids))
+    f = f[f > 0]
+    psd = thermomechanical_psd(s, f, n_modes=n, output="tip-deflection")
+    var = np.trapezoid(psd, f)
+    assert var == pytest.approx(KB * 300 / s.stiffness, rel=2e-4)
+    # mode 1 alone: 12 / 1.8751041^4 of it
+    psd1 = thermomechanical_psd(s, f, n_modes=1, output="tip-deflection")
+    assert np.trapezoid(psd1, f) == pytest.approx(KB * 300 / s.stiffness * 12 / 1.8751041 ** 4,
+                                                  rel=2e-4)
+
+
+def mode_set_freqs(s, n):
+    from piezocantilever.beam.modes import mode_set
+    return mode_set(s, n).frequencies_hz
+
+
+def test_thermomechanical_shows_resonances(sensor):
+    f1 = mode_set_freqs(sensor, 2)
+    f = np.array([f1[0] / 10, f1[0], 3 * f1[0], f1[1]])
+    psd = thermomechanical_psd(sensor, f, output="voltage")
+    assert psd[1] > 1e3 * psd[0]  # Q^2 ~ 2.6e4 peak over the floor
+    assert psd[3] > 10 * psd[2]  # the second mode is visible too
+
+
+def test_thermal_force_floor_matches_single_mode_textbook(sensor):
+    # Gabrielson (1993): force noise sqrt(4 k_B T k / (omega_1 Q)) below resonance
+    f = np.array([100.0])
+    thermo = thermomechanical_psd(sensor, f, output="voltage")
+    g = modal_response(sensor, f, n_modes=6).force_voltage
+    w1 = 2 * np.pi * mode_set_freqs(sensor, 1)[0]
+    textbook = 4 * KB * 300 * sensor.stiffness / (w1 * 160)
+    assert thermo[0] / abs(g[0]) ** 2 == pytest.approx(textbook, rel=0.15)
+
+
+def test_force_density_below_resonance_is_johnson_over_sensitivity(sensor):
+    b = noise_budget(sensor, NoiseModel(), [10.0])
+    sens = resolution(sensor, NoiseModel(), band=(1, 10)).sensitivity
+    assert b.force_density[0] == pytest.approx(3.6406e-9 / sens, rel=1e-3)
+
+
+def test_base_sensor_noise_static_limit(sensor):
+    # at low frequency G_S -> C_pz * (static Y per S''); check against the core static result
+    from piezocantilever.beam.static import slope_difference_per_base_acceleration
+    from piezocantilever.readout.piezoresistor import voltage_per_slope
+    nm = NoiseModel(base_acceleration_density=1e-3)
+    b = noise_budget(sensor, nm, [1.0])
+    gs = voltage_per_slope(sensor) * slope_difference_per_base_acceleration(sensor)
+    assert b.sources["base_sensor"][0] == pytest.approx((gs * 1e-3) ** 2, rel=1e-6)
+
+
+def test_modal_response_matches_core_dpm(sensor):
+    from piezocantilever.models import dpm
+    f = np.array([50.0, 2e4, 3.2e4, 1.5e5])
+    m = dpm(sensor, 5, form="static-correction")
+    mr = modal_response(sensor, f, n_modes=5)
+    np.testing.assert_allclose(mr.force_voltage, m.frequency_response(f), rtol=1e-10)
+    np.testing.assert_allclose(mr.force_tip, m.frequency_response(f, output="tip-deflection"),
+                               rtol=1e-10)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(temperature=-1.0), "temperature"),
+    (dict(hooge_alpha=1e-5), "carrier count"),
+    (dict(hooge_alpha=-1.0), "hooge_alpha"),
+    (dict(carrier_count=0.0), "carrier_count"),
+    (dict(completion_resistance=-5.0), "completion_resistance"),
+    (dict(n_modes=0), "n_modes"),
+    (dict(base_displacement_density=float("nan")), "base_displacement_density"),
+])
+def test_noise_model_rejects(kwargs, match):
+    with pytest.raises(ParameterError, match=match):
+        NoiseModel(**kwargs)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(width=5e-6, junction_depth=1e-7), "exactly one"),
+    (dict(width=5e-6, junction_depth=1e-7, sheet_resistance=1.0, resistivity=1.0),
+     "exactly one"),
+    (dict(width=0.0, junction_depth=1e-7, sheet_resistance=1.0), "width"),
+    (dict(width=5e-6, junction_depth=1e-7, sheet_resistance=1.0, legs=0), "legs"),
+])
+def test_resistor_geometry_rejects(kwargs, match):
+    with pytest.raises(ParameterError, match=match):
+        ResistorGeometry(**kwargs)
+
+
+@pytest.mark.parametrize("band, match", [
+    ((10.0, 1.0), "f_lo < f_hi"), ((0.0, 1.0), "f_lo < f_hi"), ((1.0,), "two frequencies"),
+])
+def test_resolution_rejects_bad_band(sensor, band, match):
+    with pytest.raises(ParameterError, match=match):
+        resolution(sensor, NoiseModel(), band=band)
+
+
+def test_amplifier_rejects_negative():
+    with pytest.raises(ParameterError, match="voltage_density"):
+        Amplifier(voltage_density=-1e-9)
+
+
+def test_frequencies_must_be_positive(sensor):
+    with pytest.raises(ParameterError, match="> 0 Hz"):
+        johnson_psd(sensor, NoiseModel(), [0.0, 1.0])
