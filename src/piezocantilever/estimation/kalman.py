@@ -1,0 +1,299 @@
+"""Kalman force estimator: DPM-n with the tip force as a random-walk state
+(MODEL.md section 6, choice (c): input estimation, no derivative of V_o).
+
+Model, sampled at dt (:mod:`piezocantilever.estimation._plant`)::
+
+    x[k+1] = Ad x[k] + Bf f[k] + Bb b[k] + Bb n_b[k]      (b = S or S'')
+    f[k+1] = f[k] + w[k]                                   (random walk), or
+    f[k+1] = f[k] + dt r[k] + ..., r[k+1] = r[k] + ...     (integrated random walk)
+    V[k]   = C x[k] + D_res f[k] + Db b[k] + Db n_b[k] + e[k]
+
+Noise levels. e is the bridge's Johnson noise: with one-sided density e_n
+[V/sqrt(Hz)] (:func:`piezocantilever.readout.noise.bridge_johnson_density`)
+the sampled white noise has variance e_n^2 / (2 dt). n_b is the base
+sensor's noise (default 0.1 nm rms for a position input). Its cross-correlation
+between process and measurement (it enters both through Bb and Db) is
+neglected: it is a second-order effect at these levels (0.1 nm of base noise
+gives about 0.1 uV of V_o, against 2.6 uV rms of Johnson noise at 1 MHz).
+
+The force's random-walk intensity q [N^2/s] sets the trade-off between
+noise and speed. It is chosen from a requested bandwidth f_c: a static
+sensor y = S f + e with a random-walk f has the steady-state Kalman-Bucy
+bandwidth omega_c = |S| sqrt(q / r_c), r_c = e_n^2 / 2 the two-sided noise
+density, so q = (omega_c / S)^2 r_c; for the integrated random walk
+omega_c = (q S^2 / r_c)^(1/4) (a Butterworth pair), q = omega_c^4 r_c / S^2
+[N^2/s^3]. (Both are the classical steady-state results for these two
+signal models, e.g. Brown and Hwang, Introduction to Random Signals and
+Applied Kalman Filtering, 4th ed., ch. 8.)
+
+The filter runs with its steady-state gain (scipy.linalg.solve_discrete_are),
+so it is one LTI filter (:meth:`ForceEstimator.discrete_filter`). A NaN
+voltage skips the measurement update: that sample is a prediction only, and
+the reported force standard deviation grows over the gap.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+import scipy.linalg
+
+from ..models.statespace import DiscreteModel
+from ..parameters import Sensor
+from ..readout.noise import bridge_johnson_density
+from . import _kernels
+from ._plant import sampled_plant
+from .base import EstimationError, LinearFilterEstimator, _chunk, nyquist_warning
+
+__all__ = ["KalmanEstimator", "build", "FORCE_MODELS"]
+
+FORCE_MODELS = ("random-walk", "integrated-random-walk")
+
+
+class KalmanEstimator(LinearFilterEstimator):
+    """Steady-state Kalman force estimator (see the module docstring).
+
+    Outputs of :meth:`discrete_filter`: ``force`` [N], ``tip_deflection`` [m]
+    (the estimated w_L), and ``force_rate`` [N/s] for the integrated random
+    walk. Built by :func:`build` / ``make_estimator("kalman", ...)``.
+    """
+
+    def __init__(self, *, filt, predict, base_input, output_names, notes, info, cov) -> None:
+        super().__init__(name="kalman", filt=filt, base_input=base_input,
+                         output_names=output_names, notes=notes, info=info)
+        self._p = DiscreteModel(Ad=np.ascontiguousarray(predict.Ad),
+                                Bd=np.ascontiguousarray(predict.Bd),
+                                C=np.ascontiguousarray(predict.C),
+                                D=np.ascontiguousarray(predict.D), dt=self.dt)
+        self._Mp = _kernels.pack(self._p.Ad, self._p.Bd, self._p.C, self._p.D)
+        self._cov = cov  # dict: F, Q, H, R, K, P_prior, i_force
+        self.predicted = False
+
+    def force_std(self) -> float:
+        """Steady-state standard deviation of the force estimate [N]."""
+        return float(self.info["force_std"])
+
+    def reset(self) -> None:
+        super().reset()
+        self.predicted = False
+
+    def update(self, voltage: float, base: float) -> float:
+        voltage = float(voltage)
+        base = float(base)
+        if not math.isfinite(base):
+            self.held = True
+            return self._last
+        self.held = False
+        if math.isfinite(voltage):
+            self.predicted = False
+            return super().update(voltage, base)
+        # measurement missing: prediction only
+        self.predicted = True
+        self._last = _kernels.lti_step(self._Mp, self._x, 0.0, base, self._y)
+        return self._last
+
+    def update_many_all(self, voltage, base) -> np.ndarray:
+        v, b = _chunk(voltage, base)
+        if not np.isnan(v).any():
+            return super().update_many_all(v, b)
+        f, p = self._f, self._p
+        y = np.empty((v.shape[0], f.C.shape[0]))
+        _run_with_gaps(f.Ad, f.Bd, f.C, f.D, p.Ad, p.Bd, p.C, p.D, self._x, v, b, y, self._y)
+        if v.shape[0]:
+            self._last = float(y[-1, 0])
+        return y
+
+    def run_with_std(self, voltage, base) -> tuple[np.ndarray, np.ndarray]:
+        """Force (n_time,) [N] and its standard deviation (n_time,) [N].
+
+        The deviation is the steady value except around NaN voltages, where
+        the covariance of the filter actually run (steady gain, predictions
+        over the gap) is propagated until it has returned to the steady value.
+        """
+        v, b = _chunk(voltage, base)
+        force = self.update_many_all(v, b)[:, 0]
+        std = np.full(v.shape[0], self.force_std())
+        gaps = np.flatnonzero(np.isnan(v))
+        if gaps.size:
+            c = self._cov
+            F, Q, H, R, K, i = c["F"], c["Q"], c["H"], c["R"], c["K"], c["i_force"]
+            P = c["P_prior"].copy()
+            Pss = c["P_prior"]
+            ImKH = np.eye(F.shape[0]) - K @ H
+            k = int(gaps[0])
+            n = v.shape[0]
+            while k < n:
+                if np.isnan(v[k]):
+                    Ppost = P
+                else:
+                    Ppost = ImKH @ P @ ImKH.T + (K * R) @ K.T  # Joseph form, any gain
+                std[k] = math.sqrt(max(Ppost[i, i], 0.0))
+                P = F @ Ppost @ F.T + Q
+                k += 1
+                if k < n and not np.isnan(v[k]) and \
+                        np.max(np.abs(P - Pss)) <= 1e-9 * np.max(np.abs(Pss)):
+                    nxt = gaps[gaps >= k]
+                    if nxt.size == 0:
+                        break
+                    k = int(nxt[0])
+                    P = Pss.copy()
+        return force, std
+
+
+@numba.njit(cache=True)
+def _run_with_gaps(A1, B1, C1, D1, A2, B2, C2, D2, x, v, b, y, ylast):
+    """Filter set 1 where the voltage is finite, prediction set 2 where it is
+    NaN; a non-finite base holds the last output and the state."""
+    n = A1.shape[0]
+    p = C1.shape[0]
+    xn = np.empty(n)
+    for k in range(v.shape[0]):
+        u1 = b[k]
+        if not np.isfinite(u1):
+            for j in range(p):
+                y[k, j] = ylast[j]
+            continue
+        if np.isfinite(v[k]):
+            A, B, C, D, u0 = A1, B1, C1, D1, v[k]
+        else:
+            A, B, C, D, u0 = A2, B2, C2, D2, 0.0
+        for j in range(p):
+            acc = D[j, 0] * u0 + D[j, 1] * u1
+            for i in range(n):
+                acc += C[j, i] * x[i]
+            y[k, j] = acc
+            ylast[j] = acc
+        for r in range(n):
+            acc = B[r, 0] * u0 + B[r, 1] * u1
+            for i in range(n):
+                acc += A[r, i] * x[i]
+            xn[r] = acc
+        for r in range(n):
+            x[r] = xn[r]
+
+
+def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "position",
+          bandwidth_hz: float = 20e3, force_model: str = "random-walk",
+          process_noise: float | None = None, voltage_noise_density: float | None = None,
+          base_noise_std: float | None = None, temperature: float = 300.0,
+          warn_nyquist: bool = True) -> KalmanEstimator:
+    """The steady-state Kalman force estimator.
+
+    Parameters
+    ----------
+    sensor : Sensor
+    dt : float
+        Sample time [s].
+    n_modes : int
+        Modes of the DPM (static-correction realisation, exact static gain).
+    base_input : {"position", "acceleration"}
+    bandwidth_hz : float
+        Target estimation bandwidth f_c [Hz], which sets the random-walk
+        intensity (module docstring). Ignored when ``process_noise`` is given.
+    force_model : {"random-walk", "integrated-random-walk"}
+    process_noise : float, optional
+        Random-walk intensity q [N^2/s] (or [N^2/s^3] for the integrated walk).
+    voltage_noise_density : float, optional
+        One-sided V_o noise density [V/sqrt(Hz)]; default the bridge's Johnson
+        noise at ``temperature`` [K].
+    base_noise_std : float, optional
+        RMS noise of the base signal per sample [m or m/s^2]; default 0.1 nm
+        for a position input, 0 for an acceleration input.
+    warn_nyquist : bool
+        Warn when model modes lie above the Nyquist frequency.
+
+    Returns
+    -------
+    KalmanEstimator
+    """
+    if force_model not in FORCE_MODELS:
+        raise EstimationError(f"force_model = {force_model!r} must be one of "
+                              f"{list(FORCE_MODELS)}")
+    if not (isinstance(bandwidth_hz, (int, float)) and math.isfinite(bandwidth_hz)
+            and 0 < bandwidth_hz < 0.5 / dt):
+        raise EstimationError(f"bandwidth_hz = {bandwidth_hz!r} Hz must lie in (0, "
+                              f"{0.5 / dt:.6g}) Hz, below the Nyquist frequency")
+    en = bridge_johnson_density(sensor, temperature=temperature) \
+        if voltage_noise_density is None else float(voltage_noise_density)
+    if not (math.isfinite(en) and en > 0):
+        raise EstimationError(f"voltage_noise_density = {en!r} V/sqrt(Hz) must be positive")
+    sb = (0.1e-9 if base_input == "position" else 0.0) if base_noise_std is None \
+        else float(base_noise_std)
+    if not (math.isfinite(sb) and sb >= 0):
+        raise EstimationError(f"base_noise_std = {sb!r} must be >= 0")
+    plant = sampled_plant(sensor, n_modes, base_input, dt)
+    if warn_nyquist:
+        nyquist_warning(plant.omega, dt, n_modes=n_modes)
+    dm = plant.discrete
+    nx = dm.Ad.shape[0]
+    S = float(plant.continuous.dc_gain()[0, 0])  # V/N, exact static gain
+    r_c = en ** 2 / 2.0
+    wc = 2 * math.pi * bandwidth_hz
+    irw = force_model == "integrated-random-walk"
+    if process_noise is None:
+        q = (wc / S) ** 2 * r_c if not irw else wc ** 4 * r_c / S ** 2
+    else:
+        q = float(process_noise)
+        if not (math.isfinite(q) and q > 0):
+            raise EstimationError(f"process_noise = {q!r} must be positive")
+    nf = 2 if irw else 1
+    nz = nx + nf
+    F = np.zeros((nz, nz))
+    F[:nx, :nx] = dm.Ad
+    F[:nx, nx] = dm.Bd[:, 0]
+    Gb = np.zeros(nz)
+    Gb[:nx] = dm.Bd[:, 1]
+    Q = np.zeros((nz, nz))
+    if irw:
+        F[nx, nx] = F[nx + 1, nx + 1] = 1.0
+        F[nx, nx + 1] = dt
+        Q[nx:, nx:] = q * np.array([[dt ** 3 / 3, dt ** 2 / 2], [dt ** 2 / 2, dt]])
+    else:
+        F[nx, nx] = 1.0
+        Q[nx, nx] = q * dt
+    Q += sb ** 2 * np.outer(Gb, Gb)
+    # the FOH/ZOH force enters x[k+1] through Bf f[k]; the force's own state feeds it
+    Hfull = np.zeros((2, nz))
+    Hfull[:, :nx] = dm.C
+    Hfull[:, nx] = dm.D[:, 0]
+    Db = dm.D[:, 1]
+    H = Hfull[[0]]
+    R = np.array([[en ** 2 / (2 * dt) + (sb * Db[0]) ** 2]])
+    P = scipy.linalg.solve_discrete_are(F.T, H.T, Q, R)
+    P = (P + P.T) / 2
+    K = P @ H.T / (H @ P @ H.T + R)[0, 0]  # (nz, 1)
+    ImKH = np.eye(nz) - K @ H
+    Ppost = ImKH @ P @ ImKH.T + (K * R[0, 0]) @ K.T
+    # output rows on the posterior state: force, tip deflection, (force rate)
+    E = np.zeros((2 + (1 if irw else 0), nz))
+    E[0, nx] = 1.0
+    E[1] = Hfull[1]
+    Eb = np.array([0.0, Db[1]] + ([0.0] if irw else []))
+    if irw:
+        E[2, nx + 1] = 1.0
+    names = ("force", "tip_deflection") + (("force_rate",) if irw else ())
+    # LTI form with the prior as state, inputs [V, b]
+    Af = F @ ImKH
+    Bf = np.column_stack([F @ K[:, 0], Gb - F @ K[:, 0] * Db[0]])
+    Cf = E @ ImKH
+    Df = np.column_stack([E @ K[:, 0], Eb - E @ K[:, 0] * Db[0]])
+    filt = DiscreteModel(Ad=Af, Bd=Bf, C=Cf, D=Df, dt=dt)
+    pred = DiscreteModel(Ad=F, Bd=np.column_stack([np.zeros(nz), Gb]), C=E,
+                         D=np.column_stack([np.zeros(len(names)), Eb]), dt=dt)
+    fstd = math.sqrt(Ppost[nx, nx])
+    poles = np.log(np.linalg.eigvals(Af).astype(complex)) / dt
+    notes = (f"Kalman filter on DPM-{n_modes} (static-correction realisation) with the force "
+             f"as a {force_model} state; steady-state gain.",
+             f"noise: V_o {en:.3g} V/sqrt(Hz), base {sb:.3g} per sample; random-walk "
+             f"intensity q = {q:.3g} (target bandwidth {bandwidth_hz:.6g} Hz).",
+             f"steady-state force standard deviation {fstd:.3g} N.")
+    info = {"model": f"DPM-{n_modes} static-correction", "force_model": force_model,
+            "bandwidth_hz": float(bandwidth_hz), "process_noise": q,
+            "voltage_noise_density": en, "base_noise_std": sb, "force_std": fstd,
+            "static_sensitivity": S,
+            "filter_poles_rad_s": [[z.real, z.imag] for z in poles]}
+    cov = {"F": F, "Q": Q, "H": H, "R": R[0, 0], "K": K, "P_prior": P, "i_force": nx}
+    return KalmanEstimator(filt=filt, predict=pred, base_input=base_input,
+                           output_names=names, notes=notes, info=info, cov=cov)
