@@ -19,6 +19,8 @@ __all__ = ["STUDIES", "reproduce"]
 # (name, module) in run order
 STUDIES = [
     ("fig6", "piezocantilever.studies.fig6"),
+    ("convergence", "piezocantilever.studies.convergence"),
+    ("bode", "piezocantilever.studies.bode"),
 ]
 
 

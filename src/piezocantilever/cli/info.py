@@ -1,0 +1,78 @@
+"""``piezocantilever info``: a human-readable summary of a cantilever."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .common import add_config_argument, emit_json, load_sensor
+
+ZERO_MODES = 16  # DPM used to locate the zeros: converged for the first few
+
+
+def register(sub) -> None:
+    p = sub.add_parser("info", help="summary: stiffness, f1..f4, V/N, the zeros of the "
+                                    "force-to-voltage map")
+    add_config_argument(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def summary(sensor) -> dict:
+    """The numbers ``info`` shows, in SI units."""
+    from ..beam import mode_set
+    from ..models import dpm, exact_frequency_response, lpm
+    from ..readout.noise import bridge_johnson_density
+    ms = mode_set(sensor, 4)
+    exact = float(exact_frequency_response(sensor, [0.0])[0].real)
+    zmodel = dpm(sensor, ZERO_MODES, form="static-correction")
+    z = zmodel.zeros()
+    w1 = float(ms.omega[0])
+    low = z[np.abs(z) < 60 * w1]
+    return {
+        "stiffness_n_per_m": sensor.stiffness,
+        "frequencies_hz": ms.frequencies_hz,
+        "tip_mass_ratio": sensor.tip_mass_ratio,
+        "volts_per_newton": {"exact": exact, "lpm": lpm(sensor).sensitivity(),
+                             "dpm1": dpm(sensor, 1).sensitivity(),
+                             "dpm2": dpm(sensor, 2).sensitivity(),
+                             "dpm4": dpm(sensor, 4).sensitivity()},
+        "zeros_rad_per_s": [[float(v.real), float(v.imag)] for v in low],
+        "zeros_over_omega1": [[float(v.real / w1), float(v.imag / w1)] for v in low],
+        "minimum_phase": bool(np.all(low.real <= 0)),
+        "zeros_model": f"DPM-{ZERO_MODES} static-correction, zeros below 60 omega_1",
+        "johnson_noise_v_per_rthz": bridge_johnson_density(sensor),
+    }
+
+
+def run(args) -> int:
+    sensor = load_sensor(args)
+    info = summary(sensor)
+    if args.json:
+        emit_json(info)
+        return 0
+    c, pr, br = sensor.cantilever, sensor.piezoresistor, sensor.bridge
+    if args.preset:
+        from ..presets import NOTE
+        print(f"preset {NOTE}")
+    print(f"beam        L = {c.length * 1e6:.4g} um, b = {c.width * 1e6:.4g} um, "
+          f"h = {c.thickness * 1e6:.4g} um, tip mass = {c.tip_mass:.3g} kg "
+          f"(mu = {info['tip_mass_ratio']:.3g})")
+    print(f"resistor    [{pr.start * 1e6:.4g}, {pr.end * 1e6:.4g}] um, offset "
+          f"{sensor.offset * 1e6:.4g} um, {pr.stress_state}, R = {pr.resistance:.4g} ohm")
+    print(f"bridge      V_b = {br.bias:.4g} V, {br.active_arms} active arm(s), gain {br.gain:.4g}")
+    print(f"stiffness   k = 3EI/L^3 = {info['stiffness_n_per_m']:.4g} N/m")
+    print("modes       " + ", ".join(f"f{i + 1} = {f / 1e3:.4g} kHz"
+                                     for i, f in enumerate(info["frequencies_hz"])))
+    v = info["volts_per_newton"]
+    print(f"V/N         exact {v['exact']:.5g}; LPM {v['lpm']:.5g} "
+          f"({v['lpm'] / v['exact'] - 1:+.1%}); DPM-1 {v['dpm1'] / v['exact'] - 1:+.2%}, "
+          f"DPM-2 {v['dpm2'] / v['exact'] - 1:+.2%}, DPM-4 {v['dpm4'] / v['exact'] - 1:+.2%}")
+    print(f"zeros       of force -> voltage ({info['zeros_model']}), in omega_1:")
+    for re, im in info["zeros_over_omega1"]:
+        tag = "  right half plane" if re > 0 else ""
+        print(f"            {re:+10.4f} {im:+10.4f}j{tag}")
+    print("            minimum phase: " + ("yes" if info["minimum_phase"] else
+                                           "no (the exact causal inverse is unstable)"))
+    print(f"noise       bridge Johnson noise {info['johnson_noise_v_per_rthz'] * 1e9:.3g} "
+          "nV/sqrt(Hz) at 300 K")
+    return 0

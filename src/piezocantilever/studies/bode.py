@@ -1,0 +1,57 @@
+"""Bode plot of the force-to-voltage response: DPM-1..4 (classical form),
+the LPM and the exact PDE, 1 kHz to 1 MHz.
+
+The DPM and LPM carry the config's modal damping (zeta = 1/(2Q)); the exact
+curve uses the hysteretic loss factor eta = 1/Q_1, which matches the first
+mode's peak.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..models import dpm, exact_frequency_response, lpm
+from ..parameters import Sensor
+
+__all__ = ["BodeResult", "bode", "run"]
+
+
+@dataclass(frozen=True)
+class BodeResult:
+    """``response`` maps a model name to G(i 2 pi f) in V/N, shape (n_freq,)."""
+
+    freq_hz: np.ndarray  # (n_freq,)
+    response: dict
+
+
+def bode(sensor: Sensor, *, f_min: float = 1e3, f_max: float = 1e6, n_freq: int = 800,
+         n_modes: int = 4) -> BodeResult:
+    """Force-to-voltage responses of the LPM, DPM-1..n and the exact model."""
+    f = np.logspace(np.log10(f_min), np.log10(f_max), n_freq)
+    resp = {"exact": exact_frequency_response(sensor, f,
+                                              loss_factor=2 * sensor.damping.zeta(1)[0]),
+            "LPM": lpm(sensor).frequency_response(f)}
+    for n in range(1, n_modes + 1):
+        resp[f"DPM-{n}"] = dpm(sensor, n).frequency_response(f)
+    return BodeResult(freq_hz=f, response=resp)
+
+
+def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
+    from .. import presets
+    from ..io import write_csv
+    from ..plotting import plot_bode, save_figure
+    res = bode(presets.prc400(), n_freq=200 if quick else 800)
+    out = Path(out_dir)
+    cols = {"freq_hz": res.freq_hz}
+    for k, g in res.response.items():
+        cols[f"{k}_abs_v_per_n"] = np.abs(g)
+        cols[f"{k}_phase_deg"] = np.degrees(np.unwrap(np.angle(g)))
+    write_csv(out / "bode.csv", cols, comments=["force to voltage, PRC-400-like preset"])
+    save_figure(plot_bode(res), out / "bode.png")
+    ex = res.response["exact"]
+    return {"max_rel_error_below_f2": {
+        k: float(np.max(np.abs(g / ex - 1)[res.freq_hz < 150e3]))
+        for k, g in res.response.items() if k != "exact"}}

@@ -1,0 +1,67 @@
+"""Convergence of DPM-n to the exact PDE solution, for both forms
+(MODEL.md section 3): the static V/f error, and the frequency-response error
+below the n-th mode.
+
+The frequency-response comparison is made without damping (the PDE has none
+of the modal kind), on 200 log-spaced frequencies from 100 Hz to half the
+n-th natural frequency, and the error is measured relative to the static
+gain, |G_n - G| / |G(0)|, so that it stays meaningful near the zeros of G.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..models import FORMS, dpm, exact_frequency_response
+from ..parameters import Sensor
+
+__all__ = ["ConvergenceResult", "convergence", "run"]
+
+
+@dataclass(frozen=True)
+class ConvergenceResult:
+    """Errors of DPM-n, arrays of shape (n_max,) per form (keys of FORMS)."""
+
+    n: np.ndarray  # (n_max,) mode counts 1..n_max
+    static_error: dict  # form -> (n_max,) relative V/f error
+    frf_error: dict  # form -> (n_max,) max |G_n - G| / |G(0)| below f_n / 2
+
+
+def convergence(sensor: Sensor, *, n_max: int = 20, n_freq: int = 200) -> ConvergenceResult:
+    """Static and dynamic errors of DPM-1 .. DPM-``n_max`` in both forms."""
+    undamped = sensor.with_damping(1e12)
+    exact0 = float(exact_frequency_response(undamped, [0.0])[0].real)
+    ns = np.arange(1, n_max + 1)
+    static = {f: np.empty(n_max) for f in FORMS}
+    frf = {f: np.empty(n_max) for f in FORMS}
+    for i, n in enumerate(ns):
+        models = {f: dpm(undamped, int(n), form=f) for f in FORMS}
+        fn = models["classical"].modes.frequencies_hz[-1]
+        freq = np.logspace(2, np.log10(fn / 2), n_freq)
+        ex = exact_frequency_response(undamped, freq)
+        for f, m in models.items():
+            static[f][i] = m.sensitivity() / exact0 - 1
+            frf[f][i] = np.max(np.abs(m.frequency_response(freq) - ex)) / abs(exact0)
+    return ConvergenceResult(n=ns, static_error=static, frf_error=frf)
+
+
+def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
+    from .. import presets
+    from ..io import write_csv
+    from ..plotting import plot_convergence, save_figure
+    res = convergence(presets.prc400(), n_max=8 if quick else 20,
+                      n_freq=40 if quick else 200)
+    out = Path(out_dir)
+    write_csv(out / "convergence.csv", {
+        "modes": res.n,
+        **{f"static_error_{f.replace('-', '_')}": res.static_error[f] for f in FORMS},
+        **{f"frf_error_{f.replace('-', '_')}": res.frf_error[f] for f in FORMS}},
+        comments=["DPM-n against the exact PDE, PRC-400-like preset; static error = "
+                  "V/f relative error; frf error = max |G_n - G| / |G(0)| for 100 Hz .. f_n/2, "
+                  "undamped"])
+    save_figure(plot_convergence(res), out / "convergence.png")
+    return {"static_error": {f: v.tolist() for f, v in res.static_error.items()},
+            "frf_error": {f: v.tolist() for f, v in res.frf_error.items()}}

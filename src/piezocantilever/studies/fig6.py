@@ -1,0 +1,135 @@
+"""The paper's Fig. 6: steady-state voltage against tip force, LPM against
+DPM-1..4 (classical form, the paper's DPM-i), judged against the exact PDE.
+
+The paper's experimental points cannot be had; three synthetic "experiment"
+series are drawn instead from the exact model plus the bridge's Johnson
+noise in a stated measurement bandwidth (the noise is white, so its standard
+deviation is e_n sqrt(B)). The figure says so.
+
+Each model's steady state is its static gain D - C A^{-1} B; the study also
+simulates a 100 nN force step with each model and checks that the response
+settles to that gain, which is what the paper's experiment measured.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..models import dpm, exact_frequency_response, lpm
+from ..parameters import Sensor
+from ..readout.noise import bridge_johnson_density
+
+__all__ = ["Fig6Result", "fig6", "run"]
+
+MARKERS = ("*", "+", "o")
+
+
+@dataclass(frozen=True)
+class Fig6Result:
+    """Steady-state voltage against force.
+
+    ``voltage`` maps a model name to an array of shape (n_force,) [V];
+    ``slopes`` to its V/f [V/N]; ``errors`` to (slope / exact slope - 1).
+    ``experiments`` holds (n_series, n_points) synthetic measured voltages at
+    ``experiment_forces``; ``experiment_slopes`` their least-squares slopes
+    through the origin with standard errors [V/N].
+    """
+
+    force: np.ndarray  # (n_force,) [N]
+    voltage: dict
+    slopes: dict
+    errors: dict
+    experiment_forces: np.ndarray  # (n_points,) [N]
+    experiments: np.ndarray  # (n_series, n_points) [V]
+    experiment_slopes: np.ndarray  # (n_series, 2): slope, standard error [V/N]
+    noise_bandwidth_hz: float
+    noise_rms_v: float
+    step_time: np.ndarray  # (n_time,) [s]
+    step_response: dict  # model name -> (n_time,) voltage for a step of step_force [V]
+    step_force: float  # [N]
+
+
+def fig6(sensor: Sensor, *, max_force: float = 1e-6, n_force: int = 51,
+         n_modes: int = 4, bandwidth_hz: float = 1e3, n_points: int = 11,
+         seed: int = 2008, step_force: float = 100e-9) -> Fig6Result:
+    """Compute the Fig. 6 study for ``sensor``.
+
+    Parameters
+    ----------
+    max_force : float
+        Largest tip force [N]; forces run from 0.
+    n_modes : int
+        DPM-1 .. DPM-``n_modes`` are shown.
+    bandwidth_hz : float
+        Measurement bandwidth of the synthetic experiments [Hz].
+    seed : int
+        Seed of the synthetic experiments' noise.
+    """
+    force = np.linspace(0.0, max_force, n_force)
+    exact = float(exact_frequency_response(sensor, [0.0])[0].real)
+    models = {"LPM": lpm(sensor)}
+    models.update({f"DPM-{n}": dpm(sensor, n) for n in range(1, n_modes + 1)})
+    slopes = {"exact": exact}
+    slopes.update({k: m.sensitivity() for k, m in models.items()})
+    voltage = {k: s * force for k, s in slopes.items()}
+    errors = {k: s / exact - 1 for k, s in slopes.items()}
+
+    rng = np.random.default_rng(seed)
+    sigma = bridge_johnson_density(sensor) * np.sqrt(bandwidth_hz)
+    fx = np.linspace(max_force / (n_points - 1), max_force, n_points - 1)
+    fx = np.concatenate([[max_force / (4 * (n_points - 1))], fx])
+    exps = exact * fx[None, :] + sigma * rng.standard_normal((len(MARKERS), len(fx)))
+    # least squares through the origin: slope = sum(f v) / sum(f^2), se = sigma / ||f||
+    sl = exps @ fx / (fx @ fx)
+    resid = exps - sl[:, None] * fx[None, :]
+    se = np.sqrt((resid ** 2).sum(1) / (len(fx) - 1)) / np.sqrt(fx @ fx)
+    # step responses: settle to the static gain (damping of the config)
+    w1 = 2 * np.pi * models["DPM-1"].modes.frequencies_hz[0]
+    zeta = sensor.damping.zeta(1)[0]
+    t_end = min(12.0 / (zeta * w1), 5e-2)
+    dt = 2 * np.pi / w1 / 40
+    t = np.arange(int(t_end / dt) + 1) * dt
+    steps = {k: m.simulate(t, force=np.full(len(t), step_force))["voltage"]
+             for k, m in models.items()}
+    return Fig6Result(force=force, voltage=voltage, slopes=slopes, errors=errors,
+                      experiment_forces=fx, experiments=exps,
+                      experiment_slopes=np.column_stack([sl, se]),
+                      noise_bandwidth_hz=bandwidth_hz, noise_rms_v=sigma,
+                      step_time=t, step_response=steps, step_force=step_force)
+
+
+def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
+    """Write fig6.png, fig6_data.csv, fig6_slopes.csv; return the slope table."""
+    from .. import presets
+    from ..io import write_csv
+    from ..plotting import plot_fig6, save_figure
+    sensor = presets.prc400()
+    res = fig6(sensor, n_force=11 if quick else 51)
+    out = Path(out_dir)
+    cols = {"force_n": res.force}
+    cols.update({f"voltage_{k}_v": v for k, v in res.voltage.items()})
+    write_csv(out / "fig6_data.csv", cols, comments=[
+        "steady-state V_o against tip force, PRC-400-like preset (representative values)"])
+    names = list(res.slopes)
+    write_csv(out / "fig6_slopes.csv", {
+        "model_index": np.arange(len(names)),
+        "slope_v_per_n": [res.slopes[k] for k in names],
+        "error_vs_exact": [res.errors[k] for k in names]},
+        comments=["model_index: " + ", ".join(f"{i}={k}" for i, k in enumerate(names))])
+    write_csv(out / "fig6_experiments.csv",
+              {"force_n": res.experiment_forces,
+               **{f"series{i + 1}_v": v for i, v in enumerate(res.experiments)}},
+              comments=[f"synthetic: exact model + bridge Johnson noise in "
+                        f"{res.noise_bandwidth_hz:g} Hz ({res.noise_rms_v:.3g} V rms)"])
+    save_figure(plot_fig6(res), out / "fig6.png")
+    for k in names:
+        progress(f"  {k:>6}: {res.slopes[k]:9.2f} V/N  {res.errors[k]:+.3%}")
+    return {"slopes_v_per_n": res.slopes, "errors_vs_exact": res.errors,
+            "experiment_slopes_v_per_n": res.experiment_slopes[:, 0].tolist(),
+            "experiment_slope_se_v_per_n": res.experiment_slopes[:, 1].tolist(),
+            "noise_bandwidth_hz": res.noise_bandwidth_hz, "noise_rms_v": res.noise_rms_v,
+            "step_final_over_gain": {k: float(v[-1] / (res.slopes[k] * res.step_force))
+                                     for k, v in res.step_response.items()}}
