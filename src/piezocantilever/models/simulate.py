@@ -2,11 +2,10 @@
 discretisation (no adaptive ODE solver).
 
 The discrete system x[k+1] = Ad x[k] + Bd u[k] is run in its modal
-coordinates: Ad = V diag(lambda) V^{-1}, each modal coordinate is a
-first-order recursion z[k+1] = lambda z[k] + (V^{-1} Bd u)[k], run by
-``scipy.signal.lfilter`` in compiled code. When V is ill-conditioned
-(nearly coincident modes) the dense recursion is run instead
-(MODEL.md section 10).
+coordinates: Ad = V diag(mu) V^{-1}, each modal coordinate a first-order
+recursion z[k+1] = mu z[k] + (V^{-1} Bd u)[k], in a compiled loop
+(:mod:`piezocantilever.kernels`). When V is ill-conditioned (nearly
+coincident modes) the dense recursion runs instead (MODEL.md section 10).
 """
 
 from __future__ import annotations
@@ -14,15 +13,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.signal
 
 from ..parameters import ParameterError
 from .statespace import DiscreteModel, LinearModel
 
 __all__ = ["SimulationResult", "simulate", "simulate_linear", "run_discrete"]
-
-_COND_LIMIT = 1e8
-
 
 @dataclass(frozen=True)
 class SimulationResult:
@@ -90,37 +85,21 @@ def run_discrete(dm: DiscreteModel, u: np.ndarray, *, x0=None,
                  return_states: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
     """Run a discrete model over inputs ``u`` of shape (n_inputs, n_time).
 
-    Returns outputs (n_outputs, n_time) and, if asked, states (n_states, n_time).
+    The recursion runs in a compiled loop in modal coordinates, or densely
+    when the eigenvectors are ill-conditioned
+    (:mod:`piezocantilever.kernels.modal`); the result equals the plain
+    recursion x[k+1] = Ad x[k] + Bd u[k], y[k] = C x[k] + D u[k] to
+    round-off.
+
+    Returns
+    -------
+    y : ndarray, shape (n_outputs, n_time)
+    x : ndarray, shape (n_states, n_time), or None unless ``return_states``
     """
-    n = dm.Ad.shape[0]
+    from ..kernels.modal import Simulator
     u = np.asarray(u, dtype=float)
-    N = u.shape[1]
-    x0 = np.zeros(n) if x0 is None else np.asarray(x0, dtype=float)
-    lam, V = np.linalg.eig(dm.Ad)
-    y = dm.D @ u
-    if np.linalg.cond(V) < _COND_LIMIT:
-        Vinv_B = np.linalg.solve(V, dm.Bd.astype(complex))
-        z0 = np.linalg.solve(V, x0.astype(complex))
-        CV = dm.C @ V
-        xs = np.zeros((n, N)) if return_states else None
-        for i in range(n):
-            drive = Vinv_B[i] @ u
-            zi = scipy.signal.lfilter([0.0, 1.0], [1.0, -lam[i]], drive,
-                                      zi=np.array([z0[i]]))[0]
-            y += (CV[:, [i]] * zi[None, :]).real
-            if return_states:
-                xs += (V[:, [i]] * zi[None, :]).real
-        return y, xs
-    # dense fallback
-    x = x0.copy()
-    xs = np.empty((n, N)) if return_states else None
-    Bu = dm.Bd @ u
-    for k in range(N):
-        if return_states:
-            xs[:, k] = x
-        y[:, k] += dm.C @ x
-        x = dm.Ad @ x + Bu[:, k]
-    return y, xs
+    sim = Simulator.from_discrete(dm, x0=x0, states=return_states)
+    return sim.run(u)
 
 
 def _uniform_dt(t: np.ndarray) -> float:
