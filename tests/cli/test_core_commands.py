@@ -1,0 +1,130 @@
+"""The core subcommands: JSON shapes, agreement with the library, clean errors."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from piezocantilever import presets
+from piezocantilever.cli.main import main
+from piezocantilever.models import dpm, exact_frequency_response
+
+
+def run_json(capsys, *argv):
+    assert main(list(argv)) == 0
+    out = capsys.readouterr().out
+    assert out.count("\n") == 1  # exactly one JSON object
+    return json.loads(out)
+
+
+def test_modes_json(capsys):
+    d = run_json(capsys, "modes", "--preset", "prc400", "--count", "6", "--json")
+    assert d["lambda"][:4] == pytest.approx([1.8751041, 4.6940911, 7.8547574, 10.9955407],
+                                            abs=1e-7)
+    assert d["frequencies_hz"][0] == pytest.approx(30.1e3, rel=2e-3)
+    assert len(d["frequencies_hz"]) == 6
+
+
+def test_sensitivity_json(capsys):
+    d = run_json(capsys, "sensitivity", "--preset", "prc400", "--model", "dpm", "--modes", "3",
+                 "--form", "classical", "--json")
+    assert d == {"volts_per_newton": pytest.approx(dpm(presets.prc400(), 3).sensitivity()),
+                 "model": "dpm", "modes": 3, "form": "classical"}
+    ex = run_json(capsys, "sensitivity", "--preset", "prc400", "--model", "exact", "--json")
+    lp = run_json(capsys, "sensitivity", "--preset", "prc400", "--model", "lpm", "--json")
+    assert lp["volts_per_newton"] / ex["volts_per_newton"] == pytest.approx(1.2, abs=1e-3)
+
+
+def test_frf_json(capsys):
+    d = run_json(capsys, "frf", "--preset", "prc400", "--model", "dpm", "--modes", "10",
+                 "--input", "force", "--output", "voltage", "--freq", "1e3", "5e4", "2e5",
+                 "--json")
+    assert d["unit"] == "V/N" and d["freq_hz"] == [1e3, 5e4, 2e5]
+    g = np.array(d["real"]) + 1j * np.array(d["imag"])
+    np.testing.assert_allclose(g, dpm(presets.prc400(), 10).frequency_response([1e3, 5e4, 2e5]))
+    e = run_json(capsys, "frf", "--preset", "prc400", "--model", "exact", "--input",
+                 "base-acceleration", "--output", "tip-deflection", "--freq", "1e3", "--json")
+    assert e["unit"] == "m/(m/s^2)"
+
+
+def test_info_reports_zeros(capsys):
+    d = run_json(capsys, "info", "--preset", "prc400", "--json")
+    assert d["minimum_phase"] is False
+    rhp = [z for z in d["zeros_over_omega1"] if z[0] > 0]
+    assert rhp[0][0] == pytest.approx(6.08, abs=0.05)
+    assert main(["info", "--preset", "prc400"]) == 0
+    text = capsys.readouterr().out
+    assert "not datasheet" in text and "right half plane" in text
+
+
+def test_simulate_csv(tmp_path, capsys):
+    out = tmp_path / "run.csv"
+    assert main(["simulate", "--preset", "prc400", "--model", "dpm", "--modes", "4",
+                 "--force", "step:100e-9", "--duration", "2e-3", "--rate", "1e6",
+                 "--base", "sine:1e-9:2e3", "--out", str(out)]) == 0
+    from piezocantilever.io import read_csv
+    cols = read_csv(out)
+    assert set(cols) >= {"time", "voltage", "tip_deflection", "force", "base_position",
+                         "base_acceleration"}
+    assert len(cols["time"]) == 2001
+    np.testing.assert_allclose(cols["base_acceleration"],
+                               -(2 * np.pi * 2e3) ** 2 * cols["base_position"], rtol=1e-6,
+                               atol=1e-12)
+
+
+def test_simulate_force_from_csv(tmp_path):
+    src = tmp_path / "f.csv"
+    t = np.arange(101) * 1e-5
+    src.write_text("time,f\n" + "\n".join(f"{a},{b}" for a, b in zip(t, 1e-7 * np.ones(101))))
+    out = tmp_path / "o.csv"
+    assert main(["simulate", "--preset", "prc400", "--force", f"{src}:f", "--duration", "1e-3",
+                 "--rate", "1e5", "--out", str(out)]) == 0
+
+
+def _exit_code(argv):
+    """main()'s status; argparse's own usage errors exit through SystemExit(2)."""
+    try:
+        return main(argv)
+    except SystemExit as exc:
+        return exc.code
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["modes", "--count", "3"], "exactly one of CONFIG"),
+    (["sensitivity", "--preset", "prc400", "--model", "dpm", "--modes", "0"], "must be >= 1"),
+    (["frf", "--preset", "prc400", "--freq", "-5"], "positive finite frequency"),
+    (["frf", "--preset", "prc400", "--freq", "0"], "positive finite frequency"),
+    (["frf", "--preset", "prc400", "--loss-factor", "0.01", "--freq", "1e3"],
+     "applies to --model exact only"),
+    (["simulate", "--preset", "prc400", "--force", "boing:1", "--duration", "1e-3",
+      "--rate", "1e6", "--out", "x.csv"], "unknown signal kind"),
+    (["simulate", "--preset", "prc400", "--base", "step:1e-9", "--duration", "1e-3",
+      "--rate", "1e6", "--out", "x.csv"], "impulsive"),
+    (["simulate", "--preset", "prc400", "--model", "exact", "--duration", "1e-3",
+      "--rate", "1e6", "--out", "x.csv"], "invalid choice"),
+])
+def test_bad_input_exits_nonzero(argv, match, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert _exit_code(argv) == 2
+    err = capsys.readouterr().err
+    assert match in err and "Traceback" not in err
+    assert not (tmp_path / "x.csv").exists()
+
+
+def test_bad_config_file(tmp_path, capsys):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text('preset = "prc400"\n[cantilever]\nlength = "400 Pa"\n')
+    assert main(["info", str(cfg)]) == 2
+    err = capsys.readouterr().err
+    assert "cantilever.length" in err and "400 Pa" in err
+
+
+def test_console_script_has_no_traceback(tmp_path):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text('preset = "prc400"\n[piezoresistor]\nend = "450 um"\n')
+    p = subprocess.run([sys.executable, "-m", "piezocantilever.cli.main", "info", str(cfg)],
+                       capture_output=True, text=True)
+    assert p.returncode == 2
+    assert "beyond the beam length" in p.stderr and "Traceback" not in p.stderr
