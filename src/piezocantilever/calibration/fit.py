@@ -1,0 +1,620 @@
+"""Fitting the parameters that are never known well to measured data.
+
+Parameters that can be fitted (``fit=``):
+
+``thickness``        beam thickness h [m] (moves both EI = E b h^3 / 12 and m = rho b h)
+``youngs_modulus``   E [Pa]; with the thickness held, this is the fit of E h^3
+``offset``           the resistor's effective distance z from the neutral axis [m],
+                     fitted as the fraction of h / 2 (bounded by the beam's face)
+``gauge``            a common scale of pi_l and pi_t, reported as the effective
+                     gauge factor (dR/R)/eps_bar [-]
+``tip_mass``         m_t [kg]
+``q1``, ``q2``, ...  modal quality factors [-]
+
+Models (MODEL.md sections 3-4 and :mod:`piezocantilever.readout.noise`):
+
+static     V_o = G_f(0) F + v_0 with G_f(0) = C_pz D2, exact in the static limit;
+           v_0 (the bridge's imbalance) is a nuisance parameter.
+frf        G_S(f) (V_o per S'') or the relative tip deflection per S'', from
+           the DPM-n with its static residual; the noise is taken as
+           proportional to |G|, so the residuals are ln|G_model / G_meas| and
+           the phase of G_model / G_meas.
+thermal    S_V(f) = thermomechanical PSD (fluctuation-dissipation per mode,
+           at the given temperature) + a white floor (Johnson and amplifier
+           noise: a nuisance parameter); residual ln(S_model / S_meas). An
+           average of K periodograms is S times a Gamma(K, 1/K) variable X,
+           and E[ln X] = psi(K) - ln K (psi the digamma function), so when K
+           is given the log data are shifted by that bias, else a bias of
+           about 1/(2K) in ln S remains.
+
+Each data set's noise level sigma_k is estimated from its own residuals
+(unless ``StaticData.sigma`` gives it), so that data sets of different units
+weigh by their scatter. scipy.optimize.least_squares minimises the weighted
+residuals; the covariance is (J^T J)^-1 of the weighted Jacobian J at the
+solution (taken by central differences), mapped to physical units by the
+Jacobian of the parameter map, and correlations follow from it.
+
+Identifiability: the data cannot determine a direction of parameter space
+along which the singular value of the scaled Jacobian vanishes (relative
+to the largest, below ``rank_tol``); e.g. static data alone fix only
+z / h^3, not z and h apart. The last-named parameter in such a direction is
+held at its nominal value and reported as not identifiable (with the
+parameters it is confounded with), and the fit is repeated. A parameter whose
+relative uncertainty exceeds 1 is likewise reported as not determined, not as
+a number. The parameters that remain are fitted conditionally on the held ones.
+
+Before fitting, the resonance is aligned: a peak in the FRF or thermal data
+sets the starting thickness (or E) so that f_1 matches it, and its
+half-power width the starting Q_1. Without this, a resonance off by more than
+a few widths traps any local least-squares method.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import least_squares
+from scipy.special import digamma
+
+from ..beam.modes import mode_set
+from ..beam.static import slope_difference_per_force
+from ..parameters import Damping, ParameterError, Sensor
+from ..readout.noise import _thermo_from_modal, modal_response
+from ..readout.piezoresistor import gauge_factor, voltage_per_slope
+from .data import FRFData, StaticData, ThermalData
+
+__all__ = ["CalibrationError", "FittedParameter", "CalibrationResult", "calibrate",
+           "PARAMETER_UNITS"]
+
+PARAMETER_UNITS = {"thickness": "m", "youngs_modulus": "Pa", "offset": "m", "gauge": "-",
+                   "tip_mass": "kg"}
+_Q = re.compile(r"^q([1-9][0-9]?)$")
+
+
+class CalibrationError(ParameterError):
+    """A calibration that cannot be set up as asked."""
+
+
+@dataclass(frozen=True)
+class FittedParameter:
+    """One fitted parameter, in SI units.
+
+    ``value`` and ``std`` are None when the data cannot determine the
+    parameter (``identifiable`` False); ``note`` says why, or what the value
+    is conditional on.
+    """
+
+    name: str
+    unit: str
+    nominal: float
+    value: float | None
+    std: float | None
+    identifiable: bool
+    note: str = ""
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "unit": self.unit, "nominal": self.nominal,
+                "value": self.value, "std": self.std, "identifiable": self.identifiable,
+                "note": self.note}
+
+
+@dataclass(frozen=True)
+class CalibrationResult:
+    """Outcome of :func:`calibrate`.
+
+    Attributes
+    ----------
+    parameters : tuple of FittedParameter
+        In the order asked for.
+    correlation : ndarray, shape (n_fitted, n_fitted)
+        Correlations of the determined parameters, named by ``correlation_names``.
+    nuisance : dict
+        Nuisance parameters (``voltage_offset`` [V], ``noise_floor`` [V^2/Hz]):
+        name -> (value, std).
+    residuals : dict of str -> ndarray
+        Unweighted residuals of each data set: [V] for static, [-] (log
+        ratio; real part then phase) for frf and thermal.
+    sigma : dict of str -> float
+        Noise level of each data set used as its weight.
+    sensor : Sensor
+        The nominal sensor with the determined parameters replaced.
+    """
+
+    parameters: tuple
+    correlation: np.ndarray
+    correlation_names: tuple
+    nuisance: dict
+    residuals: dict
+    sigma: dict
+    sensor: Sensor
+    nominal_sensor: Sensor
+    n_modes: int
+    temperature: float
+    success: bool
+    message: str
+    data: dict = field(default_factory=dict, repr=False)
+
+    def parameter(self, name: str) -> FittedParameter:
+        for p in self.parameters:
+            if p.name == name:
+                return p
+        raise CalibrationError(f"no fitted parameter {name!r}; fitted: "
+                               f"{[p.name for p in self.parameters]}")
+
+    def to_dict(self) -> dict:
+        return {
+            "parameters": [p.to_dict() for p in self.parameters],
+            "correlation": {"names": list(self.correlation_names),
+                            "matrix": self.correlation.tolist()},
+            "nuisance": {k: {"value": v, "std": s} for k, (v, s) in self.nuisance.items()},
+            "rms_residual": {k: float(np.sqrt(np.mean(np.abs(r) ** 2)))
+                             for k, r in self.residuals.items()},
+            "sigma": dict(self.sigma),
+            "n_modes": self.n_modes, "temperature_K": self.temperature,
+            "success": self.success, "message": self.message,
+        }
+
+    def plot(self):
+        """Data against the fitted model, one panel per data set."""
+        from ..plotting import _pyplot
+        plt = _pyplot()
+        keys = [k for k in ("static", "frf", "thermal") if k in self.data]
+        fig, axes = plt.subplots(len(keys), 1, figsize=(7, 3.2 * len(keys)), squeeze=False)
+        v0 = self.nuisance.get("voltage_offset", (0.0, None))[0]
+        floor = self.nuisance.get("noise_floor", (0.0, None))[0]
+        for ax, k in zip(axes[:, 0], keys):
+            d = self.data[k]
+            if k == "static":
+                sens = _static_sensitivity(self.sensor)
+                ax.plot(d.force * 1e9, d.voltage * 1e3, "o", ms=3, label="data")
+                ff = np.linspace(d.force.min(), d.force.max(), 50)
+                ax.plot(ff * 1e9, (sens * ff + v0) * 1e3, "-", label="fitted model")
+                ax.set_xlabel("reference force [nN]")
+                ax.set_ylabel("V_o [mV]")
+            elif k == "frf":
+                g = _frf_model(self.sensor, d, self.n_modes)
+                ax.loglog(d.freq, np.abs(d.response), ".", ms=3, label="data")
+                ax.loglog(d.freq, np.abs(g), "-", label="fitted model")
+                ax.set_xlabel("frequency [Hz]")
+                ax.set_ylabel(f"|{d.kind}|")
+            else:
+                s = _thermal_model(self.sensor, d, self.n_modes, self.temperature, floor)
+                ax.loglog(d.freq, d.psd, ".", ms=3, label="data")
+                ax.loglog(d.freq, s, "-", label="fitted model")
+                ax.set_xlabel("frequency [Hz]")
+                ax.set_ylabel("PSD of V_o [V^2/Hz]")
+            ax.legend(fontsize=8)
+            ax.grid(alpha=0.3, which="both")
+        fig.tight_layout()
+        return fig
+
+
+# -- forward models ---------------------------------------------------------------
+def _static_sensitivity(sensor: Sensor) -> float:
+    return voltage_per_slope(sensor) * slope_difference_per_force(sensor)
+
+
+def _frf_model(sensor: Sensor, d: FRFData, n_modes: int) -> np.ndarray:
+    mr = modal_response(sensor, d.freq, n_modes=n_modes)
+    return mr.base_voltage if d.kind == "base-voltage" else mr.base_tip
+
+
+def _thermal_model(sensor: Sensor, d: ThermalData, n_modes: int, temperature: float,
+                   floor: float) -> np.ndarray:
+    mr = modal_response(sensor, d.freq, n_modes=n_modes)
+    return _thermo_from_modal(mr, temperature, "voltage") + floor
+
+
+# -- the parameter map ----------------------------------------------------------
+@dataclass(frozen=True)
+class _Map:
+    """theta (dimensionless, ~1) <-> Sensor and physical values."""
+
+    nominal: Sensor
+    names: tuple  # physical names then nuisance names
+    n_damping: int
+    vscale: float
+    floor0: float
+    mscale: float
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        lo, hi = [], []
+        s = self.nominal
+        for n in self.names:
+            if n == "offset":
+                lo.append(1e-3)
+                hi.append(1.0)
+            elif n == "thickness" and s.piezoresistor.offset is not None \
+                    and "offset" not in self.names:
+                lo.append(max(0.1, 2 * abs(s.piezoresistor.offset) / s.cantilever.thickness
+                              * (1 + 1e-9)))
+                hi.append(10.0)
+            elif n in ("thickness", "youngs_modulus"):
+                lo.append(0.1)
+                hi.append(10.0)
+            elif n == "tip_mass":
+                lo.append(0.0)
+                hi.append(np.inf)
+            elif n == "voltage_offset":
+                lo.append(-np.inf)
+                hi.append(np.inf)
+            else:  # gauge, q_i, noise_floor
+                lo.append(1e-6)
+                hi.append(np.inf)
+        return np.array(lo), np.array(hi)
+
+    def theta0(self) -> np.ndarray:
+        s = self.nominal
+        out = []
+        for n in self.names:
+            if n == "offset":
+                out.append(abs(s.offset) / (s.cantilever.thickness / 2))
+            elif n == "tip_mass":
+                out.append(s.cantilever.tip_mass / self.mscale)
+            elif n == "voltage_offset":
+                out.append(0.0)
+            else:
+                out.append(1.0)
+        return np.array(out, float)
+
+    def sensor(self, theta, held: dict | None = None) -> Sensor:
+        s = self.nominal
+        v = dict(zip(self.names, theta))
+        if held:
+            v.update(held)
+        c, pr = s.cantilever, s.piezoresistor
+        h = c.thickness * v.get("thickness", 1.0)
+        cant = dataclasses.replace(c, thickness=h,
+                                   tip_mass=v["tip_mass"] * self.mscale if "tip_mass" in v
+                                   else c.tip_mass)
+        mat = dataclasses.replace(s.material, youngs_modulus=s.material.youngs_modulus
+                                  * v.get("youngs_modulus", 1.0))
+        z = pr.offset
+        if "offset" in v:
+            z = math.copysign(v["offset"] * h / 2, s.offset)
+        g = v.get("gauge", 1.0)
+        piezo = dataclasses.replace(pr, offset=z, pi_longitudinal=pr.pi_longitudinal * g,
+                                    pi_transverse=pr.pi_transverse * g)
+        damp = s.damping
+        qn = [k for k in v if _Q.match(k)]
+        if qn:
+            base = [1.0 / (2.0 * zeta) for zeta in s.damping.zeta(self.n_damping)]
+            for k in qn:
+                i = int(_Q.match(k).group(1)) - 1
+                base[i] *= v[k]
+            damp = Damping(tuple(base))
+        return dataclasses.replace(s, cantilever=cant, material=mat, piezoresistor=piezo,
+                                   damping=damp)
+
+    def physical(self, theta, held: dict | None = None) -> np.ndarray:
+        s = self.sensor(theta, held)
+        out = []
+        for n in self.names:
+            if n == "thickness":
+                out.append(s.cantilever.thickness)
+            elif n == "youngs_modulus":
+                out.append(s.material.youngs_modulus)
+            elif n == "offset":
+                out.append(s.offset)
+            elif n == "gauge":
+                out.append(gauge_factor(s))
+            elif n == "tip_mass":
+                out.append(s.cantilever.tip_mass)
+            elif _Q.match(n):
+                i = int(_Q.match(n).group(1)) - 1
+                out.append(1.0 / (2.0 * s.damping.zeta(i + 1)[i]))
+            elif n == "voltage_offset":
+                out.append(theta[self.names.index(n)] * self.vscale)
+            elif n == "noise_floor":
+                out.append(theta[self.names.index(n)] * self.floor0)
+        return np.array(out, float)
+
+
+def _check_fit_names(fit) -> tuple[str, ...]:
+    if isinstance(fit, str):
+        fit = [f.strip() for f in fit.split(",") if f.strip()]
+    names = tuple(fit)
+    if not names:
+        raise CalibrationError("nothing to fit: give at least one parameter")
+    for n in names:
+        if n not in PARAMETER_UNITS and not _Q.match(n):
+            raise CalibrationError(f"cannot fit {n!r}; choose from "
+                                   f"{', '.join(PARAMETER_UNITS)}, q1, q2, ...")
+    if len(set(names)) != len(names):
+        raise CalibrationError(f"parameter list {list(names)} names one twice")
+    return names
+
+
+def _peak(freq, y) -> tuple[float, float] | None:
+    """Peak frequency and half-power width of an interior peak, or None."""
+    k = int(np.argmax(y))
+    if k == 0 or k == len(y) - 1 or y[k] < 3 * np.median(y):
+        return None
+    half = y[k] / 2
+    lo = k
+    while lo > 0 and y[lo] > half:
+        lo -= 1
+    hi = k
+    while hi < len(y) - 1 and y[hi] > half:
+        hi += 1
+    if y[lo] > half or y[hi] > half:
+        return freq[k], float("nan")
+    return float(freq[k]), float(freq[hi] - freq[lo])
+
+
+def calibrate(sensor: Sensor, *, static: StaticData | None = None,
+              frf: FRFData | None = None, thermal: ThermalData | None = None,
+              fit=("thickness", "offset"), temperature: float = 300.0,
+              n_modes: int | None = None, rank_tol: float = 1e-6) -> CalibrationResult:
+    """Fit ``fit`` parameters of ``sensor`` to any combination of data sets.
+
+    Parameters
+    ----------
+    sensor : Sensor
+        The nominal cantilever; parameters not fitted keep its values.
+    static, frf, thermal : StaticData, FRFData, ThermalData, optional
+        At least one data set.
+    fit : sequence of str or comma-separated str
+        Names from the module docstring.
+    temperature : float
+        Temperature [K] of the thermal spectrum.
+    n_modes : int, optional
+        Modes of the DPM; default: every mode up to 1.5 times the highest
+        measured frequency, plus two.
+    rank_tol : float
+        Relative singular value below which a direction is not identifiable.
+
+    Returns
+    -------
+    CalibrationResult
+    """
+    if static is None and frf is None and thermal is None:
+        raise CalibrationError("no data: give static, frf or thermal data (or several)")
+    if not (math.isfinite(temperature) and temperature > 0):
+        raise CalibrationError(f"temperature = {temperature!r} K must be positive")
+    phys = _check_fit_names(fit)
+    qmax = max([int(_Q.match(n).group(1)) for n in phys if _Q.match(n)] or [1])
+    fmax = max([d.freq.max() for d in (frf, thermal) if d is not None] or [0.0])
+    if n_modes is None:
+        fi = mode_set(sensor, 30).frequencies_hz
+        n_modes = int(min(30, max(3, qmax + 1, np.sum(fi <= 1.5 * fmax) + 2)))
+    if n_modes < qmax:
+        raise CalibrationError(f"n_modes = {n_modes} cannot carry q{qmax}")
+    nuis = ()
+    if static is not None:
+        nuis += ("voltage_offset",)
+    if thermal is not None:
+        nuis += ("noise_floor",)
+    names = nuis + phys
+    vscale = float(np.max(np.abs(static.voltage))) if static is not None else 1.0
+    floor0 = float(np.min(thermal.psd)) if thermal is not None else 1.0
+    mp = _Map(nominal=sensor, names=names, n_damping=max(n_modes, qmax), vscale=vscale,
+              floor0=floor0, mscale=0.1 * sensor.beam_mass)
+    lb, ub = mp.bounds()
+    theta_nominal = np.clip(mp.theta0(), lb, ub)
+    theta = _align(mp, theta_nominal.copy(), static, frf, thermal, n_modes, temperature)
+    theta = np.clip(theta, lb, ub)
+
+    sig = {"static": None if static is None else (
+        static.sigma if static.sigma is not None else 1e-3 * vscale),
+        "frf": 0.01, "thermal": 0.1}
+    estimate = {"static": static is not None and static.sigma is None, "frf": True,
+                "thermal": True}
+
+    log_bias = 0.0
+    if thermal is not None and thermal.averages is not None:
+        log_bias = float(digamma(thermal.averages) - math.log(thermal.averages))
+
+    def raw(th, free, held):
+        full = dict(held)
+        full.update(zip(free, th))
+        vec = np.array([full[n] for n in names])
+        s = mp.sensor(vec)
+        out = {}
+        if static is not None:
+            v0 = full.get("voltage_offset", 0.0) * vscale
+            out["static"] = _static_sensitivity(s) * static.force + v0 - static.voltage
+        if frf is not None:
+            r = _frf_model(s, frf, n_modes) / frf.response
+            out["frf"] = np.concatenate([np.log(np.abs(r)), np.angle(r)])
+        if thermal is not None:
+            fl = full.get("noise_floor", 1.0) * floor0
+            out["thermal"] = np.log(_thermal_model(s, thermal, n_modes, temperature, fl)
+                                    / thermal.psd) + log_bias
+        return out
+
+    def weighted(th, free, held):
+        return np.concatenate([r / sig[k] for k, r in raw(th, free, held).items()])
+
+    free = list(names)
+    held: dict[str, float] = {}
+    reasons: dict[str, str] = {}
+    partners_of: dict[str, list] = {}
+    x = theta.copy()
+    result = None
+    for _attempt in range(len(names) + 1):
+        idx = [names.index(n) for n in free]
+        res = least_squares(weighted, x[idx], args=(free, held), bounds=(lb[idx], ub[idx]),
+                            x_scale=1.0, method="trf", xtol=1e-12, ftol=1e-12, gtol=1e-12,
+                            max_nfev=400 * len(free))
+        x[idx] = res.x
+        # re-weight each data set by its own scatter, then refine
+        for k, r in raw(res.x, free, held).items():
+            if estimate[k]:
+                sig[k] = max(float(np.sqrt(np.mean(r ** 2))), 1e-300)
+        res = least_squares(weighted, res.x, args=(free, held), bounds=(lb[idx], ub[idx]),
+                            method="trf", xtol=1e-12, ftol=1e-12, gtol=1e-12,
+                            max_nfev=400 * len(free))
+        x[idx] = res.x
+        rk = raw(res.x, free, held)
+        m_tot = sum(r.size for r in rk.values())
+        for k, r in rk.items():
+            if estimate[k]:
+                dof = max(r.size - len(free) * r.size / m_tot, 1.0)
+                sig[k] = max(float(np.sqrt(np.sum(r ** 2) / dof)), 1e-300)
+        J = _jacobian(lambda t: weighted(t, free, held), res.x, lb[idx], ub[idx])
+        drop = _unidentifiable(J, free, nuis, rank_tol)
+        if drop is None:
+            cov = np.linalg.inv(J.T @ J)
+            std = np.sqrt(np.diag(cov))
+            vague = [n for n, t, sd in zip(free, res.x, std)
+                     if n not in nuis and sd > abs(t) and t != 0]
+            if not vague:
+                result = (res, J, cov)
+                break
+            n_bad = vague[-1]
+            reasons[n_bad] = (f"not determined by these data: its relative uncertainty "
+                              f"{std[free.index(n_bad)] / abs(res.x[free.index(n_bad)]):.3g} "
+                              "exceeds 1")
+        else:
+            n_bad, partners = drop
+            partners_of[n_bad] = partners
+            reasons[n_bad] = ("not identifiable from these data" + (
+                f": confounded with {', '.join(partners)}" if partners else
+                ": the data do not depend on it"))
+        held[n_bad] = float(theta_nominal[names.index(n_bad)])
+        free.remove(n_bad)
+        if not [n for n in free if n not in nuis]:
+            break
+    if result is None:  # nothing left to fit
+        idx = [names.index(n) for n in free]
+        res = least_squares(weighted, x[idx], args=(free, held), bounds=(lb[idx], ub[idx]),
+                            method="trf") if free else None
+        J = np.zeros((0, len(free)))
+        cov = np.full((len(free), len(free)), np.nan)
+        result = (res, J, cov)
+    res, J, cov = result
+    idx = [names.index(n) for n in free]
+    final = np.array(x)
+    for n, v in held.items():
+        final[names.index(n)] = v
+    if res is not None:
+        final[idx] = res.x
+    # physical covariance: T cov T^T, T = d physical / d theta (free columns)
+    T = _jacobian(lambda t: mp.physical(_with(final, idx, t)), final[idx], lb[idx], ub[idx])
+    pcov = T @ cov @ T.T
+    pval = mp.physical(final)
+    pstd = np.sqrt(np.clip(np.diag(pcov), 0, None))
+    nominal_phys = mp.physical(theta_nominal)
+    confounded_with_held = {n: [h for h in held if n in partners_of.get(h, ())]
+                            for n in free}
+    params = []
+    for n in phys:
+        i = names.index(n)
+        unit = PARAMETER_UNITS.get(n, "-")
+        if n in held:
+            params.append(FittedParameter(n, unit, float(nominal_phys[i]), None, None, False,
+                                          reasons[n] + "; held at its nominal value"))
+            continue
+        note = ""
+        if confounded_with_held.get(n):
+            note = ("determined only given " + ", ".join(confounded_with_held[n])
+                    + " at the nominal value")
+        if np.isfinite(lb[i]) and abs(final[i] - lb[i]) < 1e-9 * max(1.0, abs(lb[i])) or \
+                np.isfinite(ub[i]) and abs(final[i] - ub[i]) < 1e-9 * max(1.0, abs(ub[i])):
+            note = (note + "; " if note else "") + "at its bound: uncertainty not meaningful"
+        params.append(FittedParameter(n, unit, float(nominal_phys[i]), float(pval[i]),
+                                      float(pstd[free.index(n)]), True, note))
+    fidx = [free.index(n) for n in free if n not in nuis]
+    sub = pcov[np.ix_(fidx, fidx)]
+    d = np.sqrt(np.clip(np.diag(sub), 1e-300, None))
+    corr = sub / np.outer(d, d)
+    nuisance = {n: (float(pval[names.index(n)]), float(pstd[free.index(n)]))
+                for n in nuis if n in free}
+    residuals = raw(final[idx], free, held) if free else {}
+    data = {k: v for k, v in (("static", static), ("frf", frf), ("thermal", thermal))
+            if v is not None}
+    sigmas = {k: (float(np.mean(sig[k])) if k in data else None) for k in sig if k in data}
+    return CalibrationResult(
+        parameters=tuple(params), correlation=corr,
+        correlation_names=tuple(n for n in free if n not in nuis), nuisance=nuisance,
+        residuals=residuals, sigma=sigmas, sensor=mp.sensor(final), nominal_sensor=sensor,
+        n_modes=n_modes, temperature=temperature,
+        success=bool(res is not None and res.success),
+        message="" if res is None else str(res.message), data=data)
+
+
+def _with(base: np.ndarray, idx, t) -> np.ndarray:
+    out = np.array(base, float)
+    out[idx] = t
+    return out
+
+
+def _jacobian(fun, x, lb, ub, step: float = 1e-6) -> np.ndarray:
+    """Central differences, one-sided at a bound; shape (n_residuals, n_params)."""
+    x = np.asarray(x, float)
+    f0 = np.asarray(fun(x))
+    J = np.empty((f0.size, x.size))
+    for j in range(x.size):
+        h = step * max(1.0, abs(x[j]))
+        up, dn = x.copy(), x.copy()
+        up[j] += h
+        dn[j] -= h
+        if up[j] > ub[j]:
+            up[j] = x[j]
+        if dn[j] < lb[j]:
+            dn[j] = x[j]
+        J[:, j] = (np.asarray(fun(up)) - np.asarray(fun(dn))) / (up[j] - dn[j])
+    return J
+
+
+def _unidentifiable(J: np.ndarray, free: list, nuisance: tuple, tol: float):
+    """(name to hold, names confounded with it) for the weakest direction, or None."""
+    if J.shape[1] == 0:
+        return None
+    norms = np.linalg.norm(J, axis=0)
+    scale = max(float(norms.max()), 1e-300)
+    dead = [n for n, c in zip(free, norms) if c <= tol * scale and n not in nuisance]
+    if dead:
+        return dead[-1], []
+    Js = J / np.where(norms > 0, norms, 1.0)
+    _, s, vt = np.linalg.svd(Js, full_matrices=False)
+    if s[-1] > tol * s[0]:
+        return None
+    v = np.abs(vt[-1]) / np.abs(vt[-1]).max()
+    support = [n for n, c in zip(free, v) if c > 0.2]
+    phys = [n for n in support if n not in nuisance] or support
+    bad = phys[-1]
+    return bad, [n for n in support if n != bad]
+
+
+def _align(mp: _Map, theta, static, frf, thermal, n_modes, temperature) -> np.ndarray:
+    """Starting values: f_1 and Q_1 from a measured peak, the sensitivity from
+    the static slope or the low-frequency FRF (module docstring)."""
+    names = list(mp.names)
+    peak = None
+    if frf is not None:
+        peak = _peak(frf.freq, np.abs(frf.response) ** 2)
+    if peak is None and thermal is not None:
+        peak = _peak(thermal.freq, thermal.psd)
+    if peak is not None:
+        f1 = mode_set(mp.sensor(theta), 1).frequencies_hz[0]
+        ratio = peak[0] / f1
+        if "thickness" in names:
+            theta[names.index("thickness")] *= ratio
+        elif "youngs_modulus" in names:
+            theta[names.index("youngs_modulus")] *= ratio ** 2
+        if "q1" in names and math.isfinite(peak[1]) and peak[1] > 0:
+            q_now = 1.0 / (2.0 * mp.sensor(theta).damping.zeta(1)[0])
+            q_data = float(np.clip(peak[0] / peak[1], 0.5, 1e5))
+            theta[names.index("q1")] *= q_data / q_now
+    amp = next((n for n in ("gauge", "offset") if n in names), None)
+    if amp is not None:
+        s = mp.sensor(theta)
+        factor = None
+        if static is not None:
+            slope = np.polyfit(static.force, static.voltage, 1)[0]
+            factor = slope / _static_sensitivity(s)
+        elif frf is not None:
+            k = 0
+            factor = abs(frf.response[k]) / abs(_frf_model(s, frf, n_modes)[k])
+        if factor is not None and math.isfinite(factor) and factor > 0:
+            i = names.index(amp)
+            theta[i] = theta[i] * factor
+            if amp == "offset":
+                theta[i] = min(theta[i], 1.0)
+    return theta
