@@ -1,0 +1,263 @@
+"""Causal inverse of the force-to-voltage map with its unstable zeros
+reflected, and a stated band limit (MODEL.md section 6, choice (b)).
+
+The sampled DPM-n (static-correction realisation, ZOH in the force;
+:mod:`piezocantilever.estimation._plant`) gives, from force to voltage,
+
+    G(z) = D_res prod_j (z - lambda_j) / prod_i (z - pi_i),
+
+biproper because D_res != 0, so the inverse needs no derivative of V_o:
+f = G^{-1}(z) (V - G_b(z) b). Its poles are the zeros lambda_j of G, the
+eigenvalues of Ad - B_f C / D_res. For a resistor near the root one of them
+is real and outside the unit circle (the continuous zero near +6.1 omega_1,
+MODEL.md section 6), and for a few modes a complex pair too: the exact
+causal inverse diverges.
+
+Stabilisation (what this estimator does). Every zero outside the unit
+circle is reflected to 1/conj(lambda), and the gain is set so that the
+static gain is unchanged:
+
+    G_mp(z) = K prod_j (z - lambda~_j) / prod_i (z - pi_i),
+    K = G(1) prod (1 - pi_i) / prod (1 - lambda~_j).
+
+On the unit circle |z - 1/conj(l)| = |z - l| / |l|, so |G_mp| = |G| at
+every frequency: G = G_mp A with A an all-pass, A(1) = 1. The estimate
+f^ = L(z) G_mp^{-1}(z) (V - G_b b) is then exact in magnitude and static
+gain and carries the all-pass phase of A (a delay of about 2 / z_0 for a
+real zero z_0: 1.7 us for PRC-400) and the low-pass L. L is a Butterworth
+filter (bilinear, unit static gain): without it the inverse's high-frequency
+gain 1 / D_res (about 0.35 N/V) would pass the Johnson noise as ~1 uN rms.
+
+G_mp^{-1} is built by partial fractions, H(z) = 1/K + sum_j r_j / (z - l~_j)
+with r_j = prod_i (l~_j - pi_i) / (K prod_{k != j} (l~_j - l~_k)); the base
+channel -G_b H has the same poles (the modal poles of G_b cancel H's zeros
+exactly) and residues -G_b(l~_j) r_j, direct term -D_b / K.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.signal
+
+from ..models.statespace import DiscreteModel
+from ..parameters import Sensor
+from ._plant import sampled_plant
+from .base import EstimationError, LinearFilterEstimator, nyquist_warning
+
+__all__ = ["PartialFractions", "inverse_partial_fractions", "InverseEstimator", "build",
+           "series", "butterworth", "modal_realization"]
+
+
+@dataclass(frozen=True)
+class PartialFractions:
+    """f = sum_j (r_v[j] V + r_b[j] b) / (z - poles[j]) + d_v V + d_b b.
+
+    ``poles`` (n,) complex, ``r_v``, ``r_b`` (n,) complex residues,
+    ``zeros`` (n,) the zeros of G (before reflection), ``reflected`` (n,)
+    bool, ``dt`` [s].
+    """
+
+    poles: np.ndarray
+    r_v: np.ndarray
+    r_b: np.ndarray
+    d_v: float
+    d_b: float
+    zeros: np.ndarray
+    reflected: np.ndarray
+    dt: float
+
+
+def inverse_partial_fractions(dm: DiscreteModel, *, reflect: bool) -> PartialFractions:
+    """Inverse of the voltage row of ``dm`` (inputs [force, base]) as partial
+    fractions (module docstring); ``reflect`` puts zeros outside the unit
+    circle at 1/conj(lambda)."""
+    Ad, Bf, Bb = dm.Ad, dm.Bd[:, 0], dm.Bd[:, 1]
+    c, df, db = dm.C[0], float(dm.D[0, 0]), float(dm.D[0, 1])
+    if df == 0.0:
+        raise EstimationError("the force-to-voltage map has no feedthrough (D_res = 0): "
+                              "its inverse would need derivatives of V_o")
+    n = Ad.shape[0]
+    pi = np.linalg.eigvals(Ad)
+    lam = np.linalg.eigvals(Ad - np.outer(Bf, c) / df)
+    out = np.abs(lam) > 1.0
+    lt = lam.copy()
+    if reflect:
+        lt[out] = 1.0 / np.conj(lam[out])
+        G1 = df + c @ np.linalg.solve(np.eye(n) - Ad, Bf)
+        K = G1 * np.prod(1 - pi) / np.prod(1 - lt)
+        K = float(K.real)
+    else:
+        K = df
+    r = np.empty(n, complex)
+    for j in range(n):
+        others = np.delete(lt, j)
+        r[j] = np.prod(lt[j] - pi) / (K * np.prod(lt[j] - others))
+    gb = np.array([c @ np.linalg.solve(lj * np.eye(n) - Ad, Bb.astype(complex)) + db
+                   for lj in lt])
+    return PartialFractions(poles=lt, r_v=r, r_b=-gb * r, d_v=1.0 / K, d_b=-db / K, zeros=lam,
+                            reflected=out & reflect, dt=dm.dt)
+
+
+def modal_realization(pf: PartialFractions) -> DiscreteModel:
+    """A real state-space form of the partial fractions: one state per real
+    pole, a 2x2 rotation block per complex pair (real and imaginary parts of
+    the complex mode, whose output is twice the real part)."""
+    poles, rv, rb = pf.poles, pf.r_v, pf.r_b
+    used = np.zeros(len(poles), bool)
+    blocks, Bs, Cs = [], [], []
+    tol = 1e-9
+    for j in np.argsort(-np.abs(poles.imag)):
+        if used[j]:
+            continue
+        used[j] = True
+        lj = poles[j]
+        if abs(lj.imag) <= tol * max(abs(lj), 1e-300):
+            blocks.append(np.array([[lj.real]]))
+            Bs.append(np.array([[rv[j].real, rb[j].real]]))
+            Cs.append(np.array([1.0]))
+            continue
+        cand = [k for k in range(len(poles)) if not used[k]]
+        k = min(cand, key=lambda k: abs(poles[k] - np.conj(lj)))
+        used[k] = True
+        if lj.imag < 0:  # keep the upper one
+            j, lj = k, poles[k]
+        a, w = lj.real, lj.imag
+        blocks.append(np.array([[a, -w], [w, a]]))
+        Bs.append(np.array([[rv[j].real, rb[j].real], [rv[j].imag, rb[j].imag]]))
+        Cs.append(np.array([2.0, 0.0]))
+    n = sum(b.shape[0] for b in blocks)
+    A = np.zeros((n, n))
+    B = np.zeros((n, 2))
+    C = np.zeros((1, n))
+    i = 0
+    for blk, b, c in zip(blocks, Bs, Cs):
+        m = blk.shape[0]
+        A[i:i + m, i:i + m] = blk
+        B[i:i + m] = b
+        C[0, i:i + m] = c
+        i += m
+    return DiscreteModel(Ad=A, Bd=B, C=C, D=np.array([[pf.d_v, pf.d_b]]), dt=pf.dt)
+
+
+def butterworth(order: int, cutoff_hz: float, dt: float) -> DiscreteModel:
+    """Discrete Butterworth low-pass (bilinear, unit static gain), SISO."""
+    z, p, k = scipy.signal.butter(order, cutoff_hz, fs=1.0 / dt, output="zpk")
+    A, B, C, D = scipy.signal.zpk2ss(z, p, k)
+    return DiscreteModel(Ad=A, Bd=B, C=C, D=D, dt=dt)
+
+
+def series(first: DiscreteModel, second: DiscreteModel) -> DiscreteModel:
+    """``second`` driven by output 0 of ``first`` (inputs of ``first``)."""
+    A1, B1, C1, D1 = first.Ad, first.Bd, first.C[[0]], first.D[[0]]
+    A2, B2, C2, D2 = second.Ad, second.Bd, second.C, second.D
+    n1, n2 = A1.shape[0], A2.shape[0]
+    A = np.zeros((n1 + n2, n1 + n2))
+    A[:n1, :n1] = A1
+    A[n1:, :n1] = B2 @ C1
+    A[n1:, n1:] = A2
+    B = np.vstack([B1, B2 @ D1])
+    C = np.hstack([D2 @ C1, C2])
+    D = D2 @ D1
+    return DiscreteModel(Ad=A, Bd=B, C=C, D=D, dt=first.dt)
+
+
+def frequency_response(dm: DiscreteModel, freq_hz, *, output: int = 0) -> np.ndarray:
+    """Discrete transfer at e^{i 2 pi f dt}, shape (n_inputs, n_freq)."""
+    f = np.atleast_1d(np.asarray(freq_hz, float))
+    z = np.exp(2j * np.pi * f * dm.dt)
+    n = dm.Ad.shape[0]
+    out = np.empty((dm.Bd.shape[1], len(f)), complex)
+    for k, zk in enumerate(z):
+        out[:, k] = dm.C[output] @ np.linalg.solve(zk * np.eye(n) - dm.Ad, dm.Bd) + dm.D[output]
+    return out
+
+
+def error_bandwidth(est_filter: DiscreteModel, plant: DiscreteModel, *,
+                    tolerance: float = 0.01) -> dict:
+    """Frequencies [Hz] up to which the estimate of a force tone is within
+    ``tolerance`` of the truth, on the estimator's own model.
+
+    ``complex``: |F^/F - 1| < tol (amplitude and phase); ``magnitude``:
+    ||F^/F| - 1| < tol; also the group delay at low frequency [s].
+    """
+    fn = 0.5 / plant.dt
+    f = np.geomspace(1.0, fn * 0.999, 4000)
+    G = frequency_response(plant, f)[0]
+    H = frequency_response(est_filter, f)[0]
+    T = H * G
+    bad_c = np.abs(T - 1) >= tolerance
+    bad_m = np.abs(np.abs(T) - 1) >= tolerance
+    fc = float(f[np.argmax(bad_c)]) if bad_c.any() else float(fn)
+    fm = float(f[np.argmax(bad_m)]) if bad_m.any() else float(fn)
+    ph = np.unwrap(np.angle(T[:50]))
+    delay = float(-(ph[1] - ph[0]) / (2 * np.pi * (f[1] - f[0])))
+    return {"complex_hz": fc, "magnitude_hz": fm, "low_frequency_delay_s": delay}
+
+
+class InverseEstimator(LinearFilterEstimator):
+    """The causal minimum-phase inverse with a Butterworth band limit.
+
+    Attributes (besides :class:`ForceEstimator`'s): ``poles_rad_s`` the
+    continuous equivalents log(p)/dt of the inverse's poles (before the
+    low-pass), ``zeros_rad_s`` those of G's zeros, ``reflected`` which were
+    reflected, ``bandwidth`` the error bandwidths of :func:`error_bandwidth`.
+    """
+
+
+def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "position",
+          bandwidth_hz: float = 20e3, lowpass_order: int = 2,
+          warn_nyquist: bool = True) -> InverseEstimator:
+    """The ``inverse`` estimator (module docstring).
+
+    Parameters
+    ----------
+    bandwidth_hz : float
+        Cut-off of the Butterworth band limit [Hz], below Nyquist.
+    lowpass_order : int
+        Its order (1-8); the inverse is biproper, so any order >= 1 bounds
+        the noise gain.
+    """
+    if not (isinstance(bandwidth_hz, (int, float)) and math.isfinite(bandwidth_hz)
+            and 0 < bandwidth_hz < 0.5 / dt):
+        raise EstimationError(f"bandwidth_hz = {bandwidth_hz!r} Hz must lie in (0, "
+                              f"{0.5 / dt:.6g}) Hz, below the Nyquist frequency")
+    if isinstance(lowpass_order, bool) or not isinstance(lowpass_order, int) \
+            or not 1 <= lowpass_order <= 8:
+        raise EstimationError(f"lowpass_order = {lowpass_order!r} must be an integer in 1..8")
+    plant = sampled_plant(sensor, n_modes, base_input, dt)
+    if warn_nyquist:
+        nyquist_warning(plant.omega, dt, n_modes=n_modes)
+    pf = inverse_partial_fractions(plant.discrete, reflect=True)
+    inv = modal_realization(pf)
+    filt = series(inv, butterworth(lowpass_order, bandwidth_hz, dt))
+    bw = error_bandwidth(filt, plant.discrete)
+    w1 = float(plant.omega[0])
+    zc = np.log(pf.zeros.astype(complex)) / dt
+    pc = np.log(pf.poles.astype(complex)) / dt
+    refl = zc[pf.reflected]
+    notes = (f"causal inverse of DPM-{n_modes} (static-correction realisation, exact static "
+             f"gain), input V_o itself (no derivative)",
+             "stabilised by reflecting the zeros of the sampled force-to-voltage map that lie "
+             "outside the unit circle to 1/conj(z): exact magnitude and static gain, all-pass "
+             "phase; reflected (continuous equivalents, per omega_1): " +
+             (", ".join(f"{z.real / w1:.3g}{z.imag / w1:+.3g}j" for z in refl) or "none"),
+             f"band limit: Butterworth order {lowpass_order} at {bandwidth_hz:.6g} Hz",
+             f"error below 1 % up to {bw['complex_hz']:.4g} Hz (amplitude and phase), "
+             f"amplitude within 1 % up to {bw['magnitude_hz']:.4g} Hz, delay "
+             f"{bw['low_frequency_delay_s'] * 1e6:.3g} us")
+    info = {"model": f"DPM-{n_modes} static-correction",
+            "zeros_rad_s": [[z.real, z.imag] for z in zc],
+            "poles_rad_s": [[p.real, p.imag] for p in pc],
+            "reflected_zeros_rad_s": [[z.real, z.imag] for z in refl],
+            "minimum_phase": bool(not pf.reflected.any()), "bandwidth_hz": float(bandwidth_hz),
+            "lowpass_order": lowpass_order, "error_bandwidth": bw}
+    est = InverseEstimator(name="inverse", filt=filt, base_input=base_input,
+                           output_names=("force",), notes=notes, info=info)
+    est.poles_rad_s = pc
+    est.zeros_rad_s = zc
+    est.reflected = pf.reflected
+    est.bandwidth = bw
+    return est

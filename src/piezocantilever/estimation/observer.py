@@ -1,0 +1,177 @@
+"""Derivative observers as reusable blocks: the paper's variable-structure
+observer (eqs. 21-25) and Levant's robust exact differentiator (MODEL.md
+section 7). Both have a streaming ``update(q)`` and a chunk ``update_many(q)``
+and run in compiled loops (:mod:`piezocantilever.estimation._kernels`).
+
+Variable-structure observer (VSO), for a measured q(t), q~ = q - q^::
+
+    q^' = p + k0 q~,     p' = k1 sgn(q~) + k2 q~,     estimate of q' = p + k0 q~
+
+The error dynamics are q~'' + k0 q~' + k2 q~ + k1 sgn(q~) = q'': the
+switching term dominates the unknown q'' only if k1 > sup |q''|, which is
+the convergence condition checked here (a sliding mode on q~ = 0 is then
+reached in finite time for the continuous observer; k0, k2 > 0 make the
+linear part Hurwitz). Discrete implementation: explicit Euler at the
+sample time dt. Trade-off: the switching term makes p jump by k1 dt every
+sample (chattering of the derivative estimate of that size, at up to half
+the sample rate), and the linear gains pass measurement noise of rms sigma
+into the derivative roughly as sigma k0; a larger k1 converges for faster
+signals but chatters more. The Euler step is stable only when the
+linear error matrix [[1 - k0 dt, dt], [-k2 dt, 1]] has spectral radius < 1
+(checked).
+
+Levant's differentiator (Levant, Automatica 34, 379-384, 1998), with
+Lipschitz constant Lq of q' (Lq > sup |q''|)::
+
+    z0' = -1.5 sqrt(Lq) |z0 - q|^(1/2) sgn(z0 - q) + z1,  z1' = -1.1 Lq sgn(z0 - q)
+
+estimate of q' = z1. Sampled with step dt its derivative error is of order
+Lq dt without noise and sqrt(Lq eps) with noise of magnitude eps
+(Levant 1998, theorem 2), which is its chattering/noise trade-off.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import _kernels
+from .base import EstimationError, check_dt
+
+__all__ = ["VariableStructureObserver", "LevantDifferentiator", "vso_gains"]
+
+
+def _positive(name: str, value, *, allow_zero: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
+            or not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
+        rule = ">= 0" if allow_zero else "> 0"
+        raise EstimationError(f"{name} = {value!r} must be a finite number {rule}")
+    return float(value)
+
+
+def vso_gains(*, bandwidth_hz: float, bound: float, margin: float = 1.5) -> dict:
+    """Gains for a VSO: a critically damped linear part at ``bandwidth_hz``
+    (k0 = 2 w, k2 = w^2) and k1 = margin x bound [units of q/s^2]."""
+    w = 2 * math.pi * _positive("bandwidth_hz", bandwidth_hz)
+    return {"k0": 2 * w, "k1": margin * _positive("bound", bound, allow_zero=True),
+            "k2": w ** 2}
+
+
+class VariableStructureObserver:
+    """The paper's variable-structure observer of one signal (module docstring).
+
+    Parameters
+    ----------
+    dt : float
+        Sample time [s].
+    k0 : float
+        Output-injection gain [1/s].
+    k1 : float
+        Switching gain [units of q / s^2]; must exceed ``bound``.
+    k2 : float
+        Linear integral gain [1/s^2].
+    bound : float, optional
+        A bound on |q''| [units of q / s^2]; if given, k1 must exceed it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> obs = VariableStructureObserver(dt=1e-6, k0=2e5, k1=2e6, k2=1e10, bound=1e6)
+    >>> t = np.arange(20000) * 1e-6
+    >>> out = obs.update_many(np.sin(1e3 * t))
+    >>> bool(abs(out[-1, 1] - 1e3 * np.cos(1e3 * t[-1])) < 10.0)  # of 1e3: chattering k1 dt = 2
+    True
+    """
+
+    def __init__(self, *, dt: float, k0: float, k1: float, k2: float,
+                 bound: float | None = None) -> None:
+        self.dt = check_dt(dt)
+        self.k0 = _positive("k0", k0)
+        self.k1 = _positive("k1", k1, allow_zero=True)
+        self.k2 = _positive("k2", k2)
+        if bound is not None:
+            b = _positive("bound", bound, allow_zero=True)
+            if not self.k1 > b:
+                raise EstimationError(
+                    f"observer gain k1 = {self.k1!r} does not exceed the bound on |q''| = {b!r}:"
+                    f" the sliding mode cannot be reached (MODEL.md section 7: k1 > sup |q''|)")
+        E = np.array([[1 - self.k0 * self.dt, self.dt], [-self.k2 * self.dt, 1.0]])
+        rho = float(np.max(np.abs(np.linalg.eigvals(E))))
+        if rho >= 1.0:
+            raise EstimationError(
+                f"observer gains k0 = {self.k0!r}, k2 = {self.k2!r} are too large for the "
+                f"sample time dt = {self.dt!r} s: the Euler step diverges (spectral radius "
+                f"{rho:.4g} >= 1); lower them below about 1/dt")
+        self._state = np.zeros(2)
+        self._out = np.empty((1, 2))
+        self._q1 = np.empty(1)
+
+    def reset(self, value: float = 0.0) -> None:
+        """Restart with q^ = ``value`` and zero derivative."""
+        self._state[:] = (float(value), 0.0)
+
+    @property
+    def value(self) -> float:
+        """The current estimate q^ (after the last update)."""
+        return float(self._state[0])
+
+    def update(self, q: float) -> float:
+        """One sample of q -> estimate of q' at that sample."""
+        self._q1[0] = q
+        _kernels.vso_run(self._q1, self._state, self.dt, self.k0, self.k1, self.k2, self._out)
+        return float(self._out[0, 1])
+
+    def update_many(self, q) -> np.ndarray:
+        """A chunk q (n_time,) -> [q^, estimate of q'] of shape (n_time, 2)."""
+        q = np.ascontiguousarray(np.asarray(q, dtype=float).reshape(-1))
+        out = np.empty((q.shape[0], 2))
+        _kernels.vso_run(q, self._state, self.dt, self.k0, self.k1, self.k2, out)
+        return out
+
+
+class LevantDifferentiator:
+    """Levant's first-order robust exact differentiator (module docstring).
+
+    Parameters
+    ----------
+    dt : float
+        Sample time [s].
+    lipschitz : float
+        Lq, a bound on |q''| with margin [units of q / s^2].
+    bound : float, optional
+        A bound on |q''|; if given, ``lipschitz`` must exceed it.
+    """
+
+    def __init__(self, *, dt: float, lipschitz: float, bound: float | None = None) -> None:
+        self.dt = check_dt(dt)
+        self.lipschitz = _positive("lipschitz", lipschitz)
+        if bound is not None:
+            b = _positive("bound", bound, allow_zero=True)
+            if not self.lipschitz > b:
+                raise EstimationError(f"Levant gain Lq = {self.lipschitz!r} does not exceed the "
+                                      f"bound on |q''| = {b!r}: the differentiator cannot "
+                                      f"converge")
+        self._state = np.zeros(2)
+        self._out = np.empty((1, 2))
+        self._q1 = np.empty(1)
+
+    def reset(self, value: float = 0.0) -> None:
+        self._state[:] = (float(value), 0.0)
+
+    @property
+    def value(self) -> float:
+        return float(self._state[0])
+
+    def update(self, q: float) -> float:
+        """One sample of q -> estimate of q' (z1) at that sample."""
+        self._q1[0] = q
+        _kernels.levant_run(self._q1, self._state, self.dt, self.lipschitz, self._out)
+        return float(self._out[0, 1])
+
+    def update_many(self, q) -> np.ndarray:
+        """A chunk q (n_time,) -> [z0, z1] of shape (n_time, 2)."""
+        q = np.ascontiguousarray(np.asarray(q, dtype=float).reshape(-1))
+        out = np.empty((q.shape[0], 2))
+        _kernels.levant_run(q, self._state, self.dt, self.lipschitz, out)
+        return out

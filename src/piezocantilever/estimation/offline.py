@@ -1,0 +1,172 @@
+"""Exact non-causal stable inversion of a whole record (MODEL.md section 6,
+choice (a)): for analysis after an experiment.
+
+The exact inverse of the sampled DPM-n, f = G^{-1}(z) (V - G_b(z) b), is
+written in partial fractions over the zeros lambda_j of G
+(:func:`piezocantilever.estimation.inverse.inverse_partial_fractions`, no
+reflection). Each term r / (z - lambda) is a first-order recursion
+x[k+1] = lambda x[k] + r u[k]. Where |lambda| < 1 it is run forward from
+x[0] = 0; where |lambda| > 1 the bounded solution of the same recursion is
+x[k] = (x[k+1] - r u[k]) / lambda, run backward in time from x[N] = 0 (the
+two-sided inverse whose region of convergence contains the unit circle).
+The sum is the exact inverse of the ZOH model at the samples, with no phase
+error at any frequency.
+
+Band limit. The inverse's high-frequency gain is 1 / D_res, so the record is
+low-passed with zero phase (a Butterworth filter run forward and backward,
+``scipy.signal.sosfiltfilt``; its amplitude response is |B|^2) at
+``bandwidth_hz``. The error a perfect model still makes, the noise floor, is
+given by :func:`noise_floor`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.signal
+
+from ..parameters import Sensor
+from ._plant import sampled_plant
+from .base import EstimationError, EstimationResult, ForceEstimator, nyquist_warning
+from .inverse import frequency_response, inverse_partial_fractions
+
+__all__ = ["OfflineInverter", "build", "stable_inversion", "noise_floor"]
+
+
+def stable_inversion(pf, voltage: np.ndarray, base: np.ndarray) -> np.ndarray:
+    """Apply the partial-fraction inverse ``pf`` to a record, stable poles
+    forward and anti-stable poles backward (module docstring), shape (n_time,)."""
+    v = np.asarray(voltage, float)
+    b = np.asarray(base, float)
+    out = pf.d_v * v + pf.d_b * b
+    done = np.zeros(len(pf.poles), bool)
+    for j, lam in enumerate(pf.poles):
+        if done[j]:
+            continue
+        done[j] = True
+        pair = abs(lam.imag) > 1e-12 * abs(lam)
+        if pair:  # its conjugate contributes the complex conjugate
+            cand = [k for k in range(len(pf.poles)) if not done[k]]
+            k = min(cand, key=lambda k: abs(pf.poles[k] - np.conj(lam)))
+            done[k] = True
+        u = pf.r_v[j] * v + pf.r_b[j] * b
+        if abs(lam) < 1.0:
+            x = scipy.signal.lfilter([0.0, 1.0], [1.0, -lam], u)
+        else:
+            x = scipy.signal.lfilter([-1.0 / lam], [1.0, -1.0 / lam], u[::-1])[::-1]
+        out = out + (2.0 * x.real if pair else x.real)
+    return out
+
+
+class OfflineInverter(ForceEstimator):
+    """Whole-record exact inversion; it has no streaming form."""
+
+    def __init__(self, *, pf, sos, base_input, notes, info) -> None:
+        self.name = "offline"
+        self.dt = pf.dt
+        self.base_input = base_input
+        self._pf = pf
+        self._sos = sos
+        self.notes = tuple(notes)
+        self.info = dict(info)
+
+    def reset(self) -> None:
+        """Nothing to reset: every call inverts a whole record."""
+
+    def update(self, voltage: float, base: float) -> float:
+        raise EstimationError("the offline method is non-causal: it needs the whole record "
+                              "(use estimate(...) or estimate_force); for streaming use "
+                              "'inverse' or 'kalman'")
+
+    def update_many(self, voltage, base) -> np.ndarray:
+        """Invert one whole record (voltage, base of shape (n_time,)) -> force (n_time,)."""
+        v = np.asarray(voltage, float).reshape(-1)
+        b = np.asarray(base, float).reshape(-1)
+        if v.shape != b.shape:
+            raise EstimationError(f"voltage has {v.shape[0]} samples but base has {b.shape[0]}")
+        bad = np.flatnonzero(~(np.isfinite(v) & np.isfinite(b)))
+        if bad.size:
+            raise EstimationError(f"offline inversion cannot use non-finite samples (rows "
+                                  f"{', '.join(map(str, bad[:10]))})")
+        f = stable_inversion(self._pf, v, b)
+        if self._sos is not None:
+            pad = min(3 * 2 * self._sos.shape[0], max(len(f) - 1, 0))
+            f = scipy.signal.sosfiltfilt(self._sos, f, padlen=pad)
+        return f
+
+    def estimate(self, t, voltage, base) -> EstimationResult:
+        f = self.update_many(voltage, base)
+        meta = {"method": "offline", "dt": self.dt, "base_input": self.base_input}
+        meta.update(self.info)
+        return EstimationResult(t=np.asarray(t, float), force=f, force_std=None,
+                                method="offline", notes=self.notes, metadata=meta)
+
+
+def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "position",
+          bandwidth_hz: float | None = 100e3, lowpass_order: int = 8,
+          warn_nyquist: bool = True) -> OfflineInverter:
+    """The ``offline`` estimator (module docstring).
+
+    Parameters
+    ----------
+    bandwidth_hz : float or None
+        Cut-off of the zero-phase Butterworth band limit [Hz]; None for no
+        band limit (the raw exact inverse, noise gain 1 / D_res).
+    lowpass_order : int
+        Order of the Butterworth filter (applied twice).
+    """
+    if bandwidth_hz is not None and not (isinstance(bandwidth_hz, (int, float))
+                                         and math.isfinite(bandwidth_hz)
+                                         and 0 < bandwidth_hz < 0.5 / dt):
+        raise EstimationError(f"bandwidth_hz = {bandwidth_hz!r} Hz must lie in (0, "
+                              f"{0.5 / dt:.6g}) Hz, below the Nyquist frequency, or be None")
+    if isinstance(lowpass_order, bool) or not isinstance(lowpass_order, int) \
+            or not 1 <= lowpass_order <= 12:
+        raise EstimationError(f"lowpass_order = {lowpass_order!r} must be an integer in 1..12")
+    plant = sampled_plant(sensor, n_modes, base_input, dt)
+    if warn_nyquist:
+        nyquist_warning(plant.omega, dt, n_modes=n_modes)
+    pf = inverse_partial_fractions(plant.discrete, reflect=False)
+    sos = None if bandwidth_hz is None else scipy.signal.butter(
+        lowpass_order, bandwidth_hz, fs=1.0 / dt, output="sos")
+    n_anti = int(np.sum(np.abs(pf.poles) > 1))
+    notes = (f"exact inverse of DPM-{n_modes} (static-correction realisation) at the samples; "
+             f"{len(pf.poles) - n_anti} stable poles run forward, {n_anti} anti-stable poles "
+             f"run backward in time (non-causal: needs the whole record)",
+             "band limit: " + ("none" if sos is None else
+                               f"zero-phase Butterworth order {lowpass_order} (forward and "
+                               f"backward) at {bandwidth_hz:.6g} Hz"))
+    info = {"model": f"DPM-{n_modes} static-correction", "bandwidth_hz": bandwidth_hz,
+            "anti_stable_poles": n_anti, "lowpass_order": lowpass_order}
+    return OfflineInverter(pf=pf, sos=sos, base_input=base_input, notes=notes, info=info)
+
+
+def noise_floor(truth_plant, *, voltage_noise_density: float, base_noise_std: float,
+                dt: float, bandwidth_hz: float | None, lowpass_order: int = 8,
+                n_freq: int = 20000) -> float:
+    """RMS force error [N] of a perfect-model inversion with the same band limit.
+
+    With the truth's own sampled model G (force), G_b (base) and a perfect
+    inverse, the estimate is f + B B* G^{-1} (e - G_b n_b): the noise alone.
+    Its variance is the integral over 0 .. fs/2 of
+
+        |B|^4 (e_n^2 |1/G|^2 + (2 dt sigma_b^2) |G_b/G|^2) df
+
+    with e_n the one-sided V_o density [V/sqrt(Hz)] and sigma_b^2 the base
+    noise variance per sample (white, so its one-sided density is
+    2 dt sigma_b^2). ``truth_plant`` is a :class:`~._plant.Plant`.
+    """
+    fn = 0.5 / dt
+    f = np.linspace(0.0, fn, n_freq)
+    T = frequency_response(truth_plant.discrete, f)
+    Gf, Gb = T[0], T[1]
+    if bandwidth_hz is None:
+        B2 = np.ones_like(f)
+    else:
+        sos = scipy.signal.butter(lowpass_order, bandwidth_hz, fs=1.0 / dt, output="sos")
+        _, h = scipy.signal.sosfreqz(sos, worN=f, fs=1.0 / dt)
+        B2 = np.abs(h) ** 2
+    dens = B2 ** 2 * (voltage_noise_density ** 2 / np.abs(Gf) ** 2
+                      + 2 * dt * base_noise_std ** 2 * np.abs(Gb / Gf) ** 2)
+    return float(math.sqrt(np.trapezoid(dens, f)))
