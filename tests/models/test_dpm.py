@@ -195,3 +195,31 @@ def test_bad_channel_names():
         m.frequency_response([1.0], input="torque")
     with pytest.raises(ParameterError, match="output"):
         m.frequency_response([1.0], output="current")
+
+
+@pytest.mark.parametrize("form", ["classical", "static-correction"])
+def test_base_correction_is_exact_statically(form):
+    s = presets.prc400().with_cantilever(tip_mass=2e-10)
+    L = s.cantilever.length
+    pts = [0.3 * L, 0.7 * L]
+    ex = {o: exact_frequency_response(s, [0.0], input="base-acceleration", output=o)[0].real
+          for o in ("voltage", "tip-deflection", f"w@{pts[0]}", f"w@{pts[1]}")}
+    for n in (1, 3, 7):
+        m = dpm(s, n, form=form, points=pts, base_correction=True)
+        names = ["voltage", "tip-deflection", f"w@{pts[0]:.6g}", f"w@{pts[1]:.6g}"]
+        for o, key in zip(names, ex):
+            assert m.static_gain(input="base-acceleration", output=o) == \
+                pytest.approx(ex[key], rel=1e-10)
+        # the paper form carries the same feedthrough
+        np.testing.assert_allclose(m.paper.D[:, 0], m.realization.D[:, 0])
+
+
+def test_base_correction_speeds_up_dynamic_convergence():
+    s = presets.prc400().with_cantilever(tip_mass=presets.prc400().beam_mass).with_damping(1e12)
+    m1 = dpm(s, 2, form="static-correction")
+    f = np.array([0.3 * m1.modes.frequencies_hz[0]])
+    ex = exact_frequency_response(s, f, input="base-acceleration")
+    plain = abs(m1.frequency_response(f, input="base-acceleration")[0] / ex[0] - 1)
+    corr = abs(dpm(s, 2, form="static-correction", base_correction=True)
+               .frequency_response(f, input="base-acceleration")[0] / ex[0] - 1)
+    assert corr < plain / 1000

@@ -14,6 +14,7 @@ __all__ = [
     "tip_load_shape",
     "tip_load_slope",
     "uniform_load_slope",
+    "uniform_load_deflection",
     "slope_difference_per_force",
     "slope_difference_per_base_acceleration",
     "tip_deflection_per_base_acceleration",

@@ -24,11 +24,11 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from ..beam.exact import exact_response, exact_transfer
+from ..beam.exact import exact_response
 from ..beam.modes import ModeSet, mode_set
 from ..beam.static import (slope_difference_per_base_acceleration,
-                           slope_difference_per_force, tip_load_shape,
-                           tip_load_slope, uniform_load_deflection)
+                           slope_difference_per_force, tip_deflection_per_base_acceleration,
+                           tip_load_shape, uniform_load_deflection)
 from ..parameters import ParameterError, Sensor
 from ..readout.piezoresistor import voltage_per_slope
 from .statespace import LinearModel
@@ -217,7 +217,7 @@ def _modal_A(omega: np.ndarray, zeta: np.ndarray) -> np.ndarray:
 
 
 def dpm(sensor: Sensor, n_modes: int, *, form: str = "classical",
-        points=()) -> CantileverModel:
+        points=(), base_correction: bool = False) -> CantileverModel:
     """The assumed-modes model DPM-n (MODEL.md section 3, paper eqs. 1-12).
 
     Classical form, w = sum phi_i q_i::
@@ -242,6 +242,13 @@ def dpm(sensor: Sensor, n_modes: int, *, form: str = "classical",
     form : {"classical", "static-correction"}
     points : sequence of float
         Extra positions x [m] at which w(x) is an output.
+    base_correction : bool
+        Also add the static residual of the base-acceleration input, the
+        static flexibility of the modes left out (MODEL.md section 3,
+        D_res,S = Y_static,S - sum a_i (-Gamma_i) / omega_i^2, and likewise for
+        w_L and w(x)): a feedthrough of S'' in both realisations, which makes
+        the S'' channels exact statically for every n too. Off by default,
+        so that the forms are exactly those of MODEL.md section 3.
 
     Examples
     --------
@@ -252,6 +259,8 @@ def dpm(sensor: Sensor, n_modes: int, *, form: str = "classical",
     """
     if form not in FORMS:
         raise ParameterError(f"form = {form!r} must be one of {list(FORMS)}")
+    if not isinstance(base_correction, bool):
+        raise ParameterError(f"base_correction = {base_correction!r} must be True or False")
     if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)) or n_modes < 1:
         raise ParameterError(f"number of modes = {n_modes!r} must be an integer >= 1")
     n = int(n_modes)
@@ -286,6 +295,14 @@ def dpm(sensor: Sensor, n_modes: int, *, form: str = "classical",
         B4[n:, 2] = -2 * zeta * omega * psi
         B4[n:, 3] = -psi
         D4[:, 1] = g_out
+    if base_correction:
+        m, mt = sensor.mass_per_length, sensor.cantilever.tip_mass
+        static_s = np.concatenate([
+            [cpz * slope_difference_per_base_acceleration(sensor),
+             tip_deflection_per_base_acceleration(sensor)],
+            -m * uniform_load_deflection(sensor, np.array(pts))
+            - mt * tip_load_shape(sensor, np.array(pts)) if pts else []])
+        D4[:, 0] = static_s - Cq @ (-gamma / omega ** 2)
     names, units = _output_names(pts)
     states = tuple(f"q{i + 1}" for i in range(n)) + tuple(f"q{i + 1}_dot" for i in range(n))
     label = f"DPM-{n}" + ("" if form == "classical" else "-sc")
@@ -297,6 +314,7 @@ def dpm(sensor: Sensor, n_modes: int, *, form: str = "classical",
     B2[n:, 0] = -gamma
     B2[n:, 1] = phiL
     D2m = np.zeros((p, 2))
+    D2m[:, 0] = D4[:, 0]
     if form == "static-correction":
         D2m[:, 1] = g_out - Cq @ psi
     real = LinearModel(A=A, B=B2, C=C, D=D2m, input_names=INPUTS[:2], output_names=names,
