@@ -96,7 +96,10 @@ def _load(path, required: list[list[str]], units: Mapping[str, str] | None,
           kind: str | None = None) -> tuple[dict[str, np.ndarray], str]:
     """Columns in SI units; ``required`` lists alternatives of column sets."""
     p = Path(path)
-    raw = read_csv(p)
+    try:
+        raw = read_csv(p)
+    except CSVError as exc:
+        raise CalibrationDataError(str(exc)) from None
     cols: dict[str, np.ndarray] = {}
     header_units: dict[str, str] = {}
     for key, values in raw.items():

@@ -436,6 +436,21 @@ def calibrate(sensor: Sensor, *, static: StaticData | None = None,
     partners_of: dict[str, list] = {}
     x = theta.copy()
     result = None
+    # screen at the starting point too: a parameter the data barely see there
+    # would otherwise wander to wherever noise puts it
+    while True:
+        idx = [names.index(n) for n in free]
+        J0 = _jacobian(lambda t: weighted(t, free, held), x[idx], lb[idx], ub[idx])
+        found = _screen(J0, x[idx], free, nuis, rank_tol)
+        if found is None:
+            break
+        n_bad, partners, why = found
+        partners_of[n_bad] = partners
+        reasons[n_bad] = why
+        held[n_bad] = float(theta_nominal[names.index(n_bad)])
+        free.remove(n_bad)
+        if not [n for n in free if n not in nuis]:
+            break
     for _attempt in range(len(names) + 1):
         idx = [names.index(n) for n in free]
         res = least_squares(weighted, x[idx], args=(free, held), bounds=(lb[idx], ub[idx]),
@@ -560,6 +575,24 @@ def _jacobian(fun, x, lb, ub, step: float = 1e-6) -> np.ndarray:
             dn[j] = x[j]
         J[:, j] = (np.asarray(fun(up)) - np.asarray(fun(dn))) / (up[j] - dn[j])
     return J
+
+
+def _screen(J, theta, free, nuisance, tol):
+    """(name, partners, reason) of a parameter to hold, judged from J, or None."""
+    drop = _unidentifiable(J, free, nuisance, tol)
+    if drop is not None:
+        n, partners = drop
+        return n, partners, "not identifiable from these data" + (
+            f": confounded with {', '.join(partners)}" if partners
+            else ": the data do not depend on it")
+    std = np.sqrt(np.diag(np.linalg.inv(J.T @ J)))
+    vague = [(n, sd / abs(t)) for n, t, sd in zip(free, theta, std)
+             if n not in nuisance and t != 0 and sd > abs(t)]
+    if vague:
+        n, rel = vague[-1]
+        return n, [], (f"not determined by these data: its relative uncertainty {rel:.3g} "
+                       "exceeds 1")
+    return None
 
 
 def _unidentifiable(J: np.ndarray, free: list, nuisance: tuple, tol: float):
