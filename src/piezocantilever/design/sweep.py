@@ -1,0 +1,544 @@
+"""Vectorised design sweeps: the figures of merit of many cantilever designs
+at once, from the closed forms the core uses.
+
+For arrays of designs (geometry, resistor placement, material, bridge), each
+of shape (n_designs,), :func:`evaluate` returns
+
+- the static tip stiffness k = 3 EI / L^3 (MODEL.md section 9);
+- the first natural frequencies f_i = lambda_i^2 sqrt(EI / (m L^4)) / (2 pi),
+  lambda_i the roots of the tip-mass frequency equation (MODEL.md section 2),
+  found elementwise in their brackets (k pi, (k + 1) pi) (see
+  :mod:`piezocantilever.beam.modes`) with ``scipy.optimize.elementwise``;
+- the exact static sensitivity V/N = C_pz D2 (MODEL.md sections 3-4), the
+  infinite-mode value the static-correction DPM-n reproduces for every n;
+- the real right-half-plane zero of the exact force-to-voltage map
+  (MODEL.md section 6), derived below.
+
+Quantities depend on a design only through a few dimensionless groups (the
+eigenvalues on mu = m_t / (m L), the zero on L1/L and L2/L), so each
+root-finding runs once per distinct group: a grid over thickness and resistor
+end solves for 100 resistor placements, not 10 000 designs.
+
+The right-half-plane zero
+-------------------------
+With x = xi L and s = sigma Omega, Omega = sqrt(EI / (m L^4)), the force
+response of the PDE of MODEL.md section 2 solves W'''' = -sigma^2 W in xi.
+The clamped conditions W(0) = W'(0) = 0 leave W = a U(eps xi) + b V(eps xi)
+in the Krylov-Duncan functions S, T, U, V of eps xi, eps^4 = -sigma^2. The
+tip's bending moment W''(1) = 0 fixes (a, b) up to scale as (T(eps), -S(eps));
+the tip's shear condition (with the tip mass and the force) only sets that
+scale. So the slope difference Y = W'(xi2) - W'(xi1) vanishes where
+
+    T(eps) [T(eps xi2) - T(eps xi1)] - S(eps) [U(eps xi2) - U(eps xi1)] = 0,
+
+independent of the tip mass (the force and the tip inertia act at the same
+point). For real sigma > 0 put eps = kappa (1 + i), kappa = sqrt(sigma / 2):
+then S(eps) = cosh kappa cos kappa, U(p (1 + i)) = i sinh p sin p and
+T(p (1 + i)) = (1 + i) tau(p) / 2 with tau(p) = sinh p cos p + cosh p sin p,
+and the condition is the real equation
+
+    Z(kappa) = tau(kappa) [tau(kappa xi2) - tau(kappa xi1)] / 2
+               - cosh(kappa) cos(kappa) [sinh sin (kappa xi2) - sinh sin (kappa xi1)] = 0.
+
+Z ~ kappa^2 (xi2 - xi1)(2 - xi1 - xi2) > 0 near 0 (the static slope), and
+for large kappa Z ~ e^{kappa (1 + xi2)} sqrt(2) sin(kappa (1 - xi2) + pi/4) / 8,
+so a real zero exists near kappa (1 - xi2) = 3 pi / 4 unless the resistor
+reaches the tip. The zero is s = 2 kappa^2 Omega, and -s is one too (the
+undamped map is even in s). It is evaluated scaled by e^{-kappa (1 + xi2)},
+so it never overflows. Check: xi1 = 0, xi2 = 1/3 gives s = 6.0798 omega_1
+and xi2 = 0.2 gives 4.2151 omega_1 (MODEL.md section 6: +6.08 and +4.22),
+equal to the sign changes of ``beam.exact.exact_transfer`` on the real axis
+(tested), with and without tip mass.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import numpy as np
+
+from ..beam.modes import frequency_equation
+from ..parameters import ParameterError, Sensor
+
+__all__ = ["PARAMETERS", "SweepResult", "evaluate", "sweep", "design_arrays",
+           "rhp_zero_kappa", "QUANTITIES"]
+
+# name -> (table of the Sensor, field, pint dimension for the CLI, SI unit)
+PARAMETERS: dict[str, tuple[str, str, str, str]] = {
+    "length": ("cantilever", "length", "[length]", "m"),
+    "width": ("cantilever", "width", "[length]", "m"),
+    "thickness": ("cantilever", "thickness", "[length]", "m"),
+    "tip_mass": ("cantilever", "tip_mass", "[mass]", "kg"),
+    "start": ("piezoresistor", "start", "[length]", "m"),
+    "end": ("piezoresistor", "end", "[length]", "m"),
+    "offset": ("piezoresistor", "offset", "[length]", "m"),
+    "youngs_modulus": ("material", "youngs_modulus", "[pressure]", "Pa"),
+    "density": ("material", "density", "[density]", "kg/m^3"),
+    "poisson_ratio": ("material", "poisson_ratio", "number", ""),
+    "bias": ("bridge", "bias", "[electric_potential]", "V"),
+    "gain": ("bridge", "gain", "number", ""),
+}
+
+# result columns: name -> (unit, description)
+QUANTITIES: dict[str, tuple[str, str]] = {
+    "stiffness": ("N/m", "static tip stiffness 3 EI / L^3"),
+    "volts_per_newton": ("V/N", "exact static sensitivity"),
+    "rhp_zero": ("rad/s", "real right-half-plane zero of force -> voltage (NaN: none)"),
+    "rhp_zero_ratio": ("", "that zero over omega_1"),
+    "tip_mass_ratio": ("", "m_t / (m L)"),
+}
+
+_THETA_MAX = 2 * math.pi  # scan kappa (1 - xi2) up to here: past the first root's 3 pi / 4
+_SCAN_POINTS = 64
+_LOCAL_PIECE = 20_000
+_KAPPA_CAP = 300.0  # beyond: zero above ~1e5 omega_1, reported as NaN
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """Figures of merit of ``n_designs`` designs.
+
+    Arrays have shape (n_designs,) except ``frequencies_hz``,
+    (n_designs, n_modes). For a grid sweep, design d sits at the grid index
+    ``np.unravel_index(d, shape)`` (C order over ``axes``, first name
+    slowest); :meth:`grid` reshapes a quantity accordingly.
+    """
+
+    parameters: dict  # varied name -> (n_designs,) values [SI]
+    stiffness: np.ndarray  # [N/m]
+    frequencies_hz: np.ndarray  # (n_designs, n_modes) [Hz]
+    volts_per_newton: np.ndarray  # [V/N]
+    rhp_zero: np.ndarray  # [rad/s]; NaN where the map has no real RHP zero
+    rhp_zero_ratio: np.ndarray  # rhp_zero / omega_1 [-]
+    tip_mass_ratio: np.ndarray  # mu [-]
+    axes: dict = field(default_factory=dict)  # grid axes: name -> (n_k,) values
+    shape: tuple[int, ...] = ()  # grid shape, () when not a grid
+
+    @property
+    def n_designs(self) -> int:
+        return len(self.stiffness)
+
+    @property
+    def n_modes(self) -> int:
+        return self.frequencies_hz.shape[1]
+
+    def quantity(self, name: str) -> np.ndarray:
+        """A result column by name (``f1_hz`` .. ``fn_hz`` too), shape (n_designs,)."""
+        if name in QUANTITIES:
+            return getattr(self, name)
+        if name.startswith("f") and name.endswith("_hz") and name[1:-3].isdigit():
+            i = int(name[1:-3])
+            if 1 <= i <= self.n_modes:
+                return self.frequencies_hz[:, i - 1]
+        if name in self.parameters:
+            return self.parameters[name]
+        raise ParameterError(f"quantity {name!r} is not one of {self.quantity_names()}")
+
+    def quantity_names(self) -> list[str]:
+        """Names :meth:`quantity` accepts."""
+        return (list(self.parameters) + ["stiffness"]
+                + [f"f{i + 1}_hz" for i in range(self.n_modes)]
+                + ["volts_per_newton", "rhp_zero", "rhp_zero_ratio", "tip_mass_ratio"])
+
+    def grid(self, name: str) -> np.ndarray:
+        """A quantity reshaped to the grid, shape ``self.shape``."""
+        if not self.shape:
+            raise ParameterError("this sweep is a list of designs, not a grid")
+        return self.quantity(name).reshape(self.shape)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Every column, for CSV: varied parameters, then the quantities."""
+        return {n: self.quantity(n) for n in self.quantity_names()}
+
+    def units(self) -> dict[str, str]:
+        """SI unit of each column of :meth:`columns`."""
+        out = {n: PARAMETERS[n][3] for n in self.parameters}
+        out.update({n: u for n, (u, _) in QUANTITIES.items()})
+        out.update({f"f{i + 1}_hz": "Hz" for i in range(self.n_modes)})
+        return out
+
+
+def design_arrays(vary: Mapping[str, object], *, grid: bool = True
+                  ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], tuple[int, ...]]:
+    """Flat parameter arrays from the values to vary.
+
+    Parameters
+    ----------
+    vary : mapping of name -> array_like
+        Names from :data:`PARAMETERS`, SI values.
+    grid : bool
+        True: the Cartesian product (first name slowest). False: the arrays
+        are the designs themselves and must have one common length.
+
+    Returns
+    -------
+    flat, axes, shape
+        ``flat[name]`` of shape (n_designs,); the grid axes and shape
+        (empty for ``grid=False``).
+    """
+    if not vary:
+        raise ParameterError("nothing to vary: give at least one parameter")
+    axes = {}
+    for name, values in vary.items():
+        if name not in PARAMETERS:
+            raise ParameterError(f"cannot vary {name!r}; choose from {sorted(PARAMETERS)}")
+        a = np.atleast_1d(np.asarray(values, dtype=float))
+        if a.ndim != 1 or a.size == 0:
+            raise ParameterError(f"values of {name!r} must be a non-empty 1-D array, "
+                                 f"got shape {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ParameterError(f"values of {name!r} hold a non-finite number")
+        axes[name] = a
+    if grid:
+        shape = tuple(len(a) for a in axes.values())
+        mesh = np.meshgrid(*axes.values(), indexing="ij")
+        flat = {n: m.ravel() for n, m in zip(axes, mesh)}
+        return flat, axes, shape
+    lengths = {n: len(a) for n, a in axes.items()}
+    if len(set(lengths.values())) != 1:
+        raise ParameterError(f"design arrays must have one common length, got {lengths}")
+    return dict(axes), {}, ()
+
+
+def _full(sensor: Sensor, params: Mapping[str, np.ndarray], n: int) -> dict[str, np.ndarray]:
+    """Every parameter as an array of shape (n,), base values where not varied.
+
+    The resistor offset follows the thickness in proportion (z / h kept,
+    so a surface resistor stays on the surface) unless it is varied itself.
+    """
+    out = {}
+    for name, (table, fld, _, _) in PARAMETERS.items():
+        if name in params:
+            out[name] = np.broadcast_to(np.asarray(params[name], dtype=float), (n,))
+        elif name == "offset":
+            h0 = sensor.cantilever.thickness
+            out[name] = sensor.offset / h0 * out["thickness"]
+        else:
+            out[name] = np.broadcast_to(float(getattr(getattr(sensor, table), fld)), (n,))
+    return out
+
+
+def _check(sensor: Sensor, p: Mapping[str, np.ndarray], varied) -> None:
+    """Reject impossible designs with the core's own message for the first one."""
+    L, h = p["length"], p["thickness"]
+    ok = (p["length"] > 0) & (p["width"] > 0) & (h > 0) & (p["tip_mass"] >= 0) \
+        & (p["start"] >= 0) & (p["start"] < p["end"]) & (p["end"] <= L * (1 + 1e-12)) \
+        & (p["offset"] != 0) & (np.abs(p["offset"]) <= h / 2 * (1 + 1e-12)) \
+        & (p["youngs_modulus"] > 0) & (p["density"] > 0) \
+        & (p["poisson_ratio"] > -1) & (p["poisson_ratio"] < 0.5) \
+        & (p["bias"] > 0) & (p["gain"] > 0)
+    if np.all(ok):
+        return
+    d = int(np.argmax(~ok))
+    shown = ", ".join(f"{n} = {p[n][d]:.6g} {PARAMETERS[n][3]}".rstrip() for n in varied)
+    try:
+        _sensor_at(sensor, p, d)
+    except ParameterError as exc:
+        raise ParameterError(f"design {d} ({shown}): {exc}") from None
+    raise ParameterError(f"design {d} ({shown}) is not a valid sensor")  # pragma: no cover
+
+
+def _sensor_at(sensor: Sensor, p: Mapping[str, np.ndarray], d: int) -> Sensor:
+    """The :class:`Sensor` of design ``d`` (for messages and tests)."""
+    by_table: dict[str, dict[str, float]] = {}
+    for name, (table, fld, _, _) in PARAMETERS.items():
+        by_table.setdefault(table, {})[fld] = float(p[name][d])
+    s = sensor
+    import dataclasses
+    return dataclasses.replace(
+        s,
+        cantilever=dataclasses.replace(s.cantilever, **by_table["cantilever"]),
+        material=dataclasses.replace(s.material, **by_table["material"]),
+        piezoresistor=dataclasses.replace(s.piezoresistor, **by_table["piezoresistor"]),
+        bridge=dataclasses.replace(s.bridge, **by_table["bridge"]))
+
+
+def _eigenvalues(mu: np.ndarray, n_modes: int) -> np.ndarray:
+    """lambda_1..n for each tip-mass ratio, shape (len(mu), n_modes).
+
+    Each interval (k pi, (k + 1) pi) holds exactly one root
+    (:mod:`piezocantilever.beam.modes`), bracketed here elementwise.
+    """
+    from scipy.optimize import elementwise
+    k = np.arange(n_modes, dtype=float)
+    lo = np.broadcast_to(np.maximum(k * math.pi, 1e-12), (len(mu), n_modes))
+    hi = np.broadcast_to((k + 1) * math.pi, (len(mu), n_modes))
+    res = elementwise.find_root(frequency_equation, (lo, hi), args=(mu[:, None],),
+                                tolerances=dict(xatol=0.0, xrtol=1e-14))
+    if not np.all(res.success):  # pragma: no cover - the brackets are exact
+        raise ArithmeticError("frequency equation root not converged")
+    return res.x
+
+
+def _zero_function(kappa, xi1, xi2):
+    """Z(kappa) of the module docstring times e^{-kappa (1 + xi2)} (no overflow)."""
+    def parts(p):  # tau(p) e^{-p} and sinh(p) sin(p) e^{-p}
+        e = np.exp(-2 * p)
+        sn = np.sin(p)
+        return 0.5 * ((1 - e) * np.cos(p) + (1 + e) * sn), 0.5 * (1 - e) * sn
+
+    p1, p2 = kappa * xi1, kappa * xi2
+    lag = np.exp(p1 - p2)
+    th0, _ = parts(kappa)
+    ch = 0.5 * (1 + np.exp(-2 * kappa)) * np.cos(kappa)  # cosh cos e^{-kappa}
+    th2, ss2 = parts(p2)
+    th1, ss1 = parts(p1)
+    return 0.5 * th0 * (th2 - th1 * lag) - ch * (ss2 - ss1 * lag)
+
+
+# Over 0 <= xi1 < xi2 <= 0.99 the first zero lies at kappa (1 - xi2) in
+# [2.15, 3.14] (scanned with 400 points per span); the bracket below holds it
+# with margin, and Z is checked positive at points under its lower end, so a
+# span for which this would be wrong falls back to the full scan.
+_BRACKET = (1.9, 3.6)
+_GUARD = (0.4, 0.8, 1.2, 1.6)
+_TOL = dict(xatol=0.0, xrtol=1e-13)
+
+
+def rhp_zero_kappa(xi1: np.ndarray, xi2: np.ndarray) -> np.ndarray:
+    """The smallest kappa > 0 with Z(kappa) = 0 for each resistor span.
+
+    Parameters
+    ----------
+    xi1, xi2 : ndarray, shape (n,)
+        Resistor start and end over the beam length, 0 <= xi1 < xi2 <= 1.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        kappa (relative accuracy 1e-13); the zero is
+        s = 2 kappa^2 sqrt(EI / (m L^4)) [rad/s]. NaN where none lies below
+        ``min(2 pi / (1 - xi2), 300)``.
+    """
+    from scipy.optimize import elementwise
+    xi1 = np.asarray(xi1, dtype=float)
+    xi2 = np.asarray(xi2, dtype=float)
+    with np.errstate(divide="ignore"):
+        kmax = np.minimum(_THETA_MAX / np.maximum(1.0 - xi2, 0.0), _KAPPA_CAP)
+        stretch = np.where(xi2 < 1.0, 1.0 / np.maximum(1.0 - xi2, 1e-300), np.inf)
+    lo = np.minimum(_BRACKET[0] * stretch, kmax)
+    hi = np.minimum(_BRACKET[1] * stretch, kmax)
+    guard = lo[:, None] * (np.array(_GUARD)[None, :] / _BRACKET[0])
+    zl = _zero_function(lo, xi1, xi2)
+    zh = _zero_function(hi, xi1, xi2)
+    zg = _zero_function(guard, xi1[:, None], xi2[:, None])
+    fast = (zl > 0) & (zh < 0) & np.all(zg > 0, axis=1) & (hi < kmax)
+    out = np.full(len(xi1), np.nan)
+    if np.any(fast):
+        res = elementwise.find_root(_zero_function, (lo[fast], hi[fast]),
+                                    args=(xi1[fast], xi2[fast]), tolerances=_TOL)
+        out[fast] = res.x
+    slow = np.nonzero(~fast)[0]
+    if len(slow):
+        out[slow] = _scan(xi1[slow], xi2[slow], kmax[slow])
+    return out
+
+
+def _scan(xi1, xi2, kmax):
+    """First sign change of Z on a grid up to kmax, refined (the fallback)."""
+    from scipy.optimize import elementwise
+    grid = np.linspace(0.0, 1.0, _SCAN_POINTS + 1)[1:]
+    kap = kmax[:, None] * grid[None, :]  # (n, points)
+    z = _zero_function(kap, xi1[:, None], xi2[:, None])
+    # Z > 0 below the first grid point (the static slope)
+    change = (np.sign(z[:, 1:]) != np.sign(z[:, :-1])) & (z[:, :-1] != 0)
+    exact = z[:, 0] == 0
+    has = change.any(axis=1)
+    first = np.argmax(change, axis=1)
+    rows = np.nonzero(has)[0]
+    out = np.full(len(xi1), np.nan)
+    if len(rows):
+        a = kap[rows, first[rows]]
+        b = kap[rows, first[rows] + 1]
+        res = elementwise.find_root(_zero_function, (a, b), args=(xi1[rows], xi2[rows]),
+                                    tolerances=_TOL)
+        out[rows] = res.x
+    out[exact] = kap[exact, 0]
+    return out
+
+
+def _gauge_factor(sensor: Sensor, E: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """(dR/R) / eps_bar, as :func:`piezocantilever.readout.piezoresistor.gauge_factor`."""
+    pr = sensor.piezoresistor
+    if pr.stress_state == "narrow":
+        sl, st = E, 0.0
+    else:
+        sl, st = E / (1 - nu ** 2), nu * E / (1 - nu ** 2)
+    geometric = (1 + 2 * nu) if pr.geometric_term else 0.0
+    return geometric + pr.pi_longitudinal * sl + pr.pi_transverse * st
+
+
+def _unique_rows(*cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distinct rows of the stacked columns, shape (n_unique, n_cols), and the
+    inverse index (n,), by one lexicographic sort (``np.unique(axis=0)`` sorts
+    a structured view, ten times slower)."""
+    order = np.lexsort(cols[::-1])
+    stacked = np.stack([c[order] for c in cols], axis=1)
+    new = np.ones(len(order), dtype=bool)
+    new[1:] = np.any(stacked[1:] != stacked[:-1], axis=1)
+    ids = np.cumsum(new) - 1
+    inv = np.empty(len(order), dtype=np.intp)
+    inv[order] = ids
+    return stacked[new], inv
+
+
+def evaluate(sensor: Sensor, parameters: Mapping[str, np.ndarray], *,
+             n_modes: int = 3) -> SweepResult:
+    """Figures of merit for designs derived from ``sensor``.
+
+    Parameters
+    ----------
+    sensor : Sensor
+        The base design; fields not in ``parameters`` keep its values.
+    parameters : mapping of name -> ndarray, each shape (n_designs,)
+        Names from :data:`PARAMETERS`, SI units.
+    n_modes : int
+        Natural frequencies to return per design, >= 1.
+
+    Returns
+    -------
+    SweepResult
+        (``axes`` and ``shape`` empty; see :func:`sweep` for grids.)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from piezocantilever import presets
+    >>> r = evaluate(presets.prc400(), {"thickness": np.array([3.5e-6])})
+    >>> round(float(r.stiffness[0]), 3), round(float(r.rhp_zero_ratio[0]), 2)
+    (1.415, 6.08)
+    """
+    if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)) or n_modes < 1:
+        raise ParameterError(f"number of modes = {n_modes!r} must be an integer >= 1")
+    if not parameters:
+        raise ParameterError("nothing to evaluate: give at least one parameter array")
+    for name in parameters:
+        if name not in PARAMETERS:
+            raise ParameterError(f"cannot vary {name!r}; choose from {sorted(PARAMETERS)}")
+    lengths = {len(np.atleast_1d(v)) for v in parameters.values()}
+    if len(lengths) != 1:
+        raise ParameterError(f"design arrays must have one common length, got {lengths}")
+    n = lengths.pop()
+    p = _full(sensor, {k: np.atleast_1d(v) for k, v in parameters.items()}, n)
+    _check(sensor, p, list(parameters))
+    L, b, h = p["length"], p["width"], p["thickness"]
+    E, rho = p["youngs_modulus"], p["density"]
+    EI = E * b * h ** 3 / 12.0
+    m = rho * b * h
+    k = 3.0 * EI / L ** 3
+    mu = p["tip_mass"] / (m * L)
+    scale = np.sqrt(EI / (m * L ** 4))  # Omega [rad/s]
+
+    umu, inv = _unique_rows(mu)
+    lam = _eigenvalues(umu[:, 0], int(n_modes))[inv]  # (n, n_modes)
+    omega = lam ** 2 * scale[:, None]
+
+    L1, L2 = p["start"], p["end"]
+    D2 = (L2 * (2 * L - L2) - L1 * (2 * L - L1)) / (2 * EI)  # MODEL.md section 3
+    cpz = (p["gain"] * sensor.bridge.active_arms * p["bias"] / 4.0
+           * _gauge_factor(sensor, E, p["poisson_ratio"]) * p["offset"] / (L2 - L1))
+    vpn = cpz * D2
+
+    xi, inv = _unique_rows(L1 / L, np.minimum(L2 / L, 1.0))
+    kappa = rhp_zero_kappa(xi[:, 0], xi[:, 1])[inv]
+    zero = 2 * kappa ** 2 * scale
+    return SweepResult(parameters={k_: np.array(p[k_]) for k_ in parameters},
+                       stiffness=k, frequencies_hz=omega / (2 * math.pi),
+                       volts_per_newton=vpn, rhp_zero=zero, rhp_zero_ratio=zero / omega[:, 0],
+                       tip_mass_ratio=mu)
+
+
+def _evaluate_chunk(sensor: Sensor, parameters: Mapping[str, np.ndarray],
+                    n_modes: int) -> SweepResult:
+    return evaluate(sensor, parameters, n_modes=n_modes)
+
+
+def _concat(parts: list[SweepResult], names) -> SweepResult:
+    cat = np.concatenate
+    return SweepResult(parameters={n: cat([r.parameters[n] for r in parts]) for n in names},
+                       stiffness=cat([r.stiffness for r in parts]),
+                       frequencies_hz=cat([r.frequencies_hz for r in parts]),
+                       volts_per_newton=cat([r.volts_per_newton for r in parts]),
+                       rhp_zero=cat([r.rhp_zero for r in parts]),
+                       rhp_zero_ratio=cat([r.rhp_zero_ratio for r in parts]),
+                       tip_mass_ratio=cat([r.tip_mass_ratio for r in parts]))
+
+
+def sweep(sensor: Sensor, *, vary: Mapping[str, object], grid: bool = True,
+          n_modes: int = 3, chunk_size: int | None = None, scheduler=None) -> SweepResult:
+    """Evaluate a family of designs around ``sensor``.
+
+    Parameters
+    ----------
+    sensor : Sensor
+        The base design.
+    vary : mapping of name -> array_like
+        Values to take, SI units, names from :data:`PARAMETERS`.
+    grid : bool
+        Cartesian product of the values (True) or a list of designs.
+    n_modes : int
+        Natural frequencies per design.
+    chunk_size : int, optional
+        Designs per piece: the sweep is evaluated piece by piece (in this
+        process, or one task per piece on Dask). Default 20 000 here (the
+        root finders' work arrays then stay in cache: faster than one
+        piece), 50 000 on Dask.
+    scheduler : str or ``distributed.Client``, optional
+        A Dask scheduler address (``tcp://host:8786``) or a client: the
+        pieces run on that cluster (the optional ``dask`` extra). The
+        numbers are the same as in one process: each design's computation
+        is elementwise (tested).
+
+    Returns
+    -------
+    SweepResult
+    """
+    flat, axes, shape = design_arrays(vary, grid=grid)
+    n = len(next(iter(flat.values())))
+    if chunk_size is not None and (isinstance(chunk_size, bool) or chunk_size < 1):
+        raise ParameterError(f"chunk_size = {chunk_size!r} must be an integer >= 1")
+    size = int(chunk_size or (_LOCAL_PIECE if scheduler is None else 50_000))
+    if scheduler is None and size >= n:
+        r = evaluate(sensor, flat, n_modes=n_modes)
+    else:
+        # validate everything up front, so no remote task fails on bad input
+        _check(sensor, _full(sensor, flat, n), list(flat))
+        pieces = [{k: v[i:i + size] for k, v in flat.items()} for i in range(0, n, size)]
+        if scheduler is None:
+            parts = [evaluate(sensor, piece, n_modes=n_modes) for piece in pieces]
+        else:
+            parts = _run_on_dask(scheduler, sensor, pieces, n_modes)
+        r = _concat(parts, list(flat))
+    return SweepResult(parameters=r.parameters, stiffness=r.stiffness,
+                       frequencies_hz=r.frequencies_hz, volts_per_newton=r.volts_per_newton,
+                       rhp_zero=r.rhp_zero, rhp_zero_ratio=r.rhp_zero_ratio,
+                       tip_mass_ratio=r.tip_mass_ratio, axes=axes, shape=shape)
+
+
+def _run_on_dask(scheduler, sensor, pieces, n_modes) -> list[SweepResult]:
+    try:
+        import distributed
+    except ImportError:  # pragma: no cover - depends on the environment
+        raise ImportError("a sweep on a Dask cluster needs the optional 'dask' extra: "
+                          "pip install 'piezocantilever[dask]'") from None
+    own = not isinstance(scheduler, distributed.Client)
+    if own:
+        if not isinstance(scheduler, str) or not scheduler:
+            raise ParameterError(f"scheduler = {scheduler!r} must be an address such as "
+                                 "'tcp://127.0.0.1:8786' or a distributed.Client")
+        try:
+            client = distributed.Client(scheduler, timeout="10s")
+        except OSError as exc:
+            raise ParameterError(f"cannot reach the Dask scheduler at {scheduler!r}: "
+                                 f"{exc}") from None
+    else:
+        client = scheduler
+    try:
+        futures = client.map(_evaluate_chunk, [sensor] * len(pieces), pieces,
+                             [n_modes] * len(pieces), pure=False)
+        return client.gather(futures)
+    finally:
+        if own:
+            client.close()
