@@ -63,8 +63,11 @@ def continuous_plant(sensor: Sensor, n_modes: int, base_input: str) -> tuple[Lin
     Ds = rz.D[:, [0]]
     Df = rz.D[:, [1]]
     if base_input == "position":
+        if np.any(Ds != 0):  # an S'' feedthrough would make s^2 D_S improper
+            raise ValueError("the position-input plant needs a realisation without S'' "
+                             "feedthrough")
         Bb = A @ A @ Bs
-        Db = rz.C @ A @ Bs + Ds  # Ds is zero: the realisation has no S'' feedthrough
+        Db = rz.C @ A @ Bs
         unit = "m"
     else:
         Bb, Db, unit = Bs, Ds, "m/s^2"

@@ -208,7 +208,7 @@ class InverseEstimator(LinearFilterEstimator):
 
 
 def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "position",
-          bandwidth_hz: float = 20e3, lowpass_order: int = 2,
+          bandwidth_hz: float = 50e3, lowpass_order: int = 4,
           warn_nyquist: bool = True) -> InverseEstimator:
     """The ``inverse`` estimator (module docstring).
 

@@ -175,7 +175,7 @@ def _run_with_gaps(A1, B1, C1, D1, A2, B2, C2, D2, x, v, b, y, ylast):
 
 
 def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "position",
-          bandwidth_hz: float = 20e3, force_model: str = "random-walk",
+          bandwidth_hz: float = 50e3, force_model: str = "random-walk",
           process_noise: float | None = None, voltage_noise_density: float | None = None,
           base_noise_std: float | None = None, temperature: float = 300.0,
           warn_nyquist: bool = True) -> KalmanEstimator:

@@ -1,0 +1,246 @@
+"""The paper's estimation path, made to work (paper eqs. 13-25, MODEL.md
+sections 6-7, choice (d)).
+
+The paper differentiates its inverse and feeds it the observer's estimate
+of V_o'. Its printed elimination of f'' divides by C_ss B_4ss, which is zero
+(MODEL.md section 6), so the inverse used here is the relative-degree one:
+with x' = A x + B_f f + B_S S'', V = C x + D_res f (static-correction DPM-n),
+
+    V' = C A x + C B_S S'' + C B_f f + D_res f' = C A x + D_res f'
+
+(C B = 0: C reads positions, B drives accelerations), so f' = (V' - C A x) /
+D_res: the differentiated inverse takes the observer's V_o' and integrates
+to f. It has two defects, and this is how each is fixed.
+
+1. The integration of V_o' has no anchor: any bias of the observer drifts.
+   It is replaced by a complementary filter that takes the low frequencies
+   from V_o itself: V_c = (V_o' + eps V_o) / (s + eps), equal to V_o when
+   the derivative is exact; sampled by backward Euler,
+   V_c[k] = (V_c[k-1] + dt V_o'[k] + eps dt V_o[k]) / (1 + eps dt), which is
+   exactly V_o for a backward-difference derivative. ``complementary_hz`` =
+   eps / 2 pi.
+2. Its poles are the zeros of G_f, one of them in the right half plane
+   (about +6.1 omega_1): it diverges. The zeros outside the unit circle are
+   reflected and the result band-limited, exactly as in the ``inverse``
+   method (:mod:`piezocantilever.estimation.inverse`), driven by V_c and S''.
+
+V_o' comes from the variable-structure observer (eqs. 21-25) on V_o; S''
+is the measured base acceleration, or, for a position input, the output of
+two VSOs in cascade (S -> S' -> S''), as the paper does. The whole path is
+one compiled loop, so streaming and batch agree sample for sample.
+
+What to expect: with exact derivatives this is the ``inverse`` method; with
+observed ones it can only add the observers' lag, chattering and noise
+gain, and, for a position input, the noise of a twice-differentiated base
+position. The estimation study measures by how much.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from ..parameters import Sensor
+from . import _kernels
+from ._plant import sampled_plant
+from .base import EstimationError, ForceEstimator, nyquist_warning
+from .inverse import butterworth, inverse_partial_fractions, modal_realization, series
+from .observer import VariableStructureObserver, vso_gains
+
+__all__ = ["PaperEstimator", "build"]
+
+
+@numba.njit(cache=True)
+def _paper_run(v, b, par, st, M, x, y1, out):
+    """The paper path over a chunk; out (n_time, 4) = [force, V_o', V_c, S''].
+
+    par = [dt, k0v, k1v, k2v, k0a, k1a, k2a, k0b, k1b, k2b, eps, position]
+    st  = [Vhat, pV, Shat, pS, S1hat, pS1, Vc]
+    """
+    dt = par[0]
+    n = x.shape[0]
+    p = y1.shape[0]
+    xn = np.empty(n)
+    position = par[11] > 0.5
+    denom = 1.0 + par[10] * dt
+    for k in range(v.shape[0]):
+        # VSO on V
+        e = v[k] - st[0]
+        sg = 1.0 if e > 0.0 else (-1.0 if e < 0.0 else 0.0)
+        dv = st[1] + par[1] * e
+        st[0] += dt * dv
+        st[1] += dt * (par[2] * sg + par[3] * e)
+        if position:
+            e = b[k] - st[2]
+            sg = 1.0 if e > 0.0 else (-1.0 if e < 0.0 else 0.0)
+            ds = st[3] + par[4] * e
+            st[2] += dt * ds
+            st[3] += dt * (par[5] * sg + par[6] * e)
+            e = ds - st[4]
+            sg = 1.0 if e > 0.0 else (-1.0 if e < 0.0 else 0.0)
+            acc = st[5] + par[7] * e
+            st[4] += dt * acc
+            st[5] += dt * (par[8] * sg + par[9] * e)
+        else:
+            acc = b[k]
+        st[6] = (st[6] + dt * dv + par[10] * dt * v[k]) / denom
+        u0 = st[6]
+        for j in range(p):
+            a = M[n + j, n] * u0 + M[n + j, n + 1] * acc
+            for i in range(n):
+                a += M[n + j, i] * x[i]
+            y1[j] = a
+        for r in range(n):
+            a = M[r, n] * u0 + M[r, n + 1] * acc
+            for i in range(n):
+                a += M[r, i] * x[i]
+            xn[r] = a
+        for r in range(n):
+            x[r] = xn[r]
+        out[k, 0] = y1[0]
+        out[k, 1] = dv
+        out[k, 2] = u0
+        out[k, 3] = acc
+
+
+class PaperEstimator(ForceEstimator):
+    """Observer-estimated V_o' (and S'') into the stabilised differentiated inverse.
+
+    ``update_many_all`` returns (n_time, 4): force [N], V_o' estimate [V/s],
+    V_c [V], S'' used [m/s^2]. A NaN input holds the last force (``held``).
+    """
+
+    def __init__(self, *, dt, base_input, par, filt, notes, info) -> None:
+        self.name = "paper"
+        self.dt = dt
+        self.base_input = base_input
+        self._par = par
+        self._M = _kernels.pack(filt.Ad, filt.Bd, filt.C, filt.D)
+        self._filt = filt
+        self._x = np.zeros(filt.Ad.shape[0])
+        self._y1 = np.zeros(filt.C.shape[0])
+        self._st = np.zeros(7)
+        self._v1 = np.empty(1)
+        self._b1 = np.empty(1)
+        self._o1 = np.empty((1, 4))
+        self._last = 0.0
+        self.notes = tuple(notes)
+        self.info = dict(info)
+        self.held = False
+
+    def reset(self) -> None:
+        self._x[:] = 0.0
+        self._st[:] = 0.0
+        self._last = 0.0
+        self.held = False
+
+    def update(self, voltage: float, base: float) -> float:
+        voltage = float(voltage)
+        base = float(base)
+        if not (math.isfinite(voltage) and math.isfinite(base)):
+            self.held = True
+            return self._last
+        self._v1[0] = voltage
+        self._b1[0] = base
+        _paper_run(self._v1, self._b1, self._par, self._st, self._M, self._x, self._y1, self._o1)
+        self.held = False
+        self._last = float(self._o1[0, 0])
+        return self._last
+
+    def update_many(self, voltage, base) -> np.ndarray:
+        return self.update_many_all(voltage, base)[:, 0]
+
+    def update_many_all(self, voltage, base) -> np.ndarray:
+        v = np.ascontiguousarray(np.asarray(voltage, float).reshape(-1))
+        b = np.ascontiguousarray(np.asarray(base, float).reshape(-1))
+        if v.shape != b.shape:
+            raise EstimationError(f"voltage has {v.shape[0]} samples but base has {b.shape[0]}")
+        out = np.empty((v.shape[0], 4))
+        bad = ~(np.isfinite(v) & np.isfinite(b))
+        if not bad.any():
+            _paper_run(v, b, self._par, self._st, self._M, self._x, self._y1, out)
+        else:
+            for k in range(v.shape[0]):
+                if bad[k]:
+                    out[k] = (self._last, np.nan, np.nan, np.nan)
+                    self.held = True
+                else:
+                    self.update(v[k], b[k])
+                    out[k] = self._o1[0]
+        if v.shape[0]:
+            self._last = float(out[-1, 0])
+        return out
+
+
+def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "position",
+          bandwidth_hz: float = 50e3, lowpass_order: int = 4, observer_hz: float = 100e3,
+          voltage_bound: float | None = None, k1: float | None = None,
+          base_observer_hz: float = 50e3, base_bounds: tuple[float, float] = (1e3, 1e9),
+          complementary_hz: float = 1e3, force_scale: float = 1e-7,
+          warn_nyquist: bool = True) -> PaperEstimator:
+    """The ``paper`` estimator (module docstring).
+
+    Parameters
+    ----------
+    bandwidth_hz, lowpass_order : float, int
+        Band limit of the stabilised inverse, as for ``inverse``.
+    observer_hz : float
+        Bandwidth of the VSO on V_o (k0 = 2 w, k2 = w^2) [Hz].
+    voltage_bound : float, optional
+        Bound on |V_o''| [V/s^2]; default |S| force_scale omega_1^2 (a force of
+        ``force_scale`` [N] moving at the first natural frequency).
+    k1 : float, optional
+        Switching gain of the V_o observer [V/s^2]; default 1.5 x the bound;
+        must exceed it.
+    base_observer_hz : float
+        Bandwidth of the two base VSOs (position input only) [Hz].
+    base_bounds : (float, float)
+        Bounds on |S''| [m/s^2] and |S'''| [m/s^3] for the two base VSOs;
+        their k1 are 1.5 x these.
+    complementary_hz : float
+        Crossover eps / 2 pi of the complementary filter [Hz].
+    """
+    for name, val in (("bandwidth_hz", bandwidth_hz), ("observer_hz", observer_hz),
+                      ("base_observer_hz", base_observer_hz),
+                      ("complementary_hz", complementary_hz)):
+        if not (isinstance(val, (int, float)) and math.isfinite(val) and 0 < val < 0.5 / dt):
+            raise EstimationError(f"{name} = {val!r} Hz must lie in (0, {0.5 / dt:.6g}) Hz, "
+                                  f"below the Nyquist frequency")
+    plant = sampled_plant(sensor, n_modes, "acceleration", dt)
+    if warn_nyquist:
+        nyquist_warning(plant.omega, dt, n_modes=n_modes)
+    S = float(plant.continuous.dc_gain()[0, 0])
+    w1 = float(plant.omega[0])
+    bound = abs(S) * force_scale * w1 ** 2 if voltage_bound is None else voltage_bound
+    g = vso_gains(bandwidth_hz=observer_hz, bound=bound)
+    if k1 is not None:
+        g["k1"] = k1
+    # constructing the observers validates the gains (k1 > bound, Euler stability)
+    VariableStructureObserver(dt=dt, bound=bound, **g)
+    gb = [vso_gains(bandwidth_hz=base_observer_hz, bound=bb) for bb in base_bounds]
+    for gg, bb in zip(gb, base_bounds):
+        VariableStructureObserver(dt=dt, bound=bb, **gg)
+    pf = inverse_partial_fractions(plant.discrete, reflect=True)
+    filt = series(modal_realization(pf), butterworth(lowpass_order, bandwidth_hz, dt))
+    eps = 2 * math.pi * complementary_hz
+    par = np.array([dt, g["k0"], g["k1"], g["k2"], gb[0]["k0"], gb[0]["k1"], gb[0]["k2"],
+                    gb[1]["k0"], gb[1]["k1"], gb[1]["k2"], eps,
+                    1.0 if base_input == "position" else 0.0])
+    notes = ("paper path: VSO (eqs. 21-25) estimate of V_o' into the differentiated "
+             f"relative-degree inverse of DPM-{n_modes} (C_ss B_4ss = 0, so eqs. 17-20 are "
+             "not used as printed)",
+             f"stabilised: (1) the integration of V_o' is anchored to V_o by a complementary "
+             f"filter crossing over at {complementary_hz:.6g} Hz; (2) zeros outside the unit "
+             f"circle reflected, Butterworth order {lowpass_order} band limit at "
+             f"{bandwidth_hz:.6g} Hz (as the 'inverse' method)",
+             f"V_o observer: bandwidth {observer_hz:.6g} Hz, k1 = {g['k1']:.3g} V/s^2 > bound "
+             f"{bound:.3g} V/s^2; chattering of V_o' per sample k1 dt = {g['k1'] * dt:.3g} V/s",
+             "base: " + ("measured S''" if base_input == "acceleration" else
+                         f"S'' from two cascaded VSOs on S at {base_observer_hz:.6g} Hz"))
+    info = {"model": f"DPM-{n_modes} static-correction", "observer": g,
+            "voltage_bound": bound, "base_observers": gb, "complementary_hz": complementary_hz,
+            "bandwidth_hz": bandwidth_hz}
+    return PaperEstimator(dt=dt, base_input=base_input, par=par, filt=filt, notes=notes,
+                          info=info)
