@@ -18,7 +18,7 @@ from ..parameters import ParameterError
 __all__ = ["main", "build_parser", "COMMANDS"]
 
 # module names in this package, in the order `--help` lists them
-COMMANDS = ["info", "modes", "sensitivity", "frf", "simulate", "reproduce"]
+COMMANDS = ["info", "modes", "sensitivity", "frf", "simulate", "reproduce", "sweep"]
 
 
 def build_parser() -> argparse.ArgumentParser:
