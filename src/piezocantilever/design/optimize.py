@@ -1,0 +1,362 @@
+"""Constrained optimisation of a cantilever design over geometry and bias.
+
+Goal ``force-resolution``: minimise the minimum detectable force over a band,
+computed with the DPM (:func:`piezocantilever.readout.noise.resolution`,
+``mdf_dynamic``: every noise source referred to the force through the DPM's
+frequency response). The same search is repeated with the static lumped
+figure a designer would use without the DPM (the piezoD-style figure): the
+LPM sensitivity (MODEL.md section 5, 2L / (2L - l_pr) too high) and the
+thermomechanical noise taken as white at 4 k_B T k / (omega_1 Q_1)
+(Gabrielson 1993), and the two answers are compared.
+
+Variables (``vary``): ``thickness``, ``length``, ``width`` [m], ``end`` (the
+resistor's end L2, searched as the fraction L2 / L so that it stays on the
+beam), ``bias`` [V]. When the design carries a
+:class:`~piezocantilever.readout.noise.ResistorGeometry`, the resistance
+and the carrier count follow the resistor length; otherwise the resistance
+scales with the resistor length at the configured sheet resistance
+(R L_p0 / L_p) and the carrier count (if any) with its volume.
+
+Constraints: ``f1`` [Hz] (first resonance, with tip mass), ``power`` [W]
+(self-heating of one arm, V_b^2 / (4 R)), ``stiffness`` [N/m],
+``resistance`` [ohm], ``thickness``/``length``/``width`` [m], ``bias`` [V],
+written ``"f1>=20kHz"`` or ``"power<=2mW"`` and parsed with pint.
+
+Search: each variable in log scale mapped onto [0, 1] within its bounds;
+scipy.optimize.minimize (SLSQP) from the nominal design and ``starts - 1``
+seeded random points; the best feasible result wins. A constraint is
+reported active when its slack is below 0.1 % of its limit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+
+from ..beam.modes import mode_set
+from ..config import parse_quantity
+from ..parameters import ParameterError, Sensor
+from ..readout.noise import (BOLTZMANN, NoiseModel, ResistorGeometry, _check_band,
+                             bias_power, resolution)
+
+__all__ = ["DesignError", "Constraint", "parse_constraint", "DesignResult",
+           "optimize_design", "VARIABLES", "CONSTRAINTS", "GOALS", "evaluate_design"]
+
+GOALS = ("force-resolution",)
+VARIABLES = ("thickness", "length", "width", "end", "bias")
+CONSTRAINTS = {"f1": "[frequency]", "power": "[power]", "stiffness": "[force] / [length]",
+               "resistance": "[electric_potential] / [current]", "thickness": "[length]",
+               "length": "[length]", "width": "[length]", "bias": "[electric_potential]"}
+_UNITS = {"f1": "Hz", "power": "W", "stiffness": "N/m", "resistance": "ohm",
+          "thickness": "m", "length": "m", "width": "m", "bias": "V", "end": "m"}
+
+
+class DesignError(ParameterError):
+    """A design problem that cannot be posed as asked."""
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """``quantity op limit`` with op ``>=`` or ``<=``, limit in SI units."""
+
+    quantity: str
+    op: str
+    limit: float
+    text: str = ""
+
+    def __post_init__(self) -> None:
+        if self.quantity not in CONSTRAINTS:
+            raise DesignError(f"constraint on {self.quantity!r} is not supported; choose from "
+                              f"{', '.join(CONSTRAINTS)}")
+        if self.op not in (">=", "<="):
+            raise DesignError(f"constraint operator {self.op!r} must be '>=' or '<='")
+        if not (math.isfinite(self.limit) and self.limit > 0):
+            raise DesignError(f"constraint limit {self.limit!r} must be positive and finite")
+
+    def slack(self, value: float) -> float:
+        """Relative slack, >= 0 when satisfied: value / limit - 1 or its negative."""
+        r = value / self.limit - 1.0
+        return r if self.op == ">=" else -r
+
+
+_CON = re.compile(r"^\s*([a-z0-9_]+)\s*(>=|<=)\s*(.+?)\s*$")
+
+
+def parse_constraint(text: str) -> Constraint:
+    """``"f1>=20kHz"`` -> Constraint("f1", ">=", 20000.0)."""
+    m = _CON.match(text or "")
+    if not m:
+        raise DesignError(f"constraint {text!r} must read QUANTITY>=VALUE or "
+                          "QUANTITY<=VALUE, e.g. 'f1>=20kHz'")
+    name, op, value = m.groups()
+    if name not in CONSTRAINTS:
+        raise DesignError(f"constraint {text!r}: {name!r} is not supported; choose from "
+                          f"{', '.join(CONSTRAINTS)}")
+    # pint reads "20kHz" as 20 kHz only with a space after the number
+    value = re.sub(r"^([-+0-9.eE]+)\s*([A-Za-z])", r"\1 \2", value)
+    limit = parse_quantity(value, CONSTRAINTS[name], where=f"constraint {name}")
+    return Constraint(quantity=name, op=op, limit=limit, text=text.strip())
+
+
+@dataclass(frozen=True)
+class _Problem:
+    sensor: Sensor
+    noise: NoiseModel
+    geometry: ResistorGeometry | None
+    band: tuple
+    vary: tuple
+    lo: np.ndarray
+    hi: np.ndarray
+    points: int
+
+    def design(self, u: np.ndarray) -> tuple[Sensor, NoiseModel]:
+        vals = dict(zip(self.vary, np.exp(np.log(self.lo) + np.clip(u, 0, 1)
+                                          * (np.log(self.hi) - np.log(self.lo)))))
+        return _apply(self.sensor, self.noise, self.geometry, vals)
+
+
+def _apply(sensor: Sensor, noise: NoiseModel, geometry, vals: dict):
+    s0 = sensor
+    c = s0.cantilever
+    L = vals.get("length", c.length)
+    cant = dataclasses.replace(c, length=L, width=vals.get("width", c.width),
+                               thickness=vals.get("thickness", c.thickness))
+    pr = s0.piezoresistor
+    frac = vals.get("end", pr.end / c.length)
+    start = pr.start * L / c.length
+    end = frac * L
+    lp, lp0 = end - start, pr.length
+    if geometry is not None:
+        R = geometry.resistance(lp)
+        N = geometry.carrier_count(lp) if geometry.carrier_concentration is not None \
+            else noise.carrier_count
+    else:
+        R = pr.resistance * lp / lp0
+        N = None if noise.carrier_count is None else noise.carrier_count * lp / lp0
+    offset = None if pr.offset is None else pr.offset * cant.thickness / c.thickness
+    piezo = dataclasses.replace(pr, start=start, end=end, resistance=R, offset=offset)
+    br = dataclasses.replace(s0.bridge, bias=vals.get("bias", s0.bridge.bias))
+    s = dataclasses.replace(s0, cantilever=cant, piezoresistor=piezo, bridge=br)
+    nm = dataclasses.replace(noise, carrier_count=N) if N is not None else noise
+    return s, nm
+
+
+def evaluate_design(sensor: Sensor, noise: NoiseModel, *, band, points: int = 400) -> dict:
+    """The quantities a design is judged by, in SI units.
+
+    ``mdf_dpm`` [N] is the DPM figure (``mdf_dynamic``); ``mdf_lumped`` [N]
+    the static lumped one (module docstring).
+    """
+    lo, hi = _check_band(band)
+    r = resolution(sensor, noise, band=(lo, hi), points=points)
+    ms = mode_set(sensor, 1)
+    w1 = float(ms.omega[0])
+    q1 = 1.0 / (2.0 * sensor.damping.zeta(1)[0])
+    # static lumped figure: all sources but the shaped thermomechanical one,
+    # plus white thermomechanical force noise, over the LPM sensitivity
+    v2 = sum(r.rms[k] ** 2 for k in ("johnson", "hooge", "amplifier", "base_sensor"))
+    tm_force = 4 * BOLTZMANN * noise.temperature * sensor.stiffness / (w1 * q1) * (hi - lo)
+    mdf_lumped = math.sqrt(v2 / r.lumped_sensitivity ** 2 + tm_force)
+    c = sensor.cantilever
+    return {"mdf_dpm": r.mdf_dynamic, "mdf_static": r.mdf_static, "mdf_lumped": mdf_lumped,
+            "f1": w1 / (2 * math.pi), "power": bias_power(sensor)["per_arm_W"],
+            "stiffness": sensor.stiffness, "resistance": sensor.piezoresistor.resistance,
+            "thickness": c.thickness, "length": c.length, "width": c.width,
+            "bias": sensor.bridge.bias, "end": sensor.piezoresistor.end,
+            "sensitivity": r.sensitivity, "lumped_sensitivity": r.lumped_sensitivity}
+
+
+@dataclass(frozen=True)
+class DesignResult:
+    """Outcome of :func:`optimize_design` (SI units throughout).
+
+    ``optimum`` and ``lumped_optimum`` hold :func:`evaluate_design` of the
+    best design under the DPM figure and under the static lumped figure;
+    ``constraints`` lists each constraint at the DPM optimum with its value,
+    slack and whether it is active; ``starts`` gives each start's outcome.
+    """
+
+    goal: str
+    band: tuple
+    vary: tuple
+    nominal: dict
+    optimum: dict
+    lumped_optimum: dict
+    constraints: tuple
+    starts: tuple
+    sensor: Sensor
+    feasible: bool
+
+    def to_dict(self) -> dict:
+        dpm_of_lumped = self.lumped_optimum["mdf_dpm"]
+        return {
+            "goal": self.goal, "band_Hz": list(self.band), "vary": list(self.vary),
+            "units": {k: _UNITS.get(k, "N" if k.startswith("mdf") else "V/N")
+                      for k in self.optimum},
+            "nominal": self.nominal, "optimum": self.optimum,
+            "lumped_optimum": self.lumped_optimum,
+            "dpm_vs_lumped": {
+                "mdf_of_dpm_optimum_N": self.optimum["mdf_dpm"],
+                "mdf_of_lumped_optimum_by_dpm_N": dpm_of_lumped,
+                "mdf_of_lumped_optimum_as_claimed_N": self.lumped_optimum["mdf_lumped"],
+                "lumped_design_worse_by": dpm_of_lumped / self.optimum["mdf_dpm"] - 1.0,
+                "lumped_claim_optimistic_by": 1.0 - self.lumped_optimum["mdf_lumped"]
+                / dpm_of_lumped,
+            },
+            "constraints": list(self.constraints), "starts": list(self.starts),
+            "feasible": self.feasible,
+        }
+
+
+def _default_bounds(sensor: Sensor, name: str) -> tuple[float, float]:
+    c = sensor.cantilever
+    if name in ("thickness", "length", "width"):
+        v = getattr(c, name)
+        return v / 3, v * 3
+    if name == "end":
+        lo = max(0.05, (sensor.piezoresistor.start / c.length) + 0.02)
+        return lo, 1.0
+    return 0.1, 10.0  # bias [V]
+
+
+def optimize_design(sensor: Sensor, noise: NoiseModel, *, band, goal: str = "force-resolution",
+                    vary=("thickness", "end", "bias"), constraints=(), bounds=None,
+                    geometry: ResistorGeometry | None = None, starts: int = 6, seed: int = 0,
+                    points: int = 300) -> DesignResult:
+    """Optimise ``vary`` of ``sensor`` for ``goal`` under ``constraints``.
+
+    Parameters
+    ----------
+    sensor, noise : Sensor, NoiseModel
+        The starting design and its readout noise.
+    band : (float, float)
+        Measurement band [Hz].
+    vary : sequence of str or comma-separated str
+        From :data:`VARIABLES`.
+    constraints : sequence of Constraint or str
+    bounds : dict, optional
+        name -> (low, high) in SI units (``end`` as the fraction L2 / L);
+        defaults: a factor 3 either way for the geometry, L2/L in [0.05, 1],
+        bias in [0.1, 10] V.
+    geometry : ResistorGeometry, optional
+        Makes the resistance and carrier count follow the resistor length.
+    starts : int
+        Number of starts (the nominal design and ``starts - 1`` seeded random ones).
+
+    Returns
+    -------
+    DesignResult
+    """
+    if goal not in GOALS:
+        raise DesignError(f"goal = {goal!r} must be one of {list(GOALS)}")
+    if isinstance(vary, str):
+        vary = [v.strip() for v in vary.split(",") if v.strip()]
+    vary = tuple(vary)
+    if not vary:
+        raise DesignError("nothing to vary: give at least one of " + ", ".join(VARIABLES))
+    for v in vary:
+        if v not in VARIABLES:
+            raise DesignError(f"cannot vary {v!r}; choose from {', '.join(VARIABLES)}")
+    if len(set(vary)) != len(vary):
+        raise DesignError(f"variable list {list(vary)} names one twice")
+    if isinstance(starts, bool) or not isinstance(starts, int) or starts < 1:
+        raise DesignError(f"starts = {starts!r} must be an integer >= 1")
+    cons = tuple(parse_constraint(c) if isinstance(c, str) else c for c in constraints)
+    band = _check_band(band)
+    bounds = dict(bounds or {})
+    for k in bounds:
+        if k not in vary:
+            raise DesignError(f"bounds given for {k!r}, which is not varied")
+    lo, hi = [], []
+    for v in vary:
+        a, b = bounds.get(v, _default_bounds(sensor, v))
+        if not (0 < a < b and math.isfinite(b)):
+            raise DesignError(f"bounds of {v!r} = ({a!r}, {b!r}) must satisfy 0 < low < high")
+        lo.append(a)
+        hi.append(b)
+    prob = _Problem(sensor=sensor, noise=noise, geometry=geometry, band=band, vary=vary,
+                    lo=np.array(lo, float), hi=np.array(hi, float), points=points)
+
+    cache: dict = {}
+
+    def ev(u):
+        key = tuple(np.round(np.asarray(u, float), 12))
+        if key not in cache:
+            try:
+                s, nm = prob.design(np.asarray(u, float))
+                cache[key] = evaluate_design(s, nm, band=band, points=points)
+            except ParameterError:
+                cache[key] = None
+        return cache[key]
+
+    def u_of(vals: dict) -> np.ndarray:
+        x = np.array([vals[v] for v in vary], float)
+        return np.clip((np.log(x) - np.log(prob.lo)) / (np.log(prob.hi) - np.log(prob.lo)),
+                       0, 1)
+
+    def run(figure: str):
+        def obj(u):
+            e = ev(u)
+            return 50.0 if e is None else math.log(e[figure] * 1e12)
+
+        def con_fun(u):
+            e = ev(u)
+            if e is None:
+                return -np.ones(len(cons))
+            return np.array([c.slack(e[c.quantity]) for c in cons])
+        rng = np.random.default_rng(seed)
+        nominal_vals = {v: _current(sensor, v) for v in vary}
+        u_starts = [u_of(nominal_vals)] + [rng.uniform(0, 1, len(vary))
+                                           for _ in range(starts - 1)]
+        outs = []
+        for k, u0 in enumerate(u_starts):
+            kw = {"constraints": [{"type": "ineq", "fun": con_fun}]} if cons else {}
+            res = minimize(obj, u0, method="SLSQP", bounds=[(0, 1)] * len(vary),
+                           options={"maxiter": 200, "ftol": 1e-10}, **kw)
+            e = ev(res.x)
+            feas = e is not None and all(c.slack(e[c.quantity]) >= -1e-6 for c in cons)
+            outs.append({"start": k, "u": res.x, "eval": e, "feasible": bool(feas),
+                         "objective": None if e is None else e[figure],
+                         "iterations": int(res.nit), "message": str(res.message)})
+        good = [o for o in outs if o["feasible"]]
+        pool = good or [o for o in outs if o["eval"] is not None]
+        best = min(pool, key=lambda o: o["objective"])
+        return best, outs, bool(good)
+
+    best, outs, feasible = run("mdf_dpm")
+    best_l, _, _ = run("mdf_lumped")
+    sensor_opt, _ = prob.design(best["u"])
+    con_rep = []
+    for c in cons:
+        val = best["eval"][c.quantity]
+        sl = c.slack(val)
+        con_rep.append({"constraint": c.text or f"{c.quantity}{c.op}{c.limit}",
+                        "value": val, "limit": c.limit, "unit": _UNITS[c.quantity],
+                        "slack": sl, "active": bool(abs(sl) < 1e-3)})
+    for v, a, b, uv in zip(vary, prob.lo, prob.hi, best["u"]):
+        if uv < 1e-4 or uv > 1 - 1e-4:
+            con_rep.append({"constraint": f"bound of {v}", "value": float(
+                a if uv < 0.5 else b), "limit": float(a if uv < 0.5 else b),
+                "unit": "-" if v == "end" else _UNITS[v], "slack": 0.0, "active": True})
+    starts_rep = tuple({"start": o["start"], "feasible": o["feasible"],
+                        "mdf_dpm_N": o["objective"], "iterations": o["iterations"],
+                        "message": o["message"]} for o in outs)
+    nominal = evaluate_design(*_apply(sensor, noise, geometry, {}), band=band, points=points)
+    return DesignResult(goal=goal, band=band, vary=vary, nominal=nominal,
+                        optimum=best["eval"], lumped_optimum=best_l["eval"],
+                        constraints=tuple(con_rep), starts=starts_rep, sensor=sensor_opt,
+                        feasible=feasible)
+
+
+def _current(sensor: Sensor, name: str) -> float:
+    c = sensor.cantilever
+    if name == "end":
+        return sensor.piezoresistor.end / c.length
+    if name == "bias":
+        return sensor.bridge.bias
+    return getattr(c, name)
