@@ -41,6 +41,7 @@ from ..parameters import ParameterError
 __all__ = ["ModalForm", "modal_form", "Simulator", "COND_LIMIT"]
 
 COND_LIMIT = 1e6  # eigenvector condition above which the dense loop runs
+_COND_FORCED = 1e12  # above this even method="modal" is refused
 
 
 @dataclass(frozen=True)
@@ -115,8 +116,12 @@ def modal_form(Ad: np.ndarray, Bd: np.ndarray, C: np.ndarray, D: np.ndarray) -> 
     keep = np.array(keep, dtype=int)
     weight = np.array(weight)
     Vfull = scale[:, None] * Vb  # eigenvectors of Ad itself
-    Vinv_full = np.linalg.solve(Vb, np.diag(1.0 / scale).astype(complex)) \
-        if np.isfinite(cond) else np.full((n, n), np.nan + 0j)
+    try:
+        Vinv_full = np.linalg.solve(Vb, np.diag(1.0 / scale).astype(complex)) \
+            if np.isfinite(cond) else np.full((n, n), np.nan + 0j)
+    except np.linalg.LinAlgError:  # exactly defective: no eigenbasis
+        cond = float("inf")
+        Vinv_full = np.full((n, n), np.nan + 0j)
     V = Vfull[:, keep] * weight[None, :]
     Vinv = Vinv_full[keep]
     W = Vinv @ np.asarray(Bd, dtype=float)
@@ -181,9 +186,11 @@ class Simulator:
         self.samples = 0
         form = None if method == "dense" or n == 0 else modal_form(self.Ad, self.Bd,
                                                                   self.C, self.D)
-        if method == "modal" and form is not None and not np.isfinite(form.condition):
-            raise ParameterError("the model has no modal form (defective or unpaired "
-                                 "eigenvalues); use method='dense'")
+        if method == "modal" and form is not None and not form.condition < _COND_FORCED:
+            raise ParameterError(
+                f"the model has no usable modal form (eigenvector condition "
+                f"{form.condition:.3g} >= {_COND_FORCED:g}: defective or unpaired "
+                "eigenvalues); use method='dense'")
         use_modal = form is not None and (method == "modal" or form.condition < COND_LIMIT)
         self.method = "modal" if use_modal else "dense"
         self.form = form

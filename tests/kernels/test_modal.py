@@ -1,0 +1,165 @@
+"""The compiled ZOH kernels against independent references: the plain
+recursion of scipy.signal.lsim (interp=False, the exact ZOH), closed-form
+geometric series, and the dense loop; chunked runs against one run."""
+
+import numpy as np
+import pytest
+import scipy.signal
+
+from piezocantilever import presets
+from piezocantilever.kernels import COND_LIMIT, Simulator, modal_form
+from piezocantilever.models import dpm, lpm
+from piezocantilever.models.simulate import run_discrete, simulate_linear
+from piezocantilever.parameters import ParameterError
+
+DT = 1e-7
+
+
+def _inputs(n_in, n, seed=0):
+    rng = np.random.default_rng(seed)
+    scale = np.array([1e2, 1e-7, 1e-2, 1e3])[:n_in, None]
+    return rng.standard_normal((n_in, n)) * scale
+
+
+def _lsim(model, u, x0=None):
+    t = np.arange(u.shape[1]) * DT
+    _, y, x = scipy.signal.lsim(model.to_scipy(), u.T, t, X0=x0, interp=False)
+    return np.atleast_2d(y.T).reshape(model.n_outputs, -1), x.T
+
+
+def _rel(a, b):
+    return np.max(np.abs(a - b)) / np.max(np.abs(b))
+
+
+@pytest.mark.parametrize("n_modes", [2, 8])
+@pytest.mark.parametrize("form", ["classical", "static-correction"])
+def test_paper_model_voltage_matches_lsim_zoh(n_modes, form):
+    """DPM-n with the paper's 4 inputs [S'', f, f', f''] and the voltage output."""
+    model = dpm(presets.prc400(), n_modes, form=form).paper.select(outputs=["voltage"])
+    u = _inputs(4, 3000)
+    y, _ = run_discrete(model.discretize(DT), u)
+    y_ref, _ = _lsim(model, u)
+    assert y.shape == (1, 3000)
+    assert _rel(y, y_ref) < 1e-9
+
+
+def test_all_outputs_states_and_initial_state_match_lsim():
+    sensor = presets.prc400().with_cantilever(tip_mass=2e-11)
+    model = dpm(sensor, 4, form="static-correction", points=[1e-4]).realization
+    u = _inputs(2, 2000, seed=1)
+    x0 = np.linspace(-1e-9, 1e-9, model.n_states) * np.r_[np.ones(4), 1e5 * np.ones(4)]
+    res = simulate_linear(model, np.arange(2000) * DT, u, x0=x0, return_states=True)
+    y_ref, x_ref = _lsim(model, u, x0=x0)
+    for o in range(model.n_outputs):
+        assert _rel(res.y[o], y_ref[o]) < 1e-9
+    assert _rel(res.x, x_ref) < 1e-9
+
+
+def test_lpm_matches_lsim():
+    model = lpm(presets.prc400()).realization
+    u = _inputs(2, 1500, seed=2)
+    y, _ = run_discrete(model.discretize(DT), u)
+    y_ref, _ = _lsim(model, u)
+    assert _rel(y, y_ref) < 1e-9
+
+
+def test_first_order_closed_form():
+    """x[k+1] = a x[k] + 1, x[0] = 0: x[k] = (1 - a^k) / (1 - a)."""
+    a = 0.9
+    sim = Simulator(Ad=np.array([[a]]), Bd=np.array([[1.0]]), C=np.array([[1.0]]),
+                    D=np.array([[0.0]]))
+    y, _ = sim.run(np.ones((1, 50)))
+    k = np.arange(50)
+    np.testing.assert_allclose(y[0], (1 - a ** k) / (1 - a), rtol=1e-13)
+
+
+def test_oscillator_closed_form():
+    """A rotation by angle w, started at x0 = (1, 0): y[k] = cos(k w)."""
+    w = 0.3
+    Ad = np.array([[np.cos(w), -np.sin(w)], [np.sin(w), np.cos(w)]])
+    sim = Simulator(Ad=Ad, Bd=np.zeros((2, 1)), C=np.array([[1.0, 0.0]]), D=np.zeros((1, 1)),
+                    x0=[1.0, 0.0])
+    assert sim.method == "modal"
+    y, _ = sim.run(np.zeros((1, 200)))
+    np.testing.assert_allclose(y[0], np.cos(w * np.arange(200)), atol=1e-13)
+
+
+def test_nearly_coincident_modes_fall_back_to_dense():
+    """A nearly defective pair (eigenvector condition ~ 1/eps) must not run
+    modally; the dense loop then still equals lsim."""
+    eps = 1e-9
+    A = np.array([[-1e3, 1e3, 0.0], [0.0, -1e3 * (1 + eps), 1e3], [0.0, 0.0, -2e3]])
+    B = np.array([[0.0], [1.0], [1.0]])
+    C = np.array([[1.0, 0.5, 0.2]])
+    D = np.zeros((1, 1))
+    dm_Ad, dm_Bd = scipy.signal.cont2discrete((A, B, C, D), DT * 1e3, method="zoh")[:2]
+    form = modal_form(dm_Ad, dm_Bd, C, D)
+    assert form.condition > COND_LIMIT
+    sim = Simulator(Ad=dm_Ad, Bd=dm_Bd, C=C, D=D)
+    assert sim.method == "dense"
+    u = _inputs(1, 500, seed=3)
+    y, _ = sim.run(u)
+    t = np.arange(500) * DT * 1e3
+    _, y_ref, _ = scipy.signal.lsim((A, B, C, D), u[0], t, interp=False)
+    assert _rel(y[0], y_ref) < 1e-9
+
+
+@pytest.mark.parametrize("outputs,states,method", [
+    (["voltage"], False, "auto"),  # folded single-output loop
+    (None, False, "auto"),  # several outputs
+    (None, True, "auto"),  # with states
+    (["voltage"], False, "dense"),
+])
+def test_chunks_are_bit_identical_to_one_run(outputs, states, method):
+    model = dpm(presets.prc400(), 5, form="static-correction").paper
+    if outputs:
+        model = model.select(outputs=outputs)
+    dm = model.discretize(DT)
+    u = _inputs(4, 5000, seed=4)
+    y1, x1 = Simulator.from_discrete(dm, states=states, method=method).run(u)
+    sim = Simulator.from_discrete(dm, states=states, method=method)
+    parts = [sim.run(u[:, a:b]) for a, b in [(0, 1), (1, 700), (700, 701), (701, 5000)]]
+    y2 = np.hstack([p[0] for p in parts])
+    assert np.array_equal(y1, y2)
+    if states:
+        assert np.array_equal(x1, np.hstack([p[1] for p in parts]))
+    assert sim.samples == 5000
+
+
+def test_carried_state_is_the_recursion_state():
+    model = dpm(presets.prc400(), 3).realization
+    dm = model.discretize(DT)
+    u = _inputs(2, 400, seed=5)
+    sim = Simulator.from_discrete(dm)
+    sim.run(u)
+    x = np.zeros(model.n_states)
+    for k in range(400):
+        x = dm.Ad @ x + dm.Bd @ u[:, k]
+    np.testing.assert_allclose(sim.state, x, rtol=1e-9, atol=1e-9 * np.max(np.abs(x)))
+
+
+def _sim(**kw):
+    base = dict(Ad=np.eye(2) * 0.5, Bd=np.ones((2, 1)), C=np.ones((1, 2)), D=np.zeros((1, 1)))
+    base.update(kw)
+    return Simulator(**base)
+
+
+@pytest.mark.parametrize("kw,match", [
+    (dict(method="fast"), "method = 'fast' must be"),
+    (dict(Bd=np.ones((3, 1))), "inconsistent discrete model shapes"),
+    (dict(D=np.zeros((2, 1))), "inconsistent discrete model shapes"),
+    (dict(x0=[1.0, 2.0, 3.0]), r"initial state has shape \(3,\), expected \(2,\)"),
+    (dict(Ad=np.array([[1.0, 1.0], [0.0, 1.0]]), method="modal"), "no usable modal form"),
+])
+def test_bad_construction(kw, match):
+    with pytest.raises(ParameterError, match=match):
+        _sim(**kw)
+
+
+@pytest.mark.parametrize("u,match", [
+    (np.ones((2, 5)), r"inputs have shape \(2, 5\), expected \(1, n_samples\)"),
+    (np.ones(5), r"inputs have shape \(5,\)"),
+])
+def test_bad_inputs(u, match):
+    with pytest.raises(ParameterError, match=match):
+        _sim().run(u)
