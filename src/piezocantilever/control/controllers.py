@@ -1,0 +1,367 @@
+"""Stage controllers and the desired-motion block of the force loop
+(paper section IV and Fig. 4, MODEL.md section 8).
+
+Desired base motion (:class:`ForceReference`)
+    The paper's Fig. 4: the desired force f_d goes through the sample's
+    assumed mechanical behaviour to the desired indentation d_d; the force
+    estimate gives the tip deflection w_L = f_hat / k (k = 3 EI / L^3, the
+    lumped tip stiffness, as the paper does); the desired stage advance is
+    ``a_d = z_s0 + d_d + w_L + z_I`` (MODEL.md section 8 written in the
+    advance a = -S, with z_s0 the surface position found on approach). The
+    assumed sample is a linear spring of stiffness k_a, d_d = f_d / k_a.
+    ``z_I`` is our addition to Fig. 4: a slow integral of the estimated
+    force error, ``z_I' = omega_I (f_d - f_hat) / k_a``, which removes the
+    static error left by an unknown surface drift or a wrong k_a (with
+    the w_L = f_hat / k feedback the force moves by k_a per metre of z_I, so
+    omega_I is the crossover of this outer loop in rad/s). It also
+    integrates the error of every transient, which returns as an overshoot
+    of about omega_I x (force step) x (rise time); the default
+    omega_I = 2 pi 5 rad/s keeps that near 1 % for a 0.3 ms rise. The feed-forward
+    velocity and acceleration of a_d are f_d' (1/k_a + 1/k) and
+    f_d'' (1/k_a + 1/k) (analytic, from the trajectory). a_d is clamped to
+    the travel and z_I is frozen while a_d or the amplifier is clamped
+    (anti-windup).
+
+MRC-PE (:class:`MRCPE`)
+    Sliding-mode control with perturbation estimation (Elmali and Olgac,
+    Int. J. Control 56, 1992), as MODEL.md section 8 states it, on the stage
+    model a'' = f_n(a, a') + b u + psi(t), f_n = -2 zeta_s omega_s a' -
+    omega_s^2 a, b = omega_s^2 g_s, psi the perturbation (hysteresis
+    -omega_s^2 h, model error, cantilever reaction). With e = a - a_d and
+    the sliding variable s = e' + lambda e::
+
+        psi_hat(t_k) = a''_est(t_k) - f_n(a_k, a'_est) - b_hat u(t_{k-1})
+        u(t_k) = (a_d'' - f_n - psi_hat - lambda e' - K sat(s / Phi)) / b_hat
+
+    which gives s' = (psi - psi_hat) - K sat(s / Phi). a'_est and a''_est
+    come from two cascaded variable-structure observers (MODEL.md section 7)
+    on the measured advance, run at the controller rate. Gains:
+
+    - ``slope`` lambda [1/s]: on s = 0 the error decays as exp(-lambda t);
+      it is the bandwidth of the position loop. Choose it a few times below
+      the observer bandwidth (the estimates must be ahead of the loop).
+    - ``gain`` K [m/s^2]: the switching gain; it must exceed the bound of
+      the perturbation-estimation error |psi - psi_hat| (for a one-sample
+      delay about |psi'| T plus observer noise).
+    - ``boundary`` Phi [m/s]: the boundary layer replacing sgn(s) by
+      sat(s / Phi); inside it the loop is linear, s' = -(K/Phi) s, and
+      |e| <= Phi / lambda at steady state. Choose K/Phi below 1/(2 T) for a
+      stable sampled loop and Phi/lambda below the tolerated position error.
+    - ``b_hat``: the input gain used [m/s^2/V], default b of the stage.
+      Because f_n cancels between psi_hat and u, the law is the time-delay
+      form u_k = u_{k-1} + (a_d'' - a''_est - lambda e' - K sat(s/Phi)) /
+      b_hat; it is stable for b_hat > b/2 and more robust to the observer's
+      lag as b_hat grows.
+
+PI (:class:`PI`)
+    ``u = kp (a_d - a_meas) + ki integral (a_d - a_meas) dt``: the
+    integral-dominated servo of a commercial piezo controller, with
+    conditional integration as anti-windup. :func:`tune_pi` tunes it
+    fairly on the same stage model: the largest closed-loop bandwidth with
+    a gain margin >= 6 dB and a phase margin >= 45 deg on the discrete loop
+    (ZOH stage and one sample of computation delay, hysteresis left out),
+    by a grid search over (kp, ki).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..parameters import ParameterError
+from .stage import Stage
+
+__all__ = ["ObserverGains", "MRCPE", "PI", "ForceReference", "tune_pi", "design_mrcpe",
+           "mrcpe_linear_loop",
+           "make_controller", "CONTROLLERS"]
+
+CONTROLLERS = ("mrcpe", "pi")
+
+
+def _positive(owner: str, name: str, value, unit: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) \
+            or not math.isfinite(value) or value <= 0:
+        raise ParameterError(f"{owner}.{name} = {value!r} {unit} must be positive and finite")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class ObserverGains:
+    """Gains of one variable-structure observer (MODEL.md section 7).
+
+    ``q_hat' = p + k0 q~``, ``p' = k1 sgn(q~) + k2 q~``. The linear part has
+    the characteristic polynomial s^2 + k0 s + k2; :meth:`from_bandwidth`
+    places both roots at -omega_o (k0 = 2 omega_o, k2 = omega_o^2). k1 must
+    exceed the bound of |q''|; the larger it is, the larger the discrete
+    chattering (k1 dt per step), so it is kept near that bound.
+    """
+
+    k0: float  # [1/s]
+    k1: float  # [unit of q / s^2]
+    k2: float  # [1/s^2]
+
+    def __post_init__(self) -> None:
+        _positive("observer", "k0", self.k0, "1/s")
+        if not math.isfinite(self.k1) or self.k1 < 0:
+            raise ParameterError(f"observer.k1 = {self.k1!r} must be >= 0 and finite")
+        _positive("observer", "k2", self.k2, "1/s^2")
+
+    @classmethod
+    def from_bandwidth(cls, omega: float, switching: float) -> "ObserverGains":
+        """Double pole at -omega [rad/s], switching gain k1 = ``switching``."""
+        _positive("observer", "bandwidth", omega, "rad/s")
+        return cls(k0=2.0 * omega, k1=float(switching), k2=omega ** 2)
+
+
+@dataclass(frozen=True)
+class MRCPE:
+    """Sliding-mode control with perturbation estimation (module docstring)."""
+
+    slope: float  # lambda [1/s]
+    gain: float  # K [m/s^2]
+    boundary: float  # Phi [m/s]
+    position_observer: ObserverGains  # on the measured advance a -> a'
+    velocity_observer: ObserverGains  # on the estimated a' -> a''
+    b_hat: float | None = None  # input gain used [m/s^2/V]; None: the stage's b
+
+    name = "mrcpe"
+
+    def __post_init__(self) -> None:
+        _positive("mrcpe", "slope", self.slope, "1/s")
+        _positive("mrcpe", "gain", self.gain, "m/s^2")
+        _positive("mrcpe", "boundary", self.boundary, "m/s")
+        if self.b_hat is not None:
+            _positive("mrcpe", "b_hat", self.b_hat, "m/s^2/V")
+
+    def parameters(self, stage: Stage) -> np.ndarray:
+        """The compiled loop's controller vector, shape (12,): lambda, K, Phi,
+        b_hat, the two observers' (k0, k1, k2), 2 zeta_s omega_s, omega_s^2."""
+        po, vo = self.position_observer, self.velocity_observer
+        b = stage.input_gain if self.b_hat is None else self.b_hat
+        return np.array([self.slope, self.gain, self.boundary, b, po.k0, po.k1, po.k2,
+                         vo.k0, vo.k1, vo.k2, 2 * stage.damping_ratio * stage.omega,
+                         stage.omega ** 2])
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "slope_per_s": self.slope, "gain_m_per_s2": self.gain,
+                "boundary_m_per_s": self.boundary, "b_hat": self.b_hat,
+                "position_observer": vars(self.position_observer),
+                "velocity_observer": vars(self.velocity_observer)}
+
+
+def mrcpe_linear_loop(stage: Stage, ctrl: MRCPE, *, dt: float):
+    """The sampled MRC-PE position loop, linearised (sat() inside its
+    boundary layer, observer switching gains k1 = 0, no hysteresis).
+
+    State [a, a', q_hat1, p1, q_hat2, p2, u_prev] at the controller instants,
+    with the stage sampled exactly (ZOH). Returns (M (7, 7), B_noise (7,),
+    B_drive (7,)): x[k+1] = M x[k] + B_noise n[k] + B_drive d[k] for a
+    position-sensor noise n [m] and a drive disturbance d [m] added to
+    g_s u (hysteresis enters this way, as -h).
+    """
+    import scipy.linalg
+    w, z, g = stage.omega, stage.damping_ratio, stage.gain
+    Ac = np.array([[0.0, 1.0], [-w * w, -2 * z * w]])
+    Bc = np.array([0.0, w * w])
+    big = np.zeros((3, 3))
+    big[:2, :2], big[:2, 2] = Ac * dt, Bc * dt
+    E = scipy.linalg.expm(big)
+    Ps, Gs = E[:2, :2], E[:2, 2]
+    cp = ctrl.parameters(stage)
+    lam, kphi, bh = cp[0], cp[1] / cp[2], cp[3]
+    k0a, k2a, k0b, k2b = cp[4], cp[6], cp[7], cp[9]
+
+    def step(X, n, d):
+        a, ad, q1, p1, q2, p2, up = X
+        y = a + n
+        e1 = y - q1
+        vel = p1 + k0a * e1
+        e2 = vel - q2
+        acc = p2 + k0b * e2
+        u = up + (-acc - lam * vel - kphi * (vel + lam * y)) / bh
+        xs = Ps @ np.array([a, ad]) + Gs * (g * u + d)
+        return np.array([xs[0], xs[1], q1 + dt * vel, p1 + dt * k2a * e1, q2 + dt * acc,
+                         p2 + dt * k2b * e2, u])
+    M = np.column_stack([step(e, 0.0, 0.0) for e in np.eye(7)])
+    return M, step(np.zeros(7), 1.0, 0.0), step(np.zeros(7), 0.0, 1.0)
+
+
+def _loop_figures(stage, ctrl, dt, f_reject):
+    """(spectral radius, rms position per rms sensor noise, |error / drive
+    disturbance| at f_reject Hz) of the linearised loop."""
+    import scipy.linalg
+    M, Bn, Bd = mrcpe_linear_loop(stage, ctrl, dt=dt)
+    rho = float(np.max(np.abs(np.linalg.eigvals(M))))
+    if rho >= 1.0:
+        return rho, math.inf, math.inf
+    # scale the states to comparable sizes before the Lyapunov solve
+    T = np.diag([1.0, 1 / dt, 1.0, 1 / dt, 1 / dt, 1 / dt ** 2, 1 / stage.gain])
+    Ms = np.linalg.solve(T, M @ T)
+    Bs = np.linalg.solve(T, Bn)
+    P = scipy.linalg.solve_discrete_lyapunov(Ms, np.outer(Bs, Bs))
+    noise = math.sqrt(max(P[0, 0], 0.0))
+    zz = np.exp(2j * math.pi * f_reject * dt)
+    rej = abs(np.linalg.solve(zz * np.eye(7) - M, Bd)[0])
+    return rho, noise, rej
+
+
+_MRCPE_CACHE: dict = {}
+
+
+def design_mrcpe(stage: Stage, *, dt: float, reject_hz: float = 10.0,
+                 max_radius: float = 0.98, max_noise_gain: float = 1.0) -> MRCPE:
+    """MRC-PE gains for ``stage`` at controller sample time ``dt`` [s].
+
+    A grid search on the linearised sampled loop (:func:`mrcpe_linear_loop`)
+    over the observer bandwidth omega_o (both observers, double pole,
+    omega_o dt in 0.1-0.8), the slope lambda (omega_o / 2 ... omega_o / 16),
+    the boundary-layer rate K/Phi (0.5-8 lambda) and b_hat (1-128 b). It
+    keeps the designs whose spectral radius is below ``max_radius`` and
+    whose rms position noise does not exceed ``max_noise_gain`` times the
+    sensor's, and picks the one that best rejects a drive disturbance
+    (hysteresis) at ``reject_hz``. K is then 50 omega_s^2 x 1 nm (the
+    perturbation change a 1 nm drive error makes), Phi = K / (K/Phi).
+    The observers' switching gains are k1 = 1 m/s^2 and 1e4 m/s^3, a few
+    times the accelerations and jerks of a 12 um stage driven at 10-100 Hz.
+
+    For the default stage (3 kHz) at 100 kHz this gives omega_o dt = 0.8,
+    lambda = omega_o / 3, K/Phi = 4 lambda, b_hat = 4 b; no design meets
+    the radius bound at 10 kHz, where the stage resonance is too close to
+    the Nyquist frequency, and the search then raises ParameterError.
+    """
+    _positive("mrcpe", "dt", dt, "s")
+    key = (stage, float(dt), reject_hz, max_radius, max_noise_gain)
+    if key in _MRCPE_CACHE:
+        return _MRCPE_CACHE[key]
+    K = 50.0 * stage.omega ** 2 * 1e-9
+    best = None
+    for wof in (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8):
+        wo = wof / dt
+        for lamf in (1 / 2, 1 / 3, 1 / 4, 1 / 6, 1 / 8, 1 / 12, 1 / 16):
+            lam = wo * lamf
+            for kf in (0.5, 1.0, 2.0, 4.0, 8.0):
+                for bf in (1, 1.5, 2, 3, 4, 6, 8, 12, 16, 32, 64, 128):
+                    c = MRCPE(slope=lam, gain=K, boundary=K / (kf * lam),
+                              position_observer=ObserverGains.from_bandwidth(wo, 1.0),
+                              velocity_observer=ObserverGains.from_bandwidth(wo, 1e4),
+                              b_hat=bf * stage.input_gain)
+                    rho, noise, rej = _loop_figures(stage, c, dt, reject_hz)
+                    if rho < max_radius and noise <= max_noise_gain and \
+                            (best is None or rej < best[0]):
+                        best = (rej, c)
+    if best is None:
+        raise ParameterError(
+            f"no MRC-PE design is stable with margin (spectral radius < {max_radius}) at "
+            f"dt = {dt!r} s for a stage resonance of {stage.resonance_hz!r} Hz; sample "
+            "faster (>= 20 kHz for a few-kHz stage)")
+    _MRCPE_CACHE[key] = best[1]
+    return best[1]
+
+
+@dataclass(frozen=True)
+class PI:
+    """The PI position servo of a commercial piezo controller."""
+
+    kp: float  # proportional gain [V/m]
+    ki: float  # integral gain [V/(m s)]
+
+    name = "pi"
+
+    def __post_init__(self) -> None:
+        if not math.isfinite(self.kp) or self.kp < 0:
+            raise ParameterError(f"pi.kp = {self.kp!r} V/m must be >= 0 and finite")
+        _positive("pi", "ki", self.ki, "V/(m s)")
+
+    def parameters(self, stage: Stage) -> np.ndarray:
+        """Compiled-loop vector (12,): kp, ki, integrator state (set by the loop)."""
+        out = np.zeros(12)
+        out[0], out[1] = self.kp, self.ki
+        # the observers still run (for the recorded estimates); same gains as MRC-PE
+        return out
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "kp_v_per_m": self.kp, "ki_v_per_m_s": self.ki}
+
+
+def _stage_frequency_response(stage: Stage, dt: float, w: np.ndarray) -> np.ndarray:
+    """ZOH-sampled stage g_s omega^2 / (s^2 + 2 zeta omega s + omega^2) at
+    z = exp(j w dt), shape (n_w,) [m/V]."""
+    import control
+    G = control.c2d(control.tf([stage.gain * stage.omega ** 2],
+                               [1.0, 2 * stage.damping_ratio * stage.omega,
+                                stage.omega ** 2]), dt, method="zoh")
+    return control.frequency_response(G, w).complex.reshape(-1)
+
+
+def _margins(L: np.ndarray) -> tuple[float, float]:
+    """(gain margin [dB], phase margin [deg]) of a loop response sampled on a
+    dense increasing grid: the worst over all -180 deg and 0 dB crossings."""
+    neg = L.real < 0
+    cross = np.flatnonzero((np.sign(L.imag[:-1]) != np.sign(L.imag[1:])) & neg[:-1])
+    gm = min((-20 * math.log10(abs(L[i])) for i in cross), default=math.inf)
+    mag = np.abs(L)
+    unity = np.flatnonzero(np.sign(mag[:-1] - 1) != np.sign(mag[1:] - 1))
+    pm = min((180.0 - abs(math.degrees(np.angle(L[i]))) for i in unity), default=180.0)
+    return gm, pm
+
+
+def tune_pi(stage: Stage, *, dt: float, gain_margin_db: float = 6.0,
+            phase_margin_deg: float = 45.0) -> PI:
+    """The fairly tuned PI baseline (module docstring): widest closed-loop
+    -3 dB bandwidth with both margins met, over a grid of kp and ki.
+
+    The loop is C(z) z^-1 G(z) with G the ZOH-sampled linear stage and
+    C(z) = kp + ki dt z / (z - 1) (the integrator of :class:`PI`).
+    """
+    _positive("pi", "dt", dt, "s")
+    w = np.geomspace(2 * math.pi * 1.0, math.pi / dt * 0.999, 4000)
+    G = _stage_frequency_response(stage, dt, w)
+    z = np.exp(1j * w * dt)
+    g = stage.gain
+    best = None
+    for kp_frac in np.linspace(0.0, 0.8, 17):
+        for ki_frac in np.geomspace(0.02, 4.0, 80):
+            kp = kp_frac / g
+            ki = ki_frac * 2 * stage.damping_ratio * stage.omega / g
+            L = (kp + ki * dt * z / (z - 1)) * G / z
+            gm, pm = _margins(L)
+            if gm < gain_margin_db or pm < phase_margin_deg:
+                continue
+            T = np.abs(L / (1 + L))
+            below = np.flatnonzero(T < 1 / math.sqrt(2))
+            bw = w[below[0]] if below.size else w[-1]
+            if best is None or bw > best[0]:
+                best = (bw, kp, ki)
+    if best is None:
+        raise ParameterError("no PI gains meet the requested margins on this stage")
+    return PI(kp=float(best[1]), ki=float(best[2]))
+
+
+@dataclass(frozen=True)
+class ForceReference:
+    """The desired-motion block of Fig. 4 (module docstring).
+
+    ``assumed_stiffness`` k_a [N/m] is the sample stiffness the controller
+    believes; ``integral_rate`` omega_I [rad/s] the outer-loop crossover
+    (0 turns the integral off, leaving the paper's pure Fig. 4).
+    """
+
+    assumed_stiffness: float  # k_a [N/m]
+    integral_rate: float = 2 * math.pi * 5.0  # omega_I [rad/s]
+
+    def __post_init__(self) -> None:
+        _positive("reference", "assumed_stiffness", self.assumed_stiffness, "N/m")
+        if not math.isfinite(self.integral_rate) or self.integral_rate < 0:
+            raise ParameterError(
+                f"reference.integral_rate = {self.integral_rate!r} rad/s must be >= 0")
+
+
+def make_controller(name: str, stage: Stage, *, dt: float):
+    """``"mrcpe"`` (:func:`design_mrcpe`) or ``"pi"`` (:func:`tune_pi`)."""
+    if name == "mrcpe":
+        return design_mrcpe(stage, dt=dt)
+    if name == "pi":
+        return tune_pi(stage, dt=dt)
+    raise ParameterError(f"controller = {name!r} must be one of {list(CONTROLLERS)}")

@@ -1,0 +1,738 @@
+"""The closed force loop of the paper's Fig. 4 (MODEL.md section 8), as one
+deterministic, seeded simulation: :func:`simulate_loop`.
+
+Sign convention
+---------------
+The axis points from the sample toward the cantilever. The contact force on
+the tip is f >= 0 along +w (MODEL.md section 2). The stage *advance* toward
+the sample is ``a = -S`` (S the base displacement of section 2), so
+
+* the indentation is ``d = a - w_L - z_s`` (z_s the surface position along
+  the advance; MODEL.md section 8 writes it S - w_L),
+* the beam's base-acceleration input is ``S'' = -a''``,
+* a contact gives V_o > 0 (the preset's resistor offset is positive: in
+  tension under positive tip force),
+* the estimators receive ``base = -(a_meas - a_meas(0))``: S of section 2,
+  referred to its start (only S'' acts on the beam, so the offset is free).
+
+Blocks and sampling
+-------------------
+plant
+    The cantilever is DPM-n_p (static-correction realisation: classical
+    modal states, residual flexibility as feed-through of the voltage and
+    the tip deflection), with n_p larger than the estimator's n; the stage
+    is the second-order model of :mod:`.stage`. Both are one linear system,
+    coupled through S'' = -a''. It is integrated exactly (matrix exponential)
+    over sub-steps of at most ``plant_step`` inside each controller period:
+    the amplifier drive g_s u - h is held (ZOH; the Bouc-Wen state changes
+    only when u jumps, :func:`.stage.bouc_wen_jump`), the contact force is
+    interpolated linearly over the sub-step (first-order hold) and solved
+    implicitly at its end from the sample law (:meth:`.sample.Sample.solve`).
+    Free flight is exact; contact is second-order accurate in the sub-step,
+    and unconditionally stable for a passive contact. Hard stops clip the
+    advance at the end of a sub-step and stop the stage (an inelastic stop;
+    its impulse on the beam base is not modelled). The cantilever's
+    reaction on the (much heavier) stage is neglected.
+sensors
+    V_o and the advance are sampled at the controller rate with white
+    Gaussian noise (V_o: the bridge's Johnson density e_n, variance
+    e_n^2 / (2 dt); advance: the position sensor's rms) and quantised
+    (ADC step). A NaN sample (a dropout) is replaced by the last valid one,
+    counted and flagged in the ``dropout`` signal.
+estimator, observer, controller
+    Any force estimator of :mod:`piezocantilever.estimation`; the desired
+    motion block, MRC-PE with its observers, or PI (:mod:`.controllers`).
+    The amplifier clips u to its range (counted; MRC-PE uses the clipped u
+    in its perturbation estimate, PI stops integrating).
+
+Engines: ``"compiled"`` (:mod:`._kernel`, numba) for the built-in samples and
+linear estimators; ``"python"``, the same loop in plain Python, which also
+runs user callables and nonlinear estimators. ``"auto"`` picks the first
+that applies.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import scipy.linalg
+
+from ..models import dpm
+from ..models.statespace import DiscreteModel
+from ..parameters import ParameterError, Sensor
+from ..readout.noise import bridge_johnson_density
+from ..signals import Signal, parse_signal
+from . import _kernel
+from .controllers import MRCPE, PI, ForceReference, design_mrcpe, make_controller
+from .sample import CALLABLE, Sample, Surface
+from .stage import Stage
+
+__all__ = ["Acquisition", "Faults", "LoopResult", "simulate_loop", "load_trajectory",
+           "TabulatedTrajectory", "LoopError"]
+
+
+class LoopError(ValueError):
+    """A closed-loop set-up that cannot be simulated as asked."""
+
+
+@dataclass(frozen=True)
+class Acquisition:
+    """Sampling of the piezoresistor voltage.
+
+    ``voltage_noise_density`` None means the bridge's Johnson noise
+    (:func:`~piezocantilever.readout.noise.bridge_johnson_density`);
+    ``voltage_lsb`` is the ADC step referred to V_o: 16 bits over +-10 V
+    behind an amplifier of gain 1000 by default, 0.31 uV.
+    """
+
+    voltage_noise_density: float | None = None  # [V/sqrt(Hz)]
+    voltage_lsb: float = 20.0 / 2 ** 16 / 1000.0  # [V]
+    noise: bool = True  # False: noiseless sensors (both V_o and position)
+
+    def __post_init__(self) -> None:
+        d = self.voltage_noise_density
+        if d is not None and not (math.isfinite(d) and d >= 0):
+            raise ParameterError(f"acquisition.voltage_noise_density = {d!r} V/sqrt(Hz) "
+                                 "must be >= 0 and finite")
+        if not (math.isfinite(self.voltage_lsb) and self.voltage_lsb >= 0):
+            raise ParameterError(f"acquisition.voltage_lsb = {self.voltage_lsb!r} V must be "
+                                 ">= 0 and finite")
+
+
+@dataclass(frozen=True)
+class Faults:
+    """Faults injected into a run (the loop must stay bounded and say so).
+
+    ``dropouts``: time windows (start, stop) [s] in which ``dropout_sensor``
+    ("voltage", "position" or "both") returns NaN. ``noise_scale``
+    multiplies both sensor noises (10 for the 10x-noise fault). Loss of
+    contact, a stiffer sample or saturation are set up through the surface
+    drift, the sample and the trajectory.
+    """
+
+    dropouts: tuple[tuple[float, float], ...] = ()
+    dropout_sensor: str = "voltage"
+    noise_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        wins = tuple((float(a), float(b)) for a, b in self.dropouts)
+        for a, b in wins:
+            if not (math.isfinite(a) and math.isfinite(b) and 0 <= a < b):
+                raise ParameterError(f"faults.dropouts window ({a!r}, {b!r}) s must have "
+                                     "0 <= start < stop")
+        object.__setattr__(self, "dropouts", wins)
+        if self.dropout_sensor not in ("voltage", "position", "both"):
+            raise ParameterError(f"faults.dropout_sensor = {self.dropout_sensor!r} must be "
+                                 "'voltage', 'position' or 'both'")
+        if not (math.isfinite(self.noise_scale) and self.noise_scale >= 0):
+            raise ParameterError(f"faults.noise_scale = {self.noise_scale!r} must be >= 0")
+
+
+@dataclass(frozen=True)
+class TabulatedTrajectory:
+    """A desired force read from a CSV (columns ``time`` [s], ``force`` [N]),
+    linearly interpolated and held past its ends; the derivatives are those
+    of the interpolant (piecewise constant, no second derivative)."""
+
+    time: np.ndarray
+    force: np.ndarray
+    spec: str = "csv"
+
+    def __call__(self, t, derivative: int = 0) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        if derivative == 0:
+            return np.interp(t, self.time, self.force)
+        if derivative == 1:
+            slope = np.diff(self.force) / np.diff(self.time)
+            i = np.clip(np.searchsorted(self.time, t, side="right") - 1, 0, len(slope) - 1)
+            inside = (t >= self.time[0]) & (t < self.time[-1])
+            return np.where(inside, slope[i], 0.0)
+        return np.zeros_like(t)
+
+
+def load_trajectory(spec: str, *, duration: float):
+    """A force trajectory: a signal spec (``step:1e-7``, ``ramp:0:2e-7:0.05``,
+    ``sine:AMP:FREQ:OFFSET``, ``staircase``, ``triangle``, ...) or the path
+    of a CSV with ``time`` and ``force`` columns."""
+    if str(spec).lower().endswith(".csv"):
+        from ..io import read_csv
+        cols = read_csv(spec)
+        for name in ("time", "force"):
+            if name not in cols:
+                raise LoopError(f"trajectory CSV {spec!r} has no {name!r} column; it has "
+                                f"{list(cols)}")
+        t, f = cols["time"], cols["force"]
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(f))):
+            raise LoopError(f"trajectory CSV {spec!r} holds non-finite values")
+        if len(t) < 2 or np.any(np.diff(t) <= 0):
+            raise LoopError(f"trajectory CSV {spec!r}: time must increase, with >= 2 rows")
+        return TabulatedTrajectory(time=t, force=f, spec=str(spec))
+    return parse_signal(spec, duration=duration, name="--trajectory")
+
+
+@dataclass(frozen=True)
+class LoopResult:
+    """Every signal of one closed-loop run, sampled at the controller instants.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n_steps,)
+        Controller instants [s].
+    signals : dict of str -> ndarray, each of shape (n_steps,)
+        ``desired_force``, ``true_force``, ``estimated_force`` [N];
+        ``base_position`` (true advance a), ``base_measured``,
+        ``base_desired`` [m]; ``stage_command`` [V] (held over the next
+        period); ``tip_deflection``, ``indentation`` [m]; ``voltage``,
+        ``voltage_measured`` [V]; ``hysteresis`` [m]; ``dropout`` (0/1);
+        ``velocity_estimate`` [m/s], ``acceleration_estimate`` [m/s^2].
+    events : dict of str -> int
+        Counts of what happened (module docstring): amplifier clipping,
+        travel-limit hits, dropouts, contact losses (while a force > 0 was
+        asked), steps without contact
+        while a force was asked, anti-windup clamps; ``diverged_step`` is
+        -1 when the run stayed finite.
+    info : dict
+        JSON-ready description: controller, estimator, sample, stage, rates.
+    """
+
+    t: np.ndarray
+    signals: dict
+    events: dict
+    info: dict
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name == "time":
+            return self.t
+        return self.signals[name]
+
+    @property
+    def saturated(self) -> bool:
+        """True when the amplifier clipped or the stage hit a stop."""
+        return self.events["voltage_limit_steps"] > 0 or self.events["travel_limit_substeps"] > 0
+
+    @property
+    def diverged(self) -> bool:
+        return self.events["diverged_step"] >= 0
+
+    def error(self) -> np.ndarray:
+        """True minus desired force [N], shape (n_steps,)."""
+        return self.signals["true_force"] - self.signals["desired_force"]
+
+    def metrics(self, *, start: float = 0.0, band: float = 0.02,
+                smoothing: float = 0.5e-3) -> dict:
+        """Tracking figures of the TRUE force over t >= ``start`` [s].
+
+        ``rms_error_n``, ``max_error_n`` [N]; ``rms_error_relative`` (RMS
+        error over the RMS desired force); ``settling_time_s`` for a step
+        trajectory: the time after the step when the true force, averaged
+        over ``smoothing`` [s] (to look through the sensor noise), last left
+        the band +-``band`` x step amplitude around the target (None if it
+        never settled); ``command_rate_rms_v_per_s`` the RMS of the command's
+        rate of change (control effort and chatter) and
+        ``command_range_v`` its span [V].
+        """
+        m = self.t >= start
+        e = self.error()[m]
+        fd = self.signals["desired_force"][m]
+        rms_fd = float(np.sqrt(np.mean(fd ** 2))) if fd.size else 0.0
+        u = self.signals["stage_command"]
+        dt = float(self.t[1] - self.t[0]) if len(self.t) > 1 else 1.0
+        out = {"rms_error_n": float(np.sqrt(np.mean(e ** 2))) if e.size else 0.0,
+               "max_error_n": float(np.max(np.abs(e))) if e.size else 0.0,
+               "rms_error_relative": float(np.sqrt(np.mean(e ** 2)) / rms_fd) if rms_fd > 0
+               else None,
+               "settling_time_s": self._settling(band, smoothing),
+               "command_rate_rms_v_per_s": float(np.sqrt(np.mean(np.diff(u[m]) ** 2)) / dt)
+               if m.sum() > 1 else 0.0,
+               "command_range_v": float(np.ptp(u[m])) if m.any() else 0.0,
+               "metrics_start_s": float(start)}
+        return out
+
+    def _settling(self, band: float, smoothing: float):
+        traj = self.info.get("trajectory_kind")
+        if traj != "step":
+            return None
+        t0 = float(self.info.get("step_time", 0.0))
+        fd = self.signals["desired_force"]
+        target = float(fd[-1])
+        if target == 0:
+            return None
+        dt = float(self.t[1] - self.t[0])
+        w = max(1, int(round(smoothing / dt)))
+        f = self.signals["true_force"]
+        sm = np.convolve(f, np.ones(w) / w, mode="same")
+        valid = (self.t >= t0) & (self.t <= self.t[-1] - smoothing / 2)
+        outside = valid & (np.abs(sm - target) > band * abs(target))
+        if not valid.any():
+            return None
+        if not outside.any():
+            return 0.0
+        last = int(np.flatnonzero(outside)[-1])
+        if last >= int(np.flatnonzero(valid)[-1]):
+            return None
+        return float(self.t[last + 1] - t0)
+
+    def summary(self, *, start: float = 0.0) -> dict:
+        """JSON-ready: metrics, ``saturated``, events and the set-up."""
+        out = self.metrics(start=start)
+        out.update({"saturated": self.saturated, "diverged": self.diverged,
+                    "controller": self.info["controller"]["name"],
+                    "estimator": self.info["estimator"], "events": dict(self.events),
+                    "final_force_n": float(self.signals["true_force"][-1])})
+        return out
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """``time`` and every signal, for CSV output."""
+        cols = {"time": self.t}
+        cols.update(self.signals)
+        return cols
+
+    def plot(self):
+        """Desired, true and estimated force, base motion and command (matplotlib)."""
+        from ..plotting_control import plot_loop
+        return plot_loop(self)
+
+
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Plant:
+    """The discretised stage + cantilever of one sub-step (module docstring)."""
+
+    Phi: np.ndarray
+    gv: np.ndarray
+    g0: np.ndarray
+    g1: np.ndarray
+    cV: np.ndarray
+    DV: float
+    cW: np.ndarray
+    DW: float
+    cWd: np.ndarray
+    alpha: float
+    beta: float
+    ia: int
+    iad: int
+    h: float
+    n_modes: int
+
+
+def build_plant(sensor: Sensor, stage: Stage, *, n_modes: int, h: float) -> _Plant:
+    """Stage and DPM-n cantilever as one linear system, sampled over a
+    sub-step h [s]: ZOH for the amplifier drive, FOH for the tip force.
+
+    State [eta (n), eta' (n), a, a'] with
+    ``x_b' = A x_b + B_S S'' + B_f f``, ``S'' = omega^2 a + 2 zeta omega a'
+    - omega^2 v`` and ``a'' = -S''``. For u(t) = u0 + (u1 - u0) t / h the
+    exact sample is ``x1 = e^{Ah} x0 + G_a u0 + G_b (u1 - u0)`` with
+    G_a, G_b blocks of expm([[A, B, 0], [0, 0, I / h], [0, 0, 0]] h).
+    """
+    m = dpm(sensor, n_modes, form="static-correction").realization
+    nb = m.n_states
+    N = nb + 2
+    ia, iad = nb, nb + 1
+    w, z = stage.omega, stage.damping_ratio
+    A = np.zeros((N, N))
+    A[:nb, :nb] = m.A
+    BS, Bf = m.B[:, 0], m.B[:, 1]
+    A[:nb, ia] += BS * w ** 2
+    A[:nb, iad] += BS * 2 * z * w
+    A[ia, iad] = 1.0
+    A[iad, ia] = -w ** 2
+    A[iad, iad] = -2 * z * w
+    bv = np.zeros(N)
+    bv[:nb] = -BS * w ** 2
+    bv[iad] = w ** 2
+    bf = np.zeros(N)
+    bf[:nb] = Bf
+    M = np.zeros((N + 3, N + 3))
+    M[:N, :N] = A * h
+    M[:N, N] = bv * h
+    M[:N, N + 1] = bf * h
+    M[N + 1, N + 2] = 1.0
+    E = scipy.linalg.expm(M)
+    Phi, gv, Ga, Gb = E[:N, :N], E[:N, N], E[:N, N + 1], E[:N, N + 2]
+    iv, iw = m.output_index("voltage"), m.output_index("tip_deflection")
+    cV = np.concatenate([m.C[iv], [0.0, 0.0]])
+    cW = np.concatenate([m.C[iw], [0.0, 0.0]])
+    if np.max(np.abs(m.C[iw] @ m.B)) > 0:
+        raise LoopError("tip deflection must not depend on the inputs directly")
+    cWd = np.concatenate([m.C[iw] @ m.A, [0.0, 0.0]])
+    DV, DW = float(m.D[iv, 1]), float(m.D[iw, 1])
+    g1 = Gb
+    alpha = float(cW @ g1 + DW - g1[ia])
+    beta = float(cWd @ g1 + DW / h - g1[iad])
+    return _Plant(Phi=np.ascontiguousarray(Phi), gv=gv.copy(), g0=(Ga - Gb).copy(),
+                  g1=g1.copy(), cV=cV, DV=DV, cW=cW, DW=DW, cWd=cWd, alpha=alpha, beta=beta,
+                  ia=ia, iad=iad, h=h, n_modes=n_modes)
+
+
+def _windows_mask(t: np.ndarray, windows) -> np.ndarray:
+    mask = np.zeros(t.shape, dtype=np.bool_)
+    for a, b in windows:
+        mask |= (t >= a) & (t < b)
+    return mask
+
+
+def _make_estimator(name, sensor, *, dt, n_modes, voltage_sigma_density, position_rms):
+    from ..estimation import make_estimator
+    if name == "kalman":
+        # designed for the nominal sensor noise (a fault that scales the noise is
+        # then a noise the filter did not expect, as in an experiment)
+        return make_estimator("kalman", sensor, dt=dt, n_modes=n_modes, base_input="position",
+                              bandwidth_hz=min(20e3, 0.2 / dt),
+                              voltage_noise_density=max(voltage_sigma_density, 1e-12),
+                              base_noise_std=max(position_rms, 1e-13), warn_nyquist=False)
+    return make_estimator(name, sensor, dt=dt, n_modes=n_modes, base_input="position")
+
+
+def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float,
+                  controller="mrcpe", estimator="kalman", stage: Stage | None = None,
+                  surface: Surface | None = None, reference: ForceReference | None = None,
+                  rate_hz: float = 100e3, plant_modes: int = 8, estimator_modes: int = 4,
+                  plant_step: float = 1e-6, acquisition: Acquisition | None = None,
+                  faults: Faults | None = None, seed: int = 0,
+                  engine: str = "auto") -> LoopResult:
+    """Simulate the force loop of Fig. 4 (module docstring for the model).
+
+    Parameters
+    ----------
+    sensor : Sensor
+        The cantilever (its DPM-``plant_modes`` is the plant).
+    sample : Sample
+        The true sample (:mod:`.sample`).
+    trajectory : Signal, TabulatedTrajectory or str
+        Desired force f_d(t) [N]; a string goes through :func:`load_trajectory`.
+    duration : float
+        Length of the run [s].
+    controller : {"mrcpe", "pi"} or MRCPE or PI
+        Stage controller; by name it is designed for the stage and rate.
+    estimator : str or ForceEstimator
+        Force estimator by name (``make_estimator``) or an instance built
+        for dt = 1 / rate_hz with ``base_input="position"``.
+    stage : Stage, optional
+        Default :func:`.stage.p753_like` (with hysteresis).
+    surface : Surface, optional
+        Default: surface at 2 um of advance, no drift.
+    reference : ForceReference, optional
+        Default: the sample's own stiffness at 100 nN as k_a (a controller
+        that knows its sample), omega_I = 2 pi 5 rad/s.
+    rate_hz : float
+        Controller rate [Hz], 1 kHz to 1 MHz (10-100 kHz intended).
+    plant_modes, estimator_modes : int
+        Modes of the plant's DPM and of the estimator's model;
+        ``plant_modes`` must exceed ``estimator_modes`` for the DPM-based
+        estimators unless they are equal on purpose.
+    plant_step : float
+        Largest plant sub-step [s].
+    acquisition : Acquisition, optional
+    faults : Faults, optional
+    seed : int
+        Seed of the sensor noise (numpy ``default_rng``).
+    engine : {"auto", "compiled", "python"}
+
+    Returns
+    -------
+    LoopResult
+
+    Examples
+    --------
+    >>> from piezocantilever import presets
+    >>> from piezocantilever.control import simulate_loop, Spring
+    >>> r = simulate_loop(presets.prc400(), sample=Spring(5.0), trajectory="step:1e-7",
+    ...                   duration=0.01, rate_hz=20e3)
+    >>> abs(r.signals["true_force"][-1] - 1e-7) < 5e-9
+    True
+    """
+    if not isinstance(sensor, Sensor):
+        raise LoopError(f"sensor must be a Sensor, got {type(sensor).__name__}")
+    if not isinstance(sample, Sample):
+        raise LoopError(f"sample must be a Sample, got {type(sample).__name__}")
+    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
+        raise LoopError(f"duration = {duration!r} s must be positive and finite")
+    if not (isinstance(rate_hz, (int, float)) and 1e3 <= rate_hz <= 1e6):
+        raise LoopError(f"rate_hz = {rate_hz!r} Hz must lie in [1 kHz, 1 MHz]")
+    for nm, v in (("plant_modes", plant_modes), ("estimator_modes", estimator_modes)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+            raise LoopError(f"{nm} = {v!r} must be an integer >= 1")
+    if not (math.isfinite(plant_step) and plant_step > 0):
+        raise LoopError(f"plant_step = {plant_step!r} s must be positive")
+    if engine not in ("auto", "compiled", "python"):
+        raise LoopError(f"engine = {engine!r} must be 'auto', 'compiled' or 'python'")
+    stage = stage or Stage()
+    surface = surface or Surface()
+    acquisition = acquisition or Acquisition()
+    faults = faults or Faults()
+    if isinstance(trajectory, str):
+        trajectory = load_trajectory(trajectory, duration=duration)
+    if reference is None:
+        reference = ForceReference(assumed_stiffness=sample.nominal_stiffness(100e-9))
+    dt = 1.0 / rate_hz
+    n_steps = int(round(duration * rate_hz))
+    if n_steps < 2:
+        raise LoopError(f"duration {duration!r} s holds fewer than 2 controller periods")
+    n_sub = max(1, int(math.ceil(dt / plant_step - 1e-9)))
+    h = dt / n_sub
+    t = np.arange(n_steps) * dt
+    plant = build_plant(sensor, stage, n_modes=int(plant_modes), h=h)
+
+    # sensors
+    rng = np.random.default_rng(seed)
+    en = bridge_johnson_density(sensor) if acquisition.voltage_noise_density is None \
+        else acquisition.voltage_noise_density
+    scale = faults.noise_scale if acquisition.noise else 0.0
+    sig_v = en * math.sqrt(1.0 / (2 * dt)) * scale
+    sig_a = stage.sensor.noise_rms * scale
+    v_noise = rng.standard_normal(n_steps) * sig_v
+    a_noise = rng.standard_normal(n_steps) * sig_a
+    mask = _windows_mask(t, faults.dropouts)
+    drop_v = mask if faults.dropout_sensor in ("voltage", "both") else np.zeros_like(mask)
+    drop_a = mask if faults.dropout_sensor in ("position", "both") else np.zeros_like(mask)
+
+    # trajectory, surface
+    fd = np.asarray(trajectory(t), float)
+    fd1 = np.asarray(trajectory(t, 1), float)
+    fd2 = np.asarray(trajectory(t, 2), float)
+    if not (np.all(np.isfinite(fd)) and np.all(np.isfinite(fd1)) and np.all(np.isfinite(fd2))):
+        raise LoopError("the force trajectory is not finite over the run")
+    ts = np.arange(n_steps * n_sub + 1) * h
+    zs, zsd = surface.at(ts)
+    zs, zsd = np.ascontiguousarray(zs, float), np.ascontiguousarray(zsd, float)
+
+    # estimator
+    est_name = estimator if isinstance(estimator, str) else getattr(estimator, "name", "custom")
+    if isinstance(estimator, str):
+        estimator = _make_estimator(estimator, sensor, dt=dt, n_modes=int(estimator_modes),
+                                    voltage_sigma_density=en,
+                                    position_rms=stage.sensor.noise_rms)
+    if abs(getattr(estimator, "dt", dt) - dt) > 1e-12 * dt:
+        raise LoopError(f"estimator sample time {estimator.dt!r} s differs from the "
+                        f"controller period {dt!r} s")
+    estimator.reset()
+    filt = estimator.discrete_filter()
+
+    # controller
+    if isinstance(controller, str):
+        controller = make_controller(controller, stage, dt=dt)
+    if not isinstance(controller, (MRCPE, PI)):
+        raise LoopError(f"controller must be 'mrcpe', 'pi', MRCPE or PI; got {controller!r}")
+    cp = controller.parameters(stage)
+    ctrl_code = _kernel.MRCPE if isinstance(controller, MRCPE) else _kernel.PI
+    if ctrl_code == _kernel.PI:
+        cp[4:12] = design_mrcpe(stage, dt=dt).parameters(stage)[4:12]
+
+    # initial state: at rest, tip touching the surface with zero force
+    x0 = np.zeros(plant.Phi.shape[0])
+    x0[plant.ia] = zs[0]
+    u0 = zs[0] / stage.gain
+    if ctrl_code == _kernel.PI:
+        cp[2] = u0
+    lo_v, hi_v = stage.voltage_limits
+    if not lo_v <= u0 <= hi_v or not stage.travel[0] <= zs[0] <= stage.travel[1]:
+        raise LoopError(f"surface position {zs[0]!r} m is outside the stage's reach")
+    ag, bb, gg = stage.hysteresis_parameters()
+    base_ref = float(zs[0])
+
+    use_compiled = engine == "compiled" or (
+        engine == "auto" and sample.code != CALLABLE and filt is not None)
+    if use_compiled and (sample.code == CALLABLE or filt is None):
+        raise LoopError("the compiled engine needs a built-in sample and a linear estimator "
+                        "(discrete_filter() is None or the sample is a callable); use "
+                        "engine='python'")
+    rec = np.zeros((len(_kernel.REC_NAMES), n_steps))
+    events = np.zeros(len(_kernel.EVENT_NAMES), dtype=np.int64)
+    sp = sample.parameters() if sample.code != CALLABLE else np.zeros(2)
+    common = dict(plant=plant, zs=zs, zsd=zsd, stage=stage, sample=sample, v_noise=v_noise,
+                  a_noise=a_noise, v_lsb=acquisition.voltage_lsb,
+                  a_lsb=stage.sensor.resolution, drop_v=drop_v, drop_a=drop_a,
+                  base_ref=base_ref, fd=fd, fd1=fd1, fd2=fd2, k_c=sensor.stiffness,
+                  reference=reference, ctrl_code=ctrl_code, cp=cp, x0=x0, u0=u0, rec=rec,
+                  events=events)
+    if use_compiled:
+        Ae = np.ascontiguousarray(filt.Ad, float)
+        Be = np.ascontiguousarray(filt.Bd, float)
+        ce = np.ascontiguousarray(filt.C[0], float)
+        de = np.ascontiguousarray(filt.D[0], float)
+        _kernel.run_loop(plant.Phi, plant.gv, plant.g0, plant.g1, plant.cV, plant.DV,
+                         plant.cW, plant.DW, plant.cWd, plant.alpha, plant.beta, n_sub, h,
+                         plant.ia, plant.iad, stage.travel[0], stage.travel[1], zs, zsd,
+                         stage.gain, lo_v, hi_v, ag, bb, gg, sample.code, sp[0], sp[1],
+                         v_noise, a_noise, acquisition.voltage_lsb, stage.sensor.resolution,
+                         drop_v, drop_a, Ae, Be, ce, de, base_ref, fd, fd1, fd2,
+                         sensor.stiffness, reference.assumed_stiffness,
+                         reference.integral_rate, float(zs[0]), ctrl_code, cp, x0, u0,
+                         rec, events)
+        engine_used = "compiled"
+    else:
+        _python_loop(n_sub=n_sub, estimator=estimator, filt=None, **common)
+        engine_used = "python"
+    sig = {name: rec[i] for i, name in enumerate(_kernel.REC_NAMES)}
+    sig = {"desired_force": fd, **sig}
+    ev = {name: int(events[i]) for i, name in enumerate(_kernel.EVENT_NAMES)}
+    if ev["diverged_step"] >= 0:
+        # the run stopped there: the rest is not a result, and is said so
+        k = ev["diverged_step"]
+        for v in sig.values():
+            v[k + 1:] = np.nan
+    info = {"controller": controller.to_dict(), "estimator": est_name,
+            "estimator_modes": int(estimator_modes), "plant_modes": int(plant_modes),
+            "sample": sample.to_dict(), "rate_hz": float(rate_hz), "substeps": n_sub,
+            "duration_s": float(duration), "seed": int(seed), "engine": engine_used,
+            "trajectory": getattr(trajectory, "spec", ""),
+            "trajectory_kind": getattr(trajectory, "kind", "csv"),
+            "step_time": (trajectory.args[1] if getattr(trajectory, "kind", "") == "step"
+                          and len(trajectory.args) > 1 else 0.0),
+            "assumed_stiffness_n_per_m": reference.assumed_stiffness,
+            "integral_rate_rad_s": reference.integral_rate,
+            "hysteresis": stage.hysteresis is not None,
+            "voltage_noise_rms_v": sig_v, "position_noise_rms_m": sig_a,
+            "surface_position_m": float(zs[0])}
+    return LoopResult(t=t, signals=sig, events=ev, info=info)
+
+
+def _python_loop(*, plant, n_sub, zs, zsd, stage, sample, v_noise, a_noise, v_lsb, a_lsb,
+                 drop_v, drop_a, estimator, filt, base_ref, fd, fd1, fd2, k_c, reference,
+                 ctrl_code, cp, x0, u0, rec, events):
+    """The loop of :func:`._kernel.run_loop` in plain Python, statement for
+    statement, calling the estimator's ``update`` and the sample's
+    ``solve``. ``filt`` (a DiscreteModel) runs a linear estimator with numpy
+    instead, so that nothing compiled remains in the loop."""
+    P = plant
+    h_sub = P.h
+    dt = h_sub * n_sub
+    N = P.Phi.shape[0]
+    ia, iad = P.ia, P.iad
+    travel_lo, travel_hi = stage.travel
+    u_lo, u_hi = stage.voltage_limits
+    bw = stage.hysteresis_parameters()
+    k_assumed, omega_i = reference.assumed_stiffness, reference.integral_rate
+    surface_est = float(zs[0])
+    jump = _kernel.bouc_wen_jump.py_func if hasattr(_kernel.bouc_wen_jump, "py_func") \
+        else _kernel.bouc_wen_jump
+    vso = _kernel.vso_step.py_func
+    if sample.code == CALLABLE:
+        solve = sample.solve
+    else:
+        sp = sample.parameters()
+        solve_c = _kernel.solve_contact.py_func
+
+        def solve(ds, rs, al, be):
+            return solve_c(sample.code, sp[0], sp[1], ds, rs, al, be)
+    if filt is not None:
+        Ae, Be, ce, de = filt.Ad, filt.Bd, filt.C[0], filt.D[0]
+        xe = np.zeros(Ae.shape[0])
+    x = x0.copy()
+    obs1 = np.zeros(2)
+    obs2 = np.zeros(2)
+    f = 0.0
+    u = u0
+    h = 0.0
+    z_int = 0.0
+    v_hold = 0.0
+    a_hold = x[ia]
+    obs1[0] = x[ia]
+    in_contact = False
+    for k in range(fd.shape[0]):
+        vtrue = P.DV * f + float(P.cV @ x)
+        wl = P.DW * f + float(P.cW @ x)
+        a_true = x[ia]
+        vm = vtrue + v_noise[k]
+        if v_lsb > 0.0:
+            vm = v_lsb * math.floor(vm / v_lsb + 0.5)
+        am = a_true + a_noise[k]
+        if a_lsb > 0.0:
+            am = a_lsb * math.floor(am / a_lsb + 0.5)
+        drop = 0.0
+        if drop_v[k] or not math.isfinite(vm):
+            vm = v_hold
+            events[2] += 1
+            drop = 1.0
+        else:
+            v_hold = vm
+        if drop_a[k] or not math.isfinite(am):
+            am = a_hold
+            events[3] += 1
+            drop = 1.0
+        else:
+            a_hold = am
+        sb = -(am - base_ref)
+        if filt is not None:
+            fh = float(de[0] * vm + de[1] * sb + ce @ xe)
+            xe = Ae @ xe + Be[:, 0] * vm + Be[:, 1] * sb
+        else:
+            fh = float(estimator.update(vm, sb))
+        comp = 1.0 / k_assumed + 1.0 / k_c
+        a_d = surface_est + fd[k] / k_assumed + fh / k_c + z_int
+        clamp = False
+        if a_d > travel_hi:
+            a_d = travel_hi
+            clamp = True
+        elif a_d < travel_lo:
+            a_d = travel_lo
+            clamp = True
+        a_d1 = fd1[k] * comp
+        a_d2 = fd2[k] * comp
+        ferr = fd[k] - fh
+        sat_prev = (u >= u_hi and ferr > 0.0) or (u <= u_lo and ferr < 0.0)
+        if clamp or sat_prev:
+            events[7] += 1
+        else:
+            z_int += dt * omega_i * ferr / k_assumed
+        vel = vso(obs1, am, dt, cp[4], cp[5], cp[6])
+        accel = vso(obs2, vel, dt, cp[7], cp[8], cp[9])
+        u_prev = u
+        if ctrl_code == _kernel.MRCPE:
+            lam = cp[0]
+            e = am - a_d
+            ed = vel - a_d1
+            s = ed + lam * e
+            fn = -cp[10] * vel - cp[11] * am
+            psi = accel - fn - cp[3] * u_prev
+            sat = min(max(s / cp[2], -1.0), 1.0)
+            u = (a_d2 - fn - psi - lam * ed - cp[1] * sat) / cp[3]
+        else:
+            e = a_d - am
+            ui = cp[2] + dt * cp[1] * e
+            u = cp[0] * e + ui
+            if not ((u > u_hi and e > 0.0) or (u < u_lo and e < 0.0)):
+                cp[2] = ui
+        if u > u_hi:
+            u = u_hi
+            events[0] += 1
+        elif u < u_lo:
+            u = u_lo
+            events[0] += 1
+        if not math.isfinite(u):
+            u = u_prev
+        h = jump(h, u - u_prev, *bw)
+        v_drive = stage.gain * u - h
+        rec[:, k] = (f, fh, a_true, am, u, wl, a_d, vm, h, drop, a_true - wl - zs[k * n_sub],
+                     vel, accel, vtrue)
+        if fd[k] > 0.0 and f <= 0.0:
+            events[5] += 1
+        for j in range(n_sub):
+            m = k * n_sub + j
+            xs = P.Phi @ x + P.gv * v_drive + P.g0 * f
+            dstar = xs[ia] - zs[m + 1] - float(P.cW @ xs)
+            rstar = xs[iad] - zsd[m + 1] + P.DW * f / h_sub - float(P.cWd @ xs)
+            f_new = float(solve(dstar, rstar, P.alpha, P.beta))
+            x = xs + P.g1 * f_new
+            if in_contact and f_new <= 0.0 and fd[k] > 0.0:
+                events[4] += 1
+            in_contact = f_new > 0.0
+            f = f_new
+            if x[ia] > travel_hi:
+                x[ia] = travel_hi
+                if x[iad] > 0.0:
+                    x[iad] = 0.0
+                events[1] += 1
+            elif x[ia] < travel_lo:
+                x[ia] = travel_lo
+                if x[iad] < 0.0:
+                    x[iad] = 0.0
+                events[1] += 1
+        if not (math.isfinite(f) and np.all(np.isfinite(x))):
+            events[6] = k
+            return
+    events[6] = -1

@@ -1,0 +1,299 @@
+"""Mechanical models of the probed sample (MODEL.md section 8).
+
+The indentation is ``d = a - w_L - z_s(t)`` [m]: stage advance a minus tip
+deflection w_L minus the surface position z_s, all along the advance axis
+(see :mod:`piezocantilever.control.stage` for the sign convention). The
+tip touches the surface at d = 0; for d <= 0 there is no force (the tip
+has lifted off, nothing adheres). Every model maps (d, d') to a force
+f >= 0 [N] on the tip, along +w.
+
+Inside the loop the contact is solved implicitly at the end of each plant
+sub-step: the plant gives d = d* - alpha f and d' = d'* - beta f for the
+unknown end force f (alpha [m/N], beta [m/(N s)] from the discretised
+cantilever), and :meth:`Sample.solve` returns the f that satisfies the
+sample law there.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+import scipy.optimize
+
+from ..parameters import ParameterError
+from ..signals import Signal, parse_signal
+
+__all__ = ["Sample", "Spring", "KelvinVoigt", "Hertz", "CallableSample", "Surface",
+           "parse_sample", "SAMPLE_KINDS"]
+
+SAMPLE_KINDS = ("spring", "kelvin-voigt", "hertz")
+
+# integer codes of the compiled loop
+SPRING, KELVIN_VOIGT, HERTZ, CALLABLE = 0, 1, 2, 3
+
+
+def _positive(name: str, value, unit: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) \
+            or not math.isfinite(value) or value <= 0:
+        raise ParameterError(f"sample {name} = {value!r} {unit} must be positive and finite")
+    return float(value)
+
+
+class Sample:
+    """Interface of a sample model (subclasses are frozen dataclasses)."""
+
+    code: int = CALLABLE
+    name: str = "sample"
+
+    def force(self, indentation, rate=0.0):
+        """Contact force f >= 0 [N] at indentation d [m] and its rate d' [m/s]."""
+        raise NotImplementedError
+
+    def parameters(self) -> np.ndarray:
+        """Numbers the compiled loop needs, shape (2,)."""
+        return np.zeros(2)
+
+    def nominal_stiffness(self, force: float) -> float:
+        """df/dd [N/m] at the given force (the controller's assumed sample)."""
+        raise NotImplementedError
+
+    def indentation_for(self, force: float) -> float:
+        """Static indentation [m] that carries ``force`` [N]."""
+        raise NotImplementedError
+
+    def solve(self, d_star: float, rate_star: float, alpha: float, beta: float) -> float:
+        """f with f = F(d* - alpha f, d'* - beta f), f >= 0 (module docstring).
+
+        The generic version brackets the root of the monotone residual.
+        """
+        def g(f):
+            return f - float(self.force(d_star - alpha * f, rate_star - beta * f))
+        if g(0.0) >= 0.0:
+            return 0.0
+        hi = max(d_star / alpha, 1e-15)
+        while g(hi) < 0.0:
+            hi *= 2.0
+        return scipy.optimize.brentq(g, 0.0, hi, xtol=1e-18, rtol=1e-13)
+
+    def to_dict(self) -> dict:
+        return {"kind": self.name}
+
+
+@dataclass(frozen=True)
+class Spring(Sample):
+    """Linear spring in unilateral contact: f = k_s max(d, 0)."""
+
+    stiffness: float  # k_s [N/m]
+
+    code = SPRING
+    name = "spring"
+
+    def __post_init__(self) -> None:
+        _positive("stiffness", self.stiffness, "N/m")
+
+    def force(self, indentation, rate=0.0):
+        return self.stiffness * np.maximum(np.asarray(indentation, float), 0.0)
+
+    def parameters(self) -> np.ndarray:
+        return np.array([self.stiffness, 0.0])
+
+    def nominal_stiffness(self, force: float) -> float:
+        return self.stiffness
+
+    def indentation_for(self, force: float) -> float:
+        return max(force, 0.0) / self.stiffness
+
+    def solve(self, d_star, rate_star, alpha, beta):
+        return _solve_builtin(SPRING, self.stiffness, 0.0, d_star, rate_star, alpha, beta)
+
+    def to_dict(self) -> dict:
+        return {"kind": self.name, "stiffness_n_per_m": self.stiffness}
+
+
+@dataclass(frozen=True)
+class KelvinVoigt(Sample):
+    """Kelvin-Voigt solid: f = max(k_s d + c_s d', 0) while d > 0, else 0.
+
+    The clip at zero lets the tip leave a surface that retracts faster than
+    the dashpot can follow (no adhesion).
+    """
+
+    stiffness: float  # k_s [N/m]
+    damping: float  # c_s [N s/m]
+
+    code = KELVIN_VOIGT
+    name = "kelvin-voigt"
+
+    def __post_init__(self) -> None:
+        _positive("stiffness", self.stiffness, "N/m")
+        _positive("damping", self.damping, "N s/m")
+
+    def force(self, indentation, rate=0.0):
+        d = np.asarray(indentation, float)
+        f = self.stiffness * d + self.damping * np.asarray(rate, float)
+        return np.where(d > 0, np.maximum(f, 0.0), 0.0)
+
+    def parameters(self) -> np.ndarray:
+        return np.array([self.stiffness, self.damping])
+
+    def nominal_stiffness(self, force: float) -> float:
+        return self.stiffness
+
+    def indentation_for(self, force: float) -> float:
+        return max(force, 0.0) / self.stiffness
+
+    def solve(self, d_star, rate_star, alpha, beta):
+        return _solve_builtin(KELVIN_VOIGT, self.stiffness, self.damping, d_star, rate_star,
+                              alpha, beta)
+
+    def to_dict(self) -> dict:
+        return {"kind": self.name, "stiffness_n_per_m": self.stiffness,
+                "damping_n_s_per_m": self.damping}
+
+
+@dataclass(frozen=True)
+class Hertz(Sample):
+    """Hertz sphere-on-flat contact: f = (4/3) E* sqrt(R) max(d, 0)^(3/2).
+
+    E* is the effective modulus 1/E* = (1 - nu_1^2)/E_1 + (1 - nu_2^2)/E_2
+    (Johnson, Contact Mechanics, 1985, section 4.2) and R the tip radius.
+    """
+
+    modulus: float  # E* [Pa]
+    radius: float  # R [m]
+
+    code = HERTZ
+    name = "hertz"
+
+    def __post_init__(self) -> None:
+        _positive("modulus", self.modulus, "Pa")
+        _positive("radius", self.radius, "m")
+
+    @property
+    def coefficient(self) -> float:
+        """(4/3) E* sqrt(R) [N/m^1.5]."""
+        return 4.0 / 3.0 * self.modulus * math.sqrt(self.radius)
+
+    def force(self, indentation, rate=0.0):
+        return self.coefficient * np.maximum(np.asarray(indentation, float), 0.0) ** 1.5
+
+    def parameters(self) -> np.ndarray:
+        return np.array([self.coefficient, 0.0])
+
+    def nominal_stiffness(self, force: float) -> float:
+        # df/dd = 1.5 c d^0.5 = 1.5 f / d
+        f = max(force, 1e-12)
+        return 1.5 * f / self.indentation_for(f)
+
+    def indentation_for(self, force: float) -> float:
+        return (max(force, 0.0) / self.coefficient) ** (2.0 / 3.0)
+
+    def solve(self, d_star, rate_star, alpha, beta):
+        return _solve_builtin(HERTZ, self.coefficient, 0.0, d_star, rate_star, alpha, beta)
+
+    def to_dict(self) -> dict:
+        return {"kind": self.name, "modulus_pa": self.modulus, "radius_m": self.radius}
+
+
+@dataclass(frozen=True)
+class CallableSample(Sample):
+    """A user's force law ``function(d, d_rate) -> f`` [m, m/s -> N].
+
+    The function must return f >= 0, be zero for d <= 0 and not decrease
+    with d (a passive contact); the loop then runs in plain Python.
+    ``stiffness`` is the stiffness the controller assumes [N/m].
+    """
+
+    function: Callable[[float, float], float]
+    stiffness: float  # assumed stiffness for the controller [N/m]
+    label: str = "callable"
+
+    code = CALLABLE
+    name = "callable"
+
+    def __post_init__(self) -> None:
+        if not callable(self.function):
+            raise ParameterError(f"sample function {self.function!r} is not callable")
+        _positive("stiffness", self.stiffness, "N/m")
+
+    def force(self, indentation, rate=0.0):
+        f = float(self.function(float(indentation), float(rate)))
+        if not math.isfinite(f) or f < 0:
+            raise ParameterError(
+                f"sample function returned f = {f!r} N at d = {float(indentation)!r} m; "
+                "it must be finite and >= 0")
+        return f
+
+    def nominal_stiffness(self, force: float) -> float:
+        return self.stiffness
+
+    def indentation_for(self, force: float) -> float:
+        return max(force, 0.0) / self.stiffness
+
+    def to_dict(self) -> dict:
+        return {"kind": self.name, "label": self.label}
+
+
+def _solve_builtin(code, p0, p1, d_star, rate_star, alpha, beta):
+    from ._kernel import solve_contact
+    return solve_contact(code, p0, p1, d_star, rate_star, alpha, beta)
+
+
+@dataclass(frozen=True)
+class Surface:
+    """Where the sample surface is, along the advance axis.
+
+    ``z_s(t) = position + drift(t)`` [m]; ``drift`` is any
+    :class:`~piezocantilever.signals.Signal` in metres (``ramp:RATE`` for a
+    thermal drift at RATE m/s, ``step:-2e-7:0.05`` for a sudden retraction).
+    The controller is told ``position`` only; the drift is unknown to it.
+    """
+
+    position: float = 2.0e-6  # z_s(0) [m]
+    drift: Signal | None = None
+
+    def __post_init__(self) -> None:
+        if not math.isfinite(self.position):
+            raise ParameterError(f"surface position = {self.position!r} m must be finite")
+        if self.drift is not None and not isinstance(self.drift, Signal):
+            raise ParameterError(f"surface drift = {self.drift!r} must be a Signal or None")
+
+    def at(self, t) -> tuple[np.ndarray, np.ndarray]:
+        """(z_s, z_s') at times t [s], each of shape (n,) [m, m/s]."""
+        t = np.asarray(t, dtype=float)
+        if self.drift is None:
+            return np.full_like(t, self.position), np.zeros_like(t)
+        return self.position + self.drift(t), self.drift(t, 1)
+
+
+def parse_sample(spec: str, *, name: str = "--sample") -> Sample:
+    """``spring:K``, ``kelvin-voigt:K:C`` or ``hertz:E_STAR:RADIUS`` (SI)."""
+    parts = [p.strip() for p in str(spec).split(":")]
+    kind = parts[0]
+    arity = {"spring": 1, "kelvin-voigt": 2, "hertz": 2}
+    if kind not in arity:
+        raise ParameterError(f"{name} = {spec!r}: unknown sample kind {kind!r}; expected "
+                             f"one of {', '.join(SAMPLE_KINDS)}")
+    if len(parts) - 1 != arity[kind]:
+        raise ParameterError(f"{name} = {spec!r}: {kind} takes {arity[kind]} numbers, "
+                             f"got {len(parts) - 1}")
+    try:
+        args = [float(p) for p in parts[1:]]
+    except ValueError:
+        raise ParameterError(f"{name} = {spec!r}: arguments must be numbers in SI units") \
+            from None
+    if kind == "spring":
+        return Spring(stiffness=args[0])
+    if kind == "kelvin-voigt":
+        return KelvinVoigt(stiffness=args[0], damping=args[1])
+    return Hertz(modulus=args[0], radius=args[1])
+
+
+def parse_drift(spec: str | None, *, duration: float) -> Signal | None:
+    """A drift signal from its spec (``None`` or ``"zero"`` for none)."""
+    if spec is None or spec == "zero":
+        return None
+    return parse_signal(spec, duration=duration, name="--drift")

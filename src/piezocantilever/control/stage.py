@@ -1,0 +1,198 @@
+"""The nanopositioning stage that moves the cantilever base (MODEL.md section 8).
+
+Axis and sign convention of the whole control package: the axis points from
+the sample toward the cantilever, so the tip force f >= 0 of a contact acts
+along +w (MODEL.md section 2). The stage *advance* toward the sample is
+``a = -S``, with S the base displacement of section 2. All stage quantities
+here (position, travel, hysteresis) are advances ``a`` [m].
+
+Model (MODEL.md section 8)::
+
+    a'' + 2 zeta_s omega_s a' + omega_s^2 a = omega_s^2 (g_s u - h)
+    h'  = alpha g_s u' - beta |u'| h - gamma u' |h|        (Bouc-Wen, optional)
+
+with u the amplifier voltage [V], clipped to the amplifier's limits, and a
+held inside the travel by hard stops.
+
+The default numbers are *representative* of a flexure-guided PZT stage of
+the PI P-753 class (about 12 um travel, a resonance of a few kHz, a
+capacitive position sensor of sub-nanometre noise); they are not datasheet
+values of any product.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from ..parameters import ParameterError
+
+__all__ = ["BoucWen", "PositionSensor", "Stage", "p753_like", "bouc_wen_jump"]
+
+
+def _positive(owner: str, name: str, value: float, unit: str) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not math.isfinite(value) or value <= 0:
+        raise ParameterError(f"{owner}.{name} = {value!r} {unit} must be positive and finite")
+
+
+def _nonnegative(owner: str, name: str, value: float, unit: str) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not math.isfinite(value) or value < 0:
+        raise ParameterError(f"{owner}.{name} = {value!r} {unit} must be >= 0 and finite")
+
+
+@dataclass(frozen=True)
+class BoucWen:
+    """Bouc-Wen hysteresis of a PZT actuator, in metres of stage advance.
+
+    ``h' = alpha g_s u' - beta |u'| h - gamma u' |h|`` (MODEL.md section 8).
+    Under a long monotonic sweep h tends to ``alpha g_s / (beta + gamma)``
+    [m]. ``|gamma| < beta`` keeps every branch a decaying exponential in u.
+
+    The defaults give a loop whose largest width over a 0-120 V cycle is
+    about 12 % of the travel (checked in the tests), inside the 10-15 % the
+    issue asks for PZT stacks.
+    """
+
+    alpha: float = 0.24  # [-]
+    beta: float = 0.012  # [1/V]
+    gamma: float = 0.008  # [1/V]
+
+    def __post_init__(self) -> None:
+        _positive("hysteresis", "alpha", self.alpha, "")
+        _positive("hysteresis", "beta", self.beta, "1/V")
+        if not math.isfinite(self.gamma) or abs(self.gamma) >= self.beta:
+            raise ParameterError(
+                f"hysteresis.gamma = {self.gamma!r} 1/V must satisfy |gamma| < beta = "
+                f"{self.beta!r} 1/V")
+
+
+@dataclass(frozen=True)
+class PositionSensor:
+    """The stage's capacitive position sensor: white noise and an ADC step."""
+
+    noise_rms: float = 0.2e-9  # rms noise per sample at the controller rate [m]
+    resolution: float = 12e-6 / 2 ** 18  # quantization step (18 bit over 12 um) [m]
+
+    def __post_init__(self) -> None:
+        _nonnegative("position_sensor", "noise_rms", self.noise_rms, "m")
+        _nonnegative("position_sensor", "resolution", self.resolution, "m")
+
+
+@dataclass(frozen=True)
+class Stage:
+    """A second-order PZT stage with amplifier limits, travel limits and
+    optional hysteresis (module docstring for the equations).
+
+    Attributes are SI; ``gain`` g_s converts volts to metres of advance.
+    """
+
+    resonance_hz: float = 3.0e3  # f_s = omega_s / (2 pi) [Hz]
+    damping_ratio: float = 0.05  # zeta_s [-]
+    gain: float = 0.1e-6  # g_s [m/V]
+    travel: tuple[float, float] = (0.0, 12e-6)  # hard stops of the advance a [m]
+    voltage_limits: tuple[float, float] = (-20.0, 120.0)  # amplifier range [V]
+    hysteresis: BoucWen | None = field(default_factory=BoucWen)
+    sensor: PositionSensor = field(default_factory=PositionSensor)
+
+    def __post_init__(self) -> None:
+        _positive("stage", "resonance_hz", self.resonance_hz, "Hz")
+        _positive("stage", "damping_ratio", self.damping_ratio, "")
+        _positive("stage", "gain", self.gain, "m/V")
+        for name, unit in (("travel", "m"), ("voltage_limits", "V")):
+            lo, hi = getattr(self, name)
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+                raise ParameterError(
+                    f"stage.{name} = ({lo!r}, {hi!r}) {unit} must be finite with low < high")
+            object.__setattr__(self, name, (float(lo), float(hi)))
+        if self.hysteresis is not None and not isinstance(self.hysteresis, BoucWen):
+            raise ParameterError(
+                f"stage.hysteresis = {self.hysteresis!r} must be a BoucWen or None")
+
+    @property
+    def omega(self) -> float:
+        """omega_s [rad/s]."""
+        return 2 * math.pi * self.resonance_hz
+
+    @property
+    def input_gain(self) -> float:
+        """b = omega_s^2 g_s: acceleration per volt [m/s^2/V], the b of MRC-PE."""
+        return self.omega ** 2 * self.gain
+
+    def with_hysteresis(self, hysteresis: BoucWen | None) -> "Stage":
+        """Copy with other (or no) hysteresis."""
+        import dataclasses
+        return dataclasses.replace(self, hysteresis=hysteresis)
+
+    def with_sensor(self, **changes) -> "Stage":
+        """Copy with fields of the position sensor changed."""
+        import dataclasses
+        return dataclasses.replace(self, sensor=dataclasses.replace(self.sensor, **changes))
+
+    def hysteresis_parameters(self) -> tuple[float, float, float]:
+        """(alpha g_s [m/V], beta [1/V], gamma [1/V]); zeros without hysteresis."""
+        if self.hysteresis is None:
+            return 0.0, 0.0, 0.0
+        hw = self.hysteresis
+        return hw.alpha * self.gain, hw.beta, hw.gamma
+
+    def quasi_static(self, voltage) -> np.ndarray:
+        """Static advance g_s u - h [m] along a voltage history, shape (n,).
+
+        The stage is taken at rest at every voltage (no dynamics); this is
+        the hysteresis loop a slow triangle drive traces.
+        """
+        u = np.asarray(voltage, dtype=float)
+        ag, b, g = self.hysteresis_parameters()
+        out = np.empty_like(u)
+        h = 0.0
+        prev = u[0] if len(u) else 0.0
+        for i, ui in enumerate(u):
+            if ag > 0:
+                h = bouc_wen_jump(h, ui - prev, ag, b, g)
+            prev = ui
+            out[i] = self.gain * ui - h
+        return out
+
+
+def p753_like() -> Stage:
+    """The default :class:`Stage`: representative of a PI P-753-class flexure
+    PZT stage (not datasheet values)."""
+    return Stage()
+
+
+@njit(cache=True)
+def bouc_wen_jump(h0: float, du: float, alpha_g: float, beta: float, gamma: float) -> float:
+    """Exact Bouc-Wen state after the voltage changes by ``du`` [V].
+
+    With u moving monotonically in direction s = sgn(du), write xi = |u - u0|;
+    then dh/dxi = s alpha g_s - (beta + gamma s sgn h) h, linear in h while h
+    keeps its sign, so each branch is an exponential in xi:
+    h = h_eq + (h - h_eq) exp(-c xi), c = beta + gamma s sgn(h),
+    h_eq = s alpha g_s / c. A branch that would cross h = 0 is stopped there
+    and continued with the other sign. A zero-order-held amplifier voltage
+    changes only at sample instants, so this jump is the whole hysteresis
+    update of a sample interval.
+    """
+    if du == 0.0 or alpha_g == 0.0:
+        return h0
+    s = 1.0 if du > 0 else -1.0
+    xi = abs(du)
+    h = h0
+    for _ in range(3):
+        sh = s if h == 0.0 else (1.0 if h > 0 else -1.0)
+        c = beta + gamma * s * sh
+        heq = s * alpha_g / c
+        if sh != s:
+            # h runs toward heq (sign s): it crosses zero after xi0
+            xi0 = math.log((h - heq) / (0.0 - heq)) / c
+            if xi0 < xi:
+                xi -= xi0
+                h = 0.0
+                continue
+        return heq + (h - heq) * math.exp(-c * xi)
+    return h
