@@ -18,7 +18,8 @@ from ..parameters import ParameterError
 __all__ = ["main", "build_parser", "COMMANDS"]
 
 # module names in this package, in the order `--help` lists them
-COMMANDS = ["info", "modes", "sensitivity", "frf", "simulate", "reproduce", "sweep"]
+COMMANDS = ["info", "modes", "sensitivity", "frf", "simulate", "reproduce", "sweep",
+            "estimate_force"]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -184,7 +184,7 @@ def error_bandwidth(est_filter: DiscreteModel, plant: DiscreteModel, *,
     ||F^/F| - 1| < tol; also the group delay at low frequency [s].
     """
     fn = 0.5 / plant.dt
-    f = np.geomspace(1.0, fn * 0.999, 4000)
+    f = np.geomspace(1.0, fn * 0.999, 1500)
     G = frequency_response(plant, f)[0]
     H = frequency_response(est_filter, f)[0]
     T = H * G

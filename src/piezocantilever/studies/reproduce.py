@@ -21,6 +21,7 @@ STUDIES = [
     ("fig6", "piezocantilever.studies.fig6"),
     ("convergence", "piezocantilever.studies.convergence"),
     ("bode", "piezocantilever.studies.bode"),
+    ("estimation", "piezocantilever.studies.estimation"),
 ]
 
 

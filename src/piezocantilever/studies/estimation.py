@@ -1,0 +1,295 @@
+"""The force-estimation study: every estimator side by side on the PRC-400
+preset (issue 3; MODEL.md sections 6-7).
+
+Set-up. Sampled at 1 MHz. The "truth" is DPM-12 in its static-correction
+form (more modes than the estimators' DPM-4, so they face model error), fed
+with a ZOH force and the base acceleration of a base motion that itself
+excites the cantilever,
+
+    S(t) = 20 nm (1 - cos 2 pi 2 kHz t) + 2 nm (1 - cos 2 pi 25 kHz t)
+
+(S(0) = S'(0) = 0, so the beam starts at rest; the 25 kHz part sits near the
+30 kHz first mode). Measured: V_o plus the bridge's Johnson noise (white, one-
+sided density e_n from :func:`~piezocantilever.readout.noise.bridge_johnson_density`,
+variance e_n^2 / (2 dt) per sample), and S plus 0.1 nm rms of white noise.
+The estimators get the measured S (``base_input="position"``).
+
+Forces (100 nN): a step, a ramp (over the middle half of the run), a 5 kHz
+sine, a 0-50 kHz linear chirp over the run, a contact-like half-sine pulse
+of 20 us.
+
+Metrics, over the run less 0.3 ms at each end (where estimators start up and
+the offline inversion meets its unknown end state): RMS and peak error;
+delay, the lag of the estimate that best correlates with the truth; RMS
+error after removing that delay; for the step, the settling time to 5 % of
+the step (the last sample outside the band, before the end margin), from a noise-free run of the same estimator (with noise, 5 nN
+is within a few sigma of the noise, and the "last exceedance" would measure
+the noise, not the estimator), and the static error, the mean of the
+estimate over the last 30 % of the run against 100 nN.
+
+Noise floor (for the offline method on the chirp): the RMS error of a
+perfect-model inversion with the same zero-phase band limit, computed from
+the truth's own sampled model (DPM-12) by
+:func:`piezocantilever.estimation.offline.noise_floor`: the integral of
+|B|^4 (e_n^2 / |G_f|^2 + 2 dt sigma_b^2 |G_b / G_f|^2) over 0..fs/2.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from ..estimation import NyquistWarning, make_estimator
+from ..estimation._plant import sampled_plant
+from ..estimation.offline import noise_floor
+from ..io import atomic_write_text
+from ..models import dpm
+from ..presets import prc400
+from ..readout.noise import bridge_johnson_density
+from ..signals import parse_signal
+
+__all__ = ["run", "scenario", "METHOD_RUNS", "SIGNAL_NAMES", "metrics", "plot_recovered"]
+
+DT = 1e-6
+AMP = 100e-9
+SIGNAL_NAMES = ("step", "ramp", "sine", "chirp", "pulse")
+# (label, estimator name, options)
+METHOD_RUNS = (
+    ("paper", "paper", {}),
+    ("inverse", "inverse", {}),
+    ("kalman", "kalman", {}),
+    ("kalman-irw", "kalman", {"force_model": "integrated-random-walk"}),
+    ("lpm", "lpm", {}),
+    ("offline", "offline", {}),
+)
+BASE = ((20e-9, 2e3), (2e-9, 25e3))  # (amplitude [m], frequency [Hz])
+BASE_NOISE = 0.1e-9  # m rms
+EDGE = 0.3e-3  # s excluded at each end from the metrics
+N_TRUTH = 12
+
+
+def forces(t: np.ndarray) -> dict[str, np.ndarray]:
+    """The five test forces [N] on the samples ``t`` (n_time,)."""
+    T = float(t[-1])
+    t0 = 0.25 * T
+    out = {
+        "step": parse_signal(f"step:{AMP}:{t0}", duration=T, name="step")(t),
+        "ramp": AMP * np.clip((t - t0) / (0.5 * T), 0.0, 1.0),
+        "sine": parse_signal(f"sine:{AMP}:5e3", duration=T, name="sine")(t),
+        "chirp": AMP * np.sin(np.pi * 50e3 * t ** 2 / T),
+        "pulse": parse_signal(f"pulse:{AMP}:20e-6:{t0}", duration=T, name="pulse")(t),
+    }
+    return {k: np.asarray(v, float) for k, v in out.items()}
+
+
+def base_motion(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """S [m] and S'' [m/s^2] of the study's base motion, each (n_time,)."""
+    S = np.zeros_like(t)
+    A = np.zeros_like(t)
+    for a, f in BASE:
+        w = 2 * math.pi * f
+        S += a * (1 - np.cos(w * t))
+        A += a * w ** 2 * np.cos(w * t)
+    return S, A
+
+
+def scenario(sensor, n_samples: int, *, seed: int = 3) -> dict:
+    """Truth and measurements: t, S, S'', measured S, and per signal the
+    force, noise-free V and measured V (all (n_time,))."""
+    t = np.arange(n_samples) * DT
+    S, A = base_motion(t)
+    rng = np.random.default_rng(seed)
+    en = bridge_johnson_density(sensor)
+    sv = en * math.sqrt(0.5 / DT)
+    truth = dpm(sensor, N_TRUTH, form="static-correction")
+    out = {"t": t, "S": S, "A": A, "en": en, "voltage_noise_rms": sv,
+           "S_meas": S + rng.normal(0.0, BASE_NOISE, t.shape), "signals": {}}
+    for name, F in forces(t).items():
+        V = truth.simulate(t, force=F, base_acceleration=A)["voltage"]
+        out["signals"][name] = {"force": F, "V": V, "V_meas": V + rng.normal(0.0, sv, t.shape)}
+    return out
+
+
+def _delay(est: np.ndarray, truth: np.ndarray, max_lag: int) -> int:
+    """Lag d (samples, >= -max_lag) maximising the correlation of est[k + d] with truth[k]."""
+    best, arg = -np.inf, 0
+    n = truth.shape[0]
+    for d in range(-max_lag, max_lag + 1):
+        a = est[max(d, 0): n + min(d, 0)]
+        b = truth[max(-d, 0): n - max(d, 0)]
+        c = float(np.dot(a - a.mean(), b - b.mean()))
+        if c > best:
+            best, arg = c, d
+    return arg
+
+
+def metrics(t, est, truth, *, clean=None, signal: str = "", edge: float = EDGE) -> dict:
+    """Error metrics of one estimate (module docstring); forces in N, times in s.
+
+    Returns rms, peak, delay, rms after the delay, and for a step the
+    settling time (from ``clean``, the noise-free estimate) and static error.
+    """
+    k0 = int(round(edge / DT))
+    w = slice(k0, t.shape[0] - k0)
+    e = est[w] - truth[w]
+    out = {"rms_nN": float(np.sqrt(np.mean(e ** 2)) * 1e9),
+           "peak_nN": float(np.max(np.abs(e)) * 1e9)}
+    if signal == "step":
+        i0 = int(np.argmax(truth > 0.5 * AMP))
+        i1 = t.shape[0] - k0
+        ref = clean if clean is not None else est
+        bad = np.flatnonzero(np.abs(ref[i0:i1] - truth[i0:i1]) > 0.05 * AMP)
+        out["settling_us"] = float(((bad[-1] + 1) if bad.size else 0) * DT * 1e6)
+        tail = est[int(0.7 * t.shape[0]):i1]
+        out["static_error_pct"] = float((np.mean(tail) / AMP - 1) * 100)
+        cross = np.flatnonzero(ref[i0:] >= 0.5 * AMP)
+        out["delay_us"] = float(cross[0] * DT * 1e6) if cross.size else float("nan")
+        out["rms_delay_compensated_nN"] = out["rms_nN"]
+    else:
+        d = _delay(est[w], truth[w], 60)
+        out["delay_us"] = float(d * DT * 1e6)
+        n = e.shape[0]
+        a = est[w][max(d, 0): n + min(d, 0)]
+        b = truth[w][max(-d, 0): n - max(d, 0)]
+        out["rms_delay_compensated_nN"] = float(np.sqrt(np.mean((a - b) ** 2)) * 1e9)
+    return out
+
+
+def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
+    """Run the study into ``out_dir``; returns the summary (module docstring)."""
+    out_dir = Path(out_dir)
+    sensor = prc400()
+    n = 2500 if quick else 8000
+    sc = scenario(sensor, n)
+    t = sc["t"]
+    caught_msgs = []
+    estimators = {}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", NyquistWarning)
+        for label, name, opts in METHOD_RUNS:
+            estimators[label] = make_estimator(name, sensor, dt=DT, **opts)
+    caught_msgs = sorted({str(w.message) for w in caught})
+    results, traces = {}, {}
+    for sig in SIGNAL_NAMES:
+        d = sc["signals"][sig]
+        results[sig], traces[sig] = {}, {}
+        for label, _, _ in METHOD_RUNS:
+            est = estimators[label]
+            est.reset()
+            f_hat = est.update_many(d["V_meas"], sc["S_meas"])
+            clean = None
+            if sig == "step":
+                est.reset()
+                clean = est.update_many(d["V"], sc["S"])
+            results[sig][label] = metrics(t, f_hat, d["force"], clean=clean, signal=sig)
+            traces[sig][label] = f_hat
+        progress(f"[estimation] {sig}: " + ", ".join(
+            f"{lb} {results[sig][lb]['rms_nN']:.3g} nN" for lb, _, _ in METHOD_RUNS))
+    off = estimators["offline"]
+    floor = noise_floor(sampled_plant(sensor, N_TRUTH, "position", DT),
+                        voltage_noise_density=sc["en"], base_noise_std=BASE_NOISE, dt=DT,
+                        bandwidth_hz=off.info["bandwidth_hz"],
+                        lowpass_order=off.info["lowpass_order"])
+    ratio = results["chirp"]["offline"]["rms_nN"] / (floor * 1e9)
+    _write_table(out_dir / "estimation_table.csv", results)
+    _figures(out_dir, t, sc, traces)
+    targets = {
+        "kalman_static_error_below_0.5pct":
+            abs(results["step"]["kalman"]["static_error_pct"]) < 0.5,
+        "inverse_static_error_below_0.5pct":
+            abs(results["step"]["inverse"]["static_error_pct"]) < 0.5,
+        "kalman_step_settled_5pct_within_100us": results["step"]["kalman"]["settling_us"] < 100,
+        "inverse_step_settled_5pct_within_100us":
+            results["step"]["inverse"]["settling_us"] < 100,
+        "offline_chirp_within_1.5x_noise_floor": ratio < 1.5,
+    }
+    return {
+        "sample_rate_hz": 1 / DT, "samples": int(n), "truth": f"DPM-{N_TRUTH} static-correction",
+        "estimator_modes": 4, "voltage_noise_density_V_rtHz": sc["en"],
+        "voltage_noise_rms_V": sc["voltage_noise_rms"], "base_noise_rms_m": BASE_NOISE,
+        "results": results,
+        "offline_chirp_noise_floor_nN": floor * 1e9, "offline_chirp_ratio_to_floor": ratio,
+        "lpm_static_error_pct": results["step"]["lpm"]["static_error_pct"],
+        "targets": targets,
+        "notes": {label: list(estimators[label].notes) for label, _, _ in METHOD_RUNS},
+        "warnings": caught_msgs,
+    }
+
+
+def _write_table(path: Path, results: dict) -> None:
+    keys = ("rms_nN", "peak_nN", "delay_us", "rms_delay_compensated_nN", "settling_us",
+            "static_error_pct")
+    lines = ["# estimation study: errors per signal and method (forces in nN, times in us)",
+             "signal,method," + ",".join(keys)]
+    for sig, per in results.items():
+        for label, m in per.items():
+            lines.append(f"{sig},{label}," + ",".join(
+                f"{m[k]:.6g}" if k in m else "" for k in keys))
+    atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def _figures(out_dir: Path, t, sc, traces) -> None:
+    from ..plotting import save_figure
+    plt = _pyplot()
+    labels = [lb for lb, _, _ in METHOD_RUNS]
+    colors = dict(zip(labels, plt.rcParams["axes.prop_cycle"].by_key()["color"]))
+    fig, axes = plt.subplots(len(SIGNAL_NAMES), 1, figsize=(8, 2.3 * len(SIGNAL_NAMES)))
+    for ax, sig in zip(axes, SIGNAL_NAMES):
+        F = sc["signals"][sig]["force"]
+        if sig in ("step", "pulse"):
+            i0 = int(np.argmax(F > 0.5 * AMP)) if sig == "step" else int(np.argmax(F > 0))
+            win = slice(max(i0 - 50, 0), min(i0 + 250, t.shape[0]))
+        else:
+            win = slice(0, t.shape[0])
+        for lb in labels:
+            ax.plot(t[win] * 1e3, traces[sig][lb][win] * 1e9, lw=0.8, color=colors[lb], label=lb)
+        ax.plot(t[win] * 1e3, F[win] * 1e9, "k--", lw=1.0, label="true")
+        ax.set_ylabel(f"{sig}\nforce [nN]")
+    axes[0].legend(ncol=4, fontsize=7, loc="lower right")
+    axes[-1].set_xlabel("time [ms]")
+    fig.tight_layout()
+    save_figure(fig, out_dir / "estimation_signals.png")
+    plt.close(fig)
+    # error bars
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    width = 0.8 / len(labels)
+    x = np.arange(len(SIGNAL_NAMES))
+    for i, lb in enumerate(labels):
+        vals = [np.sqrt(np.mean((traces[s][lb] - sc["signals"][s]["force"])[300:-300] ** 2))
+                * 1e9 for s in SIGNAL_NAMES]
+        ax.bar(x + i * width, vals, width, label=lb, color=colors[lb])
+    ax.set_xticks(x + 0.4 - width / 2, SIGNAL_NAMES)
+    ax.set_yscale("log")
+    ax.set_ylabel("RMS error [nN]")
+    ax.legend(ncol=3, fontsize=7)
+    fig.tight_layout()
+    save_figure(fig, out_dir / "estimation_errors.png")
+    plt.close(fig)
+
+
+def _pyplot():
+    import matplotlib
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def plot_recovered(rec, res):
+    """Figure of a recovered force (``estimate-force --plot``): voltage and force
+    against time, with a one-sigma band when the method gives one."""
+    plt = _pyplot()
+    fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(7, 4.5))
+    a1.plot(rec.t * 1e3, rec.voltage * 1e3, lw=0.7)
+    a1.set_ylabel("V_o [mV]")
+    a2.plot(res.t * 1e3, res.force * 1e9, lw=0.8, label=res.method)
+    if res.force_std is not None:
+        a2.fill_between(res.t * 1e3, (res.force - res.force_std) * 1e9,
+                        (res.force + res.force_std) * 1e9, alpha=0.3, lw=0, label="1 sigma")
+    a2.set_ylabel("force [nN]")
+    a2.set_xlabel("time [ms]")
+    a2.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
