@@ -1,5 +1,13 @@
 """piezocantilever: distributed-parameter models, force estimation and force
-control for piezoresistive microcantilever sensors."""
+control for piezoresistive microcantilever sensors.
+
+``import piezocantilever`` loads only the parameter classes; every
+subpackage (``piezocantilever.models``, ``.kernels``, ``.design``, ...) is
+imported on first access, so the numerical stack (scipy, numba, pint) is
+paid for only when used.
+"""
+
+import importlib
 
 from .parameters import (Bridge, Cantilever, Damping, Material, ParameterError,
                          Piezoresistor, Sensor)
@@ -7,3 +15,14 @@ from .parameters import (Bridge, Cantilever, Damping, Material, ParameterError,
 __version__ = "0.1.0"
 __all__ = ["Bridge", "Cantilever", "Damping", "Material", "ParameterError",
            "Piezoresistor", "Sensor", "__version__"]
+
+_SUBMODULES = frozenset({"beam", "calibration", "cli", "config", "control", "design",
+                         "estimation", "io", "kernels", "models", "plotting", "presets",
+                         "plotting_sweep", "readout", "signals", "studies"})
+
+
+def __getattr__(name: str):
+    # PEP 562: import a subpackage on first attribute access
+    if name in _SUBMODULES:
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
