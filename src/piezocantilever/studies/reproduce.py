@@ -22,6 +22,7 @@ STUDIES = [
     ("convergence", "piezocantilever.studies.convergence"),
     ("bode", "piezocantilever.studies.bode"),
     ("estimation", "piezocantilever.studies.estimation"),
+    ("noise", "piezocantilever.studies.noise"),
 ]
 
 

@@ -1,0 +1,113 @@
+"""Noise study: the PSD of every noise source of the PRC-400-like sensor and
+its minimum detectable force against bandwidth.
+
+The readout values beyond the Sensor are representative, not datasheet
+data: a U-shaped resistor (2 legs of L2 - L1, 10 um wide, 0.3 um deep, 30
+ohm/sq, so R = 800 ohm as in the preset), p = 1e19 cm^-3 carriers, Hooge
+alpha = 1e-5 (inside the 1e-7..1e-3 range Harley and Kenny, J. MEMS 9, 226,
+2000, report for implanted resistors), a low-noise instrumentation amplifier
+with e_n = 4 nV/sqrt(Hz) (1/f corner 10 Hz) and i_n = 0.4 pA/sqrt(Hz), and a
+base position sensor of 20 pm/sqrt(Hz) seen through the base-acceleration
+channel. A Johnson-only budget is computed alongside, which is MODEL.md
+section 4's check (about 0.3 nN over 10 kHz).
+
+The minimum detectable force is given three ways over [1 Hz, f_hi]: the
+DPM figure (noise referred through the DPM's G_f), the static one (total
+noise over the static V/N) and the lumped one (total noise over the LPM's
+V/N, which is 20 % too high for a resistor on [0, L/3]).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .. import presets
+from ..io import write_csv
+from ..readout.noise import (SOURCES, Amplifier, NoiseModel, ResistorGeometry, band_grid,
+                             hooge_psd, noise_budget, resolution)
+
+__all__ = ["representative_noise", "run"]
+
+
+def representative_noise(sensor=None):
+    """(NoiseModel, Sensor) with the representative readout of the module docstring."""
+    sensor = sensor or presets.prc400()
+    geometry = ResistorGeometry(width=10e-6, junction_depth=0.3e-6, legs=2,
+                                sheet_resistance=30.0, carrier_concentration=1e25)
+    return NoiseModel.from_geometry(
+        sensor, geometry, hooge_alpha=1e-5,
+        amplifier=Amplifier(voltage_density=4e-9, voltage_corner=10.0,
+                            current_density=0.4e-12),
+        base_displacement_density=20e-12)
+
+
+def run(out_dir: Path, *, quick: bool, progress) -> dict:
+    """Write noise_psd.png/.csv and mdf_vs_bandwidth.png/.csv; return the numbers."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    nm, sensor = representative_noise()
+    johnson_only = NoiseModel()
+    f = np.unique(np.concatenate([np.geomspace(0.1, 300e3, 400 if quick else 1500),
+                                  band_grid(sensor, (0.1, 300e3), points=50)]))
+    budget = noise_budget(sensor, nm, f)
+    write_csv(out / "noise_psd.csv", budget.columns(), comments=[
+        "PSD of each source at the bridge-amplifier output [V^2/Hz]; representative readout "
+        "values (see piezocantilever.studies.noise), not datasheet data"])
+    from ..plotting import save_figure
+    fig = budget.plot()
+    fig.axes[0].set_title("PRC-400-like sensor, representative readout noise")
+    save_figure(fig, out / "noise_psd.png")
+
+    highs = np.geomspace(10.0, 100e3, 12 if quick else 40)
+    cols = {"f_hi_Hz": highs, "mdf_dpm_N": [], "mdf_static_N": [], "mdf_lumped_N": [],
+            "mdf_johnson_only_N": []}
+    for fh in highs:
+        r = resolution(sensor, nm, band=(1.0, fh), points=300 if quick else 1500)
+        cols["mdf_dpm_N"].append(r.mdf_dynamic)
+        cols["mdf_static_N"].append(r.mdf_static)
+        cols["mdf_lumped_N"].append(r.mdf_lumped)
+        cols["mdf_johnson_only_N"].append(
+            resolution(sensor, johnson_only, band=(1.0, fh), points=200).mdf_static)
+    write_csv(out / "mdf_vs_bandwidth.csv", cols,
+              comments=["minimum detectable force over [1 Hz, f_hi] [N]"])
+    _plot_mdf(cols, out / "mdf_vs_bandwidth.png", save_figure)
+
+    r10 = resolution(sensor, nm, band=(1.0, 10e3))
+    j10 = resolution(sensor, johnson_only, band=(1.0, 10e3))
+    # Hooge ~ 1/f crosses the white Johnson floor at H(1 Hz) * 1 Hz / S_J
+    knee = float(hooge_psd(sensor, nm, [1.0])[0] / budget.sources["johnson"][0])
+    progress(f"[noise] MDF 1 Hz..10 kHz: {r10.mdf_dynamic * 1e9:.3g} nN (DPM), "
+             f"Johnson only {j10.mdf_static * 1e9:.3g} nN")
+    return {
+        "johnson_density_V_per_rtHz": float(np.sqrt(budget.sources["johnson"][0])),
+        "mdf_johnson_only_1Hz_10kHz_N": j10.mdf_static,
+        "mdf_1Hz_10kHz_N": {"dpm": r10.mdf_dynamic, "static": r10.mdf_static,
+                            "lumped": r10.mdf_lumped},
+        "rms_1Hz_10kHz_V": r10.rms,
+        "hooge_johnson_knee_Hz": knee,
+        "power_per_arm_W": r10.power["per_arm_W"],
+        "resistance_ohm": sensor.piezoresistor.resistance,
+        "carrier_count": nm.carrier_count,
+        "sources": list(SOURCES),
+        "figures": ["noise_psd.png", "mdf_vs_bandwidth.png"],
+        "tables": ["noise_psd.csv", "mdf_vs_bandwidth.csv"],
+    }
+
+
+def _plot_mdf(cols, path, save_figure):
+    from ..plotting import _pyplot
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    f = cols["f_hi_Hz"]
+    ax.loglog(f, np.array(cols["mdf_dpm_N"]) * 1e12, "k-", label="DPM (noise referred via G_f)")
+    ax.loglog(f, np.array(cols["mdf_static_N"]) * 1e12, "b--", label="static V/N")
+    ax.loglog(f, np.array(cols["mdf_lumped_N"]) * 1e12, "r:", label="lumped (LPM V/N)")
+    ax.loglog(f, np.array(cols["mdf_johnson_only_N"]) * 1e12, "g-.", label="Johnson only")
+    ax.set_xlabel("bandwidth upper edge f_hi [Hz] (f_lo = 1 Hz)")
+    ax.set_ylabel("minimum detectable force [pN]")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    save_figure(fig, path)
