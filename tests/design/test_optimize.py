@@ -130,3 +130,29 @@ def test_constraint_validates():
     with pytest.raises(DesignError, match="operator"):
         Constraint("f1", "==", 1.0)
     assert np.isclose(Constraint("f1", ">=", 2.0).slack(3.0), 0.5)
+
+
+def test_design_command(capsys, tmp_path):
+    import json
+    from piezocantilever.cli.main import main
+    from piezocantilever.config import load_config
+    out = tmp_path / "design.toml"
+    rc = main(["design", "--preset", "prc400", "--goal", "force-resolution", "--band",
+               "1:10e3", "--constraint", "f1>=20kHz", "--constraint", "power<=2mW",
+               "--vary", "thickness,end,bias", "--starts", "2", "--hooge-alpha", "1e-5",
+               "--sheet-resistance", "30", "--resistor-width", "10um", "--junction-depth",
+               "0.3um", "--doping", "1e19 cm^-3", "--out", str(out), "--json"])
+    assert rc == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["feasible"]
+    assert [c["active"] for c in d["constraints"][:2]] == [True, True]
+    s = load_config(out)
+    assert s.cantilever.thickness == pytest.approx(d["optimum"]["thickness"])
+    assert s.bridge.bias == pytest.approx(d["optimum"]["bias"])
+
+
+def test_design_command_bad_constraint(capsys):
+    from piezocantilever.cli.main import main
+    assert main(["design", "--preset", "prc400", "--band", "1:10e3", "--constraint",
+                 "f1>=20 mW"]) == 2
+    assert "dimension" in capsys.readouterr().err

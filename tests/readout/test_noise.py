@@ -256,3 +256,68 @@ def test_amplifier_rejects_negative():
 def test_frequencies_must_be_positive(sensor):
     with pytest.raises(ParameterError, match="> 0 Hz"):
         johnson_psd(sensor, NoiseModel(), [0.0, 1.0])
+
+
+# -- the noise command and the noise study ------------------------------------------
+def _run_json(capsys, *argv):
+    import json
+    from piezocantilever.cli.main import main
+    assert main(list(argv)) == 0
+    out = capsys.readouterr().out
+    assert out.count("\n") == 1
+    return json.loads(out)
+
+
+def test_noise_command_reproduces_the_0p3_nN_check(capsys, tmp_path):
+    d = _run_json(capsys, "noise", "--preset", "prc400", "--band", "1:10e3", "--json",
+                  "--plot", str(tmp_path / "n.png"), "--csv", str(tmp_path / "n.csv"))
+    assert d["rms_V"]["johnson"] == pytest.approx(math.sqrt(1.32542304e-17 * 9999), rel=1e-9)
+    assert d["mdf_static_N"] == pytest.approx(0.31e-9, rel=0.02)
+    assert d["power_W"]["per_arm_W"] == pytest.approx(1.25e-3)
+    assert (tmp_path / "n.png").stat().st_size > 0
+    from piezocantilever.io import read_csv
+    cols = read_csv(tmp_path / "n.csv")
+    assert {"frequency_Hz", "johnson_V2_per_Hz", "total_V2_per_Hz"} <= set(cols)
+
+
+def test_noise_command_geometry_and_units(capsys):
+    d = _run_json(capsys, "noise", "--preset", "prc400", "--band", "1 Hz:10 kHz", "--json",
+                  "--hooge-alpha", "1e-5", "--sheet-resistance", "30", "--resistor-width",
+                  "10 um", "--junction-depth", "0.3 um", "--doping", "1e19 cm^-3",
+                  "--amp-voltage-noise", "4 nV/Hz**0.5")
+    lp = 133.33e-6
+    assert d["resistance_ohm"] == pytest.approx(30 * 2 * lp / 10e-6)
+    N = 1e25 * 2 * lp * 10e-6 * 0.3e-6
+    assert d["carrier_count"] == pytest.approx(N, rel=1e-9)
+    assert d["rms_V"]["hooge"] == pytest.approx(
+        math.sqrt(1e-5 * 4 / (16 * N) * math.log(1e4)), rel=1e-4)
+    assert d["rms_V"]["amplifier"] == pytest.approx(4e-9 * math.sqrt(9999), rel=1e-6)
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["--band", "10"], "F_LO:F_HI"),
+    (["--band", "10:1"], "0 < F_LO < F_HI"),
+    (["--band", "1:10e3", "--temperature", "300 m"], "cannot be converted"),
+    (["--band", "1:10e3", "--hooge-alpha", "1e-5"], "carrier count"),
+    (["--band", "1:10e3", "--sheet-resistance", "30"], "--resistor-width"),
+])
+def test_noise_command_errors(capsys, argv, match):
+    from piezocantilever.cli.main import main
+    assert main(["noise", "--preset", "prc400", *argv]) == 2
+    err = capsys.readouterr().err
+    assert match in err and "Traceback" not in err
+
+
+def test_noise_study_quick(tmp_path):
+    from piezocantilever.studies import noise as study
+    s = study.run(tmp_path, quick=True, progress=lambda m: None)
+    for name in s["figures"] + s["tables"]:
+        assert (tmp_path / name).stat().st_size > 0
+    assert s["mdf_johnson_only_1Hz_10kHz_N"] == pytest.approx(0.31e-9, rel=0.02)
+    # more sources, more noise; the DPM figure is below the static one below f1
+    assert s["mdf_1Hz_10kHz_N"]["dpm"] > s["mdf_johnson_only_1Hz_10kHz_N"]
+    # Hooge/Johnson knee by hand: alpha V_b^2 / (16 N) / (4 k T R)
+    N = 1e25 * 2 * 133.33e-6 * 10e-6 * 0.3e-6
+    R = 30 * 2 * 133.33e-6 / 10e-6
+    assert s["hooge_johnson_knee_Hz"] == pytest.approx(
+        1e-5 * 4 / (16 * N) / (4 * KB * 300 * R), rel=1e-9)

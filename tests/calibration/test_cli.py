@@ -1,0 +1,75 @@
+"""The calibrate command: CSV files in, fitted config out, clean errors."""
+
+import json
+
+import numpy as np
+import pytest
+
+from piezocantilever import presets
+from piezocantilever.beam.modes import mode_set
+from piezocantilever.cli.main import main
+from piezocantilever.config import load_config
+from piezocantilever.readout.noise import modal_response
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cal")
+    rng = np.random.default_rng(3)
+    h = 3.3e-6
+    ts = (presets.prc400().with_cantilever(thickness=h)
+          .with_piezoresistor(offset=0.8 * h / 2).with_damping(120.0))
+    F = np.linspace(0, 200e-9, 25)
+    sens = modal_response(ts, [1e-3], n_modes=6).force_voltage[0].real
+    V = sens * F + 3e-4 + rng.normal(0, 2e-6, F.size)
+    (d / "forces.csv").write_text("force [nN],voltage [mV]\n" + "".join(
+        f"{a * 1e9:.6g},{b * 1e3:.9g}\n" for a, b in zip(F, V)))
+    f1 = mode_set(ts, 1).frequencies_hz[0]
+    f = np.unique(np.concatenate([np.geomspace(1e3, 6e4, 200),
+                                  f1 * (1 + np.linspace(-0.03, 0.03, 150))]))
+    g = modal_response(ts, f, n_modes=6).base_voltage
+    g = g * np.exp(rng.normal(0, .01, f.size) + 1j * rng.normal(0, .01, f.size))
+    (d / "frf.csv").write_text("frequency,magnitude,phase\n" + "".join(
+        f"{a:.10g},{abs(b):.8g},{np.degrees(np.angle(b)):.8g}\n" for a, b in zip(f, g)))
+    return d
+
+
+def test_calibrate_writes_a_config(capsys, files):
+    out = files / "fitted.toml"
+    rc = main(["calibrate", "--preset", "prc400", "--static", str(files / "forces.csv"),
+               "--frf", str(files / "frf.csv"), "--units", "phase=deg", "--fit",
+               "thickness,offset,q1", "--out", str(out), "--plot", str(files / "fit.png"),
+               "--json"])
+    assert rc == 0
+    d = json.loads(capsys.readouterr().out)
+    p = {q["name"]: q for q in d["parameters"]}
+    assert p["thickness"]["value"] == pytest.approx(3.3e-6, rel=1e-3)
+    assert abs(p["thickness"]["value"] - 3.3e-6) < 5 * p["thickness"]["std"]
+    assert abs(p["q1"]["value"] - 120) < 5 * p["q1"]["std"]
+    s = load_config(out)
+    assert s.cantilever.thickness == pytest.approx(p["thickness"]["value"])
+    assert s.damping.zeta(1)[0] == pytest.approx(1 / (2 * p["q1"]["value"]))
+    assert "thickness" in out.read_text().splitlines()[1]
+    assert (files / "fit.png").stat().st_size > 0
+
+
+def test_calibrate_reports_unidentifiable(capsys, files):
+    rc = main(["calibrate", "--preset", "prc400", "--static", str(files / "forces.csv"),
+               "--fit", "thickness,offset"])
+    assert rc == 0
+    text = capsys.readouterr().out
+    line = [ln for ln in text.splitlines() if ln.startswith("offset")][0]
+    assert "not identifiable" in line and "confounded with thickness" in line
+
+
+@pytest.mark.parametrize("argv, match", [
+    ([], "at least one of --static"),
+    (["--static", "missing.csv"], "does not exist"),
+    (["--static", "FILE", "--units", "force"], "COLUMN=UNIT"),
+    (["--static", "FILE", "--fit", "colour"], "cannot fit"),
+])
+def test_calibrate_errors(capsys, files, argv, match):
+    argv = [str(files / "forces.csv") if a == "FILE" else a for a in argv]
+    assert main(["calibrate", "--preset", "prc400", *argv]) == 2
+    err = capsys.readouterr().err
+    assert match in err and "Traceback" not in err
