@@ -93,6 +93,7 @@ QUANTITIES: dict[str, tuple[str, str]] = {
 _THETA_MAX = 2 * math.pi  # scan kappa (1 - xi2) up to here: past the first root's 3 pi / 4
 _SCAN_POINTS = 64
 _LOCAL_PIECE = 20_000
+_CONNECT_TIMEOUT = "10s"  # to reach a Dask scheduler
 _KAPPA_CAP = 300.0  # beyond: zero above ~1e5 omega_1, reported as NaN
 
 
@@ -529,7 +530,7 @@ def _run_on_dask(scheduler, sensor, pieces, n_modes) -> list[SweepResult]:
             raise ParameterError(f"scheduler = {scheduler!r} must be an address such as "
                                  "'tcp://127.0.0.1:8786' or a distributed.Client")
         try:
-            client = distributed.Client(scheduler, timeout="10s")
+            client = distributed.Client(scheduler, timeout=_CONNECT_TIMEOUT)
         except OSError as exc:
             raise ParameterError(f"cannot reach the Dask scheduler at {scheduler!r}: "
                                  f"{exc}") from None

@@ -1,0 +1,242 @@
+"""The vectorised design sweep against the core's own physics (Sensor,
+DPM-n, the exact PDE response), literature eigenvalues, the exact PDE zero
+found independently on the real axis, and itself run in pieces or on Dask."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from piezocantilever import presets
+from piezocantilever.beam.exact import exact_response, exact_transfer
+from piezocantilever.cli.main import main
+from piezocantilever.design.sweep import (PARAMETERS, _eigenvalues, _scan, evaluate,
+                                          rhp_zero_kappa, sweep)
+from piezocantilever.io import read_csv
+from piezocantilever.models import dpm
+from piezocantilever.parameters import ParameterError
+from piezocantilever.readout.piezoresistor import voltage_per_slope
+
+BASE = presets.prc400()
+L = BASE.cantilever.length
+
+# a handful of designs that differ in every respect the sweep can change
+DESIGNS = {
+    "thickness": np.array([2.0e-6, 3.5e-6, 5.0e-6, 3.0e-6, 4.2e-6]),
+    "width": np.array([50e-6, 30e-6, 80e-6, 45e-6, 60e-6]),
+    "length": np.array([400e-6, 250e-6, 600e-6, 350e-6, 500e-6]),
+    "start": np.array([0.0, 10e-6, 0.0, 30e-6, 5e-6]),
+    "end": np.array([133.33e-6, 100e-6, 120e-6, 200e-6, 450e-6]),
+    "tip_mass": np.array([0.0, 5e-12, 2e-11, 0.0, 1e-11]),
+    "youngs_modulus": np.array([169e9, 130e9, 169e9, 150e9, 160e9]),
+    "poisson_ratio": np.array([0.064, 0.28, 0.064, 0.2, 0.1]),
+}
+
+
+def _sensor(d):
+    """The core's Sensor of design d (offset following thickness as h/2)."""
+    p = {k: float(v[d]) for k, v in DESIGNS.items()}
+    s = BASE.with_cantilever(length=p["length"], width=p["width"], thickness=p["thickness"],
+                             tip_mass=p["tip_mass"])
+    s = s.with_material(youngs_modulus=p["youngs_modulus"], poisson_ratio=p["poisson_ratio"])
+    return s.with_piezoresistor(start=p["start"], end=p["end"], offset=p["thickness"] / 2)
+
+
+@pytest.fixture(scope="module")
+def result():
+    return evaluate(BASE, DESIGNS, n_modes=4)
+
+
+@pytest.mark.parametrize("d", range(5))
+def test_matches_core_stiffness_modes_and_static_sensitivity(result, d):
+    s = _sensor(d)
+    assert result.stiffness[d] == pytest.approx(s.stiffness, rel=1e-13)
+    m = dpm(s, 4, form="static-correction")
+    np.testing.assert_allclose(result.frequencies_hz[d], m.modes.frequencies_hz, rtol=1e-12)
+    # static-correction DPM is exact statically; the PDE at f = 0 too
+    assert result.volts_per_newton[d] == pytest.approx(m.sensitivity(), rel=1e-10)
+    exact = voltage_per_slope(s) * exact_response(s, [0.0]).slope_f[0].real
+    assert result.volts_per_newton[d] == pytest.approx(exact, rel=1e-10)
+    assert result.tip_mass_ratio[d] == pytest.approx(s.tip_mass_ratio, rel=1e-13)
+
+
+def test_plate_stress_and_bridge_follow_the_readout():
+    s = BASE.with_piezoresistor(stress_state="plate", geometric_term=False).with_bridge(
+        active_arms=4)
+    r = evaluate(s, {"bias": np.array([1.0, 3.0]), "gain": np.array([1.0, 10.0])})
+    for d, (vb, g) in enumerate([(1.0, 1.0), (3.0, 10.0)]):
+        sd = s.with_bridge(bias=vb, gain=g)
+        assert r.volts_per_newton[d] == pytest.approx(
+            dpm(sd, 2, form="static-correction").sensitivity(), rel=1e-10)
+
+
+def test_eigenvalues_match_literature():
+    """MODEL.md section 2 reference roots."""
+    lam = _eigenvalues(np.array([0.0, 0.5]), 4)
+    np.testing.assert_allclose(lam[0], [1.8751041, 4.6940911, 7.8547574, 10.9955407],
+                               atol=5e-8)
+    np.testing.assert_allclose(lam[1, :3], [1.4199644, 4.1111334, 7.1903352], atol=5e-8)
+
+
+@pytest.mark.parametrize("end,expected", [(L / 3, 6.08), (0.2 * L, 4.22)])
+def test_rhp_zero_literature_values(end, expected):
+    """MODEL.md section 6: +6.08 omega_1 for [0, L/3], +4.22 omega_1 for [0, 0.2 L]."""
+    r = evaluate(BASE, {"end": np.array([end])})
+    assert r.rhp_zero_ratio[0] == pytest.approx(expected, abs=0.005)
+
+
+def _exact_zero(s):
+    """First sign change of the exact PDE slope response on the real s axis."""
+    scale = s.frequency_scale
+    g = lambda sig: exact_transfer(s, [sig * scale]).slope_f[0].real  # noqa: E731
+    grid = np.linspace(0.2, 200.0, 1000)
+    vals = np.array([g(v) for v in grid])
+    i = np.nonzero(np.sign(vals[1:]) != np.sign(vals[:-1]))[0]
+    return brentq(g, grid[i[0]], grid[i[0] + 1], xtol=1e-13) * scale
+
+
+@pytest.mark.parametrize("start,end,tip_mass", [
+    (0.0, L / 3, 0.0), (0.0, 0.2 * L, 2e-11), (20e-6, 150e-6, 0.0),
+    (0.0, 0.5 * L, 5e-11), (40e-6, 300e-6, 1e-11)])
+def test_rhp_zero_equals_exact_pde_zero(start, end, tip_mass):
+    s = BASE.with_piezoresistor(start=start, end=end).with_cantilever(tip_mass=tip_mass)
+    r = evaluate(BASE, {"start": np.array([start]), "end": np.array([end]),
+                        "tip_mass": np.array([tip_mass])})
+    assert r.rhp_zero[0] == pytest.approx(_exact_zero(s), rel=1e-8)
+    assert r.rhp_zero_ratio[0] == pytest.approx(
+        r.rhp_zero[0] / dpm(s, 1).modes.omega[0], rel=1e-12)
+
+
+def test_dpm_zero_converges_to_the_exact_zero():
+    """The undamped static-correction DPM-n has a real RHP zero that
+    converges to the PDE's as n grows (measured: 8e-5 at n = 6, 7e-7 at 12)."""
+    s = BASE.with_damping(1e9)
+    r = evaluate(s, {"thickness": np.array([3.5e-6])})
+    errors = []
+    for n in (3, 6, 12):
+        z = dpm(s, n, form="static-correction").zeros()
+        real_rhp = z[(np.abs(z.imag) < 1e-6 * np.abs(z)) & (z.real > 0)].real
+        errors.append(abs(np.min(real_rhp) / r.rhp_zero[0] - 1))
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[2] < 1e-5
+
+
+def test_bracketed_path_agrees_with_full_scan():
+    rng = np.random.default_rng(7)
+    x2 = rng.uniform(0.02, 0.98, 300)
+    x1 = x2 * rng.uniform(0.0, 0.95, 300)
+    fast = rhp_zero_kappa(x1, x2)
+    slow = _scan(x1, x2, np.minimum(2 * math.pi / (1 - x2), 300.0))
+    np.testing.assert_allclose(fast, slow, rtol=1e-12)
+
+
+def test_grid_layout_and_offset_follows_thickness():
+    r = sweep(BASE, vary={"thickness": [2e-6, 3e-6, 4e-6], "end": [60e-6, 90e-6]})
+    assert r.shape == (3, 2) and r.n_designs == 6
+    np.testing.assert_array_equal(r.grid("thickness")[:, 0], [2e-6, 3e-6, 4e-6])
+    np.testing.assert_array_equal(r.grid("end")[0], [60e-6, 90e-6])
+    s = BASE.with_cantilever(thickness=4e-6).with_piezoresistor(end=90e-6, offset=2e-6)
+    assert r.grid("volts_per_newton")[2, 1] == pytest.approx(
+        dpm(s, 1, form="static-correction").sensitivity(), rel=1e-10)
+    cols = r.columns()
+    assert list(cols)[:3] == ["thickness", "end", "stiffness"]
+    assert all(v.shape == (6,) for v in cols.values())
+
+
+def _random_designs(n, seed=3):
+    rng = np.random.default_rng(seed)
+    return {"thickness": rng.uniform(2e-6, 5e-6, n), "end": rng.uniform(50e-6, 390e-6, n),
+            "start": rng.uniform(0, 40e-6, n), "tip_mass": rng.uniform(0, 1e-10, n)}
+
+
+def _same(a, b):
+    for q in ("stiffness", "frequencies_hz", "volts_per_newton", "rhp_zero",
+              "rhp_zero_ratio", "tip_mass_ratio"):
+        np.testing.assert_allclose(getattr(a, q), getattr(b, q), rtol=1e-14, atol=0)
+
+
+def test_pieces_give_the_same_numbers():
+    v = _random_designs(5000)
+    whole = sweep(BASE, vary=v, grid=False, chunk_size=10**9)
+    _same(whole, sweep(BASE, vary=v, grid=False, chunk_size=333))
+
+
+def test_dask_local_cluster_gives_the_same_numbers(monkeypatch):
+    distributed = pytest.importorskip("distributed")
+    import os
+    src = os.path.dirname(os.path.dirname(os.path.abspath(
+        __import__("piezocantilever").__file__)))
+    monkeypatch.setenv("PYTHONPATH", src + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    v = _random_designs(3000)
+    local = sweep(BASE, vary=v, grid=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        remote = sweep(BASE, vary=v, grid=False, chunk_size=700, scheduler=cluster.scheduler_address)
+        with distributed.Client(cluster) as client:
+            via_client = sweep(BASE, vary=v, grid=False, chunk_size=1000, scheduler=client)
+    _same(local, remote)
+    _same(local, via_client)
+
+
+@pytest.mark.parametrize("vary,kw,match", [
+    ({"colour": [1.0]}, {}, "cannot vary 'colour'"),
+    ({}, {}, "nothing to vary"),
+    ({"end": [500e-6]}, {}, "design 0 \\(end = 0.0005 m\\).*lies beyond the beam length"),
+    ({"thickness": [3e-6, -1e-6]}, {}, "design 1 .*thickness.*must be positive"),
+    ({"poisson_ratio": [0.7]}, {}, "poisson_ratio = 0.7 lies outside"),
+    ({"offset": [5e-6]}, {}, "offset.*lies outside the beam"),
+    ({"end": [1e-4, np.nan]}, {}, "values of 'end' hold a non-finite number"),
+    ({"end": [1e-4, 2e-4], "start": [0.0]}, {"grid": False}, "one common length"),
+    ({"end": [1e-4]}, {"n_modes": 0}, "number of modes = 0"),
+    ({"end": [1e-4]}, {"scheduler": ""}, "must be an address"),
+    ({"end": [1e-4]}, {"scheduler": "tcp://127.0.0.1:1"}, "cannot reach the Dask scheduler"),
+])
+def test_bad_sweeps(vary, kw, match, monkeypatch):
+    monkeypatch.setattr("piezocantilever.design.sweep._CONNECT_TIMEOUT", "1s")
+    with pytest.raises(ParameterError, match=match):
+        sweep(BASE, vary=vary, **kw)
+
+
+def test_every_parameter_is_a_sensor_field():
+    for name, (table, fld, _, _) in PARAMETERS.items():
+        assert hasattr(getattr(BASE, table), fld), name
+
+
+def test_cli_sweep_writes_csv_and_heat_map(tmp_path, capsys):
+    out, png = tmp_path / "sweep.csv", tmp_path / "heat.png"
+    code = main(["sweep", "--preset", "prc400", "--vary", "thickness=2um:5um:4",
+                 "--vary", "end=50um:200um:3", "--out", str(out), "--plot", str(png),
+                 "--quantity", "rhp_zero_ratio", "--json"])
+    assert code == 0
+    cols = read_csv(out)
+    assert len(cols["thickness"]) == 12
+    np.testing.assert_allclose(np.unique(cols["thickness"]), [2e-6, 3e-6, 4e-6, 5e-6])
+    s = BASE.with_cantilever(thickness=5e-6).with_piezoresistor(end=200e-6, offset=2.5e-6)
+    assert cols["stiffness"][-1] == pytest.approx(s.stiffness, rel=1e-10)
+    assert png.stat().st_size > 1000
+    import json
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["designs"] == 12
+
+
+@pytest.mark.parametrize("args,match", [
+    (["--vary", "thickness"], "must read NAME=SPEC"),
+    (["--vary", "colour=1:2:3"], "cannot vary 'colour'"),
+    (["--vary", "thickness=2um:5um"], "START:STOP:COUNT"),
+    (["--vary", "thickness=2um:5um:x"], "COUNT = 'x' is not a whole number"),
+    (["--vary", "thickness=2um:5um:0"], "COUNT = 0 must be >= 1"),
+    (["--vary", "end=50um:60um:2", "--vary", "end=70um:80um:2"], "given twice"),
+    (["--vary", "thickness=2 Pa:5um:3"], "dimension"),
+    (["--vary", "end=100um:500um:3"], "lies beyond the beam length"),
+    (["--vary", "end=100um,120um", "--plot", "x.png", "--quantity", "colour"],
+     "quantity 'colour' is not one of"),
+])
+def test_cli_bad_input_exits_2(tmp_path, capsys, args, match):
+    out = tmp_path / "s.csv"
+    code = main(["sweep", "--preset", "prc400", *args, "--out", str(out)])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "piezocantilever sweep: error:" in err and match in err
+    assert "Traceback" not in err
+    assert not out.exists()
