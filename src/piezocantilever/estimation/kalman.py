@@ -72,7 +72,13 @@ class KalmanEstimator(LinearFilterEstimator):
         self.predicted = False
 
     def force_std(self) -> float:
-        """Steady-state standard deviation of the force estimate [N]."""
+        """Steady-state standard deviation of the force estimate [N].
+
+        The posterior standard deviation of the force state: the error the
+        filter expects when the force moves as its random-walk model says.
+        For a force that stays constant the estimate scatters less, by the
+        measurement noise alone: ``info["noise_only_std"]``.
+        """
         return float(self.info["force_std"])
 
     def reset(self) -> None:
@@ -172,6 +178,20 @@ def _run_with_gaps(A1, B1, C1, D1, A2, B2, C2, D2, x, v, b, y, ylast):
             xn[r] = acc
         for r in range(n):
             x[r] = xn[r]
+
+
+def _stationary_covariance(A: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """Sigma = sum_k A^k Q A^k^T by doubling (Smith's method): Sigma_2k = Sigma_k +
+    A_k Sigma_k A_k^T, A_2k = A_k^2. The direct Kronecker solve is ill-conditioned
+    here (states span many decades); doubling only multiplies matrices."""
+    S = Q.copy()
+    Ak = A.copy()
+    for _ in range(60):
+        S = S + Ak @ S @ Ak.T
+        Ak = Ak @ Ak
+        if np.max(np.abs(Ak)) < 1e-18:
+            break
+    return S
 
 
 def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "position",
@@ -283,15 +303,22 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
     pred = DiscreteModel(Ad=F, Bd=np.column_stack([np.zeros(nz), Gb]), C=E,
                          D=np.column_stack([np.zeros(len(names)), Eb]), dt=dt)
     fstd = math.sqrt(Ppost[nx, nx])
+    # scatter of the estimate from the measurement noise alone (a constant force):
+    # stationary covariance of the filter driven by white V and base noise
+    Wn = np.diag([en ** 2 / (2 * dt), sb ** 2])
+    Sig = _stationary_covariance(Af, Bf @ Wn @ Bf.T)
+    noise_std = math.sqrt(float(Cf[0] @ Sig @ Cf[0] + Df[0] @ Wn @ Df[0]))
     poles = np.log(np.linalg.eigvals(Af).astype(complex)) / dt
     notes = (f"Kalman filter on DPM-{n_modes} (static-correction realisation) with the force "
              f"as a {force_model} state; steady-state gain.",
              f"noise: V_o {en:.3g} V/sqrt(Hz), base {sb:.3g} per sample; random-walk "
              f"intensity q = {q:.3g} (target bandwidth {bandwidth_hz:.6g} Hz).",
-             f"steady-state force standard deviation {fstd:.3g} N.")
+             f"steady-state force standard deviation {fstd:.3g} N (error under the "
+             f"random-walk prior); scatter for a constant force {noise_std:.3g} N rms.")
     info = {"model": f"DPM-{n_modes} static-correction", "force_model": force_model,
             "bandwidth_hz": float(bandwidth_hz), "process_noise": q,
             "voltage_noise_density": en, "base_noise_std": sb, "force_std": fstd,
+            "noise_only_std": noise_std,
             "static_sensitivity": S,
             "filter_poles_rad_s": [[z.real, z.imag] for z in poles]}
     cov = {"F": F, "Q": Q, "H": H, "R": R[0, 0], "K": K, "P_prior": P, "i_force": nx}

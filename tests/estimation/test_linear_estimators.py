@@ -1,0 +1,177 @@
+"""kalman, inverse and lpm: static exactness from beam theory, step settling against a
+DPM-12 truth, stability, streaming = batch = an independent run of discrete_filter()."""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.signal
+
+from piezocantilever.estimation import estimate_force, make_estimator
+from piezocantilever.estimation._plant import sampled_plant
+from piezocantilever.estimation.inverse import frequency_response
+from piezocantilever.readout.noise import bridge_johnson_density
+
+DT = 1e-6
+LINEAR = ["kalman", "inverse", "lpm"]
+
+
+@pytest.mark.parametrize("name", ["kalman", "inverse"])
+@pytest.mark.parametrize("base_input", ["position", "acceleration"])
+def test_static_force_is_exact(sensor, static_volts_per_newton, name, base_input):
+    # a constant V = C_pz D2 F (textbook static slope, MODEL.md 3-4) must read back as F
+    F = 80e-9
+    n = 4000
+    v = np.full(n, static_volts_per_newton * F)
+    est = make_estimator(name, sensor, dt=DT, base_input=base_input)
+    f = est.update_many(v, np.zeros(n))
+    assert f[-1] == pytest.approx(F, rel=1e-6)
+
+
+def test_lpm_static_error_is_the_closed_form(sensor, static_volts_per_newton):
+    # MODEL.md section 5: the LPM over-predicts V/f by 2L / (2L - l_pr) for a resistor on
+    # [0, l_pr], so it under-reads a static force by (2L - l_pr) / (2L)
+    L = sensor.cantilever.length
+    lpr = sensor.piezoresistor.end
+    assert sensor.piezoresistor.start == 0.0
+    F = 100e-9
+    est = make_estimator("lpm", sensor, dt=DT)
+    f = est.update_many(np.full(3000, static_volts_per_newton * F), np.zeros(3000))
+    assert f[-1] / F == pytest.approx((2 * L - lpr) / (2 * L), rel=1e-6)
+
+
+@pytest.mark.parametrize("name", ["kalman", "inverse"])
+def test_step_settles_within_100us_against_dpm12(sensor, truth12, name):
+    n = 1500
+    t = np.arange(n) * DT
+    F = np.where(t >= 200e-6, 100e-9, 0.0)
+    V = truth12.simulate(t, force=F)["voltage"]
+    f = make_estimator(name, sensor, dt=DT).update_many(V, np.zeros(n))
+    bad = np.flatnonzero(np.abs(f - F) > 5e-9)
+    assert bad[-1] * DT - 200e-6 < 100e-6
+    assert abs(np.mean(f[-300:]) / 100e-9 - 1) < 5e-3
+
+
+@pytest.mark.parametrize("name", LINEAR)
+def test_filter_is_stable_and_matches_dlsim(sensor, name):
+    est = make_estimator(name, sensor, dt=DT)
+    dm = est.discrete_filter()
+    assert np.max(np.abs(np.linalg.eigvals(dm.Ad))) < 1
+    rng = np.random.default_rng(0)
+    v = rng.normal(0, 1e-5, 3000)
+    b = rng.normal(0, 1e-9, 3000)
+    f = est.update_many(v, b)
+    _, y, _ = scipy.signal.dlsim((dm.Ad, dm.Bd, dm.C, dm.D, DT), np.column_stack([v, b]))
+    np.testing.assert_allclose(f, y[:, 0], rtol=1e-9, atol=1e-9 * np.max(np.abs(y[:, 0])))
+
+
+@pytest.mark.parametrize("name", LINEAR + ["paper"])
+def test_streaming_equals_batch_and_chunks(sensor, name):
+    rng = np.random.default_rng(1)
+    v = rng.normal(0, 1e-5, 600)
+    b = rng.normal(0, 1e-9, 600)
+    est = make_estimator(name, sensor, dt=DT)
+    batch = est.update_many(v, b)
+    est.reset()
+    stream = np.array([est.update(vk, bk) for vk, bk in zip(v, b)])
+    est.reset()
+    chunks = np.concatenate([est.update_many(v[:250], b[:250]), est.update_many(v[250:], b[250:])])
+    np.testing.assert_array_equal(stream, batch)
+    np.testing.assert_array_equal(chunks, batch)
+
+
+def test_inverse_is_all_pass_times_lowpass(sensor):
+    # reflecting the zeros keeps |H G| = |L|: the estimate is exact in magnitude up to the
+    # band limit; without the low-pass H G is a unit all-pass
+    from piezocantilever.estimation.inverse import inverse_partial_fractions, modal_realization
+    pl = sampled_plant(sensor, 4, "position", DT)
+    pf = inverse_partial_fractions(pl.discrete, reflect=True)
+    assert pf.reflected.any()  # the exact causal inverse would be unstable
+    H = modal_realization(pf)
+    assert np.max(np.abs(np.linalg.eigvals(H.Ad))) < 1
+    f = np.geomspace(10, 4.9e5, 300)
+    G = frequency_response(pl.discrete, f)
+    T = frequency_response(H, f)
+    np.testing.assert_allclose(np.abs(T[0] * G[0]), 1.0, atol=1e-8)
+    # base channel: with the base motion known, no force is read from it
+    # (relative to the base-induced force equivalent, which vanishes as f^2 at low f)
+    assert np.max(np.abs(T[0] * G[1] + T[1]) / np.abs(T[0] * G[1])) < 1e-5
+
+
+def test_inverse_reports_reflected_rhp_zero(sensor):
+    est = make_estimator("inverse", sensor, dt=DT)
+    refl = np.array(est.info["reflected_zeros_rad_s"])
+    w1 = 2 * np.pi * 30.09e3
+    real = refl[np.abs(refl[:, 1]) < 1e-6 * w1]
+    # the sampled map's real unstable zero (continuous +6.1 omega_1, MODEL.md 6) moves
+    # with 1 us sampling, but stays a real right-half-plane zero of a few omega_1
+    assert real.shape[0] == 1 and 3 < real[0, 0] / w1 < 7
+    assert est.info["minimum_phase"] is False
+    bw = est.bandwidth
+    assert 0 < bw["complex_hz"] < bw["magnitude_hz"] <= 5e5
+    assert any("reflect" in n for n in est.notes)
+
+
+def test_kalman_force_std_matches_monte_carlo(sensor):
+    # the posterior std is the error when the force is the random walk the filter assumes:
+    # simulate exactly that (own plant, scipy's dlsim) and compare the error spread
+    est = make_estimator("kalman", sensor, dt=DT, base_input="acceleration")
+    sv = bridge_johnson_density(sensor) * math.sqrt(0.5 / DT)
+    rng = np.random.default_rng(5)
+    n = 40000
+    F = np.cumsum(rng.normal(0, math.sqrt(est.info["process_noise"] * DT), n))
+    dm = sampled_plant(sensor, 4, "acceleration", DT).discrete
+    _, y, _ = scipy.signal.dlsim((dm.Ad, dm.Bd[:, [0]], dm.C[[0]], dm.D[[0]][:, [0]], DT), F)
+    f = est.update_many(y[:, 0] + rng.normal(0, sv, n), np.zeros(n))
+    assert np.std((f - F)[2000:]) == pytest.approx(est.force_std(), rel=0.1)
+
+
+def test_kalman_noise_only_std_matches_monte_carlo(sensor):
+    # a constant (zero) force: the estimate scatters by the measurement noise alone
+    est = make_estimator("kalman", sensor, dt=DT, base_input="acceleration")
+    sv = bridge_johnson_density(sensor) * math.sqrt(0.5 / DT)
+    f = est.update_many(np.random.default_rng(6).normal(0, sv, 60000), np.zeros(60000))
+    assert np.std(f[2000:]) == pytest.approx(est.info["noise_only_std"], rel=0.05)
+    assert est.info["noise_only_std"] < est.force_std()
+
+
+def test_kalman_integrated_random_walk_removes_ramp_lag(sensor, truth12):
+    n = 3000
+    t = np.arange(n) * DT
+    F = 100e-9 * t / t[-1]
+    V = truth12.simulate(t, force=F)["voltage"]
+    e_rw = make_estimator("kalman", sensor, dt=DT).update_many(V, 0 * t)[-500:] - F[-500:]
+    e_irw = make_estimator("kalman", sensor, dt=DT, force_model="integrated-random-walk") \
+        .update_many(V, 0 * t)[-500:] - F[-500:]
+    assert np.max(np.abs(e_irw)) < 0.1 * np.max(np.abs(e_rw))
+
+
+def test_kalman_skips_nan_voltage(sensor, static_volts_per_newton):
+    F = 50e-9
+    n = 3000
+    v = np.full(n, static_volts_per_newton * F)
+    v[2000:2050] = np.nan
+    res = estimate_force("kalman", sensor, t=np.arange(n) * DT, voltage=v)
+    assert np.all(np.isfinite(res.force))
+    assert res.force[2049] == pytest.approx(F, rel=1e-3)  # prediction holds a constant force
+    assert res.force_std[2049] > res.force_std[1990]      # but is less certain
+    assert res.force_std[-1] == pytest.approx(res.force_std[1990], rel=1e-3)
+    est = make_estimator("kalman", sensor, dt=DT)
+    est.update(float(v[0]), 0.0)
+    assert math.isfinite(est.update(float("nan"), 0.0)) and est.predicted
+
+
+@pytest.mark.parametrize("name", ["inverse", "lpm", "paper", "offline"])
+def test_others_refuse_nan_naming_rows(sensor, name):
+    v = np.zeros(100)
+    v[[7, 42]] = np.nan
+    with pytest.raises(ValueError, match=r"7, 42"):
+        estimate_force(name, sensor, t=np.arange(100) * DT, voltage=v)
+
+
+@pytest.mark.parametrize("name", ["inverse", "lpm", "paper"])
+def test_streaming_holds_output_on_nan(sensor, name):
+    est = make_estimator(name, sensor, dt=DT)
+    for _ in range(5):
+        last = est.update(1e-4, 0.0)
+    assert est.update(float("nan"), 0.0) == last and est.held
