@@ -25,13 +25,14 @@ dV = V_b dR / (4 R) for one arm (the same divider), so each active arm adds
 
     S_H = G_a^2 (V_b^2 / 16) alpha / (N f)
 
-and the n active arms fluctuate independently (their PSDs add). Note: Doll,
-Park and Pruitt (J. Appl. Phys. 106, 064310, 2009) and the ``piezod`` code
-write the bridge's Hooge noise as alpha V_b^2 n / (4 N f). That is the
-resistor's own Thevenin 1/f voltage (alpha V_R^2 / (N f) with V_R = V_b / 2,
-Harley and Kenny's form), not yet divided by the half-bridge divider that
-their Johnson term does include; it is 4 times this module's PSD (2 times
-in amplitude). :func:`hooge_resistor_psd` gives the resistor's own value.
+and the n active arms fluctuate independently (their PSDs add). Note: the
+``piezod`` code (piezoD 0.13, the design tool of Doll, Park and Pruitt,
+J. Appl. Phys. 106, 064310, 2009) writes the bridge's Hooge noise as
+alpha V_b^2 n / (4 N f). That is the resistor's own Thevenin 1/f voltage
+(alpha V_R^2 / (N f) with V_R = V_b / 2, Harley and Kenny's form), not yet
+divided by the half-bridge divider that its Johnson term does include; it is
+4 times this module's PSD (2 times in amplitude).
+:func:`hooge_resistor_psd` gives the resistor's own value.
 
 Amplifier. Input voltage noise e_n (1 + f_ce / f) and input current noise
 i_n (1 + f_ci / f) flowing in each input's source resistance, R / 2 for the
@@ -491,12 +492,12 @@ def noise_budget(sensor: Sensor, noise: NoiseModel, freq_hz) -> NoiseBudget:
     """Every noise source of ``sensor`` read out as described by ``noise``."""
     f = _freq(freq_hz)
     mr = modal_response(sensor, f, n_modes=noise.n_modes)
-    g2 = 1.0  # C_pz already holds the amplifier gain
     sources = {
         "johnson": johnson_psd(sensor, noise, f),
         "hooge": hooge_psd(sensor, noise, f),
         "amplifier": amplifier_psd(sensor, noise, f),
-        "thermomechanical": g2 * _thermo_from_modal(mr, noise.temperature, "voltage"),
+        # C_pz in the modal coefficients already holds the amplifier gain
+        "thermomechanical": _thermo_from_modal(mr, noise.temperature, "voltage"),
         "base_sensor": _base_from_modal(mr, noise),
     }
     return NoiseBudget(freq=f, sources=sources, force_response=mr.force_voltage)
