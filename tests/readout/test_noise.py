@@ -321,3 +321,17 @@ def test_noise_study_quick(tmp_path):
     R = 30 * 2 * 133.33e-6 / 10e-6
     assert s["hooge_johnson_knee_Hz"] == pytest.approx(
         1e-5 * 4 / (16 * N) / (4 * KB * 300 * R), rel=1e-9)
+
+
+def test_thermomechanical_peaks_agree_with_fdt_on_the_exact_pde(sensor):
+    # FDT for the collocated tip: S_w = (4 k_B T / omega) |Im G_tip(omega)|; for the
+    # exact PDE with hysteretic loss eta = 1/Q the peak matches a viscous mode of the
+    # same Q (both give 2 k_B T phi_L^2 / (zeta omega_1^3) there)
+    from piezocantilever.beam.exact import exact_response
+    from piezocantilever.beam.modes import mode_set
+    f_modes = mode_set(sensor, 2).frequencies_hz
+    for fi in f_modes:
+        ex = exact_response(sensor, [fi], loss_factor=1 / 160).tip_f[0]
+        fdt = 4 * KB * 300 / (2 * np.pi * fi) * abs(ex.imag)
+        ours = thermomechanical_psd(sensor, [fi], n_modes=8, output="tip-deflection")[0]
+        assert ours == pytest.approx(fdt, rel=0.01)
