@@ -1,0 +1,24 @@
+"""The estimation study, quick mode: files, targets, and the physics it must show."""
+
+import time
+
+from piezocantilever.studies import estimation
+
+
+def test_quick_study(tmp_path):
+    t0 = time.perf_counter()
+    s = estimation.run(tmp_path, quick=True, progress=lambda m: None)
+    assert time.perf_counter() - t0 < 10
+    for f in ("estimation_table.csv", "estimation_signals.png", "estimation_errors.png"):
+        assert (tmp_path / f).stat().st_size > 0
+    r = s["results"]
+    # issue 3 targets
+    assert abs(r["step"]["kalman"]["static_error_pct"]) < 0.5
+    assert abs(r["step"]["inverse"]["static_error_pct"]) < 0.5
+    assert r["step"]["kalman"]["settling_us"] < 100
+    assert r["step"]["inverse"]["settling_us"] < 100
+    assert s["offline_chirp_ratio_to_floor"] < 1.5
+    # the LPM baseline is off by its closed-form factor, about -17 % here (MODEL.md 5)
+    assert -20 < s["lpm_static_error_pct"] < -14
+    lines = (tmp_path / "estimation_table.csv").read_text().splitlines()
+    assert len(lines) == 2 + 5 * len(estimation.METHOD_RUNS)
