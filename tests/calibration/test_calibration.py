@@ -255,3 +255,36 @@ def test_calibrate_rejects(nominal, true_sensor, kwargs, match):
 def test_frf_kind_is_checked():
     with pytest.raises(CalibrationDataError, match="kind"):
         FRFData(freq=[1.0, 2.0, 3.0], response=[1, 1, 1], kind="force-voltage")
+
+
+def test_two_mode_frf_recovers_tip_mass_and_both_q(nominal):
+    # a tip mass moves f2/f1 (MODEL.md section 2 roots for mu = 0.5 vs 0), so
+    # with both resonances in the data it separates from the thickness
+    mt = 0.2 * nominal.beam_mass
+    ts = nominal.with_cantilever(thickness=3.4e-6, tip_mass=mt).with_damping((120.0, 300.0))
+    fi = mode_set(ts, 2).frequencies_hz
+    f = np.unique(np.concatenate([np.geomspace(1e3, 3e5, 300)]
+                                 + [x * (1 + np.linspace(-0.03, 0.03, 150)) for x in fi]))
+    rng = np.random.default_rng(0)
+    g = modal_response(ts, f, n_modes=8).base_voltage
+    g = g * np.exp(rng.normal(0, .01, f.size) + 1j * rng.normal(0, .01, f.size))
+    r = calibrate(nominal, frf=FRFData(freq=f, response=g),
+                  fit="thickness,tip_mass,gauge,q1,q2")
+    for name, true in (("thickness", 3.4e-6), ("tip_mass", mt), ("q1", 120.0),
+                       ("q2", 300.0)):
+        p = r.parameter(name)
+        assert p.identifiable
+        assert abs(p.value - true) < 4.5 * p.std, (name, p.value, true, p.std)
+    from piezocantilever.readout.piezoresistor import gauge_factor
+    p = r.parameter("gauge")
+    assert abs(p.value - gauge_factor(nominal)) < 4.5 * p.std
+
+
+def test_nothing_determinable_is_said_so(nominal, true_sensor):
+    rng = np.random.default_rng(11)
+    d = frf_data(true_sensor, rng)
+    low = FRFData(freq=d.freq[:40], response=d.response[:40])  # far below f2
+    r = calibrate(nominal, frf=low, fit="q2")
+    assert not r.success
+    assert "no parameter" in r.message
+    assert r.parameter("q2").value is None

@@ -452,6 +452,8 @@ def calibrate(sensor: Sensor, *, static: StaticData | None = None,
         if not [n for n in free if n not in nuis]:
             break
     for _attempt in range(len(names) + 1):
+        if not [n for n in free if n not in nuis]:
+            break
         idx = [names.index(n) for n in free]
         res = least_squares(weighted, x[idx], args=(free, held), bounds=(lb[idx], ub[idx]),
                             x_scale=1.0, method="trf", xtol=1e-12, ftol=1e-12, gtol=1e-12,
@@ -476,8 +478,7 @@ def calibrate(sensor: Sensor, *, static: StaticData | None = None,
         if drop is None:
             cov = np.linalg.inv(J.T @ J)
             std = np.sqrt(np.diag(cov))
-            vague = [n for n, t, sd in zip(free, res.x, std)
-                     if n not in nuis and sd > abs(t) and t != 0]
+            vague = [n for n, t, sd in zip(free, res.x, std) if _vague(n, t, sd, nuis)]
             if not vague:
                 result = (res, J, cov)
                 break
@@ -550,7 +551,8 @@ def calibrate(sensor: Sensor, *, static: StaticData | None = None,
         residuals=residuals, sigma=sigmas, sensor=mp.sensor(final), nominal_sensor=sensor,
         n_modes=n_modes, temperature=temperature,
         success=bool(res is not None and res.success),
-        message="" if res is None else str(res.message), data=data)
+        message="no parameter could be determined from these data" if res is None
+        else str(res.message), data=data)
 
 
 def _with(base: np.ndarray, idx, t) -> np.ndarray:
@@ -577,6 +579,16 @@ def _jacobian(fun, x, lb, ub, step: float = 1e-6) -> np.ndarray:
     return J
 
 
+def _vague(name: str, theta: float, std: float, nuisance: tuple) -> bool:
+    """True when the uncertainty exceeds the value; a tip mass, which may be
+    zero, is judged against a tenth of the beam mass (its theta unit)."""
+    if name in nuisance:
+        return False
+    if name == "tip_mass":
+        return std > max(abs(theta), 1.0)
+    return std > abs(theta)
+
+
 def _screen(J, theta, free, nuisance, tol):
     """(name, partners, reason) of a parameter to hold, judged from J, or None."""
     drop = _unidentifiable(J, free, nuisance, tol)
@@ -586,8 +598,8 @@ def _screen(J, theta, free, nuisance, tol):
             f": confounded with {', '.join(partners)}" if partners
             else ": the data do not depend on it")
     std = np.sqrt(np.diag(np.linalg.inv(J.T @ J)))
-    vague = [(n, sd / abs(t)) for n, t, sd in zip(free, theta, std)
-             if n not in nuisance and t != 0 and sd > abs(t)]
+    vague = [(n, sd / max(abs(t), 1e-300)) for n, t, sd in zip(free, theta, std)
+             if _vague(n, t, sd, nuisance)]
     if vague:
         n, rel = vague[-1]
         return n, [], (f"not determined by these data: its relative uncertainty {rel:.3g} "
