@@ -109,11 +109,15 @@ def _uniform_dt(t: np.ndarray) -> float:
         raise ParameterError("time vector holds non-finite values")
     d = np.diff(t)
     dt = float(np.mean(d))
-    if dt <= 0 or np.any(d <= 0):
+    # min and max instead of whole-array temporaries: at 1e6 samples and more
+    # the temporaries' page faults cost more than the simulation itself;
+    # max |d - dt| = max(d_max - dt, dt - d_min) (rounding is monotonic)
+    lo, hi = float(d.min()), float(d.max())
+    if dt <= 0 or lo <= 0:
         i = int(np.argmax(d <= 0))
         raise ParameterError(f"time must increase: t[{i + 1}] = {t[i + 1]!r} s follows "
                              f"t[{i}] = {t[i]!r} s")
-    if np.max(np.abs(d - dt)) > 1e-6 * dt:
+    if max(hi - dt, dt - lo) > 1e-6 * dt:
         i = int(np.argmax(np.abs(d - dt)))
         raise ParameterError(f"time is not uniformly sampled: step {i} is {d[i]!r} s, "
                              f"the mean step is {dt!r} s")
