@@ -303,7 +303,8 @@ def identify_from_record(sensor: Sensor, model: str, *, t, voltage, advance,
     bp = -(np.concatenate([np.full(pad, a[0]), a, np.full(pad, a[-1])]) - a[0])
     tp = t[0] + (np.arange(vp.size) - pad) * dt
     est = estimate_force("offline", sensor, t=tp, voltage=vp, base=bp,
-                         base_input="position", n_modes=n_modes, bandwidth_hz=bw)
+                         base_input="position", n_modes=n_modes, bandwidth_hz=bw,
+                         warn_nyquist=False)  # modes above fs/2 stay exact at the samples
     held = est.force[pad:pad + t.size]
     # held force over [t_k, t_k+1) -> force at t_k (module docstring)
     f_at = np.concatenate([held[:1], 0.5 * (held[1:] + held[:-1])])
