@@ -10,7 +10,7 @@ import pytest
 from piezocantilever import presets
 from piezocantilever.kernels import read_stream, signal_inputs, stream_simulation
 from piezocantilever.models import dpm
-from piezocantilever.models.simulate import simulate_linear
+from piezocantilever.models.simulate import run_discrete
 from piezocantilever.parameters import ParameterError
 from piezocantilever.signals import parse_signal
 
@@ -37,14 +37,15 @@ def test_stream_equals_one_run(tmp_path, model, inputs, suffix):
                             chunk_size=1000)
     assert res.n_chunks == 11 and res.n_samples == N
     t = np.arange(N) * DT
-    ref = simulate_linear(model, t, inputs(t), return_states=True)
+    dm = model.discretize(DT)
+    y_ref, x_ref = run_discrete(dm, inputs(t), return_states=True)
     data = read_stream(path)
     for i, name in enumerate(model.output_names):
-        assert np.array_equal(data.columns[name], ref.y[i])
+        assert np.array_equal(data.columns[name], y_ref[i])
     assert data.dt == DT and data.t0 == 0.0
     np.testing.assert_array_equal(data.time(0, 3), [0.0, DT, 2 * DT])
     # the final state continues the run: state after the last sample
-    x_next = model.discretize(DT).Ad @ ref.x[:, -1] + model.discretize(DT).Bd @ inputs(t)[:, -1]
+    x_next = dm.Ad @ x_ref[:, -1] + dm.Bd @ inputs(t)[:, -1]
     np.testing.assert_allclose(res.final_state, x_next, rtol=1e-9,
                                atol=1e-9 * np.max(np.abs(x_next)))
 
