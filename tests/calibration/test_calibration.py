@@ -288,3 +288,20 @@ def test_nothing_determinable_is_said_so(nominal, true_sensor):
     assert not r.success
     assert "no parameter" in r.message
     assert r.parameter("q2").value is None
+
+
+def test_found_peak_sets_the_start_and_missing_peak_is_noted(nominal, true_sensor):
+    from piezocantilever.calibration.fit import _peak
+    rng = np.random.default_rng(12)
+    d = thermal_data(true_sensor, rng)
+    f1 = mode_set(true_sensor, 1).frequencies_hz[0]
+    pk = _peak(d.freq, d.psd)
+    assert pk is not None and pk[0] == pytest.approx(f1, rel=2e-3)
+    # half-power width f1 / Q within the PSD scatter
+    assert pk[1] == pytest.approx(f1 / 120, rel=0.3)
+    # a band without the resonance: no peak, and the result says so
+    below = ThermalData(freq=d.freq[:100], psd=d.psd[:100], averages=64)
+    assert _peak(below.freq, below.psd) is None
+    r = calibrate(nominal, static=static_data(true_sensor, rng), thermal=below,
+                  fit="thickness,gauge")
+    assert any("no resonance peak" in n for n in r.notes)

@@ -137,6 +137,7 @@ class CalibrationResult:
     success: bool
     message: str
     data: dict = field(default_factory=dict, repr=False)
+    notes: tuple = ()
 
     def parameter(self, name: str) -> FittedParameter:
         for p in self.parameters:
@@ -155,7 +156,7 @@ class CalibrationResult:
                              for k, r in self.residuals.items()},
             "sigma": dict(self.sigma),
             "n_modes": self.n_modes, "temperature_K": self.temperature,
-            "success": self.success, "message": self.message,
+            "success": self.success, "message": self.message, "notes": list(self.notes),
         }
 
     def plot(self):
@@ -330,19 +331,32 @@ def _check_fit_names(fit) -> tuple[str, ...]:
 
 
 def _peak(freq, y) -> tuple[float, float] | None:
-    """Peak frequency and half-power width of an interior peak, or None."""
-    k = int(np.argmax(y))
-    if k == 0 or k == len(y) - 1 or y[k] < 3 * np.median(y):
+    """Peak frequency and half-power width of an interior resonance, or None.
+
+    The data are smoothed over 5 points and the median taken as the floor
+    (a resonance is narrow against the measured span), so that a thermal peak
+    only a few times above the electrical floor is still found; the width is
+    that of the excess over the floor.
+    """
+    y = np.asarray(y, float)
+    if y.size < 7:
         return None
-    half = y[k] / 2
+    ys = np.convolve(y, np.ones(5) / 5, mode="same")
+    ys[:2], ys[-2:] = y[:2], y[-2:]
+    base = float(np.median(ys))
+    ex = ys - base
+    k = int(np.argmax(ex))
+    if k < 2 or k > y.size - 3 or ex[k] < 0.5 * base:
+        return None
+    half = ex[k] / 2
     lo = k
-    while lo > 0 and y[lo] > half:
+    while lo > 0 and ex[lo] > half:
         lo -= 1
     hi = k
-    while hi < len(y) - 1 and y[hi] > half:
+    while hi < y.size - 1 and ex[hi] > half:
         hi += 1
-    if y[lo] > half or y[hi] > half:
-        return freq[k], float("nan")
+    if ex[lo] > half or ex[hi] > half:
+        return float(freq[k]), float("nan")
     return float(freq[k]), float(freq[hi] - freq[lo])
 
 
@@ -396,7 +410,14 @@ def calibrate(sensor: Sensor, *, static: StaticData | None = None,
               floor0=floor0, mscale=0.1 * sensor.beam_mass)
     lb, ub = mp.bounds()
     theta_nominal = np.clip(mp.theta0(), lb, ub)
-    theta = _align(mp, theta_nominal.copy(), static, frf, thermal, n_modes, temperature)
+    theta, aligned = _align(mp, theta_nominal.copy(), static, frf, thermal, n_modes,
+                            temperature)
+    notes = []
+    if (frf is not None or thermal is not None) and not aligned and any(
+            n in phys for n in ("thickness", "youngs_modulus", "tip_mass")):
+        notes.append("no resonance peak found in the FRF or thermal data to start f_1 from: "
+                     "if the nominal f_1 is off by more than a few peak widths the fit may "
+                     "have stopped in a local minimum")
     theta = np.clip(theta, lb, ub)
 
     sig = {"static": None if static is None else (
@@ -552,7 +573,7 @@ def calibrate(sensor: Sensor, *, static: StaticData | None = None,
         n_modes=n_modes, temperature=temperature,
         success=bool(res is not None and res.success),
         message="no parameter could be determined from these data" if res is None
-        else str(res.message), data=data)
+        else str(res.message), data=data, notes=tuple(notes))
 
 
 def _with(base: np.ndarray, idx, t) -> np.ndarray:
@@ -631,6 +652,7 @@ def _align(mp: _Map, theta, static, frf, thermal, n_modes, temperature) -> np.nd
     """Starting values: f_1 and Q_1 from a measured peak, the sensitivity from
     the static slope or the low-frequency FRF (module docstring)."""
     names = list(mp.names)
+    aligned = False
     peak = None
     if frf is not None:
         peak = _peak(frf.freq, np.abs(frf.response) ** 2)
@@ -639,6 +661,7 @@ def _align(mp: _Map, theta, static, frf, thermal, n_modes, temperature) -> np.nd
     if peak is not None:
         f1 = mode_set(mp.sensor(theta), 1).frequencies_hz[0]
         ratio = peak[0] / f1
+        aligned = True
         if "thickness" in names:
             theta[names.index("thickness")] *= ratio
         elif "youngs_modulus" in names:
@@ -662,4 +685,4 @@ def _align(mp: _Map, theta, static, frf, thermal, n_modes, temperature) -> np.nd
             theta[i] = theta[i] * factor
             if amp == "offset":
                 theta[i] = min(theta[i], 1.0)
-    return theta
+    return theta, aligned

@@ -30,7 +30,8 @@ def register(sub) -> None:
                    help="comma-separated parameters: thickness, youngs_modulus, offset, gauge, "
                         "tip_mass, q1, q2, ... (default: thickness,offset,q1 with FRF or "
                         "thermal data, offset with static data only)")
-    p.add_argument("--temperature", type=float, default=300.0, help="temperature [K]")
+    p.add_argument("--temperature", default="300",
+                   help="temperature of the thermal spectrum [K] (default 300)")
     p.add_argument("--units", default=None, help="column units, e.g. force=nN,voltage=mV")
     p.add_argument("--modes", type=positive_int, default=None, help="DPM modes")
     p.add_argument("--out", metavar="TOML", help="write the fitted cantilever here")
@@ -52,8 +53,10 @@ def run(args) -> int:
         if args.thermal else None
     fit = args.fit or ("thickness,offset,q1" if (frf or thermal) else "offset")
     progress(f"[calibrate] fitting {fit}")
+    from .noise import quantity
     r = calibrate(sensor, static=static, frf=frf, thermal=thermal, fit=fit,
-                  temperature=args.temperature, n_modes=args.modes)
+                  temperature=quantity(args.temperature, "K", where="--temperature"),
+                  n_modes=args.modes)
     out = r.to_dict()
     if args.out:
         from ..config import write_config
@@ -90,6 +93,8 @@ def run(args) -> int:
             for i in range(len(names)) for j in range(i + 1, len(names))))
     for k, v in out["rms_residual"].items():
         print(f"rms residual {k}: {v:.4g} (sigma used {r.sigma[k]:.4g})")
+    for n in r.notes:
+        progress(f"note: {n}")
     if args.out:
         print(f"wrote {args.out}")
     return 0
