@@ -110,3 +110,88 @@ def levant_run(q, state, dt, lip, out):
         z0 = z0n
     state[0] = z0
     state[1] = z1
+
+
+def tridiagonal_form(Ad, Bd, C, D, *, cond_limit: float = 1e8):
+    """The filter in real modal coordinates, packed for :func:`tri_run`, or None.
+
+    Ad = T W T^{-1} with W real block-diagonal (1x1 blocks for real poles,
+    2x2 rotation blocks for complex pairs; ``scipy.linalg.cdf2rdf``), so each
+    state update touches at most its two neighbours (MODEL.md section 10: the
+    modal form is the fast exact one). Returns (P, T) with P of shape
+    (n + p, max(5, n + 2)): rows r < n hold [left, diagonal, right, B0, B1]
+    of state r, rows n + j hold [C_j, D_j0, D_j1]. None when the eigenvectors
+    are ill-conditioned (nearly coincident poles): use the dense loop then.
+    """
+    import scipy.linalg
+    n = Ad.shape[0]
+    p = C.shape[0]
+    lam, V = np.linalg.eig(Ad)
+    if not np.all(np.isfinite(V)) or np.linalg.cond(V) > cond_limit:
+        return None
+    order = np.argsort(-np.abs(lam.imag))  # keep conjugate pairs adjacent
+    lam, V = lam[order], V[:, order]
+    W, T = scipy.linalg.cdf2rdf(lam, V)
+    Tinv = np.linalg.inv(T)
+    Bm = Tinv @ Bd
+    Cm = C @ T
+    P = np.zeros((n + p, max(5, n + 2)))
+    for r in range(n):
+        P[r, 0] = W[r, r - 1] if r > 0 else 0.0
+        P[r, 1] = W[r, r]
+        P[r, 2] = W[r, r + 1] if r < n - 1 else 0.0
+        P[r, 3:5] = Bm[r]
+    P[n:, :n] = Cm
+    P[n:, n:n + 2] = D
+    off = W - np.diag(np.diag(W)) - np.diag(np.diag(W, -1), -1) - np.diag(np.diag(W, 1), 1)
+    if np.any(off != 0):
+        return None
+    return np.ascontiguousarray(P), T
+
+
+@numba.njit(cache=True)
+def tri_run(P, x, voltage, base, y):
+    """:func:`lti_run` for the packed real modal form of :func:`tridiagonal_form`."""
+    n = x.shape[0]
+    p = y.shape[1]
+    for k in range(voltage.shape[0]):
+        u0 = voltage[k]
+        u1 = base[k]
+        for j in range(p):
+            acc = P[n + j, n] * u0 + P[n + j, n + 1] * u1
+            for i in range(n):
+                acc += P[n + j, i] * x[i]
+            y[k, j] = acc
+        prev = 0.0
+        for r in range(n):
+            cur = x[r]
+            acc = P[r, 1] * cur + P[r, 3] * u0 + P[r, 4] * u1
+            if r > 0:
+                acc += P[r, 0] * prev
+            if r < n - 1:
+                acc += P[r, 2] * x[r + 1]
+            prev = cur
+            x[r] = acc
+
+
+@numba.njit(cache=True)
+def tri_step(P, x, u0, u1, y):
+    """One sample of :func:`tri_run`; writes y (n_out,), returns y[0]."""
+    n = x.shape[0]
+    p = y.shape[0]
+    for j in range(p):
+        acc = P[n + j, n] * u0 + P[n + j, n + 1] * u1
+        for i in range(n):
+            acc += P[n + j, i] * x[i]
+        y[j] = acc
+    prev = 0.0
+    for r in range(n):
+        cur = x[r]
+        acc = P[r, 1] * cur + P[r, 3] * u0 + P[r, 4] * u1
+        if r > 0:
+            acc += P[r, 0] * prev
+        if r < n - 1:
+            acc += P[r, 2] * x[r + 1]
+        prev = cur
+        x[r] = acc
+    return y[0]

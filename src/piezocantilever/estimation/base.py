@@ -150,8 +150,10 @@ class LinearFilterEstimator(ForceEstimator):
     """An estimator that is one discrete LTI filter (inputs [voltage, base]).
 
     Streaming and batch use the same compiled loop
-    (:mod:`piezocantilever.estimation._kernels`). A NaN voltage or base holds
-    the last output, sets :attr:`held`, and leaves the state untouched.
+    (:mod:`piezocantilever.estimation._kernels`), in the filter's real modal
+    coordinates (tridiagonal: 2x2 rotation blocks) when they are
+    well-conditioned, else the dense form. A NaN voltage or base holds the
+    last output, sets :attr:`held`, and leaves the state untouched.
     """
 
     def __init__(self, *, name: str, filt: DiscreteModel, base_input: str,
@@ -170,11 +172,48 @@ class LinearFilterEstimator(ForceEstimator):
         self.output_names = tuple(output_names)
         self.notes = tuple(notes)
         self.info = dict(info or {})
-        self._M = _kernels.pack(self._f.Ad, self._f.Bd, self._f.C, self._f.D)
+        self._tri, self._T = self._modal_form()
+        # the dense loop's packed matrices, in the coordinates of the state
+        self._fs = self.in_state_coordinates(self._f)
+        self._M = _kernels.pack(self._fs.Ad, self._fs.Bd, self._fs.C, self._fs.D)
         self._x = np.zeros(self._f.Ad.shape[0])
         self._y = np.zeros(self._f.C.shape[0])
         self._last = 0.0
         self.held = False
+
+    def _modal_form(self):
+        """The real modal (tridiagonal) form if it reproduces the dense filter.
+
+        Checked on 2000 random samples to 1e-9 of the output scale; otherwise
+        (ill-conditioned eigenvectors) the dense loop is used.
+        """
+        f = self._f
+        r = _kernels.tridiagonal_form(f.Ad, f.Bd, f.C, f.D)
+        if r is None:
+            return None, None
+        P, T = r
+        rng = np.random.default_rng(12345)
+        v = rng.standard_normal(2000)
+        b = rng.standard_normal(2000)
+        y1 = np.empty((2000, f.C.shape[0]))
+        y2 = np.empty_like(y1)
+        _kernels.tri_run(P, np.zeros(f.Ad.shape[0]), v, b, y1)
+        _kernels.lti_run(f.Ad, f.Bd, f.C, f.D, np.zeros(f.Ad.shape[0]), v, b, y2)
+        scale = np.max(np.abs(y2), axis=0) + 1e-300
+        if np.max(np.abs(y1 - y2) / scale) > 1e-9:
+            return None, None
+        return P, T
+
+    def in_state_coordinates(self, dm: DiscreteModel) -> DiscreteModel:
+        """``dm`` (same state space as the filter) in the coordinates the state is held in."""
+        if self._T is None:
+            return dm
+        T = self._T
+        Ti = np.linalg.inv(T)
+        return DiscreteModel(Ad=np.ascontiguousarray(Ti @ dm.Ad @ T),
+                             Bd=np.ascontiguousarray(Ti @ dm.Bd),
+                             C=np.ascontiguousarray(dm.C @ T), D=np.ascontiguousarray(dm.D),
+                             dt=dm.dt)
 
     def reset(self) -> None:
         self._x[:] = 0.0
@@ -189,8 +228,18 @@ class LinearFilterEstimator(ForceEstimator):
             self.held = True
             return self._last
         self.held = False
-        self._last = _kernels.lti_step(self._M, self._x, voltage, base, self._y)
+        if self._tri is not None:
+            self._last = _kernels.tri_step(self._tri, self._x, voltage, base, self._y)
+        else:
+            self._last = _kernels.lti_step(self._M, self._x, voltage, base, self._y)
         return self._last
+
+    def _run(self, v, b, y) -> None:
+        if self._tri is not None:
+            _kernels.tri_run(self._tri, self._x, v, b, y)
+        else:
+            f = self._fs
+            _kernels.lti_run(f.Ad, f.Bd, f.C, f.D, self._x, v, b, y)
 
     def update_many(self, voltage, base) -> np.ndarray:
         return self.update_many_all(voltage, base)[:, 0]
@@ -202,7 +251,7 @@ class LinearFilterEstimator(ForceEstimator):
         y = np.empty((v.shape[0], f.C.shape[0]))
         bad = ~(np.isfinite(v) & np.isfinite(b))
         if not bad.any():
-            _kernels.lti_run(f.Ad, f.Bd, f.C, f.D, self._x, v, b, y)
+            self._run(v, b, y)
         else:
             # hold the last output over each non-finite run; filter the good runs
             k, n = 0, v.shape[0]
@@ -216,7 +265,7 @@ class LinearFilterEstimator(ForceEstimator):
                 else:
                     while j < n and not bad[j]:
                         j += 1
-                    _kernels.lti_run(f.Ad, f.Bd, f.C, f.D, self._x, v[k:j], b[k:j], y[k:j])
+                    self._run(v[k:j], b[k:j], y[k:j])
                     self._y[:] = y[j - 1]
                     self.held = False
                 k = j

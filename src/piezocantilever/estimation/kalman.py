@@ -63,10 +63,8 @@ class KalmanEstimator(LinearFilterEstimator):
     def __init__(self, *, filt, predict, base_input, output_names, notes, info, cov) -> None:
         super().__init__(name="kalman", filt=filt, base_input=base_input,
                          output_names=output_names, notes=notes, info=info)
-        self._p = DiscreteModel(Ad=np.ascontiguousarray(predict.Ad),
-                                Bd=np.ascontiguousarray(predict.Bd),
-                                C=np.ascontiguousarray(predict.C),
-                                D=np.ascontiguousarray(predict.D), dt=self.dt)
+        # prediction-only matrices, in the coordinates the state is held in
+        self._p = self.in_state_coordinates(predict)
         self._Mp = _kernels.pack(self._p.Ad, self._p.Bd, self._p.C, self._p.D)
         self._cov = cov  # dict: F, Q, H, R, K, P_prior, i_force
         self.predicted = False
@@ -104,7 +102,7 @@ class KalmanEstimator(LinearFilterEstimator):
         v, b = _chunk(voltage, base)
         if not np.isnan(v).any():
             return super().update_many_all(v, b)
-        f, p = self._f, self._p
+        f, p = self._fs, self._p
         y = np.empty((v.shape[0], f.C.shape[0]))
         _run_with_gaps(f.Ad, f.Bd, f.C, f.D, p.Ad, p.Bd, p.C, p.D, self._x, v, b, y, self._y)
         if v.shape[0]:
