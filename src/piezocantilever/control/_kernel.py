@@ -19,9 +19,10 @@ import math
 import numpy as np
 from numba import njit
 
+from ..estimation._kernels import vso_run
 from .stage import bouc_wen_jump
 
-__all__ = ["solve_contact", "run_loop", "vso_step", "REC_NAMES", "EVENT_NAMES"]
+__all__ = ["solve_contact", "run_loop", "REC_NAMES", "EVENT_NAMES"]
 
 REC_NAMES = ("true_force", "estimated_force", "base_position", "base_measured",
              "stage_command", "tip_deflection", "base_desired", "voltage_measured",
@@ -79,19 +80,6 @@ def solve_contact(code, p0, p1, d_star, rate_star, alpha, beta):
 
 
 @njit(cache=True)
-def vso_step(state, y, dt, k0, k1, k2):
-    """One forward-Euler step of the variable-structure observer (MODEL.md
-    section 7) for the measured signal y; ``state`` = [q_hat, p] is updated
-    in place and the derivative estimate p + k0 (y - q_hat) is returned."""
-    e = y - state[0]
-    deriv = state[1] + k0 * e
-    sg = 1.0 if e > 0.0 else (-1.0 if e < 0.0 else 0.0)
-    state[0] += dt * deriv
-    state[1] += dt * (k1 * sg + k2 * e)
-    return deriv
-
-
-@njit(cache=True)
 def run_loop(Phi, gv, g0, g1, cV, DV, cW, DW, cWd, alpha, beta, n_sub, h_sub,
              ia, iad, travel_lo, travel_hi, zs, zsd,
              gain_s, u_lo, u_hi, bw_ag, bw_b, bw_g,
@@ -118,6 +106,8 @@ def run_loop(Phi, gv, g0, g1, cV, DV, cW, DW, cWd, alpha, beta, n_sub, h_sub,
     xe_new = np.zeros(ne)
     obs1 = np.zeros(2)
     obs2 = np.zeros(2)
+    q1 = np.empty(1)
+    o1 = np.empty((1, 2))
     f = 0.0
     u = u0
     h = 0.0
@@ -185,8 +175,13 @@ def run_loop(Phi, gv, g0, g1, cV, DV, cW, DW, cWd, alpha, beta, n_sub, h_sub,
         else:
             z_int += dt * omega_i * ferr / k_assumed
         # ---- stage controller -----------------------------------------
-        vel = vso_step(obs1, am, dt, cp[4], cp[5], cp[6])
-        accel = vso_step(obs2, vel, dt, cp[7], cp[8], cp[9])
+        # variable-structure observers (estimation.observer), a -> a' -> a''
+        q1[0] = am
+        vso_run(q1, obs1, dt, cp[4], cp[5], cp[6], o1)
+        vel = o1[0, 1]
+        q1[0] = vel
+        vso_run(q1, obs2, dt, cp[7], cp[8], cp[9], o1)
+        accel = o1[0, 1]
         u_prev = u
         if ctrl_code == MRCPE:
             lam = cp[0]

@@ -34,8 +34,10 @@ MRC-PE (:class:`MRCPE`)
         u(t_k) = (a_d'' - f_n - psi_hat - lambda e' - K sat(s / Phi)) / b_hat
 
     which gives s' = (psi - psi_hat) - K sat(s / Phi). a'_est and a''_est
-    come from two cascaded variable-structure observers (MODEL.md section 7)
-    on the measured advance, run at the controller rate. Gains:
+    come from two cascaded variable-structure observers (MODEL.md section 7,
+    :class:`piezocantilever.estimation.observer.VariableStructureObserver`,
+    whose compiled step the loop calls) on the measured advance, run at the
+    controller rate. Gains:
 
     - ``slope`` lambda [1/s]: on s = 0 the error decays as exp(-lambda t);
       it is the bandwidth of the position loop. Choose it a few times below
@@ -316,6 +318,9 @@ def tune_pi(stage: Stage, *, dt: float, gain_margin_db: float = 6.0,
     C(z) = kp + ki dt z / (z - 1) (the integrator of :class:`PI`).
     """
     _positive("pi", "dt", dt, "s")
+    key = (stage, float(dt), gain_margin_db, phase_margin_deg)
+    if key in _PI_CACHE:
+        return _PI_CACHE[key]
     w = np.geomspace(2 * math.pi * 1.0, math.pi / dt * 0.999, 4000)
     G = _stage_frequency_response(stage, dt, w)
     z = np.exp(1j * w * dt)
@@ -336,7 +341,11 @@ def tune_pi(stage: Stage, *, dt: float, gain_margin_db: float = 6.0,
                 best = (bw, kp, ki)
     if best is None:
         raise ParameterError("no PI gains meet the requested margins on this stage")
-    return PI(kp=float(best[1]), ki=float(best[2]))
+    _PI_CACHE[key] = PI(kp=float(best[1]), ki=float(best[2]))
+    return _PI_CACHE[key]
+
+
+_PI_CACHE: dict = {}
 
 
 @dataclass(frozen=True)

@@ -610,7 +610,15 @@ def _python_loop(*, plant, n_sub, zs, zsd, stage, sample, v_noise, a_noise, v_ls
     surface_est = float(zs[0])
     jump = _kernel.bouc_wen_jump.py_func if hasattr(_kernel.bouc_wen_jump, "py_func") \
         else _kernel.bouc_wen_jump
-    vso = _kernel.vso_step.py_func
+    from ..estimation._kernels import vso_run
+    vso_py = vso_run.py_func
+    q1 = np.empty(1)
+    o1 = np.empty((1, 2))
+
+    def vso(state, q, dt, k0, k1, k2):
+        q1[0] = q
+        vso_py(q1, state, dt, k0, k1, k2, o1)
+        return o1[0, 1]
     if sample.code == CALLABLE:
         solve = sample.solve
     else:
