@@ -335,3 +335,20 @@ def test_thermomechanical_peaks_agree_with_fdt_on_the_exact_pde(sensor):
         fdt = 4 * KB * 300 / (2 * np.pi * fi) * abs(ex.imag)
         ours = thermomechanical_psd(sensor, [fi], n_modes=8, output="tip-deflection")[0]
         assert ours == pytest.approx(fdt, rel=0.01)
+
+
+def test_bias_tradeoff_johnson_limited_and_hooge_limited(sensor):
+    from piezocantilever.readout.noise import bias_tradeoff
+    # Johnson only: MDF ~ 1/V_b, power ~ V_b^2
+    t = bias_tradeoff(sensor, NoiseModel(), band=(1, 1e3), biases=[1.0, 2.0, 4.0])
+    np.testing.assert_allclose(t["mdf_static_N"][0] / t["mdf_static_N"], [1, 2, 4], rtol=1e-3)
+    np.testing.assert_allclose(t["power_per_arm_W"], np.array([1, 4, 16]) / (4 * 800))
+    # Hooge-dominated: signal and 1/f noise both ~ V_b, the MDF saturates at
+    # sqrt(alpha ln(f2/f1) / (16 N)) / (S / V_b)
+    nm = NoiseModel(hooge_alpha=1e-3, carrier_count=1e6)
+    t = bias_tradeoff(sensor, nm, band=(1, 100), biases=[10.0, 20.0])
+    sens_per_volt = resolution(sensor, NoiseModel(), band=(1, 100)).sensitivity / 2.0
+    floor = math.sqrt(1e-3 * math.log(100) / (16 * 1e6)) / sens_per_volt
+    np.testing.assert_allclose(t["mdf_static_N"], floor, rtol=1e-3)
+    with pytest.raises(ParameterError, match="biases"):
+        bias_tradeoff(sensor, NoiseModel(), band=(1, 10), biases=[-1.0])

@@ -153,6 +153,10 @@ def run(args) -> int:
     if nm.amplifier.voltage_density == 0 and nm.amplifier.current_density == 0:
         notes.append("noiseless amplifier: give --amp-voltage-noise / --amp-current-noise")
     out["notes"] = notes
+    from ..readout.noise import bias_tradeoff
+    vb = sensor.bridge.bias
+    tr = bias_tradeoff(sensor, nm, band=band, biases=[vb / 2, vb, 2 * vb])
+    out["bias_tradeoff"] = {k: v.tolist() for k, v in tr.items()}
     if args.plot or args.csv:
         f = np.unique(np.concatenate([np.geomspace(band[0], band[1], 600),
                                       band_grid(sensor, band, n_modes=nm.n_modes,
@@ -182,6 +186,9 @@ def run(args) -> int:
           f"dynamic (DPM) {r.mdf_dynamic * 1e9:.4g} nN, lumped {r.mdf_lumped * 1e9:.4g} nN")
     print(f"self-heating               {r.power['per_arm_W'] * 1e3:.4g} mW per arm "
           f"(V_b^2 / 4R), {r.power['bridge_W'] * 1e3:.4g} mW in the bridge")
+    print("bias trade-off (half, this, double bias): " + "; ".join(
+        f"{b:.3g} V -> {p * 1e3:.3g} mW/arm, {m * 1e9:.4g} nN" for b, p, m in zip(
+            tr["bias_V"], tr["power_per_arm_W"], tr["mdf_dynamic_N"])))
     for n in notes:
         progress(f"note: {n}")
     return 0

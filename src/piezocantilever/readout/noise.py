@@ -86,7 +86,8 @@ __all__ = ["BOLTZMANN", "ELEMENTARY_CHARGE", "bridge_johnson_density", "Amplifie
            "ResistorGeometry", "NoiseModel", "ModalResponse", "modal_response",
            "johnson_psd", "johnson_arm_psd", "hooge_psd", "hooge_resistor_psd",
            "amplifier_psd", "thermomechanical_psd", "base_sensor_psd", "NoiseBudget",
-           "noise_budget", "Resolution", "resolution", "band_grid", "bias_power"]
+           "noise_budget", "Resolution", "resolution", "band_grid", "bias_power",
+           "bias_tradeoff"]
 
 BOLTZMANN = 1.380649e-23  # k_B [J/K], exact in the 2019 SI
 ELEMENTARY_CHARGE = 1.602176634e-19  # q [C], exact in the 2019 SI
@@ -606,3 +607,30 @@ def resolution(sensor: Sensor, noise: NoiseModel, *, band, points: int = 1500) -
         mdf_lumped=total / abs(lumped),
         thermomechanical_force=math.sqrt(_integrate(f, b.sources["thermomechanical"] / g2)),
         power=bias_power(sensor), temperature=noise.temperature, n_modes=noise.n_modes)
+
+
+def bias_tradeoff(sensor: Sensor, noise: NoiseModel, *, band, biases) -> dict:
+    """Minimum detectable force and self-heating against the bridge bias.
+
+    The signal grows as V_b and the Hooge noise as V_b too, Johnson,
+    amplifier and thermomechanical noise do not: the force resolution improves
+    as 1/V_b until 1/f noise dominates, while each arm heats as V_b^2 / (4 R).
+
+    Returns
+    -------
+    dict
+        ``bias_V``, ``power_per_arm_W``, ``mdf_dynamic_N``, ``mdf_static_N``:
+        arrays of shape (n_bias,).
+    """
+    v = np.atleast_1d(np.asarray(biases, dtype=float))
+    if v.ndim != 1 or v.size == 0 or np.any(~np.isfinite(v)) or np.any(v <= 0):
+        raise ParameterError(f"biases must be positive finite voltages, got {biases!r}")
+    out = {"bias_V": v, "power_per_arm_W": np.empty_like(v), "mdf_dynamic_N": np.empty_like(v),
+           "mdf_static_N": np.empty_like(v)}
+    for i, vb in enumerate(v):
+        s = sensor.with_bridge(bias=float(vb))
+        r = resolution(s, noise, band=band, points=400)
+        out["power_per_arm_W"][i] = r.power["per_arm_W"]
+        out["mdf_dynamic_N"][i] = r.mdf_dynamic
+        out["mdf_static_N"][i] = r.mdf_static
+    return out

@@ -11,6 +11,9 @@ base position sensor of 20 pm/sqrt(Hz) seen through the base-acceleration
 channel. A Johnson-only budget is computed alongside, which is MODEL.md
 section 4's check (about 0.3 nN over 10 kHz).
 
+A third figure states the bias trade-off: the force resolution improves as
+1/V_b until 1/f noise dominates, while each arm heats as V_b^2 / (4 R).
+
 The minimum detectable force is given three ways over [1 Hz, f_hi]: the
 DPM figure (noise referred through the DPM's G_f), the static one (total
 noise over the static V/N) and the lumped one (total noise over the LPM's
@@ -26,7 +29,7 @@ import numpy as np
 from .. import presets
 from ..io import write_csv
 from ..readout.noise import (SOURCES, Amplifier, NoiseModel, ResistorGeometry, band_grid,
-                             hooge_psd, noise_budget, resolution)
+                             bias_tradeoff, hooge_psd, noise_budget, resolution)
 
 __all__ = ["representative_noise", "run"]
 
@@ -44,7 +47,7 @@ def representative_noise(sensor=None):
 
 
 def run(out_dir: Path, *, quick: bool, progress) -> dict:
-    """Write noise_psd.png/.csv and mdf_vs_bandwidth.png/.csv; return the numbers."""
+    """Write noise_psd, mdf_vs_bandwidth and bias_tradeoff (PNG + CSV); return the numbers."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     nm, sensor = representative_noise()
@@ -74,6 +77,12 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
               comments=["minimum detectable force over [1 Hz, f_hi] [N]"])
     _plot_mdf(cols, out / "mdf_vs_bandwidth.png", save_figure)
 
+    tr = bias_tradeoff(sensor, nm, band=(1.0, 10e3),
+                       biases=np.geomspace(0.25, 10.0, 8 if quick else 25))
+    write_csv(out / "bias_tradeoff.csv", tr, comments=[
+        "bias against self-heating per arm (V_b^2 / 4R) and MDF over 1 Hz..10 kHz"])
+    _plot_bias(tr, out / "bias_tradeoff.png", save_figure)
+
     r10 = resolution(sensor, nm, band=(1.0, 10e3))
     j10 = resolution(sensor, johnson_only, band=(1.0, 10e3))
     # Hooge ~ 1/f crosses the white Johnson floor at H(1 Hz) * 1 Hz / S_J
@@ -91,8 +100,9 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
         "resistance_ohm": sensor.piezoresistor.resistance,
         "carrier_count": nm.carrier_count,
         "sources": list(SOURCES),
-        "figures": ["noise_psd.png", "mdf_vs_bandwidth.png"],
-        "tables": ["noise_psd.csv", "mdf_vs_bandwidth.csv"],
+        "bias_for_2mW_per_arm_V": float(np.sqrt(4 * sensor.piezoresistor.resistance * 2e-3)),
+        "figures": ["noise_psd.png", "mdf_vs_bandwidth.png", "bias_tradeoff.png"],
+        "tables": ["noise_psd.csv", "mdf_vs_bandwidth.csv", "bias_tradeoff.csv"],
     }
 
 
@@ -109,5 +119,23 @@ def _plot_mdf(cols, path, save_figure):
     ax.set_ylabel("minimum detectable force [pN]")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
+    fig.tight_layout()
+    save_figure(fig, path)
+
+
+def _plot_bias(tr, path, save_figure):
+    from ..plotting import _pyplot
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.loglog(tr["bias_V"], np.asarray(tr["mdf_dynamic_N"]) * 1e12, "k-",
+              label="MDF 1 Hz..10 kHz (DPM)")
+    ax.set_xlabel("bridge bias V_b [V]")
+    ax.set_ylabel("minimum detectable force [pN]")
+    ax2 = ax.twinx()
+    ax2.loglog(tr["bias_V"], np.asarray(tr["power_per_arm_W"]) * 1e3, "r--",
+               label="power per arm V_b^2/(4R)")
+    ax2.set_ylabel("self-heating per arm [mW]", color="r")
+    ax.grid(alpha=0.3, which="both")
+    fig.legend(loc="upper center", fontsize=8)
     fig.tight_layout()
     save_figure(fig, path)
