@@ -153,7 +153,7 @@ def _random_designs(n, seed=3):
 def _same(a, b):
     for q in ("stiffness", "frequencies_hz", "volts_per_newton", "rhp_zero",
               "rhp_zero_ratio", "tip_mass_ratio"):
-        np.testing.assert_allclose(getattr(a, q), getattr(b, q), rtol=1e-14, atol=0)
+        np.testing.assert_allclose(getattr(a, q), getattr(b, q), rtol=1e-13, atol=0)
 
 
 def test_pieces_give_the_same_numbers():

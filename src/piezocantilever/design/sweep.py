@@ -93,6 +93,7 @@ QUANTITIES: dict[str, tuple[str, str]] = {
 _THETA_MAX = 2 * math.pi  # scan kappa (1 - xi2) up to here: past the first root's 3 pi / 4
 _SCAN_POINTS = 64
 _LOCAL_PIECE = 20_000
+_TABLE = 256  # intervals of the tip-mass-ratio table (see _eigenvalues)
 _CONNECT_TIMEOUT = "10s"  # to reach a Dask scheduler
 _KAPPA_CAP = 300.0  # beyond: zero above ~1e5 omega_1, reported as NaN
 
@@ -260,13 +261,36 @@ def _eigenvalues(mu: np.ndarray, n_modes: int) -> np.ndarray:
     """lambda_1..n for each tip-mass ratio, shape (len(mu), n_modes).
 
     Each interval (k pi, (k + 1) pi) holds exactly one root
-    (:mod:`piezocantilever.beam.modes`), bracketed here elementwise.
+    (:mod:`piezocantilever.beam.modes`). For many ratios the roots are first
+    found on a table of 257 ratios spanning the data; since every lambda_k
+    falls as mu grows (more tip mass, lower frequencies), the table values
+    of a ratio's two neighbours bracket its root, a bracket about 1/256 of
+    the range wide, and the elementwise solver needs half the iterations.
     """
-    from scipy.optimize import elementwise
+    mu = np.asarray(mu, dtype=float)
     k = np.arange(n_modes, dtype=float)
-    lo = np.broadcast_to(np.maximum(k * math.pi, 1e-12), (len(mu), n_modes))
-    hi = np.broadcast_to((k + 1) * math.pi, (len(mu), n_modes))
-    res = elementwise.find_root(frequency_equation, (lo, hi), args=(mu[:, None],),
+    wide = (np.maximum(k * math.pi, 1e-12), (k + 1) * math.pi)
+    if len(mu) <= 2 * _TABLE or mu.min() == mu.max():
+        return _bracketed_roots(mu[:, None], *(np.broadcast_to(w, (len(mu), n_modes))
+                                               for w in wide))
+    grid = np.linspace(mu.min(), mu.max(), _TABLE + 1)
+    table = _bracketed_roots(grid[:, None], *(np.broadcast_to(w, (len(grid), n_modes))
+                                              for w in wide))
+    i = np.clip(np.searchsorted(grid, mu, side="right") - 1, 0, _TABLE - 1)
+    pad = 1e-12 * table[0]
+    lo = table[i + 1] - pad  # larger mu: smaller root
+    hi = table[i] + pad
+    fl = frequency_equation(lo, mu[:, None])
+    fh = frequency_equation(hi, mu[:, None])
+    bad = ~(np.sign(fl) * np.sign(fh) < 0)
+    lo = np.where(bad, wide[0], lo)
+    hi = np.where(bad, wide[1], hi)
+    return _bracketed_roots(mu[:, None], lo, hi)
+
+
+def _bracketed_roots(mu, lo, hi):
+    from scipy.optimize import elementwise
+    res = elementwise.find_root(frequency_equation, (lo, hi), args=(mu,),
                                 tolerances=dict(xatol=0.0, xrtol=1e-14))
     if not np.all(res.success):  # pragma: no cover - the brackets are exact
         raise ArithmeticError("frequency equation root not converged")
@@ -489,8 +513,10 @@ def sweep(sensor: Sensor, *, vary: Mapping[str, object], grid: bool = True,
     scheduler : str or ``distributed.Client``, optional
         A Dask scheduler address (``tcp://host:8786``) or a client: the
         pieces run on that cluster (the optional ``dask`` extra). The
-        numbers are the same as in one process: each design's computation
-        is elementwise (tested).
+        numbers agree with one process to round-off (1e-13 relative,
+        tested): each design's roots are found elementwise to 1e-14
+        relative, from brackets that depend on the piece only through the
+        tip-mass-ratio table of ``_eigenvalues``.
 
     Returns
     -------
