@@ -7,8 +7,12 @@ written in partial fractions over the zeros lambda_j of G
 reflection). Each term r / (z - lambda) is a first-order recursion
 x[k+1] = lambda x[k] + r u[k]. Where |lambda| < 1 it is run forward from
 x[0] = 0; where |lambda| > 1 the bounded solution of the same recursion is
-x[k] = (x[k+1] - r u[k]) / lambda, run backward in time from x[N] = 0 (the
-two-sided inverse whose region of convergence contains the unit circle).
+x[k] = (x[k+1] - r u[k]) / lambda, run backward in time (the two-sided
+inverse whose region of convergence contains the unit circle). The state
+after the record is unknown: it is taken as the steady value for the last
+input held, x[N] = u[N-1] / (1 - lambda), so a record that ends at rest or
+slowly has no end transient; otherwise the last few hundred samples carry
+one (it decays backward as lambda^-k).
 The sum is the exact inverse of the ZOH model at the samples, with no phase
 error at any frequency.
 
@@ -54,7 +58,11 @@ def stable_inversion(pf, voltage: np.ndarray, base: np.ndarray) -> np.ndarray:
         if abs(lam) < 1.0:
             x = scipy.signal.lfilter([0.0, 1.0], [1.0, -lam], u)
         else:
-            x = scipy.signal.lfilter([-1.0 / lam], [1.0, -1.0 / lam], u[::-1])[::-1]
+            # end state: the steady value for the last input held, x = u / (1 - lambda),
+            # instead of 0: removes the end transient for a record that ends slowly
+            x_end = u[-1] / (1.0 - lam) if u.size else 0.0
+            x = scipy.signal.lfilter([-1.0 / lam], [1.0, -1.0 / lam], u[::-1],
+                                     zi=np.array([x_end / lam]))[0][::-1]
         out = out + (2.0 * x.real if pair else x.real)
     return out
 

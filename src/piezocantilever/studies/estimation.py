@@ -206,7 +206,20 @@ def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
             results["step"]["inverse"]["settling_us"] < 100,
         "offline_chirp_within_1.5x_noise_floor": ratio < 1.5,
     }
+    paper_vs_inverse = {sig: results[sig]["paper"]["rms_delay_compensated_nN"]
+                        / results[sig]["inverse"]["rms_delay_compensated_nN"]
+                        for sig in SIGNAL_NAMES}
+    assessment = (
+        "paper: the same stabilised inverse as 'inverse', fed with the observer's V_o' "
+        "(re-integrated against V_o) and S'' from two cascaded observers on the measured S; "
+        "its delay-compensated RMS error is " + ", ".join(
+            f"{sig} {r:.2f}x" for sig, r in paper_vs_inverse.items()) +
+        " that of 'inverse'. With exact derivatives the two would coincide; the observers "
+        "only add chattering (k1 dt^2 on V^), lag, and the noise of a twice-differentiated "
+        "0.1 nm base position, and cannot remove the non-minimum-phase delay.")
     return {
+        "paper_assessment": assessment,
+        "paper_over_inverse_rms_delay_compensated": paper_vs_inverse,
         "sample_rate_hz": 1 / DT, "samples": int(n), "truth": f"DPM-{N_TRUTH} static-correction",
         "estimator_modes": 4, "voltage_noise_density_V_rtHz": sc["en"],
         "voltage_noise_rms_V": sc["voltage_noise_rms"], "base_noise_rms_m": BASE_NOISE,
@@ -239,11 +252,17 @@ def _figures(out_dir: Path, t, sc, traces) -> None:
     fig, axes = plt.subplots(len(SIGNAL_NAMES), 1, figsize=(8, 2.3 * len(SIGNAL_NAMES)))
     for ax, sig in zip(axes, SIGNAL_NAMES):
         F = sc["signals"][sig]["force"]
+        k_edge = int(round(EDGE / DT))
+        n = t.shape[0]
         if sig in ("step", "pulse"):
             i0 = int(np.argmax(F > 0.5 * AMP)) if sig == "step" else int(np.argmax(F > 0))
-            win = slice(max(i0 - 50, 0), min(i0 + 250, t.shape[0]))
+            win = slice(max(i0 - 50, 0), min(i0 + 250, n))
+        elif sig == "chirp":  # the fastest part, where the causal estimators lag
+            win = slice(n - k_edge - 200, n - k_edge)
+        elif sig == "sine":
+            win = slice(n // 2, n // 2 + 600)
         else:
-            win = slice(0, t.shape[0])
+            win = slice(k_edge, n - k_edge)
         for lb in labels:
             ax.plot(t[win] * 1e3, traces[sig][lb][win] * 1e9, lw=0.8, color=colors[lb], label=lb)
         ax.plot(t[win] * 1e3, F[win] * 1e9, "k--", lw=1.0, label="true")
