@@ -79,6 +79,15 @@ def test_eigenvalues_match_literature():
     np.testing.assert_allclose(lam[1, :3], [1.4199644, 4.1111334, 7.1903352], atol=5e-8)
 
 
+def test_tabulated_brackets_give_the_core_eigenvalues():
+    """Many ratios take the table path; spot-check against beam.modes."""
+    from piezocantilever.beam.modes import eigenvalues
+    mu = np.random.default_rng(5).uniform(0.0, 3.0, 4000)
+    lam = _eigenvalues(mu, 3)
+    for i in (0, 17, 1234, 3999):
+        np.testing.assert_allclose(lam[i], eigenvalues(3, float(mu[i])), rtol=1e-13)
+
+
 @pytest.mark.parametrize("end,expected", [(L / 3, 6.08), (0.2 * L, 4.22)])
 def test_rhp_zero_literature_values(end, expected):
     """MODEL.md section 6: +6.08 omega_1 for [0, L/3], +4.22 omega_1 for [0, 0.2 L]."""
