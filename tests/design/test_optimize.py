@@ -9,7 +9,8 @@ from scipy.optimize import minimize_scalar
 from piezocantilever import presets
 from piezocantilever.design.optimize import (Constraint, DesignError, optimize_design,
                                              parse_constraint)
-from piezocantilever.readout.noise import NoiseModel, ResistorGeometry
+from piezocantilever.readout.noise import (NoiseModel, ResistorGeometry,
+                                           with_resistor_geometry)
 
 KB = 1.380649e-23
 
@@ -57,7 +58,8 @@ def test_resistor_length_balances_johnson_and_hooge(sensor):
         return noise / (L - l / 2) ** 2
     best = minimize_scalar(mdf2, bounds=(0.01 * L, L), method="bounded",
                            options={"xatol": 1e-12}).x
-    nm, s = NoiseModel.from_geometry(sensor, g, hooge_alpha=alpha)
+    nm = NoiseModel.from_geometry(sensor, g, hooge_alpha=alpha)
+    s = with_resistor_geometry(sensor, g)
     r = optimize_design(s, nm, band=(f1, f2), vary="end", geometry=g, starts=3,
                         bounds={"end": (0.01, 1.0)})
     assert r.optimum["end"] == pytest.approx(best, rel=5e-3)
@@ -72,7 +74,8 @@ def test_resistor_length_balances_johnson_and_hooge(sensor):
 def test_three_variables_with_both_constraints_is_seeded_and_feasible(sensor):
     g = ResistorGeometry(width=10e-6, junction_depth=0.3e-6, legs=2, sheet_resistance=30.0,
                          carrier_concentration=1e25)
-    nm, s = NoiseModel.from_geometry(sensor, g, hooge_alpha=1e-5)
+    nm = NoiseModel.from_geometry(sensor, g, hooge_alpha=1e-5)
+    s = with_resistor_geometry(sensor, g)
     kw = dict(band=(1, 10e3), vary="thickness,end,bias", geometry=g, starts=3, seed=4,
               constraints=["f1>=20kHz", "power<=2mW"])
     a = optimize_design(s, nm, **kw)

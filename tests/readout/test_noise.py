@@ -14,7 +14,8 @@ from piezocantilever.readout.noise import (Amplifier, NoiseModel, ResistorGeomet
                                            bridge_johnson_density, hooge_psd,
                                            hooge_resistor_psd, johnson_arm_psd,
                                            johnson_psd, modal_response, noise_budget,
-                                           resolution, thermomechanical_psd)
+                                           resolution, thermomechanical_psd,
+                                           with_resistor_geometry)
 
 KB = 1.380649e-23
 
@@ -137,7 +138,8 @@ def test_resistor_geometry_by_hand():
 def test_from_geometry_sets_resistance_and_carriers(sensor):
     g = ResistorGeometry(width=10e-6, junction_depth=0.3e-6, legs=2, sheet_resistance=30.0,
                          carrier_concentration=1e25)
-    nm, s = NoiseModel.from_geometry(sensor, g, hooge_alpha=1e-5)
+    nm = NoiseModel.from_geometry(sensor, g, hooge_alpha=1e-5)
+    s = with_resistor_geometry(sensor, g)
     lp = sensor.piezoresistor.length
     assert s.piezoresistor.resistance == pytest.approx(30 * 2 * lp / 10e-6)
     assert nm.carrier_count == pytest.approx(1e25 * 2 * lp * 10e-6 * 0.3e-6)

@@ -32,7 +32,8 @@ def run(args) -> int:
     band = parse_band(args.band)
     cons = [parse_constraint(c) for c in args.constraint]
     sensor = load_sensor(args)
-    nm, sensor, geometry = noise_from_args(args, sensor)
+    rc = noise_from_args(args, sensor)
+    nm, sensor, geometry = rc.noise, rc.sensor, rc.geometry
     if geometry is None:
         progress("[design] no resistor geometry given: R scales with the resistor length "
                  "at the config's sheet resistance")

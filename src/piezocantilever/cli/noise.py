@@ -4,13 +4,14 @@ detectable force over a band."""
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..parameters import ParameterError
 from .common import add_config_argument, emit_json, load_sensor, positive_int, progress
 
-__all__ = ["register", "run", "add_noise_arguments", "noise_from_args", "parse_band",
+__all__ = ["register", "run", "add_noise_arguments", "noise_from_args", "ReadoutChoice", "parse_band",
            "quantity"]
 
 
@@ -81,9 +82,20 @@ def add_noise_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--modes", type=positive_int, default=6, help="DPM modes (default 6)")
 
 
-def noise_from_args(args, sensor):
-    """(NoiseModel, Sensor, ResistorGeometry or None) from the options above."""
-    from ..readout.noise import Amplifier, NoiseModel, ResistorGeometry
+@dataclass(frozen=True)
+class ReadoutChoice:
+    """The readout the noise options describe: the noise model, the sensor
+    (its resistance set from the geometry, when given) and the geometry."""
+
+    noise: object  # NoiseModel
+    sensor: object  # Sensor
+    geometry: object | None  # ResistorGeometry
+
+
+def noise_from_args(args, sensor) -> ReadoutChoice:
+    """The :class:`ReadoutChoice` of the options above."""
+    from ..readout.noise import (Amplifier, NoiseModel, ResistorGeometry,
+                                 with_resistor_geometry)
     q = quantity
     amp = Amplifier(
         voltage_density=q(args.amp_voltage_noise, "V/Hz**0.5", where="--amp-voltage-noise"),
@@ -122,9 +134,10 @@ def noise_from_args(args, sensor):
             q(args.doping, "1/m**3", where="--doping"))
         if args.carriers is not None and args.doping is not None:
             raise ParameterError("give --carriers or --doping, not both")
-        nm, sensor = NoiseModel.from_geometry(sensor, geometry, **fields)
-        return nm, sensor, geometry
-    return NoiseModel(**fields), sensor, None
+        return ReadoutChoice(noise=NoiseModel.from_geometry(sensor, geometry, **fields),
+                             sensor=with_resistor_geometry(sensor, geometry),
+                             geometry=geometry)
+    return ReadoutChoice(noise=NoiseModel(**fields), sensor=sensor, geometry=None)
 
 
 def register(sub) -> None:
@@ -142,7 +155,8 @@ def run(args) -> int:
     from ..readout.noise import band_grid, noise_budget, resolution
     band = parse_band(args.band)
     sensor = load_sensor(args)
-    nm, sensor, geometry = noise_from_args(args, sensor)
+    rc = noise_from_args(args, sensor)
+    nm, sensor = rc.noise, rc.sensor
     r = resolution(sensor, nm, band=band)
     out = r.to_dict()
     out["resistance_ohm"] = sensor.piezoresistor.resistance

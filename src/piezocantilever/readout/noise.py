@@ -83,7 +83,7 @@ from ..parameters import ParameterError, Sensor
 from .piezoresistor import voltage_per_slope
 
 __all__ = ["BOLTZMANN", "ELEMENTARY_CHARGE", "bridge_johnson_density", "Amplifier",
-           "ResistorGeometry", "NoiseModel", "ModalResponse", "modal_response",
+           "ResistorGeometry", "NoiseModel", "with_resistor_geometry", "ModalResponse", "modal_response",
            "johnson_psd", "johnson_arm_psd", "hooge_psd", "hooge_resistor_psd",
            "amplifier_psd", "thermomechanical_psd", "base_sensor_psd", "NoiseBudget",
            "noise_budget", "Resolution", "resolution", "band_grid", "bias_power",
@@ -237,13 +237,20 @@ class NoiseModel:
 
     @classmethod
     def from_geometry(cls, sensor: Sensor, geometry: ResistorGeometry, **fields
-                      ) -> tuple["NoiseModel", Sensor]:
-        """A NoiseModel whose carrier count, and a Sensor whose resistance,
-        follow ``geometry`` and the sensor's resistor length L2 - L1."""
-        length = sensor.piezoresistor.length
+                      ) -> "NoiseModel":
+        """A NoiseModel whose carrier count follows ``geometry`` and the
+        sensor's resistor length L2 - L1 (other fields as given); pair it with
+        :func:`with_resistor_geometry` for the resistance."""
         if geometry.carrier_concentration is not None:
-            fields.setdefault("carrier_count", geometry.carrier_count(length))
-        return cls(**fields), sensor.with_piezoresistor(resistance=geometry.resistance(length))
+            fields.setdefault("carrier_count",
+                              geometry.carrier_count(sensor.piezoresistor.length))
+        return cls(**fields)
+
+
+def with_resistor_geometry(sensor: Sensor, geometry: ResistorGeometry) -> Sensor:
+    """Copy of ``sensor`` whose resistance R = R_s legs (L2 - L1) / w follows ``geometry``."""
+    return sensor.with_piezoresistor(
+        resistance=geometry.resistance(sensor.piezoresistor.length))
 
 
 def _freq(freq_hz) -> np.ndarray:

@@ -29,18 +29,21 @@ import numpy as np
 from .. import presets
 from ..io import write_csv
 from ..readout.noise import (SOURCES, Amplifier, NoiseModel, ResistorGeometry, band_grid,
-                             bias_tradeoff, hooge_psd, noise_budget, resolution)
+                             bias_tradeoff, hooge_psd, noise_budget, resolution,
+                             with_resistor_geometry)
 
-__all__ = ["representative_noise", "run"]
+__all__ = ["REPRESENTATIVE_GEOMETRY", "representative_noise", "run"]
 
 
-def representative_noise(sensor=None):
-    """(NoiseModel, Sensor) with the representative readout of the module docstring."""
+REPRESENTATIVE_GEOMETRY = ResistorGeometry(width=10e-6, junction_depth=0.3e-6, legs=2,
+                                           sheet_resistance=30.0, carrier_concentration=1e25)
+
+
+def representative_noise(sensor=None) -> NoiseModel:
+    """The representative readout noise of the module docstring."""
     sensor = sensor or presets.prc400()
-    geometry = ResistorGeometry(width=10e-6, junction_depth=0.3e-6, legs=2,
-                                sheet_resistance=30.0, carrier_concentration=1e25)
     return NoiseModel.from_geometry(
-        sensor, geometry, hooge_alpha=1e-5,
+        sensor, REPRESENTATIVE_GEOMETRY, hooge_alpha=1e-5,
         amplifier=Amplifier(voltage_density=4e-9, voltage_corner=10.0,
                             current_density=0.4e-12),
         base_displacement_density=20e-12)
@@ -50,7 +53,8 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
     """Write noise_psd, mdf_vs_bandwidth and bias_tradeoff (PNG + CSV); return the numbers."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    nm, sensor = representative_noise()
+    sensor = with_resistor_geometry(presets.prc400(), REPRESENTATIVE_GEOMETRY)
+    nm = representative_noise(sensor)
     johnson_only = NoiseModel()
     f = np.unique(np.concatenate([np.geomspace(0.1, 300e3, 400 if quick else 1500),
                                   band_grid(sensor, (0.1, 300e3), points=50)]))
