@@ -175,3 +175,18 @@ def test_streaming_holds_output_on_nan(sensor, name):
     for _ in range(5):
         last = est.update(1e-4, 0.0)
     assert est.update(float("nan"), 0.0) == last and est.held
+
+
+@pytest.mark.parametrize("bw", [5e3, 50e3])
+def test_bandwidths_are_what_was_asked(sensor, bw):
+    # inverse: |H G| = |L| (all-pass times Butterworth), so the -3 dB point is the cut-off;
+    # kalman: the random-walk intensity is set from the static-sensor Kalman-Bucy bandwidth
+    # (module docstring), so it lands near the target despite the resonance
+    pl = sampled_plant(sensor, 4, "position", DT)
+    f = np.geomspace(100, 4e5, 4000)
+    G = frequency_response(pl.discrete, f)[0]
+    for name, tol in (("inverse", 0.01), ("kalman", 0.15)):
+        H = frequency_response(make_estimator(name, sensor, dt=DT, bandwidth_hz=bw)
+                               .discrete_filter(), f)[0]
+        f3 = f[np.argmax(np.abs(H * G) < 1 / np.sqrt(2))]
+        assert f3 == pytest.approx(bw, rel=tol), name
