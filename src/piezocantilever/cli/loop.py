@@ -45,7 +45,7 @@ def add_loop_arguments(p) -> None:
     p.add_argument("--assumed-stiffness", type=positive_float, default=None,
                    help="sample stiffness the controller assumes [N/m] (default: the true one)")
     p.add_argument("--integral-rate", type=float, default=None,
-                   help="outer force-integral crossover [rad/s] (default 2 pi 5; 0: off)")
+                   help="outer force-integral crossover [rad/s] (default 2 pi 20; 0: off)")
     p.add_argument("--dropout", type=_window, action="append", default=[],
                    metavar="START:STOP", help="voltage sensor returns NaN in this window [s]")
     p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")

@@ -15,8 +15,12 @@ Desired base motion (:class:`ForceReference`)
     the w_L = f_hat / k feedback the force moves by k_a per metre of z_I, so
     omega_I is the crossover of this outer loop in rad/s). It also
     integrates the error of every transient, which returns as an overshoot
-    of about omega_I x (force step) x (rise time); the default
-    omega_I = 2 pi 5 rad/s keeps that near 1 % for a 0.3 ms rise. The feed-forward
+    of about omega_I x (force step) x (rise time) that then decays at
+    omega_I. Measured on the 5 N/m spring, 100 nN step, MRC-PE + DPM
+    estimate: omega_I = 2 pi 5 / 20 / 50 rad/s give 3.7 / 5.4 / 9.5 %
+    overshoot and settle (2 % band) in 1.2 / 6.6 / 6.4 ms, while the
+    LPM-based loop reaches its static error (+20 %) only after a few
+    1/omega_I; the default is 2 pi 20 rad/s. The feed-forward
     velocity and acceleration of a_d are f_d' (1/k_a + 1/k) and
     f_d'' (1/k_a + 1/k) (analytic, from the trajectory). a_d is clamped to
     the travel and z_I is frozen while a_d or the amplifier is clamped
@@ -358,7 +362,7 @@ class ForceReference:
     """
 
     assumed_stiffness: float  # k_a [N/m]
-    integral_rate: float = 2 * math.pi * 5.0  # omega_I [rad/s]
+    integral_rate: float = 2 * math.pi * 20.0  # omega_I [rad/s]
 
     def __post_init__(self) -> None:
         _positive("reference", "assumed_stiffness", self.assumed_stiffness, "N/m")

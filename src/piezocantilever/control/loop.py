@@ -417,7 +417,7 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
         Default: surface at 2 um of advance, no drift.
     reference : ForceReference, optional
         Default: the sample's own stiffness at 100 nN as k_a (a controller
-        that knows its sample), omega_I = 2 pi 5 rad/s.
+        that knows its sample), omega_I = 2 pi 20 rad/s.
     rate_hz : float
         Controller rate [Hz], 1 kHz to 1 MHz (10-100 kHz intended).
     plant_modes, estimator_modes : int

@@ -1,0 +1,120 @@
+"""The control study of the paper's section IV (Fig. 4): force tracking on a
+5 N/m spring with the PRC-400 preset, stage hysteresis on, sensor noise on.
+
+Grid: trajectories {100 nN step, ramp 10 -> 500 nN, 10 Hz sine between 10
+and 500 nN} x controllers {MRC-PE, tuned PI} x force feedback {DPM-based
+Kalman estimate (DPM-4), LPM-based estimate}; the plant cantilever is
+DPM-8, the controller runs at 100 kHz. For each run the table gives the
+RMS and peak error of the TRUE force, the relative RMS error, the static
+gain true/desired (least squares over the window), the settling time
+(steps) and the control effort (RMS command rate, command span).
+
+Error windows: the step is judged from t = 0 (its settling time from the
+step instant, 5 ms); the ramp and the sine from t = 20 ms on, after the
+loop has reached the trajectory's start value (the sine starts at its
+255 nN offset, the ramp at 10 nN, from zero force).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["TRAJECTORIES", "run", "run_case"]
+
+# name -> (spec, duration [s], metrics start [s]); quick durations in brackets
+TRAJECTORIES = {
+    "step": ("step:100e-9:0.005", 0.1, 0.0),
+    "ramp": ("ramp:10e-9:500e-9:0.1", 0.12, 0.02),
+    "sine": ("sine:245e-9:10:255e-9", 0.22, 0.02),
+}
+QUICK_DURATION = {"step": 0.05, "ramp": 0.12, "sine": 0.12}
+CONTROLLERS = ("mrcpe", "pi")
+ESTIMATORS = ("kalman", "lpm")
+
+
+def run_case(sensor, *, trajectory: str, controller: str, estimator: str, quick: bool,
+             seed: int = 0):
+    """One run of the grid: (LoopResult, metrics dict)."""
+    from ..control import Spring, Stage, simulate_loop
+    spec, duration, start = TRAJECTORIES[trajectory]
+    if quick:
+        duration = QUICK_DURATION[trajectory]
+    r = simulate_loop(sensor, sample=Spring(5.0), trajectory=spec, duration=duration,
+                      controller=controller, estimator=estimator, stage=Stage(),
+                      rate_hz=100e3, plant_modes=8, estimator_modes=4, seed=seed)
+    m = r.summary(start=start)
+    w = r.t >= start
+    fd, ft = r["desired_force"][w], r["true_force"][w]
+    m["gain_true_over_desired"] = float(fd @ ft / (fd @ fd))
+    # the last 10 % of the run: where a static error has settled
+    tail = r.t >= 0.9 * r.t[-1]
+    m["final_true_over_desired"] = float(np.mean(r["true_force"][tail])
+                                         / np.mean(r["desired_force"][tail]))
+    return r, m
+
+
+def run(out_dir: Path, *, quick: bool, progress) -> dict:
+    """Run the grid, write ``control_table.csv`` and one figure per trajectory."""
+    from .. import presets
+    from ..io import write_csv
+    from ..plotting import save_figure
+    from ..plotting_control import plot_loop_comparison
+    out = Path(out_dir)
+    sensor = presets.prc400()
+    rows = []
+    results = {}
+    for traj in TRAJECTORIES:
+        runs = {}
+        for ctrl in CONTROLLERS:
+            for est in ESTIMATORS:
+                r, m = run_case(sensor, trajectory=traj, controller=ctrl, estimator=est,
+                                quick=quick)
+                label = f"{ctrl}+{est}"
+                runs[label] = r
+                m.update({"trajectory": traj, "label": label})
+                rows.append(m)
+                st = m["settling_time_s"]
+                progress(f"[control] {traj:5s} {label:12s} rms {m['rms_error_n'] * 1e9:7.3f} nN"
+                         f" ({100 * (m['rms_error_relative'] or 0):6.2f} %), max "
+                         f"{m['max_error_n'] * 1e9:7.2f} nN, gain "
+                         f"{m['gain_true_over_desired']:.4f}"
+                         + (f", settling {st * 1e3:.3g} ms" if st is not None else ""))
+        results[traj] = runs
+        save_figure(plot_loop_comparison(runs, title=f"{traj}: true force, 5 N/m spring, "
+                                                     "hysteresis and noise on"),
+                    out / f"tracking_{traj}.png")
+        save_figure(runs["mrcpe+kalman"].plot(), out / f"loop_{traj}_mrcpe_kalman.png")
+    table = {
+        "trajectory_index": [list(TRAJECTORIES).index(r["trajectory"]) for r in rows],
+        "controller_mrcpe": [1.0 if r["label"].startswith("mrcpe") else 0.0 for r in rows],
+        "estimator_kalman": [1.0 if r["label"].endswith("kalman") else 0.0 for r in rows],
+        "rms_error_n": [r["rms_error_n"] for r in rows],
+        "max_error_n": [r["max_error_n"] for r in rows],
+        "rms_error_relative": [r["rms_error_relative"] for r in rows],
+        "gain_true_over_desired": [r["gain_true_over_desired"] for r in rows],
+        "final_true_over_desired": [r["final_true_over_desired"] for r in rows],
+        "settling_time_s": [np.nan if r["settling_time_s"] is None else r["settling_time_s"]
+                            for r in rows],
+        "command_rate_rms_v_per_s": [r["command_rate_rms_v_per_s"] for r in rows],
+        "command_range_v": [r["command_range_v"] for r in rows],
+        "saturated": [float(r["saturated"]) for r in rows],
+    }
+    write_csv(out / "control_table.csv", table,
+              comments=["trajectory_index 0 step 100 nN, 1 ramp 10-500 nN, 2 sine 10 Hz "
+                        "10-500 nN; controller_mrcpe 1 MRC-PE / 0 PI; estimator_kalman 1 "
+                        "DPM-4 Kalman / 0 LPM; errors of the TRUE force; settling NaN = "
+                        "not a step or not settled"])
+    by = {(r["trajectory"], r["label"]): r for r in rows}
+    ratio = {f"{t} {e}": by[(t, f"pi+{e}")]["rms_error_n"] / by[(t, f"mrcpe+{e}")]["rms_error_n"]
+             for t in TRAJECTORIES for e in ESTIMATORS}
+    return {"runs": rows, "pi_over_mrcpe_rms": ratio,
+            "mrcpe_kalman_relative_rms": {t: by[(t, "mrcpe+kalman")]["rms_error_relative"]
+                                          for t in TRAJECTORIES},
+            "mrcpe_kalman_step_settling_s": by[("step", "mrcpe+kalman")]["settling_time_s"],
+            "lpm_gain_true_over_desired": {t: by[(t, "mrcpe+lpm")]["gain_true_over_desired"]
+                                           for t in TRAJECTORIES},
+            "lpm_final_true_over_desired": {t: by[(t, "mrcpe+lpm")]["final_true_over_desired"]
+                                            for t in TRAJECTORIES},
+            "quick": quick}
