@@ -23,6 +23,8 @@ STUDIES = [
     ("bode", "piezocantilever.studies.bode"),
     ("estimation", "piezocantilever.studies.estimation"),
     ("noise", "piezocantilever.studies.noise"),
+    ("control", "piezocantilever.studies.control"),
+    ("characterize", "piezocantilever.studies.characterize"),
 ]
 
 
