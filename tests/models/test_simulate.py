@@ -60,11 +60,11 @@ def test_deflection_field_matches_outputs():
 
 
 def test_dense_fallback_agrees(monkeypatch):
-    import piezocantilever.models.simulate as sim
+    import piezocantilever.kernels.modal as modal
     m = dpm(presets.prc400(), 3)
     t, f, a = _inputs(1500, 1e-7, seed=3)
     ref = m.simulate(t, force=f, base_acceleration=a, return_states=True)
-    monkeypatch.setattr(sim, "_COND_LIMIT", 0.0)
+    monkeypatch.setattr(modal, "COND_LIMIT", 0.0)
     dense = m.simulate(t, force=f, base_acceleration=a, return_states=True)
     np.testing.assert_allclose(dense.y, ref.y, rtol=1e-9, atol=1e-12 * np.abs(ref.y).max())
     np.testing.assert_allclose(dense.x, ref.x, rtol=1e-9, atol=1e-12 * np.abs(ref.x).max())
