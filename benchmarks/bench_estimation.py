@@ -82,6 +82,8 @@ def main(argv=None) -> int:
                    repeat=1) * n / md
         print(f"{name:10s} {dm.Ad.shape[0]:6d} {n / tb / 1e6:11.2f} {tu * 1e6:10.2f} "
               f"{n / tc / 1e6:12.2f} {n / tl / 1e6:13.2f} {n / td / 1e6:11.2f}")
+    print("targets (issue 3): batch >= 5 Ms/s for DPM-4, update() < 5 us, update_many at "
+          "batch speed")
     print("lfilter runs the filter's transfer functions (ss2tf; ill-conditioned at this order, "
           "timed only); dlsim is timed on 200 000 samples and scaled.")
     return 0

@@ -51,24 +51,29 @@ class NyquistWarning(UserWarning):
     """The sampling rate is too low for some modes of the model."""
 
 
-def nyquist_warning(omega: np.ndarray, dt: float, *, n_modes: int) -> list[int]:
+def nyquist_warning(omega: np.ndarray, dt: float, *, model: str) -> list[int]:
     """Warn (:class:`NyquistWarning`) when model modes lie above the Nyquist frequency.
 
     The sampled model stays exact at the sample instants (ZOH), but a mode
     above fs/2 is aliased in the measured V_o: its motion cannot be told apart
     from a slower one, and the estimate is only as good as the model there.
-    Returns the 1-based numbers of the modes above Nyquist.
+    ``model`` names the model in the message (e.g. ``"DPM-4"``). Returns the
+    1-based numbers of the modes above Nyquist.
     """
     fn = 0.5 / dt
     f = np.asarray(omega, dtype=float) / (2 * math.pi)
     above = [i + 1 for i, fi in enumerate(f) if fi >= fn]
     if above:
         lst = ", ".join(f"mode {i} at {f[i - 1] / 1e3:.4g} kHz" for i in above)
-        first = " including the first mode: the record cannot resolve the sensor's " \
-            "dynamics" if above[0] == 1 else ""
+        if above[0] == 1:
+            advice = ", including the first mode: the record cannot resolve the sensor's " \
+                "dynamics; sample faster than " f"{2 * f[0] / 1e3:.4g} kHz"
+        else:
+            advice = f"; the estimate relies on the model for those modes (sample faster " \
+                f"than {2 * f[above[0] - 1] / 1e3:.4g} kHz, or use n_modes = {above[0] - 1})"
         warnings.warn(f"sample rate {1 / dt / 1e3:.4g} kHz: Nyquist frequency {fn / 1e3:.4g} "
-                      f"kHz is below {lst} of the DPM-{n_modes} model{first}; sample faster "
-                      f"or use n_modes = {max(above[0] - 1, 1)}", NyquistWarning, stacklevel=3)
+                      f"kHz is below {lst} of the {model} model{advice}", NyquistWarning,
+                      stacklevel=3)
     return above
 
 

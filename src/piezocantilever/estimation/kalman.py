@@ -243,7 +243,7 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
         raise EstimationError(f"base_noise_std = {sb!r} must be >= 0")
     plant = sampled_plant(sensor, n_modes, base_input, dt)
     if warn_nyquist:
-        nyquist_warning(plant.omega, dt, n_modes=n_modes)
+        nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
     dm = plant.discrete
     nx = dm.Ad.shape[0]
     S = float(plant.continuous.dc_gain()[0, 0])  # V/N, exact static gain

@@ -28,13 +28,13 @@ import numpy as np
 from ..models import lpm
 from ..models.statespace import LinearModel
 from ..parameters import Sensor
-from .base import EstimationError, LinearFilterEstimator
+from .base import EstimationError, LinearFilterEstimator, nyquist_warning
 
 __all__ = ["build"]
 
 
 def build(sensor: Sensor, *, dt: float, n_modes: int = 1, base_input: str = "position",
-          bandwidth_hz: float = 20e3) -> LinearFilterEstimator:
+          bandwidth_hz: float = 20e3, warn_nyquist: bool = True) -> LinearFilterEstimator:
     """The ``lpm`` estimator (module docstring); ``n_modes`` is ignored (the LPM has one).
 
     Parameters
@@ -47,6 +47,8 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 1, base_input: str = "pos
         raise EstimationError(f"bandwidth_hz = {bandwidth_hz!r} Hz must lie in (0, "
                               f"{0.5 / dt:.6g}) Hz, below the Nyquist frequency")
     rz = lpm(sensor).realization
+    if warn_nyquist:
+        nyquist_warning(np.array([math.sqrt(-rz.A[1, 0])]), dt, model="LPM")
     A, B = rz.A, rz.B
     sv = float(rz.C[rz.output_index("voltage"), 0])  # V per m of tip deflection
     meff = 1.0 / B[1, 1]

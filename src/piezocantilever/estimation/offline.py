@@ -134,7 +134,7 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
         raise EstimationError(f"lowpass_order = {lowpass_order!r} must be an integer in 1..12")
     plant = sampled_plant(sensor, n_modes, base_input, dt)
     if warn_nyquist:
-        nyquist_warning(plant.omega, dt, n_modes=n_modes)
+        nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
     pf = inverse_partial_fractions(plant.discrete, reflect=False)
     sos = None if bandwidth_hz is None else scipy.signal.butter(
         lowpass_order, bandwidth_hz, fs=1.0 / dt, output="sos")

@@ -210,7 +210,7 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
                                   f"below the Nyquist frequency")
     plant = sampled_plant(sensor, n_modes, "acceleration", dt)
     if warn_nyquist:
-        nyquist_warning(plant.omega, dt, n_modes=n_modes)
+        nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
     S = float(plant.continuous.dc_gain()[0, 0])
     w1 = float(plant.omega[0])
     bound = abs(S) * force_scale * w1 ** 2 if voltage_bound is None else voltage_bound
