@@ -28,7 +28,44 @@ __all__ = ["modal_folded", "modal_general", "dense"]
 _OPTS = dict(cache=True, nogil=True, fastmath=False, boundscheck=False, error_model="numpy")
 
 
-_BLOCK = 512  # samples per transposed input block (fits in L1 with the state)
+_BLOCK = 256  # samples per block: the block's drive terms stay in L1 cache
+
+
+@nb.njit(**_OPTS)
+def _weighted(w, u, k0, m, out):  # pragma: no cover - compiled
+    """out[r, k] = sum_j w[r, j] u[j, k0 + k] for a block of m samples.
+
+    The sum runs left to right over j, the order of the plain loop
+    acc = 0; acc += w_j u_j (0 + x = x), so results are bit-identical to it;
+    the loop over k is innermost and vectorises, with the small input
+    counts written out so the weights stay in registers.
+    """
+    rows = w.shape[0]
+    n_in = w.shape[1]
+    for r in range(rows):
+        if n_in == 1:
+            a0 = w[r, 0]
+            for k in range(m):
+                out[r, k] = a0 * u[0, k0 + k]
+        elif n_in == 2:
+            a0, a1 = w[r, 0], w[r, 1]
+            for k in range(m):
+                out[r, k] = a0 * u[0, k0 + k] + a1 * u[1, k0 + k]
+        elif n_in == 3:
+            a0, a1, a2 = w[r, 0], w[r, 1], w[r, 2]
+            for k in range(m):
+                out[r, k] = a0 * u[0, k0 + k] + a1 * u[1, k0 + k] + a2 * u[2, k0 + k]
+        elif n_in == 4:
+            a0, a1, a2, a3 = w[r, 0], w[r, 1], w[r, 2], w[r, 3]
+            for k in range(m):
+                out[r, k] = (a0 * u[0, k0 + k] + a1 * u[1, k0 + k] + a2 * u[2, k0 + k]
+                             + a3 * u[3, k0 + k])
+        else:
+            for k in range(m):
+                acc = 0.0
+                for j in range(n_in):
+                    acc += w[r, j] * u[j, k0 + k]
+                out[r, k] = acc
 
 
 @nb.njit(**_OPTS)
@@ -36,70 +73,59 @@ def modal_folded(mr, mi, wr, wi, d, zr, zi, u, y):  # pragma: no cover - compile
     """One output with C folded into the modal states.
 
     State zeta_i = g_i z_i, so y[k] = d . u[k] + sum_i Re zeta_i[k] and
-    zeta_i[k+1] = mu_i zeta_i[k] + (g_i w_i) . u[k]. The inputs are copied
-    block by block into sample-major order, so that one sample's inputs sit
-    together in a cache line (about 2x faster than reading n_in rows).
+    zeta_i[k+1] = mu_i zeta_i[k] + (g_i w_i) . u[k]. Per block of samples,
+    the input terms (g_i w_i) . u[k] and d . u[k] are formed first in
+    vectorised passes (:func:`_weighted`); the recursion then runs with
+    every mode's state in registers. Same sums in the same order as the
+    plain per-sample loop, so the same bits (checked in the benchmark).
     """
     n_m = mr.shape[0]
-    n_in = u.shape[0]
     n = u.shape[1]
-    ub = np.empty((_BLOCK, n_in))
+    pr = np.empty((n_m, _BLOCK))
+    pi = np.empty((n_m, _BLOCK))
+    fd = np.empty((1, _BLOCK))
+    dd = d.reshape((1, d.shape[0]))
     for k0 in range(0, n, _BLOCK):
         m = min(_BLOCK, n - k0)
-        for j in range(n_in):
-            for k in range(m):
-                ub[k, j] = u[j, k0 + k]
+        _weighted(wr, u, k0, m, pr)
+        _weighted(wi, u, k0, m, pi)
+        _weighted(dd, u, k0, m, fd)
         for k in range(m):
-            uk = ub[k]
-            acc = 0.0
-            for j in range(n_in):
-                acc += d[j] * uk[j]
+            acc = fd[0, k]
             for i in range(n_m):
                 a = zr[i]
                 b = zi[i]
                 acc += a
-                dr = 0.0
-                di = 0.0
-                for j in range(n_in):
-                    dr += wr[i, j] * uk[j]
-                    di += wi[i, j] * uk[j]
-                zr[i] = mr[i] * a - mi[i] * b + dr
-                zi[i] = mr[i] * b + mi[i] * a + di
+                zr[i] = mr[i] * a - mi[i] * b + pr[i, k]
+                zi[i] = mr[i] * b + mi[i] * a + pi[i, k]
             y[k0 + k] = acc
 
 
 @nb.njit(**_OPTS)
 def modal_general(mr, mi, wr, wi, gr, gi, d, zr, zi, u, y):  # pragma: no cover
-    """Several outputs: y[o, k] = Re sum_i g_oi z_i[k] + d_o . u[k]."""
+    """Several outputs: y[o, k] = d_o . u[k] + Re sum_i g_oi z_i[k]."""
     n_m = mr.shape[0]
-    n_in = u.shape[0]
     n_out = gr.shape[0]
     n = u.shape[1]
-    ub = np.empty((_BLOCK, n_in))
+    pr = np.empty((n_m, _BLOCK))
+    pi = np.empty((n_m, _BLOCK))
+    fd = np.empty((n_out, _BLOCK))
     for k0 in range(0, n, _BLOCK):
         m = min(_BLOCK, n - k0)
-        for j in range(n_in):
-            for k in range(m):
-                ub[k, j] = u[j, k0 + k]
+        _weighted(wr, u, k0, m, pr)
+        _weighted(wi, u, k0, m, pi)
+        _weighted(d, u, k0, m, fd)
         for k in range(m):
-            uk = ub[k]
             for o in range(n_out):
-                acc = 0.0
-                for j in range(n_in):
-                    acc += d[o, j] * uk[j]
+                acc = fd[o, k]
                 for i in range(n_m):
                     acc += gr[o, i] * zr[i] - gi[o, i] * zi[i]
                 y[o, k0 + k] = acc
             for i in range(n_m):
                 a = zr[i]
                 b = zi[i]
-                dr = 0.0
-                di = 0.0
-                for j in range(n_in):
-                    dr += wr[i, j] * uk[j]
-                    di += wi[i, j] * uk[j]
-                zr[i] = mr[i] * a - mi[i] * b + dr
-                zi[i] = mr[i] * b + mi[i] * a + di
+                zr[i] = mr[i] * a - mi[i] * b + pr[i, k]
+                zi[i] = mr[i] * b + mi[i] * a + pi[i, k]
 
 
 @nb.njit(**_OPTS)

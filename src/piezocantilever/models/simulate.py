@@ -105,7 +105,9 @@ def run_discrete(dm: DiscreteModel, u: np.ndarray, *, x0=None,
 def _uniform_dt(t: np.ndarray) -> float:
     if t.ndim != 1 or len(t) < 2:
         raise ParameterError("time vector must be 1-D with at least 2 samples")
-    if not np.all(np.isfinite(t)):
+    with np.errstate(over="ignore", invalid="ignore"):
+        suspect = not np.isfinite(t.sum())  # cheap; see simulate_linear
+    if suspect and not np.all(np.isfinite(t)):
         raise ParameterError("time vector holds non-finite values")
     d = np.diff(t)
     dt = float(np.mean(d))
@@ -141,7 +143,12 @@ def simulate_linear(model: LinearModel, t, u, *, x0=None,
     if u.shape != (model.n_inputs, len(t)):
         raise ParameterError(f"inputs have shape {u.shape}, expected "
                              f"({model.n_inputs}, {len(t)})")
-    if not np.all(np.isfinite(u)):
+    # a NaN or inf anywhere makes the sum non-finite; only then (or on an
+    # overflow of the sum) is the elementwise check, with its large
+    # temporary, needed
+    with np.errstate(over="ignore", invalid="ignore"):
+        suspect = not np.isfinite(u.sum())
+    if suspect and not np.all(np.isfinite(u)):
         k = int(np.argmax(~np.all(np.isfinite(u), axis=0)))
         raise ParameterError(f"inputs hold a non-finite value at sample {k} (t = {t[k]!r} s)")
     y, xs = run_discrete(model.discretize(dt), u, x0=x0, return_states=return_states)
