@@ -38,3 +38,9 @@ def test_paper_with_exact_inputs_tracks_the_inverse(sensor, truth12):
 def test_paper_rejects_k1_below_bound(sensor):
     with pytest.raises(ValueError, match="does not exceed the bound"):
         make_estimator("paper", sensor, dt=DT, voltage_bound=1e6, k1=1e5)
+
+
+def test_paper_warns_when_chattering_swamps_the_force(sensor):
+    from piezocantilever.estimation.paper import ChatteringWarning
+    with pytest.warns(ChatteringWarning, match=r"k1 dt\^2 = .* exceeds 10 % of force_scale"):
+        make_estimator("paper", sensor, dt=5e-6)

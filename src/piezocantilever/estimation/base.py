@@ -77,6 +77,11 @@ def nyquist_warning(omega: np.ndarray, dt: float, *, model: str) -> list[int]:
     return above
 
 
+def default_band(value, preferred: float, dt: float, fraction: float = 0.2):
+    """``value``, or when None the ``preferred`` band [Hz] capped at ``fraction`` x fs."""
+    return min(preferred, fraction / dt) if value is None else value
+
+
 def check_dt(dt) -> float:
     """A positive finite sample time [s]."""
     if isinstance(dt, bool) or not isinstance(dt, (int, float, np.floating, np.integer)) \

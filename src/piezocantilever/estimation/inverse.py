@@ -45,7 +45,7 @@ import scipy.signal
 from ..models.statespace import DiscreteModel
 from ..parameters import Sensor
 from ._plant import sampled_plant
-from .base import EstimationError, LinearFilterEstimator, nyquist_warning
+from .base import EstimationError, LinearFilterEstimator, default_band, nyquist_warning
 
 __all__ = ["PartialFractions", "inverse_partial_fractions", "InverseEstimator", "build",
            "series", "butterworth", "modal_realization"]
@@ -208,18 +208,20 @@ class InverseEstimator(LinearFilterEstimator):
 
 
 def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "position",
-          bandwidth_hz: float = 50e3, lowpass_order: int = 4,
+          bandwidth_hz: float | None = None, lowpass_order: int = 4,
           warn_nyquist: bool = True) -> InverseEstimator:
     """The ``inverse`` estimator (module docstring).
 
     Parameters
     ----------
-    bandwidth_hz : float
-        Cut-off of the Butterworth band limit [Hz], below Nyquist.
+    bandwidth_hz : float, optional
+        Cut-off of the Butterworth band limit [Hz], below Nyquist; default
+        50 kHz, or fs/5 if that is lower.
     lowpass_order : int
         Its order (1-8); the inverse is biproper, so any order >= 1 bounds
         the noise gain.
     """
+    bandwidth_hz = default_band(bandwidth_hz, 50e3, dt)
     if not (isinstance(bandwidth_hz, (int, float)) and math.isfinite(bandwidth_hz)
             and 0 < bandwidth_hz < 0.5 / dt):
         raise EstimationError(f"bandwidth_hz = {bandwidth_hz!r} Hz must lie in (0, "
@@ -248,6 +250,15 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
              f"error below 1 % up to {bw['complex_hz']:.4g} Hz (amplitude and phase), "
              f"amplitude within 1 % up to {bw['magnitude_hz']:.4g} Hz, delay "
              f"{bw['low_frequency_delay_s'] * 1e6:.3g} us")
+    # anti-resonances (lightly damped zeros) inside the band become lightly damped poles of
+    # the inverse: it rings there after any change of force
+    ring = [z for z in zc if z.imag > 0 and abs(z) < 2 * 2 * math.pi * bandwidth_hz
+            and abs(z.real) < 0.05 * abs(z)]
+    if ring:
+        notes = notes + (
+            "lightly damped zeros (anti-resonances) within twice the band: " + ", ".join(
+                f"{abs(z) / (2 * math.pi):.4g} Hz (decay time {1e3 / abs(z.real):.3g} ms)"
+                for z in ring) + "; the estimate rings there: lower bandwidth_hz below them",)
     info = {"model": f"DPM-{n_modes} static-correction",
             "zeros_rad_s": [[z.real, z.imag] for z in zc],
             "poles_rad_s": [[p.real, p.imag] for p in pc],

@@ -45,7 +45,7 @@ from ..parameters import Sensor
 from ..readout.noise import bridge_johnson_density
 from . import _kernels
 from ._plant import sampled_plant
-from .base import EstimationError, LinearFilterEstimator, _chunk, nyquist_warning
+from .base import EstimationError, LinearFilterEstimator, _chunk, default_band, nyquist_warning
 
 __all__ = ["KalmanEstimator", "build", "FORCE_MODELS"]
 
@@ -193,7 +193,7 @@ def _stationary_covariance(A: np.ndarray, Q: np.ndarray) -> np.ndarray:
 
 
 def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "position",
-          bandwidth_hz: float = 50e3, force_model: str = "random-walk",
+          bandwidth_hz: float | None = None, force_model: str = "random-walk",
           process_noise: float | None = None, voltage_noise_density: float | None = None,
           base_noise_std: float | None = None, temperature: float = 300.0,
           warn_nyquist: bool = True) -> KalmanEstimator:
@@ -207,9 +207,10 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
     n_modes : int
         Modes of the DPM (static-correction realisation, exact static gain).
     base_input : {"position", "acceleration"}
-    bandwidth_hz : float
+    bandwidth_hz : float, optional
         Target estimation bandwidth f_c [Hz], which sets the random-walk
-        intensity (module docstring). Ignored when ``process_noise`` is given.
+        intensity (module docstring); default 50 kHz, or fs/5 if that is
+        lower. Ignored when ``process_noise`` is given.
     force_model : {"random-walk", "integrated-random-walk"}
     process_noise : float, optional
         Random-walk intensity q [N^2/s] (or [N^2/s^3] for the integrated walk).
@@ -229,6 +230,7 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
     if force_model not in FORCE_MODELS:
         raise EstimationError(f"force_model = {force_model!r} must be one of "
                               f"{list(FORCE_MODELS)}")
+    bandwidth_hz = default_band(bandwidth_hz, 50e3, dt)
     if not (isinstance(bandwidth_hz, (int, float)) and math.isfinite(bandwidth_hz)
             and 0 < bandwidth_hz < 0.5 / dt):
         raise EstimationError(f"bandwidth_hz = {bandwidth_hz!r} Hz must lie in (0, "

@@ -28,20 +28,22 @@ import numpy as np
 from ..models import lpm
 from ..models.statespace import LinearModel
 from ..parameters import Sensor
-from .base import EstimationError, LinearFilterEstimator, nyquist_warning
+from .base import EstimationError, LinearFilterEstimator, default_band, nyquist_warning
 
 __all__ = ["build"]
 
 
 def build(sensor: Sensor, *, dt: float, n_modes: int = 1, base_input: str = "position",
-          bandwidth_hz: float = 20e3, warn_nyquist: bool = True) -> LinearFilterEstimator:
+          bandwidth_hz: float | None = None, warn_nyquist: bool = True) -> LinearFilterEstimator:
     """The ``lpm`` estimator (module docstring); ``n_modes`` is ignored (the LPM has one).
 
     Parameters
     ----------
-    bandwidth_hz : float
-        Cut-off omega_c / 2 pi of the Butterworth band limit [Hz].
+    bandwidth_hz : float, optional
+        Cut-off omega_c / 2 pi of the Butterworth band limit [Hz]; default
+        20 kHz, or fs/5 if that is lower.
     """
+    bandwidth_hz = default_band(bandwidth_hz, 20e3, dt)
     if not (isinstance(bandwidth_hz, (int, float)) and math.isfinite(bandwidth_hz)
             and 0 < bandwidth_hz < 0.5 / dt):
         raise EstimationError(f"bandwidth_hz = {bandwidth_hz!r} Hz must lie in (0, "

@@ -112,18 +112,21 @@ class OfflineInverter(ForceEstimator):
 
 
 def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "position",
-          bandwidth_hz: float | None = 100e3, lowpass_order: int = 8,
+          bandwidth_hz: float | None | str = "auto", lowpass_order: int = 8,
           warn_nyquist: bool = True) -> OfflineInverter:
     """The ``offline`` estimator (module docstring).
 
     Parameters
     ----------
-    bandwidth_hz : float or None
+    bandwidth_hz : float, None or "auto"
         Cut-off of the zero-phase Butterworth band limit [Hz]; None for no
-        band limit (the raw exact inverse, noise gain 1 / D_res).
+        band limit (the raw exact inverse, noise gain 1 / D_res); "auto"
+        (default) for 100 kHz, or fs/5 if that is lower.
     lowpass_order : int
         Order of the Butterworth filter (applied twice).
     """
+    if isinstance(bandwidth_hz, str) and bandwidth_hz == "auto":
+        bandwidth_hz = min(100e3, 0.2 / dt)
     if bandwidth_hz is not None and not (isinstance(bandwidth_hz, (int, float))
                                          and math.isfinite(bandwidth_hz)
                                          and 0 < bandwidth_hz < 0.5 / dt):

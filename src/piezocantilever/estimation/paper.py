@@ -38,6 +38,7 @@ position. The estimation study measures by how much.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numba
 import numpy as np
@@ -45,11 +46,15 @@ import numpy as np
 from ..parameters import Sensor
 from . import _kernels
 from ._plant import sampled_plant
-from .base import EstimationError, ForceEstimator, nyquist_warning
+from .base import EstimationError, ForceEstimator, default_band, nyquist_warning
 from .inverse import butterworth, inverse_partial_fractions, modal_realization, series
 from .observer import VariableStructureObserver, vso_gains
 
-__all__ = ["PaperEstimator", "build"]
+__all__ = ["PaperEstimator", "ChatteringWarning", "build"]
+
+
+class ChatteringWarning(UserWarning):
+    """The observer's switching gain is large for the sample time."""
 
 
 @numba.njit(cache=True)
@@ -175,9 +180,10 @@ class PaperEstimator(ForceEstimator):
 
 
 def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "position",
-          bandwidth_hz: float = 50e3, lowpass_order: int = 4, observer_hz: float = 100e3,
+          bandwidth_hz: float | None = None, lowpass_order: int = 4,
+          observer_hz: float | None = None,
           voltage_bound: float | None = None, k1: float | None = None,
-          base_observer_hz: float = 50e3, base_bounds: tuple[float, float] = (1e3, 1e9),
+          base_observer_hz: float | None = None, base_bounds: tuple[float, float] = (1e3, 1e9),
           complementary_hz: float = 1e3, force_scale: float = 1e-7,
           warn_nyquist: bool = True) -> PaperEstimator:
     """The ``paper`` estimator (module docstring).
@@ -185,23 +191,29 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
     Parameters
     ----------
     bandwidth_hz, lowpass_order : float, int
-        Band limit of the stabilised inverse, as for ``inverse``.
-    observer_hz : float
-        Bandwidth of the VSO on V_o (k0 = 2 w, k2 = w^2) [Hz].
+        Band limit of the stabilised inverse, as for ``inverse`` (default
+        50 kHz or fs/5).
+    observer_hz : float, optional
+        Bandwidth of the VSO on V_o (k0 = 2 w, k2 = w^2) [Hz]; default
+        100 kHz or fs/10, whichever is lower (the Euler step needs w dt < 1).
     voltage_bound : float, optional
         Bound on |V_o''| [V/s^2]; default |S| force_scale omega_1^2 (a force of
         ``force_scale`` [N] moving at the first natural frequency).
     k1 : float, optional
         Switching gain of the V_o observer [V/s^2]; default 1.5 x the bound;
         must exceed it.
-    base_observer_hz : float
-        Bandwidth of the two base VSOs (position input only) [Hz].
+    base_observer_hz : float, optional
+        Bandwidth of the two base VSOs (position input only) [Hz]; default
+        50 kHz or fs/10.
     base_bounds : (float, float)
         Bounds on |S''| [m/s^2] and |S'''| [m/s^3] for the two base VSOs;
         their k1 are 1.5 x these.
     complementary_hz : float
         Crossover eps / 2 pi of the complementary filter [Hz].
     """
+    bandwidth_hz = default_band(bandwidth_hz, 50e3, dt)
+    observer_hz = default_band(observer_hz, 100e3, dt, 0.1)
+    base_observer_hz = default_band(base_observer_hz, 50e3, dt, 0.1)
     for name, val in (("bandwidth_hz", bandwidth_hz), ("observer_hz", observer_hz),
                       ("base_observer_hz", base_observer_hz),
                       ("complementary_hz", complementary_hz)):
@@ -222,6 +234,13 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
     gb = [vso_gains(bandwidth_hz=base_observer_hz, bound=bb) for bb in base_bounds]
     for gg, bb in zip(gb, base_bounds):
         VariableStructureObserver(dt=dt, bound=bb, **gg)
+    # the switching term keeps V^ chattering around V by about k1 dt^2 [V]
+    chatter = g["k1"] * dt ** 2 / abs(S)
+    if chatter > 0.1 * force_scale:
+        warnings.warn(f"paper method: the observer's chattering k1 dt^2 = {g['k1'] * dt ** 2:.3g} V "
+                      f"({chatter:.3g} N of force) exceeds 10 % of force_scale = "
+                      f"{force_scale:.3g} N at dt = {dt:.3g} s; give a smaller voltage_bound "
+                      f"(k1) or sample faster", ChatteringWarning, stacklevel=3)
     pf = inverse_partial_fractions(plant.discrete, reflect=True)
     filt = series(modal_realization(pf), butterworth(lowpass_order, bandwidth_hz, dt))
     eps = 2 * math.pi * complementary_hz
@@ -236,11 +255,13 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
              f"circle reflected, Butterworth order {lowpass_order} band limit at "
              f"{bandwidth_hz:.6g} Hz (as the 'inverse' method)",
              f"V_o observer: bandwidth {observer_hz:.6g} Hz, k1 = {g['k1']:.3g} V/s^2 > bound "
-             f"{bound:.3g} V/s^2; chattering of V_o' per sample k1 dt = {g['k1'] * dt:.3g} V/s",
+             f"{bound:.3g} V/s^2; chattering of V_o' per sample k1 dt = {g['k1'] * dt:.3g} V/s, "
+             f"of V^ k1 dt^2 = {g['k1'] * dt ** 2:.3g} V ({chatter:.3g} N of force before the "
+             f"band limit)",
              "base: " + ("measured S''" if base_input == "acceleration" else
                          f"S'' from two cascaded VSOs on S at {base_observer_hz:.6g} Hz"))
     info = {"model": f"DPM-{n_modes} static-correction", "observer": g,
-            "voltage_bound": bound, "base_observers": gb, "complementary_hz": complementary_hz,
+            "voltage_bound": bound, "chattering_force": chatter, "base_observers": gb, "complementary_hz": complementary_hz,
             "bandwidth_hz": bandwidth_hz}
     return PaperEstimator(dt=dt, base_input=base_input, par=par, filt=filt, notes=notes,
                           info=info)
