@@ -157,60 +157,70 @@ class MRCPE:
                 "velocity_observer": vars(self.velocity_observer)}
 
 
-def mrcpe_linear_loop(stage: Stage, ctrl: MRCPE, *, dt: float):
+def _stage_zoh(stage: Stage, dt: float):
+    """Exact ZOH sample of the linear stage: (Phi (2, 2), Gamma (2,)) for the
+    drive g_s u [m]."""
+    import scipy.linalg
+    w, z = stage.omega, stage.damping_ratio
+    big = np.zeros((3, 3))
+    big[:2, :2] = np.array([[0.0, 1.0], [-w * w, -2 * z * w]]) * dt
+    big[:2, 2] = np.array([0.0, w * w]) * dt
+    E = scipy.linalg.expm(big)
+    return E[:2, :2], E[:2, 2]
+
+
+def mrcpe_linear_loop(stage: Stage, ctrl: MRCPE, *, dt: float, _zoh=None):
     """The sampled MRC-PE position loop, linearised (sat() inside its
     boundary layer, observer switching gains k1 = 0, no hysteresis).
 
-    State [a, a', q_hat1, p1, q_hat2, p2, u_prev] at the controller instants,
-    with the stage sampled exactly (ZOH). Returns (M (7, 7), B_noise (7,),
-    B_drive (7,)): x[k+1] = M x[k] + B_noise n[k] + B_drive d[k] for a
-    position-sensor noise n [m] and a drive disturbance d [m] added to
-    g_s u (hysteresis enters this way, as -h).
+    State X = [a, a', q_hat1, p1, q_hat2, p2, u_prev] at the controller
+    instants, the stage sampled exactly (ZOH), the observers and the law as
+    the loop runs them (forward Euler; a_d = 0). Returns (M (7, 7),
+    B_noise (7,), B_drive (7,)): X[k+1] = M X[k] + B_noise n[k] +
+    B_drive d[k] for a position-sensor noise n [m] and a drive disturbance
+    d [m] added to g_s u (hysteresis enters this way, as -h).
     """
-    import scipy.linalg
-    w, z, g = stage.omega, stage.damping_ratio, stage.gain
-    Ac = np.array([[0.0, 1.0], [-w * w, -2 * z * w]])
-    Bc = np.array([0.0, w * w])
-    big = np.zeros((3, 3))
-    big[:2, :2], big[:2, 2] = Ac * dt, Bc * dt
-    E = scipy.linalg.expm(big)
-    Ps, Gs = E[:2, :2], E[:2, 2]
+    Ps, Gs = _stage_zoh(stage, dt) if _zoh is None else _zoh
     cp = ctrl.parameters(stage)
     lam, kphi, bh = cp[0], cp[1] / cp[2], cp[3]
     k0a, k2a, k0b, k2b = cp[4], cp[6], cp[7], cp[9]
+    # rows over [X (7), n, d]: every signal of one step as a linear form
+    e = np.eye(9)
+    ia, iad, iq1, ip1, iq2, ip2, iu, i_n, i_d = range(9)
+    y = e[ia] + e[i_n]
+    e1 = y - e[iq1]
+    vel = e[ip1] + k0a * e1
+    e2 = vel - e[iq2]
+    acc = e[ip2] + k0b * e2
+    u = e[iu] + (-acc - lam * vel - kphi * (vel + lam * y)) / bh
+    drive = stage.gain * u + e[i_d]
+    rows = np.empty((7, 9))
+    rows[0] = Ps[0, 0] * e[ia] + Ps[0, 1] * e[iad] + Gs[0] * drive
+    rows[1] = Ps[1, 0] * e[ia] + Ps[1, 1] * e[iad] + Gs[1] * drive
+    rows[2] = e[iq1] + dt * vel
+    rows[3] = e[ip1] + dt * k2a * e1
+    rows[4] = e[iq2] + dt * acc
+    rows[5] = e[ip2] + dt * k2b * e2
+    rows[6] = u
+    return rows[:, :7].copy(), rows[:, 7].copy(), rows[:, 8].copy()
 
-    def step(X, n, d):
-        a, ad, q1, p1, q2, p2, up = X
-        y = a + n
-        e1 = y - q1
-        vel = p1 + k0a * e1
-        e2 = vel - q2
-        acc = p2 + k0b * e2
-        u = up + (-acc - lam * vel - kphi * (vel + lam * y)) / bh
-        xs = Ps @ np.array([a, ad]) + Gs * (g * u + d)
-        return np.array([xs[0], xs[1], q1 + dt * vel, p1 + dt * k2a * e1, q2 + dt * acc,
-                         p2 + dt * k2b * e2, u])
-    M = np.column_stack([step(e, 0.0, 0.0) for e in np.eye(7)])
-    return M, step(np.zeros(7), 1.0, 0.0), step(np.zeros(7), 0.0, 1.0)
 
-
-def _loop_figures(stage, ctrl, dt, f_reject):
-    """(spectral radius, rms position per rms sensor noise, |error / drive
-    disturbance| at f_reject Hz) of the linearised loop."""
-    import scipy.linalg
-    M, Bn, Bd = mrcpe_linear_loop(stage, ctrl, dt=dt)
+def _radius_and_rejection(M, Bd, dt, f_reject):
+    """Spectral radius of M and |error / drive disturbance| at f_reject [Hz]."""
     rho = float(np.max(np.abs(np.linalg.eigvals(M))))
-    if rho >= 1.0:
-        return rho, math.inf, math.inf
+    zz = np.exp(2j * math.pi * f_reject * dt)
+    return rho, abs(np.linalg.solve(zz * np.eye(7) - M, Bd)[0])
+
+
+def _noise_gain(stage, M, Bn, dt):
+    """RMS true position per RMS position-sensor noise of a stable loop."""
+    import scipy.linalg
     # scale the states to comparable sizes before the Lyapunov solve
     T = np.diag([1.0, 1 / dt, 1.0, 1 / dt, 1 / dt, 1 / dt ** 2, 1 / stage.gain])
     Ms = np.linalg.solve(T, M @ T)
     Bs = np.linalg.solve(T, Bn)
     P = scipy.linalg.solve_discrete_lyapunov(Ms, np.outer(Bs, Bs))
-    noise = math.sqrt(max(P[0, 0], 0.0))
-    zz = np.exp(2j * math.pi * f_reject * dt)
-    rej = abs(np.linalg.solve(zz * np.eye(7) - M, Bd)[0])
-    return rho, noise, rej
+    return math.sqrt(max(P[0, 0], 0.0))
 
 
 _MRCPE_CACHE: dict = {}
@@ -233,16 +243,19 @@ def design_mrcpe(stage: Stage, *, dt: float, reject_hz: float = 10.0,
     times the accelerations and jerks of a 12 um stage driven at 10-100 Hz.
 
     For the default stage (3 kHz) at 100 kHz this gives omega_o dt = 0.8,
-    lambda = omega_o / 3, K/Phi = 4 lambda, b_hat = 4 b; no design meets
+    lambda = omega_o / 2 (6.4 kHz), K/Phi = lambda, b_hat = 4 b (at 50 and
+    20 kHz: lambda = omega_o / 2, K/Phi = 2 lambda, b_hat = 6 b); no design meets
     the radius bound at 10 kHz, where the stage resonance is too close to
     the Nyquist frequency, and the search then raises ParameterError.
     """
     _positive("mrcpe", "dt", dt, "s")
-    key = (stage, float(dt), reject_hz, max_radius, max_noise_gain)
+    key = (stage.resonance_hz, stage.damping_ratio, stage.gain, float(dt), reject_hz,
+           max_radius, max_noise_gain)  # what the linear design depends on
     if key in _MRCPE_CACHE:
         return _MRCPE_CACHE[key]
     K = 50.0 * stage.omega ** 2 * 1e-9
-    best = None
+    zoh = _stage_zoh(stage, dt)
+    candidates = []
     for wof in (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8):
         wo = wof / dt
         for lamf in (1 / 2, 1 / 3, 1 / 4, 1 / 6, 1 / 8, 1 / 12, 1 / 16):
@@ -253,10 +266,15 @@ def design_mrcpe(stage: Stage, *, dt: float, reject_hz: float = 10.0,
                               position_observer=ObserverGains.from_bandwidth(wo, 1.0),
                               velocity_observer=ObserverGains.from_bandwidth(wo, 1e4),
                               b_hat=bf * stage.input_gain)
-                    rho, noise, rej = _loop_figures(stage, c, dt, reject_hz)
-                    if rho < max_radius and noise <= max_noise_gain and \
-                            (best is None or rej < best[0]):
-                        best = (rej, c)
+                    M, Bn, Bd = mrcpe_linear_loop(stage, c, dt=dt, _zoh=zoh)
+                    rho, rej = _radius_and_rejection(M, Bd, dt, reject_hz)
+                    if rho < max_radius:
+                        candidates.append((rej, len(candidates), c, M, Bn))
+    best = None
+    for rej, _, c, M, Bn in sorted(candidates, key=lambda r: (r[0], r[1])):
+        if _noise_gain(stage, M, Bn, dt) <= max_noise_gain:
+            best = (rej, c)
+            break
     if best is None:
         raise ParameterError(
             f"no MRC-PE design is stable with margin (spectral radius < {max_radius}) at "
@@ -322,7 +340,8 @@ def tune_pi(stage: Stage, *, dt: float, gain_margin_db: float = 6.0,
     C(z) = kp + ki dt z / (z - 1) (the integrator of :class:`PI`).
     """
     _positive("pi", "dt", dt, "s")
-    key = (stage, float(dt), gain_margin_db, phase_margin_deg)
+    key = (stage.resonance_hz, stage.damping_ratio, stage.gain, float(dt), gain_margin_db,
+           phase_margin_deg)
     if key in _PI_CACHE:
         return _PI_CACHE[key]
     w = np.geomspace(2 * math.pi * 1.0, math.pi / dt * 0.999, 4000)

@@ -318,15 +318,14 @@ class _Plant:
     n_modes: int
 
 
-def build_plant(sensor: Sensor, stage: Stage, *, n_modes: int, h: float) -> _Plant:
-    """Stage and DPM-n cantilever as one linear system, sampled over a
-    sub-step h [s]: ZOH for the amplifier drive, FOH for the tip force.
+def continuous_plant(sensor: Sensor, stage: Stage, *, n_modes: int):
+    """Stage and DPM-n cantilever as one continuous linear system.
 
-    State [eta (n), eta' (n), a, a'] with
-    ``x_b' = A x_b + B_S S'' + B_f f``, ``S'' = omega^2 a + 2 zeta omega a'
-    - omega^2 v`` and ``a'' = -S''``. For u(t) = u0 + (u1 - u0) t / h the
-    exact sample is ``x1 = e^{Ah} x0 + G_a u0 + G_b (u1 - u0)`` with
-    G_a, G_b blocks of expm([[A, B, 0], [0, 0, I / h], [0, 0, 0]] h).
+    State [eta (n), eta' (n), a, a'] with ``x_b' = A x_b + B_S S'' + B_f f``
+    (the static-correction realisation of :func:`~piezocantilever.models.dpm`),
+    ``S'' = omega^2 a + 2 zeta omega a' - omega^2 v`` and ``a'' = -S''``
+    (stage of :mod:`.stage`, drive v = g_s u - h). Returns (A (N, N),
+    b_v (N,), b_f (N,), the realisation) with N = 2 n + 2.
     """
     m = dpm(sensor, n_modes, form="static-correction").realization
     nb = m.n_states
@@ -346,6 +345,20 @@ def build_plant(sensor: Sensor, stage: Stage, *, n_modes: int, h: float) -> _Pla
     bv[iad] = w ** 2
     bf = np.zeros(N)
     bf[:nb] = Bf
+    return A, bv, bf, m
+
+
+def build_plant(sensor: Sensor, stage: Stage, *, n_modes: int, h: float) -> _Plant:
+    """:func:`continuous_plant` sampled over a sub-step h [s]: ZOH for the
+    amplifier drive, FOH for the tip force.
+
+    For u(t) = u0 + (u1 - u0) t / h the exact sample is
+    ``x1 = e^{Ah} x0 + G_a u0 + G_b (u1 - u0)`` with G_a, G_b blocks of
+    expm([[A, B, 0], [0, 0, I / h], [0, 0, 0]] h).
+    """
+    A, bv, bf, m = continuous_plant(sensor, stage, n_modes=n_modes)
+    N = A.shape[0]
+    ia, iad = N - 2, N - 1
     M = np.zeros((N + 3, N + 3))
     M[:N, :N] = A * h
     M[:N, N] = bv * h

@@ -1,0 +1,68 @@
+"""Controller design: the PI tuning against the classical integral-control
+bound, the MRC-PE design against its own linearised loop."""
+
+import math
+
+import numpy as np
+import pytest
+
+from piezocantilever.control import (MRCPE, PI, ForceReference, ObserverGains, Stage,
+                                     design_mrcpe, tune_pi)
+from piezocantilever.control.controllers import mrcpe_linear_loop
+from piezocantilever.parameters import ParameterError
+
+STAGE = Stage()
+
+
+def test_pi_tuning_reaches_the_integral_control_bound():
+    # For G = g w^2 / (s^2 + 2 z w s + w^2) under pure integral control ki/s,
+    # the loop crosses -180 deg at w with |L| = ki g / (2 z w): a 6 dB gain
+    # margin gives ki g = z w (Fleming and Leang, Design, Modeling and
+    # Control of Nanopositioning Systems, 2014, ch. 7). Sampling and the
+    # one-sample delay move it a little.
+    pi = tune_pi(STAGE, dt=1e-5)
+    bound = STAGE.damping_ratio * STAGE.omega / STAGE.gain
+    assert pi.ki == pytest.approx(bound, rel=0.1)
+    assert pi.kp * STAGE.gain < 0.1  # integral-dominated, as for a lightly damped stage
+
+
+def test_mrcpe_design_is_stable_and_rejects_drive_disturbances():
+    dt = 1e-5
+    c = design_mrcpe(STAGE, dt=dt)
+    M, Bn, Bd = mrcpe_linear_loop(STAGE, c, dt=dt)
+    assert np.max(np.abs(np.linalg.eigvals(M))) < 0.98
+    # static rejection of a drive disturbance: the incremental law has an
+    # integrator, so a constant disturbance leaves no position error
+    x = np.linalg.solve(np.eye(7) - M, Bd)
+    assert abs(x[0]) < 1e-9 * 1.0
+    # at 10 Hz: far better than the tuned PI's |S| ~ w / (ki g)
+    z = np.exp(2j * math.pi * 10 * dt)
+    rej = abs(np.linalg.solve(z * np.eye(7) - M, Bd)[0])
+    pi = tune_pi(STAGE, dt=dt)
+    assert rej < 0.1 * (2 * math.pi * 10) / (pi.ki * STAGE.gain)
+
+
+def test_mrcpe_design_refuses_a_too_slow_rate():
+    with pytest.raises(ParameterError, match="sample faster"):
+        design_mrcpe(STAGE, dt=1e-4)
+
+
+def test_observer_gains_from_bandwidth():
+    g = ObserverGains.from_bandwidth(1e4, 2.0)
+    assert (g.k0, g.k1, g.k2) == (2e4, 2.0, 1e8)
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: MRCPE(slope=-1, gain=1, boundary=1, position_observer=ObserverGains(1, 0, 1),
+                   velocity_observer=ObserverGains(1, 0, 1)), "slope"),
+    (lambda: MRCPE(slope=1, gain=1, boundary=0, position_observer=ObserverGains(1, 0, 1),
+                   velocity_observer=ObserverGains(1, 0, 1)), "boundary"),
+    (lambda: PI(kp=-1.0, ki=1.0), "kp"),
+    (lambda: PI(kp=0.0, ki=0.0), "ki"),
+    (lambda: ObserverGains(k0=1.0, k1=-1.0, k2=1.0), "k1"),
+    (lambda: ForceReference(assumed_stiffness=0.0), "assumed_stiffness"),
+    (lambda: ForceReference(assumed_stiffness=1.0, integral_rate=-1.0), "integral_rate"),
+])
+def test_controller_parameters_rejected(make, match):
+    with pytest.raises(ParameterError, match=match):
+        make()
