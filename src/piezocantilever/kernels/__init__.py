@@ -5,8 +5,19 @@ streamed to disk at bounded memory.
 The numba loops live in :mod:`piezocantilever.kernels._jit` and are
 imported on the first simulation, never by ``import piezocantilever``;
 they are compiled once and cached on disk (numba ``cache=True``), so a
-second process loads them instead of compiling again. See
-:mod:`piezocantilever.kernels.modal` for the method and
+second process loads them instead of compiling again. Measured on the
+2-core reference machine (``benchmarks/bench_import.py``): the first call
+with an empty cache costs about 3 s (compilation); in later processes the
+first call costs about 0.8 s, most of it numba's own import.
+:func:`warm_up` pays that cost up front.
+
+Speed (``benchmarks/bench_simulate.py``, DPM-8 with the paper's four
+inputs, voltage output, 1e6 samples): about 30 ns a sample for the
+kernel, against 2.5-4 us for ``scipy.signal.lsim(interp=False)`` and
+4-8 us for ``control.forced_response``, on the same model in the same run,
+with outputs equal to lsim's to 1e-12 relative.
+
+See :mod:`piezocantilever.kernels.modal` for the method and
 :mod:`piezocantilever.kernels.stream` for long records.
 """
 
