@@ -47,6 +47,7 @@ def main(argv=None) -> int:
         warnings.simplefilter("ignore", NyquistWarning)
         ests = {m: make_estimator(m, sensor, dt=1e-6) for m in
                 ("kalman", "inverse", "lpm", "paper", "offline")}
+    acc = {}
     for name, est in ests.items():
         est.update_many(v[:100], b[:100])  # compile / load the cached kernel
         tb = _best(lambda: est.update_many(v, b), repeat=2)
@@ -78,10 +79,21 @@ def main(argv=None) -> int:
         tl = _best(lf, repeat=2)
         md = min(n, 200_000)
         u2 = np.column_stack([v[:md], b[:md]])
-        td = _best(lambda: scipy.signal.dlsim((dm.Ad, dm.Bd, dm.C[[0]], dm.D[[0]], 1e-6), u2),
-                   repeat=1) * n / md
+        t0 = time.perf_counter()
+        _, yd, _ = scipy.signal.dlsim((dm.Ad, dm.Bd, dm.C[[0]], dm.D[[0]], 1e-6), u2)
+        td = (time.perf_counter() - t0) * n / md
+        # accuracy against dlsim (plain state-space recursion) on the same samples
+        est.reset()
+        ours = est.update_many(v[:md], b[:md])
+        yl = sum(scipy.signal.lfilter(num[0], den, u[:md]) for (num, den), u in zip(tfs, (v, b)))
+        scale = np.max(np.abs(yd[:, 0]))
+        acc[name] = (np.max(np.abs(ours - yd[:, 0])) / scale,
+                     np.max(np.abs(yl - yd[:, 0])) / scale)
         print(f"{name:10s} {dm.Ad.shape[0]:6d} {n / tb / 1e6:11.2f} {tu * 1e6:10.2f} "
               f"{n / tc / 1e6:12.2f} {n / tl / 1e6:13.2f} {n / td / 1e6:11.2f}")
+    for name, (ours, lf) in acc.items():
+        print(f"max error vs dlsim, relative to its peak: {name}: ours {ours:.1e}, "
+              f"lfilter {lf:.1e}")
     print("targets (issue 3): batch >= 5 Ms/s for DPM-4, update() < 5 us, update_many at "
           "batch speed")
     print("lfilter runs the filter's transfer functions (ss2tf; ill-conditioned at this order, "
