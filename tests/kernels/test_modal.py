@@ -138,6 +138,16 @@ def test_carried_state_is_the_recursion_state():
     np.testing.assert_allclose(sim.state, x, rtol=1e-9, atol=1e-9 * np.max(np.abs(x)))
 
 
+def test_mode_hidden_from_the_output_keeps_its_state():
+    """An unobservable mode cannot be folded into the output; its state must
+    still be carried (and the output is unaffected by it)."""
+    sim = Simulator(Ad=np.diag([0.5, 0.25]), Bd=np.ones((2, 1)), C=np.array([[1.0, 0.0]]),
+                    D=np.zeros((1, 1)))
+    y, _ = sim.run(np.ones((1, 3)))
+    np.testing.assert_allclose(y[0], [0.0, 1.0, 1.5], rtol=1e-15)
+    np.testing.assert_allclose(sim.state, [1.75, 1.3125], rtol=1e-15)
+
+
 def _sim(**kw):
     base = dict(Ad=np.eye(2) * 0.5, Bd=np.ones((2, 1)), C=np.ones((1, 2)), D=np.zeros((1, 1)))
     base.update(kw)

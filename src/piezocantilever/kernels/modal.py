@@ -197,8 +197,10 @@ class Simulator:
         if use_modal:
             self._mr, self._mi = _split(form.mu)
             z0 = form.Vinv @ x0
-            if self.n_outputs == 1 and not self.states:
-                # fold the output weights into states and input weights
+            if self.n_outputs == 1 and not self.states and np.all(form.G[0] != 0):
+                # fold the output weights into states and input weights (a mode
+                # the output does not see stays unfolded, so that its state
+                # can still be carried and reported)
                 self._folded = True
                 self._wr, self._wi = _split(form.G[0][:, None] * form.W)
                 self._zr, self._zi = _split(form.G[0] * z0)
