@@ -171,7 +171,7 @@ def test_pieces_give_the_same_numbers():
     _same(whole, sweep(BASE, vary=v, grid=False, chunk_size=333))
 
 
-def test_dask_local_cluster_gives_the_same_numbers(monkeypatch):
+def test_dask_local_cluster_gives_the_same_numbers(monkeypatch, tmp_path):
     distributed = pytest.importorskip("distributed")
     import os
     src = os.path.dirname(os.path.dirname(os.path.abspath(
@@ -184,8 +184,16 @@ def test_dask_local_cluster_gives_the_same_numbers(monkeypatch):
         remote = sweep(BASE, vary=v, grid=False, chunk_size=700, scheduler=cluster.scheduler_address)
         with distributed.Client(cluster) as client:
             via_client = sweep(BASE, vary=v, grid=False, chunk_size=1000, scheduler=client)
+        out_local, out_dask = tmp_path / "local.csv", tmp_path / "dask.csv"
+        grid = ["--vary", "thickness=2um:5um:7", "--vary", "end=50um:200um:5"]
+        assert main(["sweep", "--preset", "prc400", *grid, "--out", str(out_local)]) == 0
+        assert main(["sweep", "--preset", "prc400", *grid, "--out", str(out_dask),
+                     "--scheduler", cluster.scheduler_address, "--chunk", "4"]) == 0
     _same(local, remote)
     _same(local, via_client)
+    a, b = read_csv(out_local), read_csv(out_dask)
+    for name in a:
+        np.testing.assert_allclose(a[name], b[name], rtol=1e-11)  # CSV keeps 12 digits
 
 
 @pytest.mark.parametrize("vary,kw,match", [
