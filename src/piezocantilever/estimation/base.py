@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..models.statespace import DiscreteModel
-from ..parameters import ParameterError, Sensor
+from ..parameters import Sensor
 from . import _kernels
 
 __all__ = ["ForceEstimator", "LinearFilterEstimator", "EstimationResult", "EstimationError",

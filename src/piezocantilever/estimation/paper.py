@@ -237,8 +237,8 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
     # the switching term keeps V^ chattering around V by about k1 dt^2 [V]
     chatter = g["k1"] * dt ** 2 / abs(S)
     if chatter > 0.1 * force_scale:
-        warnings.warn(f"paper method: the observer's chattering k1 dt^2 = {g['k1'] * dt ** 2:.3g} V "
-                      f"({chatter:.3g} N of force) exceeds 10 % of force_scale = "
+        warnings.warn(f"paper method: the observer's chattering k1 dt^2 = "
+                      f"{g['k1'] * dt ** 2:.3g} V ({chatter:.3g} N of force) exceeds 10 % of force_scale = "
                       f"{force_scale:.3g} N at dt = {dt:.3g} s; give a smaller voltage_bound "
                       f"(k1) or sample faster", ChatteringWarning, stacklevel=3)
     pf = inverse_partial_fractions(plant.discrete, reflect=True)
@@ -261,7 +261,8 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
              "base: " + ("measured S''" if base_input == "acceleration" else
                          f"S'' from two cascaded VSOs on S at {base_observer_hz:.6g} Hz"))
     info = {"model": f"DPM-{n_modes} static-correction", "observer": g,
-            "voltage_bound": bound, "chattering_force": chatter, "base_observers": gb, "complementary_hz": complementary_hz,
+            "voltage_bound": bound, "chattering_force": chatter, "base_observers": gb,
+            "complementary_hz": complementary_hz,
             "bandwidth_hz": bandwidth_hz}
     return PaperEstimator(dt=dt, base_input=base_input, par=par, filt=filt, notes=notes,
                           info=info)

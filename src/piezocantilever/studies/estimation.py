@@ -22,9 +22,10 @@ Metrics, over the run less 0.3 ms at each end (where estimators start up and
 the offline inversion meets its unknown end state): RMS and peak error;
 delay, the lag of the estimate that best correlates with the truth; RMS
 error after removing that delay; for the step, the settling time to 5 % of
-the step (the last sample outside the band, before the end margin), from a noise-free run of the same estimator (with noise, 5 nN
-is within a few sigma of the noise, and the "last exceedance" would measure
-the noise, not the estimator), and the static error, the mean of the
+the step (the last sample outside the band, before the end margin), from a
+noise-free run of the same estimator (with noise, 5 nN is within a few
+sigma of the noise, and the "last exceedance" would measure the noise, not
+the estimator), and the static error, the mean of the
 estimate over the last 30 % of the run against 100 nN.
 
 Noise floor (for the offline method on the chirp): the RMS error of a
