@@ -343,7 +343,7 @@ def make_estimator(name: str, sensor: Sensor, *, dt: float, n_modes: int = 4,
     Examples
     --------
     >>> from piezocantilever import presets
-    >>> est = make_estimator("kalman", presets.prc400(), dt=1e-6)
+    >>> est = make_estimator("kalman", presets.prc400(), dt=1e-6, warn_nyquist=False)
     >>> est.name
     'kalman'
     """
@@ -401,6 +401,20 @@ def estimate_force(name: str, sensor: Sensor, *, t, voltage, base=None,
     Returns
     -------
     EstimationResult
+
+    Examples
+    --------
+    A constant 100 nN read back from the static voltage it produces:
+
+    >>> import numpy as np
+    >>> from piezocantilever import presets
+    >>> from piezocantilever.models import dpm
+    >>> sensor = presets.prc400()
+    >>> v = dpm(sensor, 2, form="static-correction").sensitivity() * 100e-9
+    >>> res = estimate_force("kalman", sensor, t=np.arange(3000) * 1e-6,
+    ...                      voltage=np.full(3000, v), warn_nyquist=False)
+    >>> round(float(res.force[-1]) * 1e9, 3)
+    100.0
     """
     t, dt = uniform_time(t)
     v = np.asarray(voltage, dtype=float).reshape(-1)
