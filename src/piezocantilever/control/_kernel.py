@@ -30,7 +30,7 @@ REC_NAMES = ("true_force", "estimated_force", "base_position", "base_measured",
              "acceleration_estimate", "voltage")
 EVENT_NAMES = ("voltage_limit_steps", "travel_limit_substeps", "voltage_dropouts",
                "position_dropouts", "contact_loss_events", "no_contact_steps",
-               "diverged_step", "reference_clamp_steps")
+               "diverged_step", "integral_frozen_steps")
 
 MRCPE, PI = 0, 1
 
@@ -86,7 +86,7 @@ def run_loop(Phi, gv, g0, g1, cV, DV, cW, DW, cWd, alpha, beta, n_sub, h_sub,
              s_code, s_p0, s_p1,
              v_noise, a_noise, v_lsb, a_lsb, drop_v, drop_a,
              Ae, Be, ce, de, base_ref,
-             fd, fd1, fd2, k_c, k_assumed, omega_i, surface_est,
+             fd, fd1, fd2, k_c, k_assumed, omega_i, surface_est, tol_track,
              ctrl_code, cp, x0, u0, rec, events):
     """The closed loop; see the module docstring and ``loop.simulate_loop``.
 
@@ -170,7 +170,7 @@ def run_loop(Phi, gv, g0, g1, cV, DV, cW, DW, cWd, alpha, beta, n_sub, h_sub,
         # integral of the force error, frozen while the command is clamped
         ferr = fd[k] - fh
         sat_prev = (u >= u_hi and ferr > 0.0) or (u <= u_lo and ferr < 0.0)
-        if clamp or sat_prev:
+        if clamp or sat_prev or abs(am - a_d) > tol_track:
             events[7] += 1
         else:
             z_int += dt * omega_i * ferr / k_assumed

@@ -23,8 +23,12 @@ Desired base motion (:class:`ForceReference`)
     1/omega_I; the default is 2 pi 20 rad/s. The feed-forward
     velocity and acceleration of a_d are f_d' (1/k_a + 1/k) and
     f_d'' (1/k_a + 1/k) (analytic, from the trajectory). a_d is clamped to
-    the travel and z_I is frozen while a_d or the amplifier is clamped
-    (anti-windup).
+    the travel, and z_I is frozen (anti-windup) while a_d or the amplifier
+    is clamped or while the stage is more than ``tracking_tolerance`` away
+    from a_d: the outer loop then waits for the inner one instead of
+    integrating an error the stage cannot yet remove (without this a
+    30 uN demand that saturates the stage left 4.7 uN pressing 10 ms after
+    it ended).
 
 MRC-PE (:class:`MRCPE`)
     Sliding-mode control with perturbation estimation (Elmali and Olgac,
@@ -237,8 +241,12 @@ def design_mrcpe(stage: Stage, *, dt: float, reject_hz: float = 10.0,
     keeps the designs whose spectral radius is below ``max_radius`` and
     whose rms position noise does not exceed ``max_noise_gain`` times the
     sensor's, and picks the one that best rejects a drive disturbance
-    (hysteresis) at ``reject_hz``. K is then 50 omega_s^2 x 1 nm (the
-    perturbation change a 1 nm drive error makes), Phi = K / (K/Phi).
+    (hysteresis) at ``reject_hz``. The linear design fixes only K/Phi; the
+    boundary layer is then set to Phi = lambda x 50 nm, so that the loop is
+    linear (as designed) for position errors up to about 50 nm and, beyond,
+    reaches the sliding surface at the constant rate K (reaching time
+    |s(0)| / K: measured 8 ms for a 3.7 um error with Phi = lambda x 1 nm,
+    under 1 ms with 50 nm).
     The observers' switching gains are k1 = 1 m/s^2 and 1e4 m/s^3, a few
     times the accelerations and jerks of a 12 um stage driven at 10-100 Hz.
 
@@ -253,7 +261,6 @@ def design_mrcpe(stage: Stage, *, dt: float, reject_hz: float = 10.0,
            max_radius, max_noise_gain)  # what the linear design depends on
     if key in _MRCPE_CACHE:
         return _MRCPE_CACHE[key]
-    K = 50.0 * stage.omega ** 2 * 1e-9
     zoh = _stage_zoh(stage, dt)
     candidates = []
     for wof in (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8):
@@ -262,7 +269,8 @@ def design_mrcpe(stage: Stage, *, dt: float, reject_hz: float = 10.0,
             lam = wo * lamf
             for kf in (0.5, 1.0, 2.0, 4.0, 8.0):
                 for bf in (1, 1.5, 2, 3, 4, 6, 8, 12, 16, 32, 64, 128):
-                    c = MRCPE(slope=lam, gain=K, boundary=K / (kf * lam),
+                    phi = lam * 50e-9
+                    c = MRCPE(slope=lam, gain=kf * lam * phi, boundary=phi,
                               position_observer=ObserverGains.from_bandwidth(wo, 1.0),
                               velocity_observer=ObserverGains.from_bandwidth(wo, 1e4),
                               b_hat=bf * stage.input_gain)
@@ -382,12 +390,14 @@ class ForceReference:
 
     assumed_stiffness: float  # k_a [N/m]
     integral_rate: float = 2 * math.pi * 20.0  # omega_I [rad/s]
+    tracking_tolerance: float = 50e-9  # freeze z_I while |a_meas - a_d| exceeds it [m]
 
     def __post_init__(self) -> None:
         _positive("reference", "assumed_stiffness", self.assumed_stiffness, "N/m")
         if not math.isfinite(self.integral_rate) or self.integral_rate < 0:
             raise ParameterError(
                 f"reference.integral_rate = {self.integral_rate!r} rad/s must be >= 0")
+        _positive("reference", "tracking_tolerance", self.tracking_tolerance, "m")
 
 
 def make_controller(name: str, stage: Stage, *, dt: float):

@@ -192,7 +192,8 @@ class LoopResult:
         Counts of what happened (module docstring): amplifier clipping,
         travel-limit hits, dropouts, contact losses (while a force > 0 was
         asked), steps without contact
-        while a force was asked, anti-windup clamps; ``diverged_step`` is
+        while a force was asked, steps with the outer integral frozen
+        (anti-windup); ``diverged_step`` is
         -1 when the run stayed finite.
     info : dict
         JSON-ready description: controller, estimator, sample, stage, rates.
@@ -574,7 +575,8 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
                          v_noise, a_noise, acquisition.voltage_lsb, stage.sensor.resolution,
                          drop_v, drop_a, Ae, Be, ce, de, base_ref, fd, fd1, fd2,
                          sensor.stiffness, reference.assumed_stiffness,
-                         reference.integral_rate, float(zs[0]), ctrl_code, cp, x0, u0,
+                         reference.integral_rate, float(zs[0]),
+                         reference.tracking_tolerance, ctrl_code, cp, x0, u0,
                          rec, events)
         engine_used = "compiled"
     else:
@@ -620,6 +622,7 @@ def _python_loop(*, plant, n_sub, zs, zsd, stage, sample, v_noise, a_noise, v_ls
     u_lo, u_hi = stage.voltage_limits
     bw = stage.hysteresis_parameters()
     k_assumed, omega_i = reference.assumed_stiffness, reference.integral_rate
+    tol_track = reference.tracking_tolerance
     surface_est = float(zs[0])
     jump = _kernel.bouc_wen_jump.py_func if hasattr(_kernel.bouc_wen_jump, "py_func") \
         else _kernel.bouc_wen_jump
@@ -696,7 +699,7 @@ def _python_loop(*, plant, n_sub, zs, zsd, stage, sample, v_noise, a_noise, v_ls
         a_d2 = fd2[k] * comp
         ferr = fd[k] - fh
         sat_prev = (u >= u_hi and ferr > 0.0) or (u <= u_lo and ferr < 0.0)
-        if clamp or sat_prev:
+        if clamp or sat_prev or abs(am - a_d) > tol_track:
             events[7] += 1
         else:
             z_int += dt * omega_i * ferr / k_assumed

@@ -1,0 +1,220 @@
+"""The closed loop: physics of its steady states, agreement of the compiled
+kernel with its plain-Python twin, determinism, faults, bad input."""
+
+import math
+
+import numpy as np
+import pytest
+
+from piezocantilever import presets
+from piezocantilever.control import (Acquisition, CallableSample, Faults, ForceReference,
+                                     Hertz, KelvinVoigt, LoopError, Spring, Stage, Surface,
+                                     simulate_loop)
+from piezocantilever.parameters import ParameterError
+from piezocantilever.signals import parse_signal
+
+SENSOR = presets.prc400()
+QUIET = Acquisition(noise=False)
+
+
+def _tail_mean(r, name, frac=0.1):
+    return float(np.mean(r[name][r.t >= (1 - frac) * r.t[-1]]))
+
+
+def test_static_equilibrium_of_the_loop():
+    # noiseless, no hysteresis: at rest the true force equals the set point,
+    # the tip deflection is f / (3 EI / L^3), the indentation f / k_s, and
+    # V_o / f the exact static sensitivity C_pz D2 (MODEL.md sections 3, 4)
+    from piezocantilever.beam.static import slope_difference_per_force
+    from piezocantilever.readout import voltage_per_slope
+    f_set = 200e-9
+    r = simulate_loop(SENSOR, sample=Spring(5.0), trajectory=f"step:{f_set}",
+                      duration=0.06, stage=Stage(hysteresis=None), acquisition=QUIET)
+    f = _tail_mean(r, "true_force")
+    assert f == pytest.approx(f_set, rel=2e-3)
+    assert _tail_mean(r, "tip_deflection") == pytest.approx(f / SENSOR.stiffness, rel=1e-3)
+    assert _tail_mean(r, "indentation") == pytest.approx(f / 5.0, rel=2e-3)
+    sens = voltage_per_slope(SENSOR) * slope_difference_per_force(SENSOR)
+    assert _tail_mean(r, "voltage") / f == pytest.approx(sens, rel=1e-3)
+    assert not r.saturated and not r.diverged
+
+
+def test_lpm_feedback_carries_the_lpm_static_error():
+    # the LPM over-predicts V/f by 2L / (2L - l_pr) = 1.2 for a resistor on
+    # [0, L/3] (MODEL.md section 5); a loop that drives the LPM estimate to
+    # f_d therefore pushes the true force 20 % above it
+    L = SENSOR.cantilever.length
+    lpr = SENSOR.piezoresistor.end
+    expected = 2 * L / (2 * L - lpr)
+    r = simulate_loop(SENSOR, sample=Spring(5.0), trajectory="step:100e-9", duration=0.3,
+                      estimator="lpm", stage=Stage(hysteresis=None), acquisition=QUIET)
+    assert _tail_mean(r, "true_force") / 100e-9 == pytest.approx(expected, rel=5e-3)
+
+
+def test_mrcpe_beats_pi_with_hysteresis_on_a_sine():
+    kw = dict(sample=Spring(5.0), trajectory="sine:100e-9:10:150e-9", duration=0.12)
+    m = simulate_loop(SENSOR, controller="mrcpe", **kw).metrics(start=0.02)
+    p = simulate_loop(SENSOR, controller="pi", **kw).metrics(start=0.02)
+    assert m["rms_error_relative"] < 0.02
+    assert p["rms_error_n"] > 3 * m["rms_error_n"]
+
+
+@pytest.mark.parametrize("sample", [Spring(5.0), KelvinVoigt(5.0, 2e-4), Hertz(6e7, 20e-9)])
+@pytest.mark.parametrize("controller", ["mrcpe", "pi"])
+def test_compiled_kernel_agrees_with_plain_python(sample, controller):
+    kw = dict(sample=sample, trajectory="sine:80e-9:200:120e-9", duration=0.004,
+              controller=controller, seed=3)
+    a = simulate_loop(SENSOR, engine="compiled", **kw)
+    b = simulate_loop(SENSOR, engine="python", **kw)
+    assert a.info["engine"] == "compiled" and b.info["engine"] == "python"
+    for name in ("true_force", "estimated_force", "stage_command", "base_position"):
+        scale = np.max(np.abs(a[name]))
+        np.testing.assert_allclose(a[name], b[name], rtol=0, atol=1e-9 * scale)
+    assert a.events == b.events
+
+
+def test_user_callable_sample_runs_in_python_and_matches_the_builtin():
+    hz = Hertz(6e7, 20e-9)
+    user = CallableSample(function=lambda d, v: hz.coefficient * max(d, 0.0) ** 1.5,
+                          stiffness=hz.nominal_stiffness(100e-9))
+    kw = dict(trajectory="step:100e-9", duration=0.003, seed=1)
+    a = simulate_loop(SENSOR, sample=user, **kw)
+    b = simulate_loop(SENSOR, sample=hz, **kw)
+    assert a.info["engine"] == "python"
+    np.testing.assert_allclose(a["true_force"], b["true_force"], rtol=0, atol=1e-13)
+
+
+def test_seeded_and_deterministic():
+    kw = dict(sample=Spring(5.0), trajectory="step:100e-9", duration=0.005)
+    a = simulate_loop(SENSOR, seed=7, **kw)
+    b = simulate_loop(SENSOR, seed=7, **kw)
+    c = simulate_loop(SENSOR, seed=8, **kw)
+    np.testing.assert_array_equal(a["true_force"], b["true_force"])
+    assert np.max(np.abs(a["true_force"] - c["true_force"])) > 0
+
+
+def test_step_settles_within_20_ms():
+    r = simulate_loop(SENSOR, sample=Spring(5.0), trajectory="step:100e-9:0.005",
+                      duration=0.05)
+    st = r.metrics()["settling_time_s"]
+    assert st is not None and st < 0.020
+
+
+def _all_finite(r):
+    return all(np.all(np.isfinite(v)) for v in r.signals.values())
+
+
+# ---- faults ------------------------------------------------------------------
+def test_loss_of_contact_and_snap_back():
+    # the surface retracts 300 nm at 10 ms: contact is lost, the loop closes
+    # the gap and snaps back onto the surface, then holds the force again
+    surf = Surface(drift=parse_signal("step:-300e-9:0.01"))
+    r = simulate_loop(SENSOR, sample=Spring(5.0), trajectory="step:100e-9", duration=0.1,
+                      surface=surf)
+    assert r.events["contact_loss_events"] >= 1
+    assert r.events["no_contact_steps"] > 0
+    assert _all_finite(r) and not r.diverged
+    assert _tail_mean(r, "true_force") == pytest.approx(100e-9, rel=0.03)
+
+
+def test_stage_saturation_with_anti_windup():
+    # 30 uN needs 27 um of advance: the amplifier and the travel clip. When
+    # the demand drops back to 100 nN the loop must recover at once (no
+    # wound-up integral)
+    traj = "pulse:30e-6:0.02:0.005"
+    r = simulate_loop(SENSOR, sample=Spring(5.0), trajectory=traj, duration=0.06)
+    assert r.saturated
+    assert r.events["integral_frozen_steps"] > 0
+    assert _all_finite(r)
+    lo, hi = Stage().travel
+    assert np.all(r["base_position"] <= hi + 1e-15) and np.all(r["base_position"] >= lo - 1e-15)
+    lo_v, hi_v = Stage().voltage_limits
+    assert np.all(r["stage_command"] <= hi_v) and np.all(r["stage_command"] >= lo_v)
+    # 10 ms after the pulse the force is back near zero
+    after = r.t >= 0.035
+    assert np.max(np.abs(r["true_force"][after])) < 20e-9
+
+
+def test_voltage_dropouts_are_held_counted_and_flagged():
+    faults = Faults(dropouts=((0.010, 0.0102), (0.020, 0.021)))
+    r = simulate_loop(SENSOR, sample=Spring(5.0), trajectory="step:100e-9", duration=0.03,
+                      faults=faults)
+    assert r.events["voltage_dropouts"] == 20 + 100
+    assert r["dropout"].sum() == 120
+    assert _all_finite(r)
+    assert _tail_mean(r, "true_force") == pytest.approx(100e-9, rel=0.03)
+
+
+def test_position_dropouts():
+    faults = Faults(dropouts=((0.010, 0.0105),), dropout_sensor="position")
+    r = simulate_loop(SENSOR, sample=Spring(5.0), trajectory="step:100e-9", duration=0.03,
+                      faults=faults)
+    assert r.events["position_dropouts"] == 50
+    assert _all_finite(r) and not r.diverged
+
+
+def test_sample_ten_times_stiffer_than_assumed():
+    r = simulate_loop(SENSOR, sample=Spring(50.0), trajectory="step:100e-9", duration=0.1,
+                      reference=ForceReference(assumed_stiffness=5.0))
+    assert _all_finite(r) and not r.diverged
+    assert np.max(r["true_force"]) < 1e-6  # bounded
+    assert _tail_mean(r, "true_force") == pytest.approx(100e-9, rel=0.03)
+
+
+def test_ten_times_the_nominal_noise():
+    kw = dict(sample=Spring(5.0), trajectory="step:100e-9", duration=0.05)
+    nominal = simulate_loop(SENSOR, **kw).metrics(start=0.03)
+    noisy = simulate_loop(SENSOR, faults=Faults(noise_scale=10.0), **kw)
+    m = noisy.metrics(start=0.03)
+    assert _all_finite(noisy) and not noisy.diverged
+    assert m["rms_error_n"] > nominal["rms_error_n"]
+    assert m["rms_error_n"] < 30e-9  # degraded, bounded
+
+
+# ---- bad input ----------------------------------------------------------------
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(duration=-1.0), "duration"),
+    (dict(rate_hz=1e2), "rate_hz"),
+    (dict(plant_modes=0), "plant_modes"),
+    (dict(engine="gpu"), "engine"),
+    (dict(plant_step=0.0), "plant_step"),
+    (dict(trajectory="wobble:1"), "unknown signal kind"),
+    (dict(controller="lqr"), "controller"),
+    (dict(surface=Surface(position=50e-6)), "outside the stage"),
+    (dict(duration=1e-5), "fewer than 2"),
+])
+def test_simulate_loop_rejects_bad_input(kwargs, match):
+    base = dict(sample=Spring(5.0), trajectory="step:1e-7", duration=0.01)
+    base.update(kwargs)
+    with pytest.raises((LoopError, ParameterError), match=match):
+        simulate_loop(SENSOR, **base)
+
+
+def test_compiled_engine_refuses_a_callable_sample():
+    user = CallableSample(function=lambda d, v: 5.0 * max(d, 0.0), stiffness=5.0)
+    with pytest.raises(LoopError, match="engine='python'"):
+        simulate_loop(SENSOR, sample=user, trajectory="step:1e-7", duration=0.001,
+                      engine="compiled")
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(dropouts=((0.2, 0.1),)), "start < stop"),
+    (dict(dropout_sensor="bridge"), "dropout_sensor"),
+    (dict(noise_scale=-1.0), "noise_scale"),
+])
+def test_faults_reject_bad_values(kwargs, match):
+    with pytest.raises(ParameterError, match=match):
+        Faults(**kwargs)
+
+
+def test_trajectory_from_csv(tmp_path):
+    from piezocantilever.io import write_csv
+    t = np.linspace(0, 0.02, 201)
+    write_csv(tmp_path / "f.csv", {"time": t, "force": 1e-7 * t / 0.02})
+    r = simulate_loop(SENSOR, sample=Spring(5.0), trajectory=str(tmp_path / "f.csv"),
+                      duration=0.03)
+    assert _tail_mean(r, "desired_force") == pytest.approx(1e-7)
+    write_csv(tmp_path / "bad.csv", {"time": t, "f": t})
+    with pytest.raises(LoopError, match="no 'force' column"):
+        simulate_loop(SENSOR, sample=Spring(5.0), trajectory=str(tmp_path / "bad.csv"),
+                      duration=0.03)
