@@ -181,7 +181,8 @@ def test_dask_local_cluster_gives_the_same_numbers(monkeypatch, tmp_path):
     local = sweep(BASE, vary=v, grid=False)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
-        remote = sweep(BASE, vary=v, grid=False, chunk_size=700, scheduler=cluster.scheduler_address)
+        remote = sweep(BASE, vary=v, grid=False, chunk_size=700,
+                       scheduler=cluster.scheduler_address)
         with distributed.Client(cluster) as client:
             via_client = sweep(BASE, vary=v, grid=False, chunk_size=1000, scheduler=client)
         out_local, out_dask = tmp_path / "local.csv", tmp_path / "dask.csv"
