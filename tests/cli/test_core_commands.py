@@ -128,3 +128,31 @@ def test_console_script_has_no_traceback(tmp_path):
                        capture_output=True, text=True)
     assert p.returncode == 2
     assert "beyond the beam length" in p.stderr and "Traceback" not in p.stderr
+
+
+@pytest.mark.parametrize("suffix", [".h5", ".npy"])
+def test_simulate_streams_long_runs(tmp_path, suffix):
+    from piezocantilever.kernels.stream import read_stream
+    out = tmp_path / f"run{suffix}"
+    csv = tmp_path / "run.csv"
+    common = ["simulate", "--preset", "prc400", "--modes", "3", "--force", "step:1e-7",
+              "--base", "sine:1e-9:4e3", "--duration", "2e-3", "--rate", "1e6"]
+    assert main(common + ["--out", str(out)]) == 0
+    assert main(common + ["--out", str(csv)]) == 0
+    from piezocantilever.io import read_csv
+    ref = read_csv(csv)
+    data = read_stream(out)
+    np.testing.assert_allclose(np.asarray(data.columns["voltage"]), ref["voltage"],
+                               rtol=1e-9, atol=1e-15)
+
+
+def test_output_files_follow_the_umask(tmp_path):
+    import os
+    out = tmp_path / "m.csv"
+    old = os.umask(0o022)
+    try:
+        assert main(["simulate", "--preset", "prc400", "--duration", "1e-4", "--rate", "1e6",
+                     "--out", str(out)]) == 0
+    finally:
+        os.umask(old)
+    assert (out.stat().st_mode & 0o777) == 0o644

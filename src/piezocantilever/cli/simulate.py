@@ -26,7 +26,10 @@ def register(sub) -> None:
                       help="base acceleration S'' [m/s^2] instead of --base")
     p.add_argument("--duration", type=positive_float, required=True, help="length [s]")
     p.add_argument("--rate", type=positive_float, required=True, help="sample rate [Hz]")
-    p.add_argument("--out", required=True, help="output CSV")
+    p.add_argument("--out", required=True,
+                   help="output file: .csv (all signals), or .h5 / .npy for long runs, "
+                        "simulated in chunks and streamed to disk at bounded memory "
+                        "(outputs only; built-in signals only)")
     p.add_argument("--plot", default=None, help="also save a figure (PNG)")
     p.set_defaults(func=run)
 
@@ -60,7 +63,49 @@ def _signal(spec: str, t: np.ndarray, duration: float, what: str, derivative: in
     return parse_signal(spec, duration=duration, name=what)(t, derivative)
 
 
+_STREAM_SUFFIXES = (".h5", ".hdf5", ".npy")
+
+
+def _stream(args, model, n: int) -> int:
+    """Chunked simulation streamed to HDF5 / npy (kernels.stream)."""
+    from ..kernels.stream import signal_inputs, stream_simulation
+    from ..signals import parse_signal
+    specs = [args.force, args.base or "", args.base_acceleration or ""]
+    if any(".csv:" in s for s in specs):
+        raise ParameterError("a streamed run (.h5/.npy output) takes built-in signals only, "
+                             "not CSV columns")
+    force = parse_signal(args.force, duration=args.duration, name="--force")
+    if args.base_acceleration is not None:
+        acc = parse_signal(args.base_acceleration, duration=args.duration,
+                           name="--base-acceleration")
+    elif args.base is not None:
+        _refuse_impulsive_base(args.base)
+        pos = parse_signal(args.base, duration=args.duration, name="--base")
+
+        def acc(t, derivative=0):
+            # the realisation takes S'' itself, never its derivatives
+            return pos(t, 2 + derivative)
+    else:
+        acc = None
+    res = stream_simulation(model.realization, dt=1.0 / args.rate, n_samples=n,
+                            inputs=signal_inputs(model.realization, force=force,
+                                                 base_acceleration=acc),
+                            path=args.out, progress=progress)
+    progress(f"wrote {args.out} ({n} samples, {model.name}, {res.seconds:.1f} s, "
+             f"{res.n_chunks} chunks)")
+    return 0
+
+
+def _refuse_impulsive_base(spec: str) -> None:
+    if spec.split(":")[0] in ("step", "ramp", "staircase", "triangle"):
+        raise ParameterError(f"--base {spec!r}: a base position with jumps or corners "
+                             "has impulsive acceleration; give --base-acceleration, or a "
+                             "smooth sine, chirp or pulse")
+
+
 def run(args) -> int:
+    from pathlib import Path
+
     from ..io import write_csv
     sensor = load_sensor(args)
     model = model_from_args(sensor, args)
@@ -68,8 +113,11 @@ def run(args) -> int:
     if n < 2:
         raise ParameterError(f"--duration {args.duration!r} s at --rate {args.rate!r} Hz "
                              "gives fewer than 2 samples")
-    if n > 50_000_000:
-        raise ParameterError(f"{n} samples exceed the 5e7 this command holds in memory")
+    if Path(args.out).suffix.lower() in _STREAM_SUFFIXES:
+        return _stream(args, model, n)
+    if n > 20_000_000:
+        raise ParameterError(f"{n} samples are too many for a CSV held in memory; write "
+                             "to a .h5 or .npy file, which streams in chunks")
     fastest = model.modes.frequencies_hz[-1] if model.modes is not None else None
     if fastest is not None and args.rate < 2 * fastest:
         progress(f"warning: --rate {args.rate:.4g} Hz is below twice the highest mode "
@@ -80,10 +128,7 @@ def run(args) -> int:
         acc = _signal(args.base_acceleration, t, args.duration, "--base-acceleration")
         pos = None
     elif args.base is not None:
-        if args.base.split(":")[0] in ("step", "ramp", "staircase", "triangle"):
-            raise ParameterError(f"--base {args.base!r}: a base position with jumps or corners "
-                                 "has impulsive acceleration; give --base-acceleration, or a "
-                                 "smooth sine, chirp or pulse")
+        _refuse_impulsive_base(args.base)
         pos = _signal(args.base, t, args.duration, "--base")
         acc = _signal(args.base, t, args.duration, "--base", derivative=2)
     else:
