@@ -80,7 +80,8 @@ def solve_contact(code, p0, p1, d_star, rate_star, alpha, beta):
 
 
 @njit(cache=True)
-def run_loop(Phi, gv, g0, g1, cV, DV, cW, DW, cWd, alpha, beta, n_sub, h_sub,
+def run_loop(Phi, p_ptr, p_idx, p_val, gv, g0, g1, cV, DV, cW, DW, cWd, alpha, beta,
+             n_sub, h_sub,
              ia, iad, travel_lo, travel_hi, zs, zsd,
              gain_s, u_lo, u_hi, bw_ag, bw_b, bw_g,
              s_code, s_p0, s_p1,
@@ -90,7 +91,10 @@ def run_loop(Phi, gv, g0, g1, cV, DV, cW, DW, cWd, alpha, beta, n_sub, h_sub,
              ctrl_code, cp, x0, u0, rec, events):
     """The closed loop; see the module docstring and ``loop.simulate_loop``.
 
-    Shapes: Phi (N, N); gv, g0, g1, cV, cW, cWd, x0 (N,); zs, zsd
+    Shapes: Phi (N, N), also given row-compressed (p_ptr (N + 1,), p_idx,
+    p_val: its structurally non-zero entries; each beam mode couples only to
+    itself and the stage, so a sub-step costs 8 n + 4 products, not N^2);
+    gv, g0, g1, cV, cW, cWd, x0 (N,); zs, zsd
     (n_steps * n_sub + 1,): surface at t = 0 and at the end of every sub-step; v_noise, a_noise, drop_v, drop_a, fd, fd1, fd2
     (n_steps,); Ae (ne, ne), Be (ne, 2), ce (ne,), de (2,); cp controller
     parameters (12,); rec (len(REC_NAMES), n_steps) and events
@@ -116,6 +120,8 @@ def run_loop(Phi, gv, g0, g1, cV, DV, cW, DW, cWd, alpha, beta, n_sub, h_sub,
     a_hold = x[ia]
     obs1[0] = x[ia]
     in_contact = False
+    iW = np.nonzero(cW)[0]
+    iWd = np.nonzero(cWd)[0]
     for k in range(n_steps):
         # ---- sample the sensors at t_k --------------------------------
         vtrue = DV * f
@@ -236,14 +242,15 @@ def run_loop(Phi, gv, g0, g1, cV, DV, cW, DW, cWd, alpha, beta, n_sub, h_sub,
             m = k * n_sub + j
             for i in range(N):
                 acc = gv[i] * v_drive + g0[i] * f
-                for l in range(N):
-                    acc += Phi[i, l] * x[l]
+                for q in range(p_ptr[i], p_ptr[i + 1]):
+                    acc += p_val[q] * x[p_idx[q]]
                 xs[i] = acc
             dstar = xs[ia] - zs[m + 1]
             rstar = xs[iad] - zsd[m + 1] + DW * f / h_sub
-            for i in range(N):
-                dstar -= cW[i] * xs[i]
-                rstar -= cWd[i] * xs[i]
+            for q in range(iW.shape[0]):
+                dstar -= cW[iW[q]] * xs[iW[q]]
+            for q in range(iWd.shape[0]):
+                rstar -= cWd[iWd[q]] * xs[iWd[q]]
             f_new = solve_contact(s_code, s_p0, s_p1, dstar, rstar, alpha, beta)
             for i in range(N):
                 x[i] = xs[i] + g1[i] * f_new

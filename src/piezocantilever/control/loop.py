@@ -54,6 +54,7 @@ that applies.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -196,7 +197,8 @@ class LoopResult:
         (anti-windup); ``diverged_step`` is
         -1 when the run stayed finite.
     info : dict
-        JSON-ready description: controller, estimator, sample, stage, rates.
+        JSON-ready description: controller, estimator, sample, stage, rates,
+        and ``loop_seconds``, the wall time of the loop itself.
     """
 
     t: np.ndarray
@@ -317,6 +319,7 @@ class _Plant:
     iad: int
     h: float
     n_modes: int
+    A: np.ndarray  # the continuous system matrix (for its sparsity pattern)
 
 
 def continuous_plant(sensor: Sensor, stage: Stage, *, n_modes: int):
@@ -379,7 +382,23 @@ def build_plant(sensor: Sensor, stage: Stage, *, n_modes: int, h: float) -> _Pla
     beta = float(cWd @ g1 + DW / h - g1[iad])
     return _Plant(Phi=np.ascontiguousarray(Phi), gv=gv.copy(), g0=(Ga - Gb).copy(),
                   g1=g1.copy(), cV=cV, DV=DV, cW=cW, DW=DW, cWd=cWd, alpha=alpha, beta=beta,
-                  ia=ia, iad=iad, h=h, n_modes=n_modes)
+                  ia=ia, iad=iad, h=h, n_modes=n_modes, A=A)
+
+
+def _row_compressed(M: np.ndarray, A: np.ndarray):
+    """(indptr, indices, values) of M = expm(A h) on the structural pattern
+    of the exponential: entry (i, l) is kept when state l reaches state i
+    through the graph of A (its transitive closure); every other entry is
+    zero in exact arithmetic."""
+    R = (A != 0) | np.eye(A.shape[0], dtype=bool)
+    while True:
+        R2 = R | ((R.astype(np.int64) @ R.astype(np.int64)) > 0)
+        if np.array_equal(R2, R):
+            break
+        R = R2
+    ptr = np.concatenate([[0], np.cumsum(R.sum(axis=1))]).astype(np.int64)
+    idx = np.nonzero(R)[1].astype(np.int64)
+    return ptr, idx, np.ascontiguousarray(M[R])
 
 
 def _windows_mask(t: np.ndarray, windows) -> np.ndarray:
@@ -492,14 +511,16 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
     plant = build_plant(sensor, stage, n_modes=int(plant_modes), h=h)
 
     # sensors
-    rng = np.random.default_rng(seed)
+    # one stream per sensor, so that runs of any length share their noise prefix
+    rng_v = np.random.default_rng([seed, 0])
+    rng_a = np.random.default_rng([seed, 1])
     en = bridge_johnson_density(sensor) if acquisition.voltage_noise_density is None \
         else acquisition.voltage_noise_density
     scale = faults.noise_scale if acquisition.noise else 0.0
     sig_v = en * math.sqrt(1.0 / (2 * dt)) * scale
     sig_a = stage.sensor.noise_rms * scale
-    v_noise = rng.standard_normal(n_steps) * sig_v
-    a_noise = rng.standard_normal(n_steps) * sig_a
+    v_noise = rng_v.standard_normal(n_steps) * sig_v
+    a_noise = rng_a.standard_normal(n_steps) * sig_a
     mask = _windows_mask(t, faults.dropouts)
     drop_v = mask if faults.dropout_sensor in ("voltage", "both") else np.zeros_like(mask)
     drop_a = mask if faults.dropout_sensor in ("position", "both") else np.zeros_like(mask)
@@ -563,12 +584,14 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
                   base_ref=base_ref, fd=fd, fd1=fd1, fd2=fd2, k_c=sensor.stiffness,
                   reference=reference, ctrl_code=ctrl_code, cp=cp, x0=x0, u0=u0, rec=rec,
                   events=events)
+    t_run = time.perf_counter()
     if use_compiled:
         Ae = np.ascontiguousarray(filt.Ad, float)
         Be = np.ascontiguousarray(filt.Bd, float)
         ce = np.ascontiguousarray(filt.C[0], float)
         de = np.ascontiguousarray(filt.D[0], float)
-        _kernel.run_loop(plant.Phi, plant.gv, plant.g0, plant.g1, plant.cV, plant.DV,
+        _kernel.run_loop(plant.Phi, *_row_compressed(plant.Phi, plant.A), plant.gv, plant.g0,
+                         plant.g1, plant.cV, plant.DV,
                          plant.cW, plant.DW, plant.cWd, plant.alpha, plant.beta, n_sub, h,
                          plant.ia, plant.iad, stage.travel[0], stage.travel[1], zs, zsd,
                          stage.gain, lo_v, hi_v, ag, bb, gg, sample.code, sp[0], sp[1],
@@ -580,8 +603,9 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
                          rec, events)
         engine_used = "compiled"
     else:
-        _python_loop(n_sub=n_sub, estimator=estimator, filt=None, **common)
+        _python_loop(n_sub=n_sub, estimator=estimator, filt=filt, **common)
         engine_used = "python"
+    t_run = time.perf_counter() - t_run
     sig = {name: rec[i] for i, name in enumerate(_kernel.REC_NAMES)}
     sig = {"desired_force": fd, **sig}
     ev = {name: int(events[i]) for i, name in enumerate(_kernel.EVENT_NAMES)}
@@ -602,7 +626,7 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
             "integral_rate_rad_s": reference.integral_rate,
             "hysteresis": stage.hysteresis is not None,
             "voltage_noise_rms_v": sig_v, "position_noise_rms_m": sig_a,
-            "surface_position_m": float(zs[0])}
+            "surface_position_m": float(zs[0]), "loop_seconds": t_run}
     return LoopResult(t=t, signals=sig, events=ev, info=info)
 
 
@@ -610,9 +634,11 @@ def _python_loop(*, plant, n_sub, zs, zsd, stage, sample, v_noise, a_noise, v_ls
                  drop_v, drop_a, estimator, filt, base_ref, fd, fd1, fd2, k_c, reference,
                  ctrl_code, cp, x0, u0, rec, events):
     """The loop of :func:`._kernel.run_loop` in plain Python, statement for
-    statement, calling the estimator's ``update`` and the sample's
-    ``solve``. ``filt`` (a DiscreteModel) runs a linear estimator with numpy
-    instead, so that nothing compiled remains in the loop."""
+    statement. A linear estimator (``filt``, its DiscreteModel) runs with
+    numpy; otherwise the estimator's ``update`` is called. The contact,
+    hysteresis and observer steps are the interpreted versions
+    (``py_func``) of the compiled functions, so that nothing compiled
+    remains in the loop for built-in samples and linear estimators."""
     P = plant
     h_sub = P.h
     dt = h_sub * n_sub
