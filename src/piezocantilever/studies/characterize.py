@@ -129,10 +129,11 @@ def _block_mean(x: np.ndarray, w: int) -> np.ndarray:
 
 
 def _svf(x: np.ndarray, dt: float, wf: float):
-    """(F x, s F x) of the state-variable filter, exact ZOH discretisation."""
+    """(F x, s F x) of the state-variable filter, discretised with a
+    first-order hold (the record taken as piecewise linear between samples)."""
     num, den = [wf ** 2], [1.0, math.sqrt(2) * wf, wf ** 2]
-    sysF = scipy.signal.cont2discrete((num, den), dt, method="zoh")
-    sysD = scipy.signal.cont2discrete(([wf ** 2, 0.0], den), dt, method="zoh")
+    sysF = scipy.signal.cont2discrete((num, den), dt, method="foh")
+    sysD = scipy.signal.cont2discrete(([wf ** 2, 0.0], den), dt, method="foh")
     fx = scipy.signal.lfilter(np.ravel(sysF[0]), sysF[1], x - x[0]) + x[0]
     dx = scipy.signal.lfilter(np.ravel(sysD[0]), sysD[1], x - x[0])
     return fx, dx

@@ -1,0 +1,76 @@
+"""The loop and characterize commands."""
+
+import json
+
+import numpy as np
+import pytest
+
+from piezocantilever.cli.main import main
+from piezocantilever.io import read_csv, write_csv
+
+
+def test_loop_command_writes_csv_and_json(tmp_path, capsys):
+    out = tmp_path / "loop.csv"
+    rc = main(["loop", "--preset", "prc400", "--sample", "spring:5", "--trajectory",
+               "ramp:0:200e-9:0.02", "--controller", "mrcpe", "--estimator", "kalman",
+               "--duration", "0.03", "--out", str(out), "--plot", str(tmp_path / "l.png"),
+               "--json"])
+    assert rc == 0
+    summary = json.loads(capsys.readouterr().out)
+    for key in ("rms_error_n", "max_error_n", "settling_time_s", "saturated", "controller",
+                "estimator"):
+        assert key in summary
+    assert summary["controller"] == "mrcpe" and summary["estimator"] == "kalman"
+    assert summary["saturated"] is False
+    cols = read_csv(out)
+    for name in ("time", "desired_force", "true_force", "estimated_force", "base_position",
+                 "base_measured", "stage_command", "tip_deflection"):
+        assert name in cols and np.all(np.isfinite(cols[name]))
+    assert cols["true_force"][-1] == pytest.approx(200e-9, rel=0.05)
+    assert (tmp_path / "l.png").stat().st_size > 0
+
+
+def test_loop_step_reports_settling(tmp_path, capsys):
+    rc = main(["loop", "--preset", "prc400", "--sample", "spring:5", "--trajectory",
+               "step:1e-7:0.002", "--duration", "0.03", "--controller", "pi",
+               "--out", str(tmp_path / "s.csv"), "--json"])
+    assert rc == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["controller"] == "pi"
+    assert "settling_time_s" in s
+
+
+def test_characterize_command_and_csv_path(tmp_path, capsys):
+    rc = main(["characterize", "--preset", "prc400", "--sample", "spring:5", "--protocol",
+               "staircase:0:500e-9:5", "--duration", "0.05", "--out", str(tmp_path / "c"),
+               "--json"])
+    assert rc == 0
+    s = json.loads(capsys.readouterr().out)
+    assert abs(s["relative_errors"]["stiffness"]) < 0.02
+    for f in ("fit.csv", "identification.json", "force_indentation.png", "probing.csv"):
+        assert (tmp_path / "c" / f).is_file()
+    rec = read_csv(tmp_path / "c" / "probing.csv")
+    write_csv(tmp_path / "rec.csv", {"time": rec["time"], "voltage": rec["voltage_measured"],
+                                     "base_position": rec["base_measured"]})
+    rc = main(["characterize", "--preset", "prc400", "--sample", "spring:1",
+               "--from-csv", str(tmp_path / "rec.csv"), "--out", str(tmp_path / "d"), "--json"])
+    assert rc == 0
+    s2 = json.loads(capsys.readouterr().out)
+    assert s2["values"]["stiffness"] == pytest.approx(s["values"]["stiffness"], rel=1e-9)
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["loop", "--preset", "prc400", "--sample", "rubber:1", "--trajectory", "step:1e-7",
+      "--duration", "0.01", "--out", "x.csv"], "unknown sample kind"),
+    (["loop", "--preset", "prc400", "--sample", "spring:5", "--trajectory", "step",
+      "--duration", "0.01", "--out", "x.csv"], "step takes"),
+    (["loop", "--preset", "prc400", "--sample", "spring:5", "--trajectory", "step:1e-7",
+      "--duration", "0.01", "--rate", "10", "--out", "x.csv"], "rate_hz"),
+    (["characterize", "--preset", "prc400", "--sample", "spring:5", "--from-csv",
+      "missing.csv", "--out", "d"], "does not exist"),
+])
+def test_bad_input_exits_2_with_one_line(argv, match, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert match in err and "Traceback" not in err
