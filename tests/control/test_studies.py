@@ -1,0 +1,44 @@
+"""The control and characterization studies in quick mode: their files and
+the claims of the issue, measured."""
+
+import pytest
+
+from piezocantilever.io import read_csv
+from piezocantilever.studies import characterize, control
+
+
+def _quiet(msg):
+    pass
+
+
+def test_control_study(tmp_path):
+    s = control.run(tmp_path, quick=True, progress=_quiet)
+    for name in ("control_table.csv", "tracking_step.png", "tracking_ramp.png",
+                 "tracking_sine.png"):
+        assert (tmp_path / name).is_file()
+    table = read_csv(tmp_path / "control_table.csv")
+    assert len(table["rms_error_n"]) == 12
+    rel = s["mrcpe_kalman_relative_rms"]
+    assert rel["ramp"] < 0.02 and rel["sine"] < 0.02
+    assert s["mrcpe_kalman_step_settling_s"] < 0.020
+    for traj in ("ramp", "sine"):
+        assert s["pi_over_mrcpe_rms"][f"{traj} kalman"] >= 3.0
+    # the LPM-based loop drives the true force above the set point (LPM
+    # over-predicts V/f by 20 %), the DPM-based one does not
+    assert s["lpm_final_true_over_desired"]["step"] > 1.1
+    dpm_step = [r for r in s["runs"] if r["trajectory"] == "step" and r["label"] == "mrcpe+kalman"]
+    assert dpm_step[0]["final_true_over_desired"] == pytest.approx(1.0, abs=0.01)
+
+
+def test_characterization_study(tmp_path):
+    s = characterize.run(tmp_path, quick=True, progress=_quiet)
+    assert (tmp_path / "identification.csv").is_file()
+    w = s["worst_relative_error"]
+    assert w["spring"] < 0.02
+    assert w["hertz"] < 0.05
+    assert w["kelvin-voigt damping"] < 0.10
+    # Kelvin-Voigt stiffness: within 2 % up to 5 N/m; the 50 N/m sample is
+    # reported as found (about 2.4 % with the 1 kHz protocol)
+    kv = [r for r in s["samples"] if r["model"] == "kelvin-voigt"]
+    assert all(abs(r["relative_errors"]["stiffness"]) < 0.02 for r in kv[:2])
+    assert abs(kv[2]["relative_errors"]["stiffness"]) < 0.05
