@@ -252,7 +252,11 @@ def design_mrcpe(stage: Stage, *, dt: float, reject_hz: float = 10.0,
 
     For the default stage (3 kHz) at 100 kHz this gives omega_o dt = 0.8,
     lambda = omega_o / 2 (6.4 kHz), K/Phi = lambda, b_hat = 4 b (at 50 and
-    20 kHz: lambda = omega_o / 2, K/Phi = 2 lambda, b_hat = 6 b); no design meets
+    20 kHz: lambda = omega_o / 2, K/Phi = 2 lambda, b_hat = 6 b). The slowest
+    closed-loop pole then has a time constant of 89 us at 100 kHz, 159 us at
+    50 kHz and 1.0 ms at 20 kHz: with a 3 kHz stage, MRC-PE needs >= 50 kHz
+    to be fast (at 20 kHz a 100 nN step overshoots 25 % and settles in
+    about 50 ms, measured). No design meets
     the radius bound at 10 kHz, where the stage resonance is too close to
     the Nyquist frequency, and the search then raises ParameterError.
     """

@@ -474,8 +474,8 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
     >>> from piezocantilever import presets
     >>> from piezocantilever.control import simulate_loop, Spring
     >>> r = simulate_loop(presets.prc400(), sample=Spring(5.0), trajectory="step:1e-7",
-    ...                   duration=0.01, rate_hz=20e3)
-    >>> abs(r.signals["true_force"][-1] - 1e-7) < 5e-9
+    ...                   duration=0.02)
+    >>> bool(abs(r.signals["true_force"][-200:].mean() - 1e-7) < 2e-9)
     True
     """
     if not isinstance(sensor, Sensor):

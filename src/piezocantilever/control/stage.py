@@ -54,8 +54,8 @@ class BoucWen:
     [m]. ``|gamma| < beta`` keeps every branch a decaying exponential in u.
 
     The defaults give a loop whose largest width over a 0-120 V cycle is
-    about 12 % of the travel (checked in the tests), inside the 10-15 % the
-    issue asks for PZT stacks.
+    1.3 um, 11 % of the 12 um travel (checked in the tests to lie in the
+    10-15 % typical of PZT stacks).
     """
 
     alpha: float = 0.24  # [-]
