@@ -68,11 +68,15 @@ def plot_characterization(ident):
                            gridspec_kw={"height_ratios": [3, 1]})
     d, f = ident.indentation * 1e9, ident.force * 1e9
     ax[0].plot(d, f, ".", ms=2, alpha=0.4, label="measured")
-    order = np.argsort(d)
-    ax[0].plot(d[order], ident.fitted[order] * 1e9, "r-", lw=1.2, label="fit")
+    if ident.model == "kelvin-voigt":
+        # the fit depends on the rate too: a loop, not a curve
+        ax[0].plot(d, ident.fitted * 1e9, "r.", ms=1, label="fit (k d + c d')")
+    else:
+        order = np.argsort(d)
+        ax[0].plot(d[order], ident.fitted[order] * 1e9, "r-", lw=1.2, label="fit")
     ax[0].set_ylabel("estimated force [nN]")
     ax[0].legend(fontsize=8)
-    ax[0].set_title(ident.title())
+    ax[0].set_title(ident.title(), fontsize=9)
     ax[1].plot(d, ident.residuals * 1e9, ".", ms=2, alpha=0.4)
     ax[1].set_ylabel("residual [nN]")
     ax[1].set_xlabel("indentation S - w_L [nm]")
