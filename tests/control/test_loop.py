@@ -218,3 +218,29 @@ def test_trajectory_from_csv(tmp_path):
     with pytest.raises(LoopError, match="no 'force' column"):
         simulate_loop(SENSOR, sample=Spring(5.0), trajectory=str(tmp_path / "bad.csv"),
                       duration=0.03)
+
+
+class _UnstableEstimator:
+    """A linear 'estimator' whose filter diverges (a broken user design)."""
+
+    name = "unstable"
+    dt = 1e-5
+
+    def reset(self):
+        pass
+
+    def discrete_filter(self):
+        from piezocantilever.models.statespace import DiscreteModel
+        return DiscreteModel(Ad=np.array([[1.5]]), Bd=np.array([[1e3, 0.0]]),
+                             C=np.array([[1.0]]), D=np.zeros((1, 2)), dt=self.dt)
+
+
+def test_divergence_is_reported_never_silent():
+    r = simulate_loop(SENSOR, sample=Spring(5.0), trajectory="step:1e-7", duration=0.02,
+                      estimator=_UnstableEstimator())
+    assert r.diverged
+    k = r.events["diverged_step"]
+    assert 0 < k < r.t.size - 1
+    assert np.all(np.isfinite(r["true_force"][:k]))
+    assert np.all(np.isnan(r["true_force"][k + 1:]))
+    assert r.summary()["diverged"] is True

@@ -268,7 +268,7 @@ def run_loop(Phi, p_ptr, p_idx, p_val, gv, g0, g1, cV, DV, cW, DW, cWd, alpha, b
                 if x[iad] < 0.0:
                     x[iad] = 0.0
                 events[1] += 1
-        ok = math.isfinite(f)
+        ok = math.isfinite(f) and math.isfinite(fh)
         for i in range(N):
             if not math.isfinite(x[i]):
                 ok = False

@@ -782,7 +782,7 @@ def _python_loop(*, plant, n_sub, zs, zsd, stage, sample, v_noise, a_noise, v_ls
                 if x[iad] < 0.0:
                     x[iad] = 0.0
                 events[1] += 1
-        if not (math.isfinite(f) and np.all(np.isfinite(x))):
+        if not (math.isfinite(f) and math.isfinite(fh) and np.all(np.isfinite(x))):
             events[6] = k
             return
     events[6] = -1
