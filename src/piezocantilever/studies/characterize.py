@@ -17,9 +17,11 @@ Measurement, the way an experiment has it (never the simulator's truth):
   (``"static"``, k = 3 EI / L^3). For a sample much stiffer than the
   cantilever the indentation is a small difference of a and w_L, and the
   static value (off by (omega / omega_1)^2 of w_L at the probing
-  frequencies) spoils the damping (measured: -61 % for 50 N/m); the
-  base-acceleration part of w_L, (3 m L / 8) S'' / k, is below 1e-10 m at
-  stage accelerations of 1 m/s^2 and is left out;
+  frequencies) spoils the damping (measured: -61 % for 50 N/m). The
+  dynamic w_L includes the base-acceleration part (about (3 m L / 8) S'' / k,
+  0.18 nm at the 4 m/s^2 of a 1 kHz, 110 nm stage motion: 6 % of a 50 N/m
+  sample's 3 nm indentation), with S'' = -a'' from the measured advance
+  low-passed with zero phase at min(5 kHz, 0.1 / dt);
 * the indentation coordinate is x = a_meas - w_L (a_meas the stage's
   position sensor) and the indentation is d = x - x0, with the contact point
   x0 unknown and fitted.
@@ -313,7 +315,13 @@ def identify_from_record(sensor: Sensor, model: str, *, t, voltage, advance,
     if deflection == "dynamic":
         from ..models import dpm
         m = dpm(sensor, n_modes, form="static-correction")
-        w = m.simulate(t - t[0], force=held).y[m.realization.output_index("tip_deflection")]
+        # base acceleration S'' = -a'' from the measured advance, low-passed
+        # with zero phase first (the position noise would dominate S'')
+        sos = scipy.signal.butter(4, min(5e3, 0.1 / dt), fs=1.0 / dt, output="sos")
+        a_s = scipy.signal.sosfiltfilt(sos, a - a[0])
+        s_acc = -np.gradient(np.gradient(a_s, dt), dt)
+        w = m.simulate(t - t[0], force=held, base_acceleration=s_acc).y[
+            m.realization.output_index("tip_deflection")]
     ident = identify(model, dt=dt, force=f_at, advance=a, deflection=w,
                      cantilever_stiffness=sensor.stiffness, tip_radius=tip_radius,
                      truth=truth, **options)
@@ -408,7 +416,11 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
     loop: springs and Hertz probed by a 10-step staircase to 500 nN,
     Kelvin-Voigt by a 1 kHz sine of 150 nN about 250 nN (a staircase
     excites the dashpot only during its few transients: measured damping
-    errors of -20 to -97 % against 0.3-2 % with the sine); table, figures."""
+    errors of -20 to -97 % against 1-2 % with the sine up to 5 N/m); table,
+    figures. For the 50 N/m Kelvin-Voigt sample the 3 nm indentation
+    amplitude is 3 % of the tip deflection, so the 0.05-0.08 nm error left
+    in the modelled deflection (measured against the simulator's) gives
+    about -3 % in k and -10 % in c; it is reported as found."""
     from .. import presets
     from ..io import write_csv
     from ..plotting import save_figure
