@@ -1,8 +1,6 @@
 """The closed loop: physics of its steady states, agreement of the compiled
 kernel with its plain-Python twin, determinism, faults, bad input."""
 
-import math
-
 import numpy as np
 import pytest
 

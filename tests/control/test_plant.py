@@ -8,7 +8,7 @@ import pytest
 import scipy.linalg
 
 from piezocantilever import presets
-from piezocantilever.control import Stage, Spring
+from piezocantilever.control import Stage
 from piezocantilever.control._kernel import solve_contact
 from piezocantilever.control.loop import build_plant, continuous_plant
 

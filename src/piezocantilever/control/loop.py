@@ -55,17 +55,15 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 
 from ..models import dpm
-from ..models.statespace import DiscreteModel
 from ..parameters import ParameterError, Sensor
 from ..readout.noise import bridge_johnson_density
-from ..signals import Signal, parse_signal
+from ..signals import parse_signal
 from . import _kernel
 from .controllers import MRCPE, PI, ForceReference, design_mrcpe, make_controller
 from .sample import CALLABLE, Sample, Surface
@@ -292,6 +290,14 @@ class LoopResult:
         cols = {"time": self.t}
         cols.update(self.signals)
         return cols
+
+    def to_frame(self):
+        """The signals as a ``pandas.DataFrame`` (pandas is optional)."""
+        try:
+            import pandas as pd
+        except ImportError:  # pragma: no cover
+            raise ImportError("to_frame() needs pandas; use columns() for a dict") from None
+        return pd.DataFrame(self.columns())
 
     def plot(self):
         """Desired, true and estimated force, base motion and command (matplotlib)."""
