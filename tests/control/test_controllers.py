@@ -8,7 +8,7 @@ import pytest
 
 from piezocantilever.control import (MRCPE, PI, ForceReference, ObserverGains, Stage,
                                      design_mrcpe, tune_pi)
-from piezocantilever.control.controllers import mrcpe_linear_loop
+from piezocantilever.control.controllers import SlowDesignWarning, mrcpe_linear_loop
 from piezocantilever.parameters import ParameterError
 
 STAGE = Stage()
@@ -42,9 +42,17 @@ def test_mrcpe_design_is_stable_and_rejects_drive_disturbances():
     assert rej < 0.1 * (2 * math.pi * 10) / (pi.ki * STAGE.gain)
 
 
-def test_mrcpe_design_refuses_a_too_slow_rate():
+def test_mrcpe_at_10_khz_is_stable_but_slow_and_says_so():
+    with pytest.warns(SlowDesignWarning, match="time constant"):
+        c = design_mrcpe(STAGE, dt=1e-4)
+    M, _, _ = mrcpe_linear_loop(STAGE, c, dt=1e-4)
+    rho = np.max(np.abs(np.linalg.eigvals(M)))
+    assert 0.98 <= rho < 0.995
+
+
+def test_mrcpe_design_refuses_an_impossible_rate():
     with pytest.raises(ParameterError, match="sample faster"):
-        design_mrcpe(STAGE, dt=1e-4)
+        design_mrcpe(Stage(resonance_hz=50e3), dt=1e-4)  # resonance above Nyquist
 
 
 def test_observer_gains_from_bandwidth():

@@ -76,6 +76,7 @@ PI (:class:`PI`)
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -228,6 +229,11 @@ def _noise_gain(stage, M, Bn, dt):
 
 
 _MRCPE_CACHE: dict = {}
+_SLOW_RADIUS = 0.995
+
+
+class SlowDesignWarning(UserWarning):
+    """The controller is stable at this rate but slow."""
 
 
 def design_mrcpe(stage: Stage, *, dt: float, reject_hz: float = 10.0,
@@ -256,9 +262,11 @@ def design_mrcpe(stage: Stage, *, dt: float, reject_hz: float = 10.0,
     closed-loop pole then has a time constant of 89 us at 100 kHz, 159 us at
     50 kHz and 1.0 ms at 20 kHz: with a 3 kHz stage, MRC-PE needs >= 50 kHz
     to be fast (at 20 kHz a 100 nN step overshoots 25 % and settles in
-    about 50 ms, measured). No design meets
-    the radius bound at 10 kHz, where the stage resonance is too close to
-    the Nyquist frequency, and the search then raises ParameterError.
+    about 50 ms, measured). At 10 kHz no design meets the radius bound (the
+    resonance is close to the Nyquist frequency); the search then accepts
+    spectral radius < 0.995 and warns (:class:`SlowDesignWarning`): the
+    design found has a 6.7 ms time constant. ParameterError only if even
+    that fails.
     """
     _positive("mrcpe", "dt", dt, "s")
     key = (stage.resonance_hz, stage.damping_ratio, stage.gain, float(dt), reject_hz,
@@ -287,11 +295,23 @@ def design_mrcpe(stage: Stage, *, dt: float, reject_hz: float = 10.0,
         if _noise_gain(stage, M, Bn, dt) <= max_noise_gain:
             best = (rej, c)
             break
+    if best is None and max_radius < _SLOW_RADIUS:
+        # no fast design at this rate: accept a slow one, and say so
+        c = design_mrcpe(stage, dt=dt, reject_hz=reject_hz, max_radius=_SLOW_RADIUS,
+                         max_noise_gain=max_noise_gain)
+        M, _, _ = mrcpe_linear_loop(stage, c, dt=dt)
+        rho = float(np.max(np.abs(np.linalg.eigvals(M))))
+        warnings.warn(
+            f"MRC-PE at {1 / dt:.4g} Hz on a {stage.resonance_hz:.4g} Hz stage: no design "
+            f"reaches spectral radius < {max_radius}; using one with {rho:.4f} (slowest "
+            f"time constant {-dt / math.log(rho) * 1e3:.3g} ms). Sample faster for a fast "
+            "loop (>= 50 kHz for a few-kHz stage).", SlowDesignWarning, stacklevel=2)
+        _MRCPE_CACHE[key] = c
+        return c
     if best is None:
         raise ParameterError(
-            f"no MRC-PE design is stable with margin (spectral radius < {max_radius}) at "
-            f"dt = {dt!r} s for a stage resonance of {stage.resonance_hz!r} Hz; sample "
-            "faster (>= 20 kHz for a few-kHz stage)")
+            f"no MRC-PE design is stable (spectral radius < {max_radius}) at dt = {dt!r} s "
+            f"for a stage resonance of {stage.resonance_hz!r} Hz; sample faster")
     _MRCPE_CACHE[key] = best[1]
     return best[1]
 

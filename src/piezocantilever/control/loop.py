@@ -65,7 +65,7 @@ from ..parameters import ParameterError, Sensor
 from ..readout.noise import bridge_johnson_density
 from ..signals import parse_signal
 from . import _kernel
-from .controllers import MRCPE, PI, ForceReference, design_mrcpe, make_controller
+from .controllers import MRCPE, PI, ForceReference, ObserverGains, make_controller
 from .sample import CALLABLE, Sample, Surface
 from .stage import Stage
 
@@ -561,7 +561,12 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
     cp = controller.parameters(stage)
     ctrl_code = _kernel.MRCPE if isinstance(controller, MRCPE) else _kernel.PI
     if ctrl_code == _kernel.PI:
-        cp[4:12] = design_mrcpe(stage, dt=dt).parameters(stage)[4:12]
+        # the PI does not use them; they give the recorded velocity and
+        # acceleration estimates (double pole at 0.4 / dt)
+        obs = ObserverGains.from_bandwidth(0.4 / dt, 1.0)
+        obs2 = ObserverGains.from_bandwidth(0.4 / dt, 1e4)
+        cp[4:10] = (obs.k0, obs.k1, obs.k2, obs2.k0, obs2.k1, obs2.k2)
+        cp[10:12] = (2 * stage.damping_ratio * stage.omega, stage.omega ** 2)
 
     # initial state: at rest, tip touching the surface with zero force
     x0 = np.zeros(plant.Phi.shape[0])
