@@ -45,6 +45,17 @@ estimator, observer, controller
     The amplifier clips u to its range (counted; MRC-PE uses the clipped u
     in its perturbation estimate, PI stops integrating).
 
+Sample rate
+-----------
+Measured on the study's case (PRC-400 preset, 5 N/m spring, 3 kHz stage
+with hysteresis, 10 Hz sine, DPM-4 Kalman estimate), relative RMS error of
+the true force for MRC-PE / PI: 0.36 / 13 % at 100 kHz, 0.64 / 14 % at
+50 kHz, 11 / 9 % at 20 kHz, 65 / 194 % at 10 kHz. Below about 50 kHz both
+the force estimate (the cantilever's first mode, 30 kHz free and about
+64 kHz in contact, lies far above the Nyquist frequency) and the MRC-PE
+design (:func:`.controllers.design_mrcpe`) degrade: the loop runs at 10 kHz
+but is not useful there.
+
 Engines: ``"compiled"`` (:mod:`._kernel`, numba) for the built-in samples and
 linear estimators; ``"python"``, the same loop in plain Python, which also
 runs user callables and nonlinear estimators. ``"auto"`` picks the first
