@@ -3,13 +3,12 @@ steps) with a DPM-4 plant, the DPM-4 Kalman force estimator, the two
 variable-structure observers and MRC-PE, in the compiled kernel, beside the
 same loop in plain Python (``engine="python"``) in the same run.
 
-    python benchmarks/bench_loop.py [--seconds 1.0] [--python-seconds 0.02]
+    python benchmarks/bench_loop.py [--seconds 1.0] [--python-seconds S]
                                     [--plant-step 1e-6] [--json out.json]
 
-The plain-Python loop is timed over ``--python-seconds`` of simulated time
-(it runs at tens of microseconds per step) and its per-step cost scaled to
-the full run; both loops are checked to produce the same trajectory over
-that window. Reported: wall time of the loop itself (set-up excluded and
+The plain-Python loop runs the same simulated time (or ``--python-seconds``,
+its per-step cost then scaled to the full run); both loops are checked to
+produce the same trajectory over the common window. Reported: wall time of the loop itself (set-up excluded and
 reported apart), controller steps per second, plant sub-steps per second.
 """
 
@@ -32,8 +31,9 @@ from piezocantilever.control import Spring, simulate_loop  # noqa: E402
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=1.0, help="simulated time [s]")
-    ap.add_argument("--python-seconds", type=float, default=0.02,
-                    help="simulated time of the plain-Python run [s]")
+    ap.add_argument("--python-seconds", type=float, default=None,
+                    help="simulated time of the plain-Python run [s] (default: the "
+                         "whole run; a shorter one is scaled)")
     ap.add_argument("--plant-step", type=float, default=1e-6, help="largest plant sub-step [s]")
     ap.add_argument("--rate", type=float, default=100e3, help="controller rate [Hz]")
     ap.add_argument("--json", default=None, help="also write the numbers as JSON")
@@ -50,7 +50,8 @@ def main(argv=None) -> int:
     loop_s = fast.info["loop_seconds"]
     n = fast.t.size
     sub = fast.info["substeps"]
-    slow = simulate_loop(sensor, duration=args.python_seconds, engine="python", **kw)
+    py_s = args.seconds if args.python_seconds is None else args.python_seconds
+    slow = simulate_loop(sensor, duration=py_s, engine="python", **kw)
     m = slow.t.size
     py_per_step = slow.info["loop_seconds"] / m
     diff = max(float(np.max(np.abs(fast[name][:m] - slow[name])) / np.max(np.abs(slow[name])))
