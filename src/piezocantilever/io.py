@@ -17,7 +17,8 @@ from typing import Iterator, Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["atomic_write", "atomic_write_text", "write_csv", "write_json", "read_csv"]
+__all__ = ["atomic_write", "atomic_write_text", "write_csv", "write_json", "read_csv",
+           "to_frame"]
 
 
 @contextlib.contextmanager
@@ -115,3 +116,13 @@ def read_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
                            f"{ln!r}") from None
     arr = np.array(rows, dtype=float)
     return {h: arr[:, j] for j, h in enumerate(header)}
+
+
+def to_frame(columns: Mapping[str, np.ndarray]):
+    """Named columns as a ``pandas.DataFrame`` (pandas is an optional extra)."""
+    try:
+        import pandas as pd
+    except ImportError:  # pragma: no cover
+        raise ImportError("a DataFrame needs pandas (pip install 'piezocantilever[frame]'); "
+                          "columns() gives the same data as a dict") from None
+    return pd.DataFrame(dict(columns))

@@ -61,6 +61,7 @@ import numpy as np
 
 from ..beam.modes import frequency_equation
 from ..parameters import ParameterError, Sensor
+from ..readout.piezoresistor import gauge_factor
 
 __all__ = ["PARAMETERS", "SweepResult", "evaluate", "sweep", "design_arrays",
            "rhp_zero_kappa", "QUANTITIES"]
@@ -384,17 +385,6 @@ def _scan(xi1, xi2, kmax):
     return out
 
 
-def _gauge_factor(sensor: Sensor, E: np.ndarray, nu: np.ndarray) -> np.ndarray:
-    """(dR/R) / eps_bar, as :func:`piezocantilever.readout.piezoresistor.gauge_factor`."""
-    pr = sensor.piezoresistor
-    if pr.stress_state == "narrow":
-        sl, st = E, 0.0
-    else:
-        sl, st = E / (1 - nu ** 2), nu * E / (1 - nu ** 2)
-    geometric = (1 + 2 * nu) if pr.geometric_term else 0.0
-    return geometric + pr.pi_longitudinal * sl + pr.pi_transverse * st
-
-
 def _unique_rows(*cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Distinct rows of the stacked columns, shape (n_unique, n_cols), and the
     inverse index (n,), by one lexicographic sort (``np.unique(axis=0)`` sorts
@@ -463,7 +453,8 @@ def evaluate(sensor: Sensor, parameters: Mapping[str, np.ndarray], *,
     L1, L2 = p["start"], p["end"]
     D2 = (L2 * (2 * L - L2) - L1 * (2 * L - L1)) / (2 * EI)  # MODEL.md section 3
     cpz = (p["gain"] * sensor.bridge.active_arms * p["bias"] / 4.0
-           * _gauge_factor(sensor, E, p["poisson_ratio"]) * p["offset"] / (L2 - L1))
+           * gauge_factor(sensor, youngs_modulus=E, poisson_ratio=p["poisson_ratio"])
+           * p["offset"] / (L2 - L1))
     vpn = cpz * D2
 
     xi, inv = _unique_rows(L1 / L, np.minimum(L2 / L, 1.0))

@@ -69,11 +69,8 @@ class SimulationResult:
 
     def to_frame(self):
         """The signals as a ``pandas.DataFrame`` (pandas is optional)."""
-        try:
-            import pandas as pd
-        except ImportError:  # pragma: no cover
-            raise ImportError("to_frame() needs pandas; use columns() for a dict") from None
-        return pd.DataFrame(self.columns())
+        from ..io import to_frame
+        return to_frame(self.columns())
 
     def plot(self, *, outputs=None, ax=None):
         """Plot the named outputs against time (matplotlib); returns the figure."""

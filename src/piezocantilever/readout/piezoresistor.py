@@ -21,10 +21,16 @@ from ..parameters import Sensor
 __all__ = ["gauge_factor", "voltage_per_slope", "voltage_per_strain"]
 
 
-def gauge_factor(sensor: Sensor) -> float:
-    """(dR/R) / eps_bar: the effective gauge factor of the resistor [-]."""
+def gauge_factor(sensor: Sensor, *, youngs_modulus=None, poisson_ratio=None):
+    """(dR/R) / eps_bar: the effective gauge factor of the resistor [-].
+
+    ``youngs_modulus`` [Pa] and ``poisson_ratio`` override the sensor's
+    material and may be arrays (design sweeps); the result then has their
+    broadcast shape.
+    """
     pr, mat = sensor.piezoresistor, sensor.material
-    E, nu = mat.youngs_modulus, mat.poisson_ratio
+    E = mat.youngs_modulus if youngs_modulus is None else youngs_modulus
+    nu = mat.poisson_ratio if poisson_ratio is None else poisson_ratio
     if pr.stress_state == "narrow":
         sl, st = E, 0.0
     else:
