@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import scipy.signal
 
+from piezocantilever import presets
 from piezocantilever.estimation import estimate_force, make_estimator
 from piezocantilever.estimation._plant import sampled_plant
 from piezocantilever.estimation.inverse import frequency_response
@@ -93,9 +94,13 @@ def test_inverse_is_all_pass_times_lowpass(sensor):
     G = frequency_response(pl.discrete, f)
     T = frequency_response(H, f)
     np.testing.assert_allclose(np.abs(T[0] * G[0]), 1.0, atol=1e-8)
-    # base channel: with the base motion known, no force is read from it
-    # (relative to the base-induced force equivalent, which vanishes as f^2 at low f)
-    assert np.max(np.abs(T[0] * G[1] + T[1]) / np.abs(T[0] * G[1])) < 1e-5
+    # base channel: with the base motion known, no force is read from it, relative to
+    # the base-induced force equivalent (which vanishes as f^2 at low f); the position
+    # input's second difference scales its column by 1/dt^2, which leaves a round-off
+    # floor of ~3e-11 N per metre of base motion (3e-16 N for a 10 um stage offset)
+    resid = np.abs(T[0] * G[1] + T[1])
+    assert np.max(resid / np.abs(T[0] * G[1])) < 3e-4
+    assert np.max(resid) < 1e-10
 
 
 def test_inverse_reports_reflected_rhp_zero(sensor):
@@ -190,3 +195,35 @@ def test_bandwidths_are_what_was_asked(sensor, bw):
                                .discrete_filter(), f)[0]
         f3 = f[np.argmax(np.abs(H * G) < 1 / np.sqrt(2))]
         assert f3 == pytest.approx(bw, rel=tol), name
+
+
+@pytest.mark.parametrize("dt", [1e-5, 1e-6])
+@pytest.mark.parametrize("method", ["kalman", "inverse", "offline", "lpm"])
+def test_smooth_base_motion_reads_no_force(method, dt):
+    # A 1 kHz base motion, no tip force, truth DPM-12 driven by the exact S''. The base
+    # is given as sampled position (the stage sensor), also at 100 kHz where modes 2-4
+    # lie above the Nyquist frequency and respond to S quasi-statically. The inertial
+    # force equivalent is m_b S'' (MODEL.md section 5); the estimators remove it.
+    import warnings
+    from piezocantilever.models import dpm
+    from piezocantilever.estimation import estimate_force
+    s = presets.prc400()
+    fine = 20  # the truth runs 20x finer, so its own ZOH lag (dt / 40) is negligible
+    tf = np.arange(int(0.02 / dt) * fine) * (dt / fine)
+    w, amp = 2 * np.pi * 1e3, 20e-9
+    v = dpm(s, 12, form="static-correction").simulate(
+        tf, base_acceleration=-w * w * amp * np.sin(w * (tf + dt / fine / 2)))["voltage"]
+    t, v = tf[::fine], v[::fine]
+    pos = amp * np.sin(w * t)
+    inertial = 3 / 8 * s.beam_mass * w * w * amp
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        f = estimate_force(method, s, t=t, voltage=v, base=pos, base_input="position").force
+    mid = slice(len(t) // 4, 3 * len(t) // 4)  # offline: away from the record's end
+    rms = np.sqrt(2 * np.mean(f[mid] ** 2))
+    # the model's own error (estimation._plant): half a sample of lag in S'' for the
+    # modes above fs/10, pi f dt; a triangle hold on the slower ones, ~3.3 (f1 dt)^2.
+    # (A triangle hold on every mode misses 90 % at 100 kHz, 5.6 % at 1 MHz.)
+    bound = 1.5 * max(math.pi * 1e3 * dt, 3.3 * (30.1e3 * dt) ** 2)
+    tol = 0.1 if method == "lpm" else bound  # the LPM's one-mode m_b is approximate
+    assert rms < tol * inertial

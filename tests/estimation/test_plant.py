@@ -39,8 +39,8 @@ def test_force_channel_static_gain_is_exact(sensor, static_volts_per_newton):
     assert dc == pytest.approx(static_volts_per_newton, rel=1e-9)
 
 
-def test_first_order_hold_tracks_a_sampled_sine(sensor):
-    # steady state of the continuous model to S = a sin(w t), against the sampled FOH model
+def test_second_difference_tracks_a_sampled_sine(sensor):
+    # steady state of the continuous model to S = a sin(w t), against the sampled model
     pl = sampled_plant(sensor, 3, "position", DT)
     f0 = 25e3
     w = 2 * np.pi * f0
@@ -54,6 +54,6 @@ def test_first_order_hold_tracks_a_sampled_sine(sensor):
     # the Q = 160 transient of a sine started at t = 0 decays as exp(-zeta w1 t)
     tail = slice(n - 2000, n)
     err = np.max(np.abs(y[tail, 0] - ref[tail])) / np.max(np.abs(ref))
-    # a triangle hold misses a sine by its interpolation error, about (w dt)^2 / 8 (0.3 %);
-    # a zero-order hold would lag by half a sample, w dt / 2 (7.9 %)
-    assert err < 1.5 * (w * DT) ** 2 / 8
+    # the centred second difference of a sine is short by (w dt)^2 / 12 (0.2 %); a
+    # zero-order hold of S would lag by half a sample, w dt / 2 (7.9 %)
+    assert err < 1.5 * (w * DT) ** 2 / 12

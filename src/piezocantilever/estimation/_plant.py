@@ -6,20 +6,29 @@ flexibility D_res of the modes left out, so the model is exact in the static
 limit for every n. The force is taken as held over each sample (ZOH).
 
 Base channel. For base acceleration S'' the model is used as is (ZOH in S'').
-For base position S, the beam is driven by S'' = s^2 S. Because C reads
-positions only and B_S drives accelerations only, C B_S = 0 (the very
-product the paper divides by, MODEL.md section 6), so
+A sampled base position S drives the beam through S'' = s^2 S, and how S is
+taken between samples matters:
 
-    C (sI - A)^{-1} B_S s^2 = C A^2 (sI - A)^{-1} B_S + C A B_S + s C B_S
-                            = C A^2 (sI - A)^{-1} B_S + C A B_S,
+* A first-order (triangle) hold treats S as piecewise linear. Through the
+  proper realisation (A, A^2 B_S, C, C A B_S) of s^2 C (sI - A)^{-1} B_S
+  (C B_S = 0: C reads positions, B_S drives accelerations; the very product
+  the paper divides by, MODEL.md section 6) it is exact for piecewise-linear S
+  and misses a smooth S by (omega dt)^2 / 8. But the kinks of a piecewise-
+  linear S are impulses of S'' at every sample, whose spectrum repeats at the
+  sampling harmonics with the strength of the signal itself: a mode near or
+  above fs/2 rings with them. At 100 kHz sampling of a PRC-400-like beam a
+  triangle hold misses 90 % of the base-induced voltage of a 1 kHz motion.
+* The centred second difference a[k] = (S[k+1] - 2 S[k] + S[k-1]) / dt^2,
+  held over [t_k, t_{k+1}], has no such impulses; it lags S'' by half a
+  sample (an error pi f dt at the motion's frequency f). Because C B_S = 0,
+  V[k] = C x[k] needs only a[k-1], known at t_k: the model is causal after
+  the shift xi = x - G S (G = B_S,d / dt^2) with one memory state m = S[k-1]
+  (:func:`position_input`).
 
-a proper realisation (A, A^2 B_S, C, C A B_S) of the S -> V map; it uses the
-identity s^2 (sI - A)^{-1} = s I + A + A^2 (sI - A)^{-1}. A sampled position
-is smooth, so this channel is discretised with a first-order (triangle)
-hold, which is exact for piecewise-linear S; a ZOH in S would lag by half a
-sample, 8 % of the base-induced voltage at 25 kHz and 1 MHz sampling. The
-FOH is made causal by the state shift xi = x - Gamma_2 S (Franklin, Powell
-and Workman, Digital Control of Dynamic Systems, 3rd ed., section 6.3.2).
+So each mode takes the hold that suits it: a triangle hold (Franklin, Powell
+and Workman, Digital Control of Dynamic Systems, 3rd ed., section 6.3.2) for
+the modes below fs/10, the second difference for the modes above, whose
+share of the base-induced voltage is small and quasi-static.
 """
 
 from __future__ import annotations
@@ -33,7 +42,7 @@ from ..models import dpm
 from ..models.statespace import DiscreteModel, LinearModel, zoh
 from ..parameters import Sensor
 
-__all__ = ["Plant", "sampled_plant", "continuous_plant"]
+__all__ = ["Plant", "sampled_plant", "continuous_plant", "position_input"]
 
 
 @dataclass(frozen=True)
@@ -78,20 +87,85 @@ def continuous_plant(sensor: Sensor, n_modes: int, base_input: str) -> tuple[Lin
     return lm, m.modes.omega
 
 
+FOH_LIMIT = 0.1  # modes below this fraction of the sampling rate take a triangle hold
+
+
 def sampled_plant(sensor: Sensor, n_modes: int, base_input: str, dt: float) -> Plant:
     """The sampled model the estimators use; see the module docstring."""
     lm, omega = continuous_plant(sensor, n_modes, base_input)
     A, C = lm.A, lm.C
     Ad, Bdf = zoh(A, lm.B[:, [0]], dt)
     if base_input == "position":
-        # FOH: x[k+1] = Ad x + G1 S[k] + G2 S[k+1]; with xi = x - G2 S it is causal
-        # scipy returns the causal form B = G1 + Ad G2, D + C G2
-        _, Bdb, _, Ddb, _ = scipy.signal.cont2discrete((A, lm.B[:, [1]], C, lm.D[:, [1]]),
-                                                       dt, method="foh")
+        dm = _position_plant(sensor, n_modes, omega, dt, Ad, Bdf)
     else:
         _, Bdb = zoh(A, lm.B[:, [1]], dt)
-        Ddb = lm.D[:, [1]]
-    dm = DiscreteModel(Ad=Ad, Bd=np.hstack([Bdf, Bdb]), C=C.copy(),
-                       D=np.hstack([lm.D[:, [0]], Ddb]), dt=float(dt))
+        dm = DiscreteModel(Ad=Ad, Bd=np.hstack([Bdf, Bdb]), C=C.copy(),
+                           D=np.hstack([lm.D[:, [0]], lm.D[:, [1]]]), dt=float(dt))
     return Plant(discrete=dm, continuous=lm, base_input=base_input, n_modes=n_modes,
                  omega=omega)
+
+
+def _position_plant(sensor, n_modes, omega, dt, Ad, Bdf) -> DiscreteModel:
+    """Inputs [force, S]: triangle hold for the slow modes, second difference for
+    the fast ones (module docstring). States: modal [q; q'], then the memory
+    state when any mode takes the second difference."""
+    acc, _ = continuous_plant(sensor, n_modes, "acceleration")
+    A, C, Bs = acc.A, acc.C, acc.B[:, 1]
+    n = n_modes
+    slow = omega * dt / (2 * np.pi) < FOH_LIMIT
+    rows_slow = np.concatenate([np.nonzero(slow)[0], n + np.nonzero(slow)[0]])
+    rows_fast = np.concatenate([np.nonzero(~slow)[0], n + np.nonzero(~slow)[0]])
+    Bb = np.zeros(2 * n)
+    Db = np.zeros(C.shape[0])
+    if len(rows_slow):
+        As = A[np.ix_(rows_slow, rows_slow)]
+        Bp = As @ As @ Bs[rows_slow]
+        Cs = C[:, rows_slow]
+        _, Bd_s, _, Dd_s, _ = scipy.signal.cont2discrete(
+            (As, Bp[:, None], Cs, (Cs @ As @ Bs[rows_slow])[:, None]), dt, method="foh")
+        Bb[rows_slow] = Bd_s[:, 0]
+        Db += Dd_s[:, 0]
+    dm = DiscreteModel(Ad=Ad, Bd=np.column_stack([Bdf[:, 0], Bb]), C=C.copy(),
+                       D=np.column_stack([acc.D[:, 0], Db]), dt=float(dt))
+    if not len(rows_fast):
+        return dm
+    # the fast modes: their S'' column, turned into a position input
+    _, BdS = zoh(A, Bs[:, None], dt)
+    fast_acc = np.zeros(2 * n)
+    fast_acc[rows_fast] = BdS[rows_fast, 0]
+    with_acc = DiscreteModel(Ad=Ad, Bd=np.column_stack([dm.Bd, fast_acc]), C=dm.C,
+                             D=np.column_stack([dm.D, np.zeros(C.shape[0])]), dt=float(dt))
+    two = position_input(with_acc, base_column=2)
+    # both base columns carry the same S: add them
+    return DiscreteModel(Ad=two.Ad, Bd=np.column_stack([two.Bd[:, 0],
+                                                        two.Bd[:, 1] + two.Bd[:, 2]]),
+                         C=two.C, D=np.column_stack([two.D[:, 0], two.D[:, 1] + two.D[:, 2]]),
+                         dt=float(dt))
+
+
+def position_input(dm: DiscreteModel, *, base_column: int) -> DiscreteModel:
+    """Turn the base-acceleration input of ``dm`` into a base-position input.
+
+    ``dm`` holds the acceleration a[k] over [t_k, t_{k+1}] (ZOH) and has no
+    feedthrough from it. With a[k] = (S[k+1] - 2 S[k] + S[k-1]) / dt^2, the
+    shift xi = x - G S (G = the acceleration column / dt^2) and one memory
+    state m[k] = S[k-1] make the model causal in S (module docstring). The
+    result has one more state; its other inputs are unchanged.
+    """
+    j = base_column
+    if np.any(dm.D[:, j] != 0):
+        raise ValueError("a base-position input needs a model without base-acceleration "
+                         "feedthrough")
+    n = dm.Ad.shape[0]
+    G = dm.Bd[:, j] / dm.dt ** 2
+    Ad = np.zeros((n + 1, n + 1))
+    Ad[:n, :n] = dm.Ad
+    Ad[:n, n] = G
+    Bd = np.zeros((n + 1, dm.Bd.shape[1]))
+    Bd[:n] = dm.Bd
+    Bd[:n, j] = dm.Ad @ G - 2 * G
+    Bd[n, j] = 1.0
+    C = np.hstack([dm.C, np.zeros((dm.C.shape[0], 1))])
+    D = dm.D.copy()
+    D[:, j] = dm.C @ G
+    return DiscreteModel(Ad=Ad, Bd=Bd, C=C, D=D, dt=dm.dt)

@@ -95,9 +95,23 @@ def inverse_partial_fractions(dm: DiscreteModel, *, reflect: bool) -> PartialFra
     for j in range(n):
         others = np.delete(lt, j)
         r[j] = np.prod(lt[j] - pi) / (K * np.prod(lt[j] - others))
-    gb = np.array([c @ np.linalg.solve(lj * np.eye(n) - Ad, Bb.astype(complex)) + db
-                   for lj in lt])
-    return PartialFractions(poles=lt, r_v=r, r_b=-gb * r, d_v=1.0 / K, d_b=-db / K, zeros=lam,
+    # base residues: -G_b(l_j) r_j. Where the force path cancels a pole (the base
+    # memory state of a position input, a pole and zero at z = 0), G_b is infinite
+    # and r_j zero; there the product is formed from the numerator of G_b,
+    # det([[zI - Ad, -Bb], [c, db]]), which needs no inverse of (l_j I - Ad).
+    rb = np.empty(n, complex)
+    for j, lj in enumerate(lt):
+        if np.min(np.abs(lj - pi)) > 1e-9 * max(1.0, abs(lj)):
+            gb = c @ np.linalg.solve(lj * np.eye(n) - Ad, Bb.astype(complex)) + db
+            rb[j] = -gb * r[j]
+            continue
+        pencil = np.zeros((n + 1, n + 1), complex)
+        pencil[:n, :n] = lj * np.eye(n) - Ad
+        pencil[:n, n] = -Bb
+        pencil[n, :n] = c
+        pencil[n, n] = db
+        rb[j] = -np.linalg.det(pencil) / (K * np.prod(lt[j] - np.delete(lt, j)))
+    return PartialFractions(poles=lt, r_v=r, r_b=rb, d_v=1.0 / K, d_b=-db / K, zeros=lam,
                             reflected=out & reflect, dt=dm.dt)
 
 
@@ -237,9 +251,11 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
     filt = series(inv, butterworth(lowpass_order, bandwidth_hz, dt))
     bw = error_bandwidth(filt, plant.discrete)
     w1 = float(plant.omega[0])
-    zc = np.log(pf.zeros.astype(complex)) / dt
-    pc = np.log(pf.poles.astype(complex)) / dt
-    refl = zc[pf.reflected]
+    # continuous equivalents; a pole or zero at z = 0 (the one-sample memory of a
+    # base-position input) is a pure delay with no continuous equivalent: left out
+    zc = np.log(pf.zeros[pf.zeros != 0].astype(complex)) / dt
+    pc = np.log(pf.poles[pf.poles != 0].astype(complex)) / dt
+    refl = np.log(pf.zeros[pf.reflected].astype(complex)) / dt
     notes = (f"causal inverse of DPM-{n_modes} (static-correction realisation, exact static "
              f"gain), input V_o itself (no derivative)",
              "stabilised by reflecting the zeros of the sampled force-to-voltage map that lie "

@@ -308,7 +308,10 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
     Wn = np.diag([en ** 2 / (2 * dt), sb ** 2])
     Sig = _stationary_covariance(Af, Bf @ Wn @ Bf.T)
     noise_std = math.sqrt(float(Cf[0] @ Sig @ Cf[0] + Df[0] @ Wn @ Df[0]))
-    poles = np.log(np.linalg.eigvals(Af).astype(complex)) / dt
+    # continuous equivalents; the base-position memory state's pole at z = 0 is a pure
+    # one-sample delay with none, and is left out
+    zp = np.linalg.eigvals(Af)
+    poles = np.log(zp[np.abs(zp) > 1e-12].astype(complex)) / dt
     notes = (f"Kalman filter on DPM-{n_modes} (static-correction realisation) with the force "
              f"as a {force_model} state; steady-state gain.",
              f"noise: V_o {en:.3g} V/sqrt(Hz), base {sb:.3g} per sample; random-walk "

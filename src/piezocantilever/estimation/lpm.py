@@ -12,8 +12,9 @@ which makes the filter proper:
 
     f^ = L(s) [ (m_eff / S_v)(s^2 + a_1 s + a_0) V + m_b s^2 S ]
 
-(a_1 = 2 zeta_1 omega_1, a_0 = omega_1^2; for an acceleration input the
-last term is m_b S''). It is realised in observable canonical form (both
+(a_1 = 2 zeta_1 omega_1, a_0 = omega_1^2; the last term is m_b L(s) S'', with
+S'' from the centred second difference of a base position input, as for
+the DPM estimators). It is realised in observable canonical form (both
 inputs share the two states) and sampled with a ZOH. At DC it is
 f^ = k V / S_v: the LPM's over-prediction of V/f (2L / (2L - l_pr), +20 %
 for a resistor on [0, L/3]) becomes an under-estimate of f by the same factor.
@@ -28,6 +29,7 @@ import numpy as np
 from ..models import lpm
 from ..models.statespace import LinearModel
 from ..parameters import Sensor
+from ._plant import position_input
 from .base import EstimationError, LinearFilterEstimator, default_band, nyquist_warning
 
 __all__ = ["build"]
@@ -60,11 +62,9 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 1, base_input: str = "pos
     b0, b1 = wc ** 2, math.sqrt(2) * wc
     dv = meff * wc ** 2 / sv
     nv1, nv0 = dv * (a1 - b1), dv * (a0 - b0)
-    if base_input == "position":
-        ds = mb * wc ** 2
-        ns1, ns0 = -ds * b1, -ds * b0
-    else:
-        ds, ns1, ns0 = 0.0, 0.0, mb * wc ** 2
+    # the base enters as S''; a position input is turned into it by the centred
+    # second difference (estimation._plant.position_input), as for the DPM
+    ds, ns1, ns0 = 0.0, 0.0, mb * wc ** 2
     lm = LinearModel(A=np.array([[0.0, -b0], [1.0, -b1]]),
                      B=np.array([[nv0, ns0], [nv1, ns1]]), C=np.array([[0.0, 1.0]]),
                      D=np.array([[dv, ds]]), input_names=("voltage", "base"),
@@ -77,5 +77,8 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 1, base_input: str = "pos
              f"static estimate f = k V_o / S_v with k = {k:.4g} N/m, S_v = {sv:.4g} V/m")
     info = {"model": "LPM", "static_sensitivity": sv / k, "bandwidth_hz": float(bandwidth_hz),
             "m_eff": meff, "m_b": mb}
-    return LinearFilterEstimator(name="lpm", filt=lm.discretize(dt), base_input=base_input,
+    filt = lm.discretize(dt)
+    if base_input == "position":
+        filt = position_input(filt, base_column=1)
+    return LinearFilterEstimator(name="lpm", filt=filt, base_input=base_input,
                                  output_names=("force",), notes=notes, info=info)
