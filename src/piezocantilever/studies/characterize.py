@@ -418,9 +418,11 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
     excites the dashpot only during its few transients: measured damping
     errors of -20 to -97 % against 1-2 % with the sine up to 5 N/m); table,
     figures. For the 50 N/m Kelvin-Voigt sample the 3 nm indentation
-    amplitude is 3 % of the tip deflection, so the 0.05-0.08 nm error left
-    in the modelled deflection (measured against the simulator's) gives
-    about -3 % in k and -10 % in c; it is reported as found."""
+    amplitude is 3 % of the tip deflection, so a small error left in the
+    modelled deflection weighs 30 times more: measured +2.3 % in k (+3.1 %
+    in the quick run) and +0.4 % in c (+1.5 % quick); reported as found.
+    (Before the estimators' base-position model took the fast modes by the
+    second difference, the same sample gave -3 % in k and -10 % in c.)"""
     from .. import presets
     from ..io import write_csv
     from ..plotting import save_figure
