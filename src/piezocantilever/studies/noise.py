@@ -65,6 +65,7 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
     from ..plotting import save_figure
     fig = budget.plot()
     fig.axes[0].set_title("PRC-400-like sensor, representative readout noise")
+    fig.tight_layout()  # the title was set after the figure's own layout
     save_figure(fig, out / "noise_psd.png")
 
     highs = np.geomspace(10.0, 100e3, 12 if quick else 40)
