@@ -49,8 +49,8 @@ Sample rate
 -----------
 Measured on the study's case (PRC-400 preset, 5 N/m spring, 3 kHz stage
 with hysteresis, 10 Hz sine, DPM-4 Kalman estimate), relative RMS error of
-the true force for MRC-PE / PI: 0.36 / 13 % at 100 kHz, 0.64 / 14 % at
-50 kHz, 11 / 9 % at 20 kHz, 65 / 194 % at 10 kHz. Below about 50 kHz both
+the true force for MRC-PE / PI: 0.35 / 13 % at 100 kHz, 0.63 / 13 % at
+50 kHz, 11 / 9 % at 20 kHz, 65 / 239 % at 10 kHz. Below about 50 kHz both
 the force estimate (the cantilever's first mode, 30 kHz free and about
 64 kHz in contact, lies far above the Nyquist frequency) and the MRC-PE
 design (:func:`.controllers.design_mrcpe`) degrade: the loop runs at 10 kHz
