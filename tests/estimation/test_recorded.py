@@ -100,7 +100,7 @@ def test_simulate_output_is_a_valid_input(tmp_path, capsys):
                  "--out", str(run)]) == 0
     capsys.readouterr()
     assert main(["estimate-force", "--preset", "prc400", "--data", str(run), "--method",
-                 "kalman", "--out", str(out), "--plot", str(tmp_path / "f.png")]) == 0
+                 "kalman", "--out", str(out), "--plot", str(tmp_path / "f.png"), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["method"] == "kalman" and summary["samples"] == 1001
     sim, est = read_csv(run), read_csv(out)

@@ -40,6 +40,8 @@ def register(sub) -> None:
                    help="modes of the DPM the estimator inverts (default 4)")
     p.add_argument("--bandwidth", type=positive_float, default=None, metavar="HZ",
                    help="estimation band limit [Hz] (method default if omitted)")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON object (method, samples, warnings, notes)")
     p.set_defaults(func=run)
 
 
@@ -73,8 +75,14 @@ def run(args) -> int:
         from ..studies.estimation import plot_recovered
         save_figure(plot_recovered(rec, res), args.plot)
     progress(f"wrote {args.out} ({rec.t.shape[0]} samples, method {args.method})")
-    emit_json({"method": args.method, "samples": int(rec.t.shape[0]), "dt": rec.dt,
-               "base_input": rec.base_input, "base_column": rec.base_column,
-               "nan_rows": int(rec.nan_rows.size), "warnings": messages,
-               "notes": list(res.notes), "out": str(args.out)})
+    if args.json:
+        emit_json({"method": args.method, "samples": int(rec.t.shape[0]), "dt": rec.dt,
+                   "base_input": rec.base_input, "base_column": rec.base_column,
+                   "nan_rows": int(rec.nan_rows.size), "warnings": messages,
+                   "notes": list(res.notes), "out": str(args.out)})
+    else:
+        print(f"{args.method}: {rec.t.shape[0]} samples at {1 / rec.dt:.6g} Hz, base "
+              f"{rec.base_column or 'fixed'}")
+        for note in res.notes:
+            print(f"  {note}")
     return 0
