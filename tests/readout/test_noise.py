@@ -354,3 +354,34 @@ def test_bias_tradeoff_johnson_limited_and_hooge_limited(sensor):
     np.testing.assert_allclose(t["mdf_static_N"], floor, rtol=1e-3)
     with pytest.raises(ParameterError, match="biases"):
         bias_tradeoff(sensor, NoiseModel(), band=(1, 10), biases=[-1.0])
+
+
+def test_noise_table_in_the_config_equals_the_flags(tmp_path, capsys):
+    # the same readout given as a [noise] table and as flags gives the same numbers;
+    # a flag given on the command line wins over the table
+    import json
+    from piezocantilever.cli.main import main
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('preset = "prc400"\n[noise]\nhooge_alpha = 1e-5\ncarrier_count = 1e9\n'
+                   'amplifier_voltage_noise = "4 nV/Hz**0.5"\ntemperature = "310 K"\n')
+    assert main(["noise", str(cfg), "--band", "1:10e3", "--json"]) == 0
+    from_table = json.loads(capsys.readouterr().out)
+    assert main(["noise", "--preset", "prc400", "--band", "1:10e3", "--json",
+                 "--hooge-alpha", "1e-5", "--carriers", "1e9",
+                 "--amp-voltage-noise", "4 nV/Hz**0.5", "--temperature", "310"]) == 0
+    from_flags = json.loads(capsys.readouterr().out)
+    assert from_table["rms_V"] == pytest.approx(from_flags["rms_V"], rel=1e-12)
+    assert from_table["rms_V"]["hooge"] > 0
+    assert main(["noise", str(cfg), "--band", "1:10e3", "--json", "--hooge-alpha", "0"]) == 0
+    assert json.loads(capsys.readouterr().out)["rms_V"]["hooge"] == 0
+
+
+def test_noise_table_rejects_unknown_keys(tmp_path):
+    from piezocantilever.config import ConfigError, load_config
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('preset = "prc400"\n[noise]\nhoge_alpha = 1e-5\n')
+    with pytest.raises(ConfigError, match="unknown key noise.hoge_alpha"):
+        load_config(cfg)
+    cfg.write_text('preset = "prc400"\n[noise]\nmodes = 0\n')
+    with pytest.raises(ConfigError, match="noise.modes"):
+        load_config(cfg)

@@ -30,8 +30,9 @@ def register(sub) -> None:
                    help="comma-separated parameters: thickness, youngs_modulus, offset, gauge, "
                         "tip_mass, q1, q2, ... (default: thickness,offset,q1 with FRF or "
                         "thermal data, offset with static data only)")
-    p.add_argument("--temperature", default="300",
-                   help="temperature of the thermal spectrum [K] (default 300)")
+    p.add_argument("--temperature", default=None,
+                   help="temperature of the thermal spectrum [K] (default: the config's "
+                        "[noise] temperature, else 300)")
     p.add_argument("--units", default=None, help="column units, e.g. force=nN,voltage=mV")
     p.add_argument("--modes", type=positive_int, default=None, help="DPM modes")
     p.add_argument("--out", metavar="TOML", help="write the fitted cantilever here")
@@ -53,9 +54,12 @@ def run(args) -> int:
         if args.thermal else None
     fit = args.fit or ("thickness,offset,q1" if (frf or thermal) else "offset")
     progress(f"[calibrate] fitting {fit}")
+    from ..config import load_noise_table
     from .noise import quantity
+    temperature = args.temperature if args.temperature is not None else \
+        str(load_noise_table(args.config).get("temperature", "300"))
     r = calibrate(sensor, static=static, frf=frf, thermal=thermal, fit=fit,
-                  temperature=quantity(args.temperature, "K", where="--temperature"),
+                  temperature=quantity(temperature, "K", where="--temperature"),
                   n_modes=args.modes)
     out = r.to_dict()
     if args.out:

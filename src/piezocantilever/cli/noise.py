@@ -50,11 +50,39 @@ def parse_band(text: str) -> tuple[float, float]:
     return a, b
 
 
+# flag dest -> (key of the config's [noise] table, default)
+_NOISE_FLAGS = {
+    "temperature": ("temperature", "300"),
+    "hooge_alpha": ("hooge_alpha", "0"),
+    "carriers": ("carrier_count", None),
+    "sheet_resistance": ("sheet_resistance", None),
+    "resistivity": ("resistivity", None),
+    "resistor_width": ("resistor_width", None),
+    "junction_depth": ("junction_depth", None),
+    "legs": ("legs", 2),
+    "doping": ("doping", None),
+    "amp_voltage_noise": ("amplifier_voltage_noise", "0"),
+    "amp_current_noise": ("amplifier_current_noise", "0"),
+    "amp_voltage_corner": ("amplifier_voltage_corner", "0"),
+    "amp_current_corner": ("amplifier_current_corner", "0"),
+    "completion_resistance": ("completion_resistance", None),
+    "base_accel_noise": ("base_acceleration_noise", "0"),
+    "base_disp_noise": ("base_displacement_noise", "0"),
+    "modes": ("modes", 6),
+}
+
+
 def add_noise_arguments(p: argparse.ArgumentParser) -> None:
-    """Options describing the readout noise (all SI, or strings with units)."""
-    g = p.add_argument_group("noise model (numbers in SI units, or quoted with units)")
-    g.add_argument("--temperature", default="300", help="temperature [K] (default 300)")
-    g.add_argument("--hooge-alpha", default="0",
+    """Options describing the readout noise (all SI, or strings with units).
+
+    Each may also come from the config file's ``[noise]`` table (keys in
+    :data:`piezocantilever.config.NOISE_KEYS`); a flag given on the command
+    line wins over the table.
+    """
+    g = p.add_argument_group("noise model (numbers in SI units, or quoted with units; "
+                             "also read from the config's [noise] table)")
+    g.add_argument("--temperature", default=None, help="temperature [K] (default 300)")
+    g.add_argument("--hooge-alpha", default=None,
                    help="Hooge parameter alpha [-] (default 0: no 1/f noise)")
     g.add_argument("--carriers", default=None,
                    help="carrier count N of one active resistor [-]")
@@ -64,22 +92,35 @@ def add_noise_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--resistivity", default=None, help="resistivity [ohm m], e.g. '5e-3 ohm*cm'")
     g.add_argument("--resistor-width", default=None, help="resistor strip width [m]")
     g.add_argument("--junction-depth", default=None, help="conducting thickness t_j [m]")
-    g.add_argument("--legs", type=positive_int, default=2,
+    g.add_argument("--legs", type=positive_int, default=None,
                    help="strips in series (default 2: a U-shaped resistor)")
     g.add_argument("--doping", default=None,
                    help="carrier concentration, e.g. '1e19 cm^-3' (gives N from the geometry)")
-    g.add_argument("--amp-voltage-noise", default="0", help="amplifier e_n [V/sqrt(Hz)], "
-                   "e.g. '4 nV/Hz**0.5'")
-    g.add_argument("--amp-current-noise", default="0", help="amplifier i_n [A/sqrt(Hz)]")
-    g.add_argument("--amp-voltage-corner", default="0", help="1/f corner of e_n [Hz]")
-    g.add_argument("--amp-current-corner", default="0", help="1/f corner of i_n [Hz]")
+    g.add_argument("--amp-voltage-noise", default=None, help="amplifier e_n [V/sqrt(Hz)], "
+                   "e.g. '4 nV/Hz**0.5' (default 0)")
+    g.add_argument("--amp-current-noise", default=None, help="amplifier i_n [A/sqrt(Hz)]")
+    g.add_argument("--amp-voltage-corner", default=None, help="1/f corner of e_n [Hz]")
+    g.add_argument("--amp-current-corner", default=None, help="1/f corner of i_n [Hz]")
     g.add_argument("--completion-resistance", default=None,
                    help="resistance of the other half-bridge's arms [ohm] (default R)")
-    g.add_argument("--base-accel-noise", default="0",
-                   help="base acceleration sensor noise [m/s^2/sqrt(Hz)]")
-    g.add_argument("--base-disp-noise", default="0",
-                   help="base displacement sensor noise [m/sqrt(Hz)]")
-    g.add_argument("--modes", type=positive_int, default=6, help="DPM modes (default 6)")
+    g.add_argument("--base-accel-noise", default=None,
+                   help="base acceleration sensor noise [m/s^2/sqrt(Hz)] (default 0)")
+    g.add_argument("--base-disp-noise", default=None,
+                   help="base displacement sensor noise [m/sqrt(Hz)] (default 0)")
+    g.add_argument("--modes", type=positive_int, default=None, help="DPM modes (default 6)")
+
+
+def resolve_noise_options(args) -> None:
+    """Fill the noise options left unset from the config's [noise] table, then
+    from their defaults (in place)."""
+    from ..config import load_noise_table
+    table = load_noise_table(getattr(args, "config", None))
+    for dest, (key, default) in _NOISE_FLAGS.items():
+        if getattr(args, dest, None) is None:
+            value = table.get(key, default)
+            if value is not None and dest not in ("legs", "modes"):
+                value = str(value)  # parsed below like the flag's text
+            setattr(args, dest, value)
 
 
 @dataclass(frozen=True)
@@ -96,6 +137,7 @@ def noise_from_args(args, sensor) -> ReadoutChoice:
     """The :class:`ReadoutChoice` of the options above."""
     from ..readout.noise import (Amplifier, NoiseModel, ResistorGeometry,
                                  with_resistor_geometry)
+    resolve_noise_options(args)
     q = quantity
     amp = Amplifier(
         voltage_density=q(args.amp_voltage_noise, "V/Hz**0.5", where="--amp-voltage-noise"),

@@ -24,7 +24,7 @@ except ModuleNotFoundError:  # pragma: no cover
 
 __all__ = ["ConfigError", "load_config", "load_config_text", "load_preset",
            "sensor_from_dict", "sensor_to_dict", "write_config", "parse_quantity",
-           "PRESETS"]
+           "load_noise_table", "NOISE_KEYS", "PRESETS"]
 
 PRESETS = ("prc400",)
 
@@ -64,6 +64,29 @@ _SCHEMA: dict[str, dict[str, tuple[str, bool]]] = {
     "damping": {
         "quality_factor": ("number-or-list", False),
     },
+}
+
+# the optional [noise] table: readout noise the Sensor does not hold. Its values
+# keep their text (numbers or strings with units); the noise, design and
+# calibrate commands parse them like the flags of the same meaning.
+NOISE_KEYS = {
+    "temperature": "K",
+    "hooge_alpha": "dimensionless",
+    "carrier_count": "dimensionless",
+    "sheet_resistance": "ohm",
+    "resistivity": "ohm*m",
+    "resistor_width": "m",
+    "junction_depth": "m",
+    "legs": "int",
+    "doping": "1/m**3",
+    "amplifier_voltage_noise": "V/Hz**0.5",
+    "amplifier_current_noise": "A/Hz**0.5",
+    "amplifier_voltage_corner": "Hz",
+    "amplifier_current_corner": "Hz",
+    "completion_resistance": "ohm",
+    "base_acceleration_noise": "m/s**2/Hz**0.5",
+    "base_displacement_noise": "m/Hz**0.5",
+    "modes": "int",
 }
 
 _SI_UNIT = {
@@ -156,6 +179,7 @@ def _parse_value(table: str, key: str, value: Any) -> Any:
 def sensor_from_dict(data: Mapping[str, Any], *, source: str = "config") -> Sensor:
     """Build a :class:`Sensor` from a parsed TOML mapping (see module docs)."""
     data = dict(data)
+    _check_noise_table(data.pop("noise", {}), source=source)
     base: dict[str, dict[str, Any]] = {t: {} for t in _SCHEMA}
     preset = data.pop("preset", None)
     if preset is not None:
@@ -166,7 +190,7 @@ def sensor_from_dict(data: Mapping[str, Any], *, source: str = "config") -> Sens
     for table, entries in data.items():
         if table not in _SCHEMA:
             raise ConfigError(f"{source}: unknown table or key {table!r}; expected "
-                              f"'preset' or one of [{', '.join(_SCHEMA)}]")
+                              f"'preset' or one of [{', '.join(_SCHEMA)}, noise]")
         if not isinstance(entries, Mapping):
             raise ConfigError(f"{source}: {table!r} must be a table")
         for key, value in entries.items():
@@ -189,6 +213,41 @@ def sensor_from_dict(data: Mapping[str, Any], *, source: str = "config") -> Sens
         )
     except ParameterError as exc:
         raise ConfigError(f"{source}: {exc}") from None
+
+
+def _check_noise_table(table: Any, *, source: str) -> dict[str, Any]:
+    if not isinstance(table, Mapping):
+        raise ConfigError(f"{source}: 'noise' must be a table")
+    for key, value in table.items():
+        if key not in NOISE_KEYS:
+            raise ConfigError(f"{source}: unknown key noise.{key}; expected one of "
+                              f"[{', '.join(NOISE_KEYS)}]")
+        kind = NOISE_KEYS[key]
+        if kind == "int":
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ConfigError(f"{source}: noise.{key} = {value!r} must be an integer >= 1")
+        elif isinstance(value, bool) or not isinstance(value, (int, float, str)):
+            raise ConfigError(f"{source}: noise.{key} = {value!r} must be a number or a "
+                              "string with units")
+    return dict(table)
+
+
+def load_noise_table(path: str | os.PathLike | None) -> dict[str, Any]:
+    """The ``[noise]`` table of a config file ({} if absent or ``path`` is None).
+
+    Keys are those of :data:`NOISE_KEYS`; values are returned as written
+    (numbers in SI units or strings with units), for the commands to parse.
+    """
+    if path is None:
+        return {}
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"config file {str(p)!r} does not exist")
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p}: not valid TOML ({exc})") from None
+    return _check_noise_table(data.get("noise", {}), source=str(p))
 
 
 @lru_cache(maxsize=8)
