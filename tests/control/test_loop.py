@@ -143,6 +143,33 @@ def test_voltage_dropouts_are_held_counted_and_flagged():
     assert _tail_mean(r, "true_force") == pytest.approx(100e-9, rel=0.03)
 
 
+def test_voltage_dropout_runs_the_kalman_prediction_step():
+    # In the loop, a missing voltage runs the Kalman filter's prediction step. The
+    # loop's estimate must then be what the same streaming estimator gives for the
+    # measured record with NaN in the window (its update() predicts on NaN), in the
+    # compiled and the plain-Python engines alike.
+    from piezocantilever.estimation import make_estimator
+    est = make_estimator("kalman", SENSOR, dt=1e-5, base_input="position",
+                         bandwidth_hz=2e3, warn_nyquist=False)
+    faults = Faults(dropouts=((0.010, 0.0103),))
+    kw = dict(sample=Spring(5.0), trajectory="step:100e-9", duration=0.015, faults=faults,
+              estimator=est)
+    a = simulate_loop(SENSOR, engine="compiled", **kw)
+    b = simulate_loop(SENSOR, engine="python", **kw)
+    scale = np.max(np.abs(a["estimated_force"]))
+    np.testing.assert_allclose(a["estimated_force"], b["estimated_force"], rtol=0,
+                               atol=1e-9 * scale)
+    v = np.where(a["dropout"] > 0, np.nan, a["voltage_measured"])
+    base = -(a["base_measured"] - a.info["surface_position_m"])  # the loop's S
+    est.reset()
+    replay = np.array([est.update(vk, bk) for vk, bk in zip(v, base)])
+    np.testing.assert_allclose(a["estimated_force"], replay, rtol=0, atol=1e-9 * scale)
+    inside = a["dropout"] > 0
+    assert inside.sum() == 30 and a.events["voltage_dropouts"] == 30
+    # a constant true force: the prediction keeps the estimate near it
+    assert np.max(np.abs(a["estimated_force"][inside] - 100e-9)) < 5e-9
+
+
 def test_position_dropouts():
     faults = Faults(dropouts=((0.010, 0.0105),), dropout_sensor="position")
     r = simulate_loop(SENSOR, sample=Spring(5.0), trajectory="step:100e-9", duration=0.03,

@@ -86,7 +86,7 @@ def run_loop(Phi, p_ptr, p_idx, p_val, gv, g0, g1, cV, DV, cW, DW, cWd, alpha, b
              gain_s, u_lo, u_hi, bw_ag, bw_b, bw_g,
              s_code, s_p0, s_p1,
              v_noise, a_noise, v_lsb, a_lsb, drop_v, drop_a,
-             Ae, Be, ce, de, base_ref,
+             Ae, Be, ce, de, has_pred, Ap, Bp, cpr, dpr, base_ref,
              fd, fd1, fd2, k_c, k_assumed, omega_i, surface_est, tol_track,
              ctrl_code, cp, x0, u0, rec, events):
     """The closed loop; see the module docstring and ``loop.simulate_loop``.
@@ -96,7 +96,9 @@ def run_loop(Phi, p_ptr, p_idx, p_val, gv, g0, g1, cV, DV, cW, DW, cWd, alpha, b
     itself and the stage, so a sub-step costs 8 n + 4 products, not N^2);
     gv, g0, g1, cV, cW, cWd, x0 (N,); zs, zsd
     (n_steps * n_sub + 1,): surface at t = 0 and at the end of every sub-step; v_noise, a_noise, drop_v, drop_a, fd, fd1, fd2
-    (n_steps,); Ae (ne, ne), Be (ne, 2), ce (ne,), de (2,); cp controller
+    (n_steps,); Ae (ne, ne), Be (ne, 2), ce (ne,), de (2,), and the same
+    shapes for the estimator's prediction step Ap, Bp, cpr, dpr, used on a
+    missing voltage sample when ``has_pred``; cp controller
     parameters (12,); rec (len(REC_NAMES), n_steps) and events
     (len(EVENT_NAMES),) are filled in place.
     """
@@ -137,7 +139,8 @@ def run_loop(Phi, p_ptr, p_idx, p_val, gv, g0, g1, cV, DV, cW, DW, cWd, alpha, b
         if a_lsb > 0.0:
             am = a_lsb * math.floor(am / a_lsb + 0.5)
         drop = 0.0
-        if drop_v[k] or not math.isfinite(vm):
+        v_missing = drop_v[k] or not math.isfinite(vm)
+        if v_missing:
             vm = v_hold
             events[2] += 1
             drop = 1.0
@@ -150,15 +153,26 @@ def run_loop(Phi, p_ptr, p_idx, p_val, gv, g0, g1, cV, DV, cW, DW, cWd, alpha, b
         else:
             a_hold = am
         # ---- force estimate: y = C x + D u, then x <- A x + B u --------
+        # (a missing voltage: the prediction step, if the estimator has one)
         sb = -(am - base_ref)
-        fh = de[0] * vm + de[1] * sb
-        for i in range(ne):
-            fh += ce[i] * xe[i]
-        for i in range(ne):
-            acc = Be[i, 0] * vm + Be[i, 1] * sb
-            for j in range(ne):
-                acc += Ae[i, j] * xe[j]
-            xe_new[i] = acc
+        if v_missing and has_pred:
+            fh = dpr[1] * sb
+            for i in range(ne):
+                fh += cpr[i] * xe[i]
+            for i in range(ne):
+                acc = Bp[i, 1] * sb
+                for j in range(ne):
+                    acc += Ap[i, j] * xe[j]
+                xe_new[i] = acc
+        else:
+            fh = de[0] * vm + de[1] * sb
+            for i in range(ne):
+                fh += ce[i] * xe[i]
+            for i in range(ne):
+                acc = Be[i, 0] * vm + Be[i, 1] * sb
+                for j in range(ne):
+                    acc += Ae[i, j] * xe[j]
+                xe_new[i] = acc
         for i in range(ne):
             xe[i] = xe_new[i]
         # ---- desired base motion (paper Fig. 4, MODEL.md section 8) ----

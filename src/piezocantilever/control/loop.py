@@ -37,8 +37,10 @@ sensors
     V_o and the advance are sampled at the controller rate with white
     Gaussian noise (V_o: the bridge's Johnson density e_n, variance
     e_n^2 / (2 dt); advance: the position sensor's rms) and quantised
-    (ADC step). A NaN sample (a dropout) is replaced by the last valid one,
-    counted and flagged in the ``dropout`` signal.
+    (ADC step). A missing voltage sample (a dropout, NaN) runs the estimator's
+    prediction step where it has one (the Kalman filter, without a
+    measurement update), else the last valid sample is held; a missing
+    position sample is held. Both are counted and flagged in ``dropout``.
 estimator, observer, controller
     Any force estimator of :mod:`piezocantilever.estimation`; the desired
     motion block, MRC-PE with its observers, or PI (:mod:`.controllers`).
@@ -560,6 +562,9 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
                         f"controller period {dt!r} s")
     estimator.reset()
     filt = estimator.discrete_filter()
+    # a duck-typed user estimator may have no prediction step: it then holds
+    predictor = getattr(estimator, "discrete_predictor", None)
+    pred = predictor() if filt is not None and predictor is not None else None
 
     # controller
     if isinstance(controller, str):
@@ -609,20 +614,26 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
         Be = np.ascontiguousarray(filt.Bd, float)
         ce = np.ascontiguousarray(filt.C[0], float)
         de = np.ascontiguousarray(filt.D[0], float)
+        pd = pred if pred is not None else filt
+        Ap = np.ascontiguousarray(pd.Ad, float)
+        Bp = np.ascontiguousarray(pd.Bd, float)
+        cpr = np.ascontiguousarray(pd.C[0], float)
+        dpr = np.ascontiguousarray(pd.D[0], float)
         _kernel.run_loop(plant.Phi, *_row_compressed(plant.Phi, plant.A), plant.gv, plant.g0,
                          plant.g1, plant.cV, plant.DV,
                          plant.cW, plant.DW, plant.cWd, plant.alpha, plant.beta, n_sub, h,
                          plant.ia, plant.iad, stage.travel[0], stage.travel[1], zs, zsd,
                          stage.gain, lo_v, hi_v, ag, bb, gg, sample.code, sp[0], sp[1],
                          v_noise, a_noise, acquisition.voltage_lsb, stage.sensor.resolution,
-                         drop_v, drop_a, Ae, Be, ce, de, base_ref, fd, fd1, fd2,
+                         drop_v, drop_a, Ae, Be, ce, de, pred is not None, Ap, Bp, cpr,
+                         dpr, base_ref, fd, fd1, fd2,
                          sensor.stiffness, reference.assumed_stiffness,
                          reference.integral_rate, float(zs[0]),
                          reference.tracking_tolerance, ctrl_code, cp, x0, u0,
                          rec, events)
         engine_used = "compiled"
     else:
-        _python_loop(n_sub=n_sub, estimator=estimator, filt=filt, **common)
+        _python_loop(n_sub=n_sub, estimator=estimator, filt=filt, pred=pred, **common)
         engine_used = "python"
     t_run = time.perf_counter() - t_run
     sig = {name: rec[i] for i, name in enumerate(_kernel.REC_NAMES)}
@@ -650,8 +661,8 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
 
 
 def _python_loop(*, plant, n_sub, zs, zsd, stage, sample, v_noise, a_noise, v_lsb, a_lsb,
-                 drop_v, drop_a, estimator, filt, base_ref, fd, fd1, fd2, k_c, reference,
-                 ctrl_code, cp, x0, u0, rec, events):
+                 drop_v, drop_a, estimator, filt, pred=None, base_ref, fd, fd1, fd2, k_c,
+                 reference, ctrl_code, cp, x0, u0, rec, events):
     """The loop of :func:`._kernel.run_loop` in plain Python, statement for
     statement. A linear estimator (``filt``, its DiscreteModel) runs with
     numpy; otherwise the estimator's ``update`` is called. The contact,
@@ -691,6 +702,8 @@ def _python_loop(*, plant, n_sub, zs, zsd, stage, sample, v_noise, a_noise, v_ls
     if filt is not None:
         Ae, Be, ce, de = filt.Ad, filt.Bd, filt.C[0], filt.D[0]
         xe = np.zeros(Ae.shape[0])
+    if pred is not None:
+        Ap, Bp, cpr, dpr = pred.Ad, pred.Bd, pred.C[0], pred.D[0]
     x = x0.copy()
     obs1 = np.zeros(2)
     obs2 = np.zeros(2)
@@ -713,7 +726,8 @@ def _python_loop(*, plant, n_sub, zs, zsd, stage, sample, v_noise, a_noise, v_ls
         if a_lsb > 0.0:
             am = a_lsb * math.floor(am / a_lsb + 0.5)
         drop = 0.0
-        if drop_v[k] or not math.isfinite(vm):
+        v_missing = drop_v[k] or not math.isfinite(vm)
+        if v_missing:
             vm = v_hold
             events[2] += 1
             drop = 1.0
@@ -726,7 +740,10 @@ def _python_loop(*, plant, n_sub, zs, zsd, stage, sample, v_noise, a_noise, v_ls
         else:
             a_hold = am
         sb = -(am - base_ref)
-        if filt is not None:
+        if filt is not None and v_missing and pred is not None:
+            fh = float(dpr[1] * sb + cpr @ xe)
+            xe = Ap @ xe + Bp[:, 1] * sb
+        elif filt is not None:
             fh = float(de[0] * vm + de[1] * sb + ce @ xe)
             xe = Ae @ xe + Be[:, 0] * vm + Be[:, 1] * sb
         else:

@@ -140,6 +140,15 @@ class ForceEstimator(abc.ABC):
         """
         return None
 
+    def discrete_predictor(self) -> DiscreteModel | None:
+        """What the filter does when the voltage sample is missing, or None.
+
+        Same state space, inputs and outputs as :meth:`discrete_filter`; the
+        voltage input is unused (a Kalman filter's prediction step, without a
+        measurement update). None for estimators that simply hold.
+        """
+        return None
+
     def force_std(self) -> float | None:
         """Standard deviation of the force estimate [N], when the method has one."""
         return None

@@ -63,11 +63,18 @@ class KalmanEstimator(LinearFilterEstimator):
     def __init__(self, *, filt, predict, base_input, output_names, notes, info, cov) -> None:
         super().__init__(name="kalman", filt=filt, base_input=base_input,
                          output_names=output_names, notes=notes, info=info)
-        # prediction-only matrices, in the coordinates the state is held in
+        # prediction-only matrices: as built (the filter's coordinates), and in the
+        # coordinates the state is held in
+        self._pred = predict
         self._p = self.in_state_coordinates(predict)
         self._Mp = _kernels.pack(self._p.Ad, self._p.Bd, self._p.C, self._p.D)
         self._cov = cov  # dict: F, Q, H, R, K, P_prior, i_force
         self.predicted = False
+
+    def discrete_predictor(self) -> DiscreteModel:
+        """The prediction step alone (no measurement update), in the coordinates of
+        :meth:`discrete_filter`; inputs [voltage (unused), base]."""
+        return self._pred
 
     def force_std(self) -> float:
         """Steady-state standard deviation of the force estimate [N].
