@@ -36,12 +36,10 @@ def test_characterization_study(tmp_path):
     w = s["worst_relative_error"]
     assert w["spring"] < 0.02
     assert w["hertz"] < 0.05
-    # Kelvin-Voigt: within 2 % (k) and 10 % (c) up to 5 N/m. At 50 N/m the
-    # 3 nm indentation is 3 % of the tip deflection, which magnifies what is
-    # left in the modelled deflection: about +3 % in k (quick run), c within 10 %
+    # Kelvin-Voigt: within 2 % (k) and 10 % (c) from 0.5 to 50 N/m (at 50 N/m the
+    # 3 nm indentation is 3 % of the tip deflection, which magnifies any error
+    # in the modelled deflection 30 times)
     kv = [r for r in s["samples"] if r["model"] == "kelvin-voigt"]
-    for r in kv[:2]:
+    for r in kv:
         assert abs(r["relative_errors"]["stiffness"]) < 0.02
         assert abs(r["relative_errors"]["damping"]) < 0.10
-    assert abs(kv[2]["relative_errors"]["stiffness"]) < 0.05
-    assert abs(kv[2]["relative_errors"]["damping"]) < 0.10

@@ -227,3 +227,39 @@ def test_smooth_base_motion_reads_no_force(method, dt):
     bound = 1.5 * max(math.pi * 1e3 * dt, 3.3 * (30.1e3 * dt) ** 2)
     tol = 0.1 if method == "lpm" else bound  # the LPM's one-mode m_b is approximate
     assert rms < tol * inertial
+
+
+def test_triangle_hold_of_the_force_keeps_the_deflection_consistent():
+    # A smooth 1 kHz force sampled at 100 kHz (truth DPM-8 run 50x finer). Inverted
+    # with a held-force (ZOH) model, the staircase drives the first mode (30 kHz,
+    # near fs/2) and the tip deflection the model then gives is off by ~7e-4 of its
+    # amplitude; with a triangle hold (values at the samples) by ~1e-5.
+    from piezocantilever.models import dpm
+    from piezocantilever.models.simulate import run_discrete
+    s = presets.prc400()
+    dt, fine, w = 1e-5, 50, 2 * np.pi * 1e3
+    tf = np.arange(int(0.03 / dt) * fine) * (dt / fine)
+    truth = dpm(s, 8, form="static-correction").simulate(
+        tf, force=109e-9 * np.sin(w * (tf + dt / fine / 2)))
+    t = tf[::fine]
+    v, wl = truth["voltage"][::fine], truth["tip_deflection"][::fine]
+    sel = t > 0.01
+
+    def amplitude(x):
+        M = np.column_stack([np.sin(w * t[sel]), np.cos(w * t[sel])])
+        return np.hypot(*np.linalg.lstsq(M, x[sel], rcond=None)[0])
+
+    err = {}
+    for hold in ("zoh", "foh"):
+        f = estimate_force("offline", s, t=t, voltage=v, base=np.zeros_like(t),
+                           base_input="position", force_hold=hold, warn_nyquist=False).force
+        plant = sampled_plant(s, 4, "position", dt, force_hold=hold)
+        y, _ = run_discrete(plant.discrete, np.vstack([f, np.zeros_like(t)]))
+        err[hold] = amplitude(y[1] - wl) / amplitude(wl)
+    assert err["zoh"] > 3e-4
+    assert err["foh"] < 5e-5
+
+
+def test_force_hold_is_checked():
+    with pytest.raises(ValueError, match="force_hold"):
+        make_estimator("offline", presets.prc400(), dt=1e-6, force_hold="cubic")

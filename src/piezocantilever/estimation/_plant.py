@@ -90,8 +90,22 @@ def continuous_plant(sensor: Sensor, n_modes: int, base_input: str) -> tuple[Lin
 FOH_LIMIT = 0.1  # modes below this fraction of the sampling rate take a triangle hold
 
 
-def sampled_plant(sensor: Sensor, n_modes: int, base_input: str, dt: float) -> Plant:
-    """The sampled model the estimators use; see the module docstring."""
+def sampled_plant(sensor: Sensor, n_modes: int, base_input: str, dt: float, *,
+                  force_hold: str = "zoh") -> Plant:
+    """The sampled model the estimators use; see the module docstring.
+
+    ``force_hold`` is how the force is taken between samples: ``"zoh"`` (held
+    over [t_k, t_{k+1}): the estimate is the force over that interval, for the
+    causal estimators) or ``"foh"`` (piecewise linear through the samples: the
+    estimate is the force at t_k). A smooth force seen through a ZOH model
+    drives the modes near fs/2 with the steps of the staircase: at 100 kHz
+    sampling the first mode (30 kHz) makes the ZOH estimate of a 1 kHz force
+    0.07 % off, where the triangle hold's error is of order (f dt)^2. Made
+    causal by the same state shift as the position input (Franklin, Powell
+    and Workman, section 6.3.2), so the two combine.
+    """
+    if force_hold not in ("zoh", "foh"):
+        raise ValueError(f"force_hold = {force_hold!r} must be 'zoh' or 'foh'")
     lm, omega = continuous_plant(sensor, n_modes, base_input)
     A, C = lm.A, lm.C
     Ad, Bdf = zoh(A, lm.B[:, [0]], dt)
@@ -101,6 +115,14 @@ def sampled_plant(sensor: Sensor, n_modes: int, base_input: str, dt: float) -> P
         _, Bdb = zoh(A, lm.B[:, [1]], dt)
         dm = DiscreteModel(Ad=Ad, Bd=np.hstack([Bdf, Bdb]), C=C.copy(),
                            D=np.hstack([lm.D[:, [0]], lm.D[:, [1]]]), dt=float(dt))
+    if force_hold == "foh":
+        n = A.shape[0]
+        _, Bff, _, Dff, _ = scipy.signal.cont2discrete(
+            (A, lm.B[:, [0]], C, lm.D[:, [0]]), dt, method="foh")
+        Bd, D = dm.Bd.copy(), dm.D.copy()
+        Bd[:n, 0] = Bff[:, 0]
+        D[:, 0] = Dff[:, 0]
+        dm = DiscreteModel(Ad=dm.Ad, Bd=Bd, C=dm.C, D=D, dt=dm.dt)
     return Plant(discrete=dm, continuous=lm, base_input=base_input, n_modes=n_modes,
                  omega=omega)
 

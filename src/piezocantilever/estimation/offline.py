@@ -113,7 +113,7 @@ class OfflineInverter(ForceEstimator):
 
 def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "position",
           bandwidth_hz: float | None | str = "auto", lowpass_order: int = 8,
-          warn_nyquist: bool = True) -> OfflineInverter:
+          force_hold: str = "zoh", warn_nyquist: bool = True) -> OfflineInverter:
     """The ``offline`` estimator (module docstring).
 
     Parameters
@@ -124,6 +124,11 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
         (default) for 100 kHz, or fs/5 if that is lower.
     lowpass_order : int
         Order of the Butterworth filter (applied twice).
+    force_hold : {"zoh", "foh"}
+        The force model between samples (:func:`._plant.sampled_plant`):
+        ``"zoh"`` estimates the force held over each interval, ``"foh"`` the
+        force at the sample instants of a smoothly varying force, free of the
+        staircase's excitation of the modes near fs/2.
     """
     if isinstance(bandwidth_hz, str) and bandwidth_hz == "auto":
         bandwidth_hz = min(100e3, 0.2 / dt)
@@ -135,7 +140,9 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
     if isinstance(lowpass_order, bool) or not isinstance(lowpass_order, int) \
             or not 1 <= lowpass_order <= 12:
         raise EstimationError(f"lowpass_order = {lowpass_order!r} must be an integer in 1..12")
-    plant = sampled_plant(sensor, n_modes, base_input, dt)
+    if force_hold not in ("zoh", "foh"):
+        raise EstimationError(f"force_hold = {force_hold!r} must be 'zoh' or 'foh'")
+    plant = sampled_plant(sensor, n_modes, base_input, dt, force_hold=force_hold)
     if warn_nyquist:
         nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
     pf = inverse_partial_fractions(plant.discrete, reflect=False)
@@ -149,6 +156,7 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
                                f"zero-phase Butterworth order {lowpass_order} (forward and "
                                f"backward) at {bandwidth_hz:.6g} Hz"))
     info = {"model": f"DPM-{n_modes} static-correction", "bandwidth_hz": bandwidth_hz,
+            "force_hold": force_hold,
             "anti_stable_poles": n_anti, "lowpass_order": lowpass_order}
     return OfflineInverter(pf=pf, sos=sos, base_input=base_input, notes=notes, info=info)
 

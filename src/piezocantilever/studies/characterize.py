@@ -7,21 +7,25 @@ Measurement, the way an experiment has it (never the simulator's truth):
 * the tip force f_hat is estimated *offline* from the recorded bridge voltage
   and base position (MODEL.md section 6 (a): non-causal exact inversion,
   zero phase, band-limited), so the identification carries no estimator lag;
-* the estimator's sampled model takes the force as zero-order held, so its
-  estimate f_hat[k] is the force held over [t_k, t_k+1), which represents
-  the continuous force at mid-interval; the force *at* t_k is taken as
-  (f_hat[k-1] + f_hat[k]) / 2 (without this a Kelvin-Voigt damping comes
-  out high by k_s dt / 2, 12 % for c/k = 40 us at 100 kHz);
-* the tip deflection w_L is the DPM's dynamic response to f_hat
-  (``deflection="dynamic"``, default) or the paper's static f_hat / k
+* the estimator's sampled model takes the force as piecewise linear
+  through the samples (a triangle hold), so its estimate is the force at the
+  sample instants. A held-force (ZOH) model estimates the force over each
+  interval instead, which sits half a sample later (a Kelvin-Voigt damping
+  then comes out high by k_s dt / 2, 12 % for c/k = 40 us at 100 kHz), and
+  its staircase drives the modes near fs/2: at 100 kHz a 1 kHz force is
+  0.07 % off, 5e-11 m of tip deflection, which is 2 % of a 50 N/m sample's
+  indentation;
+* the tip deflection w_L is the response of the same sampled model to f_hat
+  and the base position (``deflection="dynamic"``, default), so force and
+  deflection are consistent at the samples, or the paper's static f_hat / k
   (``"static"``, k = 3 EI / L^3). For a sample much stiffer than the
   cantilever the indentation is a small difference of a and w_L, and the
   static value (off by (omega / omega_1)^2 of w_L at the probing
   frequencies) spoils the damping (measured: -61 % for 50 N/m). The
   dynamic w_L includes the base-acceleration part (about (3 m L / 8) S'' / k,
   0.18 nm at the 4 m/s^2 of a 1 kHz, 110 nm stage motion: 6 % of a 50 N/m
-  sample's 3 nm indentation), with S'' = -a'' from the measured advance
-  low-passed with zero phase at min(5 kHz, 0.1 / dt);
+  sample's 3 nm indentation), the base position being low-passed with zero
+  phase at min(5 kHz, 0.1 / dt) first;
 * the indentation coordinate is x = a_meas - w_L (a_meas the stage's
   position sensor) and the indentation is d = x - x0, with the contact point
   x0 unknown and fitted.
@@ -307,27 +311,30 @@ def identify_from_record(sensor: Sensor, model: str, *, t, voltage, advance,
     tp = t[0] + (np.arange(vp.size) - pad) * dt
     est = estimate_force("offline", sensor, t=tp, voltage=vp, base=bp,
                          base_input="position", n_modes=n_modes, bandwidth_hz=bw,
+                         force_hold="foh",
                          warn_nyquist=False)  # modes above fs/2 stay exact at the samples
-    held = est.force[pad:pad + t.size]
-    # held force over [t_k, t_k+1) -> force at t_k (module docstring)
-    f_at = np.concatenate([held[:1], 0.5 * (held[1:] + held[:-1])])
+    # a triangle hold of the force: the estimate is the force at the sample
+    # instants (a held-force model would give the interval's force and, through
+    # the staircase, drive the modes near fs/2: 0.07 % off at 100 kHz)
+    f_at = est.force[pad:pad + t.size]
     w = None
     if deflection == "dynamic":
-        from ..models import dpm
-        m = dpm(sensor, n_modes, form="static-correction")
-        # base acceleration S'' = -a'' from the measured advance, low-passed
-        # with zero phase first (the position noise would dominate S'')
+        from ..estimation._plant import sampled_plant
+        from ..models.simulate import run_discrete
+        # w_L from the very sampled model the force was inverted with, so that
+        # force and deflection are consistent at the samples; the base position
+        # is low-passed with zero phase first (its noise would dominate S'')
         sos = scipy.signal.butter(4, min(5e3, 0.1 / dt), fs=1.0 / dt, output="sos")
-        a_s = scipy.signal.sosfiltfilt(sos, a - a[0])
-        s_acc = -np.gradient(np.gradient(a_s, dt), dt)
-        w = m.simulate(t - t[0], force=held, base_acceleration=s_acc).y[
-            m.realization.output_index("tip_deflection")]
+        s_lp = -scipy.signal.sosfiltfilt(sos, a - a[0])
+        plant = sampled_plant(sensor, n_modes, "position", dt, force_hold="foh")
+        y, _ = run_discrete(plant.discrete, np.vstack([f_at, s_lp]))
+        w = y[1]
     ident = identify(model, dt=dt, force=f_at, advance=a, deflection=w,
                      cantilever_stiffness=sensor.stiffness, tip_radius=tip_radius,
                      truth=truth, **options)
     return dataclasses.replace(ident, notes=ident.notes + (
-        f"force: offline exact inversion of DPM-{n_modes}, zero-phase band limit "
-        f"{bw:.4g} Hz, half-sample shift to the sample instants",))
+        f"force: offline exact inversion of DPM-{n_modes} (triangle hold of the force: "
+        f"values at the sample instants), zero-phase band limit {bw:.4g} Hz",))
 
 
 def identify_from_csv(path, sensor: Sensor, model: str, *, tip_radius: float | None = None,
@@ -418,11 +425,11 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
     excites the dashpot only during its few transients: measured damping
     errors of -20 to -97 % against 1-2 % with the sine up to 5 N/m); table,
     figures. For the 50 N/m Kelvin-Voigt sample the 3 nm indentation
-    amplitude is 3 % of the tip deflection, so a small error left in the
-    modelled deflection weighs 30 times more: measured +2.3 % in k (+3.1 %
-    in the quick run) and +0.4 % in c (+1.5 % quick); reported as found.
-    (Before the estimators' base-position model took the fast modes by the
-    second difference, the same sample gave -3 % in k and -10 % in c.)"""
+    amplitude is 3 % of the tip deflection, so any error in the modelled
+    deflection weighs 30 times more; with the force and the deflection from
+    one triangle-hold model (module docstring) it is recovered to 0.01 % in k
+    and 0.5 % in c (0.9 % and 0.5 % in the quick run), against +2.3 % and
+    +0.4 % with a held-force model."""
     from .. import presets
     from ..io import write_csv
     from ..plotting import save_figure
