@@ -58,7 +58,43 @@ def vso_gains(*, bandwidth_hz: float, bound: float, margin: float = 1.5) -> dict
             "k2": w ** 2}
 
 
-class VariableStructureObserver:
+class _Differentiator:
+    """Streaming plumbing shared by the two observers: a two-element state
+    [estimate of q, estimate of q'], one sample or a chunk per call, run by
+    the subclass's compiled ``_run(q, state, out)``."""
+
+    def _init_state(self) -> None:
+        self._state = np.zeros(2)
+        self._out = np.empty((1, 2))
+        self._q1 = np.empty(1)
+
+    def _run(self, q: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
+        raise NotImplementedError
+
+    def reset(self, value: float = 0.0) -> None:
+        """Restart with q^ = ``value`` and zero derivative."""
+        self._state[:] = (float(value), 0.0)
+
+    @property
+    def value(self) -> float:
+        """The current estimate q^ (after the last update)."""
+        return float(self._state[0])
+
+    def update(self, q: float) -> float:
+        """One sample of q -> estimate of q' at that sample."""
+        self._q1[0] = q
+        self._run(self._q1, self._out)
+        return float(self._out[0, 1])
+
+    def update_many(self, q) -> np.ndarray:
+        """A chunk q (n_time,) -> [q^, estimate of q'] of shape (n_time, 2)."""
+        q = np.ascontiguousarray(np.asarray(q, dtype=float).reshape(-1))
+        out = np.empty((q.shape[0], 2))
+        self._run(q, out)
+        return out
+
+
+class VariableStructureObserver(_Differentiator):
     """The paper's variable-structure observer of one signal (module docstring).
 
     Parameters
@@ -103,34 +139,13 @@ class VariableStructureObserver:
                 f"observer gains k0 = {self.k0!r}, k2 = {self.k2!r} are too large for the "
                 f"sample time dt = {self.dt!r} s: the Euler step diverges (spectral radius "
                 f"{rho:.4g} >= 1); lower them below about 1/dt")
-        self._state = np.zeros(2)
-        self._out = np.empty((1, 2))
-        self._q1 = np.empty(1)
+        self._init_state()
 
-    def reset(self, value: float = 0.0) -> None:
-        """Restart with q^ = ``value`` and zero derivative."""
-        self._state[:] = (float(value), 0.0)
-
-    @property
-    def value(self) -> float:
-        """The current estimate q^ (after the last update)."""
-        return float(self._state[0])
-
-    def update(self, q: float) -> float:
-        """One sample of q -> estimate of q' at that sample."""
-        self._q1[0] = q
-        _kernels.vso_run(self._q1, self._state, self.dt, self.k0, self.k1, self.k2, self._out)
-        return float(self._out[0, 1])
-
-    def update_many(self, q) -> np.ndarray:
-        """A chunk q (n_time,) -> [q^, estimate of q'] of shape (n_time, 2)."""
-        q = np.ascontiguousarray(np.asarray(q, dtype=float).reshape(-1))
-        out = np.empty((q.shape[0], 2))
+    def _run(self, q: np.ndarray, out: np.ndarray) -> None:
         _kernels.vso_run(q, self._state, self.dt, self.k0, self.k1, self.k2, out)
-        return out
 
 
-class LevantDifferentiator:
+class LevantDifferentiator(_Differentiator):
     """Levant's first-order robust exact differentiator (module docstring).
 
     Parameters
@@ -152,26 +167,7 @@ class LevantDifferentiator:
                 raise EstimationError(f"Levant gain Lq = {self.lipschitz!r} does not exceed the "
                                       f"bound on |q''| = {b!r}: the differentiator cannot "
                                       f"converge")
-        self._state = np.zeros(2)
-        self._out = np.empty((1, 2))
-        self._q1 = np.empty(1)
+        self._init_state()
 
-    def reset(self, value: float = 0.0) -> None:
-        self._state[:] = (float(value), 0.0)
-
-    @property
-    def value(self) -> float:
-        return float(self._state[0])
-
-    def update(self, q: float) -> float:
-        """One sample of q -> estimate of q' (z1) at that sample."""
-        self._q1[0] = q
-        _kernels.levant_run(self._q1, self._state, self.dt, self.lipschitz, self._out)
-        return float(self._out[0, 1])
-
-    def update_many(self, q) -> np.ndarray:
-        """A chunk q (n_time,) -> [z0, z1] of shape (n_time, 2)."""
-        q = np.ascontiguousarray(np.asarray(q, dtype=float).reshape(-1))
-        out = np.empty((q.shape[0], 2))
+    def _run(self, q: np.ndarray, out: np.ndarray) -> None:
         _kernels.levant_run(q, self._state, self.dt, self.lipschitz, out)
-        return out
