@@ -30,3 +30,19 @@ def test_custom_config_runs_through_the_cli():
                        text=True)
     assert p.returncode == 0, p.stderr
     assert "right half plane" in p.stdout
+
+
+def test_estimate_and_control_example():
+    import warnings
+    spec = importlib.util.spec_from_file_location("estc", EXAMPLES / "estimate_and_control.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the Nyquist note on modes 3-4 at 1 MHz
+        out = mod.main()
+    assert out["kalman"] == pytest.approx(100e-9, rel=0.005)
+    # the LPM reads V/f 20 % high (MODEL.md section 5), so the force 1/1.2 low
+    assert out["lpm"] == pytest.approx(100e-9 / 1.2, rel=0.01)
+    assert out["tracking"] < 0.02
+    assert out["stiffness"] == pytest.approx(5.0, rel=0.02)
+    assert out["damping"] == pytest.approx(2e-4, rel=0.1)
