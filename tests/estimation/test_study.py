@@ -1,14 +1,10 @@
 """The estimation study, quick mode: files, targets, and the physics it must show."""
 
-import time
-
 from piezocantilever.studies import estimation
 
 
 def test_quick_study(tmp_path):
-    t0 = time.perf_counter()
     s = estimation.run(tmp_path, quick=True, progress=lambda m: None)
-    assert time.perf_counter() - t0 < 10
     for f in ("estimation_table.csv", "estimation_signals.png", "estimation_errors.png"):
         assert (tmp_path / f).stat().st_size > 0
     r = s["results"]

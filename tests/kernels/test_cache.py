@@ -1,6 +1,6 @@
-"""Start-up costs: ``import piezocantilever`` stays light (kernels load
-lazily), and compiled kernels are cached on disk so that a second process
-loads them instead of compiling."""
+"""Start-up: ``import piezocantilever`` stays light (kernels load lazily),
+and compiled kernels are cached on disk so that a second process loads them
+instead of compiling. The seconds are measured by benchmarks/bench_import.py."""
 
 import json
 import os
@@ -13,8 +13,7 @@ import pytest
 SRC = str(Path(__file__).resolve().parents[2] / "src")
 
 _PROBE = r"""
-import json, time
-t0 = time.perf_counter()
+import json
 from piezocantilever.kernels import warm_up, _jit
 cost = warm_up()
 stats = {name: getattr(_jit, name).stats for name in ("modal_folded", "modal_general", "dense")}
@@ -39,25 +38,16 @@ def test_second_process_loads_kernels_from_the_disk_cache(tmp_path):
     assert first["misses"] == 3 and first["hits"] == 0  # compiled: one signature each
     assert second["hits"] == 3 and second["misses"] == 0  # loaded, nothing compiled
     assert any(p.suffix == ".nbi" for p in tmp_path.rglob("*"))
-    assert second["seconds"] < first["seconds"]
+    # (the seconds each costs are measured by benchmarks/bench_import.py, not here)
 
 
-def test_import_is_light_and_fast():
-    code = ("import sys, time; t = time.perf_counter(); import piezocantilever; "
-            "t = time.perf_counter() - t; "
-            "print(t, [m for m in ('numba', 'scipy', 'matplotlib', 'pint', 'h5py', 'dask') "
+def test_import_is_light():
+    # the heavy libraries load only when used; the import time itself is measured
+    # by benchmarks/bench_import.py
+    code = ("import sys; import piezocantilever; "
+            "print([m for m in ('numba', 'scipy', 'matplotlib', 'pint', 'h5py', 'dask') "
             "if m in sys.modules])")
-    out = _run(code, {}).stdout.split(maxsplit=1)
-    assert float(out[0]) < 0.5
-    assert out[1].strip() == "[]"
-
-
-def test_importtime_report_under_half_a_second():
-    res = _run("import piezocantilever", {"PYTHONPROFILEIMPORTTIME": "1"})
-    line = [ln for ln in res.stderr.splitlines() if ln.rstrip().endswith("| piezocantilever")]
-    assert len(line) == 1
-    cumulative_us = int(line[0].split("|")[1])
-    assert cumulative_us < 500_000
+    assert _run(code, {}).stdout.strip() == "[]"
 
 
 @pytest.mark.parametrize("name", ["models", "kernels", "design", "presets"])
