@@ -15,7 +15,7 @@ import scipy.linalg
 
 from ..parameters import ParameterError
 
-__all__ = ["LinearModel", "DiscreteModel", "zoh"]
+__all__ = ["LinearModel", "DiscreteModel", "HOLDS", "hold_integrals", "zoh"]
 
 
 @dataclass(frozen=True)
@@ -29,16 +29,39 @@ class DiscreteModel:
     dt: float  # sample time [s]
 
 
-def zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact zero-order-hold discretisation, from expm([[A, B], [0, 0]] dt)."""
+HOLDS = ("zoh", "triangle")
+
+
+def _holds(hold, n_inputs: int) -> tuple[str, ...]:
+    """One hold name per input from a name or a sequence of names."""
+    holds = (hold,) * n_inputs if isinstance(hold, str) else tuple(hold)
+    if len(holds) != n_inputs:
+        raise ParameterError(f"hold = {hold!r} names {len(holds)} holds for {n_inputs} inputs")
+    for h in holds:
+        if h not in HOLDS:
+            raise ParameterError(f"hold = {h!r} must be one of {', '.join(HOLDS)}")
+    return holds
+
+
+def hold_integrals(A: np.ndarray, B: np.ndarray, dt: float):
+    """Phi = e^{A dt}, Gamma1 = int_0^dt e^{A s} ds B and
+    Gamma2 = (1/dt) int_0^dt e^{A s} (dt - s) ds B, from one matrix exponential
+    of [[A dt, B dt, 0], [0, 0, I], [0, 0, 0]] (docs/theory.md section 10)."""
     if not np.isfinite(dt) or dt <= 0:
         raise ParameterError(f"sample time dt = {dt!r} s must be positive and finite")
     n, m = B.shape
-    big = np.zeros((n + m, n + m))
+    big = np.zeros((n + 2 * m, n + 2 * m))
     big[:n, :n] = A * dt
-    big[:n, n:] = B * dt
+    big[:n, n:n + m] = B * dt
+    big[n:n + m, n + m:] = np.eye(m)
     e = scipy.linalg.expm(big)
-    return e[:n, :n], e[:n, n:]
+    return e[:n, :n], e[:n, n:n + m], e[:n, n + m:]
+
+
+def zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation (Phi, Gamma1)."""
+    Phi, G1, _ = hold_integrals(A, B, dt)
+    return Phi, G1
 
 
 @dataclass(frozen=True)
@@ -124,10 +147,25 @@ class LinearModel:
         """Static gain D - C A^{-1} B, shape (n_outputs, n_inputs)."""
         return self.D - self.C @ np.linalg.solve(self.A, self.B)
 
-    def discretize(self, dt: float) -> DiscreteModel:
-        """Exact ZOH discretisation with sample time ``dt`` [s]."""
-        Ad, Bd = zoh(self.A, self.B, dt)
-        return DiscreteModel(Ad=Ad, Bd=Bd, C=self.C.copy(), D=self.D.copy(), dt=float(dt))
+    def discretize(self, dt: float, hold="zoh") -> DiscreteModel:
+        """Exact discretisation with sample time ``dt`` [s].
+
+        ``hold`` says how each input moves between samples, one name for all
+        inputs or one per input: ``"zoh"`` held constant over the interval,
+        ``"triangle"`` linear between consecutive samples (the first-order
+        hold of Franklin, Powell and Workman, which is non-causal in the
+        state x; the model returned is in the causal state
+        xi = x - Gamma2 u, with the same outputs). docs/theory.md section 10.
+        """
+        holds = _holds(hold, self.n_inputs)
+        Phi, G1, G2 = hold_integrals(self.A, self.B, dt)
+        tri = np.array([h == "triangle" for h in holds])
+        Bd = G1.copy()
+        D = self.D.copy()
+        if tri.any():
+            Bd[:, tri] += (Phi - np.eye(self.n_states)) @ G2[:, tri]
+            D[:, tri] += self.C @ G2[:, tri]
+        return DiscreteModel(Ad=Phi, Bd=Bd, C=self.C.copy(), D=D, dt=float(dt))
 
     def to_control(self):
         """The model as a ``control.StateSpace`` with named signals."""
