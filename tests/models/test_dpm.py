@@ -141,6 +141,21 @@ def test_exports_to_control_and_scipy():
     np.testing.assert_array_equal(sys_s.A, m.derivative_inputs.A)
 
 
+def test_field_outputs_export_to_control():
+    """A model with field points (names like 'w@0.0002') exports to
+    python-control, which forbids '.' in names, and keeps its response."""
+    import control
+    sensor = presets.prc400()
+    x = 0.5 * sensor.cantilever.length
+    m = dpm(sensor, 3, points=[x])
+    sys_c = m.derivative_inputs.to_control()
+    assert isinstance(sys_c, control.StateSpace)
+    assert all("." not in name for name in sys_c.output_labels)
+    f = np.array([1e3, 5e4])
+    np.testing.assert_allclose(np.asarray(sys_c.frequency_response(2 * np.pi * f).frdata),
+                               m.derivative_inputs.frequency_response(f), rtol=1e-12)
+
+
 def test_outputs_at_points_match_exact_shape(undamped):
     L = undamped.cantilever.length
     x = [0.25 * L, 0.5 * L, L]

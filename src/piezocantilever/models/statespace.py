@@ -168,11 +168,19 @@ class LinearModel:
         return DiscreteModel(Ad=Phi, Bd=Bd, C=self.C.copy(), D=D, dt=float(dt))
 
     def to_control(self):
-        """The model as a ``control.StateSpace`` with named signals."""
+        """The model as a ``control.StateSpace`` with named signals.
+
+        python-control reserves ``.`` in signal names for subsystems, so a
+        decimal point in a name is written ``p`` there: the field output
+        ``"w@0.0002"`` is the signal ``"w@0p0002"``.
+        """
         import control
-        return control.ss(self.A, self.B, self.C, self.D, inputs=list(self.input_names),
-                          outputs=list(self.output_names), states=list(self.state_names),
-                          name=self.name)
+
+        def names(seq):
+            return [n.replace(".", "p") for n in seq]
+        return control.ss(self.A, self.B, self.C, self.D, inputs=names(self.input_names),
+                          outputs=names(self.output_names), states=names(self.state_names),
+                          name=self.name.replace(".", "p"))
 
     def to_scipy(self):
         """The model as a ``scipy.signal.StateSpace``."""
