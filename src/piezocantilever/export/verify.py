@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..results import Result
 from .c_code import shim_source
 from .realization import ExportError
 
@@ -46,7 +47,7 @@ CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic")
 
 
 @dataclass(frozen=True)
-class VerifyReport:
+class VerifyReport(Result):
     """The outcome of :func:`verify`.
 
     ``max_abs_error`` is that of the force estimate [N]; ``max_rel_error``
@@ -76,9 +77,30 @@ class VerifyReport:
     cflags: list
     version: str
     warnings: list = field(default_factory=list)
+    replay: dict = field(default_factory=dict, repr=False)  # column -> array, see columns()
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        out = asdict(self)
+        del out["replay"]
+        # the package version goes in as the JSON documents carry it
+        # (io.jsonio.document), with the source commit
+        del out["version"]
+        return out
+
+    def columns(self) -> dict:
+        """The replayed record: ``time_s``, and per output ``<name>_python``
+        (the test vector), ``<name>_c`` (the compiled step) and
+        ``<name>_error`` (C minus Python)."""
+        return dict(self.replay)
+
+    def column_units(self) -> dict:
+        from .writer import _unit_of
+        return {c: _unit_of(c.rsplit("_", 1)[0]) if c != "time_s" else "s"
+                for c in self.replay}
+
+    def plot(self, **options):
+        from ..plotting import plot_replay
+        return plot_replay(self, **options)
 
 
 def load_manifest(directory) -> dict:
@@ -208,7 +230,7 @@ def verify(directory, *, compiler: str | None = None, batches: int = 31,
     vec = d / "test_vectors.csv"
     if not vec.is_file():
         raise ExportError(f"{str(d)!r} holds no test_vectors.csv")
-    cols = read_vectors(vec, man["inputs"] + man["outputs"])
+    cols = read_vectors(vec, ["time_s"] + man["inputs"] + man["outputs"])
     X, Y = split_columns(cols, man["inputs"], man["outputs"])
     n = X.shape[0]
     cc = find_compiler(compiler)
@@ -236,6 +258,10 @@ def verify(directory, *, compiler: str | None = None, batches: int = 31,
             ns = bench(int(steps_per_batch), n, X.ctypes.data_as(dp), ctypes.byref(sink))
             times.append(ns / steps_per_batch)
         check = _run_check(d, tmp, man, cc) if run_check else {}
+    replay = {"time_s": np.asarray(cols["time_s"], dtype=float)} if "time_s" in cols else {}
+    for j, c in enumerate(man["outputs"]):
+        replay.update({f"{c}_python": Y[:, j].copy(), f"{c}_c": out[:, j].copy(),
+                       f"{c}_error": out[:, j] - Y[:, j]})
     rel = max(v["max_rel_error"] for v in per.values())
     tol = float(man.get("tolerance", 1e-12))
     sp = man.get("single_precision", {})
@@ -255,7 +281,7 @@ def verify(directory, *, compiler: str | None = None, batches: int = 31,
         outputs=per, tolerance=tol, passed=bool(rel <= tol),
         ns_per_step=float(np.median(times)), ns_per_step_batches=[float(t) for t in times],
         check_c=check, single_precision=sp, compiler=_compiler_version(cc),
-        cflags=list(CFLAGS), version=__version__, warnings=warn)
+        cflags=list(CFLAGS), version=__version__, warnings=warn, replay=replay)
 
 
 _CHECK_LINE = re.compile(r"max relative error ([0-9.eE+-]+|nan|inf)")

@@ -33,11 +33,12 @@ import json
 import os
 import shutil
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ..results import Result
 from .c_code import check_name, check_source, generate, input_columns, output_columns, \
     state_members
 from .realization import SINGLE_TOLERANCE, Design, ExportError
@@ -55,15 +56,28 @@ FORMAT_VERSION = 1
 
 
 @dataclass(frozen=True)
-class ExportResult:
-    """What :func:`export` wrote: the folder, its files, the manifest."""
+class ExportResult(Result):
+    """What :func:`export` wrote: the folder, its files, the manifest, and
+    the test record (``test_vectors.csv``) as ``vectors``."""
 
     out: Path
     files: tuple[str, ...]
     manifest: dict
+    vectors: dict = field(default_factory=dict, repr=False)
 
     def to_dict(self) -> dict:
         return {"out": str(self.out), "files": list(self.files), **self.manifest}
+
+    def columns(self) -> dict:
+        """The test record: time, the inputs and the Python outputs."""
+        return dict(self.vectors)
+
+    def column_units(self) -> dict:
+        return {c: _unit_of(c) for c in self.vectors}
+
+    def plot(self, **options):
+        from ..plotting import plot_test_record
+        return plot_test_record(self.vectors, name=self.manifest.get("name", ""), **options)
 
 
 def _unit_of(column: str) -> str:
@@ -225,7 +239,7 @@ def export(design: Design, *, out, targets=("c",), precision: str = "double",
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise
-    return ExportResult(out=out, files=tuple(files), manifest=manifest)
+    return ExportResult(out=out, files=tuple(files), manifest=manifest, vectors=cols)
 
 
 def _move_into_place(stage: Path, out: Path, files) -> None:

@@ -13,6 +13,7 @@ from ._base import (COLORS, PALETTE, REFERENCE, SIGNALS, _pyplot, axis_label,
                     time_scale)
 from .control import loop_caption, plot_characterization, plot_loop, plot_loop_comparison
 from .calibration import plot_calibration
+from .export import plot_replay, plot_test_record
 from .estimation import plot_estimation_errors, plot_estimator_comparison, plot_force_estimate
 from .models import plot_bode, plot_convergence, plot_fig6, plot_simulation
 from .noise import plot_bias_tradeoff, plot_mdf_bandwidth, plot_noise_budget, plot_resolution
@@ -23,6 +24,7 @@ __all__ = ["COLORS", "PALETTE", "REFERENCE", "SIGNALS", "axis_label", "describe_
            "plot_bias_tradeoff", "plot_bode", "plot_calibration", "plot_characterization",
            "plot_convergence", "plot_estimation_errors", "plot_estimator_comparison",
            "plot_fig6", "plot_force_estimate", "plot_loop", "plot_loop_comparison",
-           "plot_mdf_bandwidth", "plot_noise_budget", "plot_resolution", "plot_simulation",
+           "plot_mdf_bandwidth", "plot_noise_budget", "plot_replay", "plot_resolution",
+           "plot_simulation", "plot_test_record",
            "plot_sweep", "save_figure", "series_style", "set_caption",
            "si_scale", "signal_label", "subplots", "time_scale"]

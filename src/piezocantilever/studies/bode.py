@@ -13,14 +13,16 @@ from pathlib import Path
 
 import numpy as np
 
+from ..io.naming import label_key
 from ..models import dpm, exact_frequency_response, lpm
 from ..parameters import Sensor
+from ..results import Result
 
 __all__ = ["BodeResult", "bode", "run"]
 
 
 @dataclass(frozen=True)
-class BodeResult:
+class BodeResult(Result):
     """``response`` maps a model name to G(i 2 pi f) in V/N, shape (n_freq,);
     ``loss_factor`` is the hysteretic loss factor eta of the exact curve
     (docs/theory.md section 9.2), which the figure states."""
@@ -28,6 +30,29 @@ class BodeResult:
     freq_hz: np.ndarray  # (n_freq,)
     response: dict
     loss_factor: float | None = None  # eta of the "exact" response [-]
+
+    def columns(self) -> dict:
+        """Frequency, and each model's magnitude [V/N] and unwrapped phase [rad]."""
+        cols = {"frequency_hz": self.freq_hz}
+        for k, g in self.response.items():
+            cols[f"magnitude_{label_key(k)}_v_per_n"] = np.abs(g)
+            cols[f"phase_{label_key(k)}_rad"] = np.unwrap(np.angle(g))
+        return cols
+
+    def max_error_below(self, f_hz: float) -> dict:
+        """Each model's largest |G / G_exact - 1| below ``f_hz``."""
+        ex = self.response["exact"]
+        band = self.freq_hz < f_hz
+        return {k: float(np.max(np.abs(g / ex - 1)[band]))
+                for k, g in self.response.items() if k != "exact"}
+
+    def to_dict(self) -> dict:
+        return {"loss_factor": self.loss_factor,
+                "max_rel_error_below_150khz": self.max_error_below(150e3)}
+
+    def plot(self, **options):
+        from ..plotting import plot_bode
+        return plot_bode(self, **options)
 
 
 def bode(sensor: Sensor, *, f_min: float = 1e3, f_max: float = 1e6, n_freq: int = 800,
@@ -45,17 +70,9 @@ def bode(sensor: Sensor, *, f_min: float = 1e3, f_max: float = 1e6, n_freq: int 
 def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
     from .. import presets
     from ..io import write_csv
-    from ..plotting import plot_bode, save_figure
-    from ..io.naming import label_key
+    from ..plotting import save_figure
     res = bode(presets.prc400(), n_freq=200 if quick else 800)
     out = Path(out_dir)
-    cols = {"frequency_hz": res.freq_hz}
-    for k, g in res.response.items():
-        cols[f"magnitude_{label_key(k)}_v_per_n"] = np.abs(g)
-        cols[f"phase_{label_key(k)}_rad"] = np.unwrap(np.angle(g))
-    write_csv(out / "bode.csv", cols)
-    save_figure(plot_bode(res), out / "bode.png")
-    ex = res.response["exact"]
-    return {"max_rel_error_below_f2": {
-        k: float(np.max(np.abs(g / ex - 1)[res.freq_hz < 150e3]))
-        for k, g in res.response.items() if k != "exact"}}
+    write_csv(out / "bode.csv", res.columns())
+    save_figure(res.plot(), out / "bode.png")
+    return {"max_rel_error_below_f2": res.max_error_below(150e3)}

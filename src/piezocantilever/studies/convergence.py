@@ -17,17 +17,33 @@ import numpy as np
 
 from ..models import FORMS, dpm, exact_frequency_response
 from ..parameters import Sensor
+from ..results import Result
 
 __all__ = ["ConvergenceResult", "convergence", "run"]
 
 
 @dataclass(frozen=True)
-class ConvergenceResult:
+class ConvergenceResult(Result):
     """Errors of DPM-n, arrays of shape (n_max,) per form (keys of FORMS)."""
 
     n: np.ndarray  # (n_max,) mode counts 1..n_max
     static_error: dict  # form -> (n_max,) relative V/f error
     frf_error: dict  # form -> (n_max,) max |G_n - G| / |G(0)| below f_n / 2
+
+    def columns(self) -> dict:
+        """Mode count and each form's static and frequency-response errors."""
+        return {"modes": self.n,
+                **{f"static_error_{f.replace('-', '_')}": self.static_error[f] for f in FORMS},
+                **{f"frf_error_{f.replace('-', '_')}": self.frf_error[f] for f in FORMS}}
+
+    def to_dict(self) -> dict:
+        return {"static_error": {f.replace("-", "_"): v.tolist()
+                                 for f, v in self.static_error.items()},
+                "frf_error": {f.replace("-", "_"): v.tolist() for f, v in self.frf_error.items()}}
+
+    def plot(self, **options):
+        from ..plotting import plot_convergence
+        return plot_convergence(self, **options)
 
 
 def convergence(sensor: Sensor, *, n_max: int = 20, n_freq: int = 200) -> ConvergenceResult:
@@ -51,14 +67,10 @@ def convergence(sensor: Sensor, *, n_max: int = 20, n_freq: int = 200) -> Conver
 def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
     from .. import presets
     from ..io import write_csv
-    from ..plotting import plot_convergence, save_figure
+    from ..plotting import save_figure
     res = convergence(presets.prc400(), n_max=8 if quick else 20,
                       n_freq=40 if quick else 200)
     out = Path(out_dir)
-    write_csv(out / "convergence.csv", {
-        "modes": res.n,
-        **{f"static_error_{f.replace('-', '_')}": res.static_error[f] for f in FORMS},
-        **{f"frf_error_{f.replace('-', '_')}": res.frf_error[f] for f in FORMS}})
-    save_figure(plot_convergence(res), out / "convergence.png")
-    return {"static_error": {f.replace("-", "_"): v.tolist() for f, v in res.static_error.items()},
-            "frf_error": {f.replace("-", "_"): v.tolist() for f, v in res.frf_error.items()}}
+    write_csv(out / "convergence.csv", res.columns())
+    save_figure(res.plot(), out / "convergence.png")
+    return res.to_dict()

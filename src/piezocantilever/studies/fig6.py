@@ -18,9 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..io.naming import label_key
 from ..models import dpm, exact_frequency_response, lpm
 from ..parameters import Sensor
 from ..readout.noise import bridge_johnson_density
+from ..results import Result
 
 __all__ = ["Fig6Result", "fig6", "run"]
 
@@ -28,7 +30,7 @@ MARKERS = ("*", "+", "o")
 
 
 @dataclass(frozen=True)
-class Fig6Result:
+class Fig6Result(Result):
     """Steady-state voltage against force.
 
     ``voltage`` maps a model name to an array of shape (n_force,) [V];
@@ -50,6 +52,36 @@ class Fig6Result:
     step_time: np.ndarray  # (n_time,) [s]
     step_response: dict  # model name -> (n_time,) voltage for a step of step_force [V]
     step_force: float  # [N]
+
+    def columns(self) -> dict:
+        """Force and each model's steady-state voltage (fig6_data.csv)."""
+        cols = {"force_n": self.force}
+        cols.update({f"voltage_{label_key(k)}_v": v for k, v in self.voltage.items()})
+        return cols
+
+    def slope_table(self) -> dict:
+        """Each model's V/f and its error against the exact model, one row per model."""
+        names = list(self.slopes)
+        return {"model": np.array(names, dtype=str),
+                "slope_v_per_n": np.array([self.slopes[k] for k in names]),
+                "error_vs_exact": np.array([self.errors[k] for k in names])}
+
+    def experiment_table(self) -> dict:
+        """The synthetic experiments' forces and voltages, one column per series."""
+        return {"force_n": self.experiment_forces,
+                **{f"series{i + 1}_v": v for i, v in enumerate(self.experiments)}}
+
+    def to_dict(self) -> dict:
+        return {"slopes_v_per_n": self.slopes, "errors_vs_exact": self.errors,
+                "experiment_slopes_v_per_n": self.experiment_slopes[:, 0].tolist(),
+                "experiment_slope_se_v_per_n": self.experiment_slopes[:, 1].tolist(),
+                "noise_bandwidth_hz": self.noise_bandwidth_hz, "noise_rms_v": self.noise_rms_v,
+                "step_final_over_gain": {k: float(v[-1] / (self.slopes[k] * self.step_force))
+                                         for k, v in self.step_response.items()}}
+
+    def plot(self, **options):
+        from ..plotting import plot_fig6
+        return plot_fig6(self, **options)
 
 
 def fig6(sensor: Sensor, *, max_force: float = 1e-6, n_force: int = 51,
@@ -105,28 +137,13 @@ def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
     """Write fig6.png, fig6_data.csv, fig6_slopes.csv; return the slope table."""
     from .. import presets
     from ..io import write_csv
-    from ..plotting import plot_fig6, save_figure
-    from ..io.naming import label_key
-    sensor = presets.prc400()
-    res = fig6(sensor, n_force=11 if quick else 51)
+    from ..plotting import save_figure
+    res = fig6(presets.prc400(), n_force=11 if quick else 51)
     out = Path(out_dir)
-    cols = {"force_n": res.force}
-    cols.update({f"voltage_{label_key(k)}_v": v for k, v in res.voltage.items()})
-    write_csv(out / "fig6_data.csv", cols)
-    names = list(res.slopes)
-    write_csv(out / "fig6_slopes.csv", {
-        "model": np.array(names, dtype=str),
-        "slope_v_per_n": [res.slopes[k] for k in names],
-        "error_vs_exact": [res.errors[k] for k in names]})
-    write_csv(out / "fig6_experiments.csv",
-              {"force_n": res.experiment_forces,
-               **{f"series{i + 1}_v": v for i, v in enumerate(res.experiments)}})
-    save_figure(plot_fig6(res), out / "fig6.png")
-    for k in names:
+    write_csv(out / "fig6_data.csv", res.columns())
+    write_csv(out / "fig6_slopes.csv", res.slope_table())
+    write_csv(out / "fig6_experiments.csv", res.experiment_table())
+    save_figure(res.plot(), out / "fig6.png")
+    for k in res.slopes:
         progress(f"  {k:>6}: {res.slopes[k]:9.2f} V/N  {res.errors[k]:+.3%}")
-    return {"slopes_v_per_n": res.slopes, "errors_vs_exact": res.errors,
-            "experiment_slopes_v_per_n": res.experiment_slopes[:, 0].tolist(),
-            "experiment_slope_se_v_per_n": res.experiment_slopes[:, 1].tolist(),
-            "noise_bandwidth_hz": res.noise_bandwidth_hz, "noise_rms_v": res.noise_rms_v,
-            "step_final_over_gain": {k: float(v[-1] / (res.slopes[k] * res.step_force))
-                                     for k, v in res.step_response.items()}}
+    return res.to_dict()
