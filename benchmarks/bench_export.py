@@ -50,11 +50,11 @@ CASES = (
     ("inverse DPM-4", "estimator", dict(estimator="inverse"), "double"),
     ("inverse DPM-4", "estimator", dict(estimator="inverse"), "single"),
     ("lpm", "estimator", dict(estimator="lpm"), "double"),
-    ("paper DPM-4", "estimator", dict(estimator="paper"), "double"),
+    ("observer DPM-4", "estimator", dict(estimator="observer"), "double"),
     ("MRC-PE + kalman", "controller", dict(controller="mrcpe", estimator="kalman"), "double"),
     ("MRC-PE + kalman", "controller", dict(controller="mrcpe", estimator="kalman"), "single"),
     ("PI + kalman", "controller", dict(controller="pi", estimator="kalman"), "double"),
-    ("MRC-PE + paper", "controller", dict(controller="mrcpe", estimator="paper"), "double"),
+    ("MRC-PE + observer", "controller", dict(controller="mrcpe", estimator="observer"), "double"),
 )
 GOALS_NS = {("kalman DPM-4", "double"): 100.0, ("MRC-PE + kalman", "double"): 300.0}
 

@@ -28,9 +28,8 @@ with warnings.catch_warnings():
     for label in ("inverse", "kalman", "offline"):
         est = make_estimator(label, sensor, dt=DT)
         for name in tests:
-            est.reset()
-            estimates[name][label] = est.update_many(sc["signals"][name]["V_meas"],
-                                                     sc["S_meas"])
+            estimates[name][label] = est.estimate(sc["t"], sc["signals"][name]["V_meas"],
+                                                  sc["S_meas"]).force
 fig = plot_estimator_comparison(
     sc["t"], {name: sc["signals"][name]["force"] for name in tests}, estimates,
     truth="DPM-12-sc", estimator_model="DPM-4-sc",

@@ -66,7 +66,7 @@ def test_filter_is_stable_and_matches_dlsim(sensor, name):
     np.testing.assert_allclose(f, y[:, 0], rtol=1e-9, atol=1e-9 * np.max(np.abs(y[:, 0])))
 
 
-@pytest.mark.parametrize("name", LINEAR + ["paper"])
+@pytest.mark.parametrize("name", LINEAR + ["observer"])
 def test_streaming_equals_batch_and_chunks(sensor, name):
     rng = np.random.default_rng(1)
     v = rng.normal(0, 1e-5, 600)
@@ -166,7 +166,7 @@ def test_kalman_skips_nan_voltage(sensor, static_volts_per_newton):
     assert math.isfinite(est.update(float("nan"), 0.0)) and est.predicted
 
 
-@pytest.mark.parametrize("name", ["inverse", "lpm", "paper", "offline"])
+@pytest.mark.parametrize("name", ["inverse", "lpm", "observer", "offline"])
 def test_others_refuse_nan_naming_rows(sensor, name):
     v = np.zeros(100)
     v[[7, 42]] = np.nan
@@ -174,7 +174,7 @@ def test_others_refuse_nan_naming_rows(sensor, name):
         estimate_force(name, sensor, t=np.arange(100) * DT, voltage=v)
 
 
-@pytest.mark.parametrize("name", ["inverse", "lpm", "paper"])
+@pytest.mark.parametrize("name", ["inverse", "lpm", "observer"])
 def test_streaming_holds_output_on_nan(sensor, name):
     est = make_estimator(name, sensor, dt=DT)
     for _ in range(5):

@@ -30,7 +30,7 @@ def test_exact_inverse_of_its_own_model(sensor, base_input):
     S = 2e-9 * np.sin(2 * np.pi * 25e3 * t) * (1 if base_input == "position" else 5e10)
     V = _record(sensor, F, S, base_input)
     est = make_estimator("offline", sensor, dt=DT, base_input=base_input, bandwidth_hz=None)
-    f = est.update_many(V, S)
+    f = est.invert(V, S)
     assert est.info["anti_stable_poles"] >= 1
     assert np.max(np.abs(f - F)[: n - 600]) < 1e-9 * 100e-9
 
@@ -46,13 +46,7 @@ def test_noise_floor_matches_monte_carlo(sensor):
     pl = sampled_plant(sensor, 4, "position", DT)
     # measured base noise b enters the estimate as -G_b/G_f b: give the inverter b as base
     est = make_estimator("offline", sensor, dt=DT, bandwidth_hz=70e3)
-    f = est.update_many(v, b)
+    f = est.invert(v, b)
     floor = noise_floor(pl, voltage_noise_density=en, base_noise_std=sb, dt=DT,
                         bandwidth_hz=70e3)
     assert np.std(f[1000:-1000]) == pytest.approx(floor, rel=0.05)
-
-
-def test_offline_has_no_streaming_form(sensor):
-    est = make_estimator("offline", sensor, dt=DT)
-    with pytest.raises(ValueError, match="non-causal"):
-        est.update(0.0, 0.0)

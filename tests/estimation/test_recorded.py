@@ -1,4 +1,5 @@
-"""estimate-force: CSV checks, units, NaN rows, Nyquist warning, the simulate -> estimate chain."""
+"""Recorded data: the record reader's checks (one line naming file, row, column and rule),
+units, missing voltages, the Nyquist warning, the simulate -> estimate-force chain."""
 
 import json
 import warnings
@@ -8,8 +9,9 @@ import pytest
 
 from piezocantilever.cli.main import main
 from piezocantilever.estimation import NyquistWarning, make_estimator
-from piezocantilever.estimation.recorded import estimate_from_file, read_recording
-from piezocantilever.io import read_csv, write_csv
+from piezocantilever.errors import InputError
+from piezocantilever.estimation.recorded import RECORDING, estimate_from_file, read_recording
+from piezocantilever.io import Column, Schema, read_table, write_csv
 
 DT = 1e-6
 
@@ -17,6 +19,10 @@ DT = 1e-6
 def _write(path, cols, header=None):
     write_csv(path, cols)
     return path
+
+
+def _read(path, schema=RECORDING):
+    return read_table(path, schema).columns
 
 
 @pytest.fixture
@@ -30,7 +36,7 @@ def good(tmp_path, sensor, static_volts_per_newton):
 
 def test_units_are_converted(tmp_path, good, sensor):
     path, F = good
-    cols = read_csv(path)
+    cols = _read(path)
     mv = _write(tmp_path / "mv.csv", {"time": cols["time"] * 1e6, "voltage": cols["voltage"] * 1e3,
                                       "base_position": cols["base_position"] * 1e9})
     rec = read_recording(mv, units="time=us,voltage=mV,base_position=nm")
@@ -42,16 +48,23 @@ def test_units_are_converted(tmp_path, good, sensor):
 
 
 @pytest.mark.parametrize("cols,match", [
-    ({"t": [0, 1e-6, 2e-6], "voltage": [0, 0, 0]}, r"missing column\(s\) \['time'\]"),
-    ({"time": [0, 1e-6, 2e-6], "volts": [0, 0, 0]}, r"missing column\(s\) \['voltage'\]"),
-    ({"time": [0, 2e-6, 1e-6], "voltage": [0, 0, 0]}, r"time must increase: t\[2\]"),
-    ({"time": [0, 1e-6, 3e-6, 4e-6], "voltage": [0, 0, 0, 0]}, r"not uniformly sampled"),
-    ({"time": [0.0], "voltage": [0.0]}, r"at least 2 data rows"),
+    ({"t": [0, 1e-6, 2e-6], "voltage": [0, 0, 0]}, r"missing column\(s\) time; the file has t"),
+    ({"time": [0, 1e-6, 2e-6], "volts": [0, 0, 0]}, r"missing column\(s\) voltage;"),
+    ({"time": [0, 2e-6, 1e-6], "voltage": [0, 0, 0]},
+     r"data row 3 \(t = .*\) goes back in time; time must increase"),
+    ({"time": [0, 1e-6, 3e-6, 4e-6], "voltage": [0, 0, 0, 0]},
+     r"data row 3 follows a gap of .* \(1 sample missing\?\)"),
+    ({"time": [0.0], "voltage": [0.0]}, r"has 1 data row; recording files need at least 2"),
+    ({"time": [0, 1e-6, 2e-6], "voltage": [0, np.inf, 0]},
+     r"data row 2, column 'voltage': an infinite voltage"),
+    ({"time": [0, 1e-6, 2e-6], "voltage": [0, 0, 0], "base_position": [0, np.nan, 0]},
+     r"data row 2, column 'base_position': the base is NaN or empty"),
 ])
 def test_bad_files_are_refused(tmp_path, cols, match):
     p = _write(tmp_path / "bad.csv", {k: np.asarray(v, float) for k, v in cols.items()})
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(InputError, match=match) as err:
         read_recording(p)
+    assert "\n" not in str(err.value) and "bad.csv" in str(err.value)
 
 
 def test_empty_file(tmp_path):
@@ -64,7 +77,7 @@ def test_empty_file(tmp_path):
 @pytest.mark.parametrize("units,match", [
     ("voltage=nm", r"dimension \[length\], expected V"),
     ("voltage", r"must read COLUMN=UNIT"),
-    ("force=nN", r"unknown column 'force'"),
+    ("speed=nN", r"names 'speed', which recording files do not have"),
     ("base_acceleration=m/s^2", r"does not have"),
 ])
 def test_bad_units(good, units, match):
@@ -73,13 +86,14 @@ def test_bad_units(good, units, match):
 
 
 def test_nan_rows_kalman_skips_others_refuse(tmp_path, good, sensor):
-    cols = read_csv(good[0])
+    cols = dict(_read(good[0]))
+    cols["voltage"] = cols["voltage"].copy()
     cols["voltage"][[10, 11, 500]] = np.nan
     p = _write(tmp_path / "nan.csv", cols)
     rec, res = estimate_from_file(p, sensor, method="kalman")
     assert rec.nan_rows.tolist() == [11, 12, 501]  # 1-based data rows
     assert np.all(np.isfinite(res.force))
-    with pytest.raises(ValueError, match=r"data rows 11, 12, 501 hold NaN"):
+    with pytest.raises(InputError, match=r"data rows 11, 12, 501 hold no voltage"):
         estimate_from_file(p, sensor, method="inverse")
 
 
@@ -103,9 +117,11 @@ def test_simulate_output_is_a_valid_input(tmp_path, capsys):
                  "kalman", "--out", str(out), "--plot", str(tmp_path / "f.png"), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["method"] == "kalman" and summary["samples"] == 1001
-    sim, est = read_csv(run), read_csv(out)
-    assert list(est) == ["time_s", "force_n", "force_std_n"]
-    assert np.max(np.abs(est["force_n"] - sim["force_n"])[-300:]) < 5e-9
+    sim = _read(run)
+    table = read_table(out, Schema("force", (Column("time", "s"), Column("force", "N"),
+                                             Column("force_std", "N"))))
+    assert table.attrs["header"] == ["time_s", "force_n", "force_std_n"]
+    assert np.max(np.abs(table["force"] - sim["force"])[-300:]) < 5e-9
     assert (tmp_path / "f.png").stat().st_size > 0
 
 

@@ -18,7 +18,7 @@ N = 1500  # samples of the test record: the dropouts and the pulse fall inside
 
 
 @pytest.mark.parametrize("base", ["position", "acceleration"])
-@pytest.mark.parametrize("name", ["kalman", "inverse", "lpm", "paper"])
+@pytest.mark.parametrize("name", ["kalman", "inverse", "lpm", "observer"])
 def test_double_precision_agrees_with_the_streaming_estimator(est_design, run_c, rel_error,
                                                               name, base):
     d = est_design(name, base)
@@ -50,7 +50,7 @@ def _other_sensor():
 OTHER = _other_sensor()
 
 
-@pytest.mark.parametrize("name", ["kalman", "inverse", "paper"])
+@pytest.mark.parametrize("name", ["kalman", "inverse", "observer"])
 def test_agreement_on_another_cantilever(est_design, run_c, rel_error, name):
     d = est_design(name, "position", sensor=OTHER)
     cols = estimator_record(d, n=N)

@@ -56,7 +56,7 @@ def _estimator_case(name, base):
 
 @pytest.mark.parametrize("precision", ["double", "single"])
 @pytest.mark.parametrize("name,base", [_estimator_case(n, b) for n in
-                                       ("kalman", "inverse", "lpm", "paper")
+                                       ("kalman", "inverse", "lpm", "observer")
                                        for b in ("position", "acceleration")])
 def test_estimator_compiles_warning_free_and_self_contained(cc, tmp_path, est_design, name,
                                                             base, precision):
@@ -69,7 +69,7 @@ def test_estimator_compiles_warning_free_and_self_contained(cc, tmp_path, est_de
 
 @pytest.mark.parametrize("precision", ["double", "single"])
 @pytest.mark.parametrize("controller,estimator", [("mrcpe", "kalman"), ("pi", "kalman"),
-                                                  ("mrcpe", "paper"), ("pi", "inverse")])
+                                                  ("mrcpe", "observer"), ("pi", "inverse")])
 def test_controller_compiles_warning_free_and_self_contained(cc, tmp_path, ctrl_design,
                                                              controller, estimator, precision):
     d = ctrl_design(controller, estimator)
@@ -81,7 +81,7 @@ def test_controller_compiles_warning_free_and_self_contained(cc, tmp_path, ctrl_
 
 
 def test_every_constant_is_commented_with_a_unit(est_design, ctrl_design):
-    for d in (est_design("kalman"), est_design("paper"), ctrl_design("mrcpe")):
+    for d in (est_design("kalman"), est_design("observer"), ctrl_design("mrcpe")):
         src = generate(d, name="pc_force").source
         decls = re.findall(r"(/\*(?:[^*]|\*(?!/))*\*/)\nstatic const pc_force_real (pc_force_\w+)",
                            src)
@@ -92,12 +92,12 @@ def test_every_constant_is_commented_with_a_unit(est_design, ctrl_design):
 
 
 def test_single_precision_code_has_no_double_literal(est_design):
-    src = generate(est_design("paper"), name="pc_force", precision="single").source
+    src = generate(est_design("observer"), name="pc_force", precision="single").source
     body = re.sub(r"/\*.*?\*/", "", src, flags=re.S)
     # every floating literal carries the f suffix
     lits = re.findall(r"(?<![\w.])(\d+\.\d*(?:e[+-]?\d+)?|\d+e[+-]?\d+)(f?)(?![\w.])", body)
     assert lits and all(suffix == "f" for _, suffix in lits)
-    assert "typedef float pc_force_real;" in generate(est_design("paper"), name="pc_force",
+    assert "typedef float pc_force_real;" in generate(est_design("observer"), name="pc_force",
                                                       precision="single").header
 
 

@@ -46,11 +46,11 @@ def test_each_kind_of_dropout_is_handled_as_in_the_loop(ctrl_design, run_c, rel_
     assert rel_error(out[:, 1], cols["stage_command_v"]) <= 1e-12
 
 
-@pytest.mark.parametrize("estimator", ["paper", "lpm"])
+@pytest.mark.parametrize("estimator", ["observer", "lpm"])
 def test_controller_with_other_estimators(ctrl_design, run_c, rel_error, estimator):
     d = ctrl_design("mrcpe", estimator)
     cols, res = controller_record(d, n=1500)
-    assert res.info["engine"] == ("python" if estimator == "paper" else "compiled")
+    assert res.info["engine"] == ("python" if estimator == "observer" else "compiled")
     out = run_c(d, cols)
     assert rel_error(out[:, 0], cols["force_estimate_n"]) <= 1e-12
     assert rel_error(out[:, 1], cols["stage_command_v"]) <= 1e-12

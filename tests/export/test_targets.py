@@ -104,7 +104,7 @@ def test_controller_json_carries_every_gain(ctrl_design, tmp_path):
 
 def test_vectors_load_with_plain_pandas_and_round_trip(est_design, tmp_path):
     pd = pytest.importorskip("pandas")
-    d = est_design("paper", "position")
+    d = est_design("observer", "position")
     r = export(d, out=tmp_path / "v", name="pc_force", n_samples=500)
     path = r.out / "test_vectors.csv"
     assert not path.read_text().startswith("#")

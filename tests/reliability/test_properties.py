@@ -256,7 +256,7 @@ GOOD = {"--modes": ["1", "2", "4"], "--plant-modes": ["4", "8"], "--duration": [
         "--metrics-start": ["1e-3"], "--noise-scale": ["0", "2"], "--surface": ["1e-6"],
         "--dropout": ["1e-3:1.5e-3"], "--seed": ["3"], "--assumed-stiffness": ["4"],
         "--sample": ["spring:2", "kelvin-voigt:5:1e-4"], "--trajectory": ["ramp:0:1e-7:1e-3"],
-        "--method": ["kalman", "inverse", "lpm", "offline", "paper"], "--units": ["voltage=mV"],
+        "--method": ["kalman", "inverse", "lpm", "offline", "observer"], "--units": ["voltage=mV"],
         "--base-column": ["none", "auto", "position"], "--bandwidth": ["1e4"],
         "--fit": ["offset", "gauge", "offset,thickness"], "--data": ["{data}/rec.csv"],
         "--frf": ["{data}/static.csv"], "--amplifier-voltage-noise": ["4 nV/Hz^0.5"],

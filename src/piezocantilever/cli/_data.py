@@ -21,18 +21,13 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from ..io import Column, Schema, check_uniform_time, read_table, sidecar_path
+from ..io import Column, Schema, read_table, sidecar_path
+from ..estimation.recorded import RECORDING
 from ..limits import check_memory
 
 __all__ = ["RECORDING", "TRAJECTORY", "read_recording", "read_signal", "read_trajectory",
            "data_inputs"]
 
-RECORDING = Schema("recording", (
-    Column("time", "s"), Column("voltage", "V"),
-    Column("base_position", "m", required=False),
-    Column("base_acceleration", "m/s^2", required=False),
-    Column("force", "N", required=False, description="the true tip force of a simulated "
-                                                     "record, for the figure")))
 TRAJECTORY = Schema("trajectory", (Column("time", "s"), Column("force", "N")))
 
 _BYTES_PER_VALUE = 8 * 6  # an input column as read, checked and estimated from (bytes)
@@ -64,40 +59,13 @@ def _check_size(path, flag: str) -> None:
 def read_recording(path, *, units=None, base_column: str = "auto", flag: str = "--data"):
     """A recording file as (:class:`piezocantilever.estimation.recorded.Recording`,
     true force [N] of shape (n_time,), or None when the file has no ``force``
-    column). A simulated record (``simulate --out``) holds the force it was
-    driven by; a measured one does not."""
-    from ..estimation.recorded import Recording
+    column), read by :func:`piezocantilever.estimation.recorded.read_recording`
+    after the memory check. A simulated record (``simulate --out``) holds the
+    force it was driven by; a measured one does not."""
+    from ..estimation.recorded import read_recording as read
     _check_size(path, flag)
-    table = read_table(path, RECORDING, units=units)
-    dt = check_uniform_time(table["time"], source=table.source)
-    choices = {"position": "base_position", "acceleration": "base_acceleration"}
-    if base_column == "auto":
-        col = next((c for c in ("base_acceleration", "base_position") if c in table), None)
-    elif base_column == "none":
-        col = None
-    else:
-        col = choices[base_column]
-        if col not in table:
-            have = ", ".join(table.attrs.get("header") or table.columns)
-            raise InputError(f"{table.source}: --base-column {base_column} needs the column "
-                             f"{col}; the file has {have}")
-    v = table["voltage"]
-    if not np.isfinite(v).any():
-        raise InputError(f"{table.source}: every voltage is NaN or empty; there is nothing "
-                         "to estimate from")
-    bad_v = np.flatnonzero(~np.isfinite(v))
-    if np.isinf(v).any():
-        raise InputError(f"{table.source}: {table.rows(np.isinf(v))}, column 'voltage': "
-                         "an infinite voltage")
-    b = np.zeros_like(v) if col is None else table[col]
-    bad_b = np.flatnonzero(~np.isfinite(b))
-    if bad_b.size:
-        raise InputError(f"{table.source}: {table.rows(bad_b)}, column {col!r}: the base is "
-                         "NaN or empty; only voltages may be missing")
-    rec = Recording(t=table["time"], voltage=v, base=b,
-                    base_input="acceleration" if col == "base_acceleration" else "position",
-                    base_column=col, dt=dt, nan_rows=bad_v + 1)
-    return rec, table.get("force")
+    rec = read(path, units=units, base_column=base_column)
+    return rec, rec.force
 
 
 def read_signal(spec: str, *, unit: str, flag: str):

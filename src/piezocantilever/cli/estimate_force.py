@@ -23,7 +23,7 @@ from ._data import data_inputs, read_recording
 from .common import (add_config_argument, add_modes_argument, add_output_arguments,
                      declare_outputs, finish, load_sensor, note, quantity, save_plot)
 
-METHOD_NAMES = ("kalman", "inverse", "offline", "paper", "lpm")
+METHOD_NAMES = ("kalman", "inverse", "offline", "observer", "lpm")
 # the estimators' work grows as samples x (2 modes)^2: a budget of such steps
 MAX_WORK = 1e10
 MAX_ESTIMATOR_MODES = 40

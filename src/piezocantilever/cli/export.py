@@ -23,7 +23,7 @@ from pathlib import Path
 from .common import (add_config_argument, add_modes_argument, add_output_arguments, emit_json,
                      load_sensor, note, quantity)
 
-ESTIMATORS = ("kalman", "inverse", "lpm", "paper", "offline")
+ESTIMATORS = ("kalman", "inverse", "lpm", "observer", "offline")
 
 
 def _targets(text: str) -> list[str]:

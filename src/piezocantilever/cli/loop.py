@@ -45,7 +45,8 @@ def add_loop_arguments(p) -> None:
                    help="spring:K, kelvin-voigt:K:C or hertz:E_STAR:RADIUS (SI units)")
     p.add_argument("--controller", default="mrcpe", choices=["mrcpe", "pi"],
                    help="stage controller (default mrcpe)")
-    p.add_argument("--estimator", default="kalman", choices=["kalman", "lpm", "inverse", "paper"],
+    p.add_argument("--estimator", default="kalman",
+                   choices=["kalman", "lpm", "inverse", "observer"],
                    help="force estimator (default kalman; the DPM-based ones invert the "
                         "static-correction form)")
     p.add_argument("--rate", type=quantity("Hz", what="--rate"), default=100e3,

@@ -1,15 +1,30 @@
 """Force estimation from the piezoresistor's voltage and the base motion
 (the paper's eqs. 13-25, made to work: docs/theory.md sections 6 and 7).
 
-Estimators, chosen by name in :func:`make_estimator` / :func:`estimate_force`:
-``paper`` (observer-estimated V_o' into the differentiated inverse),
-``inverse`` (causal minimum-phase inverse with a band limit), ``offline``
-(non-causal exact stable inversion of a record), ``kalman`` (force as a
-random-walk state), ``lpm`` (the lumped-model baseline).
+Each estimator is a class, constructed directly with its documented
+parameters; :func:`make_estimator` and :func:`estimate_force` find the class
+by its name:
+
+``kalman``: :class:`KalmanEstimator`, the force as a random-walk state;
+``inverse``: :class:`InverseEstimator`, the causal minimum-phase inverse
+with a band limit; ``observer``: :class:`ObserverEstimator`, the paper's
+path (observer-estimated V_o' into the differentiated inverse); ``lpm``:
+:class:`LPMEstimator`, the lumped-model baseline; ``offline``:
+:class:`OfflineInverter`, the non-causal exact stable inversion of a whole
+record.
 """
 
-from .base import (BASE_INPUTS, METHODS, EstimationError, EstimationResult, ForceEstimator,
-                   LinearFilterEstimator, NyquistWarning, estimate_force, make_estimator)
+from .base import (BASE_INPUTS, METHODS, EstimationError, EstimationResult, Estimator,
+                   ForceEstimator, LinearFilterEstimator, NyquistWarning, estimate_force,
+                   estimator_class, make_estimator)
+from .inverse import InverseEstimator
+from .kalman import KalmanEstimator
+from .lpm import LPMEstimator
+from .observer_inverse import ChatteringWarning, ObserverEstimator
+from .offline import OfflineInverter
 
-__all__ = ["BASE_INPUTS", "METHODS", "EstimationError", "EstimationResult", "ForceEstimator",
-           "LinearFilterEstimator", "NyquistWarning", "estimate_force", "make_estimator"]
+__all__ = ["BASE_INPUTS", "METHODS", "ChatteringWarning", "EstimationError",
+           "EstimationResult", "Estimator", "ForceEstimator", "InverseEstimator",
+           "KalmanEstimator", "LPMEstimator", "LinearFilterEstimator", "NyquistWarning",
+           "ObserverEstimator", "OfflineInverter", "estimate_force", "estimator_class",
+           "make_estimator"]

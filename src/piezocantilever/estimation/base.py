@@ -1,47 +1,73 @@
 """The common interface of the force estimators, the factory that builds them
 by name, and the batch call.
 
-Every estimator is a streaming object: it holds its state between calls and
-takes one sample (``update``) or a chunk (``update_many``) of the measured
-bridge voltage V_o [V] and base signal, returning the tip force [N] along +w
-(docs/theory.md sections 1-2). The base signal is the base displacement S [m] of
-docs/theory.md section 2 (``base_input="position"``) or its acceleration S''
-[m/s^2] (``base_input="acceleration"``), positive along +w.
+Every estimator is a class constructed directly from the sensor and its
+documented options (:class:`~.kalman.KalmanEstimator`,
+:class:`~.inverse.InverseEstimator`, :class:`~.lpm.LPMEstimator`,
+:class:`~.observer_inverse.ObserverEstimator`,
+:class:`~.offline.OfflineInverter`); :func:`make_estimator` only looks the
+class up by its name. Each returns the tip force [N] along +w (docs/theory.md
+sections 1-2) from the measured bridge voltage V_o [V] and a base signal:
+the base displacement S [m] of docs/theory.md section 2
+(``base_input="position"``) or its acceleration S'' [m/s^2]
+(``base_input="acceleration"``), positive along +w.
+
+Two kinds. A :class:`ForceEstimator` is causal and streaming: it holds its
+state between calls and takes one sample (``update``) or a chunk
+(``update_many``). The :class:`~.offline.OfflineInverter` is non-causal: it
+inverts a whole record (``invert``) and has no streaming form. Both give an
+:class:`EstimationResult` over a record through :meth:`Estimator.estimate`.
 
 The linear estimators (``inverse``, ``kalman`` at steady state, ``lpm``)
 are one discrete LTI filter with inputs [voltage, base] and outputs
-[force, ...], returned by :meth:`ForceEstimator.discrete_filter` so that a
-closed loop can compile it into its own kernel.
+[force, ...], their :attr:`LinearFilterEstimator.filter`, so that a closed
+loop or an export can run it in its own kernel.
+
+Band limits. Every band limit and observer bandwidth [Hz] is checked by one
+function, :func:`band_limit`: it must lie in (0, fs/2). Left as None, it is
+the estimator's ``default_bandwidth_hz`` capped at ``DEFAULT_BAND_FRACTION``
+= 1/5 of the sampling rate fs (observer bandwidths at 1/10, where the
+explicit Euler step stays free of oscillation, docs/theory.md section 7.3).
+The causal DPM estimators (``kalman``, ``inverse``, ``observer``) default to
+50 kHz; the ``lpm`` baseline to 20 kHz, below its one mode near 30 kHz for the
+preset, which its two derivatives would otherwise amplify; the zero-phase
+``offline`` inversion to 100 kHz, since it adds no lag.
 """
 
 from __future__ import annotations
 
 import abc
 import importlib
+import inspect
 import math
 import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..models.statespace import DiscreteModel
 from ..errors import EstimationError
+from ..limits import MAX_MODES
+from ..models.statespace import DiscreteModel
 from ..parameters import Sensor
+from .. import validation
 from . import _kernels
 
-__all__ = ["ForceEstimator", "LinearFilterEstimator", "EstimationResult", "EstimationError",
-           "NyquistWarning", "METHODS", "BASE_INPUTS", "make_estimator", "estimate_force",
-           "nyquist_warning"]
+__all__ = ["Estimator", "ForceEstimator", "LinearFilterEstimator", "EstimationResult",
+           "EstimationError", "NyquistWarning", "METHODS", "BASE_INPUTS", "make_estimator",
+           "estimator_class", "estimate_force", "nyquist_warning", "band_limit",
+           "DEFAULT_BAND_FRACTION", "OBSERVER_BAND_FRACTION"]
 
-# name -> module holding a ``build(sensor, *, dt, n_modes, base_input, **options)``
+# name -> "module:class" (imported on first use: the classes import this module)
 METHODS = {
-    "paper": "piezocantilever.estimation.paper",
-    "inverse": "piezocantilever.estimation.inverse",
-    "kalman": "piezocantilever.estimation.kalman",
-    "lpm": "piezocantilever.estimation.lpm",
-    "offline": "piezocantilever.estimation.offline",
+    "observer": "piezocantilever.estimation.observer_inverse:ObserverEstimator",
+    "inverse": "piezocantilever.estimation.inverse:InverseEstimator",
+    "kalman": "piezocantilever.estimation.kalman:KalmanEstimator",
+    "lpm": "piezocantilever.estimation.lpm:LPMEstimator",
+    "offline": "piezocantilever.estimation.offline:OfflineInverter",
 }
 BASE_INPUTS = ("position", "acceleration")
+DEFAULT_BAND_FRACTION = 0.2  # a default band limit is at most this fraction of fs
+OBSERVER_BAND_FRACTION = 0.1  # a default observer bandwidth: omega dt < 1 (theory 7.3)
 
 
 class NyquistWarning(UserWarning):
@@ -61,7 +87,10 @@ def nyquist_warning(omega: np.ndarray, dt: float, *, model: str) -> list[int]:
     f = np.asarray(omega, dtype=float) / (2 * math.pi)
     above = [i + 1 for i, fi in enumerate(f) if fi >= fn]
     if above:
-        lst = ", ".join(f"mode {i} at {f[i - 1] / 1e3:.4g} kHz" for i in above)
+        shown = above[:5]
+        lst = ", ".join(f"mode {i} at {f[i - 1] / 1e3:.4g} kHz" for i in shown)
+        if len(above) > len(shown):
+            lst += f" ... ({len(above)} modes in all)"
         if above[0] == 1:
             advice = ", including the first mode: the record cannot resolve the sensor's " \
                 "dynamics; sample faster than " f"{2 * f[0] / 1e3:.4g} kHz"
@@ -70,13 +99,21 @@ def nyquist_warning(omega: np.ndarray, dt: float, *, model: str) -> list[int]:
                 f"than {2 * f[above[0] - 1] / 1e3:.4g} kHz, or use n_modes = {above[0] - 1})"
         warnings.warn(f"sample rate {1 / dt / 1e3:.4g} kHz: Nyquist frequency {fn / 1e3:.4g} "
                       f"kHz is below {lst} of the {model} model{advice}", NyquistWarning,
-                      stacklevel=3)
+                      stacklevel=4)
     return above
 
 
-def default_band(value, preferred: float, dt: float, fraction: float = 0.2):
-    """``value``, or when None the ``preferred`` band [Hz] capped at ``fraction`` x fs."""
-    return min(preferred, fraction / dt) if value is None else value
+def band_limit(value, *, where: str, dt: float, default_hz: float,
+               fraction: float = DEFAULT_BAND_FRACTION) -> float:
+    """A band limit or bandwidth [Hz] in (0, fs/2): ``value``, or when None
+    ``default_hz`` capped at ``fraction`` x fs (module docstring).
+
+    Raises :class:`~piezocantilever.errors.EstimationError` naming ``where``,
+    the value and the Nyquist frequency.
+    """
+    if value is None:
+        return float(min(default_hz, fraction / dt))
+    return validation.below_nyquist(value, dt, where=where, error=EstimationError)
 
 
 def check_dt(dt) -> float:
@@ -93,14 +130,28 @@ def check_base_input(base_input: str) -> str:
     return base_input
 
 
-class ForceEstimator(abc.ABC):
-    """A streaming tip-force estimator.
+def check_design(sensor, dt, n_modes, base_input) -> tuple[float, int, str]:
+    """The arguments every estimator takes: a Sensor, the sample time [s], the
+    DPM's mode count (1..MAX_MODES) and the base input; returns them checked."""
+    if not isinstance(sensor, Sensor):
+        raise EstimationError(f"sensor must be a Sensor, got {type(sensor).__name__}")
+    dt = check_dt(dt)
+    check_base_input(base_input)
+    if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)) or n_modes < 1:
+        raise EstimationError(f"n_modes = {n_modes!r} must be an integer >= 1")
+    if n_modes > MAX_MODES:
+        raise EstimationError(f"n_modes = {n_modes} is more than {MAX_MODES}, the most modes "
+                              "a DPM is built with (piezocantilever.limits.MAX_MODES)")
+    return dt, int(n_modes), base_input
+
+
+class Estimator(abc.ABC):
+    """A tip-force estimator, designed for one sensor and sample time.
 
     Attributes
     ----------
     name : str
-        ``"paper"``, ``"inverse"``, ``"kalman"``, ``"lpm"`` (or ``"offline"``,
-        which has no streaming form and raises on ``update``).
+        The name :func:`make_estimator` knows it by.
     dt : float
         Sample time [s].
     base_input : str
@@ -108,14 +159,80 @@ class ForceEstimator(abc.ABC):
     notes : tuple of str
         How the estimator was made stable, its band limit, its model: what a
         user must know to trust the number.
-    held : bool
-        True when the last output was held (a NaN input) instead of computed.
+    info : dict
+        JSON-ready facts of the design (model, poles, bandwidths, ...).
     """
 
     name: str = ""
     dt: float = 0.0
     base_input: str = "position"
     notes: tuple[str, ...] = ()
+    info: dict = {}
+    #: whether :meth:`estimate` accepts NaN voltages (it skips their update)
+    skips_missing_voltage: bool = False
+
+    @abc.abstractmethod
+    def _whole_record(self, voltage: np.ndarray, base: np.ndarray):
+        """(force, force_std or None) over a whole record, from the initial state."""
+
+    def estimate(self, t, voltage, base=None) -> "EstimationResult":
+        """Estimate the force over a whole record, from the initial (zero) state.
+
+        Parameters
+        ----------
+        t : array_like, shape (n_time,)
+            Sample instants [s], uniform with step :attr:`dt`.
+        voltage : array_like, shape (n_time,)
+            Bridge output V_o [V].
+        base : array_like, shape (n_time,), optional
+            Base position [m] or acceleration [m/s^2]; a fixed base if omitted.
+
+        Returns
+        -------
+        EstimationResult
+        """
+        t = np.asarray(t, dtype=float).reshape(-1)
+        v = np.asarray(voltage, dtype=float).reshape(-1)
+        b = np.zeros_like(v) if base is None else np.asarray(base, dtype=float).reshape(-1)
+        if v.shape != t.shape or b.shape != t.shape:
+            raise EstimationError(f"t, voltage and base must have the same length; got "
+                                  f"{t.shape[0]}, {v.shape[0]}, {b.shape[0]}")
+        bad = ~(np.isfinite(b) if self.skips_missing_voltage else
+                np.isfinite(v) & np.isfinite(b))
+        if bad.any():
+            what = "a non-finite base" if self.skips_missing_voltage else "NaN"
+            hint = "" if self.skips_missing_voltage else " (the kalman method skips them)"
+            raise EstimationError(f"method {self.name!r} cannot use non-finite samples; rows "
+                                  f"{_rows(np.flatnonzero(bad))} hold {what}{hint}")
+        force, std = self._whole_record(v, b)
+        meta = {"method": self.name, "dt": self.dt, "n_modes": getattr(self, "n_modes", None),
+                "base_input": self.base_input}
+        meta.update(self.info)
+        return EstimationResult(t=t, force=force, force_std=std, method=self.name,
+                                notes=self.notes, metadata=meta)
+
+    def discrete_filter(self) -> DiscreteModel | None:
+        """The estimator as one discrete LTI filter, or None if it is not one.
+
+        Inputs [voltage, base], outputs [force, ...]; sample time :attr:`dt`.
+        """
+        return None
+
+    def __repr__(self) -> str:
+        return f"<{type(self).__name__} {self.name!r} dt={self.dt!r} s>"
+
+
+class ForceEstimator(Estimator):
+    """A causal, streaming tip-force estimator.
+
+    Besides :class:`Estimator`'s attributes:
+
+    Attributes
+    ----------
+    held : bool
+        True when the last output was held (a NaN input) instead of computed.
+    """
+
     held: bool = False
 
     @abc.abstractmethod
@@ -127,15 +244,15 @@ class ForceEstimator(abc.ABC):
         """One sample: voltage [V] and base signal -> force estimate [N]."""
 
     @abc.abstractmethod
-    def update_many(self, voltage: np.ndarray, base: np.ndarray) -> np.ndarray:
-        """A chunk: voltage, base of shape (n_time,) -> force of shape (n_time,) [N]."""
+    def update_many(self, voltage, base, *, out=None) -> np.ndarray:
+        """A chunk: voltage, base of shape (n_time,) -> force of shape (n_time,) [N].
 
-    def discrete_filter(self) -> DiscreteModel | None:
-        """The estimator as one discrete LTI filter, or None if it is nonlinear.
-
-        Inputs [voltage, base], outputs [force, ...]; sample time :attr:`dt`.
+        ``out``, a float64 array of shape (n_time,), receives the force when given.
         """
-        return None
+
+    def _whole_record(self, voltage, base):
+        self.reset()
+        return self.update_many(voltage, base), None
 
     def discrete_predictor(self) -> DiscreteModel | None:
         """What the filter does when the voltage sample is missing, or None.
@@ -150,39 +267,74 @@ class ForceEstimator(abc.ABC):
         """Standard deviation of the force estimate [N], when the method has one."""
         return None
 
-    def __repr__(self) -> str:
-        return f"<{type(self).__name__} {self.name!r} dt={self.dt!r} s>"
-
 
 def _chunk(voltage, base) -> tuple[np.ndarray, np.ndarray]:
-    v = np.ascontiguousarray(np.asarray(voltage, dtype=float).reshape(-1))
-    b = np.ascontiguousarray(np.asarray(base, dtype=float).reshape(-1))
+    """voltage, base as 1-D float64 contiguous arrays (no copy when they already are)."""
+    v = np.ascontiguousarray(voltage, dtype=float).reshape(-1)
+    b = np.ascontiguousarray(base, dtype=float).reshape(-1)
     if b.shape != v.shape:
         raise EstimationError(f"voltage has {v.shape[0]} samples but base has {b.shape[0]}")
     return v, b
 
 
+def all_finite(*arrays: np.ndarray) -> bool:
+    """True when every value is finite, without a full-size temporary: a sum is
+    finite only if all its terms are (a NaN or inf propagates; an overflow
+    of large finite values only sends the caller to its careful path)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        return all(math.isfinite(float(np.add.reduce(a))) for a in arrays)
+
+
+def _out(out, n: int) -> np.ndarray:
+    """``out`` checked as a float64 C-contiguous (n,) array, or a fresh one."""
+    if out is None:
+        return np.empty(n)
+    if not (isinstance(out, np.ndarray) and out.dtype == np.float64 and out.shape == (n,)
+            and out.flags.c_contiguous and out.flags.writeable):
+        raise EstimationError(f"out must be a writable C-contiguous float64 array of shape "
+                              f"({n},), got {getattr(out, 'dtype', type(out).__name__)} of "
+                              f"shape {getattr(out, 'shape', '?')}")
+    return out
+
+
 class LinearFilterEstimator(ForceEstimator):
     """An estimator that is one discrete LTI filter (inputs [voltage, base]).
+
+    Parameters
+    ----------
+    name : str
+        What the estimator is called (:attr:`name`).
+    filt : DiscreteModel
+        The filter: inputs [voltage [V], base [m or m/s^2]], outputs
+        ``output_names`` (the first is the force [N]); must be stable.
+    base_input : {"position", "acceleration"}
+    output_names : tuple of str
+    notes : tuple of str
+    info : dict
 
     Streaming and batch use the same compiled loop
     (:mod:`piezocantilever.estimation._kernels`), in the filter's real modal
     coordinates (tridiagonal: 2x2 rotation blocks) when they are
-    well-conditioned, else the dense form. A NaN voltage or base holds the
-    last output, sets :attr:`held`, and leaves the state untouched.
+    well-conditioned, else the dense form (:attr:`realization`). A NaN
+    voltage or base holds the last output, sets :attr:`held`, and leaves the
+    state untouched. :meth:`update_many` computes the force alone; the other
+    outputs come from :meth:`update_many_all`.
     """
 
     def __init__(self, *, name: str, filt: DiscreteModel, base_input: str,
-                 output_names: tuple[str, ...], notes=(), info=None) -> None:
+                 output_names: tuple[str, ...] = ("force",), notes=(), info=None) -> None:
         self.name = name
         self.dt = float(filt.dt)
-        self.base_input = base_input
+        self.base_input = check_base_input(base_input)
         self._f = DiscreteModel(Ad=np.ascontiguousarray(filt.Ad, dtype=float),
                                 Bd=np.ascontiguousarray(filt.Bd, dtype=float),
                                 C=np.ascontiguousarray(filt.C, dtype=float),
                                 D=np.ascontiguousarray(filt.D, dtype=float), dt=self.dt)
-        if not np.all(np.abs(np.linalg.eigvals(self._f.Ad)) < 1.0):
-            rho = float(np.max(np.abs(np.linalg.eigvals(self._f.Ad))))
+        if not np.all(np.isfinite(self._f.Ad)) or not np.all(np.isfinite(self._f.Bd)):
+            raise EstimationError(f"{name}: the estimator filter holds non-finite values (its "
+                                  "design failed numerically)")
+        rho = float(np.max(np.abs(np.linalg.eigvals(self._f.Ad)))) if self._f.Ad.size else 0.0
+        if not rho < 1.0:
             raise EstimationError(f"{name}: the estimator filter is not stable (spectral "
                                   f"radius {rho!r} >= 1)")
         self.output_names = tuple(output_names)
@@ -192,10 +344,29 @@ class LinearFilterEstimator(ForceEstimator):
         # the dense loop's packed matrices, in the coordinates of the state
         self._fs = self.in_state_coordinates(self._f)
         self._M = _kernels.pack(self._fs.Ad, self._fs.Bd, self._fs.C, self._fs.D)
+        # the force row alone (views of contiguous rows): what update_many computes
+        self._fs_C1 = self._fs.C[:1]
+        self._fs_D1 = self._fs.D[:1]
         self._x = np.zeros(self._f.Ad.shape[0])
         self._y = np.zeros(self._f.C.shape[0])
         self._last = 0.0
         self.held = False
+
+    @property
+    def filter(self) -> DiscreteModel:
+        """The filter as designed: inputs [voltage, base], outputs
+        :attr:`output_names`, sample time :attr:`dt`."""
+        return self._f
+
+    @property
+    def realization(self) -> dict:
+        """What :meth:`update` runs: ``form`` (``"modal"`` or ``"dense"``),
+        ``packed`` (the tridiagonal rows of
+        :func:`~piezocantilever.estimation._kernels.tridiagonal_form`, or None),
+        ``basis`` T (filter state = T @ held state, or None) and ``filter`` (the
+        filter in the coordinates the state is held in)."""
+        return {"form": "dense" if self._tri is None else "modal", "packed": self._tri,
+                "basis": self._T, "filter": self._fs}
 
     def _modal_form(self):
         """The real modal (tridiagonal) form if it reproduces the dense filter.
@@ -204,6 +375,8 @@ class LinearFilterEstimator(ForceEstimator):
         (ill-conditioned eigenvectors) the dense loop is used.
         """
         f = self._f
+        if f.Ad.shape[0] == 0:
+            return None, None
         r = _kernels.tridiagonal_form(f.Ad, f.Bd, f.C, f.D)
         if r is None:
             return None, None
@@ -251,14 +424,38 @@ class LinearFilterEstimator(ForceEstimator):
         return self._last
 
     def _run(self, v, b, y) -> None:
+        """The compiled loop over finite samples; y (n, p) gets the first p outputs."""
         if self._tri is not None:
             _kernels.tri_run(self._tri, self._x, v, b, y)
+        elif y.shape[1] == 1:
+            f = self._fs
+            _kernels.lti_run(f.Ad, f.Bd, self._fs_C1, self._fs_D1, self._x, v, b, y)
         else:
             f = self._fs
             _kernels.lti_run(f.Ad, f.Bd, f.C, f.D, self._x, v, b, y)
 
-    def update_many(self, voltage, base) -> np.ndarray:
-        return self.update_many_all(voltage, base)[:, 0]
+    def update_many(self, voltage, base, *, out=None) -> np.ndarray:
+        v, b = _chunk(voltage, base)
+        n = v.shape[0]
+        force = _out(out, n)
+        if n and all_finite(v, b):
+            if self._y.shape[0] == 1:
+                self._run(v, b, force.reshape(-1, 1))
+                self._y[0] = force[-1]
+            else:
+                # the force row alone for all but the last sample; the last with every
+                # output, so that a hold after this chunk repeats all of them
+                if n > 1:
+                    self._run(v[:-1], b[:-1], force[:-1].reshape(-1, 1))
+                last = np.empty((1, self._y.shape[0]))
+                self._run(v[-1:], b[-1:], last)
+                self._y[:] = last[0]
+                force[-1] = last[0, 0]
+            self._last = float(force[-1])
+            self.held = False
+            return force
+        force[:] = self.update_many_all(v, b)[:, 0]
+        return force
 
     def update_many_all(self, voltage, base) -> np.ndarray:
         """All outputs for a chunk, shape (n_time, n_outputs) (names in ``output_names``)."""
@@ -328,41 +525,44 @@ class EstimationResult:
         return cols
 
 
-def make_estimator(name: str, sensor: Sensor, *, dt: float, n_modes: int = 4,
-                   base_input: str = "position", **options) -> ForceEstimator:
-    """Build a streaming force estimator by name.
+def estimator_class(name: str) -> type:
+    """The estimator class registered under ``name`` (:data:`METHODS`)."""
+    if name not in METHODS:
+        raise EstimationError(f"estimator {name!r} is unknown; choose one of {list(METHODS)}")
+    module, cls = METHODS[name].split(":")
+    return getattr(importlib.import_module(module), cls)
+
+
+def make_estimator(name: str, sensor: Sensor, **options) -> Estimator:
+    """Build a force estimator by name: ``estimator_class(name)(sensor, **options)``.
 
     Parameters
     ----------
-    name : {"paper", "inverse", "kalman", "lpm", "offline"}
+    name : {"kalman", "inverse", "observer", "lpm", "offline"}
+        :class:`~.kalman.KalmanEstimator`, :class:`~.inverse.InverseEstimator`,
+        :class:`~.observer_inverse.ObserverEstimator`,
+        :class:`~.lpm.LPMEstimator` or :class:`~.offline.OfflineInverter`.
     sensor : Sensor
-    dt : float
-        Sample time [s].
-    n_modes : int
-        Modes of the DPM the estimator inverts (ignored by ``lpm``).
-    base_input : {"position", "acceleration"}
-        What the ``base`` signal is: S [m] or S'' [m/s^2].
     **options
-        Method options (see each method's ``build``); an unknown option is an
-        error.
+        The class's parameters (``dt`` [s], ``n_modes``, ``base_input``, and its
+        own); an option the class does not take is an
+        :class:`~piezocantilever.errors.EstimationError` that lists them.
 
     Examples
     --------
     >>> from piezocantilever import presets
     >>> est = make_estimator("kalman", presets.prc400(), dt=1e-6, warn_nyquist=False)
-    >>> est.name
-    'kalman'
+    >>> type(est).__name__, est.name
+    ('KalmanEstimator', 'kalman')
     """
-    if name not in METHODS:
-        raise EstimationError(f"estimator {name!r} is unknown; choose one of {list(METHODS)}")
-    if not isinstance(sensor, Sensor):
-        raise EstimationError(f"sensor must be a Sensor, got {type(sensor).__name__}")
-    dt = check_dt(dt)
-    check_base_input(base_input)
-    if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)) or n_modes < 1:
-        raise EstimationError(f"n_modes = {n_modes!r} must be an integer >= 1")
-    module = importlib.import_module(METHODS[name])
-    return module.build(sensor, dt=dt, n_modes=int(n_modes), base_input=base_input, **options)
+    cls = estimator_class(name)
+    params = inspect.signature(cls).parameters
+    unknown = [k for k in options if k not in params or k == "sensor"]
+    if unknown:
+        known = [k for k, p in params.items() if p.kind is p.KEYWORD_ONLY]
+        raise EstimationError(f"estimator {name!r} has no option {', '.join(map(repr, unknown))}"
+                              f"; its options are {', '.join(known)}")
+    return cls(sensor, **options)
 
 
 def uniform_time(t) -> tuple[np.ndarray, float]:
@@ -387,9 +587,11 @@ def uniform_time(t) -> tuple[np.ndarray, float]:
 
 
 def estimate_force(name: str, sensor: Sensor, *, t, voltage, base=None,
-                   base_input: str = "position", n_modes: int = 4,
                    **options) -> EstimationResult:
     """Estimate the tip force over a whole record (batch call).
+
+    ``make_estimator(name, sensor, dt=dt, **options).estimate(t, voltage, base)``
+    with dt the sample time of ``t``.
 
     Parameters
     ----------
@@ -402,7 +604,8 @@ def estimate_force(name: str, sensor: Sensor, *, t, voltage, base=None,
         Bridge output V_o [V].
     base : array_like, shape (n_time,), optional
         Base position S [m] or acceleration S'' [m/s^2]; a fixed base if omitted.
-    base_input : {"position", "acceleration"}
+    **options
+        The estimator's parameters (``base_input``, ``n_modes``, ...).
 
     Returns
     -------
@@ -423,29 +626,10 @@ def estimate_force(name: str, sensor: Sensor, *, t, voltage, base=None,
     100.0
     """
     t, dt = uniform_time(t)
-    v = np.asarray(voltage, dtype=float).reshape(-1)
-    b = np.zeros_like(v) if base is None else np.asarray(base, dtype=float).reshape(-1)
-    if v.shape != t.shape or b.shape != t.shape:
-        raise EstimationError(f"t, voltage and base must have the same length; got "
-                              f"{t.shape[0]}, {v.shape[0]}, {b.shape[0]}")
-    est = make_estimator(name, sensor, dt=dt, n_modes=n_modes, base_input=base_input, **options)
-    if name == "offline":
-        return est.estimate(t, v, b)
-    if name != "kalman":
-        bad = np.flatnonzero(~(np.isfinite(v) & np.isfinite(b)))
-        if bad.size:
-            raise EstimationError(
-                f"method {name!r} cannot use non-finite samples; rows {_rows(bad)} hold NaN "
-                f"(the kalman method skips them)")
-    std = None
-    if hasattr(est, "run_with_std"):
-        force, std = est.run_with_std(v, b)
-    else:
-        force = est.update_many(v, b)
-    meta = {"method": name, "dt": dt, "n_modes": n_modes, "base_input": base_input}
-    meta.update(getattr(est, "info", {}))
-    return EstimationResult(t=t, force=force, force_std=std, method=name, notes=est.notes,
-                            metadata=meta)
+    if "dt" in options:
+        raise EstimationError("estimate_force takes the sample time from t; do not pass dt")
+    est = make_estimator(name, sensor, dt=dt, **options)
+    return est.estimate(t, voltage, base)
 
 
 def _rows(idx: np.ndarray, limit: int = 10) -> str:

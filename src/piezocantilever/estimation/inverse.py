@@ -45,10 +45,12 @@ import scipy.signal
 from ..models.statespace import DiscreteModel
 from ..parameters import Sensor
 from ._plant import sampled_plant
-from .base import EstimationError, LinearFilterEstimator, default_band, nyquist_warning
+from .base import (EstimationError, LinearFilterEstimator, band_limit, check_design,
+                   nyquist_warning)
 
-__all__ = ["PartialFractions", "inverse_partial_fractions", "InverseEstimator", "build",
-           "series", "butterworth", "modal_realization"]
+__all__ = ["PartialFractions", "inverse_partial_fractions", "InverseEstimator",
+           "series", "butterworth", "modal_realization", "frequency_response",
+           "error_bandwidth", "check_lowpass_order"]
 
 
 @dataclass(frozen=True)
@@ -111,8 +113,40 @@ def inverse_partial_fractions(dm: DiscreteModel, *, reflect: bool) -> PartialFra
         pencil[n, :n] = c
         pencil[n, n] = db
         rb[j] = -np.linalg.det(pencil) / (K * np.prod(lt[j] - np.delete(lt, j)))
-    return PartialFractions(poles=lt, r_v=r, r_b=rb, d_v=1.0 / K, d_b=-db / K, zeros=lam,
-                            reflected=out & reflect, dt=dm.dt)
+    pf = PartialFractions(poles=lt, r_v=r, r_b=rb, d_v=1.0 / K, d_b=-db / K, zeros=lam,
+                          reflected=out & reflect, dt=dm.dt)
+    _check_inverts(dm, pf)
+    return pf
+
+
+INVERSE_TOLERANCE = 1e-6  # |H G| may differ from 1 by this much at the check frequencies
+
+
+def _check_inverts(dm: DiscreteModel, pf: PartialFractions) -> None:
+    """Refuse an inverse that does not invert: |H G| = 1 on the unit circle
+    (exactly for the exact inverse, in magnitude for the reflected one,
+    docs/theory.md section 6.5), checked at a few frequencies up to 0.9 fs/2.
+
+    With many modes the 2n zeros of the sampled model, and the residues formed
+    from products over them, lose their digits (the modes far above fs/2 have
+    poles at the origin to working precision, and their zeros are the roots of
+    a nearly singular pencil): the design is then numerically meaningless.
+    """
+    n = dm.Ad.shape[0]
+    fn = 0.5 / dm.dt
+    freqs = fn * np.array([1e-4, 1e-2, 0.1, 0.5, 0.9])
+    z = np.exp(2j * np.pi * freqs * dm.dt)
+    with np.errstate(all="ignore"):
+        G = frequency_response(dm, freqs)[0]
+        H = pf.d_v + np.sum(pf.r_v[:, None] / (z[None, :] - pf.poles[:, None]), axis=0)
+        dev = np.abs(np.abs(H * G) - 1.0)
+    if not (np.all(np.isfinite(pf.r_v)) and np.all(np.isfinite(pf.r_b))
+            and np.all(dev < INVERSE_TOLERANCE)):
+        worst = float(np.nanmax(np.where(np.isfinite(dev), dev, np.inf)))
+        raise EstimationError(
+            f"the inverse of the sampled {n}-state model does not invert it (| |H G| - 1 | = "
+            f"{worst:.3g} > {INVERSE_TOLERANCE:g} on the unit circle): its zeros cannot be "
+            f"computed to working precision at dt = {dm.dt!r} s; take fewer modes")
 
 
 def modal_realization(pf: PartialFractions) -> DiscreteModel:
@@ -211,46 +245,87 @@ def error_bandwidth(est_filter: DiscreteModel, plant: DiscreteModel, *,
     return {"complex_hz": fc, "magnitude_hz": fm, "low_frequency_delay_s": delay}
 
 
+def check_lowpass_order(order, *, hi: int) -> int:
+    """A Butterworth order, an integer in 1..hi."""
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) \
+            or not 1 <= order <= hi:
+        raise EstimationError(f"lowpass_order = {order!r} must be an integer in 1..{hi}")
+    return int(order)
+
+
 class InverseEstimator(LinearFilterEstimator):
-    """The causal minimum-phase inverse with a Butterworth band limit.
-
-    Attributes (besides :class:`ForceEstimator`'s): ``poles_rad_s`` the
-    continuous equivalents log(p)/dt of the inverse's poles (before the
-    low-pass), ``zeros_rad_s`` those of G's zeros, ``reflected`` which were
-    reflected, ``bandwidth`` the error bandwidths of :func:`error_bandwidth`.
-    """
-
-
-def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "position",
-          bandwidth_hz: float | None = None, lowpass_order: int = 4,
-          warn_nyquist: bool = True) -> InverseEstimator:
-    """The ``inverse`` estimator (module docstring).
+    """The causal minimum-phase inverse with a Butterworth band limit (module
+    docstring; docs/theory.md section 6.5).
 
     Parameters
     ----------
+    sensor : Sensor
+    dt : float
+        Sample time [s].
+    n_modes : int, default 4
+        Modes of the DPM it inverts (static-correction realisation),
+        1..:data:`piezocantilever.limits.MAX_MODES`.
+    base_input : {"position", "acceleration"}, default "position"
     bandwidth_hz : float, optional
-        Cut-off of the Butterworth band limit [Hz], below Nyquist; default
-        50 kHz, or fs/5 if that is lower.
-    lowpass_order : int
+        Cut-off of the Butterworth band limit [Hz], in (0, fs/2); default
+        :attr:`default_bandwidth_hz` = 50 kHz, capped at fs/5
+        (:func:`~piezocantilever.estimation.base.band_limit`).
+    lowpass_order : int, default 4
         Its order (1-8); the inverse is biproper, so any order >= 1 bounds
         the noise gain.
+    warn_nyquist : bool, default True
+        Warn when model modes lie above the Nyquist frequency.
+
+    Attributes
+    ----------
+    poles_rad_s, zeros_rad_s : ndarray, complex
+        Continuous equivalents log(p)/dt of the inverse's poles (before the
+        low-pass) and of G's zeros [rad/s].
+    reflected : ndarray of bool
+        Which zeros were reflected.
+    bandwidth : dict
+        The error bandwidths of :func:`error_bandwidth`.
+
+    Examples
+    --------
+    >>> from piezocantilever import presets
+    >>> est = InverseEstimator(presets.prc400(), dt=1e-6, warn_nyquist=False)
+    >>> est.info["minimum_phase"]
+    False
     """
-    bandwidth_hz = default_band(bandwidth_hz, 50e3, dt)
-    if not (isinstance(bandwidth_hz, (int, float)) and math.isfinite(bandwidth_hz)
-            and 0 < bandwidth_hz < 0.5 / dt):
-        raise EstimationError(f"bandwidth_hz = {bandwidth_hz!r} Hz must lie in (0, "
-                              f"{0.5 / dt:.6g}) Hz, below the Nyquist frequency")
-    if isinstance(lowpass_order, bool) or not isinstance(lowpass_order, int) \
-            or not 1 <= lowpass_order <= 8:
-        raise EstimationError(f"lowpass_order = {lowpass_order!r} must be an integer in 1..8")
-    plant = sampled_plant(sensor, n_modes, base_input, dt)
-    if warn_nyquist:
-        nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
-    pf = inverse_partial_fractions(plant.discrete, reflect=True)
-    inv = modal_realization(pf)
-    filt = series(inv, butterworth(lowpass_order, bandwidth_hz, dt))
-    bw = error_bandwidth(filt, plant.discrete)
-    w1 = float(plant.omega[0])
+
+    name = "inverse"
+    default_bandwidth_hz = 50e3
+
+    def __init__(self, sensor: Sensor, *, dt: float, n_modes: int = 4,
+                 base_input: str = "position", bandwidth_hz: float | None = None,
+                 lowpass_order: int = 4, warn_nyquist: bool = True) -> None:
+        dt, n_modes, base_input = check_design(sensor, dt, n_modes, base_input)
+        bandwidth_hz = band_limit(bandwidth_hz, where="bandwidth_hz", dt=dt,
+                                  default_hz=self.default_bandwidth_hz)
+        lowpass_order = check_lowpass_order(lowpass_order, hi=8)
+        plant = sampled_plant(sensor, n_modes, base_input, dt)
+        if warn_nyquist:
+            nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
+        pf = inverse_partial_fractions(plant.discrete, reflect=True)
+        inv = modal_realization(pf)
+        filt = series(inv, butterworth(lowpass_order, bandwidth_hz, dt))
+        bw = error_bandwidth(filt, plant.discrete)
+        notes, info, (zc, pc) = _describe(pf, bw, n_modes=n_modes, dt=dt,
+                                          bandwidth_hz=bandwidth_hz,
+                                          lowpass_order=lowpass_order,
+                                          w1=float(plant.omega[0]))
+        super().__init__(name=self.name, filt=filt, base_input=base_input,
+                         output_names=("force",), notes=notes, info=info)
+        self.n_modes = n_modes
+        self.poles_rad_s = pc
+        self.zeros_rad_s = zc
+        self.reflected = pf.reflected
+        self.bandwidth = bw
+
+
+def _describe(pf, bw, *, n_modes, dt, bandwidth_hz, lowpass_order, w1):
+    """The inverse's notes and info, and the continuous zeros and poles [rad/s]."""
     # continuous equivalents; a pole or zero at z = 0 (the one-sample memory of a
     # base-position input) is a pure delay with no continuous equivalent: left out
     zc = np.log(pf.zeros[pf.zeros != 0].astype(complex)) / dt
@@ -281,10 +356,4 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
             "reflected_zeros_rad_s": [[z.real, z.imag] for z in refl],
             "minimum_phase": bool(not pf.reflected.any()), "bandwidth_hz": float(bandwidth_hz),
             "lowpass_order": lowpass_order, "error_bandwidth": bw}
-    est = InverseEstimator(name="inverse", filt=filt, base_input=base_input,
-                           output_names=("force",), notes=notes, info=info)
-    est.poles_rad_s = pc
-    est.zeros_rad_s = zc
-    est.reflected = pf.reflected
-    est.bandwidth = bw
-    return est
+    return notes, info, (zc, pc)

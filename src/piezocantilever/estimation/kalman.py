@@ -40,35 +40,98 @@ import numba
 import numpy as np
 import scipy.linalg
 
+from .. import validation
 from ..models.statespace import DiscreteModel
 from ..parameters import Sensor
 from ..readout.noise import bridge_johnson_density
 from . import _kernels
 from ._plant import sampled_plant
-from .base import EstimationError, LinearFilterEstimator, _chunk, default_band, nyquist_warning
+from .base import (EstimationError, LinearFilterEstimator, _chunk, _out, all_finite, band_limit,
+                   check_design, nyquist_warning)
 
-__all__ = ["KalmanEstimator", "build", "FORCE_MODELS"]
+__all__ = ["KalmanEstimator", "FORCE_MODELS"]
 
 FORCE_MODELS = ("random-walk", "integrated-random-walk")
 
 
 class KalmanEstimator(LinearFilterEstimator):
-    """Steady-state Kalman force estimator (see the module docstring).
+    """Steady-state Kalman force estimator (module docstring; docs/theory.md
+    section 6.7).
 
-    Outputs of :meth:`discrete_filter`: ``force`` [N], ``tip_deflection`` [m]
-    (the estimated w_L), and ``force_rate`` [N/s] for the integrated random
-    walk. Built by :func:`build` / ``make_estimator("kalman", ...)``.
+    Parameters
+    ----------
+    sensor : Sensor
+    dt : float
+        Sample time [s].
+    n_modes : int, default 4
+        Modes of the DPM (static-correction realisation, exact static gain),
+        1..:data:`piezocantilever.limits.MAX_MODES`; the filter has 2 n_modes
+        + 1 (+1 for a position input, +1 for the integrated random walk)
+        states.
+    base_input : {"position", "acceleration"}, default "position"
+    bandwidth_hz : float, optional
+        Target estimation bandwidth f_c [Hz], in (0, fs/2), which sets the
+        random-walk intensity (module docstring); default
+        :attr:`default_bandwidth_hz` = 50 kHz, capped at fs/5
+        (:func:`~piezocantilever.estimation.base.band_limit`). Ignored when
+        ``process_noise`` is given.
+    force_model : {"random-walk", "integrated-random-walk"}, default "random-walk"
+    process_noise : float, optional
+        Random-walk intensity q [N^2/s] (or [N^2/s^3] for the integrated
+        walk); default from ``bandwidth_hz``.
+    voltage_noise_density : float, optional
+        One-sided V_o noise density [V/sqrt(Hz)]; default the bridge's Johnson
+        noise at ``temperature``.
+    base_noise_std : float, optional
+        RMS noise of the base signal per sample [m or m/s^2]; default 0.1 nm
+        for a position input, 0 for an acceleration input.
+    temperature : float, default 300
+        Bridge temperature [K] for the default voltage noise.
+    warn_nyquist : bool, default True
+        Warn (:class:`~piezocantilever.estimation.NyquistWarning`) when model
+        modes lie above the Nyquist frequency.
+
+    Notes
+    -----
+    Outputs of :attr:`filter`: ``force`` [N], ``tip_deflection`` [m] (the
+    estimated w_L), and ``force_rate`` [N/s] for the integrated random walk.
+    A NaN voltage skips the measurement update (:attr:`predicted`).
+
+    Examples
+    --------
+    >>> from piezocantilever import presets
+    >>> est = KalmanEstimator(presets.prc400(), dt=1e-6, bandwidth_hz=20e3,
+    ...                       warn_nyquist=False)
+    >>> est.output_names
+    ('force', 'tip_deflection')
     """
 
-    def __init__(self, *, filt, predict, base_input, output_names, notes, info, cov) -> None:
-        super().__init__(name="kalman", filt=filt, base_input=base_input,
-                         output_names=output_names, notes=notes, info=info)
+    name = "kalman"
+    default_bandwidth_hz = 50e3
+    skips_missing_voltage = True
+
+    def __init__(self, sensor: Sensor, *, dt: float, n_modes: int = 4,
+                 base_input: str = "position", bandwidth_hz: float | None = None,
+                 force_model: str = "random-walk", process_noise: float | None = None,
+                 voltage_noise_density: float | None = None,
+                 base_noise_std: float | None = None, temperature: float = 300.0,
+                 warn_nyquist: bool = True) -> None:
+        d = _design(sensor, dt=dt, n_modes=n_modes, base_input=base_input,
+                    bandwidth_hz=bandwidth_hz, force_model=force_model,
+                    process_noise=process_noise, voltage_noise_density=voltage_noise_density,
+                    base_noise_std=base_noise_std, temperature=temperature,
+                    warn_nyquist=warn_nyquist, default_hz=self.default_bandwidth_hz)
+        super().__init__(name=self.name, filt=d["filt"], base_input=base_input,
+                         output_names=d["names"], notes=d["notes"], info=d["info"])
+        self.n_modes = int(n_modes)
         # prediction-only matrices: as built (the filter's coordinates), and in the
         # coordinates the state is held in
-        self._pred = predict
-        self._p = self.in_state_coordinates(predict)
+        self._pred = d["pred"]
+        self._p = self.in_state_coordinates(self._pred)
+        self._p_C1 = self._p.C[:1]
+        self._p_D1 = self._p.D[:1]
         self._Mp = _kernels.pack(self._p.Ad, self._p.Bd, self._p.C, self._p.D)
-        self._cov = cov  # dict: F, Q, H, R, K, P_prior, i_force
+        self._cov = d["cov"]  # dict: F, Q, H, R, K, P_prior, i_force
         self.predicted = False
 
     def discrete_predictor(self) -> DiscreteModel:
@@ -105,9 +168,17 @@ class KalmanEstimator(LinearFilterEstimator):
         self._last = _kernels.lti_step(self._Mp, self._x, 0.0, base, self._y)
         return self._last
 
+    def update_many(self, voltage, base, *, out=None) -> np.ndarray:
+        v, b = _chunk(voltage, base)
+        if all_finite(v):
+            return super().update_many(v, b, out=out)
+        force = _out(out, v.shape[0])
+        force[:] = self.update_many_all(v, b)[:, 0]
+        return force
+
     def update_many_all(self, voltage, base) -> np.ndarray:
         v, b = _chunk(voltage, base)
-        if not np.isnan(v).any():
+        if all_finite(v) or not np.isnan(v).any():
             return super().update_many_all(v, b)
         f, p = self._fs, self._p
         y = np.empty((v.shape[0], f.C.shape[0]))
@@ -115,6 +186,10 @@ class KalmanEstimator(LinearFilterEstimator):
         if v.shape[0]:
             self._last = float(y[-1, 0])
         return y
+
+    def _whole_record(self, voltage, base):
+        self.reset()
+        return self.run_with_std(voltage, base)
 
     def run_with_std(self, voltage, base) -> tuple[np.ndarray, np.ndarray]:
         """Force (n_time,) [N] and its standard deviation (n_time,) [N].
@@ -124,7 +199,7 @@ class KalmanEstimator(LinearFilterEstimator):
         over the gap) is propagated until it has returned to the steady value.
         """
         v, b = _chunk(voltage, base)
-        force = self.update_many_all(v, b)[:, 0]
+        force = self.update_many(v, b)
         std = np.full(v.shape[0], self.force_std())
         gaps = np.flatnonzero(np.isnan(v))
         if gaps.size:
@@ -199,57 +274,23 @@ def _stationary_covariance(A: np.ndarray, Q: np.ndarray) -> np.ndarray:
     return S
 
 
-def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "position",
-          bandwidth_hz: float | None = None, force_model: str = "random-walk",
-          process_noise: float | None = None, voltage_noise_density: float | None = None,
-          base_noise_std: float | None = None, temperature: float = 300.0,
-          warn_nyquist: bool = True) -> KalmanEstimator:
-    """The steady-state Kalman force estimator.
-
-    Parameters
-    ----------
-    sensor : Sensor
-    dt : float
-        Sample time [s].
-    n_modes : int
-        Modes of the DPM (static-correction realisation, exact static gain).
-    base_input : {"position", "acceleration"}
-    bandwidth_hz : float, optional
-        Target estimation bandwidth f_c [Hz], which sets the random-walk
-        intensity (module docstring); default 50 kHz, or fs/5 if that is
-        lower. Ignored when ``process_noise`` is given.
-    force_model : {"random-walk", "integrated-random-walk"}
-    process_noise : float, optional
-        Random-walk intensity q [N^2/s] (or [N^2/s^3] for the integrated walk).
-    voltage_noise_density : float, optional
-        One-sided V_o noise density [V/sqrt(Hz)]; default the bridge's Johnson
-        noise at ``temperature`` [K].
-    base_noise_std : float, optional
-        RMS noise of the base signal per sample [m or m/s^2]; default 0.1 nm
-        for a position input, 0 for an acceleration input.
-    warn_nyquist : bool
-        Warn when model modes lie above the Nyquist frequency.
-
-    Returns
-    -------
-    KalmanEstimator
-    """
+def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, force_model, process_noise,
+            voltage_noise_density, base_noise_std, temperature, warn_nyquist,
+            default_hz) -> dict:
+    """The filter, its predictor, covariances, notes and info (module docstring)."""
+    dt, n_modes, base_input = check_design(sensor, dt, n_modes, base_input)
     if force_model not in FORCE_MODELS:
         raise EstimationError(f"force_model = {force_model!r} must be one of "
                               f"{list(FORCE_MODELS)}")
-    bandwidth_hz = default_band(bandwidth_hz, 50e3, dt)
-    if not (isinstance(bandwidth_hz, (int, float)) and math.isfinite(bandwidth_hz)
-            and 0 < bandwidth_hz < 0.5 / dt):
-        raise EstimationError(f"bandwidth_hz = {bandwidth_hz!r} Hz must lie in (0, "
-                              f"{0.5 / dt:.6g}) Hz, below the Nyquist frequency")
-    en = bridge_johnson_density(sensor, temperature=temperature) \
-        if voltage_noise_density is None else float(voltage_noise_density)
-    if not (math.isfinite(en) and en > 0):
-        raise EstimationError(f"voltage_noise_density = {en!r} V/sqrt(Hz) must be positive")
+    bandwidth_hz = band_limit(bandwidth_hz, where="bandwidth_hz", dt=dt, default_hz=default_hz)
+    en = bridge_johnson_density(sensor, temperature=validation.positive(
+        temperature, where="temperature", unit="K", error=EstimationError)) \
+        if voltage_noise_density is None else validation.positive(
+            voltage_noise_density, where="voltage_noise_density", unit="V/sqrt(Hz)",
+            error=EstimationError)
     sb = (0.1e-9 if base_input == "position" else 0.0) if base_noise_std is None \
-        else float(base_noise_std)
-    if not (math.isfinite(sb) and sb >= 0):
-        raise EstimationError(f"base_noise_std = {sb!r} must be >= 0")
+        else validation.nonnegative(base_noise_std, where="base_noise_std",
+                                    error=EstimationError)
     plant = sampled_plant(sensor, n_modes, base_input, dt)
     if warn_nyquist:
         nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
@@ -262,9 +303,7 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
     if process_noise is None:
         q = (wc / S) ** 2 * r_c if not irw else wc ** 4 * r_c / S ** 2
     else:
-        q = float(process_noise)
-        if not (math.isfinite(q) and q > 0):
-            raise EstimationError(f"process_noise = {q!r} must be positive")
+        q = validation.positive(process_noise, where="process_noise", error=EstimationError)
     nf = 2 if irw else 1
     nz = nx + nf
     F = np.zeros((nz, nz))
@@ -288,7 +327,12 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
     Db = dm.D[:, 1]
     H = Hfull[[0]]
     R = np.array([[en ** 2 / (2 * dt) + (sb * Db[0]) ** 2]])
-    P = scipy.linalg.solve_discrete_are(F.T, H.T, Q, R)
+    try:
+        P = scipy.linalg.solve_discrete_are(F.T, H.T, Q, R)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise EstimationError(f"kalman: the Riccati equation of the DPM-{n_modes} filter at "
+                              f"dt = {dt!r} s has no stabilising solution ({exc}); take fewer "
+                              "modes") from None
     P = (P + P.T) / 2
     K = P @ H.T / (H @ P @ H.T + R)[0, 0]  # (nz, 1)
     ImKH = np.eye(nz) - K @ H
@@ -332,5 +376,5 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
             "static_sensitivity": S,
             "filter_poles_rad_s": [[z.real, z.imag] for z in poles]}
     cov = {"F": F, "Q": Q, "H": H, "R": R[0, 0], "K": K, "P_prior": P, "i_force": nx}
-    return KalmanEstimator(filt=filt, predict=pred, base_input=base_input,
-                           output_names=names, notes=notes, info=info, cov=cov)
+    return {"filt": filt, "pred": pred, "names": names, "notes": notes, "info": info,
+            "cov": cov}

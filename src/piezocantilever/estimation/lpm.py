@@ -30,55 +30,83 @@ from ..models import lpm
 from ..models.statespace import LinearModel
 from ..parameters import Sensor
 from ._plant import position_input
-from .base import EstimationError, LinearFilterEstimator, default_band, nyquist_warning
+from .base import LinearFilterEstimator, band_limit, check_design, nyquist_warning
 
-__all__ = ["build"]
+__all__ = ["LPMEstimator"]
 
 
-def build(sensor: Sensor, *, dt: float, n_modes: int = 1, base_input: str = "position",
-          bandwidth_hz: float | None = None, warn_nyquist: bool = True) -> LinearFilterEstimator:
-    """The ``lpm`` estimator (module docstring); ``n_modes`` is ignored (the LPM has one).
+class LPMEstimator(LinearFilterEstimator):
+    """The lumped-model baseline (module docstring; docs/theory.md section 5.3).
 
     Parameters
     ----------
+    sensor : Sensor
+    dt : float
+        Sample time [s].
+    n_modes : int, optional
+        Accepted so that every estimator takes the same call, and not used:
+        the LPM has one mode.
+    base_input : {"position", "acceleration"}, default "position"
     bandwidth_hz : float, optional
-        Cut-off omega_c / 2 pi of the Butterworth band limit [Hz]; default
-        20 kHz, or fs/5 if that is lower.
+        Cut-off omega_c / 2 pi of the Butterworth band limit [Hz], in (0, fs/2);
+        default :attr:`default_bandwidth_hz` = 20 kHz, capped at fs/5
+        (:func:`~piezocantilever.estimation.base.band_limit`).
+    warn_nyquist : bool, default True
+        Warn when the LPM's mode lies above the Nyquist frequency.
+
+    Notes
+    -----
+    Its static estimate is f (2L - L1 - L2) / (2L): for a resistor on [0, L/3]
+    a relative error of exactly 1/1.2 - 1 (docs/theory.md section 5.3).
+
+    Examples
+    --------
+    >>> from piezocantilever import presets
+    >>> est = LPMEstimator(presets.prc400(), dt=1e-6)
+    >>> est.filter.Ad.shape
+    (3, 3)
     """
-    bandwidth_hz = default_band(bandwidth_hz, 20e3, dt)
-    if not (isinstance(bandwidth_hz, (int, float)) and math.isfinite(bandwidth_hz)
-            and 0 < bandwidth_hz < 0.5 / dt):
-        raise EstimationError(f"bandwidth_hz = {bandwidth_hz!r} Hz must lie in (0, "
-                              f"{0.5 / dt:.6g}) Hz, below the Nyquist frequency")
-    rz = lpm(sensor).realization
-    if warn_nyquist:
-        nyquist_warning(np.array([math.sqrt(-rz.A[1, 0])]), dt, model="LPM")
-    A, B = rz.A, rz.B
-    sv = float(rz.C[rz.output_index("voltage"), 0])  # V per m of tip deflection
-    meff = 1.0 / B[1, 1]
-    mb = -B[1, 0] * meff
-    a0, a1 = -A[1, 0], -A[1, 1]
-    wc = 2 * math.pi * bandwidth_hz
-    b0, b1 = wc ** 2, math.sqrt(2) * wc
-    dv = meff * wc ** 2 / sv
-    nv1, nv0 = dv * (a1 - b1), dv * (a0 - b0)
-    # the base enters as S''; a position input is turned into it by the centred
-    # second difference (estimation._plant.position_input), as for the DPM
-    ds, ns1, ns0 = 0.0, 0.0, mb * wc ** 2
-    lm = LinearModel(A=np.array([[0.0, -b0], [1.0, -b1]]),
-                     B=np.array([[nv0, ns0], [nv1, ns1]]), C=np.array([[0.0, 1.0]]),
-                     D=np.array([[dv, ds]]), input_names=("voltage", "base"),
-                     output_names=("force",), state_names=("l1", "l2"), name="LPM inverse")
-    k = sensor.stiffness
-    notes = ("LPM baseline: w_L = V_o / S_v with the LPM's uniform-stress sensitivity, one-mode "
-             "dynamics inverted",
-             f"band limit: Butterworth order 2 at {bandwidth_hz:.6g} Hz (makes the two "
-             "derivatives proper)",
-             f"static estimate f = k V_o / S_v with k = {k:.4g} N/m, S_v = {sv:.4g} V/m")
-    info = {"model": "LPM", "static_sensitivity": sv / k, "bandwidth_hz": float(bandwidth_hz),
-            "m_eff": meff, "m_b": mb}
-    filt = lm.discretize(dt)
-    if base_input == "position":
-        filt = position_input(filt, base_column=1)
-    return LinearFilterEstimator(name="lpm", filt=filt, base_input=base_input,
-                                 output_names=("force",), notes=notes, info=info)
+
+    name = "lpm"
+    default_bandwidth_hz = 20e3
+
+    def __init__(self, sensor: Sensor, *, dt: float, n_modes: int | None = None,
+                 base_input: str = "position", bandwidth_hz: float | None = None,
+                 warn_nyquist: bool = True) -> None:
+        dt, _, base_input = check_design(sensor, dt, 1 if n_modes is None else n_modes,
+                                         base_input)
+        bandwidth_hz = band_limit(bandwidth_hz, where="bandwidth_hz", dt=dt,
+                                  default_hz=self.default_bandwidth_hz)
+        rz = lpm(sensor).realization
+        if warn_nyquist:
+            nyquist_warning(np.array([math.sqrt(-rz.A[1, 0])]), dt, model="LPM")
+        A, B = rz.A, rz.B
+        sv = float(rz.C[rz.output_index("voltage"), 0])  # V per m of tip deflection
+        meff = 1.0 / B[1, 1]
+        mb = -B[1, 0] * meff
+        a0, a1 = -A[1, 0], -A[1, 1]
+        wc = 2 * math.pi * bandwidth_hz
+        b0, b1 = wc ** 2, math.sqrt(2) * wc
+        dv = meff * wc ** 2 / sv
+        nv1, nv0 = dv * (a1 - b1), dv * (a0 - b0)
+        # the base enters as S''; a position input is turned into it by the centred
+        # second difference (estimation._plant.position_input), as for the DPM
+        ds, ns1, ns0 = 0.0, 0.0, mb * wc ** 2
+        lm = LinearModel(A=np.array([[0.0, -b0], [1.0, -b1]]),
+                         B=np.array([[nv0, ns0], [nv1, ns1]]), C=np.array([[0.0, 1.0]]),
+                         D=np.array([[dv, ds]]), input_names=("voltage", "base"),
+                         output_names=("force",), state_names=("l1", "l2"), name="LPM inverse")
+        k = sensor.stiffness
+        notes = ("LPM baseline: w_L = V_o / S_v with the LPM's uniform-stress sensitivity, "
+                 "one-mode dynamics inverted",
+                 f"band limit: Butterworth order 2 at {bandwidth_hz:.6g} Hz (makes the two "
+                 "derivatives proper)",
+                 f"static estimate f = k V_o / S_v with k = {k:.4g} N/m, S_v = {sv:.4g} V/m")
+        info = {"model": "LPM", "static_sensitivity": sv / k,
+                "bandwidth_hz": float(bandwidth_hz), "m_eff": meff, "m_b": mb}
+        filt = lm.discretize(dt)
+        if base_input == "position":
+            filt = position_input(filt, base_column=1)
+        super().__init__(name=self.name, filt=filt, base_input=base_input,
+                         output_names=("force",), notes=notes, info=info)
+        self.n_modes = 1

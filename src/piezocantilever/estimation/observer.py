@@ -7,11 +7,20 @@ Variable-structure observer (VSO), for a measured q(t), q~ = q - q^::
 
     q^' = p + k0 q~,     p' = k1 sgn(q~) + k2 q~,     estimate of q' = p + k0 q~
 
-The error dynamics are q~'' + k0 q~' + k2 q~ + k1 sgn(q~) = q'': the
-switching term dominates the unknown q'' only if k1 > sup |q''|, which is
-the convergence condition checked here (a sliding mode on q~ = 0 is then
-reached in finite time for the continuous observer; k0, k2 > 0 make the
-linear part Hurwitz). Discrete implementation: explicit Euler at the
+The error dynamics are q~'' + k0 q~' + k2 q~ + k1 sgn(q~) = q''; k0, k2 > 0
+make the linear part Hurwitz. The gain condition checked here, k1 >
+sup |q''| (the paper's), is necessary and not sufficient (docs/theory.md
+section 7.2, and section 15, item 11): it makes the zero error an
+equilibrium for every admissible signal (Filippov: the switching term can
+balance any q'' in [-k1, k1] there), where the derivative estimate is exact.
+It does not give finite-time sliding: the switching acts on q~, whose
+derivative is continuous, so the error crosses q~ = 0 wherever q~' != 0 and
+no sliding motion exists on that line. For a constant q'' the error decays
+to zero asymptotically; for a time-varying q'' it is bounded like the linear
+observer's, whose derivative error follows q'' through s / (s^2 + k0 s + k2)
+(peak gain 1 / k0). Finite-time exactness needs switching on a
+relative-degree-one variable, as in Levant's differentiator below.
+Discrete implementation: explicit Euler at the
 sample time dt. Trade-off: the switching term makes p jump by k1 dt every
 sample (chattering of the derivative estimate of that size, at up to half
 the sample rate), and the linear gains pass measurement noise of rms sigma
@@ -104,7 +113,8 @@ class VariableStructureObserver(_Differentiator):
     k0 : float
         Output-injection gain [1/s].
     k1 : float
-        Switching gain [units of q / s^2]; must exceed ``bound``.
+        Switching gain [units of q / s^2]; must exceed ``bound`` (necessary,
+        not sufficient, for an exact derivative: module docstring).
     k2 : float
         Linear integral gain [1/s^2].
     bound : float, optional
@@ -131,8 +141,8 @@ class VariableStructureObserver(_Differentiator):
             if not self.k1 > b:
                 raise EstimationError(
                     f"observer gain k1 = {self.k1!r} does not exceed the bound on |q''| = {b!r}:"
-                    f" the sliding mode cannot be reached (k1 > sup |q''|, docs/theory.md "
-                    "section 7)")
+                    f" the zero error is then not an equilibrium (k1 > sup |q''| is necessary, "
+                    "docs/theory.md section 7.2)")
         E = np.array([[1 - self.k0 * self.dt, self.dt], [-self.k2 * self.dt, 1.0]])
         rho = float(np.max(np.abs(np.linalg.eigvals(E))))
         if rho >= 1.0:

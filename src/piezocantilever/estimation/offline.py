@@ -32,10 +32,11 @@ import scipy.signal
 
 from ..parameters import Sensor
 from ._plant import sampled_plant
-from .base import EstimationError, EstimationResult, ForceEstimator, nyquist_warning
-from .inverse import frequency_response, inverse_partial_fractions
+from .base import (EstimationError, Estimator, band_limit, check_design,
+                   nyquist_warning)
+from .inverse import check_lowpass_order, frequency_response, inverse_partial_fractions
 
-__all__ = ["OfflineInverter", "build", "stable_inversion", "noise_floor"]
+__all__ = ["OfflineInverter", "stable_inversion", "noise_floor"]
 
 
 def stable_inversion(pf, voltage: np.ndarray, base: np.ndarray) -> np.ndarray:
@@ -67,28 +68,97 @@ def stable_inversion(pf, voltage: np.ndarray, base: np.ndarray) -> np.ndarray:
     return out
 
 
-class OfflineInverter(ForceEstimator):
-    """Whole-record exact inversion; it has no streaming form."""
+class OfflineInverter(Estimator):
+    """Whole-record exact inversion (module docstring; docs/theory.md section 6.6).
 
-    def __init__(self, *, pf, sos, base_input, notes, info) -> None:
-        self.name = "offline"
-        self.dt = pf.dt
+    It is non-causal, so it has no streaming form: no ``update``, no
+    ``reset``; :meth:`invert` takes a whole record and :meth:`estimate` wraps
+    it in an :class:`~piezocantilever.estimation.EstimationResult`. For
+    streaming use :class:`~piezocantilever.estimation.kalman.KalmanEstimator`
+    or :class:`~piezocantilever.estimation.inverse.InverseEstimator`.
+
+    Parameters
+    ----------
+    sensor : Sensor
+    dt : float
+        Sample time [s].
+    n_modes : int, default 4
+        Modes of the DPM it inverts (static-correction realisation),
+        1..:data:`piezocantilever.limits.MAX_MODES`.
+    base_input : {"position", "acceleration"}, default "position"
+    bandwidth_hz : float, "auto" or None, default "auto"
+        Cut-off of the zero-phase Butterworth band limit [Hz], in (0, fs/2);
+        "auto" for :attr:`default_bandwidth_hz` = 100 kHz capped at fs/5
+        (:func:`~piezocantilever.estimation.base.band_limit`); None for no
+        band limit (the raw exact inverse, noise gain 1 / D_res).
+    lowpass_order : int, default 8
+        Order of the Butterworth filter (1-12, applied forward and backward).
+    force_hold : {"zoh", "foh"}, default "zoh"
+        The force model between samples (:func:`._plant.sampled_plant`):
+        ``"zoh"`` estimates the force held over each interval, ``"foh"`` the
+        force at the sample instants of a smoothly varying force, free of the
+        staircase's excitation of the modes near fs/2.
+    warn_nyquist : bool, default True
+        Warn when model modes lie above the Nyquist frequency.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from piezocantilever import presets
+    >>> inv = OfflineInverter(presets.prc400(), dt=1e-6, warn_nyquist=False)
+    >>> inv.invert(np.zeros(100), np.zeros(100)).shape
+    (100,)
+    """
+
+    name = "offline"
+    default_bandwidth_hz = 100e3
+
+    def __init__(self, sensor: Sensor, *, dt: float, n_modes: int = 4,
+                 base_input: str = "position", bandwidth_hz: float | None | str = "auto",
+                 lowpass_order: int = 8, force_hold: str = "zoh",
+                 warn_nyquist: bool = True) -> None:
+        dt, n_modes, base_input = check_design(sensor, dt, n_modes, base_input)
+        if bandwidth_hz is not None:
+            auto = isinstance(bandwidth_hz, str) and bandwidth_hz == "auto"
+            bandwidth_hz = band_limit(None if auto else bandwidth_hz, where="bandwidth_hz",
+                                      dt=dt, default_hz=self.default_bandwidth_hz)
+        lowpass_order = check_lowpass_order(lowpass_order, hi=12)
+        if force_hold not in ("zoh", "foh"):
+            raise EstimationError(f"force_hold = {force_hold!r} must be 'zoh' or 'foh'")
+        plant = sampled_plant(sensor, n_modes, base_input, dt, force_hold=force_hold)
+        if warn_nyquist:
+            nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
+        pf = inverse_partial_fractions(plant.discrete, reflect=False)
+        sos = None if bandwidth_hz is None else scipy.signal.butter(
+            lowpass_order, bandwidth_hz, fs=1.0 / dt, output="sos")
+        n_anti = int(np.sum(np.abs(pf.poles) > 1))
+        self.dt = dt
+        self.n_modes = n_modes
         self.base_input = base_input
         self._pf = pf
         self._sos = sos
-        self.notes = tuple(notes)
-        self.info = dict(info)
+        self.notes = (
+            f"exact inverse of DPM-{n_modes} (static-correction realisation) at the samples; "
+            f"{len(pf.poles) - n_anti} stable poles run forward, {n_anti} anti-stable poles "
+            f"run backward in time (non-causal: needs the whole record)",
+            "band limit: " + ("none" if sos is None else
+                              f"zero-phase Butterworth order {lowpass_order} (forward and "
+                              f"backward) at {bandwidth_hz:.6g} Hz"))
+        self.info = {"model": f"DPM-{n_modes} static-correction", "bandwidth_hz": bandwidth_hz,
+                     "force_hold": force_hold, "anti_stable_poles": n_anti,
+                     "lowpass_order": lowpass_order}
 
-    def reset(self) -> None:
-        """Nothing to reset: every call inverts a whole record."""
+    @property
+    def partial_fractions(self):
+        """The exact inverse of the sampled model, :class:`~.inverse.PartialFractions`."""
+        return self._pf
 
-    def update(self, voltage: float, base: float) -> float:
-        raise EstimationError("the offline method is non-causal: it needs the whole record "
-                              "(use estimate(...) or estimate_force); for streaming use "
-                              "'inverse' or 'kalman'")
+    def invert(self, voltage, base) -> np.ndarray:
+        """Invert one whole record: voltage [V], base of shape (n_time,) -> force (n_time,) [N].
 
-    def update_many(self, voltage, base) -> np.ndarray:
-        """Invert one whole record (voltage, base of shape (n_time,)) -> force (n_time,)."""
+        Every sample must be finite (the backward recursion has no way to
+        skip one).
+        """
         v = np.asarray(voltage, float).reshape(-1)
         b = np.asarray(base, float).reshape(-1)
         if v.shape != b.shape:
@@ -103,62 +173,8 @@ class OfflineInverter(ForceEstimator):
             f = scipy.signal.sosfiltfilt(self._sos, f, padlen=pad)
         return f
 
-    def estimate(self, t, voltage, base) -> EstimationResult:
-        f = self.update_many(voltage, base)
-        meta = {"method": "offline", "dt": self.dt, "base_input": self.base_input}
-        meta.update(self.info)
-        return EstimationResult(t=np.asarray(t, float), force=f, force_std=None,
-                                method="offline", notes=self.notes, metadata=meta)
-
-
-def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "position",
-          bandwidth_hz: float | None | str = "auto", lowpass_order: int = 8,
-          force_hold: str = "zoh", warn_nyquist: bool = True) -> OfflineInverter:
-    """The ``offline`` estimator (module docstring).
-
-    Parameters
-    ----------
-    bandwidth_hz : float, None or "auto"
-        Cut-off of the zero-phase Butterworth band limit [Hz]; None for no
-        band limit (the raw exact inverse, noise gain 1 / D_res); "auto"
-        (default) for 100 kHz, or fs/5 if that is lower.
-    lowpass_order : int
-        Order of the Butterworth filter (applied twice).
-    force_hold : {"zoh", "foh"}
-        The force model between samples (:func:`._plant.sampled_plant`):
-        ``"zoh"`` estimates the force held over each interval, ``"foh"`` the
-        force at the sample instants of a smoothly varying force, free of the
-        staircase's excitation of the modes near fs/2.
-    """
-    if isinstance(bandwidth_hz, str) and bandwidth_hz == "auto":
-        bandwidth_hz = min(100e3, 0.2 / dt)
-    if bandwidth_hz is not None and not (isinstance(bandwidth_hz, (int, float))
-                                         and math.isfinite(bandwidth_hz)
-                                         and 0 < bandwidth_hz < 0.5 / dt):
-        raise EstimationError(f"bandwidth_hz = {bandwidth_hz!r} Hz must lie in (0, "
-                              f"{0.5 / dt:.6g}) Hz, below the Nyquist frequency, or be None")
-    if isinstance(lowpass_order, bool) or not isinstance(lowpass_order, int) \
-            or not 1 <= lowpass_order <= 12:
-        raise EstimationError(f"lowpass_order = {lowpass_order!r} must be an integer in 1..12")
-    if force_hold not in ("zoh", "foh"):
-        raise EstimationError(f"force_hold = {force_hold!r} must be 'zoh' or 'foh'")
-    plant = sampled_plant(sensor, n_modes, base_input, dt, force_hold=force_hold)
-    if warn_nyquist:
-        nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
-    pf = inverse_partial_fractions(plant.discrete, reflect=False)
-    sos = None if bandwidth_hz is None else scipy.signal.butter(
-        lowpass_order, bandwidth_hz, fs=1.0 / dt, output="sos")
-    n_anti = int(np.sum(np.abs(pf.poles) > 1))
-    notes = (f"exact inverse of DPM-{n_modes} (static-correction realisation) at the samples; "
-             f"{len(pf.poles) - n_anti} stable poles run forward, {n_anti} anti-stable poles "
-             f"run backward in time (non-causal: needs the whole record)",
-             "band limit: " + ("none" if sos is None else
-                               f"zero-phase Butterworth order {lowpass_order} (forward and "
-                               f"backward) at {bandwidth_hz:.6g} Hz"))
-    info = {"model": f"DPM-{n_modes} static-correction", "bandwidth_hz": bandwidth_hz,
-            "force_hold": force_hold,
-            "anti_stable_poles": n_anti, "lowpass_order": lowpass_order}
-    return OfflineInverter(pf=pf, sos=sos, base_input=base_input, notes=notes, info=info)
+    def _whole_record(self, voltage, base):
+        return self.invert(voltage, base), None
 
 
 def noise_floor(truth_plant, *, voltage_noise_density: float, base_noise_std: float,

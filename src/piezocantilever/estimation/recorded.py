@@ -1,36 +1,43 @@
-"""Force recovery from recorded data: reading and checking a CSV record.
+"""Force recovery from recorded data: reading and checking a record.
 
-A record is a CSV with a header row and the columns
+A record is read by :func:`piezocantilever.io.read_table` with the schema
+:data:`RECORDING` (CSV, HDF5 or npy), in SI units:
 
 ``time`` [s], ``voltage`` [V], and ``base_position`` [m] or ``base_acceleration`` [m/s^2]
 
-(no base column: a fixed base). Other columns are ignored, so the output of
-``piezocantilever simulate`` (which has both base columns) is a valid input.
-Columns in other units are declared as ``voltage=mV,base_position=nm``
-(any unit pint knows, of the column's dimension). The time must be finite,
-increasing and uniform to 0.1 %; NaN voltages or base values are reported
-by data row (1-based, as a spreadsheet counts them below the header).
+(no base column: a fixed base), and optionally ``force`` [N], the true force
+of a simulated record. Other columns are ignored, so the output of
+``piezocantilever simulate`` is a valid input. Columns in other units are
+declared in the header (``voltage [mV]``) or as ``voltage=mV,base_position=nm``
+(any unit pint knows, of the column's dimension; :mod:`piezocantilever.units`).
+The time must be finite, increasing and uniform to 0.1 %
+(:func:`piezocantilever.io.check_uniform_time`). A voltage may be missing
+(NaN or empty: the ``kalman`` method skips its measurement update); a base
+value may not. Every refusal is one line naming the file, the data row
+(1-based, as a spreadsheet counts them below the header), the column and
+the rule.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from ..io import CSVError, read_csv
-from .base import EstimationError, estimate_force, uniform_time
+from ..errors import InputError
+from ..io import Column, Schema, check_uniform_time, read_table
+from .base import estimate_force
 
-__all__ = ["Recording", "read_recording", "parse_units", "COLUMN_DIMENSIONS",
-           "estimate_from_file"]
+__all__ = ["Recording", "RECORDING", "BASE_COLUMNS", "read_recording", "estimate_from_file"]
 
-COLUMN_DIMENSIONS = {
-    "time": ("[time]", "s"),
-    "voltage": ("[electric_potential]", "V"),
-    "base_position": ("[length]", "m"),
-    "base_acceleration": ("[length] / [time] ** 2", "m/s^2"),
-}
+RECORDING = Schema("recording", (
+    Column("time", "s"), Column("voltage", "V"),
+    Column("base_position", "m", required=False),
+    Column("base_acceleration", "m/s^2", required=False),
+    Column("force", "N", required=False, description="the true tip force of a simulated "
+                                                     "record, for the figure")))
+# base_column choice -> column of RECORDING
+BASE_COLUMNS = {"position": "base_position", "acceleration": "base_acceleration"}
 
 
 @dataclass(frozen=True)
@@ -45,11 +52,15 @@ class Recording:
     base_input : str
         ``"position"`` or ``"acceleration"``.
     base_column : str or None
-        The CSV column the base came from.
+        The column the base came from.
     dt : float
         Sample time [s].
     nan_rows : ndarray of int
-        Data rows (1-based) where the voltage or base is NaN.
+        Data rows (1-based) where the voltage is missing (NaN or empty).
+    force : ndarray, shape (n_time,), or None
+        The true tip force [N] when the record holds it (a simulated one).
+    source : str
+        The file, for messages.
     """
 
     t: np.ndarray
@@ -59,22 +70,8 @@ class Recording:
     base_column: str | None
     dt: float
     nan_rows: np.ndarray
-
-
-def parse_units(spec: str | None) -> dict[str, float]:
-    """``"voltage=mV,base_position=nm"`` -> SI factors ``{"voltage": 1e-3, ...}``."""
-    from ..errors import UnitError
-    from ..io.tables import parse_units_option
-    from ..units import unit_factor
-    out = {}
-    for name, unit in parse_units_option(spec).items():
-        if name not in COLUMN_DIMENSIONS:
-            raise CSVError(f"--units: unknown column {name!r}; known: {list(COLUMN_DIMENSIONS)}")
-        try:
-            out[name] = unit_factor(unit, COLUMN_DIMENSIONS[name][1], where=f"--units {name}")
-        except UnitError as exc:
-            raise CSVError(str(exc)) from None
-    return out
+    force: np.ndarray | None = None
+    source: str = ""
 
 
 def read_recording(path, *, units: str | dict | None = None,
@@ -84,78 +81,68 @@ def read_recording(path, *, units: str | dict | None = None,
     Parameters
     ----------
     path : path-like
+        A ``.csv``, ``.h5``/``.hdf5`` or ``.npy`` file.
     units : str or dict, optional
-        ``"voltage=mV,base_position=nm"`` or the factors of :func:`parse_units`.
+        Units of bare-named columns, ``"voltage=mV,base_position=nm"`` or
+        ``{"voltage": "mV"}``.
     base_column : {"auto", "position", "acceleration", "none"}
         Which base column to use; ``auto`` takes ``base_acceleration`` when
         present (it is what drove a simulated model, exactly), else
         ``base_position``, else a fixed base.
+
+    Returns
+    -------
+    Recording
     """
-    cols = read_csv(path)
-    name = Path(path).name
-    factors = parse_units(units) if not isinstance(units, dict) else dict(units)
-    missing = [c for c in ("time", "voltage") if c not in cols]
-    if missing:
-        raise CSVError(f"{name}: missing column(s) {missing}; the header has {list(cols)} "
-                       f"(needed: time [s], voltage [V], and base_position [m] or "
-                       f"base_acceleration [m/s^2])")
-    unknown_units = [c for c in factors if c not in cols]
-    if unknown_units:
-        raise CSVError(f"{name}: --units names column(s) {unknown_units} that the file does "
-                       f"not have (it has {list(cols)})")
-    choices = {"position": "base_position", "acceleration": "base_acceleration"}
+    if base_column not in ("auto", "none", *BASE_COLUMNS):
+        raise InputError(f"base_column = {base_column!r} must be auto, position, acceleration "
+                         "or none")
+    table = read_table(path, RECORDING, units=units)
+    dt = check_uniform_time(table["time"], source=table.source)
     if base_column == "auto":
-        col = "base_acceleration" if "base_acceleration" in cols else (
-            "base_position" if "base_position" in cols else None)
+        col = next((c for c in ("base_acceleration", "base_position") if c in table), None)
     elif base_column == "none":
         col = None
-    elif base_column in choices:
-        col = choices[base_column]
-        if col not in cols:
-            raise CSVError(f"{name}: base column {col!r} was asked for but the header has "
-                           f"{list(cols)}")
     else:
-        raise CSVError(f"base_column = {base_column!r} must be auto, position, acceleration "
-                       f"or none")
-    t = cols["time"] * factors.get("time", 1.0)
-    if t.shape[0] < 2:
-        raise CSVError(f"{name}: needs at least 2 data rows, has {t.shape[0]}")
-    try:
-        t, dt = uniform_time(t)
-    except EstimationError as exc:
-        raise CSVError(f"{name}: {exc}") from None
-    v = cols["voltage"] * factors.get("voltage", 1.0)
-    if col is None:
-        b = np.zeros_like(v)
-        base_input = "position"
-    else:
-        b = cols[col] * factors.get(col, 1.0)
-        base_input = "position" if col == "base_position" else "acceleration"
-    bad = np.flatnonzero(~(np.isfinite(v) & np.isfinite(b))) + 1
-    return Recording(t=t, voltage=v, base=b, base_input=base_input, base_column=col, dt=dt,
-                     nan_rows=bad)
+        col = BASE_COLUMNS[base_column]
+        if col not in table:
+            have = ", ".join(table.attrs.get("header") or table.columns)
+            raise InputError(f"{table.source}: --base-column {base_column} needs the column "
+                             f"{col}; the file has {have}")
+    v = table["voltage"]
+    if not np.isfinite(v).any():
+        raise InputError(f"{table.source}: every voltage is NaN or empty; there is nothing "
+                         "to estimate from")
+    if np.isinf(v).any():
+        raise InputError(f"{table.source}: {table.rows(np.isinf(v))}, column 'voltage': "
+                         "an infinite voltage")
+    b = np.zeros_like(v) if col is None else table[col]
+    bad_b = np.flatnonzero(~np.isfinite(b))
+    if bad_b.size:
+        raise InputError(f"{table.source}: {table.rows(bad_b)}, column {col!r}: the base is "
+                         "NaN or empty; only voltages may be missing")
+    return Recording(t=table["time"], voltage=v, base=b,
+                     base_input="acceleration" if col == "base_acceleration" else "position",
+                     base_column=col, dt=dt, nan_rows=np.flatnonzero(np.isnan(v)) + 1,
+                     force=table.get("force"), source=table.source)
 
 
 def estimate_from_file(path, sensor, *, method: str, units=None, base_column: str = "auto",
-                       n_modes: int = 4, **options):
+                       **options):
     """Read a record and estimate its force; returns (Recording, EstimationResult).
 
-    NaN rows: the ``kalman`` method skips their measurement update; the
-    others refuse, naming the rows.
+    Missing voltages: the ``kalman`` method skips their measurement update;
+    the others refuse, naming the rows. ``options`` go to the estimator
+    (:func:`~piezocantilever.estimation.make_estimator`).
     """
+    from .base import estimator_class
     rec = read_recording(path, units=units, base_column=base_column)
-    if rec.nan_rows.size and method != "kalman":
+    if rec.nan_rows.size and not estimator_class(method).skips_missing_voltage:
         rows = ", ".join(str(int(r)) for r in rec.nan_rows[:10])
         more = f" ... ({rec.nan_rows.size} in all)" if rec.nan_rows.size > 10 else ""
-        raise CSVError(f"{Path(path).name}: data rows {rows}{more} hold NaN voltage or base; "
-                       f"method {method!r} cannot skip them (use --method kalman, or clean "
-                       f"the file)")
-    if rec.nan_rows.size:
-        nb = ~np.isfinite(rec.base)
-        if nb.any():
-            rows = ", ".join(str(int(r)) for r in (np.flatnonzero(nb) + 1)[:10])
-            raise CSVError(f"{Path(path).name}: data rows {rows} hold a NaN base; only NaN "
-                           f"voltages can be skipped")
+        raise InputError(f"{rec.source}: data rows {rows}{more} hold no voltage; method "
+                         f"{method!r} cannot skip them (use --method kalman, or clean the "
+                         "file)")
     res = estimate_force(method, sensor, t=rec.t, voltage=rec.voltage, base=rec.base,
-                         base_input=rec.base_input, n_modes=n_modes, **options)
+                         base_input=rec.base_input, **options)
     return rec, res

@@ -1,7 +1,7 @@
 """Real-time export of the force estimators and the force controller
 (docs/theory.md section 14).
 
-A designed causal estimator (``kalman``, ``inverse``, ``lpm``, ``paper``),
+A designed causal estimator (``kalman``, ``inverse``, ``lpm``, ``observer``),
 or the whole closed-loop controller (MRC-PE or PI with its observers, the
 desired-motion block and the estimator), becomes code a real-time target
 runs as it is:

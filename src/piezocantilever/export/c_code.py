@@ -789,7 +789,7 @@ typedef struct {name}_state {{
 def _title(design: Design, precision: str) -> str:
     est = {"kalman": "steady-state Kalman force estimator", "inverse":
            "causal reflected inverse force estimator", "lpm": "lumped-model (LPM) force "
-           "estimator", "paper": "the paper's observer-path force estimator"}[design.estimator]
+           "estimator", "observer": "the paper's observer-path force estimator"}[design.estimator]
     n = design.options.get("n_modes", 4)
     model = "LPM" if design.estimator == "lpm" else f"DPM-{n}"
     rate = f"{design.rate_hz / 1e3:.6g} kHz"

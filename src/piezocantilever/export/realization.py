@@ -15,9 +15,9 @@ in the same order, agrees with Python at round-off:
   update, on a missing voltage) is dense, in the same state coordinates
   (:meth:`~piezocantilever.estimation.base.LinearFilterEstimator.in_state_coordinates`
   of :meth:`~piezocantilever.estimation.kalman.KalmanEstimator.discrete_predictor`);
-* the ``paper`` path (docs/theory.md sections 6-7) is its three variable-
+* the ``observer`` path (docs/theory.md sections 6-7) is its three variable-
   structure observers, the complementary filter and the stabilised inverse,
-  dense, as ``estimation.paper._paper_run`` holds them;
+  dense, as ``estimation.observer_inverse._paper_run`` holds them;
 * the closed loop (docs/theory.md section 8) runs the estimator as the loop
   does: the dense :meth:`~piezocantilever.estimation.base.ForceEstimator.discrete_filter`
   (and its predictor) in the filter's own coordinates, or the paper path;
@@ -82,7 +82,7 @@ __all__ = ["ExportError", "Constant", "Design", "design_estimator", "design_cont
            "CAUSAL_ESTIMATORS", "SINGLE_TOLERANCE", "single_precision_criterion",
            "rounding_sensitivity", "vso_recursion"]
 
-CAUSAL_ESTIMATORS = ("kalman", "inverse", "lpm", "paper")
+CAUSAL_ESTIMATORS = ("kalman", "inverse", "lpm", "observer")
 _SS = "state r per state c"  # the unit of a state matrix
 SINGLE_TOLERANCE = 1e-4  # relative error (of full scale) above which float32 is not enough
 FLOAT32_UNIT_ROUNDOFF = 2.0 ** -24
@@ -133,7 +133,7 @@ class Design:
     Attributes
     ----------
     kind : {"estimator", "controller"}
-    estimator : {"kalman", "inverse", "lpm", "paper"}
+    estimator : {"kalman", "inverse", "lpm", "observer"}
     controller : {"mrcpe", "pi"} or None
     form : {"modal", "dense", "paper"}
         How the estimator's filter is realised in the step.
@@ -318,7 +318,7 @@ def _hold_assumptions(sensor: Sensor, estimator: str, n_modes: int, base_input: 
             "zero-order hold (docs/theory.md section 5)"
     else:
         out["force"] = "zero-order hold: the estimate at t_k is the force over [t_k, t_k+1)"
-    if estimator == "paper":
+    if estimator == "observer":
         out["base"] = ("measured S'' used as held over the sample" if base_input ==
                        "acceleration" else "S'' from two cascaded variable-structure "
                        "observers on the sampled S (explicit Euler)")
@@ -486,9 +486,10 @@ def _linear_parts(est, prefix: str = "") -> tuple[str, list, list, dict]:
 
 
 def _paper_parts(est, prefix: str = "") -> tuple[list, list, dict]:
-    """The paper path's constants as ``estimation.paper._paper_run`` uses them."""
+    """The observer path's constants as ``estimation.observer_inverse._paper_run`` uses
+    them."""
     par = np.asarray(est._par)
-    filt = est._filt
+    filt = est.inverse_filter
     dt = float(par[0])
     n = filt.Ad.shape[0]
     states = tuple(f"state {i}" for i in range(n))
@@ -538,7 +539,7 @@ def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int 
     Parameters
     ----------
     sensor : Sensor
-    estimator : {"kalman", "inverse", "lpm", "paper"}
+    estimator : {"kalman", "inverse", "lpm", "observer"}
         ``offline`` is refused: it has no causal step.
     n_modes : int
         Modes of the DPM it inverts (ignored by ``lpm``).
@@ -576,10 +577,10 @@ def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int 
             "warnings": notes,
             "hold_assumptions": _hold_assumptions(sensor, estimator, n_modes, base_input, dt,
                                                   in_loop=False)}
-    if estimator == "paper":
+    if estimator == "observer":
         consts, extra, pm = _paper_parts(est)
         form, predictor = "paper", False
-        n = est._filt.Ad.shape[0]
+        n = est.inverse_filter.Ad.shape[0]
     else:
         form, consts, extra, pm = _linear_parts(est)
         predictor = any(c.name == "PA" for c in consts)
@@ -654,7 +655,7 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
     sample : Sample
         The sample of the test record; its stiffness at 100 nN is the
         assumed k_a unless ``reference`` is given.
-    estimator : {"kalman", "inverse", "lpm", "paper"}
+    estimator : {"kalman", "inverse", "lpm", "observer"}
         Built as :func:`~piezocantilever.control.simulate_loop` builds it
         (base position input), unless ``estimator_options`` are given.
     n_modes : int
@@ -717,10 +718,10 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
     if not (lo_v <= u0 <= hi_v and lo_t <= surface_position <= hi_t):
         raise ExportError(f"surface position {surface_position!r} m is outside the stage's "
                           "reach")
-    if estimator == "paper":
+    if estimator == "observer":
         ec, extra, pm = _paper_parts(est)
         form = "paper"
-        n = est._filt.Ad.shape[0]
+        n = est.inverse_filter.Ad.shape[0]
     else:
         ec, extra, pm = _loop_filter_parts(est)
         form = "dense"

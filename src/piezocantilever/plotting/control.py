@@ -17,8 +17,8 @@ from ._base import (REFERENCE, axis_label, describe_model, format_value, legend_
 __all__ = ["plot_loop", "plot_loop_comparison", "plot_characterization", "loop_caption"]
 
 _CONTROLLERS = {"mrcpe": "MRC-PE", "pi": "PI"}
-_ESTIMATORS = {"kalman": "Kalman", "lpm": "LPM", "inverse": "inverse", "paper": "paper's observer",
-               "offline": "offline"}
+_ESTIMATORS = {"kalman": "Kalman", "lpm": "LPM", "inverse": "inverse",
+               "observer": "observer-based inverse", "offline": "offline"}
 
 
 def _block_mean(x: np.ndarray, w: int) -> np.ndarray:

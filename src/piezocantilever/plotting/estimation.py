@@ -17,7 +17,7 @@ from ._base import (REFERENCE, axis_label, describe_model, legend_outside, serie
 __all__ = ["plot_force_estimate", "plot_estimator_comparison", "plot_estimation_errors"]
 
 _METHODS = {"kalman": "Kalman input estimation", "inverse": "reflected causal inverse",
-            "offline": "offline stable inversion", "paper": "the paper's observer",
+            "offline": "offline stable inversion", "observer": "observer-based inverse",
             "lpm": "lumped-model inverse"}
 
 

@@ -59,7 +59,7 @@ AMP = 100e-9
 SIGNAL_NAMES = ("step", "ramp", "sine", "chirp", "pulse")
 # (label, estimator name, options)
 METHOD_RUNS = (
-    ("paper", "paper", {}),
+    ("observer", "observer", {}),
     ("inverse", "inverse", {}),
     ("kalman", "kalman", {}),
     ("kalman-irw", "kalman", {"force_model": "integrated-random-walk"}),
@@ -179,12 +179,10 @@ def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
         results[sig], traces[sig] = {}, {}
         for label, _, _ in METHOD_RUNS:
             est = estimators[label]
-            est.reset()
-            f_hat = est.update_many(d["V_meas"], sc["S_meas"])
+            f_hat = est.estimate(t, d["V_meas"], sc["S_meas"]).force
             clean = None
             if sig == "step":
-                est.reset()
-                clean = est.update_many(d["V"], sc["S"])
+                clean = est.estimate(t, d["V"], sc["S"]).force
             results[sig][label] = metrics(t, f_hat, d["force"], clean=clean, signal=sig)
             traces[sig][label] = f_hat
         progress(f"[estimation] {sig}: " + ", ".join(
@@ -208,20 +206,20 @@ def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
             results["step"]["inverse"]["settling_s"] < 100e-6,
         "offline_chirp_within_1p5_times_noise_floor": ratio < 1.5,
     }
-    paper_vs_inverse = {sig: results[sig]["paper"]["rms_delay_compensated_n"]
+    observer_vs_inverse = {sig: results[sig]["observer"]["rms_delay_compensated_n"]
                         / results[sig]["inverse"]["rms_delay_compensated_n"]
                         for sig in SIGNAL_NAMES}
     assessment = (
-        "paper: the same stabilised inverse as 'inverse', fed with the observer's V_o' "
+        "observer (the paper's path): the same stabilised inverse as 'inverse', fed with the observer's V_o' "
         "(re-integrated against V_o) and S'' from two cascaded observers on the measured S; "
         "its delay-compensated RMS error is " + ", ".join(
-            f"{sig} {r:.2f}x" for sig, r in paper_vs_inverse.items()) +
+            f"{sig} {r:.2f}x" for sig, r in observer_vs_inverse.items()) +
         " that of 'inverse'. With exact derivatives the two would coincide; the observers "
         "only add chattering (k1 dt^2 on V^), lag, and the noise of a twice-differentiated "
         "0.1 nm base position, and cannot remove the non-minimum-phase delay.")
     return {
-        "paper_assessment": assessment,
-        "paper_over_inverse_rms_delay_compensated": paper_vs_inverse,
+        "observer_assessment": assessment,
+        "observer_over_inverse_rms_delay_compensated": observer_vs_inverse,
         "sample_rate_hz": 1 / DT, "samples": int(n), "truth": f"DPM-{N_TRUTH} static-correction",
         "estimator_modes": 4, "voltage_noise_density_v_per_rthz": sc["en"],
         "voltage_noise_rms_v": sc["voltage_noise_rms"], "base_noise_rms_m": BASE_NOISE,

@@ -1,5 +1,5 @@
-"""The paper's estimation path, made to work (paper eqs. 13-25, docs/theory.md
-sections 6-7, choice (d)).
+"""The observer-based inverse: the paper's estimation path, made to work
+(paper eqs. 13-25, docs/theory.md sections 6.8 and 7, choice (d)).
 
 The paper differentiates its inverse and feeds it the observer's estimate
 of V_o'. Its printed elimination of f'' divides by C_ss B_4ss, which is zero
@@ -43,14 +43,18 @@ import warnings
 import numba
 import numpy as np
 
+from .. import validation
+from ..models.statespace import DiscreteModel
 from ..parameters import Sensor
 from . import _kernels
 from ._plant import sampled_plant
-from .base import EstimationError, ForceEstimator, default_band, nyquist_warning
-from .inverse import butterworth, inverse_partial_fractions, modal_realization, series
+from .base import (OBSERVER_BAND_FRACTION, EstimationError, ForceEstimator, _chunk, _out,
+                   all_finite, band_limit, check_design, nyquist_warning)
+from .inverse import (butterworth, check_lowpass_order, inverse_partial_fractions,
+                      modal_realization, series)
 from .observer import VariableStructureObserver, vso_gains
 
-__all__ = ["PaperEstimator", "ChatteringWarning", "build"]
+__all__ = ["ObserverEstimator", "ChatteringWarning"]
 
 
 class ChatteringWarning(UserWarning):
@@ -110,18 +114,89 @@ def _paper_run(v, b, par, st, M, x, y1, out):
         out[k, 3] = acc
 
 
-class PaperEstimator(ForceEstimator):
-    """Observer-estimated V_o' (and S'') into the stabilised differentiated inverse.
+class ObserverEstimator(ForceEstimator):
+    """Observer-estimated V_o' (and S'') into the stabilised differentiated
+    inverse (module docstring; docs/theory.md section 6.8).
 
+    Parameters
+    ----------
+    sensor : Sensor
+    dt : float
+        Sample time [s].
+    n_modes : int, default 4
+        Modes of the DPM it inverts (static-correction realisation),
+        1..:data:`piezocantilever.limits.MAX_MODES`.
+    base_input : {"position", "acceleration"}, default "position"
+        For a position input S'' comes from two cascaded observers on S.
+    bandwidth_hz : float, optional
+        Band limit of the stabilised inverse [Hz], in (0, fs/2), as for
+        :class:`~.inverse.InverseEstimator`; default
+        :attr:`default_bandwidth_hz` = 50 kHz, capped at fs/5.
+    lowpass_order : int, default 4
+        Order of its Butterworth band limit (1-8).
+    observer_hz : float, optional
+        Bandwidth of the VSO on V_o (k0 = 2 w, k2 = w^2) [Hz], in (0, fs/2);
+        default 100 kHz, capped at fs/10 (the Euler step needs w dt < 1,
+        docs/theory.md section 7.3).
+    voltage_bound : float, optional
+        Bound on |V_o''| [V/s^2]; default |S| force_scale omega_1^2 (a force of
+        ``force_scale`` moving at the first natural frequency).
+    k1 : float, optional
+        Switching gain of the V_o observer [V/s^2]; default 1.5 x the bound;
+        must exceed it (docs/theory.md section 7.2).
+    base_observer_hz : float, optional
+        Bandwidth of the two base VSOs (position input only) [Hz]; default
+        50 kHz, capped at fs/10.
+    base_bounds : (float, float), default (1e3, 1e9)
+        Bounds on |S''| [m/s^2] and on the rate of S'' [m/s^3] for the two
+        base VSOs; their k1 are 1.5 x these.
+    complementary_hz : float, default 1000
+        Crossover eps / 2 pi of the complementary filter [Hz], in (0, fs/2).
+    force_scale : float, default 1e-7
+        The force [N] the default bound and the chattering warning refer to.
+    warn_nyquist : bool, default True
+        Warn when model modes lie above the Nyquist frequency.
+
+    Notes
+    -----
     ``update_many_all`` returns (n_time, 4): force [N], V_o' estimate [V/s],
     V_c [V], S'' used [m/s^2]. A NaN input holds the last force (``held``).
+    :attr:`inverse_filter` is the linear part, driven by [V_c, S''].
+
+    Examples
+    --------
+    >>> from piezocantilever import presets
+    >>> est = ObserverEstimator(presets.prc400(), dt=1e-6, warn_nyquist=False)
+    >>> est.name, est.discrete_filter() is None
+    ('observer', True)
     """
 
-    def __init__(self, *, dt, base_input, par, filt, notes, info) -> None:
-        self.name = "paper"
-        self.dt = dt
+    name = "observer"
+    default_bandwidth_hz = 50e3
+    default_observer_hz = 100e3
+    default_base_observer_hz = 50e3
+
+    def __init__(self, sensor: Sensor, *, dt: float, n_modes: int = 4,
+                 base_input: str = "position", bandwidth_hz: float | None = None,
+                 lowpass_order: int = 4, observer_hz: float | None = None,
+                 voltage_bound: float | None = None, k1: float | None = None,
+                 base_observer_hz: float | None = None,
+                 base_bounds: tuple[float, float] = (1e3, 1e9),
+                 complementary_hz: float = 1e3, force_scale: float = 1e-7,
+                 warn_nyquist: bool = True) -> None:
+        d = _design(sensor, dt=dt, n_modes=n_modes, base_input=base_input,
+                    bandwidth_hz=bandwidth_hz, lowpass_order=lowpass_order,
+                    observer_hz=observer_hz, voltage_bound=voltage_bound, k1=k1,
+                    base_observer_hz=base_observer_hz, base_bounds=base_bounds,
+                    complementary_hz=complementary_hz, force_scale=force_scale,
+                    warn_nyquist=warn_nyquist, defaults=(self.default_bandwidth_hz,
+                                                         self.default_observer_hz,
+                                                         self.default_base_observer_hz))
+        filt = d["filt"]
+        self.dt = float(dt)
+        self.n_modes = int(n_modes)
         self.base_input = base_input
-        self._par = par
+        self._par = d["par"]
         self._M = _kernels.pack(filt.Ad, filt.Bd, filt.C, filt.D)
         self._filt = filt
         self._x = np.zeros(filt.Ad.shape[0])
@@ -131,9 +206,15 @@ class PaperEstimator(ForceEstimator):
         self._b1 = np.empty(1)
         self._o1 = np.empty((1, 4))
         self._last = 0.0
-        self.notes = tuple(notes)
-        self.info = dict(info)
+        self.notes = tuple(d["notes"])
+        self.info = dict(d["info"])
         self.held = False
+
+    @property
+    def inverse_filter(self) -> DiscreteModel:
+        """The stabilised inverse with its band limit, inputs [V_c [V], S'' [m/s^2]],
+        output force [N]: the linear part the compiled loop runs (dense)."""
+        return self._filt
 
     def reset(self) -> None:
         self._x[:] = 0.0
@@ -154,19 +235,19 @@ class PaperEstimator(ForceEstimator):
         self._last = float(self._o1[0, 0])
         return self._last
 
-    def update_many(self, voltage, base) -> np.ndarray:
-        return self.update_many_all(voltage, base)[:, 0]
+    def update_many(self, voltage, base, *, out=None) -> np.ndarray:
+        v, b = _chunk(voltage, base)
+        force = _out(out, v.shape[0])
+        force[:] = self.update_many_all(v, b)[:, 0]
+        return force
 
     def update_many_all(self, voltage, base) -> np.ndarray:
-        v = np.ascontiguousarray(np.asarray(voltage, float).reshape(-1))
-        b = np.ascontiguousarray(np.asarray(base, float).reshape(-1))
-        if v.shape != b.shape:
-            raise EstimationError(f"voltage has {v.shape[0]} samples but base has {b.shape[0]}")
+        v, b = _chunk(voltage, base)
         out = np.empty((v.shape[0], 4))
-        bad = ~(np.isfinite(v) & np.isfinite(b))
-        if not bad.any():
+        if all_finite(v, b):
             _paper_run(v, b, self._par, self._st, self._M, self._x, self._y1, out)
         else:
+            bad = ~(np.isfinite(v) & np.isfinite(b))
             for k in range(v.shape[0]):
                 if bad[k]:
                     out[k] = (self._last, np.nan, np.nan, np.nan)
@@ -179,47 +260,32 @@ class PaperEstimator(ForceEstimator):
         return out
 
 
-def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "position",
-          bandwidth_hz: float | None = None, lowpass_order: int = 4,
-          observer_hz: float | None = None,
-          voltage_bound: float | None = None, k1: float | None = None,
-          base_observer_hz: float | None = None, base_bounds: tuple[float, float] = (1e3, 1e9),
-          complementary_hz: float = 1e3, force_scale: float = 1e-7,
-          warn_nyquist: bool = True) -> PaperEstimator:
-    """The ``paper`` estimator (module docstring).
-
-    Parameters
-    ----------
-    bandwidth_hz, lowpass_order : float, int
-        Band limit of the stabilised inverse, as for ``inverse`` (default
-        50 kHz or fs/5).
-    observer_hz : float, optional
-        Bandwidth of the VSO on V_o (k0 = 2 w, k2 = w^2) [Hz]; default
-        100 kHz or fs/10, whichever is lower (the Euler step needs w dt < 1).
-    voltage_bound : float, optional
-        Bound on |V_o''| [V/s^2]; default |S| force_scale omega_1^2 (a force of
-        ``force_scale`` [N] moving at the first natural frequency).
-    k1 : float, optional
-        Switching gain of the V_o observer [V/s^2]; default 1.5 x the bound;
-        must exceed it.
-    base_observer_hz : float, optional
-        Bandwidth of the two base VSOs (position input only) [Hz]; default
-        50 kHz or fs/10.
-    base_bounds : (float, float)
-        Bounds on |S''| [m/s^2] and |S'''| [m/s^3] for the two base VSOs;
-        their k1 are 1.5 x these.
-    complementary_hz : float
-        Crossover eps / 2 pi of the complementary filter [Hz].
-    """
-    bandwidth_hz = default_band(bandwidth_hz, 50e3, dt)
-    observer_hz = default_band(observer_hz, 100e3, dt, 0.1)
-    base_observer_hz = default_band(base_observer_hz, 50e3, dt, 0.1)
-    for name, val in (("bandwidth_hz", bandwidth_hz), ("observer_hz", observer_hz),
-                      ("base_observer_hz", base_observer_hz),
-                      ("complementary_hz", complementary_hz)):
-        if not (isinstance(val, (int, float)) and math.isfinite(val) and 0 < val < 0.5 / dt):
-            raise EstimationError(f"{name} = {val!r} Hz must lie in (0, {0.5 / dt:.6g}) Hz, "
-                                  f"below the Nyquist frequency")
+def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, lowpass_order, observer_hz,
+            voltage_bound, k1, base_observer_hz, base_bounds, complementary_hz, force_scale,
+            warn_nyquist, defaults) -> dict:
+    """The observers' gains, the inverse filter, notes and info (module docstring)."""
+    dt, n_modes, base_input = check_design(sensor, dt, n_modes, base_input)
+    bandwidth_hz = band_limit(bandwidth_hz, where="bandwidth_hz", dt=dt, default_hz=defaults[0])
+    observer_hz = band_limit(observer_hz, where="observer_hz", dt=dt, default_hz=defaults[1],
+                             fraction=OBSERVER_BAND_FRACTION)
+    base_observer_hz = band_limit(base_observer_hz, where="base_observer_hz", dt=dt,
+                                  default_hz=defaults[2], fraction=OBSERVER_BAND_FRACTION)
+    complementary_hz = band_limit(complementary_hz, where="complementary_hz", dt=dt,
+                                  default_hz=1e3)
+    lowpass_order = check_lowpass_order(lowpass_order, hi=8)
+    force_scale = validation.positive(force_scale, where="force_scale", unit="N",
+                                      error=EstimationError)
+    if voltage_bound is not None:
+        voltage_bound = validation.nonnegative(voltage_bound, where="voltage_bound",
+                                               error=EstimationError)
+    if k1 is not None:
+        k1 = validation.nonnegative(k1, where="k1", error=EstimationError)
+    bounds = tuple(base_bounds) if isinstance(base_bounds, (tuple, list)) else ()
+    if len(bounds) != 2:
+        raise EstimationError(f"base_bounds = {base_bounds!r} must be two bounds: on |S''| "
+                              "[m/s^2] and on the rate of S'' [m/s^3]")
+    base_bounds = tuple(validation.nonnegative(bb, where="base_bounds", error=EstimationError)
+                        for bb in bounds)
     plant = sampled_plant(sensor, n_modes, "acceleration", dt)
     if warn_nyquist:
         nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
@@ -237,18 +303,18 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
     # the switching term keeps V^ chattering around V by about k1 dt^2 [V]
     chatter = g["k1"] * dt ** 2 / abs(S)
     if chatter > 0.1 * force_scale:
-        warnings.warn(f"paper method: the observer's chattering k1 dt^2 = "
-                      f"{g['k1'] * dt ** 2:.3g} V ({chatter:.3g} N of force) exceeds 10 % of force_scale = "
-                      f"{force_scale:.3g} N at dt = {dt:.3g} s; give a smaller voltage_bound "
-                      f"(k1) or sample faster", ChatteringWarning, stacklevel=3)
+        warnings.warn(f"observer method: the voltage observer's chattering k1 dt^2 = "
+                      f"{g['k1'] * dt ** 2:.3g} V ({chatter:.3g} N of force) exceeds 10 % of "
+                      f"force_scale = {force_scale:.3g} N at dt = {dt:.3g} s; give a smaller voltage_bound "
+                      f"(k1) or sample faster", ChatteringWarning, stacklevel=4)
     pf = inverse_partial_fractions(plant.discrete, reflect=True)
     filt = series(modal_realization(pf), butterworth(lowpass_order, bandwidth_hz, dt))
     eps = 2 * math.pi * complementary_hz
     par = np.array([dt, g["k0"], g["k1"], g["k2"], gb[0]["k0"], gb[0]["k1"], gb[0]["k2"],
                     gb[1]["k0"], gb[1]["k1"], gb[1]["k2"], eps,
                     1.0 if base_input == "position" else 0.0])
-    notes = ("paper path: VSO (eqs. 21-25) estimate of V_o' into the differentiated "
-             f"relative-degree inverse of DPM-{n_modes} (C_ss B_4ss = 0, so eqs. 17-20 are "
+    notes = ("observer path (the paper's): VSO (eqs. 21-25) estimate of V_o' into the "
+             f"differentiated relative-degree inverse of DPM-{n_modes} (C_ss B_4ss = 0, so eqs. 17-20 are "
              "not used as printed)",
              f"stabilised: (1) the integration of V_o' is anchored to V_o by a complementary "
              f"filter crossing over at {complementary_hz:.6g} Hz; (2) zeros outside the unit "
@@ -264,5 +330,4 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
             "voltage_bound": bound, "chattering_force": chatter, "base_observers": gb,
             "complementary_hz": complementary_hz,
             "bandwidth_hz": bandwidth_hz}
-    return PaperEstimator(dt=dt, base_input=base_input, par=par, filt=filt, notes=notes,
-                          info=info)
+    return {"par": par, "filt": filt, "notes": notes, "info": info}
