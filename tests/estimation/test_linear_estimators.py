@@ -29,16 +29,23 @@ def test_static_force_is_exact(sensor, static_volts_per_newton, name, base_input
     assert f[-1] == pytest.approx(F, rel=1e-6)
 
 
-def test_lpm_static_error_is_the_closed_form(sensor, static_volts_per_newton):
-    # docs/theory.md section 5: the LPM over-predicts V/f by 2L / (2L - l_pr) for a resistor on
-    # [0, l_pr], so it under-reads a static force by (2L - l_pr) / (2L)
+@pytest.mark.parametrize("base_input", ["position", "acceleration"])
+@pytest.mark.parametrize("span", [(0.0, 1 / 3), (0.1, 0.4)])
+def test_lpm_static_error_is_the_closed_form(sensor, base_input, span):
+    # docs/theory.md section 5.3: the LPM over-predicts V/f by 2L / (2L - L1 - L2), so it
+    # under-reads a static force by (2L - L1 - L2) / (2L): exactly 1/1.2 - 1 for [0, L/3]
+    from piezocantilever.beam.static import slope_difference_per_force
+    from piezocantilever.estimation import LPMEstimator
+    from piezocantilever.readout.piezoresistor import voltage_per_slope
     L = sensor.cantilever.length
-    lpr = sensor.piezoresistor.end
-    assert sensor.piezoresistor.start == 0.0
+    s = sensor.with_piezoresistor(start=span[0] * L, end=span[1] * L)
     F = 100e-9
-    est = make_estimator("lpm", sensor, dt=DT)
-    f = est.update_many(np.full(3000, static_volts_per_newton * F), np.zeros(3000))
-    assert f[-1] / F == pytest.approx((2 * L - lpr) / (2 * L), rel=1e-6)
+    v = np.full(3000, voltage_per_slope(s) * slope_difference_per_force(s) * F)
+    f = LPMEstimator(s, dt=DT, base_input=base_input).update_many(v, np.zeros(3000))
+    ratio = (2 - span[0] - span[1]) / 2
+    assert f[-1] / F == pytest.approx(ratio, rel=1e-12)
+    if span == (0.0, 1 / 3):
+        assert f[-1] / F - 1 == pytest.approx(1 / 1.2 - 1, rel=1e-11)
 
 
 @pytest.mark.parametrize("name", ["kalman", "inverse"])

@@ -277,12 +277,26 @@ def _chunk(voltage, base) -> tuple[np.ndarray, np.ndarray]:
     return v, b
 
 
+_FINITE_BLOCK = 1 << 16  # chunks up to this size are checked with a small temporary
+
+
 def all_finite(*arrays: np.ndarray) -> bool:
-    """True when every value is finite, without a full-size temporary: a sum is
-    finite only if all its terms are (a NaN or inf propagates; an overflow
-    of large finite values only sends the caller to its careful path)."""
-    with np.errstate(over="ignore", invalid="ignore"):
-        return all(math.isfinite(float(np.add.reduce(a))) for a in arrays)
+    """True when every value is finite, without a full-size temporary.
+
+    A chunk of up to 65536 samples is checked directly (a temporary of at most
+    64 KiB). A longer one through its sum, which is finite only if all its
+    terms are (a NaN or inf propagates; an overflow of large finite values
+    only sends the caller to its careful path).
+    """
+    for a in arrays:
+        if a.shape[0] <= _FINITE_BLOCK:
+            if not np.isfinite(a).all():
+                return False
+            continue
+        with np.errstate(over="ignore", invalid="ignore"):
+            if not math.isfinite(float(np.add.reduce(a))):
+                return False
+    return True
 
 
 def _out(out, n: int) -> np.ndarray:
@@ -312,6 +326,11 @@ class LinearFilterEstimator(ForceEstimator):
     notes : tuple of str
     info : dict
 
+    Attributes
+    ----------
+    poles : ndarray, complex
+        The filter's discrete poles (eigenvalues of ``filt.Ad``).
+
     Streaming and batch use the same compiled loop
     (:mod:`piezocantilever.estimation._kernels`), in the filter's real modal
     coordinates (tridiagonal: 2x2 rotation blocks) when they are
@@ -333,7 +352,8 @@ class LinearFilterEstimator(ForceEstimator):
         if not np.all(np.isfinite(self._f.Ad)) or not np.all(np.isfinite(self._f.Bd)):
             raise EstimationError(f"{name}: the estimator filter holds non-finite values (its "
                                   "design failed numerically)")
-        rho = float(np.max(np.abs(np.linalg.eigvals(self._f.Ad)))) if self._f.Ad.size else 0.0
+        self.poles = np.linalg.eigvals(self._f.Ad)  # of the filter, discrete
+        rho = float(np.max(np.abs(self.poles))) if self.poles.size else 0.0
         if not rho < 1.0:
             raise EstimationError(f"{name}: the estimator filter is not stable (spectral "
                                   f"radius {rho!r} >= 1)")

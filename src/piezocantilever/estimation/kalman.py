@@ -46,7 +46,7 @@ from ..parameters import Sensor
 from ..readout.noise import bridge_johnson_density
 from . import _kernels
 from ._plant import sampled_plant
-from .base import (EstimationError, LinearFilterEstimator, _chunk, _out, all_finite, band_limit,
+from .base import (EstimationError, LinearFilterEstimator, _chunk, all_finite, band_limit,
                    check_design, nyquist_warning)
 
 __all__ = ["KalmanEstimator", "FORCE_MODELS"]
@@ -124,6 +124,11 @@ class KalmanEstimator(LinearFilterEstimator):
         super().__init__(name=self.name, filt=d["filt"], base_input=base_input,
                          output_names=d["names"], notes=d["notes"], info=d["info"])
         self.n_modes = int(n_modes)
+        # continuous equivalents of the poles; the base-position memory state's pole at
+        # z = 0 is a pure one-sample delay with none, and is left out
+        zp = self.poles
+        poles = np.log(zp[np.abs(zp) > 1e-12].astype(complex)) / self.dt
+        self.info["filter_poles_rad_s"] = [[z.real, z.imag] for z in poles]
         # prediction-only matrices: as built (the filter's coordinates), and in the
         # coordinates the state is held in
         self._pred = d["pred"]
@@ -167,14 +172,6 @@ class KalmanEstimator(LinearFilterEstimator):
         self.predicted = True
         self._last = _kernels.lti_step(self._Mp, self._x, 0.0, base, self._y)
         return self._last
-
-    def update_many(self, voltage, base, *, out=None) -> np.ndarray:
-        v, b = _chunk(voltage, base)
-        if all_finite(v):
-            return super().update_many(v, b, out=out)
-        force = _out(out, v.shape[0])
-        force[:] = self.update_many_all(v, b)[:, 0]
-        return force
 
     def update_many_all(self, voltage, base) -> np.ndarray:
         v, b = _chunk(voltage, base)
@@ -359,10 +356,6 @@ def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, force_model, proce
     Wn = np.diag([en ** 2 / (2 * dt), sb ** 2])
     Sig = _stationary_covariance(Af, Bf @ Wn @ Bf.T)
     noise_std = math.sqrt(float(Cf[0] @ Sig @ Cf[0] + Df[0] @ Wn @ Df[0]))
-    # continuous equivalents; the base-position memory state's pole at z = 0 is a pure
-    # one-sample delay with none, and is left out
-    zp = np.linalg.eigvals(Af)
-    poles = np.log(zp[np.abs(zp) > 1e-12].astype(complex)) / dt
     notes = (f"Kalman filter on DPM-{n_modes} (static-correction realisation) with the force "
              f"as a {force_model} state; steady-state gain.",
              f"noise: V_o {en:.3g} V/sqrt(Hz), base {sb:.3g} per sample; random-walk "
@@ -373,8 +366,7 @@ def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, force_model, proce
             "bandwidth_hz": float(bandwidth_hz), "process_noise": q,
             "voltage_noise_density": en, "base_noise_std": sb, "force_std": fstd,
             "noise_only_std": noise_std,
-            "static_sensitivity": S,
-            "filter_poles_rad_s": [[z.real, z.imag] for z in poles]}
+            "static_sensitivity": S}
     cov = {"F": F, "Q": Q, "H": H, "R": R[0, 0], "K": K, "P_prior": P, "i_force": nx}
     return {"filt": filt, "pred": pred, "names": names, "notes": notes, "info": info,
             "cov": cov}
