@@ -86,13 +86,25 @@ def inverse_partial_fractions(dm: DiscreteModel, *, reflect: bool) -> PartialFra
     lam = np.linalg.eigvals(Ad - np.outer(Bf, c) / df)
     out = np.abs(lam) > 1.0
     lt = lam.copy()
-    if reflect:
-        lt[out] = 1.0 / np.conj(lam[out])
-        G1 = df + c @ np.linalg.solve(np.eye(n) - Ad, Bf)
-        K = G1 * np.prod(1 - pi) / np.prod(1 - lt)
-        K = float(K.real)
-    else:
-        K = df
+    with np.errstate(all="ignore"):  # a design that overflows is refused by _check_inverts
+        if reflect:
+            lt[out] = 1.0 / np.conj(lam[out])
+            G1 = df + c @ np.linalg.solve(np.eye(n) - Ad, Bf)
+            K = G1 * np.prod(1 - pi) / np.prod(1 - lt)
+            K = float(K.real)
+        else:
+            K = df
+        r, rb = _residues(Ad, Bb, c, db, pi, lt, K)
+    pf = PartialFractions(poles=lt, r_v=r, r_b=rb, d_v=1.0 / K, d_b=-db / K, zeros=lam,
+                          reflected=out & reflect, dt=dm.dt)
+    _check_inverts(dm, pf)
+    return pf
+
+
+def _residues(Ad, Bb, c, db, pi, lt, K):
+    """The residues of the voltage and base channels at the poles ``lt`` (module
+    docstring)."""
+    n = Ad.shape[0]
     r = np.empty(n, complex)
     for j in range(n):
         others = np.delete(lt, j)
@@ -113,10 +125,7 @@ def inverse_partial_fractions(dm: DiscreteModel, *, reflect: bool) -> PartialFra
         pencil[n, :n] = c
         pencil[n, n] = db
         rb[j] = -np.linalg.det(pencil) / (K * np.prod(lt[j] - np.delete(lt, j)))
-    pf = PartialFractions(poles=lt, r_v=r, r_b=rb, d_v=1.0 / K, d_b=-db / K, zeros=lam,
-                          reflected=out & reflect, dt=dm.dt)
-    _check_inverts(dm, pf)
-    return pf
+    return r, rb
 
 
 INVERSE_TOLERANCE = 1e-6  # |H G| may differ from 1 by this much at the check frequencies
@@ -223,19 +232,27 @@ def frequency_response(dm: DiscreteModel, freq_hz, *, output: int = 0) -> np.nda
     return out
 
 
-def error_bandwidth(est_filter: DiscreteModel, plant: DiscreteModel, *,
+def error_bandwidth(pf: PartialFractions, plant: DiscreteModel, lowpass: DiscreteModel, *,
                     tolerance: float = 0.01) -> dict:
     """Frequencies [Hz] up to which the estimate of a force tone is within
     ``tolerance`` of the truth, on the estimator's own model.
 
     ``complex``: |F^/F - 1| < tol (amplitude and phase); ``magnitude``:
     ||F^/F| - 1| < tol; also the group delay at low frequency [s].
+
+    The estimate of a force tone is F^/F = L(z) A(z) (module docstring), with
+    L the band limit ``lowpass`` and A = G / G_mp the all-pass of the
+    reflected zeros, A(z) = (D_res / K) prod_reflected (z - lambda_j) /
+    (z - 1/conj(lambda_j)): a product over the few reflected zeros at each
+    frequency, not a linear solve of the whole model.
     """
     fn = 0.5 / plant.dt
     f = np.geomspace(1.0, fn * 0.999, 1500)
-    G = frequency_response(plant, f)[0]
-    H = frequency_response(est_filter, f)[0]
-    T = H * G
+    z = np.exp(2j * np.pi * f * plant.dt)
+    A = np.full(z.shape, float(plant.D[0, 0]) * pf.d_v, dtype=complex)
+    for lam, lt in zip(pf.zeros[pf.reflected], pf.poles[pf.reflected]):
+        A *= (z - lam) / (z - lt)
+    T = frequency_response(lowpass, f)[0] * A
     bad_c = np.abs(T - 1) >= tolerance
     bad_m = np.abs(np.abs(T) - 1) >= tolerance
     fc = float(f[np.argmax(bad_c)]) if bad_c.any() else float(fn)
@@ -309,8 +326,9 @@ class InverseEstimator(LinearFilterEstimator):
             nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
         pf = inverse_partial_fractions(plant.discrete, reflect=True)
         inv = modal_realization(pf)
-        filt = series(inv, butterworth(lowpass_order, bandwidth_hz, dt))
-        bw = error_bandwidth(filt, plant.discrete)
+        lowpass = butterworth(lowpass_order, bandwidth_hz, dt)
+        filt = series(inv, lowpass)
+        bw = error_bandwidth(pf, plant.discrete, lowpass)
         notes, info, (zc, pc) = _describe(pf, bw, n_modes=n_modes, dt=dt,
                                           bandwidth_hz=bandwidth_hz,
                                           lowpass_order=lowpass_order,

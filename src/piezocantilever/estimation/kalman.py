@@ -65,7 +65,7 @@ class KalmanEstimator(LinearFilterEstimator):
         Sample time [s].
     n_modes : int, default 4
         Modes of the DPM (static-correction realisation, exact static gain),
-        1..:data:`piezocantilever.limits.MAX_MODES`; the filter has 2 n_modes
+        from 1 to :data:`piezocantilever.limits.MAX_MODES`; the filter has 2 n_modes
         + 1 (+1 for a position input, +1 for the integrated random walk)
         states.
     base_input : {"position", "acceleration"}, default "position"

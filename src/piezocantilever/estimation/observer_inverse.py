@@ -125,7 +125,7 @@ class ObserverEstimator(ForceEstimator):
         Sample time [s].
     n_modes : int, default 4
         Modes of the DPM it inverts (static-correction realisation),
-        1..:data:`piezocantilever.limits.MAX_MODES`.
+        from 1 to :data:`piezocantilever.limits.MAX_MODES`.
     base_input : {"position", "acceleration"}, default "position"
         For a position input S'' comes from two cascaded observers on S.
     bandwidth_hz : float, optional

@@ -84,7 +84,7 @@ class OfflineInverter(Estimator):
         Sample time [s].
     n_modes : int, default 4
         Modes of the DPM it inverts (static-correction realisation),
-        1..:data:`piezocantilever.limits.MAX_MODES`.
+        from 1 to :data:`piezocantilever.limits.MAX_MODES`.
     base_input : {"position", "acceleration"}, default "position"
     bandwidth_hz : float, "auto" or None, default "auto"
         Cut-off of the zero-phase Butterworth band limit [Hz], in (0, fs/2);
