@@ -331,6 +331,8 @@ class LinearFilterEstimator(ForceEstimator):
     poles : ndarray, complex
         The filter's discrete poles (eigenvalues of ``filt.Ad``).
 
+    Notes
+    -----
     Streaming and batch use the same compiled loop
     (:mod:`piezocantilever.estimation._kernels`), in the filter's real modal
     coordinates (tridiagonal: 2x2 rotation blocks) when they are

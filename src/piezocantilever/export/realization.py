@@ -394,8 +394,9 @@ def _linear_parts(est, prefix: str = "") -> tuple[str, list, list, dict]:
 
     Returns (form, constants for the step, extra matrices, its precision
     model: the recursion run and its poles with their condition numbers).
-    The private arrays read here (``_tri``, ``_T``, ``_fs``, ``_p``) are the
-    very ones ``update`` passes to the compiled step.
+    The arrays read here (:attr:`~piezocantilever.estimation.LinearFilterEstimator.realization`
+    and the predictor in the same coordinates) are the very ones ``update``
+    passes to the compiled step.
     """
     from ..estimation.kalman import KalmanEstimator
     f = est.discrete_filter()
@@ -405,9 +406,10 @@ def _linear_parts(est, prefix: str = "") -> tuple[str, list, list, dict]:
     out_units = {"force": "N", "tip_deflection": "m", "force_rate": "N/s"}
     consts, extra = [], []
     states = tuple(f"state {i}" for i in range(n))
-    if est._tri is not None:
-        P = np.asarray(est._tri)
-        T = np.asarray(est._T)
+    real = est.realization
+    if real["packed"] is not None:
+        P = np.asarray(real["packed"])
+        T = np.asarray(real["basis"])
         form = "modal"
         consts.append(_const(prefix + "TRI", P[:n, :5], f"1, 1, 1, state per V, state per {bu}",
                              "real modal recursion, one row per state r: x_r <- left x_(r-1) "
@@ -440,7 +442,7 @@ def _linear_parts(est, prefix: str = "") -> tuple[str, list, list, dict]:
                   _const(prefix + "D_run", Dm, f"output per V, output per {bu}",
                          "direct terms of the outputs " + ", ".join(names))]
     else:
-        fs = est._fs
+        fs = real["filter"]
         form = "dense"
         consts += [_const(prefix + "A", fs.Ad, _SS, "state matrix (dense), x <- A x + B u",
                           states),
@@ -460,7 +462,7 @@ def _linear_parts(est, prefix: str = "") -> tuple[str, list, list, dict]:
                   _const(prefix + "D_run", fs.D, f"output per V, output per {bu}",
                          "direct terms of the outputs " + ", ".join(names))]
     if isinstance(est, KalmanEstimator):
-        p = est._p
+        p = est.in_state_coordinates(est.discrete_predictor())
         consts += [_const(prefix + "PA", p.Ad, _SS, "prediction step state matrix (no "
                           "measurement update), run on a missing voltage", states),
                    _const(prefix + "PB", p.Bd, _per(bu),
