@@ -74,3 +74,25 @@ def test_observer_gains_from_bandwidth():
 def test_controller_parameters_rejected(make, match):
     with pytest.raises(ParameterError, match=match):
         make()
+
+
+def test_sampled_stage_matches_scipy_cont2discrete():
+    # the stage's ZOH sample (LinearModel.discretize) against scipy's own zoh
+    # discretisation of the same state space, evaluated on the unit circle.
+    # (python-control's c2d of the transfer function, which tune_pi used before,
+    # is 3e-6 off here: it goes through the polynomial coefficients,
+    # docs/theory.md section 10.7.)
+    import scipy.signal
+
+    from piezocantilever.control.controllers import _stage_frequency_response
+    stage = Stage()
+    dt = 1e-5
+    w0, z = stage.omega, stage.damping_ratio
+    A = np.array([[0.0, 1.0], [-w0 ** 2, -2 * z * w0]])
+    B = np.array([[0.0], [w0 ** 2 * stage.gain]])
+    Ad, Bd, Cd, _, _ = scipy.signal.cont2discrete((A, B, np.array([[1.0, 0.0]]),
+                                                   np.zeros((1, 1))), dt, method="zoh")
+    w = np.geomspace(10.0, 0.99 * np.pi / dt, 300)
+    ref = np.array([(Cd @ np.linalg.solve(q * np.eye(2) - Ad, Bd))[0, 0]
+                    for q in np.exp(1j * w * dt)])
+    np.testing.assert_allclose(_stage_frequency_response(stage, dt, w), ref, rtol=1e-12)

@@ -8,7 +8,7 @@ from piezocantilever import presets
 from piezocantilever.control import (Acquisition, CallableSample, Faults, ForceReference,
                                      Hertz, KelvinVoigt, LoopError, Spring, Stage, Surface,
                                      simulate_loop)
-from piezocantilever.parameters import ParameterError
+from piezocantilever.errors import InputError, ParameterError
 from piezocantilever.signals import parse_signal
 
 SENSOR = presets.prc400()
@@ -240,7 +240,7 @@ def test_trajectory_from_csv(tmp_path):
                       duration=0.03)
     assert _tail_mean(r, "desired_force") == pytest.approx(1e-7)
     write_csv(tmp_path / "bad.csv", {"time": t, "f": t})
-    with pytest.raises(LoopError, match="no 'force' column"):
+    with pytest.raises(InputError, match="missing column.s. force"):
         simulate_loop(SENSOR, sample=Spring(5.0), trajectory=str(tmp_path / "bad.csv"),
                       duration=0.03)
 
@@ -268,4 +268,4 @@ def test_divergence_is_reported_never_silent():
     assert 0 < k < r.t.size - 1
     assert np.all(np.isfinite(r["true_force"][:k]))
     assert np.all(np.isnan(r["true_force"][k + 1:]))
-    assert r.summary()["diverged"] is True
+    assert r.to_dict()["diverged"] is True

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from piezocantilever.estimation._plant import continuous_plant, sampled_plant
+from piezocantilever.estimation._plant import sensor_model, sampled_plant
 from piezocantilever.models import exact_frequency_response
 
 DT = 1e-6
@@ -12,8 +12,8 @@ DT = 1e-6
 
 def test_position_form_is_s_squared_times_acceleration_form(sensor):
     # S'' = s^2 S: the position channel must be -omega^2 times the acceleration channel
-    pos, _ = continuous_plant(sensor, 4, "position")
-    acc, _ = continuous_plant(sensor, 4, "acceleration")
+    pos, _ = sensor_model(sensor, 4, "position")
+    acc, _ = sensor_model(sensor, 4, "acceleration")
     f = np.array([1e3, 12e3, 47e3, 150e3])
     gp = pos.frequency_response(f)[0, 1]
     ga = acc.frequency_response(f)[0, 1]
@@ -25,7 +25,7 @@ def test_base_channel_matches_exact_pde(sensor, freq):
     # infinite-mode reference (docs/theory.md section 9), undamped: compare magnitudes, since
     # the model's modal damping (Q = 160) shifts the phase near resonance; 4 modes without
     # the S'' residual leave a small static-flexibility error on this channel
-    acc, _ = continuous_plant(sensor, 4, "acceleration")
+    acc, _ = sensor_model(sensor, 4, "acceleration")
     g = acc.frequency_response([freq])[0, 1, 0]
     ref = exact_frequency_response(sensor, [freq], input="base-acceleration")[0]
     assert abs(abs(g) / abs(ref) - 1) < 2e-3

@@ -24,7 +24,7 @@ from ..errors import InputError
 from ..io import Column, Schema, check_uniform_time, read_table, sidecar_path
 from ..limits import check_memory
 
-__all__ = ["RECORDING", "TRAJECTORY", "read_recording", "read_signal", "read_trajectory",
+__all__ = ["RECORDING", "read_recording", "read_signal", "read_trajectory",
            "data_inputs"]
 
 RECORDING = Schema("recording", (
@@ -33,7 +33,6 @@ RECORDING = Schema("recording", (
     Column("base_acceleration", "m/s^2", required=False),
     Column("force", "N", required=False, description="the true tip force of a simulated "
                                                      "record, for the figure")))
-TRAJECTORY = Schema("trajectory", (Column("time", "s"), Column("force", "N")))
 
 _BYTES_PER_VALUE = 8 * 6  # an input column as read, checked and estimated from (bytes)
 
@@ -115,11 +114,10 @@ def read_signal(spec: str, *, unit: str, flag: str):
 
 
 def read_trajectory(path):
-    """A :class:`piezocantilever.control.loop.TabulatedTrajectory` from a CSV."""
-    from ..control.loop import TabulatedTrajectory
-    table = read_table(path, TRAJECTORY)
-    table.check_finite(TRAJECTORY.names)
-    return TabulatedTrajectory(time=_increasing(table), force=table["force"], spec=str(path))
+    """A :class:`piezocantilever.control.TabulatedTrajectory` from a table
+    (:func:`piezocantilever.control.read_trajectory`)."""
+    from ..control.trajectory import read_trajectory as read
+    return read(path)
 
 
 def _increasing(table) -> np.ndarray:

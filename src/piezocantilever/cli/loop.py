@@ -153,7 +153,7 @@ def run(args) -> int:
     kw = loop_setup(args, args.duration)
     trajectory = read_trajectory(traj_file) if traj_file else args.trajectory
     res = simulate_loop(sensor, trajectory=trajectory, duration=args.duration, **kw)
-    body = snake_keys(res.summary(start=args.metrics_start))
+    body = snake_keys(res.to_dict(start=args.metrics_start))
     with outs.transaction() as tx:
         if out is not None:
             tx.write_csv(out, *csv_columns(res))

@@ -1,17 +1,26 @@
 """Closed-loop force control with a piezoresistive cantilever (paper section
 IV, Fig. 4; docs/theory.md section 8): the stage, the sample, the controllers and
-the loop that joins them to the cantilever and a force estimator."""
+the loop that joins them to the cantilever and a force estimator.
 
+Modules: :mod:`.stage`, :mod:`.sample`, :mod:`.controllers` (the blocks),
+:mod:`.plant` (stage and cantilever sampled over a sub-step),
+:mod:`.trajectory` (desired forces), :mod:`.config` (acquisition, faults),
+:mod:`.loop` (:func:`simulate_loop`) and :mod:`.result` (:class:`LoopResult`).
+"""
+
+from ..errors import LoopError
+from .config import Acquisition, Faults
 from .controllers import (CONTROLLERS, MRCPE, PI, ForceReference, ObserverGains,
                           design_mrcpe, make_controller, tune_pi)
-from .loop import (Acquisition, Faults, LoopError, LoopResult, TabulatedTrajectory,
-                   load_trajectory, simulate_loop)
+from .loop import simulate_loop
+from .result import LoopResult
 from .sample import (CallableSample, Hertz, KelvinVoigt, Sample, Spring, Surface,
                      parse_sample)
 from .stage import BoucWen, PositionSensor, Stage, p753_like
+from .trajectory import TabulatedTrajectory, load_trajectory, read_trajectory
 
 __all__ = ["CONTROLLERS", "MRCPE", "PI", "ForceReference", "ObserverGains", "design_mrcpe",
            "make_controller", "tune_pi", "Acquisition", "Faults", "LoopError", "LoopResult",
-           "TabulatedTrajectory", "load_trajectory", "simulate_loop", "CallableSample",
-           "Hertz", "KelvinVoigt", "Sample", "Spring", "Surface", "parse_sample", "BoucWen",
-           "PositionSensor", "Stage", "p753_like"]
+           "TabulatedTrajectory", "load_trajectory", "read_trajectory", "simulate_loop",
+           "CallableSample", "Hertz", "KelvinVoigt", "Sample", "Spring", "Surface",
+           "parse_sample", "BoucWen", "PositionSensor", "Stage", "p753_like"]

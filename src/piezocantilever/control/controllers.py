@@ -163,15 +163,10 @@ class MRCPE:
 
 
 def _stage_zoh(stage: Stage, dt: float):
-    """Exact ZOH sample of the linear stage: (Phi (2, 2), Gamma (2,)) for the
-    drive g_s u [m]."""
-    import scipy.linalg
-    w, z = stage.omega, stage.damping_ratio
-    big = np.zeros((3, 3))
-    big[:2, :2] = np.array([[0.0, 1.0], [-w * w, -2 * z * w]]) * dt
-    big[:2, 2] = np.array([0.0, w * w]) * dt
-    E = scipy.linalg.expm(big)
-    return E[:2, :2], E[:2, 2]
+    """Exact ZOH sample of the linear stage (:meth:`.Stage.linear_model`
+    discretised): (Phi (2, 2), Gamma (2,)) per metre of drive g_s u."""
+    dm = stage.linear_model(input_="drive").discretize(dt)
+    return dm.Ad, dm.Bd[:, 0]
 
 
 def mrcpe_linear_loop(stage: Stage, ctrl: MRCPE, *, dt: float, _zoh=None):
@@ -343,12 +338,13 @@ class PI:
 
 def _stage_frequency_response(stage: Stage, dt: float, w: np.ndarray) -> np.ndarray:
     """ZOH-sampled stage g_s omega^2 / (s^2 + 2 zeta omega s + omega^2) at
-    z = exp(j w dt), shape (n_w,) [m/V]."""
-    import control
-    G = control.c2d(control.tf([stage.gain * stage.omega ** 2],
-                               [1.0, 2 * stage.damping_ratio * stage.omega,
-                                stage.omega ** 2]), dt, method="zoh")
-    return control.frequency_response(G, w).complex.reshape(-1)
+    z = exp(j w dt), shape (n_w,) [m/V]: C (zI - Ad)^-1 Bd of
+    :meth:`.Stage.linear_model` discretised."""
+    dm = stage.linear_model(input_="voltage").discretize(dt)
+    z = np.exp(1j * np.asarray(w, float) * dt)
+    zI = z[:, None, None] * np.eye(2)
+    h = np.linalg.solve(zI - dm.Ad, np.broadcast_to(dm.Bd, (z.size, 2, 1)))
+    return (dm.C @ h)[:, 0, 0] + dm.D[0, 0]
 
 
 def _margins(L: np.ndarray) -> tuple[float, float]:

@@ -68,350 +68,22 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
-from ..models import dpm
-from ..errors import LoopError, ParameterError
+from ..errors import LoopError
 from ..parameters import Sensor
 from ..readout.noise import bridge_johnson_density
-from ..signals import parse_signal
 from . import _kernel
+from .config import Acquisition, Faults
 from .controllers import MRCPE, PI, ForceReference, ObserverGains, make_controller
+from .plant import row_compressed, sample_plant
+from .result import LoopResult
 from .sample import CALLABLE, Sample, Surface
 from .stage import Stage
+from .trajectory import load_trajectory
 
-__all__ = ["Acquisition", "Faults", "LoopResult", "simulate_loop", "load_trajectory",
-           "TabulatedTrajectory", "LoopError"]
-
-
-@dataclass(frozen=True)
-class Acquisition:
-    """Sampling of the piezoresistor voltage.
-
-    ``voltage_noise_density`` None means the bridge's Johnson noise
-    (:func:`~piezocantilever.readout.noise.bridge_johnson_density`);
-    ``voltage_lsb`` is the ADC step referred to V_o: 16 bits over +-10 V
-    behind an amplifier of gain 1000 by default, 0.31 uV.
-    """
-
-    voltage_noise_density: float | None = None  # [V/sqrt(Hz)]
-    voltage_lsb: float = 20.0 / 2 ** 16 / 1000.0  # [V]
-    noise: bool = True  # False: noiseless sensors (both V_o and position)
-
-    def __post_init__(self) -> None:
-        d = self.voltage_noise_density
-        if d is not None and not (math.isfinite(d) and d >= 0):
-            raise ParameterError(f"acquisition.voltage_noise_density = {d!r} V/sqrt(Hz) "
-                                 "must be >= 0 and finite")
-        if not (math.isfinite(self.voltage_lsb) and self.voltage_lsb >= 0):
-            raise ParameterError(f"acquisition.voltage_lsb = {self.voltage_lsb!r} V must be "
-                                 ">= 0 and finite")
-
-
-@dataclass(frozen=True)
-class Faults:
-    """Faults injected into a run (the loop must stay bounded and say so).
-
-    ``dropouts``: time windows (start, stop) [s] in which ``dropout_sensor``
-    ("voltage", "position" or "both") returns NaN. ``noise_scale``
-    multiplies both sensor noises (10 for the 10x-noise fault). Loss of
-    contact, a stiffer sample or saturation are set up through the surface
-    drift, the sample and the trajectory.
-    """
-
-    dropouts: tuple[tuple[float, float], ...] = ()
-    dropout_sensor: str = "voltage"
-    noise_scale: float = 1.0
-
-    def __post_init__(self) -> None:
-        wins = tuple((float(a), float(b)) for a, b in self.dropouts)
-        for a, b in wins:
-            if not (math.isfinite(a) and math.isfinite(b) and 0 <= a < b):
-                raise ParameterError(f"faults.dropouts window ({a!r}, {b!r}) s must have "
-                                     "0 <= start < stop")
-        object.__setattr__(self, "dropouts", wins)
-        if self.dropout_sensor not in ("voltage", "position", "both"):
-            raise ParameterError(f"faults.dropout_sensor = {self.dropout_sensor!r} must be "
-                                 "'voltage', 'position' or 'both'")
-        if not (math.isfinite(self.noise_scale) and self.noise_scale >= 0):
-            raise ParameterError(f"faults.noise_scale = {self.noise_scale!r} must be >= 0")
-
-
-@dataclass(frozen=True)
-class TabulatedTrajectory:
-    """A desired force read from a CSV (columns ``time`` [s], ``force`` [N]),
-    linearly interpolated and held past its ends; the derivatives are those
-    of the interpolant (piecewise constant, no second derivative)."""
-
-    time: np.ndarray
-    force: np.ndarray
-    spec: str = "csv"
-
-    def __call__(self, t, derivative: int = 0) -> np.ndarray:
-        t = np.asarray(t, dtype=float)
-        if derivative == 0:
-            return np.interp(t, self.time, self.force)
-        if derivative == 1:
-            slope = np.diff(self.force) / np.diff(self.time)
-            i = np.clip(np.searchsorted(self.time, t, side="right") - 1, 0, len(slope) - 1)
-            inside = (t >= self.time[0]) & (t < self.time[-1])
-            return np.where(inside, slope[i], 0.0)
-        return np.zeros_like(t)
-
-
-def load_trajectory(spec: str, *, duration: float):
-    """A force trajectory: a signal spec (``step:1e-7``, ``ramp:0:2e-7:0.05``,
-    ``sine:AMP:FREQ:OFFSET``, ``staircase``, ``triangle``, ...) or the path
-    of a CSV with ``time`` and ``force`` columns."""
-    if str(spec).lower().endswith(".csv"):
-        from ..io import read_csv
-        cols = read_csv(spec)
-        for name in ("time", "force"):
-            if name not in cols:
-                raise LoopError(f"trajectory CSV {spec!r} has no {name!r} column; it has "
-                                f"{list(cols)}")
-        t, f = cols["time"], cols["force"]
-        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(f))):
-            raise LoopError(f"trajectory CSV {spec!r} holds non-finite values")
-        if len(t) < 2 or np.any(np.diff(t) <= 0):
-            raise LoopError(f"trajectory CSV {spec!r}: time must increase, with >= 2 rows")
-        return TabulatedTrajectory(time=t, force=f, spec=str(spec))
-    return parse_signal(spec, duration=duration, name="--trajectory")
-
-
-@dataclass(frozen=True)
-class LoopResult:
-    """Every signal of one closed-loop run, sampled at the controller instants.
-
-    Attributes
-    ----------
-    t : ndarray, shape (n_steps,)
-        Controller instants [s].
-    signals : dict of str -> ndarray, each of shape (n_steps,)
-        ``desired_force``, ``true_force``, ``estimated_force`` [N];
-        ``base_position`` (true advance a), ``base_measured``,
-        ``base_desired`` [m]; ``stage_command`` [V] (held over the next
-        period); ``tip_deflection``, ``indentation`` [m]; ``voltage``,
-        ``voltage_measured`` [V]; ``hysteresis`` [m]; ``dropout`` (0/1);
-        ``velocity_estimate`` [m/s], ``acceleration_estimate`` [m/s^2].
-    events : dict of str -> int
-        Counts of what happened (module docstring): amplifier clipping,
-        travel-limit hits, dropouts, contact losses (while a force > 0 was
-        asked), steps without contact
-        while a force was asked, steps with the outer integral frozen
-        (anti-windup); ``diverged_step`` is
-        -1 when the run stayed finite.
-    info : dict
-        JSON-ready description: controller, estimator, sample, stage, rates,
-        and ``loop_seconds``, the wall time of the loop itself.
-    """
-
-    t: np.ndarray
-    signals: dict
-    events: dict
-    info: dict
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        if name == "time":
-            return self.t
-        return self.signals[name]
-
-    @property
-    def saturated(self) -> bool:
-        """True when the amplifier clipped or the stage hit a stop."""
-        return self.events["voltage_limit_steps"] > 0 or self.events["travel_limit_substeps"] > 0
-
-    @property
-    def diverged(self) -> bool:
-        return self.events["diverged_step"] >= 0
-
-    def error(self) -> np.ndarray:
-        """True minus desired force [N], shape (n_steps,)."""
-        return self.signals["true_force"] - self.signals["desired_force"]
-
-    def metrics(self, *, start: float = 0.0, band: float = 0.02,
-                smoothing: float = 0.5e-3) -> dict:
-        """Tracking figures of the TRUE force over t >= ``start`` [s].
-
-        ``rms_error_n``, ``max_error_n`` [N]; ``rms_error_relative`` (RMS
-        error over the RMS desired force); ``settling_time_s`` for a step
-        trajectory: the time after the step when the true force, averaged
-        over ``smoothing`` [s] (to look through the sensor noise), last left
-        the band +-``band`` x step amplitude around the target (None if it
-        never settled); ``command_rate_rms_v_per_s`` the RMS of the command's
-        rate of change (control effort and chatter) and
-        ``command_range_v`` its span [V].
-        """
-        m = self.t >= start
-        e = self.error()[m]
-        fd = self.signals["desired_force"][m]
-        rms_fd = float(np.sqrt(np.mean(fd ** 2))) if fd.size else 0.0
-        u = self.signals["stage_command"]
-        dt = float(self.t[1] - self.t[0]) if len(self.t) > 1 else 1.0
-        out = {"rms_error_n": float(np.sqrt(np.mean(e ** 2))) if e.size else 0.0,
-               "max_error_n": float(np.max(np.abs(e))) if e.size else 0.0,
-               "rms_error_relative": float(np.sqrt(np.mean(e ** 2)) / rms_fd) if rms_fd > 0
-               else None,
-               "settling_time_s": self._settling(band, smoothing),
-               "command_rate_rms_v_per_s": float(np.sqrt(np.mean(np.diff(u[m]) ** 2)) / dt)
-               if m.sum() > 1 else 0.0,
-               "command_range_v": float(np.ptp(u[m])) if m.any() else 0.0,
-               "metrics_start_s": float(start)}
-        return out
-
-    def _settling(self, band: float, smoothing: float):
-        traj = self.info.get("trajectory_kind")
-        if traj != "step":
-            return None
-        t0 = float(self.info.get("step_time", 0.0))
-        fd = self.signals["desired_force"]
-        target = float(fd[-1])
-        if target == 0:
-            return None
-        dt = float(self.t[1] - self.t[0])
-        w = max(1, int(round(smoothing / dt)))
-        f = self.signals["true_force"]
-        sm = np.convolve(f, np.ones(w) / w, mode="same")
-        valid = (self.t >= t0) & (self.t <= self.t[-1] - smoothing / 2)
-        outside = valid & (np.abs(sm - target) > band * abs(target))
-        if not valid.any():
-            return None
-        if not outside.any():
-            return 0.0
-        last = int(np.flatnonzero(outside)[-1])
-        if last >= int(np.flatnonzero(valid)[-1]):
-            return None
-        return float(self.t[last + 1] - t0)
-
-    def summary(self, *, start: float = 0.0) -> dict:
-        """JSON-ready: metrics, ``saturated``, events and the set-up."""
-        out = self.metrics(start=start)
-        out.update({"saturated": self.saturated, "diverged": self.diverged,
-                    "controller": self.info["controller"]["name"],
-                    "estimator": self.info["estimator"], "events": dict(self.events),
-                    "final_force_n": float(self.signals["true_force"][-1])})
-        return out
-
-    def columns(self) -> dict[str, np.ndarray]:
-        """``time`` and every signal, for CSV output."""
-        cols = {"time": self.t}
-        cols.update(self.signals)
-        return cols
-
-    def to_frame(self):
-        """The signals as a ``pandas.DataFrame`` (pandas is optional)."""
-        from ..io import to_frame
-        return to_frame(self.columns())
-
-    def plot(self):
-        """Desired, true and estimated force, base motion and command (matplotlib)."""
-        from ..plotting import plot_loop
-        return plot_loop(self)
-
-
-# ---------------------------------------------------------------------------
-@dataclass(frozen=True)
-class _Plant:
-    """The discretised stage + cantilever of one sub-step (module docstring)."""
-
-    Phi: np.ndarray
-    gv: np.ndarray
-    g0: np.ndarray
-    g1: np.ndarray
-    cV: np.ndarray
-    DV: float
-    cW: np.ndarray
-    DW: float
-    cWd: np.ndarray
-    alpha: float
-    beta: float
-    ia: int
-    iad: int
-    h: float
-    n_modes: int
-    A: np.ndarray  # the continuous system matrix (for its sparsity pattern)
-
-
-def continuous_plant(sensor: Sensor, stage: Stage, *, n_modes: int):
-    """Stage and DPM-n cantilever as one continuous linear system.
-
-    State [eta (n), eta' (n), a, a'] with ``x_b' = A x_b + B_S S'' + B_f f``
-    (the static-correction realisation of :func:`~piezocantilever.models.dpm`),
-    ``S'' = omega^2 a + 2 zeta omega a' - omega^2 v`` and ``a'' = -S''``
-    (stage of :mod:`.stage`, drive v = g_s u - h). Returns (A (N, N),
-    b_v (N,), b_f (N,), the realisation) with N = 2 n + 2.
-    """
-    m = dpm(sensor, n_modes, form="static-correction").realization
-    nb = m.n_states
-    N = nb + 2
-    ia, iad = nb, nb + 1
-    w, z = stage.omega, stage.damping_ratio
-    A = np.zeros((N, N))
-    A[:nb, :nb] = m.A
-    BS, Bf = m.B[:, 0], m.B[:, 1]
-    A[:nb, ia] += BS * w ** 2
-    A[:nb, iad] += BS * 2 * z * w
-    A[ia, iad] = 1.0
-    A[iad, ia] = -w ** 2
-    A[iad, iad] = -2 * z * w
-    bv = np.zeros(N)
-    bv[:nb] = -BS * w ** 2
-    bv[iad] = w ** 2
-    bf = np.zeros(N)
-    bf[:nb] = Bf
-    return A, bv, bf, m
-
-
-def build_plant(sensor: Sensor, stage: Stage, *, n_modes: int, h: float) -> _Plant:
-    """:func:`continuous_plant` sampled over a sub-step h [s]: ZOH for the
-    amplifier drive, FOH for the tip force.
-
-    For u(t) = u0 + (u1 - u0) t / h the exact sample is
-    ``x1 = e^{Ah} x0 + G_a u0 + G_b (u1 - u0)`` with G_a, G_b blocks of
-    expm([[A, B, 0], [0, 0, I / h], [0, 0, 0]] h).
-    """
-    A, bv, bf, m = continuous_plant(sensor, stage, n_modes=n_modes)
-    N = A.shape[0]
-    ia, iad = N - 2, N - 1
-    M = np.zeros((N + 3, N + 3))
-    M[:N, :N] = A * h
-    M[:N, N] = bv * h
-    M[:N, N + 1] = bf * h
-    M[N + 1, N + 2] = 1.0
-    E = scipy.linalg.expm(M)
-    Phi, gv, Ga, Gb = E[:N, :N], E[:N, N], E[:N, N + 1], E[:N, N + 2]
-    iv, iw = m.output_index("voltage"), m.output_index("tip_deflection")
-    cV = np.concatenate([m.C[iv], [0.0, 0.0]])
-    cW = np.concatenate([m.C[iw], [0.0, 0.0]])
-    if np.max(np.abs(m.C[iw] @ m.B)) > 0:
-        raise LoopError("tip deflection must not depend on the inputs directly")
-    cWd = np.concatenate([m.C[iw] @ m.A, [0.0, 0.0]])
-    DV, DW = float(m.D[iv, 1]), float(m.D[iw, 1])
-    g1 = Gb
-    alpha = float(cW @ g1 + DW - g1[ia])
-    beta = float(cWd @ g1 + DW / h - g1[iad])
-    return _Plant(Phi=np.ascontiguousarray(Phi), gv=gv.copy(), g0=(Ga - Gb).copy(),
-                  g1=g1.copy(), cV=cV, DV=DV, cW=cW, DW=DW, cWd=cWd, alpha=alpha, beta=beta,
-                  ia=ia, iad=iad, h=h, n_modes=n_modes, A=A)
-
-
-def _row_compressed(M: np.ndarray, A: np.ndarray):
-    """(indptr, indices, values) of M = expm(A h) on the structural pattern
-    of the exponential: entry (i, l) is kept when state l reaches state i
-    through the graph of A (its transitive closure); every other entry is
-    zero in exact arithmetic."""
-    R = (A != 0) | np.eye(A.shape[0], dtype=bool)
-    while True:
-        R2 = R | ((R.astype(np.int64) @ R.astype(np.int64)) > 0)
-        if np.array_equal(R2, R):
-            break
-        R = R2
-    ptr = np.concatenate([[0], np.cumsum(R.sum(axis=1))]).astype(np.int64)
-    idx = np.nonzero(R)[1].astype(np.int64)
-    return ptr, idx, np.ascontiguousarray(M[R])
+__all__ = ["simulate_loop"]
 
 
 def _windows_mask(t: np.ndarray, windows) -> np.ndarray:
@@ -533,7 +205,7 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
     n_sub = max(1, int(math.ceil(dt / plant_step - 1e-9)))
     h = dt / n_sub
     t = np.arange(n_steps) * dt
-    plant = build_plant(sensor, stage, n_modes=int(plant_modes), h=h)
+    plant = sample_plant(sensor, stage, n_modes=int(plant_modes), h=h)
 
     # sensors
     # one stream per sensor, so that runs of any length share their noise prefix
@@ -631,7 +303,7 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
         Bp = np.ascontiguousarray(pd.Bd, float)
         cpr = np.ascontiguousarray(pd.C[0], float)
         dpr = np.ascontiguousarray(pd.D[0], float)
-        _kernel.run_loop(plant.Phi, *_row_compressed(plant.Phi, plant.A), plant.gv, plant.g0,
+        _kernel.run_loop(plant.Phi, *row_compressed(plant.Phi, plant.A), plant.gv, plant.g0,
                          plant.g1, plant.cV, plant.DV,
                          plant.cW, plant.DW, plant.cWd, plant.alpha, plant.beta, n_sub, h,
                          plant.ia, plant.iad, stage.travel[0], stage.travel[1], zs, zsd,

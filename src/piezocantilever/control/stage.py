@@ -133,6 +133,23 @@ class Stage:
         import dataclasses
         return dataclasses.replace(self, sensor=dataclasses.replace(self.sensor, **changes))
 
+    def linear_model(self, *, input_: str = "voltage"):
+        """The linear stage ``a'' + 2 zeta_s omega_s a' + omega_s^2 a = omega_s^2 v``
+        as a :class:`~piezocantilever.models.statespace.LinearModel`, state
+        [a, a'], output a [m]; input the amplifier voltage u [V] (v = g_s u,
+        ``input_="voltage"``) or the drive v [m] itself (``"drive"``)."""
+        from ..models.statespace import LinearModel
+        if input_ not in ("voltage", "drive"):
+            raise ParameterError(f"input_ = {input_!r} must be 'voltage' or 'drive'")
+        w, z = self.omega, self.damping_ratio
+        g = self.gain if input_ == "voltage" else 1.0
+        return LinearModel(A=np.array([[0.0, 1.0], [-w * w, -2 * z * w]]),
+                           B=np.array([[0.0], [w * w * g]]), C=np.array([[1.0, 0.0]]),
+                           D=np.zeros((1, 1)), input_names=(input_,),
+                           output_names=("advance",), state_names=("advance", "rate"),
+                           input_units=("V" if input_ == "voltage" else "m",),
+                           output_units=("m",), name="stage")
+
     def hysteresis_parameters(self) -> tuple[float, float, float]:
         """(alpha g_s [m/V], beta [1/V], gamma [1/V]); zeros without hysteresis."""
         if self.hysteresis is None:

@@ -36,13 +36,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.signal
 
 from ..models import dpm
-from ..models.statespace import DiscreteModel, LinearModel, zoh
+from ..models.statespace import DiscreteModel, LinearModel
 from ..parameters import Sensor
 
-__all__ = ["Plant", "sampled_plant", "continuous_plant", "position_input"]
+__all__ = ["Plant", "sampled_plant", "sensor_model", "position_input"]
 
 
 @dataclass(frozen=True)
@@ -61,9 +60,10 @@ class Plant:
     omega: np.ndarray
 
 
-def continuous_plant(sensor: Sensor, n_modes: int, base_input: str) -> tuple[LinearModel,
-                                                                              np.ndarray]:
-    """The continuous model with inputs [force, base] (see module docstring)."""
+def sensor_model(sensor: Sensor, n_modes: int, base_input: str) -> tuple[LinearModel,
+                                                                          np.ndarray]:
+    """The continuous sensor model the estimators invert, inputs [force, base]
+    (module docstring), and the modal frequencies [rad/s]."""
     m = dpm(sensor, n_modes, form="static-correction")
     rz = m.realization.select(outputs=["voltage", "tip_deflection"])
     A = rz.A
@@ -106,32 +106,26 @@ def sampled_plant(sensor: Sensor, n_modes: int, base_input: str, dt: float, *,
     """
     if force_hold not in ("zoh", "foh"):
         raise ValueError(f"force_hold = {force_hold!r} must be 'zoh' or 'foh'")
-    lm, omega = continuous_plant(sensor, n_modes, base_input)
-    A, C = lm.A, lm.C
-    Ad, Bdf = zoh(A, lm.B[:, [0]], dt)
+    lm, omega = sensor_model(sensor, n_modes, base_input)
+    # force and acceleration inputs: LinearModel.discretize (docs/theory.md section 10.1)
+    hold = ("triangle" if force_hold == "foh" else "zoh", "zoh")
     if base_input == "position":
-        dm = _position_plant(sensor, n_modes, omega, dt, Ad, Bdf)
+        force = lm.select(inputs=["force"]).discretize(dt, hold=hold[0])
+        dm = _position_plant(sensor, n_modes, omega, dt, force)
     else:
-        _, Bdb = zoh(A, lm.B[:, [1]], dt)
-        dm = DiscreteModel(Ad=Ad, Bd=np.hstack([Bdf, Bdb]), C=C.copy(),
-                           D=np.hstack([lm.D[:, [0]], lm.D[:, [1]]]), dt=float(dt))
-    if force_hold == "foh":
-        n = A.shape[0]
-        _, Bff, _, Dff, _ = scipy.signal.cont2discrete(
-            (A, lm.B[:, [0]], C, lm.D[:, [0]]), dt, method="foh")
-        Bd, D = dm.Bd.copy(), dm.D.copy()
-        Bd[:n, 0] = Bff[:, 0]
-        D[:, 0] = Dff[:, 0]
-        dm = DiscreteModel(Ad=dm.Ad, Bd=Bd, C=dm.C, D=D, dt=dm.dt)
+        dm = lm.discretize(dt, hold=hold)
+
     return Plant(discrete=dm, continuous=lm, base_input=base_input, n_modes=n_modes,
                  omega=omega)
 
 
-def _position_plant(sensor, n_modes, omega, dt, Ad, Bdf) -> DiscreteModel:
+def _position_plant(sensor, n_modes, omega, dt, force: DiscreteModel) -> DiscreteModel:
     """Inputs [force, S]: triangle hold for the slow modes, second difference for
     the fast ones (module docstring). States: modal [q; q'], then the memory
-    state when any mode takes the second difference."""
-    acc, _ = continuous_plant(sensor, n_modes, "acceleration")
+    state when any mode takes the second difference. ``force`` is the sampled
+    force channel (either hold), kept as it is."""
+    acc, _ = sensor_model(sensor, n_modes, "acceleration")
+    Ad = force.Ad
     A, C, Bs = acc.A, acc.C, acc.B[:, 1]
     n = n_modes
     slow = omega * dt / (2 * np.pi) < FOH_LIMIT
@@ -143,16 +137,19 @@ def _position_plant(sensor, n_modes, omega, dt, Ad, Bdf) -> DiscreteModel:
         As = A[np.ix_(rows_slow, rows_slow)]
         Bp = As @ As @ Bs[rows_slow]
         Cs = C[:, rows_slow]
-        _, Bd_s, _, Dd_s, _ = scipy.signal.cont2discrete(
-            (As, Bp[:, None], Cs, (Cs @ As @ Bs[rows_slow])[:, None]), dt, method="foh")
-        Bb[rows_slow] = Bd_s[:, 0]
-        Db += Dd_s[:, 0]
-    dm = DiscreteModel(Ad=Ad, Bd=np.column_stack([Bdf[:, 0], Bb]), C=C.copy(),
-                       D=np.column_stack([acc.D[:, 0], Db]), dt=float(dt))
+        slow_model = LinearModel(A=As, B=Bp[:, None], C=Cs,
+                                 D=(Cs @ As @ Bs[rows_slow])[:, None], input_names=("base",),
+                                 output_names=acc.output_names,
+                                 state_names=tuple(acc.state_names[i] for i in rows_slow))
+        sd = slow_model.discretize(dt, hold="triangle")
+        Bb[rows_slow] = sd.Bd[:, 0]
+        Db += sd.D[:, 0]
+    dm = DiscreteModel(Ad=Ad, Bd=np.column_stack([force.Bd[:, 0], Bb]), C=C.copy(),
+                       D=np.column_stack([force.D[:, 0], Db]), dt=float(dt))
     if not len(rows_fast):
         return dm
     # the fast modes: their S'' column, turned into a position input
-    _, BdS = zoh(A, Bs[:, None], dt)
+    BdS = acc.select(inputs=["base"]).discretize(dt).Bd
     fast_acc = np.zeros(2 * n)
     fast_acc[rows_fast] = BdS[rows_fast, 0]
     with_acc = DiscreteModel(Ad=Ad, Bd=np.column_stack([dm.Bd, fast_acc]), C=dm.C,

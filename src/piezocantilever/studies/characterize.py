@@ -51,7 +51,7 @@ class CharacterizationResult:
 
     def to_dict(self) -> dict:
         out = self.identification.to_dict()
-        out["loop"] = self.loop.summary()
+        out["loop"] = self.loop.to_dict()
         return out
 
 

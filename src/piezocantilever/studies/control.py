@@ -44,7 +44,7 @@ def run_case(sensor, *, trajectory: str, controller: str, estimator: str, quick:
     r = simulate_loop(sensor, sample=Spring(5.0), trajectory=spec, duration=duration,
                       controller=controller, estimator=estimator, stage=Stage(),
                       rate_hz=100e3, plant_modes=8, estimator_modes=4, seed=seed)
-    m = r.summary(start=start)
+    m = r.to_dict(start=start)
     w = r.t >= start
     fd, ft = r["desired_force"][w], r["true_force"][w]
     m["gain_true_over_desired"] = float(fd @ ft / (fd @ fd))

@@ -1,0 +1,150 @@
+"""The result of a closed-loop run and its tracking metrics."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..results import Result
+
+__all__ = ["LoopResult", "SIGNAL_UNITS"]
+
+# SI unit of every recorded signal (the columns of a LoopResult)
+SIGNAL_UNITS = {"time": "s", "desired_force": "N", "true_force": "N",
+                "estimated_force": "N", "base_position": "m", "base_measured": "m",
+                "stage_command": "V", "tip_deflection": "m", "base_desired": "m",
+                "voltage_measured": "V", "hysteresis": "m", "dropout": "",
+                "indentation": "m", "velocity_estimate": "m/s",
+                "acceleration_estimate": "m/s^2", "voltage": "V"}
+
+
+@dataclass(frozen=True)
+class LoopResult(Result):
+    """Every signal of one closed-loop run, sampled at the controller instants.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n_steps,)
+        Controller instants [s].
+    signals : dict of str -> ndarray, each of shape (n_steps,)
+        ``desired_force``, ``true_force``, ``estimated_force`` [N];
+        ``base_position`` (true advance a), ``base_measured``,
+        ``base_desired`` [m]; ``stage_command`` [V] (held over the next
+        period); ``tip_deflection``, ``indentation`` [m]; ``voltage``,
+        ``voltage_measured`` [V]; ``hysteresis`` [m]; ``dropout`` (0/1);
+        ``velocity_estimate`` [m/s], ``acceleration_estimate`` [m/s^2].
+    events : dict of str -> int
+        Counts of what happened (module docstring): amplifier clipping,
+        travel-limit hits, dropouts, contact losses (while a force > 0 was
+        asked), steps without contact
+        while a force was asked, steps with the outer integral frozen
+        (anti-windup); ``diverged_step`` is
+        -1 when the run stayed finite.
+    info : dict
+        JSON-ready description: controller, estimator, sample, stage, rates,
+        and ``loop_seconds``, the wall time of the loop itself.
+    """
+
+    t: np.ndarray
+    signals: dict
+    events: dict
+    info: dict
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name == "time":
+            return self.t
+        return self.signals[name]
+
+    @property
+    def saturated(self) -> bool:
+        """True when the amplifier clipped or the stage hit a stop."""
+        return self.events["voltage_limit_steps"] > 0 or self.events["travel_limit_substeps"] > 0
+
+    @property
+    def diverged(self) -> bool:
+        return self.events["diverged_step"] >= 0
+
+    def error(self) -> np.ndarray:
+        """True minus desired force [N], shape (n_steps,)."""
+        return self.signals["true_force"] - self.signals["desired_force"]
+
+    def metrics(self, *, start: float = 0.0, band: float = 0.02,
+                smoothing: float = 0.5e-3) -> dict:
+        """Tracking figures of the TRUE force over t >= ``start`` [s].
+
+        ``rms_error_n``, ``max_error_n`` [N]; ``rms_error_relative`` (RMS
+        error over the RMS desired force); ``settling_time_s`` for a step
+        trajectory: the time after the step when the true force, averaged
+        over ``smoothing`` [s] (to look through the sensor noise), last left
+        the band +-``band`` x step amplitude around the target (None if it
+        never settled); ``command_rate_rms_v_per_s`` the RMS of the command's
+        rate of change (control effort and chatter) and
+        ``command_range_v`` its span [V].
+        """
+        m = self.t >= start
+        e = self.error()[m]
+        fd = self.signals["desired_force"][m]
+        rms_fd = float(np.sqrt(np.mean(fd ** 2))) if fd.size else 0.0
+        u = self.signals["stage_command"]
+        dt = float(self.t[1] - self.t[0]) if len(self.t) > 1 else 1.0
+        out = {"rms_error_n": float(np.sqrt(np.mean(e ** 2))) if e.size else 0.0,
+               "max_error_n": float(np.max(np.abs(e))) if e.size else 0.0,
+               "rms_error_relative": float(np.sqrt(np.mean(e ** 2)) / rms_fd) if rms_fd > 0
+               else None,
+               "settling_time_s": self._settling(band, smoothing),
+               "command_rate_rms_v_per_s": float(np.sqrt(np.mean(np.diff(u[m]) ** 2)) / dt)
+               if m.sum() > 1 else 0.0,
+               "command_range_v": float(np.ptp(u[m])) if m.any() else 0.0,
+               "metrics_start_s": float(start)}
+        return out
+
+    def _settling(self, band: float, smoothing: float):
+        traj = self.info.get("trajectory_kind")
+        if traj != "step":
+            return None
+        t0 = float(self.info.get("step_time", 0.0))
+        fd = self.signals["desired_force"]
+        target = float(fd[-1])
+        if target == 0:
+            return None
+        dt = float(self.t[1] - self.t[0])
+        w = max(1, int(round(smoothing / dt)))
+        f = self.signals["true_force"]
+        sm = np.convolve(f, np.ones(w) / w, mode="same")
+        valid = (self.t >= t0) & (self.t <= self.t[-1] - smoothing / 2)
+        outside = valid & (np.abs(sm - target) > band * abs(target))
+        if not valid.any():
+            return None
+        if not outside.any():
+            return 0.0
+        last = int(np.flatnonzero(outside)[-1])
+        if last >= int(np.flatnonzero(valid)[-1]):
+            return None
+        return float(self.t[last + 1] - t0)
+
+    def to_dict(self, *, start: float = 0.0) -> dict:
+        """JSON-ready: :meth:`metrics` from ``start`` [s], ``saturated``,
+        ``diverged``, the controller and estimator names, the event counts and
+        the final true force."""
+        out = self.metrics(start=start)
+        out.update({"saturated": self.saturated, "diverged": self.diverged,
+                    "controller": self.info["controller"]["name"],
+                    "estimator": self.info["estimator"], "events": dict(self.events),
+                    "final_force_n": float(self.signals["true_force"][-1])})
+        return out
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """``time`` and every signal, each of shape (n_steps,), for CSV output."""
+        cols = {"time": self.t}
+        cols.update(self.signals)
+        return cols
+
+    def column_units(self) -> dict[str, str]:
+        """SI unit of each column of :meth:`columns`."""
+        return {name: SIGNAL_UNITS.get(name, "") for name in self.columns()}
+
+    def plot(self, **options):
+        """Desired, true and estimated force, base motion and command (matplotlib)."""
+        from ..plotting import plot_loop
+        return plot_loop(self, **options)
