@@ -1,5 +1,4 @@
-"""The closed loop: physics of its steady states, agreement of the compiled
-kernel with its plain-Python twin, determinism, faults, bad input."""
+"""The closed loop: physics of its steady states, determinism, faults, bad input."""
 
 import numpy as np
 import pytest
@@ -55,20 +54,6 @@ def test_mrcpe_beats_pi_with_hysteresis_on_a_sine():
     p = simulate_loop(SENSOR, controller="pi", **kw).metrics(start=0.02)
     assert m["rms_error_relative"] < 0.02
     assert p["rms_error_n"] > 3 * m["rms_error_n"]
-
-
-@pytest.mark.parametrize("sample", [Spring(5.0), KelvinVoigt(5.0, 2e-4), Hertz(6e7, 20e-9)])
-@pytest.mark.parametrize("controller", ["mrcpe", "pi"])
-def test_compiled_kernel_agrees_with_plain_python(sample, controller):
-    kw = dict(sample=sample, trajectory="sine:80e-9:200:120e-9", duration=0.004,
-              controller=controller, seed=3)
-    a = simulate_loop(SENSOR, engine="compiled", **kw)
-    b = simulate_loop(SENSOR, engine="python", **kw)
-    assert a.info["engine"] == "compiled" and b.info["engine"] == "python"
-    for name in ("true_force", "estimated_force", "stage_command", "base_position"):
-        scale = np.max(np.abs(a[name]))
-        np.testing.assert_allclose(a[name], b[name], rtol=0, atol=1e-9 * scale)
-    assert a.events == b.events
 
 
 def test_user_callable_sample_runs_in_python_and_matches_the_builtin():
@@ -146,8 +131,7 @@ def test_voltage_dropouts_are_held_counted_and_flagged():
 def test_voltage_dropout_runs_the_kalman_prediction_step():
     # In the loop, a missing voltage runs the Kalman filter's prediction step. The
     # loop's estimate must then be what the same streaming estimator gives for the
-    # measured record with NaN in the window (its update() predicts on NaN), in the
-    # compiled and the plain-Python engines alike.
+    # measured record with NaN in the window (its update() predicts on NaN).
     from piezocantilever.estimation import make_estimator
     est = make_estimator("kalman", SENSOR, dt=1e-5, base_input="position",
                          bandwidth_hz=2e3, warn_nyquist=False)
@@ -155,10 +139,7 @@ def test_voltage_dropout_runs_the_kalman_prediction_step():
     kw = dict(sample=Spring(5.0), trajectory="step:100e-9", duration=0.015, faults=faults,
               estimator=est)
     a = simulate_loop(SENSOR, engine="compiled", **kw)
-    b = simulate_loop(SENSOR, engine="python", **kw)
     scale = np.max(np.abs(a["estimated_force"]))
-    np.testing.assert_allclose(a["estimated_force"], b["estimated_force"], rtol=0,
-                               atol=1e-9 * scale)
     v = np.where(a["dropout"] > 0, np.nan, a["voltage_measured"])
     base = -(a["base_measured"] - a.info["surface_position_m"])  # the loop's S
     est.reset()

@@ -9,7 +9,7 @@ import scipy.linalg
 
 from piezocantilever import presets
 from piezocantilever.control import Stage
-from piezocantilever.control._kernel import solve_contact
+from piezocantilever.kernels.loop import solve_contact
 from piezocantilever.control.plant import sample_plant, stage_and_beam
 from piezocantilever.models import dpm
 

@@ -61,7 +61,10 @@ def test_dense_realisation_agrees_too(run_c, rel_error):
     # an estimator whose modal form is refused runs dense (in Python and in C)
     d0 = design_estimator(presets.prc400(), estimator="inverse", rate_hz=100e3)
     est = d0.estimator_object
-    est._tri = None  # the estimator's own fallback: the dense loop in its state coordinates
+    # what the estimator runs when its modal form is refused: the dense recursion
+    from piezocantilever.kernels import filters
+    f = est.discrete_filter()
+    est._rec, est._T = filters.build(f.Ad, f.Bd, f.C, f.D, form="dense")
     from piezocantilever.export.realization import _linear_parts
     form, consts, _, _ = _linear_parts(est)
     assert form == "dense" and {c.name for c in consts} >= {"A", "B", "C", "D"}

@@ -94,7 +94,9 @@ def test_controller_json_carries_every_gain(ctrl_design, tmp_path):
     r = export(d, out=tmp_path / "c", targets=("json", "c"), name="pc_loop", n_samples=300)
     doc = _strict((r.out / "pc_loop.json").read_text())
     names = set(doc["constants"])
-    assert {"A", "B", "C", "D", "PA", "K_C", "K_ASSUMED", "OMEGA_I", "TOL_TRACK", "U_LO",
+    # the estimator's own recursion (real modal form here) and its prediction step
+    assert d.form == "modal"
+    assert {"TRI", "C", "D", "PA", "K_C", "K_ASSUMED", "OMEGA_I", "TOL_TRACK", "U_LO",
             "U_HI", "SLOPE", "GAIN", "BOUNDARY", "B_HAT", "K0_POS", "K1_VEL"} <= names
     assert doc["constants"]["U_HI"]["unit"] == "V" and doc["constants"]["U_HI"]["data"] == 120
     assert doc["controller"] == "mrcpe" and doc["inputs"][4]["unit"] == "N/s^2"

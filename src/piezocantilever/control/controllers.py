@@ -85,7 +85,7 @@ from ..parameters import ParameterError
 from .stage import Stage
 
 __all__ = ["ObserverGains", "MRCPE", "PI", "ForceReference", "tune_pi", "design_mrcpe",
-           "mrcpe_linear_loop",
+           "mrcpe_linear_loop", "pi_observers",
            "make_controller", "CONTROLLERS"]
 
 CONTROLLERS = ("mrcpe", "pi")
@@ -119,6 +119,12 @@ class ObserverGains:
             raise ParameterError(f"observer.k1 = {self.k1!r} must be >= 0 and finite")
         _positive("observer", "k2", self.k2, "1/s^2")
 
+    def vso(self):
+        """The gains as the compiled observer step takes them
+        (:class:`piezocantilever.kernels.observers.VSO`)."""
+        from ..kernels.observers import VSO
+        return VSO(k0=float(self.k0), k1=float(self.k1), k2=float(self.k2))
+
     @classmethod
     def from_bandwidth(cls, omega: float, switching: float) -> "ObserverGains":
         """Double pole at -omega [rad/s], switching gain k1 = ``switching``."""
@@ -146,14 +152,18 @@ class MRCPE:
         if self.b_hat is not None:
             _positive("mrcpe", "b_hat", self.b_hat, "m/s^2/V")
 
-    def parameters(self, stage: Stage) -> np.ndarray:
-        """The compiled loop's controller vector, shape (12,): lambda, K, Phi,
-        b_hat, the two observers' (k0, k1, k2), 2 zeta_s omega_s, omega_s^2."""
-        po, vo = self.position_observer, self.velocity_observer
+    def record(self, stage: Stage, *, dt: float, integrator: float = 0.0):
+        """The loop kernel's :class:`~piezocantilever.kernels.loop.Controller`
+        record for ``stage`` (``dt`` and ``integrator`` are unused: MRC-PE has
+        its own observers and no integrator)."""
+        from ..kernels.loop import MRCPE as LAW, Controller
         b = stage.input_gain if self.b_hat is None else self.b_hat
-        return np.array([self.slope, self.gain, self.boundary, b, po.k0, po.k1, po.k2,
-                         vo.k0, vo.k1, vo.k2, 2 * stage.damping_ratio * stage.omega,
-                         stage.omega ** 2])
+        return Controller(law=LAW, slope=float(self.slope), gain=float(self.gain),
+                          boundary=float(self.boundary), b_hat=float(b),
+                          damp=2 * stage.damping_ratio * stage.omega,
+                          omega_sq=stage.omega ** 2, kp=0.0, ki=0.0, integrator=0.0,
+                          position=self.position_observer.vso(),
+                          velocity=self.velocity_observer.vso())
 
     def to_dict(self) -> dict:
         return {"name": self.name, "slope_per_s": self.slope, "gain_m_per_s2": self.gain,
@@ -181,9 +191,9 @@ def mrcpe_linear_loop(stage: Stage, ctrl: MRCPE, *, dt: float, _zoh=None):
     d [m] added to g_s u (hysteresis enters this way, as -h).
     """
     Ps, Gs = _stage_zoh(stage, dt) if _zoh is None else _zoh
-    cp = ctrl.parameters(stage)
-    lam, kphi, bh = cp[0], cp[1] / cp[2], cp[3]
-    k0a, k2a, k0b, k2b = cp[4], cp[6], cp[7], cp[9]
+    c = ctrl.record(stage, dt=dt)
+    lam, kphi, bh = c.slope, c.gain / c.boundary, c.b_hat
+    k0a, k2a, k0b, k2b = c.position.k0, c.position.k2, c.velocity.k0, c.velocity.k2
     # rows over [X (7), n, d]: every signal of one step as a linear form
     e = np.eye(9)
     ia, iad, iq1, ip1, iq2, ip2, iu, i_n, i_d = range(9)
@@ -325,15 +335,28 @@ class PI:
             raise ParameterError(f"pi.kp = {self.kp!r} V/m must be >= 0 and finite")
         _positive("pi", "ki", self.ki, "V/(m s)")
 
-    def parameters(self, stage: Stage) -> np.ndarray:
-        """Compiled-loop vector (12,): kp, ki, integrator state (set by the loop)."""
-        out = np.zeros(12)
-        out[0], out[1] = self.kp, self.ki
-        # the observers still run (for the recorded estimates); same gains as MRC-PE
-        return out
+    def record(self, stage: Stage, *, dt: float, integrator: float = 0.0):
+        """The loop kernel's :class:`~piezocantilever.kernels.loop.Controller`
+        record: kp, ki, the integrator's initial state [V], and the observers
+        that give the recorded velocity and acceleration estimates
+        (:func:`pi_observers`; the law does not use them)."""
+        from ..kernels.loop import PI as LAW, Controller
+        po, vo = pi_observers(dt)
+        return Controller(law=LAW, slope=0.0, gain=0.0, boundary=1.0, b_hat=1.0,
+                          damp=2 * stage.damping_ratio * stage.omega,
+                          omega_sq=stage.omega ** 2, kp=float(self.kp), ki=float(self.ki),
+                          integrator=float(integrator), position=po.vso(), velocity=vo.vso())
 
     def to_dict(self) -> dict:
         return {"name": self.name, "kp_v_per_m": self.kp, "ki_v_per_m_s": self.ki}
+
+
+def pi_observers(dt: float) -> tuple[ObserverGains, ObserverGains]:
+    """The observers the loop runs beside a PI, for its recorded velocity and
+    acceleration estimates: a double pole at 0.4 / dt, switching gains
+    1 m/s^2 and 1e4 m/s^3."""
+    return (ObserverGains.from_bandwidth(0.4 / dt, 1.0),
+            ObserverGains.from_bandwidth(0.4 / dt, 1e4))
 
 
 def _stage_frequency_response(stage: Stage, dt: float, w: np.ndarray) -> np.ndarray:

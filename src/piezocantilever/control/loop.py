@@ -74,9 +74,10 @@ import numpy as np
 from ..errors import LoopError
 from ..parameters import Sensor
 from ..readout.noise import bridge_johnson_density
-from . import _kernel
+from ..kernels import filters
+from ..kernels import loop as kloop
 from .config import Acquisition, Faults
-from .controllers import MRCPE, PI, ForceReference, ObserverGains, make_controller
+from .controllers import MRCPE, PI, ForceReference, make_controller
 from .plant import row_compressed, sample_plant
 from .result import LoopResult
 from .sample import CALLABLE, Sample, Surface
@@ -84,6 +85,52 @@ from .stage import Stage
 from .trajectory import load_trajectory
 
 __all__ = ["simulate_loop"]
+
+
+def _records(plant, *, n_sub, stage, sample, sensor, reference, v_noise, a_noise, v_lsb,
+             drop_v, drop_a, fd, fd1, fd2, zs, zsd):
+    """The loop kernel's records (:mod:`piezocantilever.kernels.loop`) of one run:
+    plant, actuator, contact, sensors, demand, reference."""
+    ptr, idx, val = row_compressed(plant.Phi, plant.A)
+    P = kloop.Plant(p_ptr=ptr, p_idx=idx, p_val=val, gv=plant.gv, g0=plant.g0, g1=plant.g1,
+                    cV=plant.cV, DV=plant.DV, cW=plant.cW, DW=plant.DW, cWd=plant.cWd,
+                    iW=np.flatnonzero(plant.cW).astype(np.int64),
+                    iWd=np.flatnonzero(plant.cWd).astype(np.int64), alpha=plant.alpha,
+                    beta=plant.beta, h=float(plant.h), n_sub=int(n_sub), ia=int(plant.ia),
+                    iad=int(plant.iad))
+    ag, bb, gg = stage.hysteresis_parameters()
+    act = kloop.Actuator(gain=float(stage.gain), u_lo=stage.voltage_limits[0],
+                         u_hi=stage.voltage_limits[1], travel_lo=stage.travel[0],
+                         travel_hi=stage.travel[1], bw_alpha_g=float(ag), bw_beta=float(bb),
+                         bw_gamma=float(gg))
+    sp = sample.parameters() if sample.code != CALLABLE else np.zeros(2)
+    contact = kloop.Contact(law=int(sample.code) if sample.code != CALLABLE else 0,
+                            p0=float(sp[0]), p1=float(sp[1]))
+    sensors = kloop.Sensors(v_noise=v_noise, a_noise=a_noise, v_lsb=float(v_lsb),
+                            a_lsb=float(stage.sensor.resolution), drop_v=drop_v,
+                            drop_a=drop_a)
+    demand = kloop.Demand(fd=fd, fd1=fd1, fd2=fd2, zs=zs, zsd=zsd)
+    ref = kloop.Reference(k_c=float(sensor.stiffness),
+                          k_assumed=float(reference.assumed_stiffness),
+                          omega_i=float(reference.integral_rate), surface=float(zs[0]),
+                          tol_track=float(reference.tracking_tolerance),
+                          base_ref=float(zs[0]))
+    return P, act, contact, sensors, demand, ref
+
+
+def _recursion(estimator, filt, pred):
+    """The recursion the loop steps: the estimator's own one (the same record
+    its ``update`` steps), or one built from a duck-typed estimator's
+    discrete_filter() and discrete_predictor(); a placeholder for a nonlinear
+    estimator (its ``update`` is called)."""
+    own = getattr(estimator, "recursion", None)
+    if isinstance(own, filters.Recursion):
+        return own
+    if filt is None:
+        return filters.build(np.zeros((1, 1)), np.zeros((1, 2)), np.zeros((1, 1)),
+                             np.zeros((1, 2)), form="dense")[0]
+    p = None if pred is None else (pred.Ad, pred.Bd, pred.C, pred.D)
+    return filters.build(filt.Ad, filt.Bd, filt.C, filt.D, predictor=p, form="dense")[0]
 
 
 def _windows_mask(t: np.ndarray, windows) -> np.ndarray:
@@ -252,27 +299,15 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
         controller = make_controller(controller, stage, dt=dt)
     if not isinstance(controller, (MRCPE, PI)):
         raise LoopError(f"controller must be 'mrcpe', 'pi', MRCPE or PI; got {controller!r}")
-    cp = controller.parameters(stage)
-    ctrl_code = _kernel.MRCPE if isinstance(controller, MRCPE) else _kernel.PI
-    if ctrl_code == _kernel.PI:
-        # the PI does not use them; they give the recorded velocity and
-        # acceleration estimates (double pole at 0.4 / dt)
-        obs = ObserverGains.from_bandwidth(0.4 / dt, 1.0)
-        obs2 = ObserverGains.from_bandwidth(0.4 / dt, 1e4)
-        cp[4:10] = (obs.k0, obs.k1, obs.k2, obs2.k0, obs2.k1, obs2.k2)
-        cp[10:12] = (2 * stage.damping_ratio * stage.omega, stage.omega ** 2)
 
     # initial state: at rest, tip touching the surface with zero force
     x0 = np.zeros(plant.Phi.shape[0])
     x0[plant.ia] = zs[0]
     u0 = zs[0] / stage.gain
-    if ctrl_code == _kernel.PI:
-        cp[2] = u0
     lo_v, hi_v = stage.voltage_limits
     if not lo_v <= u0 <= hi_v or not stage.travel[0] <= zs[0] <= stage.travel[1]:
         raise LoopError(f"surface position {zs[0]!r} m is outside the stage's reach")
-    ag, bb, gg = stage.hysteresis_parameters()
-    base_ref = float(zs[0])
+    ctrl = controller.record(stage, dt=dt, integrator=u0)
 
     use_compiled = engine == "compiled" or (
         engine == "auto" and sample.code != CALLABLE and filt is not None
@@ -283,47 +318,27 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
         raise LoopError("the compiled engine needs a built-in sample and a linear estimator "
                         "(discrete_filter() is None or the sample is a callable); use "
                         "engine='python'")
-    rec = np.zeros((len(_kernel.REC_NAMES), n_steps))
-    events = np.zeros(len(_kernel.EVENT_NAMES), dtype=np.int64)
-    sp = sample.parameters() if sample.code != CALLABLE else np.zeros(2)
-    common = dict(plant=plant, zs=zs, zsd=zsd, stage=stage, sample=sample, v_noise=v_noise,
-                  a_noise=a_noise, v_lsb=acquisition.voltage_lsb,
-                  a_lsb=stage.sensor.resolution, drop_v=drop_v, drop_a=drop_a,
-                  base_ref=base_ref, fd=fd, fd1=fd1, fd2=fd2, k_c=sensor.stiffness,
-                  reference=reference, ctrl_code=ctrl_code, cp=cp, x0=x0, u0=u0, rec=rec,
-                  events=events)
+    records = _records(plant, n_sub=n_sub, stage=stage, sample=sample, sensor=sensor,
+                       reference=reference, v_noise=v_noise, a_noise=a_noise,
+                       v_lsb=acquisition.voltage_lsb, drop_v=drop_v, drop_a=drop_a,
+                       fd=fd, fd1=fd1, fd2=fd2, zs=zs, zsd=zsd)
+    rec = kloop.Recording(*(np.zeros(n_steps) for _ in kloop.SIGNALS))
+    est_rec = _recursion(estimator, filt, pred)
     t_run = time.perf_counter()
+    c_run = time.thread_time()
     if use_compiled:
-        Ae = np.ascontiguousarray(filt.Ad, float)
-        Be = np.ascontiguousarray(filt.Bd, float)
-        ce = np.ascontiguousarray(filt.C[0], float)
-        de = np.ascontiguousarray(filt.D[0], float)
-        pd = pred if pred is not None else filt
-        Ap = np.ascontiguousarray(pd.Ad, float)
-        Bp = np.ascontiguousarray(pd.Bd, float)
-        cpr = np.ascontiguousarray(pd.C[0], float)
-        dpr = np.ascontiguousarray(pd.D[0], float)
-        _kernel.run_loop(plant.Phi, *row_compressed(plant.Phi, plant.A), plant.gv, plant.g0,
-                         plant.g1, plant.cV, plant.DV,
-                         plant.cW, plant.DW, plant.cWd, plant.alpha, plant.beta, n_sub, h,
-                         plant.ia, plant.iad, stage.travel[0], stage.travel[1], zs, zsd,
-                         stage.gain, lo_v, hi_v, ag, bb, gg, sample.code, sp[0], sp[1],
-                         v_noise, a_noise, acquisition.voltage_lsb, stage.sensor.resolution,
-                         drop_v, drop_a, Ae, Be, ce, de, pred is not None, Ap, Bp, cpr,
-                         dpr, base_ref, fd, fd1, fd2,
-                         sensor.stiffness, reference.assumed_stiffness,
-                         reference.integral_rate, float(zs[0]),
-                         reference.tracking_tolerance, ctrl_code, cp, x0, u0,
-                         rec, events)
+        events = kloop.run_loop(*records, ctrl, est_rec, x0, u0, rec)
         engine_used = "compiled"
     else:
-        _python_loop(n_sub=n_sub, estimator=estimator, filt=filt, pred=pred,
-                     controller_step=controller_step, **common)
+        user_estimate = estimator.update if filt is None else None
+        user_contact = sample.solve if sample.code == CALLABLE else None
+        events = kloop.run_loop.py_func(*records, ctrl, est_rec, x0, u0, rec,
+                                        user_estimate, controller_step, user_contact)
         engine_used = "python"
     t_run = time.perf_counter() - t_run
-    sig = {name: rec[i] for i, name in enumerate(_kernel.REC_NAMES)}
-    sig = {"desired_force": fd, **sig}
-    ev = {name: int(events[i]) for i, name in enumerate(_kernel.EVENT_NAMES)}
+    c_run = time.thread_time() - c_run
+    sig = {"desired_force": fd, **rec._asdict()}
+    ev = {name: int(v) for name, v in events._asdict().items()}
     if ev["diverged_step"] >= 0:
         # the run stopped there: the rest is not a result, and is said so
         k = ev["diverged_step"]
@@ -342,178 +357,6 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
             "hysteresis": stage.hysteresis is not None,
             "voltage_noise_rms_v": sig_v, "position_noise_rms_m": sig_a,
             "surface_position_m": float(zs[0]), "loop_seconds": t_run,
+            "loop_cpu_seconds": c_run,
             "external_controller": controller_step is not None}
     return LoopResult(t=t, signals=sig, events=ev, info=info)
-
-
-def _python_loop(*, plant, n_sub, zs, zsd, stage, sample, v_noise, a_noise, v_lsb, a_lsb,
-                 drop_v, drop_a, estimator, filt, pred=None, base_ref, fd, fd1, fd2, k_c,
-                 reference, ctrl_code, cp, x0, u0, rec, events, controller_step=None):
-    """The loop of :func:`._kernel.run_loop` in plain Python, statement for
-    statement. A linear estimator (``filt``, its DiscreteModel) runs with
-    numpy; otherwise the estimator's ``update`` is called. The contact,
-    hysteresis and observer steps are the interpreted versions
-    (``py_func``) of the compiled functions, so that nothing compiled
-    remains in the loop for built-in samples and linear estimators."""
-    P = plant
-    h_sub = P.h
-    dt = h_sub * n_sub
-    N = P.Phi.shape[0]
-    ia, iad = P.ia, P.iad
-    travel_lo, travel_hi = stage.travel
-    u_lo, u_hi = stage.voltage_limits
-    bw = stage.hysteresis_parameters()
-    k_assumed, omega_i = reference.assumed_stiffness, reference.integral_rate
-    tol_track = reference.tracking_tolerance
-    surface_est = float(zs[0])
-    jump = _kernel.bouc_wen_jump.py_func if hasattr(_kernel.bouc_wen_jump, "py_func") \
-        else _kernel.bouc_wen_jump
-    from ..estimation._kernels import vso_run
-    vso_py = vso_run.py_func
-    q1 = np.empty(1)
-    o1 = np.empty((1, 2))
-
-    def vso(state, q, dt, k0, k1, k2):
-        q1[0] = q
-        vso_py(q1, state, dt, k0, k1, k2, o1)
-        return o1[0, 1]
-    if sample.code == CALLABLE:
-        solve = sample.solve
-    else:
-        sp = sample.parameters()
-        solve_c = _kernel.solve_contact.py_func
-
-        def solve(ds, rs, al, be):
-            return solve_c(sample.code, sp[0], sp[1], ds, rs, al, be)
-    if filt is not None:
-        Ae, Be, ce, de = filt.Ad, filt.Bd, filt.C[0], filt.D[0]
-        xe = np.zeros(Ae.shape[0])
-    if pred is not None:
-        Ap, Bp, cpr, dpr = pred.Ad, pred.Bd, pred.C[0], pred.D[0]
-    x = x0.copy()
-    obs1 = np.zeros(2)
-    obs2 = np.zeros(2)
-    f = 0.0
-    u = u0
-    h = 0.0
-    z_int = 0.0
-    v_hold = 0.0
-    a_hold = x[ia]
-    obs1[0] = x[ia]
-    in_contact = False
-    for k in range(fd.shape[0]):
-        vtrue = P.DV * f + float(P.cV @ x)
-        wl = P.DW * f + float(P.cW @ x)
-        a_true = x[ia]
-        vm = vtrue + v_noise[k]
-        if v_lsb > 0.0:
-            vm = v_lsb * math.floor(vm / v_lsb + 0.5)
-        am = a_true + a_noise[k]
-        if a_lsb > 0.0:
-            am = a_lsb * math.floor(am / a_lsb + 0.5)
-        drop = 0.0
-        v_missing = drop_v[k] or not math.isfinite(vm)
-        if v_missing:
-            vm = v_hold
-            events[2] += 1
-            drop = 1.0
-        else:
-            v_hold = vm
-        a_missing = drop_a[k] or not math.isfinite(am)
-        if a_missing:
-            am = a_hold
-            events[3] += 1
-            drop = 1.0
-        else:
-            a_hold = am
-        sb = -(am - base_ref)
-        if controller_step is not None:
-            u_ext, fh = controller_step(math.nan if v_missing else vm,
-                                        math.nan if a_missing else am, fd[k], fd1[k], fd2[k])
-            fh = float(fh)
-        elif filt is not None and v_missing and pred is not None:
-            fh = float(dpr[1] * sb + cpr @ xe)
-            xe = Ap @ xe + Bp[:, 1] * sb
-        elif filt is not None:
-            fh = float(de[0] * vm + de[1] * sb + ce @ xe)
-            xe = Ae @ xe + Be[:, 0] * vm + Be[:, 1] * sb
-        else:
-            fh = float(estimator.update(vm, sb))
-        comp = 1.0 / k_assumed + 1.0 / k_c
-        a_d = surface_est + fd[k] / k_assumed + fh / k_c + z_int
-        clamp = False
-        if a_d > travel_hi:
-            a_d = travel_hi
-            clamp = True
-        elif a_d < travel_lo:
-            a_d = travel_lo
-            clamp = True
-        a_d1 = fd1[k] * comp
-        a_d2 = fd2[k] * comp
-        ferr = fd[k] - fh
-        sat_prev = (u >= u_hi and ferr > 0.0) or (u <= u_lo and ferr < 0.0)
-        if clamp or sat_prev or abs(am - a_d) > tol_track:
-            events[7] += 1
-        else:
-            z_int += dt * omega_i * ferr / k_assumed
-        vel = vso(obs1, am, dt, cp[4], cp[5], cp[6])
-        accel = vso(obs2, vel, dt, cp[7], cp[8], cp[9])
-        u_prev = u
-        if controller_step is not None:
-            u = float(u_ext)
-            if u >= u_hi or u <= u_lo:
-                events[0] += 1
-        elif ctrl_code == _kernel.MRCPE:
-            lam = cp[0]
-            e = am - a_d
-            ed = vel - a_d1
-            s = ed + lam * e
-            fn = -cp[10] * vel - cp[11] * am
-            psi = accel - fn - cp[3] * u_prev
-            sat = min(max(s / cp[2], -1.0), 1.0)
-            u = (a_d2 - fn - psi - lam * ed - cp[1] * sat) / cp[3]
-        else:
-            e = a_d - am
-            ui = cp[2] + dt * cp[1] * e
-            u = cp[0] * e + ui
-            if not ((u > u_hi and e > 0.0) or (u < u_lo and e < 0.0)):
-                cp[2] = ui
-        if u > u_hi:
-            u = u_hi
-            events[0] += 1
-        elif u < u_lo:
-            u = u_lo
-            events[0] += 1
-        if not math.isfinite(u):
-            u = u_prev
-        h = jump(h, u - u_prev, *bw)
-        v_drive = stage.gain * u - h
-        rec[:, k] = (f, fh, a_true, am, u, wl, a_d, vm, h, drop, a_true - wl - zs[k * n_sub],
-                     vel, accel, vtrue)
-        if fd[k] > 0.0 and f <= 0.0:
-            events[5] += 1
-        for j in range(n_sub):
-            m = k * n_sub + j
-            xs = P.Phi @ x + P.gv * v_drive + P.g0 * f
-            dstar = xs[ia] - zs[m + 1] - float(P.cW @ xs)
-            rstar = xs[iad] - zsd[m + 1] + P.DW * f / h_sub - float(P.cWd @ xs)
-            f_new = float(solve(dstar, rstar, P.alpha, P.beta))
-            x = xs + P.g1 * f_new
-            if in_contact and f_new <= 0.0 and fd[k] > 0.0:
-                events[4] += 1
-            in_contact = f_new > 0.0
-            f = f_new
-            if x[ia] > travel_hi:
-                x[ia] = travel_hi
-                if x[iad] > 0.0:
-                    x[iad] = 0.0
-                events[1] += 1
-            elif x[ia] < travel_lo:
-                x[ia] = travel_lo
-                if x[iad] < 0.0:
-                    x[iad] = 0.0
-                events[1] += 1
-        if not (math.isfinite(f) and math.isfinite(fh) and np.all(np.isfinite(x))):
-            events[6] = k
-            return
-    events[6] = -1

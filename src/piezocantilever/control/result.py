@@ -43,7 +43,8 @@ class LoopResult(Result):
         -1 when the run stayed finite.
     info : dict
         JSON-ready description: controller, estimator, sample, stage, rates,
-        and ``loop_seconds``, the wall time of the loop itself.
+        ``loop_seconds`` and ``loop_cpu_seconds``, the wall and CPU (thread)
+        time of the loop itself.
     """
 
     t: np.ndarray

@@ -238,7 +238,7 @@ class CallableSample(Sample):
 
 
 def _solve_builtin(code, p0, p1, d_star, rate_star, alpha, beta):
-    from ._kernel import solve_contact
+    from ..kernels.loop import solve_contact
     return solve_contact(code, p0, p1, d_star, rate_star, alpha, beta)
 
 

@@ -26,8 +26,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
+from ..kernels.loop import bouc_wen_jump
 from ..parameters import ParameterError
 
 __all__ = ["BoucWen", "PositionSensor", "Stage", "p753_like", "bouc_wen_jump"]
@@ -180,36 +180,3 @@ def p753_like() -> Stage:
     """The default :class:`Stage`: representative of a PI P-753-class flexure
     PZT stage (not datasheet values)."""
     return Stage()
-
-
-@njit(cache=True)
-def bouc_wen_jump(h0: float, du: float, alpha_g: float, beta: float, gamma: float) -> float:
-    """Exact Bouc-Wen state after the voltage changes by ``du`` [V].
-
-    With u moving monotonically in direction s = sgn(du), write xi = |u - u0|;
-    then dh/dxi = s alpha g_s - (beta + gamma s sgn h) h, linear in h while h
-    keeps its sign, so each branch is an exponential in xi:
-    h = h_eq + (h - h_eq) exp(-c xi), c = beta + gamma s sgn(h),
-    h_eq = s alpha g_s / c. A branch that would cross h = 0 is stopped there
-    and continued with the other sign. A zero-order-held amplifier voltage
-    changes only at sample instants, so this jump is the whole hysteresis
-    update of a sample interval.
-    """
-    if du == 0.0 or alpha_g == 0.0:
-        return h0
-    s = 1.0 if du > 0 else -1.0
-    xi = abs(du)
-    h = h0
-    for _ in range(3):
-        sh = s if h == 0.0 else (1.0 if h > 0 else -1.0)
-        c = beta + gamma * s * sh
-        heq = s * alpha_g / c
-        if sh != s:
-            # h runs toward heq (sign s): it crosses zero after xi0
-            xi0 = math.log((h - heq) / (0.0 - heq)) / c
-            if xi0 < xi:
-                xi -= xi0
-                h = 0.0
-                continue
-        return heq + (h - heq) * math.exp(-c * xi)
-    return h

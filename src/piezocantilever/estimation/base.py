@@ -27,7 +27,7 @@ import numpy as np
 from ..models.statespace import DiscreteModel
 from ..errors import EstimationError
 from ..parameters import Sensor
-from . import _kernels
+from ..kernels import filters
 
 __all__ = ["ForceEstimator", "LinearFilterEstimator", "EstimationResult", "EstimationError",
            "NyquistWarning", "METHODS", "BASE_INPUTS", "make_estimator", "estimate_force",
@@ -165,15 +165,18 @@ def _chunk(voltage, base) -> tuple[np.ndarray, np.ndarray]:
 class LinearFilterEstimator(ForceEstimator):
     """An estimator that is one discrete LTI filter (inputs [voltage, base]).
 
-    Streaming and batch use the same compiled loop
-    (:mod:`piezocantilever.estimation._kernels`), in the filter's real modal
-    coordinates (tridiagonal: 2x2 rotation blocks) when they are
-    well-conditioned, else the dense form. A NaN voltage or base holds the
-    last output, sets :attr:`held`, and leaves the state untouched.
+    Streaming, batch and the closed loop step the same compiled recursion
+    (:attr:`recursion`, :mod:`piezocantilever.kernels.filters`), in the
+    filter's real modal coordinates (tridiagonal: 2x2 rotation blocks) when
+    they are well-conditioned, else the dense form. A NaN base holds the last
+    output (:attr:`held`) and leaves the state untouched; so does a NaN
+    voltage, unless the estimator has a prediction step (``predictor``, the
+    Kalman filter), which then runs.
     """
 
     def __init__(self, *, name: str, filt: DiscreteModel, base_input: str,
-                 output_names: tuple[str, ...], notes=(), info=None) -> None:
+                 output_names: tuple[str, ...], notes=(), info=None,
+                 predictor: DiscreteModel | None = None) -> None:
         self.name = name
         self.dt = float(filt.dt)
         self.base_input = base_input
@@ -188,37 +191,24 @@ class LinearFilterEstimator(ForceEstimator):
         self.output_names = tuple(output_names)
         self.notes = tuple(notes)
         self.info = dict(info or {})
-        self._tri, self._T = self._modal_form()
-        # the dense loop's packed matrices, in the coordinates of the state
-        self._fs = self.in_state_coordinates(self._f)
-        self._M = _kernels.pack(self._fs.Ad, self._fs.Bd, self._fs.C, self._fs.D)
-        self._x = np.zeros(self._f.Ad.shape[0])
-        self._y = np.zeros(self._f.C.shape[0])
+        f = self._f
+        pred = None if predictor is None else (predictor.Ad, predictor.Bd, predictor.C,
+                                               predictor.D)
+        self._rec, self._T = filters.build(f.Ad, f.Bd, f.C, f.D, predictor=pred)
         self._last = 0.0
         self.held = False
+        self.predicted = False
 
-    def _modal_form(self):
-        """The real modal (tridiagonal) form if it reproduces the dense filter.
+    @property
+    def recursion(self) -> filters.Recursion:
+        """The compiled recursion this estimator steps (its packed matrices
+        and its state), :class:`piezocantilever.kernels.filters.Recursion`."""
+        return self._rec
 
-        Checked on 2000 random samples to 1e-9 of the output scale; otherwise
-        (ill-conditioned eigenvectors) the dense loop is used.
-        """
-        f = self._f
-        r = _kernels.tridiagonal_form(f.Ad, f.Bd, f.C, f.D)
-        if r is None:
-            return None, None
-        P, T = r
-        rng = np.random.default_rng(12345)
-        v = rng.standard_normal(2000)
-        b = rng.standard_normal(2000)
-        y1 = np.empty((2000, f.C.shape[0]))
-        y2 = np.empty_like(y1)
-        _kernels.tri_run(P, np.zeros(f.Ad.shape[0]), v, b, y1)
-        _kernels.lti_run(f.Ad, f.Bd, f.C, f.D, np.zeros(f.Ad.shape[0]), v, b, y2)
-        scale = np.max(np.abs(y2), axis=0) + 1e-300
-        if np.max(np.abs(y1 - y2) / scale) > 1e-9:
-            return None, None
-        return P, T
+    @property
+    def state_transform(self) -> np.ndarray | None:
+        """T (n, n) with filter state = T @ recursion state (modal form), or None."""
+        return self._T
 
     def in_state_coordinates(self, dm: DiscreteModel) -> DiscreteModel:
         """``dm`` (same state space as the filter) in the coordinates the state is held in."""
@@ -232,30 +222,20 @@ class LinearFilterEstimator(ForceEstimator):
                              dt=dm.dt)
 
     def reset(self) -> None:
-        self._x[:] = 0.0
-        self._y[:] = 0.0
+        self._rec.x[:] = 0.0
+        self._rec.y[:] = 0.0
         self._last = 0.0
         self.held = False
+        self.predicted = False
+
+    def _status(self, status: int) -> None:
+        self.held = status == filters.HELD
+        self.predicted = status == filters.PREDICTED
+        self._last = float(self._rec.y[0])
 
     def update(self, voltage: float, base: float) -> float:
-        voltage = float(voltage)
-        base = float(base)
-        if not (math.isfinite(voltage) and math.isfinite(base)):
-            self.held = True
-            return self._last
-        self.held = False
-        if self._tri is not None:
-            self._last = _kernels.tri_step(self._tri, self._x, voltage, base, self._y)
-        else:
-            self._last = _kernels.lti_step(self._M, self._x, voltage, base, self._y)
+        self._status(filters.step(self._rec, float(voltage), float(base)))
         return self._last
-
-    def _run(self, v, b, y) -> None:
-        if self._tri is not None:
-            _kernels.tri_run(self._tri, self._x, v, b, y)
-        else:
-            f = self._fs
-            _kernels.lti_run(f.Ad, f.Bd, f.C, f.D, self._x, v, b, y)
 
     def update_many(self, voltage, base) -> np.ndarray:
         return self.update_many_all(voltage, base)[:, 0]
@@ -263,31 +243,10 @@ class LinearFilterEstimator(ForceEstimator):
     def update_many_all(self, voltage, base) -> np.ndarray:
         """All outputs for a chunk, shape (n_time, n_outputs) (names in ``output_names``)."""
         v, b = _chunk(voltage, base)
-        f = self._f
-        y = np.empty((v.shape[0], f.C.shape[0]))
-        bad = ~(np.isfinite(v) & np.isfinite(b))
-        if not bad.any():
-            self._run(v, b, y)
-        else:
-            # hold the last output over each non-finite run; filter the good runs
-            k, n = 0, v.shape[0]
-            while k < n:
-                j = k
-                if bad[k]:
-                    while j < n and bad[j]:
-                        j += 1
-                    y[k:j] = self._y
-                    self.held = True
-                else:
-                    while j < n and not bad[j]:
-                        j += 1
-                    self._run(v[k:j], b[k:j], y[k:j])
-                    self._y[:] = y[j - 1]
-                    self.held = False
-                k = j
+        y = np.empty((v.shape[0], self._f.C.shape[0]))
+        status = filters.run(self._rec, v, b, y)
         if v.shape[0]:
-            self._y[:] = y[-1]
-            self._last = float(y[-1, 0])
+            self._status(status)
         return y
 
     def discrete_filter(self) -> DiscreteModel:

@@ -28,22 +28,22 @@ Applied Kalman Filtering, 4th ed., ch. 8.)
 
 The filter runs with its steady-state gain (scipy.linalg.solve_discrete_are),
 so it is one LTI filter (:meth:`ForceEstimator.discrete_filter`). A NaN
-voltage skips the measurement update: that sample is a prediction only, and
-the reported force standard deviation grows over the gap.
+voltage skips the measurement update: that sample is a prediction only
+(:attr:`predicted`; the recursion's prediction step,
+:mod:`piezocantilever.kernels.filters`), and the reported force standard
+deviation grows over the gap.
 """
 
 from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 import scipy.linalg
 
 from ..models.statespace import DiscreteModel
 from ..parameters import Sensor
 from ..readout.noise import bridge_johnson_density
-from . import _kernels
 from ._plant import sampled_plant
 from .base import EstimationError, LinearFilterEstimator, _chunk, default_band, nyquist_warning
 
@@ -62,14 +62,9 @@ class KalmanEstimator(LinearFilterEstimator):
 
     def __init__(self, *, filt, predict, base_input, output_names, notes, info, cov) -> None:
         super().__init__(name="kalman", filt=filt, base_input=base_input,
-                         output_names=output_names, notes=notes, info=info)
-        # prediction-only matrices: as built (the filter's coordinates), and in the
-        # coordinates the state is held in
-        self._pred = predict
-        self._p = self.in_state_coordinates(predict)
-        self._Mp = _kernels.pack(self._p.Ad, self._p.Bd, self._p.C, self._p.D)
+                         output_names=output_names, notes=notes, info=info, predictor=predict)
+        self._pred = predict  # the prediction step as built (the filter's coordinates)
         self._cov = cov  # dict: F, Q, H, R, K, P_prior, i_force
-        self.predicted = False
 
     def discrete_predictor(self) -> DiscreteModel:
         """The prediction step alone (no measurement update), in the coordinates of
@@ -85,36 +80,6 @@ class KalmanEstimator(LinearFilterEstimator):
         measurement noise alone: ``info["noise_only_std"]``.
         """
         return float(self.info["force_std"])
-
-    def reset(self) -> None:
-        super().reset()
-        self.predicted = False
-
-    def update(self, voltage: float, base: float) -> float:
-        voltage = float(voltage)
-        base = float(base)
-        if not math.isfinite(base):
-            self.held = True
-            return self._last
-        self.held = False
-        if math.isfinite(voltage):
-            self.predicted = False
-            return super().update(voltage, base)
-        # measurement missing: prediction only
-        self.predicted = True
-        self._last = _kernels.lti_step(self._Mp, self._x, 0.0, base, self._y)
-        return self._last
-
-    def update_many_all(self, voltage, base) -> np.ndarray:
-        v, b = _chunk(voltage, base)
-        if not np.isnan(v).any():
-            return super().update_many_all(v, b)
-        f, p = self._fs, self._p
-        y = np.empty((v.shape[0], f.C.shape[0]))
-        _run_with_gaps(f.Ad, f.Bd, f.C, f.D, p.Ad, p.Bd, p.C, p.D, self._x, v, b, y, self._y)
-        if v.shape[0]:
-            self._last = float(y[-1, 0])
-        return y
 
     def run_with_std(self, voltage, base) -> tuple[np.ndarray, np.ndarray]:
         """Force (n_time,) [N] and its standard deviation (n_time,) [N].
@@ -151,38 +116,6 @@ class KalmanEstimator(LinearFilterEstimator):
                     k = int(nxt[0])
                     P = Pss.copy()
         return force, std
-
-
-@numba.njit(cache=True)
-def _run_with_gaps(A1, B1, C1, D1, A2, B2, C2, D2, x, v, b, y, ylast):
-    """Filter set 1 where the voltage is finite, prediction set 2 where it is
-    NaN; a non-finite base holds the last output and the state."""
-    n = A1.shape[0]
-    p = C1.shape[0]
-    xn = np.empty(n)
-    for k in range(v.shape[0]):
-        u1 = b[k]
-        if not np.isfinite(u1):
-            for j in range(p):
-                y[k, j] = ylast[j]
-            continue
-        if np.isfinite(v[k]):
-            A, B, C, D, u0 = A1, B1, C1, D1, v[k]
-        else:
-            A, B, C, D, u0 = A2, B2, C2, D2, 0.0
-        for j in range(p):
-            acc = D[j, 0] * u0 + D[j, 1] * u1
-            for i in range(n):
-                acc += C[j, i] * x[i]
-            y[k, j] = acc
-            ylast[j] = acc
-        for r in range(n):
-            acc = B[r, 0] * u0 + B[r, 1] * u1
-            for i in range(n):
-                acc += A[r, i] * x[i]
-            xn[r] = acc
-        for r in range(n):
-            x[r] = xn[r]
 
 
 def _stationary_covariance(A: np.ndarray, Q: np.ndarray) -> np.ndarray:

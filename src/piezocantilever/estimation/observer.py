@@ -1,7 +1,7 @@
 """Derivative observers as reusable blocks: the paper's variable-structure
 observer (eqs. 21-25) and Levant's robust exact differentiator (docs/theory.md
 section 7). Both have a streaming ``update(q)`` and a chunk ``update_many(q)``
-and run in compiled loops (:mod:`piezocantilever.estimation._kernels`).
+and run in compiled loops (:mod:`piezocantilever.kernels.observers`).
 
 Variable-structure observer (VSO), for a measured q(t), q~ = q - q^::
 
@@ -36,7 +36,7 @@ import math
 
 import numpy as np
 
-from . import _kernels
+from ..kernels import observers
 from .base import EstimationError, check_dt
 
 __all__ = ["VariableStructureObserver", "LevantDifferentiator", "vso_gains"]
@@ -143,7 +143,7 @@ class VariableStructureObserver(_Differentiator):
         self._init_state()
 
     def _run(self, q: np.ndarray, out: np.ndarray) -> None:
-        _kernels.vso_run(q, self._state, self.dt, self.k0, self.k1, self.k2, out)
+        observers.vso_run(q, self._state, self.dt, self.k0, self.k1, self.k2, out)
 
 
 class LevantDifferentiator(_Differentiator):
@@ -171,4 +171,4 @@ class LevantDifferentiator(_Differentiator):
         self._init_state()
 
     def _run(self, q: np.ndarray, out: np.ndarray) -> None:
-        _kernels.levant_run(q, self._state, self.dt, self.lipschitz, out)
+        observers.levant_run(q, self._state, self.dt, self.lipschitz, out)

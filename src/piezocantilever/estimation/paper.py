@@ -40,11 +40,10 @@ from __future__ import annotations
 import math
 import warnings
 
-import numba
 import numpy as np
 
 from ..parameters import Sensor
-from . import _kernels
+from ..kernels import filters, observers
 from ._plant import sampled_plant
 from .base import EstimationError, ForceEstimator, default_band, nyquist_warning
 from .inverse import butterworth, inverse_partial_fractions, modal_realization, series
@@ -55,59 +54,6 @@ __all__ = ["PaperEstimator", "ChatteringWarning", "build"]
 
 class ChatteringWarning(UserWarning):
     """The observer's switching gain is large for the sample time."""
-
-
-@numba.njit(cache=True)
-def _paper_run(v, b, par, st, M, x, y1, out):
-    """The paper path over a chunk; out (n_time, 4) = [force, V_o', V_c, S''].
-
-    par = [dt, k0v, k1v, k2v, k0a, k1a, k2a, k0b, k1b, k2b, eps, position]
-    st  = [Vhat, pV, Shat, pS, S1hat, pS1, Vc]
-    """
-    dt = par[0]
-    n = x.shape[0]
-    p = y1.shape[0]
-    xn = np.empty(n)
-    position = par[11] > 0.5
-    denom = 1.0 + par[10] * dt
-    for k in range(v.shape[0]):
-        # VSO on V
-        e = v[k] - st[0]
-        sg = 1.0 if e > 0.0 else (-1.0 if e < 0.0 else 0.0)
-        dv = st[1] + par[1] * e
-        st[0] += dt * dv
-        st[1] += dt * (par[2] * sg + par[3] * e)
-        if position:
-            e = b[k] - st[2]
-            sg = 1.0 if e > 0.0 else (-1.0 if e < 0.0 else 0.0)
-            ds = st[3] + par[4] * e
-            st[2] += dt * ds
-            st[3] += dt * (par[5] * sg + par[6] * e)
-            e = ds - st[4]
-            sg = 1.0 if e > 0.0 else (-1.0 if e < 0.0 else 0.0)
-            acc = st[5] + par[7] * e
-            st[4] += dt * acc
-            st[5] += dt * (par[8] * sg + par[9] * e)
-        else:
-            acc = b[k]
-        st[6] = (st[6] + dt * dv + par[10] * dt * v[k]) / denom
-        u0 = st[6]
-        for j in range(p):
-            a = M[n + j, n] * u0 + M[n + j, n + 1] * acc
-            for i in range(n):
-                a += M[n + j, i] * x[i]
-            y1[j] = a
-        for r in range(n):
-            a = M[r, n] * u0 + M[r, n + 1] * acc
-            for i in range(n):
-                a += M[r, i] * x[i]
-            xn[r] = a
-        for r in range(n):
-            x[r] = xn[r]
-        out[k, 0] = y1[0]
-        out[k, 1] = dv
-        out[k, 2] = u0
-        out[k, 3] = acc
 
 
 class PaperEstimator(ForceEstimator):
@@ -121,12 +67,10 @@ class PaperEstimator(ForceEstimator):
         self.name = "paper"
         self.dt = dt
         self.base_input = base_input
-        self._par = par
-        self._M = _kernels.pack(filt.Ad, filt.Bd, filt.C, filt.D)
+        self._par = par  # kernels.observers.PaperPath
         self._filt = filt
-        self._x = np.zeros(filt.Ad.shape[0])
-        self._y1 = np.zeros(filt.C.shape[0])
-        self._st = np.zeros(7)
+        self._rec, _ = filters.build(filt.Ad, filt.Bd, filt.C, filt.D, form="dense")
+        self._obs = np.zeros(7)
         self._v1 = np.empty(1)
         self._b1 = np.empty(1)
         self._o1 = np.empty((1, 4))
@@ -136,8 +80,9 @@ class PaperEstimator(ForceEstimator):
         self.held = False
 
     def reset(self) -> None:
-        self._x[:] = 0.0
-        self._st[:] = 0.0
+        self._rec.x[:] = 0.0
+        self._rec.y[:] = 0.0
+        self._obs[:] = 0.0
         self._last = 0.0
         self.held = False
 
@@ -149,7 +94,7 @@ class PaperEstimator(ForceEstimator):
             return self._last
         self._v1[0] = voltage
         self._b1[0] = base
-        _paper_run(self._v1, self._b1, self._par, self._st, self._M, self._x, self._y1, self._o1)
+        observers.paper_run(self._v1, self._b1, self._par, self._obs, self._rec, self._o1)
         self.held = False
         self._last = float(self._o1[0, 0])
         return self._last
@@ -165,7 +110,7 @@ class PaperEstimator(ForceEstimator):
         out = np.empty((v.shape[0], 4))
         bad = ~(np.isfinite(v) & np.isfinite(b))
         if not bad.any():
-            _paper_run(v, b, self._par, self._st, self._M, self._x, self._y1, out)
+            observers.paper_run(v, b, self._par, self._obs, self._rec, out)
         else:
             for k in range(v.shape[0]):
                 if bad[k]:
@@ -244,9 +189,11 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
     pf = inverse_partial_fractions(plant.discrete, reflect=True)
     filt = series(modal_realization(pf), butterworth(lowpass_order, bandwidth_hz, dt))
     eps = 2 * math.pi * complementary_hz
-    par = np.array([dt, g["k0"], g["k1"], g["k2"], gb[0]["k0"], gb[0]["k1"], gb[0]["k2"],
-                    gb[1]["k0"], gb[1]["k1"], gb[1]["k2"], eps,
-                    1.0 if base_input == "position" else 0.0])
+    def vso(gains):
+        return observers.VSO(*(float(gains[k]) for k in ("k0", "k1", "k2")))
+    par = observers.PaperPath(dt=float(dt), voltage=vso(g), base=vso(gb[0]),
+                              base_rate=vso(gb[1]), eps=float(eps),
+                              position=base_input == "position")
     notes = ("paper path: VSO (eqs. 21-25) estimate of V_o' into the differentiated "
              f"relative-degree inverse of DPM-{n_modes} (C_ss B_4ss = 0, so eqs. 17-20 are "
              "not used as printed)",

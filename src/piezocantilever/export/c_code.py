@@ -7,12 +7,13 @@ const`` tables (read-only data, flash on a microcontroller). The step is a
 transliteration of the Python loop it exports, statement by statement and
 in the same order of evaluation:
 
-* the modal recursion ``estimation._kernels.tri_step`` and the dense one
-  ``lti_step`` (a linear estimator; the Kalman prediction step);
-* ``estimation.paper._paper_run`` (the paper path);
-* the controller part of ``control._kernel.run_loop``: the holds of a
-  missing sample, the estimator, the desired motion a_d with its clamp, the
-  outer integral with its freeze conditions, two cascaded variable-structure
+* the modal recursion ``kernels.filters.modal_step`` and the dense one
+  ``kernels.filters.dense_step`` (a linear estimator; the Kalman prediction
+  step), with the missing-sample rules of ``kernels.filters.step``;
+* ``kernels.observers.paper_run`` (the paper path);
+* the controller part of ``kernels.loop.run_loop``: the holds of a missing
+  sample, the estimator, the desired motion a_d with its clamp, the outer
+  integral with its freeze conditions, two cascaded variable-structure
   observers, the MRC-PE or PI law and the amplifier clip.
 
 Floating-point sums are never reassociated by a C99 compiler without
@@ -168,8 +169,8 @@ def state_members(design: Design) -> list[tuple[str, str, int, str]]:
             m.append(("int32", "predicted", 1, "1 when the last step was a prediction only "
                       "(NaN voltage)"))
         return m
-    m += [("real", "v_hold", 1, "last valid voltage [V]"),
-          ("real", "a_hold", 1, "last valid stage position [m]"),
+    m += [("real", "a_hold", 1, "last valid stage position [m]"),
+          ("real", "f_hat", 1, "last force estimate [N] (held over a missing sample)"),
           ("real", "base_ref", 1, "stage position at reset; S = -(a - base_ref) [m]"),
           ("real", "surface", 1, "surface position z_s0 along the advance [m]"),
           ("real", "z_int", 1, "outer force integral z_I [m]"),
@@ -226,7 +227,7 @@ static $real ${P}sign($real e)
 """
 
 _PAPER = """\
-/* The paper path (estimation.paper._paper_run): variable-structure observer of
+/* The paper path (kernels.observers.paper_run): variable-structure observer of
    V_o' (paper eqs. 21-25), $BASE_DOC, the complementary filter
    V_c = (V_c + dt V_o' + eps dt V_o) / (1 + eps dt), and the stabilised inverse
    driven by V_c and S'' (docs/theory.md sections 6-7). */
@@ -266,7 +267,7 @@ _PAPER_ACCELERATION = """\
 
 _VSO = """\
 /* One explicit-Euler step of a variable-structure observer
-   (estimation._kernels.vso_run, docs/theory.md section 7): returns the
+   (kernels.observers.vso_step, docs/theory.md section 7): returns the
    derivative estimate p + k0 (q - q_hat) of the state before the update. */
 static $real ${P}vso($real *q_hat, $real *p, $real q, $real k0, $real k1, $real k2)
 {
@@ -301,7 +302,7 @@ def _chain(terms, zero: str) -> str:
 
 
 def _dense_function(fname: str, P: str, real: str, names, mats, zero: str, doc: str) -> str:
-    """One step of a dense filter (``estimation._kernels.lti_step``), unrolled:
+    """One step of a dense filter (``kernels.filters.dense_step``), unrolled:
     y = D u + C x of the state before the update, then x <- A x + B u."""
     A, B, C, D = mats
     nA, nB, nC, nD = (P + n for n in names)
@@ -327,13 +328,13 @@ def _dense_function(fname: str, P: str, real: str, names, mats, zero: str, doc: 
 
 
 def _modal_function(P: str, real: str, T, C, D, zero: str) -> str:
-    """One step of the real modal recursion (``estimation._kernels.tri_step``),
+    """One step of the real modal recursion (``kernels.filters.modal_step``),
     unrolled: the force of the state before the update, then each state from
     its own old value, the inputs, its left neighbour's old value and its right
     neighbour's (not yet updated), in the order of the Python loop."""
     n = T.shape[0]
     lines = ["/* One step of the real modal (tridiagonal) recursion",
-             "   (estimation._kernels.tri_step): returns the force C x + D u of the state",
+             "   (kernels.filters.modal_step): returns the force C x + D u of the state",
              "   before the update; state r then",
              "   takes TRI[r] . [old x_(r-1), old x_r, x_(r+1), V, base]. */",
              f"static {real} {P}modal({real} x[{P.upper()}N_STATES],",
@@ -359,9 +360,8 @@ def _modal_function(P: str, real: str, T, C, D, zero: str) -> str:
 def _filter_function(design: Design, P: str, real: str, zero: str) -> str:
     mats = [design.constant(n).value for n in ("A", "B", "C", "D")]
     doc = {"paper": "The stabilised inverse with its band limit, dense, as "
-                    "estimation.paper._paper_run runs it (inputs V_c, S'').",
-           "dense": "The estimator's filter, dense (estimation._kernels.lti_step"
-                    + (", the loop's form" if design.kind == "controller" else "") + ")."}
+                    "kernels.observers.paper_run runs it (inputs V_c, S'').",
+           "dense": "The estimator's filter, dense (kernels.filters.dense_step)."}
     return _dense_function("filter", P, real, ("A", "B", "C", "D"), mats, zero,
                            doc.get(design.form, doc["dense"]) + " Returns the force of the "
                            "state before the update, then updates it.")
@@ -475,20 +475,36 @@ def _ctrl_step(design: Design, P: str, real: str, single: bool) -> tuple[str, st
     kw = dict(P=P, real=real, NX=f"{P.upper()}N_STATES", ZERO=Z, ONE=ONE)
     fabs = "fabsf" if single else "fabs"
     helpers = []
-    helpers.append(_filter_function(design, P, real, Z))
+    hold = "        fh = s->f_hat; /* hold the last estimate, state untouched */\n"
     if design.form == "paper":
-        helpers += [_subst(_SIGN, **kw), _paper_helper(design, kw)]
-        est = f"    fh = {P}paper(s, vm, sb);\n"
-    elif design.predictor:
-        helpers.append(_predict_function(design, P, real, Z))
-        est = (f"    if (v_missing) {{\n"
-               f"        /* the Kalman prediction step, no measurement update */\n"
-               f"        fh = {P}predict(s->x, {Z}, sb);\n"
+        helpers += [_filter_function(design, P, real, Z), _subst(_SIGN, **kw),
+                    _paper_helper(design, kw)]
+        est = (f"    if (v_missing || s->a_missing) {{\n{hold}"
                f"    }} else {{\n"
-               f"        fh = {P}filter(s->x, vm, sb);\n"
-               f"    }}\n")
+               f"        fh = {P}paper(s, vm, sb);\n"
+               f"    }}\n"
+               f"    s->f_hat = fh;\n")
     else:
-        est = f"    fh = {P}filter(s->x, vm, sb);\n"
+        if design.form == "modal":
+            helpers.append(_modal_function(P, real, design.constant("TRI").value,
+                                           design.constant("C").value,
+                                           design.constant("D").value, Z))
+            run = f"{P}modal(s->x, vm, sb)"
+        else:
+            helpers.append(_filter_function(design, P, real, Z))
+            run = f"{P}filter(s->x, vm, sb)"
+        if design.predictor:
+            helpers.append(_predict_function(design, P, real, Z))
+            on_v = (f"        /* the Kalman prediction step, no measurement update */\n"
+                    f"        fh = {P}predict(s->x, {Z}, sb);\n")
+        else:
+            on_v = hold
+        est = (f"    if (s->a_missing) {{\n{hold}"
+               f"    }} else if (v_missing) {{\n{on_v}"
+               f"    }} else {{\n"
+               f"        fh = {run};\n"
+               f"    }}\n"
+               f"    s->f_hat = fh;\n")
     mrcpe = design.controller == "mrcpe"
     if mrcpe:
         if design.form != "paper":
@@ -548,13 +564,9 @@ def _ctrl_step(design: Design, P: str, real: str, single: bool) -> tuple[str, st
     {real} am = stage_position_m;
     {real} sb, fh, a_d, ferr, u, u_prev;
 {decl_ff}    int v_missing, clamp, sat_prev;
-    /* sensor samples: a missing one (NaN) is replaced by the last valid one */
+    /* sensor samples: a missing one (NaN) reaches the estimator as missing
+       (kernels.filters.step); the observers and the law hold the last position */
     v_missing = !isfinite(vm);
-    if (v_missing) {{
-        vm = s->v_hold;
-    }} else {{
-        s->v_hold = vm;
-    }}
     s->v_missing = v_missing;
     if (!isfinite(am)) {{
         am = s->a_hold;
@@ -806,17 +818,18 @@ def _wrap(text: str, width: int = 86) -> str:
 
 def _realisation_doc(design: Design) -> str:
     if design.kind == "controller":
-        return ("The controller step of control._kernel.run_loop, statement by statement: "
-                "holds, estimator (the loop's dense filter), desired motion, outer integral, "
+        return ("The controller step of kernels.loop.run_loop, statement by statement: "
+                "holds, estimator (the estimator's own recursion), desired motion, outer "
+                "integral, "
                 + ("observers, MRC-PE law" if design.controller == "mrcpe" else "PI law")
                 + ", amplifier clip.")
     if design.form == "modal":
         return ("The estimator runs in its real modal coordinates (tridiagonal recursion, "
-                "estimation._kernels.tri_step), as the Python estimator does.")
+                "kernels.filters.modal_step), as the Python estimator does.")
     if design.form == "dense":
-        return "The estimator runs as a dense filter (estimation._kernels.lti_step), as the " \
+        return "The estimator runs as a dense filter (kernels.filters.dense_step), as the " \
             "Python estimator does."
-    return "The paper path of estimation.paper._paper_run."
+    return "The paper path of kernels.observers.paper_run."
 
 
 # ---------------------------------------------------------------------------

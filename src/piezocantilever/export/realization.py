@@ -10,19 +10,18 @@ in the same order, agrees with Python at round-off:
   :class:`~piezocantilever.estimation.base.LinearFilterEstimator`) runs in
   its real modal coordinates when they are well-conditioned (a tridiagonal
   recursion: one row [left, diagonal, right, voltage gain, base gain] per
-  state, the packed form of ``estimation._kernels.tridiagonal_form``), else
-  as the dense filter; the Kalman filter's prediction step (no measurement
-  update, on a missing voltage) is dense, in the same state coordinates
-  (:meth:`~piezocantilever.estimation.base.LinearFilterEstimator.in_state_coordinates`
-  of :meth:`~piezocantilever.estimation.kalman.KalmanEstimator.discrete_predictor`);
+  state, the packed ``MODAL`` form of ``kernels.filters``), else as the
+  dense filter; the Kalman filter's prediction step (no measurement update,
+  on a missing voltage) is dense, in the same state coordinates (the
+  recursion's ``predict`` matrix);
 * the ``paper`` path (docs/theory.md sections 6-7) is its three variable-
   structure observers, the complementary filter and the stabilised inverse,
-  dense, as ``estimation.paper._paper_run`` holds them;
-* the closed loop (docs/theory.md section 8) runs the estimator as the loop
-  does: the dense :meth:`~piezocantilever.estimation.base.ForceEstimator.discrete_filter`
-  (and its predictor) in the filter's own coordinates, or the paper path;
-  then the desired-motion block, the outer integral, two cascaded observers
-  and the MRC-PE or PI law of ``control._kernel.run_loop``.
+  dense, as ``kernels.observers.paper_run`` runs them;
+* the closed loop (docs/theory.md section 8) steps the estimator's own
+  recursion, as the loop does (``kernels.loop.run_loop`` steps the
+  estimator's :attr:`~piezocantilever.estimation.base.LinearFilterEstimator.recursion`),
+  or the paper path; then the desired-motion block, the outer integral, two
+  cascaded observers and the MRC-PE or PI law of ``kernels.loop.run_loop``.
 
 Single precision. Every stored coefficient is rounded by a relative u =
 2^-24 (float32 unit roundoff), and every product and sum of the step once
@@ -336,18 +335,16 @@ def _hold_assumptions(sensor: Sensor, estimator: str, n_modes: int, base_input: 
             out["mode_frequencies_hz"] = [float(x) for x in f]
     else:
         out["base"] = "S'' zero-order held over [t_k, t_k+1)"
-    if in_loop:
-        out["missing_samples"] = (
-            "a NaN voltage: the last valid voltage is held"
-            + (" and the Kalman filter runs its prediction step (no measurement update)"
-               if estimator == "kalman" else " and the estimator runs on it")
-            + "; a NaN stage position: the last valid position is held")
-    elif estimator == "kalman":
-        out["missing_samples"] = ("a NaN voltage: prediction step (no measurement update); a "
-                                  "NaN base: the last estimate is held, the state untouched")
+    # one rule for the estimator, standalone or in the loop (kernels.filters.step)
+    if estimator == "kalman":
+        rule = ("a NaN voltage: prediction step (no measurement update); a NaN base: the "
+                "last estimate is held, the state untouched")
     else:
-        out["missing_samples"] = "a NaN voltage or base: the last estimate is held, the " \
-            "state untouched"
+        rule = "a NaN voltage or base: the last estimate is held, the state untouched"
+    if in_loop:
+        rule = ("estimator: " + rule + "; observers and control law: a NaN stage position "
+                "is replaced by the last valid one")
+    out["missing_samples"] = rule
     return out
 
 
@@ -394,10 +391,12 @@ def _linear_parts(est, prefix: str = "") -> tuple[str, list, list, dict]:
 
     Returns (form, constants for the step, extra matrices, its precision
     model: the recursion run and its poles with their condition numbers).
-    The private arrays read here (``_tri``, ``_T``, ``_fs``, ``_p``) are the
-    very ones ``update`` passes to the compiled step.
+    The arrays read here are the very ones ``update`` steps: the packed
+    matrices of the estimator's :attr:`recursion`
+    (:mod:`piezocantilever.kernels.filters`).
     """
-    from ..estimation.kalman import KalmanEstimator
+    from ..kernels import filters
+    rec = est.recursion
     f = est.discrete_filter()
     n = f.Ad.shape[0]
     bu, bname = _estimator_units(est.base_input)
@@ -405,9 +404,9 @@ def _linear_parts(est, prefix: str = "") -> tuple[str, list, list, dict]:
     out_units = {"force": "N", "tip_deflection": "m", "force_rate": "N/s"}
     consts, extra = [], []
     states = tuple(f"state {i}" for i in range(n))
-    if est._tri is not None:
-        P = np.asarray(est._tri)
-        T = np.asarray(est._T)
+    if rec.form == filters.MODAL:
+        P = np.asarray(rec.M)
+        T = np.asarray(est.state_transform)
         form = "modal"
         consts.append(_const(prefix + "TRI", P[:n, :5], f"1, 1, 1, state per V, state per {bu}",
                              "real modal recursion, one row per state r: x_r <- left x_(r-1) "
@@ -440,39 +439,39 @@ def _linear_parts(est, prefix: str = "") -> tuple[str, list, list, dict]:
                   _const(prefix + "D_run", Dm, f"output per V, output per {bu}",
                          "direct terms of the outputs " + ", ".join(names))]
     else:
-        fs = est._fs
+        fA, fB, fC, fD = filters.unpack(np.asarray(rec.M), n)
         form = "dense"
-        consts += [_const(prefix + "A", fs.Ad, _SS, "state matrix (dense), x <- A x + B u",
+        consts += [_const(prefix + "A", fA, _SS, "state matrix (dense), x <- A x + B u",
                           states),
-                   _const(prefix + "B", fs.Bd, _per(bu),
+                   _const(prefix + "B", fB, _per(bu),
                           "input matrix (columns voltage, base)", states),
-                   _const(prefix + "C", fs.C[0], "N per unit of state",
+                   _const(prefix + "C", fC[0], "N per unit of state",
                           "force estimate from the states (before their update)", states),
-                   _const(prefix + "D", fs.D[0], f"N/V, N/{bu}",
+                   _const(prefix + "D", fD[0], f"N/V, N/{bu}",
                           f"direct force from the voltage and the {bname}",
                           ("voltage", "base"))]
-        run = (fs.Ad, fs.Bd, fs.C[0], fs.D[0])
-        extra += [_const(prefix + "A_run", fs.Ad, _SS, "state matrix of the recursion run"),
-                  _const(prefix + "B_run", fs.Bd, _per(bu),
+        run = (fA, fB, fC[0], fD[0])
+        extra += [_const(prefix + "A_run", fA, _SS, "state matrix of the recursion run"),
+                  _const(prefix + "B_run", fB, _per(bu),
                          "input matrix of the recursion run (columns voltage, base)"),
-                  _const(prefix + "C_run", fs.C, "output per state",
+                  _const(prefix + "C_run", fC, "output per state",
                          "output rows " + ", ".join(names) + " of the recursion run"),
-                  _const(prefix + "D_run", fs.D, f"output per V, output per {bu}",
+                  _const(prefix + "D_run", fD, f"output per V, output per {bu}",
                          "direct terms of the outputs " + ", ".join(names))]
-    if isinstance(est, KalmanEstimator):
-        p = est._p
-        consts += [_const(prefix + "PA", p.Ad, _SS, "prediction step state matrix (no "
+    if rec.predict.shape[0]:
+        pA, pB, pC, pD = filters.unpack(np.asarray(rec.predict), n)
+        consts += [_const(prefix + "PA", pA, _SS, "prediction step state matrix (no "
                           "measurement update), run on a missing voltage", states),
-                   _const(prefix + "PB", p.Bd, _per(bu),
+                   _const(prefix + "PB", pB, _per(bu),
                           "prediction step input matrix (the voltage column is zero)", states),
-                   _const(prefix + "PC", p.C[0], "N per unit of state",
+                   _const(prefix + "PC", pC[0], "N per unit of state",
                           "force estimate of the prediction step", states),
-                   _const(prefix + "PD", p.D[0], f"N/V, N/{bu}",
+                   _const(prefix + "PD", pD[0], f"N/V, N/{bu}",
                           "direct force of the prediction step (voltage entry zero)",
                           ("voltage", "base"))]
-        extra.append(_const(prefix + "PC_run", p.C, "output per state",
+        extra.append(_const(prefix + "PC_run", pC, "output per state",
                             "all output rows of the prediction step"))
-        extra.append(_const(prefix + "PD_run", p.D, f"output per V, output per {bu}",
+        extra.append(_const(prefix + "PD_run", pD, f"output per V, output per {bu}",
                             "all direct terms of the prediction step"))
     extra += [_const(prefix + "A_filter", f.Ad, _SS,
                      "the filter as designed (its own coordinates): state matrix"),
@@ -486,29 +485,31 @@ def _linear_parts(est, prefix: str = "") -> tuple[str, list, list, dict]:
 
 
 def _paper_parts(est, prefix: str = "") -> tuple[list, list, dict]:
-    """The paper path's constants as ``estimation.paper._paper_run`` uses them."""
-    par = np.asarray(est._par)
+    """The paper path's constants as ``kernels.observers.paper_run`` uses them."""
+    par = est._par
     filt = est._filt
-    dt = float(par[0])
+    dt = float(par.dt)
+    eps = float(par.eps)
     n = filt.Ad.shape[0]
     states = tuple(f"state {i}" for i in range(n))
-    position = par[11] > 0.5
+    position = bool(par.position)
+    gv, ga, gb = par.voltage, par.base, par.base_rate
     c = [_const(prefix + "PDT", dt, "s", "sample time of the paper path's observers and "
                 "complementary filter"),
-         _const(prefix + "K0V", par[1], "1/s", "voltage observer output-injection gain k0"),
-         _const(prefix + "K1V", par[2], "V/s^2", "voltage observer switching gain k1"),
-         _const(prefix + "K2V", par[3], "1/s^2", "voltage observer integral gain k2")]
+         _const(prefix + "K0V", gv.k0, "1/s", "voltage observer output-injection gain k0"),
+         _const(prefix + "K1V", gv.k1, "V/s^2", "voltage observer switching gain k1"),
+         _const(prefix + "K2V", gv.k2, "1/s^2", "voltage observer integral gain k2")]
     if position:
-        c += [_const(prefix + "K0A", par[4], "1/s", "base position observer gain k0 (S -> S')"),
-              _const(prefix + "K1A", par[5], "m/s^2", "base position observer switching gain "
+        c += [_const(prefix + "K0A", ga.k0, "1/s", "base position observer gain k0 (S -> S')"),
+              _const(prefix + "K1A", ga.k1, "m/s^2", "base position observer switching gain "
                      "k1"),
-              _const(prefix + "K2A", par[6], "1/s^2", "base position observer gain k2"),
-              _const(prefix + "K0B", par[7], "1/s", "base rate observer gain k0 (S' -> S'')"),
-              _const(prefix + "K1B", par[8], "m/s^3", "base rate observer switching gain k1"),
-              _const(prefix + "K2B", par[9], "1/s^2", "base rate observer gain k2")]
-    c += [_const(prefix + "EPS_DT", par[10] * dt, "1", "complementary filter crossover eps "
+              _const(prefix + "K2A", ga.k2, "1/s^2", "base position observer gain k2"),
+              _const(prefix + "K0B", gb.k0, "1/s", "base rate observer gain k0 (S' -> S'')"),
+              _const(prefix + "K1B", gb.k1, "m/s^3", "base rate observer switching gain k1"),
+              _const(prefix + "K2B", gb.k2, "1/s^2", "base rate observer gain k2")]
+    c += [_const(prefix + "EPS_DT", eps * dt, "1", "complementary filter crossover eps "
                  "[rad/s] times dt"),
-          _const(prefix + "DENOM", 1.0 + par[10] * dt, "1", "complementary filter denominator "
+          _const(prefix + "DENOM", 1.0 + eps * dt, "1", "complementary filter denominator "
                  "1 + eps dt (backward Euler)"),
           _const(prefix + "A", filt.Ad, _SS, "stabilised inverse with band limit: state "
                  "matrix (dense)", states),
@@ -519,14 +520,14 @@ def _paper_parts(est, prefix: str = "") -> tuple[list, list, dict]:
           _const(prefix + "D", filt.D[0], "N/V, N/(m/s^2)", "direct force from V_c and S''",
                  ("V_c", "S''"))]
     rec = [("inverse filter", filt.Ad, filt.Bd, filt.C[0], filt.D[0]),
-           ("voltage observer", *vso_recursion(par[1], par[3], dt))]
+           ("voltage observer", *vso_recursion(gv.k0, gv.k2, dt))]
     if position:
-        rec += [("base observer", *vso_recursion(par[4], par[6], dt)),
-                ("base-rate observer", *vso_recursion(par[7], par[9], dt))]
-    den = 1.0 + par[10] * dt
+        rec += [("base observer", *vso_recursion(ga.k0, ga.k2, dt)),
+                ("base-rate observer", *vso_recursion(gb.k0, gb.k2, dt))]
+    den = 1.0 + eps * dt
     rec.append(("complementary filter", np.array([[1.0 / den]]),
-                np.array([[dt / den, par[10] * dt / den]]), np.array([1.0 / den]),
-                np.array([dt / den, par[10] * dt / den])))
+                np.array([[dt / den, eps * dt / den]]), np.array([1.0 / den]),
+                np.array([dt / den, eps * dt / den])))
     return c, [], rec
 
 
@@ -598,42 +599,6 @@ def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int 
 
 # ---------------------------------------------------------------------------
 # controller
-
-def _loop_filter_parts(est) -> tuple[list, list, dict]:
-    """The estimator as the closed loop runs it: the dense discrete_filter()
-    (and predictor) in the filter's own coordinates, force row only
-    (``control._kernel.run_loop``)."""
-    f = est.discrete_filter()
-    n = f.Ad.shape[0]
-    states = tuple(f"state {i}" for i in range(n))
-    c = [_const("A", f.Ad, _SS, "estimator state matrix (dense, the loop's form)", states),
-         _const("B", f.Bd, _per("m"), "estimator input matrix (columns voltage, base "
-                "position S)", states),
-         _const("C", f.C[0], "N per unit of state", "force estimate from the estimator states",
-                states),
-         _const("D", f.D[0], "N/V, N/m", "direct force from the voltage and S",
-                ("voltage", "base"))]
-    pred = est.discrete_predictor() if hasattr(est, "discrete_predictor") else None
-    if pred is not None:
-        c += [_const("PA", pred.Ad, _SS, "prediction step state matrix (no measurement "
-                     "update), run on a missing voltage", states),
-              _const("PB", pred.Bd, _per("m"), "prediction step input matrix (voltage "
-                     "column zero)", states),
-              _const("PC", pred.C[0], "N per unit of state", "force estimate of the "
-                     "prediction step", states),
-              _const("PD", pred.D[0], "N/V, N/m", "direct force of the prediction step",
-                     ("voltage", "base"))]
-    return c, [], [("estimator filter", f.Ad, f.Bd, f.C[0], f.D[0])]
-
-
-def pi_observer_gains(stage, dt: float):
-    """The observer gains the loop runs beside a PI controller (for its
-    recorded velocity and acceleration estimates): a double pole at 0.4 / dt,
-    switching gains 1 m/s^2 and 1e4 m/s^3 (``control.loop.simulate_loop``)."""
-    from ..control.controllers import ObserverGains
-    return (ObserverGains.from_bandwidth(0.4 / dt, 1.0),
-            ObserverGains.from_bandwidth(0.4 / dt, 1e4))
-
 
 def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
                       estimator: str = "kalman", n_modes: int = 4, rate_hz: float = 100e3,
@@ -710,7 +675,7 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
         ctrl = make_controller(controller, stage, dt=dt)
     notes = [str(w.message) for w in caught if issubclass(w.category, (NyquistWarning,
                                                                        UserWarning))]
-    cp = ctrl.parameters(stage)
+    cr = ctrl.record(stage, dt=dt)
     lo_v, hi_v = stage.voltage_limits
     lo_t, hi_t = stage.travel
     u0 = surface_position / stage.gain
@@ -722,8 +687,7 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
         form = "paper"
         n = est._filt.Ad.shape[0]
     else:
-        ec, extra, pm = _loop_filter_parts(est)
-        form = "dense"
+        form, ec, extra, pm = _linear_parts(est)
         n = est.discrete_filter().Ad.shape[0]
     predictor = any(c.name == "PA" for c in ec)
     if not (math.isfinite(plant_step) and plant_step > 0):
@@ -750,28 +714,31 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
                "at start (NAME_init)")]
     if isinstance(ctrl, MRCPE):
         consts += [
-            _const("K0_POS", cp[4], "1/s", "position observer (a -> a') gain k0"),
-            _const("K1_POS", cp[5], "m/s^2", "position observer switching gain k1"),
-            _const("K2_POS", cp[6], "1/s^2", "position observer gain k2"),
-            _const("K0_VEL", cp[7], "1/s", "velocity observer (a' -> a'') gain k0"),
-            _const("K1_VEL", cp[8], "m/s^3", "velocity observer switching gain k1"),
-            _const("K2_VEL", cp[9], "1/s^2", "velocity observer gain k2"),
-            _const("SLOPE", cp[0], "1/s", "sliding-surface slope lambda"),
-            _const("GAIN", cp[1], "m/s^2", "switching gain K"),
-            _const("BOUNDARY", cp[2], "m/s", "boundary layer Phi of sat(s / Phi)"),
-            _const("B_HAT", cp[3], "m/s^2/V", "input gain b_hat used by the law"),
-            _const("DAMP", cp[10], "1/s", "stage model 2 zeta_s omega_s in f_n"),
-            _const("OMEGA_SQ", cp[11], "1/s^2", "stage model omega_s^2 in f_n")]
+            _const("K0_POS", cr.position.k0, "1/s", "position observer (a -> a') gain k0"),
+            _const("K1_POS", cr.position.k1, "m/s^2", "position observer switching gain k1"),
+            _const("K2_POS", cr.position.k2, "1/s^2", "position observer gain k2"),
+            _const("K0_VEL", cr.velocity.k0, "1/s", "velocity observer (a' -> a'') gain k0"),
+            _const("K1_VEL", cr.velocity.k1, "m/s^3", "velocity observer switching gain k1"),
+            _const("K2_VEL", cr.velocity.k2, "1/s^2", "velocity observer gain k2"),
+            _const("SLOPE", cr.slope, "1/s", "sliding-surface slope lambda"),
+            _const("GAIN", cr.gain, "m/s^2", "switching gain K"),
+            _const("BOUNDARY", cr.boundary, "m/s", "boundary layer Phi of sat(s / Phi)"),
+            _const("B_HAT", cr.b_hat, "m/s^2/V", "input gain b_hat used by the law"),
+            _const("DAMP", cr.damp, "1/s", "stage model 2 zeta_s omega_s in f_n"),
+            _const("OMEGA_SQ", cr.omega_sq, "1/s^2", "stage model omega_s^2 in f_n")]
         n_int = 2  # the outer integral, the time-delay form of the law
-        pm = pm + [("position observer", *vso_recursion(cp[4], cp[6], dt_loop)),
-                   ("velocity observer", *vso_recursion(cp[7], cp[9], dt_loop))]
+        pm = pm + [("position observer", *vso_recursion(cr.position.k0, cr.position.k2,
+                                                        dt_loop)),
+                   ("velocity observer", *vso_recursion(cr.velocity.k0, cr.velocity.k2,
+                                                        dt_loop))]
         obs = {"position_observer": vars(ctrl.position_observer),
                "velocity_observer": vars(ctrl.velocity_observer)}
     else:
-        consts += [_const("KP", cp[0], "V/m", "PI proportional gain kp"),
-                   _const("KI", cp[1], "V/(m s)", "PI integral gain ki")]
+        consts += [_const("KP", cr.kp, "V/m", "PI proportional gain kp"),
+                   _const("KI", cr.ki, "V/(m s)", "PI integral gain ki")]
         n_int = 2  # the outer integral, the PI integrator
-        po, vo = pi_observer_gains(stage, dt)
+        from ..control.controllers import pi_observers
+        po, vo = pi_observers(dt)
         obs = {"note": "the loop's observers beside a PI only feed its recorded estimates; "
                        "the exported PI step leaves them out",
                "position_observer": vars(po), "velocity_observer": vars(vo)}

@@ -1,0 +1,268 @@
+"""The compiled recursion of every discrete LTI filter the estimators and the
+closed loop run (numba, cached on disk; docs/theory.md sections 10.4-10.5, 14.2-14.3).
+
+A filter x[k+1] = Ad x[k] + Bd u[k], y[k] = C x[k] + D u[k] with two inputs
+u = [voltage, base] is held in one :class:`Recursion` record: its packed
+matrices, its state and its last outputs. A streaming estimator, its batch
+call and the closed loop step the same record through the same functions
+(:func:`step`, :func:`run`), so they agree sample for sample.
+
+Two forms, one packed layout of shape (n + p, w), the output rows
+``[C_j, D_j0, D_j1]`` below the state rows:
+
+``DENSE``
+    state rows ``[Ad_r, Bd_r0, Bd_r1]``, w = n + 2 (:func:`dense_step`);
+``MODAL``
+    the filter in real modal coordinates: Ad = T W T^{-1} with W real
+    block-diagonal (1x1 blocks for real poles, 2x2 blocks for complex pairs;
+    ``scipy.linalg.cdf2rdf``), so each state touches only its neighbours;
+    state rows ``[left, diagonal, right, B_r0, B_r1]``, w = max(5, n + 2)
+    (:func:`modal_step`). It is used when the eigenvector matrix of the
+    balanced Ad has a condition number below :data:`COND_LIMIT`, else the
+    dense form runs (docs/theory.md section 10.4).
+
+Missing samples, defined once (docs/theory.md section 14.3): a non-finite
+base sample holds the last outputs and leaves the state untouched
+(``HELD``); a non-finite voltage runs the prediction step where the filter
+has one (a Kalman filter without its measurement update: ``PREDICTED``),
+else holds as for the base.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+__all__ = ["COND_LIMIT", "DENSE", "MODAL", "STEPPED", "PREDICTED", "HELD", "Recursion",
+           "balanced_eigenvectors", "build", "unpack", "dense_step", "modal_step", "step",
+           "run"]
+
+COND_LIMIT = 1e6  # eigenvector condition (balanced) above which the dense form runs
+
+DENSE, MODAL = 0, 1  # Recursion.form
+STEPPED, PREDICTED, HELD = 0, 1, 2  # what step() did with a sample
+
+_OPTS = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
+
+
+class Recursion(NamedTuple):
+    """One discrete LTI filter as the compiled loops run it (module docstring).
+
+    Attributes
+    ----------
+    form : int
+        :data:`DENSE` or :data:`MODAL`.
+    M : ndarray, shape (n + p, w)
+        The packed filter.
+    predict : ndarray, shape (n + p, n + 2) or (0, 0)
+        The packed dense prediction step (same state coordinates), or empty.
+    x : ndarray, shape (n,)
+        The state, updated in place.
+    y : ndarray, shape (p,)
+        The outputs of the last sample that was not held.
+    xn : ndarray, shape (n,)
+        Scratch for the dense update.
+    """
+
+    form: int
+    M: np.ndarray
+    predict: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    xn: np.ndarray
+
+
+def balanced_eigenvectors(Ad: np.ndarray):
+    """Eigenvalues and eigenvectors of Ad after a diagonal balancing.
+
+    Returns (lam (n,), V (n, n) the eigenvectors of Ad itself, cond): ``cond``
+    is the 2-norm condition number of the balanced eigenvector matrix, the
+    number :data:`COND_LIMIT` is compared with (docs/theory.md sections
+    10.3-10.4). Balancing removes the factor omega_i between a mode's
+    position and velocity that otherwise inflates the condition.
+    """
+    import scipy.linalg
+    Ab, (scale, _) = scipy.linalg.matrix_balance(np.asarray(Ad, float), permute=False,
+                                                 separate=True)
+    lam, Vb = np.linalg.eig(Ab)
+    cond = float(np.linalg.cond(Vb)) if np.all(np.isfinite(Vb)) else math.inf
+    return lam, scale[:, None] * Vb, cond
+
+
+def _modal_pack(Ad, Bd, C, D):
+    """(P, T) of the real modal form, or None when it does not apply."""
+    import scipy.linalg
+    n = Ad.shape[0]
+    p = C.shape[0]
+    lam, V, cond = balanced_eigenvectors(Ad)
+    if not cond < COND_LIMIT:
+        return None
+    order = np.argsort(-np.abs(lam.imag), kind="stable")  # keep conjugate pairs adjacent
+    lam, V = lam[order], V[:, order]
+    try:
+        W, T = scipy.linalg.cdf2rdf(lam, V)
+    except ValueError:  # eigenvalues not in exact conjugate pairs
+        return None
+    Tinv = np.linalg.inv(T)
+    Bm = Tinv @ Bd
+    Cm = C @ T
+    off = W - np.diag(np.diag(W)) - np.diag(np.diag(W, -1), -1) - np.diag(np.diag(W, 1), 1)
+    if np.any(off != 0):
+        return None
+    P = np.zeros((n + p, max(5, n + 2)))
+    for r in range(n):
+        P[r, 0] = W[r, r - 1] if r > 0 else 0.0
+        P[r, 1] = W[r, r]
+        P[r, 2] = W[r, r + 1] if r < n - 1 else 0.0
+        P[r, 3:5] = Bm[r]
+    P[n:, :n] = Cm
+    P[n:, n:n + 2] = D
+    return np.ascontiguousarray(P), T
+
+
+def _dense_pack(Ad, Bd, C, D) -> np.ndarray:
+    return np.ascontiguousarray(np.block([[Ad, Bd], [C, D]]), dtype=float)
+
+
+def build(Ad, Bd, C, D, *, predictor=None, form: str = "auto"):
+    """The :class:`Recursion` of a filter with inputs [voltage, base].
+
+    Parameters
+    ----------
+    Ad, Bd, C, D : ndarray
+        Shapes (n, n), (n, 2), (p, n), (p, 2).
+    predictor : tuple of 4 ndarray, optional
+        (Ad, Bd, C, D) of the prediction step in the filter's coordinates.
+    form : {"auto", "dense"}
+        ``"auto"``: the real modal form when it is well-conditioned, else dense.
+
+    Returns
+    -------
+    (Recursion, T)
+        T (n, n) maps the modal state to the filter's state (x = T z), None
+        for the dense form.
+    """
+    Ad, Bd, C, D = (np.ascontiguousarray(a, dtype=float) for a in (Ad, Bd, C, D))
+    n, p = Ad.shape[0], C.shape[0]
+    packed = _modal_pack(Ad, Bd, C, D) if form == "auto" else None
+    if packed is None:
+        M, T, kind = _dense_pack(Ad, Bd, C, D), None, DENSE
+    else:
+        (M, T), kind = packed, MODAL
+    if predictor is None:
+        pred = np.zeros((0, 0))
+    else:
+        PA, PB, PC, PD = (np.asarray(a, dtype=float) for a in predictor)
+        if T is not None:
+            Ti = np.linalg.inv(T)
+            PA, PB, PC = Ti @ PA @ T, Ti @ PB, PC @ T
+        pred = _dense_pack(PA, PB, PC, PD)
+    rec = Recursion(form=kind, M=M, predict=pred, x=np.zeros(n), y=np.zeros(p),
+                    xn=np.zeros(n))
+    return rec, T
+
+
+def unpack(M: np.ndarray, n: int):
+    """(Ad, Bd, C, D) of a packed DENSE matrix with n states."""
+    return M[:n, :n], M[:n, n:n + 2], M[n:, :n], M[n:, n:n + 2]
+
+
+@nb.njit(inline="always", **_OPTS)
+def dense_step(M, x, u0, u1, y, xn):  # pragma: no cover - compiled
+    """One sample of the dense form: y = C x + D u of the state before the
+    update (written to y, returned y[0]), then x <- Ad x + Bd u. Sums run
+    left to right: D u first, then the states in order."""
+    n = x.shape[0]
+    p = y.shape[0]
+    for j in range(p):
+        acc = M[n + j, n] * u0 + M[n + j, n + 1] * u1
+        for i in range(n):
+            acc += M[n + j, i] * x[i]
+        y[j] = acc
+    for r in range(n):
+        acc = M[r, n] * u0 + M[r, n + 1] * u1
+        for i in range(n):
+            acc += M[r, i] * x[i]
+        xn[r] = acc
+    for r in range(n):
+        x[r] = xn[r]
+    return y[0]
+
+
+@nb.njit(inline="always", **_OPTS)
+def modal_step(M, x, u0, u1, y):  # pragma: no cover - compiled
+    """One sample of the real modal form: the outputs of the state before the
+    update, then each state r from its own old value, the inputs, its left
+    neighbour's old value and its right neighbour's (not yet updated)."""
+    n = x.shape[0]
+    p = y.shape[0]
+    for j in range(p):
+        acc = M[n + j, n] * u0 + M[n + j, n + 1] * u1
+        for i in range(n):
+            acc += M[n + j, i] * x[i]
+        y[j] = acc
+    prev = 0.0
+    for r in range(n):
+        cur = x[r]
+        acc = M[r, 1] * cur + M[r, 3] * u0 + M[r, 4] * u1
+        if r > 0:
+            acc += M[r, 0] * prev
+        if r < n - 1:
+            acc += M[r, 2] * x[r + 1]
+        prev = cur
+        x[r] = acc
+    return y[0]
+
+
+@nb.njit(inline="always", **_OPTS)
+def classify(has_predictor, u0, u1):  # pragma: no cover - compiled
+    """What a sample of voltage u0 and base u1 makes the filter do: the
+    missing-sample rules of the module docstring, in one place."""
+    if not math.isfinite(u1):
+        return HELD
+    if not math.isfinite(u0):
+        return PREDICTED if has_predictor else HELD
+    return STEPPED
+
+
+@nb.njit(inline="always", **_OPTS)
+def step(rec, u0, u1):  # pragma: no cover - compiled
+    """One sample of voltage u0 and base u1: returns STEPPED, PREDICTED or
+    HELD (module docstring); the outputs are then in ``rec.y``."""
+    status = classify(rec.predict.shape[0] != 0, u0, u1)
+    if status == STEPPED:
+        if rec.form == MODAL:
+            modal_step(rec.M, rec.x, u0, u1, rec.y)
+        else:
+            dense_step(rec.M, rec.x, u0, u1, rec.y, rec.xn)
+    elif status == PREDICTED:
+        dense_step(rec.predict, rec.x, 0.0, u1, rec.y, rec.xn)
+    return status
+
+
+@nb.njit(**_OPTS)
+def run(rec, voltage, base, out):  # pragma: no cover - compiled
+    """:func:`step` over a chunk: out (n_time, p) gets the outputs of every
+    sample (the held ones repeated). Returns the status of the last sample
+    (STEPPED for an empty chunk)."""
+    form, M, P, x, y, xn = rec.form, rec.M, rec.predict, rec.x, rec.y, rec.xn
+    has_predictor = P.shape[0] != 0
+    p = y.shape[0]
+    n = voltage.shape[0]
+    for k in range(n):
+        u0 = voltage[k]
+        u1 = base[k]
+        status = classify(has_predictor, u0, u1)
+        if status == STEPPED:
+            if form == MODAL:
+                modal_step(M, x, u0, u1, y)
+            else:
+                dense_step(M, x, u0, u1, y, xn)
+        elif status == PREDICTED:
+            dense_step(P, x, 0.0, u1, y, xn)
+        for j in range(p):
+            out[k, j] = y[j]
+    return classify(has_predictor, voltage[n - 1], base[n - 1]) if n else STEPPED

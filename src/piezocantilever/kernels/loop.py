@@ -1,0 +1,488 @@
+"""The closed force loop, one body (numba, cached on disk; docs/theory.md section 8).
+
+:func:`run_loop` runs the whole sampled loop of
+:func:`piezocantilever.control.simulate_loop`: sensors, the force estimate
+(a :class:`~piezocantilever.kernels.filters.Recursion`, the very one the
+streaming estimator steps), the desired-motion block, the observers, the
+MRC-PE or PI law, the hysteresis and the plant sub-steps with the implicit
+contact. Its inputs travel in the small records below.
+
+Compiled, it runs the built-in samples and linear estimators. The same
+function run uncompiled (``run_loop.py_func``) takes Python callables in
+place of the estimator step (``user_estimate``), the control law
+(``user_controller``, software in the loop) or the contact law
+(``user_contact``); each of these branches is removed at compile time when
+its argument is None. The evaluation order is that of docs/theory.md section
+14.2; with sliding-mode terms a different order is a different trajectory
+(section 10.5), which is why there is one body.
+
+Every equation is documented where the Python objects define it: the stage
+(:mod:`piezocantilever.control.stage`), the contact
+(:mod:`piezocantilever.control.sample`), the controllers and the
+desired-motion block (:mod:`piezocantilever.control.controllers`) and the
+loop (:mod:`piezocantilever.control.loop`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+from . import filters
+from .observers import VSO, vso_step
+
+__all__ = ["MRCPE", "PI", "SPRING", "KELVIN_VOIGT", "HERTZ", "Plant", "Actuator",
+           "Contact", "Sensors", "Demand", "Reference", "Controller", "Recording",
+           "Events", "SIGNALS", "solve_contact", "bouc_wen_jump", "run_loop"]
+
+_OPTS = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
+
+MRCPE, PI = 0, 1  # Controller.law
+SPRING, KELVIN_VOIGT, HERTZ = 0, 1, 2  # Contact.law
+
+
+class Plant(NamedTuple):
+    """The sampled stage + cantilever (:class:`piezocantilever.control.plant.SampledPlant`)
+    with its transition matrix on its structural pattern, row-compressed
+    (each beam mode couples only to itself and the stage, so a sub-step
+    costs about 8 n + 4 products, not N^2)."""
+
+    p_ptr: np.ndarray  # (N + 1,) int64
+    p_idx: np.ndarray  # int64
+    p_val: np.ndarray  # Phi on its pattern
+    gv: np.ndarray  # (N,)
+    g0: np.ndarray  # (N,)
+    g1: np.ndarray  # (N,)
+    cV: np.ndarray  # (N,)
+    DV: float
+    cW: np.ndarray  # (N,)
+    DW: float
+    cWd: np.ndarray  # (N,)
+    iW: np.ndarray  # int64, the non-zero entries of cW
+    iWd: np.ndarray  # int64, the non-zero entries of cWd
+    alpha: float
+    beta: float
+    h: float  # sub-step [s]
+    n_sub: int  # sub-steps per controller period
+    ia: int
+    iad: int
+
+
+class Actuator(NamedTuple):
+    """Amplifier, travel and hysteresis of the stage."""
+
+    gain: float  # g_s [m/V]
+    u_lo: float  # [V]
+    u_hi: float  # [V]
+    travel_lo: float  # [m]
+    travel_hi: float  # [m]
+    bw_alpha_g: float  # Bouc-Wen alpha g_s [m/V] (0: no hysteresis)
+    bw_beta: float  # [1/V]
+    bw_gamma: float  # [1/V]
+
+
+class Contact(NamedTuple):
+    """A built-in sample law: SPRING (p0 = k), KELVIN_VOIGT (p0 = k, p1 = c),
+    HERTZ (p0 = (4/3) E* sqrt(R))."""
+
+    law: int
+    p0: float
+    p1: float
+
+
+class Sensors(NamedTuple):
+    """Sensor noise, ADC steps and dropout masks, each array (n_steps,)."""
+
+    v_noise: np.ndarray  # [V]
+    a_noise: np.ndarray  # [m]
+    v_lsb: float  # [V], 0: not quantised
+    a_lsb: float  # [m]
+    drop_v: np.ndarray  # bool
+    drop_a: np.ndarray  # bool
+
+
+class Demand(NamedTuple):
+    """Desired force and its derivatives (n_steps,) and the true surface at
+    t = 0 and at the end of every sub-step (n_steps n_sub + 1,)."""
+
+    fd: np.ndarray  # [N]
+    fd1: np.ndarray  # [N/s]
+    fd2: np.ndarray  # [N/s^2]
+    zs: np.ndarray  # [m]
+    zsd: np.ndarray  # [m/s]
+
+
+class Reference(NamedTuple):
+    """The desired-motion block (docs/theory.md section 8.4)."""
+
+    k_c: float  # cantilever tip stiffness [N/m]
+    k_assumed: float  # k_a [N/m]
+    omega_i: float  # outer-integral crossover [rad/s]
+    surface: float  # z_s0 [m]
+    tol_track: float  # freeze z_I beyond this tracking error [m]
+    base_ref: float  # stage position at t = 0 [m]: S = -(a - base_ref)
+
+
+class Controller(NamedTuple):
+    """The stage controller (docs/theory.md sections 8.5-8.6)."""
+
+    law: int  # MRCPE or PI
+    slope: float  # lambda [1/s]
+    gain: float  # K [m/s^2]
+    boundary: float  # Phi [m/s]
+    b_hat: float  # [m/s^2/V]
+    damp: float  # 2 zeta_s omega_s of f_n [1/s]
+    omega_sq: float  # omega_s^2 of f_n [1/s^2]
+    kp: float  # PI [V/m]
+    ki: float  # PI [V/(m s)]
+    integrator: float  # PI integrator at t = 0 [V]
+    position: VSO  # observer a -> a'
+    velocity: VSO  # observer a' -> a''
+
+
+SIGNALS = ("true_force", "estimated_force", "base_position", "base_measured",
+           "stage_command", "tip_deflection", "base_desired", "voltage_measured",
+           "hysteresis", "dropout", "indentation", "velocity_estimate",
+           "acceleration_estimate", "voltage")
+
+
+class Recording(NamedTuple):
+    """Every recorded signal, each (n_steps,), filled in place
+    (units: :data:`piezocantilever.control.result.SIGNAL_UNITS`)."""
+
+    true_force: np.ndarray
+    estimated_force: np.ndarray
+    base_position: np.ndarray
+    base_measured: np.ndarray
+    stage_command: np.ndarray
+    tip_deflection: np.ndarray
+    base_desired: np.ndarray
+    voltage_measured: np.ndarray
+    hysteresis: np.ndarray
+    dropout: np.ndarray
+    indentation: np.ndarray
+    velocity_estimate: np.ndarray
+    acceleration_estimate: np.ndarray
+    voltage: np.ndarray
+
+
+class Events(NamedTuple):
+    """What happened in a run (counts; ``diverged_step`` is -1 when it stayed finite)."""
+
+    voltage_limit_steps: int
+    travel_limit_substeps: int
+    voltage_dropouts: int
+    position_dropouts: int
+    contact_loss_events: int
+    no_contact_steps: int
+    diverged_step: int
+    integral_frozen_steps: int
+
+
+@nb.njit(**_OPTS)
+def solve_contact(law, p0, p1, d_star, rate_star, alpha, beta):  # pragma: no cover
+    """Contact force f >= 0 with f = F(d* - alpha f, d'* - beta f)
+    (docs/theory.md section 8.3).
+
+    The spring and Kelvin-Voigt laws are linear in f and solved in closed
+    form; Hertz by safeguarded Newton on the monotone residual
+    g(f) = f - p0 (d* - alpha f)^1.5.
+    """
+    if d_star <= 0.0:
+        return 0.0
+    if law == SPRING:
+        return p0 * d_star / (1.0 + p0 * alpha)
+    if law == KELVIN_VOIGT:
+        f = (p0 * d_star + p1 * rate_star) / (1.0 + p0 * alpha + p1 * beta)
+        if f <= 0.0 or d_star - alpha * f <= 0.0:
+            return 0.0
+        return f
+    # Hertz: root in (0, d*/alpha)
+    hi = d_star / alpha if alpha > 0.0 else p0 * d_star ** 1.5
+    lo = 0.0
+    f = min(p0 * d_star ** 1.5, hi)
+    for _ in range(60):
+        d = d_star - alpha * f
+        if d <= 0.0:
+            g = f
+            dg = 1.0
+        else:
+            sd = math.sqrt(d)
+            g = f - p0 * d * sd
+            dg = 1.0 + 1.5 * p0 * sd * alpha
+        if g > 0.0:
+            hi = f
+        else:
+            lo = f
+        fn = f - g / dg
+        if fn <= lo or fn >= hi:
+            fn = 0.5 * (lo + hi)
+        if abs(fn - f) <= 1e-14 * abs(f) + 1e-30:
+            return fn
+        f = fn
+    return f
+
+
+@nb.njit(**_OPTS)
+def bouc_wen_jump(h0, du, alpha_g, beta, gamma):  # pragma: no cover - compiled
+    """Exact Bouc-Wen state after the voltage changes by ``du`` [V]
+    (docs/theory.md section 8.2).
+
+    With u moving monotonically in direction s = sgn(du), write xi = |u - u0|;
+    then dh/dxi = s alpha g_s - (beta + gamma s sgn h) h, linear in h while h
+    keeps its sign, so each branch is an exponential in xi:
+    h = h_eq + (h - h_eq) exp(-c xi), c = beta + gamma s sgn(h),
+    h_eq = s alpha g_s / c. A branch that would cross h = 0 is stopped there
+    and continued with the other sign. A zero-order-held amplifier voltage
+    changes only at sample instants, so this jump is the whole hysteresis
+    update of a sample interval.
+    """
+    if du == 0.0 or alpha_g == 0.0:
+        return h0
+    s = 1.0 if du > 0 else -1.0
+    xi = abs(du)
+    h = h0
+    for _ in range(3):
+        sh = s if h == 0.0 else (1.0 if h > 0 else -1.0)
+        c = beta + gamma * s * sh
+        heq = s * alpha_g / c
+        if sh != s:
+            # h runs toward heq (sign s): it crosses zero after xi0
+            xi0 = math.log((h - heq) / (0.0 - heq)) / c
+            if xi0 < xi:
+                xi -= xi0
+                h = 0.0
+                continue
+        return heq + (h - heq) * math.exp(-c * xi)
+    return h
+
+
+@nb.njit(inline="always", **_OPTS)
+def _advance(plant, act, contact, demand, k, x, xs, f, v_drive, in_contact, counts,
+             user_contact=None):  # pragma: no cover - compiled
+    """The plant sub-steps of controller period k (docs/theory.md section 8.7):
+    exact for the stage and the beam with the drive held, the force linear
+    over each sub-step and solved implicitly at its end; hard stops clip the
+    advance. ``x`` is updated in place; counts = [contact losses, travel
+    hits] is incremented. Returns (f, in_contact)."""
+    N = x.shape[0]
+    ia = plant.ia
+    iad = plant.iad
+    n_sub = plant.n_sub
+    for j in range(n_sub):
+        m = k * n_sub + j
+        for i in range(N):
+            acc = plant.gv[i] * v_drive + plant.g0[i] * f
+            for q in range(plant.p_ptr[i], plant.p_ptr[i + 1]):
+                acc += plant.p_val[q] * x[plant.p_idx[q]]
+            xs[i] = acc
+        dstar = xs[ia] - demand.zs[m + 1]
+        rstar = xs[iad] - demand.zsd[m + 1] + plant.DW * f / plant.h
+        for q in range(plant.iW.shape[0]):
+            dstar -= plant.cW[plant.iW[q]] * xs[plant.iW[q]]
+        for q in range(plant.iWd.shape[0]):
+            rstar -= plant.cWd[plant.iWd[q]] * xs[plant.iWd[q]]
+        if user_contact is None:
+            f_new = solve_contact(contact.law, contact.p0, contact.p1, dstar, rstar,
+                                  plant.alpha, plant.beta)
+        else:
+            f_new = float(user_contact(dstar, rstar, plant.alpha, plant.beta))
+        for i in range(N):
+            x[i] = xs[i] + plant.g1[i] * f_new
+        if in_contact and f_new <= 0.0 and demand.fd[k] > 0.0:
+            counts[0] += 1
+        in_contact = f_new > 0.0
+        f = f_new
+        if x[ia] > act.travel_hi:
+            x[ia] = act.travel_hi
+            if x[iad] > 0.0:
+                x[iad] = 0.0
+            counts[1] += 1
+        elif x[ia] < act.travel_lo:
+            x[ia] = act.travel_lo
+            if x[iad] < 0.0:
+                x[iad] = 0.0
+            counts[1] += 1
+    return f, in_contact
+
+
+_advance_python = _advance.py_func  # the same sub-steps with a Python contact law
+
+
+@nb.njit(**_OPTS)
+def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
+             user_estimate=None, user_controller=None,
+             user_contact=None):  # pragma: no cover - compiled
+    """The closed loop over ``demand.fd.shape[0]`` controller periods (module
+    docstring); fills ``rec`` and returns the :class:`Events`.
+
+    ``est`` is the estimator's :class:`~piezocantilever.kernels.filters.Recursion`
+    (stepped in place) unless ``user_estimate(voltage, base) -> f_hat`` is
+    given. ``user_controller(voltage, position, fd, fd1, fd2) -> (u, f_hat)``
+    replaces the estimator and the law (software in the loop);
+    ``user_contact(d*, d'*, alpha, beta) -> f`` the built-in sample law.
+    A missing sample reaches the estimator and ``user_controller`` as NaN;
+    the observers and the law use the last valid position.
+    """
+    N = x0.shape[0]
+    n_steps = demand.fd.shape[0]
+    dt = plant.h * plant.n_sub
+    ia = plant.ia
+    x = x0.copy()
+    xs = np.empty(N)
+    obs1 = np.zeros(2)
+    obs2 = np.zeros(2)
+    counts = np.zeros(2, dtype=np.int64)  # contact losses, travel-limit sub-steps
+    n_clip = 0
+    n_vdrop = 0
+    n_adrop = 0
+    n_nocontact = 0
+    n_frozen = 0
+    f = 0.0
+    fh = 0.0
+    u = u0
+    h = 0.0
+    z_int = 0.0
+    integ = ctrl.integrator
+    v_hold = 0.0
+    a_hold = x[ia]
+    obs1[0] = x[ia]
+    in_contact = False
+    comp = 1.0 / ref.k_assumed + 1.0 / ref.k_c
+    for k in range(n_steps):
+        # ---- sample the sensors at t_k --------------------------------
+        vtrue = plant.DV * f
+        wl = plant.DW * f
+        for i in range(N):
+            vtrue += plant.cV[i] * x[i]
+            wl += plant.cW[i] * x[i]
+        a_true = x[ia]
+        vm = vtrue + sensors.v_noise[k]
+        if sensors.v_lsb > 0.0:
+            vm = sensors.v_lsb * math.floor(vm / sensors.v_lsb + 0.5)
+        am = a_true + sensors.a_noise[k]
+        if sensors.a_lsb > 0.0:
+            am = sensors.a_lsb * math.floor(am / sensors.a_lsb + 0.5)
+        drop = 0.0
+        v_missing = sensors.drop_v[k] or not math.isfinite(vm)
+        if v_missing:
+            vm = v_hold
+            n_vdrop += 1
+            drop = 1.0
+        else:
+            v_hold = vm
+        a_missing = sensors.drop_a[k] or not math.isfinite(am)
+        if a_missing:
+            am = a_hold
+            n_adrop += 1
+            drop = 1.0
+        else:
+            a_hold = am
+        # what the estimator and an external controller see: NaN where missing
+        v_seen = math.nan if v_missing else vm
+        a_seen = math.nan if a_missing else am
+        # ---- force estimate (kernels.filters: prediction or hold on NaN) ----
+        u_ext = 0.0
+        if user_controller is not None:
+            u_ext, fh = user_controller(v_seen, a_seen, demand.fd[k], demand.fd1[k],
+                                        demand.fd2[k])
+            fh = float(fh)
+        elif user_estimate is not None:
+            fh = float(user_estimate(v_seen, -(a_seen - ref.base_ref)))
+        else:
+            filters.step(est, v_seen, -(a_seen - ref.base_ref))
+            fh = est.y[0]
+        # ---- desired base motion (paper Fig. 4, docs/theory.md section 8.4) ----
+        a_d = ref.surface + demand.fd[k] / ref.k_assumed + fh / ref.k_c + z_int
+        clamp = False
+        if a_d > act.travel_hi:
+            a_d = act.travel_hi
+            clamp = True
+        elif a_d < act.travel_lo:
+            a_d = act.travel_lo
+            clamp = True
+        a_d1 = demand.fd1[k] * comp
+        a_d2 = demand.fd2[k] * comp
+        # integral of the force error, frozen while the command is clamped
+        ferr = demand.fd[k] - fh
+        sat_prev = (u >= act.u_hi and ferr > 0.0) or (u <= act.u_lo and ferr < 0.0)
+        if clamp or sat_prev or abs(am - a_d) > ref.tol_track:
+            n_frozen += 1
+        else:
+            z_int += dt * ref.omega_i * ferr / ref.k_assumed
+        # ---- stage controller: observers a -> a' -> a'', then the law ----
+        po = ctrl.position
+        vo = ctrl.velocity
+        vel = vso_step(obs1, am, dt, po.k0, po.k1, po.k2)
+        accel = vso_step(obs2, vel, dt, vo.k0, vo.k1, vo.k2)
+        u_prev = u
+        if user_controller is not None:
+            u = float(u_ext)
+            if u >= act.u_hi or u <= act.u_lo:
+                n_clip += 1
+        elif ctrl.law == MRCPE:
+            lam = ctrl.slope
+            e = am - a_d
+            ed = vel - a_d1
+            s = ed + lam * e
+            fn = -ctrl.damp * vel - ctrl.omega_sq * am
+            psi = accel - fn - ctrl.b_hat * u_prev
+            sat = s / ctrl.boundary
+            if sat > 1.0:
+                sat = 1.0
+            elif sat < -1.0:
+                sat = -1.0
+            u = (a_d2 - fn - psi - lam * ed - ctrl.gain * sat) / ctrl.b_hat
+        else:
+            e = a_d - am
+            # anti-windup by conditional integration (no integration into a
+            # clamped output)
+            ui = integ + dt * ctrl.ki * e
+            u = ctrl.kp * e + ui
+            if not ((u > act.u_hi and e > 0.0) or (u < act.u_lo and e < 0.0)):
+                integ = ui
+        if u > act.u_hi:
+            u = act.u_hi
+            n_clip += 1
+        elif u < act.u_lo:
+            u = act.u_lo
+            n_clip += 1
+        if not math.isfinite(u):
+            u = u_prev
+        h = bouc_wen_jump(h, u - u_prev, act.bw_alpha_g, act.bw_beta, act.bw_gamma)
+        v_drive = act.gain * u - h
+        # ---- record at t_k ---------------------------------------------
+        rec.true_force[k] = f
+        rec.estimated_force[k] = fh
+        rec.base_position[k] = a_true
+        rec.base_measured[k] = am
+        rec.stage_command[k] = u
+        rec.tip_deflection[k] = wl
+        rec.base_desired[k] = a_d
+        rec.voltage_measured[k] = vm
+        rec.hysteresis[k] = h
+        rec.dropout[k] = drop
+        rec.indentation[k] = a_true - wl - demand.zs[k * plant.n_sub]
+        rec.velocity_estimate[k] = vel
+        rec.acceleration_estimate[k] = accel
+        rec.voltage[k] = vtrue
+        if demand.fd[k] > 0.0 and f <= 0.0:
+            n_nocontact += 1
+        # ---- plant sub-steps -------------------------------------------
+        if user_contact is None:
+            f, in_contact = _advance(plant, act, contact, demand, k, x, xs, f, v_drive,
+                                     in_contact, counts)
+        else:
+            f, in_contact = _advance_python(plant, act, contact, demand, k, x, xs, f,
+                                            v_drive, in_contact, counts, user_contact)
+        ok = math.isfinite(f) and math.isfinite(fh)
+        for i in range(N):
+            if not math.isfinite(x[i]):
+                ok = False
+        if not ok:
+            return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, k,
+                          n_frozen)
+    return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, -1, n_frozen)

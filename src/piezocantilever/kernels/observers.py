@@ -1,0 +1,112 @@
+"""Compiled derivative observers and the paper's estimation path (numba,
+cached on disk; docs/theory.md sections 6.8 and 7).
+
+The variable-structure observer step :func:`vso_step` is the one the
+streaming observers, the paper path and the closed loop all run.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+from .filters import dense_step
+
+__all__ = ["VSO", "vso_step", "vso_run", "levant_run", "PaperPath", "paper_run"]
+
+_OPTS = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
+
+
+class VSO(NamedTuple):
+    """Gains of one variable-structure observer (docs/theory.md section 7.1):
+    ``q_hat' = p + k0 q~``, ``p' = k1 sgn(q~) + k2 q~``."""
+
+    k0: float  # [1/s]
+    k1: float  # [unit of q / s^2]
+    k2: float  # [1/s^2]
+
+
+@nb.njit(inline="always", **_OPTS)
+def vso_step(state, q, dt, k0, k1, k2):  # pragma: no cover - compiled
+    """One explicit-Euler step of the variable-structure observer (paper eqs.
+    21-25, docs/theory.md section 7.3). ``state`` = [q_hat, p] is updated in
+    place; returns the derivative estimate p + k0 (q - q_hat) of the state
+    before the update."""
+    qh = state[0]
+    p = state[1]
+    e = q - qh
+    sg = 1.0 if e > 0.0 else (-1.0 if e < 0.0 else 0.0)
+    d = p + k0 * e
+    state[0] = qh + dt * d
+    state[1] = p + dt * (k1 * sg + k2 * e)
+    return d
+
+
+@nb.njit(**_OPTS)
+def vso_run(q, state, dt, k0, k1, k2, out):  # pragma: no cover - compiled
+    """:func:`vso_step` over a chunk; out (n_time, 2) gets [q_hat, estimate
+    of q'] at each sample, from the state before the sample's update."""
+    for k in range(q.shape[0]):
+        out[k, 0] = state[0]
+        out[k, 1] = vso_step(state, q[k], dt, k0, k1, k2)
+
+
+@nb.njit(**_OPTS)
+def levant_run(q, state, dt, lip, out):  # pragma: no cover - compiled
+    """Levant's first-order robust exact differentiator (docs/theory.md section 7.4),
+    explicit Euler at step ``dt``; state = [z0, z1], out (n_time, 2) = [z0, z1]."""
+    z0 = state[0]
+    z1 = state[1]
+    a = 1.5 * np.sqrt(lip)
+    b = 1.1 * lip
+    for k in range(q.shape[0]):
+        e = z0 - q[k]
+        sg = 1.0 if e > 0.0 else (-1.0 if e < 0.0 else 0.0)
+        out[k, 0] = z0
+        out[k, 1] = z1
+        z0n = z0 + dt * (-a * np.sqrt(abs(e)) * sg + z1)
+        z1 = z1 - dt * b * sg
+        z0 = z0n
+    state[0] = z0
+    state[1] = z1
+
+
+class PaperPath(NamedTuple):
+    """Constants of the paper's estimation path (docs/theory.md section 6.8)."""
+
+    dt: float  # [s]
+    voltage: VSO  # observer of V_o'
+    base: VSO  # S -> S' (position input)
+    base_rate: VSO  # S' -> S''
+    eps: float  # complementary-filter crossover [rad/s]
+    position: bool  # base input is a position (else the measured S'')
+
+
+@nb.njit(**_OPTS)
+def paper_run(v, b, par, obs, filt, out):  # pragma: no cover - compiled
+    """The paper path over a chunk; out (n_time, 4) = [force, V_o', V_c, S''].
+
+    ``obs`` = [V_hat, p_V, S_hat, p_S, S'_hat, p_S', V_c] is updated in place;
+    ``filt`` is the stabilised inverse as a dense
+    :class:`~piezocantilever.kernels.filters.Recursion`, driven by V_c and S''.
+    """
+    dt = par.dt
+    denom = 1.0 + par.eps * dt
+    sv = obs[0:2]
+    sb = obs[2:4]
+    sr = obs[4:6]
+    for k in range(v.shape[0]):
+        dv = vso_step(sv, v[k], dt, par.voltage.k0, par.voltage.k1, par.voltage.k2)
+        if par.position:
+            ds = vso_step(sb, b[k], dt, par.base.k0, par.base.k1, par.base.k2)
+            acc = vso_step(sr, ds, dt, par.base_rate.k0, par.base_rate.k1, par.base_rate.k2)
+        else:
+            acc = b[k]
+        obs[6] = (obs[6] + dt * dv + par.eps * dt * v[k]) / denom
+        u0 = obs[6]
+        out[k, 0] = dense_step(filt.M, filt.x, u0, acc, filt.y, filt.xn)
+        out[k, 1] = dv
+        out[k, 2] = u0
+        out[k, 3] = acc
