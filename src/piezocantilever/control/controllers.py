@@ -16,19 +16,18 @@ Desired base motion (:class:`ForceReference`)
     omega_I is the crossover of this outer loop in rad/s). It also
     integrates the error of every transient, which returns as an overshoot
     of about omega_I x (force step) x (rise time) that then decays at
-    omega_I. Measured on the 5 N/m spring, 100 nN step, MRC-PE + DPM
-    estimate: omega_I = 2 pi 5 / 20 / 50 rad/s give 3.7 / 5.4 / 9.5 %
-    overshoot and settle (2 % band) in 1.2 / 6.6 / 6.4 ms, while the
-    LPM-based loop reaches its static error (+20 %) only after a few
-    1/omega_I; the default is 2 pi 20 rad/s. The feed-forward
+    omega_I; an LPM-based loop reaches its static error (+20 %) only after a
+    few 1/omega_I. The default is 2 pi 20 rad/s (``benchmarks/bench_loop.py
+    --figures`` prints the overshoot and settling time against omega_I). The
+    feed-forward
     velocity and acceleration of a_d are f_d' (1/k_a + 1/k) and
     f_d'' (1/k_a + 1/k) (analytic, from the trajectory). a_d is clamped to
     the travel, and z_I is frozen (anti-windup) while a_d or the amplifier
     is clamped or while the stage is more than ``tracking_tolerance`` away
     from a_d: the outer loop then waits for the inner one instead of
     integrating an error the stage cannot yet remove (without this a
-    30 uN demand that saturates the stage left 4.7 uN pressing 10 ms after
-    it ended).
+    demand that saturates the stage leaves the integral wound up, and the
+    tip pressing long after the demand has ended).
 
 MRC-PE (:class:`MRCPE`)
     Sliding-mode control with perturbation estimation (Elmali and Olgac,
@@ -256,22 +255,16 @@ def design_mrcpe(stage: Stage, *, dt: float, reject_hz: float = 10.0,
     boundary layer is then set to Phi = lambda x 50 nm, so that the loop is
     linear (as designed) for position errors up to about 50 nm and, beyond,
     reaches the sliding surface at the constant rate K (reaching time
-    |s(0)| / K: measured 8 ms for a 3.7 um error with Phi = lambda x 1 nm,
-    under 1 ms with 50 nm).
+    |s(0)| / K, which a thin boundary layer makes long).
     The observers' switching gains are k1 = 1 m/s^2 and 1e4 m/s^3, a few
     times the accelerations and jerks of a 12 um stage driven at 10-100 Hz.
 
-    For the default stage (3 kHz) at 100 kHz this gives omega_o dt = 0.8,
-    lambda = omega_o / 2 (6.4 kHz), K/Phi = lambda, b_hat = 4 b (at 50 and
-    20 kHz: lambda = omega_o / 2, K/Phi = 2 lambda, b_hat = 6 b). The slowest
-    closed-loop pole then has a time constant of 89 us at 100 kHz, 159 us at
-    50 kHz and 1.0 ms at 20 kHz: with a 3 kHz stage, MRC-PE needs >= 50 kHz
-    to be fast (at 20 kHz a 100 nN step overshoots 25 % and settles in
-    about 50 ms, measured). At 10 kHz no design meets the radius bound (the
-    resonance is close to the Nyquist frequency); the search then accepts
-    spectral radius < 0.995 and warns (:class:`SlowDesignWarning`): the
-    design found has a 6.7 ms time constant. ParameterError only if even
-    that fails.
+    With a few-kHz stage, MRC-PE needs a controller rate of about 50 kHz or
+    more to be fast (``benchmarks/bench_loop.py --figures`` prints the
+    designs and their slowest time constants against the rate). When no
+    design meets the radius bound (the resonance close to the Nyquist
+    frequency) the search accepts spectral radius < 0.995 and warns
+    (:class:`SlowDesignWarning`); ParameterError only if even that fails.
     """
     _positive("mrcpe", "dt", dt, "s")
     key = (stage.resonance_hz, stage.damping_ratio, stage.gain, float(dt), reject_hz,

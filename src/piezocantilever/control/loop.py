@@ -1,14 +1,14 @@
 """The closed force loop of the paper's Fig. 4 (docs/theory.md section 8), as one
 deterministic, seeded simulation: :func:`simulate_loop`.
 
-Sign convention
----------------
+Sign convention (docs/theory.md section 8.1)
+--------------------------------------------
 The axis points from the sample toward the cantilever. The contact force on
 the tip is f >= 0 along +w (docs/theory.md section 2). The stage *advance* toward
 the sample is ``a = -S`` (S the base displacement of section 2), so
 
 * the indentation is ``d = a - w_L - z_s`` (z_s the surface position along
-  the advance; docs/theory.md section 8 writes it S - w_L),
+  the advance; the paper writes it S - w_L, its S being the advance),
 * the beam's base-acceleration input is ``S'' = -a''``,
 * a contact gives V_o > 0 (the preset's resistor offset is positive: in
   tension under positive tip force),
@@ -21,47 +21,47 @@ plant
     The cantilever is DPM-n_p (static-correction realisation: classical
     modal states, residual flexibility as feed-through of the voltage and
     the tip deflection), with n_p larger than the estimator's n; the stage
-    is the second-order model of :mod:`.stage`. Both are one linear system,
-    coupled through S'' = -a''. It is integrated exactly (matrix exponential)
-    over sub-steps of at most ``plant_step`` inside each controller period:
-    the amplifier drive g_s u - h is held (ZOH; the Bouc-Wen state changes
-    only when u jumps, :func:`.stage.bouc_wen_jump`), the contact force is
-    interpolated linearly over the sub-step (first-order hold) and solved
-    implicitly at its end from the sample law (:meth:`.sample.Sample.solve`).
-    Free flight is exact; contact is second-order accurate in the sub-step,
-    and unconditionally stable for a passive contact. Hard stops clip the
-    advance at the end of a sub-step and stop the stage (an inelastic stop;
-    its impulse on the beam base is not modelled). The cantilever's
-    reaction on the (much heavier) stage is neglected.
+    is the second-order model of :mod:`.stage`. Both are one linear system
+    (:mod:`.plant`), coupled through S'' = -a''. It is integrated exactly
+    over sub-steps of at most ``plant_step`` inside each controller period
+    (docs/theory.md section 8.7): the amplifier drive g_s u - h is held (ZOH;
+    the Bouc-Wen state changes only when u jumps,
+    :func:`piezocantilever.kernels.loop.bouc_wen_jump`), the contact force is
+    linear over the sub-step and solved implicitly at its end from the sample
+    law (:meth:`.sample.Sample.solve`). Free flight is exact; contact is
+    second-order accurate in the sub-step, and unconditionally stable for a
+    passive contact. Hard stops clip the advance at the end of a sub-step and
+    stop the stage (an inelastic stop; its impulse on the beam base is not
+    modelled). The cantilever's reaction on the (much heavier) stage is
+    neglected.
 sensors
     V_o and the advance are sampled at the controller rate with white
     Gaussian noise (V_o: the bridge's Johnson density e_n, variance
     e_n^2 / (2 dt); advance: the position sensor's rms) and quantised
-    (ADC step). A missing voltage sample (a dropout, NaN) runs the estimator's
-    prediction step where it has one (the Kalman filter, without a
-    measurement update), else the last valid sample is held; a missing
-    position sample is held. Both are counted and flagged in ``dropout``.
+    (ADC step). A missing sample (a dropout, NaN) reaches the estimator as
+    NaN and is handled as a standalone estimator handles it
+    (:mod:`piezocantilever.kernels.filters`): a missing voltage runs the
+    prediction step where the estimator has one (the Kalman filter, without
+    a measurement update), else the estimate is held; a missing position
+    holds the estimate, and the observers and the law use the last valid
+    position. Both are counted and flagged in ``dropout``
+    (docs/theory.md section 8.8).
 estimator, observer, controller
     Any force estimator of :mod:`piezocantilever.estimation`; the desired
     motion block, MRC-PE with its observers, or PI (:mod:`.controllers`).
     The amplifier clips u to its range (counted; MRC-PE uses the clipped u
     in its perturbation estimate, PI stops integrating).
 
-Sample rate
------------
-Measured on the study's case (PRC-400 preset, 5 N/m spring, 3 kHz stage
-with hysteresis, 10 Hz sine, DPM-4 Kalman estimate), relative RMS error of
-the true force for MRC-PE / PI: 0.35 / 13 % at 100 kHz, 0.63 / 13 % at
-50 kHz, 11 / 9 % at 20 kHz, 65 / 239 % at 10 kHz. Below about 50 kHz both
-the force estimate (the cantilever's first mode, 30 kHz free and about
-64 kHz in contact, lies far above the Nyquist frequency) and the MRC-PE
-design (:func:`.controllers.design_mrcpe`) degrade: the loop runs at 10 kHz
-but is not useful there.
+The sample rate matters: below about 50 kHz both the force estimate (the
+cantilever's first mode lies far above the Nyquist frequency) and the MRC-PE
+design (:func:`.controllers.design_mrcpe`) degrade; ``benchmarks/bench_loop.py
+--rates`` prints the tracking error against the rate.
 
-Engines: ``"compiled"`` (:mod:`._kernel`, numba) for the built-in samples and
-linear estimators; ``"python"``, the same loop in plain Python, which also
-runs user callables and nonlinear estimators. ``"auto"`` picks the first
-that applies.
+Engines: one loop body, :func:`piezocantilever.kernels.loop.run_loop`.
+``"compiled"`` runs it compiled (numba) for the built-in samples and linear
+estimators; ``"python"`` runs the same function uncompiled with Python
+callables for a user's sample law, a nonlinear estimator or an external
+``controller_step``. ``"auto"`` picks the first that applies.
 """
 
 from __future__ import annotations
