@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from piezocantilever.cli.main import main
-from piezocantilever.io import read_csv, write_csv
+from piezocantilever.io import write_csv
+
+
+def read_csv(path):
+    """Every column of a CSV the CLI wrote, as float arrays."""
+    import pandas as pd
+    return {k: v.to_numpy(dtype=float) for k, v in pd.read_csv(path).items()}
 
 
 def test_loop_command_writes_csv_and_json(tmp_path, capsys):

@@ -3,7 +3,6 @@ the claims of the issue, measured."""
 
 import pytest
 
-from piezocantilever.io import read_csv
 from piezocantilever.studies import characterize, control
 
 

@@ -66,9 +66,8 @@ def write_csv(path, columns: Mapping[str, Sequence], units: Mapping[str, str] | 
 def read_csv(path) -> dict[str, np.ndarray]:
     """Every column of a CSV by its header cell, as floats (no unit handling).
 
-    The low-level reader :mod:`piezocantilever.control.loop` and
-    :mod:`piezocantilever.estimation.recorded` still use; new code reads
-    through :func:`read_table` with a schema.
+    The low-level reader :mod:`piezocantilever.estimation.recorded` still
+    uses; new code reads through :func:`read_table` with a schema.
     """
     from .tables import _check_readable, _parse_rows, _read_text
     p = Path(path)
