@@ -157,6 +157,10 @@ def test_position_dropouts():
                       faults=faults)
     assert r.events["position_dropouts"] == 50
     assert _all_finite(r) and not r.diverged
+    # a missing base sample holds the estimate (kernels.filters), as a standalone
+    # estimator does: over the window it keeps the value it had just before
+    inside = np.flatnonzero(r["dropout"] > 0)
+    assert np.all(r["estimated_force"][inside] == r["estimated_force"][inside[0] - 1])
 
 
 def test_sample_ten_times_stiffer_than_assumed():
@@ -250,3 +254,25 @@ def test_divergence_is_reported_never_silent():
     assert np.all(np.isfinite(r["true_force"][:k]))
     assert np.all(np.isnan(r["true_force"][k + 1:]))
     assert r.to_dict()["diverged"] is True
+
+
+def test_loop_result_speaks_the_result_protocol():
+    import json
+
+    from piezocantilever.results import Result
+    r = simulate_loop(SENSOR, sample=Spring(5.0), trajectory="step:1e-7", duration=0.002)
+    assert isinstance(r, Result)
+    d = r.to_dict()
+    json.dumps(d, allow_nan=False)
+    assert d["controller"] == "mrcpe" and d["events"] == r.events
+    cols = r.columns()
+    assert set(cols) == set(r.column_units()) and {len(v) for v in cols.values()} == {r.t.size}
+    assert r.column_units()["true_force"] == "N" and r.column_units()["stage_command"] == "V"
+    pytest.importorskip("pandas")
+    frame = r.to_frame()
+    assert list(frame.columns) == list(cols) and frame.attrs["units"]["time"] == "s"
+    pytest.importorskip("matplotlib")
+    import matplotlib
+    matplotlib.use("Agg")
+    fig = r.plot()
+    assert fig.axes
