@@ -1,11 +1,12 @@
 """The closed force loop of the paper's Fig. 4 (docs/theory.md section 8), as one
 deterministic, seeded simulation: :func:`simulate_loop`.
 
-Sign convention (docs/theory.md section 8.1)
---------------------------------------------
-The axis points from the sample toward the cantilever. The contact force on
-the tip is f >= 0 along +w (docs/theory.md section 2). The stage *advance* toward
-the sample is ``a = -S`` (S the base displacement of section 2), so
+Sign convention
+---------------
+As in docs/theory.md section 8.1: the axis points from the sample toward
+the cantilever. The contact force on the tip is f >= 0 along +w
+(docs/theory.md section 2). The stage *advance* toward the sample is
+``a = -S`` (S the base displacement of section 2), so
 
 * the indentation is ``d = a - w_L - z_s`` (z_s the surface position along
   the advance; the paper writes it S - w_L, its S being the advance),
