@@ -52,7 +52,7 @@ def test_both_forms_reproduce_dlsim(form):
     assert (T is None) == (form == "dense")
     v, b = RNG.standard_normal(3000), RNG.standard_normal(3000)
     y = np.empty((3000, 2))
-    filters.run(rec, v, b, y)
+    filters.run(*rec, v, b, y)
     ref = _dlsim(A, B, C, D, v, b)
     np.testing.assert_allclose(y, ref, rtol=0, atol=1e-12 * np.max(np.abs(ref)))
 
@@ -67,7 +67,7 @@ def test_nearly_coincident_poles_run_dense():
     assert rec.form == filters.DENSE and T is None
     v, b = RNG.standard_normal(500), RNG.standard_normal(500)
     y = np.empty((500, 1))
-    filters.run(rec, v, b, y)
+    filters.run(*rec, v, b, y)
     ref = _dlsim(A, np.ones((2, 2)), np.ones((1, 2)), np.zeros((1, 2)), v, b)
     np.testing.assert_allclose(y, ref, rtol=1e-12)
 
@@ -77,10 +77,10 @@ def test_a_chunked_run_gives_the_same_bits_as_one_run():
     v, b = RNG.standard_normal(1000), RNG.standard_normal(1000)
     one, _ = filters.build(A, B, C, D)
     y1 = np.empty((1000, 2))
-    filters.run(one, v, b, y1)
+    filters.run(*one, v, b, y1)
     two, _ = filters.build(A, B, C, D)
     y2 = np.empty((1000, 2))
-    filters.run(two, v[:317], b[:317], y2[:317])
+    filters.run(*two, v[:317], b[:317], y2[:317])
     for k in range(317, 1000):  # and sample by sample, as a stream does
         assert filters.step(two, v[k], b[k]) == filters.STEPPED
         y2[k] = two.y
@@ -96,7 +96,7 @@ def test_a_missing_sample_holds_the_output_and_the_state():
     b[250:253] = np.nan
     rec, _ = filters.build(A, B, C, D)
     y = np.empty((400, 2))
-    filters.run(rec, v, b, y)
+    filters.run(*rec, v, b, y)
     keep = np.isfinite(v) & np.isfinite(b)
     ref = _dlsim(A, B, C, D, v[keep], b[keep])
     np.testing.assert_allclose(y[keep], ref, rtol=0, atol=1e-12 * np.max(np.abs(ref)))
@@ -111,7 +111,7 @@ def test_a_missing_voltage_runs_the_prediction_step():
     v, b = RNG.standard_normal(200), RNG.standard_normal(200)
     v[120:125] = np.nan
     y = np.empty((200, 2))
-    filters.run(rec, v, b, y)
+    filters.run(*rec, v, b, y)
     # reference: the filter, then the predictor from the same (filter-coordinate)
     # state with the voltage input zero, then the filter again
     x = np.zeros(A.shape[0])

@@ -176,7 +176,9 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
         Stage controller; by name it is designed for the stage and rate.
     estimator : str or ForceEstimator
         Force estimator by name (``make_estimator``) or an instance built
-        for dt = 1 / rate_hz with ``base_input="position"``.
+        for dt = 1 / rate_hz with ``base_input="position"``. An instance is
+        reset, then stepped by the loop itself (a linear estimator's
+        ``recursion``), so that it holds the state of the run's end.
     stage : Stage, optional
         Default :func:`.stage.p753_like` (with hysteresis).
     surface : Surface, optional

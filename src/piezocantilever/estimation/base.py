@@ -234,7 +234,7 @@ class LinearFilterEstimator(ForceEstimator):
         self._last = float(self._rec.y[0])
 
     def update(self, voltage: float, base: float) -> float:
-        self._status(filters.step(self._rec, float(voltage), float(base)))
+        self._status(filters.step_parts(*self._rec, float(voltage), float(base)))
         return self._last
 
     def update_many(self, voltage, base) -> np.ndarray:
@@ -244,7 +244,7 @@ class LinearFilterEstimator(ForceEstimator):
         """All outputs for a chunk, shape (n_time, n_outputs) (names in ``output_names``)."""
         v, b = _chunk(voltage, base)
         y = np.empty((v.shape[0], self._f.C.shape[0]))
-        status = filters.run(self._rec, v, b, y)
+        status = filters.run(*self._rec, v, b, y)
         if v.shape[0]:
             self._status(status)
         return y

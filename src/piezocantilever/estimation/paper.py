@@ -79,6 +79,10 @@ class PaperEstimator(ForceEstimator):
         self.info = dict(info)
         self.held = False
 
+    def _run(self, v, b, out) -> None:
+        r = self._rec
+        observers.paper_run(v, b, *self._par, self._obs, r.M, r.x, r.y, r.xn, out)
+
     def reset(self) -> None:
         self._rec.x[:] = 0.0
         self._rec.y[:] = 0.0
@@ -94,7 +98,7 @@ class PaperEstimator(ForceEstimator):
             return self._last
         self._v1[0] = voltage
         self._b1[0] = base
-        observers.paper_run(self._v1, self._b1, self._par, self._obs, self._rec, self._o1)
+        self._run(self._v1, self._b1, self._o1)
         self.held = False
         self._last = float(self._o1[0, 0])
         return self._last
@@ -110,7 +114,7 @@ class PaperEstimator(ForceEstimator):
         out = np.empty((v.shape[0], 4))
         bad = ~(np.isfinite(v) & np.isfinite(b))
         if not bad.any():
-            observers.paper_run(v, b, self._par, self._obs, self._rec, out)
+            self._run(v, b, out)
         else:
             for k in range(v.shape[0]):
                 if bad[k]:
@@ -189,11 +193,10 @@ def build(sensor: Sensor, *, dt: float, n_modes: int = 4, base_input: str = "pos
     pf = inverse_partial_fractions(plant.discrete, reflect=True)
     filt = series(modal_realization(pf), butterworth(lowpass_order, bandwidth_hz, dt))
     eps = 2 * math.pi * complementary_hz
-    def vso(gains):
-        return observers.VSO(*(float(gains[k]) for k in ("k0", "k1", "k2")))
-    par = observers.PaperPath(dt=float(dt), voltage=vso(g), base=vso(gb[0]),
-                              base_rate=vso(gb[1]), eps=float(eps),
-                              position=base_input == "position")
+    par = observers.PaperPath(
+        dt=float(dt), eps=float(eps), position=base_input == "position",
+        **{f"{p}_{k}": float(gains[k]) for p, gains in (("v", g), ("s", gb[0]), ("r", gb[1]))
+           for k in ("k0", "k1", "k2")})
     notes = ("paper path: VSO (eqs. 21-25) estimate of V_o' into the differentiated "
              f"relative-degree inverse of DPM-{n_modes} (C_ss B_4ss = 0, so eqs. 17-20 are "
              "not used as printed)",

@@ -486,6 +486,7 @@ def _linear_parts(est, prefix: str = "") -> tuple[str, list, list, dict]:
 
 def _paper_parts(est, prefix: str = "") -> tuple[list, list, dict]:
     """The paper path's constants as ``kernels.observers.paper_run`` uses them."""
+    from ..kernels.observers import VSO
     par = est._par
     filt = est._filt
     dt = float(par.dt)
@@ -493,7 +494,9 @@ def _paper_parts(est, prefix: str = "") -> tuple[list, list, dict]:
     n = filt.Ad.shape[0]
     states = tuple(f"state {i}" for i in range(n))
     position = bool(par.position)
-    gv, ga, gb = par.voltage, par.base, par.base_rate
+    gv = VSO(par.v_k0, par.v_k1, par.v_k2)
+    ga = VSO(par.s_k0, par.s_k1, par.s_k2)
+    gb = VSO(par.r_k0, par.r_k1, par.r_k2)
     c = [_const(prefix + "PDT", dt, "s", "sample time of the paper path's observers and "
                 "complementary filter"),
          _const(prefix + "K0V", gv.k0, "1/s", "voltage observer output-injection gain k0"),

@@ -37,8 +37,8 @@ import numba as nb
 import numpy as np
 
 __all__ = ["COND_LIMIT", "DENSE", "MODAL", "STEPPED", "PREDICTED", "HELD", "Recursion",
-           "balanced_eigenvectors", "build", "unpack", "dense_step", "modal_step", "step",
-           "run"]
+           "balanced_eigenvectors", "build", "unpack", "dense_step", "modal_step", "classify",
+           "step_parts", "step", "run"]
 
 COND_LIMIT = 1e6  # eigenvector condition (balanced) above which the dense form runs
 
@@ -229,40 +229,55 @@ def classify(has_predictor, u0, u1):  # pragma: no cover - compiled
 
 
 @nb.njit(inline="always", **_OPTS)
-def step(rec, u0, u1):  # pragma: no cover - compiled
-    """One sample of voltage u0 and base u1: returns STEPPED, PREDICTED or
-    HELD (module docstring); the outputs are then in ``rec.y``."""
-    status = classify(rec.predict.shape[0] != 0, u0, u1)
+def step_parts(form, M, P, x, y, xn, u0, u1):  # pragma: no cover - compiled
+    """:func:`step` on the fields of a :class:`Recursion` (``step_parts(*rec,
+    u0, u1)``): the form a call from Python takes, since arrays pass to a
+    compiled function faster than a tuple of them."""
+    status = classify(P.shape[0] != 0, u0, u1)
     if status == STEPPED:
-        if rec.form == MODAL:
-            modal_step(rec.M, rec.x, u0, u1, rec.y)
+        if form == MODAL:
+            modal_step(M, x, u0, u1, y)
         else:
-            dense_step(rec.M, rec.x, u0, u1, rec.y, rec.xn)
+            dense_step(M, x, u0, u1, y, xn)
     elif status == PREDICTED:
-        dense_step(rec.predict, rec.x, 0.0, u1, rec.y, rec.xn)
+        dense_step(P, x, 0.0, u1, y, xn)
     return status
 
 
+@nb.njit(inline="always", **_OPTS)
+def step(rec, u0, u1):  # pragma: no cover - compiled
+    """One sample of voltage u0 and base u1: returns STEPPED, PREDICTED or
+    HELD (module docstring); the outputs are then in ``rec.y``."""
+    return step_parts(rec.form, rec.M, rec.predict, rec.x, rec.y, rec.xn, u0, u1)
+
+
 @nb.njit(**_OPTS)
-def run(rec, voltage, base, out):  # pragma: no cover - compiled
-    """:func:`step` over a chunk: out (n_time, p) gets the outputs of every
-    sample (the held ones repeated). Returns the status of the last sample
-    (STEPPED for an empty chunk)."""
-    form, M, P, x, y, xn = rec.form, rec.M, rec.predict, rec.x, rec.y, rec.xn
-    has_predictor = P.shape[0] != 0
+def run(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover - compiled
+    """:func:`step` over a chunk, on the fields of a :class:`Recursion`
+    (``run(*rec, voltage, base, out)``): out (n_time, p) gets the outputs of
+    every sample (the held ones repeated). Returns the status of the last
+    sample (STEPPED for an empty chunk). A chunk without missing samples runs
+    the form's own loop, the STEPPED branch of every sample."""
     p = y.shape[0]
     n = voltage.shape[0]
+    finite = True
     for k in range(n):
-        u0 = voltage[k]
-        u1 = base[k]
-        status = classify(has_predictor, u0, u1)
-        if status == STEPPED:
-            if form == MODAL:
-                modal_step(M, x, u0, u1, y)
-            else:
-                dense_step(M, x, u0, u1, y, xn)
-        elif status == PREDICTED:
-            dense_step(P, x, 0.0, u1, y, xn)
-        for j in range(p):
-            out[k, j] = y[j]
-    return classify(has_predictor, voltage[n - 1], base[n - 1]) if n else STEPPED
+        if not (math.isfinite(voltage[k]) and math.isfinite(base[k])):
+            finite = False
+            break
+    if finite and form == MODAL:
+        for k in range(n):
+            modal_step(M, x, voltage[k], base[k], y)
+            for j in range(p):
+                out[k, j] = y[j]
+    elif finite:
+        for k in range(n):
+            dense_step(M, x, voltage[k], base[k], y, xn)
+            for j in range(p):
+                out[k, j] = y[j]
+    else:
+        for k in range(n):
+            step_parts(form, M, P, x, y, xn, voltage[k], base[k])
+            for j in range(p):
+                out[k, j] = y[j]
+    return classify(P.shape[0] != 0, voltage[n - 1], base[n - 1]) if n else STEPPED

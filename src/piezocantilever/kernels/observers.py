@@ -74,39 +74,48 @@ def levant_run(q, state, dt, lip, out):  # pragma: no cover - compiled
 
 
 class PaperPath(NamedTuple):
-    """Constants of the paper's estimation path (docs/theory.md section 6.8)."""
+    """Constants of the paper's estimation path (docs/theory.md section 6.8), in
+    the order :func:`paper_run` takes them (``paper_run(v, b, *path, ...)``;
+    scalars pass to a compiled function faster than a record does)."""
 
     dt: float  # [s]
-    voltage: VSO  # observer of V_o'
-    base: VSO  # S -> S' (position input)
-    base_rate: VSO  # S' -> S''
     eps: float  # complementary-filter crossover [rad/s]
     position: bool  # base input is a position (else the measured S'')
+    v_k0: float  # observer of V_o' (VSO gains k0, k1, k2)
+    v_k1: float
+    v_k2: float
+    s_k0: float  # S -> S' (position input)
+    s_k1: float
+    s_k2: float
+    r_k0: float  # S' -> S''
+    r_k1: float
+    r_k2: float
 
 
 @nb.njit(**_OPTS)
-def paper_run(v, b, par, obs, filt, out):  # pragma: no cover - compiled
+def paper_run(v, b, dt, eps, position, v_k0, v_k1, v_k2, s_k0, s_k1, s_k2, r_k0, r_k1, r_k2,
+              obs, M, x, y, xn, out):  # pragma: no cover - compiled
     """The paper path over a chunk; out (n_time, 4) = [force, V_o', V_c, S''].
 
-    ``obs`` = [V_hat, p_V, S_hat, p_S, S'_hat, p_S', V_c] is updated in place;
-    ``filt`` is the stabilised inverse as a dense
+    The constants are the fields of :class:`PaperPath`; ``obs`` = [V_hat,
+    p_V, S_hat, p_S, S'_hat, p_S', V_c] is updated in place; M, x, y, xn are
+    the stabilised inverse as a dense
     :class:`~piezocantilever.kernels.filters.Recursion`, driven by V_c and S''.
     """
-    dt = par.dt
-    denom = 1.0 + par.eps * dt
+    denom = 1.0 + eps * dt
     sv = obs[0:2]
     sb = obs[2:4]
     sr = obs[4:6]
     for k in range(v.shape[0]):
-        dv = vso_step(sv, v[k], dt, par.voltage.k0, par.voltage.k1, par.voltage.k2)
-        if par.position:
-            ds = vso_step(sb, b[k], dt, par.base.k0, par.base.k1, par.base.k2)
-            acc = vso_step(sr, ds, dt, par.base_rate.k0, par.base_rate.k1, par.base_rate.k2)
+        dv = vso_step(sv, v[k], dt, v_k0, v_k1, v_k2)
+        if position:
+            ds = vso_step(sb, b[k], dt, s_k0, s_k1, s_k2)
+            acc = vso_step(sr, ds, dt, r_k0, r_k1, r_k2)
         else:
             acc = b[k]
-        obs[6] = (obs[6] + dt * dv + par.eps * dt * v[k]) / denom
+        obs[6] = (obs[6] + dt * dv + eps * dt * v[k]) / denom
         u0 = obs[6]
-        out[k, 0] = dense_step(filt.M, filt.x, u0, acc, filt.y, filt.xn)
+        out[k, 0] = dense_step(M, x, u0, acc, y, xn)
         out[k, 1] = dv
         out[k, 2] = u0
         out[k, 3] = acc
