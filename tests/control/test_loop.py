@@ -1,5 +1,4 @@
-"""The closed loop: physics of its steady states, agreement of the compiled
-kernel with its plain-Python twin, determinism, faults, bad input."""
+"""The closed loop: physics of its steady states, determinism, faults, bad input."""
 
 import numpy as np
 import pytest
@@ -8,7 +7,7 @@ from piezocantilever import presets
 from piezocantilever.control import (Acquisition, CallableSample, Faults, ForceReference,
                                      Hertz, KelvinVoigt, LoopError, Spring, Stage, Surface,
                                      simulate_loop)
-from piezocantilever.parameters import ParameterError
+from piezocantilever.errors import InputError, ParameterError
 from piezocantilever.signals import parse_signal
 
 SENSOR = presets.prc400()
@@ -55,20 +54,6 @@ def test_mrcpe_beats_pi_with_hysteresis_on_a_sine():
     p = simulate_loop(SENSOR, controller="pi", **kw).metrics(start=0.02)
     assert m["rms_error_relative"] < 0.02
     assert p["rms_error_n"] > 3 * m["rms_error_n"]
-
-
-@pytest.mark.parametrize("sample", [Spring(5.0), KelvinVoigt(5.0, 2e-4), Hertz(6e7, 20e-9)])
-@pytest.mark.parametrize("controller", ["mrcpe", "pi"])
-def test_compiled_kernel_agrees_with_plain_python(sample, controller):
-    kw = dict(sample=sample, trajectory="sine:80e-9:200:120e-9", duration=0.004,
-              controller=controller, seed=3)
-    a = simulate_loop(SENSOR, engine="compiled", **kw)
-    b = simulate_loop(SENSOR, engine="python", **kw)
-    assert a.info["engine"] == "compiled" and b.info["engine"] == "python"
-    for name in ("true_force", "estimated_force", "stage_command", "base_position"):
-        scale = np.max(np.abs(a[name]))
-        np.testing.assert_allclose(a[name], b[name], rtol=0, atol=1e-9 * scale)
-    assert a.events == b.events
 
 
 def test_user_callable_sample_runs_in_python_and_matches_the_builtin():
@@ -146,8 +131,7 @@ def test_voltage_dropouts_are_held_counted_and_flagged():
 def test_voltage_dropout_runs_the_kalman_prediction_step():
     # In the loop, a missing voltage runs the Kalman filter's prediction step. The
     # loop's estimate must then be what the same streaming estimator gives for the
-    # measured record with NaN in the window (its update() predicts on NaN), in the
-    # compiled and the plain-Python engines alike.
+    # measured record with NaN in the window (its update() predicts on NaN).
     from piezocantilever.estimation import make_estimator
     est = make_estimator("kalman", SENSOR, dt=1e-5, base_input="position",
                          bandwidth_hz=2e3, warn_nyquist=False)
@@ -155,10 +139,7 @@ def test_voltage_dropout_runs_the_kalman_prediction_step():
     kw = dict(sample=Spring(5.0), trajectory="step:100e-9", duration=0.015, faults=faults,
               estimator=est)
     a = simulate_loop(SENSOR, engine="compiled", **kw)
-    b = simulate_loop(SENSOR, engine="python", **kw)
     scale = np.max(np.abs(a["estimated_force"]))
-    np.testing.assert_allclose(a["estimated_force"], b["estimated_force"], rtol=0,
-                               atol=1e-9 * scale)
     v = np.where(a["dropout"] > 0, np.nan, a["voltage_measured"])
     base = -(a["base_measured"] - a.info["surface_position_m"])  # the loop's S
     est.reset()
@@ -176,6 +157,10 @@ def test_position_dropouts():
                       faults=faults)
     assert r.events["position_dropouts"] == 50
     assert _all_finite(r) and not r.diverged
+    # a missing base sample holds the estimate (kernels.filters), as a standalone
+    # estimator does: over the window it keeps the value it had just before
+    inside = np.flatnonzero(r["dropout"] > 0)
+    assert np.all(r["estimated_force"][inside] == r["estimated_force"][inside[0] - 1])
 
 
 def test_sample_ten_times_stiffer_than_assumed():
@@ -240,7 +225,7 @@ def test_trajectory_from_csv(tmp_path):
                       duration=0.03)
     assert _tail_mean(r, "desired_force") == pytest.approx(1e-7)
     write_csv(tmp_path / "bad.csv", {"time": t, "f": t})
-    with pytest.raises(LoopError, match="no 'force' column"):
+    with pytest.raises(InputError, match="missing column.s. force"):
         simulate_loop(SENSOR, sample=Spring(5.0), trajectory=str(tmp_path / "bad.csv"),
                       duration=0.03)
 
@@ -268,4 +253,26 @@ def test_divergence_is_reported_never_silent():
     assert 0 < k < r.t.size - 1
     assert np.all(np.isfinite(r["true_force"][:k]))
     assert np.all(np.isnan(r["true_force"][k + 1:]))
-    assert r.summary()["diverged"] is True
+    assert r.to_dict()["diverged"] is True
+
+
+def test_loop_result_speaks_the_result_protocol():
+    import json
+
+    from piezocantilever.results import Result
+    r = simulate_loop(SENSOR, sample=Spring(5.0), trajectory="step:1e-7", duration=0.002)
+    assert isinstance(r, Result)
+    d = r.to_dict()
+    json.dumps(d, allow_nan=False)
+    assert d["controller"] == "mrcpe" and d["events"] == r.events
+    cols = r.columns()
+    assert set(cols) == set(r.column_units()) and {len(v) for v in cols.values()} == {r.t.size}
+    assert r.column_units()["true_force"] == "N" and r.column_units()["stage_command"] == "V"
+    pytest.importorskip("pandas")
+    frame = r.to_frame()
+    assert list(frame.columns) == list(cols) and frame.attrs["units"]["time"] == "s"
+    pytest.importorskip("matplotlib")
+    import matplotlib
+    matplotlib.use("Agg")
+    fig = r.plot()
+    assert fig.axes

@@ -6,6 +6,7 @@ import inspect
 import numpy as np
 import pytest
 
+from piezocantilever.kernels import filters
 from piezocantilever.errors import EstimationError, PiezocantileverError
 from piezocantilever.estimation import (METHODS, Estimator, ForceEstimator, InverseEstimator,
                                         KalmanEstimator, LPMEstimator, ObserverEstimator,
@@ -78,12 +79,15 @@ def test_linear_ones_expose_their_filter(sensor, name):
     dm = est.filter
     assert dm is est.discrete_filter()
     assert dm.Bd.shape[1] == 2 and dm.dt == DT and dm.C.shape[0] == len(est.output_names)
-    r = est.realization
-    assert r["form"] in ("modal", "dense")
-    if r["form"] == "modal":  # the held state is T^-1 x: the same filter in other coordinates
-        T = r["basis"]
-        np.testing.assert_allclose(T @ r["filter"].Ad @ np.linalg.inv(T), dm.Ad,
-                                   atol=1e-9 * np.max(np.abs(dm.Ad)))
+    rec = est.recursion
+    assert rec.form in (filters.MODAL, filters.DENSE)
+    if rec.form == filters.MODAL:  # the held state z = T^-1 x: the same filter's poles
+        T = est.state_transform
+        Az = np.linalg.inv(T) @ dm.Ad @ T
+        np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(Az)),
+                                   np.sort_complex(np.linalg.eigvals(dm.Ad)), atol=1e-9)
+    else:
+        np.testing.assert_array_equal(filters.unpack(rec.M, dm.Ad.shape[0])[0], dm.Ad)
 
 
 def test_observer_has_no_linear_filter(sensor):

@@ -16,19 +16,18 @@ Desired base motion (:class:`ForceReference`)
     omega_I is the crossover of this outer loop in rad/s). It also
     integrates the error of every transient, which returns as an overshoot
     of about omega_I x (force step) x (rise time) that then decays at
-    omega_I. Measured on the 5 N/m spring, 100 nN step, MRC-PE + DPM
-    estimate: omega_I = 2 pi 5 / 20 / 50 rad/s give 3.7 / 5.4 / 9.5 %
-    overshoot and settle (2 % band) in 1.2 / 6.6 / 6.4 ms, while the
-    LPM-based loop reaches its static error (+20 %) only after a few
-    1/omega_I; the default is 2 pi 20 rad/s. The feed-forward
+    omega_I; an LPM-based loop reaches its static error (+20 %) only after a
+    few 1/omega_I. The default is 2 pi 20 rad/s (``benchmarks/bench_loop.py
+    --figures`` prints the overshoot and settling time against omega_I). The
+    feed-forward
     velocity and acceleration of a_d are f_d' (1/k_a + 1/k) and
     f_d'' (1/k_a + 1/k) (analytic, from the trajectory). a_d is clamped to
     the travel, and z_I is frozen (anti-windup) while a_d or the amplifier
     is clamped or while the stage is more than ``tracking_tolerance`` away
     from a_d: the outer loop then waits for the inner one instead of
     integrating an error the stage cannot yet remove (without this a
-    30 uN demand that saturates the stage left 4.7 uN pressing 10 ms after
-    it ended).
+    demand that saturates the stage leaves the integral wound up, and the
+    tip pressing long after the demand has ended).
 
 MRC-PE (:class:`MRCPE`)
     Sliding-mode control with perturbation estimation (Elmali and Olgac,
@@ -85,7 +84,7 @@ from ..parameters import ParameterError
 from .stage import Stage
 
 __all__ = ["ObserverGains", "MRCPE", "PI", "ForceReference", "tune_pi", "design_mrcpe",
-           "mrcpe_linear_loop",
+           "mrcpe_linear_loop", "pi_observers",
            "make_controller", "CONTROLLERS"]
 
 CONTROLLERS = ("mrcpe", "pi")
@@ -119,6 +118,12 @@ class ObserverGains:
             raise ParameterError(f"observer.k1 = {self.k1!r} must be >= 0 and finite")
         _positive("observer", "k2", self.k2, "1/s^2")
 
+    def vso(self):
+        """The gains as the compiled observer step takes them
+        (:class:`piezocantilever.kernels.observers.VSO`)."""
+        from ..kernels.observers import VSO
+        return VSO(k0=float(self.k0), k1=float(self.k1), k2=float(self.k2))
+
     @classmethod
     def from_bandwidth(cls, omega: float, switching: float) -> "ObserverGains":
         """Double pole at -omega [rad/s], switching gain k1 = ``switching``."""
@@ -146,14 +151,18 @@ class MRCPE:
         if self.b_hat is not None:
             _positive("mrcpe", "b_hat", self.b_hat, "m/s^2/V")
 
-    def parameters(self, stage: Stage) -> np.ndarray:
-        """The compiled loop's controller vector, shape (12,): lambda, K, Phi,
-        b_hat, the two observers' (k0, k1, k2), 2 zeta_s omega_s, omega_s^2."""
-        po, vo = self.position_observer, self.velocity_observer
+    def record(self, stage: Stage, *, dt: float, integrator: float = 0.0):
+        """The loop kernel's :class:`~piezocantilever.kernels.loop.Controller`
+        record for ``stage`` (``dt`` and ``integrator`` are unused: MRC-PE has
+        its own observers and no integrator)."""
+        from ..kernels.loop import MRCPE as LAW, Controller
         b = stage.input_gain if self.b_hat is None else self.b_hat
-        return np.array([self.slope, self.gain, self.boundary, b, po.k0, po.k1, po.k2,
-                         vo.k0, vo.k1, vo.k2, 2 * stage.damping_ratio * stage.omega,
-                         stage.omega ** 2])
+        return Controller(law=LAW, slope=float(self.slope), gain=float(self.gain),
+                          boundary=float(self.boundary), b_hat=float(b),
+                          damp=2 * stage.damping_ratio * stage.omega,
+                          omega_sq=stage.omega ** 2, kp=0.0, ki=0.0, integrator=0.0,
+                          position=self.position_observer.vso(),
+                          velocity=self.velocity_observer.vso())
 
     def to_dict(self) -> dict:
         return {"name": self.name, "slope_per_s": self.slope, "gain_m_per_s2": self.gain,
@@ -163,15 +172,10 @@ class MRCPE:
 
 
 def _stage_zoh(stage: Stage, dt: float):
-    """Exact ZOH sample of the linear stage: (Phi (2, 2), Gamma (2,)) for the
-    drive g_s u [m]."""
-    import scipy.linalg
-    w, z = stage.omega, stage.damping_ratio
-    big = np.zeros((3, 3))
-    big[:2, :2] = np.array([[0.0, 1.0], [-w * w, -2 * z * w]]) * dt
-    big[:2, 2] = np.array([0.0, w * w]) * dt
-    E = scipy.linalg.expm(big)
-    return E[:2, :2], E[:2, 2]
+    """Exact ZOH sample of the linear stage (:meth:`.Stage.linear_model`
+    discretised): (Phi (2, 2), Gamma (2,)) per metre of drive g_s u."""
+    dm = stage.linear_model(input_="drive").discretize(dt)
+    return dm.Ad, dm.Bd[:, 0]
 
 
 def mrcpe_linear_loop(stage: Stage, ctrl: MRCPE, *, dt: float, _zoh=None):
@@ -186,9 +190,9 @@ def mrcpe_linear_loop(stage: Stage, ctrl: MRCPE, *, dt: float, _zoh=None):
     d [m] added to g_s u (hysteresis enters this way, as -h).
     """
     Ps, Gs = _stage_zoh(stage, dt) if _zoh is None else _zoh
-    cp = ctrl.parameters(stage)
-    lam, kphi, bh = cp[0], cp[1] / cp[2], cp[3]
-    k0a, k2a, k0b, k2b = cp[4], cp[6], cp[7], cp[9]
+    c = ctrl.record(stage, dt=dt)
+    lam, kphi, bh = c.slope, c.gain / c.boundary, c.b_hat
+    k0a, k2a, k0b, k2b = c.position.k0, c.position.k2, c.velocity.k0, c.velocity.k2
     # rows over [X (7), n, d]: every signal of one step as a linear form
     e = np.eye(9)
     ia, iad, iq1, ip1, iq2, ip2, iu, i_n, i_d = range(9)
@@ -251,22 +255,16 @@ def design_mrcpe(stage: Stage, *, dt: float, reject_hz: float = 10.0,
     boundary layer is then set to Phi = lambda x 50 nm, so that the loop is
     linear (as designed) for position errors up to about 50 nm and, beyond,
     reaches the sliding surface at the constant rate K (reaching time
-    |s(0)| / K: measured 8 ms for a 3.7 um error with Phi = lambda x 1 nm,
-    under 1 ms with 50 nm).
+    |s(0)| / K, which a thin boundary layer makes long).
     The observers' switching gains are k1 = 1 m/s^2 and 1e4 m/s^3, a few
     times the accelerations and jerks of a 12 um stage driven at 10-100 Hz.
 
-    For the default stage (3 kHz) at 100 kHz this gives omega_o dt = 0.8,
-    lambda = omega_o / 2 (6.4 kHz), K/Phi = lambda, b_hat = 4 b (at 50 and
-    20 kHz: lambda = omega_o / 2, K/Phi = 2 lambda, b_hat = 6 b). The slowest
-    closed-loop pole then has a time constant of 89 us at 100 kHz, 159 us at
-    50 kHz and 1.0 ms at 20 kHz: with a 3 kHz stage, MRC-PE needs >= 50 kHz
-    to be fast (at 20 kHz a 100 nN step overshoots 25 % and settles in
-    about 50 ms, measured). At 10 kHz no design meets the radius bound (the
-    resonance is close to the Nyquist frequency); the search then accepts
-    spectral radius < 0.995 and warns (:class:`SlowDesignWarning`): the
-    design found has a 6.7 ms time constant. ParameterError only if even
-    that fails.
+    With a few-kHz stage, MRC-PE needs a controller rate of about 50 kHz or
+    more to be fast (``benchmarks/bench_loop.py --figures`` prints the
+    designs and their slowest time constants against the rate). When no
+    design meets the radius bound (the resonance close to the Nyquist
+    frequency) the search accepts spectral radius < 0.995 and warns
+    (:class:`SlowDesignWarning`); ParameterError only if even that fails.
     """
     _positive("mrcpe", "dt", dt, "s")
     key = (stage.resonance_hz, stage.damping_ratio, stage.gain, float(dt), reject_hz,
@@ -330,25 +328,39 @@ class PI:
             raise ParameterError(f"pi.kp = {self.kp!r} V/m must be >= 0 and finite")
         _positive("pi", "ki", self.ki, "V/(m s)")
 
-    def parameters(self, stage: Stage) -> np.ndarray:
-        """Compiled-loop vector (12,): kp, ki, integrator state (set by the loop)."""
-        out = np.zeros(12)
-        out[0], out[1] = self.kp, self.ki
-        # the observers still run (for the recorded estimates); same gains as MRC-PE
-        return out
+    def record(self, stage: Stage, *, dt: float, integrator: float = 0.0):
+        """The loop kernel's :class:`~piezocantilever.kernels.loop.Controller`
+        record: kp, ki, the integrator's initial state [V], and the observers
+        that give the recorded velocity and acceleration estimates
+        (:func:`pi_observers`; the law does not use them)."""
+        from ..kernels.loop import PI as LAW, Controller
+        po, vo = pi_observers(dt)
+        return Controller(law=LAW, slope=0.0, gain=0.0, boundary=1.0, b_hat=1.0,
+                          damp=2 * stage.damping_ratio * stage.omega,
+                          omega_sq=stage.omega ** 2, kp=float(self.kp), ki=float(self.ki),
+                          integrator=float(integrator), position=po.vso(), velocity=vo.vso())
 
     def to_dict(self) -> dict:
         return {"name": self.name, "kp_v_per_m": self.kp, "ki_v_per_m_s": self.ki}
 
 
+def pi_observers(dt: float) -> tuple[ObserverGains, ObserverGains]:
+    """The observers the loop runs beside a PI, for its recorded velocity and
+    acceleration estimates: a double pole at 0.4 / dt, switching gains
+    1 m/s^2 and 1e4 m/s^3."""
+    return (ObserverGains.from_bandwidth(0.4 / dt, 1.0),
+            ObserverGains.from_bandwidth(0.4 / dt, 1e4))
+
+
 def _stage_frequency_response(stage: Stage, dt: float, w: np.ndarray) -> np.ndarray:
     """ZOH-sampled stage g_s omega^2 / (s^2 + 2 zeta omega s + omega^2) at
-    z = exp(j w dt), shape (n_w,) [m/V]."""
-    import control
-    G = control.c2d(control.tf([stage.gain * stage.omega ** 2],
-                               [1.0, 2 * stage.damping_ratio * stage.omega,
-                                stage.omega ** 2]), dt, method="zoh")
-    return control.frequency_response(G, w).complex.reshape(-1)
+    z = exp(j w dt), shape (n_w,) [m/V]: C (zI - Ad)^-1 Bd of
+    :meth:`.Stage.linear_model` discretised."""
+    dm = stage.linear_model(input_="voltage").discretize(dt)
+    z = np.exp(1j * np.asarray(w, float) * dt)
+    zI = z[:, None, None] * np.eye(2)
+    h = np.linalg.solve(zI - dm.Ad, np.broadcast_to(dm.Bd, (z.size, 2, 1)))
+    return (dm.C @ h)[:, 0, 0] + dm.D[0, 0]
 
 
 def _margins(L: np.ndarray) -> tuple[float, float]:

@@ -3,12 +3,13 @@ deterministic, seeded simulation: :func:`simulate_loop`.
 
 Sign convention
 ---------------
-The axis points from the sample toward the cantilever. The contact force on
-the tip is f >= 0 along +w (docs/theory.md section 2). The stage *advance* toward
-the sample is ``a = -S`` (S the base displacement of section 2), so
+As in docs/theory.md section 8.1: the axis points from the sample toward
+the cantilever. The contact force on the tip is f >= 0 along +w
+(docs/theory.md section 2). The stage *advance* toward the sample is
+``a = -S`` (S the base displacement of section 2), so
 
 * the indentation is ``d = a - w_L - z_s`` (z_s the surface position along
-  the advance; docs/theory.md section 8 writes it S - w_L),
+  the advance; the paper writes it S - w_L, its S being the advance),
 * the beam's base-acceleration input is ``S'' = -a''``,
 * a contact gives V_o > 0 (the preset's resistor offset is positive: in
   tension under positive tip force),
@@ -21,397 +22,116 @@ plant
     The cantilever is DPM-n_p (static-correction realisation: classical
     modal states, residual flexibility as feed-through of the voltage and
     the tip deflection), with n_p larger than the estimator's n; the stage
-    is the second-order model of :mod:`.stage`. Both are one linear system,
-    coupled through S'' = -a''. It is integrated exactly (matrix exponential)
-    over sub-steps of at most ``plant_step`` inside each controller period:
-    the amplifier drive g_s u - h is held (ZOH; the Bouc-Wen state changes
-    only when u jumps, :func:`.stage.bouc_wen_jump`), the contact force is
-    interpolated linearly over the sub-step (first-order hold) and solved
-    implicitly at its end from the sample law (:meth:`.sample.Sample.solve`).
-    Free flight is exact; contact is second-order accurate in the sub-step,
-    and unconditionally stable for a passive contact. Hard stops clip the
-    advance at the end of a sub-step and stop the stage (an inelastic stop;
-    its impulse on the beam base is not modelled). The cantilever's
-    reaction on the (much heavier) stage is neglected.
+    is the second-order model of :mod:`.stage`. Both are one linear system
+    (:mod:`.plant`), coupled through S'' = -a''. It is integrated exactly
+    over sub-steps of at most ``plant_step`` inside each controller period
+    (docs/theory.md section 8.7): the amplifier drive g_s u - h is held (ZOH;
+    the Bouc-Wen state changes only when u jumps,
+    :func:`piezocantilever.kernels.loop.bouc_wen_jump`), the contact force is
+    linear over the sub-step and solved implicitly at its end from the sample
+    law (:meth:`.sample.Sample.solve`). Free flight is exact; contact is
+    second-order accurate in the sub-step, and unconditionally stable for a
+    passive contact. Hard stops clip the advance at the end of a sub-step and
+    stop the stage (an inelastic stop; its impulse on the beam base is not
+    modelled). The cantilever's reaction on the (much heavier) stage is
+    neglected.
 sensors
     V_o and the advance are sampled at the controller rate with white
     Gaussian noise (V_o: the bridge's Johnson density e_n, variance
     e_n^2 / (2 dt); advance: the position sensor's rms) and quantised
-    (ADC step). A missing voltage sample (a dropout, NaN) runs the estimator's
-    prediction step where it has one (the Kalman filter, without a
-    measurement update), else the last valid sample is held; a missing
-    position sample is held. Both are counted and flagged in ``dropout``.
+    (ADC step). A missing sample (a dropout, NaN) reaches the estimator as
+    NaN and is handled as a standalone estimator handles it
+    (:mod:`piezocantilever.kernels.filters`): a missing voltage runs the
+    prediction step where the estimator has one (the Kalman filter, without
+    a measurement update), else the estimate is held; a missing position
+    holds the estimate, and the observers and the law use the last valid
+    position. Both are counted and flagged in ``dropout``
+    (docs/theory.md section 8.8).
 estimator, observer, controller
     Any force estimator of :mod:`piezocantilever.estimation`; the desired
     motion block, MRC-PE with its observers, or PI (:mod:`.controllers`).
     The amplifier clips u to its range (counted; MRC-PE uses the clipped u
     in its perturbation estimate, PI stops integrating).
 
-Sample rate
------------
-Measured on the study's case (PRC-400 preset, 5 N/m spring, 3 kHz stage
-with hysteresis, 10 Hz sine, DPM-4 Kalman estimate), relative RMS error of
-the true force for MRC-PE / PI: 0.35 / 13 % at 100 kHz, 0.63 / 13 % at
-50 kHz, 11 / 9 % at 20 kHz, 65 / 239 % at 10 kHz. Below about 50 kHz both
-the force estimate (the cantilever's first mode, 30 kHz free and about
-64 kHz in contact, lies far above the Nyquist frequency) and the MRC-PE
-design (:func:`.controllers.design_mrcpe`) degrade: the loop runs at 10 kHz
-but is not useful there.
+The sample rate matters: below about 50 kHz both the force estimate (the
+cantilever's first mode lies far above the Nyquist frequency) and the MRC-PE
+design (:func:`.controllers.design_mrcpe`) degrade; ``benchmarks/bench_loop.py
+--rates`` prints the tracking error against the rate.
 
-Engines: ``"compiled"`` (:mod:`._kernel`, numba) for the built-in samples and
-linear estimators; ``"python"``, the same loop in plain Python, which also
-runs user callables and nonlinear estimators. ``"auto"`` picks the first
-that applies.
+Engines: one loop body, :func:`piezocantilever.kernels.loop.run_loop`.
+``"compiled"`` runs it compiled (numba) for the built-in samples and linear
+estimators; ``"python"`` runs the same function uncompiled with Python
+callables for a user's sample law, a nonlinear estimator or an external
+``controller_step``. ``"auto"`` picks the first that applies.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
-from ..models import dpm
-from ..errors import LoopError, ParameterError
+from ..errors import LoopError
 from ..parameters import Sensor
 from ..readout.noise import bridge_johnson_density
-from ..signals import parse_signal
-from . import _kernel
-from .controllers import MRCPE, PI, ForceReference, ObserverGains, make_controller
+from ..kernels import filters
+from ..kernels import loop as kloop
+from .config import Acquisition, Faults
+from .controllers import MRCPE, PI, ForceReference, make_controller
+from .plant import row_compressed, sample_plant
+from .result import LoopResult
 from .sample import CALLABLE, Sample, Surface
 from .stage import Stage
+from .trajectory import load_trajectory
 
-__all__ = ["Acquisition", "Faults", "LoopResult", "simulate_loop", "load_trajectory",
-           "TabulatedTrajectory", "LoopError"]
-
-
-@dataclass(frozen=True)
-class Acquisition:
-    """Sampling of the piezoresistor voltage.
-
-    ``voltage_noise_density`` None means the bridge's Johnson noise
-    (:func:`~piezocantilever.readout.noise.bridge_johnson_density`);
-    ``voltage_lsb`` is the ADC step referred to V_o: 16 bits over +-10 V
-    behind an amplifier of gain 1000 by default, 0.31 uV.
-    """
-
-    voltage_noise_density: float | None = None  # [V/sqrt(Hz)]
-    voltage_lsb: float = 20.0 / 2 ** 16 / 1000.0  # [V]
-    noise: bool = True  # False: noiseless sensors (both V_o and position)
-
-    def __post_init__(self) -> None:
-        d = self.voltage_noise_density
-        if d is not None and not (math.isfinite(d) and d >= 0):
-            raise ParameterError(f"acquisition.voltage_noise_density = {d!r} V/sqrt(Hz) "
-                                 "must be >= 0 and finite")
-        if not (math.isfinite(self.voltage_lsb) and self.voltage_lsb >= 0):
-            raise ParameterError(f"acquisition.voltage_lsb = {self.voltage_lsb!r} V must be "
-                                 ">= 0 and finite")
+__all__ = ["simulate_loop"]
 
 
-@dataclass(frozen=True)
-class Faults:
-    """Faults injected into a run (the loop must stay bounded and say so).
-
-    ``dropouts``: time windows (start, stop) [s] in which ``dropout_sensor``
-    ("voltage", "position" or "both") returns NaN. ``noise_scale``
-    multiplies both sensor noises (10 for the 10x-noise fault). Loss of
-    contact, a stiffer sample or saturation are set up through the surface
-    drift, the sample and the trajectory.
-    """
-
-    dropouts: tuple[tuple[float, float], ...] = ()
-    dropout_sensor: str = "voltage"
-    noise_scale: float = 1.0
-
-    def __post_init__(self) -> None:
-        wins = tuple((float(a), float(b)) for a, b in self.dropouts)
-        for a, b in wins:
-            if not (math.isfinite(a) and math.isfinite(b) and 0 <= a < b):
-                raise ParameterError(f"faults.dropouts window ({a!r}, {b!r}) s must have "
-                                     "0 <= start < stop")
-        object.__setattr__(self, "dropouts", wins)
-        if self.dropout_sensor not in ("voltage", "position", "both"):
-            raise ParameterError(f"faults.dropout_sensor = {self.dropout_sensor!r} must be "
-                                 "'voltage', 'position' or 'both'")
-        if not (math.isfinite(self.noise_scale) and self.noise_scale >= 0):
-            raise ParameterError(f"faults.noise_scale = {self.noise_scale!r} must be >= 0")
-
-
-@dataclass(frozen=True)
-class TabulatedTrajectory:
-    """A desired force read from a CSV (columns ``time`` [s], ``force`` [N]),
-    linearly interpolated and held past its ends; the derivatives are those
-    of the interpolant (piecewise constant, no second derivative)."""
-
-    time: np.ndarray
-    force: np.ndarray
-    spec: str = "csv"
-
-    def __call__(self, t, derivative: int = 0) -> np.ndarray:
-        t = np.asarray(t, dtype=float)
-        if derivative == 0:
-            return np.interp(t, self.time, self.force)
-        if derivative == 1:
-            slope = np.diff(self.force) / np.diff(self.time)
-            i = np.clip(np.searchsorted(self.time, t, side="right") - 1, 0, len(slope) - 1)
-            inside = (t >= self.time[0]) & (t < self.time[-1])
-            return np.where(inside, slope[i], 0.0)
-        return np.zeros_like(t)
+def _records(plant, *, n_sub, stage, sample, sensor, reference, v_noise, a_noise, v_lsb,
+             drop_v, drop_a, fd, fd1, fd2, zs, zsd):
+    """The loop kernel's records (:mod:`piezocantilever.kernels.loop`) of one run:
+    plant, actuator, contact, sensors, demand, reference."""
+    ptr, idx, val = row_compressed(plant.Phi, plant.A)
+    P = kloop.Plant(p_ptr=ptr, p_idx=idx, p_val=val, gv=plant.gv, g0=plant.g0, g1=plant.g1,
+                    cV=plant.cV, DV=plant.DV, cW=plant.cW, DW=plant.DW, cWd=plant.cWd,
+                    iW=np.flatnonzero(plant.cW).astype(np.int64),
+                    iWd=np.flatnonzero(plant.cWd).astype(np.int64), alpha=plant.alpha,
+                    beta=plant.beta, h=float(plant.h), n_sub=int(n_sub), ia=int(plant.ia),
+                    iad=int(plant.iad))
+    ag, bb, gg = stage.hysteresis_parameters()
+    act = kloop.Actuator(gain=float(stage.gain), u_lo=stage.voltage_limits[0],
+                         u_hi=stage.voltage_limits[1], travel_lo=stage.travel[0],
+                         travel_hi=stage.travel[1], bw_alpha_g=float(ag), bw_beta=float(bb),
+                         bw_gamma=float(gg))
+    sp = sample.parameters() if sample.code != CALLABLE else np.zeros(2)
+    contact = kloop.Contact(law=int(sample.code) if sample.code != CALLABLE else 0,
+                            p0=float(sp[0]), p1=float(sp[1]))
+    sensors = kloop.Sensors(v_noise=v_noise, a_noise=a_noise, v_lsb=float(v_lsb),
+                            a_lsb=float(stage.sensor.resolution), drop_v=drop_v,
+                            drop_a=drop_a)
+    demand = kloop.Demand(fd=fd, fd1=fd1, fd2=fd2, zs=zs, zsd=zsd)
+    ref = kloop.Reference(k_c=float(sensor.stiffness),
+                          k_assumed=float(reference.assumed_stiffness),
+                          omega_i=float(reference.integral_rate), surface=float(zs[0]),
+                          tol_track=float(reference.tracking_tolerance),
+                          base_ref=float(zs[0]))
+    return P, act, contact, sensors, demand, ref
 
 
-def load_trajectory(spec: str, *, duration: float):
-    """A force trajectory: a signal spec (``step:1e-7``, ``ramp:0:2e-7:0.05``,
-    ``sine:AMP:FREQ:OFFSET``, ``staircase``, ``triangle``, ...) or the path
-    of a CSV with ``time`` and ``force`` columns."""
-    if str(spec).lower().endswith(".csv"):
-        from ..io import read_csv
-        cols = read_csv(spec)
-        for name in ("time", "force"):
-            if name not in cols:
-                raise LoopError(f"trajectory CSV {spec!r} has no {name!r} column; it has "
-                                f"{list(cols)}")
-        t, f = cols["time"], cols["force"]
-        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(f))):
-            raise LoopError(f"trajectory CSV {spec!r} holds non-finite values")
-        if len(t) < 2 or np.any(np.diff(t) <= 0):
-            raise LoopError(f"trajectory CSV {spec!r}: time must increase, with >= 2 rows")
-        return TabulatedTrajectory(time=t, force=f, spec=str(spec))
-    return parse_signal(spec, duration=duration, name="--trajectory")
-
-
-@dataclass(frozen=True)
-class LoopResult:
-    """Every signal of one closed-loop run, sampled at the controller instants.
-
-    Attributes
-    ----------
-    t : ndarray, shape (n_steps,)
-        Controller instants [s].
-    signals : dict of str -> ndarray, each of shape (n_steps,)
-        ``desired_force``, ``true_force``, ``estimated_force`` [N];
-        ``base_position`` (true advance a), ``base_measured``,
-        ``base_desired`` [m]; ``stage_command`` [V] (held over the next
-        period); ``tip_deflection``, ``indentation`` [m]; ``voltage``,
-        ``voltage_measured`` [V]; ``hysteresis`` [m]; ``dropout`` (0/1);
-        ``velocity_estimate`` [m/s], ``acceleration_estimate`` [m/s^2].
-    events : dict of str -> int
-        Counts of what happened (module docstring): amplifier clipping,
-        travel-limit hits, dropouts, contact losses (while a force > 0 was
-        asked), steps without contact
-        while a force was asked, steps with the outer integral frozen
-        (anti-windup); ``diverged_step`` is
-        -1 when the run stayed finite.
-    info : dict
-        JSON-ready description: controller, estimator, sample, stage, rates,
-        and ``loop_seconds``, the wall time of the loop itself.
-    """
-
-    t: np.ndarray
-    signals: dict
-    events: dict
-    info: dict
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        if name == "time":
-            return self.t
-        return self.signals[name]
-
-    @property
-    def saturated(self) -> bool:
-        """True when the amplifier clipped or the stage hit a stop."""
-        return self.events["voltage_limit_steps"] > 0 or self.events["travel_limit_substeps"] > 0
-
-    @property
-    def diverged(self) -> bool:
-        return self.events["diverged_step"] >= 0
-
-    def error(self) -> np.ndarray:
-        """True minus desired force [N], shape (n_steps,)."""
-        return self.signals["true_force"] - self.signals["desired_force"]
-
-    def metrics(self, *, start: float = 0.0, band: float = 0.02,
-                smoothing: float = 0.5e-3) -> dict:
-        """Tracking figures of the TRUE force over t >= ``start`` [s].
-
-        ``rms_error_n``, ``max_error_n`` [N]; ``rms_error_relative`` (RMS
-        error over the RMS desired force); ``settling_time_s`` for a step
-        trajectory: the time after the step when the true force, averaged
-        over ``smoothing`` [s] (to look through the sensor noise), last left
-        the band +-``band`` x step amplitude around the target (None if it
-        never settled); ``command_rate_rms_v_per_s`` the RMS of the command's
-        rate of change (control effort and chatter) and
-        ``command_range_v`` its span [V].
-        """
-        m = self.t >= start
-        e = self.error()[m]
-        fd = self.signals["desired_force"][m]
-        rms_fd = float(np.sqrt(np.mean(fd ** 2))) if fd.size else 0.0
-        u = self.signals["stage_command"]
-        dt = float(self.t[1] - self.t[0]) if len(self.t) > 1 else 1.0
-        out = {"rms_error_n": float(np.sqrt(np.mean(e ** 2))) if e.size else 0.0,
-               "max_error_n": float(np.max(np.abs(e))) if e.size else 0.0,
-               "rms_error_relative": float(np.sqrt(np.mean(e ** 2)) / rms_fd) if rms_fd > 0
-               else None,
-               "settling_time_s": self._settling(band, smoothing),
-               "command_rate_rms_v_per_s": float(np.sqrt(np.mean(np.diff(u[m]) ** 2)) / dt)
-               if m.sum() > 1 else 0.0,
-               "command_range_v": float(np.ptp(u[m])) if m.any() else 0.0,
-               "metrics_start_s": float(start)}
-        return out
-
-    def _settling(self, band: float, smoothing: float):
-        traj = self.info.get("trajectory_kind")
-        if traj != "step":
-            return None
-        t0 = float(self.info.get("step_time", 0.0))
-        fd = self.signals["desired_force"]
-        target = float(fd[-1])
-        if target == 0:
-            return None
-        dt = float(self.t[1] - self.t[0])
-        w = max(1, int(round(smoothing / dt)))
-        f = self.signals["true_force"]
-        sm = np.convolve(f, np.ones(w) / w, mode="same")
-        valid = (self.t >= t0) & (self.t <= self.t[-1] - smoothing / 2)
-        outside = valid & (np.abs(sm - target) > band * abs(target))
-        if not valid.any():
-            return None
-        if not outside.any():
-            return 0.0
-        last = int(np.flatnonzero(outside)[-1])
-        if last >= int(np.flatnonzero(valid)[-1]):
-            return None
-        return float(self.t[last + 1] - t0)
-
-    def summary(self, *, start: float = 0.0) -> dict:
-        """JSON-ready: metrics, ``saturated``, events and the set-up."""
-        out = self.metrics(start=start)
-        out.update({"saturated": self.saturated, "diverged": self.diverged,
-                    "controller": self.info["controller"]["name"],
-                    "estimator": self.info["estimator"], "events": dict(self.events),
-                    "final_force_n": float(self.signals["true_force"][-1])})
-        return out
-
-    def columns(self) -> dict[str, np.ndarray]:
-        """``time`` and every signal, for CSV output."""
-        cols = {"time": self.t}
-        cols.update(self.signals)
-        return cols
-
-    def to_frame(self):
-        """The signals as a ``pandas.DataFrame`` (pandas is optional)."""
-        from ..io import to_frame
-        return to_frame(self.columns())
-
-    def plot(self):
-        """Desired, true and estimated force, base motion and command (matplotlib)."""
-        from ..plotting import plot_loop
-        return plot_loop(self)
-
-
-# ---------------------------------------------------------------------------
-@dataclass(frozen=True)
-class _Plant:
-    """The discretised stage + cantilever of one sub-step (module docstring)."""
-
-    Phi: np.ndarray
-    gv: np.ndarray
-    g0: np.ndarray
-    g1: np.ndarray
-    cV: np.ndarray
-    DV: float
-    cW: np.ndarray
-    DW: float
-    cWd: np.ndarray
-    alpha: float
-    beta: float
-    ia: int
-    iad: int
-    h: float
-    n_modes: int
-    A: np.ndarray  # the continuous system matrix (for its sparsity pattern)
-
-
-def continuous_plant(sensor: Sensor, stage: Stage, *, n_modes: int):
-    """Stage and DPM-n cantilever as one continuous linear system.
-
-    State [eta (n), eta' (n), a, a'] with ``x_b' = A x_b + B_S S'' + B_f f``
-    (the static-correction realisation of :func:`~piezocantilever.models.dpm`),
-    ``S'' = omega^2 a + 2 zeta omega a' - omega^2 v`` and ``a'' = -S''``
-    (stage of :mod:`.stage`, drive v = g_s u - h). Returns (A (N, N),
-    b_v (N,), b_f (N,), the realisation) with N = 2 n + 2.
-    """
-    m = dpm(sensor, n_modes, form="static-correction").realization
-    nb = m.n_states
-    N = nb + 2
-    ia, iad = nb, nb + 1
-    w, z = stage.omega, stage.damping_ratio
-    A = np.zeros((N, N))
-    A[:nb, :nb] = m.A
-    BS, Bf = m.B[:, 0], m.B[:, 1]
-    A[:nb, ia] += BS * w ** 2
-    A[:nb, iad] += BS * 2 * z * w
-    A[ia, iad] = 1.0
-    A[iad, ia] = -w ** 2
-    A[iad, iad] = -2 * z * w
-    bv = np.zeros(N)
-    bv[:nb] = -BS * w ** 2
-    bv[iad] = w ** 2
-    bf = np.zeros(N)
-    bf[:nb] = Bf
-    return A, bv, bf, m
-
-
-def build_plant(sensor: Sensor, stage: Stage, *, n_modes: int, h: float) -> _Plant:
-    """:func:`continuous_plant` sampled over a sub-step h [s]: ZOH for the
-    amplifier drive, FOH for the tip force.
-
-    For u(t) = u0 + (u1 - u0) t / h the exact sample is
-    ``x1 = e^{Ah} x0 + G_a u0 + G_b (u1 - u0)`` with G_a, G_b blocks of
-    expm([[A, B, 0], [0, 0, I / h], [0, 0, 0]] h).
-    """
-    A, bv, bf, m = continuous_plant(sensor, stage, n_modes=n_modes)
-    N = A.shape[0]
-    ia, iad = N - 2, N - 1
-    M = np.zeros((N + 3, N + 3))
-    M[:N, :N] = A * h
-    M[:N, N] = bv * h
-    M[:N, N + 1] = bf * h
-    M[N + 1, N + 2] = 1.0
-    E = scipy.linalg.expm(M)
-    Phi, gv, Ga, Gb = E[:N, :N], E[:N, N], E[:N, N + 1], E[:N, N + 2]
-    iv, iw = m.output_index("voltage"), m.output_index("tip_deflection")
-    cV = np.concatenate([m.C[iv], [0.0, 0.0]])
-    cW = np.concatenate([m.C[iw], [0.0, 0.0]])
-    if np.max(np.abs(m.C[iw] @ m.B)) > 0:
-        raise LoopError("tip deflection must not depend on the inputs directly")
-    cWd = np.concatenate([m.C[iw] @ m.A, [0.0, 0.0]])
-    DV, DW = float(m.D[iv, 1]), float(m.D[iw, 1])
-    g1 = Gb
-    alpha = float(cW @ g1 + DW - g1[ia])
-    beta = float(cWd @ g1 + DW / h - g1[iad])
-    return _Plant(Phi=np.ascontiguousarray(Phi), gv=gv.copy(), g0=(Ga - Gb).copy(),
-                  g1=g1.copy(), cV=cV, DV=DV, cW=cW, DW=DW, cWd=cWd, alpha=alpha, beta=beta,
-                  ia=ia, iad=iad, h=h, n_modes=n_modes, A=A)
-
-
-def _row_compressed(M: np.ndarray, A: np.ndarray):
-    """(indptr, indices, values) of M = expm(A h) on the structural pattern
-    of the exponential: entry (i, l) is kept when state l reaches state i
-    through the graph of A (its transitive closure); every other entry is
-    zero in exact arithmetic."""
-    R = (A != 0) | np.eye(A.shape[0], dtype=bool)
-    while True:
-        R2 = R | ((R.astype(np.int64) @ R.astype(np.int64)) > 0)
-        if np.array_equal(R2, R):
-            break
-        R = R2
-    ptr = np.concatenate([[0], np.cumsum(R.sum(axis=1))]).astype(np.int64)
-    idx = np.nonzero(R)[1].astype(np.int64)
-    return ptr, idx, np.ascontiguousarray(M[R])
+def _recursion(estimator, filt, pred):
+    """The recursion the loop steps: the estimator's own one (the same record
+    its ``update`` steps), or one built from a duck-typed estimator's
+    discrete_filter() and discrete_predictor(); a placeholder for a nonlinear
+    estimator (its ``update`` is called)."""
+    own = getattr(estimator, "recursion", None)
+    if isinstance(own, filters.Recursion):
+        return own
+    if filt is None:
+        return filters.build(np.zeros((1, 1)), np.zeros((1, 2)), np.zeros((1, 1)),
+                             np.zeros((1, 2)), form="dense")[0]
+    p = None if pred is None else (pred.Ad, pred.Bd, pred.C, pred.D)
+    return filters.build(filt.Ad, filt.Bd, filt.C, filt.D, predictor=p, form="dense")[0]
 
 
 def _windows_mask(t: np.ndarray, windows) -> np.ndarray:
@@ -456,7 +176,9 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
         Stage controller; by name it is designed for the stage and rate.
     estimator : str or ForceEstimator
         Force estimator by name (``make_estimator``) or an instance built
-        for dt = 1 / rate_hz with ``base_input="position"``.
+        for dt = 1 / rate_hz with ``base_input="position"``. An instance is
+        reset, then stepped by the loop itself (a linear estimator's
+        ``recursion``), so that it holds the state of the run's end.
     stage : Stage, optional
         Default :func:`.stage.p753_like` (with hysteresis).
     surface : Surface, optional
@@ -533,7 +255,7 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
     n_sub = max(1, int(math.ceil(dt / plant_step - 1e-9)))
     h = dt / n_sub
     t = np.arange(n_steps) * dt
-    plant = build_plant(sensor, stage, n_modes=int(plant_modes), h=h)
+    plant = sample_plant(sensor, stage, n_modes=int(plant_modes), h=h)
 
     # sensors
     # one stream per sensor, so that runs of any length share their noise prefix
@@ -580,27 +302,15 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
         controller = make_controller(controller, stage, dt=dt)
     if not isinstance(controller, (MRCPE, PI)):
         raise LoopError(f"controller must be 'mrcpe', 'pi', MRCPE or PI; got {controller!r}")
-    cp = controller.parameters(stage)
-    ctrl_code = _kernel.MRCPE if isinstance(controller, MRCPE) else _kernel.PI
-    if ctrl_code == _kernel.PI:
-        # the PI does not use them; they give the recorded velocity and
-        # acceleration estimates (double pole at 0.4 / dt)
-        obs = ObserverGains.from_bandwidth(0.4 / dt, 1.0)
-        obs2 = ObserverGains.from_bandwidth(0.4 / dt, 1e4)
-        cp[4:10] = (obs.k0, obs.k1, obs.k2, obs2.k0, obs2.k1, obs2.k2)
-        cp[10:12] = (2 * stage.damping_ratio * stage.omega, stage.omega ** 2)
 
     # initial state: at rest, tip touching the surface with zero force
     x0 = np.zeros(plant.Phi.shape[0])
     x0[plant.ia] = zs[0]
     u0 = zs[0] / stage.gain
-    if ctrl_code == _kernel.PI:
-        cp[2] = u0
     lo_v, hi_v = stage.voltage_limits
     if not lo_v <= u0 <= hi_v or not stage.travel[0] <= zs[0] <= stage.travel[1]:
         raise LoopError(f"surface position {zs[0]!r} m is outside the stage's reach")
-    ag, bb, gg = stage.hysteresis_parameters()
-    base_ref = float(zs[0])
+    ctrl = controller.record(stage, dt=dt, integrator=u0)
 
     use_compiled = engine == "compiled" or (
         engine == "auto" and sample.code != CALLABLE and filt is not None
@@ -611,47 +321,27 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
         raise LoopError("the compiled engine needs a built-in sample and a linear estimator "
                         "(discrete_filter() is None or the sample is a callable); use "
                         "engine='python'")
-    rec = np.zeros((len(_kernel.REC_NAMES), n_steps))
-    events = np.zeros(len(_kernel.EVENT_NAMES), dtype=np.int64)
-    sp = sample.parameters() if sample.code != CALLABLE else np.zeros(2)
-    common = dict(plant=plant, zs=zs, zsd=zsd, stage=stage, sample=sample, v_noise=v_noise,
-                  a_noise=a_noise, v_lsb=acquisition.voltage_lsb,
-                  a_lsb=stage.sensor.resolution, drop_v=drop_v, drop_a=drop_a,
-                  base_ref=base_ref, fd=fd, fd1=fd1, fd2=fd2, k_c=sensor.stiffness,
-                  reference=reference, ctrl_code=ctrl_code, cp=cp, x0=x0, u0=u0, rec=rec,
-                  events=events)
+    records = _records(plant, n_sub=n_sub, stage=stage, sample=sample, sensor=sensor,
+                       reference=reference, v_noise=v_noise, a_noise=a_noise,
+                       v_lsb=acquisition.voltage_lsb, drop_v=drop_v, drop_a=drop_a,
+                       fd=fd, fd1=fd1, fd2=fd2, zs=zs, zsd=zsd)
+    rec = kloop.Recording(*(np.zeros(n_steps) for _ in kloop.SIGNALS))
+    est_rec = _recursion(estimator, filt, pred)
     t_run = time.perf_counter()
+    c_run = time.thread_time()
     if use_compiled:
-        Ae = np.ascontiguousarray(filt.Ad, float)
-        Be = np.ascontiguousarray(filt.Bd, float)
-        ce = np.ascontiguousarray(filt.C[0], float)
-        de = np.ascontiguousarray(filt.D[0], float)
-        pd = pred if pred is not None else filt
-        Ap = np.ascontiguousarray(pd.Ad, float)
-        Bp = np.ascontiguousarray(pd.Bd, float)
-        cpr = np.ascontiguousarray(pd.C[0], float)
-        dpr = np.ascontiguousarray(pd.D[0], float)
-        _kernel.run_loop(plant.Phi, *_row_compressed(plant.Phi, plant.A), plant.gv, plant.g0,
-                         plant.g1, plant.cV, plant.DV,
-                         plant.cW, plant.DW, plant.cWd, plant.alpha, plant.beta, n_sub, h,
-                         plant.ia, plant.iad, stage.travel[0], stage.travel[1], zs, zsd,
-                         stage.gain, lo_v, hi_v, ag, bb, gg, sample.code, sp[0], sp[1],
-                         v_noise, a_noise, acquisition.voltage_lsb, stage.sensor.resolution,
-                         drop_v, drop_a, Ae, Be, ce, de, pred is not None, Ap, Bp, cpr,
-                         dpr, base_ref, fd, fd1, fd2,
-                         sensor.stiffness, reference.assumed_stiffness,
-                         reference.integral_rate, float(zs[0]),
-                         reference.tracking_tolerance, ctrl_code, cp, x0, u0,
-                         rec, events)
+        events = kloop.run_loop(*records, ctrl, est_rec, x0, u0, rec)
         engine_used = "compiled"
     else:
-        _python_loop(n_sub=n_sub, estimator=estimator, filt=filt, pred=pred,
-                     controller_step=controller_step, **common)
+        user_estimate = estimator.update if filt is None else None
+        user_contact = sample.solve if sample.code == CALLABLE else None
+        events = kloop.run_loop.py_func(*records, ctrl, est_rec, x0, u0, rec,
+                                        user_estimate, controller_step, user_contact)
         engine_used = "python"
     t_run = time.perf_counter() - t_run
-    sig = {name: rec[i] for i, name in enumerate(_kernel.REC_NAMES)}
-    sig = {"desired_force": fd, **sig}
-    ev = {name: int(events[i]) for i, name in enumerate(_kernel.EVENT_NAMES)}
+    c_run = time.thread_time() - c_run
+    sig = {"desired_force": fd, **rec._asdict()}
+    ev = {name: int(v) for name, v in events._asdict().items()}
     if ev["diverged_step"] >= 0:
         # the run stopped there: the rest is not a result, and is said so
         k = ev["diverged_step"]
@@ -670,178 +360,6 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
             "hysteresis": stage.hysteresis is not None,
             "voltage_noise_rms_v": sig_v, "position_noise_rms_m": sig_a,
             "surface_position_m": float(zs[0]), "loop_seconds": t_run,
+            "loop_cpu_seconds": c_run,
             "external_controller": controller_step is not None}
     return LoopResult(t=t, signals=sig, events=ev, info=info)
-
-
-def _python_loop(*, plant, n_sub, zs, zsd, stage, sample, v_noise, a_noise, v_lsb, a_lsb,
-                 drop_v, drop_a, estimator, filt, pred=None, base_ref, fd, fd1, fd2, k_c,
-                 reference, ctrl_code, cp, x0, u0, rec, events, controller_step=None):
-    """The loop of :func:`._kernel.run_loop` in plain Python, statement for
-    statement. A linear estimator (``filt``, its DiscreteModel) runs with
-    numpy; otherwise the estimator's ``update`` is called. The contact,
-    hysteresis and observer steps are the interpreted versions
-    (``py_func``) of the compiled functions, so that nothing compiled
-    remains in the loop for built-in samples and linear estimators."""
-    P = plant
-    h_sub = P.h
-    dt = h_sub * n_sub
-    N = P.Phi.shape[0]
-    ia, iad = P.ia, P.iad
-    travel_lo, travel_hi = stage.travel
-    u_lo, u_hi = stage.voltage_limits
-    bw = stage.hysteresis_parameters()
-    k_assumed, omega_i = reference.assumed_stiffness, reference.integral_rate
-    tol_track = reference.tracking_tolerance
-    surface_est = float(zs[0])
-    jump = _kernel.bouc_wen_jump.py_func if hasattr(_kernel.bouc_wen_jump, "py_func") \
-        else _kernel.bouc_wen_jump
-    from ..estimation._kernels import vso_run
-    vso_py = vso_run.py_func
-    q1 = np.empty(1)
-    o1 = np.empty((1, 2))
-
-    def vso(state, q, dt, k0, k1, k2):
-        q1[0] = q
-        vso_py(q1, state, dt, k0, k1, k2, o1)
-        return o1[0, 1]
-    if sample.code == CALLABLE:
-        solve = sample.solve
-    else:
-        sp = sample.parameters()
-        solve_c = _kernel.solve_contact.py_func
-
-        def solve(ds, rs, al, be):
-            return solve_c(sample.code, sp[0], sp[1], ds, rs, al, be)
-    if filt is not None:
-        Ae, Be, ce, de = filt.Ad, filt.Bd, filt.C[0], filt.D[0]
-        xe = np.zeros(Ae.shape[0])
-    if pred is not None:
-        Ap, Bp, cpr, dpr = pred.Ad, pred.Bd, pred.C[0], pred.D[0]
-    x = x0.copy()
-    obs1 = np.zeros(2)
-    obs2 = np.zeros(2)
-    f = 0.0
-    u = u0
-    h = 0.0
-    z_int = 0.0
-    v_hold = 0.0
-    a_hold = x[ia]
-    obs1[0] = x[ia]
-    in_contact = False
-    for k in range(fd.shape[0]):
-        vtrue = P.DV * f + float(P.cV @ x)
-        wl = P.DW * f + float(P.cW @ x)
-        a_true = x[ia]
-        vm = vtrue + v_noise[k]
-        if v_lsb > 0.0:
-            vm = v_lsb * math.floor(vm / v_lsb + 0.5)
-        am = a_true + a_noise[k]
-        if a_lsb > 0.0:
-            am = a_lsb * math.floor(am / a_lsb + 0.5)
-        drop = 0.0
-        v_missing = drop_v[k] or not math.isfinite(vm)
-        if v_missing:
-            vm = v_hold
-            events[2] += 1
-            drop = 1.0
-        else:
-            v_hold = vm
-        a_missing = drop_a[k] or not math.isfinite(am)
-        if a_missing:
-            am = a_hold
-            events[3] += 1
-            drop = 1.0
-        else:
-            a_hold = am
-        sb = -(am - base_ref)
-        if controller_step is not None:
-            u_ext, fh = controller_step(math.nan if v_missing else vm,
-                                        math.nan if a_missing else am, fd[k], fd1[k], fd2[k])
-            fh = float(fh)
-        elif filt is not None and v_missing and pred is not None:
-            fh = float(dpr[1] * sb + cpr @ xe)
-            xe = Ap @ xe + Bp[:, 1] * sb
-        elif filt is not None:
-            fh = float(de[0] * vm + de[1] * sb + ce @ xe)
-            xe = Ae @ xe + Be[:, 0] * vm + Be[:, 1] * sb
-        else:
-            fh = float(estimator.update(vm, sb))
-        comp = 1.0 / k_assumed + 1.0 / k_c
-        a_d = surface_est + fd[k] / k_assumed + fh / k_c + z_int
-        clamp = False
-        if a_d > travel_hi:
-            a_d = travel_hi
-            clamp = True
-        elif a_d < travel_lo:
-            a_d = travel_lo
-            clamp = True
-        a_d1 = fd1[k] * comp
-        a_d2 = fd2[k] * comp
-        ferr = fd[k] - fh
-        sat_prev = (u >= u_hi and ferr > 0.0) or (u <= u_lo and ferr < 0.0)
-        if clamp or sat_prev or abs(am - a_d) > tol_track:
-            events[7] += 1
-        else:
-            z_int += dt * omega_i * ferr / k_assumed
-        vel = vso(obs1, am, dt, cp[4], cp[5], cp[6])
-        accel = vso(obs2, vel, dt, cp[7], cp[8], cp[9])
-        u_prev = u
-        if controller_step is not None:
-            u = float(u_ext)
-            if u >= u_hi or u <= u_lo:
-                events[0] += 1
-        elif ctrl_code == _kernel.MRCPE:
-            lam = cp[0]
-            e = am - a_d
-            ed = vel - a_d1
-            s = ed + lam * e
-            fn = -cp[10] * vel - cp[11] * am
-            psi = accel - fn - cp[3] * u_prev
-            sat = min(max(s / cp[2], -1.0), 1.0)
-            u = (a_d2 - fn - psi - lam * ed - cp[1] * sat) / cp[3]
-        else:
-            e = a_d - am
-            ui = cp[2] + dt * cp[1] * e
-            u = cp[0] * e + ui
-            if not ((u > u_hi and e > 0.0) or (u < u_lo and e < 0.0)):
-                cp[2] = ui
-        if u > u_hi:
-            u = u_hi
-            events[0] += 1
-        elif u < u_lo:
-            u = u_lo
-            events[0] += 1
-        if not math.isfinite(u):
-            u = u_prev
-        h = jump(h, u - u_prev, *bw)
-        v_drive = stage.gain * u - h
-        rec[:, k] = (f, fh, a_true, am, u, wl, a_d, vm, h, drop, a_true - wl - zs[k * n_sub],
-                     vel, accel, vtrue)
-        if fd[k] > 0.0 and f <= 0.0:
-            events[5] += 1
-        for j in range(n_sub):
-            m = k * n_sub + j
-            xs = P.Phi @ x + P.gv * v_drive + P.g0 * f
-            dstar = xs[ia] - zs[m + 1] - float(P.cW @ xs)
-            rstar = xs[iad] - zsd[m + 1] + P.DW * f / h_sub - float(P.cWd @ xs)
-            f_new = float(solve(dstar, rstar, P.alpha, P.beta))
-            x = xs + P.g1 * f_new
-            if in_contact and f_new <= 0.0 and fd[k] > 0.0:
-                events[4] += 1
-            in_contact = f_new > 0.0
-            f = f_new
-            if x[ia] > travel_hi:
-                x[ia] = travel_hi
-                if x[iad] > 0.0:
-                    x[iad] = 0.0
-                events[1] += 1
-            elif x[ia] < travel_lo:
-                x[ia] = travel_lo
-                if x[iad] < 0.0:
-                    x[iad] = 0.0
-                events[1] += 1
-        if not (math.isfinite(f) and math.isfinite(fh) and np.all(np.isfinite(x))):
-            events[6] = k
-            return
-    events[6] = -1

@@ -15,9 +15,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Mapping, Sequence
 
-import numpy as np
-
-from ..errors import InputError
 from .arrays import ArrayWriter, stream_format
 from .jsonio import document, dumps, to_jsonable, version_info
 from .naming import key, label_key, snake_keys, unit_suffix
@@ -31,9 +28,7 @@ __all__ = ["ArrayWriter", "Column", "Outputs", "Schema", "Table", "Transaction",
            "handle_termination", "key", "label_key", "parse_units_option", "read_groups",
            "read_table", "sidecar_path", "snake_keys", "stream_format", "to_frame",
            "to_jsonable", "unit_suffix",
-           "version_info", "write_csv", "write_json", "read_csv", "CSVError"]
-
-CSVError = InputError  # the name estimation.recorded still uses; the same class
+           "version_info", "write_csv", "write_json"]
 
 
 def atomic_write_text(path, text: str) -> Path:
@@ -61,30 +56,3 @@ def write_csv(path, columns: Mapping[str, Sequence], units: Mapping[str, str] | 
     with outs.transaction() as tx:
         _write_csv_file(tx.path(target), columns, units)
     return Path(path)
-
-
-def read_csv(path) -> dict[str, np.ndarray]:
-    """Every column of a CSV by its header cell, as floats (no unit handling).
-
-    The low-level reader :mod:`piezocantilever.control.loop` and
-    :mod:`piezocantilever.estimation.recorded` still use; new code reads
-    through :func:`read_table` with a schema.
-    """
-    from .tables import _check_readable, _parse_rows, _read_text
-    p = Path(path)
-    _check_readable(p)
-    text = _read_text(p, str(path))
-    import csv
-    body = [(i, ln) for i, ln in enumerate(text.splitlines(), start=1)
-            if ln.strip() and not ln.lstrip().startswith("#")]
-    if not body:
-        raise InputError(f"CSV file {str(path)!r} is empty")
-    header = [h.strip() for h in next(csv.reader([body[0][1]]))]
-    if len(set(header)) != len(header):
-        raise InputError(f"{path}: duplicate column names in header {header}")
-    if len(body) < 2:
-        raise InputError(f"{path}: has a header but no data rows")
-    rows = [ln for _, ln in body[1:]]
-    cells = _parse_rows(rows, header, list(range(len(header))), [i for i, _ in body[1:]],
-                        str(path))
-    return {h: cells[j] for j, h in enumerate(header)}
