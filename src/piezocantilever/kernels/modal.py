@@ -130,9 +130,51 @@ def modal_form(Ad: np.ndarray, Bd: np.ndarray, C: np.ndarray, D: np.ndarray) -> 
                      D=np.asarray(D, dtype=float), condition=cond)
 
 
-def _split(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    return (np.ascontiguousarray(np.real(z), dtype=float),
-            np.ascontiguousarray(np.imag(z), dtype=float))
+def _parts(a) -> tuple[np.ndarray, np.ndarray]:
+    """Real and imaginary parts of a complex array, each C-ordered."""
+    a = np.asarray(a, dtype=complex)
+    return np.ascontiguousarray(a.real), np.ascontiguousarray(a.imag)
+
+
+def _as_inputs(u, n_inputs: int) -> tuple[np.ndarray, ...]:
+    """The inputs as a tuple of 1-D float64 arrays of equal length, without
+    copying any that already are (the rows of a C-ordered 2-D array are)."""
+    if isinstance(u, (list, tuple)):
+        rows = tuple(np.ascontiguousarray(r, dtype=float) for r in u)
+        if len(rows) != n_inputs or any(r.ndim != 1 for r in rows) \
+                or len({r.shape[0] for r in rows}) > 1:
+            raise ParameterError(
+                f"inputs are {len(rows)} arrays of shapes {[r.shape for r in rows]}, "
+                f"expected {n_inputs} 1-D arrays of one length")
+        return rows
+    u = np.asarray(u, dtype=float)
+    if u.ndim != 2 or u.shape[0] != n_inputs:
+        raise ParameterError(f"inputs have shape {u.shape}, expected "
+                             f"({n_inputs}, n_samples) or a sequence of {n_inputs} arrays")
+    return tuple(np.ascontiguousarray(r) for r in u)
+
+
+def _first_nonuniform(t: np.ndarray, dt: float, tol: float, chunk: int = 1 << 16) -> int:
+    """First k with |t[k+1] - t[k] - dt| > tol, or -1: in chunks, so that
+    no temporary is larger than ``chunk`` samples."""
+    for a in range(0, max(len(t) - 1, 0), chunk):
+        d = np.diff(t[a:a + chunk + 1])
+        bad = ~(np.abs(d - dt) <= tol)
+        if bad.any():
+            return a + int(np.argmax(bad))
+    return -1
+
+
+def _first_nonfinite(inputs, chunk: int = 1 << 16) -> int:
+    """First sample at which any input is not finite, or -1 (chunked)."""
+    n = len(inputs[0]) if inputs else 0
+    for a in range(0, n, chunk):
+        bad = np.zeros(min(chunk, n - a), dtype=bool)
+        for r in inputs:
+            bad |= ~np.isfinite(r[a:a + chunk])
+        if bad.any():
+            return a + int(np.argmax(bad))
+    return -1
 
 
 class Simulator:
@@ -140,6 +182,12 @@ class Simulator:
 
     Outputs of successive :meth:`run` calls, concatenated, equal the outputs
     of one call on the concatenated inputs, bit for bit.
+
+    The modal loop keeps the states as structure of arrays and folds the
+    output weights into the states: each mode's coordinate is scaled by
+    its weight in the first output row (zeta_i = g_0i z_i), so that output
+    costs one addition per mode and every other output one complex
+    product (docs/theory.md section 10.2).
 
     Parameters
     ----------
@@ -173,7 +221,8 @@ class Simulator:
         self.C = np.ascontiguousarray(C, dtype=float)
         self.D = np.ascontiguousarray(D, dtype=float)
         n = self.Ad.shape[0]
-        if self.Ad.shape != (n, n) or self.Bd.shape[0] != n or self.C.shape[1] != n \
+        if self.Ad.ndim != 2 or self.Bd.ndim != 2 or self.C.ndim != 2 or self.D.ndim != 2 \
+                or self.Ad.shape != (n, n) or self.Bd.shape[0] != n or self.C.shape[1] != n \
                 or self.D.shape != (self.C.shape[0], self.Bd.shape[1]):
             raise ParameterError(
                 f"inconsistent discrete model shapes Ad{self.Ad.shape} Bd{self.Bd.shape} "
@@ -181,8 +230,11 @@ class Simulator:
         x0 = np.zeros(n) if x0 is None else np.asarray(x0, dtype=float)
         if x0.shape != (n,):
             raise ParameterError(f"initial state has shape {x0.shape}, expected ({n},)")
+        if not np.all(np.isfinite(x0)):
+            raise ParameterError("initial state holds non-finite values")
         self.n_states, self.n_inputs, self.n_outputs = n, self.Bd.shape[1], self.C.shape[0]
         self.states = bool(states)
+        self.rows = self.n_outputs + (n if self.states else 0)
         self.samples = 0
         form = None if method == "dense" or n == 0 else modal_form(self.Ad, self.Bd,
                                                                   self.C, self.D)
@@ -194,33 +246,47 @@ class Simulator:
         use_modal = form is not None and (method == "modal" or form.condition < COND_LIMIT)
         self.method = "modal" if use_modal else "dense"
         self.form = form
+        Dx = np.vstack([self.D, np.zeros((n, self.n_inputs))]) if self.states else self.D
+        self._d = np.ascontiguousarray(Dx)
         if use_modal:
-            self._mr, self._mi = _split(form.mu)
-            z0 = form.Vinv @ x0
-            if self.n_outputs == 1 and not self.states and np.all(form.G[0] != 0):
-                # fold the output weights into states and input weights (a mode
-                # the output does not see stays unfolded, so that its state
-                # can still be carried and reported)
-                self._folded = True
-                self._wr, self._wi = _split(form.G[0][:, None] * form.W)
-                self._zr, self._zi = _split(form.G[0] * z0)
-                self._d = np.ascontiguousarray(self.D[0])
-            else:
-                self._folded = False
-                self._wr, self._wi = _split(form.W)
-                G = np.vstack([form.G, form.V]) if self.states else form.G
-                self._gr, self._gi = _split(G)
-                Dx = np.vstack([self.D, np.zeros((n, self.n_inputs))]) if self.states \
-                    else self.D
-                self._d = np.ascontiguousarray(Dx)
-                self._zr, self._zi = _split(z0)
+            self._setup_modal(form, x0)
         else:
             self._x = x0.copy()
             self._scratch = np.empty(n)
             self._Cx = np.ascontiguousarray(np.vstack([self.C, np.eye(n)])) if self.states \
                 else self.C
-            self._Dx = np.ascontiguousarray(
-                np.vstack([self.D, np.zeros((n, self.n_inputs))])) if self.states else self.D
+
+    def _setup_modal(self, form: ModalForm, x0: np.ndarray) -> None:
+        G = np.vstack([form.G, form.V]) if self.states else form.G
+        n_m = form.mu.shape[0]
+        g0 = G[0] if G.shape[0] else np.zeros(n_m, complex)
+        # scale each mode by its weight in the first output row; a mode that
+        # row does not see keeps scale 1 (and the row is then not folded)
+        self._fold = bool(G.shape[0] and np.all(g0 != 0))
+        c = np.where(g0 != 0, g0, 1.0).astype(complex)
+        H = G / c[None, :]
+        # an output that sees a mode in phase with the first row (any two
+        # deflection or strain outputs of a beam mode) has a real ratio, up
+        # to the rounding of the complex division: make it exactly real, so
+        # that the loop spends one multiply, not four, on it
+        H.imag[np.abs(H.imag) <= 8 * np.finfo(float).eps * np.abs(H)] = 0.0
+        if self._fold:
+            H[0] = 1.0
+        W = c[:, None] * form.W
+
+        from ._jit import LANES
+        n_p = -(-n_m // LANES) * LANES  # padding modes: mu = 0, no weights
+
+        def pad(a):  # (..., n_m) complex -> (..., n_g, LANES) real and imaginary
+            out = np.zeros(a.shape[:-1] + (n_p,), complex)
+            out[..., :n_m] = a
+            return _parts(out.reshape(a.shape[:-1] + (n_p // LANES, LANES)))
+
+        self._c = c
+        self._mr, self._mi = pad(form.mu)
+        self._wr, self._wi = pad(W.T)
+        self._hr, self._hi = pad(H)
+        self._zr, self._zi = pad(c * (form.Vinv @ x0))
 
     @classmethod
     def from_discrete(cls, dm, **options) -> "Simulator":
@@ -232,13 +298,21 @@ class Simulator:
         """The state x[k] the next chunk starts from, shape (n_states,)."""
         if self.method == "dense":
             return self._x.copy()
-        z = self._zr + 1j * self._zi
-        if self._folded:
-            z = z / self.form.G[0]
+        n_m = self._c.shape[0]
+        z = (self._zr.ravel()[:n_m] + 1j * self._zi.ravel()[:n_m]) / self._c
         return np.real(self.form.V @ z)
 
-    def run(self, u) -> tuple[np.ndarray, np.ndarray | None]:
-        """Advance over the inputs ``u`` of shape (n_inputs, n_chunk).
+    def run(self, u, *, out=None) -> tuple[np.ndarray, np.ndarray | None]:
+        """Advance over the inputs ``u``.
+
+        Parameters
+        ----------
+        u : array_like, shape (n_inputs, n_chunk), or a sequence of n_inputs
+            arrays of shape (n_chunk,)
+            Separate arrays are read where they are, never stacked.
+        out : ndarray, shape (n_outputs [+ n_states], n_chunk), optional
+            float64, C-ordered: the outputs (then the states) are written
+            there instead of into a new array.
 
         Returns
         -------
@@ -246,26 +320,59 @@ class Simulator:
         x : ndarray, shape (n_states, n_chunk), or None unless ``states``
             x[:, k] is the state at the chunk's sample k (before its input).
         """
-        from . import _jit
-        u = np.ascontiguousarray(u, dtype=float)
-        if u.ndim != 2 or u.shape[0] != self.n_inputs:
-            raise ParameterError(f"inputs have shape {u.shape}, expected "
-                                 f"({self.n_inputs}, n_samples)")
-        m = u.shape[1]
-        rows = self.n_outputs + (self.n_states if self.states else 0)
-        if self.method == "modal" and self._folded:
-            y1 = np.empty(m)
-            _jit.modal_folded(self._mr, self._mi, self._wr, self._wi, self._d,
-                              self._zr, self._zi, u, y1)
-            out = y1[None, :]
-        elif self.method == "modal":
-            out = np.empty((rows, m))
-            _jit.modal_general(self._mr, self._mi, self._wr, self._wi, self._gr, self._gi,
-                               self._d, self._zr, self._zi, u, out)
-        else:
-            out = np.empty((rows, m))
-            _jit.dense(self.Ad, self.Bd, self._Cx, self._Dx, self._x, u, out, self._scratch)
-        self.samples += m
+        inputs = _as_inputs(u, self.n_inputs)
+        m = inputs[0].shape[0] if inputs else 0
+        y = self.output_buffer(m, out)
+        bad, _ = self.advance(inputs, y)
+        if bad >= 0:
+            raise ParameterError(f"inputs hold a non-finite value at sample "
+                                 f"{self.samples + bad} of the run")
         if self.states:
-            return out[: self.n_outputs], out[self.n_outputs:]
-        return out, None
+            return y[: self.n_outputs], y[self.n_outputs:]
+        return y, None
+
+    def output_buffer(self, m: int, out=None) -> np.ndarray:
+        """``out`` checked (float64, C order, shape (rows, m)), or a new array."""
+        if out is None:
+            return np.empty((self.rows, m))
+        if not isinstance(out, np.ndarray) or out.dtype != np.float64 \
+                or not out.flags.c_contiguous or not out.flags.writeable \
+                or out.shape != (self.rows, m):
+            desc = (f"{out.dtype} array of shape {out.shape}" if isinstance(out, np.ndarray)
+                    else type(out).__name__)
+            raise ParameterError(f"out is a {desc}, expected a writeable C-ordered float64 "
+                                 f"array of shape ({self.rows}, {m})")
+        return out
+
+    def advance(self, inputs: tuple, y: np.ndarray, *, t=None, dt: float = 0.0,
+                tol: float = 0.0) -> tuple[int, int]:
+        """The loop itself: advance over ``inputs`` (from :func:`_as_inputs`)
+        writing ``y`` (from :meth:`output_buffer`); with ``t`` also check
+        that every step of ``t`` is ``dt`` within ``tol``.
+
+        Returns the first sample with a non-finite input and the first step
+        off the grid, each -1 when none; the state is then undefined.
+        """
+        from . import _jit
+        m = y.shape[1]
+        if self.method == "modal":
+            first = inputs[0] if inputs else np.empty(m)
+            slots = (inputs + (first,) * 4)[:4]
+            ux = np.ascontiguousarray(np.vstack(inputs[4:])) if len(inputs) > 4 else _EMPTY2
+            tt = _EMPTY1 if t is None else t
+            bad_u, bad_t = _jit.modal(self._mr, self._mi, self._wr, self._wi, self._hr,
+                                      self._hi, self._d, int(self._fold), self._zr, self._zi,
+                                      *slots, ux, tt, np.array([dt, tol]), y, 0)
+        else:
+            bad_t = -1 if t is None else _first_nonuniform(t, dt, tol)
+            bad_u = _first_nonfinite(inputs)
+            if bad_u < 0 and bad_t < 0:
+                u = np.vstack(inputs) if inputs else np.zeros((0, m))
+                _jit.dense(self.Ad, self.Bd, self._Cx, self._d, self._x, u, y, self._scratch)
+        if bad_u < 0 and bad_t < 0:
+            self.samples += m
+        return int(bad_u), int(bad_t)
+
+
+_EMPTY1 = np.empty(0)
+_EMPTY2 = np.empty((0, 0))

@@ -11,6 +11,7 @@ coincident modes) the dense recursion runs instead (docs/theory.md section 10).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -29,15 +30,16 @@ class SimulationResult:
         Sample instants [s].
     y : ndarray, shape (n_outputs, n_time)
         Outputs, named by ``output_names`` (SI units, see ``output_units``).
-    u : ndarray, shape (n_inputs, n_time)
-        Inputs held constant over each sample interval (ZOH).
+    inputs : tuple of ndarray or None, one per input
+        The inputs as given, shape (n_time,) each, held constant over each
+        sample interval (ZOH); None for an input left out (zero).
     x : ndarray, shape (n_states, n_time), or None
         States, when requested.
     """
 
     t: np.ndarray
     y: np.ndarray
-    u: np.ndarray
+    inputs: tuple
     x: np.ndarray | None
     output_names: tuple[str, ...]
     input_names: tuple[str, ...]
@@ -46,6 +48,16 @@ class SimulationResult:
     model_name: str = ""
     extra: dict = field(default_factory=dict)
 
+    def _input(self, i: int) -> np.ndarray:
+        v = self.inputs[i]
+        return np.zeros(len(self.t)) if v is None else v
+
+    @cached_property
+    def u(self) -> np.ndarray:
+        """The inputs stacked, shape (n_inputs, n_time) (a copy, made on first use)."""
+        return np.vstack([self._input(i) for i in range(len(self.input_names))]) \
+            if self.input_names else np.zeros((0, len(self.t)))
+
     def __getitem__(self, name: str) -> np.ndarray:
         """A signal by name (an output, an input, or ``"time"``), shape (n_time,)."""
         if name == "time":
@@ -53,7 +65,7 @@ class SimulationResult:
         if name in self.output_names:
             return self.y[self.output_names.index(name)]
         if name in self.input_names:
-            return self.u[self.input_names.index(name)]
+            return self._input(self.input_names.index(name))
         if name in self.extra:
             return self.extra[name]
         raise KeyError(f"no signal {name!r}; have time, {', '.join(self.output_names)}, "
@@ -63,7 +75,7 @@ class SimulationResult:
         """All signals as named columns: time, outputs, inputs, extras."""
         cols = {"time": self.t}
         cols.update({n: self.y[i] for i, n in enumerate(self.output_names)})
-        cols.update({n: self.u[i] for i, n in enumerate(self.input_names)})
+        cols.update({n: self._input(i) for i, n in enumerate(self.input_names)})
         cols.update(self.extra)
         return cols
 
@@ -78,9 +90,10 @@ class SimulationResult:
         return plot_simulation(self, outputs=outputs, ax=ax)
 
 
-def run_discrete(dm: DiscreteModel, u: np.ndarray, *, x0=None,
+def run_discrete(dm: DiscreteModel, u, *, x0=None,
                  return_states: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
-    """Run a discrete model over inputs ``u`` of shape (n_inputs, n_time).
+    """Run a discrete model over inputs ``u`` of shape (n_inputs, n_time)
+    (or a sequence of n_inputs arrays of shape (n_time,)).
 
     The recursion runs in a compiled loop in modal coordinates, or densely
     when the eigenvectors are ill-conditioned
@@ -94,73 +107,138 @@ def run_discrete(dm: DiscreteModel, u: np.ndarray, *, x0=None,
     x : ndarray, shape (n_states, n_time), or None unless ``return_states``
     """
     from ..kernels.modal import Simulator
-    u = np.asarray(u, dtype=float)
     sim = Simulator.from_discrete(dm, x0=x0, states=return_states)
     return sim.run(u)
 
 
-def _uniform_dt(t: np.ndarray) -> float:
+_UNIFORM = 1e-6  # relative tolerance of a uniform time step
+
+
+def _time_step(t: np.ndarray) -> float:
+    """The step of a uniform time vector from its ends; every step is
+    checked against it inside the compiled loop (:func:`_raise_time`)."""
     if t.ndim != 1 or len(t) < 2:
-        raise ParameterError("time vector must be 1-D with at least 2 samples")
-    with np.errstate(over="ignore", invalid="ignore"):
-        suspect = not np.isfinite(t.sum())  # cheap; see simulate_linear
-    if suspect and not np.all(np.isfinite(t)):
+        raise ParameterError(f"time vector must be 1-D with at least 2 samples, got shape "
+                             f"{t.shape}")
+    dt = (t[-1] - t[0]) / (len(t) - 1)
+    if not np.isfinite(dt):
         raise ParameterError("time vector holds non-finite values")
-    d = np.diff(t)
-    dt = float(np.mean(d))
-    # min and max instead of whole-array temporaries: at 1e6 samples and more
-    # the temporaries' page faults cost more than the simulation itself;
-    # max |d - dt| = max(d_max - dt, dt - d_min) (rounding is monotonic)
-    lo, hi = float(d.min()), float(d.max())
-    if dt <= 0 or lo <= 0:
-        i = int(np.argmax(d <= 0))
+    if dt <= 0:
+        _raise_time(t, dt, 0.0)
+    return float(dt)
+
+
+def _raise_time(t: np.ndarray, dt: float, tol: float) -> None:
+    from ..kernels.modal import _first_nonuniform
+    i = _first_nonuniform(t, dt, tol)
+    i = max(i, 0)
+    d = t[i + 1] - t[i]
+    if not np.isfinite(t[i]) or not np.isfinite(t[i + 1]):
+        raise ParameterError(f"time vector holds non-finite values (t[{i}] = {t[i]!r} s, "
+                             f"t[{i + 1}] = {t[i + 1]!r} s)")
+    if d <= 0 or dt <= 0:
         raise ParameterError(f"time must increase: t[{i + 1}] = {t[i + 1]!r} s follows "
                              f"t[{i}] = {t[i]!r} s")
-    if max(hi - dt, dt - lo) > 1e-6 * dt:
-        i = int(np.argmax(np.abs(d - dt)))
-        raise ParameterError(f"time is not uniformly sampled: step {i} is {d[i]!r} s, "
-                             f"the mean step is {dt!r} s")
-    return dt
+    raise ParameterError(f"time is not uniformly sampled: step {i} is {d!r} s, "
+                         f"the mean step is {dt!r} s")
 
 
-def simulate_linear(model: LinearModel, t, u, *, x0=None,
-                    return_states: bool = False) -> SimulationResult:
+def _output_rows(model: LinearModel, outputs) -> list[int]:
+    if outputs is None:
+        return list(range(model.n_outputs))
+    if isinstance(outputs, str):
+        raise ParameterError(f"outputs = {outputs!r} must be a list of output names, "
+                             f"e.g. [{outputs!r}]")
+    rows = [model.output_index(o) for o in outputs]
+    if not rows:
+        raise ParameterError("outputs = [] selects no output")
+    return rows
+
+
+def simulate_linear(model: LinearModel, t, u, *, outputs=None, x0=None,
+                    return_states: bool = False, out=None) -> SimulationResult:
     """Simulate any :class:`LinearModel` on uniform samples ``t`` with ZOH inputs.
+
+    The model is discretised exactly (docs/theory.md section 10.1) and run
+    in modal coordinates by one compiled loop, which also checks, as it
+    goes, that the inputs are finite and the time steps uniform (no
+    full-size temporaries).
 
     Parameters
     ----------
     model : LinearModel
     t : array_like, shape (n_time,)
-        Uniform sample instants [s].
-    u : array_like, shape (n_inputs, n_time)
+        Uniform sample instants [s] (steps equal within 1e-6 relative).
+    u : array_like, shape (n_inputs, n_time), or a sequence of n_inputs
+        arrays of shape (n_time,)
+        Inputs held over each sample. Separate arrays are read in place,
+        never stacked.
+    outputs : sequence of str, optional
+        Names of the outputs to compute, in this order (all when omitted);
+        an output left out costs nothing.
+    x0 : array_like, shape (n_states,), optional
+        Initial state (zero when omitted).
+    return_states : bool
+        Also return the states.
+    out : ndarray, shape (n_outputs [+ n_states], n_time), optional
+        float64, C-ordered: the outputs (then the states) are written
+        there, and ``y`` (and ``x``) of the result are views of it.
+
+    Returns
+    -------
+    SimulationResult
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from piezocantilever import presets
+    >>> from piezocantilever.models import dpm
+    >>> m = dpm(presets.prc400(), 2).realization
+    >>> t = np.arange(1000) * 1e-7
+    >>> r = simulate_linear(m, t, [np.zeros(1000), np.full(1000, 1e-7)],
+    ...                     outputs=["voltage"])
+    >>> r.y.shape
+    (1, 1000)
     """
-    t = np.asarray(t, dtype=float)
-    dt = _uniform_dt(t)
-    u = np.atleast_2d(np.asarray(u, dtype=float))
-    if u.shape != (model.n_inputs, len(t)):
-        raise ParameterError(f"inputs have shape {u.shape}, expected "
-                             f"({model.n_inputs}, {len(t)})")
-    # a NaN or inf anywhere makes the sum non-finite; only then (or on an
-    # overflow of the sum) is the elementwise check, with its large
-    # temporary, needed
-    with np.errstate(over="ignore", invalid="ignore"):
-        suspect = not np.isfinite(u.sum())
-    if suspect and not np.all(np.isfinite(u)):
-        k = int(np.argmax(~np.all(np.isfinite(u), axis=0)))
-        raise ParameterError(f"inputs hold a non-finite value at sample {k} (t = {t[k]!r} s)")
-    y, xs = run_discrete(model.discretize(dt), u, x0=x0, return_states=return_states)
-    return SimulationResult(t=t, y=y, u=u, x=xs, output_names=model.output_names,
-                            input_names=model.input_names, output_units=model.output_units,
-                            input_units=model.input_units, model_name=model.name)
+    from ..kernels.modal import Simulator, _as_inputs
+    t = np.ascontiguousarray(t, dtype=float)
+    dt = _time_step(t)
+    n = len(t)
+    rows = _output_rows(model, outputs)
+    inputs = _as_inputs(u, model.n_inputs)
+    if inputs and inputs[0].shape[0] != n:
+        raise ParameterError(f"inputs have {inputs[0].shape[0]} samples, the time vector "
+                             f"{n}")
+    dm = model.discretize(dt)
+    sim = Simulator(Ad=dm.Ad, Bd=dm.Bd, C=dm.C[rows], D=dm.D[rows], x0=x0,
+                    states=return_states)
+    y = sim.output_buffer(n, out)
+    tol = _UNIFORM * dt
+    bad_u, bad_t = sim.advance(inputs, y, t=t, dt=dt, tol=tol)
+    if bad_t >= 0:
+        _raise_time(t, dt, tol)
+    if bad_u >= 0:
+        j = next(j for j, r in enumerate(inputs) if not np.isfinite(r[bad_u]))
+        raise ParameterError(f"input {model.input_names[j]!r} holds a non-finite value "
+                             f"{inputs[j][bad_u]!r} at sample {bad_u} (t = {t[bad_u]!r} s)")
+    p = len(rows)
+    return SimulationResult(
+        t=t, y=y[:p], inputs=inputs, x=y[p:] if return_states else None,
+        output_names=tuple(model.output_names[r] for r in rows),
+        input_names=model.input_names,
+        output_units=tuple(model.output_units[r] for r in rows) if model.output_units else (),
+        input_units=model.input_units, model_name=model.name)
 
 
-def simulate(model, t, *, force=None, base_acceleration=None, x0=None,
-             return_states: bool = False, field_points=None) -> SimulationResult:
+def simulate(model, t, *, force=None, base_acceleration=None, outputs=None, x0=None,
+             return_states: bool = False, field_points=None, out=None) -> SimulationResult:
     """Simulate a :class:`~piezocantilever.models.CantileverModel`.
 
     The force and base acceleration are held constant over each sample
     interval (ZOH), which the two-input realisation treats exactly
-    (module docstring of :mod:`piezocantilever.models.cantilever`).
+    (module docstring of :mod:`piezocantilever.models.cantilever`). An
+    input left out is zero and costs nothing; the ones given are read in
+    place (no copy when they are float64 and contiguous).
 
     Parameters
     ----------
@@ -171,28 +249,55 @@ def simulate(model, t, *, force=None, base_acceleration=None, x0=None,
         Tip force f [N]; zero when omitted.
     base_acceleration : array_like, shape (n_time,), optional
         Base acceleration S'' [m/s^2]; zero when omitted.
+    outputs : sequence of str, optional
+        Outputs to compute (``voltage``, ``tip_deflection``, ``w@x``; all
+        when omitted), as in :func:`simulate_linear`.
+    x0 : array_like, shape (n_states,), optional
+        Initial state of :attr:`~CantileverModel.realization`.
+    return_states : bool
     field_points : array_like, shape (n_x,), optional
         Positions x [m]: adds ``extra["w_field"]`` of shape (n_x, n_time),
         the deflection field w(x, t).
+    out : ndarray, optional
+        Output buffer, as in :func:`simulate_linear`.
 
     Returns
     -------
     SimulationResult
-        Outputs ``voltage`` [V], ``tip_deflection`` [m], ``w@x`` [m]; inputs
-        ``base_acceleration`` [m/s^2] and ``force`` [N].
+        Outputs ``voltage`` [V], ``tip_deflection`` [m], ``w@x`` [m] (or
+        those asked for); inputs ``base_acceleration`` [m/s^2] and
+        ``force`` [N].
     """
-    t = np.asarray(t, dtype=float)
-    n = len(t)
-    f = np.zeros(n) if force is None else np.broadcast_to(np.asarray(force, float), (n,))
-    a = np.zeros(n) if base_acceleration is None else \
-        np.broadcast_to(np.asarray(base_acceleration, float), (n,))
+    t = np.ascontiguousarray(t, dtype=float)
+    n = len(t) if t.ndim == 1 else 0
+    real = model.realization
+    given = {}
+    for name, v in (("base_acceleration", base_acceleration), ("force", force)):
+        if v is not None:
+            v = np.asarray(v, dtype=float)
+            if v.ndim == 0:
+                v = np.full(n, float(v))
+            if v.shape != (n,):
+                raise ParameterError(f"{name} has shape {v.shape}, expected ({n},) like "
+                                     "the time vector")
+            given[name] = v
+    if not given:  # the free response: one zero input keeps the loop's shapes
+        given["force"] = np.zeros(n)
+    if outputs is not None and not isinstance(outputs, str):
+        from .cantilever import _output_key
+        outputs = [_output_key(o) for o in outputs]
     want_states = return_states or field_points is not None
-    res = simulate_linear(model.realization, t, np.vstack([a, f]), x0=x0,
-                          return_states=want_states)
+    sub = real.select(inputs=list(given))
+    res = simulate_linear(sub, t, list(given.values()), outputs=outputs, x0=x0,
+                          return_states=want_states, out=out)
     extra = {}
     if field_points is not None:
+        f = given.get("force") if force is not None else np.zeros(n)
         extra["w_field"] = model.deflection_field(field_points, res.x, f)
-    return SimulationResult(t=res.t, y=res.y, u=res.u, x=res.x if return_states else None,
-                            output_names=res.output_names, input_names=res.input_names,
-                            output_units=res.output_units, input_units=res.input_units,
+    inputs = (given.get("base_acceleration") if base_acceleration is not None else None,
+              given.get("force") if force is not None else None)
+    return SimulationResult(t=res.t, y=res.y, inputs=inputs,
+                            x=res.x if return_states else None,
+                            output_names=res.output_names, input_names=real.input_names,
+                            output_units=res.output_units, input_units=real.input_units,
                             model_name=model.name, extra=extra)
