@@ -53,12 +53,13 @@ def _modal(mr, mi, wr, wi, hr, hi, d, fold, zr, zi, u0, u1, u2, u3, ux, t, tol,
     deflection and strain output of a cantilever does) costs one multiply
     a mode.
 
-    Each block of :data:`BLOCK` samples runs in passes: the checks; the
-    drive terms sum_j w_ij u_j[k] (left to right over the inputs from 0,
-    the order of the plain loop) and the feedthrough; for each group, the
-    recursion over the block with the group's states in registers, one
-    SIMD lane per mode, recording the states; then each output, lane by
-    lane (lane l sums the modes l, l + 8, ... in order), the lanes added as
+    Each block of :data:`BLOCK` samples runs in passes: the checks and the
+    feedthrough; for each group, the recursion over the block with the
+    group's states in registers, one SIMD lane per mode, its drive terms
+    sum_j w_ij u_j[k] formed in the same loop (left to right over the
+    inputs, the order of the plain loop; the weights of inputs the model
+    lacks are zero, so four are always summed, exactly), recording the
+    states; then each output, lane by lane (lane l sums the modes l, l + 8, ... in order), the lanes added as
     a fixed tree, y = fd + (((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))).
     The order is fixed in the source, so a record split into chunks gives
     the same bits as one run; it is not the left-to-right order of a plain
@@ -69,17 +70,17 @@ def _modal(mr, mi, wr, wi, hr, hi, d, fold, zr, zi, u0, u1, u2, u3, ux, t, tol,
     ----------
     mr, mi : (n_g, LANES)
         mu_i.
-    wr, wi : (n_in, n_g, LANES)
-        Input weights.
+    wr, wi : (max(n_in, 4), n_g, LANES)
+        Input weights; rows n_in .. 3 are zero.
     hr, hi : (n_out, n_g, LANES)
         Output weights (row 0 unused when ``fold``).
     d : (n_out, n_in)
-        Feedthrough.
+        Feedthrough; it gives n_in.
     fold : int
     zr, zi : (n_g, LANES)
     u0, u1, u2, u3 : (n,)
-        Inputs 1-4 as separate arrays (no stacking; a slot past n_in is
-        any array of length n and is never read).
+        Inputs 1-4 as separate arrays (no stacking); a slot past n_in is any
+        finite array of length n (its weights are zero).
     ux : (n_in - 4, n)
         Inputs beyond the fourth (shape (0, 0) when there are none).
     t : (n,) or (0,)
@@ -98,12 +99,13 @@ def _modal(mr, mi, wr, wi, hr, hi, d, fold, zr, zi, u0, u1, u2, u3, ux, t, tol,
         loop stops before the block holding the first bad value.
     """
     n_g = mr.shape[0]
-    n_in = wr.shape[0]
+    n_in = d.shape[1]
     n_out = hr.shape[0]
     n = u0.shape[0]
     check_t = t.shape[0] > 0
     dt = tol[0]
     dtol = tol[1]
+    extra = n_in > 4
     pr = np.zeros((n_g, BLOCK, LANES))
     pi = np.zeros((n_g, BLOCK, LANES))
     sr = np.empty((n_g, BLOCK, LANES))
@@ -128,15 +130,19 @@ def _modal(mr, mi, wr, wi, hr, hi, d, fold, zr, zi, u0, u1, u2, u3, ux, t, tol,
                 for k in range(mt):
                     if not (abs((tb[k + 1] - tb[k]) - dt) <= dtol):
                         return -1, k0 + k
+        v0 = u0[k0:k0 + m]
+        v1 = u1[k0:k0 + m]
+        v2 = u2[k0:k0 + m]
+        v3 = u3[k0:k0 + m]
         for j in range(n_in):
             if j == 0:
-                uj = u0[k0:k0 + m]
+                uj = v0
             elif j == 1:
-                uj = u1[k0:k0 + m]
+                uj = v1
             elif j == 2:
-                uj = u2[k0:k0 + m]
+                uj = v2
             elif j == 3:
-                uj = u3[k0:k0 + m]
+                uj = v3
             else:
                 uj = ux[j - 4, k0:k0 + m]
             nbad = 0
@@ -146,55 +152,7 @@ def _modal(mr, mi, wr, wi, hr, hi, d, fold, zr, zi, u0, u1, u2, u3, ux, t, tol,
                 for k in range(m):
                     if not (abs(uj[k]) <= _BIG):
                         return k0 + k, -1
-            for gi in range(n_g):
-                w0, w1, w2, w3, w4, w5, w6, w7 = wr[j, gi, 0], wr[j, gi, 1], wr[j, gi, 2], wr[j, gi, 3], wr[j, gi, 4], wr[j, gi, 5], wr[j, gi, 6], wr[j, gi, 7]
-                p = pr[gi]
-                if j == 0:
-                    for k in range(m):
-                        v = uj[k]
-                        p[k, 0] = w0 * v
-                        p[k, 1] = w1 * v
-                        p[k, 2] = w2 * v
-                        p[k, 3] = w3 * v
-                        p[k, 4] = w4 * v
-                        p[k, 5] = w5 * v
-                        p[k, 6] = w6 * v
-                        p[k, 7] = w7 * v
-                else:
-                    for k in range(m):
-                        v = uj[k]
-                        p[k, 0] += w0 * v
-                        p[k, 1] += w1 * v
-                        p[k, 2] += w2 * v
-                        p[k, 3] += w3 * v
-                        p[k, 4] += w4 * v
-                        p[k, 5] += w5 * v
-                        p[k, 6] += w6 * v
-                        p[k, 7] += w7 * v
-                w0, w1, w2, w3, w4, w5, w6, w7 = wi[j, gi, 0], wi[j, gi, 1], wi[j, gi, 2], wi[j, gi, 3], wi[j, gi, 4], wi[j, gi, 5], wi[j, gi, 6], wi[j, gi, 7]
-                p = pi[gi]
-                if j == 0:
-                    for k in range(m):
-                        v = uj[k]
-                        p[k, 0] = w0 * v
-                        p[k, 1] = w1 * v
-                        p[k, 2] = w2 * v
-                        p[k, 3] = w3 * v
-                        p[k, 4] = w4 * v
-                        p[k, 5] = w5 * v
-                        p[k, 6] = w6 * v
-                        p[k, 7] = w7 * v
-                else:
-                    for k in range(m):
-                        v = uj[k]
-                        p[k, 0] += w0 * v
-                        p[k, 1] += w1 * v
-                        p[k, 2] += w2 * v
-                        p[k, 3] += w3 * v
-                        p[k, 4] += w4 * v
-                        p[k, 5] += w5 * v
-                        p[k, 6] += w6 * v
-                        p[k, 7] += w7 * v
+            # the feedthrough, left to right over the inputs
             for o in range(n_out):
                 a = d[o, j]
                 f = fd[o]
@@ -204,31 +162,107 @@ def _modal(mr, mi, wr, wi, hr, hi, d, fold, zr, zi, u0, u1, u2, u3, ux, t, tol,
                 else:
                     for k in range(m):
                         f[k] += a * uj[k]
+            if j >= 4:  # inputs beyond the fourth: their drive terms, summed here
+                for gi in range(n_g):
+                    w0, w1, w2, w3, w4, w5, w6, w7 = wr[j, gi, 0], wr[j, gi, 1], wr[j, gi, 2], wr[j, gi, 3], wr[j, gi, 4], wr[j, gi, 5], wr[j, gi, 6], wr[j, gi, 7]
+                    p = pr[gi]
+                    for k in range(m):
+                        v = uj[k]
+                        p[k, 0] += w0 * v
+                        p[k, 1] += w1 * v
+                        p[k, 2] += w2 * v
+                        p[k, 3] += w3 * v
+                        p[k, 4] += w4 * v
+                        p[k, 5] += w5 * v
+                        p[k, 6] += w6 * v
+                        p[k, 7] += w7 * v
+                    w0, w1, w2, w3, w4, w5, w6, w7 = wi[j, gi, 0], wi[j, gi, 1], wi[j, gi, 2], wi[j, gi, 3], wi[j, gi, 4], wi[j, gi, 5], wi[j, gi, 6], wi[j, gi, 7]
+                    p = pi[gi]
+                    for k in range(m):
+                        v = uj[k]
+                        p[k, 0] += w0 * v
+                        p[k, 1] += w1 * v
+                        p[k, 2] += w2 * v
+                        p[k, 3] += w3 * v
+                        p[k, 4] += w4 * v
+                        p[k, 5] += w5 * v
+                        p[k, 6] += w6 * v
+                        p[k, 7] += w7 * v
         for gi in range(n_g):
             a0, a1, a2, a3, a4, a5, a6, a7 = zr[gi, 0], zr[gi, 1], zr[gi, 2], zr[gi, 3], zr[gi, 4], zr[gi, 5], zr[gi, 6], zr[gi, 7]
             b0, b1, b2, b3, b4, b5, b6, b7 = zi[gi, 0], zi[gi, 1], zi[gi, 2], zi[gi, 3], zi[gi, 4], zi[gi, 5], zi[gi, 6], zi[gi, 7]
             r0, r1, r2, r3, r4, r5, r6, r7 = mr[gi, 0], mr[gi, 1], mr[gi, 2], mr[gi, 3], mr[gi, 4], mr[gi, 5], mr[gi, 6], mr[gi, 7]
             q0, q1, q2, q3, q4, q5, q6, q7 = mi[gi, 0], mi[gi, 1], mi[gi, 2], mi[gi, 3], mi[gi, 4], mi[gi, 5], mi[gi, 6], mi[gi, 7]
-            gr, gim, hsr, hsi = pr[gi], pi[gi], sr[gi], si[gi]
+            ext_r, ext_i, hsr, hsi = pr[gi], pi[gi], sr[gi], si[gi]
             for k in range(m):
                 hsr[k, 0], hsr[k, 1], hsr[k, 2], hsr[k, 3], hsr[k, 4], hsr[k, 5], hsr[k, 6], hsr[k, 7] = a0, a1, a2, a3, a4, a5, a6, a7
                 hsi[k, 0], hsi[k, 1], hsi[k, 2], hsi[k, 3], hsi[k, 4], hsi[k, 5], hsi[k, 6], hsi[k, 7] = b0, b1, b2, b3, b4, b5, b6, b7
-                c0 = (r0 * a0 - q0 * b0) + gr[k, 0]
-                c1 = (r1 * a1 - q1 * b1) + gr[k, 1]
-                c2 = (r2 * a2 - q2 * b2) + gr[k, 2]
-                c3 = (r3 * a3 - q3 * b3) + gr[k, 3]
-                c4 = (r4 * a4 - q4 * b4) + gr[k, 4]
-                c5 = (r5 * a5 - q5 * b5) + gr[k, 5]
-                c6 = (r6 * a6 - q6 * b6) + gr[k, 6]
-                c7 = (r7 * a7 - q7 * b7) + gr[k, 7]
-                b0 = (r0 * b0 + q0 * a0) + gim[k, 0]
-                b1 = (r1 * b1 + q1 * a1) + gim[k, 1]
-                b2 = (r2 * b2 + q2 * a2) + gim[k, 2]
-                b3 = (r3 * b3 + q3 * a3) + gim[k, 3]
-                b4 = (r4 * b4 + q4 * a4) + gim[k, 4]
-                b5 = (r5 * b5 + q5 * a5) + gim[k, 5]
-                b6 = (r6 * b6 + q6 * a6) + gim[k, 6]
-                b7 = (r7 * b7 + q7 * a7) + gim[k, 7]
+                x0, x1, x2, x3 = v0[k], v1[k], v2[k], v3[k]
+                pr0 = (((wr[0, gi, 0] * x0 + wr[1, gi, 0] * x1) + wr[2, gi, 0] * x2)
+                        + wr[3, gi, 0] * x3)
+                pr1 = (((wr[0, gi, 1] * x0 + wr[1, gi, 1] * x1) + wr[2, gi, 1] * x2)
+                        + wr[3, gi, 1] * x3)
+                pr2 = (((wr[0, gi, 2] * x0 + wr[1, gi, 2] * x1) + wr[2, gi, 2] * x2)
+                        + wr[3, gi, 2] * x3)
+                pr3 = (((wr[0, gi, 3] * x0 + wr[1, gi, 3] * x1) + wr[2, gi, 3] * x2)
+                        + wr[3, gi, 3] * x3)
+                pr4 = (((wr[0, gi, 4] * x0 + wr[1, gi, 4] * x1) + wr[2, gi, 4] * x2)
+                        + wr[3, gi, 4] * x3)
+                pr5 = (((wr[0, gi, 5] * x0 + wr[1, gi, 5] * x1) + wr[2, gi, 5] * x2)
+                        + wr[3, gi, 5] * x3)
+                pr6 = (((wr[0, gi, 6] * x0 + wr[1, gi, 6] * x1) + wr[2, gi, 6] * x2)
+                        + wr[3, gi, 6] * x3)
+                pr7 = (((wr[0, gi, 7] * x0 + wr[1, gi, 7] * x1) + wr[2, gi, 7] * x2)
+                        + wr[3, gi, 7] * x3)
+                pi0 = (((wi[0, gi, 0] * x0 + wi[1, gi, 0] * x1) + wi[2, gi, 0] * x2)
+                        + wi[3, gi, 0] * x3)
+                pi1 = (((wi[0, gi, 1] * x0 + wi[1, gi, 1] * x1) + wi[2, gi, 1] * x2)
+                        + wi[3, gi, 1] * x3)
+                pi2 = (((wi[0, gi, 2] * x0 + wi[1, gi, 2] * x1) + wi[2, gi, 2] * x2)
+                        + wi[3, gi, 2] * x3)
+                pi3 = (((wi[0, gi, 3] * x0 + wi[1, gi, 3] * x1) + wi[2, gi, 3] * x2)
+                        + wi[3, gi, 3] * x3)
+                pi4 = (((wi[0, gi, 4] * x0 + wi[1, gi, 4] * x1) + wi[2, gi, 4] * x2)
+                        + wi[3, gi, 4] * x3)
+                pi5 = (((wi[0, gi, 5] * x0 + wi[1, gi, 5] * x1) + wi[2, gi, 5] * x2)
+                        + wi[3, gi, 5] * x3)
+                pi6 = (((wi[0, gi, 6] * x0 + wi[1, gi, 6] * x1) + wi[2, gi, 6] * x2)
+                        + wi[3, gi, 6] * x3)
+                pi7 = (((wi[0, gi, 7] * x0 + wi[1, gi, 7] * x1) + wi[2, gi, 7] * x2)
+                        + wi[3, gi, 7] * x3)
+                if extra:
+                    pr0 += ext_r[k, 0]
+                    pr1 += ext_r[k, 1]
+                    pr2 += ext_r[k, 2]
+                    pr3 += ext_r[k, 3]
+                    pr4 += ext_r[k, 4]
+                    pr5 += ext_r[k, 5]
+                    pr6 += ext_r[k, 6]
+                    pr7 += ext_r[k, 7]
+                    pi0 += ext_i[k, 0]
+                    pi1 += ext_i[k, 1]
+                    pi2 += ext_i[k, 2]
+                    pi3 += ext_i[k, 3]
+                    pi4 += ext_i[k, 4]
+                    pi5 += ext_i[k, 5]
+                    pi6 += ext_i[k, 6]
+                    pi7 += ext_i[k, 7]
+                c0 = (r0 * a0 - q0 * b0) + pr0
+                c1 = (r1 * a1 - q1 * b1) + pr1
+                c2 = (r2 * a2 - q2 * b2) + pr2
+                c3 = (r3 * a3 - q3 * b3) + pr3
+                c4 = (r4 * a4 - q4 * b4) + pr4
+                c5 = (r5 * a5 - q5 * b5) + pr5
+                c6 = (r6 * a6 - q6 * b6) + pr6
+                c7 = (r7 * a7 - q7 * b7) + pr7
+                b0 = (r0 * b0 + q0 * a0) + pi0
+                b1 = (r1 * b1 + q1 * a1) + pi1
+                b2 = (r2 * b2 + q2 * a2) + pi2
+                b3 = (r3 * b3 + q3 * a3) + pi3
+                b4 = (r4 * b4 + q4 * a4) + pi4
+                b5 = (r5 * b5 + q5 * a5) + pi5
+                b6 = (r6 * b6 + q6 * a6) + pi6
+                b7 = (r7 * b7 + q7 * a7) + pi7
                 a0, a1, a2, a3, a4, a5, a6, a7 = c0, c1, c2, c3, c4, c5, c6, c7
             zr[gi, 0], zr[gi, 1], zr[gi, 2], zr[gi, 3], zr[gi, 4], zr[gi, 5], zr[gi, 6], zr[gi, 7] = a0, a1, a2, a3, a4, a5, a6, a7
             zi[gi, 0], zi[gi, 1], zi[gi, 2], zi[gi, 3], zi[gi, 4], zi[gi, 5], zi[gi, 6], zi[gi, 7] = b0, b1, b2, b3, b4, b5, b6, b7

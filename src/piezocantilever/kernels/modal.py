@@ -251,6 +251,7 @@ class Simulator:
         if use_modal:
             self._setup_modal(form, x0)
         else:
+            self._x0 = x0.copy()
             self._x = x0.copy()
             self._scratch = np.empty(n)
             self._Cx = np.ascontiguousarray(np.vstack([self.C, np.eye(n)])) if self.states \
@@ -284,9 +285,25 @@ class Simulator:
 
         self._c = c
         self._mr, self._mi = pad(form.mu)
-        self._wr, self._wi = pad(W.T)
+        Wt = np.zeros((max(4, W.shape[1]), n_m), complex)  # four rows at least
+        Wt[:W.shape[1]] = W.T
+        self._wr, self._wi = pad(Wt)
         self._hr, self._hi = pad(H)
-        self._zr, self._zi = pad(c * (form.Vinv @ x0))
+        self._zr0, self._zi0 = pad(c * (form.Vinv @ x0))
+        self._zr, self._zi = self._zr0.copy(), self._zi0.copy()
+
+    def fresh(self) -> "Simulator":
+        """A copy that starts again from this simulator's initial state,
+        sharing its (read-only) coefficients: many records of one model
+        without diagonalising it again."""
+        import copy
+        new = copy.copy(self)
+        new.samples = 0
+        if self.method == "modal":
+            new._zr, new._zi = self._zr0.copy(), self._zi0.copy()
+        else:
+            new._x, new._scratch = self._x0.copy(), np.empty(self.n_states)
+        return new
 
     @classmethod
     def from_discrete(cls, dm, **options) -> "Simulator":
@@ -356,7 +373,7 @@ class Simulator:
         from . import _jit
         m = y.shape[1]
         if self.method == "modal":
-            first = inputs[0] if inputs else np.empty(m)
+            first = inputs[0] if inputs else np.zeros(m)  # finite: weighted by 0
             slots = (inputs + (first,) * 4)[:4]
             ux = np.ascontiguousarray(np.vstack(inputs[4:])) if len(inputs) > 4 else _EMPTY2
             tt = _EMPTY1 if t is None else t

@@ -16,9 +16,11 @@ from functools import cached_property
 import numpy as np
 
 from ..parameters import ParameterError
+from ..results import Result
 from .statespace import DiscreteModel, LinearModel
 
-__all__ = ["SimulationResult", "simulate", "simulate_linear", "run_discrete"]
+__all__ = ["SimulationResult", "BatchSimulation", "simulate", "simulate_linear",
+           "simulate_many", "run_discrete"]
 
 @dataclass(frozen=True)
 class SimulationResult:
@@ -301,3 +303,259 @@ def simulate(model, t, *, force=None, base_acceleration=None, outputs=None, x0=N
                             output_names=res.output_names, input_names=real.input_names,
                             output_units=res.output_units, input_units=real.input_units,
                             model_name=model.name, extra=extra)
+
+
+@dataclass(frozen=True)
+class BatchSimulation(Result):
+    """Many records simulated on one time grid (:func:`simulate_many`).
+
+    Attributes
+    ----------
+    t : ndarray, shape (n_time,)
+        Sample instants [s].
+    y : ndarray, shape (n_records, n_outputs, n_time)
+        Outputs of each record.
+    output_names, output_units : tuple of str
+    model_names : tuple of str, one per record
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    output_names: tuple[str, ...]
+    output_units: tuple[str, ...]
+    model_names: tuple[str, ...]
+
+    @property
+    def n_records(self) -> int:
+        return self.y.shape[0]
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """One output of every record, shape (n_records, n_time)."""
+        if name not in self.output_names:
+            raise KeyError(f"no output {name!r}; have {', '.join(self.output_names)}")
+        return self.y[:, self.output_names.index(name)]
+
+    def to_dict(self) -> dict:
+        return {"n_records": self.n_records, "n_samples": len(self.t),
+                "dt_s": float(self.t[1] - self.t[0]), "outputs": list(self.output_names)}
+
+    def columns(self) -> dict:
+        """time, then ``<output>_<record>`` for every record and output."""
+        cols = {"time": self.t}
+        for i in range(self.n_records):
+            for o, name in enumerate(self.output_names):
+                cols[f"{name}_{i}"] = self.y[i, o]
+        return cols
+
+    def column_units(self) -> dict:
+        units = {"time": "s"}
+        for i in range(self.n_records):
+            for name, unit in zip(self.output_names, self.output_units or ()):
+                units[f"{name}_{i}"] = unit
+        return units
+
+    def plot(self, *, record: int = 0, outputs=None, ax=None):
+        """One record's outputs against time (as :meth:`SimulationResult.plot`)."""
+        one = SimulationResult(t=self.t, y=self.y[record], inputs=(), x=None,
+                               output_names=self.output_names, input_names=(),
+                               output_units=self.output_units,
+                               model_name=self.model_names[record])
+        return one.plot(outputs=outputs, ax=ax)
+
+
+def _linear(model) -> LinearModel:
+    real = getattr(model, "realization", None)
+    model = real if real is not None else model
+    if not isinstance(model, LinearModel):
+        raise ParameterError(f"a model to simulate must be a LinearModel or a "
+                             f"CantileverModel, got {type(model).__name__}")
+    return model
+
+
+def simulate_many(models, t, u, *, outputs=None, workers: int | None = None,
+                  scheduler=None, records_per_task: int | None = None,
+                  out=None) -> BatchSimulation:
+    """Simulate many records, or many sensors, in parallel on all cores.
+
+    Each record is one :func:`simulate_linear` run from rest, by the same
+    compiled loop, which releases the GIL: the records run on a pool of
+    threads, and the results are the same bits whatever the number of
+    workers or tasks (each record is computed alone, in the same order).
+    One model is discretised and diagonalised once for all its records.
+
+    Parameters
+    ----------
+    models : LinearModel or CantileverModel, or a sequence of them
+        One model for every record, or one per record (e.g. a sweep's
+        designs), all with the same inputs and the named outputs. A
+        CantileverModel runs its ``realization``: inputs
+        [base_acceleration, force].
+    t : array_like, shape (n_time,)
+        Uniform sample instants [s], shared by the records.
+    u : array_like, shape (n_records, n_inputs, n_time), or a sequence of
+        n_records inputs (each as :func:`simulate_linear` takes them)
+        For example Monte-Carlo draws of the force.
+    outputs : sequence of str, optional
+        Outputs to compute (all when omitted).
+    workers : int, optional
+        Threads (default: the cores this process may use); 1 runs serially.
+    scheduler : str or ``distributed.Client``, optional
+        A Dask scheduler address (``tcp://host:8786``) or a client: the
+        records run on that cluster instead, ``records_per_task`` to a task
+        (the optional ``dask`` extra), with the same results.
+    records_per_task : int, optional
+        Records per task (default: the records shared evenly, four tasks a
+        worker, so that threads finishing early pick up more).
+    out : ndarray, shape (n_records, n_outputs, n_time), optional
+        float64, C-ordered output buffer.
+
+    Returns
+    -------
+    BatchSimulation
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from piezocantilever import presets
+    >>> from piezocantilever.models import dpm
+    >>> m = dpm(presets.prc400(), 4)
+    >>> t = np.arange(2000) * 1e-7
+    >>> draws = np.random.default_rng(0).normal(0, 1e-9, (8, 2000))
+    >>> u = np.stack([np.zeros_like(draws), draws], axis=1)  # [S'', f] per record
+    >>> simulate_many(m, t, u, outputs=["voltage"], workers=2).y.shape
+    (8, 1, 2000)
+    """
+    import os
+
+    from ..kernels.modal import Simulator, _as_inputs, _first_nonuniform
+    t = np.ascontiguousarray(t, dtype=float)
+    dt = _time_step(t)
+    tol = _UNIFORM * dt
+    if _first_nonuniform(t, dt, tol) >= 0:
+        _raise_time(t, dt, tol)
+    n = len(t)
+    many = isinstance(models, (list, tuple))
+    lin = [_linear(m) for m in models] if many else None
+    if isinstance(u, np.ndarray) and u.ndim == 3:
+        records = list(u)
+    elif isinstance(u, (list, tuple)):
+        records = list(u)
+    else:
+        raise ParameterError(f"u must be an array of shape (n_records, n_inputs, n_time) or "
+                             f"a sequence of records, got {type(u).__name__} of shape "
+                             f"{np.shape(u)}")
+    n_rec = len(records)
+    if many and len(lin) != n_rec:
+        raise ParameterError(f"{len(lin)} models for {n_rec} records; give one model, or "
+                             "one per record")
+    first = lin[0] if many else _linear(models)
+    rows = _output_rows(first, outputs)
+    names = tuple(first.output_names[r] for r in rows)
+    units = tuple(first.output_units[r] for r in rows) if first.output_units else ()
+    model_of = lin if many else [first] * n_rec
+    for m in model_of:
+        if m.n_inputs != first.n_inputs or any(nm not in m.output_names for nm in names):
+            raise ParameterError(f"model {m.name!r} does not have the inputs "
+                                 f"{list(first.input_names)} and outputs {list(names)} of "
+                                 "the first")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or workers < 1):
+        raise ParameterError(f"workers = {workers!r} must be an integer >= 1")
+    if records_per_task is not None and (isinstance(records_per_task, bool)
+                                         or not isinstance(records_per_task, int)
+                                         or records_per_task < 1):
+        raise ParameterError(f"records_per_task = {records_per_task!r} must be an integer >= 1")
+    if out is None:
+        out = np.empty((n_rec, len(rows), n))
+    elif not isinstance(out, np.ndarray) or out.dtype != np.float64 \
+            or not out.flags.c_contiguous or not out.flags.writeable \
+            or out.shape != (n_rec, len(rows), n):
+        raise ParameterError(f"out must be a writeable C-ordered float64 array of shape "
+                             f"({n_rec}, {len(rows)}, {n})")
+    result = BatchSimulation(t=t, y=out, output_names=names, output_units=units,
+                             model_names=tuple(m.name for m in model_of))
+    if n_rec == 0:
+        return result
+    if scheduler is not None:
+        size = records_per_task or max(1, -(-n_rec // 16))
+        _many_on_dask(scheduler, model_of, t, records, list(names), out, size)
+        return result
+    inputs = []
+    for i, r in enumerate(records):
+        try:
+            rec = _as_inputs(r, first.n_inputs)
+        except ParameterError as exc:
+            raise ParameterError(f"record {i}: {exc}") from None
+        if rec and rec[0].shape[0] != n:
+            raise ParameterError(f"record {i}: inputs have {rec[0].shape[0]} samples, the "
+                                 f"time vector {n}")
+        inputs.append(rec)
+    templates = {}  # one discretisation and diagonalisation per distinct model
+    for m in model_of:
+        if id(m) not in templates:
+            dm = m.discretize(dt)
+            sel = [m.output_index(nm) for nm in names]
+            templates[id(m)] = Simulator(Ad=dm.Ad, Bd=dm.Bd, C=dm.C[sel], D=dm.D[sel])
+    sims = [templates[id(m)] for m in model_of]
+
+    def run(lo: int, hi: int) -> tuple[int, int]:
+        for i in range(lo, hi):
+            bad, _ = sims[i].fresh().advance(inputs[i], out[i])
+            if bad >= 0:
+                return i, bad
+        return -1, -1
+
+    if workers is None:
+        workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
+            else (os.cpu_count() or 1)
+    workers = min(workers, n_rec)
+    size = records_per_task or max(1, -(-n_rec // (4 * workers)))
+    spans = [(lo, min(n_rec, lo + size)) for lo in range(0, n_rec, size)]
+    if workers == 1:
+        bad = [run(lo, hi) for lo, hi in spans]
+    else:
+        from concurrent.futures import ThreadPoolExecutor
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            bad = list(pool.map(lambda span: run(*span), spans))
+    for i, k in bad:
+        if i >= 0:
+            j = next(j for j, r in enumerate(inputs[i]) if not np.isfinite(r[k]))
+            raise ParameterError(f"record {i}: input {model_of[i].input_names[j]!r} holds a "
+                                 f"non-finite value at sample {k} (t = {t[k]!r} s)")
+    return result
+
+
+def _many_piece(models, t, records, outputs):
+    """One Dask task of :func:`simulate_many`: its records on the worker's cores."""
+    return simulate_many(list(models), t, list(records), outputs=outputs).y
+
+
+def _many_on_dask(scheduler, models, t, records, outputs, out, size) -> None:
+    try:
+        import distributed
+    except ImportError:  # pragma: no cover - depends on the environment
+        from ..errors import MissingDependencyError
+        raise MissingDependencyError("simulate_many on a Dask cluster needs the optional "
+                                     "'dask' extra: pip install 'piezocantilever[dask]'") \
+            from None
+    own = not isinstance(scheduler, distributed.Client)
+    if own:
+        if not isinstance(scheduler, str) or not scheduler:
+            raise ParameterError(f"scheduler = {scheduler!r} must be an address such as "
+                                 "'tcp://127.0.0.1:8786' or a distributed.Client")
+        try:
+            client = distributed.Client(scheduler, timeout="10s")
+        except OSError as exc:
+            raise ParameterError(f"cannot reach the Dask scheduler at {scheduler!r}: "
+                                 f"{exc}") from None
+    else:
+        client = scheduler
+    try:
+        spans = [(lo, min(len(records), lo + size)) for lo in range(0, len(records), size)]
+        futures = [client.submit(_many_piece, models[lo:hi], t, records[lo:hi], outputs,
+                                 pure=False) for lo, hi in spans]
+        for (lo, hi), part in zip(spans, client.gather(futures)):
+            out[lo:hi] = part
+    finally:
+        if own:
+            client.close()
