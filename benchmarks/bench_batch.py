@@ -22,7 +22,13 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
+# single-threaded BLAS: the few small matrix products here (the ZOH
+# exponential) gain nothing from threads, and on a busy 2-core machine a BLAS
+# worker thread waiting for a core stalls them for milliseconds
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 

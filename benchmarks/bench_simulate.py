@@ -23,8 +23,10 @@ where SIMD reorders the sums), the same for the plain loop (lsim's own
 rounding), and against the same recursion run in extended precision; and
 the arithmetic bound: flops and bytes a sample, the flop rate reached, and
 the latency bound of the recursion (3 dependent operations a sample per
-group of 8 modes, each as long as one measured here). Writes the figures as
-JSON (default benchmarks/results/bench_simulate.json).
+group of 8 modes, each as long as one measured here). Times are the best
+CPU time of the thread over ``--repeat`` runs (all paths are
+single-threaded; BLAS is held to one thread). Writes the figures as JSON
+(default benchmarks/results/bench_simulate.json).
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from __future__ import annotations
 import argparse
 import ctypes
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -39,7 +42,13 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+# single-threaded BLAS: the few small matrix products here (the ZOH
+# exponential) gain nothing from threads, and on a busy 2-core machine a BLAS
+# worker thread waiting for a core stalls them for milliseconds
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
@@ -163,12 +172,15 @@ def c_reference(workdir: Path):
 
 
 def best_of(fn, repeat):
+    """Best CPU time of the calling thread over ``repeat`` calls: every path
+    here is single-threaded, and on a shared machine the time other
+    processes hold the core must not count."""
     times = []
     out = None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         out = fn()
-        times.append(time.perf_counter() - t0)
+        times.append(time.thread_time() - t0)
     return min(times), out
 
 
@@ -237,14 +249,14 @@ def bench_case(case, n, n_lsim, cref, repeat, chain_ns):
             repeat)[0]
 
     m = min(n, n_lsim)
-    t0 = time.perf_counter()
+    t0 = time.thread_time()
     _, y_lsim, _ = scipy.signal.lsim(model.to_scipy(), U[:, :m].T, t[:m], interp=False)
-    lsim_s = (time.perf_counter() - t0) * n / m
+    lsim_s = (time.thread_time() - t0) * n / m
     rows["scipy.signal.lsim(interp=False)"] = lsim_s
     sys_d = control.c2d(control.ss(model.A, model.B, model.C, model.D), DT, method="zoh")
-    t0 = time.perf_counter()
+    t0 = time.thread_time()
     control.forced_response(sys_d, t[:m], U[:, :m])
-    rows["control.forced_response (c2d zoh)"] = (time.perf_counter() - t0) * n / m
+    rows["control.forced_response (c2d zoh)"] = (time.thread_time() - t0) * n / m
 
     y_lsim = np.atleast_2d(y_lsim.T).reshape(model.n_outputs, m)
     scale = np.max(np.abs(y_lsim), axis=1)

@@ -266,11 +266,6 @@ class Simulator:
         self._fold = bool(G.shape[0] and np.all(g0 != 0))
         c = np.where(g0 != 0, g0, 1.0).astype(complex)
         H = G / c[None, :]
-        # an output that sees a mode in phase with the first row (any two
-        # deflection or strain outputs of a beam mode) has a real ratio, up
-        # to the rounding of the complex division: make it exactly real, so
-        # that the loop spends one multiply, not four, on it
-        H.imag[np.abs(H.imag) <= 8 * np.finfo(float).eps * np.abs(H)] = 0.0
         if self._fold:
             H[0] = 1.0
         W = c[:, None] * form.W
@@ -285,7 +280,7 @@ class Simulator:
 
         self._c = c
         self._mr, self._mi = pad(form.mu)
-        Wt = np.zeros((max(4, W.shape[1]), n_m), complex)  # four rows at least
+        Wt = np.zeros((max(2, W.shape[1]), n_m), complex)  # two rows at least
         Wt[:W.shape[1]] = W.T
         self._wr, self._wi = pad(Wt)
         self._hr, self._hi = pad(H)
@@ -378,7 +373,7 @@ class Simulator:
             ux = np.ascontiguousarray(np.vstack(inputs[4:])) if len(inputs) > 4 else _EMPTY2
             tt = _EMPTY1 if t is None else t
             bad_u, bad_t = _jit.modal(self._mr, self._mi, self._wr, self._wi, self._hr,
-                                      self._hi, self._d, int(self._fold), self._zr, self._zi,
+                                      self._hi, self._d, self._zr, self._zi,
                                       *slots, ux, tt, np.array([dt, tol]), y, 0)
         else:
             bad_t = -1 if t is None else _first_nonuniform(t, dt, tol)
