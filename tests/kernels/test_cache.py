@@ -1,6 +1,7 @@
 """Start-up: ``import piezocantilever`` stays light (kernels load lazily),
-and compiled kernels are cached on disk so that a second process loads them
-instead of compiling. The seconds are measured by benchmarks/bench_import.py."""
+compiled kernels are cached on disk so that a second process loads them
+instead of compiling, and a short run interprets the same loop without
+importing numba. The seconds are measured by benchmarks/bench_import.py."""
 
 import json
 import os
@@ -8,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 SRC = str(Path(__file__).resolve().parents[2] / "src")
@@ -16,10 +18,10 @@ _PROBE = r"""
 import json
 from piezocantilever.kernels import warm_up, _jit
 cost = warm_up()
-stats = {name: getattr(_jit, name).stats for name in ("modal_folded", "modal_general", "dense")}
+stats = [loop.dispatcher.stats for loop in (_jit.modal, _jit.dense)]
 print(json.dumps({"seconds": cost,
-                  "hits": sum(sum(s.cache_hits.values()) for s in stats.values()),
-                  "misses": sum(sum(s.cache_misses.values()) for s in stats.values())}))
+                  "hits": sum(sum(s.cache_hits.values()) for s in stats),
+                  "misses": sum(sum(s.cache_misses.values()) for s in stats)}))
 """
 
 
@@ -35,10 +37,44 @@ def test_second_process_loads_kernels_from_the_disk_cache(tmp_path):
     env = {"NUMBA_CACHE_DIR": str(tmp_path)}
     first = json.loads(_run(_PROBE, env).stdout)
     second = json.loads(_run(_PROBE, env).stdout)
-    assert first["misses"] == 3 and first["hits"] == 0  # compiled: one signature each
-    assert second["hits"] == 3 and second["misses"] == 0  # loaded, nothing compiled
+    assert first["misses"] == 2 and first["hits"] == 0  # compiled: one signature each
+    assert second["hits"] == 2 and second["misses"] == 0  # loaded, nothing compiled
     assert any(p.suffix == ".nbi" for p in tmp_path.rglob("*"))
     # (the seconds each costs are measured by benchmarks/bench_import.py, not here)
+
+
+def test_short_run_is_interpreted_without_numba():
+    code = ("import sys, numpy as np; from piezocantilever import presets; "
+            "from piezocantilever.models import dpm; m = dpm(presets.prc400(), 2); "
+            "t = np.arange(500) * 1e-7; m.simulate(t, force=np.ones(500) * 1e-7); "
+            "print('numba' in sys.modules)")
+    assert _run(code, {}).stdout.strip() == "False"
+
+
+def test_interpreted_and_compiled_loops_give_the_same_bits(monkeypatch):
+    """The same function run by Python and by numba: IEEE doubles, no
+    reassociation or contraction, so equal bits (what makes the
+    interpreted short runs interchangeable with compiled ones)."""
+    from piezocantilever import presets
+    from piezocantilever.kernels import _jit
+    from piezocantilever.kernels.modal import Simulator, _as_inputs
+    from piezocantilever.models import dpm
+    model = dpm(presets.prc400(), 11, form="static-correction", points=[1e-4]).realization
+    dm = model.discretize(1e-7)
+    rng = np.random.default_rng(0)
+    u = _as_inputs(rng.standard_normal((2, 700)) * np.array([[10.0], [1e-7]]), 2)
+    ys = []
+    for fresh, work in ((True, 0.0), (False, float("inf"))):
+        if fresh:  # a loop not compiled yet: the short run is interpreted
+            monkeypatch.setattr(_jit, "modal", _jit._Loop(_jit._modal, slp=True))
+        else:
+            monkeypatch.undo()
+        sim = Simulator.from_discrete(dm, states=True)
+        y = sim.output_buffer(700)
+        sim.advance(u, y, work=work)
+        ys.append(y)
+        assert (_jit.modal.dispatcher is None) == fresh
+    assert np.array_equal(ys[0], ys[1])
 
 
 def test_import_is_light():

@@ -1,6 +1,7 @@
-"""The compiled loops (numba, cached on disk). Imported only when a
-simulation runs, so that ``import piezocantilever`` never pays numba's
-import or compile time.
+"""The simulation loops, compiled by numba (cached on disk) when first
+needed. Imported only when a simulation runs, and numba itself only when a
+loop is compiled, so that ``import piezocantilever`` and short runs never
+pay numba's import or compile time (:class:`_Loop`).
 
 Two loops, each compiled for one signature only (the arrays are always
 float64, the inputs always passed the same way), so that a fresh install
@@ -20,7 +21,6 @@ whole record (docs/theory.md section 10.5).
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
 
 
@@ -33,7 +33,6 @@ BLOCK = 128  # samples per block: a block's drive terms stay in L1 cache
 _BIG = 1.7976931348623157e308  # the largest float64: |v| <= _BIG is false for inf and NaN
 
 
-@nb.njit(**_OPTS)
 def _modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
            y, k_out):  # pragma: no cover - compiled
     """Advance the modal states over one chunk and write the outputs.
@@ -278,35 +277,64 @@ def _modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
     return -1, -1
 
 
-_compiled = False
+INTERPRETED_WORK = 25_000  # samples x groups below which a fresh process interprets
 
 
-def modal(*args):  # pragma: no cover - thin wrapper
-    """Run :func:`_modal`, compiling (or loading) it first on the first call.
+class _Loop:
+    """A loop of this module, compiled by numba on first use (or loaded from
+    the disk cache), or run as plain Python.
 
-    numba leaves LLVM's SLP vectoriser off by default; it is what turns the
-    per-lane statements of :func:`_modal` into SIMD instructions, so the
-    one compilation of this kernel runs with it on (under numba's compiler
-    lock, restoring the setting after). The object code then goes to the
-    disk cache like any other.
+    The same function runs either way: Python floats are IEEE doubles and the
+    compiled code neither reassociates nor contracts (no ``fastmath``), so
+    both give the same bits. A short run in a process that has not loaded
+    numba yet is interpreted (:data:`INTERPRETED_WORK`): it costs less than
+    importing numba, let alone compiling, which is what makes the first
+    short simulation of a fresh install as fast as later ones. Everything
+    longer is compiled, once, for the one signature used.
     """
-    global _compiled
-    if not _compiled:
+
+    def __init__(self, func, slp: bool = False):
+        import threading
+        self.py_func = func
+        self.slp = slp
+        self.dispatcher = None
+        self._lock = threading.Lock()
+
+    def __call__(self, *args, work: float = float("inf")):
+        """Run on ``args``; ``work`` (samples x groups of modes) decides,
+        until the loop is compiled, whether to interpret this call."""
+        if self.dispatcher is None:
+            if work < INTERPRETED_WORK:
+                return self.py_func(*args)
+            with self._lock:  # threads of simulate_many: one compiles
+                if self.dispatcher is None:
+                    self.compile(args)
+        return self.dispatcher(*args)
+
+    def compile(self, args) -> None:
+        """Compile (or load from the disk cache) the signature of ``args``.
+
+        numba leaves LLVM's SLP vectoriser off by default; it is what turns
+        the per-lane statements of :func:`_modal` into SIMD instructions, so
+        that loop is compiled with it on (under numba's compiler lock, the
+        setting restored after). The object code goes to the disk cache like
+        any other.
+        """
+        import numba as nb
         from numba.core import config
         from numba.core.compiler_lock import global_compiler_lock
+        disp = nb.njit(**_OPTS)(self.py_func)
         with global_compiler_lock:
             old = config.SLP_VECTORIZE
-            config.SLP_VECTORIZE = 1
+            config.SLP_VECTORIZE = int(self.slp) or old
             try:
-                _modal.compile(tuple(nb.typeof(a) for a in args))
+                disp.compile(tuple(nb.typeof(a) for a in args))
             finally:
                 config.SLP_VECTORIZE = old
-        _compiled = True
-    return _modal(*args)
+        self.dispatcher = disp
 
 
-@nb.njit(**_OPTS)
-def dense(ad, bd, c, d, x, u, y, scratch):  # pragma: no cover
+def _dense(ad, bd, c, d, x, u, y, scratch):  # pragma: no cover - compiled
     """The plain recursion x[k+1] = Ad x[k] + Bd u[k], y[k] = C x[k] + D u[k].
 
     The fallback when the eigenvector matrix is ill-conditioned (nearly
@@ -334,3 +362,7 @@ def dense(ad, bd, c, d, x, u, y, scratch):  # pragma: no cover
             scratch[i] = acc
         for i in range(ns):
             x[i] = scratch[i]
+
+
+modal = _Loop(_modal, slp=True)
+dense = _Loop(_dense)

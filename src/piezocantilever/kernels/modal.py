@@ -357,10 +357,14 @@ class Simulator:
         return out
 
     def advance(self, inputs: tuple, y: np.ndarray, *, t=None, dt: float = 0.0,
-                tol: float = 0.0) -> tuple[int, int]:
+                tol: float = 0.0, work: float | None = None) -> tuple[int, int]:
         """The loop itself: advance over ``inputs`` (from :func:`_as_inputs`)
         writing ``y`` (from :meth:`output_buffer`); with ``t`` also check
         that every step of ``t`` is ``dt`` within ``tol``.
+
+        ``work`` is the size of the whole job (samples x groups of modes,
+        this chunk's by default): a small job in a process where the loop is
+        not compiled yet runs it interpreted (:mod:`piezocantilever.kernels._jit`).
 
         Returns the first sample with a non-finite input and the first step
         off the grid, each -1 when none; the state is then undefined.
@@ -374,13 +378,15 @@ class Simulator:
             tt = _EMPTY1 if t is None else t
             bad_u, bad_t = _jit.modal(self._mr, self._mi, self._wr, self._wi, self._hr,
                                       self._hi, self._d, self._zr, self._zi,
-                                      *slots, ux, tt, np.array([dt, tol]), y, 0)
+                                      *slots, ux, tt, np.array([dt, tol]), y, 0,
+                                      work=m * self._mr.shape[0] if work is None else work)
         else:
             bad_t = -1 if t is None else _first_nonuniform(t, dt, tol)
             bad_u = _first_nonfinite(inputs)
             if bad_u < 0 and bad_t < 0:
                 u = np.vstack(inputs) if inputs else np.zeros((0, m))
-                _jit.dense(self.Ad, self.Bd, self._Cx, self._d, self._x, u, y, self._scratch)
+                _jit.dense(self.Ad, self.Bd, self._Cx, self._d, self._x, u, y, self._scratch,
+                           work=m * (1 + self.n_states ** 2 // 64) if work is None else work)
         if bad_u < 0 and bad_t < 0:
             self.samples += m
         return int(bad_u), int(bad_t)

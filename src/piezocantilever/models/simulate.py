@@ -497,10 +497,11 @@ def simulate_many(models, t, u, *, outputs=None, workers: int | None = None,
             sel = [m.output_index(nm) for nm in names]
             templates[id(m)] = Simulator(Ad=dm.Ad, Bd=dm.Bd, C=dm.C[sel], D=dm.D[sel])
     sims = [templates[id(m)] for m in model_of]
+    total = float(n_rec * n)  # the batch decides whether to compile, not one record
 
     def run(lo: int, hi: int) -> tuple[int, int]:
         for i in range(lo, hi):
-            bad, _ = sims[i].fresh().advance(inputs[i], out[i])
+            bad, _ = sims[i].fresh().advance(inputs[i], out[i], work=total)
             if bad >= 0:
                 return i, bad
         return -1, -1
