@@ -122,27 +122,36 @@ def _time_step(t: np.ndarray) -> float:
     if t.ndim != 1 or len(t) < 2:
         raise ParameterError(f"time vector must be 1-D with at least 2 samples, got shape "
                              f"{t.shape}")
-    dt = (t[-1] - t[0]) / (len(t) - 1)
-    if not np.isfinite(dt):
-        raise ParameterError("time vector holds non-finite values")
-    if dt <= 0:
+    dt = float((t[-1] - t[0]) / (len(t) - 1))
+    if not np.isfinite(dt) or dt <= 0:
         _raise_time(t, dt, 0.0)
-    return float(dt)
+    return dt
 
 
 def _raise_time(t: np.ndarray, dt: float, tol: float) -> None:
-    from ..kernels.modal import _first_nonuniform
-    i = _first_nonuniform(t, dt, tol)
-    i = max(i, 0)
-    d = t[i + 1] - t[i]
-    if not np.isfinite(t[i]) or not np.isfinite(t[i + 1]):
-        raise ParameterError(f"time vector holds non-finite values (t[{i}] = {t[i]!r} s, "
-                             f"t[{i + 1}] = {t[i + 1]!r} s)")
-    if d <= 0 or dt <= 0:
-        raise ParameterError(f"time must increase: t[{i + 1}] = {t[i + 1]!r} s follows "
-                             f"t[{i}] = {t[i]!r} s")
-    raise ParameterError(f"time is not uniformly sampled: step {i} is {d!r} s, "
-                         f"the mean step is {dt!r} s")
+    """The error for a time vector the loop found off its grid: a
+    non-finite or non-increasing sample if any, else the step farthest from
+    the mean (in chunks, without full-size temporaries)."""
+    chunk = 1 << 16
+    worst, worst_dev = 0, -1.0
+    for a in range(0, len(t) - 1, chunk):
+        tc = t[a:a + chunk + 1]
+        if not np.all(np.isfinite(tc)):
+            i = a + int(np.argmax(~np.isfinite(tc)))
+            raise ParameterError(f"time vector holds non-finite values (t[{i}] = "
+                                 f"{float(t[i])!r} s)")
+        d = np.diff(tc)
+        if np.any(d <= 0):
+            i = a + int(np.argmax(d <= 0))
+            raise ParameterError(f"time must increase: t[{i + 1}] = {float(t[i + 1])!r} s "
+                                 f"follows t[{i}] = {float(t[i])!r} s")
+        dev = np.abs(d - dt)
+        j = int(np.argmax(dev))
+        if dev[j] > worst_dev:
+            worst, worst_dev = a + j, float(dev[j])
+    raise ParameterError(f"time is not uniformly sampled: step {worst} is "
+                         f"{float(t[worst + 1] - t[worst])!r} s, the mean step is {dt!r} s "
+                         f"(steps must agree within {_UNIFORM:g} relative)")
 
 
 def _output_rows(model: LinearModel, outputs) -> list[int]:
