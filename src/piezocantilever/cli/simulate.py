@@ -154,7 +154,10 @@ def run(args) -> int:
         else:
             t = np.arange(n) / args.rate
             in_names, in_values = _columns(t, force, acc, pos)
-            res = model.simulate(t, force=in_values[0], base_acceleration=in_values[1])
+            # the record's two outputs only; a base left out is zero and not simulated
+            res = model.simulate(t, force=in_values[0],
+                                 base_acceleration=None if acc is None else in_values[1],
+                                 outputs=["voltage", "tip_deflection"])
             cols = {"time": t, "voltage": res["voltage"],
                     "tip_deflection": res["tip_deflection"]}
             cols.update(zip(in_names, in_values))
