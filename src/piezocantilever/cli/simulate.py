@@ -206,7 +206,7 @@ def _stream(tx, out, fmt, model, n, dt, force, acc, pos) -> dict:
             if not np.all(np.isfinite(u)):
                 raise ParameterError(f"the inputs are not finite at t = "
                                      f"{t[np.argmax(~np.all(np.isfinite(u), axis=0))]:g} s")
-            y, _ = sim.run(u)
+            y, _ = sim.run(u, work=n)  # the whole record decides whether to compile
             _, in_values = _columns(t, force, acc, pos)
             writer.write(k0, [t, *y, *in_values])
             peak = max(peak, float(np.max(np.abs(y[0]))))

@@ -306,6 +306,11 @@ class Simulator:
         return cls(Ad=dm.Ad, Bd=dm.Bd, C=dm.C, D=dm.D, **options)
 
     @property
+    def groups(self) -> int:
+        """Groups of modes the modal loop runs (1 for the dense loop)."""
+        return self._mr.shape[0] if self.method == "modal" else 1 + self.n_states ** 2 // 64
+
+    @property
     def state(self) -> np.ndarray:
         """The state x[k] the next chunk starts from, shape (n_states,)."""
         if self.method == "dense":
@@ -314,7 +319,8 @@ class Simulator:
         z = (self._zr.ravel()[:n_m] + 1j * self._zi.ravel()[:n_m]) / self._c
         return np.real(self.form.V @ z)
 
-    def run(self, u, *, out=None) -> tuple[np.ndarray, np.ndarray | None]:
+    def run(self, u, *, out=None, work: float | None = None
+            ) -> tuple[np.ndarray, np.ndarray | None]:
         """Advance over the inputs ``u``.
 
         Parameters
@@ -325,6 +331,9 @@ class Simulator:
         out : ndarray, shape (n_outputs [+ n_states], n_chunk), optional
             float64, C-ordered: the outputs (then the states) are written
             there instead of into a new array.
+        work : float, optional
+            Samples of the whole run when this chunk is one of many (see
+            :meth:`advance`).
 
         Returns
         -------
@@ -335,7 +344,8 @@ class Simulator:
         inputs = _as_inputs(u, self.n_inputs)
         m = inputs[0].shape[0] if inputs else 0
         y = self.output_buffer(m, out)
-        bad, _ = self.advance(inputs, y)
+        bad, _ = self.advance(inputs, y, work=None if work is None
+                              else work * self.groups)
         if bad >= 0:
             raise ParameterError(f"inputs hold a non-finite value at sample "
                                  f"{self.samples + bad} of the run")
@@ -362,7 +372,7 @@ class Simulator:
         writing ``y`` (from :meth:`output_buffer`); with ``t`` also check
         that every step of ``t`` is ``dt`` within ``tol``.
 
-        ``work`` is the size of the whole job (samples x groups of modes,
+        ``work`` is the size of the whole job (samples x :attr:`groups`,
         this chunk's by default): a small job in a process where the loop is
         not compiled yet runs it interpreted (:mod:`piezocantilever.kernels._jit`).
 
@@ -379,14 +389,14 @@ class Simulator:
             bad_u, bad_t = _jit.modal(self._mr, self._mi, self._wr, self._wi, self._hr,
                                       self._hi, self._d, self._zr, self._zi,
                                       *slots, ux, tt, np.array([dt, tol]), y, 0,
-                                      work=m * self._mr.shape[0] if work is None else work)
+                                      work=m * self.groups if work is None else work)
         else:
             bad_t = -1 if t is None else _first_nonuniform(t, dt, tol)
             bad_u = _first_nonfinite(inputs)
             if bad_u < 0 and bad_t < 0:
                 u = np.vstack(inputs) if inputs else np.zeros((0, m))
                 _jit.dense(self.Ad, self.Bd, self._Cx, self._d, self._x, u, y, self._scratch,
-                           work=m * (1 + self.n_states ** 2 // 64) if work is None else work)
+                           work=m * self.groups if work is None else work)
         if bad_u < 0 and bad_t < 0:
             self.samples += m
         return int(bad_u), int(bad_t)

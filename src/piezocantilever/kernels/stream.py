@@ -190,7 +190,7 @@ def stream_simulation(model, *, dt: float, n_samples: int, inputs: Callable, pat
                 bad = int(np.argmax(~np.all(np.isfinite(u), axis=0)))
                 raise ParameterError(f"inputs hold a non-finite value at sample {k0 + bad} "
                                      f"(t = {t[bad]!r} s)")
-            y, _ = sim.run(u)
+            y, _ = sim.run(u, work=n_samples)  # the whole record decides: compile
             if progress is not None and (c + 1) % max(1, n_chunks // 10) == 0:
                 progress(f"streamed {k0 + m:,} of {n_samples:,} samples")
             yield k0, m, y
