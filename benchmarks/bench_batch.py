@@ -40,12 +40,16 @@ DT = 1e-7
 
 
 def best(fn, repeat):
-    times = []
+    """Best wall time over ``repeat`` runs, and the process CPU time of that
+    run divided by its wall time: the cores it kept busy (on a machine
+    shared with other work, fewer than it asked for)."""
+    runs = []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        runs.append((time.perf_counter() - t0, time.process_time() - c0))
+    wall, cpu = min(runs)
+    return wall, cpu / wall
 
 
 def main() -> int:
@@ -66,9 +70,9 @@ def main() -> int:
     out = np.zeros((a.records, 2, a.samples))
     out[...] = 1.0  # touch every page before timing
     simulate_many(model, t, u[:2], workers=1)  # compile or load the kernel
-    serial = best(lambda: simulate_many(model, t, u, workers=1, out=out), a.repeat)
+    serial, busy1 = best(lambda: simulate_many(model, t, u, workers=1, out=out), a.repeat)
     y1 = out.copy()
-    parallel = best(lambda: simulate_many(model, t, u, workers=cores, out=out), a.repeat)
+    parallel, busy = best(lambda: simulate_many(model, t, u, workers=cores, out=out), a.repeat)
     same = bool(np.array_equal(y1, out))
     ref = simulate_linear(model, t, u[7]).y
     rec_diff = float(np.max(np.abs(ref - out[7])))
@@ -78,6 +82,7 @@ def main() -> int:
            "serial_s": serial, "parallel_s": parallel, "speedup": serial / parallel,
            "serial_ns_per_sample": serial / n * 1e9,
            "parallel_ns_per_sample": parallel / n * 1e9,
+           "cores_busy_serial": busy1, "cores_busy_parallel": busy,
            "parallel_equals_serial_bitwise": same,
            "record_max_abs_diff_vs_simulate_linear": rec_diff}
     print(f"{res['model']}: {a.records} records x {a.samples:,} samples")
@@ -85,6 +90,8 @@ def main() -> int:
     print(f"  {cores} workers:       {parallel:8.3f} s ({res['parallel_ns_per_sample']:.2f} "
           "ns/sample)")
     print(f"  speed-up:        {res['speedup']:8.2f}x (target >= 1.8x on 2 cores)")
+    print(f"  cores kept busy (CPU time / wall time): serial {busy1:.2f}, parallel {busy:.2f} "
+          f"(below {cores} when other processes hold the cores)")
     print(f"  parallel == serial, bit for bit: {same}")
     print(f"  record 7 against simulate_linear, max |diff|: {rec_diff:.1e}")
     path = Path(a.json)
