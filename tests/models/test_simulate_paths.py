@@ -305,3 +305,12 @@ def test_many_on_a_dask_cluster_gives_the_same_bits(monkeypatch):
             via_client = simulate_many(m, t, u, scheduler=client)
     assert np.array_equal(local.y, remote.y)
     assert np.array_equal(local.y, via_client.y)
+
+
+@pytest.mark.parametrize("module", ["piezocantilever.models.simulate",
+                                    "piezocantilever.kernels.modal"])
+def test_docstring_examples(module):
+    import doctest
+    import importlib
+    res = doctest.testmod(importlib.import_module(module), verbose=False)
+    assert res.attempted > 0 and res.failed == 0

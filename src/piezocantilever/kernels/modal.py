@@ -10,11 +10,14 @@ model's complex eigenvalues come in conjugate pairs with conjugate
 eigenvectors, so only the member with Im mu > 0 is kept and its output
 weight doubled: y[k] = D u[k] + Re sum_i g_i z_i[k] with g_i = 2 (C V)_i
 (1 for a real eigenvalue), z_i[k+1] = mu_i z_i[k] + w_i . u[k],
-w_i = (V^{-1} Bd)_i. For one output the weights g_i are folded into the
-states (zeta_i = g_i z_i), so each sample costs, per mode, one complex
-multiply and one complex input dot product, with the state in registers:
-about 2 n_modes (2 + n_inputs) flops a sample, against
-(2 n_modes)^2 + ... for the dense recursion.
+w_i = (V^{-1} Bd)_i. The first output's weights are folded into the
+states (zeta_i = g_0i z_i), the other outputs weighted by g_oi / g_0i, so
+each sample costs, per mode, one complex multiply and one complex input
+dot product, plus one complex product per output: about
+2 n_modes (2 + n_inputs + n_outputs) flops a sample, against
+(2 n_modes)^2 + ... for the dense recursion. The compiled loop runs the
+modes in SIMD lanes, eight at a time, with their states in registers
+(:func:`piezocantilever.kernels._jit._modal`, docs/theory.md section 10.2).
 
 Before the eigendecomposition Ad is balanced (a diagonal similarity,
 ``scipy.linalg.matrix_balance``): a mode's position and velocity differ by
@@ -24,9 +27,10 @@ still ill-conditioned (cond > 1e6, nearly coincident modes, where the
 modal form would lose digits), the dense recursion runs instead, compiled
 the same way.
 
-The loops never reassociate sums (no ``fastmath``), so a record split
-into chunks gives bit-identical outputs to one run (:class:`Simulator`
-carries the modal state across chunks).
+Every sum runs in an order fixed in the loop's source (no ``fastmath``;
+docs/theory.md section 10.5), so a record split into chunks gives
+bit-identical outputs to one run (:class:`Simulator` carries the modal
+state across chunks), whatever the number of threads.
 """
 
 from __future__ import annotations
@@ -261,13 +265,12 @@ class Simulator:
         G = np.vstack([form.G, form.V]) if self.states else form.G
         n_m = form.mu.shape[0]
         g0 = G[0] if G.shape[0] else np.zeros(n_m, complex)
-        # scale each mode by its weight in the first output row; a mode that
-        # row does not see keeps scale 1 (and the row is then not folded)
-        self._fold = bool(G.shape[0] and np.all(g0 != 0))
+        # scale each mode by its weight in the first output row, whose weights
+        # become exactly 1 (a mode that row does not see keeps scale 1)
         c = np.where(g0 != 0, g0, 1.0).astype(complex)
         H = G / c[None, :]
-        if self._fold:
-            H[0] = 1.0
+        if G.shape[0]:
+            H[0, g0 != 0] = 1.0
         W = c[:, None] * form.W
 
         from ._jit import LANES
