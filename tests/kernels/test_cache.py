@@ -91,3 +91,20 @@ def test_subpackages_load_on_first_access(name):
     code = f"import piezocantilever as p, sys; p.{name}; print('numba' in sys.modules)"
     # accessible, and numba is imported only once a kernel runs
     assert _run(code, {}).stdout.strip() == "False"
+
+
+def test_interpreting_stops_once_its_budget_is_spent():
+    """Many short runs compile the loop once their sum is large, rather than
+    each paying the interpreter."""
+    from piezocantilever.kernels import _jit
+    loop = _jit._Loop(_jit._dense)
+    ad, bd, c, d = np.eye(1) * 0.5, np.ones((1, 1)), np.ones((1, 1)), np.zeros((1, 1))
+    x, u, y, scratch = np.zeros(1), np.ones((1, 3)), np.empty((1, 3)), np.empty(1)
+    share = _jit.INTERPRETED_WORK * 0.4
+    for _ in range(2):
+        loop(ad, bd, c, d, x, u, y, scratch, work=share)
+        assert loop.dispatcher is None
+    loop(ad, bd, c, d, x, u, y, scratch, work=share)
+    assert loop.dispatcher is not None
+    # x[k+1] = x[k] / 2 + 1 from 0, carried over the calls: x[k] = 2 (1 - 2^-k)
+    assert y[0].tolist() == [2 * (1 - 2.0 ** -k) for k in (6, 7, 8)]

@@ -287,10 +287,10 @@ class _Loop:
     The same function runs either way: Python floats are IEEE doubles and the
     compiled code neither reassociates nor contracts (no ``fastmath``), so
     both give the same bits. A short run in a process that has not loaded
-    numba yet is interpreted (:data:`INTERPRETED_WORK`): it costs less than
-    importing numba, let alone compiling, which is what makes the first
-    short simulation of a fresh install as fast as later ones. Everything
-    longer is compiled, once, for the one signature used.
+    numba yet is interpreted (up to :data:`INTERPRETED_WORK` in all): it
+    costs less than importing numba, let alone compiling, which is what
+    makes the first short simulation of a fresh install as fast as later
+    ones. Everything beyond is compiled, once, for the one signature used.
     """
 
     def __init__(self, func, slp: bool = False):
@@ -298,13 +298,18 @@ class _Loop:
         self.py_func = func
         self.slp = slp
         self.dispatcher = None
+        self.interpreted = 0.0
         self._lock = threading.Lock()
 
     def __call__(self, *args, work: float = float("inf")):
         """Run on ``args``; ``work`` (samples x groups of modes) decides,
-        until the loop is compiled, whether to interpret this call."""
+        until the loop is compiled, whether to interpret this call: only
+        while the work interpreted so far in this process, this call's
+        included, stays below :data:`INTERPRETED_WORK` (so that many short
+        runs do not each pay the interpreter)."""
         if self.dispatcher is None:
-            if work < INTERPRETED_WORK:
+            if self.interpreted + work < INTERPRETED_WORK:
+                self.interpreted += work
                 return self.py_func(*args)
             with self._lock:  # threads of simulate_many: one compiles
                 if self.dispatcher is None:
