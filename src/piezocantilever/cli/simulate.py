@@ -154,7 +154,10 @@ def run(args) -> int:
         else:
             t = np.arange(n) / args.rate
             in_names, in_values = _columns(t, force, acc, pos)
-            res = model.simulate(t, force=in_values[0], base_acceleration=in_values[1])
+            # the record's two outputs only; a base left out is zero and not simulated
+            res = model.simulate(t, force=in_values[0],
+                                 base_acceleration=None if acc is None else in_values[1],
+                                 outputs=["voltage", "tip_deflection"])
             cols = {"time": t, "voltage": res["voltage"],
                     "tip_deflection": res["tip_deflection"]}
             cols.update(zip(in_names, in_values))
@@ -203,7 +206,7 @@ def _stream(tx, out, fmt, model, n, dt, force, acc, pos) -> dict:
             if not np.all(np.isfinite(u)):
                 raise ParameterError(f"the inputs are not finite at t = "
                                      f"{t[np.argmax(~np.all(np.isfinite(u), axis=0))]:g} s")
-            y, _ = sim.run(u)
+            y, _ = sim.run(u, work=n)  # the whole record decides whether to compile
             _, in_values = _columns(t, force, acc, pos)
             writer.write(k0, [t, *y, *in_values])
             peak = max(peak, float(np.max(np.abs(y[0]))))

@@ -1,140 +1,350 @@
-"""The compiled loops (numba, cached on disk). Imported only when a
-simulation runs, so that ``import piezocantilever`` never pays numba's
-import or compile time.
+"""The simulation loops, compiled by numba (cached on disk) when first
+needed. Imported only when a simulation runs, and numba itself only when a
+loop is compiled, so that ``import piezocantilever`` and short runs never
+pay numba's import or compile time (:class:`_Loop`).
 
-All loops run in a fixed evaluation order and without ``fastmath``: the
-sums are never reassociated, so a run split into chunks gives the same
-bits as one run over the whole record (docs/theory.md section 10).
+Two loops, each compiled for one signature only (the arrays are always
+float64, the inputs always passed the same way), so that a fresh install
+compiles each at most once, on its first use, and later processes load it
+from the disk cache (``cache=True``):
 
-Shapes (``n_m`` retained modes, ``n_in`` inputs, ``n_out`` outputs,
-``n`` samples):
+:func:`modal`
+    the modal recursion of every model with a modal form, any number of
+    inputs and outputs, optionally the states (as extra outputs);
+:func:`dense`
+    the plain recursion, the fallback for ill-conditioned eigenvectors.
 
-- ``u`` (n_in, n), C-contiguous; ``y`` (n_out, n) or (n,) for one output;
-- mode multipliers ``mr, mi`` (n_m,): real and imaginary parts of the
-  discrete eigenvalue mu_i = e^{lambda_i dt};
-- input weights ``wr, wi`` (n_m, n_in); output weights ``gr, gi``
-  (n_out, n_m); feedthrough ``d`` (n_out, n_in) or (n_in,);
-- state ``zr, zi`` (n_m,), updated in place so the next chunk starts where
-  this one ended.
+Neither uses ``fastmath``: every sum is evaluated in an order fixed in the
+source, so a run split into chunks gives the same bits as one run over the
+whole record (docs/theory.md section 10.5).
 """
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
 
-__all__ = ["modal_folded", "modal_general", "dense"]
+
+__all__ = ["LANES", "BLOCK", "modal", "dense"]
 
 _OPTS = dict(cache=True, nogil=True, fastmath=False, boundscheck=False, error_model="numpy")
 
+LANES = 8  # modes per group: two AVX2 vectors of float64; n_p is a multiple
+BLOCK = 128  # samples per block: a block's drive terms stay in L1 cache
+_BIG = 1.7976931348623157e308  # the largest float64: |v| <= _BIG is false for inf and NaN
 
-_BLOCK = 256  # samples per block: the block's drive terms stay in L1 cache
 
+def _modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
+           y, k_out):  # pragma: no cover - compiled
+    """Advance the modal states over one chunk and write the outputs.
 
-@nb.njit(**_OPTS)
-def _weighted(w, u, k0, m, out):  # pragma: no cover - compiled
-    """out[r, k] = sum_j w[r, j] u[j, k0 + k] for a block of m samples.
+    The modes come in groups of :data:`LANES` (padding modes have mu = 0
+    and zero weights, so their states stay zero); arrays are indexed
+    [..., group, lane]. The state (structure of arrays) zr, zi
+    (n_g, LANES) holds the real and imaginary parts of the scaled modal
+    coordinates zeta_i = c_i z_i, updated in place::
 
-    The sum runs left to right over j, the order of the plain loop
-    acc = 0; acc += w_j u_j (0 + x = x), so results are bit-identical to it;
-    the loop over k is innermost and vectorises, with the small input
-    counts written out so the weights stay in registers.
+        zeta_i[k+1] = mu_i zeta_i[k] + sum_j w_ij u_j[k]
+        y_o[k] = sum_j d_oj u_j[k] + sum_i Re(h_oi zeta_i[k])
+
+    Each block of :data:`BLOCK` samples runs in passes: the checks, the
+    feedthrough and the drive terms of inputs 3 and up; for each group,
+    the recursion over the block with the group's states in registers,
+    one SIMD lane per mode, the drive terms of inputs 1-2 formed in the
+    same loop, recording the states; then each output, lane by lane (lane
+    l sums the modes l, l + 8, ... in order). The order of every sum is
+    fixed in the source (docs/theory.md section 10.5): the drive term is
+    (w_1 u_1 + w_2 u_2) + ((w_3 u_3 + w_4 u_4) + ...), the output
+    d . u + (((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))), the
+    feedthrough left to right; so a record split into chunks gives the
+    same bits as one run. Every index of a lane is a constant, which lets
+    LLVM's SLP vectoriser form the SIMD instructions.
+
+    Parameters
+    ----------
+    mr, mi : (n_g, LANES)
+        mu_i.
+    wr, wi : (max(n_in, 2), n_g, LANES)
+        Input weights (a row for an input the model lacks is zero).
+    hr, hi : (n_out, n_g, LANES)
+        Output weights.
+    d : (n_out, n_in)
+        Feedthrough; it gives n_in.
+    zr, zi : (n_g, LANES)
+    u0, u1, u2, u3 : (n,)
+        Inputs 1-4 as separate arrays (no stacking); a slot past n_in is
+        any finite array of length n (its weights are zero).
+    ux : (n_in - 4, n)
+        Inputs beyond the fourth (shape (0, 0) when there are none).
+    t : (n,) or (0,)
+        Sample instants of the chunk: each step t[k + 1] - t[k] must equal
+        ``tol[0]`` within ``tol[1]``; empty when the caller checks time.
+    tol : (2,)
+        The step dt and its tolerance [s].
+    y : (n_out, n_total)
+        Outputs; this chunk's samples go to columns k_out .. k_out + n.
+
+    Returns
+    -------
+    (int, int)
+        The first sample with a non-finite input, and the first time step
+        off the uniform grid (k: t[k + 1] - t[k]), each -1 when none. The
+        loop stops before the block holding the first bad value.
     """
-    rows = w.shape[0]
-    n_in = w.shape[1]
-    for r in range(rows):
-        if n_in == 1:
-            a0 = w[r, 0]
+    n_g = mr.shape[0]
+    n_in = d.shape[1]
+    n_out = hr.shape[0]
+    n = u0.shape[0]
+    check_t = t.shape[0] > 0
+    dt = tol[0]
+    dtol = tol[1]
+    er = np.zeros((n_g, BLOCK, LANES))  # drive terms of inputs 3 and up
+    ei = np.zeros((n_g, BLOCK, LANES))
+    sr = np.empty((n_g, BLOCK, LANES))  # the states of the block
+    si = np.empty((n_g, BLOCK, LANES))
+    fd = np.zeros((n_out, BLOCK))
+    for k0 in range(0, n, BLOCK):
+        m = min(BLOCK, n - k0)
+        # -- checks: counts (which vectorise), then the position if any
+        if check_t:
+            mt = min(m, t.shape[0] - 1 - k0)
+            tb = t[k0:k0 + mt + 1]
+            nbad = 0
+            for k in range(mt):
+                nbad += not (abs((tb[k + 1] - tb[k]) - dt) <= dtol)
+            if nbad:
+                for k in range(mt):
+                    if not (abs((tb[k + 1] - tb[k]) - dt) <= dtol):
+                        return -1, k0 + k
+        v0 = u0[k0:k0 + m]
+        v1 = u1[k0:k0 + m]
+        if n_in > 2:
+            er[:] = 0.0
+            ei[:] = 0.0
+        for j in range(n_in):
+            if j == 0:
+                uj = v0
+            elif j == 1:
+                uj = v1
+            elif j == 2:
+                uj = u2[k0:k0 + m]
+            elif j == 3:
+                uj = u3[k0:k0 + m]
+            else:
+                uj = ux[j - 4, k0:k0 + m]
+            nbad = 0
             for k in range(m):
-                out[r, k] = a0 * u[0, k0 + k]
-        elif n_in == 2:
-            a0, a1 = w[r, 0], w[r, 1]
-            for k in range(m):
-                out[r, k] = a0 * u[0, k0 + k] + a1 * u[1, k0 + k]
-        elif n_in == 3:
-            a0, a1, a2 = w[r, 0], w[r, 1], w[r, 2]
-            for k in range(m):
-                out[r, k] = a0 * u[0, k0 + k] + a1 * u[1, k0 + k] + a2 * u[2, k0 + k]
-        elif n_in == 4:
-            a0, a1, a2, a3 = w[r, 0], w[r, 1], w[r, 2], w[r, 3]
-            for k in range(m):
-                out[r, k] = (a0 * u[0, k0 + k] + a1 * u[1, k0 + k] + a2 * u[2, k0 + k]
-                             + a3 * u[3, k0 + k])
-        else:
-            for k in range(m):
-                acc = 0.0
-                for j in range(n_in):
-                    acc += w[r, j] * u[j, k0 + k]
-                out[r, k] = acc
-
-
-@nb.njit(**_OPTS)
-def modal_folded(mr, mi, wr, wi, d, zr, zi, u, y):  # pragma: no cover - compiled
-    """One output with C folded into the modal states.
-
-    State zeta_i = g_i z_i, so y[k] = d . u[k] + sum_i Re zeta_i[k] and
-    zeta_i[k+1] = mu_i zeta_i[k] + (g_i w_i) . u[k]. Per block of samples,
-    the input terms (g_i w_i) . u[k] and d . u[k] are formed first in
-    vectorised passes (:func:`_weighted`); the recursion then runs with
-    every mode's state in registers. Same sums in the same order as the
-    plain per-sample loop, so the same bits (checked in the benchmark).
-    """
-    n_m = mr.shape[0]
-    n = u.shape[1]
-    pr = np.empty((n_m, _BLOCK))
-    pi = np.empty((n_m, _BLOCK))
-    fd = np.empty((1, _BLOCK))
-    dd = d.reshape((1, d.shape[0]))
-    for k0 in range(0, n, _BLOCK):
-        m = min(_BLOCK, n - k0)
-        _weighted(wr, u, k0, m, pr)
-        _weighted(wi, u, k0, m, pi)
-        _weighted(dd, u, k0, m, fd)
-        for k in range(m):
-            acc = fd[0, k]
-            for i in range(n_m):
-                a = zr[i]
-                b = zi[i]
-                acc += a
-                zr[i] = mr[i] * a - mi[i] * b + pr[i, k]
-                zi[i] = mr[i] * b + mi[i] * a + pi[i, k]
-            y[k0 + k] = acc
-
-
-@nb.njit(**_OPTS)
-def modal_general(mr, mi, wr, wi, gr, gi, d, zr, zi, u, y):  # pragma: no cover
-    """Several outputs: y[o, k] = d_o . u[k] + Re sum_i g_oi z_i[k]."""
-    n_m = mr.shape[0]
-    n_out = gr.shape[0]
-    n = u.shape[1]
-    pr = np.empty((n_m, _BLOCK))
-    pi = np.empty((n_m, _BLOCK))
-    fd = np.empty((n_out, _BLOCK))
-    for k0 in range(0, n, _BLOCK):
-        m = min(_BLOCK, n - k0)
-        _weighted(wr, u, k0, m, pr)
-        _weighted(wi, u, k0, m, pi)
-        _weighted(d, u, k0, m, fd)
-        for k in range(m):
+                nbad += not (abs(uj[k]) <= _BIG)
+            if nbad:
+                for k in range(m):
+                    if not (abs(uj[k]) <= _BIG):
+                        return k0 + k, -1
             for o in range(n_out):
-                acc = fd[o, k]
-                for i in range(n_m):
-                    acc += gr[o, i] * zr[i] - gi[o, i] * zi[i]
-                y[o, k0 + k] = acc
-            for i in range(n_m):
-                a = zr[i]
-                b = zi[i]
-                zr[i] = mr[i] * a - mi[i] * b + pr[i, k]
-                zi[i] = mr[i] * b + mi[i] * a + pi[i, k]
+                a = d[o, j]
+                f = fd[o]
+                if j == 0:
+                    for k in range(m):
+                        f[k] = a * uj[k]
+                else:
+                    for k in range(m):
+                        f[k] += a * uj[k]
+            if j >= 2:  # (er, ei start each block at zero: 0 + x = x)
+                for gi in range(n_g):
+                    pr = er[gi]
+                    pq = ei[gi]
+                    for k in range(m):
+                        v = uj[k]
+                        for l in range(LANES):
+                            pr[k, l] += wr[j, gi, l] * v
+                            pq[k, l] += wi[j, gi, l] * v
+        for gi in range(n_g):
+            a0 = zr[gi, 0]
+            a1 = zr[gi, 1]
+            a2 = zr[gi, 2]
+            a3 = zr[gi, 3]
+            a4 = zr[gi, 4]
+            a5 = zr[gi, 5]
+            a6 = zr[gi, 6]
+            a7 = zr[gi, 7]
+            b0 = zi[gi, 0]
+            b1 = zi[gi, 1]
+            b2 = zi[gi, 2]
+            b3 = zi[gi, 3]
+            b4 = zi[gi, 4]
+            b5 = zi[gi, 5]
+            b6 = zi[gi, 6]
+            b7 = zi[gi, 7]
+            r0 = mr[gi, 0]
+            r1 = mr[gi, 1]
+            r2 = mr[gi, 2]
+            r3 = mr[gi, 3]
+            r4 = mr[gi, 4]
+            r5 = mr[gi, 5]
+            r6 = mr[gi, 6]
+            r7 = mr[gi, 7]
+            q0 = mi[gi, 0]
+            q1 = mi[gi, 1]
+            q2 = mi[gi, 2]
+            q3 = mi[gi, 3]
+            q4 = mi[gi, 4]
+            q5 = mi[gi, 5]
+            q6 = mi[gi, 6]
+            q7 = mi[gi, 7]
+            hsr = sr[gi]
+            hsi = si[gi]
+            pr = er[gi]
+            pq = ei[gi]
+            for k in range(m):
+                hsr[k, 0] = a0
+                hsr[k, 1] = a1
+                hsr[k, 2] = a2
+                hsr[k, 3] = a3
+                hsr[k, 4] = a4
+                hsr[k, 5] = a5
+                hsr[k, 6] = a6
+                hsr[k, 7] = a7
+                hsi[k, 0] = b0
+                hsi[k, 1] = b1
+                hsi[k, 2] = b2
+                hsi[k, 3] = b3
+                hsi[k, 4] = b4
+                hsi[k, 5] = b5
+                hsi[k, 6] = b6
+                hsi[k, 7] = b7
+                x0 = v0[k]
+                x1 = v1[k]
+                c0 = (r0 * a0 - q0 * b0) + ((wr[0, gi, 0] * x0 + wr[1, gi, 0] * x1) + pr[k, 0])
+                b0 = (r0 * b0 + q0 * a0) + ((wi[0, gi, 0] * x0 + wi[1, gi, 0] * x1) + pq[k, 0])
+                a0 = c0
+                c1 = (r1 * a1 - q1 * b1) + ((wr[0, gi, 1] * x0 + wr[1, gi, 1] * x1) + pr[k, 1])
+                b1 = (r1 * b1 + q1 * a1) + ((wi[0, gi, 1] * x0 + wi[1, gi, 1] * x1) + pq[k, 1])
+                a1 = c1
+                c2 = (r2 * a2 - q2 * b2) + ((wr[0, gi, 2] * x0 + wr[1, gi, 2] * x1) + pr[k, 2])
+                b2 = (r2 * b2 + q2 * a2) + ((wi[0, gi, 2] * x0 + wi[1, gi, 2] * x1) + pq[k, 2])
+                a2 = c2
+                c3 = (r3 * a3 - q3 * b3) + ((wr[0, gi, 3] * x0 + wr[1, gi, 3] * x1) + pr[k, 3])
+                b3 = (r3 * b3 + q3 * a3) + ((wi[0, gi, 3] * x0 + wi[1, gi, 3] * x1) + pq[k, 3])
+                a3 = c3
+                c4 = (r4 * a4 - q4 * b4) + ((wr[0, gi, 4] * x0 + wr[1, gi, 4] * x1) + pr[k, 4])
+                b4 = (r4 * b4 + q4 * a4) + ((wi[0, gi, 4] * x0 + wi[1, gi, 4] * x1) + pq[k, 4])
+                a4 = c4
+                c5 = (r5 * a5 - q5 * b5) + ((wr[0, gi, 5] * x0 + wr[1, gi, 5] * x1) + pr[k, 5])
+                b5 = (r5 * b5 + q5 * a5) + ((wi[0, gi, 5] * x0 + wi[1, gi, 5] * x1) + pq[k, 5])
+                a5 = c5
+                c6 = (r6 * a6 - q6 * b6) + ((wr[0, gi, 6] * x0 + wr[1, gi, 6] * x1) + pr[k, 6])
+                b6 = (r6 * b6 + q6 * a6) + ((wi[0, gi, 6] * x0 + wi[1, gi, 6] * x1) + pq[k, 6])
+                a6 = c6
+                c7 = (r7 * a7 - q7 * b7) + ((wr[0, gi, 7] * x0 + wr[1, gi, 7] * x1) + pr[k, 7])
+                b7 = (r7 * b7 + q7 * a7) + ((wi[0, gi, 7] * x0 + wi[1, gi, 7] * x1) + pq[k, 7])
+                a7 = c7
+            zr[gi, 0] = a0
+            zr[gi, 1] = a1
+            zr[gi, 2] = a2
+            zr[gi, 3] = a3
+            zr[gi, 4] = a4
+            zr[gi, 5] = a5
+            zr[gi, 6] = a6
+            zr[gi, 7] = a7
+            zi[gi, 0] = b0
+            zi[gi, 1] = b1
+            zi[gi, 2] = b2
+            zi[gi, 3] = b3
+            zi[gi, 4] = b4
+            zi[gi, 5] = b5
+            zi[gi, 6] = b6
+            zi[gi, 7] = b7
+        for o in range(n_out):
+            yo = y[o, k_out + k0:k_out + k0 + m]
+            f = fd[o]
+            for k in range(m):
+                s0 = 0.0
+                s1 = 0.0
+                s2 = 0.0
+                s3 = 0.0
+                s4 = 0.0
+                s5 = 0.0
+                s6 = 0.0
+                s7 = 0.0
+                for gi in range(n_g):
+                    s0 += hr[o, gi, 0] * sr[gi, k, 0] - hi[o, gi, 0] * si[gi, k, 0]
+                    s1 += hr[o, gi, 1] * sr[gi, k, 1] - hi[o, gi, 1] * si[gi, k, 1]
+                    s2 += hr[o, gi, 2] * sr[gi, k, 2] - hi[o, gi, 2] * si[gi, k, 2]
+                    s3 += hr[o, gi, 3] * sr[gi, k, 3] - hi[o, gi, 3] * si[gi, k, 3]
+                    s4 += hr[o, gi, 4] * sr[gi, k, 4] - hi[o, gi, 4] * si[gi, k, 4]
+                    s5 += hr[o, gi, 5] * sr[gi, k, 5] - hi[o, gi, 5] * si[gi, k, 5]
+                    s6 += hr[o, gi, 6] * sr[gi, k, 6] - hi[o, gi, 6] * si[gi, k, 6]
+                    s7 += hr[o, gi, 7] * sr[gi, k, 7] - hi[o, gi, 7] * si[gi, k, 7]
+                yo[k] = f[k] + (((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7)))
+    return -1, -1
 
 
-@nb.njit(**_OPTS)
-def dense(ad, bd, c, d, x, u, y, scratch):  # pragma: no cover
+INTERPRETED_WORK = 25_000  # samples x groups below which a fresh process interprets
+
+
+class _Loop:
+    """A loop of this module, compiled by numba on first use (or loaded from
+    the disk cache), or run as plain Python.
+
+    The same function runs either way: Python floats are IEEE doubles and the
+    compiled code neither reassociates nor contracts (no ``fastmath``), so
+    both give the same bits. A short run in a process that has not loaded
+    numba yet is interpreted (up to :data:`INTERPRETED_WORK` in all): it
+    costs less than importing numba, let alone compiling, which is what
+    makes the first short simulation of a fresh install as fast as later
+    ones. Everything beyond is compiled, once, for the one signature used.
+    """
+
+    def __init__(self, func, slp: bool = False):
+        import threading
+        self.py_func = func
+        self.slp = slp
+        self.dispatcher = None
+        self.interpreted = 0.0
+        self._lock = threading.Lock()
+
+    def __call__(self, *args, work: float = float("inf")):
+        """Run on ``args``; ``work`` (samples x groups of modes) decides,
+        until the loop is compiled, whether to interpret this call: only
+        while the work interpreted so far in this process, this call's
+        included, stays below :data:`INTERPRETED_WORK` (so that many short
+        runs do not each pay the interpreter)."""
+        if self.dispatcher is None:
+            if self.interpreted + work < INTERPRETED_WORK:
+                self.interpreted += work
+                return self.py_func(*args)
+            with self._lock:  # threads of simulate_many: one compiles
+                if self.dispatcher is None:
+                    self.compile(args)
+        return self.dispatcher(*args)
+
+    def compile(self, args) -> None:
+        """Compile (or load from the disk cache) the signature of ``args``.
+
+        numba leaves LLVM's SLP vectoriser off by default; it is what turns
+        the per-lane statements of :func:`_modal` into SIMD instructions, so
+        that loop is compiled with it on (under numba's compiler lock, the
+        setting restored after). The object code goes to the disk cache like
+        any other.
+        """
+        import numba as nb
+        from numba.core import config
+        from numba.core.compiler_lock import global_compiler_lock
+        disp = nb.njit(**_OPTS)(self.py_func)
+        with global_compiler_lock:
+            old = config.SLP_VECTORIZE
+            config.SLP_VECTORIZE = int(self.slp) or old
+            try:
+                disp.compile(tuple(nb.typeof(a) for a in args))
+            finally:
+                config.SLP_VECTORIZE = old
+        self.dispatcher = disp
+
+
+def _dense(ad, bd, c, d, x, u, y, scratch):  # pragma: no cover - compiled
     """The plain recursion x[k+1] = Ad x[k] + Bd u[k], y[k] = C x[k] + D u[k].
 
     The fallback when the eigenvector matrix is ill-conditioned (nearly
-    coincident modes). ``x`` (n_states,) is updated in place; ``scratch``
-    has the same shape.
+    coincident modes). ``u`` (n_in, n); ``x`` (n_states,) is updated in
+    place; ``scratch`` has the same shape.
     """
     ns = ad.shape[0]
     n_in = u.shape[0]
@@ -157,3 +367,7 @@ def dense(ad, bd, c, d, x, u, y, scratch):  # pragma: no cover
             scratch[i] = acc
         for i in range(ns):
             x[i] = scratch[i]
+
+
+modal = _Loop(_modal, slp=True)
+dense = _Loop(_dense)
