@@ -27,7 +27,27 @@ Steps:
    refined by a bounded scalar search, and all parameters are polished
    together by ``scipy.optimize.least_squares`` with M >= 0;
    ``--baseline-fit separate`` fixes b0 from the part out of contact instead;
-5. 1-sigma uncertainties from the covariance of the estimate (below).
+5. unless the deflection is measured, the fit with the lever in series
+   (below), started from step 4;
+6. 1-sigma uncertainties from the covariance of the estimate (below).
+
+The lever in series: where the tip deflection comes from the force
+(w_L = f / k, or the dynamic model's response to the estimated force), the
+force noise n reaches the tip position x too, as -n / k, and a fit of f
+against x has noise in its abscissa. For a sample much stiffer than the
+lever the indentation is a small difference of a and w_L, and that noise
+is not small against it: the least-squares law then comes out flattened
+(errors in variables; a 50 N/m spring probed by a 1.4 N/m lever loses 1 %
+of its stiffness). The fit is therefore finished on the model of the two
+springs in series, f = M g(d) with M g(d) + k d = k (u - x0) at each
+sample's advance u (the measured advance less the dynamic part of the
+deflection, which holds little noise): the force is predicted from the
+advance, so only the fitted quantity carries the force noise. The residual
+of point i is scaled by c_i = 1 + M g'(d_i) / k held at the estimate of
+step 4, which to first order makes it the residual of the law in the tip
+position: the points weigh as in the fit in x (what established AFM
+analyses fit), without the bias. For a soft sample (M g' << k) the two
+fits agree.
 
 Contact-point weighting: the residual of point i is weighted by
 w_i = min(|x_i - x0| / delta_w, 1), which fades out the points within
@@ -37,15 +57,15 @@ weighting of the nanite package's fits (its ``weight_cp``: 1 um in its fit
 function, 10 % of the tip radius in the PyJibe interface built on it),
 applied with the contact point being fitted. The default delta_w is 10 % of
 the tip radius for the spherical laws and 0 (no weighting) for the others;
-``contact_weight`` sets it (0 switches it off). With a law that describes
-the data, weighting does not bias the estimate, only widens it.
+``contact_weight`` sets it (0 switches it off). Weights that move with the
+contact point add a term to the estimating equations whose mean is not
+zero; the fit in series removes it by one Gauss-Newton step
+(:func:`_series_fit`) where the fit reaches three widths into the sample.
 
 Uncertainties: the covariance of the weighted least-squares estimate,
-A^-1 J^T W^2 Sigma W^2 J A^-1 with A = J^T W^2 J and Sigma = s^2 diag(c_i^2):
-the force noise reaches the tip position through w_L = f / k, so a residual
-in contact carries it c = 1 + k_s / k times (k_s = M g'(d) the sample's
-tangent stiffness), and s^2 is the weighted variance of residual / c; it is
-multiplied by the integrated autocorrelation time tau = 1 + 2 sum rho_k of
+A^-1 J^T W^2 Sigma W^2 J A^-1 with A = J^T W^2 J, W the weights of the
+force residuals (w_i c_i in the fit in series) and Sigma = s^2 I, s^2 the
+weighted variance of the force residuals; it is multiplied by the integrated autocorrelation time tau = 1 + 2 sum rho_k of
 the residuals (initial positive sequence; Geyer, Stat. Sci. 7, 473, 1992)
 when their lag-1 correlation is significant, so that correlated residuals
 do not claim independent points. They include neither the cantilever's
@@ -79,6 +99,7 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+import scipy.ndimage
 import scipy.optimize
 
 from ..io.jsonio import to_jsonable
@@ -99,6 +120,7 @@ _MIN_CONTACT = 10
 _FEW_CONTACT = 50
 _GRID = 200
 _WEIGHT_FRACTION_OF_RADIUS = 0.1
+_DEBIAS_WIDTHS = 3.0  # the weights' bias is removed beyond this depth in delta_w
 
 
 @dataclass(frozen=True)
@@ -364,7 +386,6 @@ class _Problem:
     f: np.ndarray
     offset: bool
     width: float  # delta_w [m]; 0: unweighted
-
     def weights(self, x0s) -> np.ndarray:
         """w (k, n) at the trial contact points ``x0s`` (k,)."""
         x0s = np.atleast_1d(np.asarray(x0s, float))
@@ -415,7 +436,15 @@ class _Problem:
         return M * self.law.shape(self.x - x0) + (p[2] if self.offset else 0.0)
 
     def residual(self, p):
-        return self.weights(p[1])[0] * (self.f - self.model(p))
+        return self.point_weights(p) * (self.f - self.model(p))
+
+    def point_weights(self, p) -> np.ndarray:
+        """w (n,) at the parameters ``p``."""
+        return self.weights(p[1])[0]
+
+    def x_at(self, p) -> np.ndarray:
+        """The tip positions x (n,) [m]."""
+        return self.x
 
     def jac_model(self, p):
         """d model / d p, shape (n, n_p)."""
@@ -427,7 +456,7 @@ class _Problem:
         return np.column_stack(cols)
 
     def jac_residual(self, p):
-        w = self.weights(p[1])[0]
+        w = self.point_weights(p)
         J = -w[:, None] * self.jac_model(p)
         if self.width > 0:
             d = self.x - p[1]
@@ -436,9 +465,190 @@ class _Problem:
         return J
 
 
+@dataclass
+class _SeriesProblem:
+    """The fit with the lever in series (module docstring): the force
+    f_hat = M g(d_hat) predicted at each sample's advance u, d_hat solving
+    M g(d_hat) + k d_hat = k (u - x0) for u > x0 (d_hat = u - x0 < 0 out of
+    contact), so that the force noise stays in the fitted force alone.
+
+    ``u`` is the advance less the dynamic part of the tip deflection (the
+    deflection less the force over k; zero for the static deflection);
+    ``f`` the force [N], its offset removed unless ``offset`` (then b0 is
+    the third parameter). The residual of point i is
+    w_i c_i (f_i - b0 - f_hat_i), with w_i the contact-point weight at the
+    predicted indentation and c_i = 1 + M g'(d_hat_i) / k held at the start
+    (:meth:`hold_gain`): to first order c_i times the force residual is the
+    residual of the law in the tip position, so the points weigh as in the
+    fit in the tip position, without the noise of the tip position.
+    """
+
+    law: ContactLaw
+    u: np.ndarray
+    f: np.ndarray
+    offset: bool
+    width: float  # delta_w [m]; 0: unweighted
+    k: float  # the lever's stiffness [N/m]
+    gain: np.ndarray | None = None  # c_i held fixed (n,); None: ones
+    _d: np.ndarray | None = None  # last indentation, the next solve's start
+
+    def solve(self, M: float, x0: float):
+        """(f_hat, d_hat, dd/dM, dd/dx0), each (n,).
+
+        psi(d) = M g(d) + k d - k h (h = u - x0 > 0) rises with d (psi' >=
+        k > 0) and is convex for every law here, so Newton's method,
+        clipped to [0, h], converges from any start: a start below the root
+        is carried above it by the first step, and from above it descends
+        monotonically.
+        """
+        h = self.u - x0
+        hp = np.maximum(h, 0.0)
+        d = hp.copy() if self._d is None else np.clip(self._d, 0.0, hp)
+        k = self.k
+        tol = 1e-13 * float(np.max(hp)) if hp.size else 0.0
+        for _ in range(100):
+            psi = M * self.law.shape(d) + k * (d - hp)
+            step = psi / (M * self.law.slope(d) + k)
+            d = np.clip(d - step, 0.0, hp)
+            if not float(np.max(np.abs(step))) > tol:
+                break
+        self._d = d
+        g = self.law.shape(d)
+        D = M * self.law.slope(d) + k
+        inside = h > 0
+        dd_dM = np.where(inside, -g / D, 0.0)
+        dd_dx0 = np.where(inside, -k / D, -1.0)
+        return M * g, np.where(inside, d, h), dd_dM, dd_dx0
+
+    def hold_gain(self, p) -> None:
+        """Hold c_i = 1 + M g'(d_hat_i) / k at the parameters ``p``."""
+        d = self.solve(p[0], p[1])[1]
+        self.gain = 1.0 + p[0] * self.law.slope(d) / self.k
+
+    def _c(self):
+        return np.ones_like(self.u) if self.gain is None else self.gain
+
+    def model(self, p):
+        return self.solve(p[0], p[1])[0] + (p[2] if self.offset else 0.0)
+
+    def _jac(self, M, d, dd_dM, dd_dx0):
+        g, gp = self.law.shape(d), self.law.slope(d)
+        cols = [g + M * gp * dd_dM, M * gp * dd_dx0]
+        if self.offset:
+            cols.append(np.ones_like(d))
+        return np.column_stack(cols)
+
+    def jac_model(self, p):
+        """d model / d p, shape (n, n_p): df/dM = g k / D, df/dx0 = -M g' k / D
+        with D = M g'(d) + k."""
+        _, d, dd_dM, dd_dx0 = self.solve(p[0], p[1])
+        return self._jac(p[0], d, dd_dM, dd_dx0)
+
+    def _weights(self, d):
+        if self.width <= 0:
+            return np.ones_like(d)
+        return np.minimum(np.abs(d) / self.width, 1.0)
+
+    def _dweights(self, d):
+        """dw / dd (n,)."""
+        if self.width <= 0:
+            return np.zeros_like(d)
+        return np.where(np.abs(d) < self.width, np.sign(d) / self.width, 0.0)
+
+    def point_weights(self, p) -> np.ndarray:
+        """w_i c_i (n,), the weight of each force residual."""
+        return self._weights(self.solve(p[0], p[1])[1]) * self._c()
+
+    def x_at(self, p) -> np.ndarray:
+        """The measured tip positions u - (f - b0) / k (n,) [m] at the fitted offset."""
+        b = p[2] if self.offset else 0.0
+        return self.u - (self.f - b) / self.k
+
+    def residual(self, p):
+        fh, d, _, _ = self.solve(p[0], p[1])
+        return self._weights(d) * self._c() * (self.f - fh - (p[2] if self.offset else 0.0))
+
+    def jac_residual(self, p):
+        fh, d, dd_dM, dd_dx0 = self.solve(p[0], p[1])
+        c = self._c()
+        J = -(self._weights(d) * c)[:, None] * self._jac(p[0], d, dd_dM, dd_dx0)
+        if self.width > 0:
+            dw = self._dweights(d) * c * (self.f - fh - (p[2] if self.offset else 0.0))
+            J[:, 0] += dw * dd_dM
+            J[:, 1] += dw * dd_dx0
+        return J
+
+    def weight_bias_step(self, p) -> np.ndarray:
+        """The Newton step (n_p,) that removes the mean of the weights' term
+        from the estimating equation at ``p`` (:func:`_series_fit`)."""
+        fh, d, dd_dM, dd_dx0 = self.solve(p[0], p[1])
+        c2 = self._c() ** 2
+        w = self._weights(d)
+        r = self.f - fh - (p[2] if self.offset else 0.0)
+        W = w ** 2 * c2
+        s2 = min(float(np.sum(W * r ** 2) / max(float(np.sum(W)), 1e-300)), _noise_var(r))
+        J = self._jac(p[0], d, dd_dM, dd_dx0)
+        dw = self._dweights(d)
+        t = np.zeros(J.shape[1])
+        t[0] = float(np.sum(w * dw * c2 * dd_dM)) * s2
+        t[1] = float(np.sum(w * dw * c2 * dd_dx0)) * s2
+        H = J.T @ (J * W[:, None])
+        sc = np.sqrt(np.diag(H))
+        sc[sc == 0] = 1.0
+        try:
+            step = np.linalg.lstsq(H / np.outer(sc, sc), t / sc, rcond=None)[0] / sc
+        except np.linalg.LinAlgError:  # pragma: no cover
+            return np.zeros_like(t)
+        return step
+
+
+def _noise_var(r: np.ndarray) -> float:
+    """The variance of the noise in residuals ``r`` (n,) that may hold a slow
+    misfit: that of r less its running mean over m = n / 20 samples (5 to
+    51), times m / (m - 1). A misfit that changes little over m samples is
+    removed with the mean; noise correlated over a few samples is kept."""
+    n = r.size
+    m = int(np.clip(n // 20, 5, 51))
+    if n < 2 * m:
+        return float(np.var(r))
+    hp = r - scipy.ndimage.uniform_filter1d(r, m, mode="nearest")
+    return float(np.mean(hp[m:-m] ** 2)) * m / (m - 1)
+
+
+def _series_fit(prob: _SeriesProblem, p0: np.ndarray, lo: float,
+                hi: float) -> tuple[np.ndarray, bool]:
+    """The fit of :class:`_SeriesProblem` from ``p0`` (the fit in the tip
+    position, whose gains c_i it holds); (p, at a bound).
+
+    The weights w_i move with the contact point, as in the fit in the tip
+    position, which keeps it anchored where the law starts to describe the
+    data. Their derivative adds to the estimating equation (the gradient of
+    the weighted squares) the term sum_i 2 w_i w_i' c_i^2 r_i^2 dd_i/dp,
+    whose mean at the true parameters is not zero (E r_i^2 = s^2 whatever
+    the weight): left alone, the fit lowers its cost by sliding x0 so that
+    noisy points lose weight, which biases the modulus by a fraction of its
+    standard error. One Gauss-Newton step removes that mean, with s^2 the
+    noise variance of the residuals (:func:`_noise_var`, at most their
+    weighted mean square): a misfit of the law is no noise. The correction
+    is first order in the share of the weights in the fit; where the fit
+    reaches less than three weighting widths into the sample, most points
+    in contact carry w < 1, the weights themselves shape the fit, and the
+    step is not taken.
+    """
+    prob.hold_gain(p0)
+    p, at_bound = _polish(prob, np.asarray(p0, float), lo, hi)
+    d = prob.solve(p[0], p[1])[1]
+    if prob.width > 0 and p[0] > 0 and float(np.max(d)) >= _DEBIAS_WIDTHS * prob.width:
+        q = p + prob.weight_bias_step(p)
+        q[0] = max(q[0], 0.0)
+        q[1] = min(max(q[1], lo), hi)
+        p = q
+    return p, at_bound or not p[0] > 0
+
+
 def _fit(prob: _Problem, x_rise: float) -> tuple[np.ndarray, bool]:
     """Grid of trial contact points from the segment's start to ``x_rise``,
-    a bounded scalar search, then a joint polish."""
+    a bounded scalar search, then a joint polish; (p, at a bound)."""
     lo, hi = float(np.min(prob.x)), min(float(np.max(prob.x)), float(x_rise))
     grid = np.linspace(lo, hi, _GRID)
     sse, _ = prob.profile(grid)
@@ -452,21 +662,29 @@ def _fit(prob: _Problem, x_rise: float) -> tuple[np.ndarray, bool]:
     p0 = np.concatenate([[coef[0, 0], x0], coef[0, 1:]])
     if not p0[0] > 0:
         return p0, True
-    scale = np.abs(p0)
+    return _polish(prob, p0, lo, hi)
+
+
+def _polish(prob, p0: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, bool]:
+    """All parameters (M, x0[, b0]) together by ``scipy.optimize.least_squares``
+    from ``p0``, with M >= 0 and lo <= x0 <= hi; (p, at a bound)."""
+    scale = np.abs(np.asarray(p0, float))
     scale[1] = max(hi - lo, 1e-12)
     scale[scale == 0] = max(float(np.std(prob.f)), 1e-30)
     nb = p0.size - 2
     lb = np.concatenate([[0.0, lo], np.full(nb, -np.inf)])
     ub = np.concatenate([[np.inf, hi], np.full(nb, np.inf)])
     p0 = np.clip(p0, lb, ub)
+    # residuals in units of the force's spread: the tolerances are absolute
+    rs = float(np.std(prob.f)) or 1.0
     sol = scipy.optimize.least_squares(
-        lambda q: prob.residual(q * scale), p0 / scale,
-        jac=lambda q: prob.jac_residual(q * scale) * scale,
+        lambda q: prob.residual(q * scale) / rs, p0 / scale,
+        jac=lambda q: prob.jac_residual(q * scale) * (scale / rs),
         bounds=(lb / scale, ub / scale), method="trf", x_scale=1.0,
         xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=200)
     p = sol.x * scale
     if float(np.sum(prob.residual(p) ** 2)) > float(np.sum(prob.residual(p0) ** 2)):
-        p = p0  # the polish may not leave the profile's optimum for a worse one
+        p = p0  # the polish may not leave the start for a worse point
         at_bound = False
     else:
         at_bound = bool(np.any(sol.active_mask[:2] != 0))
@@ -626,7 +844,6 @@ def _identify_law(curve: Curve, opts: FitOptions) -> Identification:
                        f"range (at least {_MIN_CONTACT} needed)", info=info,
                        flags=["too_few_contact_points"], notes=notes)
     M = float(p[0])
-    d_fit = prob.x - x0
     b0 = float(p[2]) if offset else b_init
     rise = end_rise(f - b0, sigma)
     gain = _law_over_line(prob, a[keep], curve.stiffness, sigma) if M > 0 else 0.0
@@ -640,19 +857,40 @@ def _identify_law(curve: Curve, opts: FitOptions) -> Identification:
         return _failed(opts, curve, f"no contact reached: {why}", info=info,
                        flags=["no_contact"] + (["fit_at_bound"] if at_bound else []),
                        notes=notes)
-    # the offset moves the tip position by (b0 - b_init) / k, and x0 with it
-    shift = 0.0 if curve.deflection_kind == "measured" else (b0 - b_init) / curve.stiffness
-    x = x + shift
-    x0_rep = x0 + shift
-    # 5. covariance
-    xs, fs = prob.x, prob.f
+    if curve.deflection_kind == "measured":
+        # the tip position is measured: its noise is not the force's
+        x0_rep = x0
+    else:
+        # the force noise reaches the tip position through w_L: refit with the
+        # lever in series, the force predicted at each sample's advance
+        # (module docstring), from the tip-position fit, in the coordinates of
+        # the fitted offset (it moves the tip position by (b0 - b_init) / k)
+        k_c = curve.stiffness
+        u = a - (w - (f - b_init) / k_c)
+        shift0 = (b0 - b_init) / k_c
+        sprob = _SeriesProblem(law, u[keep], prob.f, offset, width, k_c)
+        p_start = np.array(p, float)
+        p_start[1] = x0 + shift0
+        # x0 lies before the advance at which the force has risen (the tip
+        # is behind the advance when pressed); below the segment's start it
+        # may lie when the record starts in contact
+        hi = max(float(u[_rise_index(f - b_init, c)]), p_start[1])
+        u0 = float(np.min(u[keep]))
+        lo = min(u0 - (hi - u0), p_start[1])
+        p, at_bound = _series_fit(sprob, p_start, lo, hi)
+        prob = sprob
+        M, x0_rep = float(p[0]), float(p[1])
+        b0 = float(p[2]) if offset else b_init
+        x = x + (b0 - b_init) / k_c
+    d_fit = prob.x_at(p) - x0_rep
+    # 5. covariance: the raw residuals carry the force noise (with a measured
+    # deflection, also that of the tip position through the law's slope)
+    fs = prob.f
     resid = fs - prob.model(p)
     J = prob.jac_model(p)
-    wts = prob.weights(x0)[0]
+    wts = prob.point_weights(p)
     nfit, npar = J.shape
-    c_noise = np.ones(nfit) if curve.deflection_kind == "measured" else \
-        1.0 + M * law.slope(xs - x0) / curve.stiffness
-    rn = resid / c_noise
+    rn = resid
     w2 = wts ** 2
     s2 = float(np.sum(w2 * rn ** 2)) / max(float(np.sum(w2)) - npar, 1.0)
     tau, rho1 = _autocorr_time(rn[wts > 0.5] if np.sum(wts > 0.5) >= 8 else rn)
@@ -662,8 +900,7 @@ def _identify_law(curve: Curve, opts: FitOptions) -> Identification:
         sc = np.sqrt(np.diag(A))
         sc[sc == 0] = 1.0
         Ainv = np.linalg.pinv(A / np.outer(sc, sc)) / np.outer(sc, sc)
-        Jc = Jw * c_noise[:, None]
-        cov = Ainv @ (Jc.T @ Jc) @ Ainv * s2 * tau
+        cov = Ainv @ (Jw.T @ Jw) @ Ainv * s2 * tau
     except np.linalg.LinAlgError:  # pragma: no cover
         cov = np.full((npar, npar), np.nan)
     sd = np.sqrt(np.clip(np.diag(cov), 0, None))
@@ -717,7 +954,7 @@ def _identify_law(curve: Curve, opts: FitOptions) -> Identification:
     penalty = sum(0.1 if fl in ("hysteresis", "deep_indentation") else 0.25 for fl in flags)
     quality["score"] = max(0.0, 1.0 - penalty)
     quality["flags"] = flags
-    fitted = law.force(d_fit, M)
+    fitted = prob.model(p) - (b0 if offset else 0.0)
     f_meas = fs - (b0 if offset else 0.0)
     w_rec = _deflection(curve, np.arange(n_all), curve.force, base_rec)
     info["n_fit_points"] = nfit
