@@ -99,9 +99,9 @@ def sensor_for(k: float):
 
 
 def static_sensitivity(sensor) -> float:
-    from piezocantilever.beam.static import slope_difference_per_force
-    from piezocantilever.readout.piezoresistor import voltage_per_slope
-    return voltage_per_slope(sensor) * slope_difference_per_force(sensor)
+    """The sensor's static V/N (:func:`piezocantilever.readout.static_sensitivity`)."""
+    from piezocantilever.readout import static_sensitivity as s
+    return float(s(sensor))
 
 
 def _candidates(root: Path, tmp: Path):

@@ -59,17 +59,43 @@ def test_hertz_exact():
     assert idn.values["contact_point"] == pytest.approx(x0, abs=1e-12)
 
 
-@pytest.mark.parametrize("sample, protocol, tol", [
-    (Spring(5.0), "staircase:0:500e-9:10", {"stiffness": 0.02}),
-    (Spring(50.0), "staircase:0:500e-9:10", {"stiffness": 0.02}),
-    (KelvinVoigt(5.0, 2e-4), "sine:150e-9:1000:250e-9", {"stiffness": 0.02, "damping": 0.10}),
-    (Hertz(6.45e7, 20e-9), "staircase:0:500e-9:10", {"reduced_modulus": 0.05}),
+def _stiffer_lever():
+    """The PRC-400 preset 1.5 times as thick: 3.4 times as stiff."""
+    return SENSOR.with_cantilever(thickness=1.5 * SENSOR.cantilever.thickness)
+
+
+def _hertz_of_tangent_stiffness(kt, R=20e-9, f=250e-9):
+    """The Hertz sample of tangent stiffness ``kt`` [N/m] at force ``f``:
+    k_t = 1.5 c^(2/3) f^(1/3) with f = c d^1.5, c = (4/3) E* sqrt(R)."""
+    c = (kt / (1.5 * f ** (1 / 3))) ** 1.5
+    return Hertz(c / (4 / 3 * math.sqrt(R)), R)
+
+
+@pytest.mark.parametrize("lever", ["prc400", "stiffer"])
+@pytest.mark.parametrize("sample, protocol", [
+    (Spring(5.0), "staircase:0:500e-9:10"),
+    (Spring(50.0), "staircase:0:500e-9:10"),
+    (KelvinVoigt(5.0, 2e-4), "sine:150e-9:1000:250e-9"),
+    (_hertz_of_tangent_stiffness(5.0), "staircase:0:500e-9:10"),
+    (_hertz_of_tangent_stiffness(50.0), "staircase:0:500e-9:10"),
 ])
-def test_closed_loop_characterization(sample, protocol, tol):
-    res = characterize(SENSOR, sample=sample, protocol=protocol, duration=0.05)
-    err = res.identification.relative_errors()
-    for name, t in tol.items():
-        assert abs(err[name]) < t, (name, err)
+def test_closed_loop_characterization_against_the_true_sample(lever, sample, protocol):
+    # the sample's own parameters are the reference; samples up to 35 times as
+    # stiff as the lever, whose indentation is a small difference of the base
+    # advance and the tip deflection
+    sensor = SENSOR if lever == "prc400" else _stiffer_lever()
+    res = characterize(sensor, sample=sample, protocol=protocol, duration=0.05, seed=3)
+    idn = res.identification
+    assert idn.ok
+    for name, err in idn.relative_errors().items():
+        sd = idn.uncertainties[name] / idn.truth[name]
+        # within 1 % (damping: 3 %, the dashpot being seen only through the
+        # sine's rate)
+        assert abs(err) < (0.03 if name == "damping" else 0.01), (name, err, sd)
+        if idn.model != "kelvin-voigt":
+            # and within three of its stated standard errors (the state-variable
+            # filter's uncertainties of the Kelvin-Voigt fit are not this close)
+            assert abs(err) < 3.0 * sd, (name, err, sd)
 
 
 def test_identify_from_csv(tmp_path):

@@ -50,8 +50,8 @@ def test_characterize_command_and_csv_path(tmp_path, capsys):
     for f in ("fit.csv", "identification.json", "force_indentation.png", "probing.csv"):
         assert (tmp_path / "c" / f).is_file()
     rec = read_csv(tmp_path / "c" / "probing.csv")
-    write_csv(tmp_path / "rec.csv", {"time": rec["time"], "voltage": rec["voltage_measured"],
-                                     "base_position": rec["base_measured"]})
+    write_csv(tmp_path / "rec.csv", {"time": rec["time_s"], "voltage": rec["voltage_measured_v"],
+                                     "base_position": rec["base_measured_m"]})
     rc = main(["characterize", "--preset", "prc400", "--model", "spring", "--baseline",
                "offset", "--force-estimate", "dynamic", "--data", str(tmp_path / "rec.csv"),
                "--out", str(tmp_path / "d"), "--json"])
@@ -76,3 +76,38 @@ def test_bad_input_exits_2_with_one_line(argv, match, capsys, tmp_path, monkeypa
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert match in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["--protocol", "staircase:0:5e-7"], "--protocol"),
+    (["--protocol", "wobble:1"], "--protocol"),
+    (["--sample", "spring:-5"], "stiffness"),
+])
+def test_characterize_refusal_is_one_line_naming_the_flag(argv, match, capsys, tmp_path):
+    base = ["characterize", "--preset", "prc400", "--sample", "spring:5", "--duration", "0.02",
+            "--out", str(tmp_path / "c")]
+    assert main(base + argv) == 2
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and match in lines[0], captured.err
+    assert "--trajectory" not in captured.err and captured.out == ""
+    assert not (tmp_path / "c").exists()
+
+
+def test_characterize_text_and_json_carry_the_true_values_and_the_config(tmp_path, capsys):
+    argv = ["characterize", "--preset", "prc400", "--sample", "spring:5", "--protocol",
+            "staircase:0:3e-7:3", "--duration", "0.02", "--out", str(tmp_path / "c")]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "{" not in text
+    assert "  true stiffness = 5 N/m" in text.splitlines()
+    assert main(argv + ["--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["config"]["characterize"]["protocol"] == "staircase:0:3e-7:3"
+    assert "cantilever" in doc["config"]
+    # every CSV written loads with plain pandas, units in the column names
+    import pandas as pd
+    probing = pd.read_csv(tmp_path / "c" / "probing.csv")
+    assert "voltage_measured_v" in probing.columns
+    fit = pd.read_csv(tmp_path / "c" / "fit.csv")
+    assert {"indentation_m", "force_n"} <= set(fit.columns)

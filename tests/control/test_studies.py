@@ -34,10 +34,23 @@ def test_control_study(tmp_path):
 
 def test_characterization_study(tmp_path):
     s = characterize.run(tmp_path, quick=True, progress=_quiet)
-    assert (tmp_path / "identification.csv").is_file()
-    w = s["worst_relative_error"]
-    assert w["spring"] < 0.02
-    assert w["hertz"] < 0.05
+    import pandas as pd
+    # the table loads with plain pandas, rows named in words, units in the names
+    table = pd.read_csv(tmp_path / "identification.csv")
+    assert list(table["model"]) == ["spring"] * 3 + ["kelvin-voigt"] * 3 + ["hertz"] * 3
+    assert table["sample"].str.startswith(tuple(characterize.MODELS)).all()
+    assert {"stiffness_true_n_per_m", "reduced_modulus_identified_pa",
+            "damping_sd_n_s_per_m"} <= set(table.columns)
+    for name in table["figure"]:
+        assert name == "none" or (tmp_path / name).is_file()
+    # against the simulated samples' own parameters: within 1 % and three
+    # standard errors (spring and Hertz, up to 35 times as stiff as the lever)
+    for r in s["samples"]:
+        if r["model"] == "kelvin-voigt":
+            continue
+        for name, err in r["relative_errors"].items():
+            sd = r["uncertainties"][name] / r["truth"][name]
+            assert abs(err) < 0.01 and abs(err) < 3 * sd, (r["label"], name, err, sd)
     # Kelvin-Voigt: within 2 % (k) and 10 % (c) from 0.5 to 50 N/m (at 50 N/m the
     # 3 nm indentation is 3 % of the tip deflection, which magnifies any error
     # in the modelled deflection 30 times)

@@ -958,6 +958,8 @@ def _identify_law(curve: Curve, opts: FitOptions) -> Identification:
     f_meas = fs - (b0 if offset else 0.0)
     w_rec = _deflection(curve, np.arange(n_all), curve.force, base_rec)
     info["n_fit_points"] = nfit
+    # the fitted law over the fitted range, for figures
+    d_law = np.linspace(min(float(np.min(d_fit)), 0.0), float(np.max(d_fit)), 300)
     return Identification(
         model=opts.model, status="ok", segment=opts.segment, values=values,
         uncertainties=unc, units=units, quality=quality,
@@ -965,7 +967,8 @@ def _identify_law(curve: Curve, opts: FitOptions) -> Identification:
         indentation=d_fit, force=f_meas, fitted=fitted, residuals=f_meas - fitted,
         curve={"indentation": curve.advance - w_rec - x0_rep, "force": curve.force - base_rec,
                "baseline": base_rec, "segment": segs.labels(n_all),
-               "in_fit": np.isin(np.arange(n_all), idx[keep])},
+               "in_fit": np.isin(np.arange(n_all), idx[keep]),
+               "law_indentation": d_law, "law_force": law.force(d_law, M)},
         info=dict(info, source=curve.source), notes=tuple(notes) + tuple(curve.notes))
 
 

@@ -433,9 +433,8 @@ def prepare_curve(raw: RawCurve, sensor=None, *, force_estimate: str = "auto",
     except InputError as exc:
         raise IdentificationError(f"{exc} (the voltage route needs uniform sampling)") from None
     from ..beam.modes import mode_set
-    from ..beam.static import slope_difference_per_force
-    from ..readout.piezoresistor import voltage_per_slope
-    s_static = voltage_per_slope(sensor) * slope_difference_per_force(sensor)
+    from ..readout import static_sensitivity
+    s_static = float(static_sensitivity(sensor))
     f_qs = v / s_static
     sign, note = orient(f_qs, a0, source=raw.source, t=t, base_sign=base_sign)
     if note:

@@ -21,8 +21,8 @@ import math
 import sys
 from pathlib import Path
 
-from .common import add_config_argument, load_sensor, positive_float, progress
-from .loop import add_loop_arguments, loop_setup
+from .common import add_config_argument, config_dict, load_sensor, quantity, save_plot
+from .loop import TABLE_SUFFIXES, add_loop_arguments, csv_columns, loop_setup
 
 
 def register(sub) -> None:
@@ -42,11 +42,15 @@ def register(sub) -> None:
                         "folder of them; without it a sample is simulated (--sample)")
     p.add_argument("--model", choices=MODEL_NAMES, default=None,
                    help="contact law to fit (with --data; default hertz)")
-    p.add_argument("--tip-radius", type=positive_float, default=None, metavar="M",
+    p.add_argument("--tip-radius", type=quantity("m", what="--tip-radius"), default=None,
+                   metavar="M",
                    help="tip radius R [m] (hertz, sneddon-sphere)")
-    p.add_argument("--half-angle", type=positive_float, default=None, metavar="DEG",
-                   help="tip half-angle [degrees] (cone; pyramid: face to axis)")
-    p.add_argument("--poisson", type=float, default=None, metavar="NU",
+    p.add_argument("--half-angle", type=quantity("deg", what="--half-angle", maximum=90.0),
+                   default=None, metavar="DEG",
+                   help="tip half-angle [degrees, or with a unit: 0.6rad] (cone; pyramid: "
+                        "face to axis)")
+    p.add_argument("--poisson", type=quantity("", minimum=-1.0, maximum=0.5, what="--poisson"),
+                   default=None, metavar="NU",
                    help="Poisson's ratio of the sample: also report E = E* (1 - nu^2)")
     p.add_argument("--segment", choices=("approach", "retract"), default="approach",
                    help="segment to fit (default approach)")
@@ -65,7 +69,9 @@ def register(sub) -> None:
     p.add_argument("--baseline-fit", choices=BASELINE_FITS, default="joint",
                    help="fit the force offset with the contact law (joint, default) or take "
                         "it from the part out of contact (separate)")
-    p.add_argument("--contact-weight", type=float, default=None, metavar="M",
+    p.add_argument("--contact-weight", type=quantity("m", inclusive=True,
+                                                     what="--contact-weight"),
+                   default=None, metavar="M",
                    help="width [m] over which residuals near the contact point are faded in "
                         "(default 10 %% of the tip radius for hertz and sneddon-sphere, none "
                         "for the other laws; 0 turns it off)")
@@ -78,16 +84,18 @@ def register(sub) -> None:
                         "time order, which starts away from the sample)")
     p.add_argument("--force-sign", choices=("+1", "-1"), default="+1",
                    help="-1: the voltage (or force) column is recorded with the other sign")
-    p.add_argument("--spring-constant", type=positive_float, default=None, metavar="N/M",
+    p.add_argument("--spring-constant", type=quantity("N/m", what="--spring-constant"),
+                   default=None, metavar="N/M",
                    help="cantilever stiffness for the force route (default: the file's, "
                         "else the sensor's)")
     p.add_argument("--units", default=None, metavar="COL=UNIT,...",
                    help="units of record columns if not SI, e.g. voltage=mV,base_position=nm")
     p.add_argument("--protocol", default="staircase:0:500e-9:10", metavar="SPEC",
-                   help="simulated probing: force protocol (default staircase:0:500e-9:10; "
-                        "a sine such as sine:150e-9:1000:250e-9 excites a Kelvin-Voigt "
-                        "damping far better)")
-    p.add_argument("--duration", type=positive_float, default=0.1,
+                   help="simulated probing: force protocol, a signal spec or a file (.csv, "
+                        ".h5, .npy) with time and force columns (default "
+                        "staircase:0:500e-9:10; a sine such as sine:150e-9:1000:250e-9 "
+                        "excites a Kelvin-Voigt damping far better)")
+    p.add_argument("--duration", type=quantity("s", what="--duration"), default=0.1,
                    help="simulated probing: length of the run [s] (default 0.1)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -113,19 +121,30 @@ def _sensor_or_none(args):
     return load_sensor(args)
 
 
-def _config(args, opts) -> dict:
-    """The run's settings, recorded in every JSON output."""
+def _config(args, sensor, settings: dict) -> dict:
+    """The run's settings, recorded in every JSON output: the cantilever (when
+    one is given, as :func:`piezocantilever.cli.common.config_dict` writes it)
+    and the characterization settings under ``characterize``."""
+    out = config_dict(args, sensor) if sensor is not None else {"source": None}
+    out["characterize"] = settings
+    return out
+
+
+def _data_settings(args, opts) -> dict:
     from dataclasses import asdict
     return {"options": asdict(opts), "data": args.data, "units": args.units,
             "force_estimate": args.force_estimate, "base_sign": args.base_sign,
-            "force_sign": args.force_sign, "spring_constant_n_per_m": args.spring_constant,
-            "sensor": args.config or args.preset}
+            "force_sign": args.force_sign, "spring_constant_n_per_m": args.spring_constant}
 
 
-def _save_figure(tx, target, fig) -> None:
-    from ..plotting._base import _pyplot
-    fig.savefig(tx.path(target), format="png", dpi=130)
-    _pyplot().close(fig)
+def _print_identification(ident) -> None:
+    """The text summary: the fitted values, the true ones (simulated samples),
+    the quality flags."""
+    print(ident.title())
+    for name, value in ident.truth.items():
+        print(f"  true {name} = {value:.6g} {ident.units.get(name, '')}".rstrip())
+    for fl in ident.quality["flags"]:
+        print(f"  flag: {fl}")
 
 
 def run(args) -> int:
@@ -142,7 +161,7 @@ def run(args) -> int:
     prep = dict(units=args.units, force_estimate=args.force_estimate,
                 base_sign="auto" if args.base_sign == "auto" else int(args.base_sign),
                 force_sign=int(args.force_sign), spring_constant=args.spring_constant)
-    config = _config(args, opts)
+    config = _config(args, sensor, _data_settings(args, opts))
     single = len(files) == 1 and not Path(args.data).is_dir()
     raws = read_curves(files[0], units=args.units) if single else None
     if single and len(raws) == 1:
@@ -155,13 +174,11 @@ def run(args) -> int:
         with outs.transaction() as tx:
             tx.write_csv(folder / "fit.csv", ident.columns(), ident.column_units())
             tx.write_json(folder / "identification.json", doc)
-            _save_figure(tx, folder / "force_indentation.png", plot_identification(ident))
+            save_plot(tx, folder / "force_indentation.png", plot_identification(ident))
         if args.json:
             sys.stdout.write(dumps(doc) + "\n")
         else:
-            print(ident.title())
-            for fl in ident.quality["flags"]:
-                print(f"  flag: {fl}")
+            _print_identification(ident)
         return 0
     res = identify_many(args.data, sensor, opts, show_progress=not args.json, **prep)
     doc = document(res.to_dict(), config=config)
@@ -169,9 +186,9 @@ def run(args) -> int:
     with outs.transaction() as tx:
         tx.write_csv(folder / "curves.csv", res.columns(), res.column_units())
         tx.write_json(folder / "summary.json", doc)
-        _save_figure(tx, folder / "modulus_histogram.png", plot_batch_histogram(res))
+        save_plot(tx, folder / "modulus_histogram.png", plot_batch_histogram(res))
         if res.has_map():
-            _save_figure(tx, folder / "modulus_map.png", plot_batch_map(res))
+            save_plot(tx, folder / "modulus_map.png", plot_batch_map(res))
     if args.json:
         sys.stdout.write(dumps(doc) + "\n")
     else:
@@ -183,6 +200,17 @@ def run(args) -> int:
     return 0
 
 
+def _protocol(args):
+    """(protocol, its file or None): a file of time and force, or a signal spec,
+    checked under its own flag's name."""
+    from ..signals import parse_signal
+    from ._data import read_trajectory
+    spec = str(args.protocol)
+    if spec.lower().endswith(TABLE_SUFFIXES):
+        return read_trajectory(spec), spec
+    return parse_signal(spec, duration=args.duration, name="--protocol"), None
+
+
 def _simulated(args) -> int:
     from ..characterization import IdentificationError
     from ..io import Outputs, document, dumps
@@ -192,26 +220,26 @@ def _simulated(args) -> int:
         raise IdentificationError("give --data FILE_OR_DIR to identify recorded curves, or "
                                   "--sample SPEC to probe a simulated sample")
     sensor = load_sensor(args)
-    outs = Outputs()
+    protocol, protocol_file = _protocol(args)
+    outs = Outputs(inputs=[f for f in (args.config, protocol_file) if f is not None])
     folder = outs.folder(args.out, flag="--out")
     kw = loop_setup(args, args.duration)
     sample = kw.pop("sample")
     _truth(sample)  # fails early for a sample that cannot be identified
-    progress(f"[characterize] {args.sample} with {args.protocol} for {args.duration:g} s")
-    res = characterize(sensor, sample=sample, protocol=args.protocol,
+    res = characterize(sensor, sample=sample, protocol=protocol,
                        duration=args.duration, tip_radius=args.tip_radius,
                        poisson=args.poisson, **kw)
     ident = res.identification
-    summary = document(res.to_dict(), config={"sample": args.sample, "protocol": args.protocol,
-                                              "duration_s": args.duration,
-                                              "sensor": args.config or args.preset})
+    settings = {"sample": args.sample, "protocol": args.protocol, "duration_s": args.duration,
+                "tip_radius_m": args.tip_radius, "poisson": args.poisson, "seed": args.seed}
+    summary = document(res.to_dict(), config=_config(args, sensor, settings))
     with outs.transaction() as tx:
-        tx.write_csv(folder / "probing.csv", res.loop.columns())
+        tx.write_csv(folder / "probing.csv", *csv_columns(res.loop))
         tx.write_csv(folder / "fit.csv", ident.columns(), ident.column_units())
         tx.write_json(folder / "identification.json", summary)
-        _save_figure(tx, folder / "force_indentation.png", plot_identification(ident))
+        save_plot(tx, folder / "force_indentation.png", plot_identification(ident))
     if args.json:
         sys.stdout.write(dumps(summary) + "\n")
     else:
-        print(ident.title() + (f"  (true {ident.truth})" if ident.truth else ""))
+        _print_identification(ident)
     return 0

@@ -257,16 +257,3 @@ def wrote(*paths) -> None:
     for p in paths:
         if p is not None:
             note(f"wrote {p}")
-
-
-# -- kept while the characterize command still uses them (it is moving to quantity and
-# note) -------------------------------------------------------------------------------
-
-def positive_float(text: str) -> float:
-    """An argparse type: a positive finite SI number (bare, no unit)."""
-    return quantity("", what="value")(text)
-
-
-def progress(message: str) -> None:
-    """A progress line on stderr (:func:`note`)."""
-    note(message)

@@ -1,68 +1,106 @@
 """Figures of sample characterization: one curve's fit, a batch's histogram
-and map. Each function takes computed results and returns a matplotlib
-Figure."""
+and map (docs/conventions.md: units in the axis labels, legends outside the
+data, a caption naming the record, the model and the fitted values). Each
+function takes computed results and returns a matplotlib Figure."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from ._base import _pyplot
+from ._base import (COLORS, REFERENCE, axis_label, format_value, legend_outside, series_style,
+                    set_caption, si_scale, subplots)
 
 __all__ = ["plot_identification", "plot_batch_histogram", "plot_batch_map"]
 
-_COLOURS = {"approach": "tab:blue", "dwell": "tab:gray", "retract": "tab:orange"}
+_SEGMENTS = (("approach", 0), ("dwell", 5), ("retract", 1))
+_NAMES = {"spring": "spring", "kelvin-voigt": "Kelvin-Voigt", "hertz": "Hertz paraboloid",
+          "sneddon-sphere": "Sneddon sphere", "cone": "cone", "pyramid": "four-sided pyramid"}
+_SYMBOLS = {"stiffness": "$k_s$", "damping": "$c_s$", "reduced_modulus": "$E^*$",
+            "youngs_modulus": "$E$", "contact_point": r"$\delta_0$"}
+_QUANTITY_WORDS = {"stiffness": ("sample stiffness", "k_s"),
+                   "reduced_modulus": ("reduced modulus", "E^*"),
+                   "youngs_modulus": ("Young's modulus", "E")}
+
+
+def _values_text(ident) -> str:
+    """``E* = 2.040 ± 0.007 MPa, delta_0 = ...``: the fitted values with their 1 sigma."""
+    parts = []
+    for k, sym in _SYMBOLS.items():
+        v = ident.values.get(k)
+        if v is None:
+            continue
+        parts.append(f"{sym} = {format_value(v, ident.units.get(k, ''), uncertainty=ident.uncertainties.get(k))}")
+    return ", ".join(parts)
 
 
 def plot_identification(ident):
     """Force against indentation with the fit, the baseline-corrected record
-    (approach and retract in their colours), the contact point and the
-    baseline, and the residuals, of an
-    :class:`~piezocantilever.characterization.Identification`."""
-    plt = _pyplot()
-    fig, ax = plt.subplots(3, 1, figsize=(7, 7.5),
-                           gridspec_kw={"height_ratios": [3, 1, 1.4]})
+    (approach, dwell and retract in their colours), the contact point, the
+    residuals, and the record as read with its baseline, of an
+    :class:`piezocantilever.characterization.Identification`."""
+    fig, ax = subplots(3, 1, figsize=(7.5, 8.5), gridspec_kw={"height_ratios": [3, 1, 1.4]})
     c = ident.curve
+    d_all = c["indentation"] if c else ident.indentation
+    d_f, d_u = si_scale(np.concatenate([np.ravel(d_all), ident.indentation]), "m")
+    f_all = c["force"] if c else ident.force
+    f_f, f_u = si_scale(np.concatenate([np.ravel(f_all), ident.force]), "N")
     if c:
-        d, f, seg = c["indentation"] * 1e6, c["force"] * 1e9, c["segment"]
-        for name, col in _COLOURS.items():
+        seg = c["segment"]
+        for name, i in _SEGMENTS:
             m = seg == name
             if m.any():
-                ax[0].plot(d[m], f[m], ".", ms=1.5, alpha=0.35, color=col, label=name)
+                ax[0].plot(c["indentation"][m] * d_f, c["force"][m] * f_f, ".", ms=1.5,
+                           alpha=0.35, color=COLORS[i], label=f"{name} (measured)")
     else:
-        ax[0].plot(ident.indentation * 1e6, ident.force * 1e9, ".", ms=2, alpha=0.4,
-                   label="measured")
-    if ident.fitted.size:
-        order = np.argsort(ident.indentation)
-        style = "r." if ident.model == "kelvin-voigt" else "r-"
-        ax[0].plot(ident.indentation[order] * 1e6, ident.fitted[order] * 1e9, style, lw=1.4,
-                   ms=1, label=f"fit ({ident.model})")
-    ax[0].axvline(0.0, color="k", lw=0.8, ls="--", label="contact point")
-    ax[0].axhline(0.0, color="k", lw=0.5)
-    ax[0].set_ylabel("force - baseline [nN]")
-    ax[0].set_xlabel("indentation d = x - x0 [um]")
-    ax[0].legend(fontsize=7, loc="upper left", markerscale=4)
-    flags = ", ".join(ident.quality.get("flags", [])) or "none"
-    ax[0].set_title(f"{ident.title()}\nquality {ident.quality.get('score', 0):.2f}, flags: "
-                    f"{flags}", fontsize=8)
-    ax[1].plot(ident.indentation * 1e6, ident.residuals * 1e9, ".", ms=1.5, alpha=0.5)
-    ax[1].axhline(0.0, color="k", lw=0.5)
-    ax[1].set_ylabel("residual [nN]")
-    ax[1].set_xlabel("indentation [um]")
+        ax[0].plot(ident.indentation * d_f, ident.force * f_f, ".", ms=2, alpha=0.4,
+                   color=COLORS[0], label="measured")
+    law = _NAMES.get(ident.model, ident.model)
+    if c and "law_indentation" in c:
+        ax[0].plot(c["law_indentation"] * d_f, c["law_force"] * f_f, label=f"fit: {law}",
+                   **dict(series_style(3), lw=1.6))
+    elif ident.fitted.size:
+        ax[0].plot(ident.indentation * d_f, ident.fitted * f_f, ".", ms=1, color=COLORS[3],
+                   label=f"fit: {law}")
+    ax[0].axvline(0.0, **dict(REFERENCE, lw=0.8, ls="--"), label=r"contact point $\delta_0$")
+    ax[0].axhline(0.0, color=REFERENCE["color"], lw=0.5)
+    ax[0].set_ylabel(axis_label("force less baseline", "f - f_b", f_u))
+    ax[0].set_xlabel(axis_label("indentation", r"d = \delta - \delta_0", d_u))
+    legend_outside(ax[0], markerscale=4)
+    r_f, r_u = si_scale(ident.residuals, "N")
+    ax[1].axhline(0.0, **dict(REFERENCE, lw=0.8))
+    ax[1].plot(ident.indentation * d_f, ident.residuals * r_f, ".", ms=1.5, alpha=0.5,
+               color=COLORS[0], label="fitted points")
+    ax[1].set_ylabel(axis_label("residual", None, r_u))
+    ax[1].set_xlabel(axis_label("indentation", "d", d_u))
+    legend_outside(ax[1], markerscale=4)
     if c:
-        raw = (c["force"] + c["baseline"]) * 1e9
-        x = (c["indentation"]) * 1e6
-        for name, col in _COLOURS.items():
-            m = seg == name
+        raw = c["force"] + c["baseline"]
+        b_f, b_u = si_scale(raw, "N")
+        for name, i in _SEGMENTS:
+            m = c["segment"] == name
             if m.any():
-                ax[2].plot(x[m], raw[m], ".", ms=1.2, alpha=0.35, color=col)
-        ax[2].plot(x, c["baseline"] * 1e9, "k-", lw=1, label="baseline")
-        ax[2].axvline(0.0, color="k", lw=0.8, ls="--")
-        ax[2].set_ylabel("force [nN]")
-        ax[2].set_xlabel("tip position - x0 [um] (record as read, with its baseline)")
-        ax[2].legend(fontsize=7, loc="upper left")
+                ax[2].plot(c["indentation"][m] * d_f, raw[m] * b_f, ".", ms=1.2, alpha=0.35,
+                           color=COLORS[i], label=name)
+        ax[2].plot(c["indentation"] * d_f, c["baseline"] * b_f, label="baseline",
+                   **dict(REFERENCE, lw=1.0))
+        ax[2].axvline(0.0, **dict(REFERENCE, lw=0.8, ls="--"))
+        ax[2].set_ylabel(axis_label("force as read", "f", b_u))
+        ax[2].set_xlabel(axis_label("tip position from the contact point",
+                                    r"\delta - \delta_0", d_u))
+        legend_outside(ax[2], markerscale=4)
+    else:
+        ax[2].set_visible(False)
     for a in ax:
         a.grid(alpha=0.3)
-    fig.tight_layout()
+    source = ident.source or "record"
+    flags = ", ".join(ident.quality.get("flags", [])) or "none"
+    if ident.ok:
+        model = (f"fitted (1 sigma): {_values_text(ident)}; quality "
+                 f"{ident.quality.get('score', 0):.2f}, flags: {flags}")
+    else:
+        model = ident.status
+    set_caption(fig, f"{source}: force against indentation, {law} law, {ident.segment}",
+                model=model)
     return fig
 
 
@@ -74,38 +112,52 @@ def _quantity(batch):
     return key, vals, unit, ok
 
 
+def _label(key: str, unit: str, scale_unit: str) -> str:
+    words, sym = _QUANTITY_WORDS.get(key, (key.replace("_", " "), None))
+    return axis_label(words, sym, scale_unit)
+
+
 def plot_batch_histogram(batch):
     """Histogram of the main quantity (E, E* or k_s) over the curves fitted."""
-    plt = _pyplot()
     key, vals, unit, _ = _quantity(batch)
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = subplots(figsize=(6.5, 4.5))
+    f, shown = si_scale(vals if vals.size else [1.0], unit)
     if vals.size:
-        pos = vals[vals > 0]
-        bins = np.geomspace(pos.min(), pos.max(), 30) if pos.size > 1 and \
-            pos.max() > 1.01 * pos.min() else 10
-        ax.hist(vals, bins=bins, color="tab:blue", alpha=0.8)
-        if isinstance(bins, np.ndarray):
+        pos = vals[vals > 0] * f
+        if pos.size > 1 and pos.max() > 1.01 * pos.min():
+            ax.hist(vals * f, bins=np.geomspace(pos.min(), pos.max(), 30), color=COLORS[0],
+                    alpha=0.8, label="curves")
             ax.set_xscale("log")
-    ax.set_xlabel(f"{key} [{unit}]")
-    ax.set_ylabel("curves")
-    n = len(batch.curves)
-    ax.set_title(f"{vals.size} of {n} curves identified", fontsize=9)
+        else:
+            ax.hist(vals * f, bins=10, color=COLORS[0], alpha=0.8, label="curves")
+        ax.axvline(float(np.median(vals)) * f, **dict(REFERENCE, lw=1.2, ls="--"),
+                   label="median")
+        legend_outside(ax)
+    ax.set_xlabel(_label(key, unit, shown))
+    ax.set_ylabel(axis_label("curves", None, "-"))
     ax.grid(alpha=0.3)
-    fig.tight_layout()
+    model = batch.options.model if batch.curves else ""
+    med = format_value(float(np.median(vals)), unit) if vals.size else "none"
+    set_caption(fig, f"{vals.size} of {len(batch.curves)} curves identified, {key.replace('_', ' ')} "
+                f"median {med}", model=f"{_NAMES.get(model, model)} law")
     return fig
 
 
 def plot_batch_map(batch):
     """The main quantity at each curve's grid position (force maps)."""
-    plt = _pyplot()
     key, vals, unit, ok = _quantity(batch)
     xy = np.array([c.info["position_m"] for c in ok if c.info.get("position_m")], float)
     v = np.array([c.values[key] for c in ok if c.info.get("position_m")], float)
-    fig, ax = plt.subplots(figsize=(6, 5))
-    sc = ax.scatter(xy[:, 0] * 1e6, xy[:, 1] * 1e6, c=v, s=60, marker="s", cmap="viridis")
-    fig.colorbar(sc, ax=ax, label=f"{key} [{unit}]")
-    ax.set_xlabel("x [um]")
-    ax.set_ylabel("y [um]")
+    fig, ax = subplots(figsize=(6.5, 5.5))
+    x_f, x_u = si_scale(xy.ravel(), "m")
+    v_f, v_u = si_scale(v, unit)
+    sc = ax.scatter(xy[:, 0] * x_f, xy[:, 1] * x_f, c=v * v_f, s=60, marker="s",
+                    cmap="viridis")
+    fig.colorbar(sc, ax=ax, label=_label(key, unit, v_u))
+    ax.set_xlabel(axis_label("position", "x", x_u))
+    ax.set_ylabel(axis_label("position", "y", x_u))
     ax.set_aspect("equal", adjustable="datalim")
-    fig.tight_layout()
+    model = batch.options.model
+    set_caption(fig, f"{key.replace('_', ' ')} over the map, {v.size} curves",
+                model=f"{_NAMES.get(model, model)} law")
     return fig

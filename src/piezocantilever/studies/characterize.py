@@ -3,15 +3,17 @@ force-controlled protocol and identify its mechanical law from the record
 an experiment would have (the purpose the paper names, section IV;
 docs/theory.md sections 8 and 13).
 
-The loop (:func:`~piezocantilever.control.simulate_loop`) records the
+The loop (:func:`piezocantilever.control.simulate_loop`) records the
 measured bridge voltage and the stage's position sensor; the
 identification is that of recorded curves
-(:mod:`piezocantilever.characterization`): the force from the cantilever
-model (offline exact inversion, docs/theory.md section 6 (a), at the
-loop's rates), the tip deflection from the same sampled model, and the
-contact law fitted with its contact point. Springs and Hertz samples are
-probed by a staircase, Kelvin-Voigt samples by a sine (a staircase excites
-the dashpot only during its few transients).
+(:func:`piezocantilever.characterization.identify_record`): the force from
+the cantilever model (offline exact inversion, docs/theory.md section 6.6,
+at the loop's rates), the tip deflection from the same sampled model, and
+the contact law fitted with its contact point, finished with the lever in
+series so that the force noise does not flatten the law of a sample much
+stiffer than the lever (docs/theory.md section 13.1). Springs and Hertz
+samples are probed by a staircase, Kelvin-Voigt samples by a sine (a
+staircase excites the dashpot only during its few transients).
 """
 
 from __future__ import annotations
@@ -20,10 +22,13 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from ..characterization import FitOptions, Identification, identify_record
 from ..control.sample import Hertz, KelvinVoigt, Sample, Spring
 from ..errors import IdentificationError, ParameterError
 from ..parameters import Sensor
+from ..results import Result
 
 __all__ = ["characterize", "CharacterizationResult", "MODELS", "run"]
 
@@ -42,28 +47,49 @@ def _truth(sample: Sample) -> tuple[str, dict, float | None]:
 
 
 @dataclass(frozen=True)
-class CharacterizationResult:
-    """A probing run (:class:`~piezocantilever.control.LoopResult`) and the
-    identification from its measured signals."""
+class CharacterizationResult(Result):
+    """A probing run (:class:`piezocantilever.control.LoopResult`) and the
+    identification from its measured signals
+    (:class:`piezocantilever.characterization.Identification`).
+
+    ``columns()`` are the identification's fitted points (the loop's signals
+    are ``loop.columns()``).
+    """
 
     loop: object
     identification: Identification
 
     def to_dict(self) -> dict:
         out = self.identification.to_dict()
-        out["loop"] = self.loop.summary()
+        loop = self.loop
+        out["loop"] = loop.to_dict() if hasattr(loop, "to_dict") else loop.summary()
         return out
 
+    def columns(self) -> dict:
+        return self.identification.columns()
 
-def characterize(sensor: Sensor, *, sample: Sample, protocol: str = "staircase:0:500e-9:10",
+    def column_units(self) -> dict:
+        return self.identification.column_units()
+
+    def plot(self, **options):
+        return self.identification.plot(**options)
+
+
+def characterize(sensor: Sensor, *, sample: Sample, protocol="staircase:0:500e-9:10",
                  duration: float = 0.1, tip_radius: float | None = None,
                  poisson: float | None = None, **loop_options) -> CharacterizationResult:
-    """Probe a simulated ``sample`` with the force ``protocol`` under closed
-    loop (:func:`~piezocantilever.control.simulate_loop`, options passed on)
-    and identify it from the recorded voltage and base position
-    (:func:`piezocantilever.characterization.identify_record`, dynamic
-    force estimate; the record holds no bridge offset or drift, so the
-    baseline is an offset alone)."""
+    """Probe a simulated ``sample`` with the force ``protocol`` (a signal spec or
+    a trajectory object :func:`piezocantilever.control.simulate_loop` takes)
+    under closed loop (options passed on) and identify it from the recorded
+    voltage and base position (:func:`piezocantilever.characterization.identify_record`,
+    dynamic force estimate; the record holds no bridge offset or drift, so
+    the baseline is an offset alone).
+
+    Raises
+    ------
+    IdentificationError
+        The run diverged, or its record could not be identified.
+    """
     from ..control import simulate_loop
     model, truth, radius = _truth(sample)
     radius = tip_radius if tip_radius is not None else radius
@@ -100,32 +126,58 @@ def _study_samples(quick: bool):
 PROTOCOL_STATIC = "staircase:0:500e-9:10"
 PROTOCOL_DYNAMIC = "sine:150e-9:1000:250e-9"
 
+# the quantities of the table, with their SI units
+_QUANTITIES = (("stiffness", "N/m"), ("reduced_modulus", "Pa"), ("damping", "N s/m"))
+
+
+def _label(sample: Sample) -> str:
+    """The sample in words and numbers, e.g. ``hertz E*=2.04e+06Pa R=2e-08m``."""
+    if isinstance(sample, Spring):
+        return f"spring k={sample.stiffness:.4g}N/m"
+    if isinstance(sample, KelvinVoigt):
+        return f"kelvin-voigt k={sample.stiffness:.4g}N/m c={sample.damping:.4g}Ns/m"
+    return f"hertz E*={sample.modulus:.4g}Pa R={sample.radius:.4g}m"
+
+
+def _table(rows: list) -> dict:
+    """identification.csv: one row per sample, named in words; true and
+    identified values, standard errors and relative errors, units in the
+    column names (NaN where a sample has no such parameter)."""
+    from ..io import key
+    cols = {"sample": np.array([r["label"] for r in rows], dtype=object),
+            "model": np.array([r["model"] for r in rows], dtype=object),
+            "figure": np.array([r["figure"] or "none" for r in rows], dtype=object)}
+    units = {}
+    for name, unit in _QUANTITIES:
+        for part in ("true", "identified", "sd"):
+            col = f"{name}_{part}"
+            cols[col] = np.array([_num(r["truth" if part == "true" else
+                                         "values" if part == "identified" else
+                                         "uncertainties"].get(name)) for r in rows])
+            units[col] = unit
+        cols[f"{name}_relative_error"] = np.array(
+            [_num(r["relative_errors"].get(name)) for r in rows])
+    return {key(c, units[c]) if c in units else c: v for c, v in cols.items()}
+
+
+def _num(v) -> float:
+    return math.nan if v is None else float(v)
+
 
 def run(out_dir: Path, *, quick: bool, progress) -> dict:
     """The characterisation study: spring, Kelvin-Voigt and Hertz samples
     spanning 0.5-50 N/m under MRC-PE with the DPM (Kalman) estimate in the
     loop: springs and Hertz probed by a 10-step staircase to 500 nN,
-    Kelvin-Voigt by a 1 kHz sine of 150 nN about 250 nN (a staircase
-    excites the dashpot only during its few transients: measured damping
-    errors of -20 to -97 % against 1-2 % with the sine up to 5 N/m); table,
-    figures. For the 50 N/m Kelvin-Voigt sample the 3 nm indentation
-    amplitude is 3 % of the tip deflection, so any error in the modelled
-    deflection weighs 30 times more; with the force and the deflection from
-    one triangle-hold model (module docstring) it is recovered to 0.01 % in k
-    and 0.5 % in c (0.9 % and 0.5 % in the quick run), against +2.3 % and
-    +0.4 % with a held-force model."""
+    Kelvin-Voigt by a 1 kHz sine of 150 nN about 250 nN; table
+    (identification.csv) and figures. The errors and standard errors it
+    measures are printed through ``progress`` and returned."""
     from .. import presets
     from ..io import write_csv
     from ..plotting import save_figure
-    from ..plotting.characterization import plot_identification
     out = Path(out_dir)
     sensor = presets.prc400()
     duration = 0.05 if quick else 0.1
     rows = []
-    table = {k: [] for k in ("sample_index", "stiffness_or_modulus_true",
-                             "stiffness_or_modulus_identified", "relative_error",
-                             "relative_uncertainty", "damping_true", "damping_identified",
-                             "damping_relative_error")}
     for i, sample in enumerate(_study_samples(quick)):
         # damping needs motion: Kelvin-Voigt samples are probed with a 1 kHz
         # sine about 250 nN, the others with a 10-step staircase to 500 nN
@@ -133,26 +185,22 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
         res = characterize(sensor, sample=sample, duration=duration, protocol=protocol,
                            seed=i)
         idn = res.identification
-        key = "reduced_modulus" if idn.model == "hertz" else "stiffness"
-        err = idn.relative_errors()
         d = idn.to_dict()
         d["sample"] = sample.to_dict()
-        rows.append(d)
-        progress(f"[characterize] {idn.title()} (true {idn.truth})")
-        table["sample_index"].append(i)
-        table["stiffness_or_modulus_true"].append(idn.truth[key])
-        table["stiffness_or_modulus_identified"].append(idn.values[key])
-        table["relative_error"].append(err[key])
-        table["relative_uncertainty"].append(idn.uncertainties[key] / idn.values[key])
-        table["damping_true"].append(idn.truth.get("damping", float("nan")))
-        table["damping_identified"].append(idn.values.get("damping", float("nan")))
-        table["damping_relative_error"].append(err.get("damping", float("nan")))
+        d["label"] = _label(sample)
+        d["figure"] = None
         if i in (1, 4, 7) or not quick:
-            save_figure(plot_identification(idn), out / f"force_indentation_{i}.png")
-    write_csv(out / "identification.csv", table,
-              comments=["sample_index: 0-2 spring 0.5/5/50 N/m, 3-5 Kelvin-Voigt (c/k = "
-                        "40 us), 6-8 Hertz R = 20 nm; stiffness N/m, modulus Pa, damping "
-                        "N s/m"])
+            d["figure"] = f"force_indentation_{idn.model.replace('-', '_')}_{i}.png"
+            save_figure(res.plot(), out / d["figure"])
+        rows.append(d)
+        errs = ", ".join(f"{k} {100 * e:+.3f} % (standard error "
+                         f"{100 * idn.uncertainties[k] / idn.truth[k]:.3f} %)"
+                         for k, e in idn.relative_errors().items())
+        progress(f"[characterize] {d['label']}: {errs}")
+        for name, value in idn.truth.items():
+            progress(f"[characterize]   true {name} = {value:.6g} {idn.units[name]}, "
+                     f"identified {idn.values[name]:.6g} {idn.units[name]}")
+    write_csv(out / "identification.csv", _table(rows))
     worst = {m: max(abs(r["relative_errors"][p]) for r in rows if r["model"] == m)
              for m, p in (("spring", "stiffness"), ("kelvin-voigt", "stiffness"),
                           ("hertz", "reduced_modulus"))}
