@@ -47,7 +47,17 @@ of point i is scaled by c_i = 1 + M g'(d_i) / k held at the estimate of
 step 4, which to first order makes it the residual of the law in the tip
 position: the points weigh as in the fit in x (what established AFM
 analyses fit), without the bias. For a soft sample (M g' << k) the two
-fits agree.
+fits agree. The same fit with c_i = 1 (residuals in the force, equally
+weighted, the weights of least variance for a force noise of one level) is
+made too: when the law describes the data, both estimate the same M, and
+the force-weighted one is reported; when they differ by more than three
+standard errors of their difference (Hausman's test, Econometrica 46,
+1251, 1978: var(difference) = var(tip-weighted) - var(force-weighted)),
+the estimate depends on the weighting, i.e. the law does not hold over the
+fitted range, and the tip-position weighting is kept, flagged
+``weighting_dependent``. The test takes the variances as for independent
+residuals: residuals correlated over many samples are what a misfit
+leaves, and the inflation for them (below) would hide it.
 
 Contact-point weighting: the residual of point i is weighted by
 w_i = min(|x_i - x0| / delta_w, 1), which fades out the points within
@@ -88,8 +98,9 @@ over the part out of contact), ``fit_at_bound``, ``residual_structure``
 (residuals correlated and twice the noise), ``hysteresis`` (the retract
 force, at the same indentation, departs from the approach's by more than
 20 % of the approach work), ``short_baseline`` (fewer than 10 points out
-of contact), ``deep_indentation`` (Hertz beyond d = R / 10). The score is 1
-less 0.25 for each flag (``hysteresis`` and ``deep_indentation`` 0.1),
+of contact), ``deep_indentation`` (Hertz beyond d = R / 10),
+``weighting_dependent`` (above). The score is 1 less 0.25 for each flag
+(``hysteresis``, ``deep_indentation`` and ``weighting_dependent`` 0.1),
 at least 0.
 """
 
@@ -120,6 +131,7 @@ _MIN_CONTACT = 10
 _FEW_CONTACT = 50
 _GRID = 200
 _WEIGHT_FRACTION_OF_RADIUS = 0.1
+_HAUSMAN_Z = 3.0  # the weighting test's threshold [standard errors]
 _DEBIAS_WIDTHS = 3.0  # the weights' bias is removed beyond this depth in delta_w
 
 
@@ -615,10 +627,10 @@ def _noise_var(r: np.ndarray) -> float:
     return float(np.mean(hp[m:-m] ** 2)) * m / (m - 1)
 
 
-def _series_fit(prob: _SeriesProblem, p0: np.ndarray, lo: float,
-                hi: float) -> tuple[np.ndarray, bool]:
-    """The fit of :class:`_SeriesProblem` from ``p0`` (the fit in the tip
-    position, whose gains c_i it holds); (p, at a bound).
+def _series_fit(prob: _SeriesProblem, p0: np.ndarray, lo: float, hi: float, *,
+                gains: bool) -> tuple[np.ndarray, bool]:
+    """The fit of :class:`_SeriesProblem` from ``p0``, holding the gains c_i of
+    ``p0`` (``gains``; else c_i = 1); (p, at a bound).
 
     The weights w_i move with the contact point, as in the fit in the tip
     position, which keeps it anchored where the law starts to describe the
@@ -635,7 +647,8 @@ def _series_fit(prob: _SeriesProblem, p0: np.ndarray, lo: float,
     in contact carry w < 1, the weights themselves shape the fit, and the
     step is not taken.
     """
-    prob.hold_gain(p0)
+    if gains:
+        prob.hold_gain(p0)
     p, at_bound = _polish(prob, np.asarray(p0, float), lo, hi)
     d = prob.solve(p[0], p[1])[1]
     if prob.width > 0 and p[0] > 0 and float(np.max(d)) >= _DEBIAS_WIDTHS * prob.width:
@@ -689,6 +702,29 @@ def _polish(prob, p0: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, boo
     else:
         at_bound = bool(np.any(sol.active_mask[:2] != 0))
     return p, at_bound or not p[0] > 0
+
+
+def _covariance(prob, p):
+    """(cov, s^2, tau, rho_1, residuals, weights) of the estimate ``p`` (module
+    docstring): the raw residuals carry the force noise (with a measured
+    deflection, also that of the tip position through the law's slope)."""
+    resid = prob.f - prob.model(p)
+    J = prob.jac_model(p)
+    wts = prob.point_weights(p)
+    npar = J.shape[1]
+    w2 = wts ** 2
+    s2 = float(np.sum(w2 * resid ** 2)) / max(float(np.sum(w2)) - npar, 1.0)
+    tau, rho1 = _autocorr_time(resid[wts > 0.5] if np.sum(wts > 0.5) >= 8 else resid)
+    try:
+        Jw = J * w2[:, None]
+        A = J.T @ Jw
+        sc = np.sqrt(np.diag(A))
+        sc[sc == 0] = 1.0
+        Ainv = np.linalg.pinv(A / np.outer(sc, sc)) / np.outer(sc, sc)
+        cov = Ainv @ (Jw.T @ Jw) @ Ainv * s2 * tau
+    except np.linalg.LinAlgError:  # pragma: no cover
+        cov = np.full((npar, npar), np.nan)
+    return cov, s2, tau, rho1, resid, wts
 
 
 def _autocorr_time(r: np.ndarray) -> tuple[float, float]:
@@ -857,6 +893,7 @@ def _identify_law(curve: Curve, opts: FitOptions) -> Identification:
         return _failed(opts, curve, f"no contact reached: {why}", info=info,
                        flags=["no_contact"] + (["fit_at_bound"] if at_bound else []),
                        notes=notes)
+    weighting_dependent = False
     if curve.deflection_kind == "measured":
         # the tip position is measured: its noise is not the force's
         x0_rep = x0
@@ -877,32 +914,35 @@ def _identify_law(curve: Curve, opts: FitOptions) -> Identification:
         hi = max(float(u[_rise_index(f - b_init, c)]), p_start[1])
         u0 = float(np.min(u[keep]))
         lo = min(u0 - (hi - u0), p_start[1])
-        p, at_bound = _series_fit(sprob, p_start, lo, hi)
-        prob = sprob
+        p_tip, bound_tip = _series_fit(sprob, p_start, lo, hi, gains=True)
+        eff = _SeriesProblem(law, u[keep], prob.f, offset, width, k_c)
+        p_eff, bound_eff = _series_fit(eff, p_tip, lo, hi, gains=False)
+        # a Hausman test of the law (module docstring): both estimates hold
+        # when the law describes the data, the force-weighted one with the
+        # smaller variance
+        # (the variances as for independent residuals: correlated ones are
+        # what a misfit of the law leaves, and must not hide it)
+        c_tip, c_eff = _covariance(sprob, p_tip), _covariance(eff, p_eff)
+        v_tip, v_eff = c_tip[0][0, 0] / c_tip[2], c_eff[0][0, 0] / c_eff[2]
+        den = math.sqrt(max(v_tip - v_eff, 0.1 * v_tip)) if v_tip > 0 else 0.0
+        z = abs(p_tip[0] - p_eff[0]) / den if den > 0 else 0.0
+        info["weighting_test_z"] = float(z)
+        if z <= _HAUSMAN_Z:
+            prob, p, at_bound = eff, p_eff, bound_eff
+            info["weighting"] = "force residuals (the law holds)"
+        else:
+            prob, p, at_bound = sprob, p_tip, bound_tip
+            info["weighting"] = "as the fit in the tip position (the estimate depends on it)"
+            weighting_dependent = True
         M, x0_rep = float(p[0]), float(p[1])
         b0 = float(p[2]) if offset else b_init
         x = x + (b0 - b_init) / k_c
     d_fit = prob.x_at(p) - x0_rep
-    # 5. covariance: the raw residuals carry the force noise (with a measured
-    # deflection, also that of the tip position through the law's slope)
+    # 6. covariance
+    cov, s2, tau, rho1, resid, wts = _covariance(prob, p)
     fs = prob.f
-    resid = fs - prob.model(p)
-    J = prob.jac_model(p)
-    wts = prob.point_weights(p)
-    nfit, npar = J.shape
-    rn = resid
     w2 = wts ** 2
-    s2 = float(np.sum(w2 * rn ** 2)) / max(float(np.sum(w2)) - npar, 1.0)
-    tau, rho1 = _autocorr_time(rn[wts > 0.5] if np.sum(wts > 0.5) >= 8 else rn)
-    try:
-        Jw = J * w2[:, None]
-        A = J.T @ Jw
-        sc = np.sqrt(np.diag(A))
-        sc[sc == 0] = 1.0
-        Ainv = np.linalg.pinv(A / np.outer(sc, sc)) / np.outer(sc, sc)
-        cov = Ainv @ (Jw.T @ Jw) @ Ainv * s2 * tau
-    except np.linalg.LinAlgError:  # pragma: no cover
-        cov = np.full((npar, npar), np.nan)
+    nfit = resid.size
     sd = np.sqrt(np.clip(np.diag(cov), 0, None))
     values = {law.parameter: M, "contact_point": x0_rep, "baseline_offset": b0,
               "baseline_slope": trend.slope}
@@ -945,13 +985,16 @@ def _identify_law(curve: Curve, opts: FitOptions) -> Identification:
         flags.append("residual_structure")
     if isinstance(law, Hertz) and float(np.max(d_fit)) > 0.1 * law.tip_radius:
         flags.append("deep_indentation")
+    if weighting_dependent:
+        flags.append("weighting_dependent")
     base_rec = T_all + b0
     hyst = _hysteresis(curve, segs, law, M, x0_rep, base=base_rec, d_max=float(np.max(d_fit)))
     if hyst is not None:
         quality["hysteresis"] = hyst
         if hyst > 0.2:
             flags.append("hysteresis")
-    penalty = sum(0.1 if fl in ("hysteresis", "deep_indentation") else 0.25 for fl in flags)
+    penalty = sum(0.1 if fl in ("hysteresis", "deep_indentation", "weighting_dependent")
+                  else 0.25 for fl in flags)
     quality["score"] = max(0.0, 1.0 - penalty)
     quality["flags"] = flags
     fitted = prob.model(p) - (b0 if offset else 0.0)

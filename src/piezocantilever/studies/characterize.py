@@ -83,7 +83,11 @@ def characterize(sensor: Sensor, *, sample: Sample, protocol="staircase:0:500e-9
     under closed loop (options passed on) and identify it from the recorded
     voltage and base position (:func:`piezocantilever.characterization.identify_record`,
     dynamic force estimate; the record holds no bridge offset or drift, so
-    the baseline is an offset alone).
+    the baseline is an offset alone). The residuals near the contact point
+    are not faded out: the simulated sample follows its law up to the
+    contact point, with none of the surface layers and roughness the
+    weighting of real curves guards against, and the weighting would only
+    widen the estimate.
 
     Raises
     ------
@@ -97,7 +101,8 @@ def characterize(sensor: Sensor, *, sample: Sample, protocol="staircase:0:500e-9
                       **loop_options)
     if r.diverged:
         raise IdentificationError("the probing run diverged; nothing to identify")
-    opts = FitOptions(model=model, tip_radius=radius, poisson=poisson, baseline="offset")
+    opts = FitOptions(model=model, tip_radius=radius, poisson=poisson, baseline="offset",
+                      contact_weight=0.0)
     ident = identify_record(sensor, opts, t=r.t, voltage=r["voltage_measured"],
                             advance=r["base_measured"], truth=truth, source="probing run",
                             force_estimate="dynamic", base_sign=1)
