@@ -356,3 +356,31 @@ def test_a_slow_tilt_is_no_contact():
     r = identify_curve(Curve("tilt", f, a, 0.02, t=t),
                        FitOptions(model="hertz", tip_radius=5e-6, baseline="offset"))
     assert not r.ok and "no contact" in r.status
+
+
+@pytest.mark.parametrize("model, law, true", [
+    ("spring", lambda d: 50.0 * np.maximum(d, 0), 50.0),
+    ("hertz", lambda d: hertz_force(d, 2e9, 20e-9), 2e9),
+])
+def test_a_sample_much_stiffer_than_the_lever_is_not_flattened_by_the_force_noise(model, law,
+                                                                                   true):
+    # a 1.4 N/m lever on a sample of about 50 N/m: 10 nm of indentation against
+    # 0.35 nm of tip-position noise (the force noise over k). A fit of the force
+    # against the tip position loses 1 % (spring) to 5 % (Hertz) to it; the fit
+    # with the lever in series must be unbiased, its uncertainties covering
+    errs, z = [], []
+    for seed in range(30):
+        a, f, x0, _ = curve(law=law, k=1.4, travel=1e-6, n_app=3000, n_ret=0, noise=5e-10,
+                            offset=0.0, drift=0.0, rate=1e5, seed=seed)
+        c = Curve(source="stiff", force=f, advance=a, t=np.arange(a.size) / 1e5,
+                  stiffness=1.4)
+        r = identify_curve(c, FitOptions(model=model, tip_radius=20e-9, baseline="offset",
+                                         contact_weight=0.0))
+        key = "stiffness" if model == "spring" else "reduced_modulus"
+        errs.append(r.values[key] / true - 1)
+        z.append((r.values[key] - true) / r.uncertainties[key])
+    errs, z = np.array(errs), np.abs(np.array(z))
+    assert abs(errs.mean()) < 3 * errs.std() / math.sqrt(errs.size) + 1e-4, errs.mean()
+    assert abs(errs.mean()) < 0.005
+    assert np.mean(z < 2) >= 0.8, z
+

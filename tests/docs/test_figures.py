@@ -470,3 +470,25 @@ def test_estimator_comparison_and_error_figures():
                                             for k in forces})
     check_conventions(bars)
     assert "[nN]" in bars.axes[0].get_ylabel()
+
+
+def test_identification_and_batch_figures_follow_the_conventions():
+    from piezocantilever.characterization import (BatchResult, Curve, FitOptions,
+                                                  identify_curve)
+    from piezocantilever.plotting.characterization import (plot_batch_histogram,
+                                                           plot_identification)
+    # a synthetic Hertz curve (E* = 2 kPa, R = 5 um), approach and retract
+    a = np.concatenate([np.linspace(0, 4e-6, 800), np.linspace(4e-6, 0, 800)])
+    x0, k = 2.4e-6, 0.02
+    d = np.zeros_like(a)
+    for _ in range(60):  # d + F(d) / k = a - x0, by fixed-point on the compliance
+        d = np.maximum(a - x0 - 4 / 3 * 2e3 * np.sqrt(5e-6) * d ** 1.5 / k, 0)
+    f = 4 / 3 * 2e3 * np.sqrt(5e-6) * d ** 1.5 + np.random.default_rng(0).normal(0, 2e-11,
+                                                                                 a.size)
+    opts = FitOptions(model="hertz", tip_radius=5e-6, poisson=0.5)
+    r = identify_curve(Curve(source="synthetic curve", force=f, advance=a, stiffness=k), opts)
+    assert r.ok
+    caption = check_conventions(plot_identification(r), model="fitted (1 sigma)")
+    assert "synthetic curve" in caption and "Hertz" in caption and "kPa" in caption
+    check_conventions(plot_batch_histogram(BatchResult(curves=[r, r], options=opts)),
+                      model="Hertz")

@@ -1,15 +1,15 @@
 """Sample characterization from force curves (docs/theory.md section 13).
 
 A force curve (the tip force against the stage advance, approach and
-retract) is read from a file (:mod:`.records`, through the project's table
+retract) is read from a file (:mod:`~piezocantilever.characterization.records`, through the project's table
 reader: the voltage route through the cantilever model, or the force
 route), split into segments at the stage's fitted turnaround
-(:mod:`.segments`), its drift taken out with the parts out of contact of
-approach and retract (:mod:`.baseline`), and its contact law
-(:mod:`.models`: spring, Hertz, Sneddon's sphere, cone, pyramid;
-Kelvin-Voigt from dynamic protocols in :mod:`.dynamic`) fitted with the
-force offset and the contact point (:mod:`.fit`). Folders and multi-curve
-files go through :mod:`.batch`.
+(:mod:`~piezocantilever.characterization.segments`), its drift taken out with the parts out of contact of
+approach and retract (:mod:`~piezocantilever.characterization.baseline`), and its contact law
+(:mod:`~piezocantilever.characterization.models`: spring, Hertz, Sneddon's sphere, cone, pyramid;
+Kelvin-Voigt from dynamic protocols in :mod:`~piezocantilever.characterization.dynamic`) fitted with the
+force offset and the contact point (:mod:`~piezocantilever.characterization.fit`). Folders and multi-curve
+files go through :mod:`~piezocantilever.characterization.batch`.
 
 >>> from piezocantilever.characterization import FitOptions, identify_file  # doctest: +SKIP
 >>> r = identify_file("curve.csv", sensor, FitOptions(model="hertz", tip_radius=10e-6))  # doctest: +SKIP

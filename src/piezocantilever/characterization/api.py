@@ -38,7 +38,7 @@ def identify_record(sensor, options: FitOptions, *, t, voltage, advance, deflect
                     force_estimate: str = "auto", base_sign="auto", force_sign: int = 1,
                     n_modes: int = 4) -> Identification:
     """The voltage route on arrays: time [s], bridge voltage [V] and the
-    measured stage advance [m], shape (n,) (:mod:`.records`)."""
+    measured stage advance [m], shape (n,) (:mod:`~piezocantilever.characterization.records`)."""
     cols = {"time": np.asarray(t, float), "voltage": np.asarray(voltage, float),
             "base_position": np.asarray(advance, float)}
     if deflection is not None:

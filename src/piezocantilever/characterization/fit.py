@@ -7,14 +7,14 @@ The measured force on a segment is modelled as
 with a the stage advance, x = a - w_L the tip position along the advance
 (w_L the tip deflection, from the corrected force: w_L = (f - T - b0) / k, or
 the dynamic model's or a measured deflection less (T + b0) / k), x0 the
-contact point, M g the contact law (:mod:`.models`), b0 the force offset
-and T the baseline trend (:mod:`.baseline`: the sensor's drift in time by
+contact point, M g the contact law (:mod:`~piezocantilever.characterization.models`), b0 the force offset
+and T the baseline trend (:mod:`~piezocantilever.characterization.baseline`: the sensor's drift in time by
 default, estimated from the parts of approach and retract out of contact).
 
 Steps:
 
-1. segments from the stage's turnaround (:mod:`.segments`);
-2. a first contact estimate (``threshold``, :func:`.baseline.contact_estimate`,
+1. segments from the stage's turnaround (:mod:`~piezocantilever.characterization.segments`);
+2. a first contact estimate (``threshold``, :func:`~piezocantilever.characterization.baseline.contact_estimate`,
    or ``piecewise``: the trial contact point of least squared residual of
    the law with an offset and a slope over a grid of 100 trials), which
    bounds the parts out of contact;
@@ -75,10 +75,11 @@ zero; the fit in series removes it by one Gauss-Newton step
 Uncertainties: the covariance of the weighted least-squares estimate,
 A^-1 J^T W^2 Sigma W^2 J A^-1 with A = J^T W^2 J, W the weights of the
 force residuals (w_i c_i in the fit in series) and Sigma = s^2 I, s^2 the
-weighted variance of the force residuals; it is multiplied by the integrated autocorrelation time tau = 1 + 2 sum rho_k of
-the residuals (initial positive sequence; Geyer, Stat. Sci. 7, 473, 1992)
-when their lag-1 correlation is significant, so that correlated residuals
-do not claim independent points. They include neither the cantilever's
+weighted variance of the force residuals; it is multiplied by the
+integrated autocorrelation time tau = 1 + 2 sum rho_k of the residuals
+(initial positive sequence; Geyer, Stat. Sci. 7, 473, 1992) when their
+lag-1 correlation is significant, so that correlated residuals do not
+claim independent points. They include neither the cantilever's
 calibration error nor the model error.
 
 Fit range: by default the whole segment, from the baseline to the deepest
@@ -88,7 +89,7 @@ as the contact point moves) or, with ``absolute``, in the tip position x.
 
 Quality flags: ``no_contact`` (no contact estimate, a fitted modulus of
 zero, the deepest samples less than five standard errors above the fitted
-baseline, :func:`.baseline.end_rise`, or a law that lowers the squared
+baseline, :func:`~piezocantilever.characterization.baseline.end_rise`, or a law that lowers the squared
 residuals of a straight baseline by less than 25 noise variances,
 :func:`_law_over_line`: failed),
 ``too_few_contact_points`` (fewer than 10 fitted points in contact: failed;
@@ -159,7 +160,7 @@ class FitOptions:
     contact : {"threshold", "piecewise"}
         The first contact estimate (the contact point is fitted in either case).
     baseline : {"drift", "slope", "offset", "none"}
-        What of the non-contact force's trend is removed (:mod:`.baseline`).
+        What of the non-contact force's trend is removed (:mod:`~piezocantilever.characterization.baseline`).
     baseline_fit : {"joint", "separate"}
         The offset fitted with the law, or fixed from the part out of contact.
     contact_weight : float, optional
@@ -1021,7 +1022,7 @@ def _law_over_line(prob: _Problem, a: np.ndarray, k: float, sigma: float) -> flo
     least over its contact point) / sigma^2.
 
     The line's slope is held within a tenth of the lever's stiffness k, as
-    that of a baseline (:func:`.baseline.contact_estimate`); the law's contact
+    that of a baseline (:func:`~piezocantilever.characterization.baseline.contact_estimate`); the law's contact
     point is the best of 50 over the fitted range. A force that rises no more
     sharply than a drift or a tilt would is no contact.
     """

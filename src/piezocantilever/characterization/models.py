@@ -5,7 +5,7 @@ d = x - x0 > 0 (no force for d <= 0), with M the law's one modulus-like
 parameter (a stiffness k_s [N/m] or the reduced modulus E* [Pa]) and g a
 known shape. Being linear in M, every law fits by variable projection:
 for a trial contact point x0 the modulus and the baseline terms are a
-linear least-squares problem (:mod:`.fit`).
+linear least-squares problem (:mod:`~piezocantilever.characterization.fit`).
 
 The reduced modulus of a rigid tip on an isotropic, linear elastic
 half-space is E* = E / (1 - nu^2) (Johnson, *Contact Mechanics*, 1985,
@@ -13,7 +13,7 @@ section 4.2); E follows from E* once Poisson's ratio nu is given.
 
 The Kelvin-Voigt law f = k_s d + c_s d' needs the rate as well and is
 identified from dynamic protocols by the state-variable filter method
-(:func:`.fit.identify_kelvin_voigt`), not here.
+(:func:`~piezocantilever.characterization.dynamic.identify_kelvin_voigt`), not here.
 """
 
 from __future__ import annotations

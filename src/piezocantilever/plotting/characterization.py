@@ -29,7 +29,8 @@ def _values_text(ident) -> str:
         v = ident.values.get(k)
         if v is None:
             continue
-        parts.append(f"{sym} = {format_value(v, ident.units.get(k, ''), uncertainty=ident.uncertainties.get(k))}")
+        shown = format_value(v, ident.units.get(k, ""), uncertainty=ident.uncertainties.get(k))
+        parts.append(f"{sym} = {shown}")
     return ", ".join(parts)
 
 
@@ -138,8 +139,8 @@ def plot_batch_histogram(batch):
     ax.grid(alpha=0.3)
     model = batch.options.model if batch.curves else ""
     med = format_value(float(np.median(vals)), unit) if vals.size else "none"
-    set_caption(fig, f"{vals.size} of {len(batch.curves)} curves identified, {key.replace('_', ' ')} "
-                f"median {med}", model=f"{_NAMES.get(model, model)} law")
+    set_caption(fig, f"{vals.size} of {len(batch.curves)} curves identified, "
+                f"{key.replace('_', ' ')} median {med}", model=f"{_NAMES.get(model, model)} law")
     return fig
 
 
