@@ -8,7 +8,8 @@ F f = k_s F x + c_s (s F x) - k_s x0 is linear in (k_s, c_s, k_s x0). The
 points kept are those past the filter's start-up transient with a filtered
 force above 3 % of its largest (in contact). Residuals of a filtered record
 are correlated over about 1 / (w_f dt) samples; the covariance is inflated
-by that count.
+by that count, or by the residuals' integrated autocorrelation time when
+it is longer.
 """
 
 from __future__ import annotations
@@ -70,7 +71,11 @@ def identify_kelvin_voigt(curve: Curve, options, *, truth=None, filter_hz: float
     fitted = X @ coef
     res = y - fitted
     dof = max(y.size - 3, 1)
-    n_corr = max(1.0, 1.0 / (wf * dt))
+    # the filter correlates the residuals over about 1 / (w_f dt) samples; the
+    # residuals' own integrated autocorrelation time (docs/theory.md section
+    # 13.4) when it is longer
+    from .fit import _autocorr_time
+    n_corr = max(1.0, 1.0 / (wf * dt), _autocorr_time(res)[0])
     cov = np.linalg.inv(X.T @ X) * (res @ res / dof) * n_corr
     k, c, kx0 = (float(v) for v in coef)
     x0 = kx0 / k
