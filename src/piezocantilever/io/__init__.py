@@ -43,14 +43,9 @@ def write_json(path, obj) -> Path:
     return atomic_write_text(path, dumps(obj, indent=2) + "\n")
 
 
-def write_csv(path, columns: Mapping[str, Sequence], units: Mapping[str, str] | None = None,
-              *, comments: Sequence[str] = ()) -> Path:
-    """:func:`.tables.write_csv` to ``path`` atomically (outside a transaction).
-
-    ``comments`` is accepted (for :mod:`piezocantilever.studies.characterize`,
-    which still passes it) and not written: a CSV the project writes has no
-    comment lines.
-    """
+def write_csv(path, columns: Mapping[str, Sequence], units: Mapping[str, str] | None = None
+              ) -> Path:
+    """:func:`.tables.write_csv` to ``path`` atomically (outside a transaction)."""
     outs = Outputs()
     target = outs.file(path, flag="output")
     with outs.transaction() as tx:

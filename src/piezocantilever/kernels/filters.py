@@ -36,11 +36,12 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
+from .modal import COND_LIMIT, balanced_eigenvectors
+
 __all__ = ["COND_LIMIT", "DENSE", "MODAL", "STEPPED", "PREDICTED", "HELD", "Recursion",
            "balanced_eigenvectors", "build", "unpack", "dense_step", "modal_step", "classify",
            "step_parts", "step", "run"]
 
-COND_LIMIT = 1e6  # eigenvector condition (balanced) above which the dense form runs
 
 DENSE, MODAL = 0, 1  # Recursion.form
 STEPPED, PREDICTED, HELD = 0, 1, 2  # what step() did with a sample
@@ -73,23 +74,6 @@ class Recursion(NamedTuple):
     x: np.ndarray
     y: np.ndarray
     xn: np.ndarray
-
-
-def balanced_eigenvectors(Ad: np.ndarray):
-    """Eigenvalues and eigenvectors of Ad after a diagonal balancing.
-
-    Returns (lam (n,), V (n, n) the eigenvectors of Ad itself, cond): ``cond``
-    is the 2-norm condition number of the balanced eigenvector matrix, the
-    number :data:`COND_LIMIT` is compared with (docs/theory.md sections
-    10.3-10.4). Balancing removes the factor omega_i between a mode's
-    position and velocity that otherwise inflates the condition.
-    """
-    import scipy.linalg
-    Ab, (scale, _) = scipy.linalg.matrix_balance(np.asarray(Ad, float), permute=False,
-                                                 separate=True)
-    lam, Vb = np.linalg.eig(Ab)
-    cond = float(np.linalg.cond(Vb)) if np.all(np.isfinite(Vb)) else math.inf
-    return lam, scale[:, None] * Vb, cond
 
 
 def _modal_pack(Ad, Bd, C, D):

@@ -35,6 +35,7 @@ state across chunks), whatever the number of threads.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,10 +43,33 @@ import scipy.linalg
 
 from ..parameters import ParameterError
 
-__all__ = ["ModalForm", "modal_form", "Simulator", "COND_LIMIT"]
+__all__ = ["ModalForm", "modal_form", "Simulator", "COND_LIMIT", "balanced_eigenvectors"]
 
-COND_LIMIT = 1e6  # eigenvector condition above which the dense loop runs
+COND_LIMIT = 1e6  # balanced eigenvector condition above which a dense loop runs (all filters)
 _COND_FORCED = 1e12  # above this even method="modal" is refused
+
+
+def _balanced_eig(Ad: np.ndarray):
+    """(lam, Vb, scale, cond): the eigenvectors Vb of the balanced Ad, whose
+    eigenvectors are scale[:, None] * Vb, and the condition number of Vb."""
+    Ab, (scale, _) = scipy.linalg.matrix_balance(np.asarray(Ad, float), permute=False,
+                                                 separate=True)
+    lam, Vb = np.linalg.eig(Ab)
+    cond = float(np.linalg.cond(Vb)) if np.all(np.isfinite(Vb)) else math.inf
+    return lam, Vb, scale, cond
+
+
+def balanced_eigenvectors(Ad: np.ndarray):
+    """Eigenvalues and eigenvectors of Ad after a diagonal balancing.
+
+    Returns (lam (n,), V (n, n) the eigenvectors of Ad itself, cond): ``cond``
+    is the 2-norm condition number of the balanced eigenvector matrix, the
+    number :data:`COND_LIMIT` is compared with (docs/theory.md sections
+    10.3-10.4). Balancing removes the factor omega_i between a mode's
+    position and velocity that otherwise inflates the condition.
+    """
+    lam, Vb, scale, cond = _balanced_eig(Ad)
+    return lam, scale[:, None] * Vb, cond
 
 
 @dataclass(frozen=True)
@@ -96,9 +120,7 @@ def modal_form(Ad: np.ndarray, Bd: np.ndarray, C: np.ndarray, D: np.ndarray) -> 
     """
     Ad = np.asarray(Ad, dtype=float)
     n = Ad.shape[0]
-    Ab, (scale, _) = scipy.linalg.matrix_balance(Ad, permute=False, separate=True)
-    lam, Vb = np.linalg.eig(Ab)
-    cond = float(np.linalg.cond(Vb))
+    lam, Vb, scale, cond = _balanced_eig(Ad)
     keep, weight = [], []
     i = 0
     while i < n:
