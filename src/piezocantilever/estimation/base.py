@@ -49,6 +49,7 @@ from ..errors import EstimationError
 from ..limits import MAX_MODES
 from ..models.statespace import DiscreteModel
 from ..parameters import Sensor
+from ..results import Result
 from .. import validation
 from ..kernels import filters
 
@@ -439,7 +440,7 @@ class LinearFilterEstimator(ForceEstimator):
 
 
 @dataclass(frozen=True)
-class EstimationResult:
+class EstimationResult(Result):
     """A force estimate over a whole record.
 
     Attributes
@@ -470,6 +471,24 @@ class EstimationResult:
         if self.force_std is not None:
             cols["force_std"] = self.force_std
         return cols
+
+    def column_units(self) -> dict:
+        return {"time": "s", "force": "N", "force_std": "N"}
+
+    def to_dict(self) -> dict:
+        """The method, its notes and metadata, and the estimate's range [N]."""
+        f = self.force[np.isfinite(self.force)]
+        return {"method": self.method, "n_samples": int(self.t.shape[0]),
+                "force_min_n": float(f.min()) if f.size else None,
+                "force_max_n": float(f.max()) if f.size else None,
+                "force_std_n": (float(np.nanmedian(self.force_std))
+                                if self.force_std is not None else None),
+                "notes": list(self.notes), "metadata": self.metadata}
+
+    def plot(self, *, voltage=None, true_force=None, title: str | None = None):
+        """The estimate against time (:func:`piezocantilever.plotting.plot_force_estimate`)."""
+        from ..plotting import plot_force_estimate
+        return plot_force_estimate(self, voltage=voltage, true_force=true_force, title=title)
 
 
 def estimator_class(name: str) -> type:

@@ -35,6 +35,7 @@ import numpy as np
 
 from ..io import atomic_write, write_json
 from ..parameters import ParameterError
+from ..results import Result
 
 __all__ = ["StreamResult", "StreamData", "stream_simulation", "signal_inputs", "read_stream"]
 
@@ -42,11 +43,13 @@ _FORMATS = {".h5": "hdf5", ".hdf5": "hdf5", ".npy": "npy"}
 
 
 @dataclass(frozen=True)
-class StreamResult:
+class StreamResult(Result):
     """What :func:`stream_simulation` wrote.
 
     ``final_state`` has shape (n_states,): the state after the last
-    sample, from which a later run can continue (``x0=``).
+    sample, from which a later run can continue (``x0=``). The record
+    itself stays on disk: :meth:`columns` reads it back (memory-mapped for
+    ``.npy``).
     """
 
     path: Path
@@ -66,6 +69,33 @@ class StreamResult:
     def ns_per_sample(self) -> float:
         """Wall time per sample, inputs and file writing included [ns]."""
         return self.seconds / self.n_samples * 1e9
+
+    def to_dict(self) -> dict:
+        return {"path": str(self.path), "format": self.format, "n_samples": self.n_samples,
+                "sample_time_s": self.dt, "t0_s": self.t0,
+                "outputs": list(self.output_names), "output_units": list(self.output_units),
+                "chunk_size": self.chunk_size, "n_chunks": self.n_chunks,
+                "method": self.method}
+
+    def columns(self) -> dict:
+        """The written record read back: ``time`` and each output."""
+        data = read_stream(self.path)
+        return {"time": data.time(), **data.columns}
+
+    def column_units(self) -> dict:
+        return {"time": "s", **dict(zip(self.output_names, self.output_units))}
+
+    def plot(self, *, outputs=None, max_points: int = 200_000):
+        """The record against time (every k-th sample, at most ``max_points``)."""
+        from ..models.simulate import SimulationResult
+        from ..plotting import plot_simulation
+        data = read_stream(self.path)
+        step = max(1, -(-self.n_samples // int(max_points)))
+        y = np.vstack([np.asarray(data.columns[n][::step]) for n in self.output_names])
+        res = SimulationResult(t=data.time()[::step], y=y, inputs=(), x=None,
+                               output_names=self.output_names, input_names=(),
+                               output_units=self.output_units, model_name=self.method)
+        return plot_simulation(res, outputs=outputs)
 
 
 @dataclass(frozen=True)

@@ -4,8 +4,10 @@ their exact zero-order-hold simulation."""
 from .cantilever import (FORMS, INPUTS, MODELS, CantileverModel, ModalCoefficients,
                          build_model, dpm, exact_frequency_response, lpm, lumped_sensitivity,
                          modal_coefficients)
+from .simulate import BatchSimulation, SimulationResult, simulate_linear, simulate_many
 from .statespace import DiscreteModel, LinearModel, zoh
 
-__all__ = ["FORMS", "INPUTS", "MODELS", "CantileverModel", "DiscreteModel", "LinearModel",
+__all__ = ["FORMS", "INPUTS", "MODELS", "BatchSimulation", "CantileverModel", "DiscreteModel", "LinearModel",
            "ModalCoefficients", "build_model", "dpm", "exact_frequency_response", "lpm",
-           "lumped_sensitivity", "modal_coefficients", "zoh"]
+           "lumped_sensitivity", "modal_coefficients", "SimulationResult", "simulate_linear",
+           "simulate_many", "zoh"]

@@ -22,8 +22,9 @@ from .statespace import DiscreteModel, LinearModel
 __all__ = ["SimulationResult", "BatchSimulation", "simulate", "simulate_linear",
            "simulate_many", "run_discrete"]
 
+
 @dataclass(frozen=True)
-class SimulationResult:
+class SimulationResult(Result):
     """Signals of one simulation run.
 
     Attributes
@@ -81,10 +82,28 @@ class SimulationResult:
         cols.update(self.extra)
         return cols
 
-    def to_frame(self):
-        """The signals as a ``pandas.DataFrame`` (pandas is optional)."""
-        from ..io import to_frame
-        return to_frame(self.columns())
+    def column_units(self) -> dict:
+        """SI unit of each column (as the model names them)."""
+        units = {"time": "s"}
+        units.update(zip(self.output_names, self.output_units))
+        units.update(zip(self.input_names, self.input_units))
+        return units
+
+    def to_dict(self) -> dict:
+        """The run's facts: model, samples, sample time, and each output's
+        final value and largest magnitude, in SI units."""
+        n = len(self.t)
+        dt = float(self.t[1] - self.t[0]) if n > 1 else None
+        units = dict(zip(self.output_names, self.output_units or ("",) * len(self.output_names)))
+        outputs = {}
+        for i, name in enumerate(self.output_names):
+            y = self.y[i]
+            outputs[name] = {"unit": units[name], "final": float(y[-1]) if n else None,
+                             "max_abs": float(np.max(np.abs(y))) if n else None}
+        return {"model": self.model_name, "n_samples": n, "sample_time_s": dt,
+                "duration_s": float(self.t[-1] - self.t[0]) if n else 0.0,
+                "inputs": [name for name, v in zip(self.input_names, self.inputs)
+                           if v is not None], "outputs": outputs}
 
     def plot(self, *, outputs=None, ax=None):
         """Plot the named outputs against time (matplotlib); returns the figure."""
