@@ -206,7 +206,7 @@ def test_dask_local_cluster_gives_the_same_numbers(monkeypatch, tmp_path):
     ({"end": [1e-4]}, {"scheduler": "tcp://127.0.0.1:1"}, "cannot reach the Dask scheduler"),
 ])
 def test_bad_sweeps(vary, kw, match, monkeypatch):
-    monkeypatch.setattr("piezocantilever.design.sweep._CONNECT_TIMEOUT", "1s")
+    monkeypatch.setattr("piezocantilever.cluster.CONNECT_TIMEOUT", "1s")
     with pytest.raises(ParameterError, match=match):
         sweep(BASE, vary=vary, **kw)
 

@@ -91,7 +91,6 @@ VARY_EXAMPLE = "thickness=2um:5um:100 (START:STOP:COUNT, evenly spaced) or end=5
 _THETA_MAX = 2 * math.pi  # scan kappa (1 - xi2) up to here: past the first root's 3 pi / 4
 _SCAN_POINTS = 64
 _LOCAL_PIECE = 20_000
-_CONNECT_TIMEOUT = "10s"  # to reach a Dask scheduler
 _KAPPA_CAP = 300.0  # beyond: zero above ~1e5 omega_1, reported as NaN
 
 
@@ -574,30 +573,11 @@ def sweep(sensor: Sensor, *, vary: Mapping[str, object], grid: bool = True,
 
 
 def _run_on_dask(scheduler, sensor, pieces, n_modes, bar) -> list[SweepResult]:
-    try:
-        import distributed
-    except ImportError:  # pragma: no cover - depends on the environment
-        raise ImportError("a sweep on a Dask cluster needs the optional 'dask' extra: "
-                          "pip install 'piezocantilever[dask]'") from None
-    own = not isinstance(scheduler, distributed.Client)
-    if own:
-        if not isinstance(scheduler, str) or not scheduler:
-            raise ParameterError(f"scheduler = {scheduler!r} must be an address such as "
-                                 "'tcp://127.0.0.1:8786' or a distributed.Client")
-        try:
-            client = distributed.Client(scheduler, timeout=_CONNECT_TIMEOUT)
-        except OSError as exc:
-            raise ParameterError(f"cannot reach the Dask scheduler at {scheduler!r}: "
-                                 f"{exc}") from None
-    else:
-        client = scheduler
-    try:
+    from ..cluster import dask_client
+    with dask_client(scheduler, what="a sweep") as (distributed, client):
         futures = client.map(_evaluate_chunk, [sensor] * len(pieces), pieces,
                              [n_modes] * len(pieces), pure=False)
         sizes = {f.key: len(next(iter(p.values()))) for f, p in zip(futures, pieces)}
         for done in distributed.as_completed(futures):
             bar.update(sizes[done.key])
         return client.gather(futures)
-    finally:
-        if own:
-            client.close()

@@ -245,11 +245,18 @@ class ForceEstimator(Estimator):
         """One sample: voltage [V] and base signal -> force estimate [N]."""
 
     @abc.abstractmethod
+    def update_many_all(self, voltage, base) -> np.ndarray:
+        """A chunk: every output, shape (n_time, n_outputs), the force first."""
+
     def update_many(self, voltage, base, *, out=None) -> np.ndarray:
         """A chunk: voltage, base of shape (n_time,) -> force of shape (n_time,) [N].
 
         ``out``, a float64 array of shape (n_time,), receives the force when given.
         """
+        v, b = _chunk(voltage, base)
+        force = _out(out, v.shape[0])
+        force[:] = self.update_many_all(v, b)[:, 0]
+        return force
 
     def _whole_record(self, voltage, base):
         self.reset()
@@ -419,12 +426,6 @@ class LinearFilterEstimator(ForceEstimator):
     def update(self, voltage: float, base: float) -> float:
         self._status(filters.step_parts(*self._rec, float(voltage), float(base)))
         return self._last
-
-    def update_many(self, voltage, base, *, out=None) -> np.ndarray:
-        v, b = _chunk(voltage, base)
-        force = _out(out, v.shape[0])
-        force[:] = self.update_many_all(v, b)[:, 0]
-        return force
 
     def update_many_all(self, voltage, base) -> np.ndarray:
         """All outputs for a chunk, shape (n_time, n_outputs) (names in ``output_names``)."""

@@ -47,7 +47,7 @@ from ..models.statespace import DiscreteModel
 from ..parameters import Sensor
 from ..kernels import filters, observers
 from ._plant import sampled_plant
-from .base import (OBSERVER_BAND_FRACTION, EstimationError, ForceEstimator, _chunk, _out,
+from .base import (OBSERVER_BAND_FRACTION, EstimationError, ForceEstimator, _chunk,
                    all_finite, band_limit, check_design, nyquist_warning)
 from .inverse import (butterworth, check_lowpass_order, inverse_partial_fractions,
                       modal_realization, series)
@@ -183,12 +183,6 @@ class ObserverEstimator(ForceEstimator):
         self.held = False
         self._last = float(self._o1[0, 0])
         return self._last
-
-    def update_many(self, voltage, base, *, out=None) -> np.ndarray:
-        v, b = _chunk(voltage, base)
-        force = _out(out, v.shape[0])
-        force[:] = self.update_many_all(v, b)[:, 0]
-        return force
 
     def update_many_all(self, voltage, base) -> np.ndarray:
         v, b = _chunk(voltage, base)

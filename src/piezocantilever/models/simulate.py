@@ -560,31 +560,10 @@ def _many_piece(models, t, records, outputs):
 
 
 def _many_on_dask(scheduler, models, t, records, outputs, out, size) -> None:
-    try:
-        import distributed
-    except ImportError:  # pragma: no cover - depends on the environment
-        from ..errors import MissingDependencyError
-        raise MissingDependencyError("simulate_many on a Dask cluster needs the optional "
-                                     "'dask' extra: pip install 'piezocantilever[dask]'") \
-            from None
-    own = not isinstance(scheduler, distributed.Client)
-    if own:
-        if not isinstance(scheduler, str) or not scheduler:
-            raise ParameterError(f"scheduler = {scheduler!r} must be an address such as "
-                                 "'tcp://127.0.0.1:8786' or a distributed.Client")
-        try:
-            client = distributed.Client(scheduler, timeout="10s")
-        except OSError as exc:
-            raise ParameterError(f"cannot reach the Dask scheduler at {scheduler!r}: "
-                                 f"{exc}") from None
-    else:
-        client = scheduler
-    try:
+    from ..cluster import dask_client
+    with dask_client(scheduler, what="simulate_many") as (_, client):
         spans = [(lo, min(len(records), lo + size)) for lo in range(0, len(records), size)]
         futures = [client.submit(_many_piece, models[lo:hi], t, records[lo:hi], outputs,
                                  pure=False) for lo, hi in spans]
         for (lo, hi), part in zip(spans, client.gather(futures)):
             out[lo:hi] = part
-    finally:
-        if own:
-            client.close()
