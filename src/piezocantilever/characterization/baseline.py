@@ -95,7 +95,8 @@ def noise_level(f: np.ndarray) -> float:
 
 
 def robust_lstsq(X: np.ndarray, y: np.ndarray, *, scale: float | None = None,
-                 iterations: int = 30) -> tuple[np.ndarray, np.ndarray]:
+                 iterations: int = 30, covariance: bool = True
+                 ) -> tuple[np.ndarray, np.ndarray | None]:
     """Huber regression of ``y`` (n,) on the columns of ``X`` (n, p) by
     iteratively reweighted least squares (module docstring).
 
@@ -103,6 +104,8 @@ def robust_lstsq(X: np.ndarray, y: np.ndarray, *, scale: float | None = None,
     ----------
     scale : float, optional
         The residual scale; default the 1.4826 MAD of the residuals of each pass.
+    covariance : bool
+        Whether to compute ``cov`` (else it is None).
 
     Returns
     -------
@@ -137,6 +140,8 @@ def robust_lstsq(X: np.ndarray, y: np.ndarray, *, scale: float | None = None,
         coef, w = c, w_new
         if done:
             break
+    if not covariance:
+        return coef / colscale, None
     r = y - Xs @ coef
     A = (Xs * w[:, None]).T @ Xs
     Xr = Xs * (w * r)[:, None]
@@ -232,9 +237,11 @@ def contact_estimate(f: np.ndarray, a: np.ndarray, sigma: float, *,
     for _ in range(2):
         stop = max(3, int(0.9 * c))
         X = np.column_stack([np.ones(stop), a[:stop] - a[0]])[:, :2 if stop >= 10 else 1]
-        b, _ = robust_lstsq(X, f[:stop], scale=sigma if sigma > 0 else None)
+        b, _ = robust_lstsq(X, f[:stop], scale=sigma if sigma > 0 else None,
+                            covariance=False)
         if b.size > 1 and abs(b[1]) > max_slope:
-            b, _ = robust_lstsq(X[:, :1], f[:stop], scale=sigma if sigma > 0 else None)
+            b, _ = robust_lstsq(X[:, :1], f[:stop], scale=sigma if sigma > 0 else None,
+                                covariance=False)
         line = b[0] + (b[1] * (a - a[0]) if b.size > 1 else 0.0)
         if end_rise(f - line, sigma) < _NOISE_LEVELS:
             return None
@@ -342,7 +349,7 @@ def _fit_out_of_contact(X: np.ndarray, y: np.ndarray, speed: np.ndarray, on_app:
     for h_eff in span * np.geomspace(3e-3, 3.0, 16):
         q = span / (h + h_eff)
         X6 = np.column_stack([X, q * on_app, q * ~on_app])
-        c, cv = robust_lstsq(X6, y, scale=scale, iterations=3)
+        c, _ = robust_lstsq(X6, y, scale=scale, iterations=3, covariance=False)
         s = loss(y - X6 @ c)
         if best is None or s < best[0]:
             best = (s, h_eff)

@@ -131,6 +131,7 @@ _NOISE_LEVELS = 5.0
 _MIN_CONTACT = 10
 _FEW_CONTACT = 50
 _GRID = 200
+_PROFILE_BLOCK = 16  # trials per block of the profile's sums (they stay in cache)
 _WEIGHT_FRACTION_OF_RADIUS = 0.1
 _HAUSMAN_Z = 3.0  # the weighting test's threshold [standard errors]
 _DEBIAS_WIDTHS = 3.0  # the weights' bias is removed beyond this depth in delta_w
@@ -407,22 +408,54 @@ class _Problem:
         return np.minimum(np.abs(self.x[None, :] - x0s[:, None]) / self.width, 1.0)
 
     def profile(self, x0s):
-        """(sse (k,), coef (k, 1 + offset)) of the weighted linear fit at each trial."""
+        """(sse (k,), coef (k, 1 + offset)) of the weighted linear fit at each trial.
+
+        The sums run over the samples a trial's law or weight reaches
+        (x > x0 - delta_w); the others carry w = 1 and g = 0 and enter
+        through their totals alone. Trials are taken in ascending blocks,
+        each over the samples past its first trial's reach.
+        """
         x0s = np.atleast_1d(np.asarray(x0s, float))
-        G = self.law.shape(self.x[None, :] - x0s[:, None])
-        W2 = self.weights(x0s) ** 2
-        gs = np.sqrt(np.mean(G ** 2, axis=1))
+        k = x0s.size
+        sums = np.empty((6, k))
+        g2 = np.empty(k)
+        order = np.argsort(x0s, kind="stable")
+        x, f = self.x, self.f
+        n = x.size
+        f2 = f * f
+        tot_f, tot_f2 = float(np.sum(f)), float(np.sum(f2))
+        reach = max(self.width, 0.0)
+        for start in range(0, k, _PROFILE_BLOCK):
+            sel = order[start:start + _PROFILE_BLOCK]
+            on = x > x0s[sel[0]] - reach
+            xs, fs = x[on], f[on]
+            n_off = n - xs.size
+            f_off = tot_f - float(np.sum(fs))
+            f2_off = tot_f2 - float(np.sum(f2[on]))
+            D = xs[None, :] - x0s[sel][:, None]
+            G = self.law.shape(D)
+            if self.width > 0:
+                W2 = np.minimum(np.abs(D) / self.width, 1.0) ** 2
+            else:
+                W2 = np.ones_like(D)
+            WG = W2 * G
+            # vector products by einsum: BLAS threads only cost time on these
+            sums[0, sel] = np.einsum("ij,ij->i", WG, G)
+            sums[1, sel] = np.einsum("ij,j->i", WG, fs)
+            sums[2, sel] = np.einsum("ij,j->i", W2, f2[on]) + f2_off
+            sums[3, sel] = WG.sum(axis=1)
+            sums[4, sel] = W2.sum(axis=1) + n_off
+            sums[5, sel] = np.einsum("ij,j->i", W2, fs) + f_off
+            g2[sel] = np.einsum("ij,ij->i", G, G)
+        gs = np.sqrt(g2 / n)
         gs[gs == 0] = 1.0
-        Gn = G / gs[:, None]
-        f = self.f
-        a11 = np.einsum("ij,ij->i", W2 * Gn, Gn)
-        # vector products by einsum: BLAS threads only cost time on these
-        r1 = np.einsum("ij,ij,j->i", W2, Gn, f)
-        ff = np.einsum("ij,j->i", W2, f * f)
+        a11 = sums[0] / gs ** 2
+        r1 = sums[1] / gs
+        ff = sums[2]
         if self.offset:
-            a12 = np.einsum("ij,ij->i", W2, Gn)
-            a22 = W2.sum(axis=1)
-            r2 = np.einsum("ij,j->i", W2, f)
+            a12 = sums[3] / gs
+            a22 = sums[4]
+            r2 = sums[5]
             det = a11 * a22 - a12 ** 2
             det = np.where(det > 1e-12 * (a11 * a22), det, np.nan)
             m = (a22 * r1 - a12 * r2) / det
@@ -504,6 +537,7 @@ class _SeriesProblem:
     k: float  # the lever's stiffness [N/m]
     gain: np.ndarray | None = None  # c_i held fixed (n,); None: ones
     _d: np.ndarray | None = None  # last indentation, the next solve's start
+    _last: tuple | None = None  # ((M, x0), the solve's result): residual and Jacobian share it
 
     def solve(self, M: float, x0: float):
         """(f_hat, d_hat, dd/dM, dd/dx0), each (n,).
@@ -514,6 +548,9 @@ class _SeriesProblem:
         is carried above it by the first step, and from above it descends
         monotonically.
         """
+        key = (float(M), float(x0))
+        if self._last is not None and self._last[0] == key:
+            return self._last[1]
         h = self.u - x0
         hp = np.maximum(h, 0.0)
         d = hp.copy() if self._d is None else np.clip(self._d, 0.0, hp)
@@ -531,7 +568,9 @@ class _SeriesProblem:
         inside = h > 0
         dd_dM = np.where(inside, -g / D, 0.0)
         dd_dx0 = np.where(inside, -k / D, -1.0)
-        return M * g, np.where(inside, d, h), dd_dM, dd_dx0
+        out = (M * g, np.where(inside, d, h), dd_dM, dd_dx0)
+        self._last = (key, out)
+        return out
 
     def hold_gain(self, p) -> None:
         """Hold c_i = 1 + M g'(d_hat_i) / k at the parameters ``p``."""
@@ -916,7 +955,7 @@ def _identify_law(curve: Curve, opts: FitOptions) -> Identification:
         u0 = float(np.min(u[keep]))
         lo = min(u0 - (hi - u0), p_start[1])
         p_tip, bound_tip = _series_fit(sprob, p_start, lo, hi, gains=True)
-        eff = _SeriesProblem(law, u[keep], prob.f, offset, width, k_c)
+        eff = _SeriesProblem(law, u[keep], prob.f, offset, width, k_c, _d=sprob._d)
         p_eff, bound_eff = _series_fit(eff, p_tip, lo, hi, gains=False)
         # a Hausman test of the law (module docstring): both estimates hold
         # when the law describes the data, the force-weighted one with the
