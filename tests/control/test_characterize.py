@@ -76,6 +76,7 @@ def _hertz_of_tangent_stiffness(kt, R=20e-9, f=250e-9):
     (Spring(5.0), "staircase:0:500e-9:10"),
     (Spring(50.0), "staircase:0:500e-9:10"),
     (KelvinVoigt(5.0, 2e-4), "sine:150e-9:1000:250e-9"),
+    (KelvinVoigt(0.5, 2e-5), "sine:150e-9:1000:250e-9"),
     (_hertz_of_tangent_stiffness(5.0), "staircase:0:500e-9:10"),
     (_hertz_of_tangent_stiffness(50.0), "staircase:0:500e-9:10"),
 ])
@@ -90,12 +91,27 @@ def test_closed_loop_characterization_against_the_true_sample(lever, sample, pro
     for name, err in idn.relative_errors().items():
         sd = idn.uncertainties[name] / idn.truth[name]
         # within 1 % (damping: 3 %, the dashpot being seen only through the
-        # sine's rate)
+        # sine's rate), and within three of its stated standard errors (for
+        # the Kelvin-Voigt fit these hold the force estimate's hold error,
+        # which does not average out over seeds)
         assert abs(err) < (0.03 if name == "damping" else 0.01), (name, err, sd)
-        if idn.model != "kelvin-voigt":
-            # and within three of its stated standard errors (the state-variable
-            # filter's uncertainties of the Kelvin-Voigt fit are not this close)
-            assert abs(err) < 3.0 * sd, (name, err, sd)
+        assert abs(err) < 3.0 * sd, (name, err, sd)
+
+
+def test_state_variable_filter_of_a_sine():
+    # the filter's steady response to a sine is F(j w) and j w F(j w) times it,
+    # F(s) = w_f^2 / (s^2 + sqrt(2) w_f s + w_f^2); the triangle hold is exact
+    # for a piecewise-linear record and within (w dt)^2 / 12 of a sine
+    from piezocantilever.characterization.dynamic import _svf
+    wf, w = 2 * math.pi * 2e3, 2 * math.pi * 1e3
+    t = np.arange(20000) * DT
+    x = np.sin(w * t)
+    Fx, sFx = _svf(x, DT, wf)
+    H = wf ** 2 / ((1j * w) ** 2 + math.sqrt(2) * wf * 1j * w + wf ** 2)
+    tail = t > 0.1  # past the start-up transient
+    tol = 2 * (w * DT) ** 2 / 12
+    assert np.max(np.abs(Fx[tail] - np.imag(H * np.exp(1j * w * t[tail])))) < tol
+    assert np.max(np.abs(sFx[tail] - np.imag(1j * w * H * np.exp(1j * w * t[tail])))) < tol * w
 
 
 def test_identify_from_csv(tmp_path):

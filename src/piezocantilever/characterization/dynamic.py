@@ -10,6 +10,19 @@ force above 3 % of its largest (in contact). Residuals of a filtered record
 are correlated over about 1 / (w_f dt) samples; the covariance is inflated
 by that count, or by the residuals' integrated autocorrelation time when
 it is longer.
+
+The filter is discretised with the triangle hold (the record piecewise
+linear between samples), which is exact for the filter of such a record.
+A force estimated from the voltage through the sampled cantilever model
+(the dynamic estimate) carries a model error of its own: that model too
+takes the force as linear between samples, and a smooth force's curvature
+over a sample period, whose mean is f'' dt^2 / 12, is a relative error
+of order (omega dt)^2 / 12 at the record's frequency omega, in gain and
+in phase alike. The dashpot is seen through the phase between force and
+motion (at omega c / k of the force), so that error reaches the damping
+amplified by k / (omega c); it does not average out over a longer record,
+and is added in quadrature to the noise's uncertainties
+(:func:`_hold_error`; docs/theory.md section 13).
 """
 
 from __future__ import annotations
@@ -17,7 +30,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.signal
 
 from .errors import IdentificationError
 from .records import Curve
@@ -26,14 +38,19 @@ __all__ = ["identify_kelvin_voigt"]
 
 
 def _svf(x: np.ndarray, dt: float, wf: float):
-    """(F x, s F x) of the state-variable filter, discretised with a
-    first-order hold (the record taken as piecewise linear between samples)."""
-    num, den = [wf ** 2], [1.0, math.sqrt(2) * wf, wf ** 2]
-    sysF = scipy.signal.cont2discrete((num, den), dt, method="foh")
-    sysD = scipy.signal.cont2discrete(([wf ** 2, 0.0], den), dt, method="foh")
-    fx = scipy.signal.lfilter(np.ravel(sysF[0]), sysF[1], x - x[0]) + x[0]
-    dx = scipy.signal.lfilter(np.ravel(sysD[0]), sysD[1], x - x[0])
-    return fx, dx
+    """(F x, s F x) of the state-variable filter, each (n,): the filter's
+    states (y, y') of y'' + sqrt(2) w_f y' + w_f^2 y = w_f^2 x, discretised
+    by :meth:`~piezocantilever.models.LinearModel.discretize` with the
+    triangle hold (the record taken as piecewise linear between samples,
+    docs/theory.md section 10), run from rest on x - x[0]."""
+    from ..models.simulate import run_discrete
+    from ..models.statespace import LinearModel
+    lm = LinearModel(A=np.array([[0.0, 1.0], [-wf ** 2, -math.sqrt(2) * wf]]),
+                     B=np.array([[0.0], [wf ** 2]]), C=np.eye(2), D=np.zeros((2, 1)),
+                     input_names=("x",), output_names=("Fx", "sFx"),
+                     state_names=("y", "y_rate"), name="state-variable filter")
+    y, _ = run_discrete(lm.discretize(dt, hold="triangle"), (x - x[0])[None, :])
+    return y[0] + x[0], y[1]
 
 
 def identify_kelvin_voigt(curve: Curve, options, *, truth=None, filter_hz: float = 2e3,
@@ -79,10 +96,15 @@ def identify_kelvin_voigt(curve: Curve, options, *, truth=None, filter_hz: float
     cov = np.linalg.inv(X.T @ X) * (res @ res / dof) * n_corr
     k, c, kx0 = (float(v) for v in coef)
     x0 = kx0 / k
+    # the force estimated through the sampled model's triangle hold
+    # (module docstring): its gain and phase errors, (omega dt)^2 / 12 each
+    omega, eps, sd_model = _hold_error(Fx[m], sFx[m], dt, k, c) \
+        if curve.force_estimate == "dynamic" else (math.nan, 0.0, (0.0, 0.0))
     units = _units("kelvin-voigt", None, None)
     values = {"stiffness": k, "damping": c, "contact_point": x0, "baseline_offset": 0.0,
               "baseline_slope": 0.0}
-    unc = {"stiffness": math.sqrt(cov[0, 0]), "damping": math.sqrt(cov[1, 1]),
+    unc = {"stiffness": math.hypot(math.sqrt(cov[0, 0]), sd_model[0]),
+           "damping": math.hypot(math.sqrt(cov[1, 1]), sd_model[1]),
            "contact_point": math.sqrt(cov[2, 2]) / abs(k), "baseline_offset": 0.0,
            "baseline_slope": 0.0}
     flags = [] if k > 0 and c >= 0 else ["fit_at_bound"]
@@ -92,9 +114,34 @@ def identify_kelvin_voigt(curve: Curve, options, *, truth=None, filter_hz: float
         uncertainties=unc, units=units,
         quality={"score": 1.0 - 0.25 * len(flags), "flags": flags,
                  "residual_rms_n": float(np.sqrt(np.mean(res ** 2))),
-                 "uncertainty_inflation": math.sqrt(n_corr)},
+                 "uncertainty_inflation": math.sqrt(n_corr),
+                 "hold_error_relative": eps, "record_frequency_hz": omega / (2 * math.pi),
+                 "stiffness_model_sd": sd_model[0], "damping_model_sd": sd_model[1]},
         fit_range_m=(float(np.min(d)), float(np.max(d))), n_points=int(y.size),
         indentation=d, force=y, fitted=fitted, residuals=res, info=info,
         truth=dict(truth or {}),
         notes=curve.notes + (f"state-variable filter at {filter_hz:.4g} Hz; uncertainties "
-                             f"inflated by {n_corr:.3g} for correlated residuals",))
+                             f"inflated by {n_corr:.3g} for correlated residuals",)
+        + ((f"the force estimate's hold error {eps:.3g} (gain and phase, at the record's "
+            f"{omega / (2 * math.pi):.4g} Hz) added to the uncertainties",) if eps else ()))
+
+
+def _hold_error(Fx: np.ndarray, sFx: np.ndarray, dt: float, k: float, c: float):
+    """(omega, eps, (sd_k, sd_c)): the model error of a force estimated
+    through a triangle hold (module docstring).
+
+    omega [rad/s] is the record's rms frequency in the fitted points,
+    sqrt(sum (s F x)^2 / sum (F x - mean)^2) (the drive's frequency for a
+    sine); eps = (omega dt)^2 / 12. A relative force error eps (1 + j)
+    moves f = (k + j omega c) x to k (1 + eps) - omega c eps and
+    c (1 + eps) + k eps / omega: sd_k = eps sqrt(k^2 + (omega c)^2),
+    sd_c = eps sqrt(c^2 + (k / omega)^2).
+    """
+    xc = Fx - np.mean(Fx)
+    vc = sFx - np.mean(sFx)
+    den = float(xc @ xc)
+    omega = math.sqrt(float(vc @ vc) / den) if den > 0 else 0.0
+    if not omega > 0:
+        return 0.0, 0.0, (0.0, 0.0)
+    eps = (omega * dt) ** 2 / 12.0
+    return omega, eps, (eps * math.hypot(k, omega * c), eps * math.hypot(c, k / omega))
