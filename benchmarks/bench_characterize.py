@@ -3,7 +3,7 @@ samples each (Hertz, approach and retract, offset, drift and noise), through
 the force route and through the voltage route (the PRC-400 preset, the
 voltage its static sensitivity gives, with a bridge offset, a drift and
 noise), on the CPUs available; prints the times, their ratio to the 10 s
-budget, and saves a JSON.
+budget, the CPU seconds spent (the workers' and its own), and saves a JSON.
 
     python benchmarks/bench_characterize.py [--out bench_characterize.json]
 """
@@ -13,6 +13,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import resource
 import sys
 import tempfile
 import time
@@ -65,6 +67,12 @@ def write_voltage_folder(folder: Path, sensor, n_curves: int = 100, n: int = 10_
             np.savetxt(fh, np.column_stack([t, v, a]), delimiter=",", fmt="%.17g")
 
 
+def _children_cpu() -> float:
+    """User and system CPU seconds of the joined child processes."""
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="bench_characterize.json")
@@ -84,15 +92,20 @@ def main(argv=None) -> int:
                 write_voltage_folder(folder, sensor)
                 kw = dict(sensor=sensor)
             sensor = kw.pop("sensor")
-            t0 = time.perf_counter()
+            t0, c0, k0 = time.perf_counter(), time.process_time(), _children_cpu()
             res = identify_many(folder, sensor, opts, show_progress=False, **kw)
             seconds = time.perf_counter() - t0
+            # CPU seconds of this process and of the workers it joined: the
+            # wall time of a shared machine moves with its load, these less
+            cpu = time.process_time() - c0 + _children_cpu() - k0
         s = res.summary()
         out[route] = {"n_curves": s["n_curves"], "n_ok": s["n_ok"], "seconds": seconds,
-                      "ratio_to_budget": seconds / BUDGET_S, "workers": s.get("workers")}
+                      "cpu_seconds": cpu, "ratio_to_budget": seconds / BUDGET_S,
+                      "workers": s.get("workers")}
         print(f"{route} route, 100 curves x 10,000 samples: {seconds:.2f} s on "
               f"{s.get('workers')} workers ({seconds / BUDGET_S:.2f} of the {BUDGET_S:g} s "
-              f"budget); {s['n_ok']} ok")
+              f"budget), {cpu:.2f} CPU s ({1e3 * cpu / s['n_curves']:.0f} ms a curve); "
+              f"{s['n_ok']} ok; load average {os.getloadavg()[0]:.2f}")
     Path(args.out).write_text(json.dumps(out, indent=2) + "\n")
     return 0
 

@@ -190,7 +190,8 @@ def identify_many(path, sensor, options: FitOptions, *, units=None, force_estima
                   else files):
             results.extend(_one_file(p, sensor, options, prep))
     else:
-        n_chunks = min(len(files), workers * 8)
+        # small chunks: the last ones leave a worker idle for less time
+        n_chunks = min(len(files), workers * 16)
         chunks = [files[i::n_chunks] for i in range(n_chunks)]
         order = {p: i for i, p in enumerate(files)}
         by_file: dict = {}
