@@ -29,6 +29,13 @@ their batch rate and accuracy are printed.
 
 from __future__ import annotations
 
+import os
+
+# one BLAS thread unless the caller says otherwise: on a small shared machine the
+# threads of a 200-state factorisation fight the other processes more than they help
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 import argparse
 import json
 import time
@@ -109,7 +116,8 @@ def main(argv=None) -> int:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", NyquistWarning)  # modes 3-4 lie above 500 kHz
         ests = {m: make_estimator(m, sensor, dt=DT) for m in METHODS}
-    print(f"{n} samples at 1 MHz, PRC-400; estimators on DPM-4, truth DPM-12 run {FINE}x finer")
+    print(f"{n} samples at 1 MHz, PRC-400; estimators on DPM-4, truth DPM-12 run {FINE}x finer; "
+          f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")
     print(f"{'method':9s} {'states':>6s} {'batch Ms/s':>10s} {'lfilter Ms/s':>12s} "
           f"{'dlsim Ms/s':>10s} {'ours/lfilter':>12s} {'chunks Ms/s':>11s} {'update us':>9s}")
     results = {"samples": n, "dt_s": DT, "truth": "DPM-12 static-correction", "methods": {}}
@@ -154,7 +162,7 @@ def main(argv=None) -> int:
             exact = yd[:, 0]
             peak = np.max(np.abs(exact))
             lag = _lag(f, F, skip)
-            r.update(states=int(dm.Ad.shape[0]), form=est.realization["form"],
+            r.update(states=int(dm.Ad.shape[0]), form=("dense", "modal")[est.recursion.form],
                      batch_msps=n / tb / 1e6, lfilter_msps=n / tl / 1e6,
                      dlsim_msps=n / td / 1e6, ratio_to_lfilter=tl / tb, lag_samples=lag,
                      rms_error_rel=_rms_rel(f, F, skip, lag),

@@ -14,6 +14,13 @@ same run. The target of issue 13: n = 100 in under 2 s.
 
 from __future__ import annotations
 
+import os
+
+# one BLAS thread unless the caller says otherwise: on a small shared machine the
+# threads of a 200-state factorisation fight the other processes more than they help
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 import argparse
 import json
 import time
@@ -50,7 +57,8 @@ def main(argv=None) -> int:
     sensor = presets.prc400()
     modes = [int(m) for m in a.modes.split(",")]
     make_estimator("kalman", sensor, dt=dt, n_modes=2, warn_nyquist=False)  # imports, kernels
-    print(f"PRC-400 at {a.rate / 1e6:g} MHz; seconds, best of {a.repeat}")
+    print(f"PRC-400 at {a.rate / 1e6:g} MHz; seconds, best of {a.repeat}; "
+          f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")
     print(f"{'n':>4s} {'model':>7s} {'plant':>7s} " + " ".join(f"{e:>9s}" for e in ESTIMATORS)
           + "   total   / n=4")
     rows, base_total = [], None
@@ -65,8 +73,8 @@ def main(argv=None) -> int:
                     warnings.simplefilter("ignore", NyquistWarning)
                     t, est = _best(lambda: make_estimator(name, sensor, dt=dt, n_modes=n),
                                    a.repeat)
-                row[name] = {"design_s": t, "form": est.realization["form"]
-                             if hasattr(est, "realization") else None}
+                row[name] = {"design_s": t, "form": ("dense", "modal")[est.recursion.form]
+                             if hasattr(est, "recursion") else None}
                 cells.append(f"{t:9.3f}")
             except PiezocantileverError as exc:
                 row[name] = {"refused": str(exc)}

@@ -144,3 +144,52 @@ def test_kalman_streaming_batch_and_the_designed_filter_agree():
     for j in range(ref.shape[1]):
         np.testing.assert_allclose(batch[:, j], ref[:, j], rtol=0,
                                    atol=1e-9 * np.max(np.abs(ref[:, j])))
+
+
+@pytest.mark.parametrize("form", ["auto", "dense"])
+@pytest.mark.parametrize("poles", [POLES, [0.7], [0.9 * np.exp(0.4j)], [0.6, -0.2]])
+@pytest.mark.parametrize("length", [0, 1, 2, 7, 400])
+def test_the_batch_loop_steps_like_single_samples(form, poles, length):
+    # run_outputs (the batch loop, first output only) against the per-sample step and
+    # against dlsim, for 1- and 2-state filters (the modal loop's edge states) too; the
+    # recursion keeps every output of the last sample, so a hold after it repeats them
+    A, B, C, D = _filter(poles)
+    v, b = RNG.standard_normal(length), RNG.standard_normal(length)
+    batch, _ = filters.build(A, B, C, D, form=form)
+    single, _ = filters.build(A, B, C, D, form=form)
+    y1 = np.empty((length, 1))
+    assert filters.run_outputs(*batch, v, b, y1) == filters.STEPPED
+    y_step = np.empty((length, 2))
+    for k in range(length):
+        filters.step(single, v[k], b[k])
+        y_step[k] = single.y
+    np.testing.assert_array_equal(y1[:, 0], y_step[:, 0])
+    np.testing.assert_array_equal(batch.x, single.x)
+    np.testing.assert_array_equal(batch.y, single.y)
+    if length:
+        ref = _dlsim(A, B, C, D, v, b)
+        np.testing.assert_allclose(y_step, ref, rtol=0, atol=1e-12 * np.max(np.abs(ref)))
+        y_all = np.empty((length, 2))
+        again, _ = filters.build(A, B, C, D, form=form)
+        filters.run(*again, v, b, y_all)
+        np.testing.assert_array_equal(y_all, y_step)
+        held = np.empty((1, 2))
+        assert filters.run(*batch, np.zeros(1), np.full(1, np.nan), held) == filters.HELD
+        np.testing.assert_array_equal(held[0], y_step[-1])
+
+
+@pytest.mark.parametrize("name", ["kalman", "inverse", "lpm"])
+def test_update_many_force_matches_streaming_across_gaps(name):
+    # the force-only batch path, with missing samples in one chunk and not in the next
+    est = make_estimator(name, presets.prc400(), dt=1e-6, warn_nyquist=False)
+    v = 1e-4 * RNG.standard_normal(3000)
+    b = 1e-9 * RNG.standard_normal(3000)
+    v[500:510] = np.nan
+    b[1200] = np.nan
+    f = np.concatenate([est.update_many(v[:1000], b[:1000]),
+                        est.update_many(v[1000:], b[1000:])])
+    y_last = est.recursion.y.copy()
+    est.reset()
+    stream = np.array([est.update(vk, bk) for vk, bk in zip(v, b)])
+    np.testing.assert_array_equal(f, stream)
+    np.testing.assert_array_equal(y_last, est.recursion.y)

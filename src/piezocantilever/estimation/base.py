@@ -422,7 +422,10 @@ class LinearFilterEstimator(ForceEstimator):
     def update_many(self, voltage, base, *, out=None) -> np.ndarray:
         v, b = _chunk(voltage, base)
         force = _out(out, v.shape[0])
-        force[:] = self.update_many_all(v, b)[:, 0]
+        # the force row alone; the recursion still keeps every output of the last sample
+        status = filters.run_outputs(*self._rec, v, b, force.reshape(-1, 1))
+        if v.shape[0]:
+            self._status(status)
         return force
 
     def update_many_all(self, voltage, base) -> np.ndarray:

@@ -26,7 +26,8 @@ omega_c = (q S^2 / r_c)^(1/4) (a Butterworth pair), q = omega_c^4 r_c / S^2
 signal models, e.g. Brown and Hwang, Introduction to Random Signals and
 Applied Kalman Filtering, 4th ed., ch. 8.)
 
-The filter runs with its steady-state gain (scipy.linalg.solve_discrete_are),
+The filter runs with its steady-state gain (the stabilising solution of the
+filter Riccati equation, by structure-preserving doubling),
 so it is one LTI filter (:meth:`ForceEstimator.discrete_filter`). A NaN
 voltage skips the measurement update: that sample is a prediction only
 (:attr:`predicted`; the recursion's prediction step,
@@ -189,6 +190,45 @@ class KalmanEstimator(LinearFilterEstimator):
         return force, std
 
 
+def _filter_riccati(F: np.ndarray, H: np.ndarray, Q: np.ndarray, R: np.ndarray,
+                    *, max_iter: int = 64) -> np.ndarray | None:
+    """The stabilising prior covariance P of the filter Riccati equation
+    P = F P F^T + Q - F P H^T (H P H^T + R)^-1 H P F^T, by the structure-preserving
+    doubling algorithm (docs/theory.md section 6.7), or None when it does not converge.
+
+    With A = F^T, G = H^T R^-1 H and A_0 = A, G_0 = G, X_0 = Q, each step
+    W = I + G_k X_k, A_k+1 = A_k W^-1 A_k, G_k+1 = G_k + A_k W^-1 G_k A_k^T,
+    X_k+1 = X_k + A_k^T X_k W^-1 A_k; X_k converges to P quadratically, the error
+    falling as rho^(2^k) with rho the spectral radius of the closed loop. Only
+    products and one LU factorisation of W per step: no eigenvalue problem of the
+    2n pencil, whose QZ reordering loses accuracy when the states span many
+    decades (E.K.-W. Chu, H.-Y. Fan, W.-W. Lin, Linear Algebra Appl. 396 (2005)
+    55-80).
+    """
+    n = F.shape[0]
+    eye = np.eye(n)
+    A = np.array(F.T, dtype=float)
+    G = H.T @ np.linalg.solve(R, H)
+    X = np.array(Q, dtype=float)
+    with np.errstate(over="ignore", invalid="ignore"):  # a diverging X is returned as None
+        for _ in range(max_iter):
+            lu = scipy.linalg.lu_factor(eye + G @ X, check_finite=False)
+            WA = scipy.linalg.lu_solve(lu, A, check_finite=False)
+            WG = scipy.linalg.lu_solve(lu, G, check_finite=False)
+            Xn = X + A.T @ X @ WA
+            G = G + A @ WG @ A.T
+            A = A @ WA
+            Xn = (Xn + Xn.T) / 2
+            G = (G + G.T) / 2
+            if not (np.all(np.isfinite(Xn)) and np.all(np.isfinite(G))):
+                return None
+            change = np.max(np.abs(Xn - X))
+            X = Xn
+            if change <= 1e-14 * np.max(np.abs(X)):
+                return X
+    return None
+
+
 def _stationary_covariance(A: np.ndarray, Q: np.ndarray) -> np.ndarray:
     """Sigma = sum_k A^k Q A^k^T by doubling (Smith's method): Sigma_2k = Sigma_k +
     A_k Sigma_k A_k^T, A_2k = A_k^2. The direct Kronecker solve is ill-conditioned
@@ -257,7 +297,9 @@ def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, force_model, proce
     H = Hfull[[0]]
     R = np.array([[en ** 2 / (2 * dt) + (sb * Db[0]) ** 2]])
     try:
-        P = scipy.linalg.solve_discrete_are(F.T, H.T, Q, R)
+        P = _filter_riccati(F, H, Q, R)
+        if P is None:  # no convergence: the generalised eigenvalue solver decides
+            P = scipy.linalg.solve_discrete_are(F.T, H.T, Q, R)
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise EstimationError(f"kalman: the Riccati equation of the DPM-{n_modes} filter at "
                               f"dt = {dt!r} s has no stabilising solution ({exc}); take fewer "

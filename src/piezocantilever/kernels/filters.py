@@ -40,7 +40,7 @@ from .modal import COND_LIMIT, balanced_eigenvectors
 
 __all__ = ["COND_LIMIT", "DENSE", "MODAL", "STEPPED", "PREDICTED", "HELD", "Recursion",
            "balanced_eigenvectors", "build", "unpack", "dense_step", "modal_step", "classify",
-           "step_parts", "step", "run"]
+           "step_parts", "step", "run", "run_outputs"]
 
 
 DENSE, MODAL = 0, 1  # Recursion.form
@@ -236,32 +236,119 @@ def step(rec, u0, u1):  # pragma: no cover - compiled
 
 
 @nb.njit(**_OPTS)
-def run(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover - compiled
-    """:func:`step` over a chunk, on the fields of a :class:`Recursion`
-    (``run(*rec, voltage, base, out)``): out (n_time, p) gets the outputs of
-    every sample (the held ones repeated). Returns the status of the last
-    sample (STEPPED for an empty chunk). A chunk without missing samples runs
-    the form's own loop, the STEPPED branch of every sample."""
+def _modal_chunk(M, x, voltage, base, out, k0, k1):  # pragma: no cover - compiled
+    """:func:`modal_step` over samples k0..k1-1 of a chunk without missing
+    samples, writing the first ``out.shape[1]`` outputs of each: the same
+    products and sums in the same order as :func:`modal_step` (every term,
+    zeros included), with the packed columns copied once to contiguous
+    vectors, the state held in a local copy and the edge states taken apart,
+    so no branch is left inside a sample."""
+    n = x.shape[0]
+    q = out.shape[1]
+    left = M[:n, 0].copy()
+    diag = M[:n, 1].copy()
+    right = M[:n, 2].copy()
+    b0 = M[:n, 3].copy()
+    b1 = M[:n, 4].copy()
+    c = M[n:n + q, :n].copy()
+    d0 = M[n:n + q, n].copy()
+    d1 = M[n:n + q, n + 1].copy()
+    a = x.copy()
+    last = n - 1
+    for k in range(k0, k1):
+        u0 = voltage[k]
+        u1 = base[k]
+        for j in range(q):
+            acc = d0[j] * u0 + d1[j] * u1
+            for i in range(n):
+                acc += c[j, i] * a[i]
+            out[k, j] = acc
+        if n == 1:
+            a[0] = diag[0] * a[0] + b0[0] * u0 + b1[0] * u1
+        elif n > 1:
+            prev = a[0]
+            a[0] = diag[0] * prev + b0[0] * u0 + b1[0] * u1 + right[0] * a[1]
+            for r in range(1, last):
+                cur = a[r]
+                a[r] = diag[r] * cur + b0[r] * u0 + b1[r] * u1 + left[r] * prev + \
+                    right[r] * a[r + 1]
+                prev = cur
+            a[last] = diag[last] * a[last] + b0[last] * u0 + b1[last] * u1 + left[last] * prev
+    for i in range(n):
+        x[i] = a[i]
+
+
+@nb.njit(**_OPTS)
+def _dense_chunk(M, x, xn, voltage, base, out, k0, k1):  # pragma: no cover - compiled
+    """:func:`dense_step` over samples k0..k1-1 of a chunk without missing
+    samples, writing the first ``out.shape[1]`` outputs of each (the same
+    sums in the same order, the packed rows copied out once)."""
+    n = x.shape[0]
+    q = out.shape[1]
+    A = M[:n, :n].copy()
+    b0 = M[:n, n].copy()
+    b1 = M[:n, n + 1].copy()
+    c = M[n:n + q, :n].copy()
+    d0 = M[n:n + q, n].copy()
+    d1 = M[n:n + q, n + 1].copy()
+    a = x.copy()
+    z = xn.copy()
+    for k in range(k0, k1):
+        u0 = voltage[k]
+        u1 = base[k]
+        for j in range(q):
+            acc = d0[j] * u0 + d1[j] * u1
+            for i in range(n):
+                acc += c[j, i] * a[i]
+            out[k, j] = acc
+        for r in range(n):
+            acc = b0[r] * u0 + b1[r] * u1
+            for i in range(n):
+                acc += A[r, i] * a[i]
+            z[r] = acc
+        a, z = z, a
+    for i in range(n):
+        x[i] = a[i]
+
+
+@nb.njit(**_OPTS)
+def run_outputs(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover - compiled
+    """:func:`run` writing only the first q = ``out.shape[1]`` outputs of each
+    sample to out (n_time, q), q <= p: the same state sequence and outputs,
+    bit for bit, with the other outputs left uncomputed, except those of the
+    last sample, which ``y`` holds as :func:`step` leaves it (a hold that
+    follows repeats all of them). Returns the status of the last sample."""
     p = y.shape[0]
+    q = out.shape[1]
     n = voltage.shape[0]
     finite = True
     for k in range(n):
         if not (math.isfinite(voltage[k]) and math.isfinite(base[k])):
             finite = False
             break
-    if finite and form == MODAL:
-        for k in range(n):
-            modal_step(M, x, voltage[k], base[k], y)
-            for j in range(p):
-                out[k, j] = y[j]
-    elif finite:
-        for k in range(n):
-            dense_step(M, x, voltage[k], base[k], y, xn)
-            for j in range(p):
-                out[k, j] = y[j]
-    else:
-        for k in range(n):
-            step_parts(form, M, P, x, y, xn, voltage[k], base[k])
-            for j in range(p):
-                out[k, j] = y[j]
+    if finite and n:
+        if form == MODAL:
+            _modal_chunk(M, x, voltage, base, out, 0, n - 1)
+            modal_step(M, x, voltage[n - 1], base[n - 1], y)
+        else:
+            _dense_chunk(M, x, xn, voltage, base, out, 0, n - 1)
+            dense_step(M, x, voltage[n - 1], base[n - 1], y, xn)
+        for j in range(q):
+            out[n - 1, j] = y[j]
+        return STEPPED
+    for k in range(n):
+        step_parts(form, M, P, x, y, xn, voltage[k], base[k])
+        for j in range(q):
+            out[k, j] = y[j]
     return classify(P.shape[0] != 0, voltage[n - 1], base[n - 1]) if n else STEPPED
+
+
+@nb.njit(**_OPTS)
+def run(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover - compiled
+    """:func:`step` over a chunk, on the fields of a :class:`Recursion`
+    (``run(*rec, voltage, base, out)``): out (n_time, p) gets the outputs of
+    every sample (the held ones repeated). Returns the status of the last
+    sample (STEPPED for an empty chunk). A chunk without missing samples runs
+    the form's own batch loop (:func:`run_outputs`), the same arithmetic as
+    the STEPPED branch of every sample."""
+    return run_outputs(form, M, P, x, y, xn, voltage, base, out)
