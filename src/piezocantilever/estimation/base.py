@@ -49,6 +49,7 @@ from ..errors import EstimationError
 from ..limits import MAX_MODES
 from ..models.statespace import DiscreteModel
 from ..parameters import Sensor
+from ..results import Result
 from .. import validation
 from ..kernels import filters
 
@@ -244,11 +245,18 @@ class ForceEstimator(Estimator):
         """One sample: voltage [V] and base signal -> force estimate [N]."""
 
     @abc.abstractmethod
+    def update_many_all(self, voltage, base) -> np.ndarray:
+        """A chunk: every output, shape (n_time, n_outputs), the force first."""
+
     def update_many(self, voltage, base, *, out=None) -> np.ndarray:
         """A chunk: voltage, base of shape (n_time,) -> force of shape (n_time,) [N].
 
         ``out``, a float64 array of shape (n_time,), receives the force when given.
         """
+        v, b = _chunk(voltage, base)
+        force = _out(out, v.shape[0])
+        force[:] = self.update_many_all(v, b)[:, 0]
+        return force
 
     def _whole_record(self, voltage, base):
         self.reset()
@@ -420,9 +428,10 @@ class LinearFilterEstimator(ForceEstimator):
         return self._last
 
     def update_many(self, voltage, base, *, out=None) -> np.ndarray:
+        """:meth:`ForceEstimator.update_many` computing the force row alone (the
+        recursion still keeps every output of the last sample, which a hold repeats)."""
         v, b = _chunk(voltage, base)
         force = _out(out, v.shape[0])
-        # the force row alone; the recursion still keeps every output of the last sample
         status = filters.run_outputs(*self._rec, v, b, force.reshape(-1, 1))
         if v.shape[0]:
             self._status(status)
@@ -442,7 +451,7 @@ class LinearFilterEstimator(ForceEstimator):
 
 
 @dataclass(frozen=True)
-class EstimationResult:
+class EstimationResult(Result):
     """A force estimate over a whole record.
 
     Attributes
@@ -473,6 +482,24 @@ class EstimationResult:
         if self.force_std is not None:
             cols["force_std"] = self.force_std
         return cols
+
+    def column_units(self) -> dict:
+        return {"time": "s", "force": "N", "force_std": "N"}
+
+    def to_dict(self) -> dict:
+        """The method, its notes and metadata, and the estimate's range [N]."""
+        f = self.force[np.isfinite(self.force)]
+        return {"method": self.method, "n_samples": int(self.t.shape[0]),
+                "force_min_n": float(f.min()) if f.size else None,
+                "force_max_n": float(f.max()) if f.size else None,
+                "force_std_n": (float(np.nanmedian(self.force_std))
+                                if self.force_std is not None else None),
+                "notes": list(self.notes), "metadata": self.metadata}
+
+    def plot(self, *, voltage=None, true_force=None, title: str | None = None):
+        """The estimate against time (:func:`piezocantilever.plotting.plot_force_estimate`)."""
+        from ..plotting import plot_force_estimate
+        return plot_force_estimate(self, voltage=voltage, true_force=true_force, title=title)
 
 
 def estimator_class(name: str) -> type:
