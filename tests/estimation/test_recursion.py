@@ -193,3 +193,40 @@ def test_update_many_force_matches_streaming_across_gaps(name):
     stream = np.array([est.update(vk, bk) for vk, bk in zip(v, b)])
     np.testing.assert_array_equal(f, stream)
     np.testing.assert_array_equal(y_last, est.recursion.y)
+
+
+@pytest.mark.parametrize("form", ["auto", "dense"])
+@pytest.mark.parametrize("predictor", [False, True])
+@pytest.mark.parametrize("pattern", ["first", "last", "alternate", "scattered"])
+def test_the_batch_loop_follows_the_missing_sample_rule(form, predictor, pattern):
+    # stretches of finite samples run the batch loop, the others the per-sample rule
+    # (hold, or the prediction step): the same bits as stepping every sample, and
+    # after the chunk the recursion holds every output of the last sample not held
+    A, B, C, D = _filter(POLES)
+    pred = (0.5 * A, B, C, D) if predictor else None
+    m = 300
+    v, b = RNG.standard_normal(m), RNG.standard_normal(m)
+    if pattern == "first":
+        v[0] = np.nan
+        b[1] = np.nan
+    elif pattern == "last":
+        b[-1] = np.nan
+        v[-2] = np.nan
+    elif pattern == "alternate":
+        v[::2] = np.nan
+        b[1:40:3] = np.nan
+    else:
+        v[RNG.integers(0, m, 20)] = np.nan
+        b[RNG.integers(0, m, 10)] = np.inf
+    batch, _ = filters.build(A, B, C, D, form=form, predictor=pred)
+    single, _ = filters.build(A, B, C, D, form=form, predictor=pred)
+    y1 = np.empty((m, 1))
+    status = filters.run_outputs(*batch, v, b, y1)
+    y_step = np.empty((m, 2))
+    for k in range(m):
+        last = filters.step(single, v[k], b[k])
+        y_step[k] = single.y
+    assert status == last
+    np.testing.assert_array_equal(y1[:, 0], y_step[:, 0])
+    np.testing.assert_array_equal(batch.x, single.x)
+    np.testing.assert_array_equal(batch.y, single.y)

@@ -235,31 +235,44 @@ def step(rec, u0, u1):  # pragma: no cover - compiled
     return step_parts(rec.form, rec.M, rec.predict, rec.x, rec.y, rec.xn, u0, u1)
 
 
+@nb.njit(inline="always", **_OPTS)
+def _finite(voltage, base, k):  # pragma: no cover - compiled
+    return math.isfinite(voltage[k]) and math.isfinite(base[k])
+
+
 @nb.njit(**_OPTS)
-def _modal_chunk(M, x, voltage, base, out, k0, k1):  # pragma: no cover - compiled
-    """:func:`modal_step` over samples k0..k1-1 of a chunk without missing
-    samples, writing the first ``out.shape[1]`` outputs of each: the same
-    products and sums in the same order as :func:`modal_step` (every term,
-    zeros included), with the packed columns copied once to contiguous
-    vectors, the state held in a local copy and the edge states taken apart,
-    so no branch is left inside a sample."""
+def _modal_stretch(co, c, d, a, x, voltage, base, out, k0, k1):  # pragma: no cover - compiled
+    """:func:`modal_step` over samples k0, k0 + 1, ... while the sample after
+    the current one is finite, at most up to k1 - 1 (k1 < n_time), writing the
+    first ``out.shape[1]`` outputs of each; returns the first sample not run
+    (so the step that runs it leaves every output of a stepped sample in y).
+    The same products and sums in the same order as :func:`modal_step` (every
+    term, zeros included), on the packed columns laid out once as contiguous
+    rows of ``co`` (left, diagonal, right, B_0, B_1), the output rows ``c`` and
+    feedthrough columns ``d`` (q, 2), the state in the buffer ``a`` and the
+    edge states taken apart, so no branch is left inside a sample."""
+    if k0 >= k1 or not (_finite(voltage, base, k0) and _finite(voltage, base, k0 + 1)):
+        return k0
     n = x.shape[0]
     q = out.shape[1]
-    left = M[:n, 0].copy()
-    diag = M[:n, 1].copy()
-    right = M[:n, 2].copy()
-    b0 = M[:n, 3].copy()
-    b1 = M[:n, 4].copy()
-    c = M[n:n + q, :n].copy()
-    d0 = M[n:n + q, n].copy()
-    d1 = M[n:n + q, n + 1].copy()
-    a = x.copy()
+    left = co[0]
+    diag = co[1]
+    right = co[2]
+    b0 = co[3]
+    b1 = co[4]
+    for i in range(n):
+        a[i] = x[i]
     last = n - 1
-    for k in range(k0, k1):
-        u0 = voltage[k]
-        u1 = base[k]
+    k = k0
+    u0 = voltage[k]
+    u1 = base[k]
+    while k < k1:
+        v0 = voltage[k + 1]
+        v1 = base[k + 1]
+        if not (math.isfinite(v0) and math.isfinite(v1)):
+            break
         for j in range(q):
-            acc = d0[j] * u0 + d1[j] * u1
+            acc = d[j, 0] * u0 + d[j, 1] * u1
             for i in range(n):
                 acc += c[j, i] * a[i]
             out[k, j] = acc
@@ -274,73 +287,77 @@ def _modal_chunk(M, x, voltage, base, out, k0, k1):  # pragma: no cover - compil
                     right[r] * a[r + 1]
                 prev = cur
             a[last] = diag[last] * a[last] + b0[last] * u0 + b1[last] * u1 + left[last] * prev
+        u0 = v0
+        u1 = v1
+        k += 1
     for i in range(n):
         x[i] = a[i]
+    return k
 
 
 @nb.njit(**_OPTS)
-def _dense_chunk(M, x, xn, voltage, base, out, k0, k1):  # pragma: no cover - compiled
-    """:func:`dense_step` over samples k0..k1-1 of a chunk without missing
-    samples, writing the first ``out.shape[1]`` outputs of each (the same
-    sums in the same order, the packed rows copied out once)."""
+def _dense_stretch(M, x, xn, voltage, base, out, k0, k1):  # pragma: no cover - compiled
+    """:func:`dense_step` over samples k0, k0 + 1, ... as :func:`_modal_stretch`
+    runs the modal form: the same sums in the same order, the first
+    ``out.shape[1]`` outputs of each sample; returns the first sample not run."""
     n = x.shape[0]
     q = out.shape[1]
-    A = M[:n, :n].copy()
-    b0 = M[:n, n].copy()
-    b1 = M[:n, n + 1].copy()
-    c = M[n:n + q, :n].copy()
-    d0 = M[n:n + q, n].copy()
-    d1 = M[n:n + q, n + 1].copy()
-    a = x.copy()
-    z = xn.copy()
-    for k in range(k0, k1):
+    k = k0
+    while k < k1 and _finite(voltage, base, k) and _finite(voltage, base, k + 1):
         u0 = voltage[k]
         u1 = base[k]
         for j in range(q):
-            acc = d0[j] * u0 + d1[j] * u1
+            acc = M[n + j, n] * u0 + M[n + j, n + 1] * u1
             for i in range(n):
-                acc += c[j, i] * a[i]
+                acc += M[n + j, i] * x[i]
             out[k, j] = acc
         for r in range(n):
-            acc = b0[r] * u0 + b1[r] * u1
+            acc = M[r, n] * u0 + M[r, n + 1] * u1
             for i in range(n):
-                acc += A[r, i] * a[i]
-            z[r] = acc
-        a, z = z, a
-    for i in range(n):
-        x[i] = a[i]
+                acc += M[r, i] * x[i]
+            xn[r] = acc
+        for r in range(n):
+            x[r] = xn[r]
+        k += 1
+    return k
 
 
 @nb.njit(**_OPTS)
 def run_outputs(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover - compiled
     """:func:`run` writing only the first q = ``out.shape[1]`` outputs of each
     sample to out (n_time, q), q <= p: the same state sequence and outputs,
-    bit for bit, with the other outputs left uncomputed, except those of the
-    last sample, which ``y`` holds as :func:`step` leaves it (a hold that
-    follows repeats all of them). Returns the status of the last sample."""
-    p = y.shape[0]
+    bit for bit, with the other outputs left uncomputed, except those of every
+    sample that a missing one follows and of the last, which ``y`` holds as
+    :func:`step` leaves it (a hold repeats all of them). Stretches of finite
+    samples run the form's batch loop; each sample that ends a stretch, and
+    each missing one, runs :func:`step_parts`. Returns the status of the last
+    sample (STEPPED for an empty chunk)."""
     q = out.shape[1]
     n = voltage.shape[0]
-    finite = True
-    for k in range(n):
-        if not (math.isfinite(voltage[k]) and math.isfinite(base[k])):
-            finite = False
-            break
-    if finite and n:
+    ns = x.shape[0]
+    status = STEPPED
+    if form == MODAL:
+        co = np.empty((5, ns))
+        for r in range(ns):
+            co[0, r] = M[r, 0]
+            co[1, r] = M[r, 1]
+            co[2, r] = M[r, 2]
+            co[3, r] = M[r, 3]
+            co[4, r] = M[r, 4]
+        c = M[ns:ns + q, :ns].copy()
+        d = M[ns:ns + q, ns:ns + 2].copy()
+        a = np.empty(ns)
+    k = 0
+    while k < n:
         if form == MODAL:
-            _modal_chunk(M, x, voltage, base, out, 0, n - 1)
-            modal_step(M, x, voltage[n - 1], base[n - 1], y)
+            k = _modal_stretch(co, c, d, a, x, voltage, base, out, k, n - 1)
         else:
-            _dense_chunk(M, x, xn, voltage, base, out, 0, n - 1)
-            dense_step(M, x, voltage[n - 1], base[n - 1], y, xn)
-        for j in range(q):
-            out[n - 1, j] = y[j]
-        return STEPPED
-    for k in range(n):
-        step_parts(form, M, P, x, y, xn, voltage[k], base[k])
+            k = _dense_stretch(M, x, xn, voltage, base, out, k, n - 1)
+        status = step_parts(form, M, P, x, y, xn, voltage[k], base[k])
         for j in range(q):
             out[k, j] = y[j]
-    return classify(P.shape[0] != 0, voltage[n - 1], base[n - 1]) if n else STEPPED
+        k += 1
+    return status
 
 
 @nb.njit(**_OPTS)
@@ -348,7 +365,7 @@ def run(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover - compile
     """:func:`step` over a chunk, on the fields of a :class:`Recursion`
     (``run(*rec, voltage, base, out)``): out (n_time, p) gets the outputs of
     every sample (the held ones repeated). Returns the status of the last
-    sample (STEPPED for an empty chunk). A chunk without missing samples runs
-    the form's own batch loop (:func:`run_outputs`), the same arithmetic as
+    sample (STEPPED for an empty chunk). Stretches without missing samples
+    run the form's batch loop (:func:`run_outputs`), the same arithmetic as
     the STEPPED branch of every sample."""
     return run_outputs(form, M, P, x, y, xn, voltage, base, out)
