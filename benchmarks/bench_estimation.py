@@ -13,7 +13,9 @@ Printed, in the same run, per estimator:
 - ``lfilter Ms/s``: ``scipy.signal.lfilter`` of the same discrete filter's
   transfer functions (``ss2tf``, one per input, summed), and ``dlsim Ms/s``:
   ``scipy.signal.dlsim`` of its state space (timed on 200 000 samples and
-  scaled); ``ours/lfilter`` is the speed ratio;
+  scaled); ``ours/lfilter`` is the speed ratio of the best times and
+  ``(median)`` the median of the ratios of the interleaved pairs, which a
+  shared machine's load disturbs less;
 - ``chunks Ms/s``: ``update_many`` on 1000-sample chunks, and ``update us``:
   the streaming ``update()`` per call;
 - accuracy: the RMS error of each result against the exact force, relative
@@ -119,7 +121,8 @@ def main(argv=None) -> int:
     print(f"{n} samples at 1 MHz, PRC-400; estimators on DPM-4, truth DPM-12 run {FINE}x finer; "
           f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")
     print(f"{'method':9s} {'states':>6s} {'batch Ms/s':>10s} {'lfilter Ms/s':>12s} "
-          f"{'dlsim Ms/s':>10s} {'ours/lfilter':>12s} {'chunks Ms/s':>11s} {'update us':>9s}")
+          f"{'dlsim Ms/s':>10s} {'ours/lfilter':>12s} {'(median)':>8s} {'chunks Ms/s':>11s} "
+          f"{'update us':>9s}")
     results = {"samples": n, "dt_s": DT, "truth": "DPM-12 static-correction", "methods": {}}
     for name, est in ests.items():
         r = results["methods"].setdefault(name, {})
@@ -148,9 +151,11 @@ def main(argv=None) -> int:
                     scipy.signal.lfilter(tfs[1][0][0], tfs[1][1], b)
 
             tb = tl = np.inf
+            pairs = []
             for _ in range(a.repeat):  # interleaved, so both see the same machine load
-                tb = min(tb, _best(ours, 1))
-                tl = min(tl, _best(lf, 1))
+                t_ours, t_lf = _best(ours, 1), _best(lf, 1)
+                tb, tl = min(tb, t_ours), min(tl, t_lf)
+                pairs.append(t_lf / t_ours)
             md = min(n, 200_000)
             u2 = np.column_stack([v[:md], b[:md]])
             t0 = time.perf_counter()
@@ -164,7 +169,9 @@ def main(argv=None) -> int:
             lag = _lag(f, F, skip)
             r.update(states=int(dm.Ad.shape[0]), form=("dense", "modal")[est.recursion.form],
                      batch_msps=n / tb / 1e6, lfilter_msps=n / tl / 1e6,
-                     dlsim_msps=n / td / 1e6, ratio_to_lfilter=tl / tb, lag_samples=lag,
+                     dlsim_msps=n / td / 1e6, ratio_to_lfilter=tl / tb,
+                     ratio_to_lfilter_median_of_pairs=float(np.median(pairs)),
+                     ratio_to_lfilter_pairs=pairs, lag_samples=lag,
                      rms_error_rel=_rms_rel(f, F, skip, lag),
                      lfilter_rms_error_rel=_rms_rel(y_lf, F, skip, lag),
                      dlsim_rms_error_rel=_rms_rel(exact, F[:md], skip, lag),
@@ -196,10 +203,11 @@ def main(argv=None) -> int:
         if dm is not None:
             print(f"{name:9s} {r['states']:6d} {r['batch_msps']:10.2f} {r['lfilter_msps']:12.2f} "
                   f"{r['dlsim_msps']:10.2f} {r['ratio_to_lfilter']:12.2f} "
+                  f"{r['ratio_to_lfilter_median_of_pairs']:8.2f} "
                   f"{r['chunks_msps']:11.2f} {r['update_us']:9.2f}")
         else:
             print(f"{name:9s} {'-':>6s} {r['batch_msps']:10.2f} {'(nonlinear)':>12s} {'':>10s} "
-                  f"{'':>12s} {r['chunks_msps']:11.2f} {r['update_us']:9.2f}")
+                  f"{'':>12s} {'':>8s} {r['chunks_msps']:11.2f} {r['update_us']:9.2f}")
     print("accuracy: RMS error against the exact force / force RMS after the estimator's "
           "delay (lag, samples), for ours, lfilter, dlsim; deviation from the exact filter "
           "output / its peak, for ours, lfilter")
