@@ -9,6 +9,13 @@ numerics cannot support is refused with a one-line reason, printed in its
 place. Times are the best of ``--repeat`` runs; the ratio is to n = 4 in the
 same run. The target of issue 13: n = 100 in under 2 s.
 
+Below the table, the Kalman filter's Riccati equation at each n (up to
+``--qz-up-to``) is solved both ways in the same run: by the design's
+structure-preserving doubling and by scipy's generalised-eigenvalue solver
+(``scipy.linalg.solve_discrete_are``, QZ), with the time of each, their ratio
+and the largest residual of the equation, entry (i, j) relative to
+sqrt(P_ii P_jj).
+
     python benchmarks/bench_modes.py [--rate 1e6] [--modes 4,8,...] [--json out.json]
 """
 
@@ -26,10 +33,15 @@ import json
 import time
 import warnings
 from pathlib import Path
+from unittest import mock
+
+import numpy as np
+import scipy.linalg
 
 from piezocantilever import presets
 from piezocantilever.errors import PiezocantileverError
 from piezocantilever.estimation import NyquistWarning, make_estimator
+from piezocantilever.estimation import kalman
 from piezocantilever.estimation._plant import sampled_plant
 from piezocantilever.models import dpm
 
@@ -46,11 +58,42 @@ def _best(fn, repeat: int):
     return best, out
 
 
+def _residual(F, H, Q, R, P) -> float:
+    """Largest residual of P = F P F' + Q - F P H' (H P H' + R)^-1 H P F' - P,
+    entry (i, j) relative to sqrt(P_ii P_jj)."""
+    S = H @ P @ H.T + R
+    res = F @ P @ F.T + Q - F @ P @ H.T @ np.linalg.solve(S, H @ P @ F.T) - P
+    d = np.sqrt(np.abs(np.diag(P)))
+    return float(np.max(np.abs(res) / np.outer(d, d)))
+
+
+def _riccati(sensor, dt, n: int, repeat: int) -> dict:
+    """The Kalman design's Riccati equation at DPM-n by doubling and by QZ."""
+    seen = {}
+
+    def spy(F, H, Q, R, **kw):
+        seen.update(F=F, H=H, Q=Q, R=R)
+        return real(F, H, Q, R, **kw)
+
+    real = kalman._filter_riccati
+    with mock.patch.object(kalman, "_filter_riccati", spy), warnings.catch_warnings():
+        warnings.simplefilter("ignore", NyquistWarning)
+        make_estimator("kalman", sensor, dt=dt, n_modes=n)
+    F, H, Q, R = seen["F"], seen["H"], seen["Q"], seen["R"]
+    t_d, P_d = _best(lambda: real(F, H, Q, R), repeat)
+    t_q, P_q = _best(lambda: scipy.linalg.solve_discrete_are(F.T, H.T, Q, R), repeat)
+    return {"states": int(F.shape[0]), "doubling_s": t_d, "qz_s": t_q,
+            "qz_over_doubling": t_q / t_d, "doubling_residual": _residual(F, H, Q, R, P_d),
+            "qz_residual": _residual(F, H, Q, R, P_q)}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rate", type=float, default=1e6, help="sample rate [Hz]")
     ap.add_argument("--modes", default=",".join(map(str, MODES)))
     ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--qz-up-to", type=int, default=100,
+                    help="largest n at which the Riccati equation is also solved by QZ")
     ap.add_argument("--json", default="bench_modes.json")
     a = ap.parse_args(argv)
     dt = 1.0 / a.rate
@@ -93,6 +136,17 @@ def main(argv=None) -> int:
             if msg and name not in seen:
                 seen.add(name)
                 print(f"  {name} refused from n = {row['n_modes']}: {msg}")
+    print("Kalman Riccati equation: doubling (the design) against scipy's QZ solver")
+    print(f"{'n':>4s} {'states':>6s} {'doubling s':>10s} {'QZ s':>8s} {'QZ/doubling':>11s} "
+          f"{'residual doubling':>17s} {'residual QZ':>11s}")
+    for row in rows:
+        n = row["n_modes"]
+        if n > a.qz_up_to or "design_s" not in row["kalman"]:
+            continue
+        r = row["kalman"]["riccati"] = _riccati(sensor, dt, n, a.repeat)
+        print(f"{n:4d} {r['states']:6d} {r['doubling_s']:10.3f} {r['qz_s']:8.3f} "
+              f"{r['qz_over_doubling']:11.1f} {r['doubling_residual']:17.1e} "
+              f"{r['qz_residual']:11.1e}")
     at100 = next((r for r in rows if r["n_modes"] == 100), None)
     if at100:
         worst = max((at100[e].get("design_s", 0.0), e) for e in ESTIMATORS)
