@@ -441,7 +441,7 @@ class LinearFilterEstimator(ForceEstimator):
         """All outputs for a chunk, shape (n_time, n_outputs) (names in ``output_names``)."""
         v, b = _chunk(voltage, base)
         y = np.empty((v.shape[0], self._f.C.shape[0]))
-        status = filters.run(*self._rec, v, b, y)
+        status = filters.run_outputs(*self._rec, v, b, y)
         if v.shape[0]:
             self._status(status)
         return y

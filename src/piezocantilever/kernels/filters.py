@@ -235,11 +235,6 @@ def step(rec, u0, u1):  # pragma: no cover - compiled
     return step_parts(rec.form, rec.M, rec.predict, rec.x, rec.y, rec.xn, u0, u1)
 
 
-@nb.njit(inline="always", **_OPTS)
-def _finite(voltage, base, k):  # pragma: no cover - compiled
-    return math.isfinite(voltage[k]) and math.isfinite(base[k])
-
-
 @nb.njit(**_OPTS)
 def _modal_stretch(co, c, d, a, x, voltage, base, out, k0, k1):  # pragma: no cover - compiled
     """:func:`modal_step` over samples k0, k0 + 1, ... while the sample after
@@ -251,7 +246,8 @@ def _modal_stretch(co, c, d, a, x, voltage, base, out, k0, k1):  # pragma: no co
     rows of ``co`` (left, diagonal, right, B_0, B_1), the output rows ``c`` and
     feedthrough columns ``d`` (q, 2), the state in the buffer ``a`` and the
     edge states taken apart, so no branch is left inside a sample."""
-    if k0 >= k1 or not (_finite(voltage, base, k0) and _finite(voltage, base, k0 + 1)):
+    if k0 >= k1 or not (math.isfinite(voltage[k0]) and math.isfinite(base[k0])
+                        and math.isfinite(voltage[k0 + 1]) and math.isfinite(base[k0 + 1])):
         return k0
     n = x.shape[0]
     q = out.shape[1]
@@ -296,42 +292,16 @@ def _modal_stretch(co, c, d, a, x, voltage, base, out, k0, k1):  # pragma: no co
 
 
 @nb.njit(**_OPTS)
-def _dense_stretch(M, x, xn, voltage, base, out, k0, k1):  # pragma: no cover - compiled
-    """:func:`dense_step` over samples k0, k0 + 1, ... as :func:`_modal_stretch`
-    runs the modal form: the same sums in the same order, the first
-    ``out.shape[1]`` outputs of each sample; returns the first sample not run."""
-    n = x.shape[0]
-    q = out.shape[1]
-    k = k0
-    while k < k1 and _finite(voltage, base, k) and _finite(voltage, base, k + 1):
-        u0 = voltage[k]
-        u1 = base[k]
-        for j in range(q):
-            acc = M[n + j, n] * u0 + M[n + j, n + 1] * u1
-            for i in range(n):
-                acc += M[n + j, i] * x[i]
-            out[k, j] = acc
-        for r in range(n):
-            acc = M[r, n] * u0 + M[r, n + 1] * u1
-            for i in range(n):
-                acc += M[r, i] * x[i]
-            xn[r] = acc
-        for r in range(n):
-            x[r] = xn[r]
-        k += 1
-    return k
-
-
-@nb.njit(**_OPTS)
 def run_outputs(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover - compiled
     """:func:`run` writing only the first q = ``out.shape[1]`` outputs of each
     sample to out (n_time, q), q <= p: the same state sequence and outputs,
     bit for bit, with the other outputs left uncomputed, except those of every
     sample that a missing one follows and of the last, which ``y`` holds as
-    :func:`step` leaves it (a hold repeats all of them). Stretches of finite
-    samples run the form's batch loop; each sample that ends a stretch, and
-    each missing one, runs :func:`step_parts`. Returns the status of the last
-    sample (STEPPED for an empty chunk)."""
+    :func:`step` leaves it (a hold repeats all of them). In the modal form,
+    stretches of finite samples run the batch loop :func:`_modal_stretch`;
+    each sample that ends a stretch, each missing one and every sample of the
+    dense form run :func:`step_parts`. Returns the status of the last sample
+    (STEPPED for an empty chunk)."""
     q = out.shape[1]
     n = voltage.shape[0]
     ns = x.shape[0]
@@ -351,8 +321,6 @@ def run_outputs(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover -
     while k < n:
         if form == MODAL:
             k = _modal_stretch(co, c, d, a, x, voltage, base, out, k, n - 1)
-        else:
-            k = _dense_stretch(M, x, xn, voltage, base, out, k, n - 1)
         status = step_parts(form, M, P, x, y, xn, voltage[k], base[k])
         for j in range(q):
             out[k, j] = y[j]
