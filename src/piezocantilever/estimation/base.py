@@ -427,11 +427,21 @@ class LinearFilterEstimator(ForceEstimator):
         self._status(filters.step_parts(*self._rec, float(voltage), float(base)))
         return self._last
 
+    def update_many(self, voltage, base, *, out=None) -> np.ndarray:
+        """:meth:`ForceEstimator.update_many` computing the force row alone (the
+        recursion still keeps every output of the last sample, which a hold repeats)."""
+        v, b = _chunk(voltage, base)
+        force = _out(out, v.shape[0])
+        status = filters.run_outputs(*self._rec, v, b, force.reshape(-1, 1))
+        if v.shape[0]:
+            self._status(status)
+        return force
+
     def update_many_all(self, voltage, base) -> np.ndarray:
         """All outputs for a chunk, shape (n_time, n_outputs) (names in ``output_names``)."""
         v, b = _chunk(voltage, base)
         y = np.empty((v.shape[0], self._f.C.shape[0]))
-        status = filters.run(*self._rec, v, b, y)
+        status = filters.run_outputs(*self._rec, v, b, y)
         if v.shape[0]:
             self._status(status)
         return y

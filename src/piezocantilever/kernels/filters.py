@@ -40,7 +40,7 @@ from .modal import COND_LIMIT, balanced_eigenvectors
 
 __all__ = ["COND_LIMIT", "DENSE", "MODAL", "STEPPED", "PREDICTED", "HELD", "Recursion",
            "balanced_eigenvectors", "build", "unpack", "dense_step", "modal_step", "classify",
-           "step_parts", "step", "run"]
+           "step_parts", "step", "run", "run_outputs"]
 
 
 DENSE, MODAL = 0, 1  # Recursion.form
@@ -236,32 +236,104 @@ def step(rec, u0, u1):  # pragma: no cover - compiled
 
 
 @nb.njit(**_OPTS)
+def _modal_stretch(co, c, d, a, x, voltage, base, out, k0, k1):  # pragma: no cover - compiled
+    """:func:`modal_step` over samples k0, k0 + 1, ... while the sample after
+    the current one is finite, at most up to k1 - 1 (k1 < n_time), writing the
+    first ``out.shape[1]`` outputs of each; returns the first sample not run
+    (so the step that runs it leaves every output of a stepped sample in y).
+    The same products and sums in the same order as :func:`modal_step` (every
+    term, zeros included), on the packed columns laid out once as contiguous
+    rows of ``co`` (left, diagonal, right, B_0, B_1), the output rows ``c`` and
+    feedthrough columns ``d`` (q, 2), the state in the buffer ``a`` and the
+    edge states taken apart, so no branch is left inside a sample."""
+    if k0 >= k1 or not (math.isfinite(voltage[k0]) and math.isfinite(base[k0])
+                        and math.isfinite(voltage[k0 + 1]) and math.isfinite(base[k0 + 1])):
+        return k0
+    n = x.shape[0]
+    q = out.shape[1]
+    left = co[0]
+    diag = co[1]
+    right = co[2]
+    b0 = co[3]
+    b1 = co[4]
+    for i in range(n):
+        a[i] = x[i]
+    last = n - 1
+    k = k0
+    u0 = voltage[k]
+    u1 = base[k]
+    while k < k1:
+        v0 = voltage[k + 1]
+        v1 = base[k + 1]
+        if not (math.isfinite(v0) and math.isfinite(v1)):
+            break
+        for j in range(q):
+            acc = d[j, 0] * u0 + d[j, 1] * u1
+            for i in range(n):
+                acc += c[j, i] * a[i]
+            out[k, j] = acc
+        if n == 1:
+            a[0] = diag[0] * a[0] + b0[0] * u0 + b1[0] * u1
+        elif n > 1:
+            prev = a[0]
+            a[0] = diag[0] * prev + b0[0] * u0 + b1[0] * u1 + right[0] * a[1]
+            for r in range(1, last):
+                cur = a[r]
+                a[r] = diag[r] * cur + b0[r] * u0 + b1[r] * u1 + left[r] * prev + \
+                    right[r] * a[r + 1]
+                prev = cur
+            a[last] = diag[last] * a[last] + b0[last] * u0 + b1[last] * u1 + left[last] * prev
+        u0 = v0
+        u1 = v1
+        k += 1
+    for i in range(n):
+        x[i] = a[i]
+    return k
+
+
+@nb.njit(**_OPTS)
+def run_outputs(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover - compiled
+    """:func:`run` writing only the first q = ``out.shape[1]`` outputs of each
+    sample to out (n_time, q), q <= p: the same state sequence and outputs,
+    bit for bit, with the other outputs left uncomputed, except those of every
+    sample that a missing one follows and of the last, which ``y`` holds as
+    :func:`step` leaves it (a hold repeats all of them). In the modal form,
+    stretches of finite samples run the batch loop :func:`_modal_stretch`;
+    each sample that ends a stretch, each missing one and every sample of the
+    dense form run :func:`step_parts`. Returns the status of the last sample
+    (STEPPED for an empty chunk)."""
+    q = out.shape[1]
+    n = voltage.shape[0]
+    ns = x.shape[0]
+    status = STEPPED
+    if form == MODAL:
+        co = np.empty((5, ns))
+        for r in range(ns):
+            co[0, r] = M[r, 0]
+            co[1, r] = M[r, 1]
+            co[2, r] = M[r, 2]
+            co[3, r] = M[r, 3]
+            co[4, r] = M[r, 4]
+        c = M[ns:ns + q, :ns].copy()
+        d = M[ns:ns + q, ns:ns + 2].copy()
+        a = np.empty(ns)
+    k = 0
+    while k < n:
+        if form == MODAL:
+            k = _modal_stretch(co, c, d, a, x, voltage, base, out, k, n - 1)
+        status = step_parts(form, M, P, x, y, xn, voltage[k], base[k])
+        for j in range(q):
+            out[k, j] = y[j]
+        k += 1
+    return status
+
+
+@nb.njit(**_OPTS)
 def run(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover - compiled
     """:func:`step` over a chunk, on the fields of a :class:`Recursion`
     (``run(*rec, voltage, base, out)``): out (n_time, p) gets the outputs of
     every sample (the held ones repeated). Returns the status of the last
-    sample (STEPPED for an empty chunk). A chunk without missing samples runs
-    the form's own loop, the STEPPED branch of every sample."""
-    p = y.shape[0]
-    n = voltage.shape[0]
-    finite = True
-    for k in range(n):
-        if not (math.isfinite(voltage[k]) and math.isfinite(base[k])):
-            finite = False
-            break
-    if finite and form == MODAL:
-        for k in range(n):
-            modal_step(M, x, voltage[k], base[k], y)
-            for j in range(p):
-                out[k, j] = y[j]
-    elif finite:
-        for k in range(n):
-            dense_step(M, x, voltage[k], base[k], y, xn)
-            for j in range(p):
-                out[k, j] = y[j]
-    else:
-        for k in range(n):
-            step_parts(form, M, P, x, y, xn, voltage[k], base[k])
-            for j in range(p):
-                out[k, j] = y[j]
-    return classify(P.shape[0] != 0, voltage[n - 1], base[n - 1]) if n else STEPPED
+    sample (STEPPED for an empty chunk). Stretches without missing samples
+    run the form's batch loop (:func:`run_outputs`), the same arithmetic as
+    the STEPPED branch of every sample."""
+    return run_outputs(form, M, P, x, y, xn, voltage, base, out)
