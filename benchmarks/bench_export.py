@@ -115,7 +115,10 @@ def main(argv=None) -> int:
                 row["command_full_scale_v"] = rep.outputs["stage_command_v"]["full_scale"]
             else:
                 from piezocantilever.export.vectors import read_vectors
-                cols = read_vectors(out / "test_vectors.csv")
+                from piezocantilever.export.verify import load_manifest
+                man = load_manifest(out)
+                cols = read_vectors(out / "test_vectors.csv",
+                                    ["time_s"] + man["inputs"] + man["outputs"])
                 row["python_step_ns"] = python_step_ns(d, cols)
                 row["python_over_c"] = row["python_step_ns"] / rep.ns_per_step
             goal = GOALS_NS.get((label, precision))
