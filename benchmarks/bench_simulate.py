@@ -2,7 +2,7 @@
 scipy.signal.lsim(interp=False) and python-control, on the same models in the
 same run, with the arithmetic bound of each case.
 
-    python benchmarks/bench_simulate.py [--samples 1000000] [--repeat 5]
+    python benchmarks/bench_simulate.py [--samples 1000000] [--repeat 9]
                                         [--lsim-samples 200000] [--json PATH]
 
 Cases (exact ZOH, 10 MHz): the paper's DPM-2 and DPM-8 with the four inputs
@@ -24,8 +24,9 @@ rounding), and against the same recursion run in extended precision; and
 the arithmetic bound: flops and bytes a sample, the flop rate reached, and
 the latency bound of the recursion (3 dependent operations a sample per
 group of 8 modes, each as long as one measured here). Times are the best
-CPU time of the thread over ``--repeat`` runs (all paths are
-single-threaded; BLAS is held to one thread). Writes the figures as JSON
+CPU time of the thread over ``--repeat`` rounds, each round running every
+compiled path once in turn (all paths are single-threaded; BLAS is held to
+one thread). Writes the figures as JSON
 (default benchmarks/results/bench_simulate.json).
 """
 
@@ -171,17 +172,20 @@ def c_reference(workdir: Path):
                               *[a.ctypes.data_as(P) for a in arrays])
 
 
-def best_of(fn, repeat):
-    """Best CPU time of the calling thread over ``repeat`` calls: every path
-    here is single-threaded, and on a shared machine the time other
-    processes hold the core must not count."""
-    times = []
-    out = None
+def best_of_interleaved(paths, repeat):
+    """Best CPU time of the calling thread of each path over ``repeat``
+    rounds, each round running every path once in turn, so that a slow
+    phase of a shared machine falls on all paths alike and the ratios stay
+    fair; every path here is single-threaded, and the time other processes
+    hold the core does not count. Returns ({name: s}, {name: last result})."""
+    best = {name: float("inf") for name in paths}
+    outs = {}
     for _ in range(repeat):
-        t0 = time.thread_time()
-        out = fn()
-        times.append(time.thread_time() - t0)
-    return min(times), out
+        for name, fn in paths.items():
+            t0 = time.thread_time()
+            outs[name] = fn()
+            best[name] = min(best[name], time.thread_time() - t0)
+    return best, outs
 
 
 def folded_coefficients(dm):
@@ -228,25 +232,24 @@ def bench_case(case, n, n_lsim, cref, repeat, chain_ns):
     model, call, u, outputs = case["model"], case["call"], case["u"], case["outputs"]
     t = np.arange(n) * DT
     dm = model.discretize(DT)
-    rows = {}
-    sec, res = best_of(lambda: call(t, u), repeat)
-    y = res.y
-    rows["public path"] = sec
-
     f, parts, plain = folded_coefficients(dm)
     U = np.ascontiguousarray(np.vstack(u))
     yp = np.empty((model.n_outputs, n))
     yf = np.empty((model.n_outputs, n))
     plain_modal(*plain, U[:, :10], yp[:, :10])
     plain_folded(*parts, U[:, :10], yf[:, :10])
-    rows["plain numba modal loop"] = best_of(lambda: plain_modal(*plain, U, yp), repeat)[0]
-    rows["plain numba folded loop"] = best_of(lambda: plain_folded(*parts, U, yf), repeat)[0]
+    paths = {"public path": lambda: call(t, u),
+             "plain numba modal loop": lambda: plain_modal(*plain, U, yp),
+             "plain numba folded loop": lambda: plain_folded(*parts, U, yf)}
     if cref is not None and model.n_outputs == 1:
         yc = np.empty(n)
         wr, wi = np.ascontiguousarray(parts[2]), np.ascontiguousarray(parts[3])
-        rows["plain C folded loop (gcc -O3)"] = best_of(
-            lambda: cref(parts[0], parts[1], wr, wi, np.ascontiguousarray(dm.D[0]), U, yc),
-            repeat)[0]
+        d0 = np.ascontiguousarray(dm.D[0])
+        paths["plain C folded loop (gcc -O3)"] = lambda: cref(parts[0], parts[1], wr, wi, d0,
+                                                              U, yc)
+    rows, outs = best_of_interleaved(paths, repeat)
+    y = outs["public path"].y
+    sec = rows["public path"]
 
     m = min(n, n_lsim)
     t0 = time.thread_time()
@@ -338,7 +341,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=1_000_000)
     ap.add_argument("--lsim-samples", type=int, default=200_000)
-    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--repeat", type=int, default=9)
     ap.add_argument("--json", default=str(Path(__file__).parent / "results"
                                           / "bench_simulate.json"))
     a = ap.parse_args()
@@ -346,7 +349,8 @@ def main() -> int:
           "later ones load the disk cache)")
     dependent_chain(10, 0.5, 0.25)
     steps = 20_000_000
-    chain = best_of(lambda: dependent_chain(steps, 0.999, 0.001), 3)[0] / steps / 3 * 1e9
+    chain = best_of_interleaved({"chain": lambda: dependent_chain(steps, 0.999, 0.001)},
+                                3)[0]["chain"] / steps / 3 * 1e9
     print(f"one dependent floating-point operation: {chain:.3f} ns (measured)")
     results = []
     with tempfile.TemporaryDirectory() as tmp:

@@ -51,18 +51,23 @@ def test_short_run_is_interpreted_without_numba():
     assert _run(code, {}).stdout.strip() == "False"
 
 
-def test_interpreted_and_compiled_loops_give_the_same_bits(monkeypatch):
+@pytest.mark.parametrize("n_in", [2, 4, 6])
+def test_interpreted_and_compiled_loops_give_the_same_bits(monkeypatch, n_in):
     """The same function run by Python and by numba: IEEE doubles, no
     reassociation or contraction, so equal bits (what makes the
-    interpreted short runs interchangeable with compiled ones)."""
+    interpreted short runs interchangeable with compiled ones); with 2, 4
+    and 6 inputs, each count taking the loop's passes for inputs 1-2, 3-4
+    and 5 and up."""
     from piezocantilever import presets
     from piezocantilever.kernels import _jit
     from piezocantilever.kernels.modal import Simulator, _as_inputs
     from piezocantilever.models import dpm
     model = dpm(presets.prc400(), 11, form="static-correction", points=[1e-4]).realization
-    dm = model.discretize(1e-7)
     rng = np.random.default_rng(0)
-    u = _as_inputs(rng.standard_normal((2, 700)) * np.array([[10.0], [1e-7]]), 2)
+    mix = rng.standard_normal((2, n_in))
+    dm = model.discretize(1e-7)
+    dm = type(dm)(Ad=dm.Ad, Bd=dm.Bd @ mix, C=dm.C, D=dm.D @ mix, dt=dm.dt)
+    u = _as_inputs(rng.standard_normal((n_in, 700)) * 10.0, n_in)
     ys = []
     for fresh, work in ((True, 0.0), (False, float("inf"))):
         if fresh:  # a loop not compiled yet: the short run is interpreted

@@ -10,6 +10,7 @@ from piezocantilever import presets
 from piezocantilever.kernels import COND_LIMIT, Simulator, modal_form
 from piezocantilever.models import dpm, lpm
 from piezocantilever.models.simulate import run_discrete, simulate_linear
+from piezocantilever.models.statespace import LinearModel
 from piezocantilever.parameters import ParameterError
 
 DT = 1e-7
@@ -174,3 +175,40 @@ def test_bad_construction(kw, match):
 def test_bad_inputs(u, match):
     with pytest.raises(ParameterError, match=match):
         _sim().run(u)
+
+
+def _mixed_inputs_model(n_in, n_modes=10, seed=5):
+    """DPM-n of a heavy-tipped sensor whose two physical inputs are driven
+    through n_in signals (B and D mixed by a fixed random matrix): a model
+    with any number of inputs whose responses are those of a real beam."""
+    rng = np.random.default_rng(seed)
+    sensor = presets.prc400().with_cantilever(tip_mass=1e-11)
+    m = dpm(sensor, n_modes, form="static-correction").realization
+    mix = rng.standard_normal((2, n_in)) * np.array([[1.0], [1e-8]])
+    names = tuple(f"u{j}" for j in range(n_in))
+    return LinearModel(A=m.A, B=m.B @ mix, C=m.C, D=m.D @ mix, input_names=names,
+                       output_names=m.output_names, state_names=m.state_names)
+
+
+@pytest.mark.parametrize("n_in", [1, 3, 4, 5, 7])
+def test_any_number_of_inputs_matches_lsim_zoh(n_in):
+    """Inputs 3-4 and 5 and up take their own passes through the loop; each
+    count, over two groups of modes and every output, is the exact ZOH."""
+    model = _mixed_inputs_model(n_in)
+    rng = np.random.default_rng(n_in)
+    u = rng.standard_normal((n_in, 2500))
+    res = simulate_linear(model, np.arange(2500) * DT, u)
+    y_ref, _ = _lsim(model, u)
+    for o in range(model.n_outputs):
+        assert _rel(res.y[o], y_ref[o]) < 1e-9
+
+
+@pytest.mark.parametrize("n_in", [4, 6])
+def test_chunks_with_many_inputs_are_bit_identical(n_in):
+    dm = _mixed_inputs_model(n_in).discretize(DT)
+    u = np.random.default_rng(7).standard_normal((n_in, 3001))
+    y1, _ = Simulator.from_discrete(dm).run(u)
+    sim = Simulator.from_discrete(dm)
+    parts = [sim.run(np.ascontiguousarray(u[:, a:b]))[0]
+             for a, b in ((0, 1), (1, 700), (700, 2048), (2048, 3001))]
+    assert np.array_equal(np.hstack(parts), y1)

@@ -46,14 +46,15 @@ def _modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
         zeta_i[k+1] = mu_i zeta_i[k] + sum_j w_ij u_j[k]
         y_o[k] = sum_j d_oj u_j[k] + sum_i Re(h_oi zeta_i[k])
 
-    Each block of :data:`BLOCK` samples runs in passes: the checks, the
-    feedthrough and the drive terms of inputs 3 and up; for each group,
-    the recursion over the block with the group's states in registers,
-    one SIMD lane per mode, the drive terms of inputs 1-2 formed in the
-    same loop, recording the states; then each output, lane by lane (lane
-    l sums the modes l, l + 8, ... in order). The order of every sum is
-    fixed in the source (docs/theory.md section 10.5): the drive term is
-    (w_1 u_1 + w_2 u_2) + ((w_3 u_3 + w_4 u_4) + ...), the output
+    Each block of :data:`BLOCK` samples runs in passes: the drive terms of
+    inputs 3-4 (one pass writing them, lane by lane); the checks, the
+    feedthrough and the drive terms of inputs 5 and up, added to them; for
+    each group, the recursion over the block with the group's states in
+    registers, one SIMD lane per mode, the drive terms of inputs 1-2 formed
+    in the same loop, recording the states; then each output, lane by lane
+    (lane l sums the modes l, l + 8, ... in order). The order of every sum
+    is fixed in the source (docs/theory.md section 10.5): the drive term is
+    (w_1 u_1 + w_2 u_2) + (((w_3 u_3 + w_4 u_4) + w_5 u_5) + ...), the output
     d . u + (((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))), the
     feedthrough left to right; so a record split into chunks gives the
     same bits as one run. Every index of a lane is a constant, which lets
@@ -63,7 +64,7 @@ def _modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
     ----------
     mr, mi : (n_g, LANES)
         mu_i.
-    wr, wi : (max(n_in, 2), n_g, LANES)
+    wr, wi : (max(n_in, 4), n_g, LANES)
         Input weights (a row for an input the model lacks is zero).
     hr, hi : (n_out, n_g, LANES)
         Output weights.
@@ -94,10 +95,11 @@ def _modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
     n_in = d.shape[1]
     n_out = hr.shape[0]
     n = u0.shape[0]
+    nl = wr.shape[2]  # = LANES
     check_t = t.shape[0] > 0
     dt = tol[0]
     dtol = tol[1]
-    er = np.zeros((n_g, BLOCK, LANES))  # drive terms of inputs 3 and up
+    er = np.zeros((n_g, BLOCK, LANES))  # drive terms of inputs 3 and up (zero for n_in <= 2)
     ei = np.zeros((n_g, BLOCK, LANES))
     sr = np.empty((n_g, BLOCK, LANES))  # the states of the block
     si = np.empty((n_g, BLOCK, LANES))
@@ -117,18 +119,77 @@ def _modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
                         return -1, k0 + k
         v0 = u0[k0:k0 + m]
         v1 = u1[k0:k0 + m]
-        if n_in > 2:
-            er[:] = 0.0
-            ei[:] = 0.0
+        v2 = u2[k0:k0 + m]
+        v3 = u3[k0:k0 + m]
+        if n_in > 2:  # inputs 3-4 (stores only), lane by lane
+            for gi in range(n_g):
+                pr = er[gi]
+                pq = ei[gi]
+                g0 = wr[2, gi, 0]
+                g0b = wr[3, gi, 0]
+                g1 = wr[2, gi, 1]
+                g1b = wr[3, gi, 1]
+                g2 = wr[2, gi, 2]
+                g2b = wr[3, gi, 2]
+                g3 = wr[2, gi, 3]
+                g3b = wr[3, gi, 3]
+                g4 = wr[2, gi, 4]
+                g4b = wr[3, gi, 4]
+                g5 = wr[2, gi, 5]
+                g5b = wr[3, gi, 5]
+                g6 = wr[2, gi, 6]
+                g6b = wr[3, gi, 6]
+                g7 = wr[2, gi, 7]
+                g7b = wr[3, gi, 7]
+                e0 = wi[2, gi, 0]
+                e0b = wi[3, gi, 0]
+                e1 = wi[2, gi, 1]
+                e1b = wi[3, gi, 1]
+                e2 = wi[2, gi, 2]
+                e2b = wi[3, gi, 2]
+                e3 = wi[2, gi, 3]
+                e3b = wi[3, gi, 3]
+                e4 = wi[2, gi, 4]
+                e4b = wi[3, gi, 4]
+                e5 = wi[2, gi, 5]
+                e5b = wi[3, gi, 5]
+                e6 = wi[2, gi, 6]
+                e6b = wi[3, gi, 6]
+                e7 = wi[2, gi, 7]
+                e7b = wi[3, gi, 7]
+                for k in range(m):
+                    x2 = v2[k]
+                    x3 = v3[k]
+                    # the exit (taken only by a non-finite input, whose block
+                    # is refused below) keeps LLVM from vectorising across
+                    # samples with scatters: the lanes form the SIMD vectors
+                    if not (abs(x2) <= _BIG and abs(x3) <= _BIG):
+                        break
+                    pr[k, 0] = g0 * x2 + g0b * x3
+                    pr[k, 1] = g1 * x2 + g1b * x3
+                    pr[k, 2] = g2 * x2 + g2b * x3
+                    pr[k, 3] = g3 * x2 + g3b * x3
+                    pr[k, 4] = g4 * x2 + g4b * x3
+                    pr[k, 5] = g5 * x2 + g5b * x3
+                    pr[k, 6] = g6 * x2 + g6b * x3
+                    pr[k, 7] = g7 * x2 + g7b * x3
+                    pq[k, 0] = e0 * x2 + e0b * x3
+                    pq[k, 1] = e1 * x2 + e1b * x3
+                    pq[k, 2] = e2 * x2 + e2b * x3
+                    pq[k, 3] = e3 * x2 + e3b * x3
+                    pq[k, 4] = e4 * x2 + e4b * x3
+                    pq[k, 5] = e5 * x2 + e5b * x3
+                    pq[k, 6] = e6 * x2 + e6b * x3
+                    pq[k, 7] = e7 * x2 + e7b * x3
         for j in range(n_in):
             if j == 0:
                 uj = v0
             elif j == 1:
                 uj = v1
             elif j == 2:
-                uj = u2[k0:k0 + m]
+                uj = v2
             elif j == 3:
-                uj = u3[k0:k0 + m]
+                uj = v3
             else:
                 uj = ux[j - 4, k0:k0 + m]
             nbad = 0
@@ -147,13 +208,13 @@ def _modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
                 else:
                     for k in range(m):
                         f[k] += a * uj[k]
-            if j >= 2:  # (er, ei start each block at zero: 0 + x = x)
+            if j >= 4:  # inputs 5 and up, added to inputs 3-4 (below)
                 for gi in range(n_g):
                     pr = er[gi]
                     pq = ei[gi]
                     for k in range(m):
                         v = uj[k]
-                        for l in range(LANES):
+                        for l in range(nl):
                             pr[k, l] += wr[j, gi, l] * v
                             pq[k, l] += wi[j, gi, l] * v
         for gi in range(n_g):

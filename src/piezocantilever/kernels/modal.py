@@ -305,7 +305,7 @@ class Simulator:
 
         self._c = c
         self._mr, self._mi = pad(form.mu)
-        Wt = np.zeros((max(2, W.shape[1]), n_m), complex)  # two rows at least
+        Wt = np.zeros((max(4, W.shape[1]), n_m), complex)  # four rows at least
         Wt[:W.shape[1]] = W.T
         self._wr, self._wi = pad(Wt)
         self._hr, self._hi = pad(H)
