@@ -15,8 +15,8 @@
 
     python benchmarks/bench_import.py [--repeat 2] [--skip-reproduce] [--json PATH]
 
-Each warm figure is the best of ``--repeat`` runs; each cold run gets its own
-empty cache. Writes the figures as JSON (default
+Cold and warm runs alternate over ``--repeat`` rounds and each figure is the
+best of its rounds; each cold run gets an empty cache of its own. Writes the figures as JSON (default
 benchmarks/results/bench_import.json).
 """
 
@@ -89,18 +89,22 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         cmds = commands(work, a.skip_reproduce)
-        # the cold runs, in order (estimate-force reads what simulate wrote), each
-        # with a cache of its own; then the warm ones, sharing a cache that the
-        # first of them fills
-        cold = {}
-        for name, args in cmds.items():
+        # rounds of: the cold runs in order (estimate-force reads what simulate
+        # wrote), each with an empty cache of its own; then the warm ones,
+        # sharing a cache that the first of them fills. Interleaved rounds let
+        # a slow phase of a shared machine fall on cold and warm alike; each
+        # figure is the best of its rounds.
+        cold = dict.fromkeys(cmds, float("inf"))
+        warm = dict.fromkeys(cmds, float("inf"))
+        for _ in range(a.repeat):
+            for name, args in cmds.items():
+                with tempfile.TemporaryDirectory() as c:
+                    cold[name] = min(cold[name], timed(args, {"NUMBA_CACHE_DIR": c}, work))
             with tempfile.TemporaryDirectory() as c:
-                cold[name] = timed(args, {"NUMBA_CACHE_DIR": c}, work)
-        with tempfile.TemporaryDirectory() as c:
-            for args in cmds.values():
-                run(args, {"NUMBA_CACHE_DIR": c}, work)  # fills the cache
-            warm = {name: min(timed(args, {"NUMBA_CACHE_DIR": c}, work)
-                              for _ in range(a.repeat)) for name, args in cmds.items()}
+                for args in cmds.values():
+                    run(args, {"NUMBA_CACHE_DIR": c}, work)  # fills the cache
+                for name, args in cmds.items():
+                    warm[name] = min(warm[name], timed(args, {"NUMBA_CACHE_DIR": c}, work))
     print("\ncommand                cold [s]   warm [s]   cold / warm (target <= 1.3)")
     for name in cmds:
         ratio = cold[name] / warm[name]

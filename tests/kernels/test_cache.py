@@ -60,6 +60,7 @@ def test_interpreted_and_compiled_loops_give_the_same_bits(monkeypatch, n_in):
     and 5 and up."""
     from piezocantilever import presets
     from piezocantilever.kernels import _jit
+    from piezocantilever.kernels._lazy import Kernel
     from piezocantilever.kernels.modal import Simulator, _as_inputs
     from piezocantilever.models import dpm
     model = dpm(presets.prc400(), 11, form="static-correction", points=[1e-4]).realization
@@ -71,7 +72,7 @@ def test_interpreted_and_compiled_loops_give_the_same_bits(monkeypatch, n_in):
     ys = []
     for fresh, work in ((True, 0.0), (False, float("inf"))):
         if fresh:  # a loop not compiled yet: the short run is interpreted
-            monkeypatch.setattr(_jit, "modal", _jit._Loop(_jit._modal, slp=True))
+            monkeypatch.setattr(_jit, "modal", Kernel(_jit._modal, slp=True))
         else:
             monkeypatch.undo()
         sim = Simulator.from_discrete(dm, states=True)
@@ -102,7 +103,8 @@ def test_interpreting_stops_once_its_budget_is_spent():
     """Many short runs compile the loop once their sum is large, rather than
     each paying the interpreter."""
     from piezocantilever.kernels import _jit
-    loop = _jit._Loop(_jit._dense)
+    from piezocantilever.kernels._lazy import Kernel
+    loop = Kernel(_jit._dense, budget=_jit.INTERPRETED_WORK)
     ad, bd, c, d = np.eye(1) * 0.5, np.ones((1, 1)), np.ones((1, 1)), np.zeros((1, 1))
     x, u, y, scratch = np.zeros(1), np.ones((1, 3)), np.empty((1, 3)), np.empty(1)
     share = _jit.INTERPRETED_WORK * 0.4
@@ -113,3 +115,74 @@ def test_interpreting_stops_once_its_budget_is_spent():
     assert loop.dispatcher is not None
     # x[k+1] = x[k] / 2 + 1 from 0, carried over the calls: x[k] = 2 (1 - 2^-k)
     assert y[0].tolist() == [2 * (1 - 2.0 ** -k) for k in (6, 7, 8)]
+
+
+def test_short_estimation_runs_without_numba():
+    """A short record through every causal estimator, streaming and batch,
+    in a fresh process: interpreted, numba never imported."""
+    code = ("import sys, numpy as np; from piezocantilever import presets; "
+            "from piezocantilever.estimation import make_estimator; "
+            "v = np.random.default_rng(0).standard_normal(2000) * 1e-4; b = np.zeros(2000); "
+            "[make_estimator(m, presets.prc400(), dt=1e-6, n_modes=2).update_many(v, b) "
+            " for m in ('kalman', 'inverse', 'lpm', 'observer')]; "
+            "e = make_estimator('kalman', presets.prc400(), dt=1e-6, n_modes=2); "
+            "[e.update(1e-4, 0.0) for _ in range(50)]; "
+            "print('numba' in sys.modules)")
+    assert _run(code, {}).stdout.strip() == "False"
+
+
+@pytest.mark.parametrize("method", ["kalman", "inverse", "observer"])
+def test_interpreted_and_compiled_estimators_give_the_same_bits(monkeypatch, method):
+    """The estimators' loops (kernels.filters, kernels.observers), their
+    callees included, interpreted and compiled: the same bits, NaN samples
+    (prediction and hold) included."""
+    from piezocantilever import presets
+    from piezocantilever.estimation import make_estimator
+    from piezocantilever.kernels import filters, observers
+    rng = np.random.default_rng(3)
+    v = rng.standard_normal(3000) * 1e-4
+    b = rng.standard_normal(3000) * 1e-10
+    if method != "observer":  # the paper path refuses missing samples
+        v[[100, 101, 2000]] = np.nan
+        b[[500, 2500]] = np.nan
+    kernels = (filters.run_outputs, observers.paper_run)
+    runs = []
+    for interpreted in (True, False):
+        for k in kernels:  # not compiled in this process yet, and budget to spare
+            monkeypatch.setattr(k, "dispatcher", None if interpreted else k.jitted())
+            monkeypatch.setattr(k, "budget", 1e12 if interpreted else 0.0)
+            monkeypatch.setattr(k, "interpreted", 0.0)
+        est = make_estimator(method, presets.prc400(), dt=1e-6, n_modes=2)
+        runs.append(np.concatenate([est.update_many(v[:1700], b[:1700]),
+                                    est.update_many(v[1700:], b[1700:])]))
+        assert (sum(k.interpreted for k in kernels) > 0) == interpreted
+        monkeypatch.undo()
+    assert np.isfinite(runs[1][2600:]).all()
+    assert np.array_equal(runs[0], runs[1], equal_nan=True)
+
+
+_BACKGROUND_PROBE = r"""
+import json, numpy as np
+from piezocantilever import presets
+from piezocantilever.estimation import make_estimator
+from piezocantilever.kernels import background, filters
+est = make_estimator("kalman", presets.prc400(), dt=1e-6, n_modes=2)
+with background(["estimate"]) as bg:
+    filters.run_outputs.budget = 0.0  # this process compiles at once: it must wait
+    est.update_many(np.zeros(100), np.zeros(100))
+    started = bool(bg._procs)
+s = filters.run_outputs.jitted().stats
+print(json.dumps({"started": started, "hits": sum(s.cache_hits.values()),
+                  "misses": sum(s.cache_misses.values())}))
+"""
+
+
+def test_background_compiles_into_the_cache_and_this_process_loads_it(tmp_path):
+    """A kernel another process is compiling is waited for and then loaded
+    from the disk cache, not compiled a second time."""
+    res = json.loads(_run(_BACKGROUND_PROBE, {"NUMBA_CACHE_DIR": str(tmp_path)}).stdout)
+    if (os.cpu_count() or 1) < 2:  # nothing starts on one core
+        assert not res["started"]
+        return
+    assert res["started"]
+    assert res["hits"] == 1 and res["misses"] == 0

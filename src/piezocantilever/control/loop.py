@@ -330,13 +330,13 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
     t_run = time.perf_counter()
     c_run = time.thread_time()
     if use_compiled:
-        events = kloop.run_loop(*records, ctrl, est_rec, x0, u0, rec)
+        events = kloop.run_loop(*records, ctrl, est_rec, x0, u0, rec, work=n_steps)
         engine_used = "compiled"
     else:
         user_estimate = estimator.update if filt is None else None
         user_contact = sample.solve if sample.code == CALLABLE else None
-        events = kloop.run_loop.py_func(*records, ctrl, est_rec, x0, u0, rec,
-                                        user_estimate, controller_step, user_contact)
+        events = kloop.run_loop.python(*records, ctrl, est_rec, x0, u0, rec,
+                                       user_estimate, controller_step, user_contact)
         engine_used = "python"
     t_run = time.perf_counter() - t_run
     c_run = time.thread_time() - c_run

@@ -162,7 +162,8 @@ class ObserverEstimator(ForceEstimator):
 
     def _run(self, v, b, out) -> None:
         r = self._rec
-        observers.paper_run(v, b, *self._par, self._obs, r.M, r.x, r.y, r.xn, out)
+        observers.paper_run(v, b, *self._par, self._obs, r.M, r.x, r.y, r.xn, out,
+                            work=v.shape[0])
 
     def reset(self) -> None:
         self._rec.x[:] = 0.0

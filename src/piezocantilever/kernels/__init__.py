@@ -8,7 +8,8 @@ compiled by numba for the one signature each uses, once, and cached on
 disk (``cache=True``), so a later process loads them instead; a short run
 in a process that has not loaded them yet runs the same loop interpreted,
 which costs less than importing numba. :func:`warm_up` pays the
-compilation up front. ``benchmarks/bench_import.py`` measures these costs
+compilation up front, and :func:`background` pays it in a second process
+while this one goes on. ``benchmarks/bench_import.py`` measures these costs
 and ``benchmarks/bench_simulate.py`` the speed, against plain compiled
 loops, scipy and python-control.
 
@@ -20,24 +21,73 @@ from .modal import COND_LIMIT, ModalForm, Simulator, modal_form
 from .stream import StreamResult, read_stream, signal_inputs, stream_simulation
 
 __all__ = ["COND_LIMIT", "ModalForm", "Simulator", "modal_form", "StreamResult",
-           "read_stream", "signal_inputs", "stream_simulation", "warm_up"]
+           "read_stream", "signal_inputs", "stream_simulation", "WARM_UP", "warm_up",
+           "kernels_of", "background"]
 
 
-def warm_up() -> float:
-    """Load (or, the first time on this machine, compile) both loops.
-
-    Returns the seconds it took: the first-call cost a user would otherwise
-    pay inside their first long simulation (short ones run interpreted
-    until the loops are loaded; :mod:`piezocantilever.kernels._jit`).
-    """
-    import time
-
+def _warm_simulate() -> None:
     import numpy as np
 
     from .modal import _as_inputs
-    t0 = time.perf_counter()
     for method in ("modal", "dense"):
         sim = Simulator(Ad=np.diag([0.5, 0.25]), Bd=np.ones((2, 1)), C=np.ones((2, 2)),
                         D=np.zeros((2, 1)), method=method)
-        sim.advance(_as_inputs(np.ones((1, 4)), 1), sim.output_buffer(4), work=float("inf"))
+        sim.advance(_as_inputs(np.ones((1, 4)), 1), sim.output_buffer(4))
+
+
+def _warm_estimate() -> None:
+    import numpy as np
+
+    from ..estimation import make_estimator
+    from ..presets import prc400
+    for method in ("kalman", "observer"):  # kernels.filters; kernels.observers
+        make_estimator(method, prc400(), dt=1e-6, n_modes=2).update_many(np.zeros(16),
+                                                                           np.zeros(16))
+
+
+def _warm_loop() -> None:
+    from ..control import Spring, Stage, simulate_loop
+    from ..presets import prc400
+    simulate_loop(prc400(), sample=Spring(5.0), trajectory="step:100e-9:0", duration=2e-4,
+                  stage=Stage(), rate_hz=100e3, engine="compiled")
+
+
+WARM_UP = {"simulate": _warm_simulate, "estimate": _warm_estimate, "loop": _warm_loop}
+
+
+def kernels_of(part: str) -> tuple:
+    """The kernels :func:`warm_up` compiles for ``part`` (their callees with them)."""
+    from . import _jit, filters, loop, observers
+    return {"simulate": (_jit.modal, _jit.dense),
+            "estimate": (filters.run_outputs, observers.paper_run),
+            "loop": (loop.run_loop,)}[part]
+
+
+def warm_up(parts=("simulate",), *, report=None) -> float:
+    """Load (or, the first time on this machine, compile) the kernels of
+    ``parts``, a subset of :data:`WARM_UP`: ``"simulate"`` (the simulation
+    loops), ``"estimate"`` (the estimators' loops), ``"loop"`` (the closed
+    loop), by running each on a tiny job.
+
+    Returns the seconds it took: the first-call cost a user would otherwise
+    pay inside their first long run (short ones run interpreted until the
+    kernels are loaded; :mod:`piezocantilever.kernels._lazy`). ``report(part)``
+    is called as each part is done.
+    """
+    import time
+
+    from ._lazy import compiling
+    t0 = time.perf_counter()
+    with compiling():
+        for part in parts:
+            WARM_UP[part]()
+            if report is not None:
+                report(part)
     return time.perf_counter() - t0
+
+
+def background(parts):
+    """A :class:`~piezocantilever.kernels._lazy.Background` compiling ``parts``
+    (of :data:`WARM_UP`) in a second process: ``with background(parts): ...``."""
+    from ._lazy import Background
+    return Background(parts, {p: kernels_of(p) for p in parts})

@@ -1,7 +1,7 @@
 """The simulation loops, compiled by numba (cached on disk) when first
 needed. Imported only when a simulation runs, and numba itself only when a
 loop is compiled, so that ``import piezocantilever`` and short runs never
-pay numba's import or compile time (:class:`_Loop`).
+pay numba's import or compile time (:class:`~piezocantilever.kernels._lazy.Kernel`).
 
 Two loops, each compiled for one signature only (the arrays are always
 float64, the inputs always passed the same way), so that a fresh install
@@ -23,12 +23,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._lazy import Kernel
 
-__all__ = ["LANES", "BLOCK", "modal", "dense"]
+__all__ = ["LANES", "BLOCK", "INTERPRETED_WORK", "modal", "dense"]
 
-_OPTS = dict(cache=True, nogil=True, fastmath=False, boundscheck=False, error_model="numpy")
-
-LANES = 8  # modes per group: two AVX2 vectors of float64; n_p is a multiple
+LANES = 8  # modes per group: one AVX-512 or two AVX2 vectors of float64; n_p is a multiple
 BLOCK = 128  # samples per block: a block's drive terms stay in L1 cache
 _BIG = 1.7976931348623157e308  # the largest float64: |v| <= _BIG is false for inf and NaN
 
@@ -338,66 +337,7 @@ def _modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
     return -1, -1
 
 
-INTERPRETED_WORK = 25_000  # samples x groups below which a fresh process interprets
-
-
-class _Loop:
-    """A loop of this module, compiled by numba on first use (or loaded from
-    the disk cache), or run as plain Python.
-
-    The same function runs either way: Python floats are IEEE doubles and the
-    compiled code neither reassociates nor contracts (no ``fastmath``), so
-    both give the same bits. A short run in a process that has not loaded
-    numba yet is interpreted (up to :data:`INTERPRETED_WORK` in all): it
-    costs less than importing numba, let alone compiling, which is what
-    makes the first short simulation of a fresh install as fast as later
-    ones. Everything beyond is compiled, once, for the one signature used.
-    """
-
-    def __init__(self, func, slp: bool = False):
-        import threading
-        self.py_func = func
-        self.slp = slp
-        self.dispatcher = None
-        self.interpreted = 0.0
-        self._lock = threading.Lock()
-
-    def __call__(self, *args, work: float = float("inf")):
-        """Run on ``args``; ``work`` (samples x groups of modes) decides,
-        until the loop is compiled, whether to interpret this call: only
-        while the work interpreted so far in this process, this call's
-        included, stays below :data:`INTERPRETED_WORK` (so that many short
-        runs do not each pay the interpreter)."""
-        if self.dispatcher is None:
-            if self.interpreted + work < INTERPRETED_WORK:
-                self.interpreted += work
-                return self.py_func(*args)
-            with self._lock:  # threads of simulate_many: one compiles
-                if self.dispatcher is None:
-                    self.compile(args)
-        return self.dispatcher(*args)
-
-    def compile(self, args) -> None:
-        """Compile (or load from the disk cache) the signature of ``args``.
-
-        numba leaves LLVM's SLP vectoriser off by default; it is what turns
-        the per-lane statements of :func:`_modal` into SIMD instructions, so
-        that loop is compiled with it on (under numba's compiler lock, the
-        setting restored after). The object code goes to the disk cache like
-        any other.
-        """
-        import numba as nb
-        from numba.core import config
-        from numba.core.compiler_lock import global_compiler_lock
-        disp = nb.njit(**_OPTS)(self.py_func)
-        with global_compiler_lock:
-            old = config.SLP_VECTORIZE
-            config.SLP_VECTORIZE = int(self.slp) or old
-            try:
-                disp.compile(tuple(nb.typeof(a) for a in args))
-            finally:
-                config.SLP_VECTORIZE = old
-        self.dispatcher = disp
+INTERPRETED_WORK = 25_000  # samples x groups a fresh process interprets (kernels._lazy)
 
 
 def _dense(ad, bd, c, d, x, u, y, scratch):  # pragma: no cover - compiled
@@ -430,5 +370,5 @@ def _dense(ad, bd, c, d, x, u, y, scratch):  # pragma: no cover - compiled
             x[i] = scratch[i]
 
 
-modal = _Loop(_modal, slp=True)
-dense = _Loop(_dense)
+modal = Kernel(_modal, budget=INTERPRETED_WORK, slp=True, boundscheck=False)
+dense = Kernel(_dense, budget=INTERPRETED_WORK, boundscheck=False)

@@ -33,9 +33,9 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import numba as nb
 import numpy as np
 
+from ._lazy import kernel
 from .modal import COND_LIMIT, balanced_eigenvectors
 
 __all__ = ["COND_LIMIT", "DENSE", "MODAL", "STEPPED", "PREDICTED", "HELD", "Recursion",
@@ -45,8 +45,6 @@ __all__ = ["COND_LIMIT", "DENSE", "MODAL", "STEPPED", "PREDICTED", "HELD", "Recu
 
 DENSE, MODAL = 0, 1  # Recursion.form
 STEPPED, PREDICTED, HELD = 0, 1, 2  # what step() did with a sample
-
-_OPTS = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
 
 
 class Recursion(NamedTuple):
@@ -154,7 +152,7 @@ def unpack(M: np.ndarray, n: int):
     return M[:n, :n], M[:n, n:n + 2], M[n:, :n], M[n:, n:n + 2]
 
 
-@nb.njit(inline="always", **_OPTS)
+@kernel(inline=True)
 def dense_step(M, x, u0, u1, y, xn):  # pragma: no cover - compiled
     """One sample of the dense form: y = C x + D u of the state before the
     update (written to y, returned y[0]), then x <- Ad x + Bd u. Sums run
@@ -176,7 +174,7 @@ def dense_step(M, x, u0, u1, y, xn):  # pragma: no cover - compiled
     return y[0]
 
 
-@nb.njit(inline="always", **_OPTS)
+@kernel(inline=True)
 def modal_step(M, x, u0, u1, y):  # pragma: no cover - compiled
     """One sample of the real modal form: the outputs of the state before the
     update, then each state r from its own old value, the inputs, its left
@@ -201,7 +199,7 @@ def modal_step(M, x, u0, u1, y):  # pragma: no cover - compiled
     return y[0]
 
 
-@nb.njit(inline="always", **_OPTS)
+@kernel(inline=True)
 def classify(has_predictor, u0, u1):  # pragma: no cover - compiled
     """What a sample of voltage u0 and base u1 makes the filter do: the
     missing-sample rules of the module docstring, in one place."""
@@ -212,7 +210,7 @@ def classify(has_predictor, u0, u1):  # pragma: no cover - compiled
     return STEPPED
 
 
-@nb.njit(inline="always", **_OPTS)
+@kernel(inline=True, budget=20_000)  # budget: calls
 def step_parts(form, M, P, x, y, xn, u0, u1):  # pragma: no cover - compiled
     """:func:`step` on the fields of a :class:`Recursion` (``step_parts(*rec,
     u0, u1)``): the form a call from Python takes, since arrays pass to a
@@ -228,14 +226,14 @@ def step_parts(form, M, P, x, y, xn, u0, u1):  # pragma: no cover - compiled
     return status
 
 
-@nb.njit(inline="always", **_OPTS)
+@kernel(inline=True)
 def step(rec, u0, u1):  # pragma: no cover - compiled
     """One sample of voltage u0 and base u1: returns STEPPED, PREDICTED or
     HELD (module docstring); the outputs are then in ``rec.y``."""
     return step_parts(rec.form, rec.M, rec.predict, rec.x, rec.y, rec.xn, u0, u1)
 
 
-@nb.njit(**_OPTS)
+@kernel
 def _modal_stretch(co, c, d, a, x, voltage, base, out, k0, k1):  # pragma: no cover - compiled
     """:func:`modal_step` over samples k0, k0 + 1, ... while the sample after
     the current one is finite, at most up to k1 - 1 (k1 < n_time), writing the
@@ -291,7 +289,7 @@ def _modal_stretch(co, c, d, a, x, voltage, base, out, k0, k1):  # pragma: no co
     return k
 
 
-@nb.njit(**_OPTS)
+@kernel(budget=300_000)  # budget: states x samples
 def run_outputs(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover - compiled
     """:func:`run` writing only the first q = ``out.shape[1]`` outputs of each
     sample to out (n_time, q), q <= p: the same state sequence and outputs,
@@ -328,7 +326,7 @@ def run_outputs(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover -
     return status
 
 
-@nb.njit(**_OPTS)
+@kernel(budget=300_000)  # budget: states x samples
 def run(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover - compiled
     """:func:`step` over a chunk, on the fields of a :class:`Recursion`
     (``run(*rec, voltage, base, out)``): out (n_time, p) gets the outputs of

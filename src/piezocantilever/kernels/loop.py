@@ -8,7 +8,7 @@ MRC-PE or PI law, the hysteresis and the plant sub-steps with the implicit
 contact. Its inputs travel in the small records below.
 
 Compiled, it runs the built-in samples and linear estimators. The same
-function run uncompiled (``run_loop.py_func``) takes Python callables in
+function run as Python (``run_loop.python``) takes Python callables in
 place of the estimator step (``user_estimate``), the control law
 (``user_controller``, software in the loop) or the contact law
 (``user_contact``); each of these branches is removed at compile time when
@@ -28,17 +28,15 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import numba as nb
 import numpy as np
 
-from . import filters
+from ._lazy import kernel
+from .filters import step as filter_step
 from .observers import VSO, vso_step
 
 __all__ = ["MRCPE", "PI", "SPRING", "KELVIN_VOIGT", "HERTZ", "Plant", "Actuator",
            "Contact", "Sensors", "Demand", "Reference", "Controller", "Recording",
            "Events", "SIGNALS", "solve_contact", "bouc_wen_jump", "run_loop"]
-
-_OPTS = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
 
 MRCPE, PI = 0, 1  # Controller.law
 SPRING, KELVIN_VOIGT, HERTZ = 0, 1, 2  # Contact.law
@@ -182,7 +180,7 @@ class Events(NamedTuple):
     integral_frozen_steps: int
 
 
-@nb.njit(**_OPTS)
+@kernel(budget=10_000)  # budget: calls
 def solve_contact(law, p0, p1, d_star, rate_star, alpha, beta):  # pragma: no cover
     """Contact force f >= 0 with f = F(d* - alpha f, d'* - beta f)
     (docs/theory.md section 8.3).
@@ -226,7 +224,7 @@ def solve_contact(law, p0, p1, d_star, rate_star, alpha, beta):  # pragma: no co
     return f
 
 
-@nb.njit(**_OPTS)
+@kernel(budget=10_000)  # budget: calls
 def bouc_wen_jump(h0, du, alpha_g, beta, gamma):  # pragma: no cover - compiled
     """Exact Bouc-Wen state after the voltage changes by ``du`` [V]
     (docs/theory.md section 8.2).
@@ -260,7 +258,7 @@ def bouc_wen_jump(h0, du, alpha_g, beta, gamma):  # pragma: no cover - compiled
     return h
 
 
-@nb.njit(inline="always", **_OPTS)
+@kernel(inline=True)
 def _advance(plant, act, contact, demand, k, x, xs, f, v_drive, in_contact, counts,
              user_contact=None):  # pragma: no cover - compiled
     """The plant sub-steps of controller period k (docs/theory.md section 8.7):
@@ -312,7 +310,7 @@ def _advance(plant, act, contact, demand, k, x, xs, f, v_drive, in_contact, coun
 _advance_python = _advance.py_func  # the same sub-steps with a Python contact law
 
 
-@nb.njit(**_OPTS)
+@kernel(budget=300)  # budget: controller steps
 def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
              user_estimate=None, user_controller=None,
              user_contact=None):  # pragma: no cover - compiled
@@ -393,7 +391,7 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
         elif user_estimate is not None:
             fh = float(user_estimate(v_seen, -(a_seen - ref.base_ref)))
         else:
-            filters.step(est, v_seen, -(a_seen - ref.base_ref))
+            filter_step(est, v_seen, -(a_seen - ref.base_ref))
             fh = est.y[0]
         # ---- desired base motion (paper Fig. 4, docs/theory.md section 8.4) ----
         a_d = ref.surface + demand.fd[k] / ref.k_assumed + fh / ref.k_c + z_int

@@ -17,7 +17,7 @@ from ..io.naming import snake_keys
 
 __all__ = ["STUDIES", "reproduce"]
 
-# (name, module) in run order
+# (name, module), in the order of the summary
 STUDIES = [
     ("fig6", "piezocantilever.studies.fig6"),
     ("convergence", "piezocantilever.studies.convergence"),
@@ -28,6 +28,11 @@ STUDIES = [
     ("characterize", "piezocantilever.studies.characterize"),
 ]
 
+# the compiled kernels each study runs (parts of piezocantilever.kernels.WARM_UP)
+KERNELS = {"fig6": ("simulate",), "convergence": (), "bode": (),
+           "estimation": ("simulate", "estimate"), "noise": (), "control": ("loop",),
+           "characterize": ("loop", "simulate")}
+
 
 def reproduce(out_dir, *, quick: bool = False, only=None, progress=None) -> dict:
     """Run the studies (all, or those named in ``only``) into ``out_dir``.
@@ -35,6 +40,13 @@ def reproduce(out_dir, *, quick: bool = False, only=None, progress=None) -> dict
     A progress bar on stderr (:mod:`piezocantilever.progress`) follows the
     studies; their own messages go to ``progress`` when given, else above
     the bar when it shows.
+
+    The studies that run no compiled kernel (:data:`KERNELS`) run first,
+    the others in the order of :data:`STUDIES` (the summary keeps that
+    order); meanwhile the kernels of all but the first of those are
+    compiled, or loaded from the disk cache, in a second process
+    (:func:`piezocantilever.kernels.background`), so that on a fresh install
+    the compilation costs little more time than loading would.
     """
     import sys
 
@@ -49,20 +61,27 @@ def reproduce(out_dir, *, quick: bool = False, only=None, progress=None) -> dict
     if unknown:
         raise ParameterError(f"unknown studies {', '.join(unknown)}; known: {', '.join(names)}")
     chosen = [(n, m) for n, m in STUDIES if not only or n in only]
+    from ..kernels import background
+    order = sorted(chosen, key=lambda c: bool(KERNELS[c[0]]))  # stable: kernel-free first
+    # the first study that runs kernels compiles its own (the other process
+    # could not be done in time), the other process those of the rest
+    first = next((set(KERNELS[n]) for n, _ in order if KERNELS[n]), set())
+    parts = [p for n, _ in order for p in KERNELS[n] if p not in first]
     summary = {}
-    with progress_bar(total=len(chosen), desc="reproduce", unit="study") as bar:
+    with background(dict.fromkeys(parts)), \
+            progress_bar(total=len(chosen), desc="reproduce", unit="study") as bar:
         def say(message: str) -> None:
             if progress is not None:
                 progress(message)
             elif enabled():
                 bar.write(message, file=sys.stderr)
-        for name, module in chosen:
+        for name, module in order:
             bar.set_postfix_str(name)
             t0 = time.perf_counter()
             summary[name] = importlib.import_module(module).run(out / name, quick=quick,
                                                                 progress=say)
             summary[name]["elapsed_s"] = round(time.perf_counter() - t0, 3)
             bar.update(1)
-    summary = snake_keys(summary)
+    summary = snake_keys({n: summary[n] for n, _ in chosen})
     write_json(out / "summary.json", document(summary))
     return summary
