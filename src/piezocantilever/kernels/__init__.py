@@ -41,8 +41,9 @@ def _warm_estimate() -> None:
     from ..estimation import make_estimator
     from ..presets import prc400
     for method in ("kalman", "observer"):  # kernels.filters; kernels.observers
-        make_estimator(method, prc400(), dt=1e-6, n_modes=2).update_many(np.zeros(16),
-                                                                           np.zeros(16))
+        est = make_estimator(method, prc400(), dt=1e-6, n_modes=2)
+        est.update_many(np.zeros(16), np.zeros(16))
+        est.update(0.0, 0.0)  # the streaming step
 
 
 def _warm_loop() -> None:

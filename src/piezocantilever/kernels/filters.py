@@ -315,7 +315,7 @@ def run_outputs(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover -
         c = M[ns:ns + q, :ns].copy()
         d = M[ns:ns + q, ns:ns + 2].copy()
         a = np.empty(ns)
-    k = 0
+    k = n - n  # (not the literal 0, which numba would first type the callee with)
     while k < n:
         if form == MODAL:
             k = _modal_stretch(co, c, d, a, x, voltage, base, out, k, n - 1)
