@@ -114,7 +114,7 @@ def main(argv=None) -> int:
     n = a.samples
     # the estimators' loops loaded (or compiled) first: a fresh process would
     # otherwise interpret its first short runs and streaming calls
-    warm_up(["estimate"])
+    warm_up(["estimate", "step"])
     sensor = presets.prc400()
     rec = record(sensor, n)
     v, b, F = rec["voltage"], rec["base"], rec["force"]

@@ -41,9 +41,14 @@ def _warm_estimate() -> None:
     from ..estimation import make_estimator
     from ..presets import prc400
     for method in ("kalman", "observer"):  # kernels.filters; kernels.observers
-        est = make_estimator(method, prc400(), dt=1e-6, n_modes=2)
-        est.update_many(np.zeros(16), np.zeros(16))
-        est.update(0.0, 0.0)  # the streaming step
+        make_estimator(method, prc400(), dt=1e-6, n_modes=2).update_many(np.zeros(16),
+                                                                           np.zeros(16))
+
+
+def _warm_step() -> None:
+    from ..estimation import make_estimator
+    from ..presets import prc400
+    make_estimator("kalman", prc400(), dt=1e-6, n_modes=2).update(0.0, 0.0)
 
 
 def _warm_loop() -> None:
@@ -53,7 +58,8 @@ def _warm_loop() -> None:
                   stage=Stage(), rate_hz=100e3, engine="compiled")
 
 
-WARM_UP = {"simulate": _warm_simulate, "estimate": _warm_estimate, "loop": _warm_loop}
+WARM_UP = {"simulate": _warm_simulate, "estimate": _warm_estimate, "step": _warm_step,
+           "loop": _warm_loop}
 
 
 def kernels_of(part: str) -> tuple:
@@ -61,14 +67,15 @@ def kernels_of(part: str) -> tuple:
     from . import _jit, filters, loop, observers
     return {"simulate": (_jit.modal, _jit.dense),
             "estimate": (filters.run_outputs, observers.paper_run),
-            "loop": (loop.run_loop,)}[part]
+            "step": (filters.step_parts,), "loop": (loop.run_loop,)}[part]
 
 
 def warm_up(parts=("simulate",), *, report=None) -> float:
     """Load (or, the first time on this machine, compile) the kernels of
     ``parts``, a subset of :data:`WARM_UP`: ``"simulate"`` (the simulation
-    loops), ``"estimate"`` (the estimators' loops), ``"loop"`` (the closed
-    loop), by running each on a tiny job.
+    loops), ``"estimate"`` (the estimators' batch loops), ``"step"`` (their
+    streaming step), ``"loop"`` (the closed loop), by running each on a tiny
+    job.
 
     Returns the seconds it took: the first-call cost a user would otherwise
     pay inside their first long run (short ones run interpreted until the

@@ -176,9 +176,10 @@ class Background:
     """Compile kernels into numba's disk cache in other processes while this
     one goes on (``with Background(parts, plan): ...``).
 
-    The parts go, in turn, to as many child processes as there are idle
-    cores (one fewer than the cores, at most one a part; numba compiles in
-    Python under one lock, so only processes compile in parallel). Each
+    The parts go, in turn, to one child process per core (at most one a
+    part): numba compiles in Python under one lock, so only processes
+    compile in parallel, and this process, which meanwhile runs what needs
+    no kernel (drawing figures, say), shares the cores with them. Each
     child runs :func:`piezocantilever.kernels.warm_up` on its parts and
     names each on its output when done. A kernel of a part that is not done
     yet (``plan``: part -> kernels), when this process needs it compiled,
@@ -188,8 +189,8 @@ class Background:
     waits for the children a bounded time (not at all after an error), then
     stops them.
 
-    It is how ``reproduce`` compiles the kernels of its later studies on the
-    other cores while its first studies draw their figures.
+    It is how ``reproduce`` compiles the kernels of its later studies while
+    its first studies draw their figures.
     """
 
     WAIT_S = 300.0  # longest wait for a part a child is compiling
@@ -213,7 +214,7 @@ class Background:
                                    else "")
         code = ("import sys; from piezocantilever.kernels import warm_up; "
                 "warm_up(sys.argv[1:], report=lambda p: print(p, flush=True))")
-        n = min(len(self.parts), (os.cpu_count() or 1) - 1)
+        n = min(len(self.parts), os.cpu_count() or 1)
         for i in range(n):
             parts = self.parts[i::n]
             proc = subprocess.Popen([sys.executable, "-c", code, *parts],

@@ -43,8 +43,8 @@ def reproduce(out_dir, *, quick: bool = False, only=None, progress=None) -> dict
 
     The studies that run no compiled kernel (:data:`KERNELS`) run first,
     the others in the order of :data:`STUDIES` (the summary keeps that
-    order); meanwhile the kernels of all but the first of those are
-    compiled, or loaded from the disk cache, in a second process
+    order); meanwhile the kernels the others need are compiled, or loaded
+    from the disk cache, in child processes
     (:func:`piezocantilever.kernels.background`), so that on a fresh install
     the compilation costs little more time than loading would.
     """
@@ -63,9 +63,8 @@ def reproduce(out_dir, *, quick: bool = False, only=None, progress=None) -> dict
     chosen = [(n, m) for n, m in STUDIES if not only or n in only]
     from ..kernels import background
     order = sorted(chosen, key=lambda c: bool(KERNELS[c[0]]))  # stable: kernel-free first
-    # the first study that runs kernels compiles its own (the other process
-    # could not be done in time), the other process those of the rest
-    first = next((set(KERNELS[n]) for n, _ in order if KERNELS[n]), set())
+    # the kernels of the first study compile here, unless it needs none
+    first = set(KERNELS[order[0][0]]) if order else set()
     parts = [p for n, _ in order for p in KERNELS[n] if p not in first]
     summary = {}
     with background(dict.fromkeys(parts)), \
