@@ -181,7 +181,7 @@ def test_background_compiles_into_the_cache_and_this_process_loads_it(tmp_path):
     """A kernel another process is compiling is waited for and then loaded
     from the disk cache, not compiled a second time."""
     res = json.loads(_run(_BACKGROUND_PROBE, {"NUMBA_CACHE_DIR": str(tmp_path)}).stdout)
-    if (os.cpu_count() or 1) < 2:  # nothing starts on one core
+    if len(os.sched_getaffinity(0)) < 2:  # nothing starts on one core
         assert not res["started"]
         return
     assert res["started"]

@@ -176,16 +176,17 @@ class Background:
     """Compile kernels into numba's disk cache in other processes while this
     one goes on (``with Background(parts, plan): ...``).
 
-    The parts go, in turn, to one child process per core (at most one a
-    part): numba compiles in Python under one lock, so only processes
-    compile in parallel, and this process, which meanwhile runs what needs
-    no kernel (drawing figures, say), shares the cores with them. Each
+    The parts go, in turn, to one child process per core this process may
+    use (at most one a part): numba compiles in Python under one lock, so
+    only processes compile in parallel, and this process, which meanwhile
+    runs what needs no kernel (drawing figures, say), shares the cores with
+    them. Each
     child runs :func:`piezocantilever.kernels.warm_up` on its parts and
     names each on its output when done. A kernel of a part that is not done
     yet (``plan``: part -> kernels), when this process needs it compiled,
     waits for it and then loads the object code from the cache instead of
-    compiling it a second time; a part that is done is loaded at once. On a
-    one-core machine, or for no parts, nothing is started. The block's exit
+    compiling it a second time; a part that is done is loaded at once. With
+    one core, or no parts, nothing is started. The block's exit
     waits for the children a bounded time (not at all after an error), then
     stops them.
 
@@ -206,7 +207,9 @@ class Background:
 
     def __enter__(self):
         global _BACKGROUND
-        if not self.parts or (os.cpu_count() or 1) < 2 or _BACKGROUND is not None:
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
+            else (os.cpu_count() or 1)  # the cores this process may use
+        if not self.parts or cores < 2 or _BACKGROUND is not None:
             return self
         src = str(Path(__file__).resolve().parents[2])  # the folder holding the package
         env = dict(os.environ)
@@ -214,7 +217,7 @@ class Background:
                                    else "")
         code = ("import sys; from piezocantilever.kernels import warm_up; "
                 "warm_up(sys.argv[1:], report=lambda p: print(p, flush=True))")
-        n = min(len(self.parts), os.cpu_count() or 1)
+        n = min(len(self.parts), cores)
         for i in range(n):
             parts = self.parts[i::n]
             proc = subprocess.Popen([sys.executable, "-c", code, *parts],
