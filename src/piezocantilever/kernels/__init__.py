@@ -54,8 +54,10 @@ def _warm_step() -> None:
 def _warm_loop() -> None:
     from ..control import Spring, Stage, simulate_loop
     from ..presets import prc400
+    # (the kernel's signature does not depend on the numbers of modes)
     simulate_loop(prc400(), sample=Spring(5.0), trajectory="step:100e-9:0", duration=2e-4,
-                  stage=Stage(), rate_hz=100e3, engine="compiled")
+                  stage=Stage(), rate_hz=100e3, plant_modes=2, estimator_modes=2,
+                  engine="compiled")
 
 
 WARM_UP = {"simulate": _warm_simulate, "estimate": _warm_estimate, "step": _warm_step,
