@@ -286,3 +286,21 @@ def test_loop_output_feeds_characterize(tmp_path, capsys):
                  "staircase:0:300e-9:3", "--duration", "0.03", "--out", str(loop)]) == 0
     assert main(["characterize", "--preset", "prc400", "--model", "spring", "--data",
                  str(loop), "--out", str(tmp_path / "c")]) == 0
+
+
+@pytest.mark.parametrize("name", sorted(_subparsers()))
+def test_a_named_command_builds_the_same_parser_alone(name):
+    """The parser main builds for one named command (sparing the import of
+    the others) defines that command exactly as the full parser does."""
+    module = name.replace("-", "_")
+    alone = build_parser(module)
+    action = next(a for a in alone._actions if isinstance(a, argparse._SubParsersAction))
+    assert list(action.choices) == [name]
+    full = _subparsers()[name]
+    assert [(a.option_strings, a.dest, a.default) for a in action.choices[name]._actions] == \
+        [(a.option_strings, a.dest, a.default) for a in full._actions]
+
+
+def test_unknown_command_is_a_usage_error(capsys):
+    assert main(["estimate_force", "--help"]) == 2  # the command is spelt with a hyphen
+    assert "invalid choice: 'estimate_force'" in capsys.readouterr().err

@@ -22,7 +22,10 @@ COMMANDS = ["info", "modes", "sensitivity", "frf", "simulate", "reproduce", "swe
             "estimate_force", "noise", "calibrate", "design", "loop", "characterize", "export"]
 
 
-def build_parser():
+def build_parser(only: str | None = None):
+    """The command's parser; with ``only`` (a module of :data:`COMMANDS`), with
+    that subcommand alone, which spares importing the others (what ``main``
+    does when the command line names one)."""
     from .common import Parser
     parser = Parser(
         prog="piezocantilever",
@@ -32,7 +35,7 @@ def build_parser():
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    for name in COMMANDS:
+    for name in COMMANDS if only is None else [only]:
         importlib.import_module(f"{__package__}.{name}").register(sub)
     return parser
 
@@ -41,7 +44,9 @@ def main(argv=None) -> int:
     """Run one command; returns the exit status (2 for input the command refuses)."""
     from ..io.outputs import Terminated, handle_termination
     handle_termination()
-    parser = build_parser()
+    words = sys.argv[1:] if argv is None else list(argv)
+    name = words[0].replace("-", "_") if words else None
+    parser = build_parser(name if name in COMMANDS and "_" not in words[0] else None)
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # a usage error (one line on stderr), --help or --version
