@@ -25,14 +25,13 @@ __all__ = ["COND_LIMIT", "ModalForm", "Simulator", "modal_form", "StreamResult",
            "kernels_of", "background"]
 
 
-def _warm_simulate() -> None:
+def _warm_simulation(method: str) -> None:
     import numpy as np
 
     from .modal import _as_inputs
-    for method in ("modal", "dense"):
-        sim = Simulator(Ad=np.diag([0.5, 0.25]), Bd=np.ones((2, 1)), C=np.ones((2, 2)),
-                        D=np.zeros((2, 1)), method=method)
-        sim.advance(_as_inputs(np.ones((1, 4)), 1), sim.output_buffer(4))
+    sim = Simulator(Ad=np.diag([0.5, 0.25]), Bd=np.ones((2, 1)), C=np.ones((2, 2)),
+                    D=np.zeros((2, 1)), method=method)
+    sim.advance(_as_inputs(np.ones((1, 4)), 1), sim.output_buffer(4))
 
 
 def _warm_estimate() -> None:
@@ -60,24 +59,25 @@ def _warm_loop() -> None:
                   engine="compiled")
 
 
-WARM_UP = {"simulate": _warm_simulate, "estimate": _warm_estimate, "step": _warm_step,
-           "loop": _warm_loop}
+WARM_UP = {"simulate": lambda: _warm_simulation("modal"),
+           "dense": lambda: _warm_simulation("dense"), "estimate": _warm_estimate,
+           "step": _warm_step, "loop": _warm_loop}
 
 
 def kernels_of(part: str) -> tuple:
     """The kernels :func:`warm_up` compiles for ``part`` (their callees with them)."""
     from . import _jit, filters, loop, observers
-    return {"simulate": (_jit.modal, _jit.dense),
+    return {"simulate": (_jit.modal,), "dense": (_jit.dense,),
             "estimate": (filters.run_outputs, observers.paper_run),
             "step": (filters.step_parts,), "loop": (loop.run_loop,)}[part]
 
 
-def warm_up(parts=("simulate",), *, report=None) -> float:
+def warm_up(parts=("simulate", "dense"), *, report=None) -> float:
     """Load (or, the first time on this machine, compile) the kernels of
-    ``parts``, a subset of :data:`WARM_UP`: ``"simulate"`` (the simulation
-    loops), ``"estimate"`` (the estimators' batch loops), ``"step"`` (their
-    streaming step), ``"loop"`` (the closed loop), by running each on a tiny
-    job.
+    ``parts``, a subset of :data:`WARM_UP`: ``"simulate"`` (the modal
+    simulation loop), ``"dense"`` (its dense fallback), ``"estimate"`` (the
+    estimators' batch loops), ``"step"`` (their streaming step), ``"loop"``
+    (the closed loop), by running each on a tiny job.
 
     Returns the seconds it took: the first-call cost a user would otherwise
     pay inside their first long run (short ones run interpreted until the
