@@ -23,6 +23,10 @@ interpreted function and the compiled one are the same code object with
 those names bound to the callees' interpreted functions or numba
 dispatchers (:attr:`Kernel.python`, :meth:`Kernel.jitted`). numba itself
 is imported only by :meth:`Kernel.jitted`.
+
+:func:`compiling` makes every kernel compile regardless of its budget (what
+a warm-up runs in), and :class:`Background` compiles kernels in child
+processes while this one goes on.
 """
 
 from __future__ import annotations
