@@ -17,7 +17,10 @@ Cases (exact ZOH, 10 MHz): the paper's DPM-2 and DPM-8 with the four inputs
 - ``scipy.signal.lsim(interp=False)`` and python-control's discrete
   ``forced_response`` (timed on ``--lsim-samples`` samples);
 
-the ratios (public / fastest plain loop: target <= 1.2; lsim / public: target
+each compiled path twice, returning a new array and writing into a buffer
+the caller holds (``out=`` for the public path), since a new array costs
+every path the same page faults; the ratios (public / fastest plain loop,
+with new arrays and with buffers: target <= 1.2 each; lsim / public: target
 >= 100), the largest difference relative to lsim (target 1e-9, and 1e-12
 where SIMD reorders the sums), the same for the plain loop (lsim's own
 rounding), and against the same recursion run in extended precision; and
@@ -64,6 +67,7 @@ from piezocantilever.models.simulate import simulate_linear  # noqa: E402
 
 DT = 1e-7  # 10 MHz
 LANES = 8
+BUFFER = "caller's buffer"
 
 
 # -- plain compiled references: the obvious loops, scalar, no blocking
@@ -238,18 +242,29 @@ def bench_case(case, n, n_lsim, cref, repeat, chain_ns):
     yf = np.empty((model.n_outputs, n))
     plain_modal(*plain, U[:, :10], yp[:, :10])
     plain_folded(*parts, U[:, :10], yf[:, :10])
-    paths = {"public path": lambda: call(t, u),
-             "plain numba modal loop": lambda: plain_modal(*plain, U, yp),
-             "plain numba folded loop": lambda: plain_folded(*parts, U, yf)}
+    yb = np.empty((model.n_outputs, n))
+    loops = {"plain numba modal loop": lambda y: plain_modal(*plain, U, y),
+             "plain numba folded loop": lambda y: plain_folded(*parts, U, y)}
     if cref is not None and model.n_outputs == 1:
-        yc = np.empty(n)
         wr, wi = np.ascontiguousarray(parts[2]), np.ascontiguousarray(parts[3])
         d0 = np.ascontiguousarray(dm.D[0])
-        paths["plain C folded loop (gcc -O3)"] = lambda: cref(parts[0], parts[1], wr, wi, d0,
-                                                              U, yc)
+        loops["plain C folded loop (gcc -O3)"] = lambda y: cref(parts[0], parts[1], wr, wi, d0,
+                                                                U, y)
+    # each path twice: writing into a buffer the caller holds, and into a new
+    # array (a fresh result costs the same page faults to every path)
+    paths = {"public path": lambda: call(t, u),
+             f"public path, {BUFFER}": lambda: call(t, u, out=yb)}
+    for name, fn in loops.items():
+        paths[name] = (lambda fn=fn: fn(np.empty((model.n_outputs, n))))
+        paths[f"{name}, {BUFFER}"] = (lambda fn=fn, name=name: fn(
+            yp if "modal" in name else yf if "numba" in name else yb[0]))
     rows, outs = best_of_interleaved(paths, repeat)
     y = outs["public path"].y
     sec = rows["public path"]
+    sec_out = rows[f"public path, {BUFFER}"]
+    plain_new = min(rows[k] for k in loops)
+    plain_buf = min(rows[f"{k}, {BUFFER}"] for k in loops)
+    plain_fastest = min(plain_new, plain_buf)
 
     m = min(n, n_lsim)
     t0 = time.thread_time()
@@ -266,7 +281,6 @@ def bench_case(case, n, n_lsim, cref, repeat, chain_ns):
     m_ext = min(m, 3000)
     y_ext = extended_reference(dm, U, m_ext)
     ext_scale = np.max(np.abs(y_ext), axis=1).astype(float)
-    plain_fastest = min(v for k, v in rows.items() if k.startswith("plain"))
     n_m = len(f.mu)
     H = f.G / f.G[0][None, :]
     real_rows = [bool(np.all(np.abs(H[o].imag) <= 8 * np.finfo(float).eps * np.abs(H[o])))
@@ -278,8 +292,11 @@ def bench_case(case, n, n_lsim, cref, repeat, chain_ns):
         "case": case["name"], "samples": n, "modes": n_m, "inputs": model.n_inputs,
         "outputs": list(outputs),
         "ns_per_sample": ns,
-        "ratio_public_to_fastest_plain_loop": sec / plain_fastest,
-        "speedup_vs_plain_scalar_modal_loop": rows["plain numba modal loop"] / sec,
+        "ratio_public_to_fastest_plain_loop": sec / plain_new,
+        "ratio_public_to_fastest_plain_loop_in_buffers": sec_out / plain_buf,
+        "ratio_public_to_fastest_plain_loop_any": min(sec, sec_out) / plain_fastest,
+        "speedup_vs_plain_scalar_modal_loop": rows[f"plain numba modal loop, {BUFFER}"]
+        / sec_out,
         "speedup_vs_lsim": lsim_s / sec,
         "max_rel_diff_vs_lsim": float(np.max(np.abs(y[:, :m] - y_lsim).max(axis=1) / scale)),
         "max_rel_diff_plain_loop_vs_lsim": float(
@@ -307,7 +324,7 @@ def cases(n):
         u4 = rng.standard_normal((4, n)) * np.array([[10.0], [1e-7], [1e-1], [1e3]])
         return {"name": f"paper DPM-{n_modes}, 4 inputs [S'', f, f', f''], voltage",
                 "model": model, "u": u4, "outputs": ["voltage"],
-                "call": lambda t, u: simulate_linear(model, t, u)}
+                "call": lambda t, u, **o: simulate_linear(model, t, u, **o)}
 
     def sensor(n_modes, ratio, start_frac, outputs, inputs, points=()):
         s = base.with_cantilever(tip_mass=ratio * base.beam_mass)
@@ -323,7 +340,7 @@ def cases(n):
         return {"name": f"DPM-{n_modes}, tip-mass ratio {ratio:g}, resistor from "
                         f"{start_frac:g} L, inputs {inputs}, outputs {outputs}",
                 "model": model, "u": given, "outputs": outputs,
-                "call": lambda t, u: cm.simulate(t, outputs=outputs, **kw)}
+                "call": lambda t, u, **o: cm.simulate(t, outputs=outputs, **kw, **o)}
 
     out.append(paper(2))
     out.append(paper(8))
@@ -362,8 +379,10 @@ def main() -> int:
                   f"{1 / DT / 1e6:g} MHz")
             for k, v in r["ns_per_sample"].items():
                 print(f"  {k:<44s} {v:10.2f} ns/sample")
-            print(f"  public / fastest plain loop:               "
+            print(f"  public / fastest plain loop, new arrays:   "
                   f"{r['ratio_public_to_fastest_plain_loop']:8.2f}  (target <= 1.2)")
+            print(f"  the same, each into the caller's buffer:   "
+                  f"{r['ratio_public_to_fastest_plain_loop_in_buffers']:8.2f}  (target <= 1.2)")
             print(f"  speed-up over the plain scalar modal loop: "
                   f"{r['speedup_vs_plain_scalar_modal_loop']:8.2f}x")
             print(f"  speed-up over lsim(interp=False):          "

@@ -106,3 +106,33 @@ def test_simulate_linear_shape_check():
     m = dpm(presets.prc400(), 2).realization
     with pytest.raises(ParameterError, match="shape"):
         simulate_linear(m, np.arange(5) * 1e-7, np.zeros((3, 5)))
+
+
+def _first_order(a: float):
+    """x' = -a x + u, y = x: the step response is (1 - e^{-a t}) / a."""
+    from piezocantilever.models.statespace import LinearModel
+    return LinearModel(A=np.array([[-a]]), B=np.array([[1.0]]), C=np.array([[1.0]]),
+                       D=np.array([[0.0]]), input_names=("u",), output_names=("y",),
+                       state_names=("x",))
+
+
+def test_a_model_changed_in_place_is_simulated_anew():
+    """Simulators are kept for models met recently, known by their values:
+    a model whose matrix is overwritten must follow its new dynamics."""
+    t = np.arange(2000) * 1e-4
+    u = np.ones((1, len(t)))
+    m = _first_order(50.0)
+    for a in (50.0, 50.0, 200.0, 50.0):
+        m.A[0, 0] = -a
+        y = simulate_linear(m, t, u).y[0]
+        np.testing.assert_allclose(y, (1 - np.exp(-a * t)) / a, rtol=1e-9, atol=1e-15)
+
+
+def test_repeated_runs_start_from_rest():
+    """A kept simulator is handed out fresh: a second run of the same model
+    starts from rest, whatever the first left in its state."""
+    t = np.arange(500) * 1e-4
+    m = _first_order(30.0)
+    simulate_linear(m, t, np.full((1, len(t)), 7.0))
+    y = simulate_linear(m, t, np.ones((1, len(t)))).y[0]
+    np.testing.assert_allclose(y, (1 - np.exp(-30.0 * t)) / 30.0, rtol=1e-9, atol=1e-15)

@@ -10,6 +10,8 @@ coincident modes) the dense recursion runs instead (docs/theory.md section 10).
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -20,7 +22,7 @@ from ..results import Result
 from .statespace import DiscreteModel, LinearModel
 
 __all__ = ["SimulationResult", "BatchSimulation", "simulate", "simulate_linear",
-           "simulate_many", "run_discrete"]
+           "simulate_many", "simulator", "run_discrete"]
 
 
 @dataclass(frozen=True)
@@ -185,6 +187,44 @@ def _output_rows(model: LinearModel, outputs) -> list[int]:
     return rows
 
 
+_RECENT: OrderedDict = OrderedDict()  # simulators of recent models, by content
+_RECENT_LOCK = threading.Lock()
+_RECENT_COUNT = 32  # simulators kept
+_RECENT_STATES = 128  # larger models are not kept (their matrices are large)
+
+
+def simulator(model: LinearModel, dt: float, rows, *, states: bool = False):
+    """A :class:`~piezocantilever.kernels.modal.Simulator` of ``model``
+    sampled every ``dt`` [s], from rest, computing the output rows ``rows``
+    (then the states when ``states``).
+
+    The discretisation and the modal form of the models met most recently
+    are kept and shared (:meth:`~piezocantilever.kernels.modal.Simulator.fresh`
+    gives each caller its own state), so repeated runs of one model, such
+    as Monte-Carlo draws or the records of a stream, pay for them once. A
+    model is known by the values of its matrices, not by its identity: a
+    model whose arrays were changed in place is a new model.
+    """
+    from ..kernels.modal import Simulator
+    rows = list(rows)
+    C, D = model.C[rows], model.D[rows]
+    key = (model.A.shape, model.B.shape, C.shape, float(dt), bool(states),
+           model.A.tobytes(), model.B.tobytes(), C.tobytes(), D.tobytes())
+    with _RECENT_LOCK:
+        sim = _RECENT.get(key)
+        if sim is not None:
+            _RECENT.move_to_end(key)
+    if sim is None:
+        dm = model.discretize(dt)
+        sim = Simulator(Ad=dm.Ad, Bd=dm.Bd, C=dm.C[rows], D=dm.D[rows], states=states)
+        if model.n_states <= _RECENT_STATES:
+            with _RECENT_LOCK:
+                _RECENT[key] = sim
+                while len(_RECENT) > _RECENT_COUNT:
+                    _RECENT.popitem(last=False)
+    return sim.fresh()
+
+
 def simulate_linear(model: LinearModel, t, u, *, outputs=None, x0=None,
                     return_states: bool = False, out=None) -> SimulationResult:
     """Simulate any :class:`LinearModel` on uniform samples ``t`` with ZOH inputs.
@@ -239,9 +279,12 @@ def simulate_linear(model: LinearModel, t, u, *, outputs=None, x0=None,
     if inputs and inputs[0].shape[0] != n:
         raise ParameterError(f"inputs have {inputs[0].shape[0]} samples, the time vector "
                              f"{n}")
-    dm = model.discretize(dt)
-    sim = Simulator(Ad=dm.Ad, Bd=dm.Bd, C=dm.C[rows], D=dm.D[rows], x0=x0,
-                    states=return_states)
+    if x0 is None:
+        sim = simulator(model, dt, rows, states=return_states)
+    else:
+        dm = model.discretize(dt)
+        sim = Simulator(Ad=dm.Ad, Bd=dm.Bd, C=dm.C[rows], D=dm.D[rows], x0=x0,
+                        states=return_states)
     y = sim.output_buffer(n, out)
     tol = _UNIFORM * dt
     bad_u, bad_t = sim.advance(inputs, y, t=t, dt=dt, tol=tol)
@@ -455,7 +498,7 @@ def simulate_many(models, t, u, *, outputs=None, workers: int | None = None,
     """
     import os
 
-    from ..kernels.modal import Simulator, _as_inputs, _first_nonuniform
+    from ..kernels.modal import _as_inputs, _first_nonuniform
     t = np.ascontiguousarray(t, dtype=float)
     dt = _time_step(t)
     tol = _UNIFORM * dt
@@ -521,9 +564,7 @@ def simulate_many(models, t, u, *, outputs=None, workers: int | None = None,
     templates = {}  # one discretisation and diagonalisation per distinct model
     for m in model_of:
         if id(m) not in templates:
-            dm = m.discretize(dt)
-            sel = [m.output_index(nm) for nm in names]
-            templates[id(m)] = Simulator(Ad=dm.Ad, Bd=dm.Bd, C=dm.C[sel], D=dm.D[sel])
+            templates[id(m)] = simulator(m, dt, [m.output_index(nm) for nm in names])
     sims = [templates[id(m)] for m in model_of]
     total = float(n_rec * n)  # the batch decides whether to compile, not one record
 
