@@ -4,13 +4,22 @@ designs, a batch of simulations): one place that imports the optional
 
 from __future__ import annotations
 
+import os
 from contextlib import contextmanager
 
 from .errors import MissingDependencyError, ParameterError
 
-__all__ = ["dask_client", "CONNECT_TIMEOUT"]
+__all__ = ["dask_client", "usable_cores", "CONNECT_TIMEOUT"]
 
 CONNECT_TIMEOUT = "10s"  # to reach a Dask scheduler
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the system
+    has one, else the machine's count): how many workers this machine gives."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
 
 
 @contextmanager

@@ -170,7 +170,7 @@ est = make_estimator("kalman", presets.prc400(), dt=1e-6, n_modes=2)
 with background(["estimate"]) as bg:
     filters.run_outputs.budget = 0.0  # this process compiles at once: it must wait
     est.update_many(np.zeros(100), np.zeros(100))
-    started = bool(bg._procs)
+    started = bg.started
 s = filters.run_outputs.jitted().stats
 print(json.dumps({"started": started, "hits": sum(s.cache_hits.values()),
                   "misses": sum(s.cache_misses.values())}))
@@ -186,3 +186,63 @@ def test_background_compiles_into_the_cache_and_this_process_loads_it(tmp_path):
         return
     assert res["started"]
     assert res["hits"] == 1 and res["misses"] == 0
+
+
+_SERVE_PROBE = r"""
+import os, sys
+from piezocantilever.kernels._lazy import serve
+serve(3, [(lambda: None, ["a", "b", "c"]), (lambda: None, []),
+          (lambda: None, ["d", "e", "f", "g"])],  # what the work prints stays off the output
+      run=lambda part: (os.write(2, f"pid {os.getpid()} {part}\n".encode()), print(part * 3)))
+"""
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="the siblings are forked")
+def test_the_children_take_every_part_once():
+    """Each part goes to exactly one of the children, and each is named on
+    the output once done, alone on its line; the call returns after its
+    siblings."""
+    out = _run(_SERVE_PROBE, {})
+    done = out.stdout.split()
+    assert sorted(done) == list("abcdefg")
+    ran = [line.split() for line in out.stderr.splitlines() if line.startswith("pid ")]
+    assert sorted(p for _, _, p in ran) == list("abcdefg")
+    assert 1 <= len({pid for _, pid, _ in ran}) <= 3
+
+
+_SLOW_SERVE = '''
+import time
+from piezocantilever.kernels._lazy import serve as _serve
+
+
+def serve(workers, parts):
+    _serve(workers, [(lambda: None, parts[:1]), (lambda: None, parts[1:])],
+           run=lambda part: time.sleep(120))
+'''
+
+
+@pytest.mark.skipif(os.name != "posix" or len(os.sched_getaffinity(0)) < 2,
+                    reason="children start on two cores or more, in a process group")
+def test_an_error_in_the_block_stops_every_child(tmp_path, monkeypatch):
+    """The children (the first and the siblings it forked) are stopped at
+    once when the block raises, not left compiling."""
+    import time
+
+    from piezocantilever.kernels._lazy import Background
+    (tmp_path / "slow_serve.py").write_text(_SLOW_SERVE)
+    monkeypatch.setenv("PYTHONPATH", str(tmp_path))
+    t0 = time.monotonic()
+    with pytest.raises(RuntimeError, match="stop"):
+        with Background(["a", "b"], {}, serve="slow_serve.serve") as bg:
+            assert bg.started
+            group = bg._proc.pid
+            time.sleep(2.0)  # the siblings are forked by now
+            raise RuntimeError("stop")
+    assert time.monotonic() - t0 < 30
+    for _ in range(100):  # the siblings, orphaned, are reaped by the system
+        try:
+            os.killpg(group, 0)
+        except ProcessLookupError:
+            return
+        time.sleep(0.1)
+    pytest.fail(f"processes of group {group} outlived the block")

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import concurrent.futures
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -180,8 +179,8 @@ def identify_many(path, sensor, options: FitOptions, *, units=None, force_estima
             "force_sign": force_sign, "spring_constant": spring_constant}
     from ..progress import progress
     if workers is None:
-        workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else \
-            (os.cpu_count() or 1)
+        from ..cluster import usable_cores
+        workers = usable_cores()
     if len(files) < _PARALLEL_MIN_FILES:
         workers = 1
     results: list = []

@@ -17,18 +17,31 @@ See :mod:`piezocantilever.kernels.modal` for the method and
 :mod:`piezocantilever.kernels.stream` for long records.
 """
 
-from .modal import COND_LIMIT, ModalForm, Simulator, modal_form
-from .stream import StreamResult, read_stream, signal_inputs, stream_simulation
+import importlib
+
+# the public names of the submodules, imported on first use (PEP 562): the
+# compile children and reproduce start before numpy's linear algebra loads
+_LAZY = {"COND_LIMIT": "modal", "ModalForm": "modal", "Simulator": "modal",
+         "modal_form": "modal", "StreamResult": "stream", "read_stream": "stream",
+         "signal_inputs": "stream", "stream_simulation": "stream"}
 
 __all__ = ["COND_LIMIT", "ModalForm", "Simulator", "modal_form", "StreamResult",
            "read_stream", "signal_inputs", "stream_simulation", "WARM_UP", "warm_up",
-           "kernels_of", "background"]
+           "kernels_of", "background", "serve_parts"]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def _warm_simulation(method: str) -> None:
     import numpy as np
 
-    from .modal import _as_inputs
+    from .modal import Simulator, _as_inputs
     sim = Simulator(Ad=np.diag([0.5, 0.25]), Bd=np.ones((2, 1)), C=np.ones((2, 2)),
                     D=np.zeros((2, 1)), method=method)
     sim.advance(_as_inputs(np.ones((1, 4)), 1), sim.output_buffer(4))
@@ -98,6 +111,33 @@ def warm_up(parts=("simulate", "dense"), *, report=None) -> float:
 
 def background(parts):
     """A :class:`~piezocantilever.kernels._lazy.Background` compiling ``parts``
-    (of :data:`WARM_UP`) in a second process: ``with background(parts): ...``."""
+    (of :data:`WARM_UP`, in the order they will be needed) in child
+    processes: ``with background(parts): ...``."""
     from ._lazy import Background
-    return Background(parts, {p: kernels_of(p) for p in parts})
+    parts = tuple(parts)
+    return Background(parts, lambda: {p: kernels_of(p) for p in parts},
+                      serve="piezocantilever.kernels.serve_parts")
+
+
+_LIGHT = ("simulate", "dense")  # parts whose warm-ups need numba alone
+
+
+def serve_parts(workers: int, parts) -> None:
+    """What :func:`background`'s children run
+    (:func:`piezocantilever.kernels._lazy.serve`) on ``parts``, in order, in
+    two stages: the simulation loops, which need numba alone, started as
+    soon as it is imported; and the estimators and the closed loop, whose
+    warm-ups build a sensor and its estimators, in a process that imports
+    those once."""
+    from ._lazy import serve
+
+    def light() -> None:
+        import numba  # noqa: F401
+
+    def heavy() -> None:
+        from .. import control, estimation  # noqa: F401
+        from ..presets import prc400
+        prc400()
+    serve(workers, [(light, [p for p in parts if p in _LIGHT]),
+                    (heavy, [p for p in parts if p not in _LIGHT])],
+          run=lambda part: warm_up([part]))

@@ -33,13 +33,14 @@ from __future__ import annotations
 
 import contextlib
 import os
+import signal
 import subprocess
 import sys
 import threading
 import types
 from pathlib import Path
 
-__all__ = ["OPTIONS", "Kernel", "kernel", "compiling", "Background"]
+__all__ = ["OPTIONS", "Kernel", "kernel", "compiling", "Background", "serve"]
 
 OPTIONS = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
 
@@ -178,21 +179,24 @@ def compiling():
 
 class Background:
     """Compile kernels into numba's disk cache in other processes while this
-    one goes on (``with Background(parts, plan): ...``).
+    one goes on (``with Background(parts, plan, serve=...): ...``).
 
-    The parts go, in turn, to one child process per core this process may
-    use (at most one a part): numba compiles in Python under one lock, so
-    only processes compile in parallel, and this process, which meanwhile
-    runs what needs no kernel (drawing figures, say), shares the cores with
-    them. Each
-    child runs :func:`piezocantilever.kernels.warm_up` on its parts and
-    names each on its output when done. A kernel of a part that is not done
-    yet (``plan``: part -> kernels), when this process needs it compiled,
-    waits for it and then loads the object code from the cache instead of
-    compiling it a second time; a part that is done is loaded at once. With
-    one core, or no parts, nothing is started. The block's exit
+    One child process is started; it imports what compiling needs once
+    (``serve`` names the function it runs, see :func:`serve`), then forks
+    one sibling per further core this process may use (where the system
+    forks; else it works alone). The children take the parts in the order
+    given, each the next one left when it is free, so that the parts needed
+    first are done first; numba compiles in Python under one lock, so only
+    processes compile in parallel. This process, which meanwhile runs what
+    needs no kernel (drawing figures, say), shares the cores with them. A
+    child names each part on its output when done. A kernel of a part that
+    is not done yet (``plan``: part -> kernels, or a function returning
+    that, called on the first wait), when this process needs it
+    compiled, waits for it and then loads the object code from the cache
+    instead of compiling it a second time; a part that is done is loaded at
+    once. With one core, or no parts, nothing is started. The block's exit
     waits for the children a bounded time (not at all after an error), then
-    stops them.
+    stops them all.
 
     It is how ``reproduce`` compiles the kernels of its later studies while
     its first studies draw their figures.
@@ -201,71 +205,161 @@ class Background:
     WAIT_S = 300.0  # longest wait for a part a child is compiling
     EXIT_S = 60.0  # longest wait for the children at the block's exit
 
-    def __init__(self, parts, plan: dict):
+    def __init__(self, parts, plan, *, serve: str):
         self.parts = tuple(parts)
-        self._part_of = {id(k): p for p in self.parts for k in plan.get(p, ())}
+        self.serve = serve
+        self._plan = plan  # or a function giving it, called on the first wait
+        self._part_of = None
         self._done = set()
         self._cond = threading.Condition()
-        self._procs = {}
-        self._readers = []
+        self._proc = None
+        self._reader = None
 
     def __enter__(self):
         global _BACKGROUND
-        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
-            else (os.cpu_count() or 1)  # the cores this process may use
+        from ..cluster import usable_cores
+        cores = usable_cores()
         if not self.parts or cores < 2 or _BACKGROUND is not None:
             return self
         src = str(Path(__file__).resolve().parents[2])  # the folder holding the package
         env = dict(os.environ)
         env["PYTHONPATH"] = src + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH")
                                    else "")
-        code = ("import sys; from piezocantilever.kernels import warm_up; "
-                "warm_up(sys.argv[1:], report=lambda p: print(p, flush=True))")
-        n = min(len(self.parts), cores)
-        for i in range(n):
-            parts = self.parts[i::n]
-            proc = subprocess.Popen([sys.executable, "-c", code, *parts],
-                                    stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                                    stdin=subprocess.DEVNULL, env=env, text=True)
-            self._procs.update((p, proc) for p in parts)
-            reader = threading.Thread(target=self._read, args=(parts, proc), daemon=True)
-            reader.start()
-            self._readers.append(reader)
+        for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            env[var] = "1"  # the children's algebra is tiny: no threads to share the cores
+        module, _, func = self.serve.rpartition(".")
+        code = f"import sys; from {module} import {func}; {func}(int(sys.argv[1]), sys.argv[2:])"
+        workers = min(len(self.parts), cores)
+        self._proc = subprocess.Popen(
+            [sys.executable, "-c", code, str(workers), *self.parts], stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL, env=env, text=True,
+            start_new_session=os.name == "posix")  # its own group, stopped as one
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
         _BACKGROUND = self
         return self
 
-    def _read(self, parts, proc) -> None:
-        for line in proc.stdout:
+    def _read(self) -> None:
+        for line in self._proc.stdout:
             with self._cond:
                 self._done.add(line.strip())
                 self._cond.notify_all()
-        with self._cond:  # ended: the wait for any of its parts is over
-            self._done.update(parts)
+        with self._cond:  # all ended: the wait for any part is over
+            self._done.update(self.parts)
             self._cond.notify_all()
 
+    @property
+    def started(self) -> bool:
+        """Whether children were started."""
+        return self._proc is not None
+
     def wait_for(self, k: Kernel) -> None:
-        """Return once ``k``'s part is done or its child has ended, or after
-        :attr:`WAIT_S` (at once for a kernel no child compiles)."""
+        """Return once ``k``'s part is done or the children have ended, or
+        after :attr:`WAIT_S` (at once for a kernel no child compiles)."""
+        if self._proc is None:
+            return
+        if self._part_of is None:
+            plan = self._plan() if callable(self._plan) else self._plan
+            self._part_of = {id(kk): p for p in self.parts for kk in plan.get(p, ())}
         part = self._part_of.get(id(k))
-        if part is None or part not in self._procs:
+        if part is None:
             return
         with self._cond:
             self._cond.wait_for(lambda: part in self._done, self.WAIT_S)
 
     def __exit__(self, *exc):
         global _BACKGROUND
-        if not self._procs:
+        if self._proc is None:
             return False
         _BACKGROUND = None
-        procs = list(dict.fromkeys(self._procs.values()))
-        for proc in procs:
-            try:  # an error or an interrupt in the block stops them at once
-                proc.wait(timeout=self.EXIT_S if exc[0] is None else 0.0)
-            except subprocess.TimeoutExpired:
-                proc.terminate()
-                proc.wait()
-        for reader in self._readers:
-            reader.join(timeout=5.0)
-        for proc in procs:
-            proc.stdout.close()
+        proc = self._proc
+        try:  # an error or an interrupt in the block stops them at once
+            proc.wait(timeout=self.EXIT_S if exc[0] is None else 0.0)
+        except subprocess.TimeoutExpired:
+            pass
+        if os.name == "posix":
+            try:  # the first child and the siblings it forked
+                os.killpg(proc.pid, signal.SIGTERM)
+            except (ProcessLookupError, PermissionError):
+                pass
+        else:
+            proc.terminate()
+        proc.wait()
+        self._reader.join(timeout=5.0)
+        proc.stdout.close()
         return False
+
+
+_RECORD = 64  # bytes of one part's name in a queue of parts
+
+
+def serve(workers: int, stages, *, run) -> None:
+    """The children's side of :class:`Background`.
+
+    ``stages`` is a sequence of ``(prepare, parts)``: the parts that need
+    what ``prepare()`` imports (beyond the earlier stages' imports). This
+    process runs the stages' ``prepare`` in turn; after each but the last it
+    forks a sibling for that stage's parts, and after the last it works on
+    that stage itself, with any workers of ``workers`` left forked beside
+    it. So the parts of the first stage start as soon as its imports are
+    done, and no process imports a thing twice. Each worker takes parts,
+    one at a time, the next one left, from its stage's queue and then from
+    the earlier stages' (whose imports it holds), ``run(part)`` it, and
+    prints its name. Without ``os.fork`` this process runs everything. It
+    returns when all its siblings have."""
+    stages = [(prep, tuple(parts)) for prep, parts in stages if parts]
+    sys.stdout.flush()  # the names go out alone on the output: whatever else
+    report = os.dup(sys.stdout.fileno())  # prints goes to the null device
+    null = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, sys.stdout.fileno())
+    os.close(null)
+    queues = []
+    for _, parts in stages:
+        r, w = os.pipe()
+        for part in parts:  # fixed-size records: a read takes exactly one
+            os.write(w, part.encode().ljust(_RECORD)[:_RECORD])
+        os.close(w)
+        queues.append(r)
+    can_fork = hasattr(os, "fork")
+    left = max(1, workers)
+    siblings = []
+    for s, (prepare, _) in enumerate(stages):
+        prepare()
+        last = s == len(stages) - 1
+        n_fork = (left - 1) if last else (1 if left > 1 else 0)
+        for _ in range(n_fork if can_fork else 0):
+            siblings.append(_fork(queues[s::-1], run, report))
+            left -= 1
+    _take(queues[::-1], run, report)  # this process: the last stage first
+    for pid in siblings:
+        os.waitpid(pid, 0)
+
+
+def _fork(queues, run, report: int) -> int:
+    """A sibling working on ``queues`` in turn; returns its process id."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    pid = os.fork()
+    if pid:
+        return pid
+    code = 0  # the sibling: its loop, then gone without this process's cleanup
+    try:
+        _take(queues, run, report)
+    except BaseException:
+        code = 1
+    finally:
+        sys.stdout.flush()
+        os._exit(code)
+
+
+def _take(queues, run, report: int) -> None:
+    """Run parts from each of ``queues`` in turn until all are empty, each
+    named on ``report`` when done, in one write (atomic on a pipe)."""
+    for r in queues:
+        while True:
+            rec = os.read(r, _RECORD)
+            if not rec:
+                break
+            part = rec.decode().strip()
+            run(part)
+            os.write(report, f"{part}\n".encode())

@@ -496,8 +496,6 @@ def simulate_many(models, t, u, *, outputs=None, workers: int | None = None,
     >>> simulate_many(m, t, u, outputs=["voltage"], workers=2).y.shape
     (8, 1, 2000)
     """
-    import os
-
     from ..kernels.modal import _as_inputs, _first_nonuniform
     t = np.ascontiguousarray(t, dtype=float)
     dt = _time_step(t)
@@ -576,8 +574,8 @@ def simulate_many(models, t, u, *, outputs=None, workers: int | None = None,
         return -1, -1
 
     if workers is None:
-        workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
-            else (os.cpu_count() or 1)
+        from ..cluster import usable_cores
+        workers = usable_cores()
     workers = min(workers, n_rec)
     size = records_per_task or max(1, -(-n_rec // (4 * workers)))
     spans = [(lo, min(n_rec, lo + size)) for lo in range(0, n_rec, size)]
