@@ -197,7 +197,6 @@ serve(3, [(lambda: None, ["a", "b", "c"]), (lambda: None, []),
 """
 
 
-@pytest.mark.skipif(not hasattr(os, "fork"), reason="the siblings are forked")
 def test_the_children_take_every_part_once():
     """Each part goes to exactly one of the children, and each is named on
     the output once done, alone on its line; the call returns after its

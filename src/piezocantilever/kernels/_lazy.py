@@ -181,15 +181,17 @@ class Background:
     """Compile kernels into numba's disk cache in other processes while this
     one goes on (``with Background(parts, plan, serve=...): ...``).
 
-    One child process is started; it imports what compiling needs once
-    (``serve`` names the function it runs, see :func:`serve`), then forks
-    one sibling per further core this process may use (where the system
-    forks; else it works alone). The children take the parts in the order
-    given, each the next one left when it is free, so that the parts needed
-    first are done first; numba compiles in Python under one lock, so only
-    processes compile in parallel. This process, which meanwhile runs what
-    needs no kernel (drawing figures, say), shares the cores with them. A
-    child names each part on its output when done. A kernel of a part that
+    One child process is started (``serve`` names the function it runs, see
+    :func:`serve`), with as many workers as this process may use cores: it
+    imports what compiling needs in stages, forking a sibling for the parts
+    of each stage as soon as its imports are done (where the system forks;
+    else it works alone), so that nothing is imported twice. The workers
+    take the parts in the order given, each the next one left when it is
+    free, so that the parts needed first are done first; numba compiles in
+    Python under one lock, so only processes compile in parallel. This
+    process, which meanwhile runs what needs no kernel (drawing figures,
+    say), shares the cores with them. A worker names each part on the
+    child's output when done. A kernel of a part that
     is not done yet (``plan``: part -> kernels, or a function returning
     that, called on the first wait), when this process needs it
     compiled, waits for it and then loads the object code from the cache
@@ -305,8 +307,9 @@ def serve(workers: int, stages, *, run) -> None:
     done, and no process imports a thing twice. Each worker takes parts,
     one at a time, the next one left, from its stage's queue and then from
     the earlier stages' (whose imports it holds), ``run(part)`` it, and
-    prints its name. Without ``os.fork`` this process runs everything. It
-    returns when all its siblings have."""
+    prints its name. Where processes are not forked (other systems than
+    Linux) this process runs everything. It returns when all its siblings
+    have."""
     stages = [(prep, tuple(parts)) for prep, parts in stages if parts]
     sys.stdout.flush()  # the names go out alone on the output: whatever else
     report = os.dup(sys.stdout.fileno())  # prints goes to the null device
@@ -320,7 +323,9 @@ def serve(workers: int, stages, *, run) -> None:
             os.write(w, part.encode().ljust(_RECORD)[:_RECORD])
         os.close(w)
         queues.append(r)
-    can_fork = hasattr(os, "fork")
+    # fork where it is safe after numpy and numba are loaded (Linux; macOS's
+    # system libraries are not fork-safe, Windows has no fork)
+    can_fork = hasattr(os, "fork") and sys.platform.startswith("linux")
     left = max(1, workers)
     siblings = []
     for s, (prepare, _) in enumerate(stages):
