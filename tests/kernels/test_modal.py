@@ -212,3 +212,24 @@ def test_chunks_with_many_inputs_are_bit_identical(n_in):
     parts = [sim.run(np.ascontiguousarray(u[:, a:b]))[0]
              for a, b in ((0, 1), (1, 700), (700, 2048), (2048, 3001))]
     assert np.array_equal(np.hstack(parts), y1)
+
+
+@pytest.mark.parametrize("n_modes", [3, 8, 9, 17])
+@pytest.mark.parametrize("outputs", [["voltage"], None])
+def test_one_group_or_several_each_output_matches_lsim(n_modes, outputs):
+    """Up to eight modes (one group) the first output is summed inside the
+    recursion, beyond that after it; either way every output is the exact
+    ZOH, and a chunked run gives the same bits."""
+    sensor = presets.prc400().with_cantilever(tip_mass=5e-12)
+    model = dpm(sensor, n_modes, form="static-correction", points=[2e-4]).realization
+    if outputs:
+        model = model.select(outputs=outputs)
+    u = _inputs(2, 3001, seed=n_modes)
+    res = simulate_linear(model, np.arange(3001) * DT, u)
+    y_ref, _ = _lsim(model, u)
+    for o in range(model.n_outputs):
+        assert _rel(res.y[o], y_ref[o]) < 1e-9
+    sim = Simulator.from_discrete(model.discretize(DT))
+    parts = [sim.run(np.ascontiguousarray(u[:, a:b]))[0]
+             for a, b in ((0, 1), (1, 129), (129, 1000), (1000, 3001))]
+    assert np.array_equal(np.hstack(parts), res.y)

@@ -50,14 +50,19 @@ def _modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
     feedthrough and the drive terms of inputs 5 and up, added to them; for
     each group, the recursion over the block with the group's states in
     registers, one SIMD lane per mode, the drive terms of inputs 1-2 formed
-    in the same loop, recording the states; then each output, lane by lane
-    (lane l sums the modes l, l + 8, ... in order). The order of every sum
-    is fixed in the source (docs/theory.md section 10.5): the drive term is
-    (w_1 u_1 + w_2 u_2) + (((w_3 u_3 + w_4 u_4) + w_5 u_5) + ...), the output
-    d . u + (((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))), the
-    feedthrough left to right; so a record split into chunks gives the
-    same bits as one run. Every index of a lane is a constant, which lets
-    LLVM's SLP vectoriser form the SIMD instructions.
+    in the same loop, and, for a model of one group (eight modes or fewer),
+    the first output too, the states recorded when an output is left; then
+    each output left, lane by lane (lane l sums the modes l, l + 8, ... in
+    order). The order of every sum is fixed in the source (docs/theory.md
+    section 10.5): the drive term is
+    (w_1 u_1 + w_2 u_2) + (((w_3 u_3 + w_4 u_4) + w_5 u_5) + ...); the first
+    output of one group d . u + (((p0 + p4) + (p2 + p6)) + ((p1 + p5) +
+    (p3 + p7))) of the lanes' products p (the halving order of a vector
+    reduction); any other output
+    d . u + (((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))) of the lane
+    sums s; the feedthrough left to right. So a record split into chunks
+    gives the same bits as one run. Every index of a lane is a constant,
+    which lets LLVM's SLP vectoriser form the SIMD instructions.
 
     Parameters
     ----------
@@ -66,7 +71,7 @@ def _modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
     wr, wi : (max(n_in, 4), n_g, LANES)
         Input weights (a row for an input the model lacks is zero).
     hr, hi : (n_out, n_g, LANES)
-        Output weights.
+        Output weights; n_out >= 1.
     d : (n_out, n_in)
         Feedthrough; it gives n_in.
     zr, zi : (n_g, LANES)
@@ -96,6 +101,8 @@ def _modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
     n = u0.shape[0]
     nl = wr.shape[2]  # = LANES
     check_t = t.shape[0] > 0
+    fold = n_g == 1  # one group: the first output is summed in the recursion
+    keep = n_out > 1 or not fold  # the states are kept for the output pass
     dt = tol[0]
     dtol = tol[1]
     er = np.zeros((n_g, BLOCK, LANES))  # drive terms of inputs 3 and up (zero for n_in <= 2)
@@ -216,6 +223,11 @@ def _modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
                         for l in range(nl):
                             pr[k, l] += wr[j, gi, l] * v
                             pq[k, l] += wi[j, gi, l] * v
+        y0 = y[0, k_out + k0:k_out + k0 + m]  # output 1, when summed in the recursion
+        if fold:
+            f0 = fd[0]
+            for k in range(m):
+                y0[k] = f0[k]
         for gi in range(n_g):
             a0 = zr[gi, 0]
             a1 = zr[gi, 1]
@@ -249,27 +261,49 @@ def _modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
             q5 = mi[gi, 5]
             q6 = mi[gi, 6]
             q7 = mi[gi, 7]
+            h0 = hr[0, gi, 0]
+            h1 = hr[0, gi, 1]
+            h2 = hr[0, gi, 2]
+            h3 = hr[0, gi, 3]
+            h4 = hr[0, gi, 4]
+            h5 = hr[0, gi, 5]
+            h6 = hr[0, gi, 6]
+            h7 = hr[0, gi, 7]
+            j0 = hi[0, gi, 0]
+            j1 = hi[0, gi, 1]
+            j2 = hi[0, gi, 2]
+            j3 = hi[0, gi, 3]
+            j4 = hi[0, gi, 4]
+            j5 = hi[0, gi, 5]
+            j6 = hi[0, gi, 6]
+            j7 = hi[0, gi, 7]
             hsr = sr[gi]
             hsi = si[gi]
             pr = er[gi]
             pq = ei[gi]
             for k in range(m):
-                hsr[k, 0] = a0
-                hsr[k, 1] = a1
-                hsr[k, 2] = a2
-                hsr[k, 3] = a3
-                hsr[k, 4] = a4
-                hsr[k, 5] = a5
-                hsr[k, 6] = a6
-                hsr[k, 7] = a7
-                hsi[k, 0] = b0
-                hsi[k, 1] = b1
-                hsi[k, 2] = b2
-                hsi[k, 3] = b3
-                hsi[k, 4] = b4
-                hsi[k, 5] = b5
-                hsi[k, 6] = b6
-                hsi[k, 7] = b7
+                if keep:  # the states, for the other outputs
+                    hsr[k, 0] = a0
+                    hsr[k, 1] = a1
+                    hsr[k, 2] = a2
+                    hsr[k, 3] = a3
+                    hsr[k, 4] = a4
+                    hsr[k, 5] = a5
+                    hsr[k, 6] = a6
+                    hsr[k, 7] = a7
+                    hsi[k, 0] = b0
+                    hsi[k, 1] = b1
+                    hsi[k, 2] = b2
+                    hsi[k, 3] = b3
+                    hsi[k, 4] = b4
+                    hsi[k, 5] = b5
+                    hsi[k, 6] = b6
+                    hsi[k, 7] = b7
+                if fold:
+                    y0[k] += (((h0 * a0 - j0 * b0) + (h4 * a4 - j4 * b4))
+                              + ((h2 * a2 - j2 * b2) + (h6 * a6 - j6 * b6))) \
+                        + (((h1 * a1 - j1 * b1) + (h5 * a5 - j5 * b5))
+                           + ((h3 * a3 - j3 * b3) + (h7 * a7 - j7 * b7)))
                 x0 = v0[k]
                 x1 = v1[k]
                 c0 = (r0 * a0 - q0 * b0) + ((wr[0, gi, 0] * x0 + wr[1, gi, 0] * x1) + pr[k, 0])
@@ -312,7 +346,7 @@ def _modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
             zi[gi, 5] = b5
             zi[gi, 6] = b6
             zi[gi, 7] = b7
-        for o in range(n_out):
+        for o in range(1 if fold else 0, n_out):  # the other outputs, from the states
             yo = y[o, k_out + k0:k_out + k0 + m]
             f = fd[o]
             for k in range(m):

@@ -308,7 +308,10 @@ class Simulator:
         Wt = np.zeros((max(4, W.shape[1]), n_m), complex)  # four rows at least
         Wt[:W.shape[1]] = W.T
         self._wr, self._wi = pad(Wt)
-        self._hr, self._hi = pad(H)
+        # the loop sums its first output row in the recursion: a model with
+        # none gets a row of zeros, written to a scratch row (advance)
+        self._hr, self._hi = pad(H if H.shape[0] else np.zeros((1, n_m), complex))
+        self._dk = self._d if self._d.shape[0] else np.zeros((1, self.n_inputs))
         self._zr0, self._zi0 = pad(c * (form.Vinv @ x0))
         self._zr, self._zi = self._zr0.copy(), self._zi0.copy()
 
@@ -411,9 +414,10 @@ class Simulator:
             slots = (inputs + (first,) * 4)[:4]
             ux = np.ascontiguousarray(np.vstack(inputs[4:])) if len(inputs) > 4 else _EMPTY2
             tt = _EMPTY1 if t is None else t
+            yk = y if y.shape[0] else np.empty((1, m))
             bad_u, bad_t = _jit.modal(self._mr, self._mi, self._wr, self._wi, self._hr,
-                                      self._hi, self._d, self._zr, self._zi,
-                                      *slots, ux, tt, np.array([dt, tol]), y, 0,
+                                      self._hi, self._dk, self._zr, self._zi,
+                                      *slots, ux, tt, np.array([dt, tol]), yk, 0,
                                       work=m * self.groups if work is None else work)
         else:
             bad_t = -1 if t is None else _first_nonuniform(t, dt, tol)
