@@ -15,8 +15,11 @@
 
     python benchmarks/bench_import.py [--repeat 2] [--skip-reproduce] [--json PATH]
 
-Cold and warm runs alternate over ``--repeat`` rounds and each figure is the
-best of its rounds; each cold run gets an empty cache of its own. Writes the figures as JSON (default
+Cold and warm runs alternate over ``--repeat`` rounds; each figure is the
+best of its rounds, and the ratio is also given as the median of the rounds'
+own ratios (a round's cold and warm runs are a minute apart at most, so a
+slow phase of a shared machine falls on both). Each cold run gets an empty
+cache of its own. Writes the figures as JSON (default
 benchmarks/results/bench_import.json).
 """
 
@@ -30,6 +33,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 PROBE = ("import json, time; t = time.perf_counter(); import piezocantilever.kernels as k; "
@@ -94,23 +99,27 @@ def main() -> int:
         # sharing a cache that the first of them fills. Interleaved rounds let
         # a slow phase of a shared machine fall on cold and warm alike; each
         # figure is the best of its rounds.
-        cold = dict.fromkeys(cmds, float("inf"))
-        warm = dict.fromkeys(cmds, float("inf"))
+        cold = {name: [] for name in cmds}
+        warm = {name: [] for name in cmds}
         for _ in range(a.repeat):
             for name, args in cmds.items():
                 with tempfile.TemporaryDirectory() as c:
-                    cold[name] = min(cold[name], timed(args, {"NUMBA_CACHE_DIR": c}, work))
+                    cold[name].append(timed(args, {"NUMBA_CACHE_DIR": c}, work))
             with tempfile.TemporaryDirectory() as c:
                 for args in cmds.values():
                     run(args, {"NUMBA_CACHE_DIR": c}, work)  # fills the cache
                 for name, args in cmds.items():
-                    warm[name] = min(warm[name], timed(args, {"NUMBA_CACHE_DIR": c}, work))
-    print("\ncommand                cold [s]   warm [s]   cold / warm (target <= 1.3)")
+                    warm[name].append(timed(args, {"NUMBA_CACHE_DIR": c}, work))
+    print("\ncommand                cold [s]   warm [s]   cold / warm (target <= 1.3)"
+          "   median of the rounds' ratios")
     for name in cmds:
-        ratio = cold[name] / warm[name]
-        out["commands"][name] = {"cold_s": cold[name], "warm_s": warm[name],
-                                 "cold_over_warm": ratio}
-        print(f"{name:<20s} {cold[name]:9.2f} {warm[name]:10.2f} {ratio:12.2f}")
+        c, w = min(cold[name]), min(warm[name])
+        rounds = sorted(x / y for x, y in zip(cold[name], warm[name]))
+        median = float(np.median(rounds))
+        out["commands"][name] = {"cold_s": c, "warm_s": w, "cold_over_warm": c / w,
+                                 "rounds_cold_s": cold[name], "rounds_warm_s": warm[name],
+                                 "median_round_cold_over_warm": median}
+        print(f"{name:<20s} {c:9.2f} {w:10.2f} {c / w:12.2f} {median:18.2f}")
     path = Path(a.json)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(out, indent=2) + "\n")
