@@ -242,10 +242,13 @@ class Background:
         return self
 
     def _read(self) -> None:
-        for line in self._proc.stdout:
-            with self._cond:
-                self._done.add(line.strip())
-                self._cond.notify_all()
+        try:
+            for line in self._proc.stdout:
+                with self._cond:
+                    self._done.add(line.strip())
+                    self._cond.notify_all()
+        except (OSError, ValueError):  # the pipe closed under it: the same as its end
+            pass
         with self._cond:  # all ended: the wait for any part is over
             self._done.update(self.parts)
             self._cond.notify_all()
@@ -279,17 +282,27 @@ class Background:
             proc.wait(timeout=self.EXIT_S if exc[0] is None else 0.0)
         except subprocess.TimeoutExpired:
             pass
-        if os.name == "posix":
-            try:  # the first child and the siblings it forked
-                os.killpg(proc.pid, signal.SIGTERM)
-            except (ProcessLookupError, PermissionError):
-                pass
-        else:
-            proc.terminate()
+        finally:  # even when an interrupt ends the wait itself
+            self._stop()
+        return False
+
+    def _stop(self) -> None:
+        """Stop the first child and the siblings it forked, and the reader."""
+        proc = self._proc
+        # a first child that ended well has waited for its siblings; else the
+        # group (siblings included) is stopped, by its id while it still exists
+        if proc.poll() is None or proc.returncode != 0:
+            if os.name == "posix":
+                try:
+                    os.killpg(proc.pid, signal.SIGTERM)
+                except (ProcessLookupError, PermissionError):
+                    pass
+            else:
+                proc.terminate()
         proc.wait()
         self._reader.join(timeout=5.0)
-        proc.stdout.close()
-        return False
+        if not self._reader.is_alive():  # else a sibling still holds the pipe: leave it
+            proc.stdout.close()
 
 
 _RECORD = 64  # bytes of one part's name in a queue of parts
