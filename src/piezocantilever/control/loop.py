@@ -93,10 +93,11 @@ def _records(plant, *, n_sub, stage, sample, sensor, reference, v_noise, a_noise
     """The loop kernel's records (:mod:`piezocantilever.kernels.loop`) of one run:
     plant, actuator, contact, sensors, demand, reference."""
     ptr, idx, val = row_compressed(plant.Phi, plant.A)
-    P = kloop.Plant(p_ptr=ptr, p_idx=idx, p_val=val, gv=plant.gv, g0=plant.g0, g1=plant.g1,
+    # unsigned indices: the compiled loop then needs no negative-index wraparound
+    P = kloop.Plant(p_ptr=ptr.astype(np.uint64), p_idx=idx.astype(np.uint64), p_val=val, gv=plant.gv, g0=plant.g0, g1=plant.g1,
                     cV=plant.cV, DV=plant.DV, cW=plant.cW, DW=plant.DW, cWd=plant.cWd,
-                    iW=np.flatnonzero(plant.cW).astype(np.int64),
-                    iWd=np.flatnonzero(plant.cWd).astype(np.int64), alpha=plant.alpha,
+                    iW=np.flatnonzero(plant.cW).astype(np.uint64),
+                    iWd=np.flatnonzero(plant.cWd).astype(np.uint64), alpha=plant.alpha,
                     beta=plant.beta, h=float(plant.h), n_sub=int(n_sub), ia=int(plant.ia),
                     iad=int(plant.iad))
     ag, bb, gg = stage.hysteresis_parameters()

@@ -48,8 +48,8 @@ class Plant(NamedTuple):
     (each beam mode couples only to itself and the stage, so a sub-step
     costs about 8 n + 4 products, not N^2)."""
 
-    p_ptr: np.ndarray  # (N + 1,) int64
-    p_idx: np.ndarray  # int64
+    p_ptr: np.ndarray  # (N + 1,) uint64
+    p_idx: np.ndarray  # uint64
     p_val: np.ndarray  # Phi on its pattern
     gv: np.ndarray  # (N,)
     g0: np.ndarray  # (N,)
@@ -59,8 +59,8 @@ class Plant(NamedTuple):
     cW: np.ndarray  # (N,)
     DW: float
     cWd: np.ndarray  # (N,)
-    iW: np.ndarray  # int64, the non-zero entries of cW
-    iWd: np.ndarray  # int64, the non-zero entries of cWd
+    iW: np.ndarray  # uint64, the non-zero entries of cW
+    iWd: np.ndarray  # uint64, the non-zero entries of cWd
     alpha: float
     beta: float
     h: float  # sub-step [s]
