@@ -193,20 +193,28 @@ import os, sys
 from piezocantilever.kernels._lazy import serve
 serve(3, [(lambda: None, ["a", "b", "c"]), (lambda: None, []),
           (lambda: None, ["d", "e", "f", "g"])],  # what the work prints stays off the output
-      run=lambda part: (os.write(2, f"pid {os.getpid()} {part}\n".encode()), print(part * 3)))
+      run=lambda part: (os.write(2, f"pid {os.getpid()} {part} "
+                                    f"{os.getpriority(os.PRIO_PROCESS, 0)}\n".encode()),
+                        print(part * 3)))
 """
 
 
 def test_the_children_take_every_part_once():
     """Each part goes to exactly one of the children, and each is named on
     the output once done, alone on its line; the call returns after its
-    siblings."""
+    siblings. A part runs at a niceness of NICE_STEP per part ahead of it
+    (up to 19), or more: the parts needed first get the cores first."""
+    from piezocantilever.kernels._lazy import NICE_STEP
     out = _run(_SERVE_PROBE, {})
     done = out.stdout.split()
     assert sorted(done) == list("abcdefg")
     ran = [line.split() for line in out.stderr.splitlines() if line.startswith("pid ")]
-    assert sorted(p for _, _, p in ran) == list("abcdefg")
-    assert 1 <= len({pid for _, pid, _ in ran}) <= 3
+    assert sorted(p for _, _, p, _ in ran) == list("abcdefg")
+    assert 1 <= len({pid for _, pid, _, _ in ran}) <= 3
+    base = os.getpriority(os.PRIO_PROCESS, 0)
+    for _, _, part, nice in ran:
+        rank = "abcdefg".index(part)
+        assert int(nice) >= max(base, min(19, NICE_STEP * rank)), (part, nice)
 
 
 _SLOW_SERVE = '''

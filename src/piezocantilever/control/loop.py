@@ -94,16 +94,19 @@ def _records(plant, *, n_sub, stage, sample, sensor, reference, v_noise, a_noise
     plant, actuator, contact, sensors, demand, reference."""
     ptr, idx, val = row_compressed(plant.Phi, plant.A)
     # unsigned indices: the compiled loop then needs no negative-index wraparound
-    P = kloop.Plant(p_ptr=ptr.astype(np.uint64), p_idx=idx.astype(np.uint64), p_val=val, gv=plant.gv, g0=plant.g0, g1=plant.g1,
-                    cV=plant.cV, DV=plant.DV, cW=plant.cW, DW=plant.DW, cWd=plant.cWd,
+    P = kloop.Plant(p_ptr=ptr.astype(np.uint64), p_idx=idx.astype(np.uint64), p_val=val,
+                    gv=plant.gv, g0=plant.g0, g1=plant.g1, cV=plant.cV, DV=float(plant.DV),
+                    cW=plant.cW, DW=float(plant.DW), cWd=plant.cWd,
                     iW=np.flatnonzero(plant.cW).astype(np.uint64),
-                    iWd=np.flatnonzero(plant.cWd).astype(np.uint64), alpha=plant.alpha,
-                    beta=plant.beta, h=float(plant.h), n_sub=int(n_sub), ia=int(plant.ia),
+                    iWd=np.flatnonzero(plant.cWd).astype(np.uint64), alpha=float(plant.alpha),
+                    beta=float(plant.beta), h=float(plant.h), n_sub=int(n_sub), ia=int(plant.ia),
                     iad=int(plant.iad))
     ag, bb, gg = stage.hysteresis_parameters()
-    act = kloop.Actuator(gain=float(stage.gain), u_lo=stage.voltage_limits[0],
-                         u_hi=stage.voltage_limits[1], travel_lo=stage.travel[0],
-                         travel_hi=stage.travel[1], bw_alpha_g=float(ag), bw_beta=float(bb),
+    # every scalar a float, whatever the user gave: one compiled signature
+    act = kloop.Actuator(gain=float(stage.gain), u_lo=float(stage.voltage_limits[0]),
+                         u_hi=float(stage.voltage_limits[1]),
+                         travel_lo=float(stage.travel[0]), travel_hi=float(stage.travel[1]),
+                         bw_alpha_g=float(ag), bw_beta=float(bb),
                          bw_gamma=float(gg))
     sp = sample.parameters() if sample.code != CALLABLE else np.zeros(2)
     contact = kloop.Contact(law=int(sample.code) if sample.code != CALLABLE else 0,

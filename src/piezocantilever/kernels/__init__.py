@@ -47,29 +47,37 @@ def _warm_simulation(method: str) -> None:
     sim.advance(_as_inputs(np.ones((1, 4)), 1), sim.output_buffer(4))
 
 
+def _recursion():
+    """A two-state dense :class:`~piezocantilever.kernels.filters.Recursion`
+    with a prediction step: the record types every estimator passes."""
+    import numpy as np
+
+    from .filters import build
+    A, B, C, D = 0.5 * np.eye(2), np.ones((2, 2)), np.ones((1, 2)), np.zeros((1, 2))
+    return build(A, B, C, D, predictor=(A, B, C, D), form="dense")[0]
+
+
 def _warm_estimate() -> None:
     import numpy as np
 
-    from ..estimation import make_estimator
-    from ..presets import prc400
-    for method in ("kalman", "observer"):  # kernels.filters; kernels.observers
-        make_estimator(method, prc400(), dt=1e-6, n_modes=2).update_many(np.zeros(16),
-                                                                           np.zeros(16))
+    from .filters import run_outputs
+    from .observers import PaperPath, paper_run
+    n = 4
+    v = np.zeros(n)
+    run_outputs(*_recursion(), v, v, np.zeros((n, 1)))
+    r = _recursion()
+    path = PaperPath(*([1e-6, 1.0, True] + [1.0] * 9))
+    paper_run(v, v, *path, np.zeros(7), r.M, r.x, r.y, r.xn, np.zeros((n, 4)))
 
 
 def _warm_step() -> None:
-    from ..estimation import make_estimator
-    from ..presets import prc400
-    make_estimator("kalman", prc400(), dt=1e-6, n_modes=2).update(0.0, 0.0)
+    from .filters import step_parts
+    step_parts(*_recursion(), 0.0, 0.0)
 
 
 def _warm_loop() -> None:
-    from ..control import Spring, Stage, simulate_loop
-    from ..presets import prc400
-    # (the kernel's signature does not depend on the numbers of modes)
-    simulate_loop(prc400(), sample=Spring(5.0), trajectory="step:100e-9:0", duration=2e-4,
-                  stage=Stage(), rate_hz=100e3, plant_modes=2, estimator_modes=2,
-                  engine="compiled")
+    from .loop import example, run_loop
+    run_loop(*example())
 
 
 WARM_UP = {"simulate": lambda: _warm_simulation("modal"),
@@ -119,25 +127,25 @@ def background(parts):
                       serve="piezocantilever.kernels.serve_parts")
 
 
-_LIGHT = ("simulate", "dense")  # parts whose warm-ups need numba alone
+def _first_compile() -> None:
+    """numba's own set-up, which the first compile of a process pays, done
+    once in the first child before it forks its siblings."""
+    import numba
+    import numpy as np
+
+    def first(a):  # pragma: no cover - compiled
+        s = 0.0
+        for i in range(a.shape[0]):
+            s += abs(a[i])
+        return s, np.zeros(1)
+    numba.njit(first)(np.ones(2))
 
 
 def serve_parts(workers: int, parts) -> None:
     """What :func:`background`'s children run
-    (:func:`piezocantilever.kernels._lazy.serve`) on ``parts``, in order, in
-    two stages: the simulation loops, which need numba alone, started as
-    soon as it is imported; and the estimators and the closed loop, whose
-    warm-ups build a sensor and its estimators, in a process that imports
-    those once."""
+    (:func:`piezocantilever.kernels._lazy.serve`) on ``parts``, in order.
+    Every warm-up runs its kernels on a tiny job built from the kernel
+    modules' own records, so the children import numba and this
+    subpackage alone, then fork."""
     from ._lazy import serve
-
-    def light() -> None:
-        import numba  # noqa: F401
-
-    def heavy() -> None:
-        from .. import control, estimation  # noqa: F401
-        from ..presets import prc400
-        prc400()
-    serve(workers, [(light, [p for p in parts if p in _LIGHT]),
-                    (heavy, [p for p in parts if p not in _LIGHT])],
-          run=lambda part: warm_up([part]))
+    serve(workers, [(_first_compile, list(parts))], run=lambda part: warm_up([part]))

@@ -305,7 +305,22 @@ class Background:
             proc.stdout.close()
 
 
-_RECORD = 64  # bytes of one part's name in a queue of parts
+_RECORD = 64  # bytes of one part's rank and name in a queue of parts
+NICE_STEP = 5  # niceness a worker adds for each part ahead of the one it takes
+
+
+def _yield_to_earlier(rank: int) -> None:
+    """Lower this worker's priority to ``NICE_STEP * rank`` (never raise it):
+    while the cores are short, the parts needed first get them first, and
+    the process that needs them keeps its own priority (POSIX only)."""
+    if not hasattr(os, "getpriority"):
+        return
+    want = min(19, NICE_STEP * rank)
+    try:
+        if want > os.getpriority(os.PRIO_PROCESS, 0):
+            os.setpriority(os.PRIO_PROCESS, 0, want)
+    except OSError:
+        pass
 
 
 def serve(workers: int, stages, *, run) -> None:
@@ -320,7 +335,10 @@ def serve(workers: int, stages, *, run) -> None:
     done, and no process imports a thing twice. Each worker takes parts,
     one at a time, the next one left, from its stage's queue and then from
     the earlier stages' (whose imports it holds), ``run(part)`` it, and
-    prints its name. Where processes are not forked (other systems than
+    prints its name. A worker runs the part of rank i (its place in the
+    order given, counted over all stages) at niceness :data:`NICE_STEP` x i
+    or more: the parts needed first get the cores first, and the parent
+    keeps its own priority. Where processes are not forked (other systems than
     Linux) this process runs everything. It returns when all its siblings
     have."""
     stages = [(prep, tuple(parts)) for prep, parts in stages if parts]
@@ -330,10 +348,12 @@ def serve(workers: int, stages, *, run) -> None:
     os.dup2(null, sys.stdout.fileno())
     os.close(null)
     queues = []
+    rank = 0
     for _, parts in stages:
         r, w = os.pipe()
         for part in parts:  # fixed-size records: a read takes exactly one
-            os.write(w, part.encode().ljust(_RECORD)[:_RECORD])
+            os.write(w, f"{rank} {part}".encode().ljust(_RECORD)[:_RECORD])
+            rank += 1
         os.close(w)
         queues.append(r)
     # fork where it is safe after numpy and numba are loaded (Linux; macOS's
@@ -378,6 +398,8 @@ def _take(queues, run, report: int) -> None:
             rec = os.read(r, _RECORD)
             if not rec:
                 break
-            part = rec.decode().strip()
+            rank, part = rec.decode().split(maxsplit=1)
+            part = part.strip()
+            _yield_to_earlier(int(rank))
             run(part)
             os.write(report, f"{part}\n".encode())
