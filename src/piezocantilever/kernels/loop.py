@@ -36,7 +36,7 @@ from .observers import VSO, vso_step
 
 __all__ = ["MRCPE", "PI", "SPRING", "KELVIN_VOIGT", "HERTZ", "Plant", "Actuator",
            "Contact", "Sensors", "Demand", "Reference", "Controller", "Recording",
-           "Events", "SIGNALS", "solve_contact", "bouc_wen_jump", "run_loop"]
+           "Events", "SIGNALS", "solve_contact", "bouc_wen_jump", "run_loop", "example"]
 
 MRCPE, PI = 0, 1  # Controller.law
 SPRING, KELVIN_VOIGT, HERTZ = 0, 1, 2  # Contact.law
