@@ -1,0 +1,312 @@
+"""The force-map report: one self-contained HTML file of a batch
+(``characterize --data DIR --report report.html``,
+:meth:`~piezocantilever.characterization.BatchResult.report`).
+
+The page holds the map of a quantity (the main modulus or stiffness, the
+contact point or the quality score), its histogram over the accepted
+curves with the median and the interquartile range, a sortable and
+filterable table of every curve (failed ones with their reason), the view
+of one curve with its fit, and the run (options, version, counts). It
+needs no server and no network: Plotly.js, the page's script and its style
+are inlined. The numbers are the batch's own (:meth:`BatchResult.columns`,
+the rows of ``curves.csv``); the browser fits nothing.
+
+Elements a script can rely on: ``id="curve-table"`` (each row has
+``data-curve-id``), ``id="map"`` (each curve with a position is a cell
+element with ``data-curve-id``, failed ones included), ``id="curve-view"``
+(``data-curve-id`` of the curve shown) and ``id="run-summary"``
+(``data-n-curves``, ``data-n-ok``, ``data-n-failed``, ``data-n-flagged``;
+"ok" counts the curves fitted, flagged ones included).
+
+Needs the ``report`` extra (Plotly).
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+from dataclasses import asdict
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from ._base import format_value, si_scale
+from .report_figures import (curve_figure, curve_traces, histogram_figure, map_figure,
+                             map_layout, require_report, values_html)
+
+__all__ = ["report_html", "write_report", "require_report"]
+
+_NAMES = {"youngs_modulus": "Young's modulus E", "reduced_modulus": "reduced modulus E*",
+          "stiffness": "sample stiffness k_s", "damping": "sample damping c_s",
+          "contact_point": "contact point δ0", "baseline_offset": "baseline offset b0",
+          "baseline_slope": "baseline slope b1", "quality_score": "quality score"}
+
+
+# -- the rows -------------------------------------------------------------------------
+def _column(cols: dict, *names):
+    for n in names:
+        if n in cols:
+            return cols[n]
+    return None
+
+
+class _Rows:
+    """The batch's table (its :meth:`columns`), with the words the page needs."""
+
+    def __init__(self, batch):
+        self.batch = batch
+        self.cols = batch.columns()
+        n = len(batch.curves)
+        ids = _column(self.cols, "curve_id")
+        if ids is None:
+            ids = [c.source or f"curve {i}" for i, c in enumerate(batch.curves)]
+        self.ids = [str(i) for i in ids]
+        self.status = np.array(["failed" if not c.ok else
+                                ("flagged" if c.quality.get("flags") else "ok")
+                                for c in batch.curves], dtype=object)
+        self.reasons = [c.status[len("failed: "):] if not c.ok else "" for c in batch.curves]
+        nan = np.full(n, np.nan)
+        self.px = np.asarray(_column(self.cols, "position_x_m", "position_x") if
+                             _column(self.cols, "position_x_m", "position_x") is not None
+                             else nan, float)
+        self.py = np.asarray(_column(self.cols, "position_y_m", "position_y") if
+                             _column(self.cols, "position_y_m", "position_y") is not None
+                             else nan, float)
+        key = batch.key
+        self.quantities = [(key, batch.curves[0].units.get(key, "") if n else "")]
+        self.quantities += [("contact_point", "m"), ("quality_score", "")]
+
+    def counts(self) -> dict:
+        return {"n-curves": len(self.ids), "n-ok": int(np.sum(self.status != "failed")),
+                "n-failed": int(np.sum(self.status == "failed")),
+                "n-flagged": int(np.sum(self.status == "flagged"))}
+
+    def scaled(self, key: str, unit: str):
+        """(values of the accepted curves' rows in display units, NaN for
+        failed ones; factor; display unit)."""
+        v = np.asarray(self.cols[key], float).copy()
+        v[self.status == "failed"] = np.nan
+        f, shown = si_scale(v[np.isfinite(v)] if np.isfinite(v).any() else [1.0], unit)
+        return v * f, f, shown
+
+
+# -- the parts of the page ------------------------------------------------------------
+def _figures(rows: _Rows) -> dict:
+    import plotly.io as pio
+    layout = map_layout(rows.px, rows.py)
+    maps, hists = {}, {}
+    for key, unit in rows.quantities:
+        z, _, shown = rows.scaled(key, unit)
+        label = _NAMES.get(key, key)
+        maps[key] = json.loads(pio.to_json(map_figure(layout, z, status=rows.status,
+                                                      label=label, unit=shown, ids=rows.ids)))
+        hists[key] = json.loads(pio.to_json(histogram_figure(z, label=label, unit=shown)))
+    return {"maps": maps, "hists": hists, "cells": layout.cells(rows.ids),
+            "dx": layout.dx, "dy": layout.dy, "map_note": layout.note,
+            "labels": {k: _NAMES.get(k, k) for k, _ in rows.quantities}}
+
+
+def _scales(batch):
+    """Display factors of indentation, force and residual over the batch."""
+    d_max = f_max = r_max = 0.0
+    for c in batch.ok():
+        rec = c.curve or {}
+        d = rec.get("indentation", c.indentation)
+        f = rec.get("force", c.force)
+        if np.size(d):
+            d_max = max(d_max, float(np.nanmax(np.abs(d))))
+        if np.size(f):
+            f_max = max(f_max, float(np.nanmax(np.abs(f))))
+        if c.residuals.size:
+            r_max = max(r_max, float(np.nanmax(np.abs(c.residuals))))
+    return si_scale([d_max or 1e-6], "m"), si_scale([f_max or 1e-9], "N"), \
+        si_scale([r_max or 1e-9], "N")
+
+
+def _curve_text(ident, cid: str, rows: _Rows, i: int, d_f: float, d_u: str) -> str:
+    """The curve view's text: the fitted values with units and 1 sigma,
+    quality score and flags, or the reason the curve failed."""
+    e = html.escape
+    parts = [f"<h3>{e(cid)}</h3>"]
+    if not ident.ok:
+        parts.append(f"<p class='status failed'>{e(ident.status)}</p>")
+    else:
+        flags = ident.quality.get("flags", [])
+        parts.append(f"<p class='status {rows.status[i]}'>{rows.status[i]}; "
+                     f"quality score <b>{float(ident.quality.get('score', 0)):.2f}</b>; flags: "
+                     f"{e(', '.join(flags)) if flags else 'none'}</p>")
+        parts.append(f"<ul class='values'>{values_html(ident, _NAMES)}</ul>")
+        lo, hi = ident.fit_range_m
+        parts.append(f"<p>fitted {int(ident.n_points)} points, indentation {lo * d_f:.4g} "
+                     f"to {hi * d_f:.4g} {e(d_u)} ({e(ident.model)}, {e(ident.segment)})</p>")
+    if math.isfinite(rows.px[i]) and math.isfinite(rows.py[i]):
+        parts.append(f"<p>position x = {e(format_value(float(rows.px[i]), 'm'))}, y = "
+                     f"{e(format_value(float(rows.py[i]), 'm'))}</p>")
+    for note in ident.notes:
+        parts.append(f"<p class='note'>{e(str(note))}</p>")
+    return "".join(parts)
+
+
+def _curves(batch, rows: _Rows) -> dict:
+    """The curve view's figure and every curve's data (packed) and text."""
+    import plotly.io as pio
+    (d_f, d_u), (f_f, f_u), (r_f, r_u) = _scales(batch)
+    fig = curve_figure(d_unit=d_u, f_unit=f_u, r_unit=r_u, model=batch.options.model)
+    data = {}
+    for i, (cid, ident) in enumerate(zip(rows.ids, batch.curves)):
+        item = {"html": _curve_text(ident, cid, rows, i, d_f, d_u), "ok": ident.ok}
+        if ident.ok:
+            item["t"] = curve_traces(ident, d_f=d_f, f_f=f_f, r_f=r_f)
+            item["fr"] = [float(v) * d_f for v in ident.fit_range_m]
+        data[cid] = item
+    return {"curve_fig": json.loads(pio.to_json(fig)), "curves": data}
+
+
+def _cell(value: float, shown: str, cls: str = "") -> str:
+    v = "" if not math.isfinite(value) else repr(float(value))
+    c = f" class='{cls}'" if cls else ""
+    return f"<td data-value='{v}'{c}>{html.escape(shown)}</td>"
+
+
+def _number(v: float, unit: str, sd=None) -> str:
+    if not math.isfinite(v):
+        return ""
+    return format_value(v, unit, uncertainty=None if sd is None or not math.isfinite(sd)
+                        else sd)
+
+
+def _table(rows: _Rows) -> str:
+    """The table of curves, one row per curve with ``data-curve-id``."""
+    key, unit = rows.quantities[0]
+    head = [("curve", "text"), ("status", "text"), (_NAMES.get(key, key), "num"),
+            ("contact point", "num"), ("quality score", "num"), ("flags", "num"),
+            ("points", "num"), ("x", "num"), ("y", "num"), ("reason", "text")]
+    th = "".join(f"<th data-sort='{k}' title='sort'>{html.escape(h)}</th>" for h, k in head)
+    cols = rows.cols
+    body = []
+    for i, cid in enumerate(rows.ids):
+        flags = [] if cols["flags"][i] == "none" else str(cols["flags"][i]).split(";")
+        e, esd = float(cols[key][i]), float(cols[f"{key}_sd"][i])
+        x0, x0sd = float(cols["contact_point"][i]), float(cols["contact_point_sd"][i])
+        score = float(cols["quality_score"][i])
+        failed = rows.status[i] == "failed"
+        tds = [f"<td data-value='{html.escape(cid)}'>{html.escape(cid)}</td>",
+               f"<td data-value='{rows.status[i]}' class='st {rows.status[i]}'>"
+               f"{rows.status[i]}</td>",
+               _cell(e, _number(e, unit, esd)), _cell(x0, _number(x0, "m", x0sd)),
+               _cell(score, "" if failed else f"{score:.2f}"),
+               f"<td data-value='{len(flags)}'>{html.escape(', '.join(flags))}</td>",
+               _cell(float(cols["n_points"][i]), str(int(cols["n_points"][i]))),
+               _cell(rows.px[i], _number(rows.px[i], "m")),
+               _cell(rows.py[i], _number(rows.py[i], "m")),
+               f"<td data-value='{html.escape(rows.reasons[i])}' class='reason'>"
+               f"{html.escape(rows.reasons[i])}</td>"]
+        body.append(f"<tr data-curve-id='{html.escape(cid)}' data-status='{rows.status[i]}' "
+                    f"data-flags='{html.escape(' '.join(flags))}'>{''.join(tds)}</tr>")
+    return (f"<table id='curve-table'><thead><tr>{th}</tr></thead>"
+            f"<tbody>{''.join(body)}</tbody></table>")
+
+
+def _filters(rows: _Rows) -> str:
+    flags = sorted({f for fl in rows.cols["flags"] if fl != "none" for f in str(fl).split(";")})
+    st = "".join(f"<option value='{v}'>{t}</option>" for v, t in (
+        ("", "every status"), ("accepted", "accepted (ok and flagged)"), ("ok", "ok, no flag"),
+        ("flagged", "flagged"), ("failed", "failed")))
+    fl = "<option value=''>any flag</option>" + "".join(
+        f"<option value='{html.escape(f)}'>{html.escape(f)}</option>" for f in flags)
+    return (f"<label>status <select id='filter-status'>{st}</select></label> "
+            f"<label>flag <select id='filter-flag'>{fl}</select></label> "
+            f"<label>curve <input id='filter-text' type='search' placeholder='file name'>"
+            f"</label> <span id='table-count'></span>")
+
+
+def _summary(batch, rows: _Rows, settings) -> str:
+    """The run: counts, failures by reason, flags, options, version."""
+    from .. import __version__
+    e = html.escape
+    counts = rows.counts()
+    s = batch.summary()
+    attrs = " ".join(f"data-{k}='{v}'" for k, v in counts.items())
+    lines = [f"<tr><th>curves</th><td>{counts['n-curves']}</td></tr>",
+             f"<tr><th>accepted (fitted)</th><td>{counts['n-ok']}</td></tr>",
+             f"<tr><th>of which flagged</th><td>{counts['n-flagged']}</td></tr>",
+             f"<tr><th>failed</th><td>{counts['n-failed']}</td></tr>"]
+    for reason, n in sorted(s.get("failures", {}).items(), key=lambda kv: -kv[1]):
+        lines.append(f"<tr class='reason'><th>failed: {e(str(reason))}</th><td>{n}</td></tr>")
+    for flag, n in sorted(s.get("flags", {}).items(), key=lambda kv: -kv[1]):
+        lines.append(f"<tr class='flag'><th>flag: {e(str(flag))}</th><td>{n}</td></tr>")
+    opts = "".join(f"<tr><th>{e(k)}</th><td>{e(json.dumps(v))}</td></tr>"
+                   for k, v in asdict(batch.options).items())
+    extra = ""
+    if settings:
+        extra = (f"<details><summary>settings of the run</summary><pre>"
+                 f"{e(json.dumps(settings, indent=1, default=str))}</pre></details>")
+    return (f"<section id='run-summary' {attrs}><h2>The run</h2>"
+            f"<p>piezocantilever {e(__version__)}, {e(batch.options.model)} law, "
+            f"{e(batch.options.segment)} segment</p><div class='cols'>"
+            f"<table class='counts'>{''.join(lines)}</table>"
+            f"<table class='options'><tr><th colspan='2'>fit options</th></tr>{opts}</table>"
+            f"</div>{extra}</section>")
+
+
+def _asset(name: str) -> str:
+    return resources.files(__package__).joinpath("report_assets", name).read_text("utf-8")
+
+
+def _script_json(obj) -> str:
+    """JSON safe inside a ``<script>`` element."""
+    text = json.dumps(obj, separators=(",", ":"), allow_nan=False, default=float)
+    return text.replace("</", "<\\/").replace("<!--", "<\\!--")
+
+
+def report_html(batch, *, settings: dict | None = None, title: str | None = None) -> str:
+    """The report of ``batch`` (a :class:`~piezocantilever.characterization.BatchResult`)
+    as the text of one self-contained HTML page (module docstring).
+
+    Parameters
+    ----------
+    settings : dict, optional
+        The run's settings, shown as written (the CLI passes its ``config``).
+    title : str, optional
+        The page's title (default: the number of curves and the law).
+    """
+    require_report()
+    from plotly.offline import get_plotlyjs
+    rows = _Rows(batch)
+    data = dict(_figures(rows), **_curves(batch, rows))
+    first = next((i for i, s in zip(rows.ids, rows.status) if s != "failed"),
+                 rows.ids[0] if rows.ids else None)
+    data["first"] = first
+    title = title or (f"{len(rows.ids)} force curves, {batch.options.model} law")
+    e = html.escape
+    keys = "".join(f"<option value='{k}'>{e(_NAMES.get(k, k))}</option>"
+                   for k, _ in rows.quantities)
+    body = (f"<header><h1>{e(title)}</h1></header><main>"
+            f"{_summary(batch, rows, settings)}"
+            f"<section class='overview'><div class='panel'><h2>Map</h2>"
+            f"<label>quantity <select id='quantity'>{keys}</select></label>"
+            f"<div id='map-wrap'><div id='map-plot'></div><div id='map'></div></div>"
+            f"<p class='note'>{e(data['map_note'])}</p></div>"
+            f"<div class='panel'><h2>Histogram</h2><div id='histogram'></div></div></section>"
+            f"<section class='detail'><div class='panel table-panel'><h2>Curves</h2>"
+            f"{_filters(rows)}<div class='table-wrap'>{_table(rows)}</div></div>"
+            f"<div class='panel'><h2>Curve</h2><div id='curve-view' data-curve-id=''>"
+            f"<div id='curve-text'></div><div id='curve-plot'></div></div></div></section>"
+            f"</main>")
+    return (f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
+            f"<title>{e(title)}</title><style>{_asset('report.css')}</style>"
+            f"<script>{get_plotlyjs()}</script></head><body>{body}"
+            f"<script type='application/json' id='report-data'>{_script_json(data)}</script>"
+            f"<script>{_asset('report.js')}</script></body></html>\n")
+
+
+def write_report(batch, path, *, settings: dict | None = None,
+                 title: str | None = None) -> Path:
+    """Write :func:`report_html` to ``path`` (atomically); returns the path."""
+    from ..io.outputs import atomic_write
+    text = report_html(batch, settings=settings, title=title)
+    with atomic_write(path, "wb", flag="report") as fh:
+        fh.write(text.encode("utf-8"))
+    return Path(path)

@@ -1,0 +1,317 @@
+"""The Plotly figures of the force-map report (:mod:`~piezocantilever.plotting.report`):
+the map of a quantity, its histogram, and the curve view with each curve's
+data packed for it.
+
+Every figure is built here, in Python, by Plotly; the page's script only
+hands them to Plotly.js and swaps the data of the curve view. The data are
+the batch's own (:class:`~piezocantilever.characterization.BatchResult`):
+nothing is fitted again. A curve's record is shown at about
+:data:`CURVE_POINTS` points, evenly spaced in its sample index.
+"""
+
+from __future__ import annotations
+
+import base64
+import math
+
+import numpy as np
+
+from ._base import COLORS, PALETTE, format_value, si_scale
+
+__all__ = ["CURVE_POINTS", "MapLayout", "map_layout", "map_figure", "histogram_figure",
+           "curve_figure", "curve_traces", "pack", "require_report", "values_html"]
+
+#: Points of a curve's record shown in the curve view.
+CURVE_POINTS = 500
+_LAW_POINTS = 100
+_RESIDUAL_POINTS = 250
+_SEGMENTS = (("approach", 0), ("dwell", 5), ("retract", 1))
+_FAILED = PALETTE["vermillion"]
+_FLAGGED = PALETTE["black"]
+
+
+def require_report() -> None:
+    """Refuse, in one line naming the extra, when Plotly is not installed."""
+    try:
+        import plotly  # noqa: F401
+    except ImportError:
+        from ..errors import MissingDependencyError
+        raise MissingDependencyError(
+            "--report needs the optional report extra (pip install "
+            "'piezocantilever[report]'): Plotly is not installed") from None
+
+
+def _plotly():
+    require_report()
+    import plotly.graph_objects as go
+    from plotly.subplots import make_subplots
+    return go, make_subplots
+
+
+# -- packing --------------------------------------------------------------------------
+def pack(values) -> list | None:
+    """``[offset, step, base64]``: an array as 16-bit steps above its least value.
+
+    The page reads value = offset + step * n for each little-endian uint16
+    n, and NaN for n = 65535. With 65534 steps over an array's range, the
+    error is far below what a screen shows. None for an empty array.
+    """
+    a = np.asarray(values, float).ravel()
+    if a.size == 0:
+        return None
+    finite = np.isfinite(a)
+    lo = float(np.min(a[finite])) if finite.any() else 0.0
+    hi = float(np.max(a[finite])) if finite.any() else 0.0
+    step = (hi - lo) / 65534.0 if hi > lo else 1.0
+    q = np.full(a.size, 65535, dtype="<u2")
+    q[finite] = np.rint((a[finite] - lo) / step).astype("<u2")
+    return [lo, step, base64.b64encode(q.tobytes()).decode("ascii")]
+
+
+def _spread(n: int, m: int) -> np.ndarray:
+    """At most ``m`` indices of ``range(n)``, evenly spaced, both ends kept."""
+    if n <= m:
+        return np.arange(n)
+    return np.unique(np.rint(np.linspace(0, n - 1, m)).astype(int))
+
+
+# -- the map --------------------------------------------------------------------------
+class MapLayout:
+    """Where each curve sits on the map.
+
+    Attributes
+    ----------
+    x, y : ndarray, shape (n_curves,)
+        Cell centres in display units (NaN: no position).
+    dx, dy : float
+        Cell size in display units.
+    grid : tuple of (ndarray, ndarray), or None
+        The grid's column and row coordinates when the positions lie on one.
+    unit : str
+        Display unit of the positions ("" for the index layout).
+    note : str
+        What the layout is, for the page.
+    """
+
+    def __init__(self, x, y, dx, dy, grid, unit, note):
+        self.x, self.y, self.dx, self.dy = x, y, dx, dy
+        self.grid, self.unit, self.note = grid, unit, note
+
+    def cells(self, ids) -> list:
+        """``[id, x, y]`` of every curve with a position."""
+        return [[i, float(a), float(b)] for i, a, b in zip(ids, self.x, self.y)
+                if math.isfinite(a) and math.isfinite(b)]
+
+
+def _axis_grid(v: np.ndarray):
+    """(coordinates, pitch) when ``v`` lies on an evenly spaced grid, else None."""
+    u = np.unique(v)
+    if u.size == 1:
+        return u, None
+    pitch = float(np.min(np.diff(u)))
+    steps = (u - u[0]) / pitch
+    if np.max(np.abs(steps - np.rint(steps))) > 1e-3 or steps[-1] > 4 * v.size:
+        return None
+    return u[0] + pitch * np.arange(int(round(steps[-1])) + 1), pitch
+
+
+def map_layout(px, py) -> MapLayout:
+    """The map of curves at positions ``px``, ``py`` [m], shape (n_curves,)
+    (NaN where a curve has none): a grid when they lie on one, scattered
+    cells otherwise, curves in file order on a square grid when none has a
+    position."""
+    px, py = np.asarray(px, float), np.asarray(py, float)
+    have = np.isfinite(px) & np.isfinite(py)
+    n = px.size
+    if not have.any():
+        cols = max(1, math.ceil(math.sqrt(n)))
+        i = np.arange(n)
+        return MapLayout((i % cols).astype(float), (i // cols).astype(float), 1.0, 1.0,
+                         (np.arange(cols, dtype=float),
+                          np.arange(math.ceil(n / cols), dtype=float)), "",
+                         "No curve carries a position: the curves are laid out in file "
+                         "order, row by row.")
+    f, unit = si_scale(np.concatenate([px[have], py[have]]) - np.min(px[have]), "m")
+    if not f > 0 or unit == "m" and np.ptp(px[have]) == 0 and np.ptp(py[have]) == 0:
+        f, unit = 1e6, "µm"
+    x, y = px * f, py * f
+    # rounding to the display resolution absorbs the readers' float noise
+    gx, gy = _axis_grid(np.round(x[have], 6)), _axis_grid(np.round(y[have], 6))
+    missing = int(n - have.sum())
+    note = (f"{missing} curve(s) without a position are not on the map (see the table)."
+            if missing else "")
+    if gx is not None and gy is not None:
+        dx = gx[1] or gy[1] or 1.0
+        dy = gy[1] or gx[1] or 1.0
+        return MapLayout(x, y, dx, dy, (gx[0], gy[0]), unit, note)
+    pts = np.column_stack([x[have], y[have]])
+    if len(pts) > 1:
+        d = np.sqrt(((pts[:, None, :] - pts[None, :, :]) ** 2).sum(-1)) if len(pts) <= 3000 \
+            else None
+        if d is not None:
+            np.fill_diagonal(d, np.inf)
+            size = 0.7 * float(np.median(d.min(axis=1)))
+        else:
+            size = 0.7 * float(np.ptp(pts)) / math.sqrt(len(pts))
+    else:
+        size = 1.0
+    return MapLayout(x, y, size, size, None, unit, note)
+
+
+def map_figure(layout: MapLayout, z, *, status, label: str, unit: str, ids):
+    """A heat map of ``z`` (display units, NaN for failed curves) over the
+    map, failed curves crossed and flagged ones ringed.
+
+    ``status`` holds ``"ok"``, ``"flagged"`` or ``"failed"`` per curve.
+    """
+    go, _ = _plotly()
+    z = np.asarray(z, float)
+    status = np.asarray(status, dtype=object)
+    title = f"{label} [{unit}]" if unit else label
+    fig = go.Figure()
+    cbar = {"title": {"text": title, "side": "right"}}
+    if layout.grid is not None:
+        gx, gy = layout.grid
+        ix = np.rint((layout.x - gx[0]) / layout.dx)
+        iy = np.rint((layout.y - gy[0]) / layout.dy)
+        grid = np.full((gy.size, gx.size), np.nan)
+        ok = np.isfinite(ix) & np.isfinite(iy) & (status != "failed")
+        grid[iy[ok].astype(int), ix[ok].astype(int)] = z[ok]
+        fig.add_trace(go.Heatmap(x=gx, y=gy, z=grid, colorscale="Viridis", colorbar=cbar,
+                                 hoverinfo="skip", name=label))
+    else:
+        ok = np.isfinite(layout.x) & (status != "failed")
+        fig.add_trace(go.Scatter(x=layout.x[ok], y=layout.y[ok], mode="markers", name=label,
+                                 marker={"symbol": "square", "size": 12, "color": z[ok],
+                                         "colorscale": "Viridis", "colorbar": cbar},
+                                 hoverinfo="skip", showlegend=False))
+    for word, symbol, color in (("failed", "x", _FAILED), ("flagged", "circle-open", _FLAGGED)):
+        m = (status == word) & np.isfinite(layout.x)
+        fig.add_trace(go.Scatter(x=layout.x[m], y=layout.y[m], mode="markers",
+                                 name=f"{word} ({int(m.sum())})", hoverinfo="skip",
+                                 marker={"symbol": symbol, "size": 9, "color": color,
+                                         "line": {"width": 2, "color": color}}))
+    pos = f"position [{layout.unit}]" if layout.unit else "column"
+    fig.update_layout(
+        xaxis={"title": {"text": pos.replace("position", "position x")}, "constrain": "domain"},
+        yaxis={"title": {"text": pos.replace("position", "position y")
+                         if layout.unit else "row"},
+               "scaleanchor": "x", "scaleratio": 1, "constrain": "domain"},
+        plot_bgcolor="#e8e8e8", margin={"l": 60, "r": 20, "t": 30, "b": 50}, height=460,
+        legend={"orientation": "h", "y": 1.08, "x": 0}, dragmode=False)
+    return fig
+
+
+def histogram_figure(values, *, label: str, unit: str):
+    """The histogram of ``values`` (display units, the accepted curves) with
+    their median (a line) and interquartile range (a band)."""
+    go, _ = _plotly()
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    fig = go.Figure(go.Histogram(x=v, nbinsx=40, marker={"color": COLORS[0]}, name="curves"))
+    title = f"{label} [{unit}]" if unit else label
+    if v.size:
+        q1, med, q3 = (float(q) for q in np.percentile(v, [25, 50, 75]))
+        fig.add_vrect(x0=q1, x1=q3, fillcolor=COLORS[1], opacity=0.25, line_width=0)
+        fig.add_vline(x=med, line={"color": PALETTE["black"], "dash": "dash", "width": 2})
+        u = f" {unit}" if unit else ""
+        fig.update_layout(title={"text": f"{v.size} accepted curves: median {med:.4g}{u}, "
+                                         f"IQR {q1:.4g} to {q3:.4g}{u}",
+                                 "font": {"size": 13}})
+    fig.update_layout(xaxis={"title": {"text": title}}, yaxis={"title": {"text": "curves"}},
+                      bargap=0.05, height=330, margin={"l": 60, "r": 20, "t": 40, "b": 50},
+                      showlegend=False)
+    return fig
+
+
+# -- the curve view -------------------------------------------------------------------
+def _trace_names():
+    names = [f"{s} (measured)" for s, _ in _SEGMENTS] + ["fit", "residual"]
+    return names + [f"{s} (as read)" for s, _ in _SEGMENTS] + ["baseline"]
+
+
+def curve_figure(*, d_unit: str, f_unit: str, r_unit: str, model: str):
+    """The empty curve view: force less baseline against indentation with the
+    fitted law and the contact point; the residuals; the force as read with
+    its baseline. :func:`curve_traces` gives each curve's data, trace by trace."""
+    go, make_subplots = _plotly()
+    fig = make_subplots(rows=3, cols=1, vertical_spacing=0.09, row_heights=[0.5, 0.2, 0.3])
+    names = _trace_names()
+    rows = [1, 1, 1, 1, 2, 3, 3, 3, 3]
+    colors = [COLORS[i] for _, i in _SEGMENTS] + [COLORS[3], COLORS[0]] + \
+        [COLORS[i] for _, i in _SEGMENTS] + [PALETTE["black"]]
+    for name, row, color in zip(names, rows, colors):
+        line = name in ("fit", "baseline")
+        fig.add_trace(go.Scatter(
+            x=[], y=[], name=f"fit: {model}" if name == "fit" else name,
+            mode="lines" if line else "markers", legendgroup=str(row),
+            line={"color": color, "width": 2.5 if name == "fit" else 1.5},
+            marker={"color": color, "size": 3, "opacity": 0.6}), row=row, col=1)
+    for row in (1, 3):
+        fig.add_vline(x=0, line={"color": PALETTE["black"], "dash": "dash", "width": 1},
+                      row=row, col=1)
+    # the fit range, moved to each curve's by the page
+    fig.add_vrect(x0=0, x1=0, fillcolor=COLORS[3], opacity=0.08, line_width=0, row=1, col=1,
+                  name="fit range")
+    fig.add_hline(y=0, line={"color": "#999", "width": 1}, row=2, col=1)
+    fig.update_xaxes(title_text=f"indentation d [{d_unit}]", row=1, col=1)
+    fig.update_xaxes(title_text=f"indentation d [{d_unit}]", row=2, col=1)
+    fig.update_xaxes(title_text=f"tip position from the contact point [{d_unit}]", row=3, col=1)
+    fig.update_yaxes(title_text=f"force less baseline [{f_unit}]", row=1, col=1)
+    fig.update_yaxes(title_text=f"residual [{r_unit}]", row=2, col=1)
+    fig.update_yaxes(title_text=f"force as read [{f_unit}]", row=3, col=1)
+    fig.update_layout(height=720, margin={"l": 70, "r": 20, "t": 20, "b": 50},
+                      legend={"orientation": "h", "y": -0.08, "x": 0})
+    return fig
+
+
+def curve_traces(ident, *, d_f: float, f_f: float, r_f: float) -> list:
+    """One curve's data for :func:`curve_figure`, trace by trace, in display
+    units (factors ``d_f``, ``f_f``, ``r_f`` from SI): a ``[x, y]`` pair of
+    :func:`pack` ed arrays, or None for an empty trace."""
+    c = ident.curve or {}
+    out = []
+    if c:
+        idx = _spread(np.size(c["indentation"]), CURVE_POINTS)
+        d = np.asarray(c["indentation"], float)[idx] * d_f
+        f = np.asarray(c["force"], float)[idx] * f_f
+        base = np.asarray(c["baseline"], float)[idx] * f_f
+        seg = np.asarray(c["segment"], dtype=object)[idx]
+        masks = [seg == name for name, _ in _SEGMENTS]
+    else:
+        d = ident.indentation * d_f
+        f, base = ident.force * f_f, np.zeros(ident.force.size)
+        masks = [np.ones(d.size, bool), np.zeros(d.size, bool), np.zeros(d.size, bool)]
+    for m in masks:
+        out.append([pack(d[m]), pack(f[m])] if m.any() else None)
+    if "law_indentation" in c:
+        j = _spread(np.size(c["law_indentation"]), _LAW_POINTS)
+        out.append([pack(np.asarray(c["law_indentation"])[j] * d_f),
+                    pack(np.asarray(c["law_force"])[j] * f_f)])
+    else:
+        j = _spread(ident.indentation.size, _LAW_POINTS)
+        out.append([pack(ident.indentation[j] * d_f), pack(ident.fitted[j] * f_f)]
+                   if j.size else None)
+    j = _spread(ident.indentation.size, _RESIDUAL_POINTS)
+    out.append([pack(ident.indentation[j] * d_f), pack(ident.residuals[j] * r_f)]
+               if j.size else None)
+    for m in masks:
+        out.append([pack(d[m]), pack(f[m] + base[m])] if m.any() else None)
+    out.append([pack(d), pack(base)] if c else None)
+    return out
+
+
+def values_html(ident, names: dict) -> str:
+    """The fitted values with their 1-sigma and units, as HTML list items."""
+    import html
+    items = []
+    for k, unit in ident.units.items():
+        v = ident.values.get(k)
+        if v is None or not math.isfinite(v):
+            continue
+        u = ident.uncertainties.get(k)
+        shown = format_value(v, unit, uncertainty=u)
+        items.append(f"<li><span class='name'>{html.escape(names.get(k, k))}</span> "
+                     f"<span class='value' data-key='{k}' data-value='{v!r}'>"
+                     f"{html.escape(shown)}</span></li>")
+    return "".join(items)
