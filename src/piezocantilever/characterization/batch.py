@@ -153,6 +153,12 @@ class BatchResult(Result):
         from ..plotting.characterization import plot_batch_histogram
         return plot_batch_histogram(self)
 
+    def report(self, path, *, settings: dict | None = None):
+        """Write the force-map report, one self-contained HTML file
+        (:mod:`piezocantilever.plotting.report`; needs the ``report`` extra)."""
+        from ..plotting.report import write_report
+        return write_report(self, path, settings=settings)
+
     def has_map(self) -> bool:
         return sum(c.info.get("position_m") is not None for c in self.ok()) >= 2
 

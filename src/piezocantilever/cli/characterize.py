@@ -98,6 +98,10 @@ def register(sub) -> None:
     p.add_argument("--duration", type=quantity("s", what="--duration"), default=0.1,
                    help="simulated probing: length of the run [s] (default 0.1)")
     p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--report", default=None, metavar="HTML",
+                   help="with --data: also write the force-map report, one self-contained "
+                        "HTML file (map, histogram, table of curves, each curve's fit; needs "
+                        "piezocantilever[report])")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=run)
 
@@ -147,17 +151,31 @@ def _print_identification(ident) -> None:
         print(f"  flag: {fl}")
 
 
+def _report_target(args, outs):
+    """The declared --report file, refused up front without --data or the extra."""
+    if args.report is None:
+        return None
+    from ..characterization import IdentificationError
+    from ..plotting.report_figures import require_report
+    if args.data is None:
+        raise IdentificationError("--report needs --data: the report shows recorded curves")
+    require_report()
+    return outs.file(args.report, flag="--report", suffixes=(".html", ".htm"))
+
+
 def run(args) -> int:
     if args.data is None:
+        _report_target(args, None)
         return _simulated(args)
-    from ..characterization import (identify_curve, identify_many, list_sources, prepare_curve,
-                                    read_curves)
+    from ..characterization import (BatchResult, identify_curve, identify_many, list_sources,
+                                    prepare_curve, read_curves)
     from ..io import Outputs, document, dumps
     opts = _options(args)
     sensor = _sensor_or_none(args)
     files = list_sources(args.data)
     outs = Outputs(inputs=files)
     folder = outs.folder(args.out, flag="--out")
+    report = _report_target(args, outs)
     prep = dict(units=args.units, force_estimate=args.force_estimate,
                 base_sign="auto" if args.base_sign == "auto" else int(args.base_sign),
                 force_sign=int(args.force_sign), spring_constant=args.spring_constant)
@@ -175,6 +193,8 @@ def run(args) -> int:
             tx.write_csv(folder / "fit.csv", ident.columns(), ident.column_units())
             tx.write_json(folder / "identification.json", doc)
             save_plot(tx, folder / "force_indentation.png", plot_identification(ident))
+            if report is not None:
+                _write_report(tx, report, BatchResult(curves=[ident], options=opts), config)
         if args.json:
             sys.stdout.write(dumps(doc) + "\n")
         else:
@@ -189,6 +209,8 @@ def run(args) -> int:
         save_plot(tx, folder / "modulus_histogram.png", plot_batch_histogram(res))
         if res.has_map():
             save_plot(tx, folder / "modulus_map.png", plot_batch_map(res))
+        if report is not None:
+            _write_report(tx, report, res, config)
     if args.json:
         sys.stdout.write(dumps(doc) + "\n")
     else:
@@ -198,6 +220,11 @@ def run(args) -> int:
               f"{st.get('median') if st.get('median') is not None else float('nan'):.4g} "
               f"{s.get('unit') or ''}")
     return 0
+
+
+def _write_report(tx, target, batch, config) -> None:
+    from ..plotting.report import report_html
+    tx.write_text(target, report_html(batch, settings=config))
 
 
 def _protocol(args):

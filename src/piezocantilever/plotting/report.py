@@ -182,7 +182,7 @@ def _table(rows: _Rows) -> str:
     key, unit = rows.quantities[0]
     head = [("curve", "text"), ("status", "text"), (_NAMES.get(key, key), "num"),
             ("contact point", "num"), ("quality score", "num"), ("flags", "num"),
-            ("points", "num"), ("x", "num"), ("y", "num"), ("reason", "text")]
+            ("points", "num"), ("reason", "text")]
     th = "".join(f"<th data-sort='{k}' title='sort'>{html.escape(h)}</th>" for h, k in head)
     cols = rows.cols
     body = []
@@ -197,10 +197,8 @@ def _table(rows: _Rows) -> str:
                f"{rows.status[i]}</td>",
                _cell(e, _number(e, unit, esd)), _cell(x0, _number(x0, "m", x0sd)),
                _cell(score, "" if failed else f"{score:.2f}"),
-               f"<td data-value='{len(flags)}'>{html.escape(', '.join(flags))}</td>",
+               f"<td data-value='{len(flags)}' class='flags'>{html.escape(', '.join(flags))}</td>",
                _cell(float(cols["n_points"][i]), str(int(cols["n_points"][i]))),
-               _cell(rows.px[i], _number(rows.px[i], "m")),
-               _cell(rows.py[i], _number(rows.py[i], "m")),
                f"<td data-value='{html.escape(rows.reasons[i])}' class='reason'>"
                f"{html.escape(rows.reasons[i])}</td>"]
         body.append(f"<tr data-curve-id='{html.escape(cid)}' data-status='{rows.status[i]}' "
@@ -284,17 +282,17 @@ def report_html(batch, *, settings: dict | None = None, title: str | None = None
     keys = "".join(f"<option value='{k}'>{e(_NAMES.get(k, k))}</option>"
                    for k, _ in rows.quantities)
     body = (f"<header><h1>{e(title)}</h1></header><main>"
-            f"{_summary(batch, rows, settings)}"
-            f"<section class='overview'><div class='panel'><h2>Map</h2>"
+            f"{_summary(batch, rows, settings)}<div class='columns'><div class='left'>"
+            f"<section class='panel'><h2>Map</h2>"
             f"<label>quantity <select id='quantity'>{keys}</select></label>"
             f"<div id='map-wrap'><div id='map-plot'></div><div id='map'></div></div>"
-            f"<p class='note'>{e(data['map_note'])}</p></div>"
-            f"<div class='panel'><h2>Histogram</h2><div id='histogram'></div></div></section>"
-            f"<section class='detail'><div class='panel table-panel'><h2>Curves</h2>"
-            f"{_filters(rows)}<div class='table-wrap'>{_table(rows)}</div></div>"
-            f"<div class='panel'><h2>Curve</h2><div id='curve-view' data-curve-id=''>"
-            f"<div id='curve-text'></div><div id='curve-plot'></div></div></div></section>"
-            f"</main>")
+            f"<p class='note'>{e(data['map_note'])}</p></section>"
+            f"<section class='panel'><h2>Histogram</h2><div id='histogram'></div></section>"
+            f"<section class='panel'><h2>Curves</h2>{_filters(rows)}"
+            f"<div class='table-wrap'>{_table(rows)}</div></section></div>"
+            f"<div class='right'><section class='panel sticky'><h2>Curve</h2>"
+            f"<div id='curve-view' data-curve-id=''><div id='curve-text'></div>"
+            f"<div id='curve-plot'></div></div></section></div></div></main>")
     return (f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
             f"<title>{e(title)}</title><style>{_asset('report.css')}</style>"
             f"<script>{get_plotlyjs()}</script></head><body>{body}"

@@ -83,8 +83,9 @@ class MapLayout:
     ----------
     x, y : ndarray, shape (n_curves,)
         Cell centres in display units (NaN: no position).
-    dx, dy : float
-        Cell size in display units.
+    dx, dy : float or None
+        Cell size in display units (None: scattered positions, whose cells
+        take the size of the markers on screen).
     grid : tuple of (ndarray, ndarray), or None
         The grid's column and row coordinates when the positions lie on one.
     unit : str
@@ -144,18 +145,8 @@ def map_layout(px, py) -> MapLayout:
         dx = gx[1] or gy[1] or 1.0
         dy = gy[1] or gx[1] or 1.0
         return MapLayout(x, y, dx, dy, (gx[0], gy[0]), unit, note)
-    pts = np.column_stack([x[have], y[have]])
-    if len(pts) > 1:
-        d = np.sqrt(((pts[:, None, :] - pts[None, :, :]) ** 2).sum(-1)) if len(pts) <= 3000 \
-            else None
-        if d is not None:
-            np.fill_diagonal(d, np.inf)
-            size = 0.7 * float(np.median(d.min(axis=1)))
-        else:
-            size = 0.7 * float(np.ptp(pts)) / math.sqrt(len(pts))
-    else:
-        size = 1.0
-    return MapLayout(x, y, size, size, None, unit, note)
+    # scattered positions: markers, and cells of the markers' size on screen
+    return MapLayout(x, y, None, None, None, unit, note)
 
 
 def map_figure(layout: MapLayout, z, *, status, label: str, unit: str, ids):
@@ -297,7 +288,8 @@ def curve_traces(ident, *, d_f: float, f_f: float, r_f: float) -> list:
                if j.size else None)
     for m in masks:
         out.append([pack(d[m]), pack(f[m] + base[m])] if m.any() else None)
-    out.append([pack(d), pack(base)] if c else None)
+    j = _spread(d.size, _LAW_POINTS)  # a baseline is smooth: fewer points draw it
+    out.append([pack(d[j]), pack(base[j])] if c else None)
     return out
 
 

@@ -48,11 +48,13 @@
   function placeCells() {
     const fl = mapPlot._fullLayout;
     if (!fl || !fl.xaxis || !fl.yaxis) return;
-    const xa = fl.xaxis, ya = fl.yaxis, hx = D.dx / 2, hy = D.dy / 2;
+    const xa = fl.xaxis, ya = fl.yaxis, px = D.dx === null, MARK = 7;
+    const hx = px ? 0 : D.dx / 2, hy = px ? 0 : D.dy / 2;
     for (const el of cellsById.values()) {
       const x = +el.dataset.x, y = +el.dataset.y;
-      const l = xa._offset + xa.l2p(x - hx), r = xa._offset + xa.l2p(x + hx);
-      const t = ya._offset + ya.l2p(y + hy), b = ya._offset + ya.l2p(y - hy);
+      let l = xa._offset + xa.l2p(x - hx), r = xa._offset + xa.l2p(x + hx);
+      let t = ya._offset + ya.l2p(y + hy), b = ya._offset + ya.l2p(y - hy);
+      if (px) { l -= MARK; r += MARK; t -= MARK; b += MARK; }
       el.style.left = Math.min(l, r) + "px";
       el.style.top = Math.min(t, b) + "px";
       el.style.width = Math.max(3, Math.abs(r - l)) + "px";
