@@ -199,7 +199,8 @@ def _table(rows: _Rows) -> str:
                _cell(score, "" if failed else f"{score:.2f}"),
                f"<td data-value='{len(flags)}' class='flags'>{html.escape(', '.join(flags))}</td>",
                _cell(float(cols["n_points"][i]), str(int(cols["n_points"][i]))),
-               f"<td data-value='{html.escape(rows.reasons[i])}' class='reason'>"
+               f"<td data-value='{html.escape(rows.reasons[i])}' class='reason' "
+               f"title='{html.escape(rows.reasons[i])}'>"
                f"{html.escape(rows.reasons[i])}</td>"]
         body.append(f"<tr data-curve-id='{html.escape(cid)}' data-status='{rows.status[i]}' "
                     f"data-flags='{html.escape(' '.join(flags))}'>{''.join(tds)}</tr>")

@@ -82,7 +82,11 @@
     }
     shown = id;
     const tr = rowsById.get(id);
-    if (tr && !tr.hidden) tr.scrollIntoView({block: "nearest"});
+    if (tr && !tr.hidden) {  // scroll the table, not the page, to the row
+      const wrap = tr.closest(".table-wrap"), r = tr.getBoundingClientRect();
+      const w = wrap.getBoundingClientRect();
+      if (r.top < w.top + 30 || r.bottom > w.bottom) wrap.scrollTop += r.top - w.top - w.height / 2;
+    }
     viewPlot.style.display = c.ok ? "" : "none";
     if (!c.ok) return;
     const fig = copy(D.curve_fig);
