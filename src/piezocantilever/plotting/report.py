@@ -221,6 +221,23 @@ def _filters(rows: _Rows) -> str:
             f"</label> <span id='table-count'></span>")
 
 
+def _reasons(rows: _Rows) -> list:
+    """(reason, count) of the failed curves, most frequent first. A reason is
+    counted by its first clause (``no contact reached``), without the
+    figures that follow it and without the file name a read error starts with."""
+    counts: dict = {}
+    for st, reason, c in zip(rows.status, rows.reasons, rows.batch.curves):
+        if st != "failed":
+            continue
+        text = reason
+        name = (c.source or "").split(":")[0]
+        if name and text.startswith(name):
+            text = text[len(name):].lstrip(":0123456789 ")
+        head = text.split(":")[0].strip() or text
+        counts[head] = counts.get(head, 0) + 1
+    return sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))
+
+
 def _summary(batch, rows: _Rows, settings) -> str:
     """The run: counts, failures by reason, flags, options, version."""
     from .. import __version__
@@ -232,8 +249,8 @@ def _summary(batch, rows: _Rows, settings) -> str:
              f"<tr><th>accepted (fitted)</th><td>{counts['n-ok']}</td></tr>",
              f"<tr><th>of which flagged</th><td>{counts['n-flagged']}</td></tr>",
              f"<tr><th>failed</th><td>{counts['n-failed']}</td></tr>"]
-    for reason, n in sorted(s.get("failures", {}).items(), key=lambda kv: -kv[1]):
-        lines.append(f"<tr class='reason'><th>failed: {e(str(reason))}</th><td>{n}</td></tr>")
+    for reason, n in _reasons(rows):
+        lines.append(f"<tr class='reason'><th>failed: {e(reason)}</th><td>{n}</td></tr>")
     for flag, n in sorted(s.get("flags", {}).items(), key=lambda kv: -kv[1]):
         lines.append(f"<tr class='flag'><th>flag: {e(str(flag))}</th><td>{n}</td></tr>")
     opts = "".join(f"<tr><th>{e(k)}</th><td>{e(json.dumps(v))}</td></tr>"
