@@ -40,7 +40,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..io import Column, Schema, read_table
-from ..io.tables import _rows
+from ..io.tables import data_rows as _rows
 
 __all__ = ["CalibrationDataError", "StaticData", "FRFData", "ThermalData",
            "read_static", "read_frf", "read_thermal", "FRF_KINDS", "FRF_UNITS", "STATIC",

@@ -15,7 +15,8 @@ files go through :mod:`~piezocantilever.characterization.batch`.
 >>> r = identify_file("curve.csv", sensor, FitOptions(model="hertz", tip_radius=10e-6))  # doctest: +SKIP
 """
 
-from .batch import BatchResult, identify_many, list_sources
+from .batch import BatchResult, identify_many
+from .sources import Sources, curve_id, find_sources, list_sources, refuse_out_inside
 from .errors import IdentificationError
 from .fit import (BASELINE_FITS, BASELINES, CONTACT_METHODS, FitOptions, Identification,
                   identify_curve, parse_fit_range)
@@ -29,4 +30,5 @@ __all__ = ["BASELINES", "BASELINE_FITS", "BatchResult", "CONTACT_METHODS", "Cone
            "IdentificationError", "LAW_NAMES", "MODEL_NAMES", "Pyramid", "RawCurve",
            "SneddonSphere", "Spring", "identify_arrays", "identify_curve", "identify_file",
            "identify_many", "identify_record", "list_sources", "load_curves", "make_law",
-           "parse_fit_range", "prepare_curve", "read_curves"]
+           "parse_fit_range", "prepare_curve", "read_curves", "Sources", "curve_id",
+           "find_sources", "refuse_out_inside"]

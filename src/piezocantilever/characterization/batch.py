@@ -1,70 +1,155 @@
-"""Many curves: a folder of records, or files holding many curves
-(docs/theory.md section 13).
+"""Many curves: a folder of records, a glob, or files holding many curves
+(docs/theory.md sections 13 and 18).
 
 Every curve is identified on its own; one that cannot be (unreadable,
-refused, no contact) gets a failed row with the reason and the batch goes
-on. Files are shared among worker processes (``concurrent.futures``) when
-there are enough of them to pay for starting the workers.
+refused, no contact) gets a failed row with the reason, its id and its
+position, and the batch goes on. The files are shared among workers:
+processes on this machine (``workers``), or a Dask cluster
+(``scheduler``, through :func:`piezocantilever.cluster.dask_client`). A
+worker returns rows (:mod:`.results_file`), which are appended to the
+results file as each file finishes when one is given (``results``), so a
+run of any length holds only the files in flight and resumes where it
+stopped (``resume``). The result of a curve does not depend on where it
+ran: serial, process and Dask runs give the same rows, bit for bit.
 """
 
 from __future__ import annotations
 
 import concurrent.futures
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..results import Result
-from .errors import IdentificationError
 from ..io.jsonio import to_jsonable
+from ..results import Result
 from .fit import FitOptions, Identification, _failed, identify_curve
-from .records import AFM_SUFFIXES, CURVE_SUFFIXES, prepare_curve, read_curves
+from .records import prepare_curve, read_curves
+from .results_file import (ResultsWriter, failed_row, read_results, row_of, row_units)
+from .sources import Sources, curve_id, find_sources, fingerprint, list_sources, options_hash
 
-__all__ = ["BatchResult", "identify_many", "list_sources"]
+__all__ = ["BatchResult", "identify_many", "list_sources", "Run"]
 
 _PARALLEL_MIN_FILES = 8
+_IN_FLIGHT_PER_WORKER = 4
+_RUN_KEYS = ("data", "prep")  # extra entries that re-identify a curve, not summary facts
+MAX_JSON_CURVES = 10_000  # beyond this, summary.json carries the summary alone
 
 
-def list_sources(path) -> list[Path]:
-    """The record files of a folder (sorted by name), or the file itself."""
-    p = Path(path)
-    if p.is_dir():
-        files = sorted(q for q in p.iterdir() if q.is_file() and not q.name.startswith(".")
-                       and q.suffix.lower() in CURVE_SUFFIXES + AFM_SUFFIXES)
-        if not files:
-            raise IdentificationError(f"folder {str(p)!r} holds no records ("
-                                      f"{', '.join(CURVE_SUFFIXES + AFM_SUFFIXES)})")
-        return files
-    if not p.is_file():
-        raise IdentificationError(f"--data {str(p)!r} is neither a file nor a folder")
-    return [p]
+@dataclass(frozen=True)
+class Run:
+    """What every curve of a batch is identified with (sent to each worker)."""
+
+    sensor: object
+    options: FitOptions
+    prep: dict
+    keep: bool = True  # return the Identification objects with the rows
 
 
-def _one_file(path: Path, sensor, options: FitOptions, prep: dict) -> list[Identification]:
-    """Every curve of one file; failures become failed rows."""
+@dataclass(frozen=True)
+class _Job:
+    path: str
+    name: str
+    input_hash: str
+    skip: frozenset = frozenset()
+
+
+def _value_units(options: FitOptions) -> dict:
+    return _failed(options, None, "").units
+
+
+def _one_file(job: _Job, run: Run) -> list[tuple[dict, Identification | None]]:
+    """Every curve of one file as (row, identification or None)."""
+    units = _value_units(run.options)
     try:
-        raws = read_curves(path, units=prep.get("units"))
-    except ValueError as exc:
-        return [_failed(options, None, str(exc), info={"source": path.name})]
+        raws = read_curves(job.path, units=run.prep.get("units"),
+                           columns=run.prep.get("columns"))
+    except (ValueError, OSError) as exc:  # the readers' errors name the file
+        reason = str(exc) if job.name in str(exc) else f"{job.name}: {exc}"
+        return [(failed_row(units, curve_id=curve_id(job.name, 0), file=job.name, index=0,
+                            source=job.name, reason=reason, input_hash=job.input_hash), None)]
     out = []
-    for raw in raws:
+    for i, raw in enumerate(raws):
+        if i in job.skip:
+            continue
+        cid = curve_id(job.name, i)
         try:
-            curve = prepare_curve(raw, sensor, force_estimate=prep.get("force_estimate", "auto"),
-                                  base_sign=prep.get("base_sign", "auto"),
-                                  force_sign=prep.get("force_sign", 1),
-                                  spring_constant=prep.get("spring_constant"))
-            ident = identify_curve(curve, options)
+            curve = prepare_curve(raw, run.sensor,
+                                  force_estimate=run.prep.get("force_estimate", "auto"),
+                                  base_sign=run.prep.get("base_sign", "auto"),
+                                  force_sign=run.prep.get("force_sign", 1),
+                                  spring_constant=run.prep.get("spring_constant"))
+            ident = identify_curve(curve, run.options)
         except ValueError as exc:
-            ident = _failed(options, None, str(exc), info={"source": raw.source})
-        out.append(ident)
+            ident = _failed(run.options, None, str(exc), info={"source": raw.source})
+        pos = raw.attrs.get("position")
+        row = row_of(ident, curve_id=cid, file=job.name, index=i, position=pos,
+                     input_hash=job.input_hash)
+        if run.keep:
+            ident = _with_id(ident, cid, pos)
+        out.append((row, ident if run.keep else None))
     return out
 
 
-def _chunk(args):
-    paths, sensor, options, prep = args
-    return [_one_file(p, sensor, options, prep) for p in paths]
+def _with_id(ident: Identification, cid: str, pos) -> Identification:
+    from dataclasses import replace
+    info = dict(ident.info, curve_id=cid)
+    if pos is not None:
+        info["position_m"] = [float(pos[0]), float(pos[1])]
+    return replace(ident, info=info)
+
+
+def run_files(jobs, run: Run) -> list:
+    """The rows of a list of files (one task of a worker)."""
+    return [_one_file(j, run) for j in jobs]
+
+
+def _tasks(jobs: list, workers: int) -> list[list]:
+    """Jobs grouped so that each worker gets about 16 tasks (the last ones
+    then leave a worker idle for little time), at most 64 files each."""
+    size = max(1, min(64, len(jobs) // max(1, 16 * workers)))
+    return [jobs[i:i + size] for i in range(0, len(jobs), size)]
+
+
+def _serial(tasks, run):
+    for task in tasks:
+        yield run_files(task, run)
+
+
+def _local_pool(tasks, run, workers: int):
+    limit = workers * _IN_FLIGHT_PER_WORKER
+    with concurrent.futures.ProcessPoolExecutor(max_workers=workers) as ex:
+        pending, it = set(), iter(tasks)
+        for task in it:
+            pending.add(ex.submit(run_files, task, run))
+            if len(pending) >= limit:
+                break
+        while pending:
+            done, pending = concurrent.futures.wait(
+                pending, return_when=concurrent.futures.FIRST_COMPLETED)
+            for fut in done:
+                yield fut.result()
+                nxt = next(it, None)
+                if nxt is not None:
+                    pending.add(ex.submit(run_files, nxt, run))
+
+
+def _dask(tasks, run, scheduler):
+    from ..cluster import dask_client
+    with dask_client(scheduler, what="characterize") as (distributed, client):
+        n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+        limit = n_workers * _IN_FLIGHT_PER_WORKER
+        shared = client.scatter(run, broadcast=True)
+        it = iter(tasks)
+        first = [client.submit(run_files, t, shared, pure=False) for _, t in
+                 zip(range(limit), it)]
+        queue = distributed.as_completed(first)
+        for fut in queue:
+            yield fut.result()
+            fut.release()
+            nxt = next(it, None)
+            if nxt is not None:
+                queue.add(client.submit(run_files, nxt, shared, pure=False))
 
 
 @dataclass(frozen=True)
@@ -74,136 +159,324 @@ class BatchResult(Result):
     Attributes
     ----------
     curves : list of Identification
-        In file order, then curve order within a file.
+        In id order (file order, then curve order within a file); empty
+        when the batch streamed its rows to a results file without keeping
+        them (bounded memory). ``info["curve_id"]`` and
+        ``info["position_m"]`` name each.
     options : FitOptions
+    extra : dict
+        Counts of the run (files, workers), written into the summary.
+    rows : dict of str -> ndarray, shape (n_curves,)
+        The table (:mod:`.results_file`), one entry per curve in id order:
+        built from ``curves`` when not given.
+    units : dict of str -> str
+        SI unit of each column of ``rows``.
     """
 
-    curves: list
-    options: FitOptions
+    curves: list = field(default_factory=list)
+    options: FitOptions | None = None
     extra: dict = field(default_factory=dict)
+    rows: dict | None = None
+    units: dict | None = None
+
+    def __post_init__(self):
+        if self.rows is None:
+            units = row_units(self.curves[0].units if self.curves else {})
+            rows = [row_of(c, curve_id=c.info.get("curve_id", f"{c.source}:0"),
+                           file=c.source, index=0) for c in self.curves]
+            object.__setattr__(self, "rows", _stack(rows, units))
+            object.__setattr__(self, "units", units)
+
+    @classmethod
+    def from_results(cls, path, *, options: FitOptions | None = None, keep=None,
+                     extra: dict | None = None, order: dict | None = None) -> "BatchResult":
+        """The batch of a results file (or a ``curves.csv``), in id order.
+
+        ``keep``: a mapping file -> input hash; only the rows of those files
+        with that hash are taken (the current ones of a resumed run). A
+        curve found twice keeps its last row. ``order``: file -> rank (the
+        run's file order; default by name).
+        """
+        cols, units = read_results(path)
+        last = {}
+        for j, (cid, f, h) in enumerate(zip(cols["curve_id"], cols["file"],
+                                             cols["input_hash"])):
+            if keep is None or keep.get(f) == h:
+                last[cid] = j
+        def rank(cid):
+            name, idx = _sort_key(cid)
+            return (order.get(name, -1), idx) if order is not None else (name, idx)
+        idx = np.array([last[c] for c in sorted(last, key=rank)], dtype=int)
+        rows = {n: v[idx] for n, v in cols.items()}
+        return cls(curves=[], options=options, extra=dict(extra or {}), rows=rows,
+                   units=units)
+
+    @property
+    def n_curves(self) -> int:
+        return int(self.rows["status"].size)
 
     @property
     def key(self) -> str:
-        units = self.curves[0].units if self.curves else {}
         for k in ("youngs_modulus", "reduced_modulus", "stiffness"):
-            if k in units:
+            if k in self.rows:
                 return k
         return "stiffness"
 
+    def ok_mask(self) -> np.ndarray:
+        """True for the curves fitted (flagged ones included), shape (n_curves,)."""
+        return np.array([s == "ok" for s in self.rows["status"]], dtype=bool)
+
     def ok(self) -> list:
+        """The Identification objects of the curves fitted (those kept)."""
         return [c for c in self.curves if c.ok]
+
+    def quantity(self) -> tuple[str, np.ndarray, str]:
+        """(name, values over the curves fitted, SI unit) of the main quantity."""
+        k = self.key
+        vals = self.rows[k][self.ok_mask()] if k in self.rows else np.zeros(0)
+        return k, np.asarray(vals, float), self.units.get(k, "")
+
+    def positions(self) -> tuple[np.ndarray, np.ndarray]:
+        """(xy [m] of shape (n, 2), mask of shape (n_curves,)) of the curves with
+        a grid position."""
+        xy = np.column_stack([self.rows["position_x"], self.rows["position_y"]]) \
+            if self.n_curves else np.zeros((0, 2))
+        mask = np.all(np.isfinite(xy), axis=1)
+        return xy[mask], mask
 
     def summary(self) -> dict:
         """Counts, and the statistics of the main quantity over curves fitted."""
-        ok = self.ok()
-        vals = np.array([c.values[self.key] for c in ok], float)
-        reasons = {}
-        for c in self.curves:
-            if not c.ok:
-                r = c.status[len("failed: "):]
-                head = r.split(":")[-1].strip() if r.startswith(c.source) else r
-                reasons[head] = reasons.get(head, 0) + 1
-        flags = {}
-        for c in ok:
-            for fl in c.quality.get("flags", []):
-                flags[fl] = flags.get(fl, 0) + 1
+        ok = self.ok_mask()
+        key, vals, unit = self.quantity()
+        reasons, flags = {}, {}
+        for src, st in zip(self.rows["source"][~ok], self.rows["status"][~ok]):
+            r = st[len("failed: "):]
+            head = r.split(":")[-1].strip() if r.startswith(src) else r
+            reasons[head] = reasons.get(head, 0) + 1
+        n_flagged = 0
+        for fl in self.rows["flags"][ok]:
+            names = [] if fl == "none" else fl.split(";")
+            n_flagged += bool(names)
+            for name in names:
+                flags[name] = flags.get(name, 0) + 1
         stats = {}
         if vals.size:
             q1, med, q3 = np.percentile(vals, [25, 50, 75])
             stats = {"median": med, "mean": float(np.mean(vals)), "q1": q1, "q3": q3,
                      "min": float(np.min(vals)), "max": float(np.max(vals))}
-        return to_jsonable({"n_curves": len(self.curves), "n_ok": len(ok),
-                       "n_failed": len(self.curves) - len(ok), "quantity": self.key,
-                       "unit": self.curves[0].units.get(self.key) if self.curves else None,
-                       "statistics": stats, "failures": reasons, "flags": flags,
-                       **self.extra})
+        return to_jsonable({"n_curves": self.n_curves, "n_ok": int(ok.sum()),
+                            "n_failed": int((~ok).sum()), "n_flagged": n_flagged,
+                            "quantity": key, "unit": unit or None, "statistics": stats,
+                            "failures": reasons, "flags": flags,
+                            **{k: v for k, v in self.extra.items() if k not in _RUN_KEYS}})
+
+    def curve_dicts(self) -> list[dict]:
+        """One JSON object per curve, from the rows."""
+        vkeys = [k for k in self.rows if f"{k}_sd" in self.rows]
+        out = []
+        for j in range(self.n_curves):
+            r = {n: v[j] for n, v in self.rows.items()}
+            pos = [r["position_x"], r["position_y"]]
+            out.append({"curve_id": r["curve_id"], "source": r["source"],
+                        "status": r["status"],
+                        "values": {k: r[k] for k in vkeys},
+                        "uncertainties": {k: r[f"{k}_sd"] for k in vkeys},
+                        "units": {k: self.units[k] for k in vkeys},
+                        "quality": {"score": r["quality_score"],
+                                    "flags": [] if r["flags"] == "none"
+                                    else r["flags"].split(";")},
+                        "n_points": int(r["n_points"]),
+                        "position_m": pos if np.all(np.isfinite(pos)) else None,
+                        "fit_range_m": [r["fit_range_lo"], r["fit_range_hi"]]})
+        return out
 
     def to_dict(self) -> dict:
-        return {"curves": [c.to_dict() for c in self.curves], "summary": self.summary()}
+        """The summary, and every curve while there are at most
+        ``MAX_JSON_CURVES`` (beyond, the curves are in ``curves.csv`` alone)."""
+        out = {"summary": self.summary()}
+        if self.n_curves <= MAX_JSON_CURVES:
+            out["curves"] = to_jsonable(self.curve_dicts())
+        return out
 
     def columns(self) -> dict:
-        """One row per curve (curves.csv; units in :meth:`column_units`): words for
-        source, status and flags."""
-        units = self.curves[0].units if self.curves else {}
-        cols = {"source": np.array([c.source for c in self.curves], dtype=object),
-                "status": np.array([c.status for c in self.curves], dtype=object)}
-        for k in units:
-            cols[k] = np.array([_num(c.values.get(k)) for c in self.curves])
-            cols[f"{k}_sd"] = np.array([_num(c.uncertainties.get(k)) for c in self.curves])
-        cols["quality_score"] = np.array([float(c.quality.get("score", 0.0))
-                                          for c in self.curves])
-        cols["flags"] = np.array([";".join(c.quality.get("flags", [])) or "none"
-                                  for c in self.curves], dtype=object)
-        cols["n_points"] = np.array([int(c.n_points) for c in self.curves])
-        pos = [c.info.get("position_m") for c in self.curves]
-        if any(p is not None for p in pos):
-            cols["position_x"] = np.array([p[0] if p else math.nan for p in pos])
-            cols["position_y"] = np.array([p[1] if p else math.nan for p in pos])
-        return cols
+        """One row per curve (curves.csv; units in :meth:`column_units`)."""
+        return dict(self.rows)
 
     def column_units(self) -> dict:
-        units = self.curves[0].units if self.curves else {}
-        out = {}
-        for k, u in units.items():
-            out[k] = out[f"{k}_sd"] = u
-        out["position_x"] = out["position_y"] = "m"
-        return {k: out.get(k, "") for k in self.columns()}
+        return dict(self.units)
+
+    def identification(self, cid: str, sensor=None, *, data=None) -> Identification:
+        """The :class:`Identification` of one curve, with its fitted points:
+        the one kept, else the curve read again from ``data`` (the batch's
+        ``--data``) and identified with the batch's options (the same
+        result, since a curve's identification depends on it alone)."""
+        for c in self.curves:
+            if c.info.get("curve_id") == cid:
+                return c
+        from .errors import IdentificationError
+        root = data if data is not None else self.extra.get("data")
+        if root is None:
+            raise IdentificationError(f"curve {cid!r}: the batch kept no curves; give data=")
+        name, _, index = cid.rpartition(":")
+        sources = find_sources(root)
+        path = sources.root / name if not sources.single else sources.files[0]
+        run = Run(sensor=sensor, options=self.options, prep=self.extra.get("prep", {}))
+        job = _Job(path=str(path), name=name, input_hash="")
+        for row, ident in _one_file(job, run):
+            if row["curve_id"] == cid:
+                return ident
+        raise IdentificationError(f"curve {cid!r} is not in {name}")
 
     def plot(self, **options):
         from ..plotting.characterization import plot_batch_histogram
         return plot_batch_histogram(self)
 
     def has_map(self) -> bool:
-        return sum(c.info.get("position_m") is not None for c in self.ok()) >= 2
+        _, mask = self.positions()
+        return int((mask & self.ok_mask()).sum()) >= 2
 
 
-def _num(v):
-    return math.nan if v is None else float(v)
+def _sort_key(cid: str):
+    name, _, index = cid.rpartition(":")
+    return name, int(index) if index.isdigit() else 0
 
 
-def identify_many(path, sensor, options: FitOptions, *, units=None, force_estimate="auto",
-                  base_sign="auto", force_sign: int = 1, spring_constant=None,
-                  workers: int | None = None, show_progress: bool = True) -> BatchResult:
-    """Identify every curve under ``path`` (a folder, or one file of many curves).
+def _stack(rows: list[dict], units: dict) -> dict:
+    out = {}
+    for n in units:
+        vals = [r[n] for r in rows]
+        kind = object if n in ("curve_id", "file", "source", "status", "flags",
+                               "input_hash") else (int if n in ("curve_index", "n_points")
+                                                   else float)
+        out[n] = np.array(vals, dtype=kind)
+    return out
+
+
+def _jobs(sources: Sources, settings_hash: str, done: dict) -> tuple[list, dict]:
+    """(jobs of the files still to do, file -> input hash of every file)."""
+    jobs, hashes = [], {}
+    for p in sources.files:
+        name = sources.name(p)
+        try:
+            h = f"{settings_hash}-{fingerprint(p)}"
+        except OSError:  # vanished or unreadable: its reader says so in its row
+            h = f"{settings_hash}-unreadable"
+        hashes[name] = h
+        if done.get(name) != h:
+            jobs.append(_Job(path=str(p), name=name, input_hash=h))
+    return jobs, hashes
+
+
+def _done_files(results, resume: bool) -> dict:
+    """file -> input hash of the files a results file already holds."""
+    if results is None or not resume or not Path(results).is_file():
+        return {}
+    cols, _ = read_results(results)
+    return dict(zip(cols["file"], cols["input_hash"]))
+
+
+def _stream(tasks, run: Run, workers: int, scheduler):
+    if scheduler is not None:
+        return _dask(tasks, run, scheduler)
+    if workers <= 1:
+        return _serial(tasks, run)
+    return _local_pool(tasks, run, workers)
+
+
+def identify_many(path, sensor, options: FitOptions, *, units=None, columns=None,
+                  force_estimate="auto", base_sign="auto", force_sign: int = 1,
+                  spring_constant=None, workers: int | None = None, scheduler=None,
+                  results=None, resume: bool = False, keep_curves: bool | None = None,
+                  show_progress: bool = True) -> BatchResult:
+    """Identify every curve under ``path`` (a folder, a glob pattern, or one
+    file of many curves; module docstring).
 
     Parameters
     ----------
+    units, columns : str or dict, optional
+        Units and names of the record columns (:func:`.records.read_curves`).
     workers : int, optional
         Processes to share the files among (default: the CPUs available;
-        one for fewer than 8 files).
+        one for fewer than 8 files). Ignored with ``scheduler``.
+    scheduler : str or distributed.Client, optional
+        Run on this Dask cluster (:func:`piezocantilever.cluster.dask_client`).
+    results : path-like, optional
+        Append each file's rows to this results file as it finishes
+        (:mod:`.results_file`); the batch is then read back from it.
+    resume : bool
+        Keep the rows ``results`` already holds for files unchanged (same
+        size and modification time) under the same options; do the rest.
+    keep_curves : bool, optional
+        Keep every curve's :class:`Identification` (its fitted points) in
+        memory; default: when there is no results file.
     show_progress : bool
-        A progress bar on stderr (silent off a terminal).
+        A progress bar on stderr, curves per second and the time left.
     """
-    files = list_sources(path)
-    prep = {"units": units, "force_estimate": force_estimate, "base_sign": base_sign,
-            "force_sign": force_sign, "spring_constant": spring_constant}
-    from ..progress import progress
-    if workers is None:
-        from ..cluster import usable_cores
-        workers = usable_cores()
-    if len(files) < _PARALLEL_MIN_FILES:
-        workers = 1
-    results: list = []
-    if workers <= 1:
-        for p in (progress(files, total=len(files), desc="characterize") if show_progress
-                  else files):
-            results.extend(_one_file(p, sensor, options, prep))
-    else:
-        # small chunks: the last ones leave a worker idle for less time
-        n_chunks = min(len(files), workers * 16)
-        chunks = [files[i::n_chunks] for i in range(n_chunks)]
-        order = {p: i for i, p in enumerate(files)}
-        by_file: dict = {}
-        with concurrent.futures.ProcessPoolExecutor(max_workers=workers) as ex:
-            futs = {ex.submit(_chunk, (c, sensor, options, prep)): c for c in chunks}
-            done = concurrent.futures.as_completed(futs)
-            done_iter = progress(done, total=len(futs), desc="characterize") \
-                if show_progress else done
-            for fut in done_iter:
-                c = futs[fut]
-                for p, res in zip(c, fut.result()):
-                    by_file[order[p]] = res
-        for i in range(len(files)):
-            results.extend(by_file[i])
-    return BatchResult(curves=results, options=options,
-                       extra={"n_files": len(files), "workers": workers})
+    sources = find_sources(path)
+    prep = {"units": units, "columns": columns, "force_estimate": force_estimate,
+            "base_sign": base_sign, "force_sign": force_sign,
+            "spring_constant": spring_constant}
+    from dataclasses import asdict
+    settings_hash = options_hash({"options": asdict(options), "prep": prep})
+    keep = (results is None) if keep_curves is None else bool(keep_curves)
+    run = Run(sensor=sensor, options=options, prep=prep, keep=keep)
+    jobs, hashes = _jobs(sources, settings_hash, _done_files(results, resume))
+    if scheduler is None:
+        if workers is None:
+            from ..cluster import usable_cores
+            workers = usable_cores()
+        workers = 1 if len(jobs) < _PARALLEL_MIN_FILES else max(1, int(workers))
+    order = {sources.name(p): i for i, p in enumerate(sources.files)}
+    extra = {"n_files": len(sources.files), "workers": workers if scheduler is None else "dask",
+             "resumed_files": len(sources.files) - len(jobs), "data": str(path), "prep": prep}
+    units_row = row_units(_value_units(options))
+    kept, rows = [], []
+    writer = ResultsWriter(results, units_row, append=resume) if results is not None else None
+    try:
+        with _Progress(len(jobs), show_progress) as bar:
+            for task_rows in _stream(_tasks(jobs, workers or 1), run, workers or 1, scheduler):
+                for file_rows in task_rows:
+                    if writer is not None:
+                        writer.write_many([r for r, _ in file_rows])
+                    else:
+                        rows.extend(r for r, _ in file_rows)
+                    kept.extend(i for _, i in file_rows if i is not None)
+                    bar.file_done(len(file_rows))
+    finally:
+        if writer is not None:
+            writer.close()
+    rank = lambda cid: (order.get(cid.rpartition(":")[0], -1), _sort_key(cid)[1])  # noqa: E731
+    kept.sort(key=lambda c: rank(c.info["curve_id"]))
+    if writer is not None:
+        res = BatchResult.from_results(results, options=options, keep=hashes,
+                                       order=order)
+        return BatchResult(curves=kept, options=options, extra=extra, rows=res.rows,
+                           units=res.units)
+    rows.sort(key=lambda r: rank(r["curve_id"]))
+    return BatchResult(curves=kept, options=options, extra=extra, rows=_stack(rows, units_row),
+                       units=units_row)
+
+
+class _Progress:
+    """A bar over curves (the total estimated from the curves per file so far)."""
+
+    def __init__(self, n_files: int, show: bool) -> None:
+        self.n_files, self.files, self.curves, self.show = n_files, 0, 0, show
+        self.bar = None
+
+    def __enter__(self):
+        if self.show:
+            from ..progress import progress
+            self.bar = progress(total=self.n_files, desc="characterize", unit="curve")
+        return self
+
+    def file_done(self, n_curves: int) -> None:
+        self.files += 1
+        self.curves += n_curves
+        if self.bar is not None:
+            self.bar.total = max(self.curves, round(self.curves / self.files * self.n_files))
+            self.bar.update(n_curves)
+
+    def __exit__(self, *exc):
+        if self.bar is not None:
+            self.bar.close()

@@ -44,6 +44,7 @@ is refused, unless ``force_sign`` = -1 says so.
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -67,6 +68,8 @@ SCHEMA = Schema("force-curve", (
     Column("segment", None, required=False, description="approach, dwell or retract"),
     Column("voltage_measured", "V", required=False, description="loop record"),
     Column("base_measured", "m", required=False, description="loop record"),
+    Column("position_x", "m", required=False, description="grid position x (constant)"),
+    Column("position_y", "m", required=False, description="grid position y (constant)"),
 ), one_of=(("voltage", "force", "voltage_measured"), ("base_position", "base_measured")))
 CURVE_SUFFIXES = (".csv", ".h5", ".hdf5", ".npy")
 # formats afmformats reads (it names them itself; a folder scan takes these)
@@ -157,7 +160,56 @@ def _raw_from_table(table, source: str) -> RawCurve:
             attrs["spring_constant"] = float(a[key])
     if "position_x" in a and "position_y" in a:
         attrs["position"] = (float(a["position_x"]), float(a["position_y"]))
-    return RawCurve(source=source, columns=dict(table.columns), attrs=attrs)
+    cols = dict(table.columns)
+    pos = _position_columns(cols, source)
+    if pos is not None:
+        attrs["position"] = pos
+    return RawCurve(source=source, columns=cols, attrs=attrs)
+
+
+def _position_columns(cols: dict, source: str) -> tuple | None:
+    """The grid position of a record given as two constant columns
+    ``position_x_m``, ``position_y_m`` (removed from ``cols``)."""
+    if "position_x" not in cols and "position_y" not in cols:
+        return None
+    if "position_x" not in cols or "position_y" not in cols:
+        raise InputError(f"{source}: a grid position needs both columns position_x_m and "
+                         "position_y_m; the record has one of them")
+    xy = []
+    for name in ("position_x", "position_y"):
+        v = cols.pop(name)
+        if v.size and not (np.all(np.isfinite(v)) and np.all(v == v[0])):
+            raise InputError(f"{source}: column {name!r} must hold one grid position, the same "
+                             f"finite value on every row (a record is taken at one point)")
+        xy.append(float(v[0]) if v.size else math.nan)
+    return tuple(xy)
+
+
+def _afm_errors() -> tuple:
+    """What afmformats and the libraries under it raise on a file it cannot
+    read: its own errors derive from BaseException, not Exception."""
+    import struct
+    import zipfile
+    import zlib
+
+    import afmformats.errors as ae
+    return (ae.AFMFileFormatError, ae.MissingMetaDataError, OSError, ValueError, KeyError,
+            IndexError, TypeError, AttributeError, EOFError, UnicodeError, zlib.error,
+            zipfile.BadZipFile, struct.error)
+
+
+@contextmanager
+def _quiet(logger_name: str):
+    """Keep a library's logged tracebacks off stderr (the error is reported
+    as one line instead)."""
+    import logging
+    log = logging.getLogger(logger_name)
+    old = log.propagate, log.disabled
+    log.propagate, log.disabled = False, True
+    try:
+        yield
+    finally:
+        log.propagate, log.disabled = old
 
 
 def _read_afm(path: Path) -> list[RawCurve]:
@@ -168,35 +220,48 @@ def _read_afm(path: Path) -> list[RawCurve]:
         raise MissingDependencyError(f"{path.name}: reading AFM force-curve formats needs the "
                                      f"optional afmformats package (pip install "
                                      f"'piezocantilever[afm]')") from None
+    if path.stat().st_size == 0:
+        raise InputError(f"{path.name} is empty")
     try:
-        group = afmformats.load_data(path)
-    except Exception as exc:  # the reader raises its own error classes
+        with _quiet("afmformats"):
+            group = afmformats.load_data(path)
+            return [_afm_curve(path, d, i, len(group)) for i, d in enumerate(group)]
+    except _afm_errors() as exc:
         raise InputError(f"{path.name}: afmformats cannot read it "
-                         f"({type(exc).__name__}: {exc})") from None
-    out = []
-    for i, d in enumerate(group):
-        md = d.metadata
-        cols = {"force": np.asarray(d["force"], float),
-                # heights decrease toward the sample: the advance is -height
-                "base_position": -np.asarray(d["height (measured)"], float)}
-        if "time" in d.columns:
-            cols["time"] = np.asarray(d["time"], float)
-        seg = np.asarray(d["segment"])
-        cols["segment"] = np.where(seg == 0, "approach", "retract").astype(object)
-        attrs = {}
-        k = md.get("spring constant")
-        if k is not None and math.isfinite(float(k)):
-            attrs["spring_constant"] = float(k)
-        if "position x" in md and "position y" in md:
-            attrs["position"] = (float(md["position x"]), float(md["position y"]))
-        if "grid index x" in md:
-            attrs["grid_index"] = (int(md["grid index x"]), int(md["grid index y"]))
-        name = path.name if len(group) == 1 else f"{path.name}:{i}"
-        out.append(RawCurve(source=name, columns=cols, attrs=attrs))
-    return out
+                         f"({type(exc).__name__}: {_one_line(exc)})") from None
 
 
-def read_curves(path, *, units=None) -> list[RawCurve]:
+def _one_line(exc) -> str:
+    text = " ".join(str(exc).split())
+    return text[:200] + ("..." if len(text) > 200 else "")
+
+
+def _afm_curve(path: Path, d, i: int, n: int) -> RawCurve:
+    md = d.metadata
+    missing = [c for c in ("force", "height (measured)", "segment") if c not in d.columns]
+    if missing:
+        raise InputError(f"{path.name}: curve {i} has no {', '.join(missing)} data "
+                         f"(it has {', '.join(d.columns)})")
+    cols = {"force": np.asarray(d["force"], float),
+            # heights decrease toward the sample: the advance is -height
+            "base_position": -np.asarray(d["height (measured)"], float)}
+    if "time" in d.columns:
+        cols["time"] = np.asarray(d["time"], float)
+    seg = np.asarray(d["segment"])
+    cols["segment"] = np.where(seg == 0, "approach", "retract").astype(object)
+    attrs = {}
+    k = md.get("spring constant")
+    if k is not None and math.isfinite(float(k)):
+        attrs["spring_constant"] = float(k)
+    if "position x" in md and "position y" in md:
+        attrs["position"] = (float(md["position x"]), float(md["position y"]))
+    if "grid index x" in md:
+        attrs["grid_index"] = (int(md["grid index x"]), int(md["grid index y"]))
+    name = path.name if n == 1 else f"{path.name}:{i}"
+    return RawCurve(source=name, columns=cols, attrs=attrs)
+
+
+def read_curves(path, *, units=None, columns=None) -> list[RawCurve]:
     """Every curve in one file (module docstring), columns in SI.
 
     Parameters
@@ -205,21 +270,40 @@ def read_curves(path, *, units=None) -> list[RawCurve]:
     units : str or dict, optional
         Units of columns whose header does not carry one,
         ``"voltage=mV,base_position=nm"``.
+    columns : str or dict, optional
+        Which header holds which column, with its unit if the header has
+        none: ``"time=t,base_position=z [nm],voltage=deflection signal [mV]"``
+        (:func:`piezocantilever.io.parse_columns_option`).
     """
     p = Path(path)
     if not p.is_file():
         raise InputError(f"data file {str(p)!r} does not exist")
     suffix = p.suffix.lower()
-    if suffix in AFM_SUFFIXES or suffix in (".zip", ".txt"):
+    if suffix in AFM_SUFFIXES or suffix == ".zip":
         return _read_afm(p)
+    if suffix == ".txt":
+        return _read_text_record(p, units, columns)
     if suffix not in CURVE_SUFFIXES:
         raise InputError(f"{p.name}: unknown record type {suffix!r}; expected "
                          f"{list(CURVE_SUFFIXES)} or an AFM format afmformats reads")
     groups = read_groups(p)
     if groups:
-        return [_raw_from_table(read_table(p, SCHEMA, units=units, group=g), f"{p.name}:{g}")
-                for g in groups]
-    return [_raw_from_table(read_table(p, SCHEMA, units=units), p.name)]
+        return [_raw_from_table(read_table(p, SCHEMA, units=units, columns=columns, group=g),
+                                f"{p.name}:{g}") for g in groups]
+    return [_raw_from_table(read_table(p, SCHEMA, units=units, columns=columns), p.name)]
+
+
+def _read_text_record(p: Path, units, columns) -> list[RawCurve]:
+    """A ``.txt`` record: comma-separated columns, else an AFM text export
+    that afmformats reads; refused with the first reader's reason."""
+    try:
+        return [_raw_from_table(read_table(p, SCHEMA, units=units, columns=columns), p.name)]
+    except InputError as first:
+        try:
+            return _read_afm(p)
+        except InputError:
+            raise InputError(f"{first} (nor is it an AFM text export that afmformats "
+                             "reads)") from None
 
 
 # ---------------------------------------------------------------------------

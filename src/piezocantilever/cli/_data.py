@@ -26,7 +26,18 @@ from ..estimation.recorded import RECORDING
 from ..limits import check_memory
 
 __all__ = ["RECORDING", "read_recording", "read_signal", "read_trajectory",
-           "data_inputs"]
+           "data_inputs", "add_columns_argument"]
+
+
+def add_columns_argument(p) -> None:
+    """``--columns NAME=HEADER,...``: the one flag by which every command that
+    reads records is told which file column holds which of its columns
+    (:func:`piezocantilever.io.parse_columns_option`; docs/data-columns.md)."""
+    p.add_argument("--columns", default=None, metavar="NAME=HEADER,...",
+                   help="which file column holds which record column, with its unit where "
+                        "the header has none: e.g. \"time=t [ms],base_position=z [nm],"
+                        "voltage=deflection signal [mV]\", or a TOML file with a [columns] "
+                        "table (docs/data-columns.md)")
 
 
 _BYTES_PER_VALUE = 8 * 6  # an input column as read, checked and estimated from (bytes)

@@ -21,6 +21,7 @@ import math
 import sys
 from pathlib import Path
 
+from ._data import add_columns_argument
 from .common import add_config_argument, config_dict, load_sensor, quantity, save_plot
 from .loop import TABLE_SUFFIXES, add_loop_arguments, csv_columns, loop_setup
 
@@ -90,6 +91,19 @@ def register(sub) -> None:
                         "else the sensor's)")
     p.add_argument("--units", default=None, metavar="COL=UNIT,...",
                    help="units of record columns if not SI, e.g. voltage=mV,base_position=nm")
+    add_columns_argument(p)
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="processes on this machine for a folder (default: the CPUs available)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run a folder's curves on the Dask cluster at ADDRESS "
+                        "(tcp://host:8786; needs piezocantilever[dask])")
+    p.add_argument("--resume", action="store_true",
+                   help="continue a folder run that stopped: keep the curves OUT/"
+                        "curves.partial.csv (or curves.csv) holds for unchanged files and "
+                        "options, do the rest")
+    p.add_argument("--summarize-only", action="store_true",
+                   help="rebuild summary.json and the figures from OUT's results file, "
+                        "identifying nothing")
     p.add_argument("--protocol", default="staircase:0:500e-9:10", metavar="SPEC",
                    help="simulated probing: force protocol, a signal spec or a file (.csv, "
                         ".h5, .npy) with time and force columns (default "
@@ -150,54 +164,110 @@ def _print_identification(ident) -> None:
 def run(args) -> int:
     if args.data is None:
         return _simulated(args)
-    from ..characterization import (identify_curve, identify_many, list_sources, prepare_curve,
-                                    read_curves)
-    from ..io import Outputs, document, dumps
+    from ..characterization import find_sources, refuse_out_inside
+    from ..io import Outputs
     opts = _options(args)
     sensor = _sensor_or_none(args)
-    files = list_sources(args.data)
-    outs = Outputs(inputs=files)
+    sources = find_sources(args.data)
+    refuse_out_inside(sources, args.out)
+    outs = Outputs(inputs=sources.files)
     folder = outs.folder(args.out, flag="--out")
-    prep = dict(units=args.units, force_estimate=args.force_estimate,
+    prep = dict(units=args.units, columns=args.columns, force_estimate=args.force_estimate,
                 base_sign="auto" if args.base_sign == "auto" else int(args.base_sign),
                 force_sign=int(args.force_sign), spring_constant=args.spring_constant)
     config = _config(args, sensor, _data_settings(args, opts))
-    single = len(files) == 1 and not Path(args.data).is_dir()
-    raws = read_curves(files[0], units=args.units) if single else None
-    if single and len(raws) == 1:
-        curve = prepare_curve(raws[0], sensor, force_estimate=prep["force_estimate"],
-                              base_sign=prep["base_sign"], force_sign=prep["force_sign"],
-                              spring_constant=prep["spring_constant"])
-        ident = identify_curve(curve, opts, raise_on_failure=True)
-        doc = document(dict(ident.to_dict(), source=files[0].name), config=config)
-        from ..plotting.characterization import plot_identification
-        with outs.transaction() as tx:
-            tx.write_csv(folder / "fit.csv", ident.columns(), ident.column_units())
-            tx.write_json(folder / "identification.json", doc)
-            save_plot(tx, folder / "force_indentation.png", plot_identification(ident))
-        if args.json:
-            sys.stdout.write(dumps(doc) + "\n")
-        else:
-            _print_identification(ident)
-        return 0
-    res = identify_many(args.data, sensor, opts, show_progress=not args.json, **prep)
-    doc = document(res.to_dict(), config=config)
+    if sources.single and not (args.resume or args.summarize_only):
+        from ..characterization import read_curves
+        raws = read_curves(sources.files[0], units=args.units, columns=args.columns)
+        if len(raws) == 1:
+            return _one_curve(args, raws[0], sensor, opts, prep, outs, folder, config)
+    return _batch(args, sensor, opts, prep, outs, folder, config)
+
+
+def _one_curve(args, raw, sensor, opts, prep, outs, folder, config) -> int:
+    from ..characterization import identify_curve, prepare_curve
+    from ..io import document, dumps
+    from ..plotting.characterization import plot_identification
+    curve = prepare_curve(raw, sensor, force_estimate=prep["force_estimate"],
+                          base_sign=prep["base_sign"], force_sign=prep["force_sign"],
+                          spring_constant=prep["spring_constant"])
+    ident = identify_curve(curve, opts, raise_on_failure=True)
+    doc = document(dict(ident.to_dict(), source=Path(args.data).name), config=config)
+    with outs.transaction() as tx:
+        tx.write_csv(folder / "fit.csv", ident.columns(), ident.column_units())
+        tx.write_json(folder / "identification.json", doc)
+        save_plot(tx, folder / "force_indentation.png", plot_identification(ident))
+    if args.json:
+        sys.stdout.write(dumps(doc) + "\n")
+    else:
+        _print_identification(ident)
+        _print_wrote(folder, ["fit.csv", "identification.json", "force_indentation.png"])
+    return 0
+
+
+JOURNAL = "curves.partial.csv"  # the results file of a run in progress
+
+
+def _batch(args, sensor, opts, prep, outs, folder, config) -> int:
+    """A folder run: rows streamed to OUT/curves.partial.csv as files finish,
+    then curves.csv, summary.json and the figures written together from it
+    (docs/howto/characterize.md, "Large batches")."""
+    from ..characterization import BatchResult, identify_many
+    from ..errors import InputError
+    folder_path = Path(folder)
+    journal = folder_path / JOURNAL
+    if args.summarize_only:
+        src = journal if journal.is_file() else folder_path / "curves.csv"
+        if not src.is_file():
+            raise InputError(f"--summarize-only: {args.out} holds no results file "
+                             f"({JOURNAL} or curves.csv) to summarize")
+        res = BatchResult.from_results(src, options=opts)
+    else:
+        folder_path.mkdir(parents=True, exist_ok=True)
+        if args.resume and not journal.is_file() and (folder_path / "curves.csv").is_file():
+            import shutil
+            shutil.copyfile(folder_path / "curves.csv", journal)
+        res = identify_many(args.data, sensor, opts, show_progress=not args.json,
+                            workers=args.workers, scheduler=args.scheduler, results=journal,
+                            resume=args.resume, **prep)
+    names = _write_batch(res, outs, folder, config)
+    if not args.summarize_only:
+        journal.unlink(missing_ok=True)  # its rows are now curves.csv
+    _report_batch(args, res, config, folder, names)
+    return 0
+
+
+def _write_batch(res, outs, folder, config) -> list[str]:
+    from ..io import document
     from ..plotting.characterization import plot_batch_histogram, plot_batch_map
+    doc = document(res.to_dict(), config=config)
+    names = ["curves.csv", "summary.json", "modulus_histogram.png"]
     with outs.transaction() as tx:
         tx.write_csv(folder / "curves.csv", res.columns(), res.column_units())
         tx.write_json(folder / "summary.json", doc)
         save_plot(tx, folder / "modulus_histogram.png", plot_batch_histogram(res))
         if res.has_map():
             save_plot(tx, folder / "modulus_map.png", plot_batch_map(res))
+            names.append("modulus_map.png")
+    return names
+
+
+def _report_batch(args, res, config, folder, names) -> None:
+    from ..io import document, dumps
     if args.json:
-        sys.stdout.write(dumps(doc) + "\n")
-    else:
-        s = doc["summary"]
-        st = s.get("statistics") or {}
-        print(f"{s['n_ok']} of {s['n_curves']} curves identified; {s['quantity']} median "
-              f"{st.get('median') if st.get('median') is not None else float('nan'):.4g} "
-              f"{s.get('unit') or ''}")
-    return 0
+        sys.stdout.write(dumps(document(res.to_dict(), config=config)) + "\n")
+        return
+    s = res.summary()
+    st = s.get("statistics") or {}
+    med = st.get("median") if st.get("median") is not None else float("nan")
+    print(f"{s['n_ok']} of {s['n_curves']} curves identified ({s['n_flagged']} flagged, "
+          f"{s['n_failed']} failed); {s['quantity']} median {med:.4g} {s.get('unit') or ''}")
+    _print_wrote(folder, names)
+
+
+def _print_wrote(folder, names) -> None:
+    for n in names:
+        print(f"wrote {Path(folder) / n}")
 
 
 def _protocol(args):

@@ -50,11 +50,12 @@ from ..errors import InputError, UnitError
 from .naming import key, unit_suffix
 
 __all__ = ["Column", "Schema", "Table", "read_table", "read_groups", "parse_units_option",
-           "check_uniform_time", "write_csv", "to_frame", "MAX_INPUT_BYTES", "FORMATS"]
+           "parse_columns_option", "data_rows", "check_uniform_time", "write_csv", "to_frame", "MAX_INPUT_BYTES", "FORMATS"]
 
 MAX_INPUT_BYTES = 2 * 2 ** 30  # a CSV larger than this is refused (use .h5 or .npy)
 FORMATS = {".csv": "csv", ".txt": "csv", ".h5": "hdf5", ".hdf5": "hdf5", ".npy": "npy"}
 _HEADER = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:\[(.*)\])?\s*$")
+_BRACKET = re.compile(r"\s*\[[^\[\]]*\]\s*$")  # a header's trailing "[unit]"
 
 
 @dataclass(frozen=True)
@@ -164,42 +165,117 @@ class Table:
                              f"cells in the columns {', '.join(names)}")
 
 
-def _rows(idx: np.ndarray, limit: int = 10) -> str:
+def data_rows(idx, limit: int = 10) -> str:
+    """``"data rows 3, 7, 9 ... (12 in all)"`` for 0-based row indices (the
+    rows as a spreadsheet counts them under its header)."""
     idx = np.asarray(idx, dtype=int)
     word = "data row" if idx.size == 1 else "data rows"
     s = ", ".join(str(int(i) + 1) for i in idx[:limit])
     return f"{word} {s}" + (f" ... ({idx.size} in all)" if idx.size > limit else "")
 
 
+_rows = data_rows
+
+
 def parse_units_option(text: str | Mapping | None, *, flag: str = "--units") -> dict[str, str]:
     """``"voltage=mV,base_position=nm"`` -> ``{"voltage": "mV", "base_position": "nm"}``."""
+    return _pairs(text, flag=flag, example="voltage=mV", what="COLUMN=UNIT")
+
+
+def _pairs(text, *, flag: str, example: str, what: str) -> dict[str, str]:
+    """``NAME=VALUE,...`` (or a mapping) as a dict, each name once."""
     if not text:
         return {}
     if isinstance(text, Mapping):
-        return {str(k): str(v) for k, v in text.items()}
+        return {str(k).strip(): str(v).strip() for k, v in text.items()}
     if len(text) > 2000:
         raise UnitError(f"{flag}: the value is longer than 2000 characters")
     out: dict[str, str] = {}
     for item in text.split(","):
         if not item.strip():
             continue
-        name, sep, unit = item.partition("=")
-        name, unit = name.strip(), unit.strip()
-        if not sep or not name or not unit:
-            raise UnitError(f"{flag} item {item.strip()[:60]!r} must read COLUMN=UNIT, e.g. "
-                            "voltage=mV")
+        name, sep, value = item.partition("=")
+        name, value = name.strip(), value.strip()
+        if not sep or not name or not value:
+            raise UnitError(f"{flag} item {item.strip()[:60]!r} must read {what}, e.g. "
+                            f"{example}")
         if name in out:
-            raise UnitError(f"{flag} gives the unit of {name!r} twice")
-        out[name] = unit
+            raise UnitError(f"{flag} names {name!r} twice")
+        out[name] = value
     return out
+
+
+def parse_columns_option(spec, schema: Schema | None = None, *,
+                         flag: str = "--columns") -> dict[str, tuple[str, str | None]]:
+    """Which file column holds which schema column, and its unit.
+
+    ``spec`` reads ``NAME=HEADER,...`` (or is a mapping, or the path of a
+    TOML file whose ``[columns]`` table maps NAME = "HEADER"): NAME is a
+    column the command reads (``time``, ``voltage``, ``base_position``...),
+    HEADER the file's column as written. The unit is the header's own
+    (``voltage=deflection signal [mV]``, where the file's header reads
+    ``deflection signal [mV]``), or given after the header in brackets when
+    the file's header has none (``base_position=z [nm]`` for a header
+    ``z``). Returns NAME -> (HEADER, unit or None).
+    """
+    if isinstance(spec, (str, os.PathLike)) and str(spec).lower().endswith(".toml"):
+        spec = _columns_table(Path(spec), flag)
+    pairs = _pairs(spec, flag=flag, example="voltage=deflection signal [mV]",
+                   what="NAME=HEADER")
+    if schema is not None:
+        unknown = [n for n in pairs if n not in schema.names]
+        if unknown:
+            raise InputError(f"{flag} names {', '.join(map(repr, unknown))}, which "
+                             f"{schema.name} files do not have; the columns are "
+                             f"{schema.describe()}")
+    out, seen = {}, {}
+    for name, header in pairs.items():
+        if header in seen:
+            raise InputError(f"{flag} gives the file column {header!r} to both "
+                             f"{seen[header]!r} and {name!r}")
+        seen[header] = name
+        m = re.match(r"^(.*?)\s*\[([^\[\]]*)\]\s*$", header)
+        out[name] = (header, None) if m is None else (header, m.group(2).strip())
+    return out
+
+
+def _columns_table(path: Path, flag: str) -> dict:
+    import tomllib
+    try:
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise InputError(f"{flag} {os.fspath(path)}: cannot be read as TOML ({exc})") from None
+    table = doc.get("columns")
+    if not isinstance(table, dict) or not all(isinstance(v, str) for v in table.values()):
+        raise InputError(f"{flag} {os.fspath(path)}: needs a [columns] table of NAME = "
+                         "\"HEADER\" entries, e.g. voltage = \"deflection signal [mV]\"")
+    return table
 
 
 def _display(path) -> str:
     return os.fspath(path)
 
 
+@dataclass
+class _Raw:
+    """Columns as a file holds them, keyed by the schema's names.
+
+    ``units``: the unit the file states for a column (header, dataset
+    attribute or sidecar); ``stated``: the columns whose unit the file
+    states in its header (a ``--units`` for them is a conflict); ``have``:
+    the file's columns as written, for messages.
+    """
+
+    columns: dict
+    units: dict
+    stated: set
+    have: list
+    attrs: dict
+    other: list
+
+
 def read_table(path, schema: Schema, *, units: str | Mapping | None = None,
-               group: str | None = None, flag: str = "--units") -> Table:
+               columns=None, group: str | None = None, flag: str = "--units") -> Table:
     """Read ``path`` (CSV, HDF5 or npy) into the columns of ``schema``, in SI units.
 
     Parameters
@@ -209,6 +285,8 @@ def read_table(path, schema: Schema, *, units: str | Mapping | None = None,
     units : str or mapping, optional
         Units of bare-named columns, ``"voltage=mV,base_position=nm"``; a
         name the schema does not read, or the file does not hold, is refused.
+    columns : str, mapping or path, optional
+        Which file column holds which schema column (:func:`parse_columns_option`).
     group : str, optional
         For HDF5: the group holding the record.
     """
@@ -221,15 +299,16 @@ def read_table(path, schema: Schema, *, units: str | Mapping | None = None,
     if unknown:
         raise InputError(f"{flag} names {', '.join(map(repr, unknown))}, which "
                          f"{schema.name} files do not have; the columns are {schema.describe()}")
+    mapping = parse_columns_option(columns, schema)
     if fmt == "hdf5":
-        raw, raw_units, attrs = _read_hdf5(p, group, shown)
+        raw = _read_hdf5(p, group, schema, mapping, shown)
     elif fmt == "npy":
-        raw, raw_units, attrs = _read_npy(p, shown)
+        raw = _read_npy(p, schema, mapping, shown)
     else:
         if group is not None:
             raise InputError(f"{shown}: a CSV file has no groups")
-        raw, raw_units, attrs = _read_csv(p, schema, shown)
-    return _assemble(raw, raw_units, attrs, schema, given, shown, flag)
+        raw = _read_csv(p, schema, mapping, shown)
+    return _assemble(raw, schema, given, shown, flag)
 
 
 def read_groups(path) -> list[str]:
@@ -287,120 +366,172 @@ def _read_text(p: Path, shown: str) -> str:
                          " save the file as UTF-8") from None
 
 
-def _read_csv(p: Path, schema: Schema, shown: str):
-    text = _read_text(p, shown)
+# -- CSV: lines -> header -> names -> numbers and labels ------------------------
+def _csv_lines(text: str, shown: str) -> tuple[str, list[str], list[int] | None]:
+    """(header line, data lines, their line numbers or None when they follow
+    the header without gaps), comment and blank lines dropped."""
     lines = text.splitlines()
+    if "#" not in text and all(lines) and lines:
+        return lines[0], lines[1:], None
     body = [(i, ln) for i, ln in enumerate(lines, start=1)
             if ln.strip() and not ln.lstrip().startswith("#")]
     if not body:
         raise InputError(f"{shown} holds no header row and no data")
-    header_line = body[0][1]
-    if ";" in header_line and "," not in header_line:
+    return body[0][1], [ln for _, ln in body[1:]], [i for i, _ in body[1:]]
+
+
+def _csv_header(line: str, shown: str) -> list[str]:
+    if ";" in line and "," not in line:
         raise InputError(f"{shown}: the header is separated by ';'; the project reads "
                          "comma-separated files")
-    header = [h.strip() for h in next(csv.reader([header_line]))]
+    header = [h.strip() for h in next(csv.reader([line]))]
     if any(h == "" for h in header):
-        raise InputError(f"{shown}: the header has an empty column name: {header_line[:80]!r}")
+        raise InputError(f"{shown}: the header has an empty column name: {line[:80]!r}")
     if len(set(header)) != len(header):
         dup = sorted({h for h in header if header.count(h) > 1})
         raise InputError(f"{shown}: duplicate column name(s) {dup} in the header")
-    rows = [ln for _, ln in body[1:]]
-    line_of = [i for i, _ in body[1:]]
-    names, hunits = _header_names(header, schema, shown)
+    return header
+
+
+def _read_csv(p: Path, schema: Schema, mapping: dict, shown: str) -> _Raw:
+    header_line, rows, line_of = _csv_lines(_read_text(p, shown), shown)
+    header = _csv_header(header_line, shown)
+    names, hunits, stated = _header_names(header, schema, mapping, shown)
     wanted = [j for j, n in enumerate(names) if n is not None]
-    labels = {j for j in wanted if schema.column(names[j]).unit is None}
-    raw: dict[str, np.ndarray] = {}
-    if rows:
-        numeric = [j for j in wanted if j not in labels]
-        cells = None
+    labels = [j for j in wanted if schema.column(names[j]).unit is None]
+    numeric = [j for j in wanted if j not in labels]
+    cells = _csv_numbers(rows, len(header), numeric, labels, header, line_of, shown)
+    columns = {names[j]: cells[j] for j in wanted}
+    return _Raw(columns=columns, units=hunits, stated=stated, have=header,
+                attrs={"header": header},
+                other=[h for h, n in zip(header, names) if n is None])
+
+
+def _csv_numbers(rows, width, numeric, labels, header, line_of, shown) -> dict:
+    """Column index -> values: the fast whole-file parse, else the careful
+    row-by-row one that names the first bad cell."""
+    if not rows:
+        return {j: np.zeros(0) for j in numeric + labels}
+    if not labels and '"' not in rows[0]:
         try:
-            arr = np.loadtxt(io.StringIO("\n".join(rows)), delimiter=",", dtype=float,
-                             usecols=numeric, ndmin=2, comments=None, encoding=None) \
-                if numeric else np.zeros((len(rows), 0))
-            if arr.shape[0] != len(rows):
-                raise ValueError("row count")
-            _check_widths(rows, len(header))
-            for k, j in enumerate(numeric):
-                raw[header[j]] = arr[:, k]
+            return _fast_numbers(rows, width, numeric)
         except ValueError:
-            cells = _parse_rows(rows, header, numeric, line_of, shown)
-            for j in numeric:
-                raw[header[j]] = cells[j]
-        if labels:
-            table = list(csv.reader(rows))
-            for r, row in enumerate(table):
-                if len(row) != len(header):
-                    raise InputError(f"{shown}: {_rows([r])} has {len(row)} cells, the header "
-                                     f"has {len(header)}")
-            for j in labels:
-                raw[header[j]] = np.array([row[j].strip() for row in table], dtype=str)
-    else:
-        for j in wanted:
-            raw[header[j]] = np.zeros(0)
-    attrs = {"header": header, "csv_names": names, "header_units": hunits}
-    return raw, None, attrs
+            pass
+    return _parse_rows(rows, header, numeric, labels, line_of, shown)
 
 
-def _check_widths(rows: list[str], width: int) -> None:
-    """ValueError when a row has another number of cells than the header."""
-    if any('"' in r for r in rows):
-        bad = any(len(r) != width for r in csv.reader(rows))
-    else:
-        bad = any(r.count(",") != width - 1 for r in rows)
-    if bad:
+def _fast_numbers(rows: list[str], width: int, numeric: list[int]) -> dict:
+    """All cells of rows of plain numbers, split at once; ValueError for
+    anything else (a quote, an empty cell, a short row, a word)."""
+    if any(r.count(",") != width - 1 for r in rows):
         raise ValueError("width")
+    arr = np.array(",".join(rows).split(","), dtype=float).reshape(len(rows), width)
+    return {j: arr[:, j].copy() for j in numeric}
 
 
-def _parse_rows(rows, header, numeric, line_of, shown):
+def _parse_rows(rows, header, numeric, labels, line_of, shown) -> dict:
     """The careful row-by-row parse, which names the first bad cell."""
     out = {j: np.empty(len(rows)) for j in numeric}
+    text = {j: [] for j in labels}
     for r, row in enumerate(csv.reader(rows)):
         if len(row) != len(header):
-            raise InputError(f"{shown}: {_rows([r])} (line {line_of[r]}) has {len(row)} cells, "
-                             f"the header has {len(header)}")
+            line = f" (line {line_of[r]})" if line_of is not None else ""
+            raise InputError(f"{shown}: {_rows([r])}{line} has {len(row)} cells, the header "
+                             f"has {len(header)}")
         for j in numeric:
-            cell = row[j].strip()
-            if cell == "" or cell.lower() in ("nan", "na", "n/a"):
-                out[j][r] = math.nan
-                continue
-            try:
-                v = float(cell)
-            except ValueError:
-                raise InputError(f"{shown}: {_rows([r])}, column {header[j]!r} holds "
-                                 f"{cell[:40]!r}, which is not a number") from None
-            out[j][r] = v
+            out[j][r] = _cell_number(row[j], r, header[j], shown)
+        for j in labels:
+            text[j].append(row[j].strip())
+    out.update({j: np.array(v, dtype=str) for j, v in text.items()})
     return out
 
 
-def _header_names(header, schema: Schema, shown: str):
-    """Map each header cell to a schema column name (or None), with its unit."""
-    suffixed = {key(c.name, c.unit): c for c in schema.columns if c.unit}
+def _cell_number(cell: str, r: int, name: str, shown: str) -> float:
+    cell = cell.strip()
+    if cell == "" or cell.lower() in ("nan", "na", "n/a"):
+        return math.nan
+    try:
+        return float(cell)
+    except ValueError:
+        raise InputError(f"{shown}: {_rows([r])}, column {name!r} holds {cell[:40]!r}, which "
+                         "is not a number") from None
+
+
+def _header_names(header, schema: Schema, mapping: dict, shown: str):
+    """Map each header cell to a schema column name (or None); the units the
+    header (or ``--columns``) gives, and which of them the header states."""
+    by_header = {h: (n, u) for n, (h, u) in mapping.items()}
     names: list[str | None] = []
     units: dict[str, str] = {}
+    stated: set = set()
     for h in header:
-        if h in schema.names:
-            names.append(h)
-            continue
-        if h in suffixed:
-            c = suffixed[h]
-            names.append(c.name)
-            units[c.name] = c.unit
-            continue
-        m = _HEADER.match(h)
-        if m and m.group(2) is not None and m.group(1) in schema.names:
-            names.append(m.group(1))
-            units[m.group(1)] = m.group(2).strip()
-            continue
-        names.append(None)
+        name, unit, in_file = _header_name(h, schema, by_header)
+        names.append(name)
+        if name is not None and unit is not None:
+            units[name] = unit
+            if in_file:
+                stated.add(name)
+    missing = [f"{n}={h}" for n, (h, _) in mapping.items() if n not in names]
+    if missing:
+        raise InputError(f"{shown}: --columns names {', '.join(missing)}, but the header "
+                         f"has no such column (it has {', '.join(header)})")
     found = [n for n in names if n is not None]
     dup = sorted({n for n in found if found.count(n) > 1})
     if dup:
         raise InputError(f"{shown}: column(s) {dup} appear more than once (under different "
                          "headers)")
-    return names, units
+    return names, units, stated
 
 
-def _read_hdf5(p: Path, group, shown: str):
+def _header_name(h: str, schema: Schema, by_header: dict):
+    """(schema name or None, unit or None, unit stated by the header) of one cell."""
+    if h in by_header:  # mapped as written: its unit, if any, is the header's
+        name, unit = by_header[h]
+        return name, unit, unit is not None
+    for hh, (name, unit) in by_header.items():
+        if unit is not None and _BRACKET.sub("", hh) == h:
+            return name, unit, False  # a bare header, its unit given by --columns
+    mapped = {n for n, _ in by_header.values()}
+    name, unit = _own_name(h, schema)
+    if name in mapped:
+        return None, None, False  # that column is read from the header --columns names
+    return name, unit, unit is not None
+
+
+def _own_name(h: str, schema: Schema):
+    """(schema name, unit) of a header that names a schema column itself."""
+    if h in schema.names:
+        return h, None
+    c = _suffixed(schema).get(h)
+    if c is not None:
+        return c.name, c.unit
+    m = _HEADER.match(h)
+    if m and m.group(2) is not None and m.group(1) in schema.names:
+        return m.group(1), m.group(2).strip()
+    return None, None
+
+
+def _suffixed(schema: Schema) -> dict:
+    return {key(c.name, c.unit): c for c in schema.columns if c.unit}
+
+
+# -- HDF5 and npy ----------------------------------------------------------------
+def _dataset_names(names, schema: Schema, mapping: dict) -> dict:
+    """File column -> (schema name, unit stated by the name or None)."""
+    by_file = {h: (n, u) for n, (h, u) in mapping.items()}
+    out = {}
+    suffixed = _suffixed(schema)
+    for name in names:
+        if name in by_file:
+            out[name] = by_file[name]
+        elif name in schema.names and name not in {n for n, _ in by_file.values()}:
+            out[name] = (name, None)
+        elif name in suffixed:
+            out[name] = (suffixed[name].name, suffixed[name].unit)
+    return out
+
+
+def _read_hdf5(p: Path, group, schema: Schema, mapping: dict, shown: str) -> _Raw:
     import h5py
     try:
         f = h5py.File(p, "r")
@@ -412,25 +543,39 @@ def _read_hdf5(p: Path, group, shown: str):
             if group not in f or not isinstance(f[group], h5py.Group):
                 raise InputError(f"{shown}: the file has no group {group!r}")
             node = f[group]
-        raw, units = {}, {}
-        for name, ds in node.items():
-            if not isinstance(ds, h5py.Dataset) or ds.ndim != 1:
+        datasets = {k: v for k, v in node.items() if isinstance(v, h5py.Dataset) and v.ndim == 1}
+        chosen = _dataset_names(datasets, schema, mapping)
+        columns, units = {}, {}
+        for ds_name, (name, unit) in chosen.items():
+            values, file_unit = _dataset(datasets[ds_name], shown, ds_name)
+            if values is None:
                 continue
-            if ds.dtype.kind in "fiu":
-                raw[name] = np.asarray(ds[...], dtype=float)
-            elif ds.dtype.kind in "SOU":
-                raw[name] = np.asarray(ds.asstr()[...] if ds.dtype.kind != "U" else ds[...],
-                                       dtype=str)
-            else:
-                continue
-            unit = ds.attrs.get("unit")
-            if unit is not None:
-                units[name] = unit.decode() if isinstance(unit, bytes) else str(unit)
+            columns[name] = values
+            if (unit or file_unit) is not None:
+                units[name] = unit or file_unit
         attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in node.attrs.items()}
-    return raw, units, attrs
+    return _Raw(columns=columns, units=units, stated=set(), have=list(datasets), attrs=attrs,
+                other=[k for k in datasets if k not in chosen])
 
 
-def _read_npy(p: Path, shown: str):
+def _dataset(ds, shown: str, name: str):
+    """(values or None for another type, unit attribute) of one dataset."""
+    try:
+        if ds.dtype.kind in "fiu":
+            values = np.asarray(ds[...], dtype=float)
+        elif ds.dtype.kind in "SOU":
+            values = np.asarray(ds.asstr()[...] if ds.dtype.kind != "U" else ds[...], dtype=str)
+        else:
+            return None, None
+    except OSError as exc:  # a corrupt chunk: h5py's filter error names no file
+        raise InputError(f"{shown}: dataset {name!r} cannot be read, the file is damaged "
+                         f"({exc})") from None
+    unit = ds.attrs.get("unit")
+    return values, (unit.decode() if isinstance(unit, bytes) else
+                    None if unit is None else str(unit))
+
+
+def _read_npy(p: Path, schema: Schema, mapping: dict, shown: str) -> _Raw:
     from .outputs import sidecar_path
     try:
         arr = np.load(p, mmap_mode="r", allow_pickle=False)
@@ -439,81 +584,90 @@ def _read_npy(p: Path, shown: str):
     if arr.dtype.names is None or arr.ndim != 1:
         raise InputError(f"{shown}: the .npy file must hold a 1-D structured array with one "
                          "field per column (as `simulate --out x.npy` writes)")
-    meta = {}
-    side = sidecar_path(p)
-    legacy = p.with_suffix(".json")
-    for cand in (side, legacy):
+    meta = _sidecar(sidecar_path(p), p.with_suffix(".json"))
+    file_units = dict(zip(meta.get("outputs") or meta.get("columns") or [],
+                          meta.get("units", [])))
+    fields = [n for n in arr.dtype.names if arr.dtype[n].kind in "fiu"]
+    chosen = _dataset_names(fields, schema, mapping)
+    columns, units = {}, {}
+    for fname, (name, unit) in chosen.items():
+        columns[name] = np.asarray(arr[fname], dtype=float)
+        if (unit or file_units.get(fname)) is not None:
+            units[name] = unit or file_units.get(fname)
+    attrs = {k: v for k, v in meta.items() if k in ("dt", "t0", "model", "n_samples")}
+    return _Raw(columns=columns, units=units, stated=set(), have=list(arr.dtype.names),
+                attrs=attrs, other=[n for n in arr.dtype.names if n not in chosen])
+
+
+def _sidecar(*candidates) -> dict:
+    for cand in candidates:
         if cand.is_file():
             try:
-                meta = json.loads(cand.read_text(encoding="utf-8"))
+                return json.loads(cand.read_text(encoding="utf-8"))
             except (OSError, ValueError) as exc:
                 raise InputError(f"{cand}: the sidecar is not valid JSON ({exc})") from None
-            break
-    raw = {n: np.asarray(arr[n], dtype=float) for n in arr.dtype.names
-           if arr.dtype[n].kind in "fiu"}
-    units = {}
-    names_meta = meta.get("outputs") or meta.get("columns") or []
-    for n, u in zip(names_meta, meta.get("units", [])):
-        units[n] = u
-    attrs = {k: v for k, v in meta.items() if k in ("dt", "t0", "model", "n_samples")}
-    return raw, units, attrs
+    return {}
 
 
-def _assemble(raw, file_units, attrs, schema: Schema, given, shown, flag) -> Table:
-    csv_names = attrs.pop("csv_names", None)
-    header_units = attrs.pop("header_units", {})
-    # raw is keyed by the header (CSV) or dataset name; map to schema names
-    by_name: dict[str, np.ndarray] = {}
-    units_in: dict[str, str] = {}
-    if csv_names is not None:
-        header = attrs["header"]
-        for h, n in zip(header, csv_names):
-            if n is not None and h in raw:
-                by_name[n] = raw[h]
-        units_in = dict(header_units)
-        attrs["other_columns"] = [h for h, n in zip(header, csv_names) if n is None]
-    else:
-        for name in schema.names:
-            c = schema.column(name)
-            if name in raw:
-                by_name[name] = raw[name]
-                if file_units and name in file_units:
-                    units_in[name] = file_units[name]
-            elif c.unit and key(name, c.unit) in raw:
-                by_name[name] = raw[key(name, c.unit)]
-                units_in[name] = c.unit
-        attrs["other_columns"] = [n for n in raw if n not in by_name]
-        if "time" in schema.names and "time" not in by_name and "dt" in attrs and by_name:
-            n = len(next(iter(by_name.values())))
-            by_name["time"] = float(attrs.get("t0", 0.0)) + float(attrs["dt"]) * np.arange(n)
-            units_in["time"] = "s"
-    have = list(attrs.get("header") or list(raw))
-    missing = [c.name for c in schema.columns if c.required and c.name not in by_name]
+# -- from the file's columns to the schema's, in SI --------------------------------
+def _assemble(raw: _Raw, schema: Schema, given: dict, shown: str, flag: str) -> Table:
+    _time_from_attrs(raw, schema)
+    _check_present(raw, schema, shown)
+    _check_given(raw, given, shown, flag)
+    out, units = _to_si(raw, schema, given, shown)
+    n = len(next(iter(out.values()))) if out else 0
+    if n < schema.min_rows:
+        raise InputError(f"{shown}: has {n} data row{'s' if n != 1 else ''}; {schema.name} "
+                         f"files need at least {schema.min_rows}")
+    attrs = dict(raw.attrs, other_columns=raw.other)
+    return Table(columns=out, units=units, source=shown, attrs=attrs)
+
+
+def _time_from_attrs(raw: _Raw, schema: Schema) -> None:
+    """A time column built from ``dt`` and ``t0`` (HDF5, npy)."""
+    if "time" in schema.names and "time" not in raw.columns and "dt" in raw.attrs \
+            and raw.columns:
+        n = len(next(iter(raw.columns.values())))
+        raw.columns["time"] = float(raw.attrs.get("t0", 0.0)) + float(raw.attrs["dt"]) * \
+            np.arange(n)
+        raw.units["time"] = "s"
+
+
+def _check_present(raw: _Raw, schema: Schema, shown: str) -> None:
+    have = ", ".join(map(str, raw.have)) or "none"
+    missing = [c.name for c in schema.columns if c.required and c.name not in raw.columns]
     if missing:
         raise InputError(f"{shown}: missing column(s) {', '.join(missing)}; the file has "
-                         f"{', '.join(map(str, have)) or 'none'} (needed: {schema.describe()})")
+                         f"{have} (needed: {schema.describe()}; a column of another name is "
+                         "mapped with --columns NAME=HEADER)")
     for group_ in schema.one_of:
-        if not any(g in by_name for g in group_):
+        if not any(g in raw.columns for g in group_):
             raise InputError(f"{shown}: needs one of the columns {', '.join(group_)}; the file "
-                             f"has {', '.join(map(str, have))}")
+                             f"has {have} (map another with --columns NAME=HEADER)")
+
+
+def _check_given(raw: _Raw, given: dict, shown: str, flag: str) -> None:
     for name in given:
-        if name not in by_name:
+        if name not in raw.columns:
             raise InputError(f"{flag} names the column {name!r}, which {shown} does not have "
-                             f"(it has {', '.join(map(str, have))})")
-        if name in units_in and (csv_names is not None or name in header_units):
+                             f"(it has {', '.join(map(str, raw.have))})")
+        if name in raw.stated:
             raise InputError(f"{shown}: the unit of column {name!r} is given both in the file "
-                             f"({units_in[name]!r}) and by {flag} ({given[name]!r})")
+                             f"({raw.units[name]!r}) and by {flag} ({given[name]!r})")
+
+
+def _to_si(raw: _Raw, schema: Schema, given: dict, shown: str) -> tuple[dict, dict]:
     from ..units import unit_factor
     out: dict[str, np.ndarray] = {}
     units: dict[str, str] = {}
-    for name, values in by_name.items():
+    for name, values in raw.columns.items():
         c = schema.column(name)
         if c.unit is None:
             out[name] = values
             continue
         if values.dtype.kind not in "fiu":
             raise InputError(f"{shown}: column {name!r} holds text, not numbers")
-        unit = given.get(name, units_in.get(name))
+        unit = given.get(name, raw.units.get(name))
         values = np.asarray(values, dtype=float)
         if unit is not None and unit != c.unit:
             try:
@@ -523,11 +677,7 @@ def _assemble(raw, file_units, attrs, schema: Schema, given, shown, flag) -> Tab
             values = values * factor
         out[name] = values
         units[name] = c.unit
-    n = len(next(iter(out.values()))) if out else 0
-    if n < schema.min_rows:
-        raise InputError(f"{shown}: has {n} data row{'s' if n != 1 else ''}; {schema.name} "
-                         f"files need at least {schema.min_rows}")
-    return Table(columns=out, units=units, source=shown, attrs=attrs)
+    return out, units
 
 
 def check_uniform_time(t: np.ndarray, *, source: str, rtol: float = 1e-3,

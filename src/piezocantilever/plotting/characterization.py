@@ -106,11 +106,8 @@ def plot_identification(ident):
 
 
 def _quantity(batch):
-    key = batch.key
-    ok = batch.ok()
-    vals = np.array([c.values[key] for c in ok], float)
-    unit = ok[0].units.get(key, "") if ok else ""
-    return key, vals, unit, ok
+    key, vals, unit = batch.quantity()
+    return key, vals, unit, batch.ok_mask()
 
 
 def _label(key: str, unit: str, scale_unit: str) -> str:
@@ -137,9 +134,9 @@ def plot_batch_histogram(batch):
     ax.set_xlabel(_label(key, unit, shown))
     ax.set_ylabel(axis_label("curves", None, "-"))
     ax.grid(alpha=0.3)
-    model = batch.options.model if batch.curves else ""
+    model = batch.options.model if batch.options is not None else ""
     med = format_value(float(np.median(vals)), unit) if vals.size else "none"
-    set_caption(fig, f"{vals.size} of {len(batch.curves)} curves identified, "
+    set_caption(fig, f"{vals.size} of {batch.n_curves} curves identified, "
                 f"{key.replace('_', ' ')} median {med}", model=f"{_NAMES.get(model, model)} law")
     return fig
 
@@ -147,8 +144,10 @@ def plot_batch_histogram(batch):
 def plot_batch_map(batch):
     """The main quantity at each curve's grid position (force maps)."""
     key, vals, unit, ok = _quantity(batch)
-    xy = np.array([c.info["position_m"] for c in ok if c.info.get("position_m")], float)
-    v = np.array([c.values[key] for c in ok if c.info.get("position_m")], float)
+    _, placed = batch.positions()
+    shown = placed & ok
+    xy = np.column_stack([batch.rows["position_x"], batch.rows["position_y"]])[shown]
+    v = np.asarray(batch.rows[key], float)[shown]
     fig, ax = subplots(figsize=(6.5, 5.5))
     x_f, x_u = si_scale(xy.ravel(), "m")
     v_f, v_u = si_scale(v, unit)
