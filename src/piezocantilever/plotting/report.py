@@ -34,7 +34,7 @@ import numpy as np
 
 from ._base import format_value, si_scale
 from .report_figures import (curve_figure, curve_traces, histogram_figure, map_figure,
-                             map_layout, require_report, values_html)
+                             map_layout, require_report)
 
 __all__ = ["report_html", "write_report", "require_report"]
 
@@ -45,38 +45,44 @@ _NAMES = {"youngs_modulus": "Young's modulus E", "reduced_modulus": "reduced mod
 
 
 # -- the rows -------------------------------------------------------------------------
-def _column(cols: dict, *names):
-    for n in names:
-        if n in cols:
-            return cols[n]
-    return None
-
-
 class _Rows:
-    """The batch's table (its :meth:`columns`), with the words the page needs."""
+    """The batch's table (:attr:`BatchResult.rows`, the rows of curves.csv),
+    with the words the page needs, and each curve's kept identification."""
 
     def __init__(self, batch):
         self.batch = batch
         self.cols = batch.columns()
-        n = len(batch.curves)
-        ids = _column(self.cols, "curve_id")
-        if ids is None:
-            ids = [c.source or f"curve {i}" for i, c in enumerate(batch.curves)]
-        self.ids = [str(i) for i in ids]
-        self.status = np.array(["failed" if not c.ok else
-                                ("flagged" if c.quality.get("flags") else "ok")
-                                for c in batch.curves], dtype=object)
-        self.reasons = [c.status[len("failed: "):] if not c.ok else "" for c in batch.curves]
-        nan = np.full(n, np.nan)
-        self.px = np.asarray(_column(self.cols, "position_x_m", "position_x") if
-                             _column(self.cols, "position_x_m", "position_x") is not None
-                             else nan, float)
-        self.py = np.asarray(_column(self.cols, "position_y_m", "position_y") if
-                             _column(self.cols, "position_y_m", "position_y") is not None
-                             else nan, float)
+        self.units = batch.column_units()
+        self.ids = [str(i) for i in self.cols["curve_id"]]
+        flags = [[] if f == "none" else str(f).split(";") for f in self.cols["flags"]]
+        self.flags = flags
+        self.status = np.array(["flagged" if st == "ok" and fl else
+                                ("ok" if st == "ok" else "failed")
+                                for st, fl in zip(self.cols["status"], flags)], dtype=object)
+        self.reasons = ["" if st == "ok" else str(st)[len("failed: "):]
+                        for st in self.cols["status"]]
+        self.px = np.asarray(self.cols["position_x"], float)
+        self.py = np.asarray(self.cols["position_y"], float)
         key = batch.key
-        self.quantities = [(key, batch.curves[0].units.get(key, "") if n else "")]
-        self.quantities += [("contact_point", "m"), ("quality_score", "")]
+        self.quantities = [(key, self.units.get(key, "")), ("contact_point", "m"),
+                           ("quality_score", "")]
+        self.value_keys = [k for k in self.cols if f"{k}_sd" in self.cols]
+        self.kept = {c.info.get("curve_id"): c for c in batch.curves}
+
+    def identification(self, i: int):
+        """The :class:`Identification` of row ``i`` with its fitted points: the
+        one the batch kept, else the curve identified again from the batch's
+        data (None when it cannot be)."""
+        cid = self.ids[i]
+        if cid in self.kept:
+            return self.kept[cid]
+        if self.status[i] == "failed" or self.batch.extra.get("data") is None:
+            return None
+        from ..errors import PiezocantileverError
+        try:
+            return self.batch.identification(cid)
+        except PiezocantileverError:
+            return None
 
     def counts(self) -> dict:
         return {"n-curves": len(self.ids), "n-ok": int(np.sum(self.status != "failed")),
@@ -108,10 +114,10 @@ def _figures(rows: _Rows) -> dict:
             "labels": {k: _NAMES.get(k, k) for k, _ in rows.quantities}}
 
 
-def _scales(batch):
-    """Display factors of indentation, force and residual over the batch."""
+def _scales(idents):
+    """Display factors of indentation, force and residual over the curves."""
     d_max = f_max = r_max = 0.0
-    for c in batch.ok():
+    for c in idents:
         rec = c.curve or {}
         d = rec.get("indentation", c.indentation)
         f = rec.get("force", c.force)
@@ -125,39 +131,61 @@ def _scales(batch):
         si_scale([r_max or 1e-9], "N")
 
 
-def _curve_text(ident, cid: str, rows: _Rows, i: int, d_f: float, d_u: str) -> str:
-    """The curve view's text: the fitted values with units and 1 sigma,
-    quality score and flags, or the reason the curve failed."""
+def _curve_text(rows: _Rows, i: int, ident, d_f: float, d_u: str) -> str:
+    """The curve view's text, from the curve's row: the fitted values with
+    units and 1 sigma, quality score and flags, or the reason it failed."""
     e = html.escape
-    parts = [f"<h3>{e(cid)}</h3>"]
-    if not ident.ok:
-        parts.append(f"<p class='status failed'>{e(ident.status)}</p>")
+    cols = rows.cols
+    parts = [f"<h3>{e(rows.ids[i])}</h3>"]
+    if rows.status[i] == "failed":
+        parts.append(f"<p class='status failed'>failed: {e(rows.reasons[i])}</p>")
     else:
-        flags = ident.quality.get("flags", [])
+        flags = rows.flags[i]
         parts.append(f"<p class='status {rows.status[i]}'>{rows.status[i]}; "
-                     f"quality score <b>{float(ident.quality.get('score', 0)):.2f}</b>; flags: "
+                     f"quality score <b>{float(cols['quality_score'][i]):.2f}</b>; flags: "
                      f"{e(', '.join(flags)) if flags else 'none'}</p>")
-        parts.append(f"<ul class='values'>{values_html(ident, _NAMES)}</ul>")
-        lo, hi = ident.fit_range_m
-        parts.append(f"<p>fitted {int(ident.n_points)} points, indentation {lo * d_f:.4g} "
-                     f"to {hi * d_f:.4g} {e(d_u)} ({e(ident.model)}, {e(ident.segment)})</p>")
+        parts.append(f"<ul class='values'>{_values(rows, i)}</ul>")
+        lo, hi = float(cols["fit_range_lo"][i]), float(cols["fit_range_hi"][i])
+        parts.append(f"<p>fitted {int(cols['n_points'][i])} points, indentation "
+                     f"{lo * d_f:.4g} to {hi * d_f:.4g} {e(d_u)} "
+                     f"({e(rows.batch.options.model)}, {e(rows.batch.options.segment)})</p>")
     if math.isfinite(rows.px[i]) and math.isfinite(rows.py[i]):
         parts.append(f"<p>position x = {e(format_value(float(rows.px[i]), 'm'))}, y = "
                      f"{e(format_value(float(rows.py[i]), 'm'))}</p>")
-    for note in ident.notes:
+    if ident is None and rows.status[i] != "failed":
+        parts.append("<p class='note'>The curve's points were not kept by this run.</p>")
+    for note in (ident.notes if ident is not None else ()):
         parts.append(f"<p class='note'>{e(str(note))}</p>")
     return "".join(parts)
+
+
+def _values(rows: _Rows, i: int) -> str:
+    """The fitted values of row ``i`` with their 1 sigma and units, as list items."""
+    items = []
+    for k in rows.value_keys:
+        v = float(rows.cols[k][i])
+        if not math.isfinite(v):
+            continue
+        sd = float(rows.cols[f"{k}_sd"][i])
+        shown = format_value(v, rows.units.get(k, ""),
+                             uncertainty=sd if math.isfinite(sd) else None)
+        items.append(f"<li><span class='name'>{html.escape(_NAMES.get(k, k))}</span> "
+                     f"<span class='value' data-key='{k}' data-value='{v!r}'>"
+                     f"{html.escape(shown)}</span></li>")
+    return "".join(items)
 
 
 def _curves(batch, rows: _Rows) -> dict:
     """The curve view's figure and every curve's data (packed) and text."""
     import plotly.io as pio
-    (d_f, d_u), (f_f, f_u), (r_f, r_u) = _scales(batch)
+    idents = [rows.identification(i) for i in range(len(rows.ids))]
+    (d_f, d_u), (f_f, f_u), (r_f, r_u) = _scales([c for c in idents if c is not None and c.ok])
     fig = curve_figure(d_unit=d_u, f_unit=f_u, r_unit=r_u, model=batch.options.model)
     data = {}
-    for i, (cid, ident) in enumerate(zip(rows.ids, batch.curves)):
-        item = {"html": _curve_text(ident, cid, rows, i, d_f, d_u), "ok": ident.ok}
-        if ident.ok:
+    for i, (cid, ident) in enumerate(zip(rows.ids, idents)):
+        plot = ident is not None and ident.ok
+        item = {"html": _curve_text(rows, i, ident, d_f, d_u), "ok": plot}
+        if plot:
             item["t"] = curve_traces(ident, d_f=d_f, f_f=f_f, r_f=r_f)
             item["fr"] = [float(v) * d_f for v in ident.fit_range_m]
         data[cid] = item
@@ -226,11 +254,11 @@ def _reasons(rows: _Rows) -> list:
     counted by its first clause (``no contact reached``), without the
     figures that follow it and without the file name a read error starts with."""
     counts: dict = {}
-    for st, reason, c in zip(rows.status, rows.reasons, rows.batch.curves):
+    for st, reason, name in zip(rows.status, rows.reasons, rows.cols["file"]):
         if st != "failed":
             continue
         text = reason
-        name = (c.source or "").split(":")[0]
+        name = str(name)
         if name and text.startswith(name):
             text = text[len(name):].lstrip(":0123456789 ")
         head = text.split(":")[0].strip() or text

@@ -19,7 +19,7 @@ import numpy as np
 from ._base import COLORS, PALETTE, format_value, si_scale
 
 __all__ = ["CURVE_POINTS", "MapLayout", "map_layout", "map_figure", "histogram_figure",
-           "curve_figure", "curve_traces", "pack", "require_report", "values_html"]
+           "curve_figure", "curve_traces", "pack", "require_report"]
 
 #: Points of a curve's record shown in the curve view.
 CURVE_POINTS = 500
@@ -291,19 +291,3 @@ def curve_traces(ident, *, d_f: float, f_f: float, r_f: float) -> list:
     j = _spread(d.size, _LAW_POINTS)  # a baseline is smooth: fewer points draw it
     out.append([pack(d[j]), pack(base[j])] if c else None)
     return out
-
-
-def values_html(ident, names: dict) -> str:
-    """The fitted values with their 1-sigma and units, as HTML list items."""
-    import html
-    items = []
-    for k, unit in ident.units.items():
-        v = ident.values.get(k)
-        if v is None or not math.isfinite(v):
-            continue
-        u = ident.uncertainties.get(k)
-        shown = format_value(v, unit, uncertainty=u)
-        items.append(f"<li><span class='name'>{html.escape(names.get(k, k))}</span> "
-                     f"<span class='value' data-key='{k}' data-value='{v!r}'>"
-                     f"{html.escape(shown)}</span></li>")
-    return "".join(items)
