@@ -12,9 +12,7 @@ console must hold no error.
 from __future__ import annotations
 
 import math
-import os
 import re
-import subprocess
 import sys
 from html.parser import HTMLParser
 from pathlib import Path
@@ -28,7 +26,6 @@ pint = pytest.importorskip("pint")
 ROOT = Path(__file__).resolve().parents[2]
 AFM = ROOT / "tests" / "data" / "afm"
 UREG = pint.UnitRegistry()
-ENV = dict(os.environ, PYTHONPATH=str(ROOT / "src"), MPLBACKEND="Agg")
 
 
 # -- helpers ------------------------------------------------------------------------
@@ -171,14 +168,13 @@ def self_contained(path: Path):
 def jpk_run(request, tmp_path_factory):
     pytest.importorskip("afmformats")
     pytest.importorskip("plotly")
+    from piezocantilever.cli.main import main
     out = tmp_path_factory.mktemp("jpk")
     report = out / "report.html"
-    proc = subprocess.run(
-        [sys.executable, "-m", "piezocantilever.cli.main", "characterize", "--data",
-         str(AFM / request.param), "--model", "hertz", "--tip-radius", "10e-6",
-         "--poisson", "0.5", "--out", str(out / "run"), "--report", str(report), "--json"],
-        env=ENV, capture_output=True, text=True, cwd=out)
-    assert proc.returncode == 0, proc.stderr
+    status = main(["characterize", "--data", str(AFM / request.param), "--model", "hertz",
+                   "--tip-radius", "10e-6", "--poisson", "0.5", "--out", str(out / "run"),
+                   "--report", str(report), "--json"])
+    assert status == 0
     return report, pd.read_csv(out / "run" / "curves.csv")
 
 
@@ -304,16 +300,49 @@ def check_histogram(browser, df):
                                                                                    rel=1e-3)
 
 
-# -- without the report extra ---------------------------------------------------------
-def test_report_refused_up_front_without_the_extra(tmp_path):
-    code = ("import sys; sys.modules['plotly'] = None\n"
-            "from piezocantilever.cli.main import main\n"
-            f"raise SystemExit(main({['characterize', '--data', str(AFM / 'fmt-jpk-fd_spot3-0192.jpk-force'), '--tip-radius', '10e-6', '--out', str(tmp_path / 'run'), '--report', str(tmp_path / 'r.html')]!r}))")
-    proc = subprocess.run([sys.executable, "-c", code], env=ENV, capture_output=True,
-                          text=True)
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "piezocantilever[report]" in lines[0], proc.stderr
+# -- a folder of CSV records, each with its position in two constant columns -----------
+def test_csv_records_with_position_columns(browser, tmp_path):
+    from mapdata import K, hertz_record
+
+    from piezocantilever.cli.main import main
+    data = tmp_path / "data"
+    data.mkdir()
+    where = {}
+    for i in range(6):  # a 3 x 2 grid; curve 4 never reaches the surface
+        a, f = hertz_record(3e3 * (1 + 0.3 * i), seed=i, contact=(i != 4))
+        x, y = (i % 3) * 2e-6, (i // 3) * 2e-6
+        where[f"c{i}.csv:0"] = (x, y)
+        pd.DataFrame({"force": f, "base_position": a, "position_x_m": x,
+                      "position_y_m": y}).to_csv(data / f"c{i}.csv", index=False)
+    report = tmp_path / "report.html"
+    assert main(["characterize", "--data", str(data), "--model", "hertz", "--tip-radius",
+                 "5e-6", "--poisson", "0.5", "--spring-constant", str(K), "--workers", "1",
+                 "--out", str(tmp_path / "run"), "--report", str(report), "--json"]) == 0
+    df = pd.read_csv(tmp_path / "run" / "curves.csv")
+    for cid, x, y in zip(ids_of(df), df["position_x_m"], df["position_y_m"]):
+        assert (x, y) == pytest.approx(where[cid], abs=1e-15)
+    load(browser, report)
+    check_table_and_summary(browser, df)
+    check_map(browser, df)  # the failed curve keeps its position and its cell
+    click(browser, "#map [data-curve-id='c4.csv:0']")
+    assert "no contact" in check_view(browser, "c4.csv:0", df)
+    click(browser, "#curve-table tr[data-curve-id='c5.csv:0']")
+    check_view(browser, "c5.csv:0", df)
+    assert console_errors(browser) == []
+
+
+# -- without the report extra, and bad input ----------------------------------------
+SPOT = str(AFM / "fmt-jpk-fd_spot3-0192.jpk-force")
+
+
+def test_report_refused_up_front_without_the_extra(tmp_path, monkeypatch, capsys):
+    from piezocantilever.cli.main import main
+    monkeypatch.setitem(sys.modules, "plotly", None)
+    status = main(["characterize", "--data", SPOT, "--tip-radius", "10e-6",
+                   "--out", str(tmp_path / "run"), "--report", str(tmp_path / "r.html")])
+    assert status == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "piezocantilever[report]" in lines[0], lines
     assert not (tmp_path / "run").exists() and not (tmp_path / "r.html").exists()
 
 
@@ -331,16 +360,15 @@ def test_batch_report_names_the_extra(monkeypatch, tmp_path):
 
 
 @pytest.mark.parametrize("argv, match", [
-    (["--report", "r.txt"], "must end in .html"),
-    (["--report", "r.html", "--sample", "spring:5"], "--report needs --data"),
+    (["--data", SPOT, "--report", "r.txt"], "must end in .html"),
+    (["--sample", "spring:5", "--report", "r.html"], "--report needs --data"),
 ])
-def test_report_flag_refuses_bad_input(tmp_path, argv, match):
-    data = [] if "--sample" in argv else ["--data", str(AFM / "fmt-jpk-fd_spot3-0192.jpk-force")]
-    args = ["characterize", *data, "--preset", "prc400", "--tip-radius", "10e-6",
+def test_report_flag_refuses_bad_input(tmp_path, capsys, argv, match):
+    from piezocantilever.cli.main import main
+    args = ["characterize", "--preset", "prc400", "--tip-radius", "10e-6",
             "--out", str(tmp_path / "o"),
             *[str(tmp_path / a) if a.startswith("r.") else a for a in argv]]
-    proc = subprocess.run([sys.executable, "-m", "piezocantilever.cli.main", *args], env=ENV,
-                          capture_output=True, text=True, cwd=tmp_path)
-    assert proc.returncode == 2 and match in proc.stderr, proc.stderr
-    assert len(proc.stderr.strip().splitlines()) == 1
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert match in err and len(err.strip().splitlines()) == 1, err
     assert not (tmp_path / "o").exists()
