@@ -107,11 +107,10 @@ def _figures(rows: _Rows) -> dict:
         z, _, shown = rows.scaled(key, unit)
         label = _NAMES.get(key, key)
         maps[key] = json.loads(pio.to_json(map_figure(layout, z, status=rows.status,
-                                                      label=label, unit=shown, ids=rows.ids)))
+                                                      label=label, unit=shown)))
         hists[key] = json.loads(pio.to_json(histogram_figure(z, label=label, unit=shown)))
     return {"maps": maps, "hists": hists, "cells": layout.cells(rows.ids),
-            "dx": layout.dx, "dy": layout.dy, "map_note": layout.note,
-            "labels": {k: _NAMES.get(k, k) for k, _ in rows.quantities}}
+            "dx": layout.dx, "dy": layout.dy, "map_note": layout.note}
 
 
 def _scales(idents):

@@ -99,9 +99,15 @@ class MapLayout:
         self.grid, self.unit, self.note = grid, unit, note
 
     def cells(self, ids) -> list:
-        """``[id, x, y]`` of every curve with a position."""
-        return [[i, float(a), float(b)] for i, a, b in zip(ids, self.x, self.y)
-                if math.isfinite(a) and math.isfinite(b)]
+        """``[id, x, y, j, k]`` of every curve with a position: curves at one
+        position share its cell side by side (the j-th of k slices), so that
+        each stays a cell of its own."""
+        at: dict = {}
+        for cid, a, b in zip(ids, self.x, self.y):
+            if math.isfinite(a) and math.isfinite(b):
+                at.setdefault((round(float(a), 9), round(float(b), 9)), []).append(cid)
+        return [[cid, a, b, j, len(group)] for (a, b), group in at.items()
+                for j, cid in enumerate(group)]
 
 
 def _axis_grid(v: np.ndarray):
@@ -149,7 +155,7 @@ def map_layout(px, py) -> MapLayout:
     return MapLayout(x, y, None, None, None, unit, note)
 
 
-def map_figure(layout: MapLayout, z, *, status, label: str, unit: str, ids):
+def map_figure(layout: MapLayout, z, *, status, label: str, unit: str):
     """A heat map of ``z`` (display units, NaN for failed curves) over the
     map, failed curves crossed and flagged ones ringed.
 

@@ -34,12 +34,14 @@
       (c[2].textContent ? "\n" + c[2].textContent : "") +
       (tr.dataset.flags ? "\nflags: " + tr.dataset.flags : "");
   }
-  for (const [id, x, y] of D.cells) {
+  for (const [id, x, y, j, k] of D.cells) {
     const el = document.createElement("div");
     el.className = "cell " + (rowsById.get(id) ? rowsById.get(id).dataset.status : "");
     el.dataset.curveId = id;
     el.dataset.x = x;
     el.dataset.y = y;
+    el.dataset.slot = j;
+    el.dataset.slots = k;
     el.title = tip(id);
     el.addEventListener("click", () => show(id));
     mapCells.appendChild(el);
@@ -55,9 +57,11 @@
       let l = xa._offset + xa.l2p(x - hx), r = xa._offset + xa.l2p(x + hx);
       let t = ya._offset + ya.l2p(y + hy), b = ya._offset + ya.l2p(y - hy);
       if (px) { l -= MARK; r += MARK; t -= MARK; b += MARK; }
-      el.style.left = Math.min(l, r) + "px";
+      // curves at one position: the j-th of k slices of the cell
+      const w = Math.max(3, Math.abs(r - l)) / +el.dataset.slots;
+      el.style.left = Math.min(l, r) + w * +el.dataset.slot + "px";
       el.style.top = Math.min(t, b) + "px";
-      el.style.width = Math.max(3, Math.abs(r - l)) + "px";
+      el.style.width = w + "px";
       el.style.height = Math.max(3, Math.abs(b - t)) + "px";
     }
   }
