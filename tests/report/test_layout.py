@@ -46,6 +46,16 @@ def test_every_curve_has_a_cell_even_at_a_shared_position():
     assert shared == [(0, 3), (1, 3), (2, 3)]
 
 
+def test_scattered_cells_know_their_nearest_neighbour():
+    x = np.array([0.0, 3e-6, 3e-6 + 4e-6 * 0.6, 20e-6])
+    y = np.array([0.0, 4e-6, 4e-6 + 4e-6 * 0.8, 0.0])
+    cells = {c[0]: c[5] for c in map_layout(x, y).cells(list("abcd"))}
+    # display unit um: |ab| = 5, |bc| = 4, |cd| = hypot(20 - 5.4, 7.2)
+    assert cells["a"] == pytest.approx(5.0) and cells["b"] == pytest.approx(4.0)
+    assert cells["c"] == pytest.approx(4.0)
+    assert cells["d"] == pytest.approx(np.hypot(20 - 5.4, 7.2))
+
+
 def test_packed_values_decode_within_half_a_step():
     a = np.array([1.5e-9, -2.0e-9, np.nan, 3.25e-9, 0.0])
     lo, step, text = pack(a)

@@ -99,15 +99,22 @@ class MapLayout:
         self.grid, self.unit, self.note = grid, unit, note
 
     def cells(self, ids) -> list:
-        """``[id, x, y, j, k]`` of every curve with a position: curves at one
-        position share its cell side by side (the j-th of k slices), so that
-        each stays a cell of its own."""
+        """``[id, x, y, j, k, r]`` of every curve with a position: curves at
+        one position share its cell side by side (the j-th of k slices), so
+        that each stays a cell of its own; ``r`` is the distance to the
+        nearest other position (scattered positions: the page keeps a cell
+        within half of it, so that cells do not overlap), 0 on a grid."""
         at: dict = {}
         for cid, a, b in zip(ids, self.x, self.y):
             if math.isfinite(a) and math.isfinite(b):
                 at.setdefault((round(float(a), 9), round(float(b), 9)), []).append(cid)
-        return [[cid, a, b, j, len(group)] for (a, b), group in at.items()
-                for j, cid in enumerate(group)]
+        near = np.zeros(len(at))
+        if self.grid is None and len(at) > 1:
+            from scipy.spatial import cKDTree
+            pts = np.array(list(at))
+            near = cKDTree(pts).query(pts, k=2)[0][:, 1]
+        return [[cid, a, b, j, len(group), float(r)]
+                for ((a, b), group), r in zip(at.items(), near) for j, cid in enumerate(group)]
 
 
 def _axis_grid(v: np.ndarray):

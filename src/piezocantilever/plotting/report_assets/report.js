@@ -34,7 +34,7 @@
       (c[2].textContent ? "\n" + c[2].textContent : "") +
       (tr.dataset.flags ? "\nflags: " + tr.dataset.flags : "");
   }
-  for (const [id, x, y, j, k] of D.cells) {
+  for (const [id, x, y, j, k, near] of D.cells) {
     const el = document.createElement("div");
     el.className = "cell " + (rowsById.get(id) ? rowsById.get(id).dataset.status : "");
     el.dataset.curveId = id;
@@ -42,6 +42,7 @@
     el.dataset.y = y;
     el.dataset.slot = j;
     el.dataset.slots = k;
+    el.dataset.near = near;
     el.title = tip(id);
     el.addEventListener("click", () => show(id));
     mapCells.appendChild(el);
@@ -56,7 +57,11 @@
       const x = +el.dataset.x, y = +el.dataset.y;
       let l = xa._offset + xa.l2p(x - hx), r = xa._offset + xa.l2p(x + hx);
       let t = ya._offset + ya.l2p(y + hy), b = ya._offset + ya.l2p(y - hy);
-      if (px) { l -= MARK; r += MARK; t -= MARK; b += MARK; }
+      if (px) {  // a marker's size, within half the way to the nearest other curve
+        const half = Math.max(1.5, Math.min(MARK, 0.45 * Math.abs(
+          xa.l2p(x + +el.dataset.near) - xa.l2p(x)) || MARK));
+        l -= half; r += half; t -= half; b += half;
+      }
       // curves at one position: the j-th of k slices of the cell
       const w = Math.max(3, Math.abs(r - l)) / +el.dataset.slots;
       el.style.left = Math.min(l, r) + w * +el.dataset.slot + "px";
