@@ -42,6 +42,7 @@ def screenshot(html, png, *, size=(1500, 1250)):
     browser, driver = shutil.which("chromium"), shutil.which("chromedriver")
     try:
         from selenium import webdriver
+        from selenium.common.exceptions import WebDriverException
         from selenium.webdriver.chrome.service import Service
     except ImportError:
         return False
@@ -55,7 +56,10 @@ def screenshot(html, png, *, size=(1500, 1250)):
                  f"--window-size={size[0]},{size[1]}",
                  f"--user-data-dir={work / 'profile'}"):
         opts.add_argument(flag)
-    drv = webdriver.Chrome(service=Service(driver), options=opts)
+    try:
+        drv = webdriver.Chrome(service=Service(driver), options=opts)
+    except WebDriverException:  # a browser that does not start
+        return False
     try:
         drv.get(Path(html).resolve().as_uri())
         for _ in range(600):
@@ -63,7 +67,7 @@ def screenshot(html, png, *, size=(1500, 1250)):
                                   ".dataset.curveId !== ''"):
                 break
             time.sleep(0.1)
-        drv.find_element("css selector", "#map [data-curve-id='map.h5:c0055']").click()
+        drv.find_element("css selector", "#map [data-curve-id='map.h5:55']").click()
         drv.execute_script("window.scrollTo(0, 0)")
         time.sleep(1.0)
         drv.save_screenshot(str(png))
