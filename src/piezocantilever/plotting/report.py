@@ -8,8 +8,11 @@ curves with the median and the interquartile range, a sortable and
 filterable table of every curve (failed ones with their reason), the view
 of one curve with its fit, and the run (options, version, counts). It
 needs no server and no network: Plotly.js, the page's script and its style
-are inlined. The numbers are the batch's own (:meth:`BatchResult.columns`,
-the rows of ``curves.csv``); the browser fits nothing.
+are inlined. The numbers are the batch's own (its rows, those of
+``curves.csv``); the browser fits nothing. The curve view draws the points
+of each curve's :class:`~piezocantilever.characterization.Identification`,
+about 500 of its record; a batch that kept none (rows streamed to a results
+file) has each curve identified again, from the batch's data, for its view.
 
 Elements a script can rely on: ``id="curve-table"`` (each row has
 ``data-curve-id``), ``id="map"`` (each curve with a position is a cell
