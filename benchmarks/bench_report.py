@@ -36,7 +36,7 @@ def fitted() -> list:
 
 def grid_batch(curves: list, n: int) -> BatchResult:
     nx = int(n ** 0.5)
-    placed = [dataclasses.replace(c, info=dict(c.info, source=f"map:{i}",
+    placed = [dataclasses.replace(c, info=dict(c.info, source="map", curve_id=f"map:{i}",
                                                position_m=((i % nx) * 1e-6, (i // nx) * 1e-6)))
               for i, c in enumerate(curves[i % len(curves)] for i in range(n))]
     return BatchResult(curves=placed, options=FitOptions(model="hertz", tip_radius=10e-6,

@@ -71,6 +71,9 @@ class _Rows:
                            ("quality_score", "")]
         self.value_keys = [k for k in self.cols if f"{k}_sd" in self.cols]
         self.kept = {c.info.get("curve_id"): c for c in batch.curves}
+        if len(batch.curves) == len(self.ids) and not set(self.ids) <= set(self.kept):
+            # the rows were made from these curves, in their order
+            self.kept = dict(zip(self.ids, batch.curves))
 
     def identification(self, i: int):
         """The :class:`Identification` of row ``i`` with its fitted points: the
