@@ -1,11 +1,23 @@
-"""Time ``characterize`` on a folder of 100 force-curve records of 10,000
-samples each (Hertz, approach and retract, offset, drift and noise), through
-the force route and through the voltage route (the PRC-400 preset, the
-voltage its static sensitivity gives, with a bridge offset, a drift and
-noise), on the CPUs available; prints the times, their ratio to the 10 s
-budget, the CPU seconds spent (the workers' and its own), and saves a JSON.
+"""Time ``characterize`` against nanite on the same real curves, in the same
+run, then on synthetic folders.
 
-    python benchmarks/bench_characterize.py [--out bench_characterize.json]
+1. nanite: the JPK files of tests/data/afm (nanite's and afmformats' test
+   files), one process, one curve at a time. Ours: ``identify_many(FILE,
+   workers=1)`` (reading through afmformats, segments, baseline, contact,
+   Hertz fit with uncertainties and quality), model hertz, R = 10 um,
+   nu = 0.5. nanite: ``load_group``, its default preprocessing
+   (compute_tip_position, correct_force_offset, correct_tip_offset) and
+   ``fit_model("hertz_para")`` with the same R and nu. Each file is timed
+   in interleaved rounds and the best round kept (the machine is shared);
+   prints each curve's time in both, the ratio of the totals, and our
+   modulus against nanite's (E / E_nanite).
+2. A folder of 100 records of 10,000 samples (Hertz, approach and retract,
+   offset, drift and noise) through the force route and the voltage route
+   (the PRC-400 preset), on the CPUs available: the times, their ratio to
+   the 10 s budget and the CPU seconds (``--synthetic``).
+
+    python benchmarks/bench_characterize.py [--rounds 3] [--synthetic]
+        [--out bench_characterize.json]
 """
 
 from __future__ import annotations
@@ -73,10 +85,98 @@ def _children_cpu() -> float:
     return ru.ru_utime + ru.ru_stime
 
 
+AFM = Path(__file__).resolve().parents[1] / "tests" / "data" / "afm"
+TIP_RADIUS, POISSON = 10e-6, 0.5
+
+
+def _ours(path: Path):
+    from piezocantilever.characterization import FitOptions, identify_many
+    opts = FitOptions(model="hertz", tip_radius=TIP_RADIUS, poisson=POISSON)
+    t0 = time.perf_counter()
+    res = identify_many(path, None, opts, workers=1, show_progress=False)
+    return time.perf_counter() - t0, res
+
+
+def _nanite(path: Path):
+    import warnings
+
+    import nanite
+    t0 = time.perf_counter()
+    moduli = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for idnt in nanite.load_group(path):
+            idnt.apply_preprocessing(["compute_tip_position", "correct_force_offset",
+                                      "correct_tip_offset"])
+            params = idnt.get_initial_fit_parameters(model_key="hertz_para")
+            params["R"].set(value=TIP_RADIUS)
+            params["nu"].set(value=POISSON)
+            idnt.fit_model(model_key="hertz_para", params_initial=params, segment=0)
+            fp = idnt.fit_properties
+            moduli.append(float(fp["params_fitted"]["E"].value) if fp.get("success")
+                          else math.nan)
+    return time.perf_counter() - t0, moduli
+
+
+def against_nanite(rounds: int) -> dict:
+    """Section 1 of the module docstring."""
+    files = sorted(AFM.glob("*.jpk-*"))
+    _ours(files[0]), _nanite(files[0])  # imports and first calls outside the timing
+    best = {f: [math.inf, math.inf] for f in files}
+    results = {}
+    for _ in range(rounds):
+        for f in files:
+            t_ours, res = _ours(f)
+            t_nan, moduli = _nanite(f)
+            best[f] = [min(best[f][0], t_ours), min(best[f][1], t_nan)]
+            results[f] = (res, moduli)
+    rows, total_ours, total_nan = [], 0.0, 0.0
+    print(f"{'curve':<62} {'ours ms':>8} {'nanite ms':>9} {'E/E_nanite':>10}")
+    for f in files:
+        res, moduli = results[f]
+        n = res.n_curves
+        total_ours += best[f][0]
+        total_nan += best[f][1]
+        for j in range(n):
+            e = res.rows.get("youngs_modulus", np.full(n, math.nan))[j]
+            ratio = e / moduli[j] if j < len(moduli) and moduli[j] else math.nan
+            rows.append({"curve_id": res.rows["curve_id"][j], "status": res.rows["status"][j],
+                         "ours_ms": 1e3 * best[f][0] / n, "nanite_ms": 1e3 * best[f][1] / n,
+                         "e_over_nanite": ratio})
+            print(f"{res.rows['curve_id'][j][:62]:<62} {1e3 * best[f][0] / n:8.1f} "
+                  f"{1e3 * best[f][1] / n:9.1f} {ratio:10.3f}")
+    n_curves = len(rows)
+    ratios = np.array([r["e_over_nanite"] for r in rows], float)
+    fin = ratios[np.isfinite(ratios)]
+    out = {"n_curves": n_curves, "ours_ms_per_curve": 1e3 * total_ours / n_curves,
+           "nanite_ms_per_curve": 1e3 * total_nan / n_curves,
+           "speedup": total_nan / total_ours, "curves": rows,
+           "e_over_nanite_median": float(np.median(fin)) if fin.size else None,
+           "within_10_percent": int(np.sum(np.abs(fin - 1) <= 0.1))}
+    print(f"{n_curves} curves: ours {out['ours_ms_per_curve']:.1f} ms a curve, nanite "
+          f"{out['nanite_ms_per_curve']:.1f} ms a curve: ours {out['speedup']:.2f}x as fast "
+          f"(best of {rounds} interleaved rounds, load average {os.getloadavg()[0]:.2f}); "
+          f"E / E_nanite median {out['e_over_nanite_median']}, {out['within_10_percent']} of "
+          f"{fin.size} fitted by both within 10 %")
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="bench_characterize.json")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--synthetic", action="store_true",
+                    help="also time the synthetic folders (section 2)")
     args = ap.parse_args(argv)
+    out = {"nanite": against_nanite(args.rounds)}
+    if args.synthetic:
+        out.update(synthetic())
+    Path(args.out).write_text(json.dumps(out, indent=2) + "\n")
+    return 0
+
+
+def synthetic() -> dict:
+    """Section 2 of the module docstring."""
     from piezocantilever import presets
     from piezocantilever.characterization import FitOptions, identify_many
     opts = FitOptions(model="hertz", tip_radius=5e-6)
@@ -106,8 +206,7 @@ def main(argv=None) -> int:
               f"{s.get('workers')} workers ({seconds / BUDGET_S:.2f} of the {BUDGET_S:g} s "
               f"budget), {cpu:.2f} CPU s ({1e3 * cpu / s['n_curves']:.0f} ms a curve); "
               f"{s['n_ok']} ok; load average {os.getloadavg()[0]:.2f}")
-    Path(args.out).write_text(json.dumps(out, indent=2) + "\n")
-    return 0
+    return out
 
 
 if __name__ == "__main__":

@@ -44,7 +44,6 @@ is refused, unless ``force_sign`` = -1 says so.
 from __future__ import annotations
 
 import math
-from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -185,80 +184,10 @@ def _position_columns(cols: dict, source: str) -> tuple | None:
     return tuple(xy)
 
 
-def _afm_errors() -> tuple:
-    """What afmformats and the libraries under it raise on a file it cannot
-    read: its own errors derive from BaseException, not Exception."""
-    import struct
-    import zipfile
-    import zlib
-
-    import afmformats.errors as ae
-    return (ae.AFMFileFormatError, ae.MissingMetaDataError, OSError, ValueError, KeyError,
-            IndexError, TypeError, AttributeError, EOFError, UnicodeError, zlib.error,
-            zipfile.BadZipFile, struct.error)
-
-
-@contextmanager
-def _quiet(logger_name: str):
-    """Keep a library's logged tracebacks off stderr (the error is reported
-    as one line instead)."""
-    import logging
-    log = logging.getLogger(logger_name)
-    old = log.propagate, log.disabled
-    log.propagate, log.disabled = False, True
-    try:
-        yield
-    finally:
-        log.propagate, log.disabled = old
-
-
 def _read_afm(path: Path) -> list[RawCurve]:
-    try:
-        import afmformats
-    except ImportError:
-        from ..errors import MissingDependencyError
-        raise MissingDependencyError(f"{path.name}: reading AFM force-curve formats needs the "
-                                     f"optional afmformats package (pip install "
-                                     f"'piezocantilever[afm]')") from None
-    if path.stat().st_size == 0:
-        raise InputError(f"{path.name} is empty")
-    try:
-        with _quiet("afmformats"):
-            group = afmformats.load_data(path)
-            return [_afm_curve(path, d, i, len(group)) for i, d in enumerate(group)]
-    except _afm_errors() as exc:
-        raise InputError(f"{path.name}: afmformats cannot read it "
-                         f"({type(exc).__name__}: {_one_line(exc)})") from None
-
-
-def _one_line(exc) -> str:
-    text = " ".join(str(exc).split())
-    return text[:200] + ("..." if len(text) > 200 else "")
-
-
-def _afm_curve(path: Path, d, i: int, n: int) -> RawCurve:
-    md = d.metadata
-    missing = [c for c in ("force", "height (measured)", "segment") if c not in d.columns]
-    if missing:
-        raise InputError(f"{path.name}: curve {i} has no {', '.join(missing)} data "
-                         f"(it has {', '.join(d.columns)})")
-    cols = {"force": np.asarray(d["force"], float),
-            # heights decrease toward the sample: the advance is -height
-            "base_position": -np.asarray(d["height (measured)"], float)}
-    if "time" in d.columns:
-        cols["time"] = np.asarray(d["time"], float)
-    seg = np.asarray(d["segment"])
-    cols["segment"] = np.where(seg == 0, "approach", "retract").astype(object)
-    attrs = {}
-    k = md.get("spring constant")
-    if k is not None and math.isfinite(float(k)):
-        attrs["spring_constant"] = float(k)
-    if "position x" in md and "position y" in md:
-        attrs["position"] = (float(md["position x"]), float(md["position y"]))
-    if "grid index x" in md:
-        attrs["grid_index"] = (int(md["grid index x"]), int(md["grid index y"]))
-    name = path.name if n == 1 else f"{path.name}:{i}"
-    return RawCurve(source=name, columns=cols, attrs=attrs)
+    from .afm import read_afm
+    return [RawCurve(source=src, columns=cols, attrs=attrs)
+            for src, cols, attrs in read_afm(path)]
 
 
 def read_curves(path, *, units=None, columns=None) -> list[RawCurve]:

@@ -1,0 +1,223 @@
+"""AFM force-curve files, read by the optional ``afmformats`` package
+(docs/theory.md section 18).
+
+afmformats gives each curve's force, measured height, segment and
+metadata (spring constant, grid position). Two things are handled here:
+
+* its errors derive from ``BaseException`` (not ``Exception``), and a
+  damaged file raises what the libraries under it raise (``zlib.error``,
+  ``zipfile.BadZipFile``, ``struct.error``...); every one of them becomes
+  one :class:`~piezocantilever.errors.InputError` naming the file, and the
+  traceback afmformats logs on its way is kept off stderr;
+* speed. A JPK file is a zip of Java ``.properties`` files (the metadata
+  and the recipes that turn its integers into SI units) and binary
+  channels. Most of afmformats' time goes to parsing those properties, once
+  for its format detection, once for the modality and once to load; a
+  file whose suffix names a JPK format is loaded by afmformats' JPK loader
+  directly (one parse), and the properties are parsed by
+  :func:`load_properties`, which reads the same syntax (java.util.Properties:
+  ``key=value``, ``key:value`` or ``key value``, ``#``/``!`` comments,
+  backslash escapes and continued lines) in a fraction of the time. The
+  values afmformats then computes are unchanged (a test compares them).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import re
+import threading
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError, MissingDependencyError
+
+__all__ = ["read_afm", "load_properties", "JPK_SUFFIXES"]
+
+JPK_SUFFIXES = (".jpk-force", ".jpk-force-map", ".jpk-qi-data", ".jpk-qi-series")
+_SIMPLE = re.compile(r"^[ \t\f]*([^#!\s=:\\][^\s=:\\]*)[ \t\f]*[=:]?[ \t\f]*(.*)$")
+_ESCAPES = {"t": "\t", "n": "\n", "r": "\r", "f": "\f"}
+_lock = threading.Lock()
+_active = [0]
+
+
+def load_properties(fh, mapping=dict):
+    """The key -> value pairs of a Java ``.properties`` file (module
+    docstring); ``fh`` is a binary or text file object."""
+    data = fh.read()
+    text = data.decode("latin-1") if isinstance(data, bytes) else data
+    out = {}
+    lines = iter(text.splitlines())
+    for line in lines:
+        while _continues(line):  # an odd number of trailing backslashes
+            line = line[:-1] + next(lines, "").lstrip(" \t\f")
+        stripped = line.lstrip(" \t\f")
+        if not stripped or stripped[0] in "#!":
+            continue
+        m = None if "\\" in stripped else _SIMPLE.match(stripped)
+        if m is not None:
+            out[m.group(1)] = m.group(2)
+        else:
+            k, v = _escaped_pair(stripped)
+            out[k] = v
+    return mapping(out)
+
+
+def _continues(line: str) -> bool:
+    n = len(line) - len(line.rstrip("\\"))
+    return n % 2 == 1
+
+
+def _escaped_pair(line: str) -> tuple[str, str]:
+    """(key, value) of a logical line holding backslash escapes."""
+    key, i, n = [], 0, len(line)
+    while i < n and line[i] not in "=: \t\f":
+        if line[i] == "\\" and i + 1 < n:
+            c, i = _unescape_at(line, i)
+            key.append(c)
+            continue
+        key.append(line[i])
+        i += 1
+    while i < n and line[i] in " \t\f":
+        i += 1
+    if i < n and line[i] in "=:":
+        i += 1
+    while i < n and line[i] in " \t\f":
+        i += 1
+    value, j = [], i
+    while j < n:
+        if line[j] == "\\" and j + 1 < n:
+            c, j = _unescape_at(line, j)
+            value.append(c)
+            continue
+        value.append(line[j])
+        j += 1
+    return "".join(key), "".join(value)
+
+
+def _unescape_at(line: str, i: int) -> tuple[str, int]:
+    c = line[i + 1]
+    if c == "u" and i + 6 <= len(line):
+        try:
+            return chr(int(line[i + 2:i + 6], 16)), i + 6
+        except ValueError:
+            pass
+    return _ESCAPES.get(c, c), i + 2
+
+
+@contextlib.contextmanager
+def _fast_properties():
+    """afmformats' JPK reader parses with :func:`load_properties` meanwhile."""
+    from afmformats.formats.fmt_jpk import jpk_reader
+    with _lock:
+        if _active[0] == 0:
+            _active.append(jpk_reader.jprops)
+            jpk_reader.jprops = _Shim()
+        _active[0] += 1
+    try:
+        yield
+    finally:
+        with _lock:
+            _active[0] -= 1
+            if _active[0] == 0:
+                jpk_reader.jprops = _active.pop()
+
+
+class _Shim:
+    """The one function of jprops that afmformats' JPK reader calls."""
+
+    load_properties = staticmethod(load_properties)
+
+
+def _errors() -> tuple:
+    """What afmformats and the libraries under it raise on a file it cannot
+    read: its own errors derive from BaseException, not Exception."""
+    import struct
+    import zipfile
+    import zlib
+
+    import afmformats.errors as ae
+    return (ae.AFMFileFormatError, ae.MissingMetaDataError, OSError, ValueError, KeyError,
+            IndexError, TypeError, AttributeError, EOFError, UnicodeError, zlib.error,
+            zipfile.BadZipFile, struct.error, StopIteration)
+
+
+@contextlib.contextmanager
+def _quiet(logger_name: str):
+    """Keep a library's logged tracebacks off stderr (the error is reported
+    as one line instead)."""
+    import logging
+    log = logging.getLogger(logger_name)
+    old = log.propagate, log.disabled
+    log.propagate, log.disabled = False, True
+    try:
+        yield
+    finally:
+        log.propagate, log.disabled = old
+
+
+def _load(path: Path) -> list[tuple]:
+    """(data, metadata) of each curve of the file."""
+    import afmformats
+    if path.suffix.lower() in JPK_SUFFIXES:
+        from afmformats.formats.fmt_jpk import load_jpk
+        with _fast_properties():
+            return [(dd["data"], dd["metadata"]) for dd in load_jpk(path)]
+    return [(d, d.metadata) for d in afmformats.load_data(path)]
+
+
+def read_afm(path: Path) -> list[tuple[str, dict, dict]]:
+    """(source, columns, attrs) of each curve of an AFM file (the columns of
+    :class:`~piezocantilever.characterization.records.RawCurve`, SI)."""
+    try:
+        import afmformats  # noqa: F401
+    except ImportError:
+        raise MissingDependencyError(f"{path.name}: reading AFM force-curve formats needs the "
+                                     f"optional afmformats package (pip install "
+                                     f"'piezocantilever[afm]')") from None
+    if path.stat().st_size == 0:
+        raise InputError(f"{path.name} is empty")
+    try:
+        with _quiet("afmformats"):
+            loaded = _load(path)
+            if not loaded:
+                raise InputError(f"{path.name}: afmformats finds no force curve in it")
+            return [_curve(path, data, md, i, len(loaded)) for i, (data, md) in
+                    enumerate(loaded)]
+    except _errors() as exc:
+        if isinstance(exc, InputError):
+            raise
+        raise InputError(f"{path.name}: afmformats cannot read it ({_why(exc)})") from None
+
+
+def _why(exc) -> str:
+    name = type(exc).__name__
+    if name in ("FileFormatNotSupportedError", "BadZipFile"):
+        return f"{name}: not a file of this format; truncated, damaged or of another kind"
+    text = " ".join(str(exc).split())
+    return f"{name}: " + (text[:200] + ("..." if len(text) > 200 else ""))
+
+
+def _curve(path: Path, data, md, i: int, n: int) -> tuple[str, dict, dict]:
+    names = list(data.keys()) if hasattr(data, "keys") else list(data.columns)
+    missing = [c for c in ("force", "height (measured)", "segment") if c not in names]
+    if missing:
+        raise InputError(f"{path.name}: curve {i} has no {', '.join(missing)} data "
+                         f"(it has {', '.join(names)})")
+    cols = {"force": np.asarray(data["force"], float),
+            # heights decrease toward the sample: the advance is -height
+            "base_position": -np.asarray(data["height (measured)"], float)}
+    if "time" in names:
+        cols["time"] = np.asarray(data["time"], float)
+    seg = np.asarray(data["segment"])
+    cols["segment"] = np.where(seg == 0, "approach", "retract").astype(object)
+    attrs = {}
+    k = md.get("spring constant")
+    if k is not None and math.isfinite(float(k)):
+        attrs["spring_constant"] = float(k)
+    if "position x" in md and "position y" in md:
+        attrs["position"] = (float(md["position x"]), float(md["position y"]))
+    if "grid index x" in md:
+        attrs["grid_index"] = (int(md["grid index x"]), int(md["grid index y"]))
+    return (path.name if n == 1 else f"{path.name}:{i}"), cols, attrs
