@@ -140,7 +140,7 @@ def _errors() -> tuple:
     import afmformats.errors as ae
     return (ae.AFMFileFormatError, ae.MissingMetaDataError, OSError, ValueError, KeyError,
             IndexError, TypeError, AttributeError, EOFError, UnicodeError, zlib.error,
-            zipfile.BadZipFile, struct.error, StopIteration)
+            zipfile.BadZipFile, struct.error, StopIteration, NotImplementedError)
 
 
 @contextlib.contextmanager
@@ -193,7 +193,7 @@ def read_afm(path: Path) -> list[tuple[str, dict, dict]]:
 
 def _why(exc) -> str:
     name = type(exc).__name__
-    if name in ("FileFormatNotSupportedError", "BadZipFile"):
+    if name in ("FileFormatNotSupportedError", "BadZipFile", "NotImplementedError"):
         return f"{name}: not a file of this format; truncated, damaged or of another kind"
     text = " ".join(str(exc).split())
     return f"{name}: " + (text[:200] + ("..." if len(text) > 200 else ""))
