@@ -280,3 +280,70 @@ def test_dask_local_cluster_gives_the_serial_rows_bit_for_bit(tmp_path):
             assert list(a) == list(b)
         else:
             assert np.array_equal(a, b, equal_nan=True), name
+
+
+# -- scale: 2,000 curves, an interrupt at half, a resume ----------------------------
+def _archive(d: Path, n_files: int = 20, per_file: int = 100) -> None:
+    """Force maps as HDF5 files of one group per curve (60 + 60 samples each)."""
+    import h5py
+    d.mkdir()
+    rng = np.random.default_rng(0)
+    for i in range(n_files):
+        with h5py.File(d / f"map{i:02d}.h5", "w") as h:
+            for j in range(per_file):
+                a, f, _, _ = curve(seed=int(rng.integers(1 << 31)), n_app=60, n_ret=60,
+                                   E_star=E_TRUE * (1 + 0.2 * rng.standard_normal()))
+                g = h.create_group(f"c{j:03d}")
+                g.create_dataset("force", data=f).attrs["unit"] = "N"
+                g.create_dataset("base_position", data=a).attrs["unit"] = "m"
+                g.attrs["position_x"], g.attrs["position_y"] = 1e-6 * j, 1e-6 * i
+
+
+@pytest.mark.slow
+def test_2000_curves_interrupted_at_half_then_resumed_give_the_same_summary(tmp_path,
+                                                                         monkeypatch):
+    from piezocantilever.characterization import results_file
+    d = tmp_path / "d"
+    _archive(d)
+    opts = FitOptions(model="hertz", tip_radius=5e-6, baseline="offset")
+    kw = dict(spring_constant=0.02, workers=2, show_progress=False)
+    whole = identify_many(d, None, opts, results=tmp_path / "whole.csv", **kw)
+    assert whole.n_curves == 2000 and whole.summary()["n_ok"] >= 1900
+
+    real = results_file.ResultsWriter.write_many
+    written = []
+
+    def interrupted(self, rows):
+        if sum(written) >= 1000:
+            raise KeyboardInterrupt
+        written.append(len(rows))
+        real(self, rows)
+    monkeypatch.setattr(results_file.ResultsWriter, "write_many", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        identify_many(d, None, opts, results=tmp_path / "run.csv", **kw)
+    monkeypatch.setattr(results_file.ResultsWriter, "write_many", real)
+    partial = pd.read_csv(tmp_path / "run.csv")
+    assert len(partial) == 1000  # whole files, every line complete
+    resumed = identify_many(d, None, opts, results=tmp_path / "run.csv", resume=True, **kw)
+    assert resumed.extra["resumed_files"] == 10
+    assert resumed.summary() == whole.summary() | {"resumed_files": 10}
+    assert np.array_equal(resumed.rows["reduced_modulus"], whole.rows["reduced_modulus"],
+                          equal_nan=True)
+
+
+def test_the_properties_reader_reads_what_jprops_reads():
+    jprops = pytest.importorskip("jprops")
+    import io
+    import zipfile as zf
+    from piezocantilever.characterization.afm import load_properties
+    n = 0
+    for path in sorted(AFM.glob("*.jpk-*")):
+        with zf.ZipFile(path) as z:
+            for name in z.namelist():
+                if name.endswith(".properties"):
+                    assert load_properties(z.open(name)) == jprops.load_properties(z.open(name))
+                    n += 1
+    assert n > 30
+    text = ("a=1\n b : 2\\\n   3\n#c\n!d\nkey\\ with\\:colon = v\\u0041\\n\nk\\\\\nempty\n"
+            "x y z\n\tt\t=\t4  \n").encode("latin-1")
+    assert load_properties(io.BytesIO(text)) == jprops.load_properties(io.BytesIO(text))

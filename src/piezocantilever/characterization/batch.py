@@ -118,12 +118,11 @@ def _serial(tasks, run):
 
 def _local_pool(tasks, run, workers: int):
     limit = workers * _IN_FLIGHT_PER_WORKER
-    with concurrent.futures.ProcessPoolExecutor(max_workers=workers) as ex:
+    ex = concurrent.futures.ProcessPoolExecutor(max_workers=workers)
+    try:
         pending, it = set(), iter(tasks)
-        for task in it:
+        for _, task in zip(range(limit), it):
             pending.add(ex.submit(run_files, task, run))
-            if len(pending) >= limit:
-                break
         while pending:
             done, pending = concurrent.futures.wait(
                 pending, return_when=concurrent.futures.FIRST_COMPLETED)
@@ -132,6 +131,8 @@ def _local_pool(tasks, run, workers: int):
                 nxt = next(it, None)
                 if nxt is not None:
                     pending.add(ex.submit(run_files, nxt, run))
+    finally:  # an interrupt: drop the tasks not started, wait for the running ones
+        ex.shutdown(wait=True, cancel_futures=True)
 
 
 def _dask(tasks, run, scheduler):
