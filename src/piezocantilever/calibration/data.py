@@ -91,10 +91,10 @@ def _check_frequency(f: np.ndarray, source: str) -> None:
                                    "frequencies must increase strictly")
 
 
-def _table(path, schema: Schema, units: Mapping[str, str] | None):
+def _table(path, schema: Schema, units: Mapping[str, str] | None, columns=None):
     """``path`` read with ``schema``; a refusal is a CalibrationDataError."""
     try:
-        return read_table(path, schema, units=units)
+        return read_table(path, schema, units=units, columns=columns)
     except InputError as exc:
         raise CalibrationDataError(str(exc)) from None
 
@@ -193,20 +193,23 @@ class ThermalData:
         object.__setattr__(self, "psd", s)
 
 
-def read_static(path, *, units: Mapping[str, str] | None = None) -> StaticData:
+def read_static(path, *, units: Mapping[str, str] | None = None,
+                columns=None) -> StaticData:
     """Read a static calibration file (:data:`STATIC`: ``force``, ``voltage``[,
-    ``voltage_sigma``]); ``units`` gives the units of bare-named columns."""
-    table = _table(path, STATIC, units)
+    ``voltage_sigma``]); ``units`` gives the units of bare-named columns,
+    ``columns`` the file's columns of other names
+    (:func:`piezocantilever.io.parse_columns_option`)."""
+    table = _table(path, STATIC, units, columns)
     _finite(table, STATIC.names)
     return StaticData(force=table["force"], voltage=table["voltage"],
                       sigma=table.get("voltage_sigma"), source=table.source)
 
 
 def read_frf(path, *, kind: str = "base-voltage",
-             units: Mapping[str, str] | None = None) -> FRFData:
+             units: Mapping[str, str] | None = None, columns=None) -> FRFData:
     """Read a measured FRF (:func:`frf_schema`: ``frequency`` and ``magnitude,
     phase`` or ``real, imag``)."""
-    table = _table(path, frf_schema(kind), units)
+    table = _table(path, frf_schema(kind), units, columns)
     need = ["frequency", "real", "imag"] if "real" in table else \
         ["frequency", "magnitude", "phase"]
     missing = [n for n in need if n not in table]
@@ -227,10 +230,10 @@ def read_frf(path, *, kind: str = "base-voltage",
 
 
 def read_thermal(path, *, units: Mapping[str, str] | None = None,
-                 averages: int | None = None) -> ThermalData:
+                 averages: int | None = None, columns=None) -> ThermalData:
     """Read a thermal-noise PSD (:data:`THERMAL`: ``frequency``, ``psd``);
     ``averages`` is the number of spectra averaged into each point, if known."""
-    table = _table(path, THERMAL, units)
+    table = _table(path, THERMAL, units, columns)
     _finite(table, THERMAL.names)
     return ThermalData(freq=table["frequency"], psd=table["psd"], averages=averages,
                        source=table.source)

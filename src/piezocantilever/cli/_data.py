@@ -66,7 +66,8 @@ def _check_size(path, flag: str) -> None:
                  else size * 2, what=f"reading {path}", flag=flag)
 
 
-def read_recording(path, *, units=None, base_column: str = "auto", flag: str = "--data"):
+def read_recording(path, *, units=None, base_column: str = "auto", flag: str = "--data",
+                   columns=None):
     """A recording file as (:class:`piezocantilever.estimation.recorded.Recording`,
     true force [N] of shape (n_time,), or None when the file has no ``force``
     column), read by :func:`piezocantilever.estimation.recorded.read_recording`
@@ -74,7 +75,7 @@ def read_recording(path, *, units=None, base_column: str = "auto", flag: str = "
     force it was driven by; a measured one does not."""
     from ..estimation.recorded import read_recording as read
     _check_size(path, flag)
-    rec = read(path, units=units, base_column=base_column)
+    rec = read(path, units=units, base_column=base_column, columns=columns)
     return rec, rec.force
 
 

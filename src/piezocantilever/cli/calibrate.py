@@ -12,10 +12,10 @@ names are SI.
 from __future__ import annotations
 
 from ..errors import InputError, ParameterError
-from ..io import parse_units_option
+from ..io import parse_units_option, select_columns
 from ..calibration.data import (STATIC, THERMAL, frf_schema, read_frf, read_static,
                                 read_thermal)
-from ._data import data_inputs
+from ._data import add_columns_argument, data_inputs
 from .common import (add_config_argument, add_modes_argument, add_output_arguments, count,
                      declare_outputs, finish, load_sensor, note, quantity, save_plot)
 
@@ -46,6 +46,7 @@ def register(sub) -> None:
     add_output_arguments(p, out="write the fitted cantilever as a config (TOML) that every "
                                 "command reads; the config's [noise] table is kept",
                          plot="draw the data against the fitted model", metavar="TOML")
+    add_columns_argument(p)
     p.set_defaults(func=run)
 
 
@@ -71,10 +72,12 @@ def run(args) -> int:
     units = _split_units(args.units)
     sensor = load_sensor(args)
     noise_table = load_noise_table(args.config)
-    static = read_static(args.static, units=units(STATIC)) if args.static else None
-    frf = read_frf(args.frf, kind=args.frf_kind, units=units(frf_schema(args.frf_kind))) \
-        if args.frf else None
-    thermal = read_thermal(args.thermal, units=units(THERMAL),
+    cols = lambda schema: select_columns(args.columns, schema)  # noqa: E731
+    static = read_static(args.static, units=units(STATIC), columns=cols(STATIC)) \
+        if args.static else None
+    frf = read_frf(args.frf, kind=args.frf_kind, units=units(frf_schema(args.frf_kind)),
+                   columns=cols(frf_schema(args.frf_kind))) if args.frf else None
+    thermal = read_thermal(args.thermal, units=units(THERMAL), columns=cols(THERMAL),
                            averages=args.thermal_averages) if args.thermal else None
     fit = args.fit or ("thickness,offset,q1" if (frf or thermal) else "offset")
     temperature = args.temperature

@@ -19,7 +19,7 @@ import warnings
 import numpy as np
 
 from ..errors import ResourceError
-from ._data import data_inputs, read_recording
+from ._data import add_columns_argument, data_inputs, read_recording
 from .common import (add_config_argument, add_modes_argument, add_output_arguments,
                      declare_outputs, finish, load_sensor, note, quantity, save_plot)
 
@@ -42,6 +42,7 @@ def register(sub) -> None:
                         "static-correction form")
     p.add_argument("--units", default=None, metavar="COL=UNIT,...",
                    help="units of bare-named columns if not SI, e.g. voltage=mV,base_position=nm")
+    add_columns_argument(p)
     p.add_argument("--base-column", choices=("auto", "position", "acceleration", "none"),
                    default="auto", help="which base column to use (auto: base_acceleration if "
                    "present, else base_position)")
@@ -61,7 +62,8 @@ def run(args) -> int:
     outs, out, plot = declare_outputs(args, inputs=data_inputs(args.data),
                                       out_suffixes=(".csv",))
     sensor = load_sensor(args)
-    rec, true_force = read_recording(args.data, units=args.units, base_column=args.base_column)
+    rec, true_force = read_recording(args.data, units=args.units, base_column=args.base_column,
+                                     columns=args.columns)
     n = rec.t.shape[0]
     work = n * (2.0 * args.modes + 2) ** 2
     if work > MAX_WORK:

@@ -75,7 +75,7 @@ class Recording:
 
 
 def read_recording(path, *, units: str | dict | None = None,
-                   base_column: str = "auto") -> Recording:
+                   base_column: str = "auto", columns=None) -> Recording:
     """Read and check a record (module docstring).
 
     Parameters
@@ -85,6 +85,9 @@ def read_recording(path, *, units: str | dict | None = None,
     units : str or dict, optional
         Units of bare-named columns, ``"voltage=mV,base_position=nm"`` or
         ``{"voltage": "mV"}``.
+    columns : str, dict or path, optional
+        Which file column holds which record column
+        (:func:`piezocantilever.io.parse_columns_option`).
     base_column : {"auto", "position", "acceleration", "none"}
         Which base column to use; ``auto`` takes ``base_acceleration`` when
         present (it is what drove a simulated model, exactly), else
@@ -97,7 +100,7 @@ def read_recording(path, *, units: str | dict | None = None,
     if base_column not in ("auto", "none", *BASE_COLUMNS):
         raise InputError(f"base_column = {base_column!r} must be auto, position, acceleration "
                          "or none")
-    table = read_table(path, RECORDING, units=units)
+    table = read_table(path, RECORDING, units=units, columns=columns)
     dt = check_uniform_time(table["time"], source=table.source)
     if base_column == "auto":
         col = next((c for c in ("base_acceleration", "base_position") if c in table), None)

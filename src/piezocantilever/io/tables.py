@@ -50,7 +50,7 @@ from ..errors import InputError, UnitError
 from .naming import key, unit_suffix
 
 __all__ = ["Column", "Schema", "Table", "read_table", "read_groups", "parse_units_option",
-           "parse_columns_option", "data_rows", "check_uniform_time", "write_csv", "to_frame", "MAX_INPUT_BYTES", "FORMATS"]
+           "parse_columns_option", "select_columns", "data_rows", "check_uniform_time", "write_csv", "to_frame", "MAX_INPUT_BYTES", "FORMATS"]
 
 MAX_INPUT_BYTES = 2 * 2 ** 30  # a CSV larger than this is refused (use .h5 or .npy)
 FORMATS = {".csv": "csv", ".txt": "csv", ".h5": "hdf5", ".hdf5": "hdf5", ".npy": "npy"}
@@ -237,6 +237,16 @@ def parse_columns_option(spec, schema: Schema | None = None, *,
         m = re.match(r"^(.*?)\s*\[([^\[\]]*)\]\s*$", header)
         out[name] = (header, None) if m is None else (header, m.group(2).strip())
     return out
+
+
+def select_columns(spec, schema: Schema, *, flag: str = "--columns") -> dict[str, str]:
+    """The part of a ``--columns`` spec that names ``schema``'s columns (for a
+    command that reads several kinds of file under one flag): NAME -> HEADER."""
+    if isinstance(spec, (str, os.PathLike)) and str(spec).lower().endswith(".toml"):
+        spec = _columns_table(Path(spec), flag)
+    pairs = _pairs(spec, flag=flag, example="voltage=deflection signal [mV]",
+                   what="NAME=HEADER")
+    return {n: h for n, h in pairs.items() if n in schema.names}
 
 
 def _columns_table(path: Path, flag: str) -> dict:
