@@ -15,7 +15,8 @@ core (the curves over the CPU seconds of this process and its workers),
 the peak resident memory of this process and of the largest worker, and
 the time for 10^6 curves on 2 cores and on 64 (the per-core rate times
 the cores: the curves are independent, so a cluster scales with its cores
-until the results file's writer, about 10^5 rows a second, is the limit).
+until the results file's single writer is the limit; the rows it writes per
+second are printed too).
 """
 
 from __future__ import annotations
@@ -74,6 +75,19 @@ def write_archive(folder: Path, n_curves: int, n: int, per_file: int) -> int:
     return n_files
 
 
+def writer_rate(folder: Path, results: Path) -> float:
+    """Rows per second the results file's writer takes: the batch's rows
+    written again, 100 per write, as one process would."""
+    from piezocantilever.characterization.results_file import ResultsWriter, read_results
+    cols, units = read_results(results)
+    rows = [{n: v[j] for n, v in cols.items()} for j in range(len(cols["curve_id"]))]
+    t0 = time.perf_counter()
+    with ResultsWriter(folder / "again.csv", units) as w:
+        for i in range(0, len(rows), 100):
+            w.write_many(rows[i:i + 100])
+    return len(rows) / (time.perf_counter() - t0)
+
+
 def _cpu(who) -> float:
     ru = resource.getrusage(who)
     return ru.ru_utime + ru.ru_stime
@@ -106,6 +120,7 @@ def main(argv=None) -> int:
         cpu = _cpu(resource.RUSAGE_SELF) - c0 + _cpu(resource.RUSAGE_CHILDREN) - k0
         rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
         rss_child = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+        rows_per_s = writer_rate(Path(tmp), Path(tmp) / "results.csv")
     s = res.summary()
     per_core = s["n_curves"] / cpu
     out = {"curves": s["n_curves"], "ok": s["n_ok"], "files": n_files,
@@ -115,14 +130,15 @@ def main(argv=None) -> int:
            "peak_rss_mb_before_run": rss0 / 1024, "peak_rss_worker_mb": rss_child / 1024,
            "hours_1e6_on_2_cores": 1e6 / (2 * per_core) / 3600,
            "hours_1e6_on_64_cores": 1e6 / (64 * per_core) / 3600,
-           "generate_s": t_gen, "load_average": os.getloadavg()[0]}
+           "writer_rows_per_s": rows_per_s, "generate_s": t_gen, "load_average": os.getloadavg()[0]}
     print(f"{out['curves']} curves ({out['ok']} ok) of {args.samples} samples in {n_files} "
           f"files on {workers} workers: {wall:.1f} s, {out['curves_per_s']:.1f} curves/s, "
           f"{per_core:.1f} curves/s per core ({cpu:.1f} CPU s); peak memory "
           f"{out['peak_rss_mb']:.0f} MB here (before the run {out['peak_rss_mb_before_run']:.0f}"
           f" MB), {out['peak_rss_worker_mb']:.0f} MB in the largest worker; 10^6 curves: "
           f"{out['hours_1e6_on_2_cores']:.2f} h on 2 cores, "
-          f"{60 * out['hours_1e6_on_64_cores']:.1f} min on 64 cores; load average "
+          f"{60 * out['hours_1e6_on_64_cores']:.1f} min on 64 cores; the results writer takes "
+          f"{rows_per_s:.0f} rows/s; load average "
           f"{out['load_average']:.2f}")
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2) + "\n")

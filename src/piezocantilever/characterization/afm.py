@@ -170,12 +170,11 @@ def _load(path: Path) -> list[tuple]:
 def read_afm(path: Path) -> list[tuple[str, dict, dict]]:
     """(source, columns, attrs) of each curve of an AFM file (the columns of
     :class:`~piezocantilever.characterization.records.RawCurve`, SI)."""
-    try:
-        import afmformats  # noqa: F401
-    except ImportError:
+    import importlib.util
+    if importlib.util.find_spec("afmformats") is None:
         raise MissingDependencyError(f"{path.name}: reading AFM force-curve formats needs the "
                                      f"optional afmformats package (pip install "
-                                     f"'piezocantilever[afm]')") from None
+                                     f"'piezocantilever[afm]')")
     if path.stat().st_size == 0:
         raise InputError(f"{path.name} is empty")
     try:

@@ -98,17 +98,20 @@ def failed_row(value_units: dict, *, curve_id: str, file: str, index: int, sourc
 
 def _cell(v) -> str:
     if isinstance(v, str):
+        if "\n" in v or "\r" in v:  # one line per curve, always
+            v = " ".join(v.splitlines())
+        if "," in v or '"' in v:
+            return '"' + v.replace('"', '""') + '"'
         return v
     if isinstance(v, (int, np.integer)) and not isinstance(v, bool):
         return str(int(v))
     v = float(v)
-    return "nan" if math.isnan(v) else format(v, ".17g")
+    return "nan" if v != v else format(v, ".17g")
 
 
 def _line(cells) -> bytes:
-    buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerow(cells)
-    return buf.getvalue().encode("utf-8")
+    """One CSV line (quoted as the csv module quotes: only where needed)."""
+    return (",".join(_cell(c) for c in cells) + "\n").encode("utf-8")
 
 
 class ResultsWriter:
@@ -146,7 +149,7 @@ class ResultsWriter:
         finds each file's rows whole or not at all."""
         if not rows:
             return
-        data = b"".join(_line([_cell(r[n]) for n in self.names]) for r in rows)
+        data = b"".join(_line([r[n] for n in self.names]) for r in rows)
         try:
             n = os.write(self._fd, data)
             if n != len(data):  # a full disk writes part of the line

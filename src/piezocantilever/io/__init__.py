@@ -2,7 +2,9 @@
 through here.
 
 - :mod:`.tables`: :func:`read_table` (CSV, HDF5, npy with a schema and
-  units), :func:`check_uniform_time`, :func:`write_csv` (pandas-readable);
+  units; ``--columns`` by :func:`parse_columns_option`),
+  :func:`check_uniform_time`, :func:`write_csv` (pandas-readable);
+- :mod:`.formats`: each format's columns as the file holds them;
 - :mod:`.outputs`: the output policy (:class:`Outputs`, transactions,
   :func:`atomic_write`);
 - :mod:`.arrays`: long records streamed to HDF5 or npy;

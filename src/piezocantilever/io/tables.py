@@ -35,8 +35,6 @@ significant digits, so a write and a read give the same numbers.
 from __future__ import annotations
 
 import csv
-import io
-import json
 import math
 import os
 import re
@@ -47,15 +45,14 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..errors import InputError, UnitError
+from .formats import (MAX_INPUT_BYTES, RawColumns, check_readable, data_rows,
+                      read_csv_columns, read_hdf5_columns, read_npy_columns)
 from .naming import key, unit_suffix
 
 __all__ = ["Column", "Schema", "Table", "read_table", "read_groups", "parse_units_option",
            "parse_columns_option", "select_columns", "data_rows", "check_uniform_time", "write_csv", "to_frame", "MAX_INPUT_BYTES", "FORMATS"]
 
-MAX_INPUT_BYTES = 2 * 2 ** 30  # a CSV larger than this is refused (use .h5 or .npy)
 FORMATS = {".csv": "csv", ".txt": "csv", ".h5": "hdf5", ".hdf5": "hdf5", ".npy": "npy"}
-_HEADER = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:\[(.*)\])?\s*$")
-_BRACKET = re.compile(r"\s*\[[^\[\]]*\]\s*$")  # a header's trailing "[unit]"
 
 
 @dataclass(frozen=True)
@@ -165,15 +162,6 @@ class Table:
                              f"cells in the columns {', '.join(names)}")
 
 
-def data_rows(idx, limit: int = 10) -> str:
-    """``"data rows 3, 7, 9 ... (12 in all)"`` for 0-based row indices (the
-    rows as a spreadsheet counts them under its header)."""
-    idx = np.asarray(idx, dtype=int)
-    word = "data row" if idx.size == 1 else "data rows"
-    s = ", ".join(str(int(i) + 1) for i in idx[:limit])
-    return f"{word} {s}" + (f" ... ({idx.size} in all)" if idx.size > limit else "")
-
-
 _rows = data_rows
 
 
@@ -266,24 +254,6 @@ def _display(path) -> str:
     return os.fspath(path)
 
 
-@dataclass
-class _Raw:
-    """Columns as a file holds them, keyed by the schema's names.
-
-    ``units``: the unit the file states for a column (header, dataset
-    attribute or sidecar); ``stated``: the columns whose unit the file
-    states in its header (a ``--units`` for them is a conflict); ``have``:
-    the file's columns as written, for messages.
-    """
-
-    columns: dict
-    units: dict
-    stated: set
-    have: list
-    attrs: dict
-    other: list
-
-
 def read_table(path, schema: Schema, *, units: str | Mapping | None = None,
                columns=None, group: str | None = None, flag: str = "--units") -> Table:
     """Read ``path`` (CSV, HDF5 or npy) into the columns of ``schema``, in SI units.
@@ -302,7 +272,7 @@ def read_table(path, schema: Schema, *, units: str | Mapping | None = None,
     """
     p = Path(path)
     shown = _display(path) + (f":{group}" if group else "")
-    _check_readable(p)
+    check_readable(p)
     fmt = FORMATS.get(p.suffix.lower(), "csv")
     given = parse_units_option(units, flag=flag)
     unknown = [n for n in given if n not in schema.names]
@@ -311,13 +281,13 @@ def read_table(path, schema: Schema, *, units: str | Mapping | None = None,
                          f"{schema.name} files do not have; the columns are {schema.describe()}")
     mapping = parse_columns_option(columns, schema)
     if fmt == "hdf5":
-        raw = _read_hdf5(p, group, schema, mapping, shown)
+        raw = read_hdf5_columns(p, group, schema, mapping, shown)
     elif fmt == "npy":
-        raw = _read_npy(p, schema, mapping, shown)
+        raw = read_npy_columns(p, schema, mapping, shown)
     else:
         if group is not None:
             raise InputError(f"{shown}: a CSV file has no groups")
-        raw = _read_csv(p, schema, mapping, shown)
+        raw = read_csv_columns(p, schema, mapping, shown)
     return _assemble(raw, schema, given, shown, flag)
 
 
@@ -327,7 +297,7 @@ def read_groups(path) -> list[str]:
     p = Path(path)
     if FORMATS.get(p.suffix.lower()) != "hdf5":
         return []
-    _check_readable(p)
+    check_readable(p)
     import h5py
     try:
         with h5py.File(p, "r") as f:
@@ -336,291 +306,7 @@ def read_groups(path) -> list[str]:
         raise InputError(f"{_display(path)}: not a readable HDF5 file ({exc})") from None
 
 
-def _check_readable(p: Path) -> None:
-    shown = _display(p)
-    try:
-        st = os.stat(p)
-    except FileNotFoundError:
-        raise InputError(f"{shown} does not exist") from None
-    except OSError as exc:
-        raise InputError(f"{shown}: cannot be read ({exc.strerror})") from None
-    import stat as _stat
-    if _stat.S_ISDIR(st.st_mode):
-        raise InputError(f"{shown} is a folder, not a data file")
-    if not _stat.S_ISREG(st.st_mode):
-        raise InputError(f"{shown} is not a regular file (a device or FIFO cannot be read "
-                         "as data)")
-    if not os.access(p, os.R_OK):
-        raise InputError(f"{shown}: cannot be read (permission denied)")
-    if st.st_size == 0:
-        raise InputError(f"{shown} is empty")
-
-
-def _read_text(p: Path, shown: str) -> str:
-    size = p.stat().st_size
-    if size > MAX_INPUT_BYTES:
-        raise InputError(f"{shown} holds {size / 2 ** 30:.3g} GiB, more than the "
-                         f"{MAX_INPUT_BYTES / 2 ** 30:g} GiB a CSV may have; write the record "
-                         "as .h5 or .npy")
-    try:
-        data = p.read_bytes()
-    except OSError as exc:
-        raise InputError(f"{shown}: cannot be read ({exc.strerror})") from None
-    if b"\x00" in data[:65536]:
-        raise InputError(f"{shown} is a binary file, not a CSV text file")
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = data[:exc.start].count(b"\n") + 1
-        raise InputError(f"{shown}: line {line} is not UTF-8 text (byte 0x{data[exc.start]:02x});"
-                         " save the file as UTF-8") from None
-
-
-# -- CSV: lines -> header -> names -> numbers and labels ------------------------
-def _csv_lines(text: str, shown: str) -> tuple[str, list[str], list[int] | None]:
-    """(header line, data lines, their line numbers or None when they follow
-    the header without gaps), comment and blank lines dropped."""
-    lines = text.splitlines()
-    if "#" not in text and all(lines) and lines:
-        return lines[0], lines[1:], None
-    body = [(i, ln) for i, ln in enumerate(lines, start=1)
-            if ln.strip() and not ln.lstrip().startswith("#")]
-    if not body:
-        raise InputError(f"{shown} holds no header row and no data")
-    return body[0][1], [ln for _, ln in body[1:]], [i for i, _ in body[1:]]
-
-
-def _csv_header(line: str, shown: str) -> list[str]:
-    if ";" in line and "," not in line:
-        raise InputError(f"{shown}: the header is separated by ';'; the project reads "
-                         "comma-separated files")
-    header = [h.strip() for h in next(csv.reader([line]))]
-    if any(h == "" for h in header):
-        raise InputError(f"{shown}: the header has an empty column name: {line[:80]!r}")
-    if len(set(header)) != len(header):
-        dup = sorted({h for h in header if header.count(h) > 1})
-        raise InputError(f"{shown}: duplicate column name(s) {dup} in the header")
-    return header
-
-
-def _read_csv(p: Path, schema: Schema, mapping: dict, shown: str) -> _Raw:
-    header_line, rows, line_of = _csv_lines(_read_text(p, shown), shown)
-    header = _csv_header(header_line, shown)
-    names, hunits, stated = _header_names(header, schema, mapping, shown)
-    wanted = [j for j, n in enumerate(names) if n is not None]
-    labels = [j for j in wanted if schema.column(names[j]).unit is None]
-    numeric = [j for j in wanted if j not in labels]
-    cells = _csv_numbers(rows, len(header), numeric, labels, header, line_of, shown)
-    columns = {names[j]: cells[j] for j in wanted}
-    return _Raw(columns=columns, units=hunits, stated=stated, have=header,
-                attrs={"header": header},
-                other=[h for h, n in zip(header, names) if n is None])
-
-
-def _csv_numbers(rows, width, numeric, labels, header, line_of, shown) -> dict:
-    """Column index -> values: the fast whole-file parse, else the careful
-    row-by-row one that names the first bad cell."""
-    if not rows:
-        return {j: np.zeros(0) for j in numeric + labels}
-    if not labels and '"' not in rows[0]:
-        try:
-            return _fast_numbers(rows, width, numeric)
-        except ValueError:
-            pass
-    return _parse_rows(rows, header, numeric, labels, line_of, shown)
-
-
-def _fast_numbers(rows: list[str], width: int, numeric: list[int]) -> dict:
-    """All cells of rows of plain numbers, split at once; ValueError for
-    anything else (a quote, an empty cell, a short row, a word)."""
-    if any(r.count(",") != width - 1 for r in rows):
-        raise ValueError("width")
-    arr = np.array(",".join(rows).split(","), dtype=float).reshape(len(rows), width)
-    return {j: arr[:, j].copy() for j in numeric}
-
-
-def _parse_rows(rows, header, numeric, labels, line_of, shown) -> dict:
-    """The careful row-by-row parse, which names the first bad cell."""
-    out = {j: np.empty(len(rows)) for j in numeric}
-    text = {j: [] for j in labels}
-    for r, row in enumerate(csv.reader(rows)):
-        if len(row) != len(header):
-            line = f" (line {line_of[r]})" if line_of is not None else ""
-            raise InputError(f"{shown}: {_rows([r])}{line} has {len(row)} cells, the header "
-                             f"has {len(header)}")
-        for j in numeric:
-            out[j][r] = _cell_number(row[j], r, header[j], shown)
-        for j in labels:
-            text[j].append(row[j].strip())
-    out.update({j: np.array(v, dtype=str) for j, v in text.items()})
-    return out
-
-
-def _cell_number(cell: str, r: int, name: str, shown: str) -> float:
-    cell = cell.strip()
-    if cell == "" or cell.lower() in ("nan", "na", "n/a"):
-        return math.nan
-    try:
-        return float(cell)
-    except ValueError:
-        raise InputError(f"{shown}: {_rows([r])}, column {name!r} holds {cell[:40]!r}, which "
-                         "is not a number") from None
-
-
-def _header_names(header, schema: Schema, mapping: dict, shown: str):
-    """Map each header cell to a schema column name (or None); the units the
-    header (or ``--columns``) gives, and which of them the header states."""
-    by_header = {h: (n, u) for n, (h, u) in mapping.items()}
-    names: list[str | None] = []
-    units: dict[str, str] = {}
-    stated: set = set()
-    for h in header:
-        name, unit, in_file = _header_name(h, schema, by_header)
-        names.append(name)
-        if name is not None and unit is not None:
-            units[name] = unit
-            if in_file:
-                stated.add(name)
-    missing = [f"{n}={h}" for n, (h, _) in mapping.items() if n not in names]
-    if missing:
-        raise InputError(f"{shown}: --columns names {', '.join(missing)}, but the header "
-                         f"has no such column (it has {', '.join(header)})")
-    found = [n for n in names if n is not None]
-    dup = sorted({n for n in found if found.count(n) > 1})
-    if dup:
-        raise InputError(f"{shown}: column(s) {dup} appear more than once (under different "
-                         "headers)")
-    return names, units, stated
-
-
-def _header_name(h: str, schema: Schema, by_header: dict):
-    """(schema name or None, unit or None, unit stated by the header) of one cell."""
-    if h in by_header:  # mapped as written: its unit, if any, is the header's
-        name, unit = by_header[h]
-        return name, unit, unit is not None
-    for hh, (name, unit) in by_header.items():
-        if unit is not None and _BRACKET.sub("", hh) == h:
-            return name, unit, False  # a bare header, its unit given by --columns
-    mapped = {n for n, _ in by_header.values()}
-    name, unit = _own_name(h, schema)
-    if name in mapped:
-        return None, None, False  # that column is read from the header --columns names
-    return name, unit, unit is not None
-
-
-def _own_name(h: str, schema: Schema):
-    """(schema name, unit) of a header that names a schema column itself."""
-    if h in schema.names:
-        return h, None
-    c = _suffixed(schema).get(h)
-    if c is not None:
-        return c.name, c.unit
-    m = _HEADER.match(h)
-    if m and m.group(2) is not None and m.group(1) in schema.names:
-        return m.group(1), m.group(2).strip()
-    return None, None
-
-
-def _suffixed(schema: Schema) -> dict:
-    return {key(c.name, c.unit): c for c in schema.columns if c.unit}
-
-
-# -- HDF5 and npy ----------------------------------------------------------------
-def _dataset_names(names, schema: Schema, mapping: dict) -> dict:
-    """File column -> (schema name, unit stated by the name or None)."""
-    by_file = {h: (n, u) for n, (h, u) in mapping.items()}
-    out = {}
-    suffixed = _suffixed(schema)
-    for name in names:
-        if name in by_file:
-            out[name] = by_file[name]
-        elif name in schema.names and name not in {n for n, _ in by_file.values()}:
-            out[name] = (name, None)
-        elif name in suffixed:
-            out[name] = (suffixed[name].name, suffixed[name].unit)
-    return out
-
-
-def _read_hdf5(p: Path, group, schema: Schema, mapping: dict, shown: str) -> _Raw:
-    import h5py
-    try:
-        f = h5py.File(p, "r")
-    except OSError as exc:
-        raise InputError(f"{shown}: not a readable HDF5 file ({exc})") from None
-    with f:
-        node = f
-        if group is not None:
-            if group not in f or not isinstance(f[group], h5py.Group):
-                raise InputError(f"{shown}: the file has no group {group!r}")
-            node = f[group]
-        datasets = {k: v for k, v in node.items() if isinstance(v, h5py.Dataset) and v.ndim == 1}
-        chosen = _dataset_names(datasets, schema, mapping)
-        columns, units = {}, {}
-        for ds_name, (name, unit) in chosen.items():
-            values, file_unit = _dataset(datasets[ds_name], shown, ds_name)
-            if values is None:
-                continue
-            columns[name] = values
-            if (unit or file_unit) is not None:
-                units[name] = unit or file_unit
-        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in node.attrs.items()}
-    return _Raw(columns=columns, units=units, stated=set(), have=list(datasets), attrs=attrs,
-                other=[k for k in datasets if k not in chosen])
-
-
-def _dataset(ds, shown: str, name: str):
-    """(values or None for another type, unit attribute) of one dataset."""
-    try:
-        if ds.dtype.kind in "fiu":
-            values = np.asarray(ds[...], dtype=float)
-        elif ds.dtype.kind in "SOU":
-            values = np.asarray(ds.asstr()[...] if ds.dtype.kind != "U" else ds[...], dtype=str)
-        else:
-            return None, None
-    except OSError as exc:  # a corrupt chunk: h5py's filter error names no file
-        raise InputError(f"{shown}: dataset {name!r} cannot be read, the file is damaged "
-                         f"({exc})") from None
-    unit = ds.attrs.get("unit")
-    return values, (unit.decode() if isinstance(unit, bytes) else
-                    None if unit is None else str(unit))
-
-
-def _read_npy(p: Path, schema: Schema, mapping: dict, shown: str) -> _Raw:
-    from .outputs import sidecar_path
-    try:
-        arr = np.load(p, mmap_mode="r", allow_pickle=False)
-    except (ValueError, OSError) as exc:
-        raise InputError(f"{shown}: not a readable .npy file ({exc})") from None
-    if arr.dtype.names is None or arr.ndim != 1:
-        raise InputError(f"{shown}: the .npy file must hold a 1-D structured array with one "
-                         "field per column (as `simulate --out x.npy` writes)")
-    meta = _sidecar(sidecar_path(p), p.with_suffix(".json"))
-    file_units = dict(zip(meta.get("outputs") or meta.get("columns") or [],
-                          meta.get("units", [])))
-    fields = [n for n in arr.dtype.names if arr.dtype[n].kind in "fiu"]
-    chosen = _dataset_names(fields, schema, mapping)
-    columns, units = {}, {}
-    for fname, (name, unit) in chosen.items():
-        columns[name] = np.asarray(arr[fname], dtype=float)
-        if (unit or file_units.get(fname)) is not None:
-            units[name] = unit or file_units.get(fname)
-    attrs = {k: v for k, v in meta.items() if k in ("dt", "t0", "model", "n_samples")}
-    return _Raw(columns=columns, units=units, stated=set(), have=list(arr.dtype.names),
-                attrs=attrs, other=[n for n in arr.dtype.names if n not in chosen])
-
-
-def _sidecar(*candidates) -> dict:
-    for cand in candidates:
-        if cand.is_file():
-            try:
-                return json.loads(cand.read_text(encoding="utf-8"))
-            except (OSError, ValueError) as exc:
-                raise InputError(f"{cand}: the sidecar is not valid JSON ({exc})") from None
-    return {}
-
-
-# -- from the file's columns to the schema's, in SI --------------------------------
-def _assemble(raw: _Raw, schema: Schema, given: dict, shown: str, flag: str) -> Table:
+def _assemble(raw: RawColumns, schema: Schema, given: dict, shown: str, flag: str) -> Table:
     _time_from_attrs(raw, schema)
     _check_present(raw, schema, shown)
     _check_given(raw, given, shown, flag)
@@ -633,7 +319,7 @@ def _assemble(raw: _Raw, schema: Schema, given: dict, shown: str, flag: str) -> 
     return Table(columns=out, units=units, source=shown, attrs=attrs)
 
 
-def _time_from_attrs(raw: _Raw, schema: Schema) -> None:
+def _time_from_attrs(raw: RawColumns, schema: Schema) -> None:
     """A time column built from ``dt`` and ``t0`` (HDF5, npy)."""
     if "time" in schema.names and "time" not in raw.columns and "dt" in raw.attrs \
             and raw.columns:
@@ -643,7 +329,7 @@ def _time_from_attrs(raw: _Raw, schema: Schema) -> None:
         raw.units["time"] = "s"
 
 
-def _check_present(raw: _Raw, schema: Schema, shown: str) -> None:
+def _check_present(raw: RawColumns, schema: Schema, shown: str) -> None:
     have = ", ".join(map(str, raw.have)) or "none"
     missing = [c.name for c in schema.columns if c.required and c.name not in raw.columns]
     if missing:
@@ -656,7 +342,7 @@ def _check_present(raw: _Raw, schema: Schema, shown: str) -> None:
                              f"has {have} (map another with --columns NAME=HEADER)")
 
 
-def _check_given(raw: _Raw, given: dict, shown: str, flag: str) -> None:
+def _check_given(raw: RawColumns, given: dict, shown: str, flag: str) -> None:
     for name in given:
         if name not in raw.columns:
             raise InputError(f"{flag} names the column {name!r}, which {shown} does not have "
@@ -666,7 +352,7 @@ def _check_given(raw: _Raw, given: dict, shown: str, flag: str) -> None:
                              f"({raw.units[name]!r}) and by {flag} ({given[name]!r})")
 
 
-def _to_si(raw: _Raw, schema: Schema, given: dict, shown: str) -> tuple[dict, dict]:
+def _to_si(raw: RawColumns, schema: Schema, given: dict, shown: str) -> tuple[dict, dict]:
     from ..units import unit_factor
     out: dict[str, np.ndarray] = {}
     units: dict[str, str] = {}
