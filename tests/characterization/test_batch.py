@@ -347,3 +347,44 @@ def test_the_properties_reader_reads_what_jprops_reads():
     text = ("a=1\n b : 2\\\n   3\n#c\n!d\nkey\\ with\\:colon = v\\u0041\\n\nk\\\\\nempty\n"
             "x y z\n\tt\t=\t4  \n").encode("latin-1")
     assert load_properties(io.BytesIO(text)) == jprops.load_properties(io.BytesIO(text))
+
+
+def test_ctrl_c_keeps_the_rows_done_and_resume_finishes(tmp_path):
+    """SIGINT to the command's process group (Ctrl-C) mid-run: exit 130, a
+    valid results file, and --resume gives the table of a whole run."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    d = tmp_path / "d"
+    _folder(d, 40)
+    o = tmp_path / "o"
+    argv = [sys.executable, "-m", "piezocantilever.cli.main", "characterize", "--data", str(d),
+            "--tip-radius", "5e-6", "--spring-constant", "0.02", "--out", str(o),
+            "--workers", "2"]
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2] / "src"))
+    proc = subprocess.Popen(argv, env=env, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    journal = o / "curves.partial.csv"
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and proc.poll() is None:
+        if journal.is_file() and journal.read_text().count("\n") > 5:
+            break
+        time.sleep(0.05)
+    if proc.poll() is not None:
+        pytest.skip("the run ended before it could be interrupted")
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "--resume" in err and "Traceback" not in err, err
+    done = pd.read_csv(journal)
+    assert 5 <= len(done) < 40 and set(done["status"]) == {"ok"}
+    rc = subprocess.run(argv + ["--resume", "--json"], env=env, capture_output=True, text=True)
+    assert rc.returncode == 0, rc.stderr
+    summary = json.loads(rc.stdout)["summary"]
+    assert summary["n_curves"] == 40 and summary["resumed_files"] == len(done)
+    whole = identify_many(d, None, OPTS, spring_constant=0.02, workers=1, show_progress=False)
+    table = pd.read_csv(o / "curves.csv")
+    assert list(table["curve_id"]) == list(whole.rows["curve_id"])
+    assert np.array_equal(table["reduced_modulus_pa"].to_numpy(),
+                          whole.rows["reduced_modulus"], equal_nan=True)

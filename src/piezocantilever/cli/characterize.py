@@ -227,9 +227,15 @@ def _batch(args, sensor, opts, prep, outs, folder, config) -> int:
         if args.resume and not journal.is_file() and (folder_path / "curves.csv").is_file():
             import shutil
             shutil.copyfile(folder_path / "curves.csv", journal)
-        res = identify_many(args.data, sensor, opts, show_progress=not args.json,
-                            workers=args.workers, scheduler=args.scheduler, results=journal,
-                            resume=args.resume, **prep)
+        from ..io.outputs import Terminated
+        try:
+            res = identify_many(args.data, sensor, opts, show_progress=not args.json,
+                                workers=args.workers, scheduler=args.scheduler,
+                                results=journal, resume=args.resume, **prep)
+        except (KeyboardInterrupt, Terminated):
+            print(f"interrupted; the curves done are kept in {journal}: run the same command "
+                  "with --resume to do the rest", file=sys.stderr)
+            return 130
     names = _write_batch(res, outs, folder, config)
     if not args.summarize_only:
         journal.unlink(missing_ok=True)  # its rows are now curves.csv

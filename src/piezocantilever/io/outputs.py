@@ -317,15 +317,26 @@ class Transaction:
     def write_text(self, target, text: str) -> Path:
         """Write ``text`` (UTF-8) to ``target``."""
         p = self.path(target)
-        with open(p, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
+        with self._naming(target):
+            with open(p, "w", encoding="utf-8", newline="\n") as fh:
+                fh.write(text)
         return Path(target)
 
     def write_bytes(self, target, data: bytes) -> Path:
         p = self.path(target)
-        with open(p, "wb") as fh:
-            fh.write(data)
+        with self._naming(target):
+            with open(p, "wb") as fh:
+                fh.write(data)
         return Path(target)
+
+    @contextlib.contextmanager
+    def _naming(self, target):
+        """A failed write (a full disk) as an OutputError naming the output."""
+        try:
+            yield
+        except OSError as exc:
+            raise OutputError(f"{os.fspath(target)}: cannot be written "
+                              f"({exc.strerror or exc}); nothing of this run was kept") from None
 
     def write_json(self, target, obj, *, config: Mapping | None = None) -> Path:
         """Strict JSON with ``version`` (:func:`piezocantilever.io.jsonio.document`)."""
@@ -336,7 +347,9 @@ class Transaction:
     def write_csv(self, target, columns: Mapping, units: Mapping | None = None) -> Path:
         """A pandas-readable CSV (:func:`piezocantilever.io.tables.write_csv`)."""
         from .tables import write_csv
-        write_csv(self.path(target), columns, units)
+        path = self.path(target)
+        with self._naming(target):
+            write_csv(path, columns, units)
         return Path(target)
 
     # commit / discard ------------------------------------------------------------
