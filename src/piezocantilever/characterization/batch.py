@@ -116,8 +116,27 @@ def _serial(tasks, run):
         yield run_files(task, run)
 
 
+def _preload(tasks, run: Run) -> None:
+    """Import here what the workers will need, before they are forked: each
+    would otherwise import it again (afmformats alone takes a fraction of a
+    second)."""
+    import importlib
+    import importlib.util
+    from .records import AFM_SUFFIXES
+    names = []
+    if any(Path(j.path).suffix.lower() in AFM_SUFFIXES for t in tasks for j in t) and \
+            importlib.util.find_spec("afmformats") is not None:
+        names.append("afmformats.formats.fmt_jpk")
+    if run.sensor is not None:  # the voltage route's force estimates
+        names += [f"{__package__.rpartition('.')[0]}.{m}" for m in
+                  ("beam.modes", "readout", "estimation")]
+    for name in names:
+        importlib.import_module(name)
+
+
 def _local_pool(tasks, run, workers: int):
     limit = workers * _IN_FLIGHT_PER_WORKER
+    _preload(tasks, run)
     ex = concurrent.futures.ProcessPoolExecutor(max_workers=workers)
     try:
         pending, it = set(), iter(tasks)

@@ -151,10 +151,26 @@ def _csv_numbers(rows, width, numeric, labels, header, line_of, shown) -> dict:
 def _fast_numbers(rows: list[str], width: int, numeric: list[int]) -> dict:
     """All cells of rows of plain numbers, split at once; ValueError for
     anything else (a quote, an empty cell, a short row, a word)."""
-    if any(r.count(",") != width - 1 for r in rows):
+    body = "\n".join(rows)
+    if body.count(",") != (width - 1) * len(rows):
         raise ValueError("width")
-    arr = np.array(",".join(rows).split(","), dtype=float).reshape(len(rows), width)
-    return {j: arr[:, j].copy() for j in numeric}
+    try:
+        import pandas as pd
+    except ImportError:
+        if any(r.count(",") != width - 1 for r in rows):
+            raise ValueError("width") from None
+        arr = np.array(body.replace("\n", ",").split(","), dtype=float).reshape(len(rows),
+                                                                               width)
+    else:
+        # pandas' C parser: the same doubles (round trip), several times faster. It
+        # refuses a row of more cells; with the total count above, none has fewer
+        import io
+        frame = pd.read_csv(io.StringIO(body), header=None, dtype=float,
+                            na_filter=False, float_precision="round_trip", engine="c")
+        arr = frame.to_numpy()
+        if arr.shape != (len(rows), width):
+            raise ValueError("shape")
+    return {j: np.ascontiguousarray(arr[:, j]) for j in numeric}
 
 
 def _parse_rows(rows, header, numeric, labels, line_of, shown) -> dict:
