@@ -388,3 +388,38 @@ def test_ctrl_c_keeps_the_rows_done_and_resume_finishes(tmp_path):
     assert list(table["curve_id"]) == list(whole.rows["curve_id"])
     assert np.array_equal(table["reduced_modulus_pa"].to_numpy(),
                           whole.rows["reduced_modulus"], equal_nan=True)
+
+
+def _jpk_without_spring_constant(path: Path) -> None:
+    """A JPK test file with its force conversion (the spring constant) removed."""
+    import re
+    src = AFM / "fmt-jpk-fd_spot3-0192.jpk-force"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(path, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename.endswith(".properties"):
+                lines = [ln for ln in data.decode("latin-1").splitlines()
+                         if not re.search(r"conversion-set\.conversion\.force\.|springConstant",
+                                          ln)]
+                data = ("\n".join(lines) + "\n").encode("latin-1")
+            zout.writestr(item, data)
+
+
+def test_a_jpk_without_a_spring_constant_is_a_one_line_refusal(tmp_path, capsys):
+    pytest.importorskip("afmformats")
+    _jpk_without_spring_constant(tmp_path / "nok.jpk-force")
+    rc, _, err = _run(["characterize", "--data", str(tmp_path / "nok.jpk-force"), "--out",
+                       str(tmp_path / "o"), "--tip-radius", "5e-6"], capsys)
+    assert rc == 2 and len(err.strip().splitlines()) == 1
+    assert "nok.jpk-force" in err and "spring constant" in err
+
+
+def test_summarize_only_refuses_a_file_that_is_not_a_results_file(tmp_path, capsys):
+    o = tmp_path / "o"
+    o.mkdir()
+    (o / "curves.csv").write_text("curve_id,reduced_modulus_pa\na.csv:0,banana\n")
+    d = tmp_path / "d"
+    _folder(d, 2)
+    rc, _, err = _run(["characterize", "--data", str(d), "--out", str(o), "--tip-radius",
+                       "5e-6", "--summarize-only"], capsys)
+    assert rc == 2 and "not a results file" in err and "Traceback" not in err

@@ -192,6 +192,10 @@ def read_afm(path: Path) -> list[tuple[str, dict, dict]]:
 
 def _why(exc) -> str:
     name = type(exc).__name__
+    if name == "MissingMetaDataError":
+        return (f"{name}: the file lacks {', '.join(map(str, getattr(exc, 'meta_keys', [])))}"
+                " (afmformats needs it to give the force)" if getattr(exc, "meta_keys", None)
+                else f"{name}: {' '.join(str(exc).split())[:200]}")
     if name in ("FileFormatNotSupportedError", "BadZipFile", "NotImplementedError"):
         return f"{name}: not a file of this format; truncated, damaged or of another kind"
     text = " ".join(str(exc).split())

@@ -445,7 +445,10 @@ def identify_many(path, sensor, options: FitOptions, *, units=None, columns=None
         if workers is None:
             from ..cluster import usable_cores
             workers = usable_cores()
-        workers = 1 if len(jobs) < _PARALLEL_MIN_FILES else max(1, int(workers))
+        if int(workers) < 1:
+            from ..errors import ParameterError
+            raise ParameterError(f"workers = {workers!r} must be 1 or more")
+        workers = 1 if len(jobs) < _PARALLEL_MIN_FILES else int(workers)
     order = {sources.name(p): i for i, p in enumerate(sources.files)}
     extra = {"n_files": len(sources.files), "workers": workers if scheduler is None else "dask",
              "resumed_files": len(sources.files) - len(jobs), "data": str(path), "prep": prep}

@@ -229,11 +229,13 @@ def read_results(path) -> tuple[dict, dict]:
     cols, units = {}, {}
     for j, (name, unit) in enumerate(names_units):
         cells = [r[j] for r in body]
-        if name in TEXT_COLUMNS:
-            cols[name] = np.array(cells, dtype=object)
-        elif name in ("curve_index", "n_points"):
-            cols[name] = np.array([int(c) for c in cells], dtype=int)
-        else:
-            cols[name] = np.array([float(c) for c in cells], dtype=float)
+        kind = object if name in TEXT_COLUMNS else (
+            int if name in ("curve_index", "n_points") else float)
+        try:
+            cols[name] = np.array(cells if kind is object else [kind(c) for c in cells],
+                                  dtype=kind)
+        except ValueError:
+            raise InputError(f"{p}: column {rows[0][j]!r} holds a cell that is not a number; "
+                             "it is not a results file of characterize") from None
         units[name] = unit
     return cols, units
