@@ -97,3 +97,20 @@ def test_design_and_calibrate_show_bars(tmp_path):
                                              "frf.csv", "--fit", "thickness,q1", "--json"],
                                             tmp_path)
     assert status == 0 and out.count("\n") == 1 and "evaluation" not in shown
+
+
+@pytest.mark.skipif(not hasattr(os, "openpty"), reason="needs a pseudo-terminal")
+def test_a_batch_shows_curves_per_second_and_the_time_left(tmp_path):
+    import numpy as np
+    d = tmp_path / "d"
+    d.mkdir()
+    a = np.concatenate([np.linspace(0, 4e-6, 100), np.linspace(4e-6, 0, 100)])
+    f = 1e-9 * np.maximum(a - 2e-6, 0) / 1e-6
+    for i in range(3):
+        np.savetxt(d / f"c{i}.csv", np.column_stack([f, a]), delimiter=",",
+                   header="force_n,base_position_m", comments="", fmt="%.17g")
+    status, _, shown = _run_on_a_terminal(["characterize", "--data", "d", "--model", "spring",
+                                           "--spring-constant", "0.02", "--out", "o"],
+                                          tmp_path)
+    assert status == 0
+    assert "characterize:" in shown and "curve/s" in shown and "<" in shown  # rate, ETA
