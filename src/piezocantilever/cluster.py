@@ -1,5 +1,6 @@
 """A Dask cluster for the work that can leave this machine (a sweep's
-designs, a batch of simulations): one place that imports the optional
+designs, a batch of simulations, the files of a characterization batch):
+one place that imports the optional
 ``dask`` extra, connects to a scheduler and closes what it opened."""
 
 from __future__ import annotations

@@ -8,8 +8,11 @@ route), split into segments at the stage's fitted turnaround
 approach and retract (:mod:`~piezocantilever.characterization.baseline`), and its contact law
 (:mod:`~piezocantilever.characterization.models`: spring, Hertz, Sneddon's sphere, cone, pyramid;
 Kelvin-Voigt from dynamic protocols in :mod:`~piezocantilever.characterization.dynamic`) fitted with the
-force offset and the contact point (:mod:`~piezocantilever.characterization.fit`). Folders and multi-curve
-files go through :mod:`~piezocantilever.characterization.batch`.
+force offset and the contact point (:mod:`~piezocantilever.characterization.fit`). Folders, glob patterns
+and multi-curve files go through :mod:`~piezocantilever.characterization.batch` (curve ids
+in :mod:`~piezocantilever.characterization.sources`, the rows and the streamed results file
+in :mod:`~piezocantilever.characterization.results_file`, AFM formats in
+:mod:`~piezocantilever.characterization.afm`).
 
 >>> from piezocantilever.characterization import FitOptions, identify_file  # doctest: +SKIP
 >>> r = identify_file("curve.csv", sensor, FitOptions(model="hertz", tip_radius=10e-6))  # doctest: +SKIP

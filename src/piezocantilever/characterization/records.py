@@ -269,14 +269,17 @@ def _segment_labels(raw: RawCurve) -> np.ndarray | None:
     words = {"approach": "approach", "extend": "approach", "0": "approach",
              "0.0": "approach", "dwell": "dwell", "pause": "dwell", "hold": "dwell",
              "retract": "retract", "1": "retract", "1.0": "retract"}
-    out = np.empty(len(seg), dtype=object)
-    for i, s in enumerate(seg):
-        w = words.get(str(s).strip().lower())
-        if w is None:
-            raise IdentificationError(
-                f"{raw.source}: column 'segment', data row {i + 1}: {s!r} is not approach, "
-                f"dwell or retract (or 0 / 1 for approach / retract)")
-        out[i] = w
+    # each distinct label read once (a record holds a handful), then looked up
+    vals = np.asarray(seg).tolist()
+    lookup = {s: words.get(str(s).strip().lower()) for s in set(vals)}
+    bad = [s for s, w in lookup.items() if w is None]
+    if bad:
+        i = next(i for i, s in enumerate(vals) if lookup[s] is None)
+        raise IdentificationError(
+            f"{raw.source}: column 'segment', data row {i + 1}: {str(vals[i])!r} is not "
+            f"approach, dwell or retract (or 0 / 1 for approach / retract)")
+    out = np.empty(len(vals), dtype=object)
+    out[:] = list(map(lookup.__getitem__, vals))
     return out
 
 
