@@ -51,7 +51,6 @@ class _Job:
     path: str
     name: str
     input_hash: str
-    skip: frozenset = frozenset()
 
 
 def _value_units(options: FitOptions) -> dict:
@@ -70,8 +69,6 @@ def _one_file(job: _Job, run: Run) -> list[tuple[dict, Identification | None]]:
                             source=job.name, reason=reason, input_hash=job.input_hash), None)]
     out = []
     for i, raw in enumerate(raws):
-        if i in job.skip:
-            continue
         cid = curve_id(job.name, i)
         try:
             curve = prepare_curve(raw, run.sensor,

@@ -281,25 +281,33 @@ def read_hdf5_columns(p: Path, group, schema, mapping: dict, shown: str) -> RawC
         f = h5py.File(p, "r")
     except OSError as exc:
         raise InputError(f"{shown}: not a readable HDF5 file ({exc})") from None
-    with f:
-        node = f
-        if group is not None:
-            if group not in f or not isinstance(f[group], h5py.Group):
-                raise InputError(f"{shown}: the file has no group {group!r}")
-            node = f[group]
-        datasets = {k: v for k, v in node.items() if isinstance(v, h5py.Dataset) and v.ndim == 1}
-        chosen = _dataset_names(datasets, schema, mapping)
-        columns, units = {}, {}
-        for ds_name, (name, unit) in chosen.items():
-            values, file_unit = _dataset(datasets[ds_name], shown, ds_name)
-            if values is None:
-                continue
-            columns[name] = values
-            if (unit or file_unit) is not None:
-                units[name] = unit or file_unit
-        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in node.attrs.items()}
-    return RawColumns(columns=columns, units=units, stated=set(), have=list(datasets), attrs=attrs,
-                other=[k for k in datasets if k not in chosen])
+    try:
+        with f:
+            return _hdf5_node(f, group, schema, mapping, shown)
+    except OSError as exc:  # a damaged header, attribute or link: h5py names no file
+        raise InputError(f"{shown}: the HDF5 file is damaged ({exc})") from None
+
+
+def _hdf5_node(f, group, schema, mapping: dict, shown: str) -> RawColumns:
+    import h5py
+    node = f
+    if group is not None:
+        if group not in f or not isinstance(f[group], h5py.Group):
+            raise InputError(f"{shown}: the file has no group {group!r}")
+        node = f[group]
+    datasets = {k: v for k, v in node.items() if isinstance(v, h5py.Dataset) and v.ndim == 1}
+    chosen = _dataset_names(datasets, schema, mapping)
+    columns, units = {}, {}
+    for ds_name, (name, unit) in chosen.items():
+        values, file_unit = _dataset(datasets[ds_name], shown, ds_name)
+        if values is None:
+            continue
+        columns[name] = values
+        if (unit or file_unit) is not None:
+            units[name] = unit or file_unit
+    attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in node.attrs.items()}
+    return RawColumns(columns=columns, units=units, stated=set(), have=list(datasets),
+                      attrs=attrs, other=[k for k in datasets if k not in chosen])
 
 
 def _dataset(ds, shown: str, name: str):
