@@ -423,3 +423,16 @@ def test_summarize_only_refuses_a_file_that_is_not_a_results_file(tmp_path, caps
     rc, _, err = _run(["characterize", "--data", str(d), "--out", str(o), "--tip-radius",
                        "5e-6", "--summarize-only"], capsys)
     assert rc == 2 and "not a results file" in err and "Traceback" not in err
+
+
+def test_a_glob_names_each_curve_by_its_path_below_the_fixed_part(tmp_path):
+    for sub in ("run1", "run2"):
+        (tmp_path / "d" / sub).mkdir(parents=True)
+        _write_csv(tmp_path / "d" / sub / "a.csv", seed=len(sub), n=100)
+    (tmp_path / "d" / "run1" / "notes.txt").write_text("not a record\n")
+    res = identify_many(f"{tmp_path}/d/**/*.csv", None, OPTS, spring_constant=0.02,
+                        show_progress=False)
+    assert list(res.rows["curve_id"]) == ["run1/a.csv:0", "run2/a.csv:0"]
+    from piezocantilever.characterization import IdentificationError
+    with pytest.raises(IdentificationError, match="matches no record files"):
+        identify_many(f"{tmp_path}/d/*.jpk-force", None, OPTS, show_progress=False)
