@@ -28,8 +28,8 @@ _BRACKET = re.compile(r"\s*\[[^\[\]]*\]\s*$")  # a header's trailing "[unit]"
 
 
 def data_rows(idx, limit: int = 10) -> str:
-    """``"data rows 3, 7, 9 ... (12 in all)"`` for 0-based row indices (the
-    rows as a spreadsheet counts them under its header)."""
+    """0-based row indices named as a spreadsheet counts the rows under its
+    header: ``data rows 3, 7, 9`` (and how many in all beyond ``limit``)."""
     idx = np.asarray(idx, dtype=int)
     word = "data row" if idx.size == 1 else "data rows"
     s = ", ".join(str(int(i) + 1) for i in idx[:limit])
