@@ -280,3 +280,159 @@ def test_dask_local_cluster_gives_the_serial_rows_bit_for_bit(tmp_path):
             assert list(a) == list(b)
         else:
             assert np.array_equal(a, b, equal_nan=True), name
+
+
+# -- scale: 2,000 curves, an interrupt at half, a resume ----------------------------
+def _archive(d: Path, n_files: int = 20, per_file: int = 100) -> None:
+    """Force maps as HDF5 files of one group per curve (60 + 60 samples each)."""
+    import h5py
+    d.mkdir()
+    rng = np.random.default_rng(0)
+    for i in range(n_files):
+        with h5py.File(d / f"map{i:02d}.h5", "w") as h:
+            for j in range(per_file):
+                a, f, _, _ = curve(seed=int(rng.integers(1 << 31)), n_app=60, n_ret=60,
+                                   E_star=E_TRUE * (1 + 0.2 * rng.standard_normal()))
+                g = h.create_group(f"c{j:03d}")
+                g.create_dataset("force", data=f).attrs["unit"] = "N"
+                g.create_dataset("base_position", data=a).attrs["unit"] = "m"
+                g.attrs["position_x"], g.attrs["position_y"] = 1e-6 * j, 1e-6 * i
+
+
+@pytest.mark.slow
+def test_2000_curves_interrupted_at_half_then_resumed_give_the_same_summary(tmp_path,
+                                                                         monkeypatch):
+    from piezocantilever.characterization import results_file
+    d = tmp_path / "d"
+    _archive(d)
+    opts = FitOptions(model="hertz", tip_radius=5e-6, baseline="offset")
+    kw = dict(spring_constant=0.02, workers=2, show_progress=False)
+    whole = identify_many(d, None, opts, results=tmp_path / "whole.csv", **kw)
+    assert whole.n_curves == 2000 and whole.summary()["n_ok"] >= 1900
+
+    real = results_file.ResultsWriter.write_many
+    written = []
+
+    def interrupted(self, rows):
+        if sum(written) >= 1000:
+            raise KeyboardInterrupt
+        written.append(len(rows))
+        real(self, rows)
+    monkeypatch.setattr(results_file.ResultsWriter, "write_many", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        identify_many(d, None, opts, results=tmp_path / "run.csv", **kw)
+    monkeypatch.setattr(results_file.ResultsWriter, "write_many", real)
+    partial = pd.read_csv(tmp_path / "run.csv")
+    assert len(partial) == 1000  # whole files, every line complete
+    resumed = identify_many(d, None, opts, results=tmp_path / "run.csv", resume=True, **kw)
+    assert resumed.extra["resumed_files"] == 10
+    assert resumed.summary() == whole.summary() | {"resumed_files": 10}
+    assert np.array_equal(resumed.rows["reduced_modulus"], whole.rows["reduced_modulus"],
+                          equal_nan=True)
+
+
+def test_the_properties_reader_reads_what_jprops_reads():
+    jprops = pytest.importorskip("jprops")
+    import io
+    import zipfile as zf
+    from piezocantilever.characterization.afm import load_properties
+    n = 0
+    for path in sorted(AFM.glob("*.jpk-*")):
+        with zf.ZipFile(path) as z:
+            for name in z.namelist():
+                if name.endswith(".properties"):
+                    assert load_properties(z.open(name)) == jprops.load_properties(z.open(name))
+                    n += 1
+    assert n > 30
+    text = ("a=1\n b : 2\\\n   3\n#c\n!d\nkey\\ with\\:colon = v\\u0041\\n\nk\\\\\nempty\n"
+            "x y z\n\tt\t=\t4  \n").encode("latin-1")
+    assert load_properties(io.BytesIO(text)) == jprops.load_properties(io.BytesIO(text))
+
+
+def test_ctrl_c_keeps_the_rows_done_and_resume_finishes(tmp_path):
+    """SIGINT to the command's process group (Ctrl-C) mid-run: exit 130, a
+    valid results file, and --resume gives the table of a whole run."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    d = tmp_path / "d"
+    _folder(d, 40)
+    o = tmp_path / "o"
+    argv = [sys.executable, "-m", "piezocantilever.cli.main", "characterize", "--data", str(d),
+            "--tip-radius", "5e-6", "--spring-constant", "0.02", "--out", str(o),
+            "--workers", "2"]
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2] / "src"))
+    proc = subprocess.Popen(argv, env=env, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    journal = o / "curves.partial.csv"
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and proc.poll() is None:
+        if journal.is_file() and journal.read_text().count("\n") > 5:
+            break
+        time.sleep(0.05)
+    if proc.poll() is not None:
+        pytest.skip("the run ended before it could be interrupted")
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "--resume" in err and "Traceback" not in err, err
+    done = pd.read_csv(journal)
+    assert 5 <= len(done) < 40 and set(done["status"]) == {"ok"}
+    rc = subprocess.run(argv + ["--resume", "--json"], env=env, capture_output=True, text=True)
+    assert rc.returncode == 0, rc.stderr
+    summary = json.loads(rc.stdout)["summary"]
+    assert summary["n_curves"] == 40 and summary["resumed_files"] == len(done)
+    whole = identify_many(d, None, OPTS, spring_constant=0.02, workers=1, show_progress=False)
+    table = pd.read_csv(o / "curves.csv")
+    assert list(table["curve_id"]) == list(whole.rows["curve_id"])
+    assert np.array_equal(table["reduced_modulus_pa"].to_numpy(),
+                          whole.rows["reduced_modulus"], equal_nan=True)
+
+
+def _jpk_without_spring_constant(path: Path) -> None:
+    """A JPK test file with its force conversion (the spring constant) removed."""
+    import re
+    src = AFM / "fmt-jpk-fd_spot3-0192.jpk-force"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(path, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename.endswith(".properties"):
+                lines = [ln for ln in data.decode("latin-1").splitlines()
+                         if not re.search(r"conversion-set\.conversion\.force\.|springConstant",
+                                          ln)]
+                data = ("\n".join(lines) + "\n").encode("latin-1")
+            zout.writestr(item, data)
+
+
+def test_a_jpk_without_a_spring_constant_is_a_one_line_refusal(tmp_path, capsys):
+    pytest.importorskip("afmformats")
+    _jpk_without_spring_constant(tmp_path / "nok.jpk-force")
+    rc, _, err = _run(["characterize", "--data", str(tmp_path / "nok.jpk-force"), "--out",
+                       str(tmp_path / "o"), "--tip-radius", "5e-6"], capsys)
+    assert rc == 2 and len(err.strip().splitlines()) == 1
+    assert "nok.jpk-force" in err and "spring constant" in err
+
+
+def test_summarize_only_refuses_a_file_that_is_not_a_results_file(tmp_path, capsys):
+    o = tmp_path / "o"
+    o.mkdir()
+    (o / "curves.csv").write_text("curve_id,reduced_modulus_pa\na.csv:0,banana\n")
+    d = tmp_path / "d"
+    _folder(d, 2)
+    rc, _, err = _run(["characterize", "--data", str(d), "--out", str(o), "--tip-radius",
+                       "5e-6", "--summarize-only"], capsys)
+    assert rc == 2 and "not a results file" in err and "Traceback" not in err
+
+
+def test_a_glob_names_each_curve_by_its_path_below_the_fixed_part(tmp_path):
+    for sub in ("run1", "run2"):
+        (tmp_path / "d" / sub).mkdir(parents=True)
+        _write_csv(tmp_path / "d" / sub / "a.csv", seed=len(sub), n=100)
+    (tmp_path / "d" / "run1" / "notes.txt").write_text("not a record\n")
+    res = identify_many(f"{tmp_path}/d/**/*.csv", None, OPTS, spring_constant=0.02,
+                        show_progress=False)
+    assert list(res.rows["curve_id"]) == ["run1/a.csv:0", "run2/a.csv:0"]
+    from piezocantilever.characterization import IdentificationError
+    with pytest.raises(IdentificationError, match="matches no record files"):
+        identify_many(f"{tmp_path}/d/*.jpk-force", None, OPTS, show_progress=False)

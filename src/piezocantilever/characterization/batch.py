@@ -51,7 +51,6 @@ class _Job:
     path: str
     name: str
     input_hash: str
-    skip: frozenset = frozenset()
 
 
 def _value_units(options: FitOptions) -> dict:
@@ -70,8 +69,6 @@ def _one_file(job: _Job, run: Run) -> list[tuple[dict, Identification | None]]:
                             source=job.name, reason=reason, input_hash=job.input_hash), None)]
     out = []
     for i, raw in enumerate(raws):
-        if i in job.skip:
-            continue
         cid = curve_id(job.name, i)
         try:
             curve = prepare_curve(raw, run.sensor,
@@ -116,14 +113,32 @@ def _serial(tasks, run):
         yield run_files(task, run)
 
 
+def _preload(tasks, run: Run) -> None:
+    """Import here what the workers will need, before they are forked: each
+    would otherwise import it again (afmformats alone takes a fraction of a
+    second)."""
+    import importlib
+    import importlib.util
+    from .records import AFM_SUFFIXES
+    names = []
+    if any(Path(j.path).suffix.lower() in AFM_SUFFIXES for t in tasks for j in t) and \
+            importlib.util.find_spec("afmformats") is not None:
+        names.append("afmformats.formats.fmt_jpk")
+    if run.sensor is not None:  # the voltage route's force estimates
+        names += [f"{__package__.rpartition('.')[0]}.{m}" for m in
+                  ("beam.modes", "readout", "estimation")]
+    for name in names:
+        importlib.import_module(name)
+
+
 def _local_pool(tasks, run, workers: int):
     limit = workers * _IN_FLIGHT_PER_WORKER
-    with concurrent.futures.ProcessPoolExecutor(max_workers=workers) as ex:
+    _preload(tasks, run)
+    ex = concurrent.futures.ProcessPoolExecutor(max_workers=workers)
+    try:
         pending, it = set(), iter(tasks)
-        for task in it:
+        for _, task in zip(range(limit), it):
             pending.add(ex.submit(run_files, task, run))
-            if len(pending) >= limit:
-                break
         while pending:
             done, pending = concurrent.futures.wait(
                 pending, return_when=concurrent.futures.FIRST_COMPLETED)
@@ -132,6 +147,8 @@ def _local_pool(tasks, run, workers: int):
                 nxt = next(it, None)
                 if nxt is not None:
                     pending.add(ex.submit(run_files, nxt, run))
+    finally:  # an interrupt: drop the tasks not started, wait for the running ones
+        ex.shutdown(wait=True, cancel_futures=True)
 
 
 def _dask(tasks, run, scheduler):
@@ -431,7 +448,10 @@ def identify_many(path, sensor, options: FitOptions, *, units=None, columns=None
         if workers is None:
             from ..cluster import usable_cores
             workers = usable_cores()
-        workers = 1 if len(jobs) < _PARALLEL_MIN_FILES else max(1, int(workers))
+        if int(workers) < 1:
+            from ..errors import ParameterError
+            raise ParameterError(f"workers = {workers!r} must be 1 or more")
+        workers = 1 if len(jobs) < _PARALLEL_MIN_FILES else int(workers)
     order = {sources.name(p): i for i, p in enumerate(sources.files)}
     extra = {"n_files": len(sources.files), "workers": workers if scheduler is None else "dask",
              "resumed_files": len(sources.files) - len(jobs), "data": str(path), "prep": prep}

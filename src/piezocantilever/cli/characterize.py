@@ -249,9 +249,16 @@ def _batch(args, sensor, opts, prep, outs, folder, config, *, report=None) -> in
         if args.resume and not journal.is_file() and (folder_path / "curves.csv").is_file():
             import shutil
             shutil.copyfile(folder_path / "curves.csv", journal)
-        res = identify_many(args.data, sensor, opts, show_progress=not args.json,
-                            workers=args.workers, scheduler=args.scheduler, results=journal,
-                            resume=args.resume, keep_curves=True if report else None, **prep)
+        from ..io.outputs import Terminated
+        try:
+            res = identify_many(args.data, sensor, opts, show_progress=not args.json,
+                                workers=args.workers, scheduler=args.scheduler,
+                                results=journal, resume=args.resume,
+                                keep_curves=True if report else None, **prep)
+        except (KeyboardInterrupt, Terminated):
+            print(f"interrupted; the curves done are kept in {journal}: run the same command "
+                  "with --resume to do the rest", file=sys.stderr)
+            return 130
     names = _write_batch(res, outs, folder, config, report=report)
     if not args.summarize_only:
         journal.unlink(missing_ok=True)  # its rows are now curves.csv
