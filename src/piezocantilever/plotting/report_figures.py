@@ -201,8 +201,9 @@ def map_figure(layout: MapLayout, z, *, status, label: str, unit: str):
         yaxis={"title": {"text": pos.replace("position", "position y")
                          if layout.unit else "row"},
                "scaleanchor": "x", "scaleratio": 1, "constrain": "domain"},
-        plot_bgcolor="#e8e8e8", margin={"l": 60, "r": 20, "t": 30, "b": 50}, height=460,
-        legend={"orientation": "h", "y": 1.08, "x": 0}, dragmode=False)
+        plot_bgcolor="#e8e8e8", margin={"l": 60, "r": 40, "t": 30, "b": 50}, height=460,
+        legend={"orientation": "h", "y": 1.08, "x": 0}, dragmode=False,
+        modebar={"orientation": "v"})
     return fig
 
 
@@ -223,8 +224,8 @@ def histogram_figure(values, *, label: str, unit: str):
                                          f"IQR {q1:.4g} to {q3:.4g}{u}",
                                  "font": {"size": 13}})
     fig.update_layout(xaxis={"title": {"text": title}}, yaxis={"title": {"text": "curves"}},
-                      bargap=0.05, height=330, margin={"l": 60, "r": 20, "t": 40, "b": 50},
-                      showlegend=False)
+                      bargap=0.05, height=330, margin={"l": 60, "r": 40, "t": 40, "b": 50},
+                      showlegend=False, modebar={"orientation": "v"})
     return fig
 
 
@@ -264,8 +265,9 @@ def curve_figure(*, d_unit: str, f_unit: str, r_unit: str, model: str):
     fig.update_yaxes(title_text=f"force less baseline [{f_unit}]", row=1, col=1)
     fig.update_yaxes(title_text=f"residual [{r_unit}]", row=2, col=1)
     fig.update_yaxes(title_text=f"force as read [{f_unit}]", row=3, col=1)
-    fig.update_layout(height=720, margin={"l": 70, "r": 20, "t": 20, "b": 50},
-                      legend={"orientation": "h", "y": -0.08, "x": 0})
+    fig.update_layout(height=620, margin={"l": 70, "r": 40, "t": 20, "b": 50},
+                      legend={"orientation": "h", "y": -0.1, "x": 0},
+                      modebar={"orientation": "v"})
     return fig
 
 
