@@ -19,7 +19,8 @@ __all__ = ["main", "build_parser", "COMMANDS"]
 
 # module names in this package, in the order `--help` lists them
 COMMANDS = ["info", "modes", "sensitivity", "frf", "simulate", "reproduce", "sweep",
-            "estimate_force", "noise", "calibrate", "design", "loop", "characterize", "export"]
+            "estimate_force", "noise", "calibrate", "design", "loop", "characterize", "export",
+            "warm_up"]
 
 
 def build_parser(only: str | None = None):

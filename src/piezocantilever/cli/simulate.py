@@ -186,7 +186,7 @@ def _stream(tx, out, fmt, model, n, dt, force, acc, pos) -> dict:
     """Simulate in chunks of :data:`CHUNK` samples, each appended to ``out``."""
     from ..io import ArrayWriter, sidecar_path
     from ..kernels.modal import Simulator
-    from ..kernels.stream import signal_inputs
+    from ..models.simulate import signal_inputs
     from ..progress import progress
     real = model.realization
     sim = Simulator.from_discrete(real.discretize(dt))
@@ -206,7 +206,7 @@ def _stream(tx, out, fmt, model, n, dt, force, acc, pos) -> dict:
             if not np.all(np.isfinite(u)):
                 raise ParameterError(f"the inputs are not finite at t = "
                                      f"{t[np.argmax(~np.all(np.isfinite(u), axis=0))]:g} s")
-            y, _ = sim.run(u, work=n)  # the whole record decides whether to compile
+            y, _ = sim.run(u)
             _, in_values = _columns(t, force, acc, pos)
             writer.write(k0, [t, *y, *in_values])
             peak = max(peak, float(np.max(np.abs(y[0]))))

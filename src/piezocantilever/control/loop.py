@@ -77,6 +77,7 @@ from ..parameters import Sensor
 from ..readout.noise import bridge_johnson_density
 from ..kernels import filters
 from ..kernels import loop as kloop
+from ..kernels.jit import python
 from .config import Acquisition, Faults
 from .controllers import MRCPE, PI, ForceReference, make_controller
 from .plant import row_compressed, sample_plant
@@ -334,12 +335,12 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
     t_run = time.perf_counter()
     c_run = time.thread_time()
     if use_compiled:
-        events = kloop.run_loop(*records, ctrl, est_rec, x0, u0, rec, work=n_steps)
+        events = kloop.run_loop(*records, ctrl, est_rec, x0, u0, rec)
         engine_used = "compiled"
     else:
         user_estimate = estimator.update if filt is None else None
         user_contact = sample.solve if sample.code == CALLABLE else None
-        events = kloop.run_loop.python(*records, ctrl, est_rec, x0, u0, rec,
+        events = python(kloop.run_loop)(*records, ctrl, est_rec, x0, u0, rec,
                                        user_estimate, controller_step, user_contact)
         engine_used = "python"
     t_run = time.perf_counter() - t_run

@@ -432,8 +432,7 @@ class LinearFilterEstimator(ForceEstimator):
         recursion still keeps every output of the last sample, which a hold repeats)."""
         v, b = _chunk(voltage, base)
         force = _out(out, v.shape[0])
-        status = filters.run_outputs(*self._rec, v, b, force.reshape(-1, 1),
-                                     work=v.shape[0] * self._rec.x.shape[0])
+        status = filters.run_outputs(*self._rec, v, b, force.reshape(-1, 1))
         if v.shape[0]:
             self._status(status)
         return force
@@ -442,8 +441,7 @@ class LinearFilterEstimator(ForceEstimator):
         """All outputs for a chunk, shape (n_time, n_outputs) (names in ``output_names``)."""
         v, b = _chunk(voltage, base)
         y = np.empty((v.shape[0], self._f.C.shape[0]))
-        status = filters.run_outputs(*self._rec, v, b, y,
-                                     work=v.shape[0] * self._rec.x.shape[0])
+        status = filters.run_outputs(*self._rec, v, b, y)
         if v.shape[0]:
             self._status(status)
         return y

@@ -153,8 +153,7 @@ class VariableStructureObserver(_Differentiator):
         self._init_state()
 
     def _run(self, q: np.ndarray, out: np.ndarray) -> None:
-        observers.vso_run(q, self._state, self.dt, self.k0, self.k1, self.k2, out,
-                          work=q.shape[0])
+        observers.vso_run(q, self._state, self.dt, self.k0, self.k1, self.k2, out)
 
 
 class LevantDifferentiator(_Differentiator):
@@ -182,4 +181,4 @@ class LevantDifferentiator(_Differentiator):
         self._init_state()
 
     def _run(self, q: np.ndarray, out: np.ndarray) -> None:
-        observers.levant_run(q, self._state, self.dt, self.lipschitz, out, work=q.shape[0])
+        observers.levant_run(q, self._state, self.dt, self.lipschitz, out)

@@ -162,8 +162,7 @@ class ObserverEstimator(ForceEstimator):
 
     def _run(self, v, b, out) -> None:
         r = self._rec
-        observers.paper_run(v, b, *self._par, self._obs, r.M, r.x, r.y, r.xn, out,
-                            work=v.shape[0])
+        observers.paper_run(v, b, *self._par, self._obs, r.M, r.x, r.y, r.xn, out)
 
     def reset(self) -> None:
         self._rec.x[:] = 0.0

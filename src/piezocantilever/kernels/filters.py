@@ -1,50 +1,160 @@
-"""The compiled recursion of every discrete LTI filter the estimators and the
-closed loop run (numba, cached on disk; docs/theory.md sections 10.4-10.5, 14.2-14.3).
+"""The one recursion x[k+1] = Ad x[k] + Bd u[k], y[k] = C x[k] + D u[k]:
+its realisation and its compiled step/run family (numba, cached on disk;
+docs/theory.md sections 10.2-10.5, 14.2-14.3).
 
-A filter x[k+1] = Ad x[k] + Bd u[k], y[k] = C x[k] + D u[k] with two inputs
-u = [voltage, base] is held in one :class:`Recursion` record: its packed
-matrices, its state and its last outputs. A streaming estimator, its batch
-call and the closed loop step the same record through the same functions
-(:func:`step`, :func:`run`), so they agree sample for sample.
+One realisation (:func:`modal_realization`): the real block-diagonal modal
+form Ad = T W T^{-1}, W with 1x1 blocks for real poles and 2x2 rotation
+blocks ``[[a, b], [-b, a]]`` for complex pairs (``scipy.linalg.cdf2rdf`` of
+the eigendecomposition of the balanced Ad). It is used when the balanced
+eigenvector matrix has a condition number below :data:`COND_LIMIT`, else the
+dense form runs: one limit for every filter and simulation (docs/theory.md
+section 10.4). The simulator runs the same form through its SIMD lanes
+(:mod:`piezocantilever.kernels.lanes`), the estimators and the closed loop
+through :func:`step` and :func:`run` below.
 
-Two forms, one packed layout of shape (n + p, w), the output rows
-``[C_j, D_j0, D_j1]`` below the state rows:
+A filter with two inputs u = [voltage, base] is held in one
+:class:`Recursion` record: its packed matrices, its state and its last
+outputs. A streaming estimator, its batch call and the closed loop step the
+same record through the same functions, so they agree sample for sample.
+The packed layout has shape (n + p, w), the output rows ``[C_j, D_j0, D_j1]``
+below the state rows:
 
 ``DENSE``
     state rows ``[Ad_r, Bd_r0, Bd_r1]``, w = n + 2 (:func:`dense_step`);
 ``MODAL``
-    the filter in real modal coordinates: Ad = T W T^{-1} with W real
-    block-diagonal (1x1 blocks for real poles, 2x2 blocks for complex pairs;
-    ``scipy.linalg.cdf2rdf``), so each state touches only its neighbours;
-    state rows ``[left, diagonal, right, B_r0, B_r1]``, w = max(5, n + 2)
-    (:func:`modal_step`). It is used when the eigenvector matrix of the
-    balanced Ad has a condition number below :data:`COND_LIMIT`, else the
-    dense form runs (docs/theory.md section 10.4).
+    the real modal form, each state touching only its neighbours in its
+    block: state rows ``[left, diagonal, right, B_r0, B_r1]``,
+    w = max(5, n + 2) (:func:`modal_step`).
 
 Missing samples, defined once (docs/theory.md section 14.3): a non-finite
 base sample holds the last outputs and leaves the state untouched
 (``HELD``); a non-finite voltage runs the prediction step where the filter
 has one (a Kalman filter without its measurement update: ``PREDICTED``),
-else holds as for the base.
+else holds as for the base (:func:`classify`). The simulator, which has no
+hold, refuses a non-finite input instead (it reports the first one).
+
+The plant of the closed loop, whose hard stops act on its physical
+coordinates, steps the same recursion on its sparse pattern
+(:func:`sparse_step`).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
+import scipy.linalg
 
-from ._lazy import kernel
-from .modal import COND_LIMIT, balanced_eigenvectors
+from .jit import kernel
 
-__all__ = ["COND_LIMIT", "DENSE", "MODAL", "STEPPED", "PREDICTED", "HELD", "Recursion",
-           "balanced_eigenvectors", "build", "unpack", "dense_step", "modal_step", "classify",
-           "step_parts", "step", "run", "run_outputs"]
+__all__ = ["COND_LIMIT", "DENSE", "MODAL", "STEPPED", "PREDICTED", "HELD", "RealModalForm",
+           "Recursion", "balanced_eigenvectors", "modal_realization", "build", "unpack",
+           "dense_step", "dense_run", "modal_step", "sparse_step", "classify", "step_parts",
+           "step", "run", "run_outputs"]
 
-
+COND_LIMIT = 1e6  # balanced eigenvector condition above which the dense form runs
 DENSE, MODAL = 0, 1  # Recursion.form
 STEPPED, PREDICTED, HELD = 0, 1, 2  # what step() did with a sample
+
+
+def _balanced_eig(Ad: np.ndarray):
+    """(lam, Vb, scale, cond): the eigenvectors Vb of the balanced Ad, whose
+    eigenvectors are scale[:, None] * Vb, and the condition number of Vb."""
+    Ab, (scale, _) = scipy.linalg.matrix_balance(np.asarray(Ad, float), permute=False,
+                                                 separate=True)
+    lam, Vb = np.linalg.eig(Ab)
+    cond = float(np.linalg.cond(Vb)) if np.all(np.isfinite(Vb)) else math.inf
+    return lam, Vb, scale, cond
+
+
+def balanced_eigenvectors(Ad: np.ndarray):
+    """Eigenvalues and eigenvectors of Ad after a diagonal balancing.
+
+    Returns (lam (n,), V (n, n) the eigenvectors of Ad itself, cond): ``cond``
+    is the 2-norm condition number of the balanced eigenvector matrix, the
+    number :data:`COND_LIMIT` is compared with (docs/theory.md sections
+    10.3-10.4). Balancing removes the factor omega_i between a mode's
+    position and velocity that otherwise inflates the condition.
+    """
+    lam, Vb, scale, cond = _balanced_eig(Ad)
+    return lam, scale[:, None] * Vb, cond
+
+
+@dataclass(frozen=True)
+class RealModalForm:
+    """A discrete model in real block-diagonal modal coordinates z, x = T z.
+
+    Attributes
+    ----------
+    W : ndarray, shape (n, n)
+        Block-diagonal state matrix T^{-1} Ad T, its blocks starting at
+        ``blocks``: 1x1 for a real pole, ``[[a, b], [-b, a]]`` for the pole
+        pair a +- i b.
+    B : ndarray, shape (n, n_inputs)
+        T^{-1} Bd.
+    C : ndarray, shape (n_outputs, n)
+        C T.
+    D : ndarray, shape (n_outputs, n_inputs)
+    T : ndarray, shape (n, n)
+        Modal basis (real and imaginary parts of the eigenvectors).
+    Tinv : ndarray, shape (n, n)
+    blocks : ndarray of int, shape (n_blocks,)
+        The first state of each block; a block is 2x2 where the next block
+        starts two states later, else 1x1.
+    condition : float
+        2-norm condition number of the balanced eigenvector matrix.
+    """
+
+    W: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    T: np.ndarray
+    Tinv: np.ndarray
+    blocks: np.ndarray
+    condition: float
+
+    def block_sizes(self) -> np.ndarray:
+        """1 or 2 for each block."""
+        return np.diff(np.append(self.blocks, self.W.shape[0]))
+
+
+def modal_realization(Ad, Bd, C, D) -> RealModalForm | None:
+    """The real block-diagonal modal form of a discrete model (module
+    docstring), or None when it does not apply: eigenvector condition at or
+    above :data:`COND_LIMIT`, eigenvalues not in exact conjugate pairs, or a
+    basis that does not give a block-diagonal W.
+
+    Complex pairs come first (largest imaginary part first), then the real
+    poles, each pair as one 2x2 block.
+    """
+    Ad = np.asarray(Ad, dtype=float)
+    n = Ad.shape[0]
+    lam, V, cond = balanced_eigenvectors(Ad)
+    if not cond < COND_LIMIT:
+        return None
+    order = np.argsort(-np.abs(lam.imag), kind="stable")  # keep conjugate pairs adjacent
+    lam, V = lam[order], V[:, order]
+    try:
+        W, T = scipy.linalg.cdf2rdf(lam, V)
+    except ValueError:  # eigenvalues not in exact conjugate pairs
+        return None
+    blocks, r = [], 0
+    while r < n:
+        blocks.append(r)
+        r += 2 if lam[r].imag != 0.0 else 1
+    band = np.zeros((n, n), dtype=bool)
+    for r0, size in zip(blocks, np.diff(blocks + [n])):
+        band[r0:r0 + size, r0:r0 + size] = True
+    if np.any(W[~band] != 0):
+        return None
+    Tinv = np.linalg.inv(T)
+    return RealModalForm(W=W, B=Tinv @ np.asarray(Bd, dtype=float),
+                         C=np.asarray(C, dtype=float) @ T, D=np.asarray(D, dtype=float),
+                         T=T, Tinv=Tinv, blocks=np.array(blocks, dtype=np.int64),
+                         condition=cond)
 
 
 class Recursion(NamedTuple):
@@ -74,35 +184,19 @@ class Recursion(NamedTuple):
     xn: np.ndarray
 
 
-def _modal_pack(Ad, Bd, C, D):
-    """(P, T) of the real modal form, or None when it does not apply."""
-    import scipy.linalg
-    n = Ad.shape[0]
-    p = C.shape[0]
-    lam, V, cond = balanced_eigenvectors(Ad)
-    if not cond < COND_LIMIT:
-        return None
-    order = np.argsort(-np.abs(lam.imag), kind="stable")  # keep conjugate pairs adjacent
-    lam, V = lam[order], V[:, order]
-    try:
-        W, T = scipy.linalg.cdf2rdf(lam, V)
-    except ValueError:  # eigenvalues not in exact conjugate pairs
-        return None
-    Tinv = np.linalg.inv(T)
-    Bm = Tinv @ Bd
-    Cm = C @ T
-    off = W - np.diag(np.diag(W)) - np.diag(np.diag(W, -1), -1) - np.diag(np.diag(W, 1), 1)
-    if np.any(off != 0):
-        return None
+def _modal_pack(m: RealModalForm) -> np.ndarray:
+    """The packed MODAL matrix of a real modal form."""
+    n, p = m.W.shape[0], m.C.shape[0]
+    W = m.W
     P = np.zeros((n + p, max(5, n + 2)))
     for r in range(n):
         P[r, 0] = W[r, r - 1] if r > 0 else 0.0
         P[r, 1] = W[r, r]
         P[r, 2] = W[r, r + 1] if r < n - 1 else 0.0
-        P[r, 3:5] = Bm[r]
-    P[n:, :n] = Cm
-    P[n:, n:n + 2] = D
-    return np.ascontiguousarray(P), T
+        P[r, 3:5] = m.B[r]
+    P[n:, :n] = m.C
+    P[n:, n:n + 2] = m.D
+    return np.ascontiguousarray(P)
 
 
 def _dense_pack(Ad, Bd, C, D) -> np.ndarray:
@@ -129,17 +223,17 @@ def build(Ad, Bd, C, D, *, predictor=None, form: str = "auto"):
     """
     Ad, Bd, C, D = (np.ascontiguousarray(a, dtype=float) for a in (Ad, Bd, C, D))
     n, p = Ad.shape[0], C.shape[0]
-    packed = _modal_pack(Ad, Bd, C, D) if form == "auto" else None
-    if packed is None:
+    real = modal_realization(Ad, Bd, C, D) if form == "auto" else None
+    if real is None:
         M, T, kind = _dense_pack(Ad, Bd, C, D), None, DENSE
     else:
-        (M, T), kind = packed, MODAL
+        M, T, kind = _modal_pack(real), real.T, MODAL
     if predictor is None:
         pred = np.zeros((0, 0))
     else:
         PA, PB, PC, PD = (np.asarray(a, dtype=float) for a in predictor)
         if T is not None:
-            Ti = np.linalg.inv(T)
+            Ti = real.Tinv
             PA, PB, PC = Ti @ PA @ T, Ti @ PB, PC @ T
         pred = _dense_pack(PA, PB, PC, PD)
     rec = Recursion(form=kind, M=M, predict=pred, x=np.zeros(n), y=np.zeros(p),
@@ -172,6 +266,48 @@ def dense_step(M, x, u0, u1, y, xn):  # pragma: no cover - compiled
     for r in range(n):
         x[r] = xn[r]
     return y[0]
+
+
+@kernel(entry=True, boundscheck=False)
+def dense_run(M, x, u, y, xn):  # pragma: no cover - compiled
+    """The dense form with any number m of inputs over a chunk: u (m, n_time),
+    y (p, n_time), M packed as for :func:`dense_step` with w = n + m. The same
+    products in the same order as :func:`dense_step`: for each sample the
+    outputs D u + C x of the state before the update, then x <- Bd u + Ad x."""
+    n = x.shape[0]
+    p = y.shape[0]
+    m = u.shape[0]
+    for k in range(u.shape[1]):
+        for j in range(p):
+            acc = 0.0
+            for i in range(m):
+                acc += M[n + j, n + i] * u[i, k]
+            for i in range(n):
+                acc += M[n + j, i] * x[i]
+            y[j, k] = acc
+        for r in range(n):
+            acc = 0.0
+            for i in range(m):
+                acc += M[r, n + i] * u[i, k]
+            for i in range(n):
+                acc += M[r, i] * x[i]
+            xn[r] = acc
+        for r in range(n):
+            x[r] = xn[r]
+
+
+@kernel(inline=True)
+def sparse_step(ptr, idx, val, b0, b1, x, u0, u1, xn):  # pragma: no cover - compiled
+    """x+ = Ad x + b0 u0 + b1 u1 with Ad on its sparse pattern (compressed
+    rows: the entries of row r are ``val[ptr[r]:ptr[r + 1]]`` in the columns
+    ``idx``), written to ``xn``: the closed loop's plant (docs/theory.md
+    section 8.7), whose hard stops act on its physical coordinates. Each row
+    sums the inputs first, then its entries in order."""
+    for r in range(x.shape[0]):
+        acc = b0[r] * u0 + b1[r] * u1
+        for q in range(ptr[r], ptr[r + 1]):
+            acc += val[q] * x[idx[q]]
+        xn[r] = acc
 
 
 @kernel(inline=True)
@@ -210,7 +346,7 @@ def classify(has_predictor, u0, u1):  # pragma: no cover - compiled
     return STEPPED
 
 
-@kernel(inline=True, budget=20_000)  # budget: calls
+@kernel(entry=True, inline=True)
 def step_parts(form, M, P, x, y, xn, u0, u1):  # pragma: no cover - compiled
     """:func:`step` on the fields of a :class:`Recursion` (``step_parts(*rec,
     u0, u1)``): the form a call from Python takes, since arrays pass to a
@@ -289,7 +425,7 @@ def _modal_stretch(co, c, d, a, x, voltage, base, out, k0, k1):  # pragma: no co
     return k
 
 
-@kernel(budget=300_000)  # budget: states x samples
+@kernel(entry=True)
 def run_outputs(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover - compiled
     """:func:`run` writing only the first q = ``out.shape[1]`` outputs of each
     sample to out (n_time, q), q <= p: the same state sequence and outputs,
@@ -326,7 +462,7 @@ def run_outputs(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover -
     return status
 
 
-@kernel(budget=300_000)  # budget: states x samples
+@kernel
 def run(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover - compiled
     """:func:`step` over a chunk, on the fields of a :class:`Recursion`
     (``run(*rec, voltage, base, out)``): out (n_time, p) gets the outputs of

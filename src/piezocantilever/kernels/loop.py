@@ -8,7 +8,7 @@ MRC-PE or PI law, the hysteresis and the plant sub-steps with the implicit
 contact. Its inputs travel in the small records below.
 
 Compiled, it runs the built-in samples and linear estimators. The same
-function run as Python (``run_loop.python``) takes Python callables in
+function run as Python (``jit.python(run_loop)``) takes Python callables in
 place of the estimator step (``user_estimate``), the control law
 (``user_controller``, software in the loop) or the contact law
 (``user_contact``); each of these branches is removed at compile time when
@@ -30,8 +30,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._lazy import kernel
-from .filters import step as filter_step
+from .jit import kernel, python
+from .filters import sparse_step, step as filter_step
 from .observers import VSO, vso_step
 
 __all__ = ["MRCPE", "PI", "SPRING", "KELVIN_VOIGT", "HERTZ", "Plant", "Actuator",
@@ -180,7 +180,7 @@ class Events(NamedTuple):
     integral_frozen_steps: int
 
 
-@kernel(budget=10_000)  # budget: calls
+@kernel(entry=True)
 def solve_contact(law, p0, p1, d_star, rate_star, alpha, beta):  # pragma: no cover
     """Contact force f >= 0 with f = F(d* - alpha f, d'* - beta f)
     (docs/theory.md section 8.3).
@@ -224,7 +224,7 @@ def solve_contact(law, p0, p1, d_star, rate_star, alpha, beta):  # pragma: no co
     return f
 
 
-@kernel(budget=10_000)  # budget: calls
+@kernel(entry=True)
 def bouc_wen_jump(h0, du, alpha_g, beta, gamma):  # pragma: no cover - compiled
     """Exact Bouc-Wen state after the voltage changes by ``du`` [V]
     (docs/theory.md section 8.2).
@@ -272,11 +272,8 @@ def _advance(plant, act, contact, demand, k, x, xs, f, v_drive, in_contact, coun
     n_sub = plant.n_sub
     for j in range(n_sub):
         m = k * n_sub + j
-        for i in range(N):
-            acc = plant.gv[i] * v_drive + plant.g0[i] * f
-            for q in range(plant.p_ptr[i], plant.p_ptr[i + 1]):
-                acc += plant.p_val[q] * x[plant.p_idx[q]]
-            xs[i] = acc
+        sparse_step(plant.p_ptr, plant.p_idx, plant.p_val, plant.gv, plant.g0, x, v_drive, f,
+                    xs)
         dstar = xs[ia] - demand.zs[m + 1]
         rstar = xs[iad] - demand.zsd[m + 1] + plant.DW * f / plant.h
         for q in range(plant.iW.shape[0]):
@@ -307,10 +304,10 @@ def _advance(plant, act, contact, demand, k, x, xs, f, v_drive, in_contact, coun
     return f, in_contact
 
 
-_advance_python = _advance.py_func  # the same sub-steps with a Python contact law
+_advance_python = python(_advance)  # the same sub-steps with a Python contact law
 
 
-@kernel(budget=300)  # budget: controller steps
+@kernel(entry=True)
 def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
              user_estimate=None, user_controller=None,
              user_contact=None):  # pragma: no cover - compiled

@@ -1,31 +1,30 @@
-"""Exact zero-order-hold simulation in modal coordinates, run by compiled
-loops (docs/theory.md section 10).
+"""Exact zero-order-hold simulation in modal coordinates, run by the SIMD
+lanes (docs/theory.md section 10).
 
 Approach
 --------
 The discrete model x[k+1] = Ad x[k] + Bd u[k], y[k] = C x[k] + D u[k]
 (Ad = e^{A dt}, Bd from the same matrix exponential: exact for inputs held
-over each sample) is diagonalised once, Ad = V diag(mu) V^{-1}. A real
-model's complex eigenvalues come in conjugate pairs with conjugate
-eigenvectors, so only the member with Im mu > 0 is kept and its output
-weight doubled: y[k] = D u[k] + Re sum_i g_i z_i[k] with g_i = 2 (C V)_i
-(1 for a real eigenvalue), z_i[k+1] = mu_i z_i[k] + w_i . u[k],
-w_i = (V^{-1} Bd)_i. The first output's weights are folded into the
-states (zeta_i = g_0i z_i), the other outputs weighted by g_oi / g_0i, so
-each sample costs, per mode, one complex multiply and one complex input
-dot product, plus one complex product per output: about
+over each sample) is put once in the package's one realisation, the real
+block-diagonal modal form of :func:`piezocantilever.kernels.filters.modal_realization`.
+A 2x2 block [[a, b], [-b, a]] acting on the coordinates (z_r, z_r+1) is one
+complex coordinate zeta = z_r + i z_r+1 multiplied by mu = a - i b; a real
+pole is a coordinate whose imaginary part stays zero. So (:func:`modal_form`)
+y[k] = D u[k] + Re sum_i g_i zeta_i[k], zeta_i[k+1] = mu_i zeta_i[k] + w_i . u[k],
+with w_i = B_r + i B_r+1 and g_i = C_r - i C_r+1 (C and B of the real form).
+The first output's weights are folded into the coordinates
+(zeta_i <- g_0i zeta_i), the other outputs weighted by g_oi / g_0i, so each
+sample costs, per mode, one complex multiply and one complex input dot
+product, plus one complex product per output: about
 2 n_modes (2 + n_inputs + n_outputs) flops a sample, against
-(2 n_modes)^2 + ... for the dense recursion. The compiled loop runs the
-modes in SIMD lanes, eight at a time, with their states in registers
-(:func:`piezocantilever.kernels._jit._modal`, docs/theory.md section 10.2).
+(2 n_modes)^2 + ... for the dense recursion. The loop runs the modes in
+SIMD lanes, eight at a time, with their states in registers
+(:func:`piezocantilever.kernels.lanes.modal`, docs/theory.md section 10.2).
 
-Before the eigendecomposition Ad is balanced (a diagonal similarity,
-``scipy.linalg.matrix_balance``): a mode's position and velocity differ by
-a factor omega_i (up to 1e7 rad/s here), which otherwise leaves V
-ill-conditioned by the same factor. If the balanced eigenvector matrix is
-still ill-conditioned (cond > 1e6, nearly coincident modes, where the
-modal form would lose digits), the dense recursion runs instead, compiled
-the same way.
+Where the real modal form does not apply (balanced eigenvector condition at
+or above :data:`~piezocantilever.kernels.filters.COND_LIMIT`, nearly coincident
+modes), the dense recursion runs instead
+(:func:`piezocantilever.kernels.filters.dense_run`).
 
 Every sum runs in an order fixed in the loop's source (no ``fastmath``;
 docs/theory.md section 10.5), so a record split into chunks gives
@@ -35,59 +34,36 @@ state across chunks), whatever the number of threads.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
-import scipy.linalg
 
 from ..parameters import ParameterError
+from . import filters, lanes
+from .filters import COND_LIMIT, RealModalForm, modal_realization
 
-__all__ = ["ModalForm", "modal_form", "Simulator", "COND_LIMIT", "balanced_eigenvectors"]
-
-COND_LIMIT = 1e6  # balanced eigenvector condition above which a dense loop runs (all filters)
-_COND_FORCED = 1e12  # above this even method="modal" is refused
-
-
-def _balanced_eig(Ad: np.ndarray):
-    """(lam, Vb, scale, cond): the eigenvectors Vb of the balanced Ad, whose
-    eigenvectors are scale[:, None] * Vb, and the condition number of Vb."""
-    Ab, (scale, _) = scipy.linalg.matrix_balance(np.asarray(Ad, float), permute=False,
-                                                 separate=True)
-    lam, Vb = np.linalg.eig(Ab)
-    cond = float(np.linalg.cond(Vb)) if np.all(np.isfinite(Vb)) else math.inf
-    return lam, Vb, scale, cond
-
-
-def balanced_eigenvectors(Ad: np.ndarray):
-    """Eigenvalues and eigenvectors of Ad after a diagonal balancing.
-
-    Returns (lam (n,), V (n, n) the eigenvectors of Ad itself, cond): ``cond``
-    is the 2-norm condition number of the balanced eigenvector matrix, the
-    number :data:`COND_LIMIT` is compared with (docs/theory.md sections
-    10.3-10.4). Balancing removes the factor omega_i between a mode's
-    position and velocity that otherwise inflates the condition.
-    """
-    lam, Vb, scale, cond = _balanced_eig(Ad)
-    return lam, scale[:, None] * Vb, cond
+__all__ = ["ModalForm", "complex_notation", "modal_form", "Simulator", "COND_LIMIT", "as_inputs",
+           "first_nonuniform"]
 
 
 @dataclass(frozen=True)
 class ModalForm:
-    """A discrete model in modal coordinates (one of each conjugate pair).
+    """The real modal form (:class:`~piezocantilever.kernels.filters.RealModalForm`)
+    in complex notation, one coordinate per block.
 
     Attributes
     ----------
     mu : ndarray, complex, shape (n_m,)
-        Discrete eigenvalues e^{lambda_i dt} kept (Im >= 0).
+        Discrete eigenvalue of each block (a - i b for a 2x2 block).
     W : ndarray, complex, shape (n_m, n_inputs)
-        Input weights, rows of V^{-1} Bd.
+        Input weights.
     G : ndarray, complex, shape (n_outputs, n_m)
-        Output weights (C V)_i, doubled for a conjugate pair.
+        Output weights: y = D u + Re(G zeta).
     V : ndarray, complex, shape (n_states, n_m)
-        Eigenvectors, doubled for a pair: x = Re(V z).
+        x = Re(V zeta).
     Vinv : ndarray, complex, shape (n_m, n_states)
-        Rows of V^{-1}: z = Vinv x.
+        zeta = Vinv x.
     D : ndarray, shape (n_outputs, n_inputs)
     condition : float
         2-norm condition number of the balanced eigenvector matrix.
@@ -102,58 +78,24 @@ class ModalForm:
     condition: float
 
 
-def modal_form(Ad: np.ndarray, Bd: np.ndarray, C: np.ndarray, D: np.ndarray) -> ModalForm:
-    """Diagonalise the discrete model (see the module docstring).
+def complex_notation(real: RealModalForm) -> ModalForm:
+    """``real`` with each block as one complex coordinate (module docstring)."""
+    r = real.blocks
+    pair = real.block_sizes() == 2
+    s = np.minimum(r + 1, real.W.shape[0] - 1)  # the second state of a pair
+    j = np.where(pair, 1j, 0.0)
+    return ModalForm(mu=np.diag(real.W)[r] - j * np.where(pair, real.W[r, s], 0.0),
+                     W=real.B[r] + j[:, None] * real.B[s], G=real.C[:, r] - j * real.C[:, s],
+                     V=real.T[:, r] - j * real.T[:, s],
+                     Vinv=real.Tinv[r] + j[:, None] * real.Tinv[s], D=real.D,
+                     condition=real.condition)
 
-    Parameters
-    ----------
-    Ad : ndarray, shape (n_states, n_states)
-    Bd : ndarray, shape (n_states, n_inputs)
-    C : ndarray, shape (n_outputs, n_states)
-    D : ndarray, shape (n_outputs, n_inputs)
 
-    Returns
-    -------
-    ModalForm
-        ``condition`` is ``inf`` when the eigenvalues do not come out as
-        exact conjugate pairs (then only the dense loop may be used).
-    """
-    Ad = np.asarray(Ad, dtype=float)
-    n = Ad.shape[0]
-    lam, Vb, scale, cond = _balanced_eig(Ad)
-    keep, weight = [], []
-    i = 0
-    while i < n:
-        if lam[i].imag == 0.0:
-            keep.append(i)
-            weight.append(1.0)
-            i += 1
-        elif lam[i].imag > 0 and i + 1 < n and lam[i + 1] == np.conj(lam[i]):
-            keep.append(i)
-            weight.append(2.0)
-            i += 2
-        else:
-            cond = float("inf")
-            keep.append(i)
-            weight.append(1.0)
-            i += 1
-    if not np.isfinite(cond):
-        keep, weight = list(range(n)), [1.0] * n
-    keep = np.array(keep, dtype=int)
-    weight = np.array(weight)
-    Vfull = scale[:, None] * Vb  # eigenvectors of Ad itself
-    try:
-        Vinv_full = np.linalg.solve(Vb, np.diag(1.0 / scale).astype(complex)) \
-            if np.isfinite(cond) else np.full((n, n), np.nan + 0j)
-    except np.linalg.LinAlgError:  # exactly defective: no eigenbasis
-        cond = float("inf")
-        Vinv_full = np.full((n, n), np.nan + 0j)
-    V = Vfull[:, keep] * weight[None, :]
-    Vinv = Vinv_full[keep]
-    W = Vinv @ np.asarray(Bd, dtype=float)
-    G = np.asarray(C, dtype=float) @ V
-    return ModalForm(mu=lam[keep], W=W, G=G, V=V, Vinv=Vinv,
-                     D=np.asarray(D, dtype=float), condition=cond)
+def modal_form(Ad, Bd, C, D) -> ModalForm | None:
+    """The discrete model in complex modal notation (module docstring), or None
+    where the real modal form does not apply (the dense loop runs then)."""
+    real = modal_realization(Ad, Bd, C, D)
+    return None if real is None else complex_notation(real)
 
 
 def _parts(a) -> tuple[np.ndarray, np.ndarray]:
@@ -162,7 +104,7 @@ def _parts(a) -> tuple[np.ndarray, np.ndarray]:
     return np.ascontiguousarray(a.real), np.ascontiguousarray(a.imag)
 
 
-def _as_inputs(u, n_inputs: int) -> tuple[np.ndarray, ...]:
+def as_inputs(u, n_inputs: int) -> tuple[np.ndarray, ...]:
     """The inputs as a tuple of 1-D float64 arrays of equal length, without
     copying any that already are (the rows of a C-ordered 2-D array are)."""
     if isinstance(u, (list, tuple)):
@@ -180,7 +122,7 @@ def _as_inputs(u, n_inputs: int) -> tuple[np.ndarray, ...]:
     return tuple(np.ascontiguousarray(r) for r in u)
 
 
-def _first_nonuniform(t: np.ndarray, dt: float, tol: float, chunk: int = 1 << 16) -> int:
+def first_nonuniform(t: np.ndarray, dt: float, tol: float, chunk: int = 1 << 16) -> int:
     """First k with |t[k+1] - t[k] - dt| > tol, or -1: in chunks, so that
     no temporary is larger than ``chunk`` samples."""
     for a in range(0, max(len(t) - 1, 0), chunk):
@@ -203,29 +145,104 @@ def _first_nonfinite(inputs, chunk: int = 1 << 16) -> int:
     return -1
 
 
+class _Lanes(NamedTuple):
+    """The lane arrays of one model (read-only, shared by :meth:`Simulator.fresh`
+    copies): each (..., n_g, LANES), real and imaginary parts apart."""
+
+    mr: np.ndarray
+    mi: np.ndarray
+    wr: np.ndarray  # (max(4, n_in), n_g, LANES)
+    wi: np.ndarray
+    hr: np.ndarray  # (max(1, n_rows), n_g, LANES)
+    hi: np.ndarray
+    d: np.ndarray  # (max(1, n_rows), n_in)
+    c: np.ndarray  # (n_m,) complex: the scale of each coordinate
+    z0: tuple  # (zr, zi) at the start
+
+
+def _lane_arrays(form: ModalForm, G: np.ndarray, d: np.ndarray, x0: np.ndarray) -> _Lanes:
+    """Fold the first output row's weights into the coordinates (zeta_i <-
+    g_0i zeta_i, whose weights in that row become exactly 1; a coordinate that
+    row does not see keeps scale 1) and lay the modes out in lanes."""
+    n_m = form.mu.shape[0]
+    g0 = G[0] if G.shape[0] else np.zeros(n_m, complex)
+    c = np.where(g0 != 0, g0, 1.0).astype(complex)
+    H = G / c[None, :]
+    if G.shape[0]:
+        H[0, g0 != 0] = 1.0
+    W = c[:, None] * form.W
+    n_p = -(-n_m // lanes.LANES) * lanes.LANES  # padding modes: mu = 0, no weights
+
+    def pad(a):  # (..., n_m) complex -> (..., n_g, LANES) real and imaginary
+        out = np.zeros(a.shape[:-1] + (n_p,), complex)
+        out[..., :n_m] = a
+        return _parts(out.reshape(a.shape[:-1] + (n_p // lanes.LANES, lanes.LANES)))
+
+    Wt = np.zeros((max(4, W.shape[1]), n_m), complex)  # four rows at least
+    Wt[:W.shape[1]] = W.T
+    # the loop sums its first output row in the recursion: a model with none
+    # gets a row of zeros, written to a scratch row (advance)
+    hr, hi = pad(H if H.shape[0] else np.zeros((1, n_m), complex))
+    mr, mi = pad(form.mu)
+    wr, wi = pad(Wt)
+    dk = d if d.shape[0] else np.zeros((1, d.shape[1]))
+    return _Lanes(mr=mr, mi=mi, wr=wr, wi=wi, hr=hr, hi=hi, d=dk, c=c,
+                  z0=pad(c * (form.Vinv @ x0)))
+
+
+def _checked(Ad, Bd, C, D) -> tuple:
+    """The four matrices as C-ordered float64, their shapes consistent."""
+    Ad, Bd, C, D = (np.ascontiguousarray(a, dtype=float) for a in (Ad, Bd, C, D))
+    n = Ad.shape[0] if Ad.ndim == 2 else -1
+    if Ad.ndim != 2 or Bd.ndim != 2 or C.ndim != 2 or D.ndim != 2 or Ad.shape != (n, n) \
+            or Bd.shape[0] != n or C.shape[1] != n or D.shape != (C.shape[0], Bd.shape[1]):
+        raise ParameterError(f"inconsistent discrete model shapes Ad{Ad.shape} Bd{Bd.shape} "
+                             f"C{C.shape} D{D.shape}")
+    return Ad, Bd, C, D
+
+
+def _initial_state(x0, n: int) -> np.ndarray:
+    x0 = np.zeros(n) if x0 is None else np.asarray(x0, dtype=float)
+    if x0.shape != (n,):
+        raise ParameterError(f"initial state has shape {x0.shape}, expected ({n},)")
+    if not np.all(np.isfinite(x0)):
+        raise ParameterError("initial state holds non-finite values")
+    return x0
+
+
+def _realization(Ad, Bd, C, D, method: str) -> RealModalForm | None:
+    """The real modal form the simulator runs, or None for the dense loop."""
+    if method not in ("auto", "modal", "dense"):
+        raise ParameterError(f"method = {method!r} must be 'auto', 'modal' or 'dense'")
+    if method == "dense" or Ad.shape[0] == 0:
+        return None
+    real = modal_realization(Ad, Bd, C, D)
+    if method == "modal" and real is None:
+        cond = filters.balanced_eigenvectors(Ad)[2]
+        raise ParameterError(
+            f"the model has no usable modal form (eigenvector condition {cond:.3g}, the "
+            f"limit {COND_LIMIT:g}, or unpaired eigenvalues); use method='dense'")
+    return real
+
+
 class Simulator:
     """A discrete model run chunk by chunk, its state carried between chunks.
 
     Outputs of successive :meth:`run` calls, concatenated, equal the outputs
     of one call on the concatenated inputs, bit for bit.
 
-    The modal loop keeps the states as structure of arrays and folds the
-    output weights into the states: each mode's coordinate is scaled by
-    its weight in the first output row (zeta_i = g_0i z_i), so that output
-    costs one addition per mode and every other output one complex
-    product (docs/theory.md section 10.2).
-
     Parameters
     ----------
     Ad, Bd, C, D : ndarray
-        The discrete model, shapes as in :func:`modal_form`.
+        The discrete model, shapes (n, n), (n, n_inputs), (n_outputs, n),
+        (n_outputs, n_inputs).
     x0 : array_like, shape (n_states,), optional
         Initial state (zero when omitted).
     states : bool
         Also return the states x[k] from :meth:`run`.
     method : {"auto", "modal", "dense"}
-        ``auto`` takes the modal loop unless the eigenvector matrix is
-        ill-conditioned (module docstring).
+        ``auto`` takes the modal loop where the real modal form applies
+        (module docstring); ``modal`` refuses a model where it does not.
 
     Examples
     --------
@@ -240,92 +257,41 @@ class Simulator:
 
     def __init__(self, *, Ad, Bd, C, D, x0=None, states: bool = False,
                  method: str = "auto") -> None:
-        if method not in ("auto", "modal", "dense"):
-            raise ParameterError(f"method = {method!r} must be 'auto', 'modal' or 'dense'")
-        self.Ad = np.ascontiguousarray(Ad, dtype=float)
-        self.Bd = np.ascontiguousarray(Bd, dtype=float)
-        self.C = np.ascontiguousarray(C, dtype=float)
-        self.D = np.ascontiguousarray(D, dtype=float)
+        self.Ad, self.Bd, self.C, self.D = _checked(Ad, Bd, C, D)
         n = self.Ad.shape[0]
-        if self.Ad.ndim != 2 or self.Bd.ndim != 2 or self.C.ndim != 2 or self.D.ndim != 2 \
-                or self.Ad.shape != (n, n) or self.Bd.shape[0] != n or self.C.shape[1] != n \
-                or self.D.shape != (self.C.shape[0], self.Bd.shape[1]):
-            raise ParameterError(
-                f"inconsistent discrete model shapes Ad{self.Ad.shape} Bd{self.Bd.shape} "
-                f"C{self.C.shape} D{self.D.shape}")
-        x0 = np.zeros(n) if x0 is None else np.asarray(x0, dtype=float)
-        if x0.shape != (n,):
-            raise ParameterError(f"initial state has shape {x0.shape}, expected ({n},)")
-        if not np.all(np.isfinite(x0)):
-            raise ParameterError("initial state holds non-finite values")
+        x0 = _initial_state(x0, n)
         self.n_states, self.n_inputs, self.n_outputs = n, self.Bd.shape[1], self.C.shape[0]
         self.states = bool(states)
         self.rows = self.n_outputs + (n if self.states else 0)
         self.samples = 0
-        form = None if method == "dense" or n == 0 else modal_form(self.Ad, self.Bd,
-                                                                  self.C, self.D)
-        if method == "modal" and form is not None and not form.condition < _COND_FORCED:
-            raise ParameterError(
-                f"the model has no usable modal form (eigenvector condition "
-                f"{form.condition:.3g} >= {_COND_FORCED:g}: defective or unpaired "
-                "eigenvalues); use method='dense'")
-        use_modal = form is not None and (method == "modal" or form.condition < COND_LIMIT)
-        self.method = "modal" if use_modal else "dense"
-        self.form = form
-        Dx = np.vstack([self.D, np.zeros((n, self.n_inputs))]) if self.states else self.D
-        self._d = np.ascontiguousarray(Dx)
-        if use_modal:
-            self._setup_modal(form, x0)
-        else:
+        real = _realization(self.Ad, self.Bd, self.C, self.D, method)
+        self.method = "dense" if real is None else "modal"
+        self.form = None if real is None else complex_notation(real)
+        d = np.vstack([self.D, np.zeros((n, self.n_inputs))]) if self.states else self.D
+        if real is None:
+            Cx = np.vstack([self.C, np.eye(n)]) if self.states else self.C
+            self._M = np.ascontiguousarray(np.block([[self.Ad, self.Bd], [Cx, d]]))
             self._x0 = x0.copy()
-            self._x = x0.copy()
-            self._scratch = np.empty(n)
-            self._Cx = np.ascontiguousarray(np.vstack([self.C, np.eye(n)])) if self.states \
-                else self.C
+        else:
+            G = np.vstack([self.form.G, self.form.V]) if self.states else self.form.G
+            self._lanes = _lane_arrays(self.form, G, np.ascontiguousarray(d), x0)
+        self._restart()
 
-    def _setup_modal(self, form: ModalForm, x0: np.ndarray) -> None:
-        G = np.vstack([form.G, form.V]) if self.states else form.G
-        n_m = form.mu.shape[0]
-        g0 = G[0] if G.shape[0] else np.zeros(n_m, complex)
-        # scale each mode by its weight in the first output row, whose weights
-        # become exactly 1 (a mode that row does not see keeps scale 1)
-        c = np.where(g0 != 0, g0, 1.0).astype(complex)
-        H = G / c[None, :]
-        if G.shape[0]:
-            H[0, g0 != 0] = 1.0
-        W = c[:, None] * form.W
-
-        from ._jit import LANES
-        n_p = -(-n_m // LANES) * LANES  # padding modes: mu = 0, no weights
-
-        def pad(a):  # (..., n_m) complex -> (..., n_g, LANES) real and imaginary
-            out = np.zeros(a.shape[:-1] + (n_p,), complex)
-            out[..., :n_m] = a
-            return _parts(out.reshape(a.shape[:-1] + (n_p // LANES, LANES)))
-
-        self._c = c
-        self._mr, self._mi = pad(form.mu)
-        Wt = np.zeros((max(4, W.shape[1]), n_m), complex)  # four rows at least
-        Wt[:W.shape[1]] = W.T
-        self._wr, self._wi = pad(Wt)
-        # the loop sums its first output row in the recursion: a model with
-        # none gets a row of zeros, written to a scratch row (advance)
-        self._hr, self._hi = pad(H if H.shape[0] else np.zeros((1, n_m), complex))
-        self._dk = self._d if self._d.shape[0] else np.zeros((1, self.n_inputs))
-        self._zr0, self._zi0 = pad(c * (form.Vinv @ x0))
-        self._zr, self._zi = self._zr0.copy(), self._zi0.copy()
+    def _restart(self) -> None:
+        """The state set back to the initial one (new arrays)."""
+        self.samples = 0
+        if self.method == "modal":
+            self._zr, self._zi = (z.copy() for z in self._lanes.z0)
+        else:
+            self._x, self._scratch = self._x0.copy(), np.empty(self.n_states)
 
     def fresh(self) -> "Simulator":
         """A copy that starts again from this simulator's initial state,
         sharing its (read-only) coefficients: many records of one model
-        without diagonalising it again."""
+        without factorising it again."""
         import copy
         new = copy.copy(self)
-        new.samples = 0
-        if self.method == "modal":
-            new._zr, new._zi = self._zr0.copy(), self._zi0.copy()
-        else:
-            new._x, new._scratch = self._x0.copy(), np.empty(self.n_states)
+        new._restart()
         return new
 
     @classmethod
@@ -334,21 +300,15 @@ class Simulator:
         return cls(Ad=dm.Ad, Bd=dm.Bd, C=dm.C, D=dm.D, **options)
 
     @property
-    def groups(self) -> int:
-        """Groups of modes the modal loop runs (1 for the dense loop)."""
-        return self._mr.shape[0] if self.method == "modal" else 1 + self.n_states ** 2 // 64
-
-    @property
     def state(self) -> np.ndarray:
         """The state x[k] the next chunk starts from, shape (n_states,)."""
         if self.method == "dense":
             return self._x.copy()
-        n_m = self._c.shape[0]
-        z = (self._zr.ravel()[:n_m] + 1j * self._zi.ravel()[:n_m]) / self._c
+        n_m = self._lanes.c.shape[0]
+        z = (self._zr.ravel()[:n_m] + 1j * self._zi.ravel()[:n_m]) / self._lanes.c
         return np.real(self.form.V @ z)
 
-    def run(self, u, *, out=None, work: float | None = None
-            ) -> tuple[np.ndarray, np.ndarray | None]:
+    def run(self, u, *, out=None) -> tuple[np.ndarray, np.ndarray | None]:
         """Advance over the inputs ``u``.
 
         Parameters
@@ -359,9 +319,6 @@ class Simulator:
         out : ndarray, shape (n_outputs [+ n_states], n_chunk), optional
             float64, C-ordered: the outputs (then the states) are written
             there instead of into a new array.
-        work : float, optional
-            Samples of the whole run when this chunk is one of many (see
-            :meth:`advance`).
 
         Returns
         -------
@@ -369,11 +326,10 @@ class Simulator:
         x : ndarray, shape (n_states, n_chunk), or None unless ``states``
             x[:, k] is the state at the chunk's sample k (before its input).
         """
-        inputs = _as_inputs(u, self.n_inputs)
+        inputs = as_inputs(u, self.n_inputs)
         m = inputs[0].shape[0] if inputs else 0
         y = self.output_buffer(m, out)
-        bad, _ = self.advance(inputs, y, work=None if work is None
-                              else work * self.groups)
+        bad, _ = self.advance(inputs, y)
         if bad >= 0:
             raise ParameterError(f"inputs hold a non-finite value at sample "
                                  f"{self.samples + bad} of the run")
@@ -395,40 +351,37 @@ class Simulator:
         return out
 
     def advance(self, inputs: tuple, y: np.ndarray, *, t=None, dt: float = 0.0,
-                tol: float = 0.0, work: float | None = None) -> tuple[int, int]:
-        """The loop itself: advance over ``inputs`` (from :func:`_as_inputs`)
+                tol: float = 0.0) -> tuple[int, int]:
+        """The loop itself: advance over ``inputs`` (from :func:`as_inputs`)
         writing ``y`` (from :meth:`output_buffer`); with ``t`` also check
         that every step of ``t`` is ``dt`` within ``tol``.
-
-        ``work`` is the size of the whole job (samples x :attr:`groups`,
-        this chunk's by default): a small job in a process where the loop is
-        not compiled yet runs it interpreted (:mod:`piezocantilever.kernels._jit`).
 
         Returns the first sample with a non-finite input and the first step
         off the grid, each -1 when none; the state is then undefined.
         """
-        from . import _jit
         m = y.shape[1]
         if self.method == "modal":
-            first = inputs[0] if inputs else np.zeros(m)  # finite: weighted by 0
-            slots = (inputs + (first,) * 4)[:4]
-            ux = np.ascontiguousarray(np.vstack(inputs[4:])) if len(inputs) > 4 else _EMPTY2
-            tt = _EMPTY1 if t is None else t
-            yk = y if y.shape[0] else np.empty((1, m))
-            bad_u, bad_t = _jit.modal(self._mr, self._mi, self._wr, self._wi, self._hr,
-                                      self._hi, self._dk, self._zr, self._zi,
-                                      *slots, ux, tt, np.array([dt, tol]), yk, 0,
-                                      work=m * self.groups if work is None else work)
+            bad_u, bad_t = self._advance_lanes(inputs, y, t, dt, tol)
         else:
-            bad_t = -1 if t is None else _first_nonuniform(t, dt, tol)
+            bad_t = -1 if t is None else first_nonuniform(t, dt, tol)
             bad_u = _first_nonfinite(inputs)
             if bad_u < 0 and bad_t < 0:
                 u = np.vstack(inputs) if inputs else np.zeros((0, m))
-                _jit.dense(self.Ad, self.Bd, self._Cx, self._d, self._x, u, y, self._scratch,
-                           work=m * self.groups if work is None else work)
+                filters.dense_run(self._M, self._x, u, y, self._scratch)
         if bad_u < 0 and bad_t < 0:
             self.samples += m
         return int(bad_u), int(bad_t)
+
+    def _advance_lanes(self, inputs, y, t, dt, tol):
+        m = y.shape[1]
+        L = self._lanes
+        first = inputs[0] if inputs else np.zeros(m)  # finite: weighted by 0
+        slots = (inputs + (first,) * 4)[:4]
+        ux = np.ascontiguousarray(np.vstack(inputs[4:])) if len(inputs) > 4 else _EMPTY2
+        tt = _EMPTY1 if t is None else t
+        yk = y if y.shape[0] else np.empty((1, m))
+        return lanes.modal(L.mr, L.mi, L.wr, L.wi, L.hr, L.hi, L.d, self._zr, self._zi,
+                           *slots, ux, tt, np.array([dt, tol]), yk, 0)
 
 
 _EMPTY1 = np.empty(0)

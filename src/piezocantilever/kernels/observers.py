@@ -11,7 +11,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._lazy import kernel
+from .jit import kernel
 from .filters import dense_step
 
 __all__ = ["VSO", "vso_step", "vso_run", "levant_run", "PaperPath", "paper_run"]
@@ -42,7 +42,7 @@ def vso_step(state, q, dt, k0, k1, k2):  # pragma: no cover - compiled
     return d
 
 
-@kernel(budget=100_000)  # budget: samples
+@kernel(entry=True)
 def vso_run(q, state, dt, k0, k1, k2, out):  # pragma: no cover - compiled
     """:func:`vso_step` over a chunk; out (n_time, 2) gets [q_hat, estimate
     of q'] at each sample, from the state before the sample's update."""
@@ -51,7 +51,7 @@ def vso_run(q, state, dt, k0, k1, k2, out):  # pragma: no cover - compiled
         out[k, 1] = vso_step(state, q[k], dt, k0, k1, k2)
 
 
-@kernel(budget=100_000)  # budget: samples
+@kernel(entry=True)
 def levant_run(q, state, dt, lip, out):  # pragma: no cover - compiled
     """Levant's first-order robust exact differentiator (docs/theory.md section 7.4),
     explicit Euler at step ``dt``; state = [z0, z1], out (n_time, 2) = [z0, z1]."""
@@ -90,7 +90,7 @@ class PaperPath(NamedTuple):
     r_k2: float
 
 
-@kernel(budget=5_000)  # budget: samples
+@kernel(entry=True)
 def paper_run(v, b, dt, eps, position, v_k0, v_k1, v_k2, s_k0, s_k1, s_k2, r_k0, r_k1, r_k2,
               obs, M, x, y, xn, out):  # pragma: no cover - compiled
     """The paper path over a chunk; out (n_time, 4) = [force, V_o', V_c, S''].

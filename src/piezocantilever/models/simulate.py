@@ -10,19 +10,19 @@ coincident modes) the dense recursion runs instead (docs/theory.md section 10).
 
 from __future__ import annotations
 
-import threading
-from collections import OrderedDict
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Callable
 
 import numpy as np
 
+from ..kernels.modal import Simulator, as_inputs, first_nonuniform
 from ..parameters import ParameterError
 from ..results import Result
 from .statespace import DiscreteModel, LinearModel
 
 __all__ = ["SimulationResult", "BatchSimulation", "simulate", "simulate_linear",
-           "simulate_many", "simulator", "run_discrete"]
+           "simulate_many", "simulator", "run_discrete", "signal_inputs"]
 
 
 @dataclass(frozen=True)
@@ -129,7 +129,6 @@ def run_discrete(dm: DiscreteModel, u, *, x0=None,
     y : ndarray, shape (n_outputs, n_time)
     x : ndarray, shape (n_states, n_time), or None unless ``return_states``
     """
-    from ..kernels.modal import Simulator
     sim = Simulator.from_discrete(dm, x0=x0, states=return_states)
     return sim.run(u)
 
@@ -187,42 +186,16 @@ def _output_rows(model: LinearModel, outputs) -> list[int]:
     return rows
 
 
-_RECENT: OrderedDict = OrderedDict()  # simulators of recent models, by content
-_RECENT_LOCK = threading.Lock()
-_RECENT_COUNT = 32  # simulators kept
-_RECENT_STATES = 128  # larger models are not kept (their matrices are large)
-
-
-def simulator(model: LinearModel, dt: float, rows, *, states: bool = False):
+def simulator(model: LinearModel, dt: float, rows, *, states: bool = False,
+              x0=None) -> Simulator:
     """A :class:`~piezocantilever.kernels.modal.Simulator` of ``model``
-    sampled every ``dt`` [s], from rest, computing the output rows ``rows``
-    (then the states when ``states``).
-
-    The discretisation and the modal form of the models met most recently
-    are kept and shared (:meth:`~piezocantilever.kernels.modal.Simulator.fresh`
-    gives each caller its own state), so repeated runs of one model, such
-    as Monte-Carlo draws or the records of a stream, pay for them once. A
-    model is known by the values of its matrices, not by its identity: a
-    model whose arrays were changed in place is a new model.
-    """
-    from ..kernels.modal import Simulator
+    sampled every ``dt`` [s], computing the output rows ``rows`` (then the
+    states when ``states``), from ``x0`` (rest when omitted).
+    :meth:`~piezocantilever.kernels.modal.Simulator.fresh` gives more records
+    of the same model without factorising it again."""
     rows = list(rows)
-    C, D = model.C[rows], model.D[rows]
-    key = (model.A.shape, model.B.shape, C.shape, float(dt), bool(states),
-           model.A.tobytes(), model.B.tobytes(), C.tobytes(), D.tobytes())
-    with _RECENT_LOCK:
-        sim = _RECENT.get(key)
-        if sim is not None:
-            _RECENT.move_to_end(key)
-    if sim is None:
-        dm = model.discretize(dt)
-        sim = Simulator(Ad=dm.Ad, Bd=dm.Bd, C=dm.C[rows], D=dm.D[rows], states=states)
-        if model.n_states <= _RECENT_STATES:
-            with _RECENT_LOCK:
-                _RECENT[key] = sim
-                while len(_RECENT) > _RECENT_COUNT:
-                    _RECENT.popitem(last=False)
-    return sim.fresh()
+    dm = model.discretize(dt)
+    return Simulator(Ad=dm.Ad, Bd=dm.Bd, C=dm.C[rows], D=dm.D[rows], x0=x0, states=states)
 
 
 def simulate_linear(model: LinearModel, t, u, *, outputs=None, x0=None,
@@ -270,21 +243,15 @@ def simulate_linear(model: LinearModel, t, u, *, outputs=None, x0=None,
     >>> r.y.shape
     (1, 1000)
     """
-    from ..kernels.modal import Simulator, _as_inputs
     t = np.ascontiguousarray(t, dtype=float)
     dt = _time_step(t)
     n = len(t)
     rows = _output_rows(model, outputs)
-    inputs = _as_inputs(u, model.n_inputs)
+    inputs = as_inputs(u, model.n_inputs)
     if inputs and inputs[0].shape[0] != n:
         raise ParameterError(f"inputs have {inputs[0].shape[0]} samples, the time vector "
                              f"{n}")
-    if x0 is None:
-        sim = simulator(model, dt, rows, states=return_states)
-    else:
-        dm = model.discretize(dt)
-        sim = Simulator(Ad=dm.Ad, Bd=dm.Bd, C=dm.C[rows], D=dm.D[rows], x0=x0,
-                        states=return_states)
+    sim = simulator(model, dt, rows, states=return_states, x0=x0)
     y = sim.output_buffer(n, out)
     tol = _UNIFORM * dt
     bad_u, bad_t = sim.advance(inputs, y, t=t, dt=dt, tol=tol)
@@ -496,101 +463,139 @@ def simulate_many(models, t, u, *, outputs=None, workers: int | None = None,
     >>> simulate_many(m, t, u, outputs=["voltage"], workers=2).y.shape
     (8, 1, 2000)
     """
-    from ..kernels.modal import _as_inputs, _first_nonuniform
+    batch = _batch(models, t, u, outputs=outputs, out=out)
+    _check_count("workers", workers)
+    _check_count("records_per_task", records_per_task)
+    result = BatchSimulation(t=batch.t, y=batch.out, output_names=batch.names,
+                             output_units=batch.units,
+                             model_names=tuple(m.name for m in batch.models))
+    n_rec = len(batch.records)
+    if n_rec == 0:
+        return result
+    if scheduler is not None:
+        size = records_per_task or max(1, -(-n_rec // 16))
+        _many_on_dask(scheduler, batch.models, batch.t, batch.records, list(batch.names),
+                      batch.out, size)
+        return result
+    inputs = _record_inputs(batch)
+    if workers is None:
+        from ..cluster import usable_cores
+        workers = usable_cores()
+    workers = min(workers, n_rec)
+    size = records_per_task or max(1, -(-n_rec // (4 * workers)))
+    bad = _run_records(batch, inputs, workers, size)
+    for i, k in bad:
+        if i >= 0:
+            j = next(j for j, r in enumerate(inputs[i]) if not np.isfinite(r[k]))
+            raise ParameterError(f"record {i}: input {batch.models[i].input_names[j]!r} holds "
+                                 f"a non-finite value at sample {k} (t = {batch.t[k]!r} s)")
+    return result
+
+
+@dataclass(frozen=True)
+class _Batch:
+    """The checked problem of :func:`simulate_many`: one model per record."""
+
+    t: np.ndarray  # (n_time,) [s]
+    dt: float  # [s]
+    records: list  # the records' inputs as given
+    models: list  # LinearModel of each record
+    names: tuple  # output names
+    units: tuple  # output units
+    out: np.ndarray  # (n_records, n_outputs, n_time)
+
+
+def _batch(models, t, u, *, outputs, out) -> _Batch:
+    """Check the time grid, the records, the models and the buffer."""
     t = np.ascontiguousarray(t, dtype=float)
     dt = _time_step(t)
     tol = _UNIFORM * dt
-    if _first_nonuniform(t, dt, tol) >= 0:
+    if first_nonuniform(t, dt, tol) >= 0:
         _raise_time(t, dt, tol)
-    n = len(t)
-    many = isinstance(models, (list, tuple))
-    lin = [_linear(m) for m in models] if many else None
-    if isinstance(u, np.ndarray) and u.ndim == 3:
-        records = list(u)
-    elif isinstance(u, (list, tuple)):
+    if isinstance(u, np.ndarray) and u.ndim == 3 or isinstance(u, (list, tuple)):
         records = list(u)
     else:
         raise ParameterError(f"u must be an array of shape (n_records, n_inputs, n_time) or "
                              f"a sequence of records, got {type(u).__name__} of shape "
                              f"{np.shape(u)}")
-    n_rec = len(records)
-    if many and len(lin) != n_rec:
-        raise ParameterError(f"{len(lin)} models for {n_rec} records; give one model, or "
-                             "one per record")
-    first = lin[0] if many else _linear(models)
+    model_of = _models_of(models, len(records))
+    first = model_of[0] if model_of else _linear(models)
     rows = _output_rows(first, outputs)
     names = tuple(first.output_names[r] for r in rows)
-    units = tuple(first.output_units[r] for r in rows) if first.output_units else ()
-    model_of = lin if many else [first] * n_rec
     for m in model_of:
         if m.n_inputs != first.n_inputs or any(nm not in m.output_names for nm in names):
             raise ParameterError(f"model {m.name!r} does not have the inputs "
                                  f"{list(first.input_names)} and outputs {list(names)} of "
                                  "the first")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                or workers < 1):
-        raise ParameterError(f"workers = {workers!r} must be an integer >= 1")
-    if records_per_task is not None and (isinstance(records_per_task, bool)
-                                         or not isinstance(records_per_task, int)
-                                         or records_per_task < 1):
-        raise ParameterError(f"records_per_task = {records_per_task!r} must be an integer >= 1")
+    shape = (len(records), len(rows), len(t))
     if out is None:
-        out = np.empty((n_rec, len(rows), n))
+        out = np.empty(shape)
     elif not isinstance(out, np.ndarray) or out.dtype != np.float64 \
-            or not out.flags.c_contiguous or not out.flags.writeable \
-            or out.shape != (n_rec, len(rows), n):
+            or not out.flags.c_contiguous or not out.flags.writeable or out.shape != shape:
         raise ParameterError(f"out must be a writeable C-ordered float64 array of shape "
-                             f"({n_rec}, {len(rows)}, {n})")
-    result = BatchSimulation(t=t, y=out, output_names=names, output_units=units,
-                             model_names=tuple(m.name for m in model_of))
-    if n_rec == 0:
-        return result
-    if scheduler is not None:
-        size = records_per_task or max(1, -(-n_rec // 16))
-        _many_on_dask(scheduler, model_of, t, records, list(names), out, size)
-        return result
+                             f"{shape}")
+    units = tuple(first.output_units[r] for r in rows) if first.output_units else ()
+    return _Batch(t=t, dt=dt, records=records, models=model_of, names=names, units=units,
+                  out=out)
+
+
+def _models_of(models, n_rec: int) -> list:
+    """The LinearModel of each record: one for all, or one per record."""
+    if not isinstance(models, (list, tuple)):
+        return [_linear(models)] * n_rec
+    lin = [_linear(m) for m in models]
+    if len(lin) != n_rec:
+        raise ParameterError(f"{len(lin)} models for {n_rec} records; give one model, or "
+                             "one per record")
+    return lin
+
+
+def _check_count(name: str, value) -> None:
+    if value is not None and (isinstance(value, bool) or not isinstance(value, int)
+                              or value < 1):
+        raise ParameterError(f"{name} = {value!r} must be an integer >= 1")
+
+
+def _record_inputs(batch: _Batch) -> list:
+    """Each record's inputs as :func:`~piezocantilever.kernels.modal.as_inputs` gives them."""
+    n = len(batch.t)
     inputs = []
-    for i, r in enumerate(records):
+    for i, r in enumerate(batch.records):
         try:
-            rec = _as_inputs(r, first.n_inputs)
+            rec = as_inputs(r, batch.models[i].n_inputs)
         except ParameterError as exc:
             raise ParameterError(f"record {i}: {exc}") from None
         if rec and rec[0].shape[0] != n:
             raise ParameterError(f"record {i}: inputs have {rec[0].shape[0]} samples, the "
                                  f"time vector {n}")
         inputs.append(rec)
-    templates = {}  # one discretisation and diagonalisation per distinct model
-    for m in model_of:
+    return inputs
+
+
+def _run_records(batch: _Batch, inputs: list, workers: int, size: int) -> list:
+    """Run every record on ``workers`` threads, ``size`` records a task; returns
+    (record, sample) of a non-finite input for each task, (-1, -1) if none.
+    One simulator per distinct model; each record runs a fresh copy of it."""
+    templates = {}
+    for m in batch.models:
         if id(m) not in templates:
-            templates[id(m)] = simulator(m, dt, [m.output_index(nm) for nm in names])
-    sims = [templates[id(m)] for m in model_of]
-    total = float(n_rec * n)  # the batch decides whether to compile, not one record
+            templates[id(m)] = simulator(m, batch.dt, [m.output_index(nm) for nm in batch.names])
+    sims = [templates[id(m)] for m in batch.models]
 
     def run(lo: int, hi: int) -> tuple[int, int]:
         for i in range(lo, hi):
-            bad, _ = sims[i].fresh().advance(inputs[i], out[i], work=total)
+            bad, _ = sims[i].fresh().advance(inputs[i], batch.out[i])
             if bad >= 0:
                 return i, bad
         return -1, -1
 
-    if workers is None:
-        from ..cluster import usable_cores
-        workers = usable_cores()
-    workers = min(workers, n_rec)
-    size = records_per_task or max(1, -(-n_rec // (4 * workers)))
+    n_rec = len(inputs)
     spans = [(lo, min(n_rec, lo + size)) for lo in range(0, n_rec, size)]
     if workers == 1:
-        bad = [run(lo, hi) for lo, hi in spans]
-    else:
-        from concurrent.futures import ThreadPoolExecutor
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            bad = list(pool.map(lambda span: run(*span), spans))
-    for i, k in bad:
-        if i >= 0:
-            j = next(j for j, r in enumerate(inputs[i]) if not np.isfinite(r[k]))
-            raise ParameterError(f"record {i}: input {model_of[i].input_names[j]!r} holds a "
-                                 f"non-finite value at sample {k} (t = {t[k]!r} s)")
-    return result
+        return [run(lo, hi) for lo, hi in spans]
+    from concurrent.futures import ThreadPoolExecutor
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        return list(pool.map(lambda span: run(*span), spans))
 
 
 def _many_piece(models, t, records, outputs):
@@ -606,3 +611,42 @@ def _many_on_dask(scheduler, models, t, records, outputs, out, size) -> None:
                                  pure=False) for lo, hi in spans]
         for (lo, hi), part in zip(spans, client.gather(futures)):
             out[lo:hi] = part
+
+
+def signal_inputs(model: LinearModel, *, force=None, base_acceleration=None) -> Callable:
+    """Inputs of ``model`` built from signals, for a record run in chunks.
+
+    Parameters
+    ----------
+    model : LinearModel
+        Its inputs are any of ``base_acceleration`` [m/s^2], ``force`` [N],
+        ``force_rate`` [N/s], ``force_acceleration`` [N/s^2] (the paper's
+        U = [S'', f, f', f'']).
+    force, base_acceleration : callable, optional
+        ``sig(t, derivative)`` as :class:`piezocantilever.signals.Signal`;
+        zero when omitted. The force derivatives come from ``force``.
+
+    Returns
+    -------
+    callable
+        ``inputs(t)`` -> ndarray of shape (n_inputs, len(t)).
+    """
+    forces = ("force", "force_rate", "force_acceleration")
+    plan = []
+    for name in model.input_names:
+        if name == "base_acceleration":
+            plan.append((base_acceleration, 0))
+        elif name in forces:
+            plan.append((force, forces.index(name)))
+        else:
+            raise ParameterError(f"model input {name!r} has no signal; inputs must be among "
+                                 "base_acceleration, force, force_rate, force_acceleration")
+
+    def inputs(t: np.ndarray) -> np.ndarray:
+        u = np.zeros((len(plan), len(t)))
+        for row, (sig, der) in enumerate(plan):
+            if sig is not None:
+                u[row] = sig(t, der)
+        return u
+
+    return inputs

@@ -1,38 +1,33 @@
-"""The simulation loops, compiled by numba (cached on disk) when first
-needed. Imported only when a simulation runs, and numba itself only when a
-loop is compiled, so that ``import piezocantilever`` and short runs never
-pay numba's import or compile time (:class:`~piezocantilever.kernels._lazy.Kernel`).
+"""The SIMD lane specialisation of the modal run: the one loop written lane
+by lane (docs/theory.md section 10.2).
 
-Two loops, each compiled for one signature only (the arrays are always
-float64, the inputs always passed the same way), so that a fresh install
-compiles each at most once, on its first use, and later processes load it
-from the disk cache (``cache=True``):
-
-:func:`modal`
-    the modal recursion of every model with a modal form, any number of
-    inputs and outputs, optionally the states (as extra outputs);
-:func:`dense`
-    the plain recursion, the fallback for ill-conditioned eigenvectors.
-
-Neither uses ``fastmath``: every sum is evaluated in an order fixed in the
-source, so a run split into chunks gives the same bits as one run over the
-whole record (docs/theory.md section 10.5).
+:func:`modal` runs the real block-diagonal modal form of
+:mod:`piezocantilever.kernels.filters` (a 2x2 rotation block is one complex
+lane, a real pole a lane whose second coordinate stays zero), eight modes
+at a time, with any number of inputs and outputs, for the simulator
+(:class:`piezocantilever.kernels.modal.Simulator`). It is compiled for one
+signature only (float64 arrays, the inputs always passed the same way),
+with LLVM's SLP vectoriser on (:func:`piezocantilever.kernels.jit.kernel`).
+Its arithmetic is the MODAL step of :mod:`piezocantilever.kernels.filters`
+with the sums grouped by lane; the order of every sum is fixed in the
+source (docs/theory.md section 10.5).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ._lazy import Kernel
+from .jit import kernel
 
-__all__ = ["LANES", "BLOCK", "INTERPRETED_WORK", "modal", "dense"]
+__all__ = ["LANES", "BLOCK", "modal"]
 
 LANES = 8  # modes per group: one AVX-512 or two AVX2 vectors of float64; n_p is a multiple
 BLOCK = 128  # samples per block: a block's drive terms stay in L1 cache
 _BIG = 1.7976931348623157e308  # the largest float64: |v| <= _BIG is false for inf and NaN
 
 
-def _modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
+@kernel(entry=True, slp=True, boundscheck=False)
+def modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
            y, k_out):  # pragma: no cover - compiled
     """Advance the modal states over one chunk and write the outputs.
 
@@ -369,40 +364,3 @@ def _modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
                     s7 += hr[o, gi, 7] * sr[gi, k, 7] - hi[o, gi, 7] * si[gi, k, 7]
                 yo[k] = f[k] + (((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7)))
     return -1, -1
-
-
-INTERPRETED_WORK = 25_000  # samples x groups a fresh process interprets (kernels._lazy)
-
-
-def _dense(ad, bd, c, d, x, u, y, scratch):  # pragma: no cover - compiled
-    """The plain recursion x[k+1] = Ad x[k] + Bd u[k], y[k] = C x[k] + D u[k].
-
-    The fallback when the eigenvector matrix is ill-conditioned (nearly
-    coincident modes). ``u`` (n_in, n); ``x`` (n_states,) is updated in
-    place; ``scratch`` has the same shape.
-    """
-    ns = ad.shape[0]
-    n_in = u.shape[0]
-    n_out = c.shape[0]
-    n = u.shape[1]
-    for k in range(n):
-        for o in range(n_out):
-            acc = 0.0
-            for j in range(n_in):
-                acc += d[o, j] * u[j, k]
-            for i in range(ns):
-                acc += c[o, i] * x[i]
-            y[o, k] = acc
-        for i in range(ns):
-            acc = 0.0
-            for j in range(ns):
-                acc += ad[i, j] * x[j]
-            for j in range(n_in):
-                acc += bd[i, j] * u[j, k]
-            scratch[i] = acc
-        for i in range(ns):
-            x[i] = scratch[i]
-
-
-modal = Kernel(_modal, budget=INTERPRETED_WORK, slp=True, boundscheck=False)
-dense = Kernel(_dense, budget=INTERPRETED_WORK, boundscheck=False)

@@ -1,0 +1,110 @@
+"""``piezocantilever warm-up``: compile every simulation kernel once.
+
+numba compiles each loop of :mod:`piezocantilever.kernels` on its first call
+and keeps the object code in its disk cache (``cache=True``), so only the
+first run on a machine pays for it. This command pays it up front: it runs
+each public path that calls a kernel on a tiny job, with a progress bar.
+Run again, it loads everything from the cache in a moment.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+
+from .common import emit_json
+
+__all__ = ["register", "run", "JOBS", "warm_up"]
+
+
+def _simulation() -> None:
+    from .. import presets
+    from ..models import dpm
+    model = dpm(presets.prc400(), 2)
+    t = np.arange(64) * 1e-7
+    model.simulate(t, force=np.ones(64) * 1e-9, outputs=["voltage"])
+
+
+def _dense_simulation() -> None:
+    from ..kernels.modal import Simulator
+    Simulator(Ad=0.5 * np.eye(2), Bd=np.ones((2, 1)), C=np.ones((1, 2)), D=np.zeros((1, 1)),
+              method="dense").run(np.ones((1, 4)))
+
+
+def _estimators() -> None:
+    from .. import presets
+    from ..estimation import make_estimator
+    sensor = presets.prc400()
+    v, b = np.zeros(16), np.zeros(16)
+    for name in ("kalman", "observer"):
+        est = make_estimator(name, sensor, dt=1e-6, warn_nyquist=False)
+        est.update_many(v, b)
+        est.update(0.0, 0.0)
+
+
+def _observers() -> None:
+    from ..estimation.observer import LevantDifferentiator, VariableStructureObserver
+    q = np.zeros(16)
+    VariableStructureObserver(dt=1e-6, k0=1.0, k1=1.0, k2=1.0).update_many(q)
+    LevantDifferentiator(dt=1e-6, lipschitz=1.0).update_many(q)
+
+
+def _closed_loop() -> None:
+    from .. import presets
+    from ..control import Spring, simulate_loop
+    from ..kernels.loop import bouc_wen_jump, solve_contact
+    solve_contact(0, 1.0, 0.0, 1e-9, 0.0, 1.0, 0.0)
+    bouc_wen_jump(0.0, 1.0, 1.0, 1.0, 1.0)
+    simulate_loop(presets.prc400(), sample=Spring(5.0), trajectory="step:1e-9",
+                  duration=2e-4, estimator="kalman", plant_modes=2, estimator_modes=2)
+
+
+# (what it compiles, the tiny job that does it), in the order they run
+JOBS = (("simulation", _simulation), ("dense simulation", _dense_simulation),
+        ("estimators", _estimators), ("observers", _observers),
+        ("closed loop", _closed_loop))
+
+
+def warm_up(*, report=None) -> float:
+    """Run every job of :data:`JOBS`, compiling (or loading from numba's disk
+    cache) every kernel they call; returns the seconds it took.
+    ``report(name)`` is called as each job ends."""
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the tiny jobs' own warnings (sampling rates)
+        for name, job in JOBS:
+            job()
+            if report is not None:
+                report(name)
+    return time.perf_counter() - t0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("warm-up", help="compile every simulation kernel once (numba's disk "
+                                       "cache), so that no later command waits for it")
+    p.add_argument("--json", action="store_true",
+                   help="print what was done as one JSON object on stdout")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..kernels import filters, jit, lanes, loop, observers  # noqa: F401 (jit.KERNELS)
+    from ..progress import progress
+    with progress(total=len(JOBS), desc="warm-up", unit="job") as bar:
+        def done(name: str) -> None:
+            bar.set_postfix_str(name)
+            bar.update(1)
+        seconds = warm_up(report=done)
+    entries = jit.ENTRIES
+    compiled = [k.__name__ for k in entries if sum(k.stats.cache_misses.values())]
+    loaded = [k.__name__ for k in entries if sum(k.stats.cache_hits.values())]
+    body = {"kernels": [k.__name__ for k in entries], "compiled": compiled, "loaded": loaded,
+            "seconds": round(seconds, 3), "jobs": [name for name, _ in JOBS]}
+    if args.json:
+        emit_json(body)
+    else:
+        print(f"{len(entries)} kernels ready in {seconds:.1f} s ({len(compiled)} compiled, "
+              f"{len(loaded)} loaded from numba's cache)")
+    return 0
