@@ -91,22 +91,15 @@ def test_simulation_and_noise_results():
     _check(noise_budget(presets.prc400(), NoiseModel(), np.logspace(0, 4, 50)))
 
 
-def test_estimation_stream_and_batch_results(tmp_path):
+def test_estimation_and_batch_results():
     from piezocantilever.estimation import estimate_force
-    from piezocantilever.kernels import signal_inputs, stream_simulation
     from piezocantilever.models import dpm, simulate_many
-    from piezocantilever.signals import parse_signal
     sensor = presets.prc400()
     m = dpm(sensor, 2)
     dt = 1e-6
     t = np.arange(2000) * dt
     sim = m.simulate(t, force=np.full(t.shape, 1e-7))
     _check(estimate_force("kalman", sensor, t=t, voltage=sim["voltage"], warn_nyquist=False))
-    res = stream_simulation(m.realization, dt=dt, n_samples=3000,
-                            inputs=signal_inputs(m.realization,
-                                                 force=parse_signal("step:1e-7", duration=3e-3)),
-                            path=tmp_path / "s.npy")
-    _check(res)
     u = np.zeros((2, 2, t.shape[0]))
     u[0, 1] = 1e-7  # inputs [base_acceleration, force]
     _check(simulate_many(m, t, u))

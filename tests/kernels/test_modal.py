@@ -8,6 +8,7 @@ import scipy.signal
 
 from piezocantilever import presets
 from piezocantilever.kernels import COND_LIMIT, Simulator, modal_form
+from piezocantilever.kernels.filters import balanced_eigenvectors
 from piezocantilever.models import dpm, lpm
 from piezocantilever.models.simulate import run_discrete, simulate_linear
 from piezocantilever.models.statespace import LinearModel
@@ -95,8 +96,8 @@ def test_nearly_coincident_modes_fall_back_to_dense():
     C = np.array([[1.0, 0.5, 0.2]])
     D = np.zeros((1, 1))
     dm_Ad, dm_Bd = scipy.signal.cont2discrete((A, B, C, D), DT * 1e3, method="zoh")[:2]
-    form = modal_form(dm_Ad, dm_Bd, C, D)
-    assert form.condition > COND_LIMIT
+    assert balanced_eigenvectors(dm_Ad)[2] > COND_LIMIT
+    assert modal_form(dm_Ad, dm_Bd, C, D) is None
     sim = Simulator(Ad=dm_Ad, Bd=dm_Bd, C=C, D=D)
     assert sim.method == "dense"
     u = _inputs(1, 500, seed=3)

@@ -15,7 +15,9 @@ a user's contact law, needs it).
 
 The first real compilation in a process (not a load from the cache) prints
 once on stderr ``compiling the simulation kernels once, about N s``, N
-estimated from the kernels the cache does not hold yet.
+estimated from the kernels the cache does not hold yet; like the progress
+bars, only where they show (stderr a terminal, no ``--json``;
+:func:`piezocantilever.progress.enabled`).
 
 No kernel uses ``fastmath``: every sum runs in the order written in its
 source, so a record split into chunks gives the same bits as one run
@@ -29,6 +31,8 @@ import sys
 
 import numba
 from numba.core import config, event
+
+from ..progress import enabled
 
 __all__ = ["OPTIONS", "KERNELS", "ENTRIES", "COMPILE_S", "kernel", "python", "cached",
            "notice"]
@@ -108,7 +112,7 @@ class _Compiling(event.Listener):
         self.saved.append(config.SLP_VECTORIZE)
         if f in _SLP:
             config.SLP_VECTORIZE = 1
-        if not self.said and f.__module__.startswith(__package__):
+        if not self.said and f.__module__.startswith(__package__) and enabled():
             self.said = True
             print(notice(), file=sys.stderr, flush=True)
 
