@@ -49,7 +49,7 @@ import scipy.signal
 
 from piezocantilever import presets
 from piezocantilever.estimation import NyquistWarning, make_estimator
-from piezocantilever.kernels import warm_up
+from piezocantilever.cli.warm_up import warm_up
 from piezocantilever.models import dpm
 
 DT = 1e-6
@@ -112,9 +112,8 @@ def main(argv=None) -> int:
                     help="where to write the figures (default %(default)s)")
     a = ap.parse_args(argv)
     n = a.samples
-    # the estimators' loops loaded (or compiled) first: a fresh process would
-    # otherwise interpret its first short runs and streaming calls
-    warm_up(["estimate", "step"])
+    # the loops loaded (or compiled) first, so that no timing includes a compile
+    warm_up()
     sensor = presets.prc400()
     rec = record(sensor, n)
     v, b, F = rec["voltage"], rec["base"], rec["force"]

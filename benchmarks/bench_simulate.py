@@ -60,7 +60,7 @@ import numba as nb  # noqa: E402
 import scipy.signal  # noqa: E402
 
 from piezocantilever import presets  # noqa: E402
-from piezocantilever.kernels import warm_up  # noqa: E402
+from piezocantilever.cli.warm_up import warm_up  # noqa: E402
 from piezocantilever.kernels.modal import modal_form  # noqa: E402
 from piezocantilever.models import dpm  # noqa: E402
 from piezocantilever.models.simulate import simulate_linear  # noqa: E402

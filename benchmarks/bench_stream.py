@@ -1,7 +1,8 @@
 """A long record in bounded memory: 1e8 samples (10 s at 10 MHz) of DPM-4
-driven by a chirp force and a sinusoidal base acceleration, simulated in
-chunks and streamed to disk as HDF5 and as .npy, each in its own process;
-prints wall time, ns/sample and the process's peak resident memory.
+driven by a chirp force, simulated in chunks by ``piezocantilever simulate
+--out FILE.h5|.npy`` (the io package's array writer) and streamed to disk,
+each format in its own process; prints wall time, ns/sample and the
+process's peak resident memory.
 
     python benchmarks/bench_stream.py [--samples 100000000] [--chunk 262144]
                                       [--format h5 npy] [--out-dir DIR] [--keep]
@@ -32,40 +33,39 @@ def child(fmt: str, n: int, chunk: int, out_dir: Path) -> dict:
     import numpy as np
 
     from piezocantilever import presets
-    from piezocantilever.kernels import read_stream, signal_inputs, stream_simulation, warm_up
+    from piezocantilever.cli.main import main as cli
+    from piezocantilever.cli.warm_up import warm_up
+    from piezocantilever.kernels import Simulator
     from piezocantilever.models import dpm
-    from piezocantilever.models.simulate import run_discrete
-    from piezocantilever.signals import parse_signal
 
     warm_up()
     rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    model = dpm(presets.prc400(), 4).realization.select(outputs=["voltage", "tip_deflection"])
-    duration = n * DT
-    force = parse_signal("chirp:1e-7:100:1e6", duration=duration)
-    acc = parse_signal("sine:20:3e4", duration=duration)
-    inputs = signal_inputs(model, force=force, base_acceleration=acc)
     path = out_dir / f"stream.{fmt}"
+    duration = (n - 1) * DT
+    force = "chirp:1e-7:100:1e6"
     t0 = time.perf_counter()
-    res = stream_simulation(model, dt=DT, n_samples=n, inputs=inputs, path=path,
-                            chunk_size=chunk)
+    status = cli(["simulate", "--preset", "prc400", "--modes", "4", "--force", force,
+                  "--duration", repr(duration), "--rate", repr(1 / DT), "--out", str(path),
+                  "--json"])
     wall = time.perf_counter() - t0
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     # check: the head of the file equals one in-memory run of it
     m = min(n, 1_000_000)
-    t = np.arange(m) * DT
-    y_ref, _ = run_discrete(model.discretize(DT), inputs(t))
-    data = read_stream(path)
     if fmt == "npy":
-        head = {k: np.asarray(v[:m]) for k, v in data.columns.items()}
+        arr = np.load(path, mmap_mode="r")
+        f, v = np.asarray(arr["force"][:m]), np.asarray(arr["voltage"][:m])
     else:
         import h5py
-        with h5py.File(path, "r") as f:
-            head = {k: f[k][:m] for k in f.keys()}
-    same = all(np.array_equal(head[name], y_ref[i]) for i, name in enumerate(model.output_names))
-    return {"format": fmt, "samples": n, "chunk": chunk, "wall_s": wall,
+        with h5py.File(path, "r") as h5:
+            f, v = h5["force"][:m], h5["voltage"][:m]
+    real = dpm(presets.prc400(), 4, form="static-correction").realization  # as the command
+    y, _ = Simulator.from_discrete(real.discretize(1.0 / (1 / DT))).run(
+        np.vstack([np.zeros(m), f]))
+    same = bool(np.array_equal(v, y[real.output_names.index("voltage")]))
+    return {"format": fmt, "samples": n, "chunk": chunk, "wall_s": wall, "status": status,
             "ns_per_sample": wall / n * 1e9, "file_mb": path.stat().st_size / 2 ** 20,
             "peak_rss_mb": peak, "rss_after_imports_mb": rss_before,
-            "head_equals_in_memory_run": bool(same), "method": res.method}
+            "head_equals_in_memory_run": same}
 
 
 def main() -> int:
