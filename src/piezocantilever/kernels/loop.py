@@ -307,6 +307,49 @@ def _advance(plant, act, contact, demand, k, x, xs, f, v_drive, in_contact, coun
 _advance_python = python(_advance)  # the same sub-steps with a Python contact law
 
 
+@kernel(inline=True)
+def _sense(plant, sensors, k, x, f, held):  # pragma: no cover - compiled
+    """The sensors at t_k (docs/theory.md sections 8.1 and 14.3): the true
+    voltage, tip deflection and stage position, then the measured voltage and
+    position with noise and ADC steps. A dropped or non-finite sample is
+    replaced by the last valid one (``held`` = [voltage, position], updated in
+    place). Returns (v_true, w_tip, a_true, v_meas, a_meas, v_missing, a_missing)."""
+    vtrue = plant.DV * f
+    wl = plant.DW * f
+    for i in range(x.shape[0]):
+        vtrue += plant.cV[i] * x[i]
+        wl += plant.cW[i] * x[i]
+    a_true = x[plant.ia]
+    vm = _adc(vtrue + sensors.v_noise[k], sensors.v_lsb)
+    am = _adc(a_true + sensors.a_noise[k], sensors.a_lsb)
+    v_missing = sensors.drop_v[k] or not math.isfinite(vm)
+    a_missing = sensors.drop_a[k] or not math.isfinite(am)
+    if v_missing:
+        vm = held[0]
+    held[0] = vm
+    if a_missing:
+        am = held[1]
+    held[1] = am
+    return vtrue, wl, a_true, vm, am, v_missing, a_missing
+
+
+@kernel(inline=True)
+def _adc(v, lsb):  # pragma: no cover - compiled
+    """``v`` rounded to the nearest ADC step ``lsb`` (0: not quantised)."""
+    if lsb > 0.0:
+        return lsb * math.floor(v / lsb + 0.5)
+    return v
+
+
+@kernel(inline=True)
+def _finite(x, f, fh):  # pragma: no cover - compiled
+    """Whether the plant state and both forces are finite."""
+    ok = math.isfinite(f) and math.isfinite(fh)
+    for i in range(x.shape[0]):
+        ok = ok and math.isfinite(x[i])
+    return ok
+
+
 @kernel(entry=True)
 def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
              user_estimate=None, user_controller=None,
@@ -342,44 +385,20 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
     h = 0.0
     z_int = 0.0
     integ = ctrl.integrator
-    v_hold = 0.0
-    a_hold = x[ia]
+    held = np.zeros(2)  # the last valid voltage and position samples
+    held[1] = x[ia]
     obs1[0] = x[ia]
     in_contact = False
     comp = 1.0 / ref.k_assumed + 1.0 / ref.k_c
     for k in range(n_steps):
-        # ---- sample the sensors at t_k --------------------------------
-        vtrue = plant.DV * f
-        wl = plant.DW * f
-        for i in range(N):
-            vtrue += plant.cV[i] * x[i]
-            wl += plant.cW[i] * x[i]
-        a_true = x[ia]
-        vm = vtrue + sensors.v_noise[k]
-        if sensors.v_lsb > 0.0:
-            vm = sensors.v_lsb * math.floor(vm / sensors.v_lsb + 0.5)
-        am = a_true + sensors.a_noise[k]
-        if sensors.a_lsb > 0.0:
-            am = sensors.a_lsb * math.floor(am / sensors.a_lsb + 0.5)
-        drop = 0.0
-        v_missing = sensors.drop_v[k] or not math.isfinite(vm)
-        if v_missing:
-            vm = v_hold
-            n_vdrop += 1
-            drop = 1.0
-        else:
-            v_hold = vm
-        a_missing = sensors.drop_a[k] or not math.isfinite(am)
-        if a_missing:
-            am = a_hold
-            n_adrop += 1
-            drop = 1.0
-        else:
-            a_hold = am
+        # ---- sample the sensors at t_k, then the force estimate ------------
+        vtrue, wl, a_true, vm, am, v_missing, a_missing = _sense(plant, sensors, k, x, f, held)
+        n_vdrop += v_missing
+        n_adrop += a_missing
+        drop = 1.0 if v_missing or a_missing else 0.0
         # what the estimator and an external controller see: NaN where missing
         v_seen = math.nan if v_missing else vm
         a_seen = math.nan if a_missing else am
-        # ---- force estimate (kernels.filters: prediction or hold on NaN) ----
         u_ext = 0.0
         if user_controller is not None:
             u_ext, fh = user_controller(v_seen, a_seen, demand.fd[k], demand.fd1[k],
@@ -387,7 +406,7 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
             fh = float(fh)
         elif user_estimate is not None:
             fh = float(user_estimate(v_seen, -(a_seen - ref.base_ref)))
-        else:
+        else:  # the recursion's prediction or hold on NaN (kernels.filters)
             filter_step(est, v_seen, -(a_seen - ref.base_ref))
             fh = est.y[0]
         # ---- desired base motion (paper Fig. 4, docs/theory.md section 8.4) ----
@@ -473,11 +492,7 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
         else:
             f, in_contact = _advance_python(plant, act, contact, demand, k, x, xs, f,
                                             v_drive, in_contact, counts, user_contact)
-        ok = math.isfinite(f) and math.isfinite(fh)
-        for i in range(N):
-            if not math.isfinite(x[i]):
-                ok = False
-        if not ok:
+        if not _finite(x, f, fh):
             return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, k,
                           n_frozen)
     return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, -1, n_frozen)
