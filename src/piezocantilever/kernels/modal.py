@@ -40,8 +40,9 @@ from typing import NamedTuple
 import numpy as np
 
 from ..parameters import ParameterError
-from . import filters, lanes
-from .filters import COND_LIMIT, RealModalForm, modal_realization
+from .filters import (COND_LIMIT, RealModalForm, balanced_eigenvectors, dense_run,
+                      modal_realization)
+from .lanes import LANES, modal as lane_modal
 
 __all__ = ["ModalForm", "complex_notation", "modal_form", "Simulator", "COND_LIMIT", "as_inputs",
            "first_nonuniform"]
@@ -171,12 +172,12 @@ def _lane_arrays(form: ModalForm, G: np.ndarray, d: np.ndarray, x0: np.ndarray) 
     if G.shape[0]:
         H[0, g0 != 0] = 1.0
     W = c[:, None] * form.W
-    n_p = -(-n_m // lanes.LANES) * lanes.LANES  # padding modes: mu = 0, no weights
+    n_p = -(-n_m // LANES) * LANES  # padding modes: mu = 0, no weights
 
     def pad(a):  # (..., n_m) complex -> (..., n_g, LANES) real and imaginary
         out = np.zeros(a.shape[:-1] + (n_p,), complex)
         out[..., :n_m] = a
-        return _parts(out.reshape(a.shape[:-1] + (n_p // lanes.LANES, lanes.LANES)))
+        return _parts(out.reshape(a.shape[:-1] + (n_p // LANES, LANES)))
 
     Wt = np.zeros((max(4, W.shape[1]), n_m), complex)  # four rows at least
     Wt[:W.shape[1]] = W.T
@@ -218,7 +219,7 @@ def _realization(Ad, Bd, C, D, method: str) -> RealModalForm | None:
         return None
     real = modal_realization(Ad, Bd, C, D)
     if method == "modal" and real is None:
-        cond = filters.balanced_eigenvectors(Ad)[2]
+        cond = balanced_eigenvectors(Ad)[2]
         raise ParameterError(
             f"the model has no usable modal form (eigenvector condition {cond:.3g}, the "
             f"limit {COND_LIMIT:g}, or unpaired eigenvalues); use method='dense'")
@@ -367,7 +368,7 @@ class Simulator:
             bad_u = _first_nonfinite(inputs)
             if bad_u < 0 and bad_t < 0:
                 u = np.vstack(inputs) if inputs else np.zeros((0, m))
-                filters.dense_run(self._M, self._x, u, y, self._scratch)
+                dense_run(self._M, self._x, u, y, self._scratch)
         if bad_u < 0 and bad_t < 0:
             self.samples += m
         return int(bad_u), int(bad_t)
@@ -380,8 +381,8 @@ class Simulator:
         ux = np.ascontiguousarray(np.vstack(inputs[4:])) if len(inputs) > 4 else _EMPTY2
         tt = _EMPTY1 if t is None else t
         yk = y if y.shape[0] else np.empty((1, m))
-        return lanes.modal(L.mr, L.mi, L.wr, L.wi, L.hr, L.hi, L.d, self._zr, self._zi,
-                           *slots, ux, tt, np.array([dt, tol]), yk, 0)
+        return lane_modal(L.mr, L.mi, L.wr, L.wi, L.hr, L.hi, L.d, self._zr, self._zi,
+                          *slots, ux, tt, np.array([dt, tol]), yk, 0)
 
 
 _EMPTY1 = np.empty(0)

@@ -324,8 +324,7 @@ def simulate(model, t, *, force=None, base_acceleration=None, outputs=None, x0=N
     if not given:  # the free response: one zero input keeps the loop's shapes
         given["force"] = np.zeros(n)
     if outputs is not None and not isinstance(outputs, str):
-        from .cantilever import _output_key
-        outputs = [_output_key(o) for o in outputs]
+        outputs = [model.output_key(o) for o in outputs]
     want_states = return_states or field_points is not None
     sub = real.select(inputs=list(given))
     res = simulate_linear(sub, t, list(given.values()), outputs=outputs, x0=x0,

@@ -28,6 +28,7 @@ STUDIES = [
     ("characterize", "piezocantilever.studies.characterize"),
 ]
 
+
 def reproduce(out_dir, *, quick: bool = False, only=None, progress=None) -> dict:
     """Run the studies (all, or those named in ``only``) into ``out_dir``.
 
