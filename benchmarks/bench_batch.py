@@ -34,7 +34,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
 from piezocantilever import presets  # noqa: E402
 from piezocantilever.models import dpm  # noqa: E402
-from piezocantilever.models.simulate import simulate_linear, simulate_many  # noqa: E402
+from piezocantilever.models.many import simulate_many  # noqa: E402
+from piezocantilever.models.simulate import simulate_linear  # noqa: E402
 
 DT = 1e-7
 

@@ -14,7 +14,8 @@ from hypothesis import strategies as st
 from piezocantilever import ParameterError, presets
 from piezocantilever.kernels import Simulator
 from piezocantilever.models import LinearModel, dpm
-from piezocantilever.models.simulate import simulate_linear, simulate_many
+from piezocantilever.models.many import simulate_many
+from piezocantilever.models.simulate import simulate_linear
 
 DT = 1e-7
 

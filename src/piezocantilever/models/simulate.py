@@ -16,13 +16,13 @@ from typing import Callable
 
 import numpy as np
 
-from ..kernels.modal import Simulator, as_inputs, first_nonuniform
+from ..kernels.modal import Simulator, as_inputs
 from ..parameters import ParameterError
 from ..results import Result
 from .statespace import DiscreteModel, LinearModel
 
-__all__ = ["SimulationResult", "BatchSimulation", "simulate", "simulate_linear",
-           "simulate_many", "simulator", "run_discrete", "signal_inputs"]
+__all__ = ["SimulationResult", "simulate", "simulate_linear", "simulator", "run_discrete",
+           "signal_inputs", "time_step", "raise_time", "output_rows", "UNIFORM"]
 
 
 @dataclass(frozen=True)
@@ -133,22 +133,22 @@ def run_discrete(dm: DiscreteModel, u, *, x0=None,
     return sim.run(u)
 
 
-_UNIFORM = 1e-6  # relative tolerance of a uniform time step
+UNIFORM = 1e-6  # relative tolerance of a uniform time step
 
 
-def _time_step(t: np.ndarray) -> float:
+def time_step(t: np.ndarray) -> float:
     """The step of a uniform time vector from its ends; every step is
-    checked against it inside the compiled loop (:func:`_raise_time`)."""
+    checked against it inside the compiled loop (:func:`raise_time`)."""
     if t.ndim != 1 or len(t) < 2:
         raise ParameterError(f"time vector must be 1-D with at least 2 samples, got shape "
                              f"{t.shape}")
     dt = float((t[-1] - t[0]) / (len(t) - 1))
     if not np.isfinite(dt) or dt <= 0:
-        _raise_time(t, dt, 0.0)
+        raise_time(t, dt, 0.0)
     return dt
 
 
-def _raise_time(t: np.ndarray, dt: float, tol: float) -> None:
+def raise_time(t: np.ndarray, dt: float, tol: float) -> None:
     """The error for a time vector the loop found off its grid: a
     non-finite or non-increasing sample if any, else the step farthest from
     the mean (in chunks, without full-size temporaries)."""
@@ -171,10 +171,10 @@ def _raise_time(t: np.ndarray, dt: float, tol: float) -> None:
             worst, worst_dev = a + j, float(dev[j])
     raise ParameterError(f"time is not uniformly sampled: step {worst} is "
                          f"{float(t[worst + 1] - t[worst])!r} s, the mean step is {dt!r} s "
-                         f"(steps must agree within {_UNIFORM:g} relative)")
+                         f"(steps must agree within {UNIFORM:g} relative)")
 
 
-def _output_rows(model: LinearModel, outputs) -> list[int]:
+def output_rows(model: LinearModel, outputs) -> list[int]:
     if outputs is None:
         return list(range(model.n_outputs))
     if isinstance(outputs, str):
@@ -244,19 +244,19 @@ def simulate_linear(model: LinearModel, t, u, *, outputs=None, x0=None,
     (1, 1000)
     """
     t = np.ascontiguousarray(t, dtype=float)
-    dt = _time_step(t)
+    dt = time_step(t)
     n = len(t)
-    rows = _output_rows(model, outputs)
+    rows = output_rows(model, outputs)
     inputs = as_inputs(u, model.n_inputs)
     if inputs and inputs[0].shape[0] != n:
         raise ParameterError(f"inputs have {inputs[0].shape[0]} samples, the time vector "
                              f"{n}")
     sim = simulator(model, dt, rows, states=return_states, x0=x0)
     y = sim.output_buffer(n, out)
-    tol = _UNIFORM * dt
+    tol = UNIFORM * dt
     bad_u, bad_t = sim.advance(inputs, y, t=t, dt=dt, tol=tol)
     if bad_t >= 0:
-        _raise_time(t, dt, tol)
+        raise_time(t, dt, tol)
     if bad_u >= 0:
         j = next(j for j, r in enumerate(inputs) if not np.isfinite(r[bad_u]))
         raise ParameterError(f"input {model.input_names[j]!r} holds a non-finite value "
@@ -340,276 +340,6 @@ def simulate(model, t, *, force=None, base_acceleration=None, outputs=None, x0=N
                             output_names=res.output_names, input_names=real.input_names,
                             output_units=res.output_units, input_units=real.input_units,
                             model_name=model.name, extra=extra)
-
-
-@dataclass(frozen=True)
-class BatchSimulation(Result):
-    """Many records simulated on one time grid (:func:`simulate_many`).
-
-    Attributes
-    ----------
-    t : ndarray, shape (n_time,)
-        Sample instants [s].
-    y : ndarray, shape (n_records, n_outputs, n_time)
-        Outputs of each record.
-    output_names, output_units : tuple of str
-    model_names : tuple of str, one per record
-    """
-
-    t: np.ndarray
-    y: np.ndarray
-    output_names: tuple[str, ...]
-    output_units: tuple[str, ...]
-    model_names: tuple[str, ...]
-
-    @property
-    def n_records(self) -> int:
-        return self.y.shape[0]
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        """One output of every record, shape (n_records, n_time)."""
-        if name not in self.output_names:
-            raise KeyError(f"no output {name!r}; have {', '.join(self.output_names)}")
-        return self.y[:, self.output_names.index(name)]
-
-    def to_dict(self) -> dict:
-        return {"n_records": self.n_records, "n_samples": len(self.t),
-                "dt_s": float(self.t[1] - self.t[0]), "outputs": list(self.output_names)}
-
-    def columns(self) -> dict:
-        """time, then ``<output>_<record>`` for every record and output."""
-        cols = {"time": self.t}
-        for i in range(self.n_records):
-            for o, name in enumerate(self.output_names):
-                cols[f"{name}_{i}"] = self.y[i, o]
-        return cols
-
-    def column_units(self) -> dict:
-        units = {"time": "s"}
-        for i in range(self.n_records):
-            for name, unit in zip(self.output_names, self.output_units or ()):
-                units[f"{name}_{i}"] = unit
-        return units
-
-    def plot(self, *, record: int = 0, outputs=None, ax=None):
-        """One record's outputs against time (as :meth:`SimulationResult.plot`)."""
-        one = SimulationResult(t=self.t, y=self.y[record], inputs=(), x=None,
-                               output_names=self.output_names, input_names=(),
-                               output_units=self.output_units,
-                               model_name=self.model_names[record])
-        return one.plot(outputs=outputs, ax=ax)
-
-
-def _linear(model) -> LinearModel:
-    real = getattr(model, "realization", None)
-    model = real if real is not None else model
-    if not isinstance(model, LinearModel):
-        raise ParameterError(f"a model to simulate must be a LinearModel or a "
-                             f"CantileverModel, got {type(model).__name__}")
-    return model
-
-
-def simulate_many(models, t, u, *, outputs=None, workers: int | None = None,
-                  scheduler=None, records_per_task: int | None = None,
-                  out=None) -> BatchSimulation:
-    """Simulate many records, or many sensors, in parallel on all cores.
-
-    Each record is one :func:`simulate_linear` run from rest, by the same
-    compiled loop, which releases the GIL: the records run on a pool of
-    threads, and the results are the same bits whatever the number of
-    workers or tasks (each record is computed alone, in the same order).
-    One model is discretised and diagonalised once for all its records.
-
-    Parameters
-    ----------
-    models : LinearModel or CantileverModel, or a sequence of them
-        One model for every record, or one per record (e.g. a sweep's
-        designs), all with the same inputs and the named outputs. A
-        CantileverModel runs its ``realization``: inputs
-        [base_acceleration, force].
-    t : array_like, shape (n_time,)
-        Uniform sample instants [s], shared by the records.
-    u : array_like, shape (n_records, n_inputs, n_time), or a sequence of
-        n_records inputs (each as :func:`simulate_linear` takes them)
-        For example Monte-Carlo draws of the force.
-    outputs : sequence of str, optional
-        Outputs to compute (all when omitted).
-    workers : int, optional
-        Threads (default: the cores this process may use); 1 runs serially.
-    scheduler : str or ``distributed.Client``, optional
-        A Dask scheduler address (``tcp://host:8786``) or a client: the
-        records run on that cluster instead, ``records_per_task`` to a task
-        (the optional ``dask`` extra), with the same results.
-    records_per_task : int, optional
-        Records per task (default: the records shared evenly, four tasks a
-        worker, so that threads finishing early pick up more).
-    out : ndarray, shape (n_records, n_outputs, n_time), optional
-        float64, C-ordered output buffer.
-
-    Returns
-    -------
-    BatchSimulation
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from piezocantilever import presets
-    >>> from piezocantilever.models import dpm
-    >>> m = dpm(presets.prc400(), 4)
-    >>> t = np.arange(2000) * 1e-7
-    >>> draws = np.random.default_rng(0).normal(0, 1e-9, (8, 2000))
-    >>> u = np.stack([np.zeros_like(draws), draws], axis=1)  # [S'', f] per record
-    >>> simulate_many(m, t, u, outputs=["voltage"], workers=2).y.shape
-    (8, 1, 2000)
-    """
-    batch = _batch(models, t, u, outputs=outputs, out=out)
-    _check_count("workers", workers)
-    _check_count("records_per_task", records_per_task)
-    result = BatchSimulation(t=batch.t, y=batch.out, output_names=batch.names,
-                             output_units=batch.units,
-                             model_names=tuple(m.name for m in batch.models))
-    n_rec = len(batch.records)
-    if n_rec == 0:
-        return result
-    if scheduler is not None:
-        size = records_per_task or max(1, -(-n_rec // 16))
-        _many_on_dask(scheduler, batch.models, batch.t, batch.records, list(batch.names),
-                      batch.out, size)
-        return result
-    inputs = _record_inputs(batch)
-    if workers is None:
-        from ..cluster import usable_cores
-        workers = usable_cores()
-    workers = min(workers, n_rec)
-    size = records_per_task or max(1, -(-n_rec // (4 * workers)))
-    bad = _run_records(batch, inputs, workers, size)
-    for i, k in bad:
-        if i >= 0:
-            j = next(j for j, r in enumerate(inputs[i]) if not np.isfinite(r[k]))
-            raise ParameterError(f"record {i}: input {batch.models[i].input_names[j]!r} holds "
-                                 f"a non-finite value at sample {k} (t = {batch.t[k]!r} s)")
-    return result
-
-
-@dataclass(frozen=True)
-class _Batch:
-    """The checked problem of :func:`simulate_many`: one model per record."""
-
-    t: np.ndarray  # (n_time,) [s]
-    dt: float  # [s]
-    records: list  # the records' inputs as given
-    models: list  # LinearModel of each record
-    names: tuple  # output names
-    units: tuple  # output units
-    out: np.ndarray  # (n_records, n_outputs, n_time)
-
-
-def _batch(models, t, u, *, outputs, out) -> _Batch:
-    """Check the time grid, the records, the models and the buffer."""
-    t = np.ascontiguousarray(t, dtype=float)
-    dt = _time_step(t)
-    tol = _UNIFORM * dt
-    if first_nonuniform(t, dt, tol) >= 0:
-        _raise_time(t, dt, tol)
-    if isinstance(u, np.ndarray) and u.ndim == 3 or isinstance(u, (list, tuple)):
-        records = list(u)
-    else:
-        raise ParameterError(f"u must be an array of shape (n_records, n_inputs, n_time) or "
-                             f"a sequence of records, got {type(u).__name__} of shape "
-                             f"{np.shape(u)}")
-    model_of = _models_of(models, len(records))
-    first = model_of[0] if model_of else _linear(models)
-    rows = _output_rows(first, outputs)
-    names = tuple(first.output_names[r] for r in rows)
-    for m in model_of:
-        if m.n_inputs != first.n_inputs or any(nm not in m.output_names for nm in names):
-            raise ParameterError(f"model {m.name!r} does not have the inputs "
-                                 f"{list(first.input_names)} and outputs {list(names)} of "
-                                 "the first")
-    shape = (len(records), len(rows), len(t))
-    if out is None:
-        out = np.empty(shape)
-    elif not isinstance(out, np.ndarray) or out.dtype != np.float64 \
-            or not out.flags.c_contiguous or not out.flags.writeable or out.shape != shape:
-        raise ParameterError(f"out must be a writeable C-ordered float64 array of shape "
-                             f"{shape}")
-    units = tuple(first.output_units[r] for r in rows) if first.output_units else ()
-    return _Batch(t=t, dt=dt, records=records, models=model_of, names=names, units=units,
-                  out=out)
-
-
-def _models_of(models, n_rec: int) -> list:
-    """The LinearModel of each record: one for all, or one per record."""
-    if not isinstance(models, (list, tuple)):
-        return [_linear(models)] * n_rec
-    lin = [_linear(m) for m in models]
-    if len(lin) != n_rec:
-        raise ParameterError(f"{len(lin)} models for {n_rec} records; give one model, or "
-                             "one per record")
-    return lin
-
-
-def _check_count(name: str, value) -> None:
-    if value is not None and (isinstance(value, bool) or not isinstance(value, int)
-                              or value < 1):
-        raise ParameterError(f"{name} = {value!r} must be an integer >= 1")
-
-
-def _record_inputs(batch: _Batch) -> list:
-    """Each record's inputs as :func:`~piezocantilever.kernels.modal.as_inputs` gives them."""
-    n = len(batch.t)
-    inputs = []
-    for i, r in enumerate(batch.records):
-        try:
-            rec = as_inputs(r, batch.models[i].n_inputs)
-        except ParameterError as exc:
-            raise ParameterError(f"record {i}: {exc}") from None
-        if rec and rec[0].shape[0] != n:
-            raise ParameterError(f"record {i}: inputs have {rec[0].shape[0]} samples, the "
-                                 f"time vector {n}")
-        inputs.append(rec)
-    return inputs
-
-
-def _run_records(batch: _Batch, inputs: list, workers: int, size: int) -> list:
-    """Run every record on ``workers`` threads, ``size`` records a task; returns
-    (record, sample) of a non-finite input for each task, (-1, -1) if none.
-    One simulator per distinct model; each record runs a fresh copy of it."""
-    templates = {}
-    for m in batch.models:
-        if id(m) not in templates:
-            templates[id(m)] = simulator(m, batch.dt, [m.output_index(nm) for nm in batch.names])
-    sims = [templates[id(m)] for m in batch.models]
-
-    def run(lo: int, hi: int) -> tuple[int, int]:
-        for i in range(lo, hi):
-            bad, _ = sims[i].fresh().advance(inputs[i], batch.out[i])
-            if bad >= 0:
-                return i, bad
-        return -1, -1
-
-    n_rec = len(inputs)
-    spans = [(lo, min(n_rec, lo + size)) for lo in range(0, n_rec, size)]
-    if workers == 1:
-        return [run(lo, hi) for lo, hi in spans]
-    from concurrent.futures import ThreadPoolExecutor
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(lambda span: run(*span), spans))
-
-
-def _many_piece(models, t, records, outputs):
-    """One Dask task of :func:`simulate_many`: its records on the worker's cores."""
-    return simulate_many(list(models), t, list(records), outputs=outputs).y
-
-
-def _many_on_dask(scheduler, models, t, records, outputs, out, size) -> None:
-    from ..cluster import dask_client
-    with dask_client(scheduler, what="simulate_many") as (_, client):
-        spans = [(lo, min(len(records), lo + size)) for lo in range(0, len(records), size)]
-        futures = [client.submit(_many_piece, models[lo:hi], t, records[lo:hi], outputs,
-                                 pure=False) for lo, hi in spans]
-        for (lo, hi), part in zip(spans, client.gather(futures)):
-            out[lo:hi] = part
 
 
 def signal_inputs(model: LinearModel, *, force=None, base_acceleration=None) -> Callable:
