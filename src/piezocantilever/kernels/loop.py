@@ -36,7 +36,7 @@ from .observers import VSO, vso_step
 
 __all__ = ["MRCPE", "PI", "SPRING", "KELVIN_VOIGT", "HERTZ", "Plant", "Actuator",
            "Contact", "Sensors", "Demand", "Reference", "Controller", "Recording",
-           "Events", "SIGNALS", "solve_contact", "bouc_wen_jump", "run_loop", "example"]
+           "Events", "SIGNALS", "solve_contact", "bouc_wen_jump", "run_loop"]
 
 MRCPE, PI = 0, 1  # Controller.law
 SPRING, KELVIN_VOIGT, HERTZ = 0, 1, 2  # Contact.law
@@ -496,41 +496,3 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
             return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, k,
                           n_frozen)
     return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, -1, n_frozen)
-
-
-def example(n_steps: int = 4):
-    """The arguments of a tiny :func:`run_loop` job: a stage (position and
-    velocity) and one beam mode under MRC-PE on a spring, with the records
-    typed as :func:`piezocantilever.control.simulate_loop` types them (its
-    signature, which a warm-up compiles without building a sensor)."""
-    from .filters import build
-    from .observers import VSO
-    N, n_sub = 3, 2
-    u64 = np.uint64
-    ptr = np.array([0, 2, 3, 5], dtype=u64)
-    idx = np.array([0, 1, 1, 1, 2], dtype=u64)
-    plant = Plant(p_ptr=ptr, p_idx=idx, p_val=np.array([1.0, 1e-6, 0.99, 1e-3, 0.9]),
-                  gv=np.array([0.0, 1e-3, 0.0]), g0=np.zeros(N), g1=np.zeros(N),
-                  cV=np.array([0.0, 0.0, 1.0]), DV=0.0, cW=np.array([0.0, 0.0, 1.0]),
-                  DW=0.0, cWd=np.zeros(N), iW=np.array([2], dtype=u64),
-                  iWd=np.zeros(0, dtype=u64), alpha=1.0, beta=0.0, h=5e-6,
-                  n_sub=n_sub, ia=0, iad=1)
-    act = Actuator(gain=1e-6, u_lo=-10.0, u_hi=10.0, travel_lo=-1e-5, travel_hi=1e-5,
-                   bw_alpha_g=0.0, bw_beta=0.0, bw_gamma=0.0)
-    contact = Contact(law=SPRING, p0=1.0, p1=0.0)
-    zero = np.zeros(n_steps)
-    sensors = Sensors(v_noise=zero, a_noise=zero, v_lsb=0.0, a_lsb=0.0,
-                      drop_v=np.zeros(n_steps, dtype=np.bool_),
-                      drop_a=np.zeros(n_steps, dtype=np.bool_))
-    demand = Demand(fd=zero, fd1=zero, fd2=zero, zs=np.zeros(n_steps * n_sub + 1),
-                    zsd=np.zeros(n_steps * n_sub + 1))
-    ref = Reference(k_c=1.0, k_assumed=1.0, omega_i=1.0, surface=0.0, tol_track=1.0,
-                    base_ref=0.0)
-    obs = VSO(k0=1.0, k1=0.0, k2=1.0)
-    ctrl = Controller(law=MRCPE, slope=1.0, gain=0.0, boundary=1.0, b_hat=1.0, damp=0.0,
-                      omega_sq=0.0, kp=0.0, ki=0.0, integrator=0.0, position=obs,
-                      velocity=obs)
-    A, B, C, D = 0.5 * np.eye(2), np.ones((2, 2)), np.ones((1, 2)), np.zeros((1, 2))
-    est = build(A, B, C, D, form="dense")[0]
-    rec = Recording(*(np.zeros(n_steps) for _ in SIGNALS))
-    return plant, act, contact, sensors, demand, ref, ctrl, est, np.zeros(N), 0.0, rec
