@@ -362,7 +362,7 @@ def step_parts(form, M, P, x, y, xn, u0, u1):  # pragma: no cover - compiled
     return status
 
 
-@kernel(inline=True)
+@kernel(entry=True, inline=True)
 def step(rec, u0, u1):  # pragma: no cover - compiled
     """One sample of voltage u0 and base u1: returns STEPPED, PREDICTED or
     HELD (module docstring); the outputs are then in ``rec.y``."""

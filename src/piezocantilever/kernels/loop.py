@@ -258,7 +258,7 @@ def bouc_wen_jump(h0, du, alpha_g, beta, gamma):  # pragma: no cover - compiled
     return h
 
 
-@kernel(inline=True)
+@kernel(entry=True, inline=True)
 def _advance(plant, act, contact, demand, k, x, xs, f, v_drive, in_contact, counts,
              user_contact=None):  # pragma: no cover - compiled
     """The plant sub-steps of controller period k (docs/theory.md section 8.7):
@@ -307,7 +307,7 @@ def _advance(plant, act, contact, demand, k, x, xs, f, v_drive, in_contact, coun
 _advance_python = python(_advance)  # the same sub-steps with a Python contact law
 
 
-@kernel(inline=True)
+@kernel(entry=True, inline=True)
 def _sense(plant, sensors, k, x, f, held):  # pragma: no cover - compiled
     """The sensors at t_k (docs/theory.md sections 8.1 and 14.3): the true
     voltage, tip deflection and stage position, then the measured voltage and
@@ -341,7 +341,7 @@ def _adc(v, lsb):  # pragma: no cover - compiled
     return v
 
 
-@kernel(inline=True)
+@kernel(entry=True, inline=True)
 def _finite(x, f, fh):  # pragma: no cover - compiled
     """Whether the plant state and both forces are finite."""
     ok = math.isfinite(f) and math.isfinite(fh)
