@@ -18,6 +18,7 @@ DATA = ("modes", "frf", "simulate", "sweep", "estimate-force", "noise", "calibra
         "loop")
 FOLDERS = ("reproduce", "characterize", "export")  # --out is a folder, figures inside
 SUMMARIES = ("info", "sensitivity")  # one summary: --json
+TOOLS = ("warm-up",)  # on no cantilever: --json, no config
 RETIRED = {"--n-modes", "--count", "--csv", "--carriers", "--estimator-modes",
            "--base-accel-noise", "--base-disp-noise", "--amp-voltage-noise",
            "--amp-current-noise", "--amp-voltage-corner", "--amp-current-corner"}
@@ -34,7 +35,7 @@ def _flags(p):
 
 
 def test_every_command_is_classified():
-    assert set(_subparsers()) == set(DATA) | set(FOLDERS) | set(SUMMARIES)
+    assert set(_subparsers()) == set(DATA) | set(FOLDERS) | set(SUMMARIES) | set(TOOLS)
 
 
 @pytest.mark.parametrize("name", sorted(_subparsers()))
@@ -124,6 +125,7 @@ def runs(tmp_path_factory):
                          "staircase:0:300e-9:3", "--duration", "0.03", "--out", d / "char"],
         "reproduce": ["reproduce", "--out", d / "results", "--quick", "--only", "fig6",
                       "convergence", "bode"],
+        "warm-up": ["warm-up"],
     }
     return d, argvs
 
@@ -151,7 +153,7 @@ def test_json_is_strict_and_snake_case(outputs, name):
     bad = [path for k, path in _keys(doc) if not KEY.match(k)]
     assert not bad, bad
     assert doc["version"]["package"]
-    if name not in ("reproduce", "characterize"):  # characterize: its module adds it
+    if name not in ("reproduce", "characterize", "warm-up"):  # characterize: its module adds it
         assert "cantilever" in doc["config"]
 
 
