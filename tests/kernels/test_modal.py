@@ -234,3 +234,27 @@ def test_one_group_or_several_each_output_matches_lsim(n_modes, outputs):
     parts = [sim.run(np.ascontiguousarray(u[:, a:b]))[0]
              for a, b in ((0, 1), (1, 129), (129, 1000), (1000, 3001))]
     assert np.array_equal(np.hstack(parts), res.y)
+
+
+def test_the_real_modal_form_is_a_similarity_with_the_model_poles():
+    """The one realisation: T W T^-1 = Ad with W block-diagonal, one 2x2
+    rotation block per lightly damped mode, whose eigenvalues are the poles of
+    Ad (numpy's eigvals, an independent factorisation); B and C transform
+    with T, and the complex notation's mu are those poles."""
+    from piezocantilever.kernels.filters import modal_realization
+    from piezocantilever.kernels.modal import complex_notation
+    dm = dpm(presets.prc400(), 4, form="static-correction").realization.discretize(DT)
+    r = modal_realization(dm.Ad, dm.Bd, dm.C, dm.D)
+    assert r is not None and r.condition < COND_LIMIT
+    assert list(r.block_sizes()) == [2, 2, 2, 2]
+    for a, b in ((r.T @ r.W @ r.Tinv, dm.Ad), (r.T @ r.B, dm.Bd), (r.C @ r.Tinv, dm.C)):
+        assert np.linalg.norm(a - b) <= 1e-13 * np.linalg.norm(b)
+    band = np.zeros_like(r.W, dtype=bool)
+    for r0 in r.blocks:
+        band[r0:r0 + 2, r0:r0 + 2] = True
+    assert np.all(r.W[~band] == 0)
+    poles = np.linalg.eigvals(dm.Ad)
+    mu = complex_notation(r).mu
+    for m in mu:  # each block's mu is a pole (conjugate of the one with Im > 0)
+        assert np.min(np.abs(poles - m)) < 1e-12
+    assert np.allclose(np.sort(np.abs(poles.imag))[::2], np.sort(np.abs(mu.imag)))
