@@ -42,7 +42,7 @@ from piezocantilever import presets
 from piezocantilever.errors import PiezocantileverError
 from piezocantilever.estimation import NyquistWarning, make_estimator
 from piezocantilever.estimation import kalman
-from piezocantilever.estimation._plant import sampled_plant
+from piezocantilever.models.plant import sensor_plant
 from piezocantilever.models import dpm
 
 ESTIMATORS = ("kalman", "inverse", "observer", "offline")
@@ -108,7 +108,8 @@ def main(argv=None) -> int:
     for n in modes:
         row = {"n_modes": n}
         row["model_s"], _ = _best(lambda: dpm(sensor, n, form="static-correction"), a.repeat)
-        row["plant_s"], _ = _best(lambda: sampled_plant(sensor, n, "position", dt), a.repeat)
+        row["plant_s"], _ = _best(lambda: sensor_plant(sensor, n_modes=n, base_input="position",
+                                                       dt=dt), a.repeat)
         cells = []
         for name in ESTIMATORS:
             try:

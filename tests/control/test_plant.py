@@ -10,7 +10,7 @@ import scipy.linalg
 from piezocantilever import presets
 from piezocantilever.control import Stage
 from piezocantilever.kernels.loop import solve_contact
-from piezocantilever.control.plant import sample_plant, stage_and_beam
+from piezocantilever.models.plant import loop_plant, stage_and_beam
 from piezocantilever.models import dpm
 
 SENSOR = presets.prc400()
@@ -69,7 +69,7 @@ def _exact_contact(P, *, times, v, z, ks, a0):
 
 
 def test_free_stage_step_is_the_exact_second_order_response():
-    P = sample_plant(SENSOR, STAGE, n_modes=4, h=2e-6)
+    P = loop_plant(SENSOR, STAGE, n_modes=4, h=2e-6)
     x = np.zeros(P.Phi.shape[0])
     v = 10e-9
     w, zt = STAGE.omega, STAGE.damping_ratio
@@ -89,7 +89,7 @@ def test_contact_converges_at_second_order_to_the_exact_coupled_solution():
     T = 120e-6
     errs = []
     for h in (1e-6, 0.5e-6, 0.25e-6):
-        P = sample_plant(SENSOR, STAGE, n_modes=4, h=h)
+        P = loop_plant(SENSOR, STAGE, n_modes=4, h=h)
         n = int(round(T / h))
         sim = _run_plant(P, n=n, v=v, z=z, ks=ks, a0=a0)
         fine = _exact_contact(P, times=np.linspace(0, T, 481), v=v, z=z, ks=ks, a0=a0)
@@ -107,7 +107,7 @@ def test_static_contact_equilibrium():
     # held drive, long wait: f = k_s (a - z - f/k) with k = 3 EI / L^3
     z, ks, v = 2e-6, 5.0, 2e-6 + 100e-9
     stage = Stage(hysteresis=None, damping_ratio=0.7)
-    P = sample_plant(SENSOR, stage, n_modes=4, h=1e-6)
+    P = loop_plant(SENSOR, stage, n_modes=4, h=1e-6)
     x = np.zeros(P.Phi.shape[0])
     x[P.ia] = z
     f = 0.0

@@ -9,7 +9,7 @@ import scipy.signal
 
 from piezocantilever import presets
 from piezocantilever.estimation import estimate_force, make_estimator
-from piezocantilever.estimation._plant import sampled_plant
+from piezocantilever.models.plant import sensor_plant
 from piezocantilever.estimation.inverse import frequency_response
 from piezocantilever.readout.noise import bridge_johnson_density
 
@@ -92,7 +92,7 @@ def test_inverse_is_all_pass_times_lowpass(sensor):
     # reflecting the zeros keeps |H G| = |L|: the estimate is exact in magnitude up to the
     # band limit; without the low-pass H G is a unit all-pass
     from piezocantilever.estimation.inverse import inverse_partial_fractions, modal_realization
-    pl = sampled_plant(sensor, 4, "position", DT)
+    pl = sensor_plant(sensor, n_modes=4, base_input="position", dt=DT)
     pf = inverse_partial_fractions(pl.discrete, reflect=True)
     assert pf.reflected.any()  # the exact causal inverse would be unstable
     H = modal_realization(pf)
@@ -132,7 +132,7 @@ def test_kalman_force_std_matches_monte_carlo(sensor):
     rng = np.random.default_rng(5)
     n = 40000
     F = np.cumsum(rng.normal(0, math.sqrt(est.info["process_noise"] * DT), n))
-    dm = sampled_plant(sensor, 4, "acceleration", DT).discrete
+    dm = sensor_plant(sensor, n_modes=4, base_input="acceleration", dt=DT).discrete
     _, y, _ = scipy.signal.dlsim((dm.Ad, dm.Bd[:, [0]], dm.C[[0]], dm.D[[0]][:, [0]], DT), F)
     f = est.update_many(y[:, 0] + rng.normal(0, sv, n), np.zeros(n))
     assert np.std((f - F)[2000:]) == pytest.approx(est.force_std(), rel=0.1)
@@ -194,7 +194,7 @@ def test_bandwidths_are_what_was_asked(sensor, bw):
     # inverse: |H G| = |L| (all-pass times Butterworth), so the -3 dB point is the cut-off;
     # kalman: the random-walk intensity is set from the static-sensor Kalman-Bucy bandwidth
     # (module docstring), so it lands near the target despite the resonance
-    pl = sampled_plant(sensor, 4, "position", DT)
+    pl = sensor_plant(sensor, n_modes=4, base_input="position", dt=DT)
     f = np.geomspace(100, 4e5, 4000)
     G = frequency_response(pl.discrete, f)[0]
     for name, tol in (("inverse", 0.01), ("kalman", 0.15)):
@@ -228,7 +228,7 @@ def test_smooth_base_motion_reads_no_force(method, dt):
         f = estimate_force(method, s, t=t, voltage=v, base=pos, base_input="position").force
     mid = slice(len(t) // 4, 3 * len(t) // 4)  # offline: away from the record's end
     rms = np.sqrt(2 * np.mean(f[mid] ** 2))
-    # the model's own error (estimation._plant): half a sample of lag in S'' for the
+    # the model's own error (models.plant): half a sample of lag in S'' for the
     # modes above fs/10, pi f dt; a triangle hold on the slower ones, ~3.3 (f1 dt)^2.
     # (A triangle hold on every mode misses 90 % at 100 kHz, 5.6 % at 1 MHz.)
     bound = 1.5 * max(math.pi * 1e3 * dt, 3.3 * (30.1e3 * dt) ** 2)
@@ -260,7 +260,7 @@ def test_triangle_hold_of_the_force_keeps_the_deflection_consistent():
     for hold in ("zoh", "foh"):
         f = estimate_force("offline", s, t=t, voltage=v, base=np.zeros_like(t),
                            base_input="position", force_hold=hold, warn_nyquist=False).force
-        plant = sampled_plant(s, 4, "position", dt, force_hold=hold)
+        plant = sensor_plant(s, n_modes=4, base_input="position", dt=dt, force_hold=hold)
         y, _ = run_discrete(plant.discrete, np.vstack([f, np.zeros_like(t)]))
         err[hold] = amplitude(y[1] - wl) / amplitude(wl)
     assert err["zoh"] > 3e-4

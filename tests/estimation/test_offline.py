@@ -8,14 +8,14 @@ import pytest
 import scipy.signal
 
 from piezocantilever.estimation import make_estimator
-from piezocantilever.estimation._plant import sampled_plant
+from piezocantilever.models.plant import sensor_plant
 from piezocantilever.estimation.offline import noise_floor
 
 DT = 1e-6
 
 
 def _record(sensor, F, S, base_input="position", n_modes=4):
-    dm = sampled_plant(sensor, n_modes, base_input, DT).discrete
+    dm = sensor_plant(sensor, n_modes=n_modes, base_input=base_input, dt=DT).discrete
     _, y, _ = scipy.signal.dlsim((dm.Ad, dm.Bd, dm.C[[0]], dm.D[[0]], DT), np.column_stack([F, S]))
     return y[:, 0]
 
@@ -43,7 +43,7 @@ def test_noise_floor_matches_monte_carlo(sensor):
     rng = np.random.default_rng(2)
     v = rng.normal(0, en * math.sqrt(0.5 / DT), n)
     b = rng.normal(0, sb, n)
-    pl = sampled_plant(sensor, 4, "position", DT)
+    pl = sensor_plant(sensor, n_modes=4, base_input="position", dt=DT)
     # measured base noise b enters the estimate as -G_b/G_f b: give the inverter b as base
     est = make_estimator("offline", sensor, dt=DT, bandwidth_hz=70e3)
     f = est.invert(v, b)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from piezocantilever.estimation._plant import sensor_model, sampled_plant
+from piezocantilever.models.plant import sensor_model, sensor_plant
 from piezocantilever.models import exact_frequency_response
 
 DT = 1e-6
@@ -12,8 +12,8 @@ DT = 1e-6
 
 def test_position_form_is_s_squared_times_acceleration_form(sensor):
     # S'' = s^2 S: the position channel must be -omega^2 times the acceleration channel
-    pos, _ = sensor_model(sensor, 4, "position")
-    acc, _ = sensor_model(sensor, 4, "acceleration")
+    pos, _ = sensor_model(sensor, n_modes=4, base_input="position")
+    acc, _ = sensor_model(sensor, n_modes=4, base_input="acceleration")
     f = np.array([1e3, 12e3, 47e3, 150e3])
     gp = pos.frequency_response(f)[0, 1]
     ga = acc.frequency_response(f)[0, 1]
@@ -25,14 +25,14 @@ def test_base_channel_matches_exact_pde(sensor, freq):
     # infinite-mode reference (docs/theory.md section 9), undamped: compare magnitudes, since
     # the model's modal damping (Q = 160) shifts the phase near resonance; 4 modes without
     # the S'' residual leave a small static-flexibility error on this channel
-    acc, _ = sensor_model(sensor, 4, "acceleration")
+    acc, _ = sensor_model(sensor, n_modes=4, base_input="acceleration")
     g = acc.frequency_response([freq])[0, 1, 0]
     ref = exact_frequency_response(sensor, [freq], input="base-acceleration")[0]
     assert abs(abs(g) / abs(ref) - 1) < 2e-3
 
 
 def test_force_channel_static_gain_is_exact(sensor, static_volts_per_newton):
-    pl = sampled_plant(sensor, 2, "position", DT)
+    pl = sensor_plant(sensor, n_modes=2, base_input="position", dt=DT)
     dm = pl.discrete
     n = dm.Ad.shape[0]
     dc = dm.C[0] @ np.linalg.solve(np.eye(n) - dm.Ad, dm.Bd[:, 0]) + dm.D[0, 0]
@@ -41,7 +41,7 @@ def test_force_channel_static_gain_is_exact(sensor, static_volts_per_newton):
 
 def test_second_difference_tracks_a_sampled_sine(sensor):
     # steady state of the continuous model to S = a sin(w t), against the sampled model
-    pl = sampled_plant(sensor, 3, "position", DT)
+    pl = sensor_plant(sensor, n_modes=3, base_input="position", dt=DT)
     f0 = 25e3
     w = 2 * np.pi * f0
     n = 40000

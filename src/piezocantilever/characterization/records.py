@@ -507,7 +507,7 @@ def _dynamic(sensor, t, v, a, dt, n_modes):
     import scipy.signal
 
     from ..estimation import estimate_force
-    from ..estimation._plant import sampled_plant
+    from ..models.plant import sensor_plant
     from ..models.simulate import run_discrete
     bw = min(20e3, 0.2 / dt)
     # pad both ends with held values so that the forward and the backward
@@ -522,7 +522,8 @@ def _dynamic(sensor, t, v, a, dt, n_modes):
     f = np.asarray(est.force[pad:pad + t.size], float)
     sos = scipy.signal.butter(4, min(5e3, 0.1 / dt), fs=1.0 / dt, output="sos")
     s_lp = -scipy.signal.sosfiltfilt(sos, a - a[0])
-    plant = sampled_plant(sensor, n_modes, "position", dt, force_hold="foh")
+    plant = sensor_plant(sensor, n_modes=n_modes, base_input="position", dt=dt,
+                         force_hold="foh")
     y, _ = run_discrete(plant.discrete, np.vstack([f, s_lp]))
     return f, np.asarray(y[1], float), bw
 

@@ -1,9 +1,10 @@
 """Closed-loop force control with a piezoresistive cantilever (paper section
 IV, Fig. 4; docs/theory.md section 8): the stage, the sample, the controllers and
-the loop that joins them to the cantilever and a force estimator.
+the loop that joins them to the cantilever and a force estimator. The loop's
+plant (stage and cantilever sampled over a sub-step) is
+:mod:`piezocantilever.models.plant`.
 
 Modules: :mod:`.stage`, :mod:`.sample`, :mod:`.controllers` (the blocks),
-:mod:`.plant` (stage and cantilever sampled over a sub-step),
 :mod:`.trajectory` (desired forces), :mod:`.config` (acquisition, faults),
 :mod:`.loop` (:func:`simulate_loop`) and :mod:`.result` (:class:`LoopResult`).
 """

@@ -79,7 +79,7 @@ from ..kernels import filters
 from ..kernels import loop as kloop
 from .config import Acquisition, Faults
 from .controllers import MRCPE, PI, ForceReference, make_controller
-from .plant import row_compressed, sample_plant
+from ..models.plant import loop_plant, row_compressed
 from .result import LoopResult
 from .sample import CALLABLE, Sample, Surface
 from .stage import Stage
@@ -259,7 +259,7 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
     n_sub = max(1, int(math.ceil(dt / plant_step - 1e-9)))
     h = dt / n_sub
     t = np.arange(n_steps) * dt
-    plant = sample_plant(sensor, stage, n_modes=int(plant_modes), h=h)
+    plant = loop_plant(sensor, stage, n_modes=int(plant_modes), h=h)
 
     # sensors
     # one stream per sensor, so that runs of any length share their noise prefix

@@ -2,7 +2,7 @@
 reflected, and a stated band limit (docs/theory.md section 6, choice (b)).
 
 The sampled DPM-n (static-correction realisation, ZOH in the force;
-:mod:`piezocantilever.estimation._plant`) gives, from force to voltage,
+:mod:`piezocantilever.models.plant`) gives, from force to voltage,
 
     G(z) = D_res prod_j (z - lambda_j) / prod_i (z - pi_i),
 
@@ -44,7 +44,7 @@ import scipy.signal
 
 from ..models.statespace import DiscreteModel
 from ..parameters import Sensor
-from ._plant import sampled_plant
+from ..models.plant import sensor_plant
 from .base import (EstimationError, LinearFilterEstimator, band_limit, check_design,
                    nyquist_warning)
 
@@ -321,7 +321,7 @@ class InverseEstimator(LinearFilterEstimator):
         bandwidth_hz = band_limit(bandwidth_hz, where="bandwidth_hz", dt=dt,
                                   default_hz=self.default_bandwidth_hz)
         lowpass_order = check_lowpass_order(lowpass_order, hi=8)
-        plant = sampled_plant(sensor, n_modes, base_input, dt)
+        plant = sensor_plant(sensor, n_modes=n_modes, base_input=base_input, dt=dt)
         if warn_nyquist:
             nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
         pf = inverse_partial_fractions(plant.discrete, reflect=True)

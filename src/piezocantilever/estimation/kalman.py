@@ -1,7 +1,7 @@
 """Kalman force estimator: DPM-n with the tip force as a random-walk state
 (docs/theory.md section 6, choice (c): input estimation, no derivative of V_o).
 
-Model, sampled at dt (:mod:`piezocantilever.estimation._plant`)::
+Model, sampled at dt (:mod:`piezocantilever.models.plant`)::
 
     x[k+1] = Ad x[k] + Bf f[k] + Bb b[k] + Bb n_b[k]      (b = S or S'')
     f[k+1] = f[k] + w[k]                                   (random walk), or
@@ -46,7 +46,7 @@ from .. import validation
 from ..models.statespace import DiscreteModel
 from ..parameters import Sensor
 from ..readout.noise import bridge_johnson_density
-from ._plant import sampled_plant
+from ..models.plant import sensor_plant
 from .base import (EstimationError, LinearFilterEstimator, _chunk, band_limit,
                    check_design, nyquist_warning)
 
@@ -260,7 +260,7 @@ def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, force_model, proce
     sb = (0.1e-9 if base_input == "position" else 0.0) if base_noise_std is None \
         else validation.nonnegative(base_noise_std, where="base_noise_std",
                                     error=EstimationError)
-    plant = sampled_plant(sensor, n_modes, base_input, dt)
+    plant = sensor_plant(sensor, n_modes=n_modes, base_input=base_input, dt=dt)
     if warn_nyquist:
         nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
     dm = plant.discrete

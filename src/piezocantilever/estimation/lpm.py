@@ -29,7 +29,7 @@ import numpy as np
 from ..models import lpm
 from ..models.statespace import LinearModel
 from ..parameters import Sensor
-from ._plant import position_input
+from ..models.plant import position_input
 from .base import LinearFilterEstimator, band_limit, check_design, nyquist_warning
 
 __all__ = ["LPMEstimator"]
@@ -90,7 +90,7 @@ class LPMEstimator(LinearFilterEstimator):
         dv = meff * wc ** 2 / sv
         nv1, nv0 = dv * (a1 - b1), dv * (a0 - b0)
         # the base enters as S''; a position input is turned into it by the centred
-        # second difference (estimation._plant.position_input), as for the DPM
+        # second difference (models.plant.position_input), as for the DPM
         ds, ns1, ns0 = 0.0, 0.0, mb * wc ** 2
         lm = LinearModel(A=np.array([[0.0, -b0], [1.0, -b1]]),
                          B=np.array([[nv0, ns0], [nv1, ns1]]), C=np.array([[0.0, 1.0]]),

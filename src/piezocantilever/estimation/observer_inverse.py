@@ -46,7 +46,7 @@ from .. import validation
 from ..models.statespace import DiscreteModel
 from ..parameters import Sensor
 from ..kernels import filters, observers
-from ._plant import sampled_plant
+from ..models.plant import sensor_plant
 from .base import (OBSERVER_BAND_FRACTION, EstimationError, ForceEstimator, _chunk,
                    all_finite, band_limit, check_design, nyquist_warning)
 from .inverse import (butterworth, check_lowpass_order, inverse_partial_fractions,
@@ -230,7 +230,7 @@ def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, lowpass_order, obs
                               "[m/s^2] and on the rate of S'' [m/s^3]")
     base_bounds = tuple(validation.nonnegative(bb, where="base_bounds", error=EstimationError)
                         for bb in bounds)
-    plant = sampled_plant(sensor, n_modes, "acceleration", dt)
+    plant = sensor_plant(sensor, n_modes=n_modes, base_input="acceleration", dt=dt)
     if warn_nyquist:
         nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
     S = float(plant.continuous.dc_gain()[0, 0])

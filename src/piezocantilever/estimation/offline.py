@@ -31,7 +31,7 @@ import numpy as np
 import scipy.signal
 
 from ..parameters import Sensor
-from ._plant import sampled_plant
+from ..models.plant import sensor_plant
 from .base import (EstimationError, Estimator, band_limit, check_design,
                    nyquist_warning)
 from .inverse import check_lowpass_order, frequency_response, inverse_partial_fractions
@@ -94,7 +94,8 @@ class OfflineInverter(Estimator):
     lowpass_order : int, default 8
         Order of the Butterworth filter (1-12, applied forward and backward).
     force_hold : {"zoh", "foh"}, default "zoh"
-        The force model between samples (:func:`._plant.sampled_plant`):
+        The force model between samples
+        (:func:`piezocantilever.models.plant.sensor_plant`):
         ``"zoh"`` estimates the force held over each interval, ``"foh"`` the
         force at the sample instants of a smoothly varying force, free of the
         staircase's excitation of the modes near fs/2.
@@ -125,7 +126,8 @@ class OfflineInverter(Estimator):
         lowpass_order = check_lowpass_order(lowpass_order, hi=12)
         if force_hold not in ("zoh", "foh"):
             raise EstimationError(f"force_hold = {force_hold!r} must be 'zoh' or 'foh'")
-        plant = sampled_plant(sensor, n_modes, base_input, dt, force_hold=force_hold)
+        plant = sensor_plant(sensor, n_modes=n_modes, base_input=base_input, dt=dt,
+                             force_hold=force_hold)
         if warn_nyquist:
             nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
         pf = inverse_partial_fractions(plant.discrete, reflect=False)
@@ -190,7 +192,7 @@ def noise_floor(truth_plant, *, voltage_noise_density: float, base_noise_std: fl
 
     with e_n the one-sided V_o density [V/sqrt(Hz)] and sigma_b^2 the base
     noise variance per sample (white, so its one-sided density is
-    2 dt sigma_b^2). ``truth_plant`` is a :class:`~._plant.Plant`.
+    2 dt sigma_b^2). ``truth_plant`` is a :class:`~piezocantilever.models.plant.SensorPlant`.
     """
     fn = 0.5 / dt
     f = np.linspace(0.0, fn, n_freq)

@@ -310,7 +310,7 @@ def _hold_assumptions(sensor: Sensor, estimator: str, n_modes: int, base_input: 
                       dt: float, *, in_loop: bool) -> dict:
     """How the exported step takes its inputs between and at the samples
     (docs/theory.md sections 6 and 14)."""
-    from ..estimation._plant import FOH_LIMIT
+    from ..models.plant import FOH_LIMIT
     out = {"voltage": "V_o sampled at t_k and used at t_k (no delay inside the step)"}
     if estimator == "lpm":
         out["force"] = "LPM inverse with a second-order Butterworth band limit, sampled with a " \

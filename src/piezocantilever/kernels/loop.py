@@ -43,7 +43,7 @@ SPRING, KELVIN_VOIGT, HERTZ = 0, 1, 2  # Contact.law
 
 
 class Plant(NamedTuple):
-    """The sampled stage + cantilever (:class:`piezocantilever.control.plant.SampledPlant`)
+    """The sampled stage + cantilever (:class:`piezocantilever.models.plant.LoopPlant`)
     with its transition matrix on its structural pattern, row-compressed
     (each beam mode couples only to itself and the stage, so a sub-step
     costs about 8 n + 4 products, not N^2)."""

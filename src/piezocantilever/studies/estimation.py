@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from ..estimation import NyquistWarning, make_estimator
-from ..estimation._plant import sampled_plant
+from ..models.plant import sensor_plant
 from ..estimation.offline import noise_floor
 from ..io import write_csv
 from ..models import dpm
@@ -188,7 +188,7 @@ def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
         progress(f"[estimation] {sig}: " + ", ".join(
             f"{lb} {results[sig][lb]['rms_n'] * 1e9:.3g} nN" for lb, _, _ in METHOD_RUNS))
     off = estimators["offline"]
-    floor = noise_floor(sampled_plant(sensor, N_TRUTH, "position", DT),
+    floor = noise_floor(sensor_plant(sensor, n_modes=N_TRUTH, base_input="position", dt=DT),
                         voltage_noise_density=sc["en"], base_noise_std=BASE_NOISE, dt=DT,
                         bandwidth_hz=off.info["bandwidth_hz"],
                         lowpass_order=off.info["lowpass_order"])

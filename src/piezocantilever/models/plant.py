@@ -1,4 +1,11 @@
-"""The sensor model the estimators invert: DPM-n in its static-correction
+"""The plants of the package, sampled: what the estimators invert and what
+the closed loop integrates. One home for both (docs/theory.md sections 3,
+6 and 8.7); each is sampled with the one discretisation of the package,
+:mod:`piezocantilever.models.statespace` (docs/theory.md section 10.1).
+
+The sensor plant (:func:`sensor_plant`, :class:`SensorPlant`)
+--------------------------------------------------------------
+The sensor model the estimators invert: DPM-n in its static-correction
 realisation (docs/theory.md section 3), inputs [force, base], sampled.
 
 Force channel: ``x' = A x + B_f f``, ``V = C x + D_res f`` with the residual
@@ -29,6 +36,15 @@ So each mode takes the hold that suits it: a triangle hold (Franklin, Powell
 and Workman, Digital Control of Dynamic Systems, 3rd ed., section 6.3.2) for
 the modes below fs/10, the second difference for the modes above, whose
 share of the base-induced voltage is small and quasi-static.
+
+The loop plant (:func:`loop_plant`, :class:`LoopPlant`)
+-------------------------------------------------------
+The stage and the DPM cantilever as one linear system
+(:func:`stage_and_beam`), sampled over a plant sub-step with
+:func:`~piezocantilever.models.statespace.hold_integrals`: the amplifier
+drive held (ZOH), the contact force linear over the sub-step
+(docs/theory.md section 8.7). :func:`row_compressed` gives the structural
+pattern the closed-loop kernel steps.
 """
 
 from __future__ import annotations
@@ -37,15 +53,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..models import dpm
-from ..models.statespace import DiscreteModel, LinearModel
+from ..errors import LoopError, ParameterError
 from ..parameters import Sensor
+from .cantilever import dpm
+from .statespace import DiscreteModel, LinearModel, hold_integrals
 
-__all__ = ["Plant", "sampled_plant", "sensor_model", "position_input"]
+__all__ = ["SensorPlant", "sensor_plant", "sensor_model", "position_input", "FOH_LIMIT",
+           "LoopPlant", "loop_plant", "stage_and_beam", "row_compressed"]
 
 
 @dataclass(frozen=True)
-class Plant:
+class SensorPlant:
     """Sampled sensor model, inputs [force, base], outputs [voltage, tip_deflection].
 
     ``discrete`` (ZOH in f; FOH in S or ZOH in S''), ``continuous`` (the
@@ -60,8 +78,8 @@ class Plant:
     omega: np.ndarray
 
 
-def sensor_model(sensor: Sensor, n_modes: int, base_input: str) -> tuple[LinearModel,
-                                                                          np.ndarray]:
+def sensor_model(sensor: Sensor, *, n_modes: int,
+                 base_input: str) -> tuple[LinearModel, np.ndarray]:
     """The continuous sensor model the estimators invert, inputs [force, base]
     (module docstring), and the modal frequencies [rad/s]."""
     m = dpm(sensor, n_modes, form="static-correction")
@@ -73,7 +91,7 @@ def sensor_model(sensor: Sensor, n_modes: int, base_input: str) -> tuple[LinearM
     Df = rz.D[:, [1]]
     if base_input == "position":
         if np.any(Ds != 0):  # an S'' feedthrough would make s^2 D_S improper
-            raise ValueError("the position-input plant needs a realisation without S'' "
+            raise ParameterError("the position-input plant needs a realisation without S'' "
                              "feedthrough")
         Bb = A @ A @ Bs
         Db = rz.C @ A @ Bs
@@ -90,8 +108,8 @@ def sensor_model(sensor: Sensor, n_modes: int, base_input: str) -> tuple[LinearM
 FOH_LIMIT = 0.1  # modes below this fraction of the sampling rate take a triangle hold
 
 
-def sampled_plant(sensor: Sensor, n_modes: int, base_input: str, dt: float, *,
-                  force_hold: str = "zoh") -> Plant:
+def sensor_plant(sensor: Sensor, *, n_modes: int, base_input: str, dt: float,
+                 force_hold: str = "zoh") -> SensorPlant:
     """The sampled model the estimators use; see the module docstring.
 
     ``force_hold`` is how the force is taken between samples: ``"zoh"`` (held
@@ -105,8 +123,8 @@ def sampled_plant(sensor: Sensor, n_modes: int, base_input: str, dt: float, *,
     and Workman, section 6.3.2), so the two combine.
     """
     if force_hold not in ("zoh", "foh"):
-        raise ValueError(f"force_hold = {force_hold!r} must be 'zoh' or 'foh'")
-    lm, omega = sensor_model(sensor, n_modes, base_input)
+        raise ParameterError(f"force_hold = {force_hold!r} must be 'zoh' or 'foh'")
+    lm, omega = sensor_model(sensor, n_modes=n_modes, base_input=base_input)
     # force and acceleration inputs: LinearModel.discretize (docs/theory.md section 10.1)
     hold = ("triangle" if force_hold == "foh" else "zoh", "zoh")
     if base_input == "position":
@@ -115,8 +133,8 @@ def sampled_plant(sensor: Sensor, n_modes: int, base_input: str, dt: float, *,
     else:
         dm = lm.discretize(dt, hold=hold)
 
-    return Plant(discrete=dm, continuous=lm, base_input=base_input, n_modes=n_modes,
-                 omega=omega)
+    return SensorPlant(discrete=dm, continuous=lm, base_input=base_input, n_modes=n_modes,
+                       omega=omega)
 
 
 def _position_plant(sensor, n_modes, omega, dt, force: DiscreteModel) -> DiscreteModel:
@@ -124,7 +142,7 @@ def _position_plant(sensor, n_modes, omega, dt, force: DiscreteModel) -> Discret
     the fast ones (module docstring). States: modal [q; q'], then the memory
     state when any mode takes the second difference. ``force`` is the sampled
     force channel (either hold), kept as it is."""
-    acc, _ = sensor_model(sensor, n_modes, "acceleration")
+    acc, _ = sensor_model(sensor, n_modes=n_modes, base_input="acceleration")
     Ad = force.Ad
     A, C, Bs = acc.A, acc.C, acc.B[:, 1]
     n = n_modes
@@ -173,7 +191,7 @@ def position_input(dm: DiscreteModel, *, base_column: int) -> DiscreteModel:
     """
     j = base_column
     if np.any(dm.D[:, j] != 0):
-        raise ValueError("a base-position input needs a model without base-acceleration "
+        raise ParameterError("a base-position input needs a model without base-acceleration "
                          "feedthrough")
     n = dm.Ad.shape[0]
     G = dm.Bd[:, j] / dm.dt ** 2
@@ -188,3 +206,120 @@ def position_input(dm: DiscreteModel, *, base_column: int) -> DiscreteModel:
     D = dm.D.copy()
     D[:, j] = dm.C @ G
     return DiscreteModel(Ad=Ad, Bd=Bd, C=C, D=D, dt=dm.dt)
+
+
+@dataclass(frozen=True)
+class LoopPlant:
+    """The discretised stage + cantilever of one sub-step (docs/theory.md section 8.7).
+
+    ``x1 = Phi x0 + gv v + g0 f0 + g1 f1`` over a sub-step of ``h`` [s] with the
+    drive v held and the force linear from f0 to f1; ``cV x + DV f`` is the
+    voltage, ``cW x + DW f`` the tip deflection and ``cWd x`` its rate; alpha,
+    beta the deflection and rate per unit of end force (the implicit contact
+    solve, section 8.3). State [eta (n), eta' (n), a, a'].
+    """
+
+    Phi: np.ndarray  # (N, N)
+    gv: np.ndarray  # (N,) per metre of drive g_s u - h
+    g0: np.ndarray  # (N,) per newton of force at the start of the sub-step
+    g1: np.ndarray  # (N,) per newton of force at its end
+    cV: np.ndarray  # (N,) [V per unit of state]
+    DV: float  # [V/N]
+    cW: np.ndarray  # (N,)
+    DW: float  # [m/N]
+    cWd: np.ndarray  # (N,)
+    alpha: float  # [m/N]
+    beta: float  # [m/s/N]
+    ia: int  # index of the advance a
+    iad: int  # index of its rate a'
+    h: float  # sub-step [s]
+    n_modes: int
+    A: np.ndarray  # the continuous system matrix (for its sparsity pattern)
+
+
+def stage_and_beam(sensor: Sensor, stage, *, n_modes: int) -> LinearModel:
+    """Stage and DPM-n cantilever as one continuous linear system.
+
+    State [eta (n), eta' (n), a, a'] with ``x_b' = A x_b + B_S S'' + B_f f``
+    (the static-correction realisation of :func:`~piezocantilever.models.dpm`),
+    ``S'' = omega^2 a + 2 zeta omega a' - omega^2 v`` and ``a'' = -S''``
+    (``stage``: a :class:`piezocantilever.control.Stage`, or any record with
+    ``omega`` [rad/s] and ``damping_ratio``; drive v = g_s u - h). Inputs [drive v [m], force
+    f [N]]; outputs [voltage, tip_deflection] of the cantilever (their state
+    rows padded with zeros for the stage states), N = 2 n + 2 states.
+    """
+    rz = dpm(sensor, n_modes, form="static-correction").realization
+    nb = rz.n_states
+    N = nb + 2
+    ia, iad = nb, nb + 1
+    w, z = stage.omega, stage.damping_ratio
+    A = np.zeros((N, N))
+    A[:nb, :nb] = rz.A
+    BS, Bf = rz.B[:, 0], rz.B[:, 1]
+    A[:nb, ia] += BS * w ** 2
+    A[:nb, iad] += BS * 2 * z * w
+    A[ia, iad] = 1.0
+    A[iad, ia] = -w ** 2
+    A[iad, iad] = -2 * z * w
+    B = np.zeros((N, 2))
+    B[:nb, 0] = -BS * w ** 2
+    B[iad, 0] = w ** 2
+    B[:nb, 1] = Bf
+    iv, iw = rz.output_index("voltage"), rz.output_index("tip_deflection")
+    C = np.zeros((2, N))
+    C[:, :nb] = rz.C[[iv, iw]]
+    D = np.zeros((2, 2))
+    D[:, 1] = rz.D[[iv, iw], 1]
+    if np.any(rz.D[[iv, iw], 0] != 0):
+        raise LoopError("the cantilever's outputs must not feed through S''")
+    return LinearModel(A=A, B=B, C=C, D=D, input_names=("drive", "force"),
+                       output_names=("voltage", "tip_deflection"),
+                       state_names=tuple(rz.state_names) + ("advance", "advance_rate"),
+                       input_units=("m", "N"), output_units=("V", "m"),
+                       name=f"stage+{rz.name}")
+
+
+def loop_plant(sensor: Sensor, stage, *, n_modes: int, h: float) -> LoopPlant:
+    """:func:`stage_and_beam` sampled over a sub-step h [s]: ZOH for the
+    amplifier drive, a linear (triangle) force.
+
+    For f(t) = f0 + (f1 - f0) t / h the exact sample is
+    ``x1 = Phi x0 + Gamma1 [v, f0] + Gamma2_f (f1 - f0)``
+    (:func:`~piezocantilever.models.statespace.hold_integrals`), kept in the
+    state x, not the causal state of ``LinearModel.discretize``: the end force
+    f1 is solved implicitly from the contact law at the end of the sub-step.
+    """
+    m = stage_and_beam(sensor, stage, n_modes=n_modes)
+    A = m.A
+    N = A.shape[0]
+    ia, iad = N - 2, N - 1
+    Phi, G1, G2 = hold_integrals(A, m.B, h)
+    gv, Ga, Gb = G1[:, 0], G1[:, 1], G2[:, 1]
+    cV, cW = m.C[0], m.C[1]
+    if np.max(np.abs(cW @ m.B)) > 0:
+        raise LoopError("tip deflection must not depend on the inputs directly")
+    cWd = cW @ A
+    DV, DW = float(m.D[0, 1]), float(m.D[1, 1])
+    g1 = Gb
+    alpha = float(cW @ g1 + DW - g1[ia])
+    beta = float(cWd @ g1 + DW / h - g1[iad])
+    return LoopPlant(Phi=np.ascontiguousarray(Phi), gv=gv.copy(), g0=(Ga - Gb).copy(),
+                     g1=g1.copy(), cV=cV.copy(), DV=DV, cW=cW.copy(), DW=DW,
+                     cWd=np.ascontiguousarray(cWd), alpha=alpha, beta=beta, ia=ia,
+                     iad=iad, h=h, n_modes=n_modes, A=A)
+
+
+def row_compressed(M: np.ndarray, A: np.ndarray):
+    """(indptr, indices, values) of M = expm(A h) on the structural pattern
+    of the exponential: entry (i, l) is kept when state l reaches state i
+    through the graph of A (its transitive closure); every other entry is
+    zero in exact arithmetic."""
+    R = (A != 0) | np.eye(A.shape[0], dtype=bool)
+    while True:
+        R2 = R | ((R.astype(np.int64) @ R.astype(np.int64)) > 0)
+        if np.array_equal(R2, R):
+            break
+        R = R2
+    ptr = np.concatenate([[0], np.cumsum(R.sum(axis=1))]).astype(np.int64)
+    idx = np.nonzero(R)[1].astype(np.int64)
+    return ptr, idx, np.ascontiguousarray(M[R])
