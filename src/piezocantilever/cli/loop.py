@@ -121,8 +121,10 @@ def register(sub) -> None:
     p.add_argument("--duration", type=quantity("s", what="--duration"), required=True,
                    help="length [s]")
     p.add_argument("--metrics-start", type=quantity("s", minimum=0.0, inclusive=True,
-                                                    what="--metrics-start"), default=0.0,
-                   help="compute the error figures from this time on [s] (default 0)")
+                                                    what="--metrics-start"), default=None,
+                   help="judge the tracking from this time on [s] (default: after the "
+                        "10 ms settling window, counted from the step of a step trajectory; "
+                        "docs/theory.md section 21)")
     add_output_arguments(p, out="write every signal as a CSV", plot="draw the forces, the base "
                                                                     "motion and the command")
     p.set_defaults(func=run)
@@ -147,7 +149,7 @@ def run(args) -> int:
         raise ParameterError(f"--duration {args.duration:g} s is shorter than "
                              f"{MIN_DURATION:g} s, the window the settling-time figure "
                              "averages over")
-    if args.metrics_start >= args.duration:
+    if args.metrics_start is not None and args.metrics_start >= args.duration:
         raise ParameterError(f"--metrics-start {args.metrics_start:g} s is not before the end "
                              f"of the run (--duration {args.duration:g} s)")
     sensor = load_sensor(args)
@@ -160,9 +162,8 @@ def run(args) -> int:
             tx.write_csv(out, *csv_columns(res))
         if plot is not None:
             save_plot(tx, plot, res.plot())
-    if res.diverged:
-        note(f"warning: the run diverged at step {res.events['diverged_step']}; the signals "
-             "after it are NaN (null in --json)")
+    for message in body["warnings"]:
+        note(f"warning: {message}")
     return finish(args, body, sensor=sensor, out=out, plot=plot,
                   text=lambda: _print(body, res.diverged))
 
@@ -173,6 +174,13 @@ def _print(body, diverged: bool) -> None:
           + (f", settling time {st * 1e3:.4g} ms" if st is not None else "")
           + f", stage saturated: {'yes' if body['saturated'] else 'no'}"
           + (", diverged: yes" if diverged else ""))
+    tr = body["tracking"]
+    rel = tr["rms_error_relative"]
+    print(f"tracking from {tr['window_start_s'] * 1e3:.4g} ms: "
+          + (f"rms error {100 * rel:.3g} % of the demand" if rel is not None
+             else "not determined")
+          + f", contact losses {tr['contact_loss_count']}"
+          + (", within limits" if tr["ok"] else ", see the warnings"))
 
 
 def _nano(v) -> str:

@@ -58,6 +58,13 @@ cantilever's first mode lies far above the Nyquist frequency) and the MRC-PE
 design (:func:`.controllers.design_mrcpe`) degrade; ``benchmarks/bench_loop.py
 --rates`` prints the tracking error against the rate.
 
+Stages: :func:`simulate_loop` checks its arguments and fills in the
+defaults (a :class:`LoopProblem`), :func:`solve_loop` samples the plant,
+the sensors and the demand and runs the loop (a :class:`LoopRun`), and
+:func:`report_loop` turns that into the :class:`~.result.LoopResult`, whose
+tracking figures and warnings are those of :mod:`.tracking`
+(docs/theory.md section 21).
+
 Engines: one loop body, :func:`piezocantilever.kernels.loop.run_loop`.
 ``"compiled"`` runs it compiled (numba) for the built-in samples and linear
 estimators; ``"python"`` runs the same function uncompiled with Python
@@ -69,6 +76,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -85,67 +93,108 @@ from .sample import CALLABLE, Sample, Surface
 from .stage import Stage
 from .trajectory import load_trajectory
 
-__all__ = ["simulate_loop"]
+__all__ = ["simulate_loop", "LoopProblem", "LoopRun", "solve_loop", "report_loop",
+           "loop_estimator"]
 
 
-def _records(plant, *, n_sub, stage, sample, sensor, reference, v_noise, a_noise, v_lsb,
-             drop_v, drop_a, fd, fd1, fd2, zs, zsd):
-    """The loop kernel's records (:mod:`piezocantilever.kernels.loop`) of one run:
-    plant, actuator, contact, sensors, demand, reference."""
-    ptr, idx, val = row_compressed(plant.Phi, plant.A)
-    # unsigned indices: the compiled loop then needs no negative-index wraparound
-    P = kloop.Plant(p_ptr=ptr.astype(np.uint64), p_idx=idx.astype(np.uint64), p_val=val,
-                    gv=plant.gv, g0=plant.g0, g1=plant.g1, cV=plant.cV, DV=float(plant.DV),
-                    cW=plant.cW, DW=float(plant.DW), cWd=plant.cWd,
-                    iW=np.flatnonzero(plant.cW).astype(np.uint64),
-                    iWd=np.flatnonzero(plant.cWd).astype(np.uint64), alpha=float(plant.alpha),
-                    beta=float(plant.beta), h=float(plant.h), n_sub=int(n_sub), ia=int(plant.ia),
-                    iad=int(plant.iad))
-    ag, bb, gg = stage.hysteresis_parameters()
-    # every scalar a float, whatever the user gave: one compiled signature
-    act = kloop.Actuator(gain=float(stage.gain), u_lo=float(stage.voltage_limits[0]),
-                         u_hi=float(stage.voltage_limits[1]),
-                         travel_lo=float(stage.travel[0]), travel_hi=float(stage.travel[1]),
-                         bw_alpha_g=float(ag), bw_beta=float(bb),
-                         bw_gamma=float(gg))
-    sp = sample.parameters() if sample.code != CALLABLE else np.zeros(2)
-    contact = kloop.Contact(law=int(sample.code) if sample.code != CALLABLE else 0,
-                            p0=float(sp[0]), p1=float(sp[1]))
-    sensors = kloop.Sensors(v_noise=v_noise, a_noise=a_noise, v_lsb=float(v_lsb),
-                            a_lsb=float(stage.sensor.resolution), drop_v=drop_v,
-                            drop_a=drop_a)
-    demand = kloop.Demand(fd=fd, fd1=fd1, fd2=fd2, zs=zs, zsd=zsd)
-    ref = kloop.Reference(k_c=float(sensor.stiffness),
-                          k_assumed=float(reference.assumed_stiffness),
-                          omega_i=float(reference.integral_rate), surface=float(zs[0]),
-                          tol_track=float(reference.tracking_tolerance),
-                          base_ref=float(zs[0]))
-    return P, act, contact, sensors, demand, ref
+@dataclass(frozen=True)
+class LoopProblem:
+    """A closed-loop run, checked and with every default filled in: the first
+    stage of :func:`simulate_loop` (the parameters are documented there).
+    ``estimator`` is built for :attr:`dt` and reset, ``controller`` designed,
+    ``engine`` resolved to "compiled" or "python", ``voltage_density`` the
+    V_o noise density the run samples [V/sqrt(Hz)]."""
+
+    sensor: Sensor
+    sample: Sample
+    trajectory: object  # f_d(t, order) [N, N/s, N/s^2]
+    duration: float  # [s]
+    controller: MRCPE | PI
+    estimator: object
+    estimator_name: str
+    stage: Stage
+    surface: Surface
+    reference: ForceReference
+    acquisition: Acquisition
+    faults: Faults
+    rate_hz: float  # [Hz]
+    plant_modes: int
+    estimator_modes: int
+    plant_step: float  # [s]
+    seed: int
+    engine: str
+    controller_step: object
+    voltage_density: float  # [V/sqrt(Hz)]
+
+    def __post_init__(self) -> None:
+        if self.n_steps < 2:
+            raise LoopError(f"duration {self.duration!r} s holds fewer than 2 controller "
+                            "periods")
+        z0 = float(self.surface.at(np.zeros(1))[0][0])
+        lo_v, hi_v = self.stage.voltage_limits
+        if not lo_v <= z0 / self.stage.gain <= hi_v or \
+                not self.stage.travel[0] <= z0 <= self.stage.travel[1]:
+            raise LoopError(f"surface position {z0!r} m is outside the stage's reach")
+
+    @property
+    def dt(self) -> float:
+        """Controller period [s]."""
+        return 1.0 / self.rate_hz
+
+    @property
+    def n_steps(self) -> int:
+        return int(round(self.duration * self.rate_hz))
+
+    @property
+    def n_sub(self) -> int:
+        """Plant sub-steps per controller period (each at most ``plant_step``)."""
+        return max(1, int(math.ceil(self.dt / self.plant_step - 1e-9)))
 
 
-def _recursion(estimator, filt, pred):
-    """The recursion the loop steps: the estimator's own one (the same record
-    its ``update`` steps), or one built from a duck-typed estimator's
-    discrete_filter() and discrete_predictor(); a placeholder for a nonlinear
-    estimator (its ``update`` is called)."""
-    own = getattr(estimator, "recursion", None)
-    if isinstance(own, filters.Recursion):
-        return own
-    if filt is None:
-        return filters.build(np.zeros((1, 1)), np.zeros((1, 2)), np.zeros((1, 1)),
-                             np.zeros((1, 2)), form="dense")[0]
-    p = None if pred is None else (pred.Ad, pred.Bd, pred.C, pred.D)
-    return filters.build(filt.Ad, filt.Bd, filt.C, filt.D, predictor=p, form="dense")[0]
+@dataclass(frozen=True)
+class LoopRun:
+    """What :func:`solve_loop` returns: the controller instants ``t`` [s]
+    (n_steps,), every recorded signal (``desired_force`` first), the event
+    counts, the engine that ran, the wall and CPU (thread) seconds of the loop
+    itself, the sampled sensor noises (V_o [V] and position [m] rms) and the
+    surface position at the start [m]."""
+
+    t: np.ndarray
+    signals: dict
+    events: dict
+    engine: str
+    seconds: float
+    cpu_seconds: float
+    voltage_noise_rms: float
+    position_noise_rms: float
+    surface_position: float
 
 
-def _windows_mask(t: np.ndarray, windows) -> np.ndarray:
-    mask = np.zeros(t.shape, dtype=np.bool_)
-    for a, b in windows:
-        mask |= (t >= a) & (t < b)
-    return mask
+def _check_arguments(sensor, sample, *, duration, rate_hz, plant_modes, estimator_modes,
+                     plant_step, engine) -> None:
+    if not isinstance(sensor, Sensor):
+        raise LoopError(f"sensor must be a Sensor, got {type(sensor).__name__}")
+    if not isinstance(sample, Sample):
+        raise LoopError(f"sample must be a Sample, got {type(sample).__name__}")
+    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
+        raise LoopError(f"duration = {duration!r} s must be positive and finite")
+    if not (isinstance(rate_hz, (int, float)) and 1e3 <= rate_hz <= 1e6):
+        raise LoopError(f"rate_hz = {rate_hz!r} Hz must lie in [1 kHz, 1 MHz]")
+    for nm, v in (("plant_modes", plant_modes), ("estimator_modes", estimator_modes)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+            raise LoopError(f"{nm} = {v!r} must be an integer >= 1")
+    if not (math.isfinite(plant_step) and plant_step > 0):
+        raise LoopError(f"plant_step = {plant_step!r} s must be positive")
+    if engine not in ("auto", "compiled", "python"):
+        raise LoopError(f"engine = {engine!r} must be 'auto', 'compiled' or 'python'")
 
 
-def _make_estimator(name, sensor, *, dt, n_modes, voltage_sigma_density, position_rms):
+def loop_estimator(name: str, sensor: Sensor, *, dt: float, n_modes: int,
+                   voltage_sigma_density: float, position_rms: float):
+    """The force estimator ``name`` as the loop builds it, for the base
+    position input: the Kalman filter designed for the sensors' nominal noise
+    (V_o density [V/sqrt(Hz)], position rms [m]) at a 20 kHz band (at most
+    fs/5), the others with their defaults."""
     from ..estimation import make_estimator
     if name == "kalman":
         # designed for the nominal sensor noise (a fault that scales the noise is
@@ -155,6 +204,42 @@ def _make_estimator(name, sensor, *, dt, n_modes, voltage_sigma_density, positio
                               voltage_noise_density=max(voltage_sigma_density, 1e-12),
                               base_noise_std=max(position_rms, 1e-13), warn_nyquist=False)
     return make_estimator(name, sensor, dt=dt, n_modes=n_modes, base_input="position")
+
+
+def _estimator_for(estimator, sensor, *, dt, n_modes, density, position_rms):
+    """(estimator built for dt and reset, its name)."""
+    name = estimator if isinstance(estimator, str) else getattr(estimator, "name", "custom")
+    if isinstance(estimator, str):
+        estimator = loop_estimator(estimator, sensor, dt=dt, n_modes=n_modes,
+                                   voltage_sigma_density=density, position_rms=position_rms)
+    if abs(getattr(estimator, "dt", dt) - dt) > 1e-12 * dt:
+        raise LoopError(f"estimator sample time {estimator.dt!r} s differs from the "
+                        f"controller period {dt!r} s")
+    estimator.reset()
+    return estimator, name
+
+
+def _controller_for(controller, stage, dt):
+    if isinstance(controller, str):
+        controller = make_controller(controller, stage, dt=dt)
+    if not isinstance(controller, (MRCPE, PI)):
+        raise LoopError(f"controller must be 'mrcpe', 'pi', MRCPE or PI; got {controller!r}")
+    return controller
+
+
+def _engine_for(engine, sample, estimator, controller_step) -> str:
+    """The engine that runs: "compiled" needs a built-in sample, a linear
+    estimator and no external controller step; "auto" takes it when it can."""
+    compilable = sample.code != CALLABLE and estimator.discrete_filter() is not None
+    if engine == "auto":
+        return "compiled" if compilable and controller_step is None else "python"
+    if engine == "compiled" and controller_step is not None:
+        raise LoopError("an external controller_step runs in the python engine only")
+    if engine == "compiled" and not compilable:
+        raise LoopError("the compiled engine needs a built-in sample and a linear estimator "
+                        "(discrete_filter() is None or the sample is a callable); use "
+                        "engine='python'")
+    return engine
 
 
 def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float,
@@ -229,141 +314,184 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
     >>> bool(abs(r.signals["true_force"][-200:].mean() - 1e-7) < 2e-9)
     True
     """
-    if not isinstance(sensor, Sensor):
-        raise LoopError(f"sensor must be a Sensor, got {type(sensor).__name__}")
-    if not isinstance(sample, Sample):
-        raise LoopError(f"sample must be a Sample, got {type(sample).__name__}")
-    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
-        raise LoopError(f"duration = {duration!r} s must be positive and finite")
-    if not (isinstance(rate_hz, (int, float)) and 1e3 <= rate_hz <= 1e6):
-        raise LoopError(f"rate_hz = {rate_hz!r} Hz must lie in [1 kHz, 1 MHz]")
-    for nm, v in (("plant_modes", plant_modes), ("estimator_modes", estimator_modes)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-            raise LoopError(f"{nm} = {v!r} must be an integer >= 1")
-    if not (math.isfinite(plant_step) and plant_step > 0):
-        raise LoopError(f"plant_step = {plant_step!r} s must be positive")
-    if engine not in ("auto", "compiled", "python"):
-        raise LoopError(f"engine = {engine!r} must be 'auto', 'compiled' or 'python'")
+    _check_arguments(sensor, sample, duration=duration, rate_hz=rate_hz,
+                     plant_modes=plant_modes, estimator_modes=estimator_modes,
+                     plant_step=plant_step, engine=engine)
     stage = stage or Stage()
-    surface = surface or Surface()
     acquisition = acquisition or Acquisition()
-    faults = faults or Faults()
     if isinstance(trajectory, str):
         trajectory = load_trajectory(trajectory, duration=duration)
     if reference is None:
         reference = ForceReference(assumed_stiffness=sample.nominal_stiffness(100e-9))
     dt = 1.0 / rate_hz
-    n_steps = int(round(duration * rate_hz))
-    if n_steps < 2:
-        raise LoopError(f"duration {duration!r} s holds fewer than 2 controller periods")
-    n_sub = max(1, int(math.ceil(dt / plant_step - 1e-9)))
-    h = dt / n_sub
-    t = np.arange(n_steps) * dt
-    plant = loop_plant(sensor, stage, n_modes=int(plant_modes), h=h)
+    density = acquisition.voltage_noise_density
+    if density is None:
+        density = bridge_johnson_density(sensor)
+    est, name = _estimator_for(estimator, sensor, dt=dt, n_modes=int(estimator_modes),
+                               density=density, position_rms=stage.sensor.noise_rms)
+    problem = LoopProblem(
+        sensor=sensor, sample=sample, trajectory=trajectory, duration=float(duration),
+        controller=_controller_for(controller, stage, dt), estimator=est,
+        estimator_name=name, stage=stage, surface=surface or Surface(), reference=reference,
+        acquisition=acquisition, faults=faults or Faults(), rate_hz=float(rate_hz),
+        plant_modes=int(plant_modes), estimator_modes=int(estimator_modes),
+        plant_step=float(plant_step), seed=int(seed),
+        engine=_engine_for(engine, sample, est, controller_step),
+        controller_step=controller_step, voltage_density=float(density))
+    return report_loop(problem, solve_loop(problem))
 
-    # sensors
+
+def _windows_mask(t: np.ndarray, windows) -> np.ndarray:
+    mask = np.zeros(t.shape, dtype=np.bool_)
+    for a, b in windows:
+        mask |= (t >= a) & (t < b)
+    return mask
+
+
+def _sensors(p: LoopProblem, t: np.ndarray, stage: Stage):
+    """The sampled sensors' record (noise, ADC steps, dropouts) and the two
+    noise rms values (V_o [V], position [m])."""
     # one stream per sensor, so that runs of any length share their noise prefix
-    rng_v = np.random.default_rng([seed, 0])
-    rng_a = np.random.default_rng([seed, 1])
-    en = bridge_johnson_density(sensor) if acquisition.voltage_noise_density is None \
-        else acquisition.voltage_noise_density
-    scale = faults.noise_scale if acquisition.noise else 0.0
-    sig_v = en * math.sqrt(1.0 / (2 * dt)) * scale
+    rng_v = np.random.default_rng([p.seed, 0])
+    rng_a = np.random.default_rng([p.seed, 1])
+    scale = p.faults.noise_scale if p.acquisition.noise else 0.0
+    sig_v = p.voltage_density * math.sqrt(1.0 / (2 * p.dt)) * scale
     sig_a = stage.sensor.noise_rms * scale
-    v_noise = rng_v.standard_normal(n_steps) * sig_v
-    a_noise = rng_a.standard_normal(n_steps) * sig_a
-    mask = _windows_mask(t, faults.dropouts)
-    drop_v = mask if faults.dropout_sensor in ("voltage", "both") else np.zeros_like(mask)
-    drop_a = mask if faults.dropout_sensor in ("position", "both") else np.zeros_like(mask)
+    v_noise = rng_v.standard_normal(t.shape[0]) * sig_v
+    a_noise = rng_a.standard_normal(t.shape[0]) * sig_a
+    mask = _windows_mask(t, p.faults.dropouts)
+    none = np.zeros_like(mask)
+    drop_v = mask if p.faults.dropout_sensor in ("voltage", "both") else none
+    drop_a = mask if p.faults.dropout_sensor in ("position", "both") else none
+    rec = kloop.Sensors(v_noise=v_noise, a_noise=a_noise, v_lsb=float(p.acquisition.voltage_lsb),
+                        a_lsb=float(stage.sensor.resolution), drop_v=drop_v, drop_a=drop_a)
+    return rec, sig_v, sig_a
 
-    # trajectory, surface
-    fd = np.asarray(trajectory(t), float)
-    fd1 = np.asarray(trajectory(t, 1), float)
-    fd2 = np.asarray(trajectory(t, 2), float)
+
+def _demand(p: LoopProblem, t: np.ndarray) -> kloop.Demand:
+    """The desired force and its two derivatives at the controller instants,
+    the surface position and rate at every sub-step boundary."""
+    fd = np.asarray(p.trajectory(t), float)
+    fd1 = np.asarray(p.trajectory(t, 1), float)
+    fd2 = np.asarray(p.trajectory(t, 2), float)
     if not (np.all(np.isfinite(fd)) and np.all(np.isfinite(fd1)) and np.all(np.isfinite(fd2))):
         raise LoopError("the force trajectory is not finite over the run")
-    ts = np.arange(n_steps * n_sub + 1) * h
-    zs, zsd = surface.at(ts)
-    zs, zsd = np.ascontiguousarray(zs, float), np.ascontiguousarray(zsd, float)
+    ts = np.arange(p.n_steps * p.n_sub + 1) * (p.dt / p.n_sub)
+    zs, zsd = p.surface.at(ts)
+    return kloop.Demand(fd=fd, fd1=fd1, fd2=fd2, zs=np.ascontiguousarray(zs, float),
+                        zsd=np.ascontiguousarray(zsd, float))
 
-    # estimator
-    est_name = estimator if isinstance(estimator, str) else getattr(estimator, "name", "custom")
-    if isinstance(estimator, str):
-        estimator = _make_estimator(estimator, sensor, dt=dt, n_modes=int(estimator_modes),
-                                    voltage_sigma_density=en,
-                                    position_rms=stage.sensor.noise_rms)
-    if abs(getattr(estimator, "dt", dt) - dt) > 1e-12 * dt:
-        raise LoopError(f"estimator sample time {estimator.dt!r} s differs from the "
-                        f"controller period {dt!r} s")
-    estimator.reset()
+
+def _plant_record(plant, n_sub: int) -> kloop.Plant:
+    """The loop kernel's plant record of a :class:`~piezocantilever.models.plant.LoopPlant`."""
+    ptr, idx, val = row_compressed(plant.Phi, plant.A)
+    # unsigned indices: the compiled loop then needs no negative-index wraparound
+    return kloop.Plant(p_ptr=ptr.astype(np.uint64), p_idx=idx.astype(np.uint64), p_val=val,
+                       gv=plant.gv, g0=plant.g0, g1=plant.g1, cV=plant.cV, DV=float(plant.DV),
+                       cW=plant.cW, DW=float(plant.DW), cWd=plant.cWd,
+                       iW=np.flatnonzero(plant.cW).astype(np.uint64),
+                       iWd=np.flatnonzero(plant.cWd).astype(np.uint64),
+                       alpha=float(plant.alpha), beta=float(plant.beta), h=float(plant.h),
+                       n_sub=int(n_sub), ia=int(plant.ia), iad=int(plant.iad))
+
+
+def _blocks(p: LoopProblem, zs0: float):
+    """The loop kernel's actuator, contact and reference records."""
+    stage, sample, reference = p.stage, p.sample, p.reference
+    ag, bb, gg = stage.hysteresis_parameters()
+    # every scalar a float, whatever the user gave: one compiled signature
+    act = kloop.Actuator(gain=float(stage.gain), u_lo=float(stage.voltage_limits[0]),
+                         u_hi=float(stage.voltage_limits[1]),
+                         travel_lo=float(stage.travel[0]), travel_hi=float(stage.travel[1]),
+                         bw_alpha_g=float(ag), bw_beta=float(bb), bw_gamma=float(gg))
+    builtin = sample.code != CALLABLE
+    sp = sample.parameters() if builtin else np.zeros(2)
+    contact = kloop.Contact(law=int(sample.code) if builtin else 0, p0=float(sp[0]),
+                            p1=float(sp[1]))
+    ref = kloop.Reference(k_c=float(p.sensor.stiffness),
+                          k_assumed=float(reference.assumed_stiffness),
+                          omega_i=float(reference.integral_rate), surface=float(zs0),
+                          tol_track=float(reference.tracking_tolerance), base_ref=float(zs0))
+    return act, contact, ref
+
+
+def _recursion(estimator):
+    """(the recursion the loop steps, the estimator's ``update`` or None).
+
+    The estimator's own recursion (the same record its ``update`` steps), or
+    one built from a duck-typed estimator's discrete_filter() and
+    discrete_predictor() (without the latter it holds on a missing voltage);
+    for a nonlinear estimator a placeholder, and its ``update`` is called."""
     filt = estimator.discrete_filter()
-    # a duck-typed user estimator may have no prediction step: it then holds
+    own = getattr(estimator, "recursion", None)
+    if isinstance(own, filters.Recursion):
+        return own, None
+    if filt is None:
+        return filters.build(np.zeros((1, 1)), np.zeros((1, 2)), np.zeros((1, 1)),
+                             np.zeros((1, 2)), form="dense")[0], estimator.update
     predictor = getattr(estimator, "discrete_predictor", None)
-    pred = predictor() if filt is not None and predictor is not None else None
+    pred = predictor() if predictor is not None else None
+    p = None if pred is None else (pred.Ad, pred.Bd, pred.C, pred.D)
+    return filters.build(filt.Ad, filt.Bd, filt.C, filt.D, predictor=p, form="dense")[0], None
 
-    # controller
-    if isinstance(controller, str):
-        controller = make_controller(controller, stage, dt=dt)
-    if not isinstance(controller, (MRCPE, PI)):
-        raise LoopError(f"controller must be 'mrcpe', 'pi', MRCPE or PI; got {controller!r}")
 
-    # initial state: at rest, tip touching the surface with zero force
+def solve_loop(problem: LoopProblem) -> LoopRun:
+    """Sample the plant (:func:`~piezocantilever.models.plant.loop_plant`), the
+    sensors and the demand, and run the loop kernel
+    (:func:`piezocantilever.kernels.loop.run_loop`) from rest, the tip touching
+    the surface with zero force."""
+    p = problem
+    t = np.arange(p.n_steps) * p.dt
+    plant = loop_plant(p.sensor, p.stage, n_modes=p.plant_modes, h=p.dt / p.n_sub)
+    sensors, sig_v, sig_a = _sensors(p, t, p.stage)
+    demand = _demand(p, t)
+    zs0 = float(demand.zs[0])
     x0 = np.zeros(plant.Phi.shape[0])
-    x0[plant.ia] = zs[0]
-    u0 = zs[0] / stage.gain
-    lo_v, hi_v = stage.voltage_limits
-    if not lo_v <= u0 <= hi_v or not stage.travel[0] <= zs[0] <= stage.travel[1]:
-        raise LoopError(f"surface position {zs[0]!r} m is outside the stage's reach")
-    ctrl = controller.record(stage, dt=dt, integrator=u0)
-
-    use_compiled = engine == "compiled" or (
-        engine == "auto" and sample.code != CALLABLE and filt is not None
-        and controller_step is None)
-    if use_compiled and controller_step is not None:
-        raise LoopError("an external controller_step runs in the python engine only")
-    if use_compiled and (sample.code == CALLABLE or filt is None):
-        raise LoopError("the compiled engine needs a built-in sample and a linear estimator "
-                        "(discrete_filter() is None or the sample is a callable); use "
-                        "engine='python'")
-    records = _records(plant, n_sub=n_sub, stage=stage, sample=sample, sensor=sensor,
-                       reference=reference, v_noise=v_noise, a_noise=a_noise,
-                       v_lsb=acquisition.voltage_lsb, drop_v=drop_v, drop_a=drop_a,
-                       fd=fd, fd1=fd1, fd2=fd2, zs=zs, zsd=zsd)
-    rec = kloop.Recording(*(np.zeros(n_steps) for _ in kloop.SIGNALS))
-    est_rec = _recursion(estimator, filt, pred)
-    t_run = time.perf_counter()
-    c_run = time.thread_time()
-    if use_compiled:
-        events = kloop.run_loop(*records, ctrl, est_rec, x0, u0, rec, work=n_steps)
-        engine_used = "compiled"
+    x0[plant.ia] = zs0
+    u0 = zs0 / p.stage.gain
+    ctrl = p.controller.record(p.stage, dt=p.dt, integrator=u0)
+    act, contact, ref = _blocks(p, zs0)
+    records = (_plant_record(plant, p.n_sub), act, contact, sensors, demand, ref)
+    rec = kloop.Recording(*(np.zeros(p.n_steps) for _ in kloop.SIGNALS))
+    est_rec, user_estimate = _recursion(p.estimator)
+    t_run, c_run = time.perf_counter(), time.thread_time()
+    if p.engine == "compiled":
+        events = kloop.run_loop(*records, ctrl, est_rec, x0, u0, rec, work=p.n_steps)
     else:
-        user_estimate = estimator.update if filt is None else None
-        user_contact = sample.solve if sample.code == CALLABLE else None
-        events = kloop.run_loop.python(*records, ctrl, est_rec, x0, u0, rec,
-                                       user_estimate, controller_step, user_contact)
-        engine_used = "python"
-    t_run = time.perf_counter() - t_run
-    c_run = time.thread_time() - c_run
-    sig = {"desired_force": fd, **rec._asdict()}
-    ev = {name: int(v) for name, v in events._asdict().items()}
-    if ev["diverged_step"] >= 0:
-        # the run stopped there: the rest is not a result, and is said so
-        k = ev["diverged_step"]
+        user_contact = p.sample.solve if p.sample.code == CALLABLE else None
+        events = kloop.run_loop.python(*records, ctrl, est_rec, x0, u0, rec, user_estimate,
+                                       p.controller_step, user_contact)
+    t_run, c_run = time.perf_counter() - t_run, time.thread_time() - c_run
+    return LoopRun(t=t, signals={"desired_force": demand.fd, **rec._asdict()},
+                   events={name: int(v) for name, v in events._asdict().items()},
+                   engine=p.engine, seconds=t_run, cpu_seconds=c_run, voltage_noise_rms=sig_v,
+                   position_noise_rms=sig_a, surface_position=zs0)
+
+
+def report_loop(problem: LoopProblem, run: LoopRun) -> LoopResult:
+    """The :class:`~.result.LoopResult` of a run: the signals (NaN after a
+    divergence, where the run stopped: the rest is not a result, and is said
+    so) and the JSON-ready description of the set-up."""
+    p = problem
+    sig = run.signals
+    k = run.events["diverged_step"]
+    if k >= 0:
         for v in sig.values():
             v[k + 1:] = np.nan
-    info = {"controller": controller.to_dict(), "estimator": est_name,
-            "estimator_modes": int(estimator_modes), "plant_modes": int(plant_modes),
-            "sample": sample.to_dict(), "rate_hz": float(rate_hz), "substeps": n_sub,
-            "duration_s": float(duration), "seed": int(seed), "engine": engine_used,
-            "trajectory": getattr(trajectory, "spec", ""),
-            "trajectory_kind": getattr(trajectory, "kind", "csv"),
-            "step_time": (trajectory.args[1] if getattr(trajectory, "kind", "") == "step"
-                          and len(trajectory.args) > 1 else 0.0),
-            "assumed_stiffness_n_per_m": reference.assumed_stiffness,
-            "integral_rate_rad_s": reference.integral_rate,
-            "hysteresis": stage.hysteresis is not None,
-            "voltage_noise_rms_v": sig_v, "position_noise_rms_m": sig_a,
-            "surface_position_m": float(zs[0]), "loop_seconds": t_run,
-            "loop_cpu_seconds": c_run,
-            "external_controller": controller_step is not None}
-    return LoopResult(t=t, signals=sig, events=ev, info=info)
+    kind = getattr(p.trajectory, "kind", "csv")
+    args = getattr(p.trajectory, "args", ())
+    info = {"controller": p.controller.to_dict(), "estimator": p.estimator_name,
+            "estimator_modes": p.estimator_modes, "plant_modes": p.plant_modes,
+            "sample": p.sample.to_dict(), "rate_hz": p.rate_hz, "substeps": p.n_sub,
+            "duration_s": p.duration, "seed": p.seed, "engine": run.engine,
+            "trajectory": getattr(p.trajectory, "spec", ""), "trajectory_kind": kind,
+            "step_time": args[1] if kind == "step" and len(args) > 1 else 0.0,
+            "assumed_stiffness_n_per_m": p.reference.assumed_stiffness,
+            "integral_rate_rad_s": p.reference.integral_rate,
+            "hysteresis": p.stage.hysteresis is not None,
+            "voltage_noise_rms_v": run.voltage_noise_rms,
+            "position_noise_rms_m": run.position_noise_rms,
+            "surface_position_m": run.surface_position, "loop_seconds": run.seconds,
+            "loop_cpu_seconds": run.cpu_seconds,
+            "external_controller": p.controller_step is not None}
+    return LoopResult(t=run.t, signals=sig, events=dict(run.events), info=info)

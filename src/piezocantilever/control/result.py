@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..results import Result
+from .tracking import SETTLE_WINDOW_S, Tracking, assess_tracking
 
 __all__ = ["LoopResult", "SIGNAL_UNITS"]
 
@@ -124,15 +125,42 @@ class LoopResult(Result):
             return None
         return float(self.t[last + 1] - t0)
 
-    def to_dict(self, *, start: float = 0.0) -> dict:
-        """JSON-ready: :meth:`metrics` from ``start`` [s], ``saturated``,
-        ``diverged``, the controller and estimator names, the event counts and
-        the final true force."""
-        out = self.metrics(start=start)
+    def tracking(self, *, start: float | None = None,
+                 settle: float = SETTLE_WINDOW_S) -> Tracking:
+        """Tracking quality against the demand and its warnings
+        (:func:`.tracking.assess_tracking`, docs/theory.md section 21): over
+        t >= ``start`` [s], or when None after the settling window ``settle``
+        [s] from the start of the run (from the step instant for a step)."""
+        return assess_tracking(self.t, true_force=self.signals["true_force"],
+                               desired_force=self.signals["desired_force"],
+                               events=self.events, start=start, settle=settle,
+                               demand_start=self._demand_start())
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """The warnings of :meth:`tracking` with its default window (empty: the
+        run tracked its demand within the documented limits)."""
+        return self.tracking().warnings
+
+    def _demand_start(self) -> float:
+        if self.info.get("trajectory_kind") == "step":
+            return float(self.info.get("step_time", 0.0))
+        return 0.0
+
+    def to_dict(self, *, start: float | None = None) -> dict:
+        """JSON-ready: :meth:`metrics` over the tracking window of
+        :meth:`tracking` (from ``start`` [s]; None: after the settling window),
+        ``tracking`` (figures, thresholds, contact losses with their times),
+        ``warnings``, ``saturated``, ``diverged``, the controller and estimator
+        names, the event counts and the final true force."""
+        tr = self.tracking(start=start)
+        begin = tr.window_start_s if tr.window_steps else float(start or 0.0)
+        out = self.metrics(start=begin)
         out.update({"saturated": self.saturated, "diverged": self.diverged,
                     "controller": self.info["controller"]["name"],
                     "estimator": self.info["estimator"], "events": dict(self.events),
-                    "final_force_n": float(self.signals["true_force"][-1])})
+                    "final_force_n": float(self.signals["true_force"][-1]),
+                    "tracking": tr.to_dict(), "warnings": list(tr.warnings)})
         return out
 
     def columns(self) -> dict[str, np.ndarray]:

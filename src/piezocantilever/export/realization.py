@@ -648,7 +648,7 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
     Design
     """
     from ..control import MRCPE, ForceReference, Sample, Stage, make_controller
-    from ..control.loop import _make_estimator
+    from ..control.loop import loop_estimator
     from ..estimation import EstimationError, NyquistWarning, make_estimator
     from ..readout.noise import bridge_johnson_density
     _check_estimator_name(estimator)
@@ -670,9 +670,9 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
                 est = make_estimator(estimator, sensor, dt=dt, n_modes=n_modes,
                                      base_input="position", **estimator_options)
             else:
-                est = _make_estimator(estimator, sensor, dt=dt, n_modes=n_modes,
-                                      voltage_sigma_density=bridge_johnson_density(sensor),
-                                      position_rms=stage.sensor.noise_rms)
+                est = loop_estimator(estimator, sensor, dt=dt, n_modes=n_modes,
+                                     voltage_sigma_density=bridge_johnson_density(sensor),
+                                     position_rms=stage.sensor.noise_rms)
         except (EstimationError, TypeError) as exc:
             raise ExportError(f"estimator {estimator!r}: {exc}") from None
         ctrl = make_controller(controller, stage, dt=dt)

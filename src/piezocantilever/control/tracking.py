@@ -1,0 +1,202 @@
+"""How well a closed-loop run tracked its demand, and when that figure is
+valid (docs/theory.md section 21): :func:`assess_tracking` and its record
+:class:`Tracking`.
+
+The figures are those of the TRUE force against the desired force f_d over
+a tracking window that starts after a stated settling window, so that the
+approach from zero force (or a step's rise) is not counted as error. A run
+is flagged (a line in :attr:`Tracking.warnings`) when
+
+* its relative RMS error RMS(f - f_d) / RMS(f_d) exceeds
+  :data:`MAX_RMS_RELATIVE`,
+* its peak error max|f - f_d| exceeds :data:`MAX_PEAK_RELATIVE` of the
+  peak demand max|f_d|,
+* the tip lost contact in the window while a force was asked (every loss
+  of the run is listed with its times, :class:`ContactLoss`; those in the
+  settling window, the approach, are listed without a warning),
+* the amplifier clipped or the stage hit a stop (the controller then did
+  not set the force), the run diverged, or
+* the window is too short to judge (fewer than :data:`MIN_WINDOW_STEPS`
+  controller periods): the figures are then not determined.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["SETTLE_WINDOW_S", "MAX_RMS_RELATIVE", "MAX_PEAK_RELATIVE", "MIN_WINDOW_STEPS",
+           "ContactLoss", "Tracking", "assess_tracking", "contact_losses"]
+
+SETTLE_WINDOW_S = 10e-3  # s: the default settling window, from the start or the step
+MAX_RMS_RELATIVE = 0.05  # relative RMS error above which tracking is poor
+MAX_PEAK_RELATIVE = 0.20  # peak error over peak demand above which tracking is poor
+MIN_WINDOW_STEPS = 50  # controller periods a tracking window must hold
+MAX_LISTED_LOSSES = 100  # contact losses listed in a JSON summary (all are counted)
+
+
+@dataclass(frozen=True)
+class ContactLoss:
+    """One loss of contact while a force was asked, seen at the controller
+    instants: the tip's force fell to zero at ``start_s`` [s] and came back
+    at ``end_s`` [s] (None when it never did before the end of the run)."""
+
+    start_s: float
+    end_s: float | None
+
+    def to_dict(self) -> dict:
+        return {"start_s": self.start_s, "end_s": self.end_s}
+
+
+@dataclass(frozen=True)
+class Tracking:
+    """Tracking quality of one run over its window (module docstring).
+
+    ``window_start_s`` [s] starts the window, which ends with the run;
+    ``rms_error_relative`` and ``max_error_relative`` are None when the
+    window is too short or the demand is zero there (the reason is in
+    ``warnings``); ``contact_losses`` lists every loss of the run,
+    ``losses_in_window`` counts those in the window.
+    """
+
+    window_start_s: float
+    window_steps: int
+    rms_error_n: float | None
+    max_error_n: float | None
+    rms_error_relative: float | None
+    max_error_relative: float | None
+    contact_losses: tuple[ContactLoss, ...]
+    losses_in_window: int
+    warnings: tuple[str, ...]
+
+    @property
+    def ok(self) -> bool:
+        """True when no warning was raised: the figures are valid and within the limits."""
+        return not self.warnings
+
+    def to_dict(self) -> dict:
+        """JSON-ready: the figures, the thresholds, the first
+        :data:`MAX_LISTED_LOSSES` contact losses and their total."""
+        return {"window_start_s": self.window_start_s, "window_steps": self.window_steps,
+                "rms_error_n": self.rms_error_n, "max_error_n": self.max_error_n,
+                "rms_error_relative": self.rms_error_relative,
+                "max_error_relative": self.max_error_relative,
+                "max_rms_error_relative": MAX_RMS_RELATIVE,
+                "max_peak_error_relative": MAX_PEAK_RELATIVE,
+                "contact_loss_count": len(self.contact_losses),
+                "contact_losses_in_window": self.losses_in_window,
+                "contact_losses": [c.to_dict() for c in
+                                   self.contact_losses[:MAX_LISTED_LOSSES]],
+                "ok": self.ok}
+
+
+def contact_losses(t: np.ndarray, true_force: np.ndarray,
+                   desired_force: np.ndarray) -> tuple[ContactLoss, ...]:
+    """Every loss of contact at the controller instants: a step k where the
+    force was > 0 at k - 1, is <= 0 at k and f_d[k] > 0; it ends at the
+    next instant with a force > 0. Arrays of shape (n_steps,); NaN (after a
+    divergence) counts as no contact."""
+    with np.errstate(invalid="ignore"):
+        touch = np.nan_to_num(true_force, nan=0.0) > 0.0
+    starts = np.flatnonzero(touch[:-1] & ~touch[1:] & (desired_force[1:] > 0.0)) + 1
+    regain = np.flatnonzero(~touch[:-1] & touch[1:]) + 1
+    out = []
+    for k in starts:
+        j = np.searchsorted(regain, k)
+        end = float(t[regain[j]]) if j < regain.size else None
+        out.append(ContactLoss(start_s=_time(t[k]), end_s=None if end is None else _time(end)))
+    return tuple(out)
+
+
+def _time(x) -> float:
+    """An instant [s] to 12 significant digits (k dt carries round-off in its last digits)."""
+    return float(f"{float(x):.12g}")
+
+
+def _window_start(t: np.ndarray, start: float | None, demand_start: float,
+                  settle: float) -> float:
+    if start is not None:
+        return float(start)
+    return float(t[0] + demand_start + settle)
+
+
+def _figures(e: np.ndarray, fd: np.ndarray) -> tuple:
+    """(rms, max, rms relative, max relative) of the error e against the demand fd."""
+    rms = float(np.sqrt(np.mean(e ** 2)))
+    peak = float(np.max(np.abs(e)))
+    rms_fd = float(np.sqrt(np.mean(fd ** 2)))
+    peak_fd = float(np.max(np.abs(fd)))
+    return (rms, peak, rms / rms_fd if rms_fd > 0 else None,
+            peak / peak_fd if peak_fd > 0 else None)
+
+
+def _limit_warnings(rel_rms, rel_peak, w0: float) -> list[str]:
+    out = []
+    if rel_rms is None:
+        out.append(f"the demand is zero over the tracking window (t >= {w0:.4g} s): "
+                   "no relative error is defined")
+        return out
+    if rel_rms > MAX_RMS_RELATIVE:
+        out.append(f"poor tracking: RMS error {100 * rel_rms:.3g} % of the RMS demand over "
+                   f"t >= {w0:.4g} s, above the {100 * MAX_RMS_RELATIVE:g} % limit")
+    if rel_peak is not None and rel_peak > MAX_PEAK_RELATIVE:
+        out.append(f"poor tracking: peak error {100 * rel_peak:.3g} % of the peak demand over "
+                   f"t >= {w0:.4g} s, above the {100 * MAX_PEAK_RELATIVE:g} % limit")
+    return out
+
+
+def _event_warnings(losses, w0: float, events: dict) -> list[str]:
+    out = []
+    late = [c for c in losses if c.start_s >= w0]
+    if late:
+        first = ", ".join(f"{c.start_s * 1e3:.4g} ms" for c in late[:5])
+        more = f" ... ({len(late)} in all)" if len(late) > 5 else ""
+        out.append(f"the tip lost contact {len(late)} times in the tracking window "
+                   f"(t >= {w0:.4g} s) while a force was asked, at {first}{more}")
+    if events.get("voltage_limit_steps", 0) > 0:
+        out.append(f"the amplifier clipped the command on {events['voltage_limit_steps']} "
+                   "steps: the controller did not set the force there")
+    if events.get("travel_limit_substeps", 0) > 0:
+        out.append(f"the stage hit a travel stop on {events['travel_limit_substeps']} "
+                   "plant sub-steps")
+    if events.get("diverged_step", -1) >= 0:
+        out.append(f"the run diverged at step {events['diverged_step']}; the signals after "
+                   "it are NaN")
+    return out
+
+
+def assess_tracking(t: np.ndarray, *, true_force: np.ndarray, desired_force: np.ndarray,
+                    events: dict, start: float | None = None, demand_start: float = 0.0,
+                    settle: float = SETTLE_WINDOW_S) -> Tracking:
+    """Tracking figures and warnings of one run (module docstring; theory 21).
+
+    Parameters
+    ----------
+    t, true_force, desired_force : ndarray, shape (n_steps,)
+        Controller instants [s], true and desired force [N].
+    events : dict
+        The run's event counts (:attr:`LoopResult.events`).
+    start : float, optional
+        Start of the tracking window [s]; None for ``demand_start + settle``
+        after the first instant.
+    demand_start : float
+        When the demand starts [s] (a step's instant; 0 otherwise).
+    settle : float
+        Settling window [s] (default :data:`SETTLE_WINDOW_S`).
+    """
+    w0 = _window_start(t, start, demand_start, settle)
+    m = (t >= w0) & np.isfinite(true_force)
+    n = int(m.sum())
+    losses = contact_losses(t, true_force, desired_force)
+    n_in = sum(1 for c in losses if c.start_s >= w0)
+    warns = _event_warnings(losses, w0, events)
+    if n < MIN_WINDOW_STEPS:
+        warns.insert(0, f"tracking not determined: the window t >= {w0:.4g} s holds {n} "
+                        f"controller periods, fewer than {MIN_WINDOW_STEPS} (run longer, or "
+                        "start the window earlier)")
+        return Tracking(w0, n, None, None, None, None, losses, n_in, tuple(warns))
+    rms, peak, rel_rms, rel_peak = _figures(true_force[m] - desired_force[m],
+                                            desired_force[m])
+    warns = _limit_warnings(rel_rms, rel_peak, w0) + warns
+    return Tracking(w0, n, rms, peak, rel_rms, rel_peak, losses, n_in, tuple(warns))
