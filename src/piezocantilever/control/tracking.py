@@ -152,7 +152,8 @@ def _event_warnings(losses, w0: float, events: dict) -> list[str]:
     if late:
         first = ", ".join(f"{c.start_s * 1e3:.4g} ms" for c in late[:5])
         more = f" ... ({len(late)} in all)" if len(late) > 5 else ""
-        out.append(f"the tip lost contact {len(late)} times in the tracking window "
+        times = "time" if len(late) == 1 else "times"
+        out.append(f"the tip lost contact {len(late)} {times} in the tracking window "
                    f"(t >= {w0:.4g} s) while a force was asked, at {first}{more}")
     if events.get("voltage_limit_steps", 0) > 0:
         out.append(f"the amplifier clipped the command on {events['voltage_limit_steps']} "

@@ -45,6 +45,7 @@ def run_case(sensor, *, trajectory: str, controller: str, estimator: str, quick:
                       controller=controller, estimator=estimator, stage=Stage(),
                       rate_hz=100e3, plant_modes=8, estimator_modes=4, seed=seed)
     m = r.to_dict(start=start)
+    m.pop("tracking")  # its figures are the row's own; its warnings stay
     w = r.t >= start
     fd, ft = r["desired_force"][w], r["true_force"][w]
     m["gain_true_over_desired"] = float(fd @ ft / (fd @ fd))
@@ -55,53 +56,52 @@ def run_case(sensor, *, trajectory: str, controller: str, estimator: str, quick:
     return r, m
 
 
-def run(out_dir: Path, *, quick: bool, progress) -> dict:
-    """Run the grid, write ``control_table.csv`` and one figure per trajectory."""
-    from .. import presets
-    from ..io import write_csv
-    from ..plotting import save_figure
-    from ..plotting import plot_loop_comparison
-    out = Path(out_dir)
-    sensor = presets.prc400()
-    rows = []
-    results = {}
-    for traj in TRAJECTORIES:
-        runs = {}
-        for ctrl in CONTROLLERS:
-            for est in ESTIMATORS:
-                r, m = run_case(sensor, trajectory=traj, controller=ctrl, estimator=est,
-                                quick=quick)
-                label = f"{ctrl}+{est}"
-                runs[label] = r
-                m.update({"trajectory": traj, "label": label})
-                rows.append(m)
-                st = m["settling_time_s"]
-                progress(f"[control] {traj:5s} {label:12s} rms {m['rms_error_n'] * 1e9:7.3f} nN"
-                         f" ({100 * (m['rms_error_relative'] or 0):6.2f} %), max "
-                         f"{m['max_error_n'] * 1e9:7.2f} nN, gain "
-                         f"{m['gain_true_over_desired']:.4f}"
-                         + (f", settling {st * 1e3:.3g} ms" if st is not None else ""))
-        results[traj] = runs
-        save_figure(plot_loop_comparison(runs, title=f"{traj}: true force, 5 N/m spring, "
-                                                     "hysteresis and noise on"),
-                    out / f"tracking_{traj}.png")
-        save_figure(runs["mrcpe+kalman"].plot(), out / f"loop_{traj}_mrcpe_kalman.png")
-    table = {
-        "trajectory": np.array([r["trajectory"] for r in rows], dtype=str),
+def _line(traj: str, label: str, m: dict) -> str:
+    """One progress line of a run of the grid."""
+    st = m["settling_time_s"]
+    return (f"[control] {traj:5s} {label:12s} rms {m['rms_error_n'] * 1e9:7.3f} nN"
+            f" ({100 * (m['rms_error_relative'] or 0):6.2f} %), max "
+            f"{m['max_error_n'] * 1e9:7.2f} nN, gain {m['gain_true_over_desired']:.4f}"
+            + (f", settling {st * 1e3:.3g} ms" if st is not None else ""))
+
+
+def _trajectory_runs(sensor, traj: str, *, quick: bool, progress) -> tuple[dict, list]:
+    """Every controller and estimator on one trajectory: (label -> LoopResult, rows)."""
+    runs, rows = {}, []
+    for ctrl in CONTROLLERS:
+        for est in ESTIMATORS:
+            r, m = run_case(sensor, trajectory=traj, controller=ctrl, estimator=est,
+                            quick=quick)
+            label = f"{ctrl}+{est}"
+            runs[label] = r
+            m.update({"trajectory": traj, "label": label})
+            rows.append(m)
+            progress(_line(traj, label, m))
+    return runs, rows
+
+
+def _table(rows: list) -> dict:
+    """The columns of ``control_table.csv``, one row per run."""
+    def col(key):
+        return [r[key] for r in rows]
+    return {
+        "trajectory": np.array(col("trajectory"), dtype=str),
         "controller": np.array([r["label"].split("+")[0] for r in rows], dtype=str),
         "estimator": np.array([r["label"].split("+")[1] for r in rows], dtype=str),
-        "rms_error_n": [r["rms_error_n"] for r in rows],
-        "max_error_n": [r["max_error_n"] for r in rows],
-        "rms_error_relative": [r["rms_error_relative"] for r in rows],
-        "gain_true_over_desired": [r["gain_true_over_desired"] for r in rows],
-        "final_true_over_desired": [r["final_true_over_desired"] for r in rows],
-        "settling_time_s": [np.nan if r["settling_time_s"] is None else r["settling_time_s"]
-                            for r in rows],
-        "command_rate_rms_v_per_s": [r["command_rate_rms_v_per_s"] for r in rows],
-        "command_range_v": [r["command_range_v"] for r in rows],
-        "saturated": np.array([str(bool(r["saturated"])) for r in rows], dtype=str),
+        "rms_error_n": col("rms_error_n"), "max_error_n": col("max_error_n"),
+        "rms_error_relative": col("rms_error_relative"),
+        "gain_true_over_desired": col("gain_true_over_desired"),
+        "final_true_over_desired": col("final_true_over_desired"),
+        "settling_time_s": [np.nan if v is None else v for v in col("settling_time_s")],
+        "command_rate_rms_v_per_s": col("command_rate_rms_v_per_s"),
+        "command_range_v": col("command_range_v"),
+        "saturated": np.array([str(bool(v)) for v in col("saturated")], dtype=str),
     }
-    write_csv(out / "control_table.csv", table)
+
+
+def _summary(rows: list, *, quick: bool) -> dict:
+    """The study's JSON-ready figures: PI over MRC-PE, the MRC-PE + Kalman
+    figures and the LPM-based loop's gains."""
     by = {(r["trajectory"], r["label"]): r for r in rows}
     ratio = {f"{t}_{e}": by[(t, f"pi+{e}")]["rms_error_n"] / by[(t, f"mrcpe+{e}")]["rms_error_n"]
              for t in TRAJECTORIES for e in ESTIMATORS}
@@ -114,3 +114,22 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
             "lpm_final_true_over_desired": {t: by[(t, "mrcpe+lpm")]["final_true_over_desired"]
                                             for t in TRAJECTORIES},
             "quick": quick}
+
+
+def run(out_dir: Path, *, quick: bool, progress) -> dict:
+    """Run the grid, write ``control_table.csv`` and one figure per trajectory."""
+    from .. import presets
+    from ..io import write_csv
+    from ..plotting import plot_loop_comparison, save_figure
+    out = Path(out_dir)
+    sensor = presets.prc400()
+    rows = []
+    for traj in TRAJECTORIES:
+        runs, traj_rows = _trajectory_runs(sensor, traj, quick=quick, progress=progress)
+        rows += traj_rows
+        save_figure(plot_loop_comparison(runs, title=f"{traj}: true force, 5 N/m spring, "
+                                                     "hysteresis and noise on"),
+                    out / f"tracking_{traj}.png")
+        save_figure(runs["mrcpe+kalman"].plot(), out / f"loop_{traj}_mrcpe_kalman.png")
+    write_csv(out / "control_table.csv", _table(rows))
+    return _summary(rows, quick=quick)
