@@ -9,7 +9,11 @@ bridge voltage and the base motion.
 estimate (:func:`piezocantilever.plotting.plot_force_estimate`), over the
 true force and with the estimation error when the recording has a ``force``
 column, as a simulated one does. Warnings (sampling rate below a mode's Nyquist
-rate, NaN voltages skipped) go to stderr and into the ``--json`` object.
+rate, NaN voltages skipped, an end transient left out) go to stderr and into
+the ``--json`` object. The summary numbers (``final_force_n`` at
+``final_time_s``, ``mean_force_n``) come from the samples between the
+estimator's edges only (``edges``; docs/theory.md section 21.3); ``--out``
+holds every sample.
 """
 
 from __future__ import annotations
@@ -84,6 +88,8 @@ def run(args) -> int:
         from ..errors import EstimationError
         raise EstimationError(f"--method {args.method}: the estimate is not finite (it "
                               "diverged); no output was written")
+    summary = res.summary()
+    messages += summary["warnings"]
     for m in messages:
         note(f"warning: {m}")
     units = {"time": "s", "force": "N", "force_std": "N"}
@@ -97,15 +103,20 @@ def run(args) -> int:
     body = {"method": args.method, "modes": args.modes, "samples": int(n), "dt_s": rec.dt,
             "base_input": rec.base_input, "base_column": rec.base_column,
             "nan_rows": int(rec.nan_rows.size), "warnings": messages,
-            "notes": list(res.notes), "final_force_n": float(res.force[-1]),
-            "mean_force_n": float(np.mean(res.force)), "data": args.data}
+            "notes": list(res.notes), "final_force_n": summary["final_force_n"],
+            "final_time_s": summary["final_time_s"], "mean_force_n": summary["mean_force_n"],
+            "valid_from_s": summary["valid_from_s"], "valid_to_s": summary["valid_to_s"],
+            "edges": summary["edges"], "data": args.data}
     return finish(args, body, sensor=sensor, out=out, plot=plot,
-                  text=lambda: _print(args.method, rec, res))
+                  text=lambda: _print(args.method, rec, res, summary))
 
 
-def _print(method: str, rec, res) -> None:
+def _print(method: str, rec, res, summary: dict) -> None:
     base = f"base motion from column {rec.base_column}" if rec.base_column else "fixed base"
-    print(f"{method}: {rec.t.shape[0]} samples at {1 / rec.dt:.6g} Hz, {base}; final force "
-          f"{res.force[-1]:.6g} N")
+    final = summary["final_force_n"]
+    print(f"{method}: {rec.t.shape[0]} samples at {1 / rec.dt:.6g} Hz, {base}; "
+          + (f"final force {final:.6g} N at t = {summary['final_time_s']:.6g} s"
+             if final is not None else "no final force (the record is shorter than its "
+                                       "edges)"))
     for line in res.notes:
         print(f"  {line}")

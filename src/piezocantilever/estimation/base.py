@@ -52,6 +52,7 @@ from ..parameters import Sensor
 from ..results import Result
 from .. import validation
 from ..kernels import filters
+from .edges import Edges, decay_samples, radius
 
 __all__ = ["Estimator", "ForceEstimator", "LinearFilterEstimator", "EstimationResult",
            "EstimationError", "NyquistWarning", "METHODS", "BASE_INPUTS", "make_estimator",
@@ -173,6 +174,12 @@ class Estimator(abc.ABC):
     skips_missing_voltage: bool = False
 
     @abc.abstractmethod
+    def edges(self) -> Edges:
+        """The samples at each end of an estimate over a record that a transient
+        from an unknown state still marks, and the estimate's delay
+        (:mod:`piezocantilever.estimation.edges`, docs/theory.md section 21.3)."""
+
+    @abc.abstractmethod
     def _whole_record(self, voltage: np.ndarray, base: np.ndarray):
         """(force, force_std or None) over a whole record, from the initial state."""
 
@@ -210,7 +217,7 @@ class Estimator(abc.ABC):
                 "base_input": self.base_input}
         meta.update(self.info)
         return EstimationResult(t=t, force=force, force_std=std, method=self.name,
-                                notes=self.notes, metadata=meta)
+                                notes=self.notes, metadata=meta, edges=self.edges())
 
     def discrete_filter(self) -> DiscreteModel | None:
         """The estimator as one discrete LTI filter, or None if it is not one.
@@ -438,6 +445,14 @@ class LinearFilterEstimator(ForceEstimator):
             self._status(status)
         return force
 
+    def edges(self) -> Edges:
+        """Start edge: the filter's slowest pole from the zero state; causal, so no
+        end edge; delay ``info["delay_s"]`` (:mod:`.edges`)."""
+        return Edges(start_samples=decay_samples(radius(self.poles)), end_samples=0,
+                     delay_s=self.info.get("delay_s"),
+                     how="start: the filter's slowest pole from the zero state; causal: "
+                         "no end edge")
+
     def update_many_all(self, voltage, base) -> np.ndarray:
         """All outputs for a chunk, shape (n_time, n_outputs) (names in ``output_names``)."""
         v, b = _chunk(voltage, base)
@@ -469,6 +484,9 @@ class EstimationResult(Result):
         The estimator's notes (stabilisation, band limit, model).
     metadata : dict
         JSON-ready facts: model, modes, sample time, base input, poles, ...
+    edges : Edges or None
+        The samples each end leaves unreliable and the delay
+        (:meth:`Estimator.edges`); None: every sample counts.
     """
 
     t: np.ndarray
@@ -477,6 +495,41 @@ class EstimationResult(Result):
     method: str
     notes: tuple[str, ...] = ()
     metadata: dict = field(default_factory=dict)
+    edges: Edges | None = None
+
+    def valid(self) -> slice:
+        """The samples between the edges (:attr:`edges`), possibly empty."""
+        n = self.t.shape[0]
+        return slice(0, n) if self.edges is None else self.edges.valid(n)
+
+    def summary(self) -> dict:
+        """The record's summary numbers, from the samples between the edges only:
+        ``final_force_n`` (the last of them) at ``final_time_s``,
+        ``mean_force_n``, the span ``valid_from_s`` .. ``valid_to_s`` [s], the
+        ``edges`` and ``warnings`` (a record shorter than its edges has no
+        summary numbers, and says so)."""
+        k = self.valid()
+        f, t = self.force[k], self.t[k]
+        out = {"edges": None if self.edges is None else self.edges.to_dict(), "warnings": []}
+        if f.size == 0 or not np.all(np.isfinite(f)):
+            e = self.edges
+            out.update(final_force_n=None, final_time_s=None, mean_force_n=None,
+                       valid_from_s=None, valid_to_s=None)
+            out["warnings"].append(
+                f"{self.method}: no sample of the {self.t.shape[0]}-sample record lies "
+                f"between the edges ({e.start_samples} at the start, {e.end_samples} at "
+                "the end, where a transient from an unknown state exceeds "
+                f"{e.tolerance:g}): no final or mean force is reported; use a longer record"
+                if e is not None else f"{self.method}: the estimate is not finite")
+            return out
+        if k.stop < self.t.shape[0]:
+            out["warnings"].append(
+                f"{self.method}: the last {self.t.shape[0] - k.stop} samples carry the end "
+                f"transient; the final force is the one at t = {t[-1]:.6g} s")
+        out.update(final_force_n=float(f[-1]), final_time_s=float(t[-1]),
+                   mean_force_n=float(np.mean(f)), valid_from_s=float(t[0]),
+                   valid_to_s=float(t[-1]))
+        return out
 
     def columns(self) -> dict[str, np.ndarray]:
         """``time``, ``force`` and (when present) ``force_std`` columns."""
@@ -496,7 +549,7 @@ class EstimationResult(Result):
                 "force_max_n": float(f.max()) if f.size else None,
                 "force_std_n": (float(np.nanmedian(self.force_std))
                                 if self.force_std is not None else None),
-                "notes": list(self.notes), "metadata": self.metadata}
+                "notes": list(self.notes), "metadata": self.metadata, **self.summary()}
 
     def plot(self, *, voltage=None, true_force=None, title: str | None = None):
         """The estimate against time (:func:`piezocantilever.plotting.plot_force_estimate`)."""

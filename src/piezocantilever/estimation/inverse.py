@@ -373,5 +373,6 @@ def _describe(pf, bw, *, n_modes, dt, bandwidth_hz, lowpass_order, w1):
             "poles_rad_s": [[p.real, p.imag] for p in pc],
             "reflected_zeros_rad_s": [[z.real, z.imag] for z in refl],
             "minimum_phase": bool(not pf.reflected.any()), "bandwidth_hz": float(bandwidth_hz),
-            "lowpass_order": lowpass_order, "error_bandwidth": bw}
+            "lowpass_order": lowpass_order, "error_bandwidth": bw,
+            "delay_s": bw["low_frequency_delay_s"]}
     return notes, info, (zc, pc)

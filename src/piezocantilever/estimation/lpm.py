@@ -30,6 +30,7 @@ from ..models import lpm
 from ..models.statespace import LinearModel
 from ..parameters import Sensor
 from ..models.plant import position_input
+from .edges import butterworth_delay
 from .base import LinearFilterEstimator, band_limit, check_design, nyquist_warning
 
 __all__ = ["LPMEstimator"]
@@ -103,7 +104,8 @@ class LPMEstimator(LinearFilterEstimator):
                  "derivatives proper)",
                  f"static estimate f = k V_o / S_v with k = {k:.4g} N/m, S_v = {sv:.4g} V/m")
         info = {"model": "LPM", "static_sensitivity": sv / k,
-                "bandwidth_hz": float(bandwidth_hz), "m_eff": meff, "m_b": mb}
+                "bandwidth_hz": float(bandwidth_hz), "m_eff": meff, "m_b": mb,
+                "delay_s": butterworth_delay(2, bandwidth_hz)}
         filt = lm.discretize(dt)
         if base_input == "position":
             filt = position_input(filt, base_column=1)

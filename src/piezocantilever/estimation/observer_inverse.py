@@ -47,6 +47,7 @@ from ..models.statespace import DiscreteModel
 from ..parameters import Sensor
 from ..kernels import filters, observers
 from ..models.plant import sensor_plant
+from .edges import Edges, butterworth_delay, decay_samples, radius
 from .base import (OBSERVER_BAND_FRACTION, EstimationError, ForceEstimator, _chunk,
                    all_finite, band_limit, check_design, nyquist_warning)
 from .inverse import (butterworth, check_lowpass_order, inverse_partial_fractions,
@@ -159,6 +160,18 @@ class ObserverEstimator(ForceEstimator):
         """The stabilised inverse with its band limit, inputs [V_c [V], S'' [m/s^2]],
         output force [N]: the linear part the compiled loop runs (dense)."""
         return self._filt
+
+    def edges(self) -> Edges:
+        """Start edge: the slowest of the inverse's recursion, the observers and the
+        complementary filter (each decays as exp(-omega dt) per sample or slower);
+        causal, so no end edge (:mod:`.edges`)."""
+        rates = [self.info["complementary_hz"], self.info["observer"]["k0"] / (4 * math.pi)]
+        rho = max([radius(np.linalg.eigvals(self._filt.Ad))]
+                  + [math.exp(-2 * math.pi * f * self.dt) for f in rates])
+        return Edges(start_samples=decay_samples(rho), end_samples=0,
+                     delay_s=self.info["delay_s"],
+                     how="start: the slowest of the inverse, the observers and the "
+                         "complementary filter from the zero state; causal: no end edge")
 
     def _run(self, v, b, out) -> None:
         r = self._rec
@@ -274,5 +287,8 @@ def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, lowpass_order, obs
     info = {"model": f"DPM-{n_modes} static-correction", "observer": g,
             "voltage_bound": bound, "chattering_force": chatter, "base_observers": gb,
             "complementary_hz": complementary_hz,
-            "bandwidth_hz": bandwidth_hz}
+            "bandwidth_hz": bandwidth_hz, "lowpass_order": lowpass_order,
+            # the complementary filter passes V_o itself at low frequency: the band
+            # limit of the inverse sets the lag
+            "delay_s": butterworth_delay(lowpass_order, bandwidth_hz)}
     return {"par": par, "filt": filt, "notes": notes, "info": info}

@@ -32,6 +32,7 @@ import scipy.signal
 
 from ..parameters import Sensor
 from ..models.plant import sensor_plant
+from .edges import Edges, decay_samples, radius
 from .base import (EstimationError, Estimator, band_limit, check_design,
                    nyquist_warning)
 from .inverse import check_lowpass_order, frequency_response, inverse_partial_fractions
@@ -174,6 +175,24 @@ class OfflineInverter(Estimator):
             pad = min(3 * 2 * self._sos.shape[0], max(len(f) - 1, 0))
             f = scipy.signal.sosfiltfilt(self._sos, f, padlen=pad)
         return f
+
+    def edges(self) -> Edges:
+        """Both ends (:mod:`.edges`): at the start the stable poles run forward
+        from zero, at the end the anti-stable ones backward from the assumed
+        steady state (decaying as |lambda|^-k), each plus the settling of the
+        zero-phase band limit, which runs both ways; no delay (zero phase)."""
+        p = np.asarray(self._pf.poles)
+        fwd = decay_samples(radius(p[np.abs(p) < 1.0]))
+        anti = p[np.abs(p) > 1.0]
+        bwd = decay_samples(1.0 / float(np.min(np.abs(anti)))) if anti.size else 0
+        lp = 0
+        if self._sos is not None:
+            lp = decay_samples(radius(scipy.signal.sos2zpk(self._sos)[1]))
+        return Edges(start_samples=fwd + lp, end_samples=bwd + lp if anti.size else lp,
+                     delay_s=0.0,
+                     how="start: the stable poles from the zero state; end: the "
+                         "anti-stable poles from the assumed end state; both: the "
+                         "zero-phase band limit; zero phase: no delay")
 
     def _whole_record(self, voltage, base):
         return self.invert(voltage, base), None

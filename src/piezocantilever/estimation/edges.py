@@ -1,0 +1,84 @@
+"""Where a force estimate over a record is determined by the data: the
+samples each end of the record leaves unreliable, and the estimate's delay
+(docs/theory.md section 21.3).
+
+Every estimator starts from the zero state. A record that does not start at
+rest leaves a start transient that decays as rho^k, rho the spectral
+radius of the estimator's recursion. The offline inverter also runs its
+anti-stable part backward from an assumed end state: its end transient
+decays as |lambda|^-k over the anti-stable poles lambda. A zero-phase band
+limit run forward and backward adds its own settling at both ends. The
+edge is the number of samples for the slowest of these to fall below
+:data:`EDGE_TOLERANCE` of its initial size. A summary number (the final
+force, the mean) is taken only from the samples between the edges.
+
+The delay is the low-frequency group delay of the estimate behind the force
+sample it models (the force held over [t_k, t_{k+1}) for a ZOH model, the
+force at t_k for a FOH one, docs/theory.md section 6.10): that of the band
+limit, in closed form where it has one (:func:`butterworth_delay`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import EstimationError
+
+__all__ = ["EDGE_TOLERANCE", "Edges", "decay_samples", "butterworth_delay", "radius"]
+
+EDGE_TOLERANCE = 1e-3  # a transient from an unknown state must fall below this fraction
+
+
+@dataclass(frozen=True)
+class Edges:
+    """The unreliable samples at each end of an estimate and its delay.
+
+    ``start_samples`` and ``end_samples`` count the samples at each end
+    whose estimate still carries more than ``tolerance`` of a transient from
+    an unknown initial or final state; ``delay_s`` [s] is the estimate's
+    low-frequency lag (None where it has no closed form); ``how`` says what
+    sets each number.
+    """
+
+    start_samples: int
+    end_samples: int
+    delay_s: float | None
+    tolerance: float = EDGE_TOLERANCE
+    how: str = ""
+
+    def valid(self, n: int) -> slice:
+        """The samples of an n-sample record between the edges (possibly empty)."""
+        return slice(min(self.start_samples, n), max(min(self.start_samples, n),
+                                                     n - self.end_samples))
+
+    def to_dict(self) -> dict:
+        return {"start_samples": self.start_samples, "end_samples": self.end_samples,
+                "delay_s": self.delay_s, "tolerance": self.tolerance, "how": self.how}
+
+
+def decay_samples(rho: float, tolerance: float = EDGE_TOLERANCE) -> int:
+    """Samples k for rho^k to fall below ``tolerance`` (0 <= rho < 1): the
+    length of a transient of a recursion whose slowest mode has modulus rho."""
+    if not 0.0 <= rho < 1.0:
+        raise EstimationError(f"a decaying mode needs 0 <= rho < 1, got {rho!r}")
+    if rho == 0.0:
+        return 1
+    return int(math.ceil(math.log(tolerance) / math.log(rho)))
+
+
+def radius(poles) -> float:
+    """The largest modulus of ``poles`` (0 for none)."""
+    p = np.abs(np.asarray(poles, dtype=complex))
+    return float(p.max()) if p.size else 0.0
+
+
+def butterworth_delay(order: int, cutoff_hz: float) -> float:
+    """Low-frequency group delay [s] of an analogue Butterworth low-pass:
+    sum over its poles p_k of -Re(p_k) / |p_k|^2, that is
+    sum_k sin((2k - 1) pi / (2 n)) / omega_c (1 / omega_c for n = 1,
+    sqrt(2) / omega_c for n = 2)."""
+    wc = 2 * math.pi * cutoff_hz
+    return sum(math.sin((2 * k - 1) * math.pi / (2 * order)) for k in range(1, order + 1)) / wc
