@@ -9,16 +9,17 @@ paid for only when used.
 
 import importlib
 
-from .parameters import (Bridge, Cantilever, Damping, Material, ParameterError,
-                         Piezoresistor, Sensor)
+from .errors import ParameterError
+from .parameters import Bridge, Cantilever, Damping, Material, Piezoresistor, Sensor
 
 __version__ = "0.1.0"
 __all__ = ["Bridge", "Cantilever", "Damping", "Material", "ParameterError",
            "Piezoresistor", "Sensor", "__version__"]
 
-_SUBMODULES = frozenset({"beam", "calibration", "cli", "config", "control", "design",
-                         "estimation", "io", "kernels", "models", "plotting", "presets",
-                         "readout", "signals", "studies"})
+_SUBMODULES = frozenset({"beam", "calibration", "characterization", "cli", "cluster",
+                         "config", "control", "design", "errors", "estimation", "export", "io",
+                         "kernels", "limits", "models", "plotting", "presets", "progress",
+                         "readout", "results", "signals", "studies", "units", "validation"})
 
 
 def __getattr__(name: str):

@@ -2,7 +2,8 @@
 
 Every error the project raises on purpose derives from
 :class:`PiezocantileverError`, itself a :class:`ValueError`, so that code
-written against plain ``ValueError`` keeps working. The command line turns
+written against plain ``ValueError`` keeps working (a missing optional
+dependency is also an :class:`ImportError`). The command line turns
 exactly these into a one-line message and exit status 2; anything else
 that escapes is a bug and shows its traceback.
 
@@ -59,8 +60,11 @@ class ResourceError(PiezocantileverError):
     """A request beyond the memory, disk, time or numerical limits."""
 
 
-class MissingDependencyError(PiezocantileverError):
-    """An optional extra is needed and not installed (the message names it)."""
+class MissingDependencyError(PiezocantileverError, ImportError):
+    """An optional extra is needed and not installed (the message names it).
+
+    Also an :class:`ImportError`, so that ``except ImportError`` around an
+    optional feature catches it as it catches the missing import itself."""
 
 
 class EstimationError(ParameterError):

@@ -21,7 +21,6 @@ from .errors import ParameterError
 from .validation import fmt, number, positive
 
 __all__ = [
-    "ParameterError",
     "Material",
     "Cantilever",
     "Piezoresistor",

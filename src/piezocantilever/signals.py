@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .parameters import ParameterError
+from .errors import ParameterError
 
 __all__ = ["Signal", "parse_signal", "SIGNAL_KINDS"]
 

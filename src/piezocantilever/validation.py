@@ -14,12 +14,11 @@ from __future__ import annotations
 
 import math
 import numbers
-from typing import Any, Iterable
+from typing import Any
 
 from .errors import ParameterError
 
-__all__ = ["fmt", "number", "positive", "nonnegative", "in_range", "integer", "choice",
-           "boolean", "sample_time", "below_nyquist", "band"]
+__all__ = ["fmt", "number", "positive", "nonnegative", "integer", "below_nyquist", "band"]
 
 _PREFIXES = [(1e9, "G"), (1e6, "M"), (1e3, "k"), (1.0, ""), (1e-3, "m"), (1e-6, "u"),
              (1e-9, "n"), (1e-12, "p"), (1e-15, "f")]
@@ -75,19 +74,6 @@ def nonnegative(value: Any, *, where: str, unit: str = "", error=ParameterError)
     return v
 
 
-def in_range(value: Any, lo: float, hi: float, *, where: str, unit: str = "",
-             closed: tuple[bool, bool] = (True, True), error=ParameterError) -> float:
-    """A finite number in [lo, hi] (``closed`` says which ends are included)."""
-    v = number(value, where=where, unit=unit, error=error)
-    ok_lo = v >= lo if closed[0] else v > lo
-    ok_hi = v <= hi if closed[1] else v < hi
-    if not (ok_lo and ok_hi):
-        left, right = "[" if closed[0] else "(", "]" if closed[1] else ")"
-        raise error(f"{where} = {fmt(v, unit)} must lie in {left}{fmt(lo, unit)}, "
-                    f"{fmt(hi, unit)}{right}")
-    return v
-
-
 def integer(value: Any, *, where: str, lo: int | None = None, hi: int | None = None,
             error=ParameterError) -> int:
     """A whole number (not a bool), optionally within [lo, hi]."""
@@ -103,26 +89,6 @@ def integer(value: Any, *, where: str, lo: int | None = None, hi: int | None = N
     if hi is not None and v > hi:
         raise error(f"{where} = {v} must be <= {hi}")
     return v
-
-
-def choice(value: Any, options: Iterable[str], *, where: str, error=ParameterError) -> str:
-    """One of ``options``."""
-    opts = list(options)
-    if value not in opts:
-        raise error(f"{where} = {fmt(value)} must be one of {', '.join(map(str, opts))}")
-    return value
-
-
-def boolean(value: Any, *, where: str, error=ParameterError) -> bool:
-    """True or False (not 0/1)."""
-    if not isinstance(value, bool):
-        raise error(f"{where} = {fmt(value)} must be true or false")
-    return value
-
-
-def sample_time(dt: Any, *, where: str = "dt", error=ParameterError) -> float:
-    """A sample time [s]: positive and finite."""
-    return positive(dt, where=where, unit="s", error=error)
 
 
 def below_nyquist(freq: Any, dt: float, *, where: str, error=ParameterError) -> float:

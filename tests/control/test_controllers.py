@@ -9,7 +9,7 @@ import pytest
 from piezocantilever.control import (MRCPE, PI, ForceReference, ObserverGains, Stage,
                                      design_mrcpe, tune_pi)
 from piezocantilever.control.controllers import SlowDesignWarning, mrcpe_linear_loop
-from piezocantilever.parameters import ParameterError
+from piezocantilever.errors import ParameterError
 
 STAGE = Stage()
 

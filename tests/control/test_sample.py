@@ -7,7 +7,7 @@ import pytest
 
 from piezocantilever.control import (CallableSample, Hertz, KelvinVoigt, Spring, Surface,
                                      parse_sample)
-from piezocantilever.parameters import ParameterError
+from piezocantilever.errors import ParameterError
 from piezocantilever.signals import parse_signal
 
 ALPHA, BETA = 0.3, 1.5e4  # [m/N], [m/(N s)]: typical sub-step compliances

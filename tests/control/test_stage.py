@@ -9,7 +9,7 @@ import scipy.integrate
 
 from piezocantilever.control import BoucWen, PositionSensor, Stage
 from piezocantilever.control.stage import bouc_wen_jump
-from piezocantilever.parameters import ParameterError
+from piezocantilever.errors import ParameterError
 
 AG, B, G = 0.24e-7, 0.012, 0.008
 

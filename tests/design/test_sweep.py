@@ -14,9 +14,9 @@ from piezocantilever import presets
 from piezocantilever.beam.exact import exact_response, exact_transfer
 from piezocantilever.cli.main import main
 from piezocantilever.design.sweep import _scan, evaluate, rhp_zero_kappa, sweep
-from piezocantilever.errors import ResourceError
+from piezocantilever.errors import ParameterError, ResourceError
 from piezocantilever.models import dpm, exact_frequency_response
-from piezocantilever.parameters import SWEEP_FIELDS, ParameterError
+from piezocantilever.parameters import SWEEP_FIELDS
 
 BASE = presets.prc400()
 L = BASE.cantilever.length

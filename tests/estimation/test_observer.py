@@ -53,7 +53,7 @@ def test_streaming_equals_batch(cls, kw):
     (dict(k0=2e5, k1=5.0, k2=1e10, bound=10.0), r"k1 = 5.0 does not exceed .* 10.0"),
     (dict(k0=2e5, k1=10.0, k2=1e10, bound=10.0), r"k1 = 10.0 does not exceed"),
     (dict(k0=3e6, k1=1.0, k2=1e10), r"Euler step diverges"),
-    (dict(k0=-1.0, k1=1.0, k2=1e10), r"k0 = -1.0 must be"),
+    (dict(k0=-1.0, k1=1.0, k2=1e10), r"k0 = -1 must be positive"),
     (dict(k0=1e5, k1=float("nan"), k2=1e10), r"k1 = nan must be"),
 ])
 def test_vso_rejects_gains_that_cannot_converge(kw, match):

@@ -11,7 +11,7 @@ from piezocantilever.kernels import COND_LIMIT, Simulator, modal_form
 from piezocantilever.models import dpm, lpm
 from piezocantilever.models.simulate import run_discrete, simulate_linear
 from piezocantilever.models.statespace import LinearModel
-from piezocantilever.parameters import ParameterError
+from piezocantilever.errors import ParameterError
 
 DT = 1e-7
 

@@ -11,7 +11,7 @@ from piezocantilever import presets
 from piezocantilever.kernels import read_stream, signal_inputs, stream_simulation
 from piezocantilever.models import dpm
 from piezocantilever.models.simulate import run_discrete
-from piezocantilever.parameters import ParameterError
+from piezocantilever.errors import ParameterError
 from piezocantilever.signals import parse_signal
 
 DT = 1e-7

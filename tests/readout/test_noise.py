@@ -10,7 +10,7 @@ import pytest
 from piezocantilever import presets
 from piezocantilever.beam.modes import max_frequency_hz
 from piezocantilever.models.cantilever import modal_coefficients
-from piezocantilever.parameters import ParameterError
+from piezocantilever.errors import ParameterError
 from piezocantilever.readout.noise import (Amplifier, NoiseModel, ResistorGeometry,
                                            amplifier_psd, bias_power,
                                            bridge_johnson_density, hooge_psd,

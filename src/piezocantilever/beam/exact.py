@@ -30,7 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..parameters import ParameterError, Sensor
+from ..errors import ParameterError
+from ..parameters import Sensor
 from .modes import check_frequencies, check_positions
 
 __all__ = ["ExactResponse", "exact_response", "exact_transfer"]

@@ -31,7 +31,8 @@ from functools import lru_cache
 
 import numpy as np
 from ..limits import MAX_MODES, check_count
-from ..parameters import MAX_TIP_MASS_RATIO, ParameterError, Sensor, check_tip_mass_ratio
+from ..errors import ParameterError
+from ..parameters import MAX_TIP_MASS_RATIO, Sensor, check_tip_mass_ratio
 from ..results import Result
 
 __all__ = ["frequency_equation", "eigenvalues", "ModeSet", "mode_set", "MAX_TIP_MASS_RATIO",

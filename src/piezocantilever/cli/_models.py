@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..parameters import ParameterError
+from ..errors import ParameterError
 from .common import add_form_argument, add_modes_argument
 
 __all__ = ["add_model_arguments", "model_from_args", "model_label"]

@@ -80,7 +80,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..parameters import ParameterError
+from ..errors import ParameterError
+from ..validation import nonnegative, positive
 from .stage import Stage
 
 __all__ = ["ObserverGains", "MRCPE", "PI", "ForceReference", "tune_pi", "design_mrcpe",
@@ -88,13 +89,6 @@ __all__ = ["ObserverGains", "MRCPE", "PI", "ForceReference", "tune_pi", "design_
            "make_controller", "CONTROLLERS"]
 
 CONTROLLERS = ("mrcpe", "pi")
-
-
-def _positive(owner: str, name: str, value, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) \
-            or not math.isfinite(value) or value <= 0:
-        raise ParameterError(f"{owner}.{name} = {value!r} {unit} must be positive and finite")
-    return float(value)
 
 
 @dataclass(frozen=True)
@@ -113,10 +107,9 @@ class ObserverGains:
     k2: float  # [1/s^2]
 
     def __post_init__(self) -> None:
-        _positive("observer", "k0", self.k0, "1/s")
-        if not math.isfinite(self.k1) or self.k1 < 0:
-            raise ParameterError(f"observer.k1 = {self.k1!r} must be >= 0 and finite")
-        _positive("observer", "k2", self.k2, "1/s^2")
+        positive(self.k0, where="observer.k0", unit="1/s")
+        nonnegative(self.k1, where="observer.k1")
+        positive(self.k2, where="observer.k2", unit="1/s^2")
 
     def vso(self):
         """The gains as the compiled observer step takes them
@@ -127,7 +120,7 @@ class ObserverGains:
     @classmethod
     def from_bandwidth(cls, omega: float, switching: float) -> "ObserverGains":
         """Double pole at -omega [rad/s], switching gain k1 = ``switching``."""
-        _positive("observer", "bandwidth", omega, "rad/s")
+        positive(omega, where="observer.bandwidth", unit="rad/s")
         return cls(k0=2.0 * omega, k1=float(switching), k2=omega ** 2)
 
 
@@ -145,11 +138,11 @@ class MRCPE:
     name = "mrcpe"
 
     def __post_init__(self) -> None:
-        _positive("mrcpe", "slope", self.slope, "1/s")
-        _positive("mrcpe", "gain", self.gain, "m/s^2")
-        _positive("mrcpe", "boundary", self.boundary, "m/s")
+        positive(self.slope, where="mrcpe.slope", unit="1/s")
+        positive(self.gain, where="mrcpe.gain", unit="m/s^2")
+        positive(self.boundary, where="mrcpe.boundary", unit="m/s")
         if self.b_hat is not None:
-            _positive("mrcpe", "b_hat", self.b_hat, "m/s^2/V")
+            positive(self.b_hat, where="mrcpe.b_hat", unit="m/s^2/V")
 
     def record(self, stage: Stage, *, dt: float, integrator: float = 0.0):
         """The loop kernel's :class:`~piezocantilever.kernels.loop.Controller`
@@ -266,7 +259,7 @@ def design_mrcpe(stage: Stage, *, dt: float, reject_hz: float = 10.0,
     frequency) the search accepts spectral radius < 0.995 and warns
     (:class:`SlowDesignWarning`); ParameterError only if even that fails.
     """
-    _positive("mrcpe", "dt", dt, "s")
+    positive(dt, where="mrcpe.dt", unit="s")
     key = (stage.resonance_hz, stage.damping_ratio, stage.gain, float(dt), reject_hz,
            max_radius, max_noise_gain)  # what the linear design depends on
     if key in _MRCPE_CACHE:
@@ -324,9 +317,8 @@ class PI:
     name = "pi"
 
     def __post_init__(self) -> None:
-        if not math.isfinite(self.kp) or self.kp < 0:
-            raise ParameterError(f"pi.kp = {self.kp!r} V/m must be >= 0 and finite")
-        _positive("pi", "ki", self.ki, "V/(m s)")
+        nonnegative(self.kp, where="pi.kp", unit="V/m")
+        positive(self.ki, where="pi.ki", unit="V/(m s)")
 
     def record(self, stage: Stage, *, dt: float, integrator: float = 0.0):
         """The loop kernel's :class:`~piezocantilever.kernels.loop.Controller`
@@ -383,7 +375,7 @@ def tune_pi(stage: Stage, *, dt: float, gain_margin_db: float = 6.0,
     The loop is C(z) z^-1 G(z) with G the ZOH-sampled linear stage and
     C(z) = kp + ki dt z / (z - 1) (the integrator of :class:`PI`).
     """
-    _positive("pi", "dt", dt, "s")
+    positive(dt, where="pi.dt", unit="s")
     key = (stage.resonance_hz, stage.damping_ratio, stage.gain, float(dt), gain_margin_db,
            phase_margin_deg)
     if key in _PI_CACHE:
@@ -429,11 +421,9 @@ class ForceReference:
     tracking_tolerance: float = 50e-9  # freeze z_I while |a_meas - a_d| exceeds it [m]
 
     def __post_init__(self) -> None:
-        _positive("reference", "assumed_stiffness", self.assumed_stiffness, "N/m")
-        if not math.isfinite(self.integral_rate) or self.integral_rate < 0:
-            raise ParameterError(
-                f"reference.integral_rate = {self.integral_rate!r} rad/s must be >= 0")
-        _positive("reference", "tracking_tolerance", self.tracking_tolerance, "m")
+        positive(self.assumed_stiffness, where="reference.assumed_stiffness", unit="N/m")
+        nonnegative(self.integral_rate, where="reference.integral_rate", unit="rad/s")
+        positive(self.tracking_tolerance, where="reference.tracking_tolerance", unit="m")
 
 
 def make_controller(name: str, stage: Stage, *, dt: float):

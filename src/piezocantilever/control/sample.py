@@ -23,8 +23,9 @@ from typing import Callable
 import numpy as np
 import scipy.optimize
 
-from ..parameters import ParameterError
+from ..errors import ParameterError
 from ..signals import Signal, parse_signal
+from ..validation import positive
 
 __all__ = ["Sample", "Spring", "KelvinVoigt", "Hertz", "CallableSample", "Surface",
            "parse_sample", "SAMPLE_KINDS"]
@@ -33,13 +34,6 @@ SAMPLE_KINDS = ("spring", "kelvin-voigt", "hertz")
 
 # integer codes of the compiled loop
 SPRING, KELVIN_VOIGT, HERTZ, CALLABLE = 0, 1, 2, 3
-
-
-def _positive(name: str, value, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) \
-            or not math.isfinite(value) or value <= 0:
-        raise ParameterError(f"sample {name} = {value!r} {unit} must be positive and finite")
-    return float(value)
 
 
 class Sample:
@@ -92,7 +86,7 @@ class Spring(Sample):
     name = "spring"
 
     def __post_init__(self) -> None:
-        _positive("stiffness", self.stiffness, "N/m")
+        positive(self.stiffness, where="sample stiffness", unit="N/m")
 
     def force(self, indentation, rate=0.0):
         return self.stiffness * np.maximum(np.asarray(indentation, float), 0.0)
@@ -128,8 +122,8 @@ class KelvinVoigt(Sample):
     name = "kelvin-voigt"
 
     def __post_init__(self) -> None:
-        _positive("stiffness", self.stiffness, "N/m")
-        _positive("damping", self.damping, "N s/m")
+        positive(self.stiffness, where="sample stiffness", unit="N/m")
+        positive(self.damping, where="sample damping", unit="N s/m")
 
     def force(self, indentation, rate=0.0):
         d = np.asarray(indentation, float)
@@ -169,8 +163,8 @@ class Hertz(Sample):
     name = "hertz"
 
     def __post_init__(self) -> None:
-        _positive("modulus", self.modulus, "Pa")
-        _positive("radius", self.radius, "m")
+        positive(self.modulus, where="sample modulus", unit="Pa")
+        positive(self.radius, where="sample radius", unit="m")
 
     @property
     def coefficient(self) -> float:
@@ -217,7 +211,7 @@ class CallableSample(Sample):
     def __post_init__(self) -> None:
         if not callable(self.function):
             raise ParameterError(f"sample function {self.function!r} is not callable")
-        _positive("stiffness", self.stiffness, "N/m")
+        positive(self.stiffness, where="sample stiffness", unit="N/m")
 
     def force(self, indentation, rate=0.0):
         f = float(self.function(float(indentation), float(rate)))

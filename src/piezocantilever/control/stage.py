@@ -28,21 +28,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..kernels.loop import bouc_wen_jump
-from ..parameters import ParameterError
+from ..errors import ParameterError
+from ..validation import nonnegative, positive
 
 __all__ = ["BoucWen", "PositionSensor", "Stage", "p753_like", "bouc_wen_jump"]
-
-
-def _positive(owner: str, name: str, value: float, unit: str) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) \
-            or not math.isfinite(value) or value <= 0:
-        raise ParameterError(f"{owner}.{name} = {value!r} {unit} must be positive and finite")
-
-
-def _nonnegative(owner: str, name: str, value: float, unit: str) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) \
-            or not math.isfinite(value) or value < 0:
-        raise ParameterError(f"{owner}.{name} = {value!r} {unit} must be >= 0 and finite")
 
 
 @dataclass(frozen=True)
@@ -63,8 +52,8 @@ class BoucWen:
     gamma: float = 0.008  # [1/V]
 
     def __post_init__(self) -> None:
-        _positive("hysteresis", "alpha", self.alpha, "")
-        _positive("hysteresis", "beta", self.beta, "1/V")
+        positive(self.alpha, where="hysteresis.alpha")
+        positive(self.beta, where="hysteresis.beta", unit="1/V")
         if not math.isfinite(self.gamma) or abs(self.gamma) >= self.beta:
             raise ParameterError(
                 f"hysteresis.gamma = {self.gamma!r} 1/V must satisfy |gamma| < beta = "
@@ -79,8 +68,8 @@ class PositionSensor:
     resolution: float = 12e-6 / 2 ** 18  # quantization step (18 bit over 12 um) [m]
 
     def __post_init__(self) -> None:
-        _nonnegative("position_sensor", "noise_rms", self.noise_rms, "m")
-        _nonnegative("position_sensor", "resolution", self.resolution, "m")
+        nonnegative(self.noise_rms, where="position_sensor.noise_rms", unit="m")
+        nonnegative(self.resolution, where="position_sensor.resolution", unit="m")
 
 
 @dataclass(frozen=True)
@@ -100,9 +89,9 @@ class Stage:
     sensor: PositionSensor = field(default_factory=PositionSensor)
 
     def __post_init__(self) -> None:
-        _positive("stage", "resonance_hz", self.resonance_hz, "Hz")
-        _positive("stage", "damping_ratio", self.damping_ratio, "")
-        _positive("stage", "gain", self.gain, "m/V")
+        positive(self.resonance_hz, where="stage.resonance_hz", unit="Hz")
+        positive(self.damping_ratio, where="stage.damping_ratio")
+        positive(self.gain, where="stage.gain", unit="m/V")
         for name, unit in (("travel", "m"), ("voltage_limits", "V")):
             lo, hi = getattr(self, name)
             if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):

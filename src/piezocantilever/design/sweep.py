@@ -67,7 +67,8 @@ import numpy as np
 from ..beam.modes import eigenvalues
 from ..limits import check_memory
 from ..progress import progress
-from ..parameters import SWEEP_FIELDS, ParameterError, Sensor, SensorArrays
+from ..errors import ParameterError
+from ..parameters import SWEEP_FIELDS, Sensor, SensorArrays
 from ..readout.piezoresistor import static_sensitivity
 from ..results import Result
 from ..units import parse_quantity

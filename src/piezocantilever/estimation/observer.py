@@ -46,25 +46,18 @@ import math
 import numpy as np
 
 from ..kernels import observers
+from ..validation import nonnegative, positive
 from .base import EstimationError, check_dt
 
 __all__ = ["VariableStructureObserver", "LevantDifferentiator", "vso_gains"]
 
 
-def _positive(name: str, value, *, allow_zero: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
-            or not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
-        rule = ">= 0" if allow_zero else "> 0"
-        raise EstimationError(f"{name} = {value!r} must be a finite number {rule}")
-    return float(value)
-
-
 def vso_gains(*, bandwidth_hz: float, bound: float, margin: float = 1.5) -> dict:
     """Gains for a VSO: a critically damped linear part at ``bandwidth_hz``
     (k0 = 2 w, k2 = w^2) and k1 = margin x bound [units of q/s^2]."""
-    w = 2 * math.pi * _positive("bandwidth_hz", bandwidth_hz)
-    return {"k0": 2 * w, "k1": margin * _positive("bound", bound, allow_zero=True),
-            "k2": w ** 2}
+    w = 2 * math.pi * positive(bandwidth_hz, where="bandwidth_hz", error=EstimationError)
+    k1 = margin * nonnegative(bound, where="bound", error=EstimationError)
+    return {"k0": 2 * w, "k1": k1, "k2": w ** 2}
 
 
 class _Differentiator:
@@ -133,11 +126,11 @@ class VariableStructureObserver(_Differentiator):
     def __init__(self, *, dt: float, k0: float, k1: float, k2: float,
                  bound: float | None = None) -> None:
         self.dt = check_dt(dt)
-        self.k0 = _positive("k0", k0)
-        self.k1 = _positive("k1", k1, allow_zero=True)
-        self.k2 = _positive("k2", k2)
+        self.k0 = positive(k0, where="k0", error=EstimationError)
+        self.k1 = nonnegative(k1, where="k1", error=EstimationError)
+        self.k2 = positive(k2, where="k2", error=EstimationError)
         if bound is not None:
-            b = _positive("bound", bound, allow_zero=True)
+            b = nonnegative(bound, where="bound", error=EstimationError)
             if not self.k1 > b:
                 raise EstimationError(
                     f"observer gain k1 = {self.k1!r} does not exceed the bound on |q''| = {b!r}:"
@@ -172,9 +165,9 @@ class LevantDifferentiator(_Differentiator):
 
     def __init__(self, *, dt: float, lipschitz: float, bound: float | None = None) -> None:
         self.dt = check_dt(dt)
-        self.lipschitz = _positive("lipschitz", lipschitz)
+        self.lipschitz = positive(lipschitz, where="lipschitz", error=EstimationError)
         if bound is not None:
-            b = _positive("bound", bound, allow_zero=True)
+            b = nonnegative(bound, where="bound", error=EstimationError)
             if not self.lipschitz > b:
                 raise EstimationError(f"Levant gain Lq = {self.lipschitz!r} does not exceed the "
                                       f"bound on |q''| = {b!r}: the differentiator cannot "

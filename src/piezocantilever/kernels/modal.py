@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from ..parameters import ParameterError
+from ..errors import ParameterError
 
 __all__ = ["ModalForm", "modal_form", "Simulator", "COND_LIMIT", "balanced_eigenvectors"]
 

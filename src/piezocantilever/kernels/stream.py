@@ -34,7 +34,7 @@ from typing import Callable
 import numpy as np
 
 from ..io import atomic_write, write_json
-from ..parameters import ParameterError
+from ..errors import ParameterError
 from ..results import Result
 
 __all__ = ["StreamResult", "StreamData", "stream_simulation", "signal_inputs", "read_stream"]

@@ -30,7 +30,8 @@ from ..beam.modes import (ModeSet, check_frequencies, check_positions, max_frequ
 from ..beam.static import (slope_difference_per_base_acceleration,
                            slope_difference_per_force, tip_deflection_per_base_acceleration,
                            tip_load_shape, uniform_load_deflection)
-from ..parameters import ParameterError, Sensor
+from ..errors import ParameterError
+from ..parameters import Sensor
 from ..readout.piezoresistor import voltage_per_slope
 from ..results import Result
 from .statespace import LinearModel

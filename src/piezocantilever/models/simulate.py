@@ -17,7 +17,7 @@ from functools import cached_property
 
 import numpy as np
 
-from ..parameters import ParameterError
+from ..errors import ParameterError
 from ..results import Result
 from .statespace import DiscreteModel, LinearModel
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from ..parameters import ParameterError
+from ..errors import ParameterError
 
 __all__ = ["LinearModel", "DiscreteModel", "HOLDS", "hold_integrals", "zoh"]
 

@@ -78,7 +78,8 @@ import numpy as np
 from ..beam.modes import check_frequencies, mode_set
 from ..io.naming import key
 from ..models.cantilever import ModalCoefficients, lumped_sensitivity, modal_coefficients
-from ..parameters import ParameterError, Sensor
+from ..errors import ParameterError
+from ..parameters import Sensor
 from ..results import Result
 from ..validation import band as validated_band
 from .piezoresistor import static_sensitivity
