@@ -129,10 +129,12 @@ def test_a_missing_section_would_be_reported():
 
 # -- the document -----------------------------------------------------------------
 
-def test_theory_headings_are_numbered_one_to_fifteen():
+def test_theory_headings_are_numbered_in_order():
+    # sections 1-15 (15 the errata), then the later sections in increasing order
     text = _theory_text()
     numbers = [int(n) for n in HEADING.findall(text)]
-    assert numbers == list(range(1, 16)), f"'## N. Title' headings in order: {numbers}"
+    assert numbers[:15] == list(range(1, 16)), f"'## N. Title' headings in order: {numbers}"
+    assert all(a < b for a, b in zip(numbers, numbers[1:])), numbers
     # every level-2 heading is a numbered section, every subsection sits in its section
     level2 = re.findall(r"^## (.*)$", text, re.MULTILINE)
     assert all(re.match(r"\d+\. \S", h) for h in level2), level2
