@@ -6,22 +6,26 @@ plant (stage and cantilever sampled over a sub-step) is
 
 Modules: :mod:`.stage`, :mod:`.sample`, :mod:`.controllers` (the blocks),
 :mod:`.trajectory` (desired forces), :mod:`.config` (acquisition, faults),
-:mod:`.loop` (:func:`simulate_loop`) and :mod:`.result` (:class:`LoopResult`).
+:mod:`.loop` (:func:`simulate_loop`), :mod:`.result` (:class:`LoopResult`) and
+:mod:`.tracking` (how well a run tracked its demand, docs/theory.md section 21).
 """
 
 from ..errors import LoopError
 from .config import Acquisition, Faults
 from .controllers import (CONTROLLERS, MRCPE, PI, ForceReference, ObserverGains,
                           design_mrcpe, make_controller, tune_pi)
-from .loop import simulate_loop
+from .loop import LoopProblem, LoopRun, report_loop, simulate_loop, solve_loop
 from .result import LoopResult
 from .sample import (CallableSample, Hertz, KelvinVoigt, Sample, Spring, Surface,
                      parse_sample)
 from .stage import BoucWen, PositionSensor, Stage, p753_like
+from .tracking import ContactLoss, Tracking, assess_tracking
 from .trajectory import TabulatedTrajectory, load_trajectory, read_trajectory
 
 __all__ = ["CONTROLLERS", "MRCPE", "PI", "ForceReference", "ObserverGains", "design_mrcpe",
            "make_controller", "tune_pi", "Acquisition", "Faults", "LoopError", "LoopResult",
            "TabulatedTrajectory", "load_trajectory", "read_trajectory", "simulate_loop",
+           "LoopProblem", "LoopRun", "solve_loop", "report_loop", "ContactLoss", "Tracking",
+           "assess_tracking",
            "CallableSample", "Hertz", "KelvinVoigt", "Sample", "Spring", "Surface",
            "parse_sample", "BoucWen", "PositionSensor", "Stage", "p753_like"]
