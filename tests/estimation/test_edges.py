@@ -64,6 +64,24 @@ def test_offline_final_force_leaves_out_the_end_transient(sensor):
     assert np.max(np.abs(r.force[k] / F0 - 1)) < EDGE_TOLERANCE
 
 
+@pytest.mark.parametrize("method, options", [
+    ("kalman", {}), ("kalman", {"force_model": "integrated-random-walk"}), ("inverse", {}),
+    ("observer", {})])
+def test_stated_delay_is_the_lag_behind_a_force_ramp(sensor, method, options):
+    # time domain: a 100 nN/ms ramp through the estimator's own model (DPM-4, ZOH); the
+    # estimate settles to F(t - tau), against the frequency-domain group delay stated
+    n = 20000
+    rate = 1e-4
+    dm = sensor_plant(sensor, n_modes=4, base_input="position", dt=DT).discrete
+    F = rate * np.arange(n) * DT
+    _, y, _ = scipy.signal.dlsim((dm.Ad, dm.Bd, dm.C[[0]], dm.D[[0]], DT),
+                                 np.column_stack([F, np.zeros(n)]))
+    est = make_estimator(method, sensor, dt=DT, warn_nyquist=False, **options)
+    r = est.estimate(np.arange(n) * DT, y[:, 0])
+    lag = float(np.mean(F[-2000:] - r.force[-2000:])) / rate
+    assert lag == pytest.approx(est.edges().delay_s, abs=2e-3 * DT + 1e-4 * abs(lag))
+
+
 @pytest.mark.parametrize("method", METHODS)
 def test_every_estimator_states_its_edges(sensor, method):
     est = make_estimator(method, sensor, dt=DT, warn_nyquist=False)

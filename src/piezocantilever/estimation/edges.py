@@ -14,8 +14,9 @@ force, the mean) is taken only from the samples between the edges.
 
 The delay is the low-frequency group delay of the estimate behind the force
 sample it models (the force held over [t_k, t_{k+1}) for a ZOH model, the
-force at t_k for a FOH one, docs/theory.md section 6.10): that of the band
-limit, in closed form where it has one (:func:`butterworth_delay`).
+force at t_k for a FOH one, docs/theory.md section 6.10): of the estimator
+in series with its own sampled model (:func:`low_frequency_delay`), or of
+its band limit in closed form (:func:`butterworth_delay`).
 """
 
 from __future__ import annotations
@@ -27,7 +28,8 @@ import numpy as np
 
 from ..errors import EstimationError
 
-__all__ = ["EDGE_TOLERANCE", "Edges", "decay_samples", "butterworth_delay", "radius"]
+__all__ = ["EDGE_TOLERANCE", "Edges", "decay_samples", "butterworth_delay", "radius",
+           "low_frequency_delay"]
 
 EDGE_TOLERANCE = 1e-3  # a transient from an unknown state must fall below this fraction
 
@@ -82,3 +84,27 @@ def butterworth_delay(order: int, cutoff_hz: float) -> float:
     sqrt(2) / omega_c for n = 2)."""
     wc = 2 * math.pi * cutoff_hz
     return sum(math.sin((2 * k - 1) * math.pi / (2 * order)) for k in range(1, order + 1)) / wc
+
+
+def _response(A, B, C, D, z: complex, i: int, j: int) -> complex:
+    """H_ij(z) = C (z I - A)^-1 B + D of one output i and input j."""
+    n = A.shape[0]
+    x = np.linalg.solve(z * np.eye(n) - A, B[:, j].astype(complex))
+    return complex(C[i] @ x + D[i, j])
+
+
+def low_frequency_delay(filt, model, *, filt_input: int = 0, fraction: float = 1e-4) -> float:
+    """Low-frequency group delay [s] of an estimate through its own model:
+    the force in, the model's voltage (output 0 of ``model``, input 0 the
+    force) into the filter's input ``filt_input``, its output 0 the estimate.
+
+    ``-arg T / omega`` of T = H(z) G(z) at z = exp(j omega dt), omega at
+    ``fraction`` of the sampling rate (the phase is -omega tau + O(omega^3)).
+    Both are DiscreteModels with the same ``dt``.
+    """
+    dt = float(filt.dt)
+    w = 2 * math.pi * fraction / dt
+    z = complex(math.cos(w * dt), math.sin(w * dt))
+    T = (_response(filt.Ad, filt.Bd, filt.C, filt.D, z, 0, filt_input)
+         * _response(model.Ad, model.Bd, model.C, model.D, z, 0, 0))
+    return float(-np.angle(T) / w)

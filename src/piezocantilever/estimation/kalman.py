@@ -47,7 +47,7 @@ from ..models.statespace import DiscreteModel
 from ..parameters import Sensor
 from ..readout.noise import bridge_johnson_density
 from ..models.plant import sensor_plant
-from .edges import butterworth_delay
+from .edges import low_frequency_delay
 from .base import (EstimationError, LinearFilterEstimator, _chunk, band_limit,
                    check_design, nyquist_warning)
 
@@ -342,9 +342,7 @@ def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, force_model, proce
             "voltage_noise_density": en, "base_noise_std": sb, "force_std": fstd,
             "noise_only_std": noise_std,
             "static_sensitivity": S,
-            # the Kalman-Bucy filter of a random walk is first order at omega_c; the
-            # integrated random walk (a Butterworth pair) follows a ramp without lag
-            "delay_s": 0.0 if irw else butterworth_delay(1, bandwidth_hz)}
+            "delay_s": low_frequency_delay(filt, plant.discrete)}
     cov = {"F": F, "Q": Q, "H": H, "R": R[0, 0], "K": K, "P_prior": P, "i_force": nx}
     return {"filt": filt, "pred": pred, "names": names, "notes": notes, "info": info,
             "cov": cov}

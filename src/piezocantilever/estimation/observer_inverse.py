@@ -47,7 +47,7 @@ from ..models.statespace import DiscreteModel
 from ..parameters import Sensor
 from ..kernels import filters, observers
 from ..models.plant import sensor_plant
-from .edges import Edges, butterworth_delay, decay_samples, radius
+from .edges import Edges, decay_samples, low_frequency_delay, radius
 from .base import (OBSERVER_BAND_FRACTION, EstimationError, ForceEstimator, _chunk,
                    all_finite, band_limit, check_design, nyquist_warning)
 from .inverse import (butterworth, check_lowpass_order, inverse_partial_fractions,
@@ -288,7 +288,7 @@ def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, lowpass_order, obs
             "voltage_bound": bound, "chattering_force": chatter, "base_observers": gb,
             "complementary_hz": complementary_hz,
             "bandwidth_hz": bandwidth_hz, "lowpass_order": lowpass_order,
-            # the complementary filter passes V_o itself at low frequency: the band
-            # limit of the inverse sets the lag
-            "delay_s": butterworth_delay(lowpass_order, bandwidth_hz)}
+            # the complementary filter passes V_o itself at low frequency: the inverse
+            # through the model sets the lag
+            "delay_s": low_frequency_delay(filt, plant.discrete)}
     return {"par": par, "filt": filt, "notes": notes, "info": info}
