@@ -46,6 +46,12 @@ class LoopResult(Result):
         JSON-ready description: controller, estimator, sample, stage, rates,
         ``loop_seconds`` and ``loop_cpu_seconds``, the wall and CPU (thread)
         time of the loop itself.
+
+    Notes
+    -----
+    How well the run tracked its demand, over which window and with which
+    warnings, is :meth:`tracking` (docs/theory.md section 21); a run with no
+    :attr:`warnings` met the documented limits.
     """
 
     t: np.ndarray
