@@ -108,6 +108,7 @@ def _claims(ctx):
     from piezocantilever.cli.info import ZERO_MODES
     from piezocantilever.limits import MAX_MODES
     from piezocantilever.studies import estimation
+    from piezocantilever.control import tracking
     import tomllib
     py = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["requires-python"]
     slopes = s["fig6"]["slopes_v_per_n"]
@@ -165,6 +166,9 @@ def _claims(ctx):
         (r"zeros at \+(\d+\.\d\d) and \+(\d+\.\d\d) omega_1",
          [f"{rhp[0]:.2f}", f"{rhp[1]:.2f}"]),
         (r"zeros of DPM-(\d+) in", [str(ZERO_MODES)]),
+        (r"after a (\d+) ms settling window", [f"{tracking.SETTLE_WINDOW_S * 1e3:.0f}"]),
+        (r"beyond (\d+) % RMS or (\d+) % peak error",
+         [f"{100 * tracking.MAX_RMS_RELATIVE:.0f}", f"{100 * tracking.MAX_PEAK_RELATIVE:.0f}"]),
     ]
 
 
