@@ -542,8 +542,10 @@ class EstimationResult(Result):
         return {"time": "s", "force": "N", "force_std": "N"}
 
     def to_dict(self) -> dict:
-        """The method, its notes and metadata, and the estimate's range [N]."""
-        f = self.force[np.isfinite(self.force)]
+        """The method, its notes and metadata, the estimate's range [N] and
+        :meth:`summary`, all over the samples between the edges."""
+        f = self.force[self.valid()]
+        f = f[np.isfinite(f)]
         return {"method": self.method, "n_samples": int(self.t.shape[0]),
                 "force_min_n": float(f.min()) if f.size else None,
                 "force_max_n": float(f.max()) if f.size else None,
