@@ -17,7 +17,7 @@ from typing import Callable
 import numpy as np
 
 from ..kernels.modal import Simulator, as_inputs
-from ..parameters import ParameterError
+from ..errors import ParameterError
 from ..results import Result
 from .statespace import DiscreteModel, LinearModel
 
