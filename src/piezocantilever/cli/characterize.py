@@ -112,6 +112,10 @@ def register(sub) -> None:
     p.add_argument("--duration", type=quantity("s", what="--duration"), default=0.1,
                    help="simulated probing: length of the run [s] (default 0.1)")
     p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--report", default=None, metavar="HTML",
+                   help="with --data: also write the force-map report, one self-contained "
+                        "HTML file (map, histogram, table of curves, each curve's fit; needs "
+                        "piezocantilever[report])")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=run)
 
@@ -161,8 +165,21 @@ def _print_identification(ident) -> None:
         print(f"  flag: {fl}")
 
 
+def _report_target(args, outs):
+    """The declared --report file, refused up front without --data or the extra."""
+    if args.report is None:
+        return None
+    from ..characterization import IdentificationError
+    from ..plotting.report_figures import require_report
+    if args.data is None:
+        raise IdentificationError("--report needs --data: the report shows recorded curves")
+    require_report()
+    return outs.file(args.report, flag="--report", suffixes=(".html", ".htm"))
+
+
 def run(args) -> int:
     if args.data is None:
+        _report_target(args, None)
         return _simulated(args)
     from ..characterization import find_sources, refuse_out_inside
     from ..io import Outputs
@@ -172,6 +189,7 @@ def run(args) -> int:
     refuse_out_inside(sources, args.out)
     outs = Outputs(inputs=sources.files)
     folder = outs.folder(args.out, flag="--out")
+    report = _report_target(args, outs)
     prep = dict(units=args.units, columns=args.columns, force_estimate=args.force_estimate,
                 base_sign="auto" if args.base_sign == "auto" else int(args.base_sign),
                 force_sign=int(args.force_sign), spring_constant=args.spring_constant)
@@ -180,11 +198,12 @@ def run(args) -> int:
         from ..characterization import read_curves
         raws = read_curves(sources.files[0], units=args.units, columns=args.columns)
         if len(raws) == 1:
-            return _one_curve(args, raws[0], sensor, opts, prep, outs, folder, config)
-    return _batch(args, sensor, opts, prep, outs, folder, config)
+            return _one_curve(args, raws[0], sensor, opts, prep, outs, folder, config,
+                              report=report)
+    return _batch(args, sensor, opts, prep, outs, folder, config, report=report)
 
 
-def _one_curve(args, raw, sensor, opts, prep, outs, folder, config) -> int:
+def _one_curve(args, raw, sensor, opts, prep, outs, folder, config, *, report=None) -> int:
     from ..characterization import identify_curve, prepare_curve
     from ..io import document, dumps
     from ..plotting.characterization import plot_identification
@@ -197,6 +216,9 @@ def _one_curve(args, raw, sensor, opts, prep, outs, folder, config) -> int:
         tx.write_csv(folder / "fit.csv", ident.columns(), ident.column_units())
         tx.write_json(folder / "identification.json", doc)
         save_plot(tx, folder / "force_indentation.png", plot_identification(ident))
+        if report is not None:
+            from ..characterization import BatchResult
+            _write_report(tx, report, BatchResult(curves=[ident], options=opts), config)
     if args.json:
         sys.stdout.write(dumps(doc) + "\n")
     else:
@@ -208,7 +230,7 @@ def _one_curve(args, raw, sensor, opts, prep, outs, folder, config) -> int:
 JOURNAL = "curves.partial.csv"  # the results file of a run in progress
 
 
-def _batch(args, sensor, opts, prep, outs, folder, config) -> int:
+def _batch(args, sensor, opts, prep, outs, folder, config, *, report=None) -> int:
     """A folder run: rows streamed to OUT/curves.partial.csv as files finish,
     then curves.csv, summary.json and the figures written together from it
     (docs/howto/characterize.md, "Large batches")."""
@@ -231,19 +253,20 @@ def _batch(args, sensor, opts, prep, outs, folder, config) -> int:
         try:
             res = identify_many(args.data, sensor, opts, show_progress=not args.json,
                                 workers=args.workers, scheduler=args.scheduler,
-                                results=journal, resume=args.resume, **prep)
+                                results=journal, resume=args.resume,
+                                keep_curves=True if report else None, **prep)
         except (KeyboardInterrupt, Terminated):
             print(f"interrupted; the curves done are kept in {journal}: run the same command "
                   "with --resume to do the rest", file=sys.stderr)
             return 130
-    names = _write_batch(res, outs, folder, config)
+    names = _write_batch(res, outs, folder, config, report=report)
     if not args.summarize_only:
         journal.unlink(missing_ok=True)  # its rows are now curves.csv
     _report_batch(args, res, config, folder, names)
     return 0
 
 
-def _write_batch(res, outs, folder, config) -> list[str]:
+def _write_batch(res, outs, folder, config, *, report=None) -> list[str]:
     from ..io import document
     from ..plotting.characterization import plot_batch_histogram, plot_batch_map
     doc = document(res.to_dict(), config=config)
@@ -255,6 +278,8 @@ def _write_batch(res, outs, folder, config) -> list[str]:
         if res.has_map():
             save_plot(tx, folder / "modulus_map.png", plot_batch_map(res))
             names.append("modulus_map.png")
+        if report is not None:
+            _write_report(tx, report, res, config)
     return names
 
 
@@ -274,6 +299,11 @@ def _report_batch(args, res, config, folder, names) -> None:
 def _print_wrote(folder, names) -> None:
     for n in names:
         print(f"wrote {Path(folder) / n}")
+
+
+def _write_report(tx, target, batch, config) -> None:
+    from ..plotting.report import report_html
+    tx.write_text(target, report_html(batch, settings=config))
 
 
 def _protocol(args):
