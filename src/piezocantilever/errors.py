@@ -13,7 +13,10 @@ the beam length L = 400 um"``.
 
 from __future__ import annotations
 
+from typing import Any
+
 __all__ = [
+    "shown",
     "PiezocantileverError",
     "ParameterError",
     "ConfigError",
@@ -29,6 +32,17 @@ __all__ = [
     "DesignError",
     "ExportError",
 ]
+
+
+def shown(value: Any, limit: int = 60) -> str:
+    """``value`` as a message quotes it: the repr of the plain Python value,
+    never a numpy repr (``np.float64(0.05)`` reads ``0.05``, ``np.str_('x')``
+    reads ``'x'``), cut to ``limit`` characters."""
+    item = getattr(value, "item", None)
+    if callable(item) and getattr(value, "shape", None) == ():
+        value = item()  # a numpy scalar or 0-d array: its Python value
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + "..."
 
 
 class PiezocantileverError(ValueError):

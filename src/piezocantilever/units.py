@@ -34,7 +34,7 @@ from decimal import Decimal
 from functools import lru_cache
 from typing import Any
 
-from .errors import UnitError
+from .errors import UnitError, shown
 
 __all__ = ["parse_quantity", "parse_unit", "unit_factor", "registry", "MAX_LENGTH",
            "MAX_TOKENS", "MAX_DEPTH", "MAX_EXPONENT"]
@@ -61,7 +61,7 @@ def registry():
 
 
 def _shown(value: Any) -> str:
-    text = value if isinstance(value, str) else repr(value)
+    text = str(value) if isinstance(value, str) else shown(value, limit=10 ** 6)
     if len(text) > _SHOWN:
         text = text[:_SHOWN] + f"... ({len(text)} characters)"
     return repr(text) if isinstance(value, str) else text

@@ -16,7 +16,7 @@ import math
 import numbers
 from typing import Any, Iterable
 
-from .errors import ParameterError
+from .errors import ParameterError, shown
 
 __all__ = ["fmt", "number", "positive", "nonnegative", "in_range", "integer", "choice",
            "boolean", "sample_time", "below_nyquist", "band"]
@@ -30,8 +30,7 @@ _PLAIN = {"", "-", "kg", "kg/m^3", "1/Pa", "1/m^3", "rad/s", "N/m", "V/N", "m/s^
 def fmt(value: Any, unit: str = "") -> str:
     """``value`` for a message: ``fmt(3.5e-6, "m") == "3.5 um"``; no numpy reprs."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        text = repr(value)
-        return text if len(text) <= 60 else text[:60] + "..."
+        return shown(value)
     v = float(value)
     # no prefix beyond G and f: 1e+300 ohm reads so, not as 1e+291 Gohm
     if v == 0 or not math.isfinite(v) or unit in _PLAIN or not 1e-15 <= abs(v) < 1e12:

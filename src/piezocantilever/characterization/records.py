@@ -50,7 +50,7 @@ from pathlib import Path
 import numpy as np
 import scipy.ndimage
 
-from ..errors import InputError
+from ..errors import InputError, shown
 from ..io import Column, Schema, check_uniform_time, read_groups, read_table
 from .baseline import noise_level
 from .errors import IdentificationError
@@ -261,7 +261,7 @@ def _segment_labels(raw: RawCurve) -> np.ndarray | None:
         w = words.get(str(s).strip().lower())
         if w is None:
             raise IdentificationError(
-                f"{raw.source}: column 'segment', data row {i + 1}: {s!r} is not approach, "
+                f"{raw.source}: column 'segment', data row {i + 1}: {shown(s)} is not approach, "
                 f"dwell or retract (or 0 / 1 for approach / retract)")
         out[i] = w
     return out
@@ -364,7 +364,7 @@ def prepare_curve(raw: RawCurve, sensor=None, *, force_estimate: str = "auto",
         k [N/m] overriding the sensor's and the file's (force route).
     """
     if force_sign not in (1, -1):
-        raise IdentificationError(f"force_sign = {force_sign!r} must be +1 or -1")
+        raise IdentificationError(f"force_sign = {shown(force_sign)} must be +1 or -1")
     cols = raw.columns
     loop_record = "voltage_measured" in cols and "base_measured" in cols
     vname = "voltage_measured" if loop_record else "voltage"
@@ -398,7 +398,7 @@ def prepare_curve(raw: RawCurve, sensor=None, *, force_estimate: str = "auto",
         if t is not None and np.any(np.diff(t) <= 0):
             k = int(np.argmax(np.diff(t) <= 0))
             raise IdentificationError(f"{raw.source}: column 'time' does not increase at data "
-                                      f"row {k + 2} ({t[k + 1]!r} s after {t[k]!r} s)")
+                                      f"row {k + 2} ({shown(t[k + 1])} s after {shown(t[k])} s)")
         sign, note = orient(f, a0, source=raw.source, t=t, base_sign=base_sign)
         if note:
             notes.append(note)
@@ -455,7 +455,7 @@ def prepare_curve(raw: RawCurve, sensor=None, *, force_estimate: str = "auto",
                          f"{nyquist:.4g} Hz; the first mode's correction reaches {corr:.3g} N "
                          f"against a force noise of {sig:.3g} N (quasi-static when below)")
     elif choice not in ("quasi-static", "dynamic"):
-        raise IdentificationError(f"force_estimate = {force_estimate!r} must be auto, "
+        raise IdentificationError(f"force_estimate = {shown(force_estimate)} must be auto, "
                                   f"quasi-static or dynamic")
     k_c = sensor.stiffness
     if choice == "quasi-static":

@@ -46,6 +46,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from .. import errors
 from ..errors import InputError, UnitError
 from .naming import key, unit_suffix
 
@@ -550,7 +551,7 @@ def check_uniform_time(t: np.ndarray, *, source: str, rtol: float = 1e-3,
     if nonpos.size:
         k = int(nonpos[0]) + 1
         what = "repeats the time of the row before" if d[k - 1] == 0 else "goes back in time"
-        raise InputError(f"{source}: {_rows([k])} (t = {t[k]!r} s) {what}; time must "
+        raise InputError(f"{source}: {_rows([k])} (t = {errors.shown(t[k])} s) {what}; time must "
                          "increase")
     step = float(np.median(d))
     off = np.flatnonzero(np.abs(d - step) > rtol * step)
@@ -558,12 +559,12 @@ def check_uniform_time(t: np.ndarray, *, source: str, rtol: float = 1e-3,
         k = int(off[0])
         if d[k] > 1.5 * step:
             missing = int(round(d[k] / step)) - 1
-            why = (f"a gap of {d[k]!r} s ({missing} sample{'s' if missing != 1 else ''} "
+            why = (f"a gap of {errors.shown(d[k])} s ({missing} sample{'s' if missing != 1 else ''} "
                    "missing?)")
         else:
-            why = f"a step of {d[k]!r} s"
+            why = f"a step of {errors.shown(d[k])} s"
         raise InputError(f"{source}: {_rows([k + 1])} follows {why} where the record steps by "
-                         f"{step!r} s; the samples must be uniform to {rtol:g} (resample, or "
+                         f"{errors.shown(step)} s; the samples must be uniform to {rtol:g} (resample, or "
                          "fill the missing rows with NaN)")
     return (float(t[-1]) - float(t[0])) / (t.size - 1)
 
