@@ -6,10 +6,14 @@ reader: the voltage route through the cantilever model, or the force
 route), split into segments at the stage's fitted turnaround
 (:mod:`~piezocantilever.characterization.segments`), its drift taken out with the parts out of contact of
 approach and retract (:mod:`~piezocantilever.characterization.baseline`), and its contact law
-(:mod:`~piezocantilever.characterization.models`: spring, Hertz, Sneddon's sphere, cone, pyramid;
+(:mod:`piezocantilever.contact`: spring, Hertz, Sneddon's sphere, cone, pyramid;
 Kelvin-Voigt from dynamic protocols in :mod:`~piezocantilever.characterization.dynamic`) fitted with the
-force offset and the contact point (:mod:`~piezocantilever.characterization.fit`). Folders and multi-curve
-files go through :mod:`~piezocantilever.characterization.batch`.
+force offset and the contact point (:mod:`~piezocantilever.characterization.fit`, with
+:mod:`~piezocantilever.characterization.search`, :mod:`~piezocantilever.characterization.problem`
+and :mod:`~piezocantilever.characterization.quality`: when the data determine a
+modulus, docs/theory.md section 13.6). Folders and multi-curve files go
+through :mod:`~piezocantilever.characterization.batch`; a simulated sample is
+probed by :mod:`~piezocantilever.characterization.probe`.
 
 >>> from piezocantilever.characterization import FitOptions, identify_file  # doctest: +SKIP
 >>> r = identify_file("curve.csv", sensor, FitOptions(model="hertz", tip_radius=10e-6))  # doctest: +SKIP
@@ -17,10 +21,11 @@ files go through :mod:`~piezocantilever.characterization.batch`.
 
 from .batch import BatchResult, identify_many, list_sources
 from .errors import IdentificationError
-from .fit import (BASELINE_FITS, BASELINES, CONTACT_METHODS, FitOptions, Identification,
-                  identify_curve, parse_fit_range)
-from .models import (LAW_NAMES, MODEL_NAMES, Cone, ContactLaw, Hertz, Pyramid,
-                     SneddonSphere, Spring, make_law)
+from ..contact import (LAW_NAMES, MODEL_NAMES, Cone, ContactLaw, Hertz, Pyramid,
+                       SneddonSphere, Spring)
+from .fit import identify_curve
+from .options import BASELINE_FITS, BASELINES, CONTACT_METHODS, FitOptions, parse_fit_range
+from .result import Identification
 from .records import Curve, RawCurve, load_curves, prepare_curve, read_curves
 from .api import identify_arrays, identify_file, identify_record
 
@@ -30,3 +35,10 @@ __all__ = ["BASELINES", "BASELINE_FITS", "BatchResult", "CONTACT_METHODS", "Cone
            "SneddonSphere", "Spring", "identify_arrays", "identify_curve", "identify_file",
            "identify_many", "identify_record", "list_sources", "load_curves", "make_law",
            "parse_fit_range", "prepare_curve", "read_curves"]
+
+
+def make_law(model: str, *, tip_radius: float | None = None, half_angle: float | None = None):
+    """The contact law named ``model`` (:func:`piezocantilever.contact.make_law`),
+    refusing a missing or bad geometry with :class:`IdentificationError`."""
+    from ..contact import make_law as make
+    return make(model, error=IdentificationError, tip_radius=tip_radius, half_angle=half_angle)

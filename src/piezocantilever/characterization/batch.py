@@ -19,7 +19,9 @@ import numpy as np
 from ..results import Result
 from .errors import IdentificationError
 from ..io.jsonio import to_jsonable
-from .fit import FitOptions, Identification, _failed, identify_curve
+from .fit import identify_curve
+from .options import FitOptions
+from .result import Identification, failed
 from .records import AFM_SUFFIXES, CURVE_SUFFIXES, prepare_curve, read_curves
 
 __all__ = ["BatchResult", "identify_many", "list_sources"]
@@ -47,7 +49,7 @@ def _one_file(path: Path, sensor, options: FitOptions, prep: dict) -> list[Ident
     try:
         raws = read_curves(path, units=prep.get("units"))
     except ValueError as exc:
-        return [_failed(options, None, str(exc), info={"source": path.name})]
+        return [failed(options, None, str(exc), info={"source": path.name})]
     out = []
     for raw in raws:
         try:
@@ -57,7 +59,7 @@ def _one_file(path: Path, sensor, options: FitOptions, prep: dict) -> list[Ident
                                   spring_constant=prep.get("spring_constant"))
             ident = identify_curve(curve, options)
         except ValueError as exc:
-            ident = _failed(options, None, str(exc), info={"source": raw.source})
+            ident = failed(options, None, str(exc), info={"source": raw.source})
         out.append(ident)
     return out
 

@@ -32,7 +32,9 @@ import math
 import numpy as np
 
 from .errors import IdentificationError
+from .problem import autocorr_time
 from .records import Curve
+from .result import Identification, failed, units_for
 
 __all__ = ["identify_kelvin_voigt"]
 
@@ -60,7 +62,6 @@ def identify_kelvin_voigt(curve: Curve, options, *, truth=None, filter_hz: float
     ``curve.t`` must be uniform; the tip deflection is the curve's own
     (dynamic or measured) or f / k.
     """
-    from .fit import Identification, _failed, _units
     if curve.t is None:
         raise IdentificationError(f"{curve.source}: the Kelvin-Voigt model needs uniform "
                                   f"time samples")
@@ -80,7 +81,7 @@ def identify_kelvin_voigt(curve: Curve, options, *, truth=None, filter_hz: float
             "deflection": curve.deflection_kind, "base_sign": curve.base_sign,
             "filter_hz": filter_hz, "source": curve.source}
     if m.sum() < 10:
-        return _failed(options, curve, f"too few points in contact: {int(m.sum())} (at least "
+        return failed(options, curve, f"too few points in contact: {int(m.sum())} (at least "
                        f"10 needed)", info=info, flags=["too_few_contact_points"])
     X = np.column_stack([Fx[m], sFx[m], -np.ones(m.sum())])
     y = Ff[m]
@@ -91,8 +92,7 @@ def identify_kelvin_voigt(curve: Curve, options, *, truth=None, filter_hz: float
     # the filter correlates the residuals over about 1 / (w_f dt) samples; the
     # residuals' own integrated autocorrelation time (docs/theory.md section
     # 13.4) when it is longer
-    from .fit import _autocorr_time
-    n_corr = max(1.0, 1.0 / (wf * dt), _autocorr_time(res)[0])
+    n_corr = max(1.0, 1.0 / (wf * dt), autocorr_time(res)[0])
     cov = np.linalg.inv(X.T @ X) * (res @ res / dof) * n_corr
     k, c, kx0 = (float(v) for v in coef)
     x0 = kx0 / k
@@ -100,7 +100,7 @@ def identify_kelvin_voigt(curve: Curve, options, *, truth=None, filter_hz: float
     # (module docstring): its gain and phase errors, (omega dt)^2 / 12 each
     omega, eps, sd_model = _hold_error(Fx[m], sFx[m], dt, k, c) \
         if curve.force_estimate == "dynamic" else (math.nan, 0.0, (0.0, 0.0))
-    units = _units("kelvin-voigt", None, None)
+    units = units_for("kelvin-voigt", None, None)
     values = {"stiffness": k, "damping": c, "contact_point": x0, "baseline_offset": 0.0,
               "baseline_slope": 0.0}
     unc = {"stiffness": math.hypot(math.sqrt(cov[0, 0]), sd_model[0]),

@@ -62,6 +62,15 @@ class Segments:
     method: str
     turn: tuple | None = None
 
+    @property
+    def has_dwell(self) -> bool:
+        """A hold between approach and retract longer than a turnaround: a
+        labelled dwell, or one of more than max(10, 2 % of the record) samples."""
+        lo, hi = self.dwell
+        if self.method == "segment column":
+            return hi > lo
+        return hi - lo > max(10, 0.02 * max(self.retract[1], self.approach[1]))
+
     def indices(self, name: str) -> np.ndarray:
         lo, hi = getattr(self, name)
         return np.arange(lo, hi)
@@ -148,6 +157,27 @@ def turnaround(a: np.ndarray, i_peak: int, *, window: int,
     return best[1] + lo, best[2], float(best[3][1]), float(best[3][2])
 
 
+def _travel_median(v: np.ndarray) -> float:
+    """The speed at which half the positive travel of velocities ``v`` is covered
+    (0 when nothing moves forward)."""
+    pos = np.sort(v[v > 0])
+    if not pos.size:
+        return 0.0
+    cum = np.cumsum(pos)
+    return float(pos[int(np.searchsorted(cum, 0.5 * cum[-1]))])
+
+
+def _longest_run(mask: np.ndarray, weight: np.ndarray) -> tuple[int, int] | None:
+    """[start, stop) of the run of True in ``mask`` of greatest total ``weight``."""
+    if not mask.any():
+        return None
+    edges = np.diff(np.r_[0, mask.astype(np.int8), 0])
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    cum = np.r_[0.0, np.cumsum(np.where(mask, weight, 0.0))]
+    j = int(np.argmax(cum[stops] - cum[starts]))
+    return int(starts[j]), int(stops[j])
+
+
 def split_segments(advance: np.ndarray, labels: np.ndarray | None = None, *,
                    source: str = "record") -> Segments:
     """Split a curve into approach, dwell and retract (module docstring).
@@ -181,18 +211,19 @@ def split_segments(advance: np.ndarray, labels: np.ndarray | None = None, *,
         return Segments(approach=(0, n), dwell=(n, n), retract=(n, n), method="turnaround fit")
     if i_peak < edge:  # it only recedes
         return Segments(approach=(0, 0), dwell=(0, 0), retract=(0, n), method="turnaround fit")
-    # the ramp's speed (a high quantile of the smoothed speed before the top, so
-    # that holds do not count), and the first sample after the last one at
-    # half of it or faster: the reversal, or the start of the hold at the top
+    # the ramp's speed: the speed at which half the travel toward the sample
+    # is covered (a hold with creep or modulations covers little of it), and
+    # the end of the run of samples at half of it or faster that covers the
+    # most travel: the reversal, or the start of a hold at the top
     w = int(np.clip(n // 100, 5, 51))
     vel = scipy.ndimage.uniform_filter1d(np.diff(a), w, mode="nearest")
-    v_a = float(np.quantile(vel[:i_peak], 0.9)) if i_peak > 1 else 0.0
+    v_a = _travel_median(vel[:i_peak])
     sigma = noise_level(a)
     if float(np.max(s) - np.min(s[i_peak:])) <= max(5.0 * sigma, 1e-3 * float(np.ptp(s))):
         # it does not come back: an approach (with holds, perhaps)
         return Segments(approach=(0, n), dwell=(n, n), retract=(n, n), method="turnaround fit")
-    fast = np.flatnonzero(vel[:i_peak] >= 0.5 * v_a) if v_a > 0 else np.zeros(0, int)
-    j0 = int(fast[-1]) + 1 if fast.size else i_peak
+    run = _longest_run(vel[:i_peak] >= 0.5 * v_a, vel[:i_peak]) if v_a > 0 else None
+    j0 = run[1] if run is not None else i_peak
     # the window grows until it holds five lag times of the reversal
     window = 20
     while True:
@@ -201,13 +232,13 @@ def split_segments(advance: np.ndarray, labels: np.ndarray | None = None, *,
             break
         window = min(2 * window, n // 4)
     app_end = min(n, int(np.ceil(tc)))  # the samples before the reversal
-    # the retract: where the stage moves away at half its final speed, once the
-    # reversal has settled (three lag times)
+    # the retract: the run of samples moving away at half the retract's speed
+    # or faster that covers the most travel, once the reversal has settled
+    # (three lag times)
     after = int(min(n - 1, np.ceil(tc + 3.0 * tau)))
-    tail = vel[max(after, n - max(n // 4, w)):]
-    v_r = float(np.median(tail)) if tail.size else 0.0
-    away = np.flatnonzero(vel[after:] < 0.5 * v_r) if v_r < 0 else np.zeros(0, int)
-    ret_start = min(n, max(app_end, after + (int(away[0]) if away.size else 0)))
+    v_r = -_travel_median(-vel[after:])
+    run = _longest_run(vel[after:] <= 0.5 * v_r, -vel[after:]) if v_r < 0 else None
+    ret_start = min(n, max(app_end, after + (run[0] if run is not None else 0)))
     del v_fit, v_next
     return Segments(approach=(0, app_end), dwell=(app_end, ret_start),
                     retract=(ret_start, n), method="turnaround fit", turn=(tc, tau))

@@ -11,7 +11,9 @@ Inside the loop the contact is solved implicitly at the end of each plant
 sub-step: the plant gives d = d* - alpha f and d' = d'* - beta f for the
 unknown end force f (alpha [m/N], beta [m/(N s)] from the discretised
 cantilever), and :meth:`Sample.solve` returns the f that satisfies the
-sample law there.
+sample law there. The laws themselves live in :mod:`piezocantilever.contact`
+(one home for simulation, control and characterization); a sample here is
+a law with its modulus, and the compiled loop knows it by the law's code.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from typing import Callable
 import numpy as np
 import scipy.optimize
 
+from .. import contact
 from ..parameters import ParameterError
 from ..signals import Signal, parse_signal
 
@@ -31,8 +34,9 @@ __all__ = ["Sample", "Spring", "KelvinVoigt", "Hertz", "CallableSample", "Surfac
 
 SAMPLE_KINDS = ("spring", "kelvin-voigt", "hertz")
 
-# integer codes of the compiled loop
-SPRING, KELVIN_VOIGT, HERTZ, CALLABLE = 0, 1, 2, 3
+# the laws' codes in the compiled loop, and the code of a user's law (run in Python)
+SPRING, KELVIN_VOIGT, HERTZ = contact.SPRING, contact.KELVIN_VOIGT, contact.HERTZ
+CALLABLE = 3
 
 
 def _positive(name: str, value, unit: str) -> float:
@@ -94,8 +98,12 @@ class Spring(Sample):
     def __post_init__(self) -> None:
         _positive("stiffness", self.stiffness, "N/m")
 
+    @property
+    def law(self) -> contact.Spring:
+        return contact.Spring()
+
     def force(self, indentation, rate=0.0):
-        return self.stiffness * np.maximum(np.asarray(indentation, float), 0.0)
+        return self.law.force(indentation, self.stiffness)
 
     def parameters(self) -> np.ndarray:
         return np.array([self.stiffness, 0.0])
@@ -132,9 +140,7 @@ class KelvinVoigt(Sample):
         _positive("damping", self.damping, "N s/m")
 
     def force(self, indentation, rate=0.0):
-        d = np.asarray(indentation, float)
-        f = self.stiffness * d + self.damping * np.asarray(rate, float)
-        return np.where(d > 0, np.maximum(f, 0.0), 0.0)
+        return contact.kelvin_voigt.force(indentation, rate, self.stiffness, self.damping)
 
     def parameters(self) -> np.ndarray:
         return np.array([self.stiffness, self.damping])
@@ -163,22 +169,26 @@ class Hertz(Sample):
     """
 
     modulus: float  # E* [Pa]
-    radius: float  # R [m]
+    tip_radius: float  # R [m]
 
     code = HERTZ
     name = "hertz"
 
     def __post_init__(self) -> None:
         _positive("modulus", self.modulus, "Pa")
-        _positive("radius", self.radius, "m")
+        _positive("tip_radius", self.tip_radius, "m")
+
+    @property
+    def law(self) -> contact.Hertz:
+        return contact.Hertz(tip_radius=self.tip_radius)
 
     @property
     def coefficient(self) -> float:
         """(4/3) E* sqrt(R) [N/m^1.5]."""
-        return 4.0 / 3.0 * self.modulus * math.sqrt(self.radius)
+        return self.law.coefficient(self.modulus)
 
     def force(self, indentation, rate=0.0):
-        return self.coefficient * np.maximum(np.asarray(indentation, float), 0.0) ** 1.5
+        return self.law.force(indentation, self.modulus)
 
     def parameters(self) -> np.ndarray:
         return np.array([self.coefficient, 0.0])
@@ -195,7 +205,8 @@ class Hertz(Sample):
         return _solve_builtin(HERTZ, self.coefficient, 0.0, d_star, rate_star, alpha, beta)
 
     def to_dict(self) -> dict:
-        return {"kind": self.name, "modulus_pa": self.modulus, "radius_m": self.radius}
+        return {"kind": self.name, "modulus_pa": self.modulus,
+                "tip_radius_m": self.tip_radius}
 
 
 @dataclass(frozen=True)
@@ -289,7 +300,7 @@ def parse_sample(spec: str, *, name: str = "--sample") -> Sample:
         return Spring(stiffness=args[0])
     if kind == "kelvin-voigt":
         return KelvinVoigt(stiffness=args[0], damping=args[1])
-    return Hertz(modulus=args[0], radius=args[1])
+    return Hertz(modulus=args[0], tip_radius=args[1])
 
 
 def parse_drift(spec: str | None, *, duration: float) -> Signal | None:

@@ -30,6 +30,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..contact import HERTZ, KELVIN_VOIGT, SPRING  # Contact.law: the laws' codes
 from ._lazy import kernel
 from .filters import step as filter_step
 from .observers import VSO, vso_step
@@ -39,7 +40,6 @@ __all__ = ["MRCPE", "PI", "SPRING", "KELVIN_VOIGT", "HERTZ", "Plant", "Actuator"
            "Events", "SIGNALS", "solve_contact", "bouc_wen_jump", "run_loop", "example"]
 
 MRCPE, PI = 0, 1  # Controller.law
-SPRING, KELVIN_VOIGT, HERTZ = 0, 1, 2  # Contact.law
 
 
 class Plant(NamedTuple):
@@ -183,7 +183,8 @@ class Events(NamedTuple):
 @kernel(budget=10_000)  # budget: calls
 def solve_contact(law, p0, p1, d_star, rate_star, alpha, beta):  # pragma: no cover
     """Contact force f >= 0 with f = F(d* - alpha f, d'* - beta f)
-    (docs/theory.md section 8.3).
+    (docs/theory.md section 8.3): the compiled form of the laws'
+    ``series_force`` in :mod:`piezocantilever.contact`, keyed by their codes.
 
     The spring and Kelvin-Voigt laws are linear in f and solved in closed
     form; Hertz by safeguarded Newton on the monotone residual

@@ -30,7 +30,7 @@ def _sample_text(sample: dict) -> str:
     """A sample's ``to_dict()`` (unit-suffixed SI keys) in words."""
     kind = sample.get("kind", "")
     k, c = sample.get("stiffness_n_per_m"), sample.get("damping_n_s_per_m")
-    e, r = sample.get("modulus_pa"), sample.get("radius_m")
+    e, r = sample.get("modulus_pa"), sample.get("tip_radius_m")
     if kind == "spring" and k is not None:
         return f"spring sample $k_s$ = {format_value(k, 'N/m')}"
     if kind == "kelvin-voigt" and k is not None and c is not None:

@@ -1,0 +1,306 @@
+"""The least-squares problems of one segment and their solution
+(docs/theory.md sections 13.1 and 13.4).
+
+Two problems share one protocol (``model``, ``residual``, ``jac_model``,
+``jac_residual``, ``point_weights``, ``x_at``):
+
+:class:`TipProblem`
+    f_i = b0 + M g(x_i - x0) at the measured tip positions x_i; linear in
+    (M, b0) for a trial x0, so that its profile over x0 is a sum per trial
+    (:meth:`TipProblem.profile`).
+:class:`SeriesProblem`
+    the lever in series: f_i = b0 + M g(d_i), d_i solving
+    M g(d) + k d = k (u_i - x0) at each sample's advance u_i, so that the
+    force noise stays in the fitted force alone (the abscissa is the
+    advance, which holds little noise).
+
+Both weigh residual i by a weight w_i held fixed during a fit: the
+contact-point weighting w_i = min(|x_i - x0'| / delta_w, 1) at the contact
+point x0' of the previous iterate (:mod:`~piezocantilever.characterization.fit`).
+Weights held fixed give estimating equations sum w_i^2 r_i dm_i/dp = 0
+whose mean is zero at the true parameters for any weights, so the
+weighting costs precision but brings no bias; weights that moved with the
+fitted x0 would add sum 2 w_i w_i' r_i^2 dx0, whose mean is not zero, and
+let the fit slide x0 so that noisy points lose weight (docs/theory.md
+section 13.6).
+
+Uncertainties (:func:`covariance`): the sandwich A^-1 J^T W^2 Sigma W^2 J A^-1,
+A = J^T W^2 J, Sigma = s^2 I with s^2 the weighted variance of the force
+residuals, multiplied by the integrated autocorrelation time of the
+residuals when their lag-1 correlation is significant (initial positive
+sequence; Geyer, Stat. Sci. 7, 473, 1992).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.optimize
+
+from ..contact import ContactLaw
+
+__all__ = ["TipProblem", "SeriesProblem", "contact_weights", "polish", "covariance",
+           "Covariance", "autocorr_time"]
+
+_PROFILE_BLOCK = 16  # trials per block of the profile's sums (they stay in cache)
+
+
+def contact_weights(x: np.ndarray, x0: float, width: float) -> np.ndarray:
+    """w_i = min(|x_i - x0| / delta_w, 1) (n,); ones when ``width`` is 0."""
+    if width <= 0:
+        return np.ones(x.size)
+    return np.minimum(np.abs(x - x0) / width, 1.0)
+
+
+@dataclass
+class TipProblem:
+    """f = b0 + M g(x - x0) at the tip positions ``x`` (module docstring).
+
+    ``offset``: whether b0 is a fitted parameter (else ``f`` has it removed);
+    ``w``: the held weights (n,), None for ones.
+    """
+
+    law: ContactLaw
+    x: np.ndarray
+    f: np.ndarray
+    offset: bool
+    w: np.ndarray | None = None
+
+    def point_weights(self, p=None) -> np.ndarray:
+        return np.ones(self.x.size) if self.w is None else self.w
+
+    def profile(self, x0s):
+        """(sse (k,), coef (k, 1 + offset)) of the weighted linear fit at each
+        trial contact point of ``x0s`` (k,).
+
+        The law reaches only the samples past a trial (x > x0); the others
+        enter through totals. Trials are taken in ascending blocks, each
+        summed over the samples past its first trial.
+        """
+        x0s = np.atleast_1d(np.asarray(x0s, float))
+        k = x0s.size
+        x, f = self.x, self.f
+        w2 = self.point_weights() ** 2
+        wf = w2 * f
+        S_w, S_f, S_ff = float(np.sum(w2)), float(np.sum(wf)), float(wf @ f)
+        gg, gf, g1, g2 = np.empty(k), np.empty(k), np.empty(k), np.empty(k)
+        order = np.argsort(x0s, kind="stable")
+        for start in range(0, k, _PROFILE_BLOCK):
+            sel = order[start:start + _PROFILE_BLOCK]
+            on = x > x0s[sel[0]]
+            G = self.law.shape(x[on][None, :] - x0s[sel][:, None])
+            WG = G * w2[on]
+            # vector products by einsum: BLAS threads only cost time on these
+            gg[sel] = np.einsum("ij,ij->i", WG, G)
+            gf[sel] = WG @ f[on]
+            g1[sel] = WG.sum(axis=1)
+            g2[sel] = np.einsum("ij,ij->i", G, G)
+        gs = np.sqrt(g2 / x.size)
+        gs[gs == 0] = 1.0
+        a11, r1 = gg / gs ** 2, gf / gs
+        if self.offset:
+            a12 = g1 / gs
+            det = a11 * S_w - a12 ** 2
+            det = np.where(det > 1e-12 * (a11 * S_w), det, np.nan)
+            m = (S_w * r1 - a12 * S_f) / det
+            b = (a11 * S_f - a12 * r1) / det
+            sse = S_ff - m * r1 - b * S_f
+            # a negative modulus is no contact law: score it as the offset alone
+            b0 = S_f / S_w if S_w > 0 else 0.0
+            bad = ~(m > 0) | ~np.isfinite(sse)
+            m = np.where(bad, 0.0, m)
+            b = np.where(bad, b0, b)
+            sse = np.where(bad, S_ff - b0 * S_f, sse)
+            coef = np.column_stack([m / gs, b])
+        else:
+            m = np.where(a11 > 0, r1 / np.where(a11 > 0, a11, 1.0), 0.0)
+            m = np.where(m > 0, m, 0.0)
+            sse = S_ff - m * r1
+            coef = (m / gs)[:, None]
+        return np.maximum(sse, 0.0), coef
+
+    def model(self, p):
+        return p[0] * self.law.shape(self.x - p[1]) + (p[2] if self.offset else 0.0)
+
+    def residual(self, p):
+        return self.point_weights() * (self.f - self.model(p))
+
+    def x_at(self, p) -> np.ndarray:
+        """The tip positions x (n,) [m]."""
+        return self.x
+
+    def jac_model(self, p):
+        """d model / d p, shape (n, n_p)."""
+        d = self.x - p[1]
+        cols = [self.law.shape(d), -p[0] * self.law.slope(d)]
+        if self.offset:
+            cols.append(np.ones_like(d))
+        return np.column_stack(cols)
+
+    def jac_residual(self, p):
+        return -self.point_weights()[:, None] * self.jac_model(p)
+
+
+@dataclass
+class SeriesProblem:
+    """The lever in series (module docstring): f_hat = M g(d_hat) at each
+    sample's advance ``u``, d_hat solving M g(d_hat) + k d_hat = k (u - x0)
+    for u > x0 (d_hat = u - x0 < 0 out of contact).
+
+    ``u`` is the advance less the dynamic part of the tip deflection (zero
+    for the static deflection); ``f`` the force [N], its offset removed
+    unless ``offset`` (then b0 is the third parameter); ``w`` the held
+    weights (n,), None for ones.
+    """
+
+    law: ContactLaw
+    u: np.ndarray
+    f: np.ndarray
+    offset: bool
+    k: float  # the lever's stiffness [N/m]
+    w: np.ndarray | None = None
+    _d: np.ndarray | None = None  # last indentation, the next solve's start
+    _last: tuple | None = None  # ((M, x0), the solve's result): residual and Jacobian share it
+
+    def solve(self, M: float, x0: float):
+        """(f_hat, d_hat, dd/dM, dd/dx0), each (n,).
+
+        psi(d) = M g(d) + k d - k h (h = u - x0 > 0) rises with d (psi' >=
+        k > 0) and is convex for every law here, so Newton's method,
+        clipped to [0, h], converges from any start.
+        """
+        key = (float(M), float(x0))
+        if self._last is not None and self._last[0] == key:
+            return self._last[1]
+        h = self.u - x0
+        hp = np.maximum(h, 0.0)
+        d = hp.copy() if self._d is None else np.clip(self._d, 0.0, hp)
+        k, law = self.k, self.law
+        tol = 1e-13 * float(np.max(hp)) if hp.size else 0.0
+        for _ in range(100):
+            step = (M * law.shape(d) + k * (d - hp)) / (M * law.slope(d) + k)
+            d = np.clip(d - step, 0.0, hp)
+            if not float(np.max(np.abs(step))) > tol:
+                break
+        self._d = d
+        g = law.shape(d)
+        D = M * law.slope(d) + k
+        inside = h > 0
+        out = (M * g, np.where(inside, d, h), np.where(inside, -g / D, 0.0),
+               np.where(inside, -k / D, -1.0))
+        self._last = (key, out)
+        return out
+
+    def point_weights(self, p=None) -> np.ndarray:
+        return np.ones(self.u.size) if self.w is None else self.w
+
+    def indentation(self, p) -> np.ndarray:
+        return self.solve(p[0], p[1])[1]
+
+    def model(self, p):
+        return self.solve(p[0], p[1])[0] + (p[2] if self.offset else 0.0)
+
+    def jac_model(self, p):
+        """d model / d p, shape (n, n_p): df/dM = g k / D, df/dx0 = -M g' k / D
+        with D = M g'(d) + k."""
+        M = p[0]
+        _, d, dd_dM, dd_dx0 = self.solve(M, p[1])
+        g, gp = self.law.shape(d), self.law.slope(d)
+        cols = [g + M * gp * dd_dM, M * gp * dd_dx0]
+        if self.offset:
+            cols.append(np.ones_like(d))
+        return np.column_stack(cols)
+
+    def x_at(self, p) -> np.ndarray:
+        """The measured tip positions u - (f - b0) / k (n,) [m] at the fitted offset."""
+        return self.u - (self.f - (p[2] if self.offset else 0.0)) / self.k
+
+    def residual(self, p):
+        return self.point_weights() * (self.f - self.model(p))
+
+    def jac_residual(self, p):
+        return -self.point_weights()[:, None] * self.jac_model(p)
+
+
+def polish(prob, p0: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, bool]:
+    """All parameters (M, x0[, b0]) together by ``scipy.optimize.least_squares``
+    from ``p0``, with M >= 0 and lo <= x0 <= hi; (p, at a bound)."""
+    scale = np.abs(np.asarray(p0, float))
+    scale[1] = max(hi - lo, 1e-12)
+    scale[scale == 0] = max(float(np.std(prob.f)), 1e-30)
+    nb = p0.size - 2
+    lb = np.concatenate([[0.0, lo], np.full(nb, -np.inf)])
+    ub = np.concatenate([[np.inf, hi], np.full(nb, np.inf)])
+    p0 = np.clip(p0, lb, ub)
+    # residuals in units of the force's spread: the tolerances are absolute
+    rs = float(np.std(prob.f)) or 1.0
+    sol = scipy.optimize.least_squares(
+        lambda q: prob.residual(q * scale) / rs, p0 / scale,
+        jac=lambda q: prob.jac_residual(q * scale) * (scale / rs),
+        bounds=(lb / scale, ub / scale), method="trf", x_scale=1.0,
+        xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=100)
+    p = sol.x * scale
+    if float(np.sum(prob.residual(p) ** 2)) > float(np.sum(prob.residual(p0) ** 2)):
+        return p0, not p0[0] > 0  # the polish may not leave the start for a worse point
+    return p, bool(np.any(sol.active_mask[:2] != 0)) or not p[0] > 0
+
+
+@dataclass(frozen=True)
+class Covariance:
+    """The estimate's covariance and the residual figures behind it."""
+
+    cov: np.ndarray  # (n_p, n_p)
+    s2: float  # weighted variance of the force residuals [N^2]
+    tau: float  # integrated autocorrelation time (1: independent)
+    rho1: float  # lag-1 correlation of the residuals
+    residuals: np.ndarray  # (n,) [N]
+    weights: np.ndarray  # (n,)
+
+    @property
+    def sd(self) -> np.ndarray:
+        return np.sqrt(np.clip(np.diag(self.cov), 0.0, None))
+
+
+def covariance(prob, p, *, correlated: bool = True) -> Covariance:
+    """The covariance of the estimate ``p`` (module docstring); without
+    ``correlated`` the residuals are taken as independent (tau = 1)."""
+    resid = prob.f - prob.model(p)
+    J = prob.jac_model(p)
+    wts = prob.point_weights(p)
+    npar = J.shape[1]
+    w2 = wts ** 2
+    s2 = float(np.sum(w2 * resid ** 2)) / max(float(np.sum(w2)) - npar, 1.0)
+    tau, rho1 = autocorr_time(resid[wts > 0.5] if np.sum(wts > 0.5) >= 8 else resid)
+    if not correlated:
+        tau = 1.0
+    Jw = J * w2[:, None]
+    A = J.T @ Jw
+    sc = np.sqrt(np.diag(A))
+    sc[sc == 0] = 1.0
+    Ainv = np.linalg.pinv(A / np.outer(sc, sc)) / np.outer(sc, sc)
+    cov = Ainv @ (Jw.T @ Jw) @ Ainv * s2 * tau
+    return Covariance(cov=cov, s2=s2, tau=tau, rho1=rho1, residuals=resid, weights=wts)
+
+
+def autocorr_time(r: np.ndarray) -> tuple[float, float]:
+    """(tau, rho_1): integrated autocorrelation time of ``r`` (initial
+    positive sequence) and its lag-1 correlation."""
+    n = r.size
+    if n < 8:
+        return 1.0, 0.0
+    x = r - r.mean()
+    m = 1 << int(math.ceil(math.log2(2 * n)))
+    spec = np.fft.rfft(x, m)
+    ac = np.fft.irfft(spec * np.conj(spec), m)[:n]
+    if ac[0] <= 0:
+        return 1.0, 0.0
+    rho = ac / ac[0]
+    rho1 = float(rho[1])
+    if rho1 <= 2.0 / math.sqrt(n):
+        return 1.0, rho1
+    neg = np.flatnonzero(rho[1:] <= 0)
+    K = int(neg[0]) if neg.size else n - 1
+    tau = 1.0 + 2.0 * float(np.sum(rho[1:K + 1]))
+    return float(min(max(tau, 1.0), n / 10.0)), rho1

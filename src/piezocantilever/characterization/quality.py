@@ -1,0 +1,127 @@
+"""When the data determine a modulus, and the quality flags of one that is
+reported (docs/theory.md section 13.6).
+
+A modulus is reported only when all of these hold (:func:`verdict`); else
+the curve is refused with the first rule it breaks as the reason:
+
+1. at least ``MIN_CONTACT`` = 10 fitted samples lie in contact
+   (``too_few_contact_points``);
+2. a positive fitted modulus, the deepest samples rising five standard
+   errors above the fitted baseline (:func:`~piezocantilever.characterization.baseline.end_rise`)
+   and the law lowering the squared residuals of a straight baseline by at
+   least 25 noise variances (``no_contact``);
+3. the fitted law's force at the deepest point at least ``RISE_LEVELS`` = 5
+   noise levels, and at least ``MIN_CONTACT`` samples at one noise level or
+   more (``not_determined``);
+4. the modulus's relative standard error at most ``MAX_RELATIVE_SD`` = 0.2,
+   i.e. the modulus at least five standard errors from zero
+   (``not_determined``).
+
+The noise level is the robust one of the segment
+(:func:`~piezocantilever.characterization.baseline.noise_level`), and at
+least ``NOISE_FLOOR`` = 1e-9 of the segment's force span: a record with no
+noise (a computed one) is judged at the resolution of its numbers.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .baseline import end_rise
+from .search import law_over_line
+
+__all__ = ["verdict", "flags_of", "hysteresis", "MIN_CONTACT", "FEW_CONTACT",
+           "RISE_LEVELS", "MAX_RELATIVE_SD", "NOISE_FLOOR", "score"]
+
+MIN_CONTACT = 10
+FEW_CONTACT = 50
+RISE_LEVELS = 5.0
+MAX_RELATIVE_SD = 0.2
+NOISE_FLOOR = 1e-9
+_LIGHT = ("hysteresis", "deep_indentation", "weighting_dependent", "weighting_spans_contact")
+
+
+def verdict(*, law, M: float, sd_M: float, d: np.ndarray, f: np.ndarray,
+            x: np.ndarray, a: np.ndarray, fc: np.ndarray, k: float, sigma: float,
+            n_contact: int) -> tuple[str, str] | None:
+    """(flag, reason) of the first rule (module docstring) the fit breaks, or None.
+
+    ``d``, ``f``, ``x`` and ``a`` are the fitted points' indentations, forces,
+    tip positions and advances; ``fc`` the segment's force less the fitted
+    offset, far to deepest.
+    """
+    if n_contact < MIN_CONTACT:
+        return "too_few_contact_points", (f"too few points in contact: {n_contact} in the fit "
+                                          f"range (at least {MIN_CONTACT} needed)")
+    if not M > 0:
+        return "no_contact", "no contact reached: the fitted modulus is zero"
+    rise = end_rise(fc, sigma)
+    if rise < RISE_LEVELS:
+        return "no_contact", (f"no contact reached: the deepest samples rise {rise:.3g} "
+                              f"standard errors above the fitted baseline, fewer than "
+                              f"{RISE_LEVELS:g}")
+    gain = law_over_line(law, x, f, a, k, sigma)
+    if gain < RISE_LEVELS ** 2:
+        return "no_contact", (f"no contact reached: a straight baseline explains the force as "
+                              f"well as the law (the law lowers the squared residuals by "
+                              f"{gain:.3g} noise variances, fewer than {RISE_LEVELS ** 2:g})")
+    f_law = M * law.shape(d)
+    levels = float(np.max(f_law)) / sigma
+    n_above = int(np.sum(f_law >= sigma))
+    if levels < RISE_LEVELS or n_above < MIN_CONTACT:
+        return "not_determined", (
+            f"modulus not determined: the fitted contact rises {levels:.3g} noise levels "
+            f"({sigma:.3g} N) above the baseline, with {n_above} samples at one level or more "
+            f"(at least {RISE_LEVELS:g} levels and {MIN_CONTACT} samples needed)")
+    rel = sd_M / M if math.isfinite(sd_M) else math.inf
+    if not rel <= MAX_RELATIVE_SD:
+        return "not_determined", (f"modulus not determined: its relative standard error is "
+                                  f"{rel:.3g} (at most {MAX_RELATIVE_SD:g})")
+    return None
+
+
+def flags_of(*, quality: dict, sigma: float, at_bound: bool, n_contact: int, rho1: float,
+             n_fit: int, deep: bool, weighting_z: float, depth: float, width: float,
+             baseline: tuple | None) -> list:
+    """The quality flags of a reported fit (docs/theory.md section 13.6);
+    ``baseline`` = (spread, tilt) [N] of the part out of contact, or None."""
+    flags = []
+    if baseline is None:
+        flags.append("short_baseline")
+    elif baseline[0] > 2 * sigma or baseline[1] > RISE_LEVELS * sigma:
+        flags.append("baseline_not_flat")
+    if at_bound:
+        flags.append("fit_at_bound")
+    if n_contact < FEW_CONTACT:
+        flags.append("too_few_contact_points")
+    if rho1 > 2.0 / math.sqrt(max(n_fit, 1)) and quality["residual_rms_n"] > 2 * sigma:
+        flags.append("residual_structure")
+    if deep:
+        flags.append("deep_indentation")
+    if weighting_z > 3.0:
+        flags.append("weighting_dependent")
+    if width > 0 and depth < 3.0 * width:
+        flags.append("weighting_spans_contact")
+    return flags
+
+
+def score(flags) -> float:
+    """1 less 0.25 per flag (0.1 for the light ones), at least 0."""
+    return max(0.0, 1.0 - sum(0.1 if f in _LIGHT else 0.25 for f in flags))
+
+
+def hysteresis(d: np.ndarray, f: np.ndarray, law, M: float, d_max: float) -> float | None:
+    """|work(approach) - work(retract)| / work(approach) over 0 < d < d_max,
+    from the fitted approach law and the retract's indentations ``d`` and
+    forces ``f`` (baseline removed), or None."""
+    m = (d > 0) & (d < d_max)
+    if m.sum() < 10 or d_max <= 0:
+        return None
+    order = np.argsort(d[m])
+    dd, fr = d[m][order], f[m][order]
+    w_app = float(M * np.trapezoid(law.shape(dd), dd))
+    if w_app <= 0:
+        return None
+    return abs(w_app - float(np.trapezoid(fr, dd))) / w_app

@@ -1,0 +1,134 @@
+"""The search for the contact point (docs/theory.md sections 13 and 13.6).
+
+The law is linear in M and b0, so for a trial contact point x0 they follow
+from weighted linear least squares (variable projection; Golub and
+Pereyra, SIAM J. Numer. Anal. 10, 413, 1973): the profile over x0 is a set
+of sums per trial (:meth:`~piezocantilever.characterization.problem.TipProblem.profile`),
+evaluated on a grid of 200 trial contact points over the segment (its
+least is global, not the one nearest a starting guess) and refined by a
+bounded scalar search. For the tip-position problem with held weights the
+profile's least is the least-squares estimate itself: no further fit is
+needed.
+
+The contact-point weighting (:func:`weighted_fit`) is iterated with the
+weights held: fit, weights at the fitted x0, fit again, until x0 moves by
+less than a thousandth of delta_w (at most six passes).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.optimize
+
+from .baseline import contact_estimate
+from .problem import TipProblem, contact_weights
+
+__all__ = ["profile_fit", "weighted_fit", "first_contact", "rise_index", "law_over_line"]
+
+_GRID = 200
+_PASSES = 6
+
+
+def profile_fit(prob: TipProblem, lo: float, hi: float, *, n_grid: int = _GRID
+                ) -> tuple[np.ndarray, bool]:
+    """The profile's least over x0 in [lo, hi] (module docstring); (p, at a bound)."""
+    grid = np.linspace(lo, hi, n_grid)
+    sse, _ = prob.profile(grid)
+    j = int(np.argmin(sse))
+    a_, b_ = grid[max(j - 1, 0)], grid[min(j + 1, grid.size - 1)]
+    x0 = float(grid[j])
+    if b_ > a_:
+        res = scipy.optimize.minimize_scalar(lambda c: float(prob.profile(c)[0][0]),
+                                             bounds=(a_, b_), method="bounded",
+                                             options={"xatol": 1e-7 * (hi - lo) + 1e-15})
+        if res.fun <= sse[j]:
+            x0 = float(res.x)
+    _, coef = prob.profile(x0)
+    p = np.concatenate([[coef[0, 0], x0], coef[0, 1:]])
+    edge = 1e-6 * (hi - lo)
+    return p, bool(x0 <= lo + edge or x0 >= hi - edge or not p[0] > 0)
+
+
+def weighted_fit(prob: TipProblem, p: np.ndarray, width: float, lo: float, hi: float
+                 ) -> tuple[np.ndarray, bool, int]:
+    """The fit with the contact-point weights held at the previous pass's x0
+    (module docstring), from the unweighted estimate ``p``; (p, at a bound,
+    passes)."""
+    at_bound = False
+    passes = 0
+    for passes in range(1, _PASSES + 1):
+        prob.w = contact_weights(prob.x, float(p[1]), width)
+        span = min(hi - lo, 4.0 * width)
+        a_, b_ = max(lo, p[1] - span), min(hi, p[1] + span)
+        q, at_bound = profile_fit(prob, a_, b_, n_grid=40)
+        at_bound = at_bound and (q[1] <= lo + 1e-6 * (hi - lo) or q[1] >= hi - 1e-6 * (hi - lo)
+                                 or not q[0] > 0)
+        moved = abs(q[1] - p[1])
+        p = q
+        if moved <= 1e-3 * width:
+            break
+    return p, at_bound, passes
+
+
+def rise_index(fc: np.ndarray, c: int) -> int:
+    """The first index at or after ``c`` from which the force ``fc`` (less its
+    offset) stays above half its greatest value to the deepest point."""
+    above = fc > 0.5 * float(np.max(fc))
+    below = np.flatnonzero(~above)
+    i = int(below[-1]) + 1 if below.size else 0
+    return int(min(max(i, c), fc.size - 1))
+
+
+def first_contact(law, method: str, f, a, sigma, stiffness) -> int | None:
+    """Index of the first contact estimate on the segment, or None.
+
+    ``threshold``: :func:`~piezocantilever.characterization.baseline.contact_estimate`;
+    ``piecewise``: the trial contact point of least squared residual of the
+    law with an offset and a slope in the advance over a grid of 100 trials.
+    """
+    c = contact_estimate(f, a, sigma, stiffness=stiffness)
+    if c is None or method == "threshold":
+        return c
+    x = a - (f - np.median(f[:max(3, c // 2)])) / stiffness
+    grid = np.linspace(float(np.min(x)), float(x[-1]), 102)[1:-1]
+    G = law.shape(x[None, :] - grid[:, None])
+    X = np.column_stack([np.ones_like(a), a - a[0]])
+    best = None
+    for j in range(grid.size):
+        A = np.column_stack([G[j], X])
+        coef, *_ = np.linalg.lstsq(A, f, rcond=None)
+        if coef[0] <= 0:
+            continue
+        r = f - A @ coef
+        s = float(r @ r)
+        if best is None or s < best[0]:
+            best = (s, grid[j])
+    if best is None:
+        return c
+    return int(np.argmin(np.abs(x - best[1])))
+
+
+def law_over_line(law, x: np.ndarray, f: np.ndarray, a: np.ndarray, k: float,
+                  sigma: float) -> float:
+    """How much better the law fits than a straight baseline, in noise variances:
+    (SSE of a line in the advance - SSE of the law with an offset, unweighted,
+    least over its contact point) / sigma^2.
+
+    The line's slope is held within a tenth of the lever's stiffness k, as
+    that of a baseline; the law's contact point is the best of 50 over the
+    fitted range. A force that rises no more sharply than a drift or a tilt
+    would is no contact.
+    """
+    if not sigma > 0:
+        return math.inf
+    X = np.column_stack([np.ones_like(a), a - a.mean()])
+    coef, *_ = np.linalg.lstsq(X, f, rcond=None)
+    if abs(coef[1]) > 0.1 * k:
+        s1 = math.copysign(0.1 * k, coef[1])
+        coef = np.array([float(np.mean(f - s1 * (a - a.mean()))), s1])
+    r = f - X @ coef
+    flat = TipProblem(law, x, f, True)
+    grid = np.linspace(float(np.min(x)), float(np.max(x)), _GRID // 4)
+    return (float(r @ r) - float(np.min(flat.profile(grid)[0]))) / sigma ** 2
