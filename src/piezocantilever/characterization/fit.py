@@ -277,6 +277,21 @@ def _select(x: np.ndarray, x0: float, opts: FitOptions) -> np.ndarray:
     return keep
 
 
+def _weighting_z(prob: TipProblem, p: np.ndarray, width: float, lo: float, hi: float):
+    """Hausman's z of the weighted estimate ``p`` against the unweighted fit
+    near it (module docstring)."""
+    if not (width > 0 and p[0] > 0):
+        return 0.0
+    cov_w = covariance(prob, p, correlated=False)
+    flat = TipProblem(prob.law, prob.x, prob.f, prob.offset)
+    span = 4.0 * width
+    pu, _ = profile_fit(flat, max(lo, p[1] - span), min(hi, p[1] + span), n_grid=24)
+    cov_u = covariance(flat, pu, correlated=False)
+    v_w, v_u = cov_w.cov[0, 0], cov_u.cov[0, 0]
+    den = np.sqrt(max(v_w - v_u, 0.1 * v_w)) if v_w > 0 else 0.0
+    return float(abs(p[0] - pu[0]) / den) if den > 0 else 0.0
+
+
 def _tip_fit(opts: FitOptions, law, base: _Base):
     """The fit in the tip position over the fit range: (prob, p, at_bound,
     keep, width, z) or None when too few points are left."""
@@ -289,17 +304,9 @@ def _tip_fit(opts: FitOptions, law, base: _Base):
             break
         prob = TipProblem(law, x[keep], f[keep], base.offset)
         lo, hi = float(np.min(prob.x)), min(float(np.max(prob.x)), base.x_rise)
-        p, at_bound = profile_fit(prob, lo, hi)
-        width = opts.weight_width(float(np.max(prob.x)) - p[1])
-        z = 0.0
-        if width > 0 and p[0] > 0:
-            cov_u = covariance(prob, p, correlated=False)
-            pw, at_bound, _ = weighted_fit(prob, p, width, lo, hi)
-            cov_w = covariance(prob, pw, correlated=False)
-            v_w, v_u = cov_w.cov[0, 0], cov_u.cov[0, 0]
-            den = np.sqrt(max(v_w - v_u, 0.1 * v_w)) if v_w > 0 else 0.0
-            z = float(abs(pw[0] - p[0]) / den) if den > 0 else 0.0
-            p = pw
+        p, at_bound, width = weighted_fit(prob, min(max(x0, lo), hi), opts.weight_width,
+                                          lo, hi)
+        z = _weighting_z(prob, p, width, lo, hi)
         x0 = float(p[1])
         res = (prob, p, at_bound, keep, width, z)
     return res

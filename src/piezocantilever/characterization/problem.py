@@ -37,7 +37,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.optimize
 
 from ..contact import ContactLaw
 
@@ -94,7 +93,7 @@ class TipProblem:
             WG = G * w2[on]
             # vector products by einsum: BLAS threads only cost time on these
             gg[sel] = np.einsum("ij,ij->i", WG, G)
-            gf[sel] = WG @ f[on]
+            gf[sel] = np.einsum("ij,j->i", WG, f[on])
             g1[sel] = WG.sum(axis=1)
             g2[sel] = np.einsum("ij,ij->i", G, G)
         gs = np.sqrt(g2 / x.size)
@@ -224,27 +223,42 @@ class SeriesProblem:
         return -self.point_weights()[:, None] * self.jac_model(p)
 
 
-def polish(prob, p0: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, bool]:
-    """All parameters (M, x0[, b0]) together by ``scipy.optimize.least_squares``
-    from ``p0``, with M >= 0 and lo <= x0 <= hi; (p, at a bound)."""
-    scale = np.abs(np.asarray(p0, float))
-    scale[1] = max(hi - lo, 1e-12)
-    scale[scale == 0] = max(float(np.std(prob.f)), 1e-30)
-    nb = p0.size - 2
-    lb = np.concatenate([[0.0, lo], np.full(nb, -np.inf)])
-    ub = np.concatenate([[np.inf, hi], np.full(nb, np.inf)])
-    p0 = np.clip(p0, lb, ub)
-    # residuals in units of the force's spread: the tolerances are absolute
-    rs = float(np.std(prob.f)) or 1.0
-    sol = scipy.optimize.least_squares(
-        lambda q: prob.residual(q * scale) / rs, p0 / scale,
-        jac=lambda q: prob.jac_residual(q * scale) * (scale / rs),
-        bounds=(lb / scale, ub / scale), method="trf", x_scale=1.0,
-        xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=100)
-    p = sol.x * scale
-    if float(np.sum(prob.residual(p) ** 2)) > float(np.sum(prob.residual(p0) ** 2)):
-        return p0, not p0[0] > 0  # the polish may not leave the start for a worse point
-    return p, bool(np.any(sol.active_mask[:2] != 0)) or not p[0] > 0
+def polish(prob, p0: np.ndarray, lo: float, hi: float, *, iterations: int = 40
+           ) -> tuple[np.ndarray, bool]:
+    """All parameters (M, x0[, b0]) together from ``p0`` by Levenberg-Marquardt
+    steps (Marquardt, J. SIAM 11, 431, 1963) on the weighted residuals,
+    clipped to M >= 0 and lo <= x0 <= hi; (p, at a bound)."""
+    lb = np.r_[0.0, lo, np.full(p0.size - 2, -np.inf)]
+    ub = np.r_[np.inf, hi, np.full(p0.size - 2, np.inf)]
+    p = np.clip(np.asarray(p0, float), lb, ub)
+    r = prob.residual(p)
+    cost = float(r @ r)
+    lam = 1e-3
+    for _ in range(iterations):
+        J = prob.jac_residual(p)
+        # small products by einsum: BLAS threads only cost time on these
+        A = np.einsum("ij,ik->jk", J, J)
+        g = np.einsum("ij,i->j", J, r)
+        d = np.sqrt(np.diag(A))
+        d[d == 0] = 1.0
+        try:
+            step = -np.linalg.solve(A / np.outer(d, d) + lam * np.eye(p.size), g / d) / d
+        except np.linalg.LinAlgError:  # pragma: no cover
+            break
+        q = np.clip(p + step, lb, ub)
+        rq = prob.residual(q)
+        cq = float(rq @ rq)
+        if cq <= cost:
+            small = np.all(np.abs(q - p) <= 1e-10 * (np.abs(p) + 1e-300))
+            p, r, cost, lam = q, rq, cq, max(lam / 10.0, 1e-12)
+            if small or cost == 0.0:
+                break
+        else:
+            lam *= 10.0
+            if lam > 1e10:
+                break
+    edge = 1e-9 * max(hi - lo, 1e-300)
+    return p, bool(p[1] <= lo + edge or p[1] >= hi - edge or not p[0] > 0)
 
 
 @dataclass(frozen=True)
@@ -276,11 +290,11 @@ def covariance(prob, p, *, correlated: bool = True) -> Covariance:
     if not correlated:
         tau = 1.0
     Jw = J * w2[:, None]
-    A = J.T @ Jw
+    A = np.einsum("ij,ik->jk", J, Jw)
     sc = np.sqrt(np.diag(A))
     sc[sc == 0] = 1.0
     Ainv = np.linalg.pinv(A / np.outer(sc, sc)) / np.outer(sc, sc)
-    cov = Ainv @ (Jw.T @ Jw) @ Ainv * s2 * tau
+    cov = Ainv @ np.einsum("ij,ik->jk", Jw, Jw) @ Ainv * s2 * tau
     return Covariance(cov=cov, s2=s2, tau=tau, rho1=rho1, residuals=resid, weights=wts)
 
 

@@ -20,7 +20,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.optimize
 
 from .baseline import contact_estimate
 from .problem import TipProblem, contact_weights
@@ -32,44 +31,64 @@ _PASSES = 6
 
 
 def profile_fit(prob: TipProblem, lo: float, hi: float, *, n_grid: int = _GRID
-                ) -> tuple[np.ndarray, bool]:
-    """The profile's least over x0 in [lo, hi] (module docstring); (p, at a bound)."""
+                 ) -> tuple[np.ndarray, bool]:
+    """The profile's least over x0 in [lo, hi] (module docstring): a grid, then
+    a finer grid of 16 trials between the best's neighbours and the vertex of
+    the parabola through the best three; (p, at a bound)."""
     grid = np.linspace(lo, hi, n_grid)
-    sse, _ = prob.profile(grid)
+    sse, coef = prob.profile(grid)
+    for _ in range(2):
+        j = int(np.argmin(sse))
+        a_, b_ = grid[max(j - 1, 0)], grid[min(j + 1, grid.size - 1)]
+        if not b_ > a_:
+            break
+        fine = np.linspace(a_, b_, 17)
+        s2, c2 = prob.profile(fine)
+        grid, sse, coef = np.r_[grid, fine], np.r_[sse, s2], np.r_[coef, c2]
+        order = np.argsort(grid)
+        grid, sse, coef = grid[order], sse[order], coef[order]
     j = int(np.argmin(sse))
-    a_, b_ = grid[max(j - 1, 0)], grid[min(j + 1, grid.size - 1)]
     x0 = float(grid[j])
-    if b_ > a_:
-        res = scipy.optimize.minimize_scalar(lambda c: float(prob.profile(c)[0][0]),
-                                             bounds=(a_, b_), method="bounded",
-                                             options={"xatol": 1e-7 * (hi - lo) + 1e-15})
-        if res.fun <= sse[j]:
-            x0 = float(res.x)
-    _, coef = prob.profile(x0)
-    p = np.concatenate([[coef[0, 0], x0], coef[0, 1:]])
+    if 0 < j < grid.size - 1:
+        # the parabola's vertex through the best and its neighbours
+        x1, x2, x3 = grid[j - 1:j + 2]
+        y1, y2, y3 = sse[j - 1:j + 2]
+        den = (x1 - x2) * (x1 - x3) * (x2 - x3)
+        A = (x3 * (y2 - y1) + x2 * (y1 - y3) + x1 * (y3 - y2)) / den if den else 0.0
+        if A > 0:
+            B = (x3 ** 2 * (y1 - y2) + x2 ** 2 * (y3 - y1) + x1 ** 2 * (y2 - y3)) / den
+            xv = float(np.clip(-B / (2 * A), x1, x3))
+            sv, cv = prob.profile(xv)
+            if sv[0] <= sse[j]:
+                x0, coef = xv, np.r_[coef, cv][[-1]]
+                j = -1
+    c = coef[j]
+    p = np.concatenate([[c[0], x0], c[1:]])
     edge = 1e-6 * (hi - lo)
     return p, bool(x0 <= lo + edge or x0 >= hi - edge or not p[0] > 0)
 
 
-def weighted_fit(prob: TipProblem, p: np.ndarray, width: float, lo: float, hi: float
-                 ) -> tuple[np.ndarray, bool, int]:
+def weighted_fit(prob: TipProblem, x0: float, width_of, lo: float, hi: float
+                 ) -> tuple[np.ndarray, bool, float]:
     """The fit with the contact-point weights held at the previous pass's x0
-    (module docstring), from the unweighted estimate ``p``; (p, at a bound,
-    passes)."""
-    at_bound = False
-    passes = 0
-    for passes in range(1, _PASSES + 1):
+    (module docstring), from the contact estimate ``x0``; ``width_of(depth)``
+    gives delta_w for a fit reaching ``depth`` [m]. (p, at a bound, delta_w);
+    the first pass searches the whole range, the others near the last x0."""
+    x_max = float(np.max(prob.x))
+    width = width_of(x_max - x0)
+    prob.w = contact_weights(prob.x, x0, width)
+    p, at_bound = profile_fit(prob, lo, hi)
+    for _ in range(_PASSES):
+        width = width_of(x_max - p[1])
         prob.w = contact_weights(prob.x, float(p[1]), width)
-        span = min(hi - lo, 4.0 * width)
-        a_, b_ = max(lo, p[1] - span), min(hi, p[1] + span)
-        q, at_bound = profile_fit(prob, a_, b_, n_grid=40)
-        at_bound = at_bound and (q[1] <= lo + 1e-6 * (hi - lo) or q[1] >= hi - 1e-6 * (hi - lo)
-                                 or not q[0] > 0)
+        span = 4.0 * width
+        q, at_bound = profile_fit(prob, max(lo, p[1] - span), min(hi, p[1] + span), n_grid=24)
         moved = abs(q[1] - p[1])
         p = q
         if moved <= 1e-3 * width:
             break
-    return p, at_bound, passes
+    edge = 1e-6 * (hi - lo)
+    return p, bool(p[1] <= lo + edge or p[1] >= hi - edge or not p[0] > 0), width
 
 
 def rise_index(fc: np.ndarray, c: int) -> int:
