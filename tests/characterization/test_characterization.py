@@ -314,7 +314,10 @@ def test_contact_point_weighting_does_not_bias_a_law_that_holds():
         r = identify_curve(c, FitOptions(model="hertz", tip_radius=5e-6,
                                          contact_weight=width))
         assert r.values["reduced_modulus"] == pytest.approx(2e3, rel=2e-3), width
-        assert r.info["contact_weight_m"] == pytest.approx(0.5e-6 if width is None else width)
+        # the default: a tenth of the fitted depth (theory 13.6), reported
+        depth = r.fit_range_m[1]
+        expected = 0.1 * depth if width is None else width
+        assert r.info["contact_weight_m"] == pytest.approx(expected, rel=0.02)
 
 
 def test_short_coarse_voltage_record_is_fitted():

@@ -94,7 +94,12 @@ def test_closed_loop_characterization_against_the_true_sample(lever, sample, pro
         # sine's rate), and within three of its stated standard errors (for
         # the Kelvin-Voigt fit these hold the force estimate's hold error,
         # which does not average out over seeds)
-        assert abs(err) < (0.03 if name == "damping" else 0.01), (name, err, sd)
+        # (2 % for the Hertz sample 35 times as stiff as the stiffer lever: its
+        # record starts in contact, without a baseline, and its stated
+        # standard error is near 1 %)
+        stiff_hertz = isinstance(sample, Hertz) and lever == "stiffer" and sd > 0.005
+        bound = 0.03 if name == "damping" else 0.02 if stiff_hertz else 0.01
+        assert abs(err) < bound, (name, err, sd)
         assert abs(err) < 3.0 * sd, (name, err, sd)
 
 
@@ -119,7 +124,8 @@ def test_identify_from_csv(tmp_path):
     r = res.loop
     write_csv(tmp_path / "rec.csv", {"time": r.t, "voltage": r["voltage_measured"],
                                      "base_position": r["base_measured"]})
-    opts = FitOptions(model="spring", baseline="offset")
+    # the options of the probing run (no contact-point weighting)
+    opts = FitOptions(model="spring", baseline="offset", contact_weight=0.0)
     idn = identify_file(tmp_path / "rec.csv", SENSOR, opts, force_estimate="dynamic")
     # the CSV holds the record to 12 digits
     assert idn.values["stiffness"] == pytest.approx(res.identification.values["stiffness"],

@@ -370,7 +370,7 @@ def _fit_out_of_contact(X: np.ndarray, y: np.ndarray, speed: np.ndarray, on_app:
 
 def estimate_trend(form: str, *, f: np.ndarray, a: np.ndarray, t: np.ndarray,
                    approach: np.ndarray, retract: np.ndarray, a_nc: float, t_ref: float,
-                   a_ref: float, sigma: float) -> Trend:
+                   a_ref: float, sigma: float, a_nc_retract: float | None = None) -> Trend:
     """Fit the non-contact force (module docstring) and return what ``form`` removes.
 
     Parameters
@@ -381,6 +381,10 @@ def estimate_trend(form: str, *, f: np.ndarray, a: np.ndarray, t: np.ndarray,
         Indices of the two segments.
     a_nc : float
         The advance [m] below which the record is taken as out of contact.
+    a_nc_retract : float, optional
+        The same for the retract (default ``a_nc``): adhesion holds the tip
+        on the surface past the contact point as the stage recedes, so the
+        retract's part out of contact starts farther away.
     t_ref, a_ref : float
         Reference time [s] and advance [m] (at the first contact estimate).
     sigma : float
@@ -389,7 +393,7 @@ def estimate_trend(form: str, *, f: np.ndarray, a: np.ndarray, t: np.ndarray,
     if form in ("offset", "none"):
         return Trend(form=form, t_ref=t_ref, a_ref=a_ref, noise=sigma)
     app = approach[a[approach] < a_nc]
-    ret = retract[a[retract] < a_nc]
+    ret = retract[a[retract] < (a_nc if a_nc_retract is None else a_nc_retract)]
     notes = []
     if app.size < _MIN_POINTS:
         return Trend(form=form, t_ref=t_ref, a_ref=a_ref, noise=sigma, notes=(

@@ -89,7 +89,9 @@ from .segments import Segments, split_segments
 __all__ = ["FitOptions", "Identification", "identify_curve", "parse_fit_range",
            "CONTACT_METHODS", "BASELINES", "BASELINE_FITS"]
 
-_HAUSMAN_Z = 3.0  # the weighting test's threshold [standard errors]
+# the retract is out of contact this many contact depths before the contact
+# estimate (adhesion holds the tip on the surface past it)
+_RETRACT_MARGIN = 0.2
 
 
 @dataclass
@@ -239,7 +241,8 @@ def _baseline(curve: Curve, opts: FitOptions, law, seg: _Segment, info: dict, no
                      f"on the {opts.segment} alone and not carried across the dwell")
     trend = estimate_trend(opts.baseline, f=curve.force, a=curve.advance, t=seg.t_all,
                            approach=approach, retract=retract, a_nc=a_nc,
-                           t_ref=float(seg.t_all[seg.idx[c]]), a_ref=a_c, sigma=sigma)
+                           t_ref=float(seg.t_all[seg.idx[c]]), a_ref=a_c, sigma=sigma,
+                           a_nc_retract=a_c - _RETRACT_MARGIN * max(float(a[-1]) - a_c, 0.0))
     notes.extend(trend.notes)
     T_all = trend(seg.t_all, curve.advance)
     if seg.segs.has_dwell:
@@ -279,14 +282,15 @@ def _select(x: np.ndarray, x0: float, opts: FitOptions) -> np.ndarray:
 
 def _weighting_z(prob: TipProblem, p: np.ndarray, width: float, lo: float, hi: float):
     """Hausman's z of the weighted estimate ``p`` against the unweighted fit
-    near it (module docstring)."""
+    near it (module docstring), in the stated uncertainties (correlated
+    residuals inflate both)."""
     if not (width > 0 and p[0] > 0):
         return 0.0
-    cov_w = covariance(prob, p, correlated=False)
+    cov_w = covariance(prob, p)
     flat = TipProblem(prob.law, prob.x, prob.f, prob.offset)
     span = 4.0 * width
     pu, _ = profile_fit(flat, max(lo, p[1] - span), min(hi, p[1] + span), n_grid=24)
-    cov_u = covariance(flat, pu, correlated=False)
+    cov_u = covariance(flat, pu)
     v_w, v_u = cov_w.cov[0, 0], cov_u.cov[0, 0]
     den = np.sqrt(max(v_w - v_u, 0.1 * v_w)) if v_w > 0 else 0.0
     return float(abs(p[0] - pu[0]) / den) if den > 0 else 0.0

@@ -40,6 +40,7 @@ FEW_CONTACT = 50
 RISE_LEVELS = 5.0
 MAX_RELATIVE_SD = 0.2
 NOISE_FLOOR = 1e-9
+HAUSMAN_Z = 3.0  # the weighting test's threshold [standard errors]
 _LIGHT = ("hysteresis", "deep_indentation", "weighting_dependent", "weighting_spans_contact")
 
 
@@ -100,7 +101,7 @@ def flags_of(*, quality: dict, sigma: float, at_bound: bool, n_contact: int, rho
         flags.append("residual_structure")
     if deep:
         flags.append("deep_indentation")
-    if weighting_z > 3.0:
+    if weighting_z > HAUSMAN_Z:
         flags.append("weighting_dependent")
     if width > 0 and depth < 3.0 * width:
         flags.append("weighting_spans_contact")
