@@ -74,3 +74,46 @@ def curve(*, E_star=2e3, R=5e-6, k=0.02, n_app=1500, n_ret=1500, travel=4e-6,
     t = np.arange(a.size) / rate
     f_meas = f + offset + slope * a + drift * t + rng.normal(0.0, noise, a.size)
     return a, f_meas, x0, f_true
+
+
+def dwell_curve(*, E_star=2e3, R=5e-6, k=0.02, rate=2000.0, travel=3e-6, speed=10e-6,
+                contact_at=0.5, dwell_s=0.5, creep=200e-9, n_mod=6, mod_amp=15e-9,
+                noise=2e-11, offset=3e-9, drift=4e-10, seed=0):
+    """A force-map protocol with a dwell: extend at ``speed``, a constant-force
+    pause of ``dwell_s`` while the stage creeps by ``creep`` (the sample
+    creeps under the held force) and ``n_mod`` sine modulations of
+    ``mod_amp`` run, then a retract at the same speed.
+
+    The approach follows Hertz's law exactly (the tip indentation d solves
+    d + law(d) / k = a - x0 by bisection); during the pause the surface
+    creeps with the stage, so the force holds apart from the modulations,
+    which the elastic contact in series with the lever follows; the retract
+    starts from the crept surface. Returns (t, advance, force, labels, x0,
+    index of the approach's last sample).
+    """
+    rng = np.random.default_rng(seed)
+    n_ramp = int(round(travel / speed * rate))
+    n_dwell = int(round(dwell_s * rate))
+    app = np.linspace(0.0, travel, n_ramp)
+    td = np.arange(1, n_dwell + 1) / rate
+    creep_t = creep * (1.0 - np.exp(-td / (0.3 * dwell_s))) / (1.0 - math.exp(-1 / 0.3))
+    mod = mod_amp * np.sin(2 * math.pi * n_mod * td / dwell_s)
+    dwell = travel + creep_t + mod
+    ret = np.linspace(travel + creep, 0.0, n_ramp)
+    a = np.concatenate([app, dwell, ret])
+    surface = np.concatenate([np.zeros(n_ramp), creep_t, np.full(n_ramp, creep)])
+    x0 = contact_at * travel
+    s = a - x0 - surface
+    law = lambda d: hertz_force(d, E_star, R)  # noqa: E731
+    lo, hi = np.zeros_like(s), np.maximum(s, 0.0)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        g = mid + law(mid) / k - s
+        hi = np.where(g > 0, mid, hi)
+        lo = np.where(g > 0, lo, mid)
+    f_true = law(np.where(s > 0, 0.5 * (lo + hi), 0.0))
+    t = np.arange(a.size) / rate
+    f = f_true + offset + drift * t + rng.normal(0.0, noise, a.size)
+    labels = np.array(["approach"] * n_ramp + ["dwell"] * n_dwell + ["retract"] * n_ramp,
+                      dtype=object)
+    return t, a, f, labels, x0, n_ramp - 1

@@ -79,7 +79,8 @@ from ..contact import Hertz
 from .baseline import BASELINES, contact_estimate, estimate_trend, noise_level
 from .errors import IdentificationError
 from .options import BASELINE_FITS, CONTACT_METHODS, FitOptions, parse_fit_range
-from .problem import SeriesProblem, TipProblem, contact_weights, covariance, polish
+from .problem import (SeriesProblem, TipProblem, contact_weights, covariance, polish,
+                      sensitivity)
 from .quality import NOISE_FLOOR, RISE_LEVELS, flags_of, hysteresis, score, verdict
 from .records import Curve
 from .result import Identification, failed, units_for
@@ -215,7 +216,8 @@ def _segment(curve: Curve, opts: FitOptions, info: dict, notes: list):
     idx = idx[:i_deep + 1]
     f_raw = curve.force[idx]
     span = float(np.ptp(f_raw)) if f_raw.size else 0.0
-    sigma = max(noise_level(f_raw), NOISE_FLOOR * span, 1e-300)
+    sigma = max(noise_level(f_raw), NOISE_FLOOR * span, NOISE_FLOOR * float(np.max(np.abs(f_raw))),
+                1e-30)
     info["noise_n"] = sigma
     return _Segment(segs=segs, idx=idx, f_raw=f_raw, a=curve.advance[idx], sigma=sigma,
                     t_all=t_all)
@@ -405,19 +407,35 @@ def _retract_hysteresis(curve, seg, law, fit, base_rec, d_max):
     return hysteresis(d, f, law, float(fit.p[0]), d_max)
 
 
+def _trend_sd(cv, seg: _Segment, base: _Base, fit: _Fit) -> np.ndarray:
+    """The standard errors (n_p,) with those of the removed trend's slopes
+    added (:func:`~piezocantilever.characterization.problem.sensitivity`):
+    the trend is fixed before the fit, and its error moves the estimate."""
+    cov = cv.cov.copy()
+    tr = base.trend
+    t = seg.t_all[seg.idx][fit.keep] - tr.t_ref
+    a = seg.a[fit.keep] - tr.a_ref
+    for slope, sd, v in ((tr.drift, tr.drift_sd, t), (tr.slope, tr.slope_sd, a)):
+        if slope and np.isfinite(sd):
+            g = sensitivity(fit.prob, fit.p, -v)
+            cov += np.outer(g, g) * sd ** 2
+    return np.sqrt(np.clip(np.diag(cov), 0.0, None))
+
+
 def _report(curve, opts, law, seg: _Segment, base: _Base, fit: _Fit, info, notes):
     """Stage 5 (module docstring): the rule of 13.6, uncertainties, flags, result."""
     cv = covariance(fit.prob, fit.p)
     d_fit = fit.prob.x_at(fit.p) - fit.x0
     fc_fit = fit.prob.f - (fit.b0 if base.offset else 0.0)
     fc = base.f - fit.b0
-    deny = verdict(law=law, M=float(fit.p[0]), sd_M=float(cv.sd[0]), d=d_fit, f=fc_fit,
+    sd = _trend_sd(cv, seg, base, fit)
+    deny = verdict(law=law, M=float(fit.p[0]), sd_M=float(sd[0]), d=d_fit, f=fc_fit,
                    x=fit.prob.x_at(fit.p), a=seg.a[fit.keep], fc=fc, k=curve.stiffness,
                    sigma=seg.sigma, n_contact=fit.n_contact)
     if deny is not None:
         flags = [deny[0]] + (["fit_at_bound"] if fit.at_bound else [])
         return failed(opts, curve, deny[1], info=info, flags=flags, notes=notes)
-    values, unc = _values(opts, law, fit, cv.sd, base.trend)
+    values, unc = _values(opts, law, fit, sd, base.trend)
     info["trend"] = base.trend.to_dict()
     resid, w2 = cv.residuals, cv.weights ** 2
     shape, n_base = _baseline_shape(fc, fit.x, seg.a, fit.x0, base.a_c, fit.keep)
@@ -426,7 +444,7 @@ def _report(curve, opts, law, seg: _Segment, base: _Base, fit: _Fit, info, notes
                                                         / max(np.sum(w2), 1e-300))),
                "residual_lag1_correlation": cv.rho1, "uncertainty_inflation": cv.tau ** 0.5,
                "n_contact": fit.n_contact, "n_baseline": n_base,
-               "relative_uncertainty": float(cv.sd[0] / fit.p[0]),
+               "relative_uncertainty": float(sd[0] / fit.p[0]),
                "rise_noise_levels": float(np.max(law.force(d_fit, fit.p[0]))) / seg.sigma}
     if shape is not None:
         quality["baseline_spread_n"], quality["baseline_tilt_n"] = shape

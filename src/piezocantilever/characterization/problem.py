@@ -41,7 +41,7 @@ import numpy as np
 from ..contact import ContactLaw
 
 __all__ = ["TipProblem", "SeriesProblem", "contact_weights", "polish", "covariance",
-           "Covariance", "autocorr_time"]
+           "Covariance", "sensitivity", "autocorr_time"]
 
 _PROFILE_BLOCK = 16  # trials per block of the profile's sums (they stay in cache)
 
@@ -296,6 +296,19 @@ def covariance(prob, p, *, correlated: bool = True) -> Covariance:
     Ainv = np.linalg.pinv(A / np.outer(sc, sc)) / np.outer(sc, sc)
     cov = Ainv @ np.einsum("ij,ik->jk", Jw, Jw) @ Ainv * s2 * tau
     return Covariance(cov=cov, s2=s2, tau=tau, rho1=rho1, residuals=resid, weights=wts)
+
+
+def sensitivity(prob, p, v: np.ndarray) -> np.ndarray:
+    """dp/ds (n_p,) of the weighted least-squares estimate ``p`` when the data
+    ``f`` move by s v (``v`` (n,)): A^-1 J^T W^2 v, A = J^T W^2 J. A term
+    removed from the data before the fit with standard error s_v adds
+    (dp/ds)(dp/ds)^T s_v^2 to the covariance."""
+    J = prob.jac_model(p)
+    w2 = prob.point_weights(p) ** 2
+    A = np.einsum("ij,ik->jk", J, J * w2[:, None])
+    sc = np.sqrt(np.diag(A))
+    sc[sc == 0] = 1.0
+    return (np.linalg.pinv(A / np.outer(sc, sc)) @ (np.einsum("ij,i->j", J, w2 * v) / sc)) / sc
 
 
 def autocorr_time(r: np.ndarray) -> tuple[float, float]:

@@ -19,8 +19,9 @@ the curve is refused with the first rule it breaks as the reason:
 
 The noise level is the robust one of the segment
 (:func:`~piezocantilever.characterization.baseline.noise_level`), and at
-least ``NOISE_FLOOR`` = 1e-9 of the segment's force span: a record with no
-noise (a computed one) is judged at the resolution of its numbers.
+least ``NOISE_FLOOR`` = 1e-9 of the segment's force span and of its largest
+force (and 1e-30 N): a record with no noise (a computed one) is judged at
+the resolution of its numbers.
 """
 
 from __future__ import annotations

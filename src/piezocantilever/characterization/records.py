@@ -52,7 +52,7 @@ import scipy.ndimage
 
 from ..errors import InputError, shown
 from ..io import Column, Schema, check_uniform_time, read_groups, read_table
-from .baseline import noise_level
+from .baseline import noise_level, robust_lstsq
 from .errors import IdentificationError
 
 __all__ = ["Curve", "RawCurve", "read_curves", "prepare_curve", "load_curves", "orient",
@@ -181,8 +181,12 @@ def _read_afm(path: Path) -> list[RawCurve]:
                 "base_position": -np.asarray(d["height (measured)"], float)}
         if "time" in d.columns:
             cols["time"] = np.asarray(d["time"], float)
+        # the file's own segments: the first is the extend, the last the
+        # retract, any between (a pause, with or without modulations) a dwell
         seg = np.asarray(d["segment"])
-        cols["segment"] = np.where(seg == 0, "approach", "retract").astype(object)
+        last = int(seg.max()) if seg.size else 0
+        cols["segment"] = np.where(seg == 0, "approach",
+                                   np.where(seg == last, "retract", "dwell")).astype(object)
         attrs = {}
         k = md.get("spring constant")
         if k is not None and math.isfinite(float(k)):
@@ -322,7 +326,10 @@ def _check_force_sign(force: np.ndarray, a: np.ndarray, *, source: str, t=None) 
 
     The force out of contact is taken at the record's start and, when the
     record turns, at its end, and interpolated in time to the deepest
-    point, so that a drift is not read as a fall.
+    point, so that a drift is not read as a fall. A fall that continues the
+    approach's own baseline (a robust line through the far half of the
+    approach, extrapolated to the deepest point) is no contact of either
+    sign: it is left to the fit, which reports no contact.
     """
     n = force.size
     t = np.arange(n, dtype=float) if t is None else np.asarray(t, float)
@@ -337,11 +344,19 @@ def _check_force_sign(force: np.ndarray, a: np.ndarray, *, source: str, t=None) 
     else:
         f_out = f0
     sigma = noise_level(force)
-    if f_deep < f_out - 5.0 * sigma:
-        raise IdentificationError(
-            f"{source}: the force falls by {f_out - f_deep:.3g} N where the stage is deepest "
-            f"(noise {sigma:.2g} N): the voltage (or force) sign is flipped, as a bridge wired "
-            f"the other way gives; negate the column, or give --force-sign -1")
+    if not f_deep < f_out - 5.0 * sigma:
+        return
+    half = max(i // 2, 3)
+    if half >= 10 and np.ptp(a[:half]) > 0:
+        X = np.column_stack([np.ones(half), a[:half] - a[0]])
+        b, _ = robust_lstsq(X, force[:half], scale=sigma if sigma > 0 else None,
+                            covariance=False)
+        if f_deep >= b[0] + b[1] * (a[i] - a[0]) - 5.0 * sigma:
+            return  # the baseline's own fall toward the sample
+    raise IdentificationError(
+        f"{source}: the force falls by {f_out - f_deep:.3g} N where the stage is deepest "
+        f"(noise {sigma:.2g} N): the voltage (or force) sign is flipped, as a bridge wired "
+        f"the other way gives; negate the column, or give --force-sign -1")
 
 
 def prepare_curve(raw: RawCurve, sensor=None, *, force_estimate: str = "auto",

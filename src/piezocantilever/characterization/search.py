@@ -150,4 +150,4 @@ def law_over_line(law, x: np.ndarray, f: np.ndarray, a: np.ndarray, k: float,
     r = f - X @ coef
     flat = TipProblem(law, x, f, True)
     grid = np.linspace(float(np.min(x)), float(np.max(x)), _GRID // 4)
-    return (float(r @ r) - float(np.min(flat.profile(grid)[0]))) / sigma ** 2
+    return (float(r @ r) - float(np.min(flat.profile(grid)[0]))) / sigma / sigma

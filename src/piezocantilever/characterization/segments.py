@@ -213,8 +213,9 @@ def split_segments(advance: np.ndarray, labels: np.ndarray | None = None, *,
         return Segments(approach=(0, 0), dwell=(0, 0), retract=(0, n), method="turnaround fit")
     # the ramp's speed: the speed at which half the travel toward the sample
     # is covered (a hold with creep or modulations covers little of it), and
-    # the end of the run of samples at half of it or faster that covers the
-    # most travel: the reversal, or the start of a hold at the top
+    # the end of the run of samples at three quarters of it or faster that
+    # covers the most travel: the reversal, or the start of a hold at the top
+    # (whose modulations may reach half the ramp's speed)
     w = int(np.clip(n // 100, 5, 51))
     vel = scipy.ndimage.uniform_filter1d(np.diff(a), w, mode="nearest")
     v_a = _travel_median(vel[:i_peak])
@@ -222,7 +223,7 @@ def split_segments(advance: np.ndarray, labels: np.ndarray | None = None, *,
     if float(np.max(s) - np.min(s[i_peak:])) <= max(5.0 * sigma, 1e-3 * float(np.ptp(s))):
         # it does not come back: an approach (with holds, perhaps)
         return Segments(approach=(0, n), dwell=(n, n), retract=(n, n), method="turnaround fit")
-    run = _longest_run(vel[:i_peak] >= 0.5 * v_a, vel[:i_peak]) if v_a > 0 else None
+    run = _longest_run(vel[:i_peak] >= 0.75 * v_a, vel[:i_peak]) if v_a > 0 else None
     j0 = run[1] if run is not None else i_peak
     # the window grows until it holds five lag times of the reversal
     window = 20
