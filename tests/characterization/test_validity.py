@@ -175,9 +175,12 @@ def test_straight_lines_are_refused(n, slope, offset, drift, noise, seed):
 @given(n_in=st.integers(1, 12), seed=st.integers(0, 1000),
        n=st.integers(200, 3000))
 def test_contact_in_the_last_few_samples_is_refused(n_in, seed, n):
+    # a few samples in contact: refused, or (when coarse samples reach deep
+    # enough to fix the modulus) flagged as too few
     c, _ = _shallow(n_in, seed=seed, n=n)
     r = identify_curve(c, HERTZ)
-    assert not r.ok, (r.values, r.quality)
+    assert not _confident(r), (r.values, r.quality)
+    assert not r.ok or "too_few_contact_points" in r.quality["flags"]
     _judge(r)
 
 

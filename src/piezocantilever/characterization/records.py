@@ -380,66 +380,106 @@ def prepare_curve(raw: RawCurve, sensor=None, *, force_estimate: str = "auto",
     """
     if force_sign not in (1, -1):
         raise IdentificationError(f"force_sign = {shown(force_sign)} must be +1 or -1")
-    cols = raw.columns
-    loop_record = "voltage_measured" in cols and "base_measured" in cols
-    vname = "voltage_measured" if loop_record else "voltage"
-    bname = "base_measured" if loop_record else "base_position"
-    notes = []
+    route, vname, bname, notes = _route(raw)
     if force_sign == -1:
-        notes.append("voltage (or force) sign flipped as given (force_sign -1)")
-    if vname in cols:
-        route = "voltage"
-        _need(raw, ("time", vname, bname))
-        if loop_record:
-            notes.append("loop record: its measured voltage and base position are used")
-    elif "force" in cols:
-        route = "force"
-        _need(raw, ("force", "base_position"))
-    else:
-        _need(raw, ("time", "voltage", "base_position"))
-        raise AssertionError  # pragma: no cover
+        notes.insert(0, "voltage (or force) sign flipped as given (force_sign -1)")
+    cols = raw.columns
     n = next(iter(cols.values())).shape[0] if cols else 0
     if n < MIN_ROWS:
         raise IdentificationError(f"{raw.source}: {n} data rows; a force curve needs at least "
                                   f"{MIN_ROWS}")
-    defl = cols.get("deflection")
-    segment = _segment_labels(raw)
-    position = raw.attrs.get("position")
+    common = dict(source=raw.source, segment=_segment_labels(raw),
+                  position=raw.attrs.get("position"))
     if route == "force":
-        f = force_sign * np.asarray(cols["force"], float)
-        a0 = cols["base_position"]
-        t = cols.get("time")
-        _finite(raw, {"force": f, "base_position": a0, "time": t, "deflection": defl})
-        if t is not None and np.any(np.diff(t) <= 0):
-            k = int(np.argmax(np.diff(t) <= 0))
-            raise IdentificationError(f"{raw.source}: column 'time' does not increase at data "
-                                      f"row {k + 2} ({shown(t[k + 1])} s after {shown(t[k])} s)")
-        sign, note = orient(f, a0, source=raw.source, t=t, base_sign=base_sign)
-        if note:
-            notes.append(note)
-        if spring_constant is not None:
-            k_c = float(spring_constant)
-            notes.append(f"cantilever stiffness k = {k_c:.6g} N/m (given)")
-        elif "spring_constant" in raw.attrs:
-            k_c = raw.attrs["spring_constant"]
-            notes.append(f"cantilever stiffness k = {k_c:.6g} N/m (from the file)")
-        elif sensor is not None:
-            k_c = sensor.stiffness
-            notes.append(f"cantilever stiffness k = {k_c:.6g} N/m (from the sensor)")
-        else:
-            raise IdentificationError(f"{raw.source}: the force route needs the cantilever "
-                                      f"stiffness: give a sensor (CONFIG or --preset) or "
-                                      f"--spring-constant")
-        return Curve(source=raw.source, force=f, advance=sign * np.asarray(a0, float),
-                     stiffness=float(k_c), t=t,
-                     deflection=None if defl is None else np.asarray(defl, float),
-                     deflection_kind="static" if defl is None else "measured",
-                     segment=segment, route="force", force_estimate="given",
-                     base_sign=sign, position=position, notes=tuple(notes))
-    # voltage route
+        return _force_route(raw, sensor, force_sign=force_sign, base_sign=base_sign,
+                            spring_constant=spring_constant, notes=notes, common=common)
     if sensor is None:
         raise IdentificationError(f"{raw.source}: the voltage route needs the cantilever "
                                   f"model: give CONFIG or --preset")
+    return _voltage_route(raw, sensor, vname=vname, bname=bname, force_sign=force_sign,
+                          base_sign=base_sign, force_estimate=force_estimate,
+                          n_modes=n_modes, notes=notes, common=common)
+
+
+def _route(raw: RawCurve) -> tuple[str, str, str, list]:
+    """(route, voltage column, position column, notes), refusing missing columns."""
+    cols = raw.columns
+    loop_record = "voltage_measured" in cols and "base_measured" in cols
+    vname = "voltage_measured" if loop_record else "voltage"
+    bname = "base_measured" if loop_record else "base_position"
+    if vname in cols:
+        _need(raw, ("time", vname, bname))
+        notes = ["loop record: its measured voltage and base position are used"] \
+            if loop_record else []
+        return "voltage", vname, bname, notes
+    if "force" in cols:
+        _need(raw, ("force", "base_position"))
+        return "force", vname, bname, []
+    _need(raw, ("time", "voltage", "base_position"))
+    raise AssertionError  # pragma: no cover
+
+
+def _stiffness(raw: RawCurve, sensor, spring_constant) -> tuple[float, str]:
+    """k [N/m] of the force route and the note saying where it came from."""
+    if spring_constant is not None:
+        k_c = float(spring_constant)
+        return k_c, f"cantilever stiffness k = {k_c:.6g} N/m (given)"
+    if "spring_constant" in raw.attrs:
+        k_c = raw.attrs["spring_constant"]
+        return k_c, f"cantilever stiffness k = {k_c:.6g} N/m (from the file)"
+    if sensor is not None:
+        return sensor.stiffness, (f"cantilever stiffness k = {sensor.stiffness:.6g} N/m "
+                                  f"(from the sensor)")
+    raise IdentificationError(f"{raw.source}: the force route needs the cantilever "
+                              f"stiffness: give a sensor (CONFIG or --preset) or "
+                              f"--spring-constant")
+
+
+def _force_route(raw, sensor, *, force_sign, base_sign, spring_constant, notes, common):
+    cols = raw.columns
+    defl = cols.get("deflection")
+    f = force_sign * np.asarray(cols["force"], float)
+    a0 = cols["base_position"]
+    t = cols.get("time")
+    _finite(raw, {"force": f, "base_position": a0, "time": t, "deflection": defl})
+    if t is not None and np.any(np.diff(t) <= 0):
+        k = int(np.argmax(np.diff(t) <= 0))
+        raise IdentificationError(f"{raw.source}: column 'time' does not increase at data "
+                                  f"row {k + 2} ({shown(t[k + 1])} s after {shown(t[k])} s)")
+    sign, note = orient(f, a0, source=raw.source, t=t, base_sign=base_sign)
+    k_c, k_note = _stiffness(raw, sensor, spring_constant)
+    notes = notes + ([note] if note else []) + [k_note]
+    return Curve(force=f, advance=sign * np.asarray(a0, float), stiffness=float(k_c), t=t,
+                 deflection=None if defl is None else np.asarray(defl, float),
+                 deflection_kind="static" if defl is None else "measured",
+                 route="force", force_estimate="given", base_sign=sign,
+                 notes=tuple(notes), **common)
+
+
+def _force_choice(choice, f_qs, a, dt, f1, sensor, notes) -> str:
+    """The force estimate ``auto`` stands for (module docstring), noted."""
+    nyquist = 0.5 / dt
+    if choice == "auto":
+        if f1 >= STATIC_RATIO * nyquist:
+            notes.append(f"force estimate quasi-static: first mode {f1:.4g} Hz, at least "
+                         f"{STATIC_RATIO:g} x the Nyquist frequency {nyquist:.4g} Hz")
+            return "quasi-static"
+        corr, sig = _first_mode_correction(f_qs, a, dt, f1, sensor.stiffness)
+        choice = "quasi-static" if corr <= sig else "dynamic"
+        notes.append(f"force estimate {choice}: first mode {f1:.4g} Hz, Nyquist frequency "
+                     f"{nyquist:.4g} Hz; the first mode's correction reaches {corr:.3g} N "
+                     f"against a force noise of {sig:.3g} N (quasi-static when below)")
+        return choice
+    if choice not in ("quasi-static", "dynamic"):
+        raise IdentificationError(f"force_estimate = {shown(choice)} must be auto, "
+                                  f"quasi-static or dynamic")
+    return choice
+
+
+def _voltage_route(raw, sensor, *, vname, bname, force_sign, base_sign, force_estimate,
+                   n_modes, notes, common):
+    cols = raw.columns
+    defl = cols.get("deflection")
     t, a0 = cols["time"], cols[bname]
     v = force_sign * np.asarray(cols[vname], float)
     _finite(raw, {"time": t, vname: v, bname: a0, "deflection": defl})
@@ -452,26 +492,10 @@ def prepare_curve(raw: RawCurve, sensor=None, *, force_estimate: str = "auto",
     s_static = float(static_sensitivity(sensor))
     f_qs = v / s_static
     sign, note = orient(f_qs, a0, source=raw.source, t=t, base_sign=base_sign)
-    if note:
-        notes.append(note)
+    notes = notes + ([note] if note else [])
     a = sign * np.asarray(a0, float)
     f1 = float(mode_set(sensor, 1).frequencies_hz[0])
-    nyquist = 0.5 / dt
-    choice = force_estimate
-    if choice == "auto":
-        if f1 >= STATIC_RATIO * nyquist:
-            choice = "quasi-static"
-            notes.append(f"force estimate quasi-static: first mode {f1:.4g} Hz, at least "
-                         f"{STATIC_RATIO:g} x the Nyquist frequency {nyquist:.4g} Hz")
-        else:
-            corr, sig = _first_mode_correction(f_qs, a, dt, f1, sensor.stiffness)
-            choice = "quasi-static" if corr <= sig else "dynamic"
-            notes.append(f"force estimate {choice}: first mode {f1:.4g} Hz, Nyquist frequency "
-                         f"{nyquist:.4g} Hz; the first mode's correction reaches {corr:.3g} N "
-                         f"against a force noise of {sig:.3g} N (quasi-static when below)")
-    elif choice not in ("quasi-static", "dynamic"):
-        raise IdentificationError(f"force_estimate = {shown(force_estimate)} must be auto, "
-                                  f"quasi-static or dynamic")
+    choice = _force_choice(force_estimate, f_qs, a, dt, f1, sensor, notes)
     k_c = sensor.stiffness
     if choice == "quasi-static":
         f = f_qs
@@ -486,9 +510,9 @@ def prepare_curve(raw: RawCurve, sensor=None, *, force_estimate: str = "auto",
         notes.append(f"force: offline exact inversion of DPM-{n_modes} (triangle hold, values "
                      f"at the sample instants), zero-phase band limit {bw:.4g} Hz; w_L from "
                      f"the same sampled model")
-    return Curve(source=raw.source, force=f, advance=a, stiffness=k_c, t=t, deflection=w,
-                 deflection_kind=kind, segment=segment, route="voltage",
-                 force_estimate=choice, base_sign=sign, position=position, notes=tuple(notes))
+    return Curve(force=f, advance=a, stiffness=k_c, t=t, deflection=w, deflection_kind=kind,
+                 route="voltage", force_estimate=choice, base_sign=sign, notes=tuple(notes),
+                 **common)
 
 
 def _first_mode_correction(f: np.ndarray, a: np.ndarray, dt: float, f1: float,
