@@ -394,44 +394,15 @@ def estimate_trend(form: str, *, f: np.ndarray, a: np.ndarray, t: np.ndarray,
         return Trend(form=form, t_ref=t_ref, a_ref=a_ref, noise=sigma)
     app = approach[a[approach] < a_nc]
     ret = retract[a[retract] < (a_nc if a_nc_retract is None else a_nc_retract)]
-    notes = []
     if app.size < _MIN_POINTS:
         return Trend(form=form, t_ref=t_ref, a_ref=a_ref, noise=sigma, notes=(
             f"baseline: {app.size} approach points out of contact, too few for a slope; "
             "only an offset is fitted",))
     both = ret.size >= _MIN_POINTS and np.ptp(t[ret]) > 0 and np.ptp(a[ret]) > 0
-    h_eff = None
-    if both:
-        # block means of m samples: the trend is smooth, and its fit then costs
-        # the same for any record length (the noise of a mean is sigma / sqrt(m))
-        m = max(1, int(math.ceil(max(app.size, ret.size) / _MAX_BLOCKS)))
-        fb_a, tb_a, ab_a = (_block_means(v[app], m) for v in (f, t, a))
-        fb_r, tb_r, ab_r = (_block_means(v[ret], m) for v in (f, t, a))
-        na, nr = fb_a.size, fb_r.size
-        X = np.column_stack([np.r_[np.ones(na), np.zeros(nr)], np.r_[np.zeros(na), np.ones(nr)],
-                             np.r_[tb_a, tb_r] - t_ref, np.r_[ab_a, ab_r] - a_ref])
-        speed = np.r_[np.full(na, _segment_speed(t[app], a[app])),
-                      np.full(nr, _segment_speed(t[ret], a[ret]))]
-        on_app = np.r_[np.ones(na, bool), np.zeros(nr, bool)]
-        coef, cov, h_eff = _fit_out_of_contact(
-            X, np.r_[fb_a, fb_r], speed / max(float(np.max(np.abs(speed))), 1e-300), on_app,
-            np.maximum(a_ref - np.r_[ab_a, ab_r], 0.0), sigma / math.sqrt(m))
-        bt, bx = float(coef[2]), float(coef[3])
-        st, sx = (float(math.sqrt(max(cov[2, 2], 0.0))), float(math.sqrt(max(cov[3, 3], 0.0))))
-        offsets = (float(coef[0]), float(coef[1]))
-        if h_eff is not None:
-            notes.append(f"baseline: viscous drag on the lever fitted beside the drift "
-                         f"(effective height {h_eff:.3g} m); it is not removed")
-    else:
-        # one segment: time and advance rise together, the slope is one number
-        X = np.column_stack([np.ones(app.size), t[app] - t_ref])
-        coef, cov = robust_lstsq(X, f[app], scale=sigma if sigma > 0 else None)
-        bt, st = float(coef[1]), float(math.sqrt(max(cov[1, 1], 0.0)))
-        v = _segment_speed(t[app], a[app])
-        bx, sx = (bt / v, st / abs(v)) if v else (math.nan, math.nan)
-        offsets = (float(coef[0]), math.nan)
-        notes.append("baseline: no retract out of contact; the approach's slope is one term, "
-                     + ("taken as drift" if form == "drift" else "removed as a slope"))
+    fit = (_both_segments if both else _one_segment)(f, a, t, app, ret, t_ref, a_ref, sigma,
+                                                     form)
+    bt, st, bx, sx = fit["slopes"]
+    notes = list(fit["notes"])
     drift = slope = 0.0
     if abs(bt) >= _SLOPE_SIGNIFICANCE * st:
         drift = bt
@@ -445,5 +416,42 @@ def estimate_trend(form: str, *, f: np.ndarray, a: np.ndarray, t: np.ndarray,
             notes.append("baseline: neither slope is determined beyond "
                          f"{_SLOPE_SIGNIFICANCE:g} standard errors: not removed")
     return Trend(form=form, drift=drift, slope=slope, drift_fitted=bt, slope_fitted=bx,
-                 drift_sd=st, slope_sd=sx, t_ref=t_ref, a_ref=a_ref, offsets=offsets,
-                 drag_height=h_eff, noise=sigma, notes=tuple(notes))
+                 drift_sd=st, slope_sd=sx, t_ref=t_ref, a_ref=a_ref, offsets=fit["offsets"],
+                 drag_height=fit["drag"], noise=sigma, notes=tuple(notes))
+
+
+def _both_segments(f, a, t, app, ret, t_ref, a_ref, sigma, form) -> dict:
+    """The non-contact fit over approach and retract (module docstring)."""
+    # block means of m samples: the trend is smooth, and its fit then costs
+    # the same for any record length (the noise of a mean is sigma / sqrt(m))
+    m = max(1, int(math.ceil(max(app.size, ret.size) / _MAX_BLOCKS)))
+    fb_a, tb_a, ab_a = (_block_means(v[app], m) for v in (f, t, a))
+    fb_r, tb_r, ab_r = (_block_means(v[ret], m) for v in (f, t, a))
+    na, nr = fb_a.size, fb_r.size
+    X = np.column_stack([np.r_[np.ones(na), np.zeros(nr)], np.r_[np.zeros(na), np.ones(nr)],
+                         np.r_[tb_a, tb_r] - t_ref, np.r_[ab_a, ab_r] - a_ref])
+    speed = np.r_[np.full(na, _segment_speed(t[app], a[app])),
+                  np.full(nr, _segment_speed(t[ret], a[ret]))]
+    on_app = np.r_[np.ones(na, bool), np.zeros(nr, bool)]
+    coef, cov, h_eff = _fit_out_of_contact(
+        X, np.r_[fb_a, fb_r], speed / max(float(np.max(np.abs(speed))), 1e-300), on_app,
+        np.maximum(a_ref - np.r_[ab_a, ab_r], 0.0), sigma / math.sqrt(m))
+    sd = [float(math.sqrt(max(cov[i, i], 0.0))) for i in (2, 3)]
+    notes = [] if h_eff is None else [
+        f"baseline: viscous drag on the lever fitted beside the drift (effective height "
+        f"{h_eff:.3g} m); it is not removed"]
+    return {"slopes": (float(coef[2]), sd[0], float(coef[3]), sd[1]),
+            "offsets": (float(coef[0]), float(coef[1])), "drag": h_eff, "notes": notes}
+
+
+def _one_segment(f, a, t, app, ret, t_ref, a_ref, sigma, form) -> dict:
+    """One segment: time and advance rise together, the slope is one number."""
+    X = np.column_stack([np.ones(app.size), t[app] - t_ref])
+    coef, cov = robust_lstsq(X, f[app], scale=sigma if sigma > 0 else None)
+    bt, st = float(coef[1]), float(math.sqrt(max(cov[1, 1], 0.0)))
+    v = _segment_speed(t[app], a[app])
+    bx, sx = (bt / v, st / abs(v)) if v else (math.nan, math.nan)
+    note = ("baseline: no retract out of contact; the approach's slope is one term, "
+            + ("taken as drift" if form == "drift" else "removed as a slope"))
+    return {"slopes": (bt, st, bx, sx), "offsets": (float(coef[0]), math.nan), "drag": None,
+            "notes": [note]}

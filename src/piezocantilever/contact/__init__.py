@@ -17,6 +17,7 @@ record (key, parameter, unit, geometry, compiled-loop code):
 
 from __future__ import annotations
 
+from ..errors import ParameterError, shown
 from . import kelvin_voigt
 from .base import ContactLaw, LawInfo
 from .cone import Cone
@@ -47,7 +48,6 @@ def make_law(key: str, *, error=None, **geometry) -> ContactLaw:
     ParameterError (or ``error``)
         Unknown law, or a geometry it needs missing or not positive.
     """
-    from ..errors import ParameterError, shown
     err = error or ParameterError
     cls = LAWS.get(key)
     if cls is None:

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ParameterError, shown
+
 __all__ = ["LawInfo", "ContactLaw", "positive_geometry"]
 
 
@@ -57,7 +59,6 @@ class LawInfo:
 def positive_geometry(law: str, name: str, value, unit: str, upper: float | None = None,
                       error=None) -> float:
     """``value`` as a float, or an error naming the law's geometry and the rule."""
-    from ..errors import ParameterError, shown
     err = error or ParameterError
     if value is None:
         raise err(f"the {law} law needs its {name.replace('_', ' ')} [{unit}]")
