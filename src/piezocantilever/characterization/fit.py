@@ -352,7 +352,7 @@ def _fit(curve: Curve, opts: FitOptions, law, seg: _Segment, base: _Base, info: 
         q, at_bound = polish(sprob, p_s, lo, hi)
         moved = abs(q[1] - p_s[1])
         p_s = q
-        if width <= 0 or moved <= 1e-3 * width:
+        if width <= 0 or moved <= 1e-2 * width:
             break
     b0 = float(p_s[2]) if base.offset else base.b_init
     x_fit = x + (b0 - base.b_init) / k_c

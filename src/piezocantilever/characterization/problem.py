@@ -249,9 +249,11 @@ def polish(prob, p0: np.ndarray, lo: float, hi: float, *, iterations: int = 40
         rq = prob.residual(q)
         cq = float(rq @ rq)
         if cq <= cost:
-            small = np.all(np.abs(q - p) <= 1e-10 * (np.abs(p) + 1e-300))
+            # converged: the step or the cost's decrease below what rounding moves
+            done = (cost - cq <= 1e-10 * cost
+                    or bool(np.all(np.abs(q - p) <= 1e-9 * (np.abs(p) + 1e-300))))
             p, r, cost, lam = q, rq, cq, max(lam / 10.0, 1e-12)
-            if small or cost == 0.0:
+            if done or cost == 0.0:
                 break
         else:
             lam *= 10.0
