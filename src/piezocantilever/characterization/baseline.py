@@ -136,7 +136,7 @@ def robust_lstsq(X: np.ndarray, y: np.ndarray, *, scale: float | None = None,
             break
         u = np.abs(r) / (_HUBER * s)
         w_new = np.where(u <= 1.0, 1.0, 1.0 / np.maximum(u, 1e-300))
-        done = bool(np.all(np.abs(c - coef) <= 1e-10 * np.abs(c)))
+        done = bool(np.all(np.abs(c - coef) <= 1e-8 * np.abs(c)))
         coef, w = c, w_new
         if done:
             break
@@ -236,12 +236,14 @@ def contact_estimate(f: np.ndarray, a: np.ndarray, sigma: float, *,
     c, _ = _hinge(f, a, max_slope)
     for _ in range(2):
         stop = max(3, int(0.9 * c))
-        X = np.column_stack([np.ones(stop), a[:stop] - a[0]])[:, :2 if stop >= 10 else 1]
-        b, _ = robust_lstsq(X, f[:stop], scale=sigma if sigma > 0 else None,
-                            covariance=False)
+        # a long baseline through block means of at most 2000 blocks
+        mb = max(1, int(math.ceil(stop / _MAX_BLOCKS)))
+        ab, fb = _block_means(a[:stop], mb), _block_means(f[:stop], mb)
+        scale = sigma / math.sqrt(mb) if sigma > 0 else None
+        X = np.column_stack([np.ones(ab.size), ab - a[0]])[:, :2 if stop >= 10 else 1]
+        b, _ = robust_lstsq(X, fb, scale=scale, covariance=False)
         if b.size > 1 and abs(b[1]) > max_slope:
-            b, _ = robust_lstsq(X[:, :1], f[:stop], scale=sigma if sigma > 0 else None,
-                                covariance=False)
+            b, _ = robust_lstsq(X[:, :1], fb, scale=scale, covariance=False)
         line = b[0] + (b[1] * (a - a[0]) if b.size > 1 else 0.0)
         if end_rise(f - line, sigma) < _NOISE_LEVELS:
             return None
