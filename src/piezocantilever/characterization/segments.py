@@ -167,14 +167,19 @@ def _travel_median(v: np.ndarray) -> float:
     return float(pos[int(np.searchsorted(cum, 0.5 * cum[-1]))])
 
 
-def _longest_run(mask: np.ndarray, weight: np.ndarray) -> tuple[int, int] | None:
-    """[start, stop) of the run of True in ``mask`` of greatest total ``weight``."""
+def _run(mask: np.ndarray, weight: np.ndarray, *, last: bool,
+         share: float = 0.05) -> tuple[int, int] | None:
+    """[start, stop) of the last (or first) run of True in ``mask`` whose total
+    ``weight`` is at least ``share`` of the greatest run's: a modulation's
+    swing or a creep covers little travel, a ramp or a staircase's step much."""
     if not mask.any():
         return None
     edges = np.diff(np.r_[0, mask.astype(np.int8), 0])
     starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
     cum = np.r_[0.0, np.cumsum(np.where(mask, weight, 0.0))]
-    j = int(np.argmax(cum[stops] - cum[starts]))
+    travel = cum[stops] - cum[starts]
+    big = np.flatnonzero(travel >= share * float(np.max(travel)))
+    j = int(big[-1] if last else big[0])
     return int(starts[j]), int(stops[j])
 
 
@@ -213,9 +218,10 @@ def split_segments(advance: np.ndarray, labels: np.ndarray | None = None, *,
         return Segments(approach=(0, 0), dwell=(0, 0), retract=(0, n), method="turnaround fit")
     # the ramp's speed: the speed at which half the travel toward the sample
     # is covered (a hold with creep or modulations covers little of it), and
-    # the end of the run of samples at three quarters of it or faster that
-    # covers the most travel: the reversal, or the start of a hold at the top
-    # (whose modulations may reach half the ramp's speed)
+    # the end of the last run of samples at three quarters of it or faster
+    # that covers a twentieth of the greatest run's travel or more (a
+    # staircase's steps do; a modulation's swing does not): the reversal, or
+    # the start of a hold at the top
     w = int(np.clip(n // 100, 5, 51))
     vel = scipy.ndimage.uniform_filter1d(np.diff(a), w, mode="nearest")
     v_a = _travel_median(vel[:i_peak])
@@ -223,7 +229,7 @@ def split_segments(advance: np.ndarray, labels: np.ndarray | None = None, *,
     if float(np.max(s) - np.min(s[i_peak:])) <= max(5.0 * sigma, 1e-3 * float(np.ptp(s))):
         # it does not come back: an approach (with holds, perhaps)
         return Segments(approach=(0, n), dwell=(n, n), retract=(n, n), method="turnaround fit")
-    run = _longest_run(vel[:i_peak] >= 0.75 * v_a, vel[:i_peak]) if v_a > 0 else None
+    run = _run(vel[:i_peak] >= 0.75 * v_a, vel[:i_peak], last=True) if v_a > 0 else None
     j0 = run[1] if run is not None else i_peak
     # the window grows until it holds five lag times of the reversal
     window = 20
@@ -233,12 +239,12 @@ def split_segments(advance: np.ndarray, labels: np.ndarray | None = None, *,
             break
         window = min(2 * window, n // 4)
     app_end = min(n, int(np.ceil(tc)))  # the samples before the reversal
-    # the retract: the run of samples moving away at half the retract's speed
-    # or faster that covers the most travel, once the reversal has settled
-    # (three lag times)
+    # the retract: the first run of samples moving away at half the retract's
+    # speed or faster that covers a twentieth of the greatest run's travel,
+    # once the reversal has settled (three lag times)
     after = int(min(n - 1, np.ceil(tc + 3.0 * tau)))
     v_r = -_travel_median(-vel[after:])
-    run = _longest_run(vel[after:] <= 0.5 * v_r, -vel[after:]) if v_r < 0 else None
+    run = _run(vel[after:] <= 0.5 * v_r, -vel[after:], last=False) if v_r < 0 else None
     ret_start = min(n, max(app_end, after + (run[0] if run is not None else 0)))
     del v_fit, v_next
     return Segments(approach=(0, app_end), dwell=(app_end, ret_start),
