@@ -26,8 +26,9 @@ import numpy as np
 import scipy.optimize
 
 from .. import contact
-from ..parameters import ParameterError
+from ..errors import ParameterError
 from ..signals import Signal, parse_signal
+from ..validation import positive
 
 __all__ = ["Sample", "Spring", "KelvinVoigt", "Hertz", "CallableSample", "Surface",
            "parse_sample", "SAMPLE_KINDS"]
@@ -37,13 +38,6 @@ SAMPLE_KINDS = ("spring", "kelvin-voigt", "hertz")
 # the laws' codes in the compiled loop, and the code of a user's law (run in Python)
 SPRING, KELVIN_VOIGT, HERTZ = contact.SPRING, contact.KELVIN_VOIGT, contact.HERTZ
 CALLABLE = 3
-
-
-def _positive(name: str, value, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) \
-            or not math.isfinite(value) or value <= 0:
-        raise ParameterError(f"sample {name} = {value!r} {unit} must be positive and finite")
-    return float(value)
 
 
 class Sample:
@@ -96,7 +90,7 @@ class Spring(Sample):
     name = "spring"
 
     def __post_init__(self) -> None:
-        _positive("stiffness", self.stiffness, "N/m")
+        positive(self.stiffness, where="sample stiffness", unit="N/m")
 
     @property
     def law(self) -> contact.Spring:
@@ -136,8 +130,8 @@ class KelvinVoigt(Sample):
     name = "kelvin-voigt"
 
     def __post_init__(self) -> None:
-        _positive("stiffness", self.stiffness, "N/m")
-        _positive("damping", self.damping, "N s/m")
+        positive(self.stiffness, where="sample stiffness", unit="N/m")
+        positive(self.damping, where="sample damping", unit="N s/m")
 
     def force(self, indentation, rate=0.0):
         return contact.kelvin_voigt.force(indentation, rate, self.stiffness, self.damping)
@@ -175,8 +169,8 @@ class Hertz(Sample):
     name = "hertz"
 
     def __post_init__(self) -> None:
-        _positive("modulus", self.modulus, "Pa")
-        _positive("tip_radius", self.tip_radius, "m")
+        positive(self.modulus, where="sample modulus", unit="Pa")
+        positive(self.tip_radius, where="sample tip_radius", unit="m")
 
     @property
     def law(self) -> contact.Hertz:
@@ -228,7 +222,7 @@ class CallableSample(Sample):
     def __post_init__(self) -> None:
         if not callable(self.function):
             raise ParameterError(f"sample function {self.function!r} is not callable")
-        _positive("stiffness", self.stiffness, "N/m")
+        positive(self.stiffness, where="sample stiffness", unit="N/m")
 
     def force(self, indentation, rate=0.0):
         f = float(self.function(float(indentation), float(rate)))

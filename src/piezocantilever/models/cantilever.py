@@ -30,7 +30,8 @@ from ..beam.modes import (ModeSet, check_frequencies, check_positions, max_frequ
 from ..beam.static import (slope_difference_per_base_acceleration,
                            slope_difference_per_force, tip_deflection_per_base_acceleration,
                            tip_load_shape, uniform_load_deflection)
-from ..parameters import ParameterError, Sensor
+from ..errors import ParameterError
+from ..parameters import Sensor
 from ..readout.piezoresistor import voltage_per_slope
 from ..results import Result
 from .statespace import LinearModel
@@ -170,6 +171,12 @@ class CantileverModel:
         if self.form == "static-correction":
             w = w + mc.force_residual[2:, None] * np.asarray(force)[None, :]
         return w
+
+    @staticmethod
+    def output_key(name: str) -> str:
+        """The output's key in :attr:`realization` (``tip-deflection`` ->
+        ``tip_deflection``; ``voltage``, ``w@X`` as they are)."""
+        return _output_key(name)
 
     def simulate(self, t, *, force=None, base_acceleration=None, **options):
         """Time response by exact ZOH discretisation; see
