@@ -50,9 +50,9 @@ from pathlib import Path
 import numpy as np
 import scipy.ndimage
 
-from ..errors import InputError
+from ..errors import InputError, shown
 from ..io import Column, Schema, check_uniform_time, read_groups, read_table
-from .baseline import noise_level
+from .baseline import noise_level, robust_lstsq
 from .errors import IdentificationError
 
 __all__ = ["Curve", "RawCurve", "read_curves", "prepare_curve", "load_curves", "orient",
@@ -338,7 +338,10 @@ def _check_force_sign(force: np.ndarray, a: np.ndarray, *, source: str, t=None) 
 
     The force out of contact is taken at the record's start and, when the
     record turns, at its end, and interpolated in time to the deepest
-    point, so that a drift is not read as a fall.
+    point, so that a drift is not read as a fall. A fall that continues the
+    approach's own baseline (a robust line through the far half of the
+    approach, extrapolated to the deepest point) is no contact of either
+    sign: it is left to the fit, which reports no contact.
     """
     n = force.size
     t = np.arange(n, dtype=float) if t is None else np.asarray(t, float)
@@ -353,11 +356,19 @@ def _check_force_sign(force: np.ndarray, a: np.ndarray, *, source: str, t=None) 
     else:
         f_out = f0
     sigma = noise_level(force)
-    if f_deep < f_out - 5.0 * sigma:
-        raise IdentificationError(
-            f"{source}: the force falls by {f_out - f_deep:.3g} N where the stage is deepest "
-            f"(noise {sigma:.2g} N): the voltage (or force) sign is flipped, as a bridge wired "
-            f"the other way gives; negate the column, or give --force-sign -1")
+    if not f_deep < f_out - 5.0 * sigma:
+        return
+    half = max(i // 2, 3)
+    if half >= 10 and np.ptp(a[:half]) > 0:
+        X = np.column_stack([np.ones(half), a[:half] - a[0]])
+        b, _ = robust_lstsq(X, force[:half], scale=sigma if sigma > 0 else None,
+                            covariance=False)
+        if f_deep >= b[0] + b[1] * (a[i] - a[0]) - 5.0 * sigma:
+            return  # the baseline's own fall toward the sample
+    raise IdentificationError(
+        f"{source}: the force falls by {f_out - f_deep:.3g} N where the stage is deepest "
+        f"(noise {sigma:.2g} N): the voltage (or force) sign is flipped, as a bridge wired "
+        f"the other way gives; negate the column, or give --force-sign -1")
 
 
 def prepare_curve(raw: RawCurve, sensor=None, *, force_estimate: str = "auto",
@@ -380,67 +391,107 @@ def prepare_curve(raw: RawCurve, sensor=None, *, force_estimate: str = "auto",
         k [N/m] overriding the sensor's and the file's (force route).
     """
     if force_sign not in (1, -1):
-        raise IdentificationError(f"force_sign = {force_sign!r} must be +1 or -1")
-    cols = raw.columns
-    loop_record = "voltage_measured" in cols and "base_measured" in cols
-    vname = "voltage_measured" if loop_record else "voltage"
-    bname = "base_measured" if loop_record else "base_position"
-    notes = []
+        raise IdentificationError(f"force_sign = {shown(force_sign)} must be +1 or -1")
+    route, vname, bname, notes = _route(raw)
     if force_sign == -1:
-        notes.append("voltage (or force) sign flipped as given (force_sign -1)")
-    if vname in cols:
-        route = "voltage"
-        _need(raw, ("time", vname, bname))
-        if loop_record:
-            notes.append("loop record: its measured voltage and base position are used")
-    elif "force" in cols:
-        route = "force"
-        _need(raw, ("force", "base_position"))
-    else:
-        _need(raw, ("time", "voltage", "base_position"))
-        raise AssertionError  # pragma: no cover
+        notes.insert(0, "voltage (or force) sign flipped as given (force_sign -1)")
+    cols = raw.columns
     n = next(iter(cols.values())).shape[0] if cols else 0
     if n < MIN_ROWS:
         raise IdentificationError(f"{raw.source}: {n} data rows; a force curve needs at least "
                                   f"{MIN_ROWS}")
-    defl = cols.get("deflection")
-    segment = _segment_labels(raw)
-    position = raw.attrs.get("position")
+    common = dict(source=raw.source, segment=_segment_labels(raw),
+                  position=raw.attrs.get("position"))
     if route == "force":
-        f = force_sign * np.asarray(cols["force"], float)
-        a0 = cols["base_position"]
-        t = cols.get("time")
-        _finite(raw, {"force": f, "base_position": a0, "time": t, "deflection": defl})
-        if t is not None and np.any(np.diff(t) <= 0):
-            k = int(np.argmax(np.diff(t) <= 0))
-            raise IdentificationError(f"{raw.source}: column 'time' does not increase at data "
-                                      f"row {k + 2} ({t[k + 1]!r} s after {t[k]!r} s)")
-        sign, note = orient(f, a0, source=raw.source, t=t, base_sign=base_sign)
-        if note:
-            notes.append(note)
-        if spring_constant is not None:
-            k_c = float(spring_constant)
-            notes.append(f"cantilever stiffness k = {k_c:.6g} N/m (given)")
-        elif "spring_constant" in raw.attrs:
-            k_c = raw.attrs["spring_constant"]
-            notes.append(f"cantilever stiffness k = {k_c:.6g} N/m (from the file)")
-        elif sensor is not None:
-            k_c = sensor.stiffness
-            notes.append(f"cantilever stiffness k = {k_c:.6g} N/m (from the sensor)")
-        else:
-            raise IdentificationError(f"{raw.source}: the force route needs the cantilever "
-                                      f"stiffness: give a sensor (CONFIG or --preset) or "
-                                      f"--spring-constant")
-        return Curve(source=raw.source, force=f, advance=sign * np.asarray(a0, float),
-                     stiffness=float(k_c), t=t,
-                     deflection=None if defl is None else np.asarray(defl, float),
-                     deflection_kind="static" if defl is None else "measured",
-                     segment=segment, route="force", force_estimate="given",
-                     base_sign=sign, position=position, notes=tuple(notes))
-    # voltage route
+        return _force_route(raw, sensor, force_sign=force_sign, base_sign=base_sign,
+                            spring_constant=spring_constant, notes=notes, common=common)
     if sensor is None:
         raise IdentificationError(f"{raw.source}: the voltage route needs the cantilever "
                                   f"model: give CONFIG or --preset")
+    return _voltage_route(raw, sensor, vname=vname, bname=bname, force_sign=force_sign,
+                          base_sign=base_sign, force_estimate=force_estimate,
+                          n_modes=n_modes, notes=notes, common=common)
+
+
+def _route(raw: RawCurve) -> tuple[str, str, str, list]:
+    """(route, voltage column, position column, notes), refusing missing columns."""
+    cols = raw.columns
+    loop_record = "voltage_measured" in cols and "base_measured" in cols
+    vname = "voltage_measured" if loop_record else "voltage"
+    bname = "base_measured" if loop_record else "base_position"
+    if vname in cols:
+        _need(raw, ("time", vname, bname))
+        notes = ["loop record: its measured voltage and base position are used"] \
+            if loop_record else []
+        return "voltage", vname, bname, notes
+    if "force" in cols:
+        _need(raw, ("force", "base_position"))
+        return "force", vname, bname, []
+    _need(raw, ("time", "voltage", "base_position"))
+    raise AssertionError  # pragma: no cover
+
+
+def _stiffness(raw: RawCurve, sensor, spring_constant) -> tuple[float, str]:
+    """k [N/m] of the force route and the note saying where it came from."""
+    if spring_constant is not None:
+        k_c = float(spring_constant)
+        return k_c, f"cantilever stiffness k = {k_c:.6g} N/m (given)"
+    if "spring_constant" in raw.attrs:
+        k_c = raw.attrs["spring_constant"]
+        return k_c, f"cantilever stiffness k = {k_c:.6g} N/m (from the file)"
+    if sensor is not None:
+        return sensor.stiffness, (f"cantilever stiffness k = {sensor.stiffness:.6g} N/m "
+                                  f"(from the sensor)")
+    raise IdentificationError(f"{raw.source}: the force route needs the cantilever "
+                              f"stiffness: give a sensor (CONFIG or --preset) or "
+                              f"--spring-constant")
+
+
+def _force_route(raw, sensor, *, force_sign, base_sign, spring_constant, notes, common):
+    cols = raw.columns
+    defl = cols.get("deflection")
+    f = force_sign * np.asarray(cols["force"], float)
+    a0 = cols["base_position"]
+    t = cols.get("time")
+    _finite(raw, {"force": f, "base_position": a0, "time": t, "deflection": defl})
+    if t is not None and np.any(np.diff(t) <= 0):
+        k = int(np.argmax(np.diff(t) <= 0))
+        raise IdentificationError(f"{raw.source}: column 'time' does not increase at data "
+                                  f"row {k + 2} ({shown(t[k + 1])} s after {shown(t[k])} s)")
+    sign, note = orient(f, a0, source=raw.source, t=t, base_sign=base_sign)
+    k_c, k_note = _stiffness(raw, sensor, spring_constant)
+    notes = notes + ([note] if note else []) + [k_note]
+    return Curve(force=f, advance=sign * np.asarray(a0, float), stiffness=float(k_c), t=t,
+                 deflection=None if defl is None else np.asarray(defl, float),
+                 deflection_kind="static" if defl is None else "measured",
+                 route="force", force_estimate="given", base_sign=sign,
+                 notes=tuple(notes), **common)
+
+
+def _force_choice(choice, f_qs, a, dt, f1, sensor, notes) -> str:
+    """The force estimate ``auto`` stands for (module docstring), noted."""
+    nyquist = 0.5 / dt
+    if choice == "auto":
+        if f1 >= STATIC_RATIO * nyquist:
+            notes.append(f"force estimate quasi-static: first mode {f1:.4g} Hz, at least "
+                         f"{STATIC_RATIO:g} x the Nyquist frequency {nyquist:.4g} Hz")
+            return "quasi-static"
+        corr, sig = _first_mode_correction(f_qs, a, dt, f1, sensor.stiffness)
+        choice = "quasi-static" if corr <= sig else "dynamic"
+        notes.append(f"force estimate {choice}: first mode {f1:.4g} Hz, Nyquist frequency "
+                     f"{nyquist:.4g} Hz; the first mode's correction reaches {corr:.3g} N "
+                     f"against a force noise of {sig:.3g} N (quasi-static when below)")
+        return choice
+    if choice not in ("quasi-static", "dynamic"):
+        raise IdentificationError(f"force_estimate = {shown(choice)} must be auto, "
+                                  f"quasi-static or dynamic")
+    return choice
+
+
+def _voltage_route(raw, sensor, *, vname, bname, force_sign, base_sign, force_estimate,
+                   n_modes, notes, common):
+    cols = raw.columns
+    defl = cols.get("deflection")
     t, a0 = cols["time"], cols[bname]
     v = force_sign * np.asarray(cols[vname], float)
     _finite(raw, {"time": t, vname: v, bname: a0, "deflection": defl})
@@ -453,26 +504,10 @@ def prepare_curve(raw: RawCurve, sensor=None, *, force_estimate: str = "auto",
     s_static = float(static_sensitivity(sensor))
     f_qs = v / s_static
     sign, note = orient(f_qs, a0, source=raw.source, t=t, base_sign=base_sign)
-    if note:
-        notes.append(note)
+    notes = notes + ([note] if note else [])
     a = sign * np.asarray(a0, float)
     f1 = float(mode_set(sensor, 1).frequencies_hz[0])
-    nyquist = 0.5 / dt
-    choice = force_estimate
-    if choice == "auto":
-        if f1 >= STATIC_RATIO * nyquist:
-            choice = "quasi-static"
-            notes.append(f"force estimate quasi-static: first mode {f1:.4g} Hz, at least "
-                         f"{STATIC_RATIO:g} x the Nyquist frequency {nyquist:.4g} Hz")
-        else:
-            corr, sig = _first_mode_correction(f_qs, a, dt, f1, sensor.stiffness)
-            choice = "quasi-static" if corr <= sig else "dynamic"
-            notes.append(f"force estimate {choice}: first mode {f1:.4g} Hz, Nyquist frequency "
-                         f"{nyquist:.4g} Hz; the first mode's correction reaches {corr:.3g} N "
-                         f"against a force noise of {sig:.3g} N (quasi-static when below)")
-    elif choice not in ("quasi-static", "dynamic"):
-        raise IdentificationError(f"force_estimate = {force_estimate!r} must be auto, "
-                                  f"quasi-static or dynamic")
+    choice = _force_choice(force_estimate, f_qs, a, dt, f1, sensor, notes)
     k_c = sensor.stiffness
     if choice == "quasi-static":
         f = f_qs
@@ -487,9 +522,9 @@ def prepare_curve(raw: RawCurve, sensor=None, *, force_estimate: str = "auto",
         notes.append(f"force: offline exact inversion of DPM-{n_modes} (triangle hold, values "
                      f"at the sample instants), zero-phase band limit {bw:.4g} Hz; w_L from "
                      f"the same sampled model")
-    return Curve(source=raw.source, force=f, advance=a, stiffness=k_c, t=t, deflection=w,
-                 deflection_kind=kind, segment=segment, route="voltage",
-                 force_estimate=choice, base_sign=sign, position=position, notes=tuple(notes))
+    return Curve(force=f, advance=a, stiffness=k_c, t=t, deflection=w, deflection_kind=kind,
+                 route="voltage", force_estimate=choice, base_sign=sign, notes=tuple(notes),
+                 **common)
 
 
 def _first_mode_correction(f: np.ndarray, a: np.ndarray, dt: float, f1: float,
