@@ -26,7 +26,18 @@ from ..estimation.recorded import RECORDING
 from ..limits import check_memory
 
 __all__ = ["RECORDING", "read_recording", "read_signal", "read_trajectory",
-           "data_inputs"]
+           "data_inputs", "add_columns_argument"]
+
+
+def add_columns_argument(p) -> None:
+    """``--columns NAME=HEADER,...``: the one flag by which every command that
+    reads records is told which file column holds which of its columns
+    (:func:`piezocantilever.io.parse_columns_option`; docs/data-columns.md)."""
+    p.add_argument("--columns", default=None, metavar="NAME=HEADER,...",
+                   help="which file column holds which record column, with its unit where "
+                        "the header has none: e.g. \"time=t [ms],base_position=z [nm],"
+                        "voltage=deflection signal [mV]\", or a TOML file with a [columns] "
+                        "table (docs/data-columns.md)")
 
 
 _BYTES_PER_VALUE = 8 * 6  # an input column as read, checked and estimated from (bytes)
@@ -55,7 +66,8 @@ def _check_size(path, flag: str) -> None:
                  else size * 2, what=f"reading {path}", flag=flag)
 
 
-def read_recording(path, *, units=None, base_column: str = "auto", flag: str = "--data"):
+def read_recording(path, *, units=None, base_column: str = "auto", flag: str = "--data",
+                   columns=None):
     """A recording file as (:class:`piezocantilever.estimation.recorded.Recording`,
     true force [N] of shape (n_time,), or None when the file has no ``force``
     column), read by :func:`piezocantilever.estimation.recorded.read_recording`
@@ -63,7 +75,7 @@ def read_recording(path, *, units=None, base_column: str = "auto", flag: str = "
     force it was driven by; a measured one does not."""
     from ..estimation.recorded import read_recording as read
     _check_size(path, flag)
-    rec = read(path, units=units, base_column=base_column)
+    rec = read(path, units=units, base_column=base_column, columns=columns)
     return rec, rec.force
 
 

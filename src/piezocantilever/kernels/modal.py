@@ -39,7 +39,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..parameters import ParameterError
+from ..errors import ParameterError
 from .filters import (COND_LIMIT, RealModalForm, balanced_eigenvectors, dense_run,
                       modal_realization)
 from .lanes import LANES, modal as lane_modal
