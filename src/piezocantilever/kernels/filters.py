@@ -34,8 +34,8 @@ else holds as for the base (:func:`classify`). The simulator, which has no
 hold, refuses a non-finite input instead (it reports the first one).
 
 The plant of the closed loop, whose hard stops act on its physical
-coordinates, steps the same recursion on its sparse pattern
-(:func:`sparse_step`).
+coordinates, is the one recursion kept there: its transition matrix on its
+sparse pattern, stepped inside the loop body (:mod:`piezocantilever.kernels.loop`).
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ from .jit import kernel
 
 __all__ = ["COND_LIMIT", "DENSE", "MODAL", "STEPPED", "PREDICTED", "HELD", "RealModalForm",
            "Recursion", "balanced_eigenvectors", "modal_realization", "build", "unpack",
-           "dense_step", "dense_run", "modal_step", "sparse_step", "classify", "step_parts",
+           "dense_step", "dense_run", "modal_step", "classify", "step_parts",
            "step", "run", "run_outputs"]
 
 COND_LIMIT = 1e6  # balanced eigenvector condition above which the dense form runs
@@ -294,20 +294,6 @@ def dense_run(M, x, u, y, xn):  # pragma: no cover - compiled
             xn[r] = acc
         for r in range(n):
             x[r] = xn[r]
-
-
-@kernel(inline=True)
-def sparse_step(ptr, idx, val, b0, b1, x, u0, u1, xn):  # pragma: no cover - compiled
-    """x+ = Ad x + b0 u0 + b1 u1 with Ad on its sparse pattern (compressed
-    rows: the entries of row r are ``val[ptr[r]:ptr[r + 1]]`` in the columns
-    ``idx``), written to ``xn``: the closed loop's plant (docs/theory.md
-    section 8.7), whose hard stops act on its physical coordinates. Each row
-    sums the inputs first, then its entries in order."""
-    for r in range(x.shape[0]):
-        acc = b0[r] * u0 + b1[r] * u1
-        for q in range(ptr[r], ptr[r + 1]):
-            acc += val[q] * x[idx[q]]
-        xn[r] = acc
 
 
 @kernel(inline=True)

@@ -31,7 +31,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .jit import kernel, python
-from .filters import sparse_step, step as filter_step
+from .filters import step as filter_step
 from .observers import VSO, vso_step
 
 __all__ = ["MRCPE", "PI", "SPRING", "KELVIN_VOIGT", "HERTZ", "Plant", "Actuator",
@@ -43,7 +43,7 @@ SPRING, KELVIN_VOIGT, HERTZ = 0, 1, 2  # Contact.law
 
 
 class Plant(NamedTuple):
-    """The sampled stage + cantilever (:class:`piezocantilever.models.plant.LoopPlant`)
+    """The sampled stage + cantilever (:class:`piezocantilever.control.plant.SampledPlant`)
     with its transition matrix on its structural pattern, row-compressed
     (each beam mode couples only to itself and the stage, so a sub-step
     costs about 8 n + 4 products, not N^2)."""
@@ -272,8 +272,11 @@ def _advance(plant, act, contact, demand, k, x, xs, f, v_drive, in_contact, coun
     n_sub = plant.n_sub
     for j in range(n_sub):
         m = k * n_sub + j
-        sparse_step(plant.p_ptr, plant.p_idx, plant.p_val, plant.gv, plant.g0, x, v_drive, f,
-                    xs)
+        for i in range(N):
+            acc = plant.gv[i] * v_drive + plant.g0[i] * f
+            for q in range(plant.p_ptr[i], plant.p_ptr[i + 1]):
+                acc += plant.p_val[q] * x[plant.p_idx[q]]
+            xs[i] = acc
         dstar = xs[ia] - demand.zs[m + 1]
         rstar = xs[iad] - demand.zsd[m + 1] + plant.DW * f / plant.h
         for q in range(plant.iW.shape[0]):
@@ -305,49 +308,6 @@ def _advance(plant, act, contact, demand, k, x, xs, f, v_drive, in_contact, coun
 
 
 _advance_python = python(_advance)  # the same sub-steps with a Python contact law
-
-
-@kernel(entry=True, inline=True)
-def _sense(plant, sensors, k, x, f, held):  # pragma: no cover - compiled
-    """The sensors at t_k (docs/theory.md sections 8.1 and 14.3): the true
-    voltage, tip deflection and stage position, then the measured voltage and
-    position with noise and ADC steps. A dropped or non-finite sample is
-    replaced by the last valid one (``held`` = [voltage, position], updated in
-    place). Returns (v_true, w_tip, a_true, v_meas, a_meas, v_missing, a_missing)."""
-    vtrue = plant.DV * f
-    wl = plant.DW * f
-    for i in range(x.shape[0]):
-        vtrue += plant.cV[i] * x[i]
-        wl += plant.cW[i] * x[i]
-    a_true = x[plant.ia]
-    vm = _adc(vtrue + sensors.v_noise[k], sensors.v_lsb)
-    am = _adc(a_true + sensors.a_noise[k], sensors.a_lsb)
-    v_missing = sensors.drop_v[k] or not math.isfinite(vm)
-    a_missing = sensors.drop_a[k] or not math.isfinite(am)
-    if v_missing:
-        vm = held[0]
-    held[0] = vm
-    if a_missing:
-        am = held[1]
-    held[1] = am
-    return vtrue, wl, a_true, vm, am, v_missing, a_missing
-
-
-@kernel(inline=True)
-def _adc(v, lsb):  # pragma: no cover - compiled
-    """``v`` rounded to the nearest ADC step ``lsb`` (0: not quantised)."""
-    if lsb > 0.0:
-        return lsb * math.floor(v / lsb + 0.5)
-    return v
-
-
-@kernel(entry=True, inline=True)
-def _finite(x, f, fh):  # pragma: no cover - compiled
-    """Whether the plant state and both forces are finite."""
-    ok = math.isfinite(f) and math.isfinite(fh)
-    for i in range(x.shape[0]):
-        ok = ok and math.isfinite(x[i])
-    return ok
 
 
 @kernel(entry=True)
@@ -385,20 +345,44 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
     h = 0.0
     z_int = 0.0
     integ = ctrl.integrator
-    held = np.zeros(2)  # the last valid voltage and position samples
-    held[1] = x[ia]
+    v_hold = 0.0
+    a_hold = x[ia]
     obs1[0] = x[ia]
     in_contact = False
     comp = 1.0 / ref.k_assumed + 1.0 / ref.k_c
     for k in range(n_steps):
-        # ---- sample the sensors at t_k, then the force estimate ------------
-        vtrue, wl, a_true, vm, am, v_missing, a_missing = _sense(plant, sensors, k, x, f, held)
-        n_vdrop += v_missing
-        n_adrop += a_missing
-        drop = 1.0 if v_missing or a_missing else 0.0
+        # ---- sample the sensors at t_k --------------------------------
+        vtrue = plant.DV * f
+        wl = plant.DW * f
+        for i in range(N):
+            vtrue += plant.cV[i] * x[i]
+            wl += plant.cW[i] * x[i]
+        a_true = x[ia]
+        vm = vtrue + sensors.v_noise[k]
+        if sensors.v_lsb > 0.0:
+            vm = sensors.v_lsb * math.floor(vm / sensors.v_lsb + 0.5)
+        am = a_true + sensors.a_noise[k]
+        if sensors.a_lsb > 0.0:
+            am = sensors.a_lsb * math.floor(am / sensors.a_lsb + 0.5)
+        drop = 0.0
+        v_missing = sensors.drop_v[k] or not math.isfinite(vm)
+        if v_missing:
+            vm = v_hold
+            n_vdrop += 1
+            drop = 1.0
+        else:
+            v_hold = vm
+        a_missing = sensors.drop_a[k] or not math.isfinite(am)
+        if a_missing:
+            am = a_hold
+            n_adrop += 1
+            drop = 1.0
+        else:
+            a_hold = am
         # what the estimator and an external controller see: NaN where missing
         v_seen = math.nan if v_missing else vm
         a_seen = math.nan if a_missing else am
+        # ---- force estimate (kernels.filters: prediction or hold on NaN) ----
         u_ext = 0.0
         if user_controller is not None:
             u_ext, fh = user_controller(v_seen, a_seen, demand.fd[k], demand.fd1[k],
@@ -406,7 +390,7 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
             fh = float(fh)
         elif user_estimate is not None:
             fh = float(user_estimate(v_seen, -(a_seen - ref.base_ref)))
-        else:  # the recursion's prediction or hold on NaN (kernels.filters)
+        else:
             filter_step(est, v_seen, -(a_seen - ref.base_ref))
             fh = est.y[0]
         # ---- desired base motion (paper Fig. 4, docs/theory.md section 8.4) ----
@@ -492,7 +476,11 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
         else:
             f, in_contact = _advance_python(plant, act, contact, demand, k, x, xs, f,
                                             v_drive, in_contact, counts, user_contact)
-        if not _finite(x, f, fh):
+        ok = math.isfinite(f) and math.isfinite(fh)
+        for i in range(N):
+            if not math.isfinite(x[i]):
+                ok = False
+        if not ok:
             return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, k,
                           n_frozen)
     return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, -1, n_frozen)
