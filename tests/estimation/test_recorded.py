@@ -97,13 +97,25 @@ def test_nan_rows_kalman_skips_others_refuse(tmp_path, good, sensor):
         estimate_from_file(p, sensor, method="inverse")
 
 
-@pytest.mark.parametrize("dt,match", [(1e-5, r"mode 2 at 188.6 kHz"),
-                                      (4e-5, r"including the first mode")])
-def test_nyquist_warning_names_the_numbers(sensor, dt, match):
+def test_nyquist_warning_names_the_numbers(sensor):
     with warnings.catch_warnings():
         warnings.simplefilter("error", NyquistWarning)
-        with pytest.raises(NyquistWarning, match=match):
-            make_estimator("kalman", sensor, dt=dt, n_modes=2, bandwidth_hz=2e3)
+        with pytest.raises(NyquistWarning, match=r"including the first mode"):
+            make_estimator("kalman", sensor, dt=4e-5, n_modes=2, bandwidth_hz=2e3)
+
+
+def test_nyquist_rule_is_one_and_points_at_the_caller(sensor):
+    """Only a first mode above Nyquist warns (a higher one is exact in the ZOH
+    model), the same for every estimator and so for the loop and the export;
+    the warning names this file, the user's call."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", NyquistWarning)
+        for method in ("kalman", "inverse", "lpm", "observer"):
+            make_estimator(method, sensor, dt=1e-5, n_modes=4)  # mode 2 above: silent
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", NyquistWarning)
+        make_estimator("kalman", sensor, dt=4e-5, n_modes=2, bandwidth_hz=2e3)
+    assert [w.filename for w in caught] == [__file__]
 
 
 def test_simulate_output_is_a_valid_input(tmp_path, capsys):

@@ -1,7 +1,6 @@
 """Shared pieces of the export tests: the compiler check, cached designs, and
 a helper that compiles a design's C step and replays inputs through it."""
 
-import ctypes
 import shutil
 import tempfile
 import warnings
@@ -14,7 +13,8 @@ from piezocantilever import presets
 from piezocantilever.control import Spring
 from piezocantilever.export import design_controller, design_estimator, generate
 from piezocantilever.export.c_code import input_columns, output_columns, state_members
-from piezocantilever.export.verify import _bind, compile_library, state_structure
+from piezocantilever.export.c_host import build_replay, check_state_size, run_replay, \
+    state_structure
 
 HAS_CC = shutil.which("cc") is not None
 SENSOR = presets.prc400()
@@ -73,14 +73,11 @@ def _run_c(design, cols, tmp_path, *, precision="double", name="pc_test", extra_
            "inputs": [c for c, _ in input_columns(design)],
            "outputs": [c for c, _ in output_columns(design)],
            "state": [[n, t, c] for t, n, c, _ in state_members(design)]}
-    lib = ctypes.CDLL(str(compile_library(d, d, manifest=man, extra_flags=extra_flags)))
-    state_structure(man, lib)  # the ctypes mirror has the C struct's size
-    run, _ = _bind(lib, name)
-    X = np.ascontiguousarray(np.column_stack([np.asarray(cols[c], float)
-                                              for c in man["inputs"]]))
-    out = np.zeros((X.shape[0], len(man["outputs"])))
-    dp = ctypes.POINTER(ctypes.c_double)
-    run(X.shape[0], X.ctypes.data_as(dp), out.ctypes.data_as(dp))
+    exe = build_replay(d, d, manifest=man, extra_flags=extra_flags)
+    X = np.column_stack([np.asarray(cols[c], float) for c in man["inputs"]])
+    rep = run_replay(exe, X, len(man["outputs"]))
+    check_state_size(man, state_structure(man), rep["state_size"])  # the mirror's size
+    out = rep["outputs"]
     return out
 
 

@@ -129,9 +129,9 @@ def test_docstring_examples(module):
 def test_single_precision_refuses_constants_beyond_float32(est_design):
     import dataclasses
 
-    from piezocantilever.export.realization import _const
+    from piezocantilever.export.realization import const
     d = est_design("lpm")
-    huge = dataclasses.replace(d, constants=d.constants + (_const("BIG", 1e39, "1", "x"),))
+    huge = dataclasses.replace(d, constants=d.constants + (const("BIG", 1e39, "1", "x"),))
     with pytest.raises(ExportError, match="float32 range"):
         generate(huge, name="pc_force", precision="single")
     assert "pc_force_step" in generate(huge, name="pc_force").header

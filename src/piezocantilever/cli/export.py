@@ -10,9 +10,12 @@ controller, as code a real-time target runs (docs/theory.md section 14).
 Writes NAME.h / NAME.c / check.c (``c``), NAME.json (``json``), NAME.mat
 (``mat``), and always test_vectors.csv and manifest.json, all or nothing.
 ``--verify DIR`` compiles the C with the system compiler, replays the
-vectors, and times the step; its exit status is 0 when the port agrees
-(1e-12 of full scale in double precision, 1e-4 in single), 1 when it does
-not or does not compile.
+vectors in a child process, runs check.c, and times the step; its exit
+status is 0 when the port agrees (1e-12 of full scale in double precision,
+1e-4 in single; the documented tolerances, never the folder's) and check.c
+passes, 1 when not or when it does not compile or run, 2 for a folder that
+is not an export. Verifying a folder compiles and runs the C code it holds.
+``--strict`` turns an export's warnings into a refusal.
 """
 
 from __future__ import annotations
@@ -71,62 +74,81 @@ def register(sub) -> None:
                    help="C identifier prefixing the symbols and naming the files "
                         "(default pc_force)")
     p.add_argument("--verify", default=None, metavar="DIR",
-                   help="instead of exporting: compile, replay and time the export in DIR")
+                   help="instead of exporting: compile, replay and time the export in DIR "
+                        "(this compiles and runs the C code DIR holds, in a child process)")
+    p.add_argument("--strict", action="store_true",
+                   help="refuse (status 2, nothing written) an export that carries a "
+                        "warning: single precision not enough, a test record too short for "
+                        "the slowest pole, a first mode above Nyquist")
     add_output_arguments(p, out="output folder (written all or nothing)", metavar="DIR")
     p.set_defaults(func=run)
 
 
-def run(args) -> int:
-    from ..export import ExportError
+def _check_arguments(args) -> None:
+    """The refusals that need no design (before any slow import or design)."""
+    from ..errors import ExportError
     if args.verify is not None:
         if args.config or args.preset or args.out:
             raise ExportError("--verify DIR takes no CONFIG, --preset or --out")
-        return _verify(args)
+        return
     if args.out is None:
         raise ExportError("give --out DIR (or --verify DIR)")
-    return _export(args)
+    if args.controller is None and args.sample is not None:
+        raise ExportError("--sample needs --controller (it sets the controller's test record)")
+    if args.controller is not None and args.sample is None:
+        raise ExportError("--controller needs --sample SPEC (the sample of its test record "
+                          "and, by default, its assumed stiffness)")
+    if args.controller is not None and args.base_input != "position":
+        raise ExportError("the controller reads the stage position: --base-input "
+                          "acceleration applies to an estimator export only")
+    from ..export.names import check_name
+    check_name(args.name)
+
+
+def run(args) -> int:
+    _check_arguments(args)
+    return _verify(args) if args.verify is not None else _export(args)
+
+
+def _design(args, sensor):
+    from ..control import ForceReference, parse_sample
+    from ..export import design_controller, design_estimator
+    options = {} if args.bandwidth is None else {"bandwidth_hz": args.bandwidth}
+    if args.controller is None:
+        return design_estimator(sensor, estimator=args.estimator, n_modes=args.modes,
+                                rate_hz=args.rate, base_input=args.base_input, **options)
+    sample = parse_sample(args.sample)
+    ref = None
+    if args.assumed_stiffness is not None or args.integral_rate is not None:
+        kw = {"assumed_stiffness": args.assumed_stiffness or sample.nominal_stiffness(100e-9)}
+        if args.integral_rate is not None:
+            kw["integral_rate"] = args.integral_rate
+        ref = ForceReference(**kw)
+    return design_controller(sensor, controller=args.controller, sample=sample,
+                             estimator=args.estimator, n_modes=args.modes, rate_hz=args.rate,
+                             surface_position=args.surface, reference=ref,
+                             estimator_options=options or None)
 
 
 def _export(args) -> int:
-    from ..control import ForceReference, parse_sample
     from ..estimation import NyquistWarning
-    from ..export import ExportError, check_name, design_controller, design_estimator, export
-    check_name(args.name)
+    from ..export import ExportError, export
+    from ..export.vectors import record_length
+    from ..export.writer import export_warnings
     sensor = load_sensor(args)
-    options = {} if args.bandwidth is None else {"bandwidth_hz": args.bandwidth}
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NyquistWarning)
-        if args.controller is None:
-            if args.sample is not None:
-                raise ExportError("--sample needs --controller (it sets the controller's "
-                                  "test record)")
-            design = design_estimator(sensor, estimator=args.estimator, n_modes=args.modes,
-                                      rate_hz=args.rate, base_input=args.base_input, **options)
-        else:
-            if args.sample is None:
-                raise ExportError("--controller needs --sample SPEC (the sample of its test "
-                                  "record and, by default, its assumed stiffness)")
-            if args.base_input != "position":
-                raise ExportError("the controller reads the stage position: --base-input "
-                                  "acceleration applies to an estimator export only")
-            sample = parse_sample(args.sample)
-            ref = None
-            if args.assumed_stiffness is not None or args.integral_rate is not None:
-                kw = {"assumed_stiffness": args.assumed_stiffness
-                      or sample.nominal_stiffness(100e-9)}
-                if args.integral_rate is not None:
-                    kw["integral_rate"] = args.integral_rate
-                ref = ForceReference(**kw)
-            design = design_controller(sensor, controller=args.controller, sample=sample,
-                                       estimator=args.estimator, n_modes=args.modes,
-                                       rate_hz=args.rate, surface_position=args.surface,
-                                       reference=ref, estimator_options=options or None)
-    messages = [str(w.message) for w in caught] + list(design.info.get("warnings", []))
-    messages = list(dict.fromkeys(messages))
+        design = _design(args, sensor)
+    found = [str(w.message) for w in caught]
+    pending = export_warnings(design, precision=args.precision,
+                              record_info=record_length(design))
+    if args.strict and (found or pending):
+        raise ExportError(f"--strict: {(found + pending)[0]}")
     source = f"preset {args.preset}" if args.preset else Path(args.config).name
     inputs = [args.config] if args.config else []
     res = export(design, out=args.out, targets=args.target, precision=args.precision,
                  name=args.name, inputs=inputs, source=source)
+    messages = list(dict.fromkeys(found + res.manifest["warnings"]))
     for m in messages:
         note(f"warning: {m}")
     sp = res.manifest["single_precision"]
@@ -139,19 +161,31 @@ def _export(args) -> int:
               f"{args.rate:g} Hz, {args.precision} precision; wrote {', '.join(res.files)} "
               f"to {args.out}")
         print(f"  {sp['message']}")
+        print(f"  {res.manifest['record']['message']}")
     return 0
+
+
+def _check_summary(ck: dict) -> str:
+    """check.c's outcome in a few words: its error and status, or why it failed."""
+    if not ck:
+        return "not run"
+    if ck.get("status") == 0 and ck.get("max_rel_error") is not None:
+        return f"{ck['max_rel_error']:.3g}, exit 0"
+    return f"FAIL ({ck.get('reason') or 'exit status ' + str(ck.get('status'))})"
 
 
 def _verify(args) -> int:
     from ..export import verify
-    from ..export.verify import CompileError
+    from ..export.c_host import CompileError, ReplayError
     try:
         rep = verify(args.verify)
-    except CompileError as exc:
+    except (CompileError, ReplayError) as exc:
         print(f"piezocantilever export: verification failed: {exc}", flush=True)
         return 1
     for w in rep.warnings:
         note(f"warning: {w}")
+    for f in rep.failures:
+        note(f"verification failed: {f}")
     if args.json:
         emit_json(rep.to_dict())
     else:
@@ -162,7 +196,7 @@ def _verify(args) -> int:
             print(f"  {col}: max abs error {o['max_abs_error']:.3g}, full scale "
                   f"{o['full_scale']:.3g}, relative {o['max_rel_error']:.3g}")
         print(f"  agreement {'PASS' if rep.passed else 'FAIL'} (tolerance {rep.tolerance:g} of "
-              f"full scale); check.c: {rep.check_c.get('max_rel_error')}")
+              f"full scale); check.c: {_check_summary(rep.check_c)}")
         if rep.precision == "single" and rep.single_precision:
             print(f"  {rep.single_precision['message']}")
         print(f"  step: {rep.ns_per_step:.1f} ns (median of {len(rep.ns_per_step_batches)} "

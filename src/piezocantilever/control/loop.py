@@ -153,7 +153,7 @@ def _make_estimator(name, sensor, *, dt, n_modes, voltage_sigma_density, positio
         return make_estimator("kalman", sensor, dt=dt, n_modes=n_modes, base_input="position",
                               bandwidth_hz=min(20e3, 0.2 / dt),
                               voltage_noise_density=max(voltage_sigma_density, 1e-12),
-                              base_noise_std=max(position_rms, 1e-13), warn_nyquist=False)
+                              base_noise_std=max(position_rms, 1e-13))
     return make_estimator(name, sensor, dt=dt, n_modes=n_modes, base_input="position")
 
 

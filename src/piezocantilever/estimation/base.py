@@ -75,32 +75,45 @@ class NyquistWarning(UserWarning):
     """The sampling rate is too low for some modes of the model."""
 
 
-def nyquist_warning(omega: np.ndarray, dt: float, *, model: str) -> list[int]:
-    """Warn (:class:`NyquistWarning`) when model modes lie above the Nyquist frequency.
+def _caller_stacklevel() -> int:
+    """The stacklevel of the first frame outside this package: a warning is
+    then attributed to the user's call, however deep inside it was raised."""
+    import os
+    import sys
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    level, frame = 1, sys._getframe(1)
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(root):
+        frame = frame.f_back
+        level += 1
+    return level
 
-    The sampled model stays exact at the sample instants (ZOH), but a mode
-    above fs/2 is aliased in the measured V_o: its motion cannot be told apart
-    from a slower one, and the estimate is only as good as the model there.
-    ``model`` names the model in the message (e.g. ``"DPM-4"``). Returns the
+
+def nyquist_warning(omega: np.ndarray, dt: float, *, model: str) -> list[int]:
+    """The one rule for a model mode above the Nyquist frequency (used by
+    every estimator, hence by the loop and the export alike); returns the
     1-based numbers of the modes above Nyquist.
+
+    The sampled model stays exact at the sample instants (ZOH): a higher
+    mode above fs/2 is aliased in the measured V_o, and the model accounts
+    for it there, so it is only listed (the returned numbers). When the
+    *first* mode lies above fs/2, the record cannot resolve the sensor's
+    dynamics at all: a :class:`NyquistWarning`, attributed to the user's call
+    (the first frame outside the package). ``model`` names the model in the
+    message (e.g. ``"DPM-4"``).
     """
     fn = 0.5 / dt
     f = np.asarray(omega, dtype=float) / (2 * math.pi)
     above = [i + 1 for i, fi in enumerate(f) if fi >= fn]
-    if above:
+    if above and above[0] == 1:
         shown = above[:5]
         lst = ", ".join(f"mode {i} at {f[i - 1] / 1e3:.4g} kHz" for i in shown)
         if len(above) > len(shown):
             lst += f" ... ({len(above)} modes in all)"
-        if above[0] == 1:
-            advice = ", including the first mode: the record cannot resolve the sensor's " \
-                "dynamics; sample faster than " f"{2 * f[0] / 1e3:.4g} kHz"
-        else:
-            advice = f"; the estimate relies on the model for those modes (sample faster " \
-                f"than {2 * f[above[0] - 1] / 1e3:.4g} kHz, or use n_modes = {above[0] - 1})"
         warnings.warn(f"sample rate {1 / dt / 1e3:.4g} kHz: Nyquist frequency {fn / 1e3:.4g} "
-                      f"kHz is below {lst} of the {model} model{advice}", NyquistWarning,
-                      stacklevel=4)
+                      f"kHz is below {lst} of the {model} model, including the first mode: "
+                      "the record cannot resolve the sensor's dynamics; sample faster than "
+                      f"{2 * f[0] / 1e3:.4g} kHz", NyquistWarning,
+                      stacklevel=_caller_stacklevel())
     return above
 
 

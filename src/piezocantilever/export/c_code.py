@@ -37,56 +37,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .manifest import step_columns
+from .names import C_KEYWORDS, check_name
 from .realization import Design, ExportError
 
-__all__ = ["CSource", "generate", "check_source", "shim_source", "check_name",
-           "state_members", "input_columns", "output_columns", "C_KEYWORDS"]
-
-C_KEYWORDS = frozenset("""
-auto break case char const continue default do double else enum extern float for goto if
-inline int long register restrict return short signed sizeof static struct switch typedef
-union unsigned void volatile while _Bool _Complex _Imaginary _Alignas _Alignof _Atomic
-_Generic _Noreturn _Static_assert _Thread_local alignas alignof bool constexpr false nullptr
-static_assert thread_local true typeof typeof_unqual _BitInt _Decimal32 _Decimal64
-_Decimal128
-""".split())
-# names whose NAME.h would shadow a standard header, or whose NAME.c would be check.c
-_HEADER_STEMS = frozenset("""
-assert complex ctype errno fenv float inttypes iso646 limits locale math setjmp signal
-stdalign stdarg stdatomic stdbool stddef stdint stdio stdlib stdnoreturn string tgmath
-threads time uchar wchar wctype check
-""".split())
-_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
-MAX_NAME = 24  # NAME_reset etc. stay within the 31 significant characters of C99 5.2.4.1
-
-
-def check_name(name) -> str:
-    """``name`` if it can prefix the generated C identifiers and name the files.
-
-    Refused (:class:`ExportError`): not a C identifier, a C keyword, an
-    identifier C reserves (a leading underscore; ``is``/``to``/``str``/
-    ``mem``/``wcs`` + lower-case letter; ``E`` + digit or capital, C99 7.26),
-    the stem of a standard header or ``check`` (its files would shadow them),
-    longer than 24 characters.
-    """
-    if not isinstance(name, str) or not _IDENT.match(name):
-        raise ExportError(f"--name {name!r} is not a C identifier (letters, digits and _, "
-                          "not starting with a digit)")
-    if name in C_KEYWORDS:
-        raise ExportError(f"--name {name!r} is a C keyword")
-    if name.startswith("_") or re.match(r"^(is|to|str|mem|wcs)[a-z]", name) \
-            or re.match(r"^E[0-9A-Z]", name):
-        raise ExportError(f"--name {name!r} is an identifier C reserves for the "
-                          "implementation or the standard library")
-    if name.lower() in _HEADER_STEMS:
-        raise ExportError(f"--name {name!r} would make {name}.h or {name}.c shadow a standard "
-                          "header or the check.c tool")
-    if len(name) > MAX_NAME:
-        raise ExportError(f"--name {name!r} has {len(name)} characters; at most {MAX_NAME} "
-                          "keep the generated identifiers within C99's 31 significant "
-                          "characters")
-    return name
-
+__all__ = ["CSource", "generate", "check_name", "state_members", "input_columns",
+           "output_columns", "C_KEYWORDS"]
 
 @dataclass(frozen=True)
 class CSource:
@@ -194,25 +150,12 @@ def state_members(design: Design) -> list[tuple[str, str, int, str]]:
 
 def input_columns(design: Design) -> list[tuple[str, str]]:
     """(CSV column, meaning) of the step's inputs, in argument order."""
-    if design.kind == "controller":
-        return [("voltage_v", "bridge voltage V_o [V], NaN when missing"),
-                ("stage_position_m", "measured stage advance a [m], NaN when missing"),
-                ("desired_force_n", "desired force f_d [N]"),
-                ("desired_force_rate_n_per_s", "f_d' [N/s] (feed-forward; 0 when unknown)"),
-                ("desired_force_accel_n_per_s2", "f_d'' [N/s^2] (feed-forward; 0 when "
-                 "unknown)")]
-    base = ("base_position_m", "base position S [m], NaN when missing") \
-        if design.base_input == "position" else \
-        ("base_acceleration_m_per_s2", "base acceleration S'' [m/s^2], NaN when missing")
-    return [("voltage_v", "bridge voltage V_o [V], NaN when missing"), base]
+    return step_columns(design.kind, design.base_input)[0]
 
 
 def output_columns(design: Design) -> list[tuple[str, str]]:
     """(CSV column, meaning) of the step's outputs: the return value first."""
-    out = [("force_estimate_n", "tip force estimate [N]")]
-    if design.kind == "controller":
-        out.append(("stage_command_v", "amplifier command u [V], held until the next step"))
-    return out
+    return step_columns(design.kind, design.base_input)[1]
 
 
 # ---------------------------------------------------------------------------
@@ -669,17 +612,6 @@ def _reset_code(design: Design, P: str, real: str, single: bool) -> tuple[str, s
     return code, init_p, reset_p
 
 
-def _ctrl_constants(design: Design) -> list:
-    """Constants derived for the C code (1/k_a + 1/k)."""
-    from .realization import _const
-    if design.kind != "controller":
-        return []
-    ka = float(design.constant("K_ASSUMED").value)
-    kc = float(design.constant("K_C").value)
-    return [_const("COMP", 1.0 / ka + 1.0 / kc, "m/N", "compliance 1/k_a + 1/k: desired "
-                   "advance per newton (feed-forward of f_d' and f_d'')")]
-
-
 def generate(design: Design, *, name: str, precision: str = "double",
              version: str = "", provenance: str = "") -> CSource:
     """The C99 pair NAME.h / NAME.c of ``design`` (module docstring).
@@ -707,7 +639,7 @@ def generate(design: Design, *, name: str, precision: str = "double",
     reset, init_p, reset_p = _reset_code(design, P, real, single)
     code = "\n".join([helpers, step, reset])
     # declare exactly the constants the code uses (an unused static const is a warning)
-    consts = list(design.constants) + _ctrl_constants(design)
+    consts = list(design.constants)
     # the sizes of the tables are macros of the header
     used = [c for c in consts if re.search(rf"\b{re.escape(P + c.name)}\b", code)]
     tables = "\n".join(_table(c, P, real, single) for c in used)
@@ -830,241 +762,3 @@ def _realisation_doc(design: Design) -> str:
         return "The estimator runs as a dense filter (kernels.filters.dense_step), as the " \
             "Python estimator does."
     return "The paper path of kernels.observers.paper_run."
-
-
-# ---------------------------------------------------------------------------
-# host tools
-
-_CHECK = r"""/* check.c: replay test_vectors.csv through ${name}_step and print the largest error.
- *
- * A host tool (stdio, stdlib), not part of the real-time port. Build and run:
- *     cc -std=c99 -O2 check.c ${name}.c -lm -o check && ./check test_vectors.csv
- * Optional second argument: the tolerance on the largest error relative to each
- * output's full scale (default ${tol}); the exit status is 0 within it, 1 beyond.
- */
-#include <math.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-
-#include "${name}.h"
-
-#define MAX_LINE 8192
-#define MAX_COLS 64
-#define N_IN ${n_in}
-#define N_OUT ${n_out}
-
-static const char *const in_names[N_IN] = {${in_names}};
-static const char *const out_names[N_OUT] = {${out_names}};
-
-/* split a CSV line in place; returns the number of cells */
-static int split(char *line, char **cells)
-{
-    int n = 0;
-    char *p = line;
-    char *end = line + strlen(line);
-    while (end > line && (end[-1] == '\n' || end[-1] == '\r')) {
-        *--end = '\0';
-    }
-    cells[n++] = p;
-    for (; *p != '\0'; ++p) {
-        if (*p == ',') {
-            *p = '\0';
-            if (n < MAX_COLS) {
-                cells[n++] = p + 1;
-            }
-        }
-    }
-    return n;
-}
-
-static int find(char **cells, int n, const char *name)
-{
-    int i;
-    for (i = 0; i < n; ++i) {
-        if (strcmp(cells[i], name) == 0) {
-            return i;
-        }
-    }
-    fprintf(stderr, "check: column %s is missing\n", name);
-    exit(2);
-}
-
-int main(int argc, char **argv)
-{
-    const char *path = argc > 1 ? argv[1] : "test_vectors.csv";
-    const double tol = argc > 2 ? strtod(argv[2], NULL) : ${tol};
-    char line[MAX_LINE];
-    char *cells[MAX_COLS];
-    int in_col[N_IN], out_col[N_OUT];
-    double scale[N_OUT], max_abs[N_OUT], worst = 0.0;
-    long rows = 0;
-    int pass, i, n;
-    ${name}_state s;
-    FILE *f = fopen(path, "r");
-    if (f == NULL) {
-        fprintf(stderr, "check: cannot open %s\n", path);
-        return 2;
-    }
-    if (fgets(line, sizeof line, f) == NULL) {
-        fprintf(stderr, "check: %s is empty\n", path);
-        return 2;
-    }
-    n = split(line, cells);
-    for (i = 0; i < N_IN; ++i) {
-        in_col[i] = find(cells, n, in_names[i]);
-    }
-    for (i = 0; i < N_OUT; ++i) {
-        out_col[i] = find(cells, n, out_names[i]);
-        scale[i] = 0.0;
-        max_abs[i] = 0.0;
-    }
-    /* pass 0: full scale of each output; pass 1: replay */
-    for (pass = 0; pass < 2; ++pass) {
-        ${name}_init(&s);
-        rewind(f);
-        if (fgets(line, sizeof line, f) == NULL) {
-            return 2;
-        }
-        while (fgets(line, sizeof line, f) != NULL) {
-            double in[N_IN], ref[N_OUT], out[N_OUT];
-            if (split(line, cells) < n) {
-                continue;
-            }
-            for (i = 0; i < N_IN; ++i) {
-                in[i] = strtod(cells[in_col[i]], NULL);
-            }
-            for (i = 0; i < N_OUT; ++i) {
-                ref[i] = strtod(cells[out_col[i]], NULL);
-            }
-            if (pass == 0) {
-                for (i = 0; i < N_OUT; ++i) {
-                    if (fabs(ref[i]) > scale[i]) {
-                        scale[i] = fabs(ref[i]);
-                    }
-                }
-                ++rows;
-                continue;
-            }
-${call}
-            for (i = 0; i < N_OUT; ++i) {
-                const double err = fabs(out[i] - ref[i]);
-                if (!(err <= max_abs[i])) {
-                    max_abs[i] = err;
-                }
-            }
-        }
-    }
-    fclose(f);
-    printf("%s: %ld samples, %s precision\n", path, rows, sizeof(${name}_real) == sizeof(float)
-           ? "single" : "double");
-    for (i = 0; i < N_OUT; ++i) {
-        const double rel = scale[i] > 0.0 ? max_abs[i] / scale[i] : max_abs[i];
-        printf("%s: max abs error %.6e, full scale %.6e, relative %.6e\n", out_names[i],
-               max_abs[i], scale[i], rel);
-        if (!(rel <= worst)) {
-            worst = rel;
-        }
-    }
-    printf("max relative error %.6e (tolerance %.1e): %s\n", worst, tol,
-           worst <= tol ? "PASS" : "FAIL");
-    return worst <= tol ? 0 : 1;
-}
-"""
-
-
-def check_source(*, name: str, kind: str, inputs, outputs, tolerance: float) -> str:
-    """``check.c`` of an export (module docstring): ``kind`` "estimator" or
-    "controller", ``inputs``/``outputs`` the CSV column names in the step's
-    argument order."""
-    ins, outs = list(inputs), list(outputs)
-    R = f"{name}_real"
-    if kind == "estimator":
-        call = (f"            out[0] = (double){name}_step(&s, ({R})in[0], ({R})in[1]);")
-    else:
-        call = (f"            {{\n                {R} u = 0;\n"
-                f"                out[0] = (double){name}_step(&s, ({R})in[0], ({R})in[1], "
-                f"({R})in[2], ({R})in[3],\n"
-                f"                                             ({R})in[4], &u);\n"
-                f"                out[1] = (double)u;\n            }}")
-    return string.Template(_CHECK).substitute(
-        name=name, n_in=len(ins), n_out=len(outs), tol=repr(float(tolerance)),
-        in_names=", ".join(f'"{c}"' for c in ins), out_names=", ".join(f'"{c}"' for c in outs),
-        call=call)
-
-
-_SHIM = r"""/* Host-side entry points of the verifier (not part of the port). */
-#define _POSIX_C_SOURCE 199309L
-#include <stddef.h>
-#include <time.h>
-
-#include "${name}.h"
-
-size_t ${name}_shim_state_size(void)
-{
-    return sizeof(${name}_state);
-}
-
-/* Replay n rows of inputs (row-major, N_IN per row) from the initial state,
-   writing N_OUT outputs per row. */
-void ${name}_shim_run(long n, const double *in, double *out)
-{
-    ${name}_state s;
-    long k;
-    ${name}_init(&s);
-    for (k = 0; k < n; ++k) {
-        const double *a = in + k * ${n_in};
-        double *y = out + k * ${n_out};
-${call}
-    }
-}
-
-/* Nanoseconds for n_steps calls of the step, cycling over the n rows of inputs
-   (the state restarts at each cycle, as in the replay). */
-double ${name}_shim_bench(long n_steps, long n, const double *in, double *sink)
-{
-    ${name}_state s;
-    struct timespec t0, t1;
-    double acc = 0.0;
-    long k, row = 0;
-    ${name}_real xin[${n_in}];
-    ${name}_init(&s);
-    clock_gettime(CLOCK_MONOTONIC, &t0);
-    for (k = 0; k < n_steps; ++k) {
-        int j;
-        double y[${n_out}];
-        const double *a;
-        if (row == n) {
-            row = 0;
-            ${name}_init(&s);
-        }
-        a = in + row * ${n_in};
-        for (j = 0; j < ${n_in}; ++j) {
-            xin[j] = (${name}_real)a[j];
-        }
-${bench_call}
-        acc += y[0];
-        ++row;
-    }
-    clock_gettime(CLOCK_MONOTONIC, &t1);
-    *sink = acc;
-    return (double)(t1.tv_sec - t0.tv_sec) * 1e9 + (double)(t1.tv_nsec - t0.tv_nsec);
-}
-"""
-
-
-def shim_source(*, name: str, kind: str, n_in: int, n_out: int) -> str:
-    """The verifier's host entry points: state size, replay, timing loop."""
-    R = f"{name}_real"
-    if kind == "estimator":
-        call = f"        y[0] = (double){name}_step(&s, ({R})a[0], ({R})a[1]);"
-        bench = f"        y[0] = (double){name}_step(&s, xin[0], xin[1]);"
-    else:
-        call = (f"        {R} u = 0;\n        y[0] = (double){name}_step(&s, ({R})a[0], "
-                f"({R})a[1], ({R})a[2], ({R})a[3], ({R})a[4], &u);\n"
-                f"        y[1] = (double)u;")
-        bench = (f"        {{\n            {R} u = 0;\n            y[0] = (double){name}_step(&s, "
-                 f"xin[0], xin[1], xin[2], xin[3], xin[4], &u);\n"
-                 f"            y[1] = (double)u;\n        }}")
-    return string.Template(_SHIM).substitute(name=name, n_in=n_in, n_out=n_out, call=call,
-                                             bench_call=bench)

@@ -79,7 +79,7 @@ from ..parameters import Sensor
 
 __all__ = ["ExportError", "Constant", "Design", "design_estimator", "design_controller",
            "CAUSAL_ESTIMATORS", "SINGLE_TOLERANCE", "single_precision_criterion",
-           "rounding_sensitivity", "vso_recursion"]
+           "rounding_sensitivity", "vso_recursion", "const", "jsonable"]
 
 CAUSAL_ESTIMATORS = ("kalman", "inverse", "lpm", "observer")
 _SS = "state r per state c"  # the unit of a state matrix
@@ -116,7 +116,7 @@ def _per(base_unit: str) -> str:
     return f"state per V, state per {base_unit}"
 
 
-def _const(name, value, unit, meaning, labels=()) -> Constant:
+def const(name, value, unit, meaning, labels=()) -> Constant:
     arr = np.array(value, dtype=float)
     if not np.all(np.isfinite(arr)):
         raise ExportError(f"constant {name} ({meaning}) holds a non-finite value: the design "
@@ -365,16 +365,16 @@ def _check_rate(rate_hz) -> float:
     return float(rate_hz)
 
 
-def _jsonable(obj):
+def jsonable(obj):
     """numpy and complex values as plain JSON; non-finite numbers as None."""
     if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
+        return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
+        return [jsonable(v) for v in obj]
     if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
+        return jsonable(obj.tolist())
     if isinstance(obj, (complex, np.complexfloating)):
-        return [_jsonable(float(obj.real)), _jsonable(float(obj.imag))]
+        return [jsonable(float(obj.real)), jsonable(float(obj.imag))]
     if isinstance(obj, (bool, np.bool_)):
         return bool(obj)
     if isinstance(obj, (int, np.integer)):
@@ -408,13 +408,13 @@ def _linear_parts(est, prefix: str = "") -> tuple[str, list, list, dict]:
         P = np.asarray(rec.M)
         T = np.asarray(est.state_transform)
         form = "modal"
-        consts.append(_const(prefix + "TRI", P[:n, :5], f"1, 1, 1, state per V, state per {bu}",
+        consts.append(const(prefix + "TRI", P[:n, :5], f"1, 1, 1, state per V, state per {bu}",
                              "real modal recursion, one row per state r: x_r <- left x_(r-1) "
                              "(old) + diagonal x_r + right x_(r+1) + voltage gain V + base gain "
                              f"b; columns [left, diagonal, right, per V, per {bu}]", states))
-        consts.append(_const(prefix + "C", P[n, :n], "N per unit of state",
+        consts.append(const(prefix + "C", P[n, :n], "N per unit of state",
                              "force estimate from the states (before their update)", states))
-        consts.append(_const(prefix + "D", P[n, n:n + 2], f"N/V, N/{bu}",
+        consts.append(const(prefix + "D", P[n, n:n + 2], f"N/V, N/{bu}",
                              f"direct force from the voltage and the {bname}",
                              ("voltage", "base")))
         W = np.zeros((n, n))
@@ -425,61 +425,61 @@ def _linear_parts(est, prefix: str = "") -> tuple[str, list, list, dict]:
             if r < n - 1:
                 W[r, r + 1] = P[r, 2]
         run = (W, P[:n, 3:5], P[n, :n], P[n, n:n + 2])
-        extra.append(_const(prefix + "T", T, "filter state per modal state",
+        extra.append(const(prefix + "T", T, "filter state per modal state",
                             "modal basis: filter state = T @ modal state"))
         Cm = P[n:, :n]
         Dm = P[n:, n:n + 2]
-        extra += [_const(prefix + "A_run", W, _SS, "state matrix of the recursion run "
+        extra += [const(prefix + "A_run", W, _SS, "state matrix of the recursion run "
                          "(tridiagonal, modal coordinates)"),
-                  _const(prefix + "B_run", P[:n, 3:5], _per(bu),
+                  const(prefix + "B_run", P[:n, 3:5], _per(bu),
                          "input matrix of the recursion run (columns voltage, base)"),
-                  _const(prefix + "C_run", Cm,
+                  const(prefix + "C_run", Cm,
                          ", ".join(out_units.get(o, "1") for o in names) + " per state",
                          "output rows " + ", ".join(names) + " of the recursion run"),
-                  _const(prefix + "D_run", Dm, f"output per V, output per {bu}",
+                  const(prefix + "D_run", Dm, f"output per V, output per {bu}",
                          "direct terms of the outputs " + ", ".join(names))]
     else:
         fA, fB, fC, fD = filters.unpack(np.asarray(rec.M), n)
         form = "dense"
-        consts += [_const(prefix + "A", fA, _SS, "state matrix (dense), x <- A x + B u",
+        consts += [const(prefix + "A", fA, _SS, "state matrix (dense), x <- A x + B u",
                           states),
-                   _const(prefix + "B", fB, _per(bu),
+                   const(prefix + "B", fB, _per(bu),
                           "input matrix (columns voltage, base)", states),
-                   _const(prefix + "C", fC[0], "N per unit of state",
+                   const(prefix + "C", fC[0], "N per unit of state",
                           "force estimate from the states (before their update)", states),
-                   _const(prefix + "D", fD[0], f"N/V, N/{bu}",
+                   const(prefix + "D", fD[0], f"N/V, N/{bu}",
                           f"direct force from the voltage and the {bname}",
                           ("voltage", "base"))]
         run = (fA, fB, fC[0], fD[0])
-        extra += [_const(prefix + "A_run", fA, _SS, "state matrix of the recursion run"),
-                  _const(prefix + "B_run", fB, _per(bu),
+        extra += [const(prefix + "A_run", fA, _SS, "state matrix of the recursion run"),
+                  const(prefix + "B_run", fB, _per(bu),
                          "input matrix of the recursion run (columns voltage, base)"),
-                  _const(prefix + "C_run", fC, "output per state",
+                  const(prefix + "C_run", fC, "output per state",
                          "output rows " + ", ".join(names) + " of the recursion run"),
-                  _const(prefix + "D_run", fD, f"output per V, output per {bu}",
+                  const(prefix + "D_run", fD, f"output per V, output per {bu}",
                          "direct terms of the outputs " + ", ".join(names))]
     if rec.predict.shape[0]:
         pA, pB, pC, pD = filters.unpack(np.asarray(rec.predict), n)
-        consts += [_const(prefix + "PA", pA, _SS, "prediction step state matrix (no "
+        consts += [const(prefix + "PA", pA, _SS, "prediction step state matrix (no "
                           "measurement update), run on a missing voltage", states),
-                   _const(prefix + "PB", pB, _per(bu),
+                   const(prefix + "PB", pB, _per(bu),
                           "prediction step input matrix (the voltage column is zero)", states),
-                   _const(prefix + "PC", pC[0], "N per unit of state",
+                   const(prefix + "PC", pC[0], "N per unit of state",
                           "force estimate of the prediction step", states),
-                   _const(prefix + "PD", pD[0], f"N/V, N/{bu}",
+                   const(prefix + "PD", pD[0], f"N/V, N/{bu}",
                           "direct force of the prediction step (voltage entry zero)",
                           ("voltage", "base"))]
-        extra.append(_const(prefix + "PC_run", pC, "output per state",
+        extra.append(const(prefix + "PC_run", pC, "output per state",
                             "all output rows of the prediction step"))
-        extra.append(_const(prefix + "PD_run", pD, f"output per V, output per {bu}",
+        extra.append(const(prefix + "PD_run", pD, f"output per V, output per {bu}",
                             "all direct terms of the prediction step"))
-    extra += [_const(prefix + "A_filter", f.Ad, _SS,
+    extra += [const(prefix + "A_filter", f.Ad, _SS,
                      "the filter as designed (its own coordinates): state matrix"),
-              _const(prefix + "B_filter", f.Bd, _per(bu),
+              const(prefix + "B_filter", f.Bd, _per(bu),
                      "the filter as designed: input matrix (columns voltage, base)"),
-              _const(prefix + "C_filter", f.C, "output per state",
+              const(prefix + "C_filter", f.C, "output per state",
                      "the filter as designed: output rows " + ", ".join(names)),
-              _const(prefix + "D_filter", f.D, f"output per V, output per {bu}",
+              const(prefix + "D_filter", f.D, f"output per V, output per {bu}",
                      "the filter as designed: direct terms")]
     return form, consts, extra, [("estimator filter", *run)]
 
@@ -497,30 +497,30 @@ def _paper_parts(est, prefix: str = "") -> tuple[list, list, dict]:
     gv = VSO(par.v_k0, par.v_k1, par.v_k2)
     ga = VSO(par.s_k0, par.s_k1, par.s_k2)
     gb = VSO(par.r_k0, par.r_k1, par.r_k2)
-    c = [_const(prefix + "PDT", dt, "s", "sample time of the paper path's observers and "
+    c = [const(prefix + "PDT", dt, "s", "sample time of the paper path's observers and "
                 "complementary filter"),
-         _const(prefix + "K0V", gv.k0, "1/s", "voltage observer output-injection gain k0"),
-         _const(prefix + "K1V", gv.k1, "V/s^2", "voltage observer switching gain k1"),
-         _const(prefix + "K2V", gv.k2, "1/s^2", "voltage observer integral gain k2")]
+         const(prefix + "K0V", gv.k0, "1/s", "voltage observer output-injection gain k0"),
+         const(prefix + "K1V", gv.k1, "V/s^2", "voltage observer switching gain k1"),
+         const(prefix + "K2V", gv.k2, "1/s^2", "voltage observer integral gain k2")]
     if position:
-        c += [_const(prefix + "K0A", ga.k0, "1/s", "base position observer gain k0 (S -> S')"),
-              _const(prefix + "K1A", ga.k1, "m/s^2", "base position observer switching gain "
+        c += [const(prefix + "K0A", ga.k0, "1/s", "base position observer gain k0 (S -> S')"),
+              const(prefix + "K1A", ga.k1, "m/s^2", "base position observer switching gain "
                      "k1"),
-              _const(prefix + "K2A", ga.k2, "1/s^2", "base position observer gain k2"),
-              _const(prefix + "K0B", gb.k0, "1/s", "base rate observer gain k0 (S' -> S'')"),
-              _const(prefix + "K1B", gb.k1, "m/s^3", "base rate observer switching gain k1"),
-              _const(prefix + "K2B", gb.k2, "1/s^2", "base rate observer gain k2")]
-    c += [_const(prefix + "EPS_DT", eps * dt, "1", "complementary filter crossover eps "
+              const(prefix + "K2A", ga.k2, "1/s^2", "base position observer gain k2"),
+              const(prefix + "K0B", gb.k0, "1/s", "base rate observer gain k0 (S' -> S'')"),
+              const(prefix + "K1B", gb.k1, "m/s^3", "base rate observer switching gain k1"),
+              const(prefix + "K2B", gb.k2, "1/s^2", "base rate observer gain k2")]
+    c += [const(prefix + "EPS_DT", eps * dt, "1", "complementary filter crossover eps "
                  "[rad/s] times dt"),
-          _const(prefix + "DENOM", 1.0 + eps * dt, "1", "complementary filter denominator "
+          const(prefix + "DENOM", 1.0 + eps * dt, "1", "complementary filter denominator "
                  "1 + eps dt (backward Euler)"),
-          _const(prefix + "A", filt.Ad, _SS, "stabilised inverse with band limit: state "
+          const(prefix + "A", filt.Ad, _SS, "stabilised inverse with band limit: state "
                  "matrix (dense)", states),
-          _const(prefix + "B", filt.Bd, _per("m/s^2"), "its input matrix (columns "
+          const(prefix + "B", filt.Bd, _per("m/s^2"), "its input matrix (columns "
                  "complementary voltage V_c, base acceleration S'')", states),
-          _const(prefix + "C", filt.C[0], "N per unit of state", "force from the states",
+          const(prefix + "C", filt.C[0], "N per unit of state", "force from the states",
                  states),
-          _const(prefix + "D", filt.D[0], "N/V, N/(m/s^2)", "direct force from V_c and S''",
+          const(prefix + "D", filt.D[0], "N/V, N/(m/s^2)", "direct force from V_c and S''",
                  ("V_c", "S''"))]
     rec = [("inverse filter", filt.Ad, filt.Bd, filt.C[0], filt.D[0]),
            ("voltage observer", *vso_recursion(gv.k0, gv.k2, dt))]
@@ -576,7 +576,7 @@ def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int 
         except (EstimationError, TypeError) as exc:
             raise ExportError(f"estimator {estimator!r}: {exc}") from None
     notes = [str(w.message) for w in caught]
-    info = {"notes": list(est.notes), "estimator_info": _jsonable(getattr(est, "info", {})),
+    info = {"notes": list(est.notes), "estimator_info": jsonable(getattr(est, "info", {})),
             "warnings": notes,
             "hold_assumptions": _hold_assumptions(sensor, estimator, n_modes, base_input, dt,
                                                   in_loop=False)}
@@ -591,11 +591,11 @@ def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int 
         info["output_names"] = list(est.output_names)
     info["single_precision"] = single_precision_criterion(pm)
     opts = {"estimator": estimator, "n_modes": int(n_modes), "rate_hz": rate_hz,
-            "base_input": base_input, **{k: _jsonable(v) for k, v in options.items()}}
+            "base_input": base_input, **{k: jsonable(v) for k, v in options.items()}}
     est.reset()
     return Design(kind="estimator", estimator=estimator, controller=None, form=form,
                   predictor=predictor, base_input=base_input, dt=dt, n_states=int(n),
-                  constants=tuple([_const("DT", dt, "s", "sample time")] + consts),
+                  constants=tuple([const("DT", dt, "s", "sample time")] + consts),
                   extra=tuple(extra), info=info, sensor=sensor, options=opts,
                   estimator_object=est, precision_model=pm)
 
@@ -697,38 +697,41 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
         raise ExportError(f"plant_step = {plant_step!r} s must be positive")
     n_sub = max(1, int(math.ceil(dt / plant_step - 1e-9)))
     dt_loop = (dt / n_sub) * n_sub
-    consts = [_const("DT", dt_loop, "s", "controller period (the loop's h n_sub) of the "
+    consts = [const("DT", dt_loop, "s", "controller period (the loop's h n_sub) of the "
                      "observers and the outer integral")] + ec + [
-        _const("K_C", sensor.stiffness, "N/m", "cantilever tip stiffness k = 3 EI / L^3 "
+        const("K_C", sensor.stiffness, "N/m", "cantilever tip stiffness k = 3 EI / L^3 "
                "(tip deflection w_L = f_hat / k)"),
-        _const("K_ASSUMED", reference.assumed_stiffness, "N/m", "assumed sample stiffness "
+        const("K_ASSUMED", reference.assumed_stiffness, "N/m", "assumed sample stiffness "
                "k_a (desired indentation f_d / k_a)"),
-        _const("OMEGA_I", reference.integral_rate, "rad/s", "outer force-integral crossover "
+        const("COMP", 1.0 / reference.assumed_stiffness + 1.0 / sensor.stiffness, "m/N",
+              "compliance 1/k_a + 1/k: desired advance per newton (feed-forward of f_d' and "
+              "f_d'')"),
+        const("OMEGA_I", reference.integral_rate, "rad/s", "outer force-integral crossover "
                "omega_I"),
-        _const("TOL_TRACK", reference.tracking_tolerance, "m", "the outer integral freezes "
+        const("TOL_TRACK", reference.tracking_tolerance, "m", "the outer integral freezes "
                "while |a_meas - a_d| exceeds this"),
-        _const("TRAVEL_LO", lo_t, "m", "lower travel limit of the advance (a_d clamp)"),
-        _const("TRAVEL_HI", hi_t, "m", "upper travel limit of the advance (a_d clamp)"),
-        _const("U_LO", lo_v, "V", "lowest amplifier command"),
-        _const("U_HI", hi_v, "V", "highest amplifier command"),
-        _const("STAGE_GAIN", stage.gain, "m/V", "stage gain g_s (initial command = position / "
+        const("TRAVEL_LO", lo_t, "m", "lower travel limit of the advance (a_d clamp)"),
+        const("TRAVEL_HI", hi_t, "m", "upper travel limit of the advance (a_d clamp)"),
+        const("U_LO", lo_v, "V", "lowest amplifier command"),
+        const("U_HI", hi_v, "V", "highest amplifier command"),
+        const("STAGE_GAIN", stage.gain, "m/V", "stage gain g_s (initial command = position / "
                "g_s)"),
-        _const("INITIAL_POSITION", surface_position, "m", "surface position along the advance "
+        const("INITIAL_POSITION", surface_position, "m", "surface position along the advance "
                "at start (NAME_init)")]
     if isinstance(ctrl, MRCPE):
         consts += [
-            _const("K0_POS", cr.position.k0, "1/s", "position observer (a -> a') gain k0"),
-            _const("K1_POS", cr.position.k1, "m/s^2", "position observer switching gain k1"),
-            _const("K2_POS", cr.position.k2, "1/s^2", "position observer gain k2"),
-            _const("K0_VEL", cr.velocity.k0, "1/s", "velocity observer (a' -> a'') gain k0"),
-            _const("K1_VEL", cr.velocity.k1, "m/s^3", "velocity observer switching gain k1"),
-            _const("K2_VEL", cr.velocity.k2, "1/s^2", "velocity observer gain k2"),
-            _const("SLOPE", cr.slope, "1/s", "sliding-surface slope lambda"),
-            _const("GAIN", cr.gain, "m/s^2", "switching gain K"),
-            _const("BOUNDARY", cr.boundary, "m/s", "boundary layer Phi of sat(s / Phi)"),
-            _const("B_HAT", cr.b_hat, "m/s^2/V", "input gain b_hat used by the law"),
-            _const("DAMP", cr.damp, "1/s", "stage model 2 zeta_s omega_s in f_n"),
-            _const("OMEGA_SQ", cr.omega_sq, "1/s^2", "stage model omega_s^2 in f_n")]
+            const("K0_POS", cr.position.k0, "1/s", "position observer (a -> a') gain k0"),
+            const("K1_POS", cr.position.k1, "m/s^2", "position observer switching gain k1"),
+            const("K2_POS", cr.position.k2, "1/s^2", "position observer gain k2"),
+            const("K0_VEL", cr.velocity.k0, "1/s", "velocity observer (a' -> a'') gain k0"),
+            const("K1_VEL", cr.velocity.k1, "m/s^3", "velocity observer switching gain k1"),
+            const("K2_VEL", cr.velocity.k2, "1/s^2", "velocity observer gain k2"),
+            const("SLOPE", cr.slope, "1/s", "sliding-surface slope lambda"),
+            const("GAIN", cr.gain, "m/s^2", "switching gain K"),
+            const("BOUNDARY", cr.boundary, "m/s", "boundary layer Phi of sat(s / Phi)"),
+            const("B_HAT", cr.b_hat, "m/s^2/V", "input gain b_hat used by the law"),
+            const("DAMP", cr.damp, "1/s", "stage model 2 zeta_s omega_s in f_n"),
+            const("OMEGA_SQ", cr.omega_sq, "1/s^2", "stage model omega_s^2 in f_n")]
         n_int = 2  # the outer integral, the time-delay form of the law
         pm = pm + [("position observer", *vso_recursion(cr.position.k0, cr.position.k2,
                                                         dt_loop)),
@@ -737,17 +740,17 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
         obs = {"position_observer": vars(ctrl.position_observer),
                "velocity_observer": vars(ctrl.velocity_observer)}
     else:
-        consts += [_const("KP", cr.kp, "V/m", "PI proportional gain kp"),
-                   _const("KI", cr.ki, "V/(m s)", "PI integral gain ki")]
+        consts += [const("KP", cr.kp, "V/m", "PI proportional gain kp"),
+                   const("KI", cr.ki, "V/(m s)", "PI integral gain ki")]
         n_int = 2  # the outer integral, the PI integrator
         from ..control.controllers import pi_observers
         po, vo = pi_observers(dt)
         obs = {"note": "the loop's observers beside a PI only feed its recorded estimates; "
                        "the exported PI step leaves them out",
                "position_observer": vars(po), "velocity_observer": vars(vo)}
-    info = {"notes": list(est.notes), "estimator_info": _jsonable(getattr(est, "info", {})),
+    info = {"notes": list(est.notes), "estimator_info": jsonable(getattr(est, "info", {})),
             "warnings": notes,
-            "controller": _jsonable(ctrl.to_dict()), "observers": _jsonable(obs),
+            "controller": jsonable(ctrl.to_dict()), "observers": jsonable(obs),
             "reference": {"assumed_stiffness_n_per_m": reference.assumed_stiffness,
                           "integral_rate_rad_s": reference.integral_rate,
                           "tracking_tolerance_m": reference.tracking_tolerance},
@@ -755,15 +758,15 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
                       "gain_m_per_v": stage.gain, "travel_m": list(stage.travel),
                       "voltage_limits_v": list(stage.voltage_limits),
                       "hysteresis": stage.hysteresis is not None},
-            "sample": _jsonable(sample.to_dict()),
+            "sample": jsonable(sample.to_dict()),
             "hold_assumptions": _hold_assumptions(sensor, estimator, n_modes, "position", dt,
                                                   in_loop=True),
             "single_precision": single_precision_criterion(pm, integrators=n_int)}
     opts = {"controller": controller, "estimator": estimator, "n_modes": int(n_modes),
             "rate_hz": rate_hz, "surface_position_m": float(surface_position),
             "plant_step_s": float(plant_step),
-            "sample": _jsonable(sample.to_dict()),
-            "estimator_options": _jsonable(estimator_options or {})}
+            "sample": jsonable(sample.to_dict()),
+            "estimator_options": jsonable(estimator_options or {})}
     from ..control import Surface
     loop = dict(sample=sample, controller=ctrl, estimator=est, stage=stage,
                 surface=Surface(position=float(surface_position)), reference=reference,

@@ -39,7 +39,8 @@ class ExportedController:
     """
 
     def __init__(self, directory, *, compiler: str | None = None) -> None:
-        from .verify import compile_library, load_manifest, state_structure
+        from .c_host import compile_library, state_structure
+        from .manifest import load_manifest
         self.directory = Path(directory)
         self.manifest = load_manifest(self.directory)
         if self.manifest["kind"] != "controller":

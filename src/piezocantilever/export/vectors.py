@@ -44,9 +44,51 @@ from .c_code import input_columns
 from .realization import Design
 
 __all__ = ["TestTrajectory", "estimator_record", "controller_record", "record",
-           "write_vectors", "read_vectors", "N_SAMPLES"]
+           "record_length", "write_vectors", "read_vectors", "N_SAMPLES", "MAX_SAMPLES",
+           "TIME_CONSTANTS"]
 
-N_SAMPLES = 4000
+N_SAMPLES = 4000  # shortest test record
+MAX_SAMPLES = 200_000  # longest test record (about 40 MB of CSV for a controller)
+TIME_CONSTANTS = 5.0  # the record spans this many time constants of the slowest pole
+
+
+def record_length(design: Design, *, n: int | None = None) -> dict:
+    """How long the test record is, and whether it shows the slowest pole
+    (docs/theory.md section 14.7).
+
+    A rounding error of a pole p builds up over its time constant of
+    1 / (1 - |p|) samples; a record shorter than that cannot show it. The
+    record therefore holds ``TIME_CONSTANTS`` time constants of the slowest
+    pole of the recursions the step runs (the criterion's figures, in
+    ``design.info["single_precision"]``), at least ``N_SAMPLES`` and at most
+    ``MAX_SAMPLES`` samples, unless ``n`` is given.
+
+    Returns
+    -------
+    dict
+        ``samples``; ``slowest_pole_margin`` 1 - |p| and ``slowest_recursion``;
+        ``samples_needed`` TIME_CONSTANTS / (1 - |p|); ``covers_slowest_pole``;
+        ``message``.
+    """
+    per = design.info.get("single_precision", {}).get("recursions", {})
+    margins = {k: v["margin"] for k, v in per.items()}
+    slowest = min(margins, key=margins.get) if margins else None
+    m = margins[slowest] if slowest else 1.0
+    need = math.inf if m <= 0 else math.ceil(TIME_CONSTANTS / m)
+    if n is None:
+        n = int(min(max(need, N_SAMPLES), MAX_SAMPLES))
+    elif isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 10:
+        from ..errors import ExportError
+        raise ExportError(f"n_samples = {n!r} must be an integer >= 10")
+    covers = bool(n >= need)
+    msg = (f"the test record holds {int(n)} samples, {n * m:.3g} time constants of the "
+           f"slowest pole ({slowest}: 1 - |p| = {m:.3g})")
+    if not covers:
+        msg += (f"; showing its rounding error takes {need:.3g} samples: the verification "
+                "covers this record only")
+    return {"samples": int(n), "slowest_recursion": slowest, "slowest_pole_margin": m,
+            "samples_needed": float(need), "time_constants": TIME_CONSTANTS,
+            "covers_slowest_pole": covers, "message": msg}
 
 
 def _raised(t, t0, w, d):

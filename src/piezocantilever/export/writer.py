@@ -39,20 +39,17 @@ from pathlib import Path
 import numpy as np
 
 from ..results import Result
-from .c_code import check_name, check_source, generate, input_columns, output_columns, \
-    state_members
-from .realization import SINGLE_TOLERANCE, Design, ExportError
-from .vectors import record, write_vectors
+from .c_code import generate, input_columns, output_columns, state_members
+from .c_host import check_source
+from .manifest import (FORMAT, FORMAT_VERSION, MANIFEST, VECTORS, step_columns,
+                       tolerance_for)
+from .names import check_name
+from .realization import Design, ExportError
+from .vectors import record, record_length, write_vectors
 
-__all__ = ["export", "ExportResult", "document", "TARGETS", "DOUBLE_TOLERANCE",
-           "MANIFEST", "VECTORS"]
+__all__ = ["export", "ExportResult", "document", "TARGETS", "unit_of", "export_warnings"]
 
 TARGETS = ("c", "json", "mat")
-DOUBLE_TOLERANCE = 1e-12  # agreement of the double port, relative to full scale
-MANIFEST = "manifest.json"
-VECTORS = "test_vectors.csv"
-FORMAT = "piezocantilever-export"
-FORMAT_VERSION = 1
 
 
 @dataclass(frozen=True)
@@ -73,14 +70,14 @@ class ExportResult(Result):
         return dict(self.vectors)
 
     def column_units(self) -> dict:
-        return {c: _unit_of(c) for c in self.vectors}
+        return {c: unit_of(c) for c in self.vectors}
 
     def plot(self, **options):
         from ..plotting import plot_test_record
         return plot_test_record(self.vectors, name=self.manifest.get("name", ""), **options)
 
 
-def _unit_of(column: str) -> str:
+def unit_of(column: str) -> str:
     for suffix, unit in (("_n_per_s2", "N/s^2"), ("_n_per_s", "N/s"), ("_m_per_s2", "m/s^2"),
                          ("_n", "N"), ("_m", "m"), ("_v", "V"), ("_s", "s")):
         if column.endswith(suffix):
@@ -92,9 +89,9 @@ def document(design: Design, *, name: str, precision: str, source: str = "") -> 
     """The JSON document of ``design`` (module docstring); strict-JSON ready."""
     from .. import __version__
     from ..config import sensor_to_dict
-    from .realization import _jsonable
-    ins = [{"name": c, "unit": _unit_of(c), "meaning": m} for c, m in input_columns(design)]
-    outs = [{"name": c, "unit": _unit_of(c), "meaning": m} for c, m in output_columns(design)]
+    from .realization import jsonable
+    ins = [{"name": c, "unit": unit_of(c), "meaning": m} for c, m in input_columns(design)]
+    outs = [{"name": c, "unit": unit_of(c), "meaning": m} for c, m in output_columns(design)]
     doc = {
         "format": FORMAT, "format_version": FORMAT_VERSION,
         "piezocantilever_version": __version__, "name": name, "kind": design.kind,
@@ -109,12 +106,12 @@ def document(design: Design, *, name: str, precision: str, source: str = "") -> 
         "matrices": {c.name: c.to_dict() for c in design.extra},
         "hold_assumptions": design.info.get("hold_assumptions", {}),
         "single_precision": design.info.get("single_precision", {}),
-        "configuration": {"source": source, "sensor": _jsonable(sensor_to_dict(design.sensor)),
-                          "options": _jsonable(design.options)},
+        "configuration": {"source": source, "sensor": jsonable(sensor_to_dict(design.sensor)),
+                          "options": jsonable(design.options)},
         "description": {k: v for k, v in design.info.items()
                         if k not in ("hold_assumptions", "single_precision")},
     }
-    return _jsonable(doc)
+    return jsonable(doc)
 
 
 def _mat_dict(design: Design, doc: dict) -> dict:
@@ -141,37 +138,8 @@ def _same(a: Path, b: Path) -> bool:
         return False
 
 
-def export(design: Design, *, out, targets=("c",), precision: str = "double",
-           name: str = "pc_force", inputs=(), source: str = "",
-           n_samples: int | None = None) -> ExportResult:
-    """Write the export of ``design`` into the folder ``out``.
-
-    Parameters
-    ----------
-    design : Design
-        From :func:`~piezocantilever.export.design_estimator` or
-        :func:`~piezocantilever.export.design_controller`.
-    out : path-like
-        Folder to write (created, or its files replaced; module docstring).
-    targets : sequence of {"c", "json", "mat"}
-    precision : {"double", "single"}
-        Arithmetic of the C port (the JSON and MAT matrices are float64).
-    name : str
-        A C identifier that prefixes the generated symbols and names the
-        files (:func:`~piezocantilever.export.c_code.check_name`).
-    inputs : sequence of path-like
-        Files the export read (the sensor configuration): never overwritten.
-    source : str
-        Where the sensor came from, for the provenance (``"preset prc400"``,
-        a file name).
-    n_samples : int, optional
-        Length of the test record (default :data:`~.vectors.N_SAMPLES`).
-
-    Returns
-    -------
-    ExportResult
-    """
-    from .. import __version__
+def _plan(*, out, targets, precision: str, name: str, inputs) -> tuple[Path, tuple, list]:
+    """(out, targets, files) of an export after every refusal (one line each)."""
     check_name(name)
     targets = tuple(dict.fromkeys(targets))
     bad = [t for t in targets if t not in TARGETS]
@@ -190,8 +158,7 @@ def export(design: Design, *, out, targets=("c",), precision: str = "double",
         files.append(f"{name}.json")
     if "mat" in targets:
         files.append(f"{name}.mat")
-    for p in inputs:
-        p = Path(p)
+    for p in map(Path, inputs):
         if _same(p, out):
             raise ExportError(f"--out {str(out)!r} is the input {str(p)!r}: it would be "
                               "overwritten")
@@ -199,47 +166,115 @@ def export(design: Design, *, out, targets=("c",), precision: str = "double",
             if _same(p, out / f):
                 raise ExportError(f"the export would overwrite the input {str(p)!r} (it is "
                                   f"{f} of --out {str(out)!r})")
-    tolerance = DOUBLE_TOLERANCE if precision == "double" else SINGLE_TOLERANCE
+    return out, targets, files
+
+
+def export_warnings(design: Design, *, precision: str, record_info: dict) -> list[str]:
+    """What the user must be told about an export (theory 14.7): the design's
+    own warnings, single precision that the criterion declares not enough,
+    and a test record too short for the slowest pole."""
+    warn = list(design.info.get("warnings", []))
+    sp = design.info.get("single_precision", {})
+    if precision == "single" and sp and not sp.get("enough", True):
+        warn.append(sp["message"])
+    if not record_info["covers_slowest_pole"]:
+        warn.append(record_info["message"])
+    return list(dict.fromkeys(warn))
+
+
+def _write_targets(stage: Path, design: Design, doc: dict, *, targets, name: str,
+                   precision: str, source: str) -> None:
+    from .. import __version__
+    ins, outs = step_columns(design.kind, design.base_input)
+    if "c" in targets:
+        src = generate(design, name=name, precision=precision, version=__version__,
+                       provenance=f"Sensor: {source}." if source else "")
+        (stage / f"{name}.h").write_text(src.header)
+        (stage / f"{name}.c").write_text(src.source)
+        (stage / "check.c").write_text(check_source(
+            name=name, kind=design.kind, inputs=[c for c, _ in ins],
+            outputs=[c for c, _ in outs], tolerance=tolerance_for(precision)))
+    if "json" in targets:
+        (stage / f"{name}.json").write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n")
+    if "mat" in targets:
+        import scipy.io
+        scipy.io.savemat(stage / f"{name}.mat", _mat_dict(design, doc), do_compression=True)
+
+
+def export(design: Design, *, out, targets=("c",), precision: str = "double",
+           name: str = "pc_force", inputs=(), source: str = "",
+           n_samples: int | None = None) -> ExportResult:
+    """Write the export of ``design`` into the folder ``out``.
+
+    Parameters
+    ----------
+    design : Design
+        From :func:`~piezocantilever.export.design_estimator` or
+        :func:`~piezocantilever.export.design_controller`.
+    out : path-like
+        Folder to write (created, or its files replaced; module docstring).
+    targets : sequence of {"c", "json", "mat"}
+    precision : {"double", "single"}
+        Arithmetic of the C port (the JSON and MAT matrices are float64).
+    name : str
+        A C identifier that prefixes the generated symbols and names the
+        files (:func:`~piezocantilever.export.names.check_name`).
+    inputs : sequence of path-like
+        Files the export read (the sensor configuration): never overwritten.
+    source : str
+        Where the sensor came from, for the provenance (``"preset prc400"``,
+        a file name).
+    n_samples : int, optional
+        Length of the test record (default
+        :func:`~piezocantilever.export.vectors.record_length`, theory 14.7).
+
+    Returns
+    -------
+    ExportResult
+        Its manifest's ``warnings`` list what the user must be told.
+    """
+    out, targets, files = _plan(out=out, targets=targets, precision=precision, name=name,
+                                inputs=inputs)
+    rec_info = record_length(design, n=n_samples)
     doc = document(design, name=name, precision=precision, source=source)
+    doc["test_record"] = rec_info
+    doc["warnings"] = export_warnings(design, precision=precision, record_info=rec_info)
     out.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".part", dir=out.parent))
     try:
-        cols = record(design) if n_samples is None else record(design, n=n_samples)
+        cols = record(design, n=rec_info["samples"])
         write_vectors(stage / VECTORS, cols)
-        outputs = [c for c, _ in output_columns(design)]
-        full_scale = {c: float(np.max(np.abs(cols[c]))) for c in outputs}
-        if "c" in targets:
-            src = generate(design, name=name, precision=precision, version=__version__,
-                           provenance=f"Sensor: {source}." if source else "")
-            (stage / f"{name}.h").write_text(src.header)
-            (stage / f"{name}.c").write_text(src.source)
-            (stage / "check.c").write_text(check_source(
-                name=name, kind=design.kind, inputs=[c for c, _ in input_columns(design)],
-                outputs=outputs, tolerance=tolerance))
-        if "json" in targets:
-            (stage / f"{name}.json").write_text(json.dumps(doc, indent=1, allow_nan=False)
-                                                + "\n")
-        if "mat" in targets:
-            import scipy.io
-            scipy.io.savemat(stage / f"{name}.mat", _mat_dict(design, doc), do_compression=True)
-        manifest = {"format": FORMAT, "format_version": FORMAT_VERSION,
-                    "piezocantilever_version": __version__, "name": name,
-                    "kind": design.kind, "estimator": design.estimator,
-                    "controller": design.controller, "precision": precision,
-                    "targets": list(targets), "sample_rate_hz": design.rate_hz,
-                    "base_input": design.base_input, "realization": design.form,
-                    "n_states": design.n_states,
-                    "inputs": [c for c, _ in input_columns(design)], "outputs": outputs,
-                    "state": [[n, t, c] for t, n, c, _ in state_members(design)],
-                    "full_scale": full_scale, "tolerance": tolerance,
-                    "single_precision": doc["single_precision"], "files": files,
-                    "configuration": doc["configuration"]}
+        full_scale = {c: float(np.max(np.abs(cols[c]))) for c, _ in output_columns(design)}
+        _write_targets(stage, design, doc, targets=targets, name=name, precision=precision,
+                       source=source)
+        manifest = build_manifest(design, name=name, precision=precision, targets=targets,
+                                  files=files, full_scale=full_scale, document=doc,
+                                  record=rec_info)
         (stage / MANIFEST).write_text(json.dumps(manifest, indent=1, allow_nan=False) + "\n")
         _move_into_place(stage, out, files)
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise
     return ExportResult(out=out, files=tuple(files), manifest=manifest, vectors=cols)
+
+def build_manifest(design, *, name: str, precision: str, targets, files, full_scale: dict,
+                   document: dict, record: dict) -> dict:
+    """The manifest of an export (what :func:`load_manifest` reads back)."""
+    from .. import __version__
+    ins, outs = step_columns(design.kind, design.base_input)
+    return {"format": FORMAT, "format_version": FORMAT_VERSION,
+            "piezocantilever_version": __version__, "name": name,
+            "kind": design.kind, "estimator": design.estimator,
+            "controller": design.controller, "precision": precision,
+            "targets": list(targets), "sample_rate_hz": design.rate_hz,
+            "base_input": design.base_input, "realization": design.form,
+            "n_states": design.n_states,
+            "inputs": [c for c, _ in ins], "outputs": [c for c, _ in outs],
+            "state": [[n, t, c] for t, n, c, _ in state_members(design)],
+            "full_scale": full_scale, "tolerance": tolerance_for(precision),
+            "record": record, "single_precision": document["single_precision"],
+            "warnings": document["warnings"], "files": list(files),
+            "configuration": document["configuration"]}
 
 
 def _move_into_place(stage: Path, out: Path, files) -> None:

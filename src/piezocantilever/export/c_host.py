@@ -1,0 +1,209 @@
+"""The host side of an export: the ``check.c`` tool, the verifier's replay
+program, and building and running them with this machine's C compiler
+(docs/theory.md section 14.7).
+
+Verifying a folder compiles and runs the C code it holds. The replay runs
+in a child process (:func:`run_replay`) with a time limit, so a step that
+never returns, or a constructor in the folder's C, cannot hang or run
+inside the verifier; an interrupt (SIGINT, or SIGTERM through
+:func:`piezocantilever.io.outputs.handle_termination`) stops the child.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ExportError
+from .templates import render
+
+__all__ = ["CFLAGS", "CompileError", "ReplayError", "check_source", "replay_source",
+           "find_compiler", "compiler_version", "run_cc", "compile_library", "build_replay",
+           "run_replay", "state_structure", "check_state_size", "REPLAY_TIMEOUT_S"]
+
+CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic")
+REPLAY_TIMEOUT_S = 120.0  # default time limit of one replay child [s]
+
+
+class CompileError(ExportError):
+    """The generated C does not compile warning-free."""
+
+
+class ReplayError(ExportError):
+    """The replay program failed, crashed or ran past its time limit."""
+
+
+def check_source(*, name: str, kind: str, inputs, outputs, tolerance: float) -> str:
+    """``check.c`` of an export (templates/check.c): ``kind`` "estimator" or
+    "controller", ``inputs``/``outputs`` the CSV column names in the step's
+    argument order."""
+    ins, outs = list(inputs), list(outputs)
+    R = f"{name}_real"
+    if kind == "estimator":
+        call = f"            out[0] = (double){name}_step(&s, ({R})in[0], ({R})in[1]);"
+    else:
+        call = (f"            {{\n                {R} u = 0;\n"
+                f"                out[0] = (double){name}_step(&s, ({R})in[0], ({R})in[1], "
+                f"({R})in[2], ({R})in[3],\n"
+                f"                                             ({R})in[4], &u);\n"
+                f"                out[1] = (double)u;\n            }}")
+    return render("check.c", name=name, n_in=len(ins), n_out=len(outs),
+                  tol=repr(float(tolerance)), in_names=", ".join(f'"{c}"' for c in ins),
+                  out_names=", ".join(f'"{c}"' for c in outs), call=call)
+
+
+def replay_source(*, name: str, kind: str, n_in: int, n_out: int) -> str:
+    """The verifier's replay program (templates/replay.c)."""
+    if kind == "estimator":
+        call = f"    y[0] = (double){name}_step(s, a[0], a[1]);"
+    else:
+        call = (f"    {name}_real u = 0;\n"
+                f"    y[0] = (double){name}_step(s, a[0], a[1], a[2], a[3], a[4], &u);\n"
+                f"    y[1] = (double)u;")
+    return render("replay.c", name=name, n_in=n_in, n_out=n_out, call=call)
+
+
+def find_compiler(compiler: str | None = None) -> str:
+    """The C compiler: ``compiler``, else ``$CC``, else ``cc`` (ExportError if absent)."""
+    cc = compiler or os.environ.get("CC") or "cc"
+    path = shutil.which(cc)
+    if path is None:
+        raise ExportError(f"no C compiler {cc!r} on this machine (set CC): the port cannot "
+                          "be compiled and checked here")
+    return path
+
+
+def compiler_version(cc: str) -> str:
+    """The first line of ``cc --version``."""
+    try:
+        r = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30)
+        return (r.stdout or r.stderr).splitlines()[0].strip()
+    except (OSError, IndexError, subprocess.SubprocessError):  # pragma: no cover
+        return cc
+
+
+def run_cc(args, what: str) -> None:
+    """Run the compiler; CompileError on a status or any diagnostic."""
+    try:
+        r = subprocess.run(args, capture_output=True, text=True, timeout=300)
+    except subprocess.TimeoutExpired:
+        raise CompileError(f"{what}: the compiler ran past 300 s") from None
+    if r.returncode != 0 or r.stderr.strip():
+        msg = (r.stderr or r.stdout).strip().splitlines()
+        raise CompileError(f"{what} does not compile cleanly with {' '.join(CFLAGS)}: "
+                           + (" | ".join(msg[:6]) if msg else f"status {r.returncode}"))
+
+
+def _port(directory: Path, name: str) -> Path:
+    from .manifest import inside
+    inside(directory, f"{name}.h")
+    return inside(directory, f"{name}.c")
+
+
+def compile_library(directory, build_dir, *, manifest: dict, compiler: str | None = None,
+                    extra_flags=()) -> Path:
+    """NAME.c built into a shared library in ``build_dir`` (for software in
+    the loop, which calls the step in its own process), with
+    ``NAME_shim_state_size``."""
+    d = Path(directory)
+    name = manifest["name"]
+    src = _port(d, name)
+    cc = find_compiler(compiler)
+    b = Path(build_dir)
+    shim = b / f"{name}_shim.c"
+    shim.write_text(render("state_size.c", name=name))
+    lib = b / f"lib{name}.so"
+    run_cc([cc, *CFLAGS, *extra_flags, "-fPIC", "-shared", f"-I{d}", str(src), str(shim),
+            "-o", str(lib), "-lm"], f"{name}.c")
+    return lib
+
+
+def build_replay(directory, build_dir, *, manifest: dict, compiler: str | None = None,
+                 extra_flags=()) -> Path:
+    """The replay program of the port in ``directory``, built in ``build_dir``."""
+    d, b = Path(directory), Path(build_dir)
+    name = manifest["name"]
+    src = _port(d, name)
+    cc = find_compiler(compiler)
+    main = b / "replay_main.c"
+    main.write_text(replay_source(name=name, kind=manifest["kind"],
+                                  n_in=len(manifest["inputs"]),
+                                  n_out=len(manifest["outputs"])))
+    exe = b / "replay"
+    run_cc([cc, *CFLAGS, *extra_flags, f"-I{d}", str(src), str(main), "-o", str(exe), "-lm"],
+           f"{name}.c")
+    return exe
+
+
+def run_replay(exe, X: np.ndarray, n_out: int, *, batches: int = 0,
+               steps_per_batch: int = 1, timeout: float = REPLAY_TIMEOUT_S) -> dict:
+    """Replay the rows of ``X`` (n, n_in) through the program ``exe`` in a
+    child process: ``outputs`` (n, n_out), ``state_size`` (bytes) and
+    ``ns_per_step`` (one figure per timing batch).
+
+    Raises
+    ------
+    ReplayError
+        The child ran past ``timeout`` seconds (it is killed), crashed, or
+        returned a failure status.
+    """
+    exe = Path(exe)
+    X = np.ascontiguousarray(X, dtype=np.float64)
+    n = X.shape[0]
+    fin, fout = exe.parent / "replay_in.bin", exe.parent / "replay_out.bin"
+    X.tofile(fin)
+    args = [str(exe), str(fin), str(n), str(fout), str(int(batches)), str(int(steps_per_batch))]
+    try:
+        r = subprocess.run(args, capture_output=True, text=True, timeout=timeout,
+                           cwd=exe.parent, start_new_session=True)
+    except subprocess.TimeoutExpired:
+        raise ReplayError(f"the replay of {n} samples ran past its time limit of {timeout:g} s "
+                          "(a step that does not return?): stopped") from None
+    if r.returncode != 0:
+        why = f"signal {-r.returncode}" if r.returncode < 0 else f"status {r.returncode}"
+        err = r.stderr.strip().splitlines()
+        raise ReplayError(f"the replay program failed ({why})" + (f": {err[-1]}" if err else ""))
+    out = np.fromfile(fout, dtype=np.float64)
+    if out.size != n * n_out:
+        raise ReplayError(f"the replay wrote {out.size} values, expected {n * n_out}")
+    size, ns = None, []
+    for line in r.stdout.splitlines():
+        key, _, val = line.partition(" ")
+        if key == "state_size":
+            size = int(val)
+        elif key == "ns":
+            ns.append(float(val))
+    return {"outputs": out.reshape(n, n_out), "state_size": size, "ns_per_step": ns}
+
+
+def state_structure(manifest: dict, lib=None) -> type:
+    """A ctypes mirror of NAME_state from the manifest's layout; checked
+    against sizeof(NAME_state) of ``lib`` when given."""
+    real = ctypes.c_float if manifest["precision"] == "single" else ctypes.c_double
+    fields = []
+    for mname, typ, count in manifest["state"]:
+        base = real if typ == "real" else ctypes.c_int32
+        if mname == "x":
+            count = max(int(manifest["n_states"]), 1)
+            fields.append((mname, base * count))
+        else:
+            fields.append((mname, base if count == 1 else base * count))
+    cls = type(f"{manifest['name']}_state", (ctypes.Structure,), {"_fields_": fields})
+    size = getattr(lib, f"{manifest['name']}_shim_state_size", None) if lib is not None \
+        else None
+    if size is not None:
+        size.restype = ctypes.c_size_t
+        check_state_size(manifest, cls, size())
+    return cls
+
+
+def check_state_size(manifest: dict, cls, size: int | None) -> None:
+    """ExportError unless the C struct has the size of the manifest's layout."""
+    if size != ctypes.sizeof(cls):
+        raise ExportError(f"state layout mismatch: sizeof({manifest['name']}_state) = "
+                          f"{size} in C, {ctypes.sizeof(cls)} from the manifest")
