@@ -16,7 +16,7 @@ SIGNAL_UNITS = {"time": "s", "desired_force": "N", "true_force": "N",
                 "stage_command": "V", "tip_deflection": "m", "base_desired": "m",
                 "voltage_measured": "V", "hysteresis": "m", "dropout": "",
                 "indentation": "m", "velocity_estimate": "m/s",
-                "acceleration_estimate": "m/s^2", "voltage": "V"}
+                "acceleration_estimate": "m/s^2", "voltage": "V", "safe_hold": ""}
 
 
 @dataclass(frozen=True)
@@ -33,13 +33,15 @@ class LoopResult(Result):
         ``base_desired`` [m]; ``stage_command`` [V] (held over the next
         period); ``tip_deflection``, ``indentation`` [m]; ``voltage``,
         ``voltage_measured`` [V]; ``hysteresis`` [m]; ``dropout`` (0/1);
-        ``velocity_estimate`` [m/s], ``acceleration_estimate`` [m/s^2].
+        ``velocity_estimate`` [m/s], ``acceleration_estimate`` [m/s^2];
+        ``safe_hold`` (0/1): the controller held its command (a missing
+        position or a non-finite demand, docs/theory.md section 14.3).
     events : dict of str -> int
         Counts of what happened (module docstring): amplifier clipping,
         travel-limit hits, dropouts, contact losses (while a force > 0 was
         asked), steps without contact
         while a force was asked, steps with the outer integral frozen
-        (anti-windup); ``diverged_step`` is
+        (anti-windup), steps in the safe state (``safe_hold_steps``); ``diverged_step`` is
         -1 when the run stayed finite.
     info : dict
         JSON-ready description: controller, estimator, sample, stage, rates,

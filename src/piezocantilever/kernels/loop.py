@@ -144,7 +144,7 @@ class Controller(NamedTuple):
 SIGNALS = ("true_force", "estimated_force", "base_position", "base_measured",
            "stage_command", "tip_deflection", "base_desired", "voltage_measured",
            "hysteresis", "dropout", "indentation", "velocity_estimate",
-           "acceleration_estimate", "voltage")
+           "acceleration_estimate", "voltage", "safe_hold")
 
 
 class Recording(NamedTuple):
@@ -165,6 +165,7 @@ class Recording(NamedTuple):
     velocity_estimate: np.ndarray
     acceleration_estimate: np.ndarray
     voltage: np.ndarray
+    safe_hold: np.ndarray
 
 
 class Events(NamedTuple):
@@ -178,6 +179,7 @@ class Events(NamedTuple):
     no_contact_steps: int
     diverged_step: int
     integral_frozen_steps: int
+    safe_hold_steps: int
 
 
 @kernel(budget=10_000)  # budget: calls
@@ -310,6 +312,83 @@ def _advance(plant, act, contact, demand, k, x, xs, f, v_drive, in_contact, coun
 _advance_python = _advance.py_func  # the same sub-steps with a Python contact law
 
 
+@kernel(inline=True)
+def _ctrl_step(ctrl, act, ref, fd, fd1, fd2, fh, am, position_missing, u, cs, obs1, obs2,
+               dt, comp, external, u_ext):  # pragma: no cover - compiled
+    """One controller period after the force estimate (docs/theory.md sections
+    8.4-8.6 and 14.3): the desired advance and its clamp, the outer integral
+    (``cs[0]``) with its freeze, the observers, the MRC-PE or PI law (PI
+    integrator ``cs[1]``), the amplifier clip. ``cs[2:5]`` hold the last
+    a_d, a' and a''. ``external``: the command is ``u_ext`` (software in the
+    loop), the blocks still run for the record.
+
+    Safe state (theory 14.3): on a missing position sample or a non-finite
+    demand (f_d, f_d' or f_d'') the command is held at ``u``, nothing
+    integrates and the observers are not stepped; the step says so.
+
+    Returns (u, frozen, clipped, held).
+    """
+    if position_missing or not (math.isfinite(fd) and math.isfinite(fd1)
+                                and math.isfinite(fd2)):
+        return (u_ext if external else u), False, False, True
+    a_d = ref.surface + fd / ref.k_assumed + fh / ref.k_c + cs[0]
+    clamp = False
+    if a_d > act.travel_hi:
+        a_d = act.travel_hi
+        clamp = True
+    elif a_d < act.travel_lo:
+        a_d = act.travel_lo
+        clamp = True
+    a_d1 = fd1 * comp
+    a_d2 = fd2 * comp
+    # integral of the force error, frozen while the command is clamped
+    ferr = fd - fh
+    sat_prev = (u >= act.u_hi and ferr > 0.0) or (u <= act.u_lo and ferr < 0.0)
+    frozen = clamp or sat_prev or abs(am - a_d) > ref.tol_track
+    if not frozen:
+        cs[0] += dt * ref.omega_i * ferr / ref.k_assumed
+    po = ctrl.position
+    vo = ctrl.velocity
+    vel = vso_step(obs1, am, dt, po.k0, po.k1, po.k2)
+    accel = vso_step(obs2, vel, dt, vo.k0, vo.k1, vo.k2)
+    cs[2] = a_d
+    cs[3] = vel
+    cs[4] = accel
+    if external:
+        return u_ext, frozen, u_ext >= act.u_hi or u_ext <= act.u_lo, False
+    u_prev = u
+    if ctrl.law == MRCPE:
+        lam = ctrl.slope
+        e = am - a_d
+        ed = vel - a_d1
+        sv = ed + lam * e
+        fn = -ctrl.damp * vel - ctrl.omega_sq * am
+        psi = accel - fn - ctrl.b_hat * u_prev
+        sat = sv / ctrl.boundary
+        if sat > 1.0:
+            sat = 1.0
+        elif sat < -1.0:
+            sat = -1.0
+        u = (a_d2 - fn - psi - lam * ed - ctrl.gain * sat) / ctrl.b_hat
+    else:
+        e = a_d - am
+        # anti-windup by conditional integration (no integration into a clamped output)
+        ui = cs[1] + dt * ctrl.ki * e
+        u = ctrl.kp * e + ui
+        if not ((u > act.u_hi and e > 0.0) or (u < act.u_lo and e < 0.0)):
+            cs[1] = ui
+    clipped = False
+    if u > act.u_hi:
+        u = act.u_hi
+        clipped = True
+    elif u < act.u_lo:
+        u = act.u_lo
+        clipped = True
+    if not math.isfinite(u):
+        u = u_prev
+    return u, frozen, clipped, False
+
+
 @kernel(budget=300)  # budget: controller steps
 def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
              user_estimate=None, user_controller=None,
@@ -322,8 +401,9 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
     given. ``user_controller(voltage, position, fd, fd1, fd2) -> (u, f_hat)``
     replaces the estimator and the law (software in the loop);
     ``user_contact(d*, d'*, alpha, beta) -> f`` the built-in sample law.
-    A missing sample reaches the estimator and ``user_controller`` as NaN;
-    the observers and the law use the last valid position.
+    A missing sample reaches the estimator and ``user_controller`` as NaN; a
+    missing position (or a non-finite demand) puts the controller in its safe
+    state (:func:`_ctrl_step`): the command is held, flagged in ``safe_hold``.
     """
     N = x0.shape[0]
     n_steps = demand.fd.shape[0]
@@ -343,8 +423,10 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
     fh = 0.0
     u = u0
     h = 0.0
-    z_int = 0.0
-    integ = ctrl.integrator
+    cs = np.zeros(5)  # outer integral, PI integrator, last a_d, a', a'' (_ctrl_step)
+    cs[1] = ctrl.integrator
+    cs[2] = ref.surface
+    n_hold = 0
     v_hold = 0.0
     a_hold = x[ia]
     obs1[0] = x[ia]
@@ -393,63 +475,22 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
         else:
             filter_step(est, v_seen, -(a_seen - ref.base_ref))
             fh = est.y[0]
-        # ---- desired base motion (paper Fig. 4, docs/theory.md section 8.4) ----
-        a_d = ref.surface + demand.fd[k] / ref.k_assumed + fh / ref.k_c + z_int
-        clamp = False
-        if a_d > act.travel_hi:
-            a_d = act.travel_hi
-            clamp = True
-        elif a_d < act.travel_lo:
-            a_d = act.travel_lo
-            clamp = True
-        a_d1 = demand.fd1[k] * comp
-        a_d2 = demand.fd2[k] * comp
-        # integral of the force error, frozen while the command is clamped
-        ferr = demand.fd[k] - fh
-        sat_prev = (u >= act.u_hi and ferr > 0.0) or (u <= act.u_lo and ferr < 0.0)
-        if clamp or sat_prev or abs(am - a_d) > ref.tol_track:
-            n_frozen += 1
-        else:
-            z_int += dt * ref.omega_i * ferr / ref.k_assumed
-        # ---- stage controller: observers a -> a' -> a'', then the law ----
-        po = ctrl.position
-        vo = ctrl.velocity
-        vel = vso_step(obs1, am, dt, po.k0, po.k1, po.k2)
-        accel = vso_step(obs2, vel, dt, vo.k0, vo.k1, vo.k2)
+        # ---- desired motion, outer integral, observers, law (safe state on a
+        # missing position or a non-finite demand, docs/theory.md section 14.3) ----
         u_prev = u
-        if user_controller is not None:
-            u = float(u_ext)
-            if u >= act.u_hi or u <= act.u_lo:
-                n_clip += 1
-        elif ctrl.law == MRCPE:
-            lam = ctrl.slope
-            e = am - a_d
-            ed = vel - a_d1
-            s = ed + lam * e
-            fn = -ctrl.damp * vel - ctrl.omega_sq * am
-            psi = accel - fn - ctrl.b_hat * u_prev
-            sat = s / ctrl.boundary
-            if sat > 1.0:
-                sat = 1.0
-            elif sat < -1.0:
-                sat = -1.0
-            u = (a_d2 - fn - psi - lam * ed - ctrl.gain * sat) / ctrl.b_hat
-        else:
-            e = a_d - am
-            # anti-windup by conditional integration (no integration into a
-            # clamped output)
-            ui = integ + dt * ctrl.ki * e
-            u = ctrl.kp * e + ui
-            if not ((u > act.u_hi and e > 0.0) or (u < act.u_lo and e < 0.0)):
-                integ = ui
-        if u > act.u_hi:
-            u = act.u_hi
+        u, frozen, clipped, held = _ctrl_step(ctrl, act, ref, demand.fd[k], demand.fd1[k],
+                                              demand.fd2[k], fh, am, a_missing, u, cs, obs1,
+                                              obs2, dt, comp, user_controller is not None,
+                                              u_ext)
+        if frozen:
+            n_frozen += 1
+        if clipped:
             n_clip += 1
-        elif u < act.u_lo:
-            u = act.u_lo
-            n_clip += 1
-        if not math.isfinite(u):
-            u = u_prev
+        if held:
+            n_hold += 1
+        a_d = cs[2]
+        vel = cs[3]
+        accel = cs[4]
         h = bouc_wen_jump(h, u - u_prev, act.bw_alpha_g, act.bw_beta, act.bw_gamma)
         v_drive = act.gain * u - h
         # ---- record at t_k ---------------------------------------------
@@ -467,6 +508,7 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
         rec.velocity_estimate[k] = vel
         rec.acceleration_estimate[k] = accel
         rec.voltage[k] = vtrue
+        rec.safe_hold[k] = 1.0 if held else 0.0
         if demand.fd[k] > 0.0 and f <= 0.0:
             n_nocontact += 1
         # ---- plant sub-steps -------------------------------------------
@@ -482,8 +524,9 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
                 ok = False
         if not ok:
             return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, k,
-                          n_frozen)
-    return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, -1, n_frozen)
+                          n_frozen, n_hold)
+    return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, -1, n_frozen,
+                  n_hold)
 
 
 def example(n_steps: int = 4):
