@@ -44,8 +44,10 @@ sensors
     (:mod:`piezocantilever.kernels.filters`): a missing voltage runs the
     prediction step where the estimator has one (the Kalman filter, without
     a measurement update), else the estimate is held; a missing position
-    holds the estimate, and the observers and the law use the last valid
-    position. Both are counted and flagged in ``dropout``
+    holds the estimate and puts the controller in its safe state: the
+    command is held, nothing integrates, the observers wait (docs/theory.md
+    section 14.3; the same for a non-finite demand). Both are counted and
+    flagged in ``dropout``, the safe state in ``safe_hold``
     (docs/theory.md section 8.8).
 estimator, observer, controller
     Any force estimator of :mod:`piezocantilever.estimation`; the desired
