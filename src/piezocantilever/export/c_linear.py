@@ -1,0 +1,163 @@
+"""C renderings of the linear recursions an export runs (docs/theory.md
+sections 14.1-14.2): exact literals, the constant tables, and one function per
+recursion, unrolled in the order of evaluation of the Python step it
+transliterates (``kernels.filters.modal_step`` and ``kernels.filters.dense_step``).
+
+A coefficient that is exactly zero is never multiplied (:func:`chain`); the
+design sets the round-off residues of the structure's zeros to exact zeros
+(:func:`~piezocantilever.export.realization.structural_zeros`).
+"""
+
+from __future__ import annotations
+
+import textwrap
+
+import numpy as np
+
+from .realization import Design
+
+__all__ = ["literal", "table", "chain", "dense_function", "modal_function",
+           "filter_function", "predict_function", "zero", "one"]
+
+
+def literal(x: float, single: bool) -> str:
+    """An exact C literal of ``x`` (double) or of float32(x) (single)."""
+    if single:
+        v = float(np.float32(x))
+        s = "%.9g" % v
+        if not any(ch in s for ch in ".en"):
+            s += ".0"
+        return s + "f"
+    s = repr(float(x))
+    if not any(ch in s for ch in ".en"):
+        s += ".0"
+    return s
+
+
+def table(c, prefix: str, real: str, single: bool) -> str:
+    """A static const declaration of one constant, every row commented."""
+    name = f"{prefix}{c.name}"
+    lines = textwrap.wrap(f"{c.meaning} [{c.unit}]", 88)
+    head = "/* " + "\n   ".join(lines) + " */\n"
+    v = c.value
+    if v.ndim == 0:
+        return head + f"static const {real} {name} = {literal(v, single)};\n"
+    dims = "".join(f"[{d}]" for d in v.shape)
+    lines = [head + f"static const {real} {name}{dims} = {{"]
+    if v.ndim == 1:
+        for i, x in enumerate(v):
+            lab = c.labels[i] if i < len(c.labels) else f"entry {i}"
+            comma = "," if i < len(v) - 1 else ""
+            lines.append(f"    {literal(x, single)}{comma} /* {lab} */")
+    else:
+        for i, row in enumerate(v):
+            lab = c.labels[i] if i < len(c.labels) else f"row {i}"
+            comma = "," if i < len(v) - 1 else ""
+            lines.append("    {" + ", ".join(literal(x, single) for x in row) + "}" + comma
+                         + f" /* {lab} */")
+    lines.append("};\n")
+    return "\n".join(lines)
+
+
+def chain(terms, zero: str) -> str:
+    """``t0 + t1 + ...`` of the terms with a non-zero coefficient, left to
+    right (C sums left to right, as Python and numba do), or ``zero``.
+
+    A term whose coefficient is exactly zero adds +0 or -0 to the running sum
+    (the states and inputs are finite), which changes no value, at most the
+    sign of an exact zero: leaving it out keeps the Python result bit for bit.
+    """
+    kept = [t for coef, t in terms if coef != 0.0]
+    if not kept:
+        return zero
+    lines = [kept[0]]
+    for t in kept[1:]:
+        if len(lines[-1]) + 3 + len(t) > 70:
+            lines.append("+ " + t)
+        else:
+            lines[-1] += " + " + t
+    return "\n        ".join(lines)
+
+
+def dense_function(fname: str, P: str, real: str, names, mats, zero: str, doc: str) -> str:
+    """One step of a dense filter (``kernels.filters.dense_step``), unrolled:
+    y = D u + C x of the state before the update, then x <- A x + B u."""
+    A, B, C, D = mats
+    nA, nB, nC, nD = (P + n for n in names)
+    n = A.shape[0]
+    lines = ["/* " + "\n   ".join(textwrap.wrap(doc, 86)) + " */",
+             f"static {real} {P}{fname}({real} x[{P.upper()}N_STATES],",
+             f"    {real} u0, {real} u1)",
+             "{", f"    {real} xn[{P.upper()}N_STATES];"]
+    y = chain([(D[0], f"{nD}[0] * u0"), (D[1], f"{nD}[1] * u1")]
+               + [(C[i], f"{nC}[{i}] * x[{i}]") for i in range(n)], zero)
+    lines.append(f"    const {real} y = {y};")
+    for r in range(n):
+        e = chain([(B[r, 0], f"{nB}[{r}][0] * u0"), (B[r, 1], f"{nB}[{r}][1] * u1")]
+                   + [(A[r, i], f"{nA}[{r}][{i}] * x[{i}]") for i in range(n)], zero)
+        lines.append(f"    xn[{r}] = {e};")
+    lines += [f"    x[{r}] = xn[{r}];" for r in range(n)]
+    body = "\n".join(lines)
+    for u in ("u0", "u1"):  # the prediction step has no voltage column
+        if f"* {u}" not in body:
+            lines.insert(4, f"    (void){u}; /* its column is zero */")
+    lines += ["    return y;", "}", ""]
+    return "\n".join(lines)
+
+
+def modal_function(P: str, real: str, T, C, D, zero: str) -> str:
+    """One step of the real modal recursion (``kernels.filters.modal_step``),
+    unrolled: the force of the state before the update, then each state from
+    its own old value, the inputs, its left neighbour's old value and its right
+    neighbour's (not yet updated), in the order of the Python loop."""
+    n = T.shape[0]
+    lines = ["/* One step of the real modal (tridiagonal) recursion",
+             "   (kernels.filters.modal_step): returns the force C x + D u of the state",
+             "   before the update; state r then",
+             "   takes TRI[r] . [old x_(r-1), old x_r, x_(r+1), V, base]. */",
+             f"static {real} {P}modal({real} x[{P.upper()}N_STATES],",
+             f"    {real} u0, {real} u1)",
+             "{"]
+    y = chain([(D[0], f"{P}D[0] * u0"), (D[1], f"{P}D[1] * u1")]
+               + [(C[i], f"{P}C[{i}] * x[{i}]") for i in range(n)], zero)
+    lines.append(f"    const {real} y = {y};")
+    for r in range(n):
+        if T[r, 1] != 0.0 or (r + 1 < n and T[r + 1, 0] != 0.0):
+            lines.append(f"    const {real} old{r} = x[{r}];")
+        terms = [(T[r, 1], f"{P}TRI[{r}][1] * old{r}"), (T[r, 3], f"{P}TRI[{r}][3] * u0"),
+                 (T[r, 4], f"{P}TRI[{r}][4] * u1")]
+        if r > 0:
+            terms.append((T[r, 0], f"{P}TRI[{r}][0] * old{r - 1}"))
+        if r < n - 1:
+            terms.append((T[r, 2], f"{P}TRI[{r}][2] * x[{r + 1}]"))
+        lines.append(f"    x[{r}] = {chain(terms, zero)};")
+    lines += ["    return y;", "}", ""]
+    return "\n".join(lines)
+
+
+def filter_function(design: Design, P: str, real: str, zero: str) -> str:
+    mats = [design.constant(n).value for n in ("A", "B", "C", "D")]
+    doc = {"paper": "The stabilised inverse with its band limit, dense, as "
+                    "kernels.observers.paper_run runs it (inputs V_c, S'').",
+           "dense": "The estimator's filter, dense (kernels.filters.dense_step)."}
+    return dense_function("filter", P, real, ("A", "B", "C", "D"), mats, zero,
+                           doc.get(design.form, doc["dense"]) + " Returns the force of the "
+                           "state before the update, then updates it.")
+
+
+def predict_function(design: Design, P: str, real: str, zero: str) -> str:
+    mats = [design.constant(n).value for n in ("PA", "PB", "PC", "PD")]
+    return dense_function("predict", P, real, ("PA", "PB", "PC", "PD"), mats, zero,
+                           "The Kalman prediction step (no measurement update), dense, on a "
+                           "missing voltage: returns the force of the state before the "
+                           "update, then updates it.")
+
+
+def zero(single: bool) -> str:
+    """The literal 0 of the port's type."""
+    return "0.0f" if single else "0.0"
+
+
+def one(single: bool) -> str:
+    """The literal 1 of the port's type."""
+    return "1.0f" if single else "1.0"

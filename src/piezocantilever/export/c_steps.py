@@ -1,0 +1,120 @@
+"""The step functions of an exported estimator or controller in C
+(docs/theory.md sections 14.2-14.3), rendered from the template files of
+:mod:`.templates`: the estimator's missing-sample rule written once (the
+``NAME_estimate`` function, ``templates/estimate.c``), the estimator step,
+the paper path, the controller step with its safe state, and init/reset.
+Each is a transliteration of the Python step, statement by statement:
+``kernels.filters.step``, ``kernels.observers.paper_run`` and the controller
+period ``kernels.loop._ctrl_step``.
+"""
+
+from __future__ import annotations
+
+from .c_linear import filter_function, modal_function, one, predict_function, zero
+from .realization import Design
+from .templates import render
+
+__all__ = ["estimator_step", "controller_step", "reset_code", "base_argument"]
+
+
+def base_argument(design: Design) -> str:
+    """The name of the estimator step's base argument."""
+    return "base_position_m" if design.base_input == "position" else \
+        "base_acceleration_m_per_s2"
+
+
+def _fields(P: str, real: str, single: bool) -> dict:
+    return dict(P=P, real=real, ZERO=zero(single), ONE=one(single))
+
+
+def _paper(design: Design, kw: dict) -> str:
+    pos = design.base_input == "position"
+    code = render("paper_position.c" if pos else "paper_acceleration.c", **kw).rstrip("\n")
+    doc = "two cascaded observers S -> S' -> S'' on the base position" if pos \
+        else "the measured base acceleration S''"
+    return render("paper.c", BASE_CODE=code, BASE_DOC=doc, **kw)
+
+
+def _estimate(design: Design, kw: dict, P: str, real: str) -> list[str]:
+    """The helpers of the estimator and ``NAME_estimate``, its missing-sample rule."""
+    Z = kw["ZERO"]
+    if design.form == "paper":
+        helpers = [filter_function(design, P, real, Z), render("sign.c", **kw),
+                   _paper(design, kw)]
+        return helpers + [render("estimate.c", ON_VOLTAGE="holds as well",
+                                 HOLD_ON_VOLTAGE=" || !isfinite(v)", PREDICT="",
+                                 RUN=f"{P}paper(s, v, b)", **kw)]
+    if design.form == "modal":
+        helpers = [modal_function(P, real, design.constant("TRI").value,
+                                  design.constant("C").value, design.constant("D").value, Z)]
+        run = f"{P}modal(s->x, v, b)"
+    else:
+        helpers = [filter_function(design, P, real, Z)]
+        run = f"{P}filter(s->x, v, b)"
+    if design.predictor:
+        helpers.append(predict_function(design, P, real, Z))
+        return helpers + [render("estimate.c", ON_VOLTAGE="runs the Kalman prediction step",
+                                 HOLD_ON_VOLTAGE="", PREDICT=render("predict_branch.c", **kw),
+                                 RUN=run, **kw)]
+    return helpers + [render("estimate.c", ON_VOLTAGE="holds as well",
+                             HOLD_ON_VOLTAGE=" || !isfinite(v)", PREDICT="", RUN=run, **kw)]
+
+
+def estimator_step(design: Design, P: str, real: str, single: bool) -> tuple[str, str, str]:
+    """(helpers, step definition, step prototype) of an estimator export."""
+    kw = _fields(P, real, single)
+    base = base_argument(design)
+    proto = f"{real} {P}step({P}state *s, {real} voltage_v,\n    {real} {base})"
+    helpers = _estimate(design, kw, P, real)
+    step = render("estimator_step.c", PROTO=proto, BASE=base,
+                  PREDICTED="    s->predicted = how == 2;\n" if design.predictor else "", **kw)
+    return "\n".join(helpers), step, proto
+
+
+def controller_step(design: Design, P: str, real: str, single: bool) -> tuple[str, str, str]:
+    """(helpers, step definition, step prototype) of a controller export."""
+    kw = _fields(P, real, single)
+    helpers = _estimate(design, kw, P, real)
+    mrcpe = design.controller == "mrcpe"
+    if mrcpe:
+        if design.form != "paper":
+            helpers.append(render("sign.c", **kw))
+        helpers.append(render("vso.c", **kw))
+    proto = (f"{real} {P}step({P}state *s, {real} voltage_v, {real} stage_position_m,\n"
+             f"    {real} desired_force_n, {real} desired_force_rate_n_per_s,\n"
+             f"    {real} desired_force_accel_n_per_s2, {real} *stage_command_v)")
+    Z = kw["ZERO"]
+    estimates = ("    s->velocity = vel;\n    s->acceleration = accel;\n" if mrcpe else
+                 f"    s->velocity = {Z};\n    s->acceleration = {Z};\n")
+    step = render("controller_step.c", PROTO=proto, FABS="fabsf" if single else "fabs",
+                  DECL_FF=f"    {real} a_d1, a_d2, vel, accel;\n" if mrcpe else "",
+                  FEEDFORWARD=render("mrcpe_feedforward.c" if mrcpe else "pi_feedforward.c",
+                                     **kw),
+                  LAW=render("mrcpe_law.c" if mrcpe else "pi_law.c", **kw),
+                  ESTIMATES=estimates, **kw)
+    return "\n".join(helpers), step, proto
+
+
+def reset_code(design: Design, P: str, real: str, single: bool,
+               members) -> tuple[str, str, str]:
+    """(init/reset definitions, init prototype, reset prototype); ``members``
+    the state layout (:func:`~piezocantilever.export.c_code.state_members`)."""
+    Z = zero(single)
+    clear = [f"    for (i = 0; i < {P.upper()}N_STATES; ++i) {{\n        s->x[i] = {Z};\n    }}"]
+    clear += [f"    s->{name} = {'0' if typ == 'int32' else Z};"
+              for typ, name, count, _ in members if name != "x" and count == 1]
+    init_p = f"void {P}init({P}state *s)"
+    if design.kind == "estimator":
+        reset_p = f"void {P}reset({P}state *s)"
+        sets, start = [], f"{P}reset(s);"
+    else:
+        reset_p = f"void {P}reset({P}state *s, {real} stage_position_m)"
+        sets = ["    s->a_hold = stage_position_m;", "    s->base_ref = stage_position_m;",
+                "    s->surface = stage_position_m;",
+                f"    s->u = stage_position_m / {P}STAGE_GAIN;",
+                "    s->pos_hat = stage_position_m;" if design.controller == "mrcpe"
+                else "    s->integ = s->u;", "    s->a_d = stage_position_m;"]
+        start = f"{P}reset(s, {P}INITIAL_POSITION);"
+    body = "\n".join(clear + sets)
+    code = f"{reset_p}\n{{\n    int i;\n{body}\n}}\n\n{init_p}\n{{\n    {start}\n}}\n"
+    return code, init_p, reset_p

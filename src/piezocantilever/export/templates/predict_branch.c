@@ -1,0 +1,5 @@
+    if (!isfinite(v)) {
+        /* the Kalman prediction step, no measurement update */
+        *how = 2;
+        return ${P}predict(s->x, $ZERO, b);
+    }
