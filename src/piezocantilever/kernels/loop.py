@@ -313,24 +313,11 @@ _advance_python = _advance.py_func  # the same sub-steps with a Python contact l
 
 
 @kernel(inline=True)
-def _ctrl_step(ctrl, act, ref, fd, fd1, fd2, fh, am, position_missing, u, cs, obs1, obs2,
-               dt, comp, external, u_ext):  # pragma: no cover - compiled
-    """One controller period after the force estimate (docs/theory.md sections
-    8.4-8.6 and 14.3): the desired advance and its clamp, the outer integral
-    (``cs[0]``) with its freeze, the observers, the MRC-PE or PI law (PI
-    integrator ``cs[1]``), the amplifier clip. ``cs[2:5]`` hold the last
-    a_d, a' and a''. ``external``: the command is ``u_ext`` (software in the
-    loop), the blocks still run for the record.
-
-    Safe state (theory 14.3): on a missing position sample or a non-finite
-    demand (f_d, f_d' or f_d'') the command is held at ``u``, nothing
-    integrates and the observers are not stepped; the step says so.
-
-    Returns (u, frozen, clipped, held).
-    """
-    if position_missing or not (math.isfinite(fd) and math.isfinite(fd1)
-                                and math.isfinite(fd2)):
-        return (u_ext if external else u), False, False, True
+def _desired_motion(act, ref, fd, fh, am, u, cs, dt):  # pragma: no cover - compiled
+    """The desired advance a_d (paper Fig. 4, docs/theory.md section 8.4),
+    clamped to the travel, and the outer integral ``cs[0]`` of the force
+    error, frozen while the command is clamped or the stage is far from a_d
+    (anti-windup). Returns (a_d, frozen)."""
     a_d = ref.surface + fd / ref.k_assumed + fh / ref.k_c + cs[0]
     clamp = False
     if a_d > act.travel_hi:
@@ -339,24 +326,19 @@ def _ctrl_step(ctrl, act, ref, fd, fd1, fd2, fh, am, position_missing, u, cs, ob
     elif a_d < act.travel_lo:
         a_d = act.travel_lo
         clamp = True
-    a_d1 = fd1 * comp
-    a_d2 = fd2 * comp
-    # integral of the force error, frozen while the command is clamped
     ferr = fd - fh
     sat_prev = (u >= act.u_hi and ferr > 0.0) or (u <= act.u_lo and ferr < 0.0)
     frozen = clamp or sat_prev or abs(am - a_d) > ref.tol_track
     if not frozen:
         cs[0] += dt * ref.omega_i * ferr / ref.k_assumed
-    po = ctrl.position
-    vo = ctrl.velocity
-    vel = vso_step(obs1, am, dt, po.k0, po.k1, po.k2)
-    accel = vso_step(obs2, vel, dt, vo.k0, vo.k1, vo.k2)
-    cs[2] = a_d
-    cs[3] = vel
-    cs[4] = accel
-    if external:
-        return u_ext, frozen, u_ext >= act.u_hi or u_ext <= act.u_lo, False
-    u_prev = u
+    return a_d, frozen
+
+
+@kernel(inline=True)
+def _stage_law(ctrl, act, am, a_d, a_d1, a_d2, vel, accel, u_prev, cs,
+               dt):  # pragma: no cover - compiled
+    """The MRC-PE or PI law (docs/theory.md sections 8.5-8.6; PI integrator
+    ``cs[1]``) and the amplifier clip. Returns (u, clipped)."""
     if ctrl.law == MRCPE:
         lam = ctrl.slope
         e = am - a_d
@@ -386,6 +368,39 @@ def _ctrl_step(ctrl, act, ref, fd, fd1, fd2, fh, am, position_missing, u, cs, ob
         clipped = True
     if not math.isfinite(u):
         u = u_prev
+    return u, clipped
+
+
+@kernel(inline=True)
+def _ctrl_step(ctrl, act, ref, fd, fd1, fd2, fh, am, position_missing, u, cs, obs1, obs2,
+               dt, comp, external, u_ext):  # pragma: no cover - compiled
+    """One controller period after the force estimate (docs/theory.md sections
+    8.4-8.6 and 14.3): :func:`_desired_motion`, the observers a -> a' -> a'',
+    :func:`_stage_law`. ``cs`` = [outer integral, PI integrator, last a_d,
+    a', a'']. ``external``: the command is ``u_ext`` (software in the loop);
+    the blocks still run for the record.
+
+    Safe state (theory 14.3): on a missing position sample or a non-finite
+    demand (f_d, f_d' or f_d'') the command is held at ``u``, nothing
+    integrates and the observers are not stepped; the step says so.
+
+    Returns (u, frozen, clipped, held).
+    """
+    if position_missing or not (math.isfinite(fd) and math.isfinite(fd1)
+                                and math.isfinite(fd2)):
+        return (u_ext if external else u), False, False, True
+    a_d, frozen = _desired_motion(act, ref, fd, fh, am, u, cs, dt)
+    po = ctrl.position
+    vo = ctrl.velocity
+    vel = vso_step(obs1, am, dt, po.k0, po.k1, po.k2)
+    accel = vso_step(obs2, vel, dt, vo.k0, vo.k1, vo.k2)
+    cs[2] = a_d
+    cs[3] = vel
+    cs[4] = accel
+    if external:
+        return u_ext, frozen, u_ext >= act.u_hi or u_ext <= act.u_lo, False
+    u, clipped = _stage_law(ctrl, act, am, a_d, fd1 * comp, fd2 * comp, vel, accel, u, cs,
+                            dt)
     return u, frozen, clipped, False
 
 
