@@ -65,8 +65,8 @@ def test_dense_realisation_agrees_too(run_c, rel_error):
     from piezocantilever.kernels import filters
     f = est.discrete_filter()
     est._rec, est._T = filters.build(f.Ad, f.Bd, f.C, f.D, form="dense")
-    from piezocantilever.export.realization import _linear_parts
-    form, consts, _, _ = _linear_parts(est)
+    from piezocantilever.export.realization import linear_parts
+    form, consts, _, _ = linear_parts(est)
     assert form == "dense" and {c.name for c in consts} >= {"A", "B", "C", "D"}
     import dataclasses
     d = dataclasses.replace(d0, form="dense", constants=(d0.constants[0], *consts))
@@ -102,7 +102,7 @@ def test_single_precision_states_its_error(est_design, run_c, rel_error):
 def test_single_precision_warns_near_the_unit_circle():
     # a pole at 1 - |p| ~ 2 pi f_c dt: a very slow band limit puts it next to the unit
     # circle, where float32 cannot hold the filter
-    from piezocantilever.export.realization import single_precision_criterion
+    from piezocantilever.export.precision import single_precision_criterion
     p = 1 - 1e-5
     A = np.array([[p]])
     sp = single_precision_criterion([("slow pole", A, np.array([[1 - p]]), np.array([1.0]),

@@ -118,7 +118,7 @@ def test_good_names_pass(name):
 
 
 @pytest.mark.parametrize("module", ["piezocantilever.export",
-                                    "piezocantilever.export.realization"])
+                                    "piezocantilever.export.designs"])
 def test_docstring_examples(module):
     import doctest
     import importlib

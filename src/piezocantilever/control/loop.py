@@ -87,7 +87,7 @@ from .sample import CALLABLE, Sample, Surface
 from .stage import Stage
 from .trajectory import load_trajectory
 
-__all__ = ["simulate_loop"]
+__all__ = ["simulate_loop", "loop_estimator"]
 
 
 def _records(plant, *, n_sub, stage, sample, sensor, reference, v_noise, a_noise, v_lsb,
@@ -147,7 +147,10 @@ def _windows_mask(t: np.ndarray, windows) -> np.ndarray:
     return mask
 
 
-def _make_estimator(name, sensor, *, dt, n_modes, voltage_sigma_density, position_rms):
+def loop_estimator(name, sensor, *, dt, n_modes, voltage_sigma_density, position_rms):
+    """The estimator ``name`` as :func:`simulate_loop` builds it (base position
+    input; the Kalman filter designed for the nominal sensor noise): what an
+    export of the loop's controller reads."""
     from ..estimation import make_estimator
     if name == "kalman":
         # designed for the nominal sensor noise (a fault that scales the noise is
@@ -291,7 +294,7 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
     # estimator
     est_name = estimator if isinstance(estimator, str) else getattr(estimator, "name", "custom")
     if isinstance(estimator, str):
-        estimator = _make_estimator(estimator, sensor, dt=dt, n_modes=int(estimator_modes),
+        estimator = loop_estimator(estimator, sensor, dt=dt, n_modes=int(estimator_modes),
                                     voltage_sigma_density=en,
                                     position_rms=stage.sensor.noise_rms)
     if abs(getattr(estimator, "dt", dt) - dt) > 1e-12 * dt:

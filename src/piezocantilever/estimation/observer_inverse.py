@@ -160,6 +160,13 @@ class ObserverEstimator(ForceEstimator):
         output force [N]: the linear part the compiled loop runs (dense)."""
         return self._filt
 
+    @property
+    def paper_path(self):
+        """The constants the paper path runs (:class:`~piezocantilever.kernels.observers.PaperPath`:
+        sample time, complementary-filter crossover, the observers' gains), as
+        ``update`` passes them; what an export reads."""
+        return self._par
+
     def _run(self, v, b, out) -> None:
         r = self._rec
         observers.paper_run(v, b, *self._par, self._obs, r.M, r.x, r.y, r.xn, out,

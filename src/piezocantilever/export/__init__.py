@@ -22,8 +22,9 @@ the Python closed loop (software in the loop, :mod:`.sil`).
 """
 
 from .c_code import CSource, check_name, generate
-from .realization import (CAUSAL_ESTIMATORS, Design, ExportError, design_controller,
-                          design_estimator, single_precision_criterion)
+from .designs import design_controller, design_estimator
+from .precision import single_precision_criterion
+from .realization import CAUSAL_ESTIMATORS, Design, ExportError
 from .sil import ExportedController, run_sil
 from .verify import VerifyReport, verify
 from .writer import TARGETS, ExportResult, export

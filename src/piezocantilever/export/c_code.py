@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .c_linear import literal, table
-from .c_steps import controller_step, estimator_step, reset_code
+from .c_steps import controller_step, estimator_step, reset_code, split_prediction
 from .manifest import step_columns
 from .names import C_KEYWORDS, check_name
 from .realization import Design, ExportError
@@ -84,12 +84,14 @@ def state_members(design: Design) -> list[tuple[str, str, int, str]]:
         coords = "modal coordinates" if design.form == "modal" else "filter coordinates"
         m.append(("real", "x", n, f"estimator filter state ({coords})"))
     if design.kind == "estimator":
+        m += _prediction_members(design)
         m += [("real", "last", 1, "last force estimate [N]"),
               ("int32", "held", 1, "1 when the last estimate was held (a NaN input)")]
         if design.predictor:
             m.append(("int32", "predicted", 1, "1 when the last step was a prediction only "
                       "(NaN voltage)"))
         return m
+    m += _prediction_members(design)
     m += [("real", "a_hold", 1, "last valid stage position [m]"),
           ("real", "f_hat", 1, "last force estimate [N] (held over a missing sample)"),
           ("real", "base_ref", 1, "stage position at reset; S = -(a - base_ref) [m]"),
@@ -113,6 +115,13 @@ def state_members(design: Design) -> list[tuple[str, str, int, str]]:
           ("int32", "safe_hold", 1, "1 when the command was held (safe state: a missing "
            "position or a non-finite demand, docs/theory.md section 14.3)")]
     return m
+
+
+def _prediction_members(design: Design) -> list[tuple[str, str, int, str]]:
+    if not split_prediction(design):
+        return []
+    return [("real", "z", 1, "force random-walk integrator during a prediction"),
+            ("int32", "in_prediction", 1, "1 while the state is split as x_r + PV z")]
 
 
 def input_columns(design: Design) -> list[tuple[str, str]]:

@@ -24,7 +24,8 @@ from .templates import render
 
 __all__ = ["CFLAGS", "CompileError", "ReplayError", "check_source", "replay_source",
            "find_compiler", "compiler_version", "run_cc", "compile_library", "build_replay",
-           "run_replay", "state_structure", "check_state_size", "REPLAY_TIMEOUT_S"]
+           "run_replay", "state_structure", "check_state_size", "child_limits",
+           "REPLAY_TIMEOUT_S"]
 
 CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic")
 REPLAY_TIMEOUT_S = 120.0  # default time limit of one replay child [s]
@@ -140,6 +141,19 @@ def build_replay(directory, build_dir, *, manifest: dict, compiler: str | None =
     return exe
 
 
+def child_limits(timeout: float):
+    """A ``preexec_fn`` that caps the child's CPU time just past ``timeout``
+    seconds, so that a step that never returns ends even if this process is
+    killed before it can stop the child."""
+    import math
+    import resource
+    cap = int(math.ceil(timeout)) + 1
+
+    def limit() -> None:  # pragma: no cover - runs in the child
+        resource.setrlimit(resource.RLIMIT_CPU, (cap, cap + 1))
+    return limit
+
+
 def run_replay(exe, X: np.ndarray, n_out: int, *, batches: int = 0,
                steps_per_batch: int = 1, timeout: float = REPLAY_TIMEOUT_S) -> dict:
     """Replay the rows of ``X`` (n, n_in) through the program ``exe`` in a
@@ -160,7 +174,8 @@ def run_replay(exe, X: np.ndarray, n_out: int, *, batches: int = 0,
     args = [str(exe), str(fin), str(n), str(fout), str(int(batches)), str(int(steps_per_batch))]
     try:
         r = subprocess.run(args, capture_output=True, text=True, timeout=timeout,
-                           cwd=exe.parent, start_new_session=True)
+                           cwd=exe.parent, start_new_session=True,
+                           preexec_fn=child_limits(timeout))
     except subprocess.TimeoutExpired:
         raise ReplayError(f"the replay of {n} samples ran past its time limit of {timeout:g} s "
                           "(a step that does not return?): stopped") from None

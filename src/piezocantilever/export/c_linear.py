@@ -147,7 +147,7 @@ def filter_function(design: Design, P: str, real: str, zero: str) -> str:
 
 def predict_function(design: Design, P: str, real: str, zero: str) -> str:
     mats = [design.constant(n).value for n in ("PA", "PB", "PC", "PD")]
-    return dense_function("predict", P, real, ("PA", "PB", "PC", "PD"), mats, zero,
+    return dense_function("predict_rest", P, real, ("PA", "PB", "PC", "PD"), mats, zero,
                            "The Kalman prediction step (no measurement update), dense, on a "
                            "missing voltage: returns the force of the state before the "
                            "update, then updates it.")

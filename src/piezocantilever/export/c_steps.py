@@ -24,7 +24,26 @@ def base_argument(design: Design) -> str:
 
 
 def _fields(P: str, real: str, single: bool) -> dict:
-    return dict(P=P, real=real, ZERO=zero(single), ONE=one(single))
+    return dict(P=P, real=real, ZERO=zero(single), ONE=one(single), NX=f"{P.upper()}N_STATES")
+
+
+def split_prediction(design: Design) -> bool:
+    """The design's prediction step carries its random walk as an exact
+    integrator (:func:`~piezocantilever.export.realization.random_walk_split`)."""
+    return any(c.name == "PV" for c in design.constants)
+
+
+def _prediction(design: Design, kw: dict, P: str, real: str) -> tuple[list[str], str]:
+    """(helpers, predict branch of NAME_estimate) of the Kalman prediction step."""
+    helpers = [predict_function(design, P, real, kw["ZERO"])]
+    if not split_prediction(design):
+        return helpers + [render("predict_dense.c", **kw)], render(
+            "predict_branch.c", END_PREDICTION="", **kw)
+    pg = float(design.constant("PG").value)
+    helpers.append(render("predict_split.c", Z_UPDATE="" if pg == 0.0 else
+                          f"    s->z = s->z + {P}PG * b;\n", **kw))
+    end = f"    if (s->in_prediction) {{\n        {P}end_prediction(s);\n    }}\n"
+    return helpers, render("predict_branch.c", END_PREDICTION=end, **kw)
 
 
 def _paper(design: Design, kw: dict) -> str:
@@ -52,10 +71,10 @@ def _estimate(design: Design, kw: dict, P: str, real: str) -> list[str]:
         helpers = [filter_function(design, P, real, Z)]
         run = f"{P}filter(s->x, v, b)"
     if design.predictor:
-        helpers.append(predict_function(design, P, real, Z))
-        return helpers + [render("estimate.c", ON_VOLTAGE="runs the Kalman prediction step",
-                                 HOLD_ON_VOLTAGE="", PREDICT=render("predict_branch.c", **kw),
-                                 RUN=run, **kw)]
+        more, branch = _prediction(design, kw, P, real)
+        return helpers + more + [render("estimate.c",
+                                        ON_VOLTAGE="runs the Kalman prediction step",
+                                        HOLD_ON_VOLTAGE="", PREDICT=branch, RUN=run, **kw)]
     return helpers + [render("estimate.c", ON_VOLTAGE="holds as well",
                              HOLD_ON_VOLTAGE=" || !isfinite(v)", PREDICT="", RUN=run, **kw)]
 

@@ -22,7 +22,7 @@ from pathlib import Path
 
 from ..errors import ExportError
 from .names import check_name
-from .realization import SINGLE_TOLERANCE
+from .precision import SINGLE_TOLERANCE
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "MANIFEST", "VECTORS", "DOUBLE_TOLERANCE",
            "SINGLE_TOLERANCE", "MAX_STATES", "tolerance_for", "step_columns", "load_manifest",

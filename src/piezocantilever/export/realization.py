@@ -23,68 +23,27 @@ in the same order, agrees with Python at round-off:
   or the observer path; then the desired-motion block, the outer integral, two
   cascaded observers and the MRC-PE or PI law of ``kernels.loop.run_loop``.
 
-Single precision. Every stored coefficient is rounded by a relative u =
-2^-24 (float32 unit roundoff), and every product and sum of the step once
-more. For a recursion x <- A x + B u, y = C x + D u, write at a frequency
-on the unit circle z = e^{j w} h_j = (zI - A)^{-1} B_j (the state's response
-to input j) and g = C (zI - A)^{-1} (the output's response to an error
-injected into each state). A relative perturbation d of every coefficient
-changes the transfer G_j = C h_j + D_j, to first order, by
-dG = g dA h_j + g dB_j + dC h_j + dD_j. Each coefficient is rounded
-independently, by up to u of itself, and so is each product summed in the
-state update and in the output (up to u of the term); independent errors
-add in quadrature, so
-
-    |dG_j(z)|^2 ~ 2 u^2 ( sum_rs |g_r|^2 A_rs^2 |h_js|^2 + sum_r |g_r|^2 B_rj^2
-                          + sum_r C_r^2 |h_jr|^2 + D_j^2 )
-
-(the worst case, every error of the same sign, adds the magnitudes instead
-and is reached only by accident). The error relative to the output's full
-scale is taken as
-
-    r = max_j max_w |dG_j| / max_w |G_j|,
-
-the largest over the inputs and over w in [0, pi] (a grid plus the angle of
-every pole, where |g| and |h| peak). Near a pole p close to the unit
-circle |g| |h| grows like 1 / (1 - |p|)^2 and |G| like 1 / (1 - |p|), so
-r ~ u kappa / (1 - |p|): the pole's margin 1 - |p| set against float
-epsilon times the condition kappa of the realisation, here in the only
-form that does not change when the states are rescaled (a rescaling costs
-nothing in floating point) and that weighs each mode by how much the
-output sees it. The report gives kappa = r (1 - |p|) / u for the pole
-closest to the unit circle.
-
-Single precision is declared not enough when r exceeds ``SINGLE_TOLERANCE``
-(1e-4 of full scale, the resolution of a 13-bit converter), that is when
-1 - |p| < u kappa / 1e-4. The recursions are the estimator's filter, the
-linear parts of the observers (their switching term is exact in any
-precision) and the complementary filter; the pure integrators of the
-controller (the outer force integral, the PI integrator, the time-delay
-form of the MRC-PE law) are bounded by feedback and anti-windup instead and
-are left out, as is the Kalman prediction step, which runs only for the
-samples of a dropout: the measured error (``verify``) is what counts for
-them.
+The criterion of single precision over these recursions is in :mod:`.precision`;
+the designs that assemble them, in :mod:`.designs`.
 """
 
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import ExportError
 from ..parameters import Sensor
+from .precision import vso_recursion
 
-__all__ = ["ExportError", "Constant", "Design", "design_estimator", "design_controller",
-           "CAUSAL_ESTIMATORS", "SINGLE_TOLERANCE", "single_precision_criterion",
-           "rounding_sensitivity", "vso_recursion", "const", "jsonable"]
+__all__ = ["ExportError", "Constant", "Design", "CAUSAL_ESTIMATORS", "const", "jsonable",
+           "linear_parts", "paper_parts", "hold_assumptions", "check_estimator_name",
+           "check_rate", "structural_zeros"]
 
 CAUSAL_ESTIMATORS = ("kalman", "inverse", "lpm", "observer")
 _SS = "state r per state c"  # the unit of a state matrix
-SINGLE_TOLERANCE = 1e-4  # relative error (of full scale) above which float32 is not enough
-FLOAT32_UNIT_ROUNDOFF = 2.0 ** -24
 
 
 @dataclass(frozen=True)
@@ -193,108 +152,6 @@ class Design:
 
 
 # ---------------------------------------------------------------------------
-# single precision
-
-def rounding_sensitivity(A, B, C, D, *, n_freq: int = 1024) -> dict:
-    """r and the worst pole of one recursion (module docstring).
-
-    ``A`` (n, n), ``B`` (n, m), ``C`` (n,) one output row, ``D`` (m,).
-    Returns ``relative_error`` r, ``margin`` 1 - |p| and ``pole`` [re, im]
-    of the pole closest to the unit circle, ``kappa`` = r margin / u.
-    """
-    A = np.atleast_2d(np.asarray(A, float))
-    B = np.asarray(B, float).reshape(A.shape[0], -1)
-    C = np.asarray(C, float).reshape(-1)
-    D = np.asarray(D, float).reshape(-1)
-    n = A.shape[0]
-    lam = np.linalg.eigvals(A)
-    w = np.unique(np.concatenate([np.linspace(0.0, math.pi, n_freq),
-                                  np.abs(np.angle(lam))]))
-    aA2, aB2, aC2, aD2 = A ** 2, B ** 2, C ** 2, D ** 2
-    peak_g = np.zeros(B.shape[1])
-    peak_d = np.zeros(B.shape[1])
-    eye = np.eye(n)
-    for wk in w:
-        M = np.exp(1j * wk) * eye - A
-        try:
-            H = np.linalg.solve(M, B)
-            g = np.linalg.solve(M.T, C)
-        except np.linalg.LinAlgError:  # a pole on the grid: the next point decides
-            continue
-        G = C @ H + D
-        aH2, ag2 = np.abs(H) ** 2, np.abs(g) ** 2
-        bound = np.sqrt(2.0 * (ag2 @ (aA2 @ aH2 + aB2) + aC2 @ aH2 + aD2))
-        peak_g = np.maximum(peak_g, np.abs(G))
-        peak_d = np.maximum(peak_d, bound)
-    u = FLOAT32_UNIT_ROUNDOFF
-    used = peak_g > 0
-    r = float(np.max(u * peak_d[used] / peak_g[used])) if used.any() else 0.0
-    i = int(np.argmax(np.abs(lam))) if lam.size else 0
-    margin = float(max(1.0 - abs(lam[i]), 0.0)) if lam.size else 1.0
-    return {"relative_error": r, "margin": margin,
-            "pole": [float(lam[i].real), float(lam[i].imag)] if lam.size else [0.0, 0.0],
-            "kappa": r * margin / u}
-
-
-def single_precision_criterion(recursions, *, tolerance: float = SINGLE_TOLERANCE,
-                               integrators: int = 0) -> dict:
-    """The expected float32 error of the step (module docstring).
-
-    Parameters
-    ----------
-    recursions : sequence of (str, A, B, C, D)
-        The linear recursions the step runs, each named.
-    tolerance : float
-        Relative error (of full scale) beyond which single precision is
-        declared not enough.
-    integrators : int
-        Pure integrators bounded by feedback (not in the criterion; reported).
-
-    Returns
-    -------
-    dict
-        ``unit_roundoff`` u, ``expected_relative_error`` r (the largest over
-        the recursions), ``worst`` (the recursion that gives it), its
-        ``margin`` 1 - |p|, ``pole`` and ``kappa``; ``margin_needed`` u kappa /
-        tolerance; ``tolerance``; ``enough`` (r <= tolerance); ``message``;
-        ``recursions``: the figures of each.
-    """
-    u = FLOAT32_UNIT_ROUNDOFF
-    per = {name: rounding_sensitivity(A, B, C, D) for name, A, B, C, D in recursions}
-    worst = max(per, key=lambda k: per[k]["relative_error"]) if per else None
-    w = per[worst] if worst else {"relative_error": 0.0, "margin": 1.0, "pole": [0.0, 0.0],
-                                  "kappa": 0.0}
-    r = w["relative_error"]
-    need = u * w["kappa"] / tolerance
-    enough = bool(r <= tolerance)
-    where = (f"{worst}: pole |p| = {math.hypot(*w['pole']):.6g}, 1 - |p| = {w['margin']:.3g}, "
-             f"kappa = {w['kappa']:.3g}")
-    if enough:
-        msg = (f"single precision suffices: expected error {r:.2g} of full scale <= "
-               f"{tolerance:g} ({where}; 1 - |p| >= u kappa / tol = {need:.3g})")
-    else:
-        msg = (f"single precision is not enough: expected error {r:.2g} of full scale exceeds "
-               f"{tolerance:g} ({where}; 1 - |p| < u kappa / tol = {need:.3g}): export in "
-               "double precision")
-    out = {"unit_roundoff": u, "expected_relative_error": r, "worst": worst,
-           "margin": w["margin"], "pole": w["pole"], "kappa": w["kappa"],
-           "margin_needed": need, "tolerance": tolerance, "enough": enough, "message": msg,
-           "recursions": per}
-    if integrators:
-        out["integrators_excluded"] = int(integrators)
-    return out
-
-
-def vso_recursion(k0: float, k2: float, dt: float) -> tuple:
-    """The linear part of a variable-structure observer's Euler step
-    (estimation.observer), state [q_hat, p], input q, output the derivative
-    estimate p + k0 (q - q_hat): (A, B, C, D)."""
-    A = np.array([[1 - k0 * dt, dt], [-k2 * dt, 1.0]])
-    B = np.array([[k0 * dt], [k2 * dt]])
-    return A, B, np.array([-k0, 1.0]), np.array([k0])
-
-
-# ---------------------------------------------------------------------------
 # estimators
 
 def _estimator_units(base_input: str) -> tuple[str, str]:
@@ -306,7 +163,7 @@ def _modes(m) -> str:
     return "modes " + ", ".join(map(str, m)) if m else "no mode"
 
 
-def _hold_assumptions(sensor: Sensor, estimator: str, n_modes: int, base_input: str,
+def hold_assumptions(sensor: Sensor, estimator: str, n_modes: int, base_input: str,
                       dt: float, *, in_loop: bool) -> dict:
     """How the exported step takes its inputs between and at the samples
     (docs/theory.md sections 6 and 14)."""
@@ -348,7 +205,7 @@ def _hold_assumptions(sensor: Sensor, estimator: str, n_modes: int, base_input: 
     return out
 
 
-def _check_estimator_name(name: str) -> None:
+def check_estimator_name(name: str) -> None:
     if name == "offline":
         raise ExportError("estimator 'offline' cannot be exported: it inverts a whole record "
                           "non-causally (each estimate needs later samples), so it has no "
@@ -358,7 +215,7 @@ def _check_estimator_name(name: str) -> None:
                           f"{list(CAUSAL_ESTIMATORS)}")
 
 
-def _check_rate(rate_hz) -> float:
+def check_rate(rate_hz) -> float:
     if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float, np.floating)) \
             or not math.isfinite(rate_hz) or rate_hz <= 0:
         raise ExportError(f"rate = {rate_hz!r} Hz must be a positive finite number")
@@ -386,7 +243,91 @@ def jsonable(obj):
     return str(obj)
 
 
-def _linear_parts(est, prefix: str = "") -> tuple[str, list, list, dict]:
+ROUND_OFF = 8 * np.finfo(float).eps  # relative size of a structural zero's residue
+
+
+def structural_zeros(a, groups=None) -> np.ndarray:
+    """``a`` with the round-off residues of its structure's zeros set to exact
+    zeros (docs/theory.md section 14.7), so the step never multiplies them.
+
+    An entry is a residue when it is at most ``ROUND_OFF`` times the largest
+    magnitude of its group: entries of one unit, the whole array, or the
+    columns listed in each of ``groups`` (a matrix whose columns carry
+    different units, such as an input matrix, is compared column group by
+    column group). A product with a relative weight of 8 eps changes no
+    digit of a double result; the Python recursion keeps the residue, and the
+    port agrees with it to that relative 8 eps.
+    """
+    out = np.array(a, dtype=float)
+    cols = [list(range(out.shape[-1]))] if groups is None or out.ndim < 2 else groups
+    for g in cols:
+        block = out[..., g] if out.ndim >= 2 else out
+        big = np.max(np.abs(block), initial=0.0)
+        block = np.where(np.abs(block) <= ROUND_OFF * big, 0.0, block)
+        if out.ndim >= 2:
+            out[..., g] = block
+        else:
+            out = block
+    return out
+
+
+def random_walk_split(A, B) -> dict | None:
+    """The prediction step x <- A x + B u with its random-walk pole (an
+    eigenvalue 1 of ``A``) split off as an exact integrator (docs/theory.md
+    section 14.7).
+
+    With v, w the right and left eigenvectors of the pole (w v = 1),
+    x = x_r + v z: the integrator z <- z + g u, g = w B, has its pole exactly
+    1 in any precision, and the rest x_r <- A_r x_r + B_r u, A_r = A - v w,
+    B_r = B - v g, keeps the other poles. A rounded coefficient of the dense A
+    instead moves the pole to 1 +- u and the held force drifts exponentially
+    over a long dropout. Returns None (the dense step is kept) unless A has
+    exactly one eigenvalue within 1e-9 of 1 with a well-conditioned
+    eigenvector (an integrated random walk, a double pole, keeps the dense form).
+    """
+    lam, V = np.linalg.eig(A)
+    near = np.flatnonzero(np.abs(lam - 1.0) < 1e-9)
+    if near.size != 1 or np.linalg.cond(V) > 1e8:
+        return None
+    i = int(near[0])
+    v = np.real(V[:, i])
+    w = np.real(np.linalg.inv(V)[i])
+    g = structural_zeros(w @ B, [[0], [1]])
+    return {"A": structural_zeros(A - np.outer(v, w)), "B": structural_zeros(B - np.outer(v, g),
+                                                                           [[0], [1]]),
+            "v": v, "w": w, "g": g}
+
+
+def _prediction_constants(prefix, pA, pB, pC, pD, bu, states) -> list:
+    """The constants of the Kalman prediction step (the ``P*`` tables): the
+    dense step, or its split with the random walk as an exact integrator."""
+    pC0 = structural_zeros(pC[0])
+    split = random_walk_split(pA, pB)
+    what = "dense" if split is None else "without its random-walk pole (split as PV z)"
+    pA = structural_zeros(pA) if split is None else split["A"]
+    pB = structural_zeros(pB, [[0], [1]]) if split is None else split["B"]
+    out = [const(prefix + "PA", pA, _SS, f"prediction step state matrix ({what}; no "
+                 "measurement update), run on a missing voltage", states),
+           const(prefix + "PB", pB, _per(bu),
+                 "prediction step input matrix (the voltage column is zero)", states),
+           const(prefix + "PC", pC0, "N per unit of state",
+                 "force estimate of the prediction step", states),
+           const(prefix + "PD", pD[0], f"N/V, N/{bu}",
+                 "direct force of the prediction step (voltage entry zero)",
+                 ("voltage", "base"))]
+    if split is not None:
+        out += [const(prefix + "PV", split["v"], "state per unit of z", "random-walk "
+                      "eigenvector v: the state is x_r + v z during a prediction", states),
+                const(prefix + "PW", split["w"], "z per unit of state", "its left "
+                      "eigenvector w (w v = 1): z = w x when a prediction starts", states),
+                const(prefix + "PCV", float(pC0 @ split["v"]), "N per unit of z",
+                      "force of the integrator z"),
+                const(prefix + "PG", float(split["g"][1]), f"z per {bu}",
+                      "base input of the integrator z (z <- z + PG b)")]
+    return out
+
+
+def linear_parts(est, prefix: str = "") -> tuple[str, list, list, dict]:
     """The realisation a LinearFilterEstimator's ``update`` runs.
 
     Returns (form, constants for the step, extra matrices, its precision
@@ -408,11 +349,12 @@ def _linear_parts(est, prefix: str = "") -> tuple[str, list, list, dict]:
         P = np.asarray(rec.M)
         T = np.asarray(est.state_transform)
         form = "modal"
-        consts.append(const(prefix + "TRI", P[:n, :5], f"1, 1, 1, state per V, state per {bu}",
+        consts.append(const(prefix + "TRI", structural_zeros(P[:n, :5], [[0, 1, 2], [3], [4]]),
+                            f"1, 1, 1, state per V, state per {bu}",
                              "real modal recursion, one row per state r: x_r <- left x_(r-1) "
                              "(old) + diagonal x_r + right x_(r+1) + voltage gain V + base gain "
                              f"b; columns [left, diagonal, right, per V, per {bu}]", states))
-        consts.append(const(prefix + "C", P[n, :n], "N per unit of state",
+        consts.append(const(prefix + "C", structural_zeros(P[n, :n]), "N per unit of state",
                              "force estimate from the states (before their update)", states))
         consts.append(const(prefix + "D", P[n, n:n + 2], f"N/V, N/{bu}",
                              f"direct force from the voltage and the {bname}",
@@ -441,11 +383,12 @@ def _linear_parts(est, prefix: str = "") -> tuple[str, list, list, dict]:
     else:
         fA, fB, fC, fD = filters.unpack(np.asarray(rec.M), n)
         form = "dense"
+        fA, fB = structural_zeros(fA), structural_zeros(fB, [[0], [1]])
         consts += [const(prefix + "A", fA, _SS, "state matrix (dense), x <- A x + B u",
                           states),
                    const(prefix + "B", fB, _per(bu),
                           "input matrix (columns voltage, base)", states),
-                   const(prefix + "C", fC[0], "N per unit of state",
+                   const(prefix + "C", structural_zeros(fC[0]), "N per unit of state",
                           "force estimate from the states (before their update)", states),
                    const(prefix + "D", fD[0], f"N/V, N/{bu}",
                           f"direct force from the voltage and the {bname}",
@@ -460,15 +403,7 @@ def _linear_parts(est, prefix: str = "") -> tuple[str, list, list, dict]:
                          "direct terms of the outputs " + ", ".join(names))]
     if rec.predict.shape[0]:
         pA, pB, pC, pD = filters.unpack(np.asarray(rec.predict), n)
-        consts += [const(prefix + "PA", pA, _SS, "prediction step state matrix (no "
-                          "measurement update), run on a missing voltage", states),
-                   const(prefix + "PB", pB, _per(bu),
-                          "prediction step input matrix (the voltage column is zero)", states),
-                   const(prefix + "PC", pC[0], "N per unit of state",
-                          "force estimate of the prediction step", states),
-                   const(prefix + "PD", pD[0], f"N/V, N/{bu}",
-                          "direct force of the prediction step (voltage entry zero)",
-                          ("voltage", "base"))]
+        consts += _prediction_constants(prefix, pA, pB, pC, pD, bu, states)
         extra.append(const(prefix + "PC_run", pC, "output per state",
                             "all output rows of the prediction step"))
         extra.append(const(prefix + "PD_run", pD, f"output per V, output per {bu}",
@@ -484,10 +419,10 @@ def _linear_parts(est, prefix: str = "") -> tuple[str, list, list, dict]:
     return form, consts, extra, [("estimator filter", *run)]
 
 
-def _paper_parts(est, prefix: str = "") -> tuple[list, list, dict]:
+def paper_parts(est, prefix: str = "") -> tuple[list, list, dict]:
     """The paper path's constants as ``kernels.observers.paper_run`` uses them."""
     from ..kernels.observers import VSO
-    par = est._par
+    par = est.paper_path
     filt = est.inverse_filter
     dt = float(par.dt)
     eps = float(par.eps)
@@ -532,247 +467,3 @@ def _paper_parts(est, prefix: str = "") -> tuple[list, list, dict]:
                 np.array([[dt / den, eps * dt / den]]), np.array([1.0 / den]),
                 np.array([dt / den, eps * dt / den])))
     return c, [], rec
-
-
-def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int = 4,
-                     rate_hz: float = 100e3, base_input: str = "position",
-                     **options) -> Design:
-    """The export design of a causal force estimator.
-
-    Parameters
-    ----------
-    sensor : Sensor
-    estimator : {"kalman", "inverse", "lpm", "observer"}
-        ``offline`` is refused: it has no causal step.
-    n_modes : int
-        Modes of the DPM it inverts (ignored by ``lpm``).
-    rate_hz : float
-        Sample rate [Hz].
-    base_input : {"position", "acceleration"}
-    **options
-        Passed to :func:`~piezocantilever.estimation.make_estimator`
-        (``bandwidth_hz``, ...).
-
-    Returns
-    -------
-    Design
-
-    Examples
-    --------
-    >>> from piezocantilever import presets
-    >>> d = design_estimator(presets.prc400(), estimator="kalman", rate_hz=100e3)
-    >>> d.form, d.predictor, d.n_states
-    ('modal', True, 10)
-    """
-    from ..estimation import EstimationError, NyquistWarning, make_estimator
-    _check_estimator_name(estimator)
-    rate_hz = _check_rate(rate_hz)
-    dt = 1.0 / rate_hz
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", NyquistWarning)
-        try:
-            est = make_estimator(estimator, sensor, dt=dt, n_modes=n_modes,
-                                 base_input=base_input, **options)
-        except (EstimationError, TypeError) as exc:
-            raise ExportError(f"estimator {estimator!r}: {exc}") from None
-    notes = [str(w.message) for w in caught]
-    info = {"notes": list(est.notes), "estimator_info": jsonable(getattr(est, "info", {})),
-            "warnings": notes,
-            "hold_assumptions": _hold_assumptions(sensor, estimator, n_modes, base_input, dt,
-                                                  in_loop=False)}
-    if estimator == "observer":
-        consts, extra, pm = _paper_parts(est)
-        form, predictor = "paper", False
-        n = est.inverse_filter.Ad.shape[0]
-    else:
-        form, consts, extra, pm = _linear_parts(est)
-        predictor = any(c.name == "PA" for c in consts)
-        n = est.discrete_filter().Ad.shape[0]
-        info["output_names"] = list(est.output_names)
-    info["single_precision"] = single_precision_criterion(pm)
-    opts = {"estimator": estimator, "n_modes": int(n_modes), "rate_hz": rate_hz,
-            "base_input": base_input, **{k: jsonable(v) for k, v in options.items()}}
-    est.reset()
-    return Design(kind="estimator", estimator=estimator, controller=None, form=form,
-                  predictor=predictor, base_input=base_input, dt=dt, n_states=int(n),
-                  constants=tuple([const("DT", dt, "s", "sample time")] + consts),
-                  extra=tuple(extra), info=info, sensor=sensor, options=opts,
-                  estimator_object=est, precision_model=pm)
-
-
-# ---------------------------------------------------------------------------
-# controller
-
-def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
-                      estimator: str = "kalman", n_modes: int = 4, rate_hz: float = 100e3,
-                      stage=None, surface_position: float = 2e-6, reference=None,
-                      estimator_options: dict | None = None,
-                      plant_step: float = 1e-6) -> Design:
-    """The export design of the whole force controller of the loop
-    (docs/theory.md section 8): estimator, desired-motion block with its
-    outer integral, the two cascaded observers and the MRC-PE or PI law,
-    with the amplifier clip.
-
-    Parameters
-    ----------
-    sensor : Sensor
-    controller : {"mrcpe", "pi"}
-        Designed for ``stage`` at ``rate_hz`` as the loop designs it
-        (:func:`~piezocantilever.control.make_controller`).
-    sample : Sample
-        The sample of the test record; its stiffness at 100 nN is the
-        assumed k_a unless ``reference`` is given.
-    estimator : {"kalman", "inverse", "lpm", "observer"}
-        Built as :func:`~piezocantilever.control.simulate_loop` builds it
-        (base position input), unless ``estimator_options`` are given.
-    n_modes : int
-        Modes of the estimator's DPM.
-    rate_hz : float
-        Controller rate [Hz].
-    stage : Stage, optional
-        Default :class:`~piezocantilever.control.Stage`.
-    surface_position : float
-        Surface position along the advance found on approach [m]; the
-        state that ``NAME_init`` starts from.
-    reference : ForceReference, optional
-    estimator_options : dict, optional
-        Options of :func:`~piezocantilever.estimation.make_estimator`.
-    plant_step : float
-        The loop's plant sub-step [s] (``simulate_loop``'s default). The
-        loop's controller period is h n_sub with n_sub = ceil(dt / plant_step)
-        and h = dt / n_sub, which may differ from 1 / rate in the last bit;
-        the observers and the outer integral use it, so the export does too.
-
-    Returns
-    -------
-    Design
-    """
-    from ..control import MRCPE, ForceReference, Sample, Stage, make_controller
-    from ..control.loop import _make_estimator
-    from ..estimation import EstimationError, NyquistWarning, make_estimator
-    from ..readout.noise import bridge_johnson_density
-    _check_estimator_name(estimator)
-    rate_hz = _check_rate(rate_hz)
-    dt = 1.0 / rate_hz
-    if controller not in ("mrcpe", "pi"):
-        raise ExportError(f"controller = {controller!r} must be 'mrcpe' or 'pi'")
-    if not isinstance(sample, Sample):
-        raise ExportError(f"sample must be a Sample, got {type(sample).__name__}")
-    stage = stage or Stage()
-    if not math.isfinite(surface_position):
-        raise ExportError(f"surface position = {surface_position!r} m must be finite")
-    if reference is None:
-        reference = ForceReference(assumed_stiffness=sample.nominal_stiffness(100e-9))
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        try:
-            if estimator_options:
-                est = make_estimator(estimator, sensor, dt=dt, n_modes=n_modes,
-                                     base_input="position", **estimator_options)
-            else:
-                est = _make_estimator(estimator, sensor, dt=dt, n_modes=n_modes,
-                                      voltage_sigma_density=bridge_johnson_density(sensor),
-                                      position_rms=stage.sensor.noise_rms)
-        except (EstimationError, TypeError) as exc:
-            raise ExportError(f"estimator {estimator!r}: {exc}") from None
-        ctrl = make_controller(controller, stage, dt=dt)
-    notes = [str(w.message) for w in caught if issubclass(w.category, (NyquistWarning,
-                                                                       UserWarning))]
-    cr = ctrl.record(stage, dt=dt)
-    lo_v, hi_v = stage.voltage_limits
-    lo_t, hi_t = stage.travel
-    u0 = surface_position / stage.gain
-    if not (lo_v <= u0 <= hi_v and lo_t <= surface_position <= hi_t):
-        raise ExportError(f"surface position {surface_position!r} m is outside the stage's "
-                          "reach")
-    if estimator == "observer":
-        ec, extra, pm = _paper_parts(est)
-        form = "paper"
-        n = est.inverse_filter.Ad.shape[0]
-    else:
-        form, ec, extra, pm = _linear_parts(est)
-        n = est.discrete_filter().Ad.shape[0]
-    predictor = any(c.name == "PA" for c in ec)
-    if not (math.isfinite(plant_step) and plant_step > 0):
-        raise ExportError(f"plant_step = {plant_step!r} s must be positive")
-    n_sub = max(1, int(math.ceil(dt / plant_step - 1e-9)))
-    dt_loop = (dt / n_sub) * n_sub
-    consts = [const("DT", dt_loop, "s", "controller period (the loop's h n_sub) of the "
-                     "observers and the outer integral")] + ec + [
-        const("K_C", sensor.stiffness, "N/m", "cantilever tip stiffness k = 3 EI / L^3 "
-               "(tip deflection w_L = f_hat / k)"),
-        const("K_ASSUMED", reference.assumed_stiffness, "N/m", "assumed sample stiffness "
-               "k_a (desired indentation f_d / k_a)"),
-        const("COMP", 1.0 / reference.assumed_stiffness + 1.0 / sensor.stiffness, "m/N",
-              "compliance 1/k_a + 1/k: desired advance per newton (feed-forward of f_d' and "
-              "f_d'')"),
-        const("OMEGA_I", reference.integral_rate, "rad/s", "outer force-integral crossover "
-               "omega_I"),
-        const("TOL_TRACK", reference.tracking_tolerance, "m", "the outer integral freezes "
-               "while |a_meas - a_d| exceeds this"),
-        const("TRAVEL_LO", lo_t, "m", "lower travel limit of the advance (a_d clamp)"),
-        const("TRAVEL_HI", hi_t, "m", "upper travel limit of the advance (a_d clamp)"),
-        const("U_LO", lo_v, "V", "lowest amplifier command"),
-        const("U_HI", hi_v, "V", "highest amplifier command"),
-        const("STAGE_GAIN", stage.gain, "m/V", "stage gain g_s (initial command = position / "
-               "g_s)"),
-        const("INITIAL_POSITION", surface_position, "m", "surface position along the advance "
-               "at start (NAME_init)")]
-    if isinstance(ctrl, MRCPE):
-        consts += [
-            const("K0_POS", cr.position.k0, "1/s", "position observer (a -> a') gain k0"),
-            const("K1_POS", cr.position.k1, "m/s^2", "position observer switching gain k1"),
-            const("K2_POS", cr.position.k2, "1/s^2", "position observer gain k2"),
-            const("K0_VEL", cr.velocity.k0, "1/s", "velocity observer (a' -> a'') gain k0"),
-            const("K1_VEL", cr.velocity.k1, "m/s^3", "velocity observer switching gain k1"),
-            const("K2_VEL", cr.velocity.k2, "1/s^2", "velocity observer gain k2"),
-            const("SLOPE", cr.slope, "1/s", "sliding-surface slope lambda"),
-            const("GAIN", cr.gain, "m/s^2", "switching gain K"),
-            const("BOUNDARY", cr.boundary, "m/s", "boundary layer Phi of sat(s / Phi)"),
-            const("B_HAT", cr.b_hat, "m/s^2/V", "input gain b_hat used by the law"),
-            const("DAMP", cr.damp, "1/s", "stage model 2 zeta_s omega_s in f_n"),
-            const("OMEGA_SQ", cr.omega_sq, "1/s^2", "stage model omega_s^2 in f_n")]
-        n_int = 2  # the outer integral, the time-delay form of the law
-        pm = pm + [("position observer", *vso_recursion(cr.position.k0, cr.position.k2,
-                                                        dt_loop)),
-                   ("velocity observer", *vso_recursion(cr.velocity.k0, cr.velocity.k2,
-                                                        dt_loop))]
-        obs = {"position_observer": vars(ctrl.position_observer),
-               "velocity_observer": vars(ctrl.velocity_observer)}
-    else:
-        consts += [const("KP", cr.kp, "V/m", "PI proportional gain kp"),
-                   const("KI", cr.ki, "V/(m s)", "PI integral gain ki")]
-        n_int = 2  # the outer integral, the PI integrator
-        from ..control.controllers import pi_observers
-        po, vo = pi_observers(dt)
-        obs = {"note": "the loop's observers beside a PI only feed its recorded estimates; "
-                       "the exported PI step leaves them out",
-               "position_observer": vars(po), "velocity_observer": vars(vo)}
-    info = {"notes": list(est.notes), "estimator_info": jsonable(getattr(est, "info", {})),
-            "warnings": notes,
-            "controller": jsonable(ctrl.to_dict()), "observers": jsonable(obs),
-            "reference": {"assumed_stiffness_n_per_m": reference.assumed_stiffness,
-                          "integral_rate_rad_s": reference.integral_rate,
-                          "tracking_tolerance_m": reference.tracking_tolerance},
-            "stage": {"resonance_hz": stage.resonance_hz, "damping_ratio": stage.damping_ratio,
-                      "gain_m_per_v": stage.gain, "travel_m": list(stage.travel),
-                      "voltage_limits_v": list(stage.voltage_limits),
-                      "hysteresis": stage.hysteresis is not None},
-            "sample": jsonable(sample.to_dict()),
-            "hold_assumptions": _hold_assumptions(sensor, estimator, n_modes, "position", dt,
-                                                  in_loop=True),
-            "single_precision": single_precision_criterion(pm, integrators=n_int)}
-    opts = {"controller": controller, "estimator": estimator, "n_modes": int(n_modes),
-            "rate_hz": rate_hz, "surface_position_m": float(surface_position),
-            "plant_step_s": float(plant_step),
-            "sample": jsonable(sample.to_dict()),
-            "estimator_options": jsonable(estimator_options or {})}
-    from ..control import Surface
-    loop = dict(sample=sample, controller=ctrl, estimator=est, stage=stage,
-                surface=Surface(position=float(surface_position)), reference=reference,
-                rate_hz=rate_hz, estimator_modes=int(n_modes), plant_step=float(plant_step))
-    est.reset()
-    return Design(kind="controller", estimator=estimator, controller=controller, form=form,
-                  predictor=predictor, base_input="position", dt=dt, n_states=int(n),
-                  constants=tuple(consts), extra=tuple(extra), info=info, sensor=sensor,
-                  options=opts, estimator_object=est, loop=loop, precision_model=pm)

@@ -14,7 +14,7 @@ system C compiler (``$CC`` or ``cc``) and the strict flags ``-std=c99 -O2
   relative to the output's full scale (its largest magnitude over the
   record). A double-precision port passes within 1e-12; a single-precision
   one within 1e-4, its error reported beside the expected error of the
-  criterion of :func:`~piezocantilever.export.realization.single_precision_criterion`;
+  criterion of :func:`~piezocantilever.export.precision.single_precision_criterion`;
 * builds and runs the folder's ``check.c`` on the same vectors with the
   documented tolerance as its argument (the tool a user runs on a target):
   the port passes only when check.c exits 0 and prints an error that agrees
@@ -38,7 +38,7 @@ import numpy as np
 
 from ..results import Result
 from .c_host import (CFLAGS, REPLAY_TIMEOUT_S, CompileError, build_replay, check_source,
-                     check_state_size, compiler_version, find_compiler, run_cc, run_replay,
+                     check_state_size, child_limits, compiler_version, find_compiler, run_cc, run_replay,
                      state_structure)
 from .manifest import MANIFEST, VECTORS, inside, load_manifest, tolerance_for
 from .realization import ExportError
@@ -255,7 +255,8 @@ def _run_check(d: Path, tmp: str, man: dict, cc: str, tol: float, timeout: float
             "-lm"], "check.c")
     try:
         r = subprocess.run([str(exe), str(inside(d, VECTORS)), repr(tol)], capture_output=True,
-                           text=True, timeout=timeout, start_new_session=True)
+                           text=True, timeout=timeout, start_new_session=True,
+                           preexec_fn=child_limits(timeout))
     except subprocess.TimeoutExpired:
         return {"ran": True, "status": None, "output": [],
                 "max_rel_error": None, "reason": f"ran past {timeout:g} s"}

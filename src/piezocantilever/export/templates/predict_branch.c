@@ -1,5 +1,6 @@
     if (!isfinite(v)) {
         /* the Kalman prediction step, no measurement update */
         *how = 2;
-        return ${P}predict(s->x, $ZERO, b);
+        return ${P}predict(s, b);
     }
+$END_PREDICTION

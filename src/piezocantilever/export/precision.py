@@ -1,0 +1,157 @@
+"""The criterion of single precision for an export (docs/theory.md sections
+14.5 and 14.7).
+
+Single precision. Every stored coefficient is rounded by a relative u =
+2^-24 (float32 unit roundoff), and every product and sum of the step once
+more. For a recursion x <- A x + B u, y = C x + D u, write at a frequency
+on the unit circle z = e^{j w} h_j = (zI - A)^{-1} B_j (the state's response
+to input j) and g = C (zI - A)^{-1} (the output's response to an error
+injected into each state). A relative perturbation d of every coefficient
+changes the transfer G_j = C h_j + D_j, to first order, by
+dG = g dA h_j + g dB_j + dC h_j + dD_j. Each coefficient is rounded
+independently, by up to u of itself, and so is each product summed in the
+state update and in the output (up to u of the term); independent errors
+add in quadrature, so
+
+    |dG_j(z)|^2 ~ 2 u^2 ( sum_rs |g_r|^2 A_rs^2 |h_js|^2 + sum_r |g_r|^2 B_rj^2
+                          + sum_r C_r^2 |h_jr|^2 + D_j^2 )
+
+(the worst case, every error of the same sign, adds the magnitudes instead
+and is reached only by accident). The error relative to the output's full
+scale is taken as
+
+    r = max_j max_w |dG_j| / max_w |G_j|,
+
+the largest over the inputs and over w in [0, pi] (a grid plus the angle of
+every pole, where |g| and |h| peak). Near a pole p close to the unit
+circle |g| |h| grows like 1 / (1 - |p|)^2 and |G| like 1 / (1 - |p|), so
+r ~ u kappa / (1 - |p|): the pole's margin 1 - |p| set against float
+epsilon times the condition kappa of the realisation, here in the only
+form that does not change when the states are rescaled (a rescaling costs
+nothing in floating point) and that weighs each mode by how much the
+output sees it. The report gives kappa = r (1 - |p|) / u for the pole
+closest to the unit circle.
+
+Single precision is declared not enough when r exceeds ``SINGLE_TOLERANCE``
+(1e-4 of full scale, the resolution of a 13-bit converter), that is when
+1 - |p| < u kappa / 1e-4. The recursions are the estimator's filter, the
+linear parts of the observers (their switching term is exact in any
+precision) and the complementary filter; the pure integrators of the
+controller (the outer force integral, the PI integrator, the time-delay
+form of the MRC-PE law) are bounded by feedback and anti-windup instead and
+are left out, as is the Kalman prediction step, which runs only for the
+samples of a dropout: the measured error (``verify``) is what counts for
+them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["SINGLE_TOLERANCE", "FLOAT32_UNIT_ROUNDOFF", "rounding_sensitivity",
+           "single_precision_criterion", "vso_recursion"]
+
+SINGLE_TOLERANCE = 1e-4  # relative error (of full scale) above which float32 is not enough
+FLOAT32_UNIT_ROUNDOFF = 2.0 ** -24
+
+# single precision
+
+def rounding_sensitivity(A, B, C, D, *, n_freq: int = 1024) -> dict:
+    """r and the worst pole of one recursion (module docstring).
+
+    ``A`` (n, n), ``B`` (n, m), ``C`` (n,) one output row, ``D`` (m,).
+    Returns ``relative_error`` r, ``margin`` 1 - |p| and ``pole`` [re, im]
+    of the pole closest to the unit circle, ``kappa`` = r margin / u.
+    """
+    A = np.atleast_2d(np.asarray(A, float))
+    B = np.asarray(B, float).reshape(A.shape[0], -1)
+    C = np.asarray(C, float).reshape(-1)
+    D = np.asarray(D, float).reshape(-1)
+    n = A.shape[0]
+    lam = np.linalg.eigvals(A)
+    w = np.unique(np.concatenate([np.linspace(0.0, math.pi, n_freq),
+                                  np.abs(np.angle(lam))]))
+    aA2, aB2, aC2, aD2 = A ** 2, B ** 2, C ** 2, D ** 2
+    peak_g = np.zeros(B.shape[1])
+    peak_d = np.zeros(B.shape[1])
+    eye = np.eye(n)
+    for wk in w:
+        M = np.exp(1j * wk) * eye - A
+        try:
+            H = np.linalg.solve(M, B)
+            g = np.linalg.solve(M.T, C)
+        except np.linalg.LinAlgError:  # a pole on the grid: the next point decides
+            continue
+        G = C @ H + D
+        aH2, ag2 = np.abs(H) ** 2, np.abs(g) ** 2
+        bound = np.sqrt(2.0 * (ag2 @ (aA2 @ aH2 + aB2) + aC2 @ aH2 + aD2))
+        peak_g = np.maximum(peak_g, np.abs(G))
+        peak_d = np.maximum(peak_d, bound)
+    u = FLOAT32_UNIT_ROUNDOFF
+    used = peak_g > 0
+    r = float(np.max(u * peak_d[used] / peak_g[used])) if used.any() else 0.0
+    i = int(np.argmax(np.abs(lam))) if lam.size else 0
+    margin = float(max(1.0 - abs(lam[i]), 0.0)) if lam.size else 1.0
+    return {"relative_error": r, "margin": margin,
+            "pole": [float(lam[i].real), float(lam[i].imag)] if lam.size else [0.0, 0.0],
+            "kappa": r * margin / u}
+
+
+def single_precision_criterion(recursions, *, tolerance: float = SINGLE_TOLERANCE,
+                               integrators: int = 0) -> dict:
+    """The expected float32 error of the step (module docstring).
+
+    Parameters
+    ----------
+    recursions : sequence of (str, A, B, C, D)
+        The linear recursions the step runs, each named.
+    tolerance : float
+        Relative error (of full scale) beyond which single precision is
+        declared not enough.
+    integrators : int
+        Pure integrators bounded by feedback (not in the criterion; reported).
+
+    Returns
+    -------
+    dict
+        ``unit_roundoff`` u, ``expected_relative_error`` r (the largest over
+        the recursions), ``worst`` (the recursion that gives it), its
+        ``margin`` 1 - |p|, ``pole`` and ``kappa``; ``margin_needed`` u kappa /
+        tolerance; ``tolerance``; ``enough`` (r <= tolerance); ``message``;
+        ``recursions``: the figures of each.
+    """
+    u = FLOAT32_UNIT_ROUNDOFF
+    per = {name: rounding_sensitivity(A, B, C, D) for name, A, B, C, D in recursions}
+    worst = max(per, key=lambda k: per[k]["relative_error"]) if per else None
+    w = per[worst] if worst else {"relative_error": 0.0, "margin": 1.0, "pole": [0.0, 0.0],
+                                  "kappa": 0.0}
+    r = w["relative_error"]
+    need = u * w["kappa"] / tolerance
+    enough = bool(r <= tolerance)
+    where = (f"{worst}: pole |p| = {math.hypot(*w['pole']):.6g}, 1 - |p| = {w['margin']:.3g}, "
+             f"kappa = {w['kappa']:.3g}")
+    if enough:
+        msg = (f"single precision suffices: expected error {r:.2g} of full scale <= "
+               f"{tolerance:g} ({where}; 1 - |p| >= u kappa / tol = {need:.3g})")
+    else:
+        msg = (f"single precision is not enough: expected error {r:.2g} of full scale exceeds "
+               f"{tolerance:g} ({where}; 1 - |p| < u kappa / tol = {need:.3g}): export in "
+               "double precision")
+    out = {"unit_roundoff": u, "expected_relative_error": r, "worst": worst,
+           "margin": w["margin"], "pole": w["pole"], "kappa": w["kappa"],
+           "margin_needed": need, "tolerance": tolerance, "enough": enough, "message": msg,
+           "recursions": per}
+    if integrators:
+        out["integrators_excluded"] = int(integrators)
+    return out
+
+
+def vso_recursion(k0: float, k2: float, dt: float) -> tuple:
+    """The linear part of a variable-structure observer's Euler step
+    (estimation.observer), state [q_hat, p], input q, output the derivative
+    estimate p + k0 (q - q_hat): (A, B, C, D)."""
+    A = np.array([[1 - k0 * dt, dt], [-k2 * dt, 1.0]])
+    B = np.array([[k0 * dt], [k2 * dt]])
+    return A, B, np.array([-k0, 1.0]), np.array([k0])
