@@ -111,7 +111,8 @@ def test_nyquist_rule_is_one_and_points_at_the_caller(sensor):
     with warnings.catch_warnings():
         warnings.simplefilter("error", NyquistWarning)
         for method in ("kalman", "inverse", "lpm", "observer"):
-            make_estimator(method, sensor, dt=1e-5, n_modes=4)  # mode 2 above: silent
+            make_estimator(method, sensor, dt=1e-5, n_modes=4,  # mode 2 above: silent
+                           **({"voltage_bound": 1e-5} if method == "observer" else {}))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NyquistWarning)
         make_estimator("kalman", sensor, dt=4e-5, n_modes=2, bandwidth_hz=2e3)

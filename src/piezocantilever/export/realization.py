@@ -148,7 +148,9 @@ class Design:
 
     @property
     def rate_hz(self) -> float:
-        return 1.0 / self.dt
+        """The sample rate [Hz] as the design was given it (not 1 / dt, which
+        need not round back to it)."""
+        return float(self.options.get("rate_hz", 1.0 / self.dt))
 
 
 # ---------------------------------------------------------------------------
@@ -290,8 +292,8 @@ def random_walk_split(A, B) -> dict | None:
     if near.size != 1 or np.linalg.cond(V) > 1e8:
         return None
     i = int(near[0])
-    v = np.real(V[:, i])
-    w = np.real(np.linalg.inv(V)[i])
+    v = structural_zeros(np.real(V[:, i]))
+    w = structural_zeros(np.real(np.linalg.inv(V)[i]))
     g = structural_zeros(w @ B, [[0], [1]])
     return {"A": structural_zeros(A - np.outer(v, w)), "B": structural_zeros(B - np.outer(v, g),
                                                                            [[0], [1]]),
