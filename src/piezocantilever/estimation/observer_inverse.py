@@ -162,9 +162,10 @@ class ObserverEstimator(ForceEstimator):
 
     @property
     def paper_path(self):
-        """The constants the paper path runs (:class:`~piezocantilever.kernels.observers.PaperPath`:
-        sample time, complementary-filter crossover, the observers' gains), as
-        ``update`` passes them; what an export reads."""
+        """The constants the paper path runs
+        (:class:`~piezocantilever.kernels.observers.PaperPath`: sample time,
+        complementary-filter crossover, the observers' gains), as ``update``
+        passes them; what an export reads."""
         return self._par
 
     def _run(self, v, b, out) -> None:

@@ -38,8 +38,8 @@ import numpy as np
 
 from ..results import Result
 from .c_host import (CFLAGS, REPLAY_TIMEOUT_S, CompileError, build_replay, check_source,
-                     check_state_size, child_limits, compiler_version, find_compiler, run_cc, run_replay,
-                     state_structure)
+                     check_state_size, child_limits, compiler_version, find_compiler, run_cc,
+                     run_replay, state_structure)
 from .manifest import MANIFEST, VECTORS, inside, load_manifest, tolerance_for
 from .realization import ExportError
 

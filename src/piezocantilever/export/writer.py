@@ -15,9 +15,12 @@ One call of :func:`export` writes, for ``name`` = NAME:
     ``NAME.mat``: the same matrices as MATLAB variables (``scipy.io.savemat``),
     their units and meanings as structs, and the JSON document as text;
 
-and always ``test_vectors.csv`` (:mod:`.vectors`) and ``manifest.json``
-(what :func:`~piezocantilever.export.verify.verify` needs: name, kind,
-precision, columns, targets, version).
+and always ``test_vectors.csv`` (:mod:`.vectors`; its length spans the
+slowest pole, :func:`~piezocantilever.export.vectors.record_length`) and
+``manifest.json`` (what :func:`~piezocantilever.export.verify.verify` needs:
+name, kind, precision, columns, targets, version, the record's length; read
+back by :mod:`.manifest`). The manifest's ``warnings`` say what the user must
+be told (:func:`export_warnings`, docs/theory.md section 14.7).
 
 Every file is first written to a temporary folder beside ``out``; only when
 all of them succeeded are they moved into place (the folder renamed when
