@@ -16,6 +16,16 @@ from .realization import (Design, check_estimator_name, check_rate, const,
 __all__ = ["design_estimator", "design_controller"]
 
 
+def _estimator_parts(est, name: str) -> tuple:
+    """(form, constants, extra matrices, precision model, states) of the
+    estimator the step runs (:mod:`.realization`)."""
+    if name == "observer":
+        consts, extra, pm = paper_parts(est)
+        return "paper", consts, extra, pm, int(est.inverse_filter.Ad.shape[0])
+    form, consts, extra, pm = linear_parts(est)
+    return form, consts, extra, pm, int(est.discrete_filter().Ad.shape[0])
+
+
 def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int = 4,
                      rate_hz: float = 100e3, base_input: str = "position",
                      **options) -> Design:
@@ -62,14 +72,9 @@ def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int 
             "warnings": notes,
             "hold_assumptions": hold_assumptions(sensor, estimator, n_modes, base_input, dt,
                                                   in_loop=False)}
-    if estimator == "observer":
-        consts, extra, pm = paper_parts(est)
-        form, predictor = "paper", False
-        n = est.inverse_filter.Ad.shape[0]
-    else:
-        form, consts, extra, pm = linear_parts(est)
-        predictor = any(c.name == "PA" for c in consts)
-        n = est.discrete_filter().Ad.shape[0]
+    form, consts, extra, pm, n = _estimator_parts(est, estimator)
+    predictor = any(c.name == "PA" for c in consts)
+    if estimator != "observer":
         info["output_names"] = list(est.output_names)
     info["single_precision"] = single_precision_criterion(pm)
     opts = {"estimator": estimator, "n_modes": int(n_modes), "rate_hz": rate_hz,
@@ -84,6 +89,101 @@ def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int 
 
 # ---------------------------------------------------------------------------
 # controller
+
+def _check_surface(stage, surface_position: float) -> None:
+    if not math.isfinite(surface_position):
+        raise ExportError(f"surface position = {surface_position!r} m must be finite")
+    lo_v, hi_v = stage.voltage_limits
+    lo_t, hi_t = stage.travel
+    u0 = surface_position / stage.gain
+    if not (lo_v <= u0 <= hi_v and lo_t <= surface_position <= hi_t):
+        raise ExportError(f"surface position {surface_position!r} m is outside the stage's "
+                          "reach")
+
+
+def _loop_objects(sensor, estimator: str, controller: str, stage, *, dt: float, n_modes: int,
+                  estimator_options) -> tuple:
+    """(estimator, controller, warnings) as the loop builds them
+    (:func:`~piezocantilever.control.loop.loop_estimator`)."""
+    from ..control import make_controller
+    from ..control.loop import loop_estimator
+    from ..estimation import EstimationError, NyquistWarning, make_estimator
+    from ..readout.noise import bridge_johnson_density
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            if estimator_options:
+                est = make_estimator(estimator, sensor, dt=dt, n_modes=n_modes,
+                                     base_input="position", **estimator_options)
+            else:
+                est = loop_estimator(estimator, sensor, dt=dt, n_modes=n_modes,
+                                     voltage_sigma_density=bridge_johnson_density(sensor),
+                                     position_rms=stage.sensor.noise_rms)
+        except (EstimationError, TypeError) as exc:
+            raise ExportError(f"estimator {estimator!r}: {exc}") from None
+        ctrl = make_controller(controller, stage, dt=dt)
+    notes = [str(w.message) for w in caught if issubclass(w.category, (NyquistWarning,
+                                                                       UserWarning))]
+    return est, ctrl, notes
+
+
+def _reference_constants(sensor, reference, stage, surface_position: float) -> list:
+    """The desired-motion block, the outer integral and the stage limits."""
+    lo_v, hi_v = stage.voltage_limits
+    lo_t, hi_t = stage.travel
+    return [
+        const("K_C", sensor.stiffness, "N/m", "cantilever tip stiffness k = 3 EI / L^3 "
+              "(tip deflection w_L = f_hat / k)"),
+        const("K_ASSUMED", reference.assumed_stiffness, "N/m", "assumed sample stiffness "
+              "k_a (desired indentation f_d / k_a)"),
+        const("COMP", 1.0 / reference.assumed_stiffness + 1.0 / sensor.stiffness, "m/N",
+              "compliance 1/k_a + 1/k: desired advance per newton (feed-forward of f_d' and "
+              "f_d'')"),
+        const("OMEGA_I", reference.integral_rate, "rad/s", "outer force-integral crossover "
+              "omega_I"),
+        const("TOL_TRACK", reference.tracking_tolerance, "m", "the outer integral freezes "
+              "while |a_meas - a_d| exceeds this"),
+        const("TRAVEL_LO", lo_t, "m", "lower travel limit of the advance (a_d clamp)"),
+        const("TRAVEL_HI", hi_t, "m", "upper travel limit of the advance (a_d clamp)"),
+        const("U_LO", lo_v, "V", "lowest amplifier command"),
+        const("U_HI", hi_v, "V", "highest amplifier command"),
+        const("STAGE_GAIN", stage.gain, "m/V", "stage gain g_s (initial command = position / "
+              "g_s)"),
+        const("INITIAL_POSITION", surface_position, "m", "surface position along the advance "
+              "at start (NAME_init)")]
+
+
+def _law_constants(ctrl, stage, *, dt: float, dt_loop: float) -> tuple[list, list, dict]:
+    """(constants, precision model, observers' description) of the MRC-PE or PI law."""
+    from ..control import MRCPE
+    cr = ctrl.record(stage, dt=dt)
+    if not isinstance(ctrl, MRCPE):
+        from ..control.controllers import pi_observers
+        po, vo = pi_observers(dt)
+        obs = {"note": "the loop's observers beside a PI only feed its recorded estimates; "
+                       "the exported PI step leaves them out",
+               "position_observer": vars(po), "velocity_observer": vars(vo)}
+        return ([const("KP", cr.kp, "V/m", "PI proportional gain kp"),
+                 const("KI", cr.ki, "V/(m s)", "PI integral gain ki")], [], obs)
+    consts = [
+        const("K0_POS", cr.position.k0, "1/s", "position observer (a -> a') gain k0"),
+        const("K1_POS", cr.position.k1, "m/s^2", "position observer switching gain k1"),
+        const("K2_POS", cr.position.k2, "1/s^2", "position observer gain k2"),
+        const("K0_VEL", cr.velocity.k0, "1/s", "velocity observer (a' -> a'') gain k0"),
+        const("K1_VEL", cr.velocity.k1, "m/s^3", "velocity observer switching gain k1"),
+        const("K2_VEL", cr.velocity.k2, "1/s^2", "velocity observer gain k2"),
+        const("SLOPE", cr.slope, "1/s", "sliding-surface slope lambda"),
+        const("GAIN", cr.gain, "m/s^2", "switching gain K"),
+        const("BOUNDARY", cr.boundary, "m/s", "boundary layer Phi of sat(s / Phi)"),
+        const("B_HAT", cr.b_hat, "m/s^2/V", "input gain b_hat used by the law"),
+        const("DAMP", cr.damp, "1/s", "stage model 2 zeta_s omega_s in f_n"),
+        const("OMEGA_SQ", cr.omega_sq, "1/s^2", "stage model omega_s^2 in f_n")]
+    pm = [("position observer", *vso_recursion(cr.position.k0, cr.position.k2, dt_loop)),
+          ("velocity observer", *vso_recursion(cr.velocity.k0, cr.velocity.k2, dt_loop))]
+    obs = {"position_observer": vars(ctrl.position_observer),
+           "velocity_observer": vars(ctrl.velocity_observer)}
+    return consts, pm, obs
+
 
 def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
                       estimator: str = "kalman", n_modes: int = 4, rate_hz: float = 100e3,
@@ -129,10 +229,7 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
     -------
     Design
     """
-    from ..control import MRCPE, ForceReference, Sample, Stage, make_controller
-    from ..control.loop import loop_estimator
-    from ..estimation import EstimationError, NyquistWarning, make_estimator
-    from ..readout.noise import bridge_johnson_density
+    from ..control import ForceReference, Sample, Stage
     check_estimator_name(estimator)
     rate_hz = check_rate(rate_hz)
     dt = 1.0 / rate_hz
@@ -141,98 +238,25 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
     if not isinstance(sample, Sample):
         raise ExportError(f"sample must be a Sample, got {type(sample).__name__}")
     stage = stage or Stage()
-    if not math.isfinite(surface_position):
-        raise ExportError(f"surface position = {surface_position!r} m must be finite")
-    if reference is None:
-        reference = ForceReference(assumed_stiffness=sample.nominal_stiffness(100e-9))
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        try:
-            if estimator_options:
-                est = make_estimator(estimator, sensor, dt=dt, n_modes=n_modes,
-                                     base_input="position", **estimator_options)
-            else:
-                est = loop_estimator(estimator, sensor, dt=dt, n_modes=n_modes,
-                                      voltage_sigma_density=bridge_johnson_density(sensor),
-                                      position_rms=stage.sensor.noise_rms)
-        except (EstimationError, TypeError) as exc:
-            raise ExportError(f"estimator {estimator!r}: {exc}") from None
-        ctrl = make_controller(controller, stage, dt=dt)
-    notes = [str(w.message) for w in caught if issubclass(w.category, (NyquistWarning,
-                                                                       UserWarning))]
-    cr = ctrl.record(stage, dt=dt)
-    lo_v, hi_v = stage.voltage_limits
-    lo_t, hi_t = stage.travel
-    u0 = surface_position / stage.gain
-    if not (lo_v <= u0 <= hi_v and lo_t <= surface_position <= hi_t):
-        raise ExportError(f"surface position {surface_position!r} m is outside the stage's "
-                          "reach")
-    if estimator == "observer":
-        ec, extra, pm = paper_parts(est)
-        form = "paper"
-        n = est.inverse_filter.Ad.shape[0]
-    else:
-        form, ec, extra, pm = linear_parts(est)
-        n = est.discrete_filter().Ad.shape[0]
-    predictor = any(c.name == "PA" for c in ec)
+    _check_surface(stage, surface_position)
     if not (math.isfinite(plant_step) and plant_step > 0):
         raise ExportError(f"plant_step = {plant_step!r} s must be positive")
+    if reference is None:
+        reference = ForceReference(assumed_stiffness=sample.nominal_stiffness(100e-9))
+    est, ctrl, notes = _loop_objects(sensor, estimator, controller, stage, dt=dt,
+                                     n_modes=n_modes, estimator_options=estimator_options)
+    form, ec, extra, pm, n = _estimator_parts(est, estimator)
+    predictor = any(c.name == "PA" for c in ec)
     n_sub = max(1, int(math.ceil(dt / plant_step - 1e-9)))
     dt_loop = (dt / n_sub) * n_sub
-    consts = [const("DT", dt_loop, "s", "controller period (the loop's h n_sub) of the "
-                     "observers and the outer integral")] + ec + [
-        const("K_C", sensor.stiffness, "N/m", "cantilever tip stiffness k = 3 EI / L^3 "
-               "(tip deflection w_L = f_hat / k)"),
-        const("K_ASSUMED", reference.assumed_stiffness, "N/m", "assumed sample stiffness "
-               "k_a (desired indentation f_d / k_a)"),
-        const("COMP", 1.0 / reference.assumed_stiffness + 1.0 / sensor.stiffness, "m/N",
-              "compliance 1/k_a + 1/k: desired advance per newton (feed-forward of f_d' and "
-              "f_d'')"),
-        const("OMEGA_I", reference.integral_rate, "rad/s", "outer force-integral crossover "
-               "omega_I"),
-        const("TOL_TRACK", reference.tracking_tolerance, "m", "the outer integral freezes "
-               "while |a_meas - a_d| exceeds this"),
-        const("TRAVEL_LO", lo_t, "m", "lower travel limit of the advance (a_d clamp)"),
-        const("TRAVEL_HI", hi_t, "m", "upper travel limit of the advance (a_d clamp)"),
-        const("U_LO", lo_v, "V", "lowest amplifier command"),
-        const("U_HI", hi_v, "V", "highest amplifier command"),
-        const("STAGE_GAIN", stage.gain, "m/V", "stage gain g_s (initial command = position / "
-               "g_s)"),
-        const("INITIAL_POSITION", surface_position, "m", "surface position along the advance "
-               "at start (NAME_init)")]
-    if isinstance(ctrl, MRCPE):
-        consts += [
-            const("K0_POS", cr.position.k0, "1/s", "position observer (a -> a') gain k0"),
-            const("K1_POS", cr.position.k1, "m/s^2", "position observer switching gain k1"),
-            const("K2_POS", cr.position.k2, "1/s^2", "position observer gain k2"),
-            const("K0_VEL", cr.velocity.k0, "1/s", "velocity observer (a' -> a'') gain k0"),
-            const("K1_VEL", cr.velocity.k1, "m/s^3", "velocity observer switching gain k1"),
-            const("K2_VEL", cr.velocity.k2, "1/s^2", "velocity observer gain k2"),
-            const("SLOPE", cr.slope, "1/s", "sliding-surface slope lambda"),
-            const("GAIN", cr.gain, "m/s^2", "switching gain K"),
-            const("BOUNDARY", cr.boundary, "m/s", "boundary layer Phi of sat(s / Phi)"),
-            const("B_HAT", cr.b_hat, "m/s^2/V", "input gain b_hat used by the law"),
-            const("DAMP", cr.damp, "1/s", "stage model 2 zeta_s omega_s in f_n"),
-            const("OMEGA_SQ", cr.omega_sq, "1/s^2", "stage model omega_s^2 in f_n")]
-        n_int = 2  # the outer integral, the time-delay form of the law
-        pm = pm + [("position observer", *vso_recursion(cr.position.k0, cr.position.k2,
-                                                        dt_loop)),
-                   ("velocity observer", *vso_recursion(cr.velocity.k0, cr.velocity.k2,
-                                                        dt_loop))]
-        obs = {"position_observer": vars(ctrl.position_observer),
-               "velocity_observer": vars(ctrl.velocity_observer)}
-    else:
-        consts += [const("KP", cr.kp, "V/m", "PI proportional gain kp"),
-                   const("KI", cr.ki, "V/(m s)", "PI integral gain ki")]
-        n_int = 2  # the outer integral, the PI integrator
-        from ..control.controllers import pi_observers
-        po, vo = pi_observers(dt)
-        obs = {"note": "the loop's observers beside a PI only feed its recorded estimates; "
-                       "the exported PI step leaves them out",
-               "position_observer": vars(po), "velocity_observer": vars(vo)}
+    law, pm_law, obs = _law_constants(ctrl, stage, dt=dt, dt_loop=dt_loop)
+    consts = ([const("DT", dt_loop, "s", "controller period (the loop's h n_sub) of the "
+                     "observers and the outer integral")] + ec
+              + _reference_constants(sensor, reference, stage, surface_position) + law)
+    pm = pm + pm_law
     info = {"notes": list(est.notes), "estimator_info": jsonable(getattr(est, "info", {})),
-            "warnings": notes,
-            "controller": jsonable(ctrl.to_dict()), "observers": jsonable(obs),
+            "warnings": notes, "controller": jsonable(ctrl.to_dict()),
+            "observers": jsonable(obs),
             "reference": {"assumed_stiffness_n_per_m": reference.assumed_stiffness,
                           "integral_rate_rad_s": reference.integral_rate,
                           "tracking_tolerance_m": reference.tracking_tolerance},
@@ -242,8 +266,9 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
                       "hysteresis": stage.hysteresis is not None},
             "sample": jsonable(sample.to_dict()),
             "hold_assumptions": hold_assumptions(sensor, estimator, n_modes, "position", dt,
-                                                  in_loop=True),
-            "single_precision": single_precision_criterion(pm, integrators=n_int)}
+                                                 in_loop=True),
+            # the outer integral and the PI integrator or the law's time-delay form
+            "single_precision": single_precision_criterion(pm, integrators=2)}
     opts = {"controller": controller, "estimator": estimator, "n_modes": int(n_modes),
             "rate_hz": rate_hz, "surface_position_m": float(surface_position),
             "plant_step_s": float(plant_step),
