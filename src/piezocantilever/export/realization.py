@@ -329,14 +329,67 @@ def _prediction_constants(prefix, pA, pB, pC, pD, bu, states) -> list:
     return out
 
 
-def linear_parts(est, prefix: str = "") -> tuple[str, list, list, dict]:
+_OUT_UNITS = {"force": "N", "tip_deflection": "m", "force_rate": "N/s"}
+
+
+def _modal_constants(P, T, n: int, bu: str, bname: str, names, states, prefix: str):
+    """(constants, extra, run) of the packed real modal recursion ``P``."""
+    consts = [
+        const(prefix + "TRI", structural_zeros(P[:n, :5], [[0, 1, 2], [3], [4]]),
+              f"1, 1, 1, state per V, state per {bu}",
+              "real modal recursion, one row per state r: x_r <- left x_(r-1) (old) + "
+              "diagonal x_r + right x_(r+1) + voltage gain V + base gain b; columns [left, "
+              f"diagonal, right, per V, per {bu}]", states),
+        const(prefix + "C", structural_zeros(P[n, :n]), "N per unit of state",
+              "force estimate from the states (before their update)", states),
+        const(prefix + "D", P[n, n:n + 2], f"N/V, N/{bu}",
+              f"direct force from the voltage and the {bname}", ("voltage", "base"))]
+    W = np.diag(P[:n, 1]) + np.diag(P[1:n, 0], -1) + np.diag(P[:n - 1, 2], 1)
+    run = (W, P[:n, 3:5], P[n, :n], P[n, n:n + 2])
+    extra = [const(prefix + "T", T, "filter state per modal state",
+                   "modal basis: filter state = T @ modal state"),
+             const(prefix + "A_run", W, _SS, "state matrix of the recursion run "
+                   "(tridiagonal, modal coordinates)"),
+             const(prefix + "B_run", P[:n, 3:5], _per(bu),
+                   "input matrix of the recursion run (columns voltage, base)"),
+             const(prefix + "C_run", P[n:, :n],
+                   ", ".join(_OUT_UNITS.get(o, "1") for o in names) + " per state",
+                   "output rows " + ", ".join(names) + " of the recursion run"),
+             const(prefix + "D_run", P[n:, n:n + 2], f"output per V, output per {bu}",
+                   "direct terms of the outputs " + ", ".join(names))]
+    return consts, extra, run
+
+
+def _dense_constants(fA, fB, fC, fD, bu: str, bname: str, names, states, prefix: str):
+    """(constants, extra, run) of the dense recursion (fA, fB, fC, fD)."""
+    fA, fB = structural_zeros(fA), structural_zeros(fB, [[0], [1]])
+    consts = [const(prefix + "A", fA, _SS, "state matrix (dense), x <- A x + B u", states),
+              const(prefix + "B", fB, _per(bu), "input matrix (columns voltage, base)",
+                    states),
+              const(prefix + "C", structural_zeros(fC[0]), "N per unit of state",
+                    "force estimate from the states (before their update)", states),
+              const(prefix + "D", fD[0], f"N/V, N/{bu}",
+                    f"direct force from the voltage and the {bname}", ("voltage", "base"))]
+    extra = [const(prefix + "A_run", fA, _SS, "state matrix of the recursion run"),
+             const(prefix + "B_run", fB, _per(bu),
+                   "input matrix of the recursion run (columns voltage, base)"),
+             const(prefix + "C_run", fC, "output per state",
+                   "output rows " + ", ".join(names) + " of the recursion run"),
+             const(prefix + "D_run", fD, f"output per V, output per {bu}",
+                   "direct terms of the outputs " + ", ".join(names))]
+    return consts, extra, (fA, fB, fC[0], fD[0])
+
+
+def linear_parts(est, prefix: str = "") -> tuple[str, list, list, list]:
     """The realisation a LinearFilterEstimator's ``update`` runs.
 
     Returns (form, constants for the step, extra matrices, its precision
-    model: the recursion run and its poles with their condition numbers).
-    The arrays read here are the very ones ``update`` steps: the packed
-    matrices of the estimator's :attr:`recursion`
-    (:mod:`piezocantilever.kernels.filters`).
+    model: the recursion run). The arrays read here are the very ones
+    ``update`` steps: the packed matrices of the estimator's
+    :attr:`recursion` (:mod:`piezocantilever.kernels.filters`), with the
+    round-off residues of their structural zeros set to zero
+    (:func:`structural_zeros`) and the prediction step's random walk split off
+    (:func:`random_walk_split`).
     """
     from ..kernels import filters
     rec = est.recursion
@@ -344,80 +397,30 @@ def linear_parts(est, prefix: str = "") -> tuple[str, list, list, dict]:
     n = f.Ad.shape[0]
     bu, bname = _estimator_units(est.base_input)
     names = tuple(getattr(est, "output_names", ("force",)))
-    out_units = {"force": "N", "tip_deflection": "m", "force_rate": "N/s"}
-    consts, extra = [], []
     states = tuple(f"state {i}" for i in range(n))
     if rec.form == filters.MODAL:
-        P = np.asarray(rec.M)
-        T = np.asarray(est.state_transform)
         form = "modal"
-        consts.append(const(prefix + "TRI", structural_zeros(P[:n, :5], [[0, 1, 2], [3], [4]]),
-                            f"1, 1, 1, state per V, state per {bu}",
-                             "real modal recursion, one row per state r: x_r <- left x_(r-1) "
-                             "(old) + diagonal x_r + right x_(r+1) + voltage gain V + base gain "
-                             f"b; columns [left, diagonal, right, per V, per {bu}]", states))
-        consts.append(const(prefix + "C", structural_zeros(P[n, :n]), "N per unit of state",
-                             "force estimate from the states (before their update)", states))
-        consts.append(const(prefix + "D", P[n, n:n + 2], f"N/V, N/{bu}",
-                             f"direct force from the voltage and the {bname}",
-                             ("voltage", "base")))
-        W = np.zeros((n, n))
-        for r in range(n):
-            W[r, r] = P[r, 1]
-            if r > 0:
-                W[r, r - 1] = P[r, 0]
-            if r < n - 1:
-                W[r, r + 1] = P[r, 2]
-        run = (W, P[:n, 3:5], P[n, :n], P[n, n:n + 2])
-        extra.append(const(prefix + "T", T, "filter state per modal state",
-                            "modal basis: filter state = T @ modal state"))
-        Cm = P[n:, :n]
-        Dm = P[n:, n:n + 2]
-        extra += [const(prefix + "A_run", W, _SS, "state matrix of the recursion run "
-                         "(tridiagonal, modal coordinates)"),
-                  const(prefix + "B_run", P[:n, 3:5], _per(bu),
-                         "input matrix of the recursion run (columns voltage, base)"),
-                  const(prefix + "C_run", Cm,
-                         ", ".join(out_units.get(o, "1") for o in names) + " per state",
-                         "output rows " + ", ".join(names) + " of the recursion run"),
-                  const(prefix + "D_run", Dm, f"output per V, output per {bu}",
-                         "direct terms of the outputs " + ", ".join(names))]
+        consts, extra, run = _modal_constants(np.asarray(rec.M), np.asarray(est.state_transform),
+                                              n, bu, bname, names, states, prefix)
     else:
-        fA, fB, fC, fD = filters.unpack(np.asarray(rec.M), n)
         form = "dense"
-        fA, fB = structural_zeros(fA), structural_zeros(fB, [[0], [1]])
-        consts += [const(prefix + "A", fA, _SS, "state matrix (dense), x <- A x + B u",
-                          states),
-                   const(prefix + "B", fB, _per(bu),
-                          "input matrix (columns voltage, base)", states),
-                   const(prefix + "C", structural_zeros(fC[0]), "N per unit of state",
-                          "force estimate from the states (before their update)", states),
-                   const(prefix + "D", fD[0], f"N/V, N/{bu}",
-                          f"direct force from the voltage and the {bname}",
-                          ("voltage", "base"))]
-        run = (fA, fB, fC[0], fD[0])
-        extra += [const(prefix + "A_run", fA, _SS, "state matrix of the recursion run"),
-                  const(prefix + "B_run", fB, _per(bu),
-                         "input matrix of the recursion run (columns voltage, base)"),
-                  const(prefix + "C_run", fC, "output per state",
-                         "output rows " + ", ".join(names) + " of the recursion run"),
-                  const(prefix + "D_run", fD, f"output per V, output per {bu}",
-                         "direct terms of the outputs " + ", ".join(names))]
+        consts, extra, run = _dense_constants(*filters.unpack(np.asarray(rec.M), n), bu,
+                                              bname, names, states, prefix)
     if rec.predict.shape[0]:
         pA, pB, pC, pD = filters.unpack(np.asarray(rec.predict), n)
         consts += _prediction_constants(prefix, pA, pB, pC, pD, bu, states)
-        extra.append(const(prefix + "PC_run", pC, "output per state",
-                            "all output rows of the prediction step"))
-        extra.append(const(prefix + "PD_run", pD, f"output per V, output per {bu}",
-                            "all direct terms of the prediction step"))
+        extra += [const(prefix + "PC_run", pC, "output per state",
+                        "all output rows of the prediction step"),
+                  const(prefix + "PD_run", pD, f"output per V, output per {bu}",
+                        "all direct terms of the prediction step")]
     extra += [const(prefix + "A_filter", f.Ad, _SS,
-                     "the filter as designed (its own coordinates): state matrix"),
+                    "the filter as designed (its own coordinates): state matrix"),
               const(prefix + "B_filter", f.Bd, _per(bu),
-                     "the filter as designed: input matrix (columns voltage, base)"),
+                    "the filter as designed: input matrix (columns voltage, base)"),
               const(prefix + "C_filter", f.C, "output per state",
-                     "the filter as designed: output rows " + ", ".join(names)),
+                    "the filter as designed: output rows " + ", ".join(names)),
               const(prefix + "D_filter", f.D, f"output per V, output per {bu}",
-                     "the filter as designed: direct terms")]
+                    "the filter as designed: direct terms")]
     return form, consts, extra, [("estimator filter", *run)]
 
 
