@@ -294,7 +294,8 @@ def random_walk_split(A, B) -> dict | None:
     i = int(near[0])
     v = structural_zeros(np.real(V[:, i]))
     w = structural_zeros(np.real(np.linalg.inv(V)[i]))
-    g = structural_zeros(w @ B, [[0], [1]])
+    g = w @ B
+    g[np.abs(g) <= ROUND_OFF * (np.abs(w) @ np.abs(B))] = 0.0  # a residue of the sum
     return {"A": structural_zeros(A - np.outer(v, w)), "B": structural_zeros(B - np.outer(v, g),
                                                                            [[0], [1]]),
             "v": v, "w": w, "g": g}
