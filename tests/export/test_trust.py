@@ -205,3 +205,16 @@ def test_load_manifest_returns_columns_the_kind_implies(port):
     man = load_manifest(port)
     assert man["inputs"] == ["voltage_v", "base_position_m"]
     assert man["outputs"] == ["force_estimate_n"]
+
+
+def test_without_check_c_the_replay_decides_and_says_so(cc, port):
+    (port / "check.c").unlink()
+    rep = verify(port, batches=1, steps_per_batch=10)
+    assert rep.passed and any("check.c did not run" in w for w in rep.warnings)
+
+
+def test_vectors_that_are_not_a_file_are_refused(port, capsys):
+    (port / "test_vectors.csv").unlink()
+    os.mkfifo(port / "test_vectors.csv")
+    code, _, err = _run(capsys, "export", "--verify", str(port))
+    assert code == 2 and "is not a file of the folder" in err

@@ -186,6 +186,8 @@ def verify(directory, *, compiler: str | None = None, batches: int = 31,
     w, f = _record_verdict(man, sp)
     warn += w
     fail += f
+    if check and not check.get("ran"):
+        warn.append(f"check.c did not run: {check.get('reason')}")
     if check.get("as_generated") is False:
         warn.append("check.c differs from the one this version generates for the manifest")
     replay = {"time_s": np.asarray(cols["time_s"], dtype=float)}
@@ -230,7 +232,7 @@ def _check_failures(check: dict, rel: float) -> list[str]:
     if not check:
         return []
     if not check.get("ran"):
-        return [f"check.c did not run: {check.get('reason')}"]
+        return []  # no check.c in the folder: said in the warnings
     if check.get("status") is None:
         return [f"check.c {check.get('reason', 'did not finish')}"]
     if check.get("status") != 0:
