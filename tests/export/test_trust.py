@@ -104,6 +104,8 @@ def test_a_lying_check_c_fails_the_verification(cc, port):
 
 @pytest.mark.parametrize("edit,match", [
     (lambda m: m.update(name="../../x/pc_force"), "name"),
+    (lambda m: m.update(name="pc_force\n"), "not a C identifier"),
+    (lambda m: m.update(state=[["x\n", "real", 1]]), "C identifier"),
     (lambda m: m.update(outputs=[]), "outputs = \\[\\]"),
     (lambda m: m.pop("kind"), "kind = None"),
     (lambda m: m.update(kind="oven"), "kind = 'oven'"),

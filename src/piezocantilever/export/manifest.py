@@ -34,7 +34,7 @@ MANIFEST = "manifest.json"
 VECTORS = "test_vectors.csv"
 DOUBLE_TOLERANCE = 1e-12  # agreement of the double port, relative to full scale
 MAX_STATES = 4096  # states of an exported filter (a DPM of many modes stays far below)
-_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]{0,63}$")
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}")
 
 
 def tolerance_for(precision: str) -> float:
@@ -86,7 +86,7 @@ def _state(man: dict, where: str) -> list:
         if not (isinstance(entry, list) and len(entry) == 3):
             raise ExportError(f"{where}: state entry {entry!r} must be [member, type, count]")
         name, typ, count = entry
-        if not isinstance(name, str) or not _IDENT.match(name) or name in seen:
+        if not isinstance(name, str) or not _IDENT.fullmatch(name) or name in seen:
             raise ExportError(f"{where}: state member {name!r} must be a new C identifier")
         if typ not in ("real", "int32"):
             raise ExportError(f"{where}: state member {name} has type {typ!r}; expected "

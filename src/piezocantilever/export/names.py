@@ -24,7 +24,7 @@ assert complex ctype errno fenv float inttypes iso646 limits locale math setjmp 
 stdalign stdarg stdatomic stdbool stddef stdint stdio stdlib stdnoreturn string tgmath
 threads time uchar wchar wctype check
 """.split())
-_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 MAX_NAME = 24  # NAME_reset etc. stay within the 31 significant characters of C99 5.2.4.1
 
 
@@ -37,7 +37,7 @@ def check_name(name) -> str:
     the stem of a standard header or ``check`` (its files would shadow them),
     longer than 24 characters.
     """
-    if not isinstance(name, str) or not _IDENT.match(name):
+    if not isinstance(name, str) or not _IDENT.fullmatch(name):
         raise ExportError(f"--name {name!r} is not a C identifier (letters, digits and _, "
                           "not starting with a digit)")
     if name in C_KEYWORDS:

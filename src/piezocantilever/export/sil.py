@@ -7,7 +7,9 @@ shared library and calls ``NAME_step`` through ctypes; it is the
 (python engine), which then applies the C command to its plant in place of
 its own estimator and control law. :func:`run_sil` runs the same loop twice,
 with the Python controller and with the exported one, and reports both
-loops' metrics.
+loops' metrics. Unlike :func:`~piezocantilever.export.verify.verify`, which
+replays in a child process, software in the loop loads the folder's compiled
+C into this process: run it only on folders whose code you would run.
 """
 
 from __future__ import annotations
