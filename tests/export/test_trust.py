@@ -220,3 +220,37 @@ def test_vectors_that_are_not_a_file_are_refused(port, capsys):
     os.mkfifo(port / "test_vectors.csv")
     code, _, err = _run(capsys, "export", "--verify", str(port))
     assert code == 2 and "is not a file of the folder" in err
+
+
+_GOOD = {"format": "piezocantilever-export", "format_version": 1, "name": "pc_force",
+         "kind": "estimator", "precision": "double", "base_input": "position", "n_states": 3,
+         "inputs": ["voltage_v", "base_position_m"], "outputs": ["force_estimate_n"],
+         "state": [["x", "real", 3], ["last", "real", 1]], "files": ["pc_force.c"],
+         "targets": ["c"]}
+
+try:
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+except ImportError:  # pragma: no cover
+    given = None
+
+if given is not None:
+    _json = st.recursive(st.none() | st.booleans() | st.integers() | st.floats()
+                         | st.text(max_size=12),
+                         lambda inner: st.lists(inner, max_size=4)
+                         | st.dictionaries(st.text(max_size=6), inner, max_size=4),
+                         max_leaves=12)
+
+    @settings(max_examples=150, deadline=None)
+    @given(key=st.sampled_from(sorted(_GOOD)), value=_json)
+    def test_any_field_value_is_accepted_or_refused_with_one_line(key, value):
+        from piezocantilever.errors import ExportError
+        from piezocantilever.export.manifest import validate_manifest
+        man = dict(_GOOD, **{key: value})
+        try:
+            out = validate_manifest(man)
+        except ExportError as exc:
+            assert "\n" not in str(exc).strip()
+        else:  # accepted only with the form the writer gives it
+            assert out["inputs"] == _GOOD["inputs"] and out["outputs"] == _GOOD["outputs"]
+            assert all(Path(f).name == f for f in out["files"])
