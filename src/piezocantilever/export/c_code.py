@@ -13,7 +13,7 @@ in the same order of evaluation:
 * ``kernels.observers.paper_run`` (the paper path);
 * the controller part of ``kernels.loop.run_loop``: the holds of a missing
   sample, the estimator, the safe state, then the controller period
-  ``kernels.loop._ctrl_step`` (the desired motion a_d with its clamp, the
+  ``kernels.controller.controller_period`` (the desired motion a_d with its clamp, the
   outer integral with its freeze conditions, two cascaded variable-structure
   observers, the MRC-PE or PI law and the amplifier clip).
 

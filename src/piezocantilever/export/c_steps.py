@@ -5,7 +5,7 @@
 the paper path, the controller step with its safe state, and init/reset.
 Each is a transliteration of the Python step, statement by statement:
 ``kernels.filters.step``, ``kernels.observers.paper_run`` and the controller
-period ``kernels.loop._ctrl_step``.
+period ``kernels.controller.controller_period``.
 """
 
 from __future__ import annotations

@@ -31,14 +31,14 @@ from typing import NamedTuple
 import numpy as np
 
 from ._lazy import kernel
+from .controller import MRCPE, PI, controller_period
 from .filters import step as filter_step
-from .observers import VSO, vso_step
+from .observers import VSO
 
 __all__ = ["MRCPE", "PI", "SPRING", "KELVIN_VOIGT", "HERTZ", "Plant", "Actuator",
            "Contact", "Sensors", "Demand", "Reference", "Controller", "Recording",
            "Events", "SIGNALS", "solve_contact", "bouc_wen_jump", "run_loop", "example"]
 
-MRCPE, PI = 0, 1  # Controller.law
 SPRING, KELVIN_VOIGT, HERTZ = 0, 1, 2  # Contact.law
 
 
@@ -312,98 +312,6 @@ def _advance(plant, act, contact, demand, k, x, xs, f, v_drive, in_contact, coun
 _advance_python = _advance.py_func  # the same sub-steps with a Python contact law
 
 
-@kernel(inline=True)
-def _desired_motion(act, ref, fd, fh, am, u, cs, dt):  # pragma: no cover - compiled
-    """The desired advance a_d (paper Fig. 4, docs/theory.md section 8.4),
-    clamped to the travel, and the outer integral ``cs[0]`` of the force
-    error, frozen while the command is clamped or the stage is far from a_d
-    (anti-windup). Returns (a_d, frozen)."""
-    a_d = ref.surface + fd / ref.k_assumed + fh / ref.k_c + cs[0]
-    clamp = False
-    if a_d > act.travel_hi:
-        a_d = act.travel_hi
-        clamp = True
-    elif a_d < act.travel_lo:
-        a_d = act.travel_lo
-        clamp = True
-    ferr = fd - fh
-    sat_prev = (u >= act.u_hi and ferr > 0.0) or (u <= act.u_lo and ferr < 0.0)
-    frozen = clamp or sat_prev or abs(am - a_d) > ref.tol_track
-    if not frozen:
-        cs[0] += dt * ref.omega_i * ferr / ref.k_assumed
-    return a_d, frozen
-
-
-@kernel(inline=True)
-def _stage_law(ctrl, act, am, a_d, a_d1, a_d2, vel, accel, u_prev, cs,
-               dt):  # pragma: no cover - compiled
-    """The MRC-PE or PI law (docs/theory.md sections 8.5-8.6; PI integrator
-    ``cs[1]``) and the amplifier clip. Returns (u, clipped)."""
-    if ctrl.law == MRCPE:
-        lam = ctrl.slope
-        e = am - a_d
-        ed = vel - a_d1
-        sv = ed + lam * e
-        fn = -ctrl.damp * vel - ctrl.omega_sq * am
-        psi = accel - fn - ctrl.b_hat * u_prev
-        sat = sv / ctrl.boundary
-        if sat > 1.0:
-            sat = 1.0
-        elif sat < -1.0:
-            sat = -1.0
-        u = (a_d2 - fn - psi - lam * ed - ctrl.gain * sat) / ctrl.b_hat
-    else:
-        e = a_d - am
-        # anti-windup by conditional integration (no integration into a clamped output)
-        ui = cs[1] + dt * ctrl.ki * e
-        u = ctrl.kp * e + ui
-        if not ((u > act.u_hi and e > 0.0) or (u < act.u_lo and e < 0.0)):
-            cs[1] = ui
-    clipped = False
-    if u > act.u_hi:
-        u = act.u_hi
-        clipped = True
-    elif u < act.u_lo:
-        u = act.u_lo
-        clipped = True
-    if not math.isfinite(u):
-        u = u_prev
-    return u, clipped
-
-
-@kernel(inline=True)
-def _ctrl_step(ctrl, act, ref, fd, fd1, fd2, fh, am, position_missing, u, cs, obs1, obs2,
-               dt, comp, external, u_ext):  # pragma: no cover - compiled
-    """One controller period after the force estimate (docs/theory.md sections
-    8.4-8.6 and 14.3): :func:`_desired_motion`, the observers a -> a' -> a'',
-    :func:`_stage_law`. ``cs`` = [outer integral, PI integrator, last a_d,
-    a', a'']. ``external``: the command is ``u_ext`` (software in the loop);
-    the blocks still run for the record.
-
-    Safe state (theory 14.3): on a missing position sample or a non-finite
-    demand (f_d, f_d' or f_d'') the command is held at ``u``, nothing
-    integrates and the observers are not stepped; the step says so.
-
-    Returns (u, frozen, clipped, held).
-    """
-    if position_missing or not (math.isfinite(fd) and math.isfinite(fd1)
-                                and math.isfinite(fd2)):
-        return (u_ext if external else u), False, False, True
-    a_d, frozen = _desired_motion(act, ref, fd, fh, am, u, cs, dt)
-    po = ctrl.position
-    vo = ctrl.velocity
-    vel = vso_step(obs1, am, dt, po.k0, po.k1, po.k2)
-    accel = vso_step(obs2, vel, dt, vo.k0, vo.k1, vo.k2)
-    cs[2] = a_d
-    cs[3] = vel
-    cs[4] = accel
-    if external:
-        return u_ext, frozen, u_ext >= act.u_hi or u_ext <= act.u_lo, False
-    u, clipped = _stage_law(ctrl, act, am, a_d, fd1 * comp, fd2 * comp, vel, accel, u, cs,
-                            dt)
-    return u, frozen, clipped, False
-
-
 @kernel(budget=300)  # budget: controller steps
 def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
              user_estimate=None, user_controller=None,
@@ -418,7 +326,8 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
     ``user_contact(d*, d'*, alpha, beta) -> f`` the built-in sample law.
     A missing sample reaches the estimator and ``user_controller`` as NaN; a
     missing position (or a non-finite demand) puts the controller in its safe
-    state (:func:`_ctrl_step`): the command is held, flagged in ``safe_hold``.
+    state (:func:`~piezocantilever.kernels.controller.controller_period`):
+    the command is held, flagged in ``safe_hold``.
     """
     N = x0.shape[0]
     n_steps = demand.fd.shape[0]
@@ -438,7 +347,7 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
     fh = 0.0
     u = u0
     h = 0.0
-    cs = np.zeros(5)  # outer integral, PI integrator, last a_d, a', a'' (_ctrl_step)
+    cs = np.zeros(5)  # outer integral, PI integrator, last a_d, a', a'' (controller_period)
     cs[1] = ctrl.integrator
     cs[2] = ref.surface
     n_hold = 0
@@ -493,10 +402,9 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
         # ---- desired motion, outer integral, observers, law (safe state on a
         # missing position or a non-finite demand, docs/theory.md section 14.3) ----
         u_prev = u
-        u, frozen, clipped, held = _ctrl_step(ctrl, act, ref, demand.fd[k], demand.fd1[k],
-                                              demand.fd2[k], fh, am, a_missing, u, cs, obs1,
-                                              obs2, dt, comp, user_controller is not None,
-                                              u_ext)
+        u, frozen, clipped, held = controller_period(
+            ctrl, act, ref, demand.fd[k], demand.fd1[k], demand.fd2[k], fh, am, a_missing, u,
+            cs, obs1, obs2, dt, comp, user_controller is not None, u_ext)
         if frozen:
             n_frozen += 1
         if clipped:

@@ -20,7 +20,7 @@ $DECL_FF    int how, clamp, sat_prev;
     s->f_hat = fh;
     /* safe state (docs/theory.md section 14.3): a missing position or a
        non-finite demand holds the command; nothing integrates, the observers
-       wait (kernels.loop._ctrl_step) */
+       wait (kernels.controller.controller_period) */
     s->safe_hold = s->a_missing || !isfinite(desired_force_n)
         || !isfinite(desired_force_rate_n_per_s) || !isfinite(desired_force_accel_n_per_s2);
     if (s->safe_hold) {
