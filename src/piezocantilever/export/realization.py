@@ -201,8 +201,9 @@ def hold_assumptions(sensor: Sensor, estimator: str, n_modes: int, base_input: s
     else:
         rule = "a NaN voltage or base: the last estimate is held, the state untouched"
     if in_loop:
-        rule = ("estimator: " + rule + "; observers and control law: a NaN stage position "
-                "is replaced by the last valid one")
+        rule = ("estimator: " + rule + "; controller: a NaN stage position or a non-finite "
+                "demand holds the command, nothing integrates, the observers wait (safe "
+                "state, flagged in safe_hold; docs/theory.md section 14.3)")
     out["missing_samples"] = rule
     return out
 
