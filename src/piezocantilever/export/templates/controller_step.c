@@ -5,7 +5,7 @@ $PROTO
     $real sb, fh, a_d, ferr, u, u_prev;
 $DECL_FF    int how, clamp, sat_prev;
     /* sensor samples: a missing one (NaN) reaches the estimator as missing
-       (kernels.filters.step); a missing position is held for the base input
+       (kernels.filters.step); a missing position is held for the base input */
     s->v_missing = !isfinite(vm);
     if (!isfinite(am)) {
         am = s->a_hold;
