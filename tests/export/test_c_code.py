@@ -135,3 +135,24 @@ def test_single_precision_refuses_constants_beyond_float32(est_design):
     with pytest.raises(ExportError, match="float32 range"):
         generate(huge, name="pc_force", precision="single")
     assert "pc_force_step" in generate(huge, name="pc_force").header
+
+
+def test_every_template_the_generator_renders_ships_with_the_package():
+    """The C templates are package data (pyproject's package-data lists them):
+    every file a render() call names is found through importlib.resources."""
+    import re
+    from importlib import resources
+    from pathlib import Path
+
+    import piezocantilever.export as pkg
+    from piezocantilever.export.templates import text
+    names = set()
+    for f in Path(pkg.__file__).parent.glob("*.py"):
+        names |= set(re.findall(r'render\(\s*"([a-z_]+\.[ch])"', f.read_text()))
+        names |= set(re.findall(r'"([a-z_]+\.c)" if', f.read_text()))
+    assert {"check.c", "replay.c", "controller_step.c", "estimate.c", "header.h"} <= names
+    shipped = {p.name for p in resources.files("piezocantilever.export.templates").iterdir()}
+    assert names <= shipped
+    assert all(text(n).strip() for n in names)
+    toml = (Path(pkg.__file__).parents[3] / "pyproject.toml").read_text()
+    assert '"export/templates/*.c", "export/templates/*.h"' in toml
