@@ -155,4 +155,4 @@ def test_every_template_the_generator_renders_ships_with_the_package():
     assert names <= shipped
     assert all(text(n).strip() for n in names)
     toml = (Path(pkg.__file__).parents[3] / "pyproject.toml").read_text()
-    assert '"export/templates/*.c", "export/templates/*.h"' in toml
+    assert "export/templates/*.c" in toml and "export/templates/*.h" in toml

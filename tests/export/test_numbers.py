@@ -142,19 +142,39 @@ def test_python_position_dropout_keeps_the_force_near_the_setpoint(controller, d
     assert abs(np.mean(s["true_force"][-2000:]) - 1e-7) <= 2e-9
 
 
-def test_python_kernel_non_finite_demand_holds_the_command():
+@pytest.mark.parametrize("law", ["mrcpe", "pi"])
+def test_python_controller_period_holds_on_a_non_finite_demand(law):
+    """The loop's controller period (kernels.controller): a NaN or infinite
+    demand holds the command, leaves the integrals and observers untouched
+    and says so; a finite one acts."""
     from piezocantilever.kernels import loop as kloop
-    args = list(kloop.example(n_steps=40))
-    demand = args[4]
-    fd = np.full(40, 1e-9)
-    fd[10] = np.nan
-    args[4] = demand._replace(fd=fd)
-    events = kloop.run_loop.python(*args)
-    rec = args[-1]
-    assert events.safe_hold_steps == 1 and rec.safe_hold[10] == 1.0
-    assert rec.stage_command[10] == rec.stage_command[9]
-    assert np.all(np.isfinite(rec.stage_command))
-    assert np.all(np.isfinite(rec.base_desired))
+    from piezocantilever.kernels.controller import controller_period
+    from piezocantilever.kernels.observers import VSO
+    obs = VSO(k0=1e4, k1=0.0, k2=1e7)
+    ctrl = kloop.Controller(law=kloop.MRCPE if law == "mrcpe" else kloop.PI, slope=1e3,
+                            gain=1e-3, boundary=1e-3, b_hat=1e3, damp=0.0, omega_sq=0.0,
+                            kp=1e5, ki=1e8, integrator=0.0, position=obs, velocity=obs)
+    act = kloop.Actuator(gain=1e-7, u_lo=-20.0, u_hi=120.0, travel_lo=0.0, travel_hi=1e-5,
+                         bw_alpha_g=0.0, bw_beta=0.0, bw_gamma=0.0)
+    ref = kloop.Reference(k_c=1.0, k_assumed=5.0, omega_i=100.0, surface=2e-6,
+                          tol_track=1e-6, base_ref=2e-6)
+    for bad in (np.nan, np.inf):
+        for which in range(3):
+            fd = [1e-7, 0.0, 0.0]
+            fd[which] = bad
+            cs = np.array([1e-9, 3.0, 2e-6, 0.0, 0.0])
+            o1, o2 = np.array([2e-6, 0.0]), np.zeros(2)
+            before = (cs.copy(), o1.copy(), o2.copy())
+            u, frozen, clipped, held = controller_period(ctrl, act, ref, *fd, 1e-7, 2e-6,
+                                                         False, 20.0, cs, o1, o2, 1e-5, 1.2,
+                                                         False, 0.0)
+            assert held and u == 20.0 and not frozen and not clipped
+            assert all(np.array_equal(a, b) for a, b in zip((cs, o1, o2), before))
+    cs = np.array([0.0, 3.0, 2e-6, 0.0, 0.0])
+    u, _, _, held = controller_period(ctrl, act, ref, 1e-7, 0.0, 0.0, 0.0, 2e-6, False, 20.0,
+                                      cs, np.array([2e-6, 0.0]), np.zeros(2), 1e-5, 1.2,
+                                      False, 0.0)
+    assert not held and np.isfinite(u) and u != 20.0 and cs[2] != 2e-6
 
 
 def test_sil_position_dropout_keeps_the_force(cc, ctrl_design, tmp_path):

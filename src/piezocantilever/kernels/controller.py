@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from ._lazy import kernel
+from .jit import kernel
 from .observers import vso_step
 
 __all__ = ["MRCPE", "PI", "controller_period", "desired_motion", "stage_law"]
@@ -78,7 +78,7 @@ def stage_law(ctrl, act, am, a_d, a_d1, a_d2, vel, accel, u_prev, cs,
     return u, clipped
 
 
-@kernel(inline=True)
+@kernel(entry=True, inline=True)
 def controller_period(ctrl, act, ref, fd, fd1, fd2, fh, am, position_missing, u, cs, obs1, obs2,
                dt, comp, external, u_ext):  # pragma: no cover - compiled
     """One controller period after the force estimate (docs/theory.md sections
