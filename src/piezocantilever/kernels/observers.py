@@ -26,7 +26,7 @@ class VSO(NamedTuple):
     k2: float  # [1/s^2]
 
 
-@kernel(entry=True, inline=True)
+@kernel(inline=True)
 def vso_step(state, q, dt, k0, k1, k2):  # pragma: no cover - compiled
     """One explicit-Euler step of the variable-structure observer (paper eqs.
     21-25, docs/theory.md section 7.3). ``state`` = [q_hat, p] is updated in
