@@ -31,15 +31,15 @@ from typing import NamedTuple
 import numpy as np
 
 from ..contact import HERTZ, KELVIN_VOIGT, SPRING  # Contact.law: the laws' codes
-from .jit import kernel, python
+from .controller import MRCPE, PI, controller_period
 from .filters import step as filter_step
-from .observers import VSO, vso_step
+from .jit import kernel, python
+from .observers import VSO
 
 __all__ = ["MRCPE", "PI", "SPRING", "KELVIN_VOIGT", "HERTZ", "Plant", "Actuator",
            "Contact", "Sensors", "Demand", "Reference", "Controller", "Recording",
            "Events", "SIGNALS", "solve_contact", "bouc_wen_jump", "run_loop"]
 
-MRCPE, PI = 0, 1  # Controller.law
 
 
 class Plant(NamedTuple):
@@ -144,7 +144,7 @@ class Controller(NamedTuple):
 SIGNALS = ("true_force", "estimated_force", "base_position", "base_measured",
            "stage_command", "tip_deflection", "base_desired", "voltage_measured",
            "hysteresis", "dropout", "indentation", "velocity_estimate",
-           "acceleration_estimate", "voltage")
+           "acceleration_estimate", "voltage", "safe_hold")
 
 
 class Recording(NamedTuple):
@@ -165,6 +165,7 @@ class Recording(NamedTuple):
     velocity_estimate: np.ndarray
     acceleration_estimate: np.ndarray
     voltage: np.ndarray
+    safe_hold: np.ndarray
 
 
 class Events(NamedTuple):
@@ -178,6 +179,7 @@ class Events(NamedTuple):
     no_contact_steps: int
     diverged_step: int
     integral_frozen_steps: int
+    safe_hold_steps: int
 
 
 @kernel(entry=True)
@@ -323,8 +325,10 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
     given. ``user_controller(voltage, position, fd, fd1, fd2) -> (u, f_hat)``
     replaces the estimator and the law (software in the loop);
     ``user_contact(d*, d'*, alpha, beta) -> f`` the built-in sample law.
-    A missing sample reaches the estimator and ``user_controller`` as NaN;
-    the observers and the law use the last valid position.
+    A missing sample reaches the estimator and ``user_controller`` as NaN; a
+    missing position (or a non-finite demand) puts the controller in its safe
+    state (:func:`~piezocantilever.kernels.controller.controller_period`):
+    the command is held, flagged in ``safe_hold``.
     """
     N = x0.shape[0]
     n_steps = demand.fd.shape[0]
@@ -344,9 +348,11 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
     fh = 0.0
     u = u0
     h = 0.0
-    z_int = 0.0
-    integ = ctrl.integrator
-    v_hold = 0.0
+    cs = np.zeros(5)  # outer integral, PI integrator, last a_d, a', a'' (controller_period)
+    cs[1] = ctrl.integrator
+    cs[2] = ref.surface
+    n_hold = 0
+    v_hold = 0.0  # the last valid voltage and position samples
     a_hold = x[ia]
     obs1[0] = x[ia]
     in_contact = False
@@ -394,63 +400,21 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
         else:
             filter_step(est, v_seen, -(a_seen - ref.base_ref))
             fh = est.y[0]
-        # ---- desired base motion (paper Fig. 4, docs/theory.md section 8.4) ----
-        a_d = ref.surface + demand.fd[k] / ref.k_assumed + fh / ref.k_c + z_int
-        clamp = False
-        if a_d > act.travel_hi:
-            a_d = act.travel_hi
-            clamp = True
-        elif a_d < act.travel_lo:
-            a_d = act.travel_lo
-            clamp = True
-        a_d1 = demand.fd1[k] * comp
-        a_d2 = demand.fd2[k] * comp
-        # integral of the force error, frozen while the command is clamped
-        ferr = demand.fd[k] - fh
-        sat_prev = (u >= act.u_hi and ferr > 0.0) or (u <= act.u_lo and ferr < 0.0)
-        if clamp or sat_prev or abs(am - a_d) > ref.tol_track:
-            n_frozen += 1
-        else:
-            z_int += dt * ref.omega_i * ferr / ref.k_assumed
-        # ---- stage controller: observers a -> a' -> a'', then the law ----
-        po = ctrl.position
-        vo = ctrl.velocity
-        vel = vso_step(obs1, am, dt, po.k0, po.k1, po.k2)
-        accel = vso_step(obs2, vel, dt, vo.k0, vo.k1, vo.k2)
+        # ---- desired motion, outer integral, observers, law (safe state on a
+        # missing position or a non-finite demand, docs/theory.md section 14.3) ----
         u_prev = u
-        if user_controller is not None:
-            u = float(u_ext)
-            if u >= act.u_hi or u <= act.u_lo:
-                n_clip += 1
-        elif ctrl.law == MRCPE:
-            lam = ctrl.slope
-            e = am - a_d
-            ed = vel - a_d1
-            s = ed + lam * e
-            fn = -ctrl.damp * vel - ctrl.omega_sq * am
-            psi = accel - fn - ctrl.b_hat * u_prev
-            sat = s / ctrl.boundary
-            if sat > 1.0:
-                sat = 1.0
-            elif sat < -1.0:
-                sat = -1.0
-            u = (a_d2 - fn - psi - lam * ed - ctrl.gain * sat) / ctrl.b_hat
-        else:
-            e = a_d - am
-            # anti-windup by conditional integration (no integration into a
-            # clamped output)
-            ui = integ + dt * ctrl.ki * e
-            u = ctrl.kp * e + ui
-            if not ((u > act.u_hi and e > 0.0) or (u < act.u_lo and e < 0.0)):
-                integ = ui
-        if u > act.u_hi:
-            u = act.u_hi
+        u, frozen, clipped, on_hold = controller_period(
+            ctrl, act, ref, demand.fd[k], demand.fd1[k], demand.fd2[k], fh, am, a_missing, u,
+            cs, obs1, obs2, dt, comp, user_controller is not None, u_ext)
+        if frozen:
+            n_frozen += 1
+        if clipped:
             n_clip += 1
-        elif u < act.u_lo:
-            u = act.u_lo
-            n_clip += 1
-        if not math.isfinite(u):
-            u = u_prev
+        if on_hold:
+            n_hold += 1
+        a_d = cs[2]
+        vel = cs[3]
+        accel = cs[4]
         h = bouc_wen_jump(h, u - u_prev, act.bw_alpha_g, act.bw_beta, act.bw_gamma)
         v_drive = act.gain * u - h
         # ---- record at t_k ---------------------------------------------
@@ -468,6 +432,7 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
         rec.velocity_estimate[k] = vel
         rec.acceleration_estimate[k] = accel
         rec.voltage[k] = vtrue
+        rec.safe_hold[k] = 1.0 if on_hold else 0.0
         if demand.fd[k] > 0.0 and f <= 0.0:
             n_nocontact += 1
         # ---- plant sub-steps -------------------------------------------
@@ -483,5 +448,6 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
                 ok = False
         if not ok:
             return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, k,
-                          n_frozen)
-    return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, -1, n_frozen)
+                          n_frozen, n_hold)
+    return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, -1, n_frozen,
+                  n_hold)
