@@ -165,8 +165,10 @@ def _fast_numbers(rows: list[str], width: int, numeric: list[int]) -> dict:
         # pandas' C parser: the same doubles (round trip), several times faster. It
         # refuses a row of more cells; with the total count above, none has fewer
         import io
+        # pandas 3 parses round trip by default and deprecates the option
+        exact = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
         frame = pd.read_csv(io.StringIO(body), header=None, dtype=float,
-                            na_filter=False, float_precision="round_trip", engine="c")
+                            na_filter=False, engine="c", **exact)
         arr = frame.to_numpy()
         if arr.shape != (len(rows), width):
             raise ValueError("shape")
