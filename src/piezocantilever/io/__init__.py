@@ -19,8 +19,8 @@ from typing import Mapping, Sequence
 
 from .arrays import ArrayWriter, stream_format
 from .jsonio import document, dumps, to_jsonable, version_info
-from .naming import key, label_key, snake_keys, unit_suffix
-from .outputs import Outputs, Transaction, atomic_write, handle_termination, sidecar_path
+from .naming import key, label_key, sidecar_path, snake_keys, unit_suffix
+from .outputs import Outputs, Transaction, atomic_write, handle_termination
 from .tables import (Column, Schema, Table, check_uniform_time, parse_columns_option,
                      parse_units_option, read_groups, read_table, select_columns, to_frame)
 from .tables import write_csv as _write_csv_file

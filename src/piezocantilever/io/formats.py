@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .naming import key
+from .naming import key, sidecar_path
 
 __all__ = ["RawColumns", "check_readable", "read_csv_columns", "read_hdf5_columns",
            "read_npy_columns", "data_rows", "MAX_INPUT_BYTES"]
@@ -330,7 +330,6 @@ def _dataset(ds, shown: str, name: str):
 
 
 def read_npy_columns(p: Path, schema, mapping: dict, shown: str) -> RawColumns:
-    from .outputs import sidecar_path
     try:
         arr = np.load(p, mmap_mode="r", allow_pickle=False)
     except (ValueError, OSError) as exc:

@@ -15,9 +15,11 @@ The suffix is made from the unit by :func:`unit_suffix`: products joined by
 
 from __future__ import annotations
 
+import os
 import re
+from pathlib import Path
 
-__all__ = ["unit_suffix", "key", "split_key", "snake_keys", "label_key"]
+__all__ = ["unit_suffix", "key", "split_key", "snake_keys", "label_key", "sidecar_path"]
 
 _SPECIAL = {"Hz^0.5": "rthz", "sqrt(Hz)": "rthz", "Hz^-0.5": "per_rthz"}
 
@@ -104,3 +106,9 @@ def label_key(label) -> str:
 
 
 _KEY = re.compile(r"[^a-z0-9]+")
+
+
+def sidecar_path(path: str | os.PathLike, suffix: str = ".json") -> Path:
+    """The sidecar of a data file, its name plus ``suffix``: ``o.npy`` -> ``o.npy.json``."""
+    p = Path(path)
+    return p.with_name(p.name + suffix)

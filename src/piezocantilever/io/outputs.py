@@ -46,9 +46,12 @@ from pathlib import Path
 from typing import Iterable, Iterator, Mapping, Sequence
 
 from ..errors import OutputError
+from .jsonio import document, dumps
+from .naming import sidecar_path
+from .tables import write_csv as write_csv_file
 
 __all__ = ["Outputs", "Transaction", "Terminated", "atomic_write", "handle_termination",
-           "sidecar_path", "NAME_MAX"]
+           "NAME_MAX"]
 
 NAME_MAX = 255  # bytes in one path component (POSIX NAME_MAX of common file systems)
 PATH_MAX = 4096
@@ -65,12 +68,6 @@ def handle_termination() -> None:
         raise Terminated()
     with contextlib.suppress(ValueError):  # not in the main thread: leave it
         signal.signal(signal.SIGTERM, _raise)
-
-
-def sidecar_path(path: str | os.PathLike, suffix: str = ".json") -> Path:
-    """The sidecar of a data file: ``o.npy`` -> ``o.npy.json``."""
-    p = Path(path)
-    return p.with_name(p.name + suffix)
 
 
 def _real(path: Path) -> Path:
@@ -340,16 +337,14 @@ class Transaction:
 
     def write_json(self, target, obj, *, config: Mapping | None = None) -> Path:
         """Strict JSON with ``version`` (:func:`piezocantilever.io.jsonio.document`)."""
-        from .jsonio import document, dumps
         body = document(obj, config=config) if isinstance(obj, dict) else obj
         return self.write_text(target, dumps(body, indent=2) + "\n")
 
     def write_csv(self, target, columns: Mapping, units: Mapping | None = None) -> Path:
         """A pandas-readable CSV (:func:`piezocantilever.io.tables.write_csv`)."""
-        from .tables import write_csv
         path = self.path(target)
         with self._naming(target):
-            write_csv(path, columns, units)
+            write_csv_file(path, columns, units)
         return Path(target)
 
     # commit / discard ------------------------------------------------------------
