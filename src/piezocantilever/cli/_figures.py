@@ -9,8 +9,8 @@ __all__ = ["plot_mode_shapes", "plot_design"]
 
 def plot_mode_shapes(ms):
     """The mass-normalised mode shapes phi_i(x) of a ModeSet, scaled to 1 at the tip."""
-    from ..plotting import _pyplot
-    plt = _pyplot()
+    from ..plotting import pyplot
+    plt = pyplot()
     x = np.linspace(0.0, ms.length, 200)
     phi = ms.shape(x)
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -26,8 +26,8 @@ def plot_mode_shapes(ms):
 
 def plot_design(result, rows):
     """Nominal design, DPM optimum and lumped optimum, each relative to nominal."""
-    from ..plotting import _pyplot
-    plt = _pyplot()
+    from ..plotting import pyplot
+    plt = pyplot()
     names = [k for k, _, _ in rows]
     fig, ax = plt.subplots(figsize=(8, 4))
     xs = np.arange(len(names))

@@ -7,10 +7,9 @@ outside the data, the model in the caption, saving) are in
 :mod:`piezocantilever.plotting._base`.
 """
 
-from ._base import (COLORS, PALETTE, REFERENCE, SIGNALS, _pyplot, axis_label,
-                    describe_model, figure_suffixes, format_value, legend_outside,
-                    save_figure, series_style, set_caption, si_scale, signal_label, subplots,
-                    time_scale)
+from ._base import (COLORS, PALETTE, REFERENCE, SIGNALS, axis_label, describe_model,
+                    figure_suffixes, format_value, legend_outside, pyplot, save_figure,
+                    series_style, set_caption, si_scale, signal_label, subplots, time_scale)
 from .control import loop_caption, plot_characterization, plot_loop, plot_loop_comparison
 from .calibration import plot_calibration
 from .export import plot_replay, plot_test_record
@@ -26,5 +25,5 @@ __all__ = ["COLORS", "PALETTE", "REFERENCE", "SIGNALS", "axis_label", "describe_
            "plot_fig6", "plot_force_estimate", "plot_loop", "plot_loop_comparison",
            "plot_mdf_bandwidth", "plot_noise_budget", "plot_replay", "plot_resolution",
            "plot_simulation", "plot_test_record",
-           "plot_sweep", "save_figure", "series_style", "set_caption",
+           "plot_sweep", "pyplot", "save_figure", "series_style", "set_caption",
            "si_scale", "signal_label", "subplots", "time_scale"]

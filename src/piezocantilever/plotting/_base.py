@@ -43,11 +43,14 @@ from ..errors import OutputError
 
 __all__ = ["PALETTE", "COLORS", "REFERENCE", "SIGNALS", "axis_label", "describe_model",
            "figure_suffixes", "format_value", "legend_outside", "save_figure",
-           "series_style", "set_caption", "si_scale", "signal_label", "subplots",
-           "time_scale"]
+           "pyplot", "series_style", "set_caption", "si_scale", "signal_label",
+           "subplots", "time_scale"]
 
 
-def _pyplot():
+def pyplot():
+    """``matplotlib.pyplot``, imported on first use with the non-interactive
+    Agg backend unless a backend was already chosen (matplotlib is optional
+    for the core)."""
     import matplotlib
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
@@ -391,7 +394,7 @@ def set_caption(fig, title: str, *, model: str | None = None, fontsize: float = 
 def subplots(nrows: int = 1, ncols: int = 1, *, figsize=(7.0, 4.5), **kw):
     """``pyplot.subplots`` with constrained layout and the palette as the
     colour cycle of every axes; returns ``(fig, axes)`` as pyplot does."""
-    plt = _pyplot()
+    plt = pyplot()
     from cycler import cycler
     fig, axes = plt.subplots(nrows, ncols, figsize=figsize, layout="constrained", **kw)
     for ax in np.atleast_1d(axes).ravel():
@@ -476,7 +479,7 @@ def save_figure(fig, path, *, dpi: int = 200, close: bool = True) -> None:
         nothing is written then.
     """
     from ..io import atomic_write
-    plt = _pyplot()
+    plt = pyplot()
     p = Path(path)
     fmt = p.suffix.lstrip(".").lower()
     supported = fig.canvas.get_supported_filetypes()

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ._base import _pyplot
+from ._base import pyplot
 
 __all__ = ["plot_design"]
 
@@ -11,7 +11,7 @@ def plot_design(result):
     """The minimum detectable force of the nominal design, the DPM optimum and
     the lumped optimum (as the DPM finds it and as the lumped figure claims),
     from a :class:`~piezocantilever.design.optimize.DesignResult`."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 3.8))
     labels = ["nominal", "DPM optimum", "lumped optimum\n(DPM figure)",
               "lumped optimum\n(lumped claim)"]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._base import _pyplot
+from ._base import pyplot
 
 __all__ = ["plot_mode_shapes", "plot_modal_contributions"]
 
@@ -20,7 +20,7 @@ def plot_mode_shapes(x, shapes, frequencies_hz):
         phi_i(x) [1/sqrt(kg)].
     frequencies_hz : ndarray, shape (n_modes,)
     """
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
     for phi, f in zip(shapes, frequencies_hz):
         ax.plot(x * 1e6, phi / phi[-1], lw=1.2, label=f"{f / 1e3:.4g} kHz")
@@ -35,7 +35,7 @@ def plot_mode_shapes(x, shapes, frequencies_hz):
 def plot_modal_contributions(static_share, frequencies_hz):
     """Each mode's share of the static sensitivity, C_pz a_i psi_i / (C_pz D2),
     against its frequency: how fast the modal sum converges."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.semilogy(np.arange(1, len(static_share) + 1), np.abs(static_share), "o-", ms=3)
     ax.set_xlabel("mode i")
