@@ -252,6 +252,135 @@ def _default_bounds(sensor: Sensor, name: str) -> tuple[float, float]:
     return 0.1, 10.0  # bias [V]
 
 
+def _check_vary(vary) -> tuple:
+    """``vary`` as a tuple of distinct names of :data:`VARIABLES`."""
+    if isinstance(vary, str):
+        vary = [v.strip() for v in vary.split(",") if v.strip()]
+    vary = tuple(vary)
+    if not vary:
+        raise DesignError("nothing to vary: give at least one of " + ", ".join(VARIABLES))
+    for v in vary:
+        if v not in VARIABLES:
+            raise DesignError(f"cannot vary {v!r}; choose from {', '.join(VARIABLES)}")
+    if len(set(vary)) != len(vary):
+        raise DesignError(f"variable list {list(vary)} names one twice")
+    return vary
+
+
+def _search_box(sensor: Sensor, vary: tuple, bounds) -> tuple[np.ndarray, np.ndarray]:
+    """The (low, high) bound of each varied quantity, given or default."""
+    bounds = dict(bounds or {})
+    for k in bounds:
+        if k not in vary:
+            raise DesignError(f"bounds given for {k!r}, which is not varied")
+    lo, hi = [], []
+    for v in vary:
+        a, b = bounds.get(v, _default_bounds(sensor, v))
+        if not (0 < a < b and math.isfinite(b)):
+            raise DesignError(f"bounds of {v!r} = ({a!r}, {b!r}) must satisfy 0 < low < high")
+        lo.append(a)
+        hi.append(b)
+    return np.array(lo, float), np.array(hi, float)
+
+
+class _Search:
+    """The SLSQP search of one problem: the designs evaluated so far (shared by
+    both figures), the objective and the constraints on the unit cube."""
+
+    def __init__(self, prob: _Problem, cons: tuple) -> None:
+        self.prob, self.cons, self._cache = prob, cons, {}
+
+    def evaluate(self, u) -> dict | None:
+        """:func:`evaluate_design` at ``u``, or None where the design is invalid."""
+        u = np.asarray(u, float)
+        at = tuple(np.round(u, 12))
+        if at not in self._cache:
+            try:
+                s, nm = self.prob.design(u)
+                self._cache[at] = evaluate_design(s, nm, band=self.prob.band,
+                                                  points=self.prob.points)
+            except ParameterError:
+                self._cache[at] = None
+        return self._cache[at]
+
+    def unit(self, vals: dict) -> np.ndarray:
+        """The point of the unit cube of the design values ``vals`` (log scale)."""
+        p = self.prob
+        x = np.array([vals[v] for v in p.vary], float)
+        return np.clip((np.log(x) - np.log(p.lo)) / (np.log(p.hi) - np.log(p.lo)), 0, 1)
+
+    def slacks(self, u) -> np.ndarray:
+        e = self.evaluate(u)
+        if e is None:
+            return -np.ones(len(self.cons))
+        return np.array([c.slack(e[c.quantity]) for c in self.cons])
+
+    def start_points(self, starts: int, seed: int) -> list[np.ndarray]:
+        """The nominal design and ``starts - 1`` seeded random points (the same
+        for either figure)."""
+        rng = np.random.default_rng(seed)
+        nominal = self.unit({v: _current(self.prob.sensor, v) for v in self.prob.vary})
+        return [nominal] + [rng.uniform(0, 1, len(self.prob.vary)) for _ in range(starts - 1)]
+
+    def descend(self, figure: str, u0: np.ndarray) -> dict:
+        """One SLSQP search of ``figure`` from ``u0``."""
+        def objective(u):
+            e = self.evaluate(u)
+            return 50.0 if e is None else math.log(e[figure] * 1e12)
+        kw = {"constraints": [{"type": "ineq", "fun": self.slacks}]} if self.cons else {}
+        res = minimize(objective, u0, method="SLSQP", bounds=[(0, 1)] * len(u0),
+                       options={"maxiter": 200, "ftol": 1e-10}, **kw)
+        e = self.evaluate(res.x)
+        feas = e is not None and all(c.slack(e[c.quantity]) >= -1e-6 for c in self.cons)
+        return {"u": res.x, "eval": e, "feasible": bool(feas),
+                "objective": None if e is None else e[figure],
+                "iterations": int(res.nit), "message": str(res.message)}
+
+    def run(self, figure: str, starts: int, seed: int, bar) -> tuple[dict, list, bool]:
+        """Every start under ``figure``: (the best, all runs, whether any is feasible);
+        the best feasible run wins, else the best valid one."""
+        outs = []
+        for k, u0 in enumerate(self.start_points(starts, seed)):
+            outs.append({"start": k, **self.descend(figure, u0)})
+            bar.update(1)
+        good = [o for o in outs if o["feasible"]]
+        pool = good or [o for o in outs if o["eval"] is not None]
+        return min(pool, key=lambda o: o["objective"]), outs, bool(good)
+
+
+def _constraint_rows(cons: tuple, best: dict) -> list[dict]:
+    """Each constraint at the optimum: value, slack, whether active."""
+    rows = []
+    for c in cons:
+        val = best["eval"][c.quantity]
+        sl = c.slack(val)
+        rows.append({"constraint": c.text or f"{c.quantity}{c.op}{c.limit}",
+                     "quantity": c.quantity, "value": val, "limit": c.limit,
+                     "unit": _UNITS[c.quantity], "slack": sl, "active": bool(abs(sl) < 1e-3)})
+    return rows
+
+
+def _bound_rows(prob: _Problem, best: dict, length: float) -> list[dict]:
+    """The search bounds the optimum sits on, as active constraints (``end`` in
+    metres at the optimum's length ``length``)."""
+    rows = []
+    for v, a, b, uv in zip(prob.vary, prob.lo, prob.hi, best["u"]):
+        if uv < 1e-4 or uv > 1 - 1e-4:
+            side, bound = ("lower", float(a)) if uv < 0.5 else ("upper", float(b))
+            if v == "end":  # searched as L2 / L: reported in metres, at the optimum's L
+                bound *= length
+            rows.append({"constraint": f"{side} bound of {v}", "quantity": v,
+                         "value": bound, "limit": bound, "unit": _UNITS[v], "slack": 0.0,
+                         "active": True})
+    return rows
+
+
+def _start_rows(outs: list) -> tuple[dict, ...]:
+    return tuple({"start": o["start"], "feasible": o["feasible"],
+                  key("mdf_dpm", "N"): o["objective"], "iterations": o["iterations"],
+                  "message": o["message"]} for o in outs)
+
+
 def optimize_design(sensor: Sensor, noise: NoiseModel, *, band, goal: str = "force-resolution",
                     vary=("thickness", "end", "bias"), constraints=(), bounds=None,
                     geometry: ResistorGeometry | None = None, starts: int = 6, seed: int = 0,
@@ -284,109 +413,27 @@ def optimize_design(sensor: Sensor, noise: NoiseModel, *, band, goal: str = "for
     """
     if goal not in GOALS:
         raise DesignError(f"goal = {goal!r} must be one of {list(GOALS)}")
-    if isinstance(vary, str):
-        vary = [v.strip() for v in vary.split(",") if v.strip()]
-    vary = tuple(vary)
-    if not vary:
-        raise DesignError("nothing to vary: give at least one of " + ", ".join(VARIABLES))
-    for v in vary:
-        if v not in VARIABLES:
-            raise DesignError(f"cannot vary {v!r}; choose from {', '.join(VARIABLES)}")
-    if len(set(vary)) != len(vary):
-        raise DesignError(f"variable list {list(vary)} names one twice")
+    vary = _check_vary(vary)
     if isinstance(starts, bool) or not isinstance(starts, int) or starts < 1:
         raise DesignError(f"starts = {starts!r} must be an integer >= 1")
     cons = tuple(parse_constraint(c) if isinstance(c, str) else c for c in constraints)
     band = check_band(sensor, band)
-    bounds = dict(bounds or {})
-    for k in bounds:
-        if k not in vary:
-            raise DesignError(f"bounds given for {k!r}, which is not varied")
-    lo, hi = [], []
-    for v in vary:
-        a, b = bounds.get(v, _default_bounds(sensor, v))
-        if not (0 < a < b and math.isfinite(b)):
-            raise DesignError(f"bounds of {v!r} = ({a!r}, {b!r}) must satisfy 0 < low < high")
-        lo.append(a)
-        hi.append(b)
+    lo, hi = _search_box(sensor, vary, bounds)
     prob = _Problem(sensor=sensor, noise=noise, geometry=geometry, band=band, vary=vary,
-                    lo=np.array(lo, float), hi=np.array(hi, float), points=points)
-
-    cache: dict = {}
-
-    def ev(u):
-        key = tuple(np.round(np.asarray(u, float), 12))
-        if key not in cache:
-            try:
-                s, nm = prob.design(np.asarray(u, float))
-                cache[key] = evaluate_design(s, nm, band=band, points=points)
-            except ParameterError:
-                cache[key] = None
-        return cache[key]
-
-    def u_of(vals: dict) -> np.ndarray:
-        x = np.array([vals[v] for v in vary], float)
-        return np.clip((np.log(x) - np.log(prob.lo)) / (np.log(prob.hi) - np.log(prob.lo)),
-                       0, 1)
-
-    def run(figure: str, bar):
-        def obj(u):
-            e = ev(u)
-            return 50.0 if e is None else math.log(e[figure] * 1e12)
-
-        def con_fun(u):
-            e = ev(u)
-            if e is None:
-                return -np.ones(len(cons))
-            return np.array([c.slack(e[c.quantity]) for c in cons])
-        rng = np.random.default_rng(seed)
-        nominal_vals = {v: _current(sensor, v) for v in vary}
-        u_starts = [u_of(nominal_vals)] + [rng.uniform(0, 1, len(vary))
-                                           for _ in range(starts - 1)]
-        outs = []
-        for k, u0 in enumerate(u_starts):
-            kw = {"constraints": [{"type": "ineq", "fun": con_fun}]} if cons else {}
-            res = minimize(obj, u0, method="SLSQP", bounds=[(0, 1)] * len(vary),
-                           options={"maxiter": 200, "ftol": 1e-10}, **kw)
-            e = ev(res.x)
-            feas = e is not None and all(c.slack(e[c.quantity]) >= -1e-6 for c in cons)
-            outs.append({"start": k, "u": res.x, "eval": e, "feasible": bool(feas),
-                         "objective": None if e is None else e[figure],
-                         "iterations": int(res.nit), "message": str(res.message)})
-            bar.update(1)
-        good = [o for o in outs if o["feasible"]]
-        pool = good or [o for o in outs if o["eval"] is not None]
-        best = min(pool, key=lambda o: o["objective"])
-        return best, outs, bool(good)
-
+                    lo=lo, hi=hi, points=points)
+    search = _Search(prob, cons)
     # each start is a full SLSQP search, under the DPM figure and the lumped one
     with progress(total=2 * starts, desc="design", unit="start") as bar:
-        best, outs, feasible = run("mdf_dpm", bar)
-        best_l, _, _ = run("mdf_lumped", bar)
+        best, outs, feasible = search.run("mdf_dpm", starts, seed, bar)
+        best_l, _, _ = search.run("mdf_lumped", starts, seed, bar)
     sensor_opt, _ = prob.design(best["u"])
-    con_rep = []
-    for c in cons:
-        val = best["eval"][c.quantity]
-        sl = c.slack(val)
-        con_rep.append({"constraint": c.text or f"{c.quantity}{c.op}{c.limit}",
-                        "quantity": c.quantity, "value": val, "limit": c.limit,
-                        "unit": _UNITS[c.quantity], "slack": sl, "active": bool(abs(sl) < 1e-3)})
-    for v, a, b, uv in zip(vary, prob.lo, prob.hi, best["u"]):
-        if uv < 1e-4 or uv > 1 - 1e-4:
-            side, bound = ("lower", float(a)) if uv < 0.5 else ("upper", float(b))
-            if v == "end":  # searched as L2 / L: reported in metres, at the optimum's L
-                bound *= sensor_opt.cantilever.length
-            con_rep.append({"constraint": f"{side} bound of {v}", "quantity": v,
-                            "value": bound, "limit": bound, "unit": _UNITS[v], "slack": 0.0,
-                            "active": True})
-    starts_rep = tuple({"start": o["start"], "feasible": o["feasible"],
-                        key("mdf_dpm", "N"): o["objective"], "iterations": o["iterations"],
-                        "message": o["message"]} for o in outs)
+    con_rep = _constraint_rows(cons, best) + _bound_rows(prob, best,
+                                                         sensor_opt.cantilever.length)
     nominal = evaluate_design(*_apply(sensor, noise, geometry, {}), band=band, points=points)
     return DesignResult(goal=goal, band=band, vary=vary, nominal=nominal,
                         optimum=best["eval"], lumped_optimum=best_l["eval"],
-                        constraints=tuple(con_rep), starts=starts_rep, sensor=sensor_opt,
-                        feasible=feasible)
+                        constraints=tuple(con_rep), starts=_start_rows(outs),
+                        sensor=sensor_opt, feasible=feasible)
 
 
 def _current(sensor: Sensor, name: str) -> float:
