@@ -106,13 +106,24 @@ def plot_fig6(res, *, ringing_period: float | None = None):
     (a, b), (c, d) = axs
     names = [k for k in res.voltage if k != "exact"]
     style = {k: series_style(i, markers=True) for i, k in enumerate(names)}
+    _fig6_static(a, b, res, names, style)
+    period = ringing_period or _ringing_period(res.step_time,
+                                               next(iter(res.step_response.values())))
+    _fig6_steps(c, d, res, names, style, period)
+    legend_outside(fig, where="bottom", ncols=5)
+    _fig6_caption(fig, res, names)
+    return fig
+
+
+def _fig6_static(a, b, res, names: list, style: dict) -> None:
+    """Panels (a), the steady state against force, and (b), its departure
+    from the exact PDE for the models (a) cannot tell from the exact line."""
     ff, fu = si_scale(res.force, "N")
     vf, vu = si_scale(res.voltage["exact"], "V")
     a.plot(res.force * ff, res.voltage["exact"] * vf, label="exact PDE", **REFERENCE,
            zorder=3)
     exact = res.voltage["exact"]
     dev = {k: res.voltage[k] - exact for k in names}
-    # (b) shows the models that (a) cannot tell from the exact line
     close = [k for k in names if abs(res.errors[k]) < _CLOSE] or names
     far = [k for k in names if k not in close]
     df, du = si_scale(np.concatenate([dev[k] for k in close]), "V")
@@ -136,21 +147,22 @@ def plot_fig6(res, *, ringing_period: float | None = None):
     b.set_title("(b) departure from the exact PDE" + (
         f" ({', '.join(far)} off scale)" if far else ""), fontsize=9, loc="left")
 
+
+def _fig6_steps(c, d, res, names: list, style: dict, period: float) -> None:
+    """Panels (c), the first oscillations of the step response, and (d), the
+    whole record as its envelope over each ``period``."""
     t = res.step_time
     tf, tu = time_scale(t)
-    period = ringing_period or _ringing_period(t, next(iter(res.step_response.values())))
     steps = res.step_response
     sf, su = si_scale(np.concatenate(list(steps.values())), "V")
     v_ss = res.slopes["exact"] * res.step_force
     zoom = t <= t[0] + 6 * period
-    for k in names:
-        if k not in steps:
-            continue
-        st = style[k]
-        c.plot(t[zoom] * tf, steps[k][zoom] * sf, lw=1.0, color=st["color"], ls=st["ls"])
+    for k in (k for k in names if k in steps):
+        line = {"lw": 1.0, "color": style[k]["color"], "ls": style[k]["ls"]}
+        c.plot(t[zoom] * tf, steps[k][zoom] * sf, **line)
         tb, hi, lo = _envelope(t, steps[k], period)
-        d.plot(tb * tf, hi * sf, lw=1.0, color=st["color"], ls=st["ls"])
-        d.plot(tb * tf, lo * sf, lw=1.0, color=st["color"], ls=st["ls"])
+        d.plot(tb * tf, hi * sf, **line)
+        d.plot(tb * tf, lo * sf, **line)
     for ax in (c, d):
         ax.axhline(v_ss * sf, color=REFERENCE["color"], lw=1.2, ls=":",
                    label="exact PDE, steady state")
@@ -160,7 +172,9 @@ def plot_fig6(res, *, ringing_period: float | None = None):
                 fontsize=9, loc="left")
     d.set_title("(d) whole record, envelope over each period of mode 1", fontsize=9,
                 loc="left")
-    legend_outside(fig, where="bottom", ncols=5)
+
+
+def _fig6_caption(fig, res, names: list) -> None:
     dpms = [k for k in names if k.startswith("DPM-")]
     set_caption(fig, "Fig. 6: steady-state bridge output against tip force",
                 model=(f"LPM and {dpms[0]}..{dpms[-1].split('-')[1]} in the classical form "
@@ -169,7 +183,6 @@ def plot_fig6(res, *, ringing_period: float | None = None):
                 + f"\nsynthetic experiments: exact model + Johnson noise in "
                   f"{res.noise_bandwidth_hz:g} Hz ({res.noise_rms_v * 1e9:.0f} nV rms), "
                   "not measurements")
-    return fig
 
 
 def plot_convergence(res):
