@@ -27,6 +27,7 @@ __all__ = [
     "Piezoresistor",
     "Bridge",
     "Damping",
+    "Fluid",
     "Sensor",
     "SensorArrays",
     "SensorQuantities",
@@ -55,11 +56,16 @@ class Material:
     youngs_modulus: float  # Young's modulus E [Pa]
     density: float  # mass density rho [kg/m^3]
     poisson_ratio: float  # Poisson ratio nu [-], in (-1, 0.5)
+    # thermal conductivity k [W/(m K)]; bulk silicon at 300 K (Glassbrenner and
+    # Slack, Phys. Rev. 134, A1058, 1964); read by the self-heating fin (theory 16.6)
+    thermal_conductivity: float = 148.0
 
     def __post_init__(self) -> None:
         _require_positive("material", "youngs_modulus", self.youngs_modulus, "Pa")
         _require_positive("material", "density", self.density, "kg/m^3")
         _require_finite("material", "poisson_ratio", self.poisson_ratio, "")
+        _require_positive("material", "thermal_conductivity", self.thermal_conductivity,
+                          "W/(m K)")
         if not -1.0 < self.poisson_ratio < 0.5:
             raise ParameterError(
                 f"material.poisson_ratio = {self.poisson_ratio!r} lies outside "
@@ -102,6 +108,10 @@ class Piezoresistor:
     stress_state: str = "narrow"  # "narrow" (uniaxial) or "plate" (plane strain)
     geometric_term: bool = True  # include the (1 + 2 nu) shape change of dR/R
     resistance: float = 800.0  # nominal resistance R [ohm], for Johnson noise
+    # temperature coefficient of resistance TCR [1/K]; p-type Si near 1e19 cm^-3
+    # (Doll and Pruitt, Piezoresistor Design and Applications, Springer 2013):
+    # turns the self-heating into a bridge offset (theory 16.6)
+    tcr: float = 1.372e-3
 
     def __post_init__(self) -> None:
         _require_finite("piezoresistor", "start", self.start, "m")
@@ -129,6 +139,7 @@ class Piezoresistor:
             raise ParameterError(
                 f"piezoresistor.geometric_term = {self.geometric_term!r} must be true or false")
         _require_positive("piezoresistor", "resistance", self.resistance, "ohm")
+        _require_finite("piezoresistor", "tcr", self.tcr, "1/K")
 
     @property
     def length(self) -> float:
@@ -178,6 +189,41 @@ class Damping:
         q = self.quality_factor
         qs: Sequence[float] = q if isinstance(q, tuple) else (q,)
         return [1.0 / (2.0 * qs[min(i, len(qs) - 1)]) for i in range(n_modes)]
+
+
+@dataclass(frozen=True)
+class Fluid:
+    """The medium around the beam (docs/theory.md section 16).
+
+    ``density = 0`` is vacuum: no hydrodynamic load. Any other density needs
+    a positive viscosity. The named fluids and their temperature laws are in
+    :mod:`piezocantilever.beam.fluid`.
+    """
+
+    name: str = "vacuum"  # a label; the values below are what the models use
+    density: float = 0.0  # fluid density rho_f [kg/m^3]
+    viscosity: float = 0.0  # dynamic viscosity eta [Pa s]
+    heat_transfer_coefficient: float = 0.0  # convection h_c [W/(m^2 K)]
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ParameterError(f"fluid.name = {self.name!r} must be a non-empty string")
+        for name, unit in (("density", "kg/m^3"), ("viscosity", "Pa s"),
+                           ("heat_transfer_coefficient", "W/(m^2 K)")):
+            value = getattr(self, name)
+            _require_finite("fluid", name, value, unit)
+            if value < 0:
+                raise ParameterError(f"fluid.{name} = {_fmt(value, unit)} must not be negative")
+        if self.density > 0 and not self.viscosity > 0:
+            raise ParameterError(
+                f"fluid.viscosity = {_fmt(self.viscosity, 'Pa s')} must be positive for a "
+                f"fluid of density {_fmt(self.density, 'kg/m^3')} (only vacuum, density 0, "
+                "has none)")
+
+    @property
+    def is_vacuum(self) -> bool:
+        """True when the medium loads the beam with nothing (density 0)."""
+        return self.density == 0.0
 
 
 # Largest tip-mass ratio mu = m_t / (m L) the numerics support. For mu >> 1
@@ -276,7 +322,8 @@ class Sensor(SensorQuantities):
     material: Material
     piezoresistor: Piezoresistor
     bridge: Bridge = field(default_factory=Bridge)
-    damping: Damping = field(default_factory=Damping)
+    damping: Damping = field(default_factory=Damping)  # intrinsic (vacuum) losses
+    fluid: Fluid = field(default_factory=Fluid)  # the medium; vacuum by default
 
     def __post_init__(self) -> None:
         L = self.cantilever.length
@@ -327,6 +374,12 @@ class Sensor(SensorQuantities):
     def with_damping(self, quality_factor) -> "Sensor":
         """Copy with other modal quality factors."""
         return dataclasses.replace(self, damping=Damping(quality_factor))
+
+    def with_fluid(self, fluid: Fluid) -> "Sensor":
+        """Copy in another medium (:mod:`piezocantilever.beam.fluid` names them)."""
+        if not isinstance(fluid, Fluid):
+            raise ParameterError(f"fluid = {fluid!r} must be a Fluid")
+        return dataclasses.replace(self, fluid=fluid)
 
 
 # the numeric fields a design sweep may vary: name -> (record of the Sensor, SI unit)

@@ -1,0 +1,183 @@
+"""The medium around the beam: named fluids and Sader's hydrodynamic function
+(docs/theory.md section 16).
+
+A beam of width b oscillating at omega in a viscous, incompressible fluid
+(density rho_f, viscosity eta) feels, per unit length and in Sader's
+convention (time dependence e^{-i omega t}), the force
+
+    F_h = (pi / 4) rho_f omega^2 b^2 Gamma(omega) W,
+
+with Gamma = Omega(Re) Gamma_circ(Re) at the Reynolds number
+Re = rho_f omega b^2 / (4 eta) (Sader, J. Appl. Phys. 84, 64, 1998, eqs. 19-21):
+
+    Gamma_circ = 1 + 4 i K_1(-i sqrt(i Re)) / (sqrt(i Re) K_0(-i sqrt(i Re))),
+
+the exact 2-D result for a circular cylinder of diameter b, and Omega the
+rational correction of a thin rectangular section in tau = log10(Re). Its
+real part is an added mass (pi/4) rho_f b^2 Re[Gamma] and its imaginary part a
+damping (pi/4) rho_f b^2 omega Im[Gamma] per unit length. The package's
+e^{+j omega t} convention (docs/theory.md section 9.2) takes the complex
+conjugate: the added complex mass per length is (pi/4) rho_f b^2 conj(Gamma),
+:func:`added_mass_per_length`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.special
+
+from ..errors import ParameterError
+from ..parameters import Fluid
+
+__all__ = ["Fluid", "FLUIDS", "named_fluid", "water", "air", "vacuum", "reynolds_number",
+           "hydrodynamic_function", "circular_hydrodynamic_function", "rectangular_correction",
+           "added_mass_per_length", "REYNOLDS_RANGE"]
+
+#: Re over which Sader's rational correction was fitted (outside it Omega is
+#: held at its end value; Gamma_circ stays exact)
+REYNOLDS_RANGE = (1e-6, 1e4)
+
+# Sader 1998, eq. 21: Omega_r and Omega_i as ratios of polynomials in tau,
+# coefficients in increasing powers of tau
+_OMR_NUM = (0.91324, -0.48274, 0.46842, -0.12886, 0.044055, -0.0035117, 0.00069085)
+_OMR_DEN = (1.0, -0.56964, 0.48690, -0.13444, 0.045155, -0.0035862, 0.00069085)
+_OMI_NUM = (-0.024134, -0.029256, 0.016294, -0.00010961, 0.000064577, -0.000044510)
+_OMI_DEN = (1.0, -0.59702, 0.55182, -0.18357, 0.079156, -0.014369, 0.0028361)
+
+_GAS_CONSTANT = 8.314462618  # J/(mol K), exact in the 2019 SI (N_A k_B)
+_AIR_MOLAR_MASS = 0.0289647  # kg/mol, dry air (CRC Handbook, "U.S. Standard Atmosphere")
+_ATMOSPHERE = 101325.0  # Pa
+
+# effective convection coefficients of a microcantilever [W/(m^2 K)], from the
+# piezoD design code (Doll and Pruitt, Piezoresistor Design and Applications,
+# Springer 2013), where they fit measured self-heating of such levers
+_H_AIR = 2098.0
+_H_WATER = 49218.0
+
+
+def vacuum() -> Fluid:
+    """No medium: no hydrodynamic load, no convection."""
+    return Fluid()
+
+
+def water(temperature: float = 300.0) -> Fluid:
+    """Liquid water at ``temperature`` [K] and 1 atm, 273.15 K to 373.15 K.
+
+    Density from Kell's polynomial (G. S. Kell, J. Chem. Eng. Data 20, 97-105,
+    1975, eq. 16, t in deg C); viscosity from the Vogel fit
+    eta = A 10^(B / (T - C)), A = 2.414e-5 Pa s, B = 247.8 K, C = 140 K, which
+    follows the IAPWS 2008 values (Huber et al., J. Phys. Chem. Ref. Data 38,
+    101, 2009) to about 0.5 % over that range (docs/theory.md section 16.1).
+    """
+    T = _temperature(temperature, 273.15, 373.15, "water")
+    t = T - 273.15
+    rho = (999.83952 + 16.945176 * t - 7.9870401e-3 * t ** 2 - 46.170461e-6 * t ** 3
+           + 105.56302e-9 * t ** 4 - 280.54253e-12 * t ** 5) / (1 + 16.879850e-3 * t)
+    eta = 2.414e-5 * 10.0 ** (247.8 / (T - 140.0))
+    return Fluid(name="water", density=rho, viscosity=eta, heat_transfer_coefficient=_H_WATER)
+
+
+def air(temperature: float = 300.0) -> Fluid:
+    """Dry air at ``temperature`` [K] and 1 atm, 150 K to 1000 K.
+
+    Density from the ideal-gas law p M / (R T); viscosity from Sutherland's
+    law eta = 1.716e-5 Pa s (T / 273.15 K)^1.5 (273.15 + 110.4) / (T + 110.4)
+    (F. M. White, Viscous Fluid Flow, 3rd ed., McGraw-Hill 2006, eq. 1-36).
+    """
+    T = _temperature(temperature, 150.0, 1000.0, "air")
+    rho = _ATMOSPHERE * _AIR_MOLAR_MASS / (_GAS_CONSTANT * T)
+    eta = 1.716e-5 * (T / 273.15) ** 1.5 * (273.15 + 110.4) / (T + 110.4)
+    return Fluid(name="air", density=rho, viscosity=eta, heat_transfer_coefficient=_H_AIR)
+
+
+#: the named media, each a function of the temperature [K]
+FLUIDS = {"vacuum": lambda temperature=300.0: vacuum(), "air": air, "water": water}
+
+
+def named_fluid(name: str, *, temperature: float = 300.0) -> Fluid:
+    """The medium ``name`` (one of :data:`FLUIDS`) at ``temperature`` [K].
+
+    Examples
+    --------
+    >>> round(named_fluid("water", temperature=298.15).density, 2)
+    997.05
+    """
+    if name not in FLUIDS:
+        raise ParameterError(f"fluid name = {name!r} must be one of {list(FLUIDS)} "
+                             "(or give its density and viscosity)")
+    return FLUIDS[name](temperature=temperature)
+
+
+def _temperature(T, lo, hi, what) -> float:
+    if isinstance(T, bool) or not isinstance(T, (int, float)) or not lo <= T <= hi:
+        raise ParameterError(f"temperature = {T!r} K lies outside [{lo}, {hi}] K, the range "
+                             f"of the {what} correlations")
+    return float(T)
+
+
+def reynolds_number(fluid: Fluid, width: float, omega) -> np.ndarray:
+    """Re = rho_f omega b^2 / (4 eta) [-] (Sader 1998, eq. 8), shape of ``omega``."""
+    if fluid.is_vacuum:
+        raise ParameterError("vacuum has no Reynolds number (density 0)")
+    return fluid.density * np.asarray(omega, dtype=float) * width ** 2 / (4 * fluid.viscosity)
+
+
+def circular_hydrodynamic_function(re) -> np.ndarray:
+    """Gamma_circ(Re) of a circular cylinder, Sader's convention (Im > 0 is loss).
+
+    Evaluated with the exponentially scaled Bessel functions
+    ``scipy.special.kve``, whose common factor cancels in K_1 / K_0, so that
+    large Re does not underflow.
+    """
+    re = np.asarray(re, dtype=float)
+    if np.any(~(re > 0)) or np.any(~np.isfinite(re)):
+        raise ParameterError("Reynolds numbers must be positive and finite")
+    root = np.sqrt(1j * re)
+    z = -1j * root
+    return 1 + 4j * scipy.special.kve(1, z) / (root * scipy.special.kve(0, z))
+
+
+def rectangular_correction(re) -> np.ndarray:
+    """Sader's rational correction Omega(Re) of a thin rectangular section (1998, eq. 21).
+
+    tau = log10(Re) is held within :data:`REYNOLDS_RANGE`, where it was fitted.
+    """
+    lo, hi = (math.log10(v) for v in REYNOLDS_RANGE)
+    tau = np.clip(np.log10(np.asarray(re, dtype=float)), lo, hi)
+
+    def poly(c):
+        return np.polynomial.polynomial.polyval(tau, c)
+
+    return poly(_OMR_NUM) / poly(_OMR_DEN) + 1j * poly(_OMI_NUM) / poly(_OMI_DEN)
+
+
+def hydrodynamic_function(re) -> np.ndarray:
+    """Sader's Gamma(Re) = Omega(Re) Gamma_circ(Re) of a thin beam, complex, shape of ``re``.
+
+    Sader's convention: Re[Gamma] is the added mass and Im[Gamma] > 0 the
+    loss, in units of (pi / 4) rho_f b^2 (module docstring).
+
+    Examples
+    --------
+    >>> g = hydrodynamic_function(1.0)
+    >>> round(float(g.real), 2), round(float(g.imag), 2)
+    (3.73, 4.07)
+    """
+    return rectangular_correction(re) * circular_hydrodynamic_function(re)
+
+
+def added_mass_per_length(fluid: Fluid, width: float, omega) -> np.ndarray:
+    """The fluid's complex added mass per length [kg/m] in the e^{+j omega t} convention.
+
+    (pi / 4) rho_f b^2 conj(Gamma(omega)): its real part adds inertia, and
+    -omega times its imaginary part is the damping per length, so that
+    -omega^2 (m + m_h) W carries the fluid load exactly (docs/theory.md
+    section 16.2). Zero in vacuum; ``omega`` [rad/s] > 0.
+    """
+    omega = np.asarray(omega, dtype=float)
+    if fluid.is_vacuum:
+        return np.zeros(omega.shape, complex)
+    g = hydrodynamic_function(reynolds_number(fluid, width, omega))
+    return 0.25 * math.pi * fluid.density * width ** 2 * np.conj(g)
