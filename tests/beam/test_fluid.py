@@ -48,8 +48,7 @@ def test_rectangular_large_re_inviscid_limit():
     g = hydrodynamic_function(re)
     omega = rectangular_correction(re)
     assert np.all(np.abs(g.real / omega.real - 1) < 3 / np.sqrt(re))
-    # the fit's end value at Re = 1e4, where the viscous layer is 1 % of b / 2
-    assert abs(omega.real[-1] - 1) < 2e-2
+    assert np.all(np.abs(omega - 1) < 2 / np.sqrt(re))
     assert np.all(g.imag < 4 / np.sqrt(re))
 
 

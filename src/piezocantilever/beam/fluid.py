@@ -142,15 +142,21 @@ def circular_hydrodynamic_function(re) -> np.ndarray:
 def rectangular_correction(re) -> np.ndarray:
     """Sader's rational correction Omega(Re) of a thin rectangular section (1998, eq. 21).
 
-    tau = log10(Re) is held within :data:`REYNOLDS_RANGE`, where it was fitted.
+    Below :data:`REYNOLDS_RANGE`, where it was fitted, Omega is held at its end
+    value; above it, Omega - 1 decays as Re^(-1/2) from its end value, as the
+    viscous layer thins, so that Omega -> 1 (the inviscid plate has the
+    added mass of its circumscribed cylinder) and the loss vanishes.
     """
+    re = np.asarray(re, dtype=float)
     lo, hi = (math.log10(v) for v in REYNOLDS_RANGE)
-    tau = np.clip(np.log10(np.asarray(re, dtype=float)), lo, hi)
+    tau = np.clip(np.log10(re), lo, hi)
 
     def poly(c):
         return np.polynomial.polynomial.polyval(tau, c)
 
-    return poly(_OMR_NUM) / poly(_OMR_DEN) + 1j * poly(_OMI_NUM) / poly(_OMI_DEN)
+    omega = poly(_OMR_NUM) / poly(_OMR_DEN) + 1j * poly(_OMI_NUM) / poly(_OMI_DEN)
+    fade = np.sqrt(np.minimum(1.0, REYNOLDS_RANGE[1] / re))
+    return 1 + (omega - 1) * fade
 
 
 def hydrodynamic_function(re) -> np.ndarray:
