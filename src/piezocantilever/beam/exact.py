@@ -21,6 +21,15 @@ P = (1 - S) / beta^4, each evaluated from its power series in (beta x)^4
 (S = sum z^k/(4k)!, T/y = sum z^k/(4k+1)!, U/y^2 = sum z^k/(4k+2)!,
 V/y^3 = sum z^k/(4k+3)!), so the static limit omega -> 0 is reached without
 cancellation; omega = 0 itself gives the static solution exactly.
+
+In a fluid (docs/theory.md section 16.2) the mass per length m becomes the
+complex, frequency-dependent m + (pi/4) rho_f b^2 conj(Gamma(omega)) of
+:func:`piezocantilever.beam.fluid.added_mass_per_length` (time dependence
+e^{+j omega t}, so Sader's Gamma enters conjugated), in the inertia term and
+in the base-acceleration load alike (the fluid is at rest, so it resists the
+absolute motion S + w); the tip mass carries no fluid load. Everything above
+holds with that m, so the response is exact for Sader's load at every
+frequency.
 """
 
 from __future__ import annotations
@@ -31,6 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..parameters import ParameterError, Sensor
+from .fluid import added_mass_per_length
 from .modes import check_frequencies, check_positions
 
 __all__ = ["ExactResponse", "exact_response", "exact_transfer"]
@@ -100,12 +110,16 @@ def exact_transfer(sensor: Sensor, s, *, loss_factor: float = 0.0, points=None,
     Same as :func:`exact_response` with i omega replaced by s
     (omega^2 -> -s^2), so the zeros and poles of the PDE can be located off
     the imaginary axis. ``freq_hz`` of the result holds s / (2 pi i).
+    In a fluid the hydrodynamic load is defined on the imaginary axis only,
+    so ``s`` must lie there.
     """
     s = np.atleast_1d(np.asarray(s, dtype=complex))
     if not math.isfinite(loss_factor) or loss_factor < 0:
         raise ParameterError(f"loss_factor = {loss_factor!r} must be finite and >= 0")
     L = sensor.cantilever.length
     m = sensor.mass_per_length
+    if not sensor.fluid.is_vacuum:
+        m = m + _fluid_mass(sensor, s)
     mt = sensor.cantilever.tip_mass
     EI = sensor.bending_stiffness * (1 + 1j * loss_factor)
     pts = np.zeros(0) if points is None else check_positions(L, points, where="points")
@@ -123,12 +137,25 @@ def exact_transfer(sensor: Sensor, s, *, loss_factor: float = 0.0, points=None,
     small = np.abs(lam) <= _SWITCH
     for branch, idx in ((_krylov, np.nonzero(small)[0]), (_bounded, np.nonzero(~small)[0])):
         if len(idx):
-            s_, t_, w_ = branch(beta[idx], w2[idx], EI, m, mt, L, L1, L2, pts)
+            m_ = m[idx] if np.ndim(m) else m
+            s_, t_, w_ = branch(beta[idx], w2[idx], EI, m_, mt, L, L1, L2, pts)
             slope[idx], tip[idx], w[:, idx] = s_, t_, w_
     freq = s / (2j * np.pi) if _freq_hz is None else _freq_hz
     return ExactResponse(freq_hz=freq, slope_f=slope[:, 0], slope_s=slope[:, 1],
                          tip_f=tip[:, 0], tip_s=tip[:, 1], points=pts,
                          w_f=w[:, :, 0], w_s=w[:, :, 1])
+
+
+def _fluid_mass(sensor: Sensor, s: np.ndarray) -> np.ndarray:
+    """The fluid's complex added mass per length at s = j omega, shape (n,) [kg/m]."""
+    if np.any(s.real != 0):
+        raise ParameterError(f"{sensor.fluid.name}: the hydrodynamic load is known on the "
+                             "imaginary axis s = j omega only")
+    omega = np.abs(s.imag)
+    out = np.zeros(len(s), complex)
+    pos = omega > 0  # at omega = 0 the load (omega^2 times the mass) vanishes
+    out[pos] = added_mass_per_length(sensor.fluid, sensor.cantilever.width, omega[pos])
+    return out
 
 
 def _krylov(beta, w2, EI, m, mt, L, L1, L2, pts):
