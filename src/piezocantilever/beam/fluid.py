@@ -24,16 +24,19 @@ conjugate: the added complex mass per length is (pi/4) rho_f b^2 conj(Gamma),
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
+import scipy.optimize
 import scipy.special
 
 from ..errors import ParameterError
 from ..parameters import Fluid
+from ..results import Result
 
 __all__ = ["Fluid", "FLUIDS", "named_fluid", "water", "air", "vacuum", "reynolds_number",
            "hydrodynamic_function", "circular_hydrodynamic_function", "rectangular_correction",
-           "added_mass_per_length", "REYNOLDS_RANGE"]
+           "added_mass_per_length", "REYNOLDS_RANGE", "FluidModes", "fluid_modes"]
 
 #: Re over which Sader's rational correction was fitted (outside it Omega is
 #: held at its end value; Gamma_circ stays exact)
@@ -187,3 +190,92 @@ def added_mass_per_length(fluid: Fluid, width: float, omega) -> np.ndarray:
         return np.zeros(omega.shape, complex)
     g = hydrodynamic_function(reynolds_number(fluid, width, omega))
     return 0.25 * math.pi * fluid.density * width ** 2 * np.conj(g)
+
+
+@dataclass(frozen=True)
+class FluidModes(Result):
+    """Each mode's resonance and quality factor in the medium (docs/theory.md section 16.3).
+
+    Arrays have shape (n_modes,). ``fluid_frequency_hz`` solves Sader's
+    omega_R = omega_i (1 + c_i Re[Gamma(omega_R)])^(-1/2) with the mode's
+    added-mass coefficient c_i = (pi/4) rho_f b^2 int phi_i^2 dx;
+    ``fluid_quality_factor`` is Sader's (1/c_i + Re Gamma) / Im Gamma at
+    omega_R, and ``quality_factor`` combines it with the intrinsic one,
+    1/Q = 1/Q_fluid + 1/Q_intrinsic. In vacuum the fluid values are the
+    vacuum frequency and an infinite Q_fluid.
+    """
+
+    frequency_hz: np.ndarray  # vacuum natural frequencies omega_i / 2 pi [Hz]
+    fluid_frequency_hz: np.ndarray  # omega_R / 2 pi [Hz]
+    added_mass_coefficient: np.ndarray  # c_i [-]: modal added mass per unit Re[Gamma]
+    reynolds: np.ndarray  # Re at omega_R [-] (0 in vacuum)
+    gamma: np.ndarray  # Sader's Gamma(omega_R), complex (0 in vacuum)
+    fluid_quality_factor: np.ndarray  # Q_fluid [-] (inf in vacuum)
+    intrinsic_quality_factor: np.ndarray  # Q of the [damping] table [-]
+    quality_factor: np.ndarray  # combined Q [-]
+
+    @property
+    def n_modes(self) -> int:
+        return len(self.frequency_hz)
+
+    def columns(self) -> dict:
+        return {"mode": np.arange(1, self.n_modes + 1), "frequency_hz": self.frequency_hz,
+                "fluid_frequency_hz": self.fluid_frequency_hz,
+                "quality_factor": self.quality_factor,
+                "fluid_quality_factor": self.fluid_quality_factor,
+                "reynolds_number": self.reynolds}
+
+    def column_units(self) -> dict:
+        return {"mode": "", "frequency_hz": "Hz", "fluid_frequency_hz": "Hz",
+                "quality_factor": "", "fluid_quality_factor": "", "reynolds_number": ""}
+
+    def to_dict(self) -> dict:
+        return {k: np.asarray(v).tolist() for k, v in self.columns().items()}
+
+
+def fluid_modes(sensor, n_modes: int) -> FluidModes:
+    """The first ``n_modes`` resonances and quality factors of ``sensor`` in its fluid.
+
+    Mode i, mass-normalised with the tip mass (docs/theory.md section 2.4),
+    gets from the fluid the modal mass c_i conj(Gamma(omega)) with
+    c_i = (pi/4) rho_f b^2 int_0^L phi_i^2 dx = (pi/4) rho_f b^2 (1 - m_t phi_i(L)^2) / m,
+    the fluid acting along the beam and not on the tip mass. For m_t = 0 this
+    is Sader's pi rho_f b / (4 rho_c h). Couplings between modes through the
+    fluid (nonzero only with a tip mass) are left out here; the exact
+    response (:mod:`piezocantilever.beam.exact`) keeps them.
+    """
+    from .modes import mode_set
+    ms = mode_set(sensor, n_modes)
+    q_int = 1.0 / (2.0 * np.array(sensor.damping.zeta(ms.n_modes)))
+    fl = sensor.fluid
+    if fl.is_vacuum:
+        zero = np.zeros(ms.n_modes)
+        return FluidModes(frequency_hz=ms.frequencies_hz, fluid_frequency_hz=ms.frequencies_hz,
+                          added_mass_coefficient=zero, reynolds=zero, gamma=zero.astype(complex),
+                          fluid_quality_factor=np.full(ms.n_modes, np.inf),
+                          intrinsic_quality_factor=q_int, quality_factor=q_int)
+    b = sensor.cantilever.width
+    c = 0.25 * math.pi * fl.density * b ** 2 * (
+        1.0 - sensor.cantilever.tip_mass * ms.tip() ** 2) / sensor.mass_per_length
+    omega_r = np.array([_sader_resonance(fl, b, w, ci) for w, ci in zip(ms.omega, c)])
+    re = reynolds_number(fl, b, omega_r)
+    g = hydrodynamic_function(re)
+    q_fluid = (1.0 / c + g.real) / g.imag
+    return FluidModes(frequency_hz=ms.frequencies_hz, fluid_frequency_hz=omega_r / (2 * math.pi),
+                      added_mass_coefficient=c, reynolds=re, gamma=g,
+                      fluid_quality_factor=q_fluid, intrinsic_quality_factor=q_int,
+                      quality_factor=1.0 / (1.0 / q_fluid + 1.0 / q_int))
+
+
+def _sader_resonance(fluid: Fluid, width: float, omega_vac: float, c: float) -> float:
+    """The root omega_R of omega - omega_vac (1 + c Re Gamma(omega))^(-1/2) in
+    (0, omega_vac]: positive at omega_vac (Re Gamma > 0) and negative as omega -> 0,
+    where Re Gamma grows like 1/(Re ln^2 Re)."""
+    def residual(w):
+        g = hydrodynamic_function(reynolds_number(fluid, width, w))
+        return w - omega_vac / math.sqrt(1.0 + c * float(g.real))
+
+    lo = omega_vac
+    while residual(lo) > 0:
+        lo *= 0.1
+    return scipy.optimize.brentq(residual, lo, omega_vac, xtol=1e-300, rtol=4 * np.finfo(float).eps)

@@ -123,14 +123,50 @@ def add_config_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--preset", choices=list(PRESETS),
                         help="a built-in cantilever instead of CONFIG (representative "
                              "values, not datasheet data)")
+    add_fluid_arguments(parser)
+
+
+# -- the medium (theory 16): the flags win over the file's [fluid] table ---------------
+
+def add_fluid_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--fluid NAME``, ``--fluid-density``, ``--fluid-viscosity``."""
+    parser.add_argument("--fluid", metavar="NAME",
+                        help="the medium around the beam: vacuum, air, water, or a name of "
+                             "your own with --fluid-density and --fluid-viscosity (wins over "
+                             "the config's [fluid] table)")
+    parser.add_argument("--fluid-density", type=quantity("kg/m^3", what="--fluid-density"),
+                        metavar="RHO", help="fluid density ('997 kg/m^3'); overrides the "
+                                            "named fluid's")
+    parser.add_argument("--fluid-viscosity", type=quantity("Pa s", what="--fluid-viscosity"),
+                        metavar="ETA", help="dynamic viscosity ('0.89 mPa s'); overrides "
+                                            "the named fluid's")
+
+
+def _with_fluid_flags(sensor, args: argparse.Namespace):
+    import dataclasses
+
+    from ..config import fluid_from_table
+    name = getattr(args, "fluid", None)
+    values = {k: v for k, v in (("density", getattr(args, "fluid_density", None)),
+                                ("viscosity", getattr(args, "fluid_viscosity", None)))
+              if v is not None}
+    if name is None and not values:
+        return sensor
+    if name is None:
+        fluid = dataclasses.replace(sensor.fluid, **values)
+    else:
+        fluid = fluid_from_table({"name": name, **values})
+    return sensor.with_fluid(fluid)
 
 
 def load_sensor(args: argparse.Namespace):
-    """The Sensor named by ``args.config`` or ``args.preset`` (exactly one)."""
+    """The Sensor named by ``args.config`` or ``args.preset`` (exactly one), in the
+    medium of the ``--fluid`` flags when given."""
     from ..config import ConfigError, load_config, load_preset
     if (args.config is None) == (args.preset is None):
         raise ConfigError("give exactly one of CONFIG (a TOML file) or --preset NAME")
-    return load_preset(args.preset) if args.preset else load_config(args.config)
+    sensor = load_preset(args.preset) if args.preset else load_config(args.config)
+    return _with_fluid_flags(sensor, args)
 
 
 def config_dict(args, sensor) -> dict:

@@ -17,25 +17,39 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from ..beam import mode_set
+    from ..beam.fluid import fluid_modes
     outs, out, plot = declare_outputs(args, out_suffixes=(".csv",))
     sensor = load_sensor(args)
     ms = mode_set(sensor, args.modes)
+    fm = fluid_modes(sensor, args.modes)
     f = ms.frequencies_hz
     cols = {"mode": list(range(1, ms.n_modes + 1)), "lambda": ms.lam, "frequency": f,
-            "frequency_ratio": f / f[0]}
+            "frequency_ratio": f / f[0], "fluid_frequency": fm.fluid_frequency_hz,
+            "quality_factor": fm.quality_factor}
     with outs.transaction() as tx:
         if out is not None:
-            tx.write_csv(out, cols, {"frequency": "Hz"})
+            tx.write_csv(out, cols, {"frequency": "Hz", "fluid_frequency": "Hz"})
         if plot is not None:
             from ._figures import plot_mode_shapes
             save_plot(tx, plot, plot_mode_shapes(ms))
+    # per mode: the vacuum frequency, and Sader's resonance and Q in the medium
+    # (theory 16.3), which in vacuum are the vacuum frequency and the intrinsic Q
     body = {"mode": cols["mode"], "lambda": ms.lam, "frequencies_hz": f,
-            "frequency_ratio": cols["frequency_ratio"]}
-    return finish(args, body, sensor=sensor, out=out, plot=plot, text=lambda: _print(ms))
+            "frequency_ratio": cols["frequency_ratio"],
+            "fluid_frequency_hz": fm.fluid_frequency_hz, "quality_factor": fm.quality_factor,
+            "modes": [{"mode": i + 1, "frequency_hz": float(f[i]),
+                       "fluid_frequency_hz": float(fm.fluid_frequency_hz[i]),
+                       "quality_factor": float(fm.quality_factor[i])}
+                      for i in range(ms.n_modes)]}
+    return finish(args, body, sensor=sensor, out=out, plot=plot,
+                  text=lambda: _print(ms, fm, sensor.fluid))
 
 
-def _print(ms) -> None:
+def _print(ms, fm, fluid) -> None:
     f = ms.frequencies_hz
-    print(f"{'mode':>4} {'lambda':>12} {'f [kHz]':>14} {'f/f1':>9}")
+    extra = "" if fluid.is_vacuum else f" {'f in ' + fluid.name + ' [kHz]':>20} {'Q':>8}"
+    print(f"{'mode':>4} {'lambda':>12} {'f [kHz]':>14} {'f/f1':>9}" + extra)
     for i, (lam, fi) in enumerate(zip(ms.lam, f), start=1):
-        print(f"{i:>4} {lam:>12.7f} {fi / 1e3:>14.4f} {fi / f[0]:>9.4f}")
+        tail = "" if fluid.is_vacuum else (f" {fm.fluid_frequency_hz[i - 1] / 1e3:>20.4f}"
+                                           f" {fm.quality_factor[i - 1]:>8.3g}")
+        print(f"{i:>4} {lam:>12.7f} {fi / 1e3:>14.4f} {fi / f[0]:>9.4f}" + tail)

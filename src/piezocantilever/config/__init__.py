@@ -9,6 +9,7 @@ typo never silently falls back to a default. Presets are the TOML files in
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from functools import lru_cache
 from importlib import resources
@@ -17,7 +18,8 @@ from typing import Any, Mapping
 
 from ..errors import ConfigError, ParameterError, UnitError
 from ..limits import MAX_MODES
-from ..parameters import Bridge, Cantilever, Damping, Material, Piezoresistor, Sensor
+from ..beam.fluid import FLUIDS, named_fluid
+from ..parameters import Bridge, Cantilever, Damping, Fluid, Material, Piezoresistor, Sensor
 from ..readout.noise import (Amplifier, NoiseModel, NoiseReadout, ResistorGeometry,
                              with_resistor_geometry)
 from ..units import parse_quantity
@@ -31,7 +33,8 @@ except ModuleNotFoundError:  # pragma: no cover
 __all__ = ["ConfigError", "load_config", "load_config_text", "load_preset",
            "sensor_from_dict", "sensor_to_dict", "write_config", "parse_value",
            "load_noise_table", "load_noise_model", "load_readout", "noise_readout",
-           "NOISE_KEYS", "NOISE_DEFAULTS", "NOISE_RANGES", "noise_range", "PRESETS"]
+           "NOISE_KEYS", "NOISE_DEFAULTS", "NOISE_RANGES", "noise_range", "PRESETS",
+           "fluid_from_table"]
 
 
 
@@ -58,6 +61,7 @@ _SCHEMA: dict[str, dict[str, tuple[str, bool]]] = {
         "youngs_modulus": ("Pa", False),
         "density": ("kg/m^3", False),
         "poisson_ratio": ("number", False),
+        "thermal_conductivity": ("W/(m K)", True),  # theory 16.6
     },
     "piezoresistor": {
         "start": ("m", False),
@@ -68,6 +72,7 @@ _SCHEMA: dict[str, dict[str, tuple[str, bool]]] = {
         "stress_state": ("string", True),
         "geometric_term": ("bool", True),
         "resistance": ("ohm", True),
+        "tcr": ("1/K", True),  # theory 16.6
     },
     "bridge": {
         "bias": ("V", False),
@@ -76,6 +81,13 @@ _SCHEMA: dict[str, dict[str, tuple[str, bool]]] = {
     },
     "damping": {
         "quality_factor": ("number-or-list", False),
+    },
+    # the medium (theory 16): a named fluid, its values overridden key by key
+    "fluid": {
+        "name": ("string", True),
+        "density": ("kg/m^3", True),
+        "viscosity": ("Pa s", True),
+        "heat_transfer_coefficient": ("W/(m^2 K)", True),
     },
 }
 
@@ -182,14 +194,14 @@ def _parse_value(table: str, key: str, value: Any) -> Any:
 def sensor_from_dict(data: Mapping[str, Any], *, source: str = "config") -> Sensor:
     """Build a :class:`Sensor` from a parsed TOML mapping (see module docs)."""
     data = dict(data)
-    _check_noise_table(data.pop("noise", {}), source=source)
+    noise = _check_noise_table(data.pop("noise", {}), source=source)
     base: dict[str, dict[str, Any]] = {t: {} for t in _SCHEMA}
     preset = data.pop("preset", None)
     if preset is not None:
         if preset not in PRESETS:
             raise ConfigError(f"{source}: preset = {preset!r} is unknown; "
                               f"known presets: {', '.join(PRESETS)}")
-        base = {t: dict(v) for t, v in _preset_values(preset).items()}
+        base.update({t: dict(v) for t, v in _preset_values(preset).items()})
     for table, entries in data.items():
         if table not in _SCHEMA:
             raise ConfigError(f"{source}: unknown table or key {table!r}; expected "
@@ -216,9 +228,37 @@ def sensor_from_dict(data: Mapping[str, Any], *, source: str = "config") -> Sens
             piezoresistor=Piezoresistor(**base["piezoresistor"]),
             bridge=Bridge(**base["bridge"]),
             damping=Damping(base["damping"]["quality_factor"]),
+            fluid=fluid_from_table(base["fluid"], temperature=_table_temperature(noise)),
         )
     except ParameterError as exc:
         raise ConfigError(f"{source}: {exc}") from None
+
+
+def _table_temperature(noise: Mapping[str, Any]) -> float:
+    """The [noise] temperature [K] (the named fluids' too), 300 K when not given."""
+    if "temperature" not in noise:
+        return NOISE_DEFAULTS["temperature"]
+    return parse_value(noise["temperature"], "K", where="noise.temperature")
+
+
+def fluid_from_table(table: Mapping[str, Any], *, temperature: float = 300.0) -> Fluid:
+    """The medium of a ``[fluid]`` table (SI values): the named fluid at
+    ``temperature`` [K], with each value the table gives in its place.
+
+    A name that is not one of :data:`piezocantilever.beam.fluid.FLUIDS`
+    needs its density and viscosity; no name and no values is vacuum.
+    """
+    values = {k: v for k, v in table.items() if k != "name"}
+    name = table.get("name", "vacuum" if not values else "custom")
+    if name in FLUIDS:
+        fluid = named_fluid(name, temperature=temperature)
+    else:
+        missing = [k for k in ("density", "viscosity") if k not in values]
+        if missing:
+            raise ConfigError(f"fluid.name = {name!r} is not one of {list(FLUIDS)}, so "
+                              f"fluid.{missing[0]} must be given")
+        fluid = Fluid(name=name, density=values["density"], viscosity=values["viscosity"])
+    return dataclasses.replace(fluid, **values)
 
 
 def _check_noise_table(table: Any, *, source: str) -> dict[str, Any]:
@@ -485,20 +525,24 @@ def sensor_to_dict(sensor: Sensor) -> dict[str, dict[str, Any]]:
     """
     c, mat, pr, br = sensor.cantilever, sensor.material, sensor.piezoresistor, sensor.bridge
     q = sensor.damping.quality_factor
+    fl = sensor.fluid
     return {
         "cantilever": {"length": c.length, "width": c.width, "thickness": c.thickness,
                        "tip_mass": c.tip_mass},
         "material": {"youngs_modulus": mat.youngs_modulus, "density": mat.density,
-                     "poisson_ratio": mat.poisson_ratio},
+                     "poisson_ratio": mat.poisson_ratio,
+                     "thermal_conductivity": mat.thermal_conductivity},
         "piezoresistor": {"start": pr.start, "end": pr.end,
                           **({} if pr.offset is None else {"offset": pr.offset}),
                           "pi_longitudinal": pr.pi_longitudinal,
                           "pi_transverse": pr.pi_transverse,
                           "stress_state": pr.stress_state,
                           "geometric_term": pr.geometric_term,
-                          "resistance": pr.resistance},
+                          "resistance": pr.resistance, "tcr": pr.tcr},
         "bridge": {"bias": br.bias, "active_arms": br.active_arms, "gain": br.gain},
         "damping": {"quality_factor": list(q) if isinstance(q, tuple) else q},
+        "fluid": {"name": fl.name, "density": fl.density, "viscosity": fl.viscosity,
+                  "heat_transfer_coefficient": fl.heat_transfer_coefficient},
     }
 
 
