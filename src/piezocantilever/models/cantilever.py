@@ -426,7 +426,7 @@ def modal_coefficients(sensor: Sensor, n_modes: int, *, points=()) -> ModalCoeff
 
 
 def dpm(sensor: Sensor, n_modes: int, *, form: str = "classical",
-        points=(), base_correction: bool = False) -> CantileverModel:
+        points=(), base_correction: bool = False, fluid_method: str = "auto") -> CantileverModel:
     """The assumed-modes model DPM-n (docs/theory.md section 3, paper eqs. 1-12).
 
     Classical form, w = sum phi_i q_i::
@@ -459,6 +459,12 @@ def dpm(sensor: Sensor, n_modes: int, *, form: str = "classical",
         w_L and w(x)): a feedthrough of S'' in both realisations, which makes
         the S'' channels exact statically for every n too. Off by default,
         so that the forms are exactly those of docs/theory.md section 3.
+    fluid_method : {"auto", "rational", "frozen"}
+        How the sensor's fluid loads the modes (docs/theory.md section 16.4,
+        :mod:`piezocantilever.models.fluid_loading`); unused in vacuum. In a
+        fluid both realisations have the states [q; q'; fluid states], and
+        ``derivative_inputs`` is the realisation with zero columns for f'
+        and f'' (the same input-output map).
 
     Examples
     --------
@@ -472,6 +478,8 @@ def dpm(sensor: Sensor, n_modes: int, *, form: str = "classical",
     if not isinstance(base_correction, bool):
         raise ParameterError(f"base_correction = {base_correction!r} must be True or False")
     mc = modal_coefficients(sensor, n_modes, points=points)
+    if not sensor.fluid.is_vacuum:
+        return _fluid_dpm(mc, form=form, base_correction=base_correction, method=fluid_method)
     n, pts = mc.n_modes, mc.points
     omega, zeta, psi = mc.omega, mc.zeta, mc.psi
     A = _modal_A(omega, zeta)
@@ -512,6 +520,39 @@ def dpm(sensor: Sensor, n_modes: int, *, form: str = "classical",
                            coefficients=mc)
 
 
+def _fluid_dpm(mc: ModalCoefficients, *, form: str, base_correction: bool,
+               method: str) -> CantileverModel:
+    """DPM-n in the sensor's fluid: the modal plant of
+    :func:`~piezocantilever.models.fluid_loading.fluid_modal_matrices`, the
+    vacuum output coefficients and static residuals (the fluid has no static load)."""
+    from .fluid_loading import fluid_loading, fluid_modal_matrices
+    loading = fluid_loading(mc, method=method)
+    A, B2 = fluid_modal_matrices(mc, loading)
+    n, pts = mc.n_modes, mc.points
+    extra = A.shape[0] - 2 * n
+    Cq = mc.output_coefficients
+    C = np.hstack([Cq, np.zeros((Cq.shape[0], n + extra))])
+    D2m = np.zeros((C.shape[0], 2))
+    if base_correction:
+        D2m[:, 0] = mc.base_residual
+    if form == "static-correction":
+        D2m[:, 1] = mc.force_residual
+    names, units = _output_names(pts)
+    states = (tuple(f"q{i + 1}" for i in range(n)) + tuple(f"q{i + 1}_dot" for i in range(n))
+              + tuple(f"fluid{k + 1}" for k in range(extra)))
+    label = f"DPM-{n}" + ("" if form == "classical" else "-sc")
+    real = LinearModel(A=A, B=B2, C=C, D=D2m, input_names=INPUTS[:2], output_names=names,
+                       state_names=states, input_units=_INPUT_UNITS[:2], output_units=units,
+                       name=label)
+    four = LinearModel(A=A, B=np.hstack([B2, np.zeros((A.shape[0], 2))]), C=C,
+                       D=np.hstack([D2m, np.zeros((C.shape[0], 2))]), input_names=INPUTS,
+                       output_names=names, state_names=states, input_units=_INPUT_UNITS,
+                       output_units=units, name=label)
+    return CantileverModel(sensor=mc.sensor, kind="dpm", form=form, n_modes=n, points=pts,
+                           derivative_inputs=four, realization=real, modes=mc.modes,
+                           coefficients=mc)
+
+
 def lumped_sensitivity(sensor: Sensor) -> float:
     """The LPM's static sensitivity C_pz L (L2 - L1) / EI [V/N] (docs/theory.md section 5).
 
@@ -533,14 +574,19 @@ def lpm(sensor: Sensor, *, points=()) -> CantileverModel:
     resistor and equal to its root value for the tip load k w_L:
     Y_LPM = (k w_L L / EI)(L2 - L1). The deflection elsewhere is the static
     shape scaled to w_L: w(x) = w_L g(x) / g(L).
+    In a fluid (docs/theory.md section 16.4) omega_1 and Q_1 are Sader's
+    omega_R and combined Q of mode 1, and the base load carries the added
+    mass per length (pi/4) rho_f b^2 Re Gamma(omega_R) with the beam's.
     """
     pts = _check_points(sensor, points)
     k = sensor.stiffness
-    ms = mode_set(sensor, 1)
-    w1 = float(ms.omega[0])
+    if sensor.fluid.is_vacuum:
+        w1 = float(mode_set(sensor, 1).omega[0])
+        zeta = sensor.damping.zeta(1)[0]
+        mb = 3 * sensor.beam_mass / 8 + sensor.cantilever.tip_mass
+    else:
+        w1, zeta, mb = _fluid_lumped(sensor)
     meff = k / w1 ** 2
-    zeta = sensor.damping.zeta(1)[0]
-    mb = 3 * sensor.beam_mass / 8 + sensor.cantilever.tip_mass
     shape = _lumped_shape(sensor, pts) if pts else []
     A = np.array([[0.0, 1.0], [-w1 ** 2, -2 * zeta * w1]])
     B2 = np.array([[0.0, 0.0], [-mb / meff, 1.0 / meff]])
@@ -559,6 +605,18 @@ def lpm(sensor: Sensor, *, points=()) -> CantileverModel:
                        output_units=units, name="LPM")
     return CantileverModel(sensor=sensor, kind="lpm", form="lumped", n_modes=1, points=pts,
                            derivative_inputs=four, realization=real, modes=None)
+
+
+def _fluid_lumped(sensor: Sensor) -> tuple[float, float, float]:
+    """omega_R, zeta = 1 / (2 Q) and m_b of the LPM in the sensor's fluid (frozen at omega_R)."""
+    from ..beam.fluid import fluid_modes
+    fm = fluid_modes(sensor, 1)
+    added = 0.25 * np.pi * sensor.fluid.density * sensor.cantilever.width ** 2 * float(
+        fm.gamma[0].real)
+    mb = 3 * (sensor.mass_per_length + added) * sensor.cantilever.length / 8 \
+        + sensor.cantilever.tip_mass
+    return (float(2 * np.pi * fm.fluid_frequency_hz[0]), float(0.5 / fm.quality_factor[0]),
+            float(mb))
 
 
 def build_model(sensor: Sensor, *, model: str, n_modes: int = 4, form: str = "classical",
