@@ -33,6 +33,7 @@ from ..beam.static import (slope_difference_per_base_acceleration,
 from ..parameters import ParameterError, Sensor
 from ..readout.piezoresistor import voltage_per_slope
 from ..results import Result
+from .fluid_loading import fluid_loading, fluid_modal_matrices, fluid_receptance
 from .statespace import LinearModel
 
 __all__ = ["CantileverModel", "ModalCoefficients", "modal_coefficients", "dpm", "lpm",
@@ -314,10 +315,15 @@ class ModalCoefficients(Result):
     def receptance(self, freq_hz) -> np.ndarray:
         """H_i = 1 / (omega_i^2 - omega^2 + 2 j zeta_i omega_i omega), shape (n_freq, n_modes).
 
+        In a fluid, the fluid-loaded receptance with the exact hydrodynamic
+        function (:func:`~piezocantilever.models.fluid_loading.fluid_receptance`).
+
         ``freq_hz`` [Hz], finite, >= 0 and within the beam model's range
         (:func:`check_frequencies`).
         """
         f = check_frequencies(self.sensor, freq_hz)
+        if not self.sensor.fluid.is_vacuum:  # docs/theory.md section 16.4, exact Gamma
+            return fluid_receptance(self, f)[0]
         om = 2 * np.pi * f
         w, z = self.omega, self.zeta
         return 1.0 / (w[None, :] ** 2 - om[:, None] ** 2
@@ -335,8 +341,11 @@ class ModalCoefficients(Result):
         """
         force = _input_position(input) == 1
         o = self._output_row(output)
-        b = self.tip if force else -self.participation
         r = (self.force_residual if force else self.base_residual)[o]
+        if not self.sensor.fluid.is_vacuum and not force:  # the fluid loads the base too
+            H, base = fluid_receptance(self, check_frequencies(self.sensor, freq_hz))
+            return r + (H * base) @ self.output_coefficients[o]
+        b = self.tip if force else -self.participation
         return r + self.receptance(freq_hz) @ (self.output_coefficients[o] * b)
 
     def columns(self) -> dict:
@@ -525,7 +534,6 @@ def _fluid_dpm(mc: ModalCoefficients, *, form: str, base_correction: bool,
     """DPM-n in the sensor's fluid: the modal plant of
     :func:`~piezocantilever.models.fluid_loading.fluid_modal_matrices`, the
     vacuum output coefficients and static residuals (the fluid has no static load)."""
-    from .fluid_loading import fluid_loading, fluid_modal_matrices
     loading = fluid_loading(mc, method=method)
     A, B2 = fluid_modal_matrices(mc, loading)
     n, pts = mc.n_modes, mc.points

@@ -46,7 +46,7 @@ from ..beam.fluid import fluid_modes, hydrodynamic_function, reynolds_number
 from ..errors import ParameterError
 
 __all__ = ["HydrodynamicFit", "FluidLoading", "fit_hydrodynamic_function", "fluid_loading",
-           "fluid_modal_matrices", "FLUID_METHODS", "FROZEN_MIN_Q"]
+           "fluid_modal_matrices", "fluid_receptance", "FLUID_METHODS", "FROZEN_MIN_Q"]
 
 FLUID_METHODS = ("auto", "rational", "frozen")
 #: ``auto`` freezes Gamma when every mode's fluid Q is at least this (air),
@@ -175,3 +175,24 @@ def fluid_modal_matrices(mc, loading: FluidLoading) -> tuple[np.ndarray, np.ndar
         B[rows, 0] = d[k]
         row += len(f.poles)
     return A, B
+
+
+def fluid_receptance(mc, freq_hz) -> tuple[np.ndarray, np.ndarray]:
+    """The modal receptances and base loads with the exact Gamma, shapes (n_freq, n_modes).
+
+    H_i = 1 / (omega_i^2 - omega^2 (1 + c_i G(omega)) + j omega C_i) and the
+    load per unit S'' on mode i, -(Gamma_i + d_i G(omega)), with
+    G = conj(Gamma) (module docstring): the frequency-domain DPM-n in the
+    fluid without a fitted G. At f = 0 the load vanishes.
+    """
+    loading = fluid_loading(mc, method="frozen")
+    sensor = mc.sensor
+    om = 2 * np.pi * np.asarray(freq_hz, dtype=float)
+    g = np.zeros(om.shape, complex)
+    pos = om > 0
+    g[pos] = np.conj(hydrodynamic_function(
+        reynolds_number(sensor.fluid, sensor.cantilever.width, om[pos])))
+    c, d = loading.self_mass, loading.base_mass
+    H = 1.0 / (mc.omega[None, :] ** 2 - om[:, None] ** 2 * (1 + c[None, :] * g[:, None])
+               + 1j * om[:, None] * loading.intrinsic_damping[None, :])
+    return H, -(mc.participation[None, :] + d[None, :] * g[:, None])

@@ -77,7 +77,8 @@ import numpy as np
 
 from ..beam.modes import check_frequencies, mode_set
 from ..io.naming import key
-from ..models.cantilever import ModalCoefficients, lumped_sensitivity, modal_coefficients
+from ..models.cantilever import (ModalCoefficients, exact_frequency_response,
+                                 lumped_sensitivity, modal_coefficients)
 from ..parameters import ParameterError, Sensor
 from ..results import Result
 from ..validation import band as validated_band
@@ -87,7 +88,7 @@ __all__ = ["BOLTZMANN", "ELEMENTARY_CHARGE", "bridge_johnson_density", "Amplifie
            "ResistorGeometry", "NoiseModel", "NoiseReadout", "with_resistor_geometry",
            "check_band",
            "johnson_psd", "johnson_arm_psd", "hooge_psd", "hooge_resistor_psd",
-           "amplifier_psd", "thermomechanical_psd", "base_sensor_psd", "NoiseBudget",
+           "amplifier_psd", "thermomechanical_psd", "thermomechanical_tip_psd", "base_sensor_psd", "NoiseBudget",
            "noise_budget", "Resolution", "resolution", "band_grid", "bias_power",
            "BiasTradeoff", "bias_tradeoff"]
 
@@ -371,8 +372,30 @@ def thermomechanical_psd(sensor: Sensor, freq_hz, *, temperature: float = 300.0,
 def _thermomechanical(mc: ModalCoefficients, freq: np.ndarray, temperature: float,
                       output: str = "voltage") -> np.ndarray:
     c = mc.output_coefficients[mc._output_row(output)]
+    if not mc.sensor.fluid.is_vacuum:
+        # fluctuation-dissipation with the frequency-dependent fluid loss
+        # (docs/theory.md section 16.5): each mode is driven by 4 k_B T times
+        # its dissipative part, -Im H_i / omega = Re(loss) |H_i|^2
+        H = mc.receptance(freq)
+        return (-H.imag / (2 * np.pi * freq)[:, None]) @ (c ** 2 * 4 * BOLTZMANN * temperature)
     H2 = np.abs(mc.receptance(freq)) ** 2
     return H2 @ (c ** 2 * 8 * BOLTZMANN * temperature * mc.zeta * mc.omega)
+
+
+def thermomechanical_tip_psd(sensor: Sensor, freq_hz, *, temperature: float = 300.0,
+                             loss_factor: float = 0.0) -> np.ndarray:
+    """Tip-deflection thermal noise from the exact response, -(4 k_B T / omega) Im H [m^2/Hz].
+
+    H is the exact tip-force-to-deflection response of the PDE
+    (:func:`~piezocantilever.models.cantilever.exact_frequency_response`),
+    fluid-loaded in the sensor's medium, with the hysteretic ``loss_factor``
+    (docs/theory.md section 16.5; fluctuation-dissipation theorem, Callen and
+    Welton 1951). ``freq_hz`` > 0, shape (n_freq,).
+    """
+    _pos("noise", "temperature", temperature, "K")
+    f = _freq(sensor, freq_hz)
+    H = exact_frequency_response(sensor, f, output="tip-deflection", loss_factor=loss_factor)
+    return -4 * BOLTZMANN * temperature * H.imag / (2 * np.pi * f)
 
 
 def base_sensor_psd(sensor: Sensor, noise: NoiseModel, freq_hz) -> np.ndarray:
