@@ -12,7 +12,8 @@ __all__ = ["register", "run"]
 MAX_STARTS = 100
 ROWS = [("thickness", 1e6, "um"), ("length", 1e6, "um"), ("width", 1e6, "um"),
         ("end", 1e6, "um"), ("bias", 1.0, "V"), ("resistance", 1.0, "ohm"),
-        ("f1", 1e-3, "kHz"), ("power", 1e3, "mW"), ("stiffness", 1.0, "N/m"),
+        ("f1", 1e-3, "kHz"), ("power", 1e3, "mW"), ("temperature", 1.0, "K"),
+        ("stiffness", 1.0, "N/m"),
         ("mdf_dpm", 1e12, "pN"), ("mdf_lumped", 1e12, "pN")]
 
 
@@ -24,7 +25,8 @@ def register(sub) -> None:
     add_band_argument(p)
     p.add_argument("--constraint", action="append", default=[], metavar="EXPR",
                    help="e.g. 'f1>=20kHz', 'power<=2mW' (power per arm, V_b^2/4R), "
-                        "'stiffness<=1N/m'; repeatable")
+                        "'temperature<=5K' (largest self-heating rise), 'stiffness<=1N/m'; "
+                        "repeatable")
     p.add_argument("--vary", default="thickness,end,bias",
                    help="comma-separated: thickness, length, width, end, bias")
     p.add_argument("--starts", type=count(limit=MAX_STARTS, why="each start is a full "

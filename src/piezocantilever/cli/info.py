@@ -42,7 +42,17 @@ def summary(sensor) -> dict:
         "minimum_phase": bool(np.all(low.real <= 0)),
         "zeros_model": f"DPM-{ZERO_MODES} static-correction, zeros below 60 omega_1",
         "johnson_noise_v_per_rthz": bridge_johnson_density(sensor),
+        **_medium(sensor),
     }
+
+
+def _medium(sensor) -> dict:
+    """Resonances in the fluid (theory 16.3) and the self-heating (theory 16.6)."""
+    from ..beam.fluid import fluid_modes
+    from ..readout.thermal import self_heating
+    fm = fluid_modes(sensor, 4)
+    return {"fluid_frequencies_hz": fm.fluid_frequency_hz,
+            "quality_factors": fm.quality_factor, **self_heating(sensor).to_dict()}
 
 
 def run(args) -> int:
@@ -76,4 +86,13 @@ def run(args) -> int:
                                            "no (the exact causal inverse is unstable)"))
     print(f"noise       bridge Johnson noise {info['johnson_noise_v_per_rthz'] * 1e9:.3g} "
           "nV/sqrt(Hz) at 300 K")
+    if not sensor.fluid.is_vacuum:
+        print(f"in {sensor.fluid.name:<8} " + ", ".join(
+            f"f{i + 1} = {f / 1e3:.4g} kHz (Q {q:.3g})" for i, (f, q) in enumerate(
+                zip(info["fluid_frequencies_hz"], info["quality_factors"]))))
+    print(f"heating     {info['heating_power_w'] * 1e3:.3g} mW on the beam: max rise "
+          f"{info['max_temperature_rise_k']:.3g} K, resistor mean "
+          f"{info['mean_resistor_temperature_rise_k']:.3g} K, tip "
+          f"{info['tip_temperature_rise_k']:.3g} K; bridge offset "
+          f"{info['thermal_offset_v'] * 1e3:.3g} mV")
     return 0

@@ -134,6 +134,8 @@ def run(args) -> int:
     check_band(band, sensor, nm.n_modes)
     r = resolution(sensor, nm, band=band)
     body = r.to_dict()
+    from ..readout.thermal import self_heating
+    body.update(self_heating(sensor).to_dict())  # theory 16.6
     body["resistance_ohm"] = sensor.piezoresistor.resistance
     body["carrier_count"] = nm.carrier_count
     notes = list(r.notes)

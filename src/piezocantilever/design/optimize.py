@@ -17,8 +17,10 @@ and the carrier count follow the resistor length; otherwise the resistance
 scales with the resistor length at the configured sheet resistance
 (R L_p0 / L_p) and the carrier count (if any) with its volume.
 
-Constraints: ``f1`` [Hz] (first resonance, with tip mass), ``power`` [W]
-(self-heating of one arm, V_b^2 / (4 R)), ``stiffness`` [N/m],
+Constraints: ``f1`` [Hz] (first resonance, with tip mass, in the sensor's
+fluid), ``power`` [W] (self-heating of one arm, V_b^2 / (4 R)),
+``temperature`` [K] (the largest temperature rise along the beam,
+docs/theory.md section 16.6), ``stiffness`` [N/m],
 ``resistance`` [ohm], ``thickness``/``length``/``width`` [m], ``bias`` [V],
 written ``"f1>=20kHz"`` or ``"power<=2mW"`` and parsed with pint.
 
@@ -44,6 +46,8 @@ from ..errors import DesignError, ParameterError, UnitError
 from ..io.naming import key
 from ..parameters import Sensor, SensorArrays
 from ..progress import progress
+from ..beam.fluid import fluid_modes
+from ..readout.thermal import self_heating
 from ..readout.noise import (BOLTZMANN, NoiseModel, ResistorGeometry, bias_power,
                              check_band, resolution)
 from ..results import Result
@@ -54,9 +58,11 @@ __all__ = ["DesignError", "Constraint", "parse_constraint", "DesignResult",
 GOALS = ("force-resolution",)
 VARIABLES = ("thickness", "length", "width", "end", "bias")
 CONSTRAINTS = {"f1": "Hz", "power": "W", "stiffness": "N/m", "resistance": "ohm",
-               "thickness": "m", "length": "m", "width": "m", "bias": "V"}
+               "thickness": "m", "length": "m", "width": "m", "bias": "V",
+               "temperature": "K"}  # temperature: the self-heating's max rise (theory 16.6)
 _UNITS = {"f1": "Hz", "power": "W", "stiffness": "N/m", "resistance": "ohm",
-          "thickness": "m", "length": "m", "width": "m", "bias": "V", "end": "m"}
+          "thickness": "m", "length": "m", "width": "m", "bias": "V", "end": "m",
+          "temperature": "K"}
 
 
 @dataclass(frozen=True)
@@ -155,9 +161,13 @@ def evaluate_design(sensor: Sensor, noise: NoiseModel, *, band, points: int = 40
     """
     lo, hi = check_band(sensor, band)
     r = resolution(sensor, noise, band=(lo, hi), points=points)
-    ms = mode_set(sensor, 1)
-    w1 = float(ms.omega[0])
-    q1 = 1.0 / (2.0 * sensor.damping.zeta(1)[0])
+    if sensor.fluid.is_vacuum:
+        w1 = float(mode_set(sensor, 1).omega[0])
+        q1 = 1.0 / (2.0 * sensor.damping.zeta(1)[0])
+    else:  # the resonance and Q in the medium (theory 16.3)
+        fm = fluid_modes(sensor, 1)
+        w1 = float(2 * math.pi * fm.fluid_frequency_hz[0])
+        q1 = float(fm.quality_factor[0])
     # static lumped figure: all sources but the shaped thermomechanical one,
     # plus white thermomechanical force noise, over the LPM sensitivity
     v2 = sum(r.rms[k] ** 2 for k in ("johnson", "hooge", "amplifier", "base_sensor"))
@@ -169,7 +179,8 @@ def evaluate_design(sensor: Sensor, noise: NoiseModel, *, band, points: int = 40
             "stiffness": sensor.stiffness, "resistance": sensor.piezoresistor.resistance,
             "thickness": c.thickness, "length": c.length, "width": c.width,
             "bias": sensor.bridge.bias, "end": sensor.piezoresistor.end,
-            "sensitivity": r.sensitivity, "lumped_sensitivity": r.lumped_sensitivity}
+            "sensitivity": r.sensitivity, "lumped_sensitivity": r.lumped_sensitivity,
+            "temperature": self_heating(sensor).max_rise}
 
 
 @dataclass(frozen=True)
