@@ -127,11 +127,13 @@ def _position_plant(sensor, n_modes, omega, dt, force: DiscreteModel) -> Discret
     acc, _ = sensor_model(sensor, n_modes, "acceleration")
     Ad = force.Ad
     A, C, Bs = acc.A, acc.C, acc.B[:, 1]
-    n = n_modes
     slow = omega * dt / (2 * np.pi) < FOH_LIMIT
-    rows_slow = np.concatenate([np.nonzero(slow)[0], n + np.nonzero(slow)[0]])
-    rows_fast = np.concatenate([np.nonzero(~slow)[0], n + np.nonzero(~slow)[0]])
-    Bb = np.zeros(2 * n)
+    # each state belongs to one mode (q_i, q_i', and in a fluid its load states,
+    # docs/theory.md section 16.4), and each mode's block is decoupled from the others
+    mode = _state_modes(acc.state_names)
+    rows_slow = np.nonzero(slow[mode])[0]
+    rows_fast = np.nonzero(~slow[mode])[0]
+    Bb = np.zeros(len(mode))
     Db = np.zeros(C.shape[0])
     if len(rows_slow):
         As = A[np.ix_(rows_slow, rows_slow)]
@@ -150,7 +152,7 @@ def _position_plant(sensor, n_modes, omega, dt, force: DiscreteModel) -> Discret
         return dm
     # the fast modes: their S'' column, turned into a position input
     BdS = acc.select(inputs=["base"]).discretize(dt).Bd
-    fast_acc = np.zeros(2 * n)
+    fast_acc = np.zeros(len(mode))
     fast_acc[rows_fast] = BdS[rows_fast, 0]
     with_acc = DiscreteModel(Ad=Ad, Bd=np.column_stack([dm.Bd, fast_acc]), C=dm.C,
                              D=np.column_stack([dm.D, np.zeros(C.shape[0])]), dt=float(dt))
@@ -160,6 +162,15 @@ def _position_plant(sensor, n_modes, omega, dt, force: DiscreteModel) -> Discret
                                                         two.Bd[:, 1] + two.Bd[:, 2]]),
                          C=two.C, D=np.column_stack([two.D[:, 0], two.D[:, 1] + two.D[:, 2]]),
                          dt=float(dt))
+
+
+def _state_modes(names) -> np.ndarray:
+    """The mode index of each state from its name ``q<i>...`` (0-based)."""
+    out = []
+    for name in names:
+        digits = name[1:len(name) - len(name[1:].lstrip("0123456789"))]
+        out.append(int(digits) - 1)
+    return np.array(out, dtype=int)
 
 
 def position_input(dm: DiscreteModel, *, base_column: int) -> DiscreteModel:

@@ -547,7 +547,8 @@ def _fluid_dpm(mc: ModalCoefficients, *, form: str, base_correction: bool,
         D2m[:, 1] = mc.force_residual
     names, units = _output_names(pts)
     states = (tuple(f"q{i + 1}" for i in range(n)) + tuple(f"q{i + 1}_dot" for i in range(n))
-              + tuple(f"fluid{k + 1}" for k in range(extra)))
+              + tuple(f"q{i + 1}_fluid{k + 1}" for i, fit in enumerate(loading.fits)
+                      for k in range(len(fit.poles))))
     label = f"DPM-{n}" + ("" if form == "classical" else "-sc")
     real = LinearModel(A=A, B=B2, C=C, D=D2m, input_names=INPUTS[:2], output_names=names,
                        state_names=states, input_units=_INPUT_UNITS[:2], output_units=units,
