@@ -165,6 +165,34 @@ def _claims(ctx):
         (r"zeros at \+(\d+\.\d\d) and \+(\d+\.\d\d) omega_1",
          [f"{rhp[0]:.2f}", f"{rhp[1]:.2f}"]),
         (r"zeros of DPM-(\d+) in", [str(ZERO_MODES)]),
+        *_fluid_claims(s["fluid"]),
+    ]
+
+
+def _fluid_claims(fl):
+    from piezocantilever import presets
+    from piezocantilever.studies import fluid
+    m, k, heat = fl["media"], fl["kalman_step_water"], fl["self_heating"]
+    bias = f"{presets.prc400().bridge.bias:g}"
+    return [
+        (r"fluid-loaded DPM-(\d+)", [str(fluid.N_MODEL)]),
+        (r"a (\d+) nN step", [f"{fluid.STEP_N * 1e9:.0f}"]),
+        (r"off (\d\.\d)-(\d\.\d) ms after", [f"{fluid.WINDOW[0] * 1e3:.1f}",
+                                                f"{fluid.WINDOW[1] * 1e3:.1f}"]),
+        (r"at (\d) V the largest", [bias]),
+        (r"f1 in air (\d+\.\d\d) kHz \(Q (\d+\.\d)\), in water (\d+\.\d\d) kHz \(Q (\d\.\d\d)\)",
+         [f"{m['air']['fluid_frequency_hz'][0] / 1e3:.2f}", f"{m['air']['quality_factor'][0]:.1f}",
+          f"{m['water']['fluid_frequency_hz'][0] / 1e3:.2f}",
+          f"{m['water']['quality_factor'][0]:.2f}"]),
+        (r"DPM-8 within (\d\.\d\d) % and (\d\.\d\d) deg",
+         [_pct(m["water"]["dpm8_max_magnitude_error"], 2),
+          f"{m['water']['dpm8_max_phase_error_deg']:.2f}"]),
+        (r"designed for water (\d\.\d\d\d) % off",
+         [_pct(k["designed_for_water"]["max_error"], 3)]),
+        (r"designed for vacuum (\d\.\d) %\;", [_pct(k["designed_for_vacuum"]["max_error"], 1)]),
+        (r"(\d\.\d\d) K in vacuum, (\d\.\d\d) K in air, (\d\.\d\d\d) K in water",
+         [f"{heat[medium][bias + '_v']['max_temperature_rise_k']:.{d}f}"
+          for medium, d in (("vacuum", 2), ("air", 2), ("water", 3))]),
     ]
 
 

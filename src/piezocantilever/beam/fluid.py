@@ -232,6 +232,12 @@ class FluidModes(Result):
     def to_dict(self) -> dict:
         return {k: np.asarray(v).tolist() for k, v in self.columns().items()}
 
+    def plot(self):
+        """Resonances and Q against the mode
+        (:func:`piezocantilever.plotting.fluid.plot_fluid_modes`)."""
+        from ..plotting.fluid import plot_fluid_modes
+        return plot_fluid_modes(self)
+
 
 def fluid_modes(sensor, n_modes: int) -> FluidModes:
     """The first ``n_modes`` resonances and quality factors of ``sensor`` in its fluid.

@@ -91,13 +91,10 @@ class SelfHeating(Result):
     def column_units(self) -> dict:
         return {"x_m": "m", "temperature_rise_k": "K"}
 
-    def plot(self, **options):
-        import matplotlib.pyplot as plt
-        fig, ax = plt.subplots()
-        ax.plot(self.x * 1e6, self.rise, **options)
-        ax.set_xlabel("x [um]")
-        ax.set_ylabel("temperature rise [K]")
-        return fig
+    def plot(self):
+        """The profile (:func:`piezocantilever.plotting.fluid.plot_self_heating`)."""
+        from ..plotting.fluid import plot_self_heating
+        return plot_self_heating({"temperature rise": self})
 
 
 def self_heating(sensor: Sensor, *, points: int = 201) -> SelfHeating:

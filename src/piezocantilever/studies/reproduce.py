@@ -26,12 +26,13 @@ STUDIES = [
     ("noise", "piezocantilever.studies.noise"),
     ("control", "piezocantilever.studies.control"),
     ("characterize", "piezocantilever.studies.characterize"),
+    ("fluid", "piezocantilever.studies.fluid"),
 ]
 
 # the compiled kernels each study runs (parts of piezocantilever.kernels.WARM_UP)
 KERNELS = {"fig6": ("simulate",), "convergence": (), "bode": (),
            "estimation": ("simulate", "estimate"), "noise": (), "control": ("loop",),
-           "characterize": ("loop", "simulate")}
+           "characterize": ("loop", "simulate"), "fluid": ("simulate", "estimate")}
 
 
 def reproduce(out_dir, *, quick: bool = False, only=None, progress=None) -> dict:
