@@ -122,17 +122,18 @@ def test_citation_parser_ignores_other_documents():
 
 def test_a_missing_section_would_be_reported():
     sections, subsections = _sections()
-    cited = [n for _, _, n in citations("docs/theory.md sections 15-16 and 2.99")]
-    assert cited == ["15", "16", "2.99"]
-    assert 15 in sections and 16 not in sections and "2.99" not in subsections
+    cited = [n for _, _, n in citations("docs/theory.md sections 98-99 and 2.99")]
+    assert cited == ["98", "99", "2.99"]
+    assert 15 in sections and 98 not in sections and "2.99" not in subsections
 
 
 # -- the document -----------------------------------------------------------------
 
-def test_theory_headings_are_numbered_one_to_fifteen():
+def test_theory_headings_are_numbered_from_one():
     text = _theory_text()
     numbers = [int(n) for n in HEADING.findall(text)]
-    assert numbers == list(range(1, 16)), f"'## N. Title' headings in order: {numbers}"
+    assert len(numbers) >= 16 and numbers == list(range(1, len(numbers) + 1)), \
+        f"'## N. Title' headings in order: {numbers}"
     # every level-2 heading is a numbered section, every subsection sits in its section
     level2 = re.findall(r"^## (.*)$", text, re.MULTILINE)
     assert all(re.match(r"\d+\. \S", h) for h in level2), level2
