@@ -75,6 +75,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..beam.fluid import fluid_modes
 from ..beam.modes import check_frequencies, mode_set
 from ..io.naming import key
 from ..models.cantilever import (ModalCoefficients, exact_frequency_response,
@@ -512,8 +513,12 @@ def band_grid(sensor: Sensor, band, *, n_modes: int = 6, points: int = 1500) -> 
     around each resonance inside it (+-40 half-power widths), shape (n,)."""
     lo, hi = check_band(sensor, band)
     f = [np.geomspace(lo, hi, points)]
-    ms = mode_set(sensor, n_modes)
-    for fi, z in zip(ms.frequencies_hz, sensor.damping.zeta(n_modes)):
+    if sensor.fluid.is_vacuum:
+        peaks = zip(mode_set(sensor, n_modes).frequencies_hz, sensor.damping.zeta(n_modes))
+    else:  # the resonances and widths in the medium (docs/theory.md section 16.3)
+        fm = fluid_modes(sensor, n_modes)
+        peaks = zip(fm.fluid_frequency_hz, 0.5 / fm.quality_factor)
+    for fi, z in peaks:
         u = np.linspace(-40, 40, 801) * z * fi
         pts = fi + u
         f.append(pts[(pts > lo) & (pts < hi)])
