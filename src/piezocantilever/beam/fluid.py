@@ -261,12 +261,15 @@ def fluid_modes(sensor, n_modes: int) -> FluidModes:
                           fluid_quality_factor=np.full(ms.n_modes, np.inf),
                           intrinsic_quality_factor=q_int, quality_factor=q_int)
     b = sensor.cantilever.width
-    c = 0.25 * math.pi * fl.density * b ** 2 * (
-        1.0 - sensor.cantilever.tip_mass * ms.tip() ** 2) / sensor.mass_per_length
-    omega_r = np.array([_sader_resonance(fl, b, w, ci) for w, ci in zip(ms.omega, c)])
+    # 1 - m_t phi(L)^2 = m int phi^2 >= 0; a huge tip mass may round it below 0
+    c = 0.25 * math.pi * fl.density * b ** 2 * np.maximum(
+        1.0 - sensor.cantilever.tip_mass * ms.tip() ** 2, 0.0) / sensor.mass_per_length
+    omega_r = np.array([_sader_resonance(fl, b, w, ci) if ci > 0 else w
+                        for w, ci in zip(ms.omega, c)])
     re = reynolds_number(fl, b, omega_r)
     g = hydrodynamic_function(re)
-    q_fluid = (1.0 / c + g.real) / g.imag
+    with np.errstate(divide="ignore"):
+        q_fluid = np.where(c > 0, (1.0 / np.where(c > 0, c, 1.0) + g.real) / g.imag, np.inf)
     return FluidModes(frequency_hz=ms.frequencies_hz, fluid_frequency_hz=omega_r / (2 * math.pi),
                       added_mass_coefficient=c, reynolds=re, gamma=g,
                       fluid_quality_factor=q_fluid, intrinsic_quality_factor=q_int,

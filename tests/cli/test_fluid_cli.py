@@ -1,0 +1,82 @@
+"""The medium on the command line and in the config (theory 16): --fluid flags,
+the [fluid] table, the JSON echo, and the fluid fields of modes/info/noise."""
+
+import json
+
+import pytest
+
+from piezocantilever import presets
+from piezocantilever.beam.fluid import fluid_modes, water
+from piezocantilever.cli.main import main
+from piezocantilever.config import load_config_text
+from piezocantilever.errors import ConfigError
+
+
+def run_json(capsys, *argv):
+    assert main(list(argv)) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_modes_json_reports_fluid_frequency_and_q(capsys):
+    d = run_json(capsys, "modes", "--preset", "prc400", "--fluid", "water", "--modes", "2",
+                 "--json")
+    fm = fluid_modes(presets.prc400().with_fluid(water()), 2)
+    assert d["modes"][0]["frequency_hz"] == pytest.approx(fm.frequency_hz[0], rel=1e-12)
+    assert [m["fluid_frequency_hz"] for m in d["modes"]] == pytest.approx(
+        fm.fluid_frequency_hz, rel=1e-12)
+    assert [m["quality_factor"] for m in d["modes"]] == pytest.approx(fm.quality_factor,
+                                                                     rel=1e-12)
+    assert d["config"]["fluid"]["name"] == "water"
+    assert d["config"]["fluid"]["density"] == pytest.approx(water().density)
+
+
+def test_flag_wins_over_file(tmp_path, capsys):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('preset = "prc400"\n[fluid]\nname = "air"\ndensity = "1.3 kg/m^3"\n')
+    d = run_json(capsys, "modes", str(cfg), "--modes", "1", "--json")
+    assert d["config"]["fluid"]["name"] == "air"
+    assert d["config"]["fluid"]["density"] == pytest.approx(1.3)
+    d = run_json(capsys, "modes", str(cfg), "--modes", "1", "--fluid-density", "2 kg/m^3",
+                 "--json")
+    assert d["config"]["fluid"]["density"] == pytest.approx(2.0)
+    assert d["config"]["fluid"]["name"] == "air"
+    d = run_json(capsys, "modes", str(cfg), "--modes", "1", "--fluid", "water", "--json")
+    assert d["config"]["fluid"]["density"] == pytest.approx(water().density)
+
+
+def test_config_fluid_table_and_temperature():
+    s = load_config_text('preset = "prc400"\n[noise]\ntemperature = "293.15 K"\n'
+                         '[fluid]\nname = "water"\nviscosity = "1.2 mPa s"\n'
+                         '[material]\nthermal_conductivity = "130 W/(m K)"\n'
+                         '[piezoresistor]\ntcr = "1000 ppm/K"\n')
+    assert s.fluid.density == pytest.approx(998.21, abs=0.02)  # water at 20 C
+    assert s.fluid.viscosity == pytest.approx(1.2e-3)
+    assert s.material.thermal_conductivity == 130.0 and s.piezoresistor.tcr == pytest.approx(1e-3)
+    assert load_config_text('preset = "prc400"\n').fluid.is_vacuum
+
+
+@pytest.mark.parametrize("text, match", [
+    ('[fluid]\nname = "honey"\n', "fluid.density"),
+    ('[fluid]\nname = "water"\ndensity = "-1 kg/m^3"\n', "density"),
+    ('[fluid]\nviscosity = "1 mPa s"\n', "fluid.density"),
+    ('[fluid]\nname = "water"\ncolour = "blue"\n', "unknown key fluid.colour"),
+])
+def test_bad_fluid_tables(text, match):
+    with pytest.raises(ConfigError, match=match):
+        load_config_text('preset = "prc400"\n' + text)
+
+
+def test_bad_fluid_flag_exits_2(capsys):
+    assert main(["modes", "--preset", "prc400", "--fluid", "honey"]) == 2
+    assert "fluid.density" in capsys.readouterr().err
+
+
+def test_info_and_noise_report_self_heating(capsys):
+    info = run_json(capsys, "info", "--preset", "prc400", "--fluid", "air", "--json")
+    noise = run_json(capsys, "noise", "--preset", "prc400", "--fluid", "air", "--band",
+                     "1:1e3", "--json")
+    for d in (info, noise):
+        for k in ("max_temperature_rise_k", "mean_resistor_temperature_rise_k",
+                  "tip_temperature_rise_k", "thermal_offset_v"):
+            assert d[k] > 0
+        assert d["max_temperature_rise_k"] > d["tip_temperature_rise_k"]
