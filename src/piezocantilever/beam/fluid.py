@@ -27,12 +27,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.optimize
-import scipy.special
 
 from ..errors import ParameterError
 from ..parameters import Fluid
 from ..results import Result
+from .modes import mode_set
 
 __all__ = ["Fluid", "FLUIDS", "named_fluid", "water", "air", "vacuum", "reynolds_number",
            "hydrodynamic_function", "circular_hydrodynamic_function", "rectangular_correction",
@@ -134,6 +133,7 @@ def circular_hydrodynamic_function(re) -> np.ndarray:
     ``scipy.special.kve``, whose common factor cancels in K_1 / K_0, so that
     large Re does not underflow.
     """
+    import scipy.special  # loaded on first use: the package imports without it
     re = np.asarray(re, dtype=float)
     if np.any(~(re > 0)) or np.any(~np.isfinite(re)):
         raise ParameterError("Reynolds numbers must be positive and finite")
@@ -250,7 +250,6 @@ def fluid_modes(sensor, n_modes: int) -> FluidModes:
     fluid (nonzero only with a tip mass) are left out here; the exact
     response (:mod:`piezocantilever.beam.exact`) keeps them.
     """
-    from .modes import mode_set
     ms = mode_set(sensor, n_modes)
     q_int = 1.0 / (2.0 * np.array(sensor.damping.zeta(ms.n_modes)))
     fl = sensor.fluid
@@ -280,6 +279,7 @@ def _sader_resonance(fluid: Fluid, width: float, omega_vac: float, c: float) -> 
     """The root omega_R of omega - omega_vac (1 + c Re Gamma(omega))^(-1/2) in
     (0, omega_vac]: positive at omega_vac (Re Gamma > 0) and negative as omega -> 0,
     where Re Gamma grows like 1/(Re ln^2 Re)."""
+    import scipy.optimize  # loaded on first use, as in beam.modes
     def residual(w):
         g = hydrodynamic_function(reynolds_number(fluid, width, w))
         return w - omega_vac / math.sqrt(1.0 + c * float(g.real))

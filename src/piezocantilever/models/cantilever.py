@@ -25,6 +25,7 @@ import numpy as np
 import scipy.linalg
 
 from ..beam.exact import exact_response
+from ..beam.fluid import fluid_modes
 from ..beam.modes import (ModeSet, check_frequencies, check_positions, max_frequency_hz,
                           mode_set)
 from ..beam.static import (slope_difference_per_base_acceleration,
@@ -618,7 +619,6 @@ def lpm(sensor: Sensor, *, points=()) -> CantileverModel:
 
 def _fluid_lumped(sensor: Sensor) -> tuple[float, float, float]:
     """omega_R, zeta = 1 / (2 Q) and m_b of the LPM in the sensor's fluid (frozen at omega_R)."""
-    from ..beam.fluid import fluid_modes
     fm = fluid_modes(sensor, 1)
     added = 0.25 * np.pi * sensor.fluid.density * sensor.cantilever.width ** 2 * float(
         fm.gamma[0].real)

@@ -40,7 +40,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.optimize
 
 from ..beam.fluid import fluid_modes, hydrodynamic_function, reynolds_number
 from ..errors import ParameterError
@@ -79,6 +78,7 @@ def fit_hydrodynamic_function(fluid, width: float, omega_lo: float, omega_hi: fl
     Poles reach _BELOW decades under the band, because Gamma grows like
     1/(Re ln^2 Re) towards low Re, and _ABOVE decades over it.
     """
+    import scipy.optimize  # loaded on first use: vacuum models never need it
     if not 0 < omega_lo < omega_hi:
         raise ParameterError(f"fit band [{omega_lo!r}, {omega_hi!r}] rad/s must be increasing "
                              "and positive")

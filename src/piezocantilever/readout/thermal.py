@@ -35,7 +35,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.optimize
 
 from ..errors import ParameterError
 from ..parameters import Sensor
@@ -130,6 +129,7 @@ def self_heating(sensor: Sensor, *, points: int = 201) -> SelfHeating:
 def _max_rise(sensor: Sensor) -> float:
     """max theta: theta' > 0 up to L1 and theta'' >= 0 beyond L2 with theta'(L) = 0,
     so the maximum lies in [L1, L2] or at L; found by bounded Brent on [L1, L]."""
+    import scipy.optimize  # loaded on first use: the package imports without it
     c, pr = sensor.cantilever, sensor.piezoresistor
     res = scipy.optimize.minimize_scalar(
         lambda x: -float(fin_temperature(sensor, [x])[0]), bounds=(pr.start, c.length),
