@@ -2,6 +2,7 @@
 the [fluid] table, the JSON echo, and the fluid fields of modes/info/noise."""
 
 import json
+import math
 
 import pytest
 
@@ -80,3 +81,12 @@ def test_info_and_noise_report_self_heating(capsys):
                   "tip_temperature_rise_k", "thermal_offset_v"):
             assert d[k] > 0
         assert d["max_temperature_rise_k"] > d["tip_temperature_rise_k"]
+
+
+def test_frf_exact_in_water_crosses_minus_90_at_sader_frequency(capsys):
+    fm = fluid_modes(presets.prc400().with_fluid(water()), 1)
+    f = float(fm.fluid_frequency_hz[0])
+    d = run_json(capsys, "frf", "--preset", "prc400", "--fluid", "water", "--model", "exact",
+                 "--output", "tip-deflection", "--freq", str(0.99 * f), str(1.01 * f), "--json")
+    lo, hi = d["phase_rad"]
+    assert lo > -math.pi / 2 > hi
