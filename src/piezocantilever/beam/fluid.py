@@ -3,12 +3,12 @@
 
 A beam of width b oscillating at omega in a viscous, incompressible fluid
 (density rho_f, viscosity eta) feels, per unit length and in Sader's
-convention (time dependence e^{-i omega t}), the force
+convention (time dependence e^{-i omega t}), the force::
 
     F_h = (pi / 4) rho_f omega^2 b^2 Gamma(omega) W,
 
 with Gamma = Omega(Re) Gamma_circ(Re) at the Reynolds number
-Re = rho_f omega b^2 / (4 eta) (Sader, J. Appl. Phys. 84, 64, 1998, eqs. 19-21):
+Re = rho_f omega b^2 / (4 eta) (Sader, J. Appl. Phys. 84, 64, 1998, eqs. 19-21)::
 
     Gamma_circ = 1 + 4 i K_1(-i sqrt(i Re)) / (sqrt(i Re) K_0(-i sqrt(i Re))),
 

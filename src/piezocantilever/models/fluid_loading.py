@@ -2,7 +2,7 @@
 finite-dimensional state-space model (docs/theory.md section 16.4).
 
 Projected on the mass-normalised mode phi_i, the hydrodynamic load per length
--(pi/4) rho_f b^2 Gamma*(omega) (S'' + w'') of the fluid at rest gives
+-(pi/4) rho_f b^2 Gamma*(omega) (S'' + w'') of the fluid at rest gives::
 
     q_i'' + C_i q_i' + omega_i^2 q_i = phi_i(L) f - Gamma_i S'' - G(s) (c_i q_i'' + d_i S''),
     c_i = (pi/4) rho_f b^2 int phi_i^2 dx,   d_i = (pi/4) rho_f b^2 int phi_i dx,
@@ -16,7 +16,7 @@ vanish without a tip mass and are left out. Two realisations:
     G(s) ~ G_inf + sum_k r_k / (s + p_k) with real poles p_k > 0 and residues
     r_k >= 0 (so the fluid stays passive at every frequency), fitted per mode
     to conj(Gamma) over [omega_R / 5, 5 omega_R]. With
-    u_k = (c_i q'' + d_i S'') / (s + p_k) - c_i q', every pole is one state:
+    u_k = (c_i q'' + d_i S'') / (s + p_k) - c_i q', every pole is one state::
 
         (1 + c_i G_inf) q'' = -omega_i^2 q - C_i q' - sum_k r_k (u_k + c_i q')
                               - (Gamma_i + d_i G_inf) S'' + phi_i(L) f,

@@ -27,7 +27,7 @@ def plot_fluid_modes(fm):
 
 
 def plot_fluid_responses(freq_hz, responses: dict, *, unit: str = "V/N"):
-    """|G| and phase of each labelled response (label -> complex array, (n_freq,))."""
+    """Magnitude and phase of each labelled response (label -> complex array, (n_freq,))."""
     fig, (a, b) = subplots(2, 1, sharex=True, figsize=(7.5, 6.5))
     freq_hz = np.asarray(freq_hz)
     fq, fu = si_scale(freq_hz, "Hz", log=True)

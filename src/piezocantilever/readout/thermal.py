@@ -1,7 +1,7 @@
 """Self-heating of the beam by the bridge bias: the steady 1-D fin
 (docs/theory.md section 16.6).
 
-With theta = T - T_ambient along the beam,
+With theta = T - T_ambient along the beam::
 
     k A theta'' - h_c P theta + q(x) = 0,   theta(0) = 0,   theta'(L) = 0,
 
@@ -14,7 +14,7 @@ V_b^2 / (4 R), so q = n_a V_b^2 / (4 R (L2 - L1)).
 With m^2 = h_c P / (k A), the Green's function of the operator with these
 boundary conditions is G(x, xi) = sinh(m x<) cosh(m (L - x>)) / (m cosh(m L))
 (x< and x> the smaller and larger of x, xi), so
-theta(x) = (q / k A) int_{L1}^{L2} G(x, xi) dxi in closed form:
+theta(x) = (q / k A) int_{L1}^{L2} G(x, xi) dxi in closed form::
 
     theta = q / (k A m^2 cosh mL) [ cosh(m (L - x)) 2 sinh(m (a1 + b1) / 2) sinh(m (b1 - a1) / 2)
                                     + sinh(m x) 2 cosh(m (2L - a2 - b2) / 2) sinh(m (b2 - a2) / 2) ]
