@@ -28,6 +28,12 @@ def summary(sensor) -> dict:
     z = zmodel.zeros()
     w1 = float(ms.omega[0])
     low = z[np.abs(z) < 60 * w1]
+    zeros_model = f"DPM-{ZERO_MODES} static-correction, zeros below 60 omega_1"
+    if not sensor.fluid.is_vacuum:
+        # the fitted fluid states (theory 16.4) add pole-zero pairs on the negative real axis
+        low = low[~((np.abs(low.imag) <= 1e-9 * np.abs(low)) & (low.real < 0))]
+        zeros_model += (f", in {sensor.fluid.name}; the negative real zeros of its fluid "
+                        "states left out")
     return {
         "stiffness_n_per_m": sensor.stiffness,
         "frequencies_hz": ms.frequencies_hz,
@@ -40,7 +46,7 @@ def summary(sensor) -> dict:
         "zeros_rad_per_s": [[float(v.real), float(v.imag)] for v in low],
         "zeros_over_omega1": [[float(v.real / w1), float(v.imag / w1)] for v in low],
         "minimum_phase": bool(np.all(low.real <= 0)),
-        "zeros_model": f"DPM-{ZERO_MODES} static-correction, zeros below 60 omega_1",
+        "zeros_model": zeros_model,
         "johnson_noise_v_per_rthz": bridge_johnson_density(sensor),
         **_medium(sensor),
     }
