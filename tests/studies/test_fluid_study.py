@@ -3,13 +3,15 @@ the Kalman comparison and the V_b^2 law of the self-heating."""
 
 import pytest
 
+from piezocantilever.io.naming import snake_keys
 from piezocantilever.studies import fluid
 
 
 @pytest.fixture(scope="module")
 def summary(tmp_path_factory):
     out = tmp_path_factory.mktemp("fluid")
-    s = fluid.run(out, quick=True, progress=lambda message: None)
+    # the keys as reproduce writes them into summary.json
+    s = snake_keys(fluid.run(out, quick=True, progress=lambda message: None))
     s["_out"] = out
     return s
 
