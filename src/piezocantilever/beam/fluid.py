@@ -230,7 +230,9 @@ class FluidModes(Result):
                 "quality_factor": "", "fluid_quality_factor": "", "reynolds_number": ""}
 
     def to_dict(self) -> dict:
-        return {k: np.asarray(v).tolist() for k, v in self.columns().items()}
+        """The columns as lists; an infinite Q (vacuum) as None, for strict JSON."""
+        return {k: [float(x) if np.isfinite(x) else None for x in np.asarray(v, float)]
+                for k, v in self.columns().items()}
 
     def plot(self):
         """Resonances and Q against the mode
