@@ -231,7 +231,8 @@ class FluidModes(Result):
 
     def to_dict(self) -> dict:
         """The columns as lists; an infinite Q (vacuum) as None, for strict JSON."""
-        return {k: [float(x) if np.isfinite(x) else None for x in np.asarray(v, float)]
+        return {k: np.asarray(v).tolist() if k == "mode" else
+                [float(x) if np.isfinite(x) else None for x in np.asarray(v, float)]
                 for k, v in self.columns().items()}
 
     def plot(self):
