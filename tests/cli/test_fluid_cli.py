@@ -90,3 +90,15 @@ def test_frf_exact_in_water_crosses_minus_90_at_sader_frequency(capsys):
                  "--output", "tip-deflection", "--freq", str(0.99 * f), str(1.01 * f), "--json")
     lo, hi = d["phase_rad"]
     assert lo > -math.pi / 2 > hi
+
+
+def test_design_temperature_constraint_and_value():
+    from piezocantilever.design.optimize import evaluate_design, parse_constraint
+    from piezocantilever.readout.noise import NoiseModel
+    from piezocantilever.readout.thermal import self_heating
+    c = parse_constraint("temperature<=5K")
+    assert (c.quantity, c.op, c.limit) == ("temperature", "<=", 5.0)
+    s = presets.prc400().with_fluid(water())
+    v = evaluate_design(s, NoiseModel(), band=(1.0, 1e3))
+    assert v["temperature"] == self_heating(s).max_rise
+    assert v["f1"] == pytest.approx(fluid_modes(s, 1).fluid_frequency_hz[0], rel=1e-12)

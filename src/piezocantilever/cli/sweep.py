@@ -14,7 +14,7 @@ from ..design.sweep import VARY_EXAMPLE as _EXAMPLE
 from ..design.sweep import parse_grid, sweep
 from ..limits import MAX_MODES
 from .common import (MODES_WHY, add_config_argument, add_output_arguments, column_key, count,
-                     declare_outputs, finish, load_sensor, save_plot)
+                     declare_outputs, finish, load_sensor, note, save_plot)
 
 __all__ = ["register", "run"]
 
@@ -58,6 +58,9 @@ def run(args) -> int:
         raise ParameterError(f"--plot draws one or two varied parameters; {len(vary)} "
                              "are varied")
     sensor = load_sensor(args)
+    if not sensor.fluid.is_vacuum:  # the closed forms of the sweep are those of the bare beam
+        note(f"sweep: the frequencies are the vacuum natural frequencies; the {sensor.fluid.name} "
+             "around the beam is not applied here (modes and info give them in the medium)")
     started = time.perf_counter()
     res = sweep(sensor, vary=vary, n_modes=args.frequencies, chunk_size=args.chunk,
                 scheduler=args.scheduler)
