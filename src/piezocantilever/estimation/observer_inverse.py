@@ -46,7 +46,8 @@ from .. import validation
 from ..models.statespace import DiscreteModel
 from ..parameters import Sensor
 from ..kernels import filters, observers
-from ._plant import sampled_plant
+from ..models.plant import sensor_plant
+from .edges import Edges, decay_samples, low_frequency_delay, radius
 from .base import (OBSERVER_BAND_FRACTION, EstimationError, ForceEstimator, _chunk,
                    all_finite, band_limit, check_design, nyquist_warning)
 from .inverse import (butterworth, check_lowpass_order, inverse_partial_fractions,
@@ -160,10 +161,21 @@ class ObserverEstimator(ForceEstimator):
         output force [N]: the linear part the compiled loop runs (dense)."""
         return self._filt
 
+    def edges(self) -> Edges:
+        """Start edge: the slowest of the inverse's recursion, the observers and the
+        complementary filter (each decays as exp(-omega dt) per sample or slower);
+        causal, so no end edge (:mod:`.edges`)."""
+        rates = [self.info["complementary_hz"], self.info["observer"]["k0"] / (4 * math.pi)]
+        rho = max([radius(np.linalg.eigvals(self._filt.Ad))]
+                  + [math.exp(-2 * math.pi * f * self.dt) for f in rates])
+        return Edges(start_samples=decay_samples(rho), end_samples=0,
+                     delay_s=self.info["delay_s"],
+                     how="start: the slowest of the inverse, the observers and the "
+                         "complementary filter from the zero state; causal: no end edge")
+
     def _run(self, v, b, out) -> None:
         r = self._rec
-        observers.paper_run(v, b, *self._par, self._obs, r.M, r.x, r.y, r.xn, out,
-                            work=v.shape[0])
+        observers.paper_run(v, b, *self._par, self._obs, r.M, r.x, r.y, r.xn, out)
 
     def reset(self) -> None:
         self._rec.x[:] = 0.0
@@ -230,7 +242,7 @@ def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, lowpass_order, obs
                               "[m/s^2] and on the rate of S'' [m/s^3]")
     base_bounds = tuple(validation.nonnegative(bb, where="base_bounds", error=EstimationError)
                         for bb in bounds)
-    plant = sampled_plant(sensor, n_modes, "acceleration", dt)
+    plant = sensor_plant(sensor, n_modes=n_modes, base_input="acceleration", dt=dt)
     if warn_nyquist:
         nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
     S = float(plant.continuous.dc_gain()[0, 0])
@@ -274,5 +286,8 @@ def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, lowpass_order, obs
     info = {"model": f"DPM-{n_modes} static-correction", "observer": g,
             "voltage_bound": bound, "chattering_force": chatter, "base_observers": gb,
             "complementary_hz": complementary_hz,
-            "bandwidth_hz": bandwidth_hz}
+            "bandwidth_hz": bandwidth_hz, "lowpass_order": lowpass_order,
+            # the complementary filter passes V_o itself at low frequency: the inverse
+            # through the model sets the lag
+            "delay_s": low_frequency_delay(filt, plant.discrete)}
     return {"par": par, "filt": filt, "notes": notes, "info": info}

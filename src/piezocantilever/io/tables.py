@@ -35,8 +35,6 @@ significant digits, so a write and a read give the same numbers.
 from __future__ import annotations
 
 import csv
-import io
-import json
 import math
 import os
 import re
@@ -47,14 +45,14 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..errors import InputError, UnitError
+from .formats import (MAX_INPUT_BYTES, RawColumns, check_readable, data_rows,
+                      read_csv_columns, read_hdf5_columns, read_npy_columns)
 from .naming import key, unit_suffix
 
 __all__ = ["Column", "Schema", "Table", "read_table", "read_groups", "parse_units_option",
-           "check_uniform_time", "write_csv", "to_frame", "MAX_INPUT_BYTES", "FORMATS"]
+           "parse_columns_option", "select_columns", "data_rows", "check_uniform_time", "write_csv", "to_frame", "MAX_INPUT_BYTES", "FORMATS"]
 
-MAX_INPUT_BYTES = 2 * 2 ** 30  # a CSV larger than this is refused (use .h5 or .npy)
 FORMATS = {".csv": "csv", ".txt": "csv", ".h5": "hdf5", ".hdf5": "hdf5", ".npy": "npy"}
-_HEADER = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:\[(.*)\])?\s*$")
 
 
 @dataclass(frozen=True)
@@ -164,34 +162,92 @@ class Table:
                              f"cells in the columns {', '.join(names)}")
 
 
-def _rows(idx: np.ndarray, limit: int = 10) -> str:
-    idx = np.asarray(idx, dtype=int)
-    word = "data row" if idx.size == 1 else "data rows"
-    s = ", ".join(str(int(i) + 1) for i in idx[:limit])
-    return f"{word} {s}" + (f" ... ({idx.size} in all)" if idx.size > limit else "")
+_rows = data_rows
 
 
 def parse_units_option(text: str | Mapping | None, *, flag: str = "--units") -> dict[str, str]:
     """``"voltage=mV,base_position=nm"`` -> ``{"voltage": "mV", "base_position": "nm"}``."""
+    return _pairs(text, flag=flag, example="voltage=mV", what="COLUMN=UNIT")
+
+
+def _pairs(text, *, flag: str, example: str, what: str) -> dict[str, str]:
+    """``NAME=VALUE,...`` (or a mapping) as a dict, each name once."""
     if not text:
         return {}
     if isinstance(text, Mapping):
-        return {str(k): str(v) for k, v in text.items()}
+        return {str(k).strip(): str(v).strip() for k, v in text.items()}
     if len(text) > 2000:
         raise UnitError(f"{flag}: the value is longer than 2000 characters")
     out: dict[str, str] = {}
     for item in text.split(","):
         if not item.strip():
             continue
-        name, sep, unit = item.partition("=")
-        name, unit = name.strip(), unit.strip()
-        if not sep or not name or not unit:
-            raise UnitError(f"{flag} item {item.strip()[:60]!r} must read COLUMN=UNIT, e.g. "
-                            "voltage=mV")
+        name, sep, value = item.partition("=")
+        name, value = name.strip(), value.strip()
+        if not sep or not name or not value:
+            raise UnitError(f"{flag} item {item.strip()[:60]!r} must read {what}, e.g. "
+                            f"{example}")
         if name in out:
-            raise UnitError(f"{flag} gives the unit of {name!r} twice")
-        out[name] = unit
+            raise UnitError(f"{flag} names {name!r} twice")
+        out[name] = value
     return out
+
+
+def parse_columns_option(spec, schema: Schema | None = None, *,
+                         flag: str = "--columns") -> dict[str, tuple[str, str | None]]:
+    """Which file column holds which schema column, and its unit.
+
+    ``spec`` reads ``NAME=HEADER,...`` (or is a mapping, or the path of a
+    TOML file whose ``[columns]`` table maps NAME = "HEADER"): NAME is a
+    column the command reads (``time``, ``voltage``, ``base_position``...),
+    HEADER the file's column as written. The unit is the header's own
+    (``voltage=deflection signal [mV]``, where the file's header reads
+    ``deflection signal [mV]``), or given after the header in brackets when
+    the file's header has none (``base_position=z [nm]`` for a header
+    ``z``). Returns NAME -> (HEADER, unit or None).
+    """
+    if isinstance(spec, (str, os.PathLike)) and str(spec).lower().endswith(".toml"):
+        spec = _columns_table(Path(spec), flag)
+    pairs = _pairs(spec, flag=flag, example="voltage=deflection signal [mV]",
+                   what="NAME=HEADER")
+    if schema is not None:
+        unknown = [n for n in pairs if n not in schema.names]
+        if unknown:
+            raise InputError(f"{flag} names {', '.join(map(repr, unknown))}, which "
+                             f"{schema.name} files do not have; the columns are "
+                             f"{schema.describe()}")
+    out, seen = {}, {}
+    for name, header in pairs.items():
+        if header in seen:
+            raise InputError(f"{flag} gives the file column {header!r} to both "
+                             f"{seen[header]!r} and {name!r}")
+        seen[header] = name
+        m = re.match(r"^(.*?)\s*\[([^\[\]]*)\]\s*$", header)
+        out[name] = (header, None) if m is None else (header, m.group(2).strip())
+    return out
+
+
+def select_columns(spec, schema: Schema, *, flag: str = "--columns") -> dict[str, str]:
+    """The part of a ``--columns`` spec that names ``schema``'s columns (for a
+    command that reads several kinds of file under one flag): NAME -> HEADER."""
+    if isinstance(spec, (str, os.PathLike)) and str(spec).lower().endswith(".toml"):
+        spec = _columns_table(Path(spec), flag)
+    pairs = _pairs(spec, flag=flag, example="voltage=deflection signal [mV]",
+                   what="NAME=HEADER")
+    return {n: h for n, h in pairs.items() if n in schema.names}
+
+
+def _columns_table(path: Path, flag: str) -> dict:
+    import tomllib
+    try:
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise InputError(f"{flag} {os.fspath(path)}: cannot be read as TOML ({exc})") from None
+    table = doc.get("columns")
+    if not isinstance(table, dict) or not all(isinstance(v, str) for v in table.values()):
+        raise InputError(f"{flag} {os.fspath(path)}: needs a [columns] table of NAME = "
+                         "\"HEADER\" entries, e.g. voltage = \"deflection signal [mV]\"")
+    return table
 
 
 def _display(path) -> str:
@@ -199,7 +255,7 @@ def _display(path) -> str:
 
 
 def read_table(path, schema: Schema, *, units: str | Mapping | None = None,
-               group: str | None = None, flag: str = "--units") -> Table:
+               columns=None, group: str | None = None, flag: str = "--units") -> Table:
     """Read ``path`` (CSV, HDF5 or npy) into the columns of ``schema``, in SI units.
 
     Parameters
@@ -209,27 +265,30 @@ def read_table(path, schema: Schema, *, units: str | Mapping | None = None,
     units : str or mapping, optional
         Units of bare-named columns, ``"voltage=mV,base_position=nm"``; a
         name the schema does not read, or the file does not hold, is refused.
+    columns : str, mapping or path, optional
+        Which file column holds which schema column (:func:`parse_columns_option`).
     group : str, optional
         For HDF5: the group holding the record.
     """
     p = Path(path)
     shown = _display(path) + (f":{group}" if group else "")
-    _check_readable(p)
+    check_readable(p)
     fmt = FORMATS.get(p.suffix.lower(), "csv")
     given = parse_units_option(units, flag=flag)
     unknown = [n for n in given if n not in schema.names]
     if unknown:
         raise InputError(f"{flag} names {', '.join(map(repr, unknown))}, which "
                          f"{schema.name} files do not have; the columns are {schema.describe()}")
+    mapping = parse_columns_option(columns, schema)
     if fmt == "hdf5":
-        raw, raw_units, attrs = _read_hdf5(p, group, shown)
+        raw = read_hdf5_columns(p, group, schema, mapping, shown)
     elif fmt == "npy":
-        raw, raw_units, attrs = _read_npy(p, shown)
+        raw = read_npy_columns(p, schema, mapping, shown)
     else:
         if group is not None:
             raise InputError(f"{shown}: a CSV file has no groups")
-        raw, raw_units, attrs = _read_csv(p, schema, shown)
-    return _assemble(raw, raw_units, attrs, schema, given, shown, flag)
+        raw = read_csv_columns(p, schema, mapping, shown)
+    return _assemble(raw, schema, given, shown, flag)
 
 
 def read_groups(path) -> list[str]:
@@ -238,7 +297,7 @@ def read_groups(path) -> list[str]:
     p = Path(path)
     if FORMATS.get(p.suffix.lower()) != "hdf5":
         return []
-    _check_readable(p)
+    check_readable(p)
     import h5py
     try:
         with h5py.File(p, "r") as f:
@@ -247,273 +306,64 @@ def read_groups(path) -> list[str]:
         raise InputError(f"{_display(path)}: not a readable HDF5 file ({exc})") from None
 
 
-def _check_readable(p: Path) -> None:
-    shown = _display(p)
-    try:
-        st = os.stat(p)
-    except FileNotFoundError:
-        raise InputError(f"{shown} does not exist") from None
-    except OSError as exc:
-        raise InputError(f"{shown}: cannot be read ({exc.strerror})") from None
-    import stat as _stat
-    if _stat.S_ISDIR(st.st_mode):
-        raise InputError(f"{shown} is a folder, not a data file")
-    if not _stat.S_ISREG(st.st_mode):
-        raise InputError(f"{shown} is not a regular file (a device or FIFO cannot be read "
-                         "as data)")
-    if not os.access(p, os.R_OK):
-        raise InputError(f"{shown}: cannot be read (permission denied)")
-    if st.st_size == 0:
-        raise InputError(f"{shown} is empty")
+def _assemble(raw: RawColumns, schema: Schema, given: dict, shown: str, flag: str) -> Table:
+    _time_from_attrs(raw, schema)
+    _check_present(raw, schema, shown)
+    _check_given(raw, given, shown, flag)
+    out, units = _to_si(raw, schema, given, shown)
+    n = len(next(iter(out.values()))) if out else 0
+    if n < schema.min_rows:
+        raise InputError(f"{shown}: has {n} data row{'s' if n != 1 else ''}; {schema.name} "
+                         f"files need at least {schema.min_rows}")
+    attrs = dict(raw.attrs, other_columns=raw.other)
+    return Table(columns=out, units=units, source=shown, attrs=attrs)
 
 
-def _read_text(p: Path, shown: str) -> str:
-    size = p.stat().st_size
-    if size > MAX_INPUT_BYTES:
-        raise InputError(f"{shown} holds {size / 2 ** 30:.3g} GiB, more than the "
-                         f"{MAX_INPUT_BYTES / 2 ** 30:g} GiB a CSV may have; write the record "
-                         "as .h5 or .npy")
-    try:
-        data = p.read_bytes()
-    except OSError as exc:
-        raise InputError(f"{shown}: cannot be read ({exc.strerror})") from None
-    if b"\x00" in data[:65536]:
-        raise InputError(f"{shown} is a binary file, not a CSV text file")
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = data[:exc.start].count(b"\n") + 1
-        raise InputError(f"{shown}: line {line} is not UTF-8 text (byte 0x{data[exc.start]:02x});"
-                         " save the file as UTF-8") from None
+def _time_from_attrs(raw: RawColumns, schema: Schema) -> None:
+    """A time column built from ``dt`` and ``t0`` (HDF5, npy)."""
+    if "time" in schema.names and "time" not in raw.columns and "dt" in raw.attrs \
+            and raw.columns:
+        n = len(next(iter(raw.columns.values())))
+        raw.columns["time"] = float(raw.attrs.get("t0", 0.0)) + float(raw.attrs["dt"]) * \
+            np.arange(n)
+        raw.units["time"] = "s"
 
 
-def _read_csv(p: Path, schema: Schema, shown: str):
-    text = _read_text(p, shown)
-    lines = text.splitlines()
-    body = [(i, ln) for i, ln in enumerate(lines, start=1)
-            if ln.strip() and not ln.lstrip().startswith("#")]
-    if not body:
-        raise InputError(f"{shown} holds no header row and no data")
-    header_line = body[0][1]
-    if ";" in header_line and "," not in header_line:
-        raise InputError(f"{shown}: the header is separated by ';'; the project reads "
-                         "comma-separated files")
-    header = [h.strip() for h in next(csv.reader([header_line]))]
-    if any(h == "" for h in header):
-        raise InputError(f"{shown}: the header has an empty column name: {header_line[:80]!r}")
-    if len(set(header)) != len(header):
-        dup = sorted({h for h in header if header.count(h) > 1})
-        raise InputError(f"{shown}: duplicate column name(s) {dup} in the header")
-    rows = [ln for _, ln in body[1:]]
-    line_of = [i for i, _ in body[1:]]
-    names, hunits = _header_names(header, schema, shown)
-    wanted = [j for j, n in enumerate(names) if n is not None]
-    labels = {j for j in wanted if schema.column(names[j]).unit is None}
-    raw: dict[str, np.ndarray] = {}
-    if rows:
-        numeric = [j for j in wanted if j not in labels]
-        cells = None
-        try:
-            arr = np.loadtxt(io.StringIO("\n".join(rows)), delimiter=",", dtype=float,
-                             usecols=numeric, ndmin=2, comments=None, encoding=None) \
-                if numeric else np.zeros((len(rows), 0))
-            if arr.shape[0] != len(rows):
-                raise ValueError("row count")
-            _check_widths(rows, len(header))
-            for k, j in enumerate(numeric):
-                raw[header[j]] = arr[:, k]
-        except ValueError:
-            cells = _parse_rows(rows, header, numeric, line_of, shown)
-            for j in numeric:
-                raw[header[j]] = cells[j]
-        if labels:
-            table = list(csv.reader(rows))
-            for r, row in enumerate(table):
-                if len(row) != len(header):
-                    raise InputError(f"{shown}: {_rows([r])} has {len(row)} cells, the header "
-                                     f"has {len(header)}")
-            for j in labels:
-                raw[header[j]] = np.array([row[j].strip() for row in table], dtype=str)
-    else:
-        for j in wanted:
-            raw[header[j]] = np.zeros(0)
-    attrs = {"header": header, "csv_names": names, "header_units": hunits}
-    return raw, None, attrs
-
-
-def _check_widths(rows: list[str], width: int) -> None:
-    """ValueError when a row has another number of cells than the header."""
-    if any('"' in r for r in rows):
-        bad = any(len(r) != width for r in csv.reader(rows))
-    else:
-        bad = any(r.count(",") != width - 1 for r in rows)
-    if bad:
-        raise ValueError("width")
-
-
-def _parse_rows(rows, header, numeric, line_of, shown):
-    """The careful row-by-row parse, which names the first bad cell."""
-    out = {j: np.empty(len(rows)) for j in numeric}
-    for r, row in enumerate(csv.reader(rows)):
-        if len(row) != len(header):
-            raise InputError(f"{shown}: {_rows([r])} (line {line_of[r]}) has {len(row)} cells, "
-                             f"the header has {len(header)}")
-        for j in numeric:
-            cell = row[j].strip()
-            if cell == "" or cell.lower() in ("nan", "na", "n/a"):
-                out[j][r] = math.nan
-                continue
-            try:
-                v = float(cell)
-            except ValueError:
-                raise InputError(f"{shown}: {_rows([r])}, column {header[j]!r} holds "
-                                 f"{cell[:40]!r}, which is not a number") from None
-            out[j][r] = v
-    return out
-
-
-def _header_names(header, schema: Schema, shown: str):
-    """Map each header cell to a schema column name (or None), with its unit."""
-    suffixed = {key(c.name, c.unit): c for c in schema.columns if c.unit}
-    names: list[str | None] = []
-    units: dict[str, str] = {}
-    for h in header:
-        if h in schema.names:
-            names.append(h)
-            continue
-        if h in suffixed:
-            c = suffixed[h]
-            names.append(c.name)
-            units[c.name] = c.unit
-            continue
-        m = _HEADER.match(h)
-        if m and m.group(2) is not None and m.group(1) in schema.names:
-            names.append(m.group(1))
-            units[m.group(1)] = m.group(2).strip()
-            continue
-        names.append(None)
-    found = [n for n in names if n is not None]
-    dup = sorted({n for n in found if found.count(n) > 1})
-    if dup:
-        raise InputError(f"{shown}: column(s) {dup} appear more than once (under different "
-                         "headers)")
-    return names, units
-
-
-def _read_hdf5(p: Path, group, shown: str):
-    import h5py
-    try:
-        f = h5py.File(p, "r")
-    except OSError as exc:
-        raise InputError(f"{shown}: not a readable HDF5 file ({exc})") from None
-    with f:
-        node = f
-        if group is not None:
-            if group not in f or not isinstance(f[group], h5py.Group):
-                raise InputError(f"{shown}: the file has no group {group!r}")
-            node = f[group]
-        raw, units = {}, {}
-        for name, ds in node.items():
-            if not isinstance(ds, h5py.Dataset) or ds.ndim != 1:
-                continue
-            if ds.dtype.kind in "fiu":
-                raw[name] = np.asarray(ds[...], dtype=float)
-            elif ds.dtype.kind in "SOU":
-                raw[name] = np.asarray(ds.asstr()[...] if ds.dtype.kind != "U" else ds[...],
-                                       dtype=str)
-            else:
-                continue
-            unit = ds.attrs.get("unit")
-            if unit is not None:
-                units[name] = unit.decode() if isinstance(unit, bytes) else str(unit)
-        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in node.attrs.items()}
-    return raw, units, attrs
-
-
-def _read_npy(p: Path, shown: str):
-    from .outputs import sidecar_path
-    try:
-        arr = np.load(p, mmap_mode="r", allow_pickle=False)
-    except (ValueError, OSError) as exc:
-        raise InputError(f"{shown}: not a readable .npy file ({exc})") from None
-    if arr.dtype.names is None or arr.ndim != 1:
-        raise InputError(f"{shown}: the .npy file must hold a 1-D structured array with one "
-                         "field per column (as `simulate --out x.npy` writes)")
-    meta = {}
-    side = sidecar_path(p)
-    legacy = p.with_suffix(".json")
-    for cand in (side, legacy):
-        if cand.is_file():
-            try:
-                meta = json.loads(cand.read_text(encoding="utf-8"))
-            except (OSError, ValueError) as exc:
-                raise InputError(f"{cand}: the sidecar is not valid JSON ({exc})") from None
-            break
-    raw = {n: np.asarray(arr[n], dtype=float) for n in arr.dtype.names
-           if arr.dtype[n].kind in "fiu"}
-    units = {}
-    names_meta = meta.get("outputs") or meta.get("columns") or []
-    for n, u in zip(names_meta, meta.get("units", [])):
-        units[n] = u
-    attrs = {k: v for k, v in meta.items() if k in ("dt", "t0", "model", "n_samples")}
-    return raw, units, attrs
-
-
-def _assemble(raw, file_units, attrs, schema: Schema, given, shown, flag) -> Table:
-    csv_names = attrs.pop("csv_names", None)
-    header_units = attrs.pop("header_units", {})
-    # raw is keyed by the header (CSV) or dataset name; map to schema names
-    by_name: dict[str, np.ndarray] = {}
-    units_in: dict[str, str] = {}
-    if csv_names is not None:
-        header = attrs["header"]
-        for h, n in zip(header, csv_names):
-            if n is not None and h in raw:
-                by_name[n] = raw[h]
-        units_in = dict(header_units)
-        attrs["other_columns"] = [h for h, n in zip(header, csv_names) if n is None]
-    else:
-        for name in schema.names:
-            c = schema.column(name)
-            if name in raw:
-                by_name[name] = raw[name]
-                if file_units and name in file_units:
-                    units_in[name] = file_units[name]
-            elif c.unit and key(name, c.unit) in raw:
-                by_name[name] = raw[key(name, c.unit)]
-                units_in[name] = c.unit
-        attrs["other_columns"] = [n for n in raw if n not in by_name]
-        if "time" in schema.names and "time" not in by_name and "dt" in attrs and by_name:
-            n = len(next(iter(by_name.values())))
-            by_name["time"] = float(attrs.get("t0", 0.0)) + float(attrs["dt"]) * np.arange(n)
-            units_in["time"] = "s"
-    have = list(attrs.get("header") or list(raw))
-    missing = [c.name for c in schema.columns if c.required and c.name not in by_name]
+def _check_present(raw: RawColumns, schema: Schema, shown: str) -> None:
+    have = ", ".join(map(str, raw.have)) or "none"
+    missing = [c.name for c in schema.columns if c.required and c.name not in raw.columns]
     if missing:
         raise InputError(f"{shown}: missing column(s) {', '.join(missing)}; the file has "
-                         f"{', '.join(map(str, have)) or 'none'} (needed: {schema.describe()})")
+                         f"{have} (needed: {schema.describe()}; a column of another name is "
+                         "mapped with --columns NAME=HEADER)")
     for group_ in schema.one_of:
-        if not any(g in by_name for g in group_):
+        if not any(g in raw.columns for g in group_):
             raise InputError(f"{shown}: needs one of the columns {', '.join(group_)}; the file "
-                             f"has {', '.join(map(str, have))}")
+                             f"has {have} (map another with --columns NAME=HEADER)")
+
+
+def _check_given(raw: RawColumns, given: dict, shown: str, flag: str) -> None:
     for name in given:
-        if name not in by_name:
+        if name not in raw.columns:
             raise InputError(f"{flag} names the column {name!r}, which {shown} does not have "
-                             f"(it has {', '.join(map(str, have))})")
-        if name in units_in and (csv_names is not None or name in header_units):
+                             f"(it has {', '.join(map(str, raw.have))})")
+        if name in raw.stated:
             raise InputError(f"{shown}: the unit of column {name!r} is given both in the file "
-                             f"({units_in[name]!r}) and by {flag} ({given[name]!r})")
+                             f"({raw.units[name]!r}) and by {flag} ({given[name]!r})")
+
+
+def _to_si(raw: RawColumns, schema: Schema, given: dict, shown: str) -> tuple[dict, dict]:
     from ..units import unit_factor
     out: dict[str, np.ndarray] = {}
     units: dict[str, str] = {}
-    for name, values in by_name.items():
+    for name, values in raw.columns.items():
         c = schema.column(name)
         if c.unit is None:
             out[name] = values
             continue
         if values.dtype.kind not in "fiu":
             raise InputError(f"{shown}: column {name!r} holds text, not numbers")
-        unit = given.get(name, units_in.get(name))
+        unit = given.get(name, raw.units.get(name))
         values = np.asarray(values, dtype=float)
         if unit is not None and unit != c.unit:
             try:
@@ -523,11 +373,7 @@ def _assemble(raw, file_units, attrs, schema: Schema, given, shown, flag) -> Tab
             values = values * factor
         out[name] = values
         units[name] = c.unit
-    n = len(next(iter(out.values()))) if out else 0
-    if n < schema.min_rows:
-        raise InputError(f"{shown}: has {n} data row{'s' if n != 1 else ''}; {schema.name} "
-                         f"files need at least {schema.min_rows}")
-    return Table(columns=out, units=units, source=shown, attrs=attrs)
+    return out, units
 
 
 def check_uniform_time(t: np.ndarray, *, source: str, rtol: float = 1e-3,

@@ -8,7 +8,7 @@ MRC-PE or PI law, the hysteresis and the plant sub-steps with the implicit
 contact. Its inputs travel in the small records below.
 
 Compiled, it runs the built-in samples and linear estimators. The same
-function run as Python (``run_loop.python``) takes Python callables in
+function run as Python (``jit.python(run_loop)``) takes Python callables in
 place of the estimator step (``user_estimate``), the control law
 (``user_controller``, software in the loop) or the contact law
 (``user_contact``); each of these branches is removed at compile time when
@@ -30,20 +30,20 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._lazy import kernel
-from .filters import step as filter_step
+from .jit import kernel, python
+from .filters import sparse_step, step as filter_step
 from .observers import VSO, vso_step
 
 __all__ = ["MRCPE", "PI", "SPRING", "KELVIN_VOIGT", "HERTZ", "Plant", "Actuator",
            "Contact", "Sensors", "Demand", "Reference", "Controller", "Recording",
-           "Events", "SIGNALS", "solve_contact", "bouc_wen_jump", "run_loop", "example"]
+           "Events", "SIGNALS", "solve_contact", "bouc_wen_jump", "run_loop"]
 
 MRCPE, PI = 0, 1  # Controller.law
 SPRING, KELVIN_VOIGT, HERTZ = 0, 1, 2  # Contact.law
 
 
 class Plant(NamedTuple):
-    """The sampled stage + cantilever (:class:`piezocantilever.control.plant.SampledPlant`)
+    """The sampled stage + cantilever (:class:`piezocantilever.models.plant.LoopPlant`)
     with its transition matrix on its structural pattern, row-compressed
     (each beam mode couples only to itself and the stage, so a sub-step
     costs about 8 n + 4 products, not N^2)."""
@@ -180,7 +180,7 @@ class Events(NamedTuple):
     integral_frozen_steps: int
 
 
-@kernel(budget=10_000)  # budget: calls
+@kernel(entry=True)
 def solve_contact(law, p0, p1, d_star, rate_star, alpha, beta):  # pragma: no cover
     """Contact force f >= 0 with f = F(d* - alpha f, d'* - beta f)
     (docs/theory.md section 8.3).
@@ -224,7 +224,7 @@ def solve_contact(law, p0, p1, d_star, rate_star, alpha, beta):  # pragma: no co
     return f
 
 
-@kernel(budget=10_000)  # budget: calls
+@kernel(entry=True)
 def bouc_wen_jump(h0, du, alpha_g, beta, gamma):  # pragma: no cover - compiled
     """Exact Bouc-Wen state after the voltage changes by ``du`` [V]
     (docs/theory.md section 8.2).
@@ -258,7 +258,7 @@ def bouc_wen_jump(h0, du, alpha_g, beta, gamma):  # pragma: no cover - compiled
     return h
 
 
-@kernel(inline=True)
+@kernel(entry=True, inline=True)
 def _advance(plant, act, contact, demand, k, x, xs, f, v_drive, in_contact, counts,
              user_contact=None):  # pragma: no cover - compiled
     """The plant sub-steps of controller period k (docs/theory.md section 8.7):
@@ -272,11 +272,8 @@ def _advance(plant, act, contact, demand, k, x, xs, f, v_drive, in_contact, coun
     n_sub = plant.n_sub
     for j in range(n_sub):
         m = k * n_sub + j
-        for i in range(N):
-            acc = plant.gv[i] * v_drive + plant.g0[i] * f
-            for q in range(plant.p_ptr[i], plant.p_ptr[i + 1]):
-                acc += plant.p_val[q] * x[plant.p_idx[q]]
-            xs[i] = acc
+        sparse_step(plant.p_ptr, plant.p_idx, plant.p_val, plant.gv, plant.g0, x, v_drive, f,
+                    xs)
         dstar = xs[ia] - demand.zs[m + 1]
         rstar = xs[iad] - demand.zsd[m + 1] + plant.DW * f / plant.h
         for q in range(plant.iW.shape[0]):
@@ -307,10 +304,53 @@ def _advance(plant, act, contact, demand, k, x, xs, f, v_drive, in_contact, coun
     return f, in_contact
 
 
-_advance_python = _advance.py_func  # the same sub-steps with a Python contact law
+_advance_python = python(_advance)  # the same sub-steps with a Python contact law
 
 
-@kernel(budget=300)  # budget: controller steps
+@kernel(entry=True, inline=True)
+def _sense(plant, sensors, k, x, f, held):  # pragma: no cover - compiled
+    """The sensors at t_k (docs/theory.md sections 8.1 and 14.3): the true
+    voltage, tip deflection and stage position, then the measured voltage and
+    position with noise and ADC steps. A dropped or non-finite sample is
+    replaced by the last valid one (``held`` = [voltage, position], updated in
+    place). Returns (v_true, w_tip, a_true, v_meas, a_meas, v_missing, a_missing)."""
+    vtrue = plant.DV * f
+    wl = plant.DW * f
+    for i in range(x.shape[0]):
+        vtrue += plant.cV[i] * x[i]
+        wl += plant.cW[i] * x[i]
+    a_true = x[plant.ia]
+    vm = _adc(vtrue + sensors.v_noise[k], sensors.v_lsb)
+    am = _adc(a_true + sensors.a_noise[k], sensors.a_lsb)
+    v_missing = sensors.drop_v[k] or not math.isfinite(vm)
+    a_missing = sensors.drop_a[k] or not math.isfinite(am)
+    if v_missing:
+        vm = held[0]
+    held[0] = vm
+    if a_missing:
+        am = held[1]
+    held[1] = am
+    return vtrue, wl, a_true, vm, am, v_missing, a_missing
+
+
+@kernel(inline=True)
+def _adc(v, lsb):  # pragma: no cover - compiled
+    """``v`` rounded to the nearest ADC step ``lsb`` (0: not quantised)."""
+    if lsb > 0.0:
+        return lsb * math.floor(v / lsb + 0.5)
+    return v
+
+
+@kernel(entry=True, inline=True)
+def _finite(x, f, fh):  # pragma: no cover - compiled
+    """Whether the plant state and both forces are finite."""
+    ok = math.isfinite(f) and math.isfinite(fh)
+    for i in range(x.shape[0]):
+        ok = ok and math.isfinite(x[i])
+    return ok
+
+
+@kernel(entry=True)
 def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
              user_estimate=None, user_controller=None,
              user_contact=None):  # pragma: no cover - compiled
@@ -345,44 +385,20 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
     h = 0.0
     z_int = 0.0
     integ = ctrl.integrator
-    v_hold = 0.0
-    a_hold = x[ia]
+    held = np.zeros(2)  # the last valid voltage and position samples
+    held[1] = x[ia]
     obs1[0] = x[ia]
     in_contact = False
     comp = 1.0 / ref.k_assumed + 1.0 / ref.k_c
     for k in range(n_steps):
-        # ---- sample the sensors at t_k --------------------------------
-        vtrue = plant.DV * f
-        wl = plant.DW * f
-        for i in range(N):
-            vtrue += plant.cV[i] * x[i]
-            wl += plant.cW[i] * x[i]
-        a_true = x[ia]
-        vm = vtrue + sensors.v_noise[k]
-        if sensors.v_lsb > 0.0:
-            vm = sensors.v_lsb * math.floor(vm / sensors.v_lsb + 0.5)
-        am = a_true + sensors.a_noise[k]
-        if sensors.a_lsb > 0.0:
-            am = sensors.a_lsb * math.floor(am / sensors.a_lsb + 0.5)
-        drop = 0.0
-        v_missing = sensors.drop_v[k] or not math.isfinite(vm)
-        if v_missing:
-            vm = v_hold
-            n_vdrop += 1
-            drop = 1.0
-        else:
-            v_hold = vm
-        a_missing = sensors.drop_a[k] or not math.isfinite(am)
-        if a_missing:
-            am = a_hold
-            n_adrop += 1
-            drop = 1.0
-        else:
-            a_hold = am
+        # ---- sample the sensors at t_k, then the force estimate ------------
+        vtrue, wl, a_true, vm, am, v_missing, a_missing = _sense(plant, sensors, k, x, f, held)
+        n_vdrop += v_missing
+        n_adrop += a_missing
+        drop = 1.0 if v_missing or a_missing else 0.0
         # what the estimator and an external controller see: NaN where missing
         v_seen = math.nan if v_missing else vm
         a_seen = math.nan if a_missing else am
-        # ---- force estimate (kernels.filters: prediction or hold on NaN) ----
         u_ext = 0.0
         if user_controller is not None:
             u_ext, fh = user_controller(v_seen, a_seen, demand.fd[k], demand.fd1[k],
@@ -390,7 +406,7 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
             fh = float(fh)
         elif user_estimate is not None:
             fh = float(user_estimate(v_seen, -(a_seen - ref.base_ref)))
-        else:
+        else:  # the recursion's prediction or hold on NaN (kernels.filters)
             filter_step(est, v_seen, -(a_seen - ref.base_ref))
             fh = est.y[0]
         # ---- desired base motion (paper Fig. 4, docs/theory.md section 8.4) ----
@@ -476,49 +492,7 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
         else:
             f, in_contact = _advance_python(plant, act, contact, demand, k, x, xs, f,
                                             v_drive, in_contact, counts, user_contact)
-        ok = math.isfinite(f) and math.isfinite(fh)
-        for i in range(N):
-            if not math.isfinite(x[i]):
-                ok = False
-        if not ok:
+        if not _finite(x, f, fh):
             return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, k,
                           n_frozen)
     return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, -1, n_frozen)
-
-
-def example(n_steps: int = 4):
-    """The arguments of a tiny :func:`run_loop` job: a stage (position and
-    velocity) and one beam mode under MRC-PE on a spring, with the records
-    typed as :func:`piezocantilever.control.simulate_loop` types them (its
-    signature, which a warm-up compiles without building a sensor)."""
-    from .filters import build
-    from .observers import VSO
-    N, n_sub = 3, 2
-    u64 = np.uint64
-    ptr = np.array([0, 2, 3, 5], dtype=u64)
-    idx = np.array([0, 1, 1, 1, 2], dtype=u64)
-    plant = Plant(p_ptr=ptr, p_idx=idx, p_val=np.array([1.0, 1e-6, 0.99, 1e-3, 0.9]),
-                  gv=np.array([0.0, 1e-3, 0.0]), g0=np.zeros(N), g1=np.zeros(N),
-                  cV=np.array([0.0, 0.0, 1.0]), DV=0.0, cW=np.array([0.0, 0.0, 1.0]),
-                  DW=0.0, cWd=np.zeros(N), iW=np.array([2], dtype=u64),
-                  iWd=np.zeros(0, dtype=u64), alpha=1.0, beta=0.0, h=5e-6,
-                  n_sub=n_sub, ia=0, iad=1)
-    act = Actuator(gain=1e-6, u_lo=-10.0, u_hi=10.0, travel_lo=-1e-5, travel_hi=1e-5,
-                   bw_alpha_g=0.0, bw_beta=0.0, bw_gamma=0.0)
-    contact = Contact(law=SPRING, p0=1.0, p1=0.0)
-    zero = np.zeros(n_steps)
-    sensors = Sensors(v_noise=zero, a_noise=zero, v_lsb=0.0, a_lsb=0.0,
-                      drop_v=np.zeros(n_steps, dtype=np.bool_),
-                      drop_a=np.zeros(n_steps, dtype=np.bool_))
-    demand = Demand(fd=zero, fd1=zero, fd2=zero, zs=np.zeros(n_steps * n_sub + 1),
-                    zsd=np.zeros(n_steps * n_sub + 1))
-    ref = Reference(k_c=1.0, k_assumed=1.0, omega_i=1.0, surface=0.0, tol_track=1.0,
-                    base_ref=0.0)
-    obs = VSO(k0=1.0, k1=0.0, k2=1.0)
-    ctrl = Controller(law=MRCPE, slope=1.0, gain=0.0, boundary=1.0, b_hat=1.0, damp=0.0,
-                      omega_sq=0.0, kp=0.0, ki=0.0, integrator=0.0, position=obs,
-                      velocity=obs)
-    A, B, C, D = 0.5 * np.eye(2), np.ones((2, 2)), np.ones((1, 2)), np.zeros((1, 2))
-    est = build(A, B, C, D, form="dense")[0]
-    rec = Recording(*(np.zeros(n_steps) for _ in SIGNALS))
-    return plant, act, contact, sensors, demand, ref, ctrl, est, np.zeros(N), 0.0, rec

@@ -10,19 +10,19 @@ coincident modes) the dense recursion runs instead (docs/theory.md section 10).
 
 from __future__ import annotations
 
-import threading
-from collections import OrderedDict
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Callable
 
 import numpy as np
 
-from ..parameters import ParameterError
+from ..kernels.modal import Simulator, as_inputs
+from ..errors import ParameterError
 from ..results import Result
 from .statespace import DiscreteModel, LinearModel
 
-__all__ = ["SimulationResult", "BatchSimulation", "simulate", "simulate_linear",
-           "simulate_many", "simulator", "run_discrete"]
+__all__ = ["SimulationResult", "simulate", "simulate_linear", "simulator", "run_discrete",
+           "signal_inputs", "time_step", "raise_time", "output_rows", "UNIFORM"]
 
 
 @dataclass(frozen=True)
@@ -129,27 +129,26 @@ def run_discrete(dm: DiscreteModel, u, *, x0=None,
     y : ndarray, shape (n_outputs, n_time)
     x : ndarray, shape (n_states, n_time), or None unless ``return_states``
     """
-    from ..kernels.modal import Simulator
     sim = Simulator.from_discrete(dm, x0=x0, states=return_states)
     return sim.run(u)
 
 
-_UNIFORM = 1e-6  # relative tolerance of a uniform time step
+UNIFORM = 1e-6  # relative tolerance of a uniform time step
 
 
-def _time_step(t: np.ndarray) -> float:
+def time_step(t: np.ndarray) -> float:
     """The step of a uniform time vector from its ends; every step is
-    checked against it inside the compiled loop (:func:`_raise_time`)."""
+    checked against it inside the compiled loop (:func:`raise_time`)."""
     if t.ndim != 1 or len(t) < 2:
         raise ParameterError(f"time vector must be 1-D with at least 2 samples, got shape "
                              f"{t.shape}")
     dt = float((t[-1] - t[0]) / (len(t) - 1))
     if not np.isfinite(dt) or dt <= 0:
-        _raise_time(t, dt, 0.0)
+        raise_time(t, dt, 0.0)
     return dt
 
 
-def _raise_time(t: np.ndarray, dt: float, tol: float) -> None:
+def raise_time(t: np.ndarray, dt: float, tol: float) -> None:
     """The error for a time vector the loop found off its grid: a
     non-finite or non-increasing sample if any, else the step farthest from
     the mean (in chunks, without full-size temporaries)."""
@@ -172,10 +171,10 @@ def _raise_time(t: np.ndarray, dt: float, tol: float) -> None:
             worst, worst_dev = a + j, float(dev[j])
     raise ParameterError(f"time is not uniformly sampled: step {worst} is "
                          f"{float(t[worst + 1] - t[worst])!r} s, the mean step is {dt!r} s "
-                         f"(steps must agree within {_UNIFORM:g} relative)")
+                         f"(steps must agree within {UNIFORM:g} relative)")
 
 
-def _output_rows(model: LinearModel, outputs) -> list[int]:
+def output_rows(model: LinearModel, outputs) -> list[int]:
     if outputs is None:
         return list(range(model.n_outputs))
     if isinstance(outputs, str):
@@ -187,42 +186,16 @@ def _output_rows(model: LinearModel, outputs) -> list[int]:
     return rows
 
 
-_RECENT: OrderedDict = OrderedDict()  # simulators of recent models, by content
-_RECENT_LOCK = threading.Lock()
-_RECENT_COUNT = 32  # simulators kept
-_RECENT_STATES = 128  # larger models are not kept (their matrices are large)
-
-
-def simulator(model: LinearModel, dt: float, rows, *, states: bool = False):
+def simulator(model: LinearModel, dt: float, rows, *, states: bool = False,
+              x0=None) -> Simulator:
     """A :class:`~piezocantilever.kernels.modal.Simulator` of ``model``
-    sampled every ``dt`` [s], from rest, computing the output rows ``rows``
-    (then the states when ``states``).
-
-    The discretisation and the modal form of the models met most recently
-    are kept and shared (:meth:`~piezocantilever.kernels.modal.Simulator.fresh`
-    gives each caller its own state), so repeated runs of one model, such
-    as Monte-Carlo draws or the records of a stream, pay for them once. A
-    model is known by the values of its matrices, not by its identity: a
-    model whose arrays were changed in place is a new model.
-    """
-    from ..kernels.modal import Simulator
+    sampled every ``dt`` [s], computing the output rows ``rows`` (then the
+    states when ``states``), from ``x0`` (rest when omitted).
+    :meth:`~piezocantilever.kernels.modal.Simulator.fresh` gives more records
+    of the same model without factorising it again."""
     rows = list(rows)
-    C, D = model.C[rows], model.D[rows]
-    key = (model.A.shape, model.B.shape, C.shape, float(dt), bool(states),
-           model.A.tobytes(), model.B.tobytes(), C.tobytes(), D.tobytes())
-    with _RECENT_LOCK:
-        sim = _RECENT.get(key)
-        if sim is not None:
-            _RECENT.move_to_end(key)
-    if sim is None:
-        dm = model.discretize(dt)
-        sim = Simulator(Ad=dm.Ad, Bd=dm.Bd, C=dm.C[rows], D=dm.D[rows], states=states)
-        if model.n_states <= _RECENT_STATES:
-            with _RECENT_LOCK:
-                _RECENT[key] = sim
-                while len(_RECENT) > _RECENT_COUNT:
-                    _RECENT.popitem(last=False)
-    return sim.fresh()
+    dm = model.discretize(dt)
+    return Simulator(Ad=dm.Ad, Bd=dm.Bd, C=dm.C[rows], D=dm.D[rows], x0=x0, states=states)
 
 
 def simulate_linear(model: LinearModel, t, u, *, outputs=None, x0=None,
@@ -270,26 +243,20 @@ def simulate_linear(model: LinearModel, t, u, *, outputs=None, x0=None,
     >>> r.y.shape
     (1, 1000)
     """
-    from ..kernels.modal import Simulator, _as_inputs
     t = np.ascontiguousarray(t, dtype=float)
-    dt = _time_step(t)
+    dt = time_step(t)
     n = len(t)
-    rows = _output_rows(model, outputs)
-    inputs = _as_inputs(u, model.n_inputs)
+    rows = output_rows(model, outputs)
+    inputs = as_inputs(u, model.n_inputs)
     if inputs and inputs[0].shape[0] != n:
         raise ParameterError(f"inputs have {inputs[0].shape[0]} samples, the time vector "
                              f"{n}")
-    if x0 is None:
-        sim = simulator(model, dt, rows, states=return_states)
-    else:
-        dm = model.discretize(dt)
-        sim = Simulator(Ad=dm.Ad, Bd=dm.Bd, C=dm.C[rows], D=dm.D[rows], x0=x0,
-                        states=return_states)
+    sim = simulator(model, dt, rows, states=return_states, x0=x0)
     y = sim.output_buffer(n, out)
-    tol = _UNIFORM * dt
+    tol = UNIFORM * dt
     bad_u, bad_t = sim.advance(inputs, y, t=t, dt=dt, tol=tol)
     if bad_t >= 0:
-        _raise_time(t, dt, tol)
+        raise_time(t, dt, tol)
     if bad_u >= 0:
         j = next(j for j, r in enumerate(inputs) if not np.isfinite(r[bad_u]))
         raise ParameterError(f"input {model.input_names[j]!r} holds a non-finite value "
@@ -357,8 +324,7 @@ def simulate(model, t, *, force=None, base_acceleration=None, outputs=None, x0=N
     if not given:  # the free response: one zero input keeps the loop's shapes
         given["force"] = np.zeros(n)
     if outputs is not None and not isinstance(outputs, str):
-        from .cantilever import _output_key
-        outputs = [_output_key(o) for o in outputs]
+        outputs = [model.output_key(o) for o in outputs]
     want_states = return_states or field_points is not None
     sub = real.select(inputs=list(given))
     res = simulate_linear(sub, t, list(given.values()), outputs=outputs, x0=x0,
@@ -376,233 +342,40 @@ def simulate(model, t, *, force=None, base_acceleration=None, outputs=None, x0=N
                             model_name=model.name, extra=extra)
 
 
-@dataclass(frozen=True)
-class BatchSimulation(Result):
-    """Many records simulated on one time grid (:func:`simulate_many`).
-
-    Attributes
-    ----------
-    t : ndarray, shape (n_time,)
-        Sample instants [s].
-    y : ndarray, shape (n_records, n_outputs, n_time)
-        Outputs of each record.
-    output_names, output_units : tuple of str
-    model_names : tuple of str, one per record
-    """
-
-    t: np.ndarray
-    y: np.ndarray
-    output_names: tuple[str, ...]
-    output_units: tuple[str, ...]
-    model_names: tuple[str, ...]
-
-    @property
-    def n_records(self) -> int:
-        return self.y.shape[0]
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        """One output of every record, shape (n_records, n_time)."""
-        if name not in self.output_names:
-            raise KeyError(f"no output {name!r}; have {', '.join(self.output_names)}")
-        return self.y[:, self.output_names.index(name)]
-
-    def to_dict(self) -> dict:
-        return {"n_records": self.n_records, "n_samples": len(self.t),
-                "dt_s": float(self.t[1] - self.t[0]), "outputs": list(self.output_names)}
-
-    def columns(self) -> dict:
-        """time, then ``<output>_<record>`` for every record and output."""
-        cols = {"time": self.t}
-        for i in range(self.n_records):
-            for o, name in enumerate(self.output_names):
-                cols[f"{name}_{i}"] = self.y[i, o]
-        return cols
-
-    def column_units(self) -> dict:
-        units = {"time": "s"}
-        for i in range(self.n_records):
-            for name, unit in zip(self.output_names, self.output_units or ()):
-                units[f"{name}_{i}"] = unit
-        return units
-
-    def plot(self, *, record: int = 0, outputs=None, ax=None):
-        """One record's outputs against time (as :meth:`SimulationResult.plot`)."""
-        one = SimulationResult(t=self.t, y=self.y[record], inputs=(), x=None,
-                               output_names=self.output_names, input_names=(),
-                               output_units=self.output_units,
-                               model_name=self.model_names[record])
-        return one.plot(outputs=outputs, ax=ax)
-
-
-def _linear(model) -> LinearModel:
-    real = getattr(model, "realization", None)
-    model = real if real is not None else model
-    if not isinstance(model, LinearModel):
-        raise ParameterError(f"a model to simulate must be a LinearModel or a "
-                             f"CantileverModel, got {type(model).__name__}")
-    return model
-
-
-def simulate_many(models, t, u, *, outputs=None, workers: int | None = None,
-                  scheduler=None, records_per_task: int | None = None,
-                  out=None) -> BatchSimulation:
-    """Simulate many records, or many sensors, in parallel on all cores.
-
-    Each record is one :func:`simulate_linear` run from rest, by the same
-    compiled loop, which releases the GIL: the records run on a pool of
-    threads, and the results are the same bits whatever the number of
-    workers or tasks (each record is computed alone, in the same order).
-    One model is discretised and diagonalised once for all its records.
+def signal_inputs(model: LinearModel, *, force=None, base_acceleration=None) -> Callable:
+    """Inputs of ``model`` built from signals, for a record run in chunks.
 
     Parameters
     ----------
-    models : LinearModel or CantileverModel, or a sequence of them
-        One model for every record, or one per record (e.g. a sweep's
-        designs), all with the same inputs and the named outputs. A
-        CantileverModel runs its ``realization``: inputs
-        [base_acceleration, force].
-    t : array_like, shape (n_time,)
-        Uniform sample instants [s], shared by the records.
-    u : array_like, shape (n_records, n_inputs, n_time), or a sequence of
-        n_records inputs (each as :func:`simulate_linear` takes them)
-        For example Monte-Carlo draws of the force.
-    outputs : sequence of str, optional
-        Outputs to compute (all when omitted).
-    workers : int, optional
-        Threads (default: the cores this process may use); 1 runs serially.
-    scheduler : str or ``distributed.Client``, optional
-        A Dask scheduler address (``tcp://host:8786``) or a client: the
-        records run on that cluster instead, ``records_per_task`` to a task
-        (the optional ``dask`` extra), with the same results.
-    records_per_task : int, optional
-        Records per task (default: the records shared evenly, four tasks a
-        worker, so that threads finishing early pick up more).
-    out : ndarray, shape (n_records, n_outputs, n_time), optional
-        float64, C-ordered output buffer.
+    model : LinearModel
+        Its inputs are any of ``base_acceleration`` [m/s^2], ``force`` [N],
+        ``force_rate`` [N/s], ``force_acceleration`` [N/s^2] (the paper's
+        U = [S'', f, f', f'']).
+    force, base_acceleration : callable, optional
+        ``sig(t, derivative)`` as :class:`piezocantilever.signals.Signal`;
+        zero when omitted. The force derivatives come from ``force``.
 
     Returns
     -------
-    BatchSimulation
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from piezocantilever import presets
-    >>> from piezocantilever.models import dpm
-    >>> m = dpm(presets.prc400(), 4)
-    >>> t = np.arange(2000) * 1e-7
-    >>> draws = np.random.default_rng(0).normal(0, 1e-9, (8, 2000))
-    >>> u = np.stack([np.zeros_like(draws), draws], axis=1)  # [S'', f] per record
-    >>> simulate_many(m, t, u, outputs=["voltage"], workers=2).y.shape
-    (8, 1, 2000)
+    callable
+        ``inputs(t)`` -> ndarray of shape (n_inputs, len(t)).
     """
-    from ..kernels.modal import _as_inputs, _first_nonuniform
-    t = np.ascontiguousarray(t, dtype=float)
-    dt = _time_step(t)
-    tol = _UNIFORM * dt
-    if _first_nonuniform(t, dt, tol) >= 0:
-        _raise_time(t, dt, tol)
-    n = len(t)
-    many = isinstance(models, (list, tuple))
-    lin = [_linear(m) for m in models] if many else None
-    if isinstance(u, np.ndarray) and u.ndim == 3:
-        records = list(u)
-    elif isinstance(u, (list, tuple)):
-        records = list(u)
-    else:
-        raise ParameterError(f"u must be an array of shape (n_records, n_inputs, n_time) or "
-                             f"a sequence of records, got {type(u).__name__} of shape "
-                             f"{np.shape(u)}")
-    n_rec = len(records)
-    if many and len(lin) != n_rec:
-        raise ParameterError(f"{len(lin)} models for {n_rec} records; give one model, or "
-                             "one per record")
-    first = lin[0] if many else _linear(models)
-    rows = _output_rows(first, outputs)
-    names = tuple(first.output_names[r] for r in rows)
-    units = tuple(first.output_units[r] for r in rows) if first.output_units else ()
-    model_of = lin if many else [first] * n_rec
-    for m in model_of:
-        if m.n_inputs != first.n_inputs or any(nm not in m.output_names for nm in names):
-            raise ParameterError(f"model {m.name!r} does not have the inputs "
-                                 f"{list(first.input_names)} and outputs {list(names)} of "
-                                 "the first")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                or workers < 1):
-        raise ParameterError(f"workers = {workers!r} must be an integer >= 1")
-    if records_per_task is not None and (isinstance(records_per_task, bool)
-                                         or not isinstance(records_per_task, int)
-                                         or records_per_task < 1):
-        raise ParameterError(f"records_per_task = {records_per_task!r} must be an integer >= 1")
-    if out is None:
-        out = np.empty((n_rec, len(rows), n))
-    elif not isinstance(out, np.ndarray) or out.dtype != np.float64 \
-            or not out.flags.c_contiguous or not out.flags.writeable \
-            or out.shape != (n_rec, len(rows), n):
-        raise ParameterError(f"out must be a writeable C-ordered float64 array of shape "
-                             f"({n_rec}, {len(rows)}, {n})")
-    result = BatchSimulation(t=t, y=out, output_names=names, output_units=units,
-                             model_names=tuple(m.name for m in model_of))
-    if n_rec == 0:
-        return result
-    if scheduler is not None:
-        size = records_per_task or max(1, -(-n_rec // 16))
-        _many_on_dask(scheduler, model_of, t, records, list(names), out, size)
-        return result
-    inputs = []
-    for i, r in enumerate(records):
-        try:
-            rec = _as_inputs(r, first.n_inputs)
-        except ParameterError as exc:
-            raise ParameterError(f"record {i}: {exc}") from None
-        if rec and rec[0].shape[0] != n:
-            raise ParameterError(f"record {i}: inputs have {rec[0].shape[0]} samples, the "
-                                 f"time vector {n}")
-        inputs.append(rec)
-    templates = {}  # one discretisation and diagonalisation per distinct model
-    for m in model_of:
-        if id(m) not in templates:
-            templates[id(m)] = simulator(m, dt, [m.output_index(nm) for nm in names])
-    sims = [templates[id(m)] for m in model_of]
-    total = float(n_rec * n)  # the batch decides whether to compile, not one record
+    forces = ("force", "force_rate", "force_acceleration")
+    plan = []
+    for name in model.input_names:
+        if name == "base_acceleration":
+            plan.append((base_acceleration, 0))
+        elif name in forces:
+            plan.append((force, forces.index(name)))
+        else:
+            raise ParameterError(f"model input {name!r} has no signal; inputs must be among "
+                                 "base_acceleration, force, force_rate, force_acceleration")
 
-    def run(lo: int, hi: int) -> tuple[int, int]:
-        for i in range(lo, hi):
-            bad, _ = sims[i].fresh().advance(inputs[i], out[i], work=total)
-            if bad >= 0:
-                return i, bad
-        return -1, -1
+    def inputs(t: np.ndarray) -> np.ndarray:
+        u = np.zeros((len(plan), len(t)))
+        for row, (sig, der) in enumerate(plan):
+            if sig is not None:
+                u[row] = sig(t, der)
+        return u
 
-    if workers is None:
-        from ..cluster import usable_cores
-        workers = usable_cores()
-    workers = min(workers, n_rec)
-    size = records_per_task or max(1, -(-n_rec // (4 * workers)))
-    spans = [(lo, min(n_rec, lo + size)) for lo in range(0, n_rec, size)]
-    if workers == 1:
-        bad = [run(lo, hi) for lo, hi in spans]
-    else:
-        from concurrent.futures import ThreadPoolExecutor
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            bad = list(pool.map(lambda span: run(*span), spans))
-    for i, k in bad:
-        if i >= 0:
-            j = next(j for j, r in enumerate(inputs[i]) if not np.isfinite(r[k]))
-            raise ParameterError(f"record {i}: input {model_of[i].input_names[j]!r} holds a "
-                                 f"non-finite value at sample {k} (t = {t[k]!r} s)")
-    return result
-
-
-def _many_piece(models, t, records, outputs):
-    """One Dask task of :func:`simulate_many`: its records on the worker's cores."""
-    return simulate_many(list(models), t, list(records), outputs=outputs).y
-
-
-def _many_on_dask(scheduler, models, t, records, outputs, out, size) -> None:
-    from ..cluster import dask_client
-    with dask_client(scheduler, what="simulate_many") as (_, client):
-        spans = [(lo, min(len(records), lo + size)) for lo in range(0, len(records), size)]
-        futures = [client.submit(_many_piece, models[lo:hi], t, records[lo:hi], outputs,
-                                 pure=False) for lo, hi in spans]
-        for (lo, hi), part in zip(spans, client.gather(futures)):
-            out[lo:hi] = part
+    return inputs

@@ -80,7 +80,8 @@ from ..beam.modes import check_frequencies, mode_set
 from ..io.naming import key
 from ..models.cantilever import (ModalCoefficients, exact_frequency_response,
                                  lumped_sensitivity, modal_coefficients)
-from ..parameters import ParameterError, Sensor
+from ..errors import ParameterError
+from ..parameters import Sensor
 from ..results import Result
 from ..validation import band as validated_band
 from .piezoresistor import static_sensitivity
