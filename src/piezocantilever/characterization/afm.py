@@ -213,8 +213,12 @@ def _curve(path: Path, data, md, i: int, n: int) -> tuple[str, dict, dict]:
             "base_position": -np.asarray(data["height (measured)"], float)}
     if "time" in names:
         cols["time"] = np.asarray(data["time"], float)
+    # the file's own segments: the first is the extend, the last the retract,
+    # any between (a pause, with or without modulations) a dwell
     seg = np.asarray(data["segment"])
-    cols["segment"] = np.where(seg == 0, "approach", "retract").astype(object)
+    last = int(seg.max()) if seg.size else 0
+    cols["segment"] = np.where(seg == 0, "approach",
+                               np.where(seg == last, "retract", "dwell")).astype(object)
     attrs = {}
     k = md.get("spring constant")
     if k is not None and math.isfinite(float(k)):
