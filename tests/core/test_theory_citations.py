@@ -122,9 +122,9 @@ def test_citation_parser_ignores_other_documents():
 
 def test_a_missing_section_would_be_reported():
     sections, subsections = _sections()
-    cited = [n for _, _, n in citations("docs/theory.md sections 15-16 and 2.99")]
-    assert cited == ["15", "16", "2.99"]
-    assert 15 in sections and 16 not in sections and "2.99" not in subsections
+    cited = [n for _, _, n in citations("docs/theory.md sections 98-99 and 2.99")]
+    assert cited == ["98", "99", "2.99"]
+    assert 15 in sections and 98 not in sections and "2.99" not in subsections
 
 
 # -- the document -----------------------------------------------------------------
