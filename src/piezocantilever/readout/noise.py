@@ -75,9 +75,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..beam.fluid import fluid_modes
 from ..beam.modes import check_frequencies, mode_set
 from ..io.naming import key
-from ..models.cantilever import ModalCoefficients, lumped_sensitivity, modal_coefficients
+from ..models.cantilever import (ModalCoefficients, exact_frequency_response,
+                                 lumped_sensitivity, modal_coefficients)
 from ..errors import ParameterError
 from ..parameters import Sensor
 from ..results import Result
@@ -88,7 +90,7 @@ __all__ = ["BOLTZMANN", "ELEMENTARY_CHARGE", "bridge_johnson_density", "Amplifie
            "ResistorGeometry", "NoiseModel", "NoiseReadout", "with_resistor_geometry",
            "check_band",
            "johnson_psd", "johnson_arm_psd", "hooge_psd", "hooge_resistor_psd",
-           "amplifier_psd", "thermomechanical_psd", "base_sensor_psd", "NoiseBudget",
+           "amplifier_psd", "thermomechanical_psd", "thermomechanical_tip_psd", "base_sensor_psd", "NoiseBudget",
            "noise_budget", "Resolution", "resolution", "band_grid", "bias_power",
            "BiasTradeoff", "bias_tradeoff"]
 
@@ -372,8 +374,30 @@ def thermomechanical_psd(sensor: Sensor, freq_hz, *, temperature: float = 300.0,
 def _thermomechanical(mc: ModalCoefficients, freq: np.ndarray, temperature: float,
                       output: str = "voltage") -> np.ndarray:
     c = mc.output_coefficients[mc._output_row(output)]
+    if not mc.sensor.fluid.is_vacuum:
+        # fluctuation-dissipation with the frequency-dependent fluid loss
+        # (docs/theory.md section 16.5): each mode is driven by 4 k_B T times
+        # its dissipative part, -Im H_i / omega = Re(loss) |H_i|^2
+        H = mc.receptance(freq)
+        return (-H.imag / (2 * np.pi * freq)[:, None]) @ (c ** 2 * 4 * BOLTZMANN * temperature)
     H2 = np.abs(mc.receptance(freq)) ** 2
     return H2 @ (c ** 2 * 8 * BOLTZMANN * temperature * mc.zeta * mc.omega)
+
+
+def thermomechanical_tip_psd(sensor: Sensor, freq_hz, *, temperature: float = 300.0,
+                             loss_factor: float = 0.0) -> np.ndarray:
+    """Tip-deflection thermal noise from the exact response, -(4 k_B T / omega) Im H [m^2/Hz].
+
+    H is the exact tip-force-to-deflection response of the PDE
+    (:func:`~piezocantilever.models.cantilever.exact_frequency_response`),
+    fluid-loaded in the sensor's medium, with the hysteretic ``loss_factor``
+    (docs/theory.md section 16.5; fluctuation-dissipation theorem, Callen and
+    Welton 1951). ``freq_hz`` > 0, shape (n_freq,).
+    """
+    _pos("noise", "temperature", temperature, "K")
+    f = _freq(sensor, freq_hz)
+    H = exact_frequency_response(sensor, f, output="tip-deflection", loss_factor=loss_factor)
+    return -4 * BOLTZMANN * temperature * H.imag / (2 * np.pi * f)
 
 
 def base_sensor_psd(sensor: Sensor, noise: NoiseModel, freq_hz) -> np.ndarray:
@@ -490,8 +514,12 @@ def band_grid(sensor: Sensor, band, *, n_modes: int = 6, points: int = 1500) -> 
     around each resonance inside it (+-40 half-power widths), shape (n,)."""
     lo, hi = check_band(sensor, band)
     f = [np.geomspace(lo, hi, points)]
-    ms = mode_set(sensor, n_modes)
-    for fi, z in zip(ms.frequencies_hz, sensor.damping.zeta(n_modes)):
+    if sensor.fluid.is_vacuum:
+        peaks = zip(mode_set(sensor, n_modes).frequencies_hz, sensor.damping.zeta(n_modes))
+    else:  # the resonances and widths in the medium (docs/theory.md section 16.3)
+        fm = fluid_modes(sensor, n_modes)
+        peaks = zip(fm.fluid_frequency_hz, 0.5 / fm.quality_factor)
+    for fi, z in peaks:
         u = np.linspace(-40, 40, 801) * z * fi
         pts = fi + u
         f.append(pts[(pts > lo) & (pts < hi)])
