@@ -57,6 +57,7 @@ def _mass_matrix(ms, points, panels):
     return ms.mass_per_length * (P * ws) @ P.T + ms.tip_mass * np.outer(ms.tip(), ms.tip())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n, mt, tol", [(50, 0.0, 1e-10), (50, 2e-10, 1e-10),
                                         (200, 2e-10, 1e-9)])
 def test_mass_orthonormal_up_to_the_mode_cap(n, mt, tol):

@@ -58,6 +58,7 @@ def truth(sensor, name):
             "q1": 120.0, "youngs_modulus": sensor.material.youngs_modulus}[name]
 
 
+@pytest.mark.slow
 def test_static_and_frf_recover_thickness_offset_q_within_uncertainty(nominal, true_sensor):
     # 12 noise realisations: the standardised errors must look like N(0, 1)
     z = {n: [] for n in ("thickness", "offset", "q1")}
@@ -100,6 +101,7 @@ def test_recovered_values_are_close(nominal, true_sensor):
     assert s_fit == pytest.approx(s_true, rel=2e-3)
 
 
+@pytest.mark.slow
 def test_thermal_spectrum_calibrates_gauge_and_q(nominal, true_sensor):
     from piezocantilever.readout.piezoresistor import gauge_factor
     # the preset's offset follows h/2, so an effective offset of 0.8 h/2 at the

@@ -233,6 +233,7 @@ def test_a_resumed_run_keeps_the_rows_done_and_gives_the_same_table(tmp_path):
     assert again.rows["reduced_modulus"][0] != whole.rows["reduced_modulus"][0]
 
 
+@pytest.mark.slow
 def test_cli_resume_and_summarize_only(tmp_path, capsys):
     d = tmp_path / "d"
     _folder(d, 10)
@@ -263,6 +264,7 @@ def test_resume_under_other_options_redoes_every_curve(tmp_path):
 
 
 # -- Dask ---------------------------------------------------------------------------
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_serial_rows_bit_for_bit(tmp_path):
     distributed = pytest.importorskip("distributed")
     d = tmp_path / "d"
@@ -349,6 +351,7 @@ def test_the_properties_reader_reads_what_jprops_reads():
     assert load_properties(io.BytesIO(text)) == jprops.load_properties(io.BytesIO(text))
 
 
+@pytest.mark.slow
 def test_ctrl_c_keeps_the_rows_done_and_resume_finishes(tmp_path):
     """SIGINT to the command's process group (Ctrl-C) mid-run: exit 130, a
     valid results file, and --resume gives the table of a whole run."""

@@ -120,6 +120,7 @@ def test_flipped_base_detected_and_positive():
     assert not r2.ok or r2.values["reduced_modulus"] >= 0
 
 
+@pytest.mark.slow
 def test_uncertainty_coverage():
     # 200 seeds: ~68 % within 1 sigma, ~95 % within 2 sigma (binomial bounds
     # at about 3 standard deviations of the count)

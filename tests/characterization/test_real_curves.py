@@ -101,6 +101,7 @@ def test_refused_curves_are_those_whose_modulus_the_data_do_not_fix(V, curves, r
         assert moves or "relative standard error" in r.status, (name, r.status)
 
 
+@pytest.mark.slow
 def test_agreement_under_the_sensor_noise_with_nanite_on_the_same_noise(V, curves):
     # the sensor's own white noise added: nanite fits the same noisy force, at
     # the weighting ours reports; judged where nanite's own answer does not
@@ -136,6 +137,7 @@ def test_short_coarse_curves_are_refused_with_the_reason(V, curves, reference):
         assert r.quality["flags"] and r.values["youngs_modulus"] is None
 
 
+@pytest.mark.slow
 def test_either_sign_of_the_position_and_a_flipped_voltage(V, curves):
     from piezocantilever.characterization import IdentificationError
     for name, _, d in curves:

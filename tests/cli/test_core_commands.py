@@ -129,6 +129,7 @@ def test_bad_config_file(tmp_path, capsys):
     assert "cantilever.length" in err and "400 Pa" in err
 
 
+@pytest.mark.slow
 def test_console_script_has_no_traceback(tmp_path):
     cfg = tmp_path / "bad.toml"
     cfg.write_text('preset = "prc400"\n[piezoresistor]\nend = "450 um"\n')

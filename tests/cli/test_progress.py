@@ -47,6 +47,7 @@ STREAM = ["simulate", "--preset", "prc400", "--modes", "2", "--duration", "0.2",
           "10e6", "--out", "o.npy"]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not hasattr(os, "openpty"), reason="needs a pseudo-terminal")
 def test_a_streamed_simulation_shows_a_bar(tmp_path):
     status, out, shown = _run_on_a_terminal(STREAM, tmp_path)
@@ -54,6 +55,7 @@ def test_a_streamed_simulation_shows_a_bar(tmp_path):
     assert "simulate:" in shown and "sample/s" in shown and "%|" in shown
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not hasattr(os, "openpty"), reason="needs a pseudo-terminal")
 def test_json_silences_the_bar(tmp_path):
     status, out, shown = _run_on_a_terminal(STREAM + ["--json"], tmp_path)
@@ -61,6 +63,7 @@ def test_json_silences_the_bar(tmp_path):
     assert "%" not in shown
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not hasattr(os, "openpty"), reason="needs a pseudo-terminal")
 def test_reproduce_and_sweep_show_bars(tmp_path):
     _, _, shown = _run_on_a_terminal(["reproduce", "--out", "r", "--quick", "--only", "bode"],
@@ -72,6 +75,7 @@ def test_reproduce_and_sweep_show_bars(tmp_path):
     assert "sweep" in shown and "design" in shown
 
 
+@pytest.mark.slow
 def test_off_a_terminal_nothing_but_the_files_written(tmp_path):
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
     p = subprocess.run([sys.executable, "-m", "piezocantilever.cli.main", *STREAM], cwd=tmp_path,
@@ -80,6 +84,7 @@ def test_off_a_terminal_nothing_but_the_files_written(tmp_path):
     assert p.stderr.splitlines() == ["wrote o.npy"]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not hasattr(os, "openpty"), reason="needs a pseudo-terminal")
 def test_design_and_calibrate_show_bars(tmp_path):
     status, _, shown = _run_on_a_terminal(["design", "--preset", "prc400", "--band", "1:1e3",
@@ -99,6 +104,7 @@ def test_design_and_calibrate_show_bars(tmp_path):
     assert status == 0 and out.count("\n") == 1 and "evaluation" not in shown
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not hasattr(os, "openpty"), reason="needs a pseudo-terminal")
 def test_a_batch_shows_curves_per_second_and_the_time_left(tmp_path):
     import numpy as np

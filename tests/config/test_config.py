@@ -278,6 +278,7 @@ def test_the_flags_hold_the_library_s_noise_ranges(key):
         assert by_flag == by_table == ok, (key, value)
 
 
+@pytest.mark.slow
 def test_the_noise_ranges_keep_every_formula_finite():
     # every corner of the geometry's ranges, with the other sources all at their
     # largest or all at their smallest: the budget and the resolution stay finite
@@ -330,6 +331,7 @@ def _toml_value(v) -> str:
     return json.dumps(v) if isinstance(v, str) else str(v)
 
 
+@pytest.mark.slow
 @given(entries=st.dictionaries(_TOML_KEYS, _TOML_VALUES, max_size=6),
        preset=st.booleans(), junk=st.text(max_size=12))
 @settings(max_examples=200, deadline=None)

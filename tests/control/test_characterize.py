@@ -71,6 +71,7 @@ def _hertz_of_tangent_stiffness(kt, R=20e-9, f=250e-9):
     return Hertz(c / (4 / 3 * math.sqrt(R)), R)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("lever", ["prc400", "stiffer"])
 @pytest.mark.parametrize("sample, protocol", [
     (Spring(5.0), "staircase:0:500e-9:10"),
@@ -119,6 +120,7 @@ def test_state_variable_filter_of_a_sine():
     assert np.max(np.abs(sFx[tail] - np.imag(1j * w * H * np.exp(1j * w * t[tail])))) < tol * w
 
 
+@pytest.mark.slow
 def test_identify_from_csv(tmp_path):
     res = characterize(SENSOR, sample=Spring(5.0), duration=0.05)
     r = res.loop

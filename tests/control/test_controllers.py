@@ -42,6 +42,7 @@ def test_mrcpe_design_is_stable_and_rejects_drive_disturbances():
     assert rej < 0.1 * (2 * math.pi * 10) / (pi.ki * STAGE.gain)
 
 
+@pytest.mark.slow
 def test_mrcpe_at_10_khz_is_stable_but_slow_and_says_so():
     with pytest.warns(SlowDesignWarning, match="time constant"):
         c = design_mrcpe(STAGE, dt=1e-4)
@@ -50,6 +51,7 @@ def test_mrcpe_at_10_khz_is_stable_but_slow_and_says_so():
     assert 0.98 <= rho < 0.995
 
 
+@pytest.mark.slow
 def test_mrcpe_design_refuses_an_impossible_rate():
     with pytest.raises(ParameterError, match="sample faster"):
         design_mrcpe(Stage(resonance_hz=50e3), dt=1e-4)  # resonance above Nyquist

@@ -82,6 +82,7 @@ def test_free_stage_step_is_the_exact_second_order_response():
         assert x[P.ia] == pytest.approx(exact, rel=1e-9, abs=1e-20)
 
 
+@pytest.mark.slow
 def test_contact_converges_at_second_order_to_the_exact_coupled_solution():
     # pressed in by 100 nm at rest, then the drive steps by 30 nm
     z, ks, a0 = 2e-6, 5.0, 2e-6 + 100e-9

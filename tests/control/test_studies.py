@@ -10,6 +10,7 @@ def _quiet(msg):
     pass
 
 
+@pytest.mark.slow
 def test_control_study(tmp_path):
     s = control.run(tmp_path, quick=True, progress=_quiet)
     for name in ("control_table.csv", "tracking_step.png", "tracking_ramp.png",
@@ -31,6 +32,7 @@ def test_control_study(tmp_path):
     assert dpm_step[0]["final_true_over_desired"] == pytest.approx(1.0, abs=0.01)
 
 
+@pytest.mark.slow
 def test_characterization_study(tmp_path):
     s = characterize.run(tmp_path, quick=True, progress=_quiet)
     import pandas as pd

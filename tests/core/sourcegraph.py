@@ -9,12 +9,14 @@ names.
 from __future__ import annotations
 
 import ast
+from functools import cache
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[2] / "src"
 ROOT = SRC / "piezocantilever"
 
 
+@cache
 def modules() -> dict[str, Path]:
     """Dotted module name -> source file, for every module of the package."""
     out = {}
@@ -49,6 +51,7 @@ def imported(name: str, path: Path, known) -> set[str]:
     return {m for m in found if m in known and m != name}
 
 
+@cache
 def file_graph() -> dict[str, set[str]]:
     known = modules()
     return {name: imported(name, path, known) for name, path in known.items()}

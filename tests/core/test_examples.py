@@ -21,6 +21,7 @@ def test_quickstart():
     assert out["gain"] == pytest.approx(out["exact"], rel=1e-12)
 
 
+@pytest.mark.slow
 def test_custom_config_runs_through_the_cli():
     s = load_config(EXAMPLES / "custom_cantilever.toml")
     assert s.cantilever.length == pytest.approx(250e-6)

@@ -62,6 +62,7 @@ def uses(name, path, known) -> set[str]:
     """The private names of other project modules that module ``name`` uses,
     as ``"module.name"``."""
     tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
+    bound = _bindings(name, path, tree, known)
     found = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom):
@@ -74,7 +75,7 @@ def uses(name, path, known) -> set[str]:
                                              and _parent(name) == _parent(target)):
                     found.add(target)
         elif isinstance(node, ast.Attribute) and _private(node.attr):
-            owner = _dotted(node.value, _bindings(name, path, tree, known))
+            owner = _dotted(node.value, bound)
             if owner in known and owner != name:
                 found.add(f"{owner}.{node.attr}")
     return found

@@ -221,6 +221,7 @@ def ran(tmp_path_factory):
     return cwd, outputs
 
 
+@pytest.mark.slow
 def test_every_command_runs_and_reads_the_one_before(ran):
     cwd, outputs = ran
     for name in ("run.csv", "run.h5", "force.csv", "frf.csv", "fitted.toml", "psd.csv",
@@ -233,6 +234,7 @@ def test_every_command_runs_and_reads_the_one_before(ran):
     assert est["final_force_n"] == pytest.approx(100e-9, rel=1e-3)
 
 
+@pytest.mark.slow
 def test_the_export_verifies(ran):
     if shutil.which("cc") is None:
         pytest.skip("no C compiler (cc) on this machine: the README's export --verify "
@@ -252,6 +254,7 @@ def test_the_python_block_runs():
         namespace["exact_frequency_response"](namespace["s"], [0.0])[0].real, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_every_number_is_computed(ran):
     from piezocantilever.cli.main import main
     from piezocantilever.cli.info import summary

@@ -166,6 +166,7 @@ def test_pieces_give_the_same_numbers():
     _same(whole, sweep(BASE, vary=v, grid=False, chunk_size=333))
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_same_numbers(monkeypatch, tmp_path):
     distributed = pytest.importorskip("distributed")
     import os

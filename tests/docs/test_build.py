@@ -30,6 +30,7 @@ def _readme_build() -> list[str]:
     return shlex.split(line)
 
 
+@pytest.mark.slow
 def test_site_builds_without_warnings(tmp_path):
     # the README's command as it is written, into a folder of the test's own
     argv = _readme_build()

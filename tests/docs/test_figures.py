@@ -354,6 +354,7 @@ def test_mdf_against_bandwidth_keeps_coinciding_curves_apart():
     assert len(styles) == 3
 
 
+@pytest.mark.slow
 def test_the_noise_study_draws_through_the_plotting_functions(tmp_path, monkeypatch):
     from piezocantilever.studies import noise as study
     drawn = []

@@ -1,8 +1,11 @@
 """The estimation study, quick mode: files, targets, and the physics it must show."""
 
+import pytest
+
 from piezocantilever.studies import estimation
 
 
+@pytest.mark.slow
 def test_quick_study(tmp_path):
     s = estimation.run(tmp_path, quick=True, progress=lambda m: None)
     for f in ("estimation_table.csv", "estimation_signals.png", "estimation_errors.png"):

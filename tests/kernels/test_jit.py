@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from piezocantilever.cli.main import main
 from piezocantilever.kernels import jit
@@ -68,6 +69,7 @@ def _on_a_terminal(code, env):
     return p.returncode, shown.decode(errors="replace")
 
 
+@pytest.mark.slow
 def test_the_first_compilation_says_so_once_and_a_cached_run_not(tmp_path):
     env = _env(NUMBA_CACHE_DIR=str(tmp_path / "cache"))  # an empty cache: a fresh install
     status, shown = _on_a_terminal(PROBE, env)

@@ -287,6 +287,7 @@ def test_many_models_and_records_must_match():
         simulate_many([m, m], np.arange(50) * DT, np.ones((3, 2, 50)))
 
 
+@pytest.mark.slow
 def test_many_on_a_dask_cluster_gives_the_same_bits(monkeypatch):
     distributed = pytest.importorskip("distributed")
     import os

@@ -342,6 +342,7 @@ def test_noise_command_errors(capsys, argv, match):
     assert match in err and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_noise_study_quick(tmp_path):
     from piezocantilever.studies import noise as study
     s = study.run(tmp_path, quick=True, progress=lambda m: None)

@@ -191,6 +191,7 @@ def test_json_never_holds_nan(tmp_path, capsys):
                                                                         "rms_error_n"]
 
 
+@pytest.mark.slow
 def test_stdin_is_not_read(tmp_path):
     # no command waits on a terminal: run with stdin closed
     import subprocess

@@ -115,6 +115,7 @@ def test_vary_specs(text):
     assert len(values) >= 1 and np.all(np.isfinite(values))
 
 
+@pytest.mark.slow
 @settings(max_examples=300, **SETTINGS)
 @given(text=st.one_of(
     st.builds(lambda q, op, v: f"{q}{op}{v}",
@@ -142,6 +143,7 @@ def test_band_specs(text):
         assert 0 < lo < hi < float("inf")
 
 
+@pytest.mark.slow
 @settings(max_examples=300, **SETTINGS)
 @given(text=st.one_of(
     st.builds(lambda xs: ",".join(xs), st.lists(st.builds(
@@ -173,6 +175,7 @@ TABLES = {"cantilever": ["length", "width", "thickness", "tip_mass"],
           "colour": ["red"]}
 
 
+@pytest.mark.slow
 @settings(max_examples=300, **SETTINGS)
 @given(doc=st.dictionaries(st.sampled_from(list(TABLES)), st.dictionaries(
     st.sampled_from(sorted({k for ks in TABLES.values() for k in ks})), TOML_VALUE,
@@ -313,6 +316,7 @@ def test_command_line_in_process(argv, data):
         json.loads(out, parse_constant=lambda c: pytest.fail(f"{c} in JSON of {argv}"))
 
 
+@pytest.mark.slow
 @settings(max_examples=20, **SETTINGS)
 @given(argv=command_lines())
 def test_command_line_as_a_process(argv, data):

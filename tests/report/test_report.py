@@ -178,6 +178,7 @@ def jpk_run(request, tmp_path_factory):
     return report, pd.read_csv(out / "run" / "curves.csv")
 
 
+@pytest.mark.slow
 def test_real_jpk_map_report_in_the_browser(browser, jpk_run):
     report, df = jpk_run
     self_contained(report)
@@ -193,6 +194,7 @@ def test_real_jpk_map_report_in_the_browser(browser, jpk_run):
     assert console_errors(browser) == []
 
 
+@pytest.mark.slow
 def test_real_map_positions_are_the_files_own(browser, jpk_run):
     pytest.importorskip("afmformats")
     import afmformats
@@ -220,6 +222,7 @@ def synthetic_run(tmp_path_factory):
     return report, pd.read_csv(folder / "curves.csv"), batch
 
 
+@pytest.mark.slow
 def test_synthetic_2000_curve_map_in_the_browser(browser, synthetic_run):
     report, df, batch = synthetic_run
     assert len(df) == 2000
@@ -242,6 +245,7 @@ def test_synthetic_2000_curve_map_in_the_browser(browser, synthetic_run):
     assert console_errors(browser) == []
 
 
+@pytest.mark.slow
 def test_the_fitted_modulus_is_the_synthetic_curves_own(synthetic_run):
     # the closed-form curves' E = E* (1 - nu^2) comes back (the report shows the fit)
     from mapdata import NU
@@ -251,6 +255,7 @@ def test_the_fitted_modulus_is_the_synthetic_curves_own(synthetic_run):
     np.testing.assert_allclose(E, true, rtol=0.02)
 
 
+@pytest.mark.slow
 def test_sorting_filtering_and_quantities(browser, synthetic_run):
     report, df, _ = synthetic_run
     load(browser, report)
@@ -301,6 +306,7 @@ def check_histogram(browser, df):
 
 
 # -- a folder of CSV records, each with its position in two constant columns -----------
+@pytest.mark.slow
 def test_csv_records_with_position_columns(browser, tmp_path):
     from mapdata import K, hertz_record
 

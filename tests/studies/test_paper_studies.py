@@ -73,6 +73,7 @@ def test_bode_low_frequency_limits():
                                -np.arctan(2 * s.damping.zeta(1)[0]), rtol=0.05)
 
 
+@pytest.mark.slow
 def test_reproduce_writes_everything(tmp_path):
     summary = reproduce(tmp_path, quick=True, only=["fig6", "convergence", "bode"],
                         progress=lambda m: None)
