@@ -13,7 +13,8 @@ from scipy.optimize import brentq
 from piezocantilever import presets
 from piezocantilever.beam.exact import exact_response, exact_transfer
 from piezocantilever.cli.main import main
-from piezocantilever.design.sweep import _scan, evaluate, rhp_zero_kappa, sweep
+from piezocantilever.design.rhp_zero import _scan, rhp_zero_kappa
+from piezocantilever.design.sweep import evaluate, sweep
 from piezocantilever.errors import ParameterError, ResourceError
 from piezocantilever.models import dpm, exact_frequency_response
 from piezocantilever.parameters import SWEEP_FIELDS

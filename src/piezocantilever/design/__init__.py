@@ -1,2 +1,3 @@
-"""Design tools: vectorised sweeps over geometries (``design.sweep``) and
-constrained optimisation of a design (``design.optimize``)."""
+"""Design tools: vectorised sweeps over geometries (``design.sweep``, with the
+right-half-plane zero of ``design.rhp_zero``) and constrained optimisation of
+a design (``design.optimize``)."""

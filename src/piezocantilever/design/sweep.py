@@ -14,7 +14,7 @@ of shape (n_designs,), :func:`evaluate` returns
   infinite-mode value the static-correction DPM-n reproduces for every n
   (:func:`piezocantilever.readout.static_sensitivity`);
 - the real right-half-plane zero of the exact force-to-voltage map
-  (docs/theory.md section 6), derived below.
+  (docs/theory.md section 6), from :mod:`piezocantilever.design.rhp_zero`.
 
 These closed forms are the Sensor's own, evaluated on a
 :class:`~piezocantilever.parameters.SensorArrays` (one design per element).
@@ -23,37 +23,6 @@ Quantities depend on a design only through a few dimensionless groups (the
 eigenvalues on mu = m_t / (m L), the zero on L1/L and L2/L), so each
 root-finding runs once per distinct group: a grid over thickness and resistor
 end solves for 100 resistor placements, not 10 000 designs.
-
-The right-half-plane zero
--------------------------
-With x = xi L and s = sigma Omega, Omega = sqrt(EI / (m L^4)), the force
-response of the PDE of docs/theory.md section 2 solves W'''' = -sigma^2 W in xi.
-The clamped conditions W(0) = W'(0) = 0 leave W = a U(eps xi) + b V(eps xi)
-in the Krylov-Duncan functions S, T, U, V of eps xi, eps^4 = -sigma^2. The
-tip's bending moment W''(1) = 0 fixes (a, b) up to scale as (T(eps), -S(eps));
-the tip's shear condition (with the tip mass and the force) only sets that
-scale. So the slope difference Y = W'(xi2) - W'(xi1) vanishes where
-
-    T(eps) [T(eps xi2) - T(eps xi1)] - S(eps) [U(eps xi2) - U(eps xi1)] = 0,
-
-independent of the tip mass (the force and the tip inertia act at the same
-point). For real sigma > 0 put eps = kappa (1 + i), kappa = sqrt(sigma / 2):
-then S(eps) = cosh kappa cos kappa, U(p (1 + i)) = i sinh p sin p and
-T(p (1 + i)) = (1 + i) tau(p) / 2 with tau(p) = sinh p cos p + cosh p sin p,
-and the condition is the real equation
-
-    Z(kappa) = tau(kappa) [tau(kappa xi2) - tau(kappa xi1)] / 2
-               - cosh(kappa) cos(kappa) [sinh sin (kappa xi2) - sinh sin (kappa xi1)] = 0.
-
-Z ~ kappa^2 (xi2 - xi1)(2 - xi1 - xi2) > 0 near 0 (the static slope), and
-for large kappa Z ~ e^{kappa (1 + xi2)} sqrt(2) sin(kappa (1 - xi2) + pi/4) / 8,
-so a real zero exists near kappa (1 - xi2) = 3 pi / 4 unless the resistor
-reaches the tip. The zero is s = 2 kappa^2 Omega, and -s is one too (the
-undamped map is even in s). It is evaluated scaled by e^{-kappa (1 + xi2)},
-so it never overflows. Check: xi1 = 0, xi2 = 1/3 gives s = 6.0798 omega_1
-and xi2 = 0.2 gives 4.2151 omega_1 (docs/theory.md section 6: +6.08 and +4.22),
-equal to the sign changes of ``beam.exact.exact_transfer`` on the real axis
-(tested), with and without tip mass.
 """
 
 from __future__ import annotations
@@ -72,9 +41,10 @@ from ..parameters import SWEEP_FIELDS, Sensor, SensorArrays
 from ..readout.piezoresistor import static_sensitivity
 from ..results import Result
 from ..units import parse_quantity
+from .rhp_zero import rhp_zero_kappa
 
 __all__ = ["PARAMETERS", "SweepResult", "evaluate", "sweep", "design_arrays", "parse_vary",
-           "parse_grid", "vary_count", "rhp_zero_kappa", "QUANTITIES"]
+           "parse_grid", "vary_count", "QUANTITIES"]
 
 # the parameters a sweep may vary: name -> SI unit
 PARAMETERS: dict[str, str] = {name: unit for name, (_, unit) in SWEEP_FIELDS.items()}
@@ -89,10 +59,7 @@ QUANTITIES: dict[str, tuple[str, str]] = {
 }
 
 VARY_EXAMPLE = "thickness=2um:5um:100 (START:STOP:COUNT, evenly spaced) or end=50um,80um,120um"
-_THETA_MAX = 2 * math.pi  # scan kappa (1 - xi2) up to here: past the first root's 3 pi / 4
-_SCAN_POINTS = 64
 _LOCAL_PIECE = 20_000
-_KAPPA_CAP = 300.0  # beyond: zero above ~1e5 omega_1, reported as NaN
 
 
 @dataclass(frozen=True)
@@ -342,93 +309,6 @@ def _designs(sensor: Sensor, params: Mapping[str, np.ndarray], varied) -> Sensor
             raise ParameterError(f"design {d} ({shown}): {exc}") from None
         raise ParameterError(f"design {d} ({shown}) is not a valid sensor")  # pragma: no cover
     return designs
-
-
-def _zero_function(kappa, xi1, xi2):
-    """Z(kappa) of the module docstring times e^{-kappa (1 + xi2)} (no overflow)."""
-    def parts(p):  # tau(p) e^{-p} and sinh(p) sin(p) e^{-p}
-        e = np.exp(-2 * p)
-        sn = np.sin(p)
-        return 0.5 * ((1 - e) * np.cos(p) + (1 + e) * sn), 0.5 * (1 - e) * sn
-
-    p1, p2 = kappa * xi1, kappa * xi2
-    lag = np.exp(p1 - p2)
-    th0, _ = parts(kappa)
-    ch = 0.5 * (1 + np.exp(-2 * kappa)) * np.cos(kappa)  # cosh cos e^{-kappa}
-    th2, ss2 = parts(p2)
-    th1, ss1 = parts(p1)
-    return 0.5 * th0 * (th2 - th1 * lag) - ch * (ss2 - ss1 * lag)
-
-
-# Over 0 <= xi1 < xi2 <= 0.99 the first zero lies at kappa (1 - xi2) in
-# [2.15, 3.14] (scanned with 400 points per span); the bracket below holds it
-# with margin, and Z is checked positive at points under its lower end, so a
-# span for which this would be wrong falls back to the full scan.
-_BRACKET = (1.9, 3.6)
-_GUARD = (0.4, 0.8, 1.2, 1.6)
-_TOL = dict(xatol=0.0, xrtol=1e-13)
-
-
-def rhp_zero_kappa(xi1: np.ndarray, xi2: np.ndarray) -> np.ndarray:
-    """The smallest kappa > 0 with Z(kappa) = 0 for each resistor span.
-
-    Parameters
-    ----------
-    xi1, xi2 : ndarray, shape (n,)
-        Resistor start and end over the beam length, 0 <= xi1 < xi2 <= 1.
-
-    Returns
-    -------
-    ndarray, shape (n,)
-        kappa (relative accuracy 1e-13); the zero is
-        s = 2 kappa^2 sqrt(EI / (m L^4)) [rad/s]. NaN where none lies below
-        ``min(2 pi / (1 - xi2), 300)``.
-    """
-    from scipy.optimize import elementwise
-    xi1 = np.asarray(xi1, dtype=float)
-    xi2 = np.asarray(xi2, dtype=float)
-    with np.errstate(divide="ignore"):
-        kmax = np.minimum(_THETA_MAX / np.maximum(1.0 - xi2, 0.0), _KAPPA_CAP)
-        stretch = np.where(xi2 < 1.0, 1.0 / np.maximum(1.0 - xi2, 1e-300), np.inf)
-    lo = np.minimum(_BRACKET[0] * stretch, kmax)
-    hi = np.minimum(_BRACKET[1] * stretch, kmax)
-    guard = lo[:, None] * (np.array(_GUARD)[None, :] / _BRACKET[0])
-    zl = _zero_function(lo, xi1, xi2)
-    zh = _zero_function(hi, xi1, xi2)
-    zg = _zero_function(guard, xi1[:, None], xi2[:, None])
-    fast = (zl > 0) & (zh < 0) & np.all(zg > 0, axis=1) & (hi < kmax)
-    out = np.full(len(xi1), np.nan)
-    if np.any(fast):
-        res = elementwise.find_root(_zero_function, (lo[fast], hi[fast]),
-                                    args=(xi1[fast], xi2[fast]), tolerances=_TOL)
-        out[fast] = res.x
-    slow = np.nonzero(~fast)[0]
-    if len(slow):
-        out[slow] = _scan(xi1[slow], xi2[slow], kmax[slow])
-    return out
-
-
-def _scan(xi1, xi2, kmax):
-    """First sign change of Z on a grid up to kmax, refined (the fallback)."""
-    from scipy.optimize import elementwise
-    grid = np.linspace(0.0, 1.0, _SCAN_POINTS + 1)[1:]
-    kap = kmax[:, None] * grid[None, :]  # (n, points)
-    z = _zero_function(kap, xi1[:, None], xi2[:, None])
-    # Z > 0 below the first grid point (the static slope)
-    change = (np.sign(z[:, 1:]) != np.sign(z[:, :-1])) & (z[:, :-1] != 0)
-    exact = z[:, 0] == 0
-    has = change.any(axis=1)
-    first = np.argmax(change, axis=1)
-    rows = np.nonzero(has)[0]
-    out = np.full(len(xi1), np.nan)
-    if len(rows):
-        a = kap[rows, first[rows]]
-        b = kap[rows, first[rows] + 1]
-        res = elementwise.find_root(_zero_function, (a, b), args=(xi1[rows], xi2[rows]),
-                                    tolerances=_TOL)
-        out[rows] = res.x
-    out[exact] = kap[exact, 0]
-    return out
 
 
 def _unique_rows(*cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
