@@ -86,16 +86,19 @@ class TipProblem:
         S_w, S_f, S_ff = float(np.sum(w2)), float(np.sum(wf)), float(wf @ f)
         gg, gf, g1, g2 = np.empty(k), np.empty(k), np.empty(k), np.empty(k)
         order = np.argsort(x0s, kind="stable")
+        # the four sums of a block as two products with two columns each:
+        # G (w^2 f, w^2) gives (gf, g1), G^2 (w^2, 1) gives (gg, g2)
+        R = np.column_stack([wf, w2])
+        Q = np.column_stack([w2, np.ones(x.size)])
         for start in range(0, k, _PROFILE_BLOCK):
             sel = order[start:start + _PROFILE_BLOCK]
             on = x > x0s[sel[0]]
             G = self.law.shape(x[on][None, :] - x0s[sel][:, None])
-            WG = G * w2[on]
-            # vector products by einsum: BLAS threads only cost time on these
-            gg[sel] = np.einsum("ij,ij->i", WG, G)
-            gf[sel] = np.einsum("ij,j->i", WG, f[on])
-            g1[sel] = WG.sum(axis=1)
-            g2[sel] = np.einsum("ij,ij->i", G, G)
+            lin = G @ R[on]
+            G *= G
+            sq = G @ Q[on]
+            gf[sel], g1[sel] = lin[:, 0], lin[:, 1]
+            gg[sel], g2[sel] = sq[:, 0], sq[:, 1]
         gs = np.sqrt(g2 / x.size)
         gs[gs == 0] = 1.0
         a11, r1 = gg / gs ** 2, gf / gs
