@@ -116,42 +116,45 @@ def robust_lstsq(X: np.ndarray, y: np.ndarray, *, scale: float | None = None,
     """
     X = np.asarray(X, float)
     y = np.asarray(y, float)
-    colscale = np.sqrt(np.mean(X ** 2, axis=0))
+    n, p = X.shape
+    colscale = np.sqrt(np.einsum("ij,ij->j", X, X) / n)
     colscale[colscale == 0] = 1.0
-    Xs = X / colscale
-    w = np.ones(y.size)
-    coef = np.zeros(X.shape[1])
-    ridge = 1e-12 * np.eye(X.shape[1])
+    # the columns as rows: every product below runs along contiguous memory
+    XsT = np.ascontiguousarray((X / colscale).T)
+    w = np.ones(n)
+    coef = np.zeros(p)
+    ridge = 1e-12 * np.eye(p)
     for _ in range(iterations):
-        Xw = Xs * w[:, None]
-        A = Xw.T @ Xs
+        Xw = XsT * w
+        A = Xw @ XsT.T
         try:
-            c = np.linalg.solve(A + ridge * np.trace(A), Xw.T @ y)
+            c = np.linalg.solve(A + ridge * np.trace(A), Xw @ y)
         except np.linalg.LinAlgError:  # pragma: no cover
-            c, *_ = np.linalg.lstsq(Xs * np.sqrt(w)[:, None], y * np.sqrt(w), rcond=None)
-        r = y - Xs @ c
+            c, *_ = np.linalg.lstsq((XsT * np.sqrt(w)).T, y * np.sqrt(w), rcond=None)
+        r = y - c @ XsT
         s = scale if scale else 1.4826 * float(np.median(np.abs(r - np.median(r))))
         if not s > 0:
             coef = c
             break
         u = np.abs(r) / (_HUBER * s)
         w_new = np.where(u <= 1.0, 1.0, 1.0 / np.maximum(u, 1e-300))
-        done = bool(np.all(np.abs(c - coef) <= 1e-8 * np.abs(c)))
+        # weights that did not move give the same coefficients again
+        done = bool(np.all(np.abs(c - coef) <= 1e-8 * np.abs(c))) or np.array_equal(w_new, w)
         coef, w = c, w_new
         if done:
             break
     if not covariance:
         return coef / colscale, None
-    r = y - Xs @ coef
-    A = (Xs * w[:, None]).T @ Xs
-    Xr = Xs * (w * r)[:, None]
-    B = Xr.T @ Xr
+    r = y - coef @ XsT
+    A = (XsT * w) @ XsT.T
+    Xr = XsT * (w * r)
+    B = Xr @ Xr.T
     try:
         Ai = np.linalg.pinv(A)
-        dof = max(y.size - X.shape[1], 1)
-        cov = Ai @ B @ Ai * y.size / dof
+        dof = max(n - p, 1)
+        cov = Ai @ B @ Ai * n / dof
     except np.linalg.LinAlgError:  # pragma: no cover
-        cov = np.full((X.shape[1], X.shape[1]), np.nan)
+        cov = np.full((p, p), np.nan)
     return coef / colscale, cov / np.outer(colscale, colscale)
 
 
@@ -167,22 +170,27 @@ def _hinge(f: np.ndarray, a: np.ndarray, max_slope: float) -> tuple[int, np.ndar
     n = f.size
     cand = np.unique(np.linspace(0, n - 3, 100).astype(int))
     u = a - a[0]
-    H = np.maximum(a[None, :] - a[cand][:, None], 0.0) ** 1.5
-    hs = np.sqrt(np.mean(H ** 2, axis=1))
-    hs[hs == 0] = 1.0
-    H = H / hs[:, None]
+    H = np.maximum(a[None, :] - a[cand][:, None], 0.0)
+    H *= np.sqrt(H)  # ^1.5
     us = float(np.sqrt(np.mean(u ** 2))) or 1.0
     un = u / us
+    # the sums of each trial's column (einsum: BLAS threads only cost time here)
+    lin = np.stack([H.sum(axis=1), np.einsum("ij,j->i", H, un), np.einsum("ij,j->i", H, f)],
+                   axis=1)
+    H *= H
+    hh = H.sum(axis=1)
+    hs = np.sqrt(hh / n)
+    hs[hs == 0] = 1.0
+    lin /= hs[:, None]
     k = cand.size
     A = np.empty((k, 3, 3))
     A[:, 0, 0] = n
     A[:, 0, 1] = A[:, 1, 0] = un.sum()
     A[:, 1, 1] = un @ un
-    A[:, 0, 2] = A[:, 2, 0] = H.sum(axis=1)
-    A[:, 1, 2] = A[:, 2, 1] = np.einsum("ij,j->i", H, un)
-    A[:, 2, 2] = np.einsum("ij,ij->i", H, H)
-    rhs = np.stack([np.full(k, f.sum()), np.full(k, un @ f), np.einsum("ij,j->i", H, f)],
-                   axis=1)
+    A[:, 0, 2] = A[:, 2, 0] = lin[:, 0]
+    A[:, 1, 2] = A[:, 2, 1] = lin[:, 1]
+    A[:, 2, 2] = hh / hs ** 2
+    rhs = np.stack([np.full(k, f.sum()), np.full(k, un @ f), lin[:, 2]], axis=1)
     A += np.eye(3) * 1e-12 * np.trace(A, axis1=1, axis2=2)[:, None, None]
     coef = np.linalg.solve(A, rhs[..., None])[..., 0]
     sse = f @ f - np.einsum("ij,ij->i", coef, rhs)
