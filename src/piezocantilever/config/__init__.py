@@ -15,13 +15,12 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping
 
-from ..errors import ConfigError, ParameterError, UnitError
-from ..limits import MAX_MODES
-from ..parameters import Bridge, Cantilever, Damping, Material, Piezoresistor, Sensor
-from ..readout.noise import (Amplifier, NoiseModel, NoiseReadout, ResistorGeometry,
-                             with_resistor_geometry)
+from ..errors import ConfigError, UnitError
+from ..parameters import Sensor
+from ..readout.noise import NoiseModel, NoiseReadout
 from ..units import parse_quantity
-from ..validation import fmt, integer
+from .describe import SensorDescription, describe, parse_key
+from .schema import SCHEMA, TABLES, UNSET, Key, schema_key, table_keys
 
 try:  # Python >= 3.11
     import tomllib
@@ -29,6 +28,7 @@ except ModuleNotFoundError:  # pragma: no cover
     import tomli as tomllib
 
 __all__ = ["ConfigError", "load_config", "load_config_text", "load_preset",
+           "load_description", "describe_dict", "SensorDescription", "SCHEMA", "TABLES", "Key",
            "sensor_from_dict", "sensor_to_dict", "write_config", "parse_value",
            "load_noise_table", "load_noise_model", "load_readout", "noise_readout",
            "NOISE_KEYS", "NOISE_DEFAULTS", "NOISE_RANGES", "noise_range", "PRESETS"]
@@ -45,108 +45,25 @@ PRESETS = _discover_presets()
 _MAX_CONFIG_BYTES = 1 << 20
 
 
-# (table, key) -> (SI unit, or a kind: "number", "string", "bool", "int",
-# "number-or-list"; optional)
-_SCHEMA: dict[str, dict[str, tuple[str, bool]]] = {
-    "cantilever": {
-        "length": ("m", False),
-        "width": ("m", False),
-        "thickness": ("m", False),
-        "tip_mass": ("kg", False),
-    },
-    "material": {
-        "youngs_modulus": ("Pa", False),
-        "density": ("kg/m^3", False),
-        "poisson_ratio": ("number", False),
-    },
-    "piezoresistor": {
-        "start": ("m", False),
-        "end": ("m", False),
-        "offset": ("m", True),
-        "pi_longitudinal": ("1/Pa", False),
-        "pi_transverse": ("1/Pa", False),
-        "stress_state": ("string", True),
-        "geometric_term": ("bool", True),
-        "resistance": ("ohm", True),
-    },
-    "bridge": {
-        "bias": ("V", False),
-        "active_arms": ("int", False),
-        "gain": ("number", False),
-    },
-    "damping": {
-        "quality_factor": ("number-or-list", False),
-    },
-}
-
-# the optional [noise] table: readout noise the Sensor does not hold, as
-# key -> SI unit ("" dimensionless, "int" a whole number >= 1); read by
-# load_noise_model
-NOISE_KEYS = {
-    "temperature": "K",
-    "hooge_alpha": "",
-    "carrier_count": "",
-    "sheet_resistance": "ohm",
-    "resistivity": "ohm m",
-    "resistor_width": "m",
-    "junction_depth": "m",
-    "legs": "int",
-    "doping": "1/m^3",
-    "amplifier_voltage_noise": "V/Hz^0.5",
-    "amplifier_current_noise": "A/Hz^0.5",
-    "amplifier_voltage_corner": "Hz",
-    "amplifier_current_corner": "Hz",
-    "completion_resistance": "ohm",
-    "base_acceleration_noise": "m/s^2/Hz^0.5",
-    "base_displacement_noise": "m/Hz^0.5",
-    "modes": "int",
-}
+#: ``[noise]`` key -> its SI unit ("" dimensionless, "int" a whole number >= 1)
+NOISE_KEYS: dict[str, str] = {
+    k.name: ("" if k.unit == "number" else k.unit) for k in TABLES["noise"]}
 
 #: ``[noise]`` key -> (lowest, highest) value a table or a flag may give, in the
 #: key's SI unit: far beyond any real readout, and near enough that every noise
-#: formula stays finite (an amplifier of 1e300 V/sqrt(Hz), or a strip 1e-300 m
-#: wide, overflows them). The lowest value is allowed, except a zero temperature
+#: formula stays finite. The lowest value is allowed, except a zero temperature
 #: or completion resistance (:func:`noise_range`).
-NOISE_RANGES: dict[str, tuple[float, float]] = {
-    "temperature": (0.0, 1e4),
-    "hooge_alpha": (0.0, 1.0),
-    "carrier_count": (1.0, 1e30),
-    "sheet_resistance": (1e-6, 1e9),
-    "resistivity": (1e-12, 1e6),
-    "resistor_width": (1e-9, 1.0),
-    "junction_depth": (1e-10, 1.0),
-    "legs": (1, 1000),
-    "doping": (1e6, 1e30),
-    "amplifier_voltage_noise": (0.0, 1.0),
-    "amplifier_current_noise": (0.0, 1.0),
-    "amplifier_voltage_corner": (0.0, 1e9),
-    "amplifier_current_corner": (0.0, 1e9),
-    "completion_resistance": (0.0, 1e12),
-    "base_acceleration_noise": (0.0, 1e6),
-    "base_displacement_noise": (0.0, 1.0),
-    "modes": (1, MAX_MODES),
-}
-_ABOVE_LOWEST = frozenset({"temperature", "completion_resistance"})
+NOISE_RANGES: dict[str, tuple[float, float]] = {k.name: k.bounds for k in TABLES["noise"]}
+
+#: defaults of the ``[noise]`` keys that have one (the schema's)
+NOISE_DEFAULTS: dict[str, Any] = {k.name: k.value for k in TABLES["noise"]
+                                  if k.value is not UNSET}
 
 
 def noise_range(key: str) -> tuple[float, float, bool]:
     """(lowest, highest, whether the lowest itself is allowed) of a ``[noise]`` key."""
-    lo, hi = NOISE_RANGES[key]
-    return lo, hi, key not in _ABOVE_LOWEST
-
-
-def _in_noise_range(key: str, value, where: str):
-    """``value`` of the ``[noise]`` key, refused (ConfigError naming ``where``)
-    outside :data:`NOISE_RANGES`."""
-    lo, hi, inclusive = noise_range(key)
-    unit = "" if NOISE_KEYS[key] == "int" else NOISE_KEYS[key]
-    if value < lo or (value == lo and not inclusive):
-        raise ConfigError(f"{where} = {fmt(value, unit)} must be {'>=' if inclusive else '>'} "
-                          f"{fmt(lo, unit)}")
-    if value > hi:
-        raise ConfigError(f"{where} = {fmt(value, unit)} is above {fmt(hi, unit)}, beyond what "
-                          "the model holds")
-    return value
+    k = schema_key("noise", key)
+    return k.bounds[0], k.bounds[1], not k.above_lowest
 
 
 def parse_value(value: Any, unit: str, *, where: str) -> float:
@@ -154,256 +71,123 @@ def parse_value(value: Any, unit: str, *, where: str) -> float:
     return parse_quantity(value, "" if unit == "number" else unit, where=where)
 
 
-def _parse_value(table: str, key: str, value: Any) -> Any:
-    kind, _ = _SCHEMA[table][key]
-    where = f"{table}.{key}"
-    if kind == "string":
-        if not isinstance(value, str):
-            raise ConfigError(f"{where} = {fmt(value)} must be a string")
-        return value
-    if kind == "bool":
-        if not isinstance(value, bool):
-            raise ConfigError(f"{where} = {fmt(value)} must be true or false")
-        return value
-    if kind == "int":
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where} = {fmt(value)} must be an integer")
-        return value
-    if kind == "number-or-list":
-        if isinstance(value, list):
-            if len(value) > 10_000:
-                raise ConfigError(f"{where} has {len(value)} entries; at most 10000")
-            return tuple(parse_value(v, "number", where=f"{where}[{i}]")
-                         for i, v in enumerate(value))
-        return parse_value(value, "number", where=where)
-    return parse_value(value, kind, where=where)
+def _split_preset(data: Mapping[str, Any], *, source: str):
+    """(the tables, the named preset's tables or None)."""
+    data = dict(data)
+    preset = data.pop("preset", None)
+    if preset is None:
+        return data, None
+    if not isinstance(preset, str) or preset not in PRESETS:
+        raise ConfigError(f"{source}: preset = {preset!r} is unknown; "
+                          f"known presets: {', '.join(PRESETS)}")
+    return data, _preset_tables(preset)
+
+
+def describe_dict(data: Mapping[str, Any], *, source: str = "config",
+                  overrides: Mapping[str, Any] | None = None,
+                  labels: Mapping[str, str] | None = None) -> SensorDescription:
+    """The :class:`SensorDescription` of a parsed TOML mapping
+    (:func:`piezocantilever.config.describe.describe`)."""
+    tables, preset = _split_preset(data, source=source)
+    return describe(tables, preset_values=preset, source=source, overrides=overrides,
+                    labels=labels)
+
+
+def load_description(path: str | os.PathLike | None = None, *, preset: str | None = None,
+                     overrides: Mapping[str, Any] | None = None,
+                     labels: Mapping[str, str] | None = None) -> SensorDescription:
+    """The one resolution of a config file (or a preset) into a sensor: its
+    geometry, resistance, noise and medium, as every command reads it.
+
+    Examples
+    --------
+    >>> d = load_description(preset="prc400")
+    >>> d.sensor.piezoresistor.resistance, d.medium["name"]
+    (800.0, 'vacuum')
+    """
+    if (path is None) == (preset is None):
+        raise ConfigError("give exactly one of a config file or a preset name")
+    if preset is not None:
+        if preset not in PRESETS:
+            raise ConfigError(f"preset {preset!r} is unknown; known presets: "
+                              f"{', '.join(PRESETS)}")
+        return describe_dict({"preset": preset}, source=f"preset {preset}",
+                             overrides=overrides, labels=labels)
+    return describe_dict(_read_toml(path), source=str(path), overrides=overrides,
+                         labels=labels)
 
 
 def sensor_from_dict(data: Mapping[str, Any], *, source: str = "config") -> Sensor:
-    """Build a :class:`Sensor` from a parsed TOML mapping (see module docs)."""
-    data = dict(data)
-    _check_noise_table(data.pop("noise", {}), source=source)
-    base: dict[str, dict[str, Any]] = {t: {} for t in _SCHEMA}
-    preset = data.pop("preset", None)
-    if preset is not None:
-        if preset not in PRESETS:
-            raise ConfigError(f"{source}: preset = {preset!r} is unknown; "
-                              f"known presets: {', '.join(PRESETS)}")
-        base = {t: dict(v) for t, v in _preset_values(preset).items()}
-    for table, entries in data.items():
-        if table not in _SCHEMA:
-            raise ConfigError(f"{source}: unknown table or key {table!r}; expected "
-                              f"'preset' or one of [{', '.join(_SCHEMA)}, noise]")
-        if not isinstance(entries, Mapping):
-            raise ConfigError(f"{source}: {table!r} must be a table")
-        for key, value in entries.items():
-            if key not in _SCHEMA[table]:
-                raise ConfigError(f"{source}: unknown key {table}.{key}; expected one of "
-                                  f"[{', '.join(_SCHEMA[table])}]")
-            try:
-                base[table][key] = _parse_value(table, key, value)
-            except UnitError as exc:
-                raise ConfigError(f"{source}: {exc}") from None
-    for table, keys in _SCHEMA.items():
-        for key, (_, optional) in keys.items():
-            if not optional and key not in base[table]:
-                raise ConfigError(f"{source}: missing key {table}.{key} "
-                                  "(give it, or set preset = \"prc400\" to inherit it)")
-    try:
-        return Sensor(
-            cantilever=Cantilever(**base["cantilever"]),
-            material=Material(**base["material"]),
-            piezoresistor=Piezoresistor(**base["piezoresistor"]),
-            bridge=Bridge(**base["bridge"]),
-            damping=Damping(base["damping"]["quality_factor"]),
-        )
-    except ParameterError as exc:
-        raise ConfigError(f"{source}: {exc}") from None
+    """The :class:`Sensor` of a parsed TOML mapping (its resistance from a
+    ``[noise]`` resistor geometry when one is given); see :func:`describe_dict`."""
+    return describe_dict(data, source=source).sensor
 
 
 def _check_noise_table(table: Any, *, source: str) -> dict[str, Any]:
-    """The [noise] table checked key by key (values keep their text; see NOISE_KEYS)."""
+    """The [noise] table checked key by key (values keep their text)."""
     if not isinstance(table, Mapping):
         raise ConfigError(f"{source}: 'noise' must be a table")
-    for key, value in table.items():
-        if key not in NOISE_KEYS:
-            raise ConfigError(f"{source}: unknown key noise.{key}; expected one of "
-                              f"[{', '.join(NOISE_KEYS)}]")
-        unit, where = NOISE_KEYS[key], f"noise.{key}"
+    names = table_keys("noise")
+    for k, v in table.items():
+        if k not in names:
+            raise ConfigError(f"{source}: unknown key noise.{k}; expected one of "
+                              f"[{', '.join(names)}]")
         try:
-            if unit == "int":
-                if isinstance(value, bool) or not isinstance(value, int):
-                    raise ConfigError(f"{where} = {fmt(value)} must be a whole number")
-                _in_noise_range(key, value, where)
-            else:
-                _in_noise_range(key, parse_value(value, unit or "number", where=where), where)
+            parse_key(schema_key("noise", k), v)
         except (UnitError, ConfigError) as exc:
             raise ConfigError(f"{source}: {exc}") from None
     return dict(table)
 
 
 def load_noise_table(path: str | os.PathLike | None) -> dict[str, Any]:
-    """The ``[noise]`` table of a config file ({} if absent or ``path`` is None).
-
-    Keys are those of :data:`NOISE_KEYS`; values are returned as written
-    (numbers in SI units or strings with units), checked.
-    """
+    """The ``[noise]`` table of a config file ({} if absent or ``path`` is None),
+    values as written (numbers in SI units or strings with units), checked."""
     if path is None:
         return {}
-    data = _read_toml(path)
-    return _check_noise_table(data.get("noise", {}), source=str(path))
-
-
-# defaults of the [noise] keys that have one (the others are absent unless given)
-NOISE_DEFAULTS = {"temperature": 300.0, "hooge_alpha": 0.0, "legs": 2, "modes": 6}
+    return _check_noise_table(_read_toml(path).get("noise", {}), source=str(path))
 
 
 def noise_readout(sensor: Sensor, table: Mapping[str, Any] | None = None, *,
                   overrides: Mapping[str, Any] | None = None,
                   labels: Mapping[str, str] | None = None,
                   source: str = "config") -> NoiseReadout:
-    """The readout that a ``[noise]`` table describes (keys of :data:`NOISE_KEYS`).
-
-    Parameters
-    ----------
-    sensor : Sensor
-        The sensor read out (a resistor geometry sets its resistance, and its
-        resistor length sets the carrier count from a doping).
-    table : mapping, optional
-        The ``[noise]`` table as written: SI numbers, or strings with units.
-    overrides : mapping, optional
-        Values that win over the table (e.g. command-line flags); ``None``
-        values are ignored, and a string holding only a number is taken in
-        the key's SI unit.
-    labels : mapping, optional
-        Key -> name of an overridden value in messages (e.g.
-        ``{"resistor_width": "--resistor-width"}``); a value from the table
-        is named ``noise.<key>``.
-    source : str
-        Where the table came from, for messages.
-
-    Returns
-    -------
-    NoiseReadout
-        Missing keys take :data:`NOISE_DEFAULTS` (300 K, no Hooge noise, a
-        two-leg resistor, 6 modes), a noiseless amplifier and base sensor.
+    """The readout of ``sensor`` that a ``[noise]`` table describes, through the
+    same resolution as a config file (:func:`describe_dict`): the sensor's
+    values stand for the other tables, and a resistor geometry in ``table``
+    sets its resistance. ``overrides`` win over the table (flags; ``labels``
+    names them in messages).
 
     Raises
     ------
     ConfigError
-        On one line, naming the flag or the key: a value of the wrong
-        dimension, outside :data:`NOISE_RANGES`, or a resistor geometry that
-        is incomplete or over-determined.
+        On one line, naming the flag or the key.
     """
-    given = dict(_check_noise_table(table if table is not None else {}, source=source))
-    over = {k: v for k, v in (overrides or {}).items() if v is not None}
-    unknown = [k for k in over if k not in NOISE_KEYS]
-    if unknown:
-        raise ConfigError(f"{source}: unknown noise key {unknown[0]!r}; expected one of "
-                          f"[{', '.join(NOISE_KEYS)}]")
-    labels = dict(labels or {})
-
-    def name(k: str) -> str:
-        """How a message names key ``k``: its flag when the flag gave it, else its key
-        (and, for a key not given at all, both ways of giving it)."""
-        if k in over:
-            return labels.get(k, f"noise.{k}")
-        if k in given or k not in labels:
-            return f"noise.{k}"
-        return f"{labels[k]} or noise.{k}"
-
-    def value(k: str, default=None):
-        if k in over:
-            raw, bare = over[k], "si"
-        elif k in given:
-            raw, bare = given[k], "refuse"
-        elif k in NOISE_DEFAULTS:
-            return NOISE_DEFAULTS[k]
-        else:
-            return default
-        where, unit = name(k), NOISE_KEYS[k]
-        try:
-            if unit == "int":
-                v = integer(raw if not isinstance(raw, str) else _int_text(raw, where),
-                            where=where, error=ConfigError)
-            else:
-                v = parse_quantity(raw, unit, where=where, bare=bare)
-            return _in_noise_range(k, v, where)
-        except (UnitError, ConfigError) as exc:
-            raise ConfigError(f"{source}: {exc}") from None
-
-    try:
-        amp = Amplifier(voltage_density=value("amplifier_voltage_noise", 0.0),
-                        current_density=value("amplifier_current_noise", 0.0),
-                        voltage_corner=value("amplifier_voltage_corner", 0.0),
-                        current_corner=value("amplifier_current_corner", 0.0))
-        fields = dict(temperature=value("temperature"), hooge_alpha=value("hooge_alpha"),
-                      amplifier=amp, completion_resistance=value("completion_resistance"),
-                      base_acceleration_density=value("base_acceleration_noise", 0.0),
-                      base_displacement_density=value("base_displacement_noise", 0.0),
-                      n_modes=value("modes"))
-        carriers = value("carrier_count")
-        if carriers is not None:
-            fields["carrier_count"] = carriers
-        geo = {k: value(k) for k in ("sheet_resistance", "resistivity", "resistor_width",
-                                     "junction_depth", "doping")}
-        if carriers is not None and geo["doping"] is not None:
-            raise ConfigError(f"{source}: give {name('carrier_count')} or {name('doping')}, "
-                              "not both")
-        if fields["hooge_alpha"] > 0 and carriers is None and geo["doping"] is None:
-            raise ConfigError(f"{source}: {name('hooge_alpha')} = {fields['hooge_alpha']:g} "
-                              f"needs a carrier count: give {name('carrier_count')}, or "
-                              f"{name('doping')} with a resistor geometry")
-        if all(v is None for v in geo.values()):
-            return NoiseReadout(noise=NoiseModel(**fields), sensor=sensor)
-        sheet = [k for k in ("sheet_resistance", "resistivity") if geo[k] is not None]
-        needed = [k for k in ("resistor_width", "junction_depth") if geo[k] is None]
-        if needed or not sheet:
-            missing = [name(k) for k in needed] + (
-                [] if sheet else [f"{name('sheet_resistance')}, or {name('resistivity')}"])
-            have = ", ".join(name(k) for k, v in geo.items() if v is not None)
-            raise ConfigError(f"{source}: a resistor geometry (given: {have}) also needs "
-                              + "; and ".join(missing))
-        if len(sheet) == 2:
-            raise ConfigError(f"{source}: give {name('sheet_resistance')} or "
-                              f"{name('resistivity')}, not both")
-        geometry = ResistorGeometry(
-            width=geo["resistor_width"], junction_depth=geo["junction_depth"],
-            legs=value("legs"), sheet_resistance=geo["sheet_resistance"],
-            resistivity=geo["resistivity"], carrier_concentration=geo["doping"])
-        return NoiseReadout(noise=NoiseModel.from_geometry(sensor, geometry, **fields),
-                            sensor=with_resistor_geometry(sensor, geometry), geometry=geometry)
-    except ConfigError:
-        raise
-    except ParameterError as exc:
-        raise ConfigError(f"{source}: {exc}") from None
-
-
-def _int_text(text: str, where: str) -> int:
-    t = text.strip()
-    if not (t.isascii() and t.isdigit() and len(t) <= 7):
-        raise ConfigError(f"{where} = {text!r} must be a whole number from 1 to 1000000")
-    return int(t)
+    data: dict[str, Any] = sensor_to_dict(sensor)
+    if table is not None:
+        data["noise"] = _check_noise_table(table, source=source)
+    base = {t: v for t, v in data.items() if t != "noise"}
+    d = describe({"noise": data.get("noise", {})}, preset_values=base, source=source,
+                 overrides=overrides, labels=labels)
+    return d.readout
 
 
 def load_readout(path: str | os.PathLike, *, sensor: Sensor | None = None,
                  overrides: Mapping[str, Any] | None = None,
                  labels: Mapping[str, str] | None = None) -> NoiseReadout:
     """The :class:`~piezocantilever.readout.noise.NoiseReadout` of a config file:
-    its ``[noise]`` table (absent: the defaults) applied to ``sensor``, or to the
-    file's own sensor when ``sensor`` is None; see :func:`noise_readout`."""
-    data = _read_toml(path)
+    its own sensor (:func:`load_description`), or ``sensor`` read out as the
+    file's ``[noise]`` table describes (:func:`noise_readout`)."""
     if sensor is None:
-        sensor = sensor_from_dict(data, source=str(path))
-    return noise_readout(sensor, data.get("noise", {}), overrides=overrides, labels=labels,
-                         source=str(path))
+        return load_description(path, overrides=overrides, labels=labels).readout
+    return noise_readout(sensor, _read_toml(path).get("noise", {}), overrides=overrides,
+                         labels=labels, source=str(path))
 
 
 def load_noise_model(path: str | os.PathLike, *, sensor: Sensor | None = None,
                      overrides: Mapping[str, Any] | None = None,
                      labels: Mapping[str, str] | None = None) -> NoiseModel:
-    """The :class:`~piezocantilever.readout.noise.NoiseModel` of a config file's
-    ``[noise]`` table (:func:`load_readout`, without the sensor).
+    """The :class:`~piezocantilever.readout.noise.NoiseModel` of a config file
+    (:func:`load_readout`, without the sensor).
 
     Examples
     --------
@@ -449,16 +233,14 @@ def _preset_text(name: str) -> str:
     return resources.files(__package__).joinpath("presets", f"{name}.toml").read_text()
 
 
-def _preset_values(name: str) -> dict[str, dict[str, Any]]:
-    raw = tomllib.loads(_preset_text(name))
-    return {t: {k: _parse_value(t, k, v) for k, v in raw[t].items()} for t in raw}
+def _preset_tables(name: str) -> dict[str, dict[str, Any]]:
+    """The tables of the preset ``name``, values as written."""
+    return tomllib.loads(_preset_text(name))
 
 
 def load_preset(name: str) -> Sensor:
     """The built-in preset ``name`` (``"prc400"``) as a Sensor."""
-    if name not in PRESETS:
-        raise ConfigError(f"preset {name!r} is unknown; known presets: {', '.join(PRESETS)}")
-    return sensor_from_dict({"preset": name}, source=f"preset {name}")
+    return load_description(preset=name).sensor
 
 
 def load_config_text(text: str, *, source: str = "config") -> Sensor:
@@ -471,8 +253,8 @@ def load_config_text(text: str, *, source: str = "config") -> Sensor:
 
 
 def load_config(path: str | os.PathLike) -> Sensor:
-    """Read a TOML sensor description from ``path``."""
-    return sensor_from_dict(_read_toml(path), source=str(path))
+    """The Sensor of a TOML file (:func:`load_description`)."""
+    return load_description(path).sensor
 
 
 def sensor_to_dict(sensor: Sensor) -> dict[str, dict[str, Any]]:

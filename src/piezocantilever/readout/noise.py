@@ -154,7 +154,7 @@ class ResistorGeometry:
 
     width: float  # strip width w_p [m]
     junction_depth: float  # conducting thickness t_j [m]
-    legs: int = 1  # strips of length L2 - L1 in series [-]
+    legs: int = 2  # strips of length L2 - L1 in series [-]; 2: the usual U shape
     sheet_resistance: float | None = None  # R_s [ohm/sq]
     resistivity: float | None = None  # rho_e [ohm m]
     carrier_concentration: float | None = None  # p or n [1/m^3]

@@ -1,0 +1,378 @@
+"""One config, one sensor: the resolution of a parsed TOML mapping into the
+:class:`SensorDescription` every command and the Python API read
+(docs/theory.md section 20).
+
+The resolution is a staged pipeline: gather what the file (and its preset)
+gives, parse each value against :data:`~piezocantilever.config.schema.SCHEMA`,
+report every missing key at once, fill the defaults (and remember which),
+derive the resistance from a resistor geometry, and build the records.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+from ..errors import ConfigError, ParameterError, UnitError
+from ..parameters import Bridge, Cantilever, Damping, Material, Piezoresistor, Sensor
+from ..readout.noise import Amplifier, NoiseModel, NoiseReadout, ResistorGeometry
+from ..results import Result
+from ..units import parse_quantity
+from ..validation import fmt, integer
+from .schema import REQUIRED, TABLES, UNSET, Key
+
+__all__ = ["SensorDescription", "describe", "parse_key", "check_range"]
+
+_GEOMETRY = ("sheet_resistance", "resistivity", "resistor_width", "junction_depth")
+
+
+@dataclass(frozen=True)
+class SensorDescription(Result):
+    """A sensor as one config describes it: the records built from it, every
+    value that produced them, and which of those were defaults.
+
+    Attributes
+    ----------
+    sensor : Sensor
+        The beam, resistor (its resistance from the resistor geometry when one
+        is given), bridge and damping.
+    noise : NoiseModel
+        The readout noise.
+    geometry : ResistorGeometry or None
+        The resistor's cross-section, when the config gives one.
+    medium : dict
+        The ``[fluid]`` table's values (``name`` "vacuum" unless given).
+    values : dict of str -> dict
+        Every key of the schema, table by table, in SI units (None: unset).
+    defaulted : tuple of str
+        ``table.key`` of each value the schema's default supplied.
+    source : str
+        Where the description came from (a path, or ``preset NAME``).
+    """
+
+    sensor: Sensor
+    noise: NoiseModel
+    geometry: ResistorGeometry | None
+    medium: dict
+    values: dict
+    defaulted: tuple = ()
+    source: str = "config"
+    origins: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def readout(self) -> NoiseReadout:
+        """The sensor, its noise model and resistor geometry as one record."""
+        return NoiseReadout(noise=self.noise, sensor=self.sensor, geometry=self.geometry)
+
+    def to_dict(self) -> dict:
+        """The ``config`` echo of a JSON output: the source, every table's values
+        (SI units) and the keys that took their default."""
+        out: dict[str, Any] = {"source": self.source}
+        for table, keys in self.values.items():
+            out[table] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in keys.items()}
+        out["defaulted"] = list(self.defaulted)
+        return out
+
+    def defaults_line(self) -> str:
+        """One line naming every value the schema defaulted."""
+        if not self.defaulted:
+            return "defaulted   nothing: every value was given"
+        return "defaulted   " + ", ".join(
+            f"{w} = {_shown(self.values[w.split('.')[0]][w.split('.')[1]], w)}"
+            for w in self.defaulted)
+
+
+def _shown(v, where: str) -> str:
+    if v is None:
+        return "unset"
+    if isinstance(v, (bool, str, int)) or isinstance(v, tuple):
+        return str(v)
+    table, name = where.split(".")
+    unit = next(k.unit for k in TABLES[table] if k.name == name)
+    return fmt(v, "" if unit in ("number", "number-or-list") else unit)
+
+
+def check_range(key: Key, value, where: str):
+    """``value`` of ``key``, refused outside its bounds (a ConfigError naming ``where``)."""
+    if key.bounds is None:
+        return value
+    lo, hi = key.bounds
+    unit = "" if key.unit in ("int", "number") else key.unit
+    if value < lo or (value == lo and key.above_lowest):
+        sign = ">" if key.above_lowest else ">="
+        raise ConfigError(f"{where} = {fmt(value, unit)} must be {sign} {fmt(lo, unit)}")
+    if value > hi:
+        raise ConfigError(f"{where} = {fmt(value, unit)} is above {fmt(hi, unit)}, beyond what "
+                          "the model holds")
+    return value
+
+
+def _int_text(text: str, where: str) -> int:
+    t = text.strip()
+    if not (t.isascii() and t.isdigit() and len(t) <= 7):
+        raise ConfigError(f"{where} = {text!r} must be a whole number from 1 to 1000000")
+    return int(t)
+
+
+def parse_key(key: Key, value: Any, *, where: str | None = None, bare: str = "refuse") -> Any:
+    """A config value of ``key`` in its SI unit, checked for its kind and bounds.
+
+    ``bare`` is :func:`~piezocantilever.units.parse_quantity`'s rule for a
+    string holding only a number ("si" for command-line flags).
+    """
+    where = where or key.where
+    kind = key.unit
+    if kind == "string":
+        if not isinstance(value, str):
+            raise ConfigError(f"{where} = {fmt(value)} must be a string")
+        return value
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where} = {fmt(value)} must be true or false")
+        return value
+    if kind == "int":
+        if isinstance(value, str) and bare == "si":
+            value = _int_text(value, where)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{where} = {fmt(value)} must be a whole number")
+        return check_range(key, integer(value, where=where, error=ConfigError), where)
+    if kind == "number-or-list":
+        if isinstance(value, (list, tuple)):
+            if len(value) > 10_000:
+                raise ConfigError(f"{where} has {len(value)} entries; at most 10000")
+            return tuple(parse_quantity(v, "", where=f"{where}[{i}]")
+                         for i, v in enumerate(value))
+        return parse_quantity(value, "", where=where)
+    unit = "" if kind == "number" else kind
+    return check_range(key, parse_quantity(value, unit, where=where, bare=bare), where)
+
+
+# -- the stages ------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class _Given:
+    """Stage 1: the raw values given, and who gave each (``config``, ``preset``, a flag)."""
+
+    raw: dict
+    origin: dict
+
+
+def gather(data: Mapping[str, Any], preset_values: Mapping[str, Mapping[str, Any]] | None, *,
+           source: str) -> _Given:
+    """The values a parsed TOML mapping gives over its preset's (unknown tables
+    and keys refused)."""
+    raw: dict[tuple[str, str], Any] = {}
+    origin: dict[tuple[str, str], str] = {}
+    for table, entries in (preset_values or {}).items():
+        for k, v in entries.items():
+            raw[table, k], origin[table, k] = v, "preset"
+    for table, entries in data.items():
+        if table not in TABLES:
+            raise ConfigError(f"{source}: unknown table or key {table!r}; expected "
+                              f"'preset' or one of [{', '.join(TABLES)}]")
+        if not isinstance(entries, Mapping):
+            raise ConfigError(f"{source}: {table!r} must be a table")
+        names = [k.name for k in TABLES[table]]
+        for k, v in entries.items():
+            if k not in names:
+                raise ConfigError(f"{source}: unknown key {table}.{k}; expected one of "
+                                  f"[{', '.join(names)}]")
+            raw[table, k], origin[table, k] = v, "config"
+    return _Given(raw=raw, origin=origin)
+
+
+def _parse(given: _Given, overrides: Mapping[str, Any], labels: Mapping[str, str], *,
+           source: str) -> tuple[dict, dict]:
+    """Stage 2: each given value in SI (a flag, ``overrides`` of ``[noise]`` keys, wins)."""
+    values: dict[tuple[str, str], Any] = {}
+    origin = dict(given.origin)
+    noise_names = [k.name for k in TABLES["noise"]]
+    unknown = [k for k in overrides if k not in noise_names]
+    if unknown:
+        raise ConfigError(f"{source}: unknown noise key {unknown[0]!r}; expected one of "
+                          f"[{', '.join(noise_names)}]")
+    for table, keys in TABLES.items():
+        for key in keys:
+            try:
+                if table == "noise" and key.name in overrides:
+                    where = labels.get(key.name, key.where)
+                    values[table, key.name] = parse_key(key, overrides[key.name], where=where,
+                                                        bare="si")
+                    origin[table, key.name] = where
+                elif (table, key.name) in given.raw:
+                    values[table, key.name] = parse_key(key, given.raw[table, key.name])
+            except UnitError as exc:
+                raise ConfigError(f"{source}: {exc}") from None
+            except ConfigError as exc:
+                raise ConfigError(f"{source}: {exc}" if not str(exc).startswith(source)
+                                  else str(exc)) from None
+    return values, origin
+
+
+def _fill(values: dict, *, source: str) -> tuple[dict, tuple]:
+    """Stages 3 and 4: every missing required key in one message; the defaults filled."""
+    missing = [k.where for keys in TABLES.values() for k in keys
+               if k.required and (k.table, k.name) not in values]
+    if missing:
+        raise ConfigError(f"{source}: missing key{'s' if len(missing) > 1 else ''} "
+                          f"{', '.join(missing)} (give {'them' if len(missing) > 1 else 'it'}, "
+                          "or set preset = \"prc400\" to inherit them)")
+    full: dict[str, dict[str, Any]] = {t: {} for t in TABLES}
+    defaulted = []
+    for table, keys in TABLES.items():
+        for k in keys:
+            if (table, k.name) in values:
+                full[table][k.name] = values[table, k.name]
+            else:
+                v = k.value
+                full[table][k.name] = None if v is UNSET else v
+                if v is not UNSET and not _derived(table, k.name, values):
+                    defaulted.append(k.where)
+    return full, tuple(defaulted)
+
+
+def _derived(table: str, name: str, values: dict) -> bool:
+    """A key the resolution derives from others when they are given (not a default)."""
+    if (table, name) == ("piezoresistor", "resistance"):
+        return any(("noise", g) in values for g in _GEOMETRY)
+    return False
+
+
+def _namer(origin: Mapping, labels: Mapping[str, str]):
+    def name(k: str) -> str:
+        o = origin.get(("noise", k))
+        if o not in (None, "config", "preset"):
+            return o
+        if o is None and k in labels:
+            return f"{labels[k]} or noise.{k}"
+        return f"noise.{k}"
+    return name
+
+
+def _resistor(full: dict, origin: Mapping, labels: Mapping[str, str], sensor_length: float, *,
+              source: str) -> ResistorGeometry | None:
+    """Stage 5: the resistor geometry of ``[noise]``, checked complete and not
+    over-determined; it sets the resistance, which it must match if that is
+    given too."""
+    nz, name = full["noise"], _namer(origin, labels)
+    if nz["carrier_count"] is not None and nz["doping"] is not None:
+        raise ConfigError(f"{source}: give {name('carrier_count')} or {name('doping')}, "
+                          "not both")
+    if nz["hooge_alpha"] > 0 and nz["carrier_count"] is None and nz["doping"] is None:
+        raise ConfigError(f"{source}: {name('hooge_alpha')} = {nz['hooge_alpha']:g} "
+                          f"needs a carrier count: give {name('carrier_count')}, or "
+                          f"{name('doping')} with a resistor geometry")
+    geo = {k: nz[k] for k in _GEOMETRY + ("doping",)}
+    if all(v is None for v in geo.values()):
+        return None
+    sheet = [k for k in ("sheet_resistance", "resistivity") if geo[k] is not None]
+    needed = [k for k in ("resistor_width", "junction_depth") if geo[k] is None]
+    if needed or not sheet:
+        missing = [name(k) for k in needed] + (
+            [] if sheet else [f"{name('sheet_resistance')}, or {name('resistivity')}"])
+        have = ", ".join(name(k) for k, v in geo.items() if v is not None)
+        raise ConfigError(f"{source}: a resistor geometry (given: {have}) also needs "
+                          + "; and ".join(missing))
+    if len(sheet) == 2:
+        raise ConfigError(f"{source}: give {name('sheet_resistance')} or "
+                          f"{name('resistivity')}, not both")
+    geometry = ResistorGeometry(
+        width=geo["resistor_width"], junction_depth=geo["junction_depth"], legs=nz["legs"],
+        sheet_resistance=geo["sheet_resistance"], resistivity=geo["resistivity"],
+        carrier_concentration=geo["doping"])
+    r_geo = geometry.resistance(sensor_length)
+    r_given = full["piezoresistor"]["resistance"]
+    if origin.get(("piezoresistor", "resistance")) == "config" \
+            and not math.isclose(r_given, r_geo, rel_tol=1e-9):
+        parts = ", ".join(name(k) for k in (*sheet, "resistor_width", "junction_depth", "legs"))
+        raise ConfigError(f"{source}: piezoresistor.resistance = {fmt(r_given, 'ohm')} "
+                          f"disagrees with the resistor geometry ({parts}), which gives "
+                          f"{fmt(r_geo, 'ohm')}; give one of them")
+    return geometry
+
+
+def _records(full: dict, *, source: str) -> Sensor:
+    c, m, pr, br = (full[t] for t in ("cantilever", "material", "piezoresistor", "bridge"))
+    try:
+        return Sensor(
+            cantilever=Cantilever(**{k: c[k] for k in ("length", "width", "thickness",
+                                                       "tip_mass")}),
+            material=Material(**{k: m[k] for k in ("youngs_modulus", "density",
+                                                   "poisson_ratio")}),
+            piezoresistor=Piezoresistor(**{k: pr[k] for k in (
+                "start", "end", "pi_longitudinal", "pi_transverse", "offset", "stress_state",
+                "geometric_term", "resistance")}),
+            bridge=Bridge(**{k: br[k] for k in ("bias", "active_arms", "gain")}),
+            damping=Damping(full["damping"]["quality_factor"]))
+    except ParameterError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
+
+
+def _noise_model(full: dict, sensor: Sensor, geometry: ResistorGeometry | None, *,
+                 source: str) -> NoiseModel:
+    nz = full["noise"]
+    try:
+        amp = Amplifier(voltage_density=nz["amplifier_voltage_noise"],
+                        current_density=nz["amplifier_current_noise"],
+                        voltage_corner=nz["amplifier_voltage_corner"],
+                        current_corner=nz["amplifier_current_corner"])
+        carriers = nz["carrier_count"]
+        if carriers is None and geometry is not None \
+                and geometry.carrier_concentration is not None:
+            carriers = geometry.carrier_count(sensor.piezoresistor.length)
+        return NoiseModel(temperature=nz["temperature"], hooge_alpha=nz["hooge_alpha"],
+                          carrier_count=carriers, amplifier=amp,
+                          completion_resistance=nz["completion_resistance"],
+                          base_acceleration_density=nz["base_acceleration_noise"],
+                          base_displacement_density=nz["base_displacement_noise"],
+                          n_modes=nz["modes"])
+    except ParameterError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
+
+
+def describe(data: Mapping[str, Any], *, preset_values=None, source: str = "config",
+             overrides: Mapping[str, Any] | None = None,
+             labels: Mapping[str, str] | None = None) -> SensorDescription:
+    """The :class:`SensorDescription` of a parsed config (docs/theory.md section 20).
+
+    Parameters
+    ----------
+    data : mapping
+        The TOML tables (``preset`` removed), values as written.
+    preset_values : mapping, optional
+        The tables of the preset the file names; the file's values win.
+    source : str
+        Where the config came from, for messages.
+    overrides : mapping, optional
+        ``[noise]`` key -> value that wins over the file (command-line flags);
+        None values are ignored, and a string holding only a number is taken
+        in the key's SI unit.
+    labels : mapping, optional
+        ``[noise]`` key -> its flag, to name an overridden value in messages.
+
+    Raises
+    ------
+    ConfigError
+        One line: an unknown table or key, a value of the wrong kind,
+        dimension or range, every missing key at once, an incomplete or
+        over-determined resistor geometry, or a resistance given both
+        directly and by a geometry that disagree.
+    """
+    over = {k: v for k, v in (overrides or {}).items() if v is not None}
+    labels = dict(labels or {})
+    given = gather(data, preset_values, source=source)
+    values, origin = _parse(given, over, labels, source=source)
+    full, defaulted = _fill(values, source=source)
+    sensor = _records(full, source=source)
+    geometry = _resistor(full, origin, labels, sensor.piezoresistor.length, source=source)
+    if geometry is not None:
+        r = geometry.resistance(sensor.piezoresistor.length)
+        sensor = sensor.with_piezoresistor(resistance=r)
+        full["piezoresistor"]["resistance"] = r
+        origin["piezoresistor", "resistance"] = "geometry"
+    noise = _noise_model(full, sensor, geometry, source=source)
+    medium = {k: v for k, v in full["fluid"].items()}
+    return SensorDescription(sensor=sensor, noise=noise, geometry=geometry, medium=medium,
+                             values=full, defaulted=defaulted, source=source,
+                             origins={f"{t}.{k}": o for (t, k), o in origin.items()})

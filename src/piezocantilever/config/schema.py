@@ -1,0 +1,224 @@
+"""The sensor description's schema: every config key once, with its unit, its
+default and where that default comes from (docs/theory.md section 20).
+
+A key is one :class:`Key` record. Its default is the default of the Python
+field it fills (``field``), so that the config file, the command line and
+the Python API default every value the same way; a key without a default
+(the beam's geometry and its material) must be given. A table another part
+of the package adds is a run of ``Key(...)`` lines in :data:`SCHEMA`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+from ..limits import MAX_MODES
+from ..parameters import Bridge, Cantilever, Damping, Material, Piezoresistor
+from ..readout.noise import Amplifier, NoiseModel, ResistorGeometry
+
+__all__ = ["Key", "SCHEMA", "TABLES", "REQUIRED", "UNSET", "schema_key", "table_keys",
+           "KINDS"]
+
+#: The kinds of value a key holds besides an SI unit.
+KINDS = ("number", "string", "bool", "int", "number-or-list")
+
+
+class _Unset:
+    """The default of a key that has none and is not needed (e.g. a carrier count)."""
+
+    def __repr__(self) -> str:
+        return "unset"
+
+
+#: The default of an optional key that stays absent unless given.
+UNSET = _Unset()
+#: The default of a key that must be given.
+REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class Key:
+    """One config key.
+
+    Attributes
+    ----------
+    table, name : str
+        ``[table] name`` in the TOML file.
+    unit : str
+        Its SI unit (``"m"``, ``"V/Hz^0.5"``), or a kind of :data:`KINDS`.
+    source : str
+        Where the default comes from (a reference or the rule), or why none.
+    field : (type, str), optional
+        The dataclass field the key fills; its default is the key's default.
+    default : object
+        The default when ``field`` has none to give: :data:`REQUIRED`, or
+        :data:`UNSET`, or a value.
+    bounds : (float, float), optional
+        Lowest and highest value a table or a flag may give, in the SI unit.
+    above_lowest : bool
+        The lowest bound itself is refused (a zero temperature).
+    help : str
+        What the key is, for the configuration reference and the flags.
+    """
+
+    table: str
+    name: str
+    unit: str
+    source: str
+    field: tuple[type, str] | None = None
+    default: Any = REQUIRED
+    bounds: tuple[float, float] | None = None
+    above_lowest: bool = False
+    help: str = ""
+
+    @property
+    def value(self) -> Any:
+        """The default (:data:`REQUIRED` for a key that must be given)."""
+        if self.field is None:
+            return self.default
+        cls, name = self.field
+        f = {f.name: f for f in dataclasses.fields(cls)}[name]
+        if f.default is not dataclasses.MISSING:
+            return UNSET if f.default is None else f.default
+        if f.default_factory is not dataclasses.MISSING:  # pragma: no cover - none today
+            return f.default_factory()
+        return REQUIRED
+
+    @property
+    def required(self) -> bool:
+        return self.value is REQUIRED
+
+    @property
+    def where(self) -> str:
+        return f"{self.table}.{self.name}"
+
+
+_PRC = "PRC-400 class cantilever (config/presets/prc400.toml)"
+_SMITH = "p-Si <110>, Smith, Phys. Rev. 94, 42 (1954)"
+
+SCHEMA: tuple[Key, ...] = (
+    # -- the beam: geometry and material, always given
+    Key("cantilever", "length", "m", "the user's geometry", (Cantilever, "length"),
+        help="beam length L"),
+    Key("cantilever", "width", "m", "the user's geometry", (Cantilever, "width"),
+        help="beam width b"),
+    Key("cantilever", "thickness", "m", "the user's geometry", (Cantilever, "thickness"),
+        help="beam thickness h"),
+    Key("cantilever", "tip_mass", "kg", "no tip mass", (Cantilever, "tip_mass"),
+        help="point mass m_t at the tip"),
+    Key("material", "youngs_modulus", "Pa", "the user's material", (Material, "youngs_modulus"),
+        help="Young's modulus E"),
+    Key("material", "density", "kg/m^3", "the user's material", (Material, "density"),
+        help="mass density rho"),
+    Key("material", "poisson_ratio", "number", "the user's material",
+        (Material, "poisson_ratio"), help="Poisson ratio nu, in (-1, 0.5)"),
+    Key("material", "thermal_conductivity", "W/(m K)", "not needed unless self-heating is "
+        "modelled", default=UNSET, help="thermal conductivity of the beam"),
+    # -- the piezoresistor
+    Key("piezoresistor", "start", "m", "the user's geometry", (Piezoresistor, "start"),
+        help="resistor start L1 along the beam"),
+    Key("piezoresistor", "end", "m", "the user's geometry", (Piezoresistor, "end"),
+        help="resistor end L2 along the beam"),
+    Key("piezoresistor", "offset", "m", "h / 2: the resistor on the beam's surface",
+        (Piezoresistor, "offset"), help="distance z of the resistor from the neutral axis"),
+    Key("piezoresistor", "pi_longitudinal", "1/Pa", _SMITH, (Piezoresistor, "pi_longitudinal"),
+        help="longitudinal piezoresistive coefficient pi_l"),
+    Key("piezoresistor", "pi_transverse", "1/Pa", _SMITH, (Piezoresistor, "pi_transverse"),
+        help="transverse piezoresistive coefficient pi_t"),
+    Key("piezoresistor", "stress_state", "string", "a resistor narrow against the beam "
+        "(uniaxial stress; docs/theory.md section 4)", (Piezoresistor, "stress_state"),
+        help="'narrow' (uniaxial) or 'plate' (plane strain)"),
+    Key("piezoresistor", "geometric_term", "bool", "docs/theory.md section 4",
+        (Piezoresistor, "geometric_term"), help="include the (1 + 2 nu) shape change of dR/R"),
+    Key("piezoresistor", "resistance", "ohm", _PRC + "; derived instead from "
+        "[noise] sheet_resistance or resistivity, resistor_width, junction_depth and legs "
+        "when those are given", (Piezoresistor, "resistance"),
+        help="nominal resistance R of each arm"),
+    Key("piezoresistor", "tcr", "1/K", "not needed unless self-heating is modelled",
+        default=UNSET, help="temperature coefficient of resistance"),
+    # -- the bridge
+    Key("bridge", "bias", "V", _PRC, (Bridge, "bias"), help="bridge bias V_b"),
+    Key("bridge", "active_arms", "int", "a quarter bridge, one piezoresistor",
+        (Bridge, "active_arms"), help="number of equal active arms: 1, 2 or 4"),
+    Key("bridge", "gain", "number", "no amplification", (Bridge, "gain"),
+        help="amplifier gain G_a"),
+    # -- damping
+    Key("damping", "quality_factor", "number-or-list", _PRC + " in air",
+        (Damping, "quality_factor"),
+        help="modal quality factor(s) Q_i; a list gives one per mode, the last repeated"),
+    # -- the readout noise (docs/theory.md sections 4 and 20)
+    Key("noise", "temperature", "K", "room temperature", (NoiseModel, "temperature"),
+        bounds=(0.0, 1e4), above_lowest=True,
+        help="temperature of the resistors and the beam"),
+    Key("noise", "hooge_alpha", "number", "no 1/f noise unless given",
+        (NoiseModel, "hooge_alpha"), bounds=(0.0, 1.0), help="Hooge parameter alpha"),
+    Key("noise", "carrier_count", "number", "from doping and the resistor geometry, or none",
+        (NoiseModel, "carrier_count"), bounds=(1.0, 1e30),
+        help="carrier count N of one active resistor"),
+    Key("noise", "sheet_resistance", "ohm", "no geometry: the resistance is "
+        "piezoresistor.resistance", (ResistorGeometry, "sheet_resistance"),
+        bounds=(1e-6, 1e9), help="sheet resistance R_s [ohm/sq]; with resistor_width and "
+        "junction_depth it sets R"),
+    Key("noise", "resistivity", "ohm m", "no geometry", (ResistorGeometry, "resistivity"),
+        bounds=(1e-12, 1e6), help="resistivity rho_e (R_s = rho_e / t_j), e.g. '5e-3 ohm*cm'"),
+    Key("noise", "resistor_width", "m", "no geometry", default=UNSET, bounds=(1e-9, 1.0),
+        help="resistor strip width w_p"),
+    Key("noise", "junction_depth", "m", "no geometry", default=UNSET, bounds=(1e-10, 1.0),
+        help="conducting thickness t_j"),
+    Key("noise", "legs", "int", "a U-shaped resistor, two strips in series",
+        (ResistorGeometry, "legs"), bounds=(1, 1000),
+        help="strips of length L2 - L1 in series"),
+    Key("noise", "doping", "1/m^3", "no carrier count", (ResistorGeometry,
+        "carrier_concentration"), bounds=(1e6, 1e30),
+        help="carrier concentration, e.g. '1e19 cm^-3' (gives N from the geometry)"),
+    Key("noise", "amplifier_voltage_noise", "V/Hz^0.5", "a noiseless amplifier",
+        (Amplifier, "voltage_density"), bounds=(0.0, 1.0),
+        help="amplifier input voltage noise e_n"),
+    Key("noise", "amplifier_current_noise", "A/Hz^0.5", "a noiseless amplifier",
+        (Amplifier, "current_density"), bounds=(0.0, 1.0),
+        help="amplifier input current noise i_n"),
+    Key("noise", "amplifier_voltage_corner", "Hz", "no 1/f amplifier noise",
+        (Amplifier, "voltage_corner"), bounds=(0.0, 1e9), help="1/f corner of e_n"),
+    Key("noise", "amplifier_current_corner", "Hz", "no 1/f amplifier noise",
+        (Amplifier, "current_corner"), bounds=(0.0, 1e9), help="1/f corner of i_n"),
+    Key("noise", "completion_resistance", "ohm", "the other half-bridge equals R",
+        (NoiseModel, "completion_resistance"), bounds=(0.0, 1e12), above_lowest=True,
+        help="resistance R_c of the other half-bridge's arms"),
+    Key("noise", "base_acceleration_noise", "m/s^2/Hz^0.5", "an ideal base sensor",
+        (NoiseModel, "base_acceleration_density"), bounds=(0.0, 1e6),
+        help="base acceleration sensor noise"),
+    Key("noise", "base_displacement_noise", "m/Hz^0.5", "an ideal base sensor",
+        (NoiseModel, "base_displacement_density"), bounds=(0.0, 1.0),
+        help="base displacement sensor noise"),
+    Key("noise", "modes", "int", "enough for the first resonances", (NoiseModel, "n_modes"),
+        bounds=(1, MAX_MODES), help="modes of the DPM that shapes the noise and G_f"),
+    # -- the medium (the fluid model adds its physics; here only the description)
+    Key("fluid", "name", "string", "the beam in vacuum", default="vacuum",
+        help="the surrounding medium"),
+    Key("fluid", "density", "kg/m^3", "none in vacuum", default=UNSET,
+        help="fluid density"),
+    Key("fluid", "viscosity", "Pa s", "none in vacuum", default=UNSET,
+        help="dynamic viscosity"),
+    Key("fluid", "heat_transfer_coefficient", "W/(m^2 K)", "none in vacuum", default=UNSET,
+        help="convective heat transfer coefficient"),
+)
+
+#: table -> its keys in order
+TABLES: dict[str, tuple[Key, ...]] = {}
+for _k in SCHEMA:
+    TABLES[_k.table] = TABLES.get(_k.table, ()) + (_k,)
+
+
+def schema_key(table: str, name: str) -> Key:
+    """The :class:`Key` ``[table] name`` (KeyError when there is none)."""
+    for k in TABLES[table]:
+        if k.name == name:
+            return k
+    raise KeyError(f"{table}.{name}")
+
+
+def table_keys(table: str) -> tuple[str, ...]:
+    """The key names of ``table``."""
+    return tuple(k.name for k in TABLES[table])
