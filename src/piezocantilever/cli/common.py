@@ -23,7 +23,7 @@ from ..limits import MAX_MODES
 from ..io.naming import snake_keys  # noqa: F401 - the loop command takes it from here
 
 __all__ = ["Parser", "add_config_argument", "load_sensor", "config_dict", "add_output_arguments",
-           "add_modes_argument", "add_form_argument", "FORM_HELP", "quantity", "count",
+           "add_modes_argument", "add_form_argument", "load_description", "FORM_HELP", "quantity", "count",
            "declare_outputs", "save_plot", "emit_json", "note", "one_line", "csv_signal_path",
            "snake_keys", "wrote", "column_key", "finish", "MODES_WHY"]
 
@@ -125,19 +125,40 @@ def add_config_argument(parser: argparse.ArgumentParser) -> None:
                              "values, not datasheet data)")
 
 
-def load_sensor(args: argparse.Namespace):
-    """The Sensor named by ``args.config`` or ``args.preset`` (exactly one)."""
-    from ..config import ConfigError, load_config, load_preset
+def load_description(args: argparse.Namespace):
+    """The :class:`~piezocantilever.config.SensorDescription` named by
+    ``args.config`` or ``args.preset`` (exactly one), the noise flags of a
+    command that has them (:func:`piezocantilever.cli.noise.add_noise_arguments`)
+    winning over its ``[noise]`` table. Resolved once per run and kept as
+    ``args.description``, so that every part of a command reads the same sensor."""
+    from ..config import NOISE_KEYS, ConfigError, load_description as load
+    if getattr(args, "description", None) is not None:
+        return args.description
     if (args.config is None) == (args.preset is None):
         raise ConfigError("give exactly one of CONFIG (a TOML file) or --preset NAME")
-    return load_preset(args.preset) if args.preset else load_config(args.config)
+    flags = NOISE_KEYS if getattr(args, "noise_flags", False) else ()
+    overrides = {k: getattr(args, k) for k in flags if getattr(args, k, None) is not None}
+    labels = {k: "--" + k.replace("_", "-") for k in NOISE_KEYS}
+    args.description = load(args.config, preset=args.preset, overrides=overrides,
+                            labels=labels)
+    return args.description
 
 
-def config_dict(args, sensor) -> dict:
-    """The configuration a JSON output records: the source and the sensor's values."""
+def load_sensor(args: argparse.Namespace):
+    """The Sensor of :func:`load_description`."""
+    return load_description(args).sensor
+
+
+def config_dict(args, sensor=None) -> dict:
+    """The configuration a JSON output records: the source and every value that
+    produced the result (each table, ``[noise]`` and ``[fluid]`` included, and
+    the keys that took their default); ``sensor``, when given, is the sensor
+    the command ran on (a fitted or changed copy)."""
     from ..config import sensor_to_dict
-    out = {"source": args.config if args.config is not None else f"preset {args.preset}"}
-    out.update(sensor_to_dict(sensor))
+    out = load_description(args).to_dict()
+    if sensor is not None:
+        for table, values in sensor_to_dict(sensor).items():
+            out[table].update(values)
     return out
 
 

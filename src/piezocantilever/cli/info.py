@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .common import add_config_argument, add_output_arguments, config_dict, emit_json, load_sensor
+from .common import (add_config_argument, add_output_arguments, config_dict, emit_json,
+                     load_description)
 
+SENSITIVITY_MODES = (1, 2, 3, 4)  # the classical DPM-n whose static V/N info lists
 ZERO_MODES = 16  # DPM used to locate the zeros: converged for the first few
 
 
@@ -17,8 +19,8 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def summary(sensor) -> dict:
-    """The numbers ``info`` shows, in SI units."""
+def summary(sensor, *, temperature: float = 300.0) -> dict:
+    """The numbers ``info`` shows, in SI units (the Johnson noise at ``temperature`` [K])."""
     from ..beam import mode_set
     from ..models import dpm, exact_frequency_response, lpm
     from ..readout.noise import bridge_johnson_density
@@ -33,23 +35,28 @@ def summary(sensor) -> dict:
         "frequencies_hz": ms.frequencies_hz,
         "tip_mass_ratio": sensor.tip_mass_ratio,
         "sensitivity_v_per_n": {"exact": exact, "lpm": lpm(sensor).sensitivity(),
-                                "dpm1": dpm(sensor, 1).sensitivity(),
-                                "dpm2": dpm(sensor, 2).sensitivity(),
-                                "dpm4": dpm(sensor, 4).sensitivity()},
-        "sensitivity_model": "exact PDE, LPM, and DPM-1, -2, -4 in the classical form",
+                                **{f"dpm_{n}": dpm(sensor, n, form="classical").sensitivity()
+                                   for n in SENSITIVITY_MODES}},
+        "sensitivity_model": "exact PDE, LPM, and DPM-1 to DPM-4 in the classical form "
+                             "(the static-correction form equals the exact value for every n)",
         "zeros_rad_per_s": [[float(v.real), float(v.imag)] for v in low],
         "zeros_over_omega1": [[float(v.real / w1), float(v.imag / w1)] for v in low],
         "minimum_phase": bool(np.all(low.real <= 0)),
         "zeros_model": f"DPM-{ZERO_MODES} static-correction, zeros below 60 omega_1",
-        "johnson_noise_v_per_rthz": bridge_johnson_density(sensor),
+        "johnson_noise_v_per_rthz": bridge_johnson_density(sensor, temperature=temperature),
+        "temperature_k": temperature,
     }
 
 
 def run(args) -> int:
-    sensor = load_sensor(args)
-    info = summary(sensor)
+    description = load_description(args)
+    sensor = description.sensor
+    info = summary(sensor, temperature=description.noise.temperature)
+    info["resistance_ohm"] = sensor.piezoresistor.resistance
+    info["medium"] = description.medium["name"]
+    info["defaulted"] = list(description.defaulted)
     if args.json:
-        emit_json(info, config=config_dict(args, sensor))
+        emit_json(info, config=config_dict(args))
         return 0
     c, pr, br = sensor.cantilever, sensor.piezoresistor, sensor.bridge
     if args.preset:
@@ -66,8 +73,8 @@ def run(args) -> int:
                                      for i, f in enumerate(info["frequencies_hz"])))
     v = info["sensitivity_v_per_n"]
     print(f"V/N         exact {v['exact']:.5g}; LPM {v['lpm']:.5g} "
-          f"({v['lpm'] / v['exact'] - 1:+.1%}); classical DPM-1 {v['dpm1'] / v['exact'] - 1:+.2%}, "
-          f"DPM-2 {v['dpm2'] / v['exact'] - 1:+.2%}, DPM-4 {v['dpm4'] / v['exact'] - 1:+.2%}")
+          f"({v['lpm'] / v['exact'] - 1:+.1%}); classical " + ", ".join(
+              f"DPM-{n} {v[f'dpm_{n}'] / v['exact'] - 1:+.2%}" for n in SENSITIVITY_MODES))
     print(f"zeros       of force -> voltage ({info['zeros_model']}), in omega_1:")
     for re, im in info["zeros_over_omega1"]:
         tag = "  right half plane" if re > 0 else ""
@@ -75,5 +82,6 @@ def run(args) -> int:
     print("            minimum phase: " + ("yes" if info["minimum_phase"] else
                                            "no (the exact causal inverse is unstable)"))
     print(f"noise       bridge Johnson noise {info['johnson_noise_v_per_rthz'] * 1e9:.3g} "
-          "nV/sqrt(Hz) at 300 K")
+          f"nV/sqrt(Hz) at {info['temperature_k']:g} K; medium {info['medium']}")
+    print(description.defaults_line())
     return 0

@@ -21,28 +21,12 @@ from .common import (MODES_WHY, add_config_argument, add_output_arguments, count
 __all__ = ["register", "run", "add_noise_arguments", "noise_from_args", "parse_band",
            "add_band_argument", "noise_flag"]
 
-# [noise] key -> (help, default)
-_HELP = {
-    "temperature": ("temperature of the resistors and the beam [K]", 300.0),
-    "hooge_alpha": ("Hooge parameter alpha [-] (0: no 1/f noise)", 0.0),
-    "carrier_count": ("carrier count N of one active resistor [-]", None),
-    "sheet_resistance": ("sheet resistance [ohm/sq]: with --resistor-width and "
-                         "--junction-depth, sets R from the geometry", None),
-    "resistivity": ("resistivity [ohm m], e.g. '5e-3 ohm*cm'", None),
-    "resistor_width": ("resistor strip width [m]", None),
-    "junction_depth": ("conducting thickness t_j [m]", None),
-    "legs": ("strips in series (a U-shaped resistor has 2)", 2),
-    "doping": ("carrier concentration, e.g. '1e19 cm^-3' (gives N from the geometry)", None),
-    "amplifier_voltage_noise": ("amplifier e_n [V/sqrt(Hz)], e.g. '4 nV/Hz^0.5'", 0.0),
-    "amplifier_current_noise": ("amplifier i_n [A/sqrt(Hz)]", 0.0),
-    "amplifier_voltage_corner": ("1/f corner of e_n [Hz]", 0.0),
-    "amplifier_current_corner": ("1/f corner of i_n [Hz]", 0.0),
-    "completion_resistance": ("resistance of the other half-bridge's arms [ohm] (default R)",
-                              None),
-    "base_acceleration_noise": ("base acceleration sensor noise [m/s^2/sqrt(Hz)]", 0.0),
-    "base_displacement_noise": ("base displacement sensor noise [m/sqrt(Hz)]", 0.0),
-    "modes": ("modes of the DPM that shapes the noise and the force response", 6),
-}
+def _help(key: str) -> tuple[str, object]:
+    """(help, default) of a ``[noise]`` flag, both from the schema (one home)."""
+    from ..config.schema import UNSET, schema_key
+    k = schema_key("noise", key)
+    unit = "" if k.unit in ("int", "number") else f" [{k.unit}]"
+    return k.help + unit, (None if k.value is UNSET else k.value)
 
 
 def noise_flag(key: str) -> str:
@@ -72,10 +56,11 @@ def parse_band(text: str) -> tuple[float, float]:
 def add_noise_arguments(p) -> None:
     """One flag per ``[noise]`` key (module docstring)."""
     from ..config import NOISE_KEYS, noise_range
+    p.set_defaults(noise_flags=True)
     g = p.add_argument_group("noise model (SI numbers or quoted with units; each also read "
                              "from the config's [noise] table, the flag winning)")
     for key, unit in NOISE_KEYS.items():
-        text, default = _HELP[key]
+        text, default = _help(key)
         suffix = f" (default {default:g})" if default is not None else ""
         # the range the library holds a [noise] value to (config.NOISE_RANGES)
         lo, hi, inclusive = noise_range(key)
@@ -91,16 +76,13 @@ def add_noise_arguments(p) -> None:
                            help=text + suffix)
 
 
-def noise_from_args(args, sensor):
-    """The :class:`~piezocantilever.readout.noise.NoiseReadout` of the noise flags over
-    the config's ``[noise]`` table (:func:`piezocantilever.config.noise_readout`)."""
-    from ..config import NOISE_KEYS, load_noise_table, noise_readout
-    config = getattr(args, "config", None)
-    return noise_readout(
-        sensor, load_noise_table(config),
-        overrides={k: getattr(args, k, None) for k in NOISE_KEYS},
-        labels={k: noise_flag(k) for k in NOISE_KEYS},
-        source=config if config is not None else f"preset {args.preset}")
+def noise_from_args(args, sensor=None):
+    """The :class:`~piezocantilever.readout.noise.NoiseReadout` of the run: the
+    config's one description (:func:`piezocantilever.cli.common.load_description`),
+    the noise flags winning over its ``[noise]`` table. ``sensor`` is not used
+    (the description holds it); it is accepted for callers that pass one."""
+    from .common import load_description
+    return load_description(args).readout
 
 
 def check_band(band, sensor, n_modes: int) -> None:

@@ -305,6 +305,9 @@ def write_config(sensor: Sensor, path: str | os.PathLike, *, header: str = "",
     data: dict[str, Any] = sensor_to_dict(sensor)
     if noise:
         data["noise"] = dict(_check_noise_table(noise, source="noise table to write"))
+        if "sheet_resistance" in noise or "resistivity" in noise:
+            # the geometry sets the resistance when the file is read: written once
+            del data["piezoresistor"]["resistance"]
     text = "".join(f"# {line}\n" for line in header.splitlines())
     text += "# SI units throughout\n" + tomli_w.dumps(data)
     return atomic_write_text(path, text)

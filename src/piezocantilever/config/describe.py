@@ -75,12 +75,15 @@ class SensorDescription(Result):
         return out
 
     def defaults_line(self) -> str:
-        """One line naming every value the schema defaulted."""
+        """One line naming every value the schema defaulted, table by table."""
         if not self.defaulted:
             return "defaulted   nothing: every value was given"
-        return "defaulted   " + ", ".join(
-            f"{w} = {_shown(self.values[w.split('.')[0]][w.split('.')[1]], w)}"
-            for w in self.defaulted)
+        groups: dict[str, list[str]] = {}
+        for w in self.defaulted:
+            table, name = w.split(".")
+            groups.setdefault(table, []).append(
+                f"{name} {_shown(self.values[table][name], w)}")
+        return "defaulted   " + "; ".join(f"[{t}] " + ", ".join(v) for t, v in groups.items())
 
 
 def _shown(v, where: str) -> str:
