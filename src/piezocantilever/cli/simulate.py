@@ -9,6 +9,7 @@ sidecar is ``NAME.npy.json``). Every format holds ``time_s``, ``voltage_v``,
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -19,10 +20,11 @@ from ..limits import check_memory
 from ._data import data_inputs, read_signal
 from ._models import add_model_arguments, model_from_args
 from .common import (add_config_argument, add_output_arguments, csv_signal_path, declare_outputs,
-                     finish, load_sensor, note, quantity, save_plot)
+                     count, finish, load_description, note, quantity, save_plot)
 
 SUFFIXES = (".csv", ".h5", ".hdf5", ".npy")
 MAX_SAMPLES = 10 ** 12  # a record longer than this is refused whatever the disk
+MAX_DRAWN = 2_000_000  # samples a run held in memory (drawn, or with --noise) may have
 CHUNK = 1 << 18  # samples per streamed chunk
 _CSV_BYTES_PER_CELL = 25  # '%.17g' and a comma
 # arrays per sample held by an in-memory run: signals, inputs, outputs and 2 n states
@@ -48,6 +50,11 @@ def register(sub) -> None:
                    help="length [s] ('2 ms' or 2e-3)")
     p.add_argument("--rate", type=quantity("Hz", what="--rate"), required=True,
                    help="sample rate [Hz] ('10 MHz' or 10e6)")
+    p.add_argument("--noise", action="store_true",
+                   help="add the config's readout noise ([noise] table: Johnson, Hooge, "
+                        "amplifier, thermomechanical and base-sensor noise) to voltage_v")
+    p.add_argument("--seed", type=count(limit=2 ** 32 - 1, minimum=0, why="a numpy seed"),
+                   default=0, help="seed of the --noise draw (default 0)")
     add_output_arguments(p, out="the record: .csv, or .h5 / .npy for long runs, streamed "
                                 "to disk in chunks (built-in signals only)",
                          plot="draw the voltage and tip deflection (a .csv run)")
@@ -133,11 +140,17 @@ def run(args) -> int:
                                                         args.base_acceleration)))
     outs, out, plot = declare_outputs(args, inputs=inputs, out_suffixes=SUFFIXES,
                                       sidecar=sidecar)
-    if fmt is not None and plot is not None:
-        raise ParameterError("--plot draws a .csv run; a streamed record is too long to draw "
-                             "(read it back with piezocantilever.io.read_table)")
+    # a short record is held in memory whatever its format, so that it can be drawn and
+    # carry noise; a long one to a .h5 / .npy file streams in chunks
+    in_memory = fmt is None or ((plot is not None or args.noise) and n <= MAX_DRAWN)
+    if not in_memory:
+        what = "--plot draws" if plot is not None else "--noise draws its noise over"
+        raise ParameterError(f"{what} a record held in memory, at most {MAX_DRAWN:,} samples; "
+                             f"this one has {n:,} (drop the flag, or read the record back with "
+                             "piezocantilever.io.read_table)")
+    streamed = fmt is not None and not in_memory
     width = 6 if args.base is not None else 5
-    if fmt is not None:
+    if streamed:
         outs.require_space(8.0 * width * n, path=out, flag="--out")
     else:
         check_memory(8.0 * n * (_ARRAYS + 2 * args.modes), what=f"{n:,} samples held in memory",
@@ -145,11 +158,12 @@ def run(args) -> int:
                                              "chunks")
         if out is not None:
             outs.require_space(_CSV_BYTES_PER_CELL * width * n, path=out, flag="--out")
-    sensor = load_sensor(args)
+    description = load_description(args)
+    sensor = description.sensor
     model = model_from_args(sensor, args)
-    force, acc, pos = _signals(args, streamed=fmt is not None)
+    force, acc, pos = _signals(args, streamed=streamed)
     with outs.transaction() as tx:
-        if fmt is not None:
+        if streamed:
             last = _stream(tx, out, fmt, model, n, 1.0 / args.rate, force, acc, pos)
         else:
             t = np.arange(n) / args.rate
@@ -158,13 +172,21 @@ def run(args) -> int:
             res = model.simulate(t, force=in_values[0],
                                  base_acceleration=None if acc is None else in_values[1],
                                  outputs=["voltage", "tip_deflection"])
-            cols = {"time": t, "voltage": res["voltage"],
-                    "tip_deflection": res["tip_deflection"]}
+            voltage = res["voltage"]
+            if args.noise:
+                from ..readout.noise import noise_record
+                voltage = voltage + noise_record(sensor, description.noise, n=n,
+                                                 dt=1.0 / args.rate,
+                                                 rng=np.random.default_rng(args.seed))
+                y = res.y.copy()
+                y[res.output_names.index("voltage")] = voltage
+                res = dataclasses.replace(res, y=y)
+            cols = {"time": t, "voltage": voltage, "tip_deflection": res["tip_deflection"]}
             cols.update(zip(in_names, in_values))
             last = {k: float(v[-1]) for k, v in cols.items()}
-            last["max_abs_voltage"] = float(np.max(np.abs(res["voltage"])))
+            last["max_abs_voltage"] = float(np.max(np.abs(voltage)))
             if out is not None:
-                tx.write_csv(out, cols, _UNITS)
+                _write_record(tx, out, fmt, cols, model)
             if plot is not None:
                 save_plot(tx, plot, res.plot())
     fastest = model.modes.frequencies_hz[-1] if model.modes is not None else None
@@ -176,10 +198,26 @@ def run(args) -> int:
             "final_voltage_v": last["voltage"],
             "final_tip_deflection_m": last["tip_deflection"],
             "max_abs_voltage_v": last["max_abs_voltage"],
-            "format": fmt or ("csv" if out else None)}
+            "format": fmt or ("csv" if out else None), "noise": bool(args.noise),
+            "seed": args.seed if args.noise else None}
     return finish(args, body, sensor=sensor, out=out, plot=plot, text=lambda: print(
         f"{model.name}: {n} samples at {args.rate:.6g} Hz; final voltage "
         f"{last['voltage']:.6g} V, tip deflection {last['tip_deflection']:.6g} m"))
+
+
+def _write_record(tx, out, fmt, cols: dict, model) -> None:
+    """The in-memory record to ``out``: a CSV, or a .h5 / .npy file in one chunk."""
+    if fmt is None:
+        tx.write_csv(out, cols, _UNITS)
+        return
+    from ..io import ArrayWriter, sidecar_path
+    t = cols["time"]
+    dt = float(t[1] - t[0])
+    side = tx.path(sidecar_path(out)) if fmt == "npy" else None
+    with ArrayWriter(tx.path(out), fmt=fmt, names=list(cols), units=[_UNITS[k] for k in cols],
+                     n_rows=t.size, attrs={"dt": dt, "t0": 0.0, "model": model.name},
+                     sidecar=side) as writer:
+        writer.write(0, list(cols.values()))
 
 
 def _stream(tx, out, fmt, model, n, dt, force, acc, pos) -> dict:
