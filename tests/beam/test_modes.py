@@ -216,7 +216,7 @@ def test_heavy_tip_mass_up_to_the_limit_and_refused_beyond():
     base = presets.prc400()
     for mu in (1e4, 1e8, MAX_TIP_MASS_RATIO):
         s = base.with_cantilever(tip_mass=mu * base.beam_mass)
-        assert dpm(s, 1).sensitivity() / static_sensitivity(s) - 1 == pytest.approx(
+        assert dpm(s, 1, form="classical").sensitivity() / static_sensitivity(s) - 1 == pytest.approx(
             0.0, abs=max(1e-6, 0.03 / mu))
         lam = eigenvalues(1, mu)[0]
         assert lam ** 4 * mu / 3 == pytest.approx(1 - 33 / 140 / mu, abs=1e-9)

@@ -30,7 +30,7 @@ def test_modes_json(capsys):
 def test_sensitivity_json(capsys):
     d = run_json(capsys, "sensitivity", "--preset", "prc400", "--model", "dpm", "--modes", "3",
                  "--form", "classical", "--json")
-    assert d["sensitivity_v_per_n"] == pytest.approx(dpm(presets.prc400(), 3).sensitivity())
+    assert d["sensitivity_v_per_n"] == pytest.approx(dpm(presets.prc400(), 3, form="classical").sensitivity())
     assert (d["model"], d["modes"], d["form"]) == ("dpm", 3, "classical")
     assert d["config"]["cantilever"]["length"] == pytest.approx(400e-6)
     default = run_json(capsys, "sensitivity", "--preset", "prc400", "--json")

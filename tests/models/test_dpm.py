@@ -40,7 +40,7 @@ def test_static_correction_is_exact_statically_for_every_n():
 def test_classical_static_error_converges_not_monotonically():
     s = presets.prc400()
     exact = exact_frequency_response(s, [0.0])[0].real
-    err = {n: dpm(s, n).sensitivity() / exact - 1 for n in (1, 2, 3, 6, 20, 60)}
+    err = {n: dpm(s, n, form="classical").sensitivity() / exact - 1 for n in (1, 2, 3, 6, 20, 60)}
     # docs/theory.md section 3 quotes +5.4 %, +0.13 %, -0.51 %, -0.07 %
     assert err[1] == pytest.approx(0.054, abs=0.001)
     assert err[2] == pytest.approx(0.0013, abs=0.0002)
@@ -98,7 +98,7 @@ def test_static_correction_beats_classical_at_low_frequency(undamped):
     for n in (2, 4, 8):
         e_sc = np.abs(dpm(undamped, n, form="static-correction").frequency_response(f)
                       / exact - 1)
-        e_cl = np.abs(dpm(undamped, n).frequency_response(f) / exact - 1)
+        e_cl = np.abs(dpm(undamped, n, form="classical").frequency_response(f) / exact - 1)
         assert np.all(e_sc < e_cl)
 
 

@@ -18,10 +18,11 @@ import warnings
 
 import numpy as np
 
-from ..errors import ResourceError
+from ..errors import ParameterError, ResourceError
 from ._data import data_inputs, read_recording
 from .common import (add_config_argument, add_modes_argument, add_output_arguments,
-                     declare_outputs, finish, load_sensor, note, quantity, save_plot)
+                     declare_outputs, finish, load_description, load_sensor, note, quantity,
+                     save_plot)
 
 METHOD_NAMES = ("kalman", "inverse", "offline", "observer", "lpm")
 # the estimators' work grows as samples x (2 modes)^2: a budget of such steps
@@ -47,6 +48,17 @@ def register(sub) -> None:
                    "present, else base_position)")
     add_modes_argument(p, default=4, help="modes of the DPM the estimator inverts",
                        limit=MAX_ESTIMATOR_MODES)
+    p.add_argument("--voltage-noise-density", type=quantity("V/Hz^0.5",
+                   what="--voltage-noise-density"), default=None, metavar="VALUE",
+                   help="kalman: white voltage noise density the filter assumes [V/sqrt(Hz)] "
+                        "(default: the config's noise model, its Johnson and white amplifier "
+                        "noise)")
+    p.add_argument("--base-noise-std", type=quantity("", minimum=0.0, inclusive=True,
+                   what="--base-noise-std"), default=None, metavar="VALUE",
+                   help="kalman: rms noise of the base signal per sample [m or m/s^2] "
+                        "(default: the config's base_displacement_noise or "
+                        "base_acceleration_noise over the Nyquist band; if that is zero, "
+                        "0.1 nm for a position, 0 for an acceleration)")
     p.add_argument("--bandwidth", type=quantity("Hz", what="--bandwidth"), default=None,
                    metavar="HZ", help="estimation band limit [Hz] (method default if omitted)")
     add_output_arguments(p, out="write a CSV: time_s, force_n[, force_std_n]",
@@ -71,6 +83,8 @@ def run(args) -> int:
     options = {}
     if args.bandwidth is not None:
         options["bandwidth_hz"] = args.bandwidth
+    noise = _kalman_noise(args, load_description(args), rec)
+    options.update(noise)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NyquistWarning)
         res = estimate_force(args.method, sensor, t=rec.t, voltage=rec.voltage, base=rec.base,
@@ -98,9 +112,35 @@ def run(args) -> int:
             "base_input": rec.base_input, "base_column": rec.base_column,
             "nan_rows": int(rec.nan_rows.size), "warnings": messages,
             "notes": list(res.notes), "final_force_n": float(res.force[-1]),
-            "mean_force_n": float(np.mean(res.force)), "data": args.data}
+            "mean_force_n": float(np.mean(res.force)), "data": args.data,
+            **{f"assumed_{k}": v for k, v in noise.items()}}
     return finish(args, body, sensor=sensor, out=out, plot=plot,
                   text=lambda: _print(args.method, rec, res))
+
+
+def _kalman_noise(args, description, rec) -> dict:
+    """The Kalman filter's noise assumption: the flags, else the config's noise model
+    (:func:`piezocantilever.readout.noise.white_voltage_density`,
+    :func:`~piezocantilever.readout.noise.base_noise_std`). Empty for another method,
+    which assumes no noise model (a flag for it is refused)."""
+    from ..readout.noise import base_noise_std, white_voltage_density
+    if args.method != "kalman":
+        given = [f for f, v in (("--voltage-noise-density", args.voltage_noise_density),
+                                ("--base-noise-std", args.base_noise_std)) if v is not None]
+        if given:
+            raise ParameterError(f"{given[0]} sets the Kalman filter's noise; --method "
+                                 f"{args.method} takes none")
+        return {}
+    en = args.voltage_noise_density
+    if en is None:
+        en = white_voltage_density(description.sensor, description.noise)
+    out = {"voltage_noise_density": en}
+    sb = args.base_noise_std
+    if sb is None and rec.base_input in ("position", "acceleration"):
+        sb = base_noise_std(description.noise, base_input=rec.base_input, dt=rec.dt)
+    if sb is not None:
+        out["base_noise_std"] = sb
+    return out
 
 
 def _print(method: str, rec, res) -> None:

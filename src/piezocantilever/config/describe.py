@@ -17,7 +17,6 @@ from typing import Any, Mapping
 from ..errors import ConfigError, ParameterError, UnitError
 from ..parameters import Bridge, Cantilever, Damping, Material, Piezoresistor, Sensor
 from ..readout.noise import Amplifier, NoiseModel, NoiseReadout, ResistorGeometry
-from ..results import Result
 from ..units import parse_quantity
 from ..validation import fmt, integer
 from .schema import REQUIRED, TABLES, UNSET, Key
@@ -28,7 +27,7 @@ _GEOMETRY = ("sheet_resistance", "resistivity", "resistor_width", "junction_dept
 
 
 @dataclass(frozen=True)
-class SensorDescription(Result):
+class SensorDescription:
     """A sensor as one config describes it: the records built from it, every
     value that produced them, and which of those were defaults.
 

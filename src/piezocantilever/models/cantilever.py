@@ -425,7 +425,7 @@ def modal_coefficients(sensor: Sensor, n_modes: int, *, points=()) -> ModalCoeff
         static_per_force=static_f, static_per_base=static_s)
 
 
-def dpm(sensor: Sensor, n_modes: int, *, form: str = "classical",
+def dpm(sensor: Sensor, n_modes: int, *, form: str = "static-correction",
         points=(), base_correction: bool = False) -> CantileverModel:
     """The assumed-modes model DPM-n (docs/theory.md section 3, paper eqs. 1-12).
 
@@ -449,7 +449,8 @@ def dpm(sensor: Sensor, n_modes: int, *, form: str = "classical",
     sensor : Sensor
     n_modes : int
         Number of modes, 1 <= n <= :data:`piezocantilever.limits.MAX_MODES`.
-    form : {"classical", "static-correction"}
+    form : {"static-correction", "classical"}
+        Default static-correction, as on the command line (``--form``).
     points : sequence of float
         Extra positions x [m] at which w(x) is an output.
     base_correction : bool
@@ -561,7 +562,8 @@ def lpm(sensor: Sensor, *, points=()) -> CantileverModel:
                            derivative_inputs=four, realization=real, modes=None)
 
 
-def build_model(sensor: Sensor, *, model: str, n_modes: int = 4, form: str = "classical",
+def build_model(sensor: Sensor, *, model: str, n_modes: int = 4,
+                form: str = "static-correction",
                 points=()) -> CantileverModel:
     """:func:`dpm` or :func:`lpm` by name, one of :data:`MODELS`.
 

@@ -63,7 +63,7 @@ def bode(sensor: Sensor, *, f_min: float = 1e3, f_max: float = 1e6, n_freq: int 
     resp = {"exact": exact_frequency_response(sensor, f, loss_factor=eta),
             "LPM": lpm(sensor).frequency_response(f)}
     for n in range(1, n_modes + 1):
-        resp[f"DPM-{n}"] = dpm(sensor, n).frequency_response(f)
+        resp[f"DPM-{n}"] = dpm(sensor, n, form="classical").frequency_response(f)
     return BodeResult(freq_hz=f, response=resp, loss_factor=eta)
 
 

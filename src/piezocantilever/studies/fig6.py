@@ -103,7 +103,7 @@ def fig6(sensor: Sensor, *, max_force: float = 1e-6, n_force: int = 51,
     force = np.linspace(0.0, max_force, n_force)
     exact = float(exact_frequency_response(sensor, [0.0])[0].real)
     models = {"LPM": lpm(sensor)}
-    models.update({f"DPM-{n}": dpm(sensor, n) for n in range(1, n_modes + 1)})
+    models.update({f"DPM-{n}": dpm(sensor, n, form="classical") for n in range(1, n_modes + 1)})
     slopes = {"exact": exact}
     slopes.update({k: m.sensitivity() for k, m in models.items()})
     voltage = {k: s * force for k, s in slopes.items()}
