@@ -21,7 +21,7 @@ import warnings
 from pathlib import Path
 
 from .common import (add_config_argument, add_modes_argument, add_output_arguments, emit_json,
-                     load_sensor, note, quantity)
+                     config_dict, load_description, note, quantity)
 
 ESTIMATORS = ("kalman", "inverse", "lpm", "observer", "offline")
 
@@ -92,8 +92,12 @@ def _export(args) -> int:
     from ..estimation import NyquistWarning
     from ..export import ExportError, check_name, design_controller, design_estimator, export
     check_name(args.name)
-    sensor = load_sensor(args)
+    description = load_description(args)
+    sensor = description.sensor
     options = {} if args.bandwidth is None else {"bandwidth_hz": args.bandwidth}
+    if args.estimator == "kalman":  # the filter assumes the config's noise, as estimate-force
+        from ..readout.noise import white_voltage_density
+        options["voltage_noise_density"] = white_voltage_density(sensor, description.noise)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NyquistWarning)
         if args.controller is None:
@@ -131,7 +135,7 @@ def _export(args) -> int:
         note(f"warning: {m}")
     sp = res.manifest["single_precision"]
     if args.json:
-        emit_json({**res.to_dict(), "warnings": messages})
+        emit_json({**res.to_dict(), "warnings": messages}, config=config_dict(args))
     else:
         what = (f"{args.controller.upper()} controller with a {args.estimator} estimator"
                 if args.controller else f"{args.estimator} estimator")
