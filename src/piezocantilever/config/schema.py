@@ -18,7 +18,7 @@ from ..limits import MAX_MODES
 from ..parameters import Bridge, Cantilever, Damping, Material, Piezoresistor
 from ..readout.noise import Amplifier, NoiseModel, ResistorGeometry
 
-__all__ = ["Key", "SCHEMA", "TABLES", "REQUIRED", "UNSET", "schema_key", "table_keys",
+__all__ = ["Key", "SCHEMA", "TABLES", "REQUIRED", "UNSET", "schema_key", "table_keys", "reference",
            "KINDS"]
 
 #: The kinds of value a key holds besides an SI unit.
@@ -222,3 +222,39 @@ def schema_key(table: str, name: str) -> Key:
 def table_keys(table: str) -> tuple[str, ...]:
     """The key names of ``table``."""
     return tuple(k.name for k in TABLES[table])
+
+
+def _shown_default(key: Key) -> str:
+    v = key.value
+    if v is REQUIRED:
+        return "**required**"
+    if v is UNSET:
+        return "unset"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return f'"{v}"'
+    unit = "" if key.unit in KINDS else f" {key.unit}"
+    return f"{v:g}{unit}"
+
+
+def reference() -> str:
+    """The configuration reference (docs/configuration.md): every key of
+    :data:`SCHEMA` with its unit, default and source, table by table."""
+    lines = ["# Configuration reference", "",
+             "Generated from `piezocantilever.config.schema.SCHEMA`, the one place where",
+             "each key, its unit and its default are decided (docs/theory.md section 20).",
+             "A value is an SI number or a string with units (`\"400 um\"`). Only the",
+             "keys marked required must be given; `piezocantilever info CONFIG` names",
+             "every value that took its default, on one line. Each `[noise]` key is also",
+             "a flag of `noise` and `design`, spelled with dashes (`--carrier-count`).",
+             ""]
+    for table, keys in TABLES.items():
+        lines += [f"## [{table}]", "", "| key | unit | default | source of the default | meaning |",
+                  "|---|---|---|---|---|"]
+        for k in keys:
+            unit = k.unit if k.unit not in ("number", "number-or-list") else "-"
+            lines.append(f"| `{k.name}` | {unit} | {_shown_default(k)} | {k.source} | "
+                         f"{k.help} |")
+        lines.append("")
+    return "\n".join(lines)
