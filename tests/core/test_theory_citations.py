@@ -132,7 +132,9 @@ def test_a_missing_section_would_be_reported():
 def test_theory_headings_are_numbered_one_to_fifteen():
     text = _theory_text()
     numbers = [int(n) for n in HEADING.findall(text)]
-    assert numbers == list(range(1, 16)), f"'## N. Title' headings in order: {numbers}"
+    # sections 1-15, then the later ones (16-21, some possibly absent) in order
+    assert numbers[:15] == list(range(1, 16)) and numbers == sorted(set(numbers)), \
+        f"'## N. Title' headings in order: {numbers}"
     # every level-2 heading is a numbered section, every subsection sits in its section
     level2 = re.findall(r"^## (.*)$", text, re.MULTILINE)
     assert all(re.match(r"\d+\. \S", h) for h in level2), level2
