@@ -252,19 +252,18 @@ def _namer(origin: Mapping, labels: Mapping[str, str]):
     return name
 
 
-def _resistor(full: dict, origin: Mapping, labels: Mapping[str, str], sensor_length: float, *,
-              source: str) -> ResistorGeometry | None:
-    """Stage 5: the resistor geometry of ``[noise]``, checked complete and not
-    over-determined; it sets the resistance, which it must match if that is
-    given too."""
-    nz, name = full["noise"], _namer(origin, labels)
+def _check_carriers(nz: dict, name) -> None:
+    """The carrier count given once, and present when Hooge noise needs it."""
     if nz["carrier_count"] is not None and nz["doping"] is not None:
-        raise ConfigError(f"{source}: give {name('carrier_count')} or {name('doping')}, "
-                          "not both")
+        raise ConfigError(f"give {name('carrier_count')} or {name('doping')}, not both")
     if nz["hooge_alpha"] > 0 and nz["carrier_count"] is None and nz["doping"] is None:
-        raise ConfigError(f"{source}: {name('hooge_alpha')} = {nz['hooge_alpha']:g} "
-                          f"needs a carrier count: give {name('carrier_count')}, or "
-                          f"{name('doping')} with a resistor geometry")
+        raise ConfigError(f"{name('hooge_alpha')} = {nz['hooge_alpha']:g} needs a carrier "
+                          f"count: give {name('carrier_count')}, or {name('doping')} with a "
+                          "resistor geometry")
+
+
+def _geometry(nz: dict, name) -> ResistorGeometry | None:
+    """The resistor geometry of ``[noise]``, checked complete and not over-determined."""
     geo = {k: nz[k] for k in _GEOMETRY + ("doping",)}
     if all(v is None for v in geo.values()):
         return None
@@ -274,20 +273,35 @@ def _resistor(full: dict, origin: Mapping, labels: Mapping[str, str], sensor_len
         missing = [name(k) for k in needed] + (
             [] if sheet else [f"{name('sheet_resistance')}, or {name('resistivity')}"])
         have = ", ".join(name(k) for k, v in geo.items() if v is not None)
-        raise ConfigError(f"{source}: a resistor geometry (given: {have}) also needs "
+        raise ConfigError(f"a resistor geometry (given: {have}) also needs "
                           + "; and ".join(missing))
     if len(sheet) == 2:
-        raise ConfigError(f"{source}: give {name('sheet_resistance')} or "
-                          f"{name('resistivity')}, not both")
-    geometry = ResistorGeometry(
+        raise ConfigError(f"give {name('sheet_resistance')} or {name('resistivity')}, "
+                          "not both")
+    return ResistorGeometry(
         width=geo["resistor_width"], junction_depth=geo["junction_depth"], legs=nz["legs"],
         sheet_resistance=geo["sheet_resistance"], resistivity=geo["resistivity"],
         carrier_concentration=geo["doping"])
+
+
+def _resistor(full: dict, origin: Mapping, labels: Mapping[str, str], sensor_length: float, *,
+              source: str) -> ResistorGeometry | None:
+    """Stage 5: the resistor geometry of ``[noise]``, which sets the resistance; a
+    resistance the file gives too must match it."""
+    nz, name = full["noise"], _namer(origin, labels)
+    try:
+        _check_carriers(nz, name)
+        geometry = _geometry(nz, name)
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
+    if geometry is None:
+        return None
     r_geo = geometry.resistance(sensor_length)
     r_given = full["piezoresistor"]["resistance"]
     if origin.get(("piezoresistor", "resistance")) == "config" \
             and not math.isclose(r_given, r_geo, rel_tol=1e-9):
-        parts = ", ".join(name(k) for k in (*sheet, "resistor_width", "junction_depth", "legs"))
+        sheet = "sheet_resistance" if nz["sheet_resistance"] is not None else "resistivity"
+        parts = ", ".join(name(k) for k in (sheet, "resistor_width", "junction_depth", "legs"))
         raise ConfigError(f"{source}: piezoresistor.resistance = {fmt(r_given, 'ohm')} "
                           f"disagrees with the resistor geometry ({parts}), which gives "
                           f"{fmt(r_geo, 'ohm')}; give one of them")
