@@ -19,7 +19,7 @@ from ..parameters import Bridge, Cantilever, Damping, Material, Piezoresistor, S
 from ..readout.noise import Amplifier, NoiseModel, NoiseReadout, ResistorGeometry
 from ..units import parse_quantity
 from ..validation import fmt, integer
-from .schema import REQUIRED, TABLES, UNSET, Key
+from .schema import TABLES, UNSET, Key
 
 __all__ = ["SensorDescription", "describe", "parse_key", "check_range"]
 
