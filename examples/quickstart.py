@@ -17,7 +17,7 @@ def main() -> dict:
     print(f"LPM sensitivity {lpm(s).sensitivity():.5g} V/N "
           f"({lpm(s).sensitivity() / exact - 1:+.1%})")
     for n in (1, 2, 3, 4):
-        print(f"DPM-{n} (classical) {dpm(s, n, form="classical").sensitivity() / exact - 1:+.3%}")
+        print(f"DPM-{n} (classical) {dpm(s, n, form='classical').sensitivity() / exact - 1:+.3%}")
 
     m = dpm(s, 8, form="static-correction", points=[s.cantilever.length / 2])
     w1 = m.modes.omega[0]

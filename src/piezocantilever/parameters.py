@@ -354,7 +354,7 @@ class SensorArrays(SensorQuantities):
     (n_designs,); the other fields (the stress state, the number of active
     arms, the piezoresistive coefficients, the damping) are the base
     sensor's. The closed forms that take a Sensor (its derived quantities,
-    :mod:`piezocantilever.beam.static`, :mod:`piezocantilever.readout.piezoresistor`)
+    :mod:`piezocantilever.beam.static`, :mod:`piezocantilever.models.piezoresistor`)
     accept this object too and return arrays of shape (n_designs,). It is
     not validated: :meth:`invalid` tells which designs would not make a
     valid :class:`Sensor`, and :meth:`sensor` builds one of them.

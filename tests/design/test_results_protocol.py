@@ -74,7 +74,7 @@ def test_result_protocol(name):
 
 
 @pytest.mark.parametrize("module", [
-    "piezocantilever.readout.piezoresistor", "piezocantilever.readout.noise",
+    "piezocantilever.models.piezoresistor", "piezocantilever.readout.noise",
     "piezocantilever.design.sweep", "piezocantilever.config", "piezocantilever.beam.modes",
     "piezocantilever.models.cantilever"])
 def test_docstring_examples(module):

@@ -143,7 +143,7 @@ def run(args) -> int:
     # a short record is held in memory whatever its format, so that it can be drawn and
     # carry noise; a long one to a .h5 / .npy file streams in chunks
     in_memory = fmt is None or ((plot is not None or args.noise) and n <= MAX_DRAWN)
-    if not in_memory:
+    if not in_memory and (plot is not None or args.noise):
         what = "--plot draws" if plot is not None else "--noise draws its noise over"
         raise ParameterError(f"{what} a record held in memory, at most {MAX_DRAWN:,} samples; "
                              f"this one has {n:,} (drop the flag, or read the record back with "

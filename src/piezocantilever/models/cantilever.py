@@ -31,7 +31,7 @@ from ..beam.static import (slope_difference_per_base_acceleration,
                            slope_difference_per_force, tip_deflection_per_base_acceleration,
                            tip_load_shape, uniform_load_deflection)
 from ..parameters import ParameterError, Sensor
-from ..readout.piezoresistor import voltage_per_slope
+from .piezoresistor import voltage_per_slope
 from ..results import Result
 from .statespace import LinearModel
 
@@ -334,7 +334,7 @@ class ModalCoefficients(Result):
         every n (docs/theory.md section 3).
         """
         force = _input_position(input) == 1
-        o = self._output_row(output)
+        o = self.output_row(output)
         b = self.tip if force else -self.participation
         r = (self.force_residual if force else self.base_residual)[o]
         return r + self.receptance(freq_hz) @ (self.output_coefficients[o] * b)
@@ -369,7 +369,9 @@ class ModalCoefficients(Result):
         share = self.output_coefficients[0] * self.psi / self.static_per_force[0]
         return plot_modal_contributions(share, self.omega / (2 * np.pi))
 
-    def _output_row(self, output: str) -> int:
+    def output_row(self, output: str) -> int:
+        """The row of :attr:`output_coefficients` of ``output`` ("voltage",
+        "tip-deflection" or a field point "w@X")."""
         names = _output_names(self.points)[0]
         key = _output_key(output)
         if key not in names:

@@ -371,7 +371,7 @@ def thermomechanical_psd(sensor: Sensor, freq_hz, *, temperature: float = 300.0,
 
 def _thermomechanical(mc: ModalCoefficients, freq: np.ndarray, temperature: float,
                       output: str = "voltage") -> np.ndarray:
-    c = mc.output_coefficients[mc._output_row(output)]
+    c = mc.output_coefficients[mc.output_row(output)]
     H2 = np.abs(mc.receptance(freq)) ** 2
     return H2 @ (c ** 2 * 8 * BOLTZMANN * temperature * mc.zeta * mc.omega)
 
