@@ -1,6 +1,11 @@
 """Test signals and trajectories with analytic derivatives.
 
-A signal is written ``kind:arg:arg...`` on the command line, SI units:
+A signal is written ``kind:arg:arg...`` on the command line, the same in
+every command (``simulate --force``/``--base``, ``loop --trajectory``/
+``--drift``, ``characterize --protocol``). Each argument is an SI number or a
+quantity with units (``"sine:2 nm:3 kHz"``): amplitudes, levels and offsets
+in the signal's own unit (N for a force, m for a position), a RATE in that
+unit per second, times in s and frequencies in Hz:
 
 ==============================  ==========================================
 ``step:AMP[:T0]``               AMP for t >= T0 (default 0)
@@ -28,9 +33,15 @@ import numpy as np
 
 from .parameters import ParameterError
 
-__all__ = ["Signal", "parse_signal", "SIGNAL_KINDS"]
+__all__ = ["Signal", "parse_signal", "SIGNAL_KINDS", "SPEC_HELP"]
 
 SIGNAL_KINDS = ("step", "ramp", "sine", "chirp", "staircase", "triangle", "pulse", "zero")
+
+#: The grammar in one line, for every command's help (the module table).
+SPEC_HELP = ("step:AMP[:T0], ramp:RATE, ramp:START:END:DURATION, sine:AMP:FREQ[:OFFSET], "
+             "chirp:AMP:F0:F1, staircase:START:END:STEPS, triangle:LOW:HIGH:PERIOD, "
+             "pulse:AMP:WIDTH[:T0] or zero; SI numbers or quantities with units, e.g. "
+             "'sine:2 nm:3 kHz'")
 
 
 @dataclass(frozen=True)
@@ -119,7 +130,46 @@ _ARITY = {"step": (1, 2), "ramp": (1, 3), "sine": (2, 3), "chirp": (3, 3),
           "staircase": (3, 3), "triangle": (3, 3), "pulse": (2, 3), "zero": (0, 0)}
 
 
-def parse_signal(spec: str, *, duration: float | None = None, name: str = "signal") -> Signal:
+# each kind's arguments: (what it is, its unit: "u" the signal's, "u/s", "s", "Hz", "count")
+_ROLES = {
+    "step": (("amplitude", "u"), ("start time", "s")),
+    "ramp": (("rate", "u/s"),),
+    "ramp3": (("start", "u"), ("end", "u"), ("duration", "s")),
+    "sine": (("amplitude", "u"), ("frequency", "Hz"), ("offset", "u")),
+    "chirp": (("amplitude", "u"), ("start frequency", "Hz"), ("end frequency", "Hz")),
+    "staircase": (("start", "u"), ("end", "u"), ("steps", "count")),
+    "triangle": (("low", "u"), ("high", "u"), ("period", "s")),
+    "pulse": (("amplitude", "u"), ("width", "s"), ("start time", "s")),
+    "zero": (),
+}
+
+
+def _roles(kind: str, n_args: int):
+    return _ROLES["ramp3" if kind == "ramp" and n_args == 3 else kind]
+
+
+def _argument(text: str, role, unit: str | None, *, name: str, spec: str) -> float:
+    """One argument in SI: a number, or a quantity of the role's unit."""
+    what, kind = role
+    if kind == "count" or (unit is None and kind in ("u", "u/s")):
+        try:
+            return float(text)
+        except ValueError:
+            raise ParameterError(f"{name} = {spec!r}: the {what} {text!r}: arguments must be "
+                                 "numbers" + ("" if kind == "count" else
+                                              " in SI units (the signal's unit is not known "
+                                              "here)")) from None
+    si = {"u": unit, "u/s": f"{unit}/s" if unit else "1/s"}.get(kind, kind)
+    from .errors import UnitError
+    from .units import parse_quantity
+    try:
+        return parse_quantity(text, si, where=f"{name} {what}", bare="si")
+    except UnitError as exc:
+        raise ParameterError(f"{name} = {spec!r}: {exc}") from None
+
+
+def parse_signal(spec: str, *, duration: float | None = None, name: str = "signal",
+                 unit: str | None = None) -> Signal:
     """Parse ``kind:arg:...`` (see the module table) into a :class:`Signal`.
 
     Parameters
@@ -130,6 +180,14 @@ def parse_signal(spec: str, *, duration: float | None = None, name: str = "signa
         Length of the run [s]; needed by ``chirp`` and ``staircase``.
     name : str
         What the signal is (``"--force"``), for error messages.
+    unit : str, optional
+        The signal's SI unit (``"N"``, ``"m"``); its amplitudes may then carry
+        units. None: they are SI numbers.
+
+    Examples
+    --------
+    >>> parse_signal("sine:2 nm:3 kHz", unit="m").args
+    (2e-09, 3000.0)
     """
     parts = [p.strip() for p in str(spec).split(":")]
     kind = parts[0]
@@ -141,11 +199,9 @@ def parse_signal(spec: str, *, duration: float | None = None, name: str = "signa
         raise ParameterError(f"{name} = {spec!r}: {kind} takes "
                              + (f"{lo}" if lo == hi else f"{lo} to {hi}")
                              + f" numbers, got {len(parts) - 1}")
-    try:
-        args = tuple(float(p) for p in parts[1:])
-    except ValueError:
-        raise ParameterError(f"{name} = {spec!r}: arguments must be numbers in SI units") \
-            from None
+    roles = _roles(kind, len(parts) - 1)
+    args = tuple(_argument(text, role, unit, name=name, spec=spec)
+                 for text, role in zip(parts[1:], roles))
     if not all(math.isfinite(a) for a in args):
         raise ParameterError(f"{name} = {spec!r}: arguments must be finite")
     if kind in ("chirp", "staircase") and (duration is None or duration <= 0):

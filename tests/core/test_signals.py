@@ -54,3 +54,34 @@ def test_parser_only_raises_parameter_error(text):
         parse_signal(text, duration=1.0)
     except ParameterError:
         pass
+
+
+@pytest.mark.parametrize("spec, unit, args", [
+    ("sine:2 nm:3 kHz", "m", (2e-9, 3e3)),
+    ("sine:150 nN:1 kHz:250 nN", "N", (150e-9, 1e3, 250e-9)),
+    ("ramp:10 nm/s", "m", (1e-8,)),
+    ("ramp:0:200 nN:50 ms", "N", (0.0, 200e-9, 0.05)),
+    ("pulse:1e-7:20 us:0.1 ms", "N", (1e-7, 20e-6, 1e-4)),
+    ("step:3 m/s^2", "m/s^2", (3.0,)),
+])
+def test_specs_take_units(spec, unit, args):
+    assert parse_signal(spec, duration=1.0, unit=unit).args == pytest.approx(args)
+
+
+@pytest.mark.parametrize("spec, unit", [("sine:2 nm:3 kHz", "N"), ("sine:2e-9:3 ms", "m"),
+                                        ("ramp:1 nm:2 nm:3 nm", "m")])
+def test_specs_refuse_the_wrong_dimension(spec, unit):
+    with pytest.raises(ParameterError, match="dimension"):
+        parse_signal(spec, duration=1.0, unit=unit, name="--base")
+
+
+def test_every_command_reads_one_grammar(tmp_path):
+    from piezocantilever.cli.main import main
+    out = tmp_path / "r.csv"
+    assert main(["simulate", "--preset", "prc400", "--modes", "2", "--base", "sine:2 nm:3 kHz",
+                 "--force", "ramp:0:100 nN:0.5 ms", "--duration", "1 ms", "--rate", "1 MHz",
+                 "--out", str(out)]) == 0
+    import pandas as pd
+    d = pd.read_csv(out)
+    assert d["base_position_m"].abs().max() == pytest.approx(2e-9, rel=1e-3)
+    assert d["force_n"].iloc[-1] == pytest.approx(100e-9)

@@ -208,7 +208,7 @@ def _protocol(args):
     spec = str(args.protocol)
     if spec.lower().endswith(TABLE_SUFFIXES):
         return read_trajectory(spec), spec
-    return parse_signal(spec, duration=args.duration, name="--protocol"), None
+    return parse_signal(spec, duration=args.duration, name="--protocol", unit="N"), None
 
 
 def _simulated(args) -> int:

@@ -27,7 +27,6 @@ from .common import (add_config_argument, add_modes_argument, add_output_argumen
 METHOD_NAMES = ("kalman", "inverse", "offline", "observer", "lpm")
 # the estimators' work grows as samples x (2 modes)^2: a budget of such steps
 MAX_WORK = 1e10
-MAX_ESTIMATOR_MODES = 40
 
 
 def register(sub) -> None:
@@ -46,8 +45,7 @@ def register(sub) -> None:
     p.add_argument("--base-column", choices=("auto", "position", "acceleration", "none"),
                    default="auto", help="which base column to use (auto: base_acceleration if "
                    "present, else base_position)")
-    add_modes_argument(p, default=4, help="modes of the DPM the estimator inverts",
-                       limit=MAX_ESTIMATOR_MODES)
+    add_modes_argument(p, default=4, help="modes of the DPM the estimator inverts")
     p.add_argument("--voltage-noise-density", type=quantity("V/Hz^0.5",
                    what="--voltage-noise-density"), default=None, metavar="VALUE",
                    help="kalman: white voltage noise density the filter assumes [V/sqrt(Hz)] "

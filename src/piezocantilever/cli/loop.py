@@ -14,6 +14,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..limits import check_memory
+from ..signals import SPEC_HELP
 from ._data import data_inputs, read_trajectory
 from .common import (add_config_argument, add_modes_argument, add_output_arguments, count,
                      declare_outputs, finish, load_sensor, note, quantity, save_plot, snake_keys)
@@ -52,8 +53,8 @@ def add_loop_arguments(p) -> None:
     p.add_argument("--rate", type=quantity("Hz", what="--rate"), default=100e3,
                    help="controller rate [Hz] (default 100e3)")
     add_modes_argument(p, flag="--plant-modes", default=8,
-                       help="modes of the simulated cantilever (the plant)", limit=40)
-    add_modes_argument(p, default=4, help="modes of the estimator's DPM", limit=40)
+                       help="modes of the simulated cantilever (the plant)")
+    add_modes_argument(p, default=4, help="modes of the estimator's DPM")
     p.add_argument("--no-hysteresis", action="store_true", help="stage without hysteresis")
     p.add_argument("--no-noise", action="store_true", help="noiseless sensors")
     p.add_argument("--noise-scale", type=quantity("", minimum=0.0, inclusive=True,
@@ -114,10 +115,8 @@ def register(sub) -> None:
     add_config_argument(p)
     add_loop_arguments(p)
     p.add_argument("--trajectory", required=True, metavar="SPEC",
-                   help="desired force [N]: step:AMP[:T0], ramp:START:END:DURATION, "
-                        "sine:AMP:FREQ:OFFSET, staircase:START:END:STEPS, "
-                        "triangle:LOW:HIGH:PERIOD, or a file (.csv, .h5, .npy) with time and "
-                        "force columns")
+                   help=f"desired force [N]: {SPEC_HELP}; or a file (.csv, .h5, .npy) with "
+                        "time and force columns")
     p.add_argument("--duration", type=quantity("s", what="--duration"), required=True,
                    help="length [s]")
     p.add_argument("--metrics-start", type=quantity("s", minimum=0.0, inclusive=True,

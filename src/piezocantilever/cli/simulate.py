@@ -16,6 +16,7 @@ import numpy as np
 
 from ..errors import ParameterError, ResourceError
 from ..io import stream_format
+from ..signals import SPEC_HELP
 from ..limits import check_memory
 from ._data import data_inputs, read_signal
 from ._models import add_model_arguments, model_from_args
@@ -36,9 +37,8 @@ def register(sub) -> None:
     add_config_argument(p)
     add_model_arguments(p, exact=False)
     p.add_argument("--force", default="zero", metavar="SPEC",
-                   help="tip force [N]: step:AMP[:T0], ramp:RATE, sine:AMP:FREQ, "
-                        "chirp:AMP:F0:F1, pulse:AMP:WIDTH[:T0], or FILE:COLUMN (a CSV, .h5 "
-                        "or .npy with a time column)")
+                   help=f"tip force [N]: {SPEC_HELP}; or FILE:COLUMN (a CSV, .h5 or .npy "
+                        "with a time column)")
     base = p.add_mutually_exclusive_group()
     base.add_argument("--base", default=None, metavar="SPEC",
                       help="base position S [m] (sine, chirp, pulse, or FILE:COLUMN; its "
@@ -77,7 +77,7 @@ def _signal(spec: str, *, what: str, unit: str, duration: float, tabulated_ok: b
     """``sig(t, derivative)`` for a built-in spec or a FILE:COLUMN signal."""
     from ..signals import parse_signal
     if csv_signal_path(spec) is None:
-        return parse_signal(spec, duration=duration, name=what)
+        return parse_signal(spec, duration=duration, name=what, unit=unit)
     if not tabulated_ok:
         raise ParameterError(f"{what} {spec[:80]!r}: a streamed run (.h5/.npy output) takes "
                              "built-in signals only; write a .csv")

@@ -296,4 +296,4 @@ def parse_drift(spec: str | None, *, duration: float) -> Signal | None:
     """A drift signal from its spec (``None`` or ``"zero"`` for none)."""
     if spec is None or spec == "zero":
         return None
-    return parse_signal(spec, duration=duration, name="--drift")
+    return parse_signal(spec, duration=duration, name="--drift", unit="m")

@@ -62,4 +62,4 @@ def load_trajectory(spec: str, *, duration: float):
     of a table (``.csv``, ``.h5``, ``.npy``) read by :func:`read_trajectory`."""
     if str(spec).lower().endswith((".csv", ".h5", ".hdf5", ".npy")):
         return read_trajectory(spec)
-    return parse_signal(spec, duration=duration, name="--trajectory")
+    return parse_signal(spec, duration=duration, name="--trajectory", unit="N")
