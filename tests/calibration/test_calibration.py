@@ -254,7 +254,7 @@ def test_thermal_units(tmp_path):
      "data row 1, column 'frequency': frequencies must be > 0 Hz"),
     ("frequency_hz,psd_v2_per_hz\n1,2\n3,4\n", read_thermal, "has 2 data rows.*at least 3"),
     ("frequency,real\n1,2\n3,4\n4,5\n", read_frf, "has the column real but not imag"),
-    ("frequency,imag\n1,2\n3,4\n4,5\n", read_frf, "needs one of the columns real, magnitude"),
+    ("frequency,imag\n1,2\n3,4\n4,5\n", read_frf, "an FRF needs frequency_hz with real_v_s2_per_m and imag_v_s2_per_m"),
     ("frequency,magnitude,phase\n1,2,0\n2,-2,0\n3,2,0\n", read_frf,
      "data row 2, column 'magnitude': a magnitude is negative"),
     ("force [nN,voltage\n1,2\n3,4\n", read_static, r"missing column\(s\) force"),
@@ -287,7 +287,7 @@ def test_calibrate_rejects(nominal, true_sensor, kwargs, match):
 
 def test_frf_kind_is_checked():
     with pytest.raises(CalibrationDataError, match="kind"):
-        FRFData(freq=[1.0, 2.0, 3.0], response=[1, 1, 1], kind="force-voltage")
+        FRFData(freq=[1.0, 2.0, 3.0], response=[1, 1, 1], kind="force-velocity")
 
 
 def test_two_mode_frf_recovers_tip_mass_and_both_q(nominal):

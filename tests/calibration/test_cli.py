@@ -97,3 +97,32 @@ def test_a_fitted_config_keeps_the_readout_noise(capsys, files, tmp_path):
     f = np.array([1.0, 10.0, 1e3])
     expected = (2.0 / 4) ** 2 * 2e-6 / (3e9 * f)
     np.testing.assert_allclose(hooge_psd(load_config(out), nm, f), expected, rtol=1e-12)
+
+
+@pytest.mark.parametrize("source, output", [("force", "voltage"), ("force", "tip-deflection"),
+                                            ("base-acceleration", "voltage"),
+                                            ("base-acceleration", "tip-deflection")])
+def test_every_frf_the_project_writes_calibrates(tmp_path, capsys, source, output):
+    """The FRF of a beam 3 % thicker than the nominal one, as frf --out writes it,
+    gives that thickness back (the fit's own data: the model is exact for them)."""
+    truth = tmp_path / "truth.toml"
+    truth.write_text('preset = "prc400"\n[cantilever]\nthickness = "3.605 um"\n')
+    freqs = [f"{f:.6g}" for f in np.geomspace(20e3, 45e3, 41)]
+    assert main(["frf", str(truth), "--input", source, "--output", output, "--freq", *freqs,
+                 "--out", str(tmp_path / "g.csv")]) == 0
+    capsys.readouterr()
+    assert main(["calibrate", "--preset", "prc400", "--frf", str(tmp_path / "g.csv"), "--fit",
+                 "thickness,q1", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    h = next(p for p in d["parameters"] if p["name"] == "thickness")
+    assert h["value"] == pytest.approx(3.605e-6, rel=1e-6)
+
+
+def test_an_frf_of_unknown_columns_is_refused_naming_the_columns_as_written(tmp_path, capsys):
+    p = tmp_path / "g.csv"
+    p.write_text("frequency_hz,gain\n1,2\n2,3\n3,4\n")
+    assert main(["calibrate", "--preset", "prc400", "--frf", str(p)]) == 2
+    err = capsys.readouterr().err
+    for name in ("real_v_per_n", "magnitude_v_s2_per_m", "phase_rad", "real_s2",
+                 "real_m_per_n"):
+        assert name in err

@@ -7,13 +7,18 @@ schema does not name are ignored):
 static (the paper's calibration: V_o against a reference force sensor)
     ``force`` [N], ``voltage`` [V] and optionally ``voltage_sigma`` [V] (the
     standard deviation of each voltage reading): :data:`STATIC`.
-frf (base excitation; the response per unit base acceleration S'')
+frf (base excitation, the response per unit base acceleration S''; or a
+tip-force excitation)
     ``frequency`` [Hz] and either ``magnitude`` and ``phase`` [rad], or
     ``real`` and ``imag`` (:func:`frf_schema`). For ``kind="base-voltage"``
     the response is V_o / S'' [V s^2/m] from the bridge; for
     ``kind="base-tip"`` it is the tip deflection relative to the base per S''
     [s^2], as a laser vibrometer on the tip and one on the base give it.
-    ``frf --input base-acceleration --out`` writes such a file.
+    ``frf --input base-acceleration --out`` writes such a file. For
+    ``kind="force-voltage"`` it is V_o per tip force [V/N], what plain
+    ``frf --out`` writes, and for ``kind="force-tip"`` the tip deflection per
+    tip force [m/N] (``frf --output tip-deflection``): every FRF ``frf`` writes. ``kind="auto"`` takes the kind whose unit the
+    column names carry (``real_v_per_n``: force-voltage).
 thermal (the spectrum of V_o with no force and no excitation)
     ``frequency`` [Hz] and ``psd`` (one-sided) [V^2/Hz]: :data:`THERMAL`,
     what ``noise --out`` writes.
@@ -44,11 +49,13 @@ from ..io.tables import _rows
 
 __all__ = ["CalibrationDataError", "StaticData", "FRFData", "ThermalData",
            "read_static", "read_frf", "read_thermal", "FRF_KINDS", "FRF_UNITS", "STATIC",
-           "THERMAL", "frf_schema"]
+           "THERMAL", "frf_schema", "frf_columns"]
 
-FRF_KINDS = ("base-voltage", "base-tip")
-# the unit of a response per base acceleration, by kind
-FRF_UNITS = {"base-voltage": "V s^2/m", "base-tip": "s^2"}
+FRF_KINDS = ("base-voltage", "base-tip", "force-voltage", "force-tip")
+# the unit of a response by kind: V_o or the relative tip deflection per base
+# acceleration, or V_o per tip force (what plain ``frf --out`` writes)
+FRF_UNITS = {"base-voltage": "V s^2/m", "base-tip": "s^2", "force-voltage": "V/N",
+             "force-tip": "m/N"}
 
 STATIC = Schema("static calibration", (
     Column("force", "N"), Column("voltage", "V"), Column("voltage_sigma", "V", required=False)))
@@ -202,10 +209,39 @@ def read_static(path, *, units: Mapping[str, str] | None = None) -> StaticData:
                       sigma=table.get("voltage_sigma"), source=table.source)
 
 
-def read_frf(path, *, kind: str = "base-voltage",
+def frf_columns(kind: str) -> str:
+    """The columns an FRF of ``kind`` is read from, as the project writes them."""
+    from ..io import key
+    u = FRF_UNITS[kind]
+    return (f"{key('real', u)} and {key('imag', u)}, or {key('magnitude', u)} and phase_rad "
+            f"({kind})")
+
+
+def _auto_kind(path, units) -> str:
+    """The kind whose response unit the file's columns carry."""
+    errors = []
+    for kind in FRF_KINDS:
+        try:
+            _table(path, frf_schema(kind), units)
+            return kind
+        except CalibrationDataError as exc:
+            errors.append(str(exc))
+    if not all("needs one of the columns" in e for e in errors):
+        raise CalibrationDataError(next(e for e in errors if "needs one of the columns" not in e))
+    found = errors[0].rpartition("the file has ")[2]
+    raise CalibrationDataError(
+        f"{path}: an FRF needs frequency_hz with " + "; or ".join(frf_columns(k) for k in
+                                                                   FRF_KINDS)
+        + f" (or the same names with units in brackets, 'real [V/N]'); the file has {found}")
+
+
+def read_frf(path, *, kind: str = "auto",
              units: Mapping[str, str] | None = None) -> FRFData:
     """Read a measured FRF (:func:`frf_schema`: ``frequency`` and ``magnitude,
-    phase`` or ``real, imag``)."""
+    phase`` or ``real, imag``); ``kind`` "auto" (default) takes the kind whose
+    unit the columns carry (module docstring)."""
+    if kind == "auto":
+        kind = _auto_kind(path, units)
     table = _table(path, frf_schema(kind), units)
     need = ["frequency", "real", "imag"] if "real" in table else \
         ["frequency", "magnitude", "phase"]

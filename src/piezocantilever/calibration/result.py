@@ -154,11 +154,12 @@ class CalibrationResult(Result):
 
 # -- the forward models (module docstring of piezocantilever.calibration.fit) -----------
 def frf_model(sensor: Sensor, d: FRFData, n_modes: int) -> np.ndarray:
-    """G_S(f) of ``d``'s kind (V_o, or the relative tip deflection, per S''),
-    shape (n_freq,), from the DPM-n with its static residual."""
+    """The response of ``d``'s kind (V_o, or the relative tip deflection, per S'';
+    or V_o per tip force), shape (n_freq,), from the DPM-n with its static residual."""
     mc = modal_coefficients(sensor, n_modes)
-    output = "voltage" if d.kind == "base-voltage" else "tip-deflection"
-    return mc.transfer(d.freq, input="base-acceleration", output=output)
+    source = "force" if d.kind.startswith("force") else "base-acceleration"
+    output = "voltage" if d.kind.endswith("voltage") else "tip-deflection"
+    return mc.transfer(d.freq, input=source, output=output)
 
 
 def thermal_model(sensor: Sensor, d: ThermalData, n_modes: int, temperature: float,

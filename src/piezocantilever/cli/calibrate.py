@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from ..errors import InputError, ParameterError
 from ..io import parse_units_option
-from ..calibration.data import (STATIC, THERMAL, frf_schema, read_frf, read_static,
+from ..calibration.data import (FRF_KINDS, STATIC, THERMAL, frf_schema, read_frf, read_static,
                                 read_thermal)
 from ._data import data_inputs
 from .common import (add_config_argument, add_modes_argument, add_output_arguments, count,
@@ -27,9 +27,12 @@ def register(sub) -> None:
                                          "static, FRF and thermal-noise data")
     add_config_argument(p)
     p.add_argument("--static", metavar="FILE", help="static V_o against a reference force")
-    p.add_argument("--frf", metavar="FILE", help="measured response per base acceleration")
-    p.add_argument("--frf-kind", choices=["base-voltage", "base-tip"], default="base-voltage",
-                   help="V_o per S'' (default) or relative tip deflection per S'' (vibrometer)")
+    p.add_argument("--frf", metavar="FILE", help="measured frequency response: per base "
+                   "acceleration, or per tip force (what frf --out writes, either input)")
+    p.add_argument("--frf-kind", choices=["auto", *FRF_KINDS],
+                   default="auto",
+                   help="auto (default: from the columns' units), V_o per S'', relative tip "
+                        "deflection per S'' (vibrometer), V_o or tip deflection per tip force")
     p.add_argument("--thermal", metavar="FILE", help="thermal-noise PSD of V_o [V^2/Hz]")
     p.add_argument("--thermal-averages", type=count(limit=10 ** 9, why="a spectrum count"),
                    default=None, help="spectra averaged per PSD point (removes the log bias)")
@@ -72,7 +75,8 @@ def run(args) -> int:
     sensor = load_sensor(args)
     noise_table = load_noise_table(args.config)
     static = read_static(args.static, units=units(STATIC)) if args.static else None
-    frf = read_frf(args.frf, kind=args.frf_kind, units=units(frf_schema(args.frf_kind))) \
+    frf = read_frf(args.frf, kind=args.frf_kind, units=units(frf_schema(
+        "base-voltage" if args.frf_kind == "auto" else args.frf_kind))) \
         if args.frf else None
     thermal = read_thermal(args.thermal, units=units(THERMAL),
                            averages=args.thermal_averages) if args.thermal else None

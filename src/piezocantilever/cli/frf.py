@@ -97,6 +97,7 @@ def run(args) -> int:
 
 
 def _print(f, g, unit: str) -> None:
-    print(f"{'f [Hz]':>14} {'|G| [' + unit + ']':>22} {'phase [deg]':>12}")
+    # the same quantities, in the same units, as the columns of --out
+    print(f"{'f [Hz]':>14} {'|G| [' + unit + ']':>22} {'phase [rad]':>12}")
     for fi, gi in zip(f, g):
-        print(f"{fi:>14.6g} {abs(gi):>22.6g} {np.degrees(np.angle(gi)):>12.3f}")
+        print(f"{fi:>14.6g} {abs(gi):>22.6g} {np.angle(gi):>12.4f}")
