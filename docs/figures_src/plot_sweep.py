@@ -14,4 +14,4 @@ from piezocantilever.plotting import plot_sweep
 
 res = sweep(presets.prc400(), vary={"thickness": np.linspace(2e-6, 5e-6, 40),
                                     "end": np.linspace(50e-6, 200e-6, 40)})
-fig = plot_sweep(res, "volts_per_newton")
+fig = plot_sweep(res, "sensitivity")

@@ -40,7 +40,8 @@ class Result:
         return {}
 
     def to_frame(self):
-        """:meth:`columns` as a ``pandas.DataFrame``; units in ``.attrs["units"]``."""
+        """:meth:`columns` as a ``pandas.DataFrame`` named as the CSV columns
+        (``time_s``, ``force_n``); units in ``.attrs["units"]``."""
         from .io.tables import to_frame
         return to_frame(self.columns(), self.column_units())
 

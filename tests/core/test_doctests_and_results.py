@@ -26,7 +26,8 @@ def test_result_frame_and_plot():
     r = m.simulate(t, force=np.full(200, 1e-7))
     df = r.to_frame()
     assert isinstance(df, pd.DataFrame)
-    assert list(df.columns[:3]) == ["time", "voltage", "tip_deflection"]
-    np.testing.assert_array_equal(df["voltage"].to_numpy(), r["voltage"])
+    # the names the CSV files carry
+    assert list(df.columns[:3]) == ["time_s", "voltage_v", "tip_deflection_m"]
+    np.testing.assert_array_equal(df["voltage_v"].to_numpy(), r["voltage"])
     fig = r.plot()
     assert len(fig.axes) == 3

@@ -64,7 +64,10 @@ def _check(result):
     lengths = {len(np.asarray(v)) for v in cols.values()}
     assert len(lengths) <= 1, f"columns of unequal length: {lengths}"
     frame = result.to_frame()
-    assert isinstance(frame, pd.DataFrame) and list(frame.columns) == list(cols)
+    from piezocantilever.io.tables import column_name
+    units = result.column_units()
+    assert isinstance(frame, pd.DataFrame) and list(frame.columns) == [
+        column_name(k, units.get(k)) for k in cols]
     import matplotlib.figure
     fig = result.plot()
     assert isinstance(fig, matplotlib.figure.Figure) and fig.axes

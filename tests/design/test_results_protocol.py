@@ -66,7 +66,9 @@ def test_result_protocol(name):
     assert len(lengths) == 1 and lengths.pop() > 0
     assert set(r.column_units()) <= set(cols)
     frame = r.to_frame()
-    assert isinstance(frame, pd.DataFrame) and list(frame.columns) == list(cols)
+    from piezocantilever.io.tables import column_name
+    assert isinstance(frame, pd.DataFrame) and list(frame.columns) == [
+        column_name(k, r.column_units().get(k)) for k in cols]
     fig = r.plot()
     assert fig.axes
     import matplotlib.pyplot as plt

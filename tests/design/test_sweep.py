@@ -61,7 +61,7 @@ def test_stiffness_sensitivity_and_modes_against_the_exact_pde(result, d):
     # the exact PDE at f = 0 (its own power series, docs/theory.md section 9)
     exact = exact_response(s, [0.0])
     assert result.stiffness[d] == pytest.approx(1 / exact.tip_f[0].real, rel=1e-10)
-    assert result.volts_per_newton[d] == pytest.approx(
+    assert result.sensitivity[d] == pytest.approx(
         exact_frequency_response(s, [0.0])[0].real, rel=1e-10)
     # each natural frequency is a pole of the undamped tip receptance: its
     # real part changes sign through infinity there
@@ -79,7 +79,7 @@ def test_plate_stress_and_bridge_follow_the_readout():
     r = evaluate(s, {"bias": np.array([1.0, 3.0]), "gain": np.array([1.0, 10.0])})
     for d, (vb, g) in enumerate([(1.0, 1.0), (3.0, 10.0)]):
         sd = s.with_bridge(bias=vb, gain=g)
-        assert r.volts_per_newton[d] == pytest.approx(
+        assert r.sensitivity[d] == pytest.approx(
             exact_frequency_response(sd, [0.0])[0].real, rel=1e-10)
 
 
@@ -141,7 +141,7 @@ def test_grid_layout_and_offset_follows_thickness():
     np.testing.assert_array_equal(r.grid("thickness")[:, 0], [2e-6, 3e-6, 4e-6])
     np.testing.assert_array_equal(r.grid("end")[0], [60e-6, 90e-6])
     s = BASE.with_cantilever(thickness=4e-6).with_piezoresistor(end=90e-6, offset=2e-6)
-    assert r.grid("volts_per_newton")[2, 1] == pytest.approx(
+    assert r.grid("sensitivity")[2, 1] == pytest.approx(
         exact_frequency_response(s, [0.0])[0].real, rel=1e-10)
     cols = r.columns()
     assert list(cols)[:3] == ["thickness", "end", "stiffness"]
@@ -155,7 +155,7 @@ def _random_designs(n, seed=3):
 
 
 def _same(a, b):
-    for q in ("stiffness", "frequencies_hz", "volts_per_newton", "rhp_zero",
+    for q in ("stiffness", "frequencies_hz", "sensitivity", "rhp_zero",
               "rhp_zero_ratio", "tip_mass_ratio"):
         np.testing.assert_allclose(getattr(a, q), getattr(b, q), rtol=1e-13, atol=0)
 

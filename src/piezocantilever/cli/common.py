@@ -268,9 +268,8 @@ def finish(args, body: dict, *, sensor=None, out=None, plot=None, text=None) -> 
 def column_key(name: str, unit: str | None) -> str:
     """:func:`piezocantilever.io.key`, except for a name that already ends in its
     unit's suffix (``f1_hz``)."""
-    from ..io import key, unit_suffix
-    suffix = unit_suffix(unit)
-    return name if suffix and name.endswith("_" + suffix) else key(name, unit)
+    from ..io.tables import column_name
+    return column_name(name, unit)
 
 
 def wrote(*paths) -> None:

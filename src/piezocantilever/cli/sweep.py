@@ -13,6 +13,7 @@ from ..errors import MissingDependencyError, ParameterError
 from ..design.sweep import VARY_EXAMPLE as _EXAMPLE
 from ..design.sweep import parse_grid, sweep
 from ..limits import MAX_MODES
+from ..io.naming import key
 from .common import (MODES_WHY, add_config_argument, add_output_arguments, column_key, count,
                      declare_outputs, finish, load_sensor, save_plot)
 
@@ -29,9 +30,9 @@ def register(sub) -> None:
                         "youngs_modulus, density, poisson_ratio, bias, gain")
     p.add_argument("--frequencies", type=count(limit=MAX_MODES, why=MODES_WHY), default=3,
                    metavar="N", help="natural frequencies f1_hz..fN_hz per design (default 3)")
-    p.add_argument("--quantity", default="volts_per_newton",
-                   help="what --plot shows: stiffness, f1_hz.., volts_per_newton, rhp_zero, "
-                        "rhp_zero_ratio, tip_mass_ratio (default volts_per_newton)")
+    p.add_argument("--quantity", default="sensitivity",
+                   help="what --plot shows: stiffness, f1_hz.., sensitivity, rhp_zero, "
+                        "rhp_zero_ratio, tip_mass_ratio (default sensitivity)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on the Dask cluster at ADDRESS (tcp://host:8786); needs the "
                         "optional 'dask' extra")
@@ -74,14 +75,14 @@ def run(args) -> int:
     summary = {"designs": n, "varied": {k: {"first": v[0], "last": v[-1], "count": len(v)}
                                         for k, v in vary.items()},
                "units": {k: res.column_units()[k] for k in vary},
-               "seconds": seconds}
-    for q in ("stiffness", "f1_hz", "volts_per_newton", "rhp_zero_ratio"):
+               key("wall_time", "s"): seconds}
+    for q in ("stiffness", "f1_hz", "sensitivity", "rhp_zero_ratio"):
         v = res.quantity(q)
         finite = v[np.isfinite(v)]
         summary[column_key(q, res.column_units().get(q))] = \
             {"min": float(finite.min()), "max": float(finite.max())} if finite.size else None
     return finish(args, summary, sensor=sensor, out=out, plot=plot, text=lambda: print(
-        f"{n} designs in {seconds:.3g} s; V/N from {_range(summary, 'volts_per_newton')}"))
+        f"{n} designs in {seconds:.3g} s; V/N from {_range(summary, 'sensitivity')}"))
 
 
 def _range(summary, q) -> str:

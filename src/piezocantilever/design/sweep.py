@@ -81,7 +81,7 @@ PARAMETERS: dict[str, str] = {name: unit for name, (_, unit) in SWEEP_FIELDS.ite
 # result columns: name -> (unit, description)
 QUANTITIES: dict[str, tuple[str, str]] = {
     "stiffness": ("N/m", "static tip stiffness 3 EI / L^3"),
-    "volts_per_newton": ("V/N", "exact static sensitivity"),
+    "sensitivity": ("V/N", "exact static sensitivity"),
     "rhp_zero": ("rad/s", "real right-half-plane zero of force -> voltage (NaN: none)"),
     "rhp_zero_ratio": ("", "that zero over omega_1"),
     "tip_mass_ratio": ("", "m_t / (m L)"),
@@ -107,7 +107,7 @@ class SweepResult(Result):
     parameters: dict  # varied name -> (n_designs,) values [SI]
     stiffness: np.ndarray  # [N/m]
     frequencies_hz: np.ndarray  # (n_designs, n_modes) [Hz]
-    volts_per_newton: np.ndarray  # [V/N]
+    sensitivity: np.ndarray  # [V/N]
     rhp_zero: np.ndarray  # [rad/s]; NaN where the map has no real RHP zero
     rhp_zero_ratio: np.ndarray  # rhp_zero / omega_1 [-]
     tip_mass_ratio: np.ndarray  # mu [-]
@@ -138,7 +138,7 @@ class SweepResult(Result):
         """Names :meth:`quantity` accepts."""
         return (list(self.parameters) + ["stiffness"]
                 + [f"f{i + 1}_hz" for i in range(self.n_modes)]
-                + ["volts_per_newton", "rhp_zero", "rhp_zero_ratio", "tip_mass_ratio"])
+                + ["sensitivity", "rhp_zero", "rhp_zero_ratio", "tip_mass_ratio"])
 
     def grid(self, name: str) -> np.ndarray:
         """A quantity reshaped to the grid, shape ``self.shape``."""
@@ -168,7 +168,7 @@ class SweepResult(Result):
                 "axes": {k: [float(v[0]), float(v[-1]), len(v)] for k, v in self.axes.items()},
                 "ranges": ranges, "units": self.column_units()}
 
-    def plot(self, quantity: str = "volts_per_newton"):
+    def plot(self, quantity: str = "sensitivity"):
         """Heat map or line of one quantity (:func:`piezocantilever.plotting.plot_sweep`)."""
         self.quantity(quantity)  # a bad name fails before drawing
         from ..plotting.sweep import plot_sweep
@@ -493,7 +493,7 @@ def evaluate(sensor: Sensor, parameters: Mapping[str, np.ndarray], *,
     zero = 2 * kappa ** 2 * scale
     return SweepResult(parameters={k_: np.array(s.value(k_)) for k_ in parameters},
                        stiffness=s.stiffness, frequencies_hz=omega / (2 * math.pi),
-                       volts_per_newton=static_sensitivity(s), rhp_zero=zero,
+                       sensitivity=static_sensitivity(s), rhp_zero=zero,
                        rhp_zero_ratio=zero / omega[:, 0], tip_mass_ratio=mu)
 
 
@@ -507,7 +507,7 @@ def _concat(parts: list[SweepResult], names) -> SweepResult:
     return SweepResult(parameters={n: cat([r.parameters[n] for r in parts]) for n in names},
                        stiffness=cat([r.stiffness for r in parts]),
                        frequencies_hz=cat([r.frequencies_hz for r in parts]),
-                       volts_per_newton=cat([r.volts_per_newton for r in parts]),
+                       sensitivity=cat([r.sensitivity for r in parts]),
                        rhp_zero=cat([r.rhp_zero for r in parts]),
                        rhp_zero_ratio=cat([r.rhp_zero_ratio for r in parts]),
                        tip_mass_ratio=cat([r.tip_mass_ratio for r in parts]))
@@ -567,7 +567,7 @@ def sweep(sensor: Sensor, *, vary: Mapping[str, object], grid: bool = True,
                 parts = _run_on_dask(scheduler, sensor, pieces, n_modes, bar)
         r = _concat(parts, list(flat))
     return SweepResult(parameters=r.parameters, stiffness=r.stiffness,
-                       frequencies_hz=r.frequencies_hz, volts_per_newton=r.volts_per_newton,
+                       frequencies_hz=r.frequencies_hz, sensitivity=r.sensitivity,
                        rhp_zero=r.rhp_zero, rhp_zero_ratio=r.rhp_zero_ratio,
                        tip_mass_ratio=r.tip_mass_ratio, axes=axes, shape=shape)
 

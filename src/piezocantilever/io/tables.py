@@ -610,9 +610,17 @@ def _num(v) -> str:
     return "nan" if math.isnan(v) else format(v, ".17g")
 
 
+def column_name(name: str, unit: str | None) -> str:
+    """The CSV header of a column: ``name_<unit suffix>`` (``time_s``), or ``name``
+    itself when it already ends in that suffix (``f1_hz``) or has no unit."""
+    suffix = unit_suffix(unit)
+    return name if suffix and name.endswith("_" + suffix) else key(name, unit)
+
+
 def to_frame(columns: Mapping[str, np.ndarray], units: Mapping[str, str] | None = None):
-    """Named columns as a ``pandas.DataFrame`` (pandas: the optional ``frame`` extra);
-    the SI units are in ``frame.attrs["units"]``."""
+    """Named columns as a ``pandas.DataFrame`` (pandas: the optional ``frame`` extra)
+    whose column names are the CSV headers (:func:`column_name`: ``time_s``,
+    ``force_n``); ``frame.attrs["units"]`` maps each of them to its SI unit."""
     try:
         import pandas as pd
     except ImportError:
@@ -620,8 +628,10 @@ def to_frame(columns: Mapping[str, np.ndarray], units: Mapping[str, str] | None 
         raise MissingDependencyError("a DataFrame needs pandas: pip install "
                                      "'piezocantilever[frame]' (columns() gives the same data "
                                      "as a dict)") from None
-    frame = pd.DataFrame({k: np.asarray(v) for k, v in columns.items()})
-    frame.attrs["units"] = dict(units or {})
+    units = dict(units or {})
+    names = {k: column_name(k, units.get(k)) for k in columns}
+    frame = pd.DataFrame({names[k]: np.asarray(v) for k, v in columns.items()})
+    frame.attrs["units"] = {names[k]: u for k, u in units.items() if k in names}
     return frame
 
 

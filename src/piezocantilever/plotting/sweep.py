@@ -29,7 +29,7 @@ SWEEP_LABELS = {
     "bias": ("bridge bias", "V_b"),
     "gain": ("amplifier gain", "G_a"),
     "stiffness": ("tip stiffness", "k"),
-    "volts_per_newton": ("static sensitivity", "V_o/f"),
+    "sensitivity": ("static sensitivity", "V_o/f"),
     "rhp_zero": ("right-half-plane zero of force to voltage", "z_1"),
     "rhp_zero_ratio": ("right-half-plane zero over first mode", r"z_1/\omega_1"),
     "tip_mass_ratio": ("tip-mass ratio", r"\mu"),
