@@ -99,6 +99,12 @@ class CantileverModel:
     modes: ModeSet | None
     coefficients: ModalCoefficients | None = None
 
+    def __repr__(self) -> str:
+        """One line: the model, its states and signals (``realization`` holds the matrices)."""
+        rz = self.realization
+        return (f"CantileverModel({self.name}, form={self.form!r}, {rz.n_states} states, "
+                f"inputs {list(rz.input_names)}, outputs {list(rz.output_names)})")
+
     @property
     def name(self) -> str:
         if self.kind == "lpm":

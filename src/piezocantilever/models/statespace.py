@@ -95,6 +95,11 @@ class LinearModel:
                 or len(self.state_names) != n:
             raise ParameterError("signal names do not match the matrix shapes")
 
+    def __repr__(self) -> str:
+        """One line: the name, the shapes and the signal names (not the matrices)."""
+        return (f"LinearModel({self.name!r}, {self.n_states} states, inputs "
+                f"{list(self.input_names)}, outputs {list(self.output_names)})")
+
     @property
     def n_states(self) -> int:
         return self.A.shape[0]
