@@ -73,3 +73,26 @@ def test_estimate_force_assumes_the_config_s_noise_or_the_flags(tmp_path, capsys
     assert main(["estimate-force", str(cfg), "--data", str(tmp_path / "r.csv"), "--method",
                  "inverse", "--voltage-noise-density", "1e-8"]) == 2
     assert "--method inverse takes none" in capsys.readouterr().err
+
+
+def test_characterize_names_what_it_wrote(tmp_path, capsys):
+    out = tmp_path / "char"
+    assert main(["characterize", "--preset", "prc400", "--sample", "kelvin-voigt:5:2e-4",
+                 "--protocol", "sine:150 nN:1 kHz:250 nN", "--duration", "0.03", "--out",
+                 str(out), "--json"]) == 0
+    cap = capsys.readouterr()
+    for name in ("probing.csv", "fit.csv", "identification.json", "force_indentation.png"):
+        assert f"wrote {out / name}" in cap.err
+    doc = json.loads(cap.out)
+    notes = " ".join(doc.get("notes", []))
+    inflation = doc["quality"]["uncertainty_inflation"]
+    if "inflated by" in notes:  # the note states the factor the JSON carries
+        assert f"inflated by {inflation:.3g}" in notes
+
+
+def test_print_model_is_one_line():
+    from piezocantilever import presets
+    from piezocantilever.models import dpm
+    m = dpm(presets.prc400(), 4)
+    assert "\n" not in repr(m) and "DPM-4" in repr(m) and "8 states" in repr(m)
+    assert "\n" not in repr(m.realization)

@@ -121,7 +121,8 @@ def identify_kelvin_voigt(curve: Curve, options, *, truth=None, filter_hz: float
         indentation=d, force=y, fitted=fitted, residuals=res, info=info,
         truth=dict(truth or {}),
         notes=curve.notes + (f"state-variable filter at {filter_hz:.4g} Hz; uncertainties "
-                             f"inflated by {n_corr:.3g} for correlated residuals",)
+                             f"inflated by {math.sqrt(n_corr):.3g} (the square root of the {n_corr:.3g} "
+                             "correlated residuals per independent one)",)
         + ((f"the force estimate's hold error {eps:.3g} (gain and phase, at the record's "
             f"{omega / (2 * math.pi):.4g} Hz) added to the uncertainties",) if eps else ()))
 

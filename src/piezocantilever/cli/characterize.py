@@ -21,7 +21,7 @@ import math
 import sys
 from pathlib import Path
 
-from .common import add_config_argument, config_dict, load_sensor, quantity, save_plot
+from .common import add_config_argument, config_dict, load_sensor, quantity, save_plot, wrote
 from .loop import TABLE_SUFFIXES, add_loop_arguments, csv_columns, loop_setup
 
 
@@ -175,6 +175,8 @@ def run(args) -> int:
             tx.write_csv(folder / "fit.csv", ident.columns(), ident.column_units())
             tx.write_json(folder / "identification.json", doc)
             save_plot(tx, folder / "force_indentation.png", plot_identification(ident))
+        wrote(*(folder / n for n in ("fit.csv", "identification.json",
+                                     "force_indentation.png")))
         if args.json:
             sys.stdout.write(dumps(doc) + "\n")
         else:
@@ -189,6 +191,8 @@ def run(args) -> int:
         save_plot(tx, folder / "modulus_histogram.png", plot_batch_histogram(res))
         if res.has_map():
             save_plot(tx, folder / "modulus_map.png", plot_batch_map(res))
+    wrote(*(folder / n for n in ("curves.csv", "summary.json", "modulus_histogram.png")),
+          folder / "modulus_map.png" if res.has_map() else None)
     if args.json:
         sys.stdout.write(dumps(doc) + "\n")
     else:
@@ -238,6 +242,8 @@ def _simulated(args) -> int:
         tx.write_csv(folder / "fit.csv", ident.columns(), ident.column_units())
         tx.write_json(folder / "identification.json", summary)
         save_plot(tx, folder / "force_indentation.png", plot_identification(ident))
+    wrote(*(folder / n for n in ("probing.csv", "fit.csv", "identification.json",
+                                 "force_indentation.png")))
     if args.json:
         sys.stdout.write(dumps(summary) + "\n")
     else:
