@@ -23,8 +23,10 @@ from .models import (LAW_NAMES, MODEL_NAMES, Cone, ContactLaw, Hertz, Pyramid,
                      SneddonSphere, Spring, make_law)
 from .records import Curve, RawCurve, load_curves, prepare_curve, read_curves
 from .api import identify_arrays, identify_file, identify_record
+from .probe import CharacterizationResult, characterize
 
 __all__ = ["BASELINES", "BASELINE_FITS", "BatchResult", "CONTACT_METHODS", "Cone",
+           "CharacterizationResult", "characterize",
            "ContactLaw", "Curve", "FitOptions", "Hertz", "Identification",
            "IdentificationError", "LAW_NAMES", "MODEL_NAMES", "Pyramid", "RawCurve",
            "SneddonSphere", "Spring", "identify_arrays", "identify_curve", "identify_file",

@@ -219,7 +219,7 @@ def _simulated(args) -> int:
     from ..characterization import IdentificationError
     from ..io import Outputs, document, dumps
     from ..plotting.characterization import plot_identification
-    from ..studies.characterize import _truth, characterize
+    from ..characterization.probe import characterize, truth
     if args.sample is None:
         raise IdentificationError("give --data FILE_OR_DIR to identify recorded curves, or "
                                   "--sample SPEC to probe a simulated sample")
@@ -229,7 +229,7 @@ def _simulated(args) -> int:
     folder = outs.folder(args.out, flag="--out")
     kw = loop_setup(args, args.duration)
     sample = kw.pop("sample")
-    _truth(sample)  # fails early for a sample that cannot be identified
+    truth(sample)  # fails early for a sample that cannot be identified
     res = characterize(sensor, sample=sample, protocol=protocol,
                        duration=args.duration, tip_radius=args.tip_radius,
                        poisson=args.poisson, **kw)
