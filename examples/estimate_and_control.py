@@ -18,7 +18,7 @@ from piezocantilever.control import KelvinVoigt, Spring, simulate_loop
 from piezocantilever.estimation import estimate_force
 from piezocantilever.models import dpm
 from piezocantilever.readout.noise import bridge_johnson_density
-from piezocantilever.studies.characterize import characterize
+from piezocantilever.characterization import characterize
 
 
 def main() -> dict:

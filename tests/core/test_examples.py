@@ -46,3 +46,33 @@ def test_estimate_and_control_example():
     assert out["tracking"] < 0.02
     assert out["stiffness"] == pytest.approx(5.0, rel=0.02)
     assert out["damping"] == pytest.approx(2e-4, rel=0.1)
+
+
+def _load(name):
+    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_noise_budget_example():
+    out = _load("noise_budget").main()
+    # R = R_s legs (L2 - L1) / w of the preset's 133.33 um resistor
+    assert out["resistance"] == pytest.approx(100 * 2 * 133.33e-6 / 5e-6, rel=1e-12)
+    # the record's variance is the PSD's integral (one record: a few % of scatter)
+    assert out["record_rms"] == pytest.approx(out["expected_rms"], rel=0.03)
+    assert out["resolution"].mdf_dynamic > 0
+
+
+def test_characterize_example():
+    out = _load("characterize_sample").main()
+    truth, ident = out["truth"], out["identification"]
+    for name, value in (("stiffness", truth.stiffness), ("damping", truth.damping)):
+        assert abs(ident.values[name] - value) < 5 * ident.uncertainties[name] + 0.01 * value
+    assert out["from_arrays"].values["stiffness"] == pytest.approx(truth.stiffness, rel=0.02)
+
+
+def test_export_example():
+    out = _load("export_filter").main()
+    assert {"pc_force.c", "pc_force.json", "pc_force.mat"} <= set(out["files"])
+    assert [o["name"] for o in out["document"]["outputs"]] == ["force_estimate_n"]
