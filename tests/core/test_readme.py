@@ -245,3 +245,15 @@ def test_every_number_is_computed(ran):
              if not any(a <= m.start() < b for a, b in covered)]
     context = [prose[max(0, m.start() - 30):m.end() + 10] for m in stray]
     assert not stray, f"numbers no test recomputes: {context}"
+
+
+def test_the_install_command_brings_pandas():
+    """The README's install names the `frame` extra, which pyproject declares as pandas
+    (the file contract's pandas.read_csv and every to_frame())."""
+    import tomllib
+    extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"][
+        "optional-dependencies"]
+    install = next(c for c in _commands() if c.startswith(SETUP) and "reproduce" in c)
+    named = re.findall(r'"\.\[([a-z,]+)\]"', install)
+    assert named == ["frame"], install
+    assert any(d.startswith("pandas") for d in extras["frame"])
