@@ -387,6 +387,24 @@ def set_caption(fig, title: str, *, model: str | None = None, fontsize: float = 
     fig.suptitle("\n".join(lines), fontsize=fontsize)
 
 
+def readable_log_ticks(axis) -> None:
+    """Plain numbers (``4.5``, ``6``) on a log ``axis`` (``ax.yaxis``) that spans less
+    than a decade, where matplotlib would label minor ticks ``4.5x10^0``."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+    lo, hi = sorted(axis.get_view_interval())
+    if not (lo > 0 and hi / lo < 10):
+        return
+    axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 3.0, 5.0)))
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.3g}"))
+    axis.set_minor_formatter(NullFormatter())
+
+
+def integer_ticks(axis) -> None:
+    """Whole-number ticks only on ``axis`` (a count: modes, curves)."""
+    from matplotlib.ticker import MaxNLocator
+    axis.set_major_locator(MaxNLocator(integer=True))
+
+
 # -- figures ---------------------------------------------------------------------
 def subplots(nrows: int = 1, ncols: int = 1, *, figsize=(7.0, 4.5), **kw):
     """``pyplot.subplots`` with constrained layout and the palette as the

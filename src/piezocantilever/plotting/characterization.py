@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._base import (COLORS, REFERENCE, axis_label, format_value, legend_outside, series_style,
+from ._base import (COLORS, REFERENCE, axis_label, format_value, integer_ticks, legend_outside,
+                    series_style,
                     set_caption, si_scale, subplots)
 
 __all__ = ["plot_identification", "plot_batch_histogram", "plot_batch_map"]
@@ -39,8 +40,12 @@ def plot_identification(ident):
     (approach, dwell and retract in their colours), the contact point, the
     residuals, and the record as read with its baseline, of an
     :class:`piezocantilever.characterization.Identification`."""
-    fig, ax = subplots(3, 1, figsize=(7.5, 8.5), gridspec_kw={"height_ratios": [3, 1, 1.4]})
     c = ident.curve
+    # the record as read (third panel) exists only with the curve behind the fit
+    fig, ax = subplots(3 if c else 2, 1, figsize=(7.5, 8.5 if c else 6.4),
+                       gridspec_kw={"height_ratios": [3, 1, 1.4] if c else [3, 1]})
+    # what the points are: a simulated probing run, or a record read from a file
+    kind = "simulated" if _simulated(ident) else "recorded"
     d_all = c["indentation"] if c else ident.indentation
     d_f, d_u = si_scale(np.concatenate([np.ravel(d_all), ident.indentation]), "m")
     f_all = c["force"] if c else ident.force
@@ -49,12 +54,12 @@ def plot_identification(ident):
         seg = c["segment"]
         for name, i in _SEGMENTS:
             m = seg == name
-            if m.any():
+            if _present(m):
                 ax[0].plot(c["indentation"][m] * d_f, c["force"][m] * f_f, ".", ms=1.5,
-                           alpha=0.35, color=COLORS[i], label=f"{name} (measured)")
+                           alpha=0.35, color=COLORS[i], label=f"{name} ({kind})")
     else:
         ax[0].plot(ident.indentation * d_f, ident.force * f_f, ".", ms=2, alpha=0.4,
-                   color=COLORS[0], label="measured")
+                   color=COLORS[0], label=kind)
     law = _NAMES.get(ident.model, ident.model)
     if c and "law_indentation" in c:
         ax[0].plot(c["law_indentation"] * d_f, c["law_force"] * f_f, label=f"fit: {law}",
@@ -67,6 +72,7 @@ def plot_identification(ident):
     ax[0].set_ylabel(axis_label("force less baseline", "f - f_b", f_u))
     ax[0].set_xlabel(axis_label("indentation", r"d = \delta - \delta_0", d_u))
     legend_outside(ax[0], markerscale=4)
+    _zoom_to_contact(ax[0], ident, d_f)
     r_f, r_u = si_scale(ident.residuals, "N")
     ax[1].axhline(0.0, **dict(REFERENCE, lw=0.8))
     ax[1].plot(ident.indentation * d_f, ident.residuals * r_f, ".", ms=1.5, alpha=0.5,
@@ -79,7 +85,7 @@ def plot_identification(ident):
         b_f, b_u = si_scale(raw, "N")
         for name, i in _SEGMENTS:
             m = c["segment"] == name
-            if m.any():
+            if _present(m):
                 ax[2].plot(c["indentation"][m] * d_f, raw[m] * b_f, ".", ms=1.2, alpha=0.35,
                            color=COLORS[i], label=name)
         ax[2].plot(c["indentation"] * d_f, c["baseline"] * b_f, label="baseline",
@@ -89,8 +95,6 @@ def plot_identification(ident):
         ax[2].set_xlabel(axis_label("tip position from the contact point",
                                     r"\delta - \delta_0", d_u))
         legend_outside(ax[2], markerscale=4)
-    else:
-        ax[2].set_visible(False)
     for a in ax:
         a.grid(alpha=0.3)
     source = ident.source or "record"
@@ -103,6 +107,28 @@ def plot_identification(ident):
     set_caption(fig, f"{source}: force against indentation, {law} law, {ident.segment}",
                 model=model)
     return fig
+
+
+def _simulated(ident) -> bool:
+    """A record the package simulated (a probing run), not one read from a file."""
+    return bool(ident.truth) or (ident.source or "").startswith("probing")
+
+
+def _present(mask) -> bool:
+    """A segment worth a legend entry: a few points at a turnaround are no dwell."""
+    n = int(np.count_nonzero(mask))
+    return n >= max(5, 0.01 * mask.size)
+
+
+def _zoom_to_contact(ax, ident, d_f: float) -> None:
+    """The indentation axis around the fitted range (with as much again of the
+    approach before contact), so the contact region fills the panel."""
+    lo, hi = (float(v) * d_f for v in ident.fit_range_m)
+    span = hi - lo
+    if not (np.isfinite(span) and span > 0):
+        return
+    left, right = ax.get_xlim()
+    ax.set_xlim(max(left, lo - 0.6 * span), min(right, hi + 0.1 * span))
 
 
 def _quantity(batch):
@@ -130,12 +156,18 @@ def plot_batch_histogram(batch):
                     alpha=0.8, label="curves")
             ax.set_xscale("log")
         else:
-            ax.hist(vals * f, bins=10, color=COLORS[0], alpha=0.8, label="curves")
+            # values within 1 % of each other: bins over +-5 % of their median, so that the
+            # axis reads the values themselves, not an offset and a round-off spread
+            mid = float(np.median(vals)) * f
+            ax.hist(vals * f, bins=np.linspace(0.95 * mid, 1.05 * mid, 11), color=COLORS[0],
+                    alpha=0.8, label="curves")
+            ax.ticklabel_format(axis="x", useOffset=False, style="plain")
         ax.axvline(float(np.median(vals)) * f, **dict(REFERENCE, lw=1.2, ls="--"),
                    label="median")
         legend_outside(ax)
     ax.set_xlabel(_label(key, unit, shown))
     ax.set_ylabel(axis_label("curves", None, "-"))
+    integer_ticks(ax.yaxis)
     ax.grid(alpha=0.3)
     model = batch.options.model if batch.curves else ""
     med = format_value(float(np.median(vals)), unit) if vals.size else "none"

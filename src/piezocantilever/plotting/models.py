@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._base import (REFERENCE, axis_label, describe_model, legend_outside, series_style,
+from ._base import (REFERENCE, axis_label, describe_model, integer_ticks, legend_outside,
+                    series_style,
                     set_caption, si_scale, signal_label, subplots, time_scale)
 
 __all__ = ["plot_simulation", "plot_fig6", "plot_convergence", "plot_bode"]
@@ -202,10 +203,14 @@ def plot_convergence(res):
     for ax in (a, b):
         ax.set_xlabel(axis_label("number of modes", "n", "-"))
         ax.grid(alpha=0.3, which="both")
-    legend_outside(fig, where="bottom", ncols=2)
+        integer_ticks(ax.xaxis)
+        ax.axhline(floor, color="0.4", lw=0.8, ls=":")
+    a.plot([], [], color="0.4", lw=0.8, ls=":", label="round-off floor, 1e-16")
+    legend_outside(fig, where="bottom", ncols=3)
     set_caption(fig, "Convergence of DPM-n to the exact PDE",
                 model="DPM-n in both forms against the exact PDE, both undamped; the "
-                      "static-correction form is exact statically for every n")
+                      "static-correction form is exact statically for every n (an error "
+                      "of exactly zero is drawn on the dotted 1e-16 round-off floor)")
     return fig
 
 

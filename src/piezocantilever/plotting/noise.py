@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._base import (REFERENCE, axis_label, describe_model, format_value, legend_outside,
-                    series_style, set_caption, si_scale, subplots)
+                    readable_log_ticks, series_style, set_caption, si_scale, subplots)
 
 __all__ = ["plot_noise_budget", "plot_resolution", "plot_mdf_bandwidth", "plot_bias_tradeoff"]
 
@@ -73,8 +73,12 @@ def plot_noise_budget(budget, *, ax=None, title: str | None = None):
                        **series_style(i))
     axes[0].loglog(f * ff, vd * vf, label="total", **REFERENCE)
     # a source far below the total (a base sensor at low frequency) would squeeze the
-    # decades that matter: the axis starts four decades under the total's minimum
-    axes[0].set_ylim(bottom=float(np.min(vd[vd > 0])) * vf * 1e-4)
+    # decades that matter: the axis starts at the lowest value drawn, at most four
+    # decades under the total's minimum
+    drawn = np.concatenate([np.sqrt(np.asarray(budget.sources[k], float)) for k in shown]
+                           + [vd])
+    lowest = max(float(np.min(drawn[drawn > 0])), float(np.min(vd[vd > 0])) * 1e-4)
+    axes[0].set_ylim(bottom=lowest * vf / 1.5)
     axes[0].set_ylabel(axis_label("output noise density", r"\sqrt{S_V}", vu))
     legend_outside(axes[0])
     if len(axes) > 1:
@@ -83,6 +87,7 @@ def plot_noise_budget(budget, *, ax=None, title: str | None = None):
         axes[1].loglog(f * ff, fd * nf, label=r"total, referred through $G_f$", **REFERENCE)
         axes[1].set_ylabel(axis_label("force noise density", r"\sqrt{S_V} / |G_f|", nu))
         legend_outside(axes[1])
+        readable_log_ticks(axes[1].yaxis)
     axes[-1].set_xlabel(axis_label("frequency", "f", fu))
     for a in axes:
         a.grid(alpha=0.3, which="both")
@@ -90,7 +95,12 @@ def plot_noise_budget(budget, *, ax=None, title: str | None = None):
     model = _referred(getattr(budget, "n_modes", None))
     if temperature is not None:
         model += f"; resistors and beam at {format_value(temperature, 'K')}"
-    set_caption(fig, title or "Noise budget at the bridge output", model=model)
+    bias, resistance = getattr(budget, "bias", None), getattr(budget, "resistance", None)
+    if bias is not None and resistance is not None:
+        model += (f"; bias $V_b$ = {format_value(bias, 'V')}, arm resistance "
+                  f"R = {format_value(resistance, 'ohm')}")
+    set_caption(fig, (title or "Noise budget at the bridge output")
+                + f" over {_band((f.min(), f.max()))}", model=model)
     return fig
 
 

@@ -406,6 +406,8 @@ class NoiseBudget(Result):
         and G_f.
     temperature : float or None
         Temperature of the resistors and the beam [K].
+    bias, resistance : float or None
+        The bridge bias [V] and the arm resistance [ohm] (for the figure).
     """
 
     freq: np.ndarray
@@ -413,6 +415,8 @@ class NoiseBudget(Result):
     force_response: np.ndarray
     n_modes: int | None = None
     temperature: float | None = None
+    bias: float | None = None
+    resistance: float | None = None
 
     @property
     def total(self) -> np.ndarray:
@@ -473,7 +477,8 @@ def noise_budget(sensor: Sensor, noise: NoiseModel, freq_hz) -> NoiseBudget:
         "base_sensor": _base_sensor(mc, noise, f),
     }
     return NoiseBudget(freq=f, sources=sources, force_response=mc.transfer(f),
-                       n_modes=noise.n_modes, temperature=noise.temperature)
+                       n_modes=noise.n_modes, temperature=noise.temperature,
+                       bias=sensor.bridge.bias, resistance=sensor.piezoresistor.resistance)
 
 
 def check_band(sensor: Sensor, band) -> tuple[float, float]:
