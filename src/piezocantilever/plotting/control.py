@@ -45,12 +45,15 @@ def loop_caption(info: dict) -> str:
     """The model line of a loop figure, from a ``LoopResult.info``: controller,
     estimator and its DPM, simulated plant, sample and rate."""
     ctrl = info.get("controller", {})
-    name = ctrl.get("name", "") if isinstance(ctrl, dict) else str(ctrl)
-    est = str(info.get("estimator", ""))
-    parts = [f"{_CONTROLLERS.get(name, name)} controller",
-             f"{_ESTIMATORS.get(est, est)} force estimate"
-             + (f" ({describe_model('DPM-%d-sc' % info['estimator_modes'])})"
-                if "estimator_modes" in info and est not in ("lpm",) else "")]
+    name = ctrl.get("name", "") if isinstance(ctrl, dict) else str(ctrl or "")
+    est = str(info.get("estimator", "") or "")
+    parts = []  # a part whose name the info does not hold (runs compared) is left out
+    if name:
+        parts.append(f"{_CONTROLLERS.get(name, name)} controller")
+    if est:
+        parts.append(f"{_ESTIMATORS.get(est, est)} force estimate"
+                     + (f" ({describe_model('DPM-%d-sc' % info['estimator_modes'])})"
+                        if "estimator_modes" in info and est not in ("lpm",) else ""))
     if "plant_modes" in info:
         parts.append(f"plant {describe_model('DPM-%d-sc' % info['plant_modes'])}")
     if isinstance(info.get("sample"), dict):
@@ -108,9 +111,10 @@ def plot_loop(result):
     z0 = result.info["surface_position_m"]
     adv, adv_d = result["base_position"] - z0, result["base_desired"] - z0
     af, au = si_scale(np.concatenate([adv, adv_d]), "m")
-    ax[2].plot(t * tf, adv * af, lw=1.0, label="true $a$", **series_style(0))
-    ax[2].plot(t * tf, adv_d * af, lw=0.8, label="desired $a_d$", **series_style(1))
-    ax[2].set_ylabel(axis_label("advance", r"a - z_s(0)", au))
+    # the desired advance under the true one, dashed, so that both show where they agree
+    ax[2].plot(t * tf, adv_d * af, label="desired $a_d$", **dict(REFERENCE, lw=1.6, ls="--"))
+    ax[2].plot(t * tf, adv * af, lw=0.9, label="true $a$", **series_style(0))
+    ax[2].set_ylabel(axis_label("advance", "a", au))
     legend_outside(ax[2])
 
     u = result["stage_command"]
@@ -120,9 +124,9 @@ def plot_loop(result):
     ax[3].set_xlabel(axis_label("time", "t", tu))
     for i, a in enumerate(ax):
         a.set_title(f"({'abcd'[i]})", fontsize=9, loc="left")
-    set_caption(fig, "Force control", model=loop_caption(result.info)
-                + "\n$a$: stage advance toward the sample, $z_s(0)$: surface position at "
-                  "the start (docs/theory.md section 8.1)")
+    fig.align_ylabels(ax)
+    set_caption(fig, "Force control (a: stage advance past the surface's start, docs/theory.md "
+                "section 8.1)", model=loop_caption(result.info))
     return fig
 
 
