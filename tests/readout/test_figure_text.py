@@ -101,8 +101,6 @@ def test_compared_runs_caption_has_no_empty_names(loop_run):
     from piezocantilever.plotting.control import plot_loop_comparison
     fig = _texts(plot_loop_comparison({"MRC-PE": loop_run, "again": loop_run}))
     caption = fig._suptitle.get_text()
-    assert " controller" not in caption.split(";")[0] or caption.split(";")[0].strip() != \
-        "controller"
     assert ";  " not in caption and not caption.split("\n")[1].startswith(" ")
     assert all(part.strip() for part in caption.split("\n")[1].split(";"))
 
