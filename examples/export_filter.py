@@ -16,7 +16,7 @@ from pathlib import Path
 
 from piezocantilever.config import load_description
 from piezocantilever.export import design_estimator, export
-from piezocantilever.readout.noise import white_voltage_density
+from piezocantilever.readout.records import white_voltage_density
 
 
 def main() -> dict:

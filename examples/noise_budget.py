@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from piezocantilever.config import load_description
-from piezocantilever.readout.noise import noise_budget, noise_record, resolution
+from piezocantilever.readout.noise import noise_budget, resolution
+from piezocantilever.readout.records import noise_record
 
 CONFIG = """
 preset = "prc400"

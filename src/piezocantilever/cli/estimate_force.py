@@ -121,7 +121,7 @@ def _kalman_noise(args, description, rec) -> dict:
     (:func:`piezocantilever.readout.noise.white_voltage_density`,
     :func:`~piezocantilever.readout.noise.base_noise_std`). Empty for another method,
     which assumes no noise model (a flag for it is refused)."""
-    from ..readout.noise import base_noise_std, white_voltage_density
+    from ..readout.records import base_noise_std, white_voltage_density
     if args.method != "kalman":
         given = [f for f, v in (("--voltage-noise-density", args.voltage_noise_density),
                                 ("--base-noise-std", args.base_noise_std)) if v is not None]

@@ -96,7 +96,7 @@ def _export(args) -> int:
     sensor = description.sensor
     options = {} if args.bandwidth is None else {"bandwidth_hz": args.bandwidth}
     if args.estimator == "kalman":  # the filter assumes the config's noise, as estimate-force
-        from ..readout.noise import white_voltage_density
+        from ..readout.records import white_voltage_density
         options["voltage_noise_density"] = white_voltage_density(sensor, description.noise)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NyquistWarning)

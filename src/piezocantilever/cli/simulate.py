@@ -140,24 +140,7 @@ def run(args) -> int:
                                                         args.base_acceleration)))
     outs, out, plot = declare_outputs(args, inputs=inputs, out_suffixes=SUFFIXES,
                                       sidecar=sidecar)
-    # a short record is held in memory whatever its format, so that it can be drawn and
-    # carry noise; a long one to a .h5 / .npy file streams in chunks
-    in_memory = fmt is None or ((plot is not None or args.noise) and n <= MAX_DRAWN)
-    if not in_memory and (plot is not None or args.noise):
-        what = "--plot draws" if plot is not None else "--noise draws its noise over"
-        raise ParameterError(f"{what} a record held in memory, at most {MAX_DRAWN:,} samples; "
-                             f"this one has {n:,} (drop the flag, or read the record back with "
-                             "piezocantilever.io.read_table)")
-    streamed = fmt is not None and not in_memory
-    width = 6 if args.base is not None else 5
-    if streamed:
-        outs.require_space(8.0 * width * n, path=out, flag="--out")
-    else:
-        check_memory(8.0 * n * (_ARRAYS + 2 * args.modes), what=f"{n:,} samples held in memory",
-                     flag="--duration", hint="write to a .h5 or .npy file, which streams in "
-                                             "chunks")
-        if out is not None:
-            outs.require_space(_CSV_BYTES_PER_CELL * width * n, path=out, flag="--out")
+    streamed = _check_resources(args, outs, out, plot, fmt, n)
     description = load_description(args)
     sensor = description.sensor
     model = model_from_args(sensor, args)
@@ -166,29 +149,8 @@ def run(args) -> int:
         if streamed:
             last = _stream(tx, out, fmt, model, n, 1.0 / args.rate, force, acc, pos)
         else:
-            t = np.arange(n) / args.rate
-            in_names, in_values = _columns(t, force, acc, pos)
-            # the record's two outputs only; a base left out is zero and not simulated
-            res = model.simulate(t, force=in_values[0],
-                                 base_acceleration=None if acc is None else in_values[1],
-                                 outputs=["voltage", "tip_deflection"])
-            voltage = res["voltage"]
-            if args.noise:
-                from ..readout.noise import noise_record
-                voltage = voltage + noise_record(sensor, description.noise, n=n,
-                                                 dt=1.0 / args.rate,
-                                                 rng=np.random.default_rng(args.seed))
-                y = res.y.copy()
-                y[res.output_names.index("voltage")] = voltage
-                res = dataclasses.replace(res, y=y)
-            cols = {"time": t, "voltage": voltage, "tip_deflection": res["tip_deflection"]}
-            cols.update(zip(in_names, in_values))
-            last = {k: float(v[-1]) for k, v in cols.items()}
-            last["max_abs_voltage"] = float(np.max(np.abs(voltage)))
-            if out is not None:
-                _write_record(tx, out, fmt, cols, model)
-            if plot is not None:
-                save_plot(tx, plot, res.plot())
+            last = _in_memory(tx, args, out, plot, fmt, n, model, description,
+                              (force, acc, pos))
     fastest = model.modes.frequencies_hz[-1] if model.modes is not None else None
     if fastest is not None and args.rate < 2 * fastest:
         note(f"warning: --rate {args.rate:.4g} Hz is below twice the highest mode "
@@ -203,6 +165,60 @@ def run(args) -> int:
     return finish(args, body, sensor=sensor, out=out, plot=plot, text=lambda: print(
         f"{model.name}: {n} samples at {args.rate:.6g} Hz; final voltage "
         f"{last['voltage']:.6g} V, tip deflection {last['tip_deflection']:.6g} m"))
+
+
+def _check_resources(args, outs, out, plot, fmt, n: int) -> bool:
+    """Whether the run streams to disk; its memory or disk refused up front.
+
+    A short record is held in memory whatever its format, so that it can be
+    drawn and carry noise; a long one to a .h5 / .npy file streams in chunks.
+    """
+    in_memory = fmt is None or ((plot is not None or args.noise) and n <= MAX_DRAWN)
+    if not in_memory and (plot is not None or args.noise):
+        what = "--plot draws" if plot is not None else "--noise draws its noise over"
+        raise ParameterError(f"{what} a record held in memory, at most {MAX_DRAWN:,} samples; "
+                             f"this one has {n:,} (drop the flag, or read the record back with "
+                             "piezocantilever.io.read_table)")
+    width = 6 if args.base is not None else 5
+    if not in_memory:
+        outs.require_space(8.0 * width * n, path=out, flag="--out")
+        return True
+    check_memory(8.0 * n * (_ARRAYS + 2 * args.modes), what=f"{n:,} samples held in memory",
+                 flag="--duration", hint="write to a .h5 or .npy file, which streams in "
+                                         "chunks")
+    if out is not None:
+        outs.require_space(_CSV_BYTES_PER_CELL * width * n, path=out, flag="--out")
+    return False
+
+
+def _in_memory(tx, args, out, plot, fmt, n: int, model, description, signals) -> dict:
+    """Simulate the whole record at once (with --noise, its readout noise added),
+    write and draw it; returns the record's last values."""
+    force, acc, pos = signals
+    t = np.arange(n) / args.rate
+    in_names, in_values = _columns(t, force, acc, pos)
+    # the record's two outputs only; a base left out is zero and not simulated
+    res = model.simulate(t, force=in_values[0],
+                         base_acceleration=None if acc is None else in_values[1],
+                         outputs=["voltage", "tip_deflection"])
+    voltage = res["voltage"]
+    if args.noise:
+        from ..readout.records import noise_record
+        voltage = voltage + noise_record(description.sensor, description.noise, n=n,
+                                         dt=1.0 / args.rate,
+                                         rng=np.random.default_rng(args.seed))
+        y = res.y.copy()
+        y[res.output_names.index("voltage")] = voltage
+        res = dataclasses.replace(res, y=y)
+    cols = {"time": t, "voltage": voltage, "tip_deflection": res["tip_deflection"]}
+    cols.update(zip(in_names, in_values))
+    last = {k: float(v[-1]) for k, v in cols.items()}
+    last["max_abs_voltage"] = float(np.max(np.abs(voltage)))
+    if out is not None:
+        _write_record(tx, out, fmt, cols, model)
+    if plot is not None:
+        save_plot(tx, plot, res.plot())
+    return last
 
 
 def _write_record(tx, out, fmt, cols: dict, model) -> None:

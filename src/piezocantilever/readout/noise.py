@@ -89,8 +89,7 @@ __all__ = ["BOLTZMANN", "ELEMENTARY_CHARGE", "bridge_johnson_density", "Amplifie
            "johnson_psd", "johnson_arm_psd", "hooge_psd", "hooge_resistor_psd",
            "amplifier_psd", "thermomechanical_psd", "base_sensor_psd", "NoiseBudget",
            "noise_budget", "Resolution", "resolution", "band_grid", "bias_power",
-           "BiasTradeoff", "bias_tradeoff", "white_voltage_density", "base_noise_std",
-           "noise_record"]
+           "BiasTradeoff", "bias_tradeoff", "completion_resistance"]
 
 BOLTZMANN = 1.380649e-23  # k_B [J/K], exact in the 2019 SI
 ELEMENTARY_CHARGE = 1.602176634e-19  # q [C], exact in the 2019 SI
@@ -276,7 +275,8 @@ def _freq(sensor: Sensor, freq_hz) -> np.ndarray:
     return f
 
 
-def _completion(sensor: Sensor, noise: NoiseModel) -> float:
+def completion_resistance(sensor: Sensor, noise: NoiseModel) -> float:
+    """R_c, the arms of the other half-bridge [ohm] (R for a full bridge or when not given)."""
     R = sensor.piezoresistor.resistance
     if sensor.bridge.active_arms == 4 or noise.completion_resistance is None:
         return R
@@ -304,7 +304,7 @@ def bias_power(sensor: Sensor) -> dict[str, float]:
 
 def johnson_arm_psd(sensor: Sensor, noise: NoiseModel) -> dict[str, float]:
     """Johnson PSD at the output from each arm [V^2/Hz]: ``G_a^2 k_B T R_j``."""
-    R, Rc = sensor.piezoresistor.resistance, _completion(sensor, noise)
+    R, Rc = sensor.piezoresistor.resistance, completion_resistance(sensor, noise)
     kT, g2 = BOLTZMANN * noise.temperature, sensor.bridge.gain ** 2
     n = sensor.bridge.active_arms
     arms = {}
@@ -348,7 +348,7 @@ def amplifier_psd(sensor: Sensor, noise: NoiseModel, freq_hz) -> np.ndarray:
     """Amplifier voltage and current noise at the output [V^2/Hz], shape (n_freq,)."""
     f = _freq(sensor, freq_hz)
     a = noise.amplifier
-    R, Rc = sensor.piezoresistor.resistance, _completion(sensor, noise)
+    R, Rc = sensor.piezoresistor.resistance, completion_resistance(sensor, noise)
     v = a.voltage_density ** 2 * (1 + a.voltage_corner / f)
     i = a.current_density ** 2 * (1 + a.current_corner / f) * (R ** 2 + Rc ** 2) / 4
     return sensor.bridge.gain ** 2 * (v + i)
@@ -657,53 +657,3 @@ def bias_tradeoff(sensor: Sensor, noise: NoiseModel, *, band, biases) -> BiasTra
                         mdf_dynamic=np.array([r.mdf_dynamic for r in rs]),
                         mdf_static=np.array([r.mdf_static for r in rs]))
 
-
-def white_voltage_density(sensor: Sensor, noise: NoiseModel) -> float:
-    """The white floor of the output voltage noise [V/sqrt(Hz)]: the Johnson noise
-    of the four arms and the amplifier's white voltage and current noise,
-    sqrt(S_J + G_a^2 (e_n^2 + i_n^2 (R^2 + R_c^2) / 4)) (module docstring),
-    what a Kalman filter takes as its measurement noise."""
-    a = noise.amplifier
-    R, Rc = sensor.piezoresistor.resistance, _completion(sensor, noise)
-    white_amp = sensor.bridge.gain ** 2 * (
-        a.voltage_density ** 2 + a.current_density ** 2 * (R ** 2 + Rc ** 2) / 4)
-    return math.sqrt(sum(johnson_arm_psd(sensor, noise).values()) + white_amp)
-
-
-def base_noise_std(noise: NoiseModel, *, base_input: str, dt: float) -> float | None:
-    """RMS per sample of the base sensor's white noise [m or m/s^2], sampled at
-    ``dt`` [s]: density x sqrt(1 / (2 dt)) (one-sided density over the Nyquist
-    band); None when the noise model gives the base sensor no noise."""
-    if base_input not in ("position", "acceleration"):
-        raise ParameterError(f"base_input = {base_input!r} must be 'position' or "
-                             "'acceleration'")
-    d = noise.base_displacement_density if base_input == "position" \
-        else noise.base_acceleration_density
-    return None if d == 0 else d * math.sqrt(0.5 / dt)
-
-
-def noise_record(sensor: Sensor, noise: NoiseModel, *, n: int, dt: float,
-                 rng: np.random.Generator) -> np.ndarray:
-    """A record of the output voltage noise [V], shape (n,), whose one-sided PSD
-    is the budget's total (:func:`noise_budget`) at the record's frequencies.
-
-    Spectral synthesis: bin k of the real FFT is a complex Gaussian of variance
-    S(f_k) n / (2 dt), so that the periodogram 2 dt |X_k|^2 / n has mean S(f_k)
-    and the variance of the record is the integral of S up to the Nyquist
-    frequency. The DC bin is zero (the 1/f terms have no finite value there);
-    frequencies above :func:`~piezocantilever.beam.modes.max_frequency_hz` take
-    the PSD at that limit, where no beam model holds.
-    """
-    from ..beam.modes import max_frequency_hz
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
-        raise ParameterError(f"n = {n!r} must be a whole number >= 2")
-    _pos("noise_record", "dt", dt, "s")
-    f = np.fft.rfftfreq(int(n), dt)[1:]
-    top = max_frequency_hz(sensor) * (1 - 1e-9)
-    S = noise_budget(sensor, noise, np.minimum(f, top)).total
-    scale = np.sqrt(S * n / (2 * dt))
-    X = np.zeros(f.size + 1, dtype=complex)
-    X[1:] = scale * (rng.standard_normal(f.size) + 1j * rng.standard_normal(f.size)) / math.sqrt(2)
-    if n % 2 == 0:  # the Nyquist bin is real, with twice the variance of its real part
-        X[-1] = scale[-1] * rng.standard_normal()
-    return np.fft.irfft(X, n)
