@@ -3,8 +3,13 @@
 Values are SI numbers or strings with units (``"400 um"``, ``"169 GPa"``),
 read by the project's bounded quantity parser (:mod:`piezocantilever.units`)
 and checked for their dimension. Unknown tables or keys are an error, so a
-typo never silently falls back to a default. Presets are the TOML files in
-``config/presets/``, found there by name.
+typo never silently falls back to a default. Every key, its unit, default
+and source are declared once in :mod:`piezocantilever.config.schema`; a
+config is resolved into one sensor (geometry, resistance, noise, medium)
+once, by :mod:`piezocantilever.config.describe` (:func:`load_description`),
+which every command and every loader here goes through (docs/theory.md
+section 20). Presets are the TOML files in ``config/presets/``, found there
+by name.
 """
 
 from __future__ import annotations
