@@ -113,6 +113,8 @@ def _claims(ctx):
     slopes = s["fig6"]["slopes_v_per_n"]
     return [
         (r"Python (3\.10) or newer", [py.lstrip(">=")]),
+        # the design's resistor end, which the README explains sits on its bound
+        (r"on its lower bound, (\d+) um", [f"{ctx['designed_end_m'] * 1e6:.0f}"]),
         (r"PRC-(400)-class", ["400"]),  # the sensor family the preset stands for
         (r"PRC-(400)-like", ["400"]),
         (r"L = (\d+) um", [f"{cfg['cantilever']['length'] * 1e6:.0f}"]),
@@ -223,13 +225,14 @@ def test_the_python_block_runs():
 def test_every_number_is_computed(ran):
     from piezocantilever.cli.main import main
     from piezocantilever.cli.info import summary
-    from piezocantilever.config import sensor_to_dict
+    from piezocantilever.config import load_config, sensor_to_dict
     from piezocantilever import presets
     cwd, _ = ran
     sensor = presets.prc400()
     ctx = {"summary": json.loads((cwd / "results" / "summary.json").read_text()),
            "info": json.loads(json.dumps(summary(sensor), default=lambda o: o.tolist())),
            "config": sensor_to_dict(sensor), "usage_status": main(["info"]),
+           "designed_end_m": load_config(cwd / "designed.toml").piezoresistor.end,
            "fig6_orders": [int(k.split("_")[1]) for k in json.loads(
                (cwd / "results" / "summary.json").read_text())["fig6"]["errors_vs_exact"]
                if k.startswith("dpm_")]}
