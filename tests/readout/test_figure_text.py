@@ -62,9 +62,8 @@ def test_convergence_figure_ticks_whole_mode_counts_and_states_its_floor():
 def test_batch_histogram_has_no_offset_and_whole_counts():
     from piezocantilever.plotting.characterization import plot_batch_histogram
     vals = 1.003648706e-10 * (1 + 1e-9 * np.arange(5))
-    curves = [SimpleNamespace(values={"stiffness": v}, units={"stiffness": "N/m"}, ok=True)
-              for v in vals]
-    batch = SimpleNamespace(key="stiffness", curves=curves, ok=lambda: curves,
+    batch = SimpleNamespace(quantity=lambda: ("stiffness", vals, "N/m"),
+                            ok_mask=lambda: np.ones(vals.size, bool), n_curves=vals.size,
                             options=SimpleNamespace(model="spring"))
     fig = _texts(plot_batch_histogram(batch))
     ax = fig.axes[0]
