@@ -159,7 +159,7 @@ def test_simulation_figure(sensor):
     t = np.arange(2000) * 1e-6  # 2 ms
     res = dpm(sensor, 2).simulate(t, force=np.full(t.size, 100e-9))
     fig = res.plot()
-    check_conventions(fig, model="DPM-2, classical form")
+    check_conventions(fig, model="DPM-2, static-correction form")  # the default form
     assert len(fig.axes) == 3
     assert "[ms]" in fig.axes[-1].get_xlabel()
     text = " ".join(labels(fig))
@@ -279,11 +279,11 @@ def test_sweep_colour_bar_names_the_quantity(sensor):
     from piezocantilever.design.sweep import sweep
     res = sweep(sensor, vary={"thickness": np.linspace(2e-6, 5e-6, 4),
                               "end": np.linspace(50e-6, 200e-6, 3)})
-    fig = plotting.plot_sweep(res, "volts_per_newton")
+    fig = plotting.plot_sweep(res, "sensitivity")
     check_conventions(fig, model="exact")
     text = " ".join(labels(fig))
     assert "static sensitivity" in text and "[V/N]" in text
-    assert "volts_per_newton" not in text and "mV/uN" not in text
+    assert "mV/uN" not in text  # the quantity in SI, named in words (no variable names)
     line = plotting.plot_sweep(sweep(sensor, vary={"thickness": np.linspace(2e-6, 5e-6, 4)}),
                                "f1_hz")
     check_conventions(line)

@@ -114,7 +114,7 @@ def plot_loop(result):
     # the desired advance under the true one, dashed, so that both show where they agree
     ax[2].plot(t * tf, adv_d * af, label="desired $a_d$", **dict(REFERENCE, lw=1.6, ls="--"))
     ax[2].plot(t * tf, adv * af, lw=0.9, label="true $a$", **series_style(0))
-    ax[2].set_ylabel(axis_label("advance", "a", au))
+    ax[2].set_ylabel(axis_label("advance", r"a - z_s(0)", au))
     legend_outside(ax[2])
 
     u = result["stage_command"]
@@ -125,8 +125,8 @@ def plot_loop(result):
     for i, a in enumerate(ax):
         a.set_title(f"({'abcd'[i]})", fontsize=9, loc="left")
     fig.align_ylabels(ax)
-    set_caption(fig, "Force control (a: stage advance past the surface's start, docs/theory.md "
-                "section 8.1)", model=loop_caption(result.info))
+    set_caption(fig, "Force control; $a$: stage advance, $z_s(0)$: surface position at the "
+                "start (docs/theory.md section 8.1)", model=loop_caption(result.info))
     return fig
 
 
