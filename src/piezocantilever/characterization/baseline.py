@@ -136,7 +136,7 @@ def robust_lstsq(X: np.ndarray, y: np.ndarray, *, scale: float | None = None,
             break
         u = np.abs(r) / (_HUBER * s)
         w_new = np.where(u <= 1.0, 1.0, 1.0 / np.maximum(u, 1e-300))
-        done = bool(np.all(np.abs(c - coef) <= 1e-10 * np.abs(c)))
+        done = bool(np.all(np.abs(c - coef) <= 1e-8 * np.abs(c)))
         coef, w = c, w_new
         if done:
             break
@@ -236,12 +236,14 @@ def contact_estimate(f: np.ndarray, a: np.ndarray, sigma: float, *,
     c, _ = _hinge(f, a, max_slope)
     for _ in range(2):
         stop = max(3, int(0.9 * c))
-        X = np.column_stack([np.ones(stop), a[:stop] - a[0]])[:, :2 if stop >= 10 else 1]
-        b, _ = robust_lstsq(X, f[:stop], scale=sigma if sigma > 0 else None,
-                            covariance=False)
+        # a long baseline through block means of at most 2000 blocks
+        mb = max(1, int(math.ceil(stop / _MAX_BLOCKS)))
+        ab, fb = _block_means(a[:stop], mb), _block_means(f[:stop], mb)
+        scale = sigma / math.sqrt(mb) if sigma > 0 else None
+        X = np.column_stack([np.ones(ab.size), ab - a[0]])[:, :2 if stop >= 10 else 1]
+        b, _ = robust_lstsq(X, fb, scale=scale, covariance=False)
         if b.size > 1 and abs(b[1]) > max_slope:
-            b, _ = robust_lstsq(X[:, :1], f[:stop], scale=sigma if sigma > 0 else None,
-                                covariance=False)
+            b, _ = robust_lstsq(X[:, :1], fb, scale=scale, covariance=False)
         line = b[0] + (b[1] * (a - a[0]) if b.size > 1 else 0.0)
         if end_rise(f - line, sigma) < _NOISE_LEVELS:
             return None
@@ -370,7 +372,7 @@ def _fit_out_of_contact(X: np.ndarray, y: np.ndarray, speed: np.ndarray, on_app:
 
 def estimate_trend(form: str, *, f: np.ndarray, a: np.ndarray, t: np.ndarray,
                    approach: np.ndarray, retract: np.ndarray, a_nc: float, t_ref: float,
-                   a_ref: float, sigma: float) -> Trend:
+                   a_ref: float, sigma: float, a_nc_retract: float | None = None) -> Trend:
     """Fit the non-contact force (module docstring) and return what ``form`` removes.
 
     Parameters
@@ -381,6 +383,10 @@ def estimate_trend(form: str, *, f: np.ndarray, a: np.ndarray, t: np.ndarray,
         Indices of the two segments.
     a_nc : float
         The advance [m] below which the record is taken as out of contact.
+    a_nc_retract : float, optional
+        The same for the retract (default ``a_nc``): adhesion holds the tip
+        on the surface past the contact point as the stage recedes, so the
+        retract's part out of contact starts farther away.
     t_ref, a_ref : float
         Reference time [s] and advance [m] (at the first contact estimate).
     sigma : float
@@ -389,45 +395,16 @@ def estimate_trend(form: str, *, f: np.ndarray, a: np.ndarray, t: np.ndarray,
     if form in ("offset", "none"):
         return Trend(form=form, t_ref=t_ref, a_ref=a_ref, noise=sigma)
     app = approach[a[approach] < a_nc]
-    ret = retract[a[retract] < a_nc]
-    notes = []
+    ret = retract[a[retract] < (a_nc if a_nc_retract is None else a_nc_retract)]
     if app.size < _MIN_POINTS:
         return Trend(form=form, t_ref=t_ref, a_ref=a_ref, noise=sigma, notes=(
             f"baseline: {app.size} approach points out of contact, too few for a slope; "
             "only an offset is fitted",))
     both = ret.size >= _MIN_POINTS and np.ptp(t[ret]) > 0 and np.ptp(a[ret]) > 0
-    h_eff = None
-    if both:
-        # block means of m samples: the trend is smooth, and its fit then costs
-        # the same for any record length (the noise of a mean is sigma / sqrt(m))
-        m = max(1, int(math.ceil(max(app.size, ret.size) / _MAX_BLOCKS)))
-        fb_a, tb_a, ab_a = (_block_means(v[app], m) for v in (f, t, a))
-        fb_r, tb_r, ab_r = (_block_means(v[ret], m) for v in (f, t, a))
-        na, nr = fb_a.size, fb_r.size
-        X = np.column_stack([np.r_[np.ones(na), np.zeros(nr)], np.r_[np.zeros(na), np.ones(nr)],
-                             np.r_[tb_a, tb_r] - t_ref, np.r_[ab_a, ab_r] - a_ref])
-        speed = np.r_[np.full(na, _segment_speed(t[app], a[app])),
-                      np.full(nr, _segment_speed(t[ret], a[ret]))]
-        on_app = np.r_[np.ones(na, bool), np.zeros(nr, bool)]
-        coef, cov, h_eff = _fit_out_of_contact(
-            X, np.r_[fb_a, fb_r], speed / max(float(np.max(np.abs(speed))), 1e-300), on_app,
-            np.maximum(a_ref - np.r_[ab_a, ab_r], 0.0), sigma / math.sqrt(m))
-        bt, bx = float(coef[2]), float(coef[3])
-        st, sx = (float(math.sqrt(max(cov[2, 2], 0.0))), float(math.sqrt(max(cov[3, 3], 0.0))))
-        offsets = (float(coef[0]), float(coef[1]))
-        if h_eff is not None:
-            notes.append(f"baseline: viscous drag on the lever fitted beside the drift "
-                         f"(effective height {h_eff:.3g} m); it is not removed")
-    else:
-        # one segment: time and advance rise together, the slope is one number
-        X = np.column_stack([np.ones(app.size), t[app] - t_ref])
-        coef, cov = robust_lstsq(X, f[app], scale=sigma if sigma > 0 else None)
-        bt, st = float(coef[1]), float(math.sqrt(max(cov[1, 1], 0.0)))
-        v = _segment_speed(t[app], a[app])
-        bx, sx = (bt / v, st / abs(v)) if v else (math.nan, math.nan)
-        offsets = (float(coef[0]), math.nan)
-        notes.append("baseline: no retract out of contact; the approach's slope is one term, "
-                     + ("taken as drift" if form == "drift" else "removed as a slope"))
+    fit = (_both_segments if both else _one_segment)(f, a, t, app, ret, t_ref, a_ref, sigma,
+                                                     form)
+    bt, st, bx, sx = fit["slopes"]
+    notes = list(fit["notes"])
     drift = slope = 0.0
     if abs(bt) >= _SLOPE_SIGNIFICANCE * st:
         drift = bt
@@ -441,5 +418,42 @@ def estimate_trend(form: str, *, f: np.ndarray, a: np.ndarray, t: np.ndarray,
             notes.append("baseline: neither slope is determined beyond "
                          f"{_SLOPE_SIGNIFICANCE:g} standard errors: not removed")
     return Trend(form=form, drift=drift, slope=slope, drift_fitted=bt, slope_fitted=bx,
-                 drift_sd=st, slope_sd=sx, t_ref=t_ref, a_ref=a_ref, offsets=offsets,
-                 drag_height=h_eff, noise=sigma, notes=tuple(notes))
+                 drift_sd=st, slope_sd=sx, t_ref=t_ref, a_ref=a_ref, offsets=fit["offsets"],
+                 drag_height=fit["drag"], noise=sigma, notes=tuple(notes))
+
+
+def _both_segments(f, a, t, app, ret, t_ref, a_ref, sigma, form) -> dict:
+    """The non-contact fit over approach and retract (module docstring)."""
+    # block means of m samples: the trend is smooth, and its fit then costs
+    # the same for any record length (the noise of a mean is sigma / sqrt(m))
+    m = max(1, int(math.ceil(max(app.size, ret.size) / _MAX_BLOCKS)))
+    fb_a, tb_a, ab_a = (_block_means(v[app], m) for v in (f, t, a))
+    fb_r, tb_r, ab_r = (_block_means(v[ret], m) for v in (f, t, a))
+    na, nr = fb_a.size, fb_r.size
+    X = np.column_stack([np.r_[np.ones(na), np.zeros(nr)], np.r_[np.zeros(na), np.ones(nr)],
+                         np.r_[tb_a, tb_r] - t_ref, np.r_[ab_a, ab_r] - a_ref])
+    speed = np.r_[np.full(na, _segment_speed(t[app], a[app])),
+                  np.full(nr, _segment_speed(t[ret], a[ret]))]
+    on_app = np.r_[np.ones(na, bool), np.zeros(nr, bool)]
+    coef, cov, h_eff = _fit_out_of_contact(
+        X, np.r_[fb_a, fb_r], speed / max(float(np.max(np.abs(speed))), 1e-300), on_app,
+        np.maximum(a_ref - np.r_[ab_a, ab_r], 0.0), sigma / math.sqrt(m))
+    sd = [float(math.sqrt(max(cov[i, i], 0.0))) for i in (2, 3)]
+    notes = [] if h_eff is None else [
+        f"baseline: viscous drag on the lever fitted beside the drift (effective height "
+        f"{h_eff:.3g} m); it is not removed"]
+    return {"slopes": (float(coef[2]), sd[0], float(coef[3]), sd[1]),
+            "offsets": (float(coef[0]), float(coef[1])), "drag": h_eff, "notes": notes}
+
+
+def _one_segment(f, a, t, app, ret, t_ref, a_ref, sigma, form) -> dict:
+    """One segment: time and advance rise together, the slope is one number."""
+    X = np.column_stack([np.ones(app.size), t[app] - t_ref])
+    coef, cov = robust_lstsq(X, f[app], scale=sigma if sigma > 0 else None)
+    bt, st = float(coef[1]), float(math.sqrt(max(cov[1, 1], 0.0)))
+    v = _segment_speed(t[app], a[app])
+    bx, sx = (bt / v, st / abs(v)) if v else (math.nan, math.nan)
+    note = ("baseline: no retract out of contact; the approach's slope is one term, "
+            + ("taken as drift" if form == "drift" else "removed as a slope"))
+    return {"slopes": (bt, st, bx, sx), "offsets": (float(coef[0]), math.nan), "drag": None,
+            "notes": [note]}

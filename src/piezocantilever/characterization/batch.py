@@ -23,8 +23,10 @@ import numpy as np
 
 from ..io.jsonio import to_jsonable
 from ..results import Result
-from .fit import FitOptions, Identification, _failed, identify_curve
+from .fit import identify_curve
+from .options import FitOptions
 from .records import prepare_curve, read_curves
+from .result import Identification, failed
 from .results_file import (ResultsWriter, failed_row, read_results, row_of, row_units)
 from .sources import Sources, curve_id, find_sources, fingerprint, list_sources, options_hash
 
@@ -54,7 +56,7 @@ class _Job:
 
 
 def _value_units(options: FitOptions) -> dict:
-    return _failed(options, None, "").units
+    return failed(options, None, "").units
 
 
 def _one_file(job: _Job, run: Run) -> list[tuple[dict, Identification | None]]:
@@ -78,7 +80,7 @@ def _one_file(job: _Job, run: Run) -> list[tuple[dict, Identification | None]]:
                                   spring_constant=run.prep.get("spring_constant"))
             ident = identify_curve(curve, run.options)
         except ValueError as exc:
-            ident = _failed(run.options, None, str(exc), info={"source": raw.source})
+            ident = failed(run.options, None, str(exc), info={"source": raw.source})
         pos = raw.attrs.get("position")
         row = row_of(ident, curve_id=cid, file=job.name, index=i, position=pos,
                      input_hash=job.input_hash)

@@ -30,20 +30,20 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..contact import HERTZ, KELVIN_VOIGT, SPRING  # Contact.law: the laws' codes
+from .controller import MRCPE, PI, controller_period
+from .filters import step as filter_step
 from .jit import kernel, python
-from .filters import sparse_step, step as filter_step
-from .observers import VSO, vso_step
+from .observers import VSO
 
 __all__ = ["MRCPE", "PI", "SPRING", "KELVIN_VOIGT", "HERTZ", "Plant", "Actuator",
            "Contact", "Sensors", "Demand", "Reference", "Controller", "Recording",
            "Events", "SIGNALS", "solve_contact", "bouc_wen_jump", "run_loop"]
 
-MRCPE, PI = 0, 1  # Controller.law
-SPRING, KELVIN_VOIGT, HERTZ = 0, 1, 2  # Contact.law
 
 
 class Plant(NamedTuple):
-    """The sampled stage + cantilever (:class:`piezocantilever.models.plant.LoopPlant`)
+    """The sampled stage + cantilever (:class:`piezocantilever.control.plant.SampledPlant`)
     with its transition matrix on its structural pattern, row-compressed
     (each beam mode couples only to itself and the stage, so a sub-step
     costs about 8 n + 4 products, not N^2)."""
@@ -144,7 +144,7 @@ class Controller(NamedTuple):
 SIGNALS = ("true_force", "estimated_force", "base_position", "base_measured",
            "stage_command", "tip_deflection", "base_desired", "voltage_measured",
            "hysteresis", "dropout", "indentation", "velocity_estimate",
-           "acceleration_estimate", "voltage")
+           "acceleration_estimate", "voltage", "safe_hold")
 
 
 class Recording(NamedTuple):
@@ -165,6 +165,7 @@ class Recording(NamedTuple):
     velocity_estimate: np.ndarray
     acceleration_estimate: np.ndarray
     voltage: np.ndarray
+    safe_hold: np.ndarray
 
 
 class Events(NamedTuple):
@@ -178,12 +179,14 @@ class Events(NamedTuple):
     no_contact_steps: int
     diverged_step: int
     integral_frozen_steps: int
+    safe_hold_steps: int
 
 
 @kernel(entry=True)
 def solve_contact(law, p0, p1, d_star, rate_star, alpha, beta):  # pragma: no cover
     """Contact force f >= 0 with f = F(d* - alpha f, d'* - beta f)
-    (docs/theory.md section 8.3).
+    (docs/theory.md section 8.3): the compiled form of the laws'
+    ``series_force`` in :mod:`piezocantilever.contact`, keyed by their codes.
 
     The spring and Kelvin-Voigt laws are linear in f and solved in closed
     form; Hertz by safeguarded Newton on the monotone residual
@@ -272,8 +275,11 @@ def _advance(plant, act, contact, demand, k, x, xs, f, v_drive, in_contact, coun
     n_sub = plant.n_sub
     for j in range(n_sub):
         m = k * n_sub + j
-        sparse_step(plant.p_ptr, plant.p_idx, plant.p_val, plant.gv, plant.g0, x, v_drive, f,
-                    xs)
+        for i in range(N):
+            acc = plant.gv[i] * v_drive + plant.g0[i] * f
+            for q in range(plant.p_ptr[i], plant.p_ptr[i + 1]):
+                acc += plant.p_val[q] * x[plant.p_idx[q]]
+            xs[i] = acc
         dstar = xs[ia] - demand.zs[m + 1]
         rstar = xs[iad] - demand.zsd[m + 1] + plant.DW * f / plant.h
         for q in range(plant.iW.shape[0]):
@@ -307,49 +313,6 @@ def _advance(plant, act, contact, demand, k, x, xs, f, v_drive, in_contact, coun
 _advance_python = python(_advance)  # the same sub-steps with a Python contact law
 
 
-@kernel(entry=True, inline=True)
-def _sense(plant, sensors, k, x, f, held):  # pragma: no cover - compiled
-    """The sensors at t_k (docs/theory.md sections 8.1 and 14.3): the true
-    voltage, tip deflection and stage position, then the measured voltage and
-    position with noise and ADC steps. A dropped or non-finite sample is
-    replaced by the last valid one (``held`` = [voltage, position], updated in
-    place). Returns (v_true, w_tip, a_true, v_meas, a_meas, v_missing, a_missing)."""
-    vtrue = plant.DV * f
-    wl = plant.DW * f
-    for i in range(x.shape[0]):
-        vtrue += plant.cV[i] * x[i]
-        wl += plant.cW[i] * x[i]
-    a_true = x[plant.ia]
-    vm = _adc(vtrue + sensors.v_noise[k], sensors.v_lsb)
-    am = _adc(a_true + sensors.a_noise[k], sensors.a_lsb)
-    v_missing = sensors.drop_v[k] or not math.isfinite(vm)
-    a_missing = sensors.drop_a[k] or not math.isfinite(am)
-    if v_missing:
-        vm = held[0]
-    held[0] = vm
-    if a_missing:
-        am = held[1]
-    held[1] = am
-    return vtrue, wl, a_true, vm, am, v_missing, a_missing
-
-
-@kernel(inline=True)
-def _adc(v, lsb):  # pragma: no cover - compiled
-    """``v`` rounded to the nearest ADC step ``lsb`` (0: not quantised)."""
-    if lsb > 0.0:
-        return lsb * math.floor(v / lsb + 0.5)
-    return v
-
-
-@kernel(entry=True, inline=True)
-def _finite(x, f, fh):  # pragma: no cover - compiled
-    """Whether the plant state and both forces are finite."""
-    ok = math.isfinite(f) and math.isfinite(fh)
-    for i in range(x.shape[0]):
-        ok = ok and math.isfinite(x[i])
-    return ok
-
-
 @kernel(entry=True)
 def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
              user_estimate=None, user_controller=None,
@@ -362,8 +325,10 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
     given. ``user_controller(voltage, position, fd, fd1, fd2) -> (u, f_hat)``
     replaces the estimator and the law (software in the loop);
     ``user_contact(d*, d'*, alpha, beta) -> f`` the built-in sample law.
-    A missing sample reaches the estimator and ``user_controller`` as NaN;
-    the observers and the law use the last valid position.
+    A missing sample reaches the estimator and ``user_controller`` as NaN; a
+    missing position (or a non-finite demand) puts the controller in its safe
+    state (:func:`~piezocantilever.kernels.controller.controller_period`):
+    the command is held, flagged in ``safe_hold``.
     """
     N = x0.shape[0]
     n_steps = demand.fd.shape[0]
@@ -383,22 +348,48 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
     fh = 0.0
     u = u0
     h = 0.0
-    z_int = 0.0
-    integ = ctrl.integrator
-    held = np.zeros(2)  # the last valid voltage and position samples
-    held[1] = x[ia]
+    cs = np.zeros(5)  # outer integral, PI integrator, last a_d, a', a'' (controller_period)
+    cs[1] = ctrl.integrator
+    cs[2] = ref.surface
+    n_hold = 0
+    v_hold = 0.0  # the last valid voltage and position samples
+    a_hold = x[ia]
     obs1[0] = x[ia]
     in_contact = False
     comp = 1.0 / ref.k_assumed + 1.0 / ref.k_c
     for k in range(n_steps):
-        # ---- sample the sensors at t_k, then the force estimate ------------
-        vtrue, wl, a_true, vm, am, v_missing, a_missing = _sense(plant, sensors, k, x, f, held)
-        n_vdrop += v_missing
-        n_adrop += a_missing
-        drop = 1.0 if v_missing or a_missing else 0.0
+        # ---- sample the sensors at t_k --------------------------------
+        vtrue = plant.DV * f
+        wl = plant.DW * f
+        for i in range(N):
+            vtrue += plant.cV[i] * x[i]
+            wl += plant.cW[i] * x[i]
+        a_true = x[ia]
+        vm = vtrue + sensors.v_noise[k]
+        if sensors.v_lsb > 0.0:
+            vm = sensors.v_lsb * math.floor(vm / sensors.v_lsb + 0.5)
+        am = a_true + sensors.a_noise[k]
+        if sensors.a_lsb > 0.0:
+            am = sensors.a_lsb * math.floor(am / sensors.a_lsb + 0.5)
+        drop = 0.0
+        v_missing = sensors.drop_v[k] or not math.isfinite(vm)
+        if v_missing:
+            vm = v_hold
+            n_vdrop += 1
+            drop = 1.0
+        else:
+            v_hold = vm
+        a_missing = sensors.drop_a[k] or not math.isfinite(am)
+        if a_missing:
+            am = a_hold
+            n_adrop += 1
+            drop = 1.0
+        else:
+            a_hold = am
         # what the estimator and an external controller see: NaN where missing
         v_seen = math.nan if v_missing else vm
         a_seen = math.nan if a_missing else am
+        # ---- force estimate (kernels.filters: prediction or hold on NaN) ----
         u_ext = 0.0
         if user_controller is not None:
             u_ext, fh = user_controller(v_seen, a_seen, demand.fd[k], demand.fd1[k],
@@ -406,66 +397,24 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
             fh = float(fh)
         elif user_estimate is not None:
             fh = float(user_estimate(v_seen, -(a_seen - ref.base_ref)))
-        else:  # the recursion's prediction or hold on NaN (kernels.filters)
+        else:
             filter_step(est, v_seen, -(a_seen - ref.base_ref))
             fh = est.y[0]
-        # ---- desired base motion (paper Fig. 4, docs/theory.md section 8.4) ----
-        a_d = ref.surface + demand.fd[k] / ref.k_assumed + fh / ref.k_c + z_int
-        clamp = False
-        if a_d > act.travel_hi:
-            a_d = act.travel_hi
-            clamp = True
-        elif a_d < act.travel_lo:
-            a_d = act.travel_lo
-            clamp = True
-        a_d1 = demand.fd1[k] * comp
-        a_d2 = demand.fd2[k] * comp
-        # integral of the force error, frozen while the command is clamped
-        ferr = demand.fd[k] - fh
-        sat_prev = (u >= act.u_hi and ferr > 0.0) or (u <= act.u_lo and ferr < 0.0)
-        if clamp or sat_prev or abs(am - a_d) > ref.tol_track:
-            n_frozen += 1
-        else:
-            z_int += dt * ref.omega_i * ferr / ref.k_assumed
-        # ---- stage controller: observers a -> a' -> a'', then the law ----
-        po = ctrl.position
-        vo = ctrl.velocity
-        vel = vso_step(obs1, am, dt, po.k0, po.k1, po.k2)
-        accel = vso_step(obs2, vel, dt, vo.k0, vo.k1, vo.k2)
+        # ---- desired motion, outer integral, observers, law (safe state on a
+        # missing position or a non-finite demand, docs/theory.md section 14.3) ----
         u_prev = u
-        if user_controller is not None:
-            u = float(u_ext)
-            if u >= act.u_hi or u <= act.u_lo:
-                n_clip += 1
-        elif ctrl.law == MRCPE:
-            lam = ctrl.slope
-            e = am - a_d
-            ed = vel - a_d1
-            s = ed + lam * e
-            fn = -ctrl.damp * vel - ctrl.omega_sq * am
-            psi = accel - fn - ctrl.b_hat * u_prev
-            sat = s / ctrl.boundary
-            if sat > 1.0:
-                sat = 1.0
-            elif sat < -1.0:
-                sat = -1.0
-            u = (a_d2 - fn - psi - lam * ed - ctrl.gain * sat) / ctrl.b_hat
-        else:
-            e = a_d - am
-            # anti-windup by conditional integration (no integration into a
-            # clamped output)
-            ui = integ + dt * ctrl.ki * e
-            u = ctrl.kp * e + ui
-            if not ((u > act.u_hi and e > 0.0) or (u < act.u_lo and e < 0.0)):
-                integ = ui
-        if u > act.u_hi:
-            u = act.u_hi
+        u, frozen, clipped, on_hold = controller_period(
+            ctrl, act, ref, demand.fd[k], demand.fd1[k], demand.fd2[k], fh, am, a_missing, u,
+            cs, obs1, obs2, dt, comp, user_controller is not None, u_ext)
+        if frozen:
+            n_frozen += 1
+        if clipped:
             n_clip += 1
-        elif u < act.u_lo:
-            u = act.u_lo
-            n_clip += 1
-        if not math.isfinite(u):
-            u = u_prev
+        if on_hold:
+            n_hold += 1
+        a_d = cs[2]
+        vel = cs[3]
+        accel = cs[4]
         h = bouc_wen_jump(h, u - u_prev, act.bw_alpha_g, act.bw_beta, act.bw_gamma)
         v_drive = act.gain * u - h
         # ---- record at t_k ---------------------------------------------
@@ -483,6 +432,7 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
         rec.velocity_estimate[k] = vel
         rec.acceleration_estimate[k] = accel
         rec.voltage[k] = vtrue
+        rec.safe_hold[k] = 1.0 if on_hold else 0.0
         if demand.fd[k] > 0.0 and f <= 0.0:
             n_nocontact += 1
         # ---- plant sub-steps -------------------------------------------
@@ -492,7 +442,12 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
         else:
             f, in_contact = _advance_python(plant, act, contact, demand, k, x, xs, f,
                                             v_drive, in_contact, counts, user_contact)
-        if not _finite(x, f, fh):
+        ok = math.isfinite(f) and math.isfinite(fh)
+        for i in range(N):
+            if not math.isfinite(x[i]):
+                ok = False
+        if not ok:
             return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, k,
-                          n_frozen)
-    return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, -1, n_frozen)
+                          n_frozen, n_hold)
+    return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, -1, n_frozen,
+                  n_hold)

@@ -1,7 +1,7 @@
-"""MEMS sample characterisation: push on a simulated sample with a
-force-controlled protocol and identify its mechanical law from the record
-an experiment would have (the purpose the paper names, section IV;
-docs/theory.md sections 8 and 13).
+"""The MEMS sample characterisation study: springs, Kelvin-Voigt solids and
+Hertz samples probed in closed loop and identified
+(:func:`piezocantilever.characterization.probe.characterize`; the purpose the
+paper names, section IV; docs/theory.md sections 8 and 13).
 
 The loop (:func:`piezocantilever.control.simulate_loop`) records the
 measured bridge voltage and the stage's position sensor; the
@@ -61,7 +61,7 @@ def _label(sample: Sample) -> str:
         return f"spring k={sample.stiffness:.4g}N/m"
     if isinstance(sample, KelvinVoigt):
         return f"kelvin-voigt k={sample.stiffness:.4g}N/m c={sample.damping:.4g}Ns/m"
-    return f"hertz E*={sample.modulus:.4g}Pa R={sample.radius:.4g}m"
+    return f"hertz E*={sample.modulus:.4g}Pa R={sample.tip_radius:.4g}m"
 
 
 def _table(rows: list) -> dict:
