@@ -14,6 +14,7 @@ by name.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from functools import lru_cache
 from importlib import resources
@@ -24,7 +25,7 @@ from ..errors import ConfigError, UnitError
 from ..parameters import Sensor
 from ..readout.noise import NoiseModel, NoiseReadout
 from ..units import parse_quantity
-from .describe import SensorDescription, describe, parse_key
+from .describe import SensorDescription, describe, fluid_from_table, parse_key
 from .schema import SCHEMA, TABLES, UNSET, Key, schema_key, table_keys
 
 try:  # Python >= 3.11
@@ -36,7 +37,8 @@ __all__ = ["ConfigError", "load_config", "load_config_text", "load_preset",
            "load_description", "describe_dict", "SensorDescription", "SCHEMA", "TABLES", "Key",
            "sensor_from_dict", "sensor_to_dict", "write_config", "parse_value",
            "load_noise_table", "load_noise_model", "load_readout", "noise_readout",
-           "NOISE_KEYS", "NOISE_DEFAULTS", "NOISE_RANGES", "noise_range", "PRESETS"]
+           "NOISE_KEYS", "NOISE_DEFAULTS", "NOISE_RANGES", "noise_range", "PRESETS",
+           "fluid_from_table"]
 
 
 
@@ -272,20 +274,24 @@ def sensor_to_dict(sensor: Sensor) -> dict[str, dict[str, Any]]:
     """
     c, mat, pr, br = sensor.cantilever, sensor.material, sensor.piezoresistor, sensor.bridge
     q = sensor.damping.quality_factor
+    fl = sensor.fluid
     return {
         "cantilever": {"length": c.length, "width": c.width, "thickness": c.thickness,
                        "tip_mass": c.tip_mass},
         "material": {"youngs_modulus": mat.youngs_modulus, "density": mat.density,
-                     "poisson_ratio": mat.poisson_ratio},
+                     "poisson_ratio": mat.poisson_ratio,
+                     "thermal_conductivity": mat.thermal_conductivity},
         "piezoresistor": {"start": pr.start, "end": pr.end,
                           **({} if pr.offset is None else {"offset": pr.offset}),
                           "pi_longitudinal": pr.pi_longitudinal,
                           "pi_transverse": pr.pi_transverse,
                           "stress_state": pr.stress_state,
                           "geometric_term": pr.geometric_term,
-                          "resistance": pr.resistance},
+                          "resistance": pr.resistance, "tcr": pr.tcr},
         "bridge": {"bias": br.bias, "active_arms": br.active_arms, "gain": br.gain},
         "damping": {"quality_factor": list(q) if isinstance(q, tuple) else q},
+        "fluid": {"name": fl.name, "density": fl.density, "viscosity": fl.viscosity,
+                  "heat_transfer_coefficient": fl.heat_transfer_coefficient},
     }
 
 

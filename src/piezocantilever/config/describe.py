@@ -10,12 +10,14 @@ derive the resistance from a resistor geometry, and build the records.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 from ..errors import ConfigError, ParameterError, UnitError
-from ..parameters import Bridge, Cantilever, Damping, Material, Piezoresistor, Sensor
+from ..beam.fluid import FLUIDS, named_fluid
+from ..parameters import Bridge, Cantilever, Damping, Fluid, Material, Piezoresistor, Sensor
 from ..readout.noise import Amplifier, NoiseModel, NoiseReadout, ResistorGeometry
 from ..units import parse_quantity
 from ..validation import fmt, integer
@@ -308,19 +310,41 @@ def _resistor(full: dict, origin: Mapping, labels: Mapping[str, str], sensor_len
     return geometry
 
 
-def _records(full: dict, *, source: str) -> Sensor:
+def fluid_from_table(table: Mapping[str, Any], *, temperature: float = 300.0) -> Fluid:
+    """The medium of a ``[fluid]`` table (SI values): the named fluid at
+    ``temperature`` [K], with each value the table gives in its place.
+
+    A name that is not one of :data:`piezocantilever.beam.fluid.FLUIDS`
+    needs its density and viscosity; no name and no values is vacuum.
+    """
+    values = {k: v for k, v in table.items() if k != "name"}
+    name = table.get("name", "vacuum" if not values else "custom")
+    if name in FLUIDS:
+        fluid = named_fluid(name, temperature=temperature)
+    else:
+        missing = [k for k in ("density", "viscosity") if k not in values]
+        if missing:
+            raise ConfigError(f"fluid.name = {name!r} is not one of {list(FLUIDS)}, so "
+                              f"fluid.{missing[0]} must be given")
+        fluid = Fluid(name=name, density=values["density"], viscosity=values["viscosity"])
+    return dataclasses.replace(fluid, **values)
+
+
+def _records(full: dict, *, source: str, fluid_table: Mapping[str, Any] | None = None
+             ) -> Sensor:
     c, m, pr, br = (full[t] for t in ("cantilever", "material", "piezoresistor", "bridge"))
     try:
         return Sensor(
             cantilever=Cantilever(**{k: c[k] for k in ("length", "width", "thickness",
                                                        "tip_mass")}),
             material=Material(**{k: m[k] for k in ("youngs_modulus", "density",
-                                                   "poisson_ratio")}),
+                                                   "poisson_ratio", "thermal_conductivity")}),
             piezoresistor=Piezoresistor(**{k: pr[k] for k in (
                 "start", "end", "pi_longitudinal", "pi_transverse", "offset", "stress_state",
-                "geometric_term", "resistance")}),
+                "geometric_term", "resistance", "tcr")}),
             bridge=Bridge(**{k: br[k] for k in ("bias", "active_arms", "gain")}),
-            damping=Damping(full["damping"]["quality_factor"]))
+            damping=Damping(full["damping"]["quality_factor"]),
+            fluid=fluid_from_table(fluid_table or {}, temperature=full["noise"]["temperature"]))
     except ParameterError as exc:
         raise ConfigError(f"{source}: {exc}") from None
 
@@ -380,7 +404,9 @@ def describe(data: Mapping[str, Any], *, preset_values=None, source: str = "conf
     given = gather(data, preset_values, source=source)
     values, origin = _parse(given, over, labels, source=source)
     full, defaulted = _fill(values, source=source)
-    sensor = _records(full, source=source)
+    # the medium from the values the file gives (a named fluid fills the others)
+    fluid_table = {k: v for (t, k), v in values.items() if t == "fluid"}
+    sensor = _records(full, source=source, fluid_table=fluid_table)
     geometry = _resistor(full, origin, labels, sensor.piezoresistor.length, source=source)
     if geometry is not None:
         r = geometry.resistance(sensor.piezoresistor.length)
@@ -388,7 +414,10 @@ def describe(data: Mapping[str, Any], *, preset_values=None, source: str = "conf
         full["piezoresistor"]["resistance"] = r
         origin["piezoresistor", "resistance"] = "geometry"
     noise = _noise_model(full, sensor, geometry, source=source)
-    medium = {k: v for k, v in full["fluid"].items()}
+    fl = sensor.fluid
+    medium = {"name": fl.name, "density": fl.density, "viscosity": fl.viscosity,
+              "heat_transfer_coefficient": fl.heat_transfer_coefficient}
+    full["fluid"] = dict(medium)
     return SensorDescription(sensor=sensor, noise=noise, geometry=geometry, medium=medium,
                              values=full, defaulted=defaulted, source=source,
                              origins={f"{t}.{k}": o for (t, k), o in origin.items()})

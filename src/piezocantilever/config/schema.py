@@ -114,8 +114,9 @@ SCHEMA: tuple[Key, ...] = (
         help="mass density rho"),
     Key("material", "poisson_ratio", "number", "the user's material",
         (Material, "poisson_ratio"), help="Poisson ratio nu, in (-1, 0.5)"),
-    Key("material", "thermal_conductivity", "W/(m K)", "not needed unless self-heating is "
-        "modelled", default=UNSET, help="thermal conductivity of the beam"),
+    Key("material", "thermal_conductivity", "W/(m K)", "silicon near room temperature "
+        "(docs/theory.md section 16)", (Material, "thermal_conductivity"),
+        help="thermal conductivity of the beam"),
     # -- the piezoresistor
     Key("piezoresistor", "start", "m", "the user's geometry", (Piezoresistor, "start"),
         help="resistor start L1 along the beam"),
@@ -136,8 +137,8 @@ SCHEMA: tuple[Key, ...] = (
         "[noise] sheet_resistance or resistivity, resistor_width, junction_depth and legs "
         "when those are given", (Piezoresistor, "resistance"),
         help="nominal resistance R of each arm"),
-    Key("piezoresistor", "tcr", "1/K", "not needed unless self-heating is modelled",
-        default=UNSET, help="temperature coefficient of resistance"),
+    Key("piezoresistor", "tcr", "1/K", "doped silicon (docs/theory.md section 16)",
+        (Piezoresistor, "tcr"), help="temperature coefficient of resistance"),
     # -- the bridge
     Key("bridge", "bias", "V", _PRC, (Bridge, "bias"), help="bridge bias V_b"),
     Key("bridge", "active_arms", "int", "a quarter bridge, one piezoresistor",
