@@ -142,7 +142,7 @@ def add_fluid_arguments(parser: argparse.ArgumentParser) -> None:
                                             "the named fluid's")
 
 
-def _with_fluid_flags(sensor, args: argparse.Namespace):
+def with_fluid_flags(sensor, args: argparse.Namespace):
     import dataclasses
 
     from ..config import fluid_from_table
@@ -181,7 +181,7 @@ def load_description(args: argparse.Namespace):
 def load_sensor(args: argparse.Namespace):
     """The Sensor of :func:`load_description`, in the medium of the ``--fluid``
     flags when given."""
-    return _with_fluid_flags(load_description(args).sensor, args)
+    return with_fluid_flags(load_description(args).sensor, args)
 
 
 def config_dict(args, sensor=None) -> dict:

@@ -81,8 +81,11 @@ def noise_from_args(args, sensor=None):
     config's one description (:func:`piezocantilever.cli.common.load_description`),
     the noise flags winning over its ``[noise]`` table. ``sensor`` is not used
     (the description holds it); it is accepted for callers that pass one."""
-    from .common import load_description
-    return load_description(args).readout
+    import dataclasses
+
+    from .common import load_description, with_fluid_flags
+    readout = load_description(args).readout
+    return dataclasses.replace(readout, sensor=with_fluid_flags(readout.sensor, args))
 
 
 def check_band(band, sensor, n_modes: int) -> None:
