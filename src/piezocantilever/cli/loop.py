@@ -18,13 +18,6 @@ from ._data import data_inputs, read_trajectory
 from .common import (add_config_argument, add_modes_argument, add_output_arguments, count,
                      declare_outputs, finish, load_sensor, note, quantity, save_plot, snake_keys)
 
-# SI unit of each loop signal (piezocantilever.control.LoopResult.signals)
-SIGNAL_UNITS = {"time": "s", "desired_force": "N", "true_force": "N", "estimated_force": "N",
-                "base_position": "m", "base_measured": "m", "base_desired": "m",
-                "stage_command": "V", "tip_deflection": "m", "indentation": "m",
-                "voltage": "V", "voltage_measured": "V", "hysteresis": "m",
-                "velocity_estimate": "m/s", "acceleration_estimate": "m/s^2"}
-CSV_UNITS = "units in the column names"  # kept for the characterize command
 _SIGNALS = 20  # recorded signals per controller step, with the loop's working arrays
 MAX_PLANT_STEPS = 2e9  # plant sub-steps of 1 us: half an hour of simulated time
 MIN_DURATION = 1e-3  # s: twice the smoothing window of LoopResult.metrics
@@ -136,8 +129,8 @@ def _trajectory_file(spec: str) -> str | None:
 
 def csv_columns(res) -> tuple[dict, dict]:
     """The loop's signals as CSV columns with their units (``dropout`` is 1 in a dropout)."""
-    cols = res.columns()
-    return cols, {k: SIGNAL_UNITS[k] for k in cols if k in SIGNAL_UNITS}
+    units = res.column_units()
+    return res.columns(), {k: u for k, u in units.items() if u}
 
 
 def run(args) -> int:
