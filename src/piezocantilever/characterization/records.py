@@ -67,6 +67,8 @@ SCHEMA = Schema("force-curve", (
     Column("segment", None, required=False, description="approach, dwell or retract"),
     Column("voltage_measured", "V", required=False, description="loop record"),
     Column("base_measured", "m", required=False, description="loop record"),
+    Column("position_x", "m", required=False, description="grid position x (constant)"),
+    Column("position_y", "m", required=False, description="grid position y (constant)"),
 ), one_of=(("voltage", "force", "voltage_measured"), ("base_position", "base_measured")))
 CURVE_SUFFIXES = (".csv", ".h5", ".hdf5", ".npy")
 # formats afmformats reads (it names them itself; a folder scan takes these)
@@ -157,46 +159,38 @@ def _raw_from_table(table, source: str) -> RawCurve:
             attrs["spring_constant"] = float(a[key])
     if "position_x" in a and "position_y" in a:
         attrs["position"] = (float(a["position_x"]), float(a["position_y"]))
-    return RawCurve(source=source, columns=dict(table.columns), attrs=attrs)
+    cols = dict(table.columns)
+    pos = _position_columns(cols, source)
+    if pos is not None:
+        attrs["position"] = pos
+    return RawCurve(source=source, columns=cols, attrs=attrs)
+
+
+def _position_columns(cols: dict, source: str) -> tuple | None:
+    """The grid position of a record given as two constant columns
+    ``position_x_m``, ``position_y_m`` (removed from ``cols``)."""
+    if "position_x" not in cols and "position_y" not in cols:
+        return None
+    if "position_x" not in cols or "position_y" not in cols:
+        raise InputError(f"{source}: a grid position needs both columns position_x_m and "
+                         "position_y_m; the record has one of them")
+    xy = []
+    for name in ("position_x", "position_y"):
+        v = cols.pop(name)
+        if v.size and not (np.all(np.isfinite(v)) and np.all(v == v[0])):
+            raise InputError(f"{source}: column {name!r} must hold one grid position, the same "
+                             f"finite value on every row (a record is taken at one point)")
+        xy.append(float(v[0]) if v.size else math.nan)
+    return tuple(xy)
 
 
 def _read_afm(path: Path) -> list[RawCurve]:
-    try:
-        import afmformats
-    except ImportError:
-        from ..errors import MissingDependencyError
-        raise MissingDependencyError(f"{path.name}: reading AFM force-curve formats needs the "
-                                     f"optional afmformats package (pip install "
-                                     f"'piezocantilever[afm]')") from None
-    try:
-        group = afmformats.load_data(path)
-    except Exception as exc:  # the reader raises its own error classes
-        raise InputError(f"{path.name}: afmformats cannot read it "
-                         f"({type(exc).__name__}: {exc})") from None
-    out = []
-    for i, d in enumerate(group):
-        md = d.metadata
-        cols = {"force": np.asarray(d["force"], float),
-                # heights decrease toward the sample: the advance is -height
-                "base_position": -np.asarray(d["height (measured)"], float)}
-        if "time" in d.columns:
-            cols["time"] = np.asarray(d["time"], float)
-        seg = np.asarray(d["segment"])
-        cols["segment"] = np.where(seg == 0, "approach", "retract").astype(object)
-        attrs = {}
-        k = md.get("spring constant")
-        if k is not None and math.isfinite(float(k)):
-            attrs["spring_constant"] = float(k)
-        if "position x" in md and "position y" in md:
-            attrs["position"] = (float(md["position x"]), float(md["position y"]))
-        if "grid index x" in md:
-            attrs["grid_index"] = (int(md["grid index x"]), int(md["grid index y"]))
-        name = path.name if len(group) == 1 else f"{path.name}:{i}"
-        out.append(RawCurve(source=name, columns=cols, attrs=attrs))
-    return out
+    from .afm import read_afm
+    return [RawCurve(source=src, columns=cols, attrs=attrs)
+            for src, cols, attrs in read_afm(path)]
 
 
-def read_curves(path, *, units=None) -> list[RawCurve]:
+def read_curves(path, *, units=None, columns=None) -> list[RawCurve]:
     """Every curve in one file (module docstring), columns in SI.
 
     Parameters
@@ -205,21 +199,40 @@ def read_curves(path, *, units=None) -> list[RawCurve]:
     units : str or dict, optional
         Units of columns whose header does not carry one,
         ``"voltage=mV,base_position=nm"``.
+    columns : str or dict, optional
+        Which header holds which column, with its unit if the header has
+        none: ``"time=t,base_position=z [nm],voltage=deflection signal [mV]"``
+        (:func:`piezocantilever.io.parse_columns_option`).
     """
     p = Path(path)
     if not p.is_file():
         raise InputError(f"data file {str(p)!r} does not exist")
     suffix = p.suffix.lower()
-    if suffix in AFM_SUFFIXES or suffix in (".zip", ".txt"):
+    if suffix in AFM_SUFFIXES or suffix == ".zip":
         return _read_afm(p)
+    if suffix == ".txt":
+        return _read_text_record(p, units, columns)
     if suffix not in CURVE_SUFFIXES:
         raise InputError(f"{p.name}: unknown record type {suffix!r}; expected "
                          f"{list(CURVE_SUFFIXES)} or an AFM format afmformats reads")
     groups = read_groups(p)
     if groups:
-        return [_raw_from_table(read_table(p, SCHEMA, units=units, group=g), f"{p.name}:{g}")
-                for g in groups]
-    return [_raw_from_table(read_table(p, SCHEMA, units=units), p.name)]
+        return [_raw_from_table(read_table(p, SCHEMA, units=units, columns=columns, group=g),
+                                f"{p.name}:{g}") for g in groups]
+    return [_raw_from_table(read_table(p, SCHEMA, units=units, columns=columns), p.name)]
+
+
+def _read_text_record(p: Path, units, columns) -> list[RawCurve]:
+    """A ``.txt`` record: comma-separated columns, else an AFM text export
+    that afmformats reads; refused with the first reader's reason."""
+    try:
+        return [_raw_from_table(read_table(p, SCHEMA, units=units, columns=columns), p.name)]
+    except InputError as first:
+        try:
+            return _read_afm(p)
+        except InputError:
+            raise InputError(f"{first} (nor is it an AFM text export that afmformats "
+                             "reads)") from None
 
 
 # ---------------------------------------------------------------------------
@@ -256,14 +269,17 @@ def _segment_labels(raw: RawCurve) -> np.ndarray | None:
     words = {"approach": "approach", "extend": "approach", "0": "approach",
              "0.0": "approach", "dwell": "dwell", "pause": "dwell", "hold": "dwell",
              "retract": "retract", "1": "retract", "1.0": "retract"}
-    out = np.empty(len(seg), dtype=object)
-    for i, s in enumerate(seg):
-        w = words.get(str(s).strip().lower())
-        if w is None:
-            raise IdentificationError(
-                f"{raw.source}: column 'segment', data row {i + 1}: {s!r} is not approach, "
-                f"dwell or retract (or 0 / 1 for approach / retract)")
-        out[i] = w
+    # each distinct label read once (a record holds a handful), then looked up
+    vals = np.asarray(seg).tolist()
+    lookup = {s: words.get(str(s).strip().lower()) for s in set(vals)}
+    bad = [s for s, w in lookup.items() if w is None]
+    if bad:
+        i = next(i for i, s in enumerate(vals) if lookup[s] is None)
+        raise IdentificationError(
+            f"{raw.source}: column 'segment', data row {i + 1}: {str(vals[i])!r} is not "
+            f"approach, dwell or retract (or 0 / 1 for approach / retract)")
+    out = np.empty(len(vals), dtype=object)
+    out[:] = list(map(lookup.__getitem__, vals))
     return out
 
 

@@ -85,6 +85,7 @@ from ..parameters import Sensor
 from ..readout.noise import bridge_johnson_density
 from ..kernels import filters
 from ..kernels import loop as kloop
+from ..kernels.jit import python
 from .config import Acquisition, Faults
 from .controllers import MRCPE, PI, ForceReference, make_controller
 from ..models.plant import loop_plant, row_compressed
@@ -456,11 +457,11 @@ def solve_loop(problem: LoopProblem) -> LoopRun:
     est_rec, user_estimate = _recursion(p.estimator)
     t_run, c_run = time.perf_counter(), time.thread_time()
     if p.engine == "compiled":
-        events = kloop.run_loop(*records, ctrl, est_rec, x0, u0, rec, work=p.n_steps)
+        events = kloop.run_loop(*records, ctrl, est_rec, x0, u0, rec)
     else:
         user_contact = p.sample.solve if p.sample.code == CALLABLE else None
-        events = kloop.run_loop.python(*records, ctrl, est_rec, x0, u0, rec, user_estimate,
-                                       p.controller_step, user_contact)
+        events = python(kloop.run_loop)(*records, ctrl, est_rec, x0, u0, rec, user_estimate,
+                                        p.controller_step, user_contact)
     t_run, c_run = time.perf_counter() - t_run, time.thread_time() - c_run
     return LoopRun(t=t, signals={"desired_force": demand.fd, **rec._asdict()},
                    events={name: int(v) for name, v in events._asdict().items()},
