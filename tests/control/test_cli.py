@@ -75,7 +75,7 @@ def test_characterize_command_and_csv_path(tmp_path, capsys):
     (["loop", "--preset", "prc400", "--sample", "spring:5", "--trajectory", "step:1e-7",
       "--duration", "0.01", "--rate", "10", "--out", "x.csv"], "rate_hz"),
     (["characterize", "--preset", "prc400", "--model", "spring", "--data",
-      "missing.csv", "--out", "d"], "neither a file nor a folder"),
+      "missing.csv", "--out", "d"], "is neither a file"),
 ])
 def test_bad_input_exits_2_with_one_line(argv, match, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
