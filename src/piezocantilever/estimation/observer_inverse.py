@@ -161,6 +161,14 @@ class ObserverEstimator(ForceEstimator):
         output force [N]: the linear part the compiled loop runs (dense)."""
         return self._filt
 
+    @property
+    def paper_path(self):
+        """The constants the paper path runs
+        (:class:`~piezocantilever.kernels.observers.PaperPath`: sample time,
+        complementary-filter crossover, the observers' gains), as ``update``
+        passes them; what an export reads."""
+        return self._par
+
     def edges(self) -> Edges:
         """Start edge: the slowest of the inverse's recursion, the observers and the
         complementary filter (each decays as exp(-omega dt) per sample or slower);
