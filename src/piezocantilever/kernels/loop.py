@@ -43,7 +43,7 @@ __all__ = ["MRCPE", "PI", "SPRING", "KELVIN_VOIGT", "HERTZ", "Plant", "Actuator"
 
 
 class Plant(NamedTuple):
-    """The sampled stage + cantilever (:class:`piezocantilever.control.plant.SampledPlant`)
+    """The sampled stage + cantilever (:class:`piezocantilever.models.plant.LoopPlant`)
     with its transition matrix on its structural pattern, row-compressed
     (each beam mode couples only to itself and the stage, so a sub-step
     costs about 8 n + 4 products, not N^2)."""
