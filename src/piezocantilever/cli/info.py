@@ -28,6 +28,12 @@ def summary(sensor) -> dict:
     z = zmodel.zeros()
     w1 = float(ms.omega[0])
     low = z[np.abs(z) < 60 * w1]
+    zeros_model = f"DPM-{ZERO_MODES} static-correction, zeros below 60 omega_1"
+    if not sensor.fluid.is_vacuum:
+        # the fitted fluid states (theory 16.4) add pole-zero pairs on the negative real axis
+        low = low[~((np.abs(low.imag) <= 1e-9 * np.abs(low)) & (low.real < 0))]
+        zeros_model += (f", in {sensor.fluid.name}; the negative real zeros of its fluid "
+                        "states left out")
     return {
         "stiffness_n_per_m": sensor.stiffness,
         "frequencies_hz": ms.frequencies_hz,
@@ -40,9 +46,19 @@ def summary(sensor) -> dict:
         "zeros_rad_per_s": [[float(v.real), float(v.imag)] for v in low],
         "zeros_over_omega1": [[float(v.real / w1), float(v.imag / w1)] for v in low],
         "minimum_phase": bool(np.all(low.real <= 0)),
-        "zeros_model": f"DPM-{ZERO_MODES} static-correction, zeros below 60 omega_1",
+        "zeros_model": zeros_model,
         "johnson_noise_v_per_rthz": bridge_johnson_density(sensor),
+        **_medium(sensor),
     }
+
+
+def _medium(sensor) -> dict:
+    """Resonances in the fluid (theory 16.3) and the self-heating (theory 16.6)."""
+    from ..beam.fluid import fluid_modes
+    from ..readout.thermal import self_heating
+    fm = fluid_modes(sensor, 4)
+    return {"fluid_frequencies_hz": fm.fluid_frequency_hz,
+            "quality_factors": fm.quality_factor, **self_heating(sensor).to_dict()}
 
 
 def run(args) -> int:
@@ -76,4 +92,13 @@ def run(args) -> int:
                                            "no (the exact causal inverse is unstable)"))
     print(f"noise       bridge Johnson noise {info['johnson_noise_v_per_rthz'] * 1e9:.3g} "
           "nV/sqrt(Hz) at 300 K")
+    if not sensor.fluid.is_vacuum:
+        print(f"in {sensor.fluid.name:<8} " + ", ".join(
+            f"f{i + 1} = {f / 1e3:.4g} kHz (Q {q:.3g})" for i, (f, q) in enumerate(
+                zip(info["fluid_frequencies_hz"], info["quality_factors"]))))
+    print(f"heating     {info['heating_power_w'] * 1e3:.3g} mW on the beam: max rise "
+          f"{info['max_temperature_rise_k']:.3g} K, resistor mean "
+          f"{info['mean_resistor_temperature_rise_k']:.3g} K, tip "
+          f"{info['tip_temperature_rise_k']:.3g} K; bridge offset "
+          f"{info['thermal_offset_v'] * 1e3:.3g} mV")
     return 0

@@ -26,6 +26,7 @@ STUDIES = [
     ("noise", "piezocantilever.studies.noise"),
     ("control", "piezocantilever.studies.control"),
     ("characterize", "piezocantilever.studies.characterize"),
+    ("fluid", "piezocantilever.studies.fluid"),
 ]
 
 
