@@ -33,8 +33,10 @@ from .options import BASELINE_FITS, BASELINES, CONTACT_METHODS, FitOptions, pars
 from .result import Identification
 from .records import Curve, RawCurve, load_curves, prepare_curve, read_curves
 from .api import identify_arrays, identify_file, identify_record
+from .probe import CharacterizationResult, characterize
 
 __all__ = ["BASELINES", "BASELINE_FITS", "BatchResult", "CONTACT_METHODS", "Cone",
+           "CharacterizationResult", "characterize",
            "ContactLaw", "Curve", "FitOptions", "Hertz", "Identification",
            "IdentificationError", "LAW_NAMES", "MODEL_NAMES", "Pyramid", "RawCurve",
            "SneddonSphere", "Spring", "identify_arrays", "identify_curve", "identify_file",

@@ -33,9 +33,9 @@ from ..beam.static import (slope_difference_per_base_acceleration,
                            tip_load_shape, uniform_load_deflection)
 from ..errors import ParameterError
 from ..parameters import Sensor
-from ..readout.piezoresistor import voltage_per_slope
 from ..results import Result
 from .fluid_loading import fluid_loading, fluid_modal_matrices, fluid_receptance
+from .piezoresistor import voltage_per_slope
 from .statespace import LinearModel
 
 __all__ = ["CantileverModel", "ModalCoefficients", "modal_coefficients", "dpm", "lpm",
@@ -101,6 +101,12 @@ class CantileverModel:
     realization: LinearModel
     modes: ModeSet | None
     coefficients: ModalCoefficients | None = None
+
+    def __repr__(self) -> str:
+        """One line: the model, its states and signals (``realization`` holds the matrices)."""
+        rz = self.realization
+        return (f"CantileverModel({self.name}, form={self.form!r}, {rz.n_states} states, "
+                f"inputs {list(rz.input_names)}, outputs {list(rz.output_names)})")
 
     @property
     def name(self) -> str:
@@ -348,7 +354,7 @@ class ModalCoefficients(Result):
         every n (docs/theory.md section 3).
         """
         force = _input_position(input) == 1
-        o = self._output_row(output)
+        o = self.output_row(output)
         r = (self.force_residual if force else self.base_residual)[o]
         if not self.sensor.fluid.is_vacuum and not force:  # the fluid loads the base too
             H, base = fluid_receptance(self, check_frequencies(self.sensor, freq_hz))
@@ -386,7 +392,9 @@ class ModalCoefficients(Result):
         share = self.output_coefficients[0] * self.psi / self.static_per_force[0]
         return plot_modal_contributions(share, self.omega / (2 * np.pi))
 
-    def _output_row(self, output: str) -> int:
+    def output_row(self, output: str) -> int:
+        """The row of :attr:`output_coefficients` of ``output`` ("voltage",
+        "tip-deflection" or a field point "w@X")."""
         names = _output_names(self.points)[0]
         key = _output_key(output)
         if key not in names:
@@ -442,7 +450,7 @@ def modal_coefficients(sensor: Sensor, n_modes: int, *, points=()) -> ModalCoeff
         static_per_force=static_f, static_per_base=static_s)
 
 
-def dpm(sensor: Sensor, n_modes: int, *, form: str = "classical",
+def dpm(sensor: Sensor, n_modes: int, *, form: str = "static-correction",
         points=(), base_correction: bool = False, fluid_method: str = "auto") -> CantileverModel:
     """The assumed-modes model DPM-n (docs/theory.md section 3, paper eqs. 1-12).
 
@@ -466,7 +474,8 @@ def dpm(sensor: Sensor, n_modes: int, *, form: str = "classical",
     sensor : Sensor
     n_modes : int
         Number of modes, 1 <= n <= :data:`piezocantilever.limits.MAX_MODES`.
-    form : {"classical", "static-correction"}
+    form : {"static-correction", "classical"}
+        Default static-correction, as on the command line (``--form``).
     points : sequence of float
         Extra positions x [m] at which w(x) is an output.
     base_correction : bool
@@ -635,7 +644,8 @@ def _fluid_lumped(sensor: Sensor) -> tuple[float, float, float]:
             float(mb))
 
 
-def build_model(sensor: Sensor, *, model: str, n_modes: int = 4, form: str = "classical",
+def build_model(sensor: Sensor, *, model: str, n_modes: int = 4,
+                form: str = "static-correction",
                 points=()) -> CantileverModel:
     """:func:`dpm` or :func:`lpm` by name, one of :data:`MODELS`.
 
