@@ -66,6 +66,7 @@ class TipProblem:
     f: np.ndarray
     offset: bool
     w: np.ndarray | None = None
+    _order: np.ndarray | None = None  # argsort of x, kept: x does not change
 
     def point_weights(self, p=None) -> np.ndarray:
         return np.ones(self.x.size) if self.w is None else self.w
@@ -86,17 +87,21 @@ class TipProblem:
         S_w, S_f, S_ff = float(np.sum(w2)), float(np.sum(wf)), float(wf @ f)
         gg, gf, g1, g2 = np.empty(k), np.empty(k), np.empty(k), np.empty(k)
         order = np.argsort(x0s, kind="stable")
+        # the samples in ascending x, so that those past a trial are a slice;
         # the four sums of a block as two products with two columns each:
         # G (w^2 f, w^2) gives (gf, g1), G^2 (w^2, 1) gives (gg, g2)
-        R = np.column_stack([wf, w2])
-        Q = np.column_stack([w2, np.ones(x.size)])
+        if self._order is None:
+            self._order = np.argsort(x, kind="stable")
+        xs = x[self._order]
+        R = np.column_stack([wf, w2])[self._order]
+        Q = np.column_stack([w2, np.ones(x.size)])[self._order]
         for start in range(0, k, _PROFILE_BLOCK):
             sel = order[start:start + _PROFILE_BLOCK]
-            on = x > x0s[sel[0]]
-            G = self.law.shape(x[on][None, :] - x0s[sel][:, None])
-            lin = G @ R[on]
+            on = int(np.searchsorted(xs, x0s[sel[0]], side="right"))
+            G = self.law.shape(xs[None, on:] - x0s[sel][:, None])
+            lin = G @ R[on:]
             G *= G
-            sq = G @ Q[on]
+            sq = G @ Q[on:]
             gf[sel], g1[sel] = lin[:, 0], lin[:, 1]
             gg[sel], g2[sel] = sq[:, 0], sq[:, 1]
         gs = np.sqrt(g2 / x.size)

@@ -45,7 +45,10 @@ class Hertz(ContactLaw):
 
     def shape(self, d):
         dd = np.maximum(d, 0.0)
-        return 4.0 / 3.0 * math.sqrt(self.tip_radius) * (dd * np.sqrt(dd))  # d^1.5, faster
+        g = np.sqrt(dd)
+        g *= dd  # d^1.5 without pow, in place: the profile calls this on large blocks
+        g *= 4.0 / 3.0 * math.sqrt(self.tip_radius)
+        return g
 
     def slope(self, d):
         return 2.0 * math.sqrt(self.tip_radius) * np.sqrt(np.maximum(d, 0.0))
