@@ -7,8 +7,7 @@ schema does not name are ignored):
 static (the paper's calibration: V_o against a reference force sensor)
     ``force`` [N], ``voltage`` [V] and optionally ``voltage_sigma`` [V] (the
     standard deviation of each voltage reading): :data:`STATIC`.
-frf (base excitation, the response per unit base acceleration S''; or a
-tip-force excitation)
+frf (base excitation, the response per unit base acceleration S''; or tip force)
     ``frequency`` [Hz] and either ``magnitude`` and ``phase`` [rad], or
     ``real`` and ``imag`` (:func:`frf_schema`). For ``kind="base-voltage"``
     the response is V_o / S'' [V s^2/m] from the bridge; for
@@ -17,8 +16,9 @@ tip-force excitation)
     ``frf --input base-acceleration --out`` writes such a file. For
     ``kind="force-voltage"`` it is V_o per tip force [V/N], what plain
     ``frf --out`` writes, and for ``kind="force-tip"`` the tip deflection per
-    tip force [m/N] (``frf --output tip-deflection``): every FRF ``frf`` writes. ``kind="auto"`` takes the kind whose unit the
-    column names carry (``real_v_per_n``: force-voltage).
+    tip force [m/N] (``frf --output tip-deflection``): every FRF ``frf``
+    writes. ``kind="auto"`` takes the kind whose unit the column names carry
+    (``real_v_per_n``: force-voltage).
 thermal (the spectrum of V_o with no force and no excitation)
     ``frequency`` [Hz] and ``psd`` (one-sided) [V^2/Hz]: :data:`THERMAL`,
     what ``noise --out`` writes.
