@@ -22,7 +22,7 @@ import sys
 from pathlib import Path
 
 from ._data import add_columns_argument
-from .common import add_config_argument, config_dict, load_sensor, quantity, save_plot
+from .common import add_config_argument, config_dict, load_sensor, quantity, save_plot, wrote
 from .loop import TABLE_SUFFIXES, add_loop_arguments, csv_columns, loop_setup
 
 
@@ -314,7 +314,7 @@ def _protocol(args):
     spec = str(args.protocol)
     if spec.lower().endswith(TABLE_SUFFIXES):
         return read_trajectory(spec), spec
-    return parse_signal(spec, duration=args.duration, name="--protocol"), None
+    return parse_signal(spec, duration=args.duration, name="--protocol", unit="N"), None
 
 
 def _simulated(args) -> int:
@@ -344,6 +344,8 @@ def _simulated(args) -> int:
         tx.write_csv(folder / "fit.csv", ident.columns(), ident.column_units())
         tx.write_json(folder / "identification.json", summary)
         save_plot(tx, folder / "force_indentation.png", plot_identification(ident))
+    wrote(*(folder / n for n in ("probing.csv", "fit.csv", "identification.json",
+                                 "force_indentation.png")))
     if args.json:
         sys.stdout.write(dumps(summary) + "\n")
     else:

@@ -22,15 +22,15 @@ import warnings
 
 import numpy as np
 
-from ..errors import ResourceError
+from ..errors import ParameterError, ResourceError
 from ._data import add_columns_argument, data_inputs, read_recording
 from .common import (add_config_argument, add_modes_argument, add_output_arguments,
-                     declare_outputs, finish, load_sensor, note, quantity, save_plot)
+                     declare_outputs, finish, load_description, load_sensor, note, quantity,
+                     save_plot)
 
 METHOD_NAMES = ("kalman", "inverse", "offline", "observer", "lpm")
 # the estimators' work grows as samples x (2 modes)^2: a budget of such steps
 MAX_WORK = 1e10
-MAX_ESTIMATOR_MODES = 40
 
 
 def register(sub) -> None:
@@ -50,8 +50,18 @@ def register(sub) -> None:
     p.add_argument("--base-column", choices=("auto", "position", "acceleration", "none"),
                    default="auto", help="which base column to use (auto: base_acceleration if "
                    "present, else base_position)")
-    add_modes_argument(p, default=4, help="modes of the DPM the estimator inverts",
-                       limit=MAX_ESTIMATOR_MODES)
+    add_modes_argument(p, default=4, help="modes of the DPM the estimator inverts")
+    p.add_argument("--voltage-noise-density", type=quantity("V/Hz^0.5",
+                   what="--voltage-noise-density"), default=None, metavar="VALUE",
+                   help="kalman: white voltage noise density the filter assumes [V/sqrt(Hz)] "
+                        "(default: the config's noise model, its Johnson and white amplifier "
+                        "noise)")
+    p.add_argument("--base-noise-std", type=quantity("", minimum=0.0, inclusive=True,
+                   what="--base-noise-std"), default=None, metavar="VALUE",
+                   help="kalman: rms noise of the base signal per sample [m or m/s^2] "
+                        "(default: the config's base_displacement_noise or "
+                        "base_acceleration_noise over the Nyquist band; if that is zero, "
+                        "0.1 nm for a position, 0 for an acceleration)")
     p.add_argument("--bandwidth", type=quantity("Hz", what="--bandwidth"), default=None,
                    metavar="HZ", help="estimation band limit [Hz] (method default if omitted)")
     add_output_arguments(p, out="write a CSV: time_s, force_n[, force_std_n]",
@@ -77,6 +87,8 @@ def run(args) -> int:
     options = {}
     if args.bandwidth is not None:
         options["bandwidth_hz"] = args.bandwidth
+    noise = _kalman_noise(args, load_description(args), rec)
+    options.update(noise)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NyquistWarning)
         res = estimate_force(args.method, sensor, t=rec.t, voltage=rec.voltage, base=rec.base,
@@ -108,9 +120,35 @@ def run(args) -> int:
             "notes": list(res.notes), "final_force_n": summary["final_force_n"],
             "final_time_s": summary["final_time_s"], "mean_force_n": summary["mean_force_n"],
             "valid_from_s": summary["valid_from_s"], "valid_to_s": summary["valid_to_s"],
-            "edges": summary["edges"], "data": args.data}
+            "edges": summary["edges"], "data": args.data,
+            **{f"assumed_{k}": v for k, v in noise.items()}}
     return finish(args, body, sensor=sensor, out=out, plot=plot,
                   text=lambda: _print(args.method, rec, res, summary))
+
+
+def _kalman_noise(args, description, rec) -> dict:
+    """The Kalman filter's noise assumption: the flags, else the config's noise model
+    (:func:`piezocantilever.readout.noise.white_voltage_density`,
+    :func:`~piezocantilever.readout.noise.base_noise_std`). Empty for another method,
+    which assumes no noise model (a flag for it is refused)."""
+    from ..readout.records import base_noise_std, white_voltage_density
+    if args.method != "kalman":
+        given = [f for f, v in (("--voltage-noise-density", args.voltage_noise_density),
+                                ("--base-noise-std", args.base_noise_std)) if v is not None]
+        if given:
+            raise ParameterError(f"{given[0]} sets the Kalman filter's noise; --method "
+                                 f"{args.method} takes none")
+        return {}
+    en = args.voltage_noise_density
+    if en is None:
+        en = white_voltage_density(description.sensor, description.noise)
+    out = {"voltage_noise_density": en}
+    sb = args.base_noise_std
+    if sb is None and rec.base_input in ("position", "acceleration"):
+        sb = base_noise_std(description.noise, base_input=rec.base_input, dt=rec.dt)
+    if sb is not None:
+        out["base_noise_std"] = sb
+    return out
 
 
 def _print(method: str, rec, res, summary: dict) -> None:

@@ -23,8 +23,8 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
-from .common import (add_config_argument, add_modes_argument, add_output_arguments, emit_json,
-                     load_sensor, note, quantity)
+from .common import (add_config_argument, add_modes_argument, add_output_arguments,
+                     config_dict, emit_json, load_description, load_sensor, note, quantity)
 
 ESTIMATORS = ("kalman", "inverse", "lpm", "observer", "offline")
 
@@ -114,6 +114,10 @@ def _design(args, sensor):
     from ..control import ForceReference, parse_sample
     from ..export import design_controller, design_estimator
     options = {} if args.bandwidth is None else {"bandwidth_hz": args.bandwidth}
+    if args.estimator == "kalman":  # the filter assumes the config's noise, as estimate-force
+        from ..readout.records import white_voltage_density
+        options["voltage_noise_density"] = white_voltage_density(
+            sensor, load_description(args).noise)
     if args.controller is None:
         return design_estimator(sensor, estimator=args.estimator, n_modes=args.modes,
                                 rate_hz=args.rate, base_input=args.base_input, **options)
@@ -153,7 +157,7 @@ def _export(args) -> int:
         note(f"warning: {m}")
     sp = res.manifest["single_precision"]
     if args.json:
-        emit_json({**res.to_dict(), "warnings": messages})
+        emit_json({**res.to_dict(), "warnings": messages}, config=config_dict(args))
     else:
         what = (f"{args.controller.upper()} controller with a {args.estimator} estimator"
                 if args.controller else f"{args.estimator} estimator")

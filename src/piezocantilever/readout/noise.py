@@ -92,7 +92,7 @@ __all__ = ["BOLTZMANN", "ELEMENTARY_CHARGE", "bridge_johnson_density", "Amplifie
            "johnson_psd", "johnson_arm_psd", "hooge_psd", "hooge_resistor_psd",
            "amplifier_psd", "thermomechanical_psd", "thermomechanical_tip_psd", "base_sensor_psd", "NoiseBudget",
            "noise_budget", "Resolution", "resolution", "band_grid", "bias_power",
-           "BiasTradeoff", "bias_tradeoff"]
+           "BiasTradeoff", "bias_tradeoff", "completion_resistance"]
 
 BOLTZMANN = 1.380649e-23  # k_B [J/K], exact in the 2019 SI
 ELEMENTARY_CHARGE = 1.602176634e-19  # q [C], exact in the 2019 SI
@@ -157,7 +157,7 @@ class ResistorGeometry:
 
     width: float  # strip width w_p [m]
     junction_depth: float  # conducting thickness t_j [m]
-    legs: int = 1  # strips of length L2 - L1 in series [-]
+    legs: int = 2  # strips of length L2 - L1 in series [-]; 2: the usual U shape
     sheet_resistance: float | None = None  # R_s [ohm/sq]
     resistivity: float | None = None  # rho_e [ohm m]
     carrier_concentration: float | None = None  # p or n [1/m^3]
@@ -278,7 +278,8 @@ def _freq(sensor: Sensor, freq_hz) -> np.ndarray:
     return f
 
 
-def _completion(sensor: Sensor, noise: NoiseModel) -> float:
+def completion_resistance(sensor: Sensor, noise: NoiseModel) -> float:
+    """R_c, the arms of the other half-bridge [ohm] (R for a full bridge or when not given)."""
     R = sensor.piezoresistor.resistance
     if sensor.bridge.active_arms == 4 or noise.completion_resistance is None:
         return R
@@ -306,7 +307,7 @@ def bias_power(sensor: Sensor) -> dict[str, float]:
 
 def johnson_arm_psd(sensor: Sensor, noise: NoiseModel) -> dict[str, float]:
     """Johnson PSD at the output from each arm [V^2/Hz]: ``G_a^2 k_B T R_j``."""
-    R, Rc = sensor.piezoresistor.resistance, _completion(sensor, noise)
+    R, Rc = sensor.piezoresistor.resistance, completion_resistance(sensor, noise)
     kT, g2 = BOLTZMANN * noise.temperature, sensor.bridge.gain ** 2
     n = sensor.bridge.active_arms
     arms = {}
@@ -350,7 +351,7 @@ def amplifier_psd(sensor: Sensor, noise: NoiseModel, freq_hz) -> np.ndarray:
     """Amplifier voltage and current noise at the output [V^2/Hz], shape (n_freq,)."""
     f = _freq(sensor, freq_hz)
     a = noise.amplifier
-    R, Rc = sensor.piezoresistor.resistance, _completion(sensor, noise)
+    R, Rc = sensor.piezoresistor.resistance, completion_resistance(sensor, noise)
     v = a.voltage_density ** 2 * (1 + a.voltage_corner / f)
     i = a.current_density ** 2 * (1 + a.current_corner / f) * (R ** 2 + Rc ** 2) / 4
     return sensor.bridge.gain ** 2 * (v + i)
@@ -373,7 +374,7 @@ def thermomechanical_psd(sensor: Sensor, freq_hz, *, temperature: float = 300.0,
 
 def _thermomechanical(mc: ModalCoefficients, freq: np.ndarray, temperature: float,
                       output: str = "voltage") -> np.ndarray:
-    c = mc.output_coefficients[mc._output_row(output)]
+    c = mc.output_coefficients[mc.output_row(output)]
     if not mc.sensor.fluid.is_vacuum:
         # fluctuation-dissipation with the frequency-dependent fluid loss
         # (docs/theory.md section 16.5): each mode is driven by 4 k_B T times
@@ -430,6 +431,8 @@ class NoiseBudget(Result):
         and G_f.
     temperature : float or None
         Temperature of the resistors and the beam [K].
+    bias, resistance : float or None
+        The bridge bias [V] and the arm resistance [ohm] (for the figure).
     """
 
     freq: np.ndarray
@@ -437,6 +440,8 @@ class NoiseBudget(Result):
     force_response: np.ndarray
     n_modes: int | None = None
     temperature: float | None = None
+    bias: float | None = None
+    resistance: float | None = None
 
     @property
     def total(self) -> np.ndarray:
@@ -497,7 +502,8 @@ def noise_budget(sensor: Sensor, noise: NoiseModel, freq_hz) -> NoiseBudget:
         "base_sensor": _base_sensor(mc, noise, f),
     }
     return NoiseBudget(freq=f, sources=sources, force_response=mc.transfer(f),
-                       n_modes=noise.n_modes, temperature=noise.temperature)
+                       n_modes=noise.n_modes, temperature=noise.temperature,
+                       bias=sensor.bridge.bias, resistance=sensor.piezoresistor.resistance)
 
 
 def check_band(sensor: Sensor, band) -> tuple[float, float]:
@@ -679,3 +685,4 @@ def bias_tradeoff(sensor: Sensor, noise: NoiseModel, *, band, biases) -> BiasTra
                         power_per_arm=np.array([r.power["per_arm_w"] for r in rs]),
                         mdf_dynamic=np.array([r.mdf_dynamic for r in rs]),
                         mdf_static=np.array([r.mdf_static for r in rs]))
+
