@@ -199,7 +199,8 @@ def test_very_short_records_give_no_confident_number_without_information(n, seed
 
 def test_messages_show_no_numpy_reprs():
     # issue 22.6: values in messages read as plain numbers and words
-    from piezocantilever.characterization.records import RawCurve, prepare_curve
+    from piezocantilever.characterization.reading import RawCurve
+    from piezocantilever.characterization.records import prepare_curve
     from piezocantilever.errors import PiezocantileverError
     t = np.r_[np.arange(30) * 0.05, [1.45]]
     cols = {"time": t, "force": np.zeros(31), "base_position": np.linspace(0, 1e-6, 31),

@@ -31,7 +31,8 @@ from ..contact import (LAW_NAMES, MODEL_NAMES, Cone, ContactLaw, Hertz, Pyramid,
 from .fit import identify_curve
 from .options import BASELINE_FITS, BASELINES, CONTACT_METHODS, FitOptions, parse_fit_range
 from .result import Identification
-from .records import Curve, RawCurve, load_curves, prepare_curve, read_curves
+from .reading import RawCurve, read_curves
+from .records import Curve, load_curves, prepare_curve
 from .api import identify_arrays, identify_file, identify_record
 from .probe import CharacterizationResult, characterize
 

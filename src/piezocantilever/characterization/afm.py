@@ -169,7 +169,7 @@ def _load(path: Path) -> list[tuple]:
 
 def read_afm(path: Path) -> list[tuple[str, dict, dict]]:
     """(source, columns, attrs) of each curve of an AFM file (the columns of
-    :class:`~piezocantilever.characterization.records.RawCurve`, SI)."""
+    :class:`~piezocantilever.characterization.reading.RawCurve`, SI)."""
     import importlib.util
     if importlib.util.find_spec("afmformats") is None:
         raise MissingDependencyError(f"{path.name}: reading AFM force-curve formats needs the "

@@ -6,7 +6,8 @@ import numpy as np
 
 from .errors import IdentificationError
 from .fit import FitOptions, Identification, identify_curve
-from .records import Curve, RawCurve, prepare_curve, read_curves
+from .reading import RawCurve, read_curves
+from .records import Curve, prepare_curve
 
 __all__ = ["identify_arrays", "identify_record", "identify_file"]
 

@@ -25,7 +25,8 @@ from ..io.jsonio import to_jsonable
 from ..results import Result
 from .fit import identify_curve
 from .options import FitOptions
-from .records import prepare_curve, read_curves
+from .reading import read_curves
+from .records import prepare_curve
 from .result import Identification, failed
 from .results_file import (ResultsWriter, failed_row, read_results, row_of, row_units)
 from .sources import Sources, curve_id, find_sources, fingerprint, list_sources, options_hash
@@ -121,7 +122,7 @@ def _preload(tasks, run: Run) -> None:
     second)."""
     import importlib
     import importlib.util
-    from .records import AFM_SUFFIXES
+    from .reading import AFM_SUFFIXES
     names = []
     if any(Path(j.path).suffix.lower() in AFM_SUFFIXES for t in tasks for j in t) and \
             importlib.util.find_spec("afmformats") is not None:
@@ -419,7 +420,7 @@ def identify_many(path, sensor, options: FitOptions, *, units=None, columns=None
     Parameters
     ----------
     units, columns : str or dict, optional
-        Units and names of the record columns (:func:`.records.read_curves`).
+        Units and names of the record columns (:func:`.reading.read_curves`).
     workers : int, optional
         Processes to share the files among (default: the CPUs available;
         one for fewer than 8 files). Ignored with ``scheduler``.

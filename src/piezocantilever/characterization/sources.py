@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import IdentificationError
-from .records import AFM_SUFFIXES, CURVE_SUFFIXES
+from .reading import AFM_SUFFIXES, CURVE_SUFFIXES
 
 __all__ = ["Sources", "list_sources", "find_sources", "curve_id", "fingerprint",
            "options_hash", "refuse_out_inside"]
