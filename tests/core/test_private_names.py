@@ -30,6 +30,11 @@ def _parent(module: str) -> str:
     return module.rsplit(".", 1)[0]
 
 
+def _package(name: str, path) -> str:
+    """The package a module belongs to (a package's ``__init__`` is its own)."""
+    return name if path.name == "__init__.py" else _parent(name)
+
+
 def _bindings(name, path, tree, known) -> dict[str, str]:
     """Local names bound to project modules: ``import a.b as c``, ``from . import x``."""
     bound = {}
@@ -72,7 +77,7 @@ def uses(name, path, known) -> set[str]:
             for a in node.names:
                 target = f"{base}.{a.name}"
                 if _private(a.name) and not (target in known
-                                             and _parent(name) == _parent(target)):
+                                             and _package(name, path) == _parent(target)):
                     found.add(target)
         elif isinstance(node, ast.Attribute) and _private(node.attr):
             owner = _dotted(node.value, bound)
@@ -87,10 +92,12 @@ def test_the_check_sees_private_uses(tmp_path):
     (pkg / "sub" / "x.py").write_text("from ..top import _hidden, public\nfrom . import _own\n")
     (pkg / "sub" / "y.py").write_text("from .. import top\ndef f():\n    return top._h(), top.__name__\n")
     (pkg / "z.py").write_text("from .sub import _own\n")
+    (pkg / "sub" / "__init__.py").write_text("from . import _own\nfrom ._own import _x\n")
     known = {"pkg", "pkg.top", "pkg.sub", "pkg.sub.x", "pkg.sub.y", "pkg.sub._own", "pkg.z"}
     assert uses("pkg.sub.x", pkg / "sub" / "x.py", known) == {"pkg.top._hidden"}
     assert uses("pkg.sub.y", pkg / "sub" / "y.py", known) == {"pkg.top._h"}
     assert uses("pkg.z", pkg / "z.py", known) == {"pkg.sub._own"}
+    assert uses("pkg.sub", pkg / "sub" / "__init__.py", known) == {"pkg.sub._own._x"}
 
 
 def test_no_private_name_is_used_across_modules():
