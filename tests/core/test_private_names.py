@@ -16,10 +16,7 @@ from sourcegraph import import_base, modules
 
 # (importing module, "module.name" it uses) still waiting for their public home;
 # the list only shrinks
-ALLOWED: set[tuple[str, str]] = {
-    ("piezocantilever.estimation.kalman", "piezocantilever.estimation.base._chunk"),
-    ("piezocantilever.estimation.observer_inverse", "piezocantilever.estimation.base._chunk"),
-}
+ALLOWED: set[tuple[str, str]] = set()
 
 
 def _private(name: str) -> bool:

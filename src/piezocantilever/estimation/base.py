@@ -57,7 +57,7 @@ from .edges import Edges, decay_samples, radius
 __all__ = ["Estimator", "ForceEstimator", "LinearFilterEstimator", "EstimationResult",
            "EstimationError", "NyquistWarning", "METHODS", "BASE_INPUTS", "make_estimator",
            "estimator_class", "estimate_force", "nyquist_warning", "band_limit",
-           "DEFAULT_BAND_FRACTION", "OBSERVER_BAND_FRACTION"]
+           "DEFAULT_BAND_FRACTION", "OBSERVER_BAND_FRACTION", "paired_samples"]
 
 # name -> "module:class" (imported on first use: the classes import this module)
 METHODS = {
@@ -273,7 +273,7 @@ class ForceEstimator(Estimator):
 
         ``out``, a float64 array of shape (n_time,), receives the force when given.
         """
-        v, b = _chunk(voltage, base)
+        v, b = paired_samples(voltage, base)
         force = _out(out, v.shape[0])
         force[:] = self.update_many_all(v, b)[:, 0]
         return force
@@ -296,8 +296,19 @@ class ForceEstimator(Estimator):
         return None
 
 
-def _chunk(voltage, base) -> tuple[np.ndarray, np.ndarray]:
-    """voltage, base as 1-D float64 contiguous arrays (no copy when they already are)."""
+def paired_samples(voltage, base) -> tuple[np.ndarray, np.ndarray]:
+    """A voltage record and its base record as the estimators' recursions take them.
+
+    Parameters
+    ----------
+    voltage, base : array_like, shape (n_samples,)
+        Bridge voltage [V] and base signal (its unit is the estimator's base input).
+
+    Returns
+    -------
+    (ndarray, ndarray), each shape (n_samples,)
+        1-D contiguous float64 copies (no copy when they already are).
+    """
     v = np.ascontiguousarray(voltage, dtype=float).reshape(-1)
     b = np.ascontiguousarray(base, dtype=float).reshape(-1)
     if b.shape != v.shape:
@@ -450,7 +461,7 @@ class LinearFilterEstimator(ForceEstimator):
     def update_many(self, voltage, base, *, out=None) -> np.ndarray:
         """:meth:`ForceEstimator.update_many` computing the force row alone (the
         recursion still keeps every output of the last sample, which a hold repeats)."""
-        v, b = _chunk(voltage, base)
+        v, b = paired_samples(voltage, base)
         force = _out(out, v.shape[0])
         status = filters.run_outputs(*self._rec, v, b, force.reshape(-1, 1))
         if v.shape[0]:
@@ -467,7 +478,7 @@ class LinearFilterEstimator(ForceEstimator):
 
     def update_many_all(self, voltage, base) -> np.ndarray:
         """All outputs for a chunk, shape (n_time, n_outputs) (names in ``output_names``)."""
-        v, b = _chunk(voltage, base)
+        v, b = paired_samples(voltage, base)
         y = np.empty((v.shape[0], self._f.C.shape[0]))
         status = filters.run_outputs(*self._rec, v, b, y)
         if v.shape[0]:

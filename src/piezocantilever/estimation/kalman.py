@@ -48,7 +48,7 @@ from ..parameters import Sensor
 from ..readout.noise import bridge_johnson_density
 from ..models.plant import sensor_plant
 from .edges import low_frequency_delay
-from .base import (EstimationError, LinearFilterEstimator, _chunk, band_limit,
+from .base import (EstimationError, LinearFilterEstimator, paired_samples, band_limit,
                    check_design, nyquist_warning)
 
 __all__ = ["KalmanEstimator", "FORCE_MODELS"]
@@ -161,7 +161,7 @@ class KalmanEstimator(LinearFilterEstimator):
         the covariance of the filter actually run (steady gain, predictions
         over the gap) is propagated until it has returned to the steady value.
         """
-        v, b = _chunk(voltage, base)
+        v, b = paired_samples(voltage, base)
         force = self.update_many(v, b)
         std = np.full(v.shape[0], self.force_std())
         gaps = np.flatnonzero(np.isnan(v))

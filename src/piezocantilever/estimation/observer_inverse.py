@@ -48,7 +48,7 @@ from ..parameters import Sensor
 from ..kernels import filters, observers
 from ..models.plant import sensor_plant
 from .edges import Edges, decay_samples, low_frequency_delay, radius
-from .base import (OBSERVER_BAND_FRACTION, EstimationError, ForceEstimator, _chunk,
+from .base import (OBSERVER_BAND_FRACTION, EstimationError, ForceEstimator, paired_samples,
                    all_finite, band_limit, check_design, nyquist_warning)
 from .inverse import (butterworth, check_lowpass_order, inverse_partial_fractions,
                       modal_realization, series)
@@ -206,7 +206,7 @@ class ObserverEstimator(ForceEstimator):
         return self._last
 
     def update_many_all(self, voltage, base) -> np.ndarray:
-        v, b = _chunk(voltage, base)
+        v, b = paired_samples(voltage, base)
         out = np.empty((v.shape[0], 4))
         if all_finite(v, b):
             self._run(v, b, out)
