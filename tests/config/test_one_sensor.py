@@ -68,7 +68,28 @@ def commands(d, cfg):
         "export": ["export", cfg, "--estimator", "kalman", "--modes", "2", "--rate", "1e6",
                    "--target", "json", "--out", d / "port"],
         "calibrate": ["calibrate", cfg, "--frf", d / "frf.csv"],
+        "design": ["design", cfg, "--band", "1:1e4", "--starts", "1"],
+        "characterize": ["characterize", cfg, "--data", d / "curve.csv", "--model", "spring",
+                         "--baseline", "offset", "--force-estimate", "quasi-static",
+                         "--out", d / "char"],
     }
+
+
+def _write_curve(path, config) -> float:
+    """A small synthetic force curve on the config's sensor: a 5 N/m spring
+    touched 100 nm into a 400 nm approach, the lever in series, read through
+    the static sensitivity, with a little white noise; returns k_s."""
+    from piezocantilever.io import write_csv
+    from piezocantilever.readout import static_sensitivity
+    sensor = load_config(config)
+    k_s, k = 5.0, sensor.stiffness
+    t = np.arange(2000) * 1e-5
+    a = 400e-9 * t / t[-1]
+    f = np.maximum(a - 100e-9, 0.0) / (1 / k_s + 1 / k)
+    v = static_sensitivity(sensor) * f + np.random.default_rng(0).normal(0, 1e-6, t.size)
+    write_csv(path, {"time": t, "voltage": v, "base_position": a},
+              {"time": "s", "voltage": "V", "base_position": "m"})
+    return k_s
 
 
 def test_every_command_reads_the_same_sensor(config, tmp_path, capsys):
@@ -76,10 +97,16 @@ def test_every_command_reads_the_same_sensor(config, tmp_path, capsys):
                  str(tmp_path / "frf.csv"), "--freq",
                  *[f"{f:.6g}" for f in np.geomspace(20e3, 60e3, 25)]]) == 0
     capsys.readouterr()
-    seen = {}
+    k_s = _write_curve(tmp_path / "curve.csv", config)
+    seen, out = {}, {}
     for name, argv in commands(tmp_path, config).items():
-        c = run_json(capsys, *argv, "--json")["config"]
+        out[name] = run_json(capsys, *argv, "--json")
+        c = out[name]["config"]
         seen[name] = (c["piezoresistor"]["resistance"], c["noise"], c["fluid"]["name"])
+    # the design starts from the same resistor, the characterization reads the
+    # curve through the same sensor
+    assert out["design"]["nominal"]["resistance"] == pytest.approx(R_EXPECTED, rel=1e-12)
+    assert out["characterize"]["values"]["stiffness"] == pytest.approx(k_s, rel=0.01)
     # the Python API, through every entry point
     api = {"load_config": load_config(config).piezoresistor.resistance,
            "load_readout": load_readout(config).sensor.piezoresistor.resistance,

@@ -44,8 +44,17 @@ def test_characterization_study(tmp_path):
             "damping_sd_n_s_per_m"} <= set(table.columns)
     for name in table["figure"]:
         assert name == "none" or (tmp_path / name).is_file()
+    # a showcase of clean fits: every record identified without a quality
+    # flag, the static ones approached from off the surface, so that their
+    # fits hold an out-of-contact baseline (not a record starting in contact)
+    for r in s["samples"]:
+        assert r["quality"]["flags"] == [] and r["quality"]["score"] == 1.0, \
+            (r["label"], r["quality"])
+        if r["model"] != "kelvin-voigt":
+            assert r["quality"]["n_baseline"] >= 100, (r["label"], r["quality"])
+    assert s["lowest_quality_score"] == 1.0
     # against the simulated samples' own parameters: within 1 % and three
-    # standard errors (spring and Hertz, up to 35 times as stiff as the lever)
+    # standard errors (spring and Hertz, up to 14 times as stiff as the lever)
     for r in s["samples"]:
         if r["model"] == "kelvin-voigt":
             continue

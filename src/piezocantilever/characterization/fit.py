@@ -216,8 +216,9 @@ def _segment(curve: Curve, opts: FitOptions, info: dict, notes: list):
     idx = idx[:i_deep + 1]
     f_raw = curve.force[idx]
     span = float(np.ptp(f_raw)) if f_raw.size else 0.0
-    sigma = max(noise_level(f_raw), NOISE_FLOOR * span, NOISE_FLOOR * float(np.max(np.abs(f_raw))),
-                1e-30)
+    # the noise's standard deviation (its white level times the estimate's scale)
+    sigma = max(noise_level(f_raw) * curve.noise_scale, NOISE_FLOOR * span,
+                NOISE_FLOOR * float(np.max(np.abs(f_raw))), 1e-30)
     info["noise_n"] = sigma
     return _Segment(segs=segs, idx=idx, f_raw=f_raw, a=curve.advance[idx], sigma=sigma,
                     t_all=t_all)

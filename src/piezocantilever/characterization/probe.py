@@ -13,7 +13,10 @@ finished with the lever in series (docs/theory.md section 13.1).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+
+import numpy as np
 
 from ..control.sample import Hertz, KelvinVoigt, Sample, Spring
 from ..errors import IdentificationError, ParameterError
@@ -72,8 +75,9 @@ class CharacterizationResult(Result):
 
 
 def characterize(sensor, *, sample: Sample, protocol="staircase:0:500e-9:10",
-                 duration: float = 0.1, tip_radius: float | None = None,
-                 poisson: float | None = None, **loop_options) -> CharacterizationResult:
+                 duration: float = 0.1, approach: float | None = None,
+                 approach_speed: float = 20e-6, tip_radius: float | None = None, poisson: float | None = None,
+                 **loop_options) -> CharacterizationResult:
     """Probe a simulated ``sample`` with the force ``protocol`` (a signal spec or
     a trajectory object :func:`piezocantilever.control.simulate_loop` takes)
     under closed loop (options passed on) and identify it from the recorded
@@ -83,6 +87,17 @@ def characterize(sensor, *, sample: Sample, protocol="staircase:0:500e-9:10",
     follows its law up to the contact point, with none of the surface layers
     and roughness the weighting of real curves guards against.
 
+    ``approach`` [m], when given, starts the probe that far off the surface
+    and closes the gap at ``approach_speed`` [m/s], pressing on at that
+    speed to the protocol's first force
+    (:class:`~piezocantilever.control.Approach`), the protocol filling the
+    rest of the run: the record then holds the out-of-contact baseline of a
+    real force curve, labelled one approach when the demand never falls.
+    Without it the run starts touching the surface. With
+    an approach the default ``reference`` is the sample's own stiffness at
+    100 nN with the outer integral off (it would integrate the retraction
+    as force error and hold the stage back from the surface).
+
     Raises
     ------
     IdentificationError
@@ -91,15 +106,46 @@ def characterize(sensor, *, sample: Sample, protocol="staircase:0:500e-9:10",
     from ..control import simulate_loop
     model, truth, radius = sample_truth(sample)
     radius = tip_radius if tip_radius is not None else radius
+    if approach is not None:
+        protocol, loop_options = _with_approach(sensor, sample, protocol, duration,
+                                                approach, approach_speed, loop_options)
     r = simulate_loop(sensor, sample=sample, trajectory=protocol, duration=duration,
                       **loop_options)
     if r.diverged:
         raise IdentificationError("the probing run diverged; nothing to identify")
     opts = FitOptions(model=model, tip_radius=radius, poisson=poisson, baseline="offset",
                       contact_weight=0.0)
+    # a demand that never falls presses all the way: the instrument knows its
+    # record is one approach (as an AFM labels its segments), which the
+    # turnaround search would have to guess from a staircase's settling
+    fd = r["desired_force"]
+    segment = np.full(fd.size, "approach", dtype=object) \
+        if approach is not None and np.all(np.diff(fd) >= 0) else None
     ident = identify_record(sensor, opts, t=r.t, voltage=r["voltage_measured"],
-                            advance=r["base_measured"], truth=truth, source="probing run",
-                            force_estimate="dynamic", base_sign=1)
+                            advance=r["base_measured"], segment=segment, truth=truth,
+                            source="probing run", force_estimate="dynamic", base_sign=1)
     if not ident.ok:
         raise IdentificationError(f"probing run: {ident.status}")
     return CharacterizationResult(loop=r, identification=ident)
+
+
+def _with_approach(sensor, sample: Sample, protocol, duration: float, gap: float,
+                   speed: float, loop_options: dict):
+    """(the approach then the protocol, the loop options with the reference)."""
+    from ..control import Approach, ForceReference, load_trajectory
+    if not (isinstance(gap, (int, float)) and math.isfinite(gap) and gap > 0):
+        raise ParameterError(f"approach = {gap!r} m must be a positive gap")
+    options = dict(loop_options)
+    reference = options.setdefault("reference", ForceReference(
+        assumed_stiffness=sample.nominal_stiffness(100e-9), integral_rate=0.0))
+    first = Approach(gap=gap, speed=speed, assumed_stiffness=reference.assumed_stiffness,
+                     stiffness=sensor.stiffness, then=lambda t, d=0: np.zeros_like(t))
+    if isinstance(protocol, str):
+        f0 = float(load_trajectory(protocol, duration=duration)(np.zeros(1))[0])
+        rest = duration - first.contact_time - max(f0, 0.0) / first.press_rate
+        if not rest > 0:
+            raise ParameterError(f"approach = {gap!r} m: the approach and the press to the "
+                                 f"protocol's first force take the whole run")
+        protocol = load_trajectory(protocol, duration=rest)
+    return Approach(gap=gap, speed=speed, assumed_stiffness=reference.assumed_stiffness,
+                    stiffness=sensor.stiffness, then=protocol), options

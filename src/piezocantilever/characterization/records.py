@@ -88,6 +88,11 @@ class Curve:
         +1: the recorded position is the advance; -1: it was flipped.
     position : tuple of float, or None
         Grid position (x, y) [m] of a force map.
+    noise_scale : float
+        The force noise's standard deviation over its white-noise level
+        from first differences (:func:`~piezocantilever.characterization.baseline.noise_level`):
+        1 for a white estimate, more for the dynamic one, whose band limit
+        correlates its noise (docs/theory.md section 13.5).
     notes : tuple of str
     """
 
@@ -103,6 +108,7 @@ class Curve:
     force_estimate: str = "given"
     base_sign: int = 1
     position: tuple | None = None
+    noise_scale: float = 1.0
     notes: tuple = ()
 
     @property
@@ -384,6 +390,7 @@ def _voltage_route(raw, sensor, *, vname, bname, force_sign, base_sign, force_es
     f1 = float(mode_set(sensor, 1).frequencies_hz[0])
     choice = _force_choice(force_estimate, f_qs, a, dt, f1, sensor, notes)
     k_c = sensor.stiffness
+    scale = 1.0
     if choice == "quasi-static":
         f = f_qs
         w = None if defl is None else np.asarray(defl, float)
@@ -392,14 +399,15 @@ def _voltage_route(raw, sensor, *, vname, bname, force_sign, base_sign, force_es
                      f"k = {k_c:.6g} N/m")
     else:
         f, w_dyn, bw = _dynamic(sensor, t, v, a, dt, n_modes)
+        scale = _noise_scale(sensor, dt, n_modes)
         w = w_dyn if defl is None else np.asarray(defl, float)
         kind = "dynamic" if defl is None else "measured"
         notes.append(f"force: offline exact inversion of DPM-{n_modes} (triangle hold, values "
                      f"at the sample instants), zero-phase band limit {bw:.4g} Hz; w_L from "
                      f"the same sampled model")
     return Curve(force=f, advance=a, stiffness=k_c, t=t, deflection=w, deflection_kind=kind,
-                 route="voltage", force_estimate=choice, base_sign=sign, notes=tuple(notes),
-                 **common)
+                 route="voltage", force_estimate=choice, base_sign=sign, noise_scale=scale,
+                 notes=tuple(notes), **common)
 
 
 def _first_mode_correction(f: np.ndarray, a: np.ndarray, dt: float, f1: float,
@@ -432,26 +440,51 @@ def _dynamic(sensor, t, v, a, dt, n_modes):
     """
     import scipy.signal
 
-    from ..estimation import estimate_force
     from ..models.plant import sensor_plant
     from ..models.simulate import run_discrete
-    bw = min(20e3, 0.2 / dt)
-    # pad both ends with held values so that the forward and the backward
-    # (anti-stable) recursions of the non-causal inverse start at rest
-    pad = min(5000, t.size)
-    vp = np.concatenate([np.full(pad, v[0]), v, np.full(pad, v[-1])])
-    bp = -(np.concatenate([np.full(pad, a[0]), a, np.full(pad, a[-1])]) - a[0])
-    tp = t[0] + (np.arange(vp.size) - pad) * dt
-    est = estimate_force("offline", sensor, t=tp, voltage=vp, base=bp, base_input="position",
-                         n_modes=n_modes, bandwidth_hz=bw, force_hold="foh",
-                         warn_nyquist=False)  # modes above fs/2 stay exact at the samples
-    f = np.asarray(est.force[pad:pad + t.size], float)
+    bw = _band(dt)
+    f = _offline(sensor, t, v, -(a - a[0]), dt, n_modes)
     sos = scipy.signal.butter(4, min(5e3, 0.1 / dt), fs=1.0 / dt, output="sos")
     s_lp = -scipy.signal.sosfiltfilt(sos, a - a[0])
     plant = sensor_plant(sensor, n_modes=n_modes, base_input="position", dt=dt,
                          force_hold="foh")
     y, _ = run_discrete(plant.discrete, np.vstack([f, s_lp]))
     return f, np.asarray(y[1], float), bw
+
+
+def _band(dt: float) -> float:
+    """The dynamic estimate's zero-phase band limit [Hz]."""
+    return min(20e3, 0.2 / dt)
+
+
+def _offline(sensor, t, v, base, dt, n_modes) -> np.ndarray:
+    """The offline exact inversion of DPM-``n_modes`` at the samples, band
+    limited at :func:`_band`: the force (n,) [N] from the voltage and the
+    base S = -(a - a_0) (n,)."""
+    from ..estimation import estimate_force
+    # pad both ends with held values so that the forward and the backward
+    # (anti-stable) recursions of the non-causal inverse start at rest
+    pad = min(5000, t.size)
+    vp = np.concatenate([np.full(pad, v[0]), v, np.full(pad, v[-1])])
+    bp = np.concatenate([np.full(pad, base[0]), base, np.full(pad, base[-1])])
+    tp = t[0] + (np.arange(vp.size) - pad) * dt
+    est = estimate_force("offline", sensor, t=tp, voltage=vp, base=bp, base_input="position",
+                         n_modes=n_modes, bandwidth_hz=_band(dt), force_hold="foh",
+                         warn_nyquist=False)  # modes above fs/2 stay exact at the samples
+    return np.asarray(est.force[pad:pad + t.size], float)
+
+
+def _noise_scale(sensor, dt: float, n_modes: int) -> float:
+    """std over the first-difference white level of the dynamic estimate's
+    noise, for white voltage noise: the estimate is linear in the voltage,
+    with impulse response h, so the two are sigma_v ||h|| and
+    sigma_v ||h_k - h_(k-1)|| / sqrt 2 (docs/theory.md section 13.5)."""
+    m = 4001
+    impulse = np.zeros(m)
+    impulse[m // 2] = 1.0
+    h = _offline(sensor, np.arange(m) * dt, impulse, np.zeros(m), dt, n_modes)
+    dh = float(np.linalg.norm(np.diff(h)))
+    return math.sqrt(2.0) * float(np.linalg.norm(h)) / dh if dh > 0 else 1.0
 
 
 def load_curves(path, sensor=None, *, units=None, **options) -> list[Curve]:

@@ -20,11 +20,11 @@ from .sample import (CallableSample, Hertz, KelvinVoigt, Sample, Spring, Surface
                      parse_sample)
 from .stage import BoucWen, PositionSensor, Stage, p753_like
 from .tracking import ContactLoss, Tracking, assess_tracking
-from .trajectory import TabulatedTrajectory, load_trajectory, read_trajectory
+from .trajectory import Approach, TabulatedTrajectory, load_trajectory, read_trajectory
 
 __all__ = ["CONTROLLERS", "MRCPE", "PI", "ForceReference", "ObserverGains", "design_mrcpe",
            "make_controller", "tune_pi", "Acquisition", "Faults", "LoopError", "LoopResult",
-           "TabulatedTrajectory", "load_trajectory", "read_trajectory", "simulate_loop",
+           "Approach", "TabulatedTrajectory", "load_trajectory", "read_trajectory", "simulate_loop",
            "LoopProblem", "LoopRun", "solve_loop", "report_loop", "ContactLoss", "Tracking",
            "assess_tracking",
            "CallableSample", "Hertz", "KelvinVoigt", "Sample", "Spring", "Surface",

@@ -398,8 +398,20 @@ def _plant_record(plant, n_sub: int) -> kloop.Plant:
                        n_sub=int(n_sub), ia=int(plant.ia), iad=int(plant.iad))
 
 
-def _blocks(p: LoopProblem, zs0: float):
-    """The loop kernel's actuator, contact and reference records."""
+def _start_advance(p: LoopProblem, zs0: float, fd0: float) -> float:
+    """Where the stage starts, at rest [m]: the desired advance of the first
+    instant with no force on the tip, ``z_s0 + min(f_d(0), 0) / k_a``
+    (docs/theory.md section 8.4), within the travel. A demand that starts at
+    or above zero starts touching the surface; a negative one (a retraction
+    by |f_d| / k_a, e.g. before an approach at a ramp) starts that far off
+    it, an exact equilibrium of the free cantilever."""
+    a0 = zs0 + min(fd0, 0.0) / p.reference.assumed_stiffness
+    return float(np.clip(a0, *p.stage.travel))
+
+
+def _blocks(p: LoopProblem, zs0: float, a0: float):
+    """The loop kernel's actuator, contact and reference records (``a0`` the
+    stage's start, to which the estimators' base input is referred)."""
     stage, sample, reference = p.stage, p.sample, p.reference
     ag, bb, gg = stage.hysteresis_parameters()
     # every scalar a float, whatever the user gave: one compiled signature
@@ -414,7 +426,7 @@ def _blocks(p: LoopProblem, zs0: float):
     ref = kloop.Reference(k_c=float(p.sensor.stiffness),
                           k_assumed=float(reference.assumed_stiffness),
                           omega_i=float(reference.integral_rate), surface=float(zs0),
-                          tol_track=float(reference.tracking_tolerance), base_ref=float(zs0))
+                          tol_track=float(reference.tracking_tolerance), base_ref=float(a0))
     return act, contact, ref
 
 
@@ -441,19 +453,21 @@ def _recursion(estimator):
 def solve_loop(problem: LoopProblem) -> LoopRun:
     """Sample the plant (:func:`~piezocantilever.models.plant.loop_plant`), the
     sensors and the demand, and run the loop kernel
-    (:func:`piezocantilever.kernels.loop.run_loop`) from rest, the tip touching
-    the surface with zero force."""
+    (:func:`piezocantilever.kernels.loop.run_loop`) from rest at the desired
+    advance of the first instant (:func:`_start_advance`): touching the
+    surface with zero force, or off it for a negative demand."""
     p = problem
     t = np.arange(p.n_steps) * p.dt
     plant = loop_plant(p.sensor, p.stage, n_modes=p.plant_modes, h=p.dt / p.n_sub)
     sensors, sig_v, sig_a = _sensors(p, t, p.stage)
     demand = _demand(p, t)
     zs0 = float(demand.zs[0])
+    a0 = _start_advance(p, zs0, float(demand.fd[0]))
     x0 = np.zeros(plant.Phi.shape[0])
-    x0[plant.ia] = zs0
-    u0 = zs0 / p.stage.gain
+    x0[plant.ia] = a0
+    u0 = a0 / p.stage.gain
     ctrl = p.controller.record(p.stage, dt=p.dt, integrator=u0)
-    act, contact, ref = _blocks(p, zs0)
+    act, contact, ref = _blocks(p, zs0, a0)
     records = (_plant_record(plant, p.n_sub), act, contact, sensors, demand, ref)
     rec = kloop.Recording(*(np.zeros(p.n_steps) for _ in kloop.SIGNALS))
     est_rec, user_estimate = _recursion(p.estimator)

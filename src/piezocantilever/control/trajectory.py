@@ -6,11 +6,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, ParameterError
 from ..io import Column, Schema, read_table
 from ..signals import parse_signal
 
-__all__ = ["TRAJECTORY", "TabulatedTrajectory", "read_trajectory", "load_trajectory"]
+__all__ = ["TRAJECTORY", "TabulatedTrajectory", "Approach", "read_trajectory",
+           "load_trajectory"]
 
 TRAJECTORY = Schema("trajectory", (Column("time", "s"), Column("force", "N")))
 
@@ -35,6 +36,78 @@ class TabulatedTrajectory:
             inside = (t >= self.time[0]) & (t < self.time[-1])
             return np.where(inside, slope[i], 0.0)
         return np.zeros_like(t)
+
+
+@dataclass(frozen=True)
+class Approach:
+    """An approach at constant speed from off the surface, then a force
+    protocol (docs/theory.md section 8.4).
+
+    Read through the desired-motion block's assumed spring k_a
+    (``assumed_stiffness``), the demand ``k_a (v t - gap)`` is a desired
+    advance ``gap`` short of the surface closing at ``speed`` v, the tip
+    free; the loop starts at rest there
+    (:func:`~piezocantilever.control.simulate_loop`). On touching
+    (t_c = gap / v) the stage goes on at v into the surface, the force
+    rising at v k_a k / (k_a + k) (k the lever's ``stiffness``: a spring
+    k_a behind the lever) up to the protocol's first value ``then(0)``,
+    reached at :attr:`duration`; from then on the demand is
+    ``then(t - duration)``. The stage stops pressing, not touching: a lever
+    brought to rest at zero force on a sample many times as stiff rings
+    off it and chatters.
+
+    The approach is given without its rate (derivatives 0): the block's
+    feed-forward f_d' (1/k_a + 1/k) is that of a tip in contact, and off
+    the surface it would drive the stage ahead of a_d by k_a / k times the
+    speed over the MRC-PE slope. Without it the stage lags the ramp by the
+    speed over the slope (section 8.5).
+    """
+
+    gap: float  # [m]
+    speed: float  # v [m/s]
+    assumed_stiffness: float  # k_a [N/m]
+    stiffness: float  # the lever's k [N/m]
+    then: object  # f_d(t, derivative) [N, N/s, N/s^2]
+
+    def __post_init__(self) -> None:
+        for name, unit in (("gap", "m"), ("speed", "m/s"), ("assumed_stiffness", "N/m"),
+                           ("stiffness", "N/m")):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+                raise ParameterError(f"approach {name} = {value!r} {unit} must be positive")
+        if not self.then(np.zeros(1))[0] >= 0:
+            raise ParameterError(f"approach: the protocol {getattr(self.then, 'spec', '')!r} "
+                                 f"must start at a force >= 0")
+
+    @property
+    def contact_time(self) -> float:
+        """t_c = gap / v [s]."""
+        return self.gap / self.speed
+
+    @property
+    def press_rate(self) -> float:
+        """v k_a k / (k_a + k) [N/s]."""
+        ka, k = self.assumed_stiffness, self.stiffness
+        return self.speed * ka * k / (ka + k)
+
+    @property
+    def duration(self) -> float:
+        """When the protocol starts [s]."""
+        return self.contact_time + float(self.then(np.zeros(1))[0]) / self.press_rate
+
+    @property
+    def spec(self) -> str:
+        return (f"approach from {self.gap:.4g} m at {self.speed:.4g} m/s, then "
+                f"{getattr(self.then, 'spec', 'a trajectory')}")
+
+    def __call__(self, t, derivative: int = 0) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        after = np.asarray(self.then(t - self.duration, derivative), dtype=float)
+        if derivative:
+            return np.where(t < self.duration, 0.0, after)
+        tc = self.contact_time
+        ramp = np.where(t < tc, self.assumed_stiffness * self.speed, self.press_rate) * (t - tc)
+        return np.where(t < self.duration, ramp, after)
 
 
 def read_trajectory(path, *, units=None) -> TabulatedTrajectory:

@@ -12,8 +12,11 @@ at the loop's rates), the tip deflection from the same sampled model, and
 the contact law fitted with its contact point, finished with the lever in
 series so that the force noise does not flatten the law of a sample much
 stiffer than the lever (docs/theory.md section 13.1). Springs and Hertz
-samples are probed by a staircase, Kelvin-Voigt samples by a sine (a
-staircase excites the dashpot only during its few transients).
+samples are probed by a staircase after an approach at a ramp from
+:data:`APPROACH` off the surface, so that each record holds the
+out-of-contact baseline of a real force curve; Kelvin-Voigt samples by a
+sine (a staircase excites the dashpot only during its few transients),
+identified from the whole record in contact.
 """
 
 from __future__ import annotations
@@ -33,12 +36,19 @@ MODELS = ("spring", "kelvin-voigt", "hertz")
 
 # ---------------------------------------------------------------------------
 def _study_samples(quick: bool):
-    springs = [0.5, 5.0, 50.0]
-    # Kelvin-Voigt: retardation time c/k = 40 us, visible at the loop's speed
-    kv = [(k, 4e-5 * k) for k in springs]
-    # Hertz with R = 20 nm: E* giving tangent stiffness of about 0.5, 5 and
-    # 50 N/m at 250 nN (k_t = 1.5 c^(2/3) f^(1/3), c = (4/3) E* sqrt(R))
-    R = 20e-9
+    # springs and Hertz samples from 0.35 to 14 times as stiff as the lever;
+    # not 35 times (50 N/m): the loop touching such a sample at nearly zero
+    # force, as an approach does, can fall into chattering on it (the tip
+    # deflection fed back at k_s / (k_s + k) = 0.97 of the force)
+    springs = [0.5, 5.0, 20.0]
+    # Kelvin-Voigt, probed in contact from the start, up to 50 N/m: retardation
+    # time c/k = 40 us, visible at the loop's speed
+    kv = [(k, 4e-5 * k) for k in (0.5, 5.0, 50.0)]
+    # Hertz with a 20 um colloidal probe (the deepest indentation, about
+    # 1.2 um for the softest, stays below R / 10, where Hertz holds): E*
+    # giving tangent stiffness of about 0.5, 5 and 20 N/m at 250 nN
+    # (k_t = 1.5 c^(2/3) f^(1/3), c = (4/3) E* sqrt(R))
+    R = HERTZ_TIP_RADIUS
     hz = []
     for kt in springs:
         c = (kt / (1.5 * 250e-9 ** (1 / 3))) ** 1.5
@@ -49,6 +59,9 @@ def _study_samples(quick: bool):
 
 
 PROTOCOL_STATIC = "staircase:0:500e-9:10"
+APPROACH = 400e-9  # the gap the static protocol's approach closes [m]
+APPROACH_SPEED = 100e-6  # [m/s]
+HERTZ_TIP_RADIUS = 20e-6  # [m]
 PROTOCOL_DYNAMIC = "sine:150e-9:1000:250e-9"
 
 # the quantities of the table, with their SI units
@@ -90,9 +103,10 @@ def _num(v) -> float:
 
 
 def run(out_dir: Path, *, quick: bool, progress) -> dict:
-    """The characterisation study: spring, Kelvin-Voigt and Hertz samples
-    spanning 0.5-50 N/m under MRC-PE with the DPM (Kalman) estimate in the
-    loop: springs and Hertz probed by a 10-step staircase to 500 nN,
+    """The characterisation study: spring and Hertz samples of 0.5-20 N/m and
+    Kelvin-Voigt samples of 0.5-50 N/m under MRC-PE with the DPM (Kalman)
+    estimate in the loop: springs and Hertz probed by a 10-step staircase
+    to 500 nN after an approach from 400 nm off the surface at 100 um/s,
     Kelvin-Voigt by a 1 kHz sine of 150 nN about 250 nN; table
     (identification.csv) and figures. The errors and standard errors it
     measures are printed through ``progress`` and returned."""
@@ -106,8 +120,10 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
     for i, sample in enumerate(_study_samples(quick)):
         # damping needs motion: Kelvin-Voigt samples are probed with a 1 kHz
         # sine about 250 nN, the others with a 10-step staircase to 500 nN
-        protocol = PROTOCOL_DYNAMIC if isinstance(sample, KelvinVoigt) else PROTOCOL_STATIC
-        res = characterize(sensor, sample=sample, duration=duration, protocol=protocol,
+        dynamic = isinstance(sample, KelvinVoigt)
+        res = characterize(sensor, sample=sample, duration=duration,
+                           protocol=PROTOCOL_DYNAMIC if dynamic else PROTOCOL_STATIC,
+                           approach=None if dynamic else APPROACH, approach_speed=APPROACH_SPEED,
                            seed=i)
         idn = res.identification
         d = idn.to_dict()
@@ -121,7 +137,9 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
         errs = ", ".join(f"{k} {100 * e:+.3f} % (standard error "
                          f"{100 * idn.uncertainties[k] / idn.truth[k]:.3f} %)"
                          for k, e in idn.relative_errors().items())
-        progress(f"[characterize] {d['label']}: {errs}")
+        flags = ", ".join(idn.quality["flags"]) or "none"
+        progress(f"[characterize] {d['label']}: {errs}; quality "
+                 f"{idn.quality['score']:.2f}, flags {flags}")
         for name, value in idn.truth.items():
             progress(f"[characterize]   true {name} = {value:.6g} {idn.units[name]}, "
                      f"identified {idn.values[name]:.6g} {idn.units[name]}")
@@ -132,4 +150,7 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
     worst["kelvin-voigt damping"] = max(abs(r["relative_errors"]["damping"]) for r in rows
                                         if r["model"] == "kelvin-voigt")
     return {"samples": rows, "worst_relative_error": worst, "duration_s": duration,
-            "protocols": {"spring, hertz": PROTOCOL_STATIC, "kelvin-voigt": PROTOCOL_DYNAMIC}}
+            "lowest_quality_score": min(r["quality"]["score"] for r in rows),
+            "approach_m": APPROACH,
+            "protocols": {"spring, hertz": f"approach then {PROTOCOL_STATIC}",
+                          "kelvin-voigt": PROTOCOL_DYNAMIC}}
