@@ -8,9 +8,16 @@ kind               columns (SI units; header ``name``, ``name_<suffix>`` or
 recording          time [s], voltage [V], base_position [m] or
                    base_acceleration [m/s^2] (optional), force [N] (optional,
                    the true force of a simulated record): ``simulate --out``
-signal             time [s] and the named column: ``--force FILE:COLUMN``
-trajectory         time [s], force [N]: ``loop --trajectory FILE.csv``
+signal             time [s] and the named column: ``simulate --force
+                   FILE:COLUMN`` (and ``--base``, ``--base-acceleration``)
+trajectory         time [s], force [N]: ``loop --trajectory FILE.csv``,
+                   ``characterize --protocol FILE.csv``
 =================  ==========================================================
+
+Each takes ``--columns`` (:func:`add_columns_argument`), read by the one
+parser :func:`piezocantilever.io.parse_columns_option`; a command that
+reads several kinds of file under the flag splits it with
+:func:`piezocantilever.io.split_columns`.
 
 The calibration files (static, frf, thermal) are read by the library's own
 readers, :mod:`piezocantilever.calibration.data`.
@@ -21,11 +28,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from ..io import Column, Schema, read_table, sidecar_path
+from ..io import Column, Schema, read_table, sidecar_path, split_columns
 from ..estimation.recorded import RECORDING
 from ..limits import check_memory
 
-__all__ = ["RECORDING", "read_recording", "read_signal", "read_trajectory",
+__all__ = ["RECORDING", "read_recording", "read_signal", "signal_schema", "read_trajectory",
            "data_inputs", "add_columns_argument"]
 
 
@@ -79,25 +86,38 @@ def read_recording(path, *, units=None, base_column: str = "auto", flag: str = "
     return rec, rec.force
 
 
-def read_signal(spec: str, *, unit: str, flag: str):
-    """(time, values) of ``FILE:COLUMN`` in SI units (``unit`` is the column's)."""
-    path, _, column = spec.rpartition(":")
-    column = column.strip()
+def signal_schema(spec: str, *, unit: str, flag: str) -> Schema:
+    """The columns of a ``FILE:COLUMN`` signal: time [s] and COLUMN [``unit``]."""
+    column = spec.rpartition(":")[2].strip()
     if not column.isidentifier() or column == "time":
         raise InputError(f"{flag} {spec[:80]!r}: name the column after the file, e.g. "
                          "run.csv:force")
-    schema = Schema(f"{flag} signal", (Column("time", "s"), Column(column, unit)))
+    return Schema(f"{flag} signal", (Column("time", "s"), Column(column, unit)))
+
+
+def read_signal(spec: str, *, unit: str, flag: str, columns=None):
+    """(time, values) of ``FILE:COLUMN`` in SI units (``unit`` is the column's;
+    ``columns`` as :func:`piezocantilever.io.read_table` takes it)."""
+    schema = signal_schema(spec, unit=unit, flag=flag)
+    path = spec.rpartition(":")[0]
+    column = schema.names[1]
     _check_size(path, flag)
-    table = read_table(path, schema)
+    table = read_table(path, schema, columns=columns)
     table.check_finite(["time", column])
     return _increasing(table), table[column]
 
 
-def read_trajectory(path):
+def read_trajectory(path, *, columns=None):
     """A :class:`piezocantilever.control.TabulatedTrajectory` from a table
-    (:func:`piezocantilever.control.read_trajectory`)."""
+    (:func:`piezocantilever.control.read_trajectory`), or, for ``path`` None
+    (the trajectory is a signal spec), nothing: a ``columns`` spec is then
+    refused, there being no file to map."""
+    from ..control.trajectory import TRAJECTORY
     from ..control.trajectory import read_trajectory as read
-    return read(path)
+    if path is None:
+        split_columns(columns, [])
+        return None
+    return read(path, columns=split_columns(columns, [TRAJECTORY])[0])
 
 
 def _increasing(table) -> np.ndarray:

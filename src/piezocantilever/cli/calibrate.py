@@ -12,7 +12,7 @@ names are SI.
 from __future__ import annotations
 
 from ..errors import InputError, ParameterError
-from ..io import parse_units_option, select_columns
+from ..io import parse_units_option, split_columns
 from ..calibration.data import (FRF_KINDS, STATIC, THERMAL, frf_schema, read_frf, read_static,
                                 read_thermal)
 from ._data import add_columns_argument, data_inputs
@@ -75,13 +75,16 @@ def run(args) -> int:
     units = _split_units(args.units)
     sensor = load_sensor(args)
     noise_table = load_noise_table(args.config)
-    cols = lambda schema: select_columns(args.columns, schema)  # noqa: E731
     frf_names = frf_schema("base-voltage" if args.frf_kind == "auto" else args.frf_kind)
-    static = read_static(args.static, units=units(STATIC), columns=cols(STATIC)) \
+    read = [(f, sch) for f, sch in ((args.static, STATIC), (args.frf, frf_names),
+                                    (args.thermal, THERMAL)) if f]
+    cols = dict(zip((sch.name for _, sch in read),
+                    split_columns(args.columns, [sch for _, sch in read])))
+    static = read_static(args.static, units=units(STATIC), columns=cols[STATIC.name]) \
         if args.static else None
     frf = read_frf(args.frf, kind=args.frf_kind, units=units(frf_names),
-                   columns=cols(frf_names)) if args.frf else None
-    thermal = read_thermal(args.thermal, units=units(THERMAL), columns=cols(THERMAL),
+                   columns=cols[frf_names.name]) if args.frf else None
+    thermal = read_thermal(args.thermal, units=units(THERMAL), columns=cols[THERMAL.name],
                            averages=args.thermal_averages) if args.thermal else None
     fit = args.fit or ("thickness,offset,q1" if (frf or thermal) else "offset")
     temperature = args.temperature

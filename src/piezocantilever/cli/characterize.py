@@ -313,7 +313,8 @@ def _protocol(args):
     from ._data import read_trajectory
     spec = str(args.protocol)
     if spec.lower().endswith(TABLE_SUFFIXES):
-        return read_trajectory(spec), spec
+        return read_trajectory(spec, columns=args.columns), spec
+    read_trajectory(None, columns=args.columns)  # no file: a --columns spec is refused
     return parse_signal(spec, duration=args.duration, name="--protocol", unit="N"), None
 
 

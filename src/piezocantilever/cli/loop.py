@@ -15,7 +15,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..limits import check_memory
 from ..signals import SPEC_HELP
-from ._data import data_inputs, read_trajectory
+from ._data import add_columns_argument, data_inputs, read_trajectory
 from .common import (add_config_argument, add_modes_argument, add_output_arguments, count,
                      declare_outputs, finish, load_sensor, note, quantity, save_plot, snake_keys)
 
@@ -117,6 +117,7 @@ def register(sub) -> None:
                    help="judge the tracking from this time on [s] (default: after the "
                         "10 ms settling window, counted from the step of a step trajectory; "
                         "docs/theory.md section 21)")
+    add_columns_argument(p)
     add_output_arguments(p, out="write every signal as a CSV", plot="draw the forces, the base "
                                                                     "motion and the command")
     p.set_defaults(func=run)
@@ -146,7 +147,7 @@ def run(args) -> int:
                              f"of the run (--duration {args.duration:g} s)")
     sensor = load_sensor(args)
     kw = loop_setup(args, args.duration)
-    trajectory = read_trajectory(traj_file) if traj_file else args.trajectory
+    trajectory = read_trajectory(traj_file, columns=args.columns) or args.trajectory
     res = simulate_loop(sensor, trajectory=trajectory, duration=args.duration, **kw)
     body = snake_keys(res.to_dict(start=args.metrics_start))
     with outs.transaction() as tx:

@@ -15,10 +15,10 @@ import math
 import numpy as np
 
 from ..errors import ParameterError, ResourceError
-from ..io import stream_format
+from ..io import split_columns, stream_format
 from ..signals import SPEC_HELP
 from ..limits import check_memory
-from ._data import data_inputs, read_signal
+from ._data import add_columns_argument, data_inputs, read_signal, signal_schema
 from ._models import add_model_arguments, model_from_args
 from .common import (add_config_argument, add_output_arguments, csv_signal_path, declare_outputs,
                      count, finish, load_description, note, quantity, save_plot)
@@ -55,6 +55,7 @@ def register(sub) -> None:
                         "amplifier, thermomechanical and base-sensor noise) to voltage_v")
     p.add_argument("--seed", type=count(limit=2 ** 32 - 1, minimum=0, why="a numpy seed"),
                    default=0, help="seed of the --noise draw (default 0)")
+    add_columns_argument(p)
     add_output_arguments(p, out="the record: .csv, or .h5 / .npy for long runs, streamed "
                                 "to disk in chunks (built-in signals only)",
                          plot="draw the voltage and tip deflection (a .csv run)")
@@ -73,15 +74,17 @@ def _samples(args) -> int:
     return n
 
 
-def _signal(spec: str, *, what: str, unit: str, duration: float, tabulated_ok: bool):
-    """``sig(t, derivative)`` for a built-in spec or a FILE:COLUMN signal."""
+def _signal(spec: str, *, what: str, unit: str, duration: float, tabulated_ok: bool,
+            columns=None):
+    """``sig(t, derivative)`` for a built-in spec or a FILE:COLUMN signal
+    (``columns``: NAME -> HEADER of its file)."""
     from ..signals import parse_signal
     if csv_signal_path(spec) is None:
         return parse_signal(spec, duration=duration, name=what, unit=unit)
     if not tabulated_ok:
         raise ParameterError(f"{what} {spec[:80]!r}: a streamed run (.h5/.npy output) takes "
                              "built-in signals only; write a .csv")
-    tc, vc = read_signal(spec, unit=unit, flag=what)
+    tc, vc = read_signal(spec, unit=unit, flag=what, columns=columns)
     if tc[0] > 0 or tc[-1] < duration * (1 - 1e-9):
         raise ParameterError(f"{what} {spec[:80]!r}: the file covers {tc[0]:g} .. "
                              f"{tc[-1]:g} s, the run needs 0 .. {duration:g} s")
@@ -101,16 +104,30 @@ def _refuse_impulsive_base(spec: str) -> None:
                              "smooth sine, chirp or pulse")
 
 
+def _signal_columns(args) -> dict:
+    """``--columns`` split over the FILE:COLUMN signals of the run: flag ->
+    NAME -> HEADER (a name none of their files has is refused)."""
+    files = [(flag, spec, unit) for flag, spec, unit in (
+        ("--force", args.force, "N"), ("--base", args.base, "m"),
+        ("--base-acceleration", args.base_acceleration, "m/s^2"))
+        if spec is not None and csv_signal_path(spec) is not None]
+    maps = split_columns(args.columns, [signal_schema(spec, unit=unit, flag=flag)
+                                        for flag, spec, unit in files])
+    return {flag: m for (flag, _, _), m in zip(files, maps)}
+
+
 def _signals(args, streamed: bool):
     """(force, base_acceleration, base_position) as ``sig(t, derivative)``; None where absent."""
+    cols = _signal_columns(args)
     kw = dict(duration=args.duration, tabulated_ok=not streamed)
-    force = _signal(args.force, what="--force", unit="N", **kw)
+    force = _signal(args.force, what="--force", unit="N", columns=cols.get("--force"), **kw)
     if args.base_acceleration is not None:
         return force, _signal(args.base_acceleration, what="--base-acceleration",
-                              unit="m/s^2", **kw), None
+                              unit="m/s^2", columns=cols.get("--base-acceleration"),
+                              **kw), None
     if args.base is not None:
         _refuse_impulsive_base(args.base)
-        pos = _signal(args.base, what="--base", unit="m", **kw)
+        pos = _signal(args.base, what="--base", unit="m", columns=cols.get("--base"), **kw)
 
         def acc(t, derivative=0):
             return pos(t, 2 + derivative)

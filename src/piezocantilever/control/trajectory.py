@@ -110,16 +110,17 @@ class Approach:
         return np.where(t < self.duration, ramp, after)
 
 
-def read_trajectory(path, *, units=None) -> TabulatedTrajectory:
+def read_trajectory(path, *, units=None, columns=None) -> TabulatedTrajectory:
     """A :class:`TabulatedTrajectory` from a CSV, HDF5 or npy table with
-    ``time`` [s] and ``force`` [N] columns (:func:`piezocantilever.io.read_table`).
+    ``time`` [s] and ``force`` [N] columns (:func:`piezocantilever.io.read_table`;
+    ``columns`` maps them to other headers, e.g. ``"time=t [ms],force=F [nN]"``).
 
     Raises
     ------
     InputError
         A column is missing, a cell is not finite, or time does not increase.
     """
-    table = read_table(path, TRAJECTORY, units=units)
+    table = read_table(path, TRAJECTORY, units=units, columns=columns)
     table.check_finite(TRAJECTORY.names)
     t = table["time"]
     d = np.diff(t)

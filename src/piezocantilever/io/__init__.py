@@ -22,13 +22,13 @@ from .jsonio import document, dumps, to_jsonable, version_info
 from .naming import key, label_key, sidecar_path, snake_keys, unit_suffix
 from .outputs import Outputs, Transaction, atomic_write, handle_termination
 from .tables import (Column, Schema, Table, check_uniform_time, parse_columns_option,
-                     parse_units_option, read_groups, read_table, select_columns, to_frame)
+                     parse_units_option, read_groups, read_table, split_columns, to_frame)
 from .tables import write_csv as _write_csv_file
 
 __all__ = ["ArrayWriter", "Column", "Outputs", "Schema", "Table", "Transaction",
            "atomic_write", "atomic_write_text", "check_uniform_time", "document", "dumps",
            "handle_termination", "key", "label_key", "parse_columns_option", "parse_units_option",
-           "read_groups", "select_columns",
+           "read_groups", "split_columns",
            "read_table", "sidecar_path", "snake_keys", "stream_format", "to_frame",
            "to_jsonable", "unit_suffix",
            "version_info", "write_csv", "write_json"]

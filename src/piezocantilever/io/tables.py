@@ -51,7 +51,7 @@ from .formats import (MAX_INPUT_BYTES, RawColumns, check_readable, data_rows,
 from .naming import key, unit_suffix
 
 __all__ = ["Column", "Schema", "Table", "read_table", "read_groups", "parse_units_option",
-           "parse_columns_option", "select_columns", "data_rows", "check_uniform_time", "write_csv", "to_frame", "MAX_INPUT_BYTES", "FORMATS"]
+           "parse_columns_option", "split_columns", "data_rows", "check_uniform_time", "write_csv", "to_frame", "MAX_INPUT_BYTES", "FORMATS"]
 
 FORMATS = {".csv": "csv", ".txt": "csv", ".h5": "hdf5", ".hdf5": "hdf5", ".npy": "npy"}
 
@@ -228,14 +228,27 @@ def parse_columns_option(spec, schema: Schema | None = None, *,
     return out
 
 
-def select_columns(spec, schema: Schema, *, flag: str = "--columns") -> dict[str, str]:
-    """The part of a ``--columns`` spec that names ``schema``'s columns (for a
-    command that reads several kinds of file under one flag): NAME -> HEADER."""
+def split_columns(spec, schemas: Sequence[Schema], *,
+                  flag: str = "--columns") -> list[dict[str, str]]:
+    """One ``--columns`` spec (:func:`parse_columns_option`) for a run that
+    reads several kinds of file under the one flag: for each of ``schemas``
+    (those of the files the run reads), the part naming its columns, NAME ->
+    HEADER. A name none of them reads is refused, listing theirs, and so is
+    a spec given to a run that reads no file."""
     if isinstance(spec, (str, os.PathLike)) and str(spec).lower().endswith(".toml"):
         spec = _columns_table(Path(spec), flag)
     pairs = _pairs(spec, flag=flag, example="voltage=deflection signal [mV]",
                    what="NAME=HEADER")
-    return {n: h for n, h in pairs.items() if n in schema.names}
+    if pairs and not schemas:
+        raise InputError(f"{flag} is given, but this run reads no file (its signals are "
+                         f"specs, not files)")
+    known = {n for s in schemas for n in s.names}
+    unknown = [n for n in pairs if n not in known]
+    if unknown:
+        kinds = "; ".join(f"{s.name}: {s.describe()}" for s in schemas)
+        raise InputError(f"{flag} names {', '.join(map(repr, unknown))}, which the files of "
+                         f"this run do not have; their columns are {kinds}")
+    return [{n: h for n, h in pairs.items() if n in s.names} for s in schemas]
 
 
 def _columns_table(path: Path, flag: str) -> dict:
