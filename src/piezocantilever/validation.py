@@ -22,7 +22,8 @@ __all__ = ["fmt", "number", "positive", "nonnegative", "integer", "below_nyquist
 
 _PREFIXES = [(1e9, "G"), (1e6, "M"), (1e3, "k"), (1.0, ""), (1e-3, "m"), (1e-6, "u"),
              (1e-9, "n"), (1e-12, "p"), (1e-15, "f")]
-# units that take no engineering prefix in messages
+# units that take no engineering prefix in messages (nor does any 1/UNIT: "m1/K"
+# would read as a unit of its own)
 _PLAIN = {"", "-", "kg", "kg/m^3", "1/Pa", "1/m^3", "rad/s", "N/m", "V/N", "m/s^2", "K"}
 
 
@@ -32,7 +33,8 @@ def fmt(value: Any, unit: str = "") -> str:
         return shown(value)
     v = float(value)
     # no prefix beyond G and f: 1e+300 ohm reads so, not as 1e+291 Gohm
-    if v == 0 or not math.isfinite(v) or unit in _PLAIN or not 1e-15 <= abs(v) < 1e12:
+    if v == 0 or not math.isfinite(v) or unit in _PLAIN or unit.startswith("1/") \
+            or not 1e-15 <= abs(v) < 1e12:
         return f"{v:.6g} {unit}".strip()
     for scale, prefix in _PREFIXES:
         if abs(v) >= scale:

@@ -79,3 +79,20 @@ def test_bad_approach_is_refused(kwargs, match):
     args.update(kwargs)
     with pytest.raises(ParameterError, match=match):
         Approach(**args)
+
+
+def test_characterize_approaches_from_off_the_surface_on_the_command_line(tmp_path, capsys):
+    import json
+
+    from piezocantilever.cli.main import main
+    rc = main(["characterize", "--preset", "prc400", "--sample", "spring:5", "--approach",
+               "400 nm", "--duration", "0.05", "--out", str(tmp_path / "o"), "--json"])
+    out = capsys.readouterr().out
+    assert rc == 0
+    doc = json.loads(out)
+    # a record with a baseline: no flag, the spring within 1 % and 3 standard errors
+    assert doc["quality"]["flags"] == [] and doc["quality"]["n_baseline"] >= 100
+    err = doc["relative_errors"]["stiffness"]
+    assert abs(err) < 0.01 and abs(err) < 3 * doc["uncertainties"]["stiffness"] / 5.0
+    assert doc["config"]["characterize"]["approach_m"] == pytest.approx(400e-9)
+    assert doc["config"]["characterize"]["integral_rate_rad_s"] == 0.0

@@ -76,7 +76,7 @@ class CharacterizationResult(Result):
 
 def characterize(sensor, *, sample: Sample, protocol="staircase:0:500e-9:10",
                  duration: float = 0.1, approach: float | None = None,
-                 approach_speed: float = 20e-6, tip_radius: float | None = None, poisson: float | None = None,
+                 approach_speed: float = 100e-6, tip_radius: float | None = None, poisson: float | None = None,
                  **loop_options) -> CharacterizationResult:
     """Probe a simulated ``sample`` with the force ``protocol`` (a signal spec or
     a trajectory object :func:`piezocantilever.control.simulate_loop` takes)

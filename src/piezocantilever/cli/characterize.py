@@ -111,6 +111,14 @@ def register(sub) -> None:
                         "excites a Kelvin-Voigt damping far better)")
     p.add_argument("--duration", type=quantity("s", what="--duration"), default=0.1,
                    help="simulated probing: length of the run [s] (default 0.1)")
+    p.add_argument("--approach", type=quantity("m", what="--approach"), default=None,
+                   metavar="M",
+                   help="simulated probing: start this far off the surface and approach at "
+                        "--approach-speed, so that the record holds a baseline (default: "
+                        "start touching the surface)")
+    p.add_argument("--approach-speed", type=quantity("m/s", what="--approach-speed"),
+                   default=100e-6, metavar="M/S",
+                   help="simulated probing: the approach's speed [m/s] (default 100e-6)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--report", default=None, metavar="HTML",
                    help="with --data: also write the force-map report, one self-contained "
@@ -331,13 +339,20 @@ def _simulated(args) -> int:
     outs = Outputs(inputs=[f for f in (args.config, protocol_file) if f is not None])
     folder = outs.folder(args.out, flag="--out")
     kw = loop_setup(args, args.duration)
+    if args.approach is not None and args.integral_rate is None:
+        # the probing run's default with an approach (characterization.probe)
+        from dataclasses import replace
+        kw["reference"] = replace(kw["reference"], integral_rate=0.0)
     sample = kw.pop("sample")
     sample_truth(sample)  # fails early for a sample that cannot be identified
     res = characterize(sensor, sample=sample, protocol=protocol,
-                       duration=args.duration, tip_radius=args.tip_radius,
+                       duration=args.duration, approach=args.approach,
+                       approach_speed=args.approach_speed, tip_radius=args.tip_radius,
                        poisson=args.poisson, **kw)
     ident = res.identification
     settings = {"sample": args.sample, "protocol": args.protocol, "duration_s": args.duration,
+                "approach_m": args.approach, "approach_speed_m_per_s": args.approach_speed,
+                "integral_rate_rad_s": kw["reference"].integral_rate,
                 "tip_radius_m": args.tip_radius, "poisson": args.poisson, "seed": args.seed}
     summary = document(res.to_dict(), config=_config(args, sensor, settings))
     with outs.transaction() as tx:

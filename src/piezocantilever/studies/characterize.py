@@ -60,7 +60,6 @@ def _study_samples(quick: bool):
 
 PROTOCOL_STATIC = "staircase:0:500e-9:10"
 APPROACH = 400e-9  # the gap the static protocol's approach closes [m]
-APPROACH_SPEED = 100e-6  # [m/s]
 HERTZ_TIP_RADIUS = 20e-6  # [m]
 PROTOCOL_DYNAMIC = "sine:150e-9:1000:250e-9"
 
@@ -123,8 +122,7 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
         dynamic = isinstance(sample, KelvinVoigt)
         res = characterize(sensor, sample=sample, duration=duration,
                            protocol=PROTOCOL_DYNAMIC if dynamic else PROTOCOL_STATIC,
-                           approach=None if dynamic else APPROACH, approach_speed=APPROACH_SPEED,
-                           seed=i)
+                           approach=None if dynamic else APPROACH, seed=i)
         idn = res.identification
         d = idn.to_dict()
         d["sample"] = sample.to_dict()
