@@ -39,6 +39,7 @@ is refused, unless ``force_sign`` = -1 says so.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 
@@ -399,7 +400,7 @@ def _voltage_route(raw, sensor, *, vname, bname, force_sign, base_sign, force_es
                      f"k = {k_c:.6g} N/m")
     else:
         f, w_dyn, bw = _dynamic(sensor, t, v, a, dt, n_modes)
-        scale = _noise_scale(sensor, dt, n_modes)
+        scale = _noise_scale(sensor, float(dt), int(n_modes))
         w = w_dyn if defl is None else np.asarray(defl, float)
         kind = "dynamic" if defl is None else "measured"
         notes.append(f"force: offline exact inversion of DPM-{n_modes} (triangle hold, values "
@@ -458,9 +459,9 @@ def _band(dt: float) -> float:
 
 
 def _offline(sensor, t, v, base, dt, n_modes) -> np.ndarray:
-    """The offline exact inversion of DPM-``n_modes`` at the samples, band
-    limited at :func:`_band`: the force (n,) [N] from the voltage and the
-    base S = -(a - a_0) (n,)."""
+    """The force (n,) [N] of the offline exact inversion of DPM-``n_modes`` at
+    the samples, band limited at :func:`_band`, from the voltage and the base
+    S = -(a - a_0), each (n,)."""
     from ..estimation import estimate_force
     # pad both ends with held values so that the forward and the backward
     # (anti-stable) recursions of the non-causal inverse start at rest
@@ -474,12 +475,14 @@ def _offline(sensor, t, v, base, dt, n_modes) -> np.ndarray:
     return np.asarray(est.force[pad:pad + t.size], float)
 
 
+@functools.lru_cache(maxsize=16)
 def _noise_scale(sensor, dt: float, n_modes: int) -> float:
     """std over the first-difference white level of the dynamic estimate's
     noise, for white voltage noise: the estimate is linear in the voltage,
-    with impulse response h, so the two are sigma_v ||h|| and
-    sigma_v ||h_k - h_(k-1)|| / sqrt 2 (docs/theory.md section 13.5)."""
-    m = 4001
+    with impulse response h (it decays within a few hundred samples), so the
+    two are sigma_v ||h|| and sigma_v ||h_k - h_(k-1)|| / sqrt 2
+    (docs/theory.md section 13.5); once per sensor, rate and model."""
+    m = 1001
     impulse = np.zeros(m)
     impulse[m // 2] = 1.0
     h = _offline(sensor, np.arange(m) * dt, impulse, np.zeros(m), dt, n_modes)
