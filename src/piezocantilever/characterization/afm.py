@@ -33,7 +33,7 @@ import numpy as np
 
 from ..errors import InputError, MissingDependencyError
 
-__all__ = ["read_afm", "load_properties", "JPK_SUFFIXES"]
+__all__ = ["read_afm", "load_properties", "segment_labels", "JPK_SUFFIXES"]
 
 JPK_SUFFIXES = (".jpk-force", ".jpk-force-map", ".jpk-qi-data", ".jpk-qi-series")
 _SIMPLE = re.compile(r"^[ \t\f]*([^#!\s=:\\][^\s=:\\]*)[ \t\f]*[=:]?[ \t\f]*(.*)$")
@@ -158,13 +158,69 @@ def _quiet(logger_name: str):
 
 
 def _load(path: Path) -> list[tuple]:
-    """(data, metadata) of each curve of the file."""
+    """(data, metadata, segment styles) of each curve of the file; the styles
+    are None where the format does not name its segments."""
     import afmformats
     if path.suffix.lower() in JPK_SUFFIXES:
-        from afmformats.formats.fmt_jpk import load_jpk
+        from afmformats.formats.fmt_jpk.jpk_reader import JPKReader
         with _fast_properties():
-            return [(dd["data"], dd["metadata"]) for dd in load_jpk(path)]
-    return [(d, d.metadata) for d in afmformats.load_data(path)]
+            reader = JPKReader(path)
+            return [_jpk_curve(reader, i) for i in range(len(reader))]
+    return [(d, d.metadata, None) for d in afmformats.load_data(path)]
+
+
+_JPK_COLUMNS = ("force", "height (measured)", "segment", "time")
+
+
+def _jpk_curve(reader, index: int) -> tuple:
+    """One curve of a JPK file through afmformats' reader, with the style
+    (``extend``, ``retract``, ``pause``, ...) each segment's header gives."""
+    data = {c: reader.get_data(column=c, index=index) for c in _JPK_COLUMNS}
+    return data, reader.get_metadata(index=index), _jpk_styles(reader, index)
+
+
+def _jpk_styles(reader, index: int) -> list[str] | None:
+    # afmformats merges a segment's header with the file's shared data (where
+    # force maps keep the segment settings); the merged properties are what
+    # it has already parsed to read the data
+    merged = getattr(reader, "_get_index_segment_properties", None)
+    if merged is None:
+        return None
+    styles = []
+    for seg in reader.get_index_segment_numbers(index):
+        prop = merged(index, seg)
+        style = (prop.get("force-segment-header.settings.segment-settings.style")
+                 or prop.get("force-segment-header.settings.style"))
+        if not isinstance(style, str):
+            return None
+        styles.append(style.strip().lower())
+    return styles
+
+
+def segment_labels(seg: np.ndarray, styles: list[str] | None) -> np.ndarray:
+    """approach / dwell / retract per sample from a file's segment numbers
+    ``seg`` and, where the format gives them, each segment's style.
+
+    With styles, the segments up to the last ``extend`` before the first
+    ``retract`` are the approach (a pause before the first extend included:
+    the stage is off the surface), those between it and that retract are the
+    dwell (pauses at force or height, modulations, creep), and the rest the
+    retract. Without styles, the first segment is the approach, the last the
+    retract and any between a dwell. A record with no retract is all
+    approach and dwell (a creep-compliance record)."""
+    seg = np.asarray(seg).astype(np.intp)
+    last = int(seg.max()) if seg.size else 0
+    if styles is None or len(styles) != last + 1:
+        end_app, first_ret = 0, max(last, 1)
+    else:
+        ext = [i for i, s in enumerate(styles) if s == "extend"]
+        ret = [i for i, s in enumerate(styles) if s == "retract" and (not ext or i > ext[0])]
+        first_ret = ret[0] if ret else last + 1
+        before = [i for i in ext if i < first_ret]
+        end_app = before[-1] if before else -1
+    per_segment = np.array(["approach" if i <= end_app else "dwell" if i < first_ret
+                            else "retract" for i in range(last + 1)], dtype=object)
+    return per_segment[seg]
 
 
 def read_afm(path: Path) -> list[tuple[str, dict, dict]]:
@@ -182,8 +238,8 @@ def read_afm(path: Path) -> list[tuple[str, dict, dict]]:
             loaded = _load(path)
             if not loaded:
                 raise InputError(f"{path.name}: afmformats finds no force curve in it")
-            return [_curve(path, data, md, i, len(loaded)) for i, (data, md) in
-                    enumerate(loaded)]
+            return [_curve(path, data, md, styles, i, len(loaded))
+                    for i, (data, md, styles) in enumerate(loaded)]
     except _errors() as exc:
         if isinstance(exc, InputError):
             raise
@@ -202,7 +258,7 @@ def _why(exc) -> str:
     return f"{name}: " + (text[:200] + ("..." if len(text) > 200 else ""))
 
 
-def _curve(path: Path, data, md, i: int, n: int) -> tuple[str, dict, dict]:
+def _curve(path: Path, data, md, styles, i: int, n: int) -> tuple[str, dict, dict]:
     names = list(data.keys()) if hasattr(data, "keys") else list(data.columns)
     missing = [c for c in ("force", "height (measured)", "segment") if c not in names]
     if missing:
@@ -213,12 +269,7 @@ def _curve(path: Path, data, md, i: int, n: int) -> tuple[str, dict, dict]:
             "base_position": -np.asarray(data["height (measured)"], float)}
     if "time" in names:
         cols["time"] = np.asarray(data["time"], float)
-    # the file's own segments: the first is the extend, the last the retract,
-    # any between (a pause, with or without modulations) a dwell
-    seg = np.asarray(data["segment"])
-    last = int(seg.max()) if seg.size else 0
-    cols["segment"] = np.where(seg == 0, "approach",
-                               np.where(seg == last, "retract", "dwell")).astype(object)
+    cols["segment"] = segment_labels(data["segment"], styles)
     attrs = {}
     k = md.get("spring constant")
     if k is not None and math.isfinite(float(k)):

@@ -1,0 +1,96 @@
+"""Dwell protocols in JPK files (issue 22.2b, docs/theory.md section 13).
+
+A recorded JPK curve (tests/data/afm/fmt-jpk-fd_spot3-0192) gets a pause
+segment put between its extend and retract, written as the instrument
+writes its files (tests/characterization/jpk_pause.py). afmformats, an
+independent reader, must see the protocol the file declares; ours must
+label the segments by their declared styles, not by their order; and the
+modulus of the recorded extend must stay nanite's on the untouched file.
+"""
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+afmformats = pytest.importorskip("afmformats")
+
+from jpk_pause import SOURCE, write_with_pause  # noqa: E402
+
+from piezocantilever import presets  # noqa: E402
+from piezocantilever.characterization import FitOptions, identify_file, read_curves  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+HERTZ = FitOptions(model="hertz", tip_radius=10e-6, poisson=0.5)
+
+# protocol -> (writer options, afmformats' imaging mode, the segments' labels)
+CASES = {
+    "creep at constant force with modulations": (
+        dict(hold="force"), "creep-compliance", ["approach", "dwell", "retract"]),
+    "stress relaxation after a pause before the extend": (
+        dict(hold="height", pre_pause=0.2), "stress-relaxation",
+        ["approach", "approach", "dwell", "retract"]),
+    "extend and hold, no retract": (
+        dict(retract=False), "force-distance", ["approach", "dwell"]),
+}
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    root = tmp_path_factory.mktemp("dwell")
+    out = {}
+    for i, (name, (opts, _, _)) in enumerate(CASES.items()):
+        path = root / f"dwell{i}.jpk-force"
+        out[name] = path, write_with_pause(path, **opts)
+    return out
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_the_written_file_is_the_protocol_it_declares(files, name):
+    # afmformats reads it as a JPK record of that protocol, sample for sample
+    path, info = files[name]
+    _, mode, _ = CASES[name]
+    rec = afmformats.load_data(path)[0]
+    assert rec.metadata["imaging mode"] == mode
+    assert np.bincount(rec["segment"]).tolist() == info["counts"]
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_segments_are_labelled_by_their_declared_styles(files, name):
+    path, info = files[name]
+    _, _, labels = CASES[name]
+    (raw,) = read_curves(path)
+    expected = np.repeat(labels, info["counts"])
+    assert raw.columns["segment"].tolist() == expected.tolist()
+
+
+@pytest.fixture(scope="module")
+def V():
+    spec = importlib.util.spec_from_file_location(
+        "validate_characterization", ROOT / "benchmarks" / "validate_characterization.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def original(V):
+    pytest.importorskip("nanite")
+    (d,) = [d for n, _, d in V.load_curves(SOURCE.parent) if n.startswith(SOURCE.name)]
+    return d
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_the_extend_keeps_its_modulus_whatever_follows_it(files, name, V, original):
+    # nanite on the untouched file is the reference; before the segments
+    # were read by style, the pause before the extend was taken for the
+    # approach and the curve refused as "no contact reached"
+    path, _ = files[name]
+    r = identify_file(path, presets.prc400(), HERTZ)
+    assert r.ok, r.status
+    E = r.values["youngs_modulus"]
+    E_ref = V.nanite_fit(original, weight_cp=r.info["contact_weight_m"])["E"]
+    assert abs(E / E_ref - 1.0) < 0.05, (E, E_ref)
+    if "dwell" in CASES[name][2] and "retract" in CASES[name][2]:
+        assert any("dwell" in n for n in r.notes)
