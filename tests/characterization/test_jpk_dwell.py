@@ -94,3 +94,23 @@ def test_the_extend_keeps_its_modulus_whatever_follows_it(files, name, V, origin
     assert abs(E / E_ref - 1.0) < 0.05, (E, E_ref)
     if "dwell" in CASES[name][2] and "retract" in CASES[name][2]:
         assert any("dwell" in n for n in r.notes)
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_without_labels_the_stage_motion_gives_the_same_segments(files, name):
+    # the same records with their labels dropped (a CSV export, say): the
+    # approach ends where the extend ends, the hold is a dwell, the retract
+    # starts where the stage leaves (within the turnaround's lag)
+    from piezocantilever.characterization.segments import split_segments
+    path, info = files[name]
+    _, _, labels = CASES[name]
+    (raw,) = read_curves(path)
+    segs = split_segments(raw.columns["base_position"])
+    ends = np.cumsum(info["counts"])
+    n_app = int(ends[labels.index("dwell") - 1])
+    assert abs(segs.approach[1] - n_app) <= 10, segs
+    assert segs.has_dwell
+    if "retract" in labels:
+        assert abs(segs.retract[0] - ends[-2]) <= 20, segs
+    else:
+        assert segs.retract == (ends[-1], ends[-1]), segs

@@ -25,7 +25,9 @@ starts after the reversal and after any dwell. A ``segment`` column given
 with the record takes precedence.
 
 A record that only advances is all approach; one that only recedes is all
-retract.
+retract. A record that does not come back from its greatest advance by more
+than ``RETURN_SHARE`` of its travel (a hold's creep and modulations are a
+few per cent of it at most) has no retract.
 """
 
 from __future__ import annotations
@@ -41,6 +43,9 @@ from .errors import IdentificationError
 __all__ = ["Segments", "split_segments", "turnaround", "SEGMENT_NAMES"]
 
 SEGMENT_NAMES = ("approach", "dwell", "retract")
+# a record comes back (has a retract) when the stage recedes from its
+# greatest advance by more than this share of its travel
+RETURN_SHARE = 0.05
 
 
 @dataclass(frozen=True)
@@ -212,8 +217,6 @@ def split_segments(advance: np.ndarray, labels: np.ndarray | None = None, *,
     s = scipy.ndimage.uniform_filter1d(a, k, mode="nearest")
     i_peak = int(np.argmax(s))
     edge = max(2, k)
-    if i_peak >= n - edge:  # it only advances
-        return Segments(approach=(0, n), dwell=(n, n), retract=(n, n), method="turnaround fit")
     if i_peak < edge:  # it only recedes
         return Segments(approach=(0, 0), dwell=(0, 0), retract=(0, n), method="turnaround fit")
     # the ramp's speed: the speed at which half the travel toward the sample
@@ -225,12 +228,16 @@ def split_segments(advance: np.ndarray, labels: np.ndarray | None = None, *,
     w = int(np.clip(n // 100, 5, 51))
     vel = scipy.ndimage.uniform_filter1d(np.diff(a), w, mode="nearest")
     v_a = _travel_median(vel[:i_peak])
-    sigma = noise_level(a)
-    if float(np.max(s) - np.min(s[i_peak:])) <= max(5.0 * sigma, 1e-3 * float(np.ptp(s))):
-        # it does not come back: an approach (with holds, perhaps)
-        return Segments(approach=(0, n), dwell=(n, n), retract=(n, n), method="turnaround fit")
     run = _run(vel[:i_peak] >= 0.75 * v_a, vel[:i_peak], last=True) if v_a > 0 else None
     j0 = run[1] if run is not None else i_peak
+    if i_peak >= n - edge or float(np.max(s) - np.min(s[i_peak:])) <= max(
+            5.0 * noise_level(a), RETURN_SHARE * float(np.ptp(s))):
+        # it does not come back: an approach, and a hold at the top after the
+        # ramp's last run (creep or modulations of a few per cent of the
+        # travel), if one longer than a turnaround follows it
+        end = n if run is None or n - j0 <= max(10, 0.02 * n) else j0
+        return Segments(approach=(0, end), dwell=(end, n), retract=(n, n),
+                        method="turnaround fit")
     # the window grows until it holds five lag times of the reversal
     window = 20
     while True:
