@@ -132,3 +132,17 @@ def test_loop_command_warns_on_poor_tracking(capsys):
     losses = body["tracking"]["contact_losses"]
     assert losses and all(c["start_s"] < 0.05 for c in losses)
     assert body["tracking"]["max_rms_error_relative"] == MAX_RMS_RELATIVE
+
+
+def test_loop_strict_refuses_a_warned_run_and_writes_nothing(tmp_path, capsys):
+    # the same poor tracking under --strict: status 2, one line, no file;
+    # a run within the limits passes --strict unchanged
+    out = tmp_path / "loop.csv"
+    rc = main(["loop", "--preset", "prc400", "--sample", "hertz:1e6:5e-6", "--trajectory",
+               "ramp:0:20e-9:0.02", "--duration", "50 ms", "--strict", "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and not out.exists()
+    assert len(err) == 1 and "--strict: poor tracking" in err[0]
+    rc = main(["loop", "--preset", "prc400", "--sample", "spring:5", "--trajectory",
+               "ramp:0:200e-9:0.05", "--duration", "0.1 s", "--strict", "--out", str(out)])
+    assert rc == 0 and out.exists()

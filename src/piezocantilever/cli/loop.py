@@ -12,7 +12,7 @@ import argparse
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import LoopError, ParameterError
 from ..limits import check_memory
 from ..signals import SPEC_HELP
 from ._data import data_inputs, read_trajectory
@@ -117,6 +117,10 @@ def register(sub) -> None:
                    help="judge the tracking from this time on [s] (default: after the "
                         "10 ms settling window, counted from the step of a step trajectory; "
                         "docs/theory.md section 21)")
+    p.add_argument("--strict", action="store_true",
+                   help="refuse (status 2, nothing written) a run whose tracking carries a "
+                        "warning: error beyond the limits of docs/theory.md section 21, "
+                        "contact lost, the stage saturated or the loop diverged")
     add_output_arguments(p, out="write every signal as a CSV", plot="draw the forces, the base "
                                                                     "motion and the command")
     p.set_defaults(func=run)
@@ -149,6 +153,10 @@ def run(args) -> int:
     trajectory = read_trajectory(traj_file) if traj_file else args.trajectory
     res = simulate_loop(sensor, trajectory=trajectory, duration=args.duration, **kw)
     body = snake_keys(res.to_dict(start=args.metrics_start))
+    if args.strict and body["warnings"]:
+        raise LoopError(f"--strict: {body['warnings'][0]}"
+                        + (f" (and {len(body['warnings']) - 1} more)"
+                           if len(body["warnings"]) > 1 else ""))
     with outs.transaction() as tx:
         if out is not None:
             tx.write_csv(out, *csv_columns(res))
