@@ -114,3 +114,20 @@ def test_without_labels_the_stage_motion_gives_the_same_segments(files, name):
         assert abs(segs.retract[0] - ends[-2]) <= 20, segs
     else:
         assert segs.retract == (ends[-1], ends[-1]), segs
+
+
+def test_a_segment_style_the_reader_does_not_know_is_refused_by_name(files, tmp_path):
+    import zipfile
+
+    from piezocantilever.errors import InputError
+    path, _ = files["creep at constant force with modulations"]
+    odd = tmp_path / "odd.jpk-force"
+    with zipfile.ZipFile(path) as z, zipfile.ZipFile(odd, "w") as w:
+        for name in z.namelist():
+            data = z.read(name)
+            if name == "segments/1/segment-header.properties":
+                data = data.replace(b"style=pause", b"style=modulation")
+            w.writestr(name, data)
+    with pytest.raises(InputError, match=r"odd.jpk-force: curve 0 has a segment of style "
+                                         r"'modulation'"):
+        read_curves(odd)

@@ -170,13 +170,21 @@ def _load(path: Path) -> list[tuple]:
 
 
 _JPK_COLUMNS = ("force", "height (measured)", "segment", "time")
+# the segment styles afmformats' JPK reader knows
+JPK_STYLES = ("extend", "pause", "retract")
 
 
 def _jpk_curve(reader, index: int) -> tuple:
     """One curve of a JPK file through afmformats' reader, with the style
     (``extend``, ``retract``, ``pause``, ...) each segment's header gives."""
+    styles = _jpk_styles(reader, index)
+    odd = sorted(set(styles or ()) - set(JPK_STYLES))
+    if odd:
+        raise InputError(f"{Path(reader.path).name}: curve {index} has a segment of style "
+                         f"'{odd[0]}'; afmformats reads JPK segments of the styles "
+                         f"{', '.join(JPK_STYLES)}")
     data = {c: reader.get_data(column=c, index=index) for c in _JPK_COLUMNS}
-    return data, reader.get_metadata(index=index), _jpk_styles(reader, index)
+    return data, reader.get_metadata(index=index), styles
 
 
 def _jpk_styles(reader, index: int) -> list[str] | None:
