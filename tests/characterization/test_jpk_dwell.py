@@ -131,3 +131,51 @@ def test_a_segment_style_the_reader_does_not_know_is_refused_by_name(files, tmp_
     with pytest.raises(InputError, match=r"odd.jpk-force: curve 0 has a segment of style "
                                          r"'modulation'"):
         read_curves(odd)
+
+
+def _drop_pause_style(m):
+    h = "segments/1/segment-header.properties"
+    m[h] = b"\n".join(x for x in m[h].split(b"\n") if not x.endswith(b"style=pause"))
+
+
+def _swap_extend_retract(m):
+    for k in [k for k in m if k.endswith("segment-header.properties")]:
+        m[k] = (m[k].replace(b"style=extend", b"style=XX").replace(b"style=retract", b"style=extend")
+                .replace(b"style=XX", b"style=retract"))
+
+
+DAMAGE = {
+    "a channel emptied": lambda m: m.__setitem__("segments/1/channels/vDeflection.dat", b""),
+    "a channel cut mid-sample": lambda m: m.__setitem__(
+        "segments/1/channels/vDeflection.dat", m["segments/1/channels/vDeflection.dat"][:-1]),
+    "a header's point count zero": lambda m: m.__setitem__(
+        "segments/1/segment-header.properties",
+        m["segments/1/segment-header.properties"].replace(b"num-points=1000", b"num-points=0")),
+    "a segment header missing": lambda m: m.pop("segments/1/segment-header.properties"),
+    "a segment's style missing": _drop_pause_style,
+    "every segment a pause": lambda m: [m.__setitem__(k, m[k].replace(b"=extend", b"=pause")
+                                        .replace(b"=retract", b"=pause")) for k in list(m)
+                                        if k.endswith("segment-header.properties")],
+    "extend and retract swapped": _swap_extend_retract,
+}
+
+
+@pytest.mark.parametrize("damage", DAMAGE)
+def test_a_damaged_dwell_file_gives_a_result_or_one_line_naming_it(files, tmp_path, damage):
+    import zipfile
+
+    from piezocantilever.errors import PiezocantileverError
+    path, _ = files["creep at constant force with modulations"]
+    with zipfile.ZipFile(path) as z:
+        members = {n: z.read(n) for n in z.namelist()}
+    DAMAGE[damage](members)
+    bad = tmp_path / "bad.jpk-force"
+    with zipfile.ZipFile(bad, "w") as w:
+        for name, data in members.items():
+            w.writestr(name, data)
+    try:
+        r = identify_file(bad, presets.prc400(), HERTZ, raise_on_failure=False)
+    except PiezocantileverError as exc:
+        assert "bad.jpk-force" in str(exc) and "\n" not in str(exc)
+    else:
+        assert r.ok or r.status.startswith("failed: ")

@@ -278,6 +278,11 @@ def _curve(path: Path, data, md, styles, i: int, n: int) -> tuple[str, dict, dic
     if "time" in names:
         cols["time"] = np.asarray(data["time"], float)
     cols["segment"] = segment_labels(data["segment"], styles)
+    sizes = {name: len(v) for name, v in cols.items()}
+    if len(set(sizes.values())) > 1:
+        raise InputError(f"{path.name}: curve {i}'s channels differ in length ("
+                         + ", ".join(f"{k} {v}" for k, v in sizes.items())
+                         + " samples); the file is damaged")
     attrs = {}
     k = md.get("spring constant")
     if k is not None and math.isfinite(float(k)):
