@@ -76,8 +76,8 @@ class CharacterizationResult(Result):
 
 def characterize(sensor, *, sample: Sample, protocol="staircase:0:500e-9:10",
                  duration: float = 0.1, approach: float | None = None,
-                 approach_speed: float = 100e-6, tip_radius: float | None = None, poisson: float | None = None,
-                 **loop_options) -> CharacterizationResult:
+                 approach_speed: float = 100e-6, tip_radius: float | None = None,
+                 poisson: float | None = None, **loop_options) -> CharacterizationResult:
     """Probe a simulated ``sample`` with the force ``protocol`` (a signal spec or
     a trajectory object :func:`piezocantilever.control.simulate_loop` takes)
     under closed loop (options passed on) and identify it from the recorded
@@ -93,10 +93,10 @@ def characterize(sensor, *, sample: Sample, protocol="staircase:0:500e-9:10",
     (:class:`~piezocantilever.control.Approach`), the protocol filling the
     rest of the run: the record then holds the out-of-contact baseline of a
     real force curve, labelled one approach when the demand never falls.
-    Without it the run starts touching the surface. With
-    an approach the default ``reference`` is the sample's own stiffness at
-    100 nN with the outer integral off (it would integrate the retraction
-    as force error and hold the stage back from the surface).
+    Without it the run starts touching the surface. With an approach the
+    default ``reference`` is the sample's own stiffness at 100 nN with the
+    outer integral off (it would integrate the retraction as force error
+    and hold the stage back from the surface).
 
     Raises
     ------

@@ -24,7 +24,8 @@ from .trajectory import Approach, TabulatedTrajectory, load_trajectory, read_tra
 
 __all__ = ["CONTROLLERS", "MRCPE", "PI", "ForceReference", "ObserverGains", "design_mrcpe",
            "make_controller", "tune_pi", "Acquisition", "Faults", "LoopError", "LoopResult",
-           "Approach", "TabulatedTrajectory", "load_trajectory", "read_trajectory", "simulate_loop",
+           "Approach", "TabulatedTrajectory", "load_trajectory", "read_trajectory",
+           "simulate_loop",
            "LoopProblem", "LoopRun", "solve_loop", "report_loop", "ContactLoss", "Tracking",
            "assess_tracking",
            "CallableSample", "Hertz", "KelvinVoigt", "Sample", "Spring", "Surface",

@@ -12,8 +12,8 @@ at the loop's rates), the tip deflection from the same sampled model, and
 the contact law fitted with its contact point, finished with the lever in
 series so that the force noise does not flatten the law of a sample much
 stiffer than the lever (docs/theory.md section 13.1). Springs and Hertz
-samples are probed by a staircase after an approach at a ramp from
-:data:`APPROACH` off the surface, so that each record holds the
+samples are probed by a staircase after an approach at constant speed
+from :data:`APPROACH` off the surface, so that each record holds the
 out-of-contact baseline of a real force curve; Kelvin-Voigt samples by a
 sine (a staircase excites the dashpot only during its few transients),
 identified from the whole record in contact.
