@@ -96,3 +96,16 @@ def test_characterize_approaches_from_off_the_surface_on_the_command_line(tmp_pa
     assert abs(err) < 0.01 and abs(err) < 3 * doc["uncertainties"]["stiffness"] / 5.0
     assert doc["config"]["characterize"]["approach_m"] == pytest.approx(400e-9)
     assert doc["config"]["characterize"]["integral_rate_rad_s"] == 0.0
+
+
+def test_the_figure_of_an_approached_record_zooms_on_the_contact():
+    from piezocantilever.characterization.probe import characterize
+    r = characterize(SENSOR, sample=Spring(5.0), duration=0.03, approach=400e-9)
+    lo, hi = r.identification.fit_range_m
+    assert lo < -300e-9  # the fit holds the 400 nm of baseline
+    fig = r.plot()
+    left, right = fig.axes[0].get_xlim()
+    # the force-indentation panel spans the contact, with 0.6 of it before
+    # (the axis in nm): the baseline does not squeeze the contact aside
+    assert right == pytest.approx(1.1 * hi * 1e9, rel=0.05)
+    assert left == pytest.approx(-0.6 * hi * 1e9, rel=0.05)

@@ -121,9 +121,11 @@ def _present(mask) -> bool:
 
 
 def _zoom_to_contact(ax, ident, d_f: float) -> None:
-    """The indentation axis around the fitted range (with as much again of the
-    approach before contact), so the contact region fills the panel."""
+    """The indentation axis around the fitted range in contact (d >= 0), with
+    0.6 of its width of the approach before it, so the contact region fills
+    the panel however long the fitted baseline."""
     lo, hi = (float(v) * d_f for v in ident.fit_range_m)
+    lo = max(lo, 0.0) if hi > 0 else lo
     span = hi - lo
     if not (np.isfinite(span) and span > 0):
         return
