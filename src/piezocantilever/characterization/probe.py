@@ -90,9 +90,10 @@ def characterize(sensor, *, sample: Sample, protocol="staircase:0:500e-9:10",
     ``approach`` [m], when given, starts the probe that far off the surface
     and closes the gap at ``approach_speed`` [m/s], pressing on at that
     speed to the protocol's first force
-    (:class:`~piezocantilever.control.Approach`), the protocol filling the
-    rest of the run: the record then holds the out-of-contact baseline of a
-    real force curve, labelled one approach when the demand never falls.
+    (:class:`~piezocantilever.control.Approach`), then the protocol (a spec
+    laid out over the rest of the run, a trajectory object shifted by the
+    approach): the record then holds the out-of-contact baseline of a real
+    force curve, labelled one approach when the demand never falls.
     Without it the run starts touching the surface. With an approach the
     default ``reference`` is the sample's own stiffness at 100 nN with the
     outer integral off (it would integrate the retraction as force error
