@@ -260,8 +260,11 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
         The cantilever (its DPM-``plant_modes`` is the plant).
     sample : Sample
         The true sample (:mod:`.sample`).
-    trajectory : Signal, TabulatedTrajectory or str
+    trajectory : Signal, TabulatedTrajectory, Approach or str
         Desired force f_d(t) [N]; a string goes through :func:`load_trajectory`.
+        The run starts at rest touching the surface, or, for f_d(0) < 0, off
+        it by |f_d(0)| / k_a (docs/theory.md section 8.4; an approach at
+        constant speed: :class:`~piezocantilever.control.Approach`).
     duration : float
         Length of the run [s].
     controller : {"mrcpe", "pi"} or MRCPE or PI
