@@ -326,7 +326,7 @@ def test_nothing_determinable_is_said_so(nominal, true_sensor):
 
 
 def test_found_peak_sets_the_start_and_missing_peak_is_noted(nominal, true_sensor):
-    from piezocantilever.calibration.fit import _peak
+    from piezocantilever.calibration.problem import resonance_peak as _peak
     rng = np.random.default_rng(12)
     d = thermal_data(true_sensor, rng)
     f1 = mode_set(true_sensor, 1).frequencies_hz[0]

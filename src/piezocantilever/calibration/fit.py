@@ -40,15 +40,12 @@ parameters it is confounded with), and the fit is repeated. A parameter whose
 relative uncertainty exceeds 1 is likewise reported as not determined, not as
 a number. The parameters that remain are fitted conditionally on the held ones.
 
-Before fitting, the resonance is aligned: a peak in the FRF or thermal data
-sets the starting thickness (or E) so that f_1 matches it, and its
-half-power width the starting Q_1. Without this, a resonance off by more than
-a few widths traps any local least-squares method.
+The problem (data, parameter map, aligned start) is built by
+:mod:`piezocantilever.calibration.problem`.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -56,107 +53,17 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.special import digamma
 
-from ..beam.modes import mode_set
 from ..errors import CalibrationError
 from ..parameters import Sensor
 from ..progress import progress
 from ..readout.piezoresistor import static_sensitivity
 from .data import FRFData, StaticData, ThermalData
-from .result import (RESIDUAL_UNITS, CalibrationResult, FittedParameter,  # noqa: F401
-                     frf_model, thermal_model)
-from .identify import jacobian, screen, unidentifiable, vague
-from .parameters import NUISANCE, PARAMETERS, build_sensor, calibration_parameter
+from .identify import jacobian, screen
+from .parameters import calibration_parameter
+from .problem import Problem, build_problem
+from .result import CalibrationResult, FittedParameter, frf_model, thermal_model
 
-__all__ = ["CalibrationError", "FittedParameter", "CalibrationResult", "calibrate",
-           "PARAMETER_UNITS"]
-
-# name -> SI unit of the registered parameters (q_i are dimensionless)
-PARAMETER_UNITS = {name: p.unit for name, p in PARAMETERS.items()}
-
-
-# -- the parameter map ----------------------------------------------------------
-@dataclass(frozen=True)
-class _Map:
-    """theta (dimensionless, ~1) <-> Sensor and physical values, through the
-    registry of :mod:`piezocantilever.calibration.parameters`."""
-
-    nominal: Sensor
-    names: tuple  # nuisance names then physical names
-    n_damping: int
-    nuisance: dict  # name -> NuisanceParameter (with its scale)
-
-    def _entry(self, name: str):
-        return self.nuisance[name] if name in self.nuisance else calibration_parameter(name)
-
-    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        lo, hi = [], []
-        for n in self.names:
-            e = self._entry(n)
-            a, b = (e.lower, e.upper) if n in self.nuisance else e.bounds(self.nominal,
-                                                                          self.names)
-            lo.append(a)
-            hi.append(b)
-        return np.array(lo, float), np.array(hi, float)
-
-    def theta0(self) -> np.ndarray:
-        return np.array([self.nuisance[n].start if n in self.nuisance
-                         else calibration_parameter(n).start(self.nominal)
-                         for n in self.names], float)
-
-    def sensor(self, theta, held: dict | None = None) -> Sensor:
-        v = {n: t for n, t in zip(self.names, theta) if n not in self.nuisance}
-        if held:
-            v.update({n: t for n, t in held.items() if n not in self.nuisance})
-        return build_sensor(self.nominal, v, n_modes=self.n_damping)
-
-    def physical(self, theta, held: dict | None = None) -> np.ndarray:
-        s = self.sensor(theta, held)
-        return np.array([t * self.nuisance[n].scale if n in self.nuisance
-                         else calibration_parameter(n).value(s)
-                         for n, t in zip(self.names, theta)], float)
-
-
-def _check_fit_names(fit) -> tuple[str, ...]:
-    if isinstance(fit, str):
-        fit = [f.strip() for f in fit.split(",") if f.strip()]
-    names = tuple(fit)
-    if not names:
-        raise CalibrationError("nothing to fit: give at least one parameter")
-    for n in names:
-        calibration_parameter(n)
-    if len(set(names)) != len(names):
-        raise CalibrationError(f"parameter list {list(names)} names one twice")
-    return names
-
-
-def _peak(freq, y) -> tuple[float, float] | None:
-    """Peak frequency and half-power width of an interior resonance, or None.
-
-    The data are smoothed over 5 points and the median taken as the floor
-    (a resonance is narrow against the measured span), so that a thermal peak
-    only a few times above the electrical floor is still found; the width is
-    that of the excess over the floor.
-    """
-    y = np.asarray(y, float)
-    if y.size < 7:
-        return None
-    ys = np.convolve(y, np.ones(5) / 5, mode="same")
-    ys[:2], ys[-2:] = y[:2], y[-2:]
-    base = float(np.median(ys))
-    ex = ys - base
-    k = int(np.argmax(ex))
-    if k < 2 or k > y.size - 3 or ex[k] < 0.5 * base:
-        return None
-    half = ex[k] / 2
-    lo = k
-    while lo > 0 and ex[lo] > half:
-        lo -= 1
-    hi = k
-    while hi < y.size - 1 and ex[hi] > half:
-        hi += 1
-    if ex[lo] > half or ex[hi] > half:
-        return float(freq[k]), float("nan")
-    return float(freq[k]), float(freq[hi] - freq[lo])
+__all__ = ["CalibrationError", "FittedParameter", "CalibrationResult", "calibrate"]
 
 
 def calibrate(sensor: Sensor, *, static: StaticData | None = None,
@@ -190,8 +97,8 @@ def calibrate(sensor: Sensor, *, static: StaticData | None = None,
     A progress bar (:func:`piezocantilever.progress.progress`) counts the
     model evaluations while the fit runs.
     """
-    problem = _problem(sensor, static=static, frf=frf, thermal=thermal, fit=fit,
-                       temperature=temperature, n_modes=n_modes, rank_tol=rank_tol)
+    problem = build_problem(sensor, static=static, frf=frf, thermal=thermal, fit=fit,
+                                 temperature=temperature, n_modes=n_modes, rank_tol=rank_tol)
     model = _Residuals(problem)
     # the work is in the model evaluations (each least-squares step and each column
     # of a Jacobian is one): a bar counts them, as their number is not known ahead
@@ -203,77 +110,10 @@ def calibrate(sensor: Sensor, *, static: StaticData | None = None,
     return _report(problem, model, state)
 
 
-@dataclass
-class _Problem:
-    """Stage 1 of :func:`calibrate`: the data, the parameter map and the aligned start."""
-
-    sensor: Sensor
-    static: StaticData | None
-    frf: FRFData | None
-    thermal: ThermalData | None
-    phys: tuple
-    nuis: tuple
-    names: tuple
-    mp: _Map
-    lb: np.ndarray
-    ub: np.ndarray
-    theta_nominal: np.ndarray
-    theta: np.ndarray
-    n_modes: int
-    temperature: float
-    rank_tol: float
-    vscale: float
-    floor0: float
-    notes: list
-
-
-def _problem(sensor, *, static, frf, thermal, fit, temperature, n_modes, rank_tol) -> _Problem:
-    if static is None and frf is None and thermal is None:
-        raise CalibrationError("no data: give static, frf or thermal data (or several)")
-    if not (math.isfinite(temperature) and temperature > 0):
-        raise CalibrationError(f"temperature = {temperature!r} K must be positive")
-    phys = _check_fit_names(fit)
-    qmax = max([int(n[1:]) for n in phys if n not in PARAMETERS] or [1])
-    n_modes = _modes(sensor, n_modes, qmax, frf, thermal)
-    nuis = (("voltage_offset",) if static is not None else ()) + (
-        ("noise_floor",) if thermal is not None else ())
-    vscale = float(np.max(np.abs(static.voltage))) if static is not None else 1.0
-    floor0 = float(np.min(thermal.psd)) if thermal is not None else 1.0
-    scales = {"voltage_offset": vscale, "noise_floor": floor0}
-    names = nuis + phys
-    mp = _Map(nominal=sensor, names=names, n_damping=max(n_modes, qmax),
-              nuisance={n: dataclasses.replace(NUISANCE[n], scale=scales[n]) for n in nuis})
-    lb, ub = mp.bounds()
-    theta_nominal = np.clip(mp.theta0(), lb, ub)
-    theta, aligned = _align(mp, theta_nominal.copy(), static, frf, thermal, n_modes)
-    notes = []
-    if not aligned and any(calibration_parameter(n).moves_resonance for n in phys) \
-            and (frf is not None or thermal is not None):
-        notes.append("no resonance peak found in the FRF or thermal data to start f_1 from: "
-                     "if the nominal f_1 is off by more than a few peak widths the fit may "
-                     "have stopped in a local minimum")
-    return _Problem(sensor=sensor, static=static, frf=frf, thermal=thermal, phys=phys,
-                    nuis=nuis, names=names, mp=mp, lb=lb, ub=ub, theta_nominal=theta_nominal,
-                    theta=np.clip(theta, lb, ub), n_modes=n_modes, temperature=temperature,
-                    rank_tol=rank_tol, vscale=vscale, floor0=floor0, notes=notes)
-
-
-def _modes(sensor, n_modes, qmax: int, frf, thermal) -> int:
-    """The DPM's modes: given, or every mode up to 1.5 times the highest measured
-    frequency, plus two (at least 3, and enough for the highest q_i fitted)."""
-    if n_modes is None:
-        fmax = max([d.freq.max() for d in (frf, thermal) if d is not None] or [0.0])
-        fi = mode_set(sensor, 30).frequencies_hz
-        n_modes = int(min(30, max(3, qmax + 1, np.sum(fi <= 1.5 * fmax) + 2)))
-    if n_modes < qmax:
-        raise CalibrationError(f"n_modes = {n_modes} cannot carry q{qmax}")
-    return n_modes
-
-
 class _Residuals:
     """The residuals of every data set (module docstring) and each set's noise level."""
 
-    def __init__(self, pb: _Problem) -> None:
+    def __init__(self, pb: Problem) -> None:
         self.pb = pb
         self.bar = None
         static, thermal = pb.static, pb.thermal
@@ -335,7 +175,7 @@ class _FitState:
     partners_of: dict = field(default_factory=dict)
     result: tuple | None = None
 
-    def hold(self, pb: _Problem, name: str, reason: str, partners=None) -> bool:
+    def hold(self, pb: Problem, name: str, reason: str, partners=None) -> bool:
         """Hold ``name`` at its nominal value; True while physical parameters stay free."""
         if partners is not None:
             self.partners_of[name] = partners
@@ -345,7 +185,7 @@ class _FitState:
         return bool([n for n in self.free if n not in pb.nuis])
 
 
-def _screen_start(pb: _Problem, model: _Residuals, st: _FitState) -> None:
+def _screen_start(pb: Problem, model: _Residuals, st: _FitState) -> None:
     """Hold what the data barely see at the starting point (else noise moves it)."""
     while True:
         idx = [pb.names.index(n) for n in st.free]
@@ -358,13 +198,13 @@ def _screen_start(pb: _Problem, model: _Residuals, st: _FitState) -> None:
             return
 
 
-def _least_squares(pb: _Problem, model: _Residuals, st: _FitState, x0, **kw):
+def _least_squares(pb: Problem, model: _Residuals, st: _FitState, x0, **kw):
     idx = [pb.names.index(n) for n in st.free]
     return least_squares(model.weighted, x0, args=(st.free, st.held),
                          bounds=(pb.lb[idx], pb.ub[idx]), method="trf", **kw)
 
 
-def _fit_free(pb: _Problem, model: _Residuals, st: _FitState) -> None:
+def _fit_free(pb: Problem, model: _Residuals, st: _FitState) -> None:
     """Fit, re-weight, refit; hold the least identifiable parameter and repeat
     until every free one is determined (module docstring)."""
     tight = dict(xtol=1e-12, ftol=1e-12, gtol=1e-12)
@@ -380,12 +220,12 @@ def _fit_free(pb: _Problem, model: _Residuals, st: _FitState) -> None:
         st.x[idx] = res.x
         model.reweight(res.x, st.free, st.held, dof=True)
         J = model.jacobian(res.x, st.free, st.held)
-        verdict = _judge(pb, J, res.x, st.free)
+        verdict = screen(J, res.x, st.free, pb.nuis, pb.rank_tol)
         if verdict is None:
-            cov = np.linalg.inv(J.T @ J)
-            st.result = (res, J, cov)
+            st.result = (res, J, np.linalg.inv(J.T @ J))
             return
-        if not st.hold(pb, *verdict):
+        name, partners, why = verdict
+        if not st.hold(pb, name, why, partners):
             break
     if st.result is None:  # nothing left to fit
         idx = [pb.names.index(n) for n in st.free]
@@ -394,26 +234,7 @@ def _fit_free(pb: _Problem, model: _Residuals, st: _FitState) -> None:
                      np.full((len(st.free), len(st.free)), np.nan))
 
 
-def _judge(pb: _Problem, J, theta, free):
-    """None when every free parameter is determined, else (name, reason, partners)
-    of the one to hold."""
-    drop = unidentifiable(J, free, pb.nuis, pb.rank_tol)
-    if drop is not None:
-        n_bad, partners = drop
-        return n_bad, ("not identifiable from these data" + (
-            f": confounded with {', '.join(partners)}" if partners else
-            ": the data do not depend on it")), partners
-    std = np.sqrt(np.diag(np.linalg.inv(J.T @ J)))
-    vague_ones = [n for n, t, sd in zip(free, theta, std) if vague(n, t, sd, pb.nuis)]
-    if not vague_ones:
-        return None
-    n_bad = vague_ones[-1]
-    i = free.index(n_bad)
-    return n_bad, (f"not determined by these data: its relative uncertainty "
-                   f"{std[i] / abs(theta[i]):.3g} exceeds 1"), None
-
-
-def _report(pb: _Problem, model: _Residuals, st: _FitState) -> CalibrationResult:
+def _report(pb: Problem, model: _Residuals, st: _FitState) -> CalibrationResult:
     """Stage 3: the physical values, their covariance and the result."""
     res, J, cov = st.result
     free, held, names, nuis = st.free, st.held, pb.names, pb.nuis
@@ -449,7 +270,7 @@ def _report(pb: _Problem, model: _Residuals, st: _FitState) -> CalibrationResult
         else str(res.message), data=data, notes=tuple(pb.notes))
 
 
-def _parameters(pb: _Problem, st: _FitState, final, pval, pstd) -> list:
+def _parameters(pb: Problem, st: _FitState, final, pval, pstd) -> list:
     """One :class:`FittedParameter` per asked-for parameter, held ones included."""
     names, lb, ub = pb.names, pb.lb, pb.ub
     nominal_phys = pb.mp.physical(pb.theta_nominal)
@@ -482,53 +303,3 @@ def _with(base: np.ndarray, idx, t) -> np.ndarray:
     out = np.array(base, float)
     out[idx] = t
     return out
-
-
-def _align(mp: _Map, theta, static, frf, thermal, n_modes) -> tuple[np.ndarray, bool]:
-    """Starting values: f_1 and Q_1 from a measured peak, the sensitivity from
-    the static slope or the low-frequency FRF (module docstring); and whether a
-    peak was found."""
-    aligned = _align_resonance(mp, theta, frf, thermal)
-    _align_amplitude(mp, theta, static, frf, n_modes)
-    return theta, aligned
-
-
-def _align_resonance(mp: _Map, theta, frf, thermal) -> bool:
-    """Move the first parameter f_1 depends on (and Q_1) to the measured peak."""
-    names = list(mp.names)
-    peak = None
-    if frf is not None:
-        peak = _peak(frf.freq, np.abs(frf.response) ** 2)
-    if peak is None and thermal is not None:
-        peak = _peak(thermal.freq, thermal.psd)
-    if peak is None:
-        return False
-    ratio = peak[0] / mode_set(mp.sensor(theta), 1).frequencies_hz[0]
-    # the first fitted parameter, in registry order, with f_1 ~ theta^p
-    tuner = next((p for n, p in PARAMETERS.items() if n in names and p.f1_power), None)
-    if tuner is not None:
-        theta[names.index(tuner.name)] *= ratio ** (1.0 / tuner.f1_power)
-    if "q1" in names and math.isfinite(peak[1]) and peak[1] > 0:
-        q_now = 1.0 / (2.0 * mp.sensor(theta).damping.zeta(1)[0])
-        q_data = float(np.clip(peak[0] / peak[1], 0.5, 1e5))
-        theta[names.index("q1")] *= q_data / q_now
-    return True
-
-
-def _align_amplitude(mp: _Map, theta, static, frf, n_modes) -> None:
-    """Scale the first parameter V_o is proportional to, to the measured level."""
-    names = list(mp.names)
-    amp = next((n for n, p in PARAMETERS.items() if n in names and p.scales_signal), None)
-    if amp is None:
-        return
-    s = mp.sensor(theta)
-    factor = None
-    if static is not None:
-        slope = np.polyfit(static.force, static.voltage, 1)[0]
-        factor = slope / static_sensitivity(s)
-    elif frf is not None:
-        factor = abs(frf.response[0]) / abs(frf_model(s, frf, n_modes)[0])
-    if factor is not None and math.isfinite(factor) and factor > 0:
-        i = names.index(amp)
-        upper = PARAMETERS[amp].bounds(mp.nominal, mp.names)[1]
-        theta[i] = min(theta[i] * factor, upper)

@@ -5,7 +5,7 @@ its name and SI unit, the dimensionless theta ~ 1 the optimiser moves
 (theta = 1 is the nominal value for a scaled parameter), the bounds of theta,
 how theta changes a :class:`~piezocantilever.Sensor`, how its physical value
 is read back, and how it enters the start-value alignment of
-:mod:`piezocantilever.calibration.fit`. Adding a parameter is adding one
+:mod:`piezocantilever.calibration.problem`. Adding a parameter is adding one
 entry to :data:`PARAMETERS`.
 
 Fitted sensor parameters (docs/theory.md section 12):

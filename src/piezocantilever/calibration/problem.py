@@ -1,0 +1,232 @@
+"""The calibration problem: the parameter map theta <-> Sensor, the checked
+fit names and data, the DPM's modes and the aligned starting point of
+:func:`piezocantilever.calibration.calibrate` (docs/theory.md section 12).
+
+Before fitting, the resonance is aligned: a peak in the FRF or thermal data
+sets the starting thickness (or E) so that f_1 matches it, and its
+half-power width the starting Q_1. Without this, a resonance off by more than
+a few widths traps any local least-squares method.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..beam.modes import mode_set
+from ..errors import CalibrationError
+from ..parameters import Sensor
+from ..readout.piezoresistor import static_sensitivity
+from .data import FRFData, StaticData, ThermalData
+from .parameters import NUISANCE, PARAMETERS, build_sensor, calibration_parameter
+from .result import frf_model
+
+__all__ = ["ParameterMap", "Problem", "build_problem", "resonance_peak"]
+
+
+# -- the parameter map ----------------------------------------------------------
+@dataclass(frozen=True)
+class ParameterMap:
+    """theta (dimensionless, ~1) <-> Sensor and physical values, through the
+    registry of :mod:`piezocantilever.calibration.parameters`."""
+
+    nominal: Sensor
+    names: tuple  # nuisance names then physical names
+    n_damping: int
+    nuisance: dict  # name -> NuisanceParameter (with its scale)
+
+    def _entry(self, name: str):
+        return self.nuisance[name] if name in self.nuisance else calibration_parameter(name)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        lo, hi = [], []
+        for n in self.names:
+            e = self._entry(n)
+            a, b = (e.lower, e.upper) if n in self.nuisance else e.bounds(self.nominal,
+                                                                          self.names)
+            lo.append(a)
+            hi.append(b)
+        return np.array(lo, float), np.array(hi, float)
+
+    def theta0(self) -> np.ndarray:
+        return np.array([self.nuisance[n].start if n in self.nuisance
+                         else calibration_parameter(n).start(self.nominal)
+                         for n in self.names], float)
+
+    def sensor(self, theta, held: dict | None = None) -> Sensor:
+        v = {n: t for n, t in zip(self.names, theta) if n not in self.nuisance}
+        if held:
+            v.update({n: t for n, t in held.items() if n not in self.nuisance})
+        return build_sensor(self.nominal, v, n_modes=self.n_damping)
+
+    def physical(self, theta, held: dict | None = None) -> np.ndarray:
+        s = self.sensor(theta, held)
+        return np.array([t * self.nuisance[n].scale if n in self.nuisance
+                         else calibration_parameter(n).value(s)
+                         for n, t in zip(self.names, theta)], float)
+
+
+def _check_fit_names(fit) -> tuple[str, ...]:
+    if isinstance(fit, str):
+        fit = [f.strip() for f in fit.split(",") if f.strip()]
+    names = tuple(fit)
+    if not names:
+        raise CalibrationError("nothing to fit: give at least one parameter")
+    for n in names:
+        calibration_parameter(n)
+    if len(set(names)) != len(names):
+        raise CalibrationError(f"parameter list {list(names)} names one twice")
+    return names
+
+
+def resonance_peak(freq, y) -> tuple[float, float] | None:
+    """Peak frequency and half-power width of an interior resonance, or None.
+
+    The data are smoothed over 5 points and the median taken as the floor
+    (a resonance is narrow against the measured span), so that a thermal peak
+    only a few times above the electrical floor is still found; the width is
+    that of the excess over the floor.
+    """
+    y = np.asarray(y, float)
+    if y.size < 7:
+        return None
+    ys = np.convolve(y, np.ones(5) / 5, mode="same")
+    ys[:2], ys[-2:] = y[:2], y[-2:]
+    base = float(np.median(ys))
+    ex = ys - base
+    k = int(np.argmax(ex))
+    if k < 2 or k > y.size - 3 or ex[k] < 0.5 * base:
+        return None
+    half = ex[k] / 2
+    lo = k
+    while lo > 0 and ex[lo] > half:
+        lo -= 1
+    hi = k
+    while hi < y.size - 1 and ex[hi] > half:
+        hi += 1
+    if ex[lo] > half or ex[hi] > half:
+        return float(freq[k]), float("nan")
+    return float(freq[k]), float(freq[hi] - freq[lo])
+
+
+@dataclass
+class Problem:
+    """Stage 1 of :func:`piezocantilever.calibration.calibrate`: the data, the
+    parameter map and the aligned start."""
+
+    sensor: Sensor
+    static: StaticData | None
+    frf: FRFData | None
+    thermal: ThermalData | None
+    phys: tuple
+    nuis: tuple
+    names: tuple
+    mp: ParameterMap
+    lb: np.ndarray
+    ub: np.ndarray
+    theta_nominal: np.ndarray
+    theta: np.ndarray
+    n_modes: int
+    temperature: float
+    rank_tol: float
+    vscale: float
+    floor0: float
+    notes: list
+
+
+def build_problem(sensor, *, static, frf, thermal, fit, temperature, n_modes,
+                  rank_tol) -> Problem:
+    """Check the data and the fit names, map the parameters, align the start."""
+    if static is None and frf is None and thermal is None:
+        raise CalibrationError("no data: give static, frf or thermal data (or several)")
+    if not (math.isfinite(temperature) and temperature > 0):
+        raise CalibrationError(f"temperature = {temperature!r} K must be positive")
+    phys = _check_fit_names(fit)
+    qmax = max([int(n[1:]) for n in phys if n not in PARAMETERS] or [1])
+    n_modes = _modes(sensor, n_modes, qmax, frf, thermal)
+    nuis = (("voltage_offset",) if static is not None else ()) + (
+        ("noise_floor",) if thermal is not None else ())
+    vscale = float(np.max(np.abs(static.voltage))) if static is not None else 1.0
+    floor0 = float(np.min(thermal.psd)) if thermal is not None else 1.0
+    scales = {"voltage_offset": vscale, "noise_floor": floor0}
+    names = nuis + phys
+    mp = ParameterMap(nominal=sensor, names=names, n_damping=max(n_modes, qmax),
+              nuisance={n: dataclasses.replace(NUISANCE[n], scale=scales[n]) for n in nuis})
+    lb, ub = mp.bounds()
+    theta_nominal = np.clip(mp.theta0(), lb, ub)
+    theta, aligned = _align(mp, theta_nominal.copy(), static, frf, thermal, n_modes)
+    notes = []
+    if not aligned and any(calibration_parameter(n).moves_resonance for n in phys) \
+            and (frf is not None or thermal is not None):
+        notes.append("no resonance peak found in the FRF or thermal data to start f_1 from: "
+                     "if the nominal f_1 is off by more than a few peak widths the fit may "
+                     "have stopped in a local minimum")
+    return Problem(sensor=sensor, static=static, frf=frf, thermal=thermal, phys=phys,
+                    nuis=nuis, names=names, mp=mp, lb=lb, ub=ub, theta_nominal=theta_nominal,
+                    theta=np.clip(theta, lb, ub), n_modes=n_modes, temperature=temperature,
+                    rank_tol=rank_tol, vscale=vscale, floor0=floor0, notes=notes)
+
+
+def _modes(sensor, n_modes, qmax: int, frf, thermal) -> int:
+    """The DPM's modes: given, or every mode up to 1.5 times the highest measured
+    frequency, plus two (at least 3, and enough for the highest q_i fitted)."""
+    if n_modes is None:
+        fmax = max([d.freq.max() for d in (frf, thermal) if d is not None] or [0.0])
+        fi = mode_set(sensor, 30).frequencies_hz
+        n_modes = int(min(30, max(3, qmax + 1, np.sum(fi <= 1.5 * fmax) + 2)))
+    if n_modes < qmax:
+        raise CalibrationError(f"n_modes = {n_modes} cannot carry q{qmax}")
+    return n_modes
+
+
+def _align(mp: ParameterMap, theta, static, frf, thermal, n_modes) -> tuple[np.ndarray, bool]:
+    """Starting values: f_1 and Q_1 from a measured peak, the sensitivity from
+    the static slope or the low-frequency FRF (module docstring); and whether a
+    peak was found."""
+    aligned = _align_resonance(mp, theta, frf, thermal)
+    _align_amplitude(mp, theta, static, frf, n_modes)
+    return theta, aligned
+
+
+def _align_resonance(mp: ParameterMap, theta, frf, thermal) -> bool:
+    """Move the first parameter f_1 depends on (and Q_1) to the measured peak."""
+    names = list(mp.names)
+    peak = None
+    if frf is not None:
+        peak = resonance_peak(frf.freq, np.abs(frf.response) ** 2)
+    if peak is None and thermal is not None:
+        peak = resonance_peak(thermal.freq, thermal.psd)
+    if peak is None:
+        return False
+    ratio = peak[0] / mode_set(mp.sensor(theta), 1).frequencies_hz[0]
+    # the first fitted parameter, in registry order, with f_1 ~ theta^p
+    tuner = next((p for n, p in PARAMETERS.items() if n in names and p.f1_power), None)
+    if tuner is not None:
+        theta[names.index(tuner.name)] *= ratio ** (1.0 / tuner.f1_power)
+    if "q1" in names and math.isfinite(peak[1]) and peak[1] > 0:
+        q_now = 1.0 / (2.0 * mp.sensor(theta).damping.zeta(1)[0])
+        q_data = float(np.clip(peak[0] / peak[1], 0.5, 1e5))
+        theta[names.index("q1")] *= q_data / q_now
+    return True
+
+
+def _align_amplitude(mp: ParameterMap, theta, static, frf, n_modes) -> None:
+    """Scale the first parameter V_o is proportional to, to the measured level."""
+    names = list(mp.names)
+    amp = next((n for n, p in PARAMETERS.items() if n in names and p.scales_signal), None)
+    if amp is None:
+        return
+    s = mp.sensor(theta)
+    factor = None
+    if static is not None:
+        slope = np.polyfit(static.force, static.voltage, 1)[0]
+        factor = slope / static_sensitivity(s)
+    elif frf is not None:
+        factor = abs(frf.response[0]) / abs(frf_model(s, frf, n_modes)[0])
+    if factor is not None and math.isfinite(factor) and factor > 0:
+        i = names.index(amp)
+        upper = PARAMETERS[amp].bounds(mp.nominal, mp.names)[1]
+        theta[i] = min(theta[i] * factor, upper)
