@@ -17,7 +17,6 @@ from ._base import (REFERENCE, axis_label, describe_model, format_value, legend_
 
 __all__ = ["plot_noise_budget", "plot_resolution", "plot_mdf_bandwidth", "plot_bias_tradeoff"]
 
-_SOURCES = ("johnson", "hooge", "amplifier", "thermomechanical", "base_sensor")
 _NAMES = {"johnson": "Johnson", "hooge": "Hooge 1/f", "amplifier": "amplifier",
           "thermomechanical": "thermomechanical", "base_sensor": "base sensor"}
 
@@ -67,7 +66,7 @@ def plot_noise_budget(budget, *, ax=None, title: str | None = None):
     ff, fu = si_scale(f, "Hz", log=True)
     vd = np.asarray(budget.voltage_density, dtype=float)
     vf, vu = si_scale(vd, "V/sqrt(Hz)", log=True)
-    shown = [k for k in _SOURCES if np.any(np.asarray(budget.sources[k]) > 0)]
+    shown = [k for k, v in budget.sources.items() if np.any(np.asarray(v) > 0)]
     for i, k in enumerate(shown):
         axes[0].loglog(f * ff, np.sqrt(budget.sources[k]) * vf, lw=1.1, label=_NAMES[k],
                        **series_style(i))
@@ -119,7 +118,7 @@ def plot_resolution(res):
     matplotlib.figure.Figure
         One bar per source (the total in black), each labelled with its value.
     """
-    names = [k for k in _SOURCES if k in res.rms] + [k for k in res.rms if k not in _SOURCES]
+    names = list(res.rms)
     values = np.array([res.rms[k] for k in names] + [res.total_rms], dtype=float)
     factor, unit = si_scale(values, "V")
     fig, ax = subplots(figsize=(7.5, 4.2))
