@@ -45,8 +45,9 @@ import scipy.signal
 from ..models.statespace import DiscreteModel
 from ..parameters import Sensor
 from ..models.plant import sensor_plant
-from .base import (EstimationError, LinearFilterEstimator, band_limit, check_design,
-                   nyquist_warning)
+from ..errors import EstimationError
+from .base import LinearFilterEstimator
+from .checks import band_limit, check_design, nyquist_warning
 
 __all__ = ["PartialFractions", "inverse_partial_fractions", "InverseEstimator",
            "series", "butterworth", "modal_realization", "frequency_response",
@@ -286,7 +287,7 @@ class InverseEstimator(LinearFilterEstimator):
     bandwidth_hz : float, optional
         Cut-off of the Butterworth band limit [Hz], in (0, fs/2); default
         :attr:`default_bandwidth_hz` = 50 kHz, capped at fs/5
-        (:func:`~piezocantilever.estimation.base.band_limit`).
+        (:func:`~piezocantilever.estimation.checks.band_limit`).
     lowpass_order : int, default 4
         Its order (1-8); the inverse is biproper, so any order >= 1 bounds
         the noise gain.

@@ -48,8 +48,9 @@ from ..parameters import Sensor
 from ..readout.noise import bridge_johnson_density
 from ..models.plant import sensor_plant
 from .edges import low_frequency_delay
-from .base import (EstimationError, LinearFilterEstimator, paired_samples, band_limit,
-                   check_design, nyquist_warning)
+from ..errors import EstimationError
+from .base import LinearFilterEstimator
+from .checks import band_limit, check_design, nyquist_warning, paired_samples
 
 __all__ = ["KalmanEstimator", "FORCE_MODELS"]
 
@@ -75,7 +76,7 @@ class KalmanEstimator(LinearFilterEstimator):
         Target estimation bandwidth f_c [Hz], in (0, fs/2), which sets the
         random-walk intensity (module docstring); default
         :attr:`default_bandwidth_hz` = 50 kHz, capped at fs/5
-        (:func:`~piezocantilever.estimation.base.band_limit`). Ignored when
+        (:func:`~piezocantilever.estimation.checks.band_limit`). Ignored when
         ``process_noise`` is given.
     force_model : {"random-walk", "integrated-random-walk"}, default "random-walk"
     process_noise : float, optional

@@ -31,7 +31,8 @@ from ..models.statespace import LinearModel
 from ..parameters import Sensor
 from ..models.plant import position_input
 from .edges import butterworth_delay
-from .base import LinearFilterEstimator, band_limit, check_design, nyquist_warning
+from .base import LinearFilterEstimator
+from .checks import band_limit, check_design, nyquist_warning
 
 __all__ = ["LPMEstimator"]
 
@@ -51,7 +52,7 @@ class LPMEstimator(LinearFilterEstimator):
     bandwidth_hz : float, optional
         Cut-off omega_c / 2 pi of the Butterworth band limit [Hz], in (0, fs/2);
         default :attr:`default_bandwidth_hz` = 20 kHz, capped at fs/5
-        (:func:`~piezocantilever.estimation.base.band_limit`).
+        (:func:`~piezocantilever.estimation.checks.band_limit`).
     warn_nyquist : bool, default True
         Warn when the LPM's mode lies above the Nyquist frequency.
 

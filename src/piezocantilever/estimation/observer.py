@@ -47,7 +47,8 @@ import numpy as np
 
 from ..kernels import observers
 from ..validation import nonnegative, positive
-from .base import EstimationError, check_dt
+from ..errors import EstimationError
+from .checks import check_dt
 
 __all__ = ["VariableStructureObserver", "LevantDifferentiator", "vso_gains"]
 

@@ -48,8 +48,10 @@ from ..parameters import Sensor
 from ..kernels import filters, observers
 from ..models.plant import sensor_plant
 from .edges import Edges, decay_samples, low_frequency_delay, radius
-from .base import (OBSERVER_BAND_FRACTION, EstimationError, ForceEstimator, paired_samples,
-                   all_finite, band_limit, check_design, nyquist_warning)
+from ..errors import EstimationError
+from .base import ForceEstimator
+from .checks import (OBSERVER_BAND_FRACTION, all_finite, band_limit, check_design,
+                     nyquist_warning, paired_samples)
 from .inverse import (butterworth, check_lowpass_order, inverse_partial_fractions,
                       modal_realization, series)
 from .observer import VariableStructureObserver, vso_gains

@@ -33,8 +33,9 @@ import scipy.signal
 from ..parameters import Sensor
 from ..models.plant import sensor_plant
 from .edges import Edges, decay_samples, radius
-from .base import (EstimationError, Estimator, band_limit, check_design,
-                   nyquist_warning)
+from ..errors import EstimationError
+from .base import Estimator
+from .checks import band_limit, check_design, nyquist_warning
 from .inverse import check_lowpass_order, frequency_response, inverse_partial_fractions
 
 __all__ = ["OfflineInverter", "stable_inversion", "noise_floor"]
@@ -90,7 +91,7 @@ class OfflineInverter(Estimator):
     bandwidth_hz : float, "auto" or None, default "auto"
         Cut-off of the zero-phase Butterworth band limit [Hz], in (0, fs/2);
         "auto" for :attr:`default_bandwidth_hz` = 100 kHz capped at fs/5
-        (:func:`~piezocantilever.estimation.base.band_limit`); None for no
+        (:func:`~piezocantilever.estimation.checks.band_limit`); None for no
         band limit (the raw exact inverse, noise gain 1 / D_res).
     lowpass_order : int, default 8
         Order of the Butterworth filter (1-12, applied forward and backward).

@@ -1,0 +1,204 @@
+"""The checks every force estimator shares: the sample time, the base input,
+the design arguments, band limits, the Nyquist rule, the time axis of a record
+and the sample arrays the recursions take.
+
+Band limits. Every band limit and observer bandwidth [Hz] is checked by one
+function, :func:`band_limit`: it must lie in (0, fs/2). Left as None, it is
+the estimator's ``default_bandwidth_hz`` capped at ``DEFAULT_BAND_FRACTION``
+= 1/5 of the sampling rate fs (observer bandwidths at 1/10, where the
+explicit Euler step stays free of oscillation, docs/theory.md section 7.3).
+The causal DPM estimators (``kalman``, ``inverse``, ``observer``) default to
+50 kHz; the ``lpm`` baseline to 20 kHz, below its one mode near 30 kHz for the
+preset, which its two derivatives would otherwise amplify; the zero-phase
+``offline`` inversion to 100 kHz, since it adds no lag.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+
+from .. import validation
+from ..errors import EstimationError
+from ..limits import MAX_MODES
+from ..parameters import Sensor
+
+__all__ = ["BASE_INPUTS", "DEFAULT_BAND_FRACTION", "OBSERVER_BAND_FRACTION", "NyquistWarning",
+           "nyquist_warning", "band_limit", "check_dt", "check_base_input", "check_design",
+           "uniform_time", "paired_samples", "all_finite", "output_buffer", "listed_rows"]
+
+BASE_INPUTS = ("position", "acceleration")
+DEFAULT_BAND_FRACTION = 0.2  # a default band limit is at most this fraction of fs
+OBSERVER_BAND_FRACTION = 0.1  # a default observer bandwidth: omega dt < 1 (theory 7.3)
+
+
+
+class NyquistWarning(UserWarning):
+    """The sampling rate is too low for some modes of the model."""
+
+
+def _caller_stacklevel() -> int:
+    """The stacklevel of the first frame outside this package: a warning is
+    then attributed to the user's call, however deep inside it was raised."""
+    import os
+    import sys
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    level, frame = 1, sys._getframe(1)
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(root):
+        frame = frame.f_back
+        level += 1
+    return level
+
+
+def nyquist_warning(omega: np.ndarray, dt: float, *, model: str) -> list[int]:
+    """The one rule for a model mode above the Nyquist frequency (used by
+    every estimator, hence by the loop and the export alike); returns the
+    1-based numbers of the modes above Nyquist.
+
+    The sampled model stays exact at the sample instants (ZOH): a higher
+    mode above fs/2 is aliased in the measured V_o, and the model accounts
+    for it there, so it is only listed (the returned numbers). When the
+    *first* mode lies above fs/2, the record cannot resolve the sensor's
+    dynamics at all: a :class:`NyquistWarning`, attributed to the user's call
+    (the first frame outside the package). ``model`` names the model in the
+    message (e.g. ``"DPM-4"``).
+    """
+    fn = 0.5 / dt
+    f = np.asarray(omega, dtype=float) / (2 * math.pi)
+    above = [i + 1 for i, fi in enumerate(f) if fi >= fn]
+    if above and above[0] == 1:
+        shown = above[:5]
+        lst = ", ".join(f"mode {i} at {f[i - 1] / 1e3:.4g} kHz" for i in shown)
+        if len(above) > len(shown):
+            lst += f" ... ({len(above)} modes in all)"
+        warnings.warn(f"sample rate {1 / dt / 1e3:.4g} kHz: Nyquist frequency {fn / 1e3:.4g} "
+                      f"kHz is below {lst} of the {model} model, including the first mode: "
+                      "the record cannot resolve the sensor's dynamics; sample faster than "
+                      f"{2 * f[0] / 1e3:.4g} kHz", NyquistWarning,
+                      stacklevel=_caller_stacklevel())
+    return above
+
+
+def band_limit(value, *, where: str, dt: float, default_hz: float,
+               fraction: float = DEFAULT_BAND_FRACTION) -> float:
+    """A band limit or bandwidth [Hz] in (0, fs/2): ``value``, or when None
+    ``default_hz`` capped at ``fraction`` x fs (module docstring).
+
+    Raises :class:`~piezocantilever.errors.EstimationError` naming ``where``,
+    the value and the Nyquist frequency.
+    """
+    if value is None:
+        return float(min(default_hz, fraction / dt))
+    return validation.below_nyquist(value, dt, where=where, error=EstimationError)
+
+
+def check_dt(dt) -> float:
+    """A positive finite sample time [s]."""
+    if isinstance(dt, bool) or not isinstance(dt, (int, float, np.floating, np.integer)) \
+            or not math.isfinite(dt) or dt <= 0:
+        raise EstimationError(f"sample time dt = {dt!r} s must be a positive finite number")
+    return float(dt)
+
+
+def check_base_input(base_input: str) -> str:
+    if base_input not in BASE_INPUTS:
+        raise EstimationError(f"base_input = {base_input!r} must be one of {list(BASE_INPUTS)}")
+    return base_input
+
+
+def check_design(sensor, dt, n_modes, base_input) -> tuple[float, int, str]:
+    """The arguments every estimator takes: a Sensor, the sample time [s], the
+    DPM's mode count (1..MAX_MODES) and the base input; returns them checked."""
+    if not isinstance(sensor, Sensor):
+        raise EstimationError(f"sensor must be a Sensor, got {type(sensor).__name__}")
+    dt = check_dt(dt)
+    check_base_input(base_input)
+    if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)) or n_modes < 1:
+        raise EstimationError(f"n_modes = {n_modes!r} must be an integer >= 1")
+    if n_modes > MAX_MODES:
+        raise EstimationError(f"n_modes = {n_modes} is more than {MAX_MODES}, the most modes "
+                              "a DPM is built with (piezocantilever.limits.MAX_MODES)")
+    return dt, int(n_modes), base_input
+
+
+def uniform_time(t) -> tuple[np.ndarray, float]:
+    """Check ``t`` (n_time,) is finite, increasing and uniform; return it and dt [s]."""
+    t = np.asarray(t, dtype=float).reshape(-1)
+    if t.shape[0] < 2:
+        raise EstimationError(f"need at least 2 samples, got {t.shape[0]}")
+    if not np.all(np.isfinite(t)):
+        k = int(np.argmax(~np.isfinite(t)))
+        raise EstimationError(f"time holds a non-finite value at row {k}")
+    d = np.diff(t)
+    if np.any(d <= 0):
+        k = int(np.argmax(d <= 0))
+        raise EstimationError(f"time must increase: t[{k + 1}] = {t[k + 1]!r} s follows "
+                              f"t[{k}] = {t[k]!r} s")
+    dt = (t[-1] - t[0]) / (t.shape[0] - 1)
+    k = int(np.argmax(np.abs(d - dt)))
+    if abs(d[k] - dt) > 1e-3 * dt:
+        raise EstimationError(f"time is not uniformly sampled: step {k} (t[{k}] -> t[{k + 1}]) "
+                              f"is {d[k]!r} s, the mean step is {dt!r} s (tolerance 0.1 %)")
+    return t, float(dt)
+
+
+def paired_samples(voltage, base) -> tuple[np.ndarray, np.ndarray]:
+    """A voltage record and its base record as the estimators' recursions take them.
+
+    Parameters
+    ----------
+    voltage, base : array_like, shape (n_samples,)
+        Bridge voltage [V] and base signal (its unit is the estimator's base input).
+
+    Returns
+    -------
+    (ndarray, ndarray), each shape (n_samples,)
+        1-D contiguous float64 copies (no copy when they already are).
+    """
+    v = np.ascontiguousarray(voltage, dtype=float).reshape(-1)
+    b = np.ascontiguousarray(base, dtype=float).reshape(-1)
+    if b.shape != v.shape:
+        raise EstimationError(f"voltage has {v.shape[0]} samples but base has {b.shape[0]}")
+    return v, b
+
+
+_FINITE_BLOCK = 1 << 16  # chunks up to this size are checked with a small temporary
+
+
+def all_finite(*arrays: np.ndarray) -> bool:
+    """True when every value is finite, without a full-size temporary.
+
+    A chunk of up to 65536 samples is checked directly (a temporary of at most
+    64 KiB). A longer one through its sum, which is finite only if all its
+    terms are (a NaN or inf propagates; an overflow of large finite values
+    only sends the caller to its careful path).
+    """
+    for a in arrays:
+        if a.shape[0] <= _FINITE_BLOCK:
+            if not np.isfinite(a).all():
+                return False
+            continue
+        with np.errstate(over="ignore", invalid="ignore"):
+            if not math.isfinite(float(np.add.reduce(a))):
+                return False
+    return True
+
+
+def output_buffer(out, n: int) -> np.ndarray:
+    """``out`` checked as a float64 C-contiguous (n,) array, or a fresh one."""
+    if out is None:
+        return np.empty(n)
+    if not (isinstance(out, np.ndarray) and out.dtype == np.float64 and out.shape == (n,)
+            and out.flags.c_contiguous and out.flags.writeable):
+        raise EstimationError(f"out must be a writable C-contiguous float64 array of shape "
+                              f"({n},), got {getattr(out, 'dtype', type(out).__name__)} of "
+                              f"shape {getattr(out, 'shape', '?')}")
+    return out
+
+
+def listed_rows(idx: np.ndarray, limit: int = 10) -> str:
+    """The first ``limit`` of the row numbers ``idx`` for a message."""
+    s = ", ".join(str(int(i)) for i in idx[:limit])
+    return s + (f" ... ({idx.size} in all)" if idx.size > limit else "")
