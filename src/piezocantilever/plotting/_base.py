@@ -25,26 +25,28 @@ The rules, which the helpers below implement:
 * **Saving** picks the format from the file suffix and refuses one the
   canvas cannot write (:func:`save_figure`).
 
-Figures are made with :func:`subplots` (constrained layout, the palette as
+The units, labels and captions are written by :mod:`piezocantilever.plotting._labels`
+(importable from here); the palette, the styles, the layout and saving live
+here. Figures are made with :func:`subplots` (constrained layout, the palette as
 the colour cycle) and drawn only from computed results: the figure
 functions compute nothing of the physics.
 """
 
 from __future__ import annotations
 
-import math
 import os
-import re
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import OutputError
+from ._labels import (SIGNALS, axis_label, describe_model, format_value, set_caption,
+                      si_scale, signal_label, time_scale)
 
 __all__ = ["PALETTE", "COLORS", "REFERENCE", "SIGNALS", "axis_label", "describe_model",
-           "figure_suffixes", "format_value", "legend_outside", "save_figure",
-           "pyplot", "series_style", "set_caption", "si_scale", "signal_label",
-           "subplots", "time_scale"]
+           "figure_suffixes", "format_value", "integer_ticks", "legend_outside",
+           "readable_log_ticks", "save_figure", "pyplot", "series_style", "set_caption",
+           "si_scale", "signal_label", "subplots", "time_scale"]
 
 
 def pyplot():
@@ -109,285 +111,6 @@ def series_style(i: int, *, markers: bool = False, markevery=None) -> dict:
         kw.update(marker=_MARKERS[i % len(_MARKERS)],
                   markevery=0.1 if markevery is None else markevery, ms=5, mfc="none")
     return kw
-
-
-# -- units -----------------------------------------------------------------------
-_PREFIXES = {-15: "f", -12: "p", -9: "n", -6: "\u00b5", -3: "m", 0: "", 3: "k", 6: "M",
-             9: "G"}
-# units a prefix may be put on, as written in the package (SI, ASCII)
-_PREFIXABLE = {"m", "s", "N", "V", "Hz", "W", "Pa", "A", "J", "g", "ohm", "rad/s"}
-_PRETTY = {"m/s^2": "m/s\u00b2", "kg/m^3": "kg/m\u00b3", "V^2/Hz": "V\u00b2/Hz",
-           "ohm": "\u03a9", "ohm/sq": "\u03a9/sq", "N s/m": "N s/m", "deg": "\u00b0",
-           "1/Pa": "Pa\u207b\u00b9", "m^2": "m\u00b2", "N m^2": "N m\u00b2",
-           "V s^2/m": "V s\u00b2/m", "s^2": "s\u00b2"}
-_ROOT_HZ = "/sqrt(Hz)"
-# compound units prefixed on their leading newton (mN/m, uN s/m)
-_LEADING = {"N/m", "N s/m"}
-
-
-def _pretty(unit: str) -> str:
-    if unit.endswith(_ROOT_HZ):
-        return _pretty(unit[: -len(_ROOT_HZ)]) + "/\u221aHz"
-    return _PRETTY.get(unit, unit)
-
-
-def si_scale(values, unit: str, *, exponent: int | None = None,
-             log: bool = False) -> tuple[float, str]:
-    """Display factor and prefixed unit for values given in the SI ``unit``.
-
-    The prefix (f .. G, in steps of 10^3) is the one that puts the largest
-    finite magnitude of ``values`` between 1 and 1000. Mass in kg is shown
-    in gram multiples (ng, pg). A unit that takes no prefix (``"V/N"``,
-    ``"m/s^2"``, ``""``) is returned with the factor 1, in its printed form
-    (``"m/s²"``). A density per root hertz (``"V/sqrt(Hz)"``) is prefixed on
-    its numerator (``"nV/√Hz"``).
-
-    Parameters
-    ----------
-    values : array_like
-        Values in SI units.
-    unit : str
-        Their SI unit, as the package writes it (``"N"``, ``"m"``,
-        ``"V/sqrt(Hz)"``, ...).
-    exponent : int, optional
-        Force this power of ten (a multiple of 3) instead of choosing one.
-    log : bool
-        The values go on a logarithmic axis: choose the prefix from the
-        geometric middle of their positive range instead of the largest
-        (1 kHz to 1 MHz reads in kHz, not from 0.001 MHz).
-
-    Returns
-    -------
-    factor : float
-        Multiply the SI values by it for display.
-    shown : str
-        The unit to print, e.g. ``"nN"``.
-
-    Examples
-    --------
-    >>> si_scale([0.0, 2.5e-9], "m")
-    (1000000000.0, 'nm')
-    >>> si_scale([1183.1], "V/N")
-    (1.0, 'V/N')
-    """
-    base, suffix, extra = unit, "", 0
-    if unit.endswith(_ROOT_HZ):
-        base, suffix = unit[: -len(_ROOT_HZ)], "/\u221aHz"
-    if base == "kg":
-        base, extra = "g", 3
-    if base in _LEADING:
-        base, suffix = "N", base[1:] + suffix
-    if base not in _PREFIXABLE:
-        return 1.0, _pretty(unit)
-    if exponent is None:
-        v = np.abs(np.asarray(values, dtype=float).ravel())
-        v = v[np.isfinite(v) & (v > 0)]
-        if not v.size:
-            peak = 1.0
-        elif log:
-            peak = math.sqrt(float(v.min()) * float(v.max())) * 10.0 ** extra
-        else:
-            peak = float(v.max()) * 10.0 ** extra
-        exponent = int(math.floor(math.log10(peak) / 3.0)) * 3
-        exponent = min(max(exponent, min(_PREFIXES)), max(_PREFIXES))
-    if exponent not in _PREFIXES:
-        raise ValueError(f"exponent {exponent} is not a multiple of 3 between -15 and 9")
-    factor = 10.0 ** (extra - exponent)
-    shown = _PREFIXES[exponent] + _pretty(base) + suffix
-    return factor, shown
-
-
-def time_scale(t) -> tuple[float, str]:
-    """Display factor and unit of time for a record ``t`` [s].
-
-    One unit for the whole figure, chosen from the record length
-    ``t[-1] - t[0]`` so that it reads between 1 and 1000 units (2 ms of
-    record in ms, 300 us in us).
-
-    Examples
-    --------
-    >>> time_scale([0.0, 2e-3])
-    (1000.0, 'ms')
-    """
-    t = np.asarray(t, dtype=float).ravel()
-    span = float(np.nanmax(t) - np.nanmin(t)) if t.size > 1 else 0.0
-    return si_scale([span if span > 0 else 1.0], "s")
-
-
-def axis_label(quantity: str, symbol: str | None = None, unit: str = "-") -> str:
-    """``"tip force $f$ [nN]"``: quantity, symbol in math text, unit in brackets.
-
-    Parameters
-    ----------
-    quantity : str
-        Name of the physical quantity, in words.
-    symbol : str, optional
-        Its symbol, in matplotlib math text without the dollars (``"w_L"``,
-        ``r"\\hat f"``).
-    unit : str
-        Unit as displayed (after :func:`si_scale`); ``"-"`` for a
-        dimensionless quantity. An empty unit is written ``[-]``.
-
-    Examples
-    --------
-    >>> axis_label("tip force", "f", "nN")
-    'tip force $f$ [nN]'
-    """
-    sym = f" ${symbol}$" if symbol else ""
-    return f"{quantity}{sym} [{unit or '-'}]"
-
-
-#: Signals of the result objects: name -> (quantity, symbol, SI unit).
-SIGNALS = {
-    "time": ("time", "t", "s"),
-    "voltage": ("bridge output", "V_o", "V"),
-    "voltage_measured": ("measured bridge output", r"\tilde V_o", "V"),
-    "tip_deflection": ("tip deflection", "w_L", "m"),
-    "force": ("tip force", "f", "N"),
-    "force_rate": ("tip force rate", r"\dot f", "N/s"),
-    "force_acceleration": ("second derivative of the tip force", r"\ddot f", "N/s^2"),
-    "base_acceleration": ("base acceleration", r"\ddot S", "m/s^2"),
-    "base_position": ("base position", "S", "m"),
-    "desired_force": ("desired force", "f_d", "N"),
-    "true_force": ("true force", "f", "N"),
-    "estimated_force": ("estimated force", r"\hat f", "N"),
-    "force_std": ("standard deviation of the estimate", r"\sigma_{\hat f}", "N"),
-    "stage_command": ("stage command", "u", "V"),
-    "indentation": ("indentation", "d", "m"),
-    "hysteresis": ("hysteresis state", r"\chi", "m"),
-}
-
-
-def signal_label(name: str, shown_unit: str) -> str:
-    """Axis label of a named signal (:data:`SIGNALS`), or of a field point
-    ``"w@X"`` (deflection at x = X m), with its displayed unit."""
-    if name.startswith("w@"):
-        x = float(name[2:])
-        f, u = si_scale([x], "m")
-        return axis_label(f"deflection at $x$ = {x * f:.4g} {u}", "w", shown_unit)
-    if name not in SIGNALS:
-        return axis_label(name.replace("_", " "), None, shown_unit)
-    quantity, symbol, _ = SIGNALS[name]
-    return axis_label(quantity, symbol, shown_unit)
-
-
-def format_value(value: float, unit: str, *, uncertainty: float | None = None,
-                 digits: int = 4) -> str:
-    """``"5.0030 ± 0.0016 N/m"``: a value (and its 1-sigma) with a prefixed unit.
-
-    The prefix is chosen from ``value`` as in :func:`si_scale`. Without an
-    uncertainty the value has ``digits`` significant digits; with one, the
-    uncertainty has two and the value is given to the same decimal place.
-
-    Examples
-    --------
-    >>> format_value(1.996e-4, "N s/m")
-    '199.6 µN s/m'
-    >>> format_value(2.5e6, "Pa", uncertainty=1.2e4)
-    '2.500 ± 0.012 MPa'
-    """
-    f, shown = si_scale([value], unit)
-    v = value * f
-    if uncertainty is None or not math.isfinite(uncertainty) or uncertainty <= 0:
-        text = f"{v:.{digits}g}"
-    else:
-        u = uncertainty * f
-        decimals = max(0, 1 - int(math.floor(math.log10(u))))
-        text = f"{v:.{decimals}f} \u00b1 {u:.{decimals}f}"
-    return f"{text} {shown}".rstrip()
-
-
-# -- models ----------------------------------------------------------------------
-_DPM = re.compile(r"^DPM-(\d+)")
-
-
-def describe_model(name: str, *, form: str | None = None,
-                   loss_factor: float | None = None) -> str:
-    """What a model name of the package stands for, for a caption.
-
-    Parameters
-    ----------
-    name : str
-        ``"DPM-4"`` (classical form), ``"DPM-4-sc"``, ``"DPM-4
-        static-correction"`` or ``"DPM-4 (static corr.)"`` (static-correction
-        form), ``"LPM"`` or ``"exact"``.
-    form : str, optional
-        ``"classical"`` or ``"static-correction"``, when ``name`` does not
-        say it.
-    loss_factor : float, optional
-        Hysteretic loss factor eta of the exact model (docs/theory.md
-        section 9.2).
-
-    Examples
-    --------
-    >>> describe_model("DPM-4-sc")
-    'DPM-4, static-correction form'
-    >>> describe_model("exact", loss_factor=1 / 160)
-    'exact PDE, hysteretic damping, loss factor η = 0.00625'
-    """
-    head = name.split()[0] if name.split() else name
-    m = _DPM.match(name)
-    if m:
-        if form is None:
-            low = name.lower()
-            static = "static" in low or head.endswith("-sc")
-            form = "static-correction" if static else "classical"
-        return f"DPM-{m.group(1)}, {form} form"
-    if head.upper() == "LPM":
-        return "LPM (lumped, one degree of freedom)"
-    if head.lower() in ("exact", "exact pde"):
-        if loss_factor is None:
-            return "exact PDE"
-        if loss_factor == 0:
-            return "exact PDE, undamped"
-        return f"exact PDE, hysteretic damping, loss factor \u03b7 = {loss_factor:.3g}"
-    return name
-
-
-def _wrap(line: str, width: int) -> list[str]:
-    """Wrap a caption line, breaking after commas and semicolons where it
-    can, never inside $...$ math; a clause longer than ``width`` is broken
-    at its spaces."""
-    import textwrap
-    keep = "\x00"  # stands for a space inside $...$ math
-    pieces = line.split("$")
-    line = "$".join(p.replace(" ", keep) if i % 2 else p for i, p in enumerate(pieces))
-    clauses = re.split(r"(?<=[,;]) ", line)
-    out, current = [], ""
-    for clause in clauses:
-        trial = f"{current} {clause}" if current else clause
-        if len(trial) <= width:
-            current = trial
-            continue
-        if current:
-            out.append(current)
-        if len(clause) <= width:
-            current = clause
-        else:
-            parts = textwrap.wrap(clause, width, break_on_hyphens=False,
-                                  break_long_words=False)
-            out.extend(parts[:-1])
-            current = parts[-1] if parts else ""
-    if current or not out:
-        out.append(current)
-    return [x.replace(keep, " ") for x in out]
-
-
-def set_caption(fig, title: str, *, model: str | None = None, fontsize: float = 10.0) -> None:
-    """A caption-like title over the whole figure.
-
-    ``title`` says what is shown; ``model`` (second line on) the model
-    behind the curves. Lines are wrapped to the figure's width (after a
-    comma or semicolon where possible), so the caption never runs past its
-    edges.
-    """
-    # an average glyph is about half the font size wide
-    width = max(int(fig.get_figwidth() * 72.0 / (0.52 * fontsize)), 30)
-    lines = []
-    for part in [title] + ([model] if model else []):
-        for line in part.split("\n"):
-            lines.extend(_wrap(line, width))
-    fig.suptitle("\n".join(lines), fontsize=fontsize)
 
 
 def readable_log_ticks(axis) -> None:

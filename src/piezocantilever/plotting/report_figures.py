@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from ._base import COLORS, PALETTE, format_value, si_scale
+from ._base import COLORS, PALETTE, si_scale
 
 __all__ = ["CURVE_POINTS", "MapLayout", "map_layout", "map_figure", "histogram_figure",
            "curve_figure", "curve_traces", "pack", "require_report"]
