@@ -116,14 +116,17 @@ def _first_order(a: float):
                        state_names=("x",))
 
 
-def test_a_model_changed_in_place_is_simulated_anew():
-    """Simulators are kept for models met recently, known by their values:
-    a model whose matrix is overwritten must follow its new dynamics."""
+def test_a_model_is_immutable_and_a_changed_copy_is_simulated_anew():
+    """A model keeps its sampled forms, so its matrices are read-only; a copy
+    with other dynamics (dataclasses.replace) follows its own."""
+    import dataclasses
     t = np.arange(2000) * 1e-4
     u = np.ones((1, len(t)))
     m = _first_order(50.0)
+    with pytest.raises(ValueError, match="read-only"):
+        m.A[0, 0] = -200.0
     for a in (50.0, 50.0, 200.0, 50.0):
-        m.A[0, 0] = -a
+        m = dataclasses.replace(m, A=np.array([[-a]]))
         y = simulate_linear(m, t, u).y[0]
         np.testing.assert_allclose(y, (1 - np.exp(-a * t)) / a, rtol=1e-9, atol=1e-15)
 

@@ -41,6 +41,7 @@ sparse pattern, stepped inside the loop body (:mod:`piezocantilever.kernels.loop
 from __future__ import annotations
 
 import math
+import dataclasses
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -119,6 +120,10 @@ class RealModalForm:
     def block_sizes(self) -> np.ndarray:
         """1 or 2 for each block."""
         return np.diff(np.append(self.blocks, self.W.shape[0]))
+
+    def outputs(self, rows) -> "RealModalForm":
+        """The same form computing only the output rows ``rows``."""
+        return dataclasses.replace(self, C=self.C[rows], D=self.D[rows])
 
 
 def modal_realization(Ad, Bd, C, D) -> RealModalForm | None:

@@ -211,12 +211,18 @@ def _initial_state(x0, n: int) -> np.ndarray:
     return x0
 
 
-def _realization(Ad, Bd, C, D, method: str) -> RealModalForm | None:
+def _realization(Ad, Bd, C, D, method: str, given) -> RealModalForm | None:
     """The real modal form the simulator runs, or None for the dense loop."""
     if method not in ("auto", "modal", "dense"):
         raise ParameterError(f"method = {method!r} must be 'auto', 'modal' or 'dense'")
     if method == "dense" or Ad.shape[0] == 0:
         return None
+    if given is not None:
+        if given.C.shape != C.shape or given.B.shape != Bd.shape:
+            raise ParameterError(f"the given realization (C{given.C.shape}, "
+                                 f"B{given.B.shape}) does not fit the model (C{C.shape}, "
+                                 f"Bd{Bd.shape})")
+        return given
     real = modal_realization(Ad, Bd, C, D)
     if method == "modal" and real is None:
         cond = balanced_eigenvectors(Ad)[2]
@@ -244,6 +250,10 @@ class Simulator:
     method : {"auto", "modal", "dense"}
         ``auto`` takes the modal loop where the real modal form applies
         (module docstring); ``modal`` refuses a model where it does not.
+    realization : RealModalForm, optional
+        The model's real modal form when the caller holds it already
+        (:attr:`~piezocantilever.models.statespace.DiscreteModel.realization`),
+        so that it is not computed again.
 
     Examples
     --------
@@ -257,7 +267,7 @@ class Simulator:
     """
 
     def __init__(self, *, Ad, Bd, C, D, x0=None, states: bool = False,
-                 method: str = "auto") -> None:
+                 method: str = "auto", realization: RealModalForm | None = None) -> None:
         self.Ad, self.Bd, self.C, self.D = _checked(Ad, Bd, C, D)
         n = self.Ad.shape[0]
         x0 = _initial_state(x0, n)
@@ -265,7 +275,7 @@ class Simulator:
         self.states = bool(states)
         self.rows = self.n_outputs + (n if self.states else 0)
         self.samples = 0
-        real = _realization(self.Ad, self.Bd, self.C, self.D, method)
+        real = _realization(self.Ad, self.Bd, self.C, self.D, method, realization)
         self.method = "dense" if real is None else "modal"
         self.form = None if real is None else complex_notation(real)
         d = np.vstack([self.D, np.zeros((n, self.n_inputs))]) if self.states else self.D
@@ -296,9 +306,17 @@ class Simulator:
         return new
 
     @classmethod
-    def from_discrete(cls, dm, **options) -> "Simulator":
-        """From a :class:`~piezocantilever.models.statespace.DiscreteModel`."""
-        return cls(Ad=dm.Ad, Bd=dm.Bd, C=dm.C, D=dm.D, **options)
+    def from_discrete(cls, dm, rows=None, **options) -> "Simulator":
+        """From a :class:`~piezocantilever.models.statespace.DiscreteModel`, its
+        output rows ``rows`` (all when omitted), with the model's own
+        realization."""
+        real = dm.realization
+        C, D = (dm.C, dm.D) if rows is None else (dm.C[rows], dm.D[rows])
+        if real is None:
+            options.setdefault("method", "dense")
+        elif rows is not None:
+            real = real.outputs(rows)
+        return cls(Ad=dm.Ad, Bd=dm.Bd, C=C, D=D, realization=real, **options)
 
     @property
     def state(self) -> np.ndarray:

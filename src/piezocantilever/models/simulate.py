@@ -193,9 +193,7 @@ def simulator(model: LinearModel, dt: float, rows, *, states: bool = False,
     states when ``states``), from ``x0`` (rest when omitted).
     :meth:`~piezocantilever.kernels.modal.Simulator.fresh` gives more records
     of the same model without factorising it again."""
-    rows = list(rows)
-    dm = model.discretize(dt)
-    return Simulator(Ad=dm.Ad, Bd=dm.Bd, C=dm.C[rows], D=dm.D[rows], x0=x0, states=states)
+    return Simulator.from_discrete(model.discretize(dt), list(rows), x0=x0, states=states)
 
 
 def simulate_linear(model: LinearModel, t, u, *, outputs=None, x0=None,

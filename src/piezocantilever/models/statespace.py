@@ -9,11 +9,13 @@ zero-order-hold discretisation (docs/theory.md section 10).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg
 
 from ..errors import ParameterError
+from ..kernels.filters import RealModalForm, modal_realization
 
 __all__ = ["LinearModel", "DiscreteModel", "HOLDS", "hold_integrals", "zoh"]
 
@@ -28,8 +30,16 @@ class DiscreteModel:
     D: np.ndarray  # (n_outputs, n_inputs)
     dt: float  # sample time [s]
 
+    @cached_property
+    def realization(self) -> RealModalForm | None:
+        """The real block-diagonal modal form the recursions run
+        (:func:`piezocantilever.kernels.filters.modal_realization`), or None
+        where the dense form runs; computed once per model."""
+        return modal_realization(self.Ad, self.Bd, self.C, self.D)
+
 
 HOLDS = ("zoh", "triangle")
+_SAMPLED_KEPT = 8  # sampled models a LinearModel keeps (discretize)
 
 
 def _holds(hold, n_inputs: int) -> tuple[str, ...]:
@@ -70,7 +80,8 @@ class LinearModel:
 
     Shapes: A (n_states, n_states), B (n_states, n_inputs),
     C (n_outputs, n_states), D (n_outputs, n_inputs). Units of each signal are
-    SI and given in ``input_units`` / ``output_units``.
+    SI and given in ``input_units`` / ``output_units``. The matrices are
+    read-only copies: a changed model is a new one (``dataclasses.replace``).
     """
 
     A: np.ndarray
@@ -83,8 +94,14 @@ class LinearModel:
     input_units: tuple[str, ...] = field(default=())
     output_units: tuple[str, ...] = field(default=())
     name: str = "model"
+    # the sampled models made so far, (dt, holds) -> DiscreteModel (discretize)
+    _sampled: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        for name in ("A", "B", "C", "D"):  # immutable: its sampled models stay true
+            a = np.array(getattr(self, name), dtype=float)
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
         n, m, p = self.A.shape[0], self.B.shape[1], self.C.shape[0]
         if self.A.shape != (n, n) or self.B.shape != (n, m) or self.C.shape != (p, n) \
                 or self.D.shape != (p, m):
@@ -161,16 +178,28 @@ class LinearModel:
         hold of Franklin, Powell and Workman, which is non-causal in the
         state x; the model returned is in the causal state
         xi = x - Gamma2 u, with the same outputs). docs/theory.md section 10.
+
+        The model keeps the last few sampled models it made (read-only arrays),
+        so that running it again at the same dt factorises nothing again.
         """
         holds = _holds(hold, self.n_inputs)
-        Phi, G1, G2 = hold_integrals(self.A, self.B, dt)
-        tri = np.array([h == "triangle" for h in holds])
-        Bd = G1.copy()
-        D = self.D.copy()
-        if tri.any():
-            Bd[:, tri] += (Phi - np.eye(self.n_states)) @ G2[:, tri]
-            D[:, tri] += self.C @ G2[:, tri]
-        return DiscreteModel(Ad=Phi, Bd=Bd, C=self.C.copy(), D=D, dt=float(dt))
+        key = (float(dt), holds)
+        dm = self._sampled.get(key)
+        if dm is None:
+            Phi, G1, G2 = hold_integrals(self.A, self.B, dt)
+            tri = np.array([h == "triangle" for h in holds])
+            Bd = G1.copy()
+            D = self.D.copy()
+            if tri.any():
+                Bd[:, tri] += (Phi - np.eye(self.n_states)) @ G2[:, tri]
+                D[:, tri] += self.C @ G2[:, tri]
+            dm = DiscreteModel(Ad=Phi, Bd=Bd, C=self.C.copy(), D=D, dt=float(dt))
+            for a in (dm.Ad, dm.Bd, dm.C, dm.D):  # shared by every caller from now on
+                a.setflags(write=False)
+            if len(self._sampled) >= _SAMPLED_KEPT:
+                self._sampled.pop(next(iter(self._sampled)))
+            self._sampled[key] = dm
+        return dm
 
     def to_control(self):
         """The model as a ``control.StateSpace`` with named signals.
