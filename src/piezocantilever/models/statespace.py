@@ -39,7 +39,7 @@ class DiscreteModel:
 
 
 HOLDS = ("zoh", "triangle")
-_SAMPLED_KEPT = 8  # sampled models a LinearModel keeps (discretize)
+_KEPT = 8  # derived models a LinearModel keeps (discretize, select)
 
 
 def _holds(hold, n_inputs: int) -> tuple[str, ...]:
@@ -94,8 +94,8 @@ class LinearModel:
     input_units: tuple[str, ...] = field(default=())
     output_units: tuple[str, ...] = field(default=())
     name: str = "model"
-    # the sampled models made so far, (dt, holds) -> DiscreteModel (discretize)
-    _sampled: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+    # the derived models made so far (discretize, select), see _keep
+    _kept: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         for name in ("A", "B", "C", "D"):  # immutable: its sampled models stay true
@@ -183,8 +183,8 @@ class LinearModel:
         so that running it again at the same dt factorises nothing again.
         """
         holds = _holds(hold, self.n_inputs)
-        key = (float(dt), holds)
-        dm = self._sampled.get(key)
+        key = ("discretize", float(dt), holds)
+        dm = self._kept.get(key)
         if dm is None:
             Phi, G1, G2 = hold_integrals(self.A, self.B, dt)
             tri = np.array([h == "triangle" for h in holds])
@@ -196,10 +196,15 @@ class LinearModel:
             dm = DiscreteModel(Ad=Phi, Bd=Bd, C=self.C.copy(), D=D, dt=float(dt))
             for a in (dm.Ad, dm.Bd, dm.C, dm.D):  # shared by every caller from now on
                 a.setflags(write=False)
-            if len(self._sampled) >= _SAMPLED_KEPT:
-                self._sampled.pop(next(iter(self._sampled)))
-            self._sampled[key] = dm
+            self._keep(key, dm)
         return dm
+
+    def _keep(self, key: tuple, derived) -> None:
+        """Keep a model derived from this one (the model is immutable, so it
+        stays true), the oldest of :data:`_KEPT` making room."""
+        if len(self._kept) >= _KEPT:
+            self._kept.pop(next(iter(self._kept)))
+        self._kept[key] = derived
 
     def to_control(self):
         """The model as a ``control.StateSpace`` with named signals.
@@ -222,9 +227,16 @@ class LinearModel:
         return scipy.signal.StateSpace(self.A, self.B, self.C, self.D)
 
     def select(self, *, inputs=None, outputs=None) -> "LinearModel":
-        """A copy keeping only the named inputs and outputs (same states)."""
-        ii = [self.input_index(n) for n in (inputs or self.input_names)]
-        oo = [self.output_index(n) for n in (outputs or self.output_names)]
+        """A copy keeping only the named inputs and outputs (same states); the
+        model keeps it, with the sampled models it makes in turn."""
+        ii = tuple(self.input_index(n) for n in (inputs or self.input_names))
+        oo = tuple(self.output_index(n) for n in (outputs or self.output_names))
+        key = ("select", ii, oo)
+        if key not in self._kept:
+            self._keep(key, self._selected(list(ii), list(oo)))
+        return self._kept[key]
+
+    def _selected(self, ii: list, oo: list) -> "LinearModel":
         iu = self.input_units or ("",) * self.n_inputs
         ou = self.output_units or ("",) * self.n_outputs
         return LinearModel(A=self.A, B=self.B[:, ii], C=self.C[oo], D=self.D[np.ix_(oo, ii)],
