@@ -41,7 +41,6 @@ __all__ = ["MRCPE", "PI", "SPRING", "KELVIN_VOIGT", "HERTZ", "Plant", "Actuator"
            "Events", "SIGNALS", "solve_contact", "bouc_wen_jump", "run_loop"]
 
 
-
 class Plant(NamedTuple):
     """The sampled stage + cantilever (:class:`piezocantilever.models.plant.LoopPlant`)
     with its transition matrix on its structural pattern, row-compressed
@@ -313,6 +312,52 @@ def _advance(plant, act, contact, demand, k, x, xs, f, v_drive, in_contact, coun
 _advance_python = python(_advance)  # the same sub-steps with a Python contact law
 
 
+@kernel(inline=True)
+def _quantised(value, lsb):  # pragma: no cover - compiled
+    """``value`` on the ADC's steps of ``lsb`` (0: not quantised)."""
+    if lsb > 0.0:
+        return lsb * math.floor(value / lsb + 0.5)
+    return value
+
+
+@kernel(entry=True, inline=True)
+def _sample(plant, sensors, k, x, f, v_hold, a_hold):  # pragma: no cover - compiled
+    """The sensors at t_k: (true voltage, tip deflection, measured voltage and
+    position, whether each is missing); a missing one is the last valid sample
+    (``v_hold``, ``a_hold``)."""
+    vtrue = plant.DV * f
+    wl = plant.DW * f
+    for i in range(x.shape[0]):
+        vtrue += plant.cV[i] * x[i]
+        wl += plant.cW[i] * x[i]
+    vm = _quantised(vtrue + sensors.v_noise[k], sensors.v_lsb)
+    am = _quantised(x[plant.ia] + sensors.a_noise[k], sensors.a_lsb)
+    v_missing = sensors.drop_v[k] or not math.isfinite(vm)
+    a_missing = sensors.drop_a[k] or not math.isfinite(am)
+    if v_missing:
+        vm = v_hold
+    if a_missing:
+        am = a_hold
+    return vtrue, wl, vm, am, v_missing, a_missing
+
+
+@kernel(entry=True, inline=True)
+def _seen(value, missing):  # pragma: no cover - compiled
+    """What the estimator sees of a sample: NaN where it is missing."""
+    return math.nan if missing else value
+
+
+@kernel(entry=True, inline=True)
+def _finite(x, f, fh):  # pragma: no cover - compiled
+    """Whether the state, the force and its estimate are all finite."""
+    if not (math.isfinite(f) and math.isfinite(fh)):
+        return False
+    for i in range(x.shape[0]):
+        if not math.isfinite(x[i]):
+            return False
+    return True
+
+
 @kernel(entry=True)
 def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
              user_estimate=None, user_controller=None,
@@ -358,37 +403,17 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
     in_contact = False
     comp = 1.0 / ref.k_assumed + 1.0 / ref.k_c
     for k in range(n_steps):
-        # ---- sample the sensors at t_k --------------------------------
-        vtrue = plant.DV * f
-        wl = plant.DW * f
-        for i in range(N):
-            vtrue += plant.cV[i] * x[i]
-            wl += plant.cW[i] * x[i]
+        # ---- sample the sensors at t_k (the last valid sample where one is missing) ----
+        vtrue, wl, vm, am, v_missing, a_missing = _sample(plant, sensors, k, x, f, v_hold,
+                                                          a_hold)
+        v_hold = vm
+        a_hold = am
+        n_vdrop += v_missing
+        n_adrop += a_missing
         a_true = x[ia]
-        vm = vtrue + sensors.v_noise[k]
-        if sensors.v_lsb > 0.0:
-            vm = sensors.v_lsb * math.floor(vm / sensors.v_lsb + 0.5)
-        am = a_true + sensors.a_noise[k]
-        if sensors.a_lsb > 0.0:
-            am = sensors.a_lsb * math.floor(am / sensors.a_lsb + 0.5)
-        drop = 0.0
-        v_missing = sensors.drop_v[k] or not math.isfinite(vm)
-        if v_missing:
-            vm = v_hold
-            n_vdrop += 1
-            drop = 1.0
-        else:
-            v_hold = vm
-        a_missing = sensors.drop_a[k] or not math.isfinite(am)
-        if a_missing:
-            am = a_hold
-            n_adrop += 1
-            drop = 1.0
-        else:
-            a_hold = am
         # what the estimator and an external controller see: NaN where missing
-        v_seen = math.nan if v_missing else vm
-        a_seen = math.nan if a_missing else am
+        v_seen = _seen(vm, v_missing)
+        a_seen = _seen(am, a_missing)
         # ---- force estimate (kernels.filters: prediction or hold on NaN) ----
         u_ext = 0.0
         if user_controller is not None:
@@ -406,12 +431,9 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
         u, frozen, clipped, on_hold = controller_period(
             ctrl, act, ref, demand.fd[k], demand.fd1[k], demand.fd2[k], fh, am, a_missing, u,
             cs, obs1, obs2, dt, comp, user_controller is not None, u_ext)
-        if frozen:
-            n_frozen += 1
-        if clipped:
-            n_clip += 1
-        if on_hold:
-            n_hold += 1
+        n_frozen += frozen
+        n_clip += clipped
+        n_hold += on_hold
         a_d = cs[2]
         vel = cs[3]
         accel = cs[4]
@@ -427,14 +449,13 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
         rec.base_desired[k] = a_d
         rec.voltage_measured[k] = vm
         rec.hysteresis[k] = h
-        rec.dropout[k] = drop
+        rec.dropout[k] = v_missing | a_missing
         rec.indentation[k] = a_true - wl - demand.zs[k * plant.n_sub]
         rec.velocity_estimate[k] = vel
         rec.acceleration_estimate[k] = accel
         rec.voltage[k] = vtrue
-        rec.safe_hold[k] = 1.0 if on_hold else 0.0
-        if demand.fd[k] > 0.0 and f <= 0.0:
-            n_nocontact += 1
+        rec.safe_hold[k] = on_hold
+        n_nocontact += (demand.fd[k] > 0.0) & (f <= 0.0)
         # ---- plant sub-steps -------------------------------------------
         if user_contact is None:
             f, in_contact = _advance(plant, act, contact, demand, k, x, xs, f, v_drive,
@@ -442,11 +463,7 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
         else:
             f, in_contact = _advance_python(plant, act, contact, demand, k, x, xs, f,
                                             v_drive, in_contact, counts, user_contact)
-        ok = math.isfinite(f) and math.isfinite(fh)
-        for i in range(N):
-            if not math.isfinite(x[i]):
-                ok = False
-        if not ok:
+        if not _finite(x, f, fh):
             return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, k,
                           n_frozen, n_hold)
     return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, -1, n_frozen,
