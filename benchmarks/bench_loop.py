@@ -24,6 +24,7 @@ on the control study's 10 Hz sine against the controller rate.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -36,21 +37,22 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
 from piezocantilever import presets  # noqa: E402
-from piezocantilever.control import ForceReference, Spring, Stage, simulate_loop  # noqa: E402
+from piezocantilever.control import (Acquisition, ForceReference, Numerics, Spring,  # noqa: E402
+                                     Stage, simulate_loop)
 
 TARGET_STEPS_PER_S = 1e6
 
 
 def speed(sensor, args) -> dict:
     kw = dict(sample=Spring(5.0), trajectory="sine:240e-9:10:260e-9", controller="mrcpe",
-              estimator="kalman", rate_hz=args.rate, plant_modes=4, estimator_modes=4,
-              plant_step=args.plant_step, seed=0)
+              estimator="kalman", acquisition=Acquisition(rate_hz=args.rate), seed=0)
+    num = Numerics(plant_modes=4, estimator_modes=4, plant_step=args.plant_step)
     # warm-up: numba compilation (or cache load) and the cached designs
-    simulate_loop(sensor, duration=0.001, **kw)
+    simulate_loop(sensor, duration=0.001, numerics=num, **kw)
     best = None
     for _ in range(args.repeat):
         t0 = time.perf_counter()
-        r = simulate_loop(sensor, duration=args.seconds, **kw)
+        r = simulate_loop(sensor, duration=args.seconds, numerics=num, **kw)
         total = time.perf_counter() - t0
         if best is None or r.info["loop_cpu_seconds"] < best[0].info["loop_cpu_seconds"]:
             best = (r, total)
@@ -58,7 +60,8 @@ def speed(sensor, args) -> dict:
     wall, cpu = fast.info["loop_seconds"], fast.info["loop_cpu_seconds"]
     n = fast.t.size
     sub = fast.info["substeps"]
-    slow = simulate_loop(sensor, duration=args.python_seconds, engine="python", **kw)
+    slow = simulate_loop(sensor, duration=args.python_seconds,
+                         numerics=dataclasses.replace(num, engine="python"), **kw)
     m = slow.t.size
     py_cpu = slow.info["loop_cpu_seconds"] / m
     diff = max(float(np.max(np.abs(fast[name][:m] - slow[name])) / np.max(np.abs(slow[name])))
@@ -121,7 +124,8 @@ def rates(sensor) -> list:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 r = simulate_loop(sensor, sample=Spring(5.0), trajectory="sine:245e-9:10:255e-9",
-                                  duration=0.12, controller=ctrl, rate_hz=rate)
+                                  duration=0.12, controller=ctrl,
+                                  acquisition=Acquisition(rate_hz=rate))
             row[f"{ctrl}_rms_error_relative"] = r.metrics(start=0.02)["rms_error_relative"]
         rows.append(row)
     return rows

@@ -1,12 +1,14 @@
 """The closed loop: physics of its steady states, determinism, faults, bad input."""
 
+import types
+
 import numpy as np
 import pytest
 
 from piezocantilever import presets
 from piezocantilever.control import (Acquisition, CallableSample, Faults, ForceReference,
-                                     Hertz, KelvinVoigt, LoopError, Spring, Stage, Surface,
-                                     simulate_loop)
+                                     Hertz, KelvinVoigt, LoopError, Numerics, Spring, Stage,
+                                     Surface, simulate_loop)
 from piezocantilever.errors import InputError, ParameterError
 from piezocantilever.signals import parse_signal
 
@@ -138,7 +140,7 @@ def test_voltage_dropout_runs_the_kalman_prediction_step():
     faults = Faults(dropouts=((0.010, 0.0103),))
     kw = dict(sample=Spring(5.0), trajectory="step:100e-9", duration=0.015, faults=faults,
               estimator=est)
-    a = simulate_loop(SENSOR, engine="compiled", **kw)
+    a = simulate_loop(SENSOR, numerics=Numerics(engine="compiled"), **kw)
     scale = np.max(np.abs(a["estimated_force"]))
     v = np.where(a["dropout"] > 0, np.nan, a["voltage_measured"])
     base = -(a["base_measured"] - a.info["surface_position_m"])  # the loop's S
@@ -184,10 +186,11 @@ def test_ten_times_the_nominal_noise():
 # ---- bad input ----------------------------------------------------------------
 @pytest.mark.parametrize("kwargs, match", [
     (dict(duration=-1.0), "duration"),
-    (dict(rate_hz=1e2), "rate_hz"),
-    (dict(plant_modes=0), "plant_modes"),
-    (dict(engine="gpu"), "engine"),
-    (dict(plant_step=0.0), "plant_step"),
+    (dict(acquisition=lambda: Acquisition(rate_hz=1e2)), "rate_hz"),
+    (dict(numerics=lambda: Numerics(plant_modes=0)), "plant_modes"),
+    (dict(numerics=lambda: Numerics(engine="gpu")), "engine"),
+    (dict(numerics=lambda: Numerics(plant_step=0.0)), "plant_step"),
+    (dict(numerics=Acquisition()), "numerics must be a Numerics"),
     (dict(trajectory="wobble:1"), "unknown signal kind"),
     (dict(controller="lqr"), "controller"),
     (dict(surface=Surface(position=50e-6)), "outside the stage"),
@@ -197,14 +200,16 @@ def test_simulate_loop_rejects_bad_input(kwargs, match):
     base = dict(sample=Spring(5.0), trajectory="step:1e-7", duration=0.01)
     base.update(kwargs)
     with pytest.raises((LoopError, ParameterError), match=match):
-        simulate_loop(SENSOR, **base)
+        # a bad option group fails where it is made (the lambdas), before the loop
+        simulate_loop(SENSOR, **{k: v() if isinstance(v, types.FunctionType) else v
+                                 for k, v in base.items()})
 
 
 def test_compiled_engine_refuses_a_callable_sample():
     user = CallableSample(function=lambda d, v: 5.0 * max(d, 0.0), stiffness=5.0)
     with pytest.raises(LoopError, match="engine='python'"):
         simulate_loop(SENSOR, sample=user, trajectory="step:1e-7", duration=0.001,
-                      engine="compiled")
+                      numerics=Numerics(engine="compiled"))
 
 
 @pytest.mark.parametrize("kwargs, match", [

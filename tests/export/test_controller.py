@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from piezocantilever import presets
-from piezocantilever.control import Faults, Spring, simulate_loop
+from piezocantilever.control import Faults, Numerics, Spring, simulate_loop
 from piezocantilever.export import ExportError, design_controller, export
 from piezocantilever.export.sil import ExportedController, run_sil
 from piezocantilever.export.vectors import TestTrajectory, columns_from_loop, controller_record
@@ -102,7 +102,7 @@ def test_the_loop_refuses_a_compiled_engine_with_an_external_step():
     from piezocantilever.control import LoopError
     with pytest.raises(LoopError, match="python engine"):
         simulate_loop(presets.prc400(), sample=Spring(5.0), trajectory="step:1e-7",
-                      duration=0.001, engine="compiled",
+                      duration=0.001, numerics=Numerics(engine="compiled"),
                       controller_step=lambda *a: (20.0, 0.0))
 
 

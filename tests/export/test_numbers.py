@@ -15,7 +15,7 @@ import pytest
 
 from piezocantilever import presets
 from piezocantilever.cli.main import main
-from piezocantilever.control import Faults, Spring, Stage, simulate_loop
+from piezocantilever.control import Acquisition, Faults, Numerics, Spring, Stage, simulate_loop
 from piezocantilever.export import design_estimator, export, generate, verify
 from piezocantilever.export.c_host import CompileError
 from piezocantilever.export.realization import ROUND_OFF
@@ -334,13 +334,13 @@ def test_readme_export_and_loop_rate_share_the_nyquist_rule(tmp_path, capsys):
     with warnings.catch_warnings():
         warnings.simplefilter("error", NyquistWarning)
         simulate_loop(presets.prc400(), sample=Spring(5.0), trajectory="step:1e-7",
-                      duration=0.002, estimator_modes=4)
+                      duration=0.002, numerics=Numerics(estimator_modes=4))
     # a first mode above Nyquist is said in both: at the loop user's line, and
     # in the export's warnings
     with warnings.catch_warnings(record=True) as rec:
         warnings.simplefilter("always")
         simulate_loop(presets.prc400(), sample=Spring(5.0), trajectory="step:1e-7",
-                      duration=0.002, rate_hz=40e3)
+                      duration=0.002, acquisition=Acquisition(rate_hz=40e3))
     nyq = [w for w in rec if issubclass(w.category, NyquistWarning)]
     assert nyq and "including the first mode" in str(nyq[0].message)
     assert nyq[0].filename == __file__

@@ -83,7 +83,7 @@ def check_size(args, duration: float) -> None:
 
 def loop_setup(args, duration: float) -> dict:
     """Keyword arguments of :func:`simulate_loop` from the parsed options."""
-    from ..control import (Acquisition, Faults, ForceReference, Stage, Surface,
+    from ..control import (Acquisition, Faults, ForceReference, Numerics, Stage, Surface,
                            parse_sample)
     from ..control.sample import parse_drift
     check_size(args, duration)
@@ -93,12 +93,12 @@ def loop_setup(args, duration: float) -> dict:
     if args.integral_rate is not None:
         ref_kw["integral_rate"] = args.integral_rate
     return dict(sample=sample, controller=args.controller, estimator=args.estimator,
-                stage=stage, rate_hz=args.rate, plant_modes=args.plant_modes,
-                estimator_modes=args.modes,
+                stage=stage,
+                numerics=Numerics(plant_modes=args.plant_modes, estimator_modes=args.modes),
                 surface=Surface(position=args.surface,
                                 drift=parse_drift(args.drift, duration=duration)),
                 reference=ForceReference(**ref_kw),
-                acquisition=Acquisition(noise=not args.no_noise),
+                acquisition=Acquisition(rate_hz=args.rate, noise=not args.no_noise),
                 faults=Faults(dropouts=tuple(args.dropout), noise_scale=args.noise_scale),
                 seed=args.seed)
 

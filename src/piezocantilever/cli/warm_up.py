@@ -53,14 +53,14 @@ def _observers() -> None:
 
 def _closed_loop() -> None:
     from .. import presets
-    from ..control import Spring, simulate_loop
+    from ..control import Numerics, Spring, simulate_loop
     from ..kernels.loop import bouc_wen_jump, solve_contact
     solve_contact(0, 1.0, 0.0, 1e-9, 0.0, 1.0, 0.0)
     bouc_wen_jump(0.0, 1.0, 1.0, 1.0, 1.0)
     for engine in ("compiled", "python"):  # the python engine calls the loop's steps
         simulate_loop(presets.prc400(), sample=Spring(5.0), trajectory="step:1e-9",
-                      duration=2e-4, estimator="kalman", plant_modes=2, estimator_modes=2,
-                      engine=engine)
+                      duration=2e-4, estimator="kalman",
+                      numerics=Numerics(plant_modes=2, estimator_modes=2, engine=engine))
 
 
 # (what it compiles, the tiny job that does it), in the order they run

@@ -11,7 +11,7 @@ Modules: :mod:`.stage`, :mod:`.sample`, :mod:`.controllers` (the blocks),
 """
 
 from ..errors import LoopError
-from .config import Acquisition, Faults
+from .config import Acquisition, Faults, Numerics
 from .controllers import (CONTROLLERS, MRCPE, PI, ForceReference, ObserverGains,
                           design_mrcpe, make_controller, tune_pi)
 from .loop import LoopProblem, LoopRun, report_loop, simulate_loop, solve_loop
@@ -23,7 +23,8 @@ from .tracking import ContactLoss, Tracking, assess_tracking
 from .trajectory import TabulatedTrajectory, load_trajectory, read_trajectory
 
 __all__ = ["CONTROLLERS", "MRCPE", "PI", "ForceReference", "ObserverGains", "design_mrcpe",
-           "make_controller", "tune_pi", "Acquisition", "Faults", "LoopError", "LoopResult",
+           "make_controller", "tune_pi", "Acquisition", "Faults", "Numerics", "LoopError",
+           "LoopResult",
            "TabulatedTrajectory", "load_trajectory", "read_trajectory", "simulate_loop",
            "LoopProblem", "LoopRun", "solve_loop", "report_loop", "ContactLoss", "Tracking",
            "assess_tracking",

@@ -88,7 +88,7 @@ from ..readout.noise import bridge_johnson_density
 from ..kernels import filters
 from ..kernels import loop as kloop
 from ..kernels.jit import python
-from .config import Acquisition, Faults
+from .config import Acquisition, Faults, Numerics
 from .controllers import MRCPE, PI, ForceReference, make_controller
 from ..models.plant import loop_plant, row_compressed
 from .result import LoopResult
@@ -120,10 +120,7 @@ class LoopProblem:
     reference: ForceReference
     acquisition: Acquisition
     faults: Faults
-    rate_hz: float  # [Hz]
-    plant_modes: int
-    estimator_modes: int
-    plant_step: float  # [s]
+    numerics: Numerics
     seed: int
     engine: str
     controller_step: object
@@ -142,16 +139,16 @@ class LoopProblem:
     @property
     def dt(self) -> float:
         """Controller period [s]."""
-        return 1.0 / self.rate_hz
+        return 1.0 / self.acquisition.rate_hz
 
     @property
     def n_steps(self) -> int:
-        return int(round(self.duration * self.rate_hz))
+        return int(round(self.duration * self.acquisition.rate_hz))
 
     @property
     def n_sub(self) -> int:
         """Plant sub-steps per controller period (each at most ``plant_step``)."""
-        return max(1, int(math.ceil(self.dt / self.plant_step - 1e-9)))
+        return max(1, int(math.ceil(self.dt / self.numerics.plant_step - 1e-9)))
 
 
 @dataclass(frozen=True)
@@ -173,23 +170,17 @@ class LoopRun:
     surface_position: float
 
 
-def _check_arguments(sensor, sample, *, duration, rate_hz, plant_modes, estimator_modes,
-                     plant_step, engine) -> None:
+def _check_arguments(sensor, sample, duration, acquisition, faults, numerics) -> None:
     if not isinstance(sensor, Sensor):
         raise LoopError(f"sensor must be a Sensor, got {type(sensor).__name__}")
     if not isinstance(sample, Sample):
         raise LoopError(f"sample must be a Sample, got {type(sample).__name__}")
     if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
         raise LoopError(f"duration = {duration!r} s must be positive and finite")
-    if not (isinstance(rate_hz, (int, float)) and 1e3 <= rate_hz <= 1e6):
-        raise LoopError(f"rate_hz = {rate_hz!r} Hz must lie in [1 kHz, 1 MHz]")
-    for nm, v in (("plant_modes", plant_modes), ("estimator_modes", estimator_modes)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-            raise LoopError(f"{nm} = {v!r} must be an integer >= 1")
-    if not (math.isfinite(plant_step) and plant_step > 0):
-        raise LoopError(f"plant_step = {plant_step!r} s must be positive")
-    if engine not in ("auto", "compiled", "python"):
-        raise LoopError(f"engine = {engine!r} must be 'auto', 'compiled' or 'python'")
+    for name, v, cls in (("acquisition", acquisition, Acquisition), ("faults", faults, Faults),
+                         ("numerics", numerics, Numerics)):
+        if not isinstance(v, cls):
+            raise LoopError(f"{name} must be a {cls.__name__}, got {type(v).__name__}")
 
 
 def loop_estimator(name: str, sensor: Sensor, *, dt: float, n_modes: int,
@@ -241,17 +232,16 @@ def _engine_for(engine, sample, estimator, controller_step) -> str:
     if engine == "compiled" and not compilable:
         raise LoopError("the compiled engine needs a built-in sample and a linear estimator "
                         "(discrete_filter() is None or the sample is a callable); use "
-                        "engine='python'")
+                        "numerics=Numerics(engine='python')")
     return engine
 
 
 def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float,
                   controller="mrcpe", estimator="kalman", stage: Stage | None = None,
                   surface: Surface | None = None, reference: ForceReference | None = None,
-                  rate_hz: float = 100e3, plant_modes: int = 8, estimator_modes: int = 4,
-                  plant_step: float = 1e-6, acquisition: Acquisition | None = None,
-                  faults: Faults | None = None, seed: int = 0,
-                  engine: str = "auto", controller_step=None) -> LoopResult:
+                  acquisition: Acquisition | None = None, faults: Faults | None = None,
+                  numerics: Numerics | None = None, seed: int = 0,
+                  controller_step=None) -> LoopResult:
     """Simulate the force loop of Fig. 4 (module docstring for the model).
 
     Parameters
@@ -278,19 +268,15 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
     reference : ForceReference, optional
         Default: the sample's own stiffness at 100 nN as k_a (a controller
         that knows its sample), omega_I = 2 pi 20 rad/s.
-    rate_hz : float
-        Controller rate [Hz], 1 kHz to 1 MHz (10-100 kHz intended).
-    plant_modes, estimator_modes : int
-        Modes of the plant's DPM and of the estimator's model;
-        ``plant_modes`` must exceed ``estimator_modes`` for the DPM-based
-        estimators unless they are equal on purpose.
-    plant_step : float
-        Largest plant sub-step [s].
     acquisition : Acquisition, optional
+        The sensors' sampling: the controller rate (``rate_hz``, default
+        100 kHz), the V_o noise and ADC step.
     faults : Faults, optional
+    numerics : Numerics, optional
+        The plant's and the estimator's modes (default 8 and 4), the largest
+        plant sub-step (1 us) and the engine.
     seed : int
         Seed of the sensor noise (numpy ``default_rng``).
-    engine : {"auto", "compiled", "python"}
     controller_step : callable, optional
         Software in the loop: ``controller_step(voltage_measured,
         position_measured, fd, fd1, fd2) -> (u, f_hat)`` is called once per
@@ -317,29 +303,27 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
     >>> bool(abs(r.signals["true_force"][-200:].mean() - 1e-7) < 2e-9)
     True
     """
-    _check_arguments(sensor, sample, duration=duration, rate_hz=rate_hz,
-                     plant_modes=plant_modes, estimator_modes=estimator_modes,
-                     plant_step=plant_step, engine=engine)
-    stage = stage or Stage()
     acquisition = acquisition or Acquisition()
+    faults = faults or Faults()
+    numerics = numerics or Numerics()
+    _check_arguments(sensor, sample, duration, acquisition, faults, numerics)
+    stage = stage or Stage()
     if isinstance(trajectory, str):
         trajectory = load_trajectory(trajectory, duration=duration)
     if reference is None:
         reference = ForceReference(assumed_stiffness=sample.nominal_stiffness(100e-9))
-    dt = 1.0 / rate_hz
+    dt = 1.0 / acquisition.rate_hz
     density = acquisition.voltage_noise_density
     if density is None:
         density = bridge_johnson_density(sensor)
-    est, name = _estimator_for(estimator, sensor, dt=dt, n_modes=int(estimator_modes),
+    est, name = _estimator_for(estimator, sensor, dt=dt, n_modes=numerics.estimator_modes,
                                density=density, position_rms=stage.sensor.noise_rms)
     problem = LoopProblem(
         sensor=sensor, sample=sample, trajectory=trajectory, duration=float(duration),
         controller=_controller_for(controller, stage, dt), estimator=est,
         estimator_name=name, stage=stage, surface=surface or Surface(), reference=reference,
-        acquisition=acquisition, faults=faults or Faults(), rate_hz=float(rate_hz),
-        plant_modes=int(plant_modes), estimator_modes=int(estimator_modes),
-        plant_step=float(plant_step), seed=int(seed),
-        engine=_engine_for(engine, sample, est, controller_step),
+        acquisition=acquisition, faults=faults, numerics=numerics, seed=int(seed),
+        engine=_engine_for(numerics.engine, sample, est, controller_step),
         controller_step=controller_step, voltage_density=float(density))
     return report_loop(problem, solve_loop(problem))
 
@@ -445,7 +429,7 @@ def solve_loop(problem: LoopProblem) -> LoopRun:
     the surface with zero force."""
     p = problem
     t = np.arange(p.n_steps) * p.dt
-    plant = loop_plant(p.sensor, p.stage, n_modes=p.plant_modes, h=p.dt / p.n_sub)
+    plant = loop_plant(p.sensor, p.stage, n_modes=p.numerics.plant_modes, h=p.dt / p.n_sub)
     sensors, sig_v, sig_a = _sensors(p, t, p.stage)
     demand = _demand(p, t)
     zs0 = float(demand.zs[0])
@@ -484,8 +468,9 @@ def report_loop(problem: LoopProblem, run: LoopRun) -> LoopResult:
     kind = getattr(p.trajectory, "kind", "csv")
     args = getattr(p.trajectory, "args", ())
     info = {"controller": p.controller.to_dict(), "estimator": p.estimator_name,
-            "estimator_modes": p.estimator_modes, "plant_modes": p.plant_modes,
-            "sample": p.sample.to_dict(), "rate_hz": p.rate_hz, "substeps": p.n_sub,
+            "estimator_modes": p.numerics.estimator_modes,
+            "plant_modes": p.numerics.plant_modes, "sample": p.sample.to_dict(),
+            "rate_hz": p.acquisition.rate_hz, "substeps": p.n_sub,
             "duration_s": p.duration, "seed": p.seed, "engine": run.engine,
             "trajectory": getattr(p.trajectory, "spec", ""), "trajectory_kind": kind,
             "step_time": args[1] if kind == "step" and len(args) > 1 else 0.0,

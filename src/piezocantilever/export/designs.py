@@ -274,10 +274,11 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
             "plant_step_s": float(plant_step),
             "sample": jsonable(sample.to_dict()),
             "estimator_options": jsonable(estimator_options or {})}
-    from ..control import Surface
+    from ..control import Acquisition, Numerics, Surface
     loop = dict(sample=sample, controller=ctrl, estimator=est, stage=stage,
                 surface=Surface(position=float(surface_position)), reference=reference,
-                rate_hz=rate_hz, estimator_modes=int(n_modes), plant_step=float(plant_step))
+                acquisition=Acquisition(rate_hz=rate_hz),
+                numerics=Numerics(estimator_modes=int(n_modes), plant_step=float(plant_step)))
     est.reset()
     return Design(kind="controller", estimator=estimator, controller=controller, form=form,
                   predictor=predictor, base_input="position", dt=dt, n_states=int(n),

@@ -111,13 +111,14 @@ def run_sil(design, directory, *, trajectory, duration: float, seed: int = 0,
         run; ``rms_error_ratio`` exported / python RMS tracking error;
         ``results``: the two LoopResults.
     """
+    import dataclasses
     import warnings
 
     from ..control import simulate_loop
     ctrl = ExportedController(directory, compiler=compiler)
     try:
         kw = dict(design.loop, trajectory=trajectory, duration=duration, seed=seed,
-                  engine="python")
+                  numerics=dataclasses.replace(design.loop["numerics"], engine="python"))
         if faults is not None:
             kw["faults"] = faults
         with warnings.catch_warnings():

@@ -37,13 +37,14 @@ ESTIMATORS = ("kalman", "lpm")
 def run_case(sensor, *, trajectory: str, controller: str, estimator: str, quick: bool,
              seed: int = 0):
     """One run of the grid: (LoopResult, metrics dict)."""
-    from ..control import Spring, Stage, simulate_loop
+    from ..control import Acquisition, Numerics, Spring, Stage, simulate_loop
     spec, duration, start = TRAJECTORIES[trajectory]
     if quick:
         duration = QUICK_DURATION[trajectory]
     r = simulate_loop(sensor, sample=Spring(5.0), trajectory=spec, duration=duration,
                       controller=controller, estimator=estimator, stage=Stage(),
-                      rate_hz=100e3, plant_modes=8, estimator_modes=4, seed=seed)
+                      acquisition=Acquisition(rate_hz=100e3),
+                      numerics=Numerics(plant_modes=8, estimator_modes=4), seed=seed)
     m = r.to_dict(start=start)
     m.pop("tracking")  # its figures are the row's own; its warnings stay
     w = r.t >= start
