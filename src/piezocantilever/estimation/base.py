@@ -281,17 +281,6 @@ class LinearFilterEstimator(ForceEstimator):
         """T (n, n) with filter state = T @ recursion state (modal form), or None."""
         return self._T
 
-    def in_state_coordinates(self, dm: DiscreteModel) -> DiscreteModel:
-        """``dm`` (same state space as the filter) in the coordinates the state is held in."""
-        if self._T is None:
-            return dm
-        T = self._T
-        Ti = np.linalg.inv(T)
-        return DiscreteModel(Ad=np.ascontiguousarray(Ti @ dm.Ad @ T),
-                             Bd=np.ascontiguousarray(Ti @ dm.Bd),
-                             C=np.ascontiguousarray(dm.C @ T), D=np.ascontiguousarray(dm.D),
-                             dt=dm.dt)
-
     def reset(self) -> None:
         self._rec.x[:] = 0.0
         self._rec.y[:] = 0.0

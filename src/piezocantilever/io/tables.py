@@ -480,7 +480,3 @@ def to_frame(columns: Mapping[str, np.ndarray], units: Mapping[str, str] | None 
     frame = pd.DataFrame({names[k]: np.asarray(v) for k, v in columns.items()})
     frame.attrs["units"] = {names[k]: u for k, u in units.items() if k in names}
     return frame
-
-
-def suffix_of(unit: str | None) -> str:  # re-exported for writers that build keys
-    return unit_suffix(unit)
