@@ -9,11 +9,13 @@ zero-order-hold discretisation (docs/theory.md section 10).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg
 
 from ..errors import ParameterError
+from ..kernels.filters import RealModalForm, modal_realization
 
 __all__ = ["LinearModel", "DiscreteModel", "HOLDS", "hold_integrals", "zoh"]
 
@@ -28,8 +30,16 @@ class DiscreteModel:
     D: np.ndarray  # (n_outputs, n_inputs)
     dt: float  # sample time [s]
 
+    @cached_property
+    def realization(self) -> RealModalForm | None:
+        """The real block-diagonal modal form the recursions run
+        (:func:`piezocantilever.kernels.filters.modal_realization`), or None
+        where the dense form runs; computed once per model."""
+        return modal_realization(self.Ad, self.Bd, self.C, self.D)
+
 
 HOLDS = ("zoh", "triangle")
+_KEPT = 8  # derived models a LinearModel keeps (discretize, select)
 
 
 def _holds(hold, n_inputs: int) -> tuple[str, ...]:
@@ -70,7 +80,8 @@ class LinearModel:
 
     Shapes: A (n_states, n_states), B (n_states, n_inputs),
     C (n_outputs, n_states), D (n_outputs, n_inputs). Units of each signal are
-    SI and given in ``input_units`` / ``output_units``.
+    SI and given in ``input_units`` / ``output_units``. The matrices are
+    read-only copies: a changed model is a new one (``dataclasses.replace``).
     """
 
     A: np.ndarray
@@ -83,8 +94,14 @@ class LinearModel:
     input_units: tuple[str, ...] = field(default=())
     output_units: tuple[str, ...] = field(default=())
     name: str = "model"
+    # the derived models made so far (discretize, select), see _keep
+    _kept: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        for name in ("A", "B", "C", "D"):  # immutable: its sampled models stay true
+            a = np.array(getattr(self, name), dtype=float)
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
         n, m, p = self.A.shape[0], self.B.shape[1], self.C.shape[0]
         if self.A.shape != (n, n) or self.B.shape != (n, m) or self.C.shape != (p, n) \
                 or self.D.shape != (p, m):
@@ -161,16 +178,33 @@ class LinearModel:
         hold of Franklin, Powell and Workman, which is non-causal in the
         state x; the model returned is in the causal state
         xi = x - Gamma2 u, with the same outputs). docs/theory.md section 10.
+
+        The model keeps the last few sampled models it made (read-only arrays),
+        so that running it again at the same dt factorises nothing again.
         """
         holds = _holds(hold, self.n_inputs)
-        Phi, G1, G2 = hold_integrals(self.A, self.B, dt)
-        tri = np.array([h == "triangle" for h in holds])
-        Bd = G1.copy()
-        D = self.D.copy()
-        if tri.any():
-            Bd[:, tri] += (Phi - np.eye(self.n_states)) @ G2[:, tri]
-            D[:, tri] += self.C @ G2[:, tri]
-        return DiscreteModel(Ad=Phi, Bd=Bd, C=self.C.copy(), D=D, dt=float(dt))
+        key = ("discretize", float(dt), holds)
+        dm = self._kept.get(key)
+        if dm is None:
+            Phi, G1, G2 = hold_integrals(self.A, self.B, dt)
+            tri = np.array([h == "triangle" for h in holds])
+            Bd = G1.copy()
+            D = self.D.copy()
+            if tri.any():
+                Bd[:, tri] += (Phi - np.eye(self.n_states)) @ G2[:, tri]
+                D[:, tri] += self.C @ G2[:, tri]
+            dm = DiscreteModel(Ad=Phi, Bd=Bd, C=self.C.copy(), D=D, dt=float(dt))
+            for a in (dm.Ad, dm.Bd, dm.C, dm.D):  # shared by every caller from now on
+                a.setflags(write=False)
+            self._keep(key, dm)
+        return dm
+
+    def _keep(self, key: tuple, derived) -> None:
+        """Keep a model derived from this one (the model is immutable, so it
+        stays true), the oldest of :data:`_KEPT` making room."""
+        if len(self._kept) >= _KEPT:
+            self._kept.pop(next(iter(self._kept)))
+        self._kept[key] = derived
 
     def to_control(self):
         """The model as a ``control.StateSpace`` with named signals.
@@ -193,9 +227,16 @@ class LinearModel:
         return scipy.signal.StateSpace(self.A, self.B, self.C, self.D)
 
     def select(self, *, inputs=None, outputs=None) -> "LinearModel":
-        """A copy keeping only the named inputs and outputs (same states)."""
-        ii = [self.input_index(n) for n in (inputs or self.input_names)]
-        oo = [self.output_index(n) for n in (outputs or self.output_names)]
+        """A copy keeping only the named inputs and outputs (same states); the
+        model keeps it, with the sampled models it makes in turn."""
+        ii = tuple(self.input_index(n) for n in (inputs or self.input_names))
+        oo = tuple(self.output_index(n) for n in (outputs or self.output_names))
+        key = ("select", ii, oo)
+        if key not in self._kept:
+            self._keep(key, self._selected(list(ii), list(oo)))
+        return self._kept[key]
+
+    def _selected(self, ii: list, oo: list) -> "LinearModel":
         iu = self.input_units or ("",) * self.n_inputs
         ou = self.output_units or ("",) * self.n_outputs
         return LinearModel(A=self.A, B=self.B[:, ii], C=self.C[oo], D=self.D[np.ix_(oo, ii)],
