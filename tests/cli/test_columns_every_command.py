@@ -120,3 +120,55 @@ def test_calibrate_refuses_a_name_none_of_its_files_has(tmp_path, capsys):
     rc = main(["calibrate", *PRESET, "--static", str(static), "--columns",
                "force=F [nN],voltage=V [mV]", "--json"])
     assert rc == 0, capsys.readouterr().err
+
+
+def _config_with_columns(tmp_path, table: str):
+    from piezocantilever.config import write_config
+    from piezocantilever import presets
+    path = write_config(presets.prc400(), tmp_path / "lab.toml")
+    path.write_text(path.read_text() + "\n[columns]\n" + table)
+    return path
+
+
+def test_a_config_s_columns_table_maps_every_command_s_files(tmp_path, signal_file, capsys):
+    import json
+    cfg = _config_with_columns(tmp_path, 'time = "t [ms]"\nforce = "F [nN]"\n'
+                                         'load = "F [nN]"\nvoltage = "defl [mV]"\n')
+    traj = _csv(tmp_path / "traj.csv", ["t [ms]", "F [nN]"],
+                [np.array([0.0, 1.0, 2.0, 6.0]), np.array([0.0, 0.0, 100.0, 100.0])])
+    out = tmp_path / "loop.csv"
+    # no --columns: the config's table, each file taking the names it has
+    doc = json.loads(_ok(capsys, ["loop", str(cfg), "--sample", "spring:5", "--trajectory",
+                                  str(traj), "--duration", "0.005", "--out", str(out),
+                                  "--json"]))
+    assert doc["config"]["columns"]["force"] == "F [nN]"
+    rec = pd.read_csv(out)
+    expected = np.interp(rec["time_s"], [0.0, 1e-3, 2e-3, 6e-3], [0.0, 0.0, 1e-7, 1e-7])
+    assert np.allclose(rec["desired_force_n"], expected, rtol=1e-9, atol=1e-20)
+    run = tmp_path / "run.csv"
+    _ok(capsys, ["simulate", str(cfg), "--force", f"{signal_file}:load", "--duration", "4e-3",
+                 "--rate", "1e5", "--out", str(run)])
+    t = pd.read_csv(run)["time_s"].to_numpy()
+    assert np.allclose(pd.read_csv(run)["force_n"], 50e-9 * np.sin(2 * np.pi * 1e3 * t),
+                       atol=2e-12)
+    # a run that reads no file is not refused for the config's table
+    _ok(capsys, ["loop", str(cfg), "--sample", "spring:5", "--trajectory", "step:1e-7",
+                 "--duration", "0.004"])
+    # the flag wins over the table
+    rc, err = _run_error(capsys, ["loop", str(cfg), "--sample", "spring:5", "--trajectory",
+                                  str(traj), "--duration", "0.004", "--columns",
+                                  "time=t [ms],force=G [nN]"])
+    assert rc == 2 and "G [nN]" in err
+
+
+def test_a_columns_table_of_the_wrong_kind_is_refused(tmp_path, capsys):
+    cfg = _config_with_columns(tmp_path, "time = 3\n")
+    rc, err = _run_error(capsys, ["info", str(cfg)])
+    assert rc == 2 and "[columns] must be a table of NAME = \"HEADER\"" in err
+
+
+def _ok(capsys, argv) -> str:
+    rc = main(argv)
+    cap = capsys.readouterr()
+    assert rc == 0, cap.err
+    return cap.out

@@ -33,7 +33,7 @@ from ..estimation.recorded import RECORDING
 from ..limits import check_memory
 
 __all__ = ["RECORDING", "read_recording", "read_signal", "signal_schema", "read_trajectory",
-           "data_inputs", "add_columns_argument"]
+           "data_inputs", "add_columns_argument", "file_columns"]
 
 
 def add_columns_argument(p) -> None:
@@ -44,7 +44,22 @@ def add_columns_argument(p) -> None:
                    help="which file column holds which record column, with its unit where "
                         "the header has none: e.g. \"time=t [ms],base_position=z [nm],"
                         "voltage=deflection signal [mV]\", or a TOML file with a [columns] "
-                        "table (docs/data-columns.md)")
+                        "table (default: the config's [columns] table; docs/data-columns.md)")
+
+
+def file_columns(args, schemas) -> list[dict]:
+    """The column mapping of each file a run reads (``schemas``, one per file):
+    ``--columns`` split over them (:func:`piezocantilever.io.split_columns`:
+    a name none of them has, or the flag for a run that reads no file, is
+    refused), else the ``[columns]`` table of the command's config, each file
+    taking the names it has (the table describes the lab's files in general)."""
+    if args.columns is not None:
+        return split_columns(args.columns, schemas)
+    table = {}
+    if getattr(args, "config", None) is not None:
+        from .common import load_description
+        table = load_description(args).columns
+    return [{n: h for n, h in table.items() if n in s.names} for s in schemas]
 
 
 _BYTES_PER_VALUE = 8 * 6  # an input column as read, checked and estimated from (bytes)
@@ -107,17 +122,18 @@ def read_signal(spec: str, *, unit: str, flag: str, columns=None):
     return _increasing(table), table[column]
 
 
-def read_trajectory(path, *, columns=None):
+def read_trajectory(args, path):
     """A :class:`piezocantilever.control.TabulatedTrajectory` from a table
-    (:func:`piezocantilever.control.read_trajectory`), or, for ``path`` None
-    (the trajectory is a signal spec), nothing: a ``columns`` spec is then
-    refused, there being no file to map."""
+    (:func:`piezocantilever.control.read_trajectory`, its columns mapped by
+    :func:`file_columns`), or, for ``path`` None (the trajectory is a signal
+    spec), nothing: a ``--columns`` flag is then refused, there being no file
+    to map."""
     from ..control.trajectory import TRAJECTORY
     from ..control.trajectory import read_trajectory as read
     if path is None:
-        split_columns(columns, [])
+        file_columns(args, [])
         return None
-    return read(path, columns=split_columns(columns, [TRAJECTORY])[0])
+    return read(path, columns=file_columns(args, [TRAJECTORY])[0])
 
 
 def _increasing(table) -> np.ndarray:

@@ -12,10 +12,10 @@ names are SI.
 from __future__ import annotations
 
 from ..errors import InputError, ParameterError
-from ..io import parse_units_option, split_columns
+from ..io import parse_units_option
 from ..calibration.data import (FRF_KINDS, STATIC, THERMAL, frf_schema, read_frf, read_static,
                                 read_thermal)
-from ._data import add_columns_argument, data_inputs
+from ._data import add_columns_argument, data_inputs, file_columns
 from .common import (add_config_argument, add_modes_argument, add_output_arguments, count,
                      declare_outputs, finish, load_sensor, note, quantity, save_plot)
 
@@ -79,7 +79,7 @@ def run(args) -> int:
     read = [(f, sch) for f, sch in ((args.static, STATIC), (args.frf, frf_names),
                                     (args.thermal, THERMAL)) if f]
     cols = dict(zip((sch.name for _, sch in read),
-                    split_columns(args.columns, [sch for _, sch in read])))
+                    file_columns(args, [sch for _, sch in read])))
     static = read_static(args.static, units=units(STATIC), columns=cols[STATIC.name]) \
         if args.static else None
     frf = read_frf(args.frf, kind=args.frf_kind, units=units(frf_names),

@@ -21,7 +21,7 @@ import math
 import sys
 from pathlib import Path
 
-from ._data import add_columns_argument
+from ._data import add_columns_argument, file_columns
 from .common import add_config_argument, config_dict, load_sensor, quantity, save_plot, wrote
 from .loop import TABLE_SUFFIXES, add_loop_arguments, csv_columns, loop_setup
 
@@ -198,13 +198,15 @@ def run(args) -> int:
     outs = Outputs(inputs=sources.files)
     folder = outs.folder(args.out, flag="--out")
     report = _report_target(args, outs)
-    prep = dict(units=args.units, columns=args.columns, force_estimate=args.force_estimate,
+    from ..characterization.reading import SCHEMA
+    columns = file_columns(args, [SCHEMA])[0]
+    prep = dict(units=args.units, columns=columns, force_estimate=args.force_estimate,
                 base_sign="auto" if args.base_sign == "auto" else int(args.base_sign),
                 force_sign=int(args.force_sign), spring_constant=args.spring_constant)
     config = _config(args, sensor, _data_settings(args, opts))
     if sources.single and not (args.resume or args.summarize_only):
         from ..characterization import read_curves
-        raws = read_curves(sources.files[0], units=args.units, columns=args.columns)
+        raws = read_curves(sources.files[0], units=args.units, columns=columns)
         if len(raws) == 1:
             return _one_curve(args, raws[0], sensor, opts, prep, outs, folder, config,
                               report=report)
@@ -321,8 +323,8 @@ def _protocol(args):
     from ._data import read_trajectory
     spec = str(args.protocol)
     if spec.lower().endswith(TABLE_SUFFIXES):
-        return read_trajectory(spec, columns=args.columns), spec
-    read_trajectory(None, columns=args.columns)  # no file: a --columns spec is refused
+        return read_trajectory(args, spec), spec
+    read_trajectory(args, None)  # no file: a --columns flag is refused
     return parse_signal(spec, duration=args.duration, name="--protocol", unit="N"), None
 
 

@@ -23,7 +23,8 @@ import warnings
 import numpy as np
 
 from ..errors import ParameterError, ResourceError
-from ._data import add_columns_argument, data_inputs, read_recording
+from ._data import (RECORDING, add_columns_argument, data_inputs, file_columns,
+                    read_recording)
 from .common import (add_config_argument, add_modes_argument, add_output_arguments,
                      declare_outputs, finish, load_description, load_sensor, note, quantity,
                      save_plot)
@@ -77,7 +78,7 @@ def run(args) -> int:
                                       out_suffixes=(".csv",))
     sensor = load_sensor(args)
     rec, true_force = read_recording(args.data, units=args.units, base_column=args.base_column,
-                                     columns=args.columns)
+                                     columns=file_columns(args, [RECORDING])[0])
     n = rec.t.shape[0]
     work = n * (2.0 * args.modes + 2) ** 2
     if work > MAX_WORK:

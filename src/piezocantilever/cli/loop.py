@@ -151,7 +151,7 @@ def run(args) -> int:
                              f"of the run (--duration {args.duration:g} s)")
     sensor = load_sensor(args)
     kw = loop_setup(args, args.duration)
-    trajectory = read_trajectory(traj_file, columns=args.columns) or args.trajectory
+    trajectory = read_trajectory(args, traj_file) or args.trajectory
     res = simulate_loop(sensor, trajectory=trajectory, duration=args.duration, **kw)
     body = snake_keys(res.to_dict(start=args.metrics_start))
     if args.strict and body["warnings"]:

@@ -15,10 +15,11 @@ import math
 import numpy as np
 
 from ..errors import ParameterError, ResourceError
-from ..io import split_columns, stream_format
+from ..io import stream_format
 from ..signals import SPEC_HELP
 from ..limits import check_memory
-from ._data import add_columns_argument, data_inputs, read_signal, signal_schema
+from ._data import (add_columns_argument, data_inputs, file_columns, read_signal,
+                    signal_schema)
 from ._models import add_model_arguments, model_from_args
 from .common import (add_config_argument, add_output_arguments, csv_signal_path, declare_outputs,
                      count, finish, load_description, note, quantity, save_plot)
@@ -111,8 +112,8 @@ def _signal_columns(args) -> dict:
         ("--force", args.force, "N"), ("--base", args.base, "m"),
         ("--base-acceleration", args.base_acceleration, "m/s^2"))
         if spec is not None and csv_signal_path(spec) is not None]
-    maps = split_columns(args.columns, [signal_schema(spec, unit=unit, flag=flag)
-                                        for flag, spec, unit in files])
+    maps = file_columns(args, [signal_schema(spec, unit=unit, flag=flag)
+                               for flag, spec, unit in files])
     return {flag: m for (flag, _, _), m in zip(files, maps)}
 
 

@@ -50,6 +50,10 @@ class SensorDescription:
         ``table.key`` of each value the schema's default supplied.
     source : str
         Where the description came from (a path, or ``preset NAME``).
+    columns : dict of str -> str
+        The ``[columns]`` table: which column of the lab's record files holds
+        which record column, NAME = "HEADER" (docs/data-columns.md), taken by
+        every command that reads a file when ``--columns`` is not given.
     """
 
     sensor: Sensor
@@ -60,6 +64,7 @@ class SensorDescription:
     defaulted: tuple = ()
     source: str = "config"
     origins: dict = field(default_factory=dict, repr=False)
+    columns: dict = field(default_factory=dict)
 
     @property
     def readout(self) -> NoiseReadout:
@@ -73,6 +78,8 @@ class SensorDescription:
         for table, keys in self.values.items():
             out[table] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in keys.items()}
         out["defaulted"] = list(self.defaulted)
+        if self.columns:
+            out["columns"] = dict(self.columns)
         return out
 
     def defaults_line(self) -> str:
@@ -174,7 +181,7 @@ def gather(data: Mapping[str, Any], preset_values: Mapping[str, Mapping[str, Any
     for table, entries in data.items():
         if table not in TABLES:
             raise ConfigError(f"{source}: unknown table or key {table!r}; expected "
-                              f"'preset' or one of [{', '.join(TABLES)}]")
+                              f"'preset' or one of [{', '.join(TABLES)}] (or [columns])")
         if not isinstance(entries, Mapping):
             raise ConfigError(f"{source}: {table!r} must be a table")
         names = [k.name for k in TABLES[table]]
@@ -401,7 +408,9 @@ def describe(data: Mapping[str, Any], *, preset_values=None, source: str = "conf
     """
     over = {k: v for k, v in (overrides or {}).items() if v is not None}
     labels = dict(labels or {})
-    given = gather(data, preset_values, source=source)
+    columns = _columns(data.get("columns", {}), source=source)
+    given = gather({t: v for t, v in data.items() if t != "columns"}, preset_values,
+                   source=source)
     values, origin = _parse(given, over, labels, source=source)
     full, defaulted = _fill(values, source=source)
     # the medium from the values the file gives (a named fluid fills the others)
@@ -420,4 +429,15 @@ def describe(data: Mapping[str, Any], *, preset_values=None, source: str = "conf
     full["fluid"] = dict(medium)
     return SensorDescription(sensor=sensor, noise=noise, geometry=geometry, medium=medium,
                              values=full, defaulted=defaulted, source=source,
-                             origins={f"{t}.{k}": o for (t, k), o in origin.items()})
+                             origins={f"{t}.{k}": o for (t, k), o in origin.items()},
+                             columns=columns)
+
+
+def _columns(table, *, source: str) -> dict:
+    """The ``[columns]`` table, NAME = "HEADER" (checked against a command's
+    files when one reads them)."""
+    if not isinstance(table, Mapping) or not all(
+            isinstance(k, str) and isinstance(v, str) and v.strip() for k, v in table.items()):
+        raise ConfigError(f"{source}: [columns] must be a table of NAME = \"HEADER\" "
+                          f"entries, e.g. voltage = \"deflection signal [mV]\"")
+    return {k.strip(): v.strip() for k, v in table.items()}

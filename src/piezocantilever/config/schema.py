@@ -258,4 +258,10 @@ def reference() -> str:
             lines.append(f"| `{k.name}` | {unit} | {_shown_default(k)} | {k.source} | "
                          f"{k.help} |")
         lines.append("")
+    lines += ["## [columns]", "",
+              "Optional: which column of the lab's record files holds which column a",
+              "command reads, `NAME = \"HEADER\"` (`voltage = \"deflection signal [mV]\"`,",
+              "`base_position = \"z [nm]\"` for a bare header `z`), as `--columns` takes it.",
+              "Every command that reads a file on this config uses it when `--columns` is",
+              "not given, each file taking the names it has (docs/data-columns.md).", ""]
     return "\n".join(lines)
