@@ -33,7 +33,7 @@ from ..estimation.recorded import RECORDING
 from ..limits import check_memory
 
 __all__ = ["RECORDING", "read_recording", "read_signal", "signal_schema", "read_trajectory",
-           "data_inputs", "add_columns_argument", "file_columns"]
+           "trajectory_columns", "data_inputs", "add_columns_argument", "file_columns"]
 
 
 def add_columns_argument(p) -> None:
@@ -122,18 +122,21 @@ def read_signal(spec: str, *, unit: str, flag: str, columns=None):
     return _increasing(table), table[column]
 
 
-def read_trajectory(args, path):
+def read_trajectory(path, *, columns=None):
     """A :class:`piezocantilever.control.TabulatedTrajectory` from a table
-    (:func:`piezocantilever.control.read_trajectory`, its columns mapped by
-    :func:`file_columns`), or, for ``path`` None (the trajectory is a signal
-    spec), nothing: a ``--columns`` flag is then refused, there being no file
-    to map."""
-    from ..control.trajectory import TRAJECTORY
+    (:func:`piezocantilever.control.read_trajectory`; ``columns`` as
+    :func:`trajectory_columns` gives them)."""
     from ..control.trajectory import read_trajectory as read
-    if path is None:
-        file_columns(args, [])
-        return None
-    return read(path, columns=file_columns(args, [TRAJECTORY])[0])
+    return read(path, columns=columns)
+
+
+def trajectory_columns(args, path) -> dict | None:
+    """The column mapping of a trajectory file (:func:`file_columns`), or
+    None when the trajectory is a signal spec (``path`` None), a
+    ``--columns`` flag being then refused, there being no file to map."""
+    from ..control.trajectory import TRAJECTORY
+    maps = file_columns(args, [TRAJECTORY] if path is not None else [])
+    return maps[0] if path is not None else None
 
 
 def _increasing(table) -> np.ndarray:

@@ -320,11 +320,12 @@ def _protocol(args):
     """(protocol, its file or None): a file of time and force, or a signal spec,
     checked under its own flag's name."""
     from ..signals import parse_signal
-    from ._data import read_trajectory
+    from ._data import read_trajectory, trajectory_columns
     spec = str(args.protocol)
-    if spec.lower().endswith(TABLE_SUFFIXES):
-        return read_trajectory(args, spec), spec
-    read_trajectory(args, None)  # no file: a --columns flag is refused
+    path = spec if spec.lower().endswith(TABLE_SUFFIXES) else None
+    columns = trajectory_columns(args, path)  # without a file, a --columns flag is refused
+    if path is not None:
+        return read_trajectory(path, columns=columns), spec
     return parse_signal(spec, duration=args.duration, name="--protocol", unit="N"), None
 
 

@@ -15,7 +15,7 @@ import numpy as np
 from ..errors import LoopError, ParameterError
 from ..limits import check_memory
 from ..signals import SPEC_HELP
-from ._data import add_columns_argument, data_inputs, read_trajectory
+from ._data import add_columns_argument, data_inputs, read_trajectory, trajectory_columns
 from .common import (add_config_argument, add_modes_argument, add_output_arguments, count,
                      declare_outputs, finish, load_sensor, note, quantity, save_plot, snake_keys)
 
@@ -151,7 +151,8 @@ def run(args) -> int:
                              f"of the run (--duration {args.duration:g} s)")
     sensor = load_sensor(args)
     kw = loop_setup(args, args.duration)
-    trajectory = read_trajectory(args, traj_file) or args.trajectory
+    columns = trajectory_columns(args, traj_file)
+    trajectory = read_trajectory(traj_file, columns=columns) if traj_file else args.trajectory
     res = simulate_loop(sensor, trajectory=trajectory, duration=args.duration, **kw)
     body = snake_keys(res.to_dict(start=args.metrics_start))
     if args.strict and body["warnings"]:
