@@ -250,8 +250,10 @@ def fluid_modes(sensor, n_modes: int) -> FluidModes:
     c_i = (pi/4) rho_f b^2 int_0^L phi_i^2 dx = (pi/4) rho_f b^2 (1 - m_t phi_i(L)^2) / m,
     the fluid acting along the beam and not on the tip mass. For m_t = 0 this
     is Sader's pi rho_f b / (4 rho_c h). Couplings between modes through the
-    fluid (nonzero only with a tip mass) are left out here; the exact
-    response (:mod:`piezocantilever.beam.exact`) keeps them.
+    fluid (nonzero only with a tip mass) are left out of these per-mode
+    values, as in Sader's definitions; the modal models
+    (:mod:`piezocantilever.models.fluid_loading`) and the exact response
+    (:mod:`piezocantilever.beam.exact`) keep them.
     """
     ms = mode_set(sensor, n_modes)
     q_int = 1.0 / (2.0 * np.array(sensor.damping.zeta(ms.n_modes)))

@@ -329,38 +329,68 @@ class ModalCoefficients(Result):
     def receptance(self, freq_hz) -> np.ndarray:
         """H_i = 1 / (omega_i^2 - omega^2 + 2 j zeta_i omega_i omega), shape (n_freq, n_modes).
 
-        In a fluid, the fluid-loaded receptance with the exact hydrodynamic
-        function (:func:`~piezocantilever.models.fluid_loading.fluid_receptance`).
+        In a fluid, the diagonal H_ii of the fluid-loaded receptance matrix
+        (:meth:`receptance_matrix`), which with a tip mass couples the modes.
 
         ``freq_hz`` [Hz], finite, >= 0 and within the beam model's range
         (:func:`check_frequencies`).
         """
         f = check_frequencies(self.sensor, freq_hz)
-        if not self.sensor.fluid.is_vacuum:  # docs/theory.md section 16.4, exact Gamma
-            return fluid_receptance(self, f)[0]
+        if not self.sensor.fluid.is_vacuum:
+            return np.diagonal(fluid_receptance(self, f)[0], axis1=1, axis2=2).copy()
         om = 2 * np.pi * f
         w, z = self.omega, self.zeta
         return 1.0 / (w[None, :] ** 2 - om[:, None] ** 2
                       + 2j * (z * w)[None, :] * om[:, None])
 
+    def receptance_matrix(self, freq_hz) -> np.ndarray:
+        """The modal receptance matrix H_ij, shape (n_freq, n_modes, n_modes), symmetric.
+
+        Diagonal in vacuum (:meth:`receptance`); in a fluid the matrix of
+        :func:`~piezocantilever.models.fluid_loading.fluid_receptance` with the
+        exact hydrodynamic function and the full fluid mass matrix C_ij
+        (docs/theory.md section 16.4).
+        """
+        f = check_frequencies(self.sensor, freq_hz)
+        if not self.sensor.fluid.is_vacuum:
+            return fluid_receptance(self, f)[0]
+        H = self.receptance(f)
+        out = np.zeros(H.shape + (self.n_modes,), complex)
+        i = np.arange(self.n_modes)
+        out[:, i, i] = H
+        return out
+
+    def modal_response(self, freq_hz, left, right) -> np.ndarray:
+        """sum_ij left_i H_ij(f) right_j, shape (n_freq,), complex.
+
+        The response of the modal output ``left`` (n_modes,) to the modal
+        load ``right`` (n_modes,), through the diagonal receptance in vacuum
+        and the coupled one in a fluid (:meth:`receptance_matrix`).
+        """
+        left, right = np.asarray(left, float), np.asarray(right, float)
+        if self.sensor.fluid.is_vacuum:
+            return self.receptance(freq_hz) @ (left * right)
+        return np.einsum("i,fij,j->f", left, self.receptance_matrix(freq_hz), right)
+
     def transfer(self, freq_hz, *, input: str = "force", output: str = "voltage"
                  ) -> np.ndarray:
         """The DPM-n transfer function with its static residual, shape (n_freq,), complex.
 
-        G = r + sum_i c_i H_i b_i with b_i = phi_i(L) for the force [per N]
-        and -Gamma_i for the base acceleration [per m/s^2], c_i the output
-        coefficient and r the residual of the modes left out: the
-        static-correction DPM-n with the base correction, exact at DC for
-        every n (docs/theory.md section 3).
+        G = r + sum_ij c_i H_ij b_j with b_j = phi_j(L) for the force [per N]
+        and -Gamma_j for the base acceleration [per m/s^2], c_i the output
+        coefficient, H the receptance matrix (diagonal in vacuum) and r the
+        residual of the modes left out: the static-correction DPM-n with the
+        base correction, exact at DC for every n (docs/theory.md section 3).
+        In a fluid the base load also carries the fluid's, -d_j G(omega).
         """
         force = _input_position(input) == 1
         o = self.output_row(output)
         r = (self.force_residual if force else self.base_residual)[o]
         if not self.sensor.fluid.is_vacuum and not force:  # the fluid loads the base too
             H, base = fluid_receptance(self, check_frequencies(self.sensor, freq_hz))
-            return r + (H * base) @ self.output_coefficients[o]
+            return r + np.einsum("i,fij,fj->f", self.output_coefficients[o], H, base)
         b = self.tip if force else -self.participation
-        return r + self.receptance(freq_hz) @ (self.output_coefficients[o] * b)
+        return r + self.modal_response(freq_hz, self.output_coefficients[o], b)
 
     def columns(self) -> dict:
         """One row per mode: omega_i, zeta_i, phi_i(L), a_i, Gamma_i, psi_i (SI)."""

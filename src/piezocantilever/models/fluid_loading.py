@@ -1,34 +1,39 @@
-"""The fluid-loaded modal plant: Sader's load on each mode of DPM-n as a
+"""The fluid-loaded modal plant: Sader's load on the modes of DPM-n as a
 finite-dimensional state-space model (docs/theory.md section 16.4).
 
-Projected on the mass-normalised mode phi_i, the hydrodynamic load per length
+Projected on the mass-normalised modes phi_i, the hydrodynamic load per length
 -(pi/4) rho_f b^2 Gamma*(omega) (S'' + w'') of the fluid at rest gives::
 
-    q_i'' + C_i q_i' + omega_i^2 q_i = phi_i(L) f - Gamma_i S'' - G(s) (c_i q_i'' + d_i S''),
-    c_i = (pi/4) rho_f b^2 int phi_i^2 dx,   d_i = (pi/4) rho_f b^2 int phi_i dx,
+    q'' + diag(C_i) q' + diag(omega_i^2) q = phi(L) f - Gamma S'' - G(s) (C q'' + d S''),
+    C_ij = (pi/4) rho_f b^2 int phi_i phi_j dx,   d_i = (pi/4) rho_f b^2 int phi_i dx,
 
 with G(s) the hydrodynamic function in the e^{+j omega t} convention
 (conj(Gamma) on s = j omega; :mod:`piezocantilever.beam.fluid`) and C_i the
-intrinsic loss. Couplings between modes through the fluid, c_ij for i != j,
-vanish without a tip mass and are left out. Two realisations:
+intrinsic loss. The modes are orthogonal with respect to the mass with the
+tip mass, not the beam's alone, so C = (pi/4) rho_f b^2 (I - m_t phi(L)
+phi(L)^T) / m is full when there is a tip mass: the fluid couples the modes
+(:func:`fluid_mass_matrix`). Row i of the equations takes mode i's
+realisation of G:
 
 ``rational``
     G(s) ~ G_inf + sum_k r_k / (s + p_k) with real poles p_k > 0 and residues
     r_k >= 0 (so the fluid stays passive at every frequency), fitted per mode
-    to conj(Gamma) over [omega_R / 5, 5 omega_R]. With
-    u_k = (c_i q'' + d_i S'') / (s + p_k) - c_i q', every pole is one state::
+    to conj(Gamma) over [omega_R / 5, 5 omega_R]. With y_i = (C q')_i and
+    u_k = (y_i' + d_i S'') / (s + p_k) - y_i, every pole of row i is one
+    state, whatever the coupling::
 
-        (1 + c_i G_inf) q'' = -omega_i^2 q - C_i q' - sum_k r_k (u_k + c_i q')
-                              - (Gamma_i + d_i G_inf) S'' + phi_i(L) f,
-        u_k' = -p_k u_k - p_k c_i q' + d_i S''.
+        q_i'' + G_inf (C q'')_i = -omega_i^2 q_i - C_i q_i' - sum_k r_k (u_k + y_i)
+                                  - (Gamma_i + d_i G_inf) S'' + phi_i(L) f,
+        u_k' = -p_k u_k - p_k y_i + d_i S''.
 
 ``frozen``
-    Gamma held at its value at the mode's resonance omega_R: the added mass
-    c_i Re Gamma and the damping omega_R c_i Im Gamma; the base load keeps
-    its in-phase part d_i Re Gamma. Within about 0.1 % in air, not in a
-    liquid, where the load changes across the peak.
+    Gamma held at its value at the mode's resonance omega_R,i in row i: the
+    added mass Re Gamma (C q'')_i and the damping omega_R Im Gamma (C q')_i;
+    the base load keeps its in-phase part d_i Re Gamma. Within about 0.1 %
+    in air, not in a liquid, where the load changes across the peak.
 
-The intrinsic loss is the [damping] quality factor Q_i taken as a loss
+The mass matrix I + diag(G_inf) C (or I + diag(Re Gamma) C) is inverted
+once. The intrinsic loss is the [damping] quality factor Q_i taken as a loss
 factor at the resonance, C_i = omega_i^2 / (Q_i omega_R). Statically the
 fluid adds nothing (the fitted load has no stiffness), so the residual
 flexibilities of the static-correction form are the vacuum ones.
@@ -45,7 +50,8 @@ from ..beam.fluid import fluid_modes, hydrodynamic_function, reynolds_number
 from ..errors import ParameterError
 
 __all__ = ["HydrodynamicFit", "FluidLoading", "fit_hydrodynamic_function", "fluid_loading",
-           "fluid_modal_matrices", "fluid_receptance", "FLUID_METHODS", "FROZEN_MIN_Q"]
+           "fluid_modal_matrices", "fluid_receptance", "fluid_mass_matrix", "FLUID_METHODS",
+           "FROZEN_MIN_Q"]
 
 FLUID_METHODS = ("auto", "rational", "frozen")
 #: ``auto`` freezes Gamma when every mode's fluid Q is at least this (air),
@@ -99,10 +105,14 @@ def fit_hydrodynamic_function(fluid, width: float, omega_lo: float, omega_hi: fl
 
 @dataclass(frozen=True)
 class FluidLoading:
-    """The fluid's modal terms of one DPM-n (module docstring); arrays (n_modes,)."""
+    """The fluid's modal terms of one DPM-n (module docstring).
+
+    ``mass_matrix`` is C_ij = (pi/4) rho_f b^2 int phi_i phi_j dx, shape
+    (n_modes, n_modes); the other arrays have shape (n_modes,).
+    """
 
     method: str  # "rational" or "frozen"
-    self_mass: np.ndarray  # c_i [-] (mass-normalised modes)
+    mass_matrix: np.ndarray  # C_ij [-] (mass-normalised modes), symmetric
     base_mass: np.ndarray  # d_i [sqrt(kg)]
     resonance: np.ndarray  # omega_R [rad/s]
     gamma: np.ndarray  # Sader's Gamma(omega_R), complex
@@ -110,9 +120,31 @@ class FluidLoading:
     fits: tuple  # one HydrodynamicFit per mode ("rational"), else ()
 
     @property
+    def self_mass(self) -> np.ndarray:
+        """c_i = C_ii, the diagonal of :attr:`mass_matrix`, shape (n_modes,)."""
+        return np.diag(self.mass_matrix).copy()
+
+    @property
     def n_extra_states(self) -> int:
         """States the rational fits add (0 when frozen)."""
         return sum(len(f.poles) for f in self.fits)
+
+
+def fluid_mass_matrix(mc) -> tuple[np.ndarray, np.ndarray]:
+    """C_ij and d_i of the modal coefficients ``mc`` in their sensor's fluid.
+
+    Mass-orthonormality with the tip mass, int m phi_i phi_j dx
+    + m_t phi_i(L) phi_j(L) = delta_ij, gives the beam-only integral in closed
+    form, C = (pi/4) rho_f b^2 (I - m_t phi(L) phi(L)^T) / m, and likewise
+    d = (pi/4) rho_f b^2 (Gamma - m_t phi(L)) / m with the participation
+    Gamma_i (docs/theory.md section 16.4). Shapes (n_modes, n_modes) and (n_modes,).
+    """
+    sensor = mc.sensor
+    scale = 0.25 * math.pi * sensor.fluid.density * sensor.cantilever.width ** 2 \
+        / sensor.mass_per_length
+    mt = sensor.cantilever.tip_mass
+    C = scale * (np.eye(mc.n_modes) - mt * np.outer(mc.tip, mc.tip))
+    return C, scale * (mc.participation - mt * mc.tip)
 
 
 def fluid_loading(mc, *, method: str = "auto") -> FluidLoading:
@@ -125,74 +157,87 @@ def fluid_loading(mc, *, method: str = "auto") -> FluidLoading:
     if sensor.fluid.is_vacuum:
         raise ParameterError("fluid_loading needs a fluid; the sensor is in vacuum")
     fm = fluid_modes(sensor, mc.n_modes)
-    b = sensor.cantilever.width
-    scale = 0.25 * math.pi * sensor.fluid.density * b ** 2 / sensor.mass_per_length
-    mt = sensor.cantilever.tip_mass
-    c = scale * (1.0 - mt * mc.tip ** 2)
-    d = scale * (mc.participation - mt * mc.tip)
+    C, d = fluid_mass_matrix(mc)
     omega_r = 2 * math.pi * fm.fluid_frequency_hz
     if method == "auto":
         method = "frozen" if np.all(fm.fluid_quality_factor >= FROZEN_MIN_Q) else "rational"
+    b = sensor.cantilever.width
     fits = () if method == "frozen" else tuple(
         fit_hydrodynamic_function(sensor.fluid, b, w / _BAND, w * _BAND) for w in omega_r)
-    return FluidLoading(method=method, self_mass=c, base_mass=d, resonance=omega_r,
+    return FluidLoading(method=method, mass_matrix=C, base_mass=d, resonance=omega_r,
                         gamma=fm.gamma, intrinsic_damping=mc.omega ** 2 / (
                             fm.intrinsic_quality_factor * omega_r), fits=fits)
 
 
 def fluid_modal_matrices(mc, loading: FluidLoading) -> tuple[np.ndarray, np.ndarray]:
     """A and B (inputs [S'', f]) of the fluid-loaded modal plant, states
-    [q (n); q' (n); u (n_extra)] (module docstring)."""
+    [q (n); q' (n); u (n_extra)] (module docstring).
+
+    Row i of the modal equations carries mode i's G (its fit, or its value
+    frozen at omega_R,i) times the coupled load (C q'')_i + d_i S'', so the
+    mass matrix I + diag(G_inf) C is full when C is (a tip mass) and is
+    inverted once; each auxiliary state u_ik filters the combination
+    (C q')_i, one state per pole as without coupling.
+    """
     n = mc.n_modes
-    c, d = loading.self_mass, loading.base_mass
+    C, d = loading.mass_matrix, loading.base_mass
     if loading.method == "frozen":
         g = loading.gamma
-        mass = 1.0 + c * g.real
-        damping = loading.intrinsic_damping + loading.resonance * c * g.imag
+        mass = np.eye(n) + g.real[:, None] * C
+        damping = np.diag(loading.intrinsic_damping) + (loading.resonance * g.imag)[:, None] * C
         base = mc.participation + d * g.real
         fits: tuple = ()
     else:
         fits = loading.fits
         g_inf = np.array([f.infinity for f in fits])
-        mass = 1.0 + c * g_inf
-        damping = loading.intrinsic_damping + c * np.array([f.residues.sum() for f in fits])
+        mass = np.eye(n) + g_inf[:, None] * C
+        damping = np.diag(loading.intrinsic_damping) + np.array(
+            [f.residues.sum() for f in fits])[:, None] * C
         base = mc.participation + d * g_inf
     m = sum(len(f.poles) for f in fits)
+    # rows of q'' before the inverse mass: [q, q', u] and [S'', f]
+    force = np.zeros((n, 2 * n + m))
+    force[:, :n] = -np.diag(mc.omega ** 2)
+    force[:, n:2 * n] = -damping
     A = np.zeros((2 * n + m, 2 * n + m))
     B = np.zeros((2 * n + m, 2))
-    i = np.arange(n)
-    A[i, n + i] = 1.0
-    A[n + i, i] = -mc.omega ** 2 / mass
-    A[n + i, n + i] = -damping / mass
-    B[n + i, 0] = -base / mass
-    B[n + i, 1] = mc.tip / mass
+    A[np.arange(n), n + np.arange(n)] = 1.0
     row = 2 * n
     for k, f in enumerate(fits):
         rows = row + np.arange(len(f.poles))
-        A[n + k, rows] = -f.residues / mass[k]
-        A[rows, n + k] = -f.poles * c[k]
+        force[k, rows] = -f.residues
+        A[rows, n:2 * n] = -f.poles[:, None] * C[k][None, :]
         A[rows, rows] = -f.poles
         B[rows, 0] = d[k]
         row += len(f.poles)
+    inv = np.linalg.inv(mass)
+    A[n:2 * n] = inv @ force
+    B[n:2 * n] = inv @ np.column_stack([-base, mc.tip])
     return A, B
 
 
 def fluid_receptance(mc, freq_hz) -> tuple[np.ndarray, np.ndarray]:
-    """The modal receptances and base loads with the exact Gamma, shapes (n_freq, n_modes).
+    """The modal receptance matrices and base loads with the exact Gamma.
 
-    H_i = 1 / (omega_i^2 - omega^2 (1 + c_i G(omega)) + j omega C_i) and the
-    load per unit S'' on mode i, -(Gamma_i + d_i G(omega)), with
-    G = conj(Gamma) (module docstring): the frequency-domain DPM-n in the
-    fluid without a fitted G. At f = 0 the load vanishes.
+    H(omega) = (diag(omega_i^2) - omega^2 (I + G(omega) C) + j omega diag(C_i))^-1,
+    shape (n_freq, n_modes, n_modes), symmetric, and the load per unit S''
+    on the modes, -(Gamma_i + d_i G(omega)), shape (n_freq, n_modes), with
+    G = conj(Gamma) and C the full fluid mass matrix (module docstring): the
+    frequency-domain DPM-n in the fluid without a fitted G, its modes
+    coupled through the fluid when there is a tip mass. At f = 0 the load
+    vanishes.
     """
     loading = fluid_loading(mc, method="frozen")
     sensor = mc.sensor
+    C, d = loading.mass_matrix, loading.base_mass
     om = 2 * np.pi * np.asarray(freq_hz, dtype=float)
     g = np.zeros(om.shape, complex)
     pos = om > 0
     g[pos] = np.conj(hydrodynamic_function(
         reynolds_number(sensor.fluid, sensor.cantilever.width, om[pos])))
-    c, d = loading.self_mass, loading.base_mass
-    H = 1.0 / (mc.omega[None, :] ** 2 - om[:, None] ** 2 * (1 + c[None, :] * g[:, None])
-               + 1j * om[:, None] * loading.intrinsic_damping[None, :])
+    n = mc.n_modes
+    K = np.diag(mc.omega ** 2)[None] + 1j * om[:, None, None] * np.diag(
+        loading.intrinsic_damping)[None]
+    D = K - om[:, None, None] ** 2 * (np.eye(n)[None] + g[:, None, None] * C[None])
+    H = np.linalg.inv(D)
     return H, -(mc.participation[None, :] + d[None, :] * g[:, None])

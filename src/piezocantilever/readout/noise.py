@@ -378,9 +378,9 @@ def _thermomechanical(mc: ModalCoefficients, freq: np.ndarray, temperature: floa
     if not mc.sensor.fluid.is_vacuum:
         # fluctuation-dissipation with the frequency-dependent fluid loss
         # (docs/theory.md section 16.5): each mode is driven by 4 k_B T times
-        # its dissipative part, -Im H_i / omega = Re(loss) |H_i|^2
-        H = mc.receptance(freq)
-        return (-H.imag / (2 * np.pi * freq)[:, None]) @ (c ** 2 * 4 * BOLTZMANN * temperature)
+        # its dissipative part, -Im(c^T H c) / omega with the coupled receptance
+        H = mc.modal_response(freq, c, c)
+        return -H.imag / (2 * np.pi * freq) * (4 * BOLTZMANN * temperature)
     H2 = np.abs(mc.receptance(freq)) ** 2
     return H2 @ (c ** 2 * 8 * BOLTZMANN * temperature * mc.zeta * mc.omega)
 
