@@ -6,7 +6,9 @@ frequencies (tip mass included), the exact static V/N and the exact RHP zero.
 Two cases: the CLI's grid (thickness x resistor end, 316 x 316), where the
 root finders run once per distinct resistor span and tip-mass ratio; and
 1e5 designs that all differ (random thickness, length, resistor start and
-end, tip mass), where every design needs its own roots.
+end, tip mass), where every design needs its own roots. The same designs in
+water add Sader's resonance and Q of each mode (theory 16.3); that case is
+printed as a ratio to the vacuum one, and is no part of the goal.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 import numpy as np  # noqa: E402
 
 from piezocantilever import presets  # noqa: E402
+from piezocantilever.beam.fluid import water  # noqa: E402
 from piezocantilever.design.sweep import sweep  # noqa: E402
 
 
@@ -58,6 +61,10 @@ def main() -> int:
           f"zero/omega_1 in {np.nanmin(r.rhp_zero_ratio):.3g} .. "
           f"{np.nanmax(r.rhp_zero_ratio):.3g}")
     print("goal (1e5 designs < 1 s):", "met" if max(tg, tf) < 1.0 else "NOT met")
+    wet = s.with_fluid(water())
+    tw = best(lambda: sweep(wet, vary=free, grid=False), 1)
+    print(f"the same {n:,} designs in water (Sader's f_R and Q too): {tw:.3f} s, "
+          f"{tw / tf:.2f} x the vacuum sweep")
     return 0
 
 

@@ -31,11 +31,12 @@ import numpy as np
 from ..errors import ParameterError
 from ..parameters import Fluid
 from ..results import Result
-from .modes import mode_set
+from .modes import beam_mass_fraction, mode_set
 
 __all__ = ["Fluid", "FLUIDS", "named_fluid", "water", "air", "vacuum", "reynolds_number",
            "hydrodynamic_function", "circular_hydrodynamic_function", "rectangular_correction",
-           "added_mass_per_length", "REYNOLDS_RANGE", "FluidModes", "fluid_modes"]
+           "added_mass_per_length", "REYNOLDS_RANGE", "FluidModes", "fluid_modes",
+           "added_mass_coefficient", "sader_resonance"]
 
 #: Re over which Sader's rational correction was fitted (outside it Omega is
 #: held at its end value; Gamma_circ stays exact)
@@ -247,9 +248,10 @@ def fluid_modes(sensor, n_modes: int) -> FluidModes:
 
     Mode i, mass-normalised with the tip mass (docs/theory.md section 2.4),
     gets from the fluid the modal mass c_i conj(Gamma(omega)) with
-    c_i = (pi/4) rho_f b^2 int_0^L phi_i^2 dx = (pi/4) rho_f b^2 (1 - m_t phi_i(L)^2) / m,
-    the fluid acting along the beam and not on the tip mass. For m_t = 0 this
-    is Sader's pi rho_f b / (4 rho_c h). Couplings between modes through the
+    c_i = (pi/4) rho_f b^2 int_0^L phi_i^2 dx = (pi/4) rho_f b^2 (1 - m_t phi_i(L)^2) / m
+    (:func:`~piezocantilever.beam.modes.beam_mass_fraction`), the fluid
+    acting along the beam and not on the tip mass. For m_t = 0 this is
+    Sader's pi rho_f b / (4 rho_c h). Couplings between modes through the
     fluid (nonzero only with a tip mass) are left out of these per-mode
     values, as in Sader's definitions; the modal models
     (:mod:`piezocantilever.models.fluid_loading`) and the exact response
@@ -265,31 +267,63 @@ def fluid_modes(sensor, n_modes: int) -> FluidModes:
                           fluid_quality_factor=np.full(ms.n_modes, np.inf),
                           intrinsic_quality_factor=q_int, quality_factor=q_int)
     b = sensor.cantilever.width
-    # 1 - m_t phi(L)^2 = m int phi^2 >= 0; a huge tip mass may round it below 0
-    c = 0.25 * math.pi * fl.density * b ** 2 * np.maximum(
-        1.0 - sensor.cantilever.tip_mass * ms.tip() ** 2, 0.0) / sensor.mass_per_length
-    omega_r = np.array([_sader_resonance(fl, b, w, ci) if ci > 0 else w
-                        for w, ci in zip(ms.omega, c)])
-    re = reynolds_number(fl, b, omega_r)
-    g = hydrodynamic_function(re)
-    with np.errstate(divide="ignore"):
-        q_fluid = np.where(c > 0, (1.0 / np.where(c > 0, c, 1.0) + g.real) / g.imag, np.inf)
+    c = added_mass_coefficient(fl, b, sensor.mass_per_length, beam_mass_fraction(
+        ms.lam[None, :], np.array([sensor.tip_mass_ratio]))[0])
+    omega_r, g, q_fluid = sader_resonance(fl, b, ms.omega, c)
     return FluidModes(frequency_hz=ms.frequencies_hz, fluid_frequency_hz=omega_r / (2 * math.pi),
-                      added_mass_coefficient=c, reynolds=re, gamma=g,
-                      fluid_quality_factor=q_fluid, intrinsic_quality_factor=q_int,
+                      added_mass_coefficient=c, reynolds=reynolds_number(fl, b, omega_r),
+                      gamma=g, fluid_quality_factor=q_fluid, intrinsic_quality_factor=q_int,
                       quality_factor=1.0 / (1.0 / q_fluid + 1.0 / q_int))
 
 
-def _sader_resonance(fluid: Fluid, width: float, omega_vac: float, c: float) -> float:
-    """The root omega_R of omega - omega_vac (1 + c Re Gamma(omega))^(-1/2) in
-    (0, omega_vac]: positive at omega_vac (Re Gamma > 0) and negative as omega -> 0,
-    where Re Gamma grows like 1/(Re ln^2 Re)."""
-    import scipy.optimize  # loaded on first use, as in beam.modes
-    def residual(w):
-        g = hydrodynamic_function(reynolds_number(fluid, width, w))
-        return w - omega_vac / math.sqrt(1.0 + c * float(g.real))
+def added_mass_coefficient(fluid: Fluid, width, mass_per_length, fraction) -> np.ndarray:
+    """c = (pi/4) rho_f b^2 f / m [-]: a mode's added mass per unit Re Gamma, relative
+    to its modal mass, for the beam's share f of that mass
+    (:func:`~piezocantilever.beam.modes.beam_mass_fraction`); broadcast shapes."""
+    return 0.25 * math.pi * fluid.density * np.asarray(width) ** 2 * np.asarray(fraction) \
+        / np.asarray(mass_per_length)
 
-    lo = omega_vac
-    while residual(lo) > 0:
-        lo *= 0.1
-    return scipy.optimize.brentq(residual, lo, omega_vac, xtol=1e-300, rtol=4 * np.finfo(float).eps)
+
+def sader_resonance(fluid: Fluid, width, omega_vac, c) -> tuple[np.ndarray, np.ndarray,
+                                                                 np.ndarray]:
+    """Sader's resonance omega_R, Gamma(omega_R) and fluid quality factor of modes
+    of vacuum frequency ``omega_vac`` [rad/s] and added-mass coefficient ``c``
+    (:func:`added_mass_coefficient`), all broadcast to one shape (docs/theory.md
+    section 16.3).
+
+    omega_R is the root of omega - omega_vac (1 + c Re Gamma(omega))^(-1/2) in
+    (0, omega_vac]: positive at omega_vac (Re Gamma > 0) and negative as
+    omega -> 0, where Re Gamma grows like 1/(Re ln^2 Re). Since Re Gamma falls
+    with omega, omega_vac (1 + c Re Gamma(omega_vac))^(-1/2) bounds it from
+    above; halving from there brackets it from below, and Chandrupatla's
+    method (``scipy.optimize.elementwise.find_root``, as for the eigenvalues)
+    finds every root at once to 4 eps. Q_fluid = (1/c + Re Gamma) / Im Gamma
+    at omega_R. A mode with c = 0 keeps omega_vac, Gamma = 0 and Q_fluid = inf.
+    """
+    from scipy.optimize import elementwise  # loaded on first use, as in beam.modes
+    b, w0, c = (np.asarray(a, dtype=float) for a in np.broadcast_arrays(width, omega_vac, c))
+
+    def residual(w, b, w0, c):
+        g = hydrodynamic_function(fluid.density * w * b ** 2 / (4 * fluid.viscosity))
+        return w - w0 / np.sqrt(1.0 + c * g.real)
+
+    omega_r, g, q = w0.copy(), np.zeros(w0.shape, complex), np.full(w0.shape, np.inf)
+    wet = c > 0
+    if not np.any(wet):
+        return omega_r, g, q
+    args = (b[wet], w0[wet], c[wet])
+    hi = args[1] / np.sqrt(1.0 + args[2] * hydrodynamic_function(
+        reynolds_number(fluid, args[0], args[1])).real)
+    hi = np.where(residual(hi, *args) >= 0, hi, args[1])
+    lo = 0.5 * hi
+    for _ in range(200):
+        low = residual(lo, *args) >= 0
+        if not np.any(low):
+            break
+        lo = np.where(low, 0.5 * lo, lo)
+    res = elementwise.find_root(residual, (lo, hi), args=args,
+                                tolerances=dict(xatol=0.0, xrtol=4 * np.finfo(float).eps))
+    omega_r[wet] = res.x
+    g[wet] = hydrodynamic_function(reynolds_number(fluid, b[wet], omega_r[wet]))
+    q[wet] = (1.0 / c[wet] + g[wet].real) / g[wet].imag
+    return omega_r, g, q

@@ -36,7 +36,8 @@ from ..parameters import MAX_TIP_MASS_RATIO, Sensor, check_tip_mass_ratio
 from ..results import Result
 
 __all__ = ["frequency_equation", "eigenvalues", "ModeSet", "mode_set", "MAX_TIP_MASS_RATIO",
-           "check_tip_mass_ratio", "MODES_WHY", "max_frequency_hz", "check_frequencies", "check_positions"]
+           "check_tip_mass_ratio", "MODES_WHY", "max_frequency_hz", "check_frequencies",
+           "check_positions", "beam_mass_fraction"]
 
 # why the mode count is capped at limits.MAX_MODES (docs/theory.md section 3)
 MODES_WHY = ("the modes left out then hold less than 1e-8 of the static compliance (it falls "
@@ -328,6 +329,48 @@ def _gauss_nodes(n_modes: int, length: float) -> tuple[np.ndarray, np.ndarray]:
     x = (mid[:, None] + half[:, None] * g[None, :]).ravel()
     wt = (half[:, None] * w[None, :]).ravel()
     return x, wt
+
+
+# above this tip-mass ratio the closed form of beam_mass_fraction cancels (its two
+# terms grow as mu while their sum stays O(1)); quadrature takes over
+_CLOSED_FORM_MU = 1e3
+
+
+def beam_mass_fraction(lam: np.ndarray, mu: np.ndarray) -> np.ndarray:
+    """The beam's share of each mass-normalised mode's unit modal mass, m int_0^L phi_i^2 dx.
+
+    Equal to 1 - m_t phi_i(L)^2 by orthonormality (docs/theory.md section 2.4),
+    formed without that difference: the unit shape X(xi) solves
+    X^(4) = lambda^4 X on [0, 1] with X(0) = X'(0) = X^(2)(1) = 0 and the tip
+    condition X^(3)(1) = -mu lambda^4 X(1), and integrating X^2 by parts gives
+    int_0^1 X^2 = X(1) (X(1) + mu (2 X'(1) - 3 X(1))) / 4; the share is that
+    over itself plus mu X(1)^2. For mu > 1e3, where the two terms of the
+    closed form cancel, the integral is taken by the quadrature of
+    :func:`mode_set`.
+
+    Parameters
+    ----------
+    lam : ndarray, shape (n_mu, n_modes)
+        Eigenvalues of each ratio (:func:`eigenvalues`).
+    mu : ndarray, shape (n_mu,)
+        Tip-mass ratios m_t / (m L).
+
+    Returns
+    -------
+    ndarray, shape (n_mu, n_modes), in (0, 1]
+    """
+    lam = np.asarray(lam, dtype=float)
+    mu = np.asarray(mu, dtype=float)[:, None]
+    one = np.array([1.0])
+    X = _unit_shape(lam.ravel(), one, 0).reshape(lam.shape)
+    X1 = _unit_shape(lam.ravel(), one, 1).reshape(lam.shape) * lam
+    integral = X * (X + mu * (2.0 * X1 - 3.0 * X)) / 4.0
+    big = np.nonzero(mu[:, 0] > _CLOSED_FORM_MU)[0]
+    if big.size:
+        x, wt = _gauss_nodes(lam.shape[1], 1.0)
+        raw = _unit_shape(lam[big].ravel(), x, 0).reshape(len(big), lam.shape[1], len(x))
+        integral[big] = raw ** 2 @ wt
+    return integral / (integral + mu * X ** 2)
 
 
 def mode_set(sensor: Sensor, n_modes: int) -> ModeSet:

@@ -15,24 +15,27 @@ from ..design.sweep import parse_grid, sweep
 from ..limits import MAX_MODES
 from ..io.naming import key
 from .common import (MODES_WHY, add_config_argument, add_output_arguments, column_key, count,
-                     declare_outputs, finish, load_sensor, note, save_plot)
+                     declare_outputs, finish, load_sensor, save_plot)
 
 __all__ = ["register", "run"]
 
 
 def register(sub) -> None:
-    p = sub.add_parser("sweep", help="stiffness, frequencies, V/N and the RHP zero over a "
-                                     "grid of designs")
+    p = sub.add_parser("sweep", help="stiffness, frequencies (and in a fluid Sader's "
+                                     "resonances and Q), V/N and the RHP zero over a grid "
+                                     "of designs")
     add_config_argument(p)
     p.add_argument("--vary", action="append", required=True, metavar="NAME=SPEC",
                    help=f"a parameter and its values, e.g. {_EXAMPLE}; repeat for a grid. "
                         "NAME: length, width, thickness, tip_mass, start, end, offset, "
                         "youngs_modulus, density, poisson_ratio, bias, gain")
     p.add_argument("--frequencies", type=count(limit=MAX_MODES, why=MODES_WHY), default=3,
-                   metavar="N", help="natural frequencies f1_hz..fN_hz per design (default 3)")
+                   metavar="N", help="natural frequencies f1_hz..fN_hz per design (default 3); "
+                                     "in a fluid also fluid_f1_hz.. and quality_factor_1..")
     p.add_argument("--quantity", default="sensitivity",
-                   help="what --plot shows: stiffness, f1_hz.., sensitivity, rhp_zero, "
-                        "rhp_zero_ratio, tip_mass_ratio (default sensitivity)")
+                   help="what --plot shows: stiffness, f1_hz.., fluid_f1_hz.., "
+                        "quality_factor_1.., sensitivity, rhp_zero, rhp_zero_ratio, "
+                        "tip_mass_ratio (default sensitivity)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on the Dask cluster at ADDRESS (tcp://host:8786); needs the "
                         "optional 'dask' extra")
@@ -59,9 +62,6 @@ def run(args) -> int:
         raise ParameterError(f"--plot draws one or two varied parameters; {len(vary)} "
                              "are varied")
     sensor = load_sensor(args)
-    if not sensor.fluid.is_vacuum:  # the closed forms of the sweep are those of the bare beam
-        note(f"sweep: the frequencies are the vacuum natural frequencies; the {sensor.fluid.name} "
-             "around the beam is not applied here (modes and info give them in the medium)")
     started = time.perf_counter()
     res = sweep(sensor, vary=vary, n_modes=args.frequencies, chunk_size=args.chunk,
                 scheduler=args.scheduler)
@@ -79,7 +79,8 @@ def run(args) -> int:
                                         for k, v in vary.items()},
                "units": {k: res.column_units()[k] for k in vary},
                key("wall_time", "s"): seconds}
-    for q in ("stiffness", "f1_hz", "sensitivity", "rhp_zero_ratio"):
+    wet = () if sensor.fluid.is_vacuum else ("fluid_f1_hz", "quality_factor_1")
+    for q in ("stiffness", "f1_hz", *wet, "sensitivity", "rhp_zero_ratio"):
         v = res.quantity(q)
         finite = v[np.isfinite(v)]
         summary[column_key(q, res.column_units().get(q))] = \

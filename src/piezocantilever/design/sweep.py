@@ -14,7 +14,15 @@ of shape (n_designs,), :func:`evaluate` returns
   infinite-mode value the static-correction DPM-n reproduces for every n
   (:func:`piezocantilever.readout.static_sensitivity`);
 - the real right-half-plane zero of the exact force-to-voltage map
-  (docs/theory.md section 6), from :mod:`piezocantilever.design.rhp_zero`.
+  (docs/theory.md section 6), from :mod:`piezocantilever.design.rhp_zero`;
+- in a fluid (the base sensor's medium), each mode's resonance omega_R and
+  quality factor as Sader defines them (docs/theory.md section 16.3), the
+  values ``modes`` reports: the added-mass coefficient from the beam's share
+  of the modal mass (:func:`piezocantilever.beam.modes.beam_mass_fraction`,
+  one per distinct tip-mass ratio) and omega_R from
+  :func:`piezocantilever.beam.fluid.sader_resonance`, every design at once.
+  The natural frequencies f_i stay the vacuum ones, and the RHP zero that of
+  the beam in vacuum (the fluid load is known on the imaginary axis only).
 
 These closed forms are the Sensor's own, evaluated on a
 :class:`~piezocantilever.parameters.SensorArrays` (one design per element).
@@ -33,7 +41,8 @@ from typing import Mapping
 
 import numpy as np
 
-from ..beam.modes import eigenvalues
+from ..beam.fluid import added_mass_coefficient, sader_resonance
+from ..beam.modes import beam_mass_fraction, eigenvalues
 from ..limits import check_memory
 from ..progress import progress
 from ..errors import ParameterError
@@ -66,8 +75,9 @@ _LOCAL_PIECE = 20_000
 class SweepResult(Result):
     """Figures of merit of ``n_designs`` designs.
 
-    Arrays have shape (n_designs,) except ``frequencies_hz``,
-    (n_designs, n_modes). For a grid sweep, design d sits at the grid index
+    Arrays have shape (n_designs,) except ``frequencies_hz`` and, in a
+    fluid, ``fluid_frequencies_hz`` and ``quality_factors``, (n_designs,
+    n_modes); in vacuum those two are None. For a grid sweep, design d sits at the grid index
     ``np.unravel_index(d, shape)`` (C order over ``axes``, first name
     slowest); :meth:`grid` reshapes a quantity accordingly.
     """
@@ -79,6 +89,8 @@ class SweepResult(Result):
     rhp_zero: np.ndarray  # [rad/s]; NaN where the map has no real RHP zero
     rhp_zero_ratio: np.ndarray  # rhp_zero / omega_1 [-]
     tip_mass_ratio: np.ndarray  # mu [-]
+    fluid_frequencies_hz: np.ndarray | None = None  # Sader's omega_R / 2 pi [Hz]
+    quality_factors: np.ndarray | None = None  # Sader's Q with the intrinsic one [-]
     axes: dict = field(default_factory=dict)  # grid axes: name -> (n_k,) values
     shape: tuple[int, ...] = ()  # grid shape, () when not a grid
 
@@ -91,21 +103,27 @@ class SweepResult(Result):
         return self.frequencies_hz.shape[1]
 
     def quantity(self, name: str) -> np.ndarray:
-        """A result column by name (``f1_hz`` .. ``fn_hz`` too), shape (n_designs,)."""
+        """A result column by name (``f1_hz`` .. ``fn_hz`` too, and in a fluid
+        ``fluid_f1_hz`` .., ``quality_factor_1`` ..), shape (n_designs,)."""
         if name in QUANTITIES:
             return getattr(self, name)
-        if name.startswith("f") and name.endswith("_hz") and name[1:-3].isdigit():
-            i = int(name[1:-3])
-            if 1 <= i <= self.n_modes:
-                return self.frequencies_hz[:, i - 1]
+        for prefix, suffix, values in (("f", "_hz", self.frequencies_hz),
+                                       ("fluid_f", "_hz", self.fluid_frequencies_hz),
+                                       ("quality_factor_", "", self.quality_factors)):
+            digits = name[len(prefix):len(name) - len(suffix)]
+            if values is not None and name.startswith(prefix) and name.endswith(suffix) \
+                    and digits.isdigit() and 1 <= int(digits) <= self.n_modes:
+                return values[:, int(digits) - 1]
         if name in self.parameters:
             return self.parameters[name]
         raise ParameterError(f"quantity {name!r} is not one of {self.quantity_names()}")
 
     def quantity_names(self) -> list[str]:
         """Names :meth:`quantity` accepts."""
-        return (list(self.parameters) + ["stiffness"]
-                + [f"f{i + 1}_hz" for i in range(self.n_modes)]
+        modes = range(1, self.n_modes + 1)
+        fluid = [] if self.fluid_frequencies_hz is None else (
+            [f"fluid_f{i}_hz" for i in modes] + [f"quality_factor_{i}" for i in modes])
+        return (list(self.parameters) + ["stiffness"] + [f"f{i}_hz" for i in modes] + fluid
                 + ["sensitivity", "rhp_zero", "rhp_zero_ratio", "tip_mass_ratio"])
 
     def grid(self, name: str) -> np.ndarray:
@@ -123,6 +141,9 @@ class SweepResult(Result):
         out = {n: PARAMETERS[n] for n in self.parameters}
         out.update({n: u for n, (u, _) in QUANTITIES.items()})
         out.update({f"f{i + 1}_hz": "Hz" for i in range(self.n_modes)})
+        if self.fluid_frequencies_hz is not None:
+            out.update({f"fluid_f{i + 1}_hz": "Hz" for i in range(self.n_modes)})
+            out.update({f"quality_factor_{i + 1}": "" for i in range(self.n_modes)})
         return out
 
     def to_dict(self) -> dict:
@@ -365,8 +386,12 @@ def evaluate(sensor: Sensor, parameters: Mapping[str, np.ndarray], *,
     mu = s.tip_mass_ratio
     scale = s.frequency_scale  # Omega [rad/s]
     umu, inv = _unique_rows(mu)
-    lam = eigenvalues(n_modes, umu[:, 0])[inv]  # (n, n_modes)
-    omega = lam ** 2 * scale[:, None]
+    lam_u = eigenvalues(n_modes, umu[:, 0])  # (n_unique, n_modes)
+    omega = lam_u[inv] ** 2 * scale[:, None]
+    fluid_hz = quality = None
+    if not sensor.fluid.is_vacuum:
+        fluid_hz, quality = _in_fluid(sensor, s, beam_mass_fraction(lam_u, umu[:, 0])[inv],
+                                      omega)
 
     L, pr = s.cantilever.length, s.piezoresistor
     xi, inv = _unique_rows(pr.start / L, np.minimum(pr.end / L, 1.0))
@@ -375,7 +400,20 @@ def evaluate(sensor: Sensor, parameters: Mapping[str, np.ndarray], *,
     return SweepResult(parameters={k_: np.array(s.value(k_)) for k_ in parameters},
                        stiffness=s.stiffness, frequencies_hz=omega / (2 * math.pi),
                        sensitivity=static_sensitivity(s), rhp_zero=zero,
-                       rhp_zero_ratio=zero / omega[:, 0], tip_mass_ratio=mu)
+                       rhp_zero_ratio=zero / omega[:, 0], tip_mass_ratio=mu,
+                       fluid_frequencies_hz=fluid_hz, quality_factors=quality)
+
+
+def _in_fluid(sensor: Sensor, s: SensorArrays, fraction: np.ndarray, omega: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """Sader's resonances [Hz] and quality factors (with the intrinsic Q of the
+    base sensor's damping) of every design and mode, shapes (n_designs, n_modes)."""
+    b = np.asarray(s.cantilever.width)[:, None]
+    c = added_mass_coefficient(sensor.fluid, b, np.asarray(s.mass_per_length)[:, None],
+                               fraction)
+    omega_r, _, q_fluid = sader_resonance(sensor.fluid, b, omega, c)
+    q_int = 1.0 / (2.0 * np.array(sensor.damping.zeta(omega.shape[1])))
+    return omega_r / (2 * math.pi), 1.0 / (1.0 / q_fluid + 1.0 / q_int[None, :])
 
 
 def _evaluate_chunk(sensor: Sensor, parameters: Mapping[str, np.ndarray],
@@ -385,13 +423,17 @@ def _evaluate_chunk(sensor: Sensor, parameters: Mapping[str, np.ndarray],
 
 def _concat(parts: list[SweepResult], names) -> SweepResult:
     cat = np.concatenate
+    wet = parts[0].fluid_frequencies_hz is not None
     return SweepResult(parameters={n: cat([r.parameters[n] for r in parts]) for n in names},
                        stiffness=cat([r.stiffness for r in parts]),
                        frequencies_hz=cat([r.frequencies_hz for r in parts]),
                        sensitivity=cat([r.sensitivity for r in parts]),
                        rhp_zero=cat([r.rhp_zero for r in parts]),
                        rhp_zero_ratio=cat([r.rhp_zero_ratio for r in parts]),
-                       tip_mass_ratio=cat([r.tip_mass_ratio for r in parts]))
+                       tip_mass_ratio=cat([r.tip_mass_ratio for r in parts]),
+                       fluid_frequencies_hz=cat([r.fluid_frequencies_hz for r in parts])
+                       if wet else None,
+                       quality_factors=cat([r.quality_factors for r in parts]) if wet else None)
 
 
 def sweep(sensor: Sensor, *, vary: Mapping[str, object], grid: bool = True,
@@ -450,7 +492,9 @@ def sweep(sensor: Sensor, *, vary: Mapping[str, object], grid: bool = True,
     return SweepResult(parameters=r.parameters, stiffness=r.stiffness,
                        frequencies_hz=r.frequencies_hz, sensitivity=r.sensitivity,
                        rhp_zero=r.rhp_zero, rhp_zero_ratio=r.rhp_zero_ratio,
-                       tip_mass_ratio=r.tip_mass_ratio, axes=axes, shape=shape)
+                       tip_mass_ratio=r.tip_mass_ratio,
+                       fluid_frequencies_hz=r.fluid_frequencies_hz,
+                       quality_factors=r.quality_factors, axes=axes, shape=shape)
 
 
 def _run_on_dask(scheduler, sensor, pieces, n_modes, bar) -> list[SweepResult]:
