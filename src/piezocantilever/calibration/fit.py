@@ -56,7 +56,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.special import digamma
 
-from ..beam.modes import mode_set
+from ..beam.fluid import fluid_modes
 from ..errors import CalibrationError
 from ..parameters import Sensor
 from ..progress import progress
@@ -263,7 +263,7 @@ def _modes(sensor, n_modes, qmax: int, frf, thermal) -> int:
     frequency, plus two (at least 3, and enough for the highest q_i fitted)."""
     if n_modes is None:
         fmax = max([d.freq.max() for d in (frf, thermal) if d is not None] or [0.0])
-        fi = mode_set(sensor, 30).frequencies_hz
+        fi = fluid_modes(sensor, 30).fluid_frequency_hz  # the resonances in the medium
         n_modes = int(min(30, max(3, qmax + 1, np.sum(fi <= 1.5 * fmax) + 2)))
     if n_modes < qmax:
         raise CalibrationError(f"n_modes = {n_modes} cannot carry q{qmax}")
@@ -503,15 +503,19 @@ def _align_resonance(mp: _Map, theta, frf, thermal) -> bool:
         peak = _peak(thermal.freq, thermal.psd)
     if peak is None:
         return False
-    ratio = peak[0] / mode_set(mp.sensor(theta), 1).frequencies_hz[0]
-    # the first fitted parameter, in registry order, with f_1 ~ theta^p
+    # the first fitted parameter, in registry order, with f_1 ~ theta^p; in a fluid
+    # Sader's f_R (docs/theory.md section 16.3) is no power of it: a few such steps
     tuner = next((p for n, p in PARAMETERS.items() if n in names and p.f1_power), None)
-    if tuner is not None:
+    for _ in range(0 if tuner is None else 1 if mp.nominal.fluid.is_vacuum else 4):
+        ratio = peak[0] / fluid_modes(mp.sensor(theta), 1).fluid_frequency_hz[0]
         theta[names.index(tuner.name)] *= ratio ** (1.0 / tuner.f1_power)
     if "q1" in names and math.isfinite(peak[1]) and peak[1] > 0:
-        q_now = 1.0 / (2.0 * mp.sensor(theta).damping.zeta(1)[0])
+        fm = fluid_modes(mp.sensor(theta), 1)
         q_data = float(np.clip(peak[0] / peak[1], 0.5, 1e5))
-        theta[names.index("q1")] *= q_data / q_now
+        # the fluid's loss adds to the intrinsic one, 1/Q = 1/Q_fluid + 1/Q_int
+        inverse = 1.0 / q_data - 1.0 / fm.fluid_quality_factor[0]
+        if inverse > 0:
+            theta[names.index("q1")] *= 1.0 / (inverse * fm.intrinsic_quality_factor[0])
     return True
 
 
