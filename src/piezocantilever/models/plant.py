@@ -141,39 +141,42 @@ def _position_plant(sensor, n_modes, omega, dt, force: DiscreteModel) -> Discret
     """Inputs [force, S]: triangle hold for the slow modes, second difference for
     the fast ones (module docstring). States: modal [q; q'], then the memory
     state when any mode takes the second difference. ``force`` is the sampled
-    force channel (either hold), kept as it is."""
+    force channel (either hold), kept as it is.
+
+    The S'' column B_S is split by rows into the slow modes' part and the fast
+    modes' part (each state belongs to one mode: q_i, q_i' and, in a fluid,
+    its load states, docs/theory.md section 16.4), and each part is sampled
+    through the whole A with its own hold. By superposition this is the model
+    whatever couples the modes (the fluid does, through a tip mass); without
+    coupling each part excites its own modes only.
+    """
     acc, _ = sensor_model(sensor, n_modes=n_modes, base_input="acceleration")
     Ad = force.Ad
     A, C, Bs = acc.A, acc.C, acc.B[:, 1]
     slow = omega * dt / (2 * np.pi) < FOH_LIMIT
-    # each state belongs to one mode (q_i, q_i', and in a fluid its load states,
-    # docs/theory.md section 16.4), and each mode's block is decoupled from the others
-    mode = _state_modes(acc.state_names)
-    rows_slow = np.nonzero(slow[mode])[0]
-    rows_fast = np.nonzero(~slow[mode])[0]
-    Bb = np.zeros(len(mode))
+    on_slow = slow[_state_modes(acc.state_names)]
+    Bb = np.zeros(len(Bs))
     Db = np.zeros(C.shape[0])
-    if len(rows_slow):
-        As = A[np.ix_(rows_slow, rows_slow)]
-        Bp = As @ As @ Bs[rows_slow]
-        Cs = C[:, rows_slow]
-        slow_model = LinearModel(A=As, B=Bp[:, None], C=Cs,
-                                 D=(Cs @ As @ Bs[rows_slow])[:, None], input_names=("base",),
-                                 output_names=acc.output_names,
-                                 state_names=tuple(acc.state_names[i] for i in rows_slow))
+    if np.any(on_slow):
+        Bslow = np.where(on_slow, Bs, 0.0)
+        # C B_S = 0 (C reads positions, B_S drives accelerations): s^2 C (sI - A)^-1 B_S
+        # is proper, with the realisation (A, A^2 B_S, C, C A B_S)
+        slow_model = LinearModel(A=A, B=(A @ A @ Bslow)[:, None], C=C,
+                                 D=(C @ A @ Bslow)[:, None], input_names=("base",),
+                                 output_names=acc.output_names, state_names=acc.state_names)
         sd = slow_model.discretize(dt, hold="triangle")
-        Bb[rows_slow] = sd.Bd[:, 0]
-        Db += sd.D[:, 0]
+        Bb, Db = sd.Bd[:, 0], Db + sd.D[:, 0]
     dm = DiscreteModel(Ad=Ad, Bd=np.column_stack([force.Bd[:, 0], Bb]), C=C.copy(),
                        D=np.column_stack([force.D[:, 0], Db]), dt=float(dt))
-    if not len(rows_fast):
+    if np.all(on_slow):
         return dm
     # the fast modes: their S'' column, turned into a position input
-    BdS = acc.select(inputs=["base"]).discretize(dt).Bd
-    fast_acc = np.zeros(len(mode))
-    fast_acc[rows_fast] = BdS[rows_fast, 0]
-    with_acc = DiscreteModel(Ad=Ad, Bd=np.column_stack([dm.Bd, fast_acc]), C=dm.C,
-                             D=np.column_stack([dm.D, np.zeros(C.shape[0])]), dt=float(dt))
+    fast = LinearModel(A=A, B=np.where(on_slow, 0.0, Bs)[:, None], C=C,
+                       D=np.zeros((C.shape[0], 1)), input_names=("base",),
+                       output_names=acc.output_names, state_names=acc.state_names)
+    with_acc = DiscreteModel(Ad=Ad, Bd=np.column_stack([dm.Bd, fast.discretize(dt).Bd[:, 0]]),
+                             C=dm.C, D=np.column_stack([dm.D, np.zeros(C.shape[0])]),
+                             dt=float(dt))
     two = position_input(with_acc, base_column=2)
     # both base columns carry the same S: add them
     return DiscreteModel(Ad=two.Ad, Bd=np.column_stack([two.Bd[:, 0],
