@@ -1,6 +1,7 @@
 """The medium on the command line and in the config (theory 16): --fluid flags,
 the [fluid] table, the JSON echo, and the fluid fields of modes/info/noise."""
 
+import dataclasses
 import json
 import math
 
@@ -102,3 +103,47 @@ def test_design_temperature_constraint_and_value():
     v = evaluate_design(s, NoiseModel(), band=(1.0, 1e3))
     assert v["temperature"] == self_heating(s).max_rise
     assert v["f1"] == pytest.approx(fluid_modes(s, 1).fluid_frequency_hz[0], rel=1e-12)
+
+
+@pytest.mark.parametrize("command, extra", [("info", []), ("noise", ["--band", "1:1e3"]),
+                                            ("design", ["--band", "1:1e3", "--vary",
+                                                        "thickness", "--starts", "1"])])
+def test_heat_transfer_coefficient_flag_wins_over_the_file(tmp_path, capsys, command, extra):
+    from piezocantilever.readout.thermal import self_heating
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('preset = "prc400"\n[fluid]\nname = "air"\n'
+                   'heat_transfer_coefficient = "500 W/(m^2 K)"\n')
+    base = run_json(capsys, command, str(cfg), *extra, "--json")
+    assert base["config"]["fluid"]["heat_transfer_coefficient"] == pytest.approx(500.0)
+    d = run_json(capsys, command, str(cfg), *extra, "--heat-transfer-coefficient",
+                 "0.3 W/(cm^2 K)", "--json")
+    assert d["config"]["fluid"]["heat_transfer_coefficient"] == pytest.approx(3000.0)
+    assert d["config"]["fluid"]["name"] == "air"
+    s = presets.prc400().with_fluid(load_config_text(cfg.read_text()).fluid)
+    for d_, h in ((base, 500.0), (d, 3000.0)):
+        heat = self_heating(s.with_fluid(dataclasses.replace(s.fluid,
+                                                             heat_transfer_coefficient=h)))
+        # design reports the rise of its nominal design (and of its optimum)
+        got = d_["nominal"]["temperature"] if command == "design" \
+            else d_["max_temperature_rise_k"]
+        assert got == pytest.approx(heat.max_rise, rel=1e-12)
+
+
+def test_heat_transfer_coefficient_flag_on_a_named_fluid_and_bad_values(capsys):
+    d = run_json(capsys, "info", "--preset", "prc400", "--fluid", "water",
+                 "--heat-transfer-coefficient", "1e4", "--json")
+    assert d["config"]["fluid"]["heat_transfer_coefficient"] == 1e4
+    assert d["config"]["fluid"]["density"] == pytest.approx(water().density)
+    for bad, match in (("-1 W/(m^2 K)", "must be >= 0"), ("1 Pa", "expected W/\\(m\\^2 K\\)")):
+        assert main(["info", "--preset", "prc400", "--heat-transfer-coefficient", bad]) == 2
+        err = capsys.readouterr().err
+        assert "--heat-transfer-coefficient" in err and len(err.strip().splitlines()) == 1
+        assert __import__("re").search(match, err)
+
+
+def test_fluid_flag_takes_the_configs_temperature(tmp_path, capsys):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('preset = "prc400"\n[noise]\ntemperature = "293.15 K"\n')
+    d = run_json(capsys, "modes", str(cfg), "--fluid", "water", "--modes", "1", "--json")
+    assert d["config"]["fluid"]["density"] == pytest.approx(water(293.15).density, rel=1e-12)
+    assert d["config"]["fluid"]["viscosity"] == pytest.approx(water(293.15).viscosity, rel=1e-12)

@@ -129,7 +129,8 @@ def add_config_argument(parser: argparse.ArgumentParser) -> None:
 # -- the medium (theory 16): the flags win over the file's [fluid] table ---------------
 
 def add_fluid_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--fluid NAME``, ``--fluid-density``, ``--fluid-viscosity``."""
+    """``--fluid NAME``, ``--fluid-density``, ``--fluid-viscosity``,
+    ``--heat-transfer-coefficient``: the keys of the ``[fluid]`` table."""
     parser.add_argument("--fluid", metavar="NAME",
                         help="the medium around the beam: vacuum, air, water, or a name of "
                              "your own with --fluid-density and --fluid-viscosity (wins over "
@@ -140,22 +141,37 @@ def add_fluid_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fluid-viscosity", type=quantity("Pa s", what="--fluid-viscosity"),
                         metavar="ETA", help="dynamic viscosity ('0.89 mPa s'); overrides "
                                             "the named fluid's")
+    parser.add_argument("--heat-transfer-coefficient",
+                        type=quantity("W/(m^2 K)", inclusive=True,
+                                      what="--heat-transfer-coefficient"),
+                        metavar="H", help="convection coefficient of the self-heating "
+                                          "('2000 W/(m^2 K)'); overrides the named fluid's "
+                                          "and the config's [fluid] value")
 
 
-def with_fluid_flags(sensor, args: argparse.Namespace):
+def with_fluid_flags(sensor, args: argparse.Namespace, *, temperature: float = 300.0):
+    """``sensor`` in the medium of the fluid flags: ``--fluid NAME`` replaces the
+    config's fluid (a named one at ``temperature`` [K], the config's), and the
+    value flags replace single values of it (of the named fluid, if given)."""
     import dataclasses
 
     from ..config import fluid_from_table
+    from ..errors import ParameterError
     name = getattr(args, "fluid", None)
     values = {k: v for k, v in (("density", getattr(args, "fluid_density", None)),
-                                ("viscosity", getattr(args, "fluid_viscosity", None)))
+                                ("viscosity", getattr(args, "fluid_viscosity", None)),
+                                ("heat_transfer_coefficient",
+                                 getattr(args, "heat_transfer_coefficient", None)))
               if v is not None}
     if name is None and not values:
         return sensor
     if name is None:
-        fluid = dataclasses.replace(sensor.fluid, **values)
+        try:
+            fluid = dataclasses.replace(sensor.fluid, **values)
+        except ParameterError as exc:
+            raise ParameterError(f"the fluid flags on {sensor.fluid.name}: {exc}") from None
     else:
-        fluid = fluid_from_table({"name": name, **values})
+        fluid = fluid_from_table({"name": name, **values}, temperature=temperature)
     return sensor.with_fluid(fluid)
 
 
@@ -181,19 +197,22 @@ def load_description(args: argparse.Namespace):
 def load_sensor(args: argparse.Namespace):
     """The Sensor of :func:`load_description`, in the medium of the ``--fluid``
     flags when given."""
-    return with_fluid_flags(load_description(args).sensor, args)
+    description = load_description(args)
+    return with_fluid_flags(description.sensor, args,
+                            temperature=description.noise.temperature)
 
 
 def config_dict(args, sensor=None) -> dict:
     """The configuration a JSON output records: the source and every value that
     produced the result (each table, ``[noise]`` and ``[fluid]`` included, and
     the keys that took their default); ``sensor``, when given, is the sensor
-    the command ran on (a fitted or changed copy)."""
+    the command ran on (a fitted or changed copy), else that of
+    :func:`load_sensor` (the fluid flags applied)."""
     from ..config import sensor_to_dict
     out = load_description(args).to_dict()
-    if sensor is not None:
-        for table, values in sensor_to_dict(sensor).items():
-            out[table].update(values)
+    for table, values in sensor_to_dict(sensor if sensor is not None
+                                        else load_sensor(args)).items():
+        out[table].update(values)
     return out
 
 

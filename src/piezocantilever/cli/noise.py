@@ -84,8 +84,10 @@ def noise_from_args(args, sensor=None):
     import dataclasses
 
     from .common import load_description, with_fluid_flags
-    readout = load_description(args).readout
-    return dataclasses.replace(readout, sensor=with_fluid_flags(readout.sensor, args))
+    description = load_description(args)
+    readout = description.readout
+    return dataclasses.replace(readout, sensor=with_fluid_flags(
+        readout.sensor, args, temperature=description.noise.temperature))
 
 
 def check_band(band, sensor, n_modes: int) -> None:
