@@ -120,11 +120,6 @@ class FluidLoading:
     fits: tuple  # one HydrodynamicFit per mode ("rational"), else ()
 
     @property
-    def self_mass(self) -> np.ndarray:
-        """c_i = C_ii, the diagonal of :attr:`mass_matrix`, shape (n_modes,)."""
-        return np.diag(self.mass_matrix).copy()
-
-    @property
     def n_extra_states(self) -> int:
         """States the rational fits add (0 when frozen)."""
         return sum(len(f.poles) for f in self.fits)
