@@ -13,6 +13,8 @@ from piezocantilever.models import dpm
 @pytest.mark.parametrize("module", ["piezocantilever.parameters",
                                     "piezocantilever.beam.modes",
                                     "piezocantilever.models.cantilever",
+                                    "piezocantilever.models.modal",
+                                    "piezocantilever.beam.fluid",
                                     "piezocantilever.io.naming"])
 def test_docstring_examples(module):
     res = doctest.testmod(importlib.import_module(module), verbose=False)

@@ -104,8 +104,8 @@ def named_fluid(name: str, *, temperature: float = 300.0) -> Fluid:
 
     Examples
     --------
-    >>> round(named_fluid("water", temperature=298.15).density, 2)
-    997.05
+    >>> round(named_fluid("water", temperature=298.15).density, 3)
+    997.045
     """
     if name not in FLUIDS:
         raise ParameterError(f"fluid name = {name!r} must be one of {list(FLUIDS)} "
