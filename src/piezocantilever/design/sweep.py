@@ -77,8 +77,8 @@ class SweepResult(Result):
 
     Arrays have shape (n_designs,) except ``frequencies_hz`` and, in a
     fluid, ``fluid_frequencies_hz`` and ``quality_factors``, (n_designs,
-    n_modes); in vacuum those two are None. For a grid sweep, design d sits at the grid index
-    ``np.unravel_index(d, shape)`` (C order over ``axes``, first name
+    n_modes); in vacuum those two are None. For a grid sweep, design d sits
+    at the grid index ``np.unravel_index(d, shape)`` (C order over ``axes``, first name
     slowest); :meth:`grid` reshapes a quantity accordingly.
     """
 
@@ -469,7 +469,9 @@ def sweep(sensor: Sensor, *, vary: Mapping[str, object], grid: bool = True,
     SweepResult
     """
     eigenvalues(n_modes, 0.0)  # a mode count beyond the cap fails before anything else
-    flat, axes, shape = design_arrays(vary, grid=grid, n_modes=n_modes)
+    # in a fluid each mode has three columns: f_i, Sader's f_R,i and Q_i
+    flat, axes, shape = design_arrays(vary, grid=grid, n_modes=n_modes * (
+        1 if sensor.fluid.is_vacuum else 3))
     n = len(next(iter(flat.values())))
     if chunk_size is not None and (isinstance(chunk_size, bool) or chunk_size < 1):
         raise ParameterError(f"chunk_size = {chunk_size!r} must be an integer >= 1")

@@ -69,8 +69,9 @@ def output_key(name: str) -> str:
 class ModalCoefficients(Result):
     """The coefficients of DPM-n, computed in one place (docs/theory.md sections 3-4).
 
-    The models (:func:`~piezocantilever.models.cantilever.dpm`), the noise budget, the calibration fits and the
-    design tools all read them from here. Modal arrays have shape (n_modes,);
+    The models (:func:`~piezocantilever.models.cantilever.dpm`), the noise
+    budget, the calibration fits and the design tools all read them from
+    here. Modal arrays have shape (n_modes,);
     output arrays run over the outputs ``[voltage, tip_deflection, w@x...]``
     (n_outputs = 2 + n_points).
 
