@@ -79,6 +79,27 @@ def test_fluid_frf_matches_collocation(label, fluid, mu, eta, ratio):
         assert abs(slope / slope_ref - 1) < 1e-6, channel
 
 
+@pytest.mark.parametrize("ratio", [0.4, 1.0, 3.0])
+def test_other_lever_in_glycerol_water_matches_collocation(ratio):
+    # a lever and liquid of no other test: 250 x 35 x 1.8 um, m_t = 0.2 m L, a 40 %
+    # glycerol-water mix (about 1099 kg/m^3 and 3.7 mPa s at 20 C), eta = 1/250
+    s = presets.prc400().with_cantilever(length=250e-6, width=35e-6, thickness=1.8e-6)
+    s = s.with_piezoresistor(start=0.0, end=80e-6, offset=0.9e-6)
+    s = s.with_cantilever(tip_mass=0.2 * s.beam_mass).with_fluid(
+        Fluid(name="glycerol-water", density=1099.3, viscosity=3.72e-3))
+    f = ratio * 9.4e3  # the first resonance in the mix is near 9.4 kHz
+    from piezocantilever.readout import voltage_per_slope
+    for channel, (force, base) in (("force", (1.0, 0.0)), ("base-acceleration", (0.0, 1.0))):
+        tip_ref, slope_ref = _collocation(s, 2 * math.pi * f, force=force, base=base,
+                                          eta=1 / 250)
+        tip = exact_frequency_response(s, [f], input=channel, output="tip-deflection",
+                                       loss_factor=1 / 250)[0]
+        slope = exact_frequency_response(s, [f], input=channel, output="voltage",
+                                         loss_factor=1 / 250)[0] / float(voltage_per_slope(s))
+        assert abs(tip / tip_ref - 1) < 1e-6, channel
+        assert abs(slope / slope_ref - 1) < 1e-6, channel
+
+
 def test_zero_density_reduces_to_vacuum():
     s = presets.prc400()
     f = np.concatenate([[0.0], np.logspace(2, 6.5, 60)])

@@ -50,7 +50,13 @@ def _sensors():
     return [("vacuum", s), ("air", s.with_fluid(air())), ("water", s.with_fluid(water())),
             ("water, mid resistor", mid.with_fluid(water())), ("vacuum, mid resistor", mid),
             ("custom h", s.with_fluid(Fluid(name="gas", density=1.0, viscosity=2e-5,
-                                            heat_transfer_coefficient=500.0)))]
+                                            heat_transfer_coefficient=500.0))),
+            # a lever and liquid of no other test: 250 x 35 x 1.8 um, a glycerol-water mix
+            ("short lever, glycerol-water", s.with_cantilever(
+                length=250e-6, width=35e-6, thickness=1.8e-6).with_piezoresistor(
+                start=5e-6, end=80e-6, offset=0.9e-6).with_fluid(Fluid(
+                    name="glycerol-water", density=1099.3, viscosity=3.72e-3,
+                    heat_transfer_coefficient=2e4)))]
 
 
 SENSORS = _sensors()
