@@ -41,6 +41,10 @@ def _describe(name: str) -> tuple[str, str | None]:
         return SWEEP_LABELS[name]
     if name.startswith("f") and name.endswith("_hz") and name[1:-3].isdigit():
         return f"natural frequency of mode {name[1:-3]}", f"f_{{{name[1:-3]}}}"
+    if name.startswith("fluid_f") and name.endswith("_hz") and name[7:-3].isdigit():
+        return f"resonance of mode {name[7:-3]} in the fluid", f"f_{{R,{name[7:-3]}}}"
+    if name.startswith("quality_factor_") and name[15:].isdigit():
+        return f"quality factor of mode {name[15:]}", f"Q_{{{name[15:]}}}"
     return name.replace("_", " "), None
 
 
@@ -88,7 +92,10 @@ def plot_sweep(result, quantity: str):
         ax.set_xlabel(blabel)
         ax.set_ylabel(alabel)
         ax.grid(False)
+    model = "exact Euler-Bernoulli beam with tip mass: static gain and eigenvalues " \
+        "(infinite modes)"
+    if result.fluid_frequencies_hz is not None:
+        model += "; in the fluid, Sader's resonance and Q of each mode"
     set_caption(fig, f"{_describe(quantity)[0].capitalize()} over {result.n_designs} designs",
-                model="exact Euler-Bernoulli beam with tip mass: static gain and "
-                      "eigenvalues (infinite modes)")
+                model=model)
     return fig
