@@ -147,3 +147,13 @@ def test_fluid_flag_takes_the_configs_temperature(tmp_path, capsys):
     d = run_json(capsys, "modes", str(cfg), "--fluid", "water", "--modes", "1", "--json")
     assert d["config"]["fluid"]["density"] == pytest.approx(water(293.15).density, rel=1e-12)
     assert d["config"]["fluid"]["viscosity"] == pytest.approx(water(293.15).viscosity, rel=1e-12)
+
+
+def test_fluid_flags_are_not_reported_as_defaults(capsys):
+    d = run_json(capsys, "info", "--preset", "prc400", "--json")
+    assert "fluid.name" in d["defaulted"] and "fluid.name" in d["config"]["defaulted"]
+    d = run_json(capsys, "info", "--preset", "prc400", "--fluid", "water", "--json")
+    assert d["medium"] == "water" and d["config"]["fluid"]["name"] == "water"
+    assert not [w for w in d["defaulted"] + d["config"]["defaulted"] if w.startswith("fluid.")]
+    assert main(["info", "--preset", "prc400", "--fluid", "water"]) == 0
+    assert "[fluid]" not in capsys.readouterr().out.splitlines()[-1]

@@ -149,38 +149,51 @@ def add_fluid_arguments(parser: argparse.ArgumentParser) -> None:
                                           "and the config's [fluid] value")
 
 
-def with_fluid_flags(sensor, args: argparse.Namespace, *, temperature: float = 300.0):
-    """``sensor`` in the medium of the fluid flags: ``--fluid NAME`` replaces the
-    config's fluid (a named one at ``temperature`` [K], the config's), and the
-    value flags replace single values of it (of the named fluid, if given)."""
+_FLUID_FLAGS = {"density": "fluid_density", "viscosity": "fluid_viscosity",
+                "heat_transfer_coefficient": "heat_transfer_coefficient"}
+
+
+def _with_fluid_flags(description, args: argparse.Namespace):
+    """``description`` in the medium of the fluid flags: ``--fluid NAME`` replaces
+    the config's fluid (a named one at the config's temperature, as the
+    ``[fluid]`` table would), and the value flags replace single values of it
+    (of the named fluid, if given). Its values and defaulted keys follow, so
+    that the echo and ``info`` say what the run used."""
     import dataclasses
 
     from ..config import fluid_from_table
     from ..errors import ParameterError
     name = getattr(args, "fluid", None)
-    values = {k: v for k, v in (("density", getattr(args, "fluid_density", None)),
-                                ("viscosity", getattr(args, "fluid_viscosity", None)),
-                                ("heat_transfer_coefficient",
-                                 getattr(args, "heat_transfer_coefficient", None)))
-              if v is not None}
+    values = {k: getattr(args, a) for k, a in _FLUID_FLAGS.items()
+              if getattr(args, a, None) is not None}
     if name is None and not values:
-        return sensor
+        return description
+    sensor = description.sensor
     if name is None:
         try:
             fluid = dataclasses.replace(sensor.fluid, **values)
         except ParameterError as exc:
             raise ParameterError(f"the fluid flags on {sensor.fluid.name}: {exc}") from None
     else:
-        fluid = fluid_from_table({"name": name, **values}, temperature=temperature)
-    return sensor.with_fluid(fluid)
+        fluid = fluid_from_table({"name": name, **values},
+                                 temperature=description.noise.temperature)
+    table = {"name": fluid.name, "density": fluid.density, "viscosity": fluid.viscosity,
+             "heat_transfer_coefficient": fluid.heat_transfer_coefficient}
+    given = set(table) if name is not None else set(values)
+    return dataclasses.replace(
+        description, sensor=sensor.with_fluid(fluid), medium=table,
+        values={**description.values, "fluid": {**description.values["fluid"], **table}},
+        defaulted=tuple(w for w in description.defaulted
+                        if not (w.startswith("fluid.") and w[len("fluid."):] in given)))
 
 
 def load_description(args: argparse.Namespace):
     """The :class:`~piezocantilever.config.SensorDescription` named by
     ``args.config`` or ``args.preset`` (exactly one), the noise flags of a
     command that has them (:func:`piezocantilever.cli.noise.add_noise_arguments`)
-    winning over its ``[noise]`` table. Resolved once per run and kept as
-    ``args.description``, so that every part of a command reads the same sensor."""
+    winning over its ``[noise]`` table and the fluid flags over its ``[fluid]``
+    table. Resolved once per run and kept as ``args.description``, so that
+    every part of a command reads the same sensor."""
     from ..config import NOISE_KEYS, ConfigError, load_description as load
     if getattr(args, "description", None) is not None:
         return args.description
@@ -189,30 +202,26 @@ def load_description(args: argparse.Namespace):
     flags = NOISE_KEYS if getattr(args, "noise_flags", False) else ()
     overrides = {k: getattr(args, k) for k in flags if getattr(args, k, None) is not None}
     labels = {k: "--" + k.replace("_", "-") for k in NOISE_KEYS}
-    args.description = load(args.config, preset=args.preset, overrides=overrides,
-                            labels=labels)
+    args.description = _with_fluid_flags(load(args.config, preset=args.preset,
+                                              overrides=overrides, labels=labels), args)
     return args.description
 
 
 def load_sensor(args: argparse.Namespace):
-    """The Sensor of :func:`load_description`, in the medium of the ``--fluid``
-    flags when given."""
-    description = load_description(args)
-    return with_fluid_flags(description.sensor, args,
-                            temperature=description.noise.temperature)
+    """The Sensor of :func:`load_description` (in the medium of the fluid flags)."""
+    return load_description(args).sensor
 
 
 def config_dict(args, sensor=None) -> dict:
     """The configuration a JSON output records: the source and every value that
-    produced the result (each table, ``[noise]`` and ``[fluid]`` included, and
-    the keys that took their default); ``sensor``, when given, is the sensor
-    the command ran on (a fitted or changed copy), else that of
-    :func:`load_sensor` (the fluid flags applied)."""
+    produced the result (each table, ``[noise]`` and ``[fluid]`` included, the
+    fluid flags applied, and the keys that took their default); ``sensor``,
+    when given, is the sensor the command ran on (a fitted or changed copy)."""
     from ..config import sensor_to_dict
     out = load_description(args).to_dict()
-    for table, values in sensor_to_dict(sensor if sensor is not None
-                                        else load_sensor(args)).items():
-        out[table].update(values)
+    if sensor is not None:
+        for table, values in sensor_to_dict(sensor).items():
+            out[table].update(values)
     return out
 
 

@@ -79,15 +79,11 @@ def add_noise_arguments(p) -> None:
 def noise_from_args(args, sensor=None):
     """The :class:`~piezocantilever.readout.noise.NoiseReadout` of the run: the
     config's one description (:func:`piezocantilever.cli.common.load_description`),
-    the noise flags winning over its ``[noise]`` table. ``sensor`` is not used
-    (the description holds it); it is accepted for callers that pass one."""
-    import dataclasses
-
-    from .common import load_description, with_fluid_flags
-    description = load_description(args)
-    readout = description.readout
-    return dataclasses.replace(readout, sensor=with_fluid_flags(
-        readout.sensor, args, temperature=description.noise.temperature))
+    the noise flags winning over its ``[noise]`` table and the fluid flags over
+    its ``[fluid]`` table. ``sensor`` is not used (the description holds it); it
+    is accepted for callers that pass one."""
+    from .common import load_description
+    return load_description(args).readout
 
 
 def check_band(band, sensor, n_modes: int) -> None:
