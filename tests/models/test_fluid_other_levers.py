@@ -112,3 +112,16 @@ def test_sweep_in_60_percent_glycerol_matches_the_modes_of_each_design():
         np.testing.assert_allclose(r.fluid_frequencies_hz[d], fm.fluid_frequency_hz, rtol=1e-12)
         np.testing.assert_allclose(r.quality_factors[d], fm.quality_factor, rtol=1e-10)
     assert math.isfinite(r.quality_factors.min()) and r.quality_factors.min() < 3
+
+
+def test_thermal_noise_of_the_short_lever_in_glycerol_obeys_equipartition():
+    # theory 16.5: int_0^inf -(4 k T / omega) Im H df = k T / k for the causal fluid loss
+    from scipy.integrate import trapezoid
+
+    from piezocantilever.beam.modes import max_frequency_hz
+    from piezocantilever.readout.noise import BOLTZMANN, thermomechanical_tip_psd
+    s = CASES[IDS[0]]
+    f = np.geomspace(1.0, 0.5 * max_frequency_hz(s), 40000)
+    psd = thermomechanical_tip_psd(s, f, temperature=300.0)
+    assert np.all(psd > 0)
+    assert trapezoid(psd, f) == pytest.approx(BOLTZMANN * 300.0 / s.stiffness, rel=1e-2)
