@@ -144,7 +144,7 @@ def fluid_mass_matrix(mc) -> tuple[np.ndarray, np.ndarray]:
 
 def fluid_loading(mc, *, method: str = "auto") -> FluidLoading:
     """The :class:`FluidLoading` of the modal coefficients ``mc`` (a
-    :class:`~piezocantilever.models.cantilever.ModalCoefficients`) in their
+    :class:`~piezocantilever.models.modal.ModalCoefficients`) in their
     sensor's fluid, which must not be vacuum."""
     if method not in FLUID_METHODS:
         raise ParameterError(f"fluid method = {method!r} must be one of {list(FLUID_METHODS)}")
