@@ -151,6 +151,13 @@ def test_a_config_s_columns_table_maps_every_command_s_files(tmp_path, signal_fi
     t = pd.read_csv(run)["time_s"].to_numpy()
     assert np.allclose(pd.read_csv(run)["force_n"], 50e-9 * np.sin(2 * np.pi * 1e3 * t),
                        atol=2e-12)
+    # a recording in ms and mV: estimate-force reads it through the same table
+    t_ms = np.arange(400) * 1e-2
+    rec_file = _csv(tmp_path / "rec.csv", ["t [ms]", "defl [mV]"],
+                    [t_ms, 0.1 * np.ones_like(t_ms)])
+    est = json.loads(_ok(capsys, ["estimate-force", str(cfg), "--data", str(rec_file),
+                                  "--method", "inverse", "--json"]))
+    assert est["config"]["columns"]["voltage"] == "defl [mV]"
     # a run that reads no file is not refused for the config's table
     _ok(capsys, ["loop", str(cfg), "--sample", "spring:5", "--trajectory", "step:1e-7",
                  "--duration", "0.004"])

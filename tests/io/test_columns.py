@@ -102,3 +102,15 @@ def test_characterize_and_estimate_force_read_a_record_through_columns(tmp_path,
                "5e-6", "--out", str(tmp_path / "o2")])
     cap = capsys.readouterr()
     assert rc == 2 and "--columns NAME=HEADER" in cap.err
+
+
+def test_a_fallback_mapping_passes_over_headers_the_file_lacks(tmp_path):
+    from piezocantilever.io import FallbackColumns
+    p = _csv(tmp_path / "a.csv", ["t", "defl"], [(0, 1), (1, 2)])
+    mapping = {"time": "t [ms]", "voltage": "defl [mV]", "base_position": "z [nm]"}
+    # a config's table: z is not in this file, and the rest applies
+    tab = read_table(p, SCHEMA, columns=FallbackColumns(mapping))
+    assert np.array_equal(tab["time"], [0.0, 1e-3]) and "base_position" not in tab.columns
+    # the flag's mapping names headers the file must have
+    with pytest.raises(InputError, match="base_position=z \\[nm\\], but the header has no"):
+        read_table(p, SCHEMA, columns=mapping)

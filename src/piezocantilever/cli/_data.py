@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from ..io import Column, Schema, read_table, sidecar_path, split_columns
+from ..io import Column, FallbackColumns, Schema, read_table, sidecar_path, split_columns
 from ..estimation.recorded import RECORDING
 from ..limits import check_memory
 
@@ -52,14 +52,17 @@ def file_columns(args, schemas) -> list[dict]:
     ``--columns`` split over them (:func:`piezocantilever.io.split_columns`:
     a name none of them has, or the flag for a run that reads no file, is
     refused), else the ``[columns]`` table of the command's config, each file
-    taking the names it has (the table describes the lab's files in general)."""
+    taking the names it reads and the headers it has
+    (:class:`piezocantilever.io.FallbackColumns`: the table describes the
+    lab's files in general)."""
     if args.columns is not None:
         return split_columns(args.columns, schemas)
     table = {}
     if getattr(args, "config", None) is not None:
         from .common import load_description
         table = load_description(args).columns
-    return [{n: h for n, h in table.items() if n in s.names} for s in schemas]
+    return [FallbackColumns({n: h for n, h in table.items() if n in s.names})
+            for s in schemas]
 
 
 _BYTES_PER_VALUE = 8 * 6  # an input column as read, checked and estimated from (bytes)

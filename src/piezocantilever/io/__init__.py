@@ -21,11 +21,13 @@ from .arrays import ArrayWriter, stream_format
 from .jsonio import document, dumps, to_jsonable, version_info
 from .naming import key, label_key, sidecar_path, snake_keys, unit_suffix
 from .outputs import Outputs, Transaction, atomic_write, handle_termination
-from .tables import (Column, Schema, Table, check_uniform_time, parse_columns_option,
-                     parse_units_option, read_groups, read_table, split_columns, to_frame)
+from .tables import (Column, FallbackColumns, Schema, Table, check_uniform_time,
+                     parse_columns_option, parse_units_option, read_groups, read_table,
+                     split_columns, to_frame)
 from .tables import write_csv as _write_csv_file
 
-__all__ = ["ArrayWriter", "Column", "Outputs", "Schema", "Table", "Transaction",
+__all__ = ["ArrayWriter", "Column", "FallbackColumns", "Outputs", "Schema", "Table",
+           "Transaction",
            "atomic_write", "atomic_write_text", "check_uniform_time", "document", "dumps",
            "handle_termination", "key", "label_key", "parse_columns_option", "parse_units_option",
            "read_groups", "split_columns",

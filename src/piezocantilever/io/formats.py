@@ -19,8 +19,8 @@ import numpy as np
 from ..errors import InputError
 from .naming import key, sidecar_path
 
-__all__ = ["RawColumns", "check_readable", "read_csv_columns", "read_hdf5_columns",
-           "read_npy_columns", "data_rows", "MAX_INPUT_BYTES"]
+__all__ = ["RawColumns", "FallbackColumns", "check_readable", "read_csv_columns",
+           "read_hdf5_columns", "read_npy_columns", "data_rows", "MAX_INPUT_BYTES"]
 
 MAX_INPUT_BYTES = 2 * 2 ** 30  # a CSV larger than this is refused (use .h5 or .npy)
 _HEADER = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:\[(.*)\])?\s*$")
@@ -203,6 +203,13 @@ def _cell_number(cell: str, r: int, name: str, shown: str) -> float:
                          "is not a number") from None
 
 
+class FallbackColumns(dict):
+    """A column mapping NAME -> HEADER that applies where the file has the
+    header and is passed over where it has not (a config's ``[columns]``
+    table, which describes a lab's files in general); a plain mapping or
+    spec names headers the file must have."""
+
+
 def _header_names(header, schema, mapping: dict, shown: str):
     """Map each header cell to a schema column name (or None); the units the
     header (or ``--columns``) gives, and which of them the header states."""
@@ -218,7 +225,7 @@ def _header_names(header, schema, mapping: dict, shown: str):
             if in_file:
                 stated.add(name)
     missing = [f"{n}={h}" for n, (h, _) in mapping.items() if n not in names]
-    if missing:
+    if missing and not isinstance(mapping, FallbackColumns):
         raise InputError(f"{shown}: --columns names {', '.join(missing)}, but the header "
                          f"has no such column (it has {', '.join(header)})")
     found = [n for n in names if n is not None]

@@ -46,12 +46,13 @@ import numpy as np
 
 from .. import errors
 from ..errors import InputError, UnitError
-from .formats import (MAX_INPUT_BYTES, RawColumns, check_readable, data_rows,
+from .formats import (MAX_INPUT_BYTES, FallbackColumns, RawColumns, check_readable, data_rows,
                       read_csv_columns, read_hdf5_columns, read_npy_columns)
 from .naming import key, unit_suffix
 
 __all__ = ["Column", "Schema", "Table", "read_table", "read_groups", "parse_units_option",
-           "parse_columns_option", "split_columns", "data_rows", "check_uniform_time", "write_csv", "to_frame", "MAX_INPUT_BYTES", "FORMATS"]
+           "parse_columns_option", "split_columns", "FallbackColumns", "data_rows",
+           "check_uniform_time", "write_csv", "to_frame", "MAX_INPUT_BYTES", "FORMATS"]
 
 FORMATS = {".csv": "csv", ".txt": "csv", ".h5": "hdf5", ".hdf5": "hdf5", ".npy": "npy"}
 
@@ -205,7 +206,8 @@ def parse_columns_option(spec, schema: Schema | None = None, *,
     (``voltage=deflection signal [mV]``, where the file's header reads
     ``deflection signal [mV]``), or given after the header in brackets when
     the file's header has none (``base_position=z [nm]`` for a header
-    ``z``). Returns NAME -> (HEADER, unit or None).
+    ``z``). Returns NAME -> (HEADER, unit or None), a :class:`FallbackColumns`
+    for one.
     """
     if isinstance(spec, (str, os.PathLike)) and str(spec).lower().endswith(".toml"):
         spec = _columns_table(Path(spec), flag)
@@ -225,7 +227,7 @@ def parse_columns_option(spec, schema: Schema | None = None, *,
         seen[header] = name
         m = re.match(r"^(.*?)\s*\[([^\[\]]*)\]\s*$", header)
         out[name] = (header, None) if m is None else (header, m.group(2).strip())
-    return out
+    return FallbackColumns(out) if isinstance(spec, FallbackColumns) else out
 
 
 def split_columns(spec, schemas: Sequence[Schema], *,
