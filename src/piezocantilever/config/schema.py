@@ -263,5 +263,6 @@ def reference() -> str:
               "command reads, `NAME = \"HEADER\"` (`voltage = \"deflection signal [mV]\"`,",
               "`base_position = \"z [nm]\"` for a bare header `z`), as `--columns` takes it.",
               "Every command that reads a file on this config uses it when `--columns` is",
-              "not given, each file taking the names it has (docs/data-columns.md).", ""]
+              "not given, each file taking the entries whose name it reads and whose header",
+              "it holds (docs/data-columns.md).", ""]
     return "\n".join(lines)
