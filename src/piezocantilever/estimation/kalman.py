@@ -245,15 +245,10 @@ def _stationary_covariance(A: np.ndarray, Q: np.ndarray) -> np.ndarray:
     return S
 
 
-def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, force_model, process_noise,
-            voltage_noise_density, base_noise_std, temperature, warn_nyquist,
-            default_hz) -> dict:
-    """The filter, its predictor, covariances, notes and info (module docstring)."""
-    dt, n_modes, base_input = check_design(sensor, dt, n_modes, base_input)
-    if force_model not in FORCE_MODELS:
-        raise EstimationError(f"force_model = {force_model!r} must be one of "
-                              f"{list(FORCE_MODELS)}")
-    bandwidth_hz = band_limit(bandwidth_hz, where="bandwidth_hz", dt=dt, default_hz=default_hz)
+def _noise_levels(sensor, base_input, *, voltage_noise_density, base_noise_std,
+                  temperature) -> tuple[float, float]:
+    """(V_o density e_n [V/sqrt(Hz)], base noise per sample): as given, or the
+    bridge's Johnson noise and 0.1 nm for a position input."""
     en = bridge_johnson_density(sensor, temperature=validation.positive(
         temperature, where="temperature", unit="K", error=EstimationError)) \
         if voltage_noise_density is None else validation.positive(
@@ -262,21 +257,14 @@ def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, force_model, proce
     sb = (0.1e-9 if base_input == "position" else 0.0) if base_noise_std is None \
         else validation.nonnegative(base_noise_std, where="base_noise_std",
                                     error=EstimationError)
-    plant = sensor_plant(sensor, n_modes=n_modes, base_input=base_input, dt=dt)
-    if warn_nyquist:
-        nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
-    dm = plant.discrete
+    return en, sb
+
+
+def _augmented(dm, *, irw: bool, q: float, sb: float, dt: float):
+    """The sampled DPM with the force states appended (module docstring):
+    (F, Gb the base column, Q, Hfull the voltage and deflection rows)."""
     nx = dm.Ad.shape[0]
-    S = float(plant.continuous.dc_gain()[0, 0])  # V/N, exact static gain
-    r_c = en ** 2 / 2.0
-    wc = 2 * math.pi * bandwidth_hz
-    irw = force_model == "integrated-random-walk"
-    if process_noise is None:
-        q = (wc / S) ** 2 * r_c if not irw else wc ** 4 * r_c / S ** 2
-    else:
-        q = validation.positive(process_noise, where="process_noise", error=EstimationError)
-    nf = 2 if irw else 1
-    nz = nx + nf
+    nz = nx + (2 if irw else 1)
     F = np.zeros((nz, nz))
     F[:nx, :nx] = dm.Ad
     F[:nx, nx] = dm.Bd[:, 0]
@@ -295,9 +283,11 @@ def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, force_model, proce
     Hfull = np.zeros((2, nz))
     Hfull[:, :nx] = dm.C
     Hfull[:, nx] = dm.D[:, 0]
-    Db = dm.D[:, 1]
-    H = Hfull[[0]]
-    R = np.array([[en ** 2 / (2 * dt) + (sb * Db[0]) ** 2]])
+    return F, Gb, Q, Hfull
+
+
+def _steady_gain(F, H, Q, R, *, n_modes: int, dt: float):
+    """(prior covariance P, gain K (nz, 1), I - K H) at steady state."""
     try:
         P = _filter_riccati(F, H, Q, R)
         if P is None:  # no convergence: the generalised eigenvalue solver decides
@@ -308,9 +298,13 @@ def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, force_model, proce
                               "modes") from None
     P = (P + P.T) / 2
     K = P @ H.T / (H @ P @ H.T + R)[0, 0]  # (nz, 1)
-    ImKH = np.eye(nz) - K @ H
-    Ppost = ImKH @ P @ ImKH.T + (K * R[0, 0]) @ K.T
-    # output rows on the posterior state: force, tip deflection, (force rate)
+    return P, K, np.eye(F.shape[0]) - K @ H
+
+
+def _lti_form(F, Gb, K, ImKH, Hfull, Db, *, nx: int, irw: bool, dt: float):
+    """The filter with the prior as state, inputs [V, b], outputs on the
+    posterior (force, tip deflection, force rate), and its prediction step."""
+    nz = F.shape[0]
     E = np.zeros((2 + (1 if irw else 0), nz))
     E[0, nx] = 1.0
     E[1] = Hfull[1]
@@ -318,7 +312,6 @@ def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, force_model, proce
     if irw:
         E[2, nx + 1] = 1.0
     names = ("force", "tip_deflection") + (("force_rate",) if irw else ())
-    # LTI form with the prior as state, inputs [V, b]
     Af = F @ ImKH
     Bf = np.column_stack([F @ K[:, 0], Gb - F @ K[:, 0] * Db[0]])
     Cf = E @ ImKH
@@ -326,12 +319,46 @@ def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, force_model, proce
     filt = DiscreteModel(Ad=Af, Bd=Bf, C=Cf, D=Df, dt=dt)
     pred = DiscreteModel(Ad=F, Bd=np.column_stack([np.zeros(nz), Gb]), C=E,
                          D=np.column_stack([np.zeros(len(names)), Eb]), dt=dt)
+    return filt, pred, names
+
+
+def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, force_model, process_noise,
+            voltage_noise_density, base_noise_std, temperature, warn_nyquist,
+            default_hz) -> dict:
+    """The filter, its predictor, covariances, notes and info (module docstring)."""
+    dt, n_modes, base_input = check_design(sensor, dt, n_modes, base_input)
+    if force_model not in FORCE_MODELS:
+        raise EstimationError(f"force_model = {force_model!r} must be one of "
+                              f"{list(FORCE_MODELS)}")
+    bandwidth_hz = band_limit(bandwidth_hz, where="bandwidth_hz", dt=dt, default_hz=default_hz)
+    en, sb = _noise_levels(sensor, base_input, voltage_noise_density=voltage_noise_density,
+                           base_noise_std=base_noise_std, temperature=temperature)
+    plant = sensor_plant(sensor, n_modes=n_modes, base_input=base_input, dt=dt)
+    if warn_nyquist:
+        nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
+    dm = plant.discrete
+    nx = dm.Ad.shape[0]
+    S = float(plant.continuous.dc_gain()[0, 0])  # V/N, exact static gain
+    r_c = en ** 2 / 2.0
+    wc = 2 * math.pi * bandwidth_hz
+    irw = force_model == "integrated-random-walk"
+    if process_noise is None:
+        q = (wc / S) ** 2 * r_c if not irw else wc ** 4 * r_c / S ** 2
+    else:
+        q = validation.positive(process_noise, where="process_noise", error=EstimationError)
+    F, Gb, Q, Hfull = _augmented(dm, irw=irw, q=q, sb=sb, dt=dt)
+    Db = dm.D[:, 1]
+    H = Hfull[[0]]
+    R = np.array([[en ** 2 / (2 * dt) + (sb * Db[0]) ** 2]])
+    P, K, ImKH = _steady_gain(F, H, Q, R, n_modes=n_modes, dt=dt)
+    Ppost = ImKH @ P @ ImKH.T + (K * R[0, 0]) @ K.T
+    filt, pred, names = _lti_form(F, Gb, K, ImKH, Hfull, Db, nx=nx, irw=irw, dt=dt)
     fstd = math.sqrt(Ppost[nx, nx])
     # scatter of the estimate from the measurement noise alone (a constant force):
     # stationary covariance of the filter driven by white V and base noise
     Wn = np.diag([en ** 2 / (2 * dt), sb ** 2])
-    Sig = _stationary_covariance(Af, Bf @ Wn @ Bf.T)
-    noise_std = math.sqrt(float(Cf[0] @ Sig @ Cf[0] + Df[0] @ Wn @ Df[0]))
+    Sig = _stationary_covariance(filt.Ad, filt.Bd @ Wn @ filt.Bd.T)
+    noise_std = math.sqrt(float(filt.C[0] @ Sig @ filt.C[0] + filt.D[0] @ Wn @ filt.D[0]))
     notes = (f"Kalman filter on DPM-{n_modes} (static-correction realisation) with the force "
              f"as a {force_model} state; steady-state gain.",
              f"noise: V_o {en:.3g} V/sqrt(Hz), base {sb:.3g} per sample; random-walk "
@@ -341,8 +368,7 @@ def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, force_model, proce
     info = {"model": f"DPM-{n_modes} static-correction", "force_model": force_model,
             "bandwidth_hz": float(bandwidth_hz), "process_noise": q,
             "voltage_noise_density": en, "base_noise_std": sb, "force_std": fstd,
-            "noise_only_std": noise_std,
-            "static_sensitivity": S,
+            "noise_only_std": noise_std, "static_sensitivity": S,
             "delay_s": low_frequency_delay(filt, plant.discrete)}
     cov = {"F": F, "Q": Q, "H": H, "R": R[0, 0], "K": K, "P_prior": P, "i_force": nx}
     return {"filt": filt, "pred": pred, "names": names, "notes": notes, "info": info,

@@ -226,6 +226,29 @@ class ObserverEstimator(ForceEstimator):
         return out
 
 
+def _checked_bounds(base_bounds) -> tuple[float, float]:
+    """The two bounds of the base observers: on |S''| [m/s^2] and on its rate [m/s^3]."""
+    bounds = tuple(base_bounds) if isinstance(base_bounds, (tuple, list)) else ()
+    if len(bounds) != 2:
+        raise EstimationError(f"base_bounds = {base_bounds!r} must be two bounds: on |S''| "
+                              "[m/s^2] and on the rate of S'' [m/s^3]")
+    return tuple(validation.nonnegative(bb, where="base_bounds", error=EstimationError)
+                 for bb in bounds)
+
+
+def _observer_gains(dt, observer_hz, bound, k1, base_observer_hz, base_bounds):
+    """(the voltage observer's gains, the two base observers' gains), each
+    checked by constructing its observer (k1 > bound, Euler stability)."""
+    g = vso_gains(bandwidth_hz=observer_hz, bound=bound)
+    if k1 is not None:
+        g["k1"] = k1
+    VariableStructureObserver(dt=dt, bound=bound, **g)
+    gb = [vso_gains(bandwidth_hz=base_observer_hz, bound=bb) for bb in base_bounds]
+    for gg, bb in zip(gb, base_bounds):
+        VariableStructureObserver(dt=dt, bound=bb, **gg)
+    return g, gb
+
+
 def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, lowpass_order, observer_hz,
             voltage_bound, k1, base_observer_hz, base_bounds, complementary_hz, force_scale,
             warn_nyquist, defaults) -> dict:
@@ -246,26 +269,14 @@ def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, lowpass_order, obs
                                                error=EstimationError)
     if k1 is not None:
         k1 = validation.nonnegative(k1, where="k1", error=EstimationError)
-    bounds = tuple(base_bounds) if isinstance(base_bounds, (tuple, list)) else ()
-    if len(bounds) != 2:
-        raise EstimationError(f"base_bounds = {base_bounds!r} must be two bounds: on |S''| "
-                              "[m/s^2] and on the rate of S'' [m/s^3]")
-    base_bounds = tuple(validation.nonnegative(bb, where="base_bounds", error=EstimationError)
-                        for bb in bounds)
+    base_bounds = _checked_bounds(base_bounds)
     plant = sensor_plant(sensor, n_modes=n_modes, base_input="acceleration", dt=dt)
     if warn_nyquist:
         nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
     S = float(plant.continuous.dc_gain()[0, 0])
     w1 = float(plant.omega[0])
     bound = abs(S) * force_scale * w1 ** 2 if voltage_bound is None else voltage_bound
-    g = vso_gains(bandwidth_hz=observer_hz, bound=bound)
-    if k1 is not None:
-        g["k1"] = k1
-    # constructing the observers validates the gains (k1 > bound, Euler stability)
-    VariableStructureObserver(dt=dt, bound=bound, **g)
-    gb = [vso_gains(bandwidth_hz=base_observer_hz, bound=bb) for bb in base_bounds]
-    for gg, bb in zip(gb, base_bounds):
-        VariableStructureObserver(dt=dt, bound=bb, **gg)
+    g, gb = _observer_gains(dt, observer_hz, bound, k1, base_observer_hz, base_bounds)
     # the switching term keeps V^ chattering around V by about k1 dt^2 [V]
     chatter = g["k1"] * dt ** 2 / abs(S)
     if chatter > 0.1 * force_scale:
