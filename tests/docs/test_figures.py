@@ -303,8 +303,8 @@ def test_bias_tradeoff_legend_is_outside_the_frame():
 def test_docstring_examples_of_the_conventions():
     import doctest
 
-    from piezocantilever.plotting import _base
-    res = doctest.testmod(_base, verbose=False)
+    from piezocantilever.plotting import _labels
+    res = doctest.testmod(_labels, verbose=False)
     assert res.attempted > 0 and res.failed == 0
 
 
