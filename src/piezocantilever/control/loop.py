@@ -24,7 +24,7 @@ plant
     the tip deflection), with n_p larger than the estimator's n; the stage
     is the second-order model of :mod:`.stage`. Both are one linear system
     (:mod:`.plant`), coupled through S'' = -a''. It is integrated exactly
-    over sub-steps of at most ``plant_step`` inside each controller period
+    over sub-steps of at most ``numerics.plant_step`` inside each controller period
     (docs/theory.md section 8.7): the amplifier drive g_s u - h is held (ZOH;
     the Bouc-Wen state changes only when u jumps,
     :func:`piezocantilever.kernels.loop.bouc_wen_jump`), the contact force is
@@ -67,7 +67,8 @@ the sensors and the demand and runs the loop (a :class:`LoopRun`), and
 tracking figures and warnings are those of :mod:`.tracking`
 (docs/theory.md section 21).
 
-Engines: one loop body, :func:`piezocantilever.kernels.loop.run_loop`.
+Engines: one loop body, :func:`piezocantilever.kernels.loop.run_loop`, the
+engine chosen by :attr:`Numerics.engine <piezocantilever.control.config.Numerics>`.
 ``"compiled"`` runs it compiled (numba) for the built-in samples and linear
 estimators; ``"python"`` runs the same function uncompiled with Python
 callables for a user's sample law, a nonlinear estimator or an external
@@ -247,7 +248,7 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
     Parameters
     ----------
     sensor : Sensor
-        The cantilever (its DPM-``plant_modes`` is the plant).
+        The cantilever (its DPM-``numerics.plant_modes`` is the plant).
     sample : Sample
         The true sample (:mod:`.sample`).
     trajectory : Signal, TabulatedTrajectory or str
@@ -258,7 +259,7 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
         Stage controller; by name it is designed for the stage and rate.
     estimator : str or ForceEstimator
         Force estimator by name (``make_estimator``) or an instance built
-        for dt = 1 / rate_hz with ``base_input="position"``. An instance is
+        for dt = 1 / ``acquisition.rate_hz`` with ``base_input="position"``. An instance is
         reset, then stepped by the loop itself (a linear estimator's
         ``recursion``), so that it holds the state of the run's end.
     stage : Stage, optional
