@@ -18,8 +18,6 @@ readers, :mod:`piezocantilever.calibration.data`.
 
 from __future__ import annotations
 
-import numpy as np
-
 from ..errors import InputError
 from ..io import Column, Schema, read_table, sidecar_path
 from ..estimation.recorded import RECORDING
@@ -90,7 +88,7 @@ def read_signal(spec: str, *, unit: str, flag: str):
     _check_size(path, flag)
     table = read_table(path, schema)
     table.check_finite(["time", column])
-    return _increasing(table), table[column]
+    return table.increasing("time"), table[column]
 
 
 def read_trajectory(path):
@@ -100,11 +98,3 @@ def read_trajectory(path):
     return read(path)
 
 
-def _increasing(table) -> np.ndarray:
-    """The table's time column, refused unless it increases."""
-    t = table["time"]
-    d = np.diff(t)
-    if np.any(d <= 0):
-        k = int(np.argmax(d <= 0)) + 1
-        raise InputError(f"{table.source}: {table.rows([k])}: time must increase")
-    return t

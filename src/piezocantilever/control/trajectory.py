@@ -6,7 +6,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
 from ..io import Column, Schema, read_table
 from ..signals import parse_signal
 
@@ -48,11 +47,7 @@ def read_trajectory(path, *, units=None) -> TabulatedTrajectory:
     """
     table = read_table(path, TRAJECTORY, units=units)
     table.check_finite(TRAJECTORY.names)
-    t = table["time"]
-    d = np.diff(t)
-    if np.any(d <= 0):
-        k = int(np.argmax(d <= 0)) + 1
-        raise InputError(f"{table.source}: {table.rows([k])}: time must increase")
+    t = table.increasing("time")
     return TabulatedTrajectory(time=t, force=table["force"], spec=str(path))
 
 

@@ -23,6 +23,8 @@ import numpy as np
 from .. import validation
 from ..errors import EstimationError
 from ..limits import MAX_MODES
+from ..kernels.modal import first_nonuniform
+from ..models.simulate import raise_time
 from ..parameters import Sensor
 
 __all__ = ["BASE_INPUTS", "DEFAULT_BAND_FRACTION", "OBSERVER_BAND_FRACTION", "NyquistWarning",
@@ -124,24 +126,16 @@ def check_design(sensor, dt, n_modes, base_input) -> tuple[float, int, str]:
 
 
 def uniform_time(t) -> tuple[np.ndarray, float]:
-    """Check ``t`` (n_time,) is finite, increasing and uniform; return it and dt [s]."""
+    """Check ``t`` (n_time,) is finite, increasing and uniform (every step within
+    0.1 % of the mean, the rule of :func:`~piezocantilever.models.simulate.raise_time`);
+    return it and dt [s]."""
     t = np.asarray(t, dtype=float).reshape(-1)
     if t.shape[0] < 2:
         raise EstimationError(f"need at least 2 samples, got {t.shape[0]}")
-    if not np.all(np.isfinite(t)):
-        k = int(np.argmax(~np.isfinite(t)))
-        raise EstimationError(f"time holds a non-finite value at row {k}")
-    d = np.diff(t)
-    if np.any(d <= 0):
-        k = int(np.argmax(d <= 0))
-        raise EstimationError(f"time must increase: t[{k + 1}] = {t[k + 1]!r} s follows "
-                              f"t[{k}] = {t[k]!r} s")
-    dt = (t[-1] - t[0]) / (t.shape[0] - 1)
-    k = int(np.argmax(np.abs(d - dt)))
-    if abs(d[k] - dt) > 1e-3 * dt:
-        raise EstimationError(f"time is not uniformly sampled: step {k} (t[{k}] -> t[{k + 1}]) "
-                              f"is {d[k]!r} s, the mean step is {dt!r} s (tolerance 0.1 %)")
-    return t, float(dt)
+    dt = float((t[-1] - t[0]) / (t.shape[0] - 1))
+    if not (math.isfinite(dt) and dt > 0) or first_nonuniform(t, dt, 1e-3 * dt) >= 0:
+        raise_time(t, dt, 1e-3 * dt, error=EstimationError)
+    return t, dt
 
 
 def paired_samples(voltage, base) -> tuple[np.ndarray, np.ndarray]:

@@ -162,6 +162,16 @@ class Table:
             raise InputError(f"{self.source}: {self.rows(bad)} hold NaN, empty or infinite "
                              f"cells in the columns {', '.join(names)}")
 
+    def increasing(self, name: str = "time") -> np.ndarray:
+        """Column ``name``, refused unless it increases strictly (naming the
+        first row that does not)."""
+        t = self[name]
+        d = np.diff(t)
+        if np.any(d <= 0):
+            k = int(np.argmax(d <= 0)) + 1
+            raise InputError(f"{self.source}: {self.rows([k])}: {name} must increase")
+        return t
+
 
 _rows = data_rows
 

@@ -148,30 +148,30 @@ def time_step(t: np.ndarray) -> float:
     return dt
 
 
-def raise_time(t: np.ndarray, dt: float, tol: float) -> None:
-    """The error for a time vector the loop found off its grid: a
-    non-finite or non-increasing sample if any, else the step farthest from
-    the mean (in chunks, without full-size temporaries)."""
+def raise_time(t: np.ndarray, dt: float, tol: float, *, error=ParameterError) -> None:
+    """The error (``error``) for a time vector found off its grid of step
+    ``dt`` by more than ``tol`` [s]: a non-finite or non-increasing sample if
+    any, else the step farthest from the mean (in chunks, without full-size
+    temporaries)."""
     chunk = 1 << 16
     worst, worst_dev = 0, -1.0
     for a in range(0, len(t) - 1, chunk):
         tc = t[a:a + chunk + 1]
         if not np.all(np.isfinite(tc)):
             i = a + int(np.argmax(~np.isfinite(tc)))
-            raise ParameterError(f"time vector holds non-finite values (t[{i}] = "
-                                 f"{float(t[i])!r} s)")
+            raise error(f"time vector holds non-finite values (t[{i}] = {float(t[i])!r} s)")
         d = np.diff(tc)
         if np.any(d <= 0):
             i = a + int(np.argmax(d <= 0))
-            raise ParameterError(f"time must increase: t[{i + 1}] = {float(t[i + 1])!r} s "
-                                 f"follows t[{i}] = {float(t[i])!r} s")
+            raise error(f"time must increase: t[{i + 1}] = {float(t[i + 1])!r} s follows "
+                        f"t[{i}] = {float(t[i])!r} s")
         dev = np.abs(d - dt)
         j = int(np.argmax(dev))
         if dev[j] > worst_dev:
             worst, worst_dev = a + j, float(dev[j])
-    raise ParameterError(f"time is not uniformly sampled: step {worst} is "
-                         f"{float(t[worst + 1] - t[worst])!r} s, the mean step is {dt!r} s "
-                         f"(steps must agree within {UNIFORM:g} relative)")
+    raise error(f"time is not uniformly sampled: step {worst} is "
+                f"{float(t[worst + 1] - t[worst])!r} s, the mean step is {dt!r} s "
+                f"(steps must agree within {tol / dt:g} relative)")
 
 
 def output_rows(model: LinearModel, outputs) -> list[int]:
