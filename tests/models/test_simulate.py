@@ -131,6 +131,20 @@ def test_a_model_is_immutable_and_a_changed_copy_is_simulated_anew():
         np.testing.assert_allclose(y, (1 - np.exp(-a * t)) / a, rtol=1e-9, atol=1e-15)
 
 
+def test_a_model_samples_and_factorises_once_per_sample_time():
+    """The sampled model and its modal form are the model's own: a second
+    run at one dt reuses them (read-only), another dt gets its own,
+    Ad = e^{-a dt} for x' = -a x + u."""
+    m = _first_order(50.0)
+    a, b = m.discretize(1e-4), m.discretize(1e-4)
+    assert a is b and a.realization is b.realization
+    assert not a.Ad.flags.writeable
+    c = m.discretize(2e-4)
+    assert c is not a
+    assert c.Ad[0, 0] == pytest.approx(np.exp(-50.0 * 2e-4), rel=1e-14)
+    assert a.Ad[0, 0] == pytest.approx(np.exp(-50.0 * 1e-4), rel=1e-14)
+
+
 def test_repeated_runs_start_from_rest():
     """A kept simulator is handed out fresh: a second run of the same model
     starts from rest, whatever the first left in its state."""
