@@ -158,13 +158,21 @@ def _quiet(logger_name: str):
 
 
 def _load(path: Path) -> list[tuple]:
-    """(data, metadata) of each curve of the file."""
+    """(source, columns, attrs) of each curve of the file (:func:`_curve`)."""
     import afmformats
     if path.suffix.lower() in JPK_SUFFIXES:
         from afmformats.formats.fmt_jpk import load_jpk
+        # afmformats loads the columns lazily, on first access: they are
+        # taken inside the fast parser's context
         with _fast_properties():
-            return [(dd["data"], dd["metadata"]) for dd in load_jpk(path)]
-    return [(d, d.metadata) for d in afmformats.load_data(path)]
+            return _curves(path, [(dd["data"], dd["metadata"]) for dd in load_jpk(path)])
+    return _curves(path, [(d, d.metadata) for d in afmformats.load_data(path)])
+
+
+def _curves(path: Path, loaded: list) -> list[tuple[str, dict, dict]]:
+    if not loaded:
+        raise InputError(f"{path.name}: afmformats finds no force curve in it")
+    return [_curve(path, data, md, i, len(loaded)) for i, (data, md) in enumerate(loaded)]
 
 
 def read_afm(path: Path) -> list[tuple[str, dict, dict]]:
@@ -179,11 +187,7 @@ def read_afm(path: Path) -> list[tuple[str, dict, dict]]:
         raise InputError(f"{path.name} is empty")
     try:
         with _quiet("afmformats"):
-            loaded = _load(path)
-            if not loaded:
-                raise InputError(f"{path.name}: afmformats finds no force curve in it")
-            return [_curve(path, data, md, i, len(loaded)) for i, (data, md) in
-                    enumerate(loaded)]
+            return _load(path)
     except _errors() as exc:
         if isinstance(exc, InputError):
             raise

@@ -70,6 +70,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.ndimage
 
+from ..kernels import indentation
+
 __all__ = ["noise_level", "robust_lstsq", "Trend", "contact_estimate", "end_rise",
            "estimate_trend", "BASELINES"]
 
@@ -121,28 +123,10 @@ def robust_lstsq(X: np.ndarray, y: np.ndarray, *, scale: float | None = None,
     colscale[colscale == 0] = 1.0
     # the columns as rows: every product below runs along contiguous memory
     XsT = np.ascontiguousarray((X / colscale).T)
-    w = np.ones(n)
-    coef = np.zeros(p)
-    ridge = 1e-12 * np.eye(p)
-    for _ in range(iterations):
-        Xw = XsT * w
-        A = Xw @ XsT.T
-        try:
-            c = np.linalg.solve(A + ridge * np.trace(A), Xw @ y)
-        except np.linalg.LinAlgError:  # pragma: no cover
-            c, *_ = np.linalg.lstsq((XsT * np.sqrt(w)).T, y * np.sqrt(w), rcond=None)
-        r = y - c @ XsT
-        s = scale if scale else 1.4826 * float(np.median(np.abs(r - np.median(r))))
-        if not s > 0:
-            coef = c
-            break
-        u = np.abs(r) / (_HUBER * s)
-        w_new = np.where(u <= 1.0, 1.0, 1.0 / np.maximum(u, 1e-300))
-        # weights that did not move give the same coefficients again
-        done = bool(np.all(np.abs(c - coef) <= 1e-8 * np.abs(c))) or np.array_equal(w_new, w)
-        coef, w = c, w_new
-        if done:
-            break
+    coef, w, solved = indentation.huber_irls(XsT, y, float(scale) if scale else 0.0, _HUBER,
+                                             iterations)
+    if not solved:  # pragma: no cover - singular normal equations
+        coef, *_ = np.linalg.lstsq((XsT * np.sqrt(w)).T, y * np.sqrt(w), rcond=None)
     if not covariance:
         return coef / colscale, None
     r = y - coef @ XsT

@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..contact import ContactLaw
+from ..kernels import indentation
 
 __all__ = ["TipProblem", "SeriesProblem", "contact_weights", "polish", "covariance",
            "Covariance", "sensitivity", "autocorr_time"]
@@ -80,30 +81,15 @@ class TipProblem:
         summed over the samples past its first trial.
         """
         x0s = np.atleast_1d(np.asarray(x0s, float))
-        k = x0s.size
         x, f = self.x, self.f
         w2 = self.point_weights() ** 2
         wf = w2 * f
         S_w, S_f, S_ff = float(np.sum(w2)), float(np.sum(wf)), float(wf @ f)
-        gg, gf, g1, g2 = np.empty(k), np.empty(k), np.empty(k), np.empty(k)
-        order = np.argsort(x0s, kind="stable")
-        # the samples in ascending x, so that those past a trial are a slice;
-        # the four sums of a block as two products with two columns each:
-        # G (w^2 f, w^2) gives (gf, g1), G^2 (w^2, 1) gives (gg, g2)
         if self._order is None:
             self._order = np.argsort(x, kind="stable")
-        xs = x[self._order]
-        R = np.column_stack([wf, w2])[self._order]
-        Q = np.column_stack([w2, np.ones(x.size)])[self._order]
-        for start in range(0, k, _PROFILE_BLOCK):
-            sel = order[start:start + _PROFILE_BLOCK]
-            on = int(np.searchsorted(xs, x0s[sel[0]], side="right"))
-            G = self.law.shape(xs[None, on:] - x0s[sel][:, None])
-            lin = G @ R[on:]
-            G *= G
-            sq = G @ Q[on:]
-            gf[sel], g1[sel] = lin[:, 0], lin[:, 1]
-            gg[sel], g2[sel] = sq[:, 0], sq[:, 1]
+        order = np.argsort(x0s, kind="stable")
+        gf, g1, gg, g2 = np.empty((4, x0s.size))
+        gf[order], g1[order], gg[order], g2[order] = self._sums(wf, w2, x0s[order])
         gs = np.sqrt(g2 / x.size)
         gs[gs == 0] = 1.0
         a11, r1 = gg / gs ** 2, gf / gs
@@ -127,6 +113,34 @@ class TipProblem:
             sse = S_ff - m * r1
             coef = (m / gs)[:, None]
         return np.maximum(sse, 0.0), coef
+
+    def _sums(self, wf, w2, x0s) -> np.ndarray:
+        """(4, k): sum g wf, sum g w2, sum g^2 w2, sum g^2 over the samples
+        past each trial of ``x0s`` (ascending). A power law through the
+        compiled sums (:func:`~piezocantilever.kernels.indentation.profile_sums`);
+        another shape in blocks of trials, each a matrix product over the
+        samples past its first trial."""
+        o = self._order
+        xs = self.x[o]
+        power = self.law.power()
+        code = None if power is None else indentation.exponent_code(power[1])
+        if code is not None:
+            out = indentation.profile_sums(xs, wf[o], w2[o], x0s, code)
+            out[:2] *= power[0]
+            out[2:] *= power[0] ** 2
+            return out
+        out = np.empty((4, x0s.size))
+        # (gf, g1) = G (w^2 f, w^2), (gg, g2) = G^2 (w^2, 1)
+        R = np.column_stack([wf, w2])[o]
+        Q = np.column_stack([w2, np.ones(xs.size)])[o]
+        for start in range(0, x0s.size, _PROFILE_BLOCK):
+            trials = x0s[start:start + _PROFILE_BLOCK]
+            on = int(np.searchsorted(xs, trials[0], side="right"))
+            G = self.law.shape(xs[None, on:] - trials[:, None])
+            out[:2, start:start + trials.size] = (G @ R[on:]).T
+            G *= G
+            out[2:, start:start + trials.size] = (G @ Q[on:]).T
+        return out
 
     def model(self, p):
         return p[0] * self.law.shape(self.x - p[1]) + (p[2] if self.offset else 0.0)
@@ -172,18 +186,37 @@ class SeriesProblem:
     _last: tuple | None = None  # ((M, x0), the solve's result): residual and Jacobian share it
 
     def solve(self, M: float, x0: float):
-        """(f_hat, d_hat, dd/dM, dd/dx0), each (n,).
+        """(f_hat, d_hat, dd/dM, dd/dx0, g(d_hat), g'(d_hat)), each (n,).
 
         psi(d) = M g(d) + k d - k h (h = u - x0 > 0) rises with d (psi' >=
         k > 0) and is convex for every law here, so Newton's method,
-        clipped to [0, h], converges from any start.
+        clipped to [0, h], converges from any start; each solve starts from
+        the last one's indentation. A power law through the compiled solve
+        (:func:`~piezocantilever.kernels.indentation.series_solve`, each
+        sample to its own tolerance); another law by arrays (:meth:`_newton`).
         """
         key = (float(M), float(x0))
         if self._last is not None and self._last[0] == key:
             return self._last[1]
+        power = self.law.power()
+        code = None if power is None else indentation.exponent_code(power[1])
+        if self._d is None:
+            self._d = np.maximum(self.u - x0, 0.0)
+        if code is not None:
+            out = indentation.series_solve(self.u, key[1], key[0], self.k, power[0], code,
+                                           self._d)
+            out = (M * out[0], out[1], out[2], out[3], out[0], out[4])
+        else:
+            out = self._newton(M, x0)
+        self._last = (key, out)
+        return out
+
+    def _newton(self, M: float, x0: float):
+        """:meth:`solve` for any law, by arrays: every sample steps until the
+        largest step is below 1e-13 of the largest h."""
         h = self.u - x0
         hp = np.maximum(h, 0.0)
-        d = hp.copy() if self._d is None else np.clip(self._d, 0.0, hp)
+        d = np.clip(self._d, 0.0, hp)
         k, law = self.k, self.law
         tol = 1e-13 * float(np.max(hp)) if hp.size else 0.0
         for _ in range(100):
@@ -192,13 +225,11 @@ class SeriesProblem:
             if not float(np.max(np.abs(step))) > tol:
                 break
         self._d = d
-        g = law.shape(d)
-        D = M * law.slope(d) + k
+        g, gp = law.shape(d), law.slope(d)
+        D = M * gp + k
         inside = h > 0
-        out = (M * g, np.where(inside, d, h), np.where(inside, -g / D, 0.0),
-               np.where(inside, -k / D, -1.0))
-        self._last = (key, out)
-        return out
+        return (M * g, np.where(inside, d, h), np.where(inside, -g / D, 0.0),
+                np.where(inside, -k / D, -1.0), g, gp)
 
     def point_weights(self, p=None) -> np.ndarray:
         return np.ones(self.u.size) if self.w is None else self.w
@@ -213,11 +244,10 @@ class SeriesProblem:
         """d model / d p, shape (n, n_p): df/dM = g k / D, df/dx0 = -M g' k / D
         with D = M g'(d) + k."""
         M = p[0]
-        _, d, dd_dM, dd_dx0 = self.solve(M, p[1])
-        g, gp = self.law.shape(d), self.law.slope(d)
+        _, _, dd_dM, dd_dx0, g, gp = self.solve(M, p[1])
         cols = [g + M * gp * dd_dM, M * gp * dd_dx0]
         if self.offset:
-            cols.append(np.ones_like(d))
+            cols.append(np.ones_like(g))
         return np.column_stack(cols)
 
     def x_at(self, p) -> np.ndarray:

@@ -97,6 +97,11 @@ class ContactLaw:
         """dg/dd, zero for d <= 0; shape of ``d``."""
         raise NotImplementedError
 
+    def power(self) -> tuple[float, float] | None:
+        """(c, n) when g(d) = c d^n (a power law), else None; compiled loops
+        (:mod:`piezocantilever.kernels.indentation`) take these laws."""
+        return None
+
     def force(self, d, modulus: float) -> np.ndarray:
         """f = M g(d) [N] for indentations ``d`` [m]."""
         return modulus * self.shape(np.asarray(d, float))

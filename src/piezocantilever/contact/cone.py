@@ -32,6 +32,9 @@ class Cone(ContactLaw):
         object.__setattr__(self, "half_angle", positive_geometry(
             "cone", "half_angle", self.half_angle, "rad", upper=math.pi / 2))
 
+    def power(self):
+        return 2.0 / math.pi * math.tan(self.half_angle), 2.0
+
     def shape(self, d):
         return 2.0 / math.pi * math.tan(self.half_angle) * np.maximum(d, 0.0) ** 2
 

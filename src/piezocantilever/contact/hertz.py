@@ -43,6 +43,9 @@ class Hertz(ContactLaw):
         """(4/3) E* sqrt(R) [N/m^1.5]."""
         return 4.0 / 3.0 * modulus * math.sqrt(self.tip_radius)
 
+    def power(self):
+        return 4.0 / 3.0 * math.sqrt(self.tip_radius), 1.5
+
     def shape(self, d):
         dd = np.maximum(d, 0.0)
         g = np.sqrt(dd)

@@ -48,6 +48,9 @@ class Pyramid(ContactLaw):
         object.__setattr__(self, "half_angle", positive_geometry(
             "pyramid", "half_angle", self.half_angle, "rad", upper=math.pi / 2))
 
+    def power(self):
+        return COEFFICIENT * math.tan(self.half_angle), 2.0
+
     def shape(self, d):
         return COEFFICIENT * math.tan(self.half_angle) * np.maximum(d, 0.0) ** 2
 

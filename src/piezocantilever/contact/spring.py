@@ -20,6 +20,9 @@ class Spring(ContactLaw):
 
     info = INFO
 
+    def power(self):
+        return 1.0, 1.0
+
     def shape(self, d):
         return np.maximum(d, 0.0)
 

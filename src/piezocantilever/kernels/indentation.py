@@ -1,0 +1,233 @@
+"""Compiled loops of force-curve characterization (docs/theory.md section 13):
+the sums of the contact search's profile, the lever-in-series solve and
+the Huber regression of the baseline.
+
+The contact laws compiled here are the power laws g(d) = c d^n (every law
+of :mod:`piezocantilever.contact` but Sneddon's sphere,
+:meth:`~piezocantilever.contact.base.ContactLaw.power`), named by the
+exponent's code: :data:`LINEAR` (n = 1), :data:`THREE_HALVES` (1.5),
+:data:`SQUARE` (2). The kernels take the unit shape d^n; the coefficient c
+scales their results.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .jit import kernel
+
+__all__ = ["LINEAR", "THREE_HALVES", "SQUARE", "exponent_code", "profile_sums",
+           "series_solve", "huber_irls"]
+
+LINEAR, THREE_HALVES, SQUARE = 0, 1, 2
+_CODES = {1.0: LINEAR, 1.5: THREE_HALVES, 2.0: SQUARE}
+
+
+def exponent_code(n: float) -> int | None:
+    """The code of exponent ``n``, None when no kernel here holds it."""
+    return _CODES.get(float(n))
+
+
+@kernel(inline=True)
+def _unit(d, code):  # pragma: no cover - compiled
+    """d^n for d > 0 (0 below), n named by ``code``."""
+    if d <= 0.0:
+        return 0.0
+    if code == LINEAR:
+        return d
+    if code == THREE_HALVES:
+        return d * math.sqrt(d)
+    return d * d
+
+
+@kernel(inline=True)
+def _unit_slope(d, code):  # pragma: no cover - compiled
+    """n d^(n-1) for d > 0 (0 below)."""
+    if d <= 0.0:
+        return 0.0
+    if code == LINEAR:
+        return 1.0
+    if code == THREE_HALVES:
+        return 1.5 * math.sqrt(d)
+    return 2.0 * d
+
+
+@kernel(entry=True)
+def profile_sums(xs, wf, w2, x0s, code):  # pragma: no cover - compiled
+    """The four sums of the profile at each trial contact point, over the
+    samples past it (x_i > x0_j): sum h wf, sum h w2, sum h^2 w2, sum h^2,
+    h = (x_i - x0_j)^n; shape (4, k).
+
+    ``xs`` (n,) ascending with ``wf``, ``w2`` (n,) in its order; ``x0s``
+    (k,) ascending. Each sum runs over the samples in ascending order; the
+    trials past a sample are the leading ones, so that the inner loop runs
+    over trials, independent accumulators.
+    """
+    k = x0s.size
+    out = np.zeros((4, k))
+    gf, g1, gg, g2 = out[0], out[1], out[2], out[3]
+    m = 0  # trials below the current sample
+    for i in range(xs.size):
+        xi = xs[i]
+        while m < k and x0s[m] < xi:
+            m += 1
+        a, b = wf[i], w2[i]
+        if code == THREE_HALVES:
+            for j in range(m):
+                d = xi - x0s[j]
+                h = d * math.sqrt(d)
+                gf[j] += h * a
+                g1[j] += h * b
+                hh = h * h
+                gg[j] += hh * b
+                g2[j] += hh
+        elif code == LINEAR:
+            for j in range(m):
+                h = xi - x0s[j]
+                gf[j] += h * a
+                g1[j] += h * b
+                hh = h * h
+                gg[j] += hh * b
+                g2[j] += hh
+        else:
+            for j in range(m):
+                d = xi - x0s[j]
+                h = d * d
+                gf[j] += h * a
+                g1[j] += h * b
+                hh = h * h
+                gg[j] += hh * b
+                g2[j] += hh
+    return out
+
+
+@kernel(entry=True)
+def series_solve(u, x0, M, k, c, code, d):  # pragma: no cover - compiled
+    """The lever in series at advances ``u`` (n,) for the law M c d^n:
+    d_hat solving M c d^n + k d = k h, h = u - x0, by Newton's method clipped
+    to [0, h] from ``d`` (n,), updated in place, until the step is below
+    1e-13 max(h) (at most 100 steps). Returns (5, n): g(d_hat), the
+    indentation (h where h <= 0), dd/dM, dd/dx0 and g'(d_hat)."""
+    n = u.size
+    hmax = 0.0
+    for i in range(n):
+        hmax = max(hmax, u[i] - x0)
+    tol = 1e-13 * hmax
+    Mc = M * c
+    out = np.empty((5, n))
+    for i in range(n):
+        h = u[i] - x0
+        hp = max(h, 0.0)
+        di = min(max(d[i], 0.0), hp)
+        for _ in range(100):
+            step = (Mc * _unit(di, code) + k * (di - hp)) / (Mc * _unit_slope(di, code) + k)
+            di = min(max(di - step, 0.0), hp)
+            if not abs(step) > tol:
+                break
+        d[i] = di
+        g = c * _unit(di, code)
+        gp = c * _unit_slope(di, code)
+        D = M * gp + k
+        out[0, i] = g
+        if h > 0.0:
+            out[1, i], out[2, i], out[3, i] = di, -g / D, -k / D
+        else:
+            out[1, i], out[2, i], out[3, i] = h, 0.0, -1.0
+        out[4, i] = gp
+    return out
+
+
+@kernel(inline=True)
+def _solve_spd(A, b):  # pragma: no cover - compiled
+    """x with A x = b for a small symmetric positive definite A (Cholesky);
+    False when A is not positive definite."""
+    p = b.size
+    L = np.zeros((p, p))
+    for i in range(p):
+        for j in range(i + 1):
+            s = A[i, j]
+            for q in range(j):
+                s -= L[i, q] * L[j, q]
+            if i == j:
+                if not s > 0.0:
+                    return b * np.nan, False
+                L[i, i] = math.sqrt(s)
+            else:
+                L[i, j] = s / L[j, j]
+    x = b.copy()
+    for i in range(p):
+        for q in range(i):
+            x[i] -= L[i, q] * x[q]
+        x[i] /= L[i, i]
+    for i in range(p - 1, -1, -1):
+        for q in range(i + 1, p):
+            x[i] -= L[q, i] * x[q]
+        x[i] /= L[i, i]
+    return x, True
+
+
+@kernel(entry=True)
+def huber_irls(XsT, y, scale, tuning, iterations):  # pragma: no cover - compiled
+    """Huber regression of ``y`` (n,) on the rows of ``XsT`` (p, n), by
+    iteratively reweighted least squares: each pass solves the weighted
+    normal equations (with a ridge of 1e-12 of their trace), then weights
+    w = min(1, tuning s / |r|), s = ``scale`` or, when it is 0, the 1.4826
+    MAD of the pass's residuals; it stops when the coefficients move by at
+    most 1e-8 of themselves or the weights stay put. Returns (coef (p,),
+    weights (n,), solved): ``solved`` False when the normal equations were
+    singular (coef then NaN)."""
+    p, n = XsT.shape
+    w = np.ones(n)
+    coef = np.zeros(p)
+    r = np.empty(n)
+    w_new = np.empty(n)
+    for _ in range(iterations):
+        A = np.zeros((p, p))
+        rhs = np.zeros(p)
+        for i in range(n):
+            wi, yi = w[i], y[i]
+            for a in range(p):
+                xa = XsT[a, i] * wi
+                rhs[a] += xa * yi
+                for b in range(a + 1):
+                    A[a, b] += xa * XsT[b, i]
+        tr = 0.0
+        for a in range(p):
+            tr += A[a, a]
+        for a in range(p):
+            for b in range(a):
+                A[b, a] = A[a, b]
+            A[a, a] += 1e-12 * tr
+        c, ok = _solve_spd(A, rhs)
+        if not ok:
+            return c, w, False
+        for i in range(n):
+            s = y[i]
+            for a in range(p):
+                s -= c[a] * XsT[a, i]
+            r[i] = s
+        s = scale
+        if not scale > 0.0:
+            s = 1.4826 * np.median(np.abs(r - np.median(r)))
+        if not s > 0.0:
+            coef = c
+            break
+        same = True
+        for i in range(n):
+            u = abs(r[i]) / (tuning * s)
+            w_new[i] = 1.0 if u <= 1.0 else 1.0 / max(u, 1e-300)
+            if w_new[i] != w[i]:
+                same = False
+        done = same
+        if not done:
+            done = True
+            for a in range(p):
+                if not abs(c[a] - coef[a]) <= 1e-8 * abs(c[a]):
+                    done = False
+        coef = c
+        w[:] = w_new
+        if done:
+            break
+    return coef, w, True
