@@ -154,15 +154,14 @@ def _hinge(f: np.ndarray, a: np.ndarray, max_slope: float) -> tuple[int, np.ndar
     n = f.size
     cand = np.unique(np.linspace(0, n - 3, 100).astype(int))
     u = a - a[0]
-    H = np.maximum(a[None, :] - a[cand][:, None], 0.0)
-    H *= np.sqrt(H)  # ^1.5
     us = float(np.sqrt(np.mean(u ** 2))) or 1.0
     un = u / us
-    # the sums of each trial's column (einsum: BLAS threads only cost time here)
-    lin = np.stack([H.sum(axis=1), np.einsum("ij,j->i", H, un), np.einsum("ij,j->i", H, f)],
-                   axis=1)
-    H *= H
-    hh = H.sum(axis=1)
+    # the sums of each trial's column h = max(a - a_h, 0)^1.5: h, h un, h f, h^2
+    order = np.argsort(a[cand], kind="stable")
+    sums = np.empty((4, cand.size))
+    sums[:, order] = indentation.power_sums(a, a[cand][order], indentation.THREE_HALVES,
+                                            np.stack([np.ones(n), un, f]), np.ones((1, n)))
+    lin, hh = sums[:3].T.copy(), sums[3]
     hs = np.sqrt(hh / n)
     hs[hs == 0] = 1.0
     lin /= hs[:, None]

@@ -117,7 +117,7 @@ class TipProblem:
     def _sums(self, wf, w2, x0s) -> np.ndarray:
         """(4, k): sum g wf, sum g w2, sum g^2 w2, sum g^2 over the samples
         past each trial of ``x0s`` (ascending). A power law through the
-        compiled sums (:func:`~piezocantilever.kernels.indentation.profile_sums`);
+        compiled sums (:func:`~piezocantilever.kernels.indentation.power_sums`);
         another shape in blocks of trials, each a matrix product over the
         samples past its first trial."""
         o = self._order
@@ -125,7 +125,8 @@ class TipProblem:
         power = self.law.power()
         code = None if power is None else indentation.exponent_code(power[1])
         if code is not None:
-            out = indentation.profile_sums(xs, wf[o], w2[o], x0s, code)
+            out = indentation.power_sums(xs, x0s, code, np.stack([wf[o], w2[o]]),
+                                         np.stack([w2[o], np.ones(xs.size)]))
             out[:2] *= power[0]
             out[2:] *= power[0] ** 2
             return out

@@ -18,7 +18,7 @@ import numpy as np
 
 from .jit import kernel
 
-__all__ = ["LINEAR", "THREE_HALVES", "SQUARE", "exponent_code", "profile_sums",
+__all__ = ["LINEAR", "THREE_HALVES", "SQUARE", "exponent_code", "power_sums",
            "series_solve", "huber_irls"]
 
 LINEAR, THREE_HALVES, SQUARE = 0, 1, 2
@@ -55,51 +55,47 @@ def _unit_slope(d, code):  # pragma: no cover - compiled
 
 
 @kernel(entry=True)
-def profile_sums(xs, wf, w2, x0s, code):  # pragma: no cover - compiled
-    """The four sums of the profile at each trial contact point, over the
-    samples past it (x_i > x0_j): sum h wf, sum h w2, sum h^2 w2, sum h^2,
-    h = (x_i - x0_j)^n; shape (4, k).
+def power_sums(x, x0s, code, L, Q):  # pragma: no cover - compiled
+    """Sums over the samples past each trial point (x_i > x0_j) of
+    h_ij = (x_i - x0_j)^n times the rows of ``L`` and of h_ij^2 times the
+    rows of ``Q``; shape (n_L + n_Q, k).
 
-    ``xs`` (n,) ascending with ``wf``, ``w2`` (n,) in its order; ``x0s``
-    (k,) ascending. Each sum runs over the samples in ascending order; the
-    trials past a sample are the leading ones, so that the inner loop runs
-    over trials, independent accumulators.
+    ``x`` (n,), ``x0s`` (k,) ascending, ``L`` (n_L, n), ``Q`` (n_Q, n).
+    Each sum runs over the samples in their order; the trials below a
+    sample are the leading ones, so that the inner loops run over trials,
+    independent accumulators.
     """
     k = x0s.size
-    out = np.zeros((4, k))
-    gf, g1, gg, g2 = out[0], out[1], out[2], out[3]
-    m = 0  # trials below the current sample
-    for i in range(xs.size):
-        xi = xs[i]
-        while m < k and x0s[m] < xi:
-            m += 1
-        a, b = wf[i], w2[i]
+    nl, nq = L.shape[0], Q.shape[0]
+    out = np.zeros((nl + nq, k))
+    h = np.empty(k)
+    hh = np.empty(k)
+    for i in range(x.size):
+        xi = x[i]
+        m = np.searchsorted(x0s, xi)  # the trials with x0 < x_i
         if code == THREE_HALVES:
             for j in range(m):
                 d = xi - x0s[j]
-                h = d * math.sqrt(d)
-                gf[j] += h * a
-                g1[j] += h * b
-                hh = h * h
-                gg[j] += hh * b
-                g2[j] += hh
+                h[j] = d * math.sqrt(d)
         elif code == LINEAR:
             for j in range(m):
-                h = xi - x0s[j]
-                gf[j] += h * a
-                g1[j] += h * b
-                hh = h * h
-                gg[j] += hh * b
-                g2[j] += hh
+                h[j] = xi - x0s[j]
         else:
             for j in range(m):
                 d = xi - x0s[j]
-                h = d * d
-                gf[j] += h * a
-                g1[j] += h * b
-                hh = h * h
-                gg[j] += hh * b
-                g2[j] += hh
+                h[j] = d * d
+        for j in range(m):
+            hh[j] = h[j] * h[j]
+        for c in range(nl):
+            v = L[c, i]
+            row = out[c]
+            for j in range(m):
+                row[j] += h[j] * v
+        for c in range(nq):
+            v = Q[c, i]
+            row = out[nl + c]
+            for j in range(m):
+                row[j] += hh[j] * v
     return out
 
 
