@@ -24,6 +24,7 @@ metadata (spring constant, grid position). Two things are handled here:
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
 import re
 import threading
@@ -37,7 +38,12 @@ __all__ = ["read_afm", "load_properties", "JPK_SUFFIXES"]
 
 JPK_SUFFIXES = (".jpk-force", ".jpk-force-map", ".jpk-qi-data", ".jpk-qi-series")
 _SIMPLE = re.compile(r"^[ \t\f]*([^#!\s=:\\][^\s=:\\]*)[ \t\f]*[=:]?[ \t\f]*(.*)$")
+_PAIRS = re.compile(r"^[ \t\f]*([^#!\s=:\\][^\s=:\\]*)[ \t\f]*[=:]?[ \t\f]*(.*)$", re.M)
+_CONTENT = re.compile(r"^[ \t\f]*[^#! \t\f\n]", re.M)  # a line that is not blank or a comment
+_OTHER_BREAKS = re.compile("[\r\x0b\x0c\x1c\x1d\x1e\x85]")  # line ends of str.splitlines
 _ESCAPES = {"t": "\t", "n": "\n", "r": "\r", "f": "\f"}
+# the first letters of a word that float() refuses (it takes inf, infinity, nan)
+_WORD_START = frozenset("abcdefghjklmopqrstuvwxyzABCDEFGHJKLMOPQRSTUVWXYZ")
 _lock = threading.Lock()
 _active = [0]
 
@@ -47,6 +53,12 @@ def load_properties(fh, mapping=dict):
     docstring); ``fh`` is a binary or text file object."""
     data = fh.read()
     text = data.decode("latin-1") if isinstance(data, bytes) else data
+    if "\\" not in text and not _OTHER_BREAKS.search(text):
+        # no escapes, no continued lines, lines ended by \n alone: every line
+        # that is not blank or a comment is one key-value pair of _SIMPLE
+        pairs = _PAIRS.findall(text)
+        if len(pairs) == len(_CONTENT.findall(text)):
+            return mapping(pairs)
     out = {}
     lines = iter(text.splitlines())
     for line in lines:
@@ -108,12 +120,15 @@ def _unescape_at(line: str, i: int) -> tuple[str, int]:
 
 @contextlib.contextmanager
 def _fast_properties():
-    """afmformats' JPK reader parses with :func:`load_properties` meanwhile."""
+    """afmformats' JPK reader parses with :func:`load_properties` and puts
+    the shared properties in with :func:`_segment_properties` meanwhile."""
     from afmformats.formats.fmt_jpk import jpk_reader
     with _lock:
         if _active[0] == 0:
-            _active.append(jpk_reader.jprops)
+            _active.append((jpk_reader.jprops, jpk_reader.JPKReader._get_index_segment_properties))
             jpk_reader.jprops = _Shim()
+            jpk_reader.JPKReader._get_index_segment_properties = functools.lru_cache()(
+                _segment_properties)
         _active[0] += 1
     try:
         yield
@@ -121,7 +136,73 @@ def _fast_properties():
         with _lock:
             _active[0] -= 1
             if _active[0] == 0:
-                jpk_reader.jprops = _active.pop()
+                jpk_reader.jprops, jpk_reader.JPKReader._get_index_segment_properties = \
+                    _active.pop()
+
+
+def _segment_properties(reader, index, segment):
+    """The properties of one curve's segment, as afmformats' own
+    ``JPKReader._get_index_segment_properties`` gives them (a test compares
+    them): the curve's header and the segment's, each ``lcd-info`` or
+    ``force-segment-header-info`` reference (``KEY.MEDIATOR.*`` = N)
+    replaced by the shared properties ``MEDIATOR.N.VAR`` under ``KEY.VAR``,
+    the general header, numbers as floats (NaN dropped) and the user's
+    spring constant and sensitivity. The shared properties are looked up by
+    their prefix, not scanned for each reference."""
+    from afmformats.formats.fmt_jpk import jpk_meta, jpk_reader
+    arc = jpk_reader.ArchiveCache.get(reader.path)
+    with arc.open(reader.get_index_path(index) + "header.properties", "r") as fd:
+        prop = load_properties(fd)
+    if segment is not None:
+        path = reader.get_index_segment_path(index, segment) + "segment-header.properties"
+        with arc.open(path, "r") as fd:
+            prop.update(load_properties(fd))
+    by_prefix = _shared_by_prefix(reader)
+    for key in sorted(prop):
+        if ".*" in key:
+            head, mediator = key.rsplit(".", 2)[0], ".".join(key.split(".")[-2:-1])
+            for var, value in by_prefix(f"{mediator}.{prop[key]}."):
+                prop[f"{head}.{var}"] = value
+    prop.update(reader._properties_general)
+    for p, v in list(prop.items()):
+        if isinstance(v, str) and v[:1] in _WORD_START:
+            continue  # a word: float() refuses it
+        try:
+            prop[p] = float(v)
+        except (TypeError, ValueError):
+            pass
+        else:
+            if math.isnan(prop[p]):
+                prop.pop(p)
+    recipe = jpk_meta.get_primary_meta_recipe()
+    for key, slot, unit in (("spring constant", "distance", "N"), ("sensitivity", "volts", "m")):
+        for mult in recipe[key] if key in reader._user_metadata else ():
+            base = mult.rsplit(".", 1)[0]
+            prop[mult] = reader._user_metadata[key]
+            prop[base + ".offset"] = 0
+            prop[base + ".unit"] = unit
+            prop[mult.rsplit(".", 2)[0] + ".base-calibration-slot"] = slot
+    return prop
+
+
+@functools.lru_cache(maxsize=4)
+def _shared_by_prefix(reader):
+    """``lookup(start)``: the (VAR, value) of the shared properties whose key
+    starts with ``start``, in the order of their sorted keys (VAR: the key
+    less its first two parts)."""
+    shared = reader._properties_shared
+    groups = {}
+    for k2 in sorted(shared):
+        parts = k2.split(".")
+        if len(parts) > 2:
+            groups.setdefault(".".join(parts[:2]) + ".", []).append((k2, ".".join(parts[2:])))
+
+    def lookup(start):
+        if start.count(".") == 2:  # MEDIATOR.N.: one group
+            return [(var, shared[k2]) for k2, var in groups.get(start, ())]
+        return [(".".join(k2.split(".")[2:]), shared[k2]) for k2 in sorted(shared)
+                if k2.startswith(start)]
+    return lookup
 
 
 class _Shim:

@@ -45,6 +45,7 @@ __all__ = ["TipProblem", "SeriesProblem", "contact_weights", "polish", "covarian
            "Covariance", "sensitivity", "autocorr_time"]
 
 _PROFILE_BLOCK = 16  # trials per block of the profile's sums (they stay in cache)
+_DIRECT_LAGS = 64  # lags of the autocorrelation summed directly, beyond them by FFT
 
 
 def contact_weights(x: np.ndarray, x0: float, width: float) -> np.ndarray:
@@ -354,19 +355,26 @@ def sensitivity(prob, p, v: np.ndarray) -> np.ndarray:
 
 def autocorr_time(r: np.ndarray) -> tuple[float, float]:
     """(tau, rho_1): integrated autocorrelation time of ``r`` (initial
-    positive sequence) and its lag-1 correlation."""
+    positive sequence) and its lag-1 correlation.
+
+    The lags are summed directly up to the first that is not positive
+    (:func:`~piezocantilever.kernels.indentation.autocovariance`), by FFT
+    beyond ``_DIRECT_LAGS`` of them."""
     n = r.size
     if n < 8:
         return 1.0, 0.0
     x = r - r.mean()
-    m = 1 << int(math.ceil(math.log2(2 * n)))
-    spec = np.fft.rfft(x, m)
-    ac = np.fft.irfft(spec * np.conj(spec), m)[:n]
+    threshold = 2.0 / math.sqrt(n)
+    ac = indentation.autocovariance(x, threshold, _DIRECT_LAGS)
+    if ac.size == _DIRECT_LAGS + 1 and ac[-1] > 0 and n - 1 > _DIRECT_LAGS:
+        m = 1 << int(math.ceil(math.log2(2 * n)))
+        spec = np.fft.rfft(x, m)
+        ac = np.fft.irfft(spec * np.conj(spec), m)[:n]
     if ac[0] <= 0:
         return 1.0, 0.0
     rho = ac / ac[0]
     rho1 = float(rho[1])
-    if rho1 <= 2.0 / math.sqrt(n):
+    if rho1 <= threshold:
         return 1.0, rho1
     neg = np.flatnonzero(rho[1:] <= 0)
     K = int(neg[0]) if neg.size else n - 1

@@ -227,3 +227,25 @@ def huber_irls(XsT, y, scale, tuning, iterations):  # pragma: no cover - compile
         if done:
             break
     return coef, w, True
+
+
+@kernel(entry=True)
+def autocovariance(x, rho1_min, max_lag):  # pragma: no cover - compiled
+    """Sums c_l = sum_i x_i x_(i+l) of ``x`` (n,) for l = 0, 1, ...: after
+    lag 1 when c_1 / c_0 <= ``rho1_min``, else up to the first lag whose sum
+    is not positive, or ``max_lag``; returns (c_0, ..., c_L)."""
+    n = x.size
+    top = min(max_lag, n - 1)
+    c = np.zeros(top + 1)
+    for lag in range(top + 1):
+        s = 0.0
+        for i in range(n - lag):
+            s += x[i] * x[i + lag]
+        c[lag] = s
+        if lag == 0 and not s > 0.0:
+            return c[:1]
+        if lag == 1 and not s > rho1_min * c[0]:
+            return c[:2]
+        if lag >= 1 and not s > 0.0:
+            return c[:lag + 1]
+    return c
