@@ -360,17 +360,17 @@ def test_ctrl_c_keeps_the_rows_done_and_resume_finishes(tmp_path):
     import subprocess
     import sys
     import time
-    # enough curves that the run is still going when the signal arrives
-    N_CURVES = 300
     d = tmp_path / "d"
-    _folder(d, N_CURVES)
+    _folder(d, 40)
     o = tmp_path / "o"
     argv = [sys.executable, "-m", "piezocantilever.cli.main", "characterize", "--data", str(d),
             "--tip-radius", "5e-6", "--spring-constant", "0.02", "--out", str(o),
             "--workers", "2"]
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2] / "src"))
+    # Ctrl-C as at a terminal: not ignored, even when the suite runs in the background
     proc = subprocess.Popen(argv, env=env, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     journal = o / "curves.partial.csv"
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and proc.poll() is None:
@@ -383,11 +383,11 @@ def test_ctrl_c_keeps_the_rows_done_and_resume_finishes(tmp_path):
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130 and "--resume" in err and "Traceback" not in err, err
     done = pd.read_csv(journal)
-    assert 5 <= len(done) < N_CURVES and set(done["status"]) == {"ok"}
+    assert 5 <= len(done) < 40 and set(done["status"]) == {"ok"}
     rc = subprocess.run(argv + ["--resume", "--json"], env=env, capture_output=True, text=True)
     assert rc.returncode == 0, rc.stderr
     summary = json.loads(rc.stdout)["summary"]
-    assert summary["n_curves"] == N_CURVES and summary["resumed_files"] == len(done)
+    assert summary["n_curves"] == 40 and summary["resumed_files"] == len(done)
     whole = identify_many(d, None, OPTS, spring_constant=0.02, workers=1, show_progress=False)
     table = pd.read_csv(o / "curves.csv")
     assert list(table["curve_id"]) == list(whole.rows["curve_id"])

@@ -37,6 +37,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.fft
 
 from ..contact import ContactLaw
 from ..kernels import indentation
@@ -45,7 +46,6 @@ __all__ = ["TipProblem", "SeriesProblem", "contact_weights", "polish", "covarian
            "Covariance", "sensitivity", "autocorr_time"]
 
 _PROFILE_BLOCK = 16  # trials per block of the profile's sums (they stay in cache)
-_DIRECT_LAGS = 64  # lags of the autocorrelation summed directly, beyond them by FFT
 
 
 def contact_weights(x: np.ndarray, x0: float, width: float) -> np.ndarray:
@@ -69,29 +69,41 @@ class TipProblem:
     offset: bool
     w: np.ndarray | None = None
     _order: np.ndarray | None = None  # argsort of x, kept: x does not change
+    _held: tuple | None = None  # (w, the weighted sums and columns of _weighted)
 
     def point_weights(self, p=None) -> np.ndarray:
         return np.ones(self.x.size) if self.w is None else self.w
+
+    def _weighted(self) -> tuple:
+        """(S_w, S_f, S_ff, xs, L, Q) of the held weights: the totals sum w^2,
+        sum w^2 f, sum w^2 f^2, the positions xs in ascending order and the
+        columns (w^2 f, w^2), (w^2, 1) in that order, kept while ``w`` is the
+        same array (a fit holds it)."""
+        if self._held is not None and self._held[0] is self.w:
+            return self._held[1]
+        if self._order is None:
+            self._order = np.argsort(self.x, kind="stable")
+        w2 = self.point_weights() ** 2
+        wf = w2 * self.f
+        o = self._order
+        out = (float(np.sum(w2)), float(np.sum(wf)), float(wf @ self.f), self.x[o],
+               np.stack([wf[o], w2[o]]), np.stack([w2[o], np.ones(o.size)]))
+        self._held = (self.w, out)
+        return out
 
     def profile(self, x0s):
         """(sse (k,), coef (k, 1 + offset)) of the weighted linear fit at each
         trial contact point of ``x0s`` (k,).
 
         The law reaches only the samples past a trial (x > x0); the others
-        enter through totals. Trials are taken in ascending blocks, each
-        summed over the samples past its first trial.
+        enter through totals (:meth:`_sums`).
         """
         x0s = np.atleast_1d(np.asarray(x0s, float))
-        x, f = self.x, self.f
-        w2 = self.point_weights() ** 2
-        wf = w2 * f
-        S_w, S_f, S_ff = float(np.sum(w2)), float(np.sum(wf)), float(wf @ f)
-        if self._order is None:
-            self._order = np.argsort(x, kind="stable")
+        S_w, S_f, S_ff, xs, L, Q = self._weighted()
         order = np.argsort(x0s, kind="stable")
         gf, g1, gg, g2 = np.empty((4, x0s.size))
-        gf[order], g1[order], gg[order], g2[order] = self._sums(wf, w2, x0s[order])
-        gs = np.sqrt(g2 / x.size)
+        gf[order], g1[order], gg[order], g2[order] = self._sums(xs, L, Q, x0s[order])
+        gs = np.sqrt(g2 / self.x.size)
         gs[gs == 0] = 1.0
         a11, r1 = gg / gs ** 2, gf / gs
         if self.offset:
@@ -115,33 +127,28 @@ class TipProblem:
             coef = (m / gs)[:, None]
         return np.maximum(sse, 0.0), coef
 
-    def _sums(self, wf, w2, x0s) -> np.ndarray:
+    def _sums(self, xs, L, Q, x0s) -> np.ndarray:
         """(4, k): sum g wf, sum g w2, sum g^2 w2, sum g^2 over the samples
-        past each trial of ``x0s`` (ascending). A power law through the
-        compiled sums (:func:`~piezocantilever.kernels.indentation.power_sums`);
-        another shape in blocks of trials, each a matrix product over the
-        samples past its first trial."""
-        o = self._order
-        xs = self.x[o]
+        past each trial of ``x0s`` (ascending); ``xs`` ascending, ``L`` =
+        (wf, w2) and ``Q`` = (w2, 1) in its order. A power law through the compiled sums
+        (:func:`~piezocantilever.kernels.indentation.power_sums`); another
+        shape in blocks of trials, each a matrix product over the samples
+        past its first trial."""
         power = self.law.power()
         code = None if power is None else indentation.exponent_code(power[1])
         if code is not None:
-            out = indentation.power_sums(xs, x0s, code, np.stack([wf[o], w2[o]]),
-                                         np.stack([w2[o], np.ones(xs.size)]))
+            out = indentation.power_sums(xs, x0s, code, L, Q)
             out[:2] *= power[0]
             out[2:] *= power[0] ** 2
             return out
         out = np.empty((4, x0s.size))
-        # (gf, g1) = G (w^2 f, w^2), (gg, g2) = G^2 (w^2, 1)
-        R = np.column_stack([wf, w2])[o]
-        Q = np.column_stack([w2, np.ones(xs.size)])[o]
         for start in range(0, x0s.size, _PROFILE_BLOCK):
             trials = x0s[start:start + _PROFILE_BLOCK]
             on = int(np.searchsorted(xs, trials[0], side="right"))
             G = self.law.shape(xs[None, on:] - trials[:, None])
-            out[:2, start:start + trials.size] = (G @ R[on:]).T
+            out[:2, start:start + trials.size] = (G @ L[:, on:].T).T
             G *= G
-            out[2:, start:start + trials.size] = (G @ Q[on:]).T
+            out[2:, start:start + trials.size] = (G @ Q[:, on:].T).T
         return out
 
     def model(self, p):
@@ -276,9 +283,8 @@ def polish(prob, p0: np.ndarray, lo: float, hi: float, *, iterations: int = 40
     lam = 1e-3
     for _ in range(iterations):
         J = prob.jac_residual(p)
-        # small products by einsum: BLAS threads only cost time on these
-        A = np.einsum("ij,ik->jk", J, J)
-        g = np.einsum("ij,i->j", J, r)
+        A = indentation.cross(J, J)
+        g = indentation.cross(J, r[:, None])[:, 0]
         d = np.sqrt(np.diag(A))
         d[d == 0] = 1.0
         try:
@@ -332,11 +338,11 @@ def covariance(prob, p, *, correlated: bool = True) -> Covariance:
     if not correlated:
         tau = 1.0
     Jw = J * w2[:, None]
-    A = np.einsum("ij,ik->jk", J, Jw)
+    A = indentation.cross(J, Jw)
     sc = np.sqrt(np.diag(A))
     sc[sc == 0] = 1.0
     Ainv = np.linalg.pinv(A / np.outer(sc, sc)) / np.outer(sc, sc)
-    cov = Ainv @ np.einsum("ij,ik->jk", Jw, Jw) @ Ainv * s2 * tau
+    cov = Ainv @ indentation.cross(Jw, Jw) @ Ainv * s2 * tau
     return Covariance(cov=cov, s2=s2, tau=tau, rho1=rho1, residuals=resid, weights=wts)
 
 
@@ -347,34 +353,28 @@ def sensitivity(prob, p, v: np.ndarray) -> np.ndarray:
     (dp/ds)(dp/ds)^T s_v^2 to the covariance."""
     J = prob.jac_model(p)
     w2 = prob.point_weights(p) ** 2
-    A = np.einsum("ij,ik->jk", J, J * w2[:, None])
+    A = indentation.cross(J, J * w2[:, None])
     sc = np.sqrt(np.diag(A))
     sc[sc == 0] = 1.0
-    return (np.linalg.pinv(A / np.outer(sc, sc)) @ (np.einsum("ij,i->j", J, w2 * v) / sc)) / sc
+    g = indentation.cross(J, (w2 * v)[:, None])[:, 0]
+    return (np.linalg.pinv(A / np.outer(sc, sc)) @ (g / sc)) / sc
 
 
 def autocorr_time(r: np.ndarray) -> tuple[float, float]:
     """(tau, rho_1): integrated autocorrelation time of ``r`` (initial
-    positive sequence) and its lag-1 correlation.
-
-    The lags are summed directly up to the first that is not positive
-    (:func:`~piezocantilever.kernels.indentation.autocovariance`), by FFT
-    beyond ``_DIRECT_LAGS`` of them."""
+    positive sequence) and its lag-1 correlation."""
     n = r.size
     if n < 8:
         return 1.0, 0.0
     x = r - r.mean()
-    threshold = 2.0 / math.sqrt(n)
-    ac = indentation.autocovariance(x, threshold, _DIRECT_LAGS)
-    if ac.size == _DIRECT_LAGS + 1 and ac[-1] > 0 and n - 1 > _DIRECT_LAGS:
-        m = 1 << int(math.ceil(math.log2(2 * n)))
-        spec = np.fft.rfft(x, m)
-        ac = np.fft.irfft(spec * np.conj(spec), m)[:n]
+    m = scipy.fft.next_fast_len(2 * n - 1, real=True)  # no wrap-around of the lags
+    spec = scipy.fft.rfft(x, m)
+    ac = scipy.fft.irfft(spec.real ** 2 + spec.imag ** 2, m)[:n]
     if ac[0] <= 0:
         return 1.0, 0.0
     rho = ac / ac[0]
     rho1 = float(rho[1])
-    if rho1 <= threshold:
+    if rho1 <= 2.0 / math.sqrt(n):
         return 1.0, rho1
     neg = np.flatnonzero(rho[1:] <= 0)
     K = int(neg[0]) if neg.size else n - 1

@@ -18,7 +18,7 @@ import numpy as np
 
 from .jit import kernel
 
-__all__ = ["LINEAR", "THREE_HALVES", "SQUARE", "exponent_code", "power_sums",
+__all__ = ["LINEAR", "THREE_HALVES", "SQUARE", "exponent_code", "power_sums", "cross",
            "series_solve", "huber_irls"]
 
 LINEAR, THREE_HALVES, SQUARE = 0, 1, 2
@@ -229,23 +229,17 @@ def huber_irls(XsT, y, scale, tuning, iterations):  # pragma: no cover - compile
     return coef, w, True
 
 
+
 @kernel(entry=True)
-def autocovariance(x, rho1_min, max_lag):  # pragma: no cover - compiled
-    """Sums c_l = sum_i x_i x_(i+l) of ``x`` (n,) for l = 0, 1, ...: after
-    lag 1 when c_1 / c_0 <= ``rho1_min``, else up to the first lag whose sum
-    is not positive, or ``max_lag``; returns (c_0, ..., c_L)."""
-    n = x.size
-    top = min(max_lag, n - 1)
-    c = np.zeros(top + 1)
-    for lag in range(top + 1):
-        s = 0.0
-        for i in range(n - lag):
-            s += x[i] * x[i + lag]
-        c[lag] = s
-        if lag == 0 and not s > 0.0:
-            return c[:1]
-        if lag == 1 and not s > rho1_min * c[0]:
-            return c[:2]
-        if lag >= 1 and not s > 0.0:
-            return c[:lag + 1]
-    return c
+def cross(J, K):  # pragma: no cover - compiled
+    """J^T K for ``J`` (n, p) and ``K`` (n, q), summed over the rows in order
+    (no BLAS threads for these thin products); shape (p, q)."""
+    n, p = J.shape
+    q = K.shape[1]
+    out = np.zeros((p, q))
+    for i in range(n):
+        for a in range(p):
+            ja = J[i, a]
+            for b in range(q):
+                out[a, b] += ja * K[i, b]
+    return out
