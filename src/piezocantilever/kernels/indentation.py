@@ -164,6 +164,20 @@ def _solve_spd(A, b):  # pragma: no cover - compiled
     return x, True
 
 
+@kernel(inline=True)
+def _accumulate(G, rhs, XsT, y, i, wi):  # pragma: no cover - compiled
+    """G += wi x_i x_i^T (lower triangle), rhs += wi x_i y_i."""
+    p = rhs.size
+    yi = y[i]
+    for a in range(p):
+        xa = XsT[a, i] * wi
+        if xa == 0.0:  # indicator columns: most rows hold zeros
+            continue
+        rhs[a] += xa * yi
+        for b in range(a + 1):
+            G[a, b] += xa * XsT[b, i]
+
+
 @kernel(entry=True)
 def huber_irls(XsT, y, scale, tuning, iterations):  # pragma: no cover - compiled
     """Huber regression of ``y`` (n,) on the rows of ``XsT`` (p, n), by
@@ -171,24 +185,20 @@ def huber_irls(XsT, y, scale, tuning, iterations):  # pragma: no cover - compile
     normal equations (with a ridge of 1e-12 of their trace), then weights
     w = min(1, tuning s / |r|), s = ``scale`` or, when it is 0, the 1.4826
     MAD of the pass's residuals; it stops when the coefficients move by at
-    most 1e-8 of themselves or the weights stay put. Returns (coef (p,),
-    weights (n,), solved): ``solved`` False when the normal equations were
-    singular (coef then NaN)."""
+    most 1e-8 of themselves or the weights stay put. The normal equations
+    are updated by the rows whose weight moved (most stay at 1). Returns
+    (coef (p,), weights (n,), solved): ``solved`` False when the normal
+    equations were singular (coef then NaN)."""
     p, n = XsT.shape
     w = np.ones(n)
     coef = np.zeros(p)
     r = np.empty(n)
-    w_new = np.empty(n)
+    G = np.zeros((p, p))
+    rhs = np.zeros(p)
+    for i in range(n):
+        _accumulate(G, rhs, XsT, y, i, 1.0)
     for _ in range(iterations):
-        A = np.zeros((p, p))
-        rhs = np.zeros(p)
-        for i in range(n):
-            wi, yi = w[i], y[i]
-            for a in range(p):
-                xa = XsT[a, i] * wi
-                rhs[a] += xa * yi
-                for b in range(a + 1):
-                    A[a, b] += xa * XsT[b, i]
+        A = G.copy()
         tr = 0.0
         for a in range(p):
             tr += A[a, a]
@@ -200,10 +210,10 @@ def huber_irls(XsT, y, scale, tuning, iterations):  # pragma: no cover - compile
         if not ok:
             return c, w, False
         for i in range(n):
-            s = y[i]
+            v = y[i]
             for a in range(p):
-                s -= c[a] * XsT[a, i]
-            r[i] = s
+                v -= c[a] * XsT[a, i]
+            r[i] = v
         s = scale
         if not scale > 0.0:
             s = 1.4826 * np.median(np.abs(r - np.median(r)))
@@ -213,9 +223,11 @@ def huber_irls(XsT, y, scale, tuning, iterations):  # pragma: no cover - compile
         same = True
         for i in range(n):
             u = abs(r[i]) / (tuning * s)
-            w_new[i] = 1.0 if u <= 1.0 else 1.0 / max(u, 1e-300)
-            if w_new[i] != w[i]:
+            wi = 1.0 if u <= 1.0 else 1.0 / max(u, 1e-300)
+            if wi != w[i]:
                 same = False
+                _accumulate(G, rhs, XsT, y, i, wi - w[i])
+                w[i] = wi
         done = same
         if not done:
             done = True
@@ -223,11 +235,9 @@ def huber_irls(XsT, y, scale, tuning, iterations):  # pragma: no cover - compile
                 if not abs(c[a] - coef[a]) <= 1e-8 * abs(c[a]):
                     done = False
         coef = c
-        w[:] = w_new
         if done:
             break
     return coef, w, True
-
 
 
 @kernel(entry=True)
