@@ -338,12 +338,17 @@ def _fit_out_of_contact(X: np.ndarray, y: np.ndarray, speed: np.ndarray, on_app:
         return float(np.sum(np.minimum(r ** 2, (3.0 * sigma) ** 2))) if sigma > 0 \
             else float(r @ r)
 
+    h_effs = span * np.geomspace(3e-3, 3.0, 16)
+    losses, solved = indentation.drag_losses(
+        np.ascontiguousarray(X, float), np.ascontiguousarray(y, float), on_app, h, span,
+        h_effs, scale or 0.0, _HUBER, 3, 3.0 * sigma if sigma > 0 else 0.0)
     best = None
-    for h_eff in span * np.geomspace(3e-3, 3.0, 16):
-        q = span / (h + h_eff)
-        X6 = np.column_stack([X, q * on_app, q * ~on_app])
-        c, _ = robust_lstsq(X6, y, scale=scale, iterations=3, covariance=False)
-        s = loss(y - X6 @ c)
+    for h_eff, s, ok in zip(h_effs, losses, solved):
+        if not ok:  # pragma: no cover - singular normal equations
+            q = span / (h + h_eff)
+            X6 = np.column_stack([X, q * on_app, q * ~on_app])
+            c, _ = robust_lstsq(X6, y, scale=scale, iterations=3, covariance=False)
+            s = loss(y - X6 @ c)
         if best is None or s < best[0]:
             best = (s, h_eff)
     h_eff = best[1]

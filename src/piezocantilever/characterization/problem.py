@@ -172,6 +172,11 @@ class TipProblem:
     def jac_residual(self, p):
         return -self.point_weights()[:, None] * self.jac_model(p)
 
+    def normal(self, p, r):
+        """(J^T J, J^T r) of the weighted residuals ``r`` at ``p``."""
+        J = self.jac_residual(p)
+        return indentation.cross(J, J), indentation.cross(J, r[:, None])[:, 0]
+
 
 @dataclass
 class SeriesProblem:
@@ -269,6 +274,16 @@ class SeriesProblem:
     def jac_residual(self, p):
         return -self.point_weights()[:, None] * self.jac_model(p)
 
+    def normal(self, p, r):
+        """(J^T J, J^T r) of the weighted residuals (``r``, which they are at
+        ``p``, is recomputed with them) in one compiled pass
+        (:func:`~piezocantilever.kernels.indentation.series_normal`)."""
+        _, _, dd_dM, dd_dx0, g, gp = self.solve(p[0], p[1])
+        out = indentation.series_normal(g, gp, dd_dM, dd_dx0, self.f, self.point_weights(),
+                                        float(p[0]), float(p[2]) if self.offset else 0.0,
+                                        self.offset)
+        return out[:, :-1], out[:, -1]
+
 
 def polish(prob, p0: np.ndarray, lo: float, hi: float, *, iterations: int = 40
            ) -> tuple[np.ndarray, bool]:
@@ -282,9 +297,7 @@ def polish(prob, p0: np.ndarray, lo: float, hi: float, *, iterations: int = 40
     cost = float(r @ r)
     lam = 1e-3
     for _ in range(iterations):
-        J = prob.jac_residual(p)
-        A = indentation.cross(J, J)
-        g = indentation.cross(J, r[:, None])[:, 0]
+        A, g = prob.normal(p, r)
         d = np.sqrt(np.diag(A))
         d[d == 0] = 1.0
         try:

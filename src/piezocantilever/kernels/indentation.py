@@ -19,7 +19,7 @@ import numpy as np
 from .jit import kernel
 
 __all__ = ["LINEAR", "THREE_HALVES", "SQUARE", "exponent_code", "power_sums", "cross",
-           "series_solve", "huber_irls"]
+           "series_solve", "series_normal", "huber_irls", "drag_losses"]
 
 LINEAR, THREE_HALVES, SQUARE = 0, 1, 2
 _CODES = {1.0: LINEAR, 1.5: THREE_HALVES, 2.0: SQUARE}
@@ -252,4 +252,73 @@ def cross(J, K):  # pragma: no cover - compiled
             ja = J[i, a]
             for b in range(q):
                 out[a, b] += ja * K[i, b]
+    return out
+
+
+@kernel(entry=True)
+def drag_losses(X, y, on_app, h, span, h_effs, scale, tuning, iterations,
+                clip):  # pragma: no cover - compiled
+    """The loss of the Huber fit of ``y`` (n,) on the columns of ``X`` (n, p)
+    with two drag columns span / (h + h_eff), on the approach (``on_app``)
+    and on the retract, for each h_eff of ``h_effs`` (k,)
+    (:func:`huber_irls` with ``iterations`` passes, the columns scaled to
+    unit root mean square): sum min(r^2, clip^2) (r^2 when ``clip`` is 0).
+    Returns (losses (k,), solved (k,))."""
+    n, p0 = X.shape
+    p = p0 + 2
+    losses = np.empty(h_effs.size)
+    solved = np.ones(h_effs.size, np.bool_)
+    X6 = np.empty((n, p))
+    X6[:, :p0] = X
+    XsT = np.empty((p, n))
+    colscale = np.empty(p)
+    for t in range(h_effs.size):
+        for i in range(n):
+            q = span / (h[i] + h_effs[t])
+            X6[i, p0] = q if on_app[i] else 0.0
+            X6[i, p0 + 1] = 0.0 if on_app[i] else q
+        for a in range(p):
+            s = 0.0
+            for i in range(n):
+                s += X6[i, a] * X6[i, a]
+            colscale[a] = math.sqrt(s / n)
+            if colscale[a] == 0.0:
+                colscale[a] = 1.0
+            for i in range(n):
+                XsT[a, i] = X6[i, a] / colscale[a]
+        c, _, ok = huber_irls(XsT, y, scale, tuning, iterations)
+        solved[t] = ok
+        c = c / colscale
+        total = 0.0
+        for i in range(n):
+            r = y[i]
+            for a in range(p):
+                r -= X6[i, a] * c[a]
+            total += min(r * r, clip * clip) if clip > 0.0 else r * r
+        losses[t] = total
+    return losses, solved
+
+
+@kernel(entry=True)
+def series_normal(g, gp, dd_dM, dd_dx0, f, w, M, b0, offset):  # pragma: no cover - compiled
+    """The Levenberg-Marquardt normal equations of the lever in series
+    (:func:`series_solve`'s g, g', dd/dM, dd/dx0 at each sample, (n,)):
+    A = J^T J and J^T r for the weighted residuals r = w (f - M g - b0) and
+    their Jacobian J = -w (g + M g' dd/dM, M g' dd/dx0[, 1]); shape (p, p + 1)
+    with A in the first p columns, p = 2 + ``offset``."""
+    p = 3 if offset else 2
+    out = np.zeros((p, p + 1))
+    row = np.empty(p)
+    for i in range(g.size):
+        wi = w[i]
+        mg = M * gp[i]
+        row[0] = -wi * (g[i] + mg * dd_dM[i])
+        row[1] = -wi * (mg * dd_dx0[i])
+        if offset:
+            row[2] = -wi
+        r = wi * (f[i] - (M * g[i] + b0))
+        for a in range(p):
+            for b in range(p):
+                out[a, b] += row[a] * row[b]
+            out[a, p] += row[a] * r
     return out
