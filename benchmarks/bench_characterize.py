@@ -8,9 +8,12 @@ run, then on synthetic folders.
    nu = 0.5. nanite: ``load_group``, its default preprocessing
    (compute_tip_position, correct_force_offset, correct_tip_offset) and
    ``fit_model("hertz_para")`` with the same R and nu. Each file is timed
-   in interleaved rounds and the best round kept (the machine is shared);
-   prints each curve's time in both, the ratio of the totals, and our
-   modulus against nanite's (E / E_nanite).
+   in interleaved rounds and the best round kept (the machine is shared),
+   in wall time and in CPU time of this process (less moved by other
+   loads); prints each curve's time in both, the ratios of the totals, and
+   our modulus against nanite's (E / E_nanite). The compiled kernels are
+   warmed first (compiled, or loaded from numba's cache: ``piezocantilever
+   warm-up``), and both tools read each file once before the timing.
 2. A folder of 100 records of 10,000 samples (Hertz, approach and retract,
    offset, drift and noise) through the force route and the voltage route
    (the PRC-400 preset), on the CPUs available: the times, their ratio to
@@ -92,16 +95,16 @@ TIP_RADIUS, POISSON = 10e-6, 0.5
 def _ours(path: Path):
     from piezocantilever.characterization import FitOptions, identify_many
     opts = FitOptions(model="hertz", tip_radius=TIP_RADIUS, poisson=POISSON)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     res = identify_many(path, None, opts, workers=1, show_progress=False)
-    return time.perf_counter() - t0, res
+    return (time.perf_counter() - t0, time.process_time() - c0), res
 
 
 def _nanite(path: Path):
     import warnings
 
     import nanite
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     moduli = []
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -115,20 +118,28 @@ def _nanite(path: Path):
             fp = idnt.fit_properties
             moduli.append(float(fp["params_fitted"]["E"].value) if fp.get("success")
                           else math.nan)
-    return time.perf_counter() - t0, moduli
+    return (time.perf_counter() - t0, time.process_time() - c0), moduli
 
 
 def against_nanite(rounds: int) -> dict:
     """Section 1 of the module docstring."""
+    from piezocantilever.cli.warm_up import JOBS
     files = sorted(AFM.glob("*.jpk-*"))
-    _ours(files[0]), _nanite(files[0])  # imports and first calls outside the timing
+    t0 = time.perf_counter()
+    dict(JOBS)["characterization"]()
+    print(f"characterization kernels warmed in {time.perf_counter() - t0:.1f} s (compiled, or "
+          "loaded from numba's cache), outside the timing")
+    for f in files:  # imports, first calls and the file cache outside the timing
+        _ours(f), _nanite(f)
     best = {f: [math.inf, math.inf] for f in files}
+    cpu = {f: [math.inf, math.inf] for f in files}
     results = {}
     for _ in range(rounds):
         for f in files:
             t_ours, res = _ours(f)
             t_nan, moduli = _nanite(f)
-            best[f] = [min(best[f][0], t_ours), min(best[f][1], t_nan)]
+            best[f] = [min(best[f][0], t_ours[0]), min(best[f][1], t_nan[0])]
+            cpu[f] = [min(cpu[f][0], t_ours[1]), min(cpu[f][1], t_nan[1])]
             results[f] = (res, moduli)
     rows, total_ours, total_nan = [], 0.0, 0.0
     print(f"{'curve':<62} {'ours ms':>8} {'nanite ms':>9} {'E/E_nanite':>10}")
@@ -150,11 +161,14 @@ def against_nanite(rounds: int) -> dict:
     fin = ratios[np.isfinite(ratios)]
     out = {"n_curves": n_curves, "ours_ms_per_curve": 1e3 * total_ours / n_curves,
            "nanite_ms_per_curve": 1e3 * total_nan / n_curves,
-           "speedup": total_nan / total_ours, "curves": rows,
+           "speedup": total_nan / total_ours,
+           "cpu_speedup": sum(c[1] for c in cpu.values()) / sum(c[0] for c in cpu.values()),
+           "curves": rows,
            "e_over_nanite_median": float(np.median(fin)) if fin.size else None,
            "within_10_percent": int(np.sum(np.abs(fin - 1) <= 0.1))}
     print(f"{n_curves} curves: ours {out['ours_ms_per_curve']:.1f} ms a curve, nanite "
           f"{out['nanite_ms_per_curve']:.1f} ms a curve: ours {out['speedup']:.2f}x as fast "
+          f"in wall time, {out['cpu_speedup']:.2f}x in CPU time "
           f"(best of {rounds} interleaved rounds, load average {os.getloadavg()[0]:.2f}); "
           f"E / E_nanite median {out['e_over_nanite_median']}, {out['within_10_percent']} of "
           f"{fin.size} fitted by both within 10 %")

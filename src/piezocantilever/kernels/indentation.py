@@ -190,13 +190,21 @@ def huber_irls(XsT, y, scale, tuning, iterations):  # pragma: no cover - compile
     (coef (p,), weights (n,), solved): ``solved`` False when the normal
     equations were singular (coef then NaN)."""
     p, n = XsT.shape
-    w = np.ones(n)
-    coef = np.zeros(p)
-    r = np.empty(n)
     G = np.zeros((p, p))
     rhs = np.zeros(p)
     for i in range(n):
         _accumulate(G, rhs, XsT, y, i, 1.0)
+    return _irls(XsT, y, scale, tuning, iterations, G, rhs)
+
+
+@kernel(inline=True)
+def _irls(XsT, y, scale, tuning, iterations, G, rhs):  # pragma: no cover - compiled
+    """:func:`huber_irls` from the unweighted normal equations ``G`` (lower
+    triangle) and ``rhs``, updated in place."""
+    p, n = XsT.shape
+    w = np.ones(n)
+    coef = np.zeros(p)
+    r = np.empty(n)
     for _ in range(iterations):
         A = G.copy()
         tr = 0.0
@@ -263,7 +271,8 @@ def drag_losses(X, y, on_app, h, span, h_effs, scale, tuning, iterations,
     and on the retract, for each h_eff of ``h_effs`` (k,)
     (:func:`huber_irls` with ``iterations`` passes, the columns scaled to
     unit root mean square): sum min(r^2, clip^2) (r^2 when ``clip`` is 0).
-    Returns (losses (k,), solved (k,))."""
+    The normal equations of the columns of ``X`` are summed once. Returns
+    (losses (k,), solved (k,))."""
     n, p0 = X.shape
     p = p0 + 2
     losses = np.empty(h_effs.size)
@@ -272,21 +281,33 @@ def drag_losses(X, y, on_app, h, span, h_effs, scale, tuning, iterations,
     X6[:, :p0] = X
     XsT = np.empty((p, n))
     colscale = np.empty(p)
+    for a in range(p0):
+        _scale_column(X6, XsT, colscale, a)
+    G0 = np.zeros((p0, p0))
+    rhs0 = np.zeros(p0)
+    for i in range(n):
+        _accumulate(G0, rhs0, XsT, y, i, 1.0)  # the rows of X alone: p0 = rhs0.size
     for t in range(h_effs.size):
         for i in range(n):
             q = span / (h[i] + h_effs[t])
             X6[i, p0] = q if on_app[i] else 0.0
             X6[i, p0 + 1] = 0.0 if on_app[i] else q
-        for a in range(p):
-            s = 0.0
-            for i in range(n):
-                s += X6[i, a] * X6[i, a]
-            colscale[a] = math.sqrt(s / n)
-            if colscale[a] == 0.0:
-                colscale[a] = 1.0
-            for i in range(n):
-                XsT[a, i] = X6[i, a] / colscale[a]
-        c, _, ok = huber_irls(XsT, y, scale, tuning, iterations)
+        _scale_column(X6, XsT, colscale, p0)
+        _scale_column(X6, XsT, colscale, p0 + 1)
+        G = np.zeros((p, p))
+        G[:p0, :p0] = G0
+        rhs = np.zeros(p)
+        rhs[:p0] = rhs0
+        for i in range(n):
+            yi = y[i]
+            for a in range(p0, p):
+                xa = XsT[a, i]
+                if xa == 0.0:
+                    continue
+                rhs[a] += xa * yi
+                for b in range(a + 1):
+                    G[a, b] += xa * XsT[b, i]
+        c, _, ok = _irls(XsT, y, scale, tuning, iterations, G, rhs)
         solved[t] = ok
         c = c / colscale
         total = 0.0
@@ -297,6 +318,21 @@ def drag_losses(X, y, on_app, h, span, h_effs, scale, tuning, iterations,
             total += min(r * r, clip * clip) if clip > 0.0 else r * r
         losses[t] = total
     return losses, solved
+
+
+@kernel(inline=True)
+def _scale_column(X, XsT, colscale, a):  # pragma: no cover - compiled
+    """Column ``a`` of ``X`` over its root mean square (1 when zero) into row
+    ``a`` of ``XsT``."""
+    n = X.shape[0]
+    s = 0.0
+    for i in range(n):
+        s += X[i, a] * X[i, a]
+    colscale[a] = math.sqrt(s / n)
+    if colscale[a] == 0.0:
+        colscale[a] = 1.0
+    for i in range(n):
+        XsT[a, i] = X[i, a] / colscale[a]
 
 
 @kernel(entry=True)
