@@ -307,7 +307,7 @@ def _block_means(v: np.ndarray, m: int) -> np.ndarray:
     if m <= 1:
         return np.asarray(v, float)
     starts = np.arange(0, v.size, m)
-    return np.add.reduceat(np.asarray(v, float), starts) / np.diff(np.r_[starts, v.size])
+    return np.add.reduceat(np.asarray(v, float), starts) / np.diff(np.append(starts, v.size))
 
 
 def _segment_speed(t: np.ndarray, a: np.ndarray) -> float:

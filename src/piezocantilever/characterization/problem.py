@@ -290,8 +290,8 @@ def polish(prob, p0: np.ndarray, lo: float, hi: float, *, iterations: int = 40
     """All parameters (M, x0[, b0]) together from ``p0`` by Levenberg-Marquardt
     steps (Marquardt, J. SIAM 11, 431, 1963) on the weighted residuals,
     clipped to M >= 0 and lo <= x0 <= hi; (p, at a bound)."""
-    lb = np.r_[0.0, lo, np.full(p0.size - 2, -np.inf)]
-    ub = np.r_[np.inf, hi, np.full(p0.size - 2, np.inf)]
+    lb = np.array([0.0, lo] + [-np.inf] * (p0.size - 2))
+    ub = np.array([np.inf, hi] + [np.inf] * (p0.size - 2))
     p = np.clip(np.asarray(p0, float), lb, ub)
     r = prob.residual(p)
     cost = float(r @ r)

@@ -44,7 +44,7 @@ def profile_fit(prob: TipProblem, lo: float, hi: float, *, n_grid: int = _GRID
             break
         fine = np.linspace(a_, b_, 17)
         s2, c2 = prob.profile(fine)
-        grid, sse, coef = np.r_[grid, fine], np.r_[sse, s2], np.r_[coef, c2]
+        grid, sse, coef = (np.concatenate(pair) for pair in ((grid, fine), (sse, s2), (coef, c2)))
         order = np.argsort(grid)
         grid, sse, coef = grid[order], sse[order], coef[order]
     j = int(np.argmin(sse))
@@ -60,7 +60,7 @@ def profile_fit(prob: TipProblem, lo: float, hi: float, *, n_grid: int = _GRID
             xv = float(np.clip(-B / (2 * A), x1, x3))
             sv, cv = prob.profile(xv)
             if sv[0] <= sse[j]:
-                x0, coef = xv, np.r_[coef, cv][[-1]]
+                x0, coef = xv, cv[[-1]]
                 j = -1
     c = coef[j]
     p = np.concatenate([[c[0], x0], c[1:]])

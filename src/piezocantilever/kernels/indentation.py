@@ -342,19 +342,24 @@ def series_normal(g, gp, dd_dM, dd_dx0, f, w, M, b0, offset):  # pragma: no cove
     A = J^T J and J^T r for the weighted residuals r = w (f - M g - b0) and
     their Jacobian J = -w (g + M g' dd/dM, M g' dd/dx0[, 1]); shape (p, p + 1)
     with A in the first p columns, p = 2 + ``offset``."""
-    p = 3 if offset else 2
-    out = np.zeros((p, p + 1))
-    row = np.empty(p)
+    a00 = a01 = a02 = a11 = a12 = a22 = 0.0
+    v0 = v1 = v2 = 0.0
     for i in range(g.size):
         wi = w[i]
         mg = M * gp[i]
-        row[0] = -wi * (g[i] + mg * dd_dM[i])
-        row[1] = -wi * (mg * dd_dx0[i])
-        if offset:
-            row[2] = -wi
+        j0 = -wi * (g[i] + mg * dd_dM[i])
+        j1 = -wi * (mg * dd_dx0[i])
+        j2 = -wi
         r = wi * (f[i] - (M * g[i] + b0))
-        for a in range(p):
-            for b in range(p):
-                out[a, b] += row[a] * row[b]
-            out[a, p] += row[a] * r
-    return out
+        a00 += j0 * j0
+        a01 += j0 * j1
+        a11 += j1 * j1
+        v0 += j0 * r
+        v1 += j1 * r
+        a02 += j0 * j2
+        a12 += j1 * j2
+        a22 += j2 * j2
+        v2 += j2 * r
+    if offset:
+        return np.array([[a00, a01, a02, v0], [a01, a11, a12, v1], [a02, a12, a22, v2]])
+    return np.array([[a00, a01, v0], [a01, a11, v1]])
