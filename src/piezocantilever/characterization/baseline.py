@@ -160,7 +160,7 @@ def _hinge(f: np.ndarray, a: np.ndarray, max_slope: float) -> tuple[int, np.ndar
     order = np.argsort(a[cand], kind="stable")
     sums = np.empty((4, cand.size))
     sums[:, order] = indentation.power_sums(a, a[cand][order], indentation.THREE_HALVES,
-                                            np.stack([np.ones(n), un, f]), np.ones((1, n)))
+                                            np.stack([np.ones(n), un, f, np.ones(n)]), 3)
     lin, hh = sums[:3].T.copy(), sums[3]
     hs = np.sqrt(hh / n)
     hs[hs == 0] = 1.0

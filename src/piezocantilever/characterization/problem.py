@@ -75,10 +75,10 @@ class TipProblem:
         return np.ones(self.x.size) if self.w is None else self.w
 
     def _weighted(self) -> tuple:
-        """(S_w, S_f, S_ff, xs, L, Q) of the held weights: the totals sum w^2,
+        """(S_w, S_f, S_ff, xs, R) of the held weights: the totals sum w^2,
         sum w^2 f, sum w^2 f^2, the positions xs in ascending order and the
-        columns (w^2 f, w^2), (w^2, 1) in that order, kept while ``w`` is the
-        same array (a fit holds it)."""
+        rows (w^2 f, w^2, w^2, 1) in that order, kept while ``w`` is the same
+        array (a fit holds it)."""
         if self._held is not None and self._held[0] is self.w:
             return self._held[1]
         if self._order is None:
@@ -87,7 +87,7 @@ class TipProblem:
         wf = w2 * self.f
         o = self._order
         out = (float(np.sum(w2)), float(np.sum(wf)), float(wf @ self.f), self.x[o],
-               np.stack([wf[o], w2[o]]), np.stack([w2[o], np.ones(o.size)]))
+               np.stack([wf[o], w2[o], w2[o], np.ones(o.size)]))
         self._held = (self.w, out)
         return out
 
@@ -99,10 +99,10 @@ class TipProblem:
         enter through totals (:meth:`_sums`).
         """
         x0s = np.atleast_1d(np.asarray(x0s, float))
-        S_w, S_f, S_ff, xs, L, Q = self._weighted()
+        S_w, S_f, S_ff, xs, R = self._weighted()
         order = np.argsort(x0s, kind="stable")
         gf, g1, gg, g2 = np.empty((4, x0s.size))
-        gf[order], g1[order], gg[order], g2[order] = self._sums(xs, L, Q, x0s[order])
+        gf[order], g1[order], gg[order], g2[order] = self._sums(xs, R, x0s[order])
         gs = np.sqrt(g2 / self.x.size)
         gs[gs == 0] = 1.0
         a11, r1 = gg / gs ** 2, gf / gs
@@ -127,17 +127,17 @@ class TipProblem:
             coef = (m / gs)[:, None]
         return np.maximum(sse, 0.0), coef
 
-    def _sums(self, xs, L, Q, x0s) -> np.ndarray:
+    def _sums(self, xs, R, x0s) -> np.ndarray:
         """(4, k): sum g wf, sum g w2, sum g^2 w2, sum g^2 over the samples
-        past each trial of ``x0s`` (ascending); ``xs`` ascending, ``L`` =
-        (wf, w2) and ``Q`` = (w2, 1) in its order. A power law through the compiled sums
+        past each trial of ``x0s`` (ascending); ``xs`` ascending, ``R`` =
+        (wf, w2, w2, 1) in its order. A power law through the compiled sums
         (:func:`~piezocantilever.kernels.indentation.power_sums`); another
         shape in blocks of trials, each a matrix product over the samples
         past its first trial."""
         power = self.law.power()
         code = None if power is None else indentation.exponent_code(power[1])
         if code is not None:
-            out = indentation.power_sums(xs, x0s, code, L, Q)
+            out = indentation.power_sums(xs, x0s, code, R, 2)
             out[:2] *= power[0]
             out[2:] *= power[0] ** 2
             return out
@@ -146,9 +146,9 @@ class TipProblem:
             trials = x0s[start:start + _PROFILE_BLOCK]
             on = int(np.searchsorted(xs, trials[0], side="right"))
             G = self.law.shape(xs[None, on:] - trials[:, None])
-            out[:2, start:start + trials.size] = (G @ L[:, on:].T).T
+            out[:2, start:start + trials.size] = (G @ R[:2, on:].T).T
             G *= G
-            out[2:, start:start + trials.size] = (G @ Q[:, on:].T).T
+            out[2:, start:start + trials.size] = (G @ R[2:, on:].T).T
         return out
 
     def model(self, p):

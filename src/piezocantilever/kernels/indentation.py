@@ -55,47 +55,29 @@ def _unit_slope(d, code):  # pragma: no cover - compiled
 
 
 @kernel(entry=True)
-def power_sums(x, x0s, code, L, Q):  # pragma: no cover - compiled
+def power_sums(x, x0s, code, R, n_linear):  # pragma: no cover - compiled
     """Sums over the samples past each trial point (x_i > x0_j) of
-    h_ij = (x_i - x0_j)^n times the rows of ``L`` and of h_ij^2 times the
-    rows of ``Q``; shape (n_L + n_Q, k).
+    h_ij = (x_i - x0_j)^n times each row of ``R`` (4, n): h for the first
+    ``n_linear`` rows (2 or 3), h^2 for the others; shape (4, k).
 
-    ``x`` (n,), ``x0s`` (k,) ascending, ``L`` (n_L, n), ``Q`` (n_Q, n).
-    Each sum runs over the samples in their order; the trials below a
-    sample are the leading ones, so that the inner loops run over trials,
-    independent accumulators.
+    ``x`` (n,), ``x0s`` (k,) ascending. Each sum runs over the samples in
+    their order; the trials below a sample are the leading ones, so that
+    the inner loop runs over trials, independent accumulators.
     """
     k = x0s.size
-    nl, nq = L.shape[0], Q.shape[0]
-    out = np.zeros((nl + nq, k))
-    h = np.empty(k)
-    hh = np.empty(k)
+    out = np.zeros((4, k))
+    o0, o1, o2, o3 = out[0], out[1], out[2], out[3]
     for i in range(x.size):
         xi = x[i]
         m = np.searchsorted(x0s, xi)  # the trials with x0 < x_i
-        if code == THREE_HALVES:
-            for j in range(m):
-                d = xi - x0s[j]
-                h[j] = d * math.sqrt(d)
-        elif code == LINEAR:
-            for j in range(m):
-                h[j] = xi - x0s[j]
-        else:
-            for j in range(m):
-                d = xi - x0s[j]
-                h[j] = d * d
+        a, b, c, e = R[0, i], R[1, i], R[2, i], R[3, i]
         for j in range(m):
-            hh[j] = h[j] * h[j]
-        for c in range(nl):
-            v = L[c, i]
-            row = out[c]
-            for j in range(m):
-                row[j] += h[j] * v
-        for c in range(nq):
-            v = Q[c, i]
-            row = out[nl + c]
-            for j in range(m):
-                row[j] += hh[j] * v
+            h = _unit(xi - x0s[j], code)
+            hh = h * h
+            o0[j] += h * a
+            o1[j] += h * b
+            o2[j] += (h if n_linear == 3 else hh) * c
+            o3[j] += hh * e
     return out
 
 
