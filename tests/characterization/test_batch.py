@@ -349,6 +349,11 @@ def test_the_properties_reader_reads_what_jprops_reads():
     text = ("a=1\n b : 2\\\n   3\n#c\n!d\nkey\\ with\\:colon = v\\u0041\\n\nk\\\\\nempty\n"
             "x y z\n\tt\t=\t4  \n").encode("latin-1")
     assert load_properties(io.BytesIO(text)) == jprops.load_properties(io.BytesIO(text))
+    # escapes without continued lines, and backslashes at line ends
+    for text in ("a=1\nb\\:c=2\n#x\n  k\\ e y = v\\u0041\\t\n", "x=1\\\\\ny=2\n",
+                 "p=q\\\\\\\n r\n", "a\\=b\n", "k=\\\\\n", "t=18\\:33\\:25\n"):
+        data = text.encode("latin-1")
+        assert load_properties(io.BytesIO(data)) == jprops.load_properties(io.BytesIO(data))
 
 
 @pytest.mark.slow

@@ -40,6 +40,8 @@ JPK_SUFFIXES = (".jpk-force", ".jpk-force-map", ".jpk-qi-data", ".jpk-qi-series"
 _SIMPLE = re.compile(r"^[ \t\f]*([^#!\s=:\\][^\s=:\\]*)[ \t\f]*[=:]?[ \t\f]*(.*)$")
 _PAIRS = re.compile(r"^[ \t\f]*([^#!\s=:\\][^\s=:\\]*)[ \t\f]*[=:]?[ \t\f]*(.*)$", re.M)
 _CONTENT = re.compile(r"^[ \t\f]*[^#! \t\f\n]", re.M)  # a line that is not blank or a comment
+_CONTENT_LINE = re.compile(r"^[ \t\f]*([^#! \t\f\n].*)$", re.M)
+_CONTINUED = re.compile(r"\\$", re.M)  # a line ending in a backslash (maybe continued)
 _OTHER_BREAKS = re.compile("[\r\x0b\x0c\x1c\x1d\x1e\x85]")  # line ends of str.splitlines
 _ESCAPES = {"t": "\t", "n": "\n", "r": "\r", "f": "\f"}
 # the first letters of a word that float() refuses (it takes inf, infinity, nan)
@@ -53,12 +55,22 @@ def load_properties(fh, mapping=dict):
     docstring); ``fh`` is a binary or text file object."""
     data = fh.read()
     text = data.decode("latin-1") if isinstance(data, bytes) else data
-    if "\\" not in text and not _OTHER_BREAKS.search(text):
-        # no escapes, no continued lines, lines ended by \n alone: every line
-        # that is not blank or a comment is one key-value pair of _SIMPLE
-        pairs = _PAIRS.findall(text)
-        if len(pairs) == len(_CONTENT.findall(text)):
-            return mapping(pairs)
+    if not _OTHER_BREAKS.search(text):
+        if "\\" not in text:
+            # no escapes, no continued lines, lines ended by \n alone: every
+            # line that is not blank or a comment is one pair of _SIMPLE
+            pairs = _PAIRS.findall(text)
+            if len(pairs) == len(_CONTENT.findall(text)):
+                return mapping(pairs)
+        elif not _CONTINUED.search(text):
+            # escapes but no continued lines: the lines that are not blank
+            # or comments, each read on its own
+            out = {}
+            for line in _CONTENT_LINE.findall(text):
+                m = None if "\\" in line else _SIMPLE.match(line)
+                k, v = (m.group(1), m.group(2)) if m is not None else _escaped_pair(line)
+                out[k] = v
+            return mapping(out)
     out = {}
     lines = iter(text.splitlines())
     for line in lines:
