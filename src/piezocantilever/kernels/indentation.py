@@ -233,16 +233,37 @@ def _irls(XsT, y, scale, tuning, iterations, G, rhs):  # pragma: no cover - comp
 @kernel(entry=True)
 def cross(J, K):  # pragma: no cover - compiled
     """J^T K for ``J`` (n, p) and ``K`` (n, q), summed over the rows in order
-    (no BLAS threads for these thin products); shape (p, q)."""
+    (no BLAS threads for these thin products); shape (p, q). Up to three
+    columns each, the sums are held in scalars."""
     n, p = J.shape
     q = K.shape[1]
-    out = np.zeros((p, q))
+    if p > 3 or q > 3:
+        out = np.zeros((p, q))
+        for i in range(n):
+            for a in range(p):
+                ja = J[i, a]
+                for b in range(q):
+                    out[a, b] += ja * K[i, b]
+        return out
+    s00 = s01 = s02 = s10 = s11 = s12 = s20 = s21 = s22 = 0.0
     for i in range(n):
-        for a in range(p):
-            ja = J[i, a]
-            for b in range(q):
-                out[a, b] += ja * K[i, b]
-    return out
+        j0 = J[i, 0]
+        j1 = J[i, 1] if p > 1 else 0.0
+        j2 = J[i, 2] if p > 2 else 0.0
+        k0 = K[i, 0]
+        k1 = K[i, 1] if q > 1 else 0.0
+        k2 = K[i, 2] if q > 2 else 0.0
+        s00 += j0 * k0
+        s01 += j0 * k1
+        s02 += j0 * k2
+        s10 += j1 * k0
+        s11 += j1 * k1
+        s12 += j1 * k2
+        s20 += j2 * k0
+        s21 += j2 * k1
+        s22 += j2 * k2
+    full = np.array([[s00, s01, s02], [s10, s11, s12], [s20, s21, s22]])
+    return full[:p, :q].copy()
 
 
 @kernel(entry=True)
