@@ -465,6 +465,8 @@ def _report(curve, opts, law, seg: _Segment, base: _Base, fit: _Fit, info, notes
     fitted, f_meas = fit.prob.model(fit.p) - off, fit.prob.f - off
     w_rec = deflection(curve, np.arange(curve.n), curve.force, base_rec)
     info["n_fit_points"] = int(resid.size)
+    in_fit = np.zeros(curve.n, bool)
+    in_fit[seg.idx[fit.keep]] = True
     d_law = np.linspace(min(float(np.min(d_fit)), 0.0), d_max, 300)
     return Identification(
         model=opts.model, status="ok", segment=opts.segment, values=values,
@@ -473,6 +475,6 @@ def _report(curve, opts, law, seg: _Segment, base: _Base, fit: _Fit, info, notes
         indentation=d_fit, force=f_meas, fitted=fitted, residuals=f_meas - fitted,
         curve={"indentation": curve.advance - w_rec - fit.x0, "force": curve.force - base_rec,
                "baseline": base_rec, "segment": seg.segs.labels(curve.n),
-               "in_fit": np.isin(np.arange(curve.n), seg.idx[fit.keep]),
+               "in_fit": in_fit,
                "law_indentation": d_law, "law_force": law.force(d_law, fit.p[0])},
         info=dict(info, source=curve.source), notes=tuple(notes) + tuple(curve.notes))

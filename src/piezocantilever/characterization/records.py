@@ -153,6 +153,8 @@ def _segment_labels(raw: RawCurve) -> np.ndarray | None:
         raise IdentificationError(
             f"{raw.source}: column 'segment', data row {i + 1}: {str(vals[i])!r} is not "
             f"approach, dwell or retract (or 0 / 1 for approach / retract)")
+    if all(isinstance(s, str) and w == s for s, w in lookup.items()):
+        return np.array(seg, dtype=object)  # the words already (an AFM file's labels)
     out = np.empty(len(vals), dtype=object)
     out[:] = list(map(lookup.__getitem__, vals))
     return out
