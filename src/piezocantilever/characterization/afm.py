@@ -172,9 +172,7 @@ def _segment_properties(reader, index, segment):
     by_prefix = _shared_by_prefix(reader)
     for key in sorted(prop):
         if ".*" in key:
-            head, mediator = key.rsplit(".", 2)[0], ".".join(key.split(".")[-2:-1])
-            for var, value in by_prefix(f"{mediator}.{prop[key]}."):
-                prop[f"{head}.{var}"] = value
+            prop.update(by_prefix(key, prop[key]))
     prop.update(reader._properties_general)
     for p, v in list(prop.items()):
         if isinstance(v, str) and v[:1] in _WORD_START:
@@ -199,21 +197,29 @@ def _segment_properties(reader, index, segment):
 
 @functools.lru_cache(maxsize=4)
 def _shared_by_prefix(reader):
-    """``lookup(start)``: the (VAR, value) of the shared properties whose key
-    starts with ``start``, in the order of their sorted keys (VAR: the key
-    less its first two parts)."""
+    """``lookup(key, n)``: the (``HEAD.VAR``, value) pairs that reference
+    ``key`` = ``HEAD.MEDIATOR.*`` with value ``n`` stands for: the shared
+    properties ``MEDIATOR.n.VAR``, in the order of their sorted keys; each
+    answer kept (a force map asks the same for every curve)."""
     shared = reader._properties_shared
     groups = {}
     for k2 in sorted(shared):
-        parts = k2.split(".")
+        parts = k2.split(".", 2)
         if len(parts) > 2:
-            groups.setdefault(".".join(parts[:2]) + ".", []).append((k2, ".".join(parts[2:])))
+            groups.setdefault(f"{parts[0]}.{parts[1]}.", []).append((k2, parts[2]))
+    known = {}
 
-    def lookup(start):
-        if start.count(".") == 2:  # MEDIATOR.N.: one group
-            return [(var, shared[k2]) for k2, var in groups.get(start, ())]
-        return [(".".join(k2.split(".")[2:]), shared[k2]) for k2 in sorted(shared)
-                if k2.startswith(start)]
+    def lookup(key, n):
+        if (key, n) not in known:
+            head, mediator = key.rsplit(".", 2)[0], ".".join(key.split(".")[-2:-1])
+            start = f"{mediator}.{n}."
+            if start.count(".") == 2:  # MEDIATOR.N.: one group
+                found = [(var, shared[k2]) for k2, var in groups.get(start, ())]
+            else:
+                found = [(".".join(k2.split(".")[2:]), shared[k2]) for k2 in sorted(shared)
+                         if k2.startswith(start)]
+            known[key, n] = [(f"{head}.{var}", value) for var, value in found]
+        return known[key, n]
     return lookup
 
 
