@@ -29,6 +29,9 @@ A = J^T W^2 J, Sigma = s^2 I with s^2 the weighted variance of the force
 residuals, multiplied by the integrated autocorrelation time of the
 residuals when their lag-1 correlation is significant (initial positive
 sequence; Geyer, Stat. Sci. 7, 473, 1992).
+
+The per-sample loops of the power laws are compiled
+(:mod:`piezocantilever.kernels.indentation`, docs/theory.md section 13.7).
 """
 
 from __future__ import annotations

@@ -7,7 +7,8 @@ loops built on it (numba, ``njit(cache=True)``; :mod:`.jit`).
 - :mod:`.lanes`: the same modal recursion in SIMD lanes, for simulation;
 - :mod:`.modal`: :class:`~.modal.Simulator`, a model run chunk by chunk;
 - :mod:`.observers`: the derivative observers and the paper's estimation path;
-- :mod:`.loop`: the closed force loop.
+- :mod:`.loop`: the closed force loop;
+- :mod:`.indentation`: the loops of force-curve characterization.
 
 ``piezocantilever warm-up`` compiles every loop once; ``NUMBA_DISABLE_JIT=1``
 runs them as plain Python (:mod:`.jit`).

@@ -1,0 +1,116 @@
+"""The compiled loops of characterization against their definitions: the
+power laws' closed forms, the profile as a weighted least-squares fit at
+each trial contact point, the Huber M-estimate, the lever in series, and
+the JPK reading against afmformats' own (docs/theory.md section 13)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.optimize
+
+from piezocantilever.characterization.baseline import robust_lstsq
+from piezocantilever.characterization.problem import SeriesProblem, TipProblem
+from piezocantilever.contact import Cone, Hertz, Pyramid, SneddonSphere, Spring
+
+AFM = Path(__file__).resolve().parents[1] / "data" / "afm"
+LAWS = [Hertz(tip_radius=5e-6), Cone(half_angle=0.3), Pyramid(half_angle=0.3), Spring(),
+        SneddonSphere(tip_radius=5e-6)]
+
+
+@pytest.mark.parametrize("law, c, n", [
+    (Hertz(tip_radius=5e-6), 4 / 3 * math.sqrt(5e-6), 1.5),  # Johnson, Contact Mechanics 4.2
+    (Cone(half_angle=0.3), 2 / math.pi * math.tan(0.3), 2.0),  # Sneddon 1965
+    (Pyramid(half_angle=0.3), 0.7453 * math.tan(0.3), 2.0),  # Bilodeau 1992
+    (Spring(), 1.0, 1.0)])
+def test_power_laws_are_their_closed_forms(law, c, n):
+    assert law.power() == pytest.approx((c, n), rel=1e-15)
+    d = np.array([-1e-7, 0.0, 1e-8, 3e-7, 2e-6])
+    assert np.allclose(law.shape(d), c * np.maximum(d, 0.0) ** n, rtol=1e-14, atol=0)
+
+
+def test_sneddon_sphere_is_no_power_law():
+    assert SneddonSphere(tip_radius=5e-6).power() is None
+
+
+def _data(law, seed=0, n=600):
+    rng = np.random.default_rng(seed)
+    x = np.sort(rng.uniform(0.0, 2e-6, n))
+    f = 3e-9 + 2e3 * law.shape(x - 0.8e-6) * (1e-6 / float(law.shape(np.array([1e-6]))[0]))
+    return x, f + rng.normal(0.0, 1e-10, n), rng.uniform(0.2, 1.0, n)
+
+
+@pytest.mark.parametrize("law", LAWS, ids=lambda law: law.name)
+@pytest.mark.parametrize("offset", [True, False])
+def test_profile_is_the_weighted_least_squares_fit_at_each_trial(law, offset):
+    x, f, w = _data(law)
+    if not offset:
+        f = f - 3e-9
+    prob = TipProblem(law, x, f, offset, w=w)
+    trials = np.array([1.3e-6, 0.5e-6, 0.8e-6, 0.79e-6, 1.0e-6])  # not in order
+    sse, coef = prob.profile(trials)
+    for j, x0 in enumerate(trials):
+        cols = [law.shape(x - x0)] + ([np.ones_like(x)] if offset else [])
+        A = np.column_stack(cols) * w[:, None]
+        sc = np.linalg.norm(A, axis=0)  # columns of one size: lstsq's cut-off is relative
+        ref = np.linalg.lstsq(A / sc, w * f, rcond=None)[0] / sc
+        assert ref[0] > 0  # the law holds: no modulus is clipped at zero
+        assert coef[j] == pytest.approx(ref, rel=1e-7)
+        r = w * f - A @ ref
+        assert sse[j] == pytest.approx(float(r @ r), rel=1e-6)
+
+
+def test_huber_regression_is_the_huber_m_estimate():
+    rng = np.random.default_rng(3)
+    n = 2000
+    X = np.column_stack([np.ones(n), rng.uniform(-1, 1, n), rng.uniform(0, 5, n)])
+    y = X @ np.array([1.0, -2.0, 0.5]) + rng.standard_t(2, n) * 0.1
+    scale = 0.1
+    coef, cov = robust_lstsq(X, y, scale=scale)
+    ref = scipy.optimize.least_squares(lambda b: X @ b - y, np.zeros(3), loss="huber",
+                                       f_scale=1.345 * scale, xtol=1e-15, ftol=1e-15,
+                                       gtol=1e-15).x
+    assert coef == pytest.approx(ref, rel=1e-6, abs=1e-9)
+    assert np.all(np.linalg.eigvalsh(cov) > 0)
+
+
+@pytest.mark.parametrize("law", LAWS, ids=lambda law: law.name)
+def test_the_lever_in_series_balances_the_law_and_the_lever(law):
+    k = 0.05
+    u = np.linspace(-1e-6, 3e-6, 400)
+    prob = SeriesProblem(law, u, np.zeros_like(u), False, k)
+    M, x0 = 2e3 * 1e-6 / float(law.shape(np.array([1e-6]))[0]) * 1e-3, 0.5e-6
+    f_hat, d, dd_dM, dd_dx0, g, gp = prob.solve(M, x0)
+    h = u - x0
+    inside = h > 0
+    # M g(d) = k (h - d): the law's force is the lever's
+    assert np.allclose(f_hat[inside], k * (h - d)[inside], rtol=1e-10, atol=1e-24)
+    assert np.allclose(f_hat, M * law.shape(np.maximum(d, 0.0)), rtol=1e-12, atol=0)
+    assert np.array_equal(d[~inside], h[~inside])
+    # the derivatives against central differences of fresh solves
+    for j, (dM, dx) in enumerate([(1e-6 * M, 0.0), (0.0, 1e-12)]):
+        hi = SeriesProblem(law, u, np.zeros_like(u), False, k).solve(M + dM, x0 + dx)[1]
+        lo = SeriesProblem(law, u, np.zeros_like(u), False, k).solve(M - dM, x0 - dx)[1]
+        num = (hi - lo) / (2 * (dM or dx))
+        ana = dd_dM if j == 0 else dd_dx0
+        sel = inside & (h > 1e-9)
+        assert np.allclose(ana[sel], num[sel], rtol=1e-5, atol=1e-3 * np.max(np.abs(num)))
+
+
+def test_jpk_files_read_as_afmformats_reads_them():
+    afmformats = pytest.importorskip("afmformats")
+    from piezocantilever.characterization import read_curves
+    n = 0
+    for path in sorted(AFM.glob("*.jpk-*")):
+        theirs = afmformats.load_data(path)
+        ours = read_curves(path)
+        assert len(ours) == len(theirs)
+        for raw, d in zip(ours, theirs):
+            assert np.array_equal(raw.columns["force"], d["force"])
+            assert np.array_equal(raw.columns["base_position"], -d["height (measured)"])
+            assert raw.attrs["spring_constant"] == d.metadata["spring constant"]
+            n += 1
+    assert n >= 10
