@@ -72,8 +72,8 @@ import scipy.ndimage
 
 from ..kernels import indentation
 
-__all__ = ["noise_level", "robust_lstsq", "Trend", "contact_estimate", "end_rise",
-           "estimate_trend", "BASELINES"]
+__all__ = ["noise_level", "robust_lstsq", "line_fit", "Trend", "contact_estimate",
+           "end_rise", "estimate_trend", "BASELINES"]
 
 BASELINES = ("drift", "slope", "offset", "none")
 _HUBER = 1.345  # Huber's tuning constant: 95 % efficiency at the normal distribution
@@ -310,9 +310,19 @@ def _block_means(v: np.ndarray, m: int) -> np.ndarray:
     return np.add.reduceat(np.asarray(v, float), starts) / np.diff(np.append(starts, v.size))
 
 
+def line_fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """(slope, intercept) of the least-squares line through (x, y), in closed
+    form about the means; slope 0 when ``x`` does not vary."""
+    xm, ym = float(np.mean(x)), float(np.mean(y))
+    dx = x - xm
+    sxx = float(dx @ dx)
+    slope = float(dx @ (y - ym)) / sxx if sxx > 0 else 0.0
+    return slope, ym - slope * xm
+
+
 def _segment_speed(t: np.ndarray, a: np.ndarray) -> float:
     """Least-squares slope da/dt of one ramp [m/s]."""
-    return float(np.polyfit(t - t.mean(), a, 1)[0]) if np.ptp(t) > 0 else 0.0
+    return line_fit(t, a)[0] if np.ptp(t) > 0 else 0.0
 
 
 def _fit_out_of_contact(X: np.ndarray, y: np.ndarray, speed: np.ndarray, on_app: np.ndarray,

@@ -76,7 +76,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..contact import Hertz
-from .baseline import BASELINES, contact_estimate, estimate_trend, noise_level
+from .baseline import BASELINES, contact_estimate, estimate_trend, line_fit, noise_level
 from .errors import IdentificationError
 from .options import BASELINE_FITS, CONTACT_METHODS, FitOptions, parse_fit_range
 from .problem import (SeriesProblem, TipProblem, contact_weights, covariance, polish,
@@ -390,9 +390,9 @@ def _baseline_shape(fc, x, a, x0, a_c, keep):
     out = x < x0 - 0.1 * max(float(np.max(x)) - x0, 0.0)
     if out.sum() < 10:
         return None, int(np.sum(out & keep))
-    line = np.polyfit(a[out] - a_c, fc[out], 1)
-    tilt = abs(float(line[0])) * float(np.ptp(a[out]))
-    spread = float(np.std(fc[out] - np.polyval(line, a[out] - a_c)))
+    slope, intercept = line_fit(a[out] - a_c, fc[out])
+    tilt = abs(slope) * float(np.ptp(a[out]))
+    spread = float(np.std(fc[out] - (slope * (a[out] - a_c) + intercept)))
     return (spread, tilt), int(np.sum(out & keep))
 
 
