@@ -104,31 +104,9 @@ class TipProblem:
         x0s = np.atleast_1d(np.asarray(x0s, float))
         S_w, S_f, S_ff, xs, R = self._weighted()
         order = np.argsort(x0s, kind="stable")
-        gf, g1, gg, g2 = np.empty((4, x0s.size))
-        gf[order], g1[order], gg[order], g2[order] = self._sums(xs, R, x0s[order])
-        gs = np.sqrt(g2 / self.x.size)
-        gs[gs == 0] = 1.0
-        a11, r1 = gg / gs ** 2, gf / gs
-        if self.offset:
-            a12 = g1 / gs
-            det = a11 * S_w - a12 ** 2
-            det = np.where(det > 1e-12 * (a11 * S_w), det, np.nan)
-            m = (S_w * r1 - a12 * S_f) / det
-            b = (a11 * S_f - a12 * r1) / det
-            sse = S_ff - m * r1 - b * S_f
-            # a negative modulus is no contact law: score it as the offset alone
-            b0 = S_f / S_w if S_w > 0 else 0.0
-            bad = ~(m > 0) | ~np.isfinite(sse)
-            m = np.where(bad, 0.0, m)
-            b = np.where(bad, b0, b)
-            sse = np.where(bad, S_ff - b0 * S_f, sse)
-            coef = np.column_stack([m / gs, b])
-        else:
-            m = np.where(a11 > 0, r1 / np.where(a11 > 0, a11, 1.0), 0.0)
-            m = np.where(m > 0, m, 0.0)
-            sse = S_ff - m * r1
-            coef = (m / gs)[:, None]
-        return np.maximum(sse, 0.0), coef
+        sums = np.empty((4, x0s.size))
+        sums[:, order] = self._sums(xs, R, x0s[order])
+        return indentation.profile_solution(sums, self.x.size, S_w, S_f, S_ff, self.offset)
 
     def _sums(self, xs, R, x0s) -> np.ndarray:
         """(4, k): sum g wf, sum g w2, sum g^2 w2, sum g^2 over the samples

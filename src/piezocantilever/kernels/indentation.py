@@ -21,7 +21,7 @@ import numpy as np
 from .jit import kernel
 
 __all__ = ["LINEAR", "THREE_HALVES", "SQUARE", "exponent_code", "power_sums", "cross",
-           "series_solve", "series_normal", "huber_irls", "drag_losses"]
+           "profile_solution", "series_solve", "series_normal", "huber_irls", "drag_losses"]
 
 LINEAR, THREE_HALVES, SQUARE = 0, 1, 2
 _CODES = {1.0: LINEAR, 1.5: THREE_HALVES, 2.0: SQUARE}
@@ -368,3 +368,42 @@ def series_normal(g, gp, dd_dM, dd_dx0, f, w, M, b0, offset):  # pragma: no cove
     if offset:
         return np.array([[a00, a01, a02, v0], [a01, a11, a12, v1], [a02, a12, a22, v2]])
     return np.array([[a00, a01, v0], [a01, a11, v1]])
+
+
+@kernel(entry=True)
+def profile_solution(sums, n, S_w, S_f, S_ff, offset):  # pragma: no cover - compiled
+    """The weighted linear fit f = M g (+ b0) at each trial from its sums
+    (:func:`power_sums`' rows sum g w^2 f, sum g w^2, sum g^2 w^2, sum g^2,
+    (4, k)) and the totals S_w = sum w^2, S_f = sum w^2 f, S_ff = sum w^2 f^2
+    of the ``n`` samples: (sse (k,), coef (k, 1 + offset)). g is scaled by
+    its root mean square; a fit whose modulus is not positive (or whose
+    normal equations are singular) is scored as the offset alone (M = 0)."""
+    k = sums.shape[1]
+    sse = np.empty(k)
+    coef = np.empty((k, 2 if offset else 1))
+    b0 = S_f / S_w if S_w > 0 else 0.0
+    for j in range(k):
+        gs = math.sqrt(sums[3, j] / n)
+        if gs == 0.0:
+            gs = 1.0
+        a11 = sums[2, j] / (gs * gs)
+        r1 = sums[0, j] / gs
+        if offset:
+            a12 = sums[1, j] / gs
+            det = a11 * S_w - a12 * a12
+            if not det > 1e-12 * (a11 * S_w):
+                det = np.nan
+            m = (S_w * r1 - a12 * S_f) / det
+            b = (a11 * S_f - a12 * r1) / det
+            s = S_ff - m * r1 - b * S_f
+            if not (m > 0) or not np.isfinite(s):
+                m, b, s = 0.0, b0, S_ff - b0 * S_f
+            coef[j, 0], coef[j, 1] = m / gs, b
+        else:
+            m = r1 / a11 if a11 > 0 else 0.0
+            if not m > 0:
+                m = 0.0
+            s = S_ff - m * r1
+            coef[j, 0] = m / gs
+        sse[j] = s if not s < 0.0 else 0.0
+    return sse, coef
