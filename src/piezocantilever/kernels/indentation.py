@@ -178,13 +178,15 @@ def huber_irls(XsT, y, scale, tuning, iterations):  # pragma: no cover - compile
     rhs = np.zeros(p)
     for i in range(n):
         _accumulate(G, rhs, XsT, y, i, 1.0)
-    return _irls(XsT, y, scale, tuning, iterations, G, rhs)
+    coef, w, solved, _ = _irls(XsT, y, scale, tuning, iterations, G, rhs)
+    return coef, w, solved
 
 
 @kernel(inline=True)
 def _irls(XsT, y, scale, tuning, iterations, G, rhs):  # pragma: no cover - compiled
     """:func:`huber_irls` from the unweighted normal equations ``G`` (lower
-    triangle) and ``rhs``, updated in place."""
+    triangle) and ``rhs``, updated in place; returns its (coef, weights,
+    solved) and the residuals of coef (n,)."""
     p, n = XsT.shape
     w = np.ones(n)
     coef = np.zeros(p)
@@ -200,7 +202,7 @@ def _irls(XsT, y, scale, tuning, iterations, G, rhs):  # pragma: no cover - comp
             A[a, a] += 1e-12 * tr
         c, ok = _solve_spd(A, rhs)
         if not ok:
-            return c, w, False
+            return c, w, False, r
         for i in range(n):
             v = y[i]
             for a in range(p):
@@ -229,7 +231,7 @@ def _irls(XsT, y, scale, tuning, iterations, G, rhs):  # pragma: no cover - comp
         coef = c
         if done:
             break
-    return coef, w, True
+    return coef, w, True, r
 
 
 @kernel(entry=True)
@@ -282,23 +284,28 @@ def drag_losses(X, y, on_app, h, span, h_effs, scale, tuning, iterations,
     p = p0 + 2
     losses = np.empty(h_effs.size)
     solved = np.ones(h_effs.size, np.bool_)
-    X6 = np.empty((n, p))
-    X6[:, :p0] = X
     XsT = np.empty((p, n))
     colscale = np.empty(p)
     for a in range(p0):
-        _scale_column(X6, XsT, colscale, a)
+        _scale_column(X, XsT, colscale, a)
     G0 = np.zeros((p0, p0))
     rhs0 = np.zeros(p0)
     for i in range(n):
         _accumulate(G0, rhs0, XsT, y, i, 1.0)  # the rows of X alone: p0 = rhs0.size
+    qa, qr = XsT[p0], XsT[p0 + 1]
     for t in range(h_effs.size):
+        sa = sr = 0.0
         for i in range(n):
             q = span / (h[i] + h_effs[t])
-            X6[i, p0] = q if on_app[i] else 0.0
-            X6[i, p0 + 1] = 0.0 if on_app[i] else q
-        _scale_column(X6, XsT, colscale, p0)
-        _scale_column(X6, XsT, colscale, p0 + 1)
+            qa[i] = q if on_app[i] else 0.0
+            qr[i] = 0.0 if on_app[i] else q
+            sa += qa[i] * qa[i]
+            sr += qr[i] * qr[i]
+        ca, cr = math.sqrt(sa / n), math.sqrt(sr / n)
+        ca, cr = (ca if ca != 0.0 else 1.0), (cr if cr != 0.0 else 1.0)
+        for i in range(n):
+            qa[i] /= ca
+            qr[i] /= cr
         G = np.zeros((p, p))
         G[:p0, :p0] = G0
         rhs = np.zeros(p)
@@ -312,15 +319,11 @@ def drag_losses(X, y, on_app, h, span, h_effs, scale, tuning, iterations,
                 rhs[a] += xa * yi
                 for b in range(a + 1):
                     G[a, b] += xa * XsT[b, i]
-        c, _, ok = _irls(XsT, y, scale, tuning, iterations, G, rhs)
+        _, _, ok, r = _irls(XsT, y, scale, tuning, iterations, G, rhs)
         solved[t] = ok
-        c = c / colscale
         total = 0.0
         for i in range(n):
-            r = y[i]
-            for a in range(p):
-                r -= X6[i, a] * c[a]
-            total += min(r * r, clip * clip) if clip > 0.0 else r * r
+            total += min(r[i] * r[i], clip * clip) if clip > 0.0 else r[i] * r[i]
         losses[t] = total
     return losses, solved
 
