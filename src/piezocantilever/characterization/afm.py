@@ -139,8 +139,7 @@ def _fast_properties():
         if _active[0] == 0:
             _active.append((jpk_reader.jprops, jpk_reader.JPKReader._get_index_segment_properties))
             jpk_reader.jprops = _Shim()
-            jpk_reader.JPKReader._get_index_segment_properties = functools.lru_cache()(
-                _segment_properties)
+            jpk_reader.JPKReader._get_index_segment_properties = _cached_properties()
         _active[0] += 1
     try:
         yield
@@ -150,6 +149,16 @@ def _fast_properties():
             if _active[0] == 0:
                 jpk_reader.jprops, jpk_reader.JPKReader._get_index_segment_properties = \
                     _active.pop()
+
+
+def _cached_properties():
+    """:func:`_segment_properties` kept per (reader, index, segment), however
+    the segment is passed (afmformats passes it by position and by name)."""
+    cached = functools.lru_cache()(_segment_properties)
+
+    def properties(reader, index, segment=None):
+        return cached(reader, index, segment)
+    return properties
 
 
 def _segment_properties(reader, index, segment):
