@@ -292,7 +292,13 @@ def _jpk_curve(reader, index: int) -> tuple:
                          f"'{odd[0]}'; afmformats reads JPK segments of the styles "
                          f"{', '.join(JPK_STYLES)}")
     data = {c: reader.get_data(column=c, index=index) for c in _JPK_COLUMNS}
-    return data, reader.get_metadata(index=index), styles
+    # the curve's metadata as afmformats merges its segments' (the first
+    # segment's values last), without its copies: durations and point
+    # counts, which it sums, are not used
+    md = {}
+    for seg in reversed(reader.get_index_segment_numbers(index)):
+        md.update(reader.get_metadata(index, seg))
+    return data, md, styles
 
 
 def _jpk_styles(reader, index: int) -> list[str] | None:
