@@ -1,6 +1,7 @@
 """Compiled loops of force-curve characterization (docs/theory.md section
-13.7): the sums of the contact search's profile and of the first contact
-estimate's hinge, the lever-in-series solve and its normal equations, the
+13.7): the sums of the contact search's profile (and its fit at each
+trial) and of the first contact estimate's hinge, the lever-in-series solve
+and its normal equations, the
 Huber regression of the baseline and its drag scan, and the thin products
 of the fits' Jacobians.
 
