@@ -1,9 +1,8 @@
 """Compiled loops of force-curve characterization (docs/theory.md section
-13.7): the sums of the contact search's profile (and its fit at each
-trial) and of the first contact estimate's hinge, the lever-in-series solve
-and its normal equations, the
-Huber regression of the baseline and its drag scan, and the thin products
-of the fits' Jacobians.
+13.7): the sums of the contact search's profile (and its fit at each trial)
+and of the first contact estimate's hinge, the lever-in-series solve and its
+normal equations, the Huber regression of the baseline and its drag scan,
+and the thin products of the fits' Jacobians.
 
 The contact laws compiled here are the power laws g(d) = c d^n (every law
 of :mod:`piezocantilever.contact` but Sneddon's sphere,
