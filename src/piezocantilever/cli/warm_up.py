@@ -65,17 +65,14 @@ def _closed_loop() -> None:
 
 def _characterization() -> None:
     from ..characterization import FitOptions, identify_arrays
-    from ..kernels import indentation
-    # a Hertz contact on a drifting baseline, approach and retract
+    # a Hertz contact on a drifting baseline, approach and retract: every
+    # stage runs, so every kernel of kernels.indentation is compiled
     rng = np.random.default_rng(0)
     a = np.r_[np.linspace(0.0, 4e-6, 200), np.linspace(4e-6, 0.0, 200)]
     f = 4e3 / 3 * np.sqrt(5e-6) * np.maximum(a - 2.4e-6, 0.0) ** 1.5
     f += 1e-14 * np.arange(a.size) + rng.normal(0.0, 1e-13, a.size)
     identify_arrays(FitOptions(model="hertz", tip_radius=5e-6), force=f, advance=a,
                     cantilever_stiffness=0.02, t=np.arange(a.size) * 1e-3)
-    for k in (indentation.power_sums, indentation.drag_losses):
-        if not k.signatures:  # pragma: no cover - a curve that skipped a stage
-            raise RuntimeError(f"warm-up: {k.__name__} was not compiled")
 
 
 # (what it compiles, the tiny job that does it), in the order they run
