@@ -289,7 +289,7 @@ def _weighting_z(prob: TipProblem, p: np.ndarray, width: float, lo: float, hi: f
     if not (width > 0 and p[0] > 0):
         return 0.0
     cov_w = covariance(prob, p)
-    flat = TipProblem(prob.law, prob.x, prob.f, prob.offset)
+    flat = prob.unweighted()
     span = 4.0 * width
     pu, _ = profile_fit(flat, max(lo, p[1] - span), min(hi, p[1] + span), n_grid=24)
     cov_u = covariance(flat, pu)

@@ -37,7 +37,7 @@ The per-sample loops of the power laws are compiled
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.fft
@@ -76,6 +76,10 @@ class TipProblem:
 
     def point_weights(self, p=None) -> np.ndarray:
         return np.ones(self.x.size) if self.w is None else self.w
+
+    def unweighted(self) -> TipProblem:
+        """The same problem with no weights (the order of x kept)."""
+        return replace(self, w=None, _held=None)
 
     def _weighted(self) -> tuple:
         """(S_w, S_f, S_ff, xs, R) of the held weights: the totals sum w^2,
