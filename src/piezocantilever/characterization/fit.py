@@ -76,7 +76,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..contact import Hertz
-from .baseline import BASELINES, contact_estimate, estimate_trend, noise_level
+from .baseline import BASELINES, contact_estimate, estimate_trend, line_fit, noise_level
 from .errors import IdentificationError
 from .options import BASELINE_FITS, CONTACT_METHODS, FitOptions, parse_fit_range
 from .problem import (SeriesProblem, TipProblem, contact_weights, covariance, polish,
@@ -289,7 +289,7 @@ def _weighting_z(prob: TipProblem, p: np.ndarray, width: float, lo: float, hi: f
     if not (width > 0 and p[0] > 0):
         return 0.0
     cov_w = covariance(prob, p)
-    flat = TipProblem(prob.law, prob.x, prob.f, prob.offset)
+    flat = prob.unweighted()
     span = 4.0 * width
     pu, _ = profile_fit(flat, max(lo, p[1] - span), min(hi, p[1] + span), n_grid=24)
     cov_u = covariance(flat, pu)
@@ -390,9 +390,9 @@ def _baseline_shape(fc, x, a, x0, a_c, keep):
     out = x < x0 - 0.1 * max(float(np.max(x)) - x0, 0.0)
     if out.sum() < 10:
         return None, int(np.sum(out & keep))
-    line = np.polyfit(a[out] - a_c, fc[out], 1)
-    tilt = abs(float(line[0])) * float(np.ptp(a[out]))
-    spread = float(np.std(fc[out] - np.polyval(line, a[out] - a_c)))
+    slope, intercept = line_fit(a[out] - a_c, fc[out])
+    tilt = abs(slope) * float(np.ptp(a[out]))
+    spread = float(np.std(fc[out] - (slope * (a[out] - a_c) + intercept)))
     return (spread, tilt), int(np.sum(out & keep))
 
 
@@ -465,6 +465,8 @@ def _report(curve, opts, law, seg: _Segment, base: _Base, fit: _Fit, info, notes
     fitted, f_meas = fit.prob.model(fit.p) - off, fit.prob.f - off
     w_rec = deflection(curve, np.arange(curve.n), curve.force, base_rec)
     info["n_fit_points"] = int(resid.size)
+    in_fit = np.zeros(curve.n, bool)
+    in_fit[seg.idx[fit.keep]] = True
     d_law = np.linspace(min(float(np.min(d_fit)), 0.0), d_max, 300)
     return Identification(
         model=opts.model, status="ok", segment=opts.segment, values=values,
@@ -473,6 +475,6 @@ def _report(curve, opts, law, seg: _Segment, base: _Base, fit: _Fit, info, notes
         indentation=d_fit, force=f_meas, fitted=fitted, residuals=f_meas - fitted,
         curve={"indentation": curve.advance - w_rec - fit.x0, "force": curve.force - base_rec,
                "baseline": base_rec, "segment": seg.segs.labels(curve.n),
-               "in_fit": np.isin(np.arange(curve.n), seg.idx[fit.keep]),
+               "in_fit": in_fit,
                "law_indentation": d_law, "law_force": law.force(d_law, fit.p[0])},
         info=dict(info, source=curve.source), notes=tuple(notes) + tuple(curve.notes))

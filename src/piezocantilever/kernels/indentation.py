@@ -1,0 +1,412 @@
+"""Compiled loops of force-curve characterization (docs/theory.md section
+13.7): the sums of the contact search's profile (and its fit at each trial)
+and of the first contact estimate's hinge, the lever-in-series solve and its
+normal equations, the Huber regression of the baseline and its drag scan,
+and the thin products of the fits' Jacobians.
+
+The contact laws compiled here are the power laws g(d) = c d^n (every law
+of :mod:`piezocantilever.contact` but Sneddon's sphere,
+:meth:`~piezocantilever.contact.base.ContactLaw.power`), named by the
+exponent's code: :data:`LINEAR` (n = 1), :data:`THREE_HALVES` (1.5),
+:data:`SQUARE` (2). The kernels take the unit shape d^n; the coefficient c
+scales their results.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .jit import kernel
+
+__all__ = ["LINEAR", "THREE_HALVES", "SQUARE", "exponent_code", "power_sums", "cross",
+           "profile_solution", "series_solve", "series_normal", "huber_irls", "drag_losses"]
+
+LINEAR, THREE_HALVES, SQUARE = 0, 1, 2
+_CODES = {1.0: LINEAR, 1.5: THREE_HALVES, 2.0: SQUARE}
+
+
+def exponent_code(n: float) -> int | None:
+    """The code of exponent ``n``, None when no kernel here holds it."""
+    return _CODES.get(float(n))
+
+
+@kernel(inline=True)
+def _unit(d, code):  # pragma: no cover - compiled
+    """d^n for d > 0 (0 below), n named by ``code``."""
+    if d <= 0.0:
+        return 0.0
+    if code == LINEAR:
+        return d
+    if code == THREE_HALVES:
+        return d * math.sqrt(d)
+    return d * d
+
+
+@kernel(inline=True)
+def _unit_slope(d, code):  # pragma: no cover - compiled
+    """n d^(n-1) for d > 0 (0 below)."""
+    if d <= 0.0:
+        return 0.0
+    if code == LINEAR:
+        return 1.0
+    if code == THREE_HALVES:
+        return 1.5 * math.sqrt(d)
+    return 2.0 * d
+
+
+@kernel(entry=True)
+def power_sums(x, x0s, code, R, n_linear):  # pragma: no cover - compiled
+    """Sums over the samples past each trial point (x_i > x0_j) of
+    h_ij = (x_i - x0_j)^n times each row of ``R`` (4, n): h for the first
+    ``n_linear`` rows (2 or 3), h^2 for the others; shape (4, k).
+
+    ``x`` (n,), ``x0s`` (k,) ascending. Each sum runs over the samples in
+    their order; the trials below a sample are the leading ones, so that
+    the inner loop runs over trials, independent accumulators.
+    """
+    k = x0s.size
+    out = np.zeros((4, k))
+    o0, o1, o2, o3 = out[0], out[1], out[2], out[3]
+    for i in range(x.size):
+        xi = x[i]
+        m = np.searchsorted(x0s, xi)  # the trials with x0 < x_i
+        a, b, c, e = R[0, i], R[1, i], R[2, i], R[3, i]
+        for j in range(m):
+            h = _unit(xi - x0s[j], code)
+            hh = h * h
+            o0[j] += h * a
+            o1[j] += h * b
+            o2[j] += (h if n_linear == 3 else hh) * c
+            o3[j] += hh * e
+    return out
+
+
+@kernel(entry=True)
+def series_solve(u, x0, M, k, c, code, d):  # pragma: no cover - compiled
+    """The lever in series at advances ``u`` (n,) for the law M c d^n:
+    d_hat solving M c d^n + k d = k h, h = u - x0, by Newton's method clipped
+    to [0, h] from ``d`` (n,), updated in place, until the step is below
+    1e-13 max(h) (at most 100 steps). Returns (5, n): g(d_hat), the
+    indentation (h where h <= 0), dd/dM, dd/dx0 and g'(d_hat)."""
+    n = u.size
+    hmax = 0.0
+    for i in range(n):
+        hmax = max(hmax, u[i] - x0)
+    tol = 1e-13 * hmax
+    Mc = M * c
+    out = np.empty((5, n))
+    for i in range(n):
+        h = u[i] - x0
+        hp = max(h, 0.0)
+        di = min(max(d[i], 0.0), hp)
+        for _ in range(100):
+            step = (Mc * _unit(di, code) + k * (di - hp)) / (Mc * _unit_slope(di, code) + k)
+            di = min(max(di - step, 0.0), hp)
+            if not abs(step) > tol:
+                break
+        d[i] = di
+        g = c * _unit(di, code)
+        gp = c * _unit_slope(di, code)
+        D = M * gp + k
+        out[0, i] = g
+        if h > 0.0:
+            out[1, i], out[2, i], out[3, i] = di, -g / D, -k / D
+        else:
+            out[1, i], out[2, i], out[3, i] = h, 0.0, -1.0
+        out[4, i] = gp
+    return out
+
+
+@kernel(inline=True)
+def _solve_spd(A, b):  # pragma: no cover - compiled
+    """x with A x = b for a small symmetric positive definite A (Cholesky);
+    False when A is not positive definite."""
+    p = b.size
+    L = np.zeros((p, p))
+    for i in range(p):
+        for j in range(i + 1):
+            s = A[i, j]
+            for q in range(j):
+                s -= L[i, q] * L[j, q]
+            if i == j:
+                if not s > 0.0:
+                    return b * np.nan, False
+                L[i, i] = math.sqrt(s)
+            else:
+                L[i, j] = s / L[j, j]
+    x = b.copy()
+    for i in range(p):
+        for q in range(i):
+            x[i] -= L[i, q] * x[q]
+        x[i] /= L[i, i]
+    for i in range(p - 1, -1, -1):
+        for q in range(i + 1, p):
+            x[i] -= L[q, i] * x[q]
+        x[i] /= L[i, i]
+    return x, True
+
+
+@kernel(inline=True)
+def _accumulate(G, rhs, XsT, y, i, wi):  # pragma: no cover - compiled
+    """G += wi x_i x_i^T (lower triangle), rhs += wi x_i y_i."""
+    p = rhs.size
+    yi = y[i]
+    for a in range(p):
+        xa = XsT[a, i] * wi
+        if xa == 0.0:  # indicator columns: most rows hold zeros
+            continue
+        rhs[a] += xa * yi
+        for b in range(a + 1):
+            G[a, b] += xa * XsT[b, i]
+
+
+@kernel(entry=True)
+def huber_irls(XsT, y, scale, tuning, iterations):  # pragma: no cover - compiled
+    """Huber regression of ``y`` (n,) on the rows of ``XsT`` (p, n), by
+    iteratively reweighted least squares: each pass solves the weighted
+    normal equations (with a ridge of 1e-12 of their trace), then weights
+    w = min(1, tuning s / |r|), s = ``scale`` or, when it is 0, the 1.4826
+    MAD of the pass's residuals; it stops when the coefficients move by at
+    most 1e-8 of themselves or the weights stay put. The normal equations
+    are updated by the rows whose weight moved (most stay at 1). Returns
+    (coef (p,), weights (n,), solved): ``solved`` False when the normal
+    equations were singular (coef then NaN)."""
+    p, n = XsT.shape
+    G = np.zeros((p, p))
+    rhs = np.zeros(p)
+    for i in range(n):
+        _accumulate(G, rhs, XsT, y, i, 1.0)
+    coef, w, solved, _ = _irls(XsT, y, scale, tuning, iterations, G, rhs)
+    return coef, w, solved
+
+
+@kernel(inline=True)
+def _irls(XsT, y, scale, tuning, iterations, G, rhs):  # pragma: no cover - compiled
+    """:func:`huber_irls` from the unweighted normal equations ``G`` (lower
+    triangle) and ``rhs``, updated in place; returns its (coef, weights,
+    solved) and the residuals of coef (n,)."""
+    p, n = XsT.shape
+    w = np.ones(n)
+    coef = np.zeros(p)
+    r = np.empty(n)
+    for _ in range(iterations):
+        A = G.copy()
+        tr = 0.0
+        for a in range(p):
+            tr += A[a, a]
+        for a in range(p):
+            for b in range(a):
+                A[b, a] = A[a, b]
+            A[a, a] += 1e-12 * tr
+        c, ok = _solve_spd(A, rhs)
+        if not ok:
+            return c, w, False, r
+        for i in range(n):
+            v = y[i]
+            for a in range(p):
+                v -= c[a] * XsT[a, i]
+            r[i] = v
+        s = scale
+        if not scale > 0.0:
+            s = 1.4826 * np.median(np.abs(r - np.median(r)))
+        if not s > 0.0:
+            coef = c
+            break
+        same = True
+        for i in range(n):
+            u = abs(r[i]) / (tuning * s)
+            wi = 1.0 if u <= 1.0 else 1.0 / max(u, 1e-300)
+            if wi != w[i]:
+                same = False
+                _accumulate(G, rhs, XsT, y, i, wi - w[i])
+                w[i] = wi
+        done = same
+        if not done:
+            done = True
+            for a in range(p):
+                if not abs(c[a] - coef[a]) <= 1e-8 * abs(c[a]):
+                    done = False
+        coef = c
+        if done:
+            break
+    return coef, w, True, r
+
+
+@kernel(entry=True)
+def cross(J, K):  # pragma: no cover - compiled
+    """J^T K for ``J`` (n, p) and ``K`` (n, q), summed over the rows in order
+    (no BLAS threads for these thin products); shape (p, q). Up to three
+    columns each, the sums are held in scalars."""
+    n, p = J.shape
+    q = K.shape[1]
+    if p > 3 or q > 3:
+        out = np.zeros((p, q))
+        for i in range(n):
+            for a in range(p):
+                ja = J[i, a]
+                for b in range(q):
+                    out[a, b] += ja * K[i, b]
+        return out
+    s00 = s01 = s02 = s10 = s11 = s12 = s20 = s21 = s22 = 0.0
+    for i in range(n):
+        j0 = J[i, 0]
+        j1 = J[i, 1] if p > 1 else 0.0
+        j2 = J[i, 2] if p > 2 else 0.0
+        k0 = K[i, 0]
+        k1 = K[i, 1] if q > 1 else 0.0
+        k2 = K[i, 2] if q > 2 else 0.0
+        s00 += j0 * k0
+        s01 += j0 * k1
+        s02 += j0 * k2
+        s10 += j1 * k0
+        s11 += j1 * k1
+        s12 += j1 * k2
+        s20 += j2 * k0
+        s21 += j2 * k1
+        s22 += j2 * k2
+    full = np.array([[s00, s01, s02], [s10, s11, s12], [s20, s21, s22]])
+    return full[:p, :q].copy()
+
+
+@kernel(entry=True)
+def drag_losses(X, y, on_app, h, span, h_effs, scale, tuning, iterations,
+                clip):  # pragma: no cover - compiled
+    """The loss of the Huber fit of ``y`` (n,) on the columns of ``X`` (n, p)
+    with two drag columns span / (h + h_eff), on the approach (``on_app``)
+    and on the retract, for each h_eff of ``h_effs`` (k,)
+    (:func:`huber_irls` with ``iterations`` passes, the columns scaled to
+    unit root mean square): sum min(r^2, clip^2) (r^2 when ``clip`` is 0).
+    The normal equations of the columns of ``X`` are summed once. Returns
+    (losses (k,), solved (k,))."""
+    n, p0 = X.shape
+    p = p0 + 2
+    losses = np.empty(h_effs.size)
+    solved = np.ones(h_effs.size, np.bool_)
+    XsT = np.empty((p, n))
+    colscale = np.empty(p)
+    for a in range(p0):
+        _scale_column(X, XsT, colscale, a)
+    G0 = np.zeros((p0, p0))
+    rhs0 = np.zeros(p0)
+    for i in range(n):
+        _accumulate(G0, rhs0, XsT, y, i, 1.0)  # the rows of X alone: p0 = rhs0.size
+    qa, qr = XsT[p0], XsT[p0 + 1]
+    for t in range(h_effs.size):
+        sa = sr = 0.0
+        for i in range(n):
+            q = span / (h[i] + h_effs[t])
+            qa[i] = q if on_app[i] else 0.0
+            qr[i] = 0.0 if on_app[i] else q
+            sa += qa[i] * qa[i]
+            sr += qr[i] * qr[i]
+        ca, cr = math.sqrt(sa / n), math.sqrt(sr / n)
+        ca, cr = (ca if ca != 0.0 else 1.0), (cr if cr != 0.0 else 1.0)
+        for i in range(n):
+            qa[i] /= ca
+            qr[i] /= cr
+        G = np.zeros((p, p))
+        G[:p0, :p0] = G0
+        rhs = np.zeros(p)
+        rhs[:p0] = rhs0
+        for i in range(n):
+            yi = y[i]
+            for a in range(p0, p):
+                xa = XsT[a, i]
+                if xa == 0.0:
+                    continue
+                rhs[a] += xa * yi
+                for b in range(a + 1):
+                    G[a, b] += xa * XsT[b, i]
+        _, _, ok, r = _irls(XsT, y, scale, tuning, iterations, G, rhs)
+        solved[t] = ok
+        total = 0.0
+        for i in range(n):
+            total += min(r[i] * r[i], clip * clip) if clip > 0.0 else r[i] * r[i]
+        losses[t] = total
+    return losses, solved
+
+
+@kernel(inline=True)
+def _scale_column(X, XsT, colscale, a):  # pragma: no cover - compiled
+    """Column ``a`` of ``X`` over its root mean square (1 when zero) into row
+    ``a`` of ``XsT``."""
+    n = X.shape[0]
+    s = 0.0
+    for i in range(n):
+        s += X[i, a] * X[i, a]
+    colscale[a] = math.sqrt(s / n)
+    if colscale[a] == 0.0:
+        colscale[a] = 1.0
+    for i in range(n):
+        XsT[a, i] = X[i, a] / colscale[a]
+
+
+@kernel(entry=True)
+def series_normal(g, gp, dd_dM, dd_dx0, f, w, M, b0, offset):  # pragma: no cover - compiled
+    """The Levenberg-Marquardt normal equations of the lever in series
+    (:func:`series_solve`'s g, g', dd/dM, dd/dx0 at each sample, (n,)):
+    A = J^T J and J^T r for the weighted residuals r = w (f - M g - b0) and
+    their Jacobian J = -w (g + M g' dd/dM, M g' dd/dx0[, 1]); shape (p, p + 1)
+    with A in the first p columns, p = 2 + ``offset``."""
+    a00 = a01 = a02 = a11 = a12 = a22 = 0.0
+    v0 = v1 = v2 = 0.0
+    for i in range(g.size):
+        wi = w[i]
+        mg = M * gp[i]
+        j0 = -wi * (g[i] + mg * dd_dM[i])
+        j1 = -wi * (mg * dd_dx0[i])
+        j2 = -wi
+        r = wi * (f[i] - (M * g[i] + b0))
+        a00 += j0 * j0
+        a01 += j0 * j1
+        a11 += j1 * j1
+        v0 += j0 * r
+        v1 += j1 * r
+        a02 += j0 * j2
+        a12 += j1 * j2
+        a22 += j2 * j2
+        v2 += j2 * r
+    if offset:
+        return np.array([[a00, a01, a02, v0], [a01, a11, a12, v1], [a02, a12, a22, v2]])
+    return np.array([[a00, a01, v0], [a01, a11, v1]])
+
+
+@kernel(entry=True)
+def profile_solution(sums, n, S_w, S_f, S_ff, offset):  # pragma: no cover - compiled
+    """The weighted linear fit f = M g (+ b0) at each trial from its sums
+    (:func:`power_sums`' rows sum g w^2 f, sum g w^2, sum g^2 w^2, sum g^2,
+    (4, k)) and the totals S_w = sum w^2, S_f = sum w^2 f, S_ff = sum w^2 f^2
+    of the ``n`` samples: (sse (k,), coef (k, 1 + offset)). g is scaled by
+    its root mean square; a fit whose modulus is not positive (or whose
+    normal equations are singular) is scored as the offset alone (M = 0)."""
+    k = sums.shape[1]
+    sse = np.empty(k)
+    coef = np.empty((k, 2 if offset else 1))
+    b0 = S_f / S_w if S_w > 0 else 0.0
+    for j in range(k):
+        gs = math.sqrt(sums[3, j] / n)
+        if gs == 0.0:
+            gs = 1.0
+        a11 = sums[2, j] / (gs * gs)
+        r1 = sums[0, j] / gs
+        if offset:
+            a12 = sums[1, j] / gs
+            det = a11 * S_w - a12 * a12
+            if not det > 1e-12 * (a11 * S_w):
+                det = np.nan
+            m = (S_w * r1 - a12 * S_f) / det
+            b = (a11 * S_f - a12 * r1) / det
+            s = S_ff - m * r1 - b * S_f
+            if not (m > 0) or not np.isfinite(s):
+                m, b, s = 0.0, b0, S_ff - b0 * S_f
+            coef[j, 0], coef[j, 1] = m / gs, b
+        else:
+            m = r1 / a11 if a11 > 0 else 0.0
+            if not m > 0:
+                m = 0.0
+            s = S_ff - m * r1
+            coef[j, 0] = m / gs
+        sse[j] = s if not s < 0.0 else 0.0
+    return sse, coef
