@@ -41,7 +41,7 @@ OPTIONS = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
 KERNELS = []  # every kernel of the package, in the order its modules define them
 ENTRIES = []  # the kernels called from Python (the others compile into their callers;
 # the closed loop's Python engine, the loop body run uncompiled, calls its steps)
-COMPILE_S = 25.0  # about what compiling every kernel from scratch takes on one core [s]
+COMPILE_S = 35.0  # about what compiling every kernel from scratch takes on one core [s]
 _SLP = set()  # the Python functions compiled with LLVM's SLP vectoriser on
 
 
