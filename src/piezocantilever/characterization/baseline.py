@@ -70,8 +70,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.ndimage
 
-__all__ = ["noise_level", "robust_lstsq", "Trend", "contact_estimate", "end_rise",
-           "estimate_trend", "BASELINES"]
+from ..kernels import indentation
+
+__all__ = ["noise_level", "robust_lstsq", "line_fit", "Trend", "contact_estimate",
+           "end_rise", "estimate_trend", "BASELINES"]
 
 BASELINES = ("drift", "slope", "offset", "none")
 _HUBER = 1.345  # Huber's tuning constant: 95 % efficiency at the normal distribution
@@ -121,28 +123,10 @@ def robust_lstsq(X: np.ndarray, y: np.ndarray, *, scale: float | None = None,
     colscale[colscale == 0] = 1.0
     # the columns as rows: every product below runs along contiguous memory
     XsT = np.ascontiguousarray((X / colscale).T)
-    w = np.ones(n)
-    coef = np.zeros(p)
-    ridge = 1e-12 * np.eye(p)
-    for _ in range(iterations):
-        Xw = XsT * w
-        A = Xw @ XsT.T
-        try:
-            c = np.linalg.solve(A + ridge * np.trace(A), Xw @ y)
-        except np.linalg.LinAlgError:  # pragma: no cover
-            c, *_ = np.linalg.lstsq((XsT * np.sqrt(w)).T, y * np.sqrt(w), rcond=None)
-        r = y - c @ XsT
-        s = scale if scale else 1.4826 * float(np.median(np.abs(r - np.median(r))))
-        if not s > 0:
-            coef = c
-            break
-        u = np.abs(r) / (_HUBER * s)
-        w_new = np.where(u <= 1.0, 1.0, 1.0 / np.maximum(u, 1e-300))
-        # weights that did not move give the same coefficients again
-        done = bool(np.all(np.abs(c - coef) <= 1e-8 * np.abs(c))) or np.array_equal(w_new, w)
-        coef, w = c, w_new
-        if done:
-            break
+    coef, w, solved = indentation.huber_irls(XsT, y, float(scale) if scale else 0.0, _HUBER,
+                                             iterations)
+    if not solved:  # pragma: no cover - singular normal equations
+        coef, *_ = np.linalg.lstsq((XsT * np.sqrt(w)).T, y * np.sqrt(w), rcond=None)
     if not covariance:
         return coef / colscale, None
     r = y - coef @ XsT
@@ -170,15 +154,14 @@ def _hinge(f: np.ndarray, a: np.ndarray, max_slope: float) -> tuple[int, np.ndar
     n = f.size
     cand = np.unique(np.linspace(0, n - 3, 100).astype(int))
     u = a - a[0]
-    H = np.maximum(a[None, :] - a[cand][:, None], 0.0)
-    H *= np.sqrt(H)  # ^1.5
     us = float(np.sqrt(np.mean(u ** 2))) or 1.0
     un = u / us
-    # the sums of each trial's column (einsum: BLAS threads only cost time here)
-    lin = np.stack([H.sum(axis=1), np.einsum("ij,j->i", H, un), np.einsum("ij,j->i", H, f)],
-                   axis=1)
-    H *= H
-    hh = H.sum(axis=1)
+    # the sums of each trial's column h = max(a - a_h, 0)^1.5: h, h un, h f, h^2
+    order = np.argsort(a[cand], kind="stable")
+    sums = np.empty((4, cand.size))
+    sums[:, order] = indentation.power_sums(a, a[cand][order], indentation.THREE_HALVES,
+                                            np.stack([np.ones(n), un, f, np.ones(n)]), 3)
+    lin, hh = sums[:3].T.copy(), sums[3]
     hs = np.sqrt(hh / n)
     hs[hs == 0] = 1.0
     lin /= hs[:, None]
@@ -324,12 +307,22 @@ def _block_means(v: np.ndarray, m: int) -> np.ndarray:
     if m <= 1:
         return np.asarray(v, float)
     starts = np.arange(0, v.size, m)
-    return np.add.reduceat(np.asarray(v, float), starts) / np.diff(np.r_[starts, v.size])
+    return np.add.reduceat(np.asarray(v, float), starts) / np.diff(np.append(starts, v.size))
+
+
+def line_fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """(slope, intercept) of the least-squares line through (x, y), in closed
+    form about the means; slope 0 when ``x`` does not vary."""
+    xm, ym = float(np.mean(x)), float(np.mean(y))
+    dx = x - xm
+    sxx = float(dx @ dx)
+    slope = float(dx @ (y - ym)) / sxx if sxx > 0 else 0.0
+    return slope, ym - slope * xm
 
 
 def _segment_speed(t: np.ndarray, a: np.ndarray) -> float:
     """Least-squares slope da/dt of one ramp [m/s]."""
-    return float(np.polyfit(t - t.mean(), a, 1)[0]) if np.ptp(t) > 0 else 0.0
+    return line_fit(t, a)[0] if np.ptp(t) > 0 else 0.0
 
 
 def _fit_out_of_contact(X: np.ndarray, y: np.ndarray, speed: np.ndarray, on_app: np.ndarray,
@@ -355,12 +348,17 @@ def _fit_out_of_contact(X: np.ndarray, y: np.ndarray, speed: np.ndarray, on_app:
         return float(np.sum(np.minimum(r ** 2, (3.0 * sigma) ** 2))) if sigma > 0 \
             else float(r @ r)
 
+    h_effs = span * np.geomspace(3e-3, 3.0, 16)
+    losses, solved = indentation.drag_losses(
+        np.ascontiguousarray(X, float), np.ascontiguousarray(y, float), on_app, h, span,
+        h_effs, scale or 0.0, _HUBER, 3, 3.0 * sigma if sigma > 0 else 0.0)
     best = None
-    for h_eff in span * np.geomspace(3e-3, 3.0, 16):
-        q = span / (h + h_eff)
-        X6 = np.column_stack([X, q * on_app, q * ~on_app])
-        c, _ = robust_lstsq(X6, y, scale=scale, iterations=3, covariance=False)
-        s = loss(y - X6 @ c)
+    for h_eff, s, ok in zip(h_effs, losses, solved):
+        if not ok:  # pragma: no cover - singular normal equations
+            q = span / (h + h_eff)
+            X6 = np.column_stack([X, q * on_app, q * ~on_app])
+            c, _ = robust_lstsq(X6, y, scale=scale, iterations=3, covariance=False)
+            s = loss(y - X6 @ c)
         if best is None or s < best[0]:
             best = (s, h_eff)
     h_eff = best[1]

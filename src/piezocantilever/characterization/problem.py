@@ -29,16 +29,21 @@ A = J^T W^2 J, Sigma = s^2 I with s^2 the weighted variance of the force
 residuals, multiplied by the integrated autocorrelation time of the
 residuals when their lag-1 correlation is significant (initial positive
 sequence; Geyer, Stat. Sci. 7, 473, 1992).
+
+The per-sample loops of the power laws are compiled
+(:mod:`piezocantilever.kernels.indentation`, docs/theory.md section 13.7).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
+import scipy.fft
 
 from ..contact import ContactLaw
+from ..kernels import indentation
 
 __all__ = ["TipProblem", "SeriesProblem", "contact_weights", "polish", "covariance",
            "Covariance", "sensitivity", "autocorr_time"]
@@ -67,66 +72,69 @@ class TipProblem:
     offset: bool
     w: np.ndarray | None = None
     _order: np.ndarray | None = None  # argsort of x, kept: x does not change
+    _held: tuple | None = None  # (w, the weighted sums and columns of _weighted)
 
     def point_weights(self, p=None) -> np.ndarray:
         return np.ones(self.x.size) if self.w is None else self.w
+
+    def unweighted(self) -> TipProblem:
+        """The same problem with no weights (the order of x kept)."""
+        return replace(self, w=None, _held=None)
+
+    def _weighted(self) -> tuple:
+        """(S_w, S_f, S_ff, xs, R) of the held weights: the totals sum w^2,
+        sum w^2 f, sum w^2 f^2, the positions xs in ascending order and the
+        rows (w^2 f, w^2, w^2, 1) in that order, kept while ``w`` is the same
+        array (a fit holds it)."""
+        if self._held is not None and self._held[0] is self.w:
+            return self._held[1]
+        if self._order is None:
+            self._order = np.argsort(self.x, kind="stable")
+        w2 = self.point_weights() ** 2
+        wf = w2 * self.f
+        o = self._order
+        out = (float(np.sum(w2)), float(np.sum(wf)), float(wf @ self.f), self.x[o],
+               np.stack([wf[o], w2[o], w2[o], np.ones(o.size)]))
+        self._held = (self.w, out)
+        return out
 
     def profile(self, x0s):
         """(sse (k,), coef (k, 1 + offset)) of the weighted linear fit at each
         trial contact point of ``x0s`` (k,).
 
         The law reaches only the samples past a trial (x > x0); the others
-        enter through totals. Trials are taken in ascending blocks, each
-        summed over the samples past its first trial.
+        enter through totals (:meth:`_sums`).
         """
         x0s = np.atleast_1d(np.asarray(x0s, float))
-        k = x0s.size
-        x, f = self.x, self.f
-        w2 = self.point_weights() ** 2
-        wf = w2 * f
-        S_w, S_f, S_ff = float(np.sum(w2)), float(np.sum(wf)), float(wf @ f)
-        gg, gf, g1, g2 = np.empty(k), np.empty(k), np.empty(k), np.empty(k)
+        S_w, S_f, S_ff, xs, R = self._weighted()
         order = np.argsort(x0s, kind="stable")
-        # the samples in ascending x, so that those past a trial are a slice;
-        # the four sums of a block as two products with two columns each:
-        # G (w^2 f, w^2) gives (gf, g1), G^2 (w^2, 1) gives (gg, g2)
-        if self._order is None:
-            self._order = np.argsort(x, kind="stable")
-        xs = x[self._order]
-        R = np.column_stack([wf, w2])[self._order]
-        Q = np.column_stack([w2, np.ones(x.size)])[self._order]
-        for start in range(0, k, _PROFILE_BLOCK):
-            sel = order[start:start + _PROFILE_BLOCK]
-            on = int(np.searchsorted(xs, x0s[sel[0]], side="right"))
-            G = self.law.shape(xs[None, on:] - x0s[sel][:, None])
-            lin = G @ R[on:]
+        sums = np.empty((4, x0s.size))
+        sums[:, order] = self._sums(xs, R, x0s[order])
+        return indentation.profile_solution(sums, self.x.size, S_w, S_f, S_ff, self.offset)
+
+    def _sums(self, xs, R, x0s) -> np.ndarray:
+        """(4, k): sum g wf, sum g w2, sum g^2 w2, sum g^2 over the samples
+        past each trial of ``x0s`` (ascending); ``xs`` ascending, ``R`` =
+        (wf, w2, w2, 1) in its order. A power law through the compiled sums
+        (:func:`~piezocantilever.kernels.indentation.power_sums`); another
+        shape in blocks of trials, each a matrix product over the samples
+        past its first trial."""
+        power = self.law.power()
+        code = None if power is None else indentation.exponent_code(power[1])
+        if code is not None:
+            out = indentation.power_sums(xs, x0s, code, R, 2)
+            out[:2] *= power[0]
+            out[2:] *= power[0] ** 2
+            return out
+        out = np.empty((4, x0s.size))
+        for start in range(0, x0s.size, _PROFILE_BLOCK):
+            trials = x0s[start:start + _PROFILE_BLOCK]
+            on = int(np.searchsorted(xs, trials[0], side="right"))
+            G = self.law.shape(xs[None, on:] - trials[:, None])
+            out[:2, start:start + trials.size] = (G @ R[:2, on:].T).T
             G *= G
-            sq = G @ Q[on:]
-            gf[sel], g1[sel] = lin[:, 0], lin[:, 1]
-            gg[sel], g2[sel] = sq[:, 0], sq[:, 1]
-        gs = np.sqrt(g2 / x.size)
-        gs[gs == 0] = 1.0
-        a11, r1 = gg / gs ** 2, gf / gs
-        if self.offset:
-            a12 = g1 / gs
-            det = a11 * S_w - a12 ** 2
-            det = np.where(det > 1e-12 * (a11 * S_w), det, np.nan)
-            m = (S_w * r1 - a12 * S_f) / det
-            b = (a11 * S_f - a12 * r1) / det
-            sse = S_ff - m * r1 - b * S_f
-            # a negative modulus is no contact law: score it as the offset alone
-            b0 = S_f / S_w if S_w > 0 else 0.0
-            bad = ~(m > 0) | ~np.isfinite(sse)
-            m = np.where(bad, 0.0, m)
-            b = np.where(bad, b0, b)
-            sse = np.where(bad, S_ff - b0 * S_f, sse)
-            coef = np.column_stack([m / gs, b])
-        else:
-            m = np.where(a11 > 0, r1 / np.where(a11 > 0, a11, 1.0), 0.0)
-            m = np.where(m > 0, m, 0.0)
-            sse = S_ff - m * r1
-            coef = (m / gs)[:, None]
-        return np.maximum(sse, 0.0), coef
+            out[2:, start:start + trials.size] = (G @ R[2:, on:].T).T
+        return out
 
     def model(self, p):
         return p[0] * self.law.shape(self.x - p[1]) + (p[2] if self.offset else 0.0)
@@ -148,6 +156,11 @@ class TipProblem:
 
     def jac_residual(self, p):
         return -self.point_weights()[:, None] * self.jac_model(p)
+
+    def normal(self, p, r):
+        """(J^T J, J^T r) of the weighted residuals ``r`` at ``p``."""
+        J = self.jac_residual(p)
+        return indentation.cross(J, J), indentation.cross(J, r[:, None])[:, 0]
 
 
 @dataclass
@@ -172,18 +185,37 @@ class SeriesProblem:
     _last: tuple | None = None  # ((M, x0), the solve's result): residual and Jacobian share it
 
     def solve(self, M: float, x0: float):
-        """(f_hat, d_hat, dd/dM, dd/dx0), each (n,).
+        """(f_hat, d_hat, dd/dM, dd/dx0, g(d_hat), g'(d_hat)), each (n,).
 
         psi(d) = M g(d) + k d - k h (h = u - x0 > 0) rises with d (psi' >=
         k > 0) and is convex for every law here, so Newton's method,
-        clipped to [0, h], converges from any start.
+        clipped to [0, h], converges from any start; each solve starts from
+        the last one's indentation. A power law through the compiled solve
+        (:func:`~piezocantilever.kernels.indentation.series_solve`, each
+        sample to its own tolerance); another law by arrays (:meth:`_newton`).
         """
         key = (float(M), float(x0))
         if self._last is not None and self._last[0] == key:
             return self._last[1]
+        power = self.law.power()
+        code = None if power is None else indentation.exponent_code(power[1])
+        if self._d is None:
+            self._d = np.maximum(self.u - x0, 0.0)
+        if code is not None:
+            out = indentation.series_solve(self.u, key[1], key[0], self.k, power[0], code,
+                                           self._d)
+            out = (M * out[0], out[1], out[2], out[3], out[0], out[4])
+        else:
+            out = self._newton(M, x0)
+        self._last = (key, out)
+        return out
+
+    def _newton(self, M: float, x0: float):
+        """:meth:`solve` for any law, by arrays: every sample steps until the
+        largest step is below 1e-13 of the largest h."""
         h = self.u - x0
         hp = np.maximum(h, 0.0)
-        d = hp.copy() if self._d is None else np.clip(self._d, 0.0, hp)
+        d = np.clip(self._d, 0.0, hp)
         k, law = self.k, self.law
         tol = 1e-13 * float(np.max(hp)) if hp.size else 0.0
         for _ in range(100):
@@ -192,13 +224,11 @@ class SeriesProblem:
             if not float(np.max(np.abs(step))) > tol:
                 break
         self._d = d
-        g = law.shape(d)
-        D = M * law.slope(d) + k
+        g, gp = law.shape(d), law.slope(d)
+        D = M * gp + k
         inside = h > 0
-        out = (M * g, np.where(inside, d, h), np.where(inside, -g / D, 0.0),
-               np.where(inside, -k / D, -1.0))
-        self._last = (key, out)
-        return out
+        return (M * g, np.where(inside, d, h), np.where(inside, -g / D, 0.0),
+                np.where(inside, -k / D, -1.0), g, gp)
 
     def point_weights(self, p=None) -> np.ndarray:
         return np.ones(self.u.size) if self.w is None else self.w
@@ -213,11 +243,10 @@ class SeriesProblem:
         """d model / d p, shape (n, n_p): df/dM = g k / D, df/dx0 = -M g' k / D
         with D = M g'(d) + k."""
         M = p[0]
-        _, d, dd_dM, dd_dx0 = self.solve(M, p[1])
-        g, gp = self.law.shape(d), self.law.slope(d)
+        _, _, dd_dM, dd_dx0, g, gp = self.solve(M, p[1])
         cols = [g + M * gp * dd_dM, M * gp * dd_dx0]
         if self.offset:
-            cols.append(np.ones_like(d))
+            cols.append(np.ones_like(g))
         return np.column_stack(cols)
 
     def x_at(self, p) -> np.ndarray:
@@ -230,23 +259,30 @@ class SeriesProblem:
     def jac_residual(self, p):
         return -self.point_weights()[:, None] * self.jac_model(p)
 
+    def normal(self, p, r):
+        """(J^T J, J^T r) of the weighted residuals (``r``, which they are at
+        ``p``, is recomputed with them) in one compiled pass
+        (:func:`~piezocantilever.kernels.indentation.series_normal`)."""
+        _, _, dd_dM, dd_dx0, g, gp = self.solve(p[0], p[1])
+        out = indentation.series_normal(g, gp, dd_dM, dd_dx0, self.f, self.point_weights(),
+                                        float(p[0]), float(p[2]) if self.offset else 0.0,
+                                        self.offset)
+        return out[:, :-1], out[:, -1]
+
 
 def polish(prob, p0: np.ndarray, lo: float, hi: float, *, iterations: int = 40
            ) -> tuple[np.ndarray, bool]:
     """All parameters (M, x0[, b0]) together from ``p0`` by Levenberg-Marquardt
     steps (Marquardt, J. SIAM 11, 431, 1963) on the weighted residuals,
     clipped to M >= 0 and lo <= x0 <= hi; (p, at a bound)."""
-    lb = np.r_[0.0, lo, np.full(p0.size - 2, -np.inf)]
-    ub = np.r_[np.inf, hi, np.full(p0.size - 2, np.inf)]
+    lb = np.array([0.0, lo] + [-np.inf] * (p0.size - 2))
+    ub = np.array([np.inf, hi] + [np.inf] * (p0.size - 2))
     p = np.clip(np.asarray(p0, float), lb, ub)
     r = prob.residual(p)
     cost = float(r @ r)
     lam = 1e-3
     for _ in range(iterations):
-        J = prob.jac_residual(p)
-        # small products by einsum: BLAS threads only cost time on these
-        A = np.einsum("ij,ik->jk", J, J)
-        g = np.einsum("ij,i->j", J, r)
+        A, g = prob.normal(p, r)
         d = np.sqrt(np.diag(A))
         d[d == 0] = 1.0
         try:
@@ -300,11 +336,11 @@ def covariance(prob, p, *, correlated: bool = True) -> Covariance:
     if not correlated:
         tau = 1.0
     Jw = J * w2[:, None]
-    A = np.einsum("ij,ik->jk", J, Jw)
+    A = indentation.cross(J, Jw)
     sc = np.sqrt(np.diag(A))
     sc[sc == 0] = 1.0
     Ainv = np.linalg.pinv(A / np.outer(sc, sc)) / np.outer(sc, sc)
-    cov = Ainv @ np.einsum("ij,ik->jk", Jw, Jw) @ Ainv * s2 * tau
+    cov = Ainv @ indentation.cross(Jw, Jw) @ Ainv * s2 * tau
     return Covariance(cov=cov, s2=s2, tau=tau, rho1=rho1, residuals=resid, weights=wts)
 
 
@@ -315,10 +351,11 @@ def sensitivity(prob, p, v: np.ndarray) -> np.ndarray:
     (dp/ds)(dp/ds)^T s_v^2 to the covariance."""
     J = prob.jac_model(p)
     w2 = prob.point_weights(p) ** 2
-    A = np.einsum("ij,ik->jk", J, J * w2[:, None])
+    A = indentation.cross(J, J * w2[:, None])
     sc = np.sqrt(np.diag(A))
     sc[sc == 0] = 1.0
-    return (np.linalg.pinv(A / np.outer(sc, sc)) @ (np.einsum("ij,i->j", J, w2 * v) / sc)) / sc
+    g = indentation.cross(J, (w2 * v)[:, None])[:, 0]
+    return (np.linalg.pinv(A / np.outer(sc, sc)) @ (g / sc)) / sc
 
 
 def autocorr_time(r: np.ndarray) -> tuple[float, float]:
@@ -328,9 +365,9 @@ def autocorr_time(r: np.ndarray) -> tuple[float, float]:
     if n < 8:
         return 1.0, 0.0
     x = r - r.mean()
-    m = 1 << int(math.ceil(math.log2(2 * n)))
-    spec = np.fft.rfft(x, m)
-    ac = np.fft.irfft(spec * np.conj(spec), m)[:n]
+    m = scipy.fft.next_fast_len(2 * n - 1, real=True)  # no wrap-around of the lags
+    spec = scipy.fft.rfft(x, m)
+    ac = scipy.fft.irfft(spec.real ** 2 + spec.imag ** 2, m)[:n]
     if ac[0] <= 0:
         return 1.0, 0.0
     rho = ac / ac[0]

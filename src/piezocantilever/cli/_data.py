@@ -25,8 +25,6 @@ readers, :mod:`piezocantilever.calibration.data`.
 
 from __future__ import annotations
 
-import numpy as np
-
 from ..errors import InputError
 from ..io import Column, FallbackColumns, Schema, read_table, sidecar_path, split_columns
 from ..estimation.recorded import RECORDING
@@ -122,7 +120,7 @@ def read_signal(spec: str, *, unit: str, flag: str, columns=None):
     _check_size(path, flag)
     table = read_table(path, schema, columns=columns)
     table.check_finite(["time", column])
-    return _increasing(table), table[column]
+    return table.increasing("time"), table[column]
 
 
 def read_trajectory(path, *, columns=None):
@@ -142,11 +140,3 @@ def trajectory_columns(args, path) -> dict | None:
     return maps[0] if path is not None else None
 
 
-def _increasing(table) -> np.ndarray:
-    """The table's time column, refused unless it increases."""
-    t = table["time"]
-    d = np.diff(t)
-    if np.any(d <= 0):
-        k = int(np.argmax(d <= 0)) + 1
-        raise InputError(f"{table.source}: {table.rows([k])}: time must increase")
-    return t
