@@ -480,10 +480,8 @@ def _offline(sensor, t, v, base, dt, n_modes) -> np.ndarray:
 @functools.lru_cache(maxsize=16)
 def _noise_scale(sensor, dt: float, n_modes: int) -> float:
     """std over the first-difference white level of the dynamic estimate's
-    noise, for white voltage noise: the estimate is linear in the voltage,
-    with impulse response h (it decays within a few hundred samples), so the
-    two are sigma_v ||h|| and sigma_v ||h_k - h_(k-1)|| / sqrt 2
-    (docs/theory.md section 13.5); once per sensor, rate and model."""
+    noise for white voltage noise, sigma_v ||h|| over sigma_v ||h_k - h_(k-1)||
+    / sqrt 2 (h its impulse response, docs/theory.md section 13.5)."""
     m = 1001
     impulse = np.zeros(m)
     impulse[m // 2] = 1.0
