@@ -8,9 +8,16 @@ kind               columns (SI units; header ``name``, ``name_<suffix>`` or
 recording          time [s], voltage [V], base_position [m] or
                    base_acceleration [m/s^2] (optional), force [N] (optional,
                    the true force of a simulated record): ``simulate --out``
-signal             time [s] and the named column: ``--force FILE:COLUMN``
-trajectory         time [s], force [N]: ``loop --trajectory FILE.csv``
+signal             time [s] and the named column: ``simulate --force
+                   FILE:COLUMN`` (and ``--base``, ``--base-acceleration``)
+trajectory         time [s], force [N]: ``loop --trajectory FILE.csv``,
+                   ``characterize --protocol FILE.csv``
 =================  ==========================================================
+
+Each takes ``--columns`` (:func:`add_columns_argument`), read by the one
+parser :func:`piezocantilever.io.parse_columns_option`; a command that
+reads several kinds of file under the flag splits it with
+:func:`piezocantilever.io.split_columns`.
 
 The calibration files (static, frf, thermal) are read by the library's own
 readers, :mod:`piezocantilever.calibration.data`.
@@ -19,12 +26,12 @@ readers, :mod:`piezocantilever.calibration.data`.
 from __future__ import annotations
 
 from ..errors import InputError
-from ..io import Column, Schema, read_table, sidecar_path
+from ..io import Column, FallbackColumns, Schema, read_table, sidecar_path, split_columns
 from ..estimation.recorded import RECORDING
 from ..limits import check_memory
 
-__all__ = ["RECORDING", "read_recording", "read_signal", "read_trajectory",
-           "data_inputs", "add_columns_argument"]
+__all__ = ["RECORDING", "read_recording", "read_signal", "signal_schema", "read_trajectory",
+           "trajectory_columns", "data_inputs", "add_columns_argument", "file_columns"]
 
 
 def add_columns_argument(p) -> None:
@@ -35,7 +42,25 @@ def add_columns_argument(p) -> None:
                    help="which file column holds which record column, with its unit where "
                         "the header has none: e.g. \"time=t [ms],base_position=z [nm],"
                         "voltage=deflection signal [mV]\", or a TOML file with a [columns] "
-                        "table (docs/data-columns.md)")
+                        "table (default: the config's [columns] table; docs/data-columns.md)")
+
+
+def file_columns(args, schemas) -> list[dict]:
+    """The column mapping of each file a run reads (``schemas``, one per file):
+    ``--columns`` split over them (:func:`piezocantilever.io.split_columns`:
+    a name none of them has, or the flag for a run that reads no file, is
+    refused), else the ``[columns]`` table of the command's config, each file
+    taking the names it reads and the headers it has
+    (:class:`piezocantilever.io.FallbackColumns`: the table describes the
+    lab's files in general)."""
+    if args.columns is not None:
+        return split_columns(args.columns, schemas)
+    table = {}
+    if getattr(args, "config", None) is not None:
+        from .common import load_description
+        table = load_description(args).columns
+    return [FallbackColumns({n: h for n, h in table.items() if n in s.names})
+            for s in schemas]
 
 
 _BYTES_PER_VALUE = 8 * 6  # an input column as read, checked and estimated from (bytes)
@@ -77,24 +102,41 @@ def read_recording(path, *, units=None, base_column: str = "auto", flag: str = "
     return rec, rec.force
 
 
-def read_signal(spec: str, *, unit: str, flag: str):
-    """(time, values) of ``FILE:COLUMN`` in SI units (``unit`` is the column's)."""
-    path, _, column = spec.rpartition(":")
-    column = column.strip()
+def signal_schema(spec: str, *, unit: str, flag: str) -> Schema:
+    """The columns of a ``FILE:COLUMN`` signal: time [s] and COLUMN [``unit``]."""
+    column = spec.rpartition(":")[2].strip()
     if not column.isidentifier() or column == "time":
         raise InputError(f"{flag} {spec[:80]!r}: name the column after the file, e.g. "
                          "run.csv:force")
-    schema = Schema(f"{flag} signal", (Column("time", "s"), Column(column, unit)))
+    return Schema(f"{flag} signal", (Column("time", "s"), Column(column, unit)))
+
+
+def read_signal(spec: str, *, unit: str, flag: str, columns=None):
+    """(time, values) of ``FILE:COLUMN`` in SI units (``unit`` is the column's;
+    ``columns`` as :func:`piezocantilever.io.read_table` takes it)."""
+    schema = signal_schema(spec, unit=unit, flag=flag)
+    path = spec.rpartition(":")[0]
+    column = schema.names[1]
     _check_size(path, flag)
-    table = read_table(path, schema)
+    table = read_table(path, schema, columns=columns)
     table.check_finite(["time", column])
     return table.increasing("time"), table[column]
 
 
-def read_trajectory(path):
+def read_trajectory(path, *, columns=None):
     """A :class:`piezocantilever.control.TabulatedTrajectory` from a table
-    (:func:`piezocantilever.control.read_trajectory`)."""
+    (:func:`piezocantilever.control.read_trajectory`; ``columns`` as
+    :func:`trajectory_columns` gives them)."""
     from ..control.trajectory import read_trajectory as read
-    return read(path)
+    return read(path, columns=columns)
+
+
+def trajectory_columns(args, path) -> dict | None:
+    """The column mapping of a trajectory file (:func:`file_columns`), or
+    None when the trajectory is a signal spec (``path`` None), a
+    ``--columns`` flag being then refused, there being no file to map."""
+    from ..control.trajectory import TRAJECTORY
+    maps = file_columns(args, [TRAJECTORY] if path is not None else [])
+    return maps[0] if path is not None else None
 
 

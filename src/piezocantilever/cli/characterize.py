@@ -21,7 +21,7 @@ import math
 import sys
 from pathlib import Path
 
-from ._data import add_columns_argument
+from ._data import add_columns_argument, file_columns
 from .common import add_config_argument, config_dict, load_sensor, quantity, save_plot, wrote
 from .loop import TABLE_SUFFIXES, add_loop_arguments, csv_columns, loop_setup
 
@@ -111,6 +111,14 @@ def register(sub) -> None:
                         "excites a Kelvin-Voigt damping far better)")
     p.add_argument("--duration", type=quantity("s", what="--duration"), default=0.1,
                    help="simulated probing: length of the run [s] (default 0.1)")
+    p.add_argument("--approach", type=quantity("m", what="--approach"), default=None,
+                   metavar="M",
+                   help="simulated probing: start this far off the surface and approach at "
+                        "--approach-speed, so that the record holds a baseline (default: "
+                        "start touching the surface)")
+    p.add_argument("--approach-speed", type=quantity("m/s", what="--approach-speed"),
+                   default=100e-6, metavar="M/S",
+                   help="simulated probing: the approach's speed [m/s] (default 100e-6)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--report", default=None, metavar="HTML",
                    help="with --data: also write the force-map report, one self-contained "
@@ -190,13 +198,15 @@ def run(args) -> int:
     outs = Outputs(inputs=sources.files)
     folder = outs.folder(args.out, flag="--out")
     report = _report_target(args, outs)
-    prep = dict(units=args.units, columns=args.columns, force_estimate=args.force_estimate,
+    from ..characterization.reading import SCHEMA
+    columns = file_columns(args, [SCHEMA])[0]
+    prep = dict(units=args.units, columns=columns, force_estimate=args.force_estimate,
                 base_sign="auto" if args.base_sign == "auto" else int(args.base_sign),
                 force_sign=int(args.force_sign), spring_constant=args.spring_constant)
     config = _config(args, sensor, _data_settings(args, opts))
     if sources.single and not (args.resume or args.summarize_only):
         from ..characterization import read_curves
-        raws = read_curves(sources.files[0], units=args.units, columns=args.columns)
+        raws = read_curves(sources.files[0], units=args.units, columns=columns)
         if len(raws) == 1:
             return _one_curve(args, raws[0], sensor, opts, prep, outs, folder, config,
                               report=report)
@@ -310,10 +320,12 @@ def _protocol(args):
     """(protocol, its file or None): a file of time and force, or a signal spec,
     checked under its own flag's name."""
     from ..signals import parse_signal
-    from ._data import read_trajectory
+    from ._data import read_trajectory, trajectory_columns
     spec = str(args.protocol)
-    if spec.lower().endswith(TABLE_SUFFIXES):
-        return read_trajectory(spec), spec
+    path = spec if spec.lower().endswith(TABLE_SUFFIXES) else None
+    columns = trajectory_columns(args, path)  # without a file, a --columns flag is refused
+    if path is not None:
+        return read_trajectory(path, columns=columns), spec
     return parse_signal(spec, duration=args.duration, name="--protocol", unit="N"), None
 
 
@@ -330,13 +342,20 @@ def _simulated(args) -> int:
     outs = Outputs(inputs=[f for f in (args.config, protocol_file) if f is not None])
     folder = outs.folder(args.out, flag="--out")
     kw = loop_setup(args, args.duration)
+    if args.approach is not None and args.integral_rate is None:
+        # the probing run's default with an approach (characterization.probe)
+        from dataclasses import replace
+        kw["reference"] = replace(kw["reference"], integral_rate=0.0)
     sample = kw.pop("sample")
     sample_truth(sample)  # fails early for a sample that cannot be identified
     res = characterize(sensor, sample=sample, protocol=protocol,
-                       duration=args.duration, tip_radius=args.tip_radius,
+                       duration=args.duration, approach=args.approach,
+                       approach_speed=args.approach_speed, tip_radius=args.tip_radius,
                        poisson=args.poisson, **kw)
     ident = res.identification
     settings = {"sample": args.sample, "protocol": args.protocol, "duration_s": args.duration,
+                "approach_m": args.approach, "approach_speed_m_per_s": args.approach_speed,
+                "integral_rate_rad_s": kw["reference"].integral_rate,
                 "tip_radius_m": args.tip_radius, "poisson": args.poisson, "seed": args.seed}
     summary = document(res.to_dict(), config=_config(args, sensor, settings))
     with outs.transaction() as tx:

@@ -15,7 +15,7 @@ import numpy as np
 from ..errors import LoopError, ParameterError
 from ..limits import check_memory
 from ..signals import SPEC_HELP
-from ._data import data_inputs, read_trajectory
+from ._data import add_columns_argument, data_inputs, read_trajectory, trajectory_columns
 from .common import (add_config_argument, add_modes_argument, add_output_arguments, count,
                      declare_outputs, finish, load_sensor, note, quantity, save_plot, snake_keys)
 
@@ -117,6 +117,7 @@ def register(sub) -> None:
                    help="judge the tracking from this time on [s] (default: after the "
                         "10 ms settling window, counted from the step of a step trajectory; "
                         "docs/theory.md section 21)")
+    add_columns_argument(p)
     p.add_argument("--strict", action="store_true",
                    help="refuse (status 2, nothing written) a run whose tracking carries a "
                         "warning: error beyond the limits of docs/theory.md section 21, "
@@ -150,7 +151,8 @@ def run(args) -> int:
                              f"of the run (--duration {args.duration:g} s)")
     sensor = load_sensor(args)
     kw = loop_setup(args, args.duration)
-    trajectory = read_trajectory(traj_file) if traj_file else args.trajectory
+    columns = trajectory_columns(args, traj_file)
+    trajectory = read_trajectory(traj_file, columns=columns) if traj_file else args.trajectory
     res = simulate_loop(sensor, trajectory=trajectory, duration=args.duration, **kw)
     body = snake_keys(res.to_dict(start=args.metrics_start))
     if args.strict and body["warnings"]:
