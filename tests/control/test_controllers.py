@@ -98,3 +98,30 @@ def test_sampled_stage_matches_scipy_cont2discrete():
     ref = np.array([(Cd @ np.linalg.solve(q * np.eye(2) - Ad, Bd))[0, 0]
                     for q in np.exp(1j * w * dt)])
     np.testing.assert_allclose(_stage_frequency_response(stage, dt, w), ref, rtol=1e-12)
+
+
+@pytest.mark.parametrize("dt", [1e-5, 1e-6, 1e-7])
+def test_mrcpe_design_meets_its_noise_bound_at_fast_rates_without_ill_conditioning(dt):
+    # the design's rms position noise gain, summed here explicitly from the
+    # loop's impulse response, is within the bound the design asks
+    # (max_noise_gain = 1); at fast rates the states' scales differ by
+    # powers of 1/dt, and the design must not lean on an ill-conditioned solve
+    import math
+    import warnings
+
+    import scipy.linalg
+
+    from piezocantilever.control.controllers import design_mrcpe, mrcpe_linear_loop
+    from piezocantilever.control.stage import p753_like
+    stage = p753_like()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", scipy.linalg.LinAlgWarning)
+        c = design_mrcpe(stage, dt=dt)
+    M, Bn, _ = mrcpe_linear_loop(stage, c, dt=dt)
+    x, total = Bn.copy(), 0.0
+    for _ in range(200000):
+        total += x[0] ** 2
+        x = M @ x
+        if np.max(np.abs(x)) < 1e-30:
+            break
+    assert math.sqrt(total) <= 1.0

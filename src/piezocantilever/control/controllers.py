@@ -215,14 +215,24 @@ def _radius_and_rejection(M, Bd, dt, f_reject):
 
 
 def _noise_gain(stage, M, Bn, dt):
-    """RMS true position per RMS position-sensor noise of a stable loop."""
-    import scipy.linalg
-    # scale the states to comparable sizes before the Lyapunov solve
+    """RMS true position per RMS position-sensor noise of a stable loop:
+    sqrt(P[0, 0]) of the discrete Lyapunov solution P = sum_k M^k Bn Bn' M'^k,
+    summed by repeated squaring (Smith's doubling: after j steps the first
+    2^j terms). Every term is positive semidefinite, so nothing cancels; the
+    Kronecker-product solve of the same equation is ill-conditioned at fast
+    rates, where the states' scales differ by powers of 1/dt."""
+    # scale the states to comparable sizes first
     T = np.diag([1.0, 1 / dt, 1.0, 1 / dt, 1 / dt, 1 / dt ** 2, 1 / stage.gain])
-    Ms = np.linalg.solve(T, M @ T)
+    A = np.linalg.solve(T, M @ T)
     Bs = np.linalg.solve(T, Bn)
-    P = scipy.linalg.solve_discrete_lyapunov(Ms, np.outer(Bs, Bs))
-    return math.sqrt(max(P[0, 0], 0.0))
+    P = np.outer(Bs, Bs)
+    for _ in range(64):  # 2^64 terms: converged for any spectral radius < 1 - 1e-18
+        step = A @ P @ A.T
+        P = P + step
+        if not np.all(np.isfinite(P)) or np.max(np.abs(step)) <= 1e-17 * np.max(np.abs(P)):
+            break
+        A = A @ A
+    return math.sqrt(max(P[0, 0], 0.0)) if np.isfinite(P[0, 0]) else math.inf
 
 
 _MRCPE_CACHE: dict = {}
