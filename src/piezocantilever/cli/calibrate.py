@@ -64,17 +64,9 @@ def _split_units(text):
     return lambda schema: {k: v for k, v in given.items() if k in schema.names}
 
 
-def run(args) -> int:
-    from ..calibration import calibrate
-    from ..config import load_noise_table, write_config
-    if not (args.static or args.frf or args.thermal):
-        raise ParameterError("give at least one of --static, --frf, --thermal")
-    outs, out, plot = declare_outputs(args, inputs=data_inputs(args.static, args.frf,
-                                                               args.thermal),
-                                      out_suffixes=(".toml",))
-    units = _split_units(args.units)
-    sensor = load_sensor(args)
-    noise_table = load_noise_table(args.config)
+def _read_data(args, units):
+    """(static, frf, thermal) records of the files given, each read with its
+    column mapping and units (None where not given)."""
     frf_names = frf_schema("base-voltage" if args.frf_kind == "auto" else args.frf_kind)
     read = [(f, sch) for f, sch in ((args.static, STATIC), (args.frf, frf_names),
                                     (args.thermal, THERMAL)) if f]
@@ -86,6 +78,35 @@ def run(args) -> int:
                    columns=cols[frf_names.name]) if args.frf else None
     thermal = read_thermal(args.thermal, units=units(THERMAL), columns=cols[THERMAL.name],
                            averages=args.thermal_averages) if args.thermal else None
+    return static, frf, thermal
+
+
+def _header(args, r) -> str:
+    """The written config's header: the files fitted and each parameter's result."""
+    lines = ["Fitted by piezocantilever calibrate from: " + ", ".join(
+        f"{k} {v}" for k, v in (("static", args.static), ("frf", args.frf),
+                                ("thermal", args.thermal)) if v)]
+    for p in r.parameters:
+        if p.identifiable:
+            lines.append(f"{p.name} = {p.value:.6g} +- {p.std:.2g} {p.unit}"
+                         + (f" ({p.note})" if p.note else ""))
+        else:
+            lines.append(f"{p.name}: {p.note}")
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    from ..calibration import calibrate
+    from ..config import load_noise_table, write_config
+    if not (args.static or args.frf or args.thermal):
+        raise ParameterError("give at least one of --static, --frf, --thermal")
+    outs, out, plot = declare_outputs(args, inputs=data_inputs(args.static, args.frf,
+                                                               args.thermal),
+                                      out_suffixes=(".toml",))
+    units = _split_units(args.units)
+    sensor = load_sensor(args)
+    noise_table = load_noise_table(args.config)
+    static, frf, thermal = _read_data(args, units)
     fit = args.fit or ("thickness,offset,q1" if (frf or thermal) else "offset")
     temperature = args.temperature
     if temperature is None:
@@ -96,16 +117,7 @@ def run(args) -> int:
     body = r.to_dict()
     with outs.transaction() as tx:
         if out is not None:
-            lines = ["Fitted by piezocantilever calibrate from: " + ", ".join(
-                f"{k} {v}" for k, v in (("static", args.static), ("frf", args.frf),
-                                        ("thermal", args.thermal)) if v)]
-            for p in r.parameters:
-                if p.identifiable:
-                    lines.append(f"{p.name} = {p.value:.6g} +- {p.std:.2g} {p.unit}"
-                                 + (f" ({p.note})" if p.note else ""))
-                else:
-                    lines.append(f"{p.name}: {p.note}")
-            write_config(r.sensor, tx.path(out), header="\n".join(lines), noise=noise_table)
+            write_config(r.sensor, tx.path(out), header=_header(args, r), noise=noise_table)
         if plot is not None:
             save_plot(tx, plot, r.plot())
     for n in r.notes:
