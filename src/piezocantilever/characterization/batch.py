@@ -134,10 +134,20 @@ def _preload(tasks, run: Run) -> None:
         importlib.import_module(name)
 
 
+def _worker_start() -> None:
+    """A worker leaves Ctrl-C and SIGTERM to the parent, which stops the pool
+    (the running tasks finish, the queued ones are dropped). A worker that
+    took a group's Ctrl-C itself could stop between a task's result and its
+    handing over, and leave the pool waiting for it forever."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
 def _local_pool(tasks, run, workers: int):
     limit = workers * _IN_FLIGHT_PER_WORKER
     _preload(tasks, run)
-    ex = concurrent.futures.ProcessPoolExecutor(max_workers=workers)
+    ex = concurrent.futures.ProcessPoolExecutor(max_workers=workers, initializer=_worker_start)
     try:
         pending, it = set(), iter(tasks)
         for _, task in zip(range(limit), it):

@@ -42,7 +42,16 @@ def build_parser(only: str | None = None):
 
 
 def main(argv=None) -> int:
-    """Run one command; returns the exit status (2 for input the command refuses)."""
+    """Run one command; returns the exit status (2 for input the command
+    refuses, 130 when interrupted)."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:  # before the command started (parsing, imports)
+        print("interrupted; no output was written", file=sys.stderr)
+        return 130
+
+
+def _main(argv) -> int:
     from ..io.outputs import Terminated, handle_termination
     handle_termination()
     words = sys.argv[1:] if argv is None else list(argv)
