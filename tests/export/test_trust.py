@@ -163,6 +163,25 @@ def test_a_step_that_never_returns_is_stopped(cc, port):
     assert time.monotonic() - t0 < 60
 
 
+def _replays_under(pid: int) -> list[str]:
+    """The replay children among the descendants of ``pid`` (not those of a
+    test running beside this one)."""
+    found = subprocess.run(["pgrep", "-f", "pc-verify-.*/replay "], capture_output=True,
+                           text=True).stdout.split()
+    mine = []
+    for kid in found:
+        p = kid
+        while p not in ("0", "1", str(pid)):
+            try:
+                with open(f"/proc/{p}/stat") as fh:
+                    p = fh.read().rsplit(")", 1)[1].split()[1]
+            except OSError:
+                break
+        if p == str(pid):
+            mine.append(kid)
+    return mine
+
+
 def test_sigterm_stops_verify_of_a_hanging_step(cc, port):
     _hang(port)
     env = dict(os.environ, PYTHONPATH=SRC)
@@ -175,8 +194,7 @@ def test_sigterm_stops_verify_of_a_hanging_step(cc, port):
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and proc.poll() is None:
             # wait until the replay child spins (the compiler has finished)
-            kids = subprocess.run(["pgrep", "-f", "pc-verify-.*/replay "], capture_output=True,
-                                  text=True).stdout.split()
+            kids = _replays_under(proc.pid)
             if kids:
                 break
             time.sleep(0.2)
