@@ -385,7 +385,12 @@ def test_ctrl_c_keeps_the_rows_done_and_resume_finishes(tmp_path):
     if proc.poll() is not None:
         pytest.skip("the run ended before it could be interrupted")
     os.killpg(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
+    try:
+        _, err = proc.communicate(timeout=120)
+    except subprocess.TimeoutExpired:  # a hang: fail, and leave no process behind
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        pytest.fail("the interrupted run did not end within 120 s")
     assert proc.returncode == 130 and "--resume" in err and "Traceback" not in err, err
     done = pd.read_csv(journal)
     assert 5 <= len(done) < 40 and set(done["status"]) == {"ok"}

@@ -245,7 +245,12 @@ def test_sigterm_leaves_no_staged_file(tmp_path):
     while time.monotonic() < deadline and not any(".part" in q.name for q in out.iterdir()):
         time.sleep(0.05)
     p.send_signal(signal.SIGTERM)
-    _, err = p.communicate(timeout=60)
+    try:
+        _, err = p.communicate(timeout=60)
+    except subprocess.TimeoutExpired:  # a hang: fail, and leave no process behind
+        p.kill()
+        p.communicate()
+        pytest.fail("the terminated run did not end within 60 s")
     assert p.returncode == 130 and "Traceback" not in err
     assert sorted(q.name for q in tmp_path.iterdir()) == ["results"]
     assert sorted(q.name for q in out.iterdir()) == ["summary.json"]
