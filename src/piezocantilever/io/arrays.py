@@ -18,13 +18,14 @@ no half-written file.
 
 from __future__ import annotations
 
+import contextlib
 import json
 from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["ArrayWriter", "STREAM_FORMATS", "stream_format", "bytes_per_row"]
+__all__ = ["ArrayWriter", "STREAM_FORMATS", "stream_format"]
 
 STREAM_FORMATS = {".h5": "hdf5", ".hdf5": "hdf5", ".npy": "npy"}
 
@@ -32,11 +33,6 @@ STREAM_FORMATS = {".h5": "hdf5", ".hdf5": "hdf5", ".npy": "npy"}
 def stream_format(path) -> str | None:
     """``"hdf5"``, ``"npy"`` or None from a file name."""
     return STREAM_FORMATS.get(Path(path).suffix.lower())
-
-
-def bytes_per_row(n_columns: int) -> int:
-    """Disk bytes per row of a float64 record."""
-    return 8 * int(n_columns)
 
 
 class ArrayWriter:
@@ -74,12 +70,10 @@ class ArrayWriter:
                 self._f.attrs[k] = v if not isinstance(v, (dict, list)) else json.dumps(v)
             self._f.attrs["n_samples"] = self.n_rows
             chunks = (max(1, min(self.n_rows, chunk_rows)),)
-            self._ds = []
-            for name, unit in zip(self.names, self.units):
-                ds = self._f.create_dataset(name, shape=(self.n_rows,), dtype="<f8",
-                                            chunks=chunks)
+            self._ds = [self._f.create_dataset(name, shape=(self.n_rows,), dtype="<f8",
+                                               chunks=chunks) for name in self.names]
+            for ds, unit in zip(self._ds, self.units):
                 ds.attrs["unit"] = unit
-                self._ds.append(ds)
         elif fmt == "npy":
             if sidecar is None:
                 raise ValueError("an npy record needs its sidecar path")
@@ -101,10 +95,7 @@ class ArrayWriter:
             for ds, col in zip(self._ds, columns):
                 ds[start:start + m] = col
         else:
-            buf = np.empty(m, dtype=self._dtype)
-            for name, col in zip(self.names, columns):
-                buf[name] = col
-            self._fh.write(buf.tobytes())
+            self._fh.write(np.rec.fromarrays(columns, dtype=self._dtype).tobytes())
         self._written += m
 
     def close(self) -> None:
@@ -113,22 +104,19 @@ class ArrayWriter:
         else:
             self._fh.close()
             from .jsonio import document, dumps
-            meta = {"columns": self.names, "units": self.units, "n_samples": self.n_rows}
-            meta.update(self.attrs)
+            meta = {"columns": self.names, "units": self.units, "n_samples": self.n_rows,
+                    **self.attrs}
             Path(self._sidecar).write_text(dumps(document(meta), indent=2) + "\n",
                                            encoding="utf-8")
 
     def __enter__(self) -> "ArrayWriter":
         return self
 
-    def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is None:
-            if self._written != self.n_rows:
+    def __exit__(self, exc_type, *_) -> None:
+        if exc_type is not None:
+            with contextlib.suppress(Exception):  # the original error matters more
                 self.close()
-                raise ValueError(f"wrote {self._written} of {self.n_rows} rows")
-            self.close()
-        else:
-            try:
-                self.close()
-            except Exception:  # the original error matters more
-                pass
+            return
+        self.close()
+        if self._written != self.n_rows:
+            raise ValueError(f"wrote {self._written} of {self.n_rows} rows")

@@ -6,6 +6,7 @@ them to SI units. The rules of each format are in that module's docstring.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import math
@@ -128,50 +129,32 @@ def read_csv_columns(p: Path, schema, mapping: dict, shown: str) -> RawColumns:
     wanted = [j for j, n in enumerate(names) if n is not None]
     labels = [j for j in wanted if schema.column(names[j]).unit is None]
     numeric = [j for j in wanted if j not in labels]
-    cells = _csv_numbers(rows, len(header), numeric, labels, header, line_of, shown)
-    columns = {names[j]: cells[j] for j in wanted}
-    return RawColumns(columns=columns, units=hunits, stated=stated, have=header,
-                attrs={"header": header},
-                other=[h for h, n in zip(header, names) if n is None])
-
-
-def _csv_numbers(rows, width, numeric, labels, header, line_of, shown) -> dict:
-    """Column index -> values: the fast whole-file parse, else the careful
-    row-by-row one that names the first bad cell."""
-    if not rows:
-        return {j: np.zeros(0) for j in numeric + labels}
-    if not labels and '"' not in rows[0]:
-        try:
-            return _fast_numbers(rows, width, numeric)
-        except ValueError:
-            pass
-    return _parse_rows(rows, header, numeric, labels, line_of, shown)
+    cells = None
+    if rows and not labels and '"' not in rows[0]:
+        with contextlib.suppress(ValueError, ImportError):  # else the careful parse
+            cells = _fast_numbers(rows, len(header), numeric)
+    if cells is None:
+        cells = _parse_rows(rows, header, numeric, labels, line_of, shown)
+    return RawColumns(columns={names[j]: cells[j] for j in wanted}, units=hunits, stated=stated,
+                      have=header, attrs={"header": header},
+                      other=[h for h, n in zip(header, names) if n is None])
 
 
 def _fast_numbers(rows: list[str], width: int, numeric: list[int]) -> dict:
-    """All cells of rows of plain numbers, split at once; ValueError for
-    anything else (a quote, an empty cell, a short row, a word)."""
+    """All cells of rows of plain numbers, parsed at once by pandas' C parser (the
+    same doubles, round trip); ValueError (or ImportError) for anything else."""
+    import io
+
+    import pandas as pd
     body = "\n".join(rows)
     if body.count(",") != (width - 1) * len(rows):
-        raise ValueError("width")
-    try:
-        import pandas as pd
-    except ImportError:
-        if any(r.count(",") != width - 1 for r in rows):
-            raise ValueError("width") from None
-        arr = np.array(body.replace("\n", ",").split(","), dtype=float).reshape(len(rows),
-                                                                               width)
-    else:
-        # pandas' C parser: the same doubles (round trip), several times faster. It
-        # refuses a row of more cells; with the total count above, none has fewer
-        import io
-        # pandas 3 parses round trip by default and deprecates the option
-        exact = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
-        frame = pd.read_csv(io.StringIO(body), header=None, dtype=float,
-                            na_filter=False, engine="c", **exact)
-        arr = frame.to_numpy()
-        if arr.shape != (len(rows), width):
-            raise ValueError("shape")
+        raise ValueError("width")  # with this total, no row has fewer cells than the header
+    # pandas 3 parses round trip by default and deprecates the option
+    exact = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
+    arr = pd.read_csv(io.StringIO(body), header=None, dtype=float, na_filter=False,
+                      engine="c", **exact).to_numpy()
+    if arr.shape != (len(rows), width):
+        raise ValueError("shape")
     return {j: np.ascontiguousarray(arr[:, j]) for j in numeric}
 
 
@@ -284,6 +267,22 @@ def _dataset_names(names, schema, mapping: dict) -> dict:
     return out
 
 
+def _raw(chosen: dict, read, have: list, attrs: dict) -> RawColumns:
+    """The columns ``chosen`` (file column -> (schema name, unit or None)) of an
+    HDF5 or npy file, ``read(file column)`` giving (values or None to skip, the
+    unit the file states or None)."""
+    columns, units = {}, {}
+    for fname, (name, unit) in chosen.items():
+        values, file_unit = read(fname)
+        if values is None:
+            continue
+        columns[name] = values
+        if (unit or file_unit) is not None:
+            units[name] = unit or file_unit
+    return RawColumns(columns=columns, units=units, stated=set(), have=list(have), attrs=attrs,
+                      other=[k for k in have if k not in chosen])
+
+
 def read_hdf5_columns(p: Path, group, schema, mapping: dict, shown: str) -> RawColumns:
     import h5py
     try:
@@ -292,31 +291,16 @@ def read_hdf5_columns(p: Path, group, schema, mapping: dict, shown: str) -> RawC
         raise InputError(f"{shown}: not a readable HDF5 file ({exc})") from None
     try:
         with f:
-            return _hdf5_node(f, group, schema, mapping, shown)
+            if group is not None and (group not in f or not isinstance(f[group], h5py.Group)):
+                raise InputError(f"{shown}: the file has no group {group!r}")
+            node = f if group is None else f[group]
+            datasets = {k: v for k, v in node.items()
+                        if isinstance(v, h5py.Dataset) and v.ndim == 1}
+            attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in node.attrs.items()}
+            return _raw(_dataset_names(datasets, schema, mapping),
+                        lambda k: _dataset(datasets[k], shown, k), list(datasets), attrs)
     except OSError as exc:  # a damaged header, attribute or link: h5py names no file
         raise InputError(f"{shown}: the HDF5 file is damaged ({exc})") from None
-
-
-def _hdf5_node(f, group, schema, mapping: dict, shown: str) -> RawColumns:
-    import h5py
-    node = f
-    if group is not None:
-        if group not in f or not isinstance(f[group], h5py.Group):
-            raise InputError(f"{shown}: the file has no group {group!r}")
-        node = f[group]
-    datasets = {k: v for k, v in node.items() if isinstance(v, h5py.Dataset) and v.ndim == 1}
-    chosen = _dataset_names(datasets, schema, mapping)
-    columns, units = {}, {}
-    for ds_name, (name, unit) in chosen.items():
-        values, file_unit = _dataset(datasets[ds_name], shown, ds_name)
-        if values is None:
-            continue
-        columns[name] = values
-        if (unit or file_unit) is not None:
-            units[name] = unit or file_unit
-    attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in node.attrs.items()}
-    return RawColumns(columns=columns, units=units, stated=set(), have=list(datasets),
-                      attrs=attrs, other=[k for k in datasets if k not in chosen])
 
 
 def _dataset(ds, shown: str, name: str):
@@ -344,29 +328,18 @@ def read_npy_columns(p: Path, schema, mapping: dict, shown: str) -> RawColumns:
     if arr.dtype.names is None or arr.ndim != 1:
         raise InputError(f"{shown}: the .npy file must hold a 1-D structured array with one "
                          "field per column (as `simulate --out x.npy` writes)")
-    meta = _sidecar(sidecar_path(p), p.with_suffix(".json"))
+    meta = {}
+    for cand in (sidecar_path(p), p.with_suffix(".json")):
+        if cand.is_file():
+            try:
+                meta = json.loads(cand.read_text(encoding="utf-8"))
+            except (OSError, ValueError) as exc:
+                raise InputError(f"{cand}: the sidecar is not valid JSON ({exc})") from None
+            break
     file_units = dict(zip(meta.get("outputs") or meta.get("columns") or [],
                           meta.get("units", [])))
     fields = [n for n in arr.dtype.names if arr.dtype[n].kind in "fiu"]
-    chosen = _dataset_names(fields, schema, mapping)
-    columns, units = {}, {}
-    for fname, (name, unit) in chosen.items():
-        columns[name] = np.asarray(arr[fname], dtype=float)
-        if (unit or file_units.get(fname)) is not None:
-            units[name] = unit or file_units.get(fname)
     attrs = {k: v for k, v in meta.items() if k in ("dt", "t0", "model", "n_samples")}
-    return RawColumns(columns=columns, units=units, stated=set(), have=list(arr.dtype.names),
-                attrs=attrs, other=[n for n in arr.dtype.names if n not in chosen])
-
-
-def _sidecar(*candidates) -> dict:
-    for cand in candidates:
-        if cand.is_file():
-            try:
-                return json.loads(cand.read_text(encoding="utf-8"))
-            except (OSError, ValueError) as exc:
-                raise InputError(f"{cand}: the sidecar is not valid JSON ({exc})") from None
-    return {}
-
-
-# -- from the file's columns to the schema's, in SI --------------------------------
+    return _raw(_dataset_names(fields, schema, mapping),
+                lambda k: (np.asarray(arr[k], dtype=float), file_units.get(k)),
+                list(arr.dtype.names), attrs)

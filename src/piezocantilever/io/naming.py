@@ -19,7 +19,7 @@ import os
 import re
 from pathlib import Path
 
-__all__ = ["unit_suffix", "key", "split_key", "snake_keys", "label_key", "sidecar_path"]
+__all__ = ["unit_suffix", "key", "snake_keys", "label_key", "sidecar_path"]
 
 _SPECIAL = {"Hz^0.5": "rthz", "sqrt(Hz)": "rthz", "Hz^-0.5": "per_rthz"}
 
@@ -27,19 +27,14 @@ _SPECIAL = {"Hz^0.5": "rthz", "sqrt(Hz)": "rthz", "Hz^-0.5": "per_rthz"}
 def _factors(part: str) -> list[str]:
     out = []
     for tok in re.split(r"[\s*·]+", part.strip()):
-        if not tok or tok == "1":
-            continue
-        if tok in _SPECIAL:
-            out.append(_SPECIAL[tok])
-            continue
         m = re.fullmatch(r"([A-Za-zΩ]+)(?:\^(-?\d+(?:\.\d+)?))?", tok)
-        if m is None:
+        if tok in _SPECIAL or tok in ("", "1"):
+            out += [_SPECIAL[tok]] if tok in _SPECIAL else []
+        elif m is None:
             raise ValueError(f"unit factor {tok!r} has no file-name suffix")
-        name, power = m.group(1).lower(), m.group(2)
-        if power is None or power == "1":
-            out.append(name)
         else:
-            out.append(name + power.replace(".", "p").replace("-", "m"))
+            power = m.group(2) if m.group(2) not in (None, "1") else ""
+            out.append(m.group(1).lower() + power.replace(".", "p").replace("-", "m"))
     return out
 
 
@@ -54,8 +49,7 @@ def unit_suffix(unit: str | None) -> str:
     num, _, den = unit.partition("/")
     parts = _factors(num)
     if den:
-        d = _factors(den.strip("() "))
-        parts = (parts or ["1"]) + ["per"] + d if parts else ["per"] + d
+        parts = parts + ["per"] + _factors(den.strip("() "))
     return "_".join(parts)
 
 
@@ -63,15 +57,6 @@ def key(name: str, unit: str | None) -> str:
     """``name`` with the suffix of ``unit``: ``key("force", "N") == "force_n"``."""
     suffix = unit_suffix(unit)
     return f"{name}_{suffix}" if suffix else name
-
-
-def split_key(text: str, units: dict[str, str]) -> tuple[str, str] | None:
-    """(name, unit) if ``text`` is ``key(name, unit)`` for one of ``units``
-    (name -> unit), else None."""
-    for name, unit in units.items():
-        if unit is not None and text == key(name, unit):
-            return name, unit
-    return None
 
 
 def snake_keys(obj):

@@ -64,7 +64,7 @@ class Terminated(BaseException):
 
 def handle_termination() -> None:
     """Make SIGTERM unwind like SIGINT (staged outputs are then removed)."""
-    def _raise(signum, frame):  # pragma: no cover - exercised through a subprocess
+    def _raise(*_):  # pragma: no cover - exercised through a subprocess
         raise Terminated()
     with contextlib.suppress(ValueError):  # not in the main thread: leave it
         signal.signal(signal.SIGTERM, _raise)
@@ -104,7 +104,6 @@ class Outputs:
     def __init__(self, *, inputs: Iterable = ()) -> None:
         self._inputs: list[Path] = []
         self._targets: dict[Path, _Target] = {}
-        self._staged_checks: dict[Path, _Target] = {}
         for p in inputs:
             self.add_input(p)
 
@@ -205,9 +204,8 @@ class Outputs:
                                   "(permission denied)")
         else:
             self._check_parent(real, flag, shown)
-        for inp in self._inputs:
-            if inp == real:
-                raise OutputError(f"{flag} {shown} is also an input of this run")
+        if real in self._inputs:
+            raise OutputError(f"{flag} {shown} is also an input of this run")
         self._check_not_input(real, flag, shown)
         self._targets[real] = _Target(kind="folder", flag=flag, shown=shown, path=real)
         return p
@@ -263,22 +261,15 @@ class Transaction:
         if t.kind == "device":
             return t.path
         if inside is None:
-            final = t.path
-            for staged, f in self._files.items():
-                if f == final:
-                    return staged
-            return self._stage_file(final, t)
+            staged = next((s for s, f in self._files.items() if f == t.path), None)
+            return staged or self._stage_file(t.path, t)
         final = t.path / inside
         self._check_inside(final, t)
         stage_dir = self._folders.get(t.path)
         if stage_dir is None:
-            anc = _existing_ancestor(t.path / "x")
-            try:
+            with _refusal(t):
                 stage_dir = Path(tempfile.mkdtemp(prefix=f".{t.path.name}.", suffix=".part",
-                                                  dir=anc))
-            except OSError as exc:
-                raise OutputError(f"{t.flag} {t.shown}: cannot be written "
-                                  f"({exc.strerror})") from None
+                                                  dir=_existing_ancestor(t.path / "x")))
             self._folders[t.path] = stage_dir
         staged = stage_dir / inside
         staged.parent.mkdir(parents=True, exist_ok=True)
@@ -288,27 +279,17 @@ class Transaction:
         shown = f"{t.shown.rstrip('/')}/{final.relative_to(t.path)}"
         if final.exists():
             self._outputs._check_existing(final, t.flag, shown)
-        for inp in self._outputs._inputs:
-            if final == inp:
-                raise OutputError(f"{t.flag} {shown} is also an input of this run")
+        if final in self._outputs._inputs:
+            raise OutputError(f"{t.flag} {shown} is also an input of this run")
 
     def _stage_file(self, final: Path, t: _Target) -> Path:
-        anc = _existing_ancestor(final)
-        try:
+        with _refusal(t):
             fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=f".part{final.suffix}",
-                                       dir=anc)
-        except OSError as exc:
-            raise OutputError(f"{t.flag} {t.shown}: cannot be written ({exc.strerror})") from None
+                                       dir=_existing_ancestor(final))
         os.close(fd)
-        staged = Path(tmp)
-        if final.exists():
-            self._modes[staged] = stat.S_IMODE(os.stat(final).st_mode)
-        else:
-            umask = os.umask(0)
-            os.umask(umask)
-            self._modes[staged] = 0o666 & ~umask
-        self._files[staged] = final
-        return staged
+        self._modes[Path(tmp)] = _mode_of(final)
+        self._files[Path(tmp)] = final
+        return Path(tmp)
 
     # convenience writers -------------------------------------------------------
     def write_text(self, target, text: str) -> Path:
@@ -317,13 +298,6 @@ class Transaction:
         with self._naming(target):
             with open(p, "w", encoding="utf-8", newline="\n") as fh:
                 fh.write(text)
-        return Path(target)
-
-    def write_bytes(self, target, data: bytes) -> Path:
-        p = self.path(target)
-        with self._naming(target):
-            with open(p, "wb") as fh:
-                fh.write(data)
         return Path(target)
 
     @contextlib.contextmanager
@@ -350,32 +324,15 @@ class Transaction:
     # commit / discard ------------------------------------------------------------
     def _commit(self) -> None:
         for staged, final in self._files.items():
-            t, _ = self._outputs._target_of(final)
-            try:
-                os.chmod(staged, self._modes.get(staged, 0o644))
-                final.parent.mkdir(parents=True, exist_ok=True)
-                os.replace(staged, final)
-            except OSError as exc:
-                raise OutputError(f"{t.flag} {t.shown}: cannot be written "
-                                  f"({exc.strerror})") from None
-        umask = os.umask(0)
-        os.umask(umask)
+            with _refusal(self._outputs._target_of(final)[0]):
+                _move(staged, final, self._modes.get(staged, 0o644))
         for final_dir, stage_dir in self._folders.items():
-            t = self._outputs._targets[final_dir]
-            try:
+            with _refusal(self._outputs._targets[final_dir]):
                 final_dir.mkdir(parents=True, exist_ok=True)
                 for src in sorted(stage_dir.rglob("*")):
-                    if src.is_dir():
-                        continue
-                    dst = final_dir / src.relative_to(stage_dir)
-                    mode = stat.S_IMODE(os.stat(dst).st_mode) if dst.exists() \
-                        else 0o666 & ~umask
-                    dst.parent.mkdir(parents=True, exist_ok=True)
-                    os.chmod(src, mode)
-                    os.replace(src, dst)
-            except OSError as exc:
-                raise OutputError(f"{t.flag} {t.shown}: cannot be written "
-                                  f"({exc.strerror})") from None
+                    if not src.is_dir():
+                        dst = final_dir / src.relative_to(stage_dir)
+                        _move(src, dst, _mode_of(dst))
             shutil.rmtree(stage_dir, ignore_errors=True)
         self._files.clear()
         self._folders.clear()
@@ -388,6 +345,30 @@ class Transaction:
             shutil.rmtree(stage_dir, ignore_errors=True)
         self._files.clear()
         self._folders.clear()
+
+
+@contextlib.contextmanager
+def _refusal(t: _Target):
+    """An operating-system refusal to stage or move an output, as an OutputError."""
+    try:
+        yield
+    except OSError as exc:
+        raise OutputError(f"{t.flag} {t.shown}: cannot be written ({exc.strerror})") from None
+
+
+def _mode_of(final: Path) -> int:
+    """The permissions an output gets: the file's own, or a new file's under the umask."""
+    if final.exists():
+        return stat.S_IMODE(os.stat(final).st_mode)
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+def _move(src: Path, dst: Path, mode: int) -> None:
+    os.chmod(src, mode)
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    os.replace(src, dst)
 
 
 @contextlib.contextmanager

@@ -133,32 +133,21 @@ class Table:
         return self.columns.get(name, default)
 
     @property
-    def n_rows(self) -> int:
+    def ndata_rows(self) -> int:
         return len(next(iter(self.columns.values()))) if self.columns else 0
 
     def rows(self, mask_or_index) -> str:
         """``"data rows 3, 7, 9 ... (12 in all)"`` for a boolean mask or 0-based indices."""
         idx = np.asarray(mask_or_index)
-        if idx.dtype == bool:
-            idx = np.flatnonzero(idx)
-        return _rows(idx)
-
-    def nan_rows(self, names: Sequence[str]) -> np.ndarray:
-        """0-based indices of the rows where any of ``names`` is NaN."""
-        bad = np.zeros(self.n_rows, bool)
-        for n in names:
-            if n in self.columns and self.columns[n].dtype.kind == "f":
-                bad |= np.isnan(self.columns[n])
-        return np.flatnonzero(bad)
+        return datadata_rows(np.flatnonzero(idx) if idx.dtype == bool else idx)
 
     def check_finite(self, names: Sequence[str]) -> None:
         """Refuse the rows where one of ``names`` (those the table holds) is NaN,
         empty or infinite, naming the file, the rows and the columns."""
         names = [n for n in names if n in self.columns]
         bad = np.zeros(self.n_rows, bool)
-        for n in names:
-            if self.columns[n].dtype.kind == "f":
-                bad |= ~np.isfinite(self.columns[n])
+        for n in (n for n in names if self.columns[n].dtype.kind == "f"):
+            bad |= ~np.isfinite(self.columns[n])
         if bad.any():
             raise InputError(f"{self.source}: {self.rows(bad)} hold NaN, empty or infinite "
                              f"cells in the columns {', '.join(names)}")
@@ -174,15 +163,14 @@ class Table:
         return t
 
 
-_rows = data_rows
-
 
 def parse_units_option(text: str | Mapping | None, *, flag: str = "--units") -> dict[str, str]:
     """``"voltage=mV,base_position=nm"`` -> ``{"voltage": "mV", "base_position": "nm"}``."""
     return _pairs(text, flag=flag, example="voltage=mV", what="COLUMN=UNIT")
 
 
-def _pairs(text, *, flag: str, example: str, what: str) -> dict[str, str]:
+def _pairs(text, *, flag: str, example: str = "voltage=deflection signal [mV]",
+           what: str = "NAME=HEADER") -> dict[str, str]:
     """``NAME=VALUE,...`` (or a mapping) as a dict, each name once."""
     if not text:
         return {}
@@ -191,11 +179,8 @@ def _pairs(text, *, flag: str, example: str, what: str) -> dict[str, str]:
     if len(text) > 2000:
         raise UnitError(f"{flag}: the value is longer than 2000 characters")
     out: dict[str, str] = {}
-    for item in text.split(","):
-        if not item.strip():
-            continue
-        name, sep, value = item.partition("=")
-        name, value = name.strip(), value.strip()
+    for item in filter(str.strip, text.split(",")):
+        name, sep, value = (s.strip() for s in item.partition("="))
         if not sep or not name or not value:
             raise UnitError(f"{flag} item {item.strip()[:60]!r} must read {what}, e.g. "
                             f"{example}")
@@ -203,6 +188,13 @@ def _pairs(text, *, flag: str, example: str, what: str) -> dict[str, str]:
             raise UnitError(f"{flag} names {name!r} twice")
         out[name] = value
     return out
+
+
+def _refuse_unknown(names, schema: Schema, flag: str) -> None:
+    unknown = [n for n in names if n not in schema.names]
+    if unknown:
+        raise InputError(f"{flag} names {', '.join(map(repr, unknown))}, which "
+                         f"{schema.name} files do not have; the columns are {schema.describe()}")
 
 
 def parse_columns_option(spec, schema: Schema | None = None, *,
@@ -219,16 +211,9 @@ def parse_columns_option(spec, schema: Schema | None = None, *,
     ``z``). Returns NAME -> (HEADER, unit or None), a :class:`FallbackColumns`
     for one.
     """
-    if isinstance(spec, (str, os.PathLike)) and str(spec).lower().endswith(".toml"):
-        spec = _columns_table(Path(spec), flag)
-    pairs = _pairs(spec, flag=flag, example="voltage=deflection signal [mV]",
-                   what="NAME=HEADER")
+    pairs = _column_pairs(spec, flag)
     if schema is not None:
-        unknown = [n for n in pairs if n not in schema.names]
-        if unknown:
-            raise InputError(f"{flag} names {', '.join(map(repr, unknown))}, which "
-                             f"{schema.name} files do not have; the columns are "
-                             f"{schema.describe()}")
+        _refuse_unknown(pairs, schema, flag)
     out, seen = {}, {}
     for name, header in pairs.items():
         if header in seen:
@@ -236,7 +221,7 @@ def parse_columns_option(spec, schema: Schema | None = None, *,
                              f"{seen[header]!r} and {name!r}")
         seen[header] = name
         m = re.match(r"^(.*?)\s*\[([^\[\]]*)\]\s*$", header)
-        out[name] = (header, None) if m is None else (header, m.group(2).strip())
+        out[name] = (header, None if m is None else m.group(2).strip())
     return FallbackColumns(out) if isinstance(spec, FallbackColumns) else out
 
 
@@ -247,15 +232,11 @@ def split_columns(spec, schemas: Sequence[Schema], *,
     (those of the files the run reads), the part naming its columns, NAME ->
     HEADER. A name none of them reads is refused, listing theirs, and so is
     a spec given to a run that reads no file."""
-    if isinstance(spec, (str, os.PathLike)) and str(spec).lower().endswith(".toml"):
-        spec = _columns_table(Path(spec), flag)
-    pairs = _pairs(spec, flag=flag, example="voltage=deflection signal [mV]",
-                   what="NAME=HEADER")
+    pairs = _column_pairs(spec, flag)
     if pairs and not schemas:
         raise InputError(f"{flag} is given, but this run reads no file (its signals are "
                          f"specs, not files)")
-    known = {n for s in schemas for n in s.names}
-    unknown = [n for n in pairs if n not in known]
+    unknown = [n for n in pairs if not any(n in s.names for s in schemas)]
     if unknown:
         kinds = "; ".join(f"{s.name}: {s.describe()}" for s in schemas)
         raise InputError(f"{flag} names {', '.join(map(repr, unknown))}, which the files of "
@@ -263,21 +244,19 @@ def split_columns(spec, schemas: Sequence[Schema], *,
     return [{n: h for n, h in pairs.items() if n in s.names} for s in schemas]
 
 
-def _columns_table(path: Path, flag: str) -> dict:
+def _column_pairs(spec, flag: str) -> dict[str, str]:
+    """NAME -> HEADER of a ``--columns`` spec, or of the ``[columns]`` table of a TOML file."""
+    if not (isinstance(spec, (str, os.PathLike)) and str(spec).lower().endswith(".toml")):
+        return _pairs(spec, flag=flag)
     import tomllib
     try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+        table = tomllib.loads(Path(spec).read_text(encoding="utf-8")).get("columns")
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise InputError(f"{flag} {os.fspath(path)}: cannot be read as TOML ({exc})") from None
-    table = doc.get("columns")
+        raise InputError(f"{flag} {os.fspath(spec)}: cannot be read as TOML ({exc})") from None
     if not isinstance(table, dict) or not all(isinstance(v, str) for v in table.values()):
-        raise InputError(f"{flag} {os.fspath(path)}: needs a [columns] table of NAME = "
+        raise InputError(f"{flag} {os.fspath(spec)}: needs a [columns] table of NAME = "
                          "\"HEADER\" entries, e.g. voltage = \"deflection signal [mV]\"")
-    return table
-
-
-def _display(path) -> str:
-    return os.fspath(path)
+    return _pairs(table, flag=flag)
 
 
 def read_table(path, schema: Schema, *, units: str | Mapping | None = None,
@@ -297,14 +276,11 @@ def read_table(path, schema: Schema, *, units: str | Mapping | None = None,
         For HDF5: the group holding the record.
     """
     p = Path(path)
-    shown = _display(path) + (f":{group}" if group else "")
+    shown = os.fspath(path) + (f":{group}" if group else "")
     check_readable(p)
     fmt = FORMATS.get(p.suffix.lower(), "csv")
     given = parse_units_option(units, flag=flag)
-    unknown = [n for n in given if n not in schema.names]
-    if unknown:
-        raise InputError(f"{flag} names {', '.join(map(repr, unknown))}, which "
-                         f"{schema.name} files do not have; the columns are {schema.describe()}")
+    _refuse_unknown(given, schema, flag)
     mapping = parse_columns_option(columns, schema)
     if fmt == "hdf5":
         raw = read_hdf5_columns(p, group, schema, mapping, shown)
@@ -329,7 +305,7 @@ def read_groups(path) -> list[str]:
         with h5py.File(p, "r") as f:
             return sorted(k for k, v in f.items() if isinstance(v, h5py.Group))
     except OSError as exc:
-        raise InputError(f"{_display(path)}: not a readable HDF5 file ({exc})") from None
+        raise InputError(f"{os.fspath(path)}: not a readable HDF5 file ({exc})") from None
 
 
 def _assemble(raw: RawColumns, schema: Schema, given: dict, shown: str, flag: str) -> Table:
@@ -415,14 +391,14 @@ def check_uniform_time(t: np.ndarray, *, source: str, rtol: float = 1e-3,
         raise InputError(f"{source}: needs at least 2 samples in column {column!r}")
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
-        raise InputError(f"{source}: {_rows(bad[:1])}, column {column!r}: the time is not a "
+        raise InputError(f"{source}: {data_rows(bad[:1])}, column {column!r}: the time is not a "
                          "finite number")
     d = np.diff(t)
     nonpos = np.flatnonzero(d <= 0)
     if nonpos.size:
         k = int(nonpos[0]) + 1
         what = "repeats the time of the row before" if d[k - 1] == 0 else "goes back in time"
-        raise InputError(f"{source}: {_rows([k])} (t = {errors.shown(t[k])} s) {what}; time must "
+        raise InputError(f"{source}: {data_rows([k])} (t = {errors.shown(t[k])} s) {what}; time must "
                          "increase")
     step = float(np.median(d))
     off = np.flatnonzero(np.abs(d - step) > rtol * step)
@@ -434,7 +410,7 @@ def check_uniform_time(t: np.ndarray, *, source: str, rtol: float = 1e-3,
                    "missing?)")
         else:
             why = f"a step of {errors.shown(d[k])} s"
-        raise InputError(f"{source}: {_rows([k + 1])} follows {why} where the record steps by "
+        raise InputError(f"{source}: {data_rows([k + 1])} follows {why} where the record steps by "
                          f"{errors.shown(step)} s; the samples must be uniform to {rtol:g} (resample, or "
                          "fill the missing rows with NaN)")
     return (float(t[-1]) - float(t[0])) / (t.size - 1)
