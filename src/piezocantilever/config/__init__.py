@@ -272,27 +272,13 @@ def sensor_to_dict(sensor: Sensor) -> dict[str, dict[str, Any]]:
     left to its default (h / 2) is left out, so that it still follows the
     thickness when the file is read and changed.
     """
-    c, mat, pr, br = sensor.cantilever, sensor.material, sensor.piezoresistor, sensor.bridge
-    q = sensor.damping.quality_factor
-    fl = sensor.fluid
-    return {
-        "cantilever": {"length": c.length, "width": c.width, "thickness": c.thickness,
-                       "tip_mass": c.tip_mass},
-        "material": {"youngs_modulus": mat.youngs_modulus, "density": mat.density,
-                     "poisson_ratio": mat.poisson_ratio,
-                     "thermal_conductivity": mat.thermal_conductivity},
-        "piezoresistor": {"start": pr.start, "end": pr.end,
-                          **({} if pr.offset is None else {"offset": pr.offset}),
-                          "pi_longitudinal": pr.pi_longitudinal,
-                          "pi_transverse": pr.pi_transverse,
-                          "stress_state": pr.stress_state,
-                          "geometric_term": pr.geometric_term,
-                          "resistance": pr.resistance, "tcr": pr.tcr},
-        "bridge": {"bias": br.bias, "active_arms": br.active_arms, "gain": br.gain},
-        "damping": {"quality_factor": list(q) if isinstance(q, tuple) else q},
-        "fluid": {"name": fl.name, "density": fl.density, "viscosity": fl.viscosity,
-                  "heat_transfer_coefficient": fl.heat_transfer_coefficient},
-    }
+    out = {t: {k.name: getattr(getattr(sensor, t), k.name) for k in TABLES[t]}
+           for t in ("cantilever", "material", "piezoresistor", "bridge", "damping", "fluid")}
+    if out["piezoresistor"]["offset"] is None:
+        del out["piezoresistor"]["offset"]
+    q = out["damping"]["quality_factor"]
+    out["damping"]["quality_factor"] = list(q) if isinstance(q, tuple) else q
+    return out
 
 
 def write_config(sensor: Sensor, path: str | os.PathLike, *, header: str = "",

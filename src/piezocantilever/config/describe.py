@@ -63,7 +63,6 @@ class SensorDescription:
     values: dict
     defaulted: tuple = ()
     source: str = "config"
-    origins: dict = field(default_factory=dict, repr=False)
     columns: dict = field(default_factory=dict)
 
     @property
@@ -161,18 +160,10 @@ def parse_key(key: Key, value: Any, *, where: str | None = None, bare: str = "re
 
 # -- the stages ------------------------------------------------------------------------
 
-@dataclass(frozen=True)
-class _Given:
-    """Stage 1: the raw values given, and who gave each (``config``, ``preset``, a flag)."""
-
-    raw: dict
-    origin: dict
-
-
-def gather(data: Mapping[str, Any], preset_values: Mapping[str, Mapping[str, Any]] | None, *,
-           source: str) -> _Given:
-    """The values a parsed TOML mapping gives over its preset's (unknown tables
-    and keys refused)."""
+def _gather(data: Mapping[str, Any], preset_values: Mapping[str, Mapping[str, Any]] | None, *,
+            source: str) -> tuple[dict, dict]:
+    """Stage 1: the raw values a parsed TOML mapping gives over its preset's (unknown
+    tables and keys refused), and who gave each (``config``, ``preset``)."""
     raw: dict[tuple[str, str], Any] = {}
     origin: dict[tuple[str, str], str] = {}
     for table, entries in (preset_values or {}).items():
@@ -190,64 +181,52 @@ def gather(data: Mapping[str, Any], preset_values: Mapping[str, Mapping[str, Any
                 raise ConfigError(f"{source}: unknown key {table}.{k}; expected one of "
                                   f"[{', '.join(names)}]")
             raw[table, k], origin[table, k] = v, "config"
-    return _Given(raw=raw, origin=origin)
+    return raw, origin
 
 
-def _parse(given: _Given, overrides: Mapping[str, Any], labels: Mapping[str, str], *,
-           source: str) -> tuple[dict, dict]:
-    """Stage 2: each given value in SI (a flag, ``overrides`` of ``[noise]`` keys, wins)."""
+def _parse(raw: dict, overrides: Mapping[str, Any], labels: Mapping[str, str], origin: dict, *,
+           source: str) -> dict:
+    """Stage 2: each given value in SI (a flag, ``overrides`` of ``[noise]`` keys, wins;
+    ``origin`` then names the flag)."""
     values: dict[tuple[str, str], Any] = {}
-    origin = dict(given.origin)
     noise_names = [k.name for k in TABLES["noise"]]
     unknown = [k for k in overrides if k not in noise_names]
     if unknown:
         raise ConfigError(f"{source}: unknown noise key {unknown[0]!r}; expected one of "
                           f"[{', '.join(noise_names)}]")
-    for table, keys in TABLES.items():
-        for key in keys:
-            try:
-                if table == "noise" and key.name in overrides:
-                    where = labels.get(key.name, key.where)
-                    values[table, key.name] = parse_key(key, overrides[key.name], where=where,
-                                                        bare="si")
-                    origin[table, key.name] = where
-                elif (table, key.name) in given.raw:
-                    values[table, key.name] = parse_key(key, given.raw[table, key.name])
-            except UnitError as exc:
-                raise ConfigError(f"{source}: {exc}") from None
-            except ConfigError as exc:
-                raise ConfigError(f"{source}: {exc}" if not str(exc).startswith(source)
-                                  else str(exc)) from None
-    return values, origin
+    for key in (k for keys in TABLES.values() for k in keys):
+        at = key.table, key.name
+        try:
+            if key.table == "noise" and key.name in overrides:
+                origin[at] = labels.get(key.name, key.where)
+                values[at] = parse_key(key, overrides[key.name], where=origin[at], bare="si")
+            elif at in raw:
+                values[at] = parse_key(key, raw[at])
+        except (UnitError, ConfigError) as exc:
+            keep = str(exc).startswith(source) and not isinstance(exc, UnitError)
+            raise ConfigError(str(exc) if keep else f"{source}: {exc}") from None
+    return values
 
 
 def _fill(values: dict, *, source: str) -> tuple[dict, tuple]:
-    """Stages 3 and 4: every missing required key in one message; the defaults filled."""
+    """Stages 3 and 4: every missing required key in one message; the defaults filled
+    (a resistance a resistor geometry derives is not a default)."""
     missing = [k.where for keys in TABLES.values() for k in keys
                if k.required and (k.table, k.name) not in values]
     if missing:
         raise ConfigError(f"{source}: missing key{'s' if len(missing) > 1 else ''} "
                           f"{', '.join(missing)} (give {'them' if len(missing) > 1 else 'it'}, "
                           "or set preset = \"prc400\" to inherit them)")
+    derived = {"piezoresistor.resistance"} if any(("noise", g) in values for g in _GEOMETRY) \
+        else set()
     full: dict[str, dict[str, Any]] = {t: {} for t in TABLES}
     defaulted = []
-    for table, keys in TABLES.items():
-        for k in keys:
-            if (table, k.name) in values:
-                full[table][k.name] = values[table, k.name]
-            else:
-                v = k.value
-                full[table][k.name] = None if v is UNSET else v
-                if v is not UNSET and not _derived(table, k.name, values):
-                    defaulted.append(k.where)
+    for k in (k for keys in TABLES.values() for k in keys):
+        v = values.get((k.table, k.name), k.value)
+        full[k.table][k.name] = None if v is UNSET else v
+        if (k.table, k.name) not in values and v is not UNSET and k.where not in derived:
+            defaulted.append(k.where)
     return full, tuple(defaulted)
-
-
-def _derived(table: str, name: str, values: dict) -> bool:
-    """A key the resolution derives from others when they are given (not a default)."""
-    if (table, name) == ("piezoresistor", "resistance"):
-        return any(("noise", g) in values for g in _GEOMETRY)
-    return False
 
 
 def _namer(origin: Mapping, labels: Mapping[str, str]):
@@ -337,43 +316,32 @@ def fluid_from_table(table: Mapping[str, Any], *, temperature: float = 300.0) ->
     return dataclasses.replace(fluid, **values)
 
 
-def _records(full: dict, *, source: str, fluid_table: Mapping[str, Any] | None = None
-             ) -> Sensor:
-    c, m, pr, br = (full[t] for t in ("cantilever", "material", "piezoresistor", "bridge"))
+def _fields(values: dict, table: str, cls) -> dict:
+    """The keyword arguments of ``cls`` among the ``[table]`` keys that fill its fields."""
+    return {k.field[1]: values[k.name] for k in TABLES[table] if k.field and k.field[0] is cls}
+
+
+def _records(full: dict, *, source: str, fluid_table: Mapping[str, Any]) -> Sensor:
     try:
-        return Sensor(
-            cantilever=Cantilever(**{k: c[k] for k in ("length", "width", "thickness",
-                                                       "tip_mass")}),
-            material=Material(**{k: m[k] for k in ("youngs_modulus", "density",
-                                                   "poisson_ratio", "thermal_conductivity")}),
-            piezoresistor=Piezoresistor(**{k: pr[k] for k in (
-                "start", "end", "pi_longitudinal", "pi_transverse", "offset", "stress_state",
-                "geometric_term", "resistance", "tcr")}),
-            bridge=Bridge(**{k: br[k] for k in ("bias", "active_arms", "gain")}),
-            damping=Damping(full["damping"]["quality_factor"]),
-            fluid=fluid_from_table(fluid_table or {}, temperature=full["noise"]["temperature"]))
+        return Sensor(cantilever=Cantilever(**full["cantilever"]),
+                      material=Material(**full["material"]),
+                      piezoresistor=Piezoresistor(**full["piezoresistor"]),
+                      bridge=Bridge(**full["bridge"]),
+                      damping=Damping(full["damping"]["quality_factor"]),
+                      fluid=fluid_from_table(fluid_table, temperature=full["noise"]["temperature"]))
     except ParameterError as exc:
         raise ConfigError(f"{source}: {exc}") from None
 
 
-def _noise_model(full: dict, sensor: Sensor, geometry: ResistorGeometry | None, *,
+def _noise_model(nz: dict, sensor: Sensor, geometry: ResistorGeometry | None, *,
                  source: str) -> NoiseModel:
-    nz = full["noise"]
+    carriers = nz["carrier_count"]
     try:
-        amp = Amplifier(voltage_density=nz["amplifier_voltage_noise"],
-                        current_density=nz["amplifier_current_noise"],
-                        voltage_corner=nz["amplifier_voltage_corner"],
-                        current_corner=nz["amplifier_current_corner"])
-        carriers = nz["carrier_count"]
         if carriers is None and geometry is not None \
                 and geometry.carrier_concentration is not None:
             carriers = geometry.carrier_count(sensor.piezoresistor.length)
-        return NoiseModel(temperature=nz["temperature"], hooge_alpha=nz["hooge_alpha"],
-                          carrier_count=carriers, amplifier=amp,
-                          completion_resistance=nz["completion_resistance"],
-                          base_acceleration_density=nz["base_acceleration_noise"],
-                          base_displacement_density=nz["base_displacement_noise"],
-                          n_modes=nz["modes"])
+        return NoiseModel(**{**_fields(nz, "noise", NoiseModel), "carrier_count": carriers,
+                             "amplifier": Amplifier(**_fields(nz, "noise", Amplifier))})
     except ParameterError as exc:
         raise ConfigError(f"{source}: {exc}") from None
 
@@ -409,9 +377,9 @@ def describe(data: Mapping[str, Any], *, preset_values=None, source: str = "conf
     over = {k: v for k, v in (overrides or {}).items() if v is not None}
     labels = dict(labels or {})
     columns = _columns(data.get("columns", {}), source=source)
-    given = gather({t: v for t, v in data.items() if t != "columns"}, preset_values,
-                   source=source)
-    values, origin = _parse(given, over, labels, source=source)
+    raw, origin = _gather({t: v for t, v in data.items() if t != "columns"}, preset_values,
+                          source=source)
+    values = _parse(raw, over, labels, origin, source=source)
     full, defaulted = _fill(values, source=source)
     # the medium from the values the file gives (a named fluid fills the others)
     fluid_table = {k: v for (t, k), v in values.items() if t == "fluid"}
@@ -421,16 +389,11 @@ def describe(data: Mapping[str, Any], *, preset_values=None, source: str = "conf
         r = geometry.resistance(sensor.piezoresistor.length)
         sensor = sensor.with_piezoresistor(resistance=r)
         full["piezoresistor"]["resistance"] = r
-        origin["piezoresistor", "resistance"] = "geometry"
-    noise = _noise_model(full, sensor, geometry, source=source)
-    fl = sensor.fluid
-    medium = {"name": fl.name, "density": fl.density, "viscosity": fl.viscosity,
-              "heat_transfer_coefficient": fl.heat_transfer_coefficient}
-    full["fluid"] = dict(medium)
-    return SensorDescription(sensor=sensor, noise=noise, geometry=geometry, medium=medium,
-                             values=full, defaulted=defaulted, source=source,
-                             origins={f"{t}.{k}": o for (t, k), o in origin.items()},
-                             columns=columns)
+    noise = _noise_model(full["noise"], sensor, geometry, source=source)
+    full["fluid"] = dataclasses.asdict(sensor.fluid)
+    return SensorDescription(sensor=sensor, noise=noise, geometry=geometry,
+                             medium=dataclasses.asdict(sensor.fluid), values=full,
+                             defaulted=defaulted, source=source, columns=columns)
 
 
 def _columns(table, *, source: str) -> dict:

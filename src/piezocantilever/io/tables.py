@@ -133,13 +133,13 @@ class Table:
         return self.columns.get(name, default)
 
     @property
-    def ndata_rows(self) -> int:
+    def n_rows(self) -> int:
         return len(next(iter(self.columns.values()))) if self.columns else 0
 
     def rows(self, mask_or_index) -> str:
         """``"data rows 3, 7, 9 ... (12 in all)"`` for a boolean mask or 0-based indices."""
         idx = np.asarray(mask_or_index)
-        return datadata_rows(np.flatnonzero(idx) if idx.dtype == bool else idx)
+        return data_rows(np.flatnonzero(idx) if idx.dtype == bool else idx)
 
     def check_finite(self, names: Sequence[str]) -> None:
         """Refuse the rows where one of ``names`` (those the table holds) is NaN,
@@ -398,8 +398,8 @@ def check_uniform_time(t: np.ndarray, *, source: str, rtol: float = 1e-3,
     if nonpos.size:
         k = int(nonpos[0]) + 1
         what = "repeats the time of the row before" if d[k - 1] == 0 else "goes back in time"
-        raise InputError(f"{source}: {data_rows([k])} (t = {errors.shown(t[k])} s) {what}; time must "
-                         "increase")
+        raise InputError(f"{source}: {data_rows([k])} (t = {errors.shown(t[k])} s) {what}; "
+                         "time must increase")
     step = float(np.median(d))
     off = np.flatnonzero(np.abs(d - step) > rtol * step)
     if off.size:
@@ -410,8 +410,8 @@ def check_uniform_time(t: np.ndarray, *, source: str, rtol: float = 1e-3,
                    "missing?)")
         else:
             why = f"a step of {errors.shown(d[k])} s"
-        raise InputError(f"{source}: {data_rows([k + 1])} follows {why} where the record steps by "
-                         f"{errors.shown(step)} s; the samples must be uniform to {rtol:g} (resample, or "
+        raise InputError(f"{source}: {data_rows([k + 1])} follows {why} where the record "
+                         f"steps by {errors.shown(step)} s; the samples must be uniform to {rtol:g} (resample, or "
                          "fill the missing rows with NaN)")
     return (float(t[-1]) - float(t[0])) / (t.size - 1)
 
