@@ -21,9 +21,10 @@ import math
 import sys
 from pathlib import Path
 
-from ._data import add_columns_argument, file_columns
-from .common import add_config_argument, config_dict, load_sensor, quantity, save_plot, wrote
-from .loop import TABLE_SUFFIXES, add_loop_arguments, csv_columns, loop_setup
+from ._data import add_columns_argument, file_columns, read_trajectory, trajectory_columns
+from .common import (TABLE_SUFFIXES, add_config_argument, add_quantity, config_dict, emit_json,
+                     load_sensor, save_plot, wrote)
+from .loop import add_loop_arguments, csv_columns, loop_setup
 
 
 def register(sub) -> None:
@@ -43,16 +44,12 @@ def register(sub) -> None:
                         "folder of them; without it a sample is simulated (--sample)")
     p.add_argument("--model", choices=MODEL_NAMES, default=None,
                    help="contact law to fit (with --data; default hertz)")
-    p.add_argument("--tip-radius", type=quantity("m", what="--tip-radius"), default=None,
-                   metavar="M",
-                   help="tip radius R [m] (hertz, sneddon-sphere)")
-    p.add_argument("--half-angle", type=quantity("deg", what="--half-angle", maximum=90.0),
-                   default=None, metavar="DEG",
-                   help="tip half-angle [degrees, or with a unit: 0.6rad] (cone; pyramid: "
-                        "face to axis)")
-    p.add_argument("--poisson", type=quantity("", minimum=-1.0, maximum=0.5, what="--poisson"),
-                   default=None, metavar="NU",
-                   help="Poisson's ratio of the sample: also report E = E* (1 - nu^2)")
+    add_quantity(p, "--tip-radius", "m", "tip radius R [m] (hertz, sneddon-sphere)",
+                 metavar="M")
+    add_quantity(p, "--half-angle", "deg", "tip half-angle [degrees, or with a unit: 0.6rad] "
+                 "(cone; pyramid: face to axis)", maximum=90.0, metavar="DEG")
+    add_quantity(p, "--poisson", "", "Poisson's ratio of the sample: also report "
+                 "E = E* (1 - nu^2)", minimum=-1.0, maximum=0.5, metavar="NU")
     p.add_argument("--segment", choices=("approach", "retract"), default="approach",
                    help="segment to fit (default approach)")
     p.add_argument("--fit-range", default=None, metavar="MIN:MAX",
@@ -70,12 +67,10 @@ def register(sub) -> None:
     p.add_argument("--baseline-fit", choices=BASELINE_FITS, default="joint",
                    help="fit the force offset with the contact law (joint, default) or take "
                         "it from the part out of contact (separate)")
-    p.add_argument("--contact-weight", type=quantity("m", inclusive=True,
-                                                     what="--contact-weight"),
-                   default=None, metavar="M",
-                   help="width [m] over which residuals near the contact point are faded in "
-                        "(default 10 %% of the tip radius for hertz and sneddon-sphere, none "
-                        "for the other laws; 0 turns it off)")
+    add_quantity(p, "--contact-weight", "m", "width [m] over which residuals near the contact "
+                 "point are faded in (default 10 %% of the tip radius for hertz and "
+                 "sneddon-sphere, none for the other laws; 0 turns it off)", inclusive=True,
+                 metavar="M")
     p.add_argument("--force-estimate", choices=("auto", "quasi-static", "dynamic"),
                    default="auto", help="voltage route: force from V / S_static or the "
                    "dynamic model (auto: quasi-static when the first mode is 5 x the "
@@ -85,10 +80,8 @@ def register(sub) -> None:
                         "time order, which starts away from the sample)")
     p.add_argument("--force-sign", choices=("+1", "-1"), default="+1",
                    help="-1: the voltage (or force) column is recorded with the other sign")
-    p.add_argument("--spring-constant", type=quantity("N/m", what="--spring-constant"),
-                   default=None, metavar="N/M",
-                   help="cantilever stiffness for the force route (default: the file's, "
-                        "else the sensor's)")
+    add_quantity(p, "--spring-constant", "N/m", "cantilever stiffness for the force route "
+                 "(default: the file's, else the sensor's)", metavar="N/M")
     p.add_argument("--units", default=None, metavar="COL=UNIT,...",
                    help="units of record columns if not SI, e.g. voltage=mV,base_position=nm")
     add_columns_argument(p)
@@ -109,16 +102,13 @@ def register(sub) -> None:
                         ".h5, .npy) with time and force columns (default "
                         "staircase:0:500e-9:10; a sine such as sine:150e-9:1000:250e-9 "
                         "excites a Kelvin-Voigt damping far better)")
-    p.add_argument("--duration", type=quantity("s", what="--duration"), default=0.1,
-                   help="simulated probing: length of the run [s] (default 0.1)")
-    p.add_argument("--approach", type=quantity("m", what="--approach"), default=None,
-                   metavar="M",
-                   help="simulated probing: start this far off the surface and approach at "
-                        "--approach-speed, so that the record holds a baseline (default: "
-                        "start touching the surface)")
-    p.add_argument("--approach-speed", type=quantity("m/s", what="--approach-speed"),
-                   default=100e-6, metavar="M/S",
-                   help="simulated probing: the approach's speed [m/s] (default 100e-6)")
+    add_quantity(p, "--duration", "s", "simulated probing: length of the run [s] (default 0.1)",
+                 default=0.1)
+    add_quantity(p, "--approach", "m", "simulated probing: start this far off the surface and "
+                 "approach at --approach-speed, so that the record holds a baseline (default: "
+                 "start touching the surface)", metavar="M")
+    add_quantity(p, "--approach-speed", "m/s", "simulated probing: the approach's speed [m/s] "
+                 "(default 100e-6)", default=100e-6, metavar="M/S")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--report", default=None, metavar="HTML",
                    help="with --data: also write the force-map report, one self-contained "
@@ -130,21 +120,12 @@ def register(sub) -> None:
 
 def _options(args):
     from ..characterization import FitOptions, parse_fit_range
-    fr, absolute = (None, False)
-    if args.fit_range:
-        fr, absolute = parse_fit_range(args.fit_range)
-    half = None if args.half_angle is None else math.radians(args.half_angle)
+    fr, absolute = parse_fit_range(args.fit_range) if args.fit_range else (None, False)
     return FitOptions(model=args.model or "hertz", tip_radius=args.tip_radius,
-                      half_angle=half, poisson=args.poisson, segment=args.segment,
-                      fit_range=fr, absolute_range=absolute, contact=args.contact,
-                      baseline=args.baseline, baseline_fit=args.baseline_fit,
-                      contact_weight=args.contact_weight)
-
-
-def _sensor_or_none(args):
-    if args.config is None and args.preset is None:
-        return None
-    return load_sensor(args)
+                      half_angle=None if args.half_angle is None else math.radians(args.half_angle),
+                      poisson=args.poisson, segment=args.segment, fit_range=fr,
+                      absolute_range=absolute, contact=args.contact, baseline=args.baseline,
+                      baseline_fit=args.baseline_fit, contact_weight=args.contact_weight)
 
 
 def _config(args, sensor, settings: dict) -> dict:
@@ -154,13 +135,6 @@ def _config(args, sensor, settings: dict) -> dict:
     out = config_dict(args, sensor) if sensor is not None else {"source": None}
     out["characterize"] = settings
     return out
-
-
-def _data_settings(args, opts) -> dict:
-    from dataclasses import asdict
-    return {"options": asdict(opts), "data": args.data, "units": args.units,
-            "force_estimate": args.force_estimate, "base_sign": args.base_sign,
-            "force_sign": args.force_sign, "spring_constant_n_per_m": args.spring_constant}
 
 
 def _print_identification(ident) -> None:
@@ -189,77 +163,84 @@ def run(args) -> int:
     if args.data is None:
         _report_target(args, None)
         return _simulated(args)
-    from ..characterization import find_sources, refuse_out_inside
+    from dataclasses import asdict
+
+    from ..characterization import find_sources, read_curves, refuse_out_inside
+    from ..characterization.reading import SCHEMA
     from ..io import Outputs
     opts = _options(args)
-    sensor = _sensor_or_none(args)
+    sensor = None if args.config is None and args.preset is None else load_sensor(args)
     sources = find_sources(args.data)
     refuse_out_inside(sources, args.out)
     outs = Outputs(inputs=sources.files)
     folder = outs.folder(args.out, flag="--out")
     report = _report_target(args, outs)
-    from ..characterization.reading import SCHEMA
     columns = file_columns(args, [SCHEMA])[0]
-    prep = dict(units=args.units, columns=columns, force_estimate=args.force_estimate,
-                base_sign="auto" if args.base_sign == "auto" else int(args.base_sign),
-                force_sign=int(args.force_sign), spring_constant=args.spring_constant)
-    config = _config(args, sensor, _data_settings(args, opts))
+    route = dict(force_estimate=args.force_estimate,
+                 base_sign="auto" if args.base_sign == "auto" else int(args.base_sign),
+                 force_sign=int(args.force_sign), spring_constant=args.spring_constant)
+    config = _config(args, sensor, {
+        "options": asdict(opts), "data": args.data, "units": args.units,
+        "force_estimate": args.force_estimate, "base_sign": args.base_sign,
+        "force_sign": args.force_sign, "spring_constant_n_per_m": args.spring_constant})
     if sources.single and not (args.resume or args.summarize_only):
-        from ..characterization import read_curves
         raws = read_curves(sources.files[0], units=args.units, columns=columns)
         if len(raws) == 1:
-            return _one_curve(args, raws[0], sensor, opts, prep, outs, folder, config,
-                              report=report)
-    return _batch(args, sensor, opts, prep, outs, folder, config, report=report)
+            return _one_curve(args, raws[0], sensor, opts, route, outs, folder, config, report)
+    return _batch(args, sensor, opts, dict(route, units=args.units, columns=columns), outs,
+                  folder, config, report)
 
 
-def _one_curve(args, raw, sensor, opts, prep, outs, folder, config, *, report=None) -> int:
-    from ..characterization import identify_curve, prepare_curve
-    from ..io import document, dumps
+IDENTIFICATION = ("fit.csv", "identification.json", "force_indentation.png")
+
+
+def _write_identification(tx, folder, ident, doc) -> None:
     from ..plotting.characterization import plot_identification
-    curve = prepare_curve(raw, sensor, force_estimate=prep["force_estimate"],
-                          base_sign=prep["base_sign"], force_sign=prep["force_sign"],
-                          spring_constant=prep["spring_constant"])
-    ident = identify_curve(curve, opts, raise_on_failure=True)
+    tx.write_csv(folder / "fit.csv", ident.columns(), ident.column_units())
+    tx.write_json(folder / "identification.json", doc)
+    save_plot(tx, folder / "force_indentation.png", plot_identification(ident))
+
+
+def _one_curve(args, raw, sensor, opts, route, outs, folder, config, report) -> int:
+    from ..characterization import BatchResult, identify_curve, prepare_curve
+    from ..io import document
+    ident = identify_curve(prepare_curve(raw, sensor, **route), opts, raise_on_failure=True)
     doc = document(dict(ident.to_dict(), source=Path(args.data).name), config=config)
     with outs.transaction() as tx:
-        tx.write_csv(folder / "fit.csv", ident.columns(), ident.column_units())
-        tx.write_json(folder / "identification.json", doc)
-        save_plot(tx, folder / "force_indentation.png", plot_identification(ident))
+        _write_identification(tx, folder, ident, doc)
         if report is not None:
-            from ..characterization import BatchResult
             _write_report(tx, report, BatchResult(curves=[ident], options=opts), config)
     if args.json:
-        sys.stdout.write(dumps(doc) + "\n")
+        emit_json(doc)
     else:
         _print_identification(ident)
-        _print_wrote(folder, ["fit.csv", "identification.json", "force_indentation.png"])
+        _print_wrote(folder, IDENTIFICATION)
     return 0
 
 
 JOURNAL = "curves.partial.csv"  # the results file of a run in progress
 
 
-def _batch(args, sensor, opts, prep, outs, folder, config, *, report=None) -> int:
+def _batch(args, sensor, opts, prep, outs, folder, config, report) -> int:
     """A folder run: rows streamed to OUT/curves.partial.csv as files finish,
     then curves.csv, summary.json and the figures written together from it
     (docs/howto/characterize.md, "Large batches")."""
     from ..characterization import BatchResult, identify_many
     from ..errors import InputError
+    from ..io.outputs import Terminated
     folder_path = Path(folder)
-    journal = folder_path / JOURNAL
+    journal, done = folder_path / JOURNAL, folder_path / "curves.csv"
     if args.summarize_only:
-        src = journal if journal.is_file() else folder_path / "curves.csv"
+        src = journal if journal.is_file() else done
         if not src.is_file():
             raise InputError(f"--summarize-only: {args.out} holds no results file "
                              f"({JOURNAL} or curves.csv) to summarize")
         res = BatchResult.from_results(src, options=opts)
     else:
         folder_path.mkdir(parents=True, exist_ok=True)
-        if args.resume and not journal.is_file() and (folder_path / "curves.csv").is_file():
+        if args.resume and not journal.is_file() and done.is_file():
             import shutil
-            shutil.copyfile(folder_path / "curves.csv", journal)
-        from ..io.outputs import Terminated
+            shutil.copyfile(done, journal)
         try:
             res = identify_many(args.data, sensor, opts, show_progress=not args.json,
                                 workers=args.workers, scheduler=args.scheduler,
@@ -269,14 +250,22 @@ def _batch(args, sensor, opts, prep, outs, folder, config, *, report=None) -> in
             print(f"interrupted; the curves done are kept in {journal}: run the same command "
                   "with --resume to do the rest", file=sys.stderr)
             return 130
-    names = _write_batch(res, outs, folder, config, report=report)
+    doc, names = _write_batch(res, outs, folder, config, report)
     if not args.summarize_only:
         journal.unlink(missing_ok=True)  # its rows are now curves.csv
-    _report_batch(args, res, config, folder, names)
+    if args.json:
+        emit_json(doc)
+        return 0
+    s = res.summary()
+    st = s.get("statistics") or {}
+    med = st.get("median") if st.get("median") is not None else float("nan")
+    print(f"{s['n_ok']} of {s['n_curves']} curves identified ({s['n_flagged']} flagged, "
+          f"{s['n_failed']} failed); {s['quantity']} median {med:.4g} {s.get('unit') or ''}")
+    _print_wrote(folder, names)
     return 0
 
 
-def _write_batch(res, outs, folder, config, *, report=None) -> list[str]:
+def _write_batch(res, outs, folder, config, report) -> tuple[dict, list[str]]:
     from ..io import document
     from ..plotting.characterization import plot_batch_histogram, plot_batch_map
     doc = document(res.to_dict(), config=config)
@@ -290,20 +279,7 @@ def _write_batch(res, outs, folder, config, *, report=None) -> list[str]:
             names.append("modulus_map.png")
         if report is not None:
             _write_report(tx, report, res, config)
-    return names
-
-
-def _report_batch(args, res, config, folder, names) -> None:
-    from ..io import document, dumps
-    if args.json:
-        sys.stdout.write(dumps(document(res.to_dict(), config=config)) + "\n")
-        return
-    s = res.summary()
-    st = s.get("statistics") or {}
-    med = st.get("median") if st.get("median") is not None else float("nan")
-    print(f"{s['n_ok']} of {s['n_curves']} curves identified ({s['n_flagged']} flagged, "
-          f"{s['n_failed']} failed); {s['quantity']} median {med:.4g} {s.get('unit') or ''}")
-    _print_wrote(folder, names)
+    return doc, names
 
 
 def _print_wrote(folder, names) -> None:
@@ -320,7 +296,6 @@ def _protocol(args):
     """(protocol, its file or None): a file of time and force, or a signal spec,
     checked under its own flag's name."""
     from ..signals import parse_signal
-    from ._data import read_trajectory, trajectory_columns
     spec = str(args.protocol)
     path = spec if spec.lower().endswith(TABLE_SUFFIXES) else None
     columns = trajectory_columns(args, path)  # without a file, a --columns flag is refused
@@ -330,10 +305,11 @@ def _protocol(args):
 
 
 def _simulated(args) -> int:
+    from dataclasses import replace
+
     from ..characterization import IdentificationError
-    from ..io import Outputs, document, dumps
-    from ..plotting.characterization import plot_identification
     from ..characterization.probe import characterize, sample_truth
+    from ..io import Outputs, document
     if args.sample is None:
         raise IdentificationError("give --data FILE_OR_DIR to identify recorded curves, or "
                                   "--sample SPEC to probe a simulated sample")
@@ -344,7 +320,6 @@ def _simulated(args) -> int:
     kw = loop_setup(args, args.duration)
     if args.approach is not None and args.integral_rate is None:
         # the probing run's default with an approach (characterization.probe)
-        from dataclasses import replace
         kw["reference"] = replace(kw["reference"], integral_rate=0.0)
     sample = kw.pop("sample")
     sample_truth(sample)  # fails early for a sample that cannot be identified
@@ -352,7 +327,6 @@ def _simulated(args) -> int:
                        duration=args.duration, approach=args.approach,
                        approach_speed=args.approach_speed, tip_radius=args.tip_radius,
                        poisson=args.poisson, **kw)
-    ident = res.identification
     settings = {"sample": args.sample, "protocol": args.protocol, "duration_s": args.duration,
                 "approach_m": args.approach, "approach_speed_m_per_s": args.approach_speed,
                 "integral_rate_rad_s": kw["reference"].integral_rate,
@@ -360,13 +334,10 @@ def _simulated(args) -> int:
     summary = document(res.to_dict(), config=_config(args, sensor, settings))
     with outs.transaction() as tx:
         tx.write_csv(folder / "probing.csv", *csv_columns(res.loop))
-        tx.write_csv(folder / "fit.csv", ident.columns(), ident.column_units())
-        tx.write_json(folder / "identification.json", summary)
-        save_plot(tx, folder / "force_indentation.png", plot_identification(ident))
-    wrote(*(folder / n for n in ("probing.csv", "fit.csv", "identification.json",
-                                 "force_indentation.png")))
+        _write_identification(tx, folder, res.identification, summary)
+    wrote(*(folder / n for n in ("probing.csv", *IDENTIFICATION)))
     if args.json:
-        sys.stdout.write(dumps(summary) + "\n")
+        emit_json(summary)
     else:
-        _print_identification(ident)
+        _print_identification(res.identification)
     return 0

@@ -20,13 +20,13 @@ from typing import Iterable, Sequence
 
 from ..errors import OutputError, PiezocantileverError
 from ..limits import MAX_MODES
-from ..io.naming import snake_keys  # noqa: F401 - the loop command takes it from here
 
 __all__ = ["Parser", "add_config_argument", "load_sensor", "config_dict", "add_output_arguments",
-           "add_modes_argument", "add_form_argument", "load_description", "FORM_HELP", "quantity", "count",
-           "declare_outputs", "save_plot", "emit_json", "note", "one_line", "csv_signal_path",
-           "snake_keys", "wrote", "column_key", "finish", "MODES_WHY"]
+           "add_modes_argument", "add_form_argument", "add_quantity", "load_description",
+           "FORM_HELP", "quantity", "count", "declare_outputs", "save_plot", "commit",
+           "emit_json", "note", "one_line", "csv_signal_path", "wrote", "finish", "MODES_WHY"]
 
+TABLE_SUFFIXES = (".csv", ".txt", ".h5", ".hdf5", ".npy")  # the files a command reads
 FORM_HELP = ("DPM form: static-correction (default; mode-acceleration form, exact in the "
              "static limit for every number of modes) or classical (the paper's DPM-i)")
 
@@ -64,14 +64,13 @@ def quantity(unit: str, *, minimum: float | None = 0.0, inclusive: bool = False,
             v = parse_quantity(text, unit, where=what, bare="si")
         except PiezocantileverError as exc:
             raise argparse.ArgumentTypeError(str(exc)) from None
+        u = f" {unit}" if unit else ""
         if minimum is not None and (v < minimum or (v == minimum and not inclusive)):
-            sign = ">=" if inclusive else ">"
-            raise argparse.ArgumentTypeError(f"{_shown(text)} must be {sign} {minimum:g}"
-                                             + (f" {unit}" if unit else ""))
+            raise argparse.ArgumentTypeError(f"{_shown(text)} must be "
+                                             f"{'>=' if inclusive else '>'} {minimum:g}{u}")
         if maximum is not None and v > maximum:
-            raise argparse.ArgumentTypeError(f"{_shown(text)} is above {maximum:g}"
-                                             + (f" {unit}" if unit else "")
-                                             + ", beyond what the model holds")
+            raise argparse.ArgumentTypeError(f"{_shown(text)} is above {maximum:g}{u}, beyond "
+                                             "what the model holds")
         return v
     parse.__name__ = f"quantity [{unit}]" if unit else "number"
     return parse
@@ -91,6 +90,13 @@ def count(*, limit: int, why: str, minimum: int = 1):
         return v
     parse.__name__ = "whole number"
     return parse
+
+
+def add_quantity(parser, flag: str, unit: str, help: str, *, minimum: float | None = 0.0,
+                 inclusive: bool = False, maximum: float | None = None, **kw) -> None:
+    """A flag of type :func:`quantity` in ``unit``, its messages naming ``flag``."""
+    parser.add_argument(flag, type=quantity(unit, minimum=minimum, inclusive=inclusive,
+                                            maximum=maximum, what=flag), help=help, **kw)
 
 
 MODES_WHY = "the modal numerics are checked up to there (piezocantilever.limits.MAX_MODES)"
@@ -135,18 +141,13 @@ def add_fluid_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the medium around the beam: vacuum, air, water, or a name of "
                              "your own with --fluid-density and --fluid-viscosity (wins over "
                              "the config's [fluid] table)")
-    parser.add_argument("--fluid-density", type=quantity("kg/m^3", what="--fluid-density"),
-                        metavar="RHO", help="fluid density ('997 kg/m^3'); overrides the "
-                                            "named fluid's")
-    parser.add_argument("--fluid-viscosity", type=quantity("Pa s", what="--fluid-viscosity"),
-                        metavar="ETA", help="dynamic viscosity ('0.89 mPa s'); overrides "
-                                            "the named fluid's")
-    parser.add_argument("--heat-transfer-coefficient",
-                        type=quantity("W/(m^2 K)", inclusive=True,
-                                      what="--heat-transfer-coefficient"),
-                        metavar="H", help="convection coefficient of the self-heating "
-                                          "('2000 W/(m^2 K)'); overrides the named fluid's "
-                                          "and the config's [fluid] value")
+    add_quantity(parser, "--fluid-density", "kg/m^3", "fluid density ('997 kg/m^3'); "
+                 "overrides the named fluid's", metavar="RHO")
+    add_quantity(parser, "--fluid-viscosity", "Pa s", "dynamic viscosity ('0.89 mPa s'); "
+                 "overrides the named fluid's", metavar="ETA")
+    add_quantity(parser, "--heat-transfer-coefficient", "W/(m^2 K)", "convection coefficient "
+                 "of the self-heating ('2000 W/(m^2 K)'); overrides the named fluid's and the "
+                 "config's [fluid] value", inclusive=True, metavar="H")
 
 
 _FLUID_FLAGS = {"density": "fluid_density", "viscosity": "fluid_viscosity",
@@ -177,8 +178,7 @@ def _with_fluid_flags(description, args: argparse.Namespace):
     else:
         fluid = fluid_from_table({"name": name, **values},
                                  temperature=description.noise.temperature)
-    table = {"name": fluid.name, "density": fluid.density, "viscosity": fluid.viscosity,
-             "heat_transfer_coefficient": fluid.heat_transfer_coefficient}
+    table = dataclasses.asdict(fluid)
     given = set(table) if name is not None else set(values)
     return dataclasses.replace(
         description, sensor=sensor.with_fluid(fluid), medium=table,
@@ -254,9 +254,8 @@ def declare_outputs(args, *, inputs: Iterable = (), out_suffixes: Sequence[str] 
     Returns (outputs, out, plot): ``out``/``plot`` are the declared paths or None.
     """
     from ..io import Outputs
-    files = [getattr(args, "config", None)] + list(inputs)
-    outs = Outputs(inputs=[f for f in files if f is not None])
-    out = None
+    outs = Outputs(inputs=[f for f in (getattr(args, "config", None), *inputs) if f is not None])
+    out = plot = None
     if getattr(args, "out", None) is not None:
         if out_kind == "folder":
             out = outs.folder(args.out, flag="--out")
@@ -266,7 +265,6 @@ def declare_outputs(args, *, inputs: Iterable = (), out_suffixes: Sequence[str] 
             out = outs.file(args.out, flag="--out")
         else:
             out = outs.file(args.out, flag="--out", suffixes=out_suffixes, sidecar=sidecar)
-    plot = None
     if getattr(args, "plot", None) is not None:
         suffix = Path(args.plot).suffix.lower().lstrip(".")
         formats = _plot_formats()
@@ -292,14 +290,22 @@ def save_plot(tx, target, fig) -> None:
     save_figure(fig, tx.path(target))
 
 
+def commit(outs, *, out=None, columns=None, plot=None, figure=None) -> None:
+    """Write ``--out`` as a CSV (``columns()`` gives its columns and units) and
+    ``--plot`` (``figure()`` draws it) in one transaction: all or nothing."""
+    with outs.transaction() as tx:
+        if out is not None:
+            tx.write_csv(out, *columns())
+        if plot is not None:
+            save_plot(tx, plot, figure())
+
+
 def csv_signal_path(spec: str | None) -> str | None:
     """The file of a ``FILE:COLUMN`` signal spec (None for a built-in signal)."""
     if spec is None:
         return None
-    path, sep, column = str(spec).rpartition(":")
-    if sep and Path(path).suffix.lower() in (".csv", ".txt", ".h5", ".hdf5", ".npy"):
-        return path
-    return None
+    path, sep, _ = str(spec).rpartition(":")
+    return path if sep and Path(path).suffix.lower() in TABLE_SUFFIXES else None
 
 
 # -- printing ------------------------------------------------------------------------
@@ -326,13 +332,6 @@ def finish(args, body: dict, *, sensor=None, out=None, plot=None, text=None) -> 
         text()
     wrote(out, plot)
     return 0
-
-
-def column_key(name: str, unit: str | None) -> str:
-    """:func:`piezocantilever.io.key`, except for a name that already ends in its
-    unit's suffix (``f1_hz``)."""
-    from ..io.tables import column_name
-    return column_name(name, unit)
 
 
 def wrote(*paths) -> None:

@@ -26,7 +26,7 @@ from ..errors import ParameterError, ResourceError
 from ._data import (RECORDING, add_columns_argument, data_inputs, file_columns,
                     read_recording)
 from .common import (add_config_argument, add_modes_argument, add_output_arguments,
-                     declare_outputs, finish, load_description, load_sensor, note, quantity,
+                     add_quantity, declare_outputs, finish, load_description, load_sensor, note,
                      save_plot)
 
 METHOD_NAMES = ("kalman", "inverse", "offline", "observer", "lpm")
@@ -52,19 +52,15 @@ def register(sub) -> None:
                    default="auto", help="which base column to use (auto: base_acceleration if "
                    "present, else base_position)")
     add_modes_argument(p, default=4, help="modes of the DPM the estimator inverts")
-    p.add_argument("--voltage-noise-density", type=quantity("V/Hz^0.5",
-                   what="--voltage-noise-density"), default=None, metavar="VALUE",
-                   help="kalman: white voltage noise density the filter assumes [V/sqrt(Hz)] "
-                        "(default: the config's noise model, its Johnson and white amplifier "
-                        "noise)")
-    p.add_argument("--base-noise-std", type=quantity("", minimum=0.0, inclusive=True,
-                   what="--base-noise-std"), default=None, metavar="VALUE",
-                   help="kalman: rms noise of the base signal per sample [m or m/s^2] "
-                        "(default: the config's base_displacement_noise or "
-                        "base_acceleration_noise over the Nyquist band; if that is zero, "
-                        "0.1 nm for a position, 0 for an acceleration)")
-    p.add_argument("--bandwidth", type=quantity("Hz", what="--bandwidth"), default=None,
-                   metavar="HZ", help="estimation band limit [Hz] (method default if omitted)")
+    add_quantity(p, "--voltage-noise-density", "V/Hz^0.5", "kalman: white voltage noise "
+                 "density the filter assumes [V/sqrt(Hz)] (default: the config's noise model, "
+                 "its Johnson and white amplifier noise)", metavar="VALUE")
+    add_quantity(p, "--base-noise-std", "", "kalman: rms noise of the base signal per sample "
+                 "[m or m/s^2] (default: the config's base_displacement_noise or "
+                 "base_acceleration_noise over the Nyquist band; if that is zero, 0.1 nm for a "
+                 "position, 0 for an acceleration)", inclusive=True, metavar="VALUE")
+    add_quantity(p, "--bandwidth", "Hz", "estimation band limit [Hz] (method default if "
+                 "omitted)", metavar="HZ")
     add_output_arguments(p, out="write a CSV: time_s, force_n[, force_std_n]",
                          plot="draw the voltage and the recovered force, over the true "
                               "force and with the error when the recording has a force "
@@ -85,11 +81,8 @@ def run(args) -> int:
         raise ResourceError(f"--modes {args.modes} over {n:,} samples is about {work:.2g} "
                             f"state updates, more than {MAX_WORK:.0e} (hours of work); take "
                             "fewer modes or a shorter recording")
-    options = {}
-    if args.bandwidth is not None:
-        options["bandwidth_hz"] = args.bandwidth
     noise = _kalman_noise(args, load_description(args), rec)
-    options.update(noise)
+    options = {**({} if args.bandwidth is None else {"bandwidth_hz": args.bandwidth}), **noise}
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NyquistWarning)
         res = estimate_force(args.method, sensor, t=rec.t, voltage=rec.voltage, base=rec.base,
@@ -107,21 +100,19 @@ def run(args) -> int:
     messages += summary["warnings"]
     for m in messages:
         note(f"warning: {m}")
-    units = {"time": "s", "force": "N", "force_std": "N"}
     with outs.transaction() as tx:
         if out is not None:
-            tx.write_csv(out, res.columns(), units)
+            tx.write_csv(out, res.columns(), {"time": "s", "force": "N", "force_std": "N"})
         if plot is not None:
             from ..plotting import plot_force_estimate
             save_plot(tx, plot, plot_force_estimate(res, voltage=rec.voltage,
                                                     true_force=true_force))
     body = {"method": args.method, "modes": args.modes, "samples": int(n), "dt_s": rec.dt,
             "base_input": rec.base_input, "base_column": rec.base_column,
-            "nan_rows": int(rec.nan_rows.size), "warnings": messages,
-            "notes": list(res.notes), "final_force_n": summary["final_force_n"],
-            "final_time_s": summary["final_time_s"], "mean_force_n": summary["mean_force_n"],
-            "valid_from_s": summary["valid_from_s"], "valid_to_s": summary["valid_to_s"],
-            "edges": summary["edges"], "data": args.data,
+            "nan_rows": int(rec.nan_rows.size), "warnings": messages, "notes": list(res.notes),
+            **{k: summary[k] for k in ("final_force_n", "final_time_s", "mean_force_n",
+                                       "valid_from_s", "valid_to_s", "edges")},
+            "data": args.data,
             **{f"assumed_{k}": v for k, v in noise.items()}}
     return finish(args, body, sensor=sensor, out=out, plot=plot,
                   text=lambda: _print(args.method, rec, res, summary))
@@ -143,13 +134,10 @@ def _kalman_noise(args, description, rec) -> dict:
     en = args.voltage_noise_density
     if en is None:
         en = white_voltage_density(description.sensor, description.noise)
-    out = {"voltage_noise_density": en}
     sb = args.base_noise_std
     if sb is None and rec.base_input in ("position", "acceleration"):
         sb = base_noise_std(description.noise, base_input=rec.base_input, dt=rec.dt)
-    if sb is not None:
-        out["base_noise_std"] = sb
-    return out
+    return {"voltage_noise_density": en, **({} if sb is None else {"base_noise_std": sb})}
 
 
 def _print(method: str, rec, res, summary: dict) -> None:

@@ -15,14 +15,15 @@ import numpy as np
 from ..errors import LoopError, ParameterError
 from ..limits import check_memory
 from ..signals import SPEC_HELP
+from ..io.naming import snake_keys
 from ._data import add_columns_argument, data_inputs, read_trajectory, trajectory_columns
-from .common import (add_config_argument, add_modes_argument, add_output_arguments, count,
-                     declare_outputs, finish, load_sensor, note, quantity, save_plot, snake_keys)
+from .common import (TABLE_SUFFIXES, add_config_argument, add_modes_argument,
+                     add_output_arguments, add_quantity, commit, count, declare_outputs, finish,
+                     load_sensor, note, quantity)
 
 _SIGNALS = 20  # recorded signals per controller step, with the loop's working arrays
 MAX_PLANT_STEPS = 2e9  # plant sub-steps of 1 us: half an hour of simulated time
 MIN_DURATION = 1e-3  # s: twice the smoothing window of LoopResult.metrics
-TABLE_SUFFIXES = (".csv", ".txt", ".h5", ".hdf5", ".npy")
 
 
 def _window(text: str) -> tuple[float, float]:
@@ -43,27 +44,22 @@ def add_loop_arguments(p) -> None:
                    choices=["kalman", "lpm", "inverse", "observer"],
                    help="force estimator (default kalman; the DPM-based ones invert the "
                         "static-correction form)")
-    p.add_argument("--rate", type=quantity("Hz", what="--rate"), default=100e3,
-                   help="controller rate [Hz] (default 100e3)")
+    add_quantity(p, "--rate", "Hz", "controller rate [Hz] (default 100e3)", default=100e3)
     add_modes_argument(p, flag="--plant-modes", default=8,
                        help="modes of the simulated cantilever (the plant)")
     add_modes_argument(p, default=4, help="modes of the estimator's DPM")
     p.add_argument("--no-hysteresis", action="store_true", help="stage without hysteresis")
     p.add_argument("--no-noise", action="store_true", help="noiseless sensors")
-    p.add_argument("--noise-scale", type=quantity("", minimum=0.0, inclusive=True,
-                                                  what="--noise-scale"), default=1.0,
-                   help="multiply both sensor noises (fault injection; default 1)")
-    p.add_argument("--surface", type=quantity("m", minimum=None, what="--surface"),
-                   default=2e-6, help="surface position along the stage advance [m] "
-                                      "(default 2e-6)")
+    add_quantity(p, "--noise-scale", "", "multiply both sensor noises (fault injection; "
+                 "default 1)", inclusive=True, default=1.0)
+    add_quantity(p, "--surface", "m", "surface position along the stage advance [m] (default "
+                 "2e-6)", minimum=None, default=2e-6)
     p.add_argument("--drift", default=None, metavar="SPEC",
                    help="surface drift signal [m], e.g. ramp:1e-8 (10 nm/s)")
-    p.add_argument("--assumed-stiffness", type=quantity("N/m", what="--assumed-stiffness"),
-                   default=None,
-                   help="sample stiffness the controller assumes [N/m] (default: the true one)")
-    p.add_argument("--integral-rate", type=quantity("1/s", minimum=0.0, inclusive=True,
-                                                    what="--integral-rate"), default=None,
-                   help="outer force-integral crossover [rad/s] (default 2 pi 20; 0: off)")
+    add_quantity(p, "--assumed-stiffness", "N/m", "sample stiffness the controller assumes "
+                 "[N/m] (default: the true one)")
+    add_quantity(p, "--integral-rate", "1/s", "outer force-integral crossover [rad/s] (default "
+                 "2 pi 20; 0: off)", inclusive=True)
     p.add_argument("--dropout", type=_window, action="append", default=[],
                    metavar="START:STOP", help="voltage sensor returns NaN in this window [s]")
     p.add_argument("--seed", type=count(limit=2 ** 32 - 1, minimum=0, why="a 32-bit seed"),
@@ -110,13 +106,10 @@ def register(sub) -> None:
     p.add_argument("--trajectory", required=True, metavar="SPEC",
                    help=f"desired force [N]: {SPEC_HELP}; or a file (.csv, .h5, .npy) with "
                         "time and force columns")
-    p.add_argument("--duration", type=quantity("s", what="--duration"), required=True,
-                   help="length [s]")
-    p.add_argument("--metrics-start", type=quantity("s", minimum=0.0, inclusive=True,
-                                                    what="--metrics-start"), default=None,
-                   help="judge the tracking from this time on [s] (default: after the "
-                        "10 ms settling window, counted from the step of a step trajectory; "
-                        "docs/theory.md section 21)")
+    add_quantity(p, "--duration", "s", "length [s]", required=True)
+    add_quantity(p, "--metrics-start", "s", "judge the tracking from this time on [s] (default: "
+                 "after the 10 ms settling window, counted from the step of a step trajectory; "
+                 "docs/theory.md section 21)", inclusive=True)
     add_columns_argument(p)
     p.add_argument("--strict", action="store_true",
                    help="refuse (status 2, nothing written) a run whose tracking carries a "
@@ -127,19 +120,14 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def _trajectory_file(spec: str) -> str | None:
-    return spec if spec.lower().endswith(TABLE_SUFFIXES) else None
-
-
 def csv_columns(res) -> tuple[dict, dict]:
     """The loop's signals as CSV columns with their units (``dropout`` is 1 in a dropout)."""
-    units = res.column_units()
-    return res.columns(), {k: u for k, u in units.items() if u}
+    return res.columns(), {k: u for k, u in res.column_units().items() if u}
 
 
 def run(args) -> int:
     from ..control import simulate_loop
-    traj_file = _trajectory_file(args.trajectory)
+    traj_file = args.trajectory if args.trajectory.lower().endswith(TABLE_SUFFIXES) else None
     outs, out, plot = declare_outputs(args, inputs=data_inputs(traj_file),
                                       out_suffixes=(".csv",))
     if args.duration < MIN_DURATION:
@@ -151,7 +139,7 @@ def run(args) -> int:
                              f"of the run (--duration {args.duration:g} s)")
     sensor = load_sensor(args)
     kw = loop_setup(args, args.duration)
-    columns = trajectory_columns(args, traj_file)
+    columns = trajectory_columns(args, traj_file)  # without a file, a --columns flag is refused
     trajectory = read_trajectory(traj_file, columns=columns) if traj_file else args.trajectory
     res = simulate_loop(sensor, trajectory=trajectory, duration=args.duration, **kw)
     body = snake_keys(res.to_dict(start=args.metrics_start))
@@ -159,11 +147,7 @@ def run(args) -> int:
         raise LoopError(f"--strict: {body['warnings'][0]}"
                         + (f" (and {len(body['warnings']) - 1} more)"
                            if len(body["warnings"]) > 1 else ""))
-    with outs.transaction() as tx:
-        if out is not None:
-            tx.write_csv(out, *csv_columns(res))
-        if plot is not None:
-            save_plot(tx, plot, res.plot())
+    commit(outs, out=out, columns=lambda: csv_columns(res), plot=plot, figure=res.plot)
     for message in body["warnings"]:
         note(f"warning: {message}")
     return finish(args, body, sensor=sensor, out=out, plot=plot,

@@ -21,8 +21,8 @@ from ..limits import check_memory
 from ._data import (add_columns_argument, data_inputs, file_columns, read_signal,
                     signal_schema)
 from ._models import add_model_arguments, model_from_args
-from .common import (add_config_argument, add_output_arguments, csv_signal_path, declare_outputs,
-                     count, finish, load_description, note, quantity, save_plot)
+from .common import (add_config_argument, add_output_arguments, add_quantity, count,
+                     csv_signal_path, declare_outputs, finish, load_description, note, save_plot)
 
 SUFFIXES = (".csv", ".h5", ".hdf5", ".npy")
 MAX_SAMPLES = 10 ** 12  # a record longer than this is refused whatever the disk
@@ -47,10 +47,8 @@ def register(sub) -> None:
                            "from a file)")
     base.add_argument("--base-acceleration", default=None, metavar="SPEC",
                       help="base acceleration S'' [m/s^2] instead of --base")
-    p.add_argument("--duration", type=quantity("s", what="--duration"), required=True,
-                   help="length [s] ('2 ms' or 2e-3)")
-    p.add_argument("--rate", type=quantity("Hz", what="--rate"), required=True,
-                   help="sample rate [Hz] ('10 MHz' or 10e6)")
+    add_quantity(p, "--duration", "s", "length [s] ('2 ms' or 2e-3)", required=True)
+    add_quantity(p, "--rate", "Hz", "sample rate [Hz] ('10 MHz' or 10e6)", required=True)
     p.add_argument("--noise", action="store_true",
                    help="add the config's readout noise ([noise] table: Johnson, Hooge, "
                         "amplifier, thermomechanical and base-sensor noise) to voltage_v")
@@ -239,38 +237,35 @@ def _in_memory(tx, args, out, plot, fmt, n: int, model, description, signals) ->
     return last
 
 
+def _writer(tx, out, fmt, names, n: int, dt: float, model):
+    """The :class:`~piezocantilever.io.ArrayWriter` of a .h5 / .npy record."""
+    from ..io import ArrayWriter, sidecar_path
+    return ArrayWriter(tx.path(out), fmt=fmt, names=names, units=[_UNITS[k] for k in names],
+                       n_rows=n, attrs={"dt": dt, "t0": 0.0, "model": model.name},
+                       sidecar=tx.path(sidecar_path(out)) if fmt == "npy" else None)
+
+
 def _write_record(tx, out, fmt, cols: dict, model) -> None:
     """The in-memory record to ``out``: a CSV, or a .h5 / .npy file in one chunk."""
     if fmt is None:
         tx.write_csv(out, cols, _UNITS)
         return
-    from ..io import ArrayWriter, sidecar_path
     t = cols["time"]
-    dt = float(t[1] - t[0])
-    side = tx.path(sidecar_path(out)) if fmt == "npy" else None
-    with ArrayWriter(tx.path(out), fmt=fmt, names=list(cols), units=[_UNITS[k] for k in cols],
-                     n_rows=t.size, attrs={"dt": dt, "t0": 0.0, "model": model.name},
-                     sidecar=side) as writer:
+    with _writer(tx, out, fmt, list(cols), t.size, float(t[1] - t[0]), model) as writer:
         writer.write(0, list(cols.values()))
 
 
 def _stream(tx, out, fmt, model, n, dt, force, acc, pos) -> dict:
     """Simulate in chunks of :data:`CHUNK` samples, each appended to ``out``."""
-    from ..io import ArrayWriter, sidecar_path
     from ..kernels.modal import Simulator
     from ..models.simulate import signal_inputs
     from ..progress import progress
     real = model.realization
     sim = Simulator.from_discrete(real.discretize(dt))
     inputs = signal_inputs(real, force=force, base_acceleration=acc)
-    in_names, _ = _columns(np.zeros(1), force, acc, pos)
-    names = ["time", *real.output_names, *in_names]
-    units = ["s", *real.output_units, *(_UNITS[k] for k in in_names)]
-    side = tx.path(sidecar_path(out)) if fmt == "npy" else None
+    names = ["time", *real.output_names, *_columns(np.zeros(1), force, acc, pos)[0]]
     peak = 0.0
-    with ArrayWriter(tx.path(out), fmt=fmt, names=names, units=units, n_rows=n,
-                     attrs={"dt": dt, "t0": 0.0, "model": model.name},
-                     sidecar=side) as writer, \
+    with _writer(tx, out, fmt, names, n, dt, model) as writer, \
             progress(total=n, desc="simulate", unit="sample") as bar:
         for k0 in range(0, n, CHUNK):
             t = dt * np.arange(k0, min(n, k0 + CHUNK), dtype=float)
@@ -279,8 +274,7 @@ def _stream(tx, out, fmt, model, n, dt, force, acc, pos) -> dict:
                 raise ParameterError(f"the inputs are not finite at t = "
                                      f"{t[np.argmax(~np.all(np.isfinite(u), axis=0))]:g} s")
             y, _ = sim.run(u)
-            _, in_values = _columns(t, force, acc, pos)
-            writer.write(k0, [t, *y, *in_values])
+            writer.write(k0, [t, *y, *_columns(t, force, acc, pos)[1]])
             peak = max(peak, float(np.max(np.abs(y[0]))))
             bar.update(len(t))
     return {"voltage": float(y[0][-1]), "tip_deflection": float(y[1][-1]),

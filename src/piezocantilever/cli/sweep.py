@@ -14,8 +14,9 @@ from ..design.sweep import VARY_EXAMPLE as _EXAMPLE
 from ..design.sweep import parse_grid, sweep
 from ..limits import MAX_MODES
 from ..io.naming import key
-from .common import (MODES_WHY, add_config_argument, add_output_arguments, column_key, count,
-                     declare_outputs, finish, load_sensor, save_plot)
+from ..io.tables import column_name
+from .common import (MODES_WHY, add_config_argument, add_output_arguments, count, declare_outputs,
+                     finish, load_sensor, save_plot)
 
 __all__ = ["register", "run"]
 
@@ -46,16 +47,12 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def _scheduler_available(address) -> None:
-    import importlib.util
-    if address is not None and importlib.util.find_spec("distributed") is None:
-        raise MissingDependencyError("--scheduler needs the optional 'dask' extra: pip install "
-                                     "'piezocantilever[dask]'")
-
-
 def run(args) -> int:
     outs, out, plot = declare_outputs(args, out_suffixes=(".csv",))
-    _scheduler_available(args.scheduler)
+    import importlib.util
+    if args.scheduler is not None and importlib.util.find_spec("distributed") is None:
+        raise MissingDependencyError("--scheduler needs the optional 'dask' extra: pip install "
+                                     "'piezocantilever[dask]'")
     vary = parse_grid(args.vary, n_modes=args.frequencies)
     n = math.prod(len(v) for v in vary.values())
     if plot is not None and len(vary) > 2:
@@ -68,22 +65,22 @@ def run(args) -> int:
     seconds = time.perf_counter() - started
     if plot is not None:
         res.quantity(args.quantity)  # a bad name fails before anything is written
+    units = res.column_units()
     with outs.transaction() as tx:
         if out is not None:
-            units = res.column_units()
-            tx.write_csv(out, {column_key(k, units.get(k)): v for k, v in res.columns().items()})
+            tx.write_csv(out, {column_name(k, units.get(k)): v for k, v in res.columns().items()})
         if plot is not None:
             from ..plotting import plot_sweep
             save_plot(tx, plot, plot_sweep(res, args.quantity))
     summary = {"designs": n, "varied": {k: {"first": v[0], "last": v[-1], "count": len(v)}
                                         for k, v in vary.items()},
-               "units": {k: res.column_units()[k] for k in vary},
+               "units": {k: units[k] for k in vary},
                key("wall_time", "s"): seconds}
     wet = () if sensor.fluid.is_vacuum else ("fluid_f1_hz", "quality_factor_1")
     for q in ("stiffness", "f1_hz", *wet, "sensitivity", "rhp_zero_ratio"):
         v = res.quantity(q)
         finite = v[np.isfinite(v)]
-        summary[column_key(q, res.column_units().get(q))] = \
+        summary[column_name(q, units.get(q))] = \
             {"min": float(finite.min()), "max": float(finite.max())} if finite.size else None
     return finish(args, summary, sensor=sensor, out=out, plot=plot, text=lambda: print(
         f"{n} designs in {seconds:.3g} s; V/N from {_range(summary, 'sensitivity')}"))

@@ -406,13 +406,13 @@ def check_uniform_time(t: np.ndarray, *, source: str, rtol: float = 1e-3,
         k = int(off[0])
         if d[k] > 1.5 * step:
             missing = int(round(d[k] / step)) - 1
-            why = (f"a gap of {errors.shown(d[k])} s ({missing} sample{'s' if missing != 1 else ''} "
-                   "missing?)")
+            why = (f"a gap of {errors.shown(d[k])} s ({missing} "
+                   f"sample{'s' if missing != 1 else ''} missing?)")
         else:
             why = f"a step of {errors.shown(d[k])} s"
         raise InputError(f"{source}: {data_rows([k + 1])} follows {why} where the record "
-                         f"steps by {errors.shown(step)} s; the samples must be uniform to {rtol:g} (resample, or "
-                         "fill the missing rows with NaN)")
+                         f"steps by {errors.shown(step)} s; the samples must be uniform to "
+                         f"{rtol:g} (resample, or fill the missing rows with NaN)")
     return (float(t[-1]) - float(t[0])) / (t.size - 1)
 
 
