@@ -17,7 +17,8 @@ from ..calibration.data import (FRF_KINDS, STATIC, THERMAL, frf_schema, read_frf
                                 read_thermal)
 from ._data import add_columns_argument, data_inputs, file_columns
 from .common import (add_config_argument, add_modes_argument, add_output_arguments, count,
-                     declare_outputs, finish, load_sensor, note, quantity, save_plot)
+                     declare_outputs, finish, load_description, load_sensor, note, quantity,
+                     save_plot)
 
 __all__ = ["register", "run"]
 
@@ -108,10 +109,7 @@ def run(args) -> int:
     noise_table = load_noise_table(args.config)
     static, frf, thermal = _read_data(args, units)
     fit = args.fit or ("thickness,offset,q1" if (frf or thermal) else "offset")
-    temperature = args.temperature
-    if temperature is None:
-        from .noise import noise_from_args
-        temperature = noise_from_args(args, sensor).noise.temperature
+    temperature = args.temperature or load_description(args).noise.temperature
     r = calibrate(sensor, static=static, frf=frf, thermal=thermal, fit=fit,
                   temperature=temperature, n_modes=args.modes)
     body = r.to_dict()

@@ -21,7 +21,8 @@ from typing import Iterable, Sequence
 from ..errors import OutputError, PiezocantileverError
 from ..limits import MAX_MODES
 
-__all__ = ["Parser", "add_config_argument", "load_sensor", "config_dict", "add_output_arguments",
+__all__ = ["Parser", "add_model_arguments", "model_from_args", "model_label",
+           "add_config_argument", "load_sensor", "config_dict", "add_output_arguments",
            "add_modes_argument", "add_form_argument", "add_quantity", "load_description",
            "FORM_HELP", "quantity", "count", "declare_outputs", "save_plot", "commit",
            "emit_json", "note", "one_line", "csv_signal_path", "wrote", "finish", "MODES_WHY"]
@@ -112,6 +113,36 @@ def add_modes_argument(parser, *, default: int, help: str, flag: str = "--modes"
 def add_form_argument(parser) -> None:
     parser.add_argument("--form", choices=["static-correction", "classical"],
                         default="static-correction", help=FORM_HELP)
+
+
+# -- the model (sensitivity, frf, simulate) ----------------------------------------------
+
+def add_model_arguments(parser, *, exact: bool = True) -> None:
+    """``--model``, ``--modes`` and ``--form``: the model a command runs."""
+    choices = ["dpm", "lpm", "exact"] if exact else ["dpm", "lpm"]
+    parser.add_argument("--model", choices=choices, default="dpm",
+                        help="distributed (DPM-n, default), lumped (LPM)"
+                             + (", or the exact PDE solution (infinite modes)" if exact else ""))
+    add_modes_argument(parser, default=4, help="modes of the DPM")
+    add_form_argument(parser)
+
+
+def model_from_args(sensor, args, *, points=()):
+    """The CantileverModel the arguments name (not for --model exact)."""
+    from ..models import build_model
+    if args.model == "exact":
+        from ..errors import ParameterError
+        raise ParameterError("--model exact has no state-space form; use it with "
+                             "sensitivity or frf, or take --model dpm with many modes")
+    return build_model(sensor, model=args.model, n_modes=args.modes, form=args.form,
+                       points=points)
+
+
+def model_label(args) -> str:
+    """``DPM-4 (static-correction)``, ``LPM`` or ``exact``."""
+    if args.model == "dpm":
+        return f"DPM-{args.modes} ({args.form})"
+    return args.model.upper() if args.model == "lpm" else "exact"
 
 
 def _shown(text) -> str:

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..errors import ParameterError
 from .common import (add_config_argument, add_output_arguments, count, declare_outputs, finish,
-                     load_sensor, note, save_plot)
-from .noise import add_band_argument, add_noise_arguments, check_band, noise_from_args
+                     load_description, note, save_plot)
+from .noise import add_band_argument, add_noise_arguments, check_band
 
 __all__ = ["register", "run"]
 
@@ -49,8 +51,7 @@ def run(args) -> int:
     if len(args.constraint) > 20:
         raise ParameterError(f"--constraint is given {len(args.constraint)} times; at most 20")
     cons = [parse_constraint(c) for c in args.constraint]
-    sensor = load_sensor(args)
-    rc = noise_from_args(args, sensor)
+    rc = load_description(args).readout  # the noise flags win over the [noise] table
     nm, sensor, geometry = rc.noise, rc.sensor, rc.geometry
     check_band(band, sensor, nm.n_modes)
     r = optimize_design(sensor, nm, band=band, goal=args.goal, vary=args.vary,
@@ -75,7 +76,6 @@ def run(args) -> int:
                 f"constraints: {', '.join(args.constraint) or 'none'}"),
                 noise=load_noise_table(args.config))
         if plot is not None:
-            from ._figures import plot_design
             save_plot(tx, plot, plot_design(r, ROWS))
     return finish(args, body, sensor=sensor, out=out, plot=plot, text=lambda: _print(r, body))
 
@@ -96,3 +96,23 @@ def _print(r, body) -> None:
         scale, unit = next(((sc, u) for k, sc, u in ROWS if k == c["quantity"]),
                            (1.0, c["unit"]))
         print(f"{c['constraint']}: {c['value'] * scale:.6g} {unit}" + active)
+
+
+def plot_design(result, rows):
+    """Nominal design, DPM optimum and lumped optimum, each relative to nominal."""
+    from ..plotting import pyplot
+    plt = pyplot()
+    names = [k for k, _, _ in rows]
+    fig, ax = plt.subplots(figsize=(8, 4))
+    xs = np.arange(len(names))
+    for j, (label, d) in enumerate((("DPM optimum", result.optimum),
+                                    ("lumped optimum", result.lumped_optimum))):
+        ratio = [d[k] / result.nominal[k] if result.nominal[k] else np.nan for k in names]
+        ax.bar(xs + (j - 0.5) * 0.4, ratio, width=0.4, label=label)
+    ax.axhline(1.0, color="k", lw=0.8)
+    ax.set_xticks(xs, names, rotation=30, ha="right")
+    ax.set_ylabel("value / nominal")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, axis="y")
+    fig.tight_layout()
+    return fig

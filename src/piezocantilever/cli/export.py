@@ -24,7 +24,7 @@ import warnings
 from pathlib import Path
 
 from .common import (add_config_argument, add_modes_argument, add_output_arguments,
-                     config_dict, emit_json, load_description, load_sensor, note, quantity)
+                     add_quantity, config_dict, emit_json, load_description, load_sensor, note)
 
 ESTIMATORS = ("kalman", "inverse", "lpm", "observer", "offline")
 
@@ -41,30 +41,25 @@ def register(sub) -> None:
                    help="force estimator (default kalman; offline has no causal step and is "
                         "refused)")
     add_modes_argument(p, default=4, help="modes of the estimator's DPM (ignored by lpm)")
-    p.add_argument("--rate", type=quantity("Hz", what="--rate"), default=100e3, metavar="HZ",
-                   help="sample rate [Hz] (default 100e3)")
+    add_quantity(p, "--rate", "Hz", "sample rate [Hz] (default 100e3)", default=100e3,
+                 metavar="HZ")
     p.add_argument("--base-input", choices=("position", "acceleration"), default="position",
                    help="the estimator's base signal (default position; a controller reads "
                         "the stage position)")
-    p.add_argument("--bandwidth", type=quantity("Hz", what="--bandwidth"), default=None,
-                   metavar="HZ",
-                   help="estimation band limit [Hz] (the estimator's default if omitted)")
+    add_quantity(p, "--bandwidth", "Hz", "estimation band limit [Hz] (the estimator's default "
+                 "if omitted)", metavar="HZ")
     p.add_argument("--controller", choices=("mrcpe", "pi"), default=None,
                    help="export the whole force controller with this stage law")
     p.add_argument("--sample", default=None, metavar="SPEC",
                    help="sample of the controller's test record: spring:K, kelvin-voigt:K:C "
                         "or hertz:E_STAR:RADIUS (SI); its stiffness at 100 nN is the assumed "
                         "k_a unless --assumed-stiffness is given")
-    p.add_argument("--surface", type=quantity("m", minimum=None, what="--surface"),
-                   default=2e-6, metavar="M",
-                   help="surface position along the stage advance at start [m] (default 2e-6)")
-    p.add_argument("--assumed-stiffness", type=quantity("N/m", what="--assumed-stiffness"),
-                   default=None, metavar="N/M",
-                   help="sample stiffness the controller assumes [N/m]")
-    p.add_argument("--integral-rate", type=quantity("rad/s", inclusive=True,
-                                                    what="--integral-rate"),
-                   default=None, metavar="RAD/S",
-                   help="outer force-integral crossover [rad/s] (default 2 pi 20; 0: off)")
+    add_quantity(p, "--surface", "m", "surface position along the stage advance at start [m] "
+                 "(default 2e-6)", minimum=None, default=2e-6, metavar="M")
+    add_quantity(p, "--assumed-stiffness", "N/m", "sample stiffness the controller assumes "
+                 "[N/m]", metavar="N/M")
+    add_quantity(p, "--integral-rate", "rad/s", "outer force-integral crossover [rad/s] "
+                 "(default 2 pi 20; 0: off)", inclusive=True, metavar="RAD/S")
     p.add_argument("--target", type=_targets, default=["c"], metavar="c|json|mat",
                    help="what to write: c, json, mat, or several separated by commas "
                         "(default c)")
@@ -111,8 +106,9 @@ def run(args) -> int:
 
 
 def _design(args, sensor):
-    from ..control import ForceReference, parse_sample
+    from ..control import parse_sample
     from ..export import design_controller, design_estimator
+    from .loop import force_reference
     options = {} if args.bandwidth is None else {"bandwidth_hz": args.bandwidth}
     if args.estimator == "kalman":  # the filter assumes the config's noise, as estimate-force
         from ..readout.records import white_voltage_density
@@ -122,12 +118,8 @@ def _design(args, sensor):
         return design_estimator(sensor, estimator=args.estimator, n_modes=args.modes,
                                 rate_hz=args.rate, base_input=args.base_input, **options)
     sample = parse_sample(args.sample)
-    ref = None
-    if args.assumed_stiffness is not None or args.integral_rate is not None:
-        kw = {"assumed_stiffness": args.assumed_stiffness or sample.nominal_stiffness(100e-9)}
-        if args.integral_rate is not None:
-            kw["integral_rate"] = args.integral_rate
-        ref = ForceReference(**kw)
+    given = args.assumed_stiffness is not None or args.integral_rate is not None
+    ref = force_reference(args, sample) if given else None
     return design_controller(sensor, controller=args.controller, sample=sample,
                              estimator=args.estimator, n_modes=args.modes, rate_hz=args.rate,
                              surface_position=args.surface, reference=ref,

@@ -11,9 +11,8 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..io import key
-from ._models import add_model_arguments, model_from_args, model_label
-from .common import (add_config_argument, add_output_arguments, declare_outputs, finish,
-                     load_sensor, quantity, save_plot)
+from .common import (add_config_argument, add_model_arguments, add_output_arguments, add_quantity,
+                     commit, declare_outputs, finish, load_sensor, model_from_args, model_label)
 
 # SI unit of the response, by (input, output)
 UNITS = {("force", "voltage"): "V/N", ("base-acceleration", "voltage"): "V s^2/m",
@@ -28,11 +27,10 @@ def register(sub) -> None:
     add_model_arguments(p)
     p.add_argument("--input", choices=["force", "base-acceleration"], default="force")
     p.add_argument("--output", choices=["voltage", "tip-deflection"], default="voltage")
-    p.add_argument("--freq", type=quantity("Hz", what="--freq"), nargs="+", required=True,
-                   metavar="HZ", help="frequencies [Hz], each > 0 ('50 kHz' or 5e4)")
-    p.add_argument("--loss-factor", type=quantity("", what="--loss-factor"), default=None,
-                   help="hysteretic loss factor of the exact model (default: 1/Q_1 of the "
-                        "config; only with --model exact)")
+    add_quantity(p, "--freq", "Hz", "frequencies [Hz], each > 0 ('50 kHz' or 5e4)", nargs="+",
+                 required=True, metavar="HZ")
+    add_quantity(p, "--loss-factor", "", "hysteretic loss factor of the exact model (default: "
+                 "1/Q_1 of the config; only with --model exact)")
     add_output_arguments(p, out="write a CSV: frequency_hz, real, imag, magnitude (unit "
                                 "suffixed) and phase_rad",
                          plot="draw magnitude and phase")
@@ -79,17 +77,16 @@ def run(args) -> int:
                              "or --model dpm")
     unit = UNITS[(args.input, args.output)]
     cols = response_columns(f, g, unit)
-    with outs.transaction() as tx:
-        if out is not None:
-            tx.write_csv(out, cols)
-        if plot is not None:
-            from types import SimpleNamespace
 
-            from ..plotting import plot_bode
-            fig = plot_bode(SimpleNamespace(freq_hz=f, response={model_label(args): g}))
-            fig.axes[0].set_title(f"{args.input} to {args.output}, {model_label(args)}")
-            fig.axes[0].set_ylabel(f"|G| [{unit}]")
-            save_plot(tx, plot, fig)
+    def figure():
+        from types import SimpleNamespace
+
+        from ..plotting import plot_bode
+        fig = plot_bode(SimpleNamespace(freq_hz=f, response={model_label(args): g}))
+        fig.axes[0].set_title(f"{args.input} to {args.output}, {model_label(args)}")
+        fig.axes[0].set_ylabel(f"|G| [{unit}]")
+        return fig
+    commit(outs, out=out, columns=lambda: (cols, None), plot=plot, figure=figure)
     body = {"model": model_label(args), "input": args.input, "output": args.output,
             "unit": unit, **cols}
     return finish(args, body, sensor=sensor, out=out, plot=plot,

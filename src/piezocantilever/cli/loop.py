@@ -79,24 +79,29 @@ def check_size(args, duration: float) -> None:
 
 def loop_setup(args, duration: float) -> dict:
     """Keyword arguments of :func:`simulate_loop` from the parsed options."""
-    from ..control import (Acquisition, Faults, ForceReference, Numerics, Stage, Surface,
-                           parse_sample)
+    from ..control import Acquisition, Faults, Numerics, Stage, Surface, parse_sample
     from ..control.sample import parse_drift
     check_size(args, duration)
     sample = parse_sample(args.sample)
-    stage = Stage(hysteresis=None) if args.no_hysteresis else Stage()
-    ref_kw = {"assumed_stiffness": args.assumed_stiffness or sample.nominal_stiffness(100e-9)}
-    if args.integral_rate is not None:
-        ref_kw["integral_rate"] = args.integral_rate
     return dict(sample=sample, controller=args.controller, estimator=args.estimator,
-                stage=stage,
+                stage=Stage(hysteresis=None) if args.no_hysteresis else Stage(),
                 numerics=Numerics(plant_modes=args.plant_modes, estimator_modes=args.modes),
                 surface=Surface(position=args.surface,
                                 drift=parse_drift(args.drift, duration=duration)),
-                reference=ForceReference(**ref_kw),
+                reference=force_reference(args, sample),
                 acquisition=Acquisition(rate_hz=args.rate, noise=not args.no_noise),
                 faults=Faults(dropouts=tuple(args.dropout), noise_scale=args.noise_scale),
                 seed=args.seed)
+
+
+def force_reference(args, sample):
+    """The :class:`~piezocantilever.control.ForceReference` of the flags: the assumed
+    stiffness (default: the sample's at 100 nN) and the outer integral's rate."""
+    from ..control import ForceReference
+    return ForceReference(**{"assumed_stiffness": args.assumed_stiffness
+                             or sample.nominal_stiffness(100e-9),
+                             **({} if args.integral_rate is None
+                                else {"integral_rate": args.integral_rate})})
 
 
 def register(sub) -> None:

@@ -15,18 +15,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ParameterError
-from .common import (MODES_WHY, add_config_argument, add_output_arguments, count, declare_outputs,
-                     finish, load_sensor, note, quantity, save_plot)
+from .common import (MODES_WHY, add_config_argument, add_output_arguments, add_quantity, commit,
+                     count, declare_outputs, finish, load_description, note, quantity)
 
-__all__ = ["register", "run", "add_noise_arguments", "noise_from_args", "parse_band",
-           "add_band_argument", "noise_flag"]
-
-def _help(key: str) -> tuple[str, object]:
-    """(help, default) of a ``[noise]`` flag, both from the schema (one home)."""
-    from ..config.schema import UNSET, schema_key
-    k = schema_key("noise", key)
-    unit = "" if k.unit in ("int", "number") else f" [{k.unit}]"
-    return k.help + unit, (None if k.value is UNSET else k.value)
+__all__ = ["register", "run", "add_noise_arguments", "parse_band", "add_band_argument",
+           "noise_flag", "check_band"]
 
 
 def noise_flag(key: str) -> str:
@@ -55,35 +48,24 @@ def parse_band(text: str) -> tuple[float, float]:
 
 def add_noise_arguments(p) -> None:
     """One flag per ``[noise]`` key (module docstring)."""
-    from ..config import NOISE_KEYS, noise_range
+    from ..config import NOISE_KEYS
+    from ..config.schema import UNSET, schema_key
     p.set_defaults(noise_flags=True)
     g = p.add_argument_group("noise model (SI numbers or quoted with units; each also read "
                              "from the config's [noise] table, the flag winning)")
     for key, unit in NOISE_KEYS.items():
-        text, default = _help(key)
-        suffix = f" (default {default:g})" if default is not None else ""
-        # the range the library holds a [noise] value to (config.NOISE_RANGES)
-        lo, hi, inclusive = noise_range(key)
+        # help, default and the range the library holds a value to: the schema's (one home)
+        k, flag = schema_key("noise", key), noise_flag(key)
+        (lo, hi), default = k.bounds, k.value
+        text = k.help + ("" if k.unit in ("int", "number") else f" [{k.unit}]") + (
+            "" if default is UNSET else f" (default {default:g})")
         if unit == "int":
-            g.add_argument(noise_flag(key), dest=key, default=None, metavar="N",
+            g.add_argument(flag, dest=key, default=None, metavar="N", help=text,
                            type=count(limit=hi, minimum=lo, why=MODES_WHY if key == "modes"
-                                      else "a resistor of more strips is not modelled"),
-                           help=text + suffix)
+                                      else "a resistor of more strips is not modelled"))
         else:
-            g.add_argument(noise_flag(key), dest=key, default=None, metavar="VALUE",
-                           type=quantity(unit, minimum=lo, inclusive=inclusive, maximum=hi,
-                                         what=noise_flag(key)),
-                           help=text + suffix)
-
-
-def noise_from_args(args, sensor=None):
-    """The :class:`~piezocantilever.readout.noise.NoiseReadout` of the run: the
-    config's one description (:func:`piezocantilever.cli.common.load_description`),
-    the noise flags winning over its ``[noise]`` table and the fluid flags over
-    its ``[fluid]`` table. ``sensor`` is not used (the description holds it); it
-    is accepted for callers that pass one."""
-    from .common import load_description
-    return load_description(args).readout
+            add_quantity(g, flag, unit, text, dest=key, default=None, metavar="VALUE",
+                         minimum=lo, inclusive=not k.above_lowest, maximum=hi)
 
 
 def check_band(band, sensor, n_modes: int) -> None:
@@ -111,36 +93,27 @@ def run(args) -> int:
     from ..readout.noise import bias_tradeoff, band_grid, noise_budget, resolution
     outs, out, plot = declare_outputs(args, out_suffixes=(".csv",))
     band = args.band
-    sensor = load_sensor(args)
-    rc = noise_from_args(args, sensor)
+    rc = load_description(args).readout  # the noise flags win over the [noise] table
     nm, sensor = rc.noise, rc.sensor
     check_band(band, sensor, nm.n_modes)
     r = resolution(sensor, nm, band=band)
-    body = r.to_dict()
     from ..readout.thermal import self_heating
-    body.update(self_heating(sensor).to_dict())  # theory 16.6
-    body["resistance_ohm"] = sensor.piezoresistor.resistance
-    body["carrier_count"] = nm.carrier_count
+    body = {**r.to_dict(), **self_heating(sensor).to_dict(),  # theory 16.6
+            "resistance_ohm": sensor.piezoresistor.resistance, "carrier_count": nm.carrier_count}
     notes = list(r.notes)
     if nm.hooge_alpha == 0:
         notes.append("no Hooge 1/f noise: --hooge-alpha is 0")
     if nm.amplifier.voltage_density == 0 and nm.amplifier.current_density == 0:
         notes.append("noiseless amplifier: give --amplifier-voltage-noise / "
                      "--amplifier-current-noise")
-    body["notes"] = notes
     vb = sensor.bridge.bias
     tr = bias_tradeoff(sensor, nm, band=band, biases=[vb / 2, vb, 2 * vb])
-    body["bias_tradeoff"] = tr.to_dict()
-    with outs.transaction() as tx:
-        if out is not None or plot is not None:
-            f = np.unique(np.concatenate([np.geomspace(band[0], band[1], 600),
-                                          band_grid(sensor, band, n_modes=nm.n_modes,
-                                                    points=200)]))
-            b = noise_budget(sensor, nm, f)
-            if out is not None:
-                tx.write_csv(out, b.columns())
-            if plot is not None:
-                save_plot(tx, plot, b.plot())
+    body.update(notes=notes, bias_tradeoff=tr.to_dict())
+    if out is not None or plot is not None:
+        b = noise_budget(sensor, nm, np.unique(np.concatenate([
+            np.geomspace(band[0], band[1], 600),
+            band_grid(sensor, band, n_modes=nm.n_modes, points=200)])))
+        commit(outs, out=out, columns=lambda: (b.columns(), None), plot=plot, figure=b.plot)
     for n in notes:
         note(f"note: {n}")
     return finish(args, body, sensor=sensor, out=out, plot=plot,

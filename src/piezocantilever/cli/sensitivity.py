@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from ._models import add_model_arguments, model_from_args, model_label
-from .common import add_config_argument, add_output_arguments, config_dict, emit_json, load_sensor
+from .common import (add_config_argument, add_model_arguments, add_output_arguments, config_dict,
+                     emit_json, load_sensor, model_from_args, model_label)
 
 
 def register(sub) -> None:

@@ -14,7 +14,6 @@ by name.
 
 from __future__ import annotations
 
-import dataclasses
 import os
 from functools import lru_cache
 from importlib import resources
