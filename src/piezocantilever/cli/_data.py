@@ -17,27 +17,29 @@ trajectory         time [s], force [N]: ``loop --trajectory FILE.csv``,
 Each takes ``--columns`` (:func:`add_columns_argument`), read by the one
 parser :func:`piezocantilever.io.parse_columns_option`; a command that
 reads several kinds of file under the flag splits it with
-:func:`piezocantilever.io.split_columns`.
-
-The calibration files (static, frf, thermal) are read by the library's own
-readers, :mod:`piezocantilever.calibration.data`.
+:func:`piezocantilever.io.split_columns`. The calibration files (static,
+frf, thermal) are read by :mod:`piezocantilever.calibration.data`.
 """
 
 from __future__ import annotations
 
+import os
+
 from ..errors import InputError
-from ..io import Column, FallbackColumns, Schema, read_table, sidecar_path, split_columns
 from ..estimation.recorded import RECORDING
+from ..io import Column, FallbackColumns, Schema, read_table, sidecar_path, split_columns
 from ..limits import check_memory
 
 __all__ = ["RECORDING", "read_recording", "read_signal", "signal_schema", "read_trajectory",
            "trajectory_columns", "data_inputs", "add_columns_argument", "file_columns"]
 
+_BYTES_PER_VALUE = 8 * 6  # an input column as read, checked and estimated from (bytes)
+
 
 def add_columns_argument(p) -> None:
     """``--columns NAME=HEADER,...``: the one flag by which every command that
     reads records is told which file column holds which of its columns
-    (:func:`piezocantilever.io.parse_columns_option`; docs/data-columns.md)."""
+    (docs/data-columns.md)."""
     p.add_argument("--columns", default=None, metavar="NAME=HEADER,...",
                    help="which file column holds which record column, with its unit where "
                         "the header has none: e.g. \"time=t [ms],base_position=z [nm],"
@@ -47,55 +49,39 @@ def add_columns_argument(p) -> None:
 
 def file_columns(args, schemas) -> list[dict]:
     """The column mapping of each file a run reads (``schemas``, one per file):
-    ``--columns`` split over them (:func:`piezocantilever.io.split_columns`:
-    a name none of them has, or the flag for a run that reads no file, is
-    refused), else the ``[columns]`` table of the command's config, each file
-    taking the names it reads and the headers it has
-    (:class:`piezocantilever.io.FallbackColumns`: the table describes the
-    lab's files in general)."""
+    ``--columns`` split over them (a name none of them has, or the flag for a
+    run that reads no file, is refused), else the config's ``[columns]``
+    table, each file taking the names it reads and the headers it has
+    (:class:`piezocantilever.io.FallbackColumns`)."""
     if args.columns is not None:
         return split_columns(args.columns, schemas)
-    table = {}
-    if getattr(args, "config", None) is not None:
-        from .common import load_description
-        table = load_description(args).columns
-    return [FallbackColumns({n: h for n, h in table.items() if n in s.names})
-            for s in schemas]
-
-
-_BYTES_PER_VALUE = 8 * 6  # an input column as read, checked and estimated from (bytes)
+    from .common import load_description
+    table = load_description(args).columns if getattr(args, "config", None) is not None else {}
+    return [FallbackColumns({n: h for n, h in table.items() if n in s.names}) for s in schemas]
 
 
 def data_inputs(*paths) -> list:
     """The files a run reads for ``paths``: each, and the sidecar of an ``.npy``."""
-    out = []
-    for p in paths:
-        if p is None:
-            continue
-        out.append(p)
-        if str(p).lower().endswith(".npy"):
-            out.append(sidecar_path(p))
-    return out
+    return [q for p in paths if p is not None
+            for q in ((p, sidecar_path(p)) if str(p).lower().endswith(".npy") else (p,))]
 
 
 def _check_size(path, flag: str) -> None:
-    import os
     try:
         size = os.stat(path).st_size
     except OSError:
         return  # read_table names what is wrong
-    check_memory(size / 8 * _BYTES_PER_VALUE if str(path).lower().endswith((".npy", ".h5",
-                                                                            ".hdf5"))
-                 else size * 2, what=f"reading {path}", flag=flag)
+    binary = str(path).lower().endswith((".npy", ".h5", ".hdf5"))
+    check_memory(size / 8 * _BYTES_PER_VALUE if binary else size * 2, what=f"reading {path}",
+                 flag=flag)
 
 
 def read_recording(path, *, units=None, base_column: str = "auto", flag: str = "--data",
                    columns=None):
     """A recording file as (:class:`piezocantilever.estimation.recorded.Recording`,
-    true force [N] of shape (n_time,), or None when the file has no ``force``
-    column), read by :func:`piezocantilever.estimation.recorded.read_recording`
-    after the memory check. A simulated record (``simulate --out``) holds the
-    force it was driven by; a measured one does not."""
+    its true force [N] of shape (n_time,) or None), read after the memory check.
+    A simulated record (``simulate --out``) holds the force it was driven by; a
+    measured one does not."""
     from ..estimation.recorded import read_recording as read
     _check_size(path, flag)
     rec = read(path, units=units, base_column=base_column, columns=columns)
@@ -112,11 +98,9 @@ def signal_schema(spec: str, *, unit: str, flag: str) -> Schema:
 
 
 def read_signal(spec: str, *, unit: str, flag: str, columns=None):
-    """(time, values) of ``FILE:COLUMN`` in SI units (``unit`` is the column's;
-    ``columns`` as :func:`piezocantilever.io.read_table` takes it)."""
+    """(time, values) of ``FILE:COLUMN`` in SI units (``unit`` is the column's)."""
     schema = signal_schema(spec, unit=unit, flag=flag)
-    path = spec.rpartition(":")[0]
-    column = schema.names[1]
+    path, column = spec.rpartition(":")[0], schema.names[1]
     _check_size(path, flag)
     table = read_table(path, schema, columns=columns)
     table.check_finite(["time", column])
@@ -125,18 +109,15 @@ def read_signal(spec: str, *, unit: str, flag: str, columns=None):
 
 def read_trajectory(path, *, columns=None):
     """A :class:`piezocantilever.control.TabulatedTrajectory` from a table
-    (:func:`piezocantilever.control.read_trajectory`; ``columns`` as
-    :func:`trajectory_columns` gives them)."""
+    (:func:`piezocantilever.control.read_trajectory`)."""
     from ..control.trajectory import read_trajectory as read
     return read(path, columns=columns)
 
 
 def trajectory_columns(args, path) -> dict | None:
-    """The column mapping of a trajectory file (:func:`file_columns`), or
-    None when the trajectory is a signal spec (``path`` None), a
-    ``--columns`` flag being then refused, there being no file to map."""
+    """The column mapping of a trajectory file (:func:`file_columns`), or None
+    when the trajectory is a signal spec (``path`` None), a ``--columns`` flag
+    being then refused, there being no file to map."""
     from ..control.trajectory import TRAJECTORY
     maps = file_columns(args, [TRAJECTORY] if path is not None else [])
     return maps[0] if path is not None else None
-
-

@@ -23,7 +23,7 @@ from ..limits import MAX_MODES
 
 __all__ = ["Parser", "add_model_arguments", "model_from_args", "model_label",
            "add_config_argument", "load_sensor", "config_dict", "add_output_arguments",
-           "add_modes_argument", "add_form_argument", "add_quantity", "load_description",
+           "add_modes_argument", "add_quantity", "load_description",
            "FORM_HELP", "quantity", "count", "declare_outputs", "save_plot", "commit",
            "emit_json", "note", "one_line", "csv_signal_path", "wrote", "finish", "MODES_WHY"]
 
@@ -103,39 +103,32 @@ def add_quantity(parser, flag: str, unit: str, help: str, *, minimum: float | No
 MODES_WHY = "the modal numerics are checked up to there (piezocantilever.limits.MAX_MODES)"
 
 
-def add_modes_argument(parser, *, default: int, help: str, flag: str = "--modes",
-                       limit: int = MAX_MODES) -> None:
+def add_modes_argument(parser, *, default: int, help: str, flag: str = "--modes") -> None:
     """A mode count (``--modes``), capped at :data:`piezocantilever.limits.MAX_MODES`."""
-    parser.add_argument(flag, type=count(limit=limit, why=MODES_WHY), default=default,
-                        metavar="N", help=f"{help} (default {default}, at most {limit})")
-
-
-def add_form_argument(parser) -> None:
-    parser.add_argument("--form", choices=["static-correction", "classical"],
-                        default="static-correction", help=FORM_HELP)
+    parser.add_argument(flag, type=count(limit=MAX_MODES, why=MODES_WHY), default=default,
+                        metavar="N", help=f"{help} (default {default}, at most {MAX_MODES})")
 
 
 # -- the model (sensitivity, frf, simulate) ----------------------------------------------
 
 def add_model_arguments(parser, *, exact: bool = True) -> None:
     """``--model``, ``--modes`` and ``--form``: the model a command runs."""
-    choices = ["dpm", "lpm", "exact"] if exact else ["dpm", "lpm"]
-    parser.add_argument("--model", choices=choices, default="dpm",
-                        help="distributed (DPM-n, default), lumped (LPM)"
-                             + (", or the exact PDE solution (infinite modes)" if exact else ""))
+    parser.add_argument("--model", choices=["dpm", "lpm", "exact"][:3 if exact else 2],
+                        default="dpm", help="distributed (DPM-n, default), lumped (LPM)"
+                        + (", or the exact PDE solution (infinite modes)" if exact else ""))
     add_modes_argument(parser, default=4, help="modes of the DPM")
-    add_form_argument(parser)
+    parser.add_argument("--form", choices=["static-correction", "classical"],
+                        default="static-correction", help=FORM_HELP)
 
 
-def model_from_args(sensor, args, *, points=()):
+def model_from_args(sensor, args):
     """The CantileverModel the arguments name (not for --model exact)."""
     from ..models import build_model
     if args.model == "exact":
         from ..errors import ParameterError
         raise ParameterError("--model exact has no state-space form; use it with "
                              "sensitivity or frf, or take --model dpm with many modes")
-    return build_model(sensor, model=args.model, n_modes=args.modes, form=args.form,
-                       points=points)
+    return build_model(sensor, model=args.model, n_modes=args.modes, form=args.form)
 
 
 def model_label(args) -> str:

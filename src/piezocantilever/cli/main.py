@@ -53,6 +53,7 @@ def main(argv=None) -> int:
 
 def _main(argv) -> int:
     from ..io.outputs import Terminated, handle_termination
+    from .common import one_line
     handle_termination()
     words = sys.argv[1:] if argv is None else list(argv)
     name = words[0].replace("-", "_") if words else None
@@ -66,16 +67,14 @@ def _main(argv) -> int:
         set_enabled(False)
     try:
         return int(args.func(args) or 0)
-    except PiezocantileverError as exc:
-        _error(args.command, str(exc))
-        return 2
-    except OSError as exc:
-        # an operating-system refusal (permission, disk full, ...): name the path
-        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
-        _error(args.command, f"{where}{exc.strerror or exc}")
-        return 2
-    except MemoryError:
-        _error(args.command, "out of memory; ask for a shorter run or fewer modes")
+    except (PiezocantileverError, OSError, MemoryError) as exc:
+        message = str(exc)
+        if isinstance(exc, OSError):  # an operating-system refusal (permission, disk full...)
+            where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+            message = f"{where}{exc.strerror or exc}"  # names the path
+        elif isinstance(exc, MemoryError):
+            message = "out of memory; ask for a shorter run or fewer modes"
+        print(f"piezocantilever {args.command}: error: {one_line(message)}", file=sys.stderr)
         return 2
     except (KeyboardInterrupt, Terminated):
         print("interrupted; no output was written", file=sys.stderr)
@@ -87,12 +86,6 @@ def _main(argv) -> int:
               "input). Please report it with the command line and the traceback above.",
               file=sys.stderr)
         return 1
-
-
-def _error(command: str, message: str) -> None:
-    from .common import one_line
-    line = one_line(message)
-    print(f"piezocantilever {command}: error: {line}", file=sys.stderr)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -103,45 +103,33 @@ def _refuse_impulsive_base(spec: str) -> None:
                              "smooth sine, chirp or pulse")
 
 
-def _signal_columns(args) -> dict:
-    """``--columns`` split over the FILE:COLUMN signals of the run: flag ->
-    NAME -> HEADER (a name none of their files has is refused)."""
-    files = [(flag, spec, unit) for flag, spec, unit in (
-        ("--force", args.force, "N"), ("--base", args.base, "m"),
-        ("--base-acceleration", args.base_acceleration, "m/s^2"))
-        if spec is not None and csv_signal_path(spec) is not None]
-    maps = file_columns(args, [signal_schema(spec, unit=unit, flag=flag)
-                               for flag, spec, unit in files])
-    return {flag: m for (flag, _, _), m in zip(files, maps)}
-
-
 def _signals(args, streamed: bool):
-    """(force, base_acceleration, base_position) as ``sig(t, derivative)``; None where absent."""
-    cols = _signal_columns(args)
-    kw = dict(duration=args.duration, tabulated_ok=not streamed)
-    force = _signal(args.force, what="--force", unit="N", columns=cols.get("--force"), **kw)
-    if args.base_acceleration is not None:
-        return force, _signal(args.base_acceleration, what="--base-acceleration",
-                              unit="m/s^2", columns=cols.get("--base-acceleration"),
-                              **kw), None
-    if args.base is not None:
-        _refuse_impulsive_base(args.base)
-        pos = _signal(args.base, what="--base", unit="m", columns=cols.get("--base"), **kw)
-
-        def acc(t, derivative=0):
-            return pos(t, 2 + derivative)
-        return force, acc, pos
-    return force, None, None
+    """(force, base_acceleration, base_position) as ``sig(t, derivative)``; None where
+    absent. ``--columns`` is split over the FILE:COLUMN signals (a name none of
+    their files has is refused)."""
+    specs = [(flag, spec, unit) for flag, spec, unit in (
+        ("--force", args.force, "N"), ("--base", args.base, "m"),
+        ("--base-acceleration", args.base_acceleration, "m/s^2")) if spec is not None]
+    files = [(flag, spec, unit) for flag, spec, unit in specs if csv_signal_path(spec)]
+    maps = dict(zip([flag for flag, _, _ in files], file_columns(
+        args, [signal_schema(spec, unit=unit, flag=flag) for flag, spec, unit in files])))
+    sig = {}
+    for flag, spec, unit in specs:
+        if flag == "--base":
+            _refuse_impulsive_base(spec)
+        sig[flag] = _signal(spec, what=flag, unit=unit, columns=maps.get(flag),
+                            duration=args.duration, tabulated_ok=not streamed)
+    pos = sig.get("--base")
+    if pos is not None:
+        return sig["--force"], lambda t, derivative=0: pos(t, 2 + derivative), pos
+    return sig["--force"], sig.get("--base-acceleration"), None
 
 
 def _columns(t, force, acc, pos) -> tuple[list, list]:
-    """Names and units of the record's input columns, with their values at ``t``."""
-    names = ["force", "base_acceleration"]
+    """Names of the record's input columns, with their values at ``t``."""
+    names = ["force", "base_acceleration"] + ([] if pos is None else ["base_position"])
     values = [force(t, 0), np.zeros_like(t) if acc is None else acc(t, 0)]
-    if pos is not None:
-        names.append("base_position")
-        values.append(pos(t, 0))
-    return names, values
+    return names, values + ([] if pos is None else [pos(t, 0)])
 
 
 _UNITS = {"time": "s", "voltage": "V", "tip_deflection": "m", "force": "N",
@@ -151,11 +139,9 @@ _UNITS = {"time": "s", "voltage": "V", "tip_deflection": "m", "force": "N",
 def run(args) -> int:
     n = _samples(args)
     fmt = stream_format(args.out) if args.out else None
-    sidecar = ".json" if fmt == "npy" else None
-    inputs = data_inputs(*(csv_signal_path(s) for s in (args.force, args.base,
-                                                        args.base_acceleration)))
+    inputs = data_inputs(*map(csv_signal_path, (args.force, args.base, args.base_acceleration)))
     outs, out, plot = declare_outputs(args, inputs=inputs, out_suffixes=SUFFIXES,
-                                      sidecar=sidecar)
+                                      sidecar=".json" if fmt == "npy" else None)
     streamed = _check_resources(args, outs, out, plot, fmt, n)
     description = load_description(args)
     sensor = description.sensor
@@ -171,9 +157,8 @@ def run(args) -> int:
     if fastest is not None and args.rate < 2 * fastest:
         note(f"warning: --rate {args.rate:.4g} Hz is below twice the highest mode "
              f"({fastest:.4g} Hz); ZOH stays exact but the samples alias that mode")
-    body = {"model": model.name, "form": model.form, "samples": n,
-            "rate_hz": args.rate, "duration_s": (n - 1) / args.rate,
-            "final_voltage_v": last["voltage"],
+    body = {"model": model.name, "form": model.form, "samples": n, "rate_hz": args.rate,
+            "duration_s": (n - 1) / args.rate, "final_voltage_v": last["voltage"],
             "final_tip_deflection_m": last["tip_deflection"],
             "max_abs_voltage_v": last["max_abs_voltage"],
             "format": fmt or ("csv" if out else None), "noise": bool(args.noise),
@@ -226,10 +211,10 @@ def _in_memory(tx, args, out, plot, fmt, n: int, model, description, signals) ->
         y = res.y.copy()
         y[res.output_names.index("voltage")] = voltage
         res = dataclasses.replace(res, y=y)
-    cols = {"time": t, "voltage": voltage, "tip_deflection": res["tip_deflection"]}
-    cols.update(zip(in_names, in_values))
-    last = {k: float(v[-1]) for k, v in cols.items()}
-    last["max_abs_voltage"] = float(np.max(np.abs(voltage)))
+    cols = {"time": t, "voltage": voltage, "tip_deflection": res["tip_deflection"],
+            **dict(zip(in_names, in_values))}
+    last = {**{k: float(v[-1]) for k, v in cols.items()},
+            "max_abs_voltage": float(np.max(np.abs(voltage)))}
     if out is not None:
         _write_record(tx, out, fmt, cols, model)
     if plot is not None:

@@ -39,15 +39,9 @@ __all__ = ["ConfigError", "load_config", "load_config_text", "load_preset",
            "NOISE_KEYS", "NOISE_DEFAULTS", "NOISE_RANGES", "noise_range", "PRESETS",
            "fluid_from_table"]
 
-
-
-def _discover_presets() -> tuple[str, ...]:
-    """Names of the TOML files in ``config/presets/`` (a new file there is a new preset)."""
-    folder = resources.files(__package__).joinpath("presets")
-    return tuple(sorted(f.name[:-5] for f in folder.iterdir() if f.name.endswith(".toml")))
-
-
-PRESETS = _discover_presets()
+#: names of the TOML files in ``config/presets/`` (a new file there is a new preset)
+PRESETS = tuple(sorted(f.name[:-5] for f in resources.files(__package__).joinpath(
+    "presets").iterdir() if f.name.endswith(".toml")))
 _MAX_CONFIG_BYTES = 1 << 20
 
 
@@ -86,7 +80,7 @@ def _split_preset(data: Mapping[str, Any], *, source: str):
     if not isinstance(preset, str) or preset not in PRESETS:
         raise ConfigError(f"{source}: preset = {preset!r} is unknown; "
                           f"known presets: {', '.join(PRESETS)}")
-    return data, _preset_tables(preset)
+    return data, tomllib.loads(_preset_text(preset))  # the preset's tables, as written
 
 
 def describe_dict(data: Mapping[str, Any], *, source: str = "config",
@@ -113,14 +107,11 @@ def load_description(path: str | os.PathLike | None = None, *, preset: str | Non
     """
     if (path is None) == (preset is None):
         raise ConfigError("give exactly one of a config file or a preset name")
-    if preset is not None:
-        if preset not in PRESETS:
-            raise ConfigError(f"preset {preset!r} is unknown; known presets: "
-                              f"{', '.join(PRESETS)}")
-        return describe_dict({"preset": preset}, source=f"preset {preset}",
-                             overrides=overrides, labels=labels)
-    return describe_dict(_read_toml(path), source=str(path), overrides=overrides,
-                         labels=labels)
+    if preset is not None and preset not in PRESETS:
+        raise ConfigError(f"preset {preset!r} is unknown; known presets: {', '.join(PRESETS)}")
+    return describe_dict({"preset": preset} if path is None else _read_toml(path),
+                         source=f"preset {preset}" if path is None else str(path),
+                         overrides=overrides, labels=labels)
 
 
 def sensor_from_dict(data: Mapping[str, Any], *, source: str = "config") -> Sensor:
@@ -168,13 +159,9 @@ def noise_readout(sensor: Sensor, table: Mapping[str, Any] | None = None, *,
     ConfigError
         On one line, naming the flag or the key.
     """
-    data: dict[str, Any] = sensor_to_dict(sensor)
-    if table is not None:
-        data["noise"] = _check_noise_table(table, source=source)
-    base = {t: v for t, v in data.items() if t != "noise"}
-    d = describe({"noise": data.get("noise", {})}, preset_values=base, source=source,
-                 overrides=overrides, labels=labels)
-    return d.readout
+    noise = {} if table is None else _check_noise_table(table, source=source)
+    return describe({"noise": noise}, preset_values=sensor_to_dict(sensor), source=source,
+                    overrides=overrides, labels=labels).readout
 
 
 def load_readout(path: str | os.PathLike, *, sensor: Sensor | None = None,
@@ -209,23 +196,21 @@ def load_noise_model(path: str | os.PathLike, *, sensor: Sensor | None = None,
 def _read_toml(path) -> dict:
     """A TOML file as a mapping; every way it can fail is a one-line ConfigError."""
     p = Path(path)
+    where = f"config file {str(p)!r}"
     try:
-        if p.is_dir():
-            raise ConfigError(f"config file {str(p)!r} is a folder")
-        if not p.exists():
-            raise ConfigError(f"config file {str(p)!r} does not exist")
-        if not p.is_file():
-            raise ConfigError(f"config file {str(p)!r} is not a regular file")
-        if p.stat().st_size > _MAX_CONFIG_BYTES:
-            raise ConfigError(f"config file {str(p)!r} is larger than 1 MiB; a sensor "
-                              "description is a few lines")
+        why = ("is a folder" if p.is_dir() else "does not exist" if not p.exists() else
+               "is not a regular file" if not p.is_file() else
+               "is larger than 1 MiB; a sensor description is a few lines"
+               if p.stat().st_size > _MAX_CONFIG_BYTES else None)
+        if why is not None:
+            raise ConfigError(f"{where} {why}")
         raw = p.read_bytes()
     except OSError as exc:
-        raise ConfigError(f"config file {str(p)!r} cannot be read ({exc.strerror})") from None
+        raise ConfigError(f"{where} cannot be read ({exc.strerror})") from None
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:
-        raise ConfigError(f"config file {str(p)!r} is not UTF-8 text") from None
+        raise ConfigError(f"{where} is not UTF-8 text") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -237,11 +222,6 @@ def _read_toml(path) -> dict:
 @lru_cache(maxsize=8)
 def _preset_text(name: str) -> str:
     return resources.files(__package__).joinpath("presets", f"{name}.toml").read_text()
-
-
-def _preset_tables(name: str) -> dict[str, dict[str, Any]]:
-    """The tables of the preset ``name``, values as written."""
-    return tomllib.loads(_preset_text(name))
 
 
 def load_preset(name: str) -> Sensor:

@@ -28,7 +28,7 @@ Examples
 >>> outs = Outputs()
 >>> target = outs.file(d / "a.txt", flag="--out")
 >>> with outs.transaction() as tx:
-...     tx.write_text(target, "hello")
+...     _ = tx.write_text(target, "hello")
 >>> (d / "a.txt").read_text()
 'hello'
 """
@@ -76,9 +76,7 @@ def _real(path: Path) -> Path:
 
 def _existing_ancestor(path: Path) -> Path:
     p = path.parent
-    while not p.exists():
-        if p == p.parent:
-            break
+    while not p.exists() and p != p.parent:
         p = p.parent
     return p
 
@@ -110,11 +108,8 @@ class Outputs:
     # -- declaring ------------------------------------------------------------
     def add_input(self, path) -> None:
         """Declare a file the run reads (ignored if None or missing)."""
-        if path is None or str(path) == "":
-            return
-        p = Path(path)
-        if p.exists():
-            self._inputs.append(_real(p))
+        if path is not None and str(path) != "" and Path(path).exists():
+            self._inputs.append(_real(Path(path)))
 
     def _check_name(self, path, flag: str) -> Path:
         if path is None or str(path).strip() == "":
@@ -179,9 +174,9 @@ class Outputs:
         mode = st.st_mode
         if stat.S_ISDIR(mode):
             raise OutputError(f"{flag} {shown} is a folder; give a file name")
-        if stat.S_ISFIFO(mode) or stat.S_ISSOCK(mode) or stat.S_ISBLK(mode):
-            what = "a FIFO" if stat.S_ISFIFO(mode) else (
-                "a socket" if stat.S_ISSOCK(mode) else "a block device")
+        what = next((w for test, w in ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket"),
+                                       (stat.S_ISBLK, "a block device")) if test(mode)), None)
+        if what is not None:
             raise OutputError(f"{flag} {shown} is {what}; an output must be a regular file "
                               "or a character device such as /dev/null")
         if stat.S_ISCHR(mode):
@@ -198,12 +193,10 @@ class Outputs:
         real = _real(p)
         if real.exists() and not real.is_dir():
             raise OutputError(f"{flag} {shown} is a file; give a folder name")
-        if real.exists():
-            if not os.access(real, os.W_OK | os.X_OK):
-                raise OutputError(f"{flag} {shown}: the folder is not writable "
-                                  "(permission denied)")
-        else:
+        if not real.exists():
             self._check_parent(real, flag, shown)
+        elif not os.access(real, os.W_OK | os.X_OK):
+            raise OutputError(f"{flag} {shown}: the folder is not writable (permission denied)")
         if real in self._inputs:
             raise OutputError(f"{flag} {shown} is also an input of this run")
         self._check_not_input(real, flag, shown)
@@ -225,10 +218,6 @@ class Outputs:
         tx = Transaction(self)
         try:
             yield tx
-        except BaseException:
-            tx._discard()
-            raise
-        try:
             tx._commit()
         except BaseException:
             tx._discard()
@@ -295,9 +284,8 @@ class Transaction:
     def write_text(self, target, text: str) -> Path:
         """Write ``text`` (UTF-8) to ``target``."""
         p = self.path(target)
-        with self._naming(target):
-            with open(p, "w", encoding="utf-8", newline="\n") as fh:
-                fh.write(text)
+        with self._naming(target), open(p, "w", encoding="utf-8", newline="\n") as fh:
+            fh.write(text)
         return Path(target)
 
     @contextlib.contextmanager
