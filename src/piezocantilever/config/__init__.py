@@ -23,9 +23,8 @@ from typing import Any, Mapping
 from ..errors import ConfigError, UnitError
 from ..parameters import Sensor
 from ..readout.noise import NoiseModel, NoiseReadout
-from ..units import parse_quantity
 from .describe import SensorDescription, describe, fluid_from_table, parse_key
-from .schema import SCHEMA, TABLES, UNSET, Key, schema_key, table_keys
+from .schema import SCHEMA, TABLES, Key, schema_key, table_keys
 
 try:  # Python >= 3.11
     import tomllib
@@ -34,9 +33,9 @@ except ModuleNotFoundError:  # pragma: no cover
 
 __all__ = ["ConfigError", "load_config", "load_config_text", "load_preset",
            "load_description", "describe_dict", "SensorDescription", "SCHEMA", "TABLES", "Key",
-           "sensor_from_dict", "sensor_to_dict", "write_config", "parse_value",
+           "sensor_from_dict", "sensor_to_dict", "write_config",
            "load_noise_table", "load_noise_model", "load_readout", "noise_readout",
-           "NOISE_KEYS", "NOISE_DEFAULTS", "NOISE_RANGES", "noise_range", "PRESETS",
+           "NOISE_KEYS", "NOISE_RANGES", "noise_range", "PRESETS",
            "fluid_from_table"]
 
 #: names of the TOML files in ``config/presets/`` (a new file there is a new preset)
@@ -55,20 +54,10 @@ NOISE_KEYS: dict[str, str] = {
 #: or completion resistance (:func:`noise_range`).
 NOISE_RANGES: dict[str, tuple[float, float]] = {k.name: k.bounds for k in TABLES["noise"]}
 
-#: defaults of the ``[noise]`` keys that have one (the schema's)
-NOISE_DEFAULTS: dict[str, Any] = {k.name: k.value for k in TABLES["noise"]
-                                  if k.value is not UNSET}
-
-
 def noise_range(key: str) -> tuple[float, float, bool]:
     """(lowest, highest, whether the lowest itself is allowed) of a ``[noise]`` key."""
     k = schema_key("noise", key)
     return k.bounds[0], k.bounds[1], not k.above_lowest
-
-
-def parse_value(value: Any, unit: str, *, where: str) -> float:
-    """A config value (SI number, or string with units) in the SI ``unit``."""
-    return parse_quantity(value, "" if unit == "number" else unit, where=where)
 
 
 def _split_preset(data: Mapping[str, Any], *, source: str):

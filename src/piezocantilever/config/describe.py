@@ -21,7 +21,7 @@ from ..parameters import Bridge, Cantilever, Damping, Fluid, Material, Piezoresi
 from ..readout.noise import Amplifier, NoiseModel, NoiseReadout, ResistorGeometry
 from ..units import parse_quantity
 from ..validation import fmt, integer
-from .schema import TABLES, UNSET, Key
+from .schema import TABLES, UNSET, Key, schema_key
 
 __all__ = ["SensorDescription", "describe", "parse_key", "check_range"]
 
@@ -73,10 +73,9 @@ class SensorDescription:
     def to_dict(self) -> dict:
         """The ``config`` echo of a JSON output: the source, every table's values
         (SI units) and the keys that took their default."""
-        out: dict[str, Any] = {"source": self.source}
-        for table, keys in self.values.items():
-            out[table] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in keys.items()}
-        out["defaulted"] = list(self.defaulted)
+        out: dict[str, Any] = {"source": self.source, **{
+            table: {k: (list(v) if isinstance(v, tuple) else v) for k, v in keys.items()}
+            for table, keys in self.values.items()}, "defaulted": list(self.defaulted)}
         if self.columns:
             out["columns"] = dict(self.columns)
         return out
@@ -96,10 +95,9 @@ class SensorDescription:
 def _shown(v, where: str) -> str:
     if v is None:
         return "unset"
-    if isinstance(v, (bool, str, int)) or isinstance(v, tuple):
+    if isinstance(v, (bool, str, int, tuple)):
         return str(v)
-    table, name = where.split(".")
-    unit = next(k.unit for k in TABLES[table] if k.name == name)
+    unit = schema_key(*where.split(".")).unit
     return fmt(v, "" if unit in ("number", "number-or-list") else unit)
 
 
@@ -107,11 +105,10 @@ def check_range(key: Key, value, where: str):
     """``value`` of ``key``, refused outside its bounds (a ConfigError naming ``where``)."""
     if key.bounds is None:
         return value
-    lo, hi = key.bounds
-    unit = "" if key.unit in ("int", "number") else key.unit
+    (lo, hi), unit = key.bounds, "" if key.unit in ("int", "number") else key.unit
     if value < lo or (value == lo and key.above_lowest):
-        sign = ">" if key.above_lowest else ">="
-        raise ConfigError(f"{where} = {fmt(value, unit)} must be {sign} {fmt(lo, unit)}")
+        raise ConfigError(f"{where} = {fmt(value, unit)} must be "
+                          f"{'>' if key.above_lowest else '>='} {fmt(lo, unit)}")
     if value > hi:
         raise ConfigError(f"{where} = {fmt(value, unit)} is above {fmt(hi, unit)}, beyond what "
                           "the model holds")
@@ -133,13 +130,10 @@ def parse_key(key: Key, value: Any, *, where: str | None = None, bare: str = "re
     """
     where = where or key.where
     kind = key.unit
-    if kind == "string":
-        if not isinstance(value, str):
-            raise ConfigError(f"{where} = {fmt(value)} must be a string")
-        return value
-    if kind == "bool":
-        if not isinstance(value, bool):
-            raise ConfigError(f"{where} = {fmt(value)} must be true or false")
+    if kind in ("string", "bool"):
+        if not isinstance(value, str if kind == "string" else bool):
+            raise ConfigError(f"{where} = {fmt(value)} must be "
+                              + ("a string" if kind == "string" else "true or false"))
         return value
     if kind == "int":
         if isinstance(value, str) and bare == "si":

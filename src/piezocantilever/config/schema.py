@@ -78,8 +78,7 @@ class Key:
         """The default (:data:`REQUIRED` for a key that must be given)."""
         if self.field is None:
             return self.default
-        cls, name = self.field
-        f = {f.name: f for f in dataclasses.fields(cls)}[name]
+        f = {f.name: f for f in dataclasses.fields(self.field[0])}[self.field[1]]
         if f.default is not dataclasses.MISSING:
             return UNSET if f.default is None else f.default
         if f.default_factory is not dataclasses.MISSING:  # pragma: no cover - none today
@@ -207,9 +206,8 @@ SCHEMA: tuple[Key, ...] = (
 )
 
 #: table -> its keys in order
-TABLES: dict[str, tuple[Key, ...]] = {}
-for _k in SCHEMA:
-    TABLES[_k.table] = TABLES.get(_k.table, ()) + (_k,)
+TABLES: dict[str, tuple[Key, ...]] = {t: tuple(k for k in SCHEMA if k.table == t)
+                                      for t in dict.fromkeys(k.table for k in SCHEMA)}
 
 
 def schema_key(table: str, name: str) -> Key:
@@ -227,16 +225,11 @@ def table_keys(table: str) -> tuple[str, ...]:
 
 def _shown_default(key: Key) -> str:
     v = key.value
-    if v is REQUIRED:
-        return "**required**"
-    if v is UNSET:
-        return "unset"
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return f'"{v}"'
-    unit = "" if key.unit in KINDS else f" {key.unit}"
-    return f"{v:g}{unit}"
+    if v is REQUIRED or v is UNSET:
+        return "**required**" if v is REQUIRED else "unset"
+    if isinstance(v, (bool, str)):
+        return str(v).lower() if isinstance(v, bool) else f'"{v}"'
+    return f"{v:g}" + ("" if key.unit in KINDS else f" {key.unit}")
 
 
 def reference() -> str:

@@ -35,7 +35,6 @@ significant digits, so a write and a read give the same numbers.
 from __future__ import annotations
 
 import csv
-import math
 import os
 import re
 from dataclasses import dataclass, field
@@ -82,10 +81,7 @@ class Schema:
     min_rows: int = 2
 
     def column(self, name: str) -> Column:
-        for c in self.columns:
-            if c.name == name:
-                return c
-        raise KeyError(name)
+        return {c.name: c for c in self.columns}[name]
 
     @property
     def names(self) -> list[str]:
@@ -93,11 +89,8 @@ class Schema:
 
     def describe(self) -> str:
         """``time [s], voltage [V], base_position [m] (optional)`` for messages."""
-        parts = []
-        for c in self.columns:
-            u = f" [{c.unit}]" if c.unit else ""
-            parts.append(f"{c.name}{u}" + ("" if c.required else " (optional)"))
-        return ", ".join(parts)
+        return ", ".join(c.name + (f" [{c.unit}]" if c.unit else "")
+                         + ("" if c.required else " (optional)") for c in self.columns)
 
 
 @dataclass(frozen=True)
@@ -433,29 +426,19 @@ def write_csv(path, columns: Mapping[str, Sequence], units: Mapping[str, str] | 
     units = dict(units or {})
     names = list(columns)
     cols = [np.asarray(columns[n]) for n in names]
-    lengths = {len(c) for c in cols}
-    if len(lengths) > 1:
+    if len({len(c) for c in cols}) > 1:
         raise ValueError(f"columns of different lengths: {dict(zip(names, map(len, cols)))}")
-    header = [key(n, units.get(n)) for n in names]
-    text_cols = [c.dtype.kind in "USO" for c in cols]
+    text = [c.dtype.kind in "USO" for c in cols]
     with open(path, "w", encoding="utf-8", newline="") as fh:
         w = csv.writer(fh, lineterminator="\n")
-        w.writerow(header)
-        if not any(text_cols):
-            if cols and len(cols[0]):
-                data = np.column_stack([c.astype(float) for c in cols])
-                np.savetxt(fh, data, delimiter=",", fmt="%.17g")
-        else:
-            n = len(cols[0]) if cols else 0
-            for r in range(n):
-                w.writerow([str(c[r]) if is_text else _num(c[r])
-                            for c, is_text in zip(cols, text_cols)])
+        w.writerow([key(n, units.get(n)) for n in names])
+        if any(text):  # the labels quoted where they need it
+            w.writerows([str(c[r]) if t else "%.17g" % float(c[r]) for c, t in zip(cols, text)]
+                        for r in range(len(cols[0])))
+        elif cols and len(cols[0]):
+            np.savetxt(fh, np.column_stack([c.astype(float) for c in cols]), delimiter=",",
+                       fmt="%.17g")
     return Path(path)
-
-
-def _num(v) -> str:
-    v = float(v)
-    return "nan" if math.isnan(v) else format(v, ".17g")
 
 
 def column_name(name: str, unit: str | None) -> str:
