@@ -94,32 +94,29 @@ class Key:
         return f"{self.table}.{self.name}"
 
 
+_GEO, _MAT = "the user's geometry", "the user's material"
 _PRC = "PRC-400 class cantilever (config/presets/prc400.toml)"
 _SMITH = "p-Si <110>, Smith, Phys. Rev. 94, 42 (1954)"
 
 SCHEMA: tuple[Key, ...] = (
     # -- the beam: geometry and material, always given
-    Key("cantilever", "length", "m", "the user's geometry", (Cantilever, "length"),
-        help="beam length L"),
-    Key("cantilever", "width", "m", "the user's geometry", (Cantilever, "width"),
-        help="beam width b"),
-    Key("cantilever", "thickness", "m", "the user's geometry", (Cantilever, "thickness"),
-        help="beam thickness h"),
+    Key("cantilever", "length", "m", _GEO, (Cantilever, "length"), help="beam length L"),
+    Key("cantilever", "width", "m", _GEO, (Cantilever, "width"), help="beam width b"),
+    Key("cantilever", "thickness", "m", _GEO, (Cantilever, "thickness"), help="beam thickness h"),
     Key("cantilever", "tip_mass", "kg", "no tip mass", (Cantilever, "tip_mass"),
         help="point mass m_t at the tip"),
-    Key("material", "youngs_modulus", "Pa", "the user's material", (Material, "youngs_modulus"),
+    Key("material", "youngs_modulus", "Pa", _MAT, (Material, "youngs_modulus"),
         help="Young's modulus E"),
-    Key("material", "density", "kg/m^3", "the user's material", (Material, "density"),
-        help="mass density rho"),
-    Key("material", "poisson_ratio", "number", "the user's material",
-        (Material, "poisson_ratio"), help="Poisson ratio nu, in (-1, 0.5)"),
+    Key("material", "density", "kg/m^3", _MAT, (Material, "density"), help="mass density rho"),
+    Key("material", "poisson_ratio", "number", _MAT, (Material, "poisson_ratio"),
+        help="Poisson ratio nu, in (-1, 0.5)"),
     Key("material", "thermal_conductivity", "W/(m K)", "silicon near room temperature "
         "(docs/theory.md section 16)", (Material, "thermal_conductivity"),
         help="thermal conductivity of the beam"),
     # -- the piezoresistor
-    Key("piezoresistor", "start", "m", "the user's geometry", (Piezoresistor, "start"),
+    Key("piezoresistor", "start", "m", _GEO, (Piezoresistor, "start"),
         help="resistor start L1 along the beam"),
-    Key("piezoresistor", "end", "m", "the user's geometry", (Piezoresistor, "end"),
+    Key("piezoresistor", "end", "m", _GEO, (Piezoresistor, "end"),
         help="resistor end L2 along the beam"),
     Key("piezoresistor", "offset", "m", "h / 2: the resistor on the beam's surface",
         (Piezoresistor, "offset"), help="distance z of the resistor from the neutral axis"),
@@ -132,10 +129,9 @@ SCHEMA: tuple[Key, ...] = (
         help="'narrow' (uniaxial) or 'plate' (plane strain)"),
     Key("piezoresistor", "geometric_term", "bool", "docs/theory.md section 4",
         (Piezoresistor, "geometric_term"), help="include the (1 + 2 nu) shape change of dR/R"),
-    Key("piezoresistor", "resistance", "ohm", _PRC + "; derived instead from "
-        "[noise] sheet_resistance or resistivity, resistor_width, junction_depth and legs "
-        "when those are given", (Piezoresistor, "resistance"),
-        help="nominal resistance R of each arm"),
+    Key("piezoresistor", "resistance", "ohm", _PRC + "; derived instead from [noise] "
+        "sheet_resistance or resistivity, resistor_width, junction_depth and legs when those "
+        "are given", (Piezoresistor, "resistance"), help="nominal resistance R of each arm"),
     Key("piezoresistor", "tcr", "1/K", "doped silicon (docs/theory.md section 16)",
         (Piezoresistor, "tcr"), help="temperature coefficient of resistance"),
     # -- the bridge
@@ -150,17 +146,15 @@ SCHEMA: tuple[Key, ...] = (
         help="modal quality factor(s) Q_i; a list gives one per mode, the last repeated"),
     # -- the readout noise (docs/theory.md sections 4 and 20)
     Key("noise", "temperature", "K", "room temperature", (NoiseModel, "temperature"),
-        bounds=(0.0, 1e4), above_lowest=True,
-        help="temperature of the resistors and the beam"),
-    Key("noise", "hooge_alpha", "number", "no 1/f noise unless given",
-        (NoiseModel, "hooge_alpha"), bounds=(0.0, 1.0), help="Hooge parameter alpha"),
+        bounds=(0.0, 1e4), above_lowest=True, help="temperature of the resistors and the beam"),
+    Key("noise", "hooge_alpha", "number", "no 1/f noise unless given", (NoiseModel, "hooge_alpha"),
+        bounds=(0.0, 1.0), help="Hooge parameter alpha"),
     Key("noise", "carrier_count", "number", "from doping and the resistor geometry, or none",
         (NoiseModel, "carrier_count"), bounds=(1.0, 1e30),
         help="carrier count N of one active resistor"),
     Key("noise", "sheet_resistance", "ohm", "no geometry: the resistance is "
-        "piezoresistor.resistance", (ResistorGeometry, "sheet_resistance"),
-        bounds=(1e-6, 1e9), help="sheet resistance R_s [ohm/sq]; with resistor_width and "
-        "junction_depth it sets R"),
+        "piezoresistor.resistance", (ResistorGeometry, "sheet_resistance"), bounds=(1e-6, 1e9),
+        help="sheet resistance R_s [ohm/sq]; with resistor_width and junction_depth it sets R"),
     Key("noise", "resistivity", "ohm m", "no geometry", (ResistorGeometry, "resistivity"),
         bounds=(1e-12, 1e6), help="resistivity rho_e (R_s = rho_e / t_j), e.g. '5e-3 ohm*cm'"),
     Key("noise", "resistor_width", "m", "no geometry", default=UNSET, bounds=(1e-9, 1.0),
@@ -168,17 +162,16 @@ SCHEMA: tuple[Key, ...] = (
     Key("noise", "junction_depth", "m", "no geometry", default=UNSET, bounds=(1e-10, 1.0),
         help="conducting thickness t_j"),
     Key("noise", "legs", "int", "a U-shaped resistor, two strips in series",
-        (ResistorGeometry, "legs"), bounds=(1, 1000),
-        help="strips of length L2 - L1 in series"),
-    Key("noise", "doping", "1/m^3", "no carrier count", (ResistorGeometry,
-        "carrier_concentration"), bounds=(1e6, 1e30),
-        help="carrier concentration, e.g. '1e19 cm^-3' (gives N from the geometry)"),
+        (ResistorGeometry, "legs"), bounds=(1, 1000), help="strips of length L2 - L1 in series"),
+    Key("noise", "doping", "1/m^3", "no carrier count", (ResistorGeometry, "carrier_concentration"),
+        bounds=(1e6, 1e30), help="carrier concentration, e.g. '1e19 cm^-3' (gives N from the "
+        "geometry)"),
     Key("noise", "amplifier_voltage_noise", "V/Hz^0.5", "a noiseless amplifier",
-        (Amplifier, "voltage_density"), bounds=(0.0, 1.0),
-        help="amplifier input voltage noise e_n"),
+        (Amplifier, "voltage_density"), bounds=(0.0, 1.0), help="amplifier input voltage noise "
+        "e_n"),
     Key("noise", "amplifier_current_noise", "A/Hz^0.5", "a noiseless amplifier",
-        (Amplifier, "current_density"), bounds=(0.0, 1.0),
-        help="amplifier input current noise i_n"),
+        (Amplifier, "current_density"), bounds=(0.0, 1.0), help="amplifier input current noise "
+        "i_n"),
     Key("noise", "amplifier_voltage_corner", "Hz", "no 1/f amplifier noise",
         (Amplifier, "voltage_corner"), bounds=(0.0, 1e9), help="1/f corner of e_n"),
     Key("noise", "amplifier_current_corner", "Hz", "no 1/f amplifier noise",
@@ -187,20 +180,18 @@ SCHEMA: tuple[Key, ...] = (
         (NoiseModel, "completion_resistance"), bounds=(0.0, 1e12), above_lowest=True,
         help="resistance R_c of the other half-bridge's arms"),
     Key("noise", "base_acceleration_noise", "m/s^2/Hz^0.5", "an ideal base sensor",
-        (NoiseModel, "base_acceleration_density"), bounds=(0.0, 1e6),
-        help="base acceleration sensor noise"),
+        (NoiseModel, "base_acceleration_density"), bounds=(0.0, 1e6), help="base acceleration "
+        "sensor noise"),
     Key("noise", "base_displacement_noise", "m/Hz^0.5", "an ideal base sensor",
-        (NoiseModel, "base_displacement_density"), bounds=(0.0, 1.0),
-        help="base displacement sensor noise"),
+        (NoiseModel, "base_displacement_density"), bounds=(0.0, 1.0), help="base displacement "
+        "sensor noise"),
     Key("noise", "modes", "int", "enough for the first resonances", (NoiseModel, "n_modes"),
         bounds=(1, MAX_MODES), help="modes of the DPM that shapes the noise and G_f"),
     # -- the medium (the fluid model adds its physics; here only the description)
     Key("fluid", "name", "string", "the beam in vacuum", default="vacuum",
         help="the surrounding medium"),
-    Key("fluid", "density", "kg/m^3", "none in vacuum", default=UNSET,
-        help="fluid density"),
-    Key("fluid", "viscosity", "Pa s", "none in vacuum", default=UNSET,
-        help="dynamic viscosity"),
+    Key("fluid", "density", "kg/m^3", "none in vacuum", default=UNSET, help="fluid density"),
+    Key("fluid", "viscosity", "Pa s", "none in vacuum", default=UNSET, help="dynamic viscosity"),
     Key("fluid", "heat_transfer_coefficient", "W/(m^2 K)", "none in vacuum", default=UNSET,
         help="convective heat transfer coefficient"),
 )

@@ -2,18 +2,16 @@
 
 HDF5 (``.h5``, ``.hdf5``; h5py)
     One float64 dataset per column, shape (n_rows,), with a ``unit``
-    attribute, ``time`` among them; file attributes ``dt`` [s], ``t0`` [s],
-    ``n_samples`` and whatever else the writer is given (``model``, ...).
+    attribute; file attributes ``dt`` [s], ``t0`` [s], ``n_samples`` and the
+    writer's other ``attrs`` (``model``, ...).
 NumPy (``.npy``)
-    One structured array of shape (n_rows,) with a float64 field per
-    column (``np.load(path, mmap_mode="r")["voltage"]`` reads one without
-    loading the rest), and the sidecar ``NAME.npy.json`` with the column
-    names, their units, ``dt``, ``t0`` and the version.
+    One structured array of shape (n_rows,), a float64 field per column
+    (``np.load(path, mmap_mode="r")["voltage"]`` reads one alone), and the
+    sidecar ``NAME.npy.json`` with the names, units, ``dt``, ``t0`` and version.
 
 Both are read back by :func:`piezocantilever.io.tables.read_table`. A writer
-is given the staged paths of an output transaction
-(:class:`piezocantilever.io.outputs.Outputs`), so an interrupted run leaves
-no half-written file.
+writes the staged paths of an output transaction
+(:class:`piezocantilever.io.outputs.Outputs`): no half-written file is left.
 """
 
 from __future__ import annotations
@@ -41,11 +39,9 @@ class ArrayWriter:
     Parameters
     ----------
     path : path-like
-        The (staged) data file; its format comes from ``fmt``.
-    fmt : {"hdf5", "npy"}
+        The (staged) data file, of format ``fmt`` ("hdf5" or "npy").
     names, units : sequence of str
         Column names and their SI units.
-    n_rows : int
     attrs : mapping
         JSON-ready metadata (``dt``, ``t0``, ``model``, ...).
     sidecar : path-like, optional
@@ -57,18 +53,14 @@ class ArrayWriter:
     def __init__(self, path, *, fmt: str, names: Sequence[str], units: Sequence[str],
                  n_rows: int, attrs: Mapping | None = None, sidecar=None,
                  chunk_rows: int = 1 << 17) -> None:
-        self.path, self.fmt = Path(path), fmt
-        self.names, self.units = list(names), list(units)
-        self.n_rows = int(n_rows)
-        self.attrs = dict(attrs or {})
-        self._sidecar = sidecar
-        self._written = 0
+        self.path, self.fmt, self.n_rows = Path(path), fmt, int(n_rows)
+        self.names, self.units, self.attrs = list(names), list(units), dict(attrs or {})
+        self._sidecar, self._written = sidecar, 0
         if fmt == "hdf5":
             import h5py
             self._f = h5py.File(self.path, "w")
-            for k, v in self.attrs.items():
-                self._f.attrs[k] = v if not isinstance(v, (dict, list)) else json.dumps(v)
-            self._f.attrs["n_samples"] = self.n_rows
+            self._f.attrs.update({**{k: json.dumps(v) if isinstance(v, (dict, list)) else v
+                                     for k, v in self.attrs.items()}, "n_samples": self.n_rows})
             chunks = (max(1, min(self.n_rows, chunk_rows)),)
             self._ds = [self._f.create_dataset(name, shape=(self.n_rows,), dtype="<f8",
                                                chunks=chunks) for name in self.names]

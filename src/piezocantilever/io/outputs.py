@@ -240,9 +240,8 @@ class Transaction:
 
     def __init__(self, outputs: Outputs) -> None:
         self._outputs = outputs
-        self._files: dict[Path, Path] = {}  # staged -> final (regular files)
+        self._files: dict[Path, tuple[Path, int]] = {}  # staged -> (final, its mode)
         self._folders: dict[Path, Path] = {}  # final folder -> staging folder
-        self._modes: dict[Path, int] = {}
 
     def path(self, target) -> Path:
         """Where to write ``target`` (a declared file, or a file in a declared folder)."""
@@ -250,7 +249,7 @@ class Transaction:
         if t.kind == "device":
             return t.path
         if inside is None:
-            staged = next((s for s, f in self._files.items() if f == t.path), None)
+            staged = next((s for s, (f, _) in self._files.items() if f == t.path), None)
             return staged or self._stage_file(t.path, t)
         final = t.path / inside
         self._check_inside(final, t)
@@ -276,8 +275,7 @@ class Transaction:
             fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=f".part{final.suffix}",
                                        dir=_existing_ancestor(final))
         os.close(fd)
-        self._modes[Path(tmp)] = _mode_of(final)
-        self._files[Path(tmp)] = final
+        self._files[Path(tmp)] = final, _mode_of(final)
         return Path(tmp)
 
     # convenience writers -------------------------------------------------------
@@ -311,9 +309,9 @@ class Transaction:
 
     # commit / discard ------------------------------------------------------------
     def _commit(self) -> None:
-        for staged, final in self._files.items():
+        for staged, (final, mode) in self._files.items():
             with _refusal(self._outputs._target_of(final)[0]):
-                _move(staged, final, self._modes.get(staged, 0o644))
+                _move(staged, final, mode)
         for final_dir, stage_dir in self._folders.items():
             with _refusal(self._outputs._targets[final_dir]):
                 final_dir.mkdir(parents=True, exist_ok=True)
@@ -368,9 +366,8 @@ def atomic_write(path, mode: str = "w", *, flag: str = "output", inputs: Iterabl
     """
     outs = Outputs(inputs=inputs)
     target = outs.file(path, flag=flag)
-    with outs.transaction() as tx:
-        with open(tx.path(target), mode) as fh:
-            yield fh
+    with outs.transaction() as tx, open(tx.path(target), mode) as fh:
+        yield fh
 
 
 def _same(a: Path, b: Path) -> bool:

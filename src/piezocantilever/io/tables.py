@@ -1,34 +1,28 @@
 """Tables in and out: one reader for every CSV, HDF5 and npy input, one CSV writer.
 
-Reading (:func:`read_table`) takes a :class:`Schema`, the columns a command
-needs with their SI units, and returns them in SI units as a :class:`Table`.
-The formats:
+:func:`read_table` reads the columns of a :class:`Schema` (each with its SI
+unit) into a :class:`Table`, in SI units:
 
 CSV
-    One header row, then one row per sample; a UTF-8 byte-order mark (Excel's
-    "CSV UTF-8") is accepted, as are ``#`` comment lines, blank lines and
-    CRLF line ends. A header cell reads ``name`` (SI units, or the unit given
-    by ``--units name=UNIT``), ``name [unit]`` (any unit of the right
-    dimension) or ``name_<suffix>`` with the column's SI suffix
-    (:mod:`piezocantilever.io.naming`: ``time_s``, ``voltage_v``), which is
-    how the project writes them. Empty cells and ``nan`` become NaN; the
-    caller decides what NaN means.
+    One header row, then one row per sample; a UTF-8 byte-order mark, ``#``
+    comment lines, blank lines and CRLF line ends are accepted. A header cell
+    reads ``name`` (SI units, or the unit of ``--units name=UNIT``), ``name
+    [unit]`` (any unit of the right dimension) or ``name_<suffix>`` with the SI
+    suffix (:mod:`piezocantilever.io.naming`: ``time_s``), as the project
+    writes them. Empty cells and ``nan`` become NaN, for the caller to judge.
 HDF5 (``.h5``, ``.hdf5``)
-    One 1-D dataset per column, each with a ``unit`` attribute; a missing
-    ``time`` column is built from the file attributes ``dt`` and ``t0``.
-    ``group=`` reads one group of a file that holds many records.
+    One 1-D dataset per column with a ``unit`` attribute; a missing ``time``
+    is built from the attributes ``dt`` and ``t0``; ``group=`` reads one group.
 NumPy (``.npy``)
-    A structured array with one field per column; units and ``dt``/``t0`` in
-    the sidecar ``NAME.npy.json``.
+    A structured array, one field per column; units and ``dt``/``t0`` in the
+    sidecar ``NAME.npy.json``.
 
 Every refusal is an :class:`~piezocantilever.errors.InputError` naming the
-file, and where it applies the column, the data row (1 = the first row
-below the header, as a spreadsheet counts rows under its header) and the
-rule. Columns the schema does not name are ignored, so the output of one
-command is a valid input of the next.
-
-Writing (:func:`write_csv`): a header of unit-suffixed names and no comment
-lines, so ``pandas.read_csv(path)`` loads it as it is; floats with 17
+file and, where it applies, the column, the data row (1 = the first row
+below the header, as a spreadsheet counts) and the rule. Columns the schema
+does not name are ignored, so the output of one command is an input of the
+next. :func:`write_csv` writes unit-suffixed headers and no comment lines,
+so ``pandas.read_csv(path)`` loads it as it is, and floats with 17
 significant digits, so a write and a read give the same numbers.
 """
 
