@@ -133,9 +133,7 @@ def model_from_args(sensor, args):
 
 def model_label(args) -> str:
     """``DPM-4 (static-correction)``, ``LPM`` or ``exact``."""
-    if args.model == "dpm":
-        return f"DPM-{args.modes} ({args.form})"
-    return args.model.upper() if args.model == "lpm" else "exact"
+    return {"dpm": f"DPM-{args.modes} ({args.form})", "lpm": "LPM"}.get(args.model, "exact")
 
 
 def _shown(text) -> str:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .common import (add_config_argument, add_output_arguments, config_dict, emit_json,
-                     load_description, load_sensor)
+                     load_description)
 
 SENSITIVITY_MODES = (1, 2, 3, 4)  # the classical DPM-n whose static V/N info lists
 ZERO_MODES = 16  # DPM used to locate the zeros: converged for the first few
@@ -66,11 +66,10 @@ def _medium(sensor) -> dict:
 
 def run(args) -> int:
     description = load_description(args)
-    sensor = load_sensor(args)  # the description's, in the --fluid flags' medium
-    info = summary(sensor, temperature=description.noise.temperature)
-    info["resistance_ohm"] = sensor.piezoresistor.resistance
-    info["medium"] = sensor.fluid.name
-    info["defaulted"] = list(description.defaulted)
+    sensor = description.sensor  # in the --fluid flags' medium
+    info = {**summary(sensor, temperature=description.noise.temperature),
+            "resistance_ohm": sensor.piezoresistor.resistance, "medium": sensor.fluid.name,
+            "defaulted": list(description.defaulted)}
     if args.json:
         emit_json(info, config=config_dict(args))
         return 0

@@ -128,9 +128,8 @@ def _check_noise_table(table: Any, *, source: str) -> dict[str, Any]:
 def load_noise_table(path: str | os.PathLike | None) -> dict[str, Any]:
     """The ``[noise]`` table of a config file ({} if absent or ``path`` is None),
     values as written (numbers in SI units or strings with units), checked."""
-    if path is None:
-        return {}
-    return _check_noise_table(_read_toml(path).get("noise", {}), source=str(path))
+    return {} if path is None else _check_noise_table(_read_toml(path).get("noise", {}),
+                                                      source=str(path))
 
 
 def noise_readout(sensor: Sensor, table: Mapping[str, Any] | None = None, *,

@@ -225,12 +225,11 @@ def _fill(values: dict, *, source: str) -> tuple[dict, tuple]:
 
 def _namer(origin: Mapping, labels: Mapping[str, str]):
     def name(k: str) -> str:
+        """A flag that gave the key, or the key (and the flag that could have)."""
         o = origin.get(("noise", k))
         if o not in (None, "config", "preset"):
             return o
-        if o is None and k in labels:
-            return f"{labels[k]} or noise.{k}"
-        return f"noise.{k}"
+        return f"{labels[k]} or noise.{k}" if o is None and k in labels else f"noise.{k}"
     return name
 
 
@@ -260,10 +259,8 @@ def _geometry(nz: dict, name) -> ResistorGeometry | None:
     if len(sheet) == 2:
         raise ConfigError(f"give {name('sheet_resistance')} or {name('resistivity')}, "
                           "not both")
-    return ResistorGeometry(
-        width=geo["resistor_width"], junction_depth=geo["junction_depth"], legs=nz["legs"],
-        sheet_resistance=geo["sheet_resistance"], resistivity=geo["resistivity"],
-        carrier_concentration=geo["doping"])
+    return ResistorGeometry(width=geo["resistor_width"], junction_depth=geo["junction_depth"],
+                            **_fields(nz, "noise", ResistorGeometry))
 
 
 def _resistor(full: dict, origin: Mapping, labels: Mapping[str, str], sensor_length: float, *,

@@ -106,6 +106,4 @@ def _source_commit() -> str | None:
     if out.returncode != 0 or len(lines) != 2 or len(lines[1]) != 40:
         return None
     # only the project's own checkout, not a repository that happens to hold an install
-    if Path(lines[0]).resolve() / "src" / "piezocantilever" != package:
-        return None
-    return lines[1]
+    return lines[1] if Path(lines[0]).resolve() / "src" / "piezocantilever" == package else None
