@@ -22,8 +22,8 @@ import sys
 from pathlib import Path
 
 from ._data import add_columns_argument, file_columns, read_trajectory, trajectory_columns
-from .common import (TABLE_SUFFIXES, add_config_argument, add_quantity, config_dict, emit_json,
-                     load_sensor, save_plot, wrote)
+from .common import (TABLE_SUFFIXES, add_config_argument, add_quantity, config_dict,
+                     declare_outputs, emit_json, load_sensor, save_plot, wrote)
 from .loop import add_loop_arguments, csv_columns, loop_setup
 
 
@@ -167,13 +167,11 @@ def run(args) -> int:
 
     from ..characterization import find_sources, read_curves, refuse_out_inside
     from ..characterization.reading import SCHEMA
-    from ..io import Outputs
     opts = _options(args)
     sensor = None if args.config is None and args.preset is None else load_sensor(args)
     sources = find_sources(args.data)
     refuse_out_inside(sources, args.out)
-    outs = Outputs(inputs=sources.files)
-    folder = outs.folder(args.out, flag="--out")
+    outs, folder, _ = declare_outputs(args, inputs=sources.files, out_kind="folder")
     report = _report_target(args, outs)
     columns = file_columns(args, [SCHEMA])[0]
     route = dict(force_estimate=args.force_estimate,
@@ -309,14 +307,13 @@ def _simulated(args) -> int:
 
     from ..characterization import IdentificationError
     from ..characterization.probe import characterize, sample_truth
-    from ..io import Outputs, document
+    from ..io import document
     if args.sample is None:
         raise IdentificationError("give --data FILE_OR_DIR to identify recorded curves, or "
                                   "--sample SPEC to probe a simulated sample")
     sensor = load_sensor(args)
     protocol, protocol_file = _protocol(args)
-    outs = Outputs(inputs=[f for f in (args.config, protocol_file) if f is not None])
-    folder = outs.folder(args.out, flag="--out")
+    outs, folder, _ = declare_outputs(args, inputs=[protocol_file], out_kind="folder")
     kw = loop_setup(args, args.duration)
     if args.approach is not None and args.integral_rate is None:
         # the probing run's default with an approach (characterization.probe)
