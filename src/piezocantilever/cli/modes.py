@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from .common import (add_config_argument, add_modes_argument, add_output_arguments, commit,
                      declare_outputs, finish, load_sensor)
 
@@ -29,7 +27,7 @@ def run(args) -> int:
             "frequency_ratio": f / f[0], "fluid_frequency": fm.fluid_frequency_hz,
             "quality_factor": fm.quality_factor}
     commit(outs, out=out, columns=lambda: (cols, {"frequency": "Hz", "fluid_frequency": "Hz"}),
-           plot=plot, figure=lambda: plot_mode_shapes(ms))
+           plot=plot, figure=ms.plot)
     # per mode: the vacuum frequency, and Sader's resonance and Q in the medium
     # (theory 16.3), which in vacuum are the vacuum frequency and the intrinsic Q
     body = {"mode": cols["mode"], "lambda": ms.lam, "frequencies_hz": f,
@@ -51,20 +49,3 @@ def _print(ms, fm, fluid) -> None:
         tail = "" if fluid.is_vacuum else (f" {fm.fluid_frequency_hz[i - 1] / 1e3:>20.4f}"
                                            f" {fm.quality_factor[i - 1]:>8.3g}")
         print(f"{i:>4} {lam:>12.7f} {fi / 1e3:>14.4f} {fi / f[0]:>9.4f}" + tail)
-
-
-def plot_mode_shapes(ms):
-    """The mass-normalised mode shapes phi_i(x) of a ModeSet, scaled to 1 at the tip."""
-    from ..plotting import pyplot
-    plt = pyplot()
-    x = np.linspace(0.0, ms.length, 200)
-    phi = ms.shape(x)
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for i, (row, f) in enumerate(zip(phi, ms.frequencies_hz), start=1):
-        ax.plot(x * 1e6, row / row[-1], label=f"mode {i}, {f / 1e3:.4g} kHz")
-    ax.set_xlabel("x [um]")
-    ax.set_ylabel("phi_i(x) / phi_i(L)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    return fig
