@@ -24,7 +24,7 @@ from pathlib import Path
 from ._data import add_columns_argument, file_columns, read_trajectory, trajectory_columns
 from .common import (TABLE_SUFFIXES, add_config_argument, add_quantity, config_dict,
                      declare_outputs, emit_json, load_sensor, save_plot, wrote)
-from .loop import add_loop_arguments, csv_columns, loop_setup
+from .loop import add_loop_arguments, loop_setup
 
 
 def register(sub) -> None:
@@ -330,7 +330,7 @@ def _simulated(args) -> int:
                 "tip_radius_m": args.tip_radius, "poisson": args.poisson, "seed": args.seed}
     summary = document(res.to_dict(), config=_config(args, sensor, settings))
     with outs.transaction() as tx:
-        tx.write_csv(folder / "probing.csv", *csv_columns(res.loop))
+        tx.write_csv(folder / "probing.csv", res.loop.columns(), res.loop.column_units())
         _write_identification(tx, folder, res.identification, summary)
     wrote(*(folder / n for n in ("probing.csv", *IDENTIFICATION)))
     if args.json:

@@ -102,7 +102,7 @@ def run(args) -> int:
         note(f"warning: {m}")
     with outs.transaction() as tx:
         if out is not None:
-            tx.write_csv(out, res.columns(), {"time": "s", "force": "N", "force_std": "N"})
+            tx.write_csv(out, res.columns(), res.column_units())
         if plot is not None:
             from ..plotting import plot_force_estimate
             save_plot(tx, plot, plot_force_estimate(res, voltage=rec.voltage,

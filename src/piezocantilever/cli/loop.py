@@ -125,11 +125,6 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def csv_columns(res) -> tuple[dict, dict]:
-    """The loop's signals as CSV columns with their units (``dropout`` is 1 in a dropout)."""
-    return res.columns(), {k: u for k, u in res.column_units().items() if u}
-
-
 def run(args) -> int:
     from ..control import simulate_loop
     traj_file = args.trajectory if args.trajectory.lower().endswith(TABLE_SUFFIXES) else None
@@ -152,7 +147,9 @@ def run(args) -> int:
         raise LoopError(f"--strict: {body['warnings'][0]}"
                         + (f" (and {len(body['warnings']) - 1} more)"
                            if len(body["warnings"]) > 1 else ""))
-    commit(outs, out=out, columns=lambda: csv_columns(res), plot=plot, figure=res.plot)
+    # every signal a column with its unit suffix (``dropout`` is 1 in a dropout)
+    commit(outs, out=out, columns=lambda: (res.columns(), res.column_units()), plot=plot,
+           figure=res.plot)
     for message in body["warnings"]:
         note(f"warning: {message}")
     return finish(args, body, sensor=sensor, out=out, plot=plot,
