@@ -33,10 +33,7 @@ def register(sub) -> None:
                        help="identify a sample's stiffness, damping or modulus from force "
                             "curves, or by probing a simulated sample under force control")
     add_config_argument(p)
-    add_loop_arguments(p)
-    for action in p._actions:  # --sample is needed only to simulate (no --data)
-        if action.dest == "sample":
-            action.required = False
+    add_loop_arguments(p, sample_required=False)  # --sample only to simulate (no --data)
     p.add_argument("--data", default=None, metavar="FILE_OR_DIR",
                    help="recorded force curve(s): a CSV/.h5/.npy record (voltage route: "
                         "time [s], voltage [V], base_position [m]; force route: force [N], "

@@ -34,9 +34,9 @@ def _window(text: str) -> tuple[float, float]:
     return t(a.strip()), t(b.strip())
 
 
-def add_loop_arguments(p) -> None:
+def add_loop_arguments(p, *, sample_required: bool = True) -> None:
     """Options the loop and characterize commands share."""
-    p.add_argument("--sample", required=True, metavar="SPEC",
+    p.add_argument("--sample", required=sample_required, metavar="SPEC",
                    help="spring:K, kelvin-voigt:K:C or hertz:E_STAR:RADIUS (SI units)")
     p.add_argument("--controller", default="mrcpe", choices=["mrcpe", "pi"],
                    help="stage controller (default mrcpe)")

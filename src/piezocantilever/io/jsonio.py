@@ -31,21 +31,17 @@ def to_jsonable(obj: Any, *, _path: str = "", _bad: list | None = None) -> Any:
     Non-finite floats become None; when ``_bad`` is a list, their key paths
     (``"metrics.rms_error_n"``) are appended to it.
     """
-    bad = _bad
-
     def walk(o, path):
         if isinstance(o, (str, bool)) or o is None:
             return o
-        if isinstance(o, (int, np.integer)) and not isinstance(o, bool):
-            return int(o)
-        if isinstance(o, np.bool_):
-            return bool(o)
+        if isinstance(o, (int, np.integer, np.bool_)):
+            return bool(o) if isinstance(o, np.bool_) else int(o)
         if isinstance(o, (float, np.floating)):
             v = float(o)
             if math.isfinite(v):
                 return v
-            if bad is not None:
-                bad.append(path or "value")
+            if _bad is not None:
+                _bad.append(path or "value")
             return None
         if isinstance(o, (complex, np.complexfloating)):
             return {"real": walk(o.real, f"{path}.real"), "imag": walk(o.imag, f"{path}.imag")}
