@@ -241,28 +241,23 @@ class LinearFilterEstimator(ForceEstimator):
         self.name = name
         self.dt = float(filt.dt)
         self.base_input = check_base_input(base_input)
-        self._f = DiscreteModel(Ad=np.ascontiguousarray(filt.Ad, dtype=float),
-                                Bd=np.ascontiguousarray(filt.Bd, dtype=float),
-                                C=np.ascontiguousarray(filt.C, dtype=float),
-                                D=np.ascontiguousarray(filt.D, dtype=float), dt=self.dt)
-        if not np.all(np.isfinite(self._f.Ad)) or not np.all(np.isfinite(self._f.Bd)):
+        f = self._f = DiscreteModel(*(np.ascontiguousarray(m, dtype=float)
+                                      for m in (filt.Ad, filt.Bd, filt.C, filt.D)), dt=self.dt)
+        if not np.all(np.isfinite(f.Ad)) or not np.all(np.isfinite(f.Bd)):
             raise EstimationError(f"{name}: the estimator filter holds non-finite values (its "
                                   "design failed numerically)")
-        self.poles = np.linalg.eigvals(self._f.Ad)  # of the filter, discrete
-        rho = float(np.max(np.abs(self.poles))) if self.poles.size else 0.0
+        self.poles = np.linalg.eigvals(f.Ad)  # of the filter, discrete
+        rho = radius(self.poles)
         if not rho < 1.0:
             raise EstimationError(f"{name}: the estimator filter is not stable (spectral "
                                   f"radius {rho!r} >= 1)")
         self.output_names = tuple(output_names)
         self.notes = tuple(notes)
         self.info = dict(info or {})
-        f = self._f
         pred = None if predictor is None else (predictor.Ad, predictor.Bd, predictor.C,
                                                predictor.D)
         self._rec, self._T = filters.build(f.Ad, f.Bd, f.C, f.D, predictor=pred)
-        self._last = 0.0
-        self.held = False
-        self.predicted = False
+        self.reset()
 
     @property
     def filter(self) -> DiscreteModel:
@@ -301,11 +296,18 @@ class LinearFilterEstimator(ForceEstimator):
         """:meth:`ForceEstimator.update_many` computing the force row alone (the
         recursion still keeps every output of the last sample, which a hold repeats)."""
         v, b = paired_samples(voltage, base)
-        force = output_buffer(out, v.shape[0])
-        status = filters.run_outputs(*self._rec, v, b, force.reshape(-1, 1))
+        return self._run(v, b, output_buffer(out, v.shape[0]))
+
+    def update_many_all(self, voltage, base) -> np.ndarray:
+        """All outputs for a chunk, shape (n_time, n_outputs) (names in ``output_names``)."""
+        v, b = paired_samples(voltage, base)
+        return self._run(v, b, np.empty((v.shape[0], self._f.C.shape[0])))
+
+    def _run(self, v, b, y):
+        status = filters.run_outputs(*self._rec, v, b, y if y.ndim == 2 else y.reshape(-1, 1))
         if v.shape[0]:
             self._status(status)
-        return force
+        return y
 
     def edges(self) -> Edges:
         """Start edge: the filter's slowest pole from the zero state; causal, so no
@@ -314,15 +316,6 @@ class LinearFilterEstimator(ForceEstimator):
                      delay_s=self.info.get("delay_s"),
                      how="start: the filter's slowest pole from the zero state; causal: "
                          "no end edge")
-
-    def update_many_all(self, voltage, base) -> np.ndarray:
-        """All outputs for a chunk, shape (n_time, n_outputs) (names in ``output_names``)."""
-        v, b = paired_samples(voltage, base)
-        y = np.empty((v.shape[0], self._f.C.shape[0]))
-        status = filters.run_outputs(*self._rec, v, b, y)
-        if v.shape[0]:
-            self._status(status)
-        return y
 
     def discrete_filter(self) -> DiscreteModel:
         return self._f

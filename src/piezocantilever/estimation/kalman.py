@@ -264,25 +264,16 @@ def _augmented(dm, *, irw: bool, q: float, sb: float, dt: float):
     """The sampled DPM with the force states appended (module docstring):
     (F, Gb the base column, Q, Hfull the voltage and deflection rows)."""
     nx = dm.Ad.shape[0]
-    nz = nx + (2 if irw else 1)
-    F = np.zeros((nz, nz))
-    F[:nx, :nx] = dm.Ad
-    F[:nx, nx] = dm.Bd[:, 0]
-    Gb = np.zeros(nz)
-    Gb[:nx] = dm.Bd[:, 1]
-    Q = np.zeros((nz, nz))
-    if irw:
-        F[nx, nx] = F[nx + 1, nx + 1] = 1.0
-        F[nx, nx + 1] = dt
-        Q[nx:, nx:] = q * np.array([[dt ** 3 / 3, dt ** 2 / 2], [dt ** 2 / 2, dt]])
-    else:
-        F[nx, nx] = 1.0
-        Q[nx, nx] = q * dt
-    Q += sb ** 2 * np.outer(Gb, Gb)
+    Ff, Qf = (np.array([[1.0, dt], [0.0, 1.0]]), np.array([[dt ** 3 / 3, dt ** 2 / 2],
+                                                           [dt ** 2 / 2, dt]])) if irw \
+        else (np.ones((1, 1)), np.array([[dt]]))
+    nf = Ff.shape[0]
     # the FOH/ZOH force enters x[k+1] through Bf f[k]; the force's own state feeds it
-    Hfull = np.zeros((2, nz))
-    Hfull[:, :nx] = dm.C
-    Hfull[:, nx] = dm.D[:, 0]
+    F = scipy.linalg.block_diag(dm.Ad, Ff)
+    F[:nx, nx] = dm.Bd[:, 0]
+    Gb = np.concatenate([dm.Bd[:, 1], np.zeros(nf)])
+    Q = scipy.linalg.block_diag(np.zeros((nx, nx)), q * Qf) + sb ** 2 * np.outer(Gb, Gb)
+    Hfull = np.hstack([dm.C, dm.D[:, [0]], np.zeros((2, nf - 1))])
     return F, Gb, Q, Hfull
 
 
