@@ -40,6 +40,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 import scipy.signal
 
 from ..models.statespace import DiscreteModel
@@ -159,45 +160,43 @@ def _check_inverts(dm: DiscreteModel, pf: PartialFractions) -> None:
             f"computed to working precision at dt = {dm.dt!r} s; take fewer modes")
 
 
+def conjugate_pairs(poles, order, tol: float):
+    """Each real pole j as (j, None) and each complex one with its nearest
+    conjugate k as (j, k), visiting the poles in ``order``; a pole is real when
+    |Im| <= ``tol`` |pole|."""
+    used = np.zeros(len(poles), bool)
+    for j in order:
+        if used[j]:
+            continue
+        used[j] = True
+        k = None
+        if abs(poles[j].imag) > tol * max(abs(poles[j]), 1e-300):
+            k = min(np.flatnonzero(~used), key=lambda k: abs(poles[k] - np.conj(poles[j])))
+            used[k] = True
+        yield j, k
+
+
 def modal_realization(pf: PartialFractions) -> DiscreteModel:
     """A real state-space form of the partial fractions: one state per real
     pole, a 2x2 rotation block per complex pair (real and imaginary parts of
     the complex mode, whose output is twice the real part)."""
     poles, rv, rb = pf.poles, pf.r_v, pf.r_b
-    used = np.zeros(len(poles), bool)
     blocks, Bs, Cs = [], [], []
-    tol = 1e-9
-    for j in np.argsort(-np.abs(poles.imag)):
-        if used[j]:
+    for j, k in conjugate_pairs(poles, np.argsort(-np.abs(poles.imag)), 1e-9):
+        if k is None:
+            blocks.append([[poles[j].real]])
+            Bs.append([[rv[j].real, rb[j].real]])
+            Cs.append([1.0])
             continue
-        used[j] = True
-        lj = poles[j]
-        if abs(lj.imag) <= tol * max(abs(lj), 1e-300):
-            blocks.append(np.array([[lj.real]]))
-            Bs.append(np.array([[rv[j].real, rb[j].real]]))
-            Cs.append(np.array([1.0]))
-            continue
-        cand = [k for k in range(len(poles)) if not used[k]]
-        k = min(cand, key=lambda k: abs(poles[k] - np.conj(lj)))
-        used[k] = True
-        if lj.imag < 0:  # keep the upper one
-            j, lj = k, poles[k]
-        a, w = lj.real, lj.imag
-        blocks.append(np.array([[a, -w], [w, a]]))
-        Bs.append(np.array([[rv[j].real, rb[j].real], [rv[j].imag, rb[j].imag]]))
-        Cs.append(np.array([2.0, 0.0]))
-    n = sum(b.shape[0] for b in blocks)
-    A = np.zeros((n, n))
-    B = np.zeros((n, 2))
-    C = np.zeros((1, n))
-    i = 0
-    for blk, b, c in zip(blocks, Bs, Cs):
-        m = blk.shape[0]
-        A[i:i + m, i:i + m] = blk
-        B[i:i + m] = b
-        C[0, i:i + m] = c
-        i += m
-    return DiscreteModel(Ad=A, Bd=B, C=C, D=np.array([[pf.d_v, pf.d_b]]), dt=pf.dt)
+        if poles[j].imag < 0:  # keep the upper one
+            j = k
+        a, w = poles[j].real, poles[j].imag
+        blocks.append([[a, -w], [w, a]])
+        Bs.append([[rv[j].real, rb[j].real], [rv[j].imag, rb[j].imag]])
+        Cs.append([2.0, 0.0])
+    return DiscreteModel(Ad=scipy.linalg.block_diag(*blocks), Bd=np.vstack(Bs),
+                         C=np.concatenate(Cs)[None, :], D=np.array([[pf.d_v, pf.d_b]]),
+                         dt=pf.dt)
 
 
 def butterworth(order: int, cutoff_hz: float, dt: float) -> DiscreteModel:
@@ -296,9 +295,6 @@ class InverseEstimator(LinearFilterEstimator):
 
     Attributes
     ----------
-    poles_rad_s, zeros_rad_s : ndarray, complex
-        Continuous equivalents log(p)/dt of the inverse's poles (before the
-        low-pass) and of G's zeros [rad/s].
     reflected : ndarray of bool
         Which zeros were reflected.
     bandwidth : dict
@@ -330,21 +326,19 @@ class InverseEstimator(LinearFilterEstimator):
         lowpass = butterworth(lowpass_order, bandwidth_hz, dt)
         filt = series(inv, lowpass)
         bw = error_bandwidth(pf, plant.discrete, lowpass)
-        notes, info, (zc, pc) = _describe(pf, bw, n_modes=n_modes, dt=dt,
+        notes, info = _describe(pf, bw, n_modes=n_modes, dt=dt,
                                           bandwidth_hz=bandwidth_hz,
                                           lowpass_order=lowpass_order,
                                           w1=float(plant.omega[0]))
         super().__init__(name=self.name, filt=filt, base_input=base_input,
                          output_names=("force",), notes=notes, info=info)
         self.n_modes = n_modes
-        self.poles_rad_s = pc
-        self.zeros_rad_s = zc
         self.reflected = pf.reflected
         self.bandwidth = bw
 
 
 def _describe(pf, bw, *, n_modes, dt, bandwidth_hz, lowpass_order, w1):
-    """The inverse's notes and info, and the continuous zeros and poles [rad/s]."""
+    """The inverse's notes and info (its continuous zeros and poles [rad/s])."""
     # continuous equivalents; a pole or zero at z = 0 (the one-sample memory of a
     # base-position input) is a pure delay with no continuous equivalent: left out
     zc = np.log(pf.zeros[pf.zeros != 0].astype(complex)) / dt
@@ -376,4 +370,4 @@ def _describe(pf, bw, *, n_modes, dt, bandwidth_hz, lowpass_order, w1):
             "minimum_phase": bool(not pf.reflected.any()), "bandwidth_hz": float(bandwidth_hz),
             "lowpass_order": lowpass_order, "error_bandwidth": bw,
             "delay_s": bw["low_frequency_delay_s"]}
-    return notes, info, (zc, pc)
+    return notes, info

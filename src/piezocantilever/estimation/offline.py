@@ -36,7 +36,8 @@ from .edges import Edges, decay_samples, radius
 from ..errors import EstimationError
 from .base import Estimator
 from .checks import band_limit, check_design, nyquist_warning
-from .inverse import check_lowpass_order, frequency_response, inverse_partial_fractions
+from .inverse import (check_lowpass_order, conjugate_pairs, frequency_response,
+                      inverse_partial_fractions)
 
 __all__ = ["OfflineInverter", "stable_inversion", "noise_floor"]
 
@@ -47,16 +48,8 @@ def stable_inversion(pf, voltage: np.ndarray, base: np.ndarray) -> np.ndarray:
     v = np.asarray(voltage, float)
     b = np.asarray(base, float)
     out = pf.d_v * v + pf.d_b * b
-    done = np.zeros(len(pf.poles), bool)
-    for j, lam in enumerate(pf.poles):
-        if done[j]:
-            continue
-        done[j] = True
-        pair = abs(lam.imag) > 1e-12 * abs(lam)
-        if pair:  # its conjugate contributes the complex conjugate
-            cand = [k for k in range(len(pf.poles)) if not done[k]]
-            k = min(cand, key=lambda k: abs(pf.poles[k] - np.conj(lam)))
-            done[k] = True
+    for j, k in conjugate_pairs(pf.poles, range(len(pf.poles)), 1e-12):
+        lam = pf.poles[j]  # a pair's conjugate contributes the complex conjugate
         u = pf.r_v[j] * v + pf.r_b[j] * b
         if abs(lam) < 1.0:
             x = scipy.signal.lfilter([0.0, 1.0], [1.0, -lam], u)
@@ -66,7 +59,7 @@ def stable_inversion(pf, voltage: np.ndarray, base: np.ndarray) -> np.ndarray:
             x_end = u[-1] / (1.0 - lam) if u.size else 0.0
             x = scipy.signal.lfilter([-1.0 / lam], [1.0, -1.0 / lam], u[::-1],
                                      zi=np.array([x_end / lam]))[0][::-1]
-        out = out + (2.0 * x.real if pair else x.real)
+        out = out + (x.real if k is None else 2.0 * x.real)
     return out
 
 
@@ -151,11 +144,6 @@ class OfflineInverter(Estimator):
         self.info = {"model": f"DPM-{n_modes} static-correction", "bandwidth_hz": bandwidth_hz,
                      "force_hold": force_hold, "anti_stable_poles": n_anti,
                      "lowpass_order": lowpass_order}
-
-    @property
-    def partial_fractions(self):
-        """The exact inverse of the sampled model, :class:`~.inverse.PartialFractions`."""
-        return self._pf
 
     def invert(self, voltage, base) -> np.ndarray:
         """Invert one whole record: voltage [V], base of shape (n_time,) -> force (n_time,) [N].
