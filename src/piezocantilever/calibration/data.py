@@ -38,6 +38,7 @@ an :class:`~piezocantilever.errors.InputError`.
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 from typing import Mapping
 
@@ -83,13 +84,29 @@ def _check_kind(kind: str) -> None:
         raise CalibrationDataError(f"frf kind = {kind!r} must be one of {list(FRF_KINDS)}")
 
 
+def _refuse(source: str, mask, rule: str) -> None:
+    """Refuse the rows where ``mask`` holds, naming them and the ``rule``."""
+    bad = np.flatnonzero(mask)
+    if bad.size:
+        raise CalibrationDataError(f"{source}: {_rows(bad)}{rule}")
+
+
+def _pair(record, names: tuple, dtypes: tuple, what: str) -> tuple[np.ndarray, np.ndarray]:
+    """The fields ``names`` of ``record`` (``what`` in messages) as 1-D arrays of
+    one length, set in place."""
+    a, b = (np.asarray(getattr(record, n), t) for n, t in zip(names, dtypes))
+    if a.ndim != 1 or a.shape != b.shape:
+        raise CalibrationDataError(f"{record.source}: {what} must be 1-D of the same length, "
+                                   f"got {a.shape} and {b.shape}")
+    for n, x in zip(names, (a, b)):
+        object.__setattr__(record, n, x)
+    return a, b
+
+
 def _check_frequency(f: np.ndarray, source: str) -> None:
     if f.size < 3:
         raise CalibrationDataError(f"{source}: needs at least 3 frequencies, got {f.size}")
-    bad = np.flatnonzero(~(f > 0))
-    if bad.size:
-        raise CalibrationDataError(f"{source}: {_rows(bad)}, column 'frequency': "
-                                   "frequencies must be > 0 Hz")
+    _refuse(source, ~(f > 0), ", column 'frequency': frequencies must be > 0 Hz")
     d = np.flatnonzero(np.diff(f) <= 0)
     if d.size:
         k = int(d[0])
@@ -98,19 +115,22 @@ def _check_frequency(f: np.ndarray, source: str) -> None:
                                    "frequencies must increase strictly")
 
 
-def _table(path, schema: Schema, units: Mapping[str, str] | None, columns=None):
-    """``path`` read with ``schema``; a refusal is a CalibrationDataError."""
+@contextlib.contextmanager
+def _data_errors():
+    """A refusal of the table reader, as a CalibrationDataError."""
     try:
-        return read_table(path, schema, units=units, columns=columns)
+        yield
     except InputError as exc:
         raise CalibrationDataError(str(exc)) from None
 
 
-def _finite(table, names) -> None:
-    try:
-        table.check_finite(names)
-    except InputError as exc:
-        raise CalibrationDataError(str(exc)) from None
+def _table(path, schema: Schema, units: Mapping[str, str] | None, columns=None, finite=()):
+    """``path`` read with ``schema``, the columns ``finite`` checked; a refusal is a
+    CalibrationDataError."""
+    with _data_errors():
+        table = read_table(path, schema, units=units, columns=columns)
+        table.check_finite(list(finite))
+    return table
 
 
 @dataclass(frozen=True)
@@ -123,28 +143,19 @@ class StaticData:
     source: str = "static data"
 
     def __post_init__(self) -> None:
-        f, v = np.asarray(self.force, float), np.asarray(self.voltage, float)
-        if f.ndim != 1 or f.shape != v.shape:
-            raise CalibrationDataError(f"{self.source}: force and voltage must be 1-D of the "
-                                       f"same length, got {f.shape} and {v.shape}")
-        bad = np.flatnonzero(~(np.isfinite(f) & np.isfinite(v)))
-        if bad.size:
-            raise CalibrationDataError(f"{self.source}: {_rows(bad)}, columns force and "
-                                       "voltage: NaN or infinite")
+        f, v = _pair(self, ("force", "voltage"), (float, float), "force and voltage")
+        _refuse(self.source, ~(np.isfinite(f) & np.isfinite(v)),
+                ", columns force and voltage: NaN or infinite")
         if np.unique(f).size < 2:
             raise CalibrationDataError(f"{self.source}: needs at least 2 distinct reference "
                                        "forces to determine a sensitivity")
-        object.__setattr__(self, "force", f)
-        object.__setattr__(self, "voltage", v)
         if self.sigma is not None:
             s = np.asarray(self.sigma, float)
             if s.shape != f.shape:
                 raise CalibrationDataError(f"{self.source}: voltage_sigma has shape "
                                            f"{s.shape}, the force {f.shape}")
-            bad = np.flatnonzero(~(s > 0) | ~np.isfinite(s))
-            if bad.size:
-                raise CalibrationDataError(f"{self.source}: {_rows(bad)}, column "
-                                           "'voltage_sigma': must be positive and finite")
+            _refuse(self.source, ~(s > 0) | ~np.isfinite(s),
+                    ", column 'voltage_sigma': must be positive and finite")
             object.__setattr__(self, "sigma", s)
 
 
@@ -159,18 +170,11 @@ class FRFData:
 
     def __post_init__(self) -> None:
         _check_kind(self.kind)
-        f = np.asarray(self.freq, float)
-        g = np.asarray(self.response, complex)
-        if f.ndim != 1 or f.shape != g.shape:
-            raise CalibrationDataError(f"{self.source}: frequency and response must be 1-D "
-                                       f"of the same length, got {f.shape} and {g.shape}")
+        f, g = _pair(self, ("freq", "response"), (float, complex),
+                     "frequency and response")
         _check_frequency(f, self.source)
-        bad = np.flatnonzero(~np.isfinite(g) | (np.abs(g) == 0))
-        if bad.size:
-            raise CalibrationDataError(f"{self.source}: {_rows(bad)}: the response is zero "
-                                       "or not finite")
-        object.__setattr__(self, "freq", f)
-        object.__setattr__(self, "response", g)
+        _refuse(self.source, ~np.isfinite(g) | (np.abs(g) == 0),
+                ": the response is zero or not finite")
 
 
 @dataclass(frozen=True)
@@ -187,17 +191,10 @@ class ThermalData:
                 self.averages, (int, np.integer)) or self.averages < 1):
             raise CalibrationDataError(f"{self.source}: averages = {self.averages!r} must be "
                                        "an integer >= 1")
-        f, s = np.asarray(self.freq, float), np.asarray(self.psd, float)
-        if f.ndim != 1 or f.shape != s.shape:
-            raise CalibrationDataError(f"{self.source}: frequency and psd must be 1-D of the "
-                                       f"same length, got {f.shape} and {s.shape}")
+        f, s = _pair(self, ("freq", "psd"), (float, float), "frequency and psd")
         _check_frequency(f, self.source)
-        bad = np.flatnonzero(~(s > 0) | ~np.isfinite(s))
-        if bad.size:
-            raise CalibrationDataError(f"{self.source}: {_rows(bad)}, column 'psd': the PSD "
-                                       "must be positive and finite")
-        object.__setattr__(self, "freq", f)
-        object.__setattr__(self, "psd", s)
+        _refuse(self.source, ~(s > 0) | ~np.isfinite(s),
+                ", column 'psd': the PSD must be positive and finite")
 
 
 def read_static(path, *, units: Mapping[str, str] | None = None,
@@ -206,8 +203,7 @@ def read_static(path, *, units: Mapping[str, str] | None = None,
     ``voltage_sigma``]); ``units`` gives the units of bare-named columns,
     ``columns`` the file's columns of other names
     (:func:`piezocantilever.io.parse_columns_option`)."""
-    table = _table(path, STATIC, units, columns)
-    _finite(table, STATIC.names)
+    table = _table(path, STATIC, units, columns, STATIC.names)
     return StaticData(force=table["force"], voltage=table["voltage"],
                       sigma=table.get("voltage_sigma"), source=table.source)
 
@@ -253,7 +249,8 @@ def read_frf(path, *, kind: str = "auto",
         raise CalibrationDataError(f"{table.source}: has the column {need[1]} but not "
                                    f"{', '.join(missing)}; a response is real and imag, or "
                                    "magnitude and phase")
-    _finite(table, need)
+    with _data_errors():
+        table.check_finite(need)
     if "real" in table:
         g = table["real"] + 1j * table["imag"]
     else:
@@ -269,7 +266,6 @@ def read_thermal(path, *, units: Mapping[str, str] | None = None,
                  averages: int | None = None, columns=None) -> ThermalData:
     """Read a thermal-noise PSD (:data:`THERMAL`: ``frequency``, ``psd``);
     ``averages`` is the number of spectra averaged into each point, if known."""
-    table = _table(path, THERMAL, units, columns)
-    _finite(table, THERMAL.names)
+    table = _table(path, THERMAL, units, columns, THERMAL.names)
     return ThermalData(freq=table["frequency"], psd=table["psd"], averages=averages,
                        source=table.source)
