@@ -19,6 +19,7 @@ import numpy as np
 from ..beam.fluid import fluid_modes
 from ..errors import CalibrationError
 from ..parameters import Sensor
+from ..validation import positive
 from ..readout.piezoresistor import static_sensitivity
 from .data import FRFData, StaticData, ThermalData
 from .parameters import NUISANCE, PARAMETERS, build_sensor, calibration_parameter
@@ -38,17 +39,10 @@ class ParameterMap:
     n_damping: int
     nuisance: dict  # name -> NuisanceParameter (with its scale)
 
-    def _entry(self, name: str):
-        return self.nuisance[name] if name in self.nuisance else calibration_parameter(name)
-
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        lo, hi = [], []
-        for n in self.names:
-            e = self._entry(n)
-            a, b = (e.lower, e.upper) if n in self.nuisance else e.bounds(self.nominal,
-                                                                          self.names)
-            lo.append(a)
-            hi.append(b)
+        lo, hi = zip(*[(self.nuisance[n].lower, self.nuisance[n].upper) if n in self.nuisance
+                       else calibration_parameter(n).bounds(self.nominal, self.names)
+                       for n in self.names])
         return np.array(lo, float), np.array(hi, float)
 
     def theta0(self) -> np.ndarray:
@@ -56,14 +50,12 @@ class ParameterMap:
                          else calibration_parameter(n).start(self.nominal)
                          for n in self.names], float)
 
-    def sensor(self, theta, held: dict | None = None) -> Sensor:
-        v = {n: t for n, t in zip(self.names, theta) if n not in self.nuisance}
-        if held:
-            v.update({n: t for n, t in held.items() if n not in self.nuisance})
-        return build_sensor(self.nominal, v, n_modes=self.n_damping)
+    def sensor(self, theta) -> Sensor:
+        return build_sensor(self.nominal, {n: t for n, t in zip(self.names, theta)
+                                           if n not in self.nuisance}, n_modes=self.n_damping)
 
-    def physical(self, theta, held: dict | None = None) -> np.ndarray:
-        s = self.sensor(theta, held)
+    def physical(self, theta) -> np.ndarray:
+        s = self.sensor(theta)
         return np.array([t * self.nuisance[n].scale if n in self.nuisance
                          else calibration_parameter(n).value(s)
                          for n, t in zip(self.names, theta)], float)
@@ -100,16 +92,12 @@ def resonance_peak(freq, y) -> tuple[float, float] | None:
     k = int(np.argmax(ex))
     if k < 2 or k > y.size - 3 or ex[k] < 0.5 * base:
         return None
-    half = ex[k] / 2
-    lo = k
-    while lo > 0 and ex[lo] > half:
-        lo -= 1
-    hi = k
-    while hi < y.size - 1 and ex[hi] > half:
-        hi += 1
-    if ex[lo] > half or ex[hi] > half:
+    # the nearest points at or below half the excess on each side of the peak
+    below = np.flatnonzero(ex <= ex[k] / 2)
+    lo, hi = below[below <= k], below[below >= k]
+    if not (lo.size and hi.size):
         return float(freq[k]), float("nan")
-    return float(freq[k]), float(freq[hi] - freq[lo])
+    return float(freq[k]), float(freq[hi[0]] - freq[lo[-1]])
 
 
 @dataclass
@@ -142,8 +130,7 @@ def build_problem(sensor, *, static, frf, thermal, fit, temperature, n_modes,
     """Check the data and the fit names, map the parameters, align the start."""
     if static is None and frf is None and thermal is None:
         raise CalibrationError("no data: give static, frf or thermal data (or several)")
-    if not (math.isfinite(temperature) and temperature > 0):
-        raise CalibrationError(f"temperature = {temperature!r} K must be positive")
+    positive(temperature, where="temperature", unit="K", error=CalibrationError)
     phys = _check_fit_names(fit)
     qmax = max([int(n[1:]) for n in phys if n not in PARAMETERS] or [1])
     n_modes = _modes(sensor, n_modes, qmax, frf, thermal)
@@ -157,7 +144,11 @@ def build_problem(sensor, *, static, frf, thermal, fit, temperature, n_modes,
               nuisance={n: dataclasses.replace(NUISANCE[n], scale=scales[n]) for n in nuis})
     lb, ub = mp.bounds()
     theta_nominal = np.clip(mp.theta0(), lb, ub)
-    theta, aligned = _align(mp, theta_nominal.copy(), static, frf, thermal, n_modes)
+    # starting values: f_1 and Q_1 from a measured peak, the sensitivity from the static
+    # slope or the low-frequency FRF (module docstring)
+    theta = theta_nominal.copy()
+    aligned = _align_resonance(mp, theta, frf, thermal)
+    _align_amplitude(mp, theta, static, frf, n_modes)
     notes = []
     if not aligned and any(calibration_parameter(n).moves_resonance for n in phys) \
             and (frf is not None or thermal is not None):
@@ -180,15 +171,6 @@ def _modes(sensor, n_modes, qmax: int, frf, thermal) -> int:
     if n_modes < qmax:
         raise CalibrationError(f"n_modes = {n_modes} cannot carry q{qmax}")
     return n_modes
-
-
-def _align(mp: ParameterMap, theta, static, frf, thermal, n_modes) -> tuple[np.ndarray, bool]:
-    """Starting values: f_1 and Q_1 from a measured peak, the sensitivity from
-    the static slope or the low-frequency FRF (module docstring); and whether a
-    peak was found."""
-    aligned = _align_resonance(mp, theta, frf, thermal)
-    _align_amplitude(mp, theta, static, frf, n_modes)
-    return theta, aligned
 
 
 def _align_resonance(mp: ParameterMap, theta, frf, thermal) -> bool:
