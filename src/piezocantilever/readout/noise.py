@@ -102,6 +102,12 @@ def _integrate(f: np.ndarray, psd: np.ndarray) -> float:
     return float(np.trapezoid(psd, f))
 
 
+_RESOLUTION_KEYS = (("total_rms", "V"), ("sensitivity", "V/N"), ("lumped_sensitivity", "V/N"),
+                    ("mdf_static", "N"), ("mdf_dynamic", "N"), ("mdf_lumped", "N"),
+                    ("thermomechanical_force", "N"))
+_BIAS_COLUMNS = (("bias", "V"), ("power_per_arm", "W"), ("mdf_dynamic", "N"), ("mdf_static", "N"))
+
+
 @dataclass(frozen=True)
 class Resolution(Result):
     """Integrated noise and the minimum detectable force over one band.
@@ -136,21 +142,10 @@ class Resolution(Result):
 
     def to_dict(self) -> dict:
         """JSON-ready summary (SI units, keys name the unit)."""
-        return {
-            key("band", "Hz"): list(self.band),
-            key("rms", "V"): dict(self.rms),
-            key("total_rms", "V"): self.total_rms,
-            key("sensitivity", "V/N"): self.sensitivity,
-            key("lumped_sensitivity", "V/N"): self.lumped_sensitivity,
-            key("mdf_static", "N"): self.mdf_static,
-            key("mdf_dynamic", "N"): self.mdf_dynamic,
-            key("mdf_lumped", "N"): self.mdf_lumped,
-            key("thermomechanical_force", "N"): self.thermomechanical_force,
-            "power": dict(self.power),
-            key("temperature", "K"): self.temperature,
-            "n_modes": self.n_modes,
-            "notes": list(self.notes),
-        }
+        return {key("band", "Hz"): list(self.band), key("rms", "V"): dict(self.rms),
+                **{key(n, u): getattr(self, n) for n, u in _RESOLUTION_KEYS},
+                "power": dict(self.power), key("temperature", "K"): self.temperature,
+                "n_modes": self.n_modes, "notes": list(self.notes)}
 
     def columns(self) -> dict:
         """One row per source (and the total): its rms output voltage [V]."""
@@ -215,18 +210,14 @@ class BiasTradeoff(Result):
     mdf_static: np.ndarray
 
     def columns(self) -> dict:
-        return {key("bias", "V"): self.bias, key("power_per_arm", "W"): self.power_per_arm,
-                key("mdf_dynamic", "N"): self.mdf_dynamic,
-                key("mdf_static", "N"): self.mdf_static}
+        return {key(n, u): getattr(self, n) for n, u in _BIAS_COLUMNS}
 
     def column_units(self) -> dict:
-        return {key("bias", "V"): "V", key("power_per_arm", "W"): "W",
-                key("mdf_dynamic", "N"): "N", key("mdf_static", "N"): "N"}
+        return {key(n, u): u for n, u in _BIAS_COLUMNS}
 
     def to_dict(self) -> dict:
-        out = {key("band", "Hz"): list(self.band)}
-        out.update({k: v.tolist() for k, v in self.columns().items()})
-        return out
+        return {key("band", "Hz"): list(self.band),
+                **{k: v.tolist() for k, v in self.columns().items()}}
 
     def plot(self, **options):
         """MDF and power against bias

@@ -30,10 +30,9 @@ class Amplifier:
     current_corner: float = 0.0  # 1/f corner of i_n, f_ci [Hz]
 
     def __post_init__(self) -> None:
-        nonnegative(self.voltage_density, where="amplifier.voltage_density", unit="V/sqrt(Hz)")
-        nonnegative(self.current_density, where="amplifier.current_density", unit="A/sqrt(Hz)")
-        nonnegative(self.voltage_corner, where="amplifier.voltage_corner", unit="Hz")
-        nonnegative(self.current_corner, where="amplifier.current_corner", unit="Hz")
+        for name, unit in (("voltage_density", "V/sqrt(Hz)"), ("current_density", "A/sqrt(Hz)"),
+                           ("voltage_corner", "Hz"), ("current_corner", "Hz")):
+            nonnegative(getattr(self, name), where=f"amplifier.{name}", unit=unit)
 
 
 @dataclass(frozen=True)
@@ -63,14 +62,10 @@ class ResistorGeometry:
             raise ParameterError("resistor_geometry needs exactly one of sheet_resistance "
                                  f"(got {self.sheet_resistance!r}) or resistivity "
                                  f"(got {self.resistivity!r})")
-        if self.sheet_resistance is not None:
-            positive(self.sheet_resistance,
-                     where="resistor_geometry.sheet_resistance", unit="ohm/sq")
-        if self.resistivity is not None:
-            positive(self.resistivity, where="resistor_geometry.resistivity", unit="ohm m")
-        if self.carrier_concentration is not None:
-            positive(self.carrier_concentration,
-                     where="resistor_geometry.carrier_concentration", unit="1/m^3")
+        for name, unit in (("sheet_resistance", "ohm/sq"), ("resistivity", "ohm m"),
+                           ("carrier_concentration", "1/m^3")):
+            if getattr(self, name) is not None:
+                positive(getattr(self, name), where=f"resistor_geometry.{name}", unit=unit)
 
     @property
     def sheet(self) -> float:
@@ -125,10 +120,9 @@ class NoiseModel:
             raise ParameterError(f"noise.amplifier must be an Amplifier, got {self.amplifier!r}")
         if self.completion_resistance is not None:
             positive(self.completion_resistance, where="noise.completion_resistance", unit="ohm")
-        nonnegative(self.base_acceleration_density,
-                    where="noise.base_acceleration_density", unit="m/s^2/sqrt(Hz)")
-        nonnegative(self.base_displacement_density,
-                    where="noise.base_displacement_density", unit="m/sqrt(Hz)")
+        for name, unit in (("base_acceleration_density", "m/s^2/sqrt(Hz)"),
+                           ("base_displacement_density", "m/sqrt(Hz)")):
+            nonnegative(getattr(self, name), where=f"noise.{name}", unit=unit)
         if isinstance(self.n_modes, bool) or not isinstance(self.n_modes, int) \
                 or self.n_modes < 1:
             raise ParameterError(f"noise.n_modes = {self.n_modes!r} must be an integer >= 1")

@@ -249,21 +249,20 @@ class NoiseBudget(Result):
         """Input-referred force noise sqrt(S_V) / |G_f| [N/sqrt(Hz)], shape (n_freq,)."""
         return self.voltage_density / np.abs(self.force_response)
 
+    def _table(self) -> list:
+        return [("frequency", "Hz", self.freq), ("psd", "V^2/Hz", self.total),
+                *[(f"psd_{k}", "V^2/Hz", self.sources[k]) for k in SOURCES],
+                ("force_density", "N/Hz^0.5", self.force_density)]
+
     def columns(self) -> dict:
         """The table ``noise --out`` writes (SI, unit-suffixed names):
         ``frequency_hz``, ``psd_v2_per_hz`` (the total, the column a thermal
         spectrum is read from), ``psd_<source>_v2_per_hz`` for each source, and
         ``force_density_n_per_rthz``."""
-        out = {key("frequency", "Hz"): self.freq, key("psd", "V^2/Hz"): self.total}
-        out.update({key(f"psd_{k}", "V^2/Hz"): self.sources[k] for k in SOURCES})
-        out[key("force_density", "N/Hz^0.5")] = self.force_density
-        return out
+        return {key(n, u): v for n, u, v in self._table()}
 
     def column_units(self) -> dict:
-        units = {key("frequency", "Hz"): "Hz", key("psd", "V^2/Hz"): "V^2/Hz"}
-        units.update({key(f"psd_{k}", "V^2/Hz"): "V^2/Hz" for k in SOURCES})
-        units[key("force_density", "N/Hz^0.5")] = "N/Hz^0.5"
-        return units
+        return {key(n, u): u for n, u, _ in self._table()}
 
     def to_dict(self) -> dict:
         """Band edges, points and each source's peak PSD (the arrays are in :meth:`columns`)."""
