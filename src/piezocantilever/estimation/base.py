@@ -1,32 +1,17 @@
-"""The common interface of the force estimators, the factory that builds them
-by name, and the batch call.
+"""The common interface of the force estimators (listed in
+:mod:`piezocantilever.estimation`), the factory that builds them by name, and
+the batch call.
 
-Every estimator is a class constructed directly from the sensor and its
-documented options (:class:`~.kalman.KalmanEstimator`,
-:class:`~.inverse.InverseEstimator`, :class:`~.lpm.LPMEstimator`,
-:class:`~.observer_inverse.ObserverEstimator`,
-:class:`~.offline.OfflineInverter`); :func:`make_estimator` only looks the
-class up by its name. Each returns the tip force [N] along +w (docs/theory.md
-sections 1-2) from the measured bridge voltage V_o [V] and a base signal:
-the base displacement S [m] of docs/theory.md section 2
-(``base_input="position"``) or its acceleration S'' [m/s^2]
-(``base_input="acceleration"``), positive along +w.
-
-Two kinds. A :class:`ForceEstimator` is causal and streaming: it holds its
-state between calls and takes one sample (``update``) or a chunk
-(``update_many``). The :class:`~.offline.OfflineInverter` is non-causal: it
-inverts a whole record (``invert``) and has no streaming form. Both give an
-:class:`EstimationResult` over a record through :meth:`Estimator.estimate`.
-
-The linear estimators (``inverse``, ``kalman`` at steady state, ``lpm``)
-are one discrete LTI filter with inputs [voltage, base] and outputs
-[force, ...], their :attr:`LinearFilterEstimator.filter`, so that a closed
-loop or an export can run it in its own kernel.
-
-The checks every estimator shares (sample time, base input, band limits, the
-Nyquist rule) are in :mod:`piezocantilever.estimation.checks`, the record
-result in :mod:`piezocantilever.estimation.result`; their names are
-importable from here too.
+Each returns the tip force [N] along +w (docs/theory.md sections 1-2) from the
+bridge voltage V_o [V] and a base signal: the base displacement S [m] of
+docs/theory.md section 2 (``base_input="position"``) or its acceleration S''
+[m/s^2] (``"acceleration"``), positive along +w. A :class:`ForceEstimator` is
+causal and streaming (``update``, ``update_many``); the offline inverter is not
+(``invert``); both give an :class:`EstimationResult` through
+:meth:`Estimator.estimate`. The linear ones (``inverse``, ``kalman`` at steady
+state, ``lpm``) are one discrete LTI filter, :attr:`LinearFilterEstimator.filter`,
+which a closed loop or an export runs in its own kernel. The shared checks are in
+:mod:`piezocantilever.estimation.checks`, importable from here too.
 """
 
 from __future__ import annotations
@@ -137,10 +122,8 @@ class Estimator(abc.ABC):
                                 notes=self.notes, metadata=meta, edges=self.edges())
 
     def discrete_filter(self) -> DiscreteModel | None:
-        """The estimator as one discrete LTI filter, or None if it is not one.
-
-        Inputs [voltage, base], outputs [force, ...]; sample time :attr:`dt`.
-        """
+        """The estimator as one discrete LTI filter (inputs [voltage, base], outputs
+        [force, ...], sample time :attr:`dt`), or None if it is not one."""
         return None
 
     def __repr__(self) -> str:
@@ -148,17 +131,9 @@ class Estimator(abc.ABC):
 
 
 class ForceEstimator(Estimator):
-    """A causal, streaming tip-force estimator.
+    """A causal, streaming tip-force estimator."""
 
-    Besides :class:`Estimator`'s attributes:
-
-    Attributes
-    ----------
-    held : bool
-        True when the last output was held (a NaN input) instead of computed.
-    """
-
-    held: bool = False
+    held: bool = False  # the last output was held (a NaN input), not computed
 
     @abc.abstractmethod
     def reset(self) -> None:
@@ -173,10 +148,8 @@ class ForceEstimator(Estimator):
         """A chunk: every output, shape (n_time, n_outputs), the force first."""
 
     def update_many(self, voltage, base, *, out=None) -> np.ndarray:
-        """A chunk: voltage, base of shape (n_time,) -> force of shape (n_time,) [N].
-
-        ``out``, a float64 array of shape (n_time,), receives the force when given.
-        """
+        """A chunk: voltage, base of shape (n_time,) -> force of shape (n_time,) [N],
+        into ``out`` (float64, (n_time,)) when given."""
         v, b = paired_samples(voltage, base)
         force = output_buffer(out, v.shape[0])
         force[:] = self.update_many_all(v, b)[:, 0]
@@ -187,12 +160,9 @@ class ForceEstimator(Estimator):
         return self.update_many(voltage, base), None
 
     def discrete_predictor(self) -> DiscreteModel | None:
-        """What the filter does when the voltage sample is missing, or None.
-
-        Same state space, inputs and outputs as :meth:`discrete_filter`; the
-        voltage input is unused (a Kalman filter's prediction step, without a
-        measurement update). None for estimators that simply hold.
-        """
+        """What the filter does on a missing voltage sample (a Kalman filter's
+        prediction step, in :meth:`discrete_filter`'s form, the voltage input
+        unused), or None for estimators that simply hold."""
         return None
 
     def force_std(self) -> float | None:
@@ -203,29 +173,12 @@ class ForceEstimator(Estimator):
 class LinearFilterEstimator(ForceEstimator):
     """An estimator that is one discrete LTI filter (inputs [voltage, base]).
 
-    Parameters
-    ----------
-    name : str
-        What the estimator is called (:attr:`name`).
-    filt : DiscreteModel
-        The filter: inputs [voltage [V], base [m or m/s^2]], outputs
-        ``output_names`` (the first is the force [N]); must be stable.
-    base_input : {"position", "acceleration"}
-    output_names : tuple of str
-    notes : tuple of str
-    info : dict
-    predictor : DiscreteModel, optional
-        The prediction step run on a missing voltage sample (the Kalman
-        filter's time update without its measurement update), in the
-        filter's state coordinates.
+    ``filt`` has inputs [voltage [V], base [m or m/s^2]] and outputs
+    ``output_names`` (the force [N] first), and must be stable; ``predictor``
+    is the prediction step run on a missing voltage sample (the Kalman filter's
+    time update alone), in the filter's state coordinates. :attr:`poles` are the
+    filter's discrete poles.
 
-    Attributes
-    ----------
-    poles : ndarray, complex
-        The filter's discrete poles (eigenvalues of ``filt.Ad``).
-
-    Notes
-    -----
     Streaming, batch and the closed loop step the same compiled recursion
     (:attr:`recursion`, :mod:`piezocantilever.kernels.filters`), in the
     filter's real modal coordinates (tridiagonal: 2x2 rotation blocks) when

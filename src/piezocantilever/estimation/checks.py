@@ -16,6 +16,8 @@ preset, which its two derivatives would otherwise amplify; the zero-phase
 from __future__ import annotations
 
 import math
+import os
+import sys
 import warnings
 
 import numpy as np
@@ -29,12 +31,11 @@ from ..parameters import Sensor
 
 __all__ = ["BASE_INPUTS", "DEFAULT_BAND_FRACTION", "OBSERVER_BAND_FRACTION", "NyquistWarning",
            "nyquist_warning", "band_limit", "check_dt", "check_base_input", "check_design",
-           "uniform_time", "paired_samples", "all_finite", "output_buffer", "listed_rows"]
+           "uniform_time", "paired_samples", "output_buffer", "listed_rows"]
 
 BASE_INPUTS = ("position", "acceleration")
 DEFAULT_BAND_FRACTION = 0.2  # a default band limit is at most this fraction of fs
 OBSERVER_BAND_FRACTION = 0.1  # a default observer bandwidth: omega dt < 1 (theory 7.3)
-
 
 
 class NyquistWarning(UserWarning):
@@ -44,8 +45,6 @@ class NyquistWarning(UserWarning):
 def _caller_stacklevel() -> int:
     """The stacklevel of the first frame outside this package: a warning is
     then attributed to the user's call, however deep inside it was raised."""
-    import os
-    import sys
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     level, frame = 1, sys._getframe(1)
     while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(root):
@@ -139,45 +138,13 @@ def uniform_time(t) -> tuple[np.ndarray, float]:
 
 
 def paired_samples(voltage, base) -> tuple[np.ndarray, np.ndarray]:
-    """A voltage record and its base record as the estimators' recursions take them.
-
-    Parameters
-    ----------
-    voltage, base : array_like, shape (n_samples,)
-        Bridge voltage [V] and base signal (its unit is the estimator's base input).
-
-    Returns
-    -------
-    (ndarray, ndarray), each shape (n_samples,)
-        1-D contiguous float64 copies (no copy when they already are).
-    """
+    """A voltage [V] and a base record (n_samples,) as the recursions take them:
+    1-D contiguous float64 (copied only when they are not)."""
     v = np.ascontiguousarray(voltage, dtype=float).reshape(-1)
     b = np.ascontiguousarray(base, dtype=float).reshape(-1)
     if b.shape != v.shape:
         raise EstimationError(f"voltage has {v.shape[0]} samples but base has {b.shape[0]}")
     return v, b
-
-
-_FINITE_BLOCK = 1 << 16  # chunks up to this size are checked with a small temporary
-
-
-def all_finite(*arrays: np.ndarray) -> bool:
-    """True when every value is finite, without a full-size temporary.
-
-    A chunk of up to 65536 samples is checked directly (a temporary of at most
-    64 KiB). A longer one through its sum, which is finite only if all its
-    terms are (a NaN or inf propagates; an overflow of large finite values
-    only sends the caller to its careful path).
-    """
-    for a in arrays:
-        if a.shape[0] <= _FINITE_BLOCK:
-            if not np.isfinite(a).all():
-                return False
-            continue
-        with np.errstate(over="ignore", invalid="ignore"):
-            if not math.isfinite(float(np.add.reduce(a))):
-                return False
-    return True
 
 
 def output_buffer(out, n: int) -> np.ndarray:

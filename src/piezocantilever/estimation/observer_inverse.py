@@ -50,8 +50,8 @@ from ..models.plant import sensor_plant
 from .edges import Edges, decay_samples, low_frequency_delay, radius
 from ..errors import EstimationError
 from .base import ForceEstimator
-from .checks import (OBSERVER_BAND_FRACTION, all_finite, band_limit, check_design,
-                     nyquist_warning, paired_samples)
+from .checks import (OBSERVER_BAND_FRACTION, band_limit, check_design, nyquist_warning,
+                     paired_samples)
 from .inverse import (butterworth, check_lowpass_order, inverse_partial_fractions,
                       modal_realization, series)
 from .observer import VariableStructureObserver, vso_gains
@@ -210,7 +210,7 @@ class ObserverEstimator(ForceEstimator):
     def update_many_all(self, voltage, base) -> np.ndarray:
         v, b = paired_samples(voltage, base)
         out = np.empty((v.shape[0], 4))
-        if all_finite(v, b):
+        if np.isfinite(v).all() and np.isfinite(b).all():
             self._run(v, b, out)
         else:
             bad = ~(np.isfinite(v) & np.isfinite(b))
