@@ -110,8 +110,12 @@ def check_base_input(base_input: str) -> str:
 
 
 def check_design(sensor, dt, n_modes, base_input) -> tuple[float, int, str]:
-    """The arguments every estimator takes: a Sensor, the sample time [s], the
-    DPM's mode count (1..MAX_MODES) and the base input; returns them checked."""
+    """The arguments every estimator takes, returned checked: the Sensor, the
+    sample time dt [s], the modes of the DPM it is designed on (static-correction
+    realisation, 1..:data:`~piezocantilever.limits.MAX_MODES`, default 4) and
+    the base input, "position" (default) or "acceleration". Each estimator also
+    takes ``warn_nyquist`` (default True): warn when model modes lie above the
+    Nyquist frequency (:func:`nyquist_warning`)."""
     if not isinstance(sensor, Sensor):
         raise EstimationError(f"sensor must be a Sensor, got {type(sensor).__name__}")
     dt = check_dt(dt)

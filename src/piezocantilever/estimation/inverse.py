@@ -276,13 +276,8 @@ class InverseEstimator(LinearFilterEstimator):
 
     Parameters
     ----------
-    sensor : Sensor
-    dt : float
-        Sample time [s].
-    n_modes : int, default 4
-        Modes of the DPM it inverts (static-correction realisation),
-        1..:data:`piezocantilever.limits.MAX_MODES`.
-    base_input : {"position", "acceleration"}, default "position"
+    sensor, dt, n_modes, base_input, warn_nyquist
+        The arguments every estimator takes (:func:`~.checks.check_design`).
     bandwidth_hz : float, optional
         Cut-off of the Butterworth band limit [Hz], in (0, fs/2); default
         :attr:`default_bandwidth_hz` = 50 kHz, capped at fs/5
@@ -290,8 +285,6 @@ class InverseEstimator(LinearFilterEstimator):
     lowpass_order : int, default 4
         Its order (1-8); the inverse is biproper, so any order >= 1 bounds
         the noise gain.
-    warn_nyquist : bool, default True
-        Warn when model modes lie above the Nyquist frequency.
 
     Attributes
     ----------

@@ -63,15 +63,8 @@ class KalmanEstimator(LinearFilterEstimator):
 
     Parameters
     ----------
-    sensor : Sensor
-    dt : float
-        Sample time [s].
-    n_modes : int, default 4
-        Modes of the DPM (static-correction realisation, exact static gain),
-        from 1 to :data:`piezocantilever.limits.MAX_MODES`; the filter has 2 n_modes
-        + 1 (+1 for a position input, +1 for the integrated random walk)
-        states.
-    base_input : {"position", "acceleration"}, default "position"
+    sensor, dt, n_modes, base_input, warn_nyquist
+        The arguments every estimator takes (:func:`~.checks.check_design`).
     bandwidth_hz : float, optional
         Target estimation bandwidth f_c [Hz], in (0, fs/2), which sets the
         random-walk intensity (module docstring); default
@@ -90,12 +83,11 @@ class KalmanEstimator(LinearFilterEstimator):
         for a position input, 0 for an acceleration input.
     temperature : float, default 300
         Bridge temperature [K] for the default voltage noise.
-    warn_nyquist : bool, default True
-        Warn (:class:`~piezocantilever.estimation.NyquistWarning`) when model
-        modes lie above the Nyquist frequency.
 
     Notes
     -----
+    The filter has 2 n_modes + 1 states (+1 for a position input, +1 for the
+    integrated random walk).
     Outputs of :attr:`filter`: ``force`` [N], ``tip_deflection`` [m] (the
     estimated w_L), and ``force_rate`` [N/s] for the integrated random walk.
     A NaN voltage skips the measurement update (:attr:`predicted`).

@@ -42,19 +42,13 @@ class LPMEstimator(LinearFilterEstimator):
 
     Parameters
     ----------
-    sensor : Sensor
-    dt : float
-        Sample time [s].
-    n_modes : int, optional
-        Accepted so that every estimator takes the same call, and not used:
-        the LPM has one mode.
-    base_input : {"position", "acceleration"}, default "position"
+    sensor, dt, n_modes, base_input, warn_nyquist
+        The arguments every estimator takes (:func:`~.checks.check_design`); ``n_modes``
+        is accepted and not used: the LPM has one mode.
     bandwidth_hz : float, optional
         Cut-off omega_c / 2 pi of the Butterworth band limit [Hz], in (0, fs/2);
         default :attr:`default_bandwidth_hz` = 20 kHz, capped at fs/5
         (:func:`~piezocantilever.estimation.checks.band_limit`).
-    warn_nyquist : bool, default True
-        Warn when the LPM's mode lies above the Nyquist frequency.
 
     Notes
     -----

@@ -69,13 +69,8 @@ class ObserverEstimator(ForceEstimator):
 
     Parameters
     ----------
-    sensor : Sensor
-    dt : float
-        Sample time [s].
-    n_modes : int, default 4
-        Modes of the DPM it inverts (static-correction realisation),
-        from 1 to :data:`piezocantilever.limits.MAX_MODES`.
-    base_input : {"position", "acceleration"}, default "position"
+    sensor, dt, n_modes, base_input, warn_nyquist
+        The arguments every estimator takes (:func:`~.checks.check_design`).
         For a position input S'' comes from two cascaded observers on S.
     bandwidth_hz : float, optional
         Band limit of the stabilised inverse [Hz], in (0, fs/2), as for
@@ -103,8 +98,6 @@ class ObserverEstimator(ForceEstimator):
         Crossover eps / 2 pi of the complementary filter [Hz], in (0, fs/2).
     force_scale : float, default 1e-7
         The force [N] the default bound and the chattering warning refer to.
-    warn_nyquist : bool, default True
-        Warn when model modes lie above the Nyquist frequency.
 
     Notes
     -----

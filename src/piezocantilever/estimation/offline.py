@@ -74,13 +74,8 @@ class OfflineInverter(Estimator):
 
     Parameters
     ----------
-    sensor : Sensor
-    dt : float
-        Sample time [s].
-    n_modes : int, default 4
-        Modes of the DPM it inverts (static-correction realisation),
-        from 1 to :data:`piezocantilever.limits.MAX_MODES`.
-    base_input : {"position", "acceleration"}, default "position"
+    sensor, dt, n_modes, base_input, warn_nyquist
+        The arguments every estimator takes (:func:`~.checks.check_design`).
     bandwidth_hz : float, "auto" or None, default "auto"
         Cut-off of the zero-phase Butterworth band limit [Hz], in (0, fs/2);
         "auto" for :attr:`default_bandwidth_hz` = 100 kHz capped at fs/5
@@ -94,8 +89,6 @@ class OfflineInverter(Estimator):
         ``"zoh"`` estimates the force held over each interval, ``"foh"`` the
         force at the sample instants of a smoothly varying force, free of the
         staircase's excitation of the modes near fs/2.
-    warn_nyquist : bool, default True
-        Warn when model modes lie above the Nyquist frequency.
 
     Examples
     --------
