@@ -55,43 +55,24 @@ Changes = dict
 class CalibrationParameter:
     """One fittable parameter of the Sensor (module docstring).
 
-    Attributes
-    ----------
-    name, unit : str
-        Its name in ``fit=`` and the SI unit of its physical value.
-    apply : callable (changes, nominal, theta, n_modes) -> None
-        Records in ``changes`` what theta does to the ``nominal`` Sensor.
-        Parameters are applied in registry order, so ``offset`` sees the
-        fitted thickness.
-    value : callable (sensor) -> float
-        The physical value of a Sensor [``unit``].
-    start : callable (nominal) -> float
-        theta of the nominal Sensor.
-    bounds : callable (nominal, fitted names) -> (float, float)
-        Bounds of theta.
-    f1_power : float or None
-        f_1 is proportional to theta ** f1_power (used to start the fit at a
-        measured resonance); None if it is not a simple power.
-    moves_resonance : bool
-        The parameter moves the natural frequencies.
-    scales_signal : bool
-        V_o is proportional to theta (used to start the fit at a measured
-        sensitivity).
-    may_be_zero : bool
-        Its value may be zero, so its uncertainty is judged against one
-        theta unit rather than against the value.
+    ``apply(changes, nominal, theta, n_modes)`` records in ``changes`` what theta
+    does to the ``nominal`` Sensor; parameters are applied in registry order, so
+    ``offset`` sees the fitted thickness.
     """
 
-    name: str
-    unit: str
+    name: str  # its name in ``fit=``
+    unit: str  # the SI unit of its physical value
     apply: Callable[[Changes, Sensor, float, int], None]
-    value: Callable[[Sensor], float]
-    start: Callable[[Sensor], float] = lambda nominal: 1.0
+    value: Callable[[Sensor], float]  # the physical value of a Sensor [unit]
+    start: Callable[[Sensor], float] = lambda nominal: 1.0  # theta of the nominal Sensor
+    # bounds of theta, from the nominal Sensor and the fitted names
     bounds: Callable[[Sensor, tuple], tuple[float, float]] = \
         lambda nominal, names: (1e-6, math.inf)
+    # f_1 ~ theta ** f1_power (to start the fit at a measured peak); None: no simple power
     f1_power: float | None = None
-    moves_resonance: bool = False
-    scales_signal: bool = False
+    moves_resonance: bool = False  # it moves the natural frequencies
+    scales_signal: bool = False  # V_o ~ theta (to start the fit at a measured sensitivity)
+    # its value may be zero: its uncertainty is judged against one theta unit, not the value
     may_be_zero: bool = False
 
 

@@ -49,33 +49,18 @@ class FittedParameter:
 
 @dataclass(frozen=True)
 class CalibrationResult(Result):
-    """Outcome of :func:`calibrate`.
+    """Outcome of :func:`calibrate`."""
 
-    Attributes
-    ----------
-    parameters : tuple of FittedParameter
-        In the order asked for.
-    correlation : ndarray, shape (n_fitted, n_fitted)
-        Correlations of the determined parameters, named by ``correlation_names``.
-    nuisance : dict
-        Nuisance parameters (``voltage_offset`` [V], ``noise_floor`` [V^2/Hz]):
-        name -> (value, std).
-    residuals : dict of str -> ndarray
-        Unweighted residuals of each data set: [V] for static, [-] (log
-        ratio; real part then phase) for frf and thermal.
-    sigma : dict of str -> float
-        Noise level of each data set used as its weight.
-    sensor : Sensor
-        The nominal sensor with the determined parameters replaced.
-    """
-
-    parameters: tuple
-    correlation: np.ndarray
-    correlation_names: tuple
+    parameters: tuple  # FittedParameter, in the order asked for
+    correlation: np.ndarray  # (n_fitted, n_fitted) of the determined parameters
+    correlation_names: tuple  # ... named here
+    # nuisance parameters (voltage_offset [V], noise_floor [V^2/Hz]): name -> (value, std)
     nuisance: dict
+    # unweighted residuals of each data set: [V] for static, [-] (log ratio; real part
+    # then phase) for frf and thermal
     residuals: dict
-    sigma: dict
-    sensor: Sensor
+    sigma: dict  # the noise level of each data set, its weight
+    sensor: Sensor  # the nominal sensor with the determined parameters replaced
     nominal_sensor: Sensor
     n_modes: int
     temperature: float

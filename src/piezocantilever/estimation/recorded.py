@@ -42,36 +42,17 @@ BASE_COLUMNS = {"position": "base_position", "acceleration": "base_acceleration"
 
 @dataclass(frozen=True)
 class Recording:
-    """A checked record, in SI units.
+    """A checked record, in SI units; arrays of shape (n_time,)."""
 
-    Attributes
-    ----------
-    t, voltage, base : ndarray, shape (n_time,)
-        Time [s], V_o [V], base position [m] or acceleration [m/s^2] (zeros
-        for a fixed base).
-    base_input : str
-        ``"position"`` or ``"acceleration"``.
-    base_column : str or None
-        The column the base came from.
-    dt : float
-        Sample time [s].
-    nan_rows : ndarray of int
-        Data rows (1-based) where the voltage is missing (NaN or empty).
-    force : ndarray, shape (n_time,), or None
-        The true tip force [N] when the record holds it (a simulated one).
-    source : str
-        The file, for messages.
-    """
-
-    t: np.ndarray
-    voltage: np.ndarray
-    base: np.ndarray
-    base_input: str
-    base_column: str | None
-    dt: float
-    nan_rows: np.ndarray
-    force: np.ndarray | None = None
-    source: str = ""
+    t: np.ndarray  # time [s]
+    voltage: np.ndarray  # V_o [V]
+    base: np.ndarray  # base position [m] or acceleration [m/s^2]; zeros: a fixed base
+    base_input: str  # "position" or "acceleration"
+    base_column: str | None  # the column the base came from
+    dt: float  # sample time [s]
+    nan_rows: np.ndarray  # data rows (1-based) where the voltage is missing (NaN or empty)
+    force: np.ndarray | None = None  # the true tip force [N] of a simulated record
+    source: str = ""  # the file, for messages
 
 
 def read_recording(path, *, units: str | dict | None = None,

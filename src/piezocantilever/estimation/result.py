@@ -15,32 +15,15 @@ __all__ = ["EstimationResult"]
 
 @dataclass(frozen=True)
 class EstimationResult(Result):
-    """A force estimate over a whole record.
+    """A force estimate over a whole record; arrays of shape (n_time,)."""
 
-    Attributes
-    ----------
-    t : ndarray, shape (n_time,)
-        Sample instants [s].
-    force : ndarray, shape (n_time,)
-        Estimated tip force [N] along +w.
-    force_std : ndarray, shape (n_time,), or None
-        Standard deviation of the estimate [N] (``kalman`` only).
-    method : str
-    notes : tuple of str
-        The estimator's notes (stabilisation, band limit, model).
-    metadata : dict
-        JSON-ready facts: model, modes, sample time, base input, poles, ...
-    edges : Edges or None
-        The samples each end leaves unreliable and the delay
-        (:meth:`Estimator.edges`); None: every sample counts.
-    """
-
-    t: np.ndarray
-    force: np.ndarray
-    force_std: np.ndarray | None
+    t: np.ndarray  # sample instants [s]
+    force: np.ndarray  # estimated tip force [N] along +w
+    force_std: np.ndarray | None  # standard deviation of the estimate [N] (kalman only)
     method: str
-    notes: tuple[str, ...] = ()
-    metadata: dict = field(default_factory=dict)
+    notes: tuple[str, ...] = ()  # the estimator's (stabilisation, band limit, model)
+    metadata: dict = field(default_factory=dict)  # JSON-ready: model, modes, dt, poles, ...
+    # the samples each end leaves unreliable and the delay (Estimator.edges); None: all count
     edges: Edges | None = None
 
     def valid(self) -> slice:

@@ -206,33 +206,15 @@ def _base_sensor(mc: ModalCoefficients, noise: NoiseModel, freq: np.ndarray) -> 
 
 @dataclass(frozen=True)
 class NoiseBudget(Result):
-    """Output-voltage PSD of each source and their sum.
+    """Output-voltage PSD of each source and their sum; arrays of shape (n_freq,)."""
 
-    Attributes
-    ----------
-    freq : ndarray, shape (n_freq,)
-        Frequencies [Hz].
-    sources : dict of str -> ndarray, shape (n_freq,)
-        PSD of each source at the amplifier output [V^2/Hz], keys
-        ``johnson, hooge, amplifier, thermomechanical, base_sensor``.
-    force_response : ndarray, shape (n_freq,), complex
-        G_f, V_o per N of tip force [V/N].
-    n_modes : int or None
-        Modes of the DPM (static-correction form) behind the shaped terms
-        and G_f.
-    temperature : float or None
-        Temperature of the resistors and the beam [K].
-    bias, resistance : float or None
-        The bridge bias [V] and the arm resistance [ohm] (for the figure).
-    """
-
-    freq: np.ndarray
-    sources: dict
-    force_response: np.ndarray
-    n_modes: int | None = None
-    temperature: float | None = None
-    bias: float | None = None
-    resistance: float | None = None
+    freq: np.ndarray  # frequencies [Hz]
+    sources: dict  # SOURCES -> PSD at the amplifier output [V^2/Hz]
+    force_response: np.ndarray  # G_f, V_o per N of tip force [V/N], complex
+    n_modes: int | None = None  # modes of the DPM behind the shaped terms and G_f
+    temperature: float | None = None  # of the resistors and the beam [K]
+    bias: float | None = None  # the bridge bias [V] (for the figure)
+    resistance: float | None = None  # the arm resistance [ohm] (for the figure)
 
     @property
     def total(self) -> np.ndarray:
