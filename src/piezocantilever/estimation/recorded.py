@@ -26,7 +26,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..io import Column, Schema, check_uniform_time, read_table
-from .base import estimate_force
+from .base import estimate_force, estimator_class, listed_rows
 
 __all__ = ["Recording", "RECORDING", "BASE_COLUMNS", "read_recording", "estimate_from_file"]
 
@@ -57,26 +57,12 @@ class Recording:
 
 def read_recording(path, *, units: str | dict | None = None,
                    base_column: str = "auto", columns=None) -> Recording:
-    """Read and check a record (module docstring).
+    """Read and check a ``.csv``, ``.h5``/``.hdf5`` or ``.npy`` record (module
+    docstring); ``units`` and ``columns`` as for :func:`piezocantilever.io.read_table`.
 
-    Parameters
-    ----------
-    path : path-like
-        A ``.csv``, ``.h5``/``.hdf5`` or ``.npy`` file.
-    units : str or dict, optional
-        Units of bare-named columns, ``"voltage=mV,base_position=nm"`` or
-        ``{"voltage": "mV"}``.
-    columns : str, dict or path, optional
-        Which file column holds which record column
-        (:func:`piezocantilever.io.parse_columns_option`).
-    base_column : {"auto", "position", "acceleration", "none"}
-        Which base column to use; ``auto`` takes ``base_acceleration`` when
-        present (it is what drove a simulated model, exactly), else
-        ``base_position``, else a fixed base.
-
-    Returns
-    -------
-    Recording
+    ``base_column``: ``"auto"`` takes ``base_acceleration`` when present (it is
+    what drove a simulated model, exactly), else ``base_position``, else a fixed
+    base; or ``"position"``, ``"acceleration"``, ``"none"``.
     """
     if base_column not in ("auto", "none", *BASE_COLUMNS):
         raise InputError(f"base_column = {base_column!r} must be auto, position, acceleration "
@@ -119,14 +105,11 @@ def estimate_from_file(path, sensor, *, method: str, units=None, base_column: st
     the others refuse, naming the rows. ``options`` go to the estimator
     (:func:`~piezocantilever.estimation.make_estimator`).
     """
-    from .base import estimator_class
     rec = read_recording(path, units=units, base_column=base_column)
     if rec.nan_rows.size and not estimator_class(method).skips_missing_voltage:
-        rows = ", ".join(str(int(r)) for r in rec.nan_rows[:10])
-        more = f" ... ({rec.nan_rows.size} in all)" if rec.nan_rows.size > 10 else ""
-        raise InputError(f"{rec.source}: data rows {rows}{more} hold no voltage; method "
-                         f"{method!r} cannot skip them (use --method kalman, or clean the "
-                         "file)")
+        raise InputError(f"{rec.source}: data rows {listed_rows(rec.nan_rows)} hold no "
+                         f"voltage; method {method!r} cannot skip them (use --method kalman, "
+                         "or clean the file)")
     res = estimate_force(method, sensor, t=rec.t, voltage=rec.voltage, base=rec.base,
                          base_input=rec.base_input, **options)
     return rec, res
