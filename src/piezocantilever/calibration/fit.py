@@ -212,13 +212,11 @@ def _fit_free(pb: Problem, model: _Residuals, st: _FitState) -> None:
         if not [n for n in st.free if n not in pb.nuis]:
             break
         idx = [pb.names.index(n) for n in st.free]
-        res = _least_squares(pb, model, st, st.x[idx], x_scale=1.0, max_nfev=400 * len(idx),
-                             **tight)
-        st.x[idx] = res.x
-        model.reweight(res.x, st.free, st.held, dof=False)
-        res = _least_squares(pb, model, st, res.x, max_nfev=400 * len(idx), **tight)
-        st.x[idx] = res.x
-        model.reweight(res.x, st.free, st.held, dof=True)
+        for dof, scale in ((False, {"x_scale": 1.0}), (True, {})):  # fit, re-weight, refit
+            res = _least_squares(pb, model, st, st.x[idx], max_nfev=400 * len(idx), **scale,
+                                 **tight)
+            st.x[idx] = res.x
+            model.reweight(res.x, st.free, st.held, dof=dof)
         J = model.jacobian(res.x, st.free, st.held)
         verdict = screen(J, res.x, st.free, pb.nuis, pb.rank_tol)
         if verdict is None:

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -42,9 +43,7 @@ class FittedParameter:
     note: str = ""
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "unit": self.unit, "nominal": self.nominal,
-                "value": self.value, "std": self.std, "identifiable": self.identifiable,
-                "note": self.note}
+        return dataclasses.asdict(self)
 
 
 @dataclass(frozen=True)
@@ -95,13 +94,12 @@ class CalibrationResult(Result):
     def columns(self) -> dict:
         """One row per fitted parameter: name, unit, nominal, value, std
         (NaN where not identifiable), identifiable."""
-        nan = float("nan")
         ps = self.parameters
-        return {"name": np.array([p.name for p in ps]), "unit": np.array([p.unit for p in ps]),
-                "nominal": np.array([p.nominal for p in ps], float),
-                "value": np.array([nan if p.value is None else p.value for p in ps], float),
-                "std": np.array([nan if p.std is None else p.std for p in ps], float),
-                "identifiable": np.array([p.identifiable for p in ps])}
+        out = {n: np.array([getattr(p, n) for p in ps]) for n in ("name", "unit")}
+        out.update({n: np.array([np.nan if getattr(p, n) is None else getattr(p, n)
+                                 for p in ps], float) for n in ("nominal", "value", "std")})
+        out["identifiable"] = np.array([p.identifiable for p in ps])
+        return out
 
     def column_units(self) -> dict:
         """Units differ by row: the ``unit`` column gives them."""
