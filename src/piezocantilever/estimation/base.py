@@ -50,28 +50,14 @@ METHODS = {
 
 
 class Estimator(abc.ABC):
-    """A tip-force estimator, designed for one sensor and sample time.
+    """A tip-force estimator, designed for one sensor and sample time."""
 
-    Attributes
-    ----------
-    name : str
-        The name :func:`make_estimator` knows it by.
-    dt : float
-        Sample time [s].
-    base_input : str
-        ``"position"`` (S [m]) or ``"acceleration"`` (S'' [m/s^2]).
-    notes : tuple of str
-        How the estimator was made stable, its band limit, its model: what a
-        user must know to trust the number.
-    info : dict
-        JSON-ready facts of the design (model, poles, bandwidths, ...).
-    """
-
-    name: str = ""
-    dt: float = 0.0
-    base_input: str = "position"
+    name: str = ""  # the name make_estimator knows it by
+    dt: float = 0.0  # sample time [s]
+    base_input: str = "position"  # "position" (S [m]) or "acceleration" (S'' [m/s^2])
+    # how it was made stable, its band limit, its model: what a user must know to trust it
     notes: tuple[str, ...] = ()
-    info: dict = {}
+    info: dict = {}  # JSON-ready facts of the design (model, poles, bandwidths, ...)
     #: whether :meth:`estimate` accepts NaN voltages (it skips their update)
     skips_missing_voltage: bool = False
 
@@ -86,21 +72,10 @@ class Estimator(abc.ABC):
         """(force, force_std or None) over a whole record, from the initial state."""
 
     def estimate(self, t, voltage, base=None) -> "EstimationResult":
-        """Estimate the force over a whole record, from the initial (zero) state.
-
-        Parameters
-        ----------
-        t : array_like, shape (n_time,)
-            Sample instants [s], uniform with step :attr:`dt`.
-        voltage : array_like, shape (n_time,)
-            Bridge output V_o [V].
-        base : array_like, shape (n_time,), optional
-            Base position [m] or acceleration [m/s^2]; a fixed base if omitted.
-
-        Returns
-        -------
-        EstimationResult
-        """
+        """Estimate the force over a whole record, from the initial (zero) state:
+        sample instants ``t`` [s] (uniform, step :attr:`dt`), bridge output
+        ``voltage`` V_o [V] and ``base`` position [m] or acceleration [m/s^2] (a
+        fixed base if omitted), each of shape (n_time,)."""
         t = np.asarray(t, dtype=float).reshape(-1)
         v = np.asarray(voltage, dtype=float).reshape(-1)
         b = np.zeros_like(v) if base is None else np.asarray(base, dtype=float).reshape(-1)
@@ -283,19 +258,10 @@ def estimator_class(name: str) -> type:
 
 
 def make_estimator(name: str, sensor: Sensor, **options) -> Estimator:
-    """Build a force estimator by name: ``estimator_class(name)(sensor, **options)``.
-
-    Parameters
-    ----------
-    name : {"kalman", "inverse", "observer", "lpm", "offline"}
-        :class:`~.kalman.KalmanEstimator`, :class:`~.inverse.InverseEstimator`,
-        :class:`~.observer_inverse.ObserverEstimator`,
-        :class:`~.lpm.LPMEstimator` or :class:`~.offline.OfflineInverter`.
-    sensor : Sensor
-    **options
-        The class's parameters (``dt`` [s], ``n_modes``, ``base_input``, and its
-        own); an option the class does not take is an
-        :class:`~piezocantilever.errors.EstimationError` that lists them.
+    """Build a force estimator by name (a key of :data:`METHODS`):
+    ``estimator_class(name)(sensor, **options)``, ``options`` the class's
+    parameters; one the class does not take is an
+    :class:`~piezocantilever.errors.EstimationError` that lists them.
 
     Examples
     --------
@@ -316,28 +282,9 @@ def make_estimator(name: str, sensor: Sensor, **options) -> Estimator:
 
 def estimate_force(name: str, sensor: Sensor, *, t, voltage, base=None,
                    **options) -> EstimationResult:
-    """Estimate the tip force over a whole record (batch call).
-
+    """Estimate the tip force over a whole record (batch call):
     ``make_estimator(name, sensor, dt=dt, **options).estimate(t, voltage, base)``
-    with dt the sample time of ``t``.
-
-    Parameters
-    ----------
-    name : str
-        Estimator name, as for :func:`make_estimator`.
-    sensor : Sensor
-    t : array_like, shape (n_time,)
-        Uniform sample instants [s].
-    voltage : array_like, shape (n_time,)
-        Bridge output V_o [V].
-    base : array_like, shape (n_time,), optional
-        Base position S [m] or acceleration S'' [m/s^2]; a fixed base if omitted.
-    **options
-        The estimator's parameters (``base_input``, ``n_modes``, ...).
-
-    Returns
-    -------
-    EstimationResult
+    with dt the sample time of the uniform ``t`` (:meth:`Estimator.estimate`).
 
     Examples
     --------

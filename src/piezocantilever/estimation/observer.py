@@ -100,19 +100,10 @@ class _Differentiator:
 class VariableStructureObserver(_Differentiator):
     """The paper's variable-structure observer of one signal (module docstring).
 
-    Parameters
-    ----------
-    dt : float
-        Sample time [s].
-    k0 : float
-        Output-injection gain [1/s].
-    k1 : float
-        Switching gain [units of q / s^2]; must exceed ``bound`` (necessary,
-        not sufficient, for an exact derivative: module docstring).
-    k2 : float
-        Linear integral gain [1/s^2].
-    bound : float, optional
-        A bound on |q''| [units of q / s^2]; if given, k1 must exceed it.
+    ``dt`` is the sample time [s]; the gains are k0 [1/s] (output injection),
+    k1 [units of q / s^2] (switching: must exceed ``bound``, a bound on |q''|,
+    when given; necessary, not sufficient, for an exact derivative) and k2
+    [1/s^2] (linear integral).
 
     Examples
     --------
@@ -153,14 +144,8 @@ class VariableStructureObserver(_Differentiator):
 class LevantDifferentiator(_Differentiator):
     """Levant's first-order robust exact differentiator (module docstring).
 
-    Parameters
-    ----------
-    dt : float
-        Sample time [s].
-    lipschitz : float
-        Lq, a bound on |q''| with margin [units of q / s^2].
-    bound : float, optional
-        A bound on |q''|; if given, ``lipschitz`` must exceed it.
+    ``dt`` is the sample time [s], ``lipschitz`` Lq, a bound on |q''| with
+    margin [units of q / s^2], which must exceed ``bound`` when given.
     """
 
     def __init__(self, *, dt: float, lipschitz: float, bound: float | None = None) -> None:
