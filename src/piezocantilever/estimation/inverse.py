@@ -253,10 +253,8 @@ def error_bandwidth(pf: PartialFractions, plant: DiscreteModel, lowpass: Discret
     for lam, lt in zip(pf.zeros[pf.reflected], pf.poles[pf.reflected]):
         A *= (z - lam) / (z - lt)
     T = frequency_response(lowpass, f)[0] * A
-    bad_c = np.abs(T - 1) >= tolerance
-    bad_m = np.abs(np.abs(T) - 1) >= tolerance
-    fc = float(f[np.argmax(bad_c)]) if bad_c.any() else float(fn)
-    fm = float(f[np.argmax(bad_m)]) if bad_m.any() else float(fn)
+    fc, fm = (float(f[np.argmax(bad)]) if bad.any() else float(fn)
+              for bad in (np.abs(T - 1) >= tolerance, np.abs(np.abs(T) - 1) >= tolerance))
     ph = np.unwrap(np.angle(T[:50]))
     delay = float(-(ph[1] - ph[0]) / (2 * np.pi * (f[1] - f[0])))
     return {"complex_hz": fc, "magnitude_hz": fm, "low_frequency_delay_s": delay}

@@ -156,31 +156,23 @@ class KalmanEstimator(LinearFilterEstimator):
         """
         v, b = paired_samples(voltage, base)
         force = self.update_many(v, b)
-        std = np.full(v.shape[0], self.force_std())
+        n = v.shape[0]
+        std = np.full(n, self.force_std())
         gaps = np.flatnonzero(np.isnan(v))
-        if gaps.size:
-            c = self._cov
-            F, Q, H, R, K, i = c["F"], c["Q"], c["H"], c["R"], c["K"], c["i_force"]
-            P = c["P_prior"].copy()
-            Pss = c["P_prior"]
-            ImKH = np.eye(F.shape[0]) - K @ H
-            k = int(gaps[0])
-            n = v.shape[0]
-            while k < n:
-                if np.isnan(v[k]):
-                    Ppost = P
-                else:
-                    Ppost = ImKH @ P @ ImKH.T + (K * R) @ K.T  # Joseph form, any gain
-                std[k] = math.sqrt(max(Ppost[i, i], 0.0))
-                P = F @ Ppost @ F.T + Q
-                k += 1
-                if k < n and not np.isnan(v[k]) and \
-                        np.max(np.abs(P - Pss)) <= 1e-9 * np.max(np.abs(Pss)):
-                    nxt = gaps[gaps >= k]
-                    if nxt.size == 0:
-                        break
-                    k = int(nxt[0])
-                    P = Pss.copy()
+        c = self._cov
+        F, Q, H, R, K, i, Pss = (c[k] for k in ("F", "Q", "H", "R", "K", "i_force", "P_prior"))
+        ImKH = np.eye(F.shape[0]) - K @ H
+        k, P = (int(gaps[0]) if gaps.size else n), Pss.copy()
+        while k < n:
+            # Joseph form of the measurement update, right for any gain
+            Ppost = P if np.isnan(v[k]) else ImKH @ P @ ImKH.T + (K * R) @ K.T
+            std[k] = math.sqrt(max(Ppost[i, i], 0.0))
+            P = F @ Ppost @ F.T + Q
+            k += 1
+            if k < n and not np.isnan(v[k]) and \
+                    np.max(np.abs(P - Pss)) <= 1e-9 * np.max(np.abs(Pss)):
+                nxt = gaps[gaps >= k]  # back at the steady value: on to the next gap
+                k, P = (int(nxt[0]) if nxt.size else n), Pss.copy()
         return force, std
 
 
