@@ -28,12 +28,9 @@ dimension) or ``force_n`` (the SI suffix the project writes); the unit of a
 bare name may be given by ``units={"force": "nN"}`` (the CLI's ``--units
 force=nN``). Phase may be in ``deg`` or ``rad``.
 
-Checks, each naming the file, the data rows (1 = the first row below the
-header) and the column: a missing column, with the columns found; empty
-files and files without data rows; NaN, empty or infinite cells; a negative
-magnitude; frequencies that are not positive or do not increase strictly; a
-PSD that is not positive. Every refusal is a :class:`CalibrationDataError`,
-an :class:`~piezocantilever.errors.InputError`.
+Every refusal is a :class:`CalibrationDataError` (an
+:class:`~piezocantilever.errors.InputError`) naming the file, the data rows
+(1 = the first row below the header) and the column.
 """
 
 from __future__ import annotations

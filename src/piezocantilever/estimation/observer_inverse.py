@@ -141,10 +141,8 @@ class ObserverEstimator(ForceEstimator):
         self._par = d["par"]  # kernels.observers.PaperPath
         self._filt = filt
         self._rec, _ = filters.build(filt.Ad, filt.Bd, filt.C, filt.D, form="dense")
-        self._obs = np.zeros(7)
-        self._v1 = np.empty(1)
-        self._b1 = np.empty(1)
-        self._o1 = np.empty((1, 4))
+        self._obs = np.zeros(7)  # the observers' and the complementary filter's state
+        self._v1, self._b1, self._o1 = np.empty(1), np.empty(1), np.empty((1, 4))
         self._last = 0.0
         self.notes = tuple(d["notes"])
         self.info = dict(d["info"])
@@ -248,20 +246,18 @@ def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, lowpass_order, obs
     """The observers' gains, the inverse filter, notes and info (module docstring)."""
     dt, n_modes, base_input = check_design(sensor, dt, n_modes, base_input)
     bandwidth_hz = band_limit(bandwidth_hz, where="bandwidth_hz", dt=dt, default_hz=defaults[0])
-    observer_hz = band_limit(observer_hz, where="observer_hz", dt=dt, default_hz=defaults[1],
-                             fraction=OBSERVER_BAND_FRACTION)
-    base_observer_hz = band_limit(base_observer_hz, where="base_observer_hz", dt=dt,
-                                  default_hz=defaults[2], fraction=OBSERVER_BAND_FRACTION)
+    observer_hz, base_observer_hz = (
+        band_limit(v, where=w, dt=dt, default_hz=d, fraction=OBSERVER_BAND_FRACTION)
+        for v, w, d in ((observer_hz, "observer_hz", defaults[1]),
+                        (base_observer_hz, "base_observer_hz", defaults[2])))
     complementary_hz = band_limit(complementary_hz, where="complementary_hz", dt=dt,
                                   default_hz=1e3)
     lowpass_order = check_lowpass_order(lowpass_order, hi=8)
     force_scale = validation.positive(force_scale, where="force_scale", unit="N",
                                       error=EstimationError)
-    if voltage_bound is not None:
-        voltage_bound = validation.nonnegative(voltage_bound, where="voltage_bound",
-                                               error=EstimationError)
-    if k1 is not None:
-        k1 = validation.nonnegative(k1, where="k1", error=EstimationError)
+    voltage_bound, k1 = (None if v is None else validation.nonnegative(
+        v, where=w, error=EstimationError) for v, w in ((voltage_bound, "voltage_bound"),
+                                                        (k1, "k1")))
     base_bounds = _checked_bounds(base_bounds)
     plant = sensor_plant(sensor, n_modes=n_modes, base_input="acceleration", dt=dt)
     if warn_nyquist:
