@@ -21,6 +21,7 @@ its band limit in closed form (:func:`butterworth_delay`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -57,8 +58,7 @@ class Edges:
                                                      n - self.end_samples))
 
     def to_dict(self) -> dict:
-        return {"start_samples": self.start_samples, "end_samples": self.end_samples,
-                "delay_s": self.delay_s, "tolerance": self.tolerance, "how": self.how}
+        return dataclasses.asdict(self)
 
 
 def decay_samples(rho: float, tolerance: float = EDGE_TOLERANCE) -> int:
