@@ -203,15 +203,10 @@ class ObserverEstimator(ForceEstimator):
         out = np.empty((v.shape[0], 4))
         if np.isfinite(v).all() and np.isfinite(b).all():
             self._run(v, b, out)
-        else:
-            bad = ~(np.isfinite(v) & np.isfinite(b))
+        else:  # sample by sample: a non-finite input holds the last force
             for k in range(v.shape[0]):
-                if bad[k]:
-                    out[k] = (self._last, np.nan, np.nan, np.nan)
-                    self.held = True
-                else:
-                    self.update(v[k], b[k])
-                    out[k] = self._o1[0]
+                self.update(v[k], b[k])
+                out[k] = (self._last, np.nan, np.nan, np.nan) if self.held else self._o1[0]
         if v.shape[0]:
             self._last = float(out[-1, 0])
         return out
