@@ -11,9 +11,19 @@ with LLVM's SLP vectoriser on (:func:`piezocantilever.kernels.jit.kernel`).
 Its arithmetic is the MODAL step of :mod:`piezocantilever.kernels.filters`
 with the sums grouped by lane; the order of every sum is fixed in the
 source (docs/theory.md section 10.5).
+
+The loop is written once, below, as a template: a line holding ``@`` stands
+for its statements in every lane (``@`` the lane's index, 0 to LANES - 1),
+so that every index of a lane is a constant, and ``{fold}`` and ``{total}``
+stand for the lane sums in their fixed order (:func:`_expand`). The source
+it gives is compiled under this file's name and line numbers, so numba's
+cache and the tracebacks of a plain Python run (``NUMBA_DISABLE_JIT=1``)
+point here.
 """
 
 from __future__ import annotations
+
+import inspect
 
 import numpy as np
 
@@ -26,7 +36,48 @@ BLOCK = 128  # samples per block: a block's drive terms stay in L1 cache
 _BIG = 1.7976931348623157e308  # the largest float64: |v| <= _BIG is false for inf and NaN
 
 
-@kernel(entry=True, slp=True, boundscheck=False)
+def _halving(terms: list[str]) -> str:
+    """The sum of ``terms`` in the order of a vector reduction: the upper
+    half added to the lower half, until one term is left."""
+    while len(terms) > 1:
+        h = len(terms) // 2
+        terms = [f"({terms[i]} + {terms[i + h]})" for i in range(h)]
+    return terms[0]
+
+
+def _pairwise(terms: list[str]) -> str:
+    """The sum of ``terms`` as a tree of neighbours: ((t0 + t1) + (t2 + t3)) + ..."""
+    while len(terms) > 1:
+        terms = [f"({terms[i]} + {terms[i + 1]})" for i in range(0, len(terms), 2)]
+    return terms[0]
+
+
+def _expand(template: str) -> str:
+    """The source of the template (module docstring): each line holding ``@``
+    becomes its statements for lanes 0, 1, ... on that same line (a line
+    ending in ``;`` joins the next one, the lanes then taking the group in
+    turn), so the source keeps the template's line numbers."""
+    lanes = range(LANES)
+    text = template.format(
+        fold=_halving([f"(h{i} * a{i} - j{i} * b{i})" for i in lanes]),
+        total=_pairwise([f"s{i}" for i in lanes]))
+    out, group = [], []
+    for line in text.split("\n"):
+        if "@" not in line:
+            out.append(line)
+            continue
+        group.append(line.strip().rstrip(";"))
+        if line.endswith(";"):
+            out.append("")
+            continue
+        indent = line[:len(line) - len(line.lstrip())]
+        out.append(indent + "; ".join(s.replace("@", str(i)) for i in lanes for s in group))
+        group = []
+    return "\n".join(out)
+
+
+_LINE = inspect.currentframe().f_lineno  # the template starts two lines below
+_TEMPLATE = '''\
 def modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
            y, k_out):  # pragma: no cover - compiled
     """Advance the modal states over one chunk and write the outputs.
@@ -126,38 +177,8 @@ def modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
             for gi in range(n_g):
                 pr = er[gi]
                 pq = ei[gi]
-                g0 = wr[2, gi, 0]
-                g0b = wr[3, gi, 0]
-                g1 = wr[2, gi, 1]
-                g1b = wr[3, gi, 1]
-                g2 = wr[2, gi, 2]
-                g2b = wr[3, gi, 2]
-                g3 = wr[2, gi, 3]
-                g3b = wr[3, gi, 3]
-                g4 = wr[2, gi, 4]
-                g4b = wr[3, gi, 4]
-                g5 = wr[2, gi, 5]
-                g5b = wr[3, gi, 5]
-                g6 = wr[2, gi, 6]
-                g6b = wr[3, gi, 6]
-                g7 = wr[2, gi, 7]
-                g7b = wr[3, gi, 7]
-                e0 = wi[2, gi, 0]
-                e0b = wi[3, gi, 0]
-                e1 = wi[2, gi, 1]
-                e1b = wi[3, gi, 1]
-                e2 = wi[2, gi, 2]
-                e2b = wi[3, gi, 2]
-                e3 = wi[2, gi, 3]
-                e3b = wi[3, gi, 3]
-                e4 = wi[2, gi, 4]
-                e4b = wi[3, gi, 4]
-                e5 = wi[2, gi, 5]
-                e5b = wi[3, gi, 5]
-                e6 = wi[2, gi, 6]
-                e6b = wi[3, gi, 6]
-                e7 = wi[2, gi, 7]
-                e7b = wi[3, gi, 7]
+                g@ = wr[2, gi, @]; g@b = wr[3, gi, @]
+                e@ = wi[2, gi, @]; e@b = wi[3, gi, @]
                 for k in range(m):
                     x2 = v2[k]
                     x3 = v3[k]
@@ -166,22 +187,8 @@ def modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
                     # samples with scatters: the lanes form the SIMD vectors
                     if not (abs(x2) <= _BIG and abs(x3) <= _BIG):
                         break
-                    pr[k, 0] = g0 * x2 + g0b * x3
-                    pr[k, 1] = g1 * x2 + g1b * x3
-                    pr[k, 2] = g2 * x2 + g2b * x3
-                    pr[k, 3] = g3 * x2 + g3b * x3
-                    pr[k, 4] = g4 * x2 + g4b * x3
-                    pr[k, 5] = g5 * x2 + g5b * x3
-                    pr[k, 6] = g6 * x2 + g6b * x3
-                    pr[k, 7] = g7 * x2 + g7b * x3
-                    pq[k, 0] = e0 * x2 + e0b * x3
-                    pq[k, 1] = e1 * x2 + e1b * x3
-                    pq[k, 2] = e2 * x2 + e2b * x3
-                    pq[k, 3] = e3 * x2 + e3b * x3
-                    pq[k, 4] = e4 * x2 + e4b * x3
-                    pq[k, 5] = e5 * x2 + e5b * x3
-                    pq[k, 6] = e6 * x2 + e6b * x3
-                    pq[k, 7] = e7 * x2 + e7b * x3
+                    pr[k, @] = g@ * x2 + g@b * x3
+                    pq[k, @] = e@ * x2 + e@b * x3
         for j in range(n_in):
             if j == 0:
                 uj = v0
@@ -224,143 +231,39 @@ def modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
             for k in range(m):
                 y0[k] = f0[k]
         for gi in range(n_g):
-            a0 = zr[gi, 0]
-            a1 = zr[gi, 1]
-            a2 = zr[gi, 2]
-            a3 = zr[gi, 3]
-            a4 = zr[gi, 4]
-            a5 = zr[gi, 5]
-            a6 = zr[gi, 6]
-            a7 = zr[gi, 7]
-            b0 = zi[gi, 0]
-            b1 = zi[gi, 1]
-            b2 = zi[gi, 2]
-            b3 = zi[gi, 3]
-            b4 = zi[gi, 4]
-            b5 = zi[gi, 5]
-            b6 = zi[gi, 6]
-            b7 = zi[gi, 7]
-            r0 = mr[gi, 0]
-            r1 = mr[gi, 1]
-            r2 = mr[gi, 2]
-            r3 = mr[gi, 3]
-            r4 = mr[gi, 4]
-            r5 = mr[gi, 5]
-            r6 = mr[gi, 6]
-            r7 = mr[gi, 7]
-            q0 = mi[gi, 0]
-            q1 = mi[gi, 1]
-            q2 = mi[gi, 2]
-            q3 = mi[gi, 3]
-            q4 = mi[gi, 4]
-            q5 = mi[gi, 5]
-            q6 = mi[gi, 6]
-            q7 = mi[gi, 7]
-            h0 = hr[0, gi, 0]
-            h1 = hr[0, gi, 1]
-            h2 = hr[0, gi, 2]
-            h3 = hr[0, gi, 3]
-            h4 = hr[0, gi, 4]
-            h5 = hr[0, gi, 5]
-            h6 = hr[0, gi, 6]
-            h7 = hr[0, gi, 7]
-            j0 = hi[0, gi, 0]
-            j1 = hi[0, gi, 1]
-            j2 = hi[0, gi, 2]
-            j3 = hi[0, gi, 3]
-            j4 = hi[0, gi, 4]
-            j5 = hi[0, gi, 5]
-            j6 = hi[0, gi, 6]
-            j7 = hi[0, gi, 7]
+            a@ = zr[gi, @]
+            b@ = zi[gi, @]
+            r@ = mr[gi, @]
+            q@ = mi[gi, @]
+            h@ = hr[0, gi, @]
+            j@ = hi[0, gi, @]
             hsr = sr[gi]
             hsi = si[gi]
             pr = er[gi]
             pq = ei[gi]
             for k in range(m):
                 if keep:  # the states, for the other outputs
-                    hsr[k, 0] = a0
-                    hsr[k, 1] = a1
-                    hsr[k, 2] = a2
-                    hsr[k, 3] = a3
-                    hsr[k, 4] = a4
-                    hsr[k, 5] = a5
-                    hsr[k, 6] = a6
-                    hsr[k, 7] = a7
-                    hsi[k, 0] = b0
-                    hsi[k, 1] = b1
-                    hsi[k, 2] = b2
-                    hsi[k, 3] = b3
-                    hsi[k, 4] = b4
-                    hsi[k, 5] = b5
-                    hsi[k, 6] = b6
-                    hsi[k, 7] = b7
+                    hsr[k, @] = a@
+                    hsi[k, @] = b@
                 if fold:
-                    y0[k] += (((h0 * a0 - j0 * b0) + (h4 * a4 - j4 * b4))
-                              + ((h2 * a2 - j2 * b2) + (h6 * a6 - j6 * b6))) \
-                        + (((h1 * a1 - j1 * b1) + (h5 * a5 - j5 * b5))
-                           + ((h3 * a3 - j3 * b3) + (h7 * a7 - j7 * b7)))
+                    y0[k] += {fold}
                 x0 = v0[k]
                 x1 = v1[k]
-                c0 = (r0 * a0 - q0 * b0) + ((wr[0, gi, 0] * x0 + wr[1, gi, 0] * x1) + pr[k, 0])
-                b0 = (r0 * b0 + q0 * a0) + ((wi[0, gi, 0] * x0 + wi[1, gi, 0] * x1) + pq[k, 0])
-                a0 = c0
-                c1 = (r1 * a1 - q1 * b1) + ((wr[0, gi, 1] * x0 + wr[1, gi, 1] * x1) + pr[k, 1])
-                b1 = (r1 * b1 + q1 * a1) + ((wi[0, gi, 1] * x0 + wi[1, gi, 1] * x1) + pq[k, 1])
-                a1 = c1
-                c2 = (r2 * a2 - q2 * b2) + ((wr[0, gi, 2] * x0 + wr[1, gi, 2] * x1) + pr[k, 2])
-                b2 = (r2 * b2 + q2 * a2) + ((wi[0, gi, 2] * x0 + wi[1, gi, 2] * x1) + pq[k, 2])
-                a2 = c2
-                c3 = (r3 * a3 - q3 * b3) + ((wr[0, gi, 3] * x0 + wr[1, gi, 3] * x1) + pr[k, 3])
-                b3 = (r3 * b3 + q3 * a3) + ((wi[0, gi, 3] * x0 + wi[1, gi, 3] * x1) + pq[k, 3])
-                a3 = c3
-                c4 = (r4 * a4 - q4 * b4) + ((wr[0, gi, 4] * x0 + wr[1, gi, 4] * x1) + pr[k, 4])
-                b4 = (r4 * b4 + q4 * a4) + ((wi[0, gi, 4] * x0 + wi[1, gi, 4] * x1) + pq[k, 4])
-                a4 = c4
-                c5 = (r5 * a5 - q5 * b5) + ((wr[0, gi, 5] * x0 + wr[1, gi, 5] * x1) + pr[k, 5])
-                b5 = (r5 * b5 + q5 * a5) + ((wi[0, gi, 5] * x0 + wi[1, gi, 5] * x1) + pq[k, 5])
-                a5 = c5
-                c6 = (r6 * a6 - q6 * b6) + ((wr[0, gi, 6] * x0 + wr[1, gi, 6] * x1) + pr[k, 6])
-                b6 = (r6 * b6 + q6 * a6) + ((wi[0, gi, 6] * x0 + wi[1, gi, 6] * x1) + pq[k, 6])
-                a6 = c6
-                c7 = (r7 * a7 - q7 * b7) + ((wr[0, gi, 7] * x0 + wr[1, gi, 7] * x1) + pr[k, 7])
-                b7 = (r7 * b7 + q7 * a7) + ((wi[0, gi, 7] * x0 + wi[1, gi, 7] * x1) + pq[k, 7])
-                a7 = c7
-            zr[gi, 0] = a0
-            zr[gi, 1] = a1
-            zr[gi, 2] = a2
-            zr[gi, 3] = a3
-            zr[gi, 4] = a4
-            zr[gi, 5] = a5
-            zr[gi, 6] = a6
-            zr[gi, 7] = a7
-            zi[gi, 0] = b0
-            zi[gi, 1] = b1
-            zi[gi, 2] = b2
-            zi[gi, 3] = b3
-            zi[gi, 4] = b4
-            zi[gi, 5] = b5
-            zi[gi, 6] = b6
-            zi[gi, 7] = b7
+                c@ = (r@ * a@ - q@ * b@) + ((wr[0, gi, @] * x0 + wr[1, gi, @] * x1) + pr[k, @]);
+                b@ = (r@ * b@ + q@ * a@) + ((wi[0, gi, @] * x0 + wi[1, gi, @] * x1) + pq[k, @]);
+                a@ = c@
+            zr[gi, @] = a@
+            zi[gi, @] = b@
         for o in range(1 if fold else 0, n_out):  # the other outputs, from the states
             yo = y[o, k_out + k0:k_out + k0 + m]
             f = fd[o]
             for k in range(m):
-                s0 = 0.0
-                s1 = 0.0
-                s2 = 0.0
-                s3 = 0.0
-                s4 = 0.0
-                s5 = 0.0
-                s6 = 0.0
-                s7 = 0.0
+                s@ = 0.0
                 for gi in range(n_g):
-                    s0 += hr[o, gi, 0] * sr[gi, k, 0] - hi[o, gi, 0] * si[gi, k, 0]
-                    s1 += hr[o, gi, 1] * sr[gi, k, 1] - hi[o, gi, 1] * si[gi, k, 1]
-                    s2 += hr[o, gi, 2] * sr[gi, k, 2] - hi[o, gi, 2] * si[gi, k, 2]
-                    s3 += hr[o, gi, 3] * sr[gi, k, 3] - hi[o, gi, 3] * si[gi, k, 3]
-                    s4 += hr[o, gi, 4] * sr[gi, k, 4] - hi[o, gi, 4] * si[gi, k, 4]
-                    s5 += hr[o, gi, 5] * sr[gi, k, 5] - hi[o, gi, 5] * si[gi, k, 5]
-                    s6 += hr[o, gi, 6] * sr[gi, k, 6] - hi[o, gi, 6] * si[gi, k, 6]
-                    s7 += hr[o, gi, 7] * sr[gi, k, 7] - hi[o, gi, 7] * si[gi, k, 7]
-                yo[k] = f[k] + (((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7)))
+                    s@ += hr[o, gi, @] * sr[gi, k, @] - hi[o, gi, @] * si[gi, k, @]
+                yo[k] = f[k] + {total}
     return -1, -1
+'''
+_namespace: dict = {}
+exec(compile("\n" * (_LINE + 1) + _expand(_TEMPLATE), __file__, "exec"), globals(), _namespace)
+modal = kernel(entry=True, slp=True, boundscheck=False)(_namespace["modal"])
