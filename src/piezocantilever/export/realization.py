@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ExportError
+from ..kernels import filters
 from ..parameters import Sensor
 from .precision import vso_recursion
 
@@ -302,7 +303,7 @@ def random_walk_split(A, B) -> dict | None:
             "v": v, "w": w, "g": g}
 
 
-def _prediction_constants(prefix, pA, pB, pC, pD, bu, states) -> list:
+def _prediction_constants(pA, pB, pC, pD, bu, states) -> list:
     """The constants of the Kalman prediction step (the ``P*`` tables): the
     dense step, or its split with the random walk as an exact integrator."""
     pC0 = structural_zeros(pC[0])
@@ -310,23 +311,22 @@ def _prediction_constants(prefix, pA, pB, pC, pD, bu, states) -> list:
     what = "dense" if split is None else "without its random-walk pole (split as PV z)"
     pA = structural_zeros(pA) if split is None else split["A"]
     pB = structural_zeros(pB, [[0], [1]]) if split is None else split["B"]
-    out = [const(prefix + "PA", pA, _SS, f"prediction step state matrix ({what}; no "
-                 "measurement update), run on a missing voltage", states),
-           const(prefix + "PB", pB, _per(bu),
-                 "prediction step input matrix (the voltage column is zero)", states),
-           const(prefix + "PC", pC0, "N per unit of state",
-                 "force estimate of the prediction step", states),
-           const(prefix + "PD", pD[0], f"N/V, N/{bu}",
-                 "direct force of the prediction step (voltage entry zero)",
-                 ("voltage", "base"))]
+    out = [const("PA", pA, _SS, f"prediction step state matrix ({what}; no measurement "
+                 "update), run on a missing voltage", states),
+           const("PB", pB, _per(bu), "prediction step input matrix (the voltage column is "
+                 "zero)", states),
+           const("PC", pC0, "N per unit of state", "force estimate of the prediction step",
+                 states),
+           const("PD", pD[0], f"N/V, N/{bu}", "direct force of the prediction step (voltage "
+                 "entry zero)", ("voltage", "base"))]
     if split is not None:
-        out += [const(prefix + "PV", split["v"], "state per unit of z", "random-walk "
-                      "eigenvector v: the state is x_r + v z during a prediction", states),
-                const(prefix + "PW", split["w"], "z per unit of state", "its left "
-                      "eigenvector w (w v = 1): z = w x when a prediction starts", states),
-                const(prefix + "PCV", float(pC0 @ split["v"]), "N per unit of z",
+        out += [const("PV", split["v"], "state per unit of z", "random-walk eigenvector v: "
+                      "the state is x_r + v z during a prediction", states),
+                const("PW", split["w"], "z per unit of state", "its left eigenvector w "
+                      "(w v = 1): z = w x when a prediction starts", states),
+                const("PCV", float(pC0 @ split["v"]), "N per unit of z",
                       "force of the integrator z"),
-                const(prefix + "PG", float(split["g"][1]), f"z per {bu}",
+                const("PG", float(split["g"][1]), f"z per {bu}",
                       "base input of the integrator z (z <- z + PG b)")]
     return out
 
@@ -334,55 +334,13 @@ def _prediction_constants(prefix, pA, pB, pC, pD, bu, states) -> list:
 _OUT_UNITS = {"force": "N", "tip_deflection": "m", "force_rate": "N/s"}
 
 
-def _modal_constants(P, T, n: int, bu: str, bname: str, names, states, prefix: str):
-    """(constants, extra, run) of the packed real modal recursion ``P``."""
-    consts = [
-        const(prefix + "TRI", structural_zeros(P[:n, :5], [[0, 1, 2], [3], [4]]),
-              f"1, 1, 1, state per V, state per {bu}",
-              "real modal recursion, one row per state r: x_r <- left x_(r-1) (old) + "
-              "diagonal x_r + right x_(r+1) + voltage gain V + base gain b; columns [left, "
-              f"diagonal, right, per V, per {bu}]", states),
-        const(prefix + "C", structural_zeros(P[n, :n]), "N per unit of state",
-              "force estimate from the states (before their update)", states),
-        const(prefix + "D", P[n, n:n + 2], f"N/V, N/{bu}",
-              f"direct force from the voltage and the {bname}", ("voltage", "base"))]
-    W = np.diag(P[:n, 1]) + np.diag(P[1:n, 0], -1) + np.diag(P[:n - 1, 2], 1)
-    run = (W, P[:n, 3:5], P[n, :n], P[n, n:n + 2])
-    extra = [const(prefix + "T", T, "filter state per modal state",
-                   "modal basis: filter state = T @ modal state"),
-             const(prefix + "A_run", W, _SS, "state matrix of the recursion run "
-                   "(tridiagonal, modal coordinates)"),
-             const(prefix + "B_run", P[:n, 3:5], _per(bu),
-                   "input matrix of the recursion run (columns voltage, base)"),
-             const(prefix + "C_run", P[n:, :n],
-                   ", ".join(_OUT_UNITS.get(o, "1") for o in names) + " per state",
-                   "output rows " + ", ".join(names) + " of the recursion run"),
-             const(prefix + "D_run", P[n:, n:n + 2], f"output per V, output per {bu}",
-                   "direct terms of the outputs " + ", ".join(names))]
-    return consts, extra, run
+def _four(prefix: str, mats, what: str, units, meanings) -> list:
+    """Four constants ``prefix`` A, B, C, D of one recursion (JSON and MAT only)."""
+    return [const(f"{x}_{prefix}", m, u, f"{what}{t}")
+            for x, m, u, t in zip("ABCD", mats, units, meanings)]
 
 
-def _dense_constants(fA, fB, fC, fD, bu: str, bname: str, names, states, prefix: str):
-    """(constants, extra, run) of the dense recursion (fA, fB, fC, fD)."""
-    fA, fB = structural_zeros(fA), structural_zeros(fB, [[0], [1]])
-    consts = [const(prefix + "A", fA, _SS, "state matrix (dense), x <- A x + B u", states),
-              const(prefix + "B", fB, _per(bu), "input matrix (columns voltage, base)",
-                    states),
-              const(prefix + "C", structural_zeros(fC[0]), "N per unit of state",
-                    "force estimate from the states (before their update)", states),
-              const(prefix + "D", fD[0], f"N/V, N/{bu}",
-                    f"direct force from the voltage and the {bname}", ("voltage", "base"))]
-    extra = [const(prefix + "A_run", fA, _SS, "state matrix of the recursion run"),
-             const(prefix + "B_run", fB, _per(bu),
-                   "input matrix of the recursion run (columns voltage, base)"),
-             const(prefix + "C_run", fC, "output per state",
-                   "output rows " + ", ".join(names) + " of the recursion run"),
-             const(prefix + "D_run", fD, f"output per V, output per {bu}",
-                   "direct terms of the outputs " + ", ".join(names))]
-    return consts, extra, (fA, fB, fC[0], fD[0])
-
-
-def linear_parts(est, prefix: str = "") -> tuple[str, list, list, list]:
+def linear_parts(est) -> tuple[str, list, list, list]:
     """The realisation a LinearFilterEstimator's ``update`` runs.
 
     Returns (form, constants for the step, extra matrices, its precision
@@ -393,83 +351,90 @@ def linear_parts(est, prefix: str = "") -> tuple[str, list, list, list]:
     (:func:`structural_zeros`) and the prediction step's random walk split off
     (:func:`random_walk_split`).
     """
-    from ..kernels import filters
-    rec = est.recursion
-    f = est.discrete_filter()
+    rec, f = est.recursion, est.discrete_filter()
     n = f.Ad.shape[0]
     bu, bname = _estimator_units(est.base_input)
     names = tuple(getattr(est, "output_names", ("force",)))
+    outs = ", ".join(names)
     states = tuple(f"state {i}" for i in range(n))
+    M = np.asarray(rec.M)
+    per_u = (f"output per V, output per {bu}",)
     if rec.form == filters.MODAL:
         form = "modal"
-        consts, extra, run = _modal_constants(np.asarray(rec.M), np.asarray(est.state_transform),
-                                              n, bu, bname, names, states, prefix)
+        A = np.diag(M[:n, 1]) + np.diag(M[1:n, 0], -1) + np.diag(M[:n - 1, 2], 1)
+        B, C, D = M[:n, 3:5], M[n:, :n], M[n:, n:n + 2]
+        consts = [const("TRI", structural_zeros(M[:n, :5], [[0, 1, 2], [3], [4]]),
+                        f"1, 1, 1, state per V, state per {bu}",
+                        "real modal recursion, one row per state r: x_r <- left x_(r-1) "
+                        "(old) + diagonal x_r + right x_(r+1) + voltage gain V + base gain b; "
+                        f"columns [left, diagonal, right, per V, per {bu}]", states)]
+        extra = [const("T", np.asarray(est.state_transform), "filter state per modal state",
+                       "modal basis: filter state = T @ modal state")]
+        c_unit, a_what = ", ".join(_OUT_UNITS.get(o, "1") for o in names) + " per state", \
+            " (tridiagonal, modal coordinates)"
     else:
         form = "dense"
-        consts, extra, run = _dense_constants(*filters.unpack(np.asarray(rec.M), n), bu,
-                                              bname, names, states, prefix)
+        A, B, C, D = filters.unpack(M, n)
+        A, B = structural_zeros(A), structural_zeros(B, [[0], [1]])
+        consts = [const("A", A, _SS, "state matrix (dense), x <- A x + B u", states),
+                  const("B", B, _per(bu), "input matrix (columns voltage, base)", states)]
+        extra, c_unit, a_what = [], "output per state", ""
+    consts += [const("C", structural_zeros(C[0]), "N per unit of state",
+                     "force estimate from the states (before their update)", states),
+               const("D", D[0], f"N/V, N/{bu}", f"direct force from the voltage and the "
+                     f"{bname}", ("voltage", "base"))]
+    extra += _four("run", (A, B, C, D), "", (_SS, _per(bu), c_unit) + per_u,
+                   ("state matrix of the recursion run" + a_what,
+                    "input matrix of the recursion run (columns voltage, base)",
+                    f"output rows {outs} of the recursion run", f"direct terms of the outputs "
+                    f"{outs}"))
     if rec.predict.shape[0]:
         pA, pB, pC, pD = filters.unpack(np.asarray(rec.predict), n)
-        consts += _prediction_constants(prefix, pA, pB, pC, pD, bu, states)
-        extra += [const(prefix + "PC_run", pC, "output per state",
-                        "all output rows of the prediction step"),
-                  const(prefix + "PD_run", pD, f"output per V, output per {bu}",
-                        "all direct terms of the prediction step")]
-    extra += [const(prefix + "A_filter", f.Ad, _SS,
-                    "the filter as designed (its own coordinates): state matrix"),
-              const(prefix + "B_filter", f.Bd, _per(bu),
-                    "the filter as designed: input matrix (columns voltage, base)"),
-              const(prefix + "C_filter", f.C, "output per state",
-                    "the filter as designed: output rows " + ", ".join(names)),
-              const(prefix + "D_filter", f.D, f"output per V, output per {bu}",
-                    "the filter as designed: direct terms")]
-    return form, consts, extra, [("estimator filter", *run)]
+        consts += _prediction_constants(pA, pB, pC, pD, bu, states)
+        extra += [const("PC_run", pC, "output per state", "all output rows of the prediction "
+                        "step"),
+                  const("PD_run", pD, per_u[0], "all direct terms of the prediction step")]
+    extra += _four("filter", (f.Ad, f.Bd, f.C, f.D), "the filter as designed",
+                   (_SS, _per(bu), "output per state") + per_u,
+                   (" (its own coordinates): state matrix",
+                    ": input matrix (columns voltage, base)", f": output rows {outs}",
+                    ": direct terms"))
+    return form, consts, extra, [("estimator filter", A, B, C[0], D[0])]
 
 
-def paper_parts(est, prefix: str = "") -> tuple[list, list, dict]:
+def paper_parts(est) -> tuple[list, list, dict]:
     """The paper path's constants as ``kernels.observers.paper_run`` uses them."""
-    from ..kernels.observers import VSO
-    par = est.paper_path
-    filt = est.inverse_filter
-    dt = float(par.dt)
-    eps = float(par.eps)
-    n = filt.Ad.shape[0]
-    states = tuple(f"state {i}" for i in range(n))
-    position = bool(par.position)
-    gv = VSO(par.v_k0, par.v_k1, par.v_k2)
-    ga = VSO(par.s_k0, par.s_k1, par.s_k2)
-    gb = VSO(par.r_k0, par.r_k1, par.r_k2)
-    c = [const(prefix + "PDT", dt, "s", "sample time of the paper path's observers and "
-                "complementary filter"),
-         const(prefix + "K0V", gv.k0, "1/s", "voltage observer output-injection gain k0"),
-         const(prefix + "K1V", gv.k1, "V/s^2", "voltage observer switching gain k1"),
-         const(prefix + "K2V", gv.k2, "1/s^2", "voltage observer integral gain k2")]
-    if position:
-        c += [const(prefix + "K0A", ga.k0, "1/s", "base position observer gain k0 (S -> S')"),
-              const(prefix + "K1A", ga.k1, "m/s^2", "base position observer switching gain "
-                     "k1"),
-              const(prefix + "K2A", ga.k2, "1/s^2", "base position observer gain k2"),
-              const(prefix + "K0B", gb.k0, "1/s", "base rate observer gain k0 (S' -> S'')"),
-              const(prefix + "K1B", gb.k1, "m/s^3", "base rate observer switching gain k1"),
-              const(prefix + "K2B", gb.k2, "1/s^2", "base rate observer gain k2")]
-    c += [const(prefix + "EPS_DT", eps * dt, "1", "complementary filter crossover eps "
-                 "[rad/s] times dt"),
-          const(prefix + "DENOM", 1.0 + eps * dt, "1", "complementary filter denominator "
-                 "1 + eps dt (backward Euler)"),
-          const(prefix + "A", filt.Ad, _SS, "stabilised inverse with band limit: state "
-                 "matrix (dense)", states),
-          const(prefix + "B", filt.Bd, _per("m/s^2"), "its input matrix (columns "
-                 "complementary voltage V_c, base acceleration S'')", states),
-          const(prefix + "C", filt.C[0], "N per unit of state", "force from the states",
-                 states),
-          const(prefix + "D", filt.D[0], "N/V, N/(m/s^2)", "direct force from V_c and S''",
-                 ("V_c", "S''"))]
+    par, filt = est.paper_path, est.inverse_filter
+    dt, eps = float(par.dt), float(par.eps)
+    states = tuple(f"state {i}" for i in range(filt.Ad.shape[0]))
+    c = [const("PDT", dt, "s", "sample time of the paper path's observers and "
+               "complementary filter"),
+         const("K0V", par.v_k0, "1/s", "voltage observer output-injection gain k0"),
+         const("K1V", par.v_k1, "V/s^2", "voltage observer switching gain k1"),
+         const("K2V", par.v_k2, "1/s^2", "voltage observer integral gain k2")]
     rec = [("inverse filter", filt.Ad, filt.Bd, filt.C[0], filt.D[0]),
-           ("voltage observer", *vso_recursion(gv.k0, gv.k2, dt))]
-    if position:
-        rec += [("base observer", *vso_recursion(ga.k0, ga.k2, dt)),
-                ("base-rate observer", *vso_recursion(gb.k0, gb.k2, dt))]
+           ("voltage observer", *vso_recursion(par.v_k0, par.v_k2, dt))]
+    if par.position:
+        c += [const("K0A", par.s_k0, "1/s", "base position observer gain k0 (S -> S')"),
+              const("K1A", par.s_k1, "m/s^2", "base position observer switching gain k1"),
+              const("K2A", par.s_k2, "1/s^2", "base position observer gain k2"),
+              const("K0B", par.r_k0, "1/s", "base rate observer gain k0 (S' -> S'')"),
+              const("K1B", par.r_k1, "m/s^3", "base rate observer switching gain k1"),
+              const("K2B", par.r_k2, "1/s^2", "base rate observer gain k2")]
+        rec += [("base observer", *vso_recursion(par.s_k0, par.s_k2, dt)),
+                ("base-rate observer", *vso_recursion(par.r_k0, par.r_k2, dt))]
     den = 1.0 + eps * dt
+    c += [const("EPS_DT", eps * dt, "1", "complementary filter crossover eps [rad/s] times "
+                "dt"),
+          const("DENOM", den, "1", "complementary filter denominator 1 + eps dt (backward "
+                "Euler)"),
+          const("A", filt.Ad, _SS, "stabilised inverse with band limit: state matrix "
+                "(dense)", states),
+          const("B", filt.Bd, _per("m/s^2"), "its input matrix (columns complementary "
+                "voltage V_c, base acceleration S'')", states),
+          const("C", filt.C[0], "N per unit of state", "force from the states", states),
+          const("D", filt.D[0], "N/V, N/(m/s^2)", "direct force from V_c and S''",
+                ("V_c", "S''"))]
     rec.append(("complementary filter", np.array([[1.0 / den]]),
                 np.array([[dt / den, eps * dt / den]]), np.array([1.0 / den]),
                 np.array([dt / den, eps * dt / den])))
