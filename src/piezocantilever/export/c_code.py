@@ -63,65 +63,65 @@ class CSource:
 # ---------------------------------------------------------------------------
 # state layout (shared with the ctypes mirror of the verifier and the SIL class)
 
+_FLAGS = {"held", "predicted", "in_prediction", "v_missing", "a_missing", "frozen", "clipped",
+          "safe_hold"}  # the int32 members; the others are NAME_real
+
+
+def _scalars(*pairs) -> list[tuple[str, str, int, str]]:
+    return [("int32" if n in _FLAGS else "real", n, 1, c) for n, c in pairs]
+
+
 def state_members(design: Design) -> list[tuple[str, str, int, str]]:
     """(C type, member name, count, comment) of the state struct, in order.
 
     Type "real" is ``NAME_real`` (double or float), "int32" is ``int32_t``.
     """
     n = design.n_states
-    m: list[tuple[str, str, int, str]] = []
     if design.form == "paper":
-        m.append(("real", "x", n, "stabilised inverse state"))
-        m += [("real", "v_hat", 1, "voltage observer: estimate of V_o [V]"),
-              ("real", "v_p", 1, "voltage observer: switching state p [V/s]")]
+        m = [("real", "x", n, "stabilised inverse state")] + _scalars(
+            ("v_hat", "voltage observer: estimate of V_o [V]"),
+            ("v_p", "voltage observer: switching state p [V/s]"))
         if design.base_input == "position":
-            m += [("real", "s_hat", 1, "base observer: estimate of S [m]"),
-                  ("real", "s_p", 1, "base observer: switching state [m/s]"),
-                  ("real", "r_hat", 1, "base-rate observer: estimate of S' [m/s]"),
-                  ("real", "r_p", 1, "base-rate observer: switching state [m/s^2]")]
-        m.append(("real", "v_c", 1, "complementary-filter voltage V_c [V]"))
+            m += _scalars(("s_hat", "base observer: estimate of S [m]"),
+                          ("s_p", "base observer: switching state [m/s]"),
+                          ("r_hat", "base-rate observer: estimate of S' [m/s]"),
+                          ("r_p", "base-rate observer: switching state [m/s^2]"))
+        m += _scalars(("v_c", "complementary-filter voltage V_c [V]"))
     else:
         coords = "modal coordinates" if design.form == "modal" else "filter coordinates"
-        m.append(("real", "x", n, f"estimator filter state ({coords})"))
+        m = [("real", "x", n, f"estimator filter state ({coords})")]
+    if split_prediction(design):
+        m += _scalars(("z", "force random-walk integrator during a prediction"),
+                      ("in_prediction", "1 while the state is split as x_r + PV z"))
     if design.kind == "estimator":
-        m += _prediction_members(design)
-        m += [("real", "last", 1, "last force estimate [N]"),
-              ("int32", "held", 1, "1 when the last estimate was held (a NaN input)")]
+        m += _scalars(("last", "last force estimate [N]"),
+                      ("held", "1 when the last estimate was held (a NaN input)"))
         if design.predictor:
-            m.append(("int32", "predicted", 1, "1 when the last step was a prediction only "
-                      "(NaN voltage)"))
+            m += _scalars(("predicted", "1 when the last step was a prediction only (NaN "
+                           "voltage)"))
         return m
-    m += _prediction_members(design)
-    m += [("real", "a_hold", 1, "last valid stage position [m]"),
-          ("real", "f_hat", 1, "last force estimate [N] (held over a missing sample)"),
-          ("real", "base_ref", 1, "stage position at reset; S = -(a - base_ref) [m]"),
-          ("real", "surface", 1, "surface position z_s0 along the advance [m]"),
-          ("real", "z_int", 1, "outer force integral z_I [m]"),
-          ("real", "u", 1, "last stage command [V]")]
+    m += _scalars(("a_hold", "last valid stage position [m]"),
+                  ("f_hat", "last force estimate [N] (held over a missing sample)"),
+                  ("base_ref", "stage position at reset; S = -(a - base_ref) [m]"),
+                  ("surface", "surface position z_s0 along the advance [m]"),
+                  ("z_int", "outer force integral z_I [m]"), ("u", "last stage command [V]"))
     if design.controller == "mrcpe":
-        m += [("real", "pos_hat", 1, "position observer: estimate of a [m]"),
-              ("real", "pos_p", 1, "position observer: switching state [m/s]"),
-              ("real", "vel_hat", 1, "velocity observer: estimate of a' [m/s]"),
-              ("real", "vel_p", 1, "velocity observer: switching state [m/s^2]")]
+        m += _scalars(("pos_hat", "position observer: estimate of a [m]"),
+                      ("pos_p", "position observer: switching state [m/s]"),
+                      ("vel_hat", "velocity observer: estimate of a' [m/s]"),
+                      ("vel_p", "velocity observer: switching state [m/s^2]"))
     else:
-        m.append(("real", "integ", 1, "PI integrator state [V]"))
-    m += [("real", "a_d", 1, "last desired advance a_d [m]"),
-          ("real", "velocity", 1, "last velocity estimate a' [m/s] (MRC-PE)"),
-          ("real", "acceleration", 1, "last acceleration estimate a'' [m/s^2] (MRC-PE)"),
-          ("int32", "v_missing", 1, "1 when the last voltage sample was missing"),
-          ("int32", "a_missing", 1, "1 when the last position sample was missing"),
-          ("int32", "frozen", 1, "1 when the outer integral was frozen (anti-windup)"),
-          ("int32", "clipped", 1, "1 when the command was clipped to the amplifier range"),
-          ("int32", "safe_hold", 1, "1 when the command was held (safe state: a missing "
-           "position or a non-finite demand, docs/theory.md section 14.3)")]
-    return m
-
-
-def _prediction_members(design: Design) -> list[tuple[str, str, int, str]]:
-    if not split_prediction(design):
-        return []
-    return [("real", "z", 1, "force random-walk integrator during a prediction"),
-            ("int32", "in_prediction", 1, "1 while the state is split as x_r + PV z")]
+        m += _scalars(("integ", "PI integrator state [V]"))
+    return m + _scalars(
+        ("a_d", "last desired advance a_d [m]"),
+        ("velocity", "last velocity estimate a' [m/s] (MRC-PE)"),
+        ("acceleration", "last acceleration estimate a'' [m/s^2] (MRC-PE)"),
+        ("v_missing", "1 when the last voltage sample was missing"),
+        ("a_missing", "1 when the last position sample was missing"),
+        ("frozen", "1 when the outer integral was frozen (anti-windup)"),
+        ("clipped", "1 when the command was clipped to the amplifier range"),
+        ("safe_hold", "1 when the command was held (safe state: a missing position or a "
+         "non-finite demand, docs/theory.md section 14.3)"))
 
 
 def input_columns(design: Design) -> list[tuple[str, str]]:

@@ -12,6 +12,7 @@ inside the verifier; an interrupt (SIGINT, or SIGTERM through
 from __future__ import annotations
 
 import ctypes
+import math
 import os
 import shutil
 import subprocess
@@ -20,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ExportError
+from .manifest import inside
 from .templates import render
 
 __all__ = ["CFLAGS", "CompileError", "ReplayError", "check_source", "replay_source",
@@ -100,10 +102,18 @@ def run_cc(args, what: str) -> None:
                            + (" | ".join(msg[:6]) if msg else f"status {r.returncode}"))
 
 
-def _port(directory: Path, name: str) -> Path:
-    from .manifest import inside
-    inside(directory, f"{name}.h")
-    return inside(directory, f"{name}.c")
+def _build(directory, build_dir, manifest: dict, compiler, flags, extra: str, text: str,
+           target: str) -> Path:
+    """The folder's NAME.c with the file ``extra`` (holding ``text``) built
+    into ``target`` in ``build_dir``, with ``flags`` beside :data:`CFLAGS`."""
+    d, b, name = Path(directory), Path(build_dir), manifest["name"]
+    inside(d, f"{name}.h")
+    src = inside(d, f"{name}.c")
+    cc = find_compiler(compiler)
+    (b / extra).write_text(text)
+    run_cc([cc, *CFLAGS, *flags, f"-I{d}", str(src), str(b / extra), "-o", str(b / target),
+            "-lm"], f"{name}.c")
+    return b / target
 
 
 def compile_library(directory, build_dir, *, manifest: dict, compiler: str | None = None,
@@ -111,42 +121,25 @@ def compile_library(directory, build_dir, *, manifest: dict, compiler: str | Non
     """NAME.c built into a shared library in ``build_dir`` (for software in
     the loop, which calls the step in its own process), with
     ``NAME_shim_state_size``."""
-    d = Path(directory)
     name = manifest["name"]
-    src = _port(d, name)
-    cc = find_compiler(compiler)
-    b = Path(build_dir)
-    shim = b / f"{name}_shim.c"
-    shim.write_text(render("state_size.c", name=name))
-    lib = b / f"lib{name}.so"
-    run_cc([cc, *CFLAGS, *extra_flags, "-fPIC", "-shared", f"-I{d}", str(src), str(shim),
-            "-o", str(lib), "-lm"], f"{name}.c")
-    return lib
+    return _build(directory, build_dir, manifest, compiler, (*extra_flags, "-fPIC", "-shared"),
+                  f"{name}_shim.c", render("state_size.c", name=name), f"lib{name}.so")
 
 
 def build_replay(directory, build_dir, *, manifest: dict, compiler: str | None = None,
                  extra_flags=()) -> Path:
     """The replay program of the port in ``directory``, built in ``build_dir``."""
-    d, b = Path(directory), Path(build_dir)
-    name = manifest["name"]
-    src = _port(d, name)
-    cc = find_compiler(compiler)
-    main = b / "replay_main.c"
-    main.write_text(replay_source(name=name, kind=manifest["kind"],
-                                  n_in=len(manifest["inputs"]),
-                                  n_out=len(manifest["outputs"])))
-    exe = b / "replay"
-    run_cc([cc, *CFLAGS, *extra_flags, f"-I{d}", str(src), str(main), "-o", str(exe), "-lm"],
-           f"{name}.c")
-    return exe
+    text = replay_source(name=manifest["name"], kind=manifest["kind"],
+                         n_in=len(manifest["inputs"]), n_out=len(manifest["outputs"]))
+    return _build(directory, build_dir, manifest, compiler, extra_flags, "replay_main.c", text,
+                  "replay")
 
 
 def child_limits(timeout: float):
     """A ``preexec_fn`` that caps the child's CPU time just past ``timeout``
     seconds, so that a step that never returns ends even if this process is
     killed before it can stop the child."""
-    import math
-    import resource
+    import resource  # POSIX only
     cap = int(math.ceil(timeout)) + 1
 
     def limit() -> None:  # pragma: no cover - runs in the child
@@ -186,14 +179,10 @@ def run_replay(exe, X: np.ndarray, n_out: int, *, batches: int = 0,
     out = np.fromfile(fout, dtype=np.float64)
     if out.size != n * n_out:
         raise ReplayError(f"the replay wrote {out.size} values, expected {n * n_out}")
-    size, ns = None, []
-    for line in r.stdout.splitlines():
-        key, _, val = line.partition(" ")
-        if key == "state_size":
-            size = int(val)
-        elif key == "ns":
-            ns.append(float(val))
-    return {"outputs": out.reshape(n, n_out), "state_size": size, "ns_per_step": ns}
+    lines = [ln.partition(" ") for ln in r.stdout.splitlines()]
+    size = [int(v) for k, _, v in lines if k == "state_size"]
+    return {"outputs": out.reshape(n, n_out), "state_size": size[-1] if size else None,
+            "ns_per_step": [float(v) for k, _, v in lines if k == "ns"]}
 
 
 def state_structure(manifest: dict, lib=None) -> type:
@@ -203,14 +192,10 @@ def state_structure(manifest: dict, lib=None) -> type:
     fields = []
     for mname, typ, count in manifest["state"]:
         base = real if typ == "real" else ctypes.c_int32
-        if mname == "x":
-            count = max(int(manifest["n_states"]), 1)
-            fields.append((mname, base * count))
-        else:
-            fields.append((mname, base if count == 1 else base * count))
+        count = max(int(manifest["n_states"]), 1) if mname == "x" else count
+        fields.append((mname, base * count if mname == "x" or count != 1 else base))
     cls = type(f"{manifest['name']}_state", (ctypes.Structure,), {"_fields_": fields})
-    size = getattr(lib, f"{manifest['name']}_shim_state_size", None) if lib is not None \
-        else None
+    size = getattr(lib, f"{manifest['name']}_shim_state_size", None) if lib else None
     if size is not None:
         size.restype = ctypes.c_size_t
         check_state_size(manifest, cls, size())

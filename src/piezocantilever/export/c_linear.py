@@ -17,46 +17,30 @@ import numpy as np
 from .realization import Design
 
 __all__ = ["literal", "table", "chain", "dense_function", "modal_function",
-           "filter_function", "predict_function", "zero", "one"]
+           "filter_function"]
 
 
 def literal(x: float, single: bool) -> str:
     """An exact C literal of ``x`` (double) or of float32(x) (single)."""
-    if single:
-        v = float(np.float32(x))
-        s = "%.9g" % v
-        if not any(ch in s for ch in ".en"):
-            s += ".0"
-        return s + "f"
-    s = repr(float(x))
+    s = "%.9g" % float(np.float32(x)) if single else repr(float(x))
     if not any(ch in s for ch in ".en"):
         s += ".0"
-    return s
+    return s + "f" if single else s
 
 
 def table(c, prefix: str, real: str, single: bool) -> str:
     """A static const declaration of one constant, every row commented."""
-    name = f"{prefix}{c.name}"
-    lines = textwrap.wrap(f"{c.meaning} [{c.unit}]", 88)
-    head = "/* " + "\n   ".join(lines) + " */\n"
-    v = c.value
+    name, v = f"{prefix}{c.name}", c.value
+    head = "/* " + "\n   ".join(textwrap.wrap(f"{c.meaning} [{c.unit}]", 88)) + " */\n"
     if v.ndim == 0:
         return head + f"static const {real} {name} = {literal(v, single)};\n"
-    dims = "".join(f"[{d}]" for d in v.shape)
-    lines = [head + f"static const {real} {name}{dims} = {{"]
-    if v.ndim == 1:
-        for i, x in enumerate(v):
-            lab = c.labels[i] if i < len(c.labels) else f"entry {i}"
-            comma = "," if i < len(v) - 1 else ""
-            lines.append(f"    {literal(x, single)}{comma} /* {lab} */")
-    else:
-        for i, row in enumerate(v):
-            lab = c.labels[i] if i < len(c.labels) else f"row {i}"
-            comma = "," if i < len(v) - 1 else ""
-            lines.append("    {" + ", ".join(literal(x, single) for x in row) + "}" + comma
-                         + f" /* {lab} */")
-    lines.append("};\n")
-    return "\n".join(lines)
+    lines = [head + f"static const {real} {name}{''.join(f'[{d}]' for d in v.shape)} = {{"]
+    for i, x in enumerate(v):
+        lab = c.labels[i] if i < len(c.labels) else f"{'entry' if v.ndim == 1 else 'row'} {i}"
+        text = literal(x, single) if v.ndim == 1 else \
+            "{" + ", ".join(literal(e, single) for e in x) + "}"
+        lines.append(f"    {text}{',' if i < len(v) - 1 else ''} /* {lab} */")
+    return "\n".join(lines + ["};\n"])
 
 
 def chain(terms, zero: str) -> str:
@@ -135,29 +119,15 @@ def modal_function(P: str, real: str, T, C, D, zero: str) -> str:
     return "\n".join(lines)
 
 
-def filter_function(design: Design, P: str, real: str, zero: str) -> str:
-    mats = [design.constant(n).value for n in ("A", "B", "C", "D")]
-    doc = {"paper": "The stabilised inverse with its band limit, dense, as "
-                    "kernels.observers.paper_run runs it (inputs V_c, S'').",
-           "dense": "The estimator's filter, dense (kernels.filters.dense_step)."}
-    return dense_function("filter", P, real, ("A", "B", "C", "D"), mats, zero,
-                           doc.get(design.form, doc["dense"]) + " Returns the force of the "
-                           "state before the update, then updates it.")
-
-
-def predict_function(design: Design, P: str, real: str, zero: str) -> str:
-    mats = [design.constant(n).value for n in ("PA", "PB", "PC", "PD")]
-    return dense_function("predict_rest", P, real, ("PA", "PB", "PC", "PD"), mats, zero,
-                           "The Kalman prediction step (no measurement update), dense, on a "
-                           "missing voltage: returns the force of the state before the "
-                           "update, then updates it.")
-
-
-def zero(single: bool) -> str:
-    """The literal 0 of the port's type."""
-    return "0.0f" if single else "0.0"
-
-
-def one(single: bool) -> str:
-    """The literal 1 of the port's type."""
-    return "1.0f" if single else "1.0"
+def filter_function(design: Design, P: str, real: str, zero: str, *,
+                    predict: bool = False) -> str:
+    """The estimator's dense filter (``predict``: the Kalman prediction step)."""
+    names = ("PA", "PB", "PC", "PD") if predict else ("A", "B", "C", "D")
+    doc = ("The Kalman prediction step (no measurement update), dense, on a missing voltage:"
+           if predict else "The stabilised inverse with its band limit, dense, as "
+           "kernels.observers.paper_run runs it (inputs V_c, S'')." if design.form == "paper"
+           else "The estimator's filter, dense (kernels.filters.dense_step).")
+    return dense_function("predict_rest" if predict else "filter", P, real, names,
+                          [design.constant(n).value for n in names], zero,
+                          doc + (" returns" if predict else " Returns") + " the force of the "
+                          "state before the update, then updates it.")

@@ -10,7 +10,7 @@ period ``kernels.controller.controller_period``.
 
 from __future__ import annotations
 
-from .c_linear import filter_function, modal_function, one, predict_function, zero
+from .c_linear import filter_function, literal, modal_function
 from .realization import Design
 from .templates import render
 
@@ -24,7 +24,7 @@ def base_argument(design: Design) -> str:
 
 
 def _fields(P: str, real: str, single: bool) -> dict:
-    return dict(P=P, real=real, ZERO=zero(single), ONE=one(single), NX=f"{P.upper()}N_STATES")
+    return dict(P=P, real=real, ZERO=literal(0.0, single), ONE=literal(1.0, single), NX=f"{P.upper()}N_STATES")
 
 
 def split_prediction(design: Design) -> bool:
@@ -35,7 +35,7 @@ def split_prediction(design: Design) -> bool:
 
 def _prediction(design: Design, kw: dict, P: str, real: str) -> tuple[list[str], str]:
     """(helpers, predict branch of NAME_estimate) of the Kalman prediction step."""
-    helpers = [predict_function(design, P, real, kw["ZERO"])]
+    helpers = [filter_function(design, P, real, kw["ZERO"], predict=True)]
     if not split_prediction(design):
         return helpers + [render("predict_dense.c", **kw)], render(
             "predict_branch.c", END_PREDICTION="", **kw)
@@ -118,7 +118,7 @@ def reset_code(design: Design, P: str, real: str, single: bool,
                members) -> tuple[str, str, str]:
     """(init/reset definitions, init prototype, reset prototype); ``members``
     the state layout (:func:`~piezocantilever.export.c_code.state_members`)."""
-    Z = zero(single)
+    Z = literal(0.0, single)
     clear = [f"    for (i = 0; i < {P.upper()}N_STATES; ++i) {{\n        s->x[i] = {Z};\n    }}"]
     clear += [f"    s->{name} = {'0' if typ == 'int32' else Z};"
               for typ, name, count, _ in members if name != "x" and count == 1]

@@ -8,10 +8,11 @@ import math
 import warnings
 
 from ..errors import ExportError
+from ..io.jsonio import to_jsonable
 from ..parameters import Sensor
 from .precision import single_precision_criterion, vso_recursion
 from .realization import (Design, check_estimator_name, check_rate, const,
-                          hold_assumptions, jsonable, linear_parts, paper_parts)
+                          hold_assumptions, linear_parts, paper_parts)
 
 __all__ = ["design_estimator", "design_controller"]
 
@@ -68,7 +69,7 @@ def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int 
         except (EstimationError, TypeError) as exc:
             raise ExportError(f"estimator {estimator!r}: {exc}") from None
     notes = [str(w.message) for w in caught]
-    info = {"notes": list(est.notes), "estimator_info": jsonable(getattr(est, "info", {})),
+    info = {"notes": list(est.notes), "estimator_info": to_jsonable(getattr(est, "info", {})),
             "warnings": notes,
             "hold_assumptions": hold_assumptions(sensor, estimator, n_modes, base_input, dt,
                                                   in_loop=False)}
@@ -78,7 +79,7 @@ def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int 
         info["output_names"] = list(est.output_names)
     info["single_precision"] = single_precision_criterion(pm)
     opts = {"estimator": estimator, "n_modes": int(n_modes), "rate_hz": rate_hz,
-            "base_input": base_input, **{k: jsonable(v) for k, v in options.items()}}
+            "base_input": base_input, **{k: to_jsonable(v) for k, v in options.items()}}
     est.reset()
     return Design(kind="estimator", estimator=estimator, controller=None, form=form,
                   predictor=predictor, base_input=base_input, dt=dt, n_states=int(n),
@@ -254,9 +255,9 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
                      "observers and the outer integral")] + ec
               + _reference_constants(sensor, reference, stage, surface_position) + law)
     pm = pm + pm_law
-    info = {"notes": list(est.notes), "estimator_info": jsonable(getattr(est, "info", {})),
-            "warnings": notes, "controller": jsonable(ctrl.to_dict()),
-            "observers": jsonable(obs),
+    info = {"notes": list(est.notes), "estimator_info": to_jsonable(getattr(est, "info", {})),
+            "warnings": notes, "controller": to_jsonable(ctrl.to_dict()),
+            "observers": to_jsonable(obs),
             "reference": {"assumed_stiffness_n_per_m": reference.assumed_stiffness,
                           "integral_rate_rad_s": reference.integral_rate,
                           "tracking_tolerance_m": reference.tracking_tolerance},
@@ -264,7 +265,7 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
                       "gain_m_per_v": stage.gain, "travel_m": list(stage.travel),
                       "voltage_limits_v": list(stage.voltage_limits),
                       "hysteresis": stage.hysteresis is not None},
-            "sample": jsonable(sample.to_dict()),
+            "sample": to_jsonable(sample.to_dict()),
             "hold_assumptions": hold_assumptions(sensor, estimator, n_modes, "position", dt,
                                                  in_loop=True),
             # the outer integral and the PI integrator or the law's time-delay form
@@ -272,8 +273,8 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
     opts = {"controller": controller, "estimator": estimator, "n_modes": int(n_modes),
             "rate_hz": rate_hz, "surface_position_m": float(surface_position),
             "plant_step_s": float(plant_step),
-            "sample": jsonable(sample.to_dict()),
-            "estimator_options": jsonable(estimator_options or {})}
+            "sample": to_jsonable(sample.to_dict()),
+            "estimator_options": to_jsonable(estimator_options or {})}
     from ..control import Acquisition, Numerics, Surface
     loop = dict(sample=sample, controller=ctrl, estimator=est, stage=stage,
                 surface=Surface(position=float(surface_position)), reference=reference,

@@ -39,9 +39,9 @@ from ..kernels import filters
 from ..parameters import Sensor
 from .precision import vso_recursion
 
-__all__ = ["ExportError", "Constant", "Design", "CAUSAL_ESTIMATORS", "const", "jsonable",
-           "linear_parts", "paper_parts", "hold_assumptions", "check_estimator_name",
-           "check_rate", "structural_zeros"]
+__all__ = ["ExportError", "Constant", "Design", "CAUSAL_ESTIMATORS", "const", "linear_parts",
+           "paper_parts", "hold_assumptions", "check_estimator_name", "check_rate",
+           "structural_zeros"]
 
 CAUSAL_ESTIMATORS = ("kalman", "inverse", "lpm", "observer")
 _SS = "state r per state c"  # the unit of a state matrix
@@ -224,27 +224,6 @@ def check_rate(rate_hz) -> float:
             or not math.isfinite(rate_hz) or rate_hz <= 0:
         raise ExportError(f"rate = {rate_hz!r} Hz must be a positive finite number")
     return float(rate_hz)
-
-
-def jsonable(obj):
-    """numpy and complex values as plain JSON; non-finite numbers as None."""
-    if isinstance(obj, dict):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
-    if isinstance(obj, (complex, np.complexfloating)):
-        return [jsonable(float(obj.real)), jsonable(float(obj.imag))]
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if math.isfinite(obj) else None
-    if obj is None or isinstance(obj, str):
-        return obj
-    return str(obj)
 
 
 ROUND_OFF = 8 * np.finfo(float).eps  # relative size of a structural zero's residue

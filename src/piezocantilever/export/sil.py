@@ -56,17 +56,16 @@ class ExportedController:
         self._s = self._State()
         name = self.manifest["name"]
         real = ctypes.c_float if self.manifest["precision"] == "single" else ctypes.c_double
-        self._real = real
         ps = ctypes.POINTER(self._State)
-        self._init = getattr(self._lib, f"{name}_init")
-        self._init.argtypes = [ps]
-        self._init.restype = None
-        self._reset = getattr(self._lib, f"{name}_reset")
-        self._reset.argtypes = [ps, real]
-        self._reset.restype = None
-        self._step = getattr(self._lib, f"{name}_step")
-        self._step.argtypes = [ps, real, real, real, real, real, ctypes.POINTER(real)]
-        self._step.restype = real
+
+        def function(what, argtypes, restype):
+            f = getattr(self._lib, f"{name}_{what}")
+            f.argtypes, f.restype = argtypes, restype
+            return f
+        self._init = function("init", [ps], None)
+        self._reset = function("reset", [ps, real], None)
+        self._step = function("step", [ps, real, real, real, real, real, ctypes.POINTER(real)],
+                              real)
         self._u = real(0.0)
         self._ps = ctypes.byref(self._s)
         self._pu = ctypes.byref(self._u)
@@ -87,11 +86,8 @@ class ExportedController:
     @property
     def state(self) -> dict:
         """The C state struct as a dict (arrays as lists)."""
-        out = {}
-        for name, _ in self._State._fields_:
-            v = getattr(self._s, name)
-            out[name] = list(v) if isinstance(v, ctypes.Array) else v
-        return out
+        values = {name: getattr(self._s, name) for name, _ in self._State._fields_}
+        return {k: list(v) if isinstance(v, ctypes.Array) else v for k, v in values.items()}
 
     def close(self) -> None:
         """Remove the compiled library's temporary folder."""

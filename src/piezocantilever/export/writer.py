@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..io.jsonio import to_jsonable
 from ..results import Result
 from .c_code import generate, input_columns, output_columns, state_members
 from .c_host import check_source
@@ -92,7 +93,6 @@ def document(design: Design, *, name: str, precision: str, source: str = "") -> 
     """The JSON document of ``design`` (module docstring); strict-JSON ready."""
     from .. import __version__
     from ..config import sensor_to_dict
-    from .realization import jsonable
     ins = [{"name": c, "unit": unit_of(c), "meaning": m} for c, m in input_columns(design)]
     outs = [{"name": c, "unit": unit_of(c), "meaning": m} for c, m in output_columns(design)]
     doc = {
@@ -109,12 +109,12 @@ def document(design: Design, *, name: str, precision: str, source: str = "") -> 
         "matrices": {c.name: c.to_dict() for c in design.extra},
         "hold_assumptions": design.info.get("hold_assumptions", {}),
         "single_precision": design.info.get("single_precision", {}),
-        "configuration": {"source": source, "sensor": jsonable(sensor_to_dict(design.sensor)),
-                          "options": jsonable(design.options)},
+        "configuration": {"source": source, "sensor": to_jsonable(sensor_to_dict(design.sensor)),
+                          "options": to_jsonable(design.options)},
         "description": {k: v for k, v in design.info.items()
                         if k not in ("hold_assumptions", "single_precision")},
     }
-    return jsonable(doc)
+    return to_jsonable(doc)
 
 
 def _mat_dict(design: Design, doc: dict) -> dict:
