@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .c_linear import literal, table
-from .c_steps import controller_step, estimator_step, reset_code, split_prediction
+from .c_steps import reset_code, split_prediction, step_code
 from .manifest import step_columns
 from .names import C_KEYWORDS, check_name
 from .realization import Design, ExportError
@@ -153,8 +153,7 @@ def generate(design: Design, *, name: str, precision: str = "double",
                               "precision")
     P, U, real = f"{name}_", name.upper() + "_", f"{name}_real"
     members = state_members(design)
-    step_of = estimator_step if design.kind == "estimator" else controller_step
-    helpers, step, proto = step_of(design, P, real, single)
+    helpers, step, proto = step_code(design, P, real, single)
     reset, init_p, reset_p = reset_code(design, P, real, single, members)
     code = "\n".join([helpers, step, reset])
     # declare exactly the constants the code uses (an unused static const is a warning)

@@ -14,7 +14,7 @@ from .c_linear import filter_function, literal, modal_function
 from .realization import Design
 from .templates import render
 
-__all__ = ["estimator_step", "controller_step", "reset_code", "base_argument"]
+__all__ = ["step_code", "reset_code", "base_argument", "split_prediction"]
 
 
 def base_argument(design: Design) -> str:
@@ -23,19 +23,16 @@ def base_argument(design: Design) -> str:
         "base_acceleration_m_per_s2"
 
 
-def _fields(P: str, real: str, single: bool) -> dict:
-    return dict(P=P, real=real, ZERO=literal(0.0, single), ONE=literal(1.0, single), NX=f"{P.upper()}N_STATES")
-
-
 def split_prediction(design: Design) -> bool:
     """The design's prediction step carries its random walk as an exact
     integrator (:func:`~piezocantilever.export.realization.random_walk_split`)."""
     return any(c.name == "PV" for c in design.constants)
 
 
-def _prediction(design: Design, kw: dict, P: str, real: str) -> tuple[list[str], str]:
+def _prediction(design: Design, kw: dict) -> tuple[list[str], str]:
     """(helpers, predict branch of NAME_estimate) of the Kalman prediction step."""
-    helpers = [filter_function(design, P, real, kw["ZERO"], predict=True)]
+    P = kw["P"]
+    helpers = [filter_function(design, P, kw["real"], kw["ZERO"], predict=True)]
     if not split_prediction(design):
         return helpers + [render("predict_dense.c", **kw)], render(
             "predict_branch.c", END_PREDICTION="", **kw)
@@ -46,71 +43,56 @@ def _prediction(design: Design, kw: dict, P: str, real: str) -> tuple[list[str],
     return helpers, render("predict_branch.c", END_PREDICTION=end, **kw)
 
 
-def _paper(design: Design, kw: dict) -> str:
-    pos = design.base_input == "position"
-    code = render("paper_position.c" if pos else "paper_acceleration.c", **kw).rstrip("\n")
-    doc = "two cascaded observers S -> S' -> S'' on the base position" if pos \
-        else "the measured base acceleration S''"
-    return render("paper.c", BASE_CODE=code, BASE_DOC=doc, **kw)
-
-
-def _estimate(design: Design, kw: dict, P: str, real: str) -> list[str]:
+def _estimate(design: Design, kw: dict) -> list[str]:
     """The helpers of the estimator and ``NAME_estimate``, its missing-sample rule."""
-    Z = kw["ZERO"]
+    P, real, Z = kw["P"], kw["real"], kw["ZERO"]
     if design.form == "paper":
+        pos = design.base_input == "position"
+        base = render("paper_position.c" if pos else "paper_acceleration.c", **kw)
+        doc = "two cascaded observers S -> S' -> S'' on the base position" if pos \
+            else "the measured base acceleration S''"
         helpers = [filter_function(design, P, real, Z), render("sign.c", **kw),
-                   _paper(design, kw)]
-        return helpers + [render("estimate.c", ON_VOLTAGE="holds as well",
-                                 HOLD_ON_VOLTAGE=" || !isfinite(v)", PREDICT="",
-                                 RUN=f"{P}paper(s, v, b)", **kw)]
-    if design.form == "modal":
-        helpers = [modal_function(P, real, design.constant("TRI").value,
-                                  design.constant("C").value, design.constant("D").value, Z)]
+                   render("paper.c", BASE_CODE=base.rstrip("\n"), BASE_DOC=doc, **kw)]
+        run = f"{P}paper(s, v, b)"
+    elif design.form == "modal":
+        helpers = [modal_function(P, real, *(design.constant(n).value for n in "TRI C D".split()),
+                                  Z)]
         run = f"{P}modal(s->x, v, b)"
     else:
         helpers = [filter_function(design, P, real, Z)]
         run = f"{P}filter(s->x, v, b)"
-    if design.predictor:
-        more, branch = _prediction(design, kw, P, real)
-        return helpers + more + [render("estimate.c",
-                                        ON_VOLTAGE="runs the Kalman prediction step",
-                                        HOLD_ON_VOLTAGE="", PREDICT=branch, RUN=run, **kw)]
-    return helpers + [render("estimate.c", ON_VOLTAGE="holds as well",
-                             HOLD_ON_VOLTAGE=" || !isfinite(v)", PREDICT="", RUN=run, **kw)]
+    more, branch = _prediction(design, kw) if design.predictor else ([], "")
+    on_v, hold_v = ("runs the Kalman prediction step", "") if design.predictor else \
+        ("holds as well", " || !isfinite(v)")
+    return helpers + more + [render("estimate.c", ON_VOLTAGE=on_v, HOLD_ON_VOLTAGE=hold_v,
+                                    PREDICT=branch, RUN=run, **kw)]
 
 
-def estimator_step(design: Design, P: str, real: str, single: bool) -> tuple[str, str, str]:
-    """(helpers, step definition, step prototype) of an estimator export."""
-    kw = _fields(P, real, single)
-    base = base_argument(design)
-    proto = f"{real} {P}step({P}state *s, {real} voltage_v,\n    {real} {base})"
-    helpers = _estimate(design, kw, P, real)
-    step = render("estimator_step.c", PROTO=proto, BASE=base,
-                  PREDICTED="    s->predicted = how == 2;\n" if design.predictor else "", **kw)
-    return "\n".join(helpers), step, proto
-
-
-def controller_step(design: Design, P: str, real: str, single: bool) -> tuple[str, str, str]:
-    """(helpers, step definition, step prototype) of a controller export."""
-    kw = _fields(P, real, single)
-    helpers = _estimate(design, kw, P, real)
+def step_code(design: Design, P: str, real: str, single: bool) -> tuple[str, str, str]:
+    """(helpers, step definition, step prototype) of an estimator or controller export."""
+    kw = dict(P=P, real=real, ZERO=literal(0.0, single), ONE=literal(1.0, single),
+              NX=f"{P.upper()}N_STATES")
+    helpers = _estimate(design, kw)
+    if design.kind == "estimator":
+        base = base_argument(design)
+        proto = f"{real} {P}step({P}state *s, {real} voltage_v,\n    {real} {base})"
+        step = render("estimator_step.c", PROTO=proto, BASE=base, PREDICTED="    s->predicted = "
+                      "how == 2;\n" if design.predictor else "", **kw)
+        return "\n".join(helpers), step, proto
     mrcpe = design.controller == "mrcpe"
     if mrcpe:
-        if design.form != "paper":
-            helpers.append(render("sign.c", **kw))
-        helpers.append(render("vso.c", **kw))
+        helpers += [render("vso.c", **kw)] if design.form == "paper" else \
+            [render("sign.c", **kw), render("vso.c", **kw)]
     proto = (f"{real} {P}step({P}state *s, {real} voltage_v, {real} stage_position_m,\n"
              f"    {real} desired_force_n, {real} desired_force_rate_n_per_s,\n"
              f"    {real} desired_force_accel_n_per_s2, {real} *stage_command_v)")
-    Z = kw["ZERO"]
-    estimates = ("    s->velocity = vel;\n    s->acceleration = accel;\n" if mrcpe else
-                 f"    s->velocity = {Z};\n    s->acceleration = {Z};\n")
+    rates = ("vel", "accel") if mrcpe else (kw["ZERO"],) * 2
     step = render("controller_step.c", PROTO=proto, FABS="fabsf" if single else "fabs",
                   DECL_FF=f"    {real} a_d1, a_d2, vel, accel;\n" if mrcpe else "",
                   FEEDFORWARD=render("mrcpe_feedforward.c" if mrcpe else "pi_feedforward.c",
                                      **kw),
                   LAW=render("mrcpe_law.c" if mrcpe else "pi_law.c", **kw),
-                  ESTIMATES=estimates, **kw)
+                  ESTIMATES="    s->velocity = %s;\n    s->acceleration = %s;\n" % rates, **kw)
     return "\n".join(helpers), step, proto
 
 
@@ -128,11 +110,11 @@ def reset_code(design: Design, P: str, real: str, single: bool,
         sets, start = [], f"{P}reset(s);"
     else:
         reset_p = f"void {P}reset({P}state *s, {real} stage_position_m)"
-        sets = ["    s->a_hold = stage_position_m;", "    s->base_ref = stage_position_m;",
-                "    s->surface = stage_position_m;",
-                f"    s->u = stage_position_m / {P}STAGE_GAIN;",
-                "    s->pos_hat = stage_position_m;" if design.controller == "mrcpe"
-                else "    s->integ = s->u;", "    s->a_d = stage_position_m;"]
+        first = "pos_hat = stage_position_m" if design.controller == "mrcpe" else "integ = s->u"
+        sets = [f"    s->{v};" for v in (
+            "a_hold = stage_position_m", "base_ref = stage_position_m",
+            "surface = stage_position_m", f"u = stage_position_m / {P}STAGE_GAIN", first,
+            "a_d = stage_position_m")]
         start = f"{P}reset(s, {P}INITIAL_POSITION);"
     body = "\n".join(clear + sets)
     code = f"{reset_p}\n{{\n    int i;\n{body}\n}}\n\n{init_p}\n{{\n    {start}\n}}\n"

@@ -34,6 +34,7 @@ state across chunks), whatever the number of threads.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -97,12 +98,6 @@ def modal_form(Ad, Bd, C, D) -> ModalForm | None:
     where the real modal form does not apply (the dense loop runs then)."""
     real = modal_realization(Ad, Bd, C, D)
     return None if real is None else complex_notation(real)
-
-
-def _parts(a) -> tuple[np.ndarray, np.ndarray]:
-    """Real and imaginary parts of a complex array, each C-ordered."""
-    a = np.asarray(a, dtype=complex)
-    return np.ascontiguousarray(a.real), np.ascontiguousarray(a.imag)
 
 
 def as_inputs(u, n_inputs: int) -> tuple[np.ndarray, ...]:
@@ -177,26 +172,24 @@ def _lane_arrays(form: ModalForm, G: np.ndarray, d: np.ndarray, x0: np.ndarray) 
     def pad(a):  # (..., n_m) complex -> (..., n_g, LANES) real and imaginary
         out = np.zeros(a.shape[:-1] + (n_p,), complex)
         out[..., :n_m] = a
-        return _parts(out.reshape(a.shape[:-1] + (n_p // LANES, LANES)))
+        out = out.reshape(a.shape[:-1] + (n_p // LANES, LANES))
+        return np.ascontiguousarray(out.real), np.ascontiguousarray(out.imag)
 
     Wt = np.zeros((max(4, W.shape[1]), n_m), complex)  # four rows at least
     Wt[:W.shape[1]] = W.T
     # the loop sums its first output row in the recursion: a model with none
     # gets a row of zeros, written to a scratch row (advance)
-    hr, hi = pad(H if H.shape[0] else np.zeros((1, n_m), complex))
-    mr, mi = pad(form.mu)
-    wr, wi = pad(Wt)
-    dk = d if d.shape[0] else np.zeros((1, d.shape[1]))
-    return _Lanes(mr=mr, mi=mi, wr=wr, wi=wi, hr=hr, hi=hi, d=dk, c=c,
+    H = H if H.shape[0] else np.zeros((1, n_m), complex)
+    return _Lanes(*pad(form.mu), *pad(Wt), *pad(H),
+                  d=d if d.shape[0] else np.zeros((1, d.shape[1])), c=c,
                   z0=pad(c * (form.Vinv @ x0)))
 
 
 def _checked(Ad, Bd, C, D) -> tuple:
     """The four matrices as C-ordered float64, their shapes consistent."""
     Ad, Bd, C, D = (np.ascontiguousarray(a, dtype=float) for a in (Ad, Bd, C, D))
-    n = Ad.shape[0] if Ad.ndim == 2 else -1
-    if Ad.ndim != 2 or Bd.ndim != 2 or C.ndim != 2 or D.ndim != 2 or Ad.shape != (n, n) \
-            or Bd.shape[0] != n or C.shape[1] != n or D.shape != (C.shape[0], Bd.shape[1]):
+    if any(a.ndim != 2 for a in (Ad, Bd, C, D)) or Ad.shape != (Bd.shape[0], C.shape[1]) \
+            or Ad.shape[0] != Ad.shape[1] or D.shape != (C.shape[0], Bd.shape[1]):
         raise ParameterError(f"inconsistent discrete model shapes Ad{Ad.shape} Bd{Bd.shape} "
                              f"C{C.shape} D{D.shape}")
     return Ad, Bd, C, D
@@ -274,7 +267,6 @@ class Simulator:
         self.n_states, self.n_inputs, self.n_outputs = n, self.Bd.shape[1], self.C.shape[0]
         self.states = bool(states)
         self.rows = self.n_outputs + (n if self.states else 0)
-        self.samples = 0
         real = _realization(self.Ad, self.Bd, self.C, self.D, method, realization)
         self.method = "dense" if real is None else "modal"
         self.form = None if real is None else complex_notation(real)
@@ -300,7 +292,6 @@ class Simulator:
         """A copy that starts again from this simulator's initial state,
         sharing its (read-only) coefficients: many records of one model
         without factorising it again."""
-        import copy
         new = copy.copy(self)
         new._restart()
         return new
@@ -393,14 +384,11 @@ class Simulator:
 
     def _advance_lanes(self, inputs, y, t, dt, tol):
         m = y.shape[1]
-        L = self._lanes
         first = inputs[0] if inputs else np.zeros(m)  # finite: weighted by 0
-        slots = (inputs + (first,) * 4)[:4]
         ux = np.ascontiguousarray(np.vstack(inputs[4:])) if len(inputs) > 4 else _EMPTY2
-        tt = _EMPTY1 if t is None else t
-        yk = y if y.shape[0] else np.empty((1, m))
-        return lane_modal(L.mr, L.mi, L.wr, L.wi, L.hr, L.hi, L.d, self._zr, self._zi,
-                          *slots, ux, tt, np.array([dt, tol]), yk, 0)
+        return lane_modal(*self._lanes[:7], self._zr, self._zi, *(inputs + (first,) * 4)[:4],
+                          ux, _EMPTY1 if t is None else t, np.array([dt, tol]),
+                          y if y.shape[0] else np.empty((1, m)), 0)
 
 
 _EMPTY1 = np.empty(0)
