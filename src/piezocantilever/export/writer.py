@@ -43,7 +43,7 @@ import numpy as np
 
 from ..io.jsonio import to_jsonable
 from ..results import Result
-from .c_code import generate, input_columns, output_columns, state_members
+from .c_code import generate, output_columns, state_members
 from .c_host import check_source
 from .manifest import (FORMAT, FORMAT_VERSION, MANIFEST, VECTORS, step_columns,
                        tolerance_for)
@@ -89,17 +89,23 @@ def unit_of(column: str) -> str:
     return ""
 
 
+def _head(design: Design, name: str, precision: str) -> dict:
+    """The fields the JSON document and the manifest both start with."""
+    from .. import __version__
+    return {"format": FORMAT, "format_version": FORMAT_VERSION,
+            "piezocantilever_version": __version__, "name": name, "kind": design.kind,
+            "estimator": design.estimator, "controller": design.controller,
+            "precision": precision}
+
+
 def document(design: Design, *, name: str, precision: str, source: str = "") -> dict:
     """The JSON document of ``design`` (module docstring); strict-JSON ready."""
-    from .. import __version__
     from ..config import sensor_to_dict
-    ins = [{"name": c, "unit": unit_of(c), "meaning": m} for c, m in input_columns(design)]
-    outs = [{"name": c, "unit": unit_of(c), "meaning": m} for c, m in output_columns(design)]
+    ins, outs = ([{"name": c, "unit": unit_of(c), "meaning": m} for c, m in cols]
+                 for cols in step_columns(design.kind, design.base_input))
     doc = {
-        "format": FORMAT, "format_version": FORMAT_VERSION,
-        "piezocantilever_version": __version__, "name": name, "kind": design.kind,
-        "estimator": design.estimator, "controller": design.controller,
-        "precision": precision, "sample_rate_hz": design.rate_hz, "sample_time_s": design.dt,
+        **_head(design, name, precision), "sample_rate_hz": design.rate_hz,
+        "sample_time_s": design.dt,
         "realization": design.form, "prediction_step": design.predictor,
         "base_input": design.base_input, "n_states": design.n_states,
         "inputs": ins, "outputs": outs,
@@ -154,13 +160,9 @@ def _plan(*, out, targets, precision: str, name: str, inputs) -> tuple[Path, tup
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ExportError(f"--out {str(out)!r} exists and is not a folder")
-    files = [VECTORS, MANIFEST]
-    if "c" in targets:
-        files += [f"{name}.h", f"{name}.c", "check.c"]
-    if "json" in targets:
-        files.append(f"{name}.json")
-    if "mat" in targets:
-        files.append(f"{name}.mat")
+    per = {"c": [f"{name}.h", f"{name}.c", "check.c"], "json": [f"{name}.json"],
+           "mat": [f"{name}.mat"]}
+    files = [VECTORS, MANIFEST] + [f for t in TARGETS if t in targets for f in per[t]]
     for p in map(Path, inputs):
         if _same(p, out):
             raise ExportError(f"--out {str(out)!r} is the input {str(p)!r}: it would be "
@@ -263,13 +265,8 @@ def export(design: Design, *, out, targets=("c",), precision: str = "double",
 def build_manifest(design, *, name: str, precision: str, targets, files, full_scale: dict,
                    document: dict, record: dict) -> dict:
     """The manifest of an export (what :func:`load_manifest` reads back)."""
-    from .. import __version__
     ins, outs = step_columns(design.kind, design.base_input)
-    return {"format": FORMAT, "format_version": FORMAT_VERSION,
-            "piezocantilever_version": __version__, "name": name,
-            "kind": design.kind, "estimator": design.estimator,
-            "controller": design.controller, "precision": precision,
-            "targets": list(targets), "sample_rate_hz": design.rate_hz,
+    return {**_head(design, name, precision), "targets": list(targets), "sample_rate_hz": design.rate_hz,
             "base_input": design.base_input, "realization": design.form,
             "n_states": design.n_states,
             "inputs": [c for c, _ in ins], "outputs": [c for c, _ in outs],
