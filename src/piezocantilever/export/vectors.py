@@ -94,13 +94,11 @@ def record_length(design: Design, *, n: int | None = None) -> dict:
 def _raised(t, t0, w, d):
     """0 -> 1 raised-cosine edge over [t0, t0 + w], or its d-th derivative."""
     x = np.clip((t - t0) / w, 0.0, 1.0)
-    inside = (t > t0) & (t < t0 + w)
-    a = math.pi / w
     if d == 0:
         return 0.5 * (1 - np.cos(math.pi * x))
-    if d == 1:
-        return np.where(inside, 0.5 * a * np.sin(math.pi * x), 0.0)
-    return np.where(inside, 0.5 * a * a * np.cos(math.pi * x), 0.0)
+    a = math.pi / w
+    edge = 0.5 * a * np.sin(math.pi * x) if d == 1 else 0.5 * a * a * np.cos(math.pi * x)
+    return np.where((t > t0) & (t < t0 + w), edge, 0.0)
 
 
 class TestTrajectory:
@@ -122,19 +120,12 @@ class TestTrajectory:
         self.args = ()
 
     def __call__(self, t, derivative: int = 0):
-        t = np.asarray(t, dtype=float)
-        T = self.T
-        d = derivative
-        f = 100e-9 * _raised(t, 0.05 * T, 0.1 * T, d)
-        t1 = 0.25 * T
+        t, T, d = np.asarray(t, dtype=float), self.T, derivative
         w = 2 * math.pi * min(200.0, 10.0 / T)
-        on = t >= t1
-        ph = w * (t - t1)
+        ph = w * (t - 0.25 * T)
         sine = [np.sin(ph), w * np.cos(ph), -w * w * np.sin(ph)][d]
-        f = f + np.where(on, 30e-9 * sine, 0.0)
-        big = 12e-6
-        f = f + big * (_raised(t, 0.6 * T, 0.005 * T, d) - _raised(t, 0.9 * T, 0.005 * T, d))
-        return f
+        f = 100e-9 * _raised(t, 0.05 * T, 0.1 * T, d) + np.where(t >= 0.25 * T, 30e-9 * sine, 0.0)
+        return f + 12e-6 * (_raised(t, 0.6 * T, 0.005 * T, d) - _raised(t, 0.9 * T, 0.005 * T, d))
 
 
 def estimator_record(design: Design, *, n: int = N_SAMPLES, seed: int = 7) -> dict:
@@ -174,13 +165,9 @@ def estimator_record(design: Design, *, n: int = N_SAMPLES, seed: int = 7) -> di
         base = S + rng.standard_normal(n) * 0.1e-9
     else:
         base = A + rng.standard_normal(n) * 1e-3
-    k = int(0.4 * n)
-    V[k:k + 10] = np.nan
-    k = int(0.55 * n)
-    base[k:k + 3] = np.nan
-    k = int(0.6 * n)
-    V[k] = np.nan
-    base[k] = np.nan
+    for signals, at, width in (((V,), 0.4, 10), ((base,), 0.55, 3), ((V, base), 0.6, 1)):
+        for x in signals:
+            x[int(at * n):int(at * n) + width] = np.nan
     est = design.estimator_object
     est.reset()
     out = np.array([est.update(vk, bk) for vk, bk in zip(V, base)])
@@ -219,14 +206,10 @@ def columns_from_loop(res, trajectory, *, dropout_sensor: str) -> dict:
     ``dropout_sensor`` is the run's ``Faults.dropout_sensor``: which measured
     signal to set to NaN where the loop flagged a dropout.
     """
-    t = res.t
-    drop = res["dropout"] > 0
-    v = res["voltage_measured"].copy()
-    a = res["base_measured"].copy()
-    if dropout_sensor in ("voltage", "both"):
-        v[drop] = np.nan
-    if dropout_sensor in ("position", "both"):
-        a[drop] = np.nan
+    t, drop = res.t, res["dropout"] > 0
+    v, a = res["voltage_measured"].copy(), res["base_measured"].copy()
+    v[drop & (dropout_sensor in ("voltage", "both"))] = np.nan
+    a[drop & (dropout_sensor in ("position", "both"))] = np.nan
     return {"time_s": t, "voltage_v": v, "stage_position_m": a,
             "desired_force_n": np.asarray(trajectory(t, 0), float),
             "desired_force_rate_n_per_s": np.asarray(trajectory(t, 1), float),
