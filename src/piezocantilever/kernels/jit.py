@@ -1,11 +1,9 @@
 """How the package's loops are compiled: numba's ``njit`` with ``cache=True``.
 
-Every loop of the package is a plain function in the subset of Python numba
-compiles, decorated with :func:`kernel`. numba compiles it on its first call
-for the types of that call and stores the object code in its disk cache
-(``__pycache__`` beside the source); later processes load it from there.
-``piezocantilever warm-up`` compiles every kernel once, with a progress bar,
-so that no later command pays for it.
+Every loop of the package is a plain function decorated with :func:`kernel`.
+numba compiles it on its first call and stores the object code in its disk
+cache (``__pycache__`` beside the source), which later processes load;
+``piezocantilever warm-up`` compiles every kernel once, with a progress bar.
 
 Interpreted runs, for tests and debugging, use numba's own switch: with the
 environment variable ``NUMBA_DISABLE_JIT=1`` set before the package is
@@ -34,11 +32,9 @@ from numba.core import config, event
 
 from ..progress import enabled
 
-__all__ = ["OPTIONS", "KERNELS", "ENTRIES", "COMPILE_S", "kernel", "python", "cached",
-           "notice"]
+__all__ = ["OPTIONS", "ENTRIES", "COMPILE_S", "kernel", "python", "cached", "notice"]
 
 OPTIONS = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
-KERNELS = []  # every kernel of the package, in the order its modules define them
 ENTRIES = []  # the kernels called from Python (the others compile into their callers;
 # the closed loop's Python engine, the loop body run uncompiled, calls its steps)
 COMPILE_S = 35.0  # about what compiling every kernel from scratch takes on one core [s]
@@ -68,7 +64,6 @@ def kernel(func=None, *, entry: bool = False, inline: bool = False, slp: bool = 
         if inline:
             opts["inline"] = "always"
         k = numba.njit(**opts)(f)
-        KERNELS.append(k)
         if entry:
             ENTRIES.append(k)
         if slp:

@@ -98,17 +98,9 @@ def modal(mr, mi, wr, wi, hr, hi, d, zr, zi, u0, u1, u2, u3, ux, t, tol,
     registers, one SIMD lane per mode, the drive terms of inputs 1-2 formed
     in the same loop, and, for a model of one group (eight modes or fewer),
     the first output too, the states recorded when an output is left; then
-    each output left, lane by lane (lane l sums the modes l, l + 8, ... in
-    order). The order of every sum is fixed in the source (docs/theory.md
-    section 10.5): the drive term is
-    (w_1 u_1 + w_2 u_2) + (((w_3 u_3 + w_4 u_4) + w_5 u_5) + ...); the first
-    output of one group d . u + (((p0 + p4) + (p2 + p6)) + ((p1 + p5) +
-    (p3 + p7))) of the lanes' products p (the halving order of a vector
-    reduction); any other output
-    d . u + (((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))) of the lane
-    sums s; the feedthrough left to right. So a record split into chunks
-    gives the same bits as one run. Every index of a lane is a constant,
-    which lets LLVM's SLP vectoriser form the SIMD instructions.
+    each output left, lane by lane. The order of every sum, fixed here, is
+    that of docs/theory.md section 10.5, so a record split into chunks gives
+    the same bits as one run.
 
     Parameters
     ----------

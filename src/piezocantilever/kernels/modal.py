@@ -1,35 +1,17 @@
 """Exact zero-order-hold simulation in modal coordinates, run by the SIMD
 lanes (docs/theory.md section 10).
 
-Approach
---------
-The discrete model x[k+1] = Ad x[k] + Bd u[k], y[k] = C x[k] + D u[k]
-(Ad = e^{A dt}, Bd from the same matrix exponential: exact for inputs held
-over each sample) is put once in the package's one realisation, the real
-block-diagonal modal form of :func:`piezocantilever.kernels.filters.modal_realization`.
-A 2x2 block [[a, b], [-b, a]] acting on the coordinates (z_r, z_r+1) is one
-complex coordinate zeta = z_r + i z_r+1 multiplied by mu = a - i b; a real
-pole is a coordinate whose imaginary part stays zero. So (:func:`modal_form`)
-y[k] = D u[k] + Re sum_i g_i zeta_i[k], zeta_i[k+1] = mu_i zeta_i[k] + w_i . u[k],
-with w_i = B_r + i B_r+1 and g_i = C_r - i C_r+1 (C and B of the real form).
-The first output's weights are folded into the coordinates
-(zeta_i <- g_0i zeta_i), the other outputs weighted by g_oi / g_0i, so each
-sample costs, per mode, one complex multiply and one complex input dot
-product, plus one complex product per output: about
-2 n_modes (2 + n_inputs + n_outputs) flops a sample, against
-(2 n_modes)^2 + ... for the dense recursion. The loop runs the modes in
-SIMD lanes, eight at a time, with their states in registers
-(:func:`piezocantilever.kernels.lanes.modal`, docs/theory.md section 10.2).
-
-Where the real modal form does not apply (balanced eigenvector condition at
-or above :data:`~piezocantilever.kernels.filters.COND_LIMIT`, nearly coincident
-modes), the dense recursion runs instead
-(:func:`piezocantilever.kernels.filters.dense_run`).
-
-Every sum runs in an order fixed in the loop's source (no ``fastmath``;
-docs/theory.md section 10.5), so a record split into chunks gives
-bit-identical outputs to one run (:class:`Simulator` carries the modal
-state across chunks), whatever the number of threads.
+The discrete model x[k+1] = Ad x[k] + Bd u[k], y[k] = C x[k] + D u[k] runs
+in the package's one realisation, the real block-diagonal modal form of
+:func:`piezocantilever.kernels.filters.modal_realization`, written with one
+complex coordinate per block (:func:`complex_notation`, the first output's
+weights folded into the coordinates; docs/theory.md section 10.2) for the
+lane loop :func:`piezocantilever.kernels.lanes.modal`. Where that form does
+not apply (section 10.4) the dense recursion
+:func:`piezocantilever.kernels.filters.dense_run` runs instead. Every sum
+runs in an order fixed in the loop's source (section 10.5), so a record
+split into chunks (:class:`Simulator` carries the state across them) gives
+the same bits as one run, whatever the number of threads.
 """
 
 from __future__ import annotations
