@@ -18,13 +18,21 @@ __all__ = ["design_estimator", "design_controller"]
 
 
 def _estimator_parts(est, name: str) -> tuple:
-    """(form, constants, extra matrices, precision model, states) of the
-    estimator the step runs (:mod:`.realization`)."""
+    """(form, constants, extra matrices, precision model, states, predictor)
+    of the estimator the step runs (:mod:`.realization`)."""
     if name == "observer":
-        consts, extra, pm = paper_parts(est)
-        return "paper", consts, extra, pm, int(est.inverse_filter.Ad.shape[0])
-    form, consts, extra, pm = linear_parts(est)
-    return form, consts, extra, pm, int(est.discrete_filter().Ad.shape[0])
+        form, (consts, extra, pm) = "paper", paper_parts(est)
+        n = est.inverse_filter.Ad.shape[0]
+    else:
+        form, consts, extra, pm = linear_parts(est)
+        n = est.discrete_filter().Ad.shape[0]
+    return form, consts, extra, pm, int(n), any(c.name == "PA" for c in consts)
+
+
+def _info(est, notes, **more) -> dict:
+    """The description of a design: the estimator's notes and info, the warnings."""
+    return {"notes": list(est.notes), "estimator_info": to_jsonable(getattr(est, "info", {})),
+            "warnings": notes, **more}
 
 
 def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int = 4,
@@ -69,12 +77,9 @@ def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int 
         except (EstimationError, TypeError) as exc:
             raise ExportError(f"estimator {estimator!r}: {exc}") from None
     notes = [str(w.message) for w in caught]
-    info = {"notes": list(est.notes), "estimator_info": to_jsonable(getattr(est, "info", {})),
-            "warnings": notes,
-            "hold_assumptions": hold_assumptions(sensor, estimator, n_modes, base_input, dt,
-                                                  in_loop=False)}
-    form, consts, extra, pm, n = _estimator_parts(est, estimator)
-    predictor = any(c.name == "PA" for c in consts)
+    info = _info(est, notes, hold_assumptions=hold_assumptions(sensor, estimator, n_modes,
+                                                               base_input, dt, in_loop=False))
+    form, consts, extra, pm, n, predictor = _estimator_parts(est, estimator)
     if estimator != "observer":
         info["output_names"] = list(est.output_names)
     info["single_precision"] = single_precision_criterion(pm)
@@ -246,8 +251,7 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
         reference = ForceReference(assumed_stiffness=sample.nominal_stiffness(100e-9))
     est, ctrl, notes = _loop_objects(sensor, estimator, controller, stage, dt=dt,
                                      n_modes=n_modes, estimator_options=estimator_options)
-    form, ec, extra, pm, n = _estimator_parts(est, estimator)
-    predictor = any(c.name == "PA" for c in ec)
+    form, ec, extra, pm, n, predictor = _estimator_parts(est, estimator)
     n_sub = max(1, int(math.ceil(dt / plant_step - 1e-9)))
     dt_loop = (dt / n_sub) * n_sub
     law, pm_law, obs = _law_constants(ctrl, stage, dt=dt, dt_loop=dt_loop)
@@ -255,21 +259,20 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
                      "observers and the outer integral")] + ec
               + _reference_constants(sensor, reference, stage, surface_position) + law)
     pm = pm + pm_law
-    info = {"notes": list(est.notes), "estimator_info": to_jsonable(getattr(est, "info", {})),
-            "warnings": notes, "controller": to_jsonable(ctrl.to_dict()),
-            "observers": to_jsonable(obs),
-            "reference": {"assumed_stiffness_n_per_m": reference.assumed_stiffness,
-                          "integral_rate_rad_s": reference.integral_rate,
-                          "tracking_tolerance_m": reference.tracking_tolerance},
-            "stage": {"resonance_hz": stage.resonance_hz, "damping_ratio": stage.damping_ratio,
-                      "gain_m_per_v": stage.gain, "travel_m": list(stage.travel),
-                      "voltage_limits_v": list(stage.voltage_limits),
-                      "hysteresis": stage.hysteresis is not None},
-            "sample": to_jsonable(sample.to_dict()),
-            "hold_assumptions": hold_assumptions(sensor, estimator, n_modes, "position", dt,
-                                                 in_loop=True),
-            # the outer integral and the PI integrator or the law's time-delay form
-            "single_precision": single_precision_criterion(pm, integrators=2)}
+    info = _info(
+        est, notes, controller=to_jsonable(ctrl.to_dict()), observers=to_jsonable(obs),
+        reference={"assumed_stiffness_n_per_m": reference.assumed_stiffness,
+                   "integral_rate_rad_s": reference.integral_rate,
+                   "tracking_tolerance_m": reference.tracking_tolerance},
+        stage={"resonance_hz": stage.resonance_hz, "damping_ratio": stage.damping_ratio,
+               "gain_m_per_v": stage.gain, "travel_m": list(stage.travel),
+               "voltage_limits_v": list(stage.voltage_limits),
+               "hysteresis": stage.hysteresis is not None},
+        sample=to_jsonable(sample.to_dict()),
+        hold_assumptions=hold_assumptions(sensor, estimator, n_modes, "position", dt,
+                                          in_loop=True),
+        # the outer integral and the PI integrator or the law's time-delay form
+        single_precision=single_precision_criterion(pm, integrators=2))
     opts = {"controller": controller, "estimator": estimator, "n_modes": int(n_modes),
             "rate_hz": rate_hz, "surface_position_m": float(surface_position),
             "plant_step_s": float(plant_step),
