@@ -86,12 +86,9 @@ class VerifyReport(Result):
     replay: dict = field(default_factory=dict, repr=False)  # column -> array, see columns()
 
     def to_dict(self) -> dict:
-        out = asdict(self)
-        del out["replay"]
         # the package version goes in as the JSON documents carry it
         # (io.jsonio.document), with the source commit
-        del out["version"]
-        return out
+        return {k: v for k, v in asdict(self).items() if k not in ("replay", "version")}
 
     def columns(self) -> dict:
         """The replayed record: ``time_s``, and per output ``<name>_python``
@@ -184,8 +181,7 @@ def verify(directory, *, compiler: str | None = None, batches: int = 31,
     fail += _check_failures(check, rel)
     sp = man.get("single_precision") if isinstance(man.get("single_precision"), dict) else {}
     w, f = _record_verdict(man, sp)
-    warn += w
-    fail += f
+    warn, fail = warn + w, fail + f
     if check and not check.get("ran"):
         warn.append(f"check.c did not run: {check.get('reason')}")
     if check.get("as_generated") is False:
@@ -229,10 +225,8 @@ def _record_verdict(man: dict, sp: dict) -> tuple[list, list]:
 
 def _check_failures(check: dict, rel: float) -> list[str]:
     """Why the check.c run fails the verification (empty when it passed)."""
-    if not check:
-        return []
     if not check.get("ran"):
-        return []  # no check.c in the folder: said in the warnings
+        return []  # not asked for, or no check.c in the folder (said in the warnings)
     if check.get("status") is None:
         return [f"check.c {check.get('reason', 'did not finish')}"]
     if check.get("status") != 0:
