@@ -42,25 +42,27 @@ def tolerance_for(precision: str) -> float:
     return DOUBLE_TOLERANCE if precision == "double" else SINGLE_TOLERANCE
 
 
+_VOLTAGE = ("voltage_v", "bridge voltage V_o [V], NaN when missing")
+_FORCE = ("force_estimate_n", "tip force estimate [N]")
+
+
 def step_columns(kind: str, base_input: str) -> tuple[list[tuple[str, str]],
                                                       list[tuple[str, str]]]:
     """(inputs, outputs) of a step: (CSV column, meaning), in argument order."""
     if kind == "controller":
-        ins = [("voltage_v", "bridge voltage V_o [V], NaN when missing"),
-               ("stage_position_m", "measured stage advance a [m], NaN when missing"),
-               ("desired_force_n", "desired force f_d [N]; NaN: the command is held "
-                "(safe state)"),
-               ("desired_force_rate_n_per_s", "f_d' [N/s] (feed-forward; 0 when unknown)"),
-               ("desired_force_accel_n_per_s2", "f_d'' [N/s^2] (feed-forward; 0 when "
-                "unknown)")]
-        outs = [("force_estimate_n", "tip force estimate [N]"),
-                ("stage_command_v", "amplifier command u [V], held until the next step")]
-        return ins, outs
+        return ([_VOLTAGE,
+                 ("stage_position_m", "measured stage advance a [m], NaN when missing"),
+                 ("desired_force_n", "desired force f_d [N]; NaN: the command is held "
+                  "(safe state)"),
+                 ("desired_force_rate_n_per_s", "f_d' [N/s] (feed-forward; 0 when unknown)"),
+                 ("desired_force_accel_n_per_s2", "f_d'' [N/s^2] (feed-forward; 0 when "
+                  "unknown)")],
+                [_FORCE, ("stage_command_v", "amplifier command u [V], held until the next "
+                          "step")])
     base = ("base_position_m", "base position S [m], NaN when missing") \
         if base_input == "position" else \
         ("base_acceleration_m_per_s2", "base acceleration S'' [m/s^2], NaN when missing")
-    return ([("voltage_v", "bridge voltage V_o [V], NaN when missing"), base],
-            [("force_estimate_n", "tip force estimate [N]")])
+    return [_VOLTAGE, base], [_FORCE]
 
 
 def _field(man: dict, key: str, allowed, where: str):
@@ -76,7 +78,7 @@ def _count(v, lo: int, hi: int, what: str, where: str) -> int:
     return v
 
 
-def _state(man: dict, where: str) -> list:
+def _state(man: dict, where: str) -> None:
     layout = man.get("state")
     if not isinstance(layout, list) or not layout:
         raise ExportError(f"{where}: state = {layout!r} must be a non-empty list of "
@@ -93,10 +95,9 @@ def _state(man: dict, where: str) -> list:
                               "'real' or 'int32'")
         _count(count, 1, MAX_STATES, f"the count of state member {name}", where)
         seen.add(name)
-    return layout
 
 
-def _files(man: dict, where: str) -> list:
+def _files(man: dict, where: str) -> None:
     files = man.get("files", [])
     if not isinstance(files, list):
         raise ExportError(f"{where}: files = {files!r} must be a list of file names")
@@ -104,7 +105,6 @@ def _files(man: dict, where: str) -> list:
         if not isinstance(f, str) or not f or Path(f).name != f or f in (".", "..") \
                 or "\\" in f or "/" in f:
             raise ExportError(f"{where}: file {f!r} is not a plain file name of the folder")
-    return files
 
 
 def validate_manifest(man, *, where: str = MANIFEST) -> dict:
@@ -134,9 +134,8 @@ def validate_manifest(man, *, where: str = MANIFEST) -> dict:
     except ExportError as exc:
         raise ExportError(f"{where}: name: {exc}") from None
     _count(man.get("n_states"), 1, MAX_STATES, "n_states", where)
-    ins, outs = step_columns(kind, base)
-    expected = {"inputs": [c for c, _ in ins], "outputs": [c for c, _ in outs]}
-    for key, cols in expected.items():
+    for key, pairs in zip(("inputs", "outputs"), step_columns(kind, base)):
+        cols = [c for c, _ in pairs]
         if man.get(key) != cols:
             raise ExportError(f"{where}: {key} = {man.get(key)!r}; a {kind} step has "
                               f"{cols}")
