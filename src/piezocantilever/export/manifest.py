@@ -1,16 +1,10 @@
 """The manifest of an export folder: what :func:`~piezocantilever.export.export`
-writes beside the port, and what the verifier accepts from it
-(docs/theory.md section 14.7).
+writes beside the port, and what the verifier accepts from it.
 
-A folder handed to ``export --verify`` is untrusted input. :func:`load_manifest`
-therefore accepts a manifest only when every field the verifier uses has the
-form the writer gives it: a JSON object of this format, a ``kind`` and a
-``precision`` it knows, a ``name`` that passes
-:func:`~piezocantilever.export.c_code.check_name` (so ``NAME.c`` is a file of
-the folder, never ``../x``), the input and output columns that the kind
-implies (rebuilt here, not read), a state layout of C identifiers and small
-counts, and plain file names. What the verifier decides with (the
-tolerances, the check tool's tolerance argument) comes from the code
+A folder handed to ``export --verify`` is untrusted input (docs/theory.md
+section 14.7): :func:`load_manifest` accepts a manifest only when every
+field the verifier uses has the form the writer gives it, the columns
+rebuilt from its kind rather than read. The tolerances come from the code
 (:data:`DOUBLE_TOLERANCE`, :data:`SINGLE_TOLERANCE`), never from the folder.
 """
 

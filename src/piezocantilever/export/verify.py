@@ -1,28 +1,17 @@
 """Checking an export folder on this machine (docs/theory.md section 14.7).
 
-:func:`verify` treats the folder as untrusted input. It reads its manifest
-only through :func:`~piezocantilever.export.manifest.load_manifest` (every
-name, path and column checked; a non-manifest refused with one line), and
-takes the tolerances from the code, never from the folder. Verifying a
-folder compiles and runs the C code it holds: the port is compiled with the
-system C compiler (``$CC`` or ``cc``) and the strict flags ``-std=c99 -O2
--Wall -Wextra -Werror -pedantic`` into the verifier's replay program
-(:mod:`.c_host`), which runs as a child process with a time limit. It then
-
-* compares every replayed output with the Python reference stored in
-  ``test_vectors.csv``: the largest absolute error and the largest error
-  relative to the output's full scale (its largest magnitude over the
-  record). A double-precision port passes within 1e-12; a single-precision
-  one within 1e-4, its error reported beside the expected error of the
-  criterion of :func:`~piezocantilever.export.precision.single_precision_criterion`;
-* builds and runs the folder's ``check.c`` on the same vectors with the
-  documented tolerance as its argument (the tool a user runs on a target):
-  the port passes only when check.c exits 0 and prints an error that agrees
-  with the replay's;
-* times the step: batches of many calls timed inside C with a monotonic
-  clock, the median over the batches, in ns per step.
-
-The folder is only read; everything is built in a temporary folder.
+:func:`verify` reads the folder, untrusted input, only through
+:func:`~piezocantilever.export.manifest.load_manifest` and takes the
+tolerances from the code. It compiles the port with the system C compiler
+(``$CC`` or ``cc``) and :data:`~piezocantilever.export.c_host.CFLAGS` into the
+replay program (:mod:`.c_host`), run as a child process with a time limit;
+compares every replayed output with the Python reference of
+``test_vectors.csv`` (absolute error, and relative to the output's full
+scale, its largest magnitude over the record); builds and runs the folder's
+``check.c`` on the same vectors with the documented tolerance (it must exit
+0 and agree with the replay); and times the step (batches of calls timed
+inside C, the median, in ns per step). The folder is only read; everything
+is built in a temporary folder.
 """
 
 from __future__ import annotations
