@@ -100,27 +100,25 @@ def as_inputs(u, n_inputs: int) -> tuple[np.ndarray, ...]:
     return tuple(np.ascontiguousarray(r) for r in u)
 
 
-def first_nonuniform(t: np.ndarray, dt: float, tol: float, chunk: int = 1 << 16) -> int:
-    """First k with |t[k+1] - t[k] - dt| > tol, or -1: in chunks, so that
-    no temporary is larger than ``chunk`` samples."""
-    for a in range(0, max(len(t) - 1, 0), chunk):
-        d = np.diff(t[a:a + chunk + 1])
-        bad = ~(np.abs(d - dt) <= tol)
-        if bad.any():
-            return a + int(np.argmax(bad))
-    return -1
-
-
-def _first_nonfinite(inputs, chunk: int = 1 << 16) -> int:
-    """First sample at which any input is not finite, or -1 (chunked)."""
-    n = len(inputs[0]) if inputs else 0
+def _first(n: int, bad_in, chunk: int = 1 << 16) -> int:
+    """First k < n with ``bad_in(a, b)[k - a]`` true, or -1: in chunks [a, b),
+    so that no temporary is larger than ``chunk`` samples."""
     for a in range(0, n, chunk):
-        bad = np.zeros(min(chunk, n - a), dtype=bool)
-        for r in inputs:
-            bad |= ~np.isfinite(r[a:a + chunk])
+        bad = bad_in(a, min(a + chunk, n))
         if bad.any():
             return a + int(np.argmax(bad))
     return -1
+
+
+def first_nonuniform(t: np.ndarray, dt: float, tol: float) -> int:
+    """First k with |t[k+1] - t[k] - dt| > tol, or -1 (chunked)."""
+    return _first(max(len(t) - 1, 0), lambda a, b: ~(np.abs(np.diff(t[a:b + 1]) - dt) <= tol))
+
+
+def _first_nonfinite(inputs) -> int:
+    """First sample at which any input is not finite, or -1 (chunked)."""
+    return _first(len(inputs[0]) if inputs else 0,
+                  lambda a, b: ~np.logical_and.reduce([np.isfinite(r[a:b]) for r in inputs]))
 
 
 class _Lanes(NamedTuple):
