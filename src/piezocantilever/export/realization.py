@@ -167,40 +167,35 @@ def _modes(m) -> str:
 
 
 def hold_assumptions(sensor: Sensor, estimator: str, n_modes: int, base_input: str,
-                      dt: float, *, in_loop: bool) -> dict:
+                     dt: float, *, in_loop: bool) -> dict:
     """How the exported step takes its inputs between and at the samples
     (docs/theory.md sections 6 and 14)."""
     from ..models.plant import FOH_LIMIT
-    out = {"voltage": "V_o sampled at t_k and used at t_k (no delay inside the step)"}
-    if estimator == "lpm":
-        out["force"] = "LPM inverse with a second-order Butterworth band limit, sampled with a " \
-            "zero-order hold (docs/theory.md section 5)"
-    else:
-        out["force"] = "zero-order hold: the estimate at t_k is the force over [t_k, t_k+1)"
+    out = {"voltage": "V_o sampled at t_k and used at t_k (no delay inside the step)",
+           "force": "LPM inverse with a second-order Butterworth band limit, sampled with a "
+           "zero-order hold (docs/theory.md section 5)" if estimator == "lpm" else
+           "zero-order hold: the estimate at t_k is the force over [t_k, t_k+1)"}
     if estimator == "observer":
         out["base"] = ("measured S'' used as held over the sample" if base_input ==
                        "acceleration" else "S'' from two cascaded variable-structure "
                        "observers on the sampled S (explicit Euler)")
-    elif base_input == "position":
-        if estimator == "lpm":
-            out["base"] = "S'' from the centred second difference of S, one memory state S[k-1]"
-        else:
-            from ..models import dpm
-            f = dpm(sensor, n_modes, form="static-correction").modes.omega / (2 * math.pi)
-            slow = [i + 1 for i, fi in enumerate(f) if fi * dt < FOH_LIMIT]
-            fast = [i + 1 for i, fi in enumerate(f) if fi * dt >= FOH_LIMIT]
-            out["base"] = (f"S piecewise linear (triangle hold) for {_modes(slow)} (below "
-                           f"{FOH_LIMIT:g} fs); centred second difference of S, one memory "
-                           f"state S[k-1], for {_modes(fast)}")
-            out["mode_frequencies_hz"] = [float(x) for x in f]
-    else:
+    elif base_input != "position":
         out["base"] = "S'' zero-order held over [t_k, t_k+1)"
-    # one rule for the estimator, standalone or in the loop (kernels.filters.step)
-    if estimator == "kalman":
-        rule = ("a NaN voltage: prediction step (no measurement update); a NaN base: the "
-                "last estimate is held, the state untouched")
+    elif estimator == "lpm":
+        out["base"] = "S'' from the centred second difference of S, one memory state S[k-1]"
     else:
-        rule = "a NaN voltage or base: the last estimate is held, the state untouched"
+        from ..models import dpm
+        f = dpm(sensor, n_modes, form="static-correction").modes.omega / (2 * math.pi)
+        slow = [i + 1 for i, fi in enumerate(f) if fi * dt < FOH_LIMIT]
+        fast = [i + 1 for i, fi in enumerate(f) if fi * dt >= FOH_LIMIT]
+        out["base"] = (f"S piecewise linear (triangle hold) for {_modes(slow)} (below "
+                       f"{FOH_LIMIT:g} fs); centred second difference of S, one memory "
+                       f"state S[k-1], for {_modes(fast)}")
+        out["mode_frequencies_hz"] = [float(x) for x in f]
+    # one rule for the estimator, standalone or in the loop (kernels.filters.step)
+    rule = ("a NaN voltage: prediction step (no measurement update); a NaN base: the last "
+            "estimate is held, the state untouched" if estimator == "kalman" else
+            "a NaN voltage or base: the last estimate is held, the state untouched")
     if in_loop:
         rule = ("estimator: " + rule + "; controller: a NaN stage position or a non-finite "
                 "demand holds the command, nothing integrates, the observers wait (safe "
