@@ -15,6 +15,7 @@ import textwrap
 import numpy as np
 
 from .realization import Design
+from .templates import render
 
 __all__ = ["literal", "table", "chain", "dense_function", "modal_function",
            "filter_function"]
@@ -63,30 +64,30 @@ def chain(terms, zero: str) -> str:
     return "\n        ".join(lines)
 
 
+def _force(P: str, names: str, C, D, real: str, zero: str) -> str:
+    """The line forming y = D u + C x of the state before the update."""
+    nC, nD = (P + n for n in names)
+    y = chain([(D[0], f"{nD}[0] * u0"), (D[1], f"{nD}[1] * u1")]
+              + [(C[i], f"{nC}[{i}] * x[{i}]") for i in range(len(C))], zero)
+    return f"    const {real} y = {y};"
+
+
 def dense_function(fname: str, P: str, real: str, names, mats, zero: str, doc: str) -> str:
     """One step of a dense filter (``kernels.filters.dense_step``), unrolled:
     y = D u + C x of the state before the update, then x <- A x + B u."""
     A, B, C, D = mats
-    nA, nB, nC, nD = (P + n for n in names)
-    n = A.shape[0]
-    lines = ["/* " + "\n   ".join(textwrap.wrap(doc, 86)) + " */",
-             f"static {real} {P}{fname}({real} x[{P.upper()}N_STATES],",
-             f"    {real} u0, {real} u1)",
-             "{", f"    {real} xn[{P.upper()}N_STATES];"]
-    y = chain([(D[0], f"{nD}[0] * u0"), (D[1], f"{nD}[1] * u1")]
-               + [(C[i], f"{nC}[{i}] * x[{i}]") for i in range(n)], zero)
-    lines.append(f"    const {real} y = {y};")
-    for r in range(n):
+    nA, nB = P + names[0], P + names[1]
+    lines = [_force(P, names[2:], C, D, real, zero)]
+    for r in range(A.shape[0]):
         e = chain([(B[r, 0], f"{nB}[{r}][0] * u0"), (B[r, 1], f"{nB}[{r}][1] * u1")]
-                   + [(A[r, i], f"{nA}[{r}][{i}] * x[{i}]") for i in range(n)], zero)
+                  + [(A[r, i], f"{nA}[{r}][{i}] * x[{i}]") for i in range(A.shape[0])], zero)
         lines.append(f"    xn[{r}] = {e};")
-    lines += [f"    x[{r}] = xn[{r}];" for r in range(n)]
+    lines += [f"    x[{r}] = xn[{r}];" for r in range(A.shape[0])]
     body = "\n".join(lines)
-    for u in ("u0", "u1"):  # the prediction step has no voltage column
-        if f"* {u}" not in body:
-            lines.insert(4, f"    (void){u}; /* its column is zero */")
-    lines += ["    return y;", "}", ""]
-    return "\n".join(lines)
+    unused = "".join(f"    (void){u}; /* its column is zero */\n" for u in ("u1", "u0")
+                     if f"* {u}" not in body)  # the prediction step has no voltage column
+    return render("dense.c", DOC="\n   ".join(textwrap.wrap(doc, 86)), FNAME=fname, P=P,
+                  real=real, NX=f"{P.upper()}N_STATES", UNUSED=unused, BODY=body)
 
 
 def modal_function(P: str, real: str, T, C, D, zero: str) -> str:
@@ -95,16 +96,7 @@ def modal_function(P: str, real: str, T, C, D, zero: str) -> str:
     its own old value, the inputs, its left neighbour's old value and its right
     neighbour's (not yet updated), in the order of the Python loop."""
     n = T.shape[0]
-    lines = ["/* One step of the real modal (tridiagonal) recursion",
-             "   (kernels.filters.modal_step): returns the force C x + D u of the state",
-             "   before the update; state r then",
-             "   takes TRI[r] . [old x_(r-1), old x_r, x_(r+1), V, base]. */",
-             f"static {real} {P}modal({real} x[{P.upper()}N_STATES],",
-             f"    {real} u0, {real} u1)",
-             "{"]
-    y = chain([(D[0], f"{P}D[0] * u0"), (D[1], f"{P}D[1] * u1")]
-               + [(C[i], f"{P}C[{i}] * x[{i}]") for i in range(n)], zero)
-    lines.append(f"    const {real} y = {y};")
+    lines = [_force(P, ("C", "D"), C, D, real, zero)]
     for r in range(n):
         if T[r, 1] != 0.0 or (r + 1 < n and T[r + 1, 0] != 0.0):
             lines.append(f"    const {real} old{r} = x[{r}];")
@@ -115,8 +107,8 @@ def modal_function(P: str, real: str, T, C, D, zero: str) -> str:
         if r < n - 1:
             terms.append((T[r, 2], f"{P}TRI[{r}][2] * x[{r + 1}]"))
         lines.append(f"    x[{r}] = {chain(terms, zero)};")
-    lines += ["    return y;", "}", ""]
-    return "\n".join(lines)
+    return render("modal.c", P=P, real=real, NX=f"{P.upper()}N_STATES",
+                  BODY="\n".join(lines))
 
 
 def filter_function(design: Design, P: str, real: str, zero: str, *,
