@@ -11,7 +11,8 @@ from ..errors import ExportError
 from ..io.jsonio import to_jsonable
 from ..parameters import Sensor
 from .precision import single_precision_criterion, vso_recursion
-from .realization import (Design, check_estimator_name, check_rate, const,
+from ..validation import number, positive
+from .realization import (Design, check_estimator_name, const,
                           hold_assumptions, linear_parts, paper_parts)
 
 __all__ = ["design_estimator", "design_controller"]
@@ -67,7 +68,7 @@ def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int 
     """
     from ..estimation import EstimationError, NyquistWarning, make_estimator
     check_estimator_name(estimator)
-    rate_hz = check_rate(rate_hz)
+    rate_hz = positive(rate_hz, where="rate", unit="Hz", error=ExportError)
     dt = 1.0 / rate_hz
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NyquistWarning)
@@ -97,8 +98,7 @@ def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int 
 # controller
 
 def _check_surface(stage, surface_position: float) -> None:
-    if not math.isfinite(surface_position):
-        raise ExportError(f"surface position = {surface_position!r} m must be finite")
+    number(surface_position, where="surface position", unit="m", error=ExportError)
     lo_v, hi_v = stage.voltage_limits
     lo_t, hi_t = stage.travel
     u0 = surface_position / stage.gain
@@ -237,7 +237,7 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
     """
     from ..control import ForceReference, Sample, Stage
     check_estimator_name(estimator)
-    rate_hz = check_rate(rate_hz)
+    rate_hz = positive(rate_hz, where="rate", unit="Hz", error=ExportError)
     dt = 1.0 / rate_hz
     if controller not in ("mrcpe", "pi"):
         raise ExportError(f"controller = {controller!r} must be 'mrcpe' or 'pi'")
@@ -245,8 +245,7 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
         raise ExportError(f"sample must be a Sample, got {type(sample).__name__}")
     stage = stage or Stage()
     _check_surface(stage, surface_position)
-    if not (math.isfinite(plant_step) and plant_step > 0):
-        raise ExportError(f"plant_step = {plant_step!r} s must be positive")
+    positive(plant_step, where="plant_step", unit="s", error=ExportError)
     if reference is None:
         reference = ForceReference(assumed_stiffness=sample.nominal_stiffness(100e-9))
     est, ctrl, notes = _loop_objects(sensor, estimator, controller, stage, dt=dt,

@@ -40,7 +40,7 @@ from ..parameters import Sensor
 from .precision import vso_recursion
 
 __all__ = ["ExportError", "Constant", "Design", "CAUSAL_ESTIMATORS", "const", "linear_parts",
-           "paper_parts", "hold_assumptions", "check_estimator_name", "check_rate",
+           "paper_parts", "hold_assumptions", "check_estimator_name",
            "structural_zeros"]
 
 CAUSAL_ESTIMATORS = ("kalman", "inverse", "lpm", "observer")
@@ -212,13 +212,6 @@ def check_estimator_name(name: str) -> None:
     if name not in CAUSAL_ESTIMATORS:
         raise ExportError(f"estimator {name!r} is unknown; choose one of "
                           f"{list(CAUSAL_ESTIMATORS)}")
-
-
-def check_rate(rate_hz) -> float:
-    if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float, np.floating)) \
-            or not math.isfinite(rate_hz) or rate_hz <= 0:
-        raise ExportError(f"rate = {rate_hz!r} Hz must be a positive finite number")
-    return float(rate_hz)
 
 
 ROUND_OFF = 8 * np.finfo(float).eps  # relative size of a structural zero's residue

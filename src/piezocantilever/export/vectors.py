@@ -40,6 +40,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ExportError, InputError
+from ..validation import integer
 from .c_code import input_columns
 from .realization import Design
 
@@ -77,9 +79,8 @@ def record_length(design: Design, *, n: int | None = None) -> dict:
     need = math.inf if m <= 0 else math.ceil(TIME_CONSTANTS / m)
     if n is None:
         n = int(min(max(need, N_SAMPLES), MAX_SAMPLES))
-    elif isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 10:
-        from ..errors import ExportError
-        raise ExportError(f"n_samples = {n!r} must be an integer >= 10")
+    else:
+        n = integer(n, where="n_samples", lo=10, error=ExportError)
     covers = bool(n >= need)
     msg = (f"the test record holds {int(n)} samples, {n * m:.3g} time constants of the "
            f"slowest pole ({slowest}: 1 - |p| = {m:.3g})")
@@ -242,7 +243,6 @@ def read_vectors(path, names) -> dict:
     ExportError
         The file cannot be read or lacks one of the columns.
     """
-    from ..errors import ExportError, InputError
     from ..io import Column, Schema, read_table
     # the names carry their unit suffix already: read as written
     schema = Schema("test vectors", tuple(Column(n, "") for n in names), min_rows=1)
