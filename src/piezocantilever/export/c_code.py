@@ -5,32 +5,20 @@ The generated ``NAME.h`` / ``NAME.c`` pair includes nothing but
 variable in one caller-owned state struct; the constants are ``static
 const`` tables (read-only data, flash on a microcontroller). The step is a
 transliteration of the Python loop it exports, statement by statement and
-in the same order of evaluation:
+in the same order of evaluation (section 14.2): the recursions of
+``kernels.filters`` with their missing-sample rule (section 14.3), the paper
+path ``kernels.observers.paper_run``, and the controller part of
+``kernels.loop.run_loop`` with its controller period
+``kernels.controller.controller_period``. The fixed code is C template files
+shipped with the package (:mod:`.templates`); :mod:`.c_linear` renders the
+recursions, :mod:`.c_steps` the step functions, :mod:`.c_host` the host tools.
 
-* the modal recursion ``kernels.filters.modal_step`` and the dense one
-  ``kernels.filters.dense_step`` (a linear estimator; the Kalman prediction
-  step), with the missing-sample rules of ``kernels.filters.step``;
-* ``kernels.observers.paper_run`` (the paper path);
-* the controller part of ``kernels.loop.run_loop``: the holds of a missing
-  sample, the estimator, the safe state, then the controller period
-  ``kernels.controller.controller_period`` (the desired motion a_d with its clamp, the
-  outer integral with its freeze conditions, two cascaded variable-structure
-  observers, the MRC-PE or PI law and the amplifier clip).
-
-The fixed code is C template files shipped with the package
-(:mod:`.templates`); :mod:`.c_linear` renders the recursions and
-:mod:`.c_steps` the step functions.
-
-Floating-point sums are never reassociated by a C99 compiler without
-``-ffast-math``; a product and a sum fused into one rounding (contraction)
-would change the last bits, which ISO C mode (``-std=c99``) leaves off in
-gcc and the ``FP_CONTRACT`` pragma turns off in clang. With both, the
-double-precision step reproduces Python to the last bit on IEEE-754
-hardware, and to round-off elsewhere. The header and the source refuse to
-compile under ``-ffast-math`` (``#error`` on ``__FAST_MATH__``).
-
-The host tools (``check.c``, the verifier's replay program) are in
-:mod:`.c_host`.
+A C99 compiler without ``-ffast-math`` never reassociates sums; a product and
+a sum fused into one rounding (contraction) would change the last bits,
+which ISO C mode (``-std=c99``) leaves off in gcc and the ``FP_CONTRACT``
+pragma turns off in clang. With both, the double-precision step reproduces
+Python to the last bit on IEEE-754 hardware, and to round-off elsewhere. The
+pair refuses to compile under ``-ffast-math`` (``#error`` on ``__FAST_MATH__``).
 """
 
 from __future__ import annotations

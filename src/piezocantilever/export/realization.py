@@ -3,28 +3,13 @@ shape, unit and meaning, taken from the very arrays the Python code runs
 (docs/theory.md section 14).
 
 The export never re-derives a filter. It reads the realisation the Python
-object steps through, so that the C code, evaluated statement by statement
-in the same order, agrees with Python at round-off:
-
-* a linear estimator (``kalman``, ``inverse``, ``lpm``;
-  :class:`~piezocantilever.estimation.base.LinearFilterEstimator`) runs in
-  its real modal coordinates when they are well-conditioned (a tridiagonal
-  recursion: one row [left, diagonal, right, voltage gain, base gain] per
-  state, the packed ``MODAL`` form of ``kernels.filters``), else as the
-  dense filter; the Kalman filter's prediction step (no measurement update,
-  on a missing voltage) is dense, in the same state coordinates (the
-  recursion's ``predict`` matrix);
-* the ``observer`` path (docs/theory.md sections 6-7) is its three variable-
-  structure observers, the complementary filter and the stabilised inverse,
-  dense, as ``kernels.observers.paper_run`` runs them;
-* the closed loop (docs/theory.md section 8) steps the estimator's own
-  recursion, as the loop does (``kernels.loop.run_loop`` steps the
-  estimator's :attr:`~piezocantilever.estimation.base.LinearFilterEstimator.recursion`),
-  or the observer path; then the desired-motion block, the outer integral, two
-  cascaded observers and the MRC-PE or PI law of ``kernels.loop.run_loop``.
-
-The criterion of single precision over these recursions is in :mod:`.precision`;
-the designs that assemble them, in :mod:`.designs`.
+object steps through (section 14.1), so that the C code, evaluated statement
+by statement in the same order, agrees with Python at round-off: a linear
+estimator's packed recursion (:func:`linear_parts`), the paper's observer
+path (:func:`paper_parts`), and, for the closed loop, the estimator's own
+recursion as ``kernels.loop.run_loop`` steps it. The criterion of single
+precision over these recursions is in :mod:`.precision`; the designs that
+assemble them, in :mod:`.designs`.
 """
 
 from __future__ import annotations
