@@ -101,21 +101,18 @@ def reset_code(design: Design, P: str, real: str, single: bool,
     """(init/reset definitions, init prototype, reset prototype); ``members``
     the state layout (:func:`~piezocantilever.export.c_code.state_members`)."""
     Z = literal(0.0, single)
-    clear = [f"    for (i = 0; i < {P.upper()}N_STATES; ++i) {{\n        s->x[i] = {Z};\n    }}"]
-    clear += [f"    s->{name} = {'0' if typ == 'int32' else Z};"
-              for typ, name, count, _ in members if name != "x" and count == 1]
+    sets = [f"    s->{name} = {'0' if typ == 'int32' else Z};"
+            for typ, name, count, _ in members if name != "x" and count == 1]
     init_p = f"void {P}init({P}state *s)"
     if design.kind == "estimator":
-        reset_p = f"void {P}reset({P}state *s)"
-        sets, start = [], f"{P}reset(s);"
+        reset_p, start = f"void {P}reset({P}state *s)", f"{P}reset(s);"
     else:
         reset_p = f"void {P}reset({P}state *s, {real} stage_position_m)"
         first = "pos_hat = stage_position_m" if design.controller == "mrcpe" else "integ = s->u"
-        sets = [f"    s->{v};" for v in (
+        sets += [f"    s->{v};" for v in (
             "a_hold = stage_position_m", "base_ref = stage_position_m",
             "surface = stage_position_m", f"u = stage_position_m / {P}STAGE_GAIN", first,
             "a_d = stage_position_m")]
         start = f"{P}reset(s, {P}INITIAL_POSITION);"
-    body = "\n".join(clear + sets)
-    code = f"{reset_p}\n{{\n    int i;\n{body}\n}}\n\n{init_p}\n{{\n    {start}\n}}\n"
-    return code, init_p, reset_p
+    return render("reset.c", RESET_PROTO=reset_p, INIT_PROTO=init_p, START=start, ZERO=Z,
+                  NX=f"{P.upper()}N_STATES", SETS="\n".join(sets)), init_p, reset_p

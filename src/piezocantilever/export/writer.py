@@ -125,12 +125,9 @@ def document(design: Design, *, name: str, precision: str, source: str = "") -> 
 
 def _mat_dict(design: Design, doc: dict) -> dict:
     """Variables of NAME.mat: each matrix, its units and meanings, the JSON text."""
-    out = {}
-    units, meanings = {}, {}
-    for c in design.constants + design.extra:
-        out[c.name] = np.atleast_2d(c.value) if c.value.ndim < 2 else c.value
-        units[c.name] = c.unit
-        meanings[c.name] = c.meaning
+    cs = design.constants + design.extra
+    out = {c.name: np.atleast_2d(c.value) if c.value.ndim < 2 else c.value for c in cs}
+    units, meanings = {c.name: c.unit for c in cs}, {c.name: c.meaning for c in cs}
     out.update({"units": units, "meanings": meanings, "sample_time_s": design.dt,
                 "sample_rate_hz": design.rate_hz, "name": doc["name"], "kind": design.kind,
                 "estimator": design.estimator, "controller": design.controller or "",
