@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import inspect
 
-import numpy as np
+import numpy as np  # noqa: F401 - the generated loop uses it
 
 from .jit import kernel
 
