@@ -10,8 +10,8 @@ import warnings
 from ..errors import ExportError
 from ..io.jsonio import to_jsonable
 from ..parameters import Sensor
-from .precision import single_precision_criterion, vso_recursion
 from ..validation import number, positive
+from .precision import single_precision_criterion, vso_recursion
 from .realization import (Design, check_estimator_name, const,
                           hold_assumptions, linear_parts, paper_parts)
 
