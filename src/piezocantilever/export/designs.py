@@ -7,9 +7,15 @@ from __future__ import annotations
 import math
 import warnings
 
+from ..control import (MRCPE, Acquisition, ForceReference, Numerics, Sample, Stage, Surface,
+                       make_controller)
+from ..control.controllers import pi_observers
+from ..control.loop import loop_estimator
 from ..errors import ExportError
+from ..estimation import EstimationError, NyquistWarning, make_estimator
 from ..io.jsonio import to_jsonable
 from ..parameters import Sensor
+from ..readout.noise import bridge_johnson_density
 from ..validation import number, positive
 from .precision import single_precision_criterion, vso_recursion
 from .realization import (Design, check_estimator_name, const,
@@ -66,7 +72,6 @@ def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int 
     >>> d.form, d.predictor, d.n_states
     ('modal', True, 10)
     """
-    from ..estimation import EstimationError, NyquistWarning, make_estimator
     check_estimator_name(estimator)
     rate_hz = positive(rate_hz, where="rate", unit="Hz", error=ExportError)
     dt = 1.0 / rate_hz
@@ -111,10 +116,6 @@ def _loop_objects(sensor, estimator: str, controller: str, stage, *, dt: float, 
                   estimator_options) -> tuple:
     """(estimator, controller, warnings) as the loop builds them
     (:func:`~piezocantilever.control.loop.loop_estimator`)."""
-    from ..control import make_controller
-    from ..control.loop import loop_estimator
-    from ..estimation import EstimationError, NyquistWarning, make_estimator
-    from ..readout.noise import bridge_johnson_density
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
@@ -161,10 +162,8 @@ def _reference_constants(sensor, reference, stage, surface_position: float) -> l
 
 def _law_constants(ctrl, stage, *, dt: float, dt_loop: float) -> tuple[list, list, dict]:
     """(constants, precision model, observers' description) of the MRC-PE or PI law."""
-    from ..control import MRCPE
     cr = ctrl.record(stage, dt=dt)
     if not isinstance(ctrl, MRCPE):
-        from ..control.controllers import pi_observers
         po, vo = pi_observers(dt)
         obs = {"note": "the loop's observers beside a PI only feed its recorded estimates; "
                        "the exported PI step leaves them out",
@@ -235,7 +234,6 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
     -------
     Design
     """
-    from ..control import ForceReference, Sample, Stage
     check_estimator_name(estimator)
     rate_hz = positive(rate_hz, where="rate", unit="Hz", error=ExportError)
     dt = 1.0 / rate_hz
@@ -277,7 +275,6 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
             "plant_step_s": float(plant_step),
             "sample": to_jsonable(sample.to_dict()),
             "estimator_options": to_jsonable(estimator_options or {})}
-    from ..control import Acquisition, Numerics, Surface
     loop = dict(sample=sample, controller=ctrl, estimator=est, stage=stage,
                 surface=Surface(position=float(surface_position)), reference=reference,
                 acquisition=Acquisition(rate_hz=rate_hz),

@@ -21,6 +21,8 @@ import numpy as np
 
 from ..errors import ExportError
 from ..kernels import filters
+from ..models import dpm
+from ..models.plant import FOH_LIMIT
 from ..parameters import Sensor
 from .precision import vso_recursion
 
@@ -155,7 +157,6 @@ def hold_assumptions(sensor: Sensor, estimator: str, n_modes: int, base_input: s
                      dt: float, *, in_loop: bool) -> dict:
     """How the exported step takes its inputs between and at the samples
     (docs/theory.md sections 6 and 14)."""
-    from ..models.plant import FOH_LIMIT
     out = {"voltage": "V_o sampled at t_k and used at t_k (no delay inside the step)",
            "force": "LPM inverse with a second-order Butterworth band limit, sampled with a "
            "zero-order hold (docs/theory.md section 5)" if estimator == "lpm" else
@@ -169,7 +170,6 @@ def hold_assumptions(sensor: Sensor, estimator: str, n_modes: int, base_input: s
     elif estimator == "lpm":
         out["base"] = "S'' from the centred second difference of S, one memory state S[k-1]"
     else:
-        from ..models import dpm
         f = dpm(sensor, n_modes, form="static-correction").modes.omega / (2 * math.pi)
         slow = [i + 1 for i, fi in enumerate(f) if fi * dt < FOH_LIMIT]
         fast = [i + 1 for i, fi in enumerate(f) if fi * dt >= FOH_LIMIT]

@@ -15,10 +15,15 @@ C into this process: run it only on folders whose code you would run.
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import math
 import tempfile
+import warnings
 from pathlib import Path
 
+from ..control import simulate_loop
+from .c_host import compile_library, state_structure
+from .manifest import load_manifest
 from .realization import ExportError
 
 __all__ = ["ExportedController", "run_sil"]
@@ -41,8 +46,6 @@ class ExportedController:
     """
 
     def __init__(self, directory, *, compiler: str | None = None) -> None:
-        from .c_host import compile_library, state_structure
-        from .manifest import load_manifest
         self.directory = Path(directory)
         self.manifest = load_manifest(self.directory)
         if self.manifest["kind"] != "controller":
@@ -107,10 +110,6 @@ def run_sil(design, directory, *, trajectory, duration: float, seed: int = 0,
         run; ``rms_error_ratio`` exported / python RMS tracking error;
         ``results``: the two LoopResults.
     """
-    import dataclasses
-    import warnings
-
-    from ..control import simulate_loop
     ctrl = ExportedController(directory, compiler=compiler)
     try:
         kw = dict(design.loop, trajectory=trajectory, duration=duration, seed=seed,

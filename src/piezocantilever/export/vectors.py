@@ -40,7 +40,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ..control import Faults, simulate_loop
 from ..errors import ExportError, InputError
+from ..io import Column, Schema, read_table
+from ..io.tables import write_csv
+from ..models import dpm
+from ..readout.noise import bridge_johnson_density
 from ..validation import integer
 from .c_code import input_columns
 from .realization import Design
@@ -137,8 +142,6 @@ def estimator_record(design: Design, *, n: int = N_SAMPLES, seed: int = 7) -> di
     dict of str -> ndarray, each of shape (n,)
         ``time_s``, the input columns, ``force_estimate_n``.
     """
-    from ..models import dpm
-    from ..readout.noise import bridge_johnson_density
     sensor = design.sensor
     dt = design.dt
     T = n * dt
@@ -187,7 +190,6 @@ def controller_record(design: Design, *, n: int = N_SAMPLES,
         ``time_s``, the five input columns, ``force_estimate_n``,
         ``stage_command_v``; and the loop run they come from.
     """
-    from ..control import Faults, simulate_loop
     dt = design.dt
     T = n * dt
     traj = TestTrajectory(T)
@@ -230,7 +232,6 @@ def record(design: Design, *, n: int = N_SAMPLES) -> dict:
 def write_vectors(path, columns: dict) -> Path:
     """Write the columns as CSV (module docstring) through the project's CSV
     writer (:func:`piezocantilever.io.tables.write_csv`); returns the path."""
-    from ..io.tables import write_csv
     return write_csv(path, {c: np.asarray(v, dtype=float) for c, v in columns.items()})
 
 
@@ -243,7 +244,6 @@ def read_vectors(path, names) -> dict:
     ExportError
         The file cannot be read or lacks one of the columns.
     """
-    from ..io import Column, Schema, read_table
     # the names carry their unit suffix already: read as written
     schema = Schema("test vectors", tuple(Column(n, "") for n in names), min_rows=1)
     try:

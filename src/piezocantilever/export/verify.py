@@ -25,12 +25,15 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import __version__
 from ..results import Result
 from .c_host import (CFLAGS, REPLAY_TIMEOUT_S, CompileError, build_replay, check_source,
                      check_state_size, child_limits, compiler_version, find_compiler, run_cc,
                      run_replay, state_structure)
 from .manifest import MANIFEST, VECTORS, inside, load_manifest, tolerance_for
 from .realization import ExportError
+from .vectors import read_vectors, split_columns
+from .writer import unit_of
 
 __all__ = ["verify", "VerifyReport", "CFLAGS", "CompileError", "load_manifest"]
 
@@ -86,7 +89,6 @@ class VerifyReport(Result):
         return dict(self.replay)
 
     def column_units(self) -> dict:
-        from .writer import unit_of
         return {c: unit_of(c.rsplit("_", 1)[0]) if c != "time_s" else "s"
                 for c in self.replay}
 
@@ -111,7 +113,6 @@ def _errors(out: np.ndarray, Y: np.ndarray, names) -> dict:
 
 
 def _read_record(d: Path, man: dict):
-    from .vectors import read_vectors, split_columns
     vec = inside(d, VECTORS)
     cols = read_vectors(vec, ["time_s"] + man["inputs"] + man["outputs"])
     X, Y = split_columns(cols, man["inputs"], man["outputs"])
@@ -143,7 +144,6 @@ def verify(directory, *, compiler: str | None = None, batches: int = 31,
     -------
     VerifyReport
     """
-    from .. import __version__
     d = Path(directory)
     man = load_manifest(d)
     if "c" not in man["targets"]:

@@ -41,6 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import __version__
+from ..config import sensor_to_dict
 from ..io.jsonio import to_jsonable
 from ..results import Result
 from .c_code import generate, output_columns, state_members
@@ -91,7 +93,6 @@ def unit_of(column: str) -> str:
 
 def _head(design: Design, name: str, precision: str) -> dict:
     """The fields the JSON document and the manifest both start with."""
-    from .. import __version__
     return {"format": FORMAT, "format_version": FORMAT_VERSION,
             "piezocantilever_version": __version__, "name": name, "kind": design.kind,
             "estimator": design.estimator, "controller": design.controller,
@@ -100,7 +101,6 @@ def _head(design: Design, name: str, precision: str) -> dict:
 
 def document(design: Design, *, name: str, precision: str, source: str = "") -> dict:
     """The JSON document of ``design`` (module docstring); strict-JSON ready."""
-    from ..config import sensor_to_dict
     ins, outs = ([{"name": c, "unit": unit_of(c), "meaning": m} for c, m in cols]
                  for cols in step_columns(design.kind, design.base_input))
     doc = {
@@ -186,7 +186,6 @@ def export_warnings(design: Design, *, precision: str, record_info: dict) -> lis
 
 def _write_targets(stage: Path, design: Design, doc: dict, *, targets, name: str,
                    precision: str, source: str) -> None:
-    from .. import __version__
     ins, outs = step_columns(design.kind, design.base_input)
     if "c" in targets:
         src = generate(design, name=name, precision=precision, version=__version__,
