@@ -229,17 +229,13 @@ def structural_zeros(a, groups=None) -> np.ndarray:
 
 def random_walk_split(A, B) -> dict | None:
     """The prediction step x <- A x + B u with its random-walk pole (an
-    eigenvalue 1 of ``A``) split off as an exact integrator (docs/theory.md
-    section 14.7).
+    eigenvalue 1 of ``A``) split off as an exact integrator z <- z + g u,
+    g = w B, and the rest A_r = A - v w, B_r = B - v g (docs/theory.md
+    section 14.7; v, w the right and left eigenvectors of the pole, w v = 1).
 
-    With v, w the right and left eigenvectors of the pole (w v = 1),
-    x = x_r + v z: the integrator z <- z + g u, g = w B, has its pole exactly
-    1 in any precision, and the rest x_r <- A_r x_r + B_r u, A_r = A - v w,
-    B_r = B - v g, keeps the other poles. A rounded coefficient of the dense A
-    instead moves the pole to 1 +- u and the held force drifts exponentially
-    over a long dropout. Returns None (the dense step is kept) unless A has
-    exactly one eigenvalue within 1e-9 of 1 with a well-conditioned
-    eigenvector (an integrated random walk, a double pole, keeps the dense form).
+    Returns None (the dense step is kept) unless A has exactly one eigenvalue
+    within 1e-9 of 1 with a well-conditioned eigenvector (an integrated random
+    walk, a double pole, keeps the dense form).
     """
     lam, V = np.linalg.eig(A)
     near = np.flatnonzero(np.abs(lam - 1.0) < 1e-9)

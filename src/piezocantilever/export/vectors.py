@@ -61,14 +61,10 @@ TIME_CONSTANTS = 5.0  # the record spans this many time constants of the slowest
 
 def record_length(design: Design, *, n: int | None = None) -> dict:
     """How long the test record is, and whether it shows the slowest pole
-    (docs/theory.md section 14.7).
-
-    A rounding error of a pole p builds up over its time constant of
-    1 / (1 - |p|) samples; a record shorter than that cannot show it. The
-    record therefore holds ``TIME_CONSTANTS`` time constants of the slowest
-    pole of the recursions the step runs (the criterion's figures, in
-    ``design.info["single_precision"]``), at least ``N_SAMPLES`` and at most
-    ``MAX_SAMPLES`` samples, unless ``n`` is given.
+    (docs/theory.md section 14.7): ``TIME_CONSTANTS`` time constants
+    1 / (1 - |p|) of the slowest pole of the recursions the step runs (the
+    criterion's figures, ``design.info["single_precision"]``), at least
+    ``N_SAMPLES`` and at most ``MAX_SAMPLES`` samples, unless ``n`` is given.
 
     Returns
     -------
