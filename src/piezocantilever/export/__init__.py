@@ -21,8 +21,9 @@ pair, a JSON or MATLAB description, the test vectors and ``check.c``
 the Python closed loop (software in the loop, :mod:`.sil`).
 """
 
-from .c_code import CSource, check_name, generate
+from .c_code import CSource, generate
 from .designs import design_controller, design_estimator
+from .names import check_name
 from .precision import single_precision_criterion
 from .realization import CAUSAL_ESTIMATORS, Design, ExportError
 from .sil import ExportedController, run_sil

@@ -32,12 +32,11 @@ import numpy as np
 from .c_linear import literal, table
 from .c_steps import reset_code, split_prediction, step_code
 from .manifest import step_columns
-from .names import C_KEYWORDS, check_name
+from .names import check_name
 from .realization import Design, ExportError
 from .templates import render
 
-__all__ = ["CSource", "generate", "check_name", "state_members", "input_columns",
-           "output_columns", "C_KEYWORDS"]
+__all__ = ["CSource", "generate", "state_members", "input_columns", "output_columns"]
 
 @dataclass(frozen=True)
 class CSource:
