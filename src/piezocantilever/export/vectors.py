@@ -40,6 +40,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..control import Faults, simulate_loop
+from ..errors import ExportError, InputError
+from ..io import Column, Schema, read_table
+from ..io.tables import write_csv
+from ..models import dpm
+from ..readout.noise import bridge_johnson_density
+from ..validation import integer
 from .c_code import input_columns
 from .realization import Design
 
@@ -54,14 +61,10 @@ TIME_CONSTANTS = 5.0  # the record spans this many time constants of the slowest
 
 def record_length(design: Design, *, n: int | None = None) -> dict:
     """How long the test record is, and whether it shows the slowest pole
-    (docs/theory.md section 14.7).
-
-    A rounding error of a pole p builds up over its time constant of
-    1 / (1 - |p|) samples; a record shorter than that cannot show it. The
-    record therefore holds ``TIME_CONSTANTS`` time constants of the slowest
-    pole of the recursions the step runs (the criterion's figures, in
-    ``design.info["single_precision"]``), at least ``N_SAMPLES`` and at most
-    ``MAX_SAMPLES`` samples, unless ``n`` is given.
+    (docs/theory.md section 14.7): ``TIME_CONSTANTS`` time constants
+    1 / (1 - |p|) of the slowest pole of the recursions the step runs (the
+    criterion's figures, ``design.info["single_precision"]``), at least
+    ``N_SAMPLES`` and at most ``MAX_SAMPLES`` samples, unless ``n`` is given.
 
     Returns
     -------
@@ -77,9 +80,8 @@ def record_length(design: Design, *, n: int | None = None) -> dict:
     need = math.inf if m <= 0 else math.ceil(TIME_CONSTANTS / m)
     if n is None:
         n = int(min(max(need, N_SAMPLES), MAX_SAMPLES))
-    elif isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 10:
-        from ..errors import ExportError
-        raise ExportError(f"n_samples = {n!r} must be an integer >= 10")
+    else:
+        n = integer(n, where="n_samples", lo=10, error=ExportError)
     covers = bool(n >= need)
     msg = (f"the test record holds {int(n)} samples, {n * m:.3g} time constants of the "
            f"slowest pole ({slowest}: 1 - |p| = {m:.3g})")
@@ -94,13 +96,11 @@ def record_length(design: Design, *, n: int | None = None) -> dict:
 def _raised(t, t0, w, d):
     """0 -> 1 raised-cosine edge over [t0, t0 + w], or its d-th derivative."""
     x = np.clip((t - t0) / w, 0.0, 1.0)
-    inside = (t > t0) & (t < t0 + w)
-    a = math.pi / w
     if d == 0:
         return 0.5 * (1 - np.cos(math.pi * x))
-    if d == 1:
-        return np.where(inside, 0.5 * a * np.sin(math.pi * x), 0.0)
-    return np.where(inside, 0.5 * a * a * np.cos(math.pi * x), 0.0)
+    a = math.pi / w
+    edge = 0.5 * a * np.sin(math.pi * x) if d == 1 else 0.5 * a * a * np.cos(math.pi * x)
+    return np.where((t > t0) & (t < t0 + w), edge, 0.0)
 
 
 class TestTrajectory:
@@ -122,19 +122,12 @@ class TestTrajectory:
         self.args = ()
 
     def __call__(self, t, derivative: int = 0):
-        t = np.asarray(t, dtype=float)
-        T = self.T
-        d = derivative
-        f = 100e-9 * _raised(t, 0.05 * T, 0.1 * T, d)
-        t1 = 0.25 * T
+        t, T, d = np.asarray(t, dtype=float), self.T, derivative
         w = 2 * math.pi * min(200.0, 10.0 / T)
-        on = t >= t1
-        ph = w * (t - t1)
+        ph = w * (t - 0.25 * T)
         sine = [np.sin(ph), w * np.cos(ph), -w * w * np.sin(ph)][d]
-        f = f + np.where(on, 30e-9 * sine, 0.0)
-        big = 12e-6
-        f = f + big * (_raised(t, 0.6 * T, 0.005 * T, d) - _raised(t, 0.9 * T, 0.005 * T, d))
-        return f
+        f = 100e-9 * _raised(t, 0.05 * T, 0.1 * T, d) + np.where(t >= 0.25 * T, 30e-9 * sine, 0.0)
+        return f + 12e-6 * (_raised(t, 0.6 * T, 0.005 * T, d) - _raised(t, 0.9 * T, 0.005 * T, d))
 
 
 def estimator_record(design: Design, *, n: int = N_SAMPLES, seed: int = 7) -> dict:
@@ -145,8 +138,6 @@ def estimator_record(design: Design, *, n: int = N_SAMPLES, seed: int = 7) -> di
     dict of str -> ndarray, each of shape (n,)
         ``time_s``, the input columns, ``force_estimate_n``.
     """
-    from ..models import dpm
-    from ..readout.noise import bridge_johnson_density
     sensor = design.sensor
     dt = design.dt
     T = n * dt
@@ -174,13 +165,9 @@ def estimator_record(design: Design, *, n: int = N_SAMPLES, seed: int = 7) -> di
         base = S + rng.standard_normal(n) * 0.1e-9
     else:
         base = A + rng.standard_normal(n) * 1e-3
-    k = int(0.4 * n)
-    V[k:k + 10] = np.nan
-    k = int(0.55 * n)
-    base[k:k + 3] = np.nan
-    k = int(0.6 * n)
-    V[k] = np.nan
-    base[k] = np.nan
+    for signals, at, width in (((V,), 0.4, 10), ((base,), 0.55, 3), ((V, base), 0.6, 1)):
+        for x in signals:
+            x[int(at * n):int(at * n) + width] = np.nan
     est = design.estimator_object
     est.reset()
     out = np.array([est.update(vk, bk) for vk, bk in zip(V, base)])
@@ -199,7 +186,6 @@ def controller_record(design: Design, *, n: int = N_SAMPLES,
         ``time_s``, the five input columns, ``force_estimate_n``,
         ``stage_command_v``; and the loop run they come from.
     """
-    from ..control import Faults, simulate_loop
     dt = design.dt
     T = n * dt
     traj = TestTrajectory(T)
@@ -219,14 +205,10 @@ def columns_from_loop(res, trajectory, *, dropout_sensor: str) -> dict:
     ``dropout_sensor`` is the run's ``Faults.dropout_sensor``: which measured
     signal to set to NaN where the loop flagged a dropout.
     """
-    t = res.t
-    drop = res["dropout"] > 0
-    v = res["voltage_measured"].copy()
-    a = res["base_measured"].copy()
-    if dropout_sensor in ("voltage", "both"):
-        v[drop] = np.nan
-    if dropout_sensor in ("position", "both"):
-        a[drop] = np.nan
+    t, drop = res.t, res["dropout"] > 0
+    v, a = res["voltage_measured"].copy(), res["base_measured"].copy()
+    v[drop & (dropout_sensor in ("voltage", "both"))] = np.nan
+    a[drop & (dropout_sensor in ("position", "both"))] = np.nan
     return {"time_s": t, "voltage_v": v, "stage_position_m": a,
             "desired_force_n": np.asarray(trajectory(t, 0), float),
             "desired_force_rate_n_per_s": np.asarray(trajectory(t, 1), float),
@@ -246,7 +228,6 @@ def record(design: Design, *, n: int = N_SAMPLES) -> dict:
 def write_vectors(path, columns: dict) -> Path:
     """Write the columns as CSV (module docstring) through the project's CSV
     writer (:func:`piezocantilever.io.tables.write_csv`); returns the path."""
-    from ..io.tables import write_csv
     return write_csv(path, {c: np.asarray(v, dtype=float) for c, v in columns.items()})
 
 
@@ -259,8 +240,6 @@ def read_vectors(path, names) -> dict:
     ExportError
         The file cannot be read or lacks one of the columns.
     """
-    from ..errors import ExportError, InputError
-    from ..io import Column, Schema, read_table
     # the names carry their unit suffix already: read as written
     schema = Schema("test vectors", tuple(Column(n, "") for n in names), min_rows=1)
     try:

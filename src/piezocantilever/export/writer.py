@@ -41,8 +41,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import __version__
+from ..config import sensor_to_dict
+from ..io.jsonio import to_jsonable
 from ..results import Result
-from .c_code import generate, input_columns, output_columns, state_members
+from .c_code import generate, output_columns, state_members
 from .c_host import check_source
 from .manifest import (FORMAT, FORMAT_VERSION, MANIFEST, VECTORS, step_columns,
                        tolerance_for)
@@ -88,18 +91,21 @@ def unit_of(column: str) -> str:
     return ""
 
 
+def _head(design: Design, name: str, precision: str) -> dict:
+    """The fields the JSON document and the manifest both start with."""
+    return {"format": FORMAT, "format_version": FORMAT_VERSION,
+            "piezocantilever_version": __version__, "name": name, "kind": design.kind,
+            "estimator": design.estimator, "controller": design.controller,
+            "precision": precision}
+
+
 def document(design: Design, *, name: str, precision: str, source: str = "") -> dict:
     """The JSON document of ``design`` (module docstring); strict-JSON ready."""
-    from .. import __version__
-    from ..config import sensor_to_dict
-    from .realization import jsonable
-    ins = [{"name": c, "unit": unit_of(c), "meaning": m} for c, m in input_columns(design)]
-    outs = [{"name": c, "unit": unit_of(c), "meaning": m} for c, m in output_columns(design)]
+    ins, outs = ([{"name": c, "unit": unit_of(c), "meaning": m} for c, m in cols]
+                 for cols in step_columns(design.kind, design.base_input))
     doc = {
-        "format": FORMAT, "format_version": FORMAT_VERSION,
-        "piezocantilever_version": __version__, "name": name, "kind": design.kind,
-        "estimator": design.estimator, "controller": design.controller,
-        "precision": precision, "sample_rate_hz": design.rate_hz, "sample_time_s": design.dt,
+        **_head(design, name, precision), "sample_rate_hz": design.rate_hz,
+        "sample_time_s": design.dt,
         "realization": design.form, "prediction_step": design.predictor,
         "base_input": design.base_input, "n_states": design.n_states,
         "inputs": ins, "outputs": outs,
@@ -109,22 +115,19 @@ def document(design: Design, *, name: str, precision: str, source: str = "") -> 
         "matrices": {c.name: c.to_dict() for c in design.extra},
         "hold_assumptions": design.info.get("hold_assumptions", {}),
         "single_precision": design.info.get("single_precision", {}),
-        "configuration": {"source": source, "sensor": jsonable(sensor_to_dict(design.sensor)),
-                          "options": jsonable(design.options)},
+        "configuration": {"source": source, "sensor": to_jsonable(sensor_to_dict(design.sensor)),
+                          "options": to_jsonable(design.options)},
         "description": {k: v for k, v in design.info.items()
                         if k not in ("hold_assumptions", "single_precision")},
     }
-    return jsonable(doc)
+    return to_jsonable(doc)
 
 
 def _mat_dict(design: Design, doc: dict) -> dict:
     """Variables of NAME.mat: each matrix, its units and meanings, the JSON text."""
-    out = {}
-    units, meanings = {}, {}
-    for c in design.constants + design.extra:
-        out[c.name] = np.atleast_2d(c.value) if c.value.ndim < 2 else c.value
-        units[c.name] = c.unit
-        meanings[c.name] = c.meaning
+    cs = design.constants + design.extra
+    out = {c.name: np.atleast_2d(c.value) if c.value.ndim < 2 else c.value for c in cs}
+    units, meanings = {c.name: c.unit for c in cs}, {c.name: c.meaning for c in cs}
     out.update({"units": units, "meanings": meanings, "sample_time_s": design.dt,
                 "sample_rate_hz": design.rate_hz, "name": doc["name"], "kind": design.kind,
                 "estimator": design.estimator, "controller": design.controller or "",
@@ -154,13 +157,9 @@ def _plan(*, out, targets, precision: str, name: str, inputs) -> tuple[Path, tup
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ExportError(f"--out {str(out)!r} exists and is not a folder")
-    files = [VECTORS, MANIFEST]
-    if "c" in targets:
-        files += [f"{name}.h", f"{name}.c", "check.c"]
-    if "json" in targets:
-        files.append(f"{name}.json")
-    if "mat" in targets:
-        files.append(f"{name}.mat")
+    per = {"c": [f"{name}.h", f"{name}.c", "check.c"], "json": [f"{name}.json"],
+           "mat": [f"{name}.mat"]}
+    files = [VECTORS, MANIFEST] + [f for t in TARGETS if t in targets for f in per[t]]
     for p in map(Path, inputs):
         if _same(p, out):
             raise ExportError(f"--out {str(out)!r} is the input {str(p)!r}: it would be "
@@ -187,7 +186,6 @@ def export_warnings(design: Design, *, precision: str, record_info: dict) -> lis
 
 def _write_targets(stage: Path, design: Design, doc: dict, *, targets, name: str,
                    precision: str, source: str) -> None:
-    from .. import __version__
     ins, outs = step_columns(design.kind, design.base_input)
     if "c" in targets:
         src = generate(design, name=name, precision=precision, version=__version__,
@@ -263,13 +261,8 @@ def export(design: Design, *, out, targets=("c",), precision: str = "double",
 def build_manifest(design, *, name: str, precision: str, targets, files, full_scale: dict,
                    document: dict, record: dict) -> dict:
     """The manifest of an export (what :func:`load_manifest` reads back)."""
-    from .. import __version__
     ins, outs = step_columns(design.kind, design.base_input)
-    return {"format": FORMAT, "format_version": FORMAT_VERSION,
-            "piezocantilever_version": __version__, "name": name,
-            "kind": design.kind, "estimator": design.estimator,
-            "controller": design.controller, "precision": precision,
-            "targets": list(targets), "sample_rate_hz": design.rate_hz,
+    return {**_head(design, name, precision), "targets": list(targets), "sample_rate_hz": design.rate_hz,
             "base_input": design.base_input, "realization": design.form,
             "n_states": design.n_states,
             "inputs": [c for c, _ in ins], "outputs": [c for c, _ in outs],
