@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -42,40 +43,23 @@ class FittedParameter:
     note: str = ""
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "unit": self.unit, "nominal": self.nominal,
-                "value": self.value, "std": self.std, "identifiable": self.identifiable,
-                "note": self.note}
+        return dataclasses.asdict(self)
 
 
 @dataclass(frozen=True)
 class CalibrationResult(Result):
-    """Outcome of :func:`calibrate`.
+    """Outcome of :func:`calibrate`."""
 
-    Attributes
-    ----------
-    parameters : tuple of FittedParameter
-        In the order asked for.
-    correlation : ndarray, shape (n_fitted, n_fitted)
-        Correlations of the determined parameters, named by ``correlation_names``.
-    nuisance : dict
-        Nuisance parameters (``voltage_offset`` [V], ``noise_floor`` [V^2/Hz]):
-        name -> (value, std).
-    residuals : dict of str -> ndarray
-        Unweighted residuals of each data set: [V] for static, [-] (log
-        ratio; real part then phase) for frf and thermal.
-    sigma : dict of str -> float
-        Noise level of each data set used as its weight.
-    sensor : Sensor
-        The nominal sensor with the determined parameters replaced.
-    """
-
-    parameters: tuple
-    correlation: np.ndarray
-    correlation_names: tuple
+    parameters: tuple  # FittedParameter, in the order asked for
+    correlation: np.ndarray  # (n_fitted, n_fitted) of the determined parameters
+    correlation_names: tuple  # ... named here
+    # nuisance parameters (voltage_offset [V], noise_floor [V^2/Hz]): name -> (value, std)
     nuisance: dict
+    # unweighted residuals of each data set: [V] for static, [-] (log ratio; real part
+    # then phase) for frf and thermal
     residuals: dict
-    sigma: dict
-    sensor: Sensor
+    sigma: dict  # the noise level of each data set, its weight
+    sensor: Sensor  # the nominal sensor with the determined parameters replaced
     nominal_sensor: Sensor
     n_modes: int
     temperature: float
@@ -110,13 +94,12 @@ class CalibrationResult(Result):
     def columns(self) -> dict:
         """One row per fitted parameter: name, unit, nominal, value, std
         (NaN where not identifiable), identifiable."""
-        nan = float("nan")
         ps = self.parameters
-        return {"name": np.array([p.name for p in ps]), "unit": np.array([p.unit for p in ps]),
-                "nominal": np.array([p.nominal for p in ps], float),
-                "value": np.array([nan if p.value is None else p.value for p in ps], float),
-                "std": np.array([nan if p.std is None else p.std for p in ps], float),
-                "identifiable": np.array([p.identifiable for p in ps])}
+        out = {n: np.array([getattr(p, n) for p in ps]) for n in ("name", "unit")}
+        out.update({n: np.array([np.nan if getattr(p, n) is None else getattr(p, n)
+                                 for p in ps], float) for n in ("nominal", "value", "std")})
+        out["identifiable"] = np.array([p.identifiable for p in ps])
+        return out
 
     def column_units(self) -> dict:
         """Units differ by row: the ``unit`` column gives them."""

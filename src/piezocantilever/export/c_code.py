@@ -5,32 +5,20 @@ The generated ``NAME.h`` / ``NAME.c`` pair includes nothing but
 variable in one caller-owned state struct; the constants are ``static
 const`` tables (read-only data, flash on a microcontroller). The step is a
 transliteration of the Python loop it exports, statement by statement and
-in the same order of evaluation:
+in the same order of evaluation (section 14.2): the recursions of
+``kernels.filters`` with their missing-sample rule (section 14.3), the paper
+path ``kernels.observers.paper_run``, and the controller part of
+``kernels.loop.run_loop`` with its controller period
+``kernels.controller.controller_period``. The fixed code is C template files
+shipped with the package (:mod:`.templates`); :mod:`.c_linear` renders the
+recursions, :mod:`.c_steps` the step functions, :mod:`.c_host` the host tools.
 
-* the modal recursion ``kernels.filters.modal_step`` and the dense one
-  ``kernels.filters.dense_step`` (a linear estimator; the Kalman prediction
-  step), with the missing-sample rules of ``kernels.filters.step``;
-* ``kernels.observers.paper_run`` (the paper path);
-* the controller part of ``kernels.loop.run_loop``: the holds of a missing
-  sample, the estimator, the safe state, then the controller period
-  ``kernels.controller.controller_period`` (the desired motion a_d with its clamp, the
-  outer integral with its freeze conditions, two cascaded variable-structure
-  observers, the MRC-PE or PI law and the amplifier clip).
-
-The fixed code is C template files shipped with the package
-(:mod:`.templates`); :mod:`.c_linear` renders the recursions and
-:mod:`.c_steps` the step functions.
-
-Floating-point sums are never reassociated by a C99 compiler without
-``-ffast-math``; a product and a sum fused into one rounding (contraction)
-would change the last bits, which ISO C mode (``-std=c99``) leaves off in
-gcc and the ``FP_CONTRACT`` pragma turns off in clang. With both, the
-double-precision step reproduces Python to the last bit on IEEE-754
-hardware, and to round-off elsewhere. The header and the source refuse to
-compile under ``-ffast-math`` (``#error`` on ``__FAST_MATH__``).
-
-The host tools (``check.c``, the verifier's replay program) are in
-:mod:`.c_host`.
+A C99 compiler without ``-ffast-math`` never reassociates sums; a product and
+a sum fused into one rounding (contraction) would change the last bits,
+which ISO C mode (``-std=c99``) leaves off in gcc and the ``FP_CONTRACT``
+pragma turns off in clang. With both, the double-precision step reproduces
+Python to the last bit on IEEE-754 hardware, and to round-off elsewhere. The
+pair refuses to compile under ``-ffast-math`` (``#error`` on ``__FAST_MATH__``).
 """
 
 from __future__ import annotations
@@ -42,14 +30,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .c_linear import literal, table
-from .c_steps import controller_step, estimator_step, reset_code, split_prediction
+from .c_steps import reset_code, split_prediction, step_code
 from .manifest import step_columns
-from .names import C_KEYWORDS, check_name
+from .names import check_name
 from .realization import Design, ExportError
 from .templates import render
 
-__all__ = ["CSource", "generate", "check_name", "state_members", "input_columns",
-           "output_columns", "C_KEYWORDS"]
+__all__ = ["CSource", "generate", "state_members", "input_columns", "output_columns"]
 
 @dataclass(frozen=True)
 class CSource:
@@ -63,65 +50,65 @@ class CSource:
 # ---------------------------------------------------------------------------
 # state layout (shared with the ctypes mirror of the verifier and the SIL class)
 
+_FLAGS = {"held", "predicted", "in_prediction", "v_missing", "a_missing", "frozen", "clipped",
+          "safe_hold"}  # the int32 members; the others are NAME_real
+
+
+def _scalars(*pairs) -> list[tuple[str, str, int, str]]:
+    return [("int32" if n in _FLAGS else "real", n, 1, c) for n, c in pairs]
+
+
 def state_members(design: Design) -> list[tuple[str, str, int, str]]:
     """(C type, member name, count, comment) of the state struct, in order.
 
     Type "real" is ``NAME_real`` (double or float), "int32" is ``int32_t``.
     """
     n = design.n_states
-    m: list[tuple[str, str, int, str]] = []
     if design.form == "paper":
-        m.append(("real", "x", n, "stabilised inverse state"))
-        m += [("real", "v_hat", 1, "voltage observer: estimate of V_o [V]"),
-              ("real", "v_p", 1, "voltage observer: switching state p [V/s]")]
+        m = [("real", "x", n, "stabilised inverse state")] + _scalars(
+            ("v_hat", "voltage observer: estimate of V_o [V]"),
+            ("v_p", "voltage observer: switching state p [V/s]"))
         if design.base_input == "position":
-            m += [("real", "s_hat", 1, "base observer: estimate of S [m]"),
-                  ("real", "s_p", 1, "base observer: switching state [m/s]"),
-                  ("real", "r_hat", 1, "base-rate observer: estimate of S' [m/s]"),
-                  ("real", "r_p", 1, "base-rate observer: switching state [m/s^2]")]
-        m.append(("real", "v_c", 1, "complementary-filter voltage V_c [V]"))
+            m += _scalars(("s_hat", "base observer: estimate of S [m]"),
+                          ("s_p", "base observer: switching state [m/s]"),
+                          ("r_hat", "base-rate observer: estimate of S' [m/s]"),
+                          ("r_p", "base-rate observer: switching state [m/s^2]"))
+        m += _scalars(("v_c", "complementary-filter voltage V_c [V]"))
     else:
         coords = "modal coordinates" if design.form == "modal" else "filter coordinates"
-        m.append(("real", "x", n, f"estimator filter state ({coords})"))
+        m = [("real", "x", n, f"estimator filter state ({coords})")]
+    if split_prediction(design):
+        m += _scalars(("z", "force random-walk integrator during a prediction"),
+                      ("in_prediction", "1 while the state is split as x_r + PV z"))
     if design.kind == "estimator":
-        m += _prediction_members(design)
-        m += [("real", "last", 1, "last force estimate [N]"),
-              ("int32", "held", 1, "1 when the last estimate was held (a NaN input)")]
+        m += _scalars(("last", "last force estimate [N]"),
+                      ("held", "1 when the last estimate was held (a NaN input)"))
         if design.predictor:
-            m.append(("int32", "predicted", 1, "1 when the last step was a prediction only "
-                      "(NaN voltage)"))
+            m += _scalars(("predicted", "1 when the last step was a prediction only (NaN "
+                           "voltage)"))
         return m
-    m += _prediction_members(design)
-    m += [("real", "a_hold", 1, "last valid stage position [m]"),
-          ("real", "f_hat", 1, "last force estimate [N] (held over a missing sample)"),
-          ("real", "base_ref", 1, "stage position at reset; S = -(a - base_ref) [m]"),
-          ("real", "surface", 1, "surface position z_s0 along the advance [m]"),
-          ("real", "z_int", 1, "outer force integral z_I [m]"),
-          ("real", "u", 1, "last stage command [V]")]
+    m += _scalars(("a_hold", "last valid stage position [m]"),
+                  ("f_hat", "last force estimate [N] (held over a missing sample)"),
+                  ("base_ref", "stage position at reset; S = -(a - base_ref) [m]"),
+                  ("surface", "surface position z_s0 along the advance [m]"),
+                  ("z_int", "outer force integral z_I [m]"), ("u", "last stage command [V]"))
     if design.controller == "mrcpe":
-        m += [("real", "pos_hat", 1, "position observer: estimate of a [m]"),
-              ("real", "pos_p", 1, "position observer: switching state [m/s]"),
-              ("real", "vel_hat", 1, "velocity observer: estimate of a' [m/s]"),
-              ("real", "vel_p", 1, "velocity observer: switching state [m/s^2]")]
+        m += _scalars(("pos_hat", "position observer: estimate of a [m]"),
+                      ("pos_p", "position observer: switching state [m/s]"),
+                      ("vel_hat", "velocity observer: estimate of a' [m/s]"),
+                      ("vel_p", "velocity observer: switching state [m/s^2]"))
     else:
-        m.append(("real", "integ", 1, "PI integrator state [V]"))
-    m += [("real", "a_d", 1, "last desired advance a_d [m]"),
-          ("real", "velocity", 1, "last velocity estimate a' [m/s] (MRC-PE)"),
-          ("real", "acceleration", 1, "last acceleration estimate a'' [m/s^2] (MRC-PE)"),
-          ("int32", "v_missing", 1, "1 when the last voltage sample was missing"),
-          ("int32", "a_missing", 1, "1 when the last position sample was missing"),
-          ("int32", "frozen", 1, "1 when the outer integral was frozen (anti-windup)"),
-          ("int32", "clipped", 1, "1 when the command was clipped to the amplifier range"),
-          ("int32", "safe_hold", 1, "1 when the command was held (safe state: a missing "
-           "position or a non-finite demand, docs/theory.md section 14.3)")]
-    return m
-
-
-def _prediction_members(design: Design) -> list[tuple[str, str, int, str]]:
-    if not split_prediction(design):
-        return []
-    return [("real", "z", 1, "force random-walk integrator during a prediction"),
-            ("int32", "in_prediction", 1, "1 while the state is split as x_r + PV z")]
+        m += _scalars(("integ", "PI integrator state [V]"))
+    return m + _scalars(
+        ("a_d", "last desired advance a_d [m]"),
+        ("velocity", "last velocity estimate a' [m/s] (MRC-PE)"),
+        ("acceleration", "last acceleration estimate a'' [m/s^2] (MRC-PE)"),
+        ("v_missing", "1 when the last voltage sample was missing"),
+        ("a_missing", "1 when the last position sample was missing"),
+        ("frozen", "1 when the outer integral was frozen (anti-windup)"),
+        ("clipped", "1 when the command was clipped to the amplifier range"),
+        ("safe_hold", "1 when the command was held (safe state: a missing position or a "
+         "non-finite demand, docs/theory.md section 14.3)"))
 
 
 def input_columns(design: Design) -> list[tuple[str, str]]:
@@ -153,8 +140,7 @@ def generate(design: Design, *, name: str, precision: str = "double",
                               "precision")
     P, U, real = f"{name}_", name.upper() + "_", f"{name}_real"
     members = state_members(design)
-    step_of = estimator_step if design.kind == "estimator" else controller_step
-    helpers, step, proto = step_of(design, P, real, single)
+    helpers, step, proto = step_code(design, P, real, single)
     reset, init_p, reset_p = reset_code(design, P, real, single, members)
     code = "\n".join([helpers, step, reset])
     # declare exactly the constants the code uses (an unused static const is a warning)
@@ -164,12 +150,11 @@ def generate(design: Design, *, name: str, precision: str = "double",
                                                  single=single, title=title, version=version,
                                                  provenance=provenance, members=members,
                                                  protos=(init_p, reset_p, proto)))
-    about = _wrap(f"{name}.c: {title}.") + "\n *\n" + _wrap(
-        f"Generated by piezocantilever {version} (docs/theory.md section 14). "
-        f"{_realisation_doc(design)} Missing samples: "
-        f"{design.info['hold_assumptions'].get('missing_samples', '')}. Every constant below "
-        "is commented with its meaning and SI unit.")
-    source = render("source.c", ABOUT=about[3:], NAME=name,
+    about = _about(f"{name}.c: {title}.", f"Generated by piezocantilever {version} "
+                   f"(docs/theory.md section 14). {_realisation_doc(design)} Missing samples: "
+                   f"{design.info['hold_assumptions'].get('missing_samples', '')}. Every "
+                   "constant below is commented with its meaning and SI unit.")
+    source = render("source.c", ABOUT=about, NAME=name,
                     TABLES="\n".join(table(c, P, real, single) for c in used), CODE=code)
     return CSource(name=name, header=header, source=source)
 
@@ -178,22 +163,19 @@ def _header_fields(design: Design, *, name, P, U, real, single, title, version, 
                    members, protos) -> dict:
     """The fields of templates/header.h."""
     ctrl = design.kind == "controller"
-    rows = []
-    for typ, mname, count, comment in members:
-        ctype = real if typ == "real" else "int32_t"
-        dim = f"[{U}N_STATES]" if mname == "x" else ("" if count == 1 else f"[{count}]")
-        rows.append(f"    {ctype} {mname}{dim}; /* {comment} */")
+    rows = [f"    {real if typ == 'real' else 'int32_t'} {mname}"
+            f"{f'[{U}N_STATES]' if mname == 'x' else '' if count == 1 else f'[{count}]'};"
+            f" /* {comment} */" for typ, mname, count, comment in members]
     usage = (f" *     {name}_state s;\n *     {name}_init(&s);\n"
              + (f" *     each period: f = {name}_step(&s, voltage_v, stage_position_m,\n"
                 f" *                      fd, fd_rate, fd_accel, &u);  then apply u\n"
                 f" *     {name}_reset(&s, position) restarts at a measured contact "
                 "position [m].\n" if ctrl else
                 f" *     each sample: f = {name}_step(&s, voltage_v, base);\n"))
-    about = _wrap(f"{name}.h: {title}.") + "\n *\n" + _wrap(
-        f"Generated by piezocantilever {version} (docs/theory.md section 14); export again "
-        f"rather than edit. {provenance}")
+    about = _about(f"{name}.h: {title}.", f"Generated by piezocantilever {version} "
+                   f"(docs/theory.md section 14); export again rather than edit. {provenance}")
     return dict(
-        ABOUT=about[3:], USAGE=usage, DT_TEXT=f"{design.dt:.6g}", U=U, NAME=name, real=real,
+        ABOUT=about, USAGE=usage, DT_TEXT=f"{design.dt:.6g}", U=U, NAME=name, real=real,
         DOC_INPUTS="\n".join(f" *     {c:<30s} {m}" for c, m in input_columns(design)),
         DOC_OUTPUTS="\n".join(f" *     {c:<30s} {m}" for c, m in output_columns(design)),
         WHAT="loop" if ctrl else "estimator", PRECISION="single" if single else "double",
@@ -218,9 +200,12 @@ def _title(design: Design, precision: str) -> str:
     return f"{est}, {model}, base {design.base_input}, at {rate}, {precision} precision"
 
 
-def _wrap(text: str, width: int = 86) -> str:
-    """``text`` as the lines of a C block comment (each starting with " * ")."""
-    return "\n".join(" * " + ln for ln in textwrap.wrap(text, width))
+def _about(title: str, text: str) -> str:
+    """The opening block comment: ``title`` and ``text`` as its wrapped lines
+    (each starting with " * ", but the first, which follows the "/*")."""
+    lines = [" * " + ln for ln in textwrap.wrap(title, 86)] + [" *"] + \
+        [" * " + ln for ln in textwrap.wrap(text, 86)]
+    return "\n".join(lines)[3:]
 
 
 def _realisation_doc(design: Design) -> str:
