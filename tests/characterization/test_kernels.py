@@ -114,3 +114,27 @@ def test_jpk_files_read_as_afmformats_reads_them():
             assert raw.attrs["spring_constant"] == d.metadata["spring constant"]
             n += 1
     assert n >= 10
+
+
+def test_jpk_segment_properties_and_metadata_are_afmformats_own():
+    """Within the fast reading, every curve's segment properties and
+    metadata are those afmformats' JPK reader computes with jprops."""
+    pytest.importorskip("afmformats")
+    from afmformats.formats.fmt_jpk.jpk_reader import JPKReader
+    from piezocantilever.characterization import afm
+    n = 0
+    for path in sorted(AFM.glob("*.jpk-*")):
+        reader = JPKReader(path)
+        keys = [(i, s) for i in range(len(reader)) for s in reader.get_index_segment_numbers(i)]
+        theirs = {k: (reader._get_index_segment_properties(*k), dict(reader.get_metadata(*k)))
+                  for k in keys}
+        with afm._fast_properties():
+            fast = JPKReader(path)
+            for k in keys:
+                prop, md = theirs[k]
+                assert fast._get_index_segment_properties(*k) == prop
+                assert dict(fast.get_metadata(*k)) == md
+                n += 1
+            assert {c: list(fast.get_data(c, 0)) for c in ("force", "time", "segment")} == \
+                {c: list(reader.get_data(c, 0)) for c in ("force", "time", "segment")}
+    assert n >= 20

@@ -23,8 +23,10 @@ metadata (spring constant, grid position). Two things are handled here:
 
 from __future__ import annotations
 
+import bisect
 import contextlib
 import functools
+import itertools
 import math
 import re
 import threading
@@ -136,10 +138,13 @@ def _fast_properties():
     the shared properties in with :func:`_segment_properties` meanwhile."""
     from afmformats.formats.fmt_jpk import jpk_reader
     with _lock:
+        reader = jpk_reader.JPKReader
         if _active[0] == 0:
-            _active.append((jpk_reader.jprops, jpk_reader.JPKReader._get_index_segment_properties))
+            _active.append((jpk_reader.jprops, reader._get_index_segment_properties,
+                            reader.get_metadata))
             jpk_reader.jprops = _Shim()
-            jpk_reader.JPKReader._get_index_segment_properties = _cached_properties()
+            reader._get_index_segment_properties = _cached_properties()
+            reader.get_metadata = _cached_metadata(reader.get_metadata)
         _active[0] += 1
     try:
         yield
@@ -147,8 +152,8 @@ def _fast_properties():
         with _lock:
             _active[0] -= 1
             if _active[0] == 0:
-                jpk_reader.jprops, jpk_reader.JPKReader._get_index_segment_properties = \
-                    _active.pop()
+                (jpk_reader.jprops, reader._get_index_segment_properties,
+                 reader.get_metadata) = _active.pop()
 
 
 def _cached_properties():
@@ -161,6 +166,18 @@ def _cached_properties():
     return properties
 
 
+def _cached_metadata(get_metadata):
+    """afmformats' ``get_metadata`` of one segment kept per (reader, index,
+    segment): its data reader asks for it again for every column (and for
+    the earlier segments' durations); nothing it returns is changed in
+    place (a curve's merged metadata is built from deep copies)."""
+    cached = functools.lru_cache()(get_metadata)
+
+    def metadata(reader, index, segment=None):
+        return get_metadata(reader, index) if segment is None else cached(reader, index, segment)
+    return metadata
+
+
 def _segment_properties(reader, index, segment):
     """The properties of one curve's segment, as afmformats' own
     ``JPKReader._get_index_segment_properties`` gives them (a test compares
@@ -168,31 +185,23 @@ def _segment_properties(reader, index, segment):
     ``force-segment-header-info`` reference (``KEY.MEDIATOR.*`` = N)
     replaced by the shared properties ``MEDIATOR.N.VAR`` under ``KEY.VAR``,
     the general header, numbers as floats (NaN dropped) and the user's
-    spring constant and sensitivity. The shared properties are looked up by
-    their prefix, not scanned for each reference."""
+    spring constant and sensitivity. The curve's header is parsed once for
+    all its segments, the shared properties are looked up by their prefix,
+    and each distinct text is converted to a number once."""
     from afmformats.formats.fmt_jpk import jpk_meta, jpk_reader
-    arc = jpk_reader.ArchiveCache.get(reader.path)
-    with arc.open(reader.get_index_path(index) + "header.properties", "r") as fd:
-        prop = load_properties(fd)
+    prop = dict(_index_header(reader, index))
     if segment is not None:
         path = reader.get_index_segment_path(index, segment) + "segment-header.properties"
-        with arc.open(path, "r") as fd:
+        with jpk_reader.ArchiveCache.get(reader.path).open(path, "r") as fd:
             prop.update(load_properties(fd))
     by_prefix = _shared_by_prefix(reader)
     for key in sorted(prop):
         if ".*" in key:
             prop.update(by_prefix(key, prop[key]))
     prop.update(reader._properties_general)
-    for p, v in list(prop.items()):
-        if isinstance(v, str) and v[:1] in _WORD_START:
-            continue  # a word: float() refuses it
-        try:
-            prop[p] = float(v)
-        except (TypeError, ValueError):
-            pass
-        else:
-            if math.isnan(prop[p]):
-                prop.pop(p)
+    prop = {p: _NUMBERS[v] if isinstance(v, str) else _number(v) for p, v in prop.items()}
+    for p in [p for p, v in prop.items() if v != v]:
+        del prop[p]  # NaN
     recipe = jpk_meta.get_primary_meta_recipe()
     for key, slot, unit in (("spring constant", "distance", "N"), ("sensitivity", "volts", "m")):
         for mult in recipe[key] if key in reader._user_metadata else ():
@@ -204,30 +213,60 @@ def _segment_properties(reader, index, segment):
     return prop
 
 
+class _Numbers(dict):
+    """text -> ``float(text)``, or the text where float() refuses it (kept
+    for the texts seen, which repeat from curve to curve; emptied when it
+    grows past a bound)."""
+
+    def __missing__(self, text):
+        if len(self) > 200_000:
+            self.clear()
+        self[text] = value = _number(text)
+        return value
+
+
+def _number(v):
+    if isinstance(v, str) and v[:1] in _WORD_START:
+        return v  # a word: float() refuses it
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return v
+
+
+_NUMBERS = _Numbers()
+
+
+@functools.lru_cache(maxsize=8)
+def _index_header(reader, index) -> dict:
+    """A curve's ``header.properties``, as text (kept for its segments)."""
+    from afmformats.formats.fmt_jpk import jpk_reader
+    arc = jpk_reader.ArchiveCache.get(reader.path)
+    with arc.open(reader.get_index_path(index) + "header.properties", "r") as fd:
+        return load_properties(fd)
+
+
 @functools.lru_cache(maxsize=4)
 def _shared_by_prefix(reader):
     """``lookup(key, n)``: the (``HEAD.VAR``, value) pairs that reference
     ``key`` = ``HEAD.MEDIATOR.*`` with value ``n`` stands for: the shared
-    properties ``MEDIATOR.n.VAR``, in the order of their sorted keys; each
-    answer kept (a force map asks the same for every curve)."""
+    properties ``MEDIATOR.n.VAR``, in the order of their sorted keys, found
+    by bisection in the sorted keys; each answer kept (a force map asks the
+    same for every curve)."""
     shared = reader._properties_shared
-    groups = {}
-    for k2 in sorted(shared):
-        parts = k2.split(".", 2)
-        if len(parts) > 2:
-            groups.setdefault(f"{parts[0]}.{parts[1]}.", []).append((k2, parts[2]))
+    keys = sorted(shared)
     known = {}
 
     def lookup(key, n):
         if (key, n) not in known:
             head, mediator = key.rsplit(".", 2)[0], ".".join(key.split(".")[-2:-1])
             start = f"{mediator}.{n}."
-            if start.count(".") == 2:  # MEDIATOR.N.: one group
-                found = [(var, shared[k2]) for k2, var in groups.get(start, ())]
-            else:
-                found = [(".".join(k2.split(".")[2:]), shared[k2]) for k2 in sorted(shared)
-                         if k2.startswith(start)]
-            known[key, n] = [(f"{head}.{var}", value) for var, value in found]
+            found = []
+            for k2 in itertools.islice(keys, bisect.bisect_left(keys, start), None):
+                if not k2.startswith(start):
+                    break
+                found.append((f"{head}.{k2.split('.', 2)[2]}", shared[k2]))
+            known[key, n] = found
         return known[key, n]
     return lookup
 
