@@ -72,7 +72,7 @@ import scipy.ndimage
 
 from ..kernels import indentation
 
-__all__ = ["noise_level", "robust_lstsq", "line_fit", "Trend", "contact_estimate",
+__all__ = ["noise_level", "robust_lstsq", "inverse", "line_fit", "Trend", "contact_estimate",
            "end_rise", "estimate_trend", "BASELINES"]
 
 BASELINES = ("drift", "slope", "offset", "none")
@@ -123,23 +123,31 @@ def robust_lstsq(X: np.ndarray, y: np.ndarray, *, scale: float | None = None,
     colscale[colscale == 0] = 1.0
     # the columns as rows: every product below runs along contiguous memory
     XsT = np.ascontiguousarray((X / colscale).T)
-    coef, w, solved = indentation.huber_irls(XsT, y, float(scale) if scale else 0.0, _HUBER,
-                                             iterations)
+    coef, w, solved, A, B = indentation.huber_irls(XsT, y, float(scale) if scale else 0.0,
+                                                   _HUBER, iterations, covariance)
     if not solved:  # pragma: no cover - singular normal equations
         coef, *_ = np.linalg.lstsq((XsT * np.sqrt(w)).T, y * np.sqrt(w), rcond=None)
+        r = y - coef @ XsT
+        A, Xr = (XsT * w) @ XsT.T, XsT * (w * r)
+        B = Xr @ Xr.T
     if not covariance:
         return coef / colscale, None
-    r = y - coef @ XsT
-    A = (XsT * w) @ XsT.T
-    Xr = XsT * (w * r)
-    B = Xr @ Xr.T
-    try:
-        Ai = np.linalg.pinv(A)
-        dof = max(n - p, 1)
-        cov = Ai @ B @ Ai * n / dof
-    except np.linalg.LinAlgError:  # pragma: no cover
-        cov = np.full((p, p), np.nan)
+    Ai = inverse(A)
+    cov = Ai @ B @ Ai * n / max(n - p, 1)
     return coef / colscale, cov / np.outer(colscale, colscale)
+
+
+def inverse(A: np.ndarray) -> np.ndarray:
+    """A^-1 of a small symmetric positive semidefinite matrix: by Cholesky,
+    or the pseudo-inverse where ``A`` is singular or nearly so (NaN where
+    that fails)."""
+    Ai, ok = indentation.spd_inverse(np.ascontiguousarray(A, float))
+    if ok:
+        return Ai
+    try:
+        return np.linalg.pinv(A)
+    except np.linalg.LinAlgError:  # pragma: no cover - NaN entries
+        return np.full(A.shape, np.nan)
 
 
 def _hinge(f: np.ndarray, a: np.ndarray, max_slope: float) -> tuple[int, np.ndarray]:

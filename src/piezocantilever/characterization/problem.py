@@ -44,6 +44,7 @@ import scipy.fft
 
 from ..contact import ContactLaw
 from ..kernels import indentation
+from .baseline import inverse
 
 __all__ = ["TipProblem", "SeriesProblem", "contact_weights", "polish", "covariance",
            "Covariance", "sensitivity", "autocorr_time"]
@@ -339,7 +340,7 @@ def covariance(prob, p, *, correlated: bool = True) -> Covariance:
     A = indentation.cross(J, Jw)
     sc = np.sqrt(np.diag(A))
     sc[sc == 0] = 1.0
-    Ainv = np.linalg.pinv(A / np.outer(sc, sc)) / np.outer(sc, sc)
+    Ainv = inverse(A / np.outer(sc, sc)) / np.outer(sc, sc)
     cov = Ainv @ indentation.cross(Jw, Jw) @ Ainv * s2 * tau
     return Covariance(cov=cov, s2=s2, tau=tau, rho1=rho1, residuals=resid, weights=wts)
 
@@ -355,7 +356,7 @@ def sensitivity(prob, p, v: np.ndarray) -> np.ndarray:
     sc = np.sqrt(np.diag(A))
     sc[sc == 0] = 1.0
     g = indentation.cross(J, (w2 * v)[:, None])[:, 0]
-    return (np.linalg.pinv(A / np.outer(sc, sc)) @ (g / sc)) / sc
+    return (inverse(A / np.outer(sc, sc)) @ (g / sc)) / sc
 
 
 def autocorr_time(r: np.ndarray) -> tuple[float, float]:

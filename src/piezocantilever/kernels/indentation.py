@@ -21,7 +21,8 @@ import numpy as np
 from .jit import kernel
 
 __all__ = ["LINEAR", "THREE_HALVES", "SQUARE", "exponent_code", "power_sums", "cross",
-           "profile_solution", "series_solve", "series_normal", "huber_irls", "drag_losses"]
+           "profile_solution", "series_solve", "series_normal", "huber_irls", "drag_losses",
+           "spd_inverse"]
 
 LINEAR, THREE_HALVES, SQUARE = 0, 1, 2
 _CODES = {1.0: LINEAR, 1.5: THREE_HALVES, 2.0: SQUARE}
@@ -163,7 +164,7 @@ def _accumulate(G, rhs, XsT, y, i, wi):  # pragma: no cover - compiled
 
 
 @kernel(entry=True)
-def huber_irls(XsT, y, scale, tuning, iterations):  # pragma: no cover - compiled
+def huber_irls(XsT, y, scale, tuning, iterations, sandwich):  # pragma: no cover - compiled
     """Huber regression of ``y`` (n,) on the rows of ``XsT`` (p, n), by
     iteratively reweighted least squares: each pass solves the weighted
     normal equations (with a ridge of 1e-12 of their trace), then weights
@@ -171,15 +172,67 @@ def huber_irls(XsT, y, scale, tuning, iterations):  # pragma: no cover - compile
     MAD of the pass's residuals; it stops when the coefficients move by at
     most 1e-8 of themselves or the weights stay put. The normal equations
     are updated by the rows whose weight moved (most stay at 1). Returns
-    (coef (p,), weights (n,), solved): ``solved`` False when the normal
-    equations were singular (coef then NaN)."""
+    (coef (p,), weights (n,), solved, A, B): ``solved`` False when the
+    normal equations were singular (coef then NaN); with ``sandwich`` the
+    pieces of the covariance A = sum w x x^T and B = sum (w r)^2 x x^T at
+    the final weights and residuals (p, p), else zeros."""
     p, n = XsT.shape
     G = np.zeros((p, p))
     rhs = np.zeros(p)
     for i in range(n):
         _accumulate(G, rhs, XsT, y, i, 1.0)
-    coef, w, solved, _ = _irls(XsT, y, scale, tuning, iterations, G, rhs)
-    return coef, w, solved
+    coef, w, solved, r = _irls(XsT, y, scale, tuning, iterations, G, rhs)
+    A = np.zeros((p, p))
+    B = np.zeros((p, p))
+    if sandwich and solved:
+        for i in range(n):
+            wi, wr = w[i], w[i] * r[i]
+            wr2 = wr * wr
+            for a in range(p):
+                xa = XsT[a, i]
+                for b in range(a + 1):
+                    xx = xa * XsT[b, i]
+                    A[a, b] += wi * xx
+                    B[a, b] += wr2 * xx
+        for a in range(p):
+            for b in range(a):
+                A[b, a], B[b, a] = A[a, b], B[a, b]
+    return coef, w, solved, A, B
+
+
+@kernel(entry=True)
+def spd_inverse(A):  # pragma: no cover - compiled
+    """The inverse of a small symmetric positive definite ``A`` (p, p) by
+    its Cholesky factor: (inverse, True), or (NaN, False) when a pivot
+    falls below 1e-12 of its diagonal entry (singular or nearly so: the
+    caller then takes the pseudo-inverse)."""
+    p = A.shape[0]
+    L = np.zeros((p, p))
+    for i in range(p):
+        for j in range(i + 1):
+            s = A[i, j]
+            for q in range(j):
+                s -= L[i, q] * L[j, q]
+            if i == j:
+                if not s > 1e-12 * abs(A[i, i]):
+                    return A * np.nan, False
+                L[i, i] = math.sqrt(s)
+            else:
+                L[i, j] = s / L[j, j]
+    out = np.zeros((p, p))
+    for c in range(p):
+        x = np.zeros(p)
+        x[c] = 1.0
+        for i in range(p):
+            for q in range(i):
+                x[i] -= L[i, q] * x[q]
+            x[i] /= L[i, i]
+        for i in range(p - 1, -1, -1):
+            for q in range(i + 1, p):
+                x[i] -= L[q, i] * x[q]
+            x[i] /= L[i, i]
+        out[:, c] = x
+    return out, True
 
 
 @kernel(inline=True)
