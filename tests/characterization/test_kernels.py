@@ -138,3 +138,15 @@ def test_jpk_segment_properties_and_metadata_are_afmformats_own():
             assert {c: list(fast.get_data(c, 0)) for c in ("force", "time", "segment")} == \
                 {c: list(reader.get_data(c, 0)) for c in ("force", "time", "segment")}
     assert n >= 20
+
+
+def test_small_inverse_is_numpys_and_the_pseudo_inverse_where_singular():
+    from piezocantilever.characterization.baseline import inverse
+    rng = np.random.default_rng(3)
+    for p in range(1, 7):
+        X = rng.standard_normal((50, p))
+        A = X.T @ X
+        assert np.allclose(inverse(A), np.linalg.inv(A), rtol=1e-10, atol=0)
+        S = np.outer(X[0], X[0])  # rank one
+        if p > 1:
+            assert np.allclose(inverse(S), np.linalg.pinv(S), rtol=1e-8, atol=1e-12)
