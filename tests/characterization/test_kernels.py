@@ -150,3 +150,26 @@ def test_small_inverse_is_numpys_and_the_pseudo_inverse_where_singular():
         S = np.outer(X[0], X[0])  # rank one
         if p > 1:
             assert np.allclose(inverse(S), np.linalg.pinv(S), rtol=1e-8, atol=1e-12)
+
+
+def test_hinge_is_the_constrained_least_squares_trial():
+    """The hinge scan picks the trial that least squares picks among those
+    with c > 0 and |b1| within the bound (numpy's lstsq at each trial)."""
+    from piezocantilever.kernels import indentation
+    rng = np.random.default_rng(5)
+    for trial in range(6):
+        n = 400
+        a = np.sort(rng.uniform(0, 1e-6, n))
+        f = 1e-9 + 2e-3 * (a - a[0]) + 5e3 * np.maximum(a - 6e-7, 0) ** 1.5 \
+            + 2e-11 * rng.standard_normal(n)
+        cand = np.unique(np.linspace(0, n - 3, 100).astype(int))
+        max_slope = 0.01 if trial % 2 else 1e-3
+        best = (np.inf, -1)
+        for j, c in enumerate(cand):
+            X = np.column_stack([np.ones(n), a - a[0], np.maximum(a - a[c], 0) ** 1.5])
+            coef, *_ = np.linalg.lstsq(X, f, rcond=None)
+            if coef[2] > 0 and abs(coef[1]) <= max_slope:
+                sse = float(np.sum((f - X @ coef) ** 2))
+                best = min(best, (sse, j))
+        got = indentation.hinge_index(a, f, cand, max_slope)
+        assert got == best[1]

@@ -150,46 +150,20 @@ def inverse(A: np.ndarray) -> np.ndarray:
         return np.full(A.shape, np.nan)
 
 
-def _hinge(f: np.ndarray, a: np.ndarray, max_slope: float) -> tuple[int, np.ndarray]:
-    """The hinge of least squared residual: f = b0 + b1 (a - a_0) + c max(a - a_h, 0)^1.5
-    with c > 0 and |b1| <= ``max_slope``, over 100 trial hinges a_h at the
-    segment's samples; returns (index of the hinge, (b0, b1)). A long
+def _hinge(f: np.ndarray, a: np.ndarray, max_slope: float) -> int:
+    """Index of the hinge of least squared residual: f = b0 + b1 (a - a_0) +
+    c max(a - a_h, 0)^1.5 with c > 0 and |b1| <= ``max_slope``, over 100
+    trial hinges a_h at the segment's samples (0 when no trial fits;
+    :func:`~piezocantilever.kernels.indentation.hinge_index`). A long
     segment is fitted through block means of at most 2000 blocks."""
     m = max(1, int(math.ceil(f.size / 2000)))
     if m > 1:
-        c, b = _hinge(_block_means(f, m), _block_means(a, m), max_slope)
-        return min(f.size - 1, c * m + m // 2), b
-    n = f.size
-    cand = np.unique(np.linspace(0, n - 3, 100).astype(int))
-    u = a - a[0]
-    us = float(np.sqrt(np.mean(u ** 2))) or 1.0
-    un = u / us
-    # the sums of each trial's column h = max(a - a_h, 0)^1.5: h, h un, h f, h^2
-    order = np.argsort(a[cand], kind="stable")
-    sums = np.empty((4, cand.size))
-    sums[:, order] = indentation.power_sums(a, a[cand][order], indentation.THREE_HALVES,
-                                            np.stack([np.ones(n), un, f, np.ones(n)]), 3)
-    lin, hh = sums[:3].T.copy(), sums[3]
-    hs = np.sqrt(hh / n)
-    hs[hs == 0] = 1.0
-    lin /= hs[:, None]
-    k = cand.size
-    A = np.empty((k, 3, 3))
-    A[:, 0, 0] = n
-    A[:, 0, 1] = A[:, 1, 0] = un.sum()
-    A[:, 1, 1] = un @ un
-    A[:, 0, 2] = A[:, 2, 0] = lin[:, 0]
-    A[:, 1, 2] = A[:, 2, 1] = lin[:, 1]
-    A[:, 2, 2] = hh / hs ** 2
-    rhs = np.stack([np.full(k, f.sum()), np.full(k, un @ f), lin[:, 2]], axis=1)
-    A += np.eye(3) * 1e-12 * np.trace(A, axis1=1, axis2=2)[:, None, None]
-    coef = np.linalg.solve(A, rhs[..., None])[..., 0]
-    sse = f @ f - np.einsum("ij,ij->i", coef, rhs)
-    sse = np.where((coef[:, 2] > 0) & (np.abs(coef[:, 1] / us) <= max_slope), sse, np.inf)
-    j = int(np.argmin(sse))
-    if not np.isfinite(sse[j]):
-        return 0, np.array([float(np.median(f)), 0.0])
-    return int(cand[j]), np.array([coef[j, 0], coef[j, 1] / us])
+        c = _hinge(_block_means(f, m), _block_means(a, m), max_slope)
+        return min(f.size - 1, c * m + m // 2)
+    cand = np.unique(np.linspace(0, f.size - 3, 100).astype(int))
+    j = indentation.hinge_index(np.ascontiguousarray(a, float), np.ascontiguousarray(f, float),
+                                cand, float(max_slope))
+    return int(cand[j]) if j >= 0 else 0
 
 
 def end_rise(fc: np.ndarray, sigma: float) -> float:
@@ -232,7 +206,7 @@ def contact_estimate(f: np.ndarray, a: np.ndarray, sigma: float, *,
     m = int(np.clip(n // 200, 1, 25))
     fs = scipy.ndimage.uniform_filter1d(f, m, mode="nearest") if m > 1 else f
     end = n - 1 - m // 2  # the last mean that holds no held edge value
-    c, _ = _hinge(f, a, max_slope)
+    c = _hinge(f, a, max_slope)
     for _ in range(2):
         stop = max(3, int(0.9 * c))
         # a long baseline through block means of at most 2000 blocks

@@ -22,7 +22,7 @@ from .jit import kernel
 
 __all__ = ["LINEAR", "THREE_HALVES", "SQUARE", "exponent_code", "power_sums", "cross",
            "profile_solution", "series_solve", "series_normal", "huber_irls", "drag_losses",
-           "spd_inverse"]
+           "spd_inverse", "hinge_index"]
 
 LINEAR, THREE_HALVES, SQUARE = 0, 1, 2
 _CODES = {1.0: LINEAR, 1.5: THREE_HALVES, 2.0: SQUARE}
@@ -82,6 +82,61 @@ def power_sums(x, x0s, code, R, n_linear):  # pragma: no cover - compiled
             o2[j] += (h if n_linear == 3 else hh) * c
             o3[j] += hh * e
     return out
+
+
+@kernel(entry=True)
+def hinge_index(a, f, cand, max_slope):  # pragma: no cover - compiled
+    """The trial of ``cand`` (indices into ``a``, ``f`` (n,)) whose hinge
+    a_h = a[cand[j]] gives the least squared residual of f = b0 + b1 (a - a_0)
+    + c max(a - a_h, 0)^1.5 with c > 0 and |b1| <= ``max_slope``; -1 when
+    none does. Each trial's three normal equations (the hinge column scaled
+    to unit root mean square, a ridge of 1e-12 of their trace) come from
+    :func:`power_sums` and are solved by Cholesky."""
+    n = a.size
+    us = 0.0
+    for i in range(n):
+        us += (a[i] - a[0]) ** 2
+    us = math.sqrt(us / n)
+    if us == 0.0:
+        us = 1.0
+    R = np.empty((4, n))
+    s_u = s_uu = s_f = s_uf = s_ff = 0.0
+    for i in range(n):
+        un = (a[i] - a[0]) / us
+        R[0, i], R[1, i], R[2, i], R[3, i] = 1.0, un, f[i], 1.0
+        s_u += un
+        s_uu += un * un
+        s_f += f[i]
+        s_uf += un * f[i]
+        s_ff += f[i] * f[i]
+    trials = a[cand]
+    order = np.argsort(trials, kind="mergesort")
+    sums = power_sums(a, trials[order], THREE_HALVES, R, 3)
+    best, j_best = np.inf, -1
+    A = np.empty((3, 3))
+    rhs = np.empty(3)
+    for t in range(cand.size):
+        hh = sums[3, t]
+        hs = math.sqrt(hh / n)
+        if hs == 0.0:
+            hs = 1.0
+        l0, l1, l2 = sums[0, t] / hs, sums[1, t] / hs, sums[2, t] / hs
+        A[0, 0], A[1, 1], A[2, 2] = n, s_uu, hh / (hs * hs)
+        A[0, 1] = A[1, 0] = s_u
+        A[0, 2] = A[2, 0] = l0
+        A[1, 2] = A[2, 1] = l1
+        ridge = 1e-12 * (A[0, 0] + A[1, 1] + A[2, 2])
+        for q in range(3):
+            A[q, q] += ridge
+        rhs[0], rhs[1], rhs[2] = s_f, s_uf, l2
+        coef, ok = _solve_spd(A, rhs)
+        if not ok or not coef[2] > 0.0 or not abs(coef[1] / us) <= max_slope:
+            continue
+        sse = s_ff - (coef[0] * rhs[0] + coef[1] * rhs[1] + coef[2] * rhs[2])
+        j = order[t]
+        if sse < best or (sse == best and j < j_best):
+            best, j_best = sse, j
+    return j_best
 
 
 @kernel(entry=True)
@@ -256,11 +311,12 @@ def _irls(XsT, y, scale, tuning, iterations, G, rhs):  # pragma: no cover - comp
         c, ok = _solve_spd(A, rhs)
         if not ok:
             return c, w, False, r
-        for i in range(n):
-            v = y[i]
-            for a in range(p):
-                v -= c[a] * XsT[a, i]
-            r[i] = v
+        r[:] = y
+        for a in range(p):  # along contiguous rows: the same sums, vectorised
+            ca = c[a]
+            xa = XsT[a]
+            for i in range(n):
+                r[i] -= ca * xa[i]
         s = scale
         if not scale > 0.0:
             s = 1.4826 * np.median(np.abs(r - np.median(r)))
@@ -268,9 +324,12 @@ def _irls(XsT, y, scale, tuning, iterations, G, rhs):  # pragma: no cover - comp
             coef = c
             break
         same = True
+        ts = tuning * s
         for i in range(n):
-            u = abs(r[i]) / (tuning * s)
-            wi = 1.0 if u <= 1.0 else 1.0 / max(u, 1e-300)
+            # |r| <= ts is u = |r| / ts <= 1 (rounding keeps the order), so
+            # the division is left to the rows past it
+            ar = abs(r[i])
+            wi = 1.0 if ar <= ts else 1.0 / max(ar / ts, 1e-300)
             if wi != w[i]:
                 same = False
                 _accumulate(G, rhs, XsT, y, i, wi - w[i])
