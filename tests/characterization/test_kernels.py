@@ -173,3 +173,35 @@ def test_hinge_is_the_constrained_least_squares_trial():
                 best = min(best, (sse, j))
         got = indentation.hinge_index(a, f, cand, max_slope)
         assert got == best[1]
+
+
+@pytest.mark.parametrize("offset", [True, False])
+def test_profile_search_finds_the_weighted_least_squares_contact_point(offset):
+    """The compiled search's (M, x0[, b0]) is the weighted least-squares fit
+    of the law: no lower squared residual than the least scipy finds over x0
+    (each trial's M and b0 by numpy's lstsq), at the same contact point."""
+    from scipy.optimize import minimize_scalar
+    from piezocantilever.characterization.problem import TipProblem
+    from piezocantilever.contact import Hertz
+    law = Hertz(tip_radius=10e-6)
+    rng = np.random.default_rng(11)
+    for _ in range(4):
+        n = int(rng.integers(200, 2000))
+        x = np.sort(rng.uniform(0, 1e-6, n))
+        x0_true = rng.uniform(3e-7, 6e-7)
+        f = 2e3 * law.shape(x - x0_true) + (1e-10 if offset else 0) \
+            + 3e-11 * rng.standard_normal(n)
+        prob = TipProblem(law, x, f, offset)
+        prob.w = np.minimum(np.abs(x - x0_true) / 1e-7, 1.0)
+
+        def sse(x0):
+            X = np.column_stack([law.shape(x - x0)] + ([np.ones(n)] if offset else []))
+            coef, *_ = np.linalg.lstsq(X * prob.w[:, None], f * prob.w, rcond=None)
+            return float(np.sum((prob.w * (f - X @ coef)) ** 2))
+        ref = minimize_scalar(sse, bounds=(x0_true - 5e-8, x0_true + 5e-8), method="bounded",
+                              options={"xatol": 1e-13})
+        p, at_bound = prob.least(0.0, 1e-6, 200)
+        assert not at_bound
+        # within the search's resolution: far below the 1/n of one standard error
+        assert sse(p[1]) <= ref.fun * (1 + 1e-5)
+        assert abs(p[1] - ref.x) < 2e-10

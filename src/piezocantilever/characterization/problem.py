@@ -113,6 +113,21 @@ class TipProblem:
         sums[:, order] = self._sums(xs, R, x0s[order])
         return indentation.profile_solution(sums, self.x.size, S_w, S_f, S_ff, self.offset)
 
+    def least(self, lo: float, hi: float, n_grid: int):
+        """(p, at a bound) of the profile's least over [lo, hi] in one
+        compiled search for a power law
+        (:func:`~piezocantilever.kernels.indentation.profile_search`, the
+        steps of :func:`~piezocantilever.characterization.search.profile_fit`);
+        None for another law."""
+        power = self.law.power()
+        code = None if power is None else indentation.exponent_code(power[1])
+        if code is None:
+            return None
+        S_w, S_f, S_ff, xs, R = self._weighted()
+        return indentation.profile_search(xs, R, self.x.size, np.array([S_w, S_f, S_ff]),
+                                          self.offset, code, float(power[0]), float(lo),
+                                          float(hi), int(n_grid))
+
     def _sums(self, xs, R, x0s) -> np.ndarray:
         """(4, k): sum g wf, sum g w2, sum g^2 w2, sum g^2 over the samples
         past each trial of ``x0s`` (ascending); ``xs`` ascending, ``R`` =

@@ -22,7 +22,7 @@ from .jit import kernel
 
 __all__ = ["LINEAR", "THREE_HALVES", "SQUARE", "exponent_code", "power_sums", "cross",
            "profile_solution", "series_solve", "series_normal", "huber_irls", "drag_losses",
-           "spd_inverse", "hinge_index"]
+           "spd_inverse", "hinge_index", "profile_search"]
 
 LINEAR, THREE_HALVES, SQUARE = 0, 1, 2
 _CODES = {1.0: LINEAR, 1.5: THREE_HALVES, 2.0: SQUARE}
@@ -82,6 +82,64 @@ def power_sums(x, x0s, code, R, n_linear):  # pragma: no cover - compiled
             o2[j] += (h if n_linear == 3 else hh) * c
             o3[j] += hh * e
     return out
+
+
+@kernel(inline=True)
+def _profile_at(xs, R, n, totals, offset, code, c, x0s):  # pragma: no cover - compiled
+    """(sse, coef) of the weighted linear fit at each trial of ``x0s`` (any
+    order): :func:`power_sums` of the law c d^n over the trials in
+    ascending order, then :func:`profile_solution`."""
+    order = np.argsort(x0s, kind="mergesort")
+    sorted_sums = power_sums(xs, x0s[order], code, R, 2)
+    sums = np.empty_like(sorted_sums)
+    for t in range(x0s.size):
+        for q in range(4):
+            sums[q, order[t]] = sorted_sums[q, t] * (c if q < 2 else c * c)
+    return profile_solution(sums, n, totals[0], totals[1], totals[2], offset)
+
+
+@kernel(entry=True)
+def profile_search(xs, R, n, totals, offset, code, c, lo, hi, n_grid):  # pragma: no cover
+    """The least of the profile over x0 in [lo, hi] for the law c d^n
+    (``xs`` ascending, ``R`` its rows and ``totals`` (S_w, S_f, S_ff) as
+    :func:`power_sums` and :func:`profile_solution` take them): a grid of
+    ``n_grid`` trials, twice a finer grid of 17 between the best's
+    neighbours, then the vertex of the parabola through the best three when
+    it scores no worse. Returns (p = (M, x0[, b0]), at a bound)."""
+    grid = np.linspace(lo, hi, n_grid)
+    sse, coef = _profile_at(xs, R, n, totals, offset, code, c, grid)
+    for _ in range(2):
+        j = np.argmin(sse)
+        a_, b_ = grid[max(j - 1, 0)], grid[min(j + 1, grid.size - 1)]
+        if not b_ > a_:
+            break
+        fine = np.linspace(a_, b_, 17)
+        s2, c2 = _profile_at(xs, R, n, totals, offset, code, c, fine)
+        grid = np.concatenate((grid, fine))
+        order = np.argsort(grid, kind="mergesort")
+        grid = grid[order]
+        sse = np.concatenate((sse, s2))[order]
+        coef = np.concatenate((coef, c2))[order]
+    j = np.argmin(sse)
+    x0 = grid[j]
+    best = coef[j].copy()
+    if 0 < j < grid.size - 1:
+        x1, x2, x3 = grid[j - 1], grid[j], grid[j + 1]
+        y1, y2, y3 = sse[j - 1], sse[j], sse[j + 1]
+        den = (x1 - x2) * (x1 - x3) * (x2 - x3)
+        A = (x3 * (y2 - y1) + x2 * (y1 - y3) + x1 * (y3 - y2)) / den if den != 0.0 else 0.0
+        if A > 0.0:
+            B = (x3 ** 2 * (y1 - y2) + x2 ** 2 * (y3 - y1) + x1 ** 2 * (y2 - y3)) / den
+            xv = min(max(-B / (2.0 * A), x1), x3)
+            sv, cv = _profile_at(xs, R, n, totals, offset, code, c, np.array([xv]))
+            if sv[0] <= sse[j]:
+                x0 = xv
+                best = cv[0].copy()
+    p = np.empty(best.size + 1)
+    p[0], p[1] = best[0], x0
+    p[2:] = best[1:]
+    edge = 1e-6 * (hi - lo)
+    return p, bool(x0 <= lo + edge or x0 >= hi - edge or not p[0] > 0.0)
 
 
 @kernel(entry=True)
