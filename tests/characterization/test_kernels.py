@@ -205,3 +205,32 @@ def test_profile_search_finds_the_weighted_least_squares_contact_point(offset):
         # within the search's resolution: far below the 1/n of one standard error
         assert sse(p[1]) <= ref.fun * (1 + 1e-5)
         assert abs(p[1] - ref.x) < 2e-10
+
+
+@pytest.mark.parametrize("offset", [True, False])
+def test_series_polish_reaches_the_least_squares_minimum(offset):
+    """The compiled Levenberg-Marquardt steps on the lever in series end
+    where scipy's least_squares ends on the same weighted residuals."""
+    from scipy.optimize import least_squares
+    from piezocantilever.characterization.problem import SeriesProblem, polish
+    from piezocantilever.contact import Hertz
+    rng = np.random.default_rng(2)
+    law, k, n = Hertz(tip_radius=5e-6), 0.05, 800
+    u = np.sort(rng.uniform(0, 2e-6, n))
+    truth = np.array([3e3, 8e-7] + ([1e-10] if offset else []))
+    f = SeriesProblem(law, u, np.zeros(n), offset, k).model(truth) \
+        + 1e-11 * rng.standard_normal(n)
+    prob = SeriesProblem(law, u, f, offset, k)
+    prob.w = np.minimum(np.abs(u - 8e-7) / 2e-7, 1.0)
+    start = truth * np.r_[1.3, 1.05, [0.5] * offset]
+    p, at_bound = polish(prob, start, 0.0, 1.5e-6)
+    ref = least_squares(lambda q: SeriesProblem(law, u, f, offset, k, w=prob.w).residual(q),
+                        start, x_scale=np.abs(start), xtol=1e-14, ftol=1e-14, gtol=1e-14)
+    assert not at_bound
+    cost = float(np.sum(prob.residual(p) ** 2))
+    assert cost <= 2 * ref.cost * (1 + 1e-9)  # least_squares' cost is half the sum
+    # the same point, to a hundredth of a standard error (J^T J of the residuals;
+    # the steps stop when the cost falls by less than 1e-10 of itself)
+    J = prob.jac_residual(ref.x)
+    sd = np.sqrt(np.diag(np.linalg.inv(J.T @ J)) * 2 * ref.cost / (n - p.size))
+    assert np.all(np.abs(p - ref.x) <= 1e-2 * sd)

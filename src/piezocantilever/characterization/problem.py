@@ -249,6 +249,23 @@ class SeriesProblem:
     def point_weights(self, p=None) -> np.ndarray:
         return np.ones(self.u.size) if self.w is None else self.w
 
+    def compiled_polish(self, p0, lo: float, hi: float, iterations: int):
+        """:func:`polish` in one compiled pass for a power law
+        (:func:`~piezocantilever.kernels.indentation.series_polish`, the same
+        steps), None for another law."""
+        power = self.law.power()
+        code = None if power is None else indentation.exponent_code(power[1])
+        if code is None:
+            return None
+        p0 = np.asarray(p0, float)
+        if self._d is None:
+            self._d = np.maximum(self.u - p0[1], 0.0)
+        self._last = None  # the solves below move the start d
+        p, at_bound = indentation.series_polish(
+            self.u, self.f, self.point_weights(), self.k, float(power[0]), code, self.offset,
+            p0, float(lo), float(hi), int(iterations), self._d)
+        return p, at_bound
+
     def indentation(self, p) -> np.ndarray:
         return self.solve(p[0], p[1])[1]
 
@@ -290,7 +307,13 @@ def polish(prob, p0: np.ndarray, lo: float, hi: float, *, iterations: int = 40
            ) -> tuple[np.ndarray, bool]:
     """All parameters (M, x0[, b0]) together from ``p0`` by Levenberg-Marquardt
     steps (Marquardt, J. SIAM 11, 431, 1963) on the weighted residuals,
-    clipped to M >= 0 and lo <= x0 <= hi; (p, at a bound)."""
+    clipped to M >= 0 and lo <= x0 <= hi; (p, at a bound). The lever in
+    series with a power law runs these steps compiled
+    (:meth:`SeriesProblem.compiled_polish`)."""
+    if isinstance(prob, SeriesProblem):
+        compiled = prob.compiled_polish(p0, lo, hi, iterations)
+        if compiled is not None:
+            return compiled
     lb = np.array([0.0, lo] + [-np.inf] * (p0.size - 2))
     ub = np.array([np.inf, hi] + [np.inf] * (p0.size - 2))
     p = np.clip(np.asarray(p0, float), lb, ub)

@@ -22,7 +22,7 @@ from .jit import kernel
 
 __all__ = ["LINEAR", "THREE_HALVES", "SQUARE", "exponent_code", "power_sums", "cross",
            "profile_solution", "series_solve", "series_normal", "huber_irls", "drag_losses",
-           "spd_inverse", "hinge_index", "profile_search"]
+           "spd_inverse", "hinge_index", "profile_search", "series_polish"]
 
 LINEAR, THREE_HALVES, SQUARE = 0, 1, 2
 _CODES = {1.0: LINEAR, 1.5: THREE_HALVES, 2.0: SQUARE}
@@ -541,6 +541,79 @@ def series_normal(g, gp, dd_dM, dd_dx0, f, w, M, b0, offset):  # pragma: no cove
     if offset:
         return np.array([[a00, a01, a02, v0], [a01, a11, a12, v1], [a02, a12, a22, v2]])
     return np.array([[a00, a01, v0], [a01, a11, v1]])
+
+
+@kernel(inline=True)
+def _series_residual(u, f, w, k, c, code, p, offset, d):  # pragma: no cover - compiled
+    """(weighted residuals (n,), :func:`series_solve`'s rows) of the lever in
+    series at ``p`` = (M, x0[, b0]), from and into the start ``d``."""
+    out = series_solve(u, p[1], p[0], k, c, code, d)
+    b0 = p[2] if offset else 0.0
+    r = np.empty(u.size)
+    for i in range(u.size):
+        r[i] = w[i] * (f[i] - (p[0] * out[0, i] + b0))
+    return r, out
+
+
+@kernel(entry=True)
+def series_polish(u, f, w, k, c, code, offset, p0, lo, hi, iterations,
+                  d):  # pragma: no cover - compiled
+    """Levenberg-Marquardt steps on the lever in series for the law c d^n
+    (the steps of :func:`~piezocantilever.characterization.problem.polish`:
+    the normal equations scaled to a unit diagonal, damping from 1e-3, M >= 0
+    and lo <= x0 <= hi, stopped when the cost falls by at most 1e-10 of
+    itself or no parameter moves by more than 1e-9 of itself), each solve
+    started from the last (``d`` updated in place). Returns (p, at a bound)."""
+    npar = p0.size
+    lb = np.full(npar, -np.inf)
+    ub = np.full(npar, np.inf)
+    lb[0], lb[1], ub[1] = 0.0, lo, hi
+    p = np.minimum(np.maximum(p0, lb), ub)
+    r, sol = _series_residual(u, f, w, k, c, code, p, offset, d)
+    cost = 0.0
+    for i in range(r.size):
+        cost += r[i] * r[i]
+    lam = 1e-3
+    for _ in range(iterations):
+        b0 = p[2] if offset else 0.0
+        ne = series_normal(sol[0], sol[4], sol[2], sol[3], f, w, p[0], b0, offset)
+        A = ne[:, :npar].copy()
+        g = ne[:, npar].copy()
+        sc = np.empty(npar)
+        for a in range(npar):
+            sc[a] = math.sqrt(A[a, a]) if A[a, a] > 0.0 else 1.0
+        for a in range(npar):
+            for b in range(npar):
+                A[a, b] /= sc[a] * sc[b]
+            A[a, a] += lam
+            g[a] /= sc[a]
+        step, ok = _solve_spd(A, g)
+        if not ok:
+            break
+        q = np.empty(npar)
+        for a in range(npar):
+            q[a] = min(max(p[a] - step[a] / sc[a], lb[a]), ub[a])
+        rq, sq = _series_residual(u, f, w, k, c, code, q, offset, d)
+        cq = 0.0
+        for i in range(rq.size):
+            cq += rq[i] * rq[i]
+        if cq <= cost:
+            done = cost - cq <= 1e-10 * cost
+            if not done:
+                done = True
+                for a in range(npar):
+                    if not abs(q[a] - p[a]) <= 1e-9 * (abs(p[a]) + 1e-300):
+                        done = False
+            p, r, sol, cost, lam = q, rq, sq, cq, max(lam / 10.0, 1e-12)
+            if done or cost == 0.0:
+                break
+        else:
+            lam *= 10.0
+            if lam > 1e10:
+                break
+            sol = _series_residual(u, f, w, k, c, code, p, offset, d)[1]
+    edge = 1e-9 * max(hi - lo, 1e-300)
+    return p, bool(p[1] <= lo + edge or p[1] >= hi - edge or not p[0] > 0.0)
 
 
 @kernel(entry=True)
