@@ -234,3 +234,28 @@ def test_series_polish_reaches_the_least_squares_minimum(offset):
     J = prob.jac_residual(ref.x)
     sd = np.sqrt(np.diag(np.linalg.inv(J.T @ J)) * 2 * ref.cost / (n - p.size))
     assert np.all(np.abs(p - ref.x) <= 1e-2 * sd)
+
+
+@pytest.mark.parametrize("phi", [0.0, 0.3, 0.9, 0.995])
+def test_autocorrelation_time_is_the_initial_positive_sequence_of_numpys_correlation(phi):
+    """tau and rho_1 as numpy's full correlation gives them (lags past the
+    directly summed ones included: phi = 0.995 stays positive for hundreds)."""
+    from piezocantilever.characterization.problem import autocorr_time
+    rng = np.random.default_rng(4)
+    n = 3000
+    e = rng.standard_normal(n)
+    r = np.empty(n)
+    r[0] = e[0]
+    for i in range(1, n):
+        r[i] = phi * r[i - 1] + e[i]
+    x = r - r.mean()
+    rho = np.correlate(x, x, "full")[n - 1:]
+    rho = rho / rho[0]
+    neg = np.flatnonzero(rho[1:] <= 0)
+    K = int(neg[0]) if neg.size else n - 1
+    tau_ref = 1.0 if rho[1] <= 2 / np.sqrt(n) else min(max(1 + 2 * rho[1:K + 1].sum(), 1), n / 10)
+    tau, rho1 = autocorr_time(r)
+    assert rho1 == pytest.approx(rho[1], rel=1e-9, abs=1e-12)
+    assert tau == pytest.approx(tau_ref, rel=1e-9)
+    if phi == 0.995:
+        assert K > 64

@@ -50,6 +50,7 @@ __all__ = ["TipProblem", "SeriesProblem", "contact_weights", "polish", "covarian
            "Covariance", "sensitivity", "autocorr_time"]
 
 _PROFILE_BLOCK = 16  # trials per block of the profile's sums (they stay in cache)
+_DIRECT_LAGS = 64  # lags of the autocorrelation summed directly before an FFT
 
 
 def contact_weights(x: np.ndarray, x0: float, width: float) -> np.ndarray:
@@ -399,14 +400,15 @@ def sensitivity(prob, p, v: np.ndarray) -> np.ndarray:
 
 def autocorr_time(r: np.ndarray) -> tuple[float, float]:
     """(tau, rho_1): integrated autocorrelation time of ``r`` (initial
-    positive sequence) and its lag-1 correlation."""
+    positive sequence) and its lag-1 correlation. The first
+    :data:`_DIRECT_LAGS` lags are summed directly
+    (:func:`~piezocantilever.kernels.indentation.lag_products`); a sequence
+    still positive past them takes every lag from one FFT."""
     n = r.size
     if n < 8:
         return 1.0, 0.0
     x = r - r.mean()
-    m = scipy.fft.next_fast_len(2 * n - 1, real=True)  # no wrap-around of the lags
-    spec = scipy.fft.rfft(x, m)
-    ac = scipy.fft.irfft(spec.real ** 2 + spec.imag ** 2, m)[:n]
+    ac = indentation.lag_products(x, min(_DIRECT_LAGS, n - 1))
     if ac[0] <= 0:
         return 1.0, 0.0
     rho = ac / ac[0]
@@ -414,6 +416,12 @@ def autocorr_time(r: np.ndarray) -> tuple[float, float]:
     if rho1 <= 2.0 / math.sqrt(n):
         return 1.0, rho1
     neg = np.flatnonzero(rho[1:] <= 0)
+    if not neg.size and rho.size < n:
+        m = scipy.fft.next_fast_len(2 * n - 1, real=True)  # no wrap-around of the lags
+        spec = scipy.fft.rfft(x, m)
+        full = scipy.fft.irfft(spec.real ** 2 + spec.imag ** 2, m)[:n]
+        rho = full / full[0]
+        neg = np.flatnonzero(rho[1:] <= 0)
     K = int(neg[0]) if neg.size else n - 1
     tau = 1.0 + 2.0 * float(np.sum(rho[1:K + 1]))
     return float(min(max(tau, 1.0), n / 10.0)), rho1

@@ -22,7 +22,7 @@ from .jit import kernel
 
 __all__ = ["LINEAR", "THREE_HALVES", "SQUARE", "exponent_code", "power_sums", "cross",
            "profile_solution", "series_solve", "series_normal", "huber_irls", "drag_losses",
-           "spd_inverse", "hinge_index", "profile_search", "series_polish"]
+           "spd_inverse", "hinge_index", "profile_search", "series_polish", "lag_products"]
 
 LINEAR, THREE_HALVES, SQUARE = 0, 1, 2
 _CODES = {1.0: LINEAR, 1.5: THREE_HALVES, 2.0: SQUARE}
@@ -140,6 +140,21 @@ def profile_search(xs, R, n, totals, offset, code, c, lo, hi, n_grid):  # pragma
     p[2:] = best[1:]
     edge = 1e-6 * (hi - lo)
     return p, bool(x0 <= lo + edge or x0 >= hi - edge or not p[0] > 0.0)
+
+
+@kernel(entry=True)
+def lag_products(x, max_lag):  # pragma: no cover - compiled
+    """sum_i x_i x_{i+l} for the lags l = 0 .. ``max_lag`` (< x.size), each
+    summed over i in order; the lags are the inner loop (independent
+    sums)."""
+    n = x.size
+    out = np.zeros(max_lag + 1)
+    for i in range(n):
+        xi = x[i]
+        top = min(max_lag, n - 1 - i)
+        for lag in range(top + 1):
+            out[lag] += xi * x[i + lag]
+    return out
 
 
 @kernel(entry=True)
