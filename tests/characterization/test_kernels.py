@@ -76,6 +76,18 @@ def test_huber_regression_is_the_huber_m_estimate():
     assert coef == pytest.approx(ref, rel=1e-6, abs=1e-9)
     assert np.all(np.linalg.eigvalsh(cov) > 0)
 
+    def objective(b):  # Huber's rho at t = 1.345 scale
+        a, t = np.abs(y - X @ b), 1.345 * scale
+        return float(np.sum(np.where(a <= t, 0.5 * a * a, t * a - 0.5 * t * t)))
+    assert objective(coef) <= objective(ref) * (1 + 1e-12)
+    # the covariance: the sandwich at the final Huber weights and residuals
+    r = y - X @ coef
+    w = np.minimum(1.0, 1.345 * scale / np.abs(r))
+    A = (X * w[:, None]).T @ X
+    Xr = X * (w * r)[:, None]
+    sandwich = np.linalg.inv(A) @ (Xr.T @ Xr) @ np.linalg.inv(A) * n / (n - 3)
+    assert cov == pytest.approx(sandwich, rel=1e-8)
+
 
 @pytest.mark.parametrize("law", LAWS, ids=lambda law: law.name)
 def test_the_lever_in_series_balances_the_law_and_the_lever(law):

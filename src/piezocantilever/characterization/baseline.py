@@ -24,8 +24,8 @@ sign on both) and from adhesion (the retract alone). It is kept only when
 each segment shows it (three standard errors) and its coefficient exceeds
 five standard errors, with h_eff the best of 16 values from 0.003 to 3
 times the span of h (:func:`_fit_out_of_contact`). The fit is robust
-(Huber weights, tuning constant 1.345 of the residual scale, by iteratively
-reweighted least squares; Huber, Ann. Math. Statist. 35, 73, 1964), so an
+(Huber's M-estimate, tuning constant 1.345 of the residual scale, by Newton's
+method on its objective; Huber, Ann. Math. Statist. 35, 73, 1964), so an
 adhesion tether or a spike on the retract does not carry it, and is made on
 means of consecutive blocks of samples (at most 2000 blocks per segment).
 
@@ -100,7 +100,9 @@ def robust_lstsq(X: np.ndarray, y: np.ndarray, *, scale: float | None = None,
                  iterations: int = 30, covariance: bool = True
                  ) -> tuple[np.ndarray, np.ndarray | None]:
     """Huber regression of ``y`` (n,) on the columns of ``X`` (n, p) by
-    iteratively reweighted least squares (module docstring).
+    Newton's method on the Huber objective, or iteratively reweighted least
+    squares when the scale is re-estimated each pass (module docstring;
+    :func:`~piezocantilever.kernels.indentation.huber_irls`).
 
     Parameters
     ----------

@@ -293,23 +293,30 @@ def _accumulate(G, rhs, XsT, y, i, wi):  # pragma: no cover - compiled
 
 @kernel(entry=True)
 def huber_irls(XsT, y, scale, tuning, iterations, sandwich):  # pragma: no cover - compiled
-    """Huber regression of ``y`` (n,) on the rows of ``XsT`` (p, n), by
-    iteratively reweighted least squares: each pass solves the weighted
-    normal equations (with a ridge of 1e-12 of their trace), then weights
-    w = min(1, tuning s / |r|), s = ``scale`` or, when it is 0, the 1.4826
-    MAD of the pass's residuals; it stops when the coefficients move by at
-    most 1e-8 of themselves or the weights stay put. The normal equations
-    are updated by the rows whose weight moved (most stay at 1). Returns
-    (coef (p,), weights (n,), solved, A, B): ``solved`` False when the
-    normal equations were singular (coef then NaN); with ``sandwich`` the
-    pieces of the covariance A = sum w x x^T and B = sum (w r)^2 x x^T at
-    the final weights and residuals (p, p), else zeros."""
+    """Huber regression of ``y`` (n,) on the rows of ``XsT`` (p, n): the
+    minimum of sum rho(r_i), rho(r) = r^2 / 2 for |r| <= t and t |r| - t^2 / 2
+    beyond, t = ``tuning`` s.
+
+    With the scale s = ``scale`` given, by Newton's method from the least
+    squares fit (:func:`_huber_newton`: exact once the set of residuals
+    within t settles); when it is 0, s is the 1.4826 MAD of each pass's
+    residuals, by iteratively reweighted least squares (:func:`_irls`).
+    Each uses at most ``iterations`` passes. Returns (coef (p,), weights (n,),
+    solved, A, B): the weights w = min(1, t / |r|) at the end; ``solved``
+    False when the normal equations were singular (coef then NaN); with
+    ``sandwich`` the pieces of the covariance A = sum w x x^T and
+    B = sum (w r)^2 x x^T at the final weights and residuals (p, p), else
+    zeros. The normal equations carry a ridge of 1e-12 of their trace."""
     p, n = XsT.shape
     G = np.zeros((p, p))
     rhs = np.zeros(p)
     for i in range(n):
         _accumulate(G, rhs, XsT, y, i, 1.0)
-    coef, w, solved, r = _irls(XsT, y, scale, tuning, iterations, G, rhs)
+    solved = False
+    if scale > 0.0:
+        coef, w, solved, r = _huber_newton(XsT, y, tuning * scale, iterations, G, rhs)
+    if not solved:
+        coef, w, solved, r = _irls(XsT, y, scale, tuning, iterations, G, rhs)
     A = np.zeros((p, p))
     B = np.zeros((p, p))
     if sandwich and solved:
@@ -326,6 +333,113 @@ def huber_irls(XsT, y, scale, tuning, iterations, sandwich):  # pragma: no cover
             for b in range(a):
                 A[b, a], B[b, a] = A[a, b], B[a, b]
     return coef, w, solved, A, B
+
+
+@kernel(inline=True)
+def _ridged(G):  # pragma: no cover - compiled
+    """The symmetric matrix of the lower triangle ``G`` with a ridge of
+    1e-12 of its trace."""
+    p = G.shape[0]
+    A = G.copy()
+    tr = 0.0
+    for a in range(p):
+        tr += A[a, a]
+    for a in range(p):
+        for b in range(a):
+            A[b, a] = A[a, b]
+        A[a, a] += 1e-12 * tr
+    return A
+
+
+@kernel(inline=True)
+def _huber_residuals(XsT, y, c, t, r):  # pragma: no cover - compiled
+    """The residuals of ``c`` into ``r`` (along contiguous rows) and the
+    Huber objective sum rho(r_i) at threshold ``t``."""
+    p, n = XsT.shape
+    r[:] = y
+    for a in range(p):
+        ca = c[a]
+        xa = XsT[a]
+        for i in range(n):
+            r[i] -= ca * xa[i]
+    total = 0.0
+    for i in range(n):
+        ar = abs(r[i])
+        total += 0.5 * ar * ar if ar <= t else t * ar - 0.5 * t * t
+    return total
+
+
+@kernel(inline=True)
+def _huber_newton(XsT, y, t, iterations, G, rhs):  # pragma: no cover - compiled
+    """:func:`huber_irls` at the fixed threshold ``t`` by Newton's method on
+    the convex Huber objective from the least squares fit (``G`` (lower
+    triangle), ``rhs``: its normal equations): the step solves
+    H d = sum psi(r_i) x_i, H the normal equations of the residuals within t
+    and psi(r) = r clipped to [-t, t], halved until the objective does not
+    rise. A full step whose set of residuals within t is the set it was
+    computed from is the exact minimum. Returns (coef, weights, solved,
+    residuals); not solved when a step's equations are singular (too few
+    residuals within t)."""
+    p, n = XsT.shape
+    r = np.empty(n)
+    w = np.ones(n)
+    c, ok = _solve_spd(_ridged(G), rhs)
+    if not ok:
+        return c, w, False, r
+    obj = _huber_residuals(XsT, y, c, t, r)
+    inside = np.zeros(n, np.bool_)
+    full = False
+    for it in range(iterations):
+        H = np.zeros((p, p))
+        g = np.zeros(p)
+        same = True
+        for i in range(n):
+            ri = r[i]
+            within = abs(ri) <= t
+            if within != inside[i]:
+                same = False
+                inside[i] = within
+            psi = ri if within else (t if ri > 0.0 else -t)
+            for a in range(p):
+                xa = XsT[a, i]
+                if xa == 0.0:  # indicator columns: most rows hold zeros
+                    continue
+                g[a] += xa * psi
+                if within:
+                    for b in range(a + 1):
+                        H[a, b] += xa * XsT[b, i]
+        if same and full and it > 0:
+            break
+        d, ok = _solve_spd(_ridged(H), g)
+        if not ok:
+            return c, w, False, r
+        step, full = 1.0, True
+        trial = np.empty(p)
+        r_trial = np.empty(n)
+        moved = False
+        for _ in range(40):
+            for a in range(p):
+                trial[a] = c[a] + step * d[a]
+            obj_trial = _huber_residuals(XsT, y, trial, t, r_trial)
+            if obj_trial <= obj:
+                moved = True
+                break
+            step *= 0.5
+            full = False
+        if not moved:
+            break
+        small = True
+        for a in range(p):
+            if not abs(trial[a] - c[a]) <= 1e-14 * abs(trial[a]):
+                small = False
+        c, obj = trial, obj_trial
+        r[:] = r_trial
+        if small:
+            break
+    for i in range(n):
+        ar = abs(r[i])
+        w[i] = 1.0 if ar <= t else 1.0 / max(ar / t, 1e-300)
+    return c, w, True, r
 
 
 @kernel(entry=True)
