@@ -387,36 +387,33 @@ def _huber_newton(XsT, y, t, iterations, G, rhs):  # pragma: no cover - compiled
     if not ok:
         return c, w, False, r
     obj = _huber_residuals(XsT, y, c, t, r)
-    inside = np.zeros(n, np.bool_)
+    # H: the normal equations of the rows within t, updated by the rows
+    # that cross t (all rows within at the start: H = G)
+    H = G.copy()
+    scratch = np.zeros(p)
+    inside = np.ones(n, np.bool_)
     full = False
+    trial = np.empty(p)
+    r_trial = np.empty(n)
     for it in range(iterations):
-        H = np.zeros((p, p))
-        g = np.zeros(p)
         same = True
+        g = np.zeros(p)
         for i in range(n):
             ri = r[i]
             within = abs(ri) <= t
             if within != inside[i]:
                 same = False
                 inside[i] = within
+                _accumulate(H, scratch, XsT, y, i, 1.0 if within else -1.0)
             psi = ri if within else (t if ri > 0.0 else -t)
             for a in range(p):
-                xa = XsT[a, i]
-                if xa == 0.0:  # indicator columns: most rows hold zeros
-                    continue
-                g[a] += xa * psi
-                if within:
-                    for b in range(a + 1):
-                        H[a, b] += xa * XsT[b, i]
-        if same and full and it > 0:
+                g[a] += XsT[a, i] * psi
+        if same and full:
             break
         d, ok = _solve_spd(_ridged(H), g)
         if not ok:
             return c, w, False, r
-        step, full = 1.0, True
-        trial = np.empty(p)
-        r_trial = np.empty(n)
-        moved = False
+        step, full, moved = 1.0, True, False
         for _ in range(40):
             for a in range(p):
                 trial[a] = c[a] + step * d[a]
@@ -432,7 +429,8 @@ def _huber_newton(XsT, y, t, iterations, G, rhs):  # pragma: no cover - compiled
         for a in range(p):
             if not abs(trial[a] - c[a]) <= 1e-14 * abs(trial[a]):
                 small = False
-        c, obj = trial, obj_trial
+        c[:] = trial
+        obj = obj_trial
         r[:] = r_trial
         if small:
             break
