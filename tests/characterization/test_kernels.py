@@ -271,3 +271,26 @@ def test_autocorrelation_time_is_the_initial_positive_sequence_of_numpys_correla
     assert tau == pytest.approx(tau_ref, rel=1e-9)
     if phi == 0.995:
         assert K > 64
+
+
+def test_covariance_is_the_weighted_sandwich():
+    """covariance(..., correlated=False) is A^-1 J^T W^4 J A^-1 s^2 with
+    A = J^T W^2 J and s^2 the weighted residual variance, by numpy."""
+    from piezocantilever.characterization.problem import SeriesProblem, TipProblem, covariance
+    from piezocantilever.contact import Hertz
+    rng = np.random.default_rng(8)
+    law, n = Hertz(tip_radius=5e-6), 600
+    x = np.sort(rng.uniform(0, 2e-6, n))
+    w = np.minimum(np.abs(x - 8e-7) / 2e-7, 1.0)
+    for prob, p in ((TipProblem(law, x, np.zeros(n), True, w=w), np.array([3e3, 8e-7, 1e-10])),
+                    (SeriesProblem(law, x, np.zeros(n), False, 0.05, w=w),
+                     np.array([3e3, 8e-7]))):
+        prob.f = prob.model(p) + 1e-11 * rng.standard_normal(n)
+        cv = covariance(prob, p, correlated=False)
+        J, r = prob.jac_model(p), prob.f - prob.model(p)
+        w2 = w ** 2
+        A = J.T @ (J * w2[:, None])
+        s2 = np.sum(w2 * r ** 2) / (np.sum(w2) - p.size)
+        Ai = np.linalg.inv(A)
+        ref = Ai @ ((J * w2[:, None] ** 2).T @ J) @ Ai * s2
+        assert cv.cov == pytest.approx(ref, rel=1e-8)

@@ -172,11 +172,12 @@ def end_rise(fc: np.ndarray, sigma: float) -> float:
     """The rise of the deepest samples of ``fc`` (a force less its baseline) in
     standard errors: the largest over k = 1, 3, 10, 30 of
     mean(fc[-k:]) / (sigma / sqrt(k)) (0 when ``sigma`` is 0 and nothing rises)."""
+    tail = np.cumsum(fc[:-31:-1])  # the sums of the last k samples, k = 1 .. 30
     best = 0.0
     for k in (1, 3, 10, 30):
         if k > fc.size:
             break
-        m = float(np.mean(fc[-k:]))
+        m = float(tail[k - 1]) / k
         if sigma > 0:
             best = max(best, m / (sigma / math.sqrt(k)))
         elif m > 0:

@@ -367,20 +367,19 @@ def covariance(prob, p, *, correlated: bool = True) -> Covariance:
     """The covariance of the estimate ``p`` (module docstring); without
     ``correlated`` the residuals are taken as independent (tau = 1)."""
     resid = prob.f - prob.model(p)
-    J = prob.jac_model(p)
+    J = np.ascontiguousarray(prob.jac_model(p))
     wts = prob.point_weights(p)
     npar = J.shape[1]
-    w2 = wts ** 2
-    s2 = float(np.sum(w2 * resid ** 2)) / max(float(np.sum(w2)) - npar, 1.0)
-    tau, rho1 = autocorr_time(resid[wts > 0.5] if np.sum(wts > 0.5) >= 8 else resid)
+    A, B, s_rr, s_w = indentation.weighted_sandwich(J, wts, resid)
+    s2 = s_rr / max(s_w - npar, 1.0)
+    inner = wts > 0.5
+    tau, rho1 = autocorr_time(resid[inner] if np.count_nonzero(inner) >= 8 else resid)
     if not correlated:
         tau = 1.0
-    Jw = J * w2[:, None]
-    A = indentation.cross(J, Jw)
     sc = np.sqrt(np.diag(A))
     sc[sc == 0] = 1.0
     Ainv = inverse(A / np.outer(sc, sc)) / np.outer(sc, sc)
-    cov = Ainv @ indentation.cross(Jw, Jw) @ Ainv * s2 * tau
+    cov = Ainv @ B @ Ainv * s2 * tau
     return Covariance(cov=cov, s2=s2, tau=tau, rho1=rho1, residuals=resid, weights=wts)
 
 

@@ -22,7 +22,8 @@ from .jit import kernel
 
 __all__ = ["LINEAR", "THREE_HALVES", "SQUARE", "exponent_code", "power_sums", "cross",
            "profile_solution", "series_solve", "series_normal", "huber_irls", "drag_losses",
-           "spd_inverse", "hinge_index", "profile_search", "series_polish", "lag_products"]
+           "spd_inverse", "hinge_index", "profile_search", "series_polish", "lag_products",
+           "weighted_sandwich"]
 
 LINEAR, THREE_HALVES, SQUARE = 0, 1, 2
 _CODES = {1.0: LINEAR, 1.5: THREE_HALVES, 2.0: SQUARE}
@@ -155,6 +156,32 @@ def lag_products(x, max_lag):  # pragma: no cover - compiled
         for lag in range(top + 1):
             out[lag] += xi * x[i + lag]
     return out
+
+
+@kernel(entry=True)
+def weighted_sandwich(J, w, r):  # pragma: no cover - compiled
+    """The pieces of a weighted least-squares covariance in one pass over
+    the samples: A = J^T W^2 J and B = (W^2 J)^T (W^2 J) for the Jacobian
+    ``J`` (n, p) and weights ``w`` (n,), (p, p) each, and the weighted sums
+    sum w^2 r^2 and sum w^2 of the residuals ``r`` (n,)."""
+    n, p = J.shape
+    A = np.zeros((p, p))
+    B = np.zeros((p, p))
+    s_rr = s_w = 0.0
+    for i in range(n):
+        w2 = w[i] * w[i]
+        s_rr += w2 * r[i] * r[i]
+        s_w += w2
+        for a in range(p):
+            ja = J[i, a]
+            for b in range(a + 1):
+                jj = ja * J[i, b] * w2
+                A[a, b] += jj
+                B[a, b] += jj * w2
+    for a in range(p):
+        for b in range(a):
+            A[b, a], B[b, a] = A[a, b], B[a, b]
+    return A, B, s_rr, s_w
 
 
 @kernel(entry=True)
