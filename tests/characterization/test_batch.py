@@ -351,7 +351,10 @@ def test_the_properties_reader_reads_what_jprops_reads():
     assert load_properties(io.BytesIO(text)) == jprops.load_properties(io.BytesIO(text))
     # escapes without continued lines, and backslashes at line ends
     for text in ("a=1\nb\\:c=2\n#x\n  k\\ e y = v\\u0041\\t\n", "x=1\\\\\ny=2\n",
-                 "p=q\\\\\\\n r\n", "a\\=b\n", "k=\\\\\n", "t=18\\:33\\:25\n"):
+                 "p=q\\\\\\\n r\n", "a\\=b\n", "k=\\\\\n", "t=18\\:33\\:25\n",
+                 # plain lines and the forms next to them
+                 "a=1\nb=2=3\n=4\n#c=5\n!d\ne\n", ":v\nk=1\n", "a:b\nc=1\n", "k v\nc=1\n",
+                 " k=v\n", "k =v\n", "k= v\nm=\n", "k\tv=1\n", "a=1\n\n\nb=2"):
         data = text.encode("latin-1")
         assert load_properties(io.BytesIO(data)) == jprops.load_properties(io.BytesIO(data))
 

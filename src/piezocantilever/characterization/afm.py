@@ -59,6 +59,9 @@ def load_properties(fh, mapping=dict):
     text = data.decode("latin-1") if isinstance(data, bytes) else data
     if not _OTHER_BREAKS.search(text):
         if "\\" not in text:
+            plain = _plain_pairs(text)
+            if plain is not None:
+                return mapping(plain)
             # no escapes, no continued lines, lines ended by \n alone: every
             # line that is not blank or a comment is one pair of _SIMPLE
             pairs = _PAIRS.findall(text)
@@ -88,6 +91,19 @@ def load_properties(fh, mapping=dict):
             k, v = _escaped_pair(stripped)
             out[k] = v
     return mapping(out)
+
+
+def _plain_pairs(text: str) -> list | None:
+    """The (key, value) pairs of a text whose lines are each blank, a
+    comment or ``key=value`` (or a lone key) with no space, tab, form feed
+    or colon in the key and none of the first three opening the value; None
+    for another text. ``text`` holds no backslash and no line end but \\n."""
+    parts = [line.partition("=") for line in text.split("\n") if line and line[0] not in "#!"]
+    keys = "\n".join([k for k, _, _ in parts])
+    values = "\n" + "\n".join([v for _, _, v in parts])
+    if any(c in keys for c in " \t\f:") or any("\n" + c in values for c in " \t\f"):
+        return None
+    return [(k, v) for k, _, v in parts]
 
 
 def _continues(line: str) -> bool:
