@@ -354,7 +354,9 @@ def test_the_properties_reader_reads_what_jprops_reads():
                  "p=q\\\\\\\n r\n", "a\\=b\n", "k=\\\\\n", "t=18\\:33\\:25\n",
                  # plain lines and the forms next to them
                  "a=1\nb=2=3\n=4\n#c=5\n!d\ne\n", ":v\nk=1\n", "a:b\nc=1\n", "k v\nc=1\n",
-                 " k=v\n", "k =v\n", "k= v\nm=\n", "k\tv=1\n", "a=1\n\n\nb=2"):
+                 " k=v\n", "k =v\n", "k= v\nm=\n", "k\tv=1\n", "a=1\n\n\nb=2",
+                 "k=1\n  e\\:f = v\n", "#c\\d\nk=1\n", " \\#x=1\nk=2\n", "a\\ b=1\nc=2\n",
+                 "  # c\\d\nk=1\n", "t=18\\:33\nk= 1\n"):
         data = text.encode("latin-1")
         assert load_properties(io.BytesIO(data)) == jprops.load_properties(io.BytesIO(data))
 

@@ -58,10 +58,12 @@ def load_properties(fh, mapping=dict):
     data = fh.read()
     text = data.decode("latin-1") if isinstance(data, bytes) else data
     if not _OTHER_BREAKS.search(text):
-        if "\\" not in text:
+        escapes = "\\" in text
+        if not escapes or not _CONTINUED.search(text):
             plain = _plain_pairs(text)
             if plain is not None:
                 return mapping(plain)
+        if not escapes:
             # no escapes, no continued lines, lines ended by \n alone: every
             # line that is not blank or a comment is one pair of _SIMPLE
             pairs = _PAIRS.findall(text)
@@ -95,15 +97,27 @@ def load_properties(fh, mapping=dict):
 
 def _plain_pairs(text: str) -> list | None:
     """The (key, value) pairs of a text whose lines are each blank, a
-    comment or ``key=value`` (or a lone key) with no space, tab, form feed
-    or colon in the key and none of the first three opening the value; None
-    for another text. ``text`` holds no backslash and no line end but \\n."""
-    parts = [line.partition("=") for line in text.split("\n") if line and line[0] not in "#!"]
-    keys = "\n".join([k for k, _, _ in parts])
-    values = "\n" + "\n".join([v for _, _, v in parts])
+    comment, a line holding a backslash escape (read on its own) or
+    ``key=value`` (or a lone key) with no space, tab, form feed or colon in
+    the key and none of the first three opening the value; None for another
+    text. ``text`` has no continued line and no line end but \\n."""
+    pairs, keys, values = [], [], []
+    for line in text.split("\n"):
+        if not line or line[0] in "#!":
+            continue
+        if "\\" in line:
+            line = line.lstrip(" \t\f")
+            if line and line[0] not in "#!":
+                pairs.append(_escaped_pair(line))
+            continue
+        k, _, v = line.partition("=")
+        pairs.append((k, v))
+        keys.append(k)
+        values.append(v)
+    keys, values = "\n".join(keys), "\n" + "\n".join(values)
     if any(c in keys for c in " \t\f:") or any("\n" + c in values for c in " \t\f"):
         return None
-    return [(k, v) for k, _, v in parts]
+    return pairs
 
 
 def _continues(line: str) -> bool:
