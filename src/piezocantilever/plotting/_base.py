@@ -1,35 +1,22 @@
-"""Conventions every figure module shares.
+"""Conventions every figure module shares (docs/conventions.md): a figure
+is read without the code next to it.
 
-A figure of this package is meant to be read without the code next to it.
-The rules, which the helpers below implement:
+* **Labels** name the quantity, its symbol and its unit in brackets
+  (``"tip force $f$ [nN]"``), never a variable name; :func:`axis_label`,
+  :data:`SIGNALS`.
+* **Units** are SI with a prefix chosen from the data (:func:`si_scale`);
+  time has one unit per figure (:func:`time_scale`).
+* **Colours** are the Okabe-Ito palette (:data:`PALETTE`), black kept for
+  the reference; overlapping series also differ in line style and marker
+  (:func:`series_style`), so a figure survives greyscale printing.
+* **Legends** sit outside the data (:func:`legend_outside`).
+* **The model** behind the curves is stated in a caption (:func:`set_caption`,
+  :func:`describe_model`).
+* **Saving** takes the format from the suffix (:func:`save_figure`).
 
-* **Labels** name the physical quantity, its symbol and its unit in
-  brackets: ``"tip force $f$ [nN]"``, ``"time $t$ [ms]"``. Never a variable
-  name (``tip_deflection``); a dimensionless quantity reads ``[-]`` or
-  ``[%]``. :func:`axis_label` writes them, :data:`SIGNALS` holds the names
-  and symbols of the signals the result objects carry.
-* **Units** are SI with a prefix chosen from the data (:func:`si_scale`),
-  so that the numbers on an axis lie between about 0.1 and 1000. Time uses
-  one unit per figure, chosen from the record length (:func:`time_scale`).
-* **Colours** come from the Okabe-Ito palette (:data:`PALETTE`), which
-  stays distinct for the common colour-vision deficiencies; black is kept
-  for the reference (exact model, true or desired signal). Series that may
-  overlap also differ in line style and marker (:func:`series_style`), so a
-  figure survives greyscale printing.
-* **Legends** sit outside the data: :func:`legend_outside` puts them to the
-  right of an axes or below the figure, in the space constrained layout
-  leaves for them.
-* **The model** behind every curve is stated in a caption-like title
-  (:func:`set_caption`, :func:`describe_model`): DPM-n with its form, the
-  LPM, or the exact PDE with its loss factor.
-* **Saving** picks the format from the file suffix and refuses one the
-  canvas cannot write (:func:`save_figure`).
-
-The units, labels and captions are written by :mod:`piezocantilever.plotting._labels`
-(importable from here); the palette, the styles, the layout and saving live
-here. Figures are made with :func:`subplots` (constrained layout, the palette as
-the colour cycle) and drawn only from computed results: the figure
-functions compute nothing of the physics.
+Units, labels and captions are written by :mod:`piezocantilever.plotting._labels`;
+the palette, styles, layout and saving live here. Figures are made with
+:func:`subplots` and drawn only from computed results.
 """
 
 from __future__ import annotations
@@ -86,26 +73,9 @@ _MARKERS = ("o", "s", "^", "v", "D", "P", "X")
 
 
 def series_style(i: int, *, markers: bool = False, markevery=None) -> dict:
-    """Keyword arguments of ``Axes.plot`` for the ``i``-th series of a figure.
-
-    Colour, line style and (with ``markers``) marker all change with ``i``,
-    so series that lie on top of each other can still be told apart.
-
-    Parameters
-    ----------
-    i : int
-        Index of the series, from 0.
-    markers : bool
-        Add the series' marker, every ``markevery`` points.
-    markevery : int, float or None
-        Passed to matplotlib; default 0.1 (ten markers along the line).
-
-    Returns
-    -------
-    dict
-        ``color``, ``ls`` and, with ``markers``, ``marker``, ``markevery``,
-        ``ms`` and ``mfc``.
-    """
+    """``Axes.plot`` keywords of the ``i``-th series: colour, line style and
+    (with ``markers``) a marker every ``markevery`` points (default 0.1, ten
+    along the line) all change with ``i``, so overlapping series stay apart."""
     kw = {"color": COLORS[i % len(COLORS)], "ls": _LINESTYLES[i % len(_LINESTYLES)]}
     if markers:
         kw.update(marker=_MARKERS[i % len(_MARKERS)],
@@ -144,51 +114,43 @@ def subplots(nrows: int = 1, ncols: int = 1, *, figsize=(7.0, 4.5), **kw):
     return fig, axes
 
 
+# (target is a figure, where) -> placement of its legend
+_LEGEND_AT = {
+    (True, "bottom"): {"loc": "outside lower center"},
+    (True, "right"): {"loc": "outside right upper"},
+    (False, "bottom"): {"loc": "upper center", "bbox_to_anchor": (0.5, -0.18)},
+    (False, "right"): {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0),
+                       "borderaxespad": 0.0},
+}
+
+
 def legend_outside(target, *, where: str = "right", ncols: int | None = None,
                    handles=None, labels=None, **kw):
-    """A legend outside the data.
+    """A legend outside the data: to the right of an axes, or (``target`` a
+    figure with constrained layout) below all its axes (``where="bottom"``)
+    or to their right.
 
-    Parameters
-    ----------
-    target : Axes or Figure
-        An axes: the legend goes to its right (``where="right"``). A figure
-        (made with constrained layout): below all axes (``"bottom"``) or to
-        their right (``"right"``).
-    where : {"right", "bottom"}
-    ncols : int, optional
-        Columns of the legend (default 1 on the right, up to 4 below).
-    handles, labels : list, optional
-        Passed on; by default those of the axes, or of every axes of the
-        figure without repeats.
-
-    Returns
-    -------
-    matplotlib.legend.Legend
+    ``ncols`` defaults to 1 on the right and up to 4 below a figure (3 below
+    an axes); ``handles`` and ``labels`` to those of the axes, or of every
+    axes of the figure without repeats. Returns the Legend.
     """
     from matplotlib.figure import Figure
-    kw.setdefault("fontsize", 8)
-    kw.setdefault("frameon", False)
-    if isinstance(target, Figure):
-        if handles is None:
-            handles, labels, seen = [], [], set()
-            for ax in target.axes:
-                for h, lb in zip(*ax.get_legend_handles_labels()):
-                    if lb not in seen and not lb.startswith("_"):
-                        seen.add(lb)
-                        handles.append(h)
-                        labels.append(lb)
-        if where == "bottom":
-            n = ncols or min(4, max(1, len(handles)))
-            return target.legend(handles, labels, loc="outside lower center", ncols=n, **kw)
-        return target.legend(handles, labels, loc="outside right upper", ncols=ncols or 1,
-                             **kw)
-    if handles is None:
+    figure = isinstance(target, Figure)
+    if handles is None and figure:
+        found = {}
+        for ax in target.axes:
+            for h, lb in zip(*ax.get_legend_handles_labels()):
+                if not lb.startswith("_"):
+                    found.setdefault(lb, h)
+        handles, labels = list(found.values()), list(found)
+    elif handles is None:
         handles, labels = target.get_legend_handles_labels()
-    if where == "bottom":
-        return target.legend(handles, labels, loc="upper center",
-                             bbox_to_anchor=(0.5, -0.18), ncols=ncols or 3, **kw)
-    return target.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0),
-                         borderaxespad=0.0, ncols=ncols or 1, **kw)
+    place = _LEGEND_AT.get((figure, where), _LEGEND_AT[(figure, "right")])
+    if ncols is None:
+        ncols = 1 if place is _LEGEND_AT[(figure, "right")] else (
+            min(4, max(1, len(handles))) if figure else 3)
+    kw = {"fontsize": 8, "frameon": False, **kw}
+    return target.legend(handles, labels, **place, ncols=ncols, **kw)
 
 
 def figure_suffixes() -> tuple[str, ...]:
@@ -199,19 +161,8 @@ def figure_suffixes() -> tuple[str, ...]:
 
 
 def save_figure(fig, path, *, dpi: int = 200, close: bool = True) -> None:
-    """Save ``fig`` atomically in the format its suffix names, and close it.
-
-    Parameters
-    ----------
-    fig : matplotlib.figure.Figure
-    path : str or os.PathLike
-        Target file; the suffix (``.png``, ``.pdf``, ``.svg``, ...) picks
-        the format and must be one the figure's canvas writes
-        (:func:`figure_suffixes`).
-    dpi : int
-        Resolution of raster formats [dots per inch].
-    close : bool
-        Close the figure afterwards (it is not shown anywhere).
+    """Save ``fig`` atomically in the format its file suffix names (one of
+    :func:`figure_suffixes`), at ``dpi`` for raster formats, and close it.
 
     Raises
     ------
@@ -220,7 +171,6 @@ def save_figure(fig, path, *, dpi: int = 200, close: bool = True) -> None:
         nothing is written then.
     """
     from ..io import atomic_write
-    plt = pyplot()
     p = Path(path)
     fmt = p.suffix.lstrip(".").lower()
     supported = fig.canvas.get_supported_filetypes()
@@ -231,5 +181,5 @@ def save_figure(fig, path, *, dpi: int = 200, close: bool = True) -> None:
     with atomic_write(path, "wb") as fh:
         fig.savefig(fh, format=fmt, dpi=dpi)
     if close:
-        plt.close(fig)
+        pyplot().close(fig)
     os.utime(path)

@@ -36,35 +36,16 @@ def _pretty(unit: str) -> str:
 
 def si_scale(values, unit: str, *, exponent: int | None = None,
              log: bool = False) -> tuple[float, str]:
-    """Display factor and prefixed unit for values given in the SI ``unit``.
+    """Display factor and prefixed unit for ``values`` in the SI ``unit``.
 
-    The prefix (f .. G, in steps of 10^3) is the one that puts the largest
-    finite magnitude of ``values`` between 1 and 1000. Mass in kg is shown
-    in gram multiples (ng, pg). A unit that takes no prefix (``"V/N"``,
-    ``"m/s^2"``, ``""``) is returned with the factor 1, in its printed form
-    (``"m/s²"``). A density per root hertz (``"V/sqrt(Hz)"``) is prefixed on
-    its numerator (``"nV/√Hz"``).
-
-    Parameters
-    ----------
-    values : array_like
-        Values in SI units.
-    unit : str
-        Their SI unit, as the package writes it (``"N"``, ``"m"``,
-        ``"V/sqrt(Hz)"``, ...).
-    exponent : int, optional
-        Force this power of ten (a multiple of 3) instead of choosing one.
-    log : bool
-        The values go on a logarithmic axis: choose the prefix from the
-        geometric middle of their positive range instead of the largest
-        (1 kHz to 1 MHz reads in kHz, not from 0.001 MHz).
-
-    Returns
-    -------
-    factor : float
-        Multiply the SI values by it for display.
-    shown : str
-        The unit to print, e.g. ``"nN"``.
+    The prefix (f .. G, steps of 10^3, or ``exponent`` if given) puts the
+    largest finite magnitude between 1 and 1000; with ``log`` (a log axis)
+    the geometric middle of the positive range (1 kHz to 1 MHz reads in
+    kHz). Mass in kg is shown in gram multiples; a unit that takes no prefix
+    (``"V/N"``, ``"m/s^2"``, ``""``) comes back with factor 1 in its printed
+    form (``"m/s²"``); a density per root hertz is prefixed on its numerator
+    (``"nV/√Hz"``). Returns ``(factor, shown)``: multiply the SI values by
+    ``factor`` and print ``shown``.
 
     Examples
     --------
@@ -101,11 +82,8 @@ def si_scale(values, unit: str, *, exponent: int | None = None,
 
 
 def time_scale(t) -> tuple[float, str]:
-    """Display factor and unit of time for a record ``t`` [s].
-
-    One unit for the whole figure, chosen from the record length
-    ``t[-1] - t[0]`` so that it reads between 1 and 1000 units (2 ms of
-    record in ms, 300 us in us).
+    """Display factor and unit of time for a record ``t`` [s]: one unit for
+    the figure, from the record length (2 ms of record in ms).
 
     Examples
     --------
@@ -118,18 +96,9 @@ def time_scale(t) -> tuple[float, str]:
 
 
 def axis_label(quantity: str, symbol: str | None = None, unit: str = "-") -> str:
-    """``"tip force $f$ [nN]"``: quantity, symbol in math text, unit in brackets.
-
-    Parameters
-    ----------
-    quantity : str
-        Name of the physical quantity, in words.
-    symbol : str, optional
-        Its symbol, in matplotlib math text without the dollars (``"w_L"``,
-        ``r"\\hat f"``).
-    unit : str
-        Unit as displayed (after :func:`si_scale`); ``"-"`` for a
-        dimensionless quantity. An empty unit is written ``[-]``.
+    """``"tip force $f$ [nN]"``: the quantity in words, its symbol in math
+    text (without dollars) and the displayed unit in brackets, ``[-]`` for a
+    dimensionless one.
 
     Examples
     --------
@@ -208,18 +177,10 @@ def describe_model(name: str, *, form: str | None = None,
                    loss_factor: float | None = None) -> str:
     """What a model name of the package stands for, for a caption.
 
-    Parameters
-    ----------
-    name : str
-        ``"DPM-4"`` (classical form), ``"DPM-4-sc"``, ``"DPM-4
-        static-correction"`` or ``"DPM-4 (static corr.)"`` (static-correction
-        form), ``"LPM"`` or ``"exact"``.
-    form : str, optional
-        ``"classical"`` or ``"static-correction"``, when ``name`` does not
-        say it.
-    loss_factor : float, optional
-        Hysteretic loss factor eta of the exact model (docs/theory.md
-        section 9.2).
+    ``name`` is ``"DPM-4"`` (classical form unless ``form`` says otherwise),
+    ``"DPM-4-sc"``, ``"DPM-4 static-correction"`` or ``"DPM-4 (static
+    corr.)"`` (static-correction form), ``"LPM"`` or ``"exact"``, whose
+    hysteretic ``loss_factor`` eta (docs/theory.md section 9.2) is stated.
 
     Examples
     --------
@@ -232,8 +193,7 @@ def describe_model(name: str, *, form: str | None = None,
     m = _DPM.match(name)
     if m:
         if form is None:
-            low = name.lower()
-            static = "static" in low or head.endswith("-sc")
+            static = "static" in name.lower() or head.endswith("-sc")
             form = "static-correction" if static else "classical"
         return f"DPM-{m.group(1)}, {form} form"
     if head.upper() == "LPM":

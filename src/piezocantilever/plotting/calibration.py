@@ -58,28 +58,14 @@ def _plain_log_ticks(ax) -> None:
 
 
 def plot_calibration(result, *, title: str | None = None):
-    """Each data set of a calibration against the fitted model.
-
-    Parameters
-    ----------
-    result : piezocantilever.calibration.CalibrationResult
-        Its :meth:`~piezocantilever.calibration.CalibrationResult.model_curves`
-        (data and fitted model of each data set, SI units), ``parameters``
-        (named in the caption with their one-sigma uncertainty) and
-        ``n_modes`` (the DPM of the FRF and thermal models).
-    title : str, optional
-        First line of the caption (default: "Calibration: measured data
-        against the fitted model"); say there when the data are synthetic.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        Panels, top to bottom, for the data sets given: static bridge output
-        against the reference force; the FRF's magnitude
-        (:math:`|V_o/\\ddot S|` [V s²/m] for ``base-voltage`` data,
-        :math:`|w_L/\\ddot S|` [s²] for ``base-tip``) and its phase [°];
-        the output noise density of the thermal spectrum.
-    """
+    """Each data set of a :class:`~piezocantilever.calibration.CalibrationResult`
+    against the fitted model (its ``model_curves``), one panel each, top to
+    bottom: static bridge output against the reference force; the FRF's
+    magnitude (:math:`|V_o/\\ddot S|` [V s²/m] for ``base-voltage`` data,
+    :math:`|w_L/\\ddot S|` [s²] for ``base-tip``) and its phase [°]; the
+    output noise density of the thermal spectrum. The fitted parameters with
+    their one-sigma uncertainty and the DPM are in the caption; ``title`` is
+    its first line (say there when the data are synthetic)."""
     curves = result.model_curves()
     panels = []
     for k in ("static", "frf", "thermal"):

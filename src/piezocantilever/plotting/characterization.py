@@ -8,8 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._base import (COLORS, REFERENCE, axis_label, format_value, integer_ticks, legend_outside,
-                    series_style,
-                    set_caption, si_scale, subplots)
+                    series_style, set_caption, si_scale, subplots)
 
 __all__ = ["plot_identification", "plot_batch_histogram", "plot_batch_map"]
 
@@ -25,14 +24,18 @@ _QUANTITY_WORDS = {"stiffness": ("sample stiffness", "k_s"),
 
 def _values_text(ident) -> str:
     """``E* = 2.040 ± 0.007 MPa, delta_0 = ...``: the fitted values with their 1 sigma."""
-    parts = []
-    for k, sym in _SYMBOLS.items():
-        v = ident.values.get(k)
-        if v is None:
-            continue
-        shown = format_value(v, ident.units.get(k, ""), uncertainty=ident.uncertainties.get(k))
-        parts.append(f"{sym} = {shown}")
-    return ", ".join(parts)
+    return ", ".join(f"{sym} = " + format_value(ident.values[k], ident.units.get(k, ""),
+                                                uncertainty=ident.uncertainties.get(k))
+                     for k, sym in _SYMBOLS.items() if ident.values.get(k) is not None)
+
+
+def _segments(ax, c, force, scale, kind: str = "", **style) -> None:
+    """The approach, dwell and retract of the record ``c`` in their colours."""
+    for name, i in _SEGMENTS:
+        m = c["segment"] == name
+        if _present(m):
+            ax.plot(c["indentation"][m] * scale[0], force[m] * scale[1], ".", alpha=0.35,
+                    color=COLORS[i], label=f"{name} ({kind})" if kind else name, **style)
 
 
 def plot_identification(ident):
@@ -51,12 +54,7 @@ def plot_identification(ident):
     f_all = c["force"] if c else ident.force
     f_f, f_u = si_scale(np.concatenate([np.ravel(f_all), ident.force]), "N")
     if c:
-        seg = c["segment"]
-        for name, i in _SEGMENTS:
-            m = seg == name
-            if _present(m):
-                ax[0].plot(c["indentation"][m] * d_f, c["force"][m] * f_f, ".", ms=1.5,
-                           alpha=0.35, color=COLORS[i], label=f"{name} ({kind})")
+        _segments(ax[0], c, c["force"], (d_f, f_f), kind, ms=1.5)
     else:
         ax[0].plot(ident.indentation * d_f, ident.force * f_f, ".", ms=2, alpha=0.4,
                    color=COLORS[0], label=kind)
@@ -83,11 +81,7 @@ def plot_identification(ident):
     if c:
         raw = c["force"] + c["baseline"]
         b_f, b_u = si_scale(raw, "N")
-        for name, i in _SEGMENTS:
-            m = c["segment"] == name
-            if _present(m):
-                ax[2].plot(c["indentation"][m] * d_f, raw[m] * b_f, ".", ms=1.2, alpha=0.35,
-                           color=COLORS[i], label=name)
+        _segments(ax[2], c, raw, (d_f, b_f), ms=1.2)
         ax[2].plot(c["indentation"] * d_f, c["baseline"] * b_f, label="baseline",
                    **dict(REFERENCE, lw=1.0))
         ax[2].axvline(0.0, **dict(REFERENCE, lw=0.8, ls="--"))
@@ -97,15 +91,11 @@ def plot_identification(ident):
         legend_outside(ax[2], markerscale=4)
     for a in ax:
         a.grid(alpha=0.3)
-    source = ident.source or "record"
     flags = ", ".join(ident.quality.get("flags", [])) or "none"
-    if ident.ok:
-        model = (f"fitted (1 sigma): {_values_text(ident)}; quality "
-                 f"{ident.quality.get('score', 0):.2f}, flags: {flags}")
-    else:
-        model = ident.status
-    set_caption(fig, f"{source}: force against indentation, {law} law, {ident.segment}",
-                model=model)
+    model = (f"fitted (1 sigma): {_values_text(ident)}; quality "
+             f"{ident.quality.get('score', 0):.2f}, flags: {flags}") if ident.ok else ident.status
+    set_caption(fig, f"{ident.source or 'record'}: force against indentation, {law} law, "
+                f"{ident.segment}", model=model)
     return fig
 
 
@@ -133,11 +123,6 @@ def _zoom_to_contact(ax, ident, d_f: float) -> None:
     ax.set_xlim(max(left, lo - 0.6 * span), min(right, hi + 0.1 * span))
 
 
-def _quantity(batch):
-    key, vals, unit = batch.quantity()
-    return key, vals, unit, batch.ok_mask()
-
-
 def _label(key: str, unit: str, scale_unit: str) -> str:
     words, sym = _QUANTITY_WORDS.get(key, (key.replace("_", " "), None))
     return axis_label(words, sym, scale_unit)
@@ -145,7 +130,7 @@ def _label(key: str, unit: str, scale_unit: str) -> str:
 
 def plot_batch_histogram(batch):
     """Histogram of the main quantity (E, E* or k_s) over the curves fitted."""
-    key, vals, unit, _ = _quantity(batch)
+    key, vals, unit = batch.quantity()
     fig, ax = subplots(figsize=(6.5, 4.5))
     f, shown = si_scale(vals if vals.size else [1.0], unit)
     if vals.size:
@@ -177,9 +162,8 @@ def plot_batch_histogram(batch):
 
 def plot_batch_map(batch):
     """The main quantity at each curve's grid position (force maps)."""
-    key, vals, unit, ok = _quantity(batch)
-    _, placed = batch.positions()
-    shown = placed & ok
+    key, vals, unit = batch.quantity()
+    shown = batch.positions()[1] & batch.ok_mask()
     xy = np.column_stack([batch.rows["position_x"], batch.rows["position_y"]])[shown]
     v = np.asarray(batch.rows[key], float)[shown]
     fig, ax = subplots(figsize=(6.5, 5.5))

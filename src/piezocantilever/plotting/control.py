@@ -21,6 +21,14 @@ _ESTIMATORS = {"kalman": "Kalman", "lpm": "LPM", "inverse": "inverse",
                "observer": "observer-based inverse", "offline": "offline"}
 
 
+# sample kind -> (name, its to_dict() keys with symbol and SI unit) in the caption
+_SAMPLE_FIELDS = {
+    "spring": ("spring", (("stiffness_n_per_m", "$k_s$", "N/m"),)),
+    "kelvin-voigt": ("Kelvin-Voigt", (("stiffness_n_per_m", "$k_s$", "N/m"),
+                                      ("damping_n_s_per_m", "$c_s$", "N s/m"))),
+    "hertz": ("Hertz", (("modulus_pa", "$E^*$", "Pa"), ("tip_radius_m", "$R$", "m")))}
+
+
 def _block_mean(x: np.ndarray, w: int) -> np.ndarray:
     n = (x.size // w) * w
     return x[:n].reshape(-1, w).mean(axis=1) if n else x
@@ -29,15 +37,10 @@ def _block_mean(x: np.ndarray, w: int) -> np.ndarray:
 def _sample_text(sample: dict) -> str:
     """A sample's ``to_dict()`` (unit-suffixed SI keys) in words."""
     kind = sample.get("kind", "")
-    k, c = sample.get("stiffness_n_per_m"), sample.get("damping_n_s_per_m")
-    e, r = sample.get("modulus_pa"), sample.get("tip_radius_m")
-    if kind == "spring" and k is not None:
-        return f"spring sample $k_s$ = {format_value(k, 'N/m')}"
-    if kind == "kelvin-voigt" and k is not None and c is not None:
-        return (f"Kelvin-Voigt sample $k_s$ = {format_value(k, 'N/m')}, "
-                f"$c_s$ = {format_value(c, 'N s/m')}")
-    if kind == "hertz" and e is not None and r is not None:
-        return f"Hertz sample $E^*$ = {format_value(e, 'Pa')}, $R$ = {format_value(r, 'm')}"
+    name, fields = _SAMPLE_FIELDS.get(kind, (kind, ()))
+    if fields and all(sample.get(k) is not None for k, _, _ in fields):
+        return f"{name} sample " + ", ".join(f"{sym} = {format_value(sample[k], unit)}"
+                                             for k, sym, unit in fields)
     return f"{kind} sample" if kind else "sample"
 
 
@@ -64,23 +67,12 @@ def loop_caption(info: dict) -> str:
 
 
 def plot_loop(result):
-    """A closed-loop run: forces, their errors, stage advance and command.
-
-    Parameters
-    ----------
-    result : piezocantilever.control.LoopResult
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        (a) desired, true and estimated tip force; (b) the tracking error
-        f - f_d (true minus desired), which (a) cannot show at its scale,
-        with its mean over blocks of 1 % of the record and that of the
-        estimation error f_hat - f, so that a bias shows under the noise;
-        (c) the stage advance past the surface, a - z_s(0), measured along
-        the advance toward the sample (docs/theory.md section 8.1), true and
-        desired; (d) the stage command u.
-    """
+    """A closed-loop run (:class:`~piezocantilever.control.LoopResult`): (a)
+    desired, true and estimated tip force; (b) the tracking error f - f_d,
+    which (a) cannot show at its scale, with its mean over blocks of 1 % of the
+    record and that of the estimation error f_hat - f, so that a bias shows
+    under the noise; (c) the stage advance past the surface, a - z_s(0), true
+    and desired (docs/theory.md section 8.1); (d) the stage command u."""
     t = result.t
     tf, tu = time_scale(t)
     fig, ax = subplots(4, 1, sharex=True, figsize=(7.5, 8.2),
@@ -131,20 +123,9 @@ def plot_loop(result):
 
 
 def plot_loop_comparison(results: dict, *, title: str = ""):
-    """True force and tracking error of several closed-loop runs.
-
-    Parameters
-    ----------
-    results : dict of str -> LoopResult
-        Label of each run -> the run; the first one's desired force is
-        drawn as the reference.
-    title : str
-        First line of the caption.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
+    """True force and tracking error of several closed-loop runs (label ->
+    LoopResult), the first one's desired force as the reference; ``title`` is
+    the caption's first line."""
     first = next(iter(results.values()))
     tf, tu = time_scale(first.t)
     fig, ax = subplots(2, 1, sharex=True, figsize=(7.5, 5.8))
@@ -177,27 +158,11 @@ _SAMPLE_NAMES = {"spring": "spring", "kelvin-voigt": "Kelvin-Voigt", "hertz": "H
 
 
 def plot_characterization(ident, *, force_model: str | None = None):
-    """Force against indentation with the fitted law, and the residuals.
-
-    Parameters
-    ----------
-    ident : piezocantilever.characterization.Identification
-        ``model``, ``values`` and ``uncertainties`` (SI, keys such as
-        ``stiffness``, ``damping``, ``reduced_modulus``, ``contact_point``;
-        the baseline terms are left out of the caption), optional ``units``,
-        and the fitted points ``indentation``, ``force``, ``fitted``,
-        ``residuals``.
-    force_model : str, optional
-        How the force was obtained, for the caption (e.g. ``"offline
-        inversion, DPM-4, static-correction form"``).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        The indentation is d = delta - delta_0 with delta = a_meas - w_L
-        (docs/theory.md section 13.1). Identified values carry their unit
-        and 1-sigma uncertainty in the caption.
-    """
+    """Force against indentation d = delta - delta_0, delta = a_meas - w_L
+    (docs/theory.md section 13.1), with the fitted law, and the residuals, of
+    an :class:`~piezocantilever.characterization.Identification`; its values
+    (the baseline terms left out) with unit and 1 sigma in the caption, with
+    ``force_model``, how the force was obtained."""
     fig, ax = subplots(2, 1, sharex=True, figsize=(7, 6),
                        gridspec_kw={"height_ratios": [3, 1.3]})
     d_f, d_u = si_scale(ident.indentation, "m")

@@ -22,37 +22,17 @@ _METHODS = {"kalman": "Kalman input estimation", "inverse": "reflected causal in
 
 
 def plot_force_estimate(estimate, *, voltage=None, true_force=None, title: str | None = None):
-    """The tip force recovered from a record, against the true force when known.
-
-    Parameters
-    ----------
-    estimate : piezocantilever.estimation.EstimationResult
-        ``t`` [s], ``force`` [N], ``force_std`` [N] or None, ``method``;
-        ``metadata["model"]`` (the estimator's model) goes into the caption.
-    voltage : array_like, shape (n_time,), optional
-        The recorded bridge output V_o [V] at ``estimate.t``; drawn in a
-        panel of its own above the force.
-    true_force : array_like, shape (n_time,), optional
-        The true tip force [N] at ``estimate.t`` (a simulated record holds
-        it, e.g. the ``force`` column of ``piezocantilever simulate``):
-        drawn under the estimate, and the estimation error f_hat - f in a
-        panel below.
-    title : str, optional
-        First line of the caption (default: "Tip force recovered from the
-        bridge output").
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        Panels, top to bottom: V_o (with ``voltage``), the force, and the
-        error (with ``true_force``). A one-sigma band is drawn when the
-        method gives one. Time in one unit chosen from the record length.
+    """The tip force of an :class:`~piezocantilever.estimation.EstimationResult`
+    (with its one-sigma band when the method gives one), under the recorded
+    bridge output ``voltage`` [V] and over the ``true_force`` [N] with the
+    estimation error f_hat - f below, when given (each shaped as
+    ``estimate.t``); the method and ``metadata["model"]`` in the caption,
+    ``title`` its first line.
 
     Raises
     ------
     ParameterError
-        ``voltage`` or ``true_force`` does not have the shape of
-        ``estimate.t``.
+        ``voltage`` or ``true_force`` does not have the shape of ``estimate.t``.
     """
     t = np.asarray(estimate.t, dtype=float)
     f_hat = np.asarray(estimate.force, dtype=float)
@@ -115,32 +95,15 @@ def plot_force_estimate(estimate, *, voltage=None, true_force=None, title: str |
 def plot_estimator_comparison(t, forces, estimates, *, windows=None, truth: str | None = None,
                               estimator_model: str | None = None,
                               title: str | None = None):
-    """Several estimators on several test forces: the estimates over the true
-    force and, beside them, the estimation error of each.
+    """Several estimators on several test forces, one row per test: left the
+    estimates over the true force (black, dashed), right the estimate minus the
+    truth; one legend below.
 
-    Parameters
-    ----------
-    t : array_like, shape (n_time,)
-        Sample times [s].
-    forces : mapping of str -> array_like, each shape (n_time,)
-        Test name -> true tip force [N]; one row of panels per test.
-    estimates : mapping of str -> mapping of str -> array_like, each shape (n_time,)
-        Test name -> estimator label -> estimated force [N].
-    windows : mapping of str -> slice, optional
-        The samples each row shows (a zoom on the part that tells the
-        estimators apart); default the whole record. Time keeps one unit
-        for the whole figure.
-    truth, estimator_model : str, optional
-        Model names of the record and of the estimators (:func:`describe_model`),
-        for the caption.
-    title : str, optional
-        First line of the caption.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        Left column: tip force (the true force in black, dashed); right
-        column: estimate minus truth; one legend below all panels.
+    ``forces`` maps a test to its true force [N] at ``t`` [s], ``estimates`` a
+    test to {estimator label: estimated force [N]}; ``windows`` (test -> slice)
+    zooms each row on where the estimators differ, time keeping one unit.
+    ``truth`` and ``estimator_model`` name the models (:func:`describe_model`)
+    for the caption, ``title`` its first line.
     """
     t = np.asarray(t, dtype=float)
     names = list(forces)
@@ -176,21 +139,10 @@ def plot_estimator_comparison(t, forces, estimates, *, windows=None, truth: str 
 
 
 def plot_estimation_errors(errors, *, title: str | None = None, model: str | None = None):
-    """Grouped bars: an error measure of each estimator on each test force.
-
-    Parameters
-    ----------
-    errors : mapping of str -> mapping of str -> float
-        Test name -> estimator label -> rms estimation error [N] (e.g. the
-        ``rms_n`` of :func:`piezocantilever.studies.estimation.metrics`).
-    title, model : str, optional
-        Caption lines.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        A logarithmic error axis, the tests along the other; legend right.
-    """
+    """Grouped bars on a log axis: ``errors`` maps a test to {estimator label:
+    rms estimation error [N]} (the ``rms_n`` of
+    :func:`piezocantilever.studies.estimation.metrics`); ``title`` and
+    ``model`` are the caption's lines."""
     tests = list(errors)
     labels = list(next(iter(errors.values())))
     values = np.array([[errors[s][lb] for lb in labels] for s in tests], dtype=float)

@@ -20,24 +20,11 @@ _CLOSE = 0.02  # models within 2 % of the exact gain overlap it in Fig. 6 (a)
 
 
 def plot_simulation(result, *, outputs=None, ax=None):
-    """Signals of a simulation against time, one panel per signal.
-
-    Parameters
-    ----------
-    result : piezocantilever.models.simulate.SimulationResult
-        The run; its ``model_name`` goes into the caption.
-    outputs : sequence of str, optional
-        Output names to show (default the first two, bridge output and tip
-        deflection); the tip force, an input, is always added below them.
-    ax : array of Axes, optional
-        Draw into these (one per signal) instead of a new figure.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        Time in one unit chosen from the record length; each signal in its
-        SI unit with a prefix chosen from its values.
-    """
+    """Signals of a :class:`~piezocantilever.models.simulate.SimulationResult`
+    against time, one panel per signal (or one of the Axes ``ax``): ``outputs``
+    (default the first two, bridge output and tip deflection) and the tip force
+    below them, each in its SI unit with a prefix from its values; the model
+    in the caption."""
     names = list(outputs or result.output_names[:2]) + ["force"]
     names = [n for n in names if n in result.output_names or n in result.input_names]
     if ax is None:
@@ -83,26 +70,13 @@ def _ringing_period(t: np.ndarray, v: np.ndarray) -> float:
 
 
 def plot_fig6(res, *, ringing_period: float | None = None):
-    """Figure 6 of the paper: steady-state bridge output against tip force,
-    its departure from the exact PDE, and the response to a force step.
-
-    Parameters
-    ----------
-    res : piezocantilever.studies.fig6.Fig6Result
-    ringing_period : float, optional
-        Period of the first mode [s], over which the step responses are
-        reduced to their envelope in the full-record panel. Default: read
-        from the crossings of the first response about its final value.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        (a) V_o against f: LPM, DPM-1..n (classical form), exact PDE and the
-        synthetic experiments; (b) each model minus the exact PDE, where
-        DPM-2..4 separate; (c) the first oscillations of the step response;
-        (d) the whole step record as its envelope (max and min over each
-        period of the first mode), settling to each model's static gain.
-    """
+    """Figure 6 of the paper from a :class:`~piezocantilever.studies.fig6.Fig6Result`:
+    (a) V_o against f: LPM, DPM-1..n (classical form), exact PDE and the
+    synthetic experiments; (b) each model minus the exact PDE, where DPM-2..4
+    separate; (c) the first oscillations of the step response; (d) the whole
+    step record as its envelope over each ``ringing_period`` [s] (default: from
+    the crossings of the first response about its final value), settling to
+    each model's static gain."""
     fig, axs = subplots(2, 2, figsize=(11, 8))
     (a, b), (c, d) = axs
     names = [k for k in res.voltage if k != "exact"]
@@ -187,19 +161,11 @@ def _fig6_caption(fig, res, names: list) -> None:
 
 
 def plot_convergence(res):
-    """Errors of DPM-n against the exact PDE as n grows, both forms.
-
-    Parameters
-    ----------
-    res : piezocantilever.studies.convergence.ConvergenceResult
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        (a) the static error |G_n(0) / G(0) - 1|; (b) the largest
-        frequency-response error below f_n / 2, relative to the static
-        gain. Values at round-off are drawn at 1e-16.
-    """
+    """Errors of DPM-n against the exact PDE as n grows, both forms, from a
+    :class:`~piezocantilever.studies.convergence.ConvergenceResult`: (a) the
+    static error |G_n(0) / G(0) - 1|; (b) the largest frequency-response error
+    below f_n / 2, relative to the static gain. Values at round-off are drawn
+    at 1e-16."""
     fig, (a, b) = subplots(1, 2, figsize=(11, 4.4))
     floor = 1e-16
     for i, (form, err) in enumerate(res.static_error.items()):
@@ -228,22 +194,10 @@ def plot_convergence(res):
 
 
 def plot_bode(res, *, loss_factor: float | None = None):
-    """Magnitude and phase of the force-to-voltage response G_f.
-
-    Parameters
-    ----------
-    res : piezocantilever.studies.bode.BodeResult
-        ``response`` maps a model name (``"exact"``, ``"LPM"``,
-        ``"DPM-n"``) to G_f(i 2 pi f) [V/N].
-    loss_factor : float, optional
-        Hysteretic loss factor eta of the exact curve (docs/theory.md
-        section 9.2), stated in the legend and the caption. Default: the
-        result's ``loss_factor`` attribute when it has one.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
+    """Magnitude and phase of the force-to-voltage response G_f(i 2 pi f) [V/N]
+    of each model of a :class:`~piezocantilever.studies.bode.BodeResult`; the
+    exact curve's hysteretic ``loss_factor`` eta (docs/theory.md section 9.2,
+    default the result's) is stated in the legend and the caption."""
     if loss_factor is None:
         loss_factor = getattr(res, "loss_factor", None)
     fig, (a, b) = subplots(2, 1, sharex=True, figsize=(7.5, 7.2))

@@ -34,29 +34,11 @@ def _band(band) -> str:
 
 
 def plot_noise_budget(budget, *, ax=None, title: str | None = None):
-    """Amplitude density of each noise source and of the total at the bridge
-    output, and the force noise density.
-
-    Parameters
-    ----------
-    budget : piezocantilever.readout.noise.NoiseBudget
-        ``freq`` [Hz], ``sources`` (PSD of each source [V^2/Hz]), ``total``,
-        ``voltage_density`` [V/sqrt(Hz)], ``force_density`` [N/sqrt(Hz)],
-        ``n_modes`` and ``temperature`` (for the caption).
-    ax : sequence of two Axes, optional
-        Draw into these (voltage density, force density) instead of a new
-        figure.
-    title : str, optional
-        First line of the caption (default: "Noise budget at the bridge
-        output").
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        Two log-log panels sharing the frequency axis; sources that are zero
-        everywhere are left out; the total in black; the legend right of the
-        upper panel.
-    """
+    """Amplitude density of each noise source (sources zero everywhere left
+    out) and of the total (black) at the bridge output, and the force noise
+    density, from a :class:`~piezocantilever.readout.noise.NoiseBudget`; two
+    log-log panels sharing the frequency axis, or drawn into ``ax`` (two Axes).
+    ``title`` is the caption's first line."""
     if ax is None:
         fig, axes = subplots(2, 1, sharex=True, figsize=(7.5, 6.2))
     else:
@@ -105,19 +87,8 @@ def plot_noise_budget(budget, *, ax=None, title: str | None = None):
 
 def plot_resolution(res):
     """Bar chart of each source's rms output voltage over the band and their
-    total, with the minimum detectable forces in the caption.
-
-    Parameters
-    ----------
-    res : piezocantilever.readout.noise.Resolution
-        ``rms`` (each source [V]), ``total_rms`` [V], ``band`` [Hz],
-        ``mdf_dynamic``, ``mdf_static``, ``mdf_lumped`` [N], ``n_modes``.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One bar per source (the total in black), each labelled with its value.
-    """
+    total (black), each bar labelled with its value, and the minimum detectable
+    forces in the caption, from a :class:`~piezocantilever.readout.noise.Resolution`."""
     names = list(res.rms)
     values = np.array([res.rms[k] for k in names] + [res.total_rms], dtype=float)
     factor, unit = si_scale(values, "V")
@@ -141,26 +112,10 @@ def plot_resolution(res):
 
 def plot_mdf_bandwidth(f_hi, curves, *, f_lo: float = 1.0, n_modes: int | None = None,
                        title: str | None = None):
-    """Minimum detectable force over [f_lo, f_hi] against the upper band edge.
-
-    Parameters
-    ----------
-    f_hi : array_like, shape (n,)
-        Upper edges of the band [Hz].
-    curves : mapping of str -> array_like, each shape (n,)
-        Label -> minimum detectable force [N] at each ``f_hi``, drawn in the
-        order given; curves that coincide stay apart by line style and marker.
-    f_lo : float
-        Lower edge of every band [Hz], for the caption.
-    n_modes : int, optional
-        Modes of the DPM the noise is referred through, for the caption.
-    title : str, optional
-        First line of the caption.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
+    """Minimum detectable force over [``f_lo``, f_hi] [Hz] against the upper band
+    edge ``f_hi`` (n,): ``curves`` maps a label to the force [N] at each edge,
+    drawn in order, told apart by line style and marker. ``n_modes`` (the
+    DPM the noise is referred through) and ``f_lo`` go into the caption."""
     f = np.asarray(f_hi, dtype=float)
     ys = {k: np.asarray(v, dtype=float) for k, v in curves.items()}
     ff, fu = si_scale(f, "Hz", log=True)
@@ -179,23 +134,11 @@ def plot_mdf_bandwidth(f_hi, curves, *, f_lo: float = 1.0, n_modes: int | None =
 
 
 def plot_bias_tradeoff(tradeoff, *, band=None):
-    """Force resolution and self-heating against the bridge bias.
-
-    Parameters
-    ----------
-    tradeoff : piezocantilever.readout.noise.BiasTradeoff
-        ``bias`` [V], ``mdf_dynamic`` and ``mdf_static`` (minimum detectable
-        force over the band, through the DPM and through the static gain)
-        [N], ``power_per_arm`` (V_b^2 / 4R) [W], and its ``band`` [Hz].
-    band : (float, float), optional
-        The band for the labels; default ``tradeoff.band``.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        Two log-log axes sharing the bias axis; the legend sits below
-        them, outside the data.
-    """
+    """Force resolution (through the DPM and through the static gain) and the
+    self-heating per arm V_b^2 / 4R against the bridge bias, from a
+    :class:`~piezocantilever.readout.noise.BiasTradeoff`: two log-log axes
+    sharing the bias axis, the legend below them; ``band`` [Hz] (default
+    ``tradeoff.band``) labels the curves."""
     vb = np.asarray(tradeoff.bias, dtype=float)
     mdf = np.asarray(tradeoff.mdf_dynamic, dtype=float)
     power = np.asarray(tradeoff.power_per_arm, dtype=float)

@@ -57,11 +57,9 @@ class _Rows:
         self.cols = batch.columns()
         self.units = batch.column_units()
         self.ids = [str(i) for i in self.cols["curve_id"]]
-        flags = [[] if f == "none" else str(f).split(";") for f in self.cols["flags"]]
-        self.flags = flags
-        self.status = np.array(["flagged" if st == "ok" and fl else
-                                ("ok" if st == "ok" else "failed")
-                                for st, fl in zip(self.cols["status"], flags)], dtype=object)
+        self.flags = [[] if f == "none" else str(f).split(";") for f in self.cols["flags"]]
+        self.status = np.array([("flagged" if fl else "ok") if st == "ok" else "failed"
+                                for st, fl in zip(self.cols["status"], self.flags)], dtype=object)
         self.reasons = ["" if st == "ok" else str(st)[len("failed: "):]
                         for st in self.cols["status"]]
         self.px = np.asarray(self.cols["position_x"], float)
@@ -121,19 +119,12 @@ def _figures(rows: _Rows) -> dict:
 
 def _scales(idents):
     """Display factors of indentation, force and residual over the curves."""
-    d_max = f_max = r_max = 0.0
-    for c in idents:
-        rec = c.curve or {}
-        d = rec.get("indentation", c.indentation)
-        f = rec.get("force", c.force)
-        if np.size(d):
-            d_max = max(d_max, float(np.nanmax(np.abs(d))))
-        if np.size(f):
-            f_max = max(f_max, float(np.nanmax(np.abs(f))))
-        if c.residuals.size:
-            r_max = max(r_max, float(np.nanmax(np.abs(c.residuals))))
-    return si_scale([d_max or 1e-6], "m"), si_scale([f_max or 1e-9], "N"), \
-        si_scale([r_max or 1e-9], "N")
+    def peak(arrays) -> float:
+        return max([0.0] + [float(np.nanmax(np.abs(a))) for a in arrays if np.size(a)])
+    d = peak((c.curve or {}).get("indentation", c.indentation) for c in idents)
+    f = peak((c.curve or {}).get("force", c.force) for c in idents)
+    r = peak(c.residuals for c in idents)
+    return si_scale([d or 1e-6], "m"), si_scale([f or 1e-9], "N"), si_scale([r or 1e-9], "N")
 
 
 def _curve_text(rows: _Rows, i: int, ident, d_f: float, d_u: str) -> str:
@@ -216,27 +207,24 @@ def _table(rows: _Rows) -> str:
     head = [("curve", "text"), ("status", "text"), (_NAMES.get(key, key), "num"),
             ("contact point", "num"), ("quality score", "num"), ("flags", "num"),
             ("points", "num"), ("reason", "text")]
-    th = "".join(f"<th data-sort='{k}' title='sort'>{html.escape(h)}</th>" for h, k in head)
+    e = html.escape
+    th = "".join(f"<th data-sort='{k}' title='sort'>{e(h)}</th>" for h, k in head)
     cols = rows.cols
     body = []
     for i, cid in enumerate(rows.ids):
-        flags = [] if cols["flags"][i] == "none" else str(cols["flags"][i]).split(";")
-        e, esd = float(cols[key][i]), float(cols[f"{key}_sd"][i])
-        x0, x0sd = float(cols["contact_point"][i]), float(cols["contact_point_sd"][i])
-        score = float(cols["quality_score"][i])
-        failed = rows.status[i] == "failed"
-        tds = [f"<td data-value='{html.escape(cid)}'>{html.escape(cid)}</td>",
-               f"<td data-value='{rows.status[i]}' class='st {rows.status[i]}'>"
-               f"{rows.status[i]}</td>",
-               _cell(e, _number(e, unit, esd)), _cell(x0, _number(x0, "m", x0sd)),
-               _cell(score, "" if failed else f"{score:.2f}"),
-               f"<td data-value='{len(flags)}' class='flags'>{html.escape(', '.join(flags))}</td>",
-               _cell(float(cols["n_points"][i]), str(int(cols["n_points"][i]))),
-               f"<td data-value='{html.escape(rows.reasons[i])}' class='reason' "
-               f"title='{html.escape(rows.reasons[i])}'>"
-               f"{html.escape(rows.reasons[i])}</td>"]
-        body.append(f"<tr data-curve-id='{html.escape(cid)}' data-status='{rows.status[i]}' "
-                    f"data-flags='{html.escape(' '.join(flags))}'>{''.join(tds)}</tr>")
+        flags, st, reason = rows.flags[i], rows.status[i], e(rows.reasons[i])
+        score, n = float(cols["quality_score"][i]), float(cols["n_points"][i])
+        values = [_cell(float(cols[k][i]), _number(float(cols[k][i]), u,
+                                                   float(cols[f"{k}_sd"][i])))
+                  for k, u in ((key, unit), ("contact_point", "m"))]
+        tds = [f"<td data-value='{e(cid)}'>{e(cid)}</td>",
+               f"<td data-value='{st}' class='st {st}'>{st}</td>", *values,
+               _cell(score, "" if st == "failed" else f"{score:.2f}"),
+               f"<td data-value='{len(flags)}' class='flags'>{e(', '.join(flags))}</td>",
+               _cell(n, str(int(n))),
+               f"<td data-value='{reason}' class='reason' title='{reason}'>{reason}</td>"]
+        body.append(f"<tr data-curve-id='{e(cid)}' data-status='{st}' "
+                    f"data-flags='{e(' '.join(flags))}'>{''.join(tds)}</tr>")
     return (f"<table id='curve-table'><thead><tr>{th}</tr></thead>"
             f"<tbody>{''.join(body)}</tbody></table>")
 
@@ -278,14 +266,13 @@ def _summary(batch, rows: _Rows, settings) -> str:
     counts = rows.counts()
     s = batch.summary()
     attrs = " ".join(f"data-{k}='{v}'" for k, v in counts.items())
-    lines = [f"<tr><th>curves</th><td>{counts['n-curves']}</td></tr>",
-             f"<tr><th>accepted (fitted)</th><td>{counts['n-ok']}</td></tr>",
-             f"<tr><th>of which flagged</th><td>{counts['n-flagged']}</td></tr>",
-             f"<tr><th>failed</th><td>{counts['n-failed']}</td></tr>"]
-    for reason, n in _reasons(rows):
-        lines.append(f"<tr class='reason'><th>failed: {e(reason)}</th><td>{n}</td></tr>")
-    for flag, n in sorted(s.get("flags", {}).items(), key=lambda kv: -kv[1]):
-        lines.append(f"<tr class='flag'><th>flag: {e(str(flag))}</th><td>{n}</td></tr>")
+    lines = [f"<tr><th>{h}</th><td>{counts[k]}</td></tr>" for h, k in (
+        ("curves", "n-curves"), ("accepted (fitted)", "n-ok"),
+        ("of which flagged", "n-flagged"), ("failed", "n-failed"))]
+    lines += [f"<tr class='reason'><th>failed: {e(reason)}</th><td>{n}</td></tr>"
+              for reason, n in _reasons(rows)]
+    lines += [f"<tr class='flag'><th>flag: {e(str(flag))}</th><td>{n}</td></tr>"
+              for flag, n in sorted(s.get("flags", {}).items(), key=lambda kv: -kv[1])]
     opts = "".join(f"<tr><th>{e(k)}</th><td>{e(json.dumps(v))}</td></tr>"
                    for k, v in asdict(batch.options).items())
     extra = ""

@@ -259,12 +259,11 @@ def curve_figure(*, d_unit: str, f_unit: str, r_unit: str, model: str):
     fig.add_vrect(x0=0, x1=0, fillcolor=COLORS[3], opacity=0.08, line_width=0, row=1, col=1,
                   name="fit range")
     fig.add_hline(y=0, line={"color": "#999", "width": 1}, row=2, col=1)
-    fig.update_xaxes(title_text=f"indentation d [{d_unit}]", row=1, col=1)
-    fig.update_xaxes(title_text=f"indentation d [{d_unit}]", row=2, col=1)
-    fig.update_xaxes(title_text=f"tip position from the contact point [{d_unit}]", row=3, col=1)
-    fig.update_yaxes(title_text=f"force less baseline [{f_unit}]", row=1, col=1)
-    fig.update_yaxes(title_text=f"residual [{r_unit}]", row=2, col=1)
-    fig.update_yaxes(title_text=f"force as read [{f_unit}]", row=3, col=1)
+    for row, x, y in ((1, "indentation d", f"force less baseline [{f_unit}]"),
+                      (2, "indentation d", f"residual [{r_unit}]"),
+                      (3, "tip position from the contact point", f"force as read [{f_unit}]")):
+        fig.update_xaxes(title_text=f"{x} [{d_unit}]", row=row, col=1)
+        fig.update_yaxes(title_text=y, row=row, col=1)
     fig.update_layout(height=620, margin={"l": 70, "r": 40, "t": 20, "b": 50},
                       legend={"orientation": "h", "y": -0.1, "x": 0},
                       modebar={"orientation": "v"})
@@ -275,8 +274,9 @@ def curve_traces(ident, *, d_f: float, f_f: float, r_f: float) -> list:
     """One curve's data for :func:`curve_figure`, trace by trace, in display
     units (factors ``d_f``, ``f_f``, ``r_f`` from SI): a ``[x, y]`` pair of
     :func:`pack` ed arrays, or None for an empty trace."""
+    def pair(x, y, keep=True):
+        return [pack(x), pack(y)] if keep else None
     c = ident.curve or {}
-    out = []
     if c:
         idx = _spread(np.size(c["indentation"]), CURVE_POINTS)
         d = np.asarray(c["indentation"], float)[idx] * d_f
@@ -288,21 +288,17 @@ def curve_traces(ident, *, d_f: float, f_f: float, r_f: float) -> list:
         d = ident.indentation * d_f
         f, base = ident.force * f_f, np.zeros(ident.force.size)
         masks = [np.ones(d.size, bool), np.zeros(d.size, bool), np.zeros(d.size, bool)]
-    for m in masks:
-        out.append([pack(d[m]), pack(f[m])] if m.any() else None)
+    out = [pair(d[m], f[m], m.any()) for m in masks]
     if "law_indentation" in c:
         j = _spread(np.size(c["law_indentation"]), _LAW_POINTS)
-        out.append([pack(np.asarray(c["law_indentation"])[j] * d_f),
-                    pack(np.asarray(c["law_force"])[j] * f_f)])
+        out.append(pair(np.asarray(c["law_indentation"])[j] * d_f,
+                        np.asarray(c["law_force"])[j] * f_f))
     else:
         j = _spread(ident.indentation.size, _LAW_POINTS)
-        out.append([pack(ident.indentation[j] * d_f), pack(ident.fitted[j] * f_f)]
-                   if j.size else None)
+        out.append(pair(ident.indentation[j] * d_f, ident.fitted[j] * f_f, j.size))
     j = _spread(ident.indentation.size, _RESIDUAL_POINTS)
-    out.append([pack(ident.indentation[j] * d_f), pack(ident.residuals[j] * r_f)]
-               if j.size else None)
-    for m in masks:
-        out.append([pack(d[m]), pack(f[m] + base[m])] if m.any() else None)
+    out.append(pair(ident.indentation[j] * d_f, ident.residuals[j] * r_f, j.size))
+    out += [pair(d[m], f[m] + base[m], m.any()) for m in masks]
     j = _spread(d.size, _LAW_POINTS)  # a baseline is smooth: fewer points draw it
-    out.append([pack(d[j]), pack(base[j])] if c else None)
+    out.append(pair(d[j], base[j], bool(c)))
     return out
