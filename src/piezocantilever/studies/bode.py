@@ -13,10 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import presets
 from ..io.naming import label_key
 from ..models import dpm, exact_frequency_response, lpm
 from ..parameters import Sensor
 from ..results import Result
+from . import write_outputs
 
 __all__ = ["BodeResult", "bode", "run"]
 
@@ -68,11 +70,6 @@ def bode(sensor: Sensor, *, f_min: float = 1e3, f_max: float = 1e6, n_freq: int 
 
 
 def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
-    from .. import presets
-    from ..io import write_csv
-    from ..plotting import save_figure
     res = bode(presets.prc400(), n_freq=200 if quick else 800)
-    out = Path(out_dir)
-    write_csv(out / "bode.csv", res.columns())
-    save_figure(res.plot(), out / "bode.png")
+    write_outputs(out_dir, {"bode.csv": res.columns()}, {"bode.png": res.plot()})
     return {"max_rel_error_below_f2": res.max_error_below(150e3)}

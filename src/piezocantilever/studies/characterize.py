@@ -28,14 +28,14 @@ import numpy as np
 
 from ..characterization.probe import CharacterizationResult, characterize
 from ..control.sample import Hertz, KelvinVoigt, Sample, Spring
+from . import write_outputs
 
 __all__ = ["characterize", "CharacterizationResult", "MODELS", "run"]
 
 MODELS = ("spring", "kelvin-voigt", "hertz")
 
 
-# ---------------------------------------------------------------------------
-def _study_samples(quick: bool):
+def _study_samples():
     # springs and Hertz samples from 0.35 to 14 times as stiff as the lever;
     # not 35 times (50 N/m): the loop touching such a sample at nearly zero
     # force, as an approach does, can fall into chattering on it (the tip
@@ -49,13 +49,9 @@ def _study_samples(quick: bool):
     # giving tangent stiffness of about 0.5, 5 and 20 N/m at 250 nN
     # (k_t = 1.5 c^(2/3) f^(1/3), c = (4/3) E* sqrt(R))
     R = HERTZ_TIP_RADIUS
-    hz = []
-    for kt in springs:
-        c = (kt / (1.5 * 250e-9 ** (1 / 3))) ** 1.5
-        hz.append(c / (4 / 3 * math.sqrt(R)))
-    out = [Spring(k) for k in springs] + [KelvinVoigt(k, c) for k, c in kv] + \
+    hz = [(kt / (1.5 * 250e-9 ** (1 / 3))) ** 1.5 / (4 / 3 * math.sqrt(R)) for kt in springs]
+    return [Spring(k) for k in springs] + [KelvinVoigt(k, c) for k, c in kv] + \
         [Hertz(E, R) for E in hz]
-    return out
 
 
 PROTOCOL_STATIC = "staircase:0:500e-9:10"
@@ -84,21 +80,15 @@ def _table(rows: list) -> dict:
     cols = {"sample": np.array([r["label"] for r in rows], dtype=object),
             "model": np.array([r["model"] for r in rows], dtype=object),
             "figure": np.array([r["figure"] or "none" for r in rows], dtype=object)}
-    units = {}
+    def num(part, name):
+        return np.array([math.nan if r[part].get(name) is None else float(r[part][name])
+                         for r in rows])
     for name, unit in _QUANTITIES:
-        for part in ("true", "identified", "sd"):
-            col = f"{name}_{part}"
-            cols[col] = np.array([_num(r["truth" if part == "true" else
-                                         "values" if part == "identified" else
-                                         "uncertainties"].get(name)) for r in rows])
-            units[col] = unit
-        cols[f"{name}_relative_error"] = np.array(
-            [_num(r["relative_errors"].get(name)) for r in rows])
-    return {key(c, units[c]) if c in units else c: v for c, v in cols.items()}
-
-
-def _num(v) -> float:
-    return math.nan if v is None else float(v)
+        for part, field in (("true", "truth"), ("identified", "values"),
+                            ("sd", "uncertainties")):
+            cols[key(f"{name}_{part}", unit)] = num(field, name)
+        cols[f"{name}_relative_error"] = num("relative_errors", name)
+    return cols
 
 
 def run(out_dir: Path, *, quick: bool, progress) -> dict:
@@ -110,13 +100,10 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
     (identification.csv) and figures. The errors and standard errors it
     measures are printed through ``progress`` and returned."""
     from .. import presets
-    from ..io import write_csv
-    from ..plotting import save_figure
-    out = Path(out_dir)
     sensor = presets.prc400()
     duration = 0.05 if quick else 0.1
     rows = []
-    for i, sample in enumerate(_study_samples(quick)):
+    for i, sample in enumerate(_study_samples()):
         # damping needs motion: Kelvin-Voigt samples are probed with a 1 kHz
         # sine about 250 nN, the others with a 10-step staircase to 500 nN
         dynamic = isinstance(sample, KelvinVoigt)
@@ -124,13 +111,10 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
                            protocol=PROTOCOL_DYNAMIC if dynamic else PROTOCOL_STATIC,
                            approach=None if dynamic else APPROACH, seed=i)
         idn = res.identification
-        d = idn.to_dict()
-        d["sample"] = sample.to_dict()
-        d["label"] = _label(sample)
-        d["figure"] = None
+        d = dict(idn.to_dict(), sample=sample.to_dict(), label=_label(sample), figure=None)
         if i in (1, 4, 7) or not quick:
             d["figure"] = f"force_indentation_{idn.model.replace('-', '_')}_{i}.png"
-            save_figure(res.plot(), out / d["figure"])
+            write_outputs(out_dir, figures={d["figure"]: res.plot()})
         rows.append(d)
         errs = ", ".join(f"{k} {100 * e:+.3f} % (standard error "
                          f"{100 * idn.uncertainties[k] / idn.truth[k]:.3f} %)"
@@ -141,7 +125,7 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
         for name, value in idn.truth.items():
             progress(f"[characterize]   true {name} = {value:.6g} {idn.units[name]}, "
                      f"identified {idn.values[name]:.6g} {idn.units[name]}")
-    write_csv(out / "identification.csv", _table(rows))
+    write_outputs(out_dir, {"identification.csv": _table(rows)})
     worst = {m: max(abs(r["relative_errors"][p]) for r in rows if r["model"] == m)
              for m, p in (("spring", "stiffness"), ("kelvin-voigt", "stiffness"),
                           ("hertz", "reduced_modulus"))}

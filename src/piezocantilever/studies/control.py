@@ -21,6 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import presets
+from . import write_outputs
+
 __all__ = ["TRAJECTORIES", "run", "run_case"]
 
 # name -> (spec, duration [s], metrics start [s]); quick durations in brackets
@@ -89,10 +92,8 @@ def _table(rows: list) -> dict:
         "trajectory": np.array(col("trajectory"), dtype=str),
         "controller": np.array([r["label"].split("+")[0] for r in rows], dtype=str),
         "estimator": np.array([r["label"].split("+")[1] for r in rows], dtype=str),
-        "rms_error_n": col("rms_error_n"), "max_error_n": col("max_error_n"),
-        "rms_error_relative": col("rms_error_relative"),
-        "gain_true_over_desired": col("gain_true_over_desired"),
-        "final_true_over_desired": col("final_true_over_desired"),
+        **{k: col(k) for k in ("rms_error_n", "max_error_n", "rms_error_relative",
+                               "gain_true_over_desired", "final_true_over_desired")},
         "settling_time_s": [np.nan if v is None else v for v in col("settling_time_s")],
         "command_rate_rms_v_per_s": col("command_rate_rms_v_per_s"),
         "command_range_v": col("command_range_v"),
@@ -119,18 +120,15 @@ def _summary(rows: list, *, quick: bool) -> dict:
 
 def run(out_dir: Path, *, quick: bool, progress) -> dict:
     """Run the grid, write ``control_table.csv`` and one figure per trajectory."""
-    from .. import presets
-    from ..io import write_csv
-    from ..plotting import plot_loop_comparison, save_figure
-    out = Path(out_dir)
+    from ..plotting import plot_loop_comparison
     sensor = presets.prc400()
     rows = []
     for traj in TRAJECTORIES:
         runs, traj_rows = _trajectory_runs(sensor, traj, quick=quick, progress=progress)
         rows += traj_rows
-        save_figure(plot_loop_comparison(runs, title=f"{traj}: true force, 5 N/m spring, "
-                                                     "hysteresis and noise on"),
-                    out / f"tracking_{traj}.png")
-        save_figure(runs["mrcpe+kalman"].plot(), out / f"loop_{traj}_mrcpe_kalman.png")
-    write_csv(out / "control_table.csv", _table(rows))
+        write_outputs(out_dir, figures={
+            f"tracking_{traj}.png": plot_loop_comparison(
+                runs, title=f"{traj}: true force, 5 N/m spring, hysteresis and noise on"),
+            f"loop_{traj}_mrcpe_kalman.png": runs["mrcpe+kalman"].plot()})
+    write_outputs(out_dir, {"control_table.csv": _table(rows)})
     return _summary(rows, quick=quick)

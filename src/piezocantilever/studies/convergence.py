@@ -15,9 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import presets
 from ..models import FORMS, dpm, exact_frequency_response
 from ..parameters import Sensor
 from ..results import Result
+from . import write_outputs
 
 __all__ = ["ConvergenceResult", "convergence", "run"]
 
@@ -65,12 +67,7 @@ def convergence(sensor: Sensor, *, n_max: int = 20, n_freq: int = 200) -> Conver
 
 
 def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
-    from .. import presets
-    from ..io import write_csv
-    from ..plotting import save_figure
     res = convergence(presets.prc400(), n_max=8 if quick else 20,
                       n_freq=40 if quick else 200)
-    out = Path(out_dir)
-    write_csv(out / "convergence.csv", res.columns())
-    save_figure(res.plot(), out / "convergence.png")
+    write_outputs(out_dir, {"convergence.csv": res.columns()}, {"convergence.png": res.plot()})
     return res.to_dict()

@@ -46,11 +46,11 @@ import numpy as np
 from ..estimation import NyquistWarning, make_estimator
 from ..models.plant import sensor_plant
 from ..estimation.offline import noise_floor
-from ..io import write_csv
 from ..models import dpm
 from ..presets import prc400
 from ..readout.noise import bridge_johnson_density
 from ..signals import parse_signal
+from . import write_outputs
 
 __all__ = ["run", "scenario", "METHOD_RUNS", "SIGNAL_NAMES", "metrics"]
 
@@ -161,28 +161,22 @@ def metrics(t, est, truth, *, clean=None, signal: str = "", edge: float = EDGE) 
 
 def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
     """Run the study into ``out_dir``; returns the summary (module docstring)."""
-    out_dir = Path(out_dir)
     sensor = prc400()
     n = 2500 if quick else 8000
     sc = scenario(sensor, n)
     t = sc["t"]
-    caught_msgs = []
-    estimators = {}
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NyquistWarning)
-        for label, name, opts in METHOD_RUNS:
-            estimators[label] = make_estimator(name, sensor, dt=DT, **opts)
+        estimators = {label: make_estimator(name, sensor, dt=DT, **opts)
+                      for label, name, opts in METHOD_RUNS}
     caught_msgs = sorted({str(w.message) for w in caught})
     results, traces = {}, {}
     for sig in SIGNAL_NAMES:
         d = sc["signals"][sig]
         results[sig], traces[sig] = {}, {}
-        for label, _, _ in METHOD_RUNS:
-            est = estimators[label]
+        for label, est in estimators.items():
             f_hat = est.estimate(t, d["V_meas"], sc["S_meas"]).force
-            clean = None
-            if sig == "step":
-                clean = est.estimate(t, d["V"], sc["S"]).force
+            clean = est.estimate(t, d["V"], sc["S"]).force if sig == "step" else None
             results[sig][label] = metrics(t, f_hat, d["force"], clean=clean, signal=sig)
             traces[sig][label] = f_hat
         progress(f"[estimation] {sig}: " + ", ".join(
@@ -193,17 +187,14 @@ def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
                         bandwidth_hz=off.info["bandwidth_hz"],
                         lowpass_order=off.info["lowpass_order"])
     ratio = results["chirp"]["offline"]["rms_n"] / floor
-    _write_table(out_dir / "estimation_table.csv", results)
-    _figures(out_dir, t, sc, traces, results)
+    write_outputs(out_dir, {"estimation_table.csv": _table(results)},
+                  _figures(t, sc, traces, results))
+    step = results["step"]
     targets = {
-        "kalman_static_error_below_half_percent":
-            abs(results["step"]["kalman"]["static_error_relative"]) < 0.005,
-        "inverse_static_error_below_half_percent":
-            abs(results["step"]["inverse"]["static_error_relative"]) < 0.005,
-        "kalman_step_settled_5_percent_within_100_us":
-            results["step"]["kalman"]["settling_s"] < 100e-6,
-        "inverse_step_settled_5_percent_within_100_us":
-            results["step"]["inverse"]["settling_s"] < 100e-6,
+        **{f"{m}_static_error_below_half_percent": abs(step[m]["static_error_relative"]) < 0.005
+           for m in ("kalman", "inverse")},
+        **{f"{m}_step_settled_5_percent_within_100_us": step[m]["settling_s"] < 100e-6
+           for m in ("kalman", "inverse")},
         "offline_chirp_within_1p5_times_noise_floor": ratio < 1.5,
     }
     observer_vs_inverse = {sig: results[sig]["observer"]["rms_delay_compensated_n"]
@@ -232,14 +223,15 @@ def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
     }
 
 
-def _write_table(path: Path, results: dict) -> None:
-    """One row per signal and method; forces in N, times in s (NaN: not defined)."""
+def _table(results: dict) -> dict:
+    """estimation_table.csv: one row per signal and method; forces in N, times
+    in s (NaN: not defined)."""
     keys = ("rms_n", "peak_n", "delay_s", "rms_delay_compensated_n", "settling_s",
             "static_error_relative")
     rows = [(sig, label, m) for sig, per in results.items() for label, m in per.items()]
     cols = {"signal": [r[0] for r in rows], "method": [r[1] for r in rows]}
     cols.update({k: [r[2].get(k, np.nan) for r in rows] for k in keys})
-    write_csv(path, cols)
+    return cols
 
 
 def _windows(t, sc) -> dict:
@@ -260,21 +252,18 @@ def _windows(t, sc) -> dict:
     return out
 
 
-def _figures(out_dir: Path, t, sc, traces, results) -> None:
-    from ..plotting import save_figure
+def _figures(t, sc, traces, results) -> dict:
     from ..plotting.estimation import plot_estimation_errors, plot_estimator_comparison
     record = f"DPM-{N_TRUTH}-sc"
     setup = (f"synthetic record of the {N_TRUTH}-mode model, {1e-6 / DT:g} MHz sampling, "
              "Johnson and base-sensor noise")
-    save_figure(plot_estimator_comparison(
+    return {"estimation_signals.png": plot_estimator_comparison(
         t, {sig: sc["signals"][sig]["force"] for sig in SIGNAL_NAMES}, traces,
         windows=_windows(t, sc), truth=record, estimator_model="DPM-4-sc",
         title=f"Force estimators on five test forces ({setup})"),
-        out_dir / "estimation_signals.png")
-    save_figure(plot_estimation_errors(
+        "estimation_errors.png": plot_estimation_errors(
         {sig: {lb: results[sig][lb]["rms_n"] for lb, _, _ in METHOD_RUNS}
          for sig in SIGNAL_NAMES},
         title=f"rms estimation error, {EDGE * 1e3:g} ms left out at each end ({setup})",
         model=f"record: DPM-{N_TRUTH}, static-correction form; estimators on the DPM-4, "
-              "static-correction form"),
-        out_dir / "estimation_errors.png")
+              "static-correction form")}

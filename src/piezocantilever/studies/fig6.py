@@ -18,11 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import presets
 from ..io.naming import label_key
 from ..models import dpm, exact_frequency_response, lpm
 from ..parameters import Sensor
 from ..readout.noise import bridge_johnson_density
 from ..results import Result
+from . import write_outputs
 
 __all__ = ["Fig6Result", "fig6", "run"]
 
@@ -135,15 +137,10 @@ def fig6(sensor: Sensor, *, max_force: float = 1e-6, n_force: int = 51,
 
 def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
     """Write fig6.png, fig6_data.csv, fig6_slopes.csv; return the slope table."""
-    from .. import presets
-    from ..io import write_csv
-    from ..plotting import save_figure
     res = fig6(presets.prc400(), n_force=11 if quick else 51)
-    out = Path(out_dir)
-    write_csv(out / "fig6_data.csv", res.columns())
-    write_csv(out / "fig6_slopes.csv", res.slope_table())
-    write_csv(out / "fig6_experiments.csv", res.experiment_table())
-    save_figure(res.plot(), out / "fig6.png")
+    write_outputs(out_dir, {"fig6_data.csv": res.columns(), "fig6_slopes.csv": res.slope_table(),
+                            "fig6_experiments.csv": res.experiment_table()},
+                  {"fig6.png": res.plot()})
     for k in res.slopes:
         progress(f"  {k:>6}: {res.slopes[k]:9.2f} V/N  {res.errors[k]:+.3%}")
     return res.to_dict()

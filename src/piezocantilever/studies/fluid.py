@@ -17,7 +17,6 @@
 
 from __future__ import annotations
 
-import math
 import warnings
 from pathlib import Path
 
@@ -25,9 +24,9 @@ import numpy as np
 
 from .. import presets
 from ..beam.fluid import Fluid, air, fluid_modes, water
-from ..io import write_csv
 from ..models import dpm, exact_frequency_response
 from ..readout.thermal import self_heating
+from . import write_outputs
 
 __all__ = ["fluid_media", "run", "piezod_resonance", "kalman_step"]
 
@@ -127,10 +126,7 @@ def _heating(sensor, media: dict, biases) -> tuple[dict, dict]:
 
 def run(out_dir: Path, *, quick: bool, progress) -> dict:
     """Write the figures and tables of the module docstring; return the numbers."""
-    from ..plotting import save_figure
     from ..plotting.fluid import plot_fluid_responses, plot_fluid_step, plot_self_heating
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     base = presets.prc400()
     media = fluid_media()
     summary: dict = {"temperature_k": TEMPERATURE, "media": {}}
@@ -143,27 +139,25 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
         for k, g in resp.items():
             tag = k.lower().replace("-", "")
             cols[f"{tag}_real_v_per_n"], cols[f"{tag}_imag_v_per_n"] = g.real, g.imag
-        write_csv(out / f"frf_{name}.csv", cols)
+        write_outputs(out_dir, {f"frf_{name}.csv": cols})
         progress(f"[fluid] {name}: f1 = {modes['fluid_frequency_hz'][0] / 1e3:.4g} kHz, "
                  f"Q1 = {modes['quality_factor'][0]:.3g}")
     f = np.geomspace(1e3, 400e3, 300 if quick else 1200)
     wide = {name: exact_frequency_response(base.with_fluid(fl), f, loss_factor=1 / 160)
             for name, fl in media.items()}
-    save_figure(plot_fluid_responses(f, wide), out / "frf_media.png")
+    write_outputs(out_dir, figures={"frf_media.png": plot_fluid_responses(f, wide)})
 
     step = kalman_step(base, base.with_fluid(media["water"]))
-    write_csv(out / "kalman_step_water.csv", {
+    write_outputs(out_dir, {"kalman_step_water.csv": {
         "time_s": step["t"], "force_n": step["force"],
-        **{f"estimate_{k.split()[-1]}_n": v for k, v in step["estimates"].items()}})
-    save_figure(plot_fluid_step(step["t"], step["force"], step["estimates"]),
-                out / "kalman_step_water.png")
+        **{f"estimate_{k.split()[-1]}_n": v for k, v in step["estimates"].items()}}},
+        {"kalman_step_water.png": plot_fluid_step(step["t"], step["force"], step["estimates"])})
     summary["kalman_step_water"] = step["errors"]
 
-    biases = (0.5, 1.0, 2.0, 4.0)
-    cols, heat = _heating(base, media, biases)
-    write_csv(out / "temperature_profiles.csv", cols)
-    save_figure(plot_self_heating({f"{name}, 2 V": self_heating(
-        base.with_fluid(fl)) for name, fl in media.items()}), out / "temperature_profiles.png")
+    cols, heat = _heating(base, media, (0.5, 1.0, 2.0, 4.0))
+    write_outputs(out_dir, {"temperature_profiles.csv": cols}, {
+        "temperature_profiles.png": plot_self_heating({f"{name}, 2 V": self_heating(
+            base.with_fluid(fl)) for name, fl in media.items()})})
     summary["self_heating"] = heat
     summary["figures"] = ["frf_media.png", "kalman_step_water.png", "temperature_profiles.png"]
     summary["tables"] = [f"frf_{n}.csv" for n in media] + ["kalman_step_water.csv",

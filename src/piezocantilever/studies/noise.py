@@ -27,10 +27,10 @@ from pathlib import Path
 import numpy as np
 
 from .. import presets
-from ..io import write_csv
 from ..readout.noise import (SOURCES, Amplifier, NoiseModel, ResistorGeometry, band_grid,
                              bias_tradeoff, hooge_psd, noise_budget, resolution,
                              with_resistor_geometry)
+from . import write_outputs
 
 __all__ = ["REPRESENTATIVE_GEOMETRY", "representative_noise", "run"]
 
@@ -51,42 +51,34 @@ def representative_noise(sensor=None) -> NoiseModel:
 
 def run(out_dir: Path, *, quick: bool, progress) -> dict:
     """Write noise_psd, mdf_vs_bandwidth and bias_tradeoff (PNG + CSV); return the numbers."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     sensor = with_resistor_geometry(presets.prc400(), REPRESENTATIVE_GEOMETRY)
     nm = representative_noise(sensor)
     johnson_only = NoiseModel()
     f = np.unique(np.concatenate([np.geomspace(0.1, 300e3, 400 if quick else 1500),
                                   band_grid(sensor, (0.1, 300e3), points=50)]))
     budget = noise_budget(sensor, nm, f)
-    write_csv(out / "noise_psd.csv", budget.columns())
-    from ..plotting import save_figure
     from ..plotting.noise import plot_bias_tradeoff, plot_mdf_bandwidth
-    save_figure(budget.plot(title="Noise budget of the PRC-400-like sensor, representative "
-                                  "readout noise"), out / "noise_psd.png")
+    write_outputs(out_dir, {"noise_psd.csv": budget.columns()}, {"noise_psd.png": budget.plot(
+        title="Noise budget of the PRC-400-like sensor, representative readout noise")})
 
     highs = np.geomspace(10.0, 100e3, 12 if quick else 40)
-    cols = {"f_hi_hz": highs, "mdf_dpm_n": [], "mdf_static_n": [], "mdf_lumped_n": [],
-            "mdf_johnson_only_n": []}
-    for fh in highs:
-        r = resolution(sensor, nm, band=(1.0, fh), points=300 if quick else 1500)
-        cols["mdf_dpm_n"].append(r.mdf_dynamic)
-        cols["mdf_static_n"].append(r.mdf_static)
-        cols["mdf_lumped_n"].append(r.mdf_lumped)
-        cols["mdf_johnson_only_n"].append(
-            resolution(sensor, johnson_only, band=(1.0, fh), points=200).mdf_static)
-    write_csv(out / "mdf_vs_bandwidth.csv", cols)
-    save_figure(plot_mdf_bandwidth(highs, {
-        "DPM, noise referred through $G_f$": cols["mdf_dpm_n"],
-        "static gain": cols["mdf_static_n"],
-        "lumped (LPM gain)": cols["mdf_lumped_n"],
-        "Johnson noise alone, static gain": cols["mdf_johnson_only_n"]},
-        f_lo=1.0, n_modes=nm.n_modes), out / "mdf_vs_bandwidth.png")
+    rs = [resolution(sensor, nm, band=(1.0, fh), points=300 if quick else 1500) for fh in highs]
+    cols = {"f_hi_hz": highs, "mdf_dpm_n": [r.mdf_dynamic for r in rs],
+            "mdf_static_n": [r.mdf_static for r in rs],
+            "mdf_lumped_n": [r.mdf_lumped for r in rs],
+            "mdf_johnson_only_n": [resolution(sensor, johnson_only, band=(1.0, fh),
+                                              points=200).mdf_static for fh in highs]}
+    write_outputs(out_dir, {"mdf_vs_bandwidth.csv": cols}, {
+        "mdf_vs_bandwidth.png": plot_mdf_bandwidth(highs, {
+            "DPM, noise referred through $G_f$": cols["mdf_dpm_n"],
+            "static gain": cols["mdf_static_n"], "lumped (LPM gain)": cols["mdf_lumped_n"],
+            "Johnson noise alone, static gain": cols["mdf_johnson_only_n"]},
+            f_lo=1.0, n_modes=nm.n_modes)})
 
     tr = bias_tradeoff(sensor, nm, band=(1.0, 10e3),
                        biases=np.geomspace(0.25, 10.0, 8 if quick else 25))
-    write_csv(out / "bias_tradeoff.csv", tr.columns())
-    save_figure(plot_bias_tradeoff(tr), out / "bias_tradeoff.png")
+    write_outputs(out_dir, {"bias_tradeoff.csv": tr.columns()},
+                  {"bias_tradeoff.png": plot_bias_tradeoff(tr)})
 
     r10 = resolution(sensor, nm, band=(1.0, 10e3))
     j10 = resolution(sensor, johnson_only, band=(1.0, 10e3))
