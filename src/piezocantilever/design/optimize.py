@@ -60,9 +60,7 @@ VARIABLES = ("thickness", "length", "width", "end", "bias")
 CONSTRAINTS = {"f1": "Hz", "power": "W", "stiffness": "N/m", "resistance": "ohm",
                "thickness": "m", "length": "m", "width": "m", "bias": "V",
                "temperature": "K"}  # temperature: the self-heating's max rise (theory 16.6)
-_UNITS = {"f1": "Hz", "power": "W", "stiffness": "N/m", "resistance": "ohm",
-          "thickness": "m", "length": "m", "width": "m", "bias": "V", "end": "m",
-          "temperature": "K"}
+_UNITS = {**CONSTRAINTS, "end": "m"}
 
 
 @dataclass(frozen=True)
@@ -252,15 +250,20 @@ class DesignResult(Result):
         return plot_design(self)
 
 
-def _default_bounds(sensor: Sensor, name: str) -> tuple[float, float]:
-    c = sensor.cantilever
-    if name in ("thickness", "length", "width"):
-        v = getattr(c, name)
-        return v / 3, v * 3
+def _current(sensor: Sensor, name: str) -> float:
+    """The design's value of a variable (``end`` as the fraction L2 / L)."""
     if name == "end":
-        lo = max(0.05, (sensor.piezoresistor.start / c.length) + 0.02)
-        return lo, 1.0
-    return 0.1, 10.0  # bias [V]
+        return sensor.piezoresistor.end / sensor.cantilever.length
+    return sensor.bridge.bias if name == "bias" else getattr(sensor.cantilever, name)
+
+
+def _default_bounds(sensor: Sensor, name: str) -> tuple[float, float]:
+    if name == "end":
+        return max(0.05, (sensor.piezoresistor.start / sensor.cantilever.length) + 0.02), 1.0
+    if name == "bias":
+        return 0.1, 10.0  # [V]
+    v = _current(sensor, name)
+    return v / 3, v * 3
 
 
 def _check_vary(vary) -> tuple:
@@ -270,9 +273,9 @@ def _check_vary(vary) -> tuple:
     vary = tuple(vary)
     if not vary:
         raise DesignError("nothing to vary: give at least one of " + ", ".join(VARIABLES))
-    for v in vary:
-        if v not in VARIABLES:
-            raise DesignError(f"cannot vary {v!r}; choose from {', '.join(VARIABLES)}")
+    bad = next((v for v in vary if v not in VARIABLES), None)
+    if bad is not None:
+        raise DesignError(f"cannot vary {bad!r}; choose from {', '.join(VARIABLES)}")
     if len(set(vary)) != len(vary):
         raise DesignError(f"variable list {list(vary)} names one twice")
     return vary
@@ -361,14 +364,10 @@ class _Search:
 
 def _constraint_rows(cons: tuple, best: dict) -> list[dict]:
     """Each constraint at the optimum: value, slack, whether active."""
-    rows = []
-    for c in cons:
-        val = best["eval"][c.quantity]
-        sl = c.slack(val)
-        rows.append({"constraint": c.text or f"{c.quantity}{c.op}{c.limit}",
-                     "quantity": c.quantity, "value": val, "limit": c.limit,
-                     "unit": _UNITS[c.quantity], "slack": sl, "active": bool(abs(sl) < 1e-3)})
-    return rows
+    vals = [best["eval"][c.quantity] for c in cons]
+    return [{"constraint": c.text or f"{c.quantity}{c.op}{c.limit}", "quantity": c.quantity,
+             "value": v, "limit": c.limit, "unit": _UNITS[c.quantity], "slack": c.slack(v),
+             "active": bool(abs(c.slack(v)) < 1e-3)} for c, v in zip(cons, vals)]
 
 
 def _bound_rows(prob: _Problem, best: dict, length: float) -> list[dict]:
@@ -396,31 +395,18 @@ def optimize_design(sensor: Sensor, noise: NoiseModel, *, band, goal: str = "for
                     vary=("thickness", "end", "bias"), constraints=(), bounds=None,
                     geometry: ResistorGeometry | None = None, starts: int = 6, seed: int = 0,
                     points: int = 300) -> DesignResult:
-    """Optimise ``vary`` of ``sensor`` for ``goal`` under ``constraints``.
+    """Optimise ``vary`` (names of :data:`VARIABLES`, or one comma-separated
+    string) of ``sensor`` with readout ``noise`` for ``goal`` over ``band``
+    [Hz] under ``constraints`` (:class:`Constraint` or its text); a
+    :class:`DesignResult`.
 
-    Parameters
-    ----------
-    sensor, noise : Sensor, NoiseModel
-        The starting design and its readout noise.
-    band : (float, float)
-        Measurement band [Hz].
-    vary : sequence of str or comma-separated str
-        From :data:`VARIABLES`.
-    constraints : sequence of Constraint or str
-    bounds : dict, optional
-        name -> (low, high) in SI units (``end`` as the fraction L2 / L);
-        defaults: a factor 3 either way for the geometry, L2/L in [0.05, 1],
-        bias in [0.1, 10] V.
-    geometry : ResistorGeometry, optional
-        Makes the resistance and carrier count follow the resistor length.
-    starts : int
-        Number of starts (the nominal design and ``starts - 1`` seeded random ones),
-        each searched under both figures; a progress bar
-        (:func:`piezocantilever.progress.progress`) counts them.
-
-    Returns
-    -------
-    DesignResult
+    ``bounds`` maps a variable to its (low, high) in SI units (``end`` as
+    the fraction L2 / L); by default a factor 3 either way for the geometry,
+    L2/L in [0.05, 1] and bias in [0.1, 10] V. A ``geometry`` makes the
+    resistance and carrier count follow the resistor length. Each of the
+    ``starts`` (the nominal design and ``starts - 1`` seeded random ones) is
+    searched under both figures, counted by a progress bar
+    (:func:`piezocantilever.progress.progress`).
     """
     if goal not in GOALS:
         raise DesignError(f"goal = {goal!r} must be one of {list(GOALS)}")
@@ -445,12 +431,3 @@ def optimize_design(sensor: Sensor, noise: NoiseModel, *, band, goal: str = "for
                         optimum=best["eval"], lumped_optimum=best_l["eval"],
                         constraints=tuple(con_rep), starts=_start_rows(outs),
                         sensor=sensor_opt, feasible=feasible)
-
-
-def _current(sensor: Sensor, name: str) -> float:
-    c = sensor.cantilever
-    if name == "end":
-        return sensor.piezoresistor.end / c.length
-    if name == "bias":
-        return sensor.bridge.bias
-    return getattr(c, name)

@@ -1,42 +1,31 @@
 """Vectorised design sweeps: the figures of merit of many cantilever designs
-at once, from the closed forms the core uses.
-
-For arrays of designs (geometry, resistor placement, material, bridge), each
-of shape (n_designs,), :func:`evaluate` returns
+at once (arrays of shape (n_designs,) on a
+:class:`~piezocantilever.parameters.SensorArrays`), from the Sensor's own
+closed forms:
 
 - the static tip stiffness k = 3 EI / L^3 (docs/theory.md section 9);
-- the first natural frequencies f_i = lambda_i^2 sqrt(EI / (m L^4)) / (2 pi),
-  lambda_i the roots of the tip-mass frequency equation (docs/theory.md section 2),
-  from the package's one eigenvalue solver
-  (:func:`piezocantilever.beam.modes.eigenvalues`, vectorised over the
-  tip-mass ratios);
-- the exact static sensitivity V/N = C_pz D2 (docs/theory.md sections 3-4), the
-  infinite-mode value the static-correction DPM-n reproduces for every n
-  (:func:`piezocantilever.readout.static_sensitivity`);
-- the real right-half-plane zero of the exact force-to-voltage map
-  (docs/theory.md section 6), from :mod:`piezocantilever.design.rhp_zero`;
-- in a fluid (the base sensor's medium), each mode's resonance omega_R and
-  quality factor as Sader defines them (docs/theory.md section 16.3), the
-  values ``modes`` reports: the added-mass coefficient from the beam's share
-  of the modal mass (:func:`piezocantilever.beam.modes.beam_mass_fraction`,
-  one per distinct tip-mass ratio) and omega_R from
-  :func:`piezocantilever.beam.fluid.sader_resonance`, every design at once.
-  The natural frequencies f_i stay the vacuum ones, and the RHP zero that of
-  the beam in vacuum (the fluid load is known on the imaginary axis only).
+- the natural frequencies f_i = lambda_i^2 sqrt(EI / (m L^4)) / (2 pi), the
+  lambda_i from the one tip-mass eigenvalue solver
+  (:func:`piezocantilever.beam.modes.eigenvalues`; docs/theory.md section 2);
+- the exact static sensitivity V/N = C_pz D2 (docs/theory.md sections 3-4),
+  which the static-correction DPM-n reproduces for every n;
+- the real right-half-plane zero of force to voltage (docs/theory.md
+  section 6, :mod:`piezocantilever.design.rhp_zero`);
+- in a fluid, Sader's resonance omega_R and quality factor of each mode
+  (docs/theory.md section 16.3), the values ``modes`` reports; f_i and the
+  RHP zero stay those in vacuum (the fluid load is known on the imaginary
+  axis only).
 
-These closed forms are the Sensor's own, evaluated on a
-:class:`~piezocantilever.parameters.SensorArrays` (one design per element).
-
-Quantities depend on a design only through a few dimensionless groups (the
-eigenvalues on mu = m_t / (m L), the zero on L1/L and L2/L), so each
-root-finding runs once per distinct group: a grid over thickness and resistor
-end solves for 100 resistor placements, not 10 000 designs.
+The eigenvalues depend on a design only through mu = m_t / (m L) and the
+zero through L1/L and L2/L, so each root-finding runs once per distinct
+group: a grid over thickness and resistor end solves for 100 resistor
+placements, not 10 000 designs.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from typing import Mapping
 
 import numpy as np
@@ -118,12 +107,15 @@ class SweepResult(Result):
             return self.parameters[name]
         raise ParameterError(f"quantity {name!r} is not one of {self.quantity_names()}")
 
+    def _modal_units(self) -> dict[str, str]:
+        """The per-mode columns and their units: f_i, then in a fluid f_R,i and Q_i."""
+        pats = [("f{}_hz", "Hz")] + ([] if self.fluid_frequencies_hz is None else
+                                      [("fluid_f{}_hz", "Hz"), ("quality_factor_{}", "")])
+        return {p.format(i): u for p, u in pats for i in range(1, self.n_modes + 1)}
+
     def quantity_names(self) -> list[str]:
         """Names :meth:`quantity` accepts."""
-        modes = range(1, self.n_modes + 1)
-        fluid = [] if self.fluid_frequencies_hz is None else (
-            [f"fluid_f{i}_hz" for i in modes] + [f"quality_factor_{i}" for i in modes])
-        return (list(self.parameters) + ["stiffness"] + [f"f{i}_hz" for i in modes] + fluid
+        return (list(self.parameters) + ["stiffness", *self._modal_units()]
                 + ["sensitivity", "rhp_zero", "rhp_zero_ratio", "tip_mass_ratio"])
 
     def grid(self, name: str) -> np.ndarray:
@@ -138,13 +130,8 @@ class SweepResult(Result):
 
     def column_units(self) -> dict[str, str]:
         """SI unit of each column of :meth:`columns`."""
-        out = {n: PARAMETERS[n] for n in self.parameters}
-        out.update({n: u for n, (u, _) in QUANTITIES.items()})
-        out.update({f"f{i + 1}_hz": "Hz" for i in range(self.n_modes)})
-        if self.fluid_frequencies_hz is not None:
-            out.update({f"fluid_f{i + 1}_hz": "Hz" for i in range(self.n_modes)})
-            out.update({f"quality_factor_{i + 1}": "" for i in range(self.n_modes)})
-        return out
+        return {**{n: PARAMETERS[n] for n in self.parameters},
+                **{n: u for n, (u, _) in QUANTITIES.items()}, **self._modal_units()}
 
     def to_dict(self) -> dict:
         """Designs, grid axes (first, last, count) and each column's finite range."""
@@ -166,33 +153,18 @@ class SweepResult(Result):
 
 def design_arrays(vary: Mapping[str, object], *, grid: bool = True, n_modes: int = 0
                   ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], tuple[int, ...]]:
-    """Flat parameter arrays from the values to vary.
-
-    Parameters
-    ----------
-    vary : mapping of name -> array_like
-        Names from :data:`PARAMETERS`, SI values.
-    grid : bool
-        True: the Cartesian product (first name slowest). False: the arrays
-        are the designs themselves and must have one common length.
-    n_modes : int
-        Natural frequencies to be computed per design: counted, with the
-        other result columns, in the memory the sweep will need, which is
-        checked (:func:`piezocantilever.limits.check_memory`) before the
-        grid is built.
-
-    Returns
-    -------
-    flat, axes, shape
-        ``flat[name]`` of shape (n_designs,); the grid axes and shape
-        (empty for ``grid=False``).
+    """``(flat, axes, shape)``: ``flat[name]`` of shape (n_designs,) from the
+    SI values to ``vary`` (names of :data:`PARAMETERS`), their Cartesian
+    product (first name slowest) with its axes and shape for ``grid``, else
+    the arrays themselves (one common length) with empty axes and shape. The
+    memory of the sweep, with ``n_modes`` frequencies per design, is checked
+    (:func:`piezocantilever.limits.check_memory`) before the grid is built.
     """
     if not vary:
         raise ParameterError("nothing to vary: give at least one parameter")
+    _check_names(vary)
     axes = {}
     for name, values in vary.items():
-        if name not in PARAMETERS:
-            raise ParameterError(f"cannot vary {name!r}; choose from {sorted(PARAMETERS)}")
         a = np.atleast_1d(np.asarray(values, dtype=float))
         if a.ndim != 1 or a.size == 0:
             raise ParameterError(f"values of {name!r} must be a non-empty 1-D array, "
@@ -212,6 +184,12 @@ def design_arrays(vary: Mapping[str, object], *, grid: bool = True, n_modes: int
         flat = {n: m.ravel() for n, m in zip(axes, mesh)}
         return flat, axes, shape
     return dict(axes), {}, ()
+
+
+def _check_names(names) -> None:
+    for name in names:
+        if name not in PARAMETERS:
+            raise ParameterError(f"cannot vary {name!r}; choose from {sorted(PARAMETERS)}")
 
 
 def _check_sweep_memory(n: int, n_axes: int, n_modes: int) -> None:
@@ -260,25 +238,10 @@ def vary_count(text: str) -> int:
 
 
 def parse_grid(texts, *, n_modes: int = 3) -> dict[str, np.ndarray]:
-    """The values of several ``--vary`` specs, for a grid of their product.
-
-    The name of each spec, that none repeats, and the number of designs of
-    the grid with the memory its sweep needs
-    (:func:`piezocantilever.limits.check_memory`) are all checked from the
-    text before any value is built.
-
-    Parameters
-    ----------
-    texts : sequence of str
-        ``NAME=START:STOP:COUNT`` or ``NAME=V1,V2,...`` (:func:`parse_vary`).
-    n_modes : int
-        Natural frequencies the sweep will compute per design.
-
-    Returns
-    -------
-    dict of str -> ndarray
-        Name -> SI values, in the order given (the first name varies slowest).
-    """
+    """Name -> SI values of several ``--vary`` specs (:func:`parse_vary`), in
+    the order given, for a grid of their product. Each name, that none
+    repeats, and the memory of the grid's sweep with ``n_modes`` frequencies
+    per design are checked from the text before any value is built."""
     counts: dict[str, int] = {}
     for text in texts:
         name = _split_vary(text)[0]
@@ -348,21 +311,9 @@ def _unique_rows(*cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def evaluate(sensor: Sensor, parameters: Mapping[str, np.ndarray], *,
              n_modes: int = 3) -> SweepResult:
-    """Figures of merit for designs derived from ``sensor``.
-
-    Parameters
-    ----------
-    sensor : Sensor
-        The base design; fields not in ``parameters`` keep its values.
-    parameters : mapping of name -> ndarray, each shape (n_designs,)
-        Names from :data:`PARAMETERS`, SI units.
-    n_modes : int
-        Natural frequencies to return per design, >= 1.
-
-    Returns
-    -------
-    SweepResult
-        (``axes`` and ``shape`` empty; see :func:`sweep` for grids.)
+    """Figures of merit (a :class:`SweepResult`, no grid) of the designs
+    ``sensor`` with ``parameters`` (names of :data:`PARAMETERS` -> SI arrays
+    of shape (n_designs,)), ``n_modes`` natural frequencies each.
 
     Examples
     --------
@@ -374,9 +325,7 @@ def evaluate(sensor: Sensor, parameters: Mapping[str, np.ndarray], *,
     """
     if not parameters:
         raise ParameterError("nothing to evaluate: give at least one parameter array")
-    for name in parameters:
-        if name not in PARAMETERS:
-            raise ParameterError(f"cannot vary {name!r}; choose from {sorted(PARAMETERS)}")
+    _check_names(parameters)
     lengths = {len(np.atleast_1d(v)) for v in parameters.values()}
     if len(lengths) != 1:
         raise ParameterError(f"design arrays must have one common length, got {lengths}")
@@ -416,57 +365,28 @@ def _in_fluid(sensor: Sensor, s: SensorArrays, fraction: np.ndarray, omega: np.n
     return omega_r / (2 * math.pi), 1.0 / (1.0 / q_fluid + 1.0 / q_int[None, :])
 
 
-def _evaluate_chunk(sensor: Sensor, parameters: Mapping[str, np.ndarray],
-                    n_modes: int) -> SweepResult:
-    return evaluate(sensor, parameters, n_modes=n_modes)
-
-
 def _concat(parts: list[SweepResult], names) -> SweepResult:
-    cat = np.concatenate
-    wet = parts[0].fluid_frequencies_hz is not None
+    def cat(values):
+        return None if values[0] is None else np.concatenate(values)
+    arrays = [f.name for f in fields(SweepResult) if f.name not in ("parameters", "axes", "shape")]
     return SweepResult(parameters={n: cat([r.parameters[n] for r in parts]) for n in names},
-                       stiffness=cat([r.stiffness for r in parts]),
-                       frequencies_hz=cat([r.frequencies_hz for r in parts]),
-                       sensitivity=cat([r.sensitivity for r in parts]),
-                       rhp_zero=cat([r.rhp_zero for r in parts]),
-                       rhp_zero_ratio=cat([r.rhp_zero_ratio for r in parts]),
-                       tip_mass_ratio=cat([r.tip_mass_ratio for r in parts]),
-                       fluid_frequencies_hz=cat([r.fluid_frequencies_hz for r in parts])
-                       if wet else None,
-                       quality_factors=cat([r.quality_factors for r in parts]) if wet else None)
+                       **{a: cat([getattr(r, a) for r in parts]) for a in arrays})
 
 
 def sweep(sensor: Sensor, *, vary: Mapping[str, object], grid: bool = True,
           n_modes: int = 3, chunk_size: int | None = None, scheduler=None) -> SweepResult:
-    """Evaluate a family of designs around ``sensor``.
+    """The :class:`SweepResult` of the designs around ``sensor`` given by
+    ``vary`` (names of :data:`PARAMETERS` -> SI values): their Cartesian
+    product (``grid``) or a list, ``n_modes`` frequencies each.
 
-    Parameters
-    ----------
-    sensor : Sensor
-        The base design.
-    vary : mapping of name -> array_like
-        Values to take, SI units, names from :data:`PARAMETERS`.
-    grid : bool
-        Cartesian product of the values (True) or a list of designs.
-    n_modes : int
-        Natural frequencies per design.
-    chunk_size : int, optional
-        Designs per piece: the sweep is evaluated piece by piece (in this
-        process, or one task per piece on Dask), under a progress bar
-        (:func:`piezocantilever.progress.progress`) that counts the designs
-        done. Default 20 000 here (so that the root finders' work arrays stay
-        in cache), 50 000 on Dask.
-    scheduler : str or ``distributed.Client``, optional
-        A Dask scheduler address (``tcp://host:8786``) or a client: the
-        pieces run on that cluster (the optional ``dask`` extra). The
-        numbers agree with one process to round-off: each design's roots
-        are found elementwise to 4 eps relative, from brackets that depend on
-        the piece only through the tip-mass-ratio table of
-        :func:`~piezocantilever.beam.modes.eigenvalues`.
-
-    Returns
-    -------
-    SweepResult
+    The sweep runs in pieces of ``chunk_size`` designs (default 20 000 here,
+    so that the root finders' work arrays stay in cache; 50 000 on Dask)
+    under a progress bar (:func:`piezocantilever.progress.progress`). With
+    ``scheduler`` (a Dask address ``tcp://host:8786`` or a client; the
+    ``dask`` extra) each piece is a task on that cluster; the numbers agree
+    with one process to round-off, each root being found elementwise to 4
+    eps relative from brackets that depend on the piece only through the
+    tip-mass-ratio table of :func:`~piezocantilever.beam.modes.eigenvalues`.
     """
     eigenvalues(n_modes, 0.0)  # a mode count beyond the cap fails before anything else
     # in a fluid each mode has three columns: f_i, Sader's f_R,i and Q_i
@@ -491,19 +411,14 @@ def sweep(sensor: Sensor, *, vary: Mapping[str, object], grid: bool = True,
             else:
                 parts = _run_on_dask(scheduler, sensor, pieces, n_modes, bar)
         r = _concat(parts, list(flat))
-    return SweepResult(parameters=r.parameters, stiffness=r.stiffness,
-                       frequencies_hz=r.frequencies_hz, sensitivity=r.sensitivity,
-                       rhp_zero=r.rhp_zero, rhp_zero_ratio=r.rhp_zero_ratio,
-                       tip_mass_ratio=r.tip_mass_ratio,
-                       fluid_frequencies_hz=r.fluid_frequencies_hz,
-                       quality_factors=r.quality_factors, axes=axes, shape=shape)
+    return replace(r, axes=axes, shape=shape)
 
 
 def _run_on_dask(scheduler, sensor, pieces, n_modes, bar) -> list[SweepResult]:
     from ..cluster import dask_client
     with dask_client(scheduler, what="a sweep") as (distributed, client):
-        futures = client.map(_evaluate_chunk, [sensor] * len(pieces), pieces,
-                             [n_modes] * len(pieces), pure=False)
+        futures = client.map(evaluate, [sensor] * len(pieces), pieces, n_modes=n_modes,
+                             pure=False)
         sizes = {f.key: len(next(iter(p.values()))) for f, p in zip(futures, pieces)}
         for done in distributed.as_completed(futures):
             bar.update(sizes[done.key])
