@@ -27,13 +27,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import OutputError
-from ._labels import (SIGNALS, axis_label, describe_model, format_value, set_caption,
-                      si_scale, signal_label, time_scale)
+from ._labels import (SIGNALS, axis_label, describe_model, format_value,  # noqa: F401
+                      set_caption, si_scale, signal_label, time_scale)
 
-__all__ = ["PALETTE", "COLORS", "REFERENCE", "SIGNALS", "axis_label", "describe_model",
-           "figure_suffixes", "format_value", "integer_ticks", "legend_outside",
-           "readable_log_ticks", "save_figure", "pyplot", "series_style", "set_caption",
-           "si_scale", "signal_label", "subplots", "time_scale"]
 
 
 def pyplot():

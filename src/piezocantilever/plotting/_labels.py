@@ -10,8 +10,6 @@ import re
 
 import numpy as np
 
-__all__ = ["SIGNALS", "axis_label", "describe_model", "format_value", "set_caption",
-           "si_scale", "signal_label", "time_scale"]
 
 
 # -- units -----------------------------------------------------------------------

@@ -1,10 +1,5 @@
-"""Figures of a calibration: each data set against the fitted model.
-
-The function takes a computed :class:`~piezocantilever.calibration.CalibrationResult`
-and returns a matplotlib Figure, following the conventions of
-:mod:`piezocantilever.plotting._base`; the models are those of
-docs/theory.md section 12.
-"""
+"""Figures of a calibration (docs/theory.md section 12): each data set against
+the fitted model (conventions: :mod:`._base`)."""
 
 from __future__ import annotations
 
@@ -57,6 +52,12 @@ def _plain_log_ticks(ax) -> None:
                 axis.set_minor_formatter(NullFormatter())
 
 
+def _draw(a, c, xf, data, model, label: str, i: int = 0, draw: str = "plot") -> None:
+    """The measured points of the data set ``c`` and the fitted model, on ``a``."""
+    getattr(a, draw)(c["x"] * xf, data, label=label, **_data_style(i, c["x"].size))
+    getattr(a, draw)(c["model_x"] * xf, model, label="fitted model", lw=1.2, **series_style(1))
+
+
 def plot_calibration(result, *, title: str | None = None):
     """Each data set of a :class:`~piezocantilever.calibration.CalibrationResult`
     against the fitted model (its ``model_curves``), one panel each, top to
@@ -67,10 +68,8 @@ def plot_calibration(result, *, title: str | None = None):
     their one-sigma uncertainty and the DPM are in the caption; ``title`` is
     its first line (say there when the data are synthetic)."""
     curves = result.model_curves()
-    panels = []
-    for k in ("static", "frf", "thermal"):
-        if k in curves:
-            panels += ["frf", "phase"] if k == "frf" else [k]
+    panels = [p for k in ("static", "frf", "thermal") if k in curves
+              for p in (("frf", "phase") if k == "frf" else (k,))]
     fig, axes = subplots(len(panels), 1, squeeze=False,
                          figsize=(7.5, 1.0 + 2.6 * len(panels)))
     ax = dict(zip(panels, axes[:, 0]))
@@ -78,9 +77,7 @@ def plot_calibration(result, *, title: str | None = None):
         c, a = curves["static"], ax["static"]
         xf, xu = si_scale(np.concatenate([c["x"], c["model_x"]]), "N")
         yf, yu = si_scale(np.concatenate([c["data"], c["model"]]), "V")
-        a.plot(c["x"] * xf, c["data"] * yf, label="static data", **_data_style(0, c["x"].size))
-        a.plot(c["model_x"] * xf, c["model"] * yf, label="fitted model", lw=1.2,
-               **series_style(1))
+        _draw(a, c, xf, c["data"] * yf, c["model"] * yf, "static data")
         a.set_xlabel(axis_label("reference force", "f", xu))
         a.set_ylabel(axis_label("bridge output", "V_o", yu))
     if "frf" in ax:
@@ -88,33 +85,25 @@ def plot_calibration(result, *, title: str | None = None):
         symbol, unit = _FRF[c["kind"]]
         ff, fu = si_scale(np.concatenate([c["x"], c["model_x"]]), "Hz", log=True)
         gf, gu = si_scale(np.abs(np.concatenate([c["data"], c["model"]])), unit)
-        m, p = ax["frf"], ax["phase"]
-        n = c["x"].size
-        m.loglog(c["x"] * ff, np.abs(c["data"]) * gf, label="FRF data", **_data_style(0, n))
-        m.loglog(c["model_x"] * ff, np.abs(c["model"]) * gf, label="fitted model", lw=1.2,
-                 **series_style(1))
-        m.set_ylabel(axis_label("response per base acceleration", f"|{symbol}|", gu))
+        _draw(ax["frf"], c, ff, np.abs(c["data"]) * gf, np.abs(c["model"]) * gf, "FRF data",
+              draw="loglog")
+        ax["frf"].set_ylabel(axis_label("response per base acceleration", f"|{symbol}|", gu))
         model_phase = np.degrees(np.unwrap(np.angle(c["model"])))
         data_phase = np.degrees(np.unwrap(np.angle(c["data"])))
         # a phase near +-180 degrees unwraps to either side: the data are drawn on
         # the model's turn
         turn = np.interp(c["x"], c["model_x"], model_phase) - data_phase
         data_phase = data_phase + 360.0 * np.round(np.median(turn) / 360.0)
-        p.semilogx(c["x"] * ff, data_phase, label="FRF data", **_data_style(0, n))
-        p.semilogx(c["model_x"] * ff, model_phase, label="fitted model", lw=1.2,
-                   **series_style(1))
-        p.set_ylabel(axis_label("phase", rf"\angle({symbol})", "\u00b0"))
-        for a in (m, p):
+        _draw(ax["phase"], c, ff, data_phase, model_phase, "FRF data", draw="semilogx")
+        ax["phase"].set_ylabel(axis_label("phase", rf"\angle({symbol})", "\u00b0"))
+        for a in (ax["frf"], ax["phase"]):
             a.set_xlabel(axis_label("frequency", "f", fu))
     if "thermal" in ax:
         c, a = curves["thermal"], ax["thermal"]
         ff, fu = si_scale(np.concatenate([c["x"], c["model_x"]]), "Hz", log=True)
         data, model = np.sqrt(c["data"]), np.sqrt(c["model"])
         df, du = si_scale(np.concatenate([data, model]), "V/sqrt(Hz)", log=True)
-        a.loglog(c["x"] * ff, data * df, label="thermal spectrum",
-                 **_data_style(2, c["x"].size))
-        a.loglog(c["model_x"] * ff, model * df, label="fitted model", lw=1.2,
-                 **series_style(1))
+        _draw(a, c, ff, data * df, model * df, "thermal spectrum", 2, draw="loglog")
         a.set_xlabel(axis_label("frequency", "f", fu))
         a.set_ylabel(axis_label("output noise density", r"\sqrt{S_V}", du))
     for a in ax.values():
@@ -122,15 +111,12 @@ def plot_calibration(result, *, title: str | None = None):
         _plain_log_ticks(a)
         legend_outside(a)
     model = describe_model(f"DPM-{result.n_modes}", form="static-correction")
-    what = []
-    if "static" in curves:
-        what.append("static data: the exact static gain $C_{pz} D_2$ and a bridge offset")
-    if "frf" in curves:
-        what.append(f"FRF: {model}")
-    if "thermal" in curves:
-        what.append(f"thermal spectrum: thermomechanical noise of the {model} at "
-                    f"{format_value(result.temperature, 'K')} and a white floor")
+    what = {"static": "static data: the exact static gain $C_{pz} D_2$ and a bridge offset",
+            "frf": f"FRF: {model}",
+            "thermal": f"thermal spectrum: thermomechanical noise of the {model} at "
+                       f"{format_value(result.temperature, 'K')} and a white floor"}
     fitted = "; ".join(_parameter(p) for p in result.parameters)
     set_caption(fig, title or "Calibration: measured data against the fitted model",
-                model="; ".join(what) + "\nfitted: " + fitted)
+                model="; ".join(v for k, v in what.items() if k in curves)
+                + "\nfitted: " + fitted)
     return fig

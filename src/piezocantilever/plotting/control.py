@@ -1,11 +1,7 @@
-"""Figures of the force loop and of sample characterisation.
-
-The core never imports this module; each function takes computed results
-and returns a matplotlib Figure, following the conventions of
-:mod:`piezocantilever.plotting._base`. Symbols are those of docs/theory.md
-section 8.1: the stage advance a toward the sample, the surface position
-z_s along it, the indentation d.
-"""
+"""Figures of the force loop and of sample characterisation (conventions:
+:mod:`._base`). Symbols are those of docs/theory.md section 8.1: the stage
+advance a toward the sample, the surface position z_s along it, the
+indentation d."""
 
 from __future__ import annotations
 

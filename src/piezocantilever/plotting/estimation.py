@@ -1,10 +1,5 @@
 """Figures of force estimation: a force recovered from a recorded voltage, and
-estimators compared on test forces.
-
-The core never imports this module; the functions take computed results
-and return a matplotlib Figure, following the conventions of
-:mod:`piezocantilever.plotting._base`.
-"""
+estimators compared on test forces (conventions: :mod:`._base`)."""
 
 from __future__ import annotations
 

@@ -1,16 +1,13 @@
 """Figures of an exported estimator or controller: the test record it was
-written with, and the replay of that record by the compiled C step.
-
-The functions take the export's results and return a matplotlib Figure,
-following the conventions of :mod:`piezocantilever.plotting._base`.
-"""
+written with, and the replay of that record by the compiled C step
+(conventions: :mod:`._base`)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from ._base import axis_label, legend_outside, series_style, set_caption, si_scale, subplots, \
-    time_scale
+from ._base import (axis_label, legend_outside, series_style, set_caption, si_scale, subplots,
+                    time_scale)
 
 __all__ = ["plot_test_record", "plot_replay"]
 

@@ -1,18 +1,11 @@
-"""Figures of the models and the paper studies.
-
-Every function takes computed results and returns a matplotlib Figure; it
-computes nothing of the physics. The conventions (labels, units, palette,
-legends, the model in the caption) are those of
-:mod:`piezocantilever.plotting._base`.
-"""
+"""Figures of the models and the paper studies (conventions: :mod:`._base`)."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from ._base import (REFERENCE, axis_label, describe_model, integer_ticks, legend_outside,
-                    series_style,
-                    set_caption, si_scale, signal_label, subplots, time_scale)
+                    series_style, set_caption, si_scale, signal_label, subplots, time_scale)
 
 __all__ = ["plot_simulation", "plot_fig6", "plot_convergence", "plot_bode"]
 

@@ -1,12 +1,7 @@
-"""Figures of the readout noise: the noise budget, the integrated noise of
-each source, the minimum detectable force against the bandwidth and the bias
-trade-off.
-
-The functions take computed results and return a matplotlib Figure,
-following the conventions of :mod:`piezocantilever.plotting._base`; the
-noise model is that of :mod:`piezocantilever.readout.noise`
-(docs/theory.md section 11).
-"""
+"""Figures of the readout noise (docs/theory.md section 11,
+:mod:`piezocantilever.readout.noise`): the noise budget, the integrated
+noise of each source, the minimum detectable force against the bandwidth
+and the bias trade-off (conventions: :mod:`._base`)."""
 
 from __future__ import annotations
 

@@ -157,18 +157,11 @@ def _curve_text(rows: _Rows, i: int, ident, d_f: float, d_u: str) -> str:
 
 def _values(rows: _Rows, i: int) -> str:
     """The fitted values of row ``i`` with their 1 sigma and units, as list items."""
-    items = []
-    for k in rows.value_keys:
-        v = float(rows.cols[k][i])
-        if not math.isfinite(v):
-            continue
-        sd = float(rows.cols[f"{k}_sd"][i])
-        shown = format_value(v, rows.units.get(k, ""),
-                             uncertainty=sd if math.isfinite(sd) else None)
-        items.append(f"<li><span class='name'>{html.escape(_NAMES.get(k, k))}</span> "
-                     f"<span class='value' data-key='{k}' data-value='{v!r}'>"
-                     f"{html.escape(shown)}</span></li>")
-    return "".join(items)
+    shown = {k: (v, _number(v, rows.units.get(k, ""), float(rows.cols[f"{k}_sd"][i])))
+             for k in rows.value_keys for v in [float(rows.cols[k][i])] if math.isfinite(v)}
+    return "".join(f"<li><span class='name'>{html.escape(_NAMES.get(k, k))}</span> "
+                   f"<span class='value' data-key='{k}' data-value='{v!r}'>"
+                   f"{html.escape(text)}</span></li>" for k, (v, text) in shown.items())
 
 
 def _curves(batch, rows: _Rows) -> dict:
@@ -195,10 +188,7 @@ def _cell(value: float, shown: str, cls: str = "") -> str:
 
 
 def _number(v: float, unit: str, sd=None) -> str:
-    if not math.isfinite(v):
-        return ""
-    return format_value(v, unit, uncertainty=None if sd is None or not math.isfinite(sd)
-                        else sd)
+    return format_value(v, unit, uncertainty=sd) if math.isfinite(v) else ""
 
 
 def _table(rows: _Rows) -> str:

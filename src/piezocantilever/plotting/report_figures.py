@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import base64
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -76,27 +77,17 @@ def _spread(n: int, m: int) -> np.ndarray:
 
 
 # -- the map --------------------------------------------------------------------------
+@dataclass
 class MapLayout:
-    """Where each curve sits on the map.
+    """Where each curve sits on the map, in display units."""
 
-    Attributes
-    ----------
-    x, y : ndarray, shape (n_curves,)
-        Cell centres in display units (NaN: no position).
-    dx, dy : float or None
-        Cell size in display units (None: scattered positions, whose cells
-        take the size of the markers on screen).
-    grid : tuple of (ndarray, ndarray), or None
-        The grid's column and row coordinates when the positions lie on one.
-    unit : str
-        Display unit of the positions ("" for the index layout).
-    note : str
-        What the layout is, for the page.
-    """
-
-    def __init__(self, x, y, dx, dy, grid, unit, note):
-        self.x, self.y, self.dx, self.dy = x, y, dx, dy
-        self.grid, self.unit, self.note = grid, unit, note
+    x: np.ndarray  # (n_curves,) cell centres (NaN: no position)
+    y: np.ndarray
+    dx: float | None  # cell size (None: scattered positions, cells of the markers' size)
+    dy: float | None
+    grid: tuple | None  # the grid's column and row coordinates, when on a grid
+    unit: str  # of the positions ("" for the index layout)
+    note: str  # what the layout is, for the page
 
     def cells(self, ids) -> list:
         """``[id, x, y, j, k, r]`` of every curve with a position: curves at
@@ -155,9 +146,8 @@ def map_layout(px, py) -> MapLayout:
     note = (f"{missing} curve(s) without a position are not on the map (see the table)."
             if missing else "")
     if gx is not None and gy is not None:
-        dx = gx[1] or gy[1] or 1.0
-        dy = gy[1] or gx[1] or 1.0
-        return MapLayout(x, y, dx, dy, (gx[0], gy[0]), unit, note)
+        return MapLayout(x, y, gx[1] or gy[1] or 1.0, gy[1] or gx[1] or 1.0, (gx[0], gy[0]),
+                         unit, note)
     # scattered positions: markers, and cells of the markers' size on screen
     return MapLayout(x, y, None, None, None, unit, note)
 
@@ -195,11 +185,10 @@ def map_figure(layout: MapLayout, z, *, status, label: str, unit: str):
                                  name=f"{word} ({int(m.sum())})", hoverinfo="skip",
                                  marker={"symbol": symbol, "size": 9, "color": color,
                                          "line": {"width": 2, "color": color}}))
-    pos = f"position [{layout.unit}]" if layout.unit else "column"
     fig.update_layout(
-        xaxis={"title": {"text": pos.replace("position", "position x")}, "constrain": "domain"},
-        yaxis={"title": {"text": pos.replace("position", "position y")
-                         if layout.unit else "row"},
+        xaxis={"title": {"text": f"position x [{layout.unit}]" if layout.unit else "column"},
+               "constrain": "domain"},
+        yaxis={"title": {"text": f"position y [{layout.unit}]" if layout.unit else "row"},
                "scaleanchor": "x", "scaleratio": 1, "constrain": "domain"},
         plot_bgcolor="#e8e8e8", margin={"l": 60, "r": 40, "t": 30, "b": 50}, height=460,
         legend={"orientation": "h", "y": 1.08, "x": 0}, dragmode=False,
@@ -230,22 +219,17 @@ def histogram_figure(values, *, label: str, unit: str):
 
 
 # -- the curve view -------------------------------------------------------------------
-def _trace_names():
-    names = [f"{s} (measured)" for s, _ in _SEGMENTS] + ["fit", "residual"]
-    return names + [f"{s} (as read)" for s, _ in _SEGMENTS] + ["baseline"]
-
-
 def curve_figure(*, d_unit: str, f_unit: str, r_unit: str, model: str):
     """The empty curve view: force less baseline against indentation with the
     fitted law and the contact point; the residuals; the force as read with
     its baseline. :func:`curve_traces` gives each curve's data, trace by trace."""
     go, make_subplots = _plotly()
     fig = make_subplots(rows=3, cols=1, vertical_spacing=0.09, row_heights=[0.5, 0.2, 0.3])
-    names = _trace_names()
-    rows = [1, 1, 1, 1, 2, 3, 3, 3, 3]
-    colors = [COLORS[i] for _, i in _SEGMENTS] + [COLORS[3], COLORS[0]] + \
-        [COLORS[i] for _, i in _SEGMENTS] + [PALETTE["black"]]
-    for name, row, color in zip(names, rows, colors):
+    traces = ([(f"{s} (measured)", 1, COLORS[i]) for s, i in _SEGMENTS]
+              + [("fit", 1, COLORS[3]), ("residual", 2, COLORS[0])]
+              + [(f"{s} (as read)", 3, COLORS[i]) for s, i in _SEGMENTS]
+              + [("baseline", 3, PALETTE["black"])])
+    for name, row, color in traces:
         line = name in ("fit", "baseline")
         fig.add_trace(go.Scatter(
             x=[], y=[], name=f"fit: {model}" if name == "fit" else name,

@@ -1,16 +1,11 @@
-"""Figures of design sweeps: the grid sweep of :mod:`piezocantilever.design.sweep`
-and the bias sweep of :func:`piezocantilever.readout.noise.bias_tradeoff`.
-
-The core never imports this module; it only draws results it is given,
-following the conventions of :mod:`piezocantilever.plotting._base`.
-"""
+"""Figures of the grid sweeps of :mod:`piezocantilever.design.sweep`
+(conventions: :mod:`._base`)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from ._base import (axis_label, series_style, set_caption,
-                    si_scale, subplots)
+from ._base import axis_label, series_style, set_caption, si_scale, subplots
 
 __all__ = ["plot_sweep", "SWEEP_LABELS"]
 
