@@ -232,12 +232,10 @@ class DesignResult(Result):
     def columns(self) -> dict:
         """One row per quantity: its unit and its value at the nominal design,
         the DPM optimum and the lumped optimum (SI)."""
-        names = list(self.optimum)
-        units = self.quantity_units()
+        names, units = list(self.optimum), self.quantity_units()
         return {"quantity": np.array(names), "unit": np.array([units[n] for n in names]),
-                "nominal": np.array([self.nominal[n] for n in names], float),
-                "optimum": np.array([self.optimum[n] for n in names], float),
-                "lumped_optimum": np.array([self.lumped_optimum[n] for n in names], float)}
+                **{k: np.array([getattr(self, k)[n] for n in names], float)
+                   for k in ("nominal", "optimum", "lumped_optimum")}}
 
     def column_units(self) -> dict:
         """Units differ by row: the ``unit`` column gives them."""
@@ -284,17 +282,14 @@ def _check_vary(vary) -> tuple:
 def _search_box(sensor: Sensor, vary: tuple, bounds) -> tuple[np.ndarray, np.ndarray]:
     """The (low, high) bound of each varied quantity, given or default."""
     bounds = dict(bounds or {})
-    for k in bounds:
-        if k not in vary:
-            raise DesignError(f"bounds given for {k!r}, which is not varied")
-    lo, hi = [], []
-    for v in vary:
-        a, b = bounds.get(v, _default_bounds(sensor, v))
+    extra = next((k for k in bounds if k not in vary), None)
+    if extra is not None:
+        raise DesignError(f"bounds given for {extra!r}, which is not varied")
+    box = [bounds.get(v, _default_bounds(sensor, v)) for v in vary]
+    for v, (a, b) in zip(vary, box):
         if not (0 < a < b and math.isfinite(b)):
             raise DesignError(f"bounds of {v!r} = ({a!r}, {b!r}) must satisfy 0 < low < high")
-        lo.append(a)
-        hi.append(b)
-    return np.array(lo, float), np.array(hi, float)
+    return np.array([a for a, _ in box], float), np.array([b for _, b in box], float)
 
 
 class _Search:
@@ -306,35 +301,27 @@ class _Search:
 
     def evaluate(self, u) -> dict | None:
         """:func:`evaluate_design` at ``u``, or None where the design is invalid."""
-        u = np.asarray(u, float)
-        at = tuple(np.round(u, 12))
+        at = tuple(np.round(np.asarray(u, float), 12))
         if at not in self._cache:
             try:
-                s, nm = self.prob.design(u)
-                self._cache[at] = evaluate_design(s, nm, band=self.prob.band,
-                                                  points=self.prob.points)
+                self._cache[at] = evaluate_design(*self.prob.design(np.asarray(u, float)),
+                                                  band=self.prob.band, points=self.prob.points)
             except ParameterError:
                 self._cache[at] = None
         return self._cache[at]
 
-    def unit(self, vals: dict) -> np.ndarray:
-        """The point of the unit cube of the design values ``vals`` (log scale)."""
-        p = self.prob
-        x = np.array([vals[v] for v in p.vary], float)
-        return np.clip((np.log(x) - np.log(p.lo)) / (np.log(p.hi) - np.log(p.lo)), 0, 1)
-
     def slacks(self, u) -> np.ndarray:
         e = self.evaluate(u)
-        if e is None:
-            return -np.ones(len(self.cons))
-        return np.array([c.slack(e[c.quantity]) for c in self.cons])
+        return -np.ones(len(self.cons)) if e is None else np.array(
+            [c.slack(e[c.quantity]) for c in self.cons])
 
     def start_points(self, starts: int, seed: int) -> list[np.ndarray]:
         """The nominal design and ``starts - 1`` seeded random points (the same
         for either figure)."""
-        rng = np.random.default_rng(seed)
-        nominal = self.unit({v: _current(self.prob.sensor, v) for v in self.prob.vary})
-        return [nominal] + [rng.uniform(0, 1, len(self.prob.vary)) for _ in range(starts - 1)]
+        p, rng = self.prob, np.random.default_rng(seed)
+        x = np.array([_current(p.sensor, v) for v in p.vary], float)  # on the cube, log scale
+        nominal = np.clip((np.log(x) - np.log(p.lo)) / (np.log(p.hi) - np.log(p.lo)), 0, 1)
+        return [nominal] + [rng.uniform(0, 1, len(p.vary)) for _ in range(starts - 1)]
 
     def descend(self, figure: str, u0: np.ndarray) -> dict:
         """One SLSQP search of ``figure`` from ``u0``."""

@@ -156,7 +156,7 @@ def figure_suffixes() -> tuple[str, ...]:
     return tuple(sorted(f".{k}" for k in FigureCanvasBase.get_supported_filetypes()))
 
 
-def save_figure(fig, path, *, dpi: int = 200, close: bool = True) -> None:
+def save_figure(fig, path, *, dpi: int = 200) -> None:
     """Save ``fig`` atomically in the format its file suffix names (one of
     :func:`figure_suffixes`), at ``dpi`` for raster formats, and close it.
 
@@ -176,6 +176,5 @@ def save_figure(fig, path, *, dpi: int = 200, close: bool = True) -> None:
                           f"suffix, one of {', '.join('.' + k for k in sorted(supported))}")
     with atomic_write(path, "wb") as fh:
         fig.savefig(fh, format=fmt, dpi=dpi)
-    if close:
-        pyplot().close(fig)
+    pyplot().close(fig)
     os.utime(path)

@@ -15,8 +15,6 @@ __all__ = ["plot_loop", "plot_loop_comparison", "plot_characterization", "loop_c
 _CONTROLLERS = {"mrcpe": "MRC-PE", "pi": "PI"}
 _ESTIMATORS = {"kalman": "Kalman", "lpm": "LPM", "inverse": "inverse",
                "observer": "observer-based inverse", "offline": "offline"}
-
-
 # sample kind -> (name, its to_dict() keys with symbol and SI unit) in the caption
 _SAMPLE_FIELDS = {
     "spring": ("spring", (("stiffness_n_per_m", "$k_s$", "N/m"),)),
@@ -85,7 +83,7 @@ def plot_loop(result):
     track, est = ft - fd, fe - ft
     ef, eu = si_scale(track, "N")
     w = max(t.size // 100, 1)  # means over 1 % of the record show a bias under the noise
-    tb, track_mean, est_mean = _block_mean(t, w), _block_mean(track, w), _block_mean(est, w)
+    tb, track_mean, est_mean = (_block_mean(x, w) for x in (t, track, est))
     ax[1].axhline(0.0, **dict(REFERENCE, lw=0.8))
     ax[1].plot(t * tf, track * ef, lw=0.5, alpha=0.35, label="tracking $f - f_d$",
                color=series_style(0)["color"])
@@ -167,9 +165,9 @@ def plot_characterization(ident, *, force_model: str | None = None):
     d = ident.indentation * d_f
     ax[0].plot(d, ident.force * f_f, ".", ms=2, alpha=0.4, label="measured",
                color=series_style(0)["color"])
-    law = _LAWS.get(ident.model, f"({_SAMPLE_NAMES.get(ident.model, ident.model)} law)")
-    if ident.model == "kelvin-voigt":
-        # the fit depends on the rate too: a loop, not a curve
+    name = _SAMPLE_NAMES.get(ident.model, ident.model)
+    law = _LAWS.get(ident.model, f"({name} law)")
+    if ident.model == "kelvin-voigt":  # the fit depends on the rate too: a loop, not a curve
         ax[0].plot(d, ident.fitted * f_f, ".", ms=1, label=f"fit {law}",
                    color=series_style(3)["color"])
     else:
@@ -182,17 +180,12 @@ def plot_characterization(ident, *, force_model: str | None = None):
     ax[1].plot(d, ident.residuals * r_f, ".", ms=2, alpha=0.4, color=series_style(0)["color"])
     ax[1].set_ylabel(axis_label("residual", r"\hat f - f_\mathrm{fit}", r_u))
     ax[1].set_xlabel(axis_label("indentation", "d", d_u))
-    values = []
     units = getattr(ident, "units", None) or {}
-    for k, v in ident.values.items():
-        if k not in _PARAMETERS or v is None:
-            continue
-        sym, unit = _PARAMETERS[k]
-        unc = ident.uncertainties.get(k)
-        values.append(f"{sym} = {format_value(v, units.get(k, unit), uncertainty=unc)}")
-    model = "identified (1 sigma): " + ", ".join(values)
+    model = "identified (1 sigma): " + ", ".join(
+        f"{_PARAMETERS[k][0]} = " + format_value(v, units.get(k, _PARAMETERS[k][1]),
+                                                 uncertainty=ident.uncertainties.get(k))
+        for k, v in ident.values.items() if k in _PARAMETERS and v is not None)
     if force_model:
         model += f"; force from {force_model}"
-    set_caption(fig, f"{_SAMPLE_NAMES.get(ident.model, ident.model)} sample: force "
-                "against indentation", model=model)
+    set_caption(fig, f"{name} sample: force against indentation", model=model)
     return fig

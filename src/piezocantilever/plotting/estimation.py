@@ -29,8 +29,7 @@ def plot_force_estimate(estimate, *, voltage=None, true_force=None, title: str |
     ParameterError
         ``voltage`` or ``true_force`` does not have the shape of ``estimate.t``.
     """
-    t = np.asarray(estimate.t, dtype=float)
-    f_hat = np.asarray(estimate.force, dtype=float)
+    t, f_hat = np.asarray(estimate.t, dtype=float), np.asarray(estimate.force, dtype=float)
     arrays = {}
     for name, x in (("voltage", voltage), ("true_force", true_force)):
         if x is not None:
@@ -39,8 +38,7 @@ def plot_force_estimate(estimate, *, voltage=None, true_force=None, title: str |
                 raise ParameterError(f"{name} has shape {x.shape}; the estimate's time has "
                                  f"shape {t.shape}")
             arrays[name] = x
-    panels = ["voltage"] * ("voltage" in arrays) + ["force"] + ["error"] * ("true_force"
-                                                                              in arrays)
+    panels = ["voltage"] * ("voltage" in arrays) + ["force"] + ["error"] * ("true_force" in arrays)
     ratios = {"voltage": 2, "force": 3, "error": 2}
     fig, axes = subplots(len(panels), 1, sharex=True, squeeze=False,
                          figsize=(7.5, 1.2 + 1.9 * len(panels)),
@@ -100,10 +98,8 @@ def plot_estimator_comparison(t, forces, estimates, *, windows=None, truth: str 
     ``truth`` and ``estimator_model`` name the models (:func:`describe_model`)
     for the caption, ``title`` its first line.
     """
-    t = np.asarray(t, dtype=float)
-    names = list(forces)
+    t, names, windows = np.asarray(t, dtype=float), list(forces), dict(windows or {})
     labels = list(next(iter(estimates.values())))
-    windows = dict(windows or {})
     fig, axes = subplots(len(names), 2, squeeze=False, figsize=(9.0, 1.2 + 2.0 * len(names)))
     tf, tu = time_scale(t)
     for row, name in zip(axes, names):
@@ -123,13 +119,9 @@ def plot_estimator_comparison(t, forces, estimates, *, windows=None, truth: str 
     for a in axes[-1]:
         a.set_xlabel(axis_label("time", "t", tu))
     legend_outside(fig, where="bottom", ncols=min(4, len(labels) + 1))
-    model = None
-    if truth or estimator_model:
-        model = "; ".join(x for x in (
-            f"record: {describe_model(truth)}" if truth else "",
-            f"estimators on the {describe_model(estimator_model)}" if estimator_model
-            else "") if x)
-    set_caption(fig, title or "Force estimators against the true force", model=model)
+    model = "; ".join(([f"record: {describe_model(truth)}"] if truth else []) + (
+        [f"estimators on the {describe_model(estimator_model)}"] if estimator_model else []))
+    set_caption(fig, title or "Force estimators against the true force", model=model or None)
     return fig
 
 

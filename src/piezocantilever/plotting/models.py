@@ -21,11 +21,9 @@ def plot_simulation(result, *, outputs=None, ax=None):
     names = list(outputs or result.output_names[:2]) + ["force"]
     names = [n for n in names if n in result.output_names or n in result.input_names]
     if ax is None:
-        fig, axes = subplots(len(names), 1, sharex=True, figsize=(7, 1.9 * len(names) + 0.8))
-        axes = np.atleast_1d(axes)
-    else:
-        axes = np.atleast_1d(ax)
-        fig = axes[0].figure
+        ax = subplots(len(names), 1, sharex=True, figsize=(7, 1.9 * len(names) + 0.8))[1]
+    axes = np.atleast_1d(ax)
+    fig = axes[0].figure
     units = dict(zip(result.output_names, result.output_units or ())) | dict(
         zip(result.input_names, result.input_units or ()))
     tf, tu = time_scale(result.t)
@@ -90,15 +88,14 @@ def _fig6_static(a, b, res, names: list, style: dict) -> None:
     vf, vu = si_scale(res.voltage["exact"], "V")
     a.plot(res.force * ff, res.voltage["exact"] * vf, label="exact PDE", **REFERENCE,
            zorder=3)
-    exact = res.voltage["exact"]
-    dev = {k: res.voltage[k] - exact for k in names}
+    dev = {k: res.voltage[k] - res.voltage["exact"] for k in names}
     close = [k for k in names if abs(res.errors[k]) < _CLOSE] or names
     far = [k for k in names if k not in close]
     df, du = si_scale(np.concatenate([dev[k] for k in close]), "V")
     b.axhline(0.0, **REFERENCE)
     for k in names:
-        lbl = f"{k} ({res.errors[k]:+.2%})"
-        a.plot(res.force * ff, res.voltage[k] * vf, label=lbl, lw=1.1, **style[k])
+        a.plot(res.force * ff, res.voltage[k] * vf, label=f"{k} ({res.errors[k]:+.2%})", lw=1.1,
+               **style[k])
         if k in close:
             b.plot(res.force * ff, dev[k] * df, lw=1.1, **style[k])
     # the synthetic points, and their scatter about the exact line in (b)
@@ -162,11 +159,9 @@ def plot_convergence(res):
     fig, (a, b) = subplots(1, 2, figsize=(11, 4.4))
     floor = 1e-16
     for i, (form, err) in enumerate(res.static_error.items()):
-        a.semilogy(res.n, np.maximum(np.abs(err), floor), lw=1.2, label=f"{form} form",
-                   **series_style(i, markers=True, markevery=1))
-    for i, (form, err) in enumerate(res.frf_error.items()):
-        b.semilogy(res.n, np.maximum(err, floor), lw=1.2,
-                   **series_style(i, markers=True, markevery=1))
+        style = series_style(i, markers=True, markevery=1)
+        a.semilogy(res.n, np.maximum(np.abs(err), floor), lw=1.2, label=f"{form} form", **style)
+        b.semilogy(res.n, np.maximum(res.frf_error[form], floor), lw=1.2, **style)
     a.set_ylabel(axis_label("static error", r"|G_n(0)/G(0) - 1|", "-"))
     b.set_ylabel(axis_label("frequency-response error",
                             r"\max |G_n - G| / |G(0)|", "-"))

@@ -18,10 +18,9 @@ _NAMES = {"johnson": "Johnson", "hooge": "Hooge 1/f", "amplifier": "amplifier",
 
 def _referred(n_modes) -> str:
     """The model through which the noise is referred to the tip force."""
-    if n_modes is None:
-        return "noise referred to the tip force through the DPM's $G_f$"
-    return (f"noise referred to the tip force through $G_f$ of the "
-            f"{describe_model(f'DPM-{n_modes}', form='static-correction')}")
+    return "noise referred to the tip force through " + (
+        "the DPM's $G_f$" if n_modes is None else
+        f"$G_f$ of the {describe_model(f'DPM-{n_modes}', form='static-correction')}")
 
 
 def _band(band) -> str:
@@ -35,10 +34,9 @@ def plot_noise_budget(budget, *, ax=None, title: str | None = None):
     log-log panels sharing the frequency axis, or drawn into ``ax`` (two Axes).
     ``title`` is the caption's first line."""
     if ax is None:
-        fig, axes = subplots(2, 1, sharex=True, figsize=(7.5, 6.2))
-    else:
-        axes = np.atleast_1d(ax)
-        fig = axes[0].figure
+        ax = subplots(2, 1, sharex=True, figsize=(7.5, 6.2))[1]
+    axes = np.atleast_1d(ax)
+    fig = axes[0].figure
     f = np.asarray(budget.freq, dtype=float)
     ff, fu = si_scale(f, "Hz", log=True)
     vd = np.asarray(budget.voltage_density, dtype=float)
@@ -67,10 +65,9 @@ def plot_noise_budget(budget, *, ax=None, title: str | None = None):
     axes[-1].set_xlabel(axis_label("frequency", "f", fu))
     for a in axes:
         a.grid(alpha=0.3, which="both")
-    temperature = getattr(budget, "temperature", None)
     model = _referred(getattr(budget, "n_modes", None))
-    if temperature is not None:
-        model += f"; resistors and beam at {format_value(temperature, 'K')}"
+    if getattr(budget, "temperature", None) is not None:
+        model += f"; resistors and beam at {format_value(budget.temperature, 'K')}"
     bias, resistance = getattr(budget, "bias", None), getattr(budget, "resistance", None)
     if bias is not None and resistance is not None:
         model += (f"; bias $V_b$ = {format_value(bias, 'V')}, arm resistance "
@@ -134,16 +131,14 @@ def plot_bias_tradeoff(tradeoff, *, band=None):
     :class:`~piezocantilever.readout.noise.BiasTradeoff`: two log-log axes
     sharing the bias axis, the legend below them; ``band`` [Hz] (default
     ``tradeoff.band``) labels the curves."""
-    vb = np.asarray(tradeoff.bias, dtype=float)
-    mdf = np.asarray(tradeoff.mdf_dynamic, dtype=float)
-    power = np.asarray(tradeoff.power_per_arm, dtype=float)
+    vb, mdf, power = (np.asarray(v, dtype=float) for v in (
+        tradeoff.bias, tradeoff.mdf_dynamic, tradeoff.power_per_arm))
     band = tradeoff.band if band is None else band
     fig, ax = subplots(figsize=(7, 4.6))
     mf, mu = si_scale(mdf, "N", log=True)
     pf, pu = si_scale(power, "W", log=True)
-    band_text = "" if band is None else f" over {_band(band)}"
-    ax.loglog(vb, mdf * mf, lw=1.5, label="minimum detectable force" + band_text
-              + ", through $G_f$", **series_style(0))
+    ax.loglog(vb, mdf * mf, lw=1.5, label="minimum detectable force" + (
+        "" if band is None else f" over {_band(band)}") + ", through $G_f$", **series_style(0))
     ax.loglog(vb, np.asarray(tradeoff.mdf_static, dtype=float) * mf, lw=1.2,
               label="the same, through the static gain", **series_style(2))
     ax.set_xlabel(axis_label("bridge bias", "V_b", "V"))
@@ -154,9 +149,8 @@ def plot_bias_tradeoff(tradeoff, *, band=None):
     ax2.loglog(vb, power * pf, lw=1.5, label=r"self-heating per arm $V_b^2/(4R)$",
                **series_style(1))
     ax2.set_ylabel(axis_label("self-heating per arm", "P", pu), color=series_style(1)["color"])
-    handles = ax.get_legend_handles_labels()[0] + ax2.get_legend_handles_labels()[0]
-    labels = ax.get_legend_handles_labels()[1] + ax2.get_legend_handles_labels()[1]
-    legend_outside(fig, where="bottom", ncols=2, handles=handles, labels=labels)
+    (h1, l1), (h2, l2) = ax.get_legend_handles_labels(), ax2.get_legend_handles_labels()
+    legend_outside(fig, where="bottom", ncols=2, handles=h1 + h2, labels=l1 + l2)
     set_caption(fig, "Bias trade-off: force resolution against self-heating",
                 model="noise referred to the tip force through the DPM's $G_f$ "
                       "(docs/theory.md section 11.7)")

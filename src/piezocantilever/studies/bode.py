@@ -63,9 +63,9 @@ def bode(sensor: Sensor, *, f_min: float = 1e3, f_max: float = 1e6, n_freq: int 
     f = np.logspace(np.log10(f_min), np.log10(f_max), n_freq)
     eta = 2 * float(sensor.damping.zeta(1)[0])  # 1 / Q_1: the first peak of the modal models
     resp = {"exact": exact_frequency_response(sensor, f, loss_factor=eta),
-            "LPM": lpm(sensor).frequency_response(f)}
-    for n in range(1, n_modes + 1):
-        resp[f"DPM-{n}"] = dpm(sensor, n, form="classical").frequency_response(f)
+            "LPM": lpm(sensor).frequency_response(f),
+            **{f"DPM-{n}": dpm(sensor, n, form="classical").frequency_response(f)
+               for n in range(1, n_modes + 1)}}
     return BodeResult(freq_hz=f, response=resp, loss_factor=eta)
 
 

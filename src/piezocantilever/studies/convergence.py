@@ -34,14 +34,14 @@ class ConvergenceResult(Result):
 
     def columns(self) -> dict:
         """Mode count and each form's static and frequency-response errors."""
-        return {"modes": self.n,
-                **{f"static_error_{f.replace('-', '_')}": self.static_error[f] for f in FORMS},
-                **{f"frf_error_{f.replace('-', '_')}": self.frf_error[f] for f in FORMS}}
+        return {"modes": self.n, **{f"{kind}_error_{f.replace('-', '_')}": err[f]
+                                    for kind, err in (("static", self.static_error),
+                                                      ("frf", self.frf_error)) for f in FORMS}}
 
     def to_dict(self) -> dict:
-        return {"static_error": {f.replace("-", "_"): v.tolist()
-                                 for f, v in self.static_error.items()},
-                "frf_error": {f.replace("-", "_"): v.tolist() for f, v in self.frf_error.items()}}
+        return {kind: {f.replace("-", "_"): v.tolist() for f, v in err.items()}
+                for kind, err in (("static_error", self.static_error),
+                                  ("frf_error", self.frf_error))}
 
     def plot(self, **options):
         from ..plotting import plot_convergence

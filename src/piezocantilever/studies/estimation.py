@@ -88,8 +88,7 @@ def forces(t: np.ndarray) -> dict[str, np.ndarray]:
 
 def base_motion(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """S [m] and S'' [m/s^2] of the study's base motion, each (n_time,)."""
-    S = np.zeros_like(t)
-    A = np.zeros_like(t)
+    S, A = np.zeros_like(t), np.zeros_like(t)
     for a, f in BASE:
         w = 2 * math.pi * f
         S += a * (1 - np.cos(w * t))
@@ -114,13 +113,17 @@ def scenario(sensor, n_samples: int, *, seed: int = 3) -> dict:
     return out
 
 
+def _shifted(est: np.ndarray, truth: np.ndarray, d: int) -> tuple[np.ndarray, np.ndarray]:
+    """est[k + d] and truth[k] where both exist."""
+    n = truth.shape[0]
+    return est[max(d, 0): n + min(d, 0)], truth[max(-d, 0): n - max(d, 0)]
+
+
 def _delay(est: np.ndarray, truth: np.ndarray, max_lag: int) -> int:
     """Lag d (samples, >= -max_lag) maximising the correlation of est[k + d] with truth[k]."""
     best, arg = -np.inf, 0
-    n = truth.shape[0]
     for d in range(-max_lag, max_lag + 1):
-        a = est[max(d, 0): n + min(d, 0)]
-        b = truth[max(-d, 0): n - max(d, 0)]
+        a, b = _shifted(est, truth, d)
         c = float(np.dot(a - a.mean(), b - b.mean()))
         if c > best:
             best, arg = c, d
@@ -136,8 +139,7 @@ def metrics(t, est, truth, *, clean=None, signal: str = "", edge: float = EDGE) 
     k0 = int(round(edge / DT))
     w = slice(k0, t.shape[0] - k0)
     e = est[w] - truth[w]
-    out = {"rms_n": float(np.sqrt(np.mean(e ** 2))),
-           "peak_n": float(np.max(np.abs(e)))}
+    out = {"rms_n": float(np.sqrt(np.mean(e ** 2))), "peak_n": float(np.max(np.abs(e)))}
     if signal == "step":
         i0 = int(np.argmax(truth > 0.5 * AMP))
         i1 = t.shape[0] - k0
@@ -152,9 +154,7 @@ def metrics(t, est, truth, *, clean=None, signal: str = "", edge: float = EDGE) 
     else:
         d = _delay(est[w], truth[w], 60)
         out["delay_s"] = float(d * DT)
-        n = e.shape[0]
-        a = est[w][max(d, 0): n + min(d, 0)]
-        b = truth[w][max(-d, 0): n - max(d, 0)]
+        a, b = _shifted(est[w], truth[w], d)
         out["rms_delay_compensated_n"] = float(np.sqrt(np.mean((a - b) ** 2)))
     return out
 

@@ -57,9 +57,8 @@ class Fig6Result(Result):
 
     def columns(self) -> dict:
         """Force and each model's steady-state voltage (fig6_data.csv)."""
-        cols = {"force_n": self.force}
-        cols.update({f"voltage_{label_key(k)}_v": v for k, v in self.voltage.items()})
-        return cols
+        return {"force_n": self.force,
+                **{f"voltage_{label_key(k)}_v": v for k, v in self.voltage.items()}}
 
     def slope_table(self) -> dict:
         """Each model's V/f and its error against the exact model, one row per model."""
@@ -104,10 +103,9 @@ def fig6(sensor: Sensor, *, max_force: float = 1e-6, n_force: int = 51,
     """
     force = np.linspace(0.0, max_force, n_force)
     exact = float(exact_frequency_response(sensor, [0.0])[0].real)
-    models = {"LPM": lpm(sensor)}
-    models.update({f"DPM-{n}": dpm(sensor, n, form="classical") for n in range(1, n_modes + 1)})
-    slopes = {"exact": exact}
-    slopes.update({k: m.sensitivity() for k, m in models.items()})
+    models = {"LPM": lpm(sensor),
+              **{f"DPM-{n}": dpm(sensor, n, form="classical") for n in range(1, n_modes + 1)}}
+    slopes = {"exact": exact, **{k: m.sensitivity() for k, m in models.items()}}
     voltage = {k: s * force for k, s in slopes.items()}
     errors = {k: s / exact - 1 for k, s in slopes.items()}
 

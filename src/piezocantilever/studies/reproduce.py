@@ -9,25 +9,21 @@ JSON-ready summary, which goes into ``out_dir/summary.json``.
 from __future__ import annotations
 
 import importlib
+import sys
 import time
 from pathlib import Path
 
+from ..errors import ParameterError
 from ..io import write_json
+from ..io.jsonio import document
 from ..io.naming import snake_keys
+from ..progress import enabled, progress as progress_bar
 
 __all__ = ["STUDIES", "reproduce"]
 
 # (name, module), in the order of the summary
-STUDIES = [
-    ("fig6", "piezocantilever.studies.fig6"),
-    ("convergence", "piezocantilever.studies.convergence"),
-    ("bode", "piezocantilever.studies.bode"),
-    ("estimation", "piezocantilever.studies.estimation"),
-    ("noise", "piezocantilever.studies.noise"),
-    ("control", "piezocantilever.studies.control"),
-    ("characterize", "piezocantilever.studies.characterize"),
-    ("fluid", "piezocantilever.studies.fluid"),
-]
+STUDIES = [(name, f"{__package__}.{name}") for name in (
+    "fig6", "convergence", "bode", "estimation", "noise", "control", "characterize", "fluid")]
 
 
 def reproduce(out_dir, *, quick: bool = False, only=None, progress=None) -> dict:
@@ -39,12 +35,6 @@ def reproduce(out_dir, *, quick: bool = False, only=None, progress=None) -> dict
     loops come from numba's disk cache (``piezocantilever warm-up`` fills it;
     else the first study that needs one compiles it, once).
     """
-    import sys
-
-    from ..errors import ParameterError
-    from ..io.jsonio import document
-    from ..progress import enabled
-    from ..progress import progress as progress_bar
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     names = [n for n, _ in STUDIES]
