@@ -32,6 +32,7 @@ import math
 from dataclasses import asdict
 from importlib import resources
 from pathlib import Path
+from string import Template
 
 import numpy as np
 
@@ -289,43 +290,25 @@ def _script_json(obj) -> str:
 
 def report_html(batch, *, settings: dict | None = None, title: str | None = None) -> str:
     """The report of ``batch`` (a :class:`~piezocantilever.characterization.BatchResult`)
-    as the text of one self-contained HTML page (module docstring).
-
-    Parameters
-    ----------
-    settings : dict, optional
-        The run's settings, shown as written (the CLI passes its ``config``).
-    title : str, optional
-        The page's title (default: the number of curves and the law).
-    """
+    as the text of one self-contained HTML page (module docstring), with the
+    run's ``settings`` shown as written (the CLI passes its ``config``) and
+    ``title`` (default: the number of curves and the law)."""
     require_report()
     from plotly.offline import get_plotlyjs
     rows = _Rows(batch)
     data = dict(_figures(rows), **_curves(batch, rows))
-    first = next((i for i, s in zip(rows.ids, rows.status) if s != "failed"),
-                 rows.ids[0] if rows.ids else None)
-    data["first"] = first
-    title = title or (f"{len(rows.ids)} force curves, {batch.options.model} law")
-    e = html.escape
-    keys = "".join(f"<option value='{k}'>{e(_NAMES.get(k, k))}</option>"
+    data["first"] = next((i for i, s in zip(rows.ids, rows.status) if s != "failed"),
+                         rows.ids[0] if rows.ids else None)
+    title = html.escape(title or f"{len(rows.ids)} force curves, {batch.options.model} law")
+    keys = "".join(f"<option value='{k}'>{html.escape(_NAMES.get(k, k))}</option>"
                    for k, _ in rows.quantities)
-    body = (f"<header><h1>{e(title)}</h1></header><main>"
-            f"{_summary(batch, rows, settings)}<div class='columns'><div class='left'>"
-            f"<section class='panel'><h2>Map</h2>"
-            f"<label>quantity <select id='quantity'>{keys}</select></label>"
-            f"<div id='map-wrap'><div id='map-plot'></div><div id='map'></div></div>"
-            f"<p class='note'>{e(data['map_note'])}</p></section>"
-            f"<section class='panel'><h2>Histogram</h2><div id='histogram'></div></section>"
-            f"<section class='panel'><h2>Curves</h2>{_filters(rows)}"
-            f"<div class='table-wrap'>{_table(rows)}</div></section></div>"
-            f"<div class='right'><section class='panel sticky'><h2>Curve</h2>"
-            f"<div id='curve-view' data-curve-id=''><div id='curve-text'></div>"
-            f"<div id='curve-plot'></div></div></section></div></div></main>")
-    return (f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
-            f"<title>{e(title)}</title><style>{_asset('report.css')}</style>"
-            f"<script>{get_plotlyjs()}</script></head><body>{body}"
-            f"<script type='application/json' id='report-data'>{_script_json(data)}</script>"
-            f"<script>{_asset('report.js')}</script></body></html>\n")
+    # the page's skeleton, one line per element, joined as one line
+    page = Template("".join(_asset("report.html").splitlines()))
+    return "<!DOCTYPE html>\n" + page.substitute(
+        title=title, css=_asset("report.css"), plotly=get_plotlyjs(), keys=keys,
+        summary=_summary(batch, rows, settings), map_note=html.escape(data["map_note"]),
+        filters=_filters(rows), table=_table(rows), data=_script_json(data),
+        js=_asset("report.js")) + "\n"
 
 
 def write_report(batch, path, *, settings: dict | None = None,
