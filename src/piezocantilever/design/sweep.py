@@ -135,10 +135,9 @@ class SweepResult(Result):
 
     def to_dict(self) -> dict:
         """Designs, grid axes (first, last, count) and each column's finite range."""
-        ranges = {}
-        for name, v in self.columns().items():
-            finite = v[np.isfinite(v)]
-            ranges[name] = [float(finite.min()), float(finite.max())] if finite.size else None
+        finite = {name: v[np.isfinite(v)] for name, v in self.columns().items()}
+        ranges = {n: [float(f.min()), float(f.max())] if f.size else None
+                  for n, f in finite.items()}
         return {"n_designs": self.n_designs, "n_modes": self.n_modes,
                 "shape": list(self.shape),
                 "axes": {k: [float(v[0]), float(v[-1]), len(v)] for k, v in self.axes.items()},
@@ -178,12 +177,10 @@ def design_arrays(vary: Mapping[str, object], *, grid: bool = True, n_modes: int
             raise ParameterError(f"design arrays must have one common length, got {lengths}")
     n = math.prod(len(a) for a in axes.values()) if grid else len(next(iter(axes.values())))
     _check_sweep_memory(n, len(axes), n_modes)
-    if grid:
-        shape = tuple(len(a) for a in axes.values())
-        mesh = np.meshgrid(*axes.values(), indexing="ij")
-        flat = {n: m.ravel() for n, m in zip(axes, mesh)}
-        return flat, axes, shape
-    return dict(axes), {}, ()
+    if not grid:
+        return dict(axes), {}, ()
+    mesh = np.meshgrid(*axes.values(), indexing="ij")
+    return {n: m.ravel() for n, m in zip(axes, mesh)}, axes, tuple(len(a) for a in axes.values())
 
 
 def _check_names(names) -> None:

@@ -32,11 +32,10 @@ def _pretty(unit: str) -> str:
     return _PRETTY.get(unit, unit)
 
 
-def si_scale(values, unit: str, *, exponent: int | None = None,
-             log: bool = False) -> tuple[float, str]:
+def si_scale(values, unit: str, *, log: bool = False) -> tuple[float, str]:
     """Display factor and prefixed unit for ``values`` in the SI ``unit``.
 
-    The prefix (f .. G, steps of 10^3, or ``exponent`` if given) puts the
+    The prefix (f .. G, in steps of 10^3) puts the
     largest finite magnitude between 1 and 1000; with ``log`` (a log axis)
     the geometric middle of the positive range (1 kHz to 1 MHz reads in
     kHz). Mass in kg is shown in gram multiples; a unit that takes no prefix
@@ -61,22 +60,13 @@ def si_scale(values, unit: str, *, exponent: int | None = None,
         base, suffix = "N", base[1:] + suffix
     if base not in _PREFIXABLE:
         return 1.0, _pretty(unit)
-    if exponent is None:
-        v = np.abs(np.asarray(values, dtype=float).ravel())
-        v = v[np.isfinite(v) & (v > 0)]
-        if not v.size:
-            peak = 1.0
-        elif log:
-            peak = math.sqrt(float(v.min()) * float(v.max())) * 10.0 ** extra
-        else:
-            peak = float(v.max()) * 10.0 ** extra
-        exponent = int(math.floor(math.log10(peak) / 3.0)) * 3
-        exponent = min(max(exponent, min(_PREFIXES)), max(_PREFIXES))
-    if exponent not in _PREFIXES:
-        raise ValueError(f"exponent {exponent} is not a multiple of 3 between -15 and 9")
-    factor = 10.0 ** (extra - exponent)
-    shown = _PREFIXES[exponent] + _pretty(base) + suffix
-    return factor, shown
+    v = np.abs(np.asarray(values, dtype=float).ravel())
+    v = v[np.isfinite(v) & (v > 0)]
+    peak = 1.0 if not v.size else (math.sqrt(float(v.min()) * float(v.max())) if log
+                                   else float(v.max())) * 10.0 ** extra
+    exponent = min(max(int(math.floor(math.log10(peak) / 3.0)) * 3, min(_PREFIXES)),
+                   max(_PREFIXES))
+    return 10.0 ** (extra - exponent), _PREFIXES[exponent] + _pretty(base) + suffix
 
 
 def time_scale(t) -> tuple[float, str]:

@@ -50,39 +50,25 @@ def _label(name: str, values, unit: str) -> tuple[float, str]:
 
 
 def plot_sweep(result, quantity: str):
-    """A heat map of ``quantity`` over a two-parameter grid sweep, or a line
-    over a one-parameter sweep.
-
-    Parameters
-    ----------
-    result : piezocantilever.design.sweep.SweepResult
-    quantity : str
-        A name of ``result.quantity_names()``.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        Colour map viridis (perceptually uniform, colour-blind safe);
-        designs the model rejects (NaN) are left blank.
-    """
-    units = result.column_units()
-    names = list(result.axes)
+    """A heat map of ``quantity`` (a name of ``result.quantity_names()``) over
+    the two-parameter grid of a :class:`~piezocantilever.design.sweep.SweepResult`,
+    or a line over a one-parameter sweep; viridis (perceptually uniform,
+    colour-blind safe), designs the model rejects (NaN) left blank."""
+    units, names = result.column_units(), list(result.axes)
     q = result.quantity(quantity)
     qf, qlabel = _label(quantity, q, units.get(quantity, ""))
     fig, ax = subplots(figsize=(6.8, 4.9))
+    scaled = [(result.axes[n], *_label(n, result.axes[n], units[n])) for n in names]
     if len(names) == 1:
-        x = result.axes[names[0]]
-        xf, xlabel = _label(names[0], x, units[names[0]])
+        (x, xf, xlabel), = scaled
         ax.plot(x * xf, q * qf, lw=1.5, **series_style(0))
         ax.set_xlabel(xlabel)
         ax.set_ylabel(qlabel)
     else:
-        (a, b) = names
-        af, alabel = _label(a, result.axes[a], units[a])
-        bf, blabel = _label(b, result.axes[b], units[b])
+        (a, af, alabel), (b, bf, blabel) = scaled
         z = result.grid(quantity) * qf  # (len(a), len(b))
-        mesh = ax.pcolormesh(result.axes[b] * bf, result.axes[a] * af, np.ma.masked_invalid(z),
-                             shading="auto", cmap="viridis")
+        mesh = ax.pcolormesh(b * bf, a * af, np.ma.masked_invalid(z), shading="auto",
+                             cmap="viridis")
         fig.colorbar(mesh, ax=ax, label=qlabel)
         ax.set_xlabel(blabel)
         ax.set_ylabel(alabel)

@@ -1,22 +1,12 @@
-"""The MEMS sample characterisation study: springs, Kelvin-Voigt solids and
-Hertz samples probed in closed loop and identified
-(:func:`piezocantilever.characterization.probe.characterize`; the purpose the
-paper names, section IV; docs/theory.md sections 8 and 13).
-
-The loop (:func:`piezocantilever.control.simulate_loop`) records the
-measured bridge voltage and the stage's position sensor; the
-identification is that of recorded curves
-(:func:`piezocantilever.characterization.identify_record`): the force from
-the cantilever model (offline exact inversion, docs/theory.md section 6.6,
-at the loop's rates), the tip deflection from the same sampled model, and
-the contact law fitted with its contact point, finished with the lever in
-series so that the force noise does not flatten the law of a sample much
-stiffer than the lever (docs/theory.md section 13.1). Springs and Hertz
-samples are probed by a staircase after an approach at constant speed
-from :data:`APPROACH` off the surface, so that each record holds the
-out-of-contact baseline of a real force curve; Kelvin-Voigt samples by a
-sine (a staircase excites the dashpot only during its few transients),
-identified from the whole record in contact.
+"""The MEMS sample characterisation study (the purpose the paper names,
+section IV; docs/theory.md sections 8 and 13): springs, Kelvin-Voigt solids
+and Hertz samples probed in closed loop and identified from the recorded
+curves by :func:`piezocantilever.characterization.probe.characterize`.
+Springs and Hertz samples are probed by a staircase after an approach at
+constant speed from :data:`APPROACH` off the surface, so that each record
+holds the out-of-contact baseline of a real force curve; Kelvin-Voigt
+samples by a sine (a staircase excites the dashpot only during its few
+transients), identified from the whole record in contact.
 """
 
 from __future__ import annotations
@@ -80,6 +70,7 @@ def _table(rows: list) -> dict:
     cols = {"sample": np.array([r["label"] for r in rows], dtype=object),
             "model": np.array([r["model"] for r in rows], dtype=object),
             "figure": np.array([r["figure"] or "none" for r in rows], dtype=object)}
+
     def num(part, name):
         return np.array([math.nan if r[part].get(name) is None else float(r[part][name])
                          for r in rows])
@@ -104,8 +95,6 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
     duration = 0.05 if quick else 0.1
     rows = []
     for i, sample in enumerate(_study_samples()):
-        # damping needs motion: Kelvin-Voigt samples are probed with a 1 kHz
-        # sine about 250 nN, the others with a 10-step staircase to 500 nN
         dynamic = isinstance(sample, KelvinVoigt)
         res = characterize(sensor, sample=sample, duration=duration,
                            protocol=PROTOCOL_DYNAMIC if dynamic else PROTOCOL_STATIC,
