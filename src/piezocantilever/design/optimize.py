@@ -372,12 +372,6 @@ def _bound_rows(prob: _Problem, best: dict, length: float) -> list[dict]:
     return rows
 
 
-def _start_rows(outs: list) -> tuple[dict, ...]:
-    return tuple({"start": o["start"], "feasible": o["feasible"],
-                  key("mdf_dpm", "N"): o["objective"], "iterations": o["iterations"],
-                  "message": o["message"]} for o in outs)
-
-
 def optimize_design(sensor: Sensor, noise: NoiseModel, *, band, goal: str = "force-resolution",
                     vary=("thickness", "end", "bias"), constraints=(), bounds=None,
                     geometry: ResistorGeometry | None = None, starts: int = 6, seed: int = 0,
@@ -416,5 +410,8 @@ def optimize_design(sensor: Sensor, noise: NoiseModel, *, band, goal: str = "for
     nominal = evaluate_design(*_apply(sensor, noise, geometry, {}), band=band, points=points)
     return DesignResult(goal=goal, band=band, vary=vary, nominal=nominal,
                         optimum=best["eval"], lumped_optimum=best_l["eval"],
-                        constraints=tuple(con_rep), starts=_start_rows(outs),
+                        constraints=tuple(con_rep), starts=tuple(
+                            {"start": o["start"], "feasible": o["feasible"],
+                             key("mdf_dpm", "N"): o["objective"], "iterations": o["iterations"],
+                             "message": o["message"]} for o in outs),
                         sensor=sensor_opt, feasible=feasible)

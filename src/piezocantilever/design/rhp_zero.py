@@ -84,7 +84,6 @@ def rhp_zero_kappa(xi1: np.ndarray, xi2: np.ndarray) -> np.ndarray:
         s = 2 kappa^2 sqrt(EI / (m L^4)) [rad/s]. NaN where none lies below
         ``min(2 pi / (1 - xi2), 300)``.
     """
-    from scipy.optimize import elementwise
     xi1 = np.asarray(xi1, dtype=float)
     xi2 = np.asarray(xi2, dtype=float)
     with np.errstate(divide="ignore"):
@@ -99,18 +98,21 @@ def rhp_zero_kappa(xi1: np.ndarray, xi2: np.ndarray) -> np.ndarray:
     fast = (zl > 0) & (zh < 0) & np.all(zg > 0, axis=1) & (hi < kmax)
     out = np.full(len(xi1), np.nan)
     if np.any(fast):
-        res = elementwise.find_root(_zero_function, (lo[fast], hi[fast]),
-                                    args=(xi1[fast], xi2[fast]), tolerances=_TOL)
-        out[fast] = res.x
+        out[fast] = _root(lo[fast], hi[fast], xi1[fast], xi2[fast])
     slow = np.nonzero(~fast)[0]
     if len(slow):
         out[slow] = _scan(xi1[slow], xi2[slow], kmax[slow])
     return out
 
 
+def _root(lo, hi, xi1, xi2) -> np.ndarray:
+    """The root of Z in each bracket (lo, hi), elementwise."""
+    from scipy.optimize import elementwise
+    return elementwise.find_root(_zero_function, (lo, hi), args=(xi1, xi2), tolerances=_TOL).x
+
+
 def _scan(xi1, xi2, kmax):
     """First sign change of Z on a grid up to kmax, refined (the fallback)."""
-    from scipy.optimize import elementwise
     grid = np.linspace(0.0, 1.0, _SCAN_POINTS + 1)[1:]
     kap = kmax[:, None] * grid[None, :]  # (n, points)
     z = _zero_function(kap, xi1[:, None], xi2[:, None])
@@ -122,10 +124,7 @@ def _scan(xi1, xi2, kmax):
     rows = np.nonzero(has)[0]
     out = np.full(len(xi1), np.nan)
     if len(rows):
-        a = kap[rows, first[rows]]
-        b = kap[rows, first[rows] + 1]
-        res = elementwise.find_root(_zero_function, (a, b), args=(xi1[rows], xi2[rows]),
-                                    tolerances=_TOL)
-        out[rows] = res.x
+        out[rows] = _root(kap[rows, first[rows]], kap[rows, first[rows] + 1], xi1[rows],
+                          xi2[rows])
     out[exact] = kap[exact, 0]
     return out

@@ -77,7 +77,14 @@ def plot_fig6(res, *, ringing_period: float | None = None):
                                                next(iter(res.step_response.values())))
     _fig6_steps(c, d, res, names, style, period)
     legend_outside(fig, where="bottom", ncols=5)
-    _fig6_caption(fig, res, names)
+    dpms = [k for k in names if k.startswith("DPM-")]
+    set_caption(fig, "Fig. 6: steady-state bridge output against tip force",
+                model=(f"LPM and {dpms[0]}..{dpms[-1].split('-')[1]} in the classical form "
+                       "(the paper's DPM-i), modal viscous damping; reference: exact PDE"
+                       if dpms else "reference: exact PDE")
+                + f"\nsynthetic experiments: exact model + Johnson noise in "
+                  f"{res.noise_bandwidth_hz:g} Hz ({res.noise_rms_v * 1e9:.0f} nV rms), "
+                  "not measurements")
     return fig
 
 
@@ -137,17 +144,6 @@ def _fig6_steps(c, d, res, names: list, style: dict, period: float) -> None:
                 fontsize=9, loc="left")
     d.set_title("(d) whole record, envelope over each period of mode 1", fontsize=9,
                 loc="left")
-
-
-def _fig6_caption(fig, res, names: list) -> None:
-    dpms = [k for k in names if k.startswith("DPM-")]
-    set_caption(fig, "Fig. 6: steady-state bridge output against tip force",
-                model=(f"LPM and {dpms[0]}..{dpms[-1].split('-')[1]} in the classical form "
-                       "(the paper's DPM-i), modal viscous damping; reference: exact PDE"
-                       if dpms else "reference: exact PDE")
-                + f"\nsynthetic experiments: exact model + Johnson noise in "
-                  f"{res.noise_bandwidth_hz:g} Hz ({res.noise_rms_v * 1e9:.0f} nV rms), "
-                  "not measurements")
 
 
 def plot_convergence(res):

@@ -29,6 +29,7 @@ from __future__ import annotations
 import html
 import json
 import math
+from collections import Counter
 from dataclasses import asdict
 from importlib import resources
 from pathlib import Path
@@ -96,11 +97,11 @@ class _Rows:
 
     def scaled(self, key: str, unit: str):
         """(values of the accepted curves' rows in display units, NaN for
-        failed ones; factor; display unit)."""
+        failed ones; display unit)."""
         v = np.asarray(self.cols[key], float).copy()
         v[self.status == "failed"] = np.nan
         f, shown = si_scale(v[np.isfinite(v)] if np.isfinite(v).any() else [1.0], unit)
-        return v * f, f, shown
+        return v * f, shown
 
 
 # -- the parts of the page ------------------------------------------------------------
@@ -109,7 +110,7 @@ def _figures(rows: _Rows) -> dict:
     layout = map_layout(rows.px, rows.py)
     maps, hists = {}, {}
     for key, unit in rows.quantities:
-        z, _, shown = rows.scaled(key, unit)
+        z, shown = rows.scaled(key, unit)
         label = _NAMES.get(key, key)
         maps[key] = json.loads(pio.to_json(map_figure(layout, z, status=rows.status,
                                                       label=label, unit=shown)))
@@ -221,7 +222,7 @@ def _table(rows: _Rows) -> str:
 
 
 def _filters(rows: _Rows) -> str:
-    flags = sorted({f for fl in rows.cols["flags"] if fl != "none" for f in str(fl).split(";")})
+    flags = sorted({f for fl in rows.flags for f in fl})
     st = "".join(f"<option value='{v}'>{t}</option>" for v, t in (
         ("", "every status"), ("accepted", "accepted (ok and flagged)"), ("ok", "ok, no flag"),
         ("flagged", "flagged"), ("failed", "failed")))
@@ -237,16 +238,12 @@ def _reasons(rows: _Rows) -> list:
     """(reason, count) of the failed curves, most frequent first. A reason is
     counted by its first clause (``no contact reached``), without the
     figures that follow it and without the file name a read error starts with."""
-    counts: dict = {}
-    for st, reason, name in zip(rows.status, rows.reasons, rows.cols["file"]):
-        if st != "failed":
-            continue
-        text = reason
-        name = str(name)
-        if name and text.startswith(name):
-            text = text[len(name):].lstrip(":0123456789 ")
-        head = text.split(":")[0].strip() or text
-        counts[head] = counts.get(head, 0) + 1
+    counts: Counter = Counter()
+    for st, text, name in zip(rows.status, rows.reasons, map(str, rows.cols["file"])):
+        if st == "failed":
+            if name and text.startswith(name):
+                text = text[len(name):].lstrip(":0123456789 ")
+            counts[text.split(":")[0].strip() or text] += 1
     return sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))
 
 
@@ -266,10 +263,9 @@ def _summary(batch, rows: _Rows, settings) -> str:
               for flag, n in sorted(s.get("flags", {}).items(), key=lambda kv: -kv[1])]
     opts = "".join(f"<tr><th>{e(k)}</th><td>{e(json.dumps(v))}</td></tr>"
                    for k, v in asdict(batch.options).items())
-    extra = ""
-    if settings:
-        extra = (f"<details><summary>settings of the run</summary><pre>"
-                 f"{e(json.dumps(settings, indent=1, default=str))}</pre></details>")
+    extra = "" if not settings else (
+        f"<details><summary>settings of the run</summary><pre>"
+        f"{e(json.dumps(settings, indent=1, default=str))}</pre></details>")
     return (f"<section id='run-summary' {attrs}><h2>The run</h2>"
             f"<p>piezocantilever {e(__version__)}, {e(batch.options.model)} law, "
             f"{e(batch.options.segment)} segment</p><div class='cols'>"
@@ -280,12 +276,6 @@ def _summary(batch, rows: _Rows, settings) -> str:
 
 def _asset(name: str) -> str:
     return resources.files(__package__).joinpath("report_assets", name).read_text("utf-8")
-
-
-def _script_json(obj) -> str:
-    """JSON safe inside a ``<script>`` element."""
-    text = json.dumps(obj, separators=(",", ":"), allow_nan=False, default=float)
-    return text.replace("</", "<\\/").replace("<!--", "<\\!--")
 
 
 def report_html(batch, *, settings: dict | None = None, title: str | None = None) -> str:
@@ -302,12 +292,14 @@ def report_html(batch, *, settings: dict | None = None, title: str | None = None
     title = html.escape(title or f"{len(rows.ids)} force curves, {batch.options.model} law")
     keys = "".join(f"<option value='{k}'>{html.escape(_NAMES.get(k, k))}</option>"
                    for k, _ in rows.quantities)
-    # the page's skeleton, one line per element, joined as one line
+    # JSON safe inside a <script> element
+    script = json.dumps(data, separators=(",", ":"), allow_nan=False, default=float)
     page = Template("".join(_asset("report.html").splitlines()))
     return "<!DOCTYPE html>\n" + page.substitute(
         title=title, css=_asset("report.css"), plotly=get_plotlyjs(), keys=keys,
         summary=_summary(batch, rows, settings), map_note=html.escape(data["map_note"]),
-        filters=_filters(rows), table=_table(rows), data=_script_json(data),
+        filters=_filters(rows), table=_table(rows),
+        data=script.replace("</", "<\\/").replace("<!--", "<\\!--"),
         js=_asset("report.js")) + "\n"
 
 

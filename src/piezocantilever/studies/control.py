@@ -105,16 +105,16 @@ def _summary(rows: list, *, quick: bool) -> dict:
     """The study's JSON-ready figures: PI over MRC-PE, the MRC-PE + Kalman
     figures and the LPM-based loop's gains."""
     by = {(r["trajectory"], r["label"]): r for r in rows}
+
+    def per(label: str, key: str) -> dict:
+        return {t: by[(t, label)][key] for t in TRAJECTORIES}
     ratio = {f"{t}_{e}": by[(t, f"pi+{e}")]["rms_error_n"] / by[(t, f"mrcpe+{e}")]["rms_error_n"]
              for t in TRAJECTORIES for e in ESTIMATORS}
     return {"runs": rows, "pi_over_mrcpe_rms": ratio,
-            "mrcpe_kalman_relative_rms": {t: by[(t, "mrcpe+kalman")]["rms_error_relative"]
-                                          for t in TRAJECTORIES},
+            "mrcpe_kalman_relative_rms": per("mrcpe+kalman", "rms_error_relative"),
             "mrcpe_kalman_step_settling_s": by[("step", "mrcpe+kalman")]["settling_time_s"],
-            "lpm_gain_true_over_desired": {t: by[(t, "mrcpe+lpm")]["gain_true_over_desired"]
-                                           for t in TRAJECTORIES},
-            "lpm_final_true_over_desired": {t: by[(t, "mrcpe+lpm")]["final_true_over_desired"]
-                                            for t in TRAJECTORIES},
+            "lpm_gain_true_over_desired": per("mrcpe+lpm", "gain_true_over_desired"),
+            "lpm_final_true_over_desired": per("mrcpe+lpm", "final_true_over_desired"),
             "quick": quick}
 
 
