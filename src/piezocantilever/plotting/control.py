@@ -78,8 +78,6 @@ def plot_loop(result):
                **series_style(1))
     ax[0].plot(t * tf, fd * ff, label="desired $f_d$", **dict(REFERENCE, lw=1.2, ls="--"))
     ax[0].set_ylabel(axis_label("tip force", None, fu))
-    legend_outside(ax[0])
-
     track, est = ft - fd, fe - ft
     ef, eu = si_scale(track, "N")
     w = max(t.size // 100, 1)  # means over 1 % of the record show a bias under the noise
@@ -92,8 +90,6 @@ def plot_loop(result):
     ax[1].plot(tb * tf, est_mean * ef, lw=1.4, label="estimation $\\hat f - f$,\nsame mean",
                **series_style(1))
     ax[1].set_ylabel(axis_label("force error", None, eu))
-    legend_outside(ax[1])
-
     z0 = result.info["surface_position_m"]
     adv, adv_d = result["base_position"] - z0, result["base_desired"] - z0
     af, au = si_scale(np.concatenate([adv, adv_d]), "m")
@@ -101,8 +97,6 @@ def plot_loop(result):
     ax[2].plot(t * tf, adv_d * af, label="desired $a_d$", **dict(REFERENCE, lw=1.6, ls="--"))
     ax[2].plot(t * tf, adv * af, lw=0.9, label="true $a$", **series_style(0))
     ax[2].set_ylabel(axis_label("advance", r"a - z_s(0)", au))
-    legend_outside(ax[2])
-
     u = result["stage_command"]
     uf, uu = si_scale(u, "V")
     ax[3].plot(t * tf, u * uf, lw=0.6, color=series_style(2)["color"])
@@ -110,6 +104,8 @@ def plot_loop(result):
     ax[3].set_xlabel(axis_label("time", "t", tu))
     for i, a in enumerate(ax):
         a.set_title(f"({'abcd'[i]})", fontsize=9, loc="left")
+        if i < 3:
+            legend_outside(a)
     fig.align_ylabels(ax)
     set_caption(fig, "Force control; $a$: stage advance, $z_s(0)$: surface position at the "
                 "start (docs/theory.md section 8.1)", model=loop_caption(result.info))

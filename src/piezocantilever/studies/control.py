@@ -42,9 +42,8 @@ def run_case(sensor, *, trajectory: str, controller: str, estimator: str, quick:
     """One run of the grid: (LoopResult, metrics dict)."""
     from ..control import Acquisition, Numerics, Spring, Stage, simulate_loop
     spec, duration, start = TRAJECTORIES[trajectory]
-    if quick:
-        duration = QUICK_DURATION[trajectory]
-    r = simulate_loop(sensor, sample=Spring(5.0), trajectory=spec, duration=duration,
+    r = simulate_loop(sensor, sample=Spring(5.0), trajectory=spec,
+                      duration=QUICK_DURATION[trajectory] if quick else duration,
                       controller=controller, estimator=estimator, stage=Stage(),
                       acquisition=Acquisition(rate_hz=100e3),
                       numerics=Numerics(plant_modes=8, estimator_modes=4), seed=seed)

@@ -88,19 +88,10 @@ class Fig6Result(Result):
 def fig6(sensor: Sensor, *, max_force: float = 1e-6, n_force: int = 51,
          n_modes: int = 4, bandwidth_hz: float = 1e3, n_points: int = 11,
          seed: int = 2008, step_force: float = 100e-9) -> Fig6Result:
-    """Compute the Fig. 6 study for ``sensor``.
-
-    Parameters
-    ----------
-    max_force : float
-        Largest tip force [N]; forces run from 0.
-    n_modes : int
-        DPM-1 .. DPM-``n_modes`` are shown.
-    bandwidth_hz : float
-        Measurement bandwidth of the synthetic experiments [Hz].
-    seed : int
-        Seed of the synthetic experiments' noise.
-    """
+    """The Fig. 6 study for ``sensor``: ``n_force`` forces from 0 to
+    ``max_force`` [N], DPM-1 .. DPM-``n_modes``, synthetic experiments of
+    ``n_points`` forces in a ``bandwidth_hz`` measurement band with noise
+    seeded by ``seed``, and a ``step_force`` [N] step."""
     force = np.linspace(0.0, max_force, n_force)
     exact = float(exact_frequency_response(sensor, [0.0])[0].real)
     models = {"LPM": lpm(sensor),
@@ -120,8 +111,7 @@ def fig6(sensor: Sensor, *, max_force: float = 1e-6, n_force: int = 51,
     se = np.sqrt((resid ** 2).sum(1) / (len(fx) - 1)) / np.sqrt(fx @ fx)
     # step responses: settle to the static gain (damping of the config)
     w1 = 2 * np.pi * models["DPM-1"].modes.frequencies_hz[0]
-    zeta = sensor.damping.zeta(1)[0]
-    t_end = min(12.0 / (zeta * w1), 5e-2)
+    t_end = min(12.0 / (sensor.damping.zeta(1)[0] * w1), 5e-2)
     dt = 2 * np.pi / w1 / 40
     t = np.arange(int(t_end / dt) + 1) * dt
     steps = {k: m.simulate(t, force=np.full(len(t), step_force))["voltage"]

@@ -45,10 +45,10 @@ def fluid_media() -> dict:
 
 def _modes_and_response(sensor, n_freq: int) -> tuple[dict, np.ndarray, dict]:
     fm = fluid_modes(sensor, 2)
-    eta = 1.0 / float(fm.intrinsic_quality_factor[0])
     fr = float(fm.fluid_frequency_hz[0])
     band = np.geomspace(0.2 * fr, 2 * fr, n_freq)
-    exact = exact_frequency_response(sensor, band, loss_factor=eta)
+    exact = exact_frequency_response(sensor, band,
+                                     loss_factor=1.0 / float(fm.intrinsic_quality_factor[0]))
     model = dpm(sensor, N_MODEL, form="static-correction").frequency_response(band)
     ratio = model / exact
     summary = {"vacuum_frequency_hz": fm.frequency_hz.tolist(),
@@ -110,8 +110,7 @@ def kalman_step(sensor_vacuum, sensor_fluid, *, duration: float = 1.2e-3) -> dic
 
 
 def _heating(sensor, media: dict, biases) -> tuple[dict, dict]:
-    cols: dict = {}
-    summary: dict = {}
+    cols, summary = {}, {}
     for name, fl in media.items():
         s = sensor.with_fluid(fl)
         summary[name] = {}
@@ -131,8 +130,7 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
     media = fluid_media()
     summary: dict = {"temperature_k": TEMPERATURE, "media": {}}
     for name, fl in media.items():
-        s = base.with_fluid(fl)
-        modes, band, resp = _modes_and_response(s, 60 if quick else 200)
+        modes, band, resp = _modes_and_response(base.with_fluid(fl), 60 if quick else 200)
         modes["piezod"] = piezod_resonance(base, name)
         summary["media"][name] = modes
         cols = {"frequency_hz": band}
