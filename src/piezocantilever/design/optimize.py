@@ -35,7 +35,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import minimize
@@ -105,23 +105,6 @@ def parse_constraint(text: str) -> Constraint:
     except UnitError as exc:
         raise DesignError(str(exc)) from None
     return Constraint(quantity=name, op=op, limit=limit, text=text.strip())
-
-
-@dataclass(frozen=True)
-class _Problem:
-    sensor: Sensor
-    noise: NoiseModel
-    geometry: ResistorGeometry | None
-    band: tuple
-    vary: tuple
-    lo: np.ndarray
-    hi: np.ndarray
-    points: int
-
-    def design(self, u: np.ndarray) -> tuple[Sensor, NoiseModel]:
-        vals = dict(zip(self.vary, np.exp(np.log(self.lo) + np.clip(u, 0, 1)
-                                          * (np.log(self.hi) - np.log(self.lo)))))
-        return _apply(self.sensor, self.noise, self.geometry, vals)
 
 
 def _apply(sensor: Sensor, noise: NoiseModel, geometry, vals: dict):
@@ -292,20 +275,35 @@ def _search_box(sensor: Sensor, vary: tuple, bounds) -> tuple[np.ndarray, np.nda
     return np.array([a for a, _ in box], float), np.array([b for _, b in box], float)
 
 
+@dataclass
 class _Search:
-    """The SLSQP search of one problem: the designs evaluated so far (shared by
-    both figures), the objective and the constraints on the unit cube."""
+    """The SLSQP search of one problem on the unit cube (each variable in log
+    scale within its bounds): the designs evaluated so far (shared by both
+    figures), the objective and the constraints."""
 
-    def __init__(self, prob: _Problem, cons: tuple) -> None:
-        self.prob, self.cons, self._cache = prob, cons, {}
+    sensor: Sensor
+    noise: NoiseModel
+    geometry: ResistorGeometry | None
+    band: tuple
+    vary: tuple
+    lo: np.ndarray
+    hi: np.ndarray
+    points: int
+    cons: tuple
+    _cache: dict = field(default_factory=dict)
+
+    def design(self, u: np.ndarray) -> tuple[Sensor, NoiseModel]:
+        vals = dict(zip(self.vary, np.exp(np.log(self.lo) + np.clip(u, 0, 1)
+                                          * (np.log(self.hi) - np.log(self.lo)))))
+        return _apply(self.sensor, self.noise, self.geometry, vals)
 
     def evaluate(self, u) -> dict | None:
         """:func:`evaluate_design` at ``u``, or None where the design is invalid."""
         at = tuple(np.round(np.asarray(u, float), 12))
         if at not in self._cache:
             try:
-                self._cache[at] = evaluate_design(*self.prob.design(np.asarray(u, float)),
-                                                  band=self.prob.band, points=self.prob.points)
+                self._cache[at] = evaluate_design(*self.design(np.asarray(u, float)),
+                                                  band=self.band, points=self.points)
             except ParameterError:
                 self._cache[at] = None
         return self._cache[at]
@@ -318,10 +316,11 @@ class _Search:
     def start_points(self, starts: int, seed: int) -> list[np.ndarray]:
         """The nominal design and ``starts - 1`` seeded random points (the same
         for either figure)."""
-        p, rng = self.prob, np.random.default_rng(seed)
-        x = np.array([_current(p.sensor, v) for v in p.vary], float)  # on the cube, log scale
-        nominal = np.clip((np.log(x) - np.log(p.lo)) / (np.log(p.hi) - np.log(p.lo)), 0, 1)
-        return [nominal] + [rng.uniform(0, 1, len(p.vary)) for _ in range(starts - 1)]
+        rng = np.random.default_rng(seed)
+        x = np.array([_current(self.sensor, v) for v in self.vary], float)
+        nominal = np.clip((np.log(x) - np.log(self.lo)) / (np.log(self.hi) - np.log(self.lo)),
+                          0, 1)
+        return [nominal] + [rng.uniform(0, 1, len(self.vary)) for _ in range(starts - 1)]
 
     def descend(self, figure: str, u0: np.ndarray) -> dict:
         """One SLSQP search of ``figure`` from ``u0``."""
@@ -357,7 +356,7 @@ def _constraint_rows(cons: tuple, best: dict) -> list[dict]:
              "active": bool(abs(c.slack(v)) < 1e-3)} for c, v in zip(cons, vals)]
 
 
-def _bound_rows(prob: _Problem, best: dict, length: float) -> list[dict]:
+def _bound_rows(prob: _Search, best: dict, length: float) -> list[dict]:
     """The search bounds the optimum sits on, as active constraints (``end`` in
     metres at the optimum's length ``length``)."""
     rows = []
@@ -397,15 +396,14 @@ def optimize_design(sensor: Sensor, noise: NoiseModel, *, band, goal: str = "for
     cons = tuple(parse_constraint(c) if isinstance(c, str) else c for c in constraints)
     band = check_band(sensor, band)
     lo, hi = _search_box(sensor, vary, bounds)
-    prob = _Problem(sensor=sensor, noise=noise, geometry=geometry, band=band, vary=vary,
-                    lo=lo, hi=hi, points=points)
-    search = _Search(prob, cons)
+    search = _Search(sensor=sensor, noise=noise, geometry=geometry, band=band, vary=vary,
+                     lo=lo, hi=hi, points=points, cons=cons)
     # each start is a full SLSQP search, under the DPM figure and the lumped one
     with progress(total=2 * starts, desc="design", unit="start") as bar:
         best, outs, feasible = search.run("mdf_dpm", starts, seed, bar)
         best_l, _, _ = search.run("mdf_lumped", starts, seed, bar)
-    sensor_opt, _ = prob.design(best["u"])
-    con_rep = _constraint_rows(cons, best) + _bound_rows(prob, best,
+    sensor_opt, _ = search.design(best["u"])
+    con_rep = _constraint_rows(cons, best) + _bound_rows(search, best,
                                                          sensor_opt.cantilever.length)
     nominal = evaluate_design(*_apply(sensor, noise, geometry, {}), band=band, points=points)
     return DesignResult(goal=goal, band=band, vary=vary, nominal=nominal,
