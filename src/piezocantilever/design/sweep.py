@@ -326,7 +326,6 @@ def evaluate(sensor: Sensor, parameters: Mapping[str, np.ndarray], *,
     lengths = {len(np.atleast_1d(v)) for v in parameters.values()}
     if len(lengths) != 1:
         raise ParameterError(f"design arrays must have one common length, got {lengths}")
-    lengths.pop()
     s = _designs(sensor, {k: np.atleast_1d(v) for k, v in parameters.items()},
                  list(parameters))
     mu = s.tip_mass_ratio
@@ -338,7 +337,6 @@ def evaluate(sensor: Sensor, parameters: Mapping[str, np.ndarray], *,
     if not sensor.fluid.is_vacuum:
         fluid_hz, quality = _in_fluid(sensor, s, beam_mass_fraction(lam_u, umu[:, 0])[inv],
                                       omega)
-
     L, pr = s.cantilever.length, s.piezoresistor
     xi, inv = _unique_rows(pr.start / L, np.minimum(pr.end / L, 1.0))
     kappa = rhp_zero_kappa(xi[:, 0], xi[:, 1])[inv]

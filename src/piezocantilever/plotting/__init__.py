@@ -1,10 +1,7 @@
-"""Figures. The core never imports this package; it imports the core.
-
-Every function takes computed results and returns a matplotlib Figure; it
-computes nothing of its own. One module per stage of the pipeline; the
-conventions they share (labels with units, SI prefixes, palette, legends
-outside the data, the model in the caption, saving) are in
-:mod:`piezocantilever.plotting._base`.
+"""Figures. The core never imports this package; it imports the core. Every
+function takes computed results and returns a matplotlib Figure, computing
+nothing of its own; one module per stage of the pipeline, the shared
+conventions in :mod:`piezocantilever.plotting._base`.
 """
 
 from ._base import (COLORS, PALETTE, REFERENCE, SIGNALS, axis_label, describe_model,

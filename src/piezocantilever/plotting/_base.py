@@ -1,22 +1,11 @@
-"""Conventions every figure module shares (docs/conventions.md): a figure
-is read without the code next to it.
-
-* **Labels** name the quantity, its symbol and its unit in brackets
-  (``"tip force $f$ [nN]"``), never a variable name; :func:`axis_label`,
-  :data:`SIGNALS`.
-* **Units** are SI with a prefix chosen from the data (:func:`si_scale`);
-  time has one unit per figure (:func:`time_scale`).
-* **Colours** are the Okabe-Ito palette (:data:`PALETTE`), black kept for
-  the reference; overlapping series also differ in line style and marker
-  (:func:`series_style`), so a figure survives greyscale printing.
-* **Legends** sit outside the data (:func:`legend_outside`).
-* **The model** behind the curves is stated in a caption (:func:`set_caption`,
-  :func:`describe_model`).
-* **Saving** takes the format from the suffix (:func:`save_figure`).
-
-Units, labels and captions are written by :mod:`piezocantilever.plotting._labels`;
-the palette, styles, layout and saving live here. Figures are made with
-:func:`subplots` and drawn only from computed results.
+"""The conventions every figure module shares, as docs/conventions.md states
+them: labels with units (:func:`axis_label`, :data:`SIGNALS`), SI prefixes
+from the data (:func:`si_scale`, :func:`time_scale`), the Okabe-Ito palette
+with black for the reference (:data:`PALETTE`) and series told apart by line
+style and marker (:func:`series_style`), legends outside the data
+(:func:`legend_outside`), the model in a caption (:func:`set_caption`,
+:func:`describe_model`), and saving by suffix (:func:`save_figure`). Labels
+and captions are written by :mod:`piezocantilever.plotting._labels`.
 """
 
 from __future__ import annotations

@@ -125,9 +125,7 @@ def signal_label(name: str, shown_unit: str) -> str:
         x = float(name[2:])
         f, u = si_scale([x], "m")
         return axis_label(f"deflection at $x$ = {x * f:.4g} {u}", "w", shown_unit)
-    if name not in SIGNALS:
-        return axis_label(name.replace("_", " "), None, shown_unit)
-    quantity, symbol, _ = SIGNALS[name]
+    quantity, symbol, _ = SIGNALS.get(name, (name.replace("_", " "), None, ""))
     return axis_label(quantity, symbol, shown_unit)
 
 
@@ -212,13 +210,10 @@ def _wrap(line: str, width: int) -> list[str]:
             continue
         if current:
             out.append(current)
-        if len(clause) <= width:
-            current = clause
-        else:
-            parts = textwrap.wrap(clause, width, break_on_hyphens=False,
-                                  break_long_words=False)
-            out.extend(parts[:-1])
-            current = parts[-1] if parts else ""
+        parts = [clause] if len(clause) <= width else textwrap.wrap(
+            clause, width, break_on_hyphens=False, break_long_words=False)
+        out.extend(parts[:-1])
+        current = parts[-1] if parts else ""
     if current or not out:
         out.append(current)
     return [x.replace(keep, " ") for x in out]
@@ -234,8 +229,6 @@ def set_caption(fig, title: str, *, model: str | None = None, fontsize: float = 
     """
     # an average glyph is about half the font size wide
     width = max(int(fig.get_figwidth() * 72.0 / (0.52 * fontsize)), 30)
-    lines = []
-    for part in [title] + ([model] if model else []):
-        for line in part.split("\n"):
-            lines.extend(_wrap(line, width))
+    lines = [wrapped for part in [title] + ([model] if model else [])
+             for line in part.split("\n") for wrapped in _wrap(line, width)]
     fig.suptitle("\n".join(lines), fontsize=fontsize)

@@ -24,11 +24,12 @@ def _split(column: str) -> tuple[str, str]:
 
 
 def _time(columns: dict, n: int) -> tuple[np.ndarray, str]:
+    """The time axis of a record in display units, and its label."""
     t = columns.get("time_s")
     if t is None:
-        return np.arange(n, dtype=float), "sample"
+        return np.arange(n, dtype=float), "sample index"
     factor, unit = time_scale(t)
-    return np.asarray(t, dtype=float) * factor, unit
+    return np.asarray(t, dtype=float) * factor, axis_label("time", "t", unit)
 
 
 def plot_test_record(columns: dict, *, name: str = "", title: str | None = None):
@@ -36,7 +37,7 @@ def plot_test_record(columns: dict, *, name: str = "", title: str | None = None)
     one panel per signal, inputs first, dropouts (NaN) left as gaps."""
     signals = [c for c in columns if c != "time_s"]
     n = len(next(iter(columns.values()))) if columns else 0
-    t, tunit = _time(columns, n)
+    t, tlabel = _time(columns, n)
     fig, axes = subplots(len(signals), 1, sharex=True, squeeze=False,
                          figsize=(7.0, 1.6 + 1.3 * len(signals)))
     for i, (ax, c) in enumerate(zip(axes[:, 0], signals)):
@@ -44,7 +45,7 @@ def plot_test_record(columns: dict, *, name: str = "", title: str | None = None)
         factor, shown = si_scale(columns[c], unit)
         ax.plot(t, np.asarray(columns[c]) * factor, **series_style(i))
         ax.set_ylabel(axis_label(quantity, unit=shown), fontsize=8)
-    axes[-1, 0].set_xlabel(_time_label(tunit))
+    axes[-1, 0].set_xlabel(tlabel)
     set_caption(fig, title or f"Test record of the export {name}".rstrip())
     return fig
 
@@ -54,7 +55,7 @@ def plot_replay(report, *, title: str | None = None):
     their difference, from a :class:`~piezocantilever.export.VerifyReport`."""
     cols = report.columns()
     outputs = list(report.outputs)
-    t, tunit = _time(cols, report.samples)
+    t, tlabel = _time(cols, report.samples)
     fig, axes = subplots(len(outputs), 2, sharex=True, squeeze=False,
                          figsize=(9.0, 1.8 + 1.8 * len(outputs)))
     for row, c in zip(axes, outputs):
@@ -69,11 +70,7 @@ def plot_replay(report, *, title: str | None = None):
         row[1].set_ylabel(axis_label(f"C - Python, {quantity}", unit=eshown), fontsize=8)
     legend_outside(axes[0, 0], where="top")
     for ax in axes[-1]:
-        ax.set_xlabel(_time_label(tunit))
+        ax.set_xlabel(tlabel)
     set_caption(fig, title or (f"Replay of {report.name} in {report.precision} precision: "
                                f"largest error {report.max_rel_error:.3g} of full scale"))
     return fig
-
-
-def _time_label(unit: str) -> str:
-    return "sample index" if unit == "sample" else axis_label("time", "t", unit)

@@ -91,8 +91,7 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
     (identification.csv) and figures. The errors and standard errors it
     measures are printed through ``progress`` and returned."""
     from .. import presets
-    sensor = presets.prc400()
-    duration = 0.05 if quick else 0.1
+    sensor, duration = presets.prc400(), 0.05 if quick else 0.1
     rows = []
     for i, sample in enumerate(_study_samples()):
         dynamic = isinstance(sample, KelvinVoigt)
@@ -108,18 +107,17 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
         errs = ", ".join(f"{k} {100 * e:+.3f} % (standard error "
                          f"{100 * idn.uncertainties[k] / idn.truth[k]:.3f} %)"
                          for k, e in idn.relative_errors().items())
-        flags = ", ".join(idn.quality["flags"]) or "none"
-        progress(f"[characterize] {d['label']}: {errs}; quality "
-                 f"{idn.quality['score']:.2f}, flags {flags}")
+        progress(f"[characterize] {d['label']}: {errs}; quality {idn.quality['score']:.2f}, "
+                 f"flags {', '.join(idn.quality['flags']) or 'none'}")
         for name, value in idn.truth.items():
             progress(f"[characterize]   true {name} = {value:.6g} {idn.units[name]}, "
                      f"identified {idn.values[name]:.6g} {idn.units[name]}")
     write_outputs(out_dir, {"identification.csv": _table(rows)})
-    worst = {m: max(abs(r["relative_errors"][p]) for r in rows if r["model"] == m)
-             for m, p in (("spring", "stiffness"), ("kelvin-voigt", "stiffness"),
-                          ("hertz", "reduced_modulus"))}
-    worst["kelvin-voigt damping"] = max(abs(r["relative_errors"]["damping"]) for r in rows
-                                        if r["model"] == "kelvin-voigt")
+    worst = {name: max(abs(r["relative_errors"][p]) for r in rows if r["model"] == m)
+             for name, m, p in (("spring", "spring", "stiffness"),
+                                ("kelvin-voigt", "kelvin-voigt", "stiffness"),
+                                ("hertz", "hertz", "reduced_modulus"),
+                                ("kelvin-voigt damping", "kelvin-voigt", "damping"))}
     return {"samples": rows, "worst_relative_error": worst, "duration_s": duration,
             "lowest_quality_score": min(r["quality"]["score"] for r in rows),
             "approach_m": APPROACH,
