@@ -99,43 +99,30 @@ def subplots(nrows: int = 1, ncols: int = 1, *, figsize=(7.0, 4.5), **kw):
     return fig, axes
 
 
-# (target is a figure, where) -> placement of its legend
-_LEGEND_AT = {
-    (True, "bottom"): {"loc": "outside lower center"},
-    (True, "right"): {"loc": "outside right upper"},
-    (False, "bottom"): {"loc": "upper center", "bbox_to_anchor": (0.5, -0.18)},
-    (False, "right"): {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0),
-                       "borderaxespad": 0.0},
-}
+def legend_outside(target, *, ncols: int | None = None, handles=None, labels=None, **kw):
+    """A legend outside the data: to the right of an axes, or below all axes of
+    a figure made with constrained layout.
 
-
-def legend_outside(target, *, where: str = "right", ncols: int | None = None,
-                   handles=None, labels=None, **kw):
-    """A legend outside the data: to the right of an axes, or (``target`` a
-    figure with constrained layout) below all its axes (``where="bottom"``)
-    or to their right.
-
-    ``ncols`` defaults to 1 on the right and up to 4 below a figure (3 below
-    an axes); ``handles`` and ``labels`` to those of the axes, or of every
-    axes of the figure without repeats. Returns the Legend.
+    ``ncols`` defaults to 1 on the right and up to 4 below; ``handles`` and
+    ``labels`` to those of the axes, or of every axes of the figure without
+    repeats. Returns the Legend.
     """
     from matplotlib.figure import Figure
-    figure = isinstance(target, Figure)
-    if handles is None and figure:
+    kw = {"fontsize": 8, "frameon": False, **kw}
+    if not isinstance(target, Figure):
+        if handles is None:
+            handles, labels = target.get_legend_handles_labels()
+        return target.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                             borderaxespad=0.0, ncols=ncols or 1, **kw)
+    if handles is None:
         found = {}
         for ax in target.axes:
             for h, lb in zip(*ax.get_legend_handles_labels()):
                 if not lb.startswith("_"):
                     found.setdefault(lb, h)
         handles, labels = list(found.values()), list(found)
-    elif handles is None:
-        handles, labels = target.get_legend_handles_labels()
-    place = _LEGEND_AT.get((figure, where), _LEGEND_AT[(figure, "right")])
-    if ncols is None:
-        ncols = 1 if place is _LEGEND_AT[(figure, "right")] else (
-            min(4, max(1, len(handles))) if figure else 3)
-    kw = {"fontsize": 8, "frameon": False, **kw}
-    return target.legend(handles, labels, **place, ncols=ncols, **kw)
+    return target.legend(handles, labels, loc="outside lower center",
+                         ncols=ncols or min(4, max(1, len(handles))), **kw)
 
 
 def figure_suffixes() -> tuple[str, ...]:

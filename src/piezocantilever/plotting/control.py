@@ -130,7 +130,7 @@ def plot_loop_comparison(results: dict, *, title: str = ""):
     ax[0].set_ylabel(axis_label("true tip force", "f", fu))
     ax[1].set_ylabel(axis_label("tracking error", "f - f_d", eu))
     ax[1].set_xlabel(axis_label("time", "t", tu))
-    legend_outside(fig, where="bottom", ncols=3)
+    legend_outside(fig, ncols=3)
     set_caption(fig, title or "Force control: runs compared",
                 model=loop_caption({k: v for k, v in first.info.items()
                                     if k in ("plant_modes", "sample", "rate_hz")}))

@@ -118,7 +118,7 @@ def plot_estimator_comparison(t, forces, estimates, *, windows=None, truth: str 
         b.set_ylabel(axis_label("error", r"\hat f - f", eu))
     for a in axes[-1]:
         a.set_xlabel(axis_label("time", "t", tu))
-    legend_outside(fig, where="bottom", ncols=min(4, len(labels) + 1))
+    legend_outside(fig, ncols=min(4, len(labels) + 1))
     model = "; ".join(([f"record: {describe_model(truth)}"] if truth else []) + (
         [f"estimators on the {describe_model(estimator_model)}"] if estimator_model else []))
     set_caption(fig, title or "Force estimators against the true force", model=model or None)

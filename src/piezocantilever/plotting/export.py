@@ -68,7 +68,7 @@ def plot_replay(report, *, title: str | None = None):
         efactor, eshown = si_scale(cols[f"{c}_error"], unit)
         row[1].plot(t, cols[f"{c}_error"] * efactor, **series_style(2))
         row[1].set_ylabel(axis_label(f"C - Python, {quantity}", unit=eshown), fontsize=8)
-    legend_outside(axes[0, 0], where="top")
+    legend_outside(axes[0, 0])
     for ax in axes[-1]:
         ax.set_xlabel(tlabel)
     set_caption(fig, title or (f"Replay of {report.name} in {report.precision} precision: "

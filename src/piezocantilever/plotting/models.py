@@ -60,23 +60,22 @@ def _ringing_period(t: np.ndarray, v: np.ndarray) -> float:
     return 2.0 * float(np.median(np.diff(t[k])))
 
 
-def plot_fig6(res, *, ringing_period: float | None = None):
+def plot_fig6(res):
     """Figure 6 of the paper from a :class:`~piezocantilever.studies.fig6.Fig6Result`:
     (a) V_o against f: LPM, DPM-1..n (classical form), exact PDE and the
     synthetic experiments; (b) each model minus the exact PDE, where DPM-2..4
     separate; (c) the first oscillations of the step response; (d) the whole
-    step record as its envelope over each ``ringing_period`` [s] (default: from
-    the crossings of the first response about its final value), settling to
-    each model's static gain."""
+    step record as its envelope over each period of the ringing (from the
+    crossings of the first response about its final value), settling to each
+    model's static gain."""
     fig, axs = subplots(2, 2, figsize=(11, 8))
     (a, b), (c, d) = axs
     names = [k for k in res.voltage if k != "exact"]
     style = {k: series_style(i, markers=True) for i, k in enumerate(names)}
     _fig6_static(a, b, res, names, style)
-    period = ringing_period or _ringing_period(res.step_time,
-                                               next(iter(res.step_response.values())))
+    period = _ringing_period(res.step_time, next(iter(res.step_response.values())))
     _fig6_steps(c, d, res, names, style, period)
-    legend_outside(fig, where="bottom", ncols=5)
+    legend_outside(fig, ncols=5)
     dpms = [k for k in names if k.startswith("DPM-")]
     set_caption(fig, "Fig. 6: steady-state bridge output against tip force",
                 model=(f"LPM and {dpms[0]}..{dpms[-1].split('-')[1]} in the classical form "
@@ -169,7 +168,7 @@ def plot_convergence(res):
         integer_ticks(ax.xaxis)
         ax.axhline(floor, color="0.4", lw=0.8, ls=":")
     a.plot([], [], color="0.4", lw=0.8, ls=":", label="round-off floor, 1e-16")
-    legend_outside(fig, where="bottom", ncols=3)
+    legend_outside(fig, ncols=3)
     set_caption(fig, "Convergence of DPM-n to the exact PDE",
                 model="DPM-n in both forms against the exact PDE, both undamped; the "
                       "static-correction form is exact statically for every n (an error "
@@ -203,7 +202,7 @@ def plot_bode(res, *, loss_factor: float | None = None):
     b.set_xlabel(axis_label("frequency", "f", fu))
     for ax in (a, b):
         ax.grid(alpha=0.3, which="both")
-    legend_outside(fig, where="bottom", ncols=6)
+    legend_outside(fig, ncols=6)
     damping = ("DPM-n in the classical form; modal viscous damping for the DPM and LPM, "
                + ("hysteretic damping for the exact PDE" if loss_factor is None else
                   f"hysteretic damping for the exact PDE, loss factor \u03b7 = "

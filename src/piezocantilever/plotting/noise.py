@@ -150,7 +150,7 @@ def plot_bias_tradeoff(tradeoff, *, band=None):
                **series_style(1))
     ax2.set_ylabel(axis_label("self-heating per arm", "P", pu), color=series_style(1)["color"])
     (h1, l1), (h2, l2) = ax.get_legend_handles_labels(), ax2.get_legend_handles_labels()
-    legend_outside(fig, where="bottom", ncols=2, handles=h1 + h2, labels=l1 + l2)
+    legend_outside(fig, ncols=2, handles=h1 + h2, labels=l1 + l2)
     set_caption(fig, "Bias trade-off: force resolution against self-heating",
                 model="noise referred to the tip force through the DPM's $G_f$ "
                       "(docs/theory.md section 11.7)")
