@@ -49,14 +49,12 @@ def plot_force_estimate(estimate, *, voltage=None, true_force=None, title: str |
         vf, vu = si_scale(arrays["voltage"], "V")
         ax["voltage"].plot(t * tf, arrays["voltage"] * vf, lw=0.7, color=series_style(2)["color"])
         ax["voltage"].set_ylabel(axis_label("bridge output", "V_o", vu))
-
-    ref = [f_hat] + ([arrays["true_force"]] if "true_force" in arrays else [])
-    ff, fu = si_scale(np.concatenate(ref), "N")
+    ff, fu = si_scale(np.concatenate([f_hat, *([arrays["true_force"]] if "true_force" in arrays
+                                               else [])]), "N")
     a = ax["force"]
-    method = _METHODS.get(estimate.method, estimate.method)
     if "true_force" in arrays:
-        a.plot(t * tf, arrays["true_force"] * ff, label="true $f$", **dict(REFERENCE, lw=1.2,
-                                                                           ls="--"))
+        a.plot(t * tf, arrays["true_force"] * ff, label="true $f$",
+               **dict(REFERENCE, lw=1.2, ls="--"))
     a.plot(t * tf, f_hat * ff, lw=0.9, label=r"estimated $\hat f$", zorder=3,
            **series_style(0))
     std = getattr(estimate, "force_std", None)
@@ -66,7 +64,6 @@ def plot_force_estimate(estimate, *, voltage=None, true_force=None, title: str |
                        color=series_style(0)["color"], label=r"$\hat f \pm 1\sigma$")
     a.set_ylabel(axis_label("tip force", None, fu))
     legend_outside(a)
-
     if "error" in ax:
         err = f_hat - arrays["true_force"]
         ef, eu = si_scale(err, "N")
@@ -81,7 +78,8 @@ def plot_force_estimate(estimate, *, voltage=None, true_force=None, title: str |
     axes[-1, 0].set_xlabel(axis_label("time", "t", tu))
     model = (estimate.metadata or {}).get("model") if hasattr(estimate, "metadata") else None
     set_caption(fig, title or "Tip force recovered from the bridge output",
-                model=f"{method}" + (f", {describe_model(model)}" if model else ""))
+                model=f"{_METHODS.get(estimate.method, estimate.method)}"
+                + (f", {describe_model(model)}" if model else ""))
     return fig
 
 
