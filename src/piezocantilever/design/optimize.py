@@ -1,33 +1,26 @@
 """Constrained optimisation of a cantilever design over geometry and bias.
 
-Goal ``force-resolution``: minimise the minimum detectable force over a band,
-computed with the DPM (:func:`piezocantilever.readout.noise.resolution`,
-``mdf_dynamic``: every noise source referred to the force through the DPM's
-frequency response). The same search is repeated with the static lumped
-figure a designer would use without the DPM (the piezoD-style figure): the
-LPM sensitivity (docs/theory.md section 5, 2L / (2L - l_pr) too high) and the
-thermomechanical noise taken as white at 4 k_B T k / (omega_1 Q_1)
-(Gabrielson 1993), and the two answers are compared.
+Goal ``force-resolution``: minimise the minimum detectable force over a band
+through the DPM (:func:`piezocantilever.readout.noise.resolution`,
+``mdf_dynamic``). The same search is repeated with the static lumped figure
+a designer would use without the DPM (the piezoD-style figure: the LPM
+sensitivity, docs/theory.md section 5, 2L / (2L - l_pr) too high, and the
+thermomechanical noise taken as white at 4 k_B T k / (omega_1 Q_1),
+Gabrielson 1993), and the two answers are compared.
 
-Variables (``vary``): ``thickness``, ``length``, ``width`` [m], ``end`` (the
-resistor's end L2, searched as the fraction L2 / L so that it stays on the
-beam), ``bias`` [V]. When the design carries a
-:class:`~piezocantilever.readout.noise.ResistorGeometry`, the resistance
-and the carrier count follow the resistor length; otherwise the resistance
-scales with the resistor length at the configured sheet resistance
-(R L_p0 / L_p) and the carrier count (if any) with its volume.
+Variables (:data:`VARIABLES`; ``end``, the resistor's end L2, is searched as
+the fraction L2 / L so that it stays on the beam). With a
+:class:`~piezocantilever.readout.noise.ResistorGeometry` the resistance and
+the carrier count follow the resistor length; otherwise the resistance
+scales with it (R L_p0 / L_p) and the carrier count (if any) with its volume.
+Constraints (:data:`CONSTRAINTS`, SI units; ``f1`` the first resonance with
+tip mass in the sensor's fluid, ``power`` the self-heating of one arm
+V_b^2 / (4 R), ``temperature`` the largest rise along the beam,
+docs/theory.md section 16.6) are written ``"f1>=20kHz"`` and parsed with pint.
 
-Constraints: ``f1`` [Hz] (first resonance, with tip mass, in the sensor's
-fluid), ``power`` [W] (self-heating of one arm, V_b^2 / (4 R)),
-``temperature`` [K] (the largest temperature rise along the beam,
-docs/theory.md section 16.6), ``stiffness`` [N/m],
-``resistance`` [ohm], ``thickness``/``length``/``width`` [m], ``bias`` [V],
-written ``"f1>=20kHz"`` or ``"power<=2mW"`` and parsed with pint.
-
-Search: each variable in log scale mapped onto [0, 1] within its bounds;
-scipy.optimize.minimize (SLSQP) from the nominal design and ``starts - 1``
-seeded random points; the best feasible result wins. A constraint is
-reported active when its slack is below 0.1 % of its limit.
+Search: each variable in log scale on [0, 1] within its bounds; SLSQP from
+the nominal design and ``starts - 1`` seeded random points; the best
+feasible result wins. A constraint is active when its slack is below 0.1 %.
 """
 
 from __future__ import annotations
