@@ -134,20 +134,18 @@ def plot_batch_histogram(batch):
     fig, ax = subplots(figsize=(6.5, 4.5))
     f, shown = si_scale(vals if vals.size else [1.0], unit)
     if vals.size:
-        pos = vals[vals > 0] * f
-        if pos.size > 1 and pos.max() > 1.01 * pos.min():
-            ax.hist(vals * f, bins=np.geomspace(pos.min(), pos.max(), 30), color=COLORS[0],
-                    alpha=0.8, label="curves")
+        pos, mid = vals[vals > 0] * f, float(np.median(vals)) * f
+        spread = pos.size > 1 and pos.max() > 1.01 * pos.min()
+        # values within 1 % of each other: bins over +-5 % of their median, so that the
+        # axis reads the values themselves, not an offset and a round-off spread
+        ax.hist(vals * f, bins=np.geomspace(pos.min(), pos.max(), 30) if spread else
+                np.linspace(0.95 * mid, 1.05 * mid, 11), color=COLORS[0], alpha=0.8,
+                label="curves")
+        if spread:
             ax.set_xscale("log")
         else:
-            # values within 1 % of each other: bins over +-5 % of their median, so that the
-            # axis reads the values themselves, not an offset and a round-off spread
-            mid = float(np.median(vals)) * f
-            ax.hist(vals * f, bins=np.linspace(0.95 * mid, 1.05 * mid, 11), color=COLORS[0],
-                    alpha=0.8, label="curves")
             ax.ticklabel_format(axis="x", useOffset=False, style="plain")
-        ax.axvline(float(np.median(vals)) * f, **dict(REFERENCE, lw=1.2, ls="--"),
-                   label="median")
+        ax.axvline(mid, **dict(REFERENCE, lw=1.2, ls="--"), label="median")
         legend_outside(ax)
     ax.set_xlabel(_label(key, unit, shown))
     ax.set_ylabel(axis_label("curves", None, "-"))

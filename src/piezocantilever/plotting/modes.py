@@ -10,16 +10,8 @@ __all__ = ["plot_mode_shapes", "plot_modal_contributions"]
 
 
 def plot_mode_shapes(x, shapes, frequencies_hz):
-    """Mode shapes phi_i(x), each scaled to a unit tip value.
-
-    Parameters
-    ----------
-    x : ndarray, shape (n_x,)
-        Positions [m].
-    shapes : ndarray, shape (n_modes, n_x)
-        phi_i(x) [1/sqrt(kg)].
-    frequencies_hz : ndarray, shape (n_modes,)
-    """
+    """Mode shapes phi_i(x) [1/sqrt(kg)], shape (n_modes, n_x), at the positions
+    ``x`` [m], each scaled to a unit tip value and labelled with its frequency."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
     for phi, f in zip(shapes, frequencies_hz):

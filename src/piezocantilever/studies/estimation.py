@@ -180,7 +180,7 @@ def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
             results[sig][label] = metrics(t, f_hat, d["force"], clean=clean, signal=sig)
             traces[sig][label] = f_hat
         progress(f"[estimation] {sig}: " + ", ".join(
-            f"{lb} {results[sig][lb]['rms_n'] * 1e9:.3g} nN" for lb, _, _ in METHOD_RUNS))
+            f"{lb} {m['rms_n'] * 1e9:.3g} nN" for lb, m in results[sig].items()))
     off = estimators["offline"]
     floor = noise_floor(sensor_plant(sensor, n_modes=N_TRUTH, base_input="position", dt=DT),
                         voltage_noise_density=sc["en"], base_noise_std=BASE_NOISE, dt=DT,
@@ -214,11 +214,10 @@ def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
         "sample_rate_hz": 1 / DT, "samples": int(n), "truth": f"DPM-{N_TRUTH} static-correction",
         "estimator_modes": 4, "voltage_noise_density_v_per_rthz": sc["en"],
         "voltage_noise_rms_v": sc["voltage_noise_rms"], "base_noise_rms_m": BASE_NOISE,
-        "results": results,
-        "offline_chirp_noise_floor_n": floor, "offline_chirp_ratio_to_floor": ratio,
-        "lpm_static_error_relative": results["step"]["lpm"]["static_error_relative"],
-        "targets": targets,
-        "notes": {label: list(estimators[label].notes) for label, _, _ in METHOD_RUNS},
+        "results": results, "offline_chirp_noise_floor_n": floor,
+        "offline_chirp_ratio_to_floor": ratio,
+        "lpm_static_error_relative": step["lpm"]["static_error_relative"], "targets": targets,
+        "notes": {label: list(est.notes) for label, est in estimators.items()},
         "warnings": caught_msgs,
     }
 
@@ -229,9 +228,8 @@ def _table(results: dict) -> dict:
     keys = ("rms_n", "peak_n", "delay_s", "rms_delay_compensated_n", "settling_s",
             "static_error_relative")
     rows = [(sig, label, m) for sig, per in results.items() for label, m in per.items()]
-    cols = {"signal": [r[0] for r in rows], "method": [r[1] for r in rows]}
-    cols.update({k: [r[2].get(k, np.nan) for r in rows] for k in keys})
-    return cols
+    return {"signal": [r[0] for r in rows], "method": [r[1] for r in rows],
+            **{k: [r[2].get(k, np.nan) for r in rows] for k in keys}}
 
 
 def _windows(t, sc) -> dict:
