@@ -61,8 +61,7 @@ def pack(values) -> list | None:
     if a.size == 0:
         return None
     finite = np.isfinite(a)
-    lo = float(np.min(a[finite])) if finite.any() else 0.0
-    hi = float(np.max(a[finite])) if finite.any() else 0.0
+    lo, hi = (float(np.min(a[finite])), float(np.max(a[finite]))) if finite.any() else (0., 0.)
     step = (hi - lo) / 65534.0 if hi > lo else 1.0
     q = np.full(a.size, 65535, dtype="<u2")
     q[finite] = np.rint((a[finite] - lo) / step).astype("<u2")
@@ -71,9 +70,7 @@ def pack(values) -> list | None:
 
 def _spread(n: int, m: int) -> np.ndarray:
     """At most ``m`` indices of ``range(n)``, evenly spaced, both ends kept."""
-    if n <= m:
-        return np.arange(n)
-    return np.unique(np.rint(np.linspace(0, n - 1, m)).astype(int))
+    return np.arange(n) if n <= m else np.unique(np.rint(np.linspace(0, n - 1, m)).astype(int))
 
 
 # -- the map --------------------------------------------------------------------------
@@ -143,8 +140,8 @@ def map_layout(px, py) -> MapLayout:
     # rounding to the display resolution absorbs the readers' float noise
     gx, gy = _axis_grid(np.round(x[have], 6)), _axis_grid(np.round(y[have], 6))
     missing = int(n - have.sum())
-    note = (f"{missing} curve(s) without a position are not on the map (see the table)."
-            if missing else "")
+    note = f"{missing} curve(s) without a position are not on the map (see the table)." \
+        if missing else ""
     if gx is not None and gy is not None:
         return MapLayout(x, y, gx[1] or gy[1] or 1.0, gy[1] or gx[1] or 1.0, (gx[0], gy[0]),
                          unit, note)
