@@ -20,10 +20,7 @@ _FRF = {"base-voltage": (r"V_o / \ddot S", "V s^2/m"), "base-tip": (r"w_L / \ddo
 
 def _parameter(p) -> str:
     """``thickness $h$ = 3.3000 ± 0.0012 µm`` (or why it was not determined)."""
-    if p.name in _NAMES:
-        words, symbol = _NAMES[p.name]
-    else:  # q1, q2, ...
-        words, symbol = "quality factor", f"Q_{p.name[1:]}"
+    words, symbol = _NAMES.get(p.name, ("quality factor", f"Q_{p.name[1:]}"))  # or q1, q2..
     name = f"{words} ${symbol}$" if symbol else words
     if not p.identifiable or p.value is None:
         return f"{name} not determined (held)"
@@ -33,9 +30,8 @@ def _parameter(p) -> str:
 
 def _data_style(i: int, n: int) -> dict:
     """Markers of measured points: open circles, or dots when there are many."""
-    if n > 100:
-        return dict(ls="none", marker=".", ms=2.5, color=series_style(i)["color"])
-    return dict(ls="none", marker="o", ms=3.5, mfc="none", color=series_style(i)["color"])
+    many = {"marker": ".", "ms": 2.5} if n > 100 else {"marker": "o", "ms": 3.5, "mfc": "none"}
+    return dict(ls="none", **many, color=series_style(i)["color"])
 
 
 def _plain_log_ticks(ax) -> None:
