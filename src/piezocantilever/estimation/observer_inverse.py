@@ -50,8 +50,8 @@ from ..models.plant import sensor_plant
 from .edges import Edges, decay_samples, low_frequency_delay, radius
 from ..errors import EstimationError
 from .base import ForceEstimator
-from .checks import (OBSERVER_BAND_FRACTION, all_finite, band_limit, check_design,
-                     nyquist_warning, paired_samples)
+from .checks import (OBSERVER_BAND_FRACTION, band_limit, check_design, nyquist_warning,
+                     paired_samples)
 from .inverse import (butterworth, check_lowpass_order, inverse_partial_fractions,
                       modal_realization, series)
 from .observer import VariableStructureObserver, vso_gains
@@ -69,13 +69,8 @@ class ObserverEstimator(ForceEstimator):
 
     Parameters
     ----------
-    sensor : Sensor
-    dt : float
-        Sample time [s].
-    n_modes : int, default 4
-        Modes of the DPM it inverts (static-correction realisation),
-        from 1 to :data:`piezocantilever.limits.MAX_MODES`.
-    base_input : {"position", "acceleration"}, default "position"
+    sensor, dt, n_modes, base_input, warn_nyquist
+        The arguments every estimator takes (:func:`~.checks.check_design`).
         For a position input S'' comes from two cascaded observers on S.
     bandwidth_hz : float, optional
         Band limit of the stabilised inverse [Hz], in (0, fs/2), as for
@@ -103,8 +98,6 @@ class ObserverEstimator(ForceEstimator):
         Crossover eps / 2 pi of the complementary filter [Hz], in (0, fs/2).
     force_scale : float, default 1e-7
         The force [N] the default bound and the chattering warning refer to.
-    warn_nyquist : bool, default True
-        Warn when model modes lie above the Nyquist frequency.
 
     Notes
     -----
@@ -148,10 +141,8 @@ class ObserverEstimator(ForceEstimator):
         self._par = d["par"]  # kernels.observers.PaperPath
         self._filt = filt
         self._rec, _ = filters.build(filt.Ad, filt.Bd, filt.C, filt.D, form="dense")
-        self._obs = np.zeros(7)
-        self._v1 = np.empty(1)
-        self._b1 = np.empty(1)
-        self._o1 = np.empty((1, 4))
+        self._obs = np.zeros(7)  # the observers' and the complementary filter's state
+        self._v1, self._b1, self._o1 = np.empty(1), np.empty(1), np.empty((1, 4))
         self._last = 0.0
         self.notes = tuple(d["notes"])
         self.info = dict(d["info"])
@@ -210,17 +201,12 @@ class ObserverEstimator(ForceEstimator):
     def update_many_all(self, voltage, base) -> np.ndarray:
         v, b = paired_samples(voltage, base)
         out = np.empty((v.shape[0], 4))
-        if all_finite(v, b):
+        if np.isfinite(v).all() and np.isfinite(b).all():
             self._run(v, b, out)
-        else:
-            bad = ~(np.isfinite(v) & np.isfinite(b))
+        else:  # sample by sample: a non-finite input holds the last force
             for k in range(v.shape[0]):
-                if bad[k]:
-                    out[k] = (self._last, np.nan, np.nan, np.nan)
-                    self.held = True
-                else:
-                    self.update(v[k], b[k])
-                    out[k] = self._o1[0]
+                self.update(v[k], b[k])
+                out[k] = (self._last, np.nan, np.nan, np.nan) if self.held else self._o1[0]
         if v.shape[0]:
             self._last = float(out[-1, 0])
         return out
@@ -255,20 +241,18 @@ def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, lowpass_order, obs
     """The observers' gains, the inverse filter, notes and info (module docstring)."""
     dt, n_modes, base_input = check_design(sensor, dt, n_modes, base_input)
     bandwidth_hz = band_limit(bandwidth_hz, where="bandwidth_hz", dt=dt, default_hz=defaults[0])
-    observer_hz = band_limit(observer_hz, where="observer_hz", dt=dt, default_hz=defaults[1],
-                             fraction=OBSERVER_BAND_FRACTION)
-    base_observer_hz = band_limit(base_observer_hz, where="base_observer_hz", dt=dt,
-                                  default_hz=defaults[2], fraction=OBSERVER_BAND_FRACTION)
+    observer_hz, base_observer_hz = (
+        band_limit(v, where=w, dt=dt, default_hz=d, fraction=OBSERVER_BAND_FRACTION)
+        for v, w, d in ((observer_hz, "observer_hz", defaults[1]),
+                        (base_observer_hz, "base_observer_hz", defaults[2])))
     complementary_hz = band_limit(complementary_hz, where="complementary_hz", dt=dt,
                                   default_hz=1e3)
     lowpass_order = check_lowpass_order(lowpass_order, hi=8)
     force_scale = validation.positive(force_scale, where="force_scale", unit="N",
                                       error=EstimationError)
-    if voltage_bound is not None:
-        voltage_bound = validation.nonnegative(voltage_bound, where="voltage_bound",
-                                               error=EstimationError)
-    if k1 is not None:
-        k1 = validation.nonnegative(k1, where="k1", error=EstimationError)
+    voltage_bound, k1 = (None if v is None else validation.nonnegative(
+        v, where=w, error=EstimationError) for v, w in ((voltage_bound, "voltage_bound"),
+                                                        (k1, "k1")))
     base_bounds = _checked_bounds(base_bounds)
     plant = sensor_plant(sensor, n_modes=n_modes, base_input="acceleration", dt=dt)
     if warn_nyquist:

@@ -206,33 +206,15 @@ def _base_sensor(mc: ModalCoefficients, noise: NoiseModel, freq: np.ndarray) -> 
 
 @dataclass(frozen=True)
 class NoiseBudget(Result):
-    """Output-voltage PSD of each source and their sum.
+    """Output-voltage PSD of each source and their sum; arrays of shape (n_freq,)."""
 
-    Attributes
-    ----------
-    freq : ndarray, shape (n_freq,)
-        Frequencies [Hz].
-    sources : dict of str -> ndarray, shape (n_freq,)
-        PSD of each source at the amplifier output [V^2/Hz], keys
-        ``johnson, hooge, amplifier, thermomechanical, base_sensor``.
-    force_response : ndarray, shape (n_freq,), complex
-        G_f, V_o per N of tip force [V/N].
-    n_modes : int or None
-        Modes of the DPM (static-correction form) behind the shaped terms
-        and G_f.
-    temperature : float or None
-        Temperature of the resistors and the beam [K].
-    bias, resistance : float or None
-        The bridge bias [V] and the arm resistance [ohm] (for the figure).
-    """
-
-    freq: np.ndarray
-    sources: dict
-    force_response: np.ndarray
-    n_modes: int | None = None
-    temperature: float | None = None
-    bias: float | None = None
-    resistance: float | None = None
+    freq: np.ndarray  # frequencies [Hz]
+    sources: dict  # SOURCES -> PSD at the amplifier output [V^2/Hz]
+    force_response: np.ndarray  # G_f, V_o per N of tip force [V/N], complex
+    n_modes: int | None = None  # modes of the DPM behind the shaped terms and G_f
+    temperature: float | None = None  # of the resistors and the beam [K]
+    bias: float | None = None  # the bridge bias [V] (for the figure)
+    resistance: float | None = None  # the arm resistance [ohm] (for the figure)
 
     @property
     def total(self) -> np.ndarray:
@@ -249,21 +231,20 @@ class NoiseBudget(Result):
         """Input-referred force noise sqrt(S_V) / |G_f| [N/sqrt(Hz)], shape (n_freq,)."""
         return self.voltage_density / np.abs(self.force_response)
 
+    def _table(self) -> list:
+        return [("frequency", "Hz", self.freq), ("psd", "V^2/Hz", self.total),
+                *[(f"psd_{k}", "V^2/Hz", self.sources[k]) for k in SOURCES],
+                ("force_density", "N/Hz^0.5", self.force_density)]
+
     def columns(self) -> dict:
         """The table ``noise --out`` writes (SI, unit-suffixed names):
         ``frequency_hz``, ``psd_v2_per_hz`` (the total, the column a thermal
         spectrum is read from), ``psd_<source>_v2_per_hz`` for each source, and
         ``force_density_n_per_rthz``."""
-        out = {key("frequency", "Hz"): self.freq, key("psd", "V^2/Hz"): self.total}
-        out.update({key(f"psd_{k}", "V^2/Hz"): self.sources[k] for k in SOURCES})
-        out[key("force_density", "N/Hz^0.5")] = self.force_density
-        return out
+        return {key(n, u): v for n, u, v in self._table()}
 
     def column_units(self) -> dict:
-        units = {key("frequency", "Hz"): "Hz", key("psd", "V^2/Hz"): "V^2/Hz"}
-        units.update({key(f"psd_{k}", "V^2/Hz"): "V^2/Hz" for k in SOURCES})
-        units[key("force_density", "N/Hz^0.5")] = "N/Hz^0.5"
-        return units
+        return {key(n, u): u for n, u, _ in self._table()}
 
     def to_dict(self) -> dict:
         """Band edges, points and each source's peak PSD (the arrays are in :meth:`columns`)."""
