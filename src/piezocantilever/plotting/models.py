@@ -185,16 +185,13 @@ def plot_bode(res, *, loss_factor: float | None = None):
         loss_factor = getattr(res, "loss_factor", None)
     fig, (a, b) = subplots(2, 1, sharex=True, figsize=(7.5, 7.2))
     fq, fu = si_scale(res.freq_hz, "Hz", log=True)
-    i = 0
+    models = [k for k in res.response if k != "exact"]
     for k, g in res.response.items():
-        if k == "exact":
-            # underneath, wider: the models that match it stay visible on top
-            kw = dict(REFERENCE, lw=2.6, zorder=1, alpha=0.85)
-            label = "exact PDE" + (f" (\u03b7 = {loss_factor:.3g})" if loss_factor else "")
-        else:
-            kw = dict(series_style(i), lw=1.1, zorder=2)
-            label = k
-            i += 1
+        # the exact curve underneath, wider: the models that match it stay visible on top
+        kw = dict(REFERENCE, lw=2.6, zorder=1, alpha=0.85) if k == "exact" else dict(
+            series_style(models.index(k)), lw=1.1, zorder=2)
+        label = k if k != "exact" else "exact PDE" + (
+            f" (\u03b7 = {loss_factor:.3g})" if loss_factor else "")
         a.loglog(res.freq_hz * fq, np.abs(g), label=label, **kw)
         b.semilogx(res.freq_hz * fq, np.degrees(np.unwrap(np.angle(g))), **kw)
     a.set_ylabel(axis_label("gain", r"|G_f| = |V_o / f|", "V/N"))
