@@ -1,32 +1,17 @@
-"""The common interface of the force estimators, the factory that builds them
-by name, and the batch call.
+"""The common interface of the force estimators (listed in
+:mod:`piezocantilever.estimation`), the factory that builds them by name, and
+the batch call.
 
-Every estimator is a class constructed directly from the sensor and its
-documented options (:class:`~.kalman.KalmanEstimator`,
-:class:`~.inverse.InverseEstimator`, :class:`~.lpm.LPMEstimator`,
-:class:`~.observer_inverse.ObserverEstimator`,
-:class:`~.offline.OfflineInverter`); :func:`make_estimator` only looks the
-class up by its name. Each returns the tip force [N] along +w (docs/theory.md
-sections 1-2) from the measured bridge voltage V_o [V] and a base signal:
-the base displacement S [m] of docs/theory.md section 2
-(``base_input="position"``) or its acceleration S'' [m/s^2]
-(``base_input="acceleration"``), positive along +w.
-
-Two kinds. A :class:`ForceEstimator` is causal and streaming: it holds its
-state between calls and takes one sample (``update``) or a chunk
-(``update_many``). The :class:`~.offline.OfflineInverter` is non-causal: it
-inverts a whole record (``invert``) and has no streaming form. Both give an
-:class:`EstimationResult` over a record through :meth:`Estimator.estimate`.
-
-The linear estimators (``inverse``, ``kalman`` at steady state, ``lpm``)
-are one discrete LTI filter with inputs [voltage, base] and outputs
-[force, ...], their :attr:`LinearFilterEstimator.filter`, so that a closed
-loop or an export can run it in its own kernel.
-
-The checks every estimator shares (sample time, base input, band limits, the
-Nyquist rule) are in :mod:`piezocantilever.estimation.checks`, the record
-result in :mod:`piezocantilever.estimation.result`; their names are
-importable from here too.
+Each returns the tip force [N] along +w (docs/theory.md sections 1-2) from the
+bridge voltage V_o [V] and a base signal: the base displacement S [m] of
+docs/theory.md section 2 (``base_input="position"``) or its acceleration S''
+[m/s^2] (``"acceleration"``), positive along +w. A :class:`ForceEstimator` is
+causal and streaming (``update``, ``update_many``); the offline inverter is not
+(``invert``); both give an :class:`EstimationResult` through
+:meth:`Estimator.estimate`. The linear ones (``inverse``, ``kalman`` at steady
+state, ``lpm``) are one discrete LTI filter, :attr:`LinearFilterEstimator.filter`,
+which a closed loop or an export runs in its own kernel. The shared checks are in
+:mod:`piezocantilever.estimation.checks`, importable from here too.
 """
 
 from __future__ import annotations
@@ -65,28 +50,14 @@ METHODS = {
 
 
 class Estimator(abc.ABC):
-    """A tip-force estimator, designed for one sensor and sample time.
+    """A tip-force estimator, designed for one sensor and sample time."""
 
-    Attributes
-    ----------
-    name : str
-        The name :func:`make_estimator` knows it by.
-    dt : float
-        Sample time [s].
-    base_input : str
-        ``"position"`` (S [m]) or ``"acceleration"`` (S'' [m/s^2]).
-    notes : tuple of str
-        How the estimator was made stable, its band limit, its model: what a
-        user must know to trust the number.
-    info : dict
-        JSON-ready facts of the design (model, poles, bandwidths, ...).
-    """
-
-    name: str = ""
-    dt: float = 0.0
-    base_input: str = "position"
+    name: str = ""  # the name make_estimator knows it by
+    dt: float = 0.0  # sample time [s]
+    base_input: str = "position"  # "position" (S [m]) or "acceleration" (S'' [m/s^2])
+    # how it was made stable, its band limit, its model: what a user must know to trust it
     notes: tuple[str, ...] = ()
-    info: dict = {}
+    info: dict = {}  # JSON-ready facts of the design (model, poles, bandwidths, ...)
     #: whether :meth:`estimate` accepts NaN voltages (it skips their update)
     skips_missing_voltage: bool = False
 
@@ -101,21 +72,10 @@ class Estimator(abc.ABC):
         """(force, force_std or None) over a whole record, from the initial state."""
 
     def estimate(self, t, voltage, base=None) -> "EstimationResult":
-        """Estimate the force over a whole record, from the initial (zero) state.
-
-        Parameters
-        ----------
-        t : array_like, shape (n_time,)
-            Sample instants [s], uniform with step :attr:`dt`.
-        voltage : array_like, shape (n_time,)
-            Bridge output V_o [V].
-        base : array_like, shape (n_time,), optional
-            Base position [m] or acceleration [m/s^2]; a fixed base if omitted.
-
-        Returns
-        -------
-        EstimationResult
-        """
+        """Estimate the force over a whole record, from the initial (zero) state:
+        sample instants ``t`` [s] (uniform, step :attr:`dt`), bridge output
+        ``voltage`` V_o [V] and ``base`` position [m] or acceleration [m/s^2] (a
+        fixed base if omitted), each of shape (n_time,)."""
         t = np.asarray(t, dtype=float).reshape(-1)
         v = np.asarray(voltage, dtype=float).reshape(-1)
         b = np.zeros_like(v) if base is None else np.asarray(base, dtype=float).reshape(-1)
@@ -137,10 +97,8 @@ class Estimator(abc.ABC):
                                 notes=self.notes, metadata=meta, edges=self.edges())
 
     def discrete_filter(self) -> DiscreteModel | None:
-        """The estimator as one discrete LTI filter, or None if it is not one.
-
-        Inputs [voltage, base], outputs [force, ...]; sample time :attr:`dt`.
-        """
+        """The estimator as one discrete LTI filter (inputs [voltage, base], outputs
+        [force, ...], sample time :attr:`dt`), or None if it is not one."""
         return None
 
     def __repr__(self) -> str:
@@ -148,17 +106,9 @@ class Estimator(abc.ABC):
 
 
 class ForceEstimator(Estimator):
-    """A causal, streaming tip-force estimator.
+    """A causal, streaming tip-force estimator."""
 
-    Besides :class:`Estimator`'s attributes:
-
-    Attributes
-    ----------
-    held : bool
-        True when the last output was held (a NaN input) instead of computed.
-    """
-
-    held: bool = False
+    held: bool = False  # the last output was held (a NaN input), not computed
 
     @abc.abstractmethod
     def reset(self) -> None:
@@ -173,10 +123,8 @@ class ForceEstimator(Estimator):
         """A chunk: every output, shape (n_time, n_outputs), the force first."""
 
     def update_many(self, voltage, base, *, out=None) -> np.ndarray:
-        """A chunk: voltage, base of shape (n_time,) -> force of shape (n_time,) [N].
-
-        ``out``, a float64 array of shape (n_time,), receives the force when given.
-        """
+        """A chunk: voltage, base of shape (n_time,) -> force of shape (n_time,) [N],
+        into ``out`` (float64, (n_time,)) when given."""
         v, b = paired_samples(voltage, base)
         force = output_buffer(out, v.shape[0])
         force[:] = self.update_many_all(v, b)[:, 0]
@@ -187,12 +135,9 @@ class ForceEstimator(Estimator):
         return self.update_many(voltage, base), None
 
     def discrete_predictor(self) -> DiscreteModel | None:
-        """What the filter does when the voltage sample is missing, or None.
-
-        Same state space, inputs and outputs as :meth:`discrete_filter`; the
-        voltage input is unused (a Kalman filter's prediction step, without a
-        measurement update). None for estimators that simply hold.
-        """
+        """What the filter does on a missing voltage sample (a Kalman filter's
+        prediction step, in :meth:`discrete_filter`'s form, the voltage input
+        unused), or None for estimators that simply hold."""
         return None
 
     def force_std(self) -> float | None:
@@ -203,29 +148,12 @@ class ForceEstimator(Estimator):
 class LinearFilterEstimator(ForceEstimator):
     """An estimator that is one discrete LTI filter (inputs [voltage, base]).
 
-    Parameters
-    ----------
-    name : str
-        What the estimator is called (:attr:`name`).
-    filt : DiscreteModel
-        The filter: inputs [voltage [V], base [m or m/s^2]], outputs
-        ``output_names`` (the first is the force [N]); must be stable.
-    base_input : {"position", "acceleration"}
-    output_names : tuple of str
-    notes : tuple of str
-    info : dict
-    predictor : DiscreteModel, optional
-        The prediction step run on a missing voltage sample (the Kalman
-        filter's time update without its measurement update), in the
-        filter's state coordinates.
+    ``filt`` has inputs [voltage [V], base [m or m/s^2]] and outputs
+    ``output_names`` (the force [N] first), and must be stable; ``predictor``
+    is the prediction step run on a missing voltage sample (the Kalman filter's
+    time update alone), in the filter's state coordinates. :attr:`poles` are the
+    filter's discrete poles.
 
-    Attributes
-    ----------
-    poles : ndarray, complex
-        The filter's discrete poles (eigenvalues of ``filt.Ad``).
-
-    Notes
-    -----
     Streaming, batch and the closed loop step the same compiled recursion
     (:attr:`recursion`, :mod:`piezocantilever.kernels.filters`), in the
     filter's real modal coordinates (tridiagonal: 2x2 rotation blocks) when
@@ -241,28 +169,23 @@ class LinearFilterEstimator(ForceEstimator):
         self.name = name
         self.dt = float(filt.dt)
         self.base_input = check_base_input(base_input)
-        self._f = DiscreteModel(Ad=np.ascontiguousarray(filt.Ad, dtype=float),
-                                Bd=np.ascontiguousarray(filt.Bd, dtype=float),
-                                C=np.ascontiguousarray(filt.C, dtype=float),
-                                D=np.ascontiguousarray(filt.D, dtype=float), dt=self.dt)
-        if not np.all(np.isfinite(self._f.Ad)) or not np.all(np.isfinite(self._f.Bd)):
+        f = self._f = DiscreteModel(*(np.ascontiguousarray(m, dtype=float)
+                                      for m in (filt.Ad, filt.Bd, filt.C, filt.D)), dt=self.dt)
+        if not np.all(np.isfinite(f.Ad)) or not np.all(np.isfinite(f.Bd)):
             raise EstimationError(f"{name}: the estimator filter holds non-finite values (its "
                                   "design failed numerically)")
-        self.poles = np.linalg.eigvals(self._f.Ad)  # of the filter, discrete
-        rho = float(np.max(np.abs(self.poles))) if self.poles.size else 0.0
+        self.poles = np.linalg.eigvals(f.Ad)  # of the filter, discrete
+        rho = radius(self.poles)
         if not rho < 1.0:
             raise EstimationError(f"{name}: the estimator filter is not stable (spectral "
                                   f"radius {rho!r} >= 1)")
         self.output_names = tuple(output_names)
         self.notes = tuple(notes)
         self.info = dict(info or {})
-        f = self._f
         pred = None if predictor is None else (predictor.Ad, predictor.Bd, predictor.C,
                                                predictor.D)
         self._rec, self._T = filters.build(f.Ad, f.Bd, f.C, f.D, predictor=pred)
-        self._last = 0.0
-        self.held = False
-        self.predicted = False
+        self.reset()
 
     @property
     def filter(self) -> DiscreteModel:
@@ -301,11 +224,18 @@ class LinearFilterEstimator(ForceEstimator):
         """:meth:`ForceEstimator.update_many` computing the force row alone (the
         recursion still keeps every output of the last sample, which a hold repeats)."""
         v, b = paired_samples(voltage, base)
-        force = output_buffer(out, v.shape[0])
-        status = filters.run_outputs(*self._rec, v, b, force.reshape(-1, 1))
+        return self._run(v, b, output_buffer(out, v.shape[0]))
+
+    def update_many_all(self, voltage, base) -> np.ndarray:
+        """All outputs for a chunk, shape (n_time, n_outputs) (names in ``output_names``)."""
+        v, b = paired_samples(voltage, base)
+        return self._run(v, b, np.empty((v.shape[0], self._f.C.shape[0])))
+
+    def _run(self, v, b, y):
+        status = filters.run_outputs(*self._rec, v, b, y if y.ndim == 2 else y.reshape(-1, 1))
         if v.shape[0]:
             self._status(status)
-        return force
+        return y
 
     def edges(self) -> Edges:
         """Start edge: the filter's slowest pole from the zero state; causal, so no
@@ -314,15 +244,6 @@ class LinearFilterEstimator(ForceEstimator):
                      delay_s=self.info.get("delay_s"),
                      how="start: the filter's slowest pole from the zero state; causal: "
                          "no end edge")
-
-    def update_many_all(self, voltage, base) -> np.ndarray:
-        """All outputs for a chunk, shape (n_time, n_outputs) (names in ``output_names``)."""
-        v, b = paired_samples(voltage, base)
-        y = np.empty((v.shape[0], self._f.C.shape[0]))
-        status = filters.run_outputs(*self._rec, v, b, y)
-        if v.shape[0]:
-            self._status(status)
-        return y
 
     def discrete_filter(self) -> DiscreteModel:
         return self._f
@@ -337,19 +258,10 @@ def estimator_class(name: str) -> type:
 
 
 def make_estimator(name: str, sensor: Sensor, **options) -> Estimator:
-    """Build a force estimator by name: ``estimator_class(name)(sensor, **options)``.
-
-    Parameters
-    ----------
-    name : {"kalman", "inverse", "observer", "lpm", "offline"}
-        :class:`~.kalman.KalmanEstimator`, :class:`~.inverse.InverseEstimator`,
-        :class:`~.observer_inverse.ObserverEstimator`,
-        :class:`~.lpm.LPMEstimator` or :class:`~.offline.OfflineInverter`.
-    sensor : Sensor
-    **options
-        The class's parameters (``dt`` [s], ``n_modes``, ``base_input``, and its
-        own); an option the class does not take is an
-        :class:`~piezocantilever.errors.EstimationError` that lists them.
+    """Build a force estimator by name (a key of :data:`METHODS`):
+    ``estimator_class(name)(sensor, **options)``, ``options`` the class's
+    parameters; one the class does not take is an
+    :class:`~piezocantilever.errors.EstimationError` that lists them.
 
     Examples
     --------
@@ -370,28 +282,9 @@ def make_estimator(name: str, sensor: Sensor, **options) -> Estimator:
 
 def estimate_force(name: str, sensor: Sensor, *, t, voltage, base=None,
                    **options) -> EstimationResult:
-    """Estimate the tip force over a whole record (batch call).
-
+    """Estimate the tip force over a whole record (batch call):
     ``make_estimator(name, sensor, dt=dt, **options).estimate(t, voltage, base)``
-    with dt the sample time of ``t``.
-
-    Parameters
-    ----------
-    name : str
-        Estimator name, as for :func:`make_estimator`.
-    sensor : Sensor
-    t : array_like, shape (n_time,)
-        Uniform sample instants [s].
-    voltage : array_like, shape (n_time,)
-        Bridge output V_o [V].
-    base : array_like, shape (n_time,), optional
-        Base position S [m] or acceleration S'' [m/s^2]; a fixed base if omitted.
-    **options
-        The estimator's parameters (``base_input``, ``n_modes``, ...).
-
-    Returns
-    -------
-    EstimationResult
+    with dt the sample time of the uniform ``t`` (:meth:`Estimator.estimate`).
 
     Examples
     --------

@@ -63,15 +63,8 @@ class KalmanEstimator(LinearFilterEstimator):
 
     Parameters
     ----------
-    sensor : Sensor
-    dt : float
-        Sample time [s].
-    n_modes : int, default 4
-        Modes of the DPM (static-correction realisation, exact static gain),
-        from 1 to :data:`piezocantilever.limits.MAX_MODES`; the filter has 2 n_modes
-        + 1 (+1 for a position input, +1 for the integrated random walk)
-        states.
-    base_input : {"position", "acceleration"}, default "position"
+    sensor, dt, n_modes, base_input, warn_nyquist
+        The arguments every estimator takes (:func:`~.checks.check_design`).
     bandwidth_hz : float, optional
         Target estimation bandwidth f_c [Hz], in (0, fs/2), which sets the
         random-walk intensity (module docstring); default
@@ -90,12 +83,11 @@ class KalmanEstimator(LinearFilterEstimator):
         for a position input, 0 for an acceleration input.
     temperature : float, default 300
         Bridge temperature [K] for the default voltage noise.
-    warn_nyquist : bool, default True
-        Warn (:class:`~piezocantilever.estimation.NyquistWarning`) when model
-        modes lie above the Nyquist frequency.
 
     Notes
     -----
+    The filter has 2 n_modes + 1 states (+1 for a position input, +1 for the
+    integrated random walk).
     Outputs of :attr:`filter`: ``force`` [N], ``tip_deflection`` [m] (the
     estimated w_L), and ``force_rate`` [N/s] for the integrated random walk.
     A NaN voltage skips the measurement update (:attr:`predicted`).
@@ -164,31 +156,23 @@ class KalmanEstimator(LinearFilterEstimator):
         """
         v, b = paired_samples(voltage, base)
         force = self.update_many(v, b)
-        std = np.full(v.shape[0], self.force_std())
+        n = v.shape[0]
+        std = np.full(n, self.force_std())
         gaps = np.flatnonzero(np.isnan(v))
-        if gaps.size:
-            c = self._cov
-            F, Q, H, R, K, i = c["F"], c["Q"], c["H"], c["R"], c["K"], c["i_force"]
-            P = c["P_prior"].copy()
-            Pss = c["P_prior"]
-            ImKH = np.eye(F.shape[0]) - K @ H
-            k = int(gaps[0])
-            n = v.shape[0]
-            while k < n:
-                if np.isnan(v[k]):
-                    Ppost = P
-                else:
-                    Ppost = ImKH @ P @ ImKH.T + (K * R) @ K.T  # Joseph form, any gain
-                std[k] = math.sqrt(max(Ppost[i, i], 0.0))
-                P = F @ Ppost @ F.T + Q
-                k += 1
-                if k < n and not np.isnan(v[k]) and \
-                        np.max(np.abs(P - Pss)) <= 1e-9 * np.max(np.abs(Pss)):
-                    nxt = gaps[gaps >= k]
-                    if nxt.size == 0:
-                        break
-                    k = int(nxt[0])
-                    P = Pss.copy()
+        c = self._cov
+        F, Q, H, R, K, i, Pss = (c[k] for k in ("F", "Q", "H", "R", "K", "i_force", "P_prior"))
+        ImKH = np.eye(F.shape[0]) - K @ H
+        k, P = (int(gaps[0]) if gaps.size else n), Pss.copy()
+        while k < n:
+            # Joseph form of the measurement update, right for any gain
+            Ppost = P if np.isnan(v[k]) else ImKH @ P @ ImKH.T + (K * R) @ K.T
+            std[k] = math.sqrt(max(Ppost[i, i], 0.0))
+            P = F @ Ppost @ F.T + Q
+            k += 1
+            if k < n and not np.isnan(v[k]) and \
+                    np.max(np.abs(P - Pss)) <= 1e-9 * np.max(np.abs(Pss)):
+                nxt = gaps[gaps >= k]  # back at the steady value: on to the next gap
+                k, P = (int(nxt[0]) if nxt.size else n), Pss.copy()
         return force, std
 
 
@@ -264,25 +248,16 @@ def _augmented(dm, *, irw: bool, q: float, sb: float, dt: float):
     """The sampled DPM with the force states appended (module docstring):
     (F, Gb the base column, Q, Hfull the voltage and deflection rows)."""
     nx = dm.Ad.shape[0]
-    nz = nx + (2 if irw else 1)
-    F = np.zeros((nz, nz))
-    F[:nx, :nx] = dm.Ad
-    F[:nx, nx] = dm.Bd[:, 0]
-    Gb = np.zeros(nz)
-    Gb[:nx] = dm.Bd[:, 1]
-    Q = np.zeros((nz, nz))
-    if irw:
-        F[nx, nx] = F[nx + 1, nx + 1] = 1.0
-        F[nx, nx + 1] = dt
-        Q[nx:, nx:] = q * np.array([[dt ** 3 / 3, dt ** 2 / 2], [dt ** 2 / 2, dt]])
-    else:
-        F[nx, nx] = 1.0
-        Q[nx, nx] = q * dt
-    Q += sb ** 2 * np.outer(Gb, Gb)
+    Ff, Qf = (np.array([[1.0, dt], [0.0, 1.0]]), np.array([[dt ** 3 / 3, dt ** 2 / 2],
+                                                           [dt ** 2 / 2, dt]])) if irw \
+        else (np.ones((1, 1)), np.array([[dt]]))
+    nf = Ff.shape[0]
     # the FOH/ZOH force enters x[k+1] through Bf f[k]; the force's own state feeds it
-    Hfull = np.zeros((2, nz))
-    Hfull[:, :nx] = dm.C
-    Hfull[:, nx] = dm.D[:, 0]
+    F = scipy.linalg.block_diag(dm.Ad, Ff)
+    F[:nx, nx] = dm.Bd[:, 0]
+    Gb = np.concatenate([dm.Bd[:, 1], np.zeros(nf)])
+    Q = scipy.linalg.block_diag(np.zeros((nx, nx)), q * Qf) + sb ** 2 * np.outer(Gb, Gb)
+    Hfull = np.hstack([dm.C, dm.D[:, [0]], np.zeros((2, nf - 1))])
     return F, Gb, Q, Hfull
 
 

@@ -7,23 +7,39 @@ from __future__ import annotations
 import math
 import warnings
 
+from ..control import (MRCPE, Acquisition, ForceReference, Numerics, Sample, Stage, Surface,
+                       make_controller)
+from ..control.controllers import pi_observers
+from ..control.loop import loop_estimator
 from ..errors import ExportError
+from ..estimation import EstimationError, NyquistWarning, make_estimator
+from ..io.jsonio import to_jsonable
 from ..parameters import Sensor
+from ..readout.noise import bridge_johnson_density
+from ..validation import number, positive
 from .precision import single_precision_criterion, vso_recursion
-from .realization import (Design, check_estimator_name, check_rate, const,
-                          hold_assumptions, jsonable, linear_parts, paper_parts)
+from .realization import (Design, check_estimator_name, const,
+                          hold_assumptions, linear_parts, paper_parts)
 
 __all__ = ["design_estimator", "design_controller"]
 
 
 def _estimator_parts(est, name: str) -> tuple:
-    """(form, constants, extra matrices, precision model, states) of the
-    estimator the step runs (:mod:`.realization`)."""
+    """(form, constants, extra matrices, precision model, states, predictor)
+    of the estimator the step runs (:mod:`.realization`)."""
     if name == "observer":
-        consts, extra, pm = paper_parts(est)
-        return "paper", consts, extra, pm, int(est.inverse_filter.Ad.shape[0])
-    form, consts, extra, pm = linear_parts(est)
-    return form, consts, extra, pm, int(est.discrete_filter().Ad.shape[0])
+        form, (consts, extra, pm) = "paper", paper_parts(est)
+        n = est.inverse_filter.Ad.shape[0]
+    else:
+        form, consts, extra, pm = linear_parts(est)
+        n = est.discrete_filter().Ad.shape[0]
+    return form, consts, extra, pm, int(n), any(c.name == "PA" for c in consts)
+
+
+def _info(est, notes, **more) -> dict:
+    """The description of a design: the estimator's notes and info, the warnings."""
+    return {"notes": list(est.notes), "estimator_info": to_jsonable(getattr(est, "info", {})),
+            "warnings": notes, **more}
 
 
 def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int = 4,
@@ -56,9 +72,8 @@ def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int 
     >>> d.form, d.predictor, d.n_states
     ('modal', True, 10)
     """
-    from ..estimation import EstimationError, NyquistWarning, make_estimator
     check_estimator_name(estimator)
-    rate_hz = check_rate(rate_hz)
+    rate_hz = positive(rate_hz, where="rate", unit="Hz", error=ExportError)
     dt = 1.0 / rate_hz
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NyquistWarning)
@@ -68,17 +83,14 @@ def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int 
         except (EstimationError, TypeError) as exc:
             raise ExportError(f"estimator {estimator!r}: {exc}") from None
     notes = [str(w.message) for w in caught]
-    info = {"notes": list(est.notes), "estimator_info": jsonable(getattr(est, "info", {})),
-            "warnings": notes,
-            "hold_assumptions": hold_assumptions(sensor, estimator, n_modes, base_input, dt,
-                                                  in_loop=False)}
-    form, consts, extra, pm, n = _estimator_parts(est, estimator)
-    predictor = any(c.name == "PA" for c in consts)
+    info = _info(est, notes, hold_assumptions=hold_assumptions(sensor, estimator, n_modes,
+                                                               base_input, dt, in_loop=False))
+    form, consts, extra, pm, n, predictor = _estimator_parts(est, estimator)
     if estimator != "observer":
         info["output_names"] = list(est.output_names)
     info["single_precision"] = single_precision_criterion(pm)
     opts = {"estimator": estimator, "n_modes": int(n_modes), "rate_hz": rate_hz,
-            "base_input": base_input, **{k: jsonable(v) for k, v in options.items()}}
+            "base_input": base_input, **{k: to_jsonable(v) for k, v in options.items()}}
     est.reset()
     return Design(kind="estimator", estimator=estimator, controller=None, form=form,
                   predictor=predictor, base_input=base_input, dt=dt, n_states=int(n),
@@ -91,8 +103,7 @@ def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int 
 # controller
 
 def _check_surface(stage, surface_position: float) -> None:
-    if not math.isfinite(surface_position):
-        raise ExportError(f"surface position = {surface_position!r} m must be finite")
+    number(surface_position, where="surface position", unit="m", error=ExportError)
     lo_v, hi_v = stage.voltage_limits
     lo_t, hi_t = stage.travel
     u0 = surface_position / stage.gain
@@ -105,10 +116,6 @@ def _loop_objects(sensor, estimator: str, controller: str, stage, *, dt: float, 
                   estimator_options) -> tuple:
     """(estimator, controller, warnings) as the loop builds them
     (:func:`~piezocantilever.control.loop.loop_estimator`)."""
-    from ..control import make_controller
-    from ..control.loop import loop_estimator
-    from ..estimation import EstimationError, NyquistWarning, make_estimator
-    from ..readout.noise import bridge_johnson_density
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
@@ -155,10 +162,8 @@ def _reference_constants(sensor, reference, stage, surface_position: float) -> l
 
 def _law_constants(ctrl, stage, *, dt: float, dt_loop: float) -> tuple[list, list, dict]:
     """(constants, precision model, observers' description) of the MRC-PE or PI law."""
-    from ..control import MRCPE
     cr = ctrl.record(stage, dt=dt)
     if not isinstance(ctrl, MRCPE):
-        from ..control.controllers import pi_observers
         po, vo = pi_observers(dt)
         obs = {"note": "the loop's observers beside a PI only feed its recorded estimates; "
                        "the exported PI step leaves them out",
@@ -229,9 +234,8 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
     -------
     Design
     """
-    from ..control import ForceReference, Sample, Stage
     check_estimator_name(estimator)
-    rate_hz = check_rate(rate_hz)
+    rate_hz = positive(rate_hz, where="rate", unit="Hz", error=ExportError)
     dt = 1.0 / rate_hz
     if controller not in ("mrcpe", "pi"):
         raise ExportError(f"controller = {controller!r} must be 'mrcpe' or 'pi'")
@@ -239,14 +243,12 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
         raise ExportError(f"sample must be a Sample, got {type(sample).__name__}")
     stage = stage or Stage()
     _check_surface(stage, surface_position)
-    if not (math.isfinite(plant_step) and plant_step > 0):
-        raise ExportError(f"plant_step = {plant_step!r} s must be positive")
+    positive(plant_step, where="plant_step", unit="s", error=ExportError)
     if reference is None:
         reference = ForceReference(assumed_stiffness=sample.nominal_stiffness(100e-9))
     est, ctrl, notes = _loop_objects(sensor, estimator, controller, stage, dt=dt,
                                      n_modes=n_modes, estimator_options=estimator_options)
-    form, ec, extra, pm, n = _estimator_parts(est, estimator)
-    predictor = any(c.name == "PA" for c in ec)
+    form, ec, extra, pm, n, predictor = _estimator_parts(est, estimator)
     n_sub = max(1, int(math.ceil(dt / plant_step - 1e-9)))
     dt_loop = (dt / n_sub) * n_sub
     law, pm_law, obs = _law_constants(ctrl, stage, dt=dt, dt_loop=dt_loop)
@@ -254,27 +256,25 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
                      "observers and the outer integral")] + ec
               + _reference_constants(sensor, reference, stage, surface_position) + law)
     pm = pm + pm_law
-    info = {"notes": list(est.notes), "estimator_info": jsonable(getattr(est, "info", {})),
-            "warnings": notes, "controller": jsonable(ctrl.to_dict()),
-            "observers": jsonable(obs),
-            "reference": {"assumed_stiffness_n_per_m": reference.assumed_stiffness,
-                          "integral_rate_rad_s": reference.integral_rate,
-                          "tracking_tolerance_m": reference.tracking_tolerance},
-            "stage": {"resonance_hz": stage.resonance_hz, "damping_ratio": stage.damping_ratio,
-                      "gain_m_per_v": stage.gain, "travel_m": list(stage.travel),
-                      "voltage_limits_v": list(stage.voltage_limits),
-                      "hysteresis": stage.hysteresis is not None},
-            "sample": jsonable(sample.to_dict()),
-            "hold_assumptions": hold_assumptions(sensor, estimator, n_modes, "position", dt,
-                                                 in_loop=True),
-            # the outer integral and the PI integrator or the law's time-delay form
-            "single_precision": single_precision_criterion(pm, integrators=2)}
+    info = _info(
+        est, notes, controller=to_jsonable(ctrl.to_dict()), observers=to_jsonable(obs),
+        reference={"assumed_stiffness_n_per_m": reference.assumed_stiffness,
+                   "integral_rate_rad_s": reference.integral_rate,
+                   "tracking_tolerance_m": reference.tracking_tolerance},
+        stage={"resonance_hz": stage.resonance_hz, "damping_ratio": stage.damping_ratio,
+               "gain_m_per_v": stage.gain, "travel_m": list(stage.travel),
+               "voltage_limits_v": list(stage.voltage_limits),
+               "hysteresis": stage.hysteresis is not None},
+        sample=to_jsonable(sample.to_dict()),
+        hold_assumptions=hold_assumptions(sensor, estimator, n_modes, "position", dt,
+                                          in_loop=True),
+        # the outer integral and the PI integrator or the law's time-delay form
+        single_precision=single_precision_criterion(pm, integrators=2))
     opts = {"controller": controller, "estimator": estimator, "n_modes": int(n_modes),
             "rate_hz": rate_hz, "surface_position_m": float(surface_position),
             "plant_step_s": float(plant_step),
-            "sample": jsonable(sample.to_dict()),
-            "estimator_options": jsonable(estimator_options or {})}
-    from ..control import Acquisition, Numerics, Surface
+            "sample": to_jsonable(sample.to_dict()),
+            "estimator_options": to_jsonable(estimator_options or {})}
     loop = dict(sample=sample, controller=ctrl, estimator=est, stage=stage,
                 surface=Surface(position=float(surface_position)), reference=reference,
                 acquisition=Acquisition(rate_hz=rate_hz),

@@ -1,39 +1,22 @@
 """Exact zero-order-hold simulation in modal coordinates, run by the SIMD
 lanes (docs/theory.md section 10).
 
-Approach
---------
-The discrete model x[k+1] = Ad x[k] + Bd u[k], y[k] = C x[k] + D u[k]
-(Ad = e^{A dt}, Bd from the same matrix exponential: exact for inputs held
-over each sample) is put once in the package's one realisation, the real
-block-diagonal modal form of :func:`piezocantilever.kernels.filters.modal_realization`.
-A 2x2 block [[a, b], [-b, a]] acting on the coordinates (z_r, z_r+1) is one
-complex coordinate zeta = z_r + i z_r+1 multiplied by mu = a - i b; a real
-pole is a coordinate whose imaginary part stays zero. So (:func:`modal_form`)
-y[k] = D u[k] + Re sum_i g_i zeta_i[k], zeta_i[k+1] = mu_i zeta_i[k] + w_i . u[k],
-with w_i = B_r + i B_r+1 and g_i = C_r - i C_r+1 (C and B of the real form).
-The first output's weights are folded into the coordinates
-(zeta_i <- g_0i zeta_i), the other outputs weighted by g_oi / g_0i, so each
-sample costs, per mode, one complex multiply and one complex input dot
-product, plus one complex product per output: about
-2 n_modes (2 + n_inputs + n_outputs) flops a sample, against
-(2 n_modes)^2 + ... for the dense recursion. The loop runs the modes in
-SIMD lanes, eight at a time, with their states in registers
-(:func:`piezocantilever.kernels.lanes.modal`, docs/theory.md section 10.2).
-
-Where the real modal form does not apply (balanced eigenvector condition at
-or above :data:`~piezocantilever.kernels.filters.COND_LIMIT`, nearly coincident
-modes), the dense recursion runs instead
-(:func:`piezocantilever.kernels.filters.dense_run`).
-
-Every sum runs in an order fixed in the loop's source (no ``fastmath``;
-docs/theory.md section 10.5), so a record split into chunks gives
-bit-identical outputs to one run (:class:`Simulator` carries the modal
-state across chunks), whatever the number of threads.
+The discrete model x[k+1] = Ad x[k] + Bd u[k], y[k] = C x[k] + D u[k] runs
+in the package's one realisation, the real block-diagonal modal form of
+:func:`piezocantilever.kernels.filters.modal_realization`, written with one
+complex coordinate per block (:func:`complex_notation`, the first output's
+weights folded into the coordinates; docs/theory.md section 10.2) for the
+lane loop :func:`piezocantilever.kernels.lanes.modal`. Where that form does
+not apply (section 10.4) the dense recursion
+:func:`piezocantilever.kernels.filters.dense_run` runs instead. Every sum
+runs in an order fixed in the loop's source (section 10.5), so a record
+split into chunks (:class:`Simulator` carries the state across them) gives
+the same bits as one run, whatever the number of threads.
 """
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -99,12 +82,6 @@ def modal_form(Ad, Bd, C, D) -> ModalForm | None:
     return None if real is None else complex_notation(real)
 
 
-def _parts(a) -> tuple[np.ndarray, np.ndarray]:
-    """Real and imaginary parts of a complex array, each C-ordered."""
-    a = np.asarray(a, dtype=complex)
-    return np.ascontiguousarray(a.real), np.ascontiguousarray(a.imag)
-
-
 def as_inputs(u, n_inputs: int) -> tuple[np.ndarray, ...]:
     """The inputs as a tuple of 1-D float64 arrays of equal length, without
     copying any that already are (the rows of a C-ordered 2-D array are)."""
@@ -123,27 +100,25 @@ def as_inputs(u, n_inputs: int) -> tuple[np.ndarray, ...]:
     return tuple(np.ascontiguousarray(r) for r in u)
 
 
-def first_nonuniform(t: np.ndarray, dt: float, tol: float, chunk: int = 1 << 16) -> int:
-    """First k with |t[k+1] - t[k] - dt| > tol, or -1: in chunks, so that
-    no temporary is larger than ``chunk`` samples."""
-    for a in range(0, max(len(t) - 1, 0), chunk):
-        d = np.diff(t[a:a + chunk + 1])
-        bad = ~(np.abs(d - dt) <= tol)
-        if bad.any():
-            return a + int(np.argmax(bad))
-    return -1
-
-
-def _first_nonfinite(inputs, chunk: int = 1 << 16) -> int:
-    """First sample at which any input is not finite, or -1 (chunked)."""
-    n = len(inputs[0]) if inputs else 0
+def _first(n: int, bad_in, chunk: int = 1 << 16) -> int:
+    """First k < n with ``bad_in(a, b)[k - a]`` true, or -1: in chunks [a, b),
+    so that no temporary is larger than ``chunk`` samples."""
     for a in range(0, n, chunk):
-        bad = np.zeros(min(chunk, n - a), dtype=bool)
-        for r in inputs:
-            bad |= ~np.isfinite(r[a:a + chunk])
+        bad = bad_in(a, min(a + chunk, n))
         if bad.any():
             return a + int(np.argmax(bad))
     return -1
+
+
+def first_nonuniform(t: np.ndarray, dt: float, tol: float) -> int:
+    """First k with |t[k+1] - t[k] - dt| > tol, or -1 (chunked)."""
+    return _first(max(len(t) - 1, 0), lambda a, b: ~(np.abs(np.diff(t[a:b + 1]) - dt) <= tol))
+
+
+def _first_nonfinite(inputs) -> int:
+    """First sample at which any input is not finite, or -1 (chunked)."""
+    return _first(len(inputs[0]) if inputs else 0,
+                  lambda a, b: ~np.logical_and.reduce([np.isfinite(r[a:b]) for r in inputs]))
 
 
 class _Lanes(NamedTuple):
@@ -177,26 +152,24 @@ def _lane_arrays(form: ModalForm, G: np.ndarray, d: np.ndarray, x0: np.ndarray) 
     def pad(a):  # (..., n_m) complex -> (..., n_g, LANES) real and imaginary
         out = np.zeros(a.shape[:-1] + (n_p,), complex)
         out[..., :n_m] = a
-        return _parts(out.reshape(a.shape[:-1] + (n_p // LANES, LANES)))
+        out = out.reshape(a.shape[:-1] + (n_p // LANES, LANES))
+        return np.ascontiguousarray(out.real), np.ascontiguousarray(out.imag)
 
     Wt = np.zeros((max(4, W.shape[1]), n_m), complex)  # four rows at least
     Wt[:W.shape[1]] = W.T
     # the loop sums its first output row in the recursion: a model with none
     # gets a row of zeros, written to a scratch row (advance)
-    hr, hi = pad(H if H.shape[0] else np.zeros((1, n_m), complex))
-    mr, mi = pad(form.mu)
-    wr, wi = pad(Wt)
-    dk = d if d.shape[0] else np.zeros((1, d.shape[1]))
-    return _Lanes(mr=mr, mi=mi, wr=wr, wi=wi, hr=hr, hi=hi, d=dk, c=c,
+    H = H if H.shape[0] else np.zeros((1, n_m), complex)
+    return _Lanes(*pad(form.mu), *pad(Wt), *pad(H),
+                  d=d if d.shape[0] else np.zeros((1, d.shape[1])), c=c,
                   z0=pad(c * (form.Vinv @ x0)))
 
 
 def _checked(Ad, Bd, C, D) -> tuple:
     """The four matrices as C-ordered float64, their shapes consistent."""
     Ad, Bd, C, D = (np.ascontiguousarray(a, dtype=float) for a in (Ad, Bd, C, D))
-    n = Ad.shape[0] if Ad.ndim == 2 else -1
-    if Ad.ndim != 2 or Bd.ndim != 2 or C.ndim != 2 or D.ndim != 2 or Ad.shape != (n, n) \
-            or Bd.shape[0] != n or C.shape[1] != n or D.shape != (C.shape[0], Bd.shape[1]):
+    if any(a.ndim != 2 for a in (Ad, Bd, C, D)) or Ad.shape != (Bd.shape[0], C.shape[1]) \
+            or Ad.shape[0] != Ad.shape[1] or D.shape != (C.shape[0], Bd.shape[1]):
         raise ParameterError(f"inconsistent discrete model shapes Ad{Ad.shape} Bd{Bd.shape} "
                              f"C{C.shape} D{D.shape}")
     return Ad, Bd, C, D
@@ -274,7 +247,6 @@ class Simulator:
         self.n_states, self.n_inputs, self.n_outputs = n, self.Bd.shape[1], self.C.shape[0]
         self.states = bool(states)
         self.rows = self.n_outputs + (n if self.states else 0)
-        self.samples = 0
         real = _realization(self.Ad, self.Bd, self.C, self.D, method, realization)
         self.method = "dense" if real is None else "modal"
         self.form = None if real is None else complex_notation(real)
@@ -300,7 +272,6 @@ class Simulator:
         """A copy that starts again from this simulator's initial state,
         sharing its (read-only) coefficients: many records of one model
         without factorising it again."""
-        import copy
         new = copy.copy(self)
         new._restart()
         return new
@@ -393,14 +364,11 @@ class Simulator:
 
     def _advance_lanes(self, inputs, y, t, dt, tol):
         m = y.shape[1]
-        L = self._lanes
         first = inputs[0] if inputs else np.zeros(m)  # finite: weighted by 0
-        slots = (inputs + (first,) * 4)[:4]
         ux = np.ascontiguousarray(np.vstack(inputs[4:])) if len(inputs) > 4 else _EMPTY2
-        tt = _EMPTY1 if t is None else t
-        yk = y if y.shape[0] else np.empty((1, m))
-        return lane_modal(L.mr, L.mi, L.wr, L.wi, L.hr, L.hi, L.d, self._zr, self._zi,
-                          *slots, ux, tt, np.array([dt, tol]), yk, 0)
+        return lane_modal(*self._lanes[:7], self._zr, self._zi, *(inputs + (first,) * 4)[:4],
+                          ux, _EMPTY1 if t is None else t, np.array([dt, tol]),
+                          y if y.shape[0] else np.empty((1, m)), 0)
 
 
 _EMPTY1 = np.empty(0)

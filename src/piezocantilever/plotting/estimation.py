@@ -1,10 +1,5 @@
 """Figures of force estimation: a force recovered from a recorded voltage, and
-estimators compared on test forces.
-
-The core never imports this module; the functions take computed results
-and return a matplotlib Figure, following the conventions of
-:mod:`piezocantilever.plotting._base`.
-"""
+estimators compared on test forces (conventions: :mod:`._base`)."""
 
 from __future__ import annotations
 
@@ -22,40 +17,19 @@ _METHODS = {"kalman": "Kalman input estimation", "inverse": "reflected causal in
 
 
 def plot_force_estimate(estimate, *, voltage=None, true_force=None, title: str | None = None):
-    """The tip force recovered from a record, against the true force when known.
-
-    Parameters
-    ----------
-    estimate : piezocantilever.estimation.EstimationResult
-        ``t`` [s], ``force`` [N], ``force_std`` [N] or None, ``method``;
-        ``metadata["model"]`` (the estimator's model) goes into the caption.
-    voltage : array_like, shape (n_time,), optional
-        The recorded bridge output V_o [V] at ``estimate.t``; drawn in a
-        panel of its own above the force.
-    true_force : array_like, shape (n_time,), optional
-        The true tip force [N] at ``estimate.t`` (a simulated record holds
-        it, e.g. the ``force`` column of ``piezocantilever simulate``):
-        drawn under the estimate, and the estimation error f_hat - f in a
-        panel below.
-    title : str, optional
-        First line of the caption (default: "Tip force recovered from the
-        bridge output").
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        Panels, top to bottom: V_o (with ``voltage``), the force, and the
-        error (with ``true_force``). A one-sigma band is drawn when the
-        method gives one. Time in one unit chosen from the record length.
+    """The tip force of an :class:`~piezocantilever.estimation.EstimationResult`
+    (with its one-sigma band when the method gives one), under the recorded
+    bridge output ``voltage`` [V] and over the ``true_force`` [N] with the
+    estimation error f_hat - f below, when given (each shaped as
+    ``estimate.t``); the method and ``metadata["model"]`` in the caption,
+    ``title`` its first line.
 
     Raises
     ------
     ParameterError
-        ``voltage`` or ``true_force`` does not have the shape of
-        ``estimate.t``.
+        ``voltage`` or ``true_force`` does not have the shape of ``estimate.t``.
     """
-    t = np.asarray(estimate.t, dtype=float)
-    f_hat = np.asarray(estimate.force, dtype=float)
+    t, f_hat = np.asarray(estimate.t, dtype=float), np.asarray(estimate.force, dtype=float)
     arrays = {}
     for name, x in (("voltage", voltage), ("true_force", true_force)):
         if x is not None:
@@ -64,8 +38,7 @@ def plot_force_estimate(estimate, *, voltage=None, true_force=None, title: str |
                 raise ParameterError(f"{name} has shape {x.shape}; the estimate's time has "
                                  f"shape {t.shape}")
             arrays[name] = x
-    panels = ["voltage"] * ("voltage" in arrays) + ["force"] + ["error"] * ("true_force"
-                                                                              in arrays)
+    panels = ["voltage"] * ("voltage" in arrays) + ["force"] + ["error"] * ("true_force" in arrays)
     ratios = {"voltage": 2, "force": 3, "error": 2}
     fig, axes = subplots(len(panels), 1, sharex=True, squeeze=False,
                          figsize=(7.5, 1.2 + 1.9 * len(panels)),
@@ -76,14 +49,12 @@ def plot_force_estimate(estimate, *, voltage=None, true_force=None, title: str |
         vf, vu = si_scale(arrays["voltage"], "V")
         ax["voltage"].plot(t * tf, arrays["voltage"] * vf, lw=0.7, color=series_style(2)["color"])
         ax["voltage"].set_ylabel(axis_label("bridge output", "V_o", vu))
-
-    ref = [f_hat] + ([arrays["true_force"]] if "true_force" in arrays else [])
-    ff, fu = si_scale(np.concatenate(ref), "N")
+    ff, fu = si_scale(np.concatenate([f_hat, *([arrays["true_force"]] if "true_force" in arrays
+                                               else [])]), "N")
     a = ax["force"]
-    method = _METHODS.get(estimate.method, estimate.method)
     if "true_force" in arrays:
-        a.plot(t * tf, arrays["true_force"] * ff, label="true $f$", **dict(REFERENCE, lw=1.2,
-                                                                           ls="--"))
+        a.plot(t * tf, arrays["true_force"] * ff, label="true $f$",
+               **dict(REFERENCE, lw=1.2, ls="--"))
     a.plot(t * tf, f_hat * ff, lw=0.9, label=r"estimated $\hat f$", zorder=3,
            **series_style(0))
     std = getattr(estimate, "force_std", None)
@@ -93,7 +64,6 @@ def plot_force_estimate(estimate, *, voltage=None, true_force=None, title: str |
                        color=series_style(0)["color"], label=r"$\hat f \pm 1\sigma$")
     a.set_ylabel(axis_label("tip force", None, fu))
     legend_outside(a)
-
     if "error" in ax:
         err = f_hat - arrays["true_force"]
         ef, eu = si_scale(err, "N")
@@ -108,44 +78,26 @@ def plot_force_estimate(estimate, *, voltage=None, true_force=None, title: str |
     axes[-1, 0].set_xlabel(axis_label("time", "t", tu))
     model = (estimate.metadata or {}).get("model") if hasattr(estimate, "metadata") else None
     set_caption(fig, title or "Tip force recovered from the bridge output",
-                model=f"{method}" + (f", {describe_model(model)}" if model else ""))
+                model=f"{_METHODS.get(estimate.method, estimate.method)}"
+                + (f", {describe_model(model)}" if model else ""))
     return fig
 
 
 def plot_estimator_comparison(t, forces, estimates, *, windows=None, truth: str | None = None,
                               estimator_model: str | None = None,
                               title: str | None = None):
-    """Several estimators on several test forces: the estimates over the true
-    force and, beside them, the estimation error of each.
+    """Several estimators on several test forces, one row per test: left the
+    estimates over the true force (black, dashed), right the estimate minus the
+    truth; one legend below.
 
-    Parameters
-    ----------
-    t : array_like, shape (n_time,)
-        Sample times [s].
-    forces : mapping of str -> array_like, each shape (n_time,)
-        Test name -> true tip force [N]; one row of panels per test.
-    estimates : mapping of str -> mapping of str -> array_like, each shape (n_time,)
-        Test name -> estimator label -> estimated force [N].
-    windows : mapping of str -> slice, optional
-        The samples each row shows (a zoom on the part that tells the
-        estimators apart); default the whole record. Time keeps one unit
-        for the whole figure.
-    truth, estimator_model : str, optional
-        Model names of the record and of the estimators (:func:`describe_model`),
-        for the caption.
-    title : str, optional
-        First line of the caption.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        Left column: tip force (the true force in black, dashed); right
-        column: estimate minus truth; one legend below all panels.
+    ``forces`` maps a test to its true force [N] at ``t`` [s], ``estimates`` a
+    test to {estimator label: estimated force [N]}; ``windows`` (test -> slice)
+    zooms each row on where the estimators differ, time keeping one unit.
+    ``truth`` and ``estimator_model`` name the models (:func:`describe_model`)
+    for the caption, ``title`` its first line.
     """
-    t = np.asarray(t, dtype=float)
-    names = list(forces)
+    t, names, windows = np.asarray(t, dtype=float), list(forces), dict(windows or {})
     labels = list(next(iter(estimates.values())))
-    windows = dict(windows or {})
     fig, axes = subplots(len(names), 2, squeeze=False, figsize=(9.0, 1.2 + 2.0 * len(names)))
     tf, tu = time_scale(t)
     for row, name in zip(axes, names):
@@ -164,33 +116,18 @@ def plot_estimator_comparison(t, forces, estimates, *, windows=None, truth: str 
         b.set_ylabel(axis_label("error", r"\hat f - f", eu))
     for a in axes[-1]:
         a.set_xlabel(axis_label("time", "t", tu))
-    legend_outside(fig, where="bottom", ncols=min(4, len(labels) + 1))
-    model = None
-    if truth or estimator_model:
-        model = "; ".join(x for x in (
-            f"record: {describe_model(truth)}" if truth else "",
-            f"estimators on the {describe_model(estimator_model)}" if estimator_model
-            else "") if x)
-    set_caption(fig, title or "Force estimators against the true force", model=model)
+    legend_outside(fig, ncols=min(4, len(labels) + 1))
+    model = "; ".join(([f"record: {describe_model(truth)}"] if truth else []) + (
+        [f"estimators on the {describe_model(estimator_model)}"] if estimator_model else []))
+    set_caption(fig, title or "Force estimators against the true force", model=model or None)
     return fig
 
 
 def plot_estimation_errors(errors, *, title: str | None = None, model: str | None = None):
-    """Grouped bars: an error measure of each estimator on each test force.
-
-    Parameters
-    ----------
-    errors : mapping of str -> mapping of str -> float
-        Test name -> estimator label -> rms estimation error [N] (e.g. the
-        ``rms_n`` of :func:`piezocantilever.studies.estimation.metrics`).
-    title, model : str, optional
-        Caption lines.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        A logarithmic error axis, the tests along the other; legend right.
-    """
+    """Grouped bars on a log axis: ``errors`` maps a test to {estimator label:
+    rms estimation error [N]} (the ``rms_n`` of
+    :func:`piezocantilever.studies.estimation.metrics`); ``title`` and
+    ``model`` are the caption's lines."""
     tests = list(errors)
     labels = list(next(iter(errors.values())))
     values = np.array([[errors[s][lb] for lb in labels] for s in tests], dtype=float)

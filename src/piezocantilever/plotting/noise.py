@@ -1,12 +1,7 @@
-"""Figures of the readout noise: the noise budget, the integrated noise of
-each source, the minimum detectable force against the bandwidth and the bias
-trade-off.
-
-The functions take computed results and return a matplotlib Figure,
-following the conventions of :mod:`piezocantilever.plotting._base`; the
-noise model is that of :mod:`piezocantilever.readout.noise`
-(docs/theory.md section 11).
-"""
+"""Figures of the readout noise (docs/theory.md section 11,
+:mod:`piezocantilever.readout.noise`): the noise budget, the integrated
+noise of each source, the minimum detectable force against the bandwidth
+and the bias trade-off (conventions: :mod:`._base`)."""
 
 from __future__ import annotations
 
@@ -23,10 +18,9 @@ _NAMES = {"johnson": "Johnson", "hooge": "Hooge 1/f", "amplifier": "amplifier",
 
 def _referred(n_modes) -> str:
     """The model through which the noise is referred to the tip force."""
-    if n_modes is None:
-        return "noise referred to the tip force through the DPM's $G_f$"
-    return (f"noise referred to the tip force through $G_f$ of the "
-            f"{describe_model(f'DPM-{n_modes}', form='static-correction')}")
+    return "noise referred to the tip force through " + (
+        "the DPM's $G_f$" if n_modes is None else
+        f"$G_f$ of the {describe_model(f'DPM-{n_modes}', form='static-correction')}")
 
 
 def _band(band) -> str:
@@ -34,34 +28,15 @@ def _band(band) -> str:
 
 
 def plot_noise_budget(budget, *, ax=None, title: str | None = None):
-    """Amplitude density of each noise source and of the total at the bridge
-    output, and the force noise density.
-
-    Parameters
-    ----------
-    budget : piezocantilever.readout.noise.NoiseBudget
-        ``freq`` [Hz], ``sources`` (PSD of each source [V^2/Hz]), ``total``,
-        ``voltage_density`` [V/sqrt(Hz)], ``force_density`` [N/sqrt(Hz)],
-        ``n_modes`` and ``temperature`` (for the caption).
-    ax : sequence of two Axes, optional
-        Draw into these (voltage density, force density) instead of a new
-        figure.
-    title : str, optional
-        First line of the caption (default: "Noise budget at the bridge
-        output").
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        Two log-log panels sharing the frequency axis; sources that are zero
-        everywhere are left out; the total in black; the legend right of the
-        upper panel.
-    """
+    """Amplitude density of each noise source (sources zero everywhere left
+    out) and of the total (black) at the bridge output, and the force noise
+    density, from a :class:`~piezocantilever.readout.noise.NoiseBudget`; two
+    log-log panels sharing the frequency axis, or drawn into ``ax`` (two Axes).
+    ``title`` is the caption's first line."""
     if ax is None:
-        fig, axes = subplots(2, 1, sharex=True, figsize=(7.5, 6.2))
-    else:
-        axes = np.atleast_1d(ax)
-        fig = axes[0].figure
+        ax = subplots(2, 1, sharex=True, figsize=(7.5, 6.2))[1]
+    axes = np.atleast_1d(ax)
+    fig = axes[0].figure
     f = np.asarray(budget.freq, dtype=float)
     ff, fu = si_scale(f, "Hz", log=True)
     vd = np.asarray(budget.voltage_density, dtype=float)
@@ -90,10 +65,9 @@ def plot_noise_budget(budget, *, ax=None, title: str | None = None):
     axes[-1].set_xlabel(axis_label("frequency", "f", fu))
     for a in axes:
         a.grid(alpha=0.3, which="both")
-    temperature = getattr(budget, "temperature", None)
     model = _referred(getattr(budget, "n_modes", None))
-    if temperature is not None:
-        model += f"; resistors and beam at {format_value(temperature, 'K')}"
+    if getattr(budget, "temperature", None) is not None:
+        model += f"; resistors and beam at {format_value(budget.temperature, 'K')}"
     bias, resistance = getattr(budget, "bias", None), getattr(budget, "resistance", None)
     if bias is not None and resistance is not None:
         model += (f"; bias $V_b$ = {format_value(bias, 'V')}, arm resistance "
@@ -105,19 +79,8 @@ def plot_noise_budget(budget, *, ax=None, title: str | None = None):
 
 def plot_resolution(res):
     """Bar chart of each source's rms output voltage over the band and their
-    total, with the minimum detectable forces in the caption.
-
-    Parameters
-    ----------
-    res : piezocantilever.readout.noise.Resolution
-        ``rms`` (each source [V]), ``total_rms`` [V], ``band`` [Hz],
-        ``mdf_dynamic``, ``mdf_static``, ``mdf_lumped`` [N], ``n_modes``.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One bar per source (the total in black), each labelled with its value.
-    """
+    total (black), each bar labelled with its value, and the minimum detectable
+    forces in the caption, from a :class:`~piezocantilever.readout.noise.Resolution`."""
     names = list(res.rms)
     values = np.array([res.rms[k] for k in names] + [res.total_rms], dtype=float)
     factor, unit = si_scale(values, "V")
@@ -141,26 +104,10 @@ def plot_resolution(res):
 
 def plot_mdf_bandwidth(f_hi, curves, *, f_lo: float = 1.0, n_modes: int | None = None,
                        title: str | None = None):
-    """Minimum detectable force over [f_lo, f_hi] against the upper band edge.
-
-    Parameters
-    ----------
-    f_hi : array_like, shape (n,)
-        Upper edges of the band [Hz].
-    curves : mapping of str -> array_like, each shape (n,)
-        Label -> minimum detectable force [N] at each ``f_hi``, drawn in the
-        order given; curves that coincide stay apart by line style and marker.
-    f_lo : float
-        Lower edge of every band [Hz], for the caption.
-    n_modes : int, optional
-        Modes of the DPM the noise is referred through, for the caption.
-    title : str, optional
-        First line of the caption.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
+    """Minimum detectable force over [``f_lo``, f_hi] [Hz] against the upper band
+    edge ``f_hi`` (n,): ``curves`` maps a label to the force [N] at each edge,
+    drawn in order, told apart by line style and marker. ``n_modes`` (the
+    DPM the noise is referred through) and ``f_lo`` go into the caption."""
     f = np.asarray(f_hi, dtype=float)
     ys = {k: np.asarray(v, dtype=float) for k, v in curves.items()}
     ff, fu = si_scale(f, "Hz", log=True)
@@ -179,33 +126,19 @@ def plot_mdf_bandwidth(f_hi, curves, *, f_lo: float = 1.0, n_modes: int | None =
 
 
 def plot_bias_tradeoff(tradeoff, *, band=None):
-    """Force resolution and self-heating against the bridge bias.
-
-    Parameters
-    ----------
-    tradeoff : piezocantilever.readout.noise.BiasTradeoff
-        ``bias`` [V], ``mdf_dynamic`` and ``mdf_static`` (minimum detectable
-        force over the band, through the DPM and through the static gain)
-        [N], ``power_per_arm`` (V_b^2 / 4R) [W], and its ``band`` [Hz].
-    band : (float, float), optional
-        The band for the labels; default ``tradeoff.band``.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        Two log-log axes sharing the bias axis; the legend sits below
-        them, outside the data.
-    """
-    vb = np.asarray(tradeoff.bias, dtype=float)
-    mdf = np.asarray(tradeoff.mdf_dynamic, dtype=float)
-    power = np.asarray(tradeoff.power_per_arm, dtype=float)
+    """Force resolution (through the DPM and through the static gain) and the
+    self-heating per arm V_b^2 / 4R against the bridge bias, from a
+    :class:`~piezocantilever.readout.noise.BiasTradeoff`: two log-log axes
+    sharing the bias axis, the legend below them; ``band`` [Hz] (default
+    ``tradeoff.band``) labels the curves."""
+    vb, mdf, power = (np.asarray(v, dtype=float) for v in (
+        tradeoff.bias, tradeoff.mdf_dynamic, tradeoff.power_per_arm))
     band = tradeoff.band if band is None else band
     fig, ax = subplots(figsize=(7, 4.6))
     mf, mu = si_scale(mdf, "N", log=True)
     pf, pu = si_scale(power, "W", log=True)
-    band_text = "" if band is None else f" over {_band(band)}"
-    ax.loglog(vb, mdf * mf, lw=1.5, label="minimum detectable force" + band_text
-              + ", through $G_f$", **series_style(0))
+    ax.loglog(vb, mdf * mf, lw=1.5, label="minimum detectable force" + (
+        "" if band is None else f" over {_band(band)}") + ", through $G_f$", **series_style(0))
     ax.loglog(vb, np.asarray(tradeoff.mdf_static, dtype=float) * mf, lw=1.2,
               label="the same, through the static gain", **series_style(2))
     ax.set_xlabel(axis_label("bridge bias", "V_b", "V"))
@@ -216,9 +149,8 @@ def plot_bias_tradeoff(tradeoff, *, band=None):
     ax2.loglog(vb, power * pf, lw=1.5, label=r"self-heating per arm $V_b^2/(4R)$",
                **series_style(1))
     ax2.set_ylabel(axis_label("self-heating per arm", "P", pu), color=series_style(1)["color"])
-    handles = ax.get_legend_handles_labels()[0] + ax2.get_legend_handles_labels()[0]
-    labels = ax.get_legend_handles_labels()[1] + ax2.get_legend_handles_labels()[1]
-    legend_outside(fig, where="bottom", ncols=2, handles=handles, labels=labels)
+    (h1, l1), (h2, l2) = ax.get_legend_handles_labels(), ax2.get_legend_handles_labels()
+    legend_outside(fig, ncols=2, handles=h1 + h2, labels=l1 + l2)
     set_caption(fig, "Bias trade-off: force resolution against self-heating",
                 model="noise referred to the tip force through the DPM's $G_f$ "
                       "(docs/theory.md section 11.7)")

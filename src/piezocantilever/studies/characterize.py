@@ -1,22 +1,12 @@
-"""The MEMS sample characterisation study: springs, Kelvin-Voigt solids and
-Hertz samples probed in closed loop and identified
-(:func:`piezocantilever.characterization.probe.characterize`; the purpose the
-paper names, section IV; docs/theory.md sections 8 and 13).
-
-The loop (:func:`piezocantilever.control.simulate_loop`) records the
-measured bridge voltage and the stage's position sensor; the
-identification is that of recorded curves
-(:func:`piezocantilever.characterization.identify_record`): the force from
-the cantilever model (offline exact inversion, docs/theory.md section 6.6,
-at the loop's rates), the tip deflection from the same sampled model, and
-the contact law fitted with its contact point, finished with the lever in
-series so that the force noise does not flatten the law of a sample much
-stiffer than the lever (docs/theory.md section 13.1). Springs and Hertz
-samples are probed by a staircase after an approach at constant speed
-from :data:`APPROACH` off the surface, so that each record holds the
-out-of-contact baseline of a real force curve; Kelvin-Voigt samples by a
-sine (a staircase excites the dashpot only during its few transients),
-identified from the whole record in contact.
+"""The MEMS sample characterisation study (the purpose the paper names,
+section IV; docs/theory.md sections 8 and 13): springs, Kelvin-Voigt solids
+and Hertz samples probed in closed loop and identified from the recorded
+curves by :func:`piezocantilever.characterization.probe.characterize`.
+Springs and Hertz samples are probed by a staircase after an approach at
+constant speed from :data:`APPROACH` off the surface, so that each record
+holds the out-of-contact baseline of a real force curve; Kelvin-Voigt
+samples by a sine (a staircase excites the dashpot only during its few
+transients), identified from the whole record in contact.
 """
 
 from __future__ import annotations
@@ -28,14 +18,14 @@ import numpy as np
 
 from ..characterization.probe import CharacterizationResult, characterize
 from ..control.sample import Hertz, KelvinVoigt, Sample, Spring
+from . import write_outputs
 
 __all__ = ["characterize", "CharacterizationResult", "MODELS", "run"]
 
 MODELS = ("spring", "kelvin-voigt", "hertz")
 
 
-# ---------------------------------------------------------------------------
-def _study_samples(quick: bool):
+def _study_samples():
     # springs and Hertz samples from 0.35 to 14 times as stiff as the lever;
     # not 35 times (50 N/m): the loop touching such a sample at nearly zero
     # force, as an approach does, can fall into chattering on it (the tip
@@ -49,13 +39,9 @@ def _study_samples(quick: bool):
     # giving tangent stiffness of about 0.5, 5 and 20 N/m at 250 nN
     # (k_t = 1.5 c^(2/3) f^(1/3), c = (4/3) E* sqrt(R))
     R = HERTZ_TIP_RADIUS
-    hz = []
-    for kt in springs:
-        c = (kt / (1.5 * 250e-9 ** (1 / 3))) ** 1.5
-        hz.append(c / (4 / 3 * math.sqrt(R)))
-    out = [Spring(k) for k in springs] + [KelvinVoigt(k, c) for k, c in kv] + \
+    hz = [(kt / (1.5 * 250e-9 ** (1 / 3))) ** 1.5 / (4 / 3 * math.sqrt(R)) for kt in springs]
+    return [Spring(k) for k in springs] + [KelvinVoigt(k, c) for k, c in kv] + \
         [Hertz(E, R) for E in hz]
-    return out
 
 
 PROTOCOL_STATIC = "staircase:0:500e-9:10"
@@ -84,21 +70,16 @@ def _table(rows: list) -> dict:
     cols = {"sample": np.array([r["label"] for r in rows], dtype=object),
             "model": np.array([r["model"] for r in rows], dtype=object),
             "figure": np.array([r["figure"] or "none" for r in rows], dtype=object)}
-    units = {}
+
+    def num(part, name):
+        return np.array([math.nan if r[part].get(name) is None else float(r[part][name])
+                         for r in rows])
     for name, unit in _QUANTITIES:
-        for part in ("true", "identified", "sd"):
-            col = f"{name}_{part}"
-            cols[col] = np.array([_num(r["truth" if part == "true" else
-                                         "values" if part == "identified" else
-                                         "uncertainties"].get(name)) for r in rows])
-            units[col] = unit
-        cols[f"{name}_relative_error"] = np.array(
-            [_num(r["relative_errors"].get(name)) for r in rows])
-    return {key(c, units[c]) if c in units else c: v for c, v in cols.items()}
-
-
-def _num(v) -> float:
-    return math.nan if v is None else float(v)
+        for part, field in (("true", "truth"), ("identified", "values"),
+                            ("sd", "uncertainties")):
+            cols[key(f"{name}_{part}", unit)] = num(field, name)
+        cols[f"{name}_relative_error"] = num("relative_errors", name)
+    return cols
 
 
 def run(out_dir: Path, *, quick: bool, progress) -> dict:
@@ -110,43 +91,33 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
     (identification.csv) and figures. The errors and standard errors it
     measures are printed through ``progress`` and returned."""
     from .. import presets
-    from ..io import write_csv
-    from ..plotting import save_figure
-    out = Path(out_dir)
-    sensor = presets.prc400()
-    duration = 0.05 if quick else 0.1
+    sensor, duration = presets.prc400(), 0.05 if quick else 0.1
     rows = []
-    for i, sample in enumerate(_study_samples(quick)):
-        # damping needs motion: Kelvin-Voigt samples are probed with a 1 kHz
-        # sine about 250 nN, the others with a 10-step staircase to 500 nN
+    for i, sample in enumerate(_study_samples()):
         dynamic = isinstance(sample, KelvinVoigt)
         res = characterize(sensor, sample=sample, duration=duration,
                            protocol=PROTOCOL_DYNAMIC if dynamic else PROTOCOL_STATIC,
                            approach=None if dynamic else APPROACH, seed=i)
         idn = res.identification
-        d = idn.to_dict()
-        d["sample"] = sample.to_dict()
-        d["label"] = _label(sample)
-        d["figure"] = None
+        d = dict(idn.to_dict(), sample=sample.to_dict(), label=_label(sample), figure=None)
         if i in (1, 4, 7) or not quick:
             d["figure"] = f"force_indentation_{idn.model.replace('-', '_')}_{i}.png"
-            save_figure(res.plot(), out / d["figure"])
+            write_outputs(out_dir, figures={d["figure"]: res.plot()})
         rows.append(d)
         errs = ", ".join(f"{k} {100 * e:+.3f} % (standard error "
                          f"{100 * idn.uncertainties[k] / idn.truth[k]:.3f} %)"
                          for k, e in idn.relative_errors().items())
-        flags = ", ".join(idn.quality["flags"]) or "none"
-        progress(f"[characterize] {d['label']}: {errs}; quality "
-                 f"{idn.quality['score']:.2f}, flags {flags}")
+        progress(f"[characterize] {d['label']}: {errs}; quality {idn.quality['score']:.2f}, "
+                 f"flags {', '.join(idn.quality['flags']) or 'none'}")
         for name, value in idn.truth.items():
             progress(f"[characterize]   true {name} = {value:.6g} {idn.units[name]}, "
                      f"identified {idn.values[name]:.6g} {idn.units[name]}")
-    write_csv(out / "identification.csv", _table(rows))
-    worst = {m: max(abs(r["relative_errors"][p]) for r in rows if r["model"] == m)
-             for m, p in (("spring", "stiffness"), ("kelvin-voigt", "stiffness"),
-                          ("hertz", "reduced_modulus"))}
-    worst["kelvin-voigt damping"] = max(abs(r["relative_errors"]["damping"]) for r in rows
-                                        if r["model"] == "kelvin-voigt")
+    write_outputs(out_dir, {"identification.csv": _table(rows)})
+    worst = {name: max(abs(r["relative_errors"][p]) for r in rows if r["model"] == m)
+             for name, m, p in (("spring", "spring", "stiffness"),
+                                ("kelvin-voigt", "kelvin-voigt", "stiffness"),
+                                ("hertz", "hertz", "reduced_modulus"),
+                                ("kelvin-voigt damping", "kelvin-voigt", "damping"))}
     return {"samples": rows, "worst_relative_error": worst, "duration_s": duration,
             "lowest_quality_score": min(r["quality"]["score"] for r in rows),
             "approach_m": APPROACH,

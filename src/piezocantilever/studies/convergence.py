@@ -15,9 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import presets
 from ..models import FORMS, dpm, exact_frequency_response
 from ..parameters import Sensor
 from ..results import Result
+from . import write_outputs
 
 __all__ = ["ConvergenceResult", "convergence", "run"]
 
@@ -32,14 +34,14 @@ class ConvergenceResult(Result):
 
     def columns(self) -> dict:
         """Mode count and each form's static and frequency-response errors."""
-        return {"modes": self.n,
-                **{f"static_error_{f.replace('-', '_')}": self.static_error[f] for f in FORMS},
-                **{f"frf_error_{f.replace('-', '_')}": self.frf_error[f] for f in FORMS}}
+        return {"modes": self.n, **{f"{kind}_error_{f.replace('-', '_')}": err[f]
+                                    for kind, err in (("static", self.static_error),
+                                                      ("frf", self.frf_error)) for f in FORMS}}
 
     def to_dict(self) -> dict:
-        return {"static_error": {f.replace("-", "_"): v.tolist()
-                                 for f, v in self.static_error.items()},
-                "frf_error": {f.replace("-", "_"): v.tolist() for f, v in self.frf_error.items()}}
+        return {kind: {f.replace("-", "_"): v.tolist() for f, v in err.items()}
+                for kind, err in (("static_error", self.static_error),
+                                  ("frf_error", self.frf_error))}
 
     def plot(self, **options):
         from ..plotting import plot_convergence
@@ -65,12 +67,7 @@ def convergence(sensor: Sensor, *, n_max: int = 20, n_freq: int = 200) -> Conver
 
 
 def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
-    from .. import presets
-    from ..io import write_csv
-    from ..plotting import save_figure
     res = convergence(presets.prc400(), n_max=8 if quick else 20,
                       n_freq=40 if quick else 200)
-    out = Path(out_dir)
-    write_csv(out / "convergence.csv", res.columns())
-    save_figure(res.plot(), out / "convergence.png")
+    write_outputs(out_dir, {"convergence.csv": res.columns()}, {"convergence.png": res.plot()})
     return res.to_dict()

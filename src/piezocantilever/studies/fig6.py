@@ -18,11 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import presets
 from ..io.naming import label_key
 from ..models import dpm, exact_frequency_response, lpm
 from ..parameters import Sensor
 from ..readout.noise import bridge_johnson_density
 from ..results import Result
+from . import write_outputs
 
 __all__ = ["Fig6Result", "fig6", "run"]
 
@@ -55,9 +57,8 @@ class Fig6Result(Result):
 
     def columns(self) -> dict:
         """Force and each model's steady-state voltage (fig6_data.csv)."""
-        cols = {"force_n": self.force}
-        cols.update({f"voltage_{label_key(k)}_v": v for k, v in self.voltage.items()})
-        return cols
+        return {"force_n": self.force,
+                **{f"voltage_{label_key(k)}_v": v for k, v in self.voltage.items()}}
 
     def slope_table(self) -> dict:
         """Each model's V/f and its error against the exact model, one row per model."""
@@ -87,25 +88,15 @@ class Fig6Result(Result):
 def fig6(sensor: Sensor, *, max_force: float = 1e-6, n_force: int = 51,
          n_modes: int = 4, bandwidth_hz: float = 1e3, n_points: int = 11,
          seed: int = 2008, step_force: float = 100e-9) -> Fig6Result:
-    """Compute the Fig. 6 study for ``sensor``.
-
-    Parameters
-    ----------
-    max_force : float
-        Largest tip force [N]; forces run from 0.
-    n_modes : int
-        DPM-1 .. DPM-``n_modes`` are shown.
-    bandwidth_hz : float
-        Measurement bandwidth of the synthetic experiments [Hz].
-    seed : int
-        Seed of the synthetic experiments' noise.
-    """
+    """The Fig. 6 study for ``sensor``: ``n_force`` forces from 0 to
+    ``max_force`` [N], DPM-1 .. DPM-``n_modes``, synthetic experiments of
+    ``n_points`` forces in a ``bandwidth_hz`` measurement band with noise
+    seeded by ``seed``, and a ``step_force`` [N] step."""
     force = np.linspace(0.0, max_force, n_force)
     exact = float(exact_frequency_response(sensor, [0.0])[0].real)
-    models = {"LPM": lpm(sensor)}
-    models.update({f"DPM-{n}": dpm(sensor, n, form="classical") for n in range(1, n_modes + 1)})
-    slopes = {"exact": exact}
-    slopes.update({k: m.sensitivity() for k, m in models.items()})
+    models = {"LPM": lpm(sensor),
+              **{f"DPM-{n}": dpm(sensor, n, form="classical") for n in range(1, n_modes + 1)}}
+    slopes = {"exact": exact, **{k: m.sensitivity() for k, m in models.items()}}
     voltage = {k: s * force for k, s in slopes.items()}
     errors = {k: s / exact - 1 for k, s in slopes.items()}
 
@@ -120,8 +111,7 @@ def fig6(sensor: Sensor, *, max_force: float = 1e-6, n_force: int = 51,
     se = np.sqrt((resid ** 2).sum(1) / (len(fx) - 1)) / np.sqrt(fx @ fx)
     # step responses: settle to the static gain (damping of the config)
     w1 = 2 * np.pi * models["DPM-1"].modes.frequencies_hz[0]
-    zeta = sensor.damping.zeta(1)[0]
-    t_end = min(12.0 / (zeta * w1), 5e-2)
+    t_end = min(12.0 / (sensor.damping.zeta(1)[0] * w1), 5e-2)
     dt = 2 * np.pi / w1 / 40
     t = np.arange(int(t_end / dt) + 1) * dt
     steps = {k: m.simulate(t, force=np.full(len(t), step_force))["voltage"]
@@ -135,15 +125,10 @@ def fig6(sensor: Sensor, *, max_force: float = 1e-6, n_force: int = 51,
 
 def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
     """Write fig6.png, fig6_data.csv, fig6_slopes.csv; return the slope table."""
-    from .. import presets
-    from ..io import write_csv
-    from ..plotting import save_figure
     res = fig6(presets.prc400(), n_force=11 if quick else 51)
-    out = Path(out_dir)
-    write_csv(out / "fig6_data.csv", res.columns())
-    write_csv(out / "fig6_slopes.csv", res.slope_table())
-    write_csv(out / "fig6_experiments.csv", res.experiment_table())
-    save_figure(res.plot(), out / "fig6.png")
+    write_outputs(out_dir, {"fig6_data.csv": res.columns(), "fig6_slopes.csv": res.slope_table(),
+                            "fig6_experiments.csv": res.experiment_table()},
+                  {"fig6.png": res.plot()})
     for k in res.slopes:
         progress(f"  {k:>6}: {res.slopes[k]:9.2f} V/N  {res.errors[k]:+.3%}")
     return res.to_dict()
