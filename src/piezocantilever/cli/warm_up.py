@@ -71,8 +71,9 @@ def _characterization() -> None:
     a = np.r_[np.linspace(0.0, 4e-6, 200), np.linspace(4e-6, 0.0, 200)]
     f = 4e3 / 3 * np.sqrt(5e-6) * np.maximum(a - 2.4e-6, 0.0) ** 1.5
     f += 1e-14 * np.arange(a.size) + rng.normal(0.0, 1e-13, a.size)
-    identify_arrays(FitOptions(model="hertz", tip_radius=5e-6), force=f, advance=a,
-                    cantilever_stiffness=0.02, t=np.arange(a.size) * 1e-3)
+    for model in ("hertz", "sneddon-sphere"):  # a power law and a law that is not one
+        identify_arrays(FitOptions(model=model, tip_radius=5e-6), force=f, advance=a,
+                        cantilever_stiffness=0.02, t=np.arange(a.size) * 1e-3)
 
 
 # (what it compiles, the tiny job that does it), in the order they run
