@@ -76,6 +76,18 @@ def test_huber_regression_is_the_huber_m_estimate():
     assert coef == pytest.approx(ref, rel=1e-6, abs=1e-9)
     assert np.all(np.linalg.eigvalsh(cov) > 0)
 
+    def objective(b):  # Huber's rho at t = 1.345 scale
+        a, t = np.abs(y - X @ b), 1.345 * scale
+        return float(np.sum(np.where(a <= t, 0.5 * a * a, t * a - 0.5 * t * t)))
+    assert objective(coef) <= objective(ref) * (1 + 1e-12)
+    # the covariance: the sandwich at the final Huber weights and residuals
+    r = y - X @ coef
+    w = np.minimum(1.0, 1.345 * scale / np.abs(r))
+    A = (X * w[:, None]).T @ X
+    Xr = X * (w * r)[:, None]
+    sandwich = np.linalg.inv(A) @ (Xr.T @ Xr) @ np.linalg.inv(A) * n / (n - 3)
+    assert cov == pytest.approx(sandwich, rel=1e-8)
+
 
 @pytest.mark.parametrize("law", LAWS, ids=lambda law: law.name)
 def test_the_lever_in_series_balances_the_law_and_the_lever(law):
@@ -114,3 +126,171 @@ def test_jpk_files_read_as_afmformats_reads_them():
             assert raw.attrs["spring_constant"] == d.metadata["spring constant"]
             n += 1
     assert n >= 10
+
+
+def test_jpk_segment_properties_and_metadata_are_afmformats_own():
+    """Within the fast reading, every curve's segment properties and
+    metadata are those afmformats' JPK reader computes with jprops."""
+    pytest.importorskip("afmformats")
+    from afmformats.formats.fmt_jpk.jpk_reader import JPKReader
+    from piezocantilever.characterization import afm
+    n = 0
+    for path in sorted(AFM.glob("*.jpk-*")):
+        reader = JPKReader(path)
+        keys = [(i, s) for i in range(len(reader)) for s in reader.get_index_segment_numbers(i)]
+        theirs = {k: (reader._get_index_segment_properties(*k), dict(reader.get_metadata(*k)))
+                  for k in keys}
+        with afm._fast_properties():
+            fast = JPKReader(path)
+            for k in keys:
+                prop, md = theirs[k]
+                assert fast._get_index_segment_properties(*k) == prop
+                assert dict(fast.get_metadata(*k)) == md
+                n += 1
+            assert {c: list(fast.get_data(c, 0)) for c in ("force", "time", "segment")} == \
+                {c: list(reader.get_data(c, 0)) for c in ("force", "time", "segment")}
+    assert n >= 20
+
+
+def test_small_inverse_is_numpys_and_the_pseudo_inverse_where_singular():
+    from piezocantilever.characterization.baseline import inverse
+    rng = np.random.default_rng(3)
+    for p in range(1, 7):
+        X = rng.standard_normal((50, p))
+        A = X.T @ X
+        assert np.allclose(inverse(A), np.linalg.inv(A), rtol=1e-10, atol=0)
+        S = np.outer(X[0], X[0])  # rank one
+        if p > 1:
+            assert np.allclose(inverse(S), np.linalg.pinv(S), rtol=1e-8, atol=1e-12)
+
+
+def test_hinge_is_the_constrained_least_squares_trial():
+    """The hinge scan picks the trial that least squares picks among those
+    with c > 0 and |b1| within the bound (numpy's lstsq at each trial)."""
+    from piezocantilever.kernels import indentation
+    rng = np.random.default_rng(5)
+    for trial in range(6):
+        n = 400
+        a = np.sort(rng.uniform(0, 1e-6, n))
+        f = 1e-9 + 2e-3 * (a - a[0]) + 5e3 * np.maximum(a - 6e-7, 0) ** 1.5 \
+            + 2e-11 * rng.standard_normal(n)
+        cand = np.unique(np.linspace(0, n - 3, 100).astype(int))
+        max_slope = 0.01 if trial % 2 else 1e-3
+        best = (np.inf, -1)
+        for j, c in enumerate(cand):
+            X = np.column_stack([np.ones(n), a - a[0], np.maximum(a - a[c], 0) ** 1.5])
+            coef, *_ = np.linalg.lstsq(X, f, rcond=None)
+            if coef[2] > 0 and abs(coef[1]) <= max_slope:
+                sse = float(np.sum((f - X @ coef) ** 2))
+                best = min(best, (sse, j))
+        got = indentation.hinge_index(a, f, cand, max_slope)
+        assert got == best[1]
+
+
+@pytest.mark.parametrize("offset", [True, False])
+def test_profile_search_finds_the_weighted_least_squares_contact_point(offset):
+    """The compiled search's (M, x0[, b0]) is the weighted least-squares fit
+    of the law: no lower squared residual than the least scipy finds over x0
+    (each trial's M and b0 by numpy's lstsq), at the same contact point."""
+    from scipy.optimize import minimize_scalar
+    from piezocantilever.characterization.problem import TipProblem
+    from piezocantilever.contact import Hertz
+    law = Hertz(tip_radius=10e-6)
+    rng = np.random.default_rng(11)
+    for _ in range(4):
+        n = int(rng.integers(200, 2000))
+        x = np.sort(rng.uniform(0, 1e-6, n))
+        x0_true = rng.uniform(3e-7, 6e-7)
+        f = 2e3 * law.shape(x - x0_true) + (1e-10 if offset else 0) \
+            + 3e-11 * rng.standard_normal(n)
+        prob = TipProblem(law, x, f, offset)
+        prob.w = np.minimum(np.abs(x - x0_true) / 1e-7, 1.0)
+
+        def sse(x0):
+            X = np.column_stack([law.shape(x - x0)] + ([np.ones(n)] if offset else []))
+            coef, *_ = np.linalg.lstsq(X * prob.w[:, None], f * prob.w, rcond=None)
+            return float(np.sum((prob.w * (f - X @ coef)) ** 2))
+        ref = minimize_scalar(sse, bounds=(x0_true - 5e-8, x0_true + 5e-8), method="bounded",
+                              options={"xatol": 1e-13})
+        p, at_bound = prob.least(0.0, 1e-6, 200)
+        assert not at_bound
+        # within the search's resolution: far below the 1/n of one standard error
+        assert sse(p[1]) <= ref.fun * (1 + 1e-5)
+        assert abs(p[1] - ref.x) < 2e-10
+
+
+@pytest.mark.parametrize("offset", [True, False])
+def test_series_polish_reaches_the_least_squares_minimum(offset):
+    """The compiled Levenberg-Marquardt steps on the lever in series end
+    where scipy's least_squares ends on the same weighted residuals."""
+    from scipy.optimize import least_squares
+    from piezocantilever.characterization.problem import SeriesProblem, polish
+    from piezocantilever.contact import Hertz
+    rng = np.random.default_rng(2)
+    law, k, n = Hertz(tip_radius=5e-6), 0.05, 800
+    u = np.sort(rng.uniform(0, 2e-6, n))
+    truth = np.array([3e3, 8e-7] + ([1e-10] if offset else []))
+    f = SeriesProblem(law, u, np.zeros(n), offset, k).model(truth) \
+        + 1e-11 * rng.standard_normal(n)
+    prob = SeriesProblem(law, u, f, offset, k)
+    prob.w = np.minimum(np.abs(u - 8e-7) / 2e-7, 1.0)
+    start = truth * np.r_[1.3, 1.05, [0.5] * offset]
+    p, at_bound = polish(prob, start, 0.0, 1.5e-6)
+    ref = least_squares(lambda q: SeriesProblem(law, u, f, offset, k, w=prob.w).residual(q),
+                        start, x_scale=np.abs(start), xtol=1e-14, ftol=1e-14, gtol=1e-14)
+    assert not at_bound
+    cost = float(np.sum(prob.residual(p) ** 2))
+    assert cost <= 2 * ref.cost * (1 + 1e-9)  # least_squares' cost is half the sum
+    # the same point, to a hundredth of a standard error (J^T J of the residuals;
+    # the steps stop when the cost falls by less than 1e-10 of itself)
+    J = prob.jac_residual(ref.x)
+    sd = np.sqrt(np.diag(np.linalg.inv(J.T @ J)) * 2 * ref.cost / (n - p.size))
+    assert np.all(np.abs(p - ref.x) <= 1e-2 * sd)
+
+
+@pytest.mark.parametrize("phi", [0.0, 0.3, 0.9, 0.995])
+def test_autocorrelation_time_is_the_initial_positive_sequence_of_numpys_correlation(phi):
+    """tau and rho_1 as numpy's full correlation gives them (lags past the
+    directly summed ones included: phi = 0.995 stays positive for hundreds)."""
+    from piezocantilever.characterization.problem import autocorr_time
+    rng = np.random.default_rng(4)
+    n = 3000
+    e = rng.standard_normal(n)
+    r = np.empty(n)
+    r[0] = e[0]
+    for i in range(1, n):
+        r[i] = phi * r[i - 1] + e[i]
+    x = r - r.mean()
+    rho = np.correlate(x, x, "full")[n - 1:]
+    rho = rho / rho[0]
+    neg = np.flatnonzero(rho[1:] <= 0)
+    K = int(neg[0]) if neg.size else n - 1
+    tau_ref = 1.0 if rho[1] <= 2 / np.sqrt(n) else min(max(1 + 2 * rho[1:K + 1].sum(), 1), n / 10)
+    tau, rho1 = autocorr_time(r)
+    assert rho1 == pytest.approx(rho[1], rel=1e-9, abs=1e-12)
+    assert tau == pytest.approx(tau_ref, rel=1e-9)
+    if phi == 0.995:
+        assert K > 64
+
+
+def test_covariance_is_the_weighted_sandwich():
+    """covariance(..., correlated=False) is A^-1 J^T W^4 J A^-1 s^2 with
+    A = J^T W^2 J and s^2 the weighted residual variance, by numpy."""
+    from piezocantilever.characterization.problem import SeriesProblem, TipProblem, covariance
+    from piezocantilever.contact import Hertz
+    rng = np.random.default_rng(8)
+    law, n = Hertz(tip_radius=5e-6), 600
+    x = np.sort(rng.uniform(0, 2e-6, n))
+    w = np.minimum(np.abs(x - 8e-7) / 2e-7, 1.0)
+    for prob, p in ((TipProblem(law, x, np.zeros(n), True, w=w), np.array([3e3, 8e-7, 1e-10])),
+                    (SeriesProblem(law, x, np.zeros(n), False, 0.05, w=w),
+                     np.array([3e3, 8e-7]))):
+        prob.f = prob.model(p) + 1e-11 * rng.standard_normal(n)
+        cv = covariance(prob, p, correlated=False)
+        J, r = prob.jac_model(p), prob.f - prob.model(p)
+        w2 = w ** 2
+        A = J.T @ (J * w2[:, None])
+        s2 = np.sum(w2 * r ** 2) / (np.sum(w2) - p.size)
+        Ai = np.linalg.inv(A)
+        ref = Ai @ ((J * w2[:, None] ** 2).T @ J) @ Ai * s2
+        assert cv.cov == pytest.approx(ref, rel=1e-8)

@@ -29,9 +29,11 @@ from __future__ import annotations
 import html
 import json
 import math
+from collections import Counter
 from dataclasses import asdict
 from importlib import resources
 from pathlib import Path
+from string import Template
 
 import numpy as np
 
@@ -57,11 +59,9 @@ class _Rows:
         self.cols = batch.columns()
         self.units = batch.column_units()
         self.ids = [str(i) for i in self.cols["curve_id"]]
-        flags = [[] if f == "none" else str(f).split(";") for f in self.cols["flags"]]
-        self.flags = flags
-        self.status = np.array(["flagged" if st == "ok" and fl else
-                                ("ok" if st == "ok" else "failed")
-                                for st, fl in zip(self.cols["status"], flags)], dtype=object)
+        self.flags = [[] if f == "none" else str(f).split(";") for f in self.cols["flags"]]
+        self.status = np.array([("flagged" if fl else "ok") if st == "ok" else "failed"
+                                for st, fl in zip(self.cols["status"], self.flags)], dtype=object)
         self.reasons = ["" if st == "ok" else str(st)[len("failed: "):]
                         for st in self.cols["status"]]
         self.px = np.asarray(self.cols["position_x"], float)
@@ -97,11 +97,11 @@ class _Rows:
 
     def scaled(self, key: str, unit: str):
         """(values of the accepted curves' rows in display units, NaN for
-        failed ones; factor; display unit)."""
+        failed ones; display unit)."""
         v = np.asarray(self.cols[key], float).copy()
         v[self.status == "failed"] = np.nan
         f, shown = si_scale(v[np.isfinite(v)] if np.isfinite(v).any() else [1.0], unit)
-        return v * f, f, shown
+        return v * f, shown
 
 
 # -- the parts of the page ------------------------------------------------------------
@@ -110,7 +110,7 @@ def _figures(rows: _Rows) -> dict:
     layout = map_layout(rows.px, rows.py)
     maps, hists = {}, {}
     for key, unit in rows.quantities:
-        z, _, shown = rows.scaled(key, unit)
+        z, shown = rows.scaled(key, unit)
         label = _NAMES.get(key, key)
         maps[key] = json.loads(pio.to_json(map_figure(layout, z, status=rows.status,
                                                       label=label, unit=shown)))
@@ -121,19 +121,12 @@ def _figures(rows: _Rows) -> dict:
 
 def _scales(idents):
     """Display factors of indentation, force and residual over the curves."""
-    d_max = f_max = r_max = 0.0
-    for c in idents:
-        rec = c.curve or {}
-        d = rec.get("indentation", c.indentation)
-        f = rec.get("force", c.force)
-        if np.size(d):
-            d_max = max(d_max, float(np.nanmax(np.abs(d))))
-        if np.size(f):
-            f_max = max(f_max, float(np.nanmax(np.abs(f))))
-        if c.residuals.size:
-            r_max = max(r_max, float(np.nanmax(np.abs(c.residuals))))
-    return si_scale([d_max or 1e-6], "m"), si_scale([f_max or 1e-9], "N"), \
-        si_scale([r_max or 1e-9], "N")
+    def peak(arrays) -> float:
+        return max([0.0] + [float(np.nanmax(np.abs(a))) for a in arrays if np.size(a)])
+    d = peak((c.curve or {}).get("indentation", c.indentation) for c in idents)
+    f = peak((c.curve or {}).get("force", c.force) for c in idents)
+    r = peak(c.residuals for c in idents)
+    return si_scale([d or 1e-6], "m"), si_scale([f or 1e-9], "N"), si_scale([r or 1e-9], "N")
 
 
 def _curve_text(rows: _Rows, i: int, ident, d_f: float, d_u: str) -> str:
@@ -166,18 +159,11 @@ def _curve_text(rows: _Rows, i: int, ident, d_f: float, d_u: str) -> str:
 
 def _values(rows: _Rows, i: int) -> str:
     """The fitted values of row ``i`` with their 1 sigma and units, as list items."""
-    items = []
-    for k in rows.value_keys:
-        v = float(rows.cols[k][i])
-        if not math.isfinite(v):
-            continue
-        sd = float(rows.cols[f"{k}_sd"][i])
-        shown = format_value(v, rows.units.get(k, ""),
-                             uncertainty=sd if math.isfinite(sd) else None)
-        items.append(f"<li><span class='name'>{html.escape(_NAMES.get(k, k))}</span> "
-                     f"<span class='value' data-key='{k}' data-value='{v!r}'>"
-                     f"{html.escape(shown)}</span></li>")
-    return "".join(items)
+    shown = {k: (v, _number(v, rows.units.get(k, ""), float(rows.cols[f"{k}_sd"][i])))
+             for k in rows.value_keys for v in [float(rows.cols[k][i])] if math.isfinite(v)}
+    return "".join(f"<li><span class='name'>{html.escape(_NAMES.get(k, k))}</span> "
+                   f"<span class='value' data-key='{k}' data-value='{v!r}'>"
+                   f"{html.escape(text)}</span></li>" for k, (v, text) in shown.items())
 
 
 def _curves(batch, rows: _Rows) -> dict:
@@ -204,10 +190,7 @@ def _cell(value: float, shown: str, cls: str = "") -> str:
 
 
 def _number(v: float, unit: str, sd=None) -> str:
-    if not math.isfinite(v):
-        return ""
-    return format_value(v, unit, uncertainty=None if sd is None or not math.isfinite(sd)
-                        else sd)
+    return format_value(v, unit, uncertainty=sd) if math.isfinite(v) else ""
 
 
 def _table(rows: _Rows) -> str:
@@ -216,33 +199,30 @@ def _table(rows: _Rows) -> str:
     head = [("curve", "text"), ("status", "text"), (_NAMES.get(key, key), "num"),
             ("contact point", "num"), ("quality score", "num"), ("flags", "num"),
             ("points", "num"), ("reason", "text")]
-    th = "".join(f"<th data-sort='{k}' title='sort'>{html.escape(h)}</th>" for h, k in head)
+    e = html.escape
+    th = "".join(f"<th data-sort='{k}' title='sort'>{e(h)}</th>" for h, k in head)
     cols = rows.cols
     body = []
     for i, cid in enumerate(rows.ids):
-        flags = [] if cols["flags"][i] == "none" else str(cols["flags"][i]).split(";")
-        e, esd = float(cols[key][i]), float(cols[f"{key}_sd"][i])
-        x0, x0sd = float(cols["contact_point"][i]), float(cols["contact_point_sd"][i])
-        score = float(cols["quality_score"][i])
-        failed = rows.status[i] == "failed"
-        tds = [f"<td data-value='{html.escape(cid)}'>{html.escape(cid)}</td>",
-               f"<td data-value='{rows.status[i]}' class='st {rows.status[i]}'>"
-               f"{rows.status[i]}</td>",
-               _cell(e, _number(e, unit, esd)), _cell(x0, _number(x0, "m", x0sd)),
-               _cell(score, "" if failed else f"{score:.2f}"),
-               f"<td data-value='{len(flags)}' class='flags'>{html.escape(', '.join(flags))}</td>",
-               _cell(float(cols["n_points"][i]), str(int(cols["n_points"][i]))),
-               f"<td data-value='{html.escape(rows.reasons[i])}' class='reason' "
-               f"title='{html.escape(rows.reasons[i])}'>"
-               f"{html.escape(rows.reasons[i])}</td>"]
-        body.append(f"<tr data-curve-id='{html.escape(cid)}' data-status='{rows.status[i]}' "
-                    f"data-flags='{html.escape(' '.join(flags))}'>{''.join(tds)}</tr>")
+        flags, st, reason = rows.flags[i], rows.status[i], e(rows.reasons[i])
+        score, n = float(cols["quality_score"][i]), float(cols["n_points"][i])
+        values = [_cell(float(cols[k][i]), _number(float(cols[k][i]), u,
+                                                   float(cols[f"{k}_sd"][i])))
+                  for k, u in ((key, unit), ("contact_point", "m"))]
+        tds = [f"<td data-value='{e(cid)}'>{e(cid)}</td>",
+               f"<td data-value='{st}' class='st {st}'>{st}</td>", *values,
+               _cell(score, "" if st == "failed" else f"{score:.2f}"),
+               f"<td data-value='{len(flags)}' class='flags'>{e(', '.join(flags))}</td>",
+               _cell(n, str(int(n))),
+               f"<td data-value='{reason}' class='reason' title='{reason}'>{reason}</td>"]
+        body.append(f"<tr data-curve-id='{e(cid)}' data-status='{st}' "
+                    f"data-flags='{e(' '.join(flags))}'>{''.join(tds)}</tr>")
     return (f"<table id='curve-table'><thead><tr>{th}</tr></thead>"
             f"<tbody>{''.join(body)}</tbody></table>")
 
 
 def _filters(rows: _Rows) -> str:
-    flags = sorted({f for fl in rows.cols["flags"] if fl != "none" for f in str(fl).split(";")})
+    flags = sorted({f for fl in rows.flags for f in fl})
     st = "".join(f"<option value='{v}'>{t}</option>" for v, t in (
         ("", "every status"), ("accepted", "accepted (ok and flagged)"), ("ok", "ok, no flag"),
         ("flagged", "flagged"), ("failed", "failed")))
@@ -258,16 +238,12 @@ def _reasons(rows: _Rows) -> list:
     """(reason, count) of the failed curves, most frequent first. A reason is
     counted by its first clause (``no contact reached``), without the
     figures that follow it and without the file name a read error starts with."""
-    counts: dict = {}
-    for st, reason, name in zip(rows.status, rows.reasons, rows.cols["file"]):
-        if st != "failed":
-            continue
-        text = reason
-        name = str(name)
-        if name and text.startswith(name):
-            text = text[len(name):].lstrip(":0123456789 ")
-        head = text.split(":")[0].strip() or text
-        counts[head] = counts.get(head, 0) + 1
+    counts: Counter = Counter()
+    for st, text, name in zip(rows.status, rows.reasons, map(str, rows.cols["file"])):
+        if st == "failed":
+            if name and text.startswith(name):
+                text = text[len(name):].lstrip(":0123456789 ")
+            counts[text.split(":")[0].strip() or text] += 1
     return sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))
 
 
@@ -278,20 +254,18 @@ def _summary(batch, rows: _Rows, settings) -> str:
     counts = rows.counts()
     s = batch.summary()
     attrs = " ".join(f"data-{k}='{v}'" for k, v in counts.items())
-    lines = [f"<tr><th>curves</th><td>{counts['n-curves']}</td></tr>",
-             f"<tr><th>accepted (fitted)</th><td>{counts['n-ok']}</td></tr>",
-             f"<tr><th>of which flagged</th><td>{counts['n-flagged']}</td></tr>",
-             f"<tr><th>failed</th><td>{counts['n-failed']}</td></tr>"]
-    for reason, n in _reasons(rows):
-        lines.append(f"<tr class='reason'><th>failed: {e(reason)}</th><td>{n}</td></tr>")
-    for flag, n in sorted(s.get("flags", {}).items(), key=lambda kv: -kv[1]):
-        lines.append(f"<tr class='flag'><th>flag: {e(str(flag))}</th><td>{n}</td></tr>")
+    lines = [f"<tr><th>{h}</th><td>{counts[k]}</td></tr>" for h, k in (
+        ("curves", "n-curves"), ("accepted (fitted)", "n-ok"),
+        ("of which flagged", "n-flagged"), ("failed", "n-failed"))]
+    lines += [f"<tr class='reason'><th>failed: {e(reason)}</th><td>{n}</td></tr>"
+              for reason, n in _reasons(rows)]
+    lines += [f"<tr class='flag'><th>flag: {e(str(flag))}</th><td>{n}</td></tr>"
+              for flag, n in sorted(s.get("flags", {}).items(), key=lambda kv: -kv[1])]
     opts = "".join(f"<tr><th>{e(k)}</th><td>{e(json.dumps(v))}</td></tr>"
                    for k, v in asdict(batch.options).items())
-    extra = ""
-    if settings:
-        extra = (f"<details><summary>settings of the run</summary><pre>"
-                 f"{e(json.dumps(settings, indent=1, default=str))}</pre></details>")
+    extra = "" if not settings else (
+        f"<details><summary>settings of the run</summary><pre>"
+        f"{e(json.dumps(settings, indent=1, default=str))}</pre></details>")
     return (f"<section id='run-summary' {attrs}><h2>The run</h2>"
             f"<p>piezocantilever {e(__version__)}, {e(batch.options.model)} law, "
             f"{e(batch.options.segment)} segment</p><div class='cols'>"
@@ -304,51 +278,29 @@ def _asset(name: str) -> str:
     return resources.files(__package__).joinpath("report_assets", name).read_text("utf-8")
 
 
-def _script_json(obj) -> str:
-    """JSON safe inside a ``<script>`` element."""
-    text = json.dumps(obj, separators=(",", ":"), allow_nan=False, default=float)
-    return text.replace("</", "<\\/").replace("<!--", "<\\!--")
-
-
 def report_html(batch, *, settings: dict | None = None, title: str | None = None) -> str:
     """The report of ``batch`` (a :class:`~piezocantilever.characterization.BatchResult`)
-    as the text of one self-contained HTML page (module docstring).
-
-    Parameters
-    ----------
-    settings : dict, optional
-        The run's settings, shown as written (the CLI passes its ``config``).
-    title : str, optional
-        The page's title (default: the number of curves and the law).
-    """
+    as the text of one self-contained HTML page (module docstring), with the
+    run's ``settings`` shown as written (the CLI passes its ``config``) and
+    ``title`` (default: the number of curves and the law)."""
     require_report()
     from plotly.offline import get_plotlyjs
     rows = _Rows(batch)
     data = dict(_figures(rows), **_curves(batch, rows))
-    first = next((i for i, s in zip(rows.ids, rows.status) if s != "failed"),
-                 rows.ids[0] if rows.ids else None)
-    data["first"] = first
-    title = title or (f"{len(rows.ids)} force curves, {batch.options.model} law")
-    e = html.escape
-    keys = "".join(f"<option value='{k}'>{e(_NAMES.get(k, k))}</option>"
+    data["first"] = next((i for i, s in zip(rows.ids, rows.status) if s != "failed"),
+                         rows.ids[0] if rows.ids else None)
+    title = html.escape(title or f"{len(rows.ids)} force curves, {batch.options.model} law")
+    keys = "".join(f"<option value='{k}'>{html.escape(_NAMES.get(k, k))}</option>"
                    for k, _ in rows.quantities)
-    body = (f"<header><h1>{e(title)}</h1></header><main>"
-            f"{_summary(batch, rows, settings)}<div class='columns'><div class='left'>"
-            f"<section class='panel'><h2>Map</h2>"
-            f"<label>quantity <select id='quantity'>{keys}</select></label>"
-            f"<div id='map-wrap'><div id='map-plot'></div><div id='map'></div></div>"
-            f"<p class='note'>{e(data['map_note'])}</p></section>"
-            f"<section class='panel'><h2>Histogram</h2><div id='histogram'></div></section>"
-            f"<section class='panel'><h2>Curves</h2>{_filters(rows)}"
-            f"<div class='table-wrap'>{_table(rows)}</div></section></div>"
-            f"<div class='right'><section class='panel sticky'><h2>Curve</h2>"
-            f"<div id='curve-view' data-curve-id=''><div id='curve-text'></div>"
-            f"<div id='curve-plot'></div></div></section></div></div></main>")
-    return (f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
-            f"<title>{e(title)}</title><style>{_asset('report.css')}</style>"
-            f"<script>{get_plotlyjs()}</script></head><body>{body}"
-            f"<script type='application/json' id='report-data'>{_script_json(data)}</script>"
-            f"<script>{_asset('report.js')}</script></body></html>\n")
+    # JSON safe inside a <script> element
+    script = json.dumps(data, separators=(",", ":"), allow_nan=False, default=float)
+    page = Template("".join(_asset("report.html").splitlines()))
+    return "<!DOCTYPE html>\n" + page.substitute(
+        title=title, css=_asset("report.css"), plotly=get_plotlyjs(), keys=keys,
+        summary=_summary(batch, rows, settings), map_note=html.escape(data["map_note"]),
+        filters=_filters(rows), table=_table(rows),
+        data=script.replace("</", "<\\/").replace("<!--", "<\\!--"),
+        js=_asset("report.js")) + "\n"
 
 
 def write_report(batch, path, *, settings: dict | None = None,

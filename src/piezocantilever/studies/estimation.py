@@ -46,11 +46,11 @@ import numpy as np
 from ..estimation import NyquistWarning, make_estimator
 from ..models.plant import sensor_plant
 from ..estimation.offline import noise_floor
-from ..io import write_csv
 from ..models import dpm
 from ..presets import prc400
 from ..readout.noise import bridge_johnson_density
 from ..signals import parse_signal
+from . import write_outputs
 
 __all__ = ["run", "scenario", "METHOD_RUNS", "SIGNAL_NAMES", "metrics"]
 
@@ -88,8 +88,7 @@ def forces(t: np.ndarray) -> dict[str, np.ndarray]:
 
 def base_motion(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """S [m] and S'' [m/s^2] of the study's base motion, each (n_time,)."""
-    S = np.zeros_like(t)
-    A = np.zeros_like(t)
+    S, A = np.zeros_like(t), np.zeros_like(t)
     for a, f in BASE:
         w = 2 * math.pi * f
         S += a * (1 - np.cos(w * t))
@@ -114,13 +113,17 @@ def scenario(sensor, n_samples: int, *, seed: int = 3) -> dict:
     return out
 
 
+def _shifted(est: np.ndarray, truth: np.ndarray, d: int) -> tuple[np.ndarray, np.ndarray]:
+    """est[k + d] and truth[k] where both exist."""
+    n = truth.shape[0]
+    return est[max(d, 0): n + min(d, 0)], truth[max(-d, 0): n - max(d, 0)]
+
+
 def _delay(est: np.ndarray, truth: np.ndarray, max_lag: int) -> int:
     """Lag d (samples, >= -max_lag) maximising the correlation of est[k + d] with truth[k]."""
     best, arg = -np.inf, 0
-    n = truth.shape[0]
     for d in range(-max_lag, max_lag + 1):
-        a = est[max(d, 0): n + min(d, 0)]
-        b = truth[max(-d, 0): n - max(d, 0)]
+        a, b = _shifted(est, truth, d)
         c = float(np.dot(a - a.mean(), b - b.mean()))
         if c > best:
             best, arg = c, d
@@ -136,8 +139,7 @@ def metrics(t, est, truth, *, clean=None, signal: str = "", edge: float = EDGE) 
     k0 = int(round(edge / DT))
     w = slice(k0, t.shape[0] - k0)
     e = est[w] - truth[w]
-    out = {"rms_n": float(np.sqrt(np.mean(e ** 2))),
-           "peak_n": float(np.max(np.abs(e)))}
+    out = {"rms_n": float(np.sqrt(np.mean(e ** 2))), "peak_n": float(np.max(np.abs(e)))}
     if signal == "step":
         i0 = int(np.argmax(truth > 0.5 * AMP))
         i1 = t.shape[0] - k0
@@ -152,58 +154,47 @@ def metrics(t, est, truth, *, clean=None, signal: str = "", edge: float = EDGE) 
     else:
         d = _delay(est[w], truth[w], 60)
         out["delay_s"] = float(d * DT)
-        n = e.shape[0]
-        a = est[w][max(d, 0): n + min(d, 0)]
-        b = truth[w][max(-d, 0): n - max(d, 0)]
+        a, b = _shifted(est[w], truth[w], d)
         out["rms_delay_compensated_n"] = float(np.sqrt(np.mean((a - b) ** 2)))
     return out
 
 
 def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
     """Run the study into ``out_dir``; returns the summary (module docstring)."""
-    out_dir = Path(out_dir)
     sensor = prc400()
     n = 2500 if quick else 8000
     sc = scenario(sensor, n)
     t = sc["t"]
-    caught_msgs = []
-    estimators = {}
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NyquistWarning)
-        for label, name, opts in METHOD_RUNS:
-            estimators[label] = make_estimator(name, sensor, dt=DT, **opts)
+        estimators = {label: make_estimator(name, sensor, dt=DT, **opts)
+                      for label, name, opts in METHOD_RUNS}
     caught_msgs = sorted({str(w.message) for w in caught})
     results, traces = {}, {}
     for sig in SIGNAL_NAMES:
         d = sc["signals"][sig]
         results[sig], traces[sig] = {}, {}
-        for label, _, _ in METHOD_RUNS:
-            est = estimators[label]
+        for label, est in estimators.items():
             f_hat = est.estimate(t, d["V_meas"], sc["S_meas"]).force
-            clean = None
-            if sig == "step":
-                clean = est.estimate(t, d["V"], sc["S"]).force
+            clean = est.estimate(t, d["V"], sc["S"]).force if sig == "step" else None
             results[sig][label] = metrics(t, f_hat, d["force"], clean=clean, signal=sig)
             traces[sig][label] = f_hat
         progress(f"[estimation] {sig}: " + ", ".join(
-            f"{lb} {results[sig][lb]['rms_n'] * 1e9:.3g} nN" for lb, _, _ in METHOD_RUNS))
+            f"{lb} {m['rms_n'] * 1e9:.3g} nN" for lb, m in results[sig].items()))
     off = estimators["offline"]
     floor = noise_floor(sensor_plant(sensor, n_modes=N_TRUTH, base_input="position", dt=DT),
                         voltage_noise_density=sc["en"], base_noise_std=BASE_NOISE, dt=DT,
                         bandwidth_hz=off.info["bandwidth_hz"],
                         lowpass_order=off.info["lowpass_order"])
     ratio = results["chirp"]["offline"]["rms_n"] / floor
-    _write_table(out_dir / "estimation_table.csv", results)
-    _figures(out_dir, t, sc, traces, results)
+    write_outputs(out_dir, {"estimation_table.csv": _table(results)},
+                  _figures(t, sc, traces, results))
+    step = results["step"]
     targets = {
-        "kalman_static_error_below_half_percent":
-            abs(results["step"]["kalman"]["static_error_relative"]) < 0.005,
-        "inverse_static_error_below_half_percent":
-            abs(results["step"]["inverse"]["static_error_relative"]) < 0.005,
-        "kalman_step_settled_5_percent_within_100_us":
-            results["step"]["kalman"]["settling_s"] < 100e-6,
-        "inverse_step_settled_5_percent_within_100_us":
-            results["step"]["inverse"]["settling_s"] < 100e-6,
+        **{f"{m}_static_error_below_half_percent": abs(step[m]["static_error_relative"]) < 0.005
+           for m in ("kalman", "inverse")},
+        **{f"{m}_step_settled_5_percent_within_100_us": step[m]["settling_s"] < 100e-6
+           for m in ("kalman", "inverse")},
         "offline_chirp_within_1p5_times_noise_floor": ratio < 1.5,
     }
     observer_vs_inverse = {sig: results[sig]["observer"]["rms_delay_compensated_n"]
@@ -223,23 +214,22 @@ def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
         "sample_rate_hz": 1 / DT, "samples": int(n), "truth": f"DPM-{N_TRUTH} static-correction",
         "estimator_modes": 4, "voltage_noise_density_v_per_rthz": sc["en"],
         "voltage_noise_rms_v": sc["voltage_noise_rms"], "base_noise_rms_m": BASE_NOISE,
-        "results": results,
-        "offline_chirp_noise_floor_n": floor, "offline_chirp_ratio_to_floor": ratio,
-        "lpm_static_error_relative": results["step"]["lpm"]["static_error_relative"],
-        "targets": targets,
-        "notes": {label: list(estimators[label].notes) for label, _, _ in METHOD_RUNS},
+        "results": results, "offline_chirp_noise_floor_n": floor,
+        "offline_chirp_ratio_to_floor": ratio,
+        "lpm_static_error_relative": step["lpm"]["static_error_relative"], "targets": targets,
+        "notes": {label: list(est.notes) for label, est in estimators.items()},
         "warnings": caught_msgs,
     }
 
 
-def _write_table(path: Path, results: dict) -> None:
-    """One row per signal and method; forces in N, times in s (NaN: not defined)."""
+def _table(results: dict) -> dict:
+    """estimation_table.csv: one row per signal and method; forces in N, times
+    in s (NaN: not defined)."""
     keys = ("rms_n", "peak_n", "delay_s", "rms_delay_compensated_n", "settling_s",
             "static_error_relative")
     rows = [(sig, label, m) for sig, per in results.items() for label, m in per.items()]
-    cols = {"signal": [r[0] for r in rows], "method": [r[1] for r in rows]}
-    cols.update({k: [r[2].get(k, np.nan) for r in rows] for k in keys})
-    write_csv(path, cols)
+    return {"signal": [r[0] for r in rows], "method": [r[1] for r in rows],
+            **{k: [r[2].get(k, np.nan) for r in rows] for k in keys}}
 
 
 def _windows(t, sc) -> dict:
@@ -260,21 +250,18 @@ def _windows(t, sc) -> dict:
     return out
 
 
-def _figures(out_dir: Path, t, sc, traces, results) -> None:
-    from ..plotting import save_figure
+def _figures(t, sc, traces, results) -> dict:
     from ..plotting.estimation import plot_estimation_errors, plot_estimator_comparison
     record = f"DPM-{N_TRUTH}-sc"
     setup = (f"synthetic record of the {N_TRUTH}-mode model, {1e-6 / DT:g} MHz sampling, "
              "Johnson and base-sensor noise")
-    save_figure(plot_estimator_comparison(
+    return {"estimation_signals.png": plot_estimator_comparison(
         t, {sig: sc["signals"][sig]["force"] for sig in SIGNAL_NAMES}, traces,
         windows=_windows(t, sc), truth=record, estimator_model="DPM-4-sc",
         title=f"Force estimators on five test forces ({setup})"),
-        out_dir / "estimation_signals.png")
-    save_figure(plot_estimation_errors(
+        "estimation_errors.png": plot_estimation_errors(
         {sig: {lb: results[sig][lb]["rms_n"] for lb, _, _ in METHOD_RUNS}
          for sig in SIGNAL_NAMES},
         title=f"rms estimation error, {EDGE * 1e3:g} ms left out at each end ({setup})",
         model=f"record: DPM-{N_TRUTH}, static-correction form; estimators on the DPM-4, "
-              "static-correction form"),
-        out_dir / "estimation_errors.png")
+              "static-correction form")}
