@@ -294,3 +294,14 @@ def test_covariance_is_the_weighted_sandwich():
         Ai = np.linalg.inv(A)
         ref = Ai @ ((J * w2[:, None] ** 2).T @ J) @ Ai * s2
         assert cv.cov == pytest.approx(ref, rel=1e-8)
+
+
+def test_noise_level_is_the_mad_of_the_differences_by_numpy():
+    from piezocantilever.characterization.baseline import noise_level
+    rng = np.random.default_rng(9)
+    for n in (3, 4, 5, 50, 51, 14000):
+        for f in (rng.standard_normal(n).cumsum(), np.round(rng.standard_normal(n) * 3)):
+            d = np.diff(f)
+            mad = np.median(np.abs(d - np.median(d)))
+            ref = 1.4826 * mad / np.sqrt(2) if mad > 0 else np.std(d) / np.sqrt(2)
+            assert noise_level(f) == ref

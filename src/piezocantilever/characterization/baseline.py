@@ -92,8 +92,21 @@ def noise_level(f: np.ndarray) -> float:
     if f.size < 3:
         return 0.0
     d = np.diff(f)
-    mad = float(np.median(np.abs(d - np.median(d))))
+    mad = _median(np.abs(d - _median(d)))
     return 1.4826 * mad / math.sqrt(2.0) if mad > 0 else float(np.std(d) / math.sqrt(2.0))
+
+
+def _median(x: np.ndarray) -> float:
+    """np.median of a 1-d array, by one partition where it is finite (numpy's
+    median also seeks NaN, which costs several times the partition)."""
+    n = x.size
+    if not n or not np.isfinite(x).all():
+        return float(np.median(x))
+    k = n // 2
+    if n % 2:
+        return float(np.partition(x, k)[k])
+    part = np.partition(x, (k - 1, k))
+    return float(0.5 * (part[k - 1] + part[k]))
 
 
 def robust_lstsq(X: np.ndarray, y: np.ndarray, *, scale: float | None = None,
