@@ -204,14 +204,19 @@ def split_segments(advance: np.ndarray, labels: np.ndarray | None = None, *,
     a = np.asarray(advance, float)
     n = a.size
     if labels is not None:
+        # the runs of equal labels, found in one pass
+        labels = np.asarray(labels)
+        starts = np.flatnonzero(np.r_[True, labels[1:] != labels[:-1]]) if n else np.zeros(0, int)
+        stops = np.r_[starts[1:], n]
+        named = labels[starts]
         out = {}
         for name in SEGMENT_NAMES:
-            idx = np.flatnonzero(labels == name)
-            if idx.size and idx[-1] - idx[0] + 1 != idx.size:
+            runs = np.flatnonzero(named == name)
+            if runs.size > 1:
                 raise IdentificationError(f"{source}: the '{name}' rows of column 'segment' "
-                                          f"are not contiguous (rows {idx[0] + 1} to "
-                                          f"{idx[-1] + 1} hold other labels too)")
-            out[name] = (int(idx[0]), int(idx[-1]) + 1) if idx.size else (0, 0)
+                                          f"are not contiguous (rows {starts[runs[0]] + 1} to "
+                                          f"{stops[runs[-1]]} hold other labels too)")
+            out[name] = (int(starts[runs[0]]), int(stops[runs[0]])) if runs.size else (0, 0)
         return Segments(method="segment column", **out)
     k = 5 if n >= 50 else 3
     s = scipy.ndimage.uniform_filter1d(a, k, mode="nearest")
