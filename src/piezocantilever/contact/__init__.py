@@ -3,11 +3,10 @@ follows, used by the simulated loop (:mod:`piezocantilever.control.sample`,
 :func:`piezocantilever.kernels.loop.solve_contact`) and by characterization
 (:mod:`piezocantilever.characterization`); docs/theory.md sections 8.3 and 13.
 
-One module per law, each a frozen dataclass of the tip geometry with
-``shape``/``slope``/``force``/``series_force`` and a :class:`LawInfo`
-record (key, parameter, unit, geometry, compiled-loop code):
-:mod:`.spring`, :mod:`.hertz`, :mod:`.sneddon`, :mod:`.cone`,
-:mod:`.pyramid`; :mod:`.kelvin_voigt` (rate-dependent, functions only).
+Each law is a frozen dataclass of the tip geometry with
+``shape``/``slope``/``force`` and a :class:`LawInfo` record (key, parameter,
+unit, geometry, compiled-loop code), in :mod:`.laws`; :mod:`.kelvin_voigt`
+is rate-dependent (functions only).
 
 >>> from piezocantilever.contact import make_law
 >>> law = make_law("hertz", tip_radius=5e-6)
@@ -20,11 +19,7 @@ from __future__ import annotations
 from ..errors import ParameterError, shown
 from . import kelvin_voigt
 from .base import ContactLaw, LawInfo
-from .cone import Cone
-from .hertz import Hertz
-from .pyramid import Pyramid
-from .sneddon import SneddonSphere
-from .spring import Spring
+from .laws import Cone, Hertz, Pyramid, SneddonSphere, Spring
 
 __all__ = ["ContactLaw", "LawInfo", "Spring", "Hertz", "SneddonSphere", "Cone", "Pyramid",
            "kelvin_voigt", "LAWS", "LAW_NAMES", "MODEL_NAMES", "INFOS", "make_law",

@@ -5,13 +5,6 @@ A law gives the force on the tip f = M g(d) for an indentation d > 0 and
 no force for d <= 0, with M a stiffness k_s [N/m] or the reduced modulus
 E* [Pa] and g fixed by the tip's geometry. Being linear in M, every law
 fits by variable projection (:mod:`piezocantilever.characterization`).
-
-Pressed through a lever of compliance alpha [m/N] whose free indentation
-would be d*, the contact force solves the implicit equation
-f = M g(d* - alpha f) (the simulated loop's sub-step end,
-docs/theory.md section 8.3): :meth:`ContactLaw.series_force` solves it for
-arrays by Newton's method, which converges from d = d* for these convex,
-rising shapes.
 """
 
 from __future__ import annotations
@@ -23,29 +16,17 @@ import numpy as np
 
 from ..errors import ParameterError, shown
 
-__all__ = ["LawInfo", "ContactLaw", "positive_geometry"]
+__all__ = ["LawInfo", "ContactLaw", "PowerLaw", "positive_geometry"]
 
 
 @dataclass(frozen=True)
 class LawInfo:
-    """The metadata of one contact law.
-
-    Attributes
-    ----------
-    key : str
-        Its name in options and files (``hertz``).
-    parameter : str
-        The key of M in results (``reduced_modulus``).
-    unit : str
-        The SI unit of M.
-    geometry : tuple of str
-        The tip's parameters (``("tip_radius",)``), SI.
-    geometry_units : tuple of str
-    code : int or None
-        Its code in the compiled loop (:func:`piezocantilever.kernels.loop.solve_contact`);
-        None: not compiled.
-    description : str
-    """
+    """The metadata of one contact law: its ``key`` in options and files
+    (``hertz``), the ``parameter`` key of M in results (``reduced_modulus``)
+    and its SI ``unit``, the tip's ``geometry`` parameters (``("tip_radius",)``)
+    and their ``geometry_units``, its ``code`` in the compiled loop
+    (:func:`piezocantilever.kernels.loop.solve_contact`; None: not compiled)
+    and a ``description``."""
 
     key: str
     parameter: str
@@ -89,6 +70,13 @@ class ContactLaw:
     def unit(self) -> str:
         return self.info.unit
 
+    def __post_init__(self):
+        # every geometry parameter is a positive number (an angle below pi/2)
+        for name, unit in zip(self.info.geometry, self.info.geometry_units):
+            object.__setattr__(self, name, positive_geometry(
+                self.info.key, name, getattr(self, name), unit,
+                upper=math.pi / 2 if unit == "rad" else None))
+
     def shape(self, d: np.ndarray) -> np.ndarray:
         """g(d) [N per unit of M], zero for d <= 0; shape of ``d``."""
         raise NotImplementedError
@@ -110,18 +98,14 @@ class ContactLaw:
         """The tip geometry, SI (for reports)."""
         return {name: getattr(self, name) for name in self.info.geometry}
 
-    def series_force(self, modulus: float, d_star, alpha: float) -> np.ndarray:
-        """f >= 0 with f = M g(d* - alpha f) for each free indentation d* [m]
-        and lever compliance alpha [m/N] (module docstring), shape of ``d_star``."""
-        hp = np.maximum(np.asarray(d_star, float), 0.0)
-        if alpha <= 0:
-            return self.force(hp, modulus)
-        d = hp.copy()
-        k = 1.0 / alpha
-        tol = 1e-14 * float(np.max(hp)) if hp.size else 0.0
-        for _ in range(100):
-            step = (modulus * self.shape(d) + k * (d - hp)) / (modulus * self.slope(d) + k)
-            d = np.clip(d - step, 0.0, hp)
-            if not float(np.max(np.abs(step), initial=0.0)) > tol:
-                break
-        return k * (hp - d)
+
+class PowerLaw(ContactLaw):
+    """A law g(d) = c d^n, (c, n) from :meth:`power`."""
+
+    def shape(self, d):
+        c, n = self.power()
+        return c * np.maximum(d, 0.0) ** n
+
+    def slope(self, d):
+        c, n = self.power()
+        return n * c * np.maximum(d, 0.0) ** (n - 1)

@@ -14,7 +14,7 @@ import numpy as np
 
 from .base import LawInfo
 
-__all__ = ["INFO", "force", "series_force"]
+__all__ = ["INFO", "force"]
 
 INFO = LawInfo(key="kelvin-voigt", parameter="stiffness", unit="N/m", code=1,
                description="Kelvin-Voigt solid, f = max(k_s d + c_s d', 0) while d > 0")
@@ -26,13 +26,3 @@ def force(d, rate, stiffness: float, damping: float) -> np.ndarray:
     d = np.asarray(d, float)
     f = stiffness * d + damping * np.asarray(rate, float)
     return np.where(d > 0, np.maximum(f, 0.0), 0.0)
-
-
-def series_force(stiffness: float, damping: float, d_star: float, rate_star: float,
-                 alpha: float, beta: float) -> float:
-    """f with f = k_s (d* - alpha f) + c_s (d'* - beta f), or 0 when the tip
-    leaves the surface (closed form; docs/theory.md section 8.3)."""
-    if d_star <= 0.0:
-        return 0.0
-    f = (stiffness * d_star + damping * rate_star) / (1.0 + stiffness * alpha + damping * beta)
-    return f if f > 0.0 and d_star - alpha * f > 0.0 else 0.0

@@ -41,10 +41,17 @@ CALLABLE = 3
 
 
 class Sample:
-    """Interface of a sample model (subclasses are frozen dataclasses)."""
+    """Interface of a sample model (subclasses are frozen dataclasses).
+
+    A built-in law (``code`` below :data:`CALLABLE`) gives the compiled loop
+    its two numbers (:meth:`parameters`); ``_keys`` names the fields of
+    :meth:`to_dict`. The defaults below are those of a linear law of
+    ``stiffness`` k_s.
+    """
 
     code: int = CALLABLE
     name: str = "sample"
+    _keys: tuple = ()  # (field, to_dict key)
 
     def force(self, indentation, rate=0.0):
         """Contact force f >= 0 [N] at indentation d [m] and its rate d' [m/s]."""
@@ -56,17 +63,25 @@ class Sample:
 
     def nominal_stiffness(self, force: float) -> float:
         """df/dd [N/m] at the given force (the controller's assumed sample)."""
-        raise NotImplementedError
+        return self.stiffness
 
     def indentation_for(self, force: float) -> float:
         """Static indentation [m] that carries ``force`` [N]."""
-        raise NotImplementedError
+        return max(force, 0.0) / self.stiffness
 
     def solve(self, d_star: float, rate_star: float, alpha: float, beta: float) -> float:
         """f with f = F(d* - alpha f, d'* - beta f), f >= 0 (module docstring).
 
-        The generic version brackets the root of the monotone residual.
+        A built-in law runs the loop's own solve
+        (:func:`piezocantilever.kernels.loop.solve_contact`); any other
+        brackets the root of the monotone residual.
         """
+        if self.code != CALLABLE:
+            from ..kernels.loop import solve_contact
+            p0, p1 = self.parameters()
+            return solve_contact(self.code, float(p0), float(p1), d_star, rate_star, alpha,
+                                 beta)
+
         def g(f):
             return f - float(self.force(d_star - alpha * f, rate_star - beta * f))
         if g(0.0) >= 0.0:
@@ -77,7 +92,7 @@ class Sample:
         return scipy.optimize.brentq(g, 0.0, hi, xtol=1e-18, rtol=1e-13)
 
     def to_dict(self) -> dict:
-        return {"kind": self.name}
+        return {"kind": self.name, **{key: getattr(self, f) for f, key in self._keys}}
 
 
 @dataclass(frozen=True)
@@ -88,6 +103,7 @@ class Spring(Sample):
 
     code = SPRING
     name = "spring"
+    _keys = (("stiffness", "stiffness_n_per_m"),)
 
     def __post_init__(self) -> None:
         positive(self.stiffness, where="sample stiffness", unit="N/m")
@@ -101,18 +117,6 @@ class Spring(Sample):
 
     def parameters(self) -> np.ndarray:
         return np.array([self.stiffness, 0.0])
-
-    def nominal_stiffness(self, force: float) -> float:
-        return self.stiffness
-
-    def indentation_for(self, force: float) -> float:
-        return max(force, 0.0) / self.stiffness
-
-    def solve(self, d_star, rate_star, alpha, beta):
-        return _solve_builtin(SPRING, self.stiffness, 0.0, d_star, rate_star, alpha, beta)
-
-    def to_dict(self) -> dict:
-        return {"kind": self.name, "stiffness_n_per_m": self.stiffness}
 
 
 @dataclass(frozen=True)
@@ -128,6 +132,7 @@ class KelvinVoigt(Sample):
 
     code = KELVIN_VOIGT
     name = "kelvin-voigt"
+    _keys = (("stiffness", "stiffness_n_per_m"), ("damping", "damping_n_s_per_m"))
 
     def __post_init__(self) -> None:
         positive(self.stiffness, where="sample stiffness", unit="N/m")
@@ -138,20 +143,6 @@ class KelvinVoigt(Sample):
 
     def parameters(self) -> np.ndarray:
         return np.array([self.stiffness, self.damping])
-
-    def nominal_stiffness(self, force: float) -> float:
-        return self.stiffness
-
-    def indentation_for(self, force: float) -> float:
-        return max(force, 0.0) / self.stiffness
-
-    def solve(self, d_star, rate_star, alpha, beta):
-        return _solve_builtin(KELVIN_VOIGT, self.stiffness, self.damping, d_star, rate_star,
-                              alpha, beta)
-
-    def to_dict(self) -> dict:
-        return {"kind": self.name, "stiffness_n_per_m": self.stiffness,
-                "damping_n_s_per_m": self.damping}
 
 
 @dataclass(frozen=True)
@@ -167,6 +158,7 @@ class Hertz(Sample):
 
     code = HERTZ
     name = "hertz"
+    _keys = (("modulus", "modulus_pa"), ("tip_radius", "tip_radius_m"))
 
     def __post_init__(self) -> None:
         positive(self.modulus, where="sample modulus", unit="Pa")
@@ -195,13 +187,6 @@ class Hertz(Sample):
     def indentation_for(self, force: float) -> float:
         return (max(force, 0.0) / self.coefficient) ** (2.0 / 3.0)
 
-    def solve(self, d_star, rate_star, alpha, beta):
-        return _solve_builtin(HERTZ, self.coefficient, 0.0, d_star, rate_star, alpha, beta)
-
-    def to_dict(self) -> dict:
-        return {"kind": self.name, "modulus_pa": self.modulus,
-                "tip_radius_m": self.tip_radius}
-
 
 @dataclass(frozen=True)
 class CallableSample(Sample):
@@ -218,6 +203,7 @@ class CallableSample(Sample):
 
     code = CALLABLE
     name = "callable"
+    _keys = (("label", "label"),)
 
     def __post_init__(self) -> None:
         if not callable(self.function):
@@ -231,20 +217,6 @@ class CallableSample(Sample):
                 f"sample function returned f = {f!r} N at d = {float(indentation)!r} m; "
                 "it must be finite and >= 0")
         return f
-
-    def nominal_stiffness(self, force: float) -> float:
-        return self.stiffness
-
-    def indentation_for(self, force: float) -> float:
-        return max(force, 0.0) / self.stiffness
-
-    def to_dict(self) -> dict:
-        return {"kind": self.name, "label": self.label}
-
-
-def _solve_builtin(code, p0, p1, d_star, rate_star, alpha, beta):
-    from ..kernels.loop import solve_contact
-    return solve_contact(code, p0, p1, d_star, rate_star, alpha, beta)
 
 
 @dataclass(frozen=True)
@@ -278,23 +250,22 @@ def parse_sample(spec: str, *, name: str = "--sample") -> Sample:
     """``spring:K``, ``kelvin-voigt:K:C`` or ``hertz:E_STAR:RADIUS`` (SI)."""
     parts = [p.strip() for p in str(spec).split(":")]
     kind = parts[0]
-    arity = {"spring": 1, "kelvin-voigt": 2, "hertz": 2}
-    if kind not in arity:
+    if kind not in _KINDS:
         raise ParameterError(f"{name} = {spec!r}: unknown sample kind {kind!r}; expected "
                              f"one of {', '.join(SAMPLE_KINDS)}")
-    if len(parts) - 1 != arity[kind]:
-        raise ParameterError(f"{name} = {spec!r}: {kind} takes {arity[kind]} numbers, "
+    cls, arity = _KINDS[kind]
+    if len(parts) - 1 != arity:
+        raise ParameterError(f"{name} = {spec!r}: {kind} takes {arity} numbers, "
                              f"got {len(parts) - 1}")
     try:
         args = [float(p) for p in parts[1:]]
     except ValueError:
         raise ParameterError(f"{name} = {spec!r}: arguments must be numbers in SI units") \
             from None
-    if kind == "spring":
-        return Spring(stiffness=args[0])
-    if kind == "kelvin-voigt":
-        return KelvinVoigt(stiffness=args[0], damping=args[1])
-    return Hertz(modulus=args[0], tip_radius=args[1])
+    return cls(*args)
+
+
+_KINDS = {"spring": (Spring, 1), "kelvin-voigt": (KelvinVoigt, 2), "hertz": (Hertz, 2)}
 
 
 def parse_drift(spec: str | None, *, duration: float) -> Signal | None:

@@ -26,6 +26,7 @@ loop (:mod:`piezocantilever.control.loop`).
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from typing import NamedTuple
 
 import numpy as np
@@ -146,46 +147,21 @@ SIGNALS = ("true_force", "estimated_force", "base_position", "base_measured",
            "acceleration_estimate", "voltage", "safe_hold")
 
 
-class Recording(NamedTuple):
-    """Every recorded signal, each (n_steps,), filled in place
-    (units: :data:`piezocantilever.control.result.SIGNAL_UNITS`)."""
-
-    true_force: np.ndarray
-    estimated_force: np.ndarray
-    base_position: np.ndarray
-    base_measured: np.ndarray
-    stage_command: np.ndarray
-    tip_deflection: np.ndarray
-    base_desired: np.ndarray
-    voltage_measured: np.ndarray
-    hysteresis: np.ndarray
-    dropout: np.ndarray
-    indentation: np.ndarray
-    velocity_estimate: np.ndarray
-    acceleration_estimate: np.ndarray
-    voltage: np.ndarray
-    safe_hold: np.ndarray
-
-
-class Events(NamedTuple):
-    """What happened in a run (counts; ``diverged_step`` is -1 when it stayed finite)."""
-
-    voltage_limit_steps: int
-    travel_limit_substeps: int
-    voltage_dropouts: int
-    position_dropouts: int
-    contact_loss_events: int
-    no_contact_steps: int
-    diverged_step: int
-    integral_frozen_steps: int
-    safe_hold_steps: int
+# every recorded signal, each (n_steps,), filled in place
+# (units: :data:`piezocantilever.control.result.SIGNAL_UNITS`)
+Recording = namedtuple("Recording", SIGNALS)
+# what happened in a run (counts; ``diverged_step`` is -1 when it stayed finite)
+Events = namedtuple("Events", (
+    "voltage_limit_steps", "travel_limit_substeps", "voltage_dropouts", "position_dropouts",
+    "contact_loss_events", "no_contact_steps", "diverged_step", "integral_frozen_steps",
+    "safe_hold_steps"))
 
 
 @kernel(entry=True)
 def solve_contact(law, p0, p1, d_star, rate_star, alpha, beta):  # pragma: no cover
     """Contact force f >= 0 with f = F(d* - alpha f, d'* - beta f)
-    (docs/theory.md section 8.3): the compiled form of the laws'
-    ``series_force`` in :mod:`piezocantilever.contact`, keyed by their codes.
+    (docs/theory.md section 8.3) for the laws of :mod:`piezocantilever.contact`
+    the loop compiles, keyed by their codes.
 
     The spring and Kelvin-Voigt laws are linear in f and solved in closed
     form; Hertz by safeguarded Newton on the monotone residual
@@ -401,6 +377,7 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
     a_hold = x[ia]
     obs1[0] = x[ia]
     in_contact = False
+    diverged = -1
     comp = 1.0 / ref.k_assumed + 1.0 / ref.k_c
     for k in range(n_steps):
         # ---- sample the sensors at t_k (the last valid sample where one is missing) ----
@@ -464,7 +441,7 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
             f, in_contact = _advance_python(plant, act, contact, demand, k, x, xs, f,
                                             v_drive, in_contact, counts, user_contact)
         if not _finite(x, f, fh):
-            return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, k,
-                          n_frozen, n_hold)
-    return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, -1, n_frozen,
-                  n_hold)
+            diverged = k
+            break
+    return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, diverged,
+                  n_frozen, n_hold)

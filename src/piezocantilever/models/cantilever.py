@@ -269,44 +269,61 @@ def dpm(sensor: Sensor, n_modes: int, *, form: str = "static-correction",
     mc = modal_coefficients(sensor, n_modes, points=points)
     if not sensor.fluid.is_vacuum:
         return _fluid_dpm(mc, form=form, base_correction=base_correction, method=fluid_method)
-    n, pts = mc.n_modes, mc.points
+    n = mc.n_modes
     omega, zeta, psi = mc.omega, mc.zeta, mc.psi
     A = _modal_A(omega, zeta)
     Cq = mc.output_coefficients
     C = np.hstack([Cq, np.zeros_like(Cq)])
-    p = C.shape[0]
-
+    # two-input realisation: classical states eta, residual feedthrough
+    B2 = np.zeros((2 * n, 2))
+    B2[n:, 0] = -mc.participation
+    B2[n:, 1] = mc.tip
+    D2m = _feedthrough(mc, form, base_correction)
     B4 = np.zeros((2 * n, 4))
-    D4 = np.zeros((p, 4))
+    D4 = np.zeros((C.shape[0], 4))
     B4[n:, 0] = -mc.participation
+    D4[:, 0] = D2m[:, 0]
     if form == "classical":
         B4[n:, 1] = mc.tip
     else:
         B4[n:, 2] = -2 * zeta * omega * psi
         B4[n:, 3] = -psi
         D4[:, 1] = mc.static_per_force
+    return _dpm_model(mc, form, A, C, (B2, D2m), (B4, D4), _modal_states(n))
+
+
+def _feedthrough(mc, form: str, base_correction: bool) -> np.ndarray:
+    """D of the two-input realisation: the static residuals of the modes left out."""
+    D = np.zeros((len(mc.static_per_force), 2))
     if base_correction:
-        D4[:, 0] = mc.base_residual
-    names, units = output_labels(pts)
-    states = tuple(f"q{i + 1}" for i in range(n)) + tuple(f"q{i + 1}_dot" for i in range(n))
-    label = f"DPM-{n}" + ("" if form == "classical" else "-sc")
-    four = LinearModel(A=A, B=B4, C=C, D=D4, input_names=INPUTS, output_names=names,
-                       state_names=states, input_units=_INPUT_UNITS, output_units=units,
-                       name=label)
-    # two-input realisation: classical states eta, residual feedthrough
-    B2 = np.zeros((2 * n, 2))
-    B2[n:, 0] = -mc.participation
-    B2[n:, 1] = mc.tip
-    D2m = np.zeros((p, 2))
-    D2m[:, 0] = D4[:, 0]
+        D[:, 0] = mc.base_residual
     if form == "static-correction":
-        D2m[:, 1] = mc.force_residual
-    real = LinearModel(A=A, B=B2, C=C, D=D2m, input_names=INPUTS[:2], output_names=names,
-                       state_names=states, input_units=_INPUT_UNITS[:2], output_units=units,
-                       name=label)
-    return CantileverModel(sensor=sensor, kind="dpm", form=form, n_modes=n, points=pts,
-                           derivative_inputs=four, realization=real, modes=mc.modes,
-                           coefficients=mc)
+        D[:, 1] = mc.force_residual
+    return D
+
+
+def _modal_states(n: int) -> tuple:
+    return tuple(f"q{i + 1}" for i in range(n)) + tuple(f"q{i + 1}_dot" for i in range(n))
+
+
+def _model(sensor, kind, form, n, pts, A, C, two, four, states, label, mc=None):
+    """The CantileverModel of system matrix A and outputs C, with its
+    two-input ``two`` = (B, D) and four-input ``four`` realisations."""
+    names, units = output_labels(pts)
+
+    def lm(B, D, k):
+        return LinearModel(A=A, B=B, C=C, D=D, input_names=INPUTS[:k], output_names=names,
+                           state_names=states, input_units=_INPUT_UNITS[:k],
+                           output_units=units, name=label)
+    return CantileverModel(sensor=sensor, kind=kind, form=form, n_modes=n, points=pts,
+                           derivative_inputs=lm(*four, 4), realization=lm(*two, 2),
+                           modes=None if mc is None else mc.modes, coefficients=mc)
+
+
+def _dpm_model(mc, form, A, C, two, four, states) -> CantileverModel:
+    label = f"DPM-{mc.n_modes}" + ("" if form == "classical" else "-sc")
+    return _model(mc.sensor, "dpm", form, mc.n_modes, mc.points, A, C, two, four, states,
+                  label, mc)
 
 
 def _fluid_dpm(mc: ModalCoefficients, *, form: str, base_correction: bool,
@@ -316,30 +333,16 @@ def _fluid_dpm(mc: ModalCoefficients, *, form: str, base_correction: bool,
     vacuum output coefficients and static residuals (the fluid has no static load)."""
     loading = fluid_loading(mc, method=method)
     A, B2 = fluid_modal_matrices(mc, loading)
-    n, pts = mc.n_modes, mc.points
-    extra = A.shape[0] - 2 * n
+    n = mc.n_modes
     Cq = mc.output_coefficients
-    C = np.hstack([Cq, np.zeros((Cq.shape[0], n + extra))])
-    D2m = np.zeros((C.shape[0], 2))
-    if base_correction:
-        D2m[:, 0] = mc.base_residual
-    if form == "static-correction":
-        D2m[:, 1] = mc.force_residual
-    names, units = output_labels(pts)
-    states = (tuple(f"q{i + 1}" for i in range(n)) + tuple(f"q{i + 1}_dot" for i in range(n))
-              + tuple(f"q{i + 1}_fluid{k + 1}" for i, fit in enumerate(loading.fits)
-                      for k in range(len(fit.poles))))
-    label = f"DPM-{n}" + ("" if form == "classical" else "-sc")
-    real = LinearModel(A=A, B=B2, C=C, D=D2m, input_names=INPUTS[:2], output_names=names,
-                       state_names=states, input_units=_INPUT_UNITS[:2], output_units=units,
-                       name=label)
-    four = LinearModel(A=A, B=np.hstack([B2, np.zeros((A.shape[0], 2))]), C=C,
-                       D=np.hstack([D2m, np.zeros((C.shape[0], 2))]), input_names=INPUTS,
-                       output_names=names, state_names=states, input_units=_INPUT_UNITS,
-                       output_units=units, name=label)
-    return CantileverModel(sensor=mc.sensor, kind="dpm", form=form, n_modes=n, points=pts,
-                           derivative_inputs=four, realization=real, modes=mc.modes,
-                           coefficients=mc)
+    C = np.hstack([Cq, np.zeros((Cq.shape[0], A.shape[0] - n))])
+    D2m = _feedthrough(mc, form, base_correction)
+    states = _modal_states(n) + tuple(f"q{i + 1}_fluid{k + 1}"
+                                      for i, fit in enumerate(loading.fits)
+                                      for k in range(len(fit.poles)))
+    zeros = np.zeros((A.shape[0], 2)), np.zeros((C.shape[0], 2))
+    return _dpm_model(mc, form, A, C, (B2, D2m),
+                      (np.hstack([B2, zeros[0]]), np.hstack([D2m, zeros[1]])), states)
 
 
 def lumped_sensitivity(sensor: Sensor) -> float:
@@ -383,17 +386,9 @@ def lpm(sensor: Sensor, *, points=()) -> CantileverModel:
     C = np.vstack([[lumped_sensitivity(sensor) * k, 0.0], [1.0, 0.0]]
                   + [[s, 0.0] for s in shape])
     p = C.shape[0]
-    names, units = output_labels(pts)
-    B4 = np.hstack([B2, np.zeros((2, 2))])
-    states = ("w_L", "w_L_dot")
-    four = LinearModel(A=A, B=B4, C=C, D=np.zeros((p, 4)), input_names=INPUTS,
-                       output_names=names, state_names=states, input_units=_INPUT_UNITS,
-                       output_units=units, name="LPM")
-    real = LinearModel(A=A, B=B2, C=C, D=np.zeros((p, 2)), input_names=INPUTS[:2],
-                       output_names=names, state_names=states, input_units=_INPUT_UNITS[:2],
-                       output_units=units, name="LPM")
-    return CantileverModel(sensor=sensor, kind="lpm", form="lumped", n_modes=1, points=pts,
-                           derivative_inputs=four, realization=real, modes=None)
+    return _model(sensor, "lpm", "lumped", 1, pts, A, C, (B2, np.zeros((p, 2))),
+                  (np.hstack([B2, np.zeros((2, 2))]), np.zeros((p, 4))), ("w_L", "w_L_dot"),
+                  "LPM")
 
 
 def _fluid_lumped(sensor: Sensor) -> tuple[float, float, float]:

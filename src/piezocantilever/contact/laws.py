@@ -1,0 +1,156 @@
+"""The contact laws f = M g(d) (docs/theory.md sections 8.3 and 13).
+
+``Spring``
+    f = k_s d.
+``Hertz``
+    Hertz's paraboloid, f = (4/3) E* sqrt(R) d^(3/2) (Hertz 1882; Johnson,
+    *Contact Mechanics*, 1985, section 4.2), valid for d << R. E* is the
+    reduced modulus, 1/E* = (1 - nu_1^2)/E_1 + (1 - nu_2^2)/E_2 (E* = E /
+    (1 - nu^2) for a rigid tip).
+``SneddonSphere``
+    Sneddon's exact rigid sphere on a half-space, for indentations not small
+    against R (Sneddon, Int. J. Eng. Sci. 3, 47, 1965, section 6). With a the
+    contact radius, d = (a / 2) ln((R + a) / (R - a)) and
+    f = (E* / 2) [(R^2 + a^2) ln((R + a) / (R - a)) - 2 a R]; with
+    s = artanh(a / R): d = R tanh(s) s and f = E* [(R^2 + a^2) s - a R], d(s)
+    solved by Newton's method (monotonic, a few iterations). The contact
+    stiffness is df/dd = 2 a E*; for d << R it tends to Hertz.
+``Cone``
+    The rigid cone of half-angle alpha: f = (2 / pi) E* tan(alpha) d^2
+    (Sneddon 1965, section 6).
+``Pyramid``
+    The rigid regular four-sided pyramid: f = 0.7453 E* tan(alpha) d^2, alpha
+    the half-angle between the axis and a face (docs/theory.md section 13.2).
+    The constant is Bilodeau's approximate solution of the regular pyramid
+    punch (Bilodeau, J. Appl. Mech. 59, 519, 1992), 1.4906 / 2, the value
+    AtomicJ's pyramid model uses (Hermanowicz et al., Rev. Sci. Instrum. 85,
+    063703, 2014). Rico et al. (Phys. Rev. E 72, 021914, 2005) use
+    1 / sqrt(2) = 0.7071 for the same tip, which gives a modulus 5.4 % higher
+    from the same curve; the cone of the same cross-sectional area gives
+    (2 / pi)(2 / sqrt(pi)) = 0.7183, and King's correction of flat punches of
+    square section to the circular one (factor 1.012; Int. J. Solids Struct.
+    23, 1657, 1987) 0.727, between the two. The choice is a scale error of the
+    reported modulus, not a statistical one; it is not included in the
+    uncertainties.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .base import ContactLaw, LawInfo, PowerLaw
+
+__all__ = ["Spring", "Hertz", "SneddonSphere", "Cone", "Pyramid", "PYRAMID_COEFFICIENT"]
+
+PYRAMID_COEFFICIENT = 0.7453  # Bilodeau (1992), 1.4906 / 2
+_RADIUS = dict(geometry=("tip_radius",), geometry_units=("m",))
+_ANGLE = dict(geometry=("half_angle",), geometry_units=("rad",))
+
+
+@dataclass(frozen=True)
+class Spring(PowerLaw):
+    """f = k_s max(d, 0): M is the stiffness k_s [N/m], g(d) = d."""
+
+    info = LawInfo(key="spring", parameter="stiffness", unit="N/m", code=0,
+                   description="linear spring in unilateral contact, f = k_s d")
+
+    def power(self):
+        return 1.0, 1.0
+
+    def shape(self, d):
+        return np.maximum(d, 0.0)
+
+    def slope(self, d):
+        return (np.asarray(d) > 0).astype(float)
+
+
+@dataclass(frozen=True)
+class Hertz(PowerLaw):
+    """g(d) = (4/3) sqrt(R) d^1.5 with the tip radius R [m]; M = E* [Pa]."""
+
+    tip_radius: float  # R [m]
+
+    info = LawInfo(key="hertz", parameter="reduced_modulus", unit="Pa", code=2, **_RADIUS,
+                   description="Hertz paraboloid, f = (4/3) E* sqrt(R) d^1.5")
+
+    def coefficient(self, modulus: float) -> float:
+        """(4/3) E* sqrt(R) [N/m^1.5]."""
+        return 4.0 / 3.0 * modulus * math.sqrt(self.tip_radius)
+
+    def power(self):
+        return 4.0 / 3.0 * math.sqrt(self.tip_radius), 1.5
+
+    def shape(self, d):
+        dd = np.maximum(d, 0.0)
+        g = np.sqrt(dd)
+        g *= dd  # d^1.5 without pow, in place: the profile calls this on large blocks
+        g *= 4.0 / 3.0 * math.sqrt(self.tip_radius)
+        return g
+
+    def slope(self, d):
+        return 2.0 * math.sqrt(self.tip_radius) * np.sqrt(np.maximum(d, 0.0))
+
+
+@dataclass(frozen=True)
+class SneddonSphere(ContactLaw):
+    """Sneddon's sphere of tip radius R [m] (module docstring); not a power law."""
+
+    tip_radius: float  # R [m]
+
+    info = LawInfo(key="sneddon-sphere", parameter="reduced_modulus", unit="Pa", **_RADIUS,
+                   description="Sneddon's rigid sphere (exact), df/dd = 2 a E*")
+
+    def contact_radius(self, d):
+        """(a [m], s) at indentations ``d`` [m] (module docstring)."""
+        R = self.tip_radius
+        delta = np.maximum(np.asarray(d, float), 0.0) / R
+        # s tanh(s) = delta; start from the small- and large-delta limits
+        s = np.where(delta < 1.0, np.sqrt(delta), delta + 0.5)
+        for _ in range(50):
+            th = np.tanh(s)
+            phi = s * th - delta
+            dphi = th + s * (1.0 - th ** 2)
+            step = np.divide(phi, dphi, out=np.zeros_like(phi), where=dphi > 0)
+            s = np.maximum(s - step, 0.5 * s)
+            if np.all(np.abs(phi) <= 1e-14 * np.maximum(delta, 1e-300)):
+                break
+        return R * np.tanh(s), s
+
+    def shape(self, d):
+        R = self.tip_radius
+        a, s = self.contact_radius(d)
+        return np.where(np.asarray(d) > 0, (R ** 2 + a ** 2) * s - a * R, 0.0)
+
+    def slope(self, d):
+        a, _ = self.contact_radius(d)
+        return np.where(np.asarray(d) > 0, 2.0 * a, 0.0)
+
+
+@dataclass(frozen=True)
+class Cone(PowerLaw):
+    """g(d) = (2 / pi) tan(alpha) d^2, alpha [rad] between the axis and the surface."""
+
+    half_angle: float  # alpha [rad]
+
+    info = LawInfo(key="cone", parameter="reduced_modulus", unit="Pa", **_ANGLE,
+                   description="rigid cone, f = (2/pi) E* tan(alpha) d^2")
+
+    def power(self):
+        return 2.0 / math.pi * math.tan(self.half_angle), 2.0
+
+
+@dataclass(frozen=True)
+class Pyramid(PowerLaw):
+    """g(d) = 0.7453 tan(alpha) d^2, alpha [rad] face to axis (module docstring)."""
+
+    half_angle: float  # alpha [rad]
+
+    info = LawInfo(key="pyramid", parameter="reduced_modulus", unit="Pa", **_ANGLE,
+                   description="rigid four-sided pyramid, f = 0.7453 E* tan(alpha) d^2")
+    coefficient = PYRAMID_COEFFICIENT
+
+    def power(self):
+        return PYRAMID_COEFFICIENT * math.tan(self.half_angle), 2.0
