@@ -16,23 +16,10 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = [
-    "shown",
-    "PiezocantileverError",
-    "ParameterError",
-    "ConfigError",
-    "UnitError",
-    "InputError",
-    "OutputError",
-    "ResourceError",
-    "MissingDependencyError",
-    "EstimationError",
-    "LoopError",
-    "IdentificationError",
-    "CalibrationError",
-    "DesignError",
-    "ExportError",
-]
+__all__ = ["shown", "PiezocantileverError", "ParameterError", "ConfigError", "UnitError",
+           "InputError", "OutputError", "ResourceError", "MissingDependencyError",
+           "EstimationError", "LoopError", "IdentificationError", "CalibrationError",
+           "DesignError", "ExportError"]
 
 
 def shown(value: Any, limit: int = 60) -> str:

@@ -20,32 +20,16 @@ import numpy as np
 from .errors import ParameterError
 from .validation import fmt, number, positive
 
-__all__ = [
-    "Material",
-    "Cantilever",
-    "Piezoresistor",
-    "Bridge",
-    "Damping",
-    "Fluid",
-    "Sensor",
-    "SensorArrays",
-    "SensorQuantities",
-    "MAX_TIP_MASS_RATIO",
-    "check_tip_mass_ratio",
-    "SWEEP_FIELDS",
-]
+__all__ = ["Material", "Cantilever", "Piezoresistor", "Bridge", "Damping", "Fluid",
+           "Sensor", "SensorArrays", "SensorQuantities", "MAX_TIP_MASS_RATIO",
+           "check_tip_mass_ratio", "SWEEP_FIELDS"]
 
 
-def _fmt(value: float, unit: str) -> str:
-    return fmt(value, unit)
-
-
-def _require_positive(owner: str, name: str, value: float, unit: str) -> None:
-    positive(value, where=f"{owner}.{name}", unit=unit)
-
-
-def _require_finite(owner: str, name: str, value: float, unit: str) -> None:
-    number(value, where=f"{owner}.{name}", unit=unit)
+def _check(owner: str, rule, fields, record) -> None:
+    """``rule`` (:func:`~piezocantilever.validation.positive` or ``number``) on
+    each (name, unit) of ``fields`` of ``record``, named ``owner.name``."""
+    for name, unit in fields:
+        rule(getattr(record, name), where=f"{owner}.{name}", unit=unit)
 
 
 @dataclass(frozen=True)
@@ -60,11 +44,10 @@ class Material:
     thermal_conductivity: float = 148.0
 
     def __post_init__(self) -> None:
-        _require_positive("material", "youngs_modulus", self.youngs_modulus, "Pa")
-        _require_positive("material", "density", self.density, "kg/m^3")
-        _require_finite("material", "poisson_ratio", self.poisson_ratio, "")
-        _require_positive("material", "thermal_conductivity", self.thermal_conductivity,
-                          "W/(m K)")
+        _check("material", positive, (("youngs_modulus", "Pa"), ("density", "kg/m^3")), self)
+        number(self.poisson_ratio, where="material.poisson_ratio")
+        positive(self.thermal_conductivity, where="material.thermal_conductivity",
+                 unit="W/(m K)")
         if not -1.0 < self.poisson_ratio < 0.5:
             raise ParameterError(
                 f"material.poisson_ratio = {self.poisson_ratio!r} lies outside "
@@ -81,9 +64,9 @@ class Cantilever:
     tip_mass: float = 0.0  # point mass at x = L, m_t [kg]
 
     def __post_init__(self) -> None:
-        for name in ("length", "width", "thickness"):
-            _require_positive("cantilever", name, getattr(self, name), "m")
-        _require_finite("cantilever", "tip_mass", self.tip_mass, "kg")
+        _check("cantilever", positive, (("length", "m"), ("width", "m"), ("thickness", "m")),
+               self)
+        number(self.tip_mass, where="cantilever.tip_mass", unit="kg")
         if self.tip_mass < 0:
             raise ParameterError(
                 f"cantilever.tip_mass = {self.tip_mass!r} kg must not be negative")
@@ -113,19 +96,18 @@ class Piezoresistor:
     tcr: float = 1.372e-3
 
     def __post_init__(self) -> None:
-        _require_finite("piezoresistor", "start", self.start, "m")
-        _require_finite("piezoresistor", "end", self.end, "m")
+        _check("piezoresistor", number, (("start", "m"), ("end", "m")), self)
         if self.start < 0:
             raise ParameterError(
-                f"piezoresistor start L1 = {_fmt(self.start, 'm')} must not be negative")
+                f"piezoresistor start L1 = {fmt(self.start, 'm')} must not be negative")
         if not self.start < self.end:
             raise ParameterError(
-                f"piezoresistor start L1 = {_fmt(self.start, 'm')} must lie before "
-                f"its end L2 = {_fmt(self.end, 'm')}")
-        _require_finite("piezoresistor", "pi_longitudinal", self.pi_longitudinal, "1/Pa")
-        _require_finite("piezoresistor", "pi_transverse", self.pi_transverse, "1/Pa")
+                f"piezoresistor start L1 = {fmt(self.start, 'm')} must lie before "
+                f"its end L2 = {fmt(self.end, 'm')}")
+        _check("piezoresistor", number, (("pi_longitudinal", "1/Pa"), ("pi_transverse", "1/Pa")),
+               self)
         if self.offset is not None:
-            _require_finite("piezoresistor", "offset", self.offset, "m")
+            number(self.offset, where="piezoresistor.offset", unit="m")
             if self.offset == 0:
                 raise ParameterError(
                     "piezoresistor.offset = 0 m puts the resistor on the neutral axis, "
@@ -137,8 +119,8 @@ class Piezoresistor:
         if not isinstance(self.geometric_term, bool):
             raise ParameterError(
                 f"piezoresistor.geometric_term = {self.geometric_term!r} must be true or false")
-        _require_positive("piezoresistor", "resistance", self.resistance, "ohm")
-        _require_finite("piezoresistor", "tcr", self.tcr, "1/K")
+        positive(self.resistance, where="piezoresistor.resistance", unit="ohm")
+        number(self.tcr, where="piezoresistor.tcr", unit="1/K")
 
     @property
     def length(self) -> float:
@@ -155,11 +137,11 @@ class Bridge:
     gain: float = 1.0  # amplifier gain G_a [-]
 
     def __post_init__(self) -> None:
-        _require_positive("bridge", "bias", self.bias, "V")
+        positive(self.bias, where="bridge.bias", unit="V")
         if self.active_arms not in (1, 2, 4) or isinstance(self.active_arms, bool):
             raise ParameterError(
                 f"bridge.active_arms = {self.active_arms!r} must be 1, 2 or 4")
-        _require_positive("bridge", "gain", self.gain, "")
+        positive(self.gain, where="bridge.gain")
 
 
 @dataclass(frozen=True)
@@ -179,9 +161,9 @@ class Damping:
                 raise ParameterError("damping.quality_factor is an empty list")
             object.__setattr__(self, "quality_factor", tuple(float(v) for v in q))
             for i, v in enumerate(self.quality_factor):
-                _require_positive("damping", f"quality_factor[{i}]", v, "")
+                positive(v, where=f"damping.quality_factor[{i}]")
         else:
-            _require_positive("damping", "quality_factor", q, "")
+            positive(q, where="damping.quality_factor")
 
     def zeta(self, n_modes: int) -> "list[float]":
         """Damping ratios zeta_1..zeta_n [-]."""
@@ -210,13 +192,13 @@ class Fluid:
         for name, unit in (("density", "kg/m^3"), ("viscosity", "Pa s"),
                            ("heat_transfer_coefficient", "W/(m^2 K)")):
             value = getattr(self, name)
-            _require_finite("fluid", name, value, unit)
+            number(value, where=f"fluid.{name}", unit=unit)
             if value < 0:
-                raise ParameterError(f"fluid.{name} = {_fmt(value, unit)} must not be negative")
+                raise ParameterError(f"fluid.{name} = {fmt(value, unit)} must not be negative")
         if self.density > 0 and not self.viscosity > 0:
             raise ParameterError(
-                f"fluid.viscosity = {_fmt(self.viscosity, 'Pa s')} must be positive for a "
-                f"fluid of density {_fmt(self.density, 'kg/m^3')} (only vacuum, density 0, "
+                f"fluid.viscosity = {fmt(self.viscosity, 'Pa s')} must be positive for a "
+                f"fluid of density {fmt(self.density, 'kg/m^3')} (only vacuum, density 0, "
                 "has none)")
 
     @property
@@ -329,8 +311,8 @@ class Sensor(SensorQuantities):
         pr = self.piezoresistor
         if pr.end > L * (1 + 1e-12):
             raise ParameterError(
-                f"piezoresistor end L2 = {_fmt(pr.end, 'm')} lies beyond the beam "
-                f"length L = {_fmt(L, 'm')}")
+                f"piezoresistor end L2 = {fmt(pr.end, 'm')} lies beyond the beam "
+                f"length L = {fmt(L, 'm')}")
         for what, attr, unit in (("bending stiffness EI", "bending_stiffness", "N m^2"),
                                  ("mass per length m", "mass_per_length", "kg/m"),
                                  ("frequency scale sqrt(EI / (m L^4))", "frequency_scale",
@@ -347,28 +329,22 @@ class Sensor(SensorQuantities):
         check_tip_mass_ratio(self.tip_mass_ratio)
         if pr.offset is not None and abs(pr.offset) > self.cantilever.thickness / 2 * (1 + 1e-12):
             raise ParameterError(
-                f"piezoresistor.offset = {_fmt(pr.offset, 'm')} lies outside the beam, "
-                f"whose half thickness is {_fmt(self.cantilever.thickness / 2, 'm')}")
+                f"piezoresistor.offset = {fmt(pr.offset, 'm')} lies outside the beam, "
+                f"whose half thickness is {fmt(self.cantilever.thickness / 2, 'm')}")
 
     # -- copies -------------------------------------------------------------
-    def with_cantilever(self, **changes: float) -> "Sensor":
-        """Copy with fields of :class:`Cantilever` changed."""
-        return dataclasses.replace(
-            self, cantilever=dataclasses.replace(self.cantilever, **changes))
+    def _with(record: str):
+        def copy(self, **changes) -> "Sensor":
+            return dataclasses.replace(
+                self, **{record: dataclasses.replace(getattr(self, record), **changes)})
+        copy.__doc__ = f"Copy with fields of :class:`{record.title()}` changed."
+        return copy
 
-    def with_material(self, **changes: float) -> "Sensor":
-        """Copy with fields of :class:`Material` changed."""
-        return dataclasses.replace(
-            self, material=dataclasses.replace(self.material, **changes))
-
-    def with_piezoresistor(self, **changes) -> "Sensor":
-        """Copy with fields of :class:`Piezoresistor` changed."""
-        return dataclasses.replace(
-            self, piezoresistor=dataclasses.replace(self.piezoresistor, **changes))
-
-    def with_bridge(self, **changes) -> "Sensor":
-        """Copy with fields of :class:`Bridge` changed."""
-        return dataclasses.replace(self, bridge=dataclasses.replace(self.bridge, **changes))
+    with_cantilever = _with("cantilever")
+    with_material = _with("material")
+    with_piezoresistor = _with("piezoresistor")
+    with_bridge = _with("bridge")
+    del _with
 
     def with_damping(self, quality_factor) -> "Sensor":
         """Copy with other modal quality factors."""
@@ -383,19 +359,11 @@ class Sensor(SensorQuantities):
 
 # the numeric fields a design sweep may vary: name -> (record of the Sensor, SI unit)
 SWEEP_FIELDS: dict[str, tuple[str, str]] = {
-    "length": ("cantilever", "m"),
-    "width": ("cantilever", "m"),
-    "thickness": ("cantilever", "m"),
-    "tip_mass": ("cantilever", "kg"),
-    "start": ("piezoresistor", "m"),
-    "end": ("piezoresistor", "m"),
-    "offset": ("piezoresistor", "m"),
-    "youngs_modulus": ("material", "Pa"),
-    "density": ("material", "kg/m^3"),
-    "poisson_ratio": ("material", ""),
-    "bias": ("bridge", "V"),
-    "gain": ("bridge", ""),
-}
+    **{name: ("cantilever", "m") for name in ("length", "width", "thickness")},
+    "tip_mass": ("cantilever", "kg"), "start": ("piezoresistor", "m"),
+    "end": ("piezoresistor", "m"), "offset": ("piezoresistor", "m"),
+    "youngs_modulus": ("material", "Pa"), "density": ("material", "kg/m^3"),
+    "poisson_ratio": ("material", ""), "bias": ("bridge", "V"), "gain": ("bridge", "")}
 
 
 @dataclass(frozen=True)

@@ -126,31 +126,25 @@ class Signal:
                                  -amp * w * w * np.sin(x)][d], 0.0)
 
 
-_ARITY = {"step": (1, 2), "ramp": (1, 3), "sine": (2, 3), "chirp": (3, 3),
-          "staircase": (3, 3), "triangle": (3, 3), "pulse": (2, 3), "zero": (0, 0)}
-
-
-# each kind's arguments: (what it is, its unit: "u" the signal's, "u/s", "s", "Hz", "count")
-_ROLES = {
-    "step": (("amplitude", "u"), ("start time", "s")),
-    "ramp": (("rate", "u/s"),),
-    "ramp3": (("start", "u"), ("end", "u"), ("duration", "s")),
-    "sine": (("amplitude", "u"), ("frequency", "Hz"), ("offset", "u")),
-    "chirp": (("amplitude", "u"), ("start frequency", "Hz"), ("end frequency", "Hz")),
-    "staircase": (("start", "u"), ("end", "u"), ("steps", "count")),
-    "triangle": (("low", "u"), ("high", "u"), ("period", "s")),
-    "pulse": (("amplitude", "u"), ("width", "s"), ("start time", "s")),
-    "zero": (),
+# each kind: (how many arguments it needs, its arguments: (what it is, its unit: "u"
+# the signal's, "u/s", "s", "Hz", "count"; True where it must be > 0))
+_KINDS = {
+    "step": (1, (("amplitude", "u"), ("start time", "s"))),
+    "ramp": (1, (("rate", "u/s"),)),
+    "ramp3": (3, (("start", "u"), ("end", "u"), ("duration", "s", True))),
+    "sine": (2, (("amplitude", "u"), ("frequency", "Hz", True), ("offset", "u"))),
+    "chirp": (3, (("amplitude", "u"), ("start frequency", "Hz", True),
+                  ("end frequency", "Hz", True))),
+    "staircase": (3, (("start", "u"), ("end", "u"), ("steps", "count"))),
+    "triangle": (3, (("low", "u"), ("high", "u"), ("period", "s", True))),
+    "pulse": (2, (("amplitude", "u"), ("width", "s", True), ("start time", "s"))),
+    "zero": (0, ()),
 }
-
-
-def _roles(kind: str, n_args: int):
-    return _ROLES["ramp3" if kind == "ramp" and n_args == 3 else kind]
 
 
 def _argument(text: str, role, unit: str | None, *, name: str, spec: str) -> float:
     """One argument in SI: a number, or a quantity of the role's unit."""
-    what, kind = role
+    what, kind = role[:2]
     if kind == "count" or (unit is None and kind in ("u", "u/s")):
         try:
             return float(text)
@@ -191,28 +185,24 @@ def parse_signal(spec: str, *, duration: float | None = None, name: str = "signa
     """
     parts = [p.strip() for p in str(spec).split(":")]
     kind = parts[0]
-    if kind not in _ARITY:
+    n = len(parts) - 1
+    if kind not in SIGNAL_KINDS:
         raise ParameterError(f"{name} = {spec!r}: unknown signal kind {kind!r}; "
                              f"expected one of {', '.join(SIGNAL_KINDS)}")
-    lo, hi = _ARITY[kind]
-    if not lo <= len(parts) - 1 <= hi or (kind == "ramp" and len(parts) - 1 == 2):
+    lo, roles = _KINDS["ramp3" if kind == "ramp" and n == 3 else kind]
+    hi = 3 if kind == "ramp" else len(roles)
+    if not lo <= n <= hi or (kind == "ramp" and n == 2):
         raise ParameterError(f"{name} = {spec!r}: {kind} takes "
-                             + (f"{lo}" if lo == hi else f"{lo} to {hi}")
-                             + f" numbers, got {len(parts) - 1}")
-    roles = _roles(kind, len(parts) - 1)
+                             + (f"{lo}" if lo == hi else f"{lo} to {hi}") + f" numbers, got {n}")
     args = tuple(_argument(text, role, unit, name=name, spec=spec)
                  for text, role in zip(parts[1:], roles))
     if not all(math.isfinite(a) for a in args):
         raise ParameterError(f"{name} = {spec!r}: arguments must be finite")
     if kind in ("chirp", "staircase") and (duration is None or duration <= 0):
         raise ParameterError(f"{name} = {spec!r}: {kind} needs a positive run duration")
-    checks = {"sine": [(1, "frequency")], "chirp": [(1, "start frequency"),
-                                                   (2, "end frequency")],
-              "triangle": [(2, "period")], "pulse": [(1, "width")],
-              "ramp": [(2, "duration")] if len(args) == 3 else []}
-    for i, what in checks.get(kind, []):
-        if args[i] <= 0:
-            raise ParameterError(f"{name} = {spec!r}: the {what} must be > 0, got {args[i]!r}")
+    for a, role in zip(args, roles):
+        if len(role) > 2 and a <= 0:
+            raise ParameterError(f"{name} = {spec!r}: the {role[0]} must be > 0, got {a!r}")
     if kind == "staircase" and (args[2] < 1 or args[2] != int(args[2])):
         raise ParameterError(f"{name} = {spec!r}: the number of steps must be a whole "
                              f"number >= 1, got {args[2]!r}")

@@ -77,14 +77,6 @@ def _lookup(name: str):
         return None
 
 
-def _named_unit(name: str, where: str):
-    """One unit name through pint (cached)."""
-    unit = _lookup(name)
-    if unit is None:
-        raise UnitError(f"{where}: unknown unit {name!r}")
-    return unit
-
-
 def _tokens(text: str, where: str) -> list[tuple[str, str]]:
     out = []
     pos = 0
@@ -159,7 +151,10 @@ class _Parser:
                 if self.take()[0] != "close":
                     self.fail("misses a closing parenthesis")
                 return inner ** 0.5
-            return _named_unit(val, self.where)
+            unit = _lookup(val)  # one unit name through pint (cached)
+            if unit is None:
+                raise UnitError(f"{self.where}: unknown unit {val!r}")
+            return unit
         if kind == "exp" and val == "1":
             return registry().dimensionless
         if kind == "open":
@@ -206,7 +201,8 @@ def _to(magnitude: str | float, unit, target_text: str, *, where: str, shown: st
         raise UnitError(f"{where} = {shown} has the dimension {q.dimensionality}, expected "
                         f"{expect}")
     try:
-        with _no_overflow_warnings():
+        import numpy as np
+        with np.errstate(over="ignore", invalid="ignore"):
             factor = float(q.to(target).magnitude)
     except (OverflowError, pint.errors.PintError, ZeroDivisionError):
         raise UnitError(f"{where} = {shown} cannot be converted to {target_text}") from None
@@ -218,11 +214,6 @@ def _to(magnitude: str | float, unit, target_text: str, *, where: str, shown: st
         raise UnitError(f"{where} = {shown} overflows or underflows when converted to "
                         f"{target_text or 'SI'}")
     return out
-
-
-def _no_overflow_warnings():
-    import numpy as np
-    return np.errstate(over="ignore", invalid="ignore")
 
 
 def parse_quantity(value: Any, unit: str, *, where: str, bare: str = "refuse") -> float:
@@ -249,17 +240,13 @@ def parse_quantity(value: Any, unit: str, *, where: str, bare: str = "refuse") -
     """
     if isinstance(value, bool):
         raise UnitError(f"{where} = {value!r} must be a number or a quantity with units")
-    if isinstance(value, int):
-        try:
-            out = float(value)
-        except OverflowError:
-            raise UnitError(f"{where} = {_shown(value)} is too large for a float") from None
-        return _finite(out, where, value)
-    if isinstance(value, float) or type(value).__module__ == "numpy":
+    if isinstance(value, (int, float)) or type(value).__module__ == "numpy":
         try:
             out = float(value)
         except (TypeError, ValueError, OverflowError):
-            raise UnitError(f"{where} = {_shown(value)} must be a real number") from None
+            why = "is too large for a float" if isinstance(value, int) else \
+                "must be a real number"
+            raise UnitError(f"{where} = {_shown(value)} {why}") from None
         return _finite(out, where, value)
     if not isinstance(value, str):
         raise UnitError(f"{where} = {_shown(value)} must be a number or a string with units")

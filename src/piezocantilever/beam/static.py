@@ -13,15 +13,9 @@ import numpy as np
 
 from ..parameters import Sensor, SensorArrays
 
-__all__ = [
-    "tip_load_shape",
-    "tip_load_slope",
-    "uniform_load_slope",
-    "uniform_load_deflection",
-    "slope_difference_per_force",
-    "slope_difference_per_base_acceleration",
-    "tip_deflection_per_base_acceleration",
-]
+__all__ = ["tip_load_shape", "tip_load_slope", "uniform_load_slope",
+           "uniform_load_deflection", "slope_difference_per_force",
+           "slope_difference_per_base_acceleration", "tip_deflection_per_base_acceleration"]
 
 
 def tip_load_shape(sensor: Sensor | SensorArrays, x: np.ndarray | float) -> np.ndarray:

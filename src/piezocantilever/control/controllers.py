@@ -1,75 +1,39 @@
 """Stage controllers and the desired-motion block of the force loop
-(paper section IV and Fig. 4, docs/theory.md section 8).
+(paper section IV and Fig. 4, docs/theory.md sections 8.4-8.6, where the
+equations are derived).
 
-Desired base motion (:class:`ForceReference`)
-    The paper's Fig. 4: the desired force f_d goes through the sample's
-    assumed mechanical behaviour to the desired indentation d_d; the force
-    estimate gives the tip deflection w_L = f_hat / k (k = 3 EI / L^3, the
-    lumped tip stiffness, as the paper does); the desired stage advance is
-    ``a_d = z_s0 + d_d + w_L + z_I`` (docs/theory.md section 8 written in the
-    advance a = -S, with z_s0 the surface position found on approach). The
-    assumed sample is a linear spring of stiffness k_a, d_d = f_d / k_a.
-    ``z_I`` is our addition to Fig. 4: a slow integral of the estimated
-    force error, ``z_I' = omega_I (f_d - f_hat) / k_a``, which removes the
-    static error left by an unknown surface drift or a wrong k_a (with
-    the w_L = f_hat / k feedback the force moves by k_a per metre of z_I, so
-    omega_I is the crossover of this outer loop in rad/s). It also
-    integrates the error of every transient, which returns as an overshoot
-    of about omega_I x (force step) x (rise time) that then decays at
-    omega_I; an LPM-based loop reaches its static error (+20 %) only after a
-    few 1/omega_I. The default is 2 pi 20 rad/s (``benchmarks/bench_loop.py
-    --figures`` prints the overshoot and settling time against omega_I). The
-    feed-forward
-    velocity and acceleration of a_d are f_d' (1/k_a + 1/k) and
-    f_d'' (1/k_a + 1/k) (analytic, from the trajectory). a_d is clamped to
-    the travel, and z_I is frozen (anti-windup) while a_d or the amplifier
-    is clamped or while the stage is more than ``tracking_tolerance`` away
-    from a_d: the outer loop then waits for the inner one instead of
-    integrating an error the stage cannot yet remove (without this a
-    demand that saturates the stage leaves the integral wound up, and the
-    tip pressing long after the demand has ended).
+Desired base motion (:class:`ForceReference`, section 8.4)
+    ``a_d = z_s0 + f_d / k_a + f_hat / k + z_I``: the desired force through
+    the assumed sample spring k_a, the tip deflection from the force
+    estimate (k = 3 EI / L^3, the lumped tip stiffness, as the paper does)
+    and our addition to Fig. 4, the slow integral
+    ``z_I' = omega_I (f_d - f_hat) / k_a`` that removes the static error of
+    an unknown surface drift or a wrong k_a (omega_I is the crossover of
+    this outer loop; it overshoots by about omega_I x step x rise time,
+    ``benchmarks/bench_loop.py --figures`` prints it). The feed-forward
+    velocity and acceleration are f_d' (1/k_a + 1/k) and f_d'' (1/k_a + 1/k).
+    a_d is clamped to the travel, and z_I frozen (anti-windup) while a_d or
+    the amplifier is clamped or the stage is more than ``tracking_tolerance``
+    from a_d.
 
-MRC-PE (:class:`MRCPE`)
+MRC-PE (:class:`MRCPE`, section 8.5)
     Sliding-mode control with perturbation estimation (Elmali and Olgac,
-    Int. J. Control 56, 1992), as docs/theory.md section 8 states it, on the stage
-    model a'' = f_n(a, a') + b u + psi(t), f_n = -2 zeta_s omega_s a' -
-    omega_s^2 a, b = omega_s^2 g_s, psi the perturbation (hysteresis
-    -omega_s^2 h, model error, cantilever reaction). With e = a - a_d and
-    the sliding variable s = e' + lambda e::
+    Int. J. Control 56, 1992) on a'' = f_n(a, a') + b u + psi(t), with the
+    sliding variable s = e' + lambda e and a' and a'' from two cascaded
+    variable-structure observers (docs/theory.md section 7,
+    :class:`piezocantilever.estimation.observer.VariableStructureObserver`).
+    ``slope`` lambda [1/s] is the position-loop bandwidth (a few times below
+    the observers'); ``gain`` K [m/s^2] must exceed the bound of
+    |psi - psi_hat|; ``boundary`` Phi [m/s] is the boundary layer of sat(s / Phi),
+    |e| <= Phi / lambda at steady state, K/Phi below 1/(2 T) for a stable
+    sampled loop; ``b_hat`` [m/s^2/V] (default the stage's b): the law is the
+    time-delay form, stable for b_hat > b/2.
 
-        psi_hat(t_k) = a''_est(t_k) - f_n(a_k, a'_est) - b_hat u(t_{k-1})
-        u(t_k) = (a_d'' - f_n - psi_hat - lambda e' - K sat(s / Phi)) / b_hat
-
-    which gives s' = (psi - psi_hat) - K sat(s / Phi). a'_est and a''_est
-    come from two cascaded variable-structure observers (docs/theory.md section 7,
-    :class:`piezocantilever.estimation.observer.VariableStructureObserver`,
-    whose compiled step the loop calls) on the measured advance, run at the
-    controller rate. Gains:
-
-    - ``slope`` lambda [1/s]: on s = 0 the error decays as exp(-lambda t);
-      it is the bandwidth of the position loop. Choose it a few times below
-      the observer bandwidth (the estimates must be ahead of the loop).
-    - ``gain`` K [m/s^2]: the switching gain; it must exceed the bound of
-      the perturbation-estimation error |psi - psi_hat| (for a one-sample
-      delay about |psi'| T plus observer noise).
-    - ``boundary`` Phi [m/s]: the boundary layer replacing sgn(s) by
-      sat(s / Phi); inside it the loop is linear, s' = -(K/Phi) s, and
-      |e| <= Phi / lambda at steady state. Choose K/Phi below 1/(2 T) for a
-      stable sampled loop and Phi/lambda below the tolerated position error.
-    - ``b_hat``: the input gain used [m/s^2/V], default b of the stage.
-      Because f_n cancels between psi_hat and u, the law is the time-delay
-      form u_k = u_{k-1} + (a_d'' - a''_est - lambda e' - K sat(s/Phi)) /
-      b_hat; it is stable for b_hat > b/2 and more robust to the observer's
-      lag as b_hat grows.
-
-PI (:class:`PI`)
-    ``u = kp (a_d - a_meas) + ki integral (a_d - a_meas) dt``: the
-    integral-dominated servo of a commercial piezo controller, with
-    conditional integration as anti-windup. :func:`tune_pi` tunes it
-    fairly on the same stage model: the largest closed-loop bandwidth with
-    a gain margin >= 6 dB and a phase margin >= 45 deg on the discrete loop
-    (ZOH stage and one sample of computation delay, hysteresis left out),
-    by a grid search over (kp, ki).
+PI (:class:`PI`, section 8.6)
+    ``u = kp (a_d - a_meas) + ki integral (a_d - a_meas) dt`` with
+    conditional integration, tuned fairly by :func:`tune_pi`: the widest
+    closed-loop bandwidth with gain margin >= 6 dB and phase margin >= 45 deg
+    on the discrete loop, by a grid over (kp, ki).
 """
 
 from __future__ import annotations

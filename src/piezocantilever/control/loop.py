@@ -1,78 +1,60 @@
 """The closed force loop of the paper's Fig. 4 (docs/theory.md section 8), as one
 deterministic, seeded simulation: :func:`simulate_loop`.
 
-Sign convention
----------------
-As in docs/theory.md section 8.1: the axis points from the sample toward
-the cantilever. The contact force on the tip is f >= 0 along +w
-(docs/theory.md section 2). The stage *advance* toward the sample is
-``a = -S`` (S the base displacement of section 2), so
-
-* the indentation is ``d = a - w_L - z_s`` (z_s the surface position along
-  the advance; the paper writes it S - w_L, its S being the advance),
-* the beam's base-acceleration input is ``S'' = -a''``,
-* a contact gives V_o > 0 (the preset's resistor offset is positive: in
-  tension under positive tip force),
-* the estimators receive ``base = -(a_meas - a_meas(0))``: S of section 2,
-  referred to its start (only S'' acts on the beam, so the offset is free).
+Sign convention (docs/theory.md section 8.1): the axis points from the sample
+toward the cantilever; the contact force on the tip is f >= 0 along +w
+(section 2). The stage *advance* toward the sample is ``a = -S`` (S the base
+displacement of section 2), so the indentation is ``d = a - w_L - z_s`` (z_s
+the surface position along the advance; the paper's S - w_L, its S being the
+advance), the beam's base-acceleration input is ``S'' = -a''``, a contact
+gives V_o > 0 (the preset's resistor is in tension under positive tip force),
+and the estimators receive ``base = -(a_meas - a_meas(0))``: S referred to its
+start (only S'' acts on the beam).
 
 Blocks and sampling
 -------------------
 plant
-    The cantilever is DPM-n_p (static-correction realisation: classical
-    modal states, residual flexibility as feed-through of the voltage and
-    the tip deflection), with n_p larger than the estimator's n; the stage
-    is the second-order model of :mod:`.stage`. Both are one linear system
-    (:mod:`.plant`), coupled through S'' = -a''. It is integrated exactly
-    over sub-steps of at most ``numerics.plant_step`` inside each controller period
-    (docs/theory.md section 8.7): the amplifier drive g_s u - h is held (ZOH;
-    the Bouc-Wen state changes only when u jumps,
-    :func:`piezocantilever.kernels.loop.bouc_wen_jump`), the contact force is
+    DPM-n_p in its static-correction realisation, n_p above the estimator's
+    n, and the second-order stage of :mod:`.stage`, coupled through
+    S'' = -a'' into one linear system (:mod:`piezocantilever.models.plant`).
+    It is integrated exactly over sub-steps of at most ``numerics.plant_step``
+    inside each controller period (docs/theory.md section 8.7): the drive
+    g_s u - h held (ZOH; the Bouc-Wen state changes only when u jumps,
+    :func:`piezocantilever.kernels.loop.bouc_wen_jump`), the contact force
     linear over the sub-step and solved implicitly at its end from the sample
     law (:meth:`.sample.Sample.solve`). Free flight is exact; contact is
-    second-order accurate in the sub-step, and unconditionally stable for a
-    passive contact. Hard stops clip the advance at the end of a sub-step and
-    stop the stage (an inelastic stop; its impulse on the beam base is not
-    modelled). The cantilever's reaction on the (much heavier) stage is
-    neglected.
+    second-order accurate and unconditionally stable for a passive contact.
+    Hard stops clip the advance at the end of a sub-step and stop the stage
+    (their impulse on the beam base is not modelled); the cantilever's
+    reaction on the much heavier stage is neglected.
 sensors
     V_o and the advance are sampled at the controller rate with white
     Gaussian noise (V_o: the bridge's Johnson density e_n, variance
-    e_n^2 / (2 dt); advance: the position sensor's rms) and quantised
-    (ADC step). A missing sample (a dropout, NaN) reaches the estimator as
-    NaN and is handled as a standalone estimator handles it
-    (:mod:`piezocantilever.kernels.filters`): a missing voltage runs the
-    prediction step where the estimator has one (the Kalman filter, without
-    a measurement update), else the estimate is held; a missing position
-    holds the estimate and puts the controller in its safe state: the
-    command is held, nothing integrates, the observers wait (docs/theory.md
-    section 14.3; the same for a non-finite demand). Both are counted and
-    flagged in ``dropout``, the safe state in ``safe_hold``
-    (docs/theory.md section 8.8).
+    e_n^2 / (2 dt); advance: the position sensor's rms) and quantised. A
+    missing sample (a dropout, NaN) reaches the estimator as NaN
+    (:mod:`piezocantilever.kernels.filters`: the Kalman filter predicts, the
+    others hold); a missing position (or a non-finite demand) also puts the
+    controller in its safe state: the command is held, nothing integrates,
+    the observers wait (docs/theory.md sections 8.8 and 14.3). Both are
+    flagged in ``dropout``, the safe state in ``safe_hold``.
 estimator, observer, controller
     Any force estimator of :mod:`piezocantilever.estimation`; the desired
     motion block, MRC-PE with its observers, or PI (:mod:`.controllers`).
     The amplifier clips u to its range (counted; MRC-PE uses the clipped u
     in its perturbation estimate, PI stops integrating).
 
-The sample rate matters: below about 50 kHz both the force estimate (the
-cantilever's first mode lies far above the Nyquist frequency) and the MRC-PE
-design (:func:`.controllers.design_mrcpe`) degrade; ``benchmarks/bench_loop.py
---rates`` prints the tracking error against the rate.
+Below about 50 kHz both the force estimate (the first mode lies far above
+the Nyquist frequency) and the MRC-PE design degrade;
+``benchmarks/bench_loop.py --rates`` prints the tracking error against the rate.
 
-Stages: :func:`simulate_loop` checks its arguments and fills in the
-defaults (a :class:`LoopProblem`), :func:`solve_loop` samples the plant,
-the sensors and the demand and runs the loop (a :class:`LoopRun`), and
-:func:`report_loop` turns that into the :class:`~.result.LoopResult`, whose
-tracking figures and warnings are those of :mod:`.tracking`
-(docs/theory.md section 21).
-
-Engines: one loop body, :func:`piezocantilever.kernels.loop.run_loop`, the
-engine chosen by :attr:`Numerics.engine <piezocantilever.control.config.Numerics>`.
-``"compiled"`` runs it compiled (numba) for the built-in samples and linear
-estimators; ``"python"`` runs the same function uncompiled with Python
-callables for a user's sample law, a nonlinear estimator or an external
-``controller_step``. ``"auto"`` picks the first that applies.
+Stages: :func:`simulate_loop` checks and completes the arguments (a
+:class:`LoopProblem`), :func:`solve_loop` runs the loop (a :class:`LoopRun`),
+:func:`report_loop` makes the :class:`~.result.LoopResult` (tracking figures:
+:mod:`.tracking`, docs/theory.md section 21). One loop body,
+:func:`piezocantilever.kernels.loop.run_loop`: ``Numerics.engine="compiled"``
+runs it compiled for the built-in samples and linear estimators, ``"python"``
+uncompiled with Python callables (a user's sample law, a nonlinear estimator,
+an external ``controller_step``), ``"auto"`` the first that applies.
 """
 
 from __future__ import annotations
@@ -172,15 +154,12 @@ class LoopRun:
 
 
 def _check_arguments(sensor, sample, duration, acquisition, faults, numerics) -> None:
-    if not isinstance(sensor, Sensor):
-        raise LoopError(f"sensor must be a Sensor, got {type(sensor).__name__}")
-    if not isinstance(sample, Sample):
-        raise LoopError(f"sample must be a Sample, got {type(sample).__name__}")
-    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
-        raise LoopError(f"duration = {duration!r} s must be positive and finite")
-    for name, v, cls in (("acquisition", acquisition, Acquisition), ("faults", faults, Faults),
-                         ("numerics", numerics, Numerics)):
-        if not isinstance(v, cls):
+    for name, v, cls in (("sensor", sensor, Sensor), ("sample", sample, Sample),
+                         ("duration", duration, None), ("acquisition", acquisition, Acquisition),
+                         ("faults", faults, Faults), ("numerics", numerics, Numerics)):
+        if cls is None and not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise LoopError(f"duration = {v!r} s must be positive and finite")
+        if cls is not None and not isinstance(v, cls):
             raise LoopError(f"{name} must be a {cls.__name__}, got {type(v).__name__}")
 
 
@@ -332,13 +311,6 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
     return report_loop(problem, solve_loop(problem))
 
 
-def _windows_mask(t: np.ndarray, windows) -> np.ndarray:
-    mask = np.zeros(t.shape, dtype=np.bool_)
-    for a, b in windows:
-        mask |= (t >= a) & (t < b)
-    return mask
-
-
 def _sensors(p: LoopProblem, t: np.ndarray, stage: Stage):
     """The sampled sensors' record (noise, ADC steps, dropouts) and the two
     noise rms values (V_o [V], position [m])."""
@@ -350,7 +322,9 @@ def _sensors(p: LoopProblem, t: np.ndarray, stage: Stage):
     sig_a = stage.sensor.noise_rms * scale
     v_noise = rng_v.standard_normal(t.shape[0]) * sig_v
     a_noise = rng_a.standard_normal(t.shape[0]) * sig_a
-    mask = _windows_mask(t, p.faults.dropouts)
+    mask = np.zeros(t.shape, dtype=np.bool_)
+    for a, b in p.faults.dropouts:
+        mask |= (t >= a) & (t < b)
     none = np.zeros_like(mask)
     drop_v = mask if p.faults.dropout_sensor in ("voltage", "both") else none
     drop_a = mask if p.faults.dropout_sensor in ("position", "both") else none
@@ -362,10 +336,8 @@ def _sensors(p: LoopProblem, t: np.ndarray, stage: Stage):
 def _demand(p: LoopProblem, t: np.ndarray) -> kloop.Demand:
     """The desired force and its two derivatives at the controller instants,
     the surface position and rate at every sub-step boundary."""
-    fd = np.asarray(p.trajectory(t), float)
-    fd1 = np.asarray(p.trajectory(t, 1), float)
-    fd2 = np.asarray(p.trajectory(t, 2), float)
-    if not (np.all(np.isfinite(fd)) and np.all(np.isfinite(fd1)) and np.all(np.isfinite(fd2))):
+    fd, fd1, fd2 = (np.asarray(p.trajectory(t, d), float) for d in range(3))
+    if not all(np.all(np.isfinite(x)) for x in (fd, fd1, fd2)):
         raise LoopError("the force trajectory is not finite over the run")
     ts = np.arange(p.n_steps * p.n_sub + 1) * (p.dt / p.n_sub)
     zs, zsd = p.surface.at(ts)

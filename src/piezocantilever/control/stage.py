@@ -112,16 +112,6 @@ class Stage:
         """b = omega_s^2 g_s: acceleration per volt [m/s^2/V], the b of MRC-PE."""
         return self.omega ** 2 * self.gain
 
-    def with_hysteresis(self, hysteresis: BoucWen | None) -> "Stage":
-        """Copy with other (or no) hysteresis."""
-        import dataclasses
-        return dataclasses.replace(self, hysteresis=hysteresis)
-
-    def with_sensor(self, **changes) -> "Stage":
-        """Copy with fields of the position sensor changed."""
-        import dataclasses
-        return dataclasses.replace(self, sensor=dataclasses.replace(self.sensor, **changes))
-
     def linear_model(self, *, input_: str = "voltage"):
         """The linear stage ``a'' + 2 zeta_s omega_s a' + omega_s^2 a = omega_s^2 v``
         as a :class:`~piezocantilever.models.statespace.LinearModel`, state

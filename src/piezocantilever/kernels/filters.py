@@ -60,16 +60,6 @@ DENSE, MODAL = 0, 1  # Recursion.form
 STEPPED, PREDICTED, HELD = 0, 1, 2  # what step() did with a sample
 
 
-def _balanced_eig(Ad: np.ndarray):
-    """(lam, Vb, scale, cond): the eigenvectors Vb of the balanced Ad, whose
-    eigenvectors are scale[:, None] * Vb, and the condition number of Vb."""
-    Ab, (scale, _) = scipy.linalg.matrix_balance(np.asarray(Ad, float), permute=False,
-                                                 separate=True)
-    lam, Vb = np.linalg.eig(Ab)
-    cond = float(np.linalg.cond(Vb)) if np.all(np.isfinite(Vb)) else math.inf
-    return lam, Vb, scale, cond
-
-
 def balanced_eigenvectors(Ad: np.ndarray):
     """Eigenvalues and eigenvectors of Ad after a diagonal balancing.
 
@@ -79,7 +69,10 @@ def balanced_eigenvectors(Ad: np.ndarray):
     10.3-10.4). Balancing removes the factor omega_i between a mode's
     position and velocity that otherwise inflates the condition.
     """
-    lam, Vb, scale, cond = _balanced_eig(Ad)
+    Ab, (scale, _) = scipy.linalg.matrix_balance(np.asarray(Ad, float), permute=False,
+                                                 separate=True)
+    lam, Vb = np.linalg.eig(Ab)
+    cond = float(np.linalg.cond(Vb)) if np.all(np.isfinite(Vb)) else math.inf
     return lam, scale[:, None] * Vb, cond
 
 
@@ -192,13 +185,11 @@ class Recursion(NamedTuple):
 def _modal_pack(m: RealModalForm) -> np.ndarray:
     """The packed MODAL matrix of a real modal form."""
     n, p = m.W.shape[0], m.C.shape[0]
-    W = m.W
     P = np.zeros((n + p, max(5, n + 2)))
-    for r in range(n):
-        P[r, 0] = W[r, r - 1] if r > 0 else 0.0
-        P[r, 1] = W[r, r]
-        P[r, 2] = W[r, r + 1] if r < n - 1 else 0.0
-        P[r, 3:5] = m.B[r]
+    P[1:n, 0] = np.diag(m.W, -1)
+    P[:n, 1] = np.diag(m.W)
+    P[:n - 1, 2] = np.diag(m.W, 1)
+    P[:n, 3:5] = m.B
     P[n:, :n] = m.C
     P[n:, n:n + 2] = m.D
     return np.ascontiguousarray(P)
@@ -453,12 +444,7 @@ def run_outputs(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover -
     return status
 
 
-@kernel
-def run(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover - compiled
-    """:func:`step` over a chunk, on the fields of a :class:`Recursion`
-    (``run(*rec, voltage, base, out)``): out (n_time, p) gets the outputs of
-    every sample (the held ones repeated). Returns the status of the last
-    sample (STEPPED for an empty chunk). Stretches without missing samples
-    run the form's batch loop (:func:`run_outputs`), the same arithmetic as
-    the STEPPED branch of every sample."""
-    return run_outputs(form, M, P, x, y, xn, voltage, base, out)
+# :func:`step` over a chunk, on the fields of a :class:`Recursion`
+# (``run(*rec, voltage, base, out)``): out (n_time, p) gets the outputs of
+# every sample (the held ones repeated); :func:`run_outputs` with every output
+run = run_outputs

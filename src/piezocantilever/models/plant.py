@@ -4,51 +4,32 @@ the closed loop integrates. One home for both (docs/theory.md sections 3,
 :mod:`piezocantilever.models.statespace` (docs/theory.md section 10.1).
 
 The sensor plant (:func:`sensor_plant`, :class:`SensorPlant`)
---------------------------------------------------------------
-The sensor model the estimators invert: DPM-n in its static-correction
-realisation (docs/theory.md section 3), inputs [force, base], sampled.
-
-Force channel: ``x' = A x + B_f f``, ``V = C x + D_res f`` with the residual
-flexibility D_res of the modes left out, so the model is exact in the static
-limit for every n. The force is taken as held over each sample (ZOH).
-
-Base channel. For base acceleration S'' the model is used as is (ZOH in S'').
-A sampled base position S drives the beam through S'' = s^2 S, and how S is
-taken between samples matters:
-
-* A first-order (triangle) hold treats S as piecewise linear. Through the
-  proper realisation (A, A^2 B_S, C, C A B_S) of s^2 C (sI - A)^{-1} B_S
-  (C B_S = 0: C reads positions, B_S drives accelerations; the very product
-  the paper divides by, docs/theory.md section 6) it is exact for piecewise-linear S
-  and misses a smooth S by (omega dt)^2 / 8. But the kinks of a piecewise-
-  linear S are impulses of S'' at every sample, whose spectrum repeats at the
-  sampling harmonics with the strength of the signal itself: a mode near or
-  above fs/2 rings with them. At 100 kHz sampling of a PRC-400-like beam a
-  triangle hold misses 90 % of the base-induced voltage of a 1 kHz motion.
-* The centred second difference a[k] = (S[k+1] - 2 S[k] + S[k-1]) / dt^2,
-  held over [t_k, t_{k+1}], has no such impulses; it lags S'' by half a
-  sample (an error pi f dt at the motion's frequency f). Because C B_S = 0,
-  V[k] = C x[k] needs only a[k-1], known at t_k: the model is causal after
-  the shift xi = x - G S (G = B_S,d / dt^2) with one memory state m = S[k-1]
-  (:func:`position_input`).
-
-So each mode takes the hold that suits it: a triangle hold (Franklin, Powell
-and Workman, Digital Control of Dynamic Systems, 3rd ed., section 6.3.2) for
-the modes below fs/10, the second difference for the modes above, whose
-share of the base-induced voltage is small and quasi-static.
+    DPM-n in its static-correction realisation (docs/theory.md section 3),
+    inputs [force, base], sampled. Force channel: ``x' = A x + B_f f``,
+    ``V = C x + D_res f`` with the residual flexibility D_res of the modes
+    left out, exact in the static limit for every n. A base acceleration S''
+    is held (ZOH); a sampled base position S drives the beam through
+    S'' = s^2 S with the hold of docs/theory.md section 6.9: a triangle hold
+    (Franklin, Powell and Workman, Digital Control of Dynamic Systems, 3rd ed.,
+    section 6.3.2) through the proper realisation (A, A^2 B_S, C, C A B_S)
+    (C B_S = 0: the product the paper divides by, section 6) for the modes
+    below fs/10 (:data:`FOH_LIMIT`), and for the faster ones, which a triangle
+    hold's kinks would ring, the centred second difference
+    (S[k+1] - 2 S[k] + S[k-1]) / dt^2 made causal by a state shift
+    (:func:`position_input`).
 
 The loop plant (:func:`loop_plant`, :class:`LoopPlant`)
--------------------------------------------------------
-The stage and the DPM cantilever as one linear system
-(:func:`stage_and_beam`), sampled over a plant sub-step with
-:func:`~piezocantilever.models.statespace.hold_integrals`: the amplifier
-drive held (ZOH), the contact force linear over the sub-step
-(docs/theory.md section 8.7). :func:`row_compressed` gives the structural
-pattern the closed-loop kernel steps.
+    The stage and the DPM cantilever as one linear system
+    (:func:`stage_and_beam`), sampled over a plant sub-step with
+    :func:`~piezocantilever.models.statespace.hold_integrals`: the amplifier
+    drive held (ZOH), the contact force linear over the sub-step
+    (docs/theory.md section 8.7). :func:`row_compressed` gives the structural
+    pattern the closed-loop kernel steps.
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -187,11 +168,8 @@ def _position_plant(sensor, n_modes, omega, dt, force: DiscreteModel) -> Discret
 
 def _state_modes(names) -> np.ndarray:
     """The mode index of each state from its name ``q<i>...`` (0-based)."""
-    out = []
-    for name in names:
-        digits = name[1:len(name) - len(name[1:].lstrip("0123456789"))]
-        out.append(int(digits) - 1)
-    return np.array(out, dtype=int)
+    return np.array([int(re.match(r"q(\d+)", name).group(1)) - 1 for name in names],
+                    dtype=int)
 
 
 def position_input(dm: DiscreteModel, *, base_column: int) -> DiscreteModel:

@@ -115,22 +115,11 @@ class SimulationResult(Result):
 
 def run_discrete(dm: DiscreteModel, u, *, x0=None,
                  return_states: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
-    """Run a discrete model over inputs ``u`` of shape (n_inputs, n_time)
-    (or a sequence of n_inputs arrays of shape (n_time,)).
-
-    The recursion runs in a compiled loop in modal coordinates, or densely
-    when the eigenvectors are ill-conditioned
-    (:mod:`piezocantilever.kernels.modal`); the result equals the plain
-    recursion x[k+1] = Ad x[k] + Bd u[k], y[k] = C x[k] + D u[k] to
-    round-off.
-
-    Returns
-    -------
-    y : ndarray, shape (n_outputs, n_time)
-    x : ndarray, shape (n_states, n_time), or None unless ``return_states``
-    """
-    sim = Simulator.from_discrete(dm, x0=x0, states=return_states)
-    return sim.run(u)
+    """(y (n_outputs, n_time), x (n_states, n_time) or None unless
+    ``return_states``) of a discrete model over inputs ``u`` (n_inputs, n_time),
+    by the compiled modal or dense loop (:mod:`piezocantilever.kernels.modal`):
+    the recursion x[k+1] = Ad x[k] + Bd u[k], y[k] = C x[k] + D u[k] to round-off."""
+    return Simulator.from_discrete(dm, x0=x0, states=return_states).run(u)
 
 
 UNIFORM = 1e-6  # relative tolerance of a uniform time step
