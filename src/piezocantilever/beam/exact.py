@@ -1,35 +1,17 @@
 """Exact frequency response of the Euler-Bernoulli cantilever with tip mass,
-tip force and base motion: the infinite-mode reference (docs/theory.md section 9).
+tip force and base motion: the infinite-mode reference (docs/theory.md section 9.2).
 
-Derivation
-----------
-With harmonic force F e^{i omega t} and base acceleration A e^{i omega t}, the
-relative deflection W(x) solves (docs/theory.md section 2)
-
-    EI* W'''' - m omega^2 W = -m A,
-    W(0) = W'(0) = 0,  W''(L) = 0,  EI* W'''(L) = m_t (A - omega^2 W(L)) - F,
-
-where EI* = EI (1 + i eta) carries an optional hysteretic loss factor eta.
-With beta^4 = m omega^2 / EI*, the particular solution is A / omega^2.
-
-For |beta L| > 1.5 the homogeneous part is written in the bounded basis
-cos(beta x), sin(beta x), e^{beta (x - L)}, e^{-beta x}, which keeps the 4x4
-boundary system well conditioned at any frequency (no e^{beta L} growth).
-For |beta L| <= 1.5 (low frequency) the clamped conditions are built in with
-the Krylov-Duncan functions, W = a U/beta^2 + b V/beta^3 + (m A / EI*) P(x),
-P = (1 - S) / beta^4, each evaluated from its power series in (beta x)^4
-(S = sum z^k/(4k)!, T/y = sum z^k/(4k+1)!, U/y^2 = sum z^k/(4k+2)!,
-V/y^3 = sum z^k/(4k+3)!), so the static limit omega -> 0 is reached without
-cancellation; omega = 0 itself gives the static solution exactly.
-
-In a fluid (docs/theory.md section 16.2) the mass per length m becomes the
-complex, frequency-dependent m + (pi/4) rho_f b^2 conj(Gamma(omega)) of
-:func:`piezocantilever.beam.fluid.added_mass_per_length` (time dependence
-e^{+j omega t}, so Sader's Gamma enters conjugated), in the inertia term and
-in the base-acceleration load alike (the fluid is at rest, so it resists the
-absolute motion S + w); the tip mass carries no fluid load. Everything above
-holds with that m, so the response is exact for Sader's load at every
-frequency.
+The relative deflection W(x) under a harmonic force F and base acceleration A
+solves EI* W'''' - m omega^2 W = -m A with W(0) = W'(0) = W''(L) = 0 and
+EI* W'''(L) = m_t (A - omega^2 W(L)) - F, EI* = EI (1 + i eta) with an optional
+hysteretic loss factor eta. For |beta L| > 1.5 the homogeneous part is written
+in the bounded basis cos, sin, e^{beta (x - L)}, e^{-beta x} (no e^{beta L}
+growth); for |beta L| <= 1.5 in the Krylov-Duncan functions, each from its
+power series in (beta x)^4, so the static limit is reached without
+cancellation. In a fluid (section 16.2) m becomes the complex
+m + (pi/4) rho_f b^2 conj(Gamma(omega)) of
+:func:`piezocantilever.beam.fluid.added_mass_per_length`, in the inertia and
+the base load alike (the tip mass carries none): exact for Sader's load.
 """
 
 from __future__ import annotations

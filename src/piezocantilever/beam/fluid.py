@@ -1,24 +1,13 @@
 """The medium around the beam: named fluids and Sader's hydrodynamic function
-(docs/theory.md section 16).
+(docs/theory.md sections 16.1-16.3).
 
-A beam of width b oscillating at omega in a viscous, incompressible fluid
-(density rho_f, viscosity eta) feels, per unit length and in Sader's
-convention (time dependence e^{-i omega t}), the force::
-
-    F_h = (pi / 4) rho_f omega^2 b^2 Gamma(omega) W,
-
-with Gamma = Omega(Re) Gamma_circ(Re) at the Reynolds number
-Re = rho_f omega b^2 / (4 eta) (Sader, J. Appl. Phys. 84, 64, 1998, eqs. 19-21)::
-
-    Gamma_circ = 1 + 4 i K_1(-i sqrt(i Re)) / (sqrt(i Re) K_0(-i sqrt(i Re))),
-
-the exact 2-D result for a circular cylinder of diameter b, and Omega the
-rational correction of a thin rectangular section in tau = log10(Re). Its
-real part is an added mass (pi/4) rho_f b^2 Re[Gamma] and its imaginary part a
-damping (pi/4) rho_f b^2 omega Im[Gamma] per unit length. The package's
-e^{+j omega t} convention (docs/theory.md section 9.2) takes the complex
-conjugate: the added complex mass per length is (pi/4) rho_f b^2 conj(Gamma),
-:func:`added_mass_per_length`.
+A beam of width b oscillating at omega in a viscous, incompressible fluid feels
+per length (pi / 4) rho_f omega^2 b^2 Gamma(omega) W, with Gamma = Omega(Re)
+Gamma_circ(Re) at Re = rho_f omega b^2 / (4 eta) (Sader, J. Appl. Phys. 84, 64,
+1998, eqs. 19-21): the exact circular-cylinder result times the rational
+correction of a thin rectangular section. The package's e^{+j omega t}
+convention takes the conjugate: the added complex mass per length is
+(pi/4) rho_f b^2 conj(Gamma) (:func:`added_mass_per_length`).
 """
 
 from __future__ import annotations

@@ -1,26 +1,13 @@
 """Eigenvalues and mass-orthonormal mode shapes of a clamped-free beam with a
 tip mass (docs/theory.md section 2).
 
-The frequency equation, in lambda = beta L and mu = m_t / (m L), is
-
-    1 + cos(lambda) cosh(lambda)
-      + mu lambda (cos(lambda) sinh(lambda) - sin(lambda) cosh(lambda)) = 0.
-
-Divided by cosh(lambda) it reads
-``sech + cos + mu lambda (cos tanh - sin) = 0``, which is bounded for every
-lambda. At lambda = k pi its sign is (-1)^k (sin vanishes, |cos| = 1), so every
-interval (k pi, (k + 1) pi) holds a root, and exactly one: that is the
-interlacing property of the clamped-free beam with tip mass. All roots, of
-one beam or of a whole design sweep, are found by one vectorised bracketing
-solver (:func:`eigenvalues`).
-
-Mode shapes are evaluated in the exponential form
-
-    cosh(beta x) - sigma sinh(beta x) = ((1 - sigma) e^{beta x} + (1 + sigma) e^{-beta x}) / 2
-
-with ``1 - sigma = (sin lambda - cos lambda - e^{-lambda}) / (sinh lambda + sin lambda)``
-formed without subtracting near-equal numbers, so they stay accurate for
-hundreds of modes where the textbook formula loses every digit.
+The frequency equation in lambda = beta L and mu = m_t / (m L), divided by
+cosh(lambda) so that it is bounded, ``sech + cos + mu lambda (cos tanh - sin)
+= 0``, has exactly one root in every interval (k pi, (k + 1) pi) (section 2.2);
+all roots, of one beam or of a whole design sweep, come from one vectorised
+bracketing solver (:func:`eigenvalues`). Mode shapes are evaluated in the
+exponential form of section 2.3, without subtracting near-equal numbers, so
+they stay accurate for hundreds of modes.
 """
 
 from __future__ import annotations

@@ -1,19 +1,12 @@
-"""Mechanical models of the probed sample (docs/theory.md section 8).
+"""Mechanical models of the probed sample (docs/theory.md section 8.3).
 
-The indentation is ``d = a - w_L - z_s(t)`` [m]: stage advance a minus tip
-deflection w_L minus the surface position z_s, all along the advance axis
-(see :mod:`piezocantilever.control.stage` for the sign convention). The
-tip touches the surface at d = 0; for d <= 0 there is no force (the tip
-has lifted off, nothing adheres). Every model maps (d, d') to a force
-f >= 0 [N] on the tip, along +w.
-
-Inside the loop the contact is solved implicitly at the end of each plant
-sub-step: the plant gives d = d* - alpha f and d' = d'* - beta f for the
-unknown end force f (alpha [m/N], beta [m/(N s)] from the discretised
-cantilever), and :meth:`Sample.solve` returns the f that satisfies the
-sample law there. The laws themselves live in :mod:`piezocantilever.contact`
-(one home for simulation, control and characterization); a sample here is
-a law with its modulus, and the compiled loop knows it by the law's code.
+The indentation is ``d = a - w_L - z_s(t)`` [m] along the advance axis
+(:mod:`piezocantilever.control.stage`); for d <= 0 there is no force (nothing
+adheres). Every model maps (d, d') to a force f >= 0 [N] on the tip, along +w.
+Inside the loop the plant gives d = d* - alpha f and d' = d'* - beta f for the
+unknown end force f of a sub-step, and :meth:`Sample.solve` returns the f
+that satisfies the law there. The laws live in :mod:`piezocantilever.contact`;
+a sample here is a law with its modulus, known to the compiled loop by its code.
 """
 
 from __future__ import annotations

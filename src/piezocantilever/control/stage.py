@@ -1,23 +1,17 @@
-"""The nanopositioning stage that moves the cantilever base (docs/theory.md section 8).
+"""The nanopositioning stage that moves the cantilever base (docs/theory.md
+sections 8.1-8.2).
 
-Axis and sign convention of the whole control package: the axis points from
-the sample toward the cantilever, so the tip force f >= 0 of a contact acts
-along +w (docs/theory.md section 2). The stage *advance* toward the sample is
-``a = -S``, with S the base displacement of section 2. All stage quantities
-here (position, travel, hysteresis) are advances ``a`` [m].
-
-Model (docs/theory.md section 8)::
+The axis points from the sample toward the cantilever, so a contact force
+f >= 0 acts along +w; the stage *advance* toward the sample is ``a = -S`` (S the
+base displacement of section 2), and every stage quantity here (position,
+travel, hysteresis) is an advance [m]. Model::
 
     a'' + 2 zeta_s omega_s a' + omega_s^2 a = omega_s^2 (g_s u - h)
     h'  = alpha g_s u' - beta |u'| h - gamma u' |h|        (Bouc-Wen, optional)
 
-with u the amplifier voltage [V], clipped to the amplifier's limits, and a
-held inside the travel by hard stops.
-
-The default numbers are *representative* of a flexure-guided PZT stage of
-the PI P-753 class (about 12 um travel, a resonance of a few kHz, a
-capacitive position sensor of sub-nanometre noise); they are not datasheet
-values of any product.
+with u the amplifier voltage [V], clipped to its limits, and a held inside
+the travel by hard stops. The defaults are *representative* of a
+flexure-guided PZT stage of the PI P-753 class, not datasheet values.
 """
 
 from __future__ import annotations

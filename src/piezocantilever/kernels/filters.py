@@ -78,37 +78,16 @@ def balanced_eigenvectors(Ad: np.ndarray):
 
 @dataclass(frozen=True)
 class RealModalForm:
-    """A discrete model in real block-diagonal modal coordinates z, x = T z.
+    """A discrete model in real block-diagonal modal coordinates z, x = T z."""
 
-    Attributes
-    ----------
-    W : ndarray, shape (n, n)
-        Block-diagonal state matrix T^{-1} Ad T, its blocks starting at
-        ``blocks``: 1x1 for a real pole, ``[[a, b], [-b, a]]`` for the pole
-        pair a +- i b.
-    B : ndarray, shape (n, n_inputs)
-        T^{-1} Bd.
-    C : ndarray, shape (n_outputs, n)
-        C T.
-    D : ndarray, shape (n_outputs, n_inputs)
-    T : ndarray, shape (n, n)
-        Modal basis (real and imaginary parts of the eigenvectors).
-    Tinv : ndarray, shape (n, n)
-    blocks : ndarray of int, shape (n_blocks,)
-        The first state of each block; a block is 2x2 where the next block
-        starts two states later, else 1x1.
-    condition : float
-        2-norm condition number of the balanced eigenvector matrix.
-    """
-
-    W: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-    T: np.ndarray
-    Tinv: np.ndarray
-    blocks: np.ndarray
-    condition: float
+    W: np.ndarray  # (n, n) T^{-1} Ad T: 1x1 blocks (real poles), [[a, b], [-b, a]] (a +- i b)
+    B: np.ndarray  # (n, n_inputs) T^{-1} Bd
+    C: np.ndarray  # (n_outputs, n) C T
+    D: np.ndarray  # (n_outputs, n_inputs)
+    T: np.ndarray  # (n, n) modal basis (real and imaginary parts of the eigenvectors)
+    Tinv: np.ndarray  # (n, n)
+    blocks: np.ndarray  # int (n_blocks,): each block's first state (2x2 if the next is 2 on)
+    condition: float  # 2-norm condition number of the balanced eigenvector matrix
 
     def block_sizes(self) -> np.ndarray:
         """1 or 2 for each block."""
@@ -156,30 +135,14 @@ def modal_realization(Ad, Bd, C, D) -> RealModalForm | None:
 
 
 class Recursion(NamedTuple):
-    """One discrete LTI filter as the compiled loops run it (module docstring).
+    """One discrete LTI filter as the compiled loops run it (module docstring)."""
 
-    Attributes
-    ----------
-    form : int
-        :data:`DENSE` or :data:`MODAL`.
-    M : ndarray, shape (n + p, w)
-        The packed filter.
-    predict : ndarray, shape (n + p, n + 2) or (0, 0)
-        The packed dense prediction step (same state coordinates), or empty.
-    x : ndarray, shape (n,)
-        The state, updated in place.
-    y : ndarray, shape (p,)
-        The outputs of the last sample that was not held.
-    xn : ndarray, shape (n,)
-        Scratch for the dense update.
-    """
-
-    form: int
-    M: np.ndarray
-    predict: np.ndarray
-    x: np.ndarray
-    y: np.ndarray
-    xn: np.ndarray
+    form: int  # DENSE or MODAL
+    M: np.ndarray  # (n + p, w) the packed filter
+    predict: np.ndarray  # (n + p, n + 2) the packed dense prediction step, or (0, 0)
+    x: np.ndarray  # (n,) the state, updated in place
+    y: np.ndarray  # (p,) the outputs of the last sample that was not held
+    xn: np.ndarray  # (n,) scratch for the dense update
 
 
 def _modal_pack(m: RealModalForm) -> np.ndarray:
@@ -200,22 +163,12 @@ def _dense_pack(Ad, Bd, C, D) -> np.ndarray:
 
 
 def build(Ad, Bd, C, D, *, predictor=None, form: str = "auto"):
-    """The :class:`Recursion` of a filter with inputs [voltage, base].
+    """(the :class:`Recursion` of a filter with inputs [voltage, base], T).
 
-    Parameters
-    ----------
-    Ad, Bd, C, D : ndarray
-        Shapes (n, n), (n, 2), (p, n), (p, 2).
-    predictor : tuple of 4 ndarray, optional
-        (Ad, Bd, C, D) of the prediction step in the filter's coordinates.
-    form : {"auto", "dense"}
-        ``"auto"``: the real modal form when it is well-conditioned, else dense.
-
-    Returns
-    -------
-    (Recursion, T)
-        T (n, n) maps the modal state to the filter's state (x = T z), None
-        for the dense form.
+    ``Ad, Bd, C, D`` of shapes (n, n), (n, 2), (p, n), (p, 2); ``predictor``
+    the (Ad, Bd, C, D) of its prediction step, if any; ``form="auto"`` the real
+    modal form when it is well-conditioned, else (or ``"dense"``) the dense
+    one. T (n, n) maps the modal state to the filter's (x = T z), None when dense.
     """
     Ad, Bd, C, D = (np.ascontiguousarray(a, dtype=float) for a in (Ad, Bd, C, D))
     n, p = Ad.shape[0], C.shape[0]

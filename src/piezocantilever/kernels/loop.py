@@ -5,22 +5,13 @@
 (a :class:`~piezocantilever.kernels.filters.Recursion`, the very one the
 streaming estimator steps), the desired-motion block, the observers, the
 MRC-PE or PI law, the hysteresis and the plant sub-steps with the implicit
-contact. Its inputs travel in the small records below.
-
-Compiled, it runs the built-in samples and linear estimators. The same
-function run as Python (``jit.python(run_loop)``) takes Python callables in
-place of the estimator step (``user_estimate``), the control law
-(``user_controller``, software in the loop) or the contact law
-(``user_contact``); each of these branches is removed at compile time when
-its argument is None. The evaluation order is that of docs/theory.md section
-14.2; with sliding-mode terms a different order is a different trajectory
-(section 10.5), which is why there is one body.
-
-Every equation is documented where the Python objects define it: the stage
-(:mod:`piezocantilever.control.stage`), the contact
-(:mod:`piezocantilever.control.sample`), the controllers and the
-desired-motion block (:mod:`piezocantilever.control.controllers`) and the
-loop (:mod:`piezocantilever.control.loop`).
+contact, its inputs in the small records below. Run as Python
+(``jit.python(run_loop)``) it takes Python callables for the estimator step,
+the control law (software in the loop) or the contact law; compiled, each
+branch is removed when its argument is None. The evaluation order is that of
+docs/theory.md section 14.2: with sliding-mode terms a different order is a
+different trajectory (section 10.5), hence one body. The equations are
+documented with the Python objects (:mod:`piezocantilever.control`).
 """
 
 from __future__ import annotations

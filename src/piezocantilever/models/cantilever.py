@@ -55,38 +55,18 @@ def _lumped_shape(sensor: Sensor, x) -> np.ndarray:
 
 @dataclass(frozen=True)
 class CantileverModel:
-    """A cantilever sensor model: DPM-n (either form) or the LPM.
-
-    Attributes
-    ----------
-    sensor : Sensor
-    kind : str
-        ``"dpm"`` or ``"lpm"``.
-    form : str
-        ``"classical"``, ``"static-correction"`` or ``"lumped"``.
-    n_modes : int
-    points : tuple of float
-        Positions x [m] of the extra ``w@x`` outputs.
-    derivative_inputs : LinearModel
-        Inputs [S'', f, f', f''] (the paper's U: the force and its first two
-        derivatives), states [q; q'].
-    realization : LinearModel
-        Inputs [S'', f], same outputs; the form used for simulation.
-    modes : ModeSet or None
-        The beam modes (DPM only).
-    coefficients : ModalCoefficients or None
-        The DPM's modal coefficients (DPM only).
-    """
+    """A cantilever sensor model: DPM-n (either form) or the LPM."""
 
     sensor: Sensor
-    kind: str
-    form: str
+    kind: str  # "dpm" or "lpm"
+    form: str  # "classical", "static-correction" or "lumped"
     n_modes: int
-    points: tuple[float, ...]
+    points: tuple[float, ...]  # positions x of the extra w@x outputs [m]
+    # inputs [S'', f, f', f''] (the paper's U), states [q; q']
     derivative_inputs: LinearModel
-    realization: LinearModel
-    modes: ModeSet | None
-    coefficients: ModalCoefficients | None = None
+    realization: LinearModel  # inputs [S'', f], same outputs: the form simulated
+    modes: ModeSet | None  # the beam modes (DPM only)
+    coefficients: ModalCoefficients | None = None  # the modal coefficients (DPM only)
 
     def __repr__(self) -> str:
         """One line: the model, its states and signals (``realization`` holds the matrices)."""

@@ -1,42 +1,23 @@
 """The fluid-loaded modal plant: Sader's load on the modes of DPM-n as a
-finite-dimensional state-space model (docs/theory.md section 16.4).
+finite-dimensional state-space model (docs/theory.md section 16.4, where the
+equations are derived).
 
-Projected on the mass-normalised modes phi_i, the hydrodynamic load per length
--(pi/4) rho_f b^2 Gamma*(omega) (S'' + w'') of the fluid at rest gives::
-
-    q'' + diag(C_i) q' + diag(omega_i^2) q = phi(L) f - Gamma S'' - G(s) (C q'' + d S''),
-    C_ij = (pi/4) rho_f b^2 int phi_i phi_j dx,   d_i = (pi/4) rho_f b^2 int phi_i dx,
-
-with G(s) the hydrodynamic function in the e^{+j omega t} convention
-(conj(Gamma) on s = j omega; :mod:`piezocantilever.beam.fluid`) and C_i the
-intrinsic loss. The modes are orthogonal with respect to the mass with the
-tip mass, not the beam's alone, so C = (pi/4) rho_f b^2 (I - m_t phi(L)
-phi(L)^T) / m is full when there is a tip mass: the fluid couples the modes
-(:func:`fluid_mass_matrix`). Row i of the equations takes mode i's
-realisation of G:
+Projected on the mass-normalised modes, the load of the fluid at rest is
+-G(s) (C q'' + d S''), C_ij = (pi/4) rho_f b^2 int phi_i phi_j dx (full when
+there is a tip mass: the fluid couples the modes, :func:`fluid_mass_matrix`),
+G = conj(Gamma) on s = j omega. Row i takes mode i's realisation of G:
 
 ``rational``
-    G(s) ~ G_inf + sum_k r_k / (s + p_k) with real poles p_k > 0 and residues
-    r_k >= 0 (so the fluid stays passive at every frequency), fitted per mode
-    to conj(Gamma) over [omega_R / 5, 5 omega_R]. With y_i = (C q')_i and
-    u_k = (y_i' + d_i S'') / (s + p_k) - y_i, every pole of row i is one
-    state, whatever the coupling::
-
-        q_i'' + G_inf (C q'')_i = -omega_i^2 q_i - C_i q_i' - sum_k r_k (u_k + y_i)
-                                  - (Gamma_i + d_i G_inf) S'' + phi_i(L) f,
-        u_k' = -p_k u_k - p_k y_i + d_i S''.
-
+    G(s) ~ G_inf + sum_k r_k / (s + p_k), real poles p_k > 0 and residues
+    r_k >= 0 (passive at every frequency), fitted per mode over
+    [omega_R / 5, 5 omega_R]; one state per pole, whatever the coupling.
 ``frozen``
-    Gamma held at its value at the mode's resonance omega_R,i in row i: the
-    added mass Re Gamma (C q'')_i and the damping omega_R Im Gamma (C q')_i;
-    the base load keeps its in-phase part d_i Re Gamma. Within about 0.1 %
-    in air, not in a liquid, where the load changes across the peak.
+    Gamma held at the mode's resonance: an added mass and a damping (right
+    in air, not in a liquid, where the load changes across the peak).
 
-The mass matrix I + diag(G_inf) C (or I + diag(Re Gamma) C) is inverted
-once. The intrinsic loss is the [damping] quality factor Q_i taken as a loss
-factor at the resonance, C_i = omega_i^2 / (Q_i omega_R). Statically the
-fluid adds nothing (the fitted load has no stiffness), so the residual
-flexibilities of the static-correction form are the vacuum ones.
+The intrinsic loss is the [damping] Q_i taken as a loss factor at the
+resonance, C_i = omega_i^2 / (Q_i omega_R). Statically the fluid adds
+nothing, so the static-correction residuals are the vacuum ones.
 """
 
 from __future__ import annotations

@@ -21,17 +21,9 @@ __all__ = ["BatchSimulation", "simulate_many"]
 
 @dataclass(frozen=True)
 class BatchSimulation(Result):
-    """Many records simulated on one time grid (:func:`simulate_many`).
-
-    Attributes
-    ----------
-    t : ndarray, shape (n_time,)
-        Sample instants [s].
-    y : ndarray, shape (n_records, n_outputs, n_time)
-        Outputs of each record.
-    output_names, output_units : tuple of str
-    model_names : tuple of str, one per record
-    """
+    """Many records simulated on one time grid (:func:`simulate_many`): ``t``
+    (n_time,) [s], outputs ``y`` (n_records, n_outputs, n_time), and a model
+    name per record."""
 
     t: np.ndarray
     y: np.ndarray

@@ -67,63 +67,34 @@ def output_key(name: str) -> str:
 
 @dataclass(frozen=True)
 class ModalCoefficients(Result):
-    """The coefficients of DPM-n, computed in one place (docs/theory.md sections 3-4).
+    """The coefficients of DPM-n, computed in one place (docs/theory.md sections 3-4),
+    read by the models (:func:`~piezocantilever.models.cantilever.dpm`), the
+    noise budget, the calibration fits and the design tools. Modal arrays have
+    shape (n_modes,), output arrays run over the outputs
+    ``[voltage, tip_deflection, w@x...]`` (n_outputs = 2 + n_points).
 
-    The models (:func:`~piezocantilever.models.cantilever.dpm`), the noise
-    budget, the calibration fits and the design tools all read them from
-    here. Modal arrays have shape (n_modes,);
-    output arrays run over the outputs ``[voltage, tip_deflection, w@x...]``
-    (n_outputs = 2 + n_points).
-
-    Attributes
-    ----------
-    sensor : Sensor
-    modes : ModeSet
-    omega : ndarray
-        Natural frequencies omega_i [rad/s].
-    zeta : ndarray
-        Damping ratios zeta_i [-].
-    tip : ndarray
-        phi_i(L) [1/sqrt(kg)].
-    slope : ndarray
-        a_i = phi_i'(L2) - phi_i'(L1) [1/(sqrt(kg) m)].
-    participation : ndarray
-        Gamma_i = int_0^L m phi_i dx + m_t phi_i(L) [sqrt(kg)], from the closed
-        form Gamma_i = -EI phi_i'''(0) / omega_i^2 (integrate
-        EI phi'''' = m omega^2 phi over the beam and use the tip condition
-        EI phi'''(L) = -m_t omega^2 phi(L)).
-    psi : ndarray
-        psi_i = phi_i(L) / omega_i^2 [sqrt(kg) s^2 / kg], the modal static
-        flexibility: sum phi_i(L) psi_i is the static tip compliance.
-    voltage_per_slope : float
-        C_pz, V_o per unit Y = w'(L2) - w'(L1) [V].
-    slope_per_force : float
-        D2 = g'(L2) - g'(L1), the static Y per unit tip force [1/N].
-    points : tuple of float
-        Positions x [m] of the ``w@x`` outputs.
-    output_coefficients : ndarray, shape (n_outputs, n_modes)
-        Output per unit q_i: C_pz a_i, phi_i(L), phi_i(x_p).
-    static_per_force : ndarray, shape (n_outputs,)
-        Exact static output per unit tip force: C_pz D2 [V/N], g(L), g(x_p) [m/N].
-    static_per_base : ndarray, shape (n_outputs,)
-        Exact static output per unit base acceleration S'', whose d'Alembert
-        load is -m per length and -m_t at the tip [V s^2/m], [s^2].
+    ``participation`` Gamma_i = int_0^L m phi_i dx + m_t phi_i(L) comes from the
+    closed form -EI phi_i'''(0) / omega_i^2 (integrate EI phi'''' = m omega^2 phi
+    over the beam, with the tip condition EI phi'''(L) = -m_t omega^2 phi(L));
+    ``psi`` phi_i(L) / omega_i^2 is the modal static flexibility (sum phi_i(L)
+    psi_i is the static tip compliance); ``static_per_base`` is the output per
+    unit S'', whose d'Alembert load is -m per length and -m_t at the tip.
     """
 
     sensor: Sensor
     modes: ModeSet
-    omega: np.ndarray
-    zeta: np.ndarray
-    tip: np.ndarray
-    slope: np.ndarray
-    participation: np.ndarray
-    psi: np.ndarray
-    voltage_per_slope: float
-    slope_per_force: float
-    points: tuple[float, ...]
-    output_coefficients: np.ndarray
-    static_per_force: np.ndarray
-    static_per_base: np.ndarray
+    omega: np.ndarray  # natural frequencies omega_i [rad/s]
+    zeta: np.ndarray  # damping ratios zeta_i [-]
+    tip: np.ndarray  # phi_i(L) [1/sqrt(kg)]
+    slope: np.ndarray  # a_i = phi_i'(L2) - phi_i'(L1) [1/(sqrt(kg) m)]
+    participation: np.ndarray  # Gamma_i [sqrt(kg)]
+    psi: np.ndarray  # psi_i [s^2 / sqrt(kg)]
+    voltage_per_slope: float  # C_pz, V_o per unit Y = w'(L2) - w'(L1) [V]
+    slope_per_force: float  # D2 = g'(L2) - g'(L1), static Y per unit tip force [1/N]
+    points: tuple[float, ...]  # positions x of the w@x outputs [m]
+    output_coefficients: np.ndarray  # (n_outputs, n_modes): C_pz a_i, phi_i(L), phi_i(x_p)
+    static_per_force: np.ndarray  # (n_outputs,) exact: C_pz D2 [V/N], g(L), g(x_p) [m/N]
+    static_per_base: np.ndarray  # (n_outputs,) exact, per unit S'' [V s^2/m], [s^2]
 
     @property
     def n_modes(self) -> int:

@@ -27,20 +27,11 @@ __all__ = ["SimulationResult", "simulate", "simulate_linear", "simulator", "run_
 
 @dataclass(frozen=True)
 class SimulationResult(Result):
-    """Signals of one simulation run.
-
-    Attributes
-    ----------
-    t : ndarray, shape (n_time,)
-        Sample instants [s].
-    y : ndarray, shape (n_outputs, n_time)
-        Outputs, named by ``output_names`` (SI units, see ``output_units``).
-    inputs : tuple of ndarray or None, one per input
-        The inputs as given, shape (n_time,) each, held constant over each
-        sample interval (ZOH); None for an input left out (zero).
-    x : ndarray, shape (n_states, n_time), or None
-        States, when requested.
-    """
+    """Signals of one simulation run: ``t`` (n_time,) [s], outputs ``y``
+    (n_outputs, n_time) named by ``output_names`` (SI, ``output_units``),
+    ``inputs`` as given, one (n_time,) array per input held over each sample
+    (ZOH; None for an input left out, zero), and the states ``x``
+    (n_states, n_time) when requested, else None."""
 
     t: np.ndarray
     y: np.ndarray
