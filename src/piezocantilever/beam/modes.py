@@ -34,15 +34,8 @@ MODES_WHY = ("the modes left out then hold less than 1e-8 of the static complian
 
 
 def frequency_equation(lam: np.ndarray | float, mu: float) -> np.ndarray:
-    """The tip-mass frequency equation divided by cosh(lambda) [-].
-
-    Parameters
-    ----------
-    lam : array_like
-        Dimensionless eigenvalue lambda = beta L.
-    mu : float
-        Tip-mass ratio m_t / (m L).
-    """
+    """The tip-mass frequency equation divided by cosh(lambda) [-], at the
+    dimensionless eigenvalues lambda = beta L and tip-mass ratio mu = m_t / (m L)."""
     lam = np.asarray(lam, dtype=float)
     return (1.0 / np.cosh(lam) + np.cos(lam)
             + mu * lam * (np.cos(lam) * np.tanh(lam) - np.sin(lam)))
@@ -230,19 +223,9 @@ class ModeSet(Result):
         return self.omega / (2 * math.pi)
 
     def shape(self, x: np.ndarray | float, derivative: int = 0) -> np.ndarray:
-        """Mode shapes phi_i^(d)(x), mass-normalised.
-
-        Parameters
-        ----------
-        x : array_like, shape (n_x,)
-            Positions along the beam, 0 <= x <= L [m].
-        derivative : int
-            0 to 3: phi, phi', phi'', phi''' [1/(sqrt(kg) m^d)].
-
-        Returns
-        -------
-        ndarray, shape (n_modes, n_x)
-        """
+        """Mass-normalised mode shapes phi_i^(d)(x), shape (n_modes, n_x), at
+        positions 0 <= x <= L [m] (n_x,); ``derivative`` 0 to 3: phi, phi',
+        phi'', phi''' [1/(sqrt(kg) m^d)]."""
         x = check_positions(self.length, x)
         return self.scale[:, None] * _unit_shape(self.lam, x / self.length, derivative) \
             * (self.beta[:, None] ** derivative)
@@ -333,18 +316,9 @@ def beam_mass_fraction(lam: np.ndarray, mu: np.ndarray) -> np.ndarray:
     int_0^1 X^2 = X(1) (X(1) + mu (2 X'(1) - 3 X(1))) / 4; the share is that
     over itself plus mu X(1)^2. For mu > 1e3, where the two terms of the
     closed form cancel, the integral is taken by the quadrature of
-    :func:`mode_set`.
-
-    Parameters
-    ----------
-    lam : ndarray, shape (n_mu, n_modes)
-        Eigenvalues of each ratio (:func:`eigenvalues`).
-    mu : ndarray, shape (n_mu,)
-        Tip-mass ratios m_t / (m L).
-
-    Returns
-    -------
-    ndarray, shape (n_mu, n_modes), in (0, 1]
+    :func:`mode_set`. ``lam`` (n_mu, n_modes) are the eigenvalues
+    (:func:`eigenvalues`) of the ratios ``mu`` (n_mu,); the result has the
+    shape of ``lam``, in (0, 1].
     """
     lam = np.asarray(lam, dtype=float)
     mu = np.asarray(mu, dtype=float)[:, None]

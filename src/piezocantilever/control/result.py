@@ -24,36 +24,18 @@ SIGNAL_UNITS = {"time": "s", "desired_force": "N", "true_force": "N",
 class LoopResult(Result):
     """Every signal of one closed-loop run, sampled at the controller instants.
 
-    Attributes
-    ----------
-    t : ndarray, shape (n_steps,)
-        Controller instants [s].
-    signals : dict of str -> ndarray, each of shape (n_steps,)
-        ``desired_force``, ``true_force``, ``estimated_force`` [N];
-        ``base_position`` (true advance a), ``base_measured``,
-        ``base_desired`` [m]; ``stage_command`` [V] (held over the next
-        period); ``tip_deflection``, ``indentation`` [m]; ``voltage``,
-        ``voltage_measured`` [V]; ``hysteresis`` [m]; ``dropout`` (0/1);
-        ``velocity_estimate`` [m/s], ``acceleration_estimate`` [m/s^2];
-        ``safe_hold`` (0/1): the controller held its command (a missing
-        position or a non-finite demand, docs/theory.md section 14.3).
-    events : dict of str -> int
-        Counts of what happened (module docstring): amplifier clipping,
-        travel-limit hits, dropouts, contact losses (while a force > 0 was
-        asked), steps without contact
-        while a force was asked, steps with the outer integral frozen
-        (anti-windup), steps in the safe state (``safe_hold_steps``); ``diverged_step`` is
-        -1 when the run stayed finite.
-    info : dict
-        JSON-ready description: controller, estimator, sample, stage, rates,
-        ``loop_seconds`` and ``loop_cpu_seconds``, the wall and CPU (thread)
-        time of the loop itself.
-
-    Notes
-    -----
-    How well the run tracked its demand, over which window and with which
-    warnings, is :meth:`tracking` (docs/theory.md section 21); a run with no
-    :attr:`warnings` met the documented limits.
+    ``t`` (n_steps,) [s]; ``signals`` name -> (n_steps,) array, the units in
+    :data:`SIGNAL_UNITS` (``base_position`` is the true advance a,
+    ``stage_command`` is held over the next period, ``dropout`` and
+    ``safe_hold`` are 0/1: a missing sample, the controller holding its
+    command, docs/theory.md section 14.3); ``events`` the counts of
+    :class:`piezocantilever.kernels.loop.Events` (``diverged_step`` -1 when
+    the run stayed finite); ``info`` the JSON-ready set-up (controller,
+    estimator, sample, stage, rates, and ``loop_seconds`` and
+    ``loop_cpu_seconds``, the wall and CPU time of the loop itself).
+    How well the run tracked its demand is :meth:`tracking`
+    (docs/theory.md section 21); a run with no :attr:`warnings` met the
+    documented limits.
     """
 
     t: np.ndarray
@@ -81,24 +63,18 @@ class LoopResult(Result):
 
     def metrics(self, *, start: float = 0.0, band: float = 0.02,
                 smoothing: float = 0.5e-3) -> dict:
-        """Tracking figures of the TRUE force over t >= ``start`` [s].
-
-        ``rms_error_n``, ``max_error_n`` [N]; ``rms_error_relative`` (RMS
-        error over the RMS desired force); ``settling_time_s`` for a step
-        trajectory: the time after the step when the true force, averaged
-        over ``smoothing`` [s] (to look through the sensor noise), last left
-        the band +-``band`` x step amplitude around the target (None if it
-        never settled); ``command_rate_rms_v_per_s`` the RMS of the command's
-        rate of change (control effort and chatter) and
-        ``command_range_v`` its span [V].
-        """
+        """Tracking figures of the TRUE force over t >= ``start`` [s]: RMS and
+        peak error [N], RMS error over RMS demand, for a step the settling time
+        (when the force averaged over ``smoothing`` [s] last left the band
+        +-``band`` x step around the target; None if it never settled), the RMS
+        rate of the command (effort and chatter) and its span [V]."""
         m = self.t >= start
         e = self.error()[m]
         fd = self.signals["desired_force"][m]
         rms_fd = float(np.sqrt(np.mean(fd ** 2))) if fd.size else 0.0
         u = self.signals["stage_command"]
         dt = float(self.t[1] - self.t[0]) if len(self.t) > 1 else 1.0
-        out = {"rms_error_n": float(np.sqrt(np.mean(e ** 2))) if e.size else 0.0,
+        return {"rms_error_n": float(np.sqrt(np.mean(e ** 2))) if e.size else 0.0,
                "max_error_n": float(np.max(np.abs(e))) if e.size else 0.0,
                "rms_error_relative": float(np.sqrt(np.mean(e ** 2)) / rms_fd) if rms_fd > 0
                else None,
@@ -107,7 +83,6 @@ class LoopResult(Result):
                if m.sum() > 1 else 0.0,
                "command_range_v": float(np.ptp(u[m])) if m.any() else 0.0,
                "metrics_start_s": float(start)}
-        return out
 
     def _settling(self, band: float, smoothing: float):
         traj = self.info.get("trajectory_kind")

@@ -2,22 +2,14 @@
 valid (docs/theory.md section 21): :func:`assess_tracking` and its record
 :class:`Tracking`.
 
-The figures are those of the TRUE force against the desired force f_d over
-a tracking window that starts after a stated settling window, so that the
-approach from zero force (or a step's rise) is not counted as error. A run
-is flagged (a line in :attr:`Tracking.warnings`) when
-
-* its relative RMS error RMS(f - f_d) / RMS(f_d) exceeds
-  :data:`MAX_RMS_RELATIVE`,
-* its peak error max|f - f_d| exceeds :data:`MAX_PEAK_RELATIVE` of the
-  peak demand max|f_d|,
-* the tip lost contact in the window while a force was asked (every loss
-  of the run is listed with its times, :class:`ContactLoss`; those in the
-  settling window, the approach, are listed without a warning),
-* the amplifier clipped or the stage hit a stop (the controller then did
-  not set the force), the run diverged, or
-* the window is too short to judge (fewer than :data:`MIN_WINDOW_STEPS`
-  controller periods): the figures are then not determined.
+The figures are those of the TRUE force against the desired force over a
+window after a stated settling window (the approach or a step's rise is not
+error). A run is flagged (a line in :attr:`Tracking.warnings`) when its
+relative RMS error exceeds :data:`MAX_RMS_RELATIVE`, its peak error
+:data:`MAX_PEAK_RELATIVE` of the peak demand, the tip lost contact in the
+window while a force was asked (every loss is listed, :class:`ContactLoss`),
+the amplifier clipped, the stage hit a stop, the run diverged, or the window
+holds fewer than :data:`MIN_WINDOW_STEPS` controller periods.
 """
 
 from __future__ import annotations

@@ -43,24 +43,17 @@ class Approach:
     """An approach at constant speed from off the surface, then a force
     protocol (docs/theory.md section 8.4).
 
-    Read through the desired-motion block's assumed spring k_a
-    (``assumed_stiffness``), the demand ``k_a (v t - gap)`` is a desired
-    advance ``gap`` short of the surface closing at ``speed`` v, the tip
-    free; the loop starts at rest there
-    (:func:`~piezocantilever.control.simulate_loop`). On touching
-    (t_c = gap / v) the stage goes on at v into the surface, the force
-    rising at v k_a k / (k_a + k) (k the lever's ``stiffness``: a spring
-    k_a behind the lever) up to the protocol's first value ``then(0)``,
-    reached at :attr:`duration`; from then on the demand is
-    ``then(t - duration)``. The stage stops pressing, not touching: a lever
-    brought to rest at zero force on a sample many times as stiff rings
-    off it and chatters.
-
-    The approach is given without its rate (derivatives 0): the block's
-    feed-forward f_d' (1/k_a + 1/k) is that of a tip in contact, and off
-    the surface it would drive the stage ahead of a_d by k_a / k times the
-    speed over the MRC-PE slope. Without it the stage lags the ramp by the
-    speed over the slope (section 8.5).
+    Read through the desired-motion block's spring k_a (``assumed_stiffness``),
+    the demand ``k_a (v t - gap)`` is a desired advance ``gap`` short of the
+    surface closing at ``speed`` v; the loop starts at rest there. On touching
+    (t_c = gap / v) the force rises at v k_a k / (k_a + k) (k the lever's
+    ``stiffness``) up to the protocol's first value ``then(0)``, reached at
+    :attr:`duration`, after which the demand is ``then(t - duration)``: the
+    stage stops pressing, not touching (a lever brought to rest at zero force
+    on a stiff sample rings off it). The approach is given without its rate
+    (derivatives 0): off the surface the feed-forward f_d' (1/k_a + 1/k) would
+    drive the stage ahead of a_d; without it the stage lags the ramp by the
+    speed over the MRC-PE slope (section 8.5).
     """
 
     gap: float  # [m]

@@ -3,21 +3,15 @@ its realisation and its compiled step/run family (numba, cached on disk;
 docs/theory.md sections 10.2-10.5, 14.2-14.3).
 
 One realisation (:func:`modal_realization`): the real block-diagonal modal
-form Ad = T W T^{-1}, W with 1x1 blocks for real poles and 2x2 rotation
-blocks ``[[a, b], [-b, a]]`` for complex pairs (``scipy.linalg.cdf2rdf`` of
-the eigendecomposition of the balanced Ad). It is used when the balanced
-eigenvector matrix has a condition number below :data:`COND_LIMIT`, else the
-dense form runs: one limit for every filter and simulation (docs/theory.md
-section 10.4). The simulator runs the same form through its SIMD lanes
+form Ad = T W T^{-1} (``scipy.linalg.cdf2rdf`` of the eigendecomposition of
+the balanced Ad) where the balanced eigenvector matrix has a condition number
+below :data:`COND_LIMIT`, else the dense form: one limit for every filter and
+simulation (section 10.4). The simulator runs it through its SIMD lanes
 (:mod:`piezocantilever.kernels.lanes`), the estimators and the closed loop
-through :func:`step` and :func:`run` below.
-
-A filter with two inputs u = [voltage, base] is held in one
-:class:`Recursion` record: its packed matrices, its state and its last
-outputs. A streaming estimator, its batch call and the closed loop step the
-same record through the same functions, so they agree sample for sample.
-The packed layout has shape (n + p, w), the output rows ``[C_j, D_j0, D_j1]``
-below the state rows:
+through :func:`step` and :func:`run`, on one :class:`Recursion` record per
+filter with inputs u = [voltage, base], so that a streaming estimator, its
+batch call and the closed loop agree sample for sample. The packed layout has
+shape (n + p, w), the output rows ``[C_j, D_j0, D_j1]`` below the state rows:
 
 ``DENSE``
     state rows ``[Ad_r, Bd_r0, Bd_r1]``, w = n + 2 (:func:`dense_step`);
@@ -31,11 +25,9 @@ base sample holds the last outputs and leaves the state untouched
 (``HELD``); a non-finite voltage runs the prediction step where the filter
 has one (a Kalman filter without its measurement update: ``PREDICTED``),
 else holds as for the base (:func:`classify`). The simulator, which has no
-hold, refuses a non-finite input instead (it reports the first one).
-
-The plant of the closed loop, whose hard stops act on its physical
-coordinates, is the one recursion kept there: its transition matrix on its
-sparse pattern, stepped inside the loop body (:mod:`piezocantilever.kernels.loop`).
+hold, refuses a non-finite input instead. The closed loop's plant, whose
+hard stops act on its physical coordinates, keeps its own transition matrix
+on its sparse pattern (:mod:`piezocantilever.kernels.loop`).
 """
 
 from __future__ import annotations
@@ -376,13 +368,7 @@ def run_outputs(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover -
     ns = x.shape[0]
     status = STEPPED
     if form == MODAL:
-        co = np.empty((5, ns))
-        for r in range(ns):
-            co[0, r] = M[r, 0]
-            co[1, r] = M[r, 1]
-            co[2, r] = M[r, 2]
-            co[3, r] = M[r, 3]
-            co[4, r] = M[r, 4]
+        co = np.ascontiguousarray(M[:ns, :5].T)
         c = M[ns:ns + q, :ns].copy()
         d = M[ns:ns + q, ns:ns + 2].copy()
         a = np.empty(ns)

@@ -53,6 +53,13 @@ def _holds(hold, n_inputs: int) -> tuple[str, ...]:
     return holds
 
 
+def _index(names, name: str, what: str) -> int:
+    try:
+        return names.index(name)
+    except ValueError:
+        raise ParameterError(f"unknown {what} {name!r}; {what}s are {list(names)}") from None
+
+
 def hold_integrals(A: np.ndarray, B: np.ndarray, dt: float):
     """Phi = e^{A dt}, Gamma1 = int_0^dt e^{A s} ds B and
     Gamma2 = (1/dt) int_0^dt e^{A s} (dt - s) ds B, from one matrix exponential
@@ -131,19 +138,11 @@ class LinearModel:
 
     def input_index(self, name: str) -> int:
         """Position of the input called ``name``."""
-        try:
-            return self.input_names.index(name)
-        except ValueError:
-            raise ParameterError(f"unknown input {name!r}; inputs are {list(self.input_names)}") \
-                from None
+        return _index(self.input_names, name, "input")
 
     def output_index(self, name: str) -> int:
         """Position of the output called ``name``."""
-        try:
-            return self.output_names.index(name)
-        except ValueError:
-            raise ParameterError(
-                f"unknown output {name!r}; outputs are {list(self.output_names)}") from None
+        return _index(self.output_names, name, "output")
 
     def poles(self) -> np.ndarray:
         """Eigenvalues of A [rad/s], shape (n_states,)."""
