@@ -61,25 +61,12 @@ def _series(z: np.ndarray, order: int, terms: int = 14) -> np.ndarray:
 
 def exact_response(sensor: Sensor, freq_hz, *, loss_factor: float = 0.0,
                    points=None) -> ExactResponse:
-    """Closed-form frequency response of the beam PDE (docs/theory.md section 9).
-
-    Parameters
-    ----------
-    sensor : Sensor
-        The cantilever; its modal damping is not used (the PDE has none):
-        damping enters only through ``loss_factor``.
-    freq_hz : array_like, shape (n_freq,)
-        Frequencies [Hz], 0 <= f <= :func:`~piezocantilever.beam.modes.max_frequency_hz`
-        (above it the Euler-Bernoulli PDE itself is no longer valid).
-    loss_factor : float
-        Hysteretic loss factor eta >= 0 (E* = E (1 + i eta)); eta = 1/Q
-        matches a mode of quality factor Q at its resonance.
-    points : array_like, shape (n_points,), optional
-        Positions x at which to return w(x) [m].
-
-    Returns
-    -------
-    ExactResponse
+    """Closed-form frequency response of the beam PDE (docs/theory.md section 9)
+    at ``freq_hz`` (n_freq,), 0 <= f <= :func:`~piezocantilever.beam.modes.max_frequency_hz`
+    [Hz], with w(x) at ``points`` (n_points,) [m]. The sensor's modal damping is
+    not used (the PDE has none): damping enters through the hysteretic
+    ``loss_factor`` eta >= 0 (E* = E (1 + i eta); eta = 1/Q matches a mode of
+    quality factor Q at its resonance).
     """
     f = check_frequencies(sensor, freq_hz)
     return exact_transfer(sensor, 2j * np.pi * f, loss_factor=loss_factor, points=points,

@@ -184,16 +184,10 @@ def added_mass_per_length(fluid: Fluid, width: float, omega) -> np.ndarray:
 
 @dataclass(frozen=True)
 class FluidModes(Result):
-    """Each mode's resonance and quality factor in the medium (docs/theory.md section 16.3).
-
-    Arrays have shape (n_modes,). ``fluid_frequency_hz`` solves Sader's
-    omega_R = omega_i (1 + c_i Re[Gamma(omega_R)])^(-1/2) with the mode's
-    added-mass coefficient c_i = (pi/4) rho_f b^2 int phi_i^2 dx;
-    ``fluid_quality_factor`` is Sader's (1/c_i + Re Gamma) / Im Gamma at
-    omega_R, and ``quality_factor`` combines it with the intrinsic one,
-    1/Q = 1/Q_fluid + 1/Q_intrinsic. In vacuum the fluid values are the
-    vacuum frequency and an infinite Q_fluid.
-    """
+    """Each mode's resonance and quality factor in the medium (docs/theory.md
+    section 16.3, :func:`sader_resonance`), arrays of shape (n_modes,); the
+    combined Q is 1/Q = 1/Q_fluid + 1/Q_intrinsic. In vacuum the fluid values
+    are the vacuum frequency and an infinite Q_fluid."""
 
     frequency_hz: np.ndarray  # vacuum natural frequencies omega_i / 2 pi [Hz]
     fluid_frequency_hz: np.ndarray  # omega_R / 2 pi [Hz]
@@ -235,16 +229,13 @@ class FluidModes(Result):
 def fluid_modes(sensor, n_modes: int) -> FluidModes:
     """The first ``n_modes`` resonances and quality factors of ``sensor`` in its fluid.
 
-    Mode i, mass-normalised with the tip mass (docs/theory.md section 2.4),
-    gets from the fluid the modal mass c_i conj(Gamma(omega)) with
-    c_i = (pi/4) rho_f b^2 int_0^L phi_i^2 dx = (pi/4) rho_f b^2 (1 - m_t phi_i(L)^2) / m
-    (:func:`~piezocantilever.beam.modes.beam_mass_fraction`), the fluid
-    acting along the beam and not on the tip mass. For m_t = 0 this is
-    Sader's pi rho_f b / (4 rho_c h). Couplings between modes through the
-    fluid (nonzero only with a tip mass) are left out of these per-mode
-    values, as in Sader's definitions; the modal models
-    (:mod:`piezocantilever.models.fluid_loading`) and the exact response
-    (:mod:`piezocantilever.beam.exact`) keep them.
+    Mode i (mass-normalised with the tip mass, docs/theory.md section 2.4)
+    gets the fluid's modal mass c_i conj(Gamma(omega)), c_i = (pi/4) rho_f b^2
+    int_0^L phi_i^2 dx (:func:`~piezocantilever.beam.modes.beam_mass_fraction`;
+    Sader's pi rho_f b / (4 rho_c h) for m_t = 0). The couplings between modes
+    that the fluid adds with a tip mass are left out, as in Sader's
+    definitions; the modal models (:mod:`piezocantilever.models.fluid_loading`)
+    and the exact response (:mod:`piezocantilever.beam.exact`) keep them.
     """
     ms = mode_set(sensor, n_modes)
     q_int = 1.0 / (2.0 * np.array(sensor.damping.zeta(ms.n_modes)))
@@ -275,19 +266,15 @@ def added_mass_coefficient(fluid: Fluid, width, mass_per_length, fraction) -> np
 
 def sader_resonance(fluid: Fluid, width, omega_vac, c) -> tuple[np.ndarray, np.ndarray,
                                                                  np.ndarray]:
-    """Sader's resonance omega_R, Gamma(omega_R) and fluid quality factor of modes
-    of vacuum frequency ``omega_vac`` [rad/s] and added-mass coefficient ``c``
-    (:func:`added_mass_coefficient`), all broadcast to one shape (docs/theory.md
-    section 16.3).
-
-    omega_R is the root of omega - omega_vac (1 + c Re Gamma(omega))^(-1/2) in
-    (0, omega_vac]: positive at omega_vac (Re Gamma > 0) and negative as
-    omega -> 0, where Re Gamma grows like 1/(Re ln^2 Re). Since Re Gamma falls
-    with omega, omega_vac (1 + c Re Gamma(omega_vac))^(-1/2) bounds it from
-    above; halving from there brackets it from below, and Chandrupatla's
-    method (``scipy.optimize.elementwise.find_root``, as for the eigenvalues)
-    finds every root at once to 4 eps. Q_fluid = (1/c + Re Gamma) / Im Gamma
-    at omega_R. A mode with c = 0 keeps omega_vac, Gamma = 0 and Q_fluid = inf.
+    """Sader's resonance omega_R, Gamma(omega_R) and fluid quality factor
+    Q_fluid = (1/c + Re Gamma) / Im Gamma of modes of vacuum frequency
+    ``omega_vac`` [rad/s] and added-mass coefficient ``c``
+    (:func:`added_mass_coefficient`), broadcast to one shape (docs/theory.md
+    section 16.3). omega_R, the root of omega - omega_vac (1 + c Re
+    Gamma(omega))^(-1/2) in (0, omega_vac], is bracketed above by its value
+    with Gamma(omega_vac) (Re Gamma falls with omega), below by halving, and
+    found by Chandrupatla's method (``scipy.optimize.elementwise.find_root``)
+    to 4 eps. A mode with c = 0 keeps omega_vac, Gamma = 0 and Q_fluid = inf.
     """
     from scipy.optimize import elementwise  # loaded on first use, as in beam.modes
     b, w0, c = (np.asarray(a, dtype=float) for a in np.broadcast_arrays(width, omega_vac, c))

@@ -32,13 +32,11 @@ __all__ = ["BoucWen", "PositionSensor", "Stage", "p753_like", "bouc_wen_jump"]
 class BoucWen:
     """Bouc-Wen hysteresis of a PZT actuator, in metres of stage advance.
 
-    ``h' = alpha g_s u' - beta |u'| h - gamma u' |h|`` (docs/theory.md section 8).
-    Under a long monotonic sweep h tends to ``alpha g_s / (beta + gamma)``
-    [m]. ``|gamma| < beta`` keeps every branch a decaying exponential in u.
-
-    The defaults give a loop whose largest width over a 0-120 V cycle is
-    1.3 um, 11 % of the 12 um travel (checked in the tests to lie in the
-    10-15 % typical of PZT stacks).
+    ``h' = alpha g_s u' - beta |u'| h - gamma u' |h|`` (docs/theory.md section
+    8.2). Under a long monotonic sweep h tends to ``alpha g_s / (beta + gamma)``
+    [m]; ``|gamma| < beta`` keeps every branch a decaying exponential in u. The
+    defaults give a loop width over a 0-120 V cycle in the 10-15 % of the travel
+    typical of PZT stacks (tested).
     """
 
     alpha: float = 0.24  # [-]

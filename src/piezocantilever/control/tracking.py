@@ -106,12 +106,6 @@ def _time(x) -> float:
     return float(f"{float(x):.12g}")
 
 
-def _window_start(t: np.ndarray, start: float | None, demand_start: float,
-                  settle: float) -> float:
-    if start is not None:
-        return float(start)
-    return float(t[0] + demand_start + settle)
-
 
 def _figures(e: np.ndarray, fd: np.ndarray) -> tuple:
     """(rms, max, rms relative, max relative) of the error e against the demand fd."""
@@ -164,21 +158,13 @@ def assess_tracking(t: np.ndarray, *, true_force: np.ndarray, desired_force: np.
                     settle: float = SETTLE_WINDOW_S) -> Tracking:
     """Tracking figures and warnings of one run (module docstring; theory 21).
 
-    Parameters
-    ----------
-    t, true_force, desired_force : ndarray, shape (n_steps,)
-        Controller instants [s], true and desired force [N].
-    events : dict
-        The run's event counts (:attr:`LoopResult.events`).
-    start : float, optional
-        Start of the tracking window [s]; None for ``demand_start + settle``
-        after the first instant.
-    demand_start : float
-        When the demand starts [s] (a step's instant; 0 otherwise).
-    settle : float
-        Settling window [s] (default :data:`SETTLE_WINDOW_S`).
+    ``t``, ``true_force``, ``desired_force`` (n_steps,): the controller
+    instants [s], true and desired force [N]; ``events`` the run's event
+    counts (:attr:`LoopResult.events`). The window starts at ``start`` [s],
+    or when None ``demand_start`` (a step's instant; 0 otherwise) plus the
+    settling window ``settle`` [s] after the first instant.
     """
-    w0 = _window_start(t, start, demand_start, settle)
+    w0 = float(start) if start is not None else float(t[0] + demand_start + settle)
     m = (t >= w0) & np.isfinite(true_force)
     n = int(m.sum())
     losses = contact_losses(t, true_force, desired_force)

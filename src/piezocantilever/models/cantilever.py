@@ -3,19 +3,13 @@ models in state-space form, with the piezoresistor's voltage as output
 (their coefficients: :mod:`piezocantilever.models.modal`).
 
 Each model comes in two realisations with the same outputs
-``[voltage, tip_deflection, w@x...]``:
-
-``derivative_inputs``
-    the input vector U = [S'', f, f', f''] of the paper's eqs. 1-12
-    (docs/theory.md section 3), the force and its first two derivatives,
-    state X = [q; q'], for interoperability;
-``realization``
-    the equivalent model with inputs [S'', f] only. For the
-    static-correction form, q_i = eta_i - psi_i f turns the force-derivative
-    inputs into a feedthrough: Y = sum a_i eta_i + D_res f with
-    D_res = D2 - sum a_i psi_i (docs/theory.md section 3). Its zero-order-hold
-    discretisation is then exact for piecewise-constant force, with no
-    derivative of f needed. This is what time simulation uses.
+``[voltage, tip_deflection, w@x...]``: ``derivative_inputs``, with the
+paper's input vector U = [S'', f, f', f''] (eqs. 1-12, docs/theory.md
+section 3) and state [q; q'], for interoperability, and ``realization``, with
+inputs [S'', f] only, what time simulation uses: for the static-correction
+form q_i = eta_i - psi_i f turns the force derivatives into the feedthrough
+D_res = D2 - sum a_i psi_i, so its ZOH discretisation is exact for a
+piecewise-constant force.
 """
 
 from __future__ import annotations
@@ -96,17 +90,11 @@ class CantileverModel:
         return rz.frequency_response(f)[o, i, :]
 
     def sensitivity(self, *, input: str = "force", output: str = "voltage") -> float:
-        """The model's static sensitivity: steady-state output per unit constant input.
-
-        By default V_o per newton of tip force [V/N]; ``input`` is
-        ``"force"`` [per N] or ``"base-acceleration"`` [per m/s^2],
-        ``output`` ``"voltage"`` [V], ``"tip-deflection"`` [m] or ``"w@x"``.
-        This is the model's own value, which for the classical DPM-n and the
-        LPM differs from the exact C_pz D2
+        """The model's static output per unit constant input (channels as in
+        :meth:`frequency_response`; by default V_o per newton [V/N]). For the
+        classical DPM-n and the LPM it differs from the exact C_pz D2
         (:func:`piezocantilever.readout.static_sensitivity`) that the
-        static-correction form reproduces; the matrix-level D - C A^-1 B of
-        any state-space model is :meth:`LinearModel.dc_gain`.
-        """
+        static-correction form reproduces."""
         rz = self.realization
         return float(rz.dc_gain()[rz.output_index(output_key(output)), input_column(input)])
 
@@ -125,17 +113,9 @@ class CantileverModel:
         return bool(np.all(self.zeros(**channel).real <= 0))
 
     def deflection_field(self, x, states: np.ndarray, force: np.ndarray) -> np.ndarray:
-        """w(x, t) from the realisation's states, shape (n_x, n_time) [m].
-
-        Parameters
-        ----------
-        x : array_like, shape (n_x,)
-            Positions on the beam [m].
-        states : ndarray, shape (n_states, n_time)
-            States of :attr:`realization` (as returned by a simulation).
-        force : ndarray, shape (n_time,)
-            Tip force [N] at the same instants (for the feedthrough part).
-        """
+        """w(x, t) [m], shape (n_x, n_time), at positions ``x`` (n_x,) [m] from
+        the :attr:`realization`'s ``states`` (n_states, n_time) and the tip
+        ``force`` (n_time,) [N] at the same instants (its feedthrough part)."""
         x = np.atleast_1d(np.asarray(x, dtype=float))
         pts = check_points(self.sensor, x)
         if self.kind == "lpm":

@@ -100,6 +100,11 @@ class FluidLoading:
     intrinsic_damping: np.ndarray  # C_i [1/s]
     fits: tuple  # one HydrodynamicFit per mode ("rational"), else ()
 
+    @property
+    def n_extra_states(self) -> int:
+        """States the rational fits add (0 when frozen)."""
+        return sum(len(f.poles) for f in self.fits)
+
 
 def fluid_mass_matrix(mc) -> tuple[np.ndarray, np.ndarray]:
     """C_ij and d_i of the modal coefficients ``mc`` in their sensor's fluid.

@@ -224,15 +224,9 @@ class ModalCoefficients(Result):
 
 
 def modal_coefficients(sensor: Sensor, n_modes: int, *, points=()) -> ModalCoefficients:
-    """The :class:`ModalCoefficients` of the first ``n_modes`` modes of ``sensor``.
-
-    Parameters
-    ----------
-    sensor : Sensor
-    n_modes : int
-        1 <= n <= :data:`piezocantilever.limits.MAX_MODES`.
-    points : sequence of float
-        Positions x [m] of extra deflection outputs.
+    """The :class:`ModalCoefficients` of the first ``n_modes`` (1 <= n <=
+    :data:`piezocantilever.limits.MAX_MODES`) modes of ``sensor``, with extra
+    deflection outputs at ``points`` x [m].
 
     Examples
     --------

@@ -91,17 +91,14 @@ FOH_LIMIT = 0.1  # modes below this fraction of the sampling rate take a triangl
 
 def sensor_plant(sensor: Sensor, *, n_modes: int, base_input: str, dt: float,
                  force_hold: str = "zoh") -> SensorPlant:
-    """The sampled model the estimators use; see the module docstring.
+    """The sampled model the estimators use (module docstring).
 
-    ``force_hold`` is how the force is taken between samples: ``"zoh"`` (held
-    over [t_k, t_{k+1}): the estimate is the force over that interval, for the
-    causal estimators) or ``"foh"`` (piecewise linear through the samples: the
-    estimate is the force at t_k). A smooth force seen through a ZOH model
-    drives the modes near fs/2 with the steps of the staircase: at 100 kHz
-    sampling the first mode (30 kHz) makes the ZOH estimate of a 1 kHz force
-    0.07 % off, where the triangle hold's error is of order (f dt)^2. Made
-    causal by the same state shift as the position input (Franklin, Powell
-    and Workman, section 6.3.2), so the two combine.
+    ``force_hold`` is how the force is taken between samples (docs/theory.md
+    section 6.10): ``"zoh"``, held over [t_k, t_{k+1}) (the estimate is the
+    force over that interval, for the causal estimators), or ``"foh"``,
+    piecewise linear (the estimate is the force at t_k; a ZOH model drives the
+    modes near fs/2 with the staircase's steps), made causal by the state shift
+    of the position input (Franklin, Powell and Workman, section 6.3.2).
     """
     if force_hold not in ("zoh", "foh"):
         raise ParameterError(f"force_hold = {force_hold!r} must be 'zoh' or 'foh'")
@@ -113,23 +110,18 @@ def sensor_plant(sensor: Sensor, *, n_modes: int, base_input: str, dt: float,
         dm = _position_plant(sensor, n_modes, omega, dt, force)
     else:
         dm = lm.discretize(dt, hold=hold)
-
     return SensorPlant(discrete=dm, continuous=lm, base_input=base_input, n_modes=n_modes,
                        omega=omega)
 
 
 def _position_plant(sensor, n_modes, omega, dt, force: DiscreteModel) -> DiscreteModel:
     """Inputs [force, S]: triangle hold for the slow modes, second difference for
-    the fast ones (module docstring). States: modal [q; q'], then the memory
-    state when any mode takes the second difference. ``force`` is the sampled
-    force channel (either hold), kept as it is.
-
-    The S'' column B_S is split by rows into the slow modes' part and the fast
-    modes' part (each state belongs to one mode: q_i, q_i' and, in a fluid,
-    its load states, docs/theory.md section 16.4), and each part is sampled
-    through the whole A with its own hold. By superposition this is the model
-    whatever couples the modes (the fluid does, through a tip mass); without
-    coupling each part excites its own modes only.
+    the fast ones (docs/theory.md section 6.9), the sampled force channel
+    ``force`` kept as it is. States: modal [q; q'], then the memory state when
+    any mode takes the second difference. The S'' column is split by rows into
+    the slow and the fast modes' parts (each state belongs to one mode), each
+    sampled through the whole A with its hold: by superposition right whatever
+    couples the modes (a fluid with a tip mass, section 16.4).
     """
     acc, _ = sensor_model(sensor, n_modes=n_modes, base_input="acceleration")
     Ad = force.Ad

@@ -250,41 +250,17 @@ def simulate_linear(model: LinearModel, t, u, *, outputs=None, x0=None,
 
 def simulate(model, t, *, force=None, base_acceleration=None, outputs=None, x0=None,
              return_states: bool = False, field_points=None, out=None) -> SimulationResult:
-    """Simulate a :class:`~piezocantilever.models.CantileverModel`.
+    """Simulate a :class:`~piezocantilever.models.CantileverModel` on uniform
+    samples ``t`` [s] (n_time,).
 
-    The force and base acceleration are held constant over each sample
-    interval (ZOH), which the two-input realisation treats exactly
-    (module docstring of :mod:`piezocantilever.models.cantilever`). An
-    input left out is zero and costs nothing; the ones given are read in
-    place (no copy when they are float64 and contiguous).
-
-    Parameters
-    ----------
-    model : CantileverModel
-    t : array_like, shape (n_time,)
-        Uniform sample instants [s].
-    force : array_like, shape (n_time,), optional
-        Tip force f [N]; zero when omitted.
-    base_acceleration : array_like, shape (n_time,), optional
-        Base acceleration S'' [m/s^2]; zero when omitted.
-    outputs : sequence of str, optional
-        Outputs to compute (``voltage``, ``tip_deflection``, ``w@x``; all
-        when omitted), as in :func:`simulate_linear`.
-    x0 : array_like, shape (n_states,), optional
-        Initial state of :attr:`~CantileverModel.realization`.
-    return_states : bool
-    field_points : array_like, shape (n_x,), optional
-        Positions x [m]: adds ``extra["w_field"]`` of shape (n_x, n_time),
-        the deflection field w(x, t).
-    out : ndarray, optional
-        Output buffer, as in :func:`simulate_linear`.
-
-    Returns
-    -------
-    SimulationResult
-        Outputs ``voltage`` [V], ``tip_deflection`` [m], ``w@x`` [m] (or
-        those asked for); inputs ``base_acceleration`` [m/s^2] and
-        ``force`` [N].
+    The tip force ``force`` [N] and base acceleration ``base_acceleration``
+    [m/s^2] (each (n_time,), zero and free when omitted, read in place) are
+    held over each sample (ZOH), which the two-input realisation treats
+    exactly (:mod:`piezocantilever.models.cantilever`). ``outputs``
+    (``voltage``, ``tip_deflection``, ``w@x``), ``x0`` (a state of
+    :attr:`~CantileverModel.realization`), ``return_states`` and ``out`` are
+    as in :func:`simulate_linear`; ``field_points`` (n_x,) [m] adds
+    ``extra["w_field"]`` (n_x, n_time), the deflection field w(x, t).
     """
     t = np.ascontiguousarray(t, dtype=float)
     n = len(t) if t.ndim == 1 else 0
@@ -311,8 +287,7 @@ def simulate(model, t, *, force=None, base_acceleration=None, outputs=None, x0=N
     if field_points is not None:
         f = given.get("force") if force is not None else np.zeros(n)
         extra["w_field"] = model.deflection_field(field_points, res.x, f)
-    inputs = (given.get("base_acceleration") if base_acceleration is not None else None,
-              given.get("force") if force is not None else None)
+    inputs = (given.get("base_acceleration"), given.get("force") if force is not None else None)
     return SimulationResult(t=res.t, y=res.y, inputs=inputs,
                             x=res.x if return_states else None,
                             output_names=res.output_names, input_names=real.input_names,
@@ -321,23 +296,12 @@ def simulate(model, t, *, force=None, base_acceleration=None, outputs=None, x0=N
 
 
 def signal_inputs(model: LinearModel, *, force=None, base_acceleration=None) -> Callable:
-    """Inputs of ``model`` built from signals, for a record run in chunks.
-
-    Parameters
-    ----------
-    model : LinearModel
-        Its inputs are any of ``base_acceleration`` [m/s^2], ``force`` [N],
-        ``force_rate`` [N/s], ``force_acceleration`` [N/s^2] (the paper's
-        U = [S'', f, f', f'']).
-    force, base_acceleration : callable, optional
-        ``sig(t, derivative)`` as :class:`piezocantilever.signals.Signal`;
-        zero when omitted. The force derivatives come from ``force``.
-
-    Returns
-    -------
-    callable
-        ``inputs(t)`` -> ndarray of shape (n_inputs, len(t)).
-    """
+    """``inputs(t)`` -> (n_inputs, len(t)): the inputs of ``model`` (any of
+    ``base_acceleration`` [m/s^2], ``force`` [N], ``force_rate`` [N/s],
+    ``force_acceleration`` [N/s^2], the paper's U) from the signals ``force``
+    and ``base_acceleration`` (``sig(t, derivative)`` as
+    :class:`piezocantilever.signals.Signal`, zero when omitted), for a record
+    run in chunks."""
     forces = ("force", "force_rate", "force_acceleration")
     plan = []
     for name in model.input_names:
