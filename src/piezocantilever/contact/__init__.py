@@ -5,8 +5,8 @@ follows, used by the simulated loop (:mod:`piezocantilever.control.sample`,
 
 Each law is a frozen dataclass of the tip geometry with
 ``shape``/``slope``/``force`` and a :class:`LawInfo` record (key, parameter,
-unit, geometry, compiled-loop code), in :mod:`.laws`; :mod:`.kelvin_voigt`
-is rate-dependent (functions only).
+unit, geometry, compiled-loop code), in :mod:`.laws`, with the rate-dependent
+Kelvin-Voigt solid (a function only).
 
 >>> from piezocantilever.contact import make_law
 >>> law = make_law("hertz", tip_radius=5e-6)
@@ -17,21 +17,21 @@ is rate-dependent (functions only).
 from __future__ import annotations
 
 from ..errors import ParameterError, shown
-from . import kelvin_voigt
 from .base import ContactLaw, LawInfo
-from .laws import Cone, Hertz, Pyramid, SneddonSphere, Spring
+from .laws import (KELVIN_VOIGT_INFO, Cone, Hertz, Pyramid, SneddonSphere, Spring,
+                   kelvin_voigt_force)
 
 __all__ = ["ContactLaw", "LawInfo", "Spring", "Hertz", "SneddonSphere", "Cone", "Pyramid",
-           "kelvin_voigt", "LAWS", "LAW_NAMES", "MODEL_NAMES", "INFOS", "make_law",
-           "SPRING", "KELVIN_VOIGT", "HERTZ"]
+           "kelvin_voigt_force", "KELVIN_VOIGT_INFO", "LAWS", "LAW_NAMES", "MODEL_NAMES",
+           "INFOS", "make_law", "SPRING", "KELVIN_VOIGT", "HERTZ"]
 
 LAWS = {cls.info.key: cls for cls in (Spring, Hertz, SneddonSphere, Cone, Pyramid)}
 LAW_NAMES = tuple(LAWS)
 # every model a curve can be identified with (Kelvin-Voigt from dynamic protocols)
 MODEL_NAMES = ("spring", "kelvin-voigt") + LAW_NAMES[1:]
-INFOS = {**{k: c.info for k, c in LAWS.items()}, "kelvin-voigt": kelvin_voigt.INFO}
+INFOS = {**{k: c.info for k, c in LAWS.items()}, "kelvin-voigt": KELVIN_VOIGT_INFO}
 # codes of the compiled loop (kernels.loop.solve_contact)
-SPRING, KELVIN_VOIGT, HERTZ = Spring.info.code, kelvin_voigt.INFO.code, Hertz.info.code
+SPRING, KELVIN_VOIGT, HERTZ = Spring.info.code, KELVIN_VOIGT_INFO.code, Hertz.info.code
 
 
 def make_law(key: str, *, error=None, **geometry) -> ContactLaw:

@@ -18,6 +18,12 @@
 ``Cone``
     The rigid cone of half-angle alpha: f = (2 / pi) E* tan(alpha) d^2
     (Sneddon 1965, section 6).
+``kelvin_voigt_force``
+    The Kelvin-Voigt solid, f = max(k_s d + c_s d', 0) while d > 0: it needs
+    the rate as well as the indentation, so it is no law f = M g(d); the loop
+    solves it in closed form (:func:`piezocantilever.kernels.loop.solve_contact`),
+    characterization identifies it from dynamic protocols
+    (:func:`piezocantilever.characterization.dynamic.identify_kelvin_voigt`).
 ``Pyramid``
     The rigid regular four-sided pyramid: f = 0.7453 E* tan(alpha) d^2, alpha
     the half-angle between the axis and a face (docs/theory.md section 13.2).
@@ -43,7 +49,8 @@ import numpy as np
 
 from .base import ContactLaw, LawInfo, PowerLaw
 
-__all__ = ["Spring", "Hertz", "SneddonSphere", "Cone", "Pyramid", "PYRAMID_COEFFICIENT"]
+__all__ = ["Spring", "Hertz", "SneddonSphere", "Cone", "Pyramid", "PYRAMID_COEFFICIENT",
+           "KELVIN_VOIGT_INFO", "kelvin_voigt_force"]
 
 PYRAMID_COEFFICIENT = 0.7453  # Bilodeau (1992), 1.4906 / 2
 _RADIUS = dict(geometry=("tip_radius",), geometry_units=("m",))
@@ -154,3 +161,16 @@ class Pyramid(PowerLaw):
 
     def power(self):
         return PYRAMID_COEFFICIENT * math.tan(self.half_angle), 2.0
+
+
+KELVIN_VOIGT_INFO = LawInfo(key="kelvin-voigt", parameter="stiffness", unit="N/m", code=1,
+                            description="Kelvin-Voigt solid, f = max(k_s d + c_s d', 0) "
+                                        "while d > 0")
+
+
+def kelvin_voigt_force(d, rate, stiffness: float, damping: float) -> np.ndarray:
+    """f = max(k_s d + c_s d', 0) for d > 0, else 0 [N]: the clip lets the tip
+    leave a surface that retracts faster than the dashpot follows (no adhesion)."""
+    d = np.asarray(d, float)
+    f = stiffness * d + damping * np.asarray(rate, float)
+    return np.where(d > 0, np.maximum(f, 0.0), 0.0)

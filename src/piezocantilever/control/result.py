@@ -148,9 +148,7 @@ class LoopResult(Result):
 
     def columns(self) -> dict[str, np.ndarray]:
         """``time`` and every signal, each of shape (n_steps,), for CSV output."""
-        cols = {"time": self.t}
-        cols.update(self.signals)
-        return cols
+        return {"time": self.t, **self.signals}
 
     def column_units(self) -> dict[str, str]:
         """SI unit of each column of :meth:`columns`."""

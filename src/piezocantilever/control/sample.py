@@ -132,7 +132,7 @@ class KelvinVoigt(Sample):
         positive(self.damping, where="sample damping", unit="N s/m")
 
     def force(self, indentation, rate=0.0):
-        return contact.kelvin_voigt.force(indentation, rate, self.stiffness, self.damping)
+        return contact.kelvin_voigt_force(indentation, rate, self.stiffness, self.damping)
 
     def parameters(self) -> np.ndarray:
         return np.array([self.stiffness, self.damping])

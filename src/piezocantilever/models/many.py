@@ -47,18 +47,12 @@ class BatchSimulation(Result):
 
     def columns(self) -> dict:
         """time, then ``<output>_<record>`` for every record and output."""
-        cols = {"time": self.t}
-        for i in range(self.n_records):
-            for o, name in enumerate(self.output_names):
-                cols[f"{name}_{i}"] = self.y[i, o]
-        return cols
+        return {"time": self.t, **{f"{name}_{i}": self.y[i, o] for i in range(self.n_records)
+                                   for o, name in enumerate(self.output_names)}}
 
     def column_units(self) -> dict:
-        units = {"time": "s"}
-        for i in range(self.n_records):
-            for name, unit in zip(self.output_names, self.output_units or ()):
-                units[f"{name}_{i}"] = unit
-        return units
+        return {"time": "s", **{f"{name}_{i}": unit for i in range(self.n_records)
+                                for name, unit in zip(self.output_names, self.output_units or ())}}
 
     def plot(self, *, record: int = 0, outputs=None, ax=None):
         """One record's outputs against time (as :meth:`SimulationResult.plot`)."""

@@ -69,18 +69,13 @@ class SimulationResult(Result):
 
     def columns(self) -> dict[str, np.ndarray]:
         """All signals as named columns: time, outputs, inputs, extras."""
-        cols = {"time": self.t}
-        cols.update({n: self.y[i] for i, n in enumerate(self.output_names)})
-        cols.update({n: self._input(i) for i, n in enumerate(self.input_names)})
-        cols.update(self.extra)
-        return cols
+        return {"time": self.t, **{n: self.y[i] for i, n in enumerate(self.output_names)},
+                **{n: self._input(i) for i, n in enumerate(self.input_names)}, **self.extra}
 
     def column_units(self) -> dict:
         """SI unit of each column (as the model names them)."""
-        units = {"time": "s"}
-        units.update(zip(self.output_names, self.output_units))
-        units.update(zip(self.input_names, self.input_units))
-        return units
+        return {"time": "s", **dict(zip(self.output_names, self.output_units)),
+                **dict(zip(self.input_names, self.input_units))}
 
     def to_dict(self) -> dict:
         """The run's facts: model, samples, sample time, and each output's
