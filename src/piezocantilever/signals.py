@@ -164,11 +164,19 @@ def _argument(text: str, role, unit: str | None, *, name: str, spec: str) -> flo
 
 def parse_signal(spec: str, *, duration: float | None = None, name: str = "signal",
                  unit: str | None = None) -> Signal:
-    """Parse ``kind:arg:...`` (the module table, e.g. ``"step:100e-9"``) into a
-    :class:`Signal`. ``duration`` [s] is the run's length (``chirp`` and
-    ``staircase`` need it), ``name`` what the signal is (``"--force"``) for
-    messages, ``unit`` its SI unit (``"N"``, ``"m"``), so that its amplitudes
-    may carry units (None: they are SI numbers).
+    """Parse ``kind:arg:...`` (see the module table) into a :class:`Signal`.
+
+    Parameters
+    ----------
+    spec : str
+        The specification, e.g. ``"step:100e-9"``.
+    duration : float, optional
+        Length of the run [s]; needed by ``chirp`` and ``staircase``.
+    name : str
+        What the signal is (``"--force"``), for error messages.
+    unit : str, optional
+        The signal's SI unit (``"N"``, ``"m"``), so its amplitudes may carry
+        units; None: they are SI numbers.
 
     Examples
     --------

@@ -217,13 +217,25 @@ def _to(magnitude: str | float, unit, target_text: str, *, where: str, shown: st
 
 
 def parse_quantity(value: Any, unit: str, *, where: str, bare: str = "refuse") -> float:
-    """A finite SI float in ``unit`` (``"m"``, ``"N/m"``, ``"V/Hz^0.5"``, ``""``
-    for a dimensionless number) from a number taken in ``unit`` (``400e-6``) or
-    a string with units of its dimension (``"400 um"``); ``where`` names the
-    field or flag in messages. ``bare`` says what a string holding only a
-    number means when ``unit`` is not dimensionless: ``"refuse"`` (config
-    files, where a bare number is written as a number) or ``"si"``, taken in
-    ``unit`` (command-line flags).
+    """An SI float from a number (taken in ``unit``) or a string with units.
+
+    Parameters
+    ----------
+    value : float, int or str
+        ``400e-6`` (already in ``unit``) or ``"400 um"``.
+    unit : str
+        The SI unit of the result (``"m"``, ``"V/Hz^0.5"``, ``""``
+        dimensionless); the value must have its dimension.
+    where : str
+        The field or flag, for messages.
+    bare : {"refuse", "si"}
+        A string holding only a number, when ``unit`` is not dimensionless:
+        refused (config files) or taken in ``unit`` (command-line flags).
+
+    Returns
+    -------
+    float
+        Finite, in ``unit``.
     """
     if isinstance(value, bool):
         raise UnitError(f"{where} = {value!r} must be a number or a quantity with units")

@@ -61,12 +61,23 @@ def _series(z: np.ndarray, order: int, terms: int = 14) -> np.ndarray:
 
 def exact_response(sensor: Sensor, freq_hz, *, loss_factor: float = 0.0,
                    points=None) -> ExactResponse:
-    """Closed-form frequency response of the beam PDE (docs/theory.md section 9)
-    at ``freq_hz`` (n_freq,), 0 <= f <= :func:`~piezocantilever.beam.modes.max_frequency_hz`
-    [Hz], with w(x) at ``points`` (n_points,) [m]. The sensor's modal damping is
-    not used (the PDE has none): damping enters through the hysteretic
-    ``loss_factor`` eta >= 0 (E* = E (1 + i eta); eta = 1/Q matches a mode of
-    quality factor Q at its resonance).
+    """Closed-form frequency response of the beam PDE (docs/theory.md section 9).
+
+    Parameters
+    ----------
+    sensor : Sensor
+        The cantilever; its modal damping is not used (the PDE has none).
+    freq_hz : array_like, shape (n_freq,)
+        Frequencies, 0 <= f <= :func:`~piezocantilever.beam.modes.max_frequency_hz` [Hz].
+    loss_factor : float
+        Hysteretic loss factor eta >= 0 (E* = E (1 + i eta)); eta = 1/Q
+        matches a mode of quality factor Q at its resonance.
+    points : array_like, shape (n_points,), optional
+        Positions x at which to return w(x) [m].
+
+    Returns
+    -------
+    ExactResponse
     """
     f = check_frequencies(sensor, freq_hz)
     return exact_transfer(sensor, 2j * np.pi * f, loss_factor=loss_factor, points=points,
@@ -151,7 +162,6 @@ def _krylov(beta, w2, EI, m, mt, L, L1, L2, pts):
     M[:, 1, :] = tipc[:, :2]
     rhs = np.zeros((n, 2, 2), complex)
     # force: F = 1, A = 0 ; base: F = 0, A = 1
-    rhs[:, 0, 0] = 0.0
     rhs[:, 1, 0] = -1.0
     rhs[:, 0, 1] = -W2_L[:, 2]
     rhs[:, 1, 1] = -(tipc[:, 2] - mt)

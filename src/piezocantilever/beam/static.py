@@ -20,29 +20,25 @@ __all__ = ["tip_load_shape", "tip_load_slope", "uniform_load_slope",
 
 def tip_load_shape(sensor: Sensor | SensorArrays, x: np.ndarray | float) -> np.ndarray:
     """g(x) = x^2 (3L - x) / (6 EI): deflection per unit tip force [m/N]."""
-    L = sensor.cantilever.length
-    x = np.asarray(x, dtype=float)
+    L, x = sensor.cantilever.length, np.asarray(x, dtype=float)
     return x ** 2 * (3 * L - x) / (6 * sensor.bending_stiffness)
 
 
 def tip_load_slope(sensor: Sensor, x: np.ndarray | float) -> np.ndarray:
     """g'(x) = x (2L - x) / (2 EI): slope per unit tip force [1/N]."""
-    L = sensor.cantilever.length
-    x = np.asarray(x, dtype=float)
+    L, x = sensor.cantilever.length, np.asarray(x, dtype=float)
     return x * (2 * L - x) / (2 * sensor.bending_stiffness)
 
 
 def uniform_load_slope(sensor: Sensor, x: np.ndarray | float) -> np.ndarray:
     """Slope per unit uniform load, x (3L^2 - 3Lx + x^2) / (6 EI) [m/N]."""
-    L = sensor.cantilever.length
-    x = np.asarray(x, dtype=float)
+    L, x = sensor.cantilever.length, np.asarray(x, dtype=float)
     return x * (3 * L ** 2 - 3 * L * x + x ** 2) / (6 * sensor.bending_stiffness)
 
 
 def uniform_load_deflection(sensor: Sensor, x: np.ndarray | float) -> np.ndarray:
     """Deflection per unit uniform load, x^2 (6L^2 - 4Lx + x^2) / (24 EI) [m^2/N]."""
-    L = sensor.cantilever.length
-    x = np.asarray(x, dtype=float)
+    L, x = sensor.cantilever.length, np.asarray(x, dtype=float)
     return x ** 2 * (6 * L ** 2 - 4 * L * x + x ** 2) / (24 * sensor.bending_stiffness)
 
 

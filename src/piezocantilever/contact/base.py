@@ -37,10 +37,10 @@ class LawInfo:
     description: str = ""
 
 
-def positive_geometry(law: str, name: str, value, unit: str, upper: float | None = None,
-                      error=None) -> float:
-    """``value`` as a float, or an error naming the law's geometry and the rule."""
-    err = error or ParameterError
+def positive_geometry(law: str, name: str, value, unit: str,
+                      upper: float | None = None) -> float:
+    """``value`` as a float, or a ParameterError naming the law's geometry and the rule."""
+    err = ParameterError
     if value is None:
         raise err(f"the {law} law needs its {name.replace('_', ' ')} [{unit}]")
     if isinstance(value, bool):

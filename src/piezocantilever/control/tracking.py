@@ -158,11 +158,18 @@ def assess_tracking(t: np.ndarray, *, true_force: np.ndarray, desired_force: np.
                     settle: float = SETTLE_WINDOW_S) -> Tracking:
     """Tracking figures and warnings of one run (module docstring; theory 21).
 
-    ``t``, ``true_force``, ``desired_force`` (n_steps,): the controller
-    instants [s], true and desired force [N]; ``events`` the run's event
-    counts (:attr:`LoopResult.events`). The window starts at ``start`` [s],
-    or when None ``demand_start`` (a step's instant; 0 otherwise) plus the
-    settling window ``settle`` [s] after the first instant.
+    Parameters
+    ----------
+    t, true_force, desired_force : ndarray, shape (n_steps,)
+        Controller instants [s], true and desired force [N].
+    events : dict
+        The run's event counts (:attr:`LoopResult.events`).
+    start : float, optional
+        Start of the tracking window [s]; None: ``demand_start + settle``
+        after the first instant.
+    demand_start, settle : float
+        When the demand starts [s] (a step's instant, else 0) and the
+        settling window [s] (default :data:`SETTLE_WINDOW_S`).
     """
     w0 = float(start) if start is not None else float(t[0] + demand_start + settle)
     m = (t >= w0) & np.isfinite(true_force)

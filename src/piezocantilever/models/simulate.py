@@ -245,17 +245,28 @@ def simulate_linear(model: LinearModel, t, u, *, outputs=None, x0=None,
 
 def simulate(model, t, *, force=None, base_acceleration=None, outputs=None, x0=None,
              return_states: bool = False, field_points=None, out=None) -> SimulationResult:
-    """Simulate a :class:`~piezocantilever.models.CantileverModel` on uniform
-    samples ``t`` [s] (n_time,).
+    """Simulate a :class:`~piezocantilever.models.CantileverModel`.
 
-    The tip force ``force`` [N] and base acceleration ``base_acceleration``
-    [m/s^2] (each (n_time,), zero and free when omitted, read in place) are
-    held over each sample (ZOH), which the two-input realisation treats
-    exactly (:mod:`piezocantilever.models.cantilever`). ``outputs``
-    (``voltage``, ``tip_deflection``, ``w@x``), ``x0`` (a state of
-    :attr:`~CantileverModel.realization`), ``return_states`` and ``out`` are
-    as in :func:`simulate_linear`; ``field_points`` (n_x,) [m] adds
-    ``extra["w_field"]`` (n_x, n_time), the deflection field w(x, t).
+    The inputs given are held over each sample (ZOH), which the two-input
+    realisation treats exactly (:mod:`piezocantilever.models.cantilever`),
+    and read in place; an input left out is zero and costs nothing.
+
+    Parameters
+    ----------
+    model : CantileverModel
+    t : array_like, shape (n_time,)
+        Uniform sample instants [s].
+    force, base_acceleration : array_like, shape (n_time,), optional
+        Tip force f [N] and base acceleration S'' [m/s^2].
+    outputs, x0, return_states, out
+        As in :func:`simulate_linear` (``x0`` a state of
+        :attr:`~CantileverModel.realization`).
+    field_points : array_like, shape (n_x,), optional
+        Positions x [m]: adds ``extra["w_field"]`` (n_x, n_time), w(x, t).
+
+    Returns
+    -------
+    SimulationResult
     """
     t = np.ascontiguousarray(t, dtype=float)
     n = len(t) if t.ndim == 1 else 0
