@@ -142,6 +142,19 @@ _KINDS = {
 }
 
 
+def _roles(kind: str, n: int, *, name: str, spec: str) -> tuple:
+    """The roles of the ``n`` arguments of ``kind``, or the error for a wrong count."""
+    if kind not in SIGNAL_KINDS:
+        raise ParameterError(f"{name} = {spec!r}: unknown signal kind {kind!r}; "
+                             f"expected one of {', '.join(SIGNAL_KINDS)}")
+    lo, roles = _KINDS["ramp3" if kind == "ramp" and n == 3 else kind]
+    hi = 3 if kind == "ramp" else len(roles)
+    if not lo <= n <= hi or (kind == "ramp" and n == 2):
+        raise ParameterError(f"{name} = {spec!r}: {kind} takes "
+                             + (f"{lo}" if lo == hi else f"{lo} to {hi}") + f" numbers, got {n}")
+    return roles
+
+
 def _argument(text: str, role, unit: str | None, *, name: str, spec: str) -> float:
     """One argument in SI: a number, or a quantity of the role's unit."""
     what, kind = role[:2]
@@ -185,15 +198,7 @@ def parse_signal(spec: str, *, duration: float | None = None, name: str = "signa
     """
     parts = [p.strip() for p in str(spec).split(":")]
     kind = parts[0]
-    n = len(parts) - 1
-    if kind not in SIGNAL_KINDS:
-        raise ParameterError(f"{name} = {spec!r}: unknown signal kind {kind!r}; "
-                             f"expected one of {', '.join(SIGNAL_KINDS)}")
-    lo, roles = _KINDS["ramp3" if kind == "ramp" and n == 3 else kind]
-    hi = 3 if kind == "ramp" else len(roles)
-    if not lo <= n <= hi or (kind == "ramp" and n == 2):
-        raise ParameterError(f"{name} = {spec!r}: {kind} takes "
-                             + (f"{lo}" if lo == hi else f"{lo} to {hi}") + f" numbers, got {n}")
+    roles = _roles(kind, len(parts) - 1, name=name, spec=spec)
     args = tuple(_argument(text, role, unit, name=name, spec=spec)
                  for text, role in zip(parts[1:], roles))
     if not all(math.isfinite(a) for a in args):
