@@ -9,11 +9,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kernels.modal import as_inputs, first_nonuniform
-from ..parameters import ParameterError
+from ..kernels.modal import first_nonuniform
+from ..errors import ParameterError
 from ..results import Result
-from .simulate import (UNIFORM, SimulationResult, output_rows, raise_time, simulator,
-                       time_step)
+from .simulate import (UNIFORM, SimulationResult, checked_inputs, output_rows, raise_time,
+                       simulator, time_step)
 from .statespace import LinearModel
 
 __all__ = ["BatchSimulation", "simulate_many"]
@@ -219,18 +219,13 @@ def _check_count(name: str, value) -> None:
 
 
 def _record_inputs(batch: _Batch) -> list:
-    """Each record's inputs as :func:`~piezocantilever.kernels.modal.as_inputs` gives them."""
-    n = len(batch.t)
+    """Each record's inputs as :func:`~.simulate.checked_inputs` gives them."""
     inputs = []
     for i, r in enumerate(batch.records):
         try:
-            rec = as_inputs(r, batch.models[i].n_inputs)
+            inputs.append(checked_inputs(r, batch.models[i].n_inputs, len(batch.t)))
         except ParameterError as exc:
             raise ParameterError(f"record {i}: {exc}") from None
-        if rec and rec[0].shape[0] != n:
-            raise ParameterError(f"record {i}: inputs have {rec[0].shape[0]} samples, the "
-                                 f"time vector {n}")
-        inputs.append(rec)
     return inputs
 
 

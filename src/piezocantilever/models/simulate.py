@@ -22,7 +22,7 @@ from ..results import Result
 from .statespace import DiscreteModel, LinearModel
 
 __all__ = ["SimulationResult", "simulate", "simulate_linear", "simulator", "run_discrete",
-           "signal_inputs", "time_step", "raise_time", "output_rows", "UNIFORM"]
+           "signal_inputs", "checked_inputs", "time_step", "raise_time", "output_rows", "UNIFORM"]
 
 
 @dataclass(frozen=True)
@@ -161,6 +161,15 @@ def output_rows(model: LinearModel, outputs) -> list[int]:
     return rows
 
 
+def checked_inputs(u, n_inputs: int, n: int) -> list:
+    """``u`` as :func:`~piezocantilever.kernels.modal.as_inputs` gives it, each
+    input checked to hold the ``n`` samples of the time vector."""
+    inputs = as_inputs(u, n_inputs)
+    if inputs and inputs[0].shape[0] != n:
+        raise ParameterError(f"inputs have {inputs[0].shape[0]} samples, the time vector {n}")
+    return inputs
+
+
 def simulator(model: LinearModel, dt: float, rows, *, states: bool = False,
               x0=None) -> Simulator:
     """A :class:`~piezocantilever.kernels.modal.Simulator` of ``model``
@@ -220,10 +229,7 @@ def simulate_linear(model: LinearModel, t, u, *, outputs=None, x0=None,
     dt = time_step(t)
     n = len(t)
     rows = output_rows(model, outputs)
-    inputs = as_inputs(u, model.n_inputs)
-    if inputs and inputs[0].shape[0] != n:
-        raise ParameterError(f"inputs have {inputs[0].shape[0]} samples, the time vector "
-                             f"{n}")
+    inputs = checked_inputs(u, model.n_inputs, n)
     sim = simulator(model, dt, rows, states=return_states, x0=x0)
     y = sim.output_buffer(n, out)
     tol = UNIFORM * dt
