@@ -1,43 +1,34 @@
-"""The contact laws f = M g(d) (docs/theory.md sections 8.3 and 13).
+"""The contact laws f = M g(d) (docs/theory.md sections 8.3 and 13.2, where
+they and their constants are discussed).
 
 ``Spring``
     f = k_s d.
 ``Hertz``
     Hertz's paraboloid, f = (4/3) E* sqrt(R) d^(3/2) (Hertz 1882; Johnson,
-    *Contact Mechanics*, 1985, section 4.2), valid for d << R. E* is the
-    reduced modulus, 1/E* = (1 - nu_1^2)/E_1 + (1 - nu_2^2)/E_2 (E* = E /
-    (1 - nu^2) for a rigid tip).
+    *Contact Mechanics*, 1985, section 4.2), valid for d << R; E* the reduced
+    modulus, 1/E* = (1 - nu_1^2)/E_1 + (1 - nu_2^2)/E_2.
 ``SneddonSphere``
-    Sneddon's exact rigid sphere on a half-space, for indentations not small
-    against R (Sneddon, Int. J. Eng. Sci. 3, 47, 1965, section 6). With a the
-    contact radius, d = (a / 2) ln((R + a) / (R - a)) and
-    f = (E* / 2) [(R^2 + a^2) ln((R + a) / (R - a)) - 2 a R]; with
-    s = artanh(a / R): d = R tanh(s) s and f = E* [(R^2 + a^2) s - a R], d(s)
-    solved by Newton's method (monotonic, a few iterations). The contact
-    stiffness is df/dd = 2 a E*; for d << R it tends to Hertz.
+    Sneddon's exact rigid sphere (Sneddon, Int. J. Eng. Sci. 3, 47, 1965,
+    section 6), for indentations not small against R: with
+    s = artanh(a / R), a the contact radius, d = R tanh(s) s and
+    f = E* [(R^2 + a^2) s - a R], d(s) solved by Newton's method; the contact
+    stiffness is df/dd = 2 a E*, and for d << R it tends to Hertz.
 ``Cone``
     The rigid cone of half-angle alpha: f = (2 / pi) E* tan(alpha) d^2
     (Sneddon 1965, section 6).
+``Pyramid``
+    The rigid regular four-sided pyramid, alpha the half-angle between the
+    axis and a face: f = 0.7453 E* tan(alpha) d^2, Bilodeau's approximate
+    solution (J. Appl. Mech. 59, 519, 1992), the value AtomicJ uses
+    (Hermanowicz et al., Rev. Sci. Instrum. 85, 063703, 2014). Other
+    constants in use (Rico et al. 2005: 1 / sqrt(2)) give a scale error of
+    the reported modulus, not included in the uncertainties.
 ``kelvin_voigt_force``
     The Kelvin-Voigt solid, f = max(k_s d + c_s d', 0) while d > 0: it needs
     the rate as well as the indentation, so it is no law f = M g(d); the loop
     solves it in closed form (:func:`piezocantilever.kernels.loop.solve_contact`),
     characterization identifies it from dynamic protocols
     (:func:`piezocantilever.characterization.dynamic.identify_kelvin_voigt`).
-``Pyramid``
-    The rigid regular four-sided pyramid: f = 0.7453 E* tan(alpha) d^2, alpha
-    the half-angle between the axis and a face (docs/theory.md section 13.2).
-    The constant is Bilodeau's approximate solution of the regular pyramid
-    punch (Bilodeau, J. Appl. Mech. 59, 519, 1992), 1.4906 / 2, the value
-    AtomicJ's pyramid model uses (Hermanowicz et al., Rev. Sci. Instrum. 85,
-    063703, 2014). Rico et al. (Phys. Rev. E 72, 021914, 2005) use
-    1 / sqrt(2) = 0.7071 for the same tip, which gives a modulus 5.4 % higher
-    from the same curve; the cone of the same cross-sectional area gives
-    (2 / pi)(2 / sqrt(pi)) = 0.7183, and King's correction of flat punches of
-    square section to the circular one (factor 1.012; Int. J. Solids Struct.
-    23, 1657, 1987) 0.727, between the two. The choice is a scale error of the
-    reported modulus, not a statistical one; it is not included in the
-    uncertainties.
 """
 
 from __future__ import annotations
