@@ -261,17 +261,14 @@ def simulate_loop(sensor: Sensor, *, sample: Sample, trajectory, duration: float
     seed : int
         Seed of the sensor noise (numpy ``default_rng``).
     controller_step : callable, optional
-        Software in the loop: ``controller_step(voltage_measured,
-        position_measured, fd, fd1, fd2) -> (u, f_hat)`` is called once per
-        controller period, in place of the estimator step and the control
-        law, with the sampled (noisy, quantised) V_o [V] and advance [m],
-        NaN where the sample is missing (it holds them itself), and f_d,
-        f_d', f_d'' [N, N/s, N/s^2]; it returns the clipped command u [V]
-        and its force estimate [N], which the loop applies and records. The
-        loop's own desired-motion block and observers still run on its
-        f_hat, for the recorded ``base_desired``, velocity and acceleration
-        estimates and the event counts; a command at a limit of the
-        amplifier counts as clipped. Runs the python engine.
+        Software in the loop, run by the python engine:
+        ``controller_step(voltage_measured, position_measured, fd, fd1, fd2)
+        -> (u, f_hat)`` replaces the estimator step and the control law once
+        per period, given the sampled V_o [V] and advance [m] (NaN where
+        missing) and f_d, f_d', f_d'' [N, N/s, N/s^2]; the loop applies and
+        records its clipped command u [V] and force estimate [N], and runs its
+        own desired-motion block and observers on that f_hat for the records
+        and event counts (a command at an amplifier limit counts as clipped).
 
     Returns
     -------
