@@ -14,29 +14,21 @@ start (only S'' acts on the beam).
 Blocks and sampling
 -------------------
 plant
-    DPM-n_p in its static-correction realisation, n_p above the estimator's
-    n, and the second-order stage of :mod:`.stage`, coupled through
-    S'' = -a'' into one linear system (:mod:`piezocantilever.models.plant`).
-    It is integrated exactly over sub-steps of at most ``numerics.plant_step``
-    inside each controller period (docs/theory.md section 8.7): the drive
-    g_s u - h held (ZOH; the Bouc-Wen state changes only when u jumps,
-    :func:`piezocantilever.kernels.loop.bouc_wen_jump`), the contact force
+    DPM-n_p (static-correction realisation, n_p above the estimator's n) and
+    the second-order stage of :mod:`.stage`, one linear system
+    (:mod:`piezocantilever.models.plant`) integrated exactly over sub-steps of
+    at most ``numerics.plant_step`` (docs/theory.md section 8.7): the drive
+    held, the Bouc-Wen state jumping only with u
+    (:func:`piezocantilever.kernels.loop.bouc_wen_jump`), the contact force
     linear over the sub-step and solved implicitly at its end from the sample
-    law (:meth:`.sample.Sample.solve`). Free flight is exact; contact is
-    second-order accurate and unconditionally stable for a passive contact.
-    Hard stops clip the advance at the end of a sub-step and stop the stage
-    (their impulse on the beam base is not modelled); the cantilever's
-    reaction on the much heavier stage is neglected.
+    law (:meth:`.sample.Sample.solve`); hard stops clip the advance.
 sensors
-    V_o and the advance are sampled at the controller rate with white
-    Gaussian noise (V_o: the bridge's Johnson density e_n, variance
-    e_n^2 / (2 dt); advance: the position sensor's rms) and quantised. A
-    missing sample (a dropout, NaN) reaches the estimator as NaN
-    (:mod:`piezocantilever.kernels.filters`: the Kalman filter predicts, the
-    others hold); a missing position (or a non-finite demand) also puts the
-    controller in its safe state: the command is held, nothing integrates,
-    the observers wait (docs/theory.md sections 8.8 and 14.3). Both are
-    flagged in ``dropout``, the safe state in ``safe_hold``.
+    V_o and the advance sampled at the controller rate with white noise and
+    quantised (section 8.8). A missing sample (a dropout, NaN) reaches the
+    estimator as NaN (:mod:`piezocantilever.kernels.filters`); a missing
+    position (or a non-finite demand) also puts the controller in its safe
+    state, the command held (section 14.3), flagged in ``dropout`` and
+    ``safe_hold``.
 estimator, observer, controller
     Any force estimator of :mod:`piezocantilever.estimation`; the desired
     motion block, MRC-PE with its observers, or PI (:mod:`.controllers`).
