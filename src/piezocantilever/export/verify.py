@@ -1,28 +1,17 @@
 """Checking an export folder on this machine (docs/theory.md section 14.7).
 
-:func:`verify` treats the folder as untrusted input. It reads its manifest
-only through :func:`~piezocantilever.export.manifest.load_manifest` (every
-name, path and column checked; a non-manifest refused with one line), and
-takes the tolerances from the code, never from the folder. Verifying a
-folder compiles and runs the C code it holds: the port is compiled with the
-system C compiler (``$CC`` or ``cc``) and the strict flags ``-std=c99 -O2
--Wall -Wextra -Werror -pedantic`` into the verifier's replay program
-(:mod:`.c_host`), which runs as a child process with a time limit. It then
-
-* compares every replayed output with the Python reference stored in
-  ``test_vectors.csv``: the largest absolute error and the largest error
-  relative to the output's full scale (its largest magnitude over the
-  record). A double-precision port passes within 1e-12; a single-precision
-  one within 1e-4, its error reported beside the expected error of the
-  criterion of :func:`~piezocantilever.export.precision.single_precision_criterion`;
-* builds and runs the folder's ``check.c`` on the same vectors with the
-  documented tolerance as its argument (the tool a user runs on a target):
-  the port passes only when check.c exits 0 and prints an error that agrees
-  with the replay's;
-* times the step: batches of many calls timed inside C with a monotonic
-  clock, the median over the batches, in ns per step.
-
-The folder is only read; everything is built in a temporary folder.
+:func:`verify` reads the folder, untrusted input, only through
+:func:`~piezocantilever.export.manifest.load_manifest` and takes the
+tolerances from the code. It compiles the port with the system C compiler
+(``$CC`` or ``cc``) and :data:`~piezocantilever.export.c_host.CFLAGS` into the
+replay program (:mod:`.c_host`), run as a child process with a time limit;
+compares every replayed output with the Python reference of
+``test_vectors.csv`` (absolute error, and relative to the output's full
+scale, its largest magnitude over the record); builds and runs the folder's
+``check.c`` on the same vectors with the documented tolerance (it must exit
+0 and agree with the replay); and times the step (batches of calls timed
+inside C, the median, in ns per step). The folder is only read; everything
+is built in a temporary folder.
 """
 
 from __future__ import annotations
@@ -36,12 +25,15 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import __version__
 from ..results import Result
 from .c_host import (CFLAGS, REPLAY_TIMEOUT_S, CompileError, build_replay, check_source,
                      check_state_size, child_limits, compiler_version, find_compiler, run_cc,
                      run_replay, state_structure)
 from .manifest import MANIFEST, VECTORS, inside, load_manifest, tolerance_for
 from .realization import ExportError
+from .vectors import read_vectors, split_columns
+from .writer import unit_of
 
 __all__ = ["verify", "VerifyReport", "CFLAGS", "CompileError", "load_manifest"]
 
@@ -86,12 +78,9 @@ class VerifyReport(Result):
     replay: dict = field(default_factory=dict, repr=False)  # column -> array, see columns()
 
     def to_dict(self) -> dict:
-        out = asdict(self)
-        del out["replay"]
         # the package version goes in as the JSON documents carry it
         # (io.jsonio.document), with the source commit
-        del out["version"]
-        return out
+        return {k: v for k, v in asdict(self).items() if k not in ("replay", "version")}
 
     def columns(self) -> dict:
         """The replayed record: ``time_s``, and per output ``<name>_python``
@@ -100,7 +89,6 @@ class VerifyReport(Result):
         return dict(self.replay)
 
     def column_units(self) -> dict:
-        from .writer import unit_of
         return {c: unit_of(c.rsplit("_", 1)[0]) if c != "time_s" else "s"
                 for c in self.replay}
 
@@ -125,7 +113,6 @@ def _errors(out: np.ndarray, Y: np.ndarray, names) -> dict:
 
 
 def _read_record(d: Path, man: dict):
-    from .vectors import read_vectors, split_columns
     vec = inside(d, VECTORS)
     cols = read_vectors(vec, ["time_s"] + man["inputs"] + man["outputs"])
     X, Y = split_columns(cols, man["inputs"], man["outputs"])
@@ -157,7 +144,6 @@ def verify(directory, *, compiler: str | None = None, batches: int = 31,
     -------
     VerifyReport
     """
-    from .. import __version__
     d = Path(directory)
     man = load_manifest(d)
     if "c" not in man["targets"]:
@@ -184,8 +170,7 @@ def verify(directory, *, compiler: str | None = None, batches: int = 31,
     fail += _check_failures(check, rel)
     sp = man.get("single_precision") if isinstance(man.get("single_precision"), dict) else {}
     w, f = _record_verdict(man, sp)
-    warn += w
-    fail += f
+    warn, fail = warn + w, fail + f
     if check and not check.get("ran"):
         warn.append(f"check.c did not run: {check.get('reason')}")
     if check.get("as_generated") is False:
@@ -229,10 +214,8 @@ def _record_verdict(man: dict, sp: dict) -> tuple[list, list]:
 
 def _check_failures(check: dict, rel: float) -> list[str]:
     """Why the check.c run fails the verification (empty when it passed)."""
-    if not check:
-        return []
     if not check.get("ran"):
-        return []  # no check.c in the folder: said in the warnings
+        return []  # not asked for, or no check.c in the folder (said in the warnings)
     if check.get("status") is None:
         return [f"check.c {check.get('reason', 'did not finish')}"]
     if check.get("status") != 0:
