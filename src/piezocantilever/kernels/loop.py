@@ -404,12 +404,22 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
         n_hold += on_hold
         h = bouc_wen_jump(h, u - u_prev, act.bw_alpha_g, act.bw_beta, act.bw_gamma)
         v_drive = act.gain * u - h
-        # ---- record at t_k, in the order of SIGNALS (a_d, a', a'' from cs) ----
-        values = (f, fh, a_true, am, u, wl, cs[2], vm, h, 1.0 if v_missing | a_missing else 0.0,
-                  a_true - wl - demand.zs[k * plant.n_sub], cs[3], cs[4], vtrue,
-                  1.0 if on_hold else 0.0)
-        for i in range(len(values)):
-            rec[i][k] = values[i]
+        # ---- record at t_k ---------------------------------------------
+        rec.true_force[k] = f
+        rec.estimated_force[k] = fh
+        rec.base_position[k] = a_true
+        rec.base_measured[k] = am
+        rec.stage_command[k] = u
+        rec.tip_deflection[k] = wl
+        rec.base_desired[k] = cs[2]
+        rec.voltage_measured[k] = vm
+        rec.hysteresis[k] = h
+        rec.dropout[k] = v_missing | a_missing
+        rec.indentation[k] = a_true - wl - demand.zs[k * plant.n_sub]
+        rec.velocity_estimate[k] = cs[3]
+        rec.acceleration_estimate[k] = cs[4]
+        rec.voltage[k] = vtrue
+        rec.safe_hold[k] = on_hold
         n_nocontact += (demand.fd[k] > 0.0) & (f <= 0.0)
         # ---- plant sub-steps -------------------------------------------
         if user_contact is None:
