@@ -368,7 +368,13 @@ def run_outputs(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover -
     ns = x.shape[0]
     status = STEPPED
     if form == MODAL:
-        co = np.ascontiguousarray(M[:ns, :5].T)
+        co = np.empty((5, ns))
+        for r in range(ns):
+            co[0, r] = M[r, 0]
+            co[1, r] = M[r, 1]
+            co[2, r] = M[r, 2]
+            co[3, r] = M[r, 3]
+            co[4, r] = M[r, 4]
         c = M[ns:ns + q, :ns].copy()
         d = M[ns:ns + q, ns:ns + 2].copy()
         a = np.empty(ns)
