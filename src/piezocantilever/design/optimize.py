@@ -1,33 +1,26 @@
 """Constrained optimisation of a cantilever design over geometry and bias.
 
-Goal ``force-resolution``: minimise the minimum detectable force over a band,
-computed with the DPM (:func:`piezocantilever.readout.noise.resolution`,
-``mdf_dynamic``: every noise source referred to the force through the DPM's
-frequency response). The same search is repeated with the static lumped
-figure a designer would use without the DPM (the piezoD-style figure): the
-LPM sensitivity (docs/theory.md section 5, 2L / (2L - l_pr) too high) and the
-thermomechanical noise taken as white at 4 k_B T k / (omega_1 Q_1)
-(Gabrielson 1993), and the two answers are compared.
+Goal ``force-resolution``: minimise the minimum detectable force over a band
+through the DPM (:func:`piezocantilever.readout.noise.resolution`,
+``mdf_dynamic``). The same search is repeated with the static lumped figure
+a designer would use without the DPM (the piezoD-style figure: the LPM
+sensitivity, docs/theory.md section 5, 2L / (2L - l_pr) too high, and the
+thermomechanical noise taken as white at 4 k_B T k / (omega_1 Q_1),
+Gabrielson 1993), and the two answers are compared.
 
-Variables (``vary``): ``thickness``, ``length``, ``width`` [m], ``end`` (the
-resistor's end L2, searched as the fraction L2 / L so that it stays on the
-beam), ``bias`` [V]. When the design carries a
-:class:`~piezocantilever.readout.noise.ResistorGeometry`, the resistance
-and the carrier count follow the resistor length; otherwise the resistance
-scales with the resistor length at the configured sheet resistance
-(R L_p0 / L_p) and the carrier count (if any) with its volume.
+Variables (:data:`VARIABLES`; ``end``, the resistor's end L2, is searched as
+the fraction L2 / L so that it stays on the beam). With a
+:class:`~piezocantilever.readout.noise.ResistorGeometry` the resistance and
+the carrier count follow the resistor length; otherwise the resistance
+scales with it (R L_p0 / L_p) and the carrier count (if any) with its volume.
+Constraints (:data:`CONSTRAINTS`, SI units; ``f1`` the first resonance with
+tip mass in the sensor's fluid, ``power`` the self-heating of one arm
+V_b^2 / (4 R), ``temperature`` the largest rise along the beam,
+docs/theory.md section 16.6) are written ``"f1>=20kHz"`` and parsed with pint.
 
-Constraints: ``f1`` [Hz] (first resonance, with tip mass, in the sensor's
-fluid), ``power`` [W] (self-heating of one arm, V_b^2 / (4 R)),
-``temperature`` [K] (the largest temperature rise along the beam,
-docs/theory.md section 16.6), ``stiffness`` [N/m],
-``resistance`` [ohm], ``thickness``/``length``/``width`` [m], ``bias`` [V],
-written ``"f1>=20kHz"`` or ``"power<=2mW"`` and parsed with pint.
-
-Search: each variable in log scale mapped onto [0, 1] within its bounds;
-scipy.optimize.minimize (SLSQP) from the nominal design and ``starts - 1``
-seeded random points; the best feasible result wins. A constraint is
-reported active when its slack is below 0.1 % of its limit.
+Search: each variable in log scale on [0, 1] within its bounds; SLSQP from
+the nominal design and ``starts - 1`` seeded random points; the best
+feasible result wins. A constraint is active when its slack is below 0.1 %.
 """
 
 from __future__ import annotations
@@ -35,7 +28,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import minimize
@@ -60,9 +53,7 @@ VARIABLES = ("thickness", "length", "width", "end", "bias")
 CONSTRAINTS = {"f1": "Hz", "power": "W", "stiffness": "N/m", "resistance": "ohm",
                "thickness": "m", "length": "m", "width": "m", "bias": "V",
                "temperature": "K"}  # temperature: the self-heating's max rise (theory 16.6)
-_UNITS = {"f1": "Hz", "power": "W", "stiffness": "N/m", "resistance": "ohm",
-          "thickness": "m", "length": "m", "width": "m", "bias": "V", "end": "m",
-          "temperature": "K"}
+_UNITS = {**CONSTRAINTS, "end": "m"}
 
 
 @dataclass(frozen=True)
@@ -107,23 +98,6 @@ def parse_constraint(text: str) -> Constraint:
     except UnitError as exc:
         raise DesignError(str(exc)) from None
     return Constraint(quantity=name, op=op, limit=limit, text=text.strip())
-
-
-@dataclass(frozen=True)
-class _Problem:
-    sensor: Sensor
-    noise: NoiseModel
-    geometry: ResistorGeometry | None
-    band: tuple
-    vary: tuple
-    lo: np.ndarray
-    hi: np.ndarray
-    points: int
-
-    def design(self, u: np.ndarray) -> tuple[Sensor, NoiseModel]:
-        vals = dict(zip(self.vary, np.exp(np.log(self.lo) + np.clip(u, 0, 1)
-                                          * (np.log(self.hi) - np.log(self.lo)))))
-        return _apply(self.sensor, self.noise, self.geometry, vals)
 
 
 def _apply(sensor: Sensor, noise: NoiseModel, geometry, vals: dict):
@@ -234,12 +208,10 @@ class DesignResult(Result):
     def columns(self) -> dict:
         """One row per quantity: its unit and its value at the nominal design,
         the DPM optimum and the lumped optimum (SI)."""
-        names = list(self.optimum)
-        units = self.quantity_units()
+        names, units = list(self.optimum), self.quantity_units()
         return {"quantity": np.array(names), "unit": np.array([units[n] for n in names]),
-                "nominal": np.array([self.nominal[n] for n in names], float),
-                "optimum": np.array([self.optimum[n] for n in names], float),
-                "lumped_optimum": np.array([self.lumped_optimum[n] for n in names], float)}
+                **{k: np.array([getattr(self, k)[n] for n in names], float)
+                   for k in ("nominal", "optimum", "lumped_optimum")}}
 
     def column_units(self) -> dict:
         """Units differ by row: the ``unit`` column gives them."""
@@ -252,15 +224,20 @@ class DesignResult(Result):
         return plot_design(self)
 
 
-def _default_bounds(sensor: Sensor, name: str) -> tuple[float, float]:
-    c = sensor.cantilever
-    if name in ("thickness", "length", "width"):
-        v = getattr(c, name)
-        return v / 3, v * 3
+def _current(sensor: Sensor, name: str) -> float:
+    """The design's value of a variable (``end`` as the fraction L2 / L)."""
     if name == "end":
-        lo = max(0.05, (sensor.piezoresistor.start / c.length) + 0.02)
-        return lo, 1.0
-    return 0.1, 10.0  # bias [V]
+        return sensor.piezoresistor.end / sensor.cantilever.length
+    return sensor.bridge.bias if name == "bias" else getattr(sensor.cantilever, name)
+
+
+def _default_bounds(sensor: Sensor, name: str) -> tuple[float, float]:
+    if name == "end":
+        return max(0.05, (sensor.piezoresistor.start / sensor.cantilever.length) + 0.02), 1.0
+    if name == "bias":
+        return 0.1, 10.0  # [V]
+    v = _current(sensor, name)
+    return v / 3, v * 3
 
 
 def _check_vary(vary) -> tuple:
@@ -270,9 +247,9 @@ def _check_vary(vary) -> tuple:
     vary = tuple(vary)
     if not vary:
         raise DesignError("nothing to vary: give at least one of " + ", ".join(VARIABLES))
-    for v in vary:
-        if v not in VARIABLES:
-            raise DesignError(f"cannot vary {v!r}; choose from {', '.join(VARIABLES)}")
+    bad = next((v for v in vary if v not in VARIABLES), None)
+    if bad is not None:
+        raise DesignError(f"cannot vary {bad!r}; choose from {', '.join(VARIABLES)}")
     if len(set(vary)) != len(vary):
         raise DesignError(f"variable list {list(vary)} names one twice")
     return vary
@@ -281,57 +258,62 @@ def _check_vary(vary) -> tuple:
 def _search_box(sensor: Sensor, vary: tuple, bounds) -> tuple[np.ndarray, np.ndarray]:
     """The (low, high) bound of each varied quantity, given or default."""
     bounds = dict(bounds or {})
-    for k in bounds:
-        if k not in vary:
-            raise DesignError(f"bounds given for {k!r}, which is not varied")
-    lo, hi = [], []
-    for v in vary:
-        a, b = bounds.get(v, _default_bounds(sensor, v))
+    extra = next((k for k in bounds if k not in vary), None)
+    if extra is not None:
+        raise DesignError(f"bounds given for {extra!r}, which is not varied")
+    box = [bounds.get(v, _default_bounds(sensor, v)) for v in vary]
+    for v, (a, b) in zip(vary, box):
         if not (0 < a < b and math.isfinite(b)):
             raise DesignError(f"bounds of {v!r} = ({a!r}, {b!r}) must satisfy 0 < low < high")
-        lo.append(a)
-        hi.append(b)
-    return np.array(lo, float), np.array(hi, float)
+    return np.array([a for a, _ in box], float), np.array([b for _, b in box], float)
 
 
+@dataclass
 class _Search:
-    """The SLSQP search of one problem: the designs evaluated so far (shared by
-    both figures), the objective and the constraints on the unit cube."""
+    """The SLSQP search of one problem on the unit cube (each variable in log
+    scale within its bounds): the designs evaluated so far (shared by both
+    figures), the objective and the constraints."""
 
-    def __init__(self, prob: _Problem, cons: tuple) -> None:
-        self.prob, self.cons, self._cache = prob, cons, {}
+    sensor: Sensor
+    noise: NoiseModel
+    geometry: ResistorGeometry | None
+    band: tuple
+    vary: tuple
+    lo: np.ndarray
+    hi: np.ndarray
+    points: int
+    cons: tuple
+    _cache: dict = field(default_factory=dict)
+
+    def design(self, u: np.ndarray) -> tuple[Sensor, NoiseModel]:
+        vals = dict(zip(self.vary, np.exp(np.log(self.lo) + np.clip(u, 0, 1)
+                                          * (np.log(self.hi) - np.log(self.lo)))))
+        return _apply(self.sensor, self.noise, self.geometry, vals)
 
     def evaluate(self, u) -> dict | None:
         """:func:`evaluate_design` at ``u``, or None where the design is invalid."""
-        u = np.asarray(u, float)
-        at = tuple(np.round(u, 12))
+        at = tuple(np.round(np.asarray(u, float), 12))
         if at not in self._cache:
             try:
-                s, nm = self.prob.design(u)
-                self._cache[at] = evaluate_design(s, nm, band=self.prob.band,
-                                                  points=self.prob.points)
+                self._cache[at] = evaluate_design(*self.design(np.asarray(u, float)),
+                                                  band=self.band, points=self.points)
             except ParameterError:
                 self._cache[at] = None
         return self._cache[at]
 
-    def unit(self, vals: dict) -> np.ndarray:
-        """The point of the unit cube of the design values ``vals`` (log scale)."""
-        p = self.prob
-        x = np.array([vals[v] for v in p.vary], float)
-        return np.clip((np.log(x) - np.log(p.lo)) / (np.log(p.hi) - np.log(p.lo)), 0, 1)
-
     def slacks(self, u) -> np.ndarray:
         e = self.evaluate(u)
-        if e is None:
-            return -np.ones(len(self.cons))
-        return np.array([c.slack(e[c.quantity]) for c in self.cons])
+        return -np.ones(len(self.cons)) if e is None else np.array(
+            [c.slack(e[c.quantity]) for c in self.cons])
 
     def start_points(self, starts: int, seed: int) -> list[np.ndarray]:
         """The nominal design and ``starts - 1`` seeded random points (the same
         for either figure)."""
         rng = np.random.default_rng(seed)
-        nominal = self.unit({v: _current(self.prob.sensor, v) for v in self.prob.vary})
-        return [nominal] + [rng.uniform(0, 1, len(self.prob.vary)) for _ in range(starts - 1)]
+        x = np.array([_current(self.sensor, v) for v in self.vary], float)
+        nominal = np.clip((np.log(x) - np.log(self.lo)) / (np.log(self.hi) - np.log(self.lo)),
+                          0, 1)
+        return [nominal] + [rng.uniform(0, 1, len(self.vary)) for _ in range(starts - 1)]
 
     def descend(self, figure: str, u0: np.ndarray) -> dict:
         """One SLSQP search of ``figure`` from ``u0``."""
@@ -361,17 +343,13 @@ class _Search:
 
 def _constraint_rows(cons: tuple, best: dict) -> list[dict]:
     """Each constraint at the optimum: value, slack, whether active."""
-    rows = []
-    for c in cons:
-        val = best["eval"][c.quantity]
-        sl = c.slack(val)
-        rows.append({"constraint": c.text or f"{c.quantity}{c.op}{c.limit}",
-                     "quantity": c.quantity, "value": val, "limit": c.limit,
-                     "unit": _UNITS[c.quantity], "slack": sl, "active": bool(abs(sl) < 1e-3)})
-    return rows
+    vals = [best["eval"][c.quantity] for c in cons]
+    return [{"constraint": c.text or f"{c.quantity}{c.op}{c.limit}", "quantity": c.quantity,
+             "value": v, "limit": c.limit, "unit": _UNITS[c.quantity], "slack": c.slack(v),
+             "active": bool(abs(c.slack(v)) < 1e-3)} for c, v in zip(cons, vals)]
 
 
-def _bound_rows(prob: _Problem, best: dict, length: float) -> list[dict]:
+def _bound_rows(prob: _Search, best: dict, length: float) -> list[dict]:
     """The search bounds the optimum sits on, as active constraints (``end`` in
     metres at the optimum's length ``length``)."""
     rows = []
@@ -386,41 +364,22 @@ def _bound_rows(prob: _Problem, best: dict, length: float) -> list[dict]:
     return rows
 
 
-def _start_rows(outs: list) -> tuple[dict, ...]:
-    return tuple({"start": o["start"], "feasible": o["feasible"],
-                  key("mdf_dpm", "N"): o["objective"], "iterations": o["iterations"],
-                  "message": o["message"]} for o in outs)
-
-
 def optimize_design(sensor: Sensor, noise: NoiseModel, *, band, goal: str = "force-resolution",
                     vary=("thickness", "end", "bias"), constraints=(), bounds=None,
                     geometry: ResistorGeometry | None = None, starts: int = 6, seed: int = 0,
                     points: int = 300) -> DesignResult:
-    """Optimise ``vary`` of ``sensor`` for ``goal`` under ``constraints``.
+    """Optimise ``vary`` (names of :data:`VARIABLES`, or one comma-separated
+    string) of ``sensor`` with readout ``noise`` for ``goal`` over ``band``
+    [Hz] under ``constraints`` (:class:`Constraint` or its text); a
+    :class:`DesignResult`.
 
-    Parameters
-    ----------
-    sensor, noise : Sensor, NoiseModel
-        The starting design and its readout noise.
-    band : (float, float)
-        Measurement band [Hz].
-    vary : sequence of str or comma-separated str
-        From :data:`VARIABLES`.
-    constraints : sequence of Constraint or str
-    bounds : dict, optional
-        name -> (low, high) in SI units (``end`` as the fraction L2 / L);
-        defaults: a factor 3 either way for the geometry, L2/L in [0.05, 1],
-        bias in [0.1, 10] V.
-    geometry : ResistorGeometry, optional
-        Makes the resistance and carrier count follow the resistor length.
-    starts : int
-        Number of starts (the nominal design and ``starts - 1`` seeded random ones),
-        each searched under both figures; a progress bar
-        (:func:`piezocantilever.progress.progress`) counts them.
-
-    Returns
-    -------
-    DesignResult
+    ``bounds`` maps a variable to its (low, high) in SI units (``end`` as
+    the fraction L2 / L); by default a factor 3 either way for the geometry,
+    L2/L in [0.05, 1] and bias in [0.1, 10] V. A ``geometry`` makes the
+    resistance and carrier count follow the resistor length. Each of the
+    ``starts`` (the nominal design and ``starts - 1`` seeded random ones) is
+    searched under both figures, counted by a progress bar
+    (:func:`piezocantilever.progress.progress`).
     """
     if goal not in GOALS:
         raise DesignError(f"goal = {goal!r} must be one of {list(GOALS)}")
@@ -430,27 +389,20 @@ def optimize_design(sensor: Sensor, noise: NoiseModel, *, band, goal: str = "for
     cons = tuple(parse_constraint(c) if isinstance(c, str) else c for c in constraints)
     band = check_band(sensor, band)
     lo, hi = _search_box(sensor, vary, bounds)
-    prob = _Problem(sensor=sensor, noise=noise, geometry=geometry, band=band, vary=vary,
-                    lo=lo, hi=hi, points=points)
-    search = _Search(prob, cons)
+    search = _Search(sensor=sensor, noise=noise, geometry=geometry, band=band, vary=vary,
+                     lo=lo, hi=hi, points=points, cons=cons)
     # each start is a full SLSQP search, under the DPM figure and the lumped one
     with progress(total=2 * starts, desc="design", unit="start") as bar:
         best, outs, feasible = search.run("mdf_dpm", starts, seed, bar)
         best_l, _, _ = search.run("mdf_lumped", starts, seed, bar)
-    sensor_opt, _ = prob.design(best["u"])
-    con_rep = _constraint_rows(cons, best) + _bound_rows(prob, best,
+    sensor_opt, _ = search.design(best["u"])
+    con_rep = _constraint_rows(cons, best) + _bound_rows(search, best,
                                                          sensor_opt.cantilever.length)
     nominal = evaluate_design(*_apply(sensor, noise, geometry, {}), band=band, points=points)
     return DesignResult(goal=goal, band=band, vary=vary, nominal=nominal,
                         optimum=best["eval"], lumped_optimum=best_l["eval"],
-                        constraints=tuple(con_rep), starts=_start_rows(outs),
+                        constraints=tuple(con_rep), starts=tuple(
+                            {"start": o["start"], "feasible": o["feasible"],
+                             key("mdf_dpm", "N"): o["objective"], "iterations": o["iterations"],
+                             "message": o["message"]} for o in outs),
                         sensor=sensor_opt, feasible=feasible)
-
-
-def _current(sensor: Sensor, name: str) -> float:
-    c = sensor.cantilever
-    if name == "end":
-        return sensor.piezoresistor.end / c.length
-    if name == "bias":
-        return sensor.bridge.bias
-    return getattr(c, name)

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..io import Column, Schema, check_uniform_time, read_table
-from .base import estimate_force
+from .base import estimate_force, estimator_class, listed_rows
 
 __all__ = ["Recording", "RECORDING", "BASE_COLUMNS", "read_recording", "estimate_from_file"]
 
@@ -42,60 +42,27 @@ BASE_COLUMNS = {"position": "base_position", "acceleration": "base_acceleration"
 
 @dataclass(frozen=True)
 class Recording:
-    """A checked record, in SI units.
+    """A checked record, in SI units; arrays of shape (n_time,)."""
 
-    Attributes
-    ----------
-    t, voltage, base : ndarray, shape (n_time,)
-        Time [s], V_o [V], base position [m] or acceleration [m/s^2] (zeros
-        for a fixed base).
-    base_input : str
-        ``"position"`` or ``"acceleration"``.
-    base_column : str or None
-        The column the base came from.
-    dt : float
-        Sample time [s].
-    nan_rows : ndarray of int
-        Data rows (1-based) where the voltage is missing (NaN or empty).
-    force : ndarray, shape (n_time,), or None
-        The true tip force [N] when the record holds it (a simulated one).
-    source : str
-        The file, for messages.
-    """
-
-    t: np.ndarray
-    voltage: np.ndarray
-    base: np.ndarray
-    base_input: str
-    base_column: str | None
-    dt: float
-    nan_rows: np.ndarray
-    force: np.ndarray | None = None
-    source: str = ""
+    t: np.ndarray  # time [s]
+    voltage: np.ndarray  # V_o [V]
+    base: np.ndarray  # base position [m] or acceleration [m/s^2]; zeros: a fixed base
+    base_input: str  # "position" or "acceleration"
+    base_column: str | None  # the column the base came from
+    dt: float  # sample time [s]
+    nan_rows: np.ndarray  # data rows (1-based) where the voltage is missing (NaN or empty)
+    force: np.ndarray | None = None  # the true tip force [N] of a simulated record
+    source: str = ""  # the file, for messages
 
 
 def read_recording(path, *, units: str | dict | None = None,
                    base_column: str = "auto", columns=None) -> Recording:
-    """Read and check a record (module docstring).
+    """Read and check a ``.csv``, ``.h5``/``.hdf5`` or ``.npy`` record (module
+    docstring); ``units`` and ``columns`` as for :func:`piezocantilever.io.read_table`.
 
-    Parameters
-    ----------
-    path : path-like
-        A ``.csv``, ``.h5``/``.hdf5`` or ``.npy`` file.
-    units : str or dict, optional
-        Units of bare-named columns, ``"voltage=mV,base_position=nm"`` or
-        ``{"voltage": "mV"}``.
-    columns : str, dict or path, optional
-        Which file column holds which record column
-        (:func:`piezocantilever.io.parse_columns_option`).
-    base_column : {"auto", "position", "acceleration", "none"}
-        Which base column to use; ``auto`` takes ``base_acceleration`` when
-        present (it is what drove a simulated model, exactly), else
-        ``base_position``, else a fixed base.
-
-    Returns
-    -------
-    Recording
+    ``base_column``: ``"auto"`` takes ``base_acceleration`` when present (it is
+    what drove a simulated model, exactly), else ``base_position``, else a fixed
+    base; or ``"position"``, ``"acceleration"``, ``"none"``.
     """
     if base_column not in ("auto", "none", *BASE_COLUMNS):
         raise InputError(f"base_column = {base_column!r} must be auto, position, acceleration "
@@ -138,14 +105,11 @@ def estimate_from_file(path, sensor, *, method: str, units=None, base_column: st
     the others refuse, naming the rows. ``options`` go to the estimator
     (:func:`~piezocantilever.estimation.make_estimator`).
     """
-    from .base import estimator_class
     rec = read_recording(path, units=units, base_column=base_column)
     if rec.nan_rows.size and not estimator_class(method).skips_missing_voltage:
-        rows = ", ".join(str(int(r)) for r in rec.nan_rows[:10])
-        more = f" ... ({rec.nan_rows.size} in all)" if rec.nan_rows.size > 10 else ""
-        raise InputError(f"{rec.source}: data rows {rows}{more} hold no voltage; method "
-                         f"{method!r} cannot skip them (use --method kalman, or clean the "
-                         "file)")
+        raise InputError(f"{rec.source}: data rows {listed_rows(rec.nan_rows)} hold no "
+                         f"voltage; method {method!r} cannot skip them (use --method kalman, "
+                         "or clean the file)")
     res = estimate_force(method, sensor, t=rec.t, voltage=rec.voltage, base=rec.base,
                          base_input=rec.base_input, **options)
     return rec, res

@@ -1,11 +1,7 @@
-"""Figures of the force loop and of sample characterisation.
-
-The core never imports this module; each function takes computed results
-and returns a matplotlib Figure, following the conventions of
-:mod:`piezocantilever.plotting._base`. Symbols are those of docs/theory.md
-section 8.1: the stage advance a toward the sample, the surface position
-z_s along it, the indentation d.
-"""
+"""Figures of the force loop and of sample characterisation (conventions:
+:mod:`._base`). Symbols are those of docs/theory.md section 8.1: the stage
+advance a toward the sample, the surface position z_s along it, the
+indentation d."""
 
 from __future__ import annotations
 
@@ -19,6 +15,12 @@ __all__ = ["plot_loop", "plot_loop_comparison", "plot_characterization", "loop_c
 _CONTROLLERS = {"mrcpe": "MRC-PE", "pi": "PI"}
 _ESTIMATORS = {"kalman": "Kalman", "lpm": "LPM", "inverse": "inverse",
                "observer": "observer-based inverse", "offline": "offline"}
+# sample kind -> (name, its to_dict() keys with symbol and SI unit) in the caption
+_SAMPLE_FIELDS = {
+    "spring": ("spring", (("stiffness_n_per_m", "$k_s$", "N/m"),)),
+    "kelvin-voigt": ("Kelvin-Voigt", (("stiffness_n_per_m", "$k_s$", "N/m"),
+                                      ("damping_n_s_per_m", "$c_s$", "N s/m"))),
+    "hertz": ("Hertz", (("modulus_pa", "$E^*$", "Pa"), ("tip_radius_m", "$R$", "m")))}
 
 
 def _block_mean(x: np.ndarray, w: int) -> np.ndarray:
@@ -29,15 +31,10 @@ def _block_mean(x: np.ndarray, w: int) -> np.ndarray:
 def _sample_text(sample: dict) -> str:
     """A sample's ``to_dict()`` (unit-suffixed SI keys) in words."""
     kind = sample.get("kind", "")
-    k, c = sample.get("stiffness_n_per_m"), sample.get("damping_n_s_per_m")
-    e, r = sample.get("modulus_pa"), sample.get("tip_radius_m")
-    if kind == "spring" and k is not None:
-        return f"spring sample $k_s$ = {format_value(k, 'N/m')}"
-    if kind == "kelvin-voigt" and k is not None and c is not None:
-        return (f"Kelvin-Voigt sample $k_s$ = {format_value(k, 'N/m')}, "
-                f"$c_s$ = {format_value(c, 'N s/m')}")
-    if kind == "hertz" and e is not None and r is not None:
-        return f"Hertz sample $E^*$ = {format_value(e, 'Pa')}, $R$ = {format_value(r, 'm')}"
+    name, fields = _SAMPLE_FIELDS.get(kind, (kind, ()))
+    if fields and all(sample.get(k) is not None for k, _, _ in fields):
+        return f"{name} sample " + ", ".join(f"{sym} = {format_value(sample[k], unit)}"
+                                             for k, sym, unit in fields)
     return f"{kind} sample" if kind else "sample"
 
 
@@ -64,23 +61,12 @@ def loop_caption(info: dict) -> str:
 
 
 def plot_loop(result):
-    """A closed-loop run: forces, their errors, stage advance and command.
-
-    Parameters
-    ----------
-    result : piezocantilever.control.LoopResult
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        (a) desired, true and estimated tip force; (b) the tracking error
-        f - f_d (true minus desired), which (a) cannot show at its scale,
-        with its mean over blocks of 1 % of the record and that of the
-        estimation error f_hat - f, so that a bias shows under the noise;
-        (c) the stage advance past the surface, a - z_s(0), measured along
-        the advance toward the sample (docs/theory.md section 8.1), true and
-        desired; (d) the stage command u.
-    """
+    """A closed-loop run (:class:`~piezocantilever.control.LoopResult`): (a)
+    desired, true and estimated tip force; (b) the tracking error f - f_d,
+    which (a) cannot show at its scale, with its mean over blocks of 1 % of the
+    record and that of the estimation error f_hat - f, so that a bias shows
+    under the noise; (c) the stage advance past the surface, a - z_s(0), true
+    and desired (docs/theory.md section 8.1); (d) the stage command u."""
     t = result.t
     tf, tu = time_scale(t)
     fig, ax = subplots(4, 1, sharex=True, figsize=(7.5, 8.2),
@@ -92,12 +78,10 @@ def plot_loop(result):
                **series_style(1))
     ax[0].plot(t * tf, fd * ff, label="desired $f_d$", **dict(REFERENCE, lw=1.2, ls="--"))
     ax[0].set_ylabel(axis_label("tip force", None, fu))
-    legend_outside(ax[0])
-
     track, est = ft - fd, fe - ft
     ef, eu = si_scale(track, "N")
     w = max(t.size // 100, 1)  # means over 1 % of the record show a bias under the noise
-    tb, track_mean, est_mean = _block_mean(t, w), _block_mean(track, w), _block_mean(est, w)
+    tb, track_mean, est_mean = (_block_mean(x, w) for x in (t, track, est))
     ax[1].axhline(0.0, **dict(REFERENCE, lw=0.8))
     ax[1].plot(t * tf, track * ef, lw=0.5, alpha=0.35, label="tracking $f - f_d$",
                color=series_style(0)["color"])
@@ -106,8 +90,6 @@ def plot_loop(result):
     ax[1].plot(tb * tf, est_mean * ef, lw=1.4, label="estimation $\\hat f - f$,\nsame mean",
                **series_style(1))
     ax[1].set_ylabel(axis_label("force error", None, eu))
-    legend_outside(ax[1])
-
     z0 = result.info["surface_position_m"]
     adv, adv_d = result["base_position"] - z0, result["base_desired"] - z0
     af, au = si_scale(np.concatenate([adv, adv_d]), "m")
@@ -115,8 +97,6 @@ def plot_loop(result):
     ax[2].plot(t * tf, adv_d * af, label="desired $a_d$", **dict(REFERENCE, lw=1.6, ls="--"))
     ax[2].plot(t * tf, adv * af, lw=0.9, label="true $a$", **series_style(0))
     ax[2].set_ylabel(axis_label("advance", r"a - z_s(0)", au))
-    legend_outside(ax[2])
-
     u = result["stage_command"]
     uf, uu = si_scale(u, "V")
     ax[3].plot(t * tf, u * uf, lw=0.6, color=series_style(2)["color"])
@@ -124,6 +104,8 @@ def plot_loop(result):
     ax[3].set_xlabel(axis_label("time", "t", tu))
     for i, a in enumerate(ax):
         a.set_title(f"({'abcd'[i]})", fontsize=9, loc="left")
+        if i < 3:
+            legend_outside(a)
     fig.align_ylabels(ax)
     set_caption(fig, "Force control; $a$: stage advance, $z_s(0)$: surface position at the "
                 "start (docs/theory.md section 8.1)", model=loop_caption(result.info))
@@ -131,20 +113,9 @@ def plot_loop(result):
 
 
 def plot_loop_comparison(results: dict, *, title: str = ""):
-    """True force and tracking error of several closed-loop runs.
-
-    Parameters
-    ----------
-    results : dict of str -> LoopResult
-        Label of each run -> the run; the first one's desired force is
-        drawn as the reference.
-    title : str
-        First line of the caption.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
+    """True force and tracking error of several closed-loop runs (label ->
+    LoopResult), the first one's desired force as the reference; ``title`` is
+    the caption's first line."""
     first = next(iter(results.values()))
     tf, tu = time_scale(first.t)
     fig, ax = subplots(2, 1, sharex=True, figsize=(7.5, 5.8))
@@ -159,7 +130,7 @@ def plot_loop_comparison(results: dict, *, title: str = ""):
     ax[0].set_ylabel(axis_label("true tip force", "f", fu))
     ax[1].set_ylabel(axis_label("tracking error", "f - f_d", eu))
     ax[1].set_xlabel(axis_label("time", "t", tu))
-    legend_outside(fig, where="bottom", ncols=3)
+    legend_outside(fig, ncols=3)
     set_caption(fig, title or "Force control: runs compared",
                 model=loop_caption({k: v for k, v in first.info.items()
                                     if k in ("plant_modes", "sample", "rate_hz")}))
@@ -177,27 +148,11 @@ _SAMPLE_NAMES = {"spring": "spring", "kelvin-voigt": "Kelvin-Voigt", "hertz": "H
 
 
 def plot_characterization(ident, *, force_model: str | None = None):
-    """Force against indentation with the fitted law, and the residuals.
-
-    Parameters
-    ----------
-    ident : piezocantilever.characterization.Identification
-        ``model``, ``values`` and ``uncertainties`` (SI, keys such as
-        ``stiffness``, ``damping``, ``reduced_modulus``, ``contact_point``;
-        the baseline terms are left out of the caption), optional ``units``,
-        and the fitted points ``indentation``, ``force``, ``fitted``,
-        ``residuals``.
-    force_model : str, optional
-        How the force was obtained, for the caption (e.g. ``"offline
-        inversion, DPM-4, static-correction form"``).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        The indentation is d = delta - delta_0 with delta = a_meas - w_L
-        (docs/theory.md section 13.1). Identified values carry their unit
-        and 1-sigma uncertainty in the caption.
-    """
+    """Force against indentation d = delta - delta_0, delta = a_meas - w_L
+    (docs/theory.md section 13.1), with the fitted law, and the residuals, of
+    an :class:`~piezocantilever.characterization.Identification`; its values
+    (the baseline terms left out) with unit and 1 sigma in the caption, with
+    ``force_model``, how the force was obtained."""
     fig, ax = subplots(2, 1, sharex=True, figsize=(7, 6),
                        gridspec_kw={"height_ratios": [3, 1.3]})
     d_f, d_u = si_scale(ident.indentation, "m")
@@ -206,9 +161,9 @@ def plot_characterization(ident, *, force_model: str | None = None):
     d = ident.indentation * d_f
     ax[0].plot(d, ident.force * f_f, ".", ms=2, alpha=0.4, label="measured",
                color=series_style(0)["color"])
-    law = _LAWS.get(ident.model, f"({_SAMPLE_NAMES.get(ident.model, ident.model)} law)")
-    if ident.model == "kelvin-voigt":
-        # the fit depends on the rate too: a loop, not a curve
+    name = _SAMPLE_NAMES.get(ident.model, ident.model)
+    law = _LAWS.get(ident.model, f"({name} law)")
+    if ident.model == "kelvin-voigt":  # the fit depends on the rate too: a loop, not a curve
         ax[0].plot(d, ident.fitted * f_f, ".", ms=1, label=f"fit {law}",
                    color=series_style(3)["color"])
     else:
@@ -221,17 +176,12 @@ def plot_characterization(ident, *, force_model: str | None = None):
     ax[1].plot(d, ident.residuals * r_f, ".", ms=2, alpha=0.4, color=series_style(0)["color"])
     ax[1].set_ylabel(axis_label("residual", r"\hat f - f_\mathrm{fit}", r_u))
     ax[1].set_xlabel(axis_label("indentation", "d", d_u))
-    values = []
     units = getattr(ident, "units", None) or {}
-    for k, v in ident.values.items():
-        if k not in _PARAMETERS or v is None:
-            continue
-        sym, unit = _PARAMETERS[k]
-        unc = ident.uncertainties.get(k)
-        values.append(f"{sym} = {format_value(v, units.get(k, unit), uncertainty=unc)}")
-    model = "identified (1 sigma): " + ", ".join(values)
+    model = "identified (1 sigma): " + ", ".join(
+        f"{_PARAMETERS[k][0]} = " + format_value(v, units.get(k, _PARAMETERS[k][1]),
+                                                 uncertainty=ident.uncertainties.get(k))
+        for k, v in ident.values.items() if k in _PARAMETERS and v is not None)
     if force_model:
         model += f"; force from {force_model}"
-    set_caption(fig, f"{_SAMPLE_NAMES.get(ident.model, ident.model)} sample: force "
-                "against indentation", model=model)
+    set_caption(fig, f"{name} sample: force against indentation", model=model)
     return fig

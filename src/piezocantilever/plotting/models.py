@@ -1,18 +1,11 @@
-"""Figures of the models and the paper studies.
-
-Every function takes computed results and returns a matplotlib Figure; it
-computes nothing of the physics. The conventions (labels, units, palette,
-legends, the model in the caption) are those of
-:mod:`piezocantilever.plotting._base`.
-"""
+"""Figures of the models and the paper studies (conventions: :mod:`._base`)."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from ._base import (REFERENCE, axis_label, describe_model, integer_ticks, legend_outside,
-                    series_style,
-                    set_caption, si_scale, signal_label, subplots, time_scale)
+                    series_style, set_caption, si_scale, signal_label, subplots, time_scale)
 
 __all__ = ["plot_simulation", "plot_fig6", "plot_convergence", "plot_bode"]
 
@@ -20,32 +13,17 @@ _CLOSE = 0.02  # models within 2 % of the exact gain overlap it in Fig. 6 (a)
 
 
 def plot_simulation(result, *, outputs=None, ax=None):
-    """Signals of a simulation against time, one panel per signal.
-
-    Parameters
-    ----------
-    result : piezocantilever.models.simulate.SimulationResult
-        The run; its ``model_name`` goes into the caption.
-    outputs : sequence of str, optional
-        Output names to show (default the first two, bridge output and tip
-        deflection); the tip force, an input, is always added below them.
-    ax : array of Axes, optional
-        Draw into these (one per signal) instead of a new figure.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        Time in one unit chosen from the record length; each signal in its
-        SI unit with a prefix chosen from its values.
-    """
+    """Signals of a :class:`~piezocantilever.models.simulate.SimulationResult`
+    against time, one panel per signal (or one of the Axes ``ax``): ``outputs``
+    (default the first two, bridge output and tip deflection) and the tip force
+    below them, each in its SI unit with a prefix from its values; the model
+    in the caption."""
     names = list(outputs or result.output_names[:2]) + ["force"]
     names = [n for n in names if n in result.output_names or n in result.input_names]
     if ax is None:
-        fig, axes = subplots(len(names), 1, sharex=True, figsize=(7, 1.9 * len(names) + 0.8))
-        axes = np.atleast_1d(axes)
-    else:
-        axes = np.atleast_1d(ax)
-        fig = axes[0].figure
+        ax = subplots(len(names), 1, sharex=True, figsize=(7, 1.9 * len(names) + 0.8))[1]
+    axes = np.atleast_1d(ax)
+    fig = axes[0].figure
     units = dict(zip(result.output_names, result.output_units or ())) | dict(
         zip(result.input_names, result.input_units or ()))
     tf, tu = time_scale(result.t)
@@ -82,37 +60,30 @@ def _ringing_period(t: np.ndarray, v: np.ndarray) -> float:
     return 2.0 * float(np.median(np.diff(t[k])))
 
 
-def plot_fig6(res, *, ringing_period: float | None = None):
-    """Figure 6 of the paper: steady-state bridge output against tip force,
-    its departure from the exact PDE, and the response to a force step.
-
-    Parameters
-    ----------
-    res : piezocantilever.studies.fig6.Fig6Result
-    ringing_period : float, optional
-        Period of the first mode [s], over which the step responses are
-        reduced to their envelope in the full-record panel. Default: read
-        from the crossings of the first response about its final value.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        (a) V_o against f: LPM, DPM-1..n (classical form), exact PDE and the
-        synthetic experiments; (b) each model minus the exact PDE, where
-        DPM-2..4 separate; (c) the first oscillations of the step response;
-        (d) the whole step record as its envelope (max and min over each
-        period of the first mode), settling to each model's static gain.
-    """
+def plot_fig6(res):
+    """Figure 6 of the paper from a :class:`~piezocantilever.studies.fig6.Fig6Result`:
+    (a) V_o against f: LPM, DPM-1..n (classical form), exact PDE and the
+    synthetic experiments; (b) each model minus the exact PDE, where DPM-2..4
+    separate; (c) the first oscillations of the step response; (d) the whole
+    step record as its envelope over each period of the ringing (from the
+    crossings of the first response about its final value), settling to each
+    model's static gain."""
     fig, axs = subplots(2, 2, figsize=(11, 8))
     (a, b), (c, d) = axs
     names = [k for k in res.voltage if k != "exact"]
     style = {k: series_style(i, markers=True) for i, k in enumerate(names)}
     _fig6_static(a, b, res, names, style)
-    period = ringing_period or _ringing_period(res.step_time,
-                                               next(iter(res.step_response.values())))
+    period = _ringing_period(res.step_time, next(iter(res.step_response.values())))
     _fig6_steps(c, d, res, names, style, period)
-    legend_outside(fig, where="bottom", ncols=5)
-    _fig6_caption(fig, res, names)
+    legend_outside(fig, ncols=5)
+    dpms = [k for k in names if k.startswith("DPM-")]
+    set_caption(fig, "Fig. 6: steady-state bridge output against tip force",
+                model=(f"LPM and {dpms[0]}..{dpms[-1].split('-')[1]} in the classical form "
+                       "(the paper's DPM-i), modal viscous damping; reference: exact PDE"
+                       if dpms else "reference: exact PDE")
+                + f"\nsynthetic experiments: exact model + Johnson noise in "
+                  f"{res.noise_bandwidth_hz:g} Hz ({res.noise_rms_v * 1e9:.0f} nV rms), "
+                  "not measurements")
     return fig
 
 
@@ -123,15 +94,14 @@ def _fig6_static(a, b, res, names: list, style: dict) -> None:
     vf, vu = si_scale(res.voltage["exact"], "V")
     a.plot(res.force * ff, res.voltage["exact"] * vf, label="exact PDE", **REFERENCE,
            zorder=3)
-    exact = res.voltage["exact"]
-    dev = {k: res.voltage[k] - exact for k in names}
+    dev = {k: res.voltage[k] - res.voltage["exact"] for k in names}
     close = [k for k in names if abs(res.errors[k]) < _CLOSE] or names
     far = [k for k in names if k not in close]
     df, du = si_scale(np.concatenate([dev[k] for k in close]), "V")
     b.axhline(0.0, **REFERENCE)
     for k in names:
-        lbl = f"{k} ({res.errors[k]:+.2%})"
-        a.plot(res.force * ff, res.voltage[k] * vf, label=lbl, lw=1.1, **style[k])
+        a.plot(res.force * ff, res.voltage[k] * vf, label=f"{k} ({res.errors[k]:+.2%})", lw=1.1,
+               **style[k])
         if k in close:
             b.plot(res.force * ff, dev[k] * df, lw=1.1, **style[k])
     # the synthetic points, and their scatter about the exact line in (b)
@@ -175,39 +145,18 @@ def _fig6_steps(c, d, res, names: list, style: dict, period: float) -> None:
                 loc="left")
 
 
-def _fig6_caption(fig, res, names: list) -> None:
-    dpms = [k for k in names if k.startswith("DPM-")]
-    set_caption(fig, "Fig. 6: steady-state bridge output against tip force",
-                model=(f"LPM and {dpms[0]}..{dpms[-1].split('-')[1]} in the classical form "
-                       "(the paper's DPM-i), modal viscous damping; reference: exact PDE"
-                       if dpms else "reference: exact PDE")
-                + f"\nsynthetic experiments: exact model + Johnson noise in "
-                  f"{res.noise_bandwidth_hz:g} Hz ({res.noise_rms_v * 1e9:.0f} nV rms), "
-                  "not measurements")
-
-
 def plot_convergence(res):
-    """Errors of DPM-n against the exact PDE as n grows, both forms.
-
-    Parameters
-    ----------
-    res : piezocantilever.studies.convergence.ConvergenceResult
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        (a) the static error |G_n(0) / G(0) - 1|; (b) the largest
-        frequency-response error below f_n / 2, relative to the static
-        gain. Values at round-off are drawn at 1e-16.
-    """
+    """Errors of DPM-n against the exact PDE as n grows, both forms, from a
+    :class:`~piezocantilever.studies.convergence.ConvergenceResult`: (a) the
+    static error |G_n(0) / G(0) - 1|; (b) the largest frequency-response error
+    below f_n / 2, relative to the static gain. Values at round-off are drawn
+    at 1e-16."""
     fig, (a, b) = subplots(1, 2, figsize=(11, 4.4))
     floor = 1e-16
     for i, (form, err) in enumerate(res.static_error.items()):
-        a.semilogy(res.n, np.maximum(np.abs(err), floor), lw=1.2, label=f"{form} form",
-                   **series_style(i, markers=True, markevery=1))
-    for i, (form, err) in enumerate(res.frf_error.items()):
-        b.semilogy(res.n, np.maximum(err, floor), lw=1.2,
-                   **series_style(i, markers=True, markevery=1))
+        style = series_style(i, markers=True, markevery=1)
+        a.semilogy(res.n, np.maximum(np.abs(err), floor), lw=1.2, label=f"{form} form", **style)
+        b.semilogy(res.n, np.maximum(res.frf_error[form], floor), lw=1.2, **style)
     a.set_ylabel(axis_label("static error", r"|G_n(0)/G(0) - 1|", "-"))
     b.set_ylabel(axis_label("frequency-response error",
                             r"\max |G_n - G| / |G(0)|", "-"))
@@ -219,7 +168,7 @@ def plot_convergence(res):
         integer_ticks(ax.xaxis)
         ax.axhline(floor, color="0.4", lw=0.8, ls=":")
     a.plot([], [], color="0.4", lw=0.8, ls=":", label="round-off floor, 1e-16")
-    legend_outside(fig, where="bottom", ncols=3)
+    legend_outside(fig, ncols=3)
     set_caption(fig, "Convergence of DPM-n to the exact PDE",
                 model="DPM-n in both forms against the exact PDE, both undamped; the "
                       "static-correction form is exact statically for every n (an error "
@@ -228,36 +177,21 @@ def plot_convergence(res):
 
 
 def plot_bode(res, *, loss_factor: float | None = None):
-    """Magnitude and phase of the force-to-voltage response G_f.
-
-    Parameters
-    ----------
-    res : piezocantilever.studies.bode.BodeResult
-        ``response`` maps a model name (``"exact"``, ``"LPM"``,
-        ``"DPM-n"``) to G_f(i 2 pi f) [V/N].
-    loss_factor : float, optional
-        Hysteretic loss factor eta of the exact curve (docs/theory.md
-        section 9.2), stated in the legend and the caption. Default: the
-        result's ``loss_factor`` attribute when it has one.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
+    """Magnitude and phase of the force-to-voltage response G_f(i 2 pi f) [V/N]
+    of each model of a :class:`~piezocantilever.studies.bode.BodeResult`; the
+    exact curve's hysteretic ``loss_factor`` eta (docs/theory.md section 9.2,
+    default the result's) is stated in the legend and the caption."""
     if loss_factor is None:
         loss_factor = getattr(res, "loss_factor", None)
     fig, (a, b) = subplots(2, 1, sharex=True, figsize=(7.5, 7.2))
     fq, fu = si_scale(res.freq_hz, "Hz", log=True)
-    i = 0
+    models = [k for k in res.response if k != "exact"]
     for k, g in res.response.items():
-        if k == "exact":
-            # underneath, wider: the models that match it stay visible on top
-            kw = dict(REFERENCE, lw=2.6, zorder=1, alpha=0.85)
-            label = "exact PDE" + (f" (\u03b7 = {loss_factor:.3g})" if loss_factor else "")
-        else:
-            kw = dict(series_style(i), lw=1.1, zorder=2)
-            label = k
-            i += 1
+        # the exact curve underneath, wider: the models that match it stay visible on top
+        kw = dict(REFERENCE, lw=2.6, zorder=1, alpha=0.85) if k == "exact" else dict(
+            series_style(models.index(k)), lw=1.1, zorder=2)
+        label = k if k != "exact" else "exact PDE" + (
+            f" (\u03b7 = {loss_factor:.3g})" if loss_factor else "")
         a.loglog(res.freq_hz * fq, np.abs(g), label=label, **kw)
         b.semilogx(res.freq_hz * fq, np.degrees(np.unwrap(np.angle(g))), **kw)
     a.set_ylabel(axis_label("gain", r"|G_f| = |V_o / f|", "V/N"))
@@ -265,7 +199,7 @@ def plot_bode(res, *, loss_factor: float | None = None):
     b.set_xlabel(axis_label("frequency", "f", fu))
     for ax in (a, b):
         ax.grid(alpha=0.3, which="both")
-    legend_outside(fig, where="bottom", ncols=6)
+    legend_outside(fig, ncols=6)
     damping = ("DPM-n in the classical form; modal viscous damping for the DPM and LPM, "
                + ("hysteretic damping for the exact PDE" if loss_factor is None else
                   f"hysteretic damping for the exact PDE, loss factor \u03b7 = "

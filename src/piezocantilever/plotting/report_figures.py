@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import base64
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -60,8 +61,7 @@ def pack(values) -> list | None:
     if a.size == 0:
         return None
     finite = np.isfinite(a)
-    lo = float(np.min(a[finite])) if finite.any() else 0.0
-    hi = float(np.max(a[finite])) if finite.any() else 0.0
+    lo, hi = (float(np.min(a[finite])), float(np.max(a[finite]))) if finite.any() else (0., 0.)
     step = (hi - lo) / 65534.0 if hi > lo else 1.0
     q = np.full(a.size, 65535, dtype="<u2")
     q[finite] = np.rint((a[finite] - lo) / step).astype("<u2")
@@ -70,33 +70,21 @@ def pack(values) -> list | None:
 
 def _spread(n: int, m: int) -> np.ndarray:
     """At most ``m`` indices of ``range(n)``, evenly spaced, both ends kept."""
-    if n <= m:
-        return np.arange(n)
-    return np.unique(np.rint(np.linspace(0, n - 1, m)).astype(int))
+    return np.arange(n) if n <= m else np.unique(np.rint(np.linspace(0, n - 1, m)).astype(int))
 
 
 # -- the map --------------------------------------------------------------------------
+@dataclass
 class MapLayout:
-    """Where each curve sits on the map.
+    """Where each curve sits on the map, in display units."""
 
-    Attributes
-    ----------
-    x, y : ndarray, shape (n_curves,)
-        Cell centres in display units (NaN: no position).
-    dx, dy : float or None
-        Cell size in display units (None: scattered positions, whose cells
-        take the size of the markers on screen).
-    grid : tuple of (ndarray, ndarray), or None
-        The grid's column and row coordinates when the positions lie on one.
-    unit : str
-        Display unit of the positions ("" for the index layout).
-    note : str
-        What the layout is, for the page.
-    """
-
-    def __init__(self, x, y, dx, dy, grid, unit, note):
-        self.x, self.y, self.dx, self.dy = x, y, dx, dy
-        self.grid, self.unit, self.note = grid, unit, note
+    x: np.ndarray  # (n_curves,) cell centres (NaN: no position)
+    y: np.ndarray
+    dx: float | None  # cell size (None: scattered positions, cells of the markers' size)
+    dy: float | None
+    grid: tuple | None  # the grid's column and row coordinates, when on a grid
+    unit: str  # of the positions ("" for the index layout)
+    note: str  # what the layout is, for the page
 
     def cells(self, ids) -> list:
         """``[id, x, y, j, k, r]`` of every curve with a position: curves at
@@ -152,12 +140,11 @@ def map_layout(px, py) -> MapLayout:
     # rounding to the display resolution absorbs the readers' float noise
     gx, gy = _axis_grid(np.round(x[have], 6)), _axis_grid(np.round(y[have], 6))
     missing = int(n - have.sum())
-    note = (f"{missing} curve(s) without a position are not on the map (see the table)."
-            if missing else "")
+    note = f"{missing} curve(s) without a position are not on the map (see the table)." \
+        if missing else ""
     if gx is not None and gy is not None:
-        dx = gx[1] or gy[1] or 1.0
-        dy = gy[1] or gx[1] or 1.0
-        return MapLayout(x, y, dx, dy, (gx[0], gy[0]), unit, note)
+        return MapLayout(x, y, gx[1] or gy[1] or 1.0, gy[1] or gx[1] or 1.0, (gx[0], gy[0]),
+                         unit, note)
     # scattered positions: markers, and cells of the markers' size on screen
     return MapLayout(x, y, None, None, None, unit, note)
 
@@ -195,11 +182,10 @@ def map_figure(layout: MapLayout, z, *, status, label: str, unit: str):
                                  name=f"{word} ({int(m.sum())})", hoverinfo="skip",
                                  marker={"symbol": symbol, "size": 9, "color": color,
                                          "line": {"width": 2, "color": color}}))
-    pos = f"position [{layout.unit}]" if layout.unit else "column"
     fig.update_layout(
-        xaxis={"title": {"text": pos.replace("position", "position x")}, "constrain": "domain"},
-        yaxis={"title": {"text": pos.replace("position", "position y")
-                         if layout.unit else "row"},
+        xaxis={"title": {"text": f"position x [{layout.unit}]" if layout.unit else "column"},
+               "constrain": "domain"},
+        yaxis={"title": {"text": f"position y [{layout.unit}]" if layout.unit else "row"},
                "scaleanchor": "x", "scaleratio": 1, "constrain": "domain"},
         plot_bgcolor="#e8e8e8", margin={"l": 60, "r": 40, "t": 30, "b": 50}, height=460,
         legend={"orientation": "h", "y": 1.08, "x": 0}, dragmode=False,
@@ -230,22 +216,17 @@ def histogram_figure(values, *, label: str, unit: str):
 
 
 # -- the curve view -------------------------------------------------------------------
-def _trace_names():
-    names = [f"{s} (measured)" for s, _ in _SEGMENTS] + ["fit", "residual"]
-    return names + [f"{s} (as read)" for s, _ in _SEGMENTS] + ["baseline"]
-
-
 def curve_figure(*, d_unit: str, f_unit: str, r_unit: str, model: str):
     """The empty curve view: force less baseline against indentation with the
     fitted law and the contact point; the residuals; the force as read with
     its baseline. :func:`curve_traces` gives each curve's data, trace by trace."""
     go, make_subplots = _plotly()
     fig = make_subplots(rows=3, cols=1, vertical_spacing=0.09, row_heights=[0.5, 0.2, 0.3])
-    names = _trace_names()
-    rows = [1, 1, 1, 1, 2, 3, 3, 3, 3]
-    colors = [COLORS[i] for _, i in _SEGMENTS] + [COLORS[3], COLORS[0]] + \
-        [COLORS[i] for _, i in _SEGMENTS] + [PALETTE["black"]]
-    for name, row, color in zip(names, rows, colors):
+    traces = ([(f"{s} (measured)", 1, COLORS[i]) for s, i in _SEGMENTS]
+              + [("fit", 1, COLORS[3]), ("residual", 2, COLORS[0])]
+              + [(f"{s} (as read)", 3, COLORS[i]) for s, i in _SEGMENTS]
+              + [("baseline", 3, PALETTE["black"])])
+    for name, row, color in traces:
         line = name in ("fit", "baseline")
         fig.add_trace(go.Scatter(
             x=[], y=[], name=f"fit: {model}" if name == "fit" else name,
@@ -259,12 +240,11 @@ def curve_figure(*, d_unit: str, f_unit: str, r_unit: str, model: str):
     fig.add_vrect(x0=0, x1=0, fillcolor=COLORS[3], opacity=0.08, line_width=0, row=1, col=1,
                   name="fit range")
     fig.add_hline(y=0, line={"color": "#999", "width": 1}, row=2, col=1)
-    fig.update_xaxes(title_text=f"indentation d [{d_unit}]", row=1, col=1)
-    fig.update_xaxes(title_text=f"indentation d [{d_unit}]", row=2, col=1)
-    fig.update_xaxes(title_text=f"tip position from the contact point [{d_unit}]", row=3, col=1)
-    fig.update_yaxes(title_text=f"force less baseline [{f_unit}]", row=1, col=1)
-    fig.update_yaxes(title_text=f"residual [{r_unit}]", row=2, col=1)
-    fig.update_yaxes(title_text=f"force as read [{f_unit}]", row=3, col=1)
+    for row, x, y in ((1, "indentation d", f"force less baseline [{f_unit}]"),
+                      (2, "indentation d", f"residual [{r_unit}]"),
+                      (3, "tip position from the contact point", f"force as read [{f_unit}]")):
+        fig.update_xaxes(title_text=f"{x} [{d_unit}]", row=row, col=1)
+        fig.update_yaxes(title_text=y, row=row, col=1)
     fig.update_layout(height=620, margin={"l": 70, "r": 40, "t": 20, "b": 50},
                       legend={"orientation": "h", "y": -0.1, "x": 0},
                       modebar={"orientation": "v"})
@@ -275,8 +255,9 @@ def curve_traces(ident, *, d_f: float, f_f: float, r_f: float) -> list:
     """One curve's data for :func:`curve_figure`, trace by trace, in display
     units (factors ``d_f``, ``f_f``, ``r_f`` from SI): a ``[x, y]`` pair of
     :func:`pack` ed arrays, or None for an empty trace."""
+    def pair(x, y, keep=True):
+        return [pack(x), pack(y)] if keep else None
     c = ident.curve or {}
-    out = []
     if c:
         idx = _spread(np.size(c["indentation"]), CURVE_POINTS)
         d = np.asarray(c["indentation"], float)[idx] * d_f
@@ -288,21 +269,17 @@ def curve_traces(ident, *, d_f: float, f_f: float, r_f: float) -> list:
         d = ident.indentation * d_f
         f, base = ident.force * f_f, np.zeros(ident.force.size)
         masks = [np.ones(d.size, bool), np.zeros(d.size, bool), np.zeros(d.size, bool)]
-    for m in masks:
-        out.append([pack(d[m]), pack(f[m])] if m.any() else None)
+    out = [pair(d[m], f[m], m.any()) for m in masks]
     if "law_indentation" in c:
         j = _spread(np.size(c["law_indentation"]), _LAW_POINTS)
-        out.append([pack(np.asarray(c["law_indentation"])[j] * d_f),
-                    pack(np.asarray(c["law_force"])[j] * f_f)])
+        out.append(pair(np.asarray(c["law_indentation"])[j] * d_f,
+                        np.asarray(c["law_force"])[j] * f_f))
     else:
         j = _spread(ident.indentation.size, _LAW_POINTS)
-        out.append([pack(ident.indentation[j] * d_f), pack(ident.fitted[j] * f_f)]
-                   if j.size else None)
+        out.append(pair(ident.indentation[j] * d_f, ident.fitted[j] * f_f, j.size))
     j = _spread(ident.indentation.size, _RESIDUAL_POINTS)
-    out.append([pack(ident.indentation[j] * d_f), pack(ident.residuals[j] * r_f)]
-               if j.size else None)
-    for m in masks:
-        out.append([pack(d[m]), pack(f[m] + base[m])] if m.any() else None)
+    out.append(pair(ident.indentation[j] * d_f, ident.residuals[j] * r_f, j.size))
+    out += [pair(d[m], f[m] + base[m], m.any()) for m in masks]
     j = _spread(d.size, _LAW_POINTS)  # a baseline is smooth: fewer points draw it
-    out.append([pack(d[j]), pack(base[j])] if c else None)
+    out.append(pair(d[j], base[j], bool(c)))
     return out

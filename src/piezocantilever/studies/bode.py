@@ -13,10 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import presets
 from ..io.naming import label_key
 from ..models import dpm, exact_frequency_response, lpm
 from ..parameters import Sensor
 from ..results import Result
+from . import write_outputs
 
 __all__ = ["BodeResult", "bode", "run"]
 
@@ -61,18 +63,13 @@ def bode(sensor: Sensor, *, f_min: float = 1e3, f_max: float = 1e6, n_freq: int 
     f = np.logspace(np.log10(f_min), np.log10(f_max), n_freq)
     eta = 2 * float(sensor.damping.zeta(1)[0])  # 1 / Q_1: the first peak of the modal models
     resp = {"exact": exact_frequency_response(sensor, f, loss_factor=eta),
-            "LPM": lpm(sensor).frequency_response(f)}
-    for n in range(1, n_modes + 1):
-        resp[f"DPM-{n}"] = dpm(sensor, n, form="classical").frequency_response(f)
+            "LPM": lpm(sensor).frequency_response(f),
+            **{f"DPM-{n}": dpm(sensor, n, form="classical").frequency_response(f)
+               for n in range(1, n_modes + 1)}}
     return BodeResult(freq_hz=f, response=resp, loss_factor=eta)
 
 
 def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
-    from .. import presets
-    from ..io import write_csv
-    from ..plotting import save_figure
     res = bode(presets.prc400(), n_freq=200 if quick else 800)
-    out = Path(out_dir)
-    write_csv(out / "bode.csv", res.columns())
-    save_figure(res.plot(), out / "bode.png")
+    write_outputs(out_dir, {"bode.csv": res.columns()}, {"bode.png": res.plot()})
     return {"max_rel_error_below_f2": res.max_error_below(150e3)}
