@@ -112,11 +112,14 @@ class MRCPE:
         """The loop kernel's :class:`~piezocantilever.kernels.loop.Controller`
         record for ``stage`` (``dt`` and ``integrator`` are unused: MRC-PE has
         its own observers and no integrator)."""
-        from ..kernels.loop import MRCPE as LAW
+        from ..kernels.loop import MRCPE as LAW, Controller
         b = stage.input_gain if self.b_hat is None else self.b_hat
-        return _record(LAW, stage, (self.position_observer, self.velocity_observer),
-                       slope=float(self.slope), gain=float(self.gain),
-                       boundary=float(self.boundary), b_hat=float(b))
+        return Controller(law=LAW, slope=float(self.slope), gain=float(self.gain),
+                          boundary=float(self.boundary), b_hat=float(b),
+                          damp=2 * stage.damping_ratio * stage.omega,
+                          omega_sq=stage.omega ** 2, kp=0.0, ki=0.0, integrator=0.0,
+                          position=self.position_observer.vso(),
+                          velocity=self.velocity_observer.vso())
 
     def to_dict(self) -> dict:
         return {"name": self.name, "slope_per_s": self.slope, "gain_m_per_s2": self.gain,
@@ -296,23 +299,15 @@ class PI:
         record: kp, ki, the integrator's initial state [V], and the observers
         that give the recorded velocity and acceleration estimates
         (:func:`pi_observers`; the law does not use them)."""
-        from ..kernels.loop import PI as LAW
-        return _record(LAW, stage, pi_observers(dt), kp=float(self.kp), ki=float(self.ki),
-                       integrator=float(integrator))
+        from ..kernels.loop import PI as LAW, Controller
+        po, vo = pi_observers(dt)
+        return Controller(law=LAW, slope=0.0, gain=0.0, boundary=1.0, b_hat=1.0,
+                          damp=2 * stage.damping_ratio * stage.omega,
+                          omega_sq=stage.omega ** 2, kp=float(self.kp), ki=float(self.ki),
+                          integrator=float(integrator), position=po.vso(), velocity=vo.vso())
 
     def to_dict(self) -> dict:
         return {"name": self.name, "kp_v_per_m": self.kp, "ki_v_per_m_s": self.ki}
-
-
-def _record(law: int, stage: Stage, observers, **gains):
-    """The kernel's Controller record of ``law`` (the gains it does not use 0,
-    boundary and b_hat 1), with the stage's f_n and the two observers."""
-    from ..kernels.loop import Controller
-    fields = dict(slope=0.0, gain=0.0, boundary=1.0, b_hat=1.0, kp=0.0, ki=0.0, integrator=0.0)
-    fields.update(gains)
-    return Controller(law=law, damp=2 * stage.damping_ratio * stage.omega,
-                      omega_sq=stage.omega ** 2, position=observers[0].vso(),
-                      velocity=observers[1].vso(), **fields)
 
 
 def pi_observers(dt: float) -> tuple[ObserverGains, ObserverGains]:
