@@ -24,8 +24,8 @@ sign on both) and from adhesion (the retract alone). It is kept only when
 each segment shows it (three standard errors) and its coefficient exceeds
 five standard errors, with h_eff the best of 16 values from 0.003 to 3
 times the span of h (:func:`_fit_out_of_contact`). The fit is robust
-(Huber weights, tuning constant 1.345 of the residual scale, by iteratively
-reweighted least squares; Huber, Ann. Math. Statist. 35, 73, 1964), so an
+(Huber's M-estimate, tuning constant 1.345 of the residual scale, by Newton's
+method on its objective; Huber, Ann. Math. Statist. 35, 73, 1964), so an
 adhesion tether or a spike on the retract does not carry it, and is made on
 means of consecutive blocks of samples (at most 2000 blocks per segment).
 
@@ -72,7 +72,7 @@ import scipy.ndimage
 
 from ..kernels import indentation
 
-__all__ = ["noise_level", "robust_lstsq", "line_fit", "Trend", "contact_estimate",
+__all__ = ["noise_level", "robust_lstsq", "inverse", "line_fit", "Trend", "contact_estimate",
            "end_rise", "estimate_trend", "BASELINES"]
 
 BASELINES = ("drift", "slope", "offset", "none")
@@ -100,7 +100,9 @@ def robust_lstsq(X: np.ndarray, y: np.ndarray, *, scale: float | None = None,
                  iterations: int = 30, covariance: bool = True
                  ) -> tuple[np.ndarray, np.ndarray | None]:
     """Huber regression of ``y`` (n,) on the columns of ``X`` (n, p) by
-    iteratively reweighted least squares (module docstring).
+    Newton's method on the Huber objective, or iteratively reweighted least
+    squares when the scale is re-estimated each pass (module docstring;
+    :func:`~piezocantilever.kernels.indentation.huber_irls`).
 
     Parameters
     ----------
@@ -123,76 +125,59 @@ def robust_lstsq(X: np.ndarray, y: np.ndarray, *, scale: float | None = None,
     colscale[colscale == 0] = 1.0
     # the columns as rows: every product below runs along contiguous memory
     XsT = np.ascontiguousarray((X / colscale).T)
-    coef, w, solved = indentation.huber_irls(XsT, y, float(scale) if scale else 0.0, _HUBER,
-                                             iterations)
+    coef, w, solved, A, B = indentation.huber_irls(XsT, y, float(scale) if scale else 0.0,
+                                                   _HUBER, iterations, covariance)
     if not solved:  # pragma: no cover - singular normal equations
         coef, *_ = np.linalg.lstsq((XsT * np.sqrt(w)).T, y * np.sqrt(w), rcond=None)
+        r = y - coef @ XsT
+        A, Xr = (XsT * w) @ XsT.T, XsT * (w * r)
+        B = Xr @ Xr.T
     if not covariance:
         return coef / colscale, None
-    r = y - coef @ XsT
-    A = (XsT * w) @ XsT.T
-    Xr = XsT * (w * r)
-    B = Xr @ Xr.T
-    try:
-        Ai = np.linalg.pinv(A)
-        dof = max(n - p, 1)
-        cov = Ai @ B @ Ai * n / dof
-    except np.linalg.LinAlgError:  # pragma: no cover
-        cov = np.full((p, p), np.nan)
+    Ai = inverse(A)
+    cov = Ai @ B @ Ai * n / max(n - p, 1)
     return coef / colscale, cov / np.outer(colscale, colscale)
 
 
-def _hinge(f: np.ndarray, a: np.ndarray, max_slope: float) -> tuple[int, np.ndarray]:
-    """The hinge of least squared residual: f = b0 + b1 (a - a_0) + c max(a - a_h, 0)^1.5
-    with c > 0 and |b1| <= ``max_slope``, over 100 trial hinges a_h at the
-    segment's samples; returns (index of the hinge, (b0, b1)). A long
+def inverse(A: np.ndarray) -> np.ndarray:
+    """A^-1 of a small symmetric positive semidefinite matrix: by Cholesky,
+    or the pseudo-inverse where ``A`` is singular or nearly so (NaN where
+    that fails)."""
+    Ai, ok = indentation.spd_inverse(np.ascontiguousarray(A, float))
+    if ok:
+        return Ai
+    try:
+        return np.linalg.pinv(A)
+    except np.linalg.LinAlgError:  # pragma: no cover - NaN entries
+        return np.full(A.shape, np.nan)
+
+
+def _hinge(f: np.ndarray, a: np.ndarray, max_slope: float) -> int:
+    """Index of the hinge of least squared residual: f = b0 + b1 (a - a_0) +
+    c max(a - a_h, 0)^1.5 with c > 0 and |b1| <= ``max_slope``, over 100
+    trial hinges a_h at the segment's samples (0 when no trial fits;
+    :func:`~piezocantilever.kernels.indentation.hinge_index`). A long
     segment is fitted through block means of at most 2000 blocks."""
     m = max(1, int(math.ceil(f.size / 2000)))
     if m > 1:
-        c, b = _hinge(_block_means(f, m), _block_means(a, m), max_slope)
-        return min(f.size - 1, c * m + m // 2), b
-    n = f.size
-    cand = np.unique(np.linspace(0, n - 3, 100).astype(int))
-    u = a - a[0]
-    us = float(np.sqrt(np.mean(u ** 2))) or 1.0
-    un = u / us
-    # the sums of each trial's column h = max(a - a_h, 0)^1.5: h, h un, h f, h^2
-    order = np.argsort(a[cand], kind="stable")
-    sums = np.empty((4, cand.size))
-    sums[:, order] = indentation.power_sums(a, a[cand][order], indentation.THREE_HALVES,
-                                            np.stack([np.ones(n), un, f, np.ones(n)]), 3)
-    lin, hh = sums[:3].T.copy(), sums[3]
-    hs = np.sqrt(hh / n)
-    hs[hs == 0] = 1.0
-    lin /= hs[:, None]
-    k = cand.size
-    A = np.empty((k, 3, 3))
-    A[:, 0, 0] = n
-    A[:, 0, 1] = A[:, 1, 0] = un.sum()
-    A[:, 1, 1] = un @ un
-    A[:, 0, 2] = A[:, 2, 0] = lin[:, 0]
-    A[:, 1, 2] = A[:, 2, 1] = lin[:, 1]
-    A[:, 2, 2] = hh / hs ** 2
-    rhs = np.stack([np.full(k, f.sum()), np.full(k, un @ f), lin[:, 2]], axis=1)
-    A += np.eye(3) * 1e-12 * np.trace(A, axis1=1, axis2=2)[:, None, None]
-    coef = np.linalg.solve(A, rhs[..., None])[..., 0]
-    sse = f @ f - np.einsum("ij,ij->i", coef, rhs)
-    sse = np.where((coef[:, 2] > 0) & (np.abs(coef[:, 1] / us) <= max_slope), sse, np.inf)
-    j = int(np.argmin(sse))
-    if not np.isfinite(sse[j]):
-        return 0, np.array([float(np.median(f)), 0.0])
-    return int(cand[j]), np.array([coef[j, 0], coef[j, 1] / us])
+        c = _hinge(_block_means(f, m), _block_means(a, m), max_slope)
+        return min(f.size - 1, c * m + m // 2)
+    cand = np.unique(np.linspace(0, f.size - 3, 100).astype(int))
+    j = indentation.hinge_index(np.ascontiguousarray(a, float), np.ascontiguousarray(f, float),
+                                cand, float(max_slope))
+    return int(cand[j]) if j >= 0 else 0
 
 
 def end_rise(fc: np.ndarray, sigma: float) -> float:
     """The rise of the deepest samples of ``fc`` (a force less its baseline) in
     standard errors: the largest over k = 1, 3, 10, 30 of
     mean(fc[-k:]) / (sigma / sqrt(k)) (0 when ``sigma`` is 0 and nothing rises)."""
+    tail = np.cumsum(fc[:-31:-1])  # the sums of the last k samples, k = 1 .. 30
     best = 0.0
     for k in (1, 3, 10, 30):
         if k > fc.size:
             break
-        m = float(np.mean(fc[-k:]))
+        m = float(tail[k - 1]) / k
         if sigma > 0:
             best = max(best, m / (sigma / math.sqrt(k)))
         elif m > 0:
@@ -224,7 +209,7 @@ def contact_estimate(f: np.ndarray, a: np.ndarray, sigma: float, *,
     m = int(np.clip(n // 200, 1, 25))
     fs = scipy.ndimage.uniform_filter1d(f, m, mode="nearest") if m > 1 else f
     end = n - 1 - m // 2  # the last mean that holds no held edge value
-    c, _ = _hinge(f, a, max_slope)
+    c = _hinge(f, a, max_slope)
     for _ in range(2):
         stop = max(3, int(0.9 * c))
         # a long baseline through block means of at most 2000 blocks

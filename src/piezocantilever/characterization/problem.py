@@ -44,11 +44,13 @@ import scipy.fft
 
 from ..contact import ContactLaw
 from ..kernels import indentation
+from .baseline import inverse
 
 __all__ = ["TipProblem", "SeriesProblem", "contact_weights", "polish", "covariance",
            "Covariance", "sensitivity", "autocorr_time"]
 
 _PROFILE_BLOCK = 16  # trials per block of the profile's sums (they stay in cache)
+_DIRECT_LAGS = 64  # lags of the autocorrelation summed directly before an FFT
 
 
 def contact_weights(x: np.ndarray, x0: float, width: float) -> np.ndarray:
@@ -111,6 +113,21 @@ class TipProblem:
         sums = np.empty((4, x0s.size))
         sums[:, order] = self._sums(xs, R, x0s[order])
         return indentation.profile_solution(sums, self.x.size, S_w, S_f, S_ff, self.offset)
+
+    def least(self, lo: float, hi: float, n_grid: int):
+        """(p, at a bound) of the profile's least over [lo, hi] in one
+        compiled search for a power law
+        (:func:`~piezocantilever.kernels.indentation.profile_search`, the
+        steps of :func:`~piezocantilever.characterization.search.profile_fit`);
+        None for another law."""
+        power = self.law.power()
+        code = None if power is None else indentation.exponent_code(power[1])
+        if code is None:
+            return None
+        S_w, S_f, S_ff, xs, R = self._weighted()
+        return indentation.profile_search(xs, R, self.x.size, np.array([S_w, S_f, S_ff]),
+                                          self.offset, code, float(power[0]), float(lo),
+                                          float(hi), int(n_grid))
 
     def _sums(self, xs, R, x0s) -> np.ndarray:
         """(4, k): sum g wf, sum g w2, sum g^2 w2, sum g^2 over the samples
@@ -233,6 +250,23 @@ class SeriesProblem:
     def point_weights(self, p=None) -> np.ndarray:
         return np.ones(self.u.size) if self.w is None else self.w
 
+    def compiled_polish(self, p0, lo: float, hi: float, iterations: int):
+        """:func:`polish` in one compiled pass for a power law
+        (:func:`~piezocantilever.kernels.indentation.series_polish`, the same
+        steps), None for another law."""
+        power = self.law.power()
+        code = None if power is None else indentation.exponent_code(power[1])
+        if code is None:
+            return None
+        p0 = np.asarray(p0, float)
+        if self._d is None:
+            self._d = np.maximum(self.u - p0[1], 0.0)
+        self._last = None  # the solves below move the start d
+        p, at_bound = indentation.series_polish(
+            self.u, self.f, self.point_weights(), self.k, float(power[0]), code, self.offset,
+            p0, float(lo), float(hi), int(iterations), self._d)
+        return p, at_bound
+
     def indentation(self, p) -> np.ndarray:
         return self.solve(p[0], p[1])[1]
 
@@ -274,7 +308,13 @@ def polish(prob, p0: np.ndarray, lo: float, hi: float, *, iterations: int = 40
            ) -> tuple[np.ndarray, bool]:
     """All parameters (M, x0[, b0]) together from ``p0`` by Levenberg-Marquardt
     steps (Marquardt, J. SIAM 11, 431, 1963) on the weighted residuals,
-    clipped to M >= 0 and lo <= x0 <= hi; (p, at a bound)."""
+    clipped to M >= 0 and lo <= x0 <= hi; (p, at a bound). The lever in
+    series with a power law runs these steps compiled
+    (:meth:`SeriesProblem.compiled_polish`)."""
+    if isinstance(prob, SeriesProblem):
+        compiled = prob.compiled_polish(p0, lo, hi, iterations)
+        if compiled is not None:
+            return compiled
     lb = np.array([0.0, lo] + [-np.inf] * (p0.size - 2))
     ub = np.array([np.inf, hi] + [np.inf] * (p0.size - 2))
     p = np.clip(np.asarray(p0, float), lb, ub)
@@ -327,20 +367,19 @@ def covariance(prob, p, *, correlated: bool = True) -> Covariance:
     """The covariance of the estimate ``p`` (module docstring); without
     ``correlated`` the residuals are taken as independent (tau = 1)."""
     resid = prob.f - prob.model(p)
-    J = prob.jac_model(p)
+    J = np.ascontiguousarray(prob.jac_model(p))
     wts = prob.point_weights(p)
     npar = J.shape[1]
-    w2 = wts ** 2
-    s2 = float(np.sum(w2 * resid ** 2)) / max(float(np.sum(w2)) - npar, 1.0)
-    tau, rho1 = autocorr_time(resid[wts > 0.5] if np.sum(wts > 0.5) >= 8 else resid)
+    A, B, s_rr, s_w = indentation.weighted_sandwich(J, wts, resid)
+    s2 = s_rr / max(s_w - npar, 1.0)
+    inner = wts > 0.5
+    tau, rho1 = autocorr_time(resid[inner] if np.count_nonzero(inner) >= 8 else resid)
     if not correlated:
         tau = 1.0
-    Jw = J * w2[:, None]
-    A = indentation.cross(J, Jw)
     sc = np.sqrt(np.diag(A))
     sc[sc == 0] = 1.0
-    Ainv = np.linalg.pinv(A / np.outer(sc, sc)) / np.outer(sc, sc)
-    cov = Ainv @ indentation.cross(Jw, Jw) @ Ainv * s2 * tau
+    Ainv = inverse(A / np.outer(sc, sc)) / np.outer(sc, sc)
+    cov = Ainv @ B @ Ainv * s2 * tau
     return Covariance(cov=cov, s2=s2, tau=tau, rho1=rho1, residuals=resid, weights=wts)
 
 
@@ -355,19 +394,20 @@ def sensitivity(prob, p, v: np.ndarray) -> np.ndarray:
     sc = np.sqrt(np.diag(A))
     sc[sc == 0] = 1.0
     g = indentation.cross(J, (w2 * v)[:, None])[:, 0]
-    return (np.linalg.pinv(A / np.outer(sc, sc)) @ (g / sc)) / sc
+    return (inverse(A / np.outer(sc, sc)) @ (g / sc)) / sc
 
 
 def autocorr_time(r: np.ndarray) -> tuple[float, float]:
     """(tau, rho_1): integrated autocorrelation time of ``r`` (initial
-    positive sequence) and its lag-1 correlation."""
+    positive sequence) and its lag-1 correlation. The first
+    :data:`_DIRECT_LAGS` lags are summed directly
+    (:func:`~piezocantilever.kernels.indentation.lag_products`); a sequence
+    still positive past them takes every lag from one FFT."""
     n = r.size
     if n < 8:
         return 1.0, 0.0
     x = r - r.mean()
-    m = scipy.fft.next_fast_len(2 * n - 1, real=True)  # no wrap-around of the lags
-    spec = scipy.fft.rfft(x, m)
-    ac = scipy.fft.irfft(spec.real ** 2 + spec.imag ** 2, m)[:n]
+    ac = indentation.lag_products(x, min(_DIRECT_LAGS, n - 1))
     if ac[0] <= 0:
         return 1.0, 0.0
     rho = ac / ac[0]
@@ -375,6 +415,12 @@ def autocorr_time(r: np.ndarray) -> tuple[float, float]:
     if rho1 <= 2.0 / math.sqrt(n):
         return 1.0, rho1
     neg = np.flatnonzero(rho[1:] <= 0)
+    if not neg.size and rho.size < n:
+        m = scipy.fft.next_fast_len(2 * n - 1, real=True)  # no wrap-around of the lags
+        spec = scipy.fft.rfft(x, m)
+        full = scipy.fft.irfft(spec.real ** 2 + spec.imag ** 2, m)[:n]
+        rho = full / full[0]
+        neg = np.flatnonzero(rho[1:] <= 0)
     K = int(neg[0]) if neg.size else n - 1
     tau = 1.0 + 2.0 * float(np.sum(rho[1:K + 1]))
     return float(min(max(tau, 1.0), n / 10.0)), rho1

@@ -21,7 +21,9 @@ import numpy as np
 from .jit import kernel
 
 __all__ = ["LINEAR", "THREE_HALVES", "SQUARE", "exponent_code", "power_sums", "cross",
-           "profile_solution", "series_solve", "series_normal", "huber_irls", "drag_losses"]
+           "profile_solution", "series_solve", "series_normal", "huber_irls", "drag_losses",
+           "spd_inverse", "hinge_index", "profile_search", "series_polish", "lag_products",
+           "weighted_sandwich"]
 
 LINEAR, THREE_HALVES, SQUARE = 0, 1, 2
 _CODES = {1.0: LINEAR, 1.5: THREE_HALVES, 2.0: SQUARE}
@@ -81,6 +83,160 @@ def power_sums(x, x0s, code, R, n_linear):  # pragma: no cover - compiled
             o2[j] += (h if n_linear == 3 else hh) * c
             o3[j] += hh * e
     return out
+
+
+@kernel(inline=True)
+def _profile_at(xs, R, n, totals, offset, code, c, x0s):  # pragma: no cover - compiled
+    """(sse, coef) of the weighted linear fit at each trial of ``x0s`` (any
+    order): :func:`power_sums` of the law c d^n over the trials in
+    ascending order, then :func:`profile_solution`."""
+    order = np.argsort(x0s, kind="mergesort")
+    sorted_sums = power_sums(xs, x0s[order], code, R, 2)
+    sums = np.empty_like(sorted_sums)
+    for t in range(x0s.size):
+        for q in range(4):
+            sums[q, order[t]] = sorted_sums[q, t] * (c if q < 2 else c * c)
+    return profile_solution(sums, n, totals[0], totals[1], totals[2], offset)
+
+
+@kernel(entry=True)
+def profile_search(xs, R, n, totals, offset, code, c, lo, hi, n_grid):  # pragma: no cover
+    """The least of the profile over x0 in [lo, hi] for the law c d^n
+    (``xs`` ascending, ``R`` its rows and ``totals`` (S_w, S_f, S_ff) as
+    :func:`power_sums` and :func:`profile_solution` take them): a grid of
+    ``n_grid`` trials, twice a finer grid of 17 between the best's
+    neighbours, then the vertex of the parabola through the best three when
+    it scores no worse. Returns (p = (M, x0[, b0]), at a bound)."""
+    grid = np.linspace(lo, hi, n_grid)
+    sse, coef = _profile_at(xs, R, n, totals, offset, code, c, grid)
+    for _ in range(2):
+        j = np.argmin(sse)
+        a_, b_ = grid[max(j - 1, 0)], grid[min(j + 1, grid.size - 1)]
+        if not b_ > a_:
+            break
+        fine = np.linspace(a_, b_, 17)
+        s2, c2 = _profile_at(xs, R, n, totals, offset, code, c, fine)
+        grid = np.concatenate((grid, fine))
+        order = np.argsort(grid, kind="mergesort")
+        grid = grid[order]
+        sse = np.concatenate((sse, s2))[order]
+        coef = np.concatenate((coef, c2))[order]
+    j = np.argmin(sse)
+    x0 = grid[j]
+    best = coef[j].copy()
+    if 0 < j < grid.size - 1:
+        x1, x2, x3 = grid[j - 1], grid[j], grid[j + 1]
+        y1, y2, y3 = sse[j - 1], sse[j], sse[j + 1]
+        den = (x1 - x2) * (x1 - x3) * (x2 - x3)
+        A = (x3 * (y2 - y1) + x2 * (y1 - y3) + x1 * (y3 - y2)) / den if den != 0.0 else 0.0
+        if A > 0.0:
+            B = (x3 ** 2 * (y1 - y2) + x2 ** 2 * (y3 - y1) + x1 ** 2 * (y2 - y3)) / den
+            xv = min(max(-B / (2.0 * A), x1), x3)
+            sv, cv = _profile_at(xs, R, n, totals, offset, code, c, np.array([xv]))
+            if sv[0] <= sse[j]:
+                x0 = xv
+                best = cv[0].copy()
+    p = np.empty(best.size + 1)
+    p[0], p[1] = best[0], x0
+    p[2:] = best[1:]
+    edge = 1e-6 * (hi - lo)
+    return p, bool(x0 <= lo + edge or x0 >= hi - edge or not p[0] > 0.0)
+
+
+@kernel(entry=True)
+def lag_products(x, max_lag):  # pragma: no cover - compiled
+    """sum_i x_i x_{i+l} for the lags l = 0 .. ``max_lag`` (< x.size), each
+    summed over i in order; the lags are the inner loop (independent
+    sums)."""
+    n = x.size
+    out = np.zeros(max_lag + 1)
+    for i in range(n):
+        xi = x[i]
+        top = min(max_lag, n - 1 - i)
+        for lag in range(top + 1):
+            out[lag] += xi * x[i + lag]
+    return out
+
+
+@kernel(entry=True)
+def weighted_sandwich(J, w, r):  # pragma: no cover - compiled
+    """The pieces of a weighted least-squares covariance in one pass over
+    the samples: A = J^T W^2 J and B = (W^2 J)^T (W^2 J) for the Jacobian
+    ``J`` (n, p) and weights ``w`` (n,), (p, p) each, and the weighted sums
+    sum w^2 r^2 and sum w^2 of the residuals ``r`` (n,)."""
+    n, p = J.shape
+    A = np.zeros((p, p))
+    B = np.zeros((p, p))
+    s_rr = s_w = 0.0
+    for i in range(n):
+        w2 = w[i] * w[i]
+        s_rr += w2 * r[i] * r[i]
+        s_w += w2
+        for a in range(p):
+            ja = J[i, a]
+            for b in range(a + 1):
+                jj = ja * J[i, b] * w2
+                A[a, b] += jj
+                B[a, b] += jj * w2
+    for a in range(p):
+        for b in range(a):
+            A[b, a], B[b, a] = A[a, b], B[a, b]
+    return A, B, s_rr, s_w
+
+
+@kernel(entry=True)
+def hinge_index(a, f, cand, max_slope):  # pragma: no cover - compiled
+    """The trial of ``cand`` (indices into ``a``, ``f`` (n,)) whose hinge
+    a_h = a[cand[j]] gives the least squared residual of f = b0 + b1 (a - a_0)
+    + c max(a - a_h, 0)^1.5 with c > 0 and |b1| <= ``max_slope``; -1 when
+    none does. Each trial's three normal equations (the hinge column scaled
+    to unit root mean square, a ridge of 1e-12 of their trace) come from
+    :func:`power_sums` and are solved by Cholesky."""
+    n = a.size
+    us = 0.0
+    for i in range(n):
+        us += (a[i] - a[0]) ** 2
+    us = math.sqrt(us / n)
+    if us == 0.0:
+        us = 1.0
+    R = np.empty((4, n))
+    s_u = s_uu = s_f = s_uf = s_ff = 0.0
+    for i in range(n):
+        un = (a[i] - a[0]) / us
+        R[0, i], R[1, i], R[2, i], R[3, i] = 1.0, un, f[i], 1.0
+        s_u += un
+        s_uu += un * un
+        s_f += f[i]
+        s_uf += un * f[i]
+        s_ff += f[i] * f[i]
+    trials = a[cand]
+    order = np.argsort(trials, kind="mergesort")
+    sums = power_sums(a, trials[order], THREE_HALVES, R, 3)
+    best, j_best = np.inf, -1
+    A = np.empty((3, 3))
+    rhs = np.empty(3)
+    for t in range(cand.size):
+        hh = sums[3, t]
+        hs = math.sqrt(hh / n)
+        if hs == 0.0:
+            hs = 1.0
+        l0, l1, l2 = sums[0, t] / hs, sums[1, t] / hs, sums[2, t] / hs
+        A[0, 0], A[1, 1], A[2, 2] = n, s_uu, hh / (hs * hs)
+        A[0, 1] = A[1, 0] = s_u
+        A[0, 2] = A[2, 0] = l0
+        A[1, 2] = A[2, 1] = l1
+        ridge = 1e-12 * (A[0, 0] + A[1, 1] + A[2, 2])
+        for q in range(3):
+            A[q, q] += ridge
+        rhs[0], rhs[1], rhs[2] = s_f, s_uf, l2
+        coef, ok = _solve_spd(A, rhs)
+        if not ok or not coef[2] > 0.0 or not abs(coef[1] / us) <= max_slope:
+            continue
+        sse = s_ff - (coef[0] * rhs[0] + coef[1] * rhs[1] + coef[2] * rhs[2])
+        j = order[t]
+        if sse < best or (sse == best and j < j_best):
+            best, j_best = sse, j
+    return j_best
 
 
 @kernel(entry=True)
@@ -163,23 +319,187 @@ def _accumulate(G, rhs, XsT, y, i, wi):  # pragma: no cover - compiled
 
 
 @kernel(entry=True)
-def huber_irls(XsT, y, scale, tuning, iterations):  # pragma: no cover - compiled
-    """Huber regression of ``y`` (n,) on the rows of ``XsT`` (p, n), by
-    iteratively reweighted least squares: each pass solves the weighted
-    normal equations (with a ridge of 1e-12 of their trace), then weights
-    w = min(1, tuning s / |r|), s = ``scale`` or, when it is 0, the 1.4826
-    MAD of the pass's residuals; it stops when the coefficients move by at
-    most 1e-8 of themselves or the weights stay put. The normal equations
-    are updated by the rows whose weight moved (most stay at 1). Returns
-    (coef (p,), weights (n,), solved): ``solved`` False when the normal
-    equations were singular (coef then NaN)."""
+def huber_irls(XsT, y, scale, tuning, iterations, sandwich):  # pragma: no cover - compiled
+    """Huber regression of ``y`` (n,) on the rows of ``XsT`` (p, n): the
+    minimum of sum rho(r_i), rho(r) = r^2 / 2 for |r| <= t and t |r| - t^2 / 2
+    beyond, t = ``tuning`` s.
+
+    With the scale s = ``scale`` given, by Newton's method from the least
+    squares fit (:func:`_huber_newton`: exact once the set of residuals
+    within t settles); when it is 0, s is the 1.4826 MAD of each pass's
+    residuals, by iteratively reweighted least squares (:func:`_irls`).
+    Each uses at most ``iterations`` passes. Returns (coef (p,), weights (n,),
+    solved, A, B): the weights w = min(1, t / |r|) at the end; ``solved``
+    False when the normal equations were singular (coef then NaN); with
+    ``sandwich`` the pieces of the covariance A = sum w x x^T and
+    B = sum (w r)^2 x x^T at the final weights and residuals (p, p), else
+    zeros. The normal equations carry a ridge of 1e-12 of their trace."""
     p, n = XsT.shape
     G = np.zeros((p, p))
     rhs = np.zeros(p)
     for i in range(n):
         _accumulate(G, rhs, XsT, y, i, 1.0)
-    coef, w, solved, _ = _irls(XsT, y, scale, tuning, iterations, G, rhs)
-    return coef, w, solved
+    solved = False
+    if scale > 0.0:
+        coef, w, solved, r = _huber_newton(XsT, y, tuning * scale, iterations, G, rhs)
+    if not solved:
+        coef, w, solved, r = _irls(XsT, y, scale, tuning, iterations, G, rhs)
+    A = np.zeros((p, p))
+    B = np.zeros((p, p))
+    if sandwich and solved:
+        for i in range(n):
+            wi, wr = w[i], w[i] * r[i]
+            wr2 = wr * wr
+            for a in range(p):
+                xa = XsT[a, i]
+                for b in range(a + 1):
+                    xx = xa * XsT[b, i]
+                    A[a, b] += wi * xx
+                    B[a, b] += wr2 * xx
+        for a in range(p):
+            for b in range(a):
+                A[b, a], B[b, a] = A[a, b], B[a, b]
+    return coef, w, solved, A, B
+
+
+@kernel(inline=True)
+def _ridged(G):  # pragma: no cover - compiled
+    """The symmetric matrix of the lower triangle ``G`` with a ridge of
+    1e-12 of its trace."""
+    p = G.shape[0]
+    A = G.copy()
+    tr = 0.0
+    for a in range(p):
+        tr += A[a, a]
+    for a in range(p):
+        for b in range(a):
+            A[b, a] = A[a, b]
+        A[a, a] += 1e-12 * tr
+    return A
+
+
+@kernel(inline=True)
+def _huber_residuals(XsT, y, c, t, r):  # pragma: no cover - compiled
+    """The residuals of ``c`` into ``r`` (along contiguous rows) and the
+    Huber objective sum rho(r_i) at threshold ``t``."""
+    p, n = XsT.shape
+    r[:] = y
+    for a in range(p):
+        ca = c[a]
+        xa = XsT[a]
+        for i in range(n):
+            r[i] -= ca * xa[i]
+    total = 0.0
+    for i in range(n):
+        ar = abs(r[i])
+        total += 0.5 * ar * ar if ar <= t else t * ar - 0.5 * t * t
+    return total
+
+
+@kernel(inline=True)
+def _huber_newton(XsT, y, t, iterations, G, rhs):  # pragma: no cover - compiled
+    """:func:`huber_irls` at the fixed threshold ``t`` by Newton's method on
+    the convex Huber objective from the least squares fit (``G`` (lower
+    triangle), ``rhs``: its normal equations): the step solves
+    H d = sum psi(r_i) x_i, H the normal equations of the residuals within t
+    and psi(r) = r clipped to [-t, t], halved until the objective does not
+    rise. A full step whose set of residuals within t is the set it was
+    computed from is the exact minimum. Returns (coef, weights, solved,
+    residuals); not solved when a step's equations are singular (too few
+    residuals within t)."""
+    p, n = XsT.shape
+    r = np.empty(n)
+    w = np.ones(n)
+    c, ok = _solve_spd(_ridged(G), rhs)
+    if not ok:
+        return c, w, False, r
+    obj = _huber_residuals(XsT, y, c, t, r)
+    # H: the normal equations of the rows within t, updated by the rows
+    # that cross t (all rows within at the start: H = G)
+    H = G.copy()
+    scratch = np.zeros(p)
+    inside = np.ones(n, np.bool_)
+    full = False
+    trial = np.empty(p)
+    r_trial = np.empty(n)
+    for it in range(iterations):
+        same = True
+        g = np.zeros(p)
+        for i in range(n):
+            ri = r[i]
+            within = abs(ri) <= t
+            if within != inside[i]:
+                same = False
+                inside[i] = within
+                _accumulate(H, scratch, XsT, y, i, 1.0 if within else -1.0)
+            psi = ri if within else (t if ri > 0.0 else -t)
+            for a in range(p):
+                g[a] += XsT[a, i] * psi
+        if same and full:
+            break
+        d, ok = _solve_spd(_ridged(H), g)
+        if not ok:
+            return c, w, False, r
+        step, full, moved = 1.0, True, False
+        for _ in range(40):
+            for a in range(p):
+                trial[a] = c[a] + step * d[a]
+            obj_trial = _huber_residuals(XsT, y, trial, t, r_trial)
+            if obj_trial <= obj:
+                moved = True
+                break
+            step *= 0.5
+            full = False
+        if not moved:
+            break
+        small = True
+        for a in range(p):
+            if not abs(trial[a] - c[a]) <= 1e-14 * abs(trial[a]):
+                small = False
+        c[:] = trial
+        obj = obj_trial
+        r[:] = r_trial
+        if small:
+            break
+    for i in range(n):
+        ar = abs(r[i])
+        w[i] = 1.0 if ar <= t else 1.0 / max(ar / t, 1e-300)
+    return c, w, True, r
+
+
+@kernel(entry=True)
+def spd_inverse(A):  # pragma: no cover - compiled
+    """The inverse of a small symmetric positive definite ``A`` (p, p) by
+    its Cholesky factor: (inverse, True), or (NaN, False) when a pivot
+    falls below 1e-12 of its diagonal entry (singular or nearly so: the
+    caller then takes the pseudo-inverse)."""
+    p = A.shape[0]
+    L = np.zeros((p, p))
+    for i in range(p):
+        for j in range(i + 1):
+            s = A[i, j]
+            for q in range(j):
+                s -= L[i, q] * L[j, q]
+            if i == j:
+                if not s > 1e-12 * abs(A[i, i]):
+                    return A * np.nan, False
+                L[i, i] = math.sqrt(s)
+            else:
+                L[i, j] = s / L[j, j]
+    out = np.zeros((p, p))
+    for c in range(p):
+        x = np.zeros(p)
+        x[c] = 1.0
+        for i in range(p):
+            for q in range(i):
+                x[i] -= L[i, q] * x[q]
+            x[i] /= L[i, i]
+        for i in range(p - 1, -1, -1):
+            for q in range(i + 1, p):
+                x[i] -= L[q, i] * x[q]
+            x[i] /= L[i, i]
+        out[:, c] = x
+    return out, True
 
 
 @kernel(inline=True)
@@ -203,11 +523,12 @@ def _irls(XsT, y, scale, tuning, iterations, G, rhs):  # pragma: no cover - comp
         c, ok = _solve_spd(A, rhs)
         if not ok:
             return c, w, False, r
-        for i in range(n):
-            v = y[i]
-            for a in range(p):
-                v -= c[a] * XsT[a, i]
-            r[i] = v
+        r[:] = y
+        for a in range(p):  # along contiguous rows: the same sums, vectorised
+            ca = c[a]
+            xa = XsT[a]
+            for i in range(n):
+                r[i] -= ca * xa[i]
         s = scale
         if not scale > 0.0:
             s = 1.4826 * np.median(np.abs(r - np.median(r)))
@@ -215,9 +536,12 @@ def _irls(XsT, y, scale, tuning, iterations, G, rhs):  # pragma: no cover - comp
             coef = c
             break
         same = True
+        ts = tuning * s
         for i in range(n):
-            u = abs(r[i]) / (tuning * s)
-            wi = 1.0 if u <= 1.0 else 1.0 / max(u, 1e-300)
+            # |r| <= ts is u = |r| / ts <= 1 (rounding keeps the order), so
+            # the division is left to the rows past it
+            ar = abs(r[i])
+            wi = 1.0 if ar <= ts else 1.0 / max(ar / ts, 1e-300)
             if wi != w[i]:
                 same = False
                 _accumulate(G, rhs, XsT, y, i, wi - w[i])
@@ -371,6 +695,79 @@ def series_normal(g, gp, dd_dM, dd_dx0, f, w, M, b0, offset):  # pragma: no cove
     if offset:
         return np.array([[a00, a01, a02, v0], [a01, a11, a12, v1], [a02, a12, a22, v2]])
     return np.array([[a00, a01, v0], [a01, a11, v1]])
+
+
+@kernel(inline=True)
+def _series_residual(u, f, w, k, c, code, p, offset, d):  # pragma: no cover - compiled
+    """(weighted residuals (n,), :func:`series_solve`'s rows) of the lever in
+    series at ``p`` = (M, x0[, b0]), from and into the start ``d``."""
+    out = series_solve(u, p[1], p[0], k, c, code, d)
+    b0 = p[2] if offset else 0.0
+    r = np.empty(u.size)
+    for i in range(u.size):
+        r[i] = w[i] * (f[i] - (p[0] * out[0, i] + b0))
+    return r, out
+
+
+@kernel(entry=True)
+def series_polish(u, f, w, k, c, code, offset, p0, lo, hi, iterations,
+                  d):  # pragma: no cover - compiled
+    """Levenberg-Marquardt steps on the lever in series for the law c d^n
+    (the steps of :func:`~piezocantilever.characterization.problem.polish`:
+    the normal equations scaled to a unit diagonal, damping from 1e-3, M >= 0
+    and lo <= x0 <= hi, stopped when the cost falls by at most 1e-10 of
+    itself or no parameter moves by more than 1e-9 of itself), each solve
+    started from the last (``d`` updated in place). Returns (p, at a bound)."""
+    npar = p0.size
+    lb = np.full(npar, -np.inf)
+    ub = np.full(npar, np.inf)
+    lb[0], lb[1], ub[1] = 0.0, lo, hi
+    p = np.minimum(np.maximum(p0, lb), ub)
+    r, sol = _series_residual(u, f, w, k, c, code, p, offset, d)
+    cost = 0.0
+    for i in range(r.size):
+        cost += r[i] * r[i]
+    lam = 1e-3
+    for _ in range(iterations):
+        b0 = p[2] if offset else 0.0
+        ne = series_normal(sol[0], sol[4], sol[2], sol[3], f, w, p[0], b0, offset)
+        A = ne[:, :npar].copy()
+        g = ne[:, npar].copy()
+        sc = np.empty(npar)
+        for a in range(npar):
+            sc[a] = math.sqrt(A[a, a]) if A[a, a] > 0.0 else 1.0
+        for a in range(npar):
+            for b in range(npar):
+                A[a, b] /= sc[a] * sc[b]
+            A[a, a] += lam
+            g[a] /= sc[a]
+        step, ok = _solve_spd(A, g)
+        if not ok:
+            break
+        q = np.empty(npar)
+        for a in range(npar):
+            q[a] = min(max(p[a] - step[a] / sc[a], lb[a]), ub[a])
+        rq, sq = _series_residual(u, f, w, k, c, code, q, offset, d)
+        cq = 0.0
+        for i in range(rq.size):
+            cq += rq[i] * rq[i]
+        if cq <= cost:
+            done = cost - cq <= 1e-10 * cost
+            if not done:
+                done = True
+                for a in range(npar):
+                    if not abs(q[a] - p[a]) <= 1e-9 * (abs(p[a]) + 1e-300):
+                        done = False
+            p, r, sol, cost, lam = q, rq, sq, cq, max(lam / 10.0, 1e-12)
+            if done or cost == 0.0:
+                break
+        else:
+            lam *= 10.0
+            if lam > 1e10:
+                break
+            sol = _series_residual(u, f, w, k, c, code, p, offset, d)[1]
+    edge = 1e-9 * max(hi - lo, 1e-300)
+    return p, bool(p[1] <= lo + edge or p[1] >= hi - edge or not p[0] > 0.0)
 
 
 @kernel(entry=True)
