@@ -1,26 +1,13 @@
 """Eigenvalues and mass-orthonormal mode shapes of a clamped-free beam with a
 tip mass (docs/theory.md section 2).
 
-The frequency equation, in lambda = beta L and mu = m_t / (m L), is
-
-    1 + cos(lambda) cosh(lambda)
-      + mu lambda (cos(lambda) sinh(lambda) - sin(lambda) cosh(lambda)) = 0.
-
-Divided by cosh(lambda) it reads
-``sech + cos + mu lambda (cos tanh - sin) = 0``, which is bounded for every
-lambda. At lambda = k pi its sign is (-1)^k (sin vanishes, |cos| = 1), so every
-interval (k pi, (k + 1) pi) holds a root, and exactly one: that is the
-interlacing property of the clamped-free beam with tip mass. All roots, of
-one beam or of a whole design sweep, are found by one vectorised bracketing
-solver (:func:`eigenvalues`).
-
-Mode shapes are evaluated in the exponential form
-
-    cosh(beta x) - sigma sinh(beta x) = ((1 - sigma) e^{beta x} + (1 + sigma) e^{-beta x}) / 2
-
-with ``1 - sigma = (sin lambda - cos lambda - e^{-lambda}) / (sinh lambda + sin lambda)``
-formed without subtracting near-equal numbers, so they stay accurate for
-hundreds of modes where the textbook formula loses every digit.
+The frequency equation in lambda = beta L and mu = m_t / (m L), divided by
+cosh(lambda) so that it is bounded, ``sech + cos + mu lambda (cos tanh - sin)
+= 0``, has exactly one root in every interval (k pi, (k + 1) pi) (section 2.2);
+all roots, of one beam or of a whole design sweep, come from one vectorised
+bracketing solver (:func:`eigenvalues`). Mode shapes are evaluated in the
+exponential form of section 2.3, without subtracting near-equal numbers, so
+they stay accurate for hundreds of modes.
 """
 
 from __future__ import annotations
@@ -47,15 +34,8 @@ MODES_WHY = ("the modes left out then hold less than 1e-8 of the static complian
 
 
 def frequency_equation(lam: np.ndarray | float, mu: float) -> np.ndarray:
-    """The tip-mass frequency equation divided by cosh(lambda) [-].
-
-    Parameters
-    ----------
-    lam : array_like
-        Dimensionless eigenvalue lambda = beta L.
-    mu : float
-        Tip-mass ratio m_t / (m L).
-    """
+    """The tip-mass frequency equation divided by cosh(lambda) [-], at the
+    dimensionless eigenvalues lambda = beta L and tip-mass ratio mu = m_t / (m L)."""
     lam = np.asarray(lam, dtype=float)
     return (1.0 / np.cosh(lam) + np.cos(lam)
             + mu * lam * (np.cos(lam) * np.tanh(lam) - np.sin(lam)))
@@ -243,19 +223,9 @@ class ModeSet(Result):
         return self.omega / (2 * math.pi)
 
     def shape(self, x: np.ndarray | float, derivative: int = 0) -> np.ndarray:
-        """Mode shapes phi_i^(d)(x), mass-normalised.
-
-        Parameters
-        ----------
-        x : array_like, shape (n_x,)
-            Positions along the beam, 0 <= x <= L [m].
-        derivative : int
-            0 to 3: phi, phi', phi'', phi''' [1/(sqrt(kg) m^d)].
-
-        Returns
-        -------
-        ndarray, shape (n_modes, n_x)
-        """
+        """Mass-normalised mode shapes phi_i^(d)(x), shape (n_modes, n_x), at
+        positions 0 <= x <= L [m] (n_x,); ``derivative`` 0 to 3: phi, phi',
+        phi'', phi''' [1/(sqrt(kg) m^d)]."""
         x = check_positions(self.length, x)
         return self.scale[:, None] * _unit_shape(self.lam, x / self.length, derivative) \
             * (self.beta[:, None] ** derivative)
@@ -346,18 +316,9 @@ def beam_mass_fraction(lam: np.ndarray, mu: np.ndarray) -> np.ndarray:
     int_0^1 X^2 = X(1) (X(1) + mu (2 X'(1) - 3 X(1))) / 4; the share is that
     over itself plus mu X(1)^2. For mu > 1e3, where the two terms of the
     closed form cancel, the integral is taken by the quadrature of
-    :func:`mode_set`.
-
-    Parameters
-    ----------
-    lam : ndarray, shape (n_mu, n_modes)
-        Eigenvalues of each ratio (:func:`eigenvalues`).
-    mu : ndarray, shape (n_mu,)
-        Tip-mass ratios m_t / (m L).
-
-    Returns
-    -------
-    ndarray, shape (n_mu, n_modes), in (0, 1]
+    :func:`mode_set`. ``lam`` (n_mu, n_modes) are the eigenvalues
+    (:func:`eigenvalues`) of the ratios ``mu`` (n_mu,); the result has the
+    shape of ``lam``, in (0, 1].
     """
     lam = np.asarray(lam, dtype=float)
     mu = np.asarray(mu, dtype=float)[:, None]

@@ -2,22 +2,14 @@
 valid (docs/theory.md section 21): :func:`assess_tracking` and its record
 :class:`Tracking`.
 
-The figures are those of the TRUE force against the desired force f_d over
-a tracking window that starts after a stated settling window, so that the
-approach from zero force (or a step's rise) is not counted as error. A run
-is flagged (a line in :attr:`Tracking.warnings`) when
-
-* its relative RMS error RMS(f - f_d) / RMS(f_d) exceeds
-  :data:`MAX_RMS_RELATIVE`,
-* its peak error max|f - f_d| exceeds :data:`MAX_PEAK_RELATIVE` of the
-  peak demand max|f_d|,
-* the tip lost contact in the window while a force was asked (every loss
-  of the run is listed with its times, :class:`ContactLoss`; those in the
-  settling window, the approach, are listed without a warning),
-* the amplifier clipped or the stage hit a stop (the controller then did
-  not set the force), the run diverged, or
-* the window is too short to judge (fewer than :data:`MIN_WINDOW_STEPS`
-  controller periods): the figures are then not determined.
+The figures are those of the TRUE force against the desired force over a
+window after a stated settling window (the approach or a step's rise is not
+error). A run is flagged (a line in :attr:`Tracking.warnings`) when its
+relative RMS error exceeds :data:`MAX_RMS_RELATIVE`, its peak error
+:data:`MAX_PEAK_RELATIVE` of the peak demand, the tip lost contact in the
+window while a force was asked (every loss is listed, :class:`ContactLoss`),
+the amplifier clipped, the stage hit a stop, the run diverged, or the window
+holds fewer than :data:`MIN_WINDOW_STEPS` controller periods.
 """
 
 from __future__ import annotations
@@ -114,12 +106,6 @@ def _time(x) -> float:
     return float(f"{float(x):.12g}")
 
 
-def _window_start(t: np.ndarray, start: float | None, demand_start: float,
-                  settle: float) -> float:
-    if start is not None:
-        return float(start)
-    return float(t[0] + demand_start + settle)
-
 
 def _figures(e: np.ndarray, fd: np.ndarray) -> tuple:
     """(rms, max, rms relative, max relative) of the error e against the demand fd."""
@@ -179,14 +165,13 @@ def assess_tracking(t: np.ndarray, *, true_force: np.ndarray, desired_force: np.
     events : dict
         The run's event counts (:attr:`LoopResult.events`).
     start : float, optional
-        Start of the tracking window [s]; None for ``demand_start + settle``
+        Start of the tracking window [s]; None: ``demand_start + settle``
         after the first instant.
-    demand_start : float
-        When the demand starts [s] (a step's instant; 0 otherwise).
-    settle : float
-        Settling window [s] (default :data:`SETTLE_WINDOW_S`).
+    demand_start, settle : float
+        When the demand starts [s] (a step's instant, else 0) and the
+        settling window [s] (default :data:`SETTLE_WINDOW_S`).
     """
-    w0 = _window_start(t, start, demand_start, settle)
+    w0 = float(start) if start is not None else float(t[0] + demand_start + settle)
     m = (t >= w0) & np.isfinite(true_force)
     n = int(m.sum())
     losses = contact_losses(t, true_force, desired_force)

@@ -5,27 +5,19 @@
 (a :class:`~piezocantilever.kernels.filters.Recursion`, the very one the
 streaming estimator steps), the desired-motion block, the observers, the
 MRC-PE or PI law, the hysteresis and the plant sub-steps with the implicit
-contact. Its inputs travel in the small records below.
-
-Compiled, it runs the built-in samples and linear estimators. The same
-function run as Python (``jit.python(run_loop)``) takes Python callables in
-place of the estimator step (``user_estimate``), the control law
-(``user_controller``, software in the loop) or the contact law
-(``user_contact``); each of these branches is removed at compile time when
-its argument is None. The evaluation order is that of docs/theory.md section
-14.2; with sliding-mode terms a different order is a different trajectory
-(section 10.5), which is why there is one body.
-
-Every equation is documented where the Python objects define it: the stage
-(:mod:`piezocantilever.control.stage`), the contact
-(:mod:`piezocantilever.control.sample`), the controllers and the
-desired-motion block (:mod:`piezocantilever.control.controllers`) and the
-loop (:mod:`piezocantilever.control.loop`).
+contact, its inputs in the small records below. Run as Python
+(``jit.python(run_loop)``) it takes Python callables for the estimator step,
+the control law (software in the loop) or the contact law; compiled, each
+branch is removed when its argument is None. The evaluation order is that of
+docs/theory.md section 14.2: with sliding-mode terms a different order is a
+different trajectory (section 10.5), hence one body. The equations are
+documented with the Python objects (:mod:`piezocantilever.control`).
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from typing import NamedTuple
 
 import numpy as np
@@ -146,46 +138,21 @@ SIGNALS = ("true_force", "estimated_force", "base_position", "base_measured",
            "acceleration_estimate", "voltage", "safe_hold")
 
 
-class Recording(NamedTuple):
-    """Every recorded signal, each (n_steps,), filled in place
-    (units: :data:`piezocantilever.control.result.SIGNAL_UNITS`)."""
-
-    true_force: np.ndarray
-    estimated_force: np.ndarray
-    base_position: np.ndarray
-    base_measured: np.ndarray
-    stage_command: np.ndarray
-    tip_deflection: np.ndarray
-    base_desired: np.ndarray
-    voltage_measured: np.ndarray
-    hysteresis: np.ndarray
-    dropout: np.ndarray
-    indentation: np.ndarray
-    velocity_estimate: np.ndarray
-    acceleration_estimate: np.ndarray
-    voltage: np.ndarray
-    safe_hold: np.ndarray
-
-
-class Events(NamedTuple):
-    """What happened in a run (counts; ``diverged_step`` is -1 when it stayed finite)."""
-
-    voltage_limit_steps: int
-    travel_limit_substeps: int
-    voltage_dropouts: int
-    position_dropouts: int
-    contact_loss_events: int
-    no_contact_steps: int
-    diverged_step: int
-    integral_frozen_steps: int
-    safe_hold_steps: int
+# every recorded signal, each (n_steps,), filled in place
+# (units: :data:`piezocantilever.control.result.SIGNAL_UNITS`)
+Recording = namedtuple("Recording", SIGNALS)
+# what happened in a run (counts; ``diverged_step`` is -1 when it stayed finite)
+Events = namedtuple("Events", (
+    "voltage_limit_steps", "travel_limit_substeps", "voltage_dropouts", "position_dropouts",
+    "contact_loss_events", "no_contact_steps", "diverged_step", "integral_frozen_steps",
+    "safe_hold_steps"))
 
 
 @kernel(entry=True)
 def solve_contact(law, p0, p1, d_star, rate_star, alpha, beta):  # pragma: no cover
     """Contact force f >= 0 with f = F(d* - alpha f, d'* - beta f)
-    (docs/theory.md section 8.3): the compiled form of the laws'
-    ``series_force`` in :mod:`piezocantilever.contact`, keyed by their codes.
+    (docs/theory.md section 8.3) for the laws of :mod:`piezocantilever.contact`
+    the loop compiles, keyed by their codes.
 
     The spring and Kelvin-Voigt laws are linear in f and solved in closed
     form; Hertz by safeguarded Newton on the monotone residual
@@ -401,6 +368,7 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
     a_hold = x[ia]
     obs1[0] = x[ia]
     in_contact = False
+    diverged = -1
     comp = 1.0 / ref.k_assumed + 1.0 / ref.k_c
     for k in range(n_steps):
         # ---- sample the sensors at t_k (the last valid sample where one is missing) ----
@@ -434,9 +402,6 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
         n_frozen += frozen
         n_clip += clipped
         n_hold += on_hold
-        a_d = cs[2]
-        vel = cs[3]
-        accel = cs[4]
         h = bouc_wen_jump(h, u - u_prev, act.bw_alpha_g, act.bw_beta, act.bw_gamma)
         v_drive = act.gain * u - h
         # ---- record at t_k ---------------------------------------------
@@ -446,13 +411,13 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
         rec.base_measured[k] = am
         rec.stage_command[k] = u
         rec.tip_deflection[k] = wl
-        rec.base_desired[k] = a_d
+        rec.base_desired[k] = cs[2]
         rec.voltage_measured[k] = vm
         rec.hysteresis[k] = h
         rec.dropout[k] = v_missing | a_missing
         rec.indentation[k] = a_true - wl - demand.zs[k * plant.n_sub]
-        rec.velocity_estimate[k] = vel
-        rec.acceleration_estimate[k] = accel
+        rec.velocity_estimate[k] = cs[3]
+        rec.acceleration_estimate[k] = cs[4]
         rec.voltage[k] = vtrue
         rec.safe_hold[k] = on_hold
         n_nocontact += (demand.fd[k] > 0.0) & (f <= 0.0)
@@ -464,7 +429,7 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
             f, in_contact = _advance_python(plant, act, contact, demand, k, x, xs, f,
                                             v_drive, in_contact, counts, user_contact)
         if not _finite(x, f, fh):
-            return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, k,
-                          n_frozen, n_hold)
-    return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, -1, n_frozen,
-                  n_hold)
+            diverged = k
+            break
+    return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, diverged,
+                  n_frozen, n_hold)

@@ -3,19 +3,13 @@ models in state-space form, with the piezoresistor's voltage as output
 (their coefficients: :mod:`piezocantilever.models.modal`).
 
 Each model comes in two realisations with the same outputs
-``[voltage, tip_deflection, w@x...]``:
-
-``derivative_inputs``
-    the input vector U = [S'', f, f', f''] of the paper's eqs. 1-12
-    (docs/theory.md section 3), the force and its first two derivatives,
-    state X = [q; q'], for interoperability;
-``realization``
-    the equivalent model with inputs [S'', f] only. For the
-    static-correction form, q_i = eta_i - psi_i f turns the force-derivative
-    inputs into a feedthrough: Y = sum a_i eta_i + D_res f with
-    D_res = D2 - sum a_i psi_i (docs/theory.md section 3). Its zero-order-hold
-    discretisation is then exact for piecewise-constant force, with no
-    derivative of f needed. This is what time simulation uses.
+``[voltage, tip_deflection, w@x...]``: ``derivative_inputs``, with the
+paper's input vector U = [S'', f, f', f''] (eqs. 1-12, docs/theory.md
+section 3) and state [q; q'], for interoperability, and ``realization``, with
+inputs [S'', f] only, what time simulation uses: for the static-correction
+form q_i = eta_i - psi_i f turns the force derivatives into the feedthrough
+D_res = D2 - sum a_i psi_i, so its ZOH discretisation is exact for a
+piecewise-constant force.
 """
 
 from __future__ import annotations
@@ -55,38 +49,18 @@ def _lumped_shape(sensor: Sensor, x) -> np.ndarray:
 
 @dataclass(frozen=True)
 class CantileverModel:
-    """A cantilever sensor model: DPM-n (either form) or the LPM.
-
-    Attributes
-    ----------
-    sensor : Sensor
-    kind : str
-        ``"dpm"`` or ``"lpm"``.
-    form : str
-        ``"classical"``, ``"static-correction"`` or ``"lumped"``.
-    n_modes : int
-    points : tuple of float
-        Positions x [m] of the extra ``w@x`` outputs.
-    derivative_inputs : LinearModel
-        Inputs [S'', f, f', f''] (the paper's U: the force and its first two
-        derivatives), states [q; q'].
-    realization : LinearModel
-        Inputs [S'', f], same outputs; the form used for simulation.
-    modes : ModeSet or None
-        The beam modes (DPM only).
-    coefficients : ModalCoefficients or None
-        The DPM's modal coefficients (DPM only).
-    """
+    """A cantilever sensor model: DPM-n (either form) or the LPM."""
 
     sensor: Sensor
-    kind: str
-    form: str
+    kind: str  # "dpm" or "lpm"
+    form: str  # "classical", "static-correction" or "lumped"
     n_modes: int
-    points: tuple[float, ...]
+    points: tuple[float, ...]  # positions x of the extra w@x outputs [m]
+    # inputs [S'', f, f', f''] (the paper's U), states [q; q']
     derivative_inputs: LinearModel
-    realization: LinearModel
-    modes: ModeSet | None
-    coefficients: ModalCoefficients | None = None
+    realization: LinearModel  # inputs [S'', f], same outputs: the form simulated
+    modes: ModeSet | None  # the beam modes (DPM only)
+    coefficients: ModalCoefficients | None = None  # the modal coefficients (DPM only)
 
     def __repr__(self) -> str:
         """One line: the model, its states and signals (``realization`` holds the matrices)."""
@@ -116,17 +90,11 @@ class CantileverModel:
         return rz.frequency_response(f)[o, i, :]
 
     def sensitivity(self, *, input: str = "force", output: str = "voltage") -> float:
-        """The model's static sensitivity: steady-state output per unit constant input.
-
-        By default V_o per newton of tip force [V/N]; ``input`` is
-        ``"force"`` [per N] or ``"base-acceleration"`` [per m/s^2],
-        ``output`` ``"voltage"`` [V], ``"tip-deflection"`` [m] or ``"w@x"``.
-        This is the model's own value, which for the classical DPM-n and the
-        LPM differs from the exact C_pz D2
+        """The model's static output per unit constant input (channels as in
+        :meth:`frequency_response`; by default V_o per newton [V/N]). For the
+        classical DPM-n and the LPM it differs from the exact C_pz D2
         (:func:`piezocantilever.readout.static_sensitivity`) that the
-        static-correction form reproduces; the matrix-level D - C A^-1 B of
-        any state-space model is :meth:`LinearModel.dc_gain`.
-        """
+        static-correction form reproduces."""
         rz = self.realization
         return float(rz.dc_gain()[rz.output_index(output_key(output)), input_column(input)])
 
@@ -145,17 +113,9 @@ class CantileverModel:
         return bool(np.all(self.zeros(**channel).real <= 0))
 
     def deflection_field(self, x, states: np.ndarray, force: np.ndarray) -> np.ndarray:
-        """w(x, t) from the realisation's states, shape (n_x, n_time) [m].
-
-        Parameters
-        ----------
-        x : array_like, shape (n_x,)
-            Positions on the beam [m].
-        states : ndarray, shape (n_states, n_time)
-            States of :attr:`realization` (as returned by a simulation).
-        force : ndarray, shape (n_time,)
-            Tip force [N] at the same instants (for the feedthrough part).
-        """
+        """w(x, t) [m], shape (n_x, n_time), at positions ``x`` (n_x,) [m] from
+        the :attr:`realization`'s ``states`` (n_states, n_time) and the tip
+        ``force`` (n_time,) [N] at the same instants (its feedthrough part)."""
         x = np.atleast_1d(np.asarray(x, dtype=float))
         pts = check_points(self.sensor, x)
         if self.kind == "lpm":
@@ -269,44 +229,61 @@ def dpm(sensor: Sensor, n_modes: int, *, form: str = "static-correction",
     mc = modal_coefficients(sensor, n_modes, points=points)
     if not sensor.fluid.is_vacuum:
         return _fluid_dpm(mc, form=form, base_correction=base_correction, method=fluid_method)
-    n, pts = mc.n_modes, mc.points
+    n = mc.n_modes
     omega, zeta, psi = mc.omega, mc.zeta, mc.psi
     A = _modal_A(omega, zeta)
     Cq = mc.output_coefficients
     C = np.hstack([Cq, np.zeros_like(Cq)])
-    p = C.shape[0]
-
+    # two-input realisation: classical states eta, residual feedthrough
+    B2 = np.zeros((2 * n, 2))
+    B2[n:, 0] = -mc.participation
+    B2[n:, 1] = mc.tip
+    D2m = _feedthrough(mc, form, base_correction)
     B4 = np.zeros((2 * n, 4))
-    D4 = np.zeros((p, 4))
+    D4 = np.zeros((C.shape[0], 4))
     B4[n:, 0] = -mc.participation
+    D4[:, 0] = D2m[:, 0]
     if form == "classical":
         B4[n:, 1] = mc.tip
     else:
         B4[n:, 2] = -2 * zeta * omega * psi
         B4[n:, 3] = -psi
         D4[:, 1] = mc.static_per_force
+    return _dpm_model(mc, form, A, C, (B2, D2m), (B4, D4), _modal_states(n))
+
+
+def _feedthrough(mc, form: str, base_correction: bool) -> np.ndarray:
+    """D of the two-input realisation: the static residuals of the modes left out."""
+    D = np.zeros((len(mc.static_per_force), 2))
     if base_correction:
-        D4[:, 0] = mc.base_residual
-    names, units = output_labels(pts)
-    states = tuple(f"q{i + 1}" for i in range(n)) + tuple(f"q{i + 1}_dot" for i in range(n))
-    label = f"DPM-{n}" + ("" if form == "classical" else "-sc")
-    four = LinearModel(A=A, B=B4, C=C, D=D4, input_names=INPUTS, output_names=names,
-                       state_names=states, input_units=_INPUT_UNITS, output_units=units,
-                       name=label)
-    # two-input realisation: classical states eta, residual feedthrough
-    B2 = np.zeros((2 * n, 2))
-    B2[n:, 0] = -mc.participation
-    B2[n:, 1] = mc.tip
-    D2m = np.zeros((p, 2))
-    D2m[:, 0] = D4[:, 0]
+        D[:, 0] = mc.base_residual
     if form == "static-correction":
-        D2m[:, 1] = mc.force_residual
-    real = LinearModel(A=A, B=B2, C=C, D=D2m, input_names=INPUTS[:2], output_names=names,
-                       state_names=states, input_units=_INPUT_UNITS[:2], output_units=units,
-                       name=label)
-    return CantileverModel(sensor=sensor, kind="dpm", form=form, n_modes=n, points=pts,
-                           derivative_inputs=four, realization=real, modes=mc.modes,
-                           coefficients=mc)
+        D[:, 1] = mc.force_residual
+    return D
+
+
+def _modal_states(n: int) -> tuple:
+    return tuple(f"q{i + 1}" for i in range(n)) + tuple(f"q{i + 1}_dot" for i in range(n))
+
+
+def _model(sensor, kind, form, n, pts, A, C, two, four, states, label, mc=None):
+    """The CantileverModel of system matrix A and outputs C, with its
+    two-input ``two`` = (B, D) and four-input ``four`` realisations."""
+    names, units = output_labels(pts)
+
+    def lm(B, D, k):
+        return LinearModel(A=A, B=B, C=C, D=D, input_names=INPUTS[:k], output_names=names,
+                           state_names=states, input_units=_INPUT_UNITS[:k],
+                           output_units=units, name=label)
+    return CantileverModel(sensor=sensor, kind=kind, form=form, n_modes=n, points=pts,
+                           derivative_inputs=lm(*four, 4), realization=lm(*two, 2),
+                           modes=None if mc is None else mc.modes, coefficients=mc)
+
+
+def _dpm_model(mc, form, A, C, two, four, states) -> CantileverModel:
+    label = f"DPM-{mc.n_modes}" + ("" if form == "classical" else "-sc")
+    return _model(mc.sensor, "dpm", form, mc.n_modes, mc.points, A, C, two, four, states,
+                  label, mc)
 
 
 def _fluid_dpm(mc: ModalCoefficients, *, form: str, base_correction: bool,
@@ -316,30 +293,16 @@ def _fluid_dpm(mc: ModalCoefficients, *, form: str, base_correction: bool,
     vacuum output coefficients and static residuals (the fluid has no static load)."""
     loading = fluid_loading(mc, method=method)
     A, B2 = fluid_modal_matrices(mc, loading)
-    n, pts = mc.n_modes, mc.points
-    extra = A.shape[0] - 2 * n
+    n = mc.n_modes
     Cq = mc.output_coefficients
-    C = np.hstack([Cq, np.zeros((Cq.shape[0], n + extra))])
-    D2m = np.zeros((C.shape[0], 2))
-    if base_correction:
-        D2m[:, 0] = mc.base_residual
-    if form == "static-correction":
-        D2m[:, 1] = mc.force_residual
-    names, units = output_labels(pts)
-    states = (tuple(f"q{i + 1}" for i in range(n)) + tuple(f"q{i + 1}_dot" for i in range(n))
-              + tuple(f"q{i + 1}_fluid{k + 1}" for i, fit in enumerate(loading.fits)
-                      for k in range(len(fit.poles))))
-    label = f"DPM-{n}" + ("" if form == "classical" else "-sc")
-    real = LinearModel(A=A, B=B2, C=C, D=D2m, input_names=INPUTS[:2], output_names=names,
-                       state_names=states, input_units=_INPUT_UNITS[:2], output_units=units,
-                       name=label)
-    four = LinearModel(A=A, B=np.hstack([B2, np.zeros((A.shape[0], 2))]), C=C,
-                       D=np.hstack([D2m, np.zeros((C.shape[0], 2))]), input_names=INPUTS,
-                       output_names=names, state_names=states, input_units=_INPUT_UNITS,
-                       output_units=units, name=label)
-    return CantileverModel(sensor=mc.sensor, kind="dpm", form=form, n_modes=n, points=pts,
-                           derivative_inputs=four, realization=real, modes=mc.modes,
-                           coefficients=mc)
+    C = np.hstack([Cq, np.zeros((Cq.shape[0], A.shape[0] - n))])
+    D2m = _feedthrough(mc, form, base_correction)
+    states = _modal_states(n) + tuple(f"q{i + 1}_fluid{k + 1}"
+                                      for i, fit in enumerate(loading.fits)
+                                      for k in range(len(fit.poles)))
+    zeros = np.zeros((A.shape[0], 2)), np.zeros((C.shape[0], 2))
+    return _dpm_model(mc, form, A, C, (B2, D2m),
+                      (np.hstack([B2, zeros[0]]), np.hstack([D2m, zeros[1]])), states)
 
 
 def lumped_sensitivity(sensor: Sensor) -> float:
@@ -383,17 +346,9 @@ def lpm(sensor: Sensor, *, points=()) -> CantileverModel:
     C = np.vstack([[lumped_sensitivity(sensor) * k, 0.0], [1.0, 0.0]]
                   + [[s, 0.0] for s in shape])
     p = C.shape[0]
-    names, units = output_labels(pts)
-    B4 = np.hstack([B2, np.zeros((2, 2))])
-    states = ("w_L", "w_L_dot")
-    four = LinearModel(A=A, B=B4, C=C, D=np.zeros((p, 4)), input_names=INPUTS,
-                       output_names=names, state_names=states, input_units=_INPUT_UNITS,
-                       output_units=units, name="LPM")
-    real = LinearModel(A=A, B=B2, C=C, D=np.zeros((p, 2)), input_names=INPUTS[:2],
-                       output_names=names, state_names=states, input_units=_INPUT_UNITS[:2],
-                       output_units=units, name="LPM")
-    return CantileverModel(sensor=sensor, kind="lpm", form="lumped", n_modes=1, points=pts,
-                           derivative_inputs=four, realization=real, modes=None)
+    return _model(sensor, "lpm", "lumped", 1, pts, A, C, (B2, np.zeros((p, 2))),
+                  (np.hstack([B2, np.zeros((2, 2))]), np.zeros((p, 4))), ("w_L", "w_L_dot"),
+                  "LPM")
 
 
 def _fluid_lumped(sensor: Sensor) -> tuple[float, float, float]:
