@@ -1,23 +1,17 @@
-"""The nanopositioning stage that moves the cantilever base (docs/theory.md section 8).
+"""The nanopositioning stage that moves the cantilever base (docs/theory.md
+sections 8.1-8.2).
 
-Axis and sign convention of the whole control package: the axis points from
-the sample toward the cantilever, so the tip force f >= 0 of a contact acts
-along +w (docs/theory.md section 2). The stage *advance* toward the sample is
-``a = -S``, with S the base displacement of section 2. All stage quantities
-here (position, travel, hysteresis) are advances ``a`` [m].
-
-Model (docs/theory.md section 8)::
+The axis points from the sample toward the cantilever, so a contact force
+f >= 0 acts along +w; the stage *advance* toward the sample is ``a = -S`` (S the
+base displacement of section 2), and every stage quantity here (position,
+travel, hysteresis) is an advance [m]. Model::
 
     a'' + 2 zeta_s omega_s a' + omega_s^2 a = omega_s^2 (g_s u - h)
     h'  = alpha g_s u' - beta |u'| h - gamma u' |h|        (Bouc-Wen, optional)
 
-with u the amplifier voltage [V], clipped to the amplifier's limits, and a
-held inside the travel by hard stops.
-
-The default numbers are *representative* of a flexure-guided PZT stage of
-the PI P-753 class (about 12 um travel, a resonance of a few kHz, a
-capacitive position sensor of sub-nanometre noise); they are not datasheet
-values of any product.
+with u the amplifier voltage [V], clipped to its limits, and a held inside
+the travel by hard stops. The defaults are *representative* of a
+flexure-guided PZT stage of the PI P-753 class, not datasheet values.
 """
 
 from __future__ import annotations
@@ -38,13 +32,11 @@ __all__ = ["BoucWen", "PositionSensor", "Stage", "p753_like", "bouc_wen_jump"]
 class BoucWen:
     """Bouc-Wen hysteresis of a PZT actuator, in metres of stage advance.
 
-    ``h' = alpha g_s u' - beta |u'| h - gamma u' |h|`` (docs/theory.md section 8).
-    Under a long monotonic sweep h tends to ``alpha g_s / (beta + gamma)``
-    [m]. ``|gamma| < beta`` keeps every branch a decaying exponential in u.
-
-    The defaults give a loop whose largest width over a 0-120 V cycle is
-    1.3 um, 11 % of the 12 um travel (checked in the tests to lie in the
-    10-15 % typical of PZT stacks).
+    ``h' = alpha g_s u' - beta |u'| h - gamma u' |h|`` (docs/theory.md section
+    8.2). Under a long monotonic sweep h tends to ``alpha g_s / (beta + gamma)``
+    [m]; ``|gamma| < beta`` keeps every branch a decaying exponential in u. The
+    defaults give a loop width over a 0-120 V cycle in the 10-15 % of the travel
+    typical of PZT stacks (tested).
     """
 
     alpha: float = 0.24  # [-]
@@ -111,16 +103,6 @@ class Stage:
     def input_gain(self) -> float:
         """b = omega_s^2 g_s: acceleration per volt [m/s^2/V], the b of MRC-PE."""
         return self.omega ** 2 * self.gain
-
-    def with_hysteresis(self, hysteresis: BoucWen | None) -> "Stage":
-        """Copy with other (or no) hysteresis."""
-        import dataclasses
-        return dataclasses.replace(self, hysteresis=hysteresis)
-
-    def with_sensor(self, **changes) -> "Stage":
-        """Copy with fields of the position sensor changed."""
-        import dataclasses
-        return dataclasses.replace(self, sensor=dataclasses.replace(self.sensor, **changes))
 
     def linear_model(self, *, input_: str = "voltage"):
         """The linear stage ``a'' + 2 zeta_s omega_s a' + omega_s^2 a = omega_s^2 v``

@@ -3,21 +3,15 @@ its realisation and its compiled step/run family (numba, cached on disk;
 docs/theory.md sections 10.2-10.5, 14.2-14.3).
 
 One realisation (:func:`modal_realization`): the real block-diagonal modal
-form Ad = T W T^{-1}, W with 1x1 blocks for real poles and 2x2 rotation
-blocks ``[[a, b], [-b, a]]`` for complex pairs (``scipy.linalg.cdf2rdf`` of
-the eigendecomposition of the balanced Ad). It is used when the balanced
-eigenvector matrix has a condition number below :data:`COND_LIMIT`, else the
-dense form runs: one limit for every filter and simulation (docs/theory.md
-section 10.4). The simulator runs the same form through its SIMD lanes
+form Ad = T W T^{-1} (``scipy.linalg.cdf2rdf`` of the eigendecomposition of
+the balanced Ad) where the balanced eigenvector matrix has a condition number
+below :data:`COND_LIMIT`, else the dense form: one limit for every filter and
+simulation (section 10.4). The simulator runs it through its SIMD lanes
 (:mod:`piezocantilever.kernels.lanes`), the estimators and the closed loop
-through :func:`step` and :func:`run` below.
-
-A filter with two inputs u = [voltage, base] is held in one
-:class:`Recursion` record: its packed matrices, its state and its last
-outputs. A streaming estimator, its batch call and the closed loop step the
-same record through the same functions, so they agree sample for sample.
-The packed layout has shape (n + p, w), the output rows ``[C_j, D_j0, D_j1]``
-below the state rows:
+through :func:`step` and :func:`run`, on one :class:`Recursion` record per
+filter with inputs u = [voltage, base], so that a streaming estimator, its
+batch call and the closed loop agree sample for sample. The packed layout has
+shape (n + p, w), the output rows ``[C_j, D_j0, D_j1]`` below the state rows:
 
 ``DENSE``
     state rows ``[Ad_r, Bd_r0, Bd_r1]``, w = n + 2 (:func:`dense_step`);
@@ -31,11 +25,9 @@ base sample holds the last outputs and leaves the state untouched
 (``HELD``); a non-finite voltage runs the prediction step where the filter
 has one (a Kalman filter without its measurement update: ``PREDICTED``),
 else holds as for the base (:func:`classify`). The simulator, which has no
-hold, refuses a non-finite input instead (it reports the first one).
-
-The plant of the closed loop, whose hard stops act on its physical
-coordinates, is the one recursion kept there: its transition matrix on its
-sparse pattern, stepped inside the loop body (:mod:`piezocantilever.kernels.loop`).
+hold, refuses a non-finite input instead. The closed loop's plant, whose
+hard stops act on its physical coordinates, keeps its own transition matrix
+on its sparse pattern (:mod:`piezocantilever.kernels.loop`).
 """
 
 from __future__ import annotations
@@ -60,16 +52,6 @@ DENSE, MODAL = 0, 1  # Recursion.form
 STEPPED, PREDICTED, HELD = 0, 1, 2  # what step() did with a sample
 
 
-def _balanced_eig(Ad: np.ndarray):
-    """(lam, Vb, scale, cond): the eigenvectors Vb of the balanced Ad, whose
-    eigenvectors are scale[:, None] * Vb, and the condition number of Vb."""
-    Ab, (scale, _) = scipy.linalg.matrix_balance(np.asarray(Ad, float), permute=False,
-                                                 separate=True)
-    lam, Vb = np.linalg.eig(Ab)
-    cond = float(np.linalg.cond(Vb)) if np.all(np.isfinite(Vb)) else math.inf
-    return lam, Vb, scale, cond
-
-
 def balanced_eigenvectors(Ad: np.ndarray):
     """Eigenvalues and eigenvectors of Ad after a diagonal balancing.
 
@@ -79,43 +61,25 @@ def balanced_eigenvectors(Ad: np.ndarray):
     10.3-10.4). Balancing removes the factor omega_i between a mode's
     position and velocity that otherwise inflates the condition.
     """
-    lam, Vb, scale, cond = _balanced_eig(Ad)
+    Ab, (scale, _) = scipy.linalg.matrix_balance(np.asarray(Ad, float), permute=False,
+                                                 separate=True)
+    lam, Vb = np.linalg.eig(Ab)
+    cond = float(np.linalg.cond(Vb)) if np.all(np.isfinite(Vb)) else math.inf
     return lam, scale[:, None] * Vb, cond
 
 
 @dataclass(frozen=True)
 class RealModalForm:
-    """A discrete model in real block-diagonal modal coordinates z, x = T z.
+    """A discrete model in real block-diagonal modal coordinates z, x = T z."""
 
-    Attributes
-    ----------
-    W : ndarray, shape (n, n)
-        Block-diagonal state matrix T^{-1} Ad T, its blocks starting at
-        ``blocks``: 1x1 for a real pole, ``[[a, b], [-b, a]]`` for the pole
-        pair a +- i b.
-    B : ndarray, shape (n, n_inputs)
-        T^{-1} Bd.
-    C : ndarray, shape (n_outputs, n)
-        C T.
-    D : ndarray, shape (n_outputs, n_inputs)
-    T : ndarray, shape (n, n)
-        Modal basis (real and imaginary parts of the eigenvectors).
-    Tinv : ndarray, shape (n, n)
-    blocks : ndarray of int, shape (n_blocks,)
-        The first state of each block; a block is 2x2 where the next block
-        starts two states later, else 1x1.
-    condition : float
-        2-norm condition number of the balanced eigenvector matrix.
-    """
-
-    W: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-    T: np.ndarray
-    Tinv: np.ndarray
-    blocks: np.ndarray
-    condition: float
+    W: np.ndarray  # (n, n) T^{-1} Ad T: 1x1 blocks (real poles), [[a, b], [-b, a]] (a +- i b)
+    B: np.ndarray  # (n, n_inputs) T^{-1} Bd
+    C: np.ndarray  # (n_outputs, n) C T
+    D: np.ndarray  # (n_outputs, n_inputs)
+    T: np.ndarray  # (n, n) modal basis (real and imaginary parts of the eigenvectors)
+    Tinv: np.ndarray  # (n, n)
+    blocks: np.ndarray  # int (n_blocks,): each block's first state (2x2 if the next is 2 on)
+    condition: float  # 2-norm condition number of the balanced eigenvector matrix
 
     def block_sizes(self) -> np.ndarray:
         """1 or 2 for each block."""
@@ -163,42 +127,24 @@ def modal_realization(Ad, Bd, C, D) -> RealModalForm | None:
 
 
 class Recursion(NamedTuple):
-    """One discrete LTI filter as the compiled loops run it (module docstring).
+    """One discrete LTI filter as the compiled loops run it (module docstring)."""
 
-    Attributes
-    ----------
-    form : int
-        :data:`DENSE` or :data:`MODAL`.
-    M : ndarray, shape (n + p, w)
-        The packed filter.
-    predict : ndarray, shape (n + p, n + 2) or (0, 0)
-        The packed dense prediction step (same state coordinates), or empty.
-    x : ndarray, shape (n,)
-        The state, updated in place.
-    y : ndarray, shape (p,)
-        The outputs of the last sample that was not held.
-    xn : ndarray, shape (n,)
-        Scratch for the dense update.
-    """
-
-    form: int
-    M: np.ndarray
-    predict: np.ndarray
-    x: np.ndarray
-    y: np.ndarray
-    xn: np.ndarray
+    form: int  # DENSE or MODAL
+    M: np.ndarray  # (n + p, w) the packed filter
+    predict: np.ndarray  # (n + p, n + 2) the packed dense prediction step, or (0, 0)
+    x: np.ndarray  # (n,) the state, updated in place
+    y: np.ndarray  # (p,) the outputs of the last sample that was not held
+    xn: np.ndarray  # (n,) scratch for the dense update
 
 
 def _modal_pack(m: RealModalForm) -> np.ndarray:
     """The packed MODAL matrix of a real modal form."""
     n, p = m.W.shape[0], m.C.shape[0]
-    W = m.W
     P = np.zeros((n + p, max(5, n + 2)))
-    for r in range(n):
-        P[r, 0] = W[r, r - 1] if r > 0 else 0.0
-        P[r, 1] = W[r, r]
-        P[r, 2] = W[r, r + 1] if r < n - 1 else 0.0
-        P[r, 3:5] = m.B[r]
+    P[1:n, 0] = np.diag(m.W, -1)
+    P[:n, 1] = np.diag(m.W)
+    P[:n - 1, 2] = np.diag(m.W, 1)
+    P[:n, 3:5] = m.B
     P[n:, :n] = m.C
     P[n:, n:n + 2] = m.D
     return np.ascontiguousarray(P)
@@ -209,22 +155,12 @@ def _dense_pack(Ad, Bd, C, D) -> np.ndarray:
 
 
 def build(Ad, Bd, C, D, *, predictor=None, form: str = "auto"):
-    """The :class:`Recursion` of a filter with inputs [voltage, base].
+    """(the :class:`Recursion` of a filter with inputs [voltage, base], T).
 
-    Parameters
-    ----------
-    Ad, Bd, C, D : ndarray
-        Shapes (n, n), (n, 2), (p, n), (p, 2).
-    predictor : tuple of 4 ndarray, optional
-        (Ad, Bd, C, D) of the prediction step in the filter's coordinates.
-    form : {"auto", "dense"}
-        ``"auto"``: the real modal form when it is well-conditioned, else dense.
-
-    Returns
-    -------
-    (Recursion, T)
-        T (n, n) maps the modal state to the filter's state (x = T z), None
-        for the dense form.
+    ``Ad, Bd, C, D`` of shapes (n, n), (n, 2), (p, n), (p, 2); ``predictor``
+    the (Ad, Bd, C, D) of its prediction step, if any; ``form="auto"`` the real
+    modal form when it is well-conditioned, else (or ``"dense"``) the dense
+    one. T (n, n) maps the modal state to the filter's (x = T z), None when dense.
     """
     Ad, Bd, C, D = (np.ascontiguousarray(a, dtype=float) for a in (Ad, Bd, C, D))
     n, p = Ad.shape[0], C.shape[0]
@@ -453,12 +389,7 @@ def run_outputs(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover -
     return status
 
 
-@kernel
-def run(form, M, P, x, y, xn, voltage, base, out):  # pragma: no cover - compiled
-    """:func:`step` over a chunk, on the fields of a :class:`Recursion`
-    (``run(*rec, voltage, base, out)``): out (n_time, p) gets the outputs of
-    every sample (the held ones repeated). Returns the status of the last
-    sample (STEPPED for an empty chunk). Stretches without missing samples
-    run the form's batch loop (:func:`run_outputs`), the same arithmetic as
-    the STEPPED branch of every sample."""
-    return run_outputs(form, M, P, x, y, xn, voltage, base, out)
+# :func:`step` over a chunk, on the fields of a :class:`Recursion`
+# (``run(*rec, voltage, base, out)``): out (n_time, p) gets the outputs of
+# every sample (the held ones repeated); :func:`run_outputs` with every output
+run = run_outputs

@@ -9,11 +9,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kernels.modal import as_inputs, first_nonuniform
-from ..parameters import ParameterError
+from ..kernels.modal import first_nonuniform
+from ..errors import ParameterError
 from ..results import Result
-from .simulate import (UNIFORM, SimulationResult, output_rows, raise_time, simulator,
-                       time_step)
+from .simulate import (UNIFORM, SimulationResult, checked_inputs, output_rows, raise_time,
+                       simulator, time_step)
 from .statespace import LinearModel
 
 __all__ = ["BatchSimulation", "simulate_many"]
@@ -21,17 +21,9 @@ __all__ = ["BatchSimulation", "simulate_many"]
 
 @dataclass(frozen=True)
 class BatchSimulation(Result):
-    """Many records simulated on one time grid (:func:`simulate_many`).
-
-    Attributes
-    ----------
-    t : ndarray, shape (n_time,)
-        Sample instants [s].
-    y : ndarray, shape (n_records, n_outputs, n_time)
-        Outputs of each record.
-    output_names, output_units : tuple of str
-    model_names : tuple of str, one per record
-    """
+    """Many records simulated on one time grid (:func:`simulate_many`): ``t``
+    (n_time,) [s], outputs ``y`` (n_records, n_outputs, n_time), and a model
+    name per record."""
 
     t: np.ndarray
     y: np.ndarray
@@ -55,18 +47,12 @@ class BatchSimulation(Result):
 
     def columns(self) -> dict:
         """time, then ``<output>_<record>`` for every record and output."""
-        cols = {"time": self.t}
-        for i in range(self.n_records):
-            for o, name in enumerate(self.output_names):
-                cols[f"{name}_{i}"] = self.y[i, o]
-        return cols
+        return {"time": self.t, **{f"{name}_{i}": self.y[i, o] for i in range(self.n_records)
+                                   for o, name in enumerate(self.output_names)}}
 
     def column_units(self) -> dict:
-        units = {"time": "s"}
-        for i in range(self.n_records):
-            for name, unit in zip(self.output_names, self.output_units or ()):
-                units[f"{name}_{i}"] = unit
-        return units
+        return {"time": "s", **{f"{name}_{i}": unit for i in range(self.n_records)
+                                for name, unit in zip(self.output_names, self.output_units or ())}}
 
     def plot(self, *, record: int = 0, outputs=None, ax=None):
         """One record's outputs against time (as :meth:`SimulationResult.plot`)."""
@@ -233,18 +219,13 @@ def _check_count(name: str, value) -> None:
 
 
 def _record_inputs(batch: _Batch) -> list:
-    """Each record's inputs as :func:`~piezocantilever.kernels.modal.as_inputs` gives them."""
-    n = len(batch.t)
+    """Each record's inputs as :func:`~.simulate.checked_inputs` gives them."""
     inputs = []
     for i, r in enumerate(batch.records):
         try:
-            rec = as_inputs(r, batch.models[i].n_inputs)
+            inputs.append(checked_inputs(r, batch.models[i].n_inputs, len(batch.t)))
         except ParameterError as exc:
             raise ParameterError(f"record {i}: {exc}") from None
-        if rec and rec[0].shape[0] != n:
-            raise ParameterError(f"record {i}: inputs have {rec[0].shape[0]} samples, the "
-                                 f"time vector {n}")
-        inputs.append(rec)
     return inputs
 
 

@@ -22,25 +22,16 @@ from ..results import Result
 from .statespace import DiscreteModel, LinearModel
 
 __all__ = ["SimulationResult", "simulate", "simulate_linear", "simulator", "run_discrete",
-           "signal_inputs", "time_step", "raise_time", "output_rows", "UNIFORM"]
+           "signal_inputs", "checked_inputs", "time_step", "raise_time", "output_rows", "UNIFORM"]
 
 
 @dataclass(frozen=True)
 class SimulationResult(Result):
-    """Signals of one simulation run.
-
-    Attributes
-    ----------
-    t : ndarray, shape (n_time,)
-        Sample instants [s].
-    y : ndarray, shape (n_outputs, n_time)
-        Outputs, named by ``output_names`` (SI units, see ``output_units``).
-    inputs : tuple of ndarray or None, one per input
-        The inputs as given, shape (n_time,) each, held constant over each
-        sample interval (ZOH); None for an input left out (zero).
-    x : ndarray, shape (n_states, n_time), or None
-        States, when requested.
-    """
+    """Signals of one simulation run: ``t`` (n_time,) [s], outputs ``y``
+    (n_outputs, n_time) named by ``output_names`` (SI, ``output_units``),
+    ``inputs`` as given, one (n_time,) array per input held over each sample
+    (ZOH; None for an input left out, zero), and the states ``x``
+    (n_states, n_time) when requested, else None."""
 
     t: np.ndarray
     y: np.ndarray
@@ -78,18 +69,13 @@ class SimulationResult(Result):
 
     def columns(self) -> dict[str, np.ndarray]:
         """All signals as named columns: time, outputs, inputs, extras."""
-        cols = {"time": self.t}
-        cols.update({n: self.y[i] for i, n in enumerate(self.output_names)})
-        cols.update({n: self._input(i) for i, n in enumerate(self.input_names)})
-        cols.update(self.extra)
-        return cols
+        return {"time": self.t, **{n: self.y[i] for i, n in enumerate(self.output_names)},
+                **{n: self._input(i) for i, n in enumerate(self.input_names)}, **self.extra}
 
     def column_units(self) -> dict:
         """SI unit of each column (as the model names them)."""
-        units = {"time": "s"}
-        units.update(zip(self.output_names, self.output_units))
-        units.update(zip(self.input_names, self.input_units))
-        return units
+        return {"time": "s", **dict(zip(self.output_names, self.output_units)),
+                **dict(zip(self.input_names, self.input_units))}
 
     def to_dict(self) -> dict:
         """The run's facts: model, samples, sample time, and each output's
@@ -115,22 +101,11 @@ class SimulationResult(Result):
 
 def run_discrete(dm: DiscreteModel, u, *, x0=None,
                  return_states: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
-    """Run a discrete model over inputs ``u`` of shape (n_inputs, n_time)
-    (or a sequence of n_inputs arrays of shape (n_time,)).
-
-    The recursion runs in a compiled loop in modal coordinates, or densely
-    when the eigenvectors are ill-conditioned
-    (:mod:`piezocantilever.kernels.modal`); the result equals the plain
-    recursion x[k+1] = Ad x[k] + Bd u[k], y[k] = C x[k] + D u[k] to
-    round-off.
-
-    Returns
-    -------
-    y : ndarray, shape (n_outputs, n_time)
-    x : ndarray, shape (n_states, n_time), or None unless ``return_states``
-    """
-    sim = Simulator.from_discrete(dm, x0=x0, states=return_states)
-    return sim.run(u)
+    """(y (n_outputs, n_time), x (n_states, n_time) or None unless
+    ``return_states``) of a discrete model over inputs ``u`` (n_inputs, n_time),
+    by the compiled modal or dense loop (:mod:`piezocantilever.kernels.modal`):
+    the recursion x[k+1] = Ad x[k] + Bd u[k], y[k] = C x[k] + D u[k] to round-off."""
+    return Simulator.from_discrete(dm, x0=x0, states=return_states).run(u)
 
 
 UNIFORM = 1e-6  # relative tolerance of a uniform time step
@@ -184,6 +159,15 @@ def output_rows(model: LinearModel, outputs) -> list[int]:
     if not rows:
         raise ParameterError("outputs = [] selects no output")
     return rows
+
+
+def checked_inputs(u, n_inputs: int, n: int) -> list:
+    """``u`` as :func:`~piezocantilever.kernels.modal.as_inputs` gives it, each
+    input checked to hold the ``n`` samples of the time vector."""
+    inputs = as_inputs(u, n_inputs)
+    if inputs and inputs[0].shape[0] != n:
+        raise ParameterError(f"inputs have {inputs[0].shape[0]} samples, the time vector {n}")
+    return inputs
 
 
 def simulator(model: LinearModel, dt: float, rows, *, states: bool = False,
@@ -245,10 +229,7 @@ def simulate_linear(model: LinearModel, t, u, *, outputs=None, x0=None,
     dt = time_step(t)
     n = len(t)
     rows = output_rows(model, outputs)
-    inputs = as_inputs(u, model.n_inputs)
-    if inputs and inputs[0].shape[0] != n:
-        raise ParameterError(f"inputs have {inputs[0].shape[0]} samples, the time vector "
-                             f"{n}")
+    inputs = checked_inputs(u, model.n_inputs, n)
     sim = simulator(model, dt, rows, states=return_states, x0=x0)
     y = sim.output_buffer(n, out)
     tol = UNIFORM * dt
@@ -272,39 +253,26 @@ def simulate(model, t, *, force=None, base_acceleration=None, outputs=None, x0=N
              return_states: bool = False, field_points=None, out=None) -> SimulationResult:
     """Simulate a :class:`~piezocantilever.models.CantileverModel`.
 
-    The force and base acceleration are held constant over each sample
-    interval (ZOH), which the two-input realisation treats exactly
-    (module docstring of :mod:`piezocantilever.models.cantilever`). An
-    input left out is zero and costs nothing; the ones given are read in
-    place (no copy when they are float64 and contiguous).
+    The inputs given are held over each sample (ZOH), which the two-input
+    realisation treats exactly (:mod:`piezocantilever.models.cantilever`),
+    and read in place; an input left out is zero and costs nothing.
 
     Parameters
     ----------
     model : CantileverModel
     t : array_like, shape (n_time,)
         Uniform sample instants [s].
-    force : array_like, shape (n_time,), optional
-        Tip force f [N]; zero when omitted.
-    base_acceleration : array_like, shape (n_time,), optional
-        Base acceleration S'' [m/s^2]; zero when omitted.
-    outputs : sequence of str, optional
-        Outputs to compute (``voltage``, ``tip_deflection``, ``w@x``; all
-        when omitted), as in :func:`simulate_linear`.
-    x0 : array_like, shape (n_states,), optional
-        Initial state of :attr:`~CantileverModel.realization`.
-    return_states : bool
+    force, base_acceleration : array_like, shape (n_time,), optional
+        Tip force f [N] and base acceleration S'' [m/s^2].
+    outputs, x0, return_states, out
+        As in :func:`simulate_linear` (``x0`` a state of
+        :attr:`~CantileverModel.realization`).
     field_points : array_like, shape (n_x,), optional
-        Positions x [m]: adds ``extra["w_field"]`` of shape (n_x, n_time),
-        the deflection field w(x, t).
-    out : ndarray, optional
-        Output buffer, as in :func:`simulate_linear`.
+        Positions x [m]: adds ``extra["w_field"]`` (n_x, n_time), w(x, t).
 
     Returns
     -------
     SimulationResult
-        Outputs ``voltage`` [V], ``tip_deflection`` [m], ``w@x`` [m] (or
-        those asked for); inputs ``base_acceleration`` [m/s^2] and
-        ``force`` [N].
     """
     t = np.ascontiguousarray(t, dtype=float)
     n = len(t) if t.ndim == 1 else 0
@@ -331,8 +299,7 @@ def simulate(model, t, *, force=None, base_acceleration=None, outputs=None, x0=N
     if field_points is not None:
         f = given.get("force") if force is not None else np.zeros(n)
         extra["w_field"] = model.deflection_field(field_points, res.x, f)
-    inputs = (given.get("base_acceleration") if base_acceleration is not None else None,
-              given.get("force") if force is not None else None)
+    inputs = (given.get("base_acceleration"), given.get("force") if force is not None else None)
     return SimulationResult(t=res.t, y=res.y, inputs=inputs,
                             x=res.x if return_states else None,
                             output_names=res.output_names, input_names=real.input_names,
@@ -341,23 +308,12 @@ def simulate(model, t, *, force=None, base_acceleration=None, outputs=None, x0=N
 
 
 def signal_inputs(model: LinearModel, *, force=None, base_acceleration=None) -> Callable:
-    """Inputs of ``model`` built from signals, for a record run in chunks.
-
-    Parameters
-    ----------
-    model : LinearModel
-        Its inputs are any of ``base_acceleration`` [m/s^2], ``force`` [N],
-        ``force_rate`` [N/s], ``force_acceleration`` [N/s^2] (the paper's
-        U = [S'', f, f', f'']).
-    force, base_acceleration : callable, optional
-        ``sig(t, derivative)`` as :class:`piezocantilever.signals.Signal`;
-        zero when omitted. The force derivatives come from ``force``.
-
-    Returns
-    -------
-    callable
-        ``inputs(t)`` -> ndarray of shape (n_inputs, len(t)).
-    """
+    """``inputs(t)`` -> (n_inputs, len(t)): the inputs of ``model`` (any of
+    ``base_acceleration`` [m/s^2], ``force`` [N], ``force_rate`` [N/s],
+    ``force_acceleration`` [N/s^2], the paper's U) from the signals ``force``
+    and ``base_acceleration`` (``sig(t, derivative)`` as
+    :class:`piezocantilever.signals.Signal`, zero when omitted), for a record
+    run in chunks."""
     forces = ("force", "force_rate", "force_acceleration")
     plan = []
     for name in model.input_names:
