@@ -70,7 +70,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.ndimage
 
-from ..kernels import indentation
+from ..kernels import indentation, regression
 
 __all__ = ["noise_level", "robust_lstsq", "inverse", "line_fit", "Trend", "contact_estimate",
            "end_rise", "estimate_trend", "BASELINES"]
@@ -115,7 +115,7 @@ def robust_lstsq(X: np.ndarray, y: np.ndarray, *, scale: float | None = None,
     """Huber regression of ``y`` (n,) on the columns of ``X`` (n, p) by
     Newton's method on the Huber objective, or iteratively reweighted least
     squares when the scale is re-estimated each pass (module docstring;
-    :func:`~piezocantilever.kernels.indentation.huber_irls`).
+    :func:`~piezocantilever.kernels.regression.huber_irls`).
 
     Parameters
     ----------
@@ -138,7 +138,7 @@ def robust_lstsq(X: np.ndarray, y: np.ndarray, *, scale: float | None = None,
     colscale[colscale == 0] = 1.0
     # the columns as rows: every product below runs along contiguous memory
     XsT = np.ascontiguousarray((X / colscale).T)
-    coef, w, solved, A, B = indentation.huber_irls(XsT, y, float(scale) if scale else 0.0,
+    coef, w, solved, A, B = regression.huber_irls(XsT, y, float(scale) if scale else 0.0,
                                                    _HUBER, iterations, covariance)
     if not solved:  # pragma: no cover - singular normal equations
         coef, *_ = np.linalg.lstsq((XsT * np.sqrt(w)).T, y * np.sqrt(w), rcond=None)
@@ -156,7 +156,7 @@ def inverse(A: np.ndarray) -> np.ndarray:
     """A^-1 of a small symmetric positive semidefinite matrix: by Cholesky,
     or the pseudo-inverse where ``A`` is singular or nearly so (NaN where
     that fails)."""
-    Ai, ok = indentation.spd_inverse(np.ascontiguousarray(A, float))
+    Ai, ok = regression.spd_inverse(np.ascontiguousarray(A, float))
     if ok:
         return Ai
     try:
@@ -347,7 +347,7 @@ def _fit_out_of_contact(X: np.ndarray, y: np.ndarray, speed: np.ndarray, on_app:
             else float(r @ r)
 
     h_effs = span * np.geomspace(3e-3, 3.0, 16)
-    losses, solved = indentation.drag_losses(
+    losses, solved = regression.drag_losses(
         np.ascontiguousarray(X, float), np.ascontiguousarray(y, float), on_app, h, span,
         h_effs, scale or 0.0, _HUBER, 3, 3.0 * sigma if sigma > 0 else 0.0)
     best = None

@@ -43,7 +43,7 @@ import numpy as np
 import scipy.fft
 
 from ..contact import ContactLaw
-from ..kernels import indentation
+from ..kernels import indentation, regression
 from .baseline import inverse
 
 __all__ = ["TipProblem", "SeriesProblem", "contact_weights", "polish", "covariance",
@@ -177,7 +177,7 @@ class TipProblem:
     def normal(self, p, r):
         """(J^T J, J^T r) of the weighted residuals ``r`` at ``p``."""
         J = self.jac_residual(p)
-        return indentation.cross(J, J), indentation.cross(J, r[:, None])[:, 0]
+        return regression.cross(J, J), regression.cross(J, r[:, None])[:, 0]
 
 
 @dataclass
@@ -370,7 +370,7 @@ def covariance(prob, p, *, correlated: bool = True) -> Covariance:
     J = np.ascontiguousarray(prob.jac_model(p))
     wts = prob.point_weights(p)
     npar = J.shape[1]
-    A, B, s_rr, s_w = indentation.weighted_sandwich(J, wts, resid)
+    A, B, s_rr, s_w = regression.weighted_sandwich(J, wts, resid)
     s2 = s_rr / max(s_w - npar, 1.0)
     inner = wts > 0.5
     tau, rho1 = autocorr_time(resid[inner] if np.count_nonzero(inner) >= 8 else resid)
@@ -390,10 +390,10 @@ def sensitivity(prob, p, v: np.ndarray) -> np.ndarray:
     (dp/ds)(dp/ds)^T s_v^2 to the covariance."""
     J = prob.jac_model(p)
     w2 = prob.point_weights(p) ** 2
-    A = indentation.cross(J, J * w2[:, None])
+    A = regression.cross(J, J * w2[:, None])
     sc = np.sqrt(np.diag(A))
     sc[sc == 0] = 1.0
-    g = indentation.cross(J, (w2 * v)[:, None])[:, 0]
+    g = regression.cross(J, (w2 * v)[:, None])[:, 0]
     return (inverse(A / np.outer(sc, sc)) @ (g / sc)) / sc
 
 
@@ -401,13 +401,13 @@ def autocorr_time(r: np.ndarray) -> tuple[float, float]:
     """(tau, rho_1): integrated autocorrelation time of ``r`` (initial
     positive sequence) and its lag-1 correlation. The first
     :data:`_DIRECT_LAGS` lags are summed directly
-    (:func:`~piezocantilever.kernels.indentation.lag_products`); a sequence
+    (:func:`~piezocantilever.kernels.regression.lag_products`); a sequence
     still positive past them takes every lag from one FFT."""
     n = r.size
     if n < 8:
         return 1.0, 0.0
     x = r - r.mean()
-    ac = indentation.lag_products(x, min(_DIRECT_LAGS, n - 1))
+    ac = regression.lag_products(x, min(_DIRECT_LAGS, n - 1))
     if ac[0] <= 0:
         return 1.0, 0.0
     rho = ac / ac[0]

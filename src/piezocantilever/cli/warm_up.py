@@ -105,7 +105,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..kernels import filters, indentation, jit, lanes, loop, observers  # noqa: F401
+    from ..kernels import filters, indentation, jit, lanes, loop, observers, regression  # noqa: F401
     from ..progress import progress
     with progress(total=len(JOBS), desc="warm-up", unit="job") as bar:
         def done(name: str) -> None:
