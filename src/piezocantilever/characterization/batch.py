@@ -16,6 +16,7 @@ ran: serial, process and Dask runs give the same rows, bit for bit.
 from __future__ import annotations
 
 import concurrent.futures
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -184,30 +185,17 @@ def _dask(tasks, run, scheduler):
 
 @dataclass(frozen=True)
 class BatchResult(Result):
-    """The identifications of many curves.
+    """The identifications of many curves."""
 
-    Attributes
-    ----------
-    curves : list of Identification
-        In id order (file order, then curve order within a file); empty
-        when the batch streamed its rows to a results file without keeping
-        them (bounded memory). ``info["curve_id"]`` and
-        ``info["position_m"]`` name each.
-    options : FitOptions
-    extra : dict
-        Counts of the run (files, workers), written into the summary.
-    rows : dict of str -> ndarray, shape (n_curves,)
-        The table (:mod:`.results_file`), one entry per curve in id order:
-        built from ``curves`` when not given.
-    units : dict of str -> str
-        SI unit of each column of ``rows``.
-    """
-
+    # Identification of each curve in id order (file order, then curve order
+    # within a file; info["curve_id"] and info["position_m"] name each); empty
+    # when the rows streamed to a results file without being kept
     curves: list = field(default_factory=list)
     options: FitOptions | None = None
-    extra: dict = field(default_factory=dict)
+    extra: dict = field(default_factory=dict)  # counts of the run, in the summary
+    # the table (.results_file), column -> (n_curves,) in id order; from curves if None
     rows: dict | None = None
-    units: dict | None = None
+    units: dict | None = None  # SI unit of each column of rows
 
     def __post_init__(self):
         if self.rows is None:
@@ -278,17 +266,12 @@ class BatchResult(Result):
         """Counts, and the statistics of the main quantity over curves fitted."""
         ok = self.ok_mask()
         key, vals, unit = self.quantity()
-        reasons, flags = {}, {}
+        reasons = Counter()
         for src, st in zip(self.rows["source"][~ok], self.rows["status"][~ok]):
             r = st[len("failed: "):]
-            head = r.split(":")[-1].strip() if r.startswith(src) else r
-            reasons[head] = reasons.get(head, 0) + 1
-        n_flagged = 0
-        for fl in self.rows["flags"][ok]:
-            names = [] if fl == "none" else fl.split(";")
-            n_flagged += bool(names)
-            for name in names:
-                flags[name] = flags.get(name, 0) + 1
+            reasons[r.split(":")[-1].strip() if r.startswith(src) else r] += 1
+        flagged = [fl.split(";") for fl in self.rows["flags"][ok] if fl != "none"]
+        n_flagged, flags = len(flagged), Counter(name for names in flagged for name in names)
         stats = {}
         if vals.size:
             q1, med, q3 = np.percentile(vals, [25, 50, 75])
@@ -297,7 +280,7 @@ class BatchResult(Result):
         return to_jsonable({"n_curves": self.n_curves, "n_ok": int(ok.sum()),
                             "n_failed": int((~ok).sum()), "n_flagged": n_flagged,
                             "quantity": key, "unit": unit or None, "statistics": stats,
-                            "failures": reasons, "flags": flags,
+                            "failures": dict(reasons), "flags": dict(flags),
                             **{k: v for k, v in self.extra.items() if k not in _RUN_KEYS}})
 
     def curve_dicts(self) -> list[dict]:
@@ -377,15 +360,12 @@ def _sort_key(cid: str):
     return name, int(index) if index.isdigit() else 0
 
 
+_KINDS = dict.fromkeys(("curve_id", "file", "source", "status", "flags", "input_hash"), object) \
+    | dict.fromkeys(("curve_index", "n_points"), int)  # the table's columns that are not float
+
+
 def _stack(rows: list[dict], units: dict) -> dict:
-    out = {}
-    for n in units:
-        vals = [r[n] for r in rows]
-        kind = object if n in ("curve_id", "file", "source", "status", "flags",
-                               "input_hash") else (int if n in ("curve_index", "n_points")
-                                                   else float)
-        out[n] = np.array(vals, dtype=kind)
-    return out
+    return {n: np.array([r[n] for r in rows], dtype=_KINDS.get(n, float)) for n in units}
 
 
 def _jobs(sources: Sources, settings_hash: str, done: dict) -> tuple[list, dict]:
@@ -501,17 +481,15 @@ class _Progress:
 
     def __init__(self, n_files: int, show: bool) -> None:
         self.n_files, self.files, self.curves, self.show = n_files, 0, 0, show
-        self.bar = None
 
     def __enter__(self):
-        if self.show:
-            from ..progress import progress
-            self.bar = progress(total=self.n_files, desc="characterize", unit="curve")
+        from ..progress import progress
+        self.bar = progress(total=self.n_files, desc="characterize", unit="curve") \
+            if self.show else None
         return self
 
     def file_done(self, n_curves: int) -> None:
-        self.files += 1
-        self.curves += n_curves
+        self.files, self.curves = self.files + 1, self.curves + n_curves
         if self.bar is not None:
             self.bar.total = max(self.curves, round(self.curves / self.files * self.n_files))
             self.bar.update(n_curves)
