@@ -74,6 +74,7 @@ class TipProblem:
     offset: bool
     w: np.ndarray | None = None
     _order: np.ndarray | None = None  # argsort of x, kept: x does not change
+    _sorted: tuple | None = None  # (x, f) in that order
     _held: tuple | None = None  # (w, the weighted sums and columns of _weighted)
 
     def point_weights(self, p=None) -> np.ndarray:
@@ -81,7 +82,7 @@ class TipProblem:
 
     def unweighted(self) -> TipProblem:
         """The same problem with no weights (the order of x kept)."""
-        return replace(self, w=None, _held=None)
+        return replace(self, w=None, _held=None)  # the order of x kept
 
     def _weighted(self) -> tuple:
         """(S_w, S_f, S_ff, xs, R) of the held weights: the totals sum w^2,
@@ -92,11 +93,11 @@ class TipProblem:
             return self._held[1]
         if self._order is None:
             self._order = np.argsort(self.x, kind="stable")
-        w2 = self.point_weights() ** 2
-        wf = w2 * self.f
-        o = self._order
-        out = (float(np.sum(w2)), float(np.sum(wf)), float(wf @ self.f), self.x[o],
-               np.stack([wf[o], w2[o], w2[o], np.ones(o.size)]))
+            self._sorted = (self.x[self._order], self.f[self._order])
+        xs, fs = self._sorted
+        ws = np.ones(xs.size) if self.w is None else self.w[self._order]
+        R, S_w, S_f, S_ff = indentation.weighted_rows(fs, ws)
+        out = (S_w, S_f, S_ff, xs, R)
         self._held = (self.w, out)
         return out
 

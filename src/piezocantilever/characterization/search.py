@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from .baseline import contact_estimate
+from .baseline import contact_estimate, line_fit
 from .problem import TipProblem, contact_weights
 
 __all__ = ["profile_fit", "weighted_fit", "first_contact", "rise_index", "law_over_line"]
@@ -146,12 +146,12 @@ def law_over_line(law, x: np.ndarray, f: np.ndarray, a: np.ndarray, k: float,
     """
     if not sigma > 0:
         return math.inf
-    X = np.column_stack([np.ones_like(a), a - a.mean()])
-    coef, *_ = np.linalg.lstsq(X, f, rcond=None)
-    if abs(coef[1]) > 0.1 * k:
-        s1 = math.copysign(0.1 * k, coef[1])
-        coef = np.array([float(np.mean(f - s1 * (a - a.mean()))), s1])
-    r = f - X @ coef
+    u = a - a.mean()
+    slope, intercept = line_fit(u, f)
+    if abs(slope) > 0.1 * k:
+        slope = math.copysign(0.1 * k, slope)
+        intercept = float(np.mean(f - slope * u))
+    r = f - (intercept + slope * u)
     flat = TipProblem(law, x, f, True)
     grid = np.linspace(float(np.min(x)), float(np.max(x)), _GRID // 4)
     return (float(r @ r) - float(np.min(flat.profile(grid)[0]))) / sigma / sigma

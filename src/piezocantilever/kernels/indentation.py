@@ -21,7 +21,7 @@ import numpy as np
 from .jit import kernel
 from .regression import solve_spd
 
-__all__ = ["LINEAR", "THREE_HALVES", "SQUARE", "exponent_code", "power_sums",
+__all__ = ["LINEAR", "THREE_HALVES", "SQUARE", "exponent_code", "power_sums", "weighted_rows",
            "profile_solution", "profile_search", "hinge_index", "series_solve", "series_normal",
            "series_polish"]
 
@@ -83,6 +83,24 @@ def power_sums(x, x0s, code, R, n_linear):  # pragma: no cover - compiled
             o2[j] += (h if n_linear == 3 else hh) * c
             o3[j] += hh * e
     return out
+
+
+@kernel(entry=True)
+def weighted_rows(f, w):  # pragma: no cover - compiled
+    """The rows (w^2 f, w^2, w^2, 1) (4, n) that :func:`power_sums` takes
+    for forces ``f`` and weights ``w`` (n,), and the totals sum w^2,
+    sum w^2 f and sum w^2 f^2, in one pass."""
+    n = f.size
+    R = np.empty((4, n))
+    s_w = s_f = s_ff = 0.0
+    for i in range(n):
+        w2 = w[i] * w[i]
+        wf = w2 * f[i]
+        R[0, i], R[1, i], R[2, i], R[3, i] = wf, w2, w2, 1.0
+        s_w += w2
+        s_f += wf
+        s_ff += wf * f[i]
+    return R, s_w, s_f, s_ff
 
 
 @kernel(inline=True)
