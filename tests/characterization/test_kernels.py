@@ -248,7 +248,7 @@ def test_series_polish_reaches_the_least_squares_minimum(offset):
     assert np.all(np.abs(p - ref.x) <= 1e-2 * sd)
 
 
-@pytest.mark.parametrize("phi", [0.0, 0.3, 0.9, 0.995])
+@pytest.mark.parametrize("phi", [0.0, 0.3, 0.9, 0.98, 0.995])
 def test_autocorrelation_time_is_the_initial_positive_sequence_of_numpys_correlation(phi):
     """tau and rho_1 as numpy's full correlation gives them (lags past the
     directly summed ones included: phi = 0.995 stays positive for hundreds)."""
@@ -305,3 +305,29 @@ def test_noise_level_is_the_mad_of_the_differences_by_numpy():
             mad = np.median(np.abs(d - np.median(d)))
             ref = 1.4826 * mad / np.sqrt(2) if mad > 0 else np.std(d) / np.sqrt(2)
             assert noise_level(f) == ref
+
+
+def test_autocorrelation_time_of_a_slow_trend_takes_every_lag():
+    """A residual that stays positively correlated past a quarter of its
+    length (a slow bow) gets the same tau as numpy's full correlation."""
+    from piezocantilever.characterization.problem import autocorr_time
+    n = 2000
+    t = np.linspace(0.0, 1.0, n)
+    r = np.cos(np.pi * t) ** 3 + 1e-3 * np.random.default_rng(1).standard_normal(n)
+    x = r - r.mean()
+    rho = np.correlate(x, x, "full")[n - 1:]
+    rho = rho / rho[0]
+    K = int(np.flatnonzero(rho[1:] <= 0)[0])
+    assert K > n // 4
+    tau_ref = min(max(1 + 2 * rho[1:K + 1].sum(), 1), n / 10)
+    assert autocorr_time(r)[0] == pytest.approx(tau_ref, rel=1e-9)
+
+
+def test_block_means_are_numpys_means_of_each_block():
+    from piezocantilever.kernels.regression import block_means
+    rng = np.random.default_rng(0)
+    for n in (1, 5, 7, 100, 1001):
+        for m in (2, 3, 7, 50):
+            v = rng.standard_normal(n)
+            ref = [np.mean(v[i:i + m]) for i in range(0, n, m)]
+            assert block_means(v, m) == pytest.approx(ref, rel=1e-13, abs=1e-15)

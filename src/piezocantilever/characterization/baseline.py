@@ -304,8 +304,7 @@ def _block_means(v: np.ndarray, m: int) -> np.ndarray:
     """Means of consecutive blocks of ``m`` samples (the last block may be shorter)."""
     if m <= 1:
         return np.asarray(v, float)
-    starts = np.arange(0, v.size, m)
-    return np.add.reduceat(np.asarray(v, float), starts) / np.diff(np.append(starts, v.size))
+    return regression.block_means(np.ascontiguousarray(v, float), int(m))
 
 
 def line_fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:

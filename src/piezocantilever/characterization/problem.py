@@ -403,7 +403,8 @@ def autocorr_time(r: np.ndarray) -> tuple[float, float]:
     positive sequence) and its lag-1 correlation. The first
     :data:`_DIRECT_LAGS` lags are summed directly
     (:func:`~piezocantilever.kernels.regression.lag_products`); a sequence
-    still positive past them takes every lag from one FFT."""
+    still positive past them takes the lags up to a quarter of its length
+    from one FFT, and all of them from another when it is positive still."""
     n = r.size
     if n < 8:
         return 1.0, 0.0
@@ -416,12 +417,20 @@ def autocorr_time(r: np.ndarray) -> tuple[float, float]:
     if rho1 <= 2.0 / math.sqrt(n):
         return 1.0, rho1
     neg = np.flatnonzero(rho[1:] <= 0)
-    if not neg.size and rho.size < n:
-        m = scipy.fft.next_fast_len(2 * n - 1, real=True)  # no wrap-around of the lags
-        spec = scipy.fft.rfft(x, m)
-        full = scipy.fft.irfft(spec.real ** 2 + spec.imag ** 2, m)[:n]
-        rho = full / full[0]
+    for lags in (n // 4, n - 1):  # a quarter of the lags first, all of them if needed
+        if neg.size or rho.size >= n or lags < rho.size:
+            break
+        rho = _fft_lags(x, lags)
         neg = np.flatnonzero(rho[1:] <= 0)
     K = int(neg[0]) if neg.size else n - 1
     tau = 1.0 + 2.0 * float(np.sum(rho[1:K + 1]))
     return float(min(max(tau, 1.0), n / 10.0)), rho1
+
+
+def _fft_lags(x: np.ndarray, lags: int) -> np.ndarray:
+    """The autocorrelation of ``x`` at the lags 0 .. ``lags`` over its value
+    at 0, by one FFT long enough that no lag wraps around (n + lags)."""
+    m = scipy.fft.next_fast_len(x.size + lags, real=True)
+    spec = scipy.fft.rfft(x, m)
+    ac = scipy.fft.irfft(spec.real ** 2 + spec.imag ** 2, m)[:lags + 1]
+    return ac / ac[0]

@@ -14,7 +14,7 @@ import numpy as np
 
 from .jit import kernel
 
-__all__ = ["solve_spd", "spd_inverse", "cross", "weighted_sandwich", "lag_products", "huber_irls",
+__all__ = ["solve_spd", "spd_inverse", "block_means", "cross", "weighted_sandwich", "lag_products", "huber_irls",
            "drag_losses"]
 
 
@@ -463,3 +463,19 @@ def _scale_column(X, XsT, colscale, a):  # pragma: no cover - compiled
         colscale[a] = 1.0
     for i in range(n):
         XsT[a, i] = X[i, a] / colscale[a]
+
+
+@kernel(entry=True)
+def block_means(v, m):  # pragma: no cover - compiled
+    """Means of consecutive blocks of ``m`` samples of ``v`` (n,), the last
+    block the rest; each block summed in order."""
+    n = v.size
+    k = (n + m - 1) // m
+    out = np.empty(k)
+    for b in range(k):
+        lo, hi = b * m, min(n, (b + 1) * m)
+        s = 0.0
+        for i in range(lo, hi):
+            s += v[i]
+        out[b] = s / (hi - lo)
+    return out
