@@ -71,9 +71,13 @@ def power_sums(x, x0s, code, R, n_linear):  # pragma: no cover - compiled
     k = x0s.size
     out = np.zeros((4, k))
     o0, o1, o2, o3 = out[0], out[1], out[2], out[3]
+    m = 0  # the trials with x0 < x_i, moved from the last sample's (x mostly ascends)
     for i in range(x.size):
         xi = x[i]
-        m = np.searchsorted(x0s, xi)  # the trials with x0 < x_i
+        while m < k and x0s[m] < xi:
+            m += 1
+        while m > 0 and not x0s[m - 1] < xi:
+            m -= 1
         a, b, c, e = R[0, i], R[1, i], R[2, i], R[3, i]
         for j in range(m):
             h = _unit(xi - x0s[j], code)
