@@ -19,10 +19,10 @@ __all__ = ["solve_spd", "spd_inverse", "block_means", "cross", "weighted_sandwic
 
 
 @kernel(inline=True)
-def solve_spd(A, b):  # pragma: no cover - compiled
-    """x with A x = b for a small symmetric positive definite A (Cholesky);
-    False when A is not positive definite."""
-    p = b.size
+def _cholesky(A, floor):  # pragma: no cover - compiled
+    """(L, True): the lower Cholesky factor of a small symmetric ``A``; (L,
+    False) when a pivot is not above ``floor`` times its diagonal entry."""
+    p = A.shape[0]
     L = np.zeros((p, p))
     for i in range(p):
         for j in range(i + 1):
@@ -30,11 +30,18 @@ def solve_spd(A, b):  # pragma: no cover - compiled
             for q in range(j):
                 s -= L[i, q] * L[j, q]
             if i == j:
-                if not s > 0.0:
-                    return b * np.nan, False
+                if not s > floor * abs(A[i, i]):
+                    return L, False
                 L[i, i] = math.sqrt(s)
             else:
                 L[i, j] = s / L[j, j]
+    return L, True
+
+
+@kernel(inline=True)
+def _cholesky_solve(L, b):  # pragma: no cover - compiled
+    """x with L L^T x = b, by the two triangular solves."""
+    p = b.size
     x = b.copy()
     for i in range(p):
         for q in range(i):
@@ -44,7 +51,17 @@ def solve_spd(A, b):  # pragma: no cover - compiled
         for q in range(i + 1, p):
             x[i] -= L[q, i] * x[q]
         x[i] /= L[i, i]
-    return x, True
+    return x
+
+
+@kernel(inline=True)
+def solve_spd(A, b):  # pragma: no cover - compiled
+    """x with A x = b for a small symmetric positive definite A (Cholesky);
+    False when A is not positive definite."""
+    L, ok = _cholesky(A, 0.0)
+    if not ok:
+        return b * np.nan, False
+    return _cholesky_solve(L, b), True
 
 
 @kernel(entry=True)
@@ -54,31 +71,14 @@ def spd_inverse(A):  # pragma: no cover - compiled
     falls below 1e-12 of its diagonal entry (singular or nearly so: the
     caller then takes the pseudo-inverse)."""
     p = A.shape[0]
-    L = np.zeros((p, p))
-    for i in range(p):
-        for j in range(i + 1):
-            s = A[i, j]
-            for q in range(j):
-                s -= L[i, q] * L[j, q]
-            if i == j:
-                if not s > 1e-12 * abs(A[i, i]):
-                    return A * np.nan, False
-                L[i, i] = math.sqrt(s)
-            else:
-                L[i, j] = s / L[j, j]
+    L, ok = _cholesky(A, 1e-12)
+    if not ok:
+        return A * np.nan, False
     out = np.zeros((p, p))
     for c in range(p):
-        x = np.zeros(p)
-        x[c] = 1.0
-        for i in range(p):
-            for q in range(i):
-                x[i] -= L[i, q] * x[q]
-            x[i] /= L[i, i]
-        for i in range(p - 1, -1, -1):
-            for q in range(i + 1, p):
-                x[i] -= L[q, i] * x[q]
-            x[i] /= L[i, i]
-        out[:, c] = x
+        e = np.zeros(p)
+        e[c] = 1.0
+        out[:, c] = _cholesky_solve(L, e)
     return out, True
 
 
