@@ -262,10 +262,12 @@ class SeriesProblem:
         p0 = np.asarray(p0, float)
         if self._d is None:
             self._d = np.maximum(self.u - p0[1], 0.0)
-        self._last = None  # the solves below move the start d
-        p, at_bound = indentation.series_polish(
+        p, at_bound, sol = indentation.series_polish(
             self.u, self.f, self.point_weights(), self.k, float(power[0]), code, self.offset,
             p0, float(lo), float(hi), int(iterations), self._d)
+        # the solve at p kept, as solve() keeps its last
+        self._last = ((float(p[0]), float(p[1])),
+                      (p[0] * sol[0], sol[1], sol[2], sol[3], sol[0], sol[4]))
         return p, at_bound
 
     def indentation(self, p) -> np.ndarray:

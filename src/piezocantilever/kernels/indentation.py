@@ -306,7 +306,8 @@ def series_polish(u, f, w, k, c, code, offset, p0, lo, hi, iterations,
     the normal equations scaled to a unit diagonal, damping from 1e-3, M >= 0
     and lo <= x0 <= hi, stopped when the cost falls by at most 1e-10 of
     itself or no parameter moves by more than 1e-9 of itself), each solve
-    started from the last (``d`` updated in place). Returns (p, at a bound)."""
+    started from the last (``d`` updated in place). Returns (p, at a bound,
+    :func:`series_solve`'s rows at p)."""
     npar = p0.size
     lb = np.full(npar, -np.inf)
     ub = np.full(npar, np.inf)
@@ -351,12 +352,11 @@ def series_polish(u, f, w, k, c, code, offset, p0, lo, hi, iterations,
             if done or cost == 0.0:
                 break
         else:
-            lam *= 10.0
+            lam *= 10.0  # sol stays the solve at p
             if lam > 1e10:
                 break
-            sol = _series_residual(u, f, w, k, c, code, p, offset, d)[1]
     edge = 1e-9 * max(hi - lo, 1e-300)
-    return p, bool(p[1] <= lo + edge or p[1] >= hi - edge or not p[0] > 0.0)
+    return p, bool(p[1] <= lo + edge or p[1] >= hi - edge or not p[0] > 0.0), sol
 
 
 @kernel(entry=True)
