@@ -65,7 +65,7 @@ from ..kernels import loop as kloop
 from ..kernels.jit import python
 from .config import Acquisition, Faults, Numerics
 from .controllers import MRCPE, PI, ForceReference, make_controller
-from ..models.plant import loop_plant, row_compressed
+from ..models.plant import loop_plant
 from .result import LoopResult
 from .sample import CALLABLE, Sample, Surface
 from .stage import Stage
@@ -334,17 +334,24 @@ def _demand(p: LoopProblem, t: np.ndarray) -> kloop.Demand:
                         zsd=np.ascontiguousarray(zsd, float))
 
 
-def _plant_record(plant, n_sub: int) -> kloop.Plant:
-    """The loop kernel's plant record of a :class:`~piezocantilever.models.plant.LoopPlant`."""
-    ptr, idx, val = row_compressed(plant.Phi, plant.A)
-    # unsigned indices: the compiled loop then needs no negative-index wraparound
-    return kloop.Plant(p_ptr=ptr.astype(np.uint64), p_idx=idx.astype(np.uint64), p_val=val,
-                       gv=plant.gv, g0=plant.g0, g1=plant.g1, cV=plant.cV, DV=float(plant.DV),
-                       cW=plant.cW, DW=float(plant.DW), cWd=plant.cWd,
-                       iW=np.flatnonzero(plant.cW).astype(np.uint64),
-                       iWd=np.flatnonzero(plant.cWd).astype(np.uint64),
+def _plant_record(plant, n_sub: int, a0: float) -> kloop.Plant:
+    """The loop kernel's plant record of a :class:`~piezocantilever.models.plant.LoopPlant`,
+    at rest at the advance ``a0`` with no force: its predicted-state
+    recursion in the one realisation (:func:`~piezocantilever.kernels.filters.build`,
+    p = T s) and the rows that read the physical state x = T s + g1 f."""
+    rec, T = filters.build(*plant.predicted())
+    N = plant.Phi.shape[0]
+    T = np.eye(N) if T is None else T
+    stop = np.linalg.solve(T, np.eye(N)[:, [plant.ia, plant.iad]])
+    g1 = plant.g1
+    rec.x[:] = a0 * stop[:, 0]
+    return kloop.Plant(recursion=rec, sense=np.array([plant.cV @ T, plant.cW @ T, T[plant.ia]]),
+                       sense_f=np.array([plant.cV @ g1 + plant.DV, plant.cW @ g1 + plant.DW,
+                                         g1[plant.ia]]),
+                       rate=np.ascontiguousarray(T[plant.iad]), rate_f=float(g1[plant.iad]),
+                       stop_a=stop[:, 0].copy(), stop_ad=stop[:, 1].copy(), T=T,
                        alpha=float(plant.alpha), beta=float(plant.beta), h=float(plant.h),
-                       n_sub=int(n_sub), ia=int(plant.ia), iad=int(plant.iad))
+                       n_sub=int(n_sub))
 
 
 def _start_advance(p: LoopProblem, zs0: float, fd0: float) -> float:
@@ -412,20 +419,18 @@ def solve_loop(problem: LoopProblem) -> LoopRun:
     demand = _demand(p, t)
     zs0 = float(demand.zs[0])
     a0 = _start_advance(p, zs0, float(demand.fd[0]))
-    x0 = np.zeros(plant.Phi.shape[0])
-    x0[plant.ia] = a0
     u0 = a0 / p.stage.gain
     ctrl = p.controller.record(p.stage, dt=p.dt, integrator=u0)
     act, contact, ref = _blocks(p, zs0, a0)
-    records = (_plant_record(plant, p.n_sub), act, contact, sensors, demand, ref)
+    records = (_plant_record(plant, p.n_sub, a0), act, contact, sensors, demand, ref)
     rec = kloop.Recording(*(np.zeros(p.n_steps) for _ in kloop.SIGNALS))
     est_rec, user_estimate = _recursion(p.estimator)
     t_run, c_run = time.perf_counter(), time.thread_time()
     if p.engine == "compiled":
-        events = kloop.run_loop(*records, ctrl, est_rec, x0, u0, rec)
+        events = kloop.run_loop(*records, ctrl, est_rec, u0, rec)
     else:
         user_contact = p.sample.solve if p.sample.code == CALLABLE else None
-        events = python(kloop.run_loop)(*records, ctrl, est_rec, x0, u0, rec, user_estimate,
+        events = python(kloop.run_loop)(*records, ctrl, est_rec, u0, rec, user_estimate,
                                         p.controller_step, user_contact)
     t_run, c_run = time.perf_counter() - t_run, time.thread_time() - c_run
     return LoopRun(t=t, signals={"desired_force": demand.fd, **rec._asdict()},

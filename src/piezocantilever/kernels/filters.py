@@ -10,7 +10,11 @@ simulation (section 10.4). The simulator runs it through its SIMD lanes
 (:mod:`piezocantilever.kernels.lanes`), the estimators and the closed loop
 through :func:`step` and :func:`run`, on one :class:`Recursion` record per
 filter with inputs u = [voltage, base], so that a streaming estimator, its
-batch call and the closed loop agree sample for sample. The packed layout has
+batch call and the closed loop agree sample for sample. The closed loop's
+plant is one more such record, inputs [drive, force], stepped by
+:func:`modal_advance` (or :func:`dense_advance`), which form the outputs
+after the update
+(:mod:`piezocantilever.kernels.loop`). The packed layout has
 shape (n + p, w), the output rows ``[C_j, D_j0, D_j1]`` below the state rows:
 
 ``DENSE``
@@ -25,9 +29,9 @@ base sample holds the last outputs and leaves the state untouched
 (``HELD``); a non-finite voltage runs the prediction step where the filter
 has one (a Kalman filter without its measurement update: ``PREDICTED``),
 else holds as for the base (:func:`classify`). The simulator, which has no
-hold, refuses a non-finite input instead. The closed loop's plant, whose
-hard stops act on its physical coordinates, keeps its own transition matrix
-on its sparse pattern (:mod:`piezocantilever.kernels.loop`).
+hold, refuses a non-finite input instead; the rule does not apply to the
+closed loop's plant either, whose inputs (the held drive and the solved
+contact force) are always finite.
 """
 
 from __future__ import annotations
@@ -44,8 +48,9 @@ from .jit import kernel
 
 __all__ = ["COND_LIMIT", "DENSE", "MODAL", "STEPPED", "PREDICTED", "HELD", "RealModalForm",
            "Recursion", "balanced_eigenvectors", "modal_realization", "build", "unpack",
-           "dense_step", "dense_run", "modal_step", "classify", "step_parts",
-           "step", "run", "run_outputs"]
+           "outputs", "dense_update", "modal_update", "dense_step", "dense_run", "modal_step",
+           "modal_advance", "dense_advance", "classify", "step_parts", "step", "run",
+           "run_outputs"]
 
 COND_LIMIT = 1e6  # balanced eigenvector condition above which the dense form runs
 DENSE, MODAL = 0, 1  # Recursion.form
@@ -188,17 +193,24 @@ def unpack(M: np.ndarray, n: int):
 
 
 @kernel(inline=True)
-def dense_step(M, x, u0, u1, y, xn):  # pragma: no cover - compiled
-    """One sample of the dense form: y = C x + D u of the state before the
-    update (written to y, returned y[0]), then x <- Ad x + Bd u. Sums run
-    left to right: D u first, then the states in order."""
+def outputs(M, x, u0, u1, y):  # pragma: no cover - compiled
+    """y = C x + D u of the state x as it stands (written to y, returned
+    y[0]); either form. Sums run left to right: D u first, then the states
+    in order."""
     n = x.shape[0]
-    p = y.shape[0]
-    for j in range(p):
+    for j in range(y.shape[0]):
         acc = M[n + j, n] * u0 + M[n + j, n + 1] * u1
         for i in range(n):
             acc += M[n + j, i] * x[i]
         y[j] = acc
+    return y[0]
+
+
+@kernel(inline=True)
+def dense_update(M, x, u0, u1, xn):  # pragma: no cover - compiled
+    """x <- Ad x + Bd u in the dense form: the input terms, then the states
+    in order (xn scratch)."""
+    n = x.shape[0]
     for r in range(n):
         acc = M[r, n] * u0 + M[r, n + 1] * u1
         for i in range(n):
@@ -206,6 +218,32 @@ def dense_step(M, x, u0, u1, y, xn):  # pragma: no cover - compiled
         xn[r] = acc
     for r in range(n):
         x[r] = xn[r]
+
+
+@kernel(inline=True)
+def modal_update(M, x, u0, u1):  # pragma: no cover - compiled
+    """x <- W x + B u in the real modal form: each state r from its own old
+    value, the inputs, its left neighbour's old value and its right
+    neighbour's (not yet updated)."""
+    n = x.shape[0]
+    prev = 0.0
+    for r in range(n):
+        cur = x[r]
+        acc = M[r, 1] * cur + M[r, 3] * u0 + M[r, 4] * u1
+        if r > 0:
+            acc += M[r, 0] * prev
+        if r < n - 1:
+            acc += M[r, 2] * x[r + 1]
+        prev = cur
+        x[r] = acc
+
+
+@kernel(inline=True)
+def dense_step(M, x, u0, u1, y, xn):  # pragma: no cover - compiled
+    """One sample of the dense form: the outputs of the state before the
+    update (:func:`outputs`, returned y[0]), then :func:`dense_update`."""
+    outputs(M, x, u0, u1, y)
+    dense_update(M, x, u0, u1, xn)
     return y[0]
 
 
@@ -240,25 +278,9 @@ def dense_run(M, x, u, y, xn):  # pragma: no cover - compiled
 @kernel(inline=True)
 def modal_step(M, x, u0, u1, y):  # pragma: no cover - compiled
     """One sample of the real modal form: the outputs of the state before the
-    update, then each state r from its own old value, the inputs, its left
-    neighbour's old value and its right neighbour's (not yet updated)."""
-    n = x.shape[0]
-    p = y.shape[0]
-    for j in range(p):
-        acc = M[n + j, n] * u0 + M[n + j, n + 1] * u1
-        for i in range(n):
-            acc += M[n + j, i] * x[i]
-        y[j] = acc
-    prev = 0.0
-    for r in range(n):
-        cur = x[r]
-        acc = M[r, 1] * cur + M[r, 3] * u0 + M[r, 4] * u1
-        if r > 0:
-            acc += M[r, 0] * prev
-        if r < n - 1:
-            acc += M[r, 2] * x[r + 1]
-        prev = cur
-        x[r] = acc
+    update (:func:`outputs`, returned y[0]), then :func:`modal_update`."""
+    outputs(M, x, u0, u1, y)
+    modal_update(M, x, u0, u1)
     return y[0]
 
 
@@ -294,6 +316,43 @@ def step(rec, u0, u1):  # pragma: no cover - compiled
     """One sample of voltage u0 and base u1: returns STEPPED, PREDICTED or
     HELD (module docstring); the outputs are then in ``rec.y``."""
     return step_parts(rec.form, rec.M, rec.predict, rec.x, rec.y, rec.xn, u0, u1)
+
+
+@kernel(inline=True)
+def modal_advance(M, x, u0, u1):  # pragma: no cover - compiled
+    """The post-update variant of :func:`modal_step` for three outputs (the
+    closed loop's plant): :func:`modal_update`, then returns (y_0, y_1, y_2)
+    = C x + D u of the updated state, each summed as in :func:`outputs` but
+    accumulated as the states are updated. No missing-sample rule: the
+    plant's inputs are always finite."""
+    n = x.shape[0]
+    y0 = M[n, n] * u0 + M[n, n + 1] * u1
+    y1 = M[n + 1, n] * u0 + M[n + 1, n + 1] * u1
+    y2 = M[n + 2, n] * u0 + M[n + 2, n + 1] * u1
+    prev = 0.0
+    for r in range(n):
+        cur = x[r]
+        acc = M[r, 1] * cur + M[r, 3] * u0 + M[r, 4] * u1
+        if r > 0:
+            acc += M[r, 0] * prev
+        if r < n - 1:
+            acc += M[r, 2] * x[r + 1]
+        prev = cur
+        x[r] = acc
+        y0 += M[n, r] * acc
+        y1 += M[n + 1, r] * acc
+        y2 += M[n + 2, r] * acc
+    return y0, y1, y2
+
+
+@kernel
+def dense_advance(M, x, u0, u1, y, xn):  # pragma: no cover - compiled
+    """:func:`modal_advance` in the dense form: :func:`dense_update`, then
+    the three outputs of the updated state (also left in y). Not inlined:
+    inlined, the rarely taken branch slows the plant's sub-step loop."""
+    dense_update(M, x, u0, u1, xn)
+    outputs(M, x, u0, u1, y)
+    return y[0], y[1], y[2]
 
 
 @kernel

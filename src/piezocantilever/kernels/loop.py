@@ -24,7 +24,7 @@ import numpy as np
 
 from ..contact import HERTZ, KELVIN_VOIGT, SPRING  # Contact.law: the laws' codes
 from .controller import MRCPE, PI, controller_period
-from .filters import step as filter_step
+from .filters import MODAL, Recursion, dense_advance, modal_advance, step as filter_step
 from .jit import kernel, python
 from .observers import VSO
 
@@ -35,29 +35,23 @@ __all__ = ["MRCPE", "PI", "SPRING", "KELVIN_VOIGT", "HERTZ", "Plant", "Actuator"
 
 class Plant(NamedTuple):
     """The sampled stage + cantilever (:class:`piezocantilever.models.plant.LoopPlant`)
-    with its transition matrix on its structural pattern, row-compressed
-    (each beam mode couples only to itself and the stage, so a sub-step
-    costs about 8 n + 4 products, not N^2)."""
+    as the one recursion of :mod:`.filters`: its sub-step in the predicted
+    state p (:meth:`~piezocantilever.models.plant.LoopPlant.predicted`), in
+    the realised coordinates s of :func:`.filters.build` (p = T s; the
+    physical state is x = T s + g1 f), with the rows that read s."""
 
-    p_ptr: np.ndarray  # (N + 1,) uint64
-    p_idx: np.ndarray  # uint64
-    p_val: np.ndarray  # Phi on its pattern
-    gv: np.ndarray  # (N,)
-    g0: np.ndarray  # (N,)
-    g1: np.ndarray  # (N,)
-    cV: np.ndarray  # (N,)
-    DV: float
-    cW: np.ndarray  # (N,)
-    DW: float
-    cWd: np.ndarray  # (N,)
-    iW: np.ndarray  # uint64, the non-zero entries of cW
-    iWd: np.ndarray  # uint64, the non-zero entries of cWd
+    recursion: Recursion  # inputs [drive, force]; y = [d* + z_s, d'* + z_s', a] after the update
+    sense: np.ndarray  # (3, N) voltage, tip deflection and advance of s
+    sense_f: np.ndarray  # (3,) their terms per newton of the present force
+    rate: np.ndarray  # (N,) the advance rate a' of s
+    rate_f: float  # its term per newton of the present force
+    stop_a: np.ndarray  # (N,) the s of a unit advance (T^-1 e_a)
+    stop_ad: np.ndarray  # (N,) the s of a unit advance rate (T^-1 e_a')
+    T: np.ndarray  # (N, N) p = T s
     alpha: float
     beta: float
     h: float  # sub-step [s]
     n_sub: int  # sub-steps per controller period
-    ia: int
-    iad: int
 
 
 class Actuator(NamedTuple):
@@ -228,52 +222,54 @@ def bouc_wen_jump(h0, du, alpha_g, beta, gamma):  # pragma: no cover - compiled
 
 
 @kernel(entry=True, inline=True)
-def _advance(plant, act, contact, demand, k, x, xs, f, v_drive, in_contact, counts,
+def _advance(plant, act, contact, demand, k, f, v_drive, in_contact, counts,
              user_contact=None):  # pragma: no cover - compiled
     """The plant sub-steps of controller period k (docs/theory.md section 8.7):
     exact for the stage and the beam with the drive held, the force linear
     over each sub-step and solved implicitly at its end; hard stops clip the
-    advance. ``x`` is updated in place; counts = [contact losses, travel
-    hits] is incremented. Returns (f, in_contact)."""
-    N = x.shape[0]
-    ia = plant.ia
-    iad = plant.iad
+    advance. The state ``plant.recursion.x`` is updated in place; counts =
+    [contact losses, travel hits] is incremented. Returns (f, in_contact)."""
+    rec = plant.recursion
+    modal = rec.form == MODAL  # (tested here, not inside the loop, which that slows)
     n_sub = plant.n_sub
     for j in range(n_sub):
         m = k * n_sub + j
-        for i in range(N):
-            acc = plant.gv[i] * v_drive + plant.g0[i] * f
-            for q in range(plant.p_ptr[i], plant.p_ptr[i + 1]):
-                acc += plant.p_val[q] * x[plant.p_idx[q]]
-            xs[i] = acc
-        dstar = xs[ia] - demand.zs[m + 1]
-        rstar = xs[iad] - demand.zsd[m + 1] + plant.DW * f / plant.h
-        for q in range(plant.iW.shape[0]):
-            dstar -= plant.cW[plant.iW[q]] * xs[plant.iW[q]]
-        for q in range(plant.iWd.shape[0]):
-            rstar -= plant.cWd[plant.iWd[q]] * xs[plant.iWd[q]]
+        if modal:
+            d, r, a = modal_advance(rec.M, rec.x, v_drive, f)
+        else:
+            d, r, a = dense_advance(rec.M, rec.x, v_drive, f, rec.y, rec.xn)
+        dstar = d - demand.zs[m + 1]
+        rstar = r - demand.zsd[m + 1]
         if user_contact is None:
             f_new = solve_contact(contact.law, contact.p0, contact.p1, dstar, rstar,
                                   plant.alpha, plant.beta)
         else:
             f_new = float(user_contact(dstar, rstar, plant.alpha, plant.beta))
-        for i in range(N):
-            x[i] = xs[i] + plant.g1[i] * f_new
         if in_contact and f_new <= 0.0 and demand.fd[k] > 0.0:
             counts[0] += 1
         in_contact = f_new > 0.0
         f = f_new
-        if x[ia] > act.travel_hi:
-            x[ia] = act.travel_hi
-            if x[iad] > 0.0:
-                x[iad] = 0.0
+        a += plant.sense_f[2] * f
+        if a > act.travel_hi:
+            _stop(plant, rec.x, f, act.travel_hi - a, 1.0)
             counts[1] += 1
-        elif x[ia] < act.travel_lo:
-            x[ia] = act.travel_lo
-            if x[iad] < 0.0:
-                x[iad] = 0.0
+        elif a < act.travel_lo:
+            _stop(plant, rec.x, f, act.travel_lo - a, -1.0)
             counts[1] += 1
     return f, in_contact
+
+
+@kernel(entry=True, inline=True)
+def _stop(plant, s, f, da, side):  # pragma: no cover - compiled
+    """A hard stop on ``side`` (+1 the upper travel limit, -1 the lower):
+    move the advance by ``da`` onto the limit and zero its rate if it points
+    outward, in physical coordinates, through the columns of T^-1."""
+    rate = plant.rate_f * f
+    for i in range(s.shape[0]):
+        rate += plant.rate[i] * s[i]
+    dr = -rate if rate * side > 0.0 else 0.0
+    for i in range(s.shape[0]):
+        s[i] += plant.stop_a[i] * da + plant.stop_ad[i] * dr
 
 
 _advance_python = python(_advance)  # the same sub-steps with a Python contact law
@@ -289,23 +285,25 @@ def _quantised(value, lsb):  # pragma: no cover - compiled
 
 @kernel(entry=True, inline=True)
 def _sample(plant, sensors, k, x, f, v_hold, a_hold):  # pragma: no cover - compiled
-    """The sensors at t_k: (true voltage, tip deflection, measured voltage and
-    position, whether each is missing); a missing one is the last valid sample
-    (``v_hold``, ``a_hold``)."""
-    vtrue = plant.DV * f
-    wl = plant.DW * f
+    """The sensors at t_k: (true voltage, tip deflection and advance, measured
+    voltage and advance, whether each is missing); a missing one is the last
+    valid sample (``v_hold``, ``a_hold``)."""
+    vtrue = plant.sense_f[0] * f
+    wl = plant.sense_f[1] * f
+    a = plant.sense_f[2] * f
     for i in range(x.shape[0]):
-        vtrue += plant.cV[i] * x[i]
-        wl += plant.cW[i] * x[i]
+        vtrue += plant.sense[0, i] * x[i]
+        wl += plant.sense[1, i] * x[i]
+        a += plant.sense[2, i] * x[i]
     vm = _quantised(vtrue + sensors.v_noise[k], sensors.v_lsb)
-    am = _quantised(x[plant.ia] + sensors.a_noise[k], sensors.a_lsb)
+    am = _quantised(a + sensors.a_noise[k], sensors.a_lsb)
     v_missing = sensors.drop_v[k] or not math.isfinite(vm)
     a_missing = sensors.drop_a[k] or not math.isfinite(am)
     if v_missing:
         vm = v_hold
     if a_missing:
         am = a_hold
-    return vtrue, wl, vm, am, v_missing, a_missing
+    return vtrue, wl, a, vm, am, v_missing, a_missing
 
 
 @kernel(entry=True, inline=True)
@@ -326,11 +324,12 @@ def _finite(x, f, fh):  # pragma: no cover - compiled
 
 
 @kernel(entry=True)
-def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
+def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, u0, rec,
              user_estimate=None, user_controller=None,
              user_contact=None):  # pragma: no cover - compiled
     """The closed loop over ``demand.fd.shape[0]`` controller periods (module
-    docstring); fills ``rec`` and returns the :class:`Events`.
+    docstring) from the plant state ``plant.recursion.x`` (updated in place);
+    fills ``rec`` and returns the :class:`Events`.
 
     ``est`` is the estimator's :class:`~piezocantilever.kernels.filters.Recursion`
     (stepped in place) unless ``user_estimate(voltage, base) -> f_hat`` is
@@ -342,12 +341,9 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
     state (:func:`~piezocantilever.kernels.controller.controller_period`):
     the command is held, flagged in ``safe_hold``.
     """
-    N = x0.shape[0]
     n_steps = demand.fd.shape[0]
     dt = plant.h * plant.n_sub
-    ia = plant.ia
-    x = x0.copy()
-    xs = np.empty(N)
+    x = plant.recursion.x  # at rest at the advance ref.base_ref, no force
     obs1 = np.zeros(2)
     obs2 = np.zeros(2)
     counts = np.zeros(2, dtype=np.int64)  # contact losses, travel-limit sub-steps
@@ -365,20 +361,19 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
     cs[2] = ref.surface
     n_hold = 0
     v_hold = 0.0  # the last valid voltage and position samples
-    a_hold = x[ia]
-    obs1[0] = x[ia]
+    a_hold = ref.base_ref
+    obs1[0] = ref.base_ref
     in_contact = False
     diverged = -1
     comp = 1.0 / ref.k_assumed + 1.0 / ref.k_c
     for k in range(n_steps):
         # ---- sample the sensors at t_k (the last valid sample where one is missing) ----
-        vtrue, wl, vm, am, v_missing, a_missing = _sample(plant, sensors, k, x, f, v_hold,
-                                                          a_hold)
+        vtrue, wl, a_true, vm, am, v_missing, a_missing = _sample(plant, sensors, k, x, f,
+                                                                  v_hold, a_hold)
         v_hold = vm
         a_hold = am
         n_vdrop += v_missing
         n_adrop += a_missing
-        a_true = x[ia]
         # what the estimator and an external controller see: NaN where missing
         v_seen = _seen(vm, v_missing)
         a_seen = _seen(am, a_missing)
@@ -423,11 +418,11 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, x0, u0, rec,
         n_nocontact += (demand.fd[k] > 0.0) & (f <= 0.0)
         # ---- plant sub-steps -------------------------------------------
         if user_contact is None:
-            f, in_contact = _advance(plant, act, contact, demand, k, x, xs, f, v_drive,
-                                     in_contact, counts)
+            f, in_contact = _advance(plant, act, contact, demand, k, f, v_drive, in_contact,
+                                     counts)
         else:
-            f, in_contact = _advance_python(plant, act, contact, demand, k, x, xs, f,
-                                            v_drive, in_contact, counts, user_contact)
+            f, in_contact = _advance_python(plant, act, contact, demand, k, f, v_drive,
+                                            in_contact, counts, user_contact)
         if not _finite(x, f, fh):
             diverged = k
             break

@@ -23,8 +23,9 @@ The loop plant (:func:`loop_plant`, :class:`LoopPlant`)
     (:func:`stage_and_beam`), sampled over a plant sub-step with
     :func:`~piezocantilever.models.statespace.hold_integrals`: the amplifier
     drive held (ZOH), the contact force linear over the sub-step
-    (docs/theory.md section 8.7). :func:`row_compressed` gives the structural
-    pattern the closed-loop kernel steps.
+    (docs/theory.md section 8.7). :meth:`LoopPlant.predicted` writes its
+    sub-step as the package's one recursion, which the closed-loop kernel
+    steps in the realisation of :func:`piezocantilever.kernels.filters.build`.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ from .cantilever import dpm
 from .statespace import DiscreteModel, LinearModel, hold_integrals
 
 __all__ = ["SensorPlant", "sensor_plant", "sensor_model", "position_input", "FOH_LIMIT",
-           "LoopPlant", "loop_plant", "stage_and_beam", "row_compressed"]
+           "LoopPlant", "loop_plant", "stage_and_beam"]
 
 
 @dataclass(frozen=True)
@@ -218,7 +219,24 @@ class LoopPlant:
     iad: int  # index of its rate a'
     h: float  # sub-step [s]
     n_modes: int
-    A: np.ndarray  # the continuous system matrix (for its sparsity pattern)
+
+    def predicted(self):
+        """(Ad, Bd, C, D): the sub-step as one recursion x+ = Ad x + Bd u,
+        y = C x + D u of the *predicted* state p = x - g1 f (the state before
+        the contact correction), inputs u = [v, f] with f the force at the
+        start of the sub-step (the end force of the one before).
+
+        From ``x1 = Phi x0 + gv v + g0 f0 + g1 f1`` and x0 = p0 + g1 f0:
+        ``p1 = Phi p0 + gv v + (Phi g1 + g0) f0``, so the correction folds
+        into the force column. The outputs of p1 (after the update) are the
+        implicit contact's d* + z_s = a - w_L and d'* + z_s' = a' + DW f0 / h
+        - w_L' (docs/theory.md section 8.3) and the advance a of p1.
+        """
+        e = np.eye(self.Phi.shape[0])
+        C = np.array([e[self.ia] - self.cW, e[self.iad] - self.cWd, e[self.ia]])
+        D = np.zeros((3, 2))
+        D[1, 1] = self.DW / self.h
+        return self.Phi, np.column_stack([self.gv, self.Phi @ self.g1 + self.g0]), C, D
 
 
 def stage_and_beam(sensor: Sensor, stage, *, n_modes: int) -> LinearModel:
@@ -290,20 +308,5 @@ def loop_plant(sensor: Sensor, stage, *, n_modes: int, h: float) -> LoopPlant:
     return LoopPlant(Phi=np.ascontiguousarray(Phi), gv=gv.copy(), g0=(Ga - Gb).copy(),
                      g1=g1.copy(), cV=cV.copy(), DV=DV, cW=cW.copy(), DW=DW,
                      cWd=np.ascontiguousarray(cWd), alpha=alpha, beta=beta, ia=ia,
-                     iad=iad, h=h, n_modes=n_modes, A=A)
+                     iad=iad, h=h, n_modes=n_modes)
 
-
-def row_compressed(M: np.ndarray, A: np.ndarray):
-    """(indptr, indices, values) of M = expm(A h) on the structural pattern
-    of the exponential: entry (i, l) is kept when state l reaches state i
-    through the graph of A (its transitive closure); every other entry is
-    zero in exact arithmetic."""
-    R = (A != 0) | np.eye(A.shape[0], dtype=bool)
-    while True:
-        R2 = R | ((R.astype(np.int64) @ R.astype(np.int64)) > 0)
-        if np.array_equal(R2, R):
-            break
-        R = R2
-    ptr = np.concatenate([[0], np.cumsum(R.sum(axis=1))]).astype(np.int64)
-    idx = np.nonzero(R)[1].astype(np.int64)
-    return ptr, idx, np.ascontiguousarray(M[R])
