@@ -259,11 +259,12 @@ def _advance(plant, act, contact, demand, k, f, v_drive, in_contact, counts,
     return f, in_contact
 
 
-@kernel(entry=True, inline=True)
+@kernel(entry=True)
 def _stop(plant, s, f, da, side):  # pragma: no cover - compiled
     """A hard stop on ``side`` (+1 the upper travel limit, -1 the lower):
     move the advance by ``da`` onto the limit and zero its rate if it points
-    outward, in physical coordinates, through the columns of T^-1."""
+    outward, in physical coordinates, through the columns of T^-1. Not
+    inlined: the rare branch kept out of the sub-step loop, which it slows."""
     rate = plant.rate_f * f
     for i in range(s.shape[0]):
         rate += plant.rate[i] * s[i]
