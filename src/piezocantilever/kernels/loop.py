@@ -40,7 +40,7 @@ class Plant(NamedTuple):
     the realised coordinates s of :func:`.filters.build` (p = T s; the
     physical state is x = T s + g1 f), with the rows that read s."""
 
-    recursion: Recursion  # inputs [drive, force]; y = [d* + z_s, d'* + z_s', a] after the update
+    recursion: Recursion  # inputs [drive, force]; y = [a, w_L, d'* + z_s'] after the update
     sense: np.ndarray  # (3, N) voltage, tip deflection and advance of s
     sense_f: np.ndarray  # (3,) their terms per newton of the present force
     rate: np.ndarray  # (N,) the advance rate a' of s
@@ -235,10 +235,10 @@ def _advance(plant, act, contact, demand, k, f, v_drive, in_contact, counts,
     for j in range(n_sub):
         m = k * n_sub + j
         if modal:
-            d, r, a = modal_advance(rec.M, rec.x, v_drive, f)
+            a, w, r = modal_advance(rec.M, rec.x, v_drive, f)
         else:
-            d, r, a = dense_advance(rec.M, rec.x, v_drive, f, rec.y, rec.xn)
-        dstar = d - demand.zs[m + 1]
+            a, w, r = dense_advance(rec.M, rec.x, v_drive, f, rec.y, rec.xn)
+        dstar = a - demand.zs[m + 1] - w
         rstar = r - demand.zsd[m + 1]
         if user_contact is None:
             f_new = solve_contact(contact.law, contact.p0, contact.p1, dstar, rstar,

@@ -229,13 +229,14 @@ class LoopPlant:
         From ``x1 = Phi x0 + gv v + g0 f0 + g1 f1`` and x0 = p0 + g1 f0:
         ``p1 = Phi p0 + gv v + (Phi g1 + g0) f0``, so the correction folds
         into the force column. The outputs of p1 (after the update) are the
-        implicit contact's d* + z_s = a - w_L and d'* + z_s' = a' + DW f0 / h
-        - w_L' (docs/theory.md section 8.3) and the advance a of p1.
+        advance a and the tip deflection w_L of p1, the implicit contact's
+        d* = a - z_s - w_L, and d'* + z_s' = a' + DW f0 / h - w_L'
+        (docs/theory.md section 8.3).
         """
         e = np.eye(self.Phi.shape[0])
-        C = np.array([e[self.ia] - self.cW, e[self.iad] - self.cWd, e[self.ia]])
+        C = np.array([e[self.ia], self.cW, e[self.iad] - self.cWd])
         D = np.zeros((3, 2))
-        D[1, 1] = self.DW / self.h
+        D[2, 1] = self.DW / self.h
         return self.Phi, np.column_stack([self.gv, self.Phi @ self.g1 + self.g0]), C, D
 
 
