@@ -329,6 +329,9 @@ def modal_advance(M, x, u0, u1):  # pragma: no cover - compiled
     y0 = M[n, n] * u0 + M[n, n + 1] * u1
     y1 = M[n + 1, n] * u0 + M[n + 1, n + 1] * u1
     y2 = M[n + 2, n] * u0 + M[n + 2, n + 1] * u1
+    z0 = 0.0  # the odd states' terms, summed apart: two chains of half the latency
+    z1 = 0.0
+    z2 = 0.0
     prev = 0.0
     for r in range(n):
         cur = x[r]
@@ -339,10 +342,15 @@ def modal_advance(M, x, u0, u1):  # pragma: no cover - compiled
             acc += M[r, 2] * x[r + 1]
         prev = cur
         x[r] = acc
-        y0 += M[n, r] * acc
-        y1 += M[n + 1, r] * acc
-        y2 += M[n + 2, r] * acc
-    return y0, y1, y2
+        if r % 2 == 0:
+            y0 += M[n, r] * acc
+            y1 += M[n + 1, r] * acc
+            y2 += M[n + 2, r] * acc
+        else:
+            z0 += M[n, r] * acc
+            z1 += M[n + 1, r] * acc
+            z2 += M[n + 2, r] * acc
+    return y0 + z0, y1 + z1, y2 + z2
 
 
 @kernel
