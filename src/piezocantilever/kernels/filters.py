@@ -48,9 +48,8 @@ from .jit import kernel
 
 __all__ = ["COND_LIMIT", "DENSE", "MODAL", "STEPPED", "PREDICTED", "HELD", "RealModalForm",
            "Recursion", "balanced_eigenvectors", "modal_realization", "build", "unpack",
-           "outputs", "dense_update", "modal_update", "dense_step", "dense_run", "modal_step",
-           "modal_advance", "dense_advance", "classify", "step_parts", "step", "run",
-           "run_outputs"]
+           "dense_step", "dense_run", "modal_step", "modal_advance", "dense_advance",
+           "classify", "step_parts", "step", "run", "run_outputs"]
 
 COND_LIMIT = 1e6  # balanced eigenvector condition above which the dense form runs
 DENSE, MODAL = 0, 1  # Recursion.form
@@ -193,24 +192,17 @@ def unpack(M: np.ndarray, n: int):
 
 
 @kernel(inline=True)
-def outputs(M, x, u0, u1, y):  # pragma: no cover - compiled
-    """y = C x + D u of the state x as it stands (written to y, returned
-    y[0]); either form. Sums run left to right: D u first, then the states
-    in order."""
+def dense_step(M, x, u0, u1, y, xn):  # pragma: no cover - compiled
+    """One sample of the dense form: y = C x + D u of the state before the
+    update (written to y, returned y[0]), then x <- Ad x + Bd u. Sums run
+    left to right: D u first, then the states in order."""
     n = x.shape[0]
-    for j in range(y.shape[0]):
+    p = y.shape[0]
+    for j in range(p):
         acc = M[n + j, n] * u0 + M[n + j, n + 1] * u1
         for i in range(n):
             acc += M[n + j, i] * x[i]
         y[j] = acc
-    return y[0]
-
-
-@kernel(inline=True)
-def dense_update(M, x, u0, u1, xn):  # pragma: no cover - compiled
-    """x <- Ad x + Bd u in the dense form: the input terms, then the states
-    in order (xn scratch)."""
-    n = x.shape[0]
     for r in range(n):
         acc = M[r, n] * u0 + M[r, n + 1] * u1
         for i in range(n):
@@ -218,32 +210,6 @@ def dense_update(M, x, u0, u1, xn):  # pragma: no cover - compiled
         xn[r] = acc
     for r in range(n):
         x[r] = xn[r]
-
-
-@kernel(inline=True)
-def modal_update(M, x, u0, u1):  # pragma: no cover - compiled
-    """x <- W x + B u in the real modal form: each state r from its own old
-    value, the inputs, its left neighbour's old value and its right
-    neighbour's (not yet updated)."""
-    n = x.shape[0]
-    prev = 0.0
-    for r in range(n):
-        cur = x[r]
-        acc = M[r, 1] * cur + M[r, 3] * u0 + M[r, 4] * u1
-        if r > 0:
-            acc += M[r, 0] * prev
-        if r < n - 1:
-            acc += M[r, 2] * x[r + 1]
-        prev = cur
-        x[r] = acc
-
-
-@kernel(inline=True)
-def dense_step(M, x, u0, u1, y, xn):  # pragma: no cover - compiled
-    """One sample of the dense form: the outputs of the state before the
-    update (:func:`outputs`, returned y[0]), then :func:`dense_update`."""
-    outputs(M, x, u0, u1, y)
-    dense_update(M, x, u0, u1, xn)
     return y[0]
 
 
@@ -278,9 +244,25 @@ def dense_run(M, x, u, y, xn):  # pragma: no cover - compiled
 @kernel(inline=True)
 def modal_step(M, x, u0, u1, y):  # pragma: no cover - compiled
     """One sample of the real modal form: the outputs of the state before the
-    update (:func:`outputs`, returned y[0]), then :func:`modal_update`."""
-    outputs(M, x, u0, u1, y)
-    modal_update(M, x, u0, u1)
+    update, then each state r from its own old value, the inputs, its left
+    neighbour's old value and its right neighbour's (not yet updated)."""
+    n = x.shape[0]
+    p = y.shape[0]
+    for j in range(p):
+        acc = M[n + j, n] * u0 + M[n + j, n + 1] * u1
+        for i in range(n):
+            acc += M[n + j, i] * x[i]
+        y[j] = acc
+    prev = 0.0
+    for r in range(n):
+        cur = x[r]
+        acc = M[r, 1] * cur + M[r, 3] * u0 + M[r, 4] * u1
+        if r > 0:
+            acc += M[r, 0] * prev
+        if r < n - 1:
+            acc += M[r, 2] * x[r + 1]
+        prev = cur
+        x[r] = acc
     return y[0]
 
 
@@ -321,15 +303,16 @@ def step(rec, u0, u1):  # pragma: no cover - compiled
 @kernel(inline=True)
 def modal_advance(M, x, u0, u1):  # pragma: no cover - compiled
     """The post-update variant of :func:`modal_step` for three outputs (the
-    closed loop's plant): :func:`modal_update`, then returns (y_0, y_1, y_2)
-    = C x + D u of the updated state, each summed as in :func:`outputs` but
-    accumulated as the states are updated. No missing-sample rule: the
-    plant's inputs are always finite."""
+    closed loop's plant): the same update, then returns (y_0, y_1, y_2) =
+    C x + D u of the updated state, accumulated as the states are updated:
+    D u plus the even states' terms in order, plus the odd states' terms
+    summed apart (two chains of half the latency). No missing-sample rule:
+    the plant's inputs are always finite."""
     n = x.shape[0]
     y0 = M[n, n] * u0 + M[n, n + 1] * u1
     y1 = M[n + 1, n] * u0 + M[n + 1, n + 1] * u1
     y2 = M[n + 2, n] * u0 + M[n + 2, n + 1] * u1
-    z0 = 0.0  # the odd states' terms, summed apart: two chains of half the latency
+    z0 = 0.0
     z1 = 0.0
     z2 = 0.0
     prev = 0.0
@@ -355,11 +338,17 @@ def modal_advance(M, x, u0, u1):  # pragma: no cover - compiled
 
 @kernel
 def dense_advance(M, x, u0, u1, y, xn):  # pragma: no cover - compiled
-    """:func:`modal_advance` in the dense form: :func:`dense_update`, then
-    the three outputs of the updated state (also left in y). Not inlined:
-    inlined, the rarely taken branch slows the plant's sub-step loop."""
-    dense_update(M, x, u0, u1, xn)
-    outputs(M, x, u0, u1, y)
+    """:func:`modal_advance` in the dense form: the update of
+    :func:`dense_step`, then the three outputs of the updated state, summed
+    as there (also left in y). Not inlined: inlined, the rarely taken branch
+    slows the plant's sub-step loop."""
+    dense_step(M, x, u0, u1, y, xn)  # (the outputs of the state before, overwritten)
+    n = x.shape[0]
+    for j in range(y.shape[0]):
+        acc = M[n + j, n] * u0 + M[n + j, n + 1] * u1
+        for i in range(n):
+            acc += M[n + j, i] * x[i]
+        y[j] = acc
     return y[0], y[1], y[2]
 
 
