@@ -304,17 +304,13 @@ def step(rec, u0, u1):  # pragma: no cover - compiled
 def modal_advance(M, x, u0, u1):  # pragma: no cover - compiled
     """The post-update variant of :func:`modal_step` for three outputs (the
     closed loop's plant): the same update, then returns (y_0, y_1, y_2) =
-    C x + D u of the updated state, accumulated as the states are updated:
-    D u plus the even states' terms in order, plus the odd states' terms
-    summed apart (two chains of half the latency). No missing-sample rule:
-    the plant's inputs are always finite."""
+    C x + D u of the updated state, accumulated as the states are updated
+    (D u first, then the states in order). No missing-sample rule: the
+    plant's inputs are always finite."""
     n = x.shape[0]
     y0 = M[n, n] * u0 + M[n, n + 1] * u1
     y1 = M[n + 1, n] * u0 + M[n + 1, n + 1] * u1
     y2 = M[n + 2, n] * u0 + M[n + 2, n + 1] * u1
-    z0 = 0.0
-    z1 = 0.0
-    z2 = 0.0
     prev = 0.0
     for r in range(n):
         cur = x[r]
@@ -325,15 +321,10 @@ def modal_advance(M, x, u0, u1):  # pragma: no cover - compiled
             acc += M[r, 2] * x[r + 1]
         prev = cur
         x[r] = acc
-        if r % 2 == 0:
-            y0 += M[n, r] * acc
-            y1 += M[n + 1, r] * acc
-            y2 += M[n + 2, r] * acc
-        else:
-            z0 += M[n, r] * acc
-            z1 += M[n + 1, r] * acc
-            z2 += M[n + 2, r] * acc
-    return y0 + z0, y1 + z1, y2 + z2
+        y0 += M[n, r] * acc
+        y1 += M[n + 1, r] * acc
+        y2 += M[n + 2, r] * acc
+    return y0, y1, y2
 
 
 @kernel
