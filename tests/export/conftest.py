@@ -12,7 +12,8 @@ import pytest
 from piezocantilever import presets
 from piezocantilever.control import Spring
 from piezocantilever.export import design_controller, design_estimator, generate
-from piezocantilever.export.c_code import input_columns, output_columns, state_members
+from piezocantilever.export.c_code import state_members
+from piezocantilever.export.manifest import step_columns
 from piezocantilever.export.c_host import build_replay, check_state_size, run_replay, \
     state_structure
 
@@ -68,10 +69,10 @@ def _run_c(design, cols, tmp_path, *, precision="double", name="pc_test", extra_
     d = Path(tempfile.mkdtemp(prefix=f"{name}_{precision}_", dir=tmp_path))
     (d / f"{name}.h").write_text(src.header)
     (d / f"{name}.c").write_text(src.source)
+    ins, outs = step_columns(design.kind, design.base_input)
     man = {"name": name, "kind": design.kind, "precision": precision,
            "n_states": design.n_states,
-           "inputs": [c for c, _ in input_columns(design)],
-           "outputs": [c for c, _ in output_columns(design)],
+           "inputs": [c for c, _ in ins], "outputs": [c for c, _ in outs],
            "state": [[n, t, c] for t, n, c, _ in state_members(design)]}
     exe = build_replay(d, d, manifest=man, extra_flags=extra_flags)
     X = np.column_stack([np.asarray(cols[c], float) for c in man["inputs"]])

@@ -24,9 +24,9 @@ from ..errors import ExportError
 from .manifest import inside
 from .templates import render
 
-__all__ = ["CFLAGS", "CompileError", "ReplayError", "check_source", "replay_source",
+__all__ = ["CFLAGS", "CompileError", "ReplayError", "check_source",
            "find_compiler", "compiler_version", "run_cc", "compile_library", "build_replay",
-           "run_replay", "state_structure", "check_state_size", "child_limits",
+           "run_replay", "state_structure", "check_state_size", "run_child",
            "REPLAY_TIMEOUT_S"]
 
 CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic")
@@ -41,34 +41,19 @@ class ReplayError(ExportError):
     """The replay program failed, crashed or ran past its time limit."""
 
 
+def _call(tool: str, name: str, kind: str) -> str:
+    """The step call of ``tool`` ("check" or "replay") for a ``kind`` step."""
+    return render(f"call_{tool}_{kind}.c", name=name, R=f"{name}_real").rstrip("\n")
+
+
 def check_source(*, name: str, kind: str, inputs, outputs, tolerance: float) -> str:
     """``check.c`` of an export (templates/check.c): ``kind`` "estimator" or
     "controller", ``inputs``/``outputs`` the CSV column names in the step's
     argument order."""
     ins, outs = list(inputs), list(outputs)
-    R = f"{name}_real"
-    if kind == "estimator":
-        call = f"            out[0] = (double){name}_step(&s, ({R})in[0], ({R})in[1]);"
-    else:
-        call = (f"            {{\n                {R} u = 0;\n"
-                f"                out[0] = (double){name}_step(&s, ({R})in[0], ({R})in[1], "
-                f"({R})in[2], ({R})in[3],\n"
-                f"                                             ({R})in[4], &u);\n"
-                f"                out[1] = (double)u;\n            }}")
     return render("check.c", name=name, n_in=len(ins), n_out=len(outs),
                   tol=repr(float(tolerance)), in_names=", ".join(f'"{c}"' for c in ins),
-                  out_names=", ".join(f'"{c}"' for c in outs), call=call)
-
-
-def replay_source(*, name: str, kind: str, n_in: int, n_out: int) -> str:
-    """The verifier's replay program (templates/replay.c)."""
-    if kind == "estimator":
-        call = f"    y[0] = (double){name}_step(s, a[0], a[1]);"
-    else:
-        call = (f"    {name}_real u = 0;\n"
-                f"    y[0] = (double){name}_step(s, a[0], a[1], a[2], a[3], a[4], &u);\n"
-                f"    y[1] = (double)u;")
-    return render("replay.c", name=name, n_in=n_in, n_out=n_out, call=call)
+                  out_names=", ".join(f'"{c}"' for c in outs), call=_call("check", name, kind))
 
 
 def find_compiler(compiler: str | None = None) -> str:
@@ -116,35 +101,40 @@ def _build(directory, build_dir, manifest: dict, compiler, flags, extra: str, te
     return b / target
 
 
-def compile_library(directory, build_dir, *, manifest: dict, compiler: str | None = None,
-                    extra_flags=()) -> Path:
+def compile_library(directory, build_dir, *, manifest: dict, compiler: str | None = None) -> Path:
     """NAME.c built into a shared library in ``build_dir`` (for software in
     the loop, which calls the step in its own process), with
     ``NAME_shim_state_size``."""
     name = manifest["name"]
-    return _build(directory, build_dir, manifest, compiler, (*extra_flags, "-fPIC", "-shared"),
+    return _build(directory, build_dir, manifest, compiler, ("-fPIC", "-shared"),
                   f"{name}_shim.c", render("state_size.c", name=name), f"lib{name}.so")
 
 
 def build_replay(directory, build_dir, *, manifest: dict, compiler: str | None = None,
                  extra_flags=()) -> Path:
     """The replay program of the port in ``directory``, built in ``build_dir``."""
-    text = replay_source(name=manifest["name"], kind=manifest["kind"],
-                         n_in=len(manifest["inputs"]), n_out=len(manifest["outputs"]))
+    name = manifest["name"]
+    text = render("replay.c", name=name, n_in=len(manifest["inputs"]),
+                  n_out=len(manifest["outputs"]), call=_call("replay", name, manifest["kind"]))
     return _build(directory, build_dir, manifest, compiler, extra_flags, "replay_main.c", text,
                   "replay")
 
 
-def child_limits(timeout: float):
-    """A ``preexec_fn`` that caps the child's CPU time just past ``timeout``
-    seconds, so that a step that never returns ends even if this process is
-    killed before it can stop the child."""
+def run_child(args, timeout: float, **options):
+    """Run ``args`` in its own session, its CPU time capped just past
+    ``timeout`` seconds (so a step that never returns ends even if this
+    process is killed before it can stop the child): the completed process,
+    or None when it ran past ``timeout`` (it is killed)."""
     import resource  # POSIX only
     cap = int(math.ceil(timeout)) + 1
 
     def limit() -> None:  # pragma: no cover - runs in the child
         resource.setrlimit(resource.RLIMIT_CPU, (cap, cap + 1))
-    return limit
+    try:
+        return subprocess.run(args, capture_output=True, text=True, timeout=timeout,
+                              start_new_session=True, preexec_fn=limit, **options)
+    except subprocess.TimeoutExpired:
+        return None
 
 
 def run_replay(exe, X: np.ndarray, n_out: int, *, batches: int = 0,
@@ -160,18 +150,14 @@ def run_replay(exe, X: np.ndarray, n_out: int, *, batches: int = 0,
         returned a failure status.
     """
     exe = Path(exe)
-    X = np.ascontiguousarray(X, dtype=np.float64)
     n = X.shape[0]
     fin, fout = exe.parent / "replay_in.bin", exe.parent / "replay_out.bin"
-    X.tofile(fin)
-    args = [str(exe), str(fin), str(n), str(fout), str(int(batches)), str(int(steps_per_batch))]
-    try:
-        r = subprocess.run(args, capture_output=True, text=True, timeout=timeout,
-                           cwd=exe.parent, start_new_session=True,
-                           preexec_fn=child_limits(timeout))
-    except subprocess.TimeoutExpired:
+    np.ascontiguousarray(X, dtype=np.float64).tofile(fin)
+    r = run_child([str(exe), str(fin), str(n), str(fout), str(int(batches)),
+                   str(int(steps_per_batch))], timeout, cwd=exe.parent)
+    if r is None:
         raise ReplayError(f"the replay of {n} samples ran past its time limit of {timeout:g} s "
-                          "(a step that does not return?): stopped") from None
+                          "(a step that does not return?): stopped")
     if r.returncode != 0:
         why = f"signal {-r.returncode}" if r.returncode < 0 else f"status {r.returncode}"
         err = r.stderr.strip().splitlines()

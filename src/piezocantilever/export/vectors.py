@@ -47,7 +47,7 @@ from ..io.tables import write_csv
 from ..models import dpm
 from ..readout.noise import bridge_johnson_density
 from ..validation import integer
-from .c_code import input_columns
+from .manifest import step_columns
 from .realization import Design
 
 __all__ = ["TestTrajectory", "estimator_record", "controller_record", "record",
@@ -172,7 +172,7 @@ def estimator_record(design: Design, *, n: int = N_SAMPLES, seed: int = 7) -> di
     est.reset()
     out = np.array([est.update(vk, bk) for vk, bk in zip(V, base)])
     est.reset()
-    cols = [c for c, _ in input_columns(design)]
+    cols = [c for c, _ in step_columns(design.kind, design.base_input)[0]]
     return {"time_s": t, cols[0]: V, cols[1]: base, "force_estimate_n": out}
 
 
@@ -246,10 +246,3 @@ def read_vectors(path, names) -> dict:
         return dict(read_table(path, schema).columns)
     except InputError as exc:
         raise ExportError(str(exc)) from None
-
-
-def split_columns(cols: dict, inputs, outputs):
-    """(inputs (n, n_in), references (n, n_out)) as float64 arrays."""
-    X = np.column_stack([np.asarray(cols[c], float) for c in inputs])
-    Y = np.column_stack([np.asarray(cols[c], float) for c in outputs])
-    return np.ascontiguousarray(X), np.ascontiguousarray(Y)

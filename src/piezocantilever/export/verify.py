@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import math
 import re
-import subprocess
 import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -28,11 +27,11 @@ import numpy as np
 from .. import __version__
 from ..results import Result
 from .c_host import (CFLAGS, REPLAY_TIMEOUT_S, CompileError, build_replay, check_source,
-                     check_state_size, child_limits, compiler_version, find_compiler, run_cc,
+                     check_state_size, compiler_version, find_compiler, run_cc, run_child,
                      run_replay, state_structure)
 from .manifest import MANIFEST, VECTORS, inside, load_manifest, tolerance_for
 from .realization import ExportError
-from .vectors import read_vectors, split_columns
+from .vectors import read_vectors
 from .writer import unit_of
 
 __all__ = ["verify", "VerifyReport", "CFLAGS", "CompileError", "load_manifest"]
@@ -112,13 +111,6 @@ def _errors(out: np.ndarray, Y: np.ndarray, names) -> dict:
     return per
 
 
-def _read_record(d: Path, man: dict):
-    vec = inside(d, VECTORS)
-    cols = read_vectors(vec, ["time_s"] + man["inputs"] + man["outputs"])
-    X, Y = split_columns(cols, man["inputs"], man["outputs"])
-    return cols, X, Y
-
-
 def verify(directory, *, compiler: str | None = None, batches: int = 31,
            steps_per_batch: int = 100_000, run_check: bool = True,
            timeout: float = REPLAY_TIMEOUT_S) -> VerifyReport:
@@ -149,7 +141,8 @@ def verify(directory, *, compiler: str | None = None, batches: int = 31,
     if "c" not in man["targets"]:
         raise ExportError(f"{str(d)!r} holds no C port (targets {man['targets']}): verify "
                           "needs an export with --target c")
-    cols, X, Y = _read_record(d, man)
+    cols = read_vectors(inside(d, VECTORS), ["time_s"] + man["inputs"] + man["outputs"])
+    X, Y = (np.column_stack([cols[c] for c in man[k]]) for k in ("inputs", "outputs"))
     cc = find_compiler(compiler)
     tol = tolerance_for(man["precision"])
     warn, fail = [], []
@@ -238,11 +231,8 @@ def _run_check(d: Path, tmp: str, man: dict, cc: str, tol: float, timeout: float
     exe = Path(tmp) / "check"
     run_cc([cc, *CFLAGS, f"-I{d}", str(src), str(inside(d, f"{name}.c")), "-o", str(exe),
             "-lm"], "check.c")
-    try:
-        r = subprocess.run([str(exe), str(inside(d, VECTORS)), repr(tol)], capture_output=True,
-                           text=True, timeout=timeout, start_new_session=True,
-                           preexec_fn=child_limits(timeout))
-    except subprocess.TimeoutExpired:
+    r = run_child([str(exe), str(inside(d, VECTORS)), repr(tol)], timeout)
+    if r is None:
         return {"ran": True, "status": None, "output": [],
                 "max_rel_error": None, "reason": f"ran past {timeout:g} s"}
     m = _CHECK_LINE.search(r.stdout)

@@ -45,7 +45,7 @@ from .. import __version__
 from ..config import sensor_to_dict
 from ..io.jsonio import to_jsonable
 from ..results import Result
-from .c_code import generate, output_columns, state_members
+from .c_code import generate, state_members
 from .c_host import check_source
 from .manifest import (FORMAT, FORMAT_VERSION, MANIFEST, VECTORS, step_columns,
                        tolerance_for)
@@ -91,21 +91,16 @@ def unit_of(column: str) -> str:
     return ""
 
 
-def _head(design: Design, name: str, precision: str) -> dict:
-    """The fields the JSON document and the manifest both start with."""
-    return {"format": FORMAT, "format_version": FORMAT_VERSION,
-            "piezocantilever_version": __version__, "name": name, "kind": design.kind,
-            "estimator": design.estimator, "controller": design.controller,
-            "precision": precision}
-
-
 def document(design: Design, *, name: str, precision: str, source: str = "") -> dict:
     """The JSON document of ``design`` (module docstring); strict-JSON ready."""
     ins, outs = ([{"name": c, "unit": unit_of(c), "meaning": m} for c, m in cols]
                  for cols in step_columns(design.kind, design.base_input))
-    doc = {
-        **_head(design, name, precision), "sample_rate_hz": design.rate_hz,
-        "sample_time_s": design.dt,
+    info = design.info
+    return to_jsonable({
+        "format": FORMAT, "format_version": FORMAT_VERSION,
+        "piezocantilever_version": __version__, "name": name, "kind": design.kind,
+        "estimator": design.estimator, "controller": design.controller,
+        "precision": precision, "sample_rate_hz": design.rate_hz, "sample_time_s": design.dt,
         "realization": design.form, "prediction_step": design.predictor,
         "base_input": design.base_input, "n_states": design.n_states,
         "inputs": ins, "outputs": outs,
@@ -113,28 +108,42 @@ def document(design: Design, *, name: str, precision: str, source: str = "") -> 
                   for t, n, c, m in state_members(design)],
         "constants": {c.name: c.to_dict() for c in design.constants},
         "matrices": {c.name: c.to_dict() for c in design.extra},
-        "hold_assumptions": design.info.get("hold_assumptions", {}),
-        "single_precision": design.info.get("single_precision", {}),
+        "hold_assumptions": info.get("hold_assumptions", {}),
+        "single_precision": info.get("single_precision", {}),
         "configuration": {"source": source, "sensor": to_jsonable(sensor_to_dict(design.sensor)),
                           "options": to_jsonable(design.options)},
-        "description": {k: v for k, v in design.info.items()
-                        if k not in ("hold_assumptions", "single_precision")},
-    }
-    return to_jsonable(doc)
+        "description": {k: v for k, v in info.items()
+                        if k not in ("hold_assumptions", "single_precision")}})
+
+
+_HEAD = ("format", "format_version", "piezocantilever_version", "name", "kind", "estimator",
+         "controller", "precision")  # the fields the document and the manifest start with
+
+
+def _manifest(doc: dict, *, targets, files, full_scale: dict) -> dict:
+    """The manifest of an export (what :func:`~.manifest.load_manifest` reads back)."""
+    return {**{k: doc[k] for k in _HEAD}, "targets": list(targets),
+            **{k: doc[k] for k in ("sample_rate_hz", "base_input", "realization", "n_states")},
+            "inputs": [c["name"] for c in doc["inputs"]],
+            "outputs": [c["name"] for c in doc["outputs"]],
+            "state": [[m["name"], m["type"], m["count"]] for m in doc["state"]],
+            "full_scale": full_scale, "tolerance": tolerance_for(doc["precision"]),
+            "record": doc["test_record"], "single_precision": doc["single_precision"],
+            "warnings": doc["warnings"],
+            "files": list(files), "configuration": doc["configuration"]}
 
 
 def _mat_dict(design: Design, doc: dict) -> dict:
     """Variables of NAME.mat: each matrix, its units and meanings, the JSON text."""
     cs = design.constants + design.extra
-    out = {c.name: np.atleast_2d(c.value) if c.value.ndim < 2 else c.value for c in cs}
-    units, meanings = {c.name: c.unit for c in cs}, {c.name: c.meaning for c in cs}
-    out.update({"units": units, "meanings": meanings, "sample_time_s": design.dt,
-                "sample_rate_hz": design.rate_hz, "name": doc["name"], "kind": design.kind,
-                "estimator": design.estimator, "controller": design.controller or "",
-                "realization": design.form, "precision": doc["precision"],
-                "piezocantilever_version": doc["piezocantilever_version"],
-                "document_json": json.dumps(doc, allow_nan=False)})
-    return out
+    return {**{c.name: np.atleast_2d(c.value) for c in cs},
+            "units": {c.name: c.unit for c in cs}, "meanings": {c.name: c.meaning for c in cs},
+            "sample_time_s": design.dt, "sample_rate_hz": design.rate_hz, "name": doc["name"],
+            "kind": design.kind, "estimator": design.estimator,
+            "controller": design.controller or "", "realization": design.form,
+            "precision": doc["precision"],
+            "piezocantilever_version": doc["piezocantilever_version"],
+            "document_json": json.dumps(doc, allow_nan=False)}
 
 
 def _same(a: Path, b: Path) -> bool:
@@ -148,8 +157,7 @@ def _plan(*, out, targets, precision: str, name: str, inputs) -> tuple[Path, tup
     """(out, targets, files) of an export after every refusal (one line each)."""
     check_name(name)
     targets = tuple(dict.fromkeys(targets))
-    bad = [t for t in targets if t not in TARGETS]
-    if bad or not targets:
+    if not targets or any(t not in TARGETS for t in targets):
         raise ExportError(f"--target {','.join(targets) or '(none)'}: each target must be one "
                           f"of {list(TARGETS)}")
     if precision not in ("double", "single"):
@@ -186,15 +194,14 @@ def export_warnings(design: Design, *, precision: str, record_info: dict) -> lis
 
 def _write_targets(stage: Path, design: Design, doc: dict, *, targets, name: str,
                    precision: str, source: str) -> None:
-    ins, outs = step_columns(design.kind, design.base_input)
     if "c" in targets:
         src = generate(design, name=name, precision=precision, version=__version__,
                        provenance=f"Sensor: {source}." if source else "")
         (stage / f"{name}.h").write_text(src.header)
         (stage / f"{name}.c").write_text(src.source)
         (stage / "check.c").write_text(check_source(
-            name=name, kind=design.kind, inputs=[c for c, _ in ins],
-            outputs=[c for c, _ in outs], tolerance=tolerance_for(precision)))
+            name=name, kind=design.kind, inputs=[c["name"] for c in doc["inputs"]],
+            outputs=[c["name"] for c in doc["outputs"]], tolerance=tolerance_for(precision)))
     if "json" in targets:
         (stage / f"{name}.json").write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n")
     if "mat" in targets:
@@ -245,32 +252,16 @@ def export(design: Design, *, out, targets=("c",), precision: str = "double",
     try:
         cols = record(design, n=rec_info["samples"])
         write_vectors(stage / VECTORS, cols)
-        full_scale = {c: float(np.max(np.abs(cols[c]))) for c, _ in output_columns(design)}
         _write_targets(stage, design, doc, targets=targets, name=name, precision=precision,
                        source=source)
-        manifest = build_manifest(design, name=name, precision=precision, targets=targets,
-                                  files=files, full_scale=full_scale, document=doc,
-                                  record=rec_info)
+        manifest = _manifest(doc, targets=targets, files=files, full_scale={
+            c["name"]: float(np.max(np.abs(cols[c["name"]]))) for c in doc["outputs"]})
         (stage / MANIFEST).write_text(json.dumps(manifest, indent=1, allow_nan=False) + "\n")
         _move_into_place(stage, out, files)
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise
     return ExportResult(out=out, files=tuple(files), manifest=manifest, vectors=cols)
-
-def build_manifest(design, *, name: str, precision: str, targets, files, full_scale: dict,
-                   document: dict, record: dict) -> dict:
-    """The manifest of an export (what :func:`load_manifest` reads back)."""
-    ins, outs = step_columns(design.kind, design.base_input)
-    return {**_head(design, name, precision), "targets": list(targets), "sample_rate_hz": design.rate_hz,
-            "base_input": design.base_input, "realization": design.form,
-            "n_states": design.n_states,
-            "inputs": [c for c, _ in ins], "outputs": [c for c, _ in outs],
-            "state": [[n, t, c] for t, n, c, _ in state_members(design)],
-            "full_scale": full_scale, "tolerance": tolerance_for(precision),
-            "record": record, "single_precision": document["single_precision"],
-            "warnings": document["warnings"], "files": list(files),
-            "configuration": document["configuration"]}
 
 
 def _move_into_place(stage: Path, out: Path, files) -> None:

@@ -1,0 +1,1 @@
+            out[0] = (double)${name}_step(&s, (${R})in[0], (${R})in[1]);
