@@ -17,8 +17,7 @@ import numpy as np
 from .realization import Design
 from .templates import render
 
-__all__ = ["literal", "table", "chain", "dense_function", "modal_function",
-           "filter_function"]
+__all__ = ["literal", "table", "chain", "modal_function", "filter_function"]
 
 
 def literal(x: float, single: bool) -> str:
@@ -72,29 +71,14 @@ def _force(P: str, names: str, C, D, real: str, zero: str) -> str:
     return f"    const {real} y = {y};"
 
 
-def dense_function(fname: str, P: str, real: str, names, mats, zero: str, doc: str) -> str:
-    """One step of a dense filter (``kernels.filters.dense_step``), unrolled:
-    y = D u + C x of the state before the update, then x <- A x + B u."""
-    A, B, C, D = mats
-    nA, nB = P + names[0], P + names[1]
-    lines = [_force(P, names[2:], C, D, real, zero)]
-    for r in range(A.shape[0]):
-        e = chain([(B[r, 0], f"{nB}[{r}][0] * u0"), (B[r, 1], f"{nB}[{r}][1] * u1")]
-                  + [(A[r, i], f"{nA}[{r}][{i}] * x[{i}]") for i in range(A.shape[0])], zero)
-        lines.append(f"    xn[{r}] = {e};")
-    lines += [f"    x[{r}] = xn[{r}];" for r in range(A.shape[0])]
-    body = "\n".join(lines)
-    unused = "".join(f"    (void){u}; /* its column is zero */\n" for u in ("u1", "u0")
-                     if f"* {u}" not in body)  # the prediction step has no voltage column
-    return render("dense.c", DOC="\n   ".join(textwrap.wrap(doc, 86)), FNAME=fname, P=P,
-                  real=real, NX=f"{P.upper()}N_STATES", UNUSED=unused, BODY=body)
-
-
-def modal_function(P: str, real: str, T, C, D, zero: str) -> str:
+def modal_function(design: Design, kw: dict) -> str:
     """One step of the real modal recursion (``kernels.filters.modal_step``),
     unrolled: the force of the state before the update, then each state from
     its own old value, the inputs, its left neighbour's old value and its right
-    neighbour's (not yet updated), in the order of the Python loop."""
+    neighbour's (not yet updated), in the order of the Python loop. ``kw``:
+    the template fields P, real, ZERO, NX (:mod:`.c_steps`)."""
+    P, real, zero = kw["P"], kw["real"], kw["ZERO"]
+    T, C, D = (design.constant(n).value for n in ("TRI", "C", "D"))
     n = T.shape[0]
     lines = [_force(P, ("C", "D"), C, D, real, zero)]
     for r in range(n):
@@ -107,19 +91,31 @@ def modal_function(P: str, real: str, T, C, D, zero: str) -> str:
         if r < n - 1:
             terms.append((T[r, 2], f"{P}TRI[{r}][2] * x[{r + 1}]"))
         lines.append(f"    x[{r}] = {chain(terms, zero)};")
-    return render("modal.c", P=P, real=real, NX=f"{P.upper()}N_STATES",
-                  BODY="\n".join(lines))
+    return render("modal.c", BODY="\n".join(lines), **kw)
 
 
-def filter_function(design: Design, P: str, real: str, zero: str, *,
-                    predict: bool = False) -> str:
-    """The estimator's dense filter (``predict``: the Kalman prediction step)."""
+def filter_function(design: Design, kw: dict, *, predict: bool = False) -> str:
+    """The estimator's dense filter (``predict``: the Kalman prediction step),
+    one step of ``kernels.filters.dense_step`` unrolled: y = D u + C x of the
+    state before the update, then x <- A x + B u."""
+    P, real, zero = kw["P"], kw["real"], kw["ZERO"]
     names = ("PA", "PB", "PC", "PD") if predict else ("A", "B", "C", "D")
+    A, B, C, D = (design.constant(n).value for n in names)
+    nA, nB = P + names[0], P + names[1]
+    lines = [_force(P, names[2:], C, D, real, zero)]
+    for r in range(A.shape[0]):
+        e = chain([(B[r, 0], f"{nB}[{r}][0] * u0"), (B[r, 1], f"{nB}[{r}][1] * u1")]
+                  + [(A[r, i], f"{nA}[{r}][{i}] * x[{i}]") for i in range(A.shape[0])], zero)
+        lines.append(f"    xn[{r}] = {e};")
+    lines += [f"    x[{r}] = xn[{r}];" for r in range(A.shape[0])]
+    body = "\n".join(lines)
+    unused = "".join(f"    (void){u}; /* its column is zero */\n" for u in ("u1", "u0")
+                     if f"* {u}" not in body)  # the prediction step has no voltage column
     doc = ("The Kalman prediction step (no measurement update), dense, on a missing voltage:"
            if predict else "The stabilised inverse with its band limit, dense, as "
            "kernels.observers.paper_run runs it (inputs V_c, S'')." if design.form == "paper"
            else "The estimator's filter, dense (kernels.filters.dense_step).")
-    return dense_function("predict_rest" if predict else "filter", P, real, names,
-                          [design.constant(n).value for n in names], zero,
-                          doc + (" returns" if predict else " Returns") + " the force of the "
-                          "state before the update, then updates it.")
+    doc += (" returns" if predict else " Returns") + " the force of the state before the " \
+        "update, then updates it."
+    return render("dense.c", DOC="\n   ".join(textwrap.wrap(doc, 86)),
+                  FNAME="predict_rest" if predict else "filter", UNUSED=unused, BODY=body, **kw)

@@ -14,13 +14,7 @@ from .c_linear import filter_function, literal, modal_function
 from .realization import Design
 from .templates import render
 
-__all__ = ["step_code", "reset_code", "base_argument", "split_prediction"]
-
-
-def base_argument(design: Design) -> str:
-    """The name of the estimator step's base argument."""
-    return "base_position_m" if design.base_input == "position" else \
-        "base_acceleration_m_per_s2"
+__all__ = ["step_code", "reset_code", "split_prediction"]
 
 
 def split_prediction(design: Design) -> bool:
@@ -32,7 +26,7 @@ def split_prediction(design: Design) -> bool:
 def _prediction(design: Design, kw: dict) -> tuple[list[str], str]:
     """(helpers, predict branch of NAME_estimate) of the Kalman prediction step."""
     P = kw["P"]
-    helpers = [filter_function(design, P, kw["real"], kw["ZERO"], predict=True)]
+    helpers = [filter_function(design, kw, predict=True)]
     if not split_prediction(design):
         return helpers + [render("predict_dense.c", **kw)], render(
             "predict_branch.c", END_PREDICTION="", **kw)
@@ -45,21 +39,20 @@ def _prediction(design: Design, kw: dict) -> tuple[list[str], str]:
 
 def _estimate(design: Design, kw: dict) -> list[str]:
     """The helpers of the estimator and ``NAME_estimate``, its missing-sample rule."""
-    P, real, Z = kw["P"], kw["real"], kw["ZERO"]
+    P = kw["P"]
     if design.form == "paper":
         pos = design.base_input == "position"
         base = render("paper_position.c" if pos else "paper_acceleration.c", **kw)
         doc = "two cascaded observers S -> S' -> S'' on the base position" if pos \
             else "the measured base acceleration S''"
-        helpers = [filter_function(design, P, real, Z), render("sign.c", **kw),
+        helpers = [filter_function(design, kw), render("sign.c", **kw),
                    render("paper.c", BASE_CODE=base.rstrip("\n"), BASE_DOC=doc, **kw)]
         run = f"{P}paper(s, v, b)"
     elif design.form == "modal":
-        helpers = [modal_function(P, real, *(design.constant(n).value for n in "TRI C D".split()),
-                                  Z)]
+        helpers = [modal_function(design, kw)]
         run = f"{P}modal(s->x, v, b)"
     else:
-        helpers = [filter_function(design, P, real, Z)]
+        helpers = [filter_function(design, kw)]
         run = f"{P}filter(s->x, v, b)"
     more, branch = _prediction(design, kw) if design.predictor else ([], "")
     on_v, hold_v = ("runs the Kalman prediction step", "") if design.predictor else \
@@ -74,7 +67,8 @@ def step_code(design: Design, P: str, real: str, single: bool) -> tuple[str, str
               NX=f"{P.upper()}N_STATES")
     helpers = _estimate(design, kw)
     if design.kind == "estimator":
-        base = base_argument(design)
+        base = "base_position_m" if design.base_input == "position" else \
+            "base_acceleration_m_per_s2"
         proto = f"{real} {P}step({P}state *s, {real} voltage_v,\n    {real} {base})"
         step = render("estimator_step.c", PROTO=proto, BASE=base, PREDICTED="    s->predicted = "
                       "how == 2;\n" if design.predictor else "", **kw)

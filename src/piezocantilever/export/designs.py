@@ -4,6 +4,7 @@ force controller writes, assembled from what the Python objects run
 
 from __future__ import annotations
 
+import contextlib
 import math
 import warnings
 
@@ -24,22 +25,48 @@ from .realization import (Design, check_estimator_name, const,
 __all__ = ["design_estimator", "design_controller"]
 
 
-def _estimator_parts(est, name: str) -> tuple:
-    """(form, constants, extra matrices, precision model, states, predictor)
-    of the estimator the step runs (:mod:`.realization`)."""
-    if name == "observer":
-        form, (consts, extra, pm) = "paper", paper_parts(est)
-        n = est.inverse_filter.Ad.shape[0]
-    else:
-        form, consts, extra, pm = linear_parts(est)
-        n = est.discrete_filter().Ad.shape[0]
-    return form, consts, extra, pm, int(n), any(c.name == "PA" for c in consts)
+def _estimator(name: str, sensor, *, dt: float, n_modes: int, options,
+               base_input: str = "position", stage=None):
+    """The estimator the design exports, built as :func:`design_estimator`
+    builds it or, given the loop's ``stage`` and no ``options``, as the loop
+    does (:func:`~piezocantilever.control.loop.loop_estimator`). Returns
+    (estimator, form, constants, extra matrices, precision model, states,
+    predictor) (:mod:`.realization`)."""
+    try:
+        if stage is not None and not options:
+            est = loop_estimator(name, sensor, dt=dt, n_modes=n_modes,
+                                 voltage_sigma_density=bridge_johnson_density(sensor),
+                                 position_rms=stage.sensor.noise_rms)
+        else:
+            est = make_estimator(name, sensor, dt=dt, n_modes=n_modes, base_input=base_input,
+                                 **options)
+    except (EstimationError, TypeError) as exc:
+        raise ExportError(f"estimator {name!r}: {exc}") from None
+    form, consts, extra, pm = paper_parts(est) if name == "observer" else linear_parts(est)
+    n = (est.inverse_filter if name == "observer" else est.discrete_filter()).Ad.shape[0]
+    return est, form, consts, extra, pm, int(n), any(c.name == "PA" for c in consts)
+
+
+@contextlib.contextmanager
+def _noted(notes: list, *, loop: bool):
+    """The warnings of the block appended to ``notes``: every one, NyquistWarning
+    always shown (an estimator); every UserWarning, each shown (the loop)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", Warning if loop else NyquistWarning)
+        yield
+    notes += [str(w.message) for w in caught
+              if issubclass(w.category, UserWarning if loop else Warning)]
 
 
 def _info(est, notes, **more) -> dict:
     """The description of a design: the estimator's notes and info, the warnings."""
     return {"notes": list(est.notes), "estimator_info": to_jsonable(getattr(est, "info", {})),
             "warnings": notes, **more}
+
+
+def _rate(estimator: str, rate_hz) -> float:
+    check_estimator_name(estimator)
+    return positive(rate_hz, where="rate", unit="Hz", error=ExportError)
 
 
 def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int = 4,
@@ -72,20 +99,13 @@ def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int 
     >>> d.form, d.predictor, d.n_states
     ('modal', True, 10)
     """
-    check_estimator_name(estimator)
-    rate_hz = positive(rate_hz, where="rate", unit="Hz", error=ExportError)
-    dt = 1.0 / rate_hz
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", NyquistWarning)
-        try:
-            est = make_estimator(estimator, sensor, dt=dt, n_modes=n_modes,
-                                 base_input=base_input, **options)
-        except (EstimationError, TypeError) as exc:
-            raise ExportError(f"estimator {estimator!r}: {exc}") from None
-    notes = [str(w.message) for w in caught]
+    rate_hz = _rate(estimator, rate_hz)
+    dt, notes = 1.0 / rate_hz, []
+    with _noted(notes, loop=False):
+        est, form, consts, extra, pm, n, predictor = _estimator(
+            estimator, sensor, dt=dt, n_modes=n_modes, options=options, base_input=base_input)
     info = _info(est, notes, hold_assumptions=hold_assumptions(sensor, estimator, n_modes,
                                                                base_input, dt, in_loop=False))
-    form, consts, extra, pm, n, predictor = _estimator_parts(est, estimator)
     if estimator != "observer":
         info["output_names"] = list(est.output_names)
     info["single_precision"] = single_precision_criterion(pm)
@@ -110,28 +130,6 @@ def _check_surface(stage, surface_position: float) -> None:
     if not (lo_v <= u0 <= hi_v and lo_t <= surface_position <= hi_t):
         raise ExportError(f"surface position {surface_position!r} m is outside the stage's "
                           "reach")
-
-
-def _loop_objects(sensor, estimator: str, controller: str, stage, *, dt: float, n_modes: int,
-                  estimator_options) -> tuple:
-    """(estimator, controller, warnings) as the loop builds them
-    (:func:`~piezocantilever.control.loop.loop_estimator`)."""
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        try:
-            if estimator_options:
-                est = make_estimator(estimator, sensor, dt=dt, n_modes=n_modes,
-                                     base_input="position", **estimator_options)
-            else:
-                est = loop_estimator(estimator, sensor, dt=dt, n_modes=n_modes,
-                                     voltage_sigma_density=bridge_johnson_density(sensor),
-                                     position_rms=stage.sensor.noise_rms)
-        except (EstimationError, TypeError) as exc:
-            raise ExportError(f"estimator {estimator!r}: {exc}") from None
-        ctrl = make_controller(controller, stage, dt=dt)
-    notes = [str(w.message) for w in caught if issubclass(w.category, (NyquistWarning,
-                                                                       UserWarning))]
-    return est, ctrl, notes
 
 
 def _reference_constants(sensor, reference, stage, surface_position: float) -> list:
@@ -234,8 +232,7 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
     -------
     Design
     """
-    check_estimator_name(estimator)
-    rate_hz = positive(rate_hz, where="rate", unit="Hz", error=ExportError)
+    rate_hz = _rate(estimator, rate_hz)
     dt = 1.0 / rate_hz
     if controller not in ("mrcpe", "pi"):
         raise ExportError(f"controller = {controller!r} must be 'mrcpe' or 'pi'")
@@ -246,9 +243,12 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
     positive(plant_step, where="plant_step", unit="s", error=ExportError)
     if reference is None:
         reference = ForceReference(assumed_stiffness=sample.nominal_stiffness(100e-9))
-    est, ctrl, notes = _loop_objects(sensor, estimator, controller, stage, dt=dt,
-                                     n_modes=n_modes, estimator_options=estimator_options)
-    form, ec, extra, pm, n, predictor = _estimator_parts(est, estimator)
+    notes = []
+    with _noted(notes, loop=True):
+        est, form, ec, extra, pm, n, predictor = _estimator(
+            estimator, sensor, dt=dt, n_modes=n_modes, options=estimator_options or {},
+            stage=stage)
+        ctrl = make_controller(controller, stage, dt=dt)
     n_sub = max(1, int(math.ceil(dt / plant_step - 1e-9)))
     dt_loop = (dt / n_sub) * n_sub
     law, pm_law, obs = _law_constants(ctrl, stage, dt=dt, dt_loop=dt_loop)

@@ -215,15 +215,10 @@ def structural_zeros(a, groups=None) -> np.ndarray:
     port agrees with it to that relative 8 eps.
     """
     out = np.array(a, dtype=float)
-    cols = [list(range(out.shape[-1]))] if groups is None or out.ndim < 2 else groups
-    for g in cols:
-        block = out[..., g] if out.ndim >= 2 else out
-        big = np.max(np.abs(block), initial=0.0)
-        block = np.where(np.abs(block) <= ROUND_OFF * big, 0.0, block)
-        if out.ndim >= 2:
-            out[..., g] = block
-        else:
-            out = block
+    for g in [slice(None)] if groups is None or out.ndim < 2 else groups:
+        block = out[..., g]
+        block[np.abs(block) <= ROUND_OFF * np.max(np.abs(block), initial=0.0)] = 0.0
+        out[..., g] = block
     return out
 
 
@@ -350,8 +345,9 @@ def linear_parts(est) -> tuple[str, list, list, list]:
     return form, consts, extra, [("estimator filter", A, B, C[0], D[0])]
 
 
-def paper_parts(est) -> tuple[list, list, dict]:
-    """The paper path's constants as ``kernels.observers.paper_run`` uses them."""
+def paper_parts(est) -> tuple[str, list, list, list]:
+    """The paper path's constants as ``kernels.observers.paper_run`` uses them:
+    ("paper", constants, no extra matrices, its precision model)."""
     par, filt = est.paper_path, est.inverse_filter
     dt, eps = float(par.dt), float(par.eps)
     states = tuple(f"state {i}" for i in range(filt.Ad.shape[0]))
@@ -386,4 +382,4 @@ def paper_parts(est) -> tuple[list, list, dict]:
     rec.append(("complementary filter", np.array([[1.0 / den]]),
                 np.array([[dt / den, eps * dt / den]]), np.array([1.0 / den]),
                 np.array([dt / den, eps * dt / den])))
-    return c, [], rec
+    return "paper", c, [], rec
