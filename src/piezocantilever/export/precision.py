@@ -56,7 +56,6 @@ __all__ = ["SINGLE_TOLERANCE", "FLOAT32_UNIT_ROUNDOFF", "rounding_sensitivity",
 SINGLE_TOLERANCE = 1e-4  # relative error (of full scale) above which float32 is not enough
 FLOAT32_UNIT_ROUNDOFF = 2.0 ** -24
 
-# single precision
 
 def rounding_sensitivity(A, B, C, D, *, n_freq: int = 1024) -> dict:
     """r and the worst pole of one recursion (module docstring).
@@ -67,18 +66,14 @@ def rounding_sensitivity(A, B, C, D, *, n_freq: int = 1024) -> dict:
     """
     A = np.atleast_2d(np.asarray(A, float))
     B = np.asarray(B, float).reshape(A.shape[0], -1)
-    C = np.asarray(C, float).reshape(-1)
-    D = np.asarray(D, float).reshape(-1)
-    n = A.shape[0]
+    C, D = (np.asarray(a, float).reshape(-1) for a in (C, D))
     lam = np.linalg.eigvals(A)
     w = np.unique(np.concatenate([np.linspace(0.0, math.pi, n_freq),
                                   np.abs(np.angle(lam))]))
     aA2, aB2, aC2, aD2 = A ** 2, B ** 2, C ** 2, D ** 2
-    peak_g = np.zeros(B.shape[1])
-    peak_d = np.zeros(B.shape[1])
-    eye = np.eye(n)
+    peak_g, peak_d = np.zeros(B.shape[1]), np.zeros(B.shape[1])
     for wk in w:
-        M = np.exp(1j * wk) * eye - A
+        M = np.exp(1j * wk) * np.eye(A.shape[0]) - A
         try:
             H = np.linalg.solve(M, B)
             g = np.linalg.solve(M.T, C)
@@ -130,15 +125,11 @@ def single_precision_criterion(recursions, *, tolerance: float = SINGLE_TOLERANC
     r = w["relative_error"]
     need = u * w["kappa"] / tolerance
     enough = bool(r <= tolerance)
-    where = (f"{worst}: pole |p| = {math.hypot(*w['pole']):.6g}, 1 - |p| = {w['margin']:.3g}, "
-             f"kappa = {w['kappa']:.3g}")
-    if enough:
-        msg = (f"single precision suffices: expected error {r:.2g} of full scale <= "
-               f"{tolerance:g} ({where}; 1 - |p| >= u kappa / tol = {need:.3g})")
-    else:
-        msg = (f"single precision is not enough: expected error {r:.2g} of full scale exceeds "
-               f"{tolerance:g} ({where}; 1 - |p| < u kappa / tol = {need:.3g}): export in "
-               "double precision")
+    verdict, cmp = ("suffices", "<=") if enough else ("is not enough", "exceeds")
+    msg = (f"single precision {verdict}: expected error {r:.2g} of full scale {cmp} "
+           f"{tolerance:g} ({worst}: pole |p| = {math.hypot(*w['pole']):.6g}, 1 - |p| = "
+           f"{w['margin']:.3g}, kappa = {w['kappa']:.3g}; 1 - |p| {'>=' if enough else '<'} "
+           f"u kappa / tol = {need:.3g})" + ("" if enough else ": export in double precision"))
     out = {"unit_roundoff": u, "expected_relative_error": r, "worst": worst,
            "margin": w["margin"], "pole": w["pole"], "kappa": w["kappa"],
            "margin_needed": need, "tolerance": tolerance, "enough": enough, "message": msg,

@@ -17,8 +17,8 @@ the same bits as one run, whatever the number of threads.
 from __future__ import annotations
 
 import copy
+from collections import namedtuple
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 
@@ -34,23 +34,13 @@ __all__ = ["ModalForm", "complex_notation", "modal_form", "Simulator", "COND_LIM
 @dataclass(frozen=True)
 class ModalForm:
     """The real modal form (:class:`~piezocantilever.kernels.filters.RealModalForm`)
-    in complex notation, one coordinate per block.
-
-    Attributes
-    ----------
-    mu : ndarray, complex, shape (n_m,)
-        Discrete eigenvalue of each block (a - i b for a 2x2 block).
-    W : ndarray, complex, shape (n_m, n_inputs)
-        Input weights.
-    G : ndarray, complex, shape (n_outputs, n_m)
-        Output weights: y = D u + Re(G zeta).
-    V : ndarray, complex, shape (n_states, n_m)
-        x = Re(V zeta).
-    Vinv : ndarray, complex, shape (n_m, n_states)
-        zeta = Vinv x.
-    D : ndarray, shape (n_outputs, n_inputs)
-    condition : float
-        2-norm condition number of the balanced eigenvector matrix.
+    in complex notation, one coordinate zeta per block: ``mu`` (n_m,) the
+    discrete eigenvalue of each block (a - i b for a 2x2 block), ``W``
+    (n_m, n_inputs) the input weights, ``G`` (n_outputs, n_m) the output
+    weights (y = D u + Re(G zeta)), ``V`` (n_states, n_m) and ``Vinv``
+    (n_m, n_states) with x = Re(V zeta), zeta = Vinv x (all complex); ``D``
+    (n_outputs, n_inputs); ``condition`` the 2-norm condition number of the
+    balanced eigenvector matrix.
     """
 
     mu: np.ndarray
@@ -121,19 +111,12 @@ def _first_nonfinite(inputs) -> int:
                   lambda a, b: ~np.logical_and.reduce([np.isfinite(r[a:b]) for r in inputs]))
 
 
-class _Lanes(NamedTuple):
-    """The lane arrays of one model (read-only, shared by :meth:`Simulator.fresh`
-    copies): each (..., n_g, LANES), real and imaginary parts apart."""
-
-    mr: np.ndarray
-    mi: np.ndarray
-    wr: np.ndarray  # (max(4, n_in), n_g, LANES)
-    wi: np.ndarray
-    hr: np.ndarray  # (max(1, n_rows), n_g, LANES)
-    hi: np.ndarray
-    d: np.ndarray  # (max(1, n_rows), n_in)
-    c: np.ndarray  # (n_m,) complex: the scale of each coordinate
-    z0: tuple  # (zr, zi) at the start
+# the lane arrays of one model (read-only, shared by Simulator.fresh copies),
+# real and imaginary parts apart: mu (n_g, LANES), the input weights
+# (max(4, n_in), n_g, LANES), the output weights and the feedthrough
+# (max(1, n_rows), ...), the complex scale c (n_m,) of each coordinate, and the
+# state (zr, zi) at the start
+_Lanes = namedtuple("_Lanes", "mr mi wr wi hr hi d c z0")
 
 
 def _lane_arrays(form: ModalForm, G: np.ndarray, d: np.ndarray, x0: np.ndarray) -> _Lanes:
@@ -173,15 +156,6 @@ def _checked(Ad, Bd, C, D) -> tuple:
         raise ParameterError(f"inconsistent discrete model shapes Ad{Ad.shape} Bd{Bd.shape} "
                              f"C{C.shape} D{D.shape}")
     return Ad, Bd, C, D
-
-
-def _initial_state(x0, n: int) -> np.ndarray:
-    x0 = np.zeros(n) if x0 is None else np.asarray(x0, dtype=float)
-    if x0.shape != (n,):
-        raise ParameterError(f"initial state has shape {x0.shape}, expected ({n},)")
-    if not np.all(np.isfinite(x0)):
-        raise ParameterError("initial state holds non-finite values")
-    return x0
 
 
 def _realization(Ad, Bd, C, D, method: str, given) -> RealModalForm | None:
@@ -243,7 +217,11 @@ class Simulator:
                  method: str = "auto", realization: RealModalForm | None = None) -> None:
         self.Ad, self.Bd, self.C, self.D = _checked(Ad, Bd, C, D)
         n = self.Ad.shape[0]
-        x0 = _initial_state(x0, n)
+        x0 = np.zeros(n) if x0 is None else np.asarray(x0, dtype=float)
+        if x0.shape != (n,):
+            raise ParameterError(f"initial state has shape {x0.shape}, expected ({n},)")
+        if not np.all(np.isfinite(x0)):
+            raise ParameterError("initial state holds non-finite values")
         self.n_states, self.n_inputs, self.n_outputs = n, self.Bd.shape[1], self.C.shape[0]
         self.states = bool(states)
         self.rows = self.n_outputs + (n if self.states else 0)
