@@ -138,33 +138,25 @@ def estimator_record(design: Design, *, n: int = N_SAMPLES, seed: int = 7) -> di
     dict of str -> ndarray, each of shape (n,)
         ``time_s``, the input columns, ``force_estimate_n``.
     """
-    sensor = design.sensor
-    dt = design.dt
-    T = n * dt
-    t = np.arange(n) * dt
-    fs = 1.0 / dt
-    fb = min(2e3, fs / 50)
-    wb = 2 * math.pi * fb
-    S = 20e-9 * (1 - np.cos(wb * t))
-    A = 20e-9 * wb ** 2 * np.cos(wb * t)
-    f = 100e-9 * _raised(t, 0.1 * T, 0.02 * T, 0)
+    sensor, dt = design.sensor, design.dt
+    T, t, fs = n * dt, np.arange(n) * dt, 1.0 / dt
+    wb = 2 * math.pi * min(2e3, fs / 50)
+    S, A = 20e-9 * (1 - np.cos(wb * t)), 20e-9 * wb ** 2 * np.cos(wb * t)
     wsin = 2 * math.pi * min(5e3, fs / 20)
-    f = f + np.where(t >= 0.3 * T, 30e-9 * np.sin(wsin * (t - 0.3 * T)), 0.0)
     pulse = (t >= 0.7 * T) & (t <= 0.75 * T)
-    f = f + np.where(pulse, 2e-6 * np.sin(math.pi * (t - 0.7 * T) / (0.05 * T)), 0.0)
+    f = (100e-9 * _raised(t, 0.1 * T, 0.02 * T, 0)
+         + np.where(t >= 0.3 * T, 30e-9 * np.sin(wsin * (t - 0.3 * T)), 0.0)
+         + np.where(pulse, 2e-6 * np.sin(math.pi * (t - 0.7 * T) / (0.05 * T)), 0.0))
     truth = dpm(sensor, design.options.get("n_modes", 4) + 4, form="static-correction")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         V = truth.simulate(t, force=f, base_acceleration=A)["voltage"]
     rng = np.random.default_rng(seed)
-    en = bridge_johnson_density(sensor)
-    V = V + rng.standard_normal(n) * en * math.sqrt(0.5 / dt)
+    V = V + rng.standard_normal(n) * bridge_johnson_density(sensor) * math.sqrt(0.5 / dt)
     vmax = abs(truth.sensitivity()) * 1e-6
     V = np.clip(V, -vmax, vmax)
-    if design.base_input == "position":
-        base = S + rng.standard_normal(n) * 0.1e-9
-    else:
-        base = A + rng.standard_normal(n) * 1e-3
+    base = S + rng.standard_normal(n) * 0.1e-9 if design.base_input == "position" else \
+        A + rng.standard_normal(n) * 1e-3
     for signals, at, width in (((V,), 0.4, 10), ((base,), 0.55, 3), ((V, base), 0.6, 1)):
         for x in signals:
             x[int(at * n):int(at * n) + width] = np.nan
@@ -210,9 +202,9 @@ def columns_from_loop(res, trajectory, *, dropout_sensor: str) -> dict:
     v[drop & (dropout_sensor in ("voltage", "both"))] = np.nan
     a[drop & (dropout_sensor in ("position", "both"))] = np.nan
     return {"time_s": t, "voltage_v": v, "stage_position_m": a,
-            "desired_force_n": np.asarray(trajectory(t, 0), float),
-            "desired_force_rate_n_per_s": np.asarray(trajectory(t, 1), float),
-            "desired_force_accel_n_per_s2": np.asarray(trajectory(t, 2), float),
+            **{c: np.asarray(trajectory(t, d), float) for d, c in enumerate((
+                "desired_force_n", "desired_force_rate_n_per_s",
+                "desired_force_accel_n_per_s2"))},
             "force_estimate_n": res["estimated_force"].copy(),
             "stage_command_v": res["stage_command"].copy()}
 
