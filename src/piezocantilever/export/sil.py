@@ -56,22 +56,17 @@ class ExportedController:
                                    compiler=compiler)
         self._lib = ctypes.CDLL(str(lib_path))
         self._State = state_structure(self.manifest, self._lib)
-        self._s = self._State()
-        name = self.manifest["name"]
+        self._s, name = self._State(), self.manifest["name"]
         real = ctypes.c_float if self.manifest["precision"] == "single" else ctypes.c_double
         ps = ctypes.POINTER(self._State)
-
-        def function(what, argtypes, restype):
+        for what, argtypes, restype in (
+                ("init", [ps], None), ("reset", [ps, real], None),
+                ("step", [ps, real, real, real, real, real, ctypes.POINTER(real)], real)):
             f = getattr(self._lib, f"{name}_{what}")
             f.argtypes, f.restype = argtypes, restype
-            return f
-        self._init = function("init", [ps], None)
-        self._reset = function("reset", [ps, real], None)
-        self._step = function("step", [ps, real, real, real, real, real, ctypes.POINTER(real)],
-                              real)
+            setattr(self, f"_{what}", f)
         self._u = real(0.0)
-        self._ps = ctypes.byref(self._s)
-        self._pu = ctypes.byref(self._u)
+        self._ps, self._pu = ctypes.byref(self._s), ctypes.byref(self._u)
         self.init()
 
     def init(self) -> None:
@@ -123,7 +118,6 @@ def run_sil(design, directory, *, trajectory, duration: float, seed: int = 0,
             b = simulate_loop(design.sensor, controller_step=ctrl, **kw)
     finally:
         ctrl.close()
-    ma = a.metrics(start=metrics_start)
-    mb = b.metrics(start=metrics_start)
+    ma, mb = a.metrics(start=metrics_start), b.metrics(start=metrics_start)
     ratio = mb["rms_error_n"] / ma["rms_error_n"] if ma["rms_error_n"] > 0 else math.nan
     return {"python": ma, "exported": mb, "rms_error_ratio": ratio, "results": (a, b)}
