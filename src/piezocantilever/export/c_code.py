@@ -10,8 +10,8 @@ in the same order of evaluation (section 14.2): the recursions of
 path ``kernels.observers.paper_run``, and the controller part of
 ``kernels.loop.run_loop`` with its controller period
 ``kernels.controller.controller_period``. The fixed code is C template files
-shipped with the package (:mod:`.templates`); :mod:`.c_linear` renders the
-recursions, :mod:`.c_steps` the step functions, :mod:`.c_host` the host tools.
+shipped with the package (:mod:`.templates`); :mod:`.c_steps` renders the
+recursions and the step functions, :mod:`.c_host` the host tools.
 
 A C99 compiler without ``-ffast-math`` never reassociates sums; a product and
 a sum fused into one rounding (contraction) would change the last bits,
@@ -29,8 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .c_linear import literal, table
-from .c_steps import reset_code, split_prediction, step_code
+from .c_steps import literal, reset_code, split_prediction, step_code, table
 from .manifest import step_columns
 from .names import check_name
 from .realization import Design, ExportError
