@@ -145,10 +145,6 @@ def verify(directory, *, compiler: str | None = None, batches: int = 31,
     X, Y = (np.column_stack([cols[c] for c in man[k]]) for k in ("inputs", "outputs"))
     cc = find_compiler(compiler)
     tol = tolerance_for(man["precision"])
-    warn, fail = [], []
-    if man.get("tolerance") != tol:
-        warn.append(f"{MANIFEST} states a tolerance of {man.get('tolerance')!r}; the "
-                    f"documented {tol:g} of full scale is applied")
     with tempfile.TemporaryDirectory(prefix="pc-verify-") as tmp:
         exe = build_replay(d, tmp, manifest=man, compiler=cc)
         rep = run_replay(exe, X, Y.shape[1], batches=max(1, int(batches)),
@@ -158,16 +154,8 @@ def verify(directory, *, compiler: str | None = None, batches: int = 31,
     out = rep["outputs"]
     per = _errors(out, Y, man["outputs"])
     rel = max(v["max_rel_error"] for v in per.values())
-    if not rel <= tol:
-        fail.append(f"the port's error {rel:.3g} of full scale exceeds the tolerance {tol:g}")
-    fail += _check_failures(check, rel)
     sp = man.get("single_precision") if isinstance(man.get("single_precision"), dict) else {}
-    w, f = _record_verdict(man, sp)
-    warn, fail = warn + w, fail + f
-    if check and not check.get("ran"):
-        warn.append(f"check.c did not run: {check.get('reason')}")
-    if check.get("as_generated") is False:
-        warn.append("check.c differs from the one this version generates for the manifest")
+    warn, fail = _verdict(man, sp, check, rel, tol)
     replay = {"time_s": np.asarray(cols["time_s"], dtype=float)}
     for j, c in enumerate(man["outputs"]):
         replay.update({f"{c}_python": Y[:, j].copy(), f"{c}_c": out[:, j].copy(),
@@ -185,13 +173,20 @@ def verify(directory, *, compiler: str | None = None, batches: int = 31,
         replay=replay)
 
 
-def _record_verdict(man: dict, sp: dict) -> tuple[list, list]:
-    """(warnings, failures) of the test record's length (theory 14.7): a
-    single-precision port whose criterion predicts too large an error passes
-    only on a record long enough to show it."""
+def _verdict(man: dict, sp: dict, check: dict, rel: float, tol: float) -> tuple[list, list]:
+    """(warnings, failures) of a verification: the tolerance, check.c, and the
+    test record's length (theory 14.7): a single-precision port whose
+    criterion predicts too large an error passes only on a record long
+    enough to show it."""
+    warn, fail = [], []
+    if man.get("tolerance") != tol:
+        warn.append(f"{MANIFEST} states a tolerance of {man.get('tolerance')!r}; the "
+                    f"documented {tol:g} of full scale is applied")
+    if not rel <= tol:
+        fail.append(f"the port's error {rel:.3g} of full scale exceeds the tolerance {tol:g}")
+    fail += _check_failures(check, rel)
     rec = man.get("record") if isinstance(man.get("record"), dict) else {}
     covers = rec.get("covers_slowest_pole") is True
-    warn, fail = [], []
     if not covers:
         warn.append(str(rec.get("message", "the manifest does not state that the test record "
                                            "covers the slowest pole")))
@@ -202,6 +197,10 @@ def _record_verdict(man: dict, sp: dict) -> tuple[list, list]:
         else:
             fail.append("single precision is not established: " + msg + "; and the test "
                         "record is too short to show the error")
+    if check and not check.get("ran"):
+        warn.append(f"check.c did not run: {check.get('reason')}")
+    if check.get("as_generated") is False:
+        warn.append("check.c differs from the one this version generates for the manifest")
     return warn, fail
 
 

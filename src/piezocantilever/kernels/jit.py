@@ -60,14 +60,9 @@ def kernel(func=None, *, entry: bool = False, inline: bool = False, slp: bool = 
         Further ``numba.njit`` options.
     """
     def wrap(f):
-        opts = dict(OPTIONS, **options)
-        if inline:
-            opts["inline"] = "always"
-        k = numba.njit(**opts)(f)
-        if entry:
-            ENTRIES.append(k)
-        if slp:
-            _SLP.add(f)
+        k = numba.njit(**{**OPTIONS, **options, **({"inline": "always"} if inline else {})})(f)
+        ENTRIES.extend([k] if entry else [])
+        _SLP.update([f] if slp else [])
         return k
     return wrap if func is None else wrap(func)
 
@@ -100,8 +95,7 @@ class _Compiling(event.Listener):
     for it (numba holds its compiler lock while the event runs)."""
 
     def __init__(self):
-        self.said = False
-        self.saved = []
+        self.said, self.saved = False, []
 
     def on_start(self, ev):
         f = ev.data["dispatcher"].py_func
