@@ -116,7 +116,7 @@ def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int 
                   predictor=predictor, base_input=base_input, dt=dt, n_states=int(n),
                   constants=tuple([const("DT", dt, "s", "sample time")] + consts),
                   extra=tuple(extra), info=info, sensor=sensor, options=opts,
-                  estimator_object=est, precision_model=pm)
+                  estimator_object=est)
 
 
 # ---------------------------------------------------------------------------
@@ -283,4 +283,4 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
     return Design(kind="controller", estimator=estimator, controller=controller, form=form,
                   predictor=predictor, base_input="position", dt=dt, n_states=int(n),
                   constants=tuple(consts), extra=tuple(extra), info=info, sensor=sensor,
-                  options=opts, estimator_object=est, loop=loop, precision_model=pm)
+                  options=opts, estimator_object=est, loop=loop)

@@ -106,9 +106,6 @@ class Design:
         The Python estimator (and, for a controller, the keyword arguments
         of :func:`~piezocantilever.control.simulate_loop`) that produce the
         reference outputs of the test vectors.
-    precision_model : list of (str, A, B, C, D)
-        The linear recursions the step runs, for the criterion of single
-        precision (module docstring).
     """
 
     kind: str
@@ -126,7 +123,6 @@ class Design:
     options: dict
     estimator_object: object = field(repr=False, default=None)
     loop: dict | None = field(repr=False, default=None)
-    precision_model: list | None = field(repr=False, default=None)
 
     def constant(self, name: str) -> Constant:
         for c in self.constants + self.extra:
