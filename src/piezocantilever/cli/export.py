@@ -96,7 +96,7 @@ def _check_arguments(args) -> None:
     if args.controller is not None and args.base_input != "position":
         raise ExportError("the controller reads the stage position: --base-input "
                           "acceleration applies to an estimator export only")
-    from ..export.names import check_name
+    from ..export import check_name
     check_name(args.name)
 
 

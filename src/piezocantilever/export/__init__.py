@@ -23,7 +23,7 @@ the Python closed loop (software in the loop, :mod:`.sil`).
 
 from .c_code import CSource, generate
 from .designs import design_controller, design_estimator
-from .names import check_name
+from .manifest import check_name
 from .precision import single_precision_criterion
 from .realization import CAUSAL_ESTIMATORS, Design, ExportError
 from .sil import ExportedController, run_sil

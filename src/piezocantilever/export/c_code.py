@@ -30,8 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .c_steps import literal, reset_code, split_prediction, step_code, table
-from .manifest import step_columns
-from .names import check_name
+from .manifest import check_name, step_columns
 from .realization import Design, ExportError
 from .templates import render
 

@@ -47,9 +47,8 @@ from ..io.jsonio import to_jsonable
 from ..results import Result
 from .c_code import generate, state_members
 from .c_host import check_source
-from .manifest import (FORMAT, FORMAT_VERSION, MANIFEST, VECTORS, step_columns,
+from .manifest import (FORMAT, FORMAT_VERSION, MANIFEST, VECTORS, check_name, step_columns,
                        tolerance_for)
-from .names import check_name
 from .realization import Design, ExportError
 from .vectors import record, record_length, write_vectors
 
@@ -226,7 +225,7 @@ def export(design: Design, *, out, targets=("c",), precision: str = "double",
         Arithmetic of the C port (the JSON and MAT matrices are float64).
     name : str
         A C identifier that prefixes the generated symbols and names the
-        files (:func:`~piezocantilever.export.names.check_name`).
+        files (:func:`~piezocantilever.export.manifest.check_name`).
     inputs : sequence of path-like
         Files the export read (the sensor configuration): never overwritten.
     source : str
