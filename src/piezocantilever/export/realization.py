@@ -36,18 +36,14 @@ _SS = "state r per state c"  # the unit of a state matrix
 
 @dataclass(frozen=True)
 class Constant:
-    """One constant of the exported step.
-
-    ``value`` is a float64 array (0-d for a scalar); ``unit`` its SI unit;
-    ``meaning`` one sentence; ``labels`` name the rows of a matrix (states)
-    or the entries of a vector, for the comments of the C code.
-    """
+    """One constant of the exported step."""
 
     name: str
-    value: np.ndarray
-    unit: str
-    meaning: str
-    labels: tuple[str, ...] = ()
+    value: np.ndarray  # float64, 0-d for a scalar
+    unit: str  # its SI unit
+    meaning: str  # one sentence
+    labels: tuple[str, ...] = ()  # the rows of a matrix (states) or the entries of a
+    # vector, for the comments of the C code
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -74,53 +70,26 @@ def const(name, value, unit, meaning, labels=()) -> Constant:
 
 @dataclass(frozen=True)
 class Design:
-    """Everything one export writes: the step's constants and its description.
+    """Everything one export writes: the step's constants and its description."""
 
-    Attributes
-    ----------
-    kind : {"estimator", "controller"}
-    estimator : {"kalman", "inverse", "lpm", "observer"}
-    controller : {"mrcpe", "pi"} or None
-    form : {"modal", "dense", "paper"}
-        How the estimator's filter is realised in the step.
-    predictor : bool
-        A Kalman prediction step runs on a missing voltage sample.
-    base_input : {"position", "acceleration"}
-        The estimator's base signal (a controller reads the stage position).
-    dt : float
-        Sample time [s].
-    n_states : int
-        States of the estimator's filter (0 for none).
-    constants : tuple of Constant
-        What the C step uses, in the order of the C file.
-    extra : tuple of Constant
-        Further matrices for the JSON/MAT targets only (all outputs, the
-        filter in its own coordinates, the modal basis).
-    info : dict
-        JSON-ready description: the estimator's notes and info, the hold
-        assumptions, the controller, the criterion for single precision.
-    sensor : Sensor
-    options : dict
-        The arguments that made the design (provenance).
-    estimator_object, loop : object, dict
-        The Python estimator (and, for a controller, the keyword arguments
-        of :func:`~piezocantilever.control.simulate_loop`) that produce the
-        reference outputs of the test vectors.
-    """
-
-    kind: str
-    estimator: str
-    controller: str | None
-    form: str
-    predictor: bool
-    base_input: str
-    dt: float
-    n_states: int
-    constants: tuple[Constant, ...]
-    extra: tuple[Constant, ...]
-    info: dict
+    kind: str  # "estimator" or "controller"
+    estimator: str  # "kalman", "inverse", "lpm" or "observer"
+    controller: str | None  # "mrcpe", "pi", or None for an estimator
+    form: str  # how the estimator's filter is realised in the step: "modal", "dense", "paper"
+    predictor: bool  # a Kalman prediction step runs on a missing voltage sample
+    base_input: str  # the estimator's base signal, "position" or "acceleration" (a
+    # controller reads the stage position)
+    dt: float  # sample time [s]
+    n_states: int  # states of the estimator's filter (0 for none)
+    constants: tuple[Constant, ...]  # what the C step uses, in the order of the C file
+    extra: tuple[Constant, ...]  # further matrices for the JSON/MAT targets only (all
+    # outputs, the filter in its own coordinates, the modal basis)
+    info: dict  # JSON-ready description: the estimator's notes and info, the hold
+    # assumptions, the controller, the criterion for single precision
     sensor: Sensor
-    options: dict
+    options: dict  # the arguments that made the design (provenance)
+    # the Python estimator (and, for a controller, the keyword arguments of
+    # control.simulate_loop) that produce the reference outputs of the test vectors
     estimator_object: object = field(repr=False, default=None)
     loop: dict | None = field(repr=False, default=None)
 

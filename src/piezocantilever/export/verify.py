@@ -42,16 +42,7 @@ _CHECK_AGREEMENT = 1e-3  # check.c and the replay compute the same numbers: rela
 
 @dataclass(frozen=True)
 class VerifyReport(Result):
-    """The outcome of :func:`verify`.
-
-    ``max_abs_error`` is that of the force estimate [N]; ``max_rel_error``
-    the largest error relative to full scale over all outputs;
-    ``outputs`` per output: ``max_abs_error`` (in its unit), ``full_scale``,
-    ``max_rel_error``. ``ns_per_step`` the median time of one step [ns];
-    ``tolerance`` the documented one of the precision (theory 14.7);
-    ``passed``: max_rel_error <= tolerance and check.c passed (when run);
-    ``failures`` says why not, one line each.
-    """
+    """The outcome of :func:`verify`."""
 
     directory: str
     name: str
@@ -60,12 +51,12 @@ class VerifyReport(Result):
     controller: str | None
     precision: str
     samples: int
-    max_abs_error: float
-    max_rel_error: float
-    outputs: dict
-    tolerance: float
-    passed: bool
-    ns_per_step: float
+    max_abs_error: float  # of the force estimate [N]
+    max_rel_error: float  # the largest error relative to full scale over all outputs
+    outputs: dict  # per output: max_abs_error (in its unit), full_scale, max_rel_error
+    tolerance: float  # the documented one of the precision (theory 14.7)
+    passed: bool  # max_rel_error <= tolerance and check.c passed (when run)
+    ns_per_step: float  # the median time of one step [ns]
     ns_per_step_batches: list
     check_c: dict
     single_precision: dict
@@ -73,7 +64,7 @@ class VerifyReport(Result):
     cflags: list
     version: str
     warnings: list = field(default_factory=list)
-    failures: list = field(default_factory=list)
+    failures: list = field(default_factory=list)  # why it did not pass, one line each
     replay: dict = field(default_factory=dict, repr=False)  # column -> array, see columns()
 
     def to_dict(self) -> dict:
