@@ -30,8 +30,8 @@ def _estimator(name: str, sensor, *, dt: float, n_modes: int, options,
     """The estimator the design exports, built as :func:`design_estimator`
     builds it or, given the loop's ``stage`` and no ``options``, as the loop
     does (:func:`~piezocantilever.control.loop.loop_estimator`). Returns
-    (estimator, form, constants, extra matrices, precision model, states,
-    predictor) (:mod:`.realization`)."""
+    (estimator, constants, precision model, the Design fields of its
+    realisation) (:mod:`.realization`)."""
     try:
         if stage is not None and not options:
             est = loop_estimator(name, sensor, dt=dt, n_modes=n_modes,
@@ -44,7 +44,8 @@ def _estimator(name: str, sensor, *, dt: float, n_modes: int, options,
         raise ExportError(f"estimator {name!r}: {exc}") from None
     form, consts, extra, pm = paper_parts(est) if name == "observer" else linear_parts(est)
     n = (est.inverse_filter if name == "observer" else est.discrete_filter()).Ad.shape[0]
-    return est, form, consts, extra, pm, int(n), any(c.name == "PA" for c in consts)
+    return est, consts, pm, dict(form=form, predictor=any(c.name == "PA" for c in consts),
+                                 n_states=int(n), extra=tuple(extra), estimator_object=est)
 
 
 @contextlib.contextmanager
@@ -102,8 +103,8 @@ def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int 
     rate_hz = _rate(estimator, rate_hz)
     dt, notes = 1.0 / rate_hz, []
     with _noted(notes, loop=False):
-        est, form, consts, extra, pm, n, predictor = _estimator(
-            estimator, sensor, dt=dt, n_modes=n_modes, options=options, base_input=base_input)
+        est, consts, pm, parts = _estimator(estimator, sensor, dt=dt, n_modes=n_modes,
+                                            options=options, base_input=base_input)
     info = _info(est, notes, hold_assumptions=hold_assumptions(sensor, estimator, n_modes,
                                                                base_input, dt, in_loop=False))
     if estimator != "observer":
@@ -112,11 +113,10 @@ def design_estimator(sensor: Sensor, *, estimator: str = "kalman", n_modes: int 
     opts = {"estimator": estimator, "n_modes": int(n_modes), "rate_hz": rate_hz,
             "base_input": base_input, **{k: to_jsonable(v) for k, v in options.items()}}
     est.reset()
-    return Design(kind="estimator", estimator=estimator, controller=None, form=form,
-                  predictor=predictor, base_input=base_input, dt=dt, n_states=int(n),
-                  constants=tuple([const("DT", dt, "s", "sample time")] + consts),
-                  extra=tuple(extra), info=info, sensor=sensor, options=opts,
-                  estimator_object=est)
+    return Design(kind="estimator", estimator=estimator, controller=None,
+                  base_input=base_input, dt=dt,
+                  constants=tuple([const("DT", dt, "s", "sample time")] + consts), info=info,
+                  sensor=sensor, options=opts, **parts)
 
 
 # ---------------------------------------------------------------------------
@@ -245,9 +245,8 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
         reference = ForceReference(assumed_stiffness=sample.nominal_stiffness(100e-9))
     notes = []
     with _noted(notes, loop=True):
-        est, form, ec, extra, pm, n, predictor = _estimator(
-            estimator, sensor, dt=dt, n_modes=n_modes, options=estimator_options or {},
-            stage=stage)
+        est, ec, pm, parts = _estimator(estimator, sensor, dt=dt, n_modes=n_modes,
+                                        options=estimator_options or {}, stage=stage)
         ctrl = make_controller(controller, stage, dt=dt)
     n_sub = max(1, int(math.ceil(dt / plant_step - 1e-9)))
     dt_loop = (dt / n_sub) * n_sub
@@ -280,7 +279,6 @@ def design_controller(sensor: Sensor, *, controller: str = "mrcpe", sample,
                 acquisition=Acquisition(rate_hz=rate_hz),
                 numerics=Numerics(estimator_modes=int(n_modes), plant_step=float(plant_step)))
     est.reset()
-    return Design(kind="controller", estimator=estimator, controller=controller, form=form,
-                  predictor=predictor, base_input="position", dt=dt, n_states=int(n),
-                  constants=tuple(consts), extra=tuple(extra), info=info, sensor=sensor,
-                  options=opts, estimator_object=est, loop=loop)
+    return Design(kind="controller", estimator=estimator, controller=controller,
+                  base_input="position", dt=dt, constants=tuple(consts), info=info,
+                  sensor=sensor, options=opts, loop=loop, **parts)
