@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .c_steps import literal, reset_code, split_prediction, step_code, table
+from .c_steps import literal, split_prediction, step_code, table
 from .manifest import check_name, step_columns
 from .realization import Design, ExportError
 from .templates import render
@@ -126,9 +126,7 @@ def generate(design: Design, *, name: str, precision: str = "double",
                           "precision")
     P, U, real = f"{name}_", name.upper() + "_", f"{name}_real"
     members = state_members(design)
-    helpers, step, proto = step_code(design, P, real, single)
-    reset, init_p, reset_p = reset_code(design, P, real, single, members)
-    code = "\n".join([helpers, step, reset])
+    code, (init_p, reset_p, proto) = step_code(design, P, real, single, members)
     # declare exactly the constants the code uses (an unused static const is a warning)
     used = [c for c in design.constants if re.search(rf"\b{re.escape(P + c.name)}\b", code)]
     title, ctrl = _title(design, precision), design.kind == "controller"

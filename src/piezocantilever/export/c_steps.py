@@ -22,7 +22,7 @@ from .realization import Design
 from .templates import render
 
 __all__ = ["literal", "table", "chain", "modal_function", "filter_function", "step_code",
-           "reset_code", "split_prediction"]
+           "split_prediction"]
 
 
 def literal(x: float, single: bool) -> str:
@@ -170,52 +170,41 @@ def _estimate(design: Design, kw: dict) -> list[str]:
                                     PREDICT=branch, RUN=run, **kw)]
 
 
-def step_code(design: Design, P: str, real: str, single: bool) -> tuple[str, str, str]:
-    """(helpers, step definition, step prototype) of an estimator or controller export."""
+def step_code(design: Design, P: str, real: str, single: bool, members) -> tuple[str, tuple]:
+    """(the C of the step: helpers, step, init and reset; the prototypes of
+    init, reset and step) of an estimator or controller export; ``members``
+    the state layout (:func:`~piezocantilever.export.c_code.state_members`)."""
     kw = dict(P=P, real=real, ZERO=literal(0.0, single), ONE=literal(1.0, single),
               NX=f"{P.upper()}N_STATES")
     helpers = _estimate(design, kw)
-    if design.kind == "estimator":
-        base = "base_position_m" if design.base_input == "position" else \
-            "base_acceleration_m_per_s2"
-        proto = f"{real} {P}step({P}state *s, {real} voltage_v,\n    {real} {base})"
-        step = render("estimator_step.c", PROTO=proto, BASE=base, PREDICTED="    s->predicted = "
-                      "how == 2;\n" if design.predictor else "", **kw)
-        return "\n".join(helpers), step, proto
-    mrcpe = design.controller == "mrcpe"
-    if mrcpe:
-        helpers += [render("vso.c", **kw)] if design.form == "paper" else \
-            [render("sign.c", **kw), render("vso.c", **kw)]
-    proto = (f"{real} {P}step({P}state *s, {real} voltage_v, {real} stage_position_m,\n"
-             f"    {real} desired_force_n, {real} desired_force_rate_n_per_s,\n"
-             f"    {real} desired_force_accel_n_per_s2, {real} *stage_command_v)")
-    rates = ("vel", "accel") if mrcpe else (kw["ZERO"],) * 2
-    step = render("controller_step.c", PROTO=proto, FABS="fabsf" if single else "fabs",
-                  DECL_FF=f"    {real} a_d1, a_d2, vel, accel;\n" if mrcpe else "",
-                  FEEDFORWARD=render("mrcpe_feedforward.c" if mrcpe else "pi_feedforward.c",
-                                     **kw),
-                  LAW=render("mrcpe_law.c" if mrcpe else "pi_law.c", **kw),
-                  ESTIMATES="    s->velocity = %s;\n    s->acceleration = %s;\n" % rates, **kw)
-    return "\n".join(helpers), step, proto
-
-
-def reset_code(design: Design, P: str, real: str, single: bool,
-               members) -> tuple[str, str, str]:
-    """(init/reset definitions, init prototype, reset prototype); ``members``
-    the state layout (:func:`~piezocantilever.export.c_code.state_members`)."""
-    Z = literal(0.0, single)
-    sets = [f"    s->{name} = {'0' if typ == 'int32' else Z};"
+    sets = [f"    s->{name} = {'0' if typ == 'int32' else kw['ZERO']};"
             for typ, name, count, _ in members if name != "x" and count == 1]
     init_p = f"void {P}init({P}state *s)"
     if design.kind == "estimator":
+        base = "base_position_m" if design.base_input == "position" else \
+            "base_acceleration_m_per_s2"
+        proto = render("proto_estimator.c", BASE=base, **kw).rstrip("\n")
+        step = render("estimator_step.c", PROTO=proto, BASE=base, PREDICTED="    s->predicted = "
+                      "how == 2;\n" if design.predictor else "", **kw)
         reset_p, start = f"void {P}reset({P}state *s)", f"{P}reset(s);"
     else:
+        mrcpe = design.controller == "mrcpe"
+        if mrcpe:
+            helpers += [render("vso.c", **kw)] if design.form == "paper" else \
+                [render("sign.c", **kw), render("vso.c", **kw)]
+        proto = render("proto_controller.c", **kw).rstrip("\n")
+        rates = ("vel", "accel") if mrcpe else (kw["ZERO"],) * 2
+        step = render("controller_step.c", PROTO=proto, FABS="fabsf" if single else "fabs",
+                      DECL_FF=f"    {real} a_d1, a_d2, vel, accel;\n" if mrcpe else "",
+                      FEEDFORWARD=render("mrcpe_feedforward.c" if mrcpe else
+                                         "pi_feedforward.c", **kw),
+                      LAW=render("mrcpe_law.c" if mrcpe else "pi_law.c", **kw),
+                      ESTIMATES="    s->velocity = %s;\n    s->acceleration = %s;\n" % rates,
+                      **kw)
         reset_p = f"void {P}reset({P}state *s, {real} stage_position_m)"
-        first = "pos_hat = stage_position_m" if design.controller == "mrcpe" else "integ = s->u"
-        sets += [f"    s->{v};" for v in (
-            "a_hold = stage_position_m", "base_ref = stage_position_m",
-            "surface = stage_position_m", f"u = stage_position_m / {P}STAGE_GAIN", first,
-            "a_d = stage_position_m")]
+        sets.append(render("reset_controller.c", FIRST="pos_hat = stage_position_m" if mrcpe
+                           else "integ = s->u", **kw).rstrip("\n"))
         start = f"{P}reset(s, {P}INITIAL_POSITION);"
-    return render("reset.c", RESET_PROTO=reset_p, INIT_PROTO=init_p, START=start, ZERO=Z,
-                  NX=f"{P.upper()}N_STATES", SETS="\n".join(sets)), init_p, reset_p
+    reset = render("reset.c", RESET_PROTO=reset_p, INIT_PROTO=init_p, START=start,
+                   SETS="\n".join(sets), **kw)
+    return "\n".join(helpers + [step, reset]), (init_p, reset_p, proto)

@@ -1,0 +1,2 @@
+${real} ${P}step(${P}state *s, ${real} voltage_v,
+    ${real} ${BASE})
