@@ -109,11 +109,6 @@ class Design:
 # ---------------------------------------------------------------------------
 # estimators
 
-def _estimator_units(base_input: str) -> tuple[str, str]:
-    return ("m", "base position S") if base_input == "position" else \
-        ("m/s^2", "base acceleration S''")
-
-
 def _modes(m) -> str:
     return "modes " + ", ".join(map(str, m)) if m else "no mode"
 
@@ -261,7 +256,8 @@ def linear_parts(est) -> tuple[str, list, list, list]:
     """
     rec, f = est.recursion, est.discrete_filter()
     n = f.Ad.shape[0]
-    bu, bname = _estimator_units(est.base_input)
+    bu, bname = ("m", "base position S") if est.base_input == "position" else \
+        ("m/s^2", "base acceleration S''")
     names = tuple(getattr(est, "output_names", ("force",)))
     outs = ", ".join(names)
     states = tuple(f"state {i}" for i in range(n))
