@@ -1,12 +1,9 @@
 """Software in the loop: the exported C controller step inside the Python
 closed-loop simulation (docs/theory.md sections 8 and 14).
 
-:class:`ExportedController` compiles an export folder's ``NAME.c`` into a
-shared library and calls ``NAME_step`` through ctypes; it is the
-``controller_step`` hook of :func:`~piezocantilever.control.simulate_loop`
-(python engine), which then applies the C command to its plant in place of
-its own estimator and control law. :func:`run_sil` runs the same loop twice,
-with the Python controller and with the exported one, and reports both
+:class:`ExportedController` is the ``controller_step`` hook of
+:func:`~piezocantilever.control.simulate_loop`; :func:`run_sil` runs the same
+loop with the Python controller and with the exported one and reports both
 loops' metrics. Unlike :func:`~piezocantilever.export.verify.verify`, which
 replays in a child process, software in the loop loads the folder's compiled
 C into this process: run it only on folders whose code you would run.
@@ -33,8 +30,10 @@ class ExportedController:
     """The exported controller step of ``directory`` as a Python callable.
 
     ``controller(voltage_v, stage_position_m, fd, fd1, fd2) -> (u, f_hat)``
-    calls ``NAME_step`` once (NaN marks a missing sample, as in C); the
-    state starts at ``NAME_init``. :attr:`state` reads the C state struct
+    calls ``NAME_step`` of the folder's ``NAME.c``, compiled into a shared
+    library, once through ctypes (NaN marks a missing sample, as in C); the
+    loop applies its command in place of its own estimator and control law.
+    The state starts at ``NAME_init``. :attr:`state` reads the C state struct
     (a ctypes mirror, its size checked against the compiled one).
 
     Parameters

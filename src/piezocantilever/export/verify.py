@@ -2,16 +2,13 @@
 
 :func:`verify` reads the folder, untrusted input, only through
 :func:`~piezocantilever.export.manifest.load_manifest` and takes the
-tolerances from the code. It compiles the port with the system C compiler
-(``$CC`` or ``cc``) and :data:`~piezocantilever.export.c_host.CFLAGS` into the
-replay program (:mod:`.c_host`), run as a child process with a time limit;
+tolerances from the code. It builds the replay program (:mod:`.c_host`)
+with the system C compiler and :data:`~piezocantilever.export.c_host.CFLAGS`,
 compares every replayed output with the Python reference of
 ``test_vectors.csv`` (absolute error, and relative to the output's full
-scale, its largest magnitude over the record); builds and runs the folder's
-``check.c`` on the same vectors with the documented tolerance (it must exit
-0 and agree with the replay); and times the step (batches of calls timed
-inside C, the median, in ns per step). The folder is only read; everything
-is built in a temporary folder.
+scale), runs the folder's ``check.c`` on the same vectors, and times the
+step (batches of calls timed inside C, the median, in ns per step). The
+folder is only read; everything is built in a temporary folder.
 """
 
 from __future__ import annotations
