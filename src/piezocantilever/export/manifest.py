@@ -141,8 +141,7 @@ def _files(man: dict, where: str) -> None:
     if not isinstance(files, list):
         raise ExportError(f"{where}: files = {files!r} must be a list of file names")
     for f in files:
-        if not isinstance(f, str) or not f or Path(f).name != f or f in (".", "..") \
-                or "\\" in f or "/" in f:
+        if not isinstance(f, str) or not f or Path(f).name != f or f == ".." or "\\" in f:
             raise ExportError(f"{where}: file {f!r} is not a plain file name of the folder")
 
 

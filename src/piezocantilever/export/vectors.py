@@ -78,10 +78,8 @@ def record_length(design: Design, *, n: int | None = None) -> dict:
     slowest = min(margins, key=margins.get) if margins else None
     m = margins[slowest] if slowest else 1.0
     need = math.inf if m <= 0 else math.ceil(TIME_CONSTANTS / m)
-    if n is None:
-        n = int(min(max(need, N_SAMPLES), MAX_SAMPLES))
-    else:
-        n = integer(n, where="n_samples", lo=10, error=ExportError)
+    n = int(min(max(need, N_SAMPLES), MAX_SAMPLES)) if n is None else \
+        integer(n, where="n_samples", lo=10, error=ExportError)
     covers = bool(n >= need)
     msg = (f"the test record holds {int(n)} samples, {n * m:.3g} time constants of the "
            f"slowest pole ({slowest}: 1 - |p| = {m:.3g})")
