@@ -41,9 +41,9 @@ class ReplayError(ExportError):
     """The replay program failed, crashed or ran past its time limit."""
 
 
-def _call(tool: str, name: str, kind: str) -> str:
-    """The step call of ``tool`` ("check" or "replay") for a ``kind`` step."""
-    return render(f"call_{tool}_{kind}.c", name=name, R=f"{name}_real").rstrip("\n")
+def _call(template: str, name: str) -> str:
+    """The step call of check.c or of the replay (the template file ``template``)."""
+    return render(template, name=name, R=f"{name}_real").rstrip("\n")
 
 
 def check_source(*, name: str, kind: str, inputs, outputs, tolerance: float) -> str:
@@ -53,7 +53,9 @@ def check_source(*, name: str, kind: str, inputs, outputs, tolerance: float) -> 
     ins, outs = list(inputs), list(outputs)
     return render("check.c", name=name, n_in=len(ins), n_out=len(outs),
                   tol=repr(float(tolerance)), in_names=", ".join(f'"{c}"' for c in ins),
-                  out_names=", ".join(f'"{c}"' for c in outs), call=_call("check", name, kind))
+                  out_names=", ".join(f'"{c}"' for c in outs), call=_call(
+                      "call_check_controller.c" if kind == "controller" else
+                      "call_check_estimator.c", name))
 
 
 def find_compiler(compiler: str | None = None) -> str:
@@ -115,7 +117,9 @@ def build_replay(directory, build_dir, *, manifest: dict, compiler: str | None =
     """The replay program of the port in ``directory``, built in ``build_dir``."""
     name = manifest["name"]
     text = render("replay.c", name=name, n_in=len(manifest["inputs"]),
-                  n_out=len(manifest["outputs"]), call=_call("replay", name, manifest["kind"]))
+                  n_out=len(manifest["outputs"]), call=_call(
+                      "call_replay_controller.c" if manifest["kind"] == "controller" else
+                      "call_replay_estimator.c", name))
     return _build(directory, build_dir, manifest, compiler, extra_flags, "replay_main.c", text,
                   "replay")
 
