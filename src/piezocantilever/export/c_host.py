@@ -153,10 +153,10 @@ def run_replay(exe, X: np.ndarray, n_out: int, *, batches: int = 0,
         The child ran past ``timeout`` seconds (it is killed), crashed, or
         returned a failure status.
     """
-    exe = Path(exe)
+    exe, X = Path(exe), np.ascontiguousarray(X, dtype=np.float64)
     n = X.shape[0]
     fin, fout = exe.parent / "replay_in.bin", exe.parent / "replay_out.bin"
-    np.ascontiguousarray(X, dtype=np.float64).tofile(fin)
+    X.tofile(fin)
     r = run_child([str(exe), str(fin), str(n), str(fout), str(int(batches)),
                    str(int(steps_per_batch))], timeout, cwd=exe.parent)
     if r is None:
