@@ -130,7 +130,8 @@ def verify(directory, *, compiler: str | None = None, batches: int = 31,
         raise ExportError(f"{str(d)!r} holds no C port (targets {man['targets']}): verify "
                           "needs an export with --target c")
     cols = read_vectors(inside(d, VECTORS), ["time_s"] + man["inputs"] + man["outputs"])
-    X, Y = (np.column_stack([cols[c] for c in man[k]]) for k in ("inputs", "outputs"))
+    X, Y = (np.column_stack([np.asarray(cols[c], float) for c in man[k]])
+            for k in ("inputs", "outputs"))
     cc = find_compiler(compiler)
     tol = tolerance_for(man["precision"])
     with tempfile.TemporaryDirectory(prefix="pc-verify-") as tmp:
