@@ -40,12 +40,10 @@ __all__ = ["read_afm", "load_properties", "segment_labels", "JPK_SUFFIXES"]
 
 JPK_SUFFIXES = (".jpk-force", ".jpk-force-map", ".jpk-qi-data", ".jpk-qi-series")
 _SIMPLE = re.compile(r"^[ \t\f]*([^#!\s=:\\][^\s=:\\]*)[ \t\f]*[=:]?[ \t\f]*(.*)$")
-_PAIRS = re.compile(r"^[ \t\f]*([^#!\s=:\\][^\s=:\\]*)[ \t\f]*[=:]?[ \t\f]*(.*)$", re.M)
-_CONTENT = re.compile(r"^[ \t\f]*[^#! \t\f\n]", re.M)  # a line that is not blank or a comment
-_CONTENT_LINE = re.compile(r"^[ \t\f]*([^#! \t\f\n].*)$", re.M)
 _CONTINUED = re.compile(r"\\$", re.M)  # a line ending in a backslash (maybe continued)
 _OTHER_BREAKS = re.compile("[\r\x0b\x0c\x1c\x1d\x1e\x85]")  # line ends of str.splitlines
 _ESCAPES = {"t": "\t", "n": "\n", "r": "\r", "f": "\f"}
+_ESCAPE = re.compile(r"\\(u[0-9a-fA-F]{4}|.)", re.S)
 # the first letters of a word that float() refuses (it takes inf, infinity, nan)
 _WORD_START = frozenset("abcdefghjklmopqrstuvwxyzABCDEFGHJKLMOPQRSTUVWXYZ")
 _lock = threading.Lock()
@@ -57,27 +55,10 @@ def load_properties(fh, mapping=dict):
     docstring); ``fh`` is a binary or text file object."""
     data = fh.read()
     text = data.decode("latin-1") if isinstance(data, bytes) else data
-    if not _OTHER_BREAKS.search(text):
-        escapes = "\\" in text
-        if not escapes or not _CONTINUED.search(text):
-            plain = _plain_pairs(text)
-            if plain is not None:
-                return mapping(plain)
-        if not escapes:
-            # no escapes, no continued lines, lines ended by \n alone: every
-            # line that is not blank or a comment is one pair of _SIMPLE
-            pairs = _PAIRS.findall(text)
-            if len(pairs) == len(_CONTENT.findall(text)):
-                return mapping(pairs)
-        elif not _CONTINUED.search(text):
-            # escapes but no continued lines: the lines that are not blank
-            # or comments, each read on its own
-            out = {}
-            for line in _CONTENT_LINE.findall(text):
-                m = None if "\\" in line else _SIMPLE.match(line)
-                k, v = (m.group(1), m.group(2)) if m is not None else _escaped_pair(line)
-                out[k] = v
-            return mapping(out)
+    if not _OTHER_BREAKS.search(text) and not _CONTINUED.search(text):
+        plain = _plain_pairs(text)
+        if plain is not None:
+            return mapping(plain)
     out = {}
     lines = iter(text.splitlines())
     for line in lines:
@@ -87,11 +68,8 @@ def load_properties(fh, mapping=dict):
         if not stripped or stripped[0] in "#!":
             continue
         m = None if "\\" in stripped else _SIMPLE.match(stripped)
-        if m is not None:
-            out[m.group(1)] = m.group(2)
-        else:
-            k, v = _escaped_pair(stripped)
-            out[k] = v
+        k, v = (m.group(1), m.group(2)) if m is not None else _escaped_pair(stripped)
+        out[k] = v
     return mapping(out)
 
 
@@ -127,39 +105,18 @@ def _continues(line: str) -> bool:
 
 def _escaped_pair(line: str) -> tuple[str, str]:
     """(key, value) of a logical line holding backslash escapes."""
-    key, i, n = [], 0, len(line)
-    while i < n and line[i] not in "=: \t\f":
-        if line[i] == "\\" and i + 1 < n:
-            c, i = _unescape_at(line, i)
-            key.append(c)
-            continue
-        key.append(line[i])
-        i += 1
-    while i < n and line[i] in " \t\f":
-        i += 1
-    if i < n and line[i] in "=:":
-        i += 1
-    while i < n and line[i] in " \t\f":
-        i += 1
-    value, j = [], i
-    while j < n:
-        if line[j] == "\\" and j + 1 < n:
-            c, j = _unescape_at(line, j)
-            value.append(c)
-            continue
-        value.append(line[j])
-        j += 1
-    return "".join(key), "".join(value)
+    i = 0
+    while i < len(line) and line[i] not in "=: \t\f":
+        i += 2 if line[i] == "\\" else 1
+    rest = line[i:].lstrip(" \t\f")
+    if rest[:1] in ("=", ":"):
+        rest = rest[1:].lstrip(" \t\f")
+    return _unescape(line[:i]), _unescape(rest)
 
 
-def _unescape_at(line: str, i: int) -> tuple[str, int]:
-    c = line[i + 1]
-    if c == "u" and i + 6 <= len(line):
-        try:
-            return chr(int(line[i + 2:i + 6], 16)), i + 6
-        except ValueError:
-            pass
-    return _ESCAPES.get(c, c), i + 2
+def _unescape(text: str) -> str:
+    return _ESCAPE.sub(lambda m: chr(int(m[1][1:], 16)) if len(m[1]) == 5
+                       else _ESCAPES.get(m[1], m[1]), text)
 
 
 @contextlib.contextmanager

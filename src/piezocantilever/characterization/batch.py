@@ -16,8 +16,9 @@ ran: serial, process and Dask runs give the same rows, bit for bit.
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +30,7 @@ from .options import FitOptions
 from .reading import read_curves
 from .records import prepare_curve
 from .result import Identification, failed
-from .results_file import (ResultsWriter, failed_row, read_results, row_of, row_units)
+from .results_file import ResultsWriter, column_kind, read_results, row_of, row_units
 from .sources import Sources, curve_id, find_sources, fingerprint, list_sources, options_hash
 
 __all__ = ["BatchResult", "identify_many", "list_sources", "Run"]
@@ -37,6 +38,7 @@ __all__ = ["BatchResult", "identify_many", "list_sources", "Run"]
 _PARALLEL_MIN_FILES = 8
 _IN_FLIGHT_PER_WORKER = 4
 _RUN_KEYS = ("data", "prep")  # extra entries that re-identify a curve, not summary facts
+_PREP_KEYS = ("force_estimate", "base_sign", "force_sign", "spring_constant")
 MAX_JSON_CURVES = 10_000  # beyond this, summary.json carries the summary alone
 
 
@@ -63,41 +65,33 @@ def _value_units(options: FitOptions) -> dict:
 
 def _one_file(job: _Job, run: Run) -> list[tuple[dict, Identification | None]]:
     """Every curve of one file as (row, identification or None)."""
-    units = _value_units(run.options)
     try:
         raws = read_curves(job.path, units=run.prep.get("units"),
                            columns=run.prep.get("columns"))
     except (ValueError, OSError) as exc:  # the readers' errors name the file
-        reason = str(exc) if job.name in str(exc) else f"{job.name}: {exc}"
-        return [(failed_row(units, curve_id=curve_id(job.name, 0), file=job.name, index=0,
-                            source=job.name, reason=reason, input_hash=job.input_hash), None)]
+        ident = failed(run.options, None, str(exc) if job.name in str(exc)
+                       else f"{job.name}: {exc}")
+        ident.info["source"] = job.name
+        return [(row_of(ident, curve_id=curve_id(job.name, 0), file=job.name, index=0,
+                        input_hash=job.input_hash), None)]
     out = []
+    prep = {k: run.prep[k] for k in _PREP_KEYS if k in run.prep}
     for i, raw in enumerate(raws):
         cid = curve_id(job.name, i)
         try:
-            curve = prepare_curve(raw, run.sensor,
-                                  force_estimate=run.prep.get("force_estimate", "auto"),
-                                  base_sign=run.prep.get("base_sign", "auto"),
-                                  force_sign=run.prep.get("force_sign", 1),
-                                  spring_constant=run.prep.get("spring_constant"))
-            ident = identify_curve(curve, run.options)
+            ident = identify_curve(prepare_curve(raw, run.sensor, **prep), run.options)
         except ValueError as exc:
             ident = failed(run.options, None, str(exc), info={"source": raw.source})
         pos = raw.attrs.get("position")
         row = row_of(ident, curve_id=cid, file=job.name, index=i, position=pos,
                      input_hash=job.input_hash)
         if run.keep:
-            ident = _with_id(ident, cid, pos)
+            info = dict(ident.info, curve_id=cid)
+            if pos is not None:
+                info["position_m"] = [float(pos[0]), float(pos[1])]
+            ident = replace(ident, info=info)
         out.append((row, ident if run.keep else None))
     return out
-
-
-def _with_id(ident: Identification, cid: str, pos) -> Identification:
-    from dataclasses import replace
-    info = dict(ident.info, curve_id=cid)
-    if pos is not None:
-        info["position_m"] = [float(pos[0]), float(pos[1])]
-    return replace(ident, info=info)
 
 
 def run_files(jobs, run: Run) -> list:
@@ -110,11 +104,6 @@ def _tasks(jobs: list, workers: int) -> list[list]:
     then leave a worker idle for little time), at most 64 files each."""
     size = max(1, min(64, len(jobs) // max(1, 16 * workers)))
     return [jobs[i:i + size] for i in range(0, len(jobs), size)]
-
-
-def _serial(tasks, run):
-    for task in tasks:
-        yield run_files(task, run)
 
 
 def _preload(tasks, run: Run) -> None:
@@ -221,10 +210,7 @@ class BatchResult(Result):
                                              cols["input_hash"])):
             if keep is None or keep.get(f) == h:
                 last[cid] = j
-        def rank(cid):
-            name, idx = _sort_key(cid)
-            return (order.get(name, -1), idx) if order is not None else (name, idx)
-        idx = np.array([last[c] for c in sorted(last, key=rank)], dtype=int)
+        idx = np.array([last[c] for c in sorted(last, key=lambda c: _rank(c, order))], dtype=int)
         rows = {n: v[idx] for n, v in cols.items()}
         return cls(curves=[], options=options, extra=dict(extra or {}), rows=rows,
                    units=units)
@@ -355,17 +341,15 @@ class BatchResult(Result):
         return int((mask & self.ok_mask()).sum()) >= 2
 
 
-def _sort_key(cid: str):
+def _rank(cid: str, order: dict | None):
+    """A curve id's sort key: its file's rank in ``order`` (by name when None), then its index."""
     name, _, index = cid.rpartition(":")
-    return name, int(index) if index.isdigit() else 0
-
-
-_KINDS = dict.fromkeys(("curve_id", "file", "source", "status", "flags", "input_hash"), object) \
-    | dict.fromkeys(("curve_index", "n_points"), int)  # the table's columns that are not float
+    i = int(index) if index.isdigit() else 0
+    return (order.get(name, -1), i) if order is not None else (name, i)
 
 
 def _stack(rows: list[dict], units: dict) -> dict:
-    return {n: np.array([r[n] for r in rows], dtype=_KINDS.get(n, float)) for n in units}
+    return {n: np.array([r[n] for r in rows], dtype=column_kind(n)) for n in units}
 
 
 def _jobs(sources: Sources, settings_hash: str, done: dict) -> tuple[list, dict]:
@@ -395,7 +379,7 @@ def _stream(tasks, run: Run, workers: int, scheduler):
     if scheduler is not None:
         return _dask(tasks, run, scheduler)
     if workers <= 1:
-        return _serial(tasks, run)
+        return (run_files(task, run) for task in tasks)
     return _local_pool(tasks, run, workers)
 
 
@@ -432,7 +416,6 @@ def identify_many(path, sensor, options: FitOptions, *, units=None, columns=None
     prep = {"units": units, "columns": columns, "force_estimate": force_estimate,
             "base_sign": base_sign, "force_sign": force_sign,
             "spring_constant": spring_constant}
-    from dataclasses import asdict
     settings_hash = options_hash({"options": asdict(options), "prep": prep})
     keep = (results is None) if keep_curves is None else bool(keep_curves)
     run = Run(sensor=sensor, options=options, prep=prep, keep=keep)
@@ -450,28 +433,21 @@ def identify_many(path, sensor, options: FitOptions, *, units=None, columns=None
              "resumed_files": len(sources.files) - len(jobs), "data": str(path), "prep": prep}
     units_row = row_units(_value_units(options))
     kept, rows = [], []
-    writer = ResultsWriter(results, units_row, append=resume) if results is not None else None
-    try:
-        with _Progress(len(jobs), show_progress) as bar:
-            for task_rows in _stream(_tasks(jobs, workers or 1), run, workers or 1, scheduler):
-                for file_rows in task_rows:
-                    if writer is not None:
-                        writer.write_many([r for r, _ in file_rows])
-                    else:
-                        rows.extend(r for r, _ in file_rows)
-                    kept.extend(i for _, i in file_rows if i is not None)
-                    bar.file_done(len(file_rows))
-    finally:
-        if writer is not None:
-            writer.close()
-    rank = lambda cid: (order.get(cid.rpartition(":")[0], -1), _sort_key(cid)[1])  # noqa: E731
-    kept.sort(key=lambda c: rank(c.info["curve_id"]))
-    if writer is not None:
-        res = BatchResult.from_results(results, options=options, keep=hashes,
-                                       order=order)
-        return BatchResult(curves=kept, options=options, extra=extra, rows=res.rows,
-                           units=res.units)
-    rows.sort(key=lambda r: rank(r["curve_id"]))
+    with (ResultsWriter(results, units_row, append=resume) if results is not None
+          else contextlib.nullcontext()) as writer, _Progress(len(jobs), show_progress) as bar:
+        for task_rows in _stream(_tasks(jobs, workers or 1), run, workers or 1, scheduler):
+            for file_rows in task_rows:
+                if writer is not None:
+                    writer.write_many([r for r, _ in file_rows])
+                else:
+                    rows.extend(r for r, _ in file_rows)
+                kept.extend(i for _, i in file_rows if i is not None)
+                bar.file_done(len(file_rows))
+    kept.sort(key=lambda c: _rank(c.info["curve_id"], order))
+    if results is not None:
+        return replace(BatchResult.from_results(results, options=options, keep=hashes,
+                                                extra=extra, order=order), curves=kept)
+    rows.sort(key=lambda r: _rank(r["curve_id"], order))
     return BatchResult(curves=kept, options=options, extra=extra, rows=_stack(rows, units_row),
                        units=units_row)
 

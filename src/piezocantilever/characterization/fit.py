@@ -23,12 +23,9 @@ stage per function:
 3. :func:`_fit`: the contact search in the tip position
    (:mod:`~piezocantilever.characterization.search`), unweighted, then with
    the contact-point weighting held at each pass's contact point; unless
-   the deflection is measured, the fit with the lever in series
-   (:class:`~piezocantilever.characterization.problem.SeriesProblem`),
-   started from it: where w_L comes from the force, the force noise reaches
-   the tip position as -n / k and a fit of f against x would have noise in
-   its abscissa, which flattens the law of a sample much stiffer than the
-   lever (errors in variables);
+   the deflection is measured, finished with the lever in series
+   (:class:`~piezocantilever.characterization.problem.SeriesProblem`,
+   docs/theory.md section 13.1: errors in variables);
 4. :func:`~piezocantilever.characterization.quality.verdict`: the modulus
    is reported only when the data determine it (docs/theory.md section
    13.6), else the curve is refused with the reason;
@@ -36,37 +33,26 @@ stage per function:
    (:func:`~piezocantilever.characterization.problem.covariance`), flags and
    the result.
 
-Contact-point weighting: residual i is weighted by
-w_i = min(|x_i - x0| / delta_w, 1), which fades out the points within
-delta_w of the contact point, where surface layers, roughness and the
-uncertain contact point make any law a poor description (the nanite
-package's ``weight_cp``). The weights are held at the previous pass's x0
-(:mod:`~piezocantilever.characterization.problem`: held weights bring no
-bias when the law holds). The default delta_w is a tenth of the fitted
-indentation depth, so that nine tenths of the contact carry full weight
-whatever the depth or the tip; ``contact_weight`` fixes it (0: off). The
-modulus with the weighting is compared with the unweighted one: when they
-differ by more than three standard errors of their difference (Hausman's
-test, Econometrica 46, 1251, 1978: var(difference) = var(weighted) -
-var(unweighted)), the law does not hold near the contact point and the
-result is flagged ``weighting_dependent``; a fit reaching less than three
-widths into the sample is flagged ``weighting_spans_contact``. The width
-used is reported (``method.contact_weight_m``).
+Contact-point weighting (the nanite package's ``weight_cp``): residual i is
+weighted by w_i = min(|x_i - x0| / delta_w, 1), held at the previous pass's
+x0; delta_w is a tenth of the fitted indentation depth unless
+``contact_weight`` fixes it (0: off), and the weighted modulus is tested
+against the unweighted one (Hausman, Econometrica 46, 1251, 1978): docs/theory.md
+sections 13.4 and 13.6, flags ``weighting_dependent`` and
+``weighting_spans_contact``; the width used is ``method.contact_weight_m``.
 
 Fit range: by default the whole segment, from the baseline to the deepest
 indentation; ``fit_range`` = (lo, hi) in indentation d = x - x0 relative to
 the contact point (refitted three times, as the contact point moves) or,
 with ``absolute``, in the tip position x.
 
-Quality flags (:func:`~piezocantilever.characterization.quality.flags_of`):
-``baseline_not_flat`` (the non-contact residuals spread more than twice the
-noise, or tilt by more than 5 noise levels), ``short_baseline`` (fewer than
-10 points out of contact), ``fit_at_bound``, ``too_few_contact_points``
-(fewer than 50), ``residual_structure`` (residuals correlated and twice the
-noise), ``deep_indentation`` (Hertz beyond d = R / 10),
-``weighting_dependent``, ``weighting_spans_contact`` (above),
-``hysteresis`` (the retract's work departs from the approach's by more
-than 20 %; not judged across a dwell).
+Quality flags (:func:`~piezocantilever.characterization.quality.flags_of`,
+docs/theory.md section 13.6): ``baseline_not_flat`` (the non-contact
+residuals spread more than twice the noise, or tilt by more than 5 noise
+levels), ``short_baseline`` (fewer than 10 points out of contact),
+``residual_structure`` (residuals correlated and twice the noise),
+``hysteresis`` (the retract's work departs from the approach's by more than
+20 %; not judged across a dwell), and the others of section 13.6.
 """
 
 from __future__ import annotations

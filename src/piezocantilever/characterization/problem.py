@@ -53,6 +53,27 @@ _PROFILE_BLOCK = 16  # trials per block of the profile's sums (they stay in cach
 _DIRECT_LAGS = 64  # lags of the autocorrelation summed directly before an FFT
 
 
+def _power_code(law: ContactLaw):
+    """(c, exponent code) of a power law c d^n the kernels hold, else None."""
+    power = law.power()
+    code = None if power is None else indentation.exponent_code(power[1])
+    return None if code is None else (float(power[0]), code)
+
+
+class _Weighted:
+    """The weighted residuals of a problem with ``f``, held weights ``w``
+    (None: ones), ``model`` and ``jac_model``."""
+
+    def point_weights(self, p=None) -> np.ndarray:
+        return np.ones(self.f.size) if self.w is None else self.w
+
+    def residual(self, p):
+        return self.point_weights() * (self.f - self.model(p))
+
+    def jac_residual(self, p):
+        return -self.point_weights()[:, None] * self.jac_model(p)
+
+
 def contact_weights(x: np.ndarray, x0: float, width: float) -> np.ndarray:
     """w_i = min(|x_i - x0| / delta_w, 1) (n,); ones when ``width`` is 0."""
     if width <= 0:
@@ -61,7 +82,7 @@ def contact_weights(x: np.ndarray, x0: float, width: float) -> np.ndarray:
 
 
 @dataclass
-class TipProblem:
+class TipProblem(_Weighted):
     """f = b0 + M g(x - x0) at the tip positions ``x`` (module docstring).
 
     ``offset``: whether b0 is a fitted parameter (else ``f`` has it removed);
@@ -76,9 +97,6 @@ class TipProblem:
     _order: np.ndarray | None = None  # argsort of x, kept: x does not change
     _sorted: tuple | None = None  # (x, f) in that order
     _held: tuple | None = None  # (w, the weighted sums and columns of _weighted)
-
-    def point_weights(self, p=None) -> np.ndarray:
-        return np.ones(self.x.size) if self.w is None else self.w
 
     def unweighted(self) -> TipProblem:
         """The same problem with no weights (the order of x kept)."""
@@ -121,14 +139,13 @@ class TipProblem:
         (:func:`~piezocantilever.kernels.indentation.profile_search`, the
         steps of :func:`~piezocantilever.characterization.search.profile_fit`);
         None for another law."""
-        power = self.law.power()
-        code = None if power is None else indentation.exponent_code(power[1])
-        if code is None:
+        pc = _power_code(self.law)
+        if pc is None:
             return None
         S_w, S_f, S_ff, xs, R = self._weighted()
         return indentation.profile_search(xs, R, self.x.size, np.array([S_w, S_f, S_ff]),
-                                          self.offset, code, float(power[0]), float(lo),
-                                          float(hi), int(n_grid))
+                                          self.offset, pc[1], pc[0], float(lo), float(hi),
+                                          int(n_grid))
 
     def _sums(self, xs, R, x0s) -> np.ndarray:
         """(4, k): sum g wf, sum g w2, sum g^2 w2, sum g^2 over the samples
@@ -137,12 +154,11 @@ class TipProblem:
         (:func:`~piezocantilever.kernels.indentation.power_sums`); another
         shape in blocks of trials, each a matrix product over the samples
         past its first trial."""
-        power = self.law.power()
-        code = None if power is None else indentation.exponent_code(power[1])
-        if code is not None:
-            out = indentation.power_sums(xs, x0s, code, R, 2)
-            out[:2] *= power[0]
-            out[2:] *= power[0] ** 2
+        pc = _power_code(self.law)
+        if pc is not None:
+            out = indentation.power_sums(xs, x0s, pc[1], R, 2)
+            out[:2] *= pc[0]
+            out[2:] *= pc[0] ** 2
             return out
         out = np.empty((4, x0s.size))
         for start in range(0, x0s.size, _PROFILE_BLOCK):
@@ -157,9 +173,6 @@ class TipProblem:
     def model(self, p):
         return p[0] * self.law.shape(self.x - p[1]) + (p[2] if self.offset else 0.0)
 
-    def residual(self, p):
-        return self.point_weights() * (self.f - self.model(p))
-
     def x_at(self, p) -> np.ndarray:
         """The tip positions x (n,) [m]."""
         return self.x
@@ -172,9 +185,6 @@ class TipProblem:
             cols.append(np.ones_like(d))
         return np.column_stack(cols)
 
-    def jac_residual(self, p):
-        return -self.point_weights()[:, None] * self.jac_model(p)
-
     def normal(self, p, r):
         """(J^T J, J^T r) of the weighted residuals ``r`` at ``p``."""
         J = self.jac_residual(p)
@@ -182,7 +192,7 @@ class TipProblem:
 
 
 @dataclass
-class SeriesProblem:
+class SeriesProblem(_Weighted):
     """The lever in series (module docstring): f_hat = M g(d_hat) at each
     sample's advance ``u``, d_hat solving M g(d_hat) + k d_hat = k (u - x0)
     for u > x0 (d_hat = u - x0 < 0 out of contact).
@@ -215,12 +225,11 @@ class SeriesProblem:
         key = (float(M), float(x0))
         if self._last is not None and self._last[0] == key:
             return self._last[1]
-        power = self.law.power()
-        code = None if power is None else indentation.exponent_code(power[1])
+        pc = _power_code(self.law)
         if self._d is None:
             self._d = np.maximum(self.u - x0, 0.0)
-        if code is not None:
-            out = indentation.series_solve(self.u, key[1], key[0], self.k, power[0], code,
+        if pc is not None:
+            out = indentation.series_solve(self.u, key[1], key[0], self.k, pc[0], pc[1],
                                            self._d)
             out = (M * out[0], out[1], out[2], out[3], out[0], out[4])
         else:
@@ -248,22 +257,18 @@ class SeriesProblem:
         return (M * g, np.where(inside, d, h), np.where(inside, -g / D, 0.0),
                 np.where(inside, -k / D, -1.0), g, gp)
 
-    def point_weights(self, p=None) -> np.ndarray:
-        return np.ones(self.u.size) if self.w is None else self.w
-
     def compiled_polish(self, p0, lo: float, hi: float, iterations: int):
         """:func:`polish` in one compiled pass for a power law
         (:func:`~piezocantilever.kernels.indentation.series_polish`, the same
         steps), None for another law."""
-        power = self.law.power()
-        code = None if power is None else indentation.exponent_code(power[1])
-        if code is None:
+        pc = _power_code(self.law)
+        if pc is None:
             return None
         p0 = np.asarray(p0, float)
         if self._d is None:
             self._d = np.maximum(self.u - p0[1], 0.0)
         p, at_bound, sol = indentation.series_polish(
-            self.u, self.f, self.point_weights(), self.k, float(power[0]), code, self.offset,
+            self.u, self.f, self.point_weights(), self.k, pc[0], pc[1], self.offset,
             p0, float(lo), float(hi), int(iterations), self._d)
         # the solve at p kept, as solve() keeps its last
         self._last = ((float(p[0]), float(p[1])),
@@ -289,12 +294,6 @@ class SeriesProblem:
     def x_at(self, p) -> np.ndarray:
         """The measured tip positions u - (f - b0) / k (n,) [m] at the fitted offset."""
         return self.u - (self.f - (p[2] if self.offset else 0.0)) / self.k
-
-    def residual(self, p):
-        return self.point_weights() * (self.f - self.model(p))
-
-    def jac_residual(self, p):
-        return -self.point_weights()[:, None] * self.jac_model(p)
 
     def normal(self, p, r):
         """(J^T J, J^T r) of the weighted residuals (``r``, which they are at

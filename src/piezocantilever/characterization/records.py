@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.ndimage
@@ -300,19 +300,12 @@ def prepare_curve(raw: RawCurve, sensor=None, *, force_estimate: str = "auto",
 def _route(raw: RawCurve) -> tuple[str, str, str, list]:
     """(route, voltage column, position column, notes), refusing missing columns."""
     cols = raw.columns
-    loop_record = "voltage_measured" in cols and "base_measured" in cols
-    vname = "voltage_measured" if loop_record else "voltage"
-    bname = "base_measured" if loop_record else "base_position"
-    if vname in cols:
-        _need(raw, ("time", vname, bname))
-        notes = ["loop record: its measured voltage and base position are used"] \
-            if loop_record else []
-        return "voltage", vname, bname, notes
-    if "force" in cols:
-        _need(raw, ("force", "base_position"))
-        return "force", vname, bname, []
-    _need(raw, ("time", "voltage", "base_position"))
-    raise AssertionError  # pragma: no cover
+    loop = "voltage_measured" in cols and "base_measured" in cols
+    vname, bname = ("voltage_measured", "base_measured") if loop else ("voltage", "base_position")
+    route = "voltage" if vname in cols or "force" not in cols else "force"
+    _need(raw, ("time", vname, bname) if route == "voltage" else ("force", "base_position"))
+    return route, vname, bname, ["loop record: its measured voltage and base position are "
+                                 "used"] if loop else []
 
 
 def _stiffness(raw: RawCurve, sensor, spring_constant) -> tuple[float, str]:
@@ -494,6 +487,3 @@ def load_curves(path, sensor=None, *, units=None, **options) -> list[Curve]:
     """:func:`read_curves` then :func:`prepare_curve` on each."""
     return [prepare_curve(r, sensor, **options) for r in read_curves(path, units=units)]
 
-
-def with_notes(curve: Curve, *notes: str) -> Curve:
-    return replace(curve, notes=curve.notes + tuple(notes))

@@ -32,8 +32,8 @@ import numpy as np
 from ..errors import InputError, OutputError
 from ..io.naming import key, unit_suffix
 
-__all__ = ["TEXT_COLUMNS", "row_of", "failed_row", "row_units", "ResultsWriter",
-           "read_results", "header_of"]
+__all__ = ["TEXT_COLUMNS", "row_of", "row_units", "ResultsWriter", "read_results",
+           "header_of", "column_kind"]
 
 TEXT_COLUMNS = ("curve_id", "file", "source", "status", "flags", "input_hash")
 _BEFORE = ("curve_id", "file", "curve_index", "source", "status")
@@ -65,8 +65,10 @@ def _num(v) -> float:
 
 def row_of(ident, *, curve_id: str, file: str, index: int, position=None,
            input_hash: str = "") -> dict:
-    """The row of one :class:`~piezocantilever.characterization.fit.Identification`."""
+    """The row of one :class:`~piezocantilever.characterization.fit.Identification`
+    (a failed one for a curve that could not be read or prepared)."""
     pos = position if position is not None else ident.info.get("position_m")
+    pos = (None, None) if pos is None else pos
     lo, hi = (tuple(ident.fit_range_m) + (None, None))[:2]
     row = {"curve_id": curve_id, "file": file, "curve_index": int(index),
            "source": ident.source or curve_id, "status": ident.status}
@@ -75,25 +77,15 @@ def row_of(ident, *, curve_id: str, file: str, index: int, position=None,
         row[f"{k}_sd"] = _num(ident.uncertainties.get(k))
     row.update(quality_score=float(ident.quality.get("score", 0.0)),
                flags=";".join(ident.quality.get("flags", [])) or "none",
-               n_points=int(ident.n_points),
-               position_x=_num(pos[0]) if pos is not None else math.nan,
-               position_y=_num(pos[1]) if pos is not None else math.nan,
+               n_points=int(ident.n_points), position_x=_num(pos[0]), position_y=_num(pos[1]),
                fit_range_lo=_num(lo), fit_range_hi=_num(hi), input_hash=input_hash)
     return row
 
 
-def failed_row(value_units: dict, *, curve_id: str, file: str, index: int, source: str,
-               reason: str, position=None, input_hash: str = "") -> dict:
-    """The row of a curve that could not be read or prepared."""
-    row = {"curve_id": curve_id, "file": file, "curve_index": int(index), "source": source,
-           "status": f"failed: {reason}"}
-    for k in value_units:
-        row[k] = row[f"{k}_sd"] = math.nan
-    row.update(quality_score=0.0, flags="none", n_points=0,
-               position_x=_num(position[0]) if position is not None else math.nan,
-               position_y=_num(position[1]) if position is not None else math.nan,
-               fit_range_lo=math.nan, fit_range_hi=math.nan, input_hash=input_hash)
-    return row
+def column_kind(name: str):
+    """The dtype of a table column: object for text, int for counts, else float."""
+    return object if name in TEXT_COLUMNS else int if name in ("curve_index", "n_points") \
+        else float
 
 
 def _cell(v) -> str:
@@ -229,8 +221,7 @@ def read_results(path) -> tuple[dict, dict]:
     cols, units = {}, {}
     for j, (name, unit) in enumerate(names_units):
         cells = [r[j] for r in body]
-        kind = object if name in TEXT_COLUMNS else (
-            int if name in ("curve_index", "n_points") else float)
+        kind = column_kind(name)
         try:
             cols[name] = np.array(cells if kind is object else [kind(c) for c in cells],
                                   dtype=kind)
