@@ -1,22 +1,13 @@
 """Sample characterization from force curves (docs/theory.md section 13).
 
-A force curve (the tip force against the stage advance, approach and
-retract) is read from a file (:mod:`~piezocantilever.characterization.records`, through the project's table
-reader: the voltage route through the cantilever model, or the force
-route), split into segments at the stage's fitted turnaround
-(:mod:`~piezocantilever.characterization.segments`), its drift taken out with the parts out of contact of
-approach and retract (:mod:`~piezocantilever.characterization.baseline`), and its contact law
-(:mod:`piezocantilever.contact`: spring, Hertz, Sneddon's sphere, cone, pyramid;
-Kelvin-Voigt from dynamic protocols in :mod:`~piezocantilever.characterization.dynamic`) fitted with the
-force offset and the contact point (:mod:`~piezocantilever.characterization.fit`, with
-:mod:`~piezocantilever.characterization.search`, :mod:`~piezocantilever.characterization.problem`
-and :mod:`~piezocantilever.characterization.quality`: when the data determine a
-modulus, docs/theory.md section 13.6). Folders, glob patterns and multi-curve files go
-through :mod:`~piezocantilever.characterization.batch` (curve ids in
-:mod:`~piezocantilever.characterization.sources`, the rows and the streamed results file
-in :mod:`~piezocantilever.characterization.results_file`, AFM formats in
-:mod:`~piezocantilever.characterization.afm`); a simulated sample is probed by
-:mod:`~piezocantilever.characterization.probe`.
+A curve is read (:mod:`.reading`, :mod:`.afm`) and prepared (:mod:`.records`:
+the voltage or the force route), split into segments (:mod:`.segments`), its
+baseline removed (:mod:`.baseline`) and its contact law
+(:mod:`piezocantilever.contact`; Kelvin-Voigt in :mod:`.dynamic`) fitted with
+the force offset and the contact point (:mod:`.fit`, :mod:`.search`,
+:mod:`.problem`, :mod:`.quality`). Many curves go through :mod:`.batch`
+(:mod:`.sources`, :mod:`.results_file`); a simulated sample is probed by
+:mod:`.probe`.
 
 >>> from piezocantilever.characterization import FitOptions, identify_file  # doctest: +SKIP
 >>> r = identify_file("curve.csv", sensor, FitOptions(model="hertz", tip_radius=10e-6))  # doctest: +SKIP
@@ -24,7 +15,7 @@ in :mod:`~piezocantilever.characterization.results_file`, AFM formats in
 
 from .batch import BatchResult, identify_many
 from .sources import Sources, curve_id, find_sources, list_sources, refuse_out_inside
-from .errors import IdentificationError
+from ..errors import IdentificationError
 from .. import contact
 from ..contact import (LAW_NAMES, MODEL_NAMES, Cone, ContactLaw, Hertz, Pyramid,
                        SneddonSphere, Spring)

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import IdentificationError
-from .fit import FitOptions, Identification, identify_curve
+from ..errors import IdentificationError
+from .fit import identify_curve
+from .options import FitOptions
 from .reading import RawCurve, read_curves
 from .records import Curve, prepare_curve
+from .result import Identification
 
 __all__ = ["identify_arrays", "identify_record", "identify_file"]
 

@@ -247,43 +247,18 @@ def contact_estimate(f: np.ndarray, a: np.ndarray, sigma: float, *,
 
 @dataclass(frozen=True)
 class Trend:
-    """The baseline trend removed before the fit (module docstring).
+    """The baseline trend removed before the fit (module docstring)."""
 
-    Attributes
-    ----------
-    form : str
-        The ``baseline`` option.
-    drift : float
-        b_t [N/s] removed (0 when not).
-    slope : float
-        b_x [N/m] removed (0 when not).
-    drift_fitted, slope_fitted : float
-        The two slopes as estimated [N/s], [N/m] (nan when not estimated).
-    drift_sd, slope_sd : float
-        Their standard errors.
-    t_ref, a_ref : float
-        t_c [s] and a_c [m].
-    offsets : tuple of float
-        (b_app, b_ret) [N] of the non-contact fit (nan when not estimated).
-    drag_height : float or None
-        h_eff [m] of the drag term when one was fitted.
-    noise : float
-        Noise level of the force [N].
-    notes : tuple of str
-    """
-
-    form: str
-    drift: float = 0.0
-    slope: float = 0.0
-    drift_fitted: float = math.nan
-    slope_fitted: float = math.nan
-    drift_sd: float = math.nan
-    slope_sd: float = math.nan
-    t_ref: float = 0.0
-    a_ref: float = 0.0
-    offsets: tuple = (math.nan, math.nan)
-    drag_height: float | None = None
-    noise: float = 0.0
+    form: str  # the ``baseline`` option
+    drift: float = 0.0  # b_t [N/s] removed (0 when not)
+    slope: float = 0.0  # b_x [N/m] removed (0 when not)
+    drift_fitted: float = math.nan  # b_t as estimated [N/s] (nan when not estimated)
+    slope_fitted: float = math.nan  # b_x as estimated [N/m] (nan when not estimated)
+    drift_sd: float = math.nan  # standard error of drift_fitted [N/s]
+    slope_sd: float = math.nan  # standard error of slope_fitted [N/m]
+    t_ref: float = 0.0  # t_c [s]
+    a_ref: float = 0.0  # a_c [m]
+    drag_height: float | None = None  # h_eff [m] of the drag term when one was fitted
     notes: tuple = field(default_factory=tuple)
 
     def __call__(self, t: np.ndarray, a: np.ndarray) -> np.ndarray:
@@ -396,11 +371,11 @@ def estimate_trend(form: str, *, f: np.ndarray, a: np.ndarray, t: np.ndarray,
         Noise level of ``f`` [N].
     """
     if form in ("offset", "none"):
-        return Trend(form=form, t_ref=t_ref, a_ref=a_ref, noise=sigma)
+        return Trend(form=form, t_ref=t_ref, a_ref=a_ref)
     app = approach[a[approach] < a_nc]
     ret = retract[a[retract] < (a_nc if a_nc_retract is None else a_nc_retract)]
     if app.size < _MIN_POINTS:
-        return Trend(form=form, t_ref=t_ref, a_ref=a_ref, noise=sigma, notes=(
+        return Trend(form=form, t_ref=t_ref, a_ref=a_ref, notes=(
             f"baseline: {app.size} approach points out of contact, too few for a slope; "
             "only an offset is fitted",))
     both = ret.size >= _MIN_POINTS and np.ptp(t[ret]) > 0 and np.ptp(a[ret]) > 0
@@ -421,8 +396,8 @@ def estimate_trend(form: str, *, f: np.ndarray, a: np.ndarray, t: np.ndarray,
             notes.append("baseline: neither slope is determined beyond "
                          f"{_SLOPE_SIGNIFICANCE:g} standard errors: not removed")
     return Trend(form=form, drift=drift, slope=slope, drift_fitted=bt, slope_fitted=bx,
-                 drift_sd=st, slope_sd=sx, t_ref=t_ref, a_ref=a_ref, offsets=fit["offsets"],
-                 drag_height=fit["drag"], noise=sigma, notes=tuple(notes))
+                 drift_sd=st, slope_sd=sx, t_ref=t_ref, a_ref=a_ref, drag_height=fit["drag"],
+                 notes=tuple(notes))
 
 
 def _both_segments(f, a, t, app, ret, t_ref, a_ref, sigma, form) -> dict:
@@ -445,8 +420,8 @@ def _both_segments(f, a, t, app, ret, t_ref, a_ref, sigma, form) -> dict:
     notes = [] if h_eff is None else [
         f"baseline: viscous drag on the lever fitted beside the drift (effective height "
         f"{h_eff:.3g} m); it is not removed"]
-    return {"slopes": (float(coef[2]), sd[0], float(coef[3]), sd[1]),
-            "offsets": (float(coef[0]), float(coef[1])), "drag": h_eff, "notes": notes}
+    return {"slopes": (float(coef[2]), sd[0], float(coef[3]), sd[1]), "drag": h_eff,
+            "notes": notes}
 
 
 def _one_segment(f, a, t, app, ret, t_ref, a_ref, sigma, form) -> dict:
@@ -458,5 +433,4 @@ def _one_segment(f, a, t, app, ret, t_ref, a_ref, sigma, form) -> dict:
     bx, sx = (bt / v, st / abs(v)) if v else (math.nan, math.nan)
     note = ("baseline: no retract out of contact; the approach's slope is one term, "
             + ("taken as drift" if form == "drift" else "removed as a slope"))
-    return {"slopes": (bt, st, bx, sx), "offsets": (float(coef[0]), math.nan), "drag": None,
-            "notes": [note]}
+    return {"slopes": (bt, st, bx, sx), "drag": None, "notes": [note]}

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import IdentificationError, ParameterError
 from ..io.jsonio import to_jsonable
 from ..results import Result
 from .fit import identify_curve
@@ -312,7 +313,6 @@ class BatchResult(Result):
         for c in self.curves:
             if c.info.get("curve_id") == cid:
                 return c
-        from .errors import IdentificationError
         root = data if data is not None else self.extra.get("data")
         if root is None:
             raise IdentificationError(f"curve {cid!r}: the batch kept no curves; give data=")
@@ -425,7 +425,6 @@ def identify_many(path, sensor, options: FitOptions, *, units=None, columns=None
             from ..cluster import usable_cores
             workers = usable_cores()
         if int(workers) < 1:
-            from ..errors import ParameterError
             raise ParameterError(f"workers = {workers!r} must be 1 or more")
         workers = 1 if len(jobs) < _PARALLEL_MIN_FILES else int(workers)
     order = {sources.name(p): i for i, p in enumerate(sources.files)}

@@ -1,28 +1,17 @@
-"""Kelvin-Voigt identification from a dynamic protocol (docs/theory.md section 13).
+"""Kelvin-Voigt identification from a dynamic protocol (docs/theory.md
+sections 13.2 and 13.4).
 
 f = k_s (x - x0) + c_s x': the record is passed through a state-variable
-filter F(s) = w_f^2 / (s^2 + 2 zeta w_f s + w_f^2) (zeta = 1/sqrt(2)),
-which gives F f, F x and s F x without differentiating noise (the
-state-variable filter method; Young, Automatica 17, 23, 1981); then
-F f = k_s F x + c_s (s F x) - k_s x0 is linear in (k_s, c_s, k_s x0). The
-points kept are those past the filter's start-up transient with a filtered
-force above 3 % of its largest (in contact). Residuals of a filtered record
-are correlated over about 1 / (w_f dt) samples; the covariance is inflated
-by that count, or by the residuals' integrated autocorrelation time when
-it is longer.
-
-The filter is discretised with the triangle hold (the record piecewise
-linear between samples), which is exact for the filter of such a record.
-A force estimated from the voltage through the sampled cantilever model
-(the dynamic estimate) carries a model error of its own: that model too
-takes the force as linear between samples, and a smooth force's curvature
-over a sample period, whose mean is f'' dt^2 / 12, is a relative error
-of order (omega dt)^2 / 12 at the record's frequency omega, in gain and
-in phase alike. The dashpot is seen through the phase between force and
-motion (at omega c / k of the force), so that error reaches the damping
-amplified by k / (omega c); it does not average out over a longer record,
-and is added in quadrature to the noise's uncertainties
-(:func:`_hold_error`; docs/theory.md section 13).
+filter F(s) = w_f^2 / (s^2 + 2 zeta w_f s + w_f^2) (zeta = 1/sqrt(2); Young,
+Automatica 17, 23, 1981), so that F f = k_s F x + c_s (s F x) - k_s x0 is
+linear in (k_s, c_s, k_s x0). The points kept are those past the filter's
+start-up transient with a filtered force above 3 % of its largest (in
+contact). Residuals of a filtered record are correlated over about
+1 / (w_f dt) samples; the covariance is inflated by that count, or by the
+residuals' integrated autocorrelation time when it is longer. The filter
+is discretised with the triangle hold, exact for a record piecewise linear
+between samples; the model error of a force estimated through the same
+hold is added in quadrature (:func:`_hold_error`, section 13.4).
 """
 
 from __future__ import annotations
@@ -31,7 +20,7 @@ import math
 
 import numpy as np
 
-from .errors import IdentificationError
+from ..errors import IdentificationError
 from .problem import autocorr_time
 from .records import Curve
 from .result import Identification, failed, units_for
@@ -129,13 +118,9 @@ def identify_kelvin_voigt(curve: Curve, options, *, truth=None, filter_hz: float
 
 def _hold_error(Fx: np.ndarray, sFx: np.ndarray, dt: float, k: float, c: float):
     """(omega, eps, (sd_k, sd_c)): the model error of a force estimated
-    through a triangle hold (module docstring).
-
-    omega [rad/s] is the record's rms frequency in the fitted points,
-    sqrt(sum (s F x)^2 / sum (F x - mean)^2) (the drive's frequency for a
-    sine); eps = (omega dt)^2 / 12. A relative force error eps (1 + j)
-    moves f = (k + j omega c) x to k (1 + eps) - omega c eps and
-    c (1 + eps) + k eps / omega: sd_k = eps sqrt(k^2 + (omega c)^2),
+    through a triangle hold (docs/theory.md section 13.4): omega [rad/s] the
+    rms frequency sqrt(sum (s F x)^2 / sum (F x - mean)^2) of the fitted
+    points, eps = (omega dt)^2 / 12, sd_k = eps sqrt(k^2 + (omega c)^2) and
     sd_c = eps sqrt(c^2 + (k / omega)^2).
     """
     xc = Fx - np.mean(Fx)

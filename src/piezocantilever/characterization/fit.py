@@ -62,9 +62,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..contact import Hertz
-from .baseline import BASELINES, contact_estimate, estimate_trend, line_fit, noise_level
-from .errors import IdentificationError
-from .options import BASELINE_FITS, CONTACT_METHODS, FitOptions, parse_fit_range
+from ..errors import IdentificationError
+from .baseline import contact_estimate, estimate_trend, line_fit, noise_level
+from .options import FitOptions
 from .problem import (SeriesProblem, TipProblem, contact_weights, covariance, polish,
                       sensitivity)
 from .quality import NOISE_FLOOR, RISE_LEVELS, flags_of, hysteresis, score, verdict
@@ -73,8 +73,7 @@ from .result import Identification, failed, units_for
 from .search import first_contact, profile_fit, rise_index, weighted_fit
 from .segments import Segments, split_segments
 
-__all__ = ["FitOptions", "Identification", "identify_curve", "parse_fit_range",
-           "CONTACT_METHODS", "BASELINES", "BASELINE_FITS"]
+__all__ = ["identify_curve"]
 
 # the retract is out of contact this many contact depths before the contact
 # estimate (adhesion holds the tip on the surface past it)

@@ -6,9 +6,8 @@ import math
 from dataclasses import dataclass
 
 from ..contact import ContactLaw, make_law
-from ..errors import shown
+from ..errors import IdentificationError, shown
 from .baseline import BASELINES
-from .errors import IdentificationError
 
 __all__ = ["FitOptions", "parse_fit_range", "CONTACT_METHODS", "BASELINE_FITS", "BASELINES",
            "WEIGHT_FRACTION_OF_DEPTH"]

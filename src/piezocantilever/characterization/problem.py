@@ -9,29 +9,21 @@ Two problems share one protocol (``model``, ``residual``, ``jac_model``,
     (M, b0) for a trial x0, so that its profile over x0 is a sum per trial
     (:meth:`TipProblem.profile`).
 :class:`SeriesProblem`
-    the lever in series: f_i = b0 + M g(d_i), d_i solving
-    M g(d) + k d = k (u_i - x0) at each sample's advance u_i, so that the
-    force noise stays in the fitted force alone (the abscissa is the
-    advance, which holds little noise).
+    the lever in series (section 13.1): f_i = b0 + M g(d_i), d_i solving
+    M g(d) + k d = k (u_i - x0) at each sample's advance u_i.
 
-Both weigh residual i by a weight w_i held fixed during a fit: the
-contact-point weighting w_i = min(|x_i - x0'| / delta_w, 1) at the contact
-point x0' of the previous iterate (:mod:`~piezocantilever.characterization.fit`).
-Weights held fixed give estimating equations sum w_i^2 r_i dm_i/dp = 0
-whose mean is zero at the true parameters for any weights, so the
-weighting costs precision but brings no bias; weights that moved with the
-fitted x0 would add sum 2 w_i w_i' r_i^2 dx0, whose mean is not zero, and
-let the fit slide x0 so that noisy points lose weight (docs/theory.md
-section 13.6).
+Both weigh residual i by a weight w_i held fixed during a fit (the
+contact-point weighting at the previous iterate's contact point,
+:mod:`~piezocantilever.characterization.fit`): held weights cost precision
+but bring no bias (section 13.4).
 
 Uncertainties (:func:`covariance`): the sandwich A^-1 J^T W^2 Sigma W^2 J A^-1,
 A = J^T W^2 J, Sigma = s^2 I with s^2 the weighted variance of the force
 residuals, multiplied by the integrated autocorrelation time of the
 residuals when their lag-1 correlation is significant (initial positive
-sequence; Geyer, Stat. Sci. 7, 473, 1992).
-
-The per-sample loops of the power laws are compiled
-(:mod:`piezocantilever.kernels.indentation`, docs/theory.md section 13.7).
+sequence; Geyer, Stat. Sci. 7, 473, 1992). The per-sample loops of the
+power laws are compiled (:mod:`piezocantilever.kernels.indentation`,
+section 13.7).
 """
 
 from __future__ import annotations
@@ -184,11 +176,6 @@ class TipProblem(_Weighted):
         if self.offset:
             cols.append(np.ones_like(d))
         return np.column_stack(cols)
-
-    def normal(self, p, r):
-        """(J^T J, J^T r) of the weighted residuals ``r`` at ``p``."""
-        J = self.jac_residual(p)
-        return regression.cross(J, J), regression.cross(J, r[:, None])[:, 0]
 
 
 @dataclass

@@ -1,27 +1,13 @@
 """When the data determine a modulus, and the quality flags of one that is
 reported (docs/theory.md section 13.6).
 
-A modulus is reported only when all of these hold (:func:`verdict`); else
-the curve is refused with the first rule it breaks as the reason:
-
-1. at least ``MIN_CONTACT`` = 10 fitted samples lie in contact
-   (``too_few_contact_points``);
-2. a positive fitted modulus, the deepest samples rising five standard
-   errors above the fitted baseline (:func:`~piezocantilever.characterization.baseline.end_rise`)
-   and the law lowering the squared residuals of a straight baseline by at
-   least 25 noise variances (``no_contact``);
-3. the fitted law's force at the deepest point at least ``RISE_LEVELS`` = 5
-   noise levels, and at least ``MIN_CONTACT`` samples at one noise level or
-   more (``not_determined``);
-4. the modulus's relative standard error at most ``MAX_RELATIVE_SD`` = 0.2,
-   i.e. the modulus at least five standard errors from zero
-   (``not_determined``).
-
-The noise level is the robust one of the segment
-(:func:`~piezocantilever.characterization.baseline.noise_level`), and at
-least ``NOISE_FLOOR`` = 1e-9 of the segment's force span and of its largest
-force (and 1e-30 N): a record with no noise (a computed one) is judged at
-the resolution of its numbers.
+:func:`verdict` applies the rules of section 13.6 (``MIN_CONTACT`` samples
+in contact, a rise of ``RISE_LEVELS`` noise levels, a relative standard
+error of at most ``MAX_RELATIVE_SD``) and gives the first one a fit breaks
+as the reason it is refused. The noise level is the segment's robust one
+(:func:`~piezocantilever.characterization.baseline.noise_level`), at least
+``NOISE_FLOOR`` of the segment's force span and of its largest force (and
+1e-30 N): a record with no noise is judged at the resolution of its numbers.
 """
 
 from __future__ import annotations

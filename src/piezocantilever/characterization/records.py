@@ -46,10 +46,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.ndimage
 
-from ..errors import InputError, shown
+from ..errors import IdentificationError, InputError, shown
 from ..io import check_uniform_time
 from .baseline import noise_level, robust_lstsq
-from .errors import IdentificationError
 from .reading import RawCurve, read_curves
 
 __all__ = ["Curve", "prepare_curve", "load_curves", "orient"]

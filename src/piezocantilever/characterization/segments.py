@@ -1,33 +1,24 @@
-"""Approach, dwell and retract of a force curve (docs/theory.md section 13).
+"""Approach, dwell and retract of a force curve (docs/theory.md section 13.6,
+*Segments*).
 
-Without a ``segment`` column the segments come from the stage advance a
-(toward the sample) alone. The turnaround is fitted, not picked: around the
-greatest advance (of a copy smoothed over a few samples, so that one noisy
-sample cannot move it) the advance is modelled by a trapezoidal velocity
-profile,
+A ``segment`` column given with the record takes precedence; without one
+the segments come from the stage advance a (toward the sample) alone. The
+turnaround is fitted, not picked: around the end of the approach's last
+fast run the advance is modelled as a reversal at t_c seen through a
+first-order lag tau (tau = 0: a sharp corner),
 
-    a'(t) = v_a                                   for t <= t1,
-    a'(t) = v_a + (v_r - v_a) (t - t1) / (t2 - t1)  for t1 < t <= t2,
-    a'(t) = v_r                                   for t > t2,
+    a'(t) = v_a                                       for t <= t_c,
+    a'(t) = v_r + (v_a - v_r) exp(-(t - t_c) / tau)   for t > t_c,
 
-the ramp toward the sample at speed v_a, a deceleration and reversal, and
-the ramp away at v_r (t1 = t2 is a sharp corner). Given (t1, t2) the advance
-is linear in its offset, v_a and v_r, so the two times follow from a grid
-search of linear least-squares fits over a window of the record around the
-turn. The approach ends at t1, where the stage stops advancing at its ramp
-speed: the samples of the turnaround itself, where a lagging position sensor
-reads a stage that has already begun to reverse and the force starts to
-relax, are not part of it, as they are not part of the approach segment an
-AFM records (its segment ends where the ramp command reverses). A hold at the
-greatest advance (a dwell) is the run of samples within a tolerance of it
-(three position-noise levels, at least 0.2 % of the travel); the retract
-starts after the reversal and after any dwell. A ``segment`` column given
-with the record takes precedence.
-
-A record that only advances is all approach; one that only recedes is all
-retract. A record that does not come back from its greatest advance by more
-than ``RETURN_SHARE`` of its travel (a hold's creep and modulations are a
-few per cent of it at most) has no retract.
+which is linear in its offset and the two speeds for given (t_c, tau), so
+that these two follow from a grid search of linear least-squares fits over
+a window of the record around the turn (:func:`turnaround`). The approach
+ends at t_c: the samples of the turnaround itself, where a lagging position
+sensor reads a stage that has already begun to reverse and the force starts
+to relax, are not part of it, as they are not part of the approach segment
+an AFM records. The runs that end the approach and start the retract, the
+dwell, and the record that does not come back (by more than
+``RETURN_SHARE`` of its travel) follow section 13.6.
 """
 
 from __future__ import annotations
@@ -38,7 +29,7 @@ import numpy as np
 import scipy.ndimage
 
 from .baseline import noise_level
-from .errors import IdentificationError
+from ..errors import IdentificationError
 
 __all__ = ["Segments", "split_segments", "turnaround", "SEGMENT_NAMES"]
 
@@ -50,22 +41,13 @@ RETURN_SHARE = 0.05
 
 @dataclass(frozen=True)
 class Segments:
-    """Index ranges [start, stop) of the three segments (empty: start == stop).
-
-    Attributes
-    ----------
-    approach, dwell, retract : tuple of int
-    method : str
-        ``"turnaround fit"`` or ``"segment column"``.
-    turn : tuple of float, or None
-        (t1, t2) of the fitted turnaround, in samples.
-    """
+    """Index ranges [start, stop) of the three segments (empty: start == stop)."""
 
     approach: tuple[int, int]
     dwell: tuple[int, int]
     retract: tuple[int, int]
-    method: str
-    turn: tuple | None = None
+    method: str  # "turnaround fit" or "segment column"
+    turn: tuple | None = None  # (t_c, tau) of the fitted turnaround [samples]
 
     @property
     def has_dwell(self) -> bool:
@@ -246,7 +228,7 @@ def split_segments(advance: np.ndarray, labels: np.ndarray | None = None, *,
     # the window grows until it holds five lag times of the reversal
     window = 20
     while True:
-        tc, tau, v_fit, v_next = turnaround(a, j0, window=window, tc_max=min(i_peak, j0 + w))
+        tc, tau, _, _ = turnaround(a, j0, window=window, tc_max=min(i_peak, j0 + w))
         if 5.0 * tau <= window or window >= n // 4:
             break
         window = min(2 * window, n // 4)
@@ -258,6 +240,5 @@ def split_segments(advance: np.ndarray, labels: np.ndarray | None = None, *,
     v_r = -_travel_median(-vel[after:])
     run = _run(vel[after:] <= 0.5 * v_r, -vel[after:], last=False) if v_r < 0 else None
     ret_start = min(n, max(app_end, after + (run[0] if run is not None else 0)))
-    del v_fit, v_next
     return Segments(approach=(0, app_end), dwell=(app_end, ret_start),
                     retract=(ret_start, n), method="turnaround fit", turn=(tc, tau))

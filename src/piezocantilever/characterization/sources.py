@@ -19,7 +19,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import IdentificationError
+from ..errors import IdentificationError, OutputError
 from .reading import AFM_SUFFIXES, CURVE_SUFFIXES
 
 __all__ = ["Sources", "list_sources", "find_sources", "curve_id", "fingerprint",
@@ -111,7 +111,6 @@ def refuse_out_inside(sources: Sources, out, *, flag: str = "--out") -> None:
     """Refuse an output folder that is, or lies inside, the data folder (for
     one file: that is its own folder): the next run over the folder would
     read the outputs as records."""
-    from ..errors import OutputError
     data = Path(os.path.realpath(sources.root))
     o = Path(os.path.realpath(out))
     if o == data or (not sources.single and data in o.parents):

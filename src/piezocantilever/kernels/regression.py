@@ -85,37 +85,16 @@ def spd_inverse(A):  # pragma: no cover - compiled
 @kernel(entry=True)
 def cross(J, K):  # pragma: no cover - compiled
     """J^T K for ``J`` (n, p) and ``K`` (n, q), summed over the rows in order
-    (no BLAS threads for these thin products); shape (p, q). Up to three
-    columns each, the sums are held in scalars."""
+    (no BLAS threads for these thin products); shape (p, q)."""
     n, p = J.shape
     q = K.shape[1]
-    if p > 3 or q > 3:
-        out = np.zeros((p, q))
-        for i in range(n):
-            for a in range(p):
-                ja = J[i, a]
-                for b in range(q):
-                    out[a, b] += ja * K[i, b]
-        return out
-    s00 = s01 = s02 = s10 = s11 = s12 = s20 = s21 = s22 = 0.0
+    out = np.zeros((p, q))
     for i in range(n):
-        j0 = J[i, 0]
-        j1 = J[i, 1] if p > 1 else 0.0
-        j2 = J[i, 2] if p > 2 else 0.0
-        k0 = K[i, 0]
-        k1 = K[i, 1] if q > 1 else 0.0
-        k2 = K[i, 2] if q > 2 else 0.0
-        s00 += j0 * k0
-        s01 += j0 * k1
-        s02 += j0 * k2
-        s10 += j1 * k0
-        s11 += j1 * k1
-        s12 += j1 * k2
-        s20 += j2 * k0
-        s21 += j2 * k1
-        s22 += j2 * k2
-    full = np.array([[s00, s01, s02], [s10, s11, s12], [s20, s21, s22]])
-    return full[:p, :q].copy()
+        for a in range(p):
+            ja = J[i, a]
+            for b in range(q):
+                out[a, b] += ja * K[i, b]
+    return out
 
 
 @kernel(entry=True)
@@ -234,9 +213,8 @@ def _ridged(G):  # pragma: no cover - compiled
 
 
 @kernel(inline=True)
-def _huber_residuals(XsT, y, c, t, r):  # pragma: no cover - compiled
-    """The residuals of ``c`` into ``r`` (along contiguous rows) and the
-    Huber objective sum rho(r_i) at threshold ``t``."""
+def _residuals(XsT, y, c, r):  # pragma: no cover - compiled
+    """The residuals y - c XsT of ``c`` into ``r``, along contiguous rows."""
     p, n = XsT.shape
     r[:] = y
     for a in range(p):
@@ -244,8 +222,15 @@ def _huber_residuals(XsT, y, c, t, r):  # pragma: no cover - compiled
         xa = XsT[a]
         for i in range(n):
             r[i] -= ca * xa[i]
+
+
+@kernel(inline=True)
+def _huber_residuals(XsT, y, c, t, r):  # pragma: no cover - compiled
+    """The residuals of ``c`` into ``r`` and the Huber objective sum
+    rho(r_i) at threshold ``t``."""
+    _residuals(XsT, y, c, r)
     total = 0.0
-    for i in range(n):
+    for i in range(r.size):
         ar = abs(r[i])
         total += 0.5 * ar * ar if ar <= t else t * ar - 0.5 * t * t
     return total
@@ -346,23 +331,10 @@ def _irls(XsT, y, scale, tuning, iterations, G, rhs):  # pragma: no cover - comp
     coef = np.zeros(p)
     r = np.empty(n)
     for _ in range(iterations):
-        A = G.copy()
-        tr = 0.0
-        for a in range(p):
-            tr += A[a, a]
-        for a in range(p):
-            for b in range(a):
-                A[b, a] = A[a, b]
-            A[a, a] += 1e-12 * tr
-        c, ok = solve_spd(A, rhs)
+        c, ok = solve_spd(_ridged(G), rhs)
         if not ok:
             return c, w, False, r
-        r[:] = y
-        for a in range(p):  # along contiguous rows: the same sums, vectorised
-            ca = c[a]
-            xa = XsT[a]
-            for i in range(n):
-                r[i] -= ca * xa[i]
+        _residuals(XsT, y, c, r)
         s = scale
         if not scale > 0.0:
             s = 1.4826 * np.median(np.abs(r - np.median(r)))
