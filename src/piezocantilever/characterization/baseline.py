@@ -1,65 +1,51 @@
 """The force baseline of a curve and a first contact estimate (docs/theory.md section 13.3).
 
-The measured force away from the sample is not zero: the bridge imbalance
-gives an offset, the bridge's thermal drift a term linear in time, and
-long-range or optical artefacts a term in the stage position. Before contact
-the force is modelled as
+Before contact the force is modelled as
 
     f = b_app [approach] + b_ret [retract] + b_t (t - t_c) + b_x (a - a_c)
-        + c v / (h + h_eff),
+        + c v / (h + h_eff):
 
-with separate offsets for the approach and the retract, t the time, a the
-advance, t_c and a_c at the first contact estimate, and a viscous drag on
-the lever proportional to the stage speed v of the segment (signed: it
-changes sign with the direction) that grows toward the sample as
-1 / (h + h_eff), h = a_c - a the distance from the contact estimate (the
-lever's drag coefficient near a wall; Alcaraz et al., Langmuir 18, 716,
-2002). On one segment t and a rise together and the two slopes cannot be
-told apart; over the non-contact parts of both the approach and the retract
-they can, because the advance reverses while time does not. The drag would
-pass for a drift (on both segments it makes the force rise in time as the
-lever nears the sample); its growth toward the sample, with opposite signs
-on the two segments, tells it apart from a repulsion before contact (one
-sign on both) and from adhesion (the retract alone). It is kept only when
-each segment shows it (three standard errors) and its coefficient exceeds
-five standard errors, with h_eff the best of 16 values from 0.003 to 3
-times the span of h (:func:`_fit_out_of_contact`). The fit is robust
-(Huber's M-estimate, tuning constant 1.345 of the residual scale, by Newton's
-method on its objective; Huber, Ann. Math. Statist. 35, 73, 1964), so an
-adhesion tether or a spike on the retract does not carry it, and is made on
-means of consecutive blocks of samples (at most 2000 blocks per segment).
+offsets of the approach and the retract (the bridge imbalance), a drift in
+time t (the bridge's thermal drift), a term in the advance a (long-range or
+optical artefacts), t_c and a_c at the first contact estimate, and a viscous
+drag on the lever proportional to the segment's signed stage speed v that
+grows toward the sample as 1 / (h + h_eff), h = a_c - a (the drag near a
+wall; Alcaraz et al., Langmuir 18, 716, 2002). On one segment t and a rise
+together and the two slopes cannot be told apart; over the parts out of
+contact of both segments they can, the advance reversing while time does
+not. The drag, which would pass for a drift, grows toward the sample with
+opposite signs on the two segments, unlike a repulsion before contact (one
+sign) or adhesion (the retract alone): it is kept only when each segment
+shows it (three standard errors) and its coefficient exceeds five, h_eff
+the best of 16 values from 0.003 to 3 times the span of h
+(:func:`_fit_out_of_contact`). The fit is robust (Huber's M-estimate,
+tuning constant 1.345 of the residual scale, by Newton's method on its
+objective; Huber, Ann. Math. Statist. 35, 73, 1964), so that an adhesion
+tether or a spike does not carry it, on means of consecutive blocks of
+samples (at most 2000 blocks per segment).
 
-What is removed before the contact law is fitted (``baseline``):
+What is removed before the contact law is fitted (``baseline``): ``drift``
+(default) the term in time (the sensor's drift; the terms in position and
+the drag are left, as an established AFM analysis leaves them, and a tilt
+larger than the noise is flagged; without a usable retract the approach's
+slope is taken as drift); ``slope`` both linear terms (the drag is left);
+``offset`` and ``none`` nothing (an offset is still fitted with the law, or,
+with ``none``, not). A slope within two standard errors of zero is not
+removed (mostly noise, it would bias the law more than the drift it stands
+for; a note says so). The trend is fixed before the law is fitted, so that
+the fit cannot trade a baseline slope against the modulus.
 
-``drift`` (default)
-    the term in time b_t (t - t_c): the drift of the sensor. The terms in
-    position and the drag are left in the force, as an established AFM
-    analysis leaves them (its baseline is an offset); a tilt larger than the
-    noise is flagged. Without a usable retract the approach's slope is taken
-    as drift.
-``slope``
-    both linear terms, in time and in position (the drag is left).
-``offset``, ``none``
-    nothing (an offset is still fitted with the law, or, with ``none``, not).
-
-A slope that is not determined (below two standard errors of its
-estimate) is not removed: an estimate that is mostly noise would bias the
-law more than the small drift it stands for; a note says so. The removed
-trend is fixed before the contact law is fitted, so the fit cannot trade a
-baseline slope against the modulus; only the offset is fitted with the law.
-
-The first contact estimate starts from the hinge of least squared residual
-of f = b0 + b1 a + c max(a - a_h, 0)^(3/2) (c > 0, |b1| at most a tenth of
-the lever's stiffness) over 100 trial hinges, which a slope of the
-baseline does not mislead. It is then refined (twice)
-to where the force, less a line fitted robustly to nine tenths of the part
-before the estimate, last comes up from zero before staying above it to
-the deepest point, in a running mean of ``m`` samples (m = n / 200, at
-least 1, at most 25). A segment has no contact estimate when the mean of its
-k deepest samples rises less than five standard errors (sigma / sqrt(k))
-above that line for each of k = 1, 3, 10 and 30 (:func:`end_rise`): a
-contact shows as a few samples far above the noise or as many a little
-above it.
+The first contact estimate (:func:`contact_estimate`) starts from the hinge
+of least squared residual of f = b0 + b1 a + c max(a - a_h, 0)^(3/2) (c > 0,
+|b1| at most a tenth of the lever's stiffness) over 100 trial hinges, which
+a baseline slope does not mislead, then moves (twice) to where the force,
+less a line fitted robustly to nine tenths of the part before the estimate,
+last comes up from zero before staying above it to the deepest point, in a
+running mean of m = n / 200 samples (1 to 25). A segment has no contact
+estimate when the mean of its k deepest samples rises less than five
+standard errors (sigma / sqrt(k)) above that line for each of k = 1, 3, 10
+and 30 (:func:`end_rise`): a contact shows as a few samples far above the
+noise or as many a little above it.
 """
 
 from __future__ import annotations
@@ -112,24 +98,12 @@ def _median(x: np.ndarray) -> float:
 def robust_lstsq(X: np.ndarray, y: np.ndarray, *, scale: float | None = None,
                  iterations: int = 30, covariance: bool = True
                  ) -> tuple[np.ndarray, np.ndarray | None]:
-    """Huber regression of ``y`` (n,) on the columns of ``X`` (n, p) by
-    Newton's method on the Huber objective, or iteratively reweighted least
-    squares when the scale is re-estimated each pass (module docstring;
-    :func:`~piezocantilever.kernels.regression.huber_irls`).
-
-    Parameters
-    ----------
-    scale : float, optional
-        The residual scale; default the 1.4826 MAD of the residuals of each pass.
-    covariance : bool
-        Whether to compute ``cov`` (else it is None).
-
-    Returns
-    -------
-    coef : ndarray, shape (p,)
-    cov : ndarray, shape (p, p)
-        Covariance of ``coef``, the sandwich A^-1 B A^-1 with A = X^T W X and
-        B = X^T W diag(r^2) W X for the final Huber weights W and residuals r.
+    """Huber regression of ``y`` (n,) on the columns of ``X`` (n, p)
+    (module docstring; :func:`~piezocantilever.kernels.regression.huber_irls`)
+    at the residual ``scale`` (default: the 1.4826 MAD of each pass's
+    residuals); (coef (p,), its covariance (p, p) or None without
+    ``covariance``), the covariance the sandwich A^-1 B A^-1, A = X^T W X,
+    B = X^T W diag(r^2) W X at the final Huber weights W and residuals r.
     """
     X = np.asarray(X, float)
     y = np.asarray(y, float)
@@ -200,20 +174,12 @@ def end_rise(fc: np.ndarray, sigma: float) -> float:
 
 def contact_estimate(f: np.ndarray, a: np.ndarray, sigma: float, *,
                      stiffness: float) -> int | None:
-    """Index of the first contact estimate on a segment ordered from far to
-    deepest (module docstring), or None when the force does not rise.
-
-    Parameters
-    ----------
-    f, a : ndarray, shape (n,)
-        Force [N] and advance [m] on the segment.
-    sigma : float
-        Noise level of ``f`` [N].
-    stiffness : float
-        The cantilever's stiffness k [N/m]: a baseline slope steeper than
-        k / 10 in the advance is taken for contact, not baseline (a lever
-        pressed on a stiff sample from the first sample on gives a force
-        linear in the advance at a slope near k).
+    """Index of the first contact estimate (module docstring) on a segment of
+    forces ``f`` [N] and advances ``a`` [m], far to deepest, with noise level
+    ``sigma`` [N], or None when the force does not rise. A baseline slope
+    steeper than a tenth of the lever's ``stiffness`` k [N/m] is taken for
+    contact (a lever pressed on a stiff sample from the first sample on
+    gives a force linear in the advance at a slope near k).
     """
     max_slope = 0.1 * stiffness
     n = f.size
@@ -353,22 +319,12 @@ def estimate_trend(form: str, *, f: np.ndarray, a: np.ndarray, t: np.ndarray,
                    a_ref: float, sigma: float, a_nc_retract: float | None = None) -> Trend:
     """Fit the non-contact force (module docstring) and return what ``form`` removes.
 
-    Parameters
-    ----------
-    f, a, t : ndarray, shape (n,)
-        Force [N], advance [m] and time [s] of the whole record.
-    approach, retract : ndarray of int
-        Indices of the two segments.
-    a_nc : float
-        The advance [m] below which the record is taken as out of contact.
-    a_nc_retract : float, optional
-        The same for the retract (default ``a_nc``): adhesion holds the tip
-        on the surface past the contact point as the stage recedes, so the
-        retract's part out of contact starts farther away.
-    t_ref, a_ref : float
-        Reference time [s] and advance [m] (at the first contact estimate).
-    sigma : float
-        Noise level of ``f`` [N].
+    ``f``, ``a``, ``t`` are the whole record's force [N], advance [m] and
+    time [s]; ``approach``, ``retract`` the indices of the two segments, out
+    of contact below the advance ``a_nc`` [m] (``a_nc_retract`` on the
+    retract, default ``a_nc``: adhesion holds the tip on the surface past
+    the contact point as the stage recedes); ``t_ref``, ``a_ref`` t_c [s]
+    and a_c [m]; ``sigma`` the noise level [N].
     """
     if form in ("offset", "none"):
         return Trend(form=form, t_ref=t_ref, a_ref=a_ref)

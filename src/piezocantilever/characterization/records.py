@@ -1,40 +1,34 @@
-"""Force curves from recorded files (docs/theory.md sections 6 and 13).
+"""Force curves from recorded files (docs/theory.md sections 6, 13.1 and 13.6).
 
 Two routes lead to a :class:`Curve`, the force on the tip f [N] and the
 stage advance a [m] toward the sample at each sample:
 
 voltage route
     columns ``time`` [s], ``voltage`` [V], ``base_position`` [m] (the
-    stage's position sensor), optional ``deflection`` [m] (a measured tip
-    deflection) and ``segment``. The force comes from the cantilever model:
-    quasi-static f = V / S_static, or the offline exact inversion of the
-    distributed-parameter model (docs/theory.md section 6 (a)), whose own
+    stage's position sensor), optional ``deflection`` [m] (measured) and
+    ``segment`` (a record written by ``loop``: its measured
+    ``voltage_measured`` and ``base_measured``, as an experiment would have
+    them). The force is quasi-static, f = V / S_static, or the offline
+    exact inversion of the distributed-parameter model (section 6.6), whose
     sampled model also gives the tip deflection. ``auto`` takes the
-    quasi-static estimate when the first mode lies at least five times above
-    the Nyquist frequency, or when the first mode's correction to it
-    (:func:`_first_mode_correction`) stays below the force noise over the
-    whole record: force curves are slow, and the inversion of a record whose
-    force holds nothing near the first mode would only filter its noise. The
-    time must be uniform (within 1 %): a gap, a duplicate or a missing row is
-    refused, naming the first bad row. A record written by ``loop`` is read
-    through its measured signals ``voltage_measured`` and ``base_measured``,
-    as an experiment would have them.
+    quasi-static estimate when the first mode lies at least five times
+    above the Nyquist frequency, or when the first mode's correction to it
+    (:func:`_first_mode_correction`) stays below the force noise: the
+    inversion of a record whose force holds nothing near the first mode
+    would only filter its noise. The time must be uniform (within 1 %): a
+    gap, a duplicate or a missing row is refused, naming the first bad row.
 force route
     a ``force`` column [N] in place of ``voltage``; time is optional and may
     be non-uniform. The tip deflection is f / k with k the cantilever's
     stiffness (the file's spring constant where it has one).
 
-Files are read by :func:`piezocantilever.characterization.reading.read_curves`.
-
-Orientation: a record starts away from the sample (an approach, then
-perhaps a retract). The stage's direction follows from the time order: a
+Orientation (:func:`orient`): a record starts away from the sample. A
 position that turns at an interior maximum advances as recorded, one that
-turns at an interior minimum is recorded with the other sign (and is read
-flipped, saying so); a record that only moves is an approach. ``base_sign``
-= +1 or -1 forces a convention and refuses a record that contradicts it.
-The force must then be greater at the deepest point than out of contact; a
-record whose force falls there has its voltage (or force) sign flipped and
-is refused, unless ``force_sign`` = -1 says so.
+turns at an interior minimum is read flipped (saying so), one that only
+moves is an approach; ``base_sign`` = +1 or -1 forces a convention and
+refuses a record that contradicts it. A record whose force falls where the
+stage is deepest has its voltage (or force) sign flipped and is refused
+(section 13.6, *Sign*), unless ``force_sign`` = -1 says so.
 """
 
 from __future__ import annotations
@@ -65,34 +59,26 @@ class Curve:
     Attributes
     ----------
     source : str
-    force : ndarray, shape (n,)
-        Tip force f [N] (estimated or given; raw, baseline included).
-    advance : ndarray, shape (n,)
-        Stage advance toward the sample a [m].
+    force, advance : ndarray, shape (n,)
+        Tip force f [N] (estimated or given, baseline included) and stage
+        advance toward the sample a [m].
     stiffness : float
         Cantilever stiffness k [N/m].
-    t : ndarray, shape (n,), or None
-        Sample instants [s].
-    deflection : ndarray, shape (n,), or None
-        Tip deflection w_L [m] from the dynamic model or a measurement; None:
-        w_L = (f - baseline) / k.
-    deflection_kind : str
-        ``"static"`` (f / k), ``"dynamic"`` (model) or ``"measured"``.
+    t, deflection : ndarray, shape (n,), or None
+        Sample instants [s]; tip deflection w_L [m] from the dynamic model or
+        a measurement (None: w_L = (f - baseline) / k).
+    deflection_kind, route, force_estimate : str
+        ``static`` (f / k), ``dynamic`` (model) or ``measured``; ``voltage``
+        or ``force``; ``quasi-static``, ``dynamic`` or ``given``.
     segment : ndarray of str, shape (n,), or None
         ``approach``, ``dwell``, ``retract`` labels given with the record.
-    route : str
-        ``"voltage"`` or ``"force"``.
-    force_estimate : str
-        ``"quasi-static"``, ``"dynamic"`` or ``"given"``.
     base_sign : int
         +1: the recorded position is the advance; -1: it was flipped.
     position : tuple of float, or None
         Grid position (x, y) [m] of a force map.
     noise_scale : float
-        The force noise's standard deviation over its white-noise level
-        from first differences (:func:`~piezocantilever.characterization.baseline.noise_level`):
-        1 for a white estimate, more for the dynamic one, whose band limit
-        correlates its noise (docs/theory.md section 13.5).
+        The force noise's standard deviation over its white level from first
+        differences (1 for a white estimate; docs/theory.md section 13.5).
     notes : tuple of str
     """
 
