@@ -1,5 +1,5 @@
 """AFM force-curve files, read by the optional ``afmformats`` package
-(docs/theory.md section 18).
+(docs/theory.md sections 13.7 and 18).
 
 afmformats gives each curve's force, measured height, segment and
 metadata (spring constant, grid position). Two things are handled here:
@@ -9,16 +9,13 @@ metadata (spring constant, grid position). Two things are handled here:
   ``zipfile.BadZipFile``, ``struct.error``...); every one of them becomes
   one :class:`~piezocantilever.errors.InputError` naming the file, and the
   traceback afmformats logs on its way is kept off stderr;
-* speed. A JPK file is a zip of Java ``.properties`` files (the metadata
-  and the recipes that turn its integers into SI units) and binary
-  channels. Most of afmformats' time goes to parsing those properties, once
-  for its format detection, once for the modality and once to load; a
-  file whose suffix names a JPK format is loaded by afmformats' JPK loader
-  directly (one parse), and the properties are parsed by
-  :func:`load_properties`, which reads the same syntax (java.util.Properties:
-  ``key=value``, ``key:value`` or ``key value``, ``#``/``!`` comments,
-  backslash escapes and continued lines) in a fraction of the time. The
-  values afmformats then computes are unchanged (a test compares them).
+* speed. A JPK file (a zip of Java ``.properties`` files and binary
+  channels) named by its suffix is loaded by afmformats' JPK loader
+  directly, its properties parsed once by :func:`load_properties`, which
+  reads the syntax of java.util.Properties (``key=value``, ``key:value`` or
+  ``key value``, ``#``/``!`` comments, backslash escapes and continued
+  lines) in a fraction of jprops' time. The values afmformats computes are
+  unchanged (a test compares them).
 """
 
 from __future__ import annotations

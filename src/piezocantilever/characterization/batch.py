@@ -1,16 +1,14 @@
 """Many curves: a folder of records, a glob, or files holding many curves
-(docs/theory.md sections 13 and 18).
+(docs/theory.md section 18).
 
 Every curve is identified on its own; one that cannot be (unreadable,
 refused, no contact) gets a failed row with the reason, its id and its
-position, and the batch goes on. The files are shared among workers:
-processes on this machine (``workers``), or a Dask cluster
-(``scheduler``, through :func:`piezocantilever.cluster.dask_client`). A
-worker returns rows (:mod:`.results_file`), which are appended to the
-results file as each file finishes when one is given (``results``), so a
-run of any length holds only the files in flight and resumes where it
-stopped (``resume``). The result of a curve does not depend on where it
-ran: serial, process and Dask runs give the same rows, bit for bit.
+position, and the batch goes on. The files are shared among processes on
+this machine (``workers``) or a Dask cluster (``scheduler``,
+:func:`piezocantilever.cluster.dask_client`); their rows
+(:mod:`.results_file`) are appended to the results file (``results``) as
+each file finishes, so that a run holds only the files in flight and
+resumes where it stopped (``resume``), with the same rows, bit for bit.
 """
 
 from __future__ import annotations

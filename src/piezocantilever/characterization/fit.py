@@ -256,16 +256,9 @@ def _baseline(curve: Curve, opts: FitOptions, law, seg: _Segment, info: dict, no
 
 
 def _select(x: np.ndarray, x0: float, opts: FitOptions) -> np.ndarray:
-    if opts.fit_range is None:
-        return np.ones(x.size, bool)
-    lo, hi = opts.fit_range
-    ref = 0.0 if opts.absolute_range else x0
-    keep = np.ones(x.size, bool)
-    if lo is not None:
-        keep &= x - ref >= lo
-    if hi is not None:
-        keep &= x - ref <= hi
-    return keep
+    lo, hi = opts.fit_range or (None, None)
+    d = x - (0.0 if opts.absolute_range else x0)
+    return (d >= (-np.inf if lo is None else lo)) & (d <= (np.inf if hi is None else hi))
 
 
 def _weighting_z(prob: TipProblem, p: np.ndarray, width: float, lo: float, hi: float):

@@ -104,24 +104,21 @@ def parse_fit_range(text: str) -> tuple[tuple, bool]:
     tip position; either end may be empty. Returns ((lo, hi), absolute)."""
     from ..units import parse_quantity
     absolute = text.startswith("abs:")
-    body = text[4:] if absolute else text
-    parts = body.split(":")
+    parts = (text[4:] if absolute else text).split(":")
     if len(parts) != 2:
         raise IdentificationError(f"--fit-range {shown(text)} must read MIN:MAX (or "
                                   f"abs:MIN:MAX), e.g. 0:2e-6 or -0.5um:1.5um")
-    vals = []
-    for p in parts:
-        p = p.strip()
-        if not p:
-            vals.append(None)
-            continue
+
+    def end(p: str):
         try:
-            vals.append(float(p))
+            return float(p) if p.strip() else None
         except ValueError:
-            try:
-                vals.append(parse_quantity(p, "m", where="--fit-range"))
-            except ValueError as exc:
-                raise IdentificationError(str(exc)) from None
+            pass
+        try:
+            return parse_quantity(p.strip(), "m", where="--fit-range")
+        except ValueError as exc:
+            raise IdentificationError(str(exc)) from None
+    vals = [end(p) for p in parts]
     if vals[0] is not None and vals[1] is not None and not vals[0] < vals[1]:
         raise IdentificationError(f"--fit-range {shown(text)}: MIN must be below MAX")
     return (vals[0], vals[1]), absolute

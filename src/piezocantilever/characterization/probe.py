@@ -3,12 +3,9 @@ and identify its law from the record an experiment would have (the purpose
 the paper names, section IV; docs/theory.md sections 8 and 13).
 
 The loop (:func:`piezocantilever.control.simulate_loop`) records the
-measured bridge voltage and the stage's position sensor; the identification
-is that of recorded curves (:func:`~piezocantilever.characterization.identify_record`):
-the force from the cantilever model (offline exact inversion,
-docs/theory.md section 6.6, at the loop's rates), the tip deflection from
-the same sampled model, and the contact law fitted with its contact point,
-finished with the lever in series (docs/theory.md section 13.1).
+measured bridge voltage and the stage's position sensor, identified as a
+recorded curve (:func:`~piezocantilever.characterization.identify_record`,
+the dynamic force estimate and the lever in series).
 """
 
 from __future__ import annotations

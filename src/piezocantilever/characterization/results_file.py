@@ -1,21 +1,16 @@
 """One row per curve: the batch table, and the results file streamed as a
-batch runs (docs/theory.md section 18).
+batch runs (docs/theory.md sections 18.2 and 18.3).
 
 A row holds a curve's id (``FILE:INDEX``, :mod:`.sources`), file and index,
 status (``ok`` or ``failed: reason``), fitted values and their standard
 deviations, quality score and flags, points fitted, grid position [m]
-(NaN where the record has none), fit range [m] and ``input_hash`` (the run's
-options with the file's size and modification time). With the contact
-point and the baseline among the values, a row is enough to draw the
-fitted law; the points themselves are not in it (:meth:`BatchResult.identification
-<piezocantilever.characterization.batch.BatchResult.identification>`).
-
-The results file is a CSV (``pandas.read_csv`` loads it): a header, then one
-line per finished curve, each written with a single ``write`` on a file
-opened for appending, so a run that is killed leaves every line it wrote
-whole; it is synced to the disk at least once a second and when the run
-ends. A last line without its newline (power lost mid-write) is dropped
-when the file is read back, and cut off before a resumed run appends.
+(NaN where the record has none), fit range [m] and ``input_hash``: enough
+to draw the fitted law, not the points themselves
+(:meth:`~piezocantilever.characterization.batch.BatchResult.identification`).
+The results file is a CSV (``pandas.read_csv`` loads it) written one file's
+lines at a time with a single ``write`` on a file opened for appending,
+synced at least every ``SYNC_SECONDS``; a last line without its newline is
+dropped when read back and cut off before a resumed run appends.
 """
 
 from __future__ import annotations

@@ -1,18 +1,14 @@
-"""The search for the contact point (docs/theory.md sections 13 and 13.6).
+"""The search for the contact point (docs/theory.md sections 13.3 and 13.6).
 
 The law is linear in M and b0, so for a trial contact point x0 they follow
 from weighted linear least squares (variable projection; Golub and
 Pereyra, SIAM J. Numer. Anal. 10, 413, 1973): the profile over x0 is a set
 of sums per trial (:meth:`~piezocantilever.characterization.problem.TipProblem.profile`),
-evaluated on a grid of 200 trial contact points over the segment (its
-least is global, not the one nearest a starting guess) and refined by a
-bounded scalar search. For the tip-position problem with held weights the
-profile's least is the least-squares estimate itself: no further fit is
-needed.
-
-The contact-point weighting (:func:`weighted_fit`) is iterated with the
-weights held: fit, weights at the fitted x0, fit again, until x0 moves by
-less than a thousandth of delta_w (at most six passes).
+searched on a grid of 200 trial contact points over the segment (its least
+is global) and refined (:func:`profile_fit`). With held weights the
+profile's least is the least-squares estimate itself. The contact-point
+weighting is iterated with the weights held (:func:`weighted_fit`,
+docs/theory.md section 13.4).
 """
 
 from __future__ import annotations

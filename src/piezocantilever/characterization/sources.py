@@ -1,13 +1,9 @@
-"""The files of a batch and the ids of their curves (docs/theory.md section 18).
+"""The files of a batch and the ids of their curves (docs/theory.md section 18.1).
 
 ``--data`` is a folder (its record files, sorted by name), a glob pattern
-(``maps/*.jpk-force-map``, ``run*/**/*.csv``; sorted) or one file. A
-curve's id is ``FILE:INDEX``: the file's name relative to the data root
-(the folder, or the fixed part of the pattern, or the file's own folder)
-and the curve's 0-based index within that file (0 for a one-curve file).
-The id names the curve in every row, map cell and message of a batch, and
-with the file's fingerprint (size and modification time) keys a resumed
-run.
+(``maps/*.jpk-force-map``, ``run*/**/*.csv``; sorted) or one file; a curve's
+id is ``FILE:INDEX``, the file relative to the data root, and with the
+file's fingerprint (size and modification time) keys a resumed run.
 """
 
 from __future__ import annotations
@@ -30,28 +26,15 @@ _GLOB_CHARS = "*?["
 
 @dataclass(frozen=True)
 class Sources:
-    """The record files of one ``--data``.
+    """The record files of one ``--data``."""
 
-    Attributes
-    ----------
-    root : Path
-        The folder that file ids are relative to.
-    files : tuple of Path
-        Sorted by their id.
-    single : bool
-        ``--data`` named one file (not a folder or a pattern).
-    """
-
-    root: Path
-    files: tuple
-    single: bool = False
+    root: Path  # the folder that file ids are relative to
+    files: tuple  # the files (Path), sorted by their id
+    single: bool = False  # --data named one file (not a folder or a pattern)
 
     def name(self, path: Path) -> str:
         """The file's id: its path relative to :attr:`root`, with ``/``."""
-        try:
-            return Path(path).relative_to(self.root).as_posix()
-        except ValueError:  # pragma: no cover - files always lie under the root
-            return Path(path).name
+        return Path(path).relative_to(self.root).as_posix()
 
 
 def _is_record(p: Path) -> bool:
