@@ -431,7 +431,7 @@ def identify_many(path, sensor, options: FitOptions, *, units=None, columns=None
     units_row = row_units(_value_units(options))
     kept, rows = [], []
     with (ResultsWriter(results, units_row, append=resume) if results is not None
-          else contextlib.nullcontext()) as writer, _Progress(len(jobs), show_progress) as bar:
+          else contextlib.nullcontext()) as writer, _progress(len(jobs), show_progress) as done:
         for task_rows in _stream(_tasks(jobs, workers or 1), run, workers or 1, scheduler):
             for file_rows in task_rows:
                 if writer is not None:
@@ -439,7 +439,7 @@ def identify_many(path, sensor, options: FitOptions, *, units=None, columns=None
                 else:
                     rows.extend(r for r, _ in file_rows)
                 kept.extend(i for _, i in file_rows if i is not None)
-                bar.file_done(len(file_rows))
+                done(len(file_rows))
     kept.sort(key=lambda c: _rank(c.info["curve_id"], order))
     if results is not None:
         return replace(BatchResult.from_results(results, options=options, keep=hashes,
@@ -449,24 +449,21 @@ def identify_many(path, sensor, options: FitOptions, *, units=None, columns=None
                        units=units_row)
 
 
-class _Progress:
-    """A bar over curves (the total estimated from the curves per file so far)."""
+@contextlib.contextmanager
+def _progress(n_files: int, show: bool):
+    """A bar over curves, its total estimated from the curves per file so far;
+    yields ``file_done(n_curves)``."""
+    from ..progress import progress
+    bar = progress(total=n_files, desc="characterize", unit="curve") if show else None
+    done = [0, 0]  # files, curves
 
-    def __init__(self, n_files: int, show: bool) -> None:
-        self.n_files, self.files, self.curves, self.show = n_files, 0, 0, show
-
-    def __enter__(self):
-        from ..progress import progress
-        self.bar = progress(total=self.n_files, desc="characterize", unit="curve") \
-            if self.show else None
-        return self
-
-    def file_done(self, n_curves: int) -> None:
-        self.files, self.curves = self.files + 1, self.curves + n_curves
-        if self.bar is not None:
-            self.bar.total = max(self.curves, round(self.curves / self.files * self.n_files))
-            self.bar.update(n_curves)
-
-    def __exit__(self, *exc):
-        if self.bar is not None:
-            self.bar.close()
+    def file_done(n_curves: int) -> None:
+        done[0], done[1] = done[0] + 1, done[1] + n_curves
+        if bar is not None:
+            bar.total = max(done[1], round(done[1] / done[0] * n_files))
+            bar.update(n_curves)
+    try:
+        yield file_done
+    finally:
+        if bar is not None:
+            bar.close()

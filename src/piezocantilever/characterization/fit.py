@@ -126,17 +126,10 @@ class _Fit:
 
 def identify_curve(curve: Curve, options: FitOptions, *, truth: dict | None = None,
                    raise_on_failure: bool = False) -> Identification:
-    """Identify the contact law of one curve (module docstring).
-
-    Parameters
-    ----------
-    curve : Curve
-    options : FitOptions
-    truth : dict, optional
-        True parameters, reported beside the identified ones.
-    raise_on_failure : bool
-        Raise :class:`IdentificationError` with the reason instead of
-        returning a failed :class:`Identification`.
+    """Identify the contact law of one curve (module docstring); ``truth``
+    (true parameters) is reported beside the identified ones, and
+    ``raise_on_failure`` raises :class:`IdentificationError` with the reason
+    instead of returning a failed :class:`Identification`.
 
     Examples
     --------

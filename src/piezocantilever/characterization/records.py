@@ -245,19 +245,12 @@ def prepare_curve(raw: RawCurve, sensor=None, *, force_estimate: str = "auto",
                   spring_constant: float | None = None) -> Curve:
     """The voltage or force route (module docstring) for one read curve.
 
-    Parameters
-    ----------
-    raw : RawCurve
-    sensor : Sensor, optional
-        The cantilever; needed by the voltage route, and by the force route
-        when the file carries no spring constant.
-    force_estimate : {"auto", "quasi-static", "dynamic"}
-        Voltage route only.
-    base_sign : {"auto", 1, -1}
-    force_sign : {1, -1}
-        -1: the voltage (or force) column is recorded with the other sign.
-    spring_constant : float, optional
-        k [N/m] overriding the sensor's and the file's (force route).
+    ``sensor`` (the cantilever) is needed by the voltage route, and by the
+    force route when the file carries no spring constant; ``force_estimate``
+    ({"auto", "quasi-static", "dynamic"}) is the voltage route's;
+    ``force_sign`` = -1: the voltage (or force) column is recorded with the
+    other sign; ``spring_constant`` [N/m] overrides the sensor's and the
+    file's k (force route).
     """
     if force_sign not in (1, -1):
         raise IdentificationError(f"force_sign = {shown(force_sign)} must be +1 or -1")

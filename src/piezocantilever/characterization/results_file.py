@@ -103,16 +103,9 @@ def _line(cells) -> bytes:
 
 class ResultsWriter:
     """Append rows to a results file (module docstring); a context manager.
-
-    Parameters
-    ----------
-    path : path-like
-    units : dict
-        Column -> unit (:func:`row_units`); the header of a new file.
-    append : bool
-        Continue an existing file (a resumed run): its header must match,
-        and a last line cut short is removed first.
-    """
+    ``units``: column -> unit (:func:`row_units`), the header of a new file;
+    ``append``: continue an existing file (a resumed run), whose header must
+    match, a last line cut short removed first."""
 
     def __init__(self, path, units: dict, *, append: bool = False) -> None:
         self.path = Path(path)

@@ -172,16 +172,9 @@ def _run(mask: np.ndarray, weight: np.ndarray, *, last: bool,
 
 def split_segments(advance: np.ndarray, labels: np.ndarray | None = None, *,
                    source: str = "record") -> Segments:
-    """Split a curve into approach, dwell and retract (module docstring).
-
-    Parameters
-    ----------
-    advance : ndarray, shape (n,)
-        Stage advance toward the sample [m].
-    labels : ndarray of str, shape (n,), optional
-        ``approach`` / ``dwell`` / ``retract`` per sample.
-    source : str
-        The record, for messages.
+    """Split a curve of stage advance toward the sample [m] (n,) into approach,
+    dwell and retract (module docstring), by the ``labels`` (approach / dwell
+    / retract per sample) when given; ``source`` names the record in messages.
     """
     a = np.asarray(advance, float)
     n = a.size

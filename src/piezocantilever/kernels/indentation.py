@@ -62,12 +62,9 @@ def _unit_slope(d, code):  # pragma: no cover - compiled
 def power_sums(x, x0s, code, R, n_linear):  # pragma: no cover - compiled
     """Sums over the samples past each trial point (x_i > x0_j) of
     h_ij = (x_i - x0_j)^n times each row of ``R`` (4, n): h for the first
-    ``n_linear`` rows (2 or 3), h^2 for the others; shape (4, k).
-
-    ``x`` (n,), ``x0s`` (k,) ascending. Each sum runs over the samples in
-    their order; the trials below a sample are the leading ones, so that
-    the inner loop runs over trials, independent accumulators.
-    """
+    ``n_linear`` rows (2 or 3), h^2 for the others; shape (4, k). ``x`` (n,),
+    ``x0s`` (k,) ascending; the inner loop runs over the trials below each
+    sample (independent accumulators)."""
     k = x0s.size
     out = np.zeros((4, k))
     o0, o1, o2, o3 = out[0], out[1], out[2], out[3]
@@ -301,12 +298,9 @@ def _series_residual(u, f, w, k, c, code, p, offset, d):  # pragma: no cover - c
 @kernel(entry=True)
 def series_polish(u, f, w, k, c, code, offset, p0, lo, hi, iterations,
                   d):  # pragma: no cover - compiled
-    """Levenberg-Marquardt steps on the lever in series for the law c d^n
-    (the steps of :func:`~piezocantilever.characterization.problem.polish`:
-    the normal equations scaled to a unit diagonal, damping from 1e-3, M >= 0
-    and lo <= x0 <= hi, stopped when the cost falls by at most 1e-10 of
-    itself or no parameter moves by more than 1e-9 of itself), each solve
-    started from the last (``d`` updated in place). Returns (p, at a bound,
+    """The steps of :func:`~piezocantilever.characterization.problem.polish`
+    on the lever in series for the law c d^n, each solve started from the
+    last (``d`` updated in place). Returns (p, at a bound,
     :func:`series_solve`'s rows at p)."""
     npar = p0.size
     lb = np.full(npar, -np.inf)

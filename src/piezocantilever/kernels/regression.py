@@ -156,18 +156,13 @@ def _accumulate(G, rhs, XsT, y, i, wi):  # pragma: no cover - compiled
 def huber_irls(XsT, y, scale, tuning, iterations, sandwich):  # pragma: no cover - compiled
     """Huber regression of ``y`` (n,) on the rows of ``XsT`` (p, n): the
     minimum of sum rho(r_i), rho(r) = r^2 / 2 for |r| <= t and t |r| - t^2 / 2
-    beyond, t = ``tuning`` s.
-
-    With the scale s = ``scale`` given, by Newton's method from the least
-    squares fit (:func:`_huber_newton`: exact once the set of residuals
-    within t settles); when it is 0, s is the 1.4826 MAD of each pass's
-    residuals, by iteratively reweighted least squares (:func:`_irls`).
-    Each uses at most ``iterations`` passes. Returns (coef (p,), weights (n,),
-    solved, A, B): the weights w = min(1, t / |r|) at the end; ``solved``
-    False when the normal equations were singular (coef then NaN); with
-    ``sandwich`` the pieces of the covariance A = sum w x x^T and
-    B = sum (w r)^2 x x^T at the final weights and residuals (p, p), else
-    zeros. The normal equations carry a ridge of 1e-12 of their trace."""
+    beyond, t = ``tuning`` s (docs/theory.md section 13.7): by Newton's
+    method at the given ``scale`` s (:func:`_huber_newton`), or, when it is 0,
+    by iteratively reweighted least squares with s the 1.4826 MAD of each
+    pass's residuals (:func:`_irls`); at most ``iterations`` passes, a ridge
+    of 1e-12 of the trace. Returns (coef (p,), weights w = min(1, t / |r|)
+    (n,), solved (False: singular, coef NaN), A, B): with ``sandwich``
+    A = sum w x x^T and B = sum (w r)^2 x x^T at the end (p, p), else zeros."""
     p, n = XsT.shape
     G = np.zeros((p, p))
     rhs = np.zeros(p)
