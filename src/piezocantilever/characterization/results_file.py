@@ -28,7 +28,7 @@ from ..errors import InputError, OutputError
 from ..io.naming import key, unit_suffix
 
 __all__ = ["TEXT_COLUMNS", "row_of", "row_units", "ResultsWriter", "read_results",
-           "header_of", "column_kind"]
+           "column_kind"]
 
 TEXT_COLUMNS = ("curve_id", "file", "source", "status", "flags", "input_hash")
 _BEFORE = ("curve_id", "file", "curve_index", "source", "status")
@@ -47,11 +47,6 @@ def row_units(value_units: dict) -> dict:
         out[k] = out[f"{k}_sd"] = u
     out.update({n: _AFTER_UNITS.get(n, "") for n in _AFTER})
     return out
-
-
-def header_of(units: dict) -> list[str]:
-    """The CSV header of rows with these column units."""
-    return [key(n, u) for n, u in units.items()]
 
 
 def _num(v) -> float:
@@ -110,7 +105,7 @@ class ResultsWriter:
     def __init__(self, path, units: dict, *, append: bool = False) -> None:
         self.path = Path(path)
         self.names = list(units)
-        header = _line(header_of(units))
+        header = _line([key(n, u) for n, u in units.items()])
         try:
             if append and self.path.is_file() and self.path.stat().st_size:
                 _trim_partial_line(self.path, header)
@@ -157,25 +152,16 @@ class ResultsWriter:
 
 
 def _trim_partial_line(path: Path, header: bytes) -> None:
+    """Check the header of a file to continue and cut off a last line without
+    its newline (the file is read whole, as :func:`read_results` reads it)."""
     with open(path, "rb+") as fh:
-        first = fh.readline()
+        data = fh.read()
+        first = data[:data.find(b"\n") + 1] or data
         if first != header:
             raise OutputError(f"{path}: its header {first.decode(errors='replace').strip()!r} "
                               "is not that of this run's rows (another model or version); "
                               "give another --out or run without --resume")
-        fh.seek(0, os.SEEK_END)
-        size = fh.tell()
-        tail = min(size, 1 << 16)
-        while tail <= size:
-            fh.seek(size - tail)
-            chunk = fh.read(tail)
-            cut = chunk.rfind(b"\n")
-            if cut >= 0:
-                fh.truncate(size - tail + cut + 1)
-                return
-            if tail == size:
-                return
-            tail = min(size, tail * 2)
+        fh.truncate(data.rfind(b"\n") + 1)
 
 
 def _split(h: str) -> tuple[str, str]:
