@@ -27,6 +27,7 @@ import itertools
 import math
 import re
 import threading
+import types
 from pathlib import Path
 
 import numpy as np
@@ -126,7 +127,8 @@ def _fast_properties():
         if _active[0] == 0:
             _active.append((jpk_reader.jprops, reader._get_index_segment_properties,
                             reader.get_metadata))
-            jpk_reader.jprops = _Shim()
+            # the one function of jprops that afmformats' JPK reader calls
+            jpk_reader.jprops = types.SimpleNamespace(load_properties=load_properties)
             reader._get_index_segment_properties = _cached_properties()
             reader.get_metadata = _cached_metadata(reader.get_metadata)
         _active[0] += 1
@@ -144,10 +146,7 @@ def _cached_properties():
     """:func:`_segment_properties` kept per (reader, index, segment), however
     the segment is passed (afmformats passes it by position and by name)."""
     cached = functools.lru_cache()(_segment_properties)
-
-    def properties(reader, index, segment=None):
-        return cached(reader, index, segment)
-    return properties
+    return lambda reader, index, segment=None: cached(reader, index, segment)
 
 
 def _cached_metadata(get_metadata):
@@ -156,10 +155,8 @@ def _cached_metadata(get_metadata):
     the earlier segments' durations); nothing it returns is changed in
     place (a curve's merged metadata is built from deep copies)."""
     cached = functools.lru_cache()(get_metadata)
-
-    def metadata(reader, index, segment=None):
-        return get_metadata(reader, index) if segment is None else cached(reader, index, segment)
-    return metadata
+    return lambda reader, index, segment=None: (get_metadata(reader, index) if segment is None
+                                                else cached(reader, index, segment))
 
 
 def _segment_properties(reader, index, segment):
@@ -255,12 +252,6 @@ def _shared_by_prefix(reader):
     return lookup
 
 
-class _Shim:
-    """The one function of jprops that afmformats' JPK reader calls."""
-
-    load_properties = staticmethod(load_properties)
-
-
 def _errors() -> tuple:
     """What afmformats and the libraries under it raise on a file it cannot
     read: its own errors derive from BaseException, not Exception."""
@@ -328,12 +319,9 @@ def _jpk_styles(reader, index: int) -> list[str] | None:
     # afmformats merges a segment's header with the file's shared data (where
     # force maps keep the segment settings); the merged properties are what
     # it has already parsed to read the data
-    merged = getattr(reader, "_get_index_segment_properties", None)
-    if merged is None:
-        return None
     styles = []
     for seg in reader.get_index_segment_numbers(index):
-        prop = merged(index, seg)
+        prop = reader._get_index_segment_properties(index, seg)
         style = (prop.get("force-segment-header.settings.segment-settings.style")
                  or prop.get("force-segment-header.settings.style"))
         if not isinstance(style, str):
@@ -344,15 +332,9 @@ def _jpk_styles(reader, index: int) -> list[str] | None:
 
 def segment_labels(seg: np.ndarray, styles: list[str] | None) -> np.ndarray:
     """approach / dwell / retract per sample from a file's segment numbers
-    ``seg`` and, where the format gives them, each segment's style.
-
-    With styles, the segments up to the last ``extend`` before the first
-    ``retract`` are the approach (a pause before the first extend included:
-    the stage is off the surface), those between it and that retract are the
-    dwell (pauses at force or height, modulations, creep), and the rest the
-    retract. Without styles, the first segment is the approach, the last the
-    retract and any between a dwell. A record with no retract is all
-    approach and dwell (a creep-compliance record)."""
+    ``seg`` and, where the format gives them, each segment's style (the rule
+    of docs/theory.md section 13.6, *Segments*; a record with no retract is
+    all approach and dwell, a creep-compliance record)."""
     seg = np.asarray(seg).astype(np.intp)
     last = int(seg.max()) if seg.size else 0
     if styles is None or len(styles) != last + 1:

@@ -102,8 +102,6 @@ class Curve:
         return int(self.force.size)
 
 
-# ---------------------------------------------------------------------------
-# checks, orientation and the two routes
 def _rows(mask: np.ndarray) -> str:
     idx = np.flatnonzero(mask) + 1
     shown = ", ".join(str(int(i)) for i in idx[:8])

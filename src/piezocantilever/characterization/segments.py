@@ -199,12 +199,8 @@ def split_segments(advance: np.ndarray, labels: np.ndarray | None = None, *,
     edge = max(2, k)
     if i_peak < edge:  # it only recedes
         return Segments(approach=(0, 0), dwell=(0, 0), retract=(0, n), method="turnaround fit")
-    # the ramp's speed: the speed at which half the travel toward the sample
-    # is covered (a hold with creep or modulations covers little of it), and
-    # the end of the last run of samples at three quarters of it or faster
-    # that covers a twentieth of the greatest run's travel or more (a
-    # staircase's steps do; a modulation's swing does not): the reversal, or
-    # the start of a hold at the top
+    # the ramp's speed and the end of its last run (docs/theory.md section
+    # 13.6): the reversal, or the start of a hold at the top
     w = int(np.clip(n // 100, 5, 51))
     vel = scipy.ndimage.uniform_filter1d(np.diff(a), w, mode="nearest")
     v_a = _travel_median(vel[:i_peak])
@@ -226,9 +222,8 @@ def split_segments(advance: np.ndarray, labels: np.ndarray | None = None, *,
             break
         window = min(2 * window, n // 4)
     app_end = min(n, int(np.ceil(tc)))  # the samples before the reversal
-    # the retract: the first run of samples moving away at half the retract's
-    # speed or faster that covers a twentieth of the greatest run's travel,
-    # once the reversal has settled (three lag times)
+    # the retract's first run (section 13.6), once the reversal has settled
+    # (three lag times)
     after = int(min(n - 1, np.ceil(tc + 3.0 * tau)))
     v_r = -_travel_median(-vel[after:])
     run = _run(vel[after:] <= 0.5 * v_r, -vel[after:], last=False) if v_r < 0 else None
