@@ -28,10 +28,8 @@ class FitOptions:
     model : str
         ``spring``, ``kelvin-voigt``, ``hertz``, ``sneddon-sphere``, ``cone``
         or ``pyramid``.
-    tip_radius : float, optional
-        R [m] (hertz, sneddon-sphere).
-    half_angle : float, optional
-        alpha [rad] (cone, pyramid).
+    tip_radius, half_angle : float, optional
+        R [m] (hertz, sneddon-sphere); alpha [rad] (cone, pyramid).
     poisson : float, optional
         nu, to report E = E* (1 - nu^2).
     segment : {"approach", "retract"}

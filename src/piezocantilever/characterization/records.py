@@ -362,21 +362,18 @@ def _voltage_route(raw, sensor, *, vname, bname, force_sign, base_sign, force_es
     f1 = float(mode_set(sensor, 1).frequencies_hz[0])
     choice = _force_choice(force_estimate, f_qs, a, dt, f1, sensor, notes)
     k_c = sensor.stiffness
-    scale = 1.0
+    f, w, kind, scale = f_qs, None, "static", 1.0
     if choice == "quasi-static":
-        f = f_qs
-        w = None if defl is None else np.asarray(defl, float)
-        kind = "static" if defl is None else "measured"
         notes.append(f"f = V / S_static, S_static = {s_static:.6g} V/N; w_L = f / k, "
                      f"k = {k_c:.6g} N/m")
     else:
-        f, w_dyn, bw = _dynamic(sensor, t, v, a, dt, n_modes)
-        scale = _noise_scale(sensor, float(dt), int(n_modes))
-        w = w_dyn if defl is None else np.asarray(defl, float)
-        kind = "dynamic" if defl is None else "measured"
+        f, w, bw = _dynamic(sensor, t, v, a, dt, n_modes)
+        kind, scale = "dynamic", _noise_scale(sensor, float(dt), int(n_modes))
         notes.append(f"force: offline exact inversion of DPM-{n_modes} (triangle hold, values "
                      f"at the sample instants), zero-phase band limit {bw:.4g} Hz; w_L from "
                      f"the same sampled model")
+    if defl is not None:
+        w, kind = np.asarray(defl, float), "measured"
     return Curve(force=f, advance=a, stiffness=k_c, t=t, deflection=w, deflection_kind=kind,
                  route="voltage", force_estimate=choice, base_sign=sign, noise_scale=scale,
                  notes=tuple(notes), **common)

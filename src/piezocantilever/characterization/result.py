@@ -21,10 +21,8 @@ class Identification(Result):
 
     Attributes
     ----------
-    model : str
-    status : str
-        ``"ok"`` or ``"failed: reason"``.
-    segment : str
+    model, status, segment : str
+        The law; ``"ok"`` or ``"failed: reason"``; the segment fitted.
     values, uncertainties : dict of str -> float or None
         SI: ``reduced_modulus`` E* [Pa] and ``youngs_modulus`` E [Pa] (when
         nu is given), or ``stiffness`` [N/m] (and ``damping`` [N s/m]);
@@ -33,10 +31,8 @@ class Identification(Result):
     units : dict of str -> str
     quality : dict
         ``score`` in [0, 1], ``flags`` (list of str), and the figures behind them.
-    fit_range_m : tuple of float
-        Indentation range fitted (lo, hi) [m].
-    n_points : int
-        Points fitted.
+    fit_range_m, n_points : tuple of float, int
+        Indentation range fitted (lo, hi) [m]; points fitted.
     indentation, force, fitted, residuals : ndarray, shape (n_points,)
         The fitted points: d = x - x0 [m], force less baseline [N], the law's
         force [N], measured minus fitted [N].
@@ -47,8 +43,7 @@ class Identification(Result):
     info : dict
         How it was done: route, force estimate, contact method, baseline,
         base sign, source, position.
-    truth : dict
-    notes : tuple of str
+    truth, notes : dict, tuple of str
     """
 
     model: str
