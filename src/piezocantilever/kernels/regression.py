@@ -374,27 +374,21 @@ def drag_losses(X, y, on_app, h, span, h_effs, scale, tuning, iterations,
     losses = np.empty(h_effs.size)
     solved = np.ones(h_effs.size, np.bool_)
     XsT = np.empty((p, n))
-    colscale = np.empty(p)
     for a in range(p0):
-        _scale_column(X, XsT, colscale, a)
+        XsT[a] = X[:, a]
+        _unit_rms(XsT[a])
     G0 = np.zeros((p0, p0))
     rhs0 = np.zeros(p0)
     for i in range(n):
         _accumulate(G0, rhs0, XsT, y, i, 1.0)  # the rows of X alone: p0 = rhs0.size
     qa, qr = XsT[p0], XsT[p0 + 1]
     for t in range(h_effs.size):
-        sa = sr = 0.0
         for i in range(n):
             q = span / (h[i] + h_effs[t])
             qa[i] = q if on_app[i] else 0.0
             qr[i] = 0.0 if on_app[i] else q
-            sa += qa[i] * qa[i]
-            sr += qr[i] * qr[i]
-        ca, cr = math.sqrt(sa / n), math.sqrt(sr / n)
-        ca, cr = (ca if ca != 0.0 else 1.0), (cr if cr != 0.0 else 1.0)
-        for i in range(n):
-            qa[i] /= ca
-            qr[i] /= cr
+        _unit_rms(qa)
+        _unit_rms(qr)
         G = np.zeros((p, p))
         G[:p0, :p0] = G0
         rhs = np.zeros(p)
@@ -418,18 +412,16 @@ def drag_losses(X, y, on_app, h, span, h_effs, scale, tuning, iterations,
 
 
 @kernel(inline=True)
-def _scale_column(X, XsT, colscale, a):  # pragma: no cover - compiled
-    """Column ``a`` of ``X`` over its root mean square (1 when zero) into row
-    ``a`` of ``XsT``."""
-    n = X.shape[0]
+def _unit_rms(v):  # pragma: no cover - compiled
+    """``v`` (n,) over its root mean square (1 when zero), in place."""
     s = 0.0
-    for i in range(n):
-        s += X[i, a] * X[i, a]
-    colscale[a] = math.sqrt(s / n)
-    if colscale[a] == 0.0:
-        colscale[a] = 1.0
-    for i in range(n):
-        XsT[a, i] = X[i, a] / colscale[a]
+    for i in range(v.size):
+        s += v[i] * v[i]
+    sc = math.sqrt(s / v.size)
+    if sc == 0.0:
+        sc = 1.0
+    for i in range(v.size):
+        v[i] /= sc
 
 
 @kernel(entry=True)
