@@ -75,24 +75,18 @@ def flags_of(*, quality: dict, sigma: float, at_bound: bool, n_contact: int, rho
              baseline: tuple | None) -> list:
     """The quality flags of a reported fit (docs/theory.md section 13.6);
     ``baseline`` = (spread, tilt) [N] of the part out of contact, or None."""
-    flags = []
-    if baseline is None:
-        flags.append("short_baseline")
-    elif baseline[0] > 2 * sigma or baseline[1] > RISE_LEVELS * sigma:
-        flags.append("baseline_not_flat")
-    if at_bound:
-        flags.append("fit_at_bound")
-    if n_contact < FEW_CONTACT:
-        flags.append("too_few_contact_points")
-    if rho1 > 2.0 / math.sqrt(max(n_fit, 1)) and quality["residual_rms_n"] > 2 * sigma:
-        flags.append("residual_structure")
-    if deep:
-        flags.append("deep_indentation")
-    if weighting_z > HAUSMAN_Z:
-        flags.append("weighting_dependent")
-    if width > 0 and depth < 3.0 * width:
-        flags.append("weighting_spans_contact")
-    return flags
+    checks = (
+        ("short_baseline", baseline is None),
+        ("baseline_not_flat", baseline is not None
+         and (baseline[0] > 2 * sigma or baseline[1] > RISE_LEVELS * sigma)),
+        ("fit_at_bound", at_bound),
+        ("too_few_contact_points", n_contact < FEW_CONTACT),
+        ("residual_structure", rho1 > 2.0 / math.sqrt(max(n_fit, 1))
+         and quality["residual_rms_n"] > 2 * sigma),
+        ("deep_indentation", deep),
+        ("weighting_dependent", weighting_z > HAUSMAN_Z),
+        ("weighting_spans_contact", width > 0 and depth < 3.0 * width))
+    return [name for name, hit in checks if hit]
 
 
 def score(flags) -> float:
