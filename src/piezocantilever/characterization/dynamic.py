@@ -63,9 +63,7 @@ def identify_kelvin_voigt(curve: Curve, options, *, truth=None, filter_hz: float
     Ff, _ = _svf(f, dt, wf)
     Fx, sFx = _svf(x, dt, wf)
     skip = int(10.0 / (wf * dt)) + 1  # filter start-up transient
-    m = np.zeros(f.size, bool)
-    m[skip:] = True
-    m &= Ff > contact_fraction * np.max(Ff)
+    m = (np.arange(f.size) >= skip) & (Ff > contact_fraction * np.max(Ff))
     info = {"route": curve.route, "force_estimate": curve.force_estimate,
             "deflection": curve.deflection_kind, "base_sign": curve.base_sign,
             "filter_hz": filter_hz, "source": curve.source}

@@ -286,15 +286,11 @@ def _route(raw: RawCurve) -> tuple[str, str, str, list]:
 
 def _stiffness(raw: RawCurve, sensor, spring_constant) -> tuple[float, str]:
     """k [N/m] of the force route and the note saying where it came from."""
-    if spring_constant is not None:
-        k_c = float(spring_constant)
-        return k_c, f"cantilever stiffness k = {k_c:.6g} N/m (given)"
-    if "spring_constant" in raw.attrs:
-        k_c = raw.attrs["spring_constant"]
-        return k_c, f"cantilever stiffness k = {k_c:.6g} N/m (from the file)"
-    if sensor is not None:
-        return sensor.stiffness, (f"cantilever stiffness k = {sensor.stiffness:.6g} N/m "
-                                  f"(from the sensor)")
+    for k_c, where in ((spring_constant, "given"),
+                       (raw.attrs.get("spring_constant"), "from the file"),
+                       (None if sensor is None else sensor.stiffness, "from the sensor")):
+        if k_c is not None:
+            return float(k_c), f"cantilever stiffness k = {float(k_c):.6g} N/m ({where})"
     raise IdentificationError(f"{raw.source}: the force route needs the cantilever "
                               f"stiffness: give a sensor (CONFIG or --preset) or "
                               f"--spring-constant")
@@ -314,7 +310,7 @@ def _force_route(raw, sensor, *, force_sign, base_sign, spring_constant, notes, 
     sign, note = orient(f, a0, source=raw.source, t=t, base_sign=base_sign)
     k_c, k_note = _stiffness(raw, sensor, spring_constant)
     notes = notes + ([note] if note else []) + [k_note]
-    return Curve(force=f, advance=sign * np.asarray(a0, float), stiffness=float(k_c), t=t,
+    return Curve(force=f, advance=sign * np.asarray(a0, float), stiffness=k_c, t=t,
                  deflection=None if defl is None else np.asarray(defl, float),
                  deflection_kind="static" if defl is None else "measured",
                  route="force", force_estimate="given", base_sign=sign,
