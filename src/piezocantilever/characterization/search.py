@@ -28,10 +28,11 @@ _PASSES = 6
 
 def profile_fit(prob: TipProblem, lo: float, hi: float, *, n_grid: int = _GRID
                  ) -> tuple[np.ndarray, bool]:
-    """The profile's least over x0 in [lo, hi] (module docstring): a grid, then
-    a finer grid of 16 trials between the best's neighbours and the vertex of
-    the parabola through the best three; (p, at a bound). A power law runs
-    these steps compiled (:meth:`TipProblem.least`)."""
+    """The profile's least over x0 in [lo, hi] (module docstring): a grid of
+    ``n_grid`` trials, twice a finer grid of 17 between the best's neighbours,
+    then the vertex of the parabola through the best three when it scores no
+    worse; (p, at a bound). A power law runs these steps compiled
+    (:meth:`TipProblem.least`)."""
     compiled = prob.least(lo, hi, n_grid)
     if compiled is not None:
         return compiled

@@ -120,12 +120,11 @@ def _profile_at(xs, R, n, totals, offset, code, c, x0s):  # pragma: no cover - c
 
 @kernel(entry=True)
 def profile_search(xs, R, n, totals, offset, code, c, lo, hi, n_grid):  # pragma: no cover
-    """The least of the profile over x0 in [lo, hi] for the law c d^n
+    """The least of the profile over x0 in [lo, hi] for the law c d^n by the
+    steps of :func:`~piezocantilever.characterization.search.profile_fit`
     (``xs`` ascending, ``R`` its rows and ``totals`` (S_w, S_f, S_ff) as
-    :func:`power_sums` and :func:`profile_solution` take them): a grid of
-    ``n_grid`` trials, twice a finer grid of 17 between the best's
-    neighbours, then the vertex of the parabola through the best three when
-    it scores no worse. Returns (p = (M, x0[, b0]), at a bound)."""
+    :func:`power_sums` and :func:`profile_solution` take them). Returns
+    (p = (M, x0[, b0]), at a bound)."""
     grid = np.linspace(lo, hi, n_grid)
     sse, coef = _profile_at(xs, R, n, totals, offset, code, c, grid)
     for _ in range(2):

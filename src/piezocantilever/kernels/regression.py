@@ -234,14 +234,11 @@ def _huber_residuals(XsT, y, c, t, r):  # pragma: no cover - compiled
 @kernel(inline=True)
 def _huber_newton(XsT, y, t, iterations, G, rhs):  # pragma: no cover - compiled
     """:func:`huber_irls` at the fixed threshold ``t`` by Newton's method on
-    the convex Huber objective from the least squares fit (``G`` (lower
-    triangle), ``rhs``: its normal equations): the step solves
-    H d = sum psi(r_i) x_i, H the normal equations of the residuals within t
-    and psi(r) = r clipped to [-t, t], halved until the objective does not
-    rise. A full step whose set of residuals within t is the set it was
-    computed from is the exact minimum. Returns (coef, weights, solved,
-    residuals); not solved when a step's equations are singular (too few
-    residuals within t)."""
+    the Huber objective from the least squares fit of the normal equations
+    ``G`` (lower triangle) and ``rhs`` (docs/theory.md section 13.7: H d =
+    sum psi(r_i) x_i, psi(r) = r clipped to [-t, t], the step halved until
+    the objective does not rise). Returns (coef, weights, solved, residuals);
+    not solved when a step's equations are singular."""
     p, n = XsT.shape
     r = np.empty(n)
     w = np.ones(n)
