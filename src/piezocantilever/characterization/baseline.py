@@ -96,12 +96,11 @@ def _median(x: np.ndarray) -> float:
 
 
 def robust_lstsq(X: np.ndarray, y: np.ndarray, *, scale: float | None = None,
-                 iterations: int = 30, covariance: bool = True
-                 ) -> tuple[np.ndarray, np.ndarray | None]:
+                 covariance: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
     """Huber regression of ``y`` (n,) on the columns of ``X`` (n, p)
     (module docstring; :func:`~piezocantilever.kernels.regression.huber_irls`)
     at the residual ``scale`` (default: the 1.4826 MAD of each pass's
-    residuals); (coef (p,), its covariance (p, p) or None without
+    residuals), at most 30 passes; (coef (p,), its covariance (p, p) or None without
     ``covariance``), the covariance the sandwich A^-1 B A^-1, A = X^T W X,
     B = X^T W diag(r^2) W X at the final Huber weights W and residuals r.
     """
@@ -112,13 +111,9 @@ def robust_lstsq(X: np.ndarray, y: np.ndarray, *, scale: float | None = None,
     colscale[colscale == 0] = 1.0
     # the columns as rows: every product below runs along contiguous memory
     XsT = np.ascontiguousarray((X / colscale).T)
-    coef, w, solved, A, B = regression.huber_irls(XsT, y, float(scale) if scale else 0.0,
-                                                   _HUBER, iterations, covariance)
-    if not solved:  # pragma: no cover - singular normal equations
-        coef, *_ = np.linalg.lstsq((XsT * np.sqrt(w)).T, y * np.sqrt(w), rcond=None)
-        r = y - coef @ XsT
-        A, Xr = (XsT * w) @ XsT.T, XsT * (w * r)
-        B = Xr @ Xr.T
+    # singular normal equations (NaN data: the readers refuse them) give NaN
+    coef, _, _, A, B = regression.huber_irls(XsT, y, float(scale) if scale else 0.0, _HUBER,
+                                             30, covariance)
     if not covariance:
         return coef / colscale, None
     Ai = inverse(A)
@@ -282,23 +277,14 @@ def _fit_out_of_contact(X: np.ndarray, y: np.ndarray, speed: np.ndarray, on_app:
     if not span > 0 or not np.any(speed[on_app]) or not np.any(speed[~on_app]):
         return coef, cov, None
 
-    def loss(r):
-        return float(np.sum(np.minimum(r ** 2, (3.0 * sigma) ** 2))) if sigma > 0 \
-            else float(r @ r)
-
     h_effs = span * np.geomspace(3e-3, 3.0, 16)
     losses, solved = regression.drag_losses(
         np.ascontiguousarray(X, float), np.ascontiguousarray(y, float), on_app, h, span,
         h_effs, scale or 0.0, _HUBER, 3, 3.0 * sigma if sigma > 0 else 0.0)
-    best = None
-    for h_eff, s, ok in zip(h_effs, losses, solved):
-        if not ok:  # pragma: no cover - singular normal equations
-            q = span / (h + h_eff)
-            X6 = np.column_stack([X, q * on_app, q * ~on_app])
-            c, _ = robust_lstsq(X6, y, scale=scale, iterations=3, covariance=False)
-            s = loss(y - X6 @ c)
-        if best is None or s < best[0]:
-            best = (s, h_eff)
+    best = min(((s, h_eff) for h_eff, s, ok in zip(h_effs, losses, solved) if ok),
+               key=lambda b: b[0], default=None)
+    if best is None:  # pragma: no cover - singular normal equations at every height
+        return coef, cov, None
     h_eff = best[1]
     q = span / (h + h_eff)
     c, cv = robust_lstsq(np.column_stack([X, q * on_app, q * ~on_app]), y, scale=scale)
