@@ -46,13 +46,9 @@ indentation; ``fit_range`` = (lo, hi) in indentation d = x - x0 relative to
 the contact point (refitted three times, as the contact point moves) or,
 with ``absolute``, in the tip position x.
 
-Quality flags (:func:`~piezocantilever.characterization.quality.flags_of`,
-docs/theory.md section 13.6): ``baseline_not_flat`` (the non-contact
-residuals spread more than twice the noise, or tilt by more than 5 noise
-levels), ``short_baseline`` (fewer than 10 points out of contact),
-``residual_structure`` (residuals correlated and twice the noise),
-``hysteresis`` (the retract's work departs from the approach's by more than
-20 %; not judged across a dwell), and the others of section 13.6.
+Quality flags: :func:`~piezocantilever.characterization.quality.flags_of`
+and docs/theory.md section 13.6 (``hysteresis``: the retract's work departs
+from the approach's by more than 20 %; not judged across a dwell).
 """
 
 from __future__ import annotations

@@ -169,14 +169,9 @@ def _direction(position: np.ndarray) -> int:
 
 def orient(force: np.ndarray, position: np.ndarray, *, source: str, t=None,
            base_sign="auto") -> tuple[int, str | None]:
-    """(sign of the position toward the sample, note) of a record (module docstring).
-
-    Raises
-    ------
-    IdentificationError
-        ``base_sign`` contradicts the time order, or the force falls where
-        the stage is deepest (a flipped voltage or force sign).
-    """
+    """(sign of the position toward the sample, note) of a record (module
+    docstring); :class:`IdentificationError` when ``base_sign`` contradicts
+    the time order, or the force falls where the stage is deepest."""
     found = _direction(position)
     note = None
     if base_sign in (1, -1):
@@ -201,15 +196,10 @@ def orient(force: np.ndarray, position: np.ndarray, *, source: str, t=None,
 
 
 def _check_force_sign(force: np.ndarray, a: np.ndarray, *, source: str, t=None) -> None:
-    """Refuse a record whose force falls at the deepest point (module docstring).
-
-    The force out of contact is taken at the record's start and, when the
-    record turns, at its end, and interpolated in time to the deepest
-    point, so that a drift is not read as a fall. A fall that continues the
-    approach's own baseline (a robust line through the far half of the
-    approach, extrapolated to the deepest point) is no contact of either
-    sign: it is left to the fit, which reports no contact.
-    """
+    """Refuse a record whose force falls at the deepest point (docs/theory.md
+    section 13.6, *Sign*), against the force out of contact at the record's
+    start and, when it turns, its end, interpolated in time to the deepest
+    point (so that a drift is not read as a fall)."""
     n = force.size
     t = np.arange(n, dtype=float) if t is None else np.asarray(t, float)
     w = max(3, n // 50)
