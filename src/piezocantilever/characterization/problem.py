@@ -180,14 +180,11 @@ class TipProblem(_Weighted):
 
 @dataclass
 class SeriesProblem(_Weighted):
-    """The lever in series (module docstring): f_hat = M g(d_hat) at each
-    sample's advance ``u``, d_hat solving M g(d_hat) + k d_hat = k (u - x0)
-    for u > x0 (d_hat = u - x0 < 0 out of contact).
-
-    ``u`` is the advance less the dynamic part of the tip deflection (zero
-    for the static deflection); ``f`` the force [N], its offset removed
-    unless ``offset`` (then b0 is the third parameter); ``w`` the held
-    weights (n,), None for ones.
+    """The lever in series (module docstring; d_hat = u - x0 < 0 out of
+    contact). ``u`` is the advance less the dynamic part of the tip
+    deflection (zero for the static deflection); ``f`` the force [N], its
+    offset removed unless ``offset`` (then b0 is the third parameter); ``w``
+    the held weights (n,), None for ones.
     """
 
     law: ContactLaw
