@@ -1,15 +1,10 @@
 """Compiled loops of force-curve characterization (docs/theory.md section
-13.7): the sums of the contact search's profile, its fit at each trial and
-the whole search, the first contact estimate's hinge, and the lever in
-series' solve, normal equations and Levenberg-Marquardt steps. The small
-least-squares pieces they share are :mod:`piezocantilever.kernels.regression`.
-
-The contact laws compiled here are the power laws g(d) = c d^n (every law
-of :mod:`piezocantilever.contact` but Sneddon's sphere,
-:meth:`~piezocantilever.contact.base.ContactLaw.power`), named by the
+13.7) for the power laws g(d) = c d^n of :mod:`piezocantilever.contact`
+(:meth:`~piezocantilever.contact.base.ContactLaw.power`), named by the
 exponent's code: :data:`LINEAR` (n = 1), :data:`THREE_HALVES` (1.5),
 :data:`SQUARE` (2). The kernels take the unit shape d^n; the coefficient c
-scales their results.
+scales their results. Their small least-squares pieces are
+:mod:`piezocantilever.kernels.regression`.
 """
 
 from __future__ import annotations
