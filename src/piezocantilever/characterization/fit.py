@@ -294,14 +294,12 @@ def _fit(curve: Curve, opts: FitOptions, law, seg: _Segment, base: _Base, info: 
         return failed(opts, curve, f"too few points in contact: {n_in} in the fit range "
                       f"(at least 10 needed)", info=info, flags=["too_few_contact_points"])
     prob, p, at_bound, keep, width, z = tip
-    info["contact_weight_m"] = width
-    info["weighting_test_z"] = z
+    info["contact_weight_m"], info["weighting_test_z"] = width, z
     b0 = float(p[2]) if base.offset else base.b_init
-    x = base.x
+    fit = _Fit(prob=prob, p=p, at_bound=at_bound, keep=keep, x0=float(p[1]), b0=b0, x=base.x,
+               width=width, weighting_z=z, n_contact=n_in)
     if curve.deflection_kind == "measured" or not p[0] > 0:
-        # the tip position is measured: its noise is not the force's
-        return _Fit(prob=prob, p=p, at_bound=at_bound, keep=keep, x0=float(p[1]), b0=b0,
-                    x=x, width=width, weighting_z=z, n_contact=n_in)
+        return fit  # the tip position is measured: its noise is not the force's
     # the lever in series, in the coordinates of the fitted offset (it moves
     # the tip position by (b0 - b_init) / k)
     k_c = curve.stiffness
@@ -323,10 +321,9 @@ def _fit(curve: Curve, opts: FitOptions, law, seg: _Segment, base: _Base, info: 
         if width <= 0 or moved <= 1e-2 * width:
             break
     b0 = float(p_s[2]) if base.offset else base.b_init
-    x_fit = x + (b0 - base.b_init) / k_c
-    n_in = int(np.sum(sprob.indentation(p_s) > 0))
-    return _Fit(prob=sprob, p=p_s, at_bound=at_bound, keep=keep, x0=float(p_s[1]), b0=b0,
-                x=x_fit, width=width, weighting_z=z, n_contact=n_in)
+    return replace(fit, prob=sprob, p=p_s, at_bound=at_bound, x0=float(p_s[1]), b0=b0,
+                   x=base.x + (b0 - base.b_init) / k_c,
+                   n_contact=int(np.sum(sprob.indentation(p_s) > 0)))
 
 
 def deflection(curve: Curve, idx, f, base):

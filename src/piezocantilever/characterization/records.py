@@ -137,17 +137,14 @@ def _segment_labels(raw: RawCurve) -> np.ndarray | None:
     # each distinct label read once (a record holds a handful), then looked up
     vals = np.asarray(seg).tolist()
     lookup = {s: words.get(str(s).strip().lower()) for s in set(vals)}
-    bad = [s for s, w in lookup.items() if w is None]
-    if bad:
+    if None in lookup.values():
         i = next(i for i, s in enumerate(vals) if lookup[s] is None)
         raise IdentificationError(
             f"{raw.source}: column 'segment', data row {i + 1}: {str(vals[i])!r} is not "
             f"approach, dwell or retract (or 0 / 1 for approach / retract)")
     if all(isinstance(s, str) and w == s for s, w in lookup.items()):
         return np.array(seg, dtype=object)  # the words already (an AFM file's labels)
-    out = np.empty(len(vals), dtype=object)
-    out[:] = list(map(lookup.__getitem__, vals))
-    return out
+    return np.array(list(map(lookup.__getitem__, vals)), dtype=object)
 
 
 def _direction(position: np.ndarray) -> int:
