@@ -16,9 +16,8 @@ from ..io import parse_units_option
 from ..calibration.data import (FRF_KINDS, STATIC, THERMAL, frf_schema, read_frf, read_static,
                                 read_thermal)
 from ._data import add_columns_argument, data_inputs, file_columns
-from .common import (add_config_argument, add_modes_argument, add_output_arguments, count,
-                     declare_outputs, finish, load_description, load_sensor, note, quantity,
-                     save_plot)
+from .common import (add_config_argument, add_modes_argument, add_output_arguments, commit,
+                     count, declare_outputs, finish, load_description, note, quantity)
 
 __all__ = ["register", "run"]
 
@@ -105,19 +104,17 @@ def run(args) -> int:
                                                                args.thermal),
                                       out_suffixes=(".toml",))
     units = _split_units(args.units)
-    sensor = load_sensor(args)
+    description = load_description(args)
+    sensor = description.sensor
     noise_table = load_noise_table(args.config)
     static, frf, thermal = _read_data(args, units)
     fit = args.fit or ("thickness,offset,q1" if (frf or thermal) else "offset")
-    temperature = args.temperature or load_description(args).noise.temperature
+    temperature = args.temperature or description.noise.temperature
     r = calibrate(sensor, static=static, frf=frf, thermal=thermal, fit=fit,
                   temperature=temperature, n_modes=args.modes)
     body = r.to_dict()
-    with outs.transaction() as tx:
-        if out is not None:
-            write_config(r.sensor, tx.path(out), header=_header(args, r), noise=noise_table)
-        if plot is not None:
-            save_plot(tx, plot, r.plot())
+    commit(outs, out=out, plot=plot, figure=r.plot, write=lambda path: write_config(
+        r.sensor, path, header=_header(args, r), noise=noise_table))
     for n in r.notes:
         note(f"note: {n}")
     return finish(args, body, sensor=sensor, out=out, plot=plot, text=lambda: _print(r, body))

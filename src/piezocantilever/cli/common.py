@@ -141,24 +141,17 @@ def _shown(text) -> str:
     return repr(t if len(t) <= 40 else t[:40] + "...")
 
 
-# -- the cantilever ------------------------------------------------------------------
+# -- the cantilever and its medium (theory 16): the fluid flags win over [fluid] ----------
 
 def add_config_argument(parser: argparse.ArgumentParser) -> None:
-    """``CONFIG`` (a TOML path) or ``--preset NAME`` in its place."""
+    """``CONFIG`` (a TOML path) or ``--preset NAME``, and the keys of the
+    ``[fluid]`` table as flags."""
     from ..config import PRESETS
     parser.add_argument("config", nargs="?", metavar="CONFIG",
                         help="TOML file describing the cantilever")
     parser.add_argument("--preset", choices=list(PRESETS),
                         help="a built-in cantilever instead of CONFIG (representative "
                              "values, not datasheet data)")
-    add_fluid_arguments(parser)
-
-
-# -- the medium (theory 16): the flags win over the file's [fluid] table ---------------
-
-def add_fluid_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--fluid NAME``, ``--fluid-density``, ``--fluid-viscosity``,
-    ``--heat-transfer-coefficient``: the keys of the ``[fluid]`` table."""
     parser.add_argument("--fluid", metavar="NAME",
                         help="the medium around the beam: vacuum, air, water, or a name of "
                              "your own with --fluid-density and --fluid-viscosity (wins over "
@@ -178,10 +171,8 @@ _FLUID_FLAGS = {"density": "fluid_density", "viscosity": "fluid_viscosity",
 
 def _with_fluid_flags(description, args: argparse.Namespace):
     """``description`` in the medium of the fluid flags: ``--fluid NAME`` replaces
-    the config's fluid (a named one at the config's temperature, as the
-    ``[fluid]`` table would), and the value flags replace single values of it
-    (of the named fluid, if given). Its values and defaulted keys follow, so
-    that the echo and ``info`` say what the run used."""
+    the config's fluid (at the config's temperature, as ``[fluid]`` would), the
+    value flags single values of it; its values and defaulted keys follow."""
     import dataclasses
 
     from ..config import fluid_from_table
@@ -192,14 +183,14 @@ def _with_fluid_flags(description, args: argparse.Namespace):
     if name is None and not values:
         return description
     sensor = description.sensor
-    if name is None:
-        try:
-            fluid = dataclasses.replace(sensor.fluid, **values)
-        except ParameterError as exc:
-            raise ParameterError(f"the fluid flags on {sensor.fluid.name}: {exc}") from None
-    else:
-        fluid = fluid_from_table({"name": name, **values},
-                                 temperature=description.noise.temperature)
+    try:
+        fluid = (dataclasses.replace(sensor.fluid, **values) if name is None else
+                 fluid_from_table({"name": name, **values},
+                                  temperature=description.noise.temperature))
+    except ParameterError as exc:
+        if name is not None:
+            raise
+        raise ParameterError(f"the fluid flags on {sensor.fluid.name}: {exc}") from None
     table = dataclasses.asdict(fluid)
     given = set(table) if name is not None else set(values)
     return dataclasses.replace(
@@ -210,12 +201,10 @@ def _with_fluid_flags(description, args: argparse.Namespace):
 
 
 def load_description(args: argparse.Namespace):
-    """The :class:`~piezocantilever.config.SensorDescription` named by
-    ``args.config`` or ``args.preset`` (exactly one), the noise flags of a
-    command that has them (:func:`piezocantilever.cli.noise.add_noise_arguments`)
-    winning over its ``[noise]`` table and the fluid flags over its ``[fluid]``
-    table. Resolved once per run and kept as ``args.description``, so that
-    every part of a command reads the same sensor."""
+    """The :class:`~piezocantilever.config.SensorDescription` of ``args.config``
+    or ``args.preset`` (exactly one), the noise flags (of a command that has
+    them) winning over ``[noise]`` and the fluid flags over ``[fluid]``; kept
+    as ``args.description``, so that every part of a run reads one sensor."""
     from ..config import NOISE_KEYS, ConfigError, load_description as load
     if getattr(args, "description", None) is not None:
         return args.description
@@ -230,20 +219,17 @@ def load_description(args: argparse.Namespace):
 
 
 def load_sensor(args: argparse.Namespace):
-    """The Sensor of :func:`load_description` (in the medium of the fluid flags)."""
+    """The Sensor of :func:`load_description`."""
     return load_description(args).sensor
 
 
 def config_dict(args, sensor=None) -> dict:
-    """The configuration a JSON output records: the source and every value that
-    produced the result (each table, ``[noise]`` and ``[fluid]`` included, the
-    fluid flags applied, and the keys that took their default); ``sensor``,
-    when given, is the sensor the command ran on (a fitted or changed copy)."""
+    """The ``config`` a JSON output records (:meth:`SensorDescription.to_dict`),
+    with the values of ``sensor`` (a fitted or changed copy) when given."""
     from ..config import sensor_to_dict
     out = load_description(args).to_dict()
-    if sensor is not None:
-        for table, values in sensor_to_dict(sensor).items():
-            out[table].update(values)
+    for table, values in ({} if sensor is None else sensor_to_dict(sensor)).items():
+        out[table].update(values)
     return out
 
 
@@ -312,11 +298,13 @@ def save_plot(tx, target, fig) -> None:
     save_figure(fig, tx.path(target))
 
 
-def commit(outs, *, out=None, columns=None, plot=None, figure=None) -> None:
-    """Write ``--out`` as a CSV (``columns()`` gives its columns and units) and
-    ``--plot`` (``figure()`` draws it) in one transaction: all or nothing."""
+def commit(outs, *, out=None, columns=None, write=None, plot=None, figure=None) -> None:
+    """Write ``--out`` (a CSV of ``columns()``, its columns and units, or
+    ``write(path)``) and ``--plot`` (``figure()``) in one transaction."""
     with outs.transaction() as tx:
-        if out is not None:
+        if out is not None and write is not None:
+            write(tx.path(out))
+        elif out is not None:
             tx.write_csv(out, *columns())
         if plot is not None:
             save_plot(tx, plot, figure())

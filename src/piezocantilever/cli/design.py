@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ParameterError
-from .common import (add_config_argument, add_output_arguments, count, declare_outputs, finish,
-                     load_description, note, save_plot)
+from .common import (add_config_argument, add_output_arguments, commit, count, declare_outputs,
+                     finish, load_description, note)
 from .noise import add_band_argument, add_noise_arguments, check_band
 
 __all__ = ["register", "run"]
@@ -69,14 +69,11 @@ def run(args) -> int:
         note("warning: the optimum ignores 1/f noise (--hooge-alpha is 0), which favours "
              "long resistors and high bias; give --hooge-alpha and --carrier-count or --doping")
     body = r.to_dict()
-    with outs.transaction() as tx:
-        if out is not None:
-            write_config(r.sensor, tx.path(out), header=(
-                f"Optimal design for {args.goal} over {band[0]:g}..{band[1]:g} Hz, "
-                f"constraints: {', '.join(args.constraint) or 'none'}"),
-                noise=load_noise_table(args.config))
-        if plot is not None:
-            save_plot(tx, plot, plot_design(r, ROWS))
+    commit(outs, out=out, plot=plot, figure=lambda: plot_design(r, ROWS),
+           write=lambda path: write_config(r.sensor, path, header=(
+               f"Optimal design for {args.goal} over {band[0]:g}..{band[1]:g} Hz, "
+               f"constraints: {', '.join(args.constraint) or 'none'}"),
+               noise=load_noise_table(args.config)))
     return finish(args, body, sensor=sensor, out=out, plot=plot, text=lambda: _print(r, body))
 
 

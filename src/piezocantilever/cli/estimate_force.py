@@ -26,8 +26,7 @@ from ..errors import ParameterError, ResourceError
 from ._data import (RECORDING, add_columns_argument, data_inputs, file_columns,
                     read_recording)
 from .common import (add_config_argument, add_modes_argument, add_output_arguments,
-                     add_quantity, declare_outputs, finish, load_description, load_sensor, note,
-                     save_plot)
+                     add_quantity, commit, declare_outputs, finish, load_description, note)
 
 METHOD_NAMES = ("kalman", "inverse", "offline", "observer", "lpm")
 # the estimators' work grows as samples x (2 modes)^2: a budget of such steps
@@ -72,7 +71,8 @@ def run(args) -> int:
     from ..estimation.base import NyquistWarning, estimate_force
     outs, out, plot = declare_outputs(args, inputs=data_inputs(args.data),
                                       out_suffixes=(".csv",))
-    sensor = load_sensor(args)
+    description = load_description(args)
+    sensor = description.sensor
     rec, true_force = read_recording(args.data, units=args.units, base_column=args.base_column,
                                      columns=file_columns(args, [RECORDING])[0])
     n = rec.t.shape[0]
@@ -81,7 +81,7 @@ def run(args) -> int:
         raise ResourceError(f"--modes {args.modes} over {n:,} samples is about {work:.2g} "
                             f"state updates, more than {MAX_WORK:.0e} (hours of work); take "
                             "fewer modes or a shorter recording")
-    noise = _kalman_noise(args, load_description(args), rec)
+    noise = _kalman_noise(args, description, rec)
     options = {**({} if args.bandwidth is None else {"bandwidth_hz": args.bandwidth}), **noise}
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NyquistWarning)
@@ -100,13 +100,9 @@ def run(args) -> int:
     messages += summary["warnings"]
     for m in messages:
         note(f"warning: {m}")
-    with outs.transaction() as tx:
-        if out is not None:
-            tx.write_csv(out, res.columns(), res.column_units())
-        if plot is not None:
-            from ..plotting import plot_force_estimate
-            save_plot(tx, plot, plot_force_estimate(res, voltage=rec.voltage,
-                                                    true_force=true_force))
+    from ..plotting import plot_force_estimate
+    commit(outs, out=out, columns=lambda: (res.columns(), res.column_units()), plot=plot,
+           figure=lambda: plot_force_estimate(res, voltage=rec.voltage, true_force=true_force))
     body = {"method": args.method, "modes": args.modes, "samples": int(n), "dt_s": rec.dt,
             "base_input": rec.base_input, "base_column": rec.base_column,
             "nan_rows": int(rec.nan_rows.size), "warnings": messages, "notes": list(res.notes),

@@ -96,29 +96,23 @@ def _signal(spec: str, *, what: str, unit: str, duration: float, tabulated_ok: b
     return sig
 
 
-def _refuse_impulsive_base(spec: str) -> None:
-    if spec.split(":")[0] in ("step", "ramp", "staircase", "triangle"):
-        raise ParameterError(f"--base {spec!r}: a base position with jumps or corners "
-                             "has impulsive acceleration; give --base-acceleration, or a "
-                             "smooth sine, chirp or pulse")
-
-
 def _signals(args, streamed: bool):
     """(force, base_acceleration, base_position) as ``sig(t, derivative)``; None where
-    absent. ``--columns`` is split over the FILE:COLUMN signals (a name none of
-    their files has is refused)."""
+    absent. ``--columns`` is split over the FILE:COLUMN signals."""
     specs = [(flag, spec, unit) for flag, spec, unit in (
         ("--force", args.force, "N"), ("--base", args.base, "m"),
         ("--base-acceleration", args.base_acceleration, "m/s^2")) if spec is not None]
     files = [(flag, spec, unit) for flag, spec, unit in specs if csv_signal_path(spec)]
     maps = dict(zip([flag for flag, _, _ in files], file_columns(
         args, [signal_schema(spec, unit=unit, flag=flag) for flag, spec, unit in files])))
-    sig = {}
-    for flag, spec, unit in specs:
-        if flag == "--base":
-            _refuse_impulsive_base(spec)
-        sig[flag] = _signal(spec, what=flag, unit=unit, columns=maps.get(flag),
-                            duration=args.duration, tabulated_ok=not streamed)
+    if args.base is not None and args.base.split(":")[0] in ("step", "ramp", "staircase",
+                                                             "triangle"):
+        raise ParameterError(f"--base {args.base!r}: a base position with jumps or corners "
+                             "has impulsive acceleration; give --base-acceleration, or a "
+                             "smooth sine, chirp or pulse")
+    sig = {flag: _signal(spec, what=flag, unit=unit, columns=maps.get(flag),
+                         duration=args.duration, tabulated_ok=not streamed)
+           for flag, spec, unit in specs}
     pos = sig.get("--base")
     if pos is not None:
         return sig["--force"], lambda t, derivative=0: pos(t, 2 + derivative), pos
@@ -233,8 +227,7 @@ def _writer(tx, out, fmt, names, n: int, dt: float, model):
 def _write_record(tx, out, fmt, cols: dict, model) -> None:
     """The in-memory record to ``out``: a CSV, or a .h5 / .npy file in one chunk."""
     if fmt is None:
-        tx.write_csv(out, cols, _UNITS)
-        return
+        return tx.write_csv(out, cols, _UNITS)
     t = cols["time"]
     with _writer(tx, out, fmt, list(cols), t.size, float(t[1] - t[0]), model) as writer:
         writer.write(0, list(cols.values()))

@@ -15,8 +15,8 @@ from ..design.sweep import parse_grid, sweep
 from ..limits import MAX_MODES
 from ..io.naming import key
 from ..io.tables import column_name
-from .common import (MODES_WHY, add_config_argument, add_output_arguments, count, declare_outputs,
-                     finish, load_sensor, save_plot)
+from .common import (MODES_WHY, add_config_argument, add_output_arguments, commit, count,
+                     declare_outputs, finish, load_sensor)
 
 __all__ = ["register", "run"]
 
@@ -66,12 +66,10 @@ def run(args) -> int:
     if plot is not None:
         res.quantity(args.quantity)  # a bad name fails before anything is written
     units = res.column_units()
-    with outs.transaction() as tx:
-        if out is not None:
-            tx.write_csv(out, {column_name(k, units.get(k)): v for k, v in res.columns().items()})
-        if plot is not None:
-            from ..plotting import plot_sweep
-            save_plot(tx, plot, plot_sweep(res, args.quantity))
+    from ..plotting import plot_sweep
+    commit(outs, out=out, columns=lambda: (
+        {column_name(k, units.get(k)): v for k, v in res.columns().items()}, None),
+        plot=plot, figure=lambda: plot_sweep(res, args.quantity))
     summary = {"designs": n, "varied": {k: {"first": v[0], "last": v[-1], "count": len(v)}
                                         for k, v in vary.items()},
                "units": {k: units[k] for k in vary},

@@ -20,11 +20,11 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping
 
-from ..errors import ConfigError, UnitError
+from ..errors import ConfigError
 from ..parameters import Sensor
 from ..readout.noise import NoiseModel, NoiseReadout
-from .describe import SensorDescription, describe, fluid_from_table, parse_key
-from .schema import SCHEMA, TABLES, Key, schema_key, table_keys
+from .describe import SensorDescription, check_table, describe, fluid_from_table
+from .schema import SCHEMA, TABLES, Key, schema_key
 
 try:  # Python >= 3.11
     import tomllib
@@ -32,7 +32,7 @@ except ModuleNotFoundError:  # pragma: no cover
     import tomli as tomllib
 
 __all__ = ["ConfigError", "load_config", "load_config_text", "load_preset",
-           "load_description", "describe_dict", "SensorDescription", "SCHEMA", "TABLES", "Key",
+           "load_description", "SensorDescription", "SCHEMA", "TABLES", "Key",
            "sensor_from_dict", "sensor_to_dict", "write_config",
            "load_noise_table", "load_noise_model", "load_readout", "noise_readout",
            "NOISE_KEYS", "NOISE_RANGES", "noise_range", "PRESETS",
@@ -60,26 +60,16 @@ def noise_range(key: str) -> tuple[float, float, bool]:
     return k.bounds[0], k.bounds[1], not k.above_lowest
 
 
-def _split_preset(data: Mapping[str, Any], *, source: str):
-    """(the tables, the named preset's tables or None)."""
+def _describe(data: Mapping[str, Any], *, source: str, overrides=None,
+              labels=None) -> SensorDescription:
+    """The :class:`SensorDescription` of a parsed TOML mapping, over its preset's tables."""
     data = dict(data)
     preset = data.pop("preset", None)
-    if preset is None:
-        return data, None
-    if not isinstance(preset, str) or preset not in PRESETS:
+    if preset is not None and (not isinstance(preset, str) or preset not in PRESETS):
         raise ConfigError(f"{source}: preset = {preset!r} is unknown; "
                           f"known presets: {', '.join(PRESETS)}")
-    return data, tomllib.loads(_preset_text(preset))  # the preset's tables, as written
-
-
-def describe_dict(data: Mapping[str, Any], *, source: str = "config",
-                  overrides: Mapping[str, Any] | None = None,
-                  labels: Mapping[str, str] | None = None) -> SensorDescription:
-    """The :class:`SensorDescription` of a parsed TOML mapping
-    (:func:`piezocantilever.config.describe.describe`)."""
-    tables, preset = _split_preset(data, source=source)
-    return describe(tables, preset_values=preset, source=source, overrides=overrides,
-                    labels=labels)
+    return describe(data, preset_values=None if preset is None else tomllib.loads(
+        _preset_text(preset)), source=source, overrides=overrides, labels=labels)
 
 
 def load_description(path: str | os.PathLike | None = None, *, preset: str | None = None,
@@ -98,30 +88,20 @@ def load_description(path: str | os.PathLike | None = None, *, preset: str | Non
         raise ConfigError("give exactly one of a config file or a preset name")
     if preset is not None and preset not in PRESETS:
         raise ConfigError(f"preset {preset!r} is unknown; known presets: {', '.join(PRESETS)}")
-    return describe_dict({"preset": preset} if path is None else _read_toml(path),
-                         source=f"preset {preset}" if path is None else str(path),
-                         overrides=overrides, labels=labels)
+    return _describe({"preset": preset} if path is None else _read_toml(path),
+                     source=f"preset {preset}" if path is None else str(path),
+                     overrides=overrides, labels=labels)
 
 
 def sensor_from_dict(data: Mapping[str, Any], *, source: str = "config") -> Sensor:
     """The :class:`Sensor` of a parsed TOML mapping (its resistance from a
-    ``[noise]`` resistor geometry when one is given); see :func:`describe_dict`."""
-    return describe_dict(data, source=source).sensor
+    ``[noise]`` resistor geometry when one is given)."""
+    return _describe(data, source=source).sensor
 
 
 def _check_noise_table(table: Any, *, source: str) -> dict[str, Any]:
     """The [noise] table checked key by key (values keep their text)."""
-    if not isinstance(table, Mapping):
-        raise ConfigError(f"{source}: 'noise' must be a table")
-    names = table_keys("noise")
-    for k, v in table.items():
-        if k not in names:
-            raise ConfigError(f"{source}: unknown key noise.{k}; expected one of "
-                              f"[{', '.join(names)}]")
-        try:
-            parse_key(schema_key("noise", k), v)
-        except (UnitError, ConfigError) as exc:
-            raise ConfigError(f"{source}: {exc}") from None
+    check_table("noise", table, source=source)
     return dict(table)
 
 

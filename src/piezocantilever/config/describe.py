@@ -21,9 +21,9 @@ from ..parameters import Bridge, Cantilever, Damping, Fluid, Material, Piezoresi
 from ..readout.noise import Amplifier, NoiseModel, NoiseReadout, ResistorGeometry
 from ..units import parse_quantity
 from ..validation import fmt, integer
-from .schema import TABLES, UNSET, Key, schema_key
+from .schema import SCHEMA, TABLES, UNSET, Key, schema_key
 
-__all__ = ["SensorDescription", "describe", "parse_key", "check_range"]
+__all__ = ["SensorDescription", "describe", "parse_key", "check_range", "check_table"]
 
 _GEOMETRY = ("sheet_resistance", "resistivity", "resistor_width", "junction_depth")
 
@@ -158,11 +158,8 @@ def _gather(data: Mapping[str, Any], preset_values: Mapping[str, Mapping[str, An
             source: str) -> tuple[dict, dict]:
     """Stage 1: the raw values a parsed TOML mapping gives over its preset's (unknown
     tables and keys refused), and who gave each (``config``, ``preset``)."""
-    raw: dict[tuple[str, str], Any] = {}
-    origin: dict[tuple[str, str], str] = {}
-    for table, entries in (preset_values or {}).items():
-        for k, v in entries.items():
-            raw[table, k], origin[table, k] = v, "preset"
+    raw = {(t, k): v for t, entries in (preset_values or {}).items() for k, v in entries.items()}
+    origin = dict.fromkeys(raw, "preset")
     for table, entries in data.items():
         if table not in TABLES:
             raise ConfigError(f"{source}: unknown table or key {table!r}; expected "
@@ -188,7 +185,7 @@ def _parse(raw: dict, overrides: Mapping[str, Any], labels: Mapping[str, str], o
     if unknown:
         raise ConfigError(f"{source}: unknown noise key {unknown[0]!r}; expected one of "
                           f"[{', '.join(noise_names)}]")
-    for key in (k for keys in TABLES.values() for k in keys):
+    for key in SCHEMA:
         at = key.table, key.name
         try:
             if key.table == "noise" and key.name in overrides:
@@ -202,11 +199,16 @@ def _parse(raw: dict, overrides: Mapping[str, Any], labels: Mapping[str, str], o
     return values
 
 
+def check_table(table: str, entries: Any, *, source: str) -> None:
+    """Refuse an unknown key or a bad value of one ``[table]`` (stages 1 and 2)."""
+    raw, origin = _gather({table: entries}, None, source=source)
+    _parse(raw, {}, {}, origin, source=source)
+
+
 def _fill(values: dict, *, source: str) -> tuple[dict, tuple]:
     """Stages 3 and 4: every missing required key in one message; the defaults filled
     (a resistance a resistor geometry derives is not a default)."""
-    missing = [k.where for keys in TABLES.values() for k in keys
-               if k.required and (k.table, k.name) not in values]
+    missing = [k.where for k in SCHEMA if k.required and (k.table, k.name) not in values]
     if missing:
         raise ConfigError(f"{source}: missing key{'s' if len(missing) > 1 else ''} "
                           f"{', '.join(missing)} (give {'them' if len(missing) > 1 else 'it'}, "
@@ -215,7 +217,7 @@ def _fill(values: dict, *, source: str) -> tuple[dict, tuple]:
         else set()
     full: dict[str, dict[str, Any]] = {t: {} for t in TABLES}
     defaulted = []
-    for k in (k for keys in TABLES.values() for k in keys):
+    for k in SCHEMA:
         v = values.get((k.table, k.name), k.value)
         full[k.table][k.name] = None if v is UNSET else v
         if (k.table, k.name) not in values and v is not UNSET and k.where not in derived:

@@ -135,7 +135,8 @@ class Outputs:
             raise OutputError(f"{flag} {shown} is the same file as {other.flag} "
                               f"{other.shown}: give two different names")
 
-    def _check_parent(self, real: Path, flag: str, shown: str) -> None:
+    @staticmethod
+    def _check_parent(real: Path, flag: str, shown: str) -> None:
         anc = _existing_ancestor(real)
         if not anc.is_dir():
             raise OutputError(f"{flag} {shown}: {anc} is a file, not a folder")
@@ -255,7 +256,7 @@ class Transaction:
         self._check_inside(final, t)
         stage_dir = self._folders.get(t.path)
         if stage_dir is None:
-            with _refusal(t):
+            with _refusal(f"{t.flag} {t.shown}"):
                 stage_dir = Path(tempfile.mkdtemp(prefix=f".{t.path.name}.", suffix=".part",
                                                   dir=_existing_ancestor(t.path / "x")))
             self._folders[t.path] = stage_dir
@@ -271,7 +272,7 @@ class Transaction:
             raise OutputError(f"{t.flag} {shown} is also an input of this run")
 
     def _stage_file(self, final: Path, t: _Target) -> Path:
-        with _refusal(t):
+        with _refusal(f"{t.flag} {t.shown}"):
             fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=f".part{final.suffix}",
                                        dir=_existing_ancestor(final))
         os.close(fd)
@@ -282,18 +283,10 @@ class Transaction:
     def write_text(self, target, text: str) -> Path:
         """Write ``text`` (UTF-8) to ``target``."""
         p = self.path(target)
-        with self._naming(target), open(p, "w", encoding="utf-8", newline="\n") as fh:
+        with _refusal(os.fspath(target), _KEPT), open(p, "w", encoding="utf-8",
+                                                       newline="\n") as fh:
             fh.write(text)
         return Path(target)
-
-    @contextlib.contextmanager
-    def _naming(self, target):
-        """A failed write (a full disk) as an OutputError naming the output."""
-        try:
-            yield
-        except OSError as exc:
-            raise OutputError(f"{os.fspath(target)}: cannot be written "
-                              f"({exc.strerror or exc}); nothing of this run was kept") from None
 
     def write_json(self, target, obj, *, config: Mapping | None = None) -> Path:
         """Strict JSON with ``version`` (:func:`piezocantilever.io.jsonio.document`)."""
@@ -303,17 +296,19 @@ class Transaction:
     def write_csv(self, target, columns: Mapping, units: Mapping | None = None) -> Path:
         """A pandas-readable CSV (:func:`piezocantilever.io.tables.write_csv`)."""
         path = self.path(target)
-        with self._naming(target):
+        with _refusal(os.fspath(target), _KEPT):
             write_csv_file(path, columns, units)
         return Path(target)
 
     # commit / discard ------------------------------------------------------------
     def _commit(self) -> None:
         for staged, (final, mode) in self._files.items():
-            with _refusal(self._outputs._target_of(final)[0]):
+            t = self._outputs._target_of(final)[0]
+            with _refusal(f"{t.flag} {t.shown}"):
                 _move(staged, final, mode)
         for final_dir, stage_dir in self._folders.items():
-            with _refusal(self._outputs._targets[final_dir]):
+            t = self._outputs._targets[final_dir]
+            with _refusal(f"{t.flag} {t.shown}"):
                 final_dir.mkdir(parents=True, exist_ok=True)
                 for src in sorted(stage_dir.rglob("*")):
                     if not src.is_dir():
@@ -333,13 +328,17 @@ class Transaction:
         self._folders.clear()
 
 
+_KEPT = "; nothing of this run was kept"
+
+
 @contextlib.contextmanager
-def _refusal(t: _Target):
-    """An operating-system refusal to stage or move an output, as an OutputError."""
+def _refusal(what: str, tail: str = ""):
+    """An operating-system refusal to stage, write or move an output (a full disk),
+    as an OutputError naming it."""
     try:
         yield
     except OSError as exc:
-        raise OutputError(f"{t.flag} {t.shown}: cannot be written ({exc.strerror})") from None
+        raise OutputError(f"{what}: cannot be written ({exc.strerror or exc}){tail}") from None
 
 
 def _mode_of(final: Path) -> int:
