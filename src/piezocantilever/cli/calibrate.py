@@ -16,16 +16,15 @@ from ..io import parse_units_option
 from ..calibration.data import (FRF_KINDS, STATIC, THERMAL, frf_schema, read_frf, read_static,
                                 read_thermal)
 from ._data import add_columns_argument, data_inputs, file_columns
-from .common import (add_config_argument, add_modes_argument, add_output_arguments, commit,
+from .common import (command, add_modes_argument, add_output_arguments, commit,
                      count, declare_outputs, finish, load_description, note, quantity)
 
 __all__ = ["register", "run"]
 
 
 def register(sub) -> None:
-    p = sub.add_parser("calibrate", help="fit thickness, offset/gauge, Q's, tip mass to "
-                                         "static, FRF and thermal-noise data")
-    add_config_argument(p)
+    p = command(sub, "calibrate", run, help="fit thickness, offset/gauge, Q's, tip mass to "
+                                            "static, FRF and thermal-noise data")
     p.add_argument("--static", metavar="FILE", help="static V_o against a reference force")
     p.add_argument("--frf", metavar="FILE", help="measured frequency response: per base "
                    "acceleration, or per tip force (what frf --out writes, either input)")
@@ -50,7 +49,6 @@ def register(sub) -> None:
                                 "command reads; the config's [noise] table is kept",
                          plot="draw the data against the fitted model", metavar="TOML")
     add_columns_argument(p)
-    p.set_defaults(func=run)
 
 
 def _split_units(text):

@@ -22,17 +22,16 @@ import sys
 from pathlib import Path
 
 from ._data import add_columns_argument, file_columns, read_trajectory, trajectory_columns
-from .common import (TABLE_SUFFIXES, add_config_argument, add_quantity, config_dict,
+from .common import (TABLE_SUFFIXES, command, add_quantity, config_dict,
                      declare_outputs, emit_json, load_sensor, save_plot, wrote)
 from .loop import add_loop_arguments, loop_setup
 
 
 def register(sub) -> None:
     from ..characterization import BASELINE_FITS, BASELINES, CONTACT_METHODS, MODEL_NAMES
-    p = sub.add_parser("characterize",
-                       help="identify a sample's stiffness, damping or modulus from force "
-                            "curves, or by probing a simulated sample under force control")
-    add_config_argument(p)
+    p = command(sub, "characterize", run, help="identify a sample's stiffness, damping or "
+                                               "modulus from force curves, or by probing a "
+                                               "simulated sample under force control")
     add_loop_arguments(p, sample_required=False)  # --sample only to simulate (no --data)
     p.add_argument("--data", default=None, metavar="FILE_OR_DIR",
                    help="recorded force curve(s): a CSV/.h5/.npy record (voltage route: "
@@ -112,7 +111,6 @@ def register(sub) -> None:
                         "HTML file (map, histogram, table of curves, each curve's fit; needs "
                         "piezocantilever[report])")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    p.set_defaults(func=run)
 
 
 def _options(args):
@@ -126,8 +124,7 @@ def _options(args):
 
 
 def _config(args, sensor, settings: dict) -> dict:
-    """The run's settings, recorded in every JSON output: the cantilever (when
-    one is given, as :func:`piezocantilever.cli.common.config_dict` writes it)
+    """The ``config`` of every JSON output: the cantilever's, when one is given,
     and the characterization settings under ``characterize``."""
     out = config_dict(args, sensor) if sensor is not None else {"source": None}
     out["characterize"] = settings
@@ -135,8 +132,7 @@ def _config(args, sensor, settings: dict) -> dict:
 
 
 def _print_identification(ident) -> None:
-    """The text summary: the fitted values, the true ones (simulated samples),
-    the quality flags."""
+    """The fitted values, the true ones (simulated samples), the quality flags."""
     print(ident.title())
     for name, value in ident.truth.items():
         print(f"  true {name} = {value:.6g} {ident.units.get(name, '')}".rstrip())
@@ -205,12 +201,7 @@ def _one_curve(args, raw, sensor, opts, route, outs, folder, config, report) -> 
         _write_identification(tx, folder, ident, doc)
         if report is not None:
             _write_report(tx, report, BatchResult(curves=[ident], options=opts), config)
-    if args.json:
-        emit_json(doc)
-    else:
-        _print_identification(ident)
-        _print_wrote(folder, IDENTIFICATION)
-    return 0
+    return _done(args, doc, folder, IDENTIFICATION, lambda: _print_identification(ident))
 
 
 JOURNAL = "curves.partial.csv"  # the results file of a run in progress
@@ -248,16 +239,14 @@ def _batch(args, sensor, opts, prep, outs, folder, config, report) -> int:
     doc, names = _write_batch(res, outs, folder, config, report)
     if not args.summarize_only:
         journal.unlink(missing_ok=True)  # its rows are now curves.csv
-    if args.json:
-        emit_json(doc)
-        return 0
-    s = res.summary()
-    st = s.get("statistics") or {}
-    med = st.get("median") if st.get("median") is not None else float("nan")
+    return _done(args, doc, folder, names, lambda: _print_batch(res.summary()))
+
+
+def _print_batch(s: dict) -> None:
+    med = (s.get("statistics") or {}).get("median")
     print(f"{s['n_ok']} of {s['n_curves']} curves identified ({s['n_flagged']} flagged, "
-          f"{s['n_failed']} failed); {s['quantity']} median {med:.4g} {s.get('unit') or ''}")
-    _print_wrote(folder, names)
-    return 0
+          f"{s['n_failed']} failed); {s['quantity']} median "
+          f"{float('nan') if med is None else med:.4g} {s.get('unit') or ''}")
 
 
 def _write_batch(res, outs, folder, config, report) -> tuple[dict, list[str]]:
@@ -277,9 +266,15 @@ def _write_batch(res, outs, folder, config, report) -> tuple[dict, list[str]]:
     return doc, names
 
 
-def _print_wrote(folder, names) -> None:
-    for n in names:
-        print(f"wrote {Path(folder) / n}")
+def _done(args, doc, folder, names, text) -> int:
+    """The run's JSON on stdout, or its summary (``text()``) and the files it wrote."""
+    if args.json:
+        emit_json(doc)
+    else:
+        text()
+        for n in names:
+            print(f"wrote {Path(folder) / n}")
+    return 0
 
 
 def _write_report(tx, target, batch, config) -> None:

@@ -22,7 +22,7 @@ from ..errors import OutputError, PiezocantileverError
 from ..limits import MAX_MODES
 
 __all__ = ["Parser", "add_model_arguments", "model_from_args", "model_label",
-           "add_config_argument", "load_sensor", "config_dict", "add_output_arguments",
+           "add_config_argument", "command", "load_sensor", "config_dict", "add_output_arguments",
            "add_modes_argument", "add_quantity", "load_description",
            "FORM_HELP", "quantity", "count", "declare_outputs", "save_plot", "commit",
            "emit_json", "note", "one_line", "csv_signal_path", "wrote", "finish", "MODES_WHY"]
@@ -139,6 +139,16 @@ def model_label(args) -> str:
 def _shown(text) -> str:
     t = str(text)
     return repr(t if len(t) <= 40 else t[:40] + "...")
+
+
+def command(sub, name: str, run, *, help: str, config: bool = True):
+    """The parser of subcommand ``name``, running ``run``; with ``config``, its
+    first arguments are CONFIG and the flags of :func:`add_config_argument`."""
+    p = sub.add_parser(name, help=help)
+    p.set_defaults(func=run)
+    if config:
+        add_config_argument(p)
+    return p
 
 
 # -- the cantilever and its medium (theory 16): the fluid flags win over [fluid] ----------

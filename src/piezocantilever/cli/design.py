@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ParameterError
-from .common import (add_config_argument, add_output_arguments, commit, count, declare_outputs,
+from .common import (command, add_output_arguments, commit, count, declare_outputs,
                      finish, load_description, note)
 from .noise import add_band_argument, add_noise_arguments, check_band
 
@@ -20,9 +20,8 @@ ROWS = [("thickness", 1e6, "um"), ("length", 1e6, "um"), ("width", 1e6, "um"),
 
 
 def register(sub) -> None:
-    p = sub.add_parser("design", help="optimise geometry and bias for force resolution under "
-                                      "constraints, DPM against the static lumped figure")
-    add_config_argument(p)
+    p = command(sub, "design", run, help="optimise geometry and bias for force resolution under "
+                                         "constraints, DPM against the static lumped figure")
     p.add_argument("--goal", choices=["force-resolution"], default="force-resolution")
     add_band_argument(p)
     p.add_argument("--constraint", action="append", default=[], metavar="EXPR",
@@ -40,7 +39,6 @@ def register(sub) -> None:
     add_output_arguments(p, out="write the optimal design as a config (TOML) that every "
                                 "command reads", plot="draw the optima against the nominal "
                                                       "design", metavar="TOML")
-    p.set_defaults(func=run)
 
 
 def run(args) -> int:

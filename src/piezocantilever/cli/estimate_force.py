@@ -25,7 +25,7 @@ import numpy as np
 from ..errors import ParameterError, ResourceError
 from ._data import (RECORDING, add_columns_argument, data_inputs, file_columns,
                     read_recording)
-from .common import (add_config_argument, add_modes_argument, add_output_arguments,
+from .common import (command, add_modes_argument, add_output_arguments,
                      add_quantity, commit, declare_outputs, finish, load_description, note)
 
 METHOD_NAMES = ("kalman", "inverse", "offline", "observer", "lpm")
@@ -34,9 +34,8 @@ MAX_WORK = 1e10
 
 
 def register(sub) -> None:
-    p = sub.add_parser("estimate-force",
-                       help="recover the tip force from a recorded voltage and base motion")
-    add_config_argument(p)
+    p = command(sub, "estimate-force", run, help="recover the tip force from a recorded voltage "
+                                                 "and base motion")
     p.add_argument("--data", required=True, metavar="FILE",
                    help="recording (.csv, .h5 or .npy) with columns time [s], voltage [V], "
                         "and base_position [m] or base_acceleration [m/s^2] (none: fixed "
@@ -64,7 +63,6 @@ def register(sub) -> None:
                          plot="draw the voltage and the recovered force, over the true "
                               "force and with the error when the recording has a force "
                               "column (as simulate writes)")
-    p.set_defaults(func=run)
 
 
 def run(args) -> int:

@@ -23,7 +23,7 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
-from .common import (add_config_argument, add_modes_argument, add_output_arguments,
+from .common import (command, add_modes_argument, add_output_arguments,
                      add_quantity, config_dict, emit_json, load_description, load_sensor, note)
 
 ESTIMATORS = ("kalman", "inverse", "lpm", "observer", "offline")
@@ -34,9 +34,8 @@ def _targets(text: str) -> list[str]:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("export", help="export a force estimator or the force controller to C, "
-                                      "JSON or MAT for a real-time target")
-    add_config_argument(p)
+    p = command(sub, "export", run, help="export a force estimator or the force controller to "
+                                         "C, JSON or MAT for a real-time target")
     p.add_argument("--estimator", choices=ESTIMATORS, default="kalman",
                    help="force estimator (default kalman; offline has no causal step and is "
                         "refused)")
@@ -76,7 +75,6 @@ def register(sub) -> None:
                         "warning: single precision not enough, a test record too short for "
                         "the slowest pole, a first mode above Nyquist")
     add_output_arguments(p, out="output folder (written all or nothing)", metavar="DIR")
-    p.set_defaults(func=run)
 
 
 def _check_arguments(args) -> None:

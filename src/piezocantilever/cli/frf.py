@@ -11,7 +11,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..io import key
-from .common import (add_config_argument, add_model_arguments, add_output_arguments, add_quantity,
+from .common import (command, add_model_arguments, add_output_arguments, add_quantity,
                      commit, declare_outputs, finish, load_sensor, model_from_args, model_label)
 
 # SI unit of the response, by (input, output)
@@ -21,9 +21,8 @@ MAX_FREQUENCIES = 100_000
 
 
 def register(sub) -> None:
-    p = sub.add_parser("frf", help="frequency response from force or base acceleration "
-                                   "to voltage or tip deflection")
-    add_config_argument(p)
+    p = command(sub, "frf", run, help="frequency response from force or base acceleration to "
+                                      "voltage or tip deflection")
     add_model_arguments(p)
     p.add_argument("--input", choices=["force", "base-acceleration"], default="force")
     p.add_argument("--output", choices=["voltage", "tip-deflection"], default="voltage")
@@ -34,7 +33,6 @@ def register(sub) -> None:
     add_output_arguments(p, out="write a CSV: frequency_hz, real, imag, magnitude (unit "
                                 "suffixed) and phase_rad",
                          plot="draw magnitude and phase")
-    p.set_defaults(func=run)
 
 
 def response_columns(f, g, unit: str) -> dict:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .common import (add_config_argument, add_output_arguments, config_dict, emit_json,
+from .common import (command, add_output_arguments, config_dict, emit_json,
                      load_description)
 
 SENSITIVITY_MODES = (1, 2, 3, 4)  # the classical DPM-n whose static V/N info lists
@@ -12,11 +12,9 @@ ZERO_MODES = 16  # DPM used to locate the zeros: converged for the first few
 
 
 def register(sub) -> None:
-    p = sub.add_parser("info", help="summary: stiffness, f1..f4, V/N, the zeros of the "
-                                    "force-to-voltage map")
-    add_config_argument(p)
+    p = command(sub, "info", run, help="summary: stiffness, f1..f4, V/N, the zeros of the "
+                                       "force-to-voltage map")
     add_output_arguments(p, out=None)
-    p.set_defaults(func=run)
 
 
 def summary(sensor, *, temperature: float = 300.0) -> dict:

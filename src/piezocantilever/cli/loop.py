@@ -17,7 +17,7 @@ from ..limits import check_memory
 from ..signals import SPEC_HELP
 from ..io.naming import snake_keys
 from ._data import add_columns_argument, data_inputs, read_trajectory, trajectory_columns
-from .common import (TABLE_SUFFIXES, add_config_argument, add_modes_argument,
+from .common import (TABLE_SUFFIXES, command, add_modes_argument,
                      add_output_arguments, add_quantity, commit, count, declare_outputs, finish,
                      load_sensor, note, quantity)
 
@@ -105,8 +105,7 @@ def force_reference(args, sample):
 
 
 def register(sub) -> None:
-    p = sub.add_parser("loop", help="closed-loop force control on a simulated sample")
-    add_config_argument(p)
+    p = command(sub, "loop", run, help="closed-loop force control on a simulated sample")
     add_loop_arguments(p)
     p.add_argument("--trajectory", required=True, metavar="SPEC",
                    help=f"desired force [N]: {SPEC_HELP}; or a file (.csv, .h5, .npy) with "
@@ -122,7 +121,6 @@ def register(sub) -> None:
                         "contact lost, the stage saturated or the loop diverged")
     add_output_arguments(p, out="write every signal as a CSV", plot="draw the forces, the base "
                                                                     "motion and the command")
-    p.set_defaults(func=run)
 
 
 def run(args) -> int:

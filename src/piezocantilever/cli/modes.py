@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-from .common import (add_config_argument, add_modes_argument, add_output_arguments, commit,
+from .common import (command, add_modes_argument, add_output_arguments, commit,
                      declare_outputs, finish, load_sensor)
 
 
 def register(sub) -> None:
-    p = sub.add_parser("modes", help="natural frequencies f_i and eigenvalues lambda_i = beta_i L")
-    add_config_argument(p)
+    p = command(sub, "modes", run, help="natural frequencies f_i and eigenvalues lambda_i = "
+                                        "beta_i L")
     add_modes_argument(p, default=6, help="number of modes")
     add_output_arguments(p, out="write a CSV: mode, lambda, frequency_hz, frequency_ratio",
                          plot="draw the mass-normalised mode shapes")
-    p.set_defaults(func=run)
 
 
 def run(args) -> int:

@@ -15,16 +15,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ParameterError
-from .common import (MODES_WHY, add_config_argument, add_output_arguments, add_quantity, commit,
+from .common import (MODES_WHY, command, add_output_arguments, add_quantity, commit,
                      count, declare_outputs, finish, load_description, note, quantity)
 
 __all__ = ["register", "run", "add_noise_arguments", "parse_band", "add_band_argument",
-           "noise_flag", "check_band"]
-
-
-def noise_flag(key: str) -> str:
-    """The flag of a ``[noise]`` key: ``carrier_count`` -> ``--carrier-count``."""
-    return "--" + key.replace("_", "-")
+           "check_band"]
 
 
 def add_band_argument(p) -> None:
@@ -55,7 +50,7 @@ def add_noise_arguments(p) -> None:
                              "from the config's [noise] table, the flag winning)")
     for key, unit in NOISE_KEYS.items():
         # help, default and the range the library holds a value to: the schema's (one home)
-        k, flag = schema_key("noise", key), noise_flag(key)
+        k, flag = schema_key("noise", key), "--" + key.replace("_", "-")
         (lo, hi), default = k.bounds, k.value
         text = k.help + ("" if k.unit in ("int", "number") else f" [{k.unit}]") + (
             "" if default is UNSET else f" (default {default:g})")
@@ -79,14 +74,12 @@ def check_band(band, sensor, n_modes: int) -> None:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("noise", help="noise budget and minimum detectable force over a band")
-    add_config_argument(p)
+    p = command(sub, "noise", run, help="noise budget and minimum detectable force over a band")
     add_band_argument(p)
     add_noise_arguments(p)
     add_output_arguments(p, out="write a CSV of the PSD: frequency_hz, psd_v2_per_hz (total), "
                                 "psd_<source>_v2_per_hz, force_density_n_per_rthz",
                          plot="draw the PSD of every source")
-    p.set_defaults(func=run)
 
 
 def run(args) -> int:

@@ -8,12 +8,13 @@ from __future__ import annotations
 
 from ..studies.reproduce import STUDIES
 from ..io.naming import snake_keys
-from .common import add_output_arguments, declare_outputs, emit_json, note
+from .common import command, add_output_arguments, declare_outputs, emit_json, note
 
 
 def register(sub) -> None:
-    p = sub.add_parser("reproduce", help="run the paper's studies into a folder "
-                                         "(figures, CSV tables, summary.json)")
+    p = command(sub, "reproduce", run, config=False, help="run the paper's studies into a "
+                                                          "folder (figures, CSV tables, "
+                                                          "summary.json)")
     add_output_arguments(p, out="output folder: one subfolder per study, and summary.json",
                          out_required=True, metavar="FOLDER",
                          json="print summary.json on stdout as one JSON object")
@@ -21,7 +22,6 @@ def register(sub) -> None:
     p.add_argument("--only", nargs="+", default=None, metavar="STUDY",
                    choices=[n for n, _ in STUDIES],
                    help="run only these studies: " + ", ".join(n for n, _ in STUDIES))
-    p.set_defaults(func=run)
 
 
 def run(args) -> int:

@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-from .common import (add_config_argument, add_model_arguments, add_output_arguments, config_dict,
+from .common import (command, add_model_arguments, add_output_arguments, config_dict,
                      emit_json, load_sensor, model_from_args, model_label)
 
 
 def register(sub) -> None:
-    p = sub.add_parser("sensitivity", help="steady-state output voltage per newton of tip force")
-    add_config_argument(p)
+    p = command(sub, "sensitivity", run, help="steady-state output voltage per newton of tip "
+                                              "force")
     add_model_arguments(p)
     add_output_arguments(p, out=None)
-    p.set_defaults(func=run)
 
 
 def run(args) -> int:

@@ -20,7 +20,7 @@ from ..signals import SPEC_HELP
 from ..limits import check_memory
 from ._data import (add_columns_argument, data_inputs, file_columns, read_signal,
                     signal_schema)
-from .common import (add_config_argument, add_model_arguments, add_output_arguments, add_quantity,
+from .common import (command, add_model_arguments, add_output_arguments, add_quantity,
                      count, csv_signal_path, declare_outputs, finish, load_description,
                      model_from_args, note, save_plot)
 
@@ -34,8 +34,8 @@ _ARRAYS = 12
 
 
 def register(sub) -> None:
-    p = sub.add_parser("simulate", help="time response (exact ZOH) to tip force and base motion")
-    add_config_argument(p)
+    p = command(sub, "simulate", run, help="time response (exact ZOH) to tip force and base "
+                                           "motion")
     add_model_arguments(p, exact=False)
     p.add_argument("--force", default="zero", metavar="SPEC",
                    help=f"tip force [N]: {SPEC_HELP}; or FILE:COLUMN (a CSV, .h5 or .npy "
@@ -58,7 +58,6 @@ def register(sub) -> None:
     add_output_arguments(p, out="the record: .csv, or .h5 / .npy for long runs, streamed "
                                 "to disk in chunks (built-in signals only)",
                          plot="draw the voltage and tip deflection (a .csv run)")
-    p.set_defaults(func=run)
 
 
 def _samples(args) -> int:

@@ -15,17 +15,16 @@ from ..design.sweep import parse_grid, sweep
 from ..limits import MAX_MODES
 from ..io.naming import key
 from ..io.tables import column_name
-from .common import (MODES_WHY, add_config_argument, add_output_arguments, commit, count,
+from .common import (MODES_WHY, command, add_output_arguments, commit, count,
                      declare_outputs, finish, load_sensor)
 
 __all__ = ["register", "run"]
 
 
 def register(sub) -> None:
-    p = sub.add_parser("sweep", help="stiffness, frequencies (and in a fluid Sader's "
-                                     "resonances and Q), V/N and the RHP zero over a grid "
-                                     "of designs")
-    add_config_argument(p)
+    p = command(sub, "sweep", run, help="stiffness, frequencies (and in a fluid Sader's "
+                                        "resonances and Q), V/N and the RHP zero over a grid of "
+                                        "designs")
     p.add_argument("--vary", action="append", required=True, metavar="NAME=SPEC",
                    help=f"a parameter and its values, e.g. {_EXAMPLE}; repeat for a grid. "
                         "NAME: length, width, thickness, tip_mass, start, end, offset, "
@@ -44,7 +43,6 @@ def register(sub) -> None:
                    help="designs per task (default 20000 locally, 50000 on Dask)")
     add_output_arguments(p, out="write a CSV, one row per design (unit-suffixed columns)",
                          plot="draw a heat map over two varied parameters, a line over one")
-    p.set_defaults(func=run)
 
 
 def run(args) -> int:

@@ -14,7 +14,7 @@ import warnings
 
 import numpy as np
 
-from .common import emit_json
+from .common import command, emit_json
 
 __all__ = ["register", "run", "JOBS", "warm_up"]
 
@@ -97,11 +97,11 @@ def warm_up(*, report=None) -> float:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("warm-up", help="compile every simulation kernel once (numba's disk "
-                                       "cache), so that no later command waits for it")
+    p = command(sub, "warm-up", run, config=False, help="compile every simulation kernel once "
+                                                        "(numba's disk cache), so that no later "
+                                                        "command waits for it")
     p.add_argument("--json", action="store_true",
                    help="print what was done as one JSON object on stdout")
-    p.set_defaults(func=run)
 
 
 def run(args) -> int:

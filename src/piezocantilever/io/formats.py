@@ -39,18 +39,12 @@ def data_rows(idx, limit: int = 10) -> str:
 
 @dataclass
 class RawColumns:
-    """Columns as a file holds them, keyed by the schema's names.
-
-    ``units``: the unit the file states for a column (header, dataset
-    attribute or sidecar); ``stated``: the columns whose unit the file
-    states in its header (a ``--units`` for them is a conflict); ``have``:
-    the file's columns as written, for messages.
-    """
+    """Columns as a file holds them, keyed by the schema's names."""
 
     columns: dict
-    units: dict
-    stated: set
-    have: list
+    units: dict  # the unit the file states for a column (header, attribute or sidecar)
+    stated: set  # the columns whose unit the header states (a --units for them conflicts)
+    have: list  # the file's columns as written, for messages
     attrs: dict
     other: list
 
@@ -253,18 +247,11 @@ def _suffixed(schema) -> dict:
 
 # -- HDF5 and npy ----------------------------------------------------------------
 def _dataset_names(names, schema, mapping: dict) -> dict:
-    """File column -> (schema name, unit stated by the name or None)."""
-    by_file = {h: (n, u) for n, (h, u) in mapping.items()}
-    out = {}
-    suffixed = _suffixed(schema)
-    for name in names:
-        if name in by_file:
-            out[name] = by_file[name]
-        elif name in schema.names and name not in {n for n, _ in by_file.values()}:
-            out[name] = (name, None)
-        elif name in suffixed:
-            out[name] = (suffixed[name].name, suffixed[name].unit)
-    return out
+    """File column -> (schema name, unit stated by the name or None), as a CSV
+    header cell is named (:func:`_header_name`)."""
+    by_header = {h: (n, u) for n, (h, u) in mapping.items()}
+    return {h: (n, u) for h in names for n, u, _ in [_header_name(h, schema, by_header)]
+            if n is not None}
 
 
 def _raw(chosen: dict, read, have: list, attrs: dict) -> RawColumns:

@@ -89,25 +89,12 @@ class Schema:
 
 @dataclass(frozen=True)
 class Table:
-    """Columns read from one file, in SI units.
+    """Columns read from one file, in SI units."""
 
-    Attributes
-    ----------
-    columns : dict of str -> ndarray, each of shape (n_rows,)
-        The schema's columns that the file holds (float64; text columns as
-        arrays of str).
-    units : dict of str -> str
-        SI unit of each column.
-    source : str
-        The file (and group), for messages.
-    attrs : dict
-        Metadata from the file: ``dt`` and ``t0`` [s] of .h5/.npy records,
-        ``header`` (the columns as written), ``other_columns``.
-    """
-
-    columns: dict
-    units: dict
-    source: str
+    columns: dict  # the schema's columns the file holds, each (n_rows,): float64 or str
+    units: dict  # SI unit of each column
+    source: str  # the file (and group), for messages
+    # from the file: dt and t0 [s] of .h5/.npy records, header (as written), other_columns
     attrs: dict = field(default_factory=dict)
 
     def __getitem__(self, name: str) -> np.ndarray:
@@ -150,7 +137,6 @@ class Table:
         return t
 
 
-
 def parse_units_option(text: str | Mapping | None, *, flag: str = "--units") -> dict[str, str]:
     """``"voltage=mV,base_position=nm"`` -> ``{"voltage": "mV", "base_position": "nm"}``."""
     return _pairs(text, flag=flag, example="voltage=mV", what="COLUMN=UNIT")
@@ -186,17 +172,13 @@ def _refuse_unknown(names, schema: Schema, flag: str) -> None:
 
 def parse_columns_option(spec, schema: Schema | None = None, *,
                          flag: str = "--columns") -> dict[str, tuple[str, str | None]]:
-    """Which file column holds which schema column, and its unit.
+    """Which file column holds which schema column, and its unit (docs/data-columns.md).
 
-    ``spec`` reads ``NAME=HEADER,...`` (or is a mapping, or the path of a
-    TOML file whose ``[columns]`` table maps NAME = "HEADER"): NAME is a
-    column the command reads (``time``, ``voltage``, ``base_position``...),
-    HEADER the file's column as written. The unit is the header's own
-    (``voltage=deflection signal [mV]``, where the file's header reads
-    ``deflection signal [mV]``), or given after the header in brackets when
-    the file's header has none (``base_position=z [nm]`` for a header
-    ``z``). Returns NAME -> (HEADER, unit or None), a :class:`FallbackColumns`
-    for one.
+    ``spec`` reads ``NAME=HEADER,...`` (or is a mapping, or a TOML file with a
+    ``[columns]`` table): NAME a column the command reads, HEADER the file's
+    column as written, its unit the header's own (``deflection signal [mV]``)
+    or, for a header without one, given in brackets (``base_position=z [nm]``).
+    Returns NAME -> (HEADER, unit or None), a :class:`FallbackColumns` for one.
     """
     pairs = _column_pairs(spec, flag)
     if schema is not None:
@@ -214,11 +196,10 @@ def parse_columns_option(spec, schema: Schema | None = None, *,
 
 def split_columns(spec, schemas: Sequence[Schema], *,
                   flag: str = "--columns") -> list[dict[str, str]]:
-    """One ``--columns`` spec (:func:`parse_columns_option`) for a run that
-    reads several kinds of file under the one flag: for each of ``schemas``
-    (those of the files the run reads), the part naming its columns, NAME ->
-    HEADER. A name none of them reads is refused, listing theirs, and so is
-    a spec given to a run that reads no file."""
+    """One ``--columns`` spec (:func:`parse_columns_option`) split over the
+    ``schemas`` of the files a run reads: for each, NAME -> HEADER of its
+    columns. A name none of them reads is refused, and so is a spec for a
+    run that reads no file."""
     pairs = _column_pairs(spec, flag)
     if pairs and not schemas:
         raise InputError(f"{flag} is given, but this run reads no file (its signals are "
@@ -248,20 +229,11 @@ def _column_pairs(spec, flag: str) -> dict[str, str]:
 
 def read_table(path, schema: Schema, *, units: str | Mapping | None = None,
                columns=None, group: str | None = None, flag: str = "--units") -> Table:
-    """Read ``path`` (CSV, HDF5 or npy) into the columns of ``schema``, in SI units.
-
-    Parameters
-    ----------
-    path : path-like
-    schema : Schema
-    units : str or mapping, optional
-        Units of bare-named columns, ``"voltage=mV,base_position=nm"``; a
-        name the schema does not read, or the file does not hold, is refused.
-    columns : str, mapping or path, optional
-        Which file column holds which schema column (:func:`parse_columns_option`).
-    group : str, optional
-        For HDF5: the group holding the record.
-    """
+    """Read ``path`` (CSV, HDF5 or npy; module docstring) into the columns of
+    ``schema``, in SI units. ``units`` gives the units of bare-named columns
+    (``"voltage=mV,base_position=nm"``), ``columns`` which file column holds
+    which schema column (:func:`parse_columns_option`), ``group`` the HDF5
+    group of the record."""
     p = Path(path)
     shown = os.fspath(path) + (f":{group}" if group else "")
     check_readable(p)
@@ -405,18 +377,10 @@ def check_uniform_time(t: np.ndarray, *, source: str, rtol: float = 1e-3,
 
 def write_csv(path, columns: Mapping[str, Sequence], units: Mapping[str, str] | None = None
               ) -> Path:
-    """Write equal-length columns as CSV that ``pandas.read_csv(path)`` loads.
-
-    Parameters
-    ----------
-    path : path-like
-        Where to write (commands pass a staged path from their transaction).
-    columns : mapping of str -> array_like, each of shape (n_rows,)
-        Numbers (written with 17 significant digits) or text labels.
-    units : mapping of str -> str, optional
-        SI unit of each numeric column; the header then reads
-        ``name_<suffix>`` (:mod:`piezocantilever.io.naming`).
-    """
+    """Write equal-length columns (each (n_rows,): numbers, written with 17
+    significant digits, or text labels) as CSV that ``pandas.read_csv`` loads;
+    a column with a unit in ``units`` is headed ``name_<suffix>``
+    (:mod:`piezocantilever.io.naming`)."""
     units = dict(units or {})
     names = list(columns)
     cols = [np.asarray(columns[n]) for n in names]
