@@ -10,6 +10,7 @@ derive the resistance from a resistor geometry, and build the records.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 from dataclasses import dataclass, field
@@ -31,38 +32,17 @@ _GEOMETRY = ("sheet_resistance", "resistivity", "resistor_width", "junction_dept
 @dataclass(frozen=True)
 class SensorDescription:
     """A sensor as one config describes it: the records built from it, every
-    value that produced them, and which of those were defaults.
+    value that produced them, and which of those were defaults."""
 
-    Attributes
-    ----------
-    sensor : Sensor
-        The beam, resistor (its resistance from the resistor geometry when one
-        is given), bridge and damping.
-    noise : NoiseModel
-        The readout noise.
-    geometry : ResistorGeometry or None
-        The resistor's cross-section, when the config gives one.
-    medium : dict
-        The ``[fluid]`` table's values (``name`` "vacuum" unless given).
-    values : dict of str -> dict
-        Every key of the schema, table by table, in SI units (None: unset).
-    defaulted : tuple of str
-        ``table.key`` of each value the schema's default supplied.
-    source : str
-        Where the description came from (a path, or ``preset NAME``).
-    columns : dict of str -> str
-        The ``[columns]`` table: which column of the lab's record files holds
-        which record column, NAME = "HEADER" (docs/data-columns.md), taken by
-        every command that reads a file when ``--columns`` is not given.
-    """
-
-    sensor: Sensor
-    noise: NoiseModel
-    geometry: ResistorGeometry | None
-    medium: dict
-    values: dict
-    defaulted: tuple = ()
-    source: str = "config"
+    sensor: Sensor  # its resistance from the resistor geometry when one is given
+    noise: NoiseModel  # the readout noise
+    geometry: ResistorGeometry | None  # the resistor's cross-section, when given
+    medium: dict  # the [fluid] table's values (name "vacuum" unless given)
+    values: dict  # table -> key -> value of every key of the schema, SI (None: unset)
+    defaulted: tuple = ()  # "table.key" of each value the schema's default supplied
+    source: str = "config"  # a path, or "preset NAME"
+    # the [columns] table, NAME = "HEADER" (docs/data-columns.md), taken by every
+    # command that reads a file when --columns is not given
     columns: dict = field(default_factory=dict)
 
     @property
@@ -270,11 +250,9 @@ def _resistor(full: dict, origin: Mapping, labels: Mapping[str, str], sensor_len
     """Stage 5: the resistor geometry of ``[noise]``, which sets the resistance; a
     resistance the file gives too must match it."""
     nz, name = full["noise"], _namer(origin, labels)
-    try:
+    with _sourced(source):
         _check_carriers(nz, name)
         geometry = _geometry(nz, name)
-    except ConfigError as exc:
-        raise ConfigError(f"{source}: {exc}") from None
     if geometry is None:
         return None
     r_geo = geometry.resistance(sensor_length)
@@ -314,50 +292,41 @@ def _fields(values: dict, table: str, cls) -> dict:
     return {k.field[1]: values[k.name] for k in TABLES[table] if k.field and k.field[0] is cls}
 
 
-def _records(full: dict, *, source: str, fluid_table: Mapping[str, Any]) -> Sensor:
+@contextlib.contextmanager
+def _sourced(source: str):
+    """A record's refusal as a ConfigError naming the config."""
     try:
-        return Sensor(cantilever=Cantilever(**full["cantilever"]),
-                      material=Material(**full["material"]),
-                      piezoresistor=Piezoresistor(**full["piezoresistor"]),
-                      bridge=Bridge(**full["bridge"]),
-                      damping=Damping(full["damping"]["quality_factor"]),
-                      fluid=fluid_from_table(fluid_table, temperature=full["noise"]["temperature"]))
+        yield
     except ParameterError as exc:
         raise ConfigError(f"{source}: {exc}") from None
 
 
-def _noise_model(nz: dict, sensor: Sensor, geometry: ResistorGeometry | None, *,
-                 source: str) -> NoiseModel:
+def _records(full: dict, fluid_table: Mapping[str, Any]) -> Sensor:
+    return Sensor(cantilever=Cantilever(**full["cantilever"]),
+                  material=Material(**full["material"]),
+                  piezoresistor=Piezoresistor(**full["piezoresistor"]),
+                  bridge=Bridge(**full["bridge"]),
+                  damping=Damping(full["damping"]["quality_factor"]),
+                  fluid=fluid_from_table(fluid_table, temperature=full["noise"]["temperature"]))
+
+
+def _noise_model(nz: dict, sensor: Sensor, geometry: ResistorGeometry | None) -> NoiseModel:
     carriers = nz["carrier_count"]
-    try:
-        if carriers is None and geometry is not None \
-                and geometry.carrier_concentration is not None:
-            carriers = geometry.carrier_count(sensor.piezoresistor.length)
-        return NoiseModel(**{**_fields(nz, "noise", NoiseModel), "carrier_count": carriers,
-                             "amplifier": Amplifier(**_fields(nz, "noise", Amplifier))})
-    except ParameterError as exc:
-        raise ConfigError(f"{source}: {exc}") from None
+    if carriers is None and geometry is not None and geometry.carrier_concentration is not None:
+        carriers = geometry.carrier_count(sensor.piezoresistor.length)
+    return NoiseModel(**{**_fields(nz, "noise", NoiseModel), "carrier_count": carriers,
+                         "amplifier": Amplifier(**_fields(nz, "noise", Amplifier))})
 
 
 def describe(data: Mapping[str, Any], *, preset_values=None, source: str = "config",
              overrides: Mapping[str, Any] | None = None,
              labels: Mapping[str, str] | None = None) -> SensorDescription:
-    """The :class:`SensorDescription` of a parsed config (docs/theory.md section 20).
-
-    Parameters
-    ----------
-    data : mapping
-        The TOML tables (``preset`` removed), values as written.
-    preset_values : mapping, optional
-        The tables of the preset the file names; the file's values win.
-    source : str
-        Where the config came from, for messages.
-    overrides : mapping, optional
-        ``[noise]`` key -> value that wins over the file (command-line flags);
-        None values are ignored, and a string holding only a number is taken
-        in the key's SI unit.
-    labels : mapping, optional
-        ``[noise]`` key -> its flag, to name an overridden value in messages.
+    """The :class:`SensorDescription` of a parsed config (docs/theory.md section 20):
+    ``data`` its TOML tables (``preset`` removed) over ``preset_values``, the
+    tables of the preset it names; ``source`` names it in messages.
+    ``overrides`` (``[noise]`` key -> value; command-line flags, each named by
+    ``labels``) win over the file; None values are ignored, and a string
+    holding only a number is taken in the key's SI unit.
 
     Raises
     ------
@@ -376,13 +345,15 @@ def describe(data: Mapping[str, Any], *, preset_values=None, source: str = "conf
     full, defaulted = _fill(values, source=source)
     # the medium from the values the file gives (a named fluid fills the others)
     fluid_table = {k: v for (t, k), v in values.items() if t == "fluid"}
-    sensor = _records(full, source=source, fluid_table=fluid_table)
+    with _sourced(source):
+        sensor = _records(full, fluid_table)
     geometry = _resistor(full, origin, labels, sensor.piezoresistor.length, source=source)
     if geometry is not None:
         r = geometry.resistance(sensor.piezoresistor.length)
         sensor = sensor.with_piezoresistor(resistance=r)
         full["piezoresistor"]["resistance"] = r
-    noise = _noise_model(full["noise"], sensor, geometry, source=source)
+    with _sourced(source):
+        noise = _noise_model(full["noise"], sensor, geometry)
     full["fluid"] = dataclasses.asdict(sensor.fluid)
     return SensorDescription(sensor=sensor, noise=noise, geometry=geometry,
                              medium=dataclasses.asdict(sensor.fluid), values=full,

@@ -18,7 +18,7 @@ from ..limits import MAX_MODES
 from ..parameters import Bridge, Cantilever, Damping, Material, Piezoresistor
 from ..readout.noise import Amplifier, NoiseModel, ResistorGeometry
 
-__all__ = ["Key", "SCHEMA", "TABLES", "REQUIRED", "UNSET", "schema_key", "table_keys", "reference",
+__all__ = ["Key", "SCHEMA", "TABLES", "REQUIRED", "UNSET", "schema_key", "reference",
            "KINDS"]
 
 #: The kinds of value a key holds besides an SI unit.
@@ -26,13 +26,12 @@ KINDS = ("number", "string", "bool", "int", "number-or-list")
 
 
 class _Unset:
-    """The default of a key that has none and is not needed (e.g. a carrier count)."""
+    """The default of an optional key that stays absent unless given (a carrier count)."""
 
     def __repr__(self) -> str:
         return "unset"
 
 
-#: The default of an optional key that stays absent unless given.
 UNSET = _Unset()
 #: The default of a key that must be given.
 REQUIRED = object()
@@ -40,38 +39,18 @@ REQUIRED = object()
 
 @dataclass(frozen=True)
 class Key:
-    """One config key.
-
-    Attributes
-    ----------
-    table, name : str
-        ``[table] name`` in the TOML file.
-    unit : str
-        Its SI unit (``"m"``, ``"V/Hz^0.5"``), or a kind of :data:`KINDS`.
-    source : str
-        Where the default comes from (a reference or the rule), or why none.
-    field : (type, str), optional
-        The dataclass field the key fills; its default is the key's default.
-    default : object
-        The default when ``field`` has none to give: :data:`REQUIRED`, or
-        :data:`UNSET`, or a value.
-    bounds : (float, float), optional
-        Lowest and highest value a table or a flag may give, in the SI unit.
-    above_lowest : bool
-        The lowest bound itself is refused (a zero temperature).
-    help : str
-        What the key is, for the configuration reference and the flags.
-    """
+    """One config key, ``[table] name`` in the TOML file."""
 
     table: str
     name: str
-    unit: str
-    source: str
+    unit: str  # its SI unit ("m", "V/Hz^0.5"), or a kind of KINDS
+    source: str  # where the default comes from (a reference or the rule), or why none
+    # the dataclass field the key fills (type, name): its default is the key's default
     field: tuple[type, str] | None = None
-    default: Any = REQUIRED
-    bounds: tuple[float, float] | None = None
-    above_lowest: bool = False
-    help: str = ""
+    default: Any = REQUIRED  # without a field: REQUIRED, UNSET or a value
+    bounds: tuple[float, float] | None = None  # lowest and highest value, in the SI unit
+    above_lowest: bool = False  # the lowest bound itself is refused (a zero temperature)
+    help: str = ""  # what the key is, for the configuration reference and the flags
 
     @property
     def value(self) -> Any:
@@ -79,11 +58,9 @@ class Key:
         if self.field is None:
             return self.default
         f = {f.name: f for f in dataclasses.fields(self.field[0])}[self.field[1]]
-        if f.default is not dataclasses.MISSING:
-            return UNSET if f.default is None else f.default
-        if f.default_factory is not dataclasses.MISSING:  # pragma: no cover - none today
-            return f.default_factory()
-        return REQUIRED
+        if f.default is dataclasses.MISSING:
+            return REQUIRED  # no field of theirs has a default_factory
+        return UNSET if f.default is None else f.default
 
     @property
     def required(self) -> bool:
@@ -199,19 +176,12 @@ SCHEMA: tuple[Key, ...] = (
 #: table -> its keys in order
 TABLES: dict[str, tuple[Key, ...]] = {t: tuple(k for k in SCHEMA if k.table == t)
                                       for t in dict.fromkeys(k.table for k in SCHEMA)}
+_BY_WHERE = {k.where: k for k in SCHEMA}
 
 
 def schema_key(table: str, name: str) -> Key:
     """The :class:`Key` ``[table] name`` (KeyError when there is none)."""
-    for k in TABLES[table]:
-        if k.name == name:
-            return k
-    raise KeyError(f"{table}.{name}")
-
-
-def table_keys(table: str) -> tuple[str, ...]:
-    """The key names of ``table``."""
-    return tuple(k.name for k in TABLES[table])
+    return _BY_WHERE[f"{table}.{name}"]
 
 
 def _shown_default(key: Key) -> str:
