@@ -1,15 +1,11 @@
 """Reading and writing sensor descriptions as TOML.
 
-Values are SI numbers or strings with units (``"400 um"``, ``"169 GPa"``),
-read by the project's bounded quantity parser (:mod:`piezocantilever.units`)
-and checked for their dimension. Unknown tables or keys are an error, so a
-typo never silently falls back to a default. Every key, its unit, default
-and source are declared once in :mod:`piezocantilever.config.schema`; a
-config is resolved into one sensor (geometry, resistance, noise, medium)
-once, by :mod:`piezocantilever.config.describe` (:func:`load_description`),
-which every command and every loader here goes through (docs/theory.md
-section 20). Presets are the TOML files in ``config/presets/``, found there
-by name.
+Values are SI numbers or strings with units (``"400 um"``), checked for their
+dimension (:mod:`piezocantilever.units`); an unknown table or key is an error.
+Every key is declared once in :mod:`piezocantilever.config.schema`; a config
+is resolved into one sensor once, by :mod:`piezocantilever.config.describe`,
+which every loader here goes through (docs/theory.md section 20). Presets are
+the TOML files in ``config/presets/``.
 """
 
 from __future__ import annotations
@@ -48,11 +44,10 @@ _MAX_CONFIG_BYTES = 1 << 20
 NOISE_KEYS: dict[str, str] = {
     k.name: ("" if k.unit == "number" else k.unit) for k in TABLES["noise"]}
 
-#: ``[noise]`` key -> (lowest, highest) value a table or a flag may give, in the
-#: key's SI unit: far beyond any real readout, and near enough that every noise
-#: formula stays finite. The lowest value is allowed, except a zero temperature
-#: or completion resistance (:func:`noise_range`).
+#: ``[noise]`` key -> (lowest, highest) value a table or a flag may give (SI): far
+#: beyond any real readout, near enough that every noise formula stays finite
 NOISE_RANGES: dict[str, tuple[float, float]] = {k.name: k.bounds for k in TABLES["noise"]}
+
 
 def noise_range(key: str) -> tuple[float, float, bool]:
     """(lowest, highest, whether the lowest itself is allowed) of a ``[noise]`` key."""
@@ -116,17 +111,10 @@ def noise_readout(sensor: Sensor, table: Mapping[str, Any] | None = None, *,
                   overrides: Mapping[str, Any] | None = None,
                   labels: Mapping[str, str] | None = None,
                   source: str = "config") -> NoiseReadout:
-    """The readout of ``sensor`` that a ``[noise]`` table describes, through the
-    same resolution as a config file (:func:`describe_dict`): the sensor's
-    values stand for the other tables, and a resistor geometry in ``table``
-    sets its resistance. ``overrides`` win over the table (flags; ``labels``
-    names them in messages).
-
-    Raises
-    ------
-    ConfigError
-        On one line, naming the flag or the key.
-    """
+    """The readout of ``sensor`` that a ``[noise]`` table describes, resolved as
+    a config file is (the sensor's values stand for the other tables; a
+    resistor geometry in ``table`` sets its resistance); ``overrides`` (flags,
+    named by ``labels``) win over the table. A ConfigError names the key or flag."""
     noise = {} if table is None else _check_noise_table(table, source=source)
     return describe({"noise": noise}, preset_values=sensor_to_dict(sensor), source=source,
                     overrides=overrides, labels=labels).readout
@@ -212,13 +200,10 @@ def load_config(path: str | os.PathLike) -> Sensor:
 
 
 def sensor_to_dict(sensor: Sensor) -> dict[str, dict[str, Any]]:
-    """A TOML-ready mapping (SI numbers) that :func:`sensor_from_dict` reads back.
-
-    Each value is the field itself, never recomputed, so it is written as the
-    shortest text that reads back to the same float (``0.0004``). An offset
-    left to its default (h / 2) is left out, so that it still follows the
-    thickness when the file is read and changed.
-    """
+    """A TOML-ready mapping (SI numbers) that :func:`sensor_from_dict` reads back:
+    each value the field itself, never recomputed (the shortest text that reads
+    back to the same float); an offset left to its default (h / 2) left out,
+    so that it still follows the thickness."""
     out = {t: {k.name: getattr(getattr(sensor, t), k.name) for k in TABLES[t]}
            for t in ("cantilever", "material", "piezoresistor", "bridge", "damping", "fluid")}
     if out["piezoresistor"]["offset"] is None:
@@ -230,19 +215,10 @@ def sensor_to_dict(sensor: Sensor) -> dict[str, dict[str, Any]]:
 
 def write_config(sensor: Sensor, path: str | os.PathLike, *, header: str = "",
                  noise: Mapping[str, Any] | None = None) -> Path:
-    """Write ``sensor`` as a TOML file (SI units), atomically.
-
-    Parameters
-    ----------
-    sensor : Sensor
-    path : path-like
-    header : str
-        Comment lines written first.
-    noise : mapping, optional
-        A ``[noise]`` table to carry through (keys of :data:`NOISE_KEYS`,
-        values as in a config file, e.g. :func:`load_noise_table` of the
-        input), so that a fitted or optimised config keeps its readout noise.
-    """
+    """Write ``sensor`` as a TOML file (SI units), atomically, after the comment
+    lines of ``header``; ``noise`` is a ``[noise]`` table to carry through (as
+    :func:`load_noise_table` reads it), so that a fitted or optimised config
+    keeps its readout noise."""
     import tomli_w
 
     from ..io import atomic_write_text

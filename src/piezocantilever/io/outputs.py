@@ -90,28 +90,19 @@ class _Target:
 
 
 class Outputs:
-    """The outputs of one run, checked before computing (module docstring).
-
-    Parameters
-    ----------
-    inputs : iterable of path-like
-        Files the run reads; none of them may be an output. More can be
-        added with :meth:`add_input`.
-    """
+    """The outputs of one run, checked before computing (module docstring);
+    none of the files the run reads (``inputs``; None or missing ones ignored)
+    may be one of them."""
 
     def __init__(self, *, inputs: Iterable = ()) -> None:
-        self._inputs: list[Path] = []
+        self._inputs = [_real(Path(p)) for p in inputs
+                        if p is not None and str(p) != "" and Path(p).exists()]
         self._targets: dict[Path, _Target] = {}
-        for p in inputs:
-            self.add_input(p)
 
-    # -- declaring ------------------------------------------------------------
-    def add_input(self, path) -> None:
-        """Declare a file the run reads (ignored if None or missing)."""
-        if path is not None and str(path) != "" and Path(path).exists():
-            self._inputs.append(_real(Path(path)))
-
-    def _check_name(self, path, flag: str) -> Path:
+    @staticmethod
+    def _check_name(path, flag: str) -> tuple[Path, str, Path]:
+        """(the path as given, as shown in messages, resolved), refused when empty,
+        holding a NUL or overlong."""
         if path is None or str(path).strip() == "":
             raise OutputError(f"{flag} is empty: give a file name")
         text = os.fspath(path)
@@ -123,7 +114,7 @@ class Outputs:
             if len(part.encode(errors="surrogateescape")) > NAME_MAX:
                 raise OutputError(f"{flag} {_short(text)}: the name {_short(part)} is longer "
                                   f"than {NAME_MAX} bytes")
-        return Path(text)
+        return Path(text), _short(text), _real(Path(text))
 
     def _check_not_input(self, real: Path, flag: str, shown: str) -> None:
         for inp in self._inputs:
@@ -146,21 +137,17 @@ class Outputs:
 
     def file(self, path, *, flag: str, suffixes: Sequence[str] | None = None,
              sidecar: str | None = None) -> Path:
-        """Declare an output file; returns its path as given.
-
-        ``suffixes``: the accepted endings (case-insensitive); ``sidecar``:
-        a suffix such as ``".json"`` naming a second file written beside it.
-        """
-        p = self._check_name(path, flag)
-        shown = _short(os.fspath(path))
+        """Declare an output file; returns its path as given. ``suffixes``: the
+        accepted endings (any case); ``sidecar``: a suffix such as ``".json"``
+        naming a second file written beside it."""
+        p, shown, real = self._check_name(path, flag)
         if suffixes is not None and p.suffix.lower() not in [s.lower() for s in suffixes]:
             raise OutputError(f"{flag} {shown} must end in {', '.join(suffixes)}")
-        real = _real(p)
         kind = self._check_existing(real, flag, shown)
         self._check_not_input(real, flag, shown)
         if kind == "file":
             self._check_parent(real, flag, shown)
-        self._targets[real] = _Target(kind=kind, flag=flag, shown=shown, path=real)
+        self._targets[real] = _Target(kind, flag, shown, real)
         if sidecar is not None:
             self.file(sidecar_path(p, sidecar), flag=f"{flag} (sidecar)")
         return p
@@ -189,9 +176,7 @@ class Outputs:
 
     def folder(self, path, *, flag: str) -> Path:
         """Declare an output folder, whose files are named when written."""
-        p = self._check_name(path, flag)
-        shown = _short(os.fspath(path))
-        real = _real(p)
+        p, shown, real = self._check_name(path, flag)
         if real.exists() and not real.is_dir():
             raise OutputError(f"{flag} {shown} is a file; give a folder name")
         if not real.exists():
@@ -201,7 +186,7 @@ class Outputs:
         if real in self._inputs:
             raise OutputError(f"{flag} {shown} is also an input of this run")
         self._check_not_input(real, flag, shown)
-        self._targets[real] = _Target(kind="folder", flag=flag, shown=shown, path=real)
+        self._targets[real] = _Target("folder", flag, shown, real)
         return p
 
     def require_space(self, nbytes: float, *, path, flag: str) -> None:
@@ -288,9 +273,9 @@ class Transaction:
             fh.write(text)
         return Path(target)
 
-    def write_json(self, target, obj, *, config: Mapping | None = None) -> Path:
+    def write_json(self, target, obj) -> Path:
         """Strict JSON with ``version`` (:func:`piezocantilever.io.jsonio.document`)."""
-        body = document(obj, config=config) if isinstance(obj, dict) else obj
+        body = document(obj) if isinstance(obj, dict) else obj
         return self.write_text(target, dumps(body, indent=2) + "\n")
 
     def write_csv(self, target, columns: Mapping, units: Mapping | None = None) -> Path:
@@ -357,13 +342,10 @@ def _move(src: Path, dst: Path, mode: int) -> None:
 
 
 @contextlib.contextmanager
-def atomic_write(path, mode: str = "w", *, flag: str = "output", inputs: Iterable = ()):
-    """Open ``path`` for writing under the output policy; it appears only on success.
-
-    For library callers writing one file (a config, a stream); commands
-    declare all their outputs with :class:`Outputs` instead.
-    """
-    outs = Outputs(inputs=inputs)
+def atomic_write(path, mode: str = "w", *, flag: str = "output"):
+    """Open ``path`` for writing under the output policy; it appears only on success
+    (for library callers writing one file; commands declare theirs with :class:`Outputs`)."""
+    outs = Outputs()
     target = outs.file(path, flag=flag)
     with outs.transaction() as tx, open(tx.path(target), mode) as fh:
         yield fh
