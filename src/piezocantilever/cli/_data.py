@@ -1,24 +1,9 @@
 """The data files the commands read, each through :func:`piezocantilever.io.read_table`
-with a schema, so the file one command writes is the input of the next.
-
-=================  ==========================================================
-kind               columns (SI units; header ``name``, ``name_<suffix>`` or
-                   ``name [unit]``)
-=================  ==========================================================
-recording          time [s], voltage [V], base_position [m] or
-                   base_acceleration [m/s^2] (optional), force [N] (optional,
-                   the true force of a simulated record): ``simulate --out``
-signal             time [s] and the named column: ``simulate --force
-                   FILE:COLUMN`` (and ``--base``, ``--base-acceleration``)
-trajectory         time [s], force [N]: ``loop --trajectory FILE.csv``,
-                   ``characterize --protocol FILE.csv``
-=================  ==========================================================
-
-Each takes ``--columns`` (:func:`add_columns_argument`), read by the one
-parser :func:`piezocantilever.io.parse_columns_option`; a command that
-reads several kinds of file under the flag splits it with
-:func:`piezocantilever.io.split_columns`. The calibration files (static,
-frf, thermal) are read by :mod:`piezocantilever.calibration.data`.
+with a schema, so the file one command writes is the input of the next:
+a recording (``simulate --out``; ``estimate-force --data``), a signal
+(``simulate --force FILE:COLUMN``) or a trajectory (``loop --trajectory``,
+``characterize --protocol``). Each takes ``--columns``
+(:func:`add_columns_argument`; docs/data-columns.md).
 """
 
 from __future__ import annotations

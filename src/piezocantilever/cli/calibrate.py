@@ -1,12 +1,7 @@
 """``piezocantilever calibrate``: fit the model to measurements and write the
-fitted cantilever as a config file.
-
-Data files (CSV, .h5 or .npy; :mod:`piezocantilever.calibration.data`): static
-``force, voltage[, voltage_sigma]``; frf ``frequency`` + ``real, imag`` or
-``magnitude, phase`` (what ``frf --input base-acceleration --out`` writes);
-thermal ``frequency, psd`` (what ``noise --out`` writes). Units in the header
-(``force [nN]``, ``force_n``) or by ``--units force=nN,voltage=mV``; bare
-names are SI.
+fitted cantilever as a config file. The data files (static, frf, thermal;
+what ``frf --out`` and ``noise --out`` write) are read by
+:mod:`piezocantilever.calibration.data`.
 """
 
 from __future__ import annotations

@@ -2,17 +2,11 @@
 curves (``--data FILE_OR_DIR``), or probe a simulated sample under force
 control and identify it (no ``--data``).
 
-    piezocantilever characterize CONFIG --data curve.csv --model hertz \\
-        --tip-radius 10e-6 --poisson 0.5 --out DIR --json
-
 One curve: ``identification.json``, ``fit.csv`` and ``force_indentation.png``
-in DIR; a curve that cannot be identified ends with status 2 and the reason.
-A folder (or a file of many curves): ``curves.csv`` (one row per curve,
-failed rows with their reason), ``summary.json``, ``modulus_histogram.png``
-and, when the curves carry grid positions, ``modulus_map.png``. The files of
-one run are staged and moved into DIR together when it has succeeded
-(:class:`piezocantilever.io.Outputs`): a failed run leaves the outputs of an
-earlier one as they were, and DIR may not hold an input of the run.
+in OUT. Many curves: ``curves.csv`` (failed rows with their reason),
+``summary.json``, ``modulus_histogram.png`` and, with grid positions,
+``modulus_map.png``. A run's files are staged and moved into OUT together
+when it has succeeded (:class:`piezocantilever.io.Outputs`).
 """
 
 from __future__ import annotations

@@ -1,19 +1,10 @@
 """``piezocantilever estimate-force``: the tip force from a recording of the
-bridge voltage and the base motion.
+bridge voltage and the base motion (any file ``simulate --out`` writes).
 
-    piezocantilever estimate-force CONFIG --data run.csv --method kalman --out force.csv
-
-``--data`` is any recording (``.csv``, ``.h5``, ``.npy``; what ``simulate
---out`` writes). ``--out`` holds ``time_s``, ``force_n`` and, for
-``kalman``, ``force_std_n``. ``--plot`` draws the recorded voltage and the
-estimate (:func:`piezocantilever.plotting.plot_force_estimate`), over the
-true force and with the estimation error when the recording has a ``force``
-column, as a simulated one does. Warnings (sampling rate below a mode's Nyquist
-rate, NaN voltages skipped, an end transient left out) go to stderr and into
-the ``--json`` object. The summary numbers (``final_force_n`` at
-``final_time_s``, ``mean_force_n``) come from the samples between the
-estimator's edges only (``edges``; docs/theory.md section 21.3); ``--out``
-holds every sample.
+``--out`` holds ``time_s``, ``force_n`` and, for ``kalman``, ``force_std_n``,
+for every sample; the summary numbers come from the samples between the
+estimator's edges only (docs/theory.md section 21.3). Warnings go to stderr
+and into the ``--json`` object.
 """
 
 from __future__ import annotations

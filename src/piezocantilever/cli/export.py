@@ -1,21 +1,12 @@
 """``piezocantilever export``: a designed force estimator, or the whole force
 controller, as code a real-time target runs (docs/theory.md section 14).
 
-    piezocantilever export --preset prc400 --estimator kalman --modes 4 --rate 100e3 \\
-        --target c --out port/
-    piezocantilever export --preset prc400 --estimator kalman --controller mrcpe \\
-        --sample spring:5 --target c,json --precision single --name pc_loop --out loop/
-    piezocantilever export --verify port/ --json
-
 Writes NAME.h / NAME.c / check.c (``c``), NAME.json (``json``), NAME.mat
 (``mat``), and always test_vectors.csv and manifest.json, all or nothing.
-``--verify DIR`` compiles the C with the system compiler, replays the
-vectors in a child process, runs check.c, and times the step; its exit
-status is 0 when the port agrees (1e-12 of full scale in double precision,
-1e-4 in single; the documented tolerances, never the folder's) and check.c
-passes, 1 when not or when it does not compile or run, 2 for a folder that
-is not an export. Verifying a folder compiles and runs the C code it holds.
-``--strict`` turns an export's warnings into a refusal.
+``--verify DIR`` compiles and runs the C code DIR holds (in a child
+process): status 0 when the port agrees to the documented tolerance and
+check.c passes, 1 when not or when it does not compile or run, 2 for a
+folder that is not an export.
 """
 
 from __future__ import annotations

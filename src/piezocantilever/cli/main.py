@@ -1,11 +1,10 @@
 """Entry point of the ``piezocantilever`` command.
 
-Each subcommand lives in its own module of this package and provides
-``register(subparsers)``, which adds its parser and sets ``func`` to a
-function ``run(args) -> int``. Errors in the user's input (the project's
-:class:`~piezocantilever.errors.PiezocantileverError` and its subclasses) and
-operating-system refusals end the program with exit status 2 and a one-line
-message; anything else is a bug and shows its traceback.
+Each subcommand's module provides ``register(subparsers)``, which adds its
+parser with ``func``, a function ``run(args) -> int``. The project's errors
+(:class:`~piezocantilever.errors.PiezocantileverError`) and operating-system
+refusals end the program with status 2 and a one-line message; anything
+else is a bug and shows its traceback.
 """
 
 from __future__ import annotations

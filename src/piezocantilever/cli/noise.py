@@ -1,13 +1,11 @@
 """``piezocantilever noise``: noise budget, integrated noise and the minimum
 detectable force over a band.
 
-The noise flags are the keys of the config's ``[noise]`` table
-(:data:`piezocantilever.config.NOISE_KEYS`) spelled with dashes:
-``carrier_count`` is ``--carrier-count``. A flag wins over the table.
-``--out`` writes the budget's own table
-(:meth:`~piezocantilever.readout.noise.NoiseBudget.columns`): ``frequency_hz``,
-``psd_v2_per_hz`` (the total, what ``calibrate --thermal`` reads),
-``psd_<source>_v2_per_hz`` for each source and ``force_density_n_per_rthz``.
+The noise flags are the keys of the config's ``[noise]`` table spelled with
+dashes (``carrier_count`` is ``--carrier-count``); a flag wins over the
+table. ``--out`` writes the budget's table
+(:meth:`~piezocantilever.readout.noise.NoiseBudget.columns`), whose total
+``psd_v2_per_hz`` is what ``calibrate --thermal`` reads.
 """
 
 from __future__ import annotations
