@@ -26,6 +26,7 @@ import numpy as np
 __all__ = ["ArrayWriter", "STREAM_FORMATS", "stream_format"]
 
 STREAM_FORMATS = {".h5": "hdf5", ".hdf5": "hdf5", ".npy": "npy"}
+_CHUNK_ROWS = 1 << 17  # HDF5 chunk length
 
 
 def stream_format(path) -> str | None:
@@ -34,25 +35,17 @@ def stream_format(path) -> str | None:
 
 
 class ArrayWriter:
-    """Columns of a record of ``n_rows`` rows, written in chunks.
-
-    Parameters
-    ----------
-    path : path-like
-        The (staged) data file, of format ``fmt`` ("hdf5" or "npy").
-    names, units : sequence of str
-        Column names and their SI units.
-    attrs : mapping
-        JSON-ready metadata (``dt``, ``t0``, ``model``, ...).
-    sidecar : path-like, optional
-        The (staged) sidecar of an ``npy`` file.
-    chunk_rows : int
-        HDF5 chunk length.
-    """
+    """Columns ``names`` (SI ``units``) of a record of ``n_rows`` rows, written in
+    chunks to the (staged) ``path`` of format ``fmt`` ("hdf5" or "npy"), with
+    the JSON-ready metadata ``attrs`` (``dt``, ``t0``, ``model``, ...); an
+    ``npy`` record needs the (staged) path of its ``sidecar``."""
 
     def __init__(self, path, *, fmt: str, names: Sequence[str], units: Sequence[str],
-                 n_rows: int, attrs: Mapping | None = None, sidecar=None,
-                 chunk_rows: int = 1 << 17) -> None:
+                 n_rows: int, attrs: Mapping | None = None, sidecar=None) -> None:
+        if fmt not in ("hdf5", "npy"):
+            raise ValueError(f"unknown stream format {fmt!r}")
+        if fmt == "npy" and sidecar is None:
+            raise ValueError("an npy record needs its sidecar path")
         self.path, self.fmt, self.n_rows = Path(path), fmt, int(n_rows)
         self.names, self.units, self.attrs = list(names), list(units), dict(attrs or {})
         self._sidecar, self._written = sidecar, 0
@@ -61,21 +54,17 @@ class ArrayWriter:
             self._f = h5py.File(self.path, "w")
             self._f.attrs.update({**{k: json.dumps(v) if isinstance(v, (dict, list)) else v
                                      for k, v in self.attrs.items()}, "n_samples": self.n_rows})
-            chunks = (max(1, min(self.n_rows, chunk_rows)),)
+            chunks = (max(1, min(self.n_rows, _CHUNK_ROWS)),)
             self._ds = [self._f.create_dataset(name, shape=(self.n_rows,), dtype="<f8",
                                                chunks=chunks) for name in self.names]
             for ds, unit in zip(self._ds, self.units):
                 ds.attrs["unit"] = unit
-        elif fmt == "npy":
-            if sidecar is None:
-                raise ValueError("an npy record needs its sidecar path")
-            self._dtype = np.dtype([(n, "<f8") for n in self.names])
-            self._fh = open(self.path, "wb")
-            np.lib.format.write_array_header_1_0(
-                self._fh, {"descr": np.lib.format.dtype_to_descr(self._dtype),
-                           "fortran_order": False, "shape": (self.n_rows,)})
         else:
-            raise ValueError(f"unknown stream format {fmt!r}")
+            self._dtype = np.dtype([(n, "<f8") for n in self.names])
+            self._f = open(self.path, "wb")
+            np.lib.format.write_array_header_1_0(
+                self._f, {"descr": np.lib.format.dtype_to_descr(self._dtype),
+                          "fortran_order": False, "shape": (self.n_rows,)})
 
     def write(self, start: int, columns: Sequence[np.ndarray]) -> None:
         """Rows ``start .. start + m`` of every column (in order); ``columns[i]`` has
@@ -87,14 +76,12 @@ class ArrayWriter:
             for ds, col in zip(self._ds, columns):
                 ds[start:start + m] = col
         else:
-            self._fh.write(np.rec.fromarrays(columns, dtype=self._dtype).tobytes())
+            self._f.write(np.rec.fromarrays(columns, dtype=self._dtype).tobytes())
         self._written += m
 
     def close(self) -> None:
-        if self.fmt == "hdf5":
-            self._f.close()
-        else:
-            self._fh.close()
+        self._f.close()
+        if self.fmt == "npy":
             from .jsonio import document, dumps
             meta = {"columns": self.names, "units": self.units, "n_samples": self.n_rows,
                     **self.attrs}
