@@ -118,11 +118,11 @@ def _signals(args, streamed: bool):
     return sig["--force"], sig.get("--base-acceleration"), None
 
 
-def _columns(t, force, acc, pos) -> tuple[list, list]:
-    """Names of the record's input columns, with their values at ``t``."""
-    names = ["force", "base_acceleration"] + ([] if pos is None else ["base_position"])
-    values = [force(t, 0), np.zeros_like(t) if acc is None else acc(t, 0)]
-    return names, values + ([] if pos is None else [pos(t, 0)])
+def _columns(t, force, acc, pos) -> dict:
+    """The record's input columns at ``t``."""
+    cols = {"force": force(t, 0), "base_acceleration": np.zeros_like(t) if acc is None
+            else acc(t, 0)}
+    return cols if pos is None else {**cols, "base_position": pos(t, 0)}
 
 
 _UNITS = {"time": "s", "voltage": "V", "tip_deflection": "m", "force": "N",
@@ -162,11 +162,9 @@ def run(args) -> int:
 
 
 def _check_resources(args, outs, out, plot, fmt, n: int) -> bool:
-    """Whether the run streams to disk; its memory or disk refused up front.
-
-    A short record is held in memory whatever its format, so that it can be
-    drawn and carry noise; a long one to a .h5 / .npy file streams in chunks.
-    """
+    """Whether the run streams to disk (a long record to a .h5 / .npy file; a short
+    one is held in memory, to be drawn and carry noise); its memory or disk
+    refused up front."""
     in_memory = fmt is None or ((plot is not None or args.noise) and n <= MAX_DRAWN)
     if not in_memory and (plot is not None or args.noise):
         what = "--plot draws" if plot is not None else "--noise draws its noise over"
@@ -190,11 +188,10 @@ def _in_memory(tx, args, out, plot, fmt, n: int, model, description, signals) ->
     write and draw it; returns the record's last values."""
     force, acc, pos = signals
     t = np.arange(n) / args.rate
-    in_names, in_values = _columns(t, force, acc, pos)
+    inputs = _columns(t, force, acc, pos)
     # the record's two outputs only; a base left out is zero and not simulated
-    res = model.simulate(t, force=in_values[0],
-                         base_acceleration=None if acc is None else in_values[1],
-                         outputs=["voltage", "tip_deflection"])
+    res = model.simulate(t, force=inputs["force"], outputs=["voltage", "tip_deflection"],
+                         base_acceleration=None if acc is None else inputs["base_acceleration"])
     voltage = res["voltage"]
     if args.noise:
         from ..readout.records import noise_record
@@ -204,8 +201,7 @@ def _in_memory(tx, args, out, plot, fmt, n: int, model, description, signals) ->
         y = res.y.copy()
         y[res.output_names.index("voltage")] = voltage
         res = dataclasses.replace(res, y=y)
-    cols = {"time": t, "voltage": voltage, "tip_deflection": res["tip_deflection"],
-            **dict(zip(in_names, in_values))}
+    cols = {"time": t, "voltage": voltage, "tip_deflection": res["tip_deflection"], **inputs}
     last = {**{k: float(v[-1]) for k, v in cols.items()},
             "max_abs_voltage": float(np.max(np.abs(voltage)))}
     if out is not None:
@@ -240,7 +236,7 @@ def _stream(tx, out, fmt, model, n, dt, force, acc, pos) -> dict:
     real = model.realization
     sim = Simulator.from_discrete(real.discretize(dt))
     inputs = signal_inputs(real, force=force, base_acceleration=acc)
-    names = ["time", *real.output_names, *_columns(np.zeros(1), force, acc, pos)[0]]
+    names = ["time", *real.output_names, *_columns(np.zeros(1), force, acc, pos)]
     peak = 0.0
     with _writer(tx, out, fmt, names, n, dt, model) as writer, \
             progress(total=n, desc="simulate", unit="sample") as bar:
@@ -251,7 +247,7 @@ def _stream(tx, out, fmt, model, n, dt, force, acc, pos) -> dict:
                 raise ParameterError(f"the inputs are not finite at t = "
                                      f"{t[np.argmax(~np.all(np.isfinite(u), axis=0))]:g} s")
             y, _ = sim.run(u)
-            writer.write(k0, [t, *y, *_columns(t, force, acc, pos)[1]])
+            writer.write(k0, [t, *y, *_columns(t, force, acc, pos).values()])
             peak = max(peak, float(np.max(np.abs(y[0]))))
             bar.update(len(t))
     return {"voltage": float(y[0][-1]), "tip_deflection": float(y[1][-1]),

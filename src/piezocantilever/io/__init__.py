@@ -27,12 +27,10 @@ from .tables import (Column, FallbackColumns, Schema, Table, check_uniform_time,
 from .tables import write_csv as _write_csv_file
 
 __all__ = ["ArrayWriter", "Column", "FallbackColumns", "Outputs", "Schema", "Table",
-           "Transaction",
-           "atomic_write", "atomic_write_text", "check_uniform_time", "document", "dumps",
-           "handle_termination", "key", "label_key", "parse_columns_option", "parse_units_option",
-           "read_groups", "split_columns",
-           "read_table", "sidecar_path", "snake_keys", "stream_format", "to_frame",
-           "to_jsonable", "unit_suffix",
+           "Transaction", "atomic_write", "atomic_write_text", "check_uniform_time", "document",
+           "dumps", "handle_termination", "key", "label_key", "parse_columns_option",
+           "parse_units_option", "read_groups", "split_columns", "read_table", "sidecar_path",
+           "snake_keys", "stream_format", "to_frame", "to_jsonable", "unit_suffix",
            "version_info", "write_csv", "write_json"]
 
 

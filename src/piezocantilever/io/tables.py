@@ -1,29 +1,15 @@
 """Tables in and out: one reader for every CSV, HDF5 and npy input, one CSV writer.
 
 :func:`read_table` reads the columns of a :class:`Schema` (each with its SI
-unit) into a :class:`Table`, in SI units:
-
-CSV
-    One header row, then one row per sample; a UTF-8 byte-order mark, ``#``
-    comment lines, blank lines and CRLF line ends are accepted. A header cell
-    reads ``name`` (SI units, or the unit of ``--units name=UNIT``), ``name
-    [unit]`` (any unit of the right dimension) or ``name_<suffix>`` with the SI
-    suffix (:mod:`piezocantilever.io.naming`: ``time_s``), as the project
-    writes them. Empty cells and ``nan`` become NaN, for the caller to judge.
-HDF5 (``.h5``, ``.hdf5``)
-    One 1-D dataset per column with a ``unit`` attribute; a missing ``time``
-    is built from the attributes ``dt`` and ``t0``; ``group=`` reads one group.
-NumPy (``.npy``)
-    A structured array, one field per column; units and ``dt``/``t0`` in the
-    sidecar ``NAME.npy.json``.
-
-Every refusal is an :class:`~piezocantilever.errors.InputError` naming the
-file and, where it applies, the column, the data row (1 = the first row
-below the header, as a spreadsheet counts) and the rule. Columns the schema
-does not name are ignored, so the output of one command is an input of the
-next. :func:`write_csv` writes unit-suffixed headers and no comment lines,
-so ``pandas.read_csv(path)`` loads it as it is, and floats with 17
-significant digits, so a write and a read give the same numbers.
+unit) into a :class:`Table`, in SI units, by the rules of docs/data-columns.md
+(a header ``name``, ``name_<suffix>`` or ``name [unit]``; ``--units`` and
+``--columns``). Empty cells and ``nan`` become NaN, for the caller to judge;
+columns the schema does not name are ignored. Every refusal is an
+:class:`~piezocantilever.errors.InputError` naming the file and, where it
+applies, the column, the data row (1 = the first row below the header) and
+the rule. :func:`write_csv` writes unit-suffixed headers, no comment lines
+and 17 significant digits, so ``pandas.read_csv(path)`` loads it as it is and
+a write and a read give the same numbers.
 """
 
 from __future__ import annotations
