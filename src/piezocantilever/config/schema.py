@@ -45,12 +45,17 @@ class Key:
     name: str
     unit: str  # its SI unit ("m", "V/Hz^0.5"), or a kind of KINDS
     source: str  # where the default comes from (a reference or the rule), or why none
-    # the dataclass field the key fills (type, name): its default is the key's default
+    # the dataclass field the key fills (type, name), its default the key's: by default
+    # the field of the key's name in the record of its table (_RECORDS)
     field: tuple[type, str] | None = None
     default: Any = REQUIRED  # without a field: REQUIRED, UNSET or a value
     bounds: tuple[float, float] | None = None  # lowest and highest value, in the SI unit
     above_lowest: bool = False  # the lowest bound itself is refused (a zero temperature)
     help: str = ""  # what the key is, for the configuration reference and the flags
+
+    def __post_init__(self) -> None:
+        if self.field is None and self.table in _RECORDS:  # the field of the same name
+            object.__setattr__(self, "field", (_RECORDS[self.table], self.name))
 
     @property
     def value(self) -> Any:
@@ -71,55 +76,49 @@ class Key:
         return f"{self.table}.{self.name}"
 
 
+_RECORDS = {"cantilever": Cantilever, "material": Material, "piezoresistor": Piezoresistor,
+            "bridge": Bridge, "damping": Damping}
 _GEO, _MAT = "the user's geometry", "the user's material"
 _PRC = "PRC-400 class cantilever (config/presets/prc400.toml)"
 _SMITH = "p-Si <110>, Smith, Phys. Rev. 94, 42 (1954)"
 
 SCHEMA: tuple[Key, ...] = (
     # -- the beam: geometry and material, always given
-    Key("cantilever", "length", "m", _GEO, (Cantilever, "length"), help="beam length L"),
-    Key("cantilever", "width", "m", _GEO, (Cantilever, "width"), help="beam width b"),
-    Key("cantilever", "thickness", "m", _GEO, (Cantilever, "thickness"), help="beam thickness h"),
-    Key("cantilever", "tip_mass", "kg", "no tip mass", (Cantilever, "tip_mass"),
-        help="point mass m_t at the tip"),
-    Key("material", "youngs_modulus", "Pa", _MAT, (Material, "youngs_modulus"),
-        help="Young's modulus E"),
-    Key("material", "density", "kg/m^3", _MAT, (Material, "density"), help="mass density rho"),
-    Key("material", "poisson_ratio", "number", _MAT, (Material, "poisson_ratio"),
-        help="Poisson ratio nu, in (-1, 0.5)"),
+    Key("cantilever", "length", "m", _GEO, help="beam length L"),
+    Key("cantilever", "width", "m", _GEO, help="beam width b"),
+    Key("cantilever", "thickness", "m", _GEO, help="beam thickness h"),
+    Key("cantilever", "tip_mass", "kg", "no tip mass", help="point mass m_t at the tip"),
+    Key("material", "youngs_modulus", "Pa", _MAT, help="Young's modulus E"),
+    Key("material", "density", "kg/m^3", _MAT, help="mass density rho"),
+    Key("material", "poisson_ratio", "number", _MAT, help="Poisson ratio nu, in (-1, 0.5)"),
     Key("material", "thermal_conductivity", "W/(m K)", "silicon near room temperature "
-        "(docs/theory.md section 16)", (Material, "thermal_conductivity"),
-        help="thermal conductivity of the beam"),
+        "(docs/theory.md section 16)", help="thermal conductivity of the beam"),
     # -- the piezoresistor
-    Key("piezoresistor", "start", "m", _GEO, (Piezoresistor, "start"),
-        help="resistor start L1 along the beam"),
-    Key("piezoresistor", "end", "m", _GEO, (Piezoresistor, "end"),
-        help="resistor end L2 along the beam"),
+    Key("piezoresistor", "start", "m", _GEO, help="resistor start L1 along the beam"),
+    Key("piezoresistor", "end", "m", _GEO, help="resistor end L2 along the beam"),
     Key("piezoresistor", "offset", "m", "h / 2: the resistor on the beam's surface",
-        (Piezoresistor, "offset"), help="distance z of the resistor from the neutral axis"),
-    Key("piezoresistor", "pi_longitudinal", "1/Pa", _SMITH, (Piezoresistor, "pi_longitudinal"),
+        help="distance z of the resistor from the neutral axis"),
+    Key("piezoresistor", "pi_longitudinal", "1/Pa", _SMITH,
         help="longitudinal piezoresistive coefficient pi_l"),
-    Key("piezoresistor", "pi_transverse", "1/Pa", _SMITH, (Piezoresistor, "pi_transverse"),
+    Key("piezoresistor", "pi_transverse", "1/Pa", _SMITH,
         help="transverse piezoresistive coefficient pi_t"),
     Key("piezoresistor", "stress_state", "string", "a resistor narrow against the beam "
-        "(uniaxial stress; docs/theory.md section 4)", (Piezoresistor, "stress_state"),
+        "(uniaxial stress; docs/theory.md section 4)",
         help="'narrow' (uniaxial) or 'plate' (plane strain)"),
     Key("piezoresistor", "geometric_term", "bool", "docs/theory.md section 4",
-        (Piezoresistor, "geometric_term"), help="include the (1 + 2 nu) shape change of dR/R"),
+        help="include the (1 + 2 nu) shape change of dR/R"),
     Key("piezoresistor", "resistance", "ohm", _PRC + "; derived instead from [noise] "
         "sheet_resistance or resistivity, resistor_width, junction_depth and legs when those "
-        "are given", (Piezoresistor, "resistance"), help="nominal resistance R of each arm"),
+        "are given", help="nominal resistance R of each arm"),
     Key("piezoresistor", "tcr", "1/K", "doped silicon (docs/theory.md section 16)",
-        (Piezoresistor, "tcr"), help="temperature coefficient of resistance"),
+        help="temperature coefficient of resistance"),
     # -- the bridge
-    Key("bridge", "bias", "V", _PRC, (Bridge, "bias"), help="bridge bias V_b"),
+    Key("bridge", "bias", "V", _PRC, help="bridge bias V_b"),
     Key("bridge", "active_arms", "int", "a quarter bridge, one piezoresistor",
-        (Bridge, "active_arms"), help="number of equal active arms: 1, 2 or 4"),
-    Key("bridge", "gain", "number", "no amplification", (Bridge, "gain"),
-        help="amplifier gain G_a"),
+        help="number of equal active arms: 1, 2 or 4"),
+    Key("bridge", "gain", "number", "no amplification", help="amplifier gain G_a"),
     # -- damping
     Key("damping", "quality_factor", "number-or-list", _PRC + " in air",
-        (Damping, "quality_factor"),
         help="modal quality factor(s) Q_i; a list gives one per mode, the last repeated"),
     # -- the readout noise (docs/theory.md sections 4 and 20)
     Key("noise", "temperature", "K", "room temperature", (NoiseModel, "temperature"),
