@@ -12,11 +12,10 @@ import os
 
 from ..errors import InputError
 from ..estimation.recorded import RECORDING
-from ..io import Column, FallbackColumns, Schema, read_table, sidecar_path, split_columns
+from ..io import (Column, FallbackColumns, Schema, read_table, sidecar_path, split_columns,
+                  stream_format)
 from ..limits import check_memory
 
-__all__ = ["RECORDING", "read_recording", "read_signal", "signal_schema", "read_trajectory",
-           "trajectory_columns", "data_inputs", "add_columns_argument", "file_columns"]
 
 _BYTES_PER_VALUE = 8 * 6  # an input column as read, checked and estimated from (bytes)
 
@@ -56,7 +55,7 @@ def _check_size(path, flag: str) -> None:
         size = os.stat(path).st_size
     except OSError:
         return  # read_table names what is wrong
-    binary = str(path).lower().endswith((".npy", ".h5", ".hdf5"))
+    binary = stream_format(path) is not None
     check_memory(size / 8 * _BYTES_PER_VALUE if binary else size * 2, what=f"reading {path}",
                  flag=flag)
 

@@ -14,8 +14,6 @@ from ._data import add_columns_argument, data_inputs, file_columns
 from .common import (command, add_modes_argument, add_output_arguments, commit,
                      count, declare_outputs, finish, load_description, note, quantity)
 
-__all__ = ["register", "run"]
-
 
 def register(sub) -> None:
     p = command(sub, "calibrate", run, help="fit thickness, offset/gauge, Q's, tip mass to "

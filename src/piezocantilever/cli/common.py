@@ -18,16 +18,12 @@ import sys
 from pathlib import Path
 from typing import Iterable, Sequence
 
-from ..errors import OutputError, PiezocantileverError
+from ..errors import OutputError, ParameterError, PiezocantileverError
+from ..io.formats import FORMATS
 from ..limits import MAX_MODES
 
-__all__ = ["Parser", "add_model_arguments", "model_from_args", "model_label",
-           "add_config_argument", "command", "load_sensor", "config_dict", "add_output_arguments",
-           "add_modes_argument", "add_quantity", "load_description",
-           "FORM_HELP", "quantity", "count", "declare_outputs", "save_plot", "commit",
-           "emit_json", "note", "one_line", "csv_signal_path", "wrote", "finish", "MODES_WHY"]
 
-TABLE_SUFFIXES = (".csv", ".txt", ".h5", ".hdf5", ".npy")  # the files a command reads
+TABLE_SUFFIXES = tuple(FORMATS)  # the files a command reads
 FORM_HELP = ("DPM form: static-correction (default; mode-acceleration form, exact in the "
              "static limit for every number of modes) or classical (the paper's DPM-i)")
 
@@ -125,7 +121,6 @@ def model_from_args(sensor, args):
     """The CantileverModel the arguments name (not for --model exact)."""
     from ..models import build_model
     if args.model == "exact":
-        from ..errors import ParameterError
         raise ParameterError("--model exact has no state-space form; use it with "
                              "sensitivity or frf, or take --model dpm with many modes")
     return build_model(sensor, model=args.model, n_modes=args.modes, form=args.form)
@@ -186,7 +181,6 @@ def _with_fluid_flags(description, args: argparse.Namespace):
     import dataclasses
 
     from ..config import fluid_from_table
-    from ..errors import ParameterError
     name = getattr(args, "fluid", None)
     values = {k: getattr(args, a) for k, a in _FLUID_FLAGS.items()
               if getattr(args, a, None) is not None}

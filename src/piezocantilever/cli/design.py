@@ -9,7 +9,6 @@ from .common import (command, add_output_arguments, commit, count, declare_outpu
                      finish, load_description, note)
 from .noise import add_band_argument, add_noise_arguments, check_band
 
-__all__ = ["register", "run"]
 
 MAX_STARTS = 100
 ROWS = [("thickness", 1e6, "um"), ("length", 1e6, "um"), ("width", 1e6, "um"),

@@ -16,9 +16,6 @@ from ..errors import ParameterError
 from .common import (MODES_WHY, command, add_output_arguments, add_quantity, commit,
                      count, declare_outputs, finish, load_description, note, quantity)
 
-__all__ = ["register", "run", "add_noise_arguments", "parse_band", "add_band_argument",
-           "check_band"]
-
 
 def add_band_argument(p) -> None:
     p.add_argument("--band", required=True, metavar="F_LO:F_HI", type=parse_band,

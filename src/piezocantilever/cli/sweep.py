@@ -18,8 +18,6 @@ from ..io.tables import column_name
 from .common import (MODES_WHY, command, add_output_arguments, commit, count,
                      declare_outputs, finish, load_sensor)
 
-__all__ = ["register", "run"]
-
 
 def register(sub) -> None:
     p = command(sub, "sweep", run, help="stiffness, frequencies (and in a fluid Sader's "

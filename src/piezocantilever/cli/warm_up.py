@@ -16,8 +16,6 @@ import numpy as np
 
 from .common import command, emit_json
 
-__all__ = ["register", "run", "JOBS", "warm_up"]
-
 
 def _simulation() -> None:
     from .. import presets

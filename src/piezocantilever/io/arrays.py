@@ -23,9 +23,11 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from .formats import FORMATS
+
 __all__ = ["ArrayWriter", "STREAM_FORMATS", "stream_format"]
 
-STREAM_FORMATS = {".h5": "hdf5", ".hdf5": "hdf5", ".npy": "npy"}
+STREAM_FORMATS = {s: f for s, f in FORMATS.items() if f != "csv"}
 _CHUNK_ROWS = 1 << 17  # HDF5 chunk length
 
 

@@ -20,9 +20,11 @@ import numpy as np
 from ..errors import InputError
 from .naming import key, sidecar_path
 
-__all__ = ["RawColumns", "FallbackColumns", "check_readable", "read_csv_columns",
+__all__ = ["FORMATS", "RawColumns", "FallbackColumns", "check_readable", "read_csv_columns",
            "read_hdf5_columns", "read_npy_columns", "data_rows", "MAX_INPUT_BYTES"]
 
+#: the formats a table is read from, by file suffix (another suffix is read as CSV)
+FORMATS = {".csv": "csv", ".txt": "csv", ".h5": "hdf5", ".hdf5": "hdf5", ".npy": "npy"}
 MAX_INPUT_BYTES = 2 * 2 ** 30  # a CSV larger than this is refused (use .h5 or .npy)
 _HEADER = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:\[(.*)\])?\s*$")
 _BRACKET = re.compile(r"\s*\[[^\[\]]*\]\s*$")  # a header's trailing "[unit]"
@@ -116,7 +118,9 @@ def _csv_header(line: str, shown: str) -> list[str]:
     return header
 
 
-def read_csv_columns(p: Path, schema, mapping: dict, shown: str) -> RawColumns:
+def read_csv_columns(p: Path, group, schema, mapping: dict, shown: str) -> RawColumns:
+    if group is not None:
+        raise InputError(f"{shown}: a CSV file has no groups")
     header_line, rows, line_of = _csv_lines(_read_text(p, shown), shown)
     header = _csv_header(header_line, shown)
     names, hunits, stated = _header_names(header, schema, mapping, shown)
@@ -307,7 +311,7 @@ def _dataset(ds, shown: str, name: str):
                     None if unit is None else str(unit))
 
 
-def read_npy_columns(p: Path, schema, mapping: dict, shown: str) -> RawColumns:
+def read_npy_columns(p: Path, group, schema, mapping: dict, shown: str) -> RawColumns:
     try:
         arr = np.load(p, mmap_mode="r", allow_pickle=False)
     except (ValueError, OSError) as exc:

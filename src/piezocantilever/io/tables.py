@@ -25,15 +25,14 @@ import numpy as np
 
 from .. import errors
 from ..errors import InputError, UnitError
-from .formats import (MAX_INPUT_BYTES, FallbackColumns, RawColumns, check_readable, data_rows,
-                      read_csv_columns, read_hdf5_columns, read_npy_columns)
+from .formats import (FORMATS, MAX_INPUT_BYTES, FallbackColumns, RawColumns, check_readable,
+                      data_rows, read_csv_columns, read_hdf5_columns, read_npy_columns)
 from .naming import key, unit_suffix
 
 __all__ = ["Column", "Schema", "Table", "read_table", "read_groups", "parse_units_option",
            "parse_columns_option", "split_columns", "FallbackColumns", "data_rows",
            "check_uniform_time", "write_csv", "to_frame", "MAX_INPUT_BYTES", "FORMATS"]
 
-FORMATS = {".csv": "csv", ".txt": "csv", ".h5": "hdf5", ".hdf5": "hdf5", ".npy": "npy"}
 
 
 @dataclass(frozen=True)
@@ -223,19 +222,14 @@ def read_table(path, schema: Schema, *, units: str | Mapping | None = None,
     p = Path(path)
     shown = os.fspath(path) + (f":{group}" if group else "")
     check_readable(p)
-    fmt = FORMATS.get(p.suffix.lower(), "csv")
     given = parse_units_option(units, flag=flag)
     _refuse_unknown(given, schema, flag)
-    mapping = parse_columns_option(columns, schema)
-    if fmt == "hdf5":
-        raw = read_hdf5_columns(p, group, schema, mapping, shown)
-    elif fmt == "npy":
-        raw = read_npy_columns(p, schema, mapping, shown)
-    else:
-        if group is not None:
-            raise InputError(f"{shown}: a CSV file has no groups")
-        raw = read_csv_columns(p, schema, mapping, shown)
-    return _assemble(raw, schema, given, shown, flag)
+    read = _READERS[FORMATS.get(p.suffix.lower(), "csv")]
+    return _assemble(read(p, group, schema, parse_columns_option(columns, schema), shown),
+                     schema, given, shown, flag)
+
+
+_READERS = {"csv": read_csv_columns, "hdf5": read_hdf5_columns, "npy": read_npy_columns}
 
 
 def read_groups(path) -> list[str]:
