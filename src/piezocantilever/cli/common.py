@@ -258,7 +258,7 @@ def _plot_formats() -> frozenset:
     return frozenset(FigureCanvasAgg(Figure()).get_supported_filetypes()) - {"pgf"}
 
 
-def declare_outputs(args, *, inputs: Iterable = (), out_suffixes: Sequence[str] | None = None,
+def declare_outputs(args, *, inputs: Iterable = (), out_suffixes: Sequence[str] = (".csv",),
                     out_kind: str = "file", sidecar: str | None = None):
     """The run's :class:`~piezocantilever.io.Outputs`, with ``--out`` and ``--plot``
     declared and checked before anything is computed.

@@ -58,8 +58,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from ..estimation.base import NyquistWarning, estimate_force
-    outs, out, plot = declare_outputs(args, inputs=data_inputs(args.data),
-                                      out_suffixes=(".csv",))
+    outs, out, plot = declare_outputs(args, inputs=data_inputs(args.data))
     description = load_description(args)
     sensor = description.sensor
     rec, true_force = read_recording(args.data, units=args.units, base_column=args.base_column,

@@ -59,7 +59,7 @@ def run(args) -> int:
     if args.loss_factor is not None and args.model != "exact":
         raise ParameterError("--loss-factor applies to --model exact only; the DPM and "
                              "LPM take their damping from the config's quality_factor")
-    outs, out, plot = declare_outputs(args, out_suffixes=(".csv",))
+    outs, out, plot = declare_outputs(args)
     f = np.asarray(args.freq, dtype=float)
     sensor = load_sensor(args)
     model = None if args.model == "exact" else model_from_args(sensor, args)

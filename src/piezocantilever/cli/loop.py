@@ -126,8 +126,7 @@ def register(sub) -> None:
 def run(args) -> int:
     from ..control import simulate_loop
     traj_file = args.trajectory if args.trajectory.lower().endswith(TABLE_SUFFIXES) else None
-    outs, out, plot = declare_outputs(args, inputs=data_inputs(traj_file),
-                                      out_suffixes=(".csv",))
+    outs, out, plot = declare_outputs(args, inputs=data_inputs(traj_file))
     if args.duration < MIN_DURATION:
         raise ParameterError(f"--duration {args.duration:g} s is shorter than "
                              f"{MIN_DURATION:g} s, the window the settling-time figure "

@@ -24,8 +24,7 @@ COMMANDS = ["info", "modes", "sensitivity", "frf", "simulate", "reproduce", "swe
 
 def build_parser(only: str | None = None):
     """The command's parser; with ``only`` (a module of :data:`COMMANDS`), with
-    that subcommand alone, which spares importing the others (what ``main``
-    does when the command line names one)."""
+    that subcommand alone, which spares importing the others."""
     from .common import Parser
     parser = Parser(
         prog="piezocantilever",
@@ -43,15 +42,16 @@ def build_parser(only: str | None = None):
 def main(argv=None) -> int:
     """Run one command; returns the exit status (2 for input the command
     refuses, 130 when interrupted)."""
+    from ..io.outputs import Terminated
     try:
         return _main(argv)
-    except KeyboardInterrupt:  # before the command started (parsing, imports)
+    except (KeyboardInterrupt, Terminated):  # while parsing or running
         print("interrupted; no output was written", file=sys.stderr)
         return 130
 
 
 def _main(argv) -> int:
-    from ..io.outputs import Terminated, handle_termination
+    from ..io.outputs import handle_termination
     from .common import one_line
     handle_termination()
     words = sys.argv[1:] if argv is None else list(argv)
@@ -75,9 +75,6 @@ def _main(argv) -> int:
             message = "out of memory; ask for a shorter run or fewer modes"
         print(f"piezocantilever {args.command}: error: {one_line(message)}", file=sys.stderr)
         return 2
-    except (KeyboardInterrupt, Terminated):
-        print("interrupted; no output was written", file=sys.stderr)
-        return 130
     except Exception:
         import traceback
         traceback.print_exc()

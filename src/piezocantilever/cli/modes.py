@@ -17,7 +17,7 @@ def register(sub) -> None:
 def run(args) -> int:
     from ..beam import mode_set
     from ..beam.fluid import fluid_modes
-    outs, out, plot = declare_outputs(args, out_suffixes=(".csv",))
+    outs, out, plot = declare_outputs(args)
     sensor = load_sensor(args)
     ms = mode_set(sensor, args.modes)
     fm = fluid_modes(sensor, args.modes)

@@ -79,7 +79,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from ..readout.noise import bias_tradeoff, band_grid, noise_budget, resolution
-    outs, out, plot = declare_outputs(args, out_suffixes=(".csv",))
+    outs, out, plot = declare_outputs(args)
     band = args.band
     rc = load_description(args).readout  # the noise flags win over the [noise] table
     nm, sensor = rc.noise, rc.sensor

@@ -44,7 +44,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    outs, out, plot = declare_outputs(args, out_suffixes=(".csv",))
+    outs, out, plot = declare_outputs(args)
     import importlib.util
     if args.scheduler is not None and importlib.util.find_spec("distributed") is None:
         raise MissingDependencyError("--scheduler needs the optional 'dask' extra: pip install "
