@@ -20,12 +20,13 @@ def register(sub) -> None:
 def summary(sensor, *, temperature: float = 300.0) -> dict:
     """The numbers ``info`` shows, in SI units (the Johnson noise at ``temperature`` [K])."""
     from ..beam import mode_set
+    from ..beam.fluid import fluid_modes
     from ..models import dpm, exact_frequency_response, lpm
     from ..readout.noise import bridge_johnson_density
-    ms = mode_set(sensor, 4)
+    from ..readout.thermal import self_heating
+    ms, fm = mode_set(sensor, 4), fluid_modes(sensor, 4)
     exact = float(exact_frequency_response(sensor, [0.0])[0].real)
-    zmodel = dpm(sensor, ZERO_MODES, form="static-correction")
-    z = zmodel.zeros()
+    z = dpm(sensor, ZERO_MODES, form="static-correction").zeros()
     w1 = float(ms.omega[0])
     low = z[np.abs(z) < 60 * w1]
     zeros_model = f"DPM-{ZERO_MODES} static-correction, zeros below 60 omega_1"
@@ -49,17 +50,10 @@ def summary(sensor, *, temperature: float = 300.0) -> dict:
         "zeros_model": zeros_model,
         "johnson_noise_v_per_rthz": bridge_johnson_density(sensor, temperature=temperature),
         "temperature_k": temperature,
-        **_medium(sensor),
+        # the resonances in the fluid (theory 16.3) and the self-heating (theory 16.6)
+        "fluid_frequencies_hz": fm.fluid_frequency_hz, "quality_factors": fm.quality_factor,
+        **self_heating(sensor).to_dict(),
     }
-
-
-def _medium(sensor) -> dict:
-    """Resonances in the fluid (theory 16.3) and the self-heating (theory 16.6)."""
-    from ..beam.fluid import fluid_modes
-    from ..readout.thermal import self_heating
-    fm = fluid_modes(sensor, 4)
-    return {"fluid_frequencies_hz": fm.fluid_frequency_hz,
-            "quality_factors": fm.quality_factor, **self_heating(sensor).to_dict()}
 
 
 def run(args) -> int:

@@ -66,22 +66,17 @@ def add_loop_arguments(p, *, sample_required: bool = True) -> None:
                    default=0, help="noise seed (default 0)")
 
 
-def check_size(args, duration: float) -> None:
-    """Refuse a run whose recorded signals or plant steps are beyond the limits."""
-    steps = duration * args.rate
+def loop_setup(args, duration: float) -> dict:
+    """Keyword arguments of :func:`simulate_loop` from the parsed options, a run
+    whose recorded signals or plant steps are beyond the limits refused."""
+    from ..control import Acquisition, Faults, Numerics, Stage, Surface, parse_sample
+    from ..control.sample import parse_drift
+    steps, plant = duration * args.rate, duration / 1e-6
     check_memory(8.0 * _SIGNALS * steps, what=f"{steps:.3g} controller steps of recorded "
                  "signals", flag="--duration", hint="shorten the run or lower --rate")
-    plant = duration / 1e-6
     if plant > MAX_PLANT_STEPS:
         raise ParameterError(f"--duration {duration:g} s is {plant:.3g} plant steps of 1 us, "
                              f"more than {MAX_PLANT_STEPS:.0e} (hours of work); shorten the run")
-
-
-def loop_setup(args, duration: float) -> dict:
-    """Keyword arguments of :func:`simulate_loop` from the parsed options."""
-    from ..control import Acquisition, Faults, Numerics, Stage, Surface, parse_sample
-    from ..control.sample import parse_drift
-    check_size(args, duration)
     sample = parse_sample(args.sample)
     return dict(sample=sample, controller=args.controller, estimator=args.estimator,
                 stage=Stage(hysteresis=None) if args.no_hysteresis else Stage(),

@@ -204,8 +204,11 @@ def _in_memory(tx, args, out, plot, fmt, n: int, model, description, signals) ->
     cols = {"time": t, "voltage": voltage, "tip_deflection": res["tip_deflection"], **inputs}
     last = {**{k: float(v[-1]) for k, v in cols.items()},
             "max_abs_voltage": float(np.max(np.abs(voltage)))}
-    if out is not None:
-        _write_record(tx, out, fmt, cols, model)
+    if out is not None and fmt is None:
+        tx.write_csv(out, cols, _UNITS)
+    elif out is not None:  # a .h5 / .npy file in one chunk
+        with _writer(tx, out, fmt, list(cols), n, 1.0 / args.rate, model) as writer:
+            writer.write(0, list(cols.values()))
     if plot is not None:
         save_plot(tx, plot, res.plot())
     return last
@@ -217,15 +220,6 @@ def _writer(tx, out, fmt, names, n: int, dt: float, model):
     return ArrayWriter(tx.path(out), fmt=fmt, names=names, units=[_UNITS[k] for k in names],
                        n_rows=n, attrs={"dt": dt, "t0": 0.0, "model": model.name},
                        sidecar=tx.path(sidecar_path(out)) if fmt == "npy" else None)
-
-
-def _write_record(tx, out, fmt, cols: dict, model) -> None:
-    """The in-memory record to ``out``: a CSV, or a .h5 / .npy file in one chunk."""
-    if fmt is None:
-        return tx.write_csv(out, cols, _UNITS)
-    t = cols["time"]
-    with _writer(tx, out, fmt, list(cols), t.size, float(t[1] - t[0]), model) as writer:
-        writer.write(0, list(cols.values()))
 
 
 def _stream(tx, out, fmt, model, n, dt, force, acc, pos) -> dict:
