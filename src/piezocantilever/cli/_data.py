@@ -11,7 +11,6 @@ from __future__ import annotations
 import os
 
 from ..errors import InputError
-from ..estimation.recorded import RECORDING
 from ..io import (Column, FallbackColumns, Schema, read_table, sidecar_path, split_columns,
                   stream_format)
 from ..limits import check_memory

@@ -6,8 +6,8 @@ import numpy as np
 
 from ..errors import ParameterError
 from .common import (command, add_output_arguments, commit, count, declare_outputs,
-                     finish, load_description, note)
-from .noise import add_band_argument, add_noise_arguments, check_band
+                     finish, note)
+from .noise import add_band_argument, add_noise_arguments, band_readout
 
 
 MAX_STARTS = 100
@@ -48,9 +48,8 @@ def run(args) -> int:
     if len(args.constraint) > 20:
         raise ParameterError(f"--constraint is given {len(args.constraint)} times; at most 20")
     cons = [parse_constraint(c) for c in args.constraint]
-    rc = load_description(args).readout  # the noise flags win over the [noise] table
+    rc = band_readout(args)
     nm, sensor, geometry = rc.noise, rc.sensor, rc.geometry
-    check_band(band, sensor, nm.n_modes)
     r = optimize_design(sensor, nm, band=band, goal=args.goal, vary=args.vary,
                         constraints=cons, geometry=geometry, starts=args.starts,
                         seed=args.seed)

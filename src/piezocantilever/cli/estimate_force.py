@@ -14,8 +14,8 @@ import warnings
 import numpy as np
 
 from ..errors import ParameterError, ResourceError
-from ._data import (RECORDING, add_columns_argument, data_inputs, file_columns,
-                    read_recording)
+from ..estimation.recorded import RECORDING
+from ._data import add_columns_argument, data_inputs, file_columns, read_recording
 from .common import (command, add_modes_argument, add_output_arguments,
                      add_quantity, commit, declare_outputs, finish, load_description, note)
 

@@ -58,14 +58,19 @@ def add_noise_arguments(p) -> None:
                          minimum=lo, inclusive=not k.above_lowest, maximum=hi)
 
 
-def check_band(band, sensor, n_modes: int) -> None:
-    """Refuse a band reaching past the highest mode the noise model holds."""
+def band_readout(args):
+    """The run's :class:`~piezocantilever.readout.noise.NoiseReadout` (the noise
+    flags winning over ``[noise]``), a ``--band`` reaching past the highest mode
+    its noise model holds refused."""
     from ..beam import mode_set
-    top = float(mode_set(sensor, n_modes).frequencies_hz[-1])
+    rc = load_description(args).readout
+    n_modes, band = rc.noise.n_modes, args.band
+    top = float(mode_set(rc.sensor, n_modes).frequencies_hz[-1])
     if band[1] > top:
         raise ParameterError(f"--band upper edge {band[1]:g} Hz lies above mode {n_modes} "
                              f"({top:.4g} Hz), the highest the noise model holds; lower it, "
                              "or raise --modes")
+    return rc
 
 
 def register(sub) -> None:
@@ -80,10 +85,8 @@ def register(sub) -> None:
 def run(args) -> int:
     from ..readout.noise import bias_tradeoff, band_grid, noise_budget, resolution
     outs, out, plot = declare_outputs(args)
-    band = args.band
-    rc = load_description(args).readout  # the noise flags win over the [noise] table
+    band, rc = args.band, band_readout(args)
     nm, sensor = rc.noise, rc.sensor
-    check_band(band, sensor, nm.n_modes)
     r = resolution(sensor, nm, band=band)
     from ..readout.thermal import self_heating
     body = {**r.to_dict(), **self_heating(sensor).to_dict(),  # theory 16.6
