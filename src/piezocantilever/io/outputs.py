@@ -299,11 +299,10 @@ class Transaction:
                     if not src.is_dir():
                         dst = final_dir / src.relative_to(stage_dir)
                         _move(src, dst, _mode_of(dst))
-            shutil.rmtree(stage_dir, ignore_errors=True)
-        self._files.clear()
-        self._folders.clear()
+        self._discard()
 
     def _discard(self) -> None:
+        """Remove what is staged (after a commit, the emptied staging folders)."""
         for staged in self._files:
             with contextlib.suppress(OSError):
                 os.unlink(staged)
