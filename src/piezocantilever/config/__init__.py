@@ -167,12 +167,16 @@ def _read_toml(path) -> dict:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise ConfigError(f"{where} is not UTF-8 text") from None
+    return _parse_toml(text, source=str(p))
+
+
+def _parse_toml(text: str, *, source: str) -> dict:
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p}: not valid TOML ({exc})") from None
+        raise ConfigError(f"{source}: not valid TOML ({exc})") from None
     except (RecursionError, ValueError) as exc:
-        raise ConfigError(f"{p}: not valid TOML ({type(exc).__name__})") from None
+        raise ConfigError(f"{source}: not valid TOML ({type(exc).__name__})") from None
 
 
 @lru_cache(maxsize=8)
@@ -187,11 +191,7 @@ def load_preset(name: str) -> Sensor:
 
 def load_config_text(text: str, *, source: str = "config") -> Sensor:
     """Parse TOML text into a Sensor."""
-    try:
-        data = tomllib.loads(text.lstrip("\ufeff"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{source}: not valid TOML ({exc})") from None
-    return sensor_from_dict(data, source=source)
+    return sensor_from_dict(_parse_toml(text.lstrip("\ufeff"), source=source), source=source)
 
 
 def load_config(path: str | os.PathLike) -> Sensor:
