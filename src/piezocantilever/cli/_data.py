@@ -20,9 +20,7 @@ _BYTES_PER_VALUE = 8 * 6  # an input column as read, checked and estimated from 
 
 
 def add_columns_argument(p) -> None:
-    """``--columns NAME=HEADER,...``: the one flag by which every command that
-    reads records is told which file column holds which of its columns
-    (docs/data-columns.md)."""
+    """``--columns NAME=HEADER,...``: which file column holds which record column."""
     p.add_argument("--columns", default=None, metavar="NAME=HEADER,...",
                    help="which file column holds which record column, with its unit where "
                         "the header has none: e.g. \"time=t [ms],base_position=z [nm],"
@@ -32,10 +30,8 @@ def add_columns_argument(p) -> None:
 
 def file_columns(args, schemas) -> list[dict]:
     """The column mapping of each file a run reads (``schemas``, one per file):
-    ``--columns`` split over them (a name none of them has, or the flag for a
-    run that reads no file, is refused), else the config's ``[columns]``
-    table, each file taking the names it reads and the headers it has
-    (:class:`piezocantilever.io.FallbackColumns`)."""
+    ``--columns`` split over them (:func:`piezocantilever.io.split_columns`),
+    else the config's ``[columns]`` table (:class:`~piezocantilever.io.FallbackColumns`)."""
     if args.columns is not None:
         return split_columns(args.columns, schemas)
     from .common import load_description
@@ -62,9 +58,7 @@ def _check_size(path, flag: str) -> None:
 def read_recording(path, *, units=None, base_column: str = "auto", flag: str = "--data",
                    columns=None):
     """A recording file as (:class:`piezocantilever.estimation.recorded.Recording`,
-    its true force [N] of shape (n_time,) or None), read after the memory check.
-    A simulated record (``simulate --out``) holds the force it was driven by; a
-    measured one does not."""
+    its true force [N] (n_time,) of a simulated record or None), after the memory check."""
     from ..estimation.recorded import read_recording as read
     _check_size(path, flag)
     rec = read(path, units=units, base_column=base_column, columns=columns)
@@ -98,9 +92,8 @@ def read_trajectory(path, *, columns=None):
 
 
 def trajectory_columns(args, path) -> dict | None:
-    """The column mapping of a trajectory file (:func:`file_columns`), or None
-    when the trajectory is a signal spec (``path`` None), a ``--columns`` flag
-    being then refused, there being no file to map."""
+    """The column mapping of a trajectory file (:func:`file_columns`), or None for
+    a signal spec (``path`` None), which refuses ``--columns``."""
     from ..control.trajectory import TRAJECTORY
     maps = file_columns(args, [TRAJECTORY] if path is not None else [])
     return maps[0] if path is not None else None

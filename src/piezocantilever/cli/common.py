@@ -50,11 +50,8 @@ class Parser(argparse.ArgumentParser):
 
 def quantity(unit: str, *, minimum: float | None = 0.0, inclusive: bool = False,
              maximum: float | None = None, what: str = "value"):
-    """An argparse type: an SI float in ``unit`` from ``"400 um"`` or a bare SI number.
-
-    ``minimum`` (None: any finite value) is exclusive unless ``inclusive``;
-    ``maximum`` (inclusive) bounds a value to the range a model holds.
-    """
+    """An argparse type: an SI float in ``unit`` from ``"400 um"`` or a bare SI number,
+    above ``minimum`` (None: any; at it too when ``inclusive``), at most ``maximum``."""
     def parse(text: str) -> float:
         from ..units import parse_quantity
         try:
@@ -260,11 +257,8 @@ def _plot_formats() -> frozenset:
 
 def declare_outputs(args, *, inputs: Iterable = (), out_suffixes: Sequence[str] = (".csv",),
                     out_kind: str = "file", sidecar: str | None = None):
-    """The run's :class:`~piezocantilever.io.Outputs`, with ``--out`` and ``--plot``
-    declared and checked before anything is computed.
-
-    Returns (outputs, out, plot): ``out``/``plot`` are the declared paths or None.
-    """
+    """(the run's :class:`~piezocantilever.io.Outputs`, ``--out``, ``--plot``): the
+    two declared and checked before anything is computed (None when not asked)."""
     from ..io import Outputs
     outs = Outputs(inputs=[f for f in (getattr(args, "config", None), *inputs) if f is not None])
     out = plot = None
@@ -337,8 +331,8 @@ def note(message: str) -> None:
 
 def finish(args, body: dict, *, sensor=None, out=None, plot=None, text=None) -> int:
     """The end of a run that produced data: ``body`` (with ``out``, ``plot`` and the
-    configuration) as JSON under ``--json``, else ``text()`` prints the summary; then
-    the files written are named on stderr. Returns the exit status, 0."""
+    configuration) as JSON under ``--json``, else ``text()``; then the files written
+    named on stderr. Returns the exit status, 0."""
     body = dict(body, out=out, plot=plot)
     if args.json:
         emit_json(body, config=None if sensor is None else config_dict(args, sensor))

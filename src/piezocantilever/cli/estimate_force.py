@@ -104,9 +104,8 @@ def run(args) -> int:
 
 def _kalman_noise(args, description, rec) -> dict:
     """The Kalman filter's noise assumption: the flags, else the config's noise model
-    (:func:`piezocantilever.readout.noise.white_voltage_density`,
-    :func:`~piezocantilever.readout.noise.base_noise_std`). Empty for another method,
-    which assumes no noise model (a flag for it is refused)."""
+    (:mod:`piezocantilever.readout.records`); empty for another method, which refuses
+    the flags."""
     from ..readout.records import base_noise_std, white_voltage_density
     if args.method != "kalman":
         given = [f for f, v in (("--voltage-noise-density", args.voltage_noise_density),

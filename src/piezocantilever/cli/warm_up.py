@@ -1,10 +1,8 @@
 """``piezocantilever warm-up``: compile every simulation kernel once.
 
-numba compiles each loop of :mod:`piezocantilever.kernels` on its first call
-and keeps the object code in its disk cache (``cache=True``), so only the
-first run on a machine pays for it. This command pays it up front: it runs
-each public path that calls a kernel on a tiny job, with a progress bar.
-Run again, it loads everything from the cache in a moment.
+numba compiles each kernel on its first call and keeps it in its disk cache
+(``cache=True``); this command pays that up front, running each public path
+that calls a kernel on a tiny job, with a progress bar.
 """
 
 from __future__ import annotations
@@ -81,9 +79,8 @@ JOBS = (("simulation", _simulation), ("dense simulation", _dense_simulation),
 
 
 def warm_up(*, report=None) -> float:
-    """Run every job of :data:`JOBS`, compiling (or loading from numba's disk
-    cache) every kernel they call; returns the seconds it took.
-    ``report(name)`` is called as each job ends."""
+    """Run every job of :data:`JOBS` (compiling or loading every kernel they call),
+    calling ``report(name)`` as each ends; returns the seconds it took."""
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the tiny jobs' own warnings (sampling rates)

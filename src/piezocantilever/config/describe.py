@@ -103,11 +103,9 @@ def _int_text(text: str, where: str) -> int:
 
 
 def parse_key(key: Key, value: Any, *, where: str | None = None, bare: str = "refuse") -> Any:
-    """A config value of ``key`` in its SI unit, checked for its kind and bounds.
-
-    ``bare`` is :func:`~piezocantilever.units.parse_quantity`'s rule for a
-    string holding only a number ("si" for command-line flags).
-    """
+    """A config value of ``key`` in its SI unit, checked for its kind and bounds. ``bare`` is
+    :func:`~piezocantilever.units.parse_quantity`'s rule for a string holding only a number
+    ("si" for command-line flags)."""
     where = where or key.where
     kind = key.unit
     if kind in ("string", "bool"):
@@ -268,12 +266,10 @@ def _resistor(full: dict, origin: Mapping, labels: Mapping[str, str], sensor_len
 
 
 def fluid_from_table(table: Mapping[str, Any], *, temperature: float = 300.0) -> Fluid:
-    """The medium of a ``[fluid]`` table (SI values): the named fluid at
-    ``temperature`` [K], with each value the table gives in its place.
-
-    A name that is not one of :data:`piezocantilever.beam.fluid.FLUIDS`
-    needs its density and viscosity; no name and no values is vacuum.
-    """
+    """The medium of a ``[fluid]`` table (SI values): the named fluid at ``temperature`` [K],
+    with each value the table gives in its place. A name that is not one of
+    :data:`piezocantilever.beam.fluid.FLUIDS` needs its density and viscosity; no name and
+    no values is vacuum."""
     values = {k: v for k, v in table.items() if k != "name"}
     name = table.get("name", "vacuum" if not values else "custom")
     if name in FLUIDS:

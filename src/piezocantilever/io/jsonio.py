@@ -26,11 +26,9 @@ __all__ = ["to_jsonable", "dumps", "document", "version_info"]
 
 
 def to_jsonable(obj: Any, *, _path: str = "", _bad: list | None = None) -> Any:
-    """A copy of ``obj`` made of dict, list, str, int, float, bool and None.
-
-    Non-finite floats become None; when ``_bad`` is a list, their key paths
-    (``"metrics.rms_error_n"``) are appended to it.
-    """
+    """A copy of ``obj`` made of dict, list, str, int, float, bool and None. Non-finite floats
+    become None; when ``_bad`` is a list, their key paths (``"metrics.rms_error_n"``) are
+    appended to it."""
     def walk(o, path):
         if isinstance(o, (str, bool)) or o is None:
             return o
@@ -68,11 +66,8 @@ def dumps(obj: Any, *, indent: int | None = None) -> str:
 
 
 def document(body: dict, *, config: dict | None = None) -> dict:
-    """``body`` with ``version`` (and ``config`` when given) added, made strict.
-
-    A non-finite number anywhere becomes null and its key path is listed in
-    ``non_finite``.
-    """
+    """``body`` with ``version`` (and ``config`` when given) added, made strict. A non-finite
+    number anywhere becomes null and its key path is listed in ``non_finite``."""
     bad: list[str] = []
     out = to_jsonable(dict(body), _bad=bad)
     out.setdefault("version", version_info())

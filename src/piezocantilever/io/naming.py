@@ -39,11 +39,9 @@ def _factors(part: str) -> list[str]:
 
 
 def unit_suffix(unit: str | None) -> str:
-    """The suffix of a unit: ``"m/s^2"`` -> ``"m_per_s2"``, ``""`` -> ``""``.
-
-    Units are written as in the schemas: names, ``^`` powers, one ``/`` at
-    most, products by space or ``*``; ``V/(m/s^2)`` is written ``V s^2/m``.
-    """
+    """The suffix of a unit: ``"m/s^2"`` -> ``"m_per_s2"``, ``""`` -> ``""``. Units are written
+    as in the schemas: names, ``^`` powers, one ``/`` at most, products by space or ``*``;
+    ``V/(m/s^2)`` is written ``V s^2/m``."""
     if not unit or unit == "-":
         return ""
     num, _, den = unit.partition("/")

@@ -48,11 +48,9 @@ class Column:
 
 @dataclass(frozen=True)
 class Schema:
-    """The columns of one kind of file.
-
-    ``one_of`` lists groups of column names of which at least one must be
-    present (e.g. ``("voltage", "force")``); ``min_rows`` the fewest data rows.
-    """
+    """The columns of one kind of file. ``one_of`` lists groups of column names of which at
+    least one must be present (e.g. ``("voltage", "force")``); ``min_rows`` the fewest data
+    rows."""
 
     name: str
     columns: tuple[Column, ...]
@@ -319,12 +317,9 @@ def _to_si(raw: RawColumns, schema: Schema, given: dict, shown: str) -> tuple[di
 
 def check_uniform_time(t: np.ndarray, *, source: str, rtol: float = 1e-3,
                        column: str = "time") -> float:
-    """The sample time of a uniformly sampled record [s].
-
-    Refuses, naming the first bad data row: a non-finite time, a duplicate
-    time, time going back, and a step that differs from the median step by
-    more than ``rtol`` (a gap, such as a missing row, or jitter).
-    """
+    """The sample time of a uniformly sampled record [s]. Refuses, naming the first bad data
+    row: a non-finite time, a duplicate time, time going back, and a step that differs from
+    the median step by more than ``rtol`` (a gap, such as a missing row, or jitter)."""
     t = np.asarray(t, dtype=float)
     if t.ndim != 1 or t.size < 2:
         raise InputError(f"{source}: needs at least 2 samples in column {column!r}")
