@@ -106,8 +106,7 @@ def run(args) -> int:
     body = r.to_dict()
     commit(outs, out=out, plot=plot, figure=r.plot, write=lambda path: write_config(
         r.sensor, path, header=_header(args, r), noise=noise_table))
-    for n in r.notes:
-        note(f"note: {n}")
+    note(*r.notes, prefix="note: ")
     return finish(args, body, sensor=sensor, out=out, plot=plot, text=lambda: _print(r, body))
 
 

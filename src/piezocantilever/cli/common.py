@@ -324,9 +324,10 @@ def emit_json(body: dict, *, config: dict | None = None) -> None:
     sys.stdout.write(dumps(document(body, config=config)) + "\n")
 
 
-def note(message: str) -> None:
-    """A line for the user on stderr (stdout stays clean for --json)."""
-    print(message, file=sys.stderr, flush=True)
+def note(*messages: str, prefix: str = "") -> None:
+    """A line for the user on stderr (stdout stays clean for --json), for each message."""
+    for m in messages:
+        print(f"{prefix}{m}", file=sys.stderr, flush=True)
 
 
 def finish(args, body: dict, *, sensor=None, out=None, plot=None, text=None) -> int:

@@ -86,8 +86,7 @@ def run(args) -> int:
                               "diverged); no output was written")
     summary = res.summary()
     messages += summary["warnings"]
-    for m in messages:
-        note(f"warning: {m}")
+    note(*messages, prefix="warning: ")
     from ..plotting import plot_force_estimate
     commit(outs, out=out, columns=lambda: (res.columns(), res.column_units()), plot=plot,
            figure=lambda: plot_force_estimate(res, voltage=rec.voltage, true_force=true_force))

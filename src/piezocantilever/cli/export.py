@@ -134,8 +134,7 @@ def _export(args) -> int:
     res = export(design, out=args.out, targets=args.target, precision=args.precision,
                  name=args.name, inputs=inputs, source=source)
     messages = list(dict.fromkeys(found + res.manifest["warnings"]))
-    for m in messages:
-        note(f"warning: {m}")
+    note(*messages, prefix="warning: ")
     sp = res.manifest["single_precision"]
     if args.json:
         emit_json({**res.to_dict(), "warnings": messages}, config=config_dict(args))
@@ -167,10 +166,8 @@ def _verify(args) -> int:
     except (CompileError, ReplayError) as exc:
         print(f"piezocantilever export: verification failed: {exc}", flush=True)
         return 1
-    for w in rep.warnings:
-        note(f"warning: {w}")
-    for f in rep.failures:
-        note(f"verification failed: {f}")
+    note(*rep.warnings, prefix="warning: ")
+    note(*rep.failures, prefix="verification failed: ")
     if args.json:
         emit_json(rep.to_dict())
     else:

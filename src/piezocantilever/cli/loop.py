@@ -142,8 +142,7 @@ def run(args) -> int:
     # every signal a column with its unit suffix (``dropout`` is 1 in a dropout)
     commit(outs, out=out, columns=lambda: (res.columns(), res.column_units()), plot=plot,
            figure=res.plot)
-    for message in body["warnings"]:
-        note(f"warning: {message}")
+    note(*body["warnings"], prefix="warning: ")
     return finish(args, body, sensor=sensor, out=out, plot=plot,
                   text=lambda: _print(body, res.diverged))
 

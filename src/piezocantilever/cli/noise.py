@@ -105,8 +105,7 @@ def run(args) -> int:
             np.geomspace(band[0], band[1], 600),
             band_grid(sensor, band, n_modes=nm.n_modes, points=200)])))
         commit(outs, out=out, columns=lambda: (b.columns(), None), plot=plot, figure=b.plot)
-    for n in notes:
-        note(f"note: {n}")
+    note(*notes, prefix="note: ")
     return finish(args, body, sensor=sensor, out=out, plot=plot,
                   text=lambda: _print(band, nm, sensor, r, tr))
 
