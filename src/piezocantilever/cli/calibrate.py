@@ -11,8 +11,8 @@ from ..io import parse_units_option
 from ..calibration.data import (FRF_KINDS, STATIC, THERMAL, frf_schema, read_frf, read_static,
                                 read_thermal)
 from ._data import add_columns_argument, data_inputs, file_columns
-from .common import (command, add_modes_argument, add_output_arguments, commit,
-                     count, declare_outputs, finish, load_description, note, quantity)
+from .common import (add_modes_argument, add_output_arguments, command, commit, count,
+                     declare_outputs, finish, load_description, note, quantity)
 
 
 def register(sub) -> None:

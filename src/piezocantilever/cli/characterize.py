@@ -5,8 +5,9 @@ control and identify it (no ``--data``).
 One curve: ``identification.json``, ``fit.csv`` and ``force_indentation.png``
 in OUT. Many curves: ``curves.csv`` (failed rows with their reason),
 ``summary.json``, ``modulus_histogram.png`` and, with grid positions,
-``modulus_map.png``. A run's files are staged and moved into OUT together
-when it has succeeded (:class:`piezocantilever.io.Outputs`).
+``modulus_map.png``. A curve that cannot be identified ends with status 2 and
+the reason. A run's files are staged and moved into OUT together when it has
+succeeded (:class:`piezocantilever.io.Outputs`), OUT holding no input of it.
 """
 
 from __future__ import annotations
@@ -16,8 +17,8 @@ import sys
 from pathlib import Path
 
 from ._data import add_columns_argument, file_columns, read_trajectory, trajectory_columns
-from .common import (TABLE_SUFFIXES, command, add_quantity, config_dict,
-                     declare_outputs, emit_json, load_sensor, save_plot, wrote)
+from .common import (TABLE_SUFFIXES, add_quantity, command, config_dict, declare_outputs,
+                     emit_json, load_sensor, save_plot, wrote)
 from .loop import add_loop_arguments, loop_setup
 
 

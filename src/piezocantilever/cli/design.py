@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ParameterError
-from .common import (command, add_output_arguments, commit, count, declare_outputs,
-                     finish, note)
+from .common import add_output_arguments, command, commit, count, declare_outputs, finish, note
 from .noise import add_band_argument, add_noise_arguments, band_readout
 
 

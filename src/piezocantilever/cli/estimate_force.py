@@ -16,8 +16,8 @@ import numpy as np
 from ..errors import ParameterError, ResourceError
 from ..estimation.recorded import RECORDING
 from ._data import add_columns_argument, data_inputs, file_columns, read_recording
-from .common import (command, add_modes_argument, add_output_arguments,
-                     add_quantity, commit, declare_outputs, finish, load_description, note)
+from .common import (add_modes_argument, add_output_arguments, add_quantity, command, commit,
+                     declare_outputs, finish, load_description, note)
 
 METHOD_NAMES = ("kalman", "inverse", "offline", "observer", "lpm")
 # the estimators' work grows as samples x (2 modes)^2: a budget of such steps

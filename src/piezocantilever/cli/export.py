@@ -14,8 +14,8 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
-from .common import (command, add_modes_argument, add_output_arguments,
-                     add_quantity, config_dict, emit_json, load_description, load_sensor, note)
+from .common import (add_modes_argument, add_output_arguments, add_quantity, command, config_dict,
+                     emit_json, load_description, load_sensor, note)
 
 ESTIMATORS = ("kalman", "inverse", "lpm", "observer", "offline")
 

@@ -11,8 +11,8 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..io import key
-from .common import (command, add_model_arguments, add_output_arguments, add_quantity,
-                     commit, declare_outputs, finish, load_sensor, model_from_args, model_label)
+from .common import (add_model_arguments, add_output_arguments, add_quantity, command, commit,
+                     declare_outputs, finish, load_sensor, model_from_args, model_label)
 
 # SI unit of the response, by (input, output)
 UNITS = {("force", "voltage"): "V/N", ("base-acceleration", "voltage"): "V s^2/m",

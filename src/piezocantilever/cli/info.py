@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .common import (command, add_output_arguments, config_dict, emit_json,
-                     load_description)
+from .common import add_output_arguments, command, config_dict, emit_json, load_description
 
 SENSITIVITY_MODES = (1, 2, 3, 4)  # the classical DPM-n whose static V/N info lists
 ZERO_MODES = 16  # DPM used to locate the zeros: converged for the first few

@@ -17,9 +17,8 @@ from ..limits import check_memory
 from ..signals import SPEC_HELP
 from ..io.naming import snake_keys
 from ._data import add_columns_argument, data_inputs, read_trajectory, trajectory_columns
-from .common import (TABLE_SUFFIXES, command, add_modes_argument,
-                     add_output_arguments, add_quantity, commit, count, declare_outputs, finish,
-                     load_sensor, note, quantity)
+from .common import (TABLE_SUFFIXES, add_modes_argument, add_output_arguments, add_quantity,
+                     command, commit, count, declare_outputs, finish, load_sensor, note, quantity)
 
 _SIGNALS = 20  # recorded signals per controller step, with the loop's working arrays
 MAX_PLANT_STEPS = 2e9  # plant sub-steps of 1 us: half an hour of simulated time

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from .common import (command, add_modes_argument, add_output_arguments, commit,
-                     declare_outputs, finish, load_sensor)
+from .common import (add_modes_argument, add_output_arguments, command, commit, declare_outputs,
+                     finish, load_sensor)
 
 
 def register(sub) -> None:

@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ParameterError
-from .common import (MODES_WHY, command, add_output_arguments, add_quantity, commit,
-                     count, declare_outputs, finish, load_description, note, quantity)
+from .common import (MODES_WHY, add_output_arguments, add_quantity, command, commit, count,
+                     declare_outputs, finish, load_description, note, quantity)
 
 
 def add_band_argument(p) -> None:

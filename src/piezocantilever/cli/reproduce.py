@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from ..studies.reproduce import STUDIES
 from ..io.naming import snake_keys
-from .common import command, add_output_arguments, declare_outputs, emit_json, note
+from .common import add_output_arguments, command, declare_outputs, emit_json, note
 
 
 def register(sub) -> None:

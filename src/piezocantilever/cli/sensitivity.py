@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from .common import (command, add_model_arguments, add_output_arguments, config_dict,
-                     emit_json, load_sensor, model_from_args, model_label)
+from .common import (add_model_arguments, add_output_arguments, command, config_dict, emit_json,
+                     load_sensor, model_from_args, model_label)
 
 
 def register(sub) -> None:

@@ -20,9 +20,9 @@ from ..signals import SPEC_HELP
 from ..limits import check_memory
 from ._data import (add_columns_argument, data_inputs, file_columns, read_signal,
                     signal_schema)
-from .common import (command, add_model_arguments, add_output_arguments, add_quantity,
-                     count, csv_signal_path, declare_outputs, finish, load_description,
-                     model_from_args, note, save_plot)
+from .common import (add_model_arguments, add_output_arguments, add_quantity, command, count,
+                     csv_signal_path, declare_outputs, finish, load_description, model_from_args,
+                     note, save_plot)
 
 SUFFIXES = (".csv", ".h5", ".hdf5", ".npy")
 MAX_SAMPLES = 10 ** 12  # a record longer than this is refused whatever the disk

@@ -15,8 +15,8 @@ from ..design.sweep import parse_grid, sweep
 from ..limits import MAX_MODES
 from ..io.naming import key
 from ..io.tables import column_name
-from .common import (MODES_WHY, command, add_output_arguments, commit, count,
-                     declare_outputs, finish, load_sensor)
+from .common import (MODES_WHY, add_output_arguments, command, commit, count, declare_outputs,
+                     finish, load_sensor)
 
 
 def register(sub) -> None:
