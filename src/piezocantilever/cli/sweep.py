@@ -76,10 +76,7 @@ def run(args) -> int:
         finite = v[np.isfinite(v)]
         summary[column_name(q, units.get(q))] = \
             {"min": float(finite.min()), "max": float(finite.max())} if finite.size else None
-    return finish(args, summary, sensor=sensor, out=out, plot=plot, text=lambda: print(
-        f"{n} designs in {seconds:.3g} s; V/N from {_range(summary, 'sensitivity')}"))
-
-
-def _range(summary, q) -> str:
-    r = next((v for k, v in summary.items() if k.startswith(q)), None)
-    return "none finite" if r is None else f"{r['min']:.6g} to {r['max']:.6g}"
+    r = summary[column_name("sensitivity", units.get("sensitivity"))]
+    vpn = "none finite" if r is None else f"{r['min']:.6g} to {r['max']:.6g}"
+    return finish(args, summary, sensor=sensor, out=out, plot=plot,
+                  text=lambda: print(f"{n} designs in {seconds:.3g} s; V/N from {vpn}"))

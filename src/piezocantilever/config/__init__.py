@@ -27,11 +27,10 @@ try:  # Python >= 3.11
 except ModuleNotFoundError:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["ConfigError", "load_config", "load_config_text", "load_preset",
-           "load_description", "SensorDescription", "SCHEMA", "TABLES", "Key",
-           "sensor_from_dict", "sensor_to_dict", "write_config",
-           "load_noise_table", "load_noise_model", "load_readout", "noise_readout",
-           "NOISE_KEYS", "NOISE_RANGES", "noise_range", "PRESETS",
+__all__ = ["ConfigError", "load_config", "load_config_text", "load_preset", "load_description",
+           "SensorDescription", "SCHEMA", "TABLES", "Key", "sensor_from_dict", "sensor_to_dict",
+           "write_config", "load_noise_table", "load_noise_model", "load_readout",
+           "noise_readout", "NOISE_KEYS", "NOISE_RANGES", "noise_range", "PRESETS",
            "fluid_from_table"]
 
 #: names of the TOML files in ``config/presets/`` (a new file there is a new preset)
@@ -94,17 +93,11 @@ def sensor_from_dict(data: Mapping[str, Any], *, source: str = "config") -> Sens
     return _describe(data, source=source).sensor
 
 
-def _check_noise_table(table: Any, *, source: str) -> dict[str, Any]:
-    """The [noise] table checked key by key (values keep their text)."""
-    check_table("noise", table, source=source)
-    return dict(table)
-
-
 def load_noise_table(path: str | os.PathLike | None) -> dict[str, Any]:
     """The ``[noise]`` table of a config file ({} if absent or ``path`` is None),
     values as written (numbers in SI units or strings with units), checked."""
-    return {} if path is None else _check_noise_table(_read_toml(path).get("noise", {}),
-                                                      source=str(path))
+    return {} if path is None else check_table("noise", _read_toml(path).get("noise", {}),
+                                               source=str(path))
 
 
 def noise_readout(sensor: Sensor, table: Mapping[str, Any] | None = None, *,
@@ -115,7 +108,7 @@ def noise_readout(sensor: Sensor, table: Mapping[str, Any] | None = None, *,
     a config file is (the sensor's values stand for the other tables; a
     resistor geometry in ``table`` sets its resistance); ``overrides`` (flags,
     named by ``labels``) win over the table. A ConfigError names the key or flag."""
-    noise = {} if table is None else _check_noise_table(table, source=source)
+    noise = {} if table is None else check_table("noise", table, source=source)
     return describe({"noise": noise}, preset_values=sensor_to_dict(sensor), source=source,
                     overrides=overrides, labels=labels).readout
 
@@ -224,7 +217,7 @@ def write_config(sensor: Sensor, path: str | os.PathLike, *, header: str = "",
     from ..io import atomic_write_text
     data: dict[str, Any] = sensor_to_dict(sensor)
     if noise:
-        data["noise"] = dict(_check_noise_table(noise, source="noise table to write"))
+        data["noise"] = check_table("noise", noise, source="noise table to write")
         if "sheet_resistance" in noise or "resistivity" in noise:
             # the geometry sets the resistance when the file is read: written once
             del data["piezoresistor"]["resistance"]

@@ -177,10 +177,12 @@ def _parse(raw: dict, overrides: Mapping[str, Any], labels: Mapping[str, str], o
     return values
 
 
-def check_table(table: str, entries: Any, *, source: str) -> None:
-    """Refuse an unknown key or a bad value of one ``[table]`` (stages 1 and 2)."""
+def check_table(table: str, entries: Any, *, source: str) -> dict:
+    """``entries`` of one ``[table]`` as a dict, values as written, an unknown key
+    or a bad value refused (stages 1 and 2)."""
     raw, origin = _gather({table: entries}, None, source=source)
     _parse(raw, {}, {}, origin, source=source)
+    return dict(entries)
 
 
 def _fill(values: dict, *, source: str) -> tuple[dict, tuple]:
