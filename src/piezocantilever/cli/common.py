@@ -35,12 +35,8 @@ def one_line(message: str, limit: int = 400) -> str:
 
 
 class Parser(argparse.ArgumentParser):
-    """argparse, with a usage error on one line (``prog: error: ... (see --help)``)
-    and no abbreviated flags (``--mode`` is not ``--modes``)."""
-
-    def __init__(self, *args, **kwargs) -> None:
-        kwargs.setdefault("allow_abbrev", False)
-        super().__init__(*args, **kwargs)
+    """argparse, with a usage error on one line (``prog: error: ... (see --help)``);
+    its parsers take no abbreviated flags (``--mode`` is not ``--modes``)."""
 
     def error(self, message: str):  # noqa: D102 - argparse's hook
         self.exit(2, f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n")
@@ -136,7 +132,7 @@ def _shown(text) -> str:
 def command(sub, name: str, run, *, help: str, config: bool = True):
     """The parser of subcommand ``name``, running ``run``; with ``config``, its
     first arguments are CONFIG and the flags of :func:`add_config_argument`."""
-    p = sub.add_parser(name, help=help)
+    p = sub.add_parser(name, help=help, allow_abbrev=False)
     p.set_defaults(func=run)
     if config:
         add_config_argument(p)

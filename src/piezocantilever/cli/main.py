@@ -26,10 +26,9 @@ def build_parser(only: str | None = None):
     """The command's parser; with ``only`` (a module of :data:`COMMANDS`), with
     that subcommand alone, which spares importing the others."""
     from .common import Parser
-    parser = Parser(
-        prog="piezocantilever",
-        description="Distributed-parameter models, force estimation and force control "
-                    "for piezoresistive microcantilever sensors.")
+    parser = Parser(prog="piezocantilever", allow_abbrev=False,
+                    description="Distributed-parameter models, force estimation and force "
+                                "control for piezoresistive microcantilever sensors.")
     from .. import __version__
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
