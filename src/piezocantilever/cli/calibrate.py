@@ -77,12 +77,9 @@ def _header(args, r) -> str:
     lines = ["Fitted by piezocantilever calibrate from: " + ", ".join(
         f"{k} {v}" for k, v in (("static", args.static), ("frf", args.frf),
                                 ("thermal", args.thermal)) if v)]
-    for p in r.parameters:
-        if p.identifiable:
-            lines.append(f"{p.name} = {p.value:.6g} +- {p.std:.2g} {p.unit}"
-                         + (f" ({p.note})" if p.note else ""))
-        else:
-            lines.append(f"{p.name}: {p.note}")
+    lines += [f"{p.name} = {p.value:.6g} +- {p.std:.2g} {p.unit}"
+              + (f" ({p.note})" if p.note else "") if p.identifiable else f"{p.name}: {p.note}"
+              for p in r.parameters]
     return "\n".join(lines)
 
 
@@ -113,10 +110,8 @@ def run(args) -> int:
 def _print(r, body) -> None:
     print(f"{'parameter':<16} {'nominal':>12} {'fitted':>12} {'std':>10}  note")
     for p in r.parameters:
-        if p.identifiable:
-            print(f"{p.name:<16} {p.nominal:>12.6g} {p.value:>12.6g} {p.std:>10.2g}  {p.note}")
-        else:
-            print(f"{p.name:<16} {p.nominal:>12.6g} {'-':>12} {'-':>10}  {p.note}")
+        fitted = f"{p.value:>12.6g} {p.std:>10.2g}" if p.identifiable else f"{'-':>12} {'-':>10}"
+        print(f"{p.name:<16} {p.nominal:>12.6g} {fitted}  {p.note}")
     for k, (v, s) in r.nuisance.items():
         print(f"{k:<16} {'':>12} {v:>12.6g} {s:>10.2g}  nuisance")
     names = r.correlation_names

@@ -20,10 +20,6 @@ from .common import (add_modes_argument, add_output_arguments, add_quantity, com
 ESTIMATORS = ("kalman", "inverse", "lpm", "observer", "offline")
 
 
-def _targets(text: str) -> list[str]:
-    return [t.strip() for t in text.split(",") if t.strip()]
-
-
 def register(sub) -> None:
     p = command(sub, "export", run, help="export a force estimator or the force controller to "
                                          "C, JSON or MAT for a real-time target")
@@ -50,7 +46,8 @@ def register(sub) -> None:
                  "[N/m]", metavar="N/M")
     add_quantity(p, "--integral-rate", "rad/s", "outer force-integral crossover [rad/s] "
                  "(default 2 pi 20; 0: off)", inclusive=True, metavar="RAD/S")
-    p.add_argument("--target", type=_targets, default=["c"], metavar="c|json|mat",
+    p.add_argument("--target", type=lambda text: [t.strip() for t in text.split(",") if t.strip()],
+                   default=["c"], metavar="c|json|mat",
                    help="what to write: c, json, mat, or several separated by commas "
                         "(default c)")
     p.add_argument("--precision", choices=("double", "single"), default="double",

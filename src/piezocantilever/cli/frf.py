@@ -35,12 +35,6 @@ def register(sub) -> None:
                          plot="draw magnitude and phase")
 
 
-def response_columns(f, g, unit: str) -> dict:
-    """The columns of ``--out`` and ``--json``, keyed with their unit suffix."""
-    return {"frequency_hz": f, key("real", unit): g.real, key("imag", unit): g.imag,
-            key("magnitude", unit): np.abs(g), "phase_rad": np.angle(g)}
-
-
 def _response(sensor, model, f, args):
     """The response at ``f`` [Hz] of ``model``, or of the exact PDE when it is None."""
     if model is not None:
@@ -74,7 +68,9 @@ def run(args) -> int:
                              "cannot be computed there (it overflows); give lower frequencies "
                              "or --model dpm")
     unit = UNITS[(args.input, args.output)]
-    cols = response_columns(f, g, unit)
+    # the columns of --out and --json, keyed with their unit suffix
+    cols = {"frequency_hz": f, key("real", unit): g.real, key("imag", unit): g.imag,
+            key("magnitude", unit): np.abs(g), "phase_rad": np.angle(g)}
 
     def figure():
         from types import SimpleNamespace
