@@ -1,12 +1,9 @@
 """Software in the loop: the exported C controller step inside the Python
 closed-loop simulation (docs/theory.md sections 8 and 14).
 
-:class:`ExportedController` compiles an export folder's ``NAME.c`` into a
-shared library and calls ``NAME_step`` through ctypes; it is the
-``controller_step`` hook of :func:`~piezocantilever.control.simulate_loop`
-(python engine), which then applies the C command to its plant in place of
-its own estimator and control law. :func:`run_sil` runs the same loop twice,
-with the Python controller and with the exported one, and reports both
+:class:`ExportedController` is the ``controller_step`` hook of
+:func:`~piezocantilever.control.simulate_loop`; :func:`run_sil` runs the same
+loop with the Python controller and with the exported one and reports both
 loops' metrics. Unlike :func:`~piezocantilever.export.verify.verify`, which
 replays in a child process, software in the loop loads the folder's compiled
 C into this process: run it only on folders whose code you would run.
@@ -33,8 +30,10 @@ class ExportedController:
     """The exported controller step of ``directory`` as a Python callable.
 
     ``controller(voltage_v, stage_position_m, fd, fd1, fd2) -> (u, f_hat)``
-    calls ``NAME_step`` once (NaN marks a missing sample, as in C); the
-    state starts at ``NAME_init``. :attr:`state` reads the C state struct
+    calls ``NAME_step`` of the folder's ``NAME.c``, compiled into a shared
+    library, once through ctypes (NaN marks a missing sample, as in C); the
+    loop applies its command in place of its own estimator and control law.
+    The state starts at ``NAME_init``. :attr:`state` reads the C state struct
     (a ctypes mirror, its size checked against the compiled one).
 
     Parameters
@@ -56,22 +55,17 @@ class ExportedController:
                                    compiler=compiler)
         self._lib = ctypes.CDLL(str(lib_path))
         self._State = state_structure(self.manifest, self._lib)
-        self._s = self._State()
-        name = self.manifest["name"]
+        self._s, name = self._State(), self.manifest["name"]
         real = ctypes.c_float if self.manifest["precision"] == "single" else ctypes.c_double
         ps = ctypes.POINTER(self._State)
-
-        def function(what, argtypes, restype):
+        for what, argtypes, restype in (
+                ("init", [ps], None), ("reset", [ps, real], None),
+                ("step", [ps, real, real, real, real, real, ctypes.POINTER(real)], real)):
             f = getattr(self._lib, f"{name}_{what}")
             f.argtypes, f.restype = argtypes, restype
-            return f
-        self._init = function("init", [ps], None)
-        self._reset = function("reset", [ps, real], None)
-        self._step = function("step", [ps, real, real, real, real, real, ctypes.POINTER(real)],
-                              real)
+            setattr(self, f"_{what}", f)
         self._u = real(0.0)
-        self._ps = ctypes.byref(self._s)
-        self._pu = ctypes.byref(self._u)
+        self._ps, self._pu = ctypes.byref(self._s), ctypes.byref(self._u)
         self.init()
 
     def init(self) -> None:
@@ -123,7 +117,6 @@ def run_sil(design, directory, *, trajectory, duration: float, seed: int = 0,
             b = simulate_loop(design.sensor, controller_step=ctrl, **kw)
     finally:
         ctrl.close()
-    ma = a.metrics(start=metrics_start)
-    mb = b.metrics(start=metrics_start)
+    ma, mb = a.metrics(start=metrics_start), b.metrics(start=metrics_start)
     ratio = mb["rms_error_n"] / ma["rms_error_n"] if ma["rms_error_n"] > 0 else math.nan
     return {"python": ma, "exported": mb, "rms_error_ratio": ratio, "results": (a, b)}
