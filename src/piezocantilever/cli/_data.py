@@ -1,24 +1,9 @@
 """The data files the commands read, each through :func:`piezocantilever.io.read_table`
-with a schema, so the file one command writes is the input of the next.
-
-=================  ==========================================================
-kind               columns (SI units; header ``name``, ``name_<suffix>`` or
-                   ``name [unit]``)
-=================  ==========================================================
-recording          time [s], voltage [V], base_position [m] or
-                   base_acceleration [m/s^2] (optional), force [N] (optional,
-                   the true force of a simulated record): ``simulate --out``
-signal             time [s] and the named column: ``simulate --force
-                   FILE:COLUMN`` (and ``--base``, ``--base-acceleration``)
-trajectory         time [s], force [N]: ``loop --trajectory FILE.csv``,
-                   ``characterize --protocol FILE.csv``
-=================  ==========================================================
-
-Each takes ``--columns`` (:func:`add_columns_argument`), read by the one
-parser :func:`piezocantilever.io.parse_columns_option`; a command that
-reads several kinds of file under the flag splits it with
-:func:`piezocantilever.io.split_columns`. The calibration files (static,
-frf, thermal) are read by :mod:`piezocantilever.calibration.data`.
+with a schema, so the file one command writes is the input of the next:
+a recording (``simulate --out``; ``estimate-force --data``), a signal
+(``simulate --force FILE:COLUMN``) or a trajectory (``loop --trajectory``,
+``characterize --protocol``). Each takes ``--columns``
+(:func:`add_columns_argument`; docs/data-columns.md).
 """
 
 from __future__ import annotations
@@ -26,20 +11,16 @@ from __future__ import annotations
 import os
 
 from ..errors import InputError
-from ..estimation.recorded import RECORDING
-from ..io import Column, FallbackColumns, Schema, read_table, sidecar_path, split_columns
+from ..io import (Column, FallbackColumns, Schema, read_table, sidecar_path, split_columns,
+                  stream_format)
 from ..limits import check_memory
 
-__all__ = ["RECORDING", "read_recording", "read_signal", "signal_schema", "read_trajectory",
-           "trajectory_columns", "data_inputs", "add_columns_argument", "file_columns"]
 
 _BYTES_PER_VALUE = 8 * 6  # an input column as read, checked and estimated from (bytes)
 
 
 def add_columns_argument(p) -> None:
-    """``--columns NAME=HEADER,...``: the one flag by which every command that
-    reads records is told which file column holds which of its columns
-    (docs/data-columns.md)."""
+    """``--columns NAME=HEADER,...``: which file column holds which record column."""
     p.add_argument("--columns", default=None, metavar="NAME=HEADER,...",
                    help="which file column holds which record column, with its unit where "
                         "the header has none: e.g. \"time=t [ms],base_position=z [nm],"
@@ -49,10 +30,8 @@ def add_columns_argument(p) -> None:
 
 def file_columns(args, schemas) -> list[dict]:
     """The column mapping of each file a run reads (``schemas``, one per file):
-    ``--columns`` split over them (a name none of them has, or the flag for a
-    run that reads no file, is refused), else the config's ``[columns]``
-    table, each file taking the names it reads and the headers it has
-    (:class:`piezocantilever.io.FallbackColumns`)."""
+    ``--columns`` split over them (:func:`piezocantilever.io.split_columns`),
+    else the config's ``[columns]`` table (:class:`~piezocantilever.io.FallbackColumns`)."""
     if args.columns is not None:
         return split_columns(args.columns, schemas)
     from .common import load_description
@@ -71,7 +50,7 @@ def _check_size(path, flag: str) -> None:
         size = os.stat(path).st_size
     except OSError:
         return  # read_table names what is wrong
-    binary = str(path).lower().endswith((".npy", ".h5", ".hdf5"))
+    binary = stream_format(path) is not None
     check_memory(size / 8 * _BYTES_PER_VALUE if binary else size * 2, what=f"reading {path}",
                  flag=flag)
 
@@ -79,9 +58,7 @@ def _check_size(path, flag: str) -> None:
 def read_recording(path, *, units=None, base_column: str = "auto", flag: str = "--data",
                    columns=None):
     """A recording file as (:class:`piezocantilever.estimation.recorded.Recording`,
-    its true force [N] of shape (n_time,) or None), read after the memory check.
-    A simulated record (``simulate --out``) holds the force it was driven by; a
-    measured one does not."""
+    its true force [N] (n_time,) of a simulated record or None), after the memory check."""
     from ..estimation.recorded import read_recording as read
     _check_size(path, flag)
     rec = read(path, units=units, base_column=base_column, columns=columns)
@@ -115,9 +92,8 @@ def read_trajectory(path, *, columns=None):
 
 
 def trajectory_columns(args, path) -> dict | None:
-    """The column mapping of a trajectory file (:func:`file_columns`), or None
-    when the trajectory is a signal spec (``path`` None), a ``--columns`` flag
-    being then refused, there being no file to map."""
+    """The column mapping of a trajectory file (:func:`file_columns`), or None for
+    a signal spec (``path`` None), which refuses ``--columns``."""
     from ..control.trajectory import TRAJECTORY
     maps = file_columns(args, [TRAJECTORY] if path is not None else [])
     return maps[0] if path is not None else None

@@ -1,12 +1,7 @@
 """``piezocantilever calibrate``: fit the model to measurements and write the
-fitted cantilever as a config file.
-
-Data files (CSV, .h5 or .npy; :mod:`piezocantilever.calibration.data`): static
-``force, voltage[, voltage_sigma]``; frf ``frequency`` + ``real, imag`` or
-``magnitude, phase`` (what ``frf --input base-acceleration --out`` writes);
-thermal ``frequency, psd`` (what ``noise --out`` writes). Units in the header
-(``force [nN]``, ``force_n``) or by ``--units force=nN,voltage=mV``; bare
-names are SI.
+fitted cantilever as a config file. The data files (static, frf, thermal;
+what ``frf --out`` and ``noise --out`` write) are read by
+:mod:`piezocantilever.calibration.data`.
 """
 
 from __future__ import annotations
@@ -16,17 +11,13 @@ from ..io import parse_units_option
 from ..calibration.data import (FRF_KINDS, STATIC, THERMAL, frf_schema, read_frf, read_static,
                                 read_thermal)
 from ._data import add_columns_argument, data_inputs, file_columns
-from .common import (add_config_argument, add_modes_argument, add_output_arguments, count,
-                     declare_outputs, finish, load_description, load_sensor, note, quantity,
-                     save_plot)
-
-__all__ = ["register", "run"]
+from .common import (add_modes_argument, add_output_arguments, command, commit, count,
+                     declare_outputs, finish, load_description, note, quantity)
 
 
 def register(sub) -> None:
-    p = sub.add_parser("calibrate", help="fit thickness, offset/gauge, Q's, tip mass to "
-                                         "static, FRF and thermal-noise data")
-    add_config_argument(p)
+    p = command(sub, "calibrate", run, help="fit thickness, offset/gauge, Q's, tip mass to "
+                                            "static, FRF and thermal-noise data")
     p.add_argument("--static", metavar="FILE", help="static V_o against a reference force")
     p.add_argument("--frf", metavar="FILE", help="measured frequency response: per base "
                    "acceleration, or per tip force (what frf --out writes, either input)")
@@ -51,7 +42,6 @@ def register(sub) -> None:
                                 "command reads; the config's [noise] table is kept",
                          plot="draw the data against the fitted model", metavar="TOML")
     add_columns_argument(p)
-    p.set_defaults(func=run)
 
 
 def _split_units(text):
@@ -87,12 +77,9 @@ def _header(args, r) -> str:
     lines = ["Fitted by piezocantilever calibrate from: " + ", ".join(
         f"{k} {v}" for k, v in (("static", args.static), ("frf", args.frf),
                                 ("thermal", args.thermal)) if v)]
-    for p in r.parameters:
-        if p.identifiable:
-            lines.append(f"{p.name} = {p.value:.6g} +- {p.std:.2g} {p.unit}"
-                         + (f" ({p.note})" if p.note else ""))
-        else:
-            lines.append(f"{p.name}: {p.note}")
+    lines += [f"{p.name} = {p.value:.6g} +- {p.std:.2g} {p.unit}"
+              + (f" ({p.note})" if p.note else "") if p.identifiable else f"{p.name}: {p.note}"
+              for p in r.parameters]
     return "\n".join(lines)
 
 
@@ -105,31 +92,26 @@ def run(args) -> int:
                                                                args.thermal),
                                       out_suffixes=(".toml",))
     units = _split_units(args.units)
-    sensor = load_sensor(args)
+    description = load_description(args)
+    sensor = description.sensor
     noise_table = load_noise_table(args.config)
     static, frf, thermal = _read_data(args, units)
     fit = args.fit or ("thickness,offset,q1" if (frf or thermal) else "offset")
-    temperature = args.temperature or load_description(args).noise.temperature
+    temperature = args.temperature or description.noise.temperature
     r = calibrate(sensor, static=static, frf=frf, thermal=thermal, fit=fit,
                   temperature=temperature, n_modes=args.modes)
     body = r.to_dict()
-    with outs.transaction() as tx:
-        if out is not None:
-            write_config(r.sensor, tx.path(out), header=_header(args, r), noise=noise_table)
-        if plot is not None:
-            save_plot(tx, plot, r.plot())
-    for n in r.notes:
-        note(f"note: {n}")
+    commit(outs, out=out, plot=plot, figure=r.plot, write=lambda path: write_config(
+        r.sensor, path, header=_header(args, r), noise=noise_table))
+    note(*r.notes, prefix="note: ")
     return finish(args, body, sensor=sensor, out=out, plot=plot, text=lambda: _print(r, body))
 
 
 def _print(r, body) -> None:
     print(f"{'parameter':<16} {'nominal':>12} {'fitted':>12} {'std':>10}  note")
     for p in r.parameters:
-        if p.identifiable:
-            print(f"{p.name:<16} {p.nominal:>12.6g} {p.value:>12.6g} {p.std:>10.2g}  {p.note}")
-        else:
-            print(f"{p.name:<16} {p.nominal:>12.6g} {'-':>12} {'-':>10}  {p.note}")
+        fitted = f"{p.value:>12.6g} {p.std:>10.2g}" if p.identifiable else f"{'-':>12} {'-':>10}"
+        print(f"{p.name:<16} {p.nominal:>12.6g} {fitted}  {p.note}")
     for k, (v, s) in r.nuisance.items():
         print(f"{k:<16} {'':>12} {v:>12.6g} {s:>10.2g}  nuisance")
     names = r.correlation_names

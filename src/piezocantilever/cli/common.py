@@ -18,16 +18,12 @@ import sys
 from pathlib import Path
 from typing import Iterable, Sequence
 
-from ..errors import OutputError, PiezocantileverError
+from ..errors import OutputError, ParameterError, PiezocantileverError
+from ..io.formats import FORMATS
 from ..limits import MAX_MODES
 
-__all__ = ["Parser", "add_model_arguments", "model_from_args", "model_label",
-           "add_config_argument", "load_sensor", "config_dict", "add_output_arguments",
-           "add_modes_argument", "add_quantity", "load_description",
-           "FORM_HELP", "quantity", "count", "declare_outputs", "save_plot", "commit",
-           "emit_json", "note", "one_line", "csv_signal_path", "wrote", "finish", "MODES_WHY"]
 
-TABLE_SUFFIXES = (".csv", ".txt", ".h5", ".hdf5", ".npy")  # the files a command reads
+TABLE_SUFFIXES = tuple(FORMATS)  # the files a command reads
 FORM_HELP = ("DPM form: static-correction (default; mode-acceleration form, exact in the "
              "static limit for every number of modes) or classical (the paper's DPM-i)")
 
@@ -39,12 +35,8 @@ def one_line(message: str, limit: int = 400) -> str:
 
 
 class Parser(argparse.ArgumentParser):
-    """argparse, with a usage error on one line (``prog: error: ... (see --help)``)
-    and no abbreviated flags (``--mode`` is not ``--modes``)."""
-
-    def __init__(self, *args, **kwargs) -> None:
-        kwargs.setdefault("allow_abbrev", False)
-        super().__init__(*args, **kwargs)
+    """argparse, with a usage error on one line (``prog: error: ... (see --help)``);
+    its parsers take no abbreviated flags (``--mode`` is not ``--modes``)."""
 
     def error(self, message: str):  # noqa: D102 - argparse's hook
         self.exit(2, f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n")
@@ -54,11 +46,8 @@ class Parser(argparse.ArgumentParser):
 
 def quantity(unit: str, *, minimum: float | None = 0.0, inclusive: bool = False,
              maximum: float | None = None, what: str = "value"):
-    """An argparse type: an SI float in ``unit`` from ``"400 um"`` or a bare SI number.
-
-    ``minimum`` (None: any finite value) is exclusive unless ``inclusive``;
-    ``maximum`` (inclusive) bounds a value to the range a model holds.
-    """
+    """An argparse type: an SI float in ``unit`` from ``"400 um"`` or a bare SI number,
+    above ``minimum`` (None: any; at it too when ``inclusive``), at most ``maximum``."""
     def parse(text: str) -> float:
         from ..units import parse_quantity
         try:
@@ -125,7 +114,6 @@ def model_from_args(sensor, args):
     """The CantileverModel the arguments name (not for --model exact)."""
     from ..models import build_model
     if args.model == "exact":
-        from ..errors import ParameterError
         raise ParameterError("--model exact has no state-space form; use it with "
                              "sensitivity or frf, or take --model dpm with many modes")
     return build_model(sensor, model=args.model, n_modes=args.modes, form=args.form)
@@ -141,24 +129,27 @@ def _shown(text) -> str:
     return repr(t if len(t) <= 40 else t[:40] + "...")
 
 
-# -- the cantilever ------------------------------------------------------------------
+def command(sub, name: str, run, *, help: str, config: bool = True):
+    """The parser of subcommand ``name``, running ``run``; with ``config``, its
+    first arguments are CONFIG and the flags of :func:`add_config_argument`."""
+    p = sub.add_parser(name, help=help, allow_abbrev=False)
+    p.set_defaults(func=run)
+    if config:
+        add_config_argument(p)
+    return p
+
+
+# -- the cantilever and its medium (theory 16): the fluid flags win over [fluid] ----------
 
 def add_config_argument(parser: argparse.ArgumentParser) -> None:
-    """``CONFIG`` (a TOML path) or ``--preset NAME`` in its place."""
+    """``CONFIG`` (a TOML path) or ``--preset NAME``, and the keys of the
+    ``[fluid]`` table as flags."""
     from ..config import PRESETS
     parser.add_argument("config", nargs="?", metavar="CONFIG",
                         help="TOML file describing the cantilever")
     parser.add_argument("--preset", choices=list(PRESETS),
                         help="a built-in cantilever instead of CONFIG (representative "
                              "values, not datasheet data)")
-    add_fluid_arguments(parser)
-
-
-# -- the medium (theory 16): the flags win over the file's [fluid] table ---------------
-
-def add_fluid_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--fluid NAME``, ``--fluid-density``, ``--fluid-viscosity``,
-    ``--heat-transfer-coefficient``: the keys of the ``[fluid]`` table."""
     parser.add_argument("--fluid", metavar="NAME",
                         help="the medium around the beam: vacuum, air, water, or a name of "
                              "your own with --fluid-density and --fluid-viscosity (wins over "
@@ -178,28 +169,25 @@ _FLUID_FLAGS = {"density": "fluid_density", "viscosity": "fluid_viscosity",
 
 def _with_fluid_flags(description, args: argparse.Namespace):
     """``description`` in the medium of the fluid flags: ``--fluid NAME`` replaces
-    the config's fluid (a named one at the config's temperature, as the
-    ``[fluid]`` table would), and the value flags replace single values of it
-    (of the named fluid, if given). Its values and defaulted keys follow, so
-    that the echo and ``info`` say what the run used."""
+    the config's fluid (at the config's temperature, as ``[fluid]`` would), the
+    value flags single values of it; its values and defaulted keys follow."""
     import dataclasses
 
     from ..config import fluid_from_table
-    from ..errors import ParameterError
     name = getattr(args, "fluid", None)
     values = {k: getattr(args, a) for k, a in _FLUID_FLAGS.items()
               if getattr(args, a, None) is not None}
     if name is None and not values:
         return description
     sensor = description.sensor
-    if name is None:
-        try:
-            fluid = dataclasses.replace(sensor.fluid, **values)
-        except ParameterError as exc:
-            raise ParameterError(f"the fluid flags on {sensor.fluid.name}: {exc}") from None
-    else:
-        fluid = fluid_from_table({"name": name, **values},
-                                 temperature=description.noise.temperature)
+    try:
+        fluid = (dataclasses.replace(sensor.fluid, **values) if name is None else
+                 fluid_from_table({"name": name, **values},
+                                  temperature=description.noise.temperature))
+    except ParameterError as exc:
+        if name is not None:
+            raise
+        raise ParameterError(f"the fluid flags on {sensor.fluid.name}: {exc}") from None
     table = dataclasses.asdict(fluid)
     given = set(table) if name is not None else set(values)
     return dataclasses.replace(
@@ -210,12 +198,10 @@ def _with_fluid_flags(description, args: argparse.Namespace):
 
 
 def load_description(args: argparse.Namespace):
-    """The :class:`~piezocantilever.config.SensorDescription` named by
-    ``args.config`` or ``args.preset`` (exactly one), the noise flags of a
-    command that has them (:func:`piezocantilever.cli.noise.add_noise_arguments`)
-    winning over its ``[noise]`` table and the fluid flags over its ``[fluid]``
-    table. Resolved once per run and kept as ``args.description``, so that
-    every part of a command reads the same sensor."""
+    """The :class:`~piezocantilever.config.SensorDescription` of ``args.config``
+    or ``args.preset`` (exactly one), the noise flags (of a command that has
+    them) winning over ``[noise]`` and the fluid flags over ``[fluid]``; kept
+    as ``args.description``, so that every part of a run reads one sensor."""
     from ..config import NOISE_KEYS, ConfigError, load_description as load
     if getattr(args, "description", None) is not None:
         return args.description
@@ -230,20 +216,17 @@ def load_description(args: argparse.Namespace):
 
 
 def load_sensor(args: argparse.Namespace):
-    """The Sensor of :func:`load_description` (in the medium of the fluid flags)."""
+    """The Sensor of :func:`load_description`."""
     return load_description(args).sensor
 
 
 def config_dict(args, sensor=None) -> dict:
-    """The configuration a JSON output records: the source and every value that
-    produced the result (each table, ``[noise]`` and ``[fluid]`` included, the
-    fluid flags applied, and the keys that took their default); ``sensor``,
-    when given, is the sensor the command ran on (a fitted or changed copy)."""
+    """The ``config`` a JSON output records (:meth:`SensorDescription.to_dict`),
+    with the values of ``sensor`` (a fitted or changed copy) when given."""
     from ..config import sensor_to_dict
     out = load_description(args).to_dict()
-    if sensor is not None:
-        for table, values in sensor_to_dict(sensor).items():
-            out[table].update(values)
+    for table, values in ({} if sensor is None else sensor_to_dict(sensor)).items():
+        out[table].update(values)
     return out
 
 
@@ -268,13 +251,10 @@ def _plot_formats() -> frozenset:
     return frozenset(FigureCanvasAgg(Figure()).get_supported_filetypes()) - {"pgf"}
 
 
-def declare_outputs(args, *, inputs: Iterable = (), out_suffixes: Sequence[str] | None = None,
+def declare_outputs(args, *, inputs: Iterable = (), out_suffixes: Sequence[str] = (".csv",),
                     out_kind: str = "file", sidecar: str | None = None):
-    """The run's :class:`~piezocantilever.io.Outputs`, with ``--out`` and ``--plot``
-    declared and checked before anything is computed.
-
-    Returns (outputs, out, plot): ``out``/``plot`` are the declared paths or None.
-    """
+    """(the run's :class:`~piezocantilever.io.Outputs`, ``--out``, ``--plot``): the
+    two declared and checked before anything is computed (None when not asked)."""
     from ..io import Outputs
     outs = Outputs(inputs=[f for f in (getattr(args, "config", None), *inputs) if f is not None])
     out = plot = None
@@ -312,11 +292,13 @@ def save_plot(tx, target, fig) -> None:
     save_figure(fig, tx.path(target))
 
 
-def commit(outs, *, out=None, columns=None, plot=None, figure=None) -> None:
-    """Write ``--out`` as a CSV (``columns()`` gives its columns and units) and
-    ``--plot`` (``figure()`` draws it) in one transaction: all or nothing."""
+def commit(outs, *, out=None, columns=None, write=None, plot=None, figure=None) -> None:
+    """Write ``--out`` (a CSV of ``columns()``, its columns and units, or
+    ``write(path)``) and ``--plot`` (``figure()``) in one transaction."""
     with outs.transaction() as tx:
-        if out is not None:
+        if out is not None and write is not None:
+            write(tx.path(out))
+        elif out is not None:
             tx.write_csv(out, *columns())
         if plot is not None:
             save_plot(tx, plot, figure())
@@ -338,15 +320,16 @@ def emit_json(body: dict, *, config: dict | None = None) -> None:
     sys.stdout.write(dumps(document(body, config=config)) + "\n")
 
 
-def note(message: str) -> None:
-    """A line for the user on stderr (stdout stays clean for --json)."""
-    print(message, file=sys.stderr, flush=True)
+def note(*messages: str, prefix: str = "") -> None:
+    """A line for the user on stderr (stdout stays clean for --json), for each message."""
+    for m in messages:
+        print(f"{prefix}{m}", file=sys.stderr, flush=True)
 
 
 def finish(args, body: dict, *, sensor=None, out=None, plot=None, text=None) -> int:
     """The end of a run that produced data: ``body`` (with ``out``, ``plot`` and the
-    configuration) as JSON under ``--json``, else ``text()`` prints the summary; then
-    the files written are named on stderr. Returns the exit status, 0."""
+    configuration) as JSON under ``--json``, else ``text()``; then the files written
+    named on stderr. Returns the exit status, 0."""
     body = dict(body, out=out, plot=plot)
     if args.json:
         emit_json(body, config=None if sensor is None else config_dict(args, sensor))

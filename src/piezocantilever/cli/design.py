@@ -5,11 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ParameterError
-from .common import (add_config_argument, add_output_arguments, count, declare_outputs, finish,
-                     load_description, note, save_plot)
-from .noise import add_band_argument, add_noise_arguments, check_band
+from .common import add_output_arguments, command, commit, count, declare_outputs, finish, note
+from .noise import add_band_argument, add_noise_arguments, band_readout
 
-__all__ = ["register", "run"]
 
 MAX_STARTS = 100
 ROWS = [("thickness", 1e6, "um"), ("length", 1e6, "um"), ("width", 1e6, "um"),
@@ -20,9 +18,8 @@ ROWS = [("thickness", 1e6, "um"), ("length", 1e6, "um"), ("width", 1e6, "um"),
 
 
 def register(sub) -> None:
-    p = sub.add_parser("design", help="optimise geometry and bias for force resolution under "
-                                      "constraints, DPM against the static lumped figure")
-    add_config_argument(p)
+    p = command(sub, "design", run, help="optimise geometry and bias for force resolution under "
+                                         "constraints, DPM against the static lumped figure")
     p.add_argument("--goal", choices=["force-resolution"], default="force-resolution")
     add_band_argument(p)
     p.add_argument("--constraint", action="append", default=[], metavar="EXPR",
@@ -40,7 +37,6 @@ def register(sub) -> None:
     add_output_arguments(p, out="write the optimal design as a config (TOML) that every "
                                 "command reads", plot="draw the optima against the nominal "
                                                       "design", metavar="TOML")
-    p.set_defaults(func=run)
 
 
 def run(args) -> int:
@@ -51,9 +47,8 @@ def run(args) -> int:
     if len(args.constraint) > 20:
         raise ParameterError(f"--constraint is given {len(args.constraint)} times; at most 20")
     cons = [parse_constraint(c) for c in args.constraint]
-    rc = load_description(args).readout  # the noise flags win over the [noise] table
+    rc = band_readout(args)
     nm, sensor, geometry = rc.noise, rc.sensor, rc.geometry
-    check_band(band, sensor, nm.n_modes)
     r = optimize_design(sensor, nm, band=band, goal=args.goal, vary=args.vary,
                         constraints=cons, geometry=geometry, starts=args.starts,
                         seed=args.seed)
@@ -69,14 +64,11 @@ def run(args) -> int:
         note("warning: the optimum ignores 1/f noise (--hooge-alpha is 0), which favours "
              "long resistors and high bias; give --hooge-alpha and --carrier-count or --doping")
     body = r.to_dict()
-    with outs.transaction() as tx:
-        if out is not None:
-            write_config(r.sensor, tx.path(out), header=(
-                f"Optimal design for {args.goal} over {band[0]:g}..{band[1]:g} Hz, "
-                f"constraints: {', '.join(args.constraint) or 'none'}"),
-                noise=load_noise_table(args.config))
-        if plot is not None:
-            save_plot(tx, plot, plot_design(r, ROWS))
+    commit(outs, out=out, plot=plot, figure=lambda: plot_design(r, ROWS),
+           write=lambda path: write_config(r.sensor, path, header=(
+               f"Optimal design for {args.goal} over {band[0]:g}..{band[1]:g} Hz, "
+               f"constraints: {', '.join(args.constraint) or 'none'}"),
+               noise=load_noise_table(args.config)))
     return finish(args, body, sensor=sensor, out=out, plot=plot, text=lambda: _print(r, body))
 
 

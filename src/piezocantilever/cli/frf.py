@@ -11,8 +11,8 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..io import key
-from .common import (add_config_argument, add_model_arguments, add_output_arguments, add_quantity,
-                     commit, declare_outputs, finish, load_sensor, model_from_args, model_label)
+from .common import (add_model_arguments, add_output_arguments, add_quantity, command, commit,
+                     declare_outputs, finish, load_sensor, model_from_args, model_label)
 
 # SI unit of the response, by (input, output)
 UNITS = {("force", "voltage"): "V/N", ("base-acceleration", "voltage"): "V s^2/m",
@@ -21,9 +21,8 @@ MAX_FREQUENCIES = 100_000
 
 
 def register(sub) -> None:
-    p = sub.add_parser("frf", help="frequency response from force or base acceleration "
-                                   "to voltage or tip deflection")
-    add_config_argument(p)
+    p = command(sub, "frf", run, help="frequency response from force or base acceleration to "
+                                      "voltage or tip deflection")
     add_model_arguments(p)
     p.add_argument("--input", choices=["force", "base-acceleration"], default="force")
     p.add_argument("--output", choices=["voltage", "tip-deflection"], default="voltage")
@@ -34,13 +33,6 @@ def register(sub) -> None:
     add_output_arguments(p, out="write a CSV: frequency_hz, real, imag, magnitude (unit "
                                 "suffixed) and phase_rad",
                          plot="draw magnitude and phase")
-    p.set_defaults(func=run)
-
-
-def response_columns(f, g, unit: str) -> dict:
-    """The columns of ``--out`` and ``--json``, keyed with their unit suffix."""
-    return {"frequency_hz": f, key("real", unit): g.real, key("imag", unit): g.imag,
-            key("magnitude", unit): np.abs(g), "phase_rad": np.angle(g)}
 
 
 def _response(sensor, model, f, args):
@@ -61,7 +53,7 @@ def run(args) -> int:
     if args.loss_factor is not None and args.model != "exact":
         raise ParameterError("--loss-factor applies to --model exact only; the DPM and "
                              "LPM take their damping from the config's quality_factor")
-    outs, out, plot = declare_outputs(args, out_suffixes=(".csv",))
+    outs, out, plot = declare_outputs(args)
     f = np.asarray(args.freq, dtype=float)
     sensor = load_sensor(args)
     model = None if args.model == "exact" else model_from_args(sensor, args)
@@ -76,7 +68,9 @@ def run(args) -> int:
                              "cannot be computed there (it overflows); give lower frequencies "
                              "or --model dpm")
     unit = UNITS[(args.input, args.output)]
-    cols = response_columns(f, g, unit)
+    # the columns of --out and --json, keyed with their unit suffix
+    cols = {"frequency_hz": f, key("real", unit): g.real, key("imag", unit): g.imag,
+            key("magnitude", unit): np.abs(g), "phase_rad": np.angle(g)}
 
     def figure():
         from types import SimpleNamespace

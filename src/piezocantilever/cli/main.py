@@ -1,11 +1,10 @@
 """Entry point of the ``piezocantilever`` command.
 
-Each subcommand lives in its own module of this package and provides
-``register(subparsers)``, which adds its parser and sets ``func`` to a
-function ``run(args) -> int``. Errors in the user's input (the project's
-:class:`~piezocantilever.errors.PiezocantileverError` and its subclasses) and
-operating-system refusals end the program with exit status 2 and a one-line
-message; anything else is a bug and shows its traceback.
+Each subcommand's module provides ``register(subparsers)``, which adds its
+parser with ``func``, a function ``run(args) -> int``. The project's errors
+(:class:`~piezocantilever.errors.PiezocantileverError`) and operating-system
+refusals end the program with status 2 and a one-line message; anything
+else is a bug and shows its traceback.
 """
 
 from __future__ import annotations
@@ -25,13 +24,11 @@ COMMANDS = ["info", "modes", "sensitivity", "frf", "simulate", "reproduce", "swe
 
 def build_parser(only: str | None = None):
     """The command's parser; with ``only`` (a module of :data:`COMMANDS`), with
-    that subcommand alone, which spares importing the others (what ``main``
-    does when the command line names one)."""
+    that subcommand alone, which spares importing the others."""
     from .common import Parser
-    parser = Parser(
-        prog="piezocantilever",
-        description="Distributed-parameter models, force estimation and force control "
-                    "for piezoresistive microcantilever sensors.")
+    parser = Parser(prog="piezocantilever", allow_abbrev=False,
+                    description="Distributed-parameter models, force estimation and force "
+                                "control for piezoresistive microcantilever sensors.")
     from .. import __version__
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -44,15 +41,16 @@ def build_parser(only: str | None = None):
 def main(argv=None) -> int:
     """Run one command; returns the exit status (2 for input the command
     refuses, 130 when interrupted)."""
+    from ..io.outputs import Terminated
     try:
         return _main(argv)
-    except KeyboardInterrupt:  # before the command started (parsing, imports)
+    except (KeyboardInterrupt, Terminated):  # while parsing or running
         print("interrupted; no output was written", file=sys.stderr)
         return 130
 
 
 def _main(argv) -> int:
-    from ..io.outputs import Terminated, handle_termination
+    from ..io.outputs import handle_termination
     from .common import one_line
     handle_termination()
     words = sys.argv[1:] if argv is None else list(argv)
@@ -76,9 +74,6 @@ def _main(argv) -> int:
             message = "out of memory; ask for a shorter run or fewer modes"
         print(f"piezocantilever {args.command}: error: {one_line(message)}", file=sys.stderr)
         return 2
-    except (KeyboardInterrupt, Terminated):
-        print("interrupted; no output was written", file=sys.stderr)
-        return 130
     except Exception:
         import traceback
         traceback.print_exc()

@@ -1,13 +1,11 @@
 """``piezocantilever noise``: noise budget, integrated noise and the minimum
 detectable force over a band.
 
-The noise flags are the keys of the config's ``[noise]`` table
-(:data:`piezocantilever.config.NOISE_KEYS`) spelled with dashes:
-``carrier_count`` is ``--carrier-count``. A flag wins over the table.
-``--out`` writes the budget's own table
-(:meth:`~piezocantilever.readout.noise.NoiseBudget.columns`): ``frequency_hz``,
-``psd_v2_per_hz`` (the total, what ``calibrate --thermal`` reads),
-``psd_<source>_v2_per_hz`` for each source and ``force_density_n_per_rthz``.
+The noise flags are the keys of the config's ``[noise]`` table spelled with
+dashes (``carrier_count`` is ``--carrier-count``); a flag wins over the
+table. ``--out`` writes the budget's table
+(:meth:`~piezocantilever.readout.noise.NoiseBudget.columns`), whose total
+``psd_v2_per_hz`` is what ``calibrate --thermal`` reads.
 """
 
 from __future__ import annotations
@@ -15,16 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ParameterError
-from .common import (MODES_WHY, add_config_argument, add_output_arguments, add_quantity, commit,
-                     count, declare_outputs, finish, load_description, note, quantity)
-
-__all__ = ["register", "run", "add_noise_arguments", "parse_band", "add_band_argument",
-           "noise_flag", "check_band"]
-
-
-def noise_flag(key: str) -> str:
-    """The flag of a ``[noise]`` key: ``carrier_count`` -> ``--carrier-count``."""
-    return "--" + key.replace("_", "-")
+from .common import (MODES_WHY, add_output_arguments, add_quantity, command, commit, count,
+                     declare_outputs, finish, load_description, note, quantity)
 
 
 def add_band_argument(p) -> None:
@@ -55,7 +45,7 @@ def add_noise_arguments(p) -> None:
                              "from the config's [noise] table, the flag winning)")
     for key, unit in NOISE_KEYS.items():
         # help, default and the range the library holds a value to: the schema's (one home)
-        k, flag = schema_key("noise", key), noise_flag(key)
+        k, flag = schema_key("noise", key), "--" + key.replace("_", "-")
         (lo, hi), default = k.bounds, k.value
         text = k.help + ("" if k.unit in ("int", "number") else f" [{k.unit}]") + (
             "" if default is UNSET else f" (default {default:g})")
@@ -68,34 +58,35 @@ def add_noise_arguments(p) -> None:
                          minimum=lo, inclusive=not k.above_lowest, maximum=hi)
 
 
-def check_band(band, sensor, n_modes: int) -> None:
-    """Refuse a band reaching past the highest mode the noise model holds."""
+def band_readout(args):
+    """The run's :class:`~piezocantilever.readout.noise.NoiseReadout` (the noise
+    flags winning over ``[noise]``), a ``--band`` reaching past the highest mode
+    its noise model holds refused."""
     from ..beam import mode_set
-    top = float(mode_set(sensor, n_modes).frequencies_hz[-1])
+    rc = load_description(args).readout
+    n_modes, band = rc.noise.n_modes, args.band
+    top = float(mode_set(rc.sensor, n_modes).frequencies_hz[-1])
     if band[1] > top:
         raise ParameterError(f"--band upper edge {band[1]:g} Hz lies above mode {n_modes} "
                              f"({top:.4g} Hz), the highest the noise model holds; lower it, "
                              "or raise --modes")
+    return rc
 
 
 def register(sub) -> None:
-    p = sub.add_parser("noise", help="noise budget and minimum detectable force over a band")
-    add_config_argument(p)
+    p = command(sub, "noise", run, help="noise budget and minimum detectable force over a band")
     add_band_argument(p)
     add_noise_arguments(p)
     add_output_arguments(p, out="write a CSV of the PSD: frequency_hz, psd_v2_per_hz (total), "
                                 "psd_<source>_v2_per_hz, force_density_n_per_rthz",
                          plot="draw the PSD of every source")
-    p.set_defaults(func=run)
 
 
 def run(args) -> int:
     from ..readout.noise import bias_tradeoff, band_grid, noise_budget, resolution
-    outs, out, plot = declare_outputs(args, out_suffixes=(".csv",))
-    band = args.band
-    rc = load_description(args).readout  # the noise flags win over the [noise] table
+    outs, out, plot = declare_outputs(args)
+    band, rc = args.band, band_readout(args)
     nm, sensor = rc.noise, rc.sensor
-    check_band(band, sensor, nm.n_modes)
     r = resolution(sensor, nm, band=band)
     from ..readout.thermal import self_heating
     body = {**r.to_dict(), **self_heating(sensor).to_dict(),  # theory 16.6
@@ -114,8 +105,7 @@ def run(args) -> int:
             np.geomspace(band[0], band[1], 600),
             band_grid(sensor, band, n_modes=nm.n_modes, points=200)])))
         commit(outs, out=out, columns=lambda: (b.columns(), None), plot=plot, figure=b.plot)
-    for n in notes:
-        note(f"note: {n}")
+    note(*notes, prefix="note: ")
     return finish(args, body, sensor=sensor, out=out, plot=plot,
                   text=lambda: _print(band, nm, sensor, r, tr))
 

@@ -15,17 +15,14 @@ from ..design.sweep import parse_grid, sweep
 from ..limits import MAX_MODES
 from ..io.naming import key
 from ..io.tables import column_name
-from .common import (MODES_WHY, add_config_argument, add_output_arguments, count, declare_outputs,
-                     finish, load_sensor, save_plot)
-
-__all__ = ["register", "run"]
+from .common import (MODES_WHY, add_output_arguments, command, commit, count, declare_outputs,
+                     finish, load_sensor)
 
 
 def register(sub) -> None:
-    p = sub.add_parser("sweep", help="stiffness, frequencies (and in a fluid Sader's "
-                                     "resonances and Q), V/N and the RHP zero over a grid "
-                                     "of designs")
-    add_config_argument(p)
+    p = command(sub, "sweep", run, help="stiffness, frequencies (and in a fluid Sader's "
+                                        "resonances and Q), V/N and the RHP zero over a grid of "
+                                        "designs")
     p.add_argument("--vary", action="append", required=True, metavar="NAME=SPEC",
                    help=f"a parameter and its values, e.g. {_EXAMPLE}; repeat for a grid. "
                         "NAME: length, width, thickness, tip_mass, start, end, offset, "
@@ -44,11 +41,10 @@ def register(sub) -> None:
                    help="designs per task (default 20000 locally, 50000 on Dask)")
     add_output_arguments(p, out="write a CSV, one row per design (unit-suffixed columns)",
                          plot="draw a heat map over two varied parameters, a line over one")
-    p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    outs, out, plot = declare_outputs(args, out_suffixes=(".csv",))
+    outs, out, plot = declare_outputs(args)
     import importlib.util
     if args.scheduler is not None and importlib.util.find_spec("distributed") is None:
         raise MissingDependencyError("--scheduler needs the optional 'dask' extra: pip install "
@@ -66,12 +62,10 @@ def run(args) -> int:
     if plot is not None:
         res.quantity(args.quantity)  # a bad name fails before anything is written
     units = res.column_units()
-    with outs.transaction() as tx:
-        if out is not None:
-            tx.write_csv(out, {column_name(k, units.get(k)): v for k, v in res.columns().items()})
-        if plot is not None:
-            from ..plotting import plot_sweep
-            save_plot(tx, plot, plot_sweep(res, args.quantity))
+    from ..plotting import plot_sweep
+    commit(outs, out=out, columns=lambda: (
+        {column_name(k, units.get(k)): v for k, v in res.columns().items()}, None),
+        plot=plot, figure=lambda: plot_sweep(res, args.quantity))
     summary = {"designs": n, "varied": {k: {"first": v[0], "last": v[-1], "count": len(v)}
                                         for k, v in vary.items()},
                "units": {k: units[k] for k in vary},
@@ -82,10 +76,7 @@ def run(args) -> int:
         finite = v[np.isfinite(v)]
         summary[column_name(q, units.get(q))] = \
             {"min": float(finite.min()), "max": float(finite.max())} if finite.size else None
-    return finish(args, summary, sensor=sensor, out=out, plot=plot, text=lambda: print(
-        f"{n} designs in {seconds:.3g} s; V/N from {_range(summary, 'sensitivity')}"))
-
-
-def _range(summary, q) -> str:
-    r = next((v for k, v in summary.items() if k.startswith(q)), None)
-    return "none finite" if r is None else f"{r['min']:.6g} to {r['max']:.6g}"
+    r = summary[column_name("sensitivity", units.get("sensitivity"))]
+    vpn = "none finite" if r is None else f"{r['min']:.6g} to {r['max']:.6g}"
+    return finish(args, summary, sensor=sensor, out=out, plot=plot,
+                  text=lambda: print(f"{n} designs in {seconds:.3g} s; V/N from {vpn}"))
