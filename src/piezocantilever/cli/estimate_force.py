@@ -1,19 +1,10 @@
 """``piezocantilever estimate-force``: the tip force from a recording of the
-bridge voltage and the base motion.
+bridge voltage and the base motion (any file ``simulate --out`` writes).
 
-    piezocantilever estimate-force CONFIG --data run.csv --method kalman --out force.csv
-
-``--data`` is any recording (``.csv``, ``.h5``, ``.npy``; what ``simulate
---out`` writes). ``--out`` holds ``time_s``, ``force_n`` and, for
-``kalman``, ``force_std_n``. ``--plot`` draws the recorded voltage and the
-estimate (:func:`piezocantilever.plotting.plot_force_estimate`), over the
-true force and with the estimation error when the recording has a ``force``
-column, as a simulated one does. Warnings (sampling rate below a mode's Nyquist
-rate, NaN voltages skipped, an end transient left out) go to stderr and into
-the ``--json`` object. The summary numbers (``final_force_n`` at
-``final_time_s``, ``mean_force_n``) come from the samples between the
-estimator's edges only (``edges``; docs/theory.md section 21.3); ``--out``
-holds every sample.
+``--out`` holds ``time_s``, ``force_n`` and, for ``kalman``, ``force_std_n``,
+for every sample; the summary numbers come from the samples between the
+estimator's edges only (docs/theory.md section 21.3). Warnings go to stderr
+and into the ``--json`` object.
 """
 
 from __future__ import annotations
@@ -23,11 +14,10 @@ import warnings
 import numpy as np
 
 from ..errors import ParameterError, ResourceError
-from ._data import (RECORDING, add_columns_argument, data_inputs, file_columns,
-                    read_recording)
-from .common import (add_config_argument, add_modes_argument, add_output_arguments,
-                     add_quantity, declare_outputs, finish, load_description, load_sensor, note,
-                     save_plot)
+from ..estimation.recorded import RECORDING
+from ._data import add_columns_argument, data_inputs, file_columns, read_recording
+from .common import (add_modes_argument, add_output_arguments, add_quantity, command, commit,
+                     declare_outputs, finish, load_description, note)
 
 METHOD_NAMES = ("kalman", "inverse", "offline", "observer", "lpm")
 # the estimators' work grows as samples x (2 modes)^2: a budget of such steps
@@ -35,9 +25,8 @@ MAX_WORK = 1e10
 
 
 def register(sub) -> None:
-    p = sub.add_parser("estimate-force",
-                       help="recover the tip force from a recorded voltage and base motion")
-    add_config_argument(p)
+    p = command(sub, "estimate-force", run, help="recover the tip force from a recorded voltage "
+                                                 "and base motion")
     p.add_argument("--data", required=True, metavar="FILE",
                    help="recording (.csv, .h5 or .npy) with columns time [s], voltage [V], "
                         "and base_position [m] or base_acceleration [m/s^2] (none: fixed "
@@ -65,14 +54,13 @@ def register(sub) -> None:
                          plot="draw the voltage and the recovered force, over the true "
                               "force and with the error when the recording has a force "
                               "column (as simulate writes)")
-    p.set_defaults(func=run)
 
 
 def run(args) -> int:
     from ..estimation.base import NyquistWarning, estimate_force
-    outs, out, plot = declare_outputs(args, inputs=data_inputs(args.data),
-                                      out_suffixes=(".csv",))
-    sensor = load_sensor(args)
+    outs, out, plot = declare_outputs(args, inputs=data_inputs(args.data))
+    description = load_description(args)
+    sensor = description.sensor
     rec, true_force = read_recording(args.data, units=args.units, base_column=args.base_column,
                                      columns=file_columns(args, [RECORDING])[0])
     n = rec.t.shape[0]
@@ -81,7 +69,7 @@ def run(args) -> int:
         raise ResourceError(f"--modes {args.modes} over {n:,} samples is about {work:.2g} "
                             f"state updates, more than {MAX_WORK:.0e} (hours of work); take "
                             "fewer modes or a shorter recording")
-    noise = _kalman_noise(args, load_description(args), rec)
+    noise = _kalman_noise(args, description, rec)
     options = {**({} if args.bandwidth is None else {"bandwidth_hz": args.bandwidth}), **noise}
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NyquistWarning)
@@ -98,15 +86,10 @@ def run(args) -> int:
                               "diverged); no output was written")
     summary = res.summary()
     messages += summary["warnings"]
-    for m in messages:
-        note(f"warning: {m}")
-    with outs.transaction() as tx:
-        if out is not None:
-            tx.write_csv(out, res.columns(), res.column_units())
-        if plot is not None:
-            from ..plotting import plot_force_estimate
-            save_plot(tx, plot, plot_force_estimate(res, voltage=rec.voltage,
-                                                    true_force=true_force))
+    note(*messages, prefix="warning: ")
+    from ..plotting import plot_force_estimate
+    commit(outs, out=out, columns=lambda: (res.columns(), res.column_units()), plot=plot,
+           figure=lambda: plot_force_estimate(res, voltage=rec.voltage, true_force=true_force))
     body = {"method": args.method, "modes": args.modes, "samples": int(n), "dt_s": rec.dt,
             "base_input": rec.base_input, "base_column": rec.base_column,
             "nan_rows": int(rec.nan_rows.size), "warnings": messages, "notes": list(res.notes),
@@ -120,9 +103,8 @@ def run(args) -> int:
 
 def _kalman_noise(args, description, rec) -> dict:
     """The Kalman filter's noise assumption: the flags, else the config's noise model
-    (:func:`piezocantilever.readout.noise.white_voltage_density`,
-    :func:`~piezocantilever.readout.noise.base_noise_std`). Empty for another method,
-    which assumes no noise model (a flag for it is refused)."""
+    (:mod:`piezocantilever.readout.records`); empty for another method, which refuses
+    the flags."""
     from ..readout.records import base_noise_std, white_voltage_density
     if args.method != "kalman":
         given = [f for f, v in (("--voltage-noise-density", args.voltage_noise_density),

@@ -2,23 +2,19 @@
 
 :func:`verify` reads the folder, untrusted input, only through
 :func:`~piezocantilever.export.manifest.load_manifest` and takes the
-tolerances from the code. It compiles the port with the system C compiler
-(``$CC`` or ``cc``) and :data:`~piezocantilever.export.c_host.CFLAGS` into the
-replay program (:mod:`.c_host`), run as a child process with a time limit;
+tolerances from the code. It builds the replay program (:mod:`.c_host`)
+with the system C compiler and :data:`~piezocantilever.export.c_host.CFLAGS`,
 compares every replayed output with the Python reference of
 ``test_vectors.csv`` (absolute error, and relative to the output's full
-scale, its largest magnitude over the record); builds and runs the folder's
-``check.c`` on the same vectors with the documented tolerance (it must exit
-0 and agree with the replay); and times the step (batches of calls timed
-inside C, the median, in ns per step). The folder is only read; everything
-is built in a temporary folder.
+scale), runs the folder's ``check.c`` on the same vectors, and times the
+step (batches of calls timed inside C, the median, in ns per step). The
+folder is only read; everything is built in a temporary folder.
 """
 
 from __future__ import annotations
 
 import math
 import re
-import subprocess
 import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -28,11 +24,11 @@ import numpy as np
 from .. import __version__
 from ..results import Result
 from .c_host import (CFLAGS, REPLAY_TIMEOUT_S, CompileError, build_replay, check_source,
-                     check_state_size, child_limits, compiler_version, find_compiler, run_cc,
+                     check_state_size, compiler_version, find_compiler, run_cc, run_child,
                      run_replay, state_structure)
 from .manifest import MANIFEST, VECTORS, inside, load_manifest, tolerance_for
 from .realization import ExportError
-from .vectors import read_vectors, split_columns
+from .vectors import read_vectors
 from .writer import unit_of
 
 __all__ = ["verify", "VerifyReport", "CFLAGS", "CompileError", "load_manifest"]
@@ -43,16 +39,7 @@ _CHECK_AGREEMENT = 1e-3  # check.c and the replay compute the same numbers: rela
 
 @dataclass(frozen=True)
 class VerifyReport(Result):
-    """The outcome of :func:`verify`.
-
-    ``max_abs_error`` is that of the force estimate [N]; ``max_rel_error``
-    the largest error relative to full scale over all outputs;
-    ``outputs`` per output: ``max_abs_error`` (in its unit), ``full_scale``,
-    ``max_rel_error``. ``ns_per_step`` the median time of one step [ns];
-    ``tolerance`` the documented one of the precision (theory 14.7);
-    ``passed``: max_rel_error <= tolerance and check.c passed (when run);
-    ``failures`` says why not, one line each.
-    """
+    """The outcome of :func:`verify`."""
 
     directory: str
     name: str
@@ -61,12 +48,12 @@ class VerifyReport(Result):
     controller: str | None
     precision: str
     samples: int
-    max_abs_error: float
-    max_rel_error: float
-    outputs: dict
-    tolerance: float
-    passed: bool
-    ns_per_step: float
+    max_abs_error: float  # of the force estimate [N]
+    max_rel_error: float  # the largest error relative to full scale over all outputs
+    outputs: dict  # per output: max_abs_error (in its unit), full_scale, max_rel_error
+    tolerance: float  # the documented one of the precision (theory 14.7)
+    passed: bool  # max_rel_error <= tolerance and check.c passed (when run)
+    ns_per_step: float  # the median time of one step [ns]
     ns_per_step_batches: list
     check_c: dict
     single_precision: dict
@@ -74,7 +61,7 @@ class VerifyReport(Result):
     cflags: list
     version: str
     warnings: list = field(default_factory=list)
-    failures: list = field(default_factory=list)
+    failures: list = field(default_factory=list)  # why it did not pass, one line each
     replay: dict = field(default_factory=dict, repr=False)  # column -> array, see columns()
 
     def to_dict(self) -> dict:
@@ -112,13 +99,6 @@ def _errors(out: np.ndarray, Y: np.ndarray, names) -> dict:
     return per
 
 
-def _read_record(d: Path, man: dict):
-    vec = inside(d, VECTORS)
-    cols = read_vectors(vec, ["time_s"] + man["inputs"] + man["outputs"])
-    X, Y = split_columns(cols, man["inputs"], man["outputs"])
-    return cols, X, Y
-
-
 def verify(directory, *, compiler: str | None = None, batches: int = 31,
            steps_per_batch: int = 100_000, run_check: bool = True,
            timeout: float = REPLAY_TIMEOUT_S) -> VerifyReport:
@@ -149,13 +129,11 @@ def verify(directory, *, compiler: str | None = None, batches: int = 31,
     if "c" not in man["targets"]:
         raise ExportError(f"{str(d)!r} holds no C port (targets {man['targets']}): verify "
                           "needs an export with --target c")
-    cols, X, Y = _read_record(d, man)
+    cols = read_vectors(inside(d, VECTORS), ["time_s"] + man["inputs"] + man["outputs"])
+    X, Y = (np.column_stack([np.asarray(cols[c], float) for c in man[k]])
+            for k in ("inputs", "outputs"))
     cc = find_compiler(compiler)
     tol = tolerance_for(man["precision"])
-    warn, fail = [], []
-    if man.get("tolerance") != tol:
-        warn.append(f"{MANIFEST} states a tolerance of {man.get('tolerance')!r}; the "
-                    f"documented {tol:g} of full scale is applied")
     with tempfile.TemporaryDirectory(prefix="pc-verify-") as tmp:
         exe = build_replay(d, tmp, manifest=man, compiler=cc)
         rep = run_replay(exe, X, Y.shape[1], batches=max(1, int(batches)),
@@ -165,16 +143,8 @@ def verify(directory, *, compiler: str | None = None, batches: int = 31,
     out = rep["outputs"]
     per = _errors(out, Y, man["outputs"])
     rel = max(v["max_rel_error"] for v in per.values())
-    if not rel <= tol:
-        fail.append(f"the port's error {rel:.3g} of full scale exceeds the tolerance {tol:g}")
-    fail += _check_failures(check, rel)
     sp = man.get("single_precision") if isinstance(man.get("single_precision"), dict) else {}
-    w, f = _record_verdict(man, sp)
-    warn, fail = warn + w, fail + f
-    if check and not check.get("ran"):
-        warn.append(f"check.c did not run: {check.get('reason')}")
-    if check.get("as_generated") is False:
-        warn.append("check.c differs from the one this version generates for the manifest")
+    warn, fail = _verdict(man, sp, check, rel, tol)
     replay = {"time_s": np.asarray(cols["time_s"], dtype=float)}
     for j, c in enumerate(man["outputs"]):
         replay.update({f"{c}_python": Y[:, j].copy(), f"{c}_c": out[:, j].copy(),
@@ -192,13 +162,20 @@ def verify(directory, *, compiler: str | None = None, batches: int = 31,
         replay=replay)
 
 
-def _record_verdict(man: dict, sp: dict) -> tuple[list, list]:
-    """(warnings, failures) of the test record's length (theory 14.7): a
-    single-precision port whose criterion predicts too large an error passes
-    only on a record long enough to show it."""
+def _verdict(man: dict, sp: dict, check: dict, rel: float, tol: float) -> tuple[list, list]:
+    """(warnings, failures) of a verification: the tolerance, check.c, and the
+    test record's length (theory 14.7): a single-precision port whose
+    criterion predicts too large an error passes only on a record long
+    enough to show it."""
+    warn, fail = [], []
+    if man.get("tolerance") != tol:
+        warn.append(f"{MANIFEST} states a tolerance of {man.get('tolerance')!r}; the "
+                    f"documented {tol:g} of full scale is applied")
+    if not rel <= tol:
+        fail.append(f"the port's error {rel:.3g} of full scale exceeds the tolerance {tol:g}")
+    fail += _check_failures(check, rel)
     rec = man.get("record") if isinstance(man.get("record"), dict) else {}
     covers = rec.get("covers_slowest_pole") is True
-    warn, fail = [], []
     if not covers:
         warn.append(str(rec.get("message", "the manifest does not state that the test record "
                                            "covers the slowest pole")))
@@ -209,6 +186,10 @@ def _record_verdict(man: dict, sp: dict) -> tuple[list, list]:
         else:
             fail.append("single precision is not established: " + msg + "; and the test "
                         "record is too short to show the error")
+    if check and not check.get("ran"):
+        warn.append(f"check.c did not run: {check.get('reason')}")
+    if check.get("as_generated") is False:
+        warn.append("check.c differs from the one this version generates for the manifest")
     return warn, fail
 
 
@@ -238,11 +219,8 @@ def _run_check(d: Path, tmp: str, man: dict, cc: str, tol: float, timeout: float
     exe = Path(tmp) / "check"
     run_cc([cc, *CFLAGS, f"-I{d}", str(src), str(inside(d, f"{name}.c")), "-o", str(exe),
             "-lm"], "check.c")
-    try:
-        r = subprocess.run([str(exe), str(inside(d, VECTORS)), repr(tol)], capture_output=True,
-                           text=True, timeout=timeout, start_new_session=True,
-                           preexec_fn=child_limits(timeout))
-    except subprocess.TimeoutExpired:
+    r = run_child([str(exe), str(inside(d, VECTORS)), repr(tol)], timeout)
+    if r is None:
         return {"ran": True, "status": None, "output": [],
                 "max_rel_error": None, "reason": f"ran past {timeout:g} s"}
     m = _CHECK_LINE.search(r.stdout)
