@@ -334,26 +334,6 @@ def _demand(p: LoopProblem, t: np.ndarray) -> kloop.Demand:
                         zsd=np.ascontiguousarray(zsd, float))
 
 
-def _plant_record(plant, n_sub: int, a0: float) -> kloop.Plant:
-    """The loop kernel's plant record of a :class:`~piezocantilever.models.plant.LoopPlant`,
-    at rest at the advance ``a0`` with no force: its predicted-state
-    recursion in the one realisation (:func:`~piezocantilever.kernels.filters.build`,
-    p = T s) and the rows that read the physical state x = T s + g1 f."""
-    rec, T = filters.build(*plant.predicted())
-    N = plant.Phi.shape[0]
-    T = np.eye(N) if T is None else T
-    stop = np.linalg.solve(T, np.eye(N)[:, [plant.ia, plant.iad]])
-    g1 = plant.g1
-    rec.x[:] = a0 * stop[:, 0]
-    return kloop.Plant(recursion=rec, sense=np.array([plant.cV @ T, plant.cW @ T, T[plant.ia]]),
-                       sense_f=np.array([plant.cV @ g1 + plant.DV, plant.cW @ g1 + plant.DW,
-                                         g1[plant.ia]]),
-                       rate=np.ascontiguousarray(T[plant.iad]), rate_f=float(g1[plant.iad]),
-                       stop_a=stop[:, 0].copy(), stop_ad=stop[:, 1].copy(), T=T,
-                       alpha=float(plant.alpha), beta=float(plant.beta), h=float(plant.h),
-                       n_sub=int(n_sub))
-
-
 def _start_advance(p: LoopProblem, zs0: float, fd0: float) -> float:
     """Where the stage starts, at rest [m]: the desired advance of the first
     instant with no force on the tip, ``z_s0 + min(f_d(0), 0) / k_a``
@@ -422,7 +402,7 @@ def solve_loop(problem: LoopProblem) -> LoopRun:
     u0 = a0 / p.stage.gain
     ctrl = p.controller.record(p.stage, dt=p.dt, integrator=u0)
     act, contact, ref = _blocks(p, zs0, a0)
-    records = (_plant_record(plant, p.n_sub, a0), act, contact, sensors, demand, ref)
+    records = (kloop.plant_record(plant, p.n_sub, a0), act, contact, sensors, demand, ref)
     rec = kloop.Recording(*(np.zeros(p.n_steps) for _ in kloop.SIGNALS))
     est_rec, user_estimate = _recursion(p.estimator)
     t_run, c_run = time.perf_counter(), time.thread_time()

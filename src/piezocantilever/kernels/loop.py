@@ -5,7 +5,8 @@
 (a :class:`~piezocantilever.kernels.filters.Recursion`, the very one the
 streaming estimator steps), the desired-motion block, the observers, the
 MRC-PE or PI law, the hysteresis and the plant sub-steps with the implicit
-contact, its inputs in the small records below. Run as Python
+contact (:func:`advance_plant`; the plant is one more filter recursion,
+:func:`plant_record`), its inputs in the small records below. Run as Python
 (``jit.python(run_loop)``) it takes Python callables for the estimator step,
 the control law (software in the loop) or the contact law; compiled, each
 branch is removed when its argument is None. The evaluation order is that of
@@ -24,13 +25,14 @@ import numpy as np
 
 from ..contact import HERTZ, KELVIN_VOIGT, SPRING  # Contact.law: the laws' codes
 from .controller import MRCPE, PI, controller_period
-from .filters import MODAL, Recursion, dense_advance, modal_advance, step as filter_step
+from .filters import MODAL, Recursion, build, dense_advance, modal_advance, step as filter_step
 from .jit import kernel, python
 from .observers import VSO
 
 __all__ = ["MRCPE", "PI", "SPRING", "KELVIN_VOIGT", "HERTZ", "Plant", "Actuator",
            "Contact", "Sensors", "Demand", "Reference", "Controller", "Recording",
-           "Events", "SIGNALS", "solve_contact", "bouc_wen_jump", "run_loop"]
+           "Events", "SIGNALS", "plant_record", "solve_contact", "bouc_wen_jump", "advance_plant",
+           "run_loop"]
 
 
 class Plant(NamedTuple):
@@ -52,6 +54,26 @@ class Plant(NamedTuple):
     beta: float
     h: float  # sub-step [s]
     n_sub: int  # sub-steps per controller period
+
+
+def plant_record(plant, n_sub: int, a0: float) -> Plant:
+    """The :class:`Plant` of a :class:`~piezocantilever.models.plant.LoopPlant`
+    with ``n_sub`` sub-steps a period, at rest at the advance ``a0`` [m] with
+    no force: its predicted-state recursion in the one realisation
+    (:func:`.filters.build`, p = T s) and the rows that read x = T s + g1 f."""
+    rec, T = build(*plant.predicted())
+    N = plant.Phi.shape[0]
+    T = np.eye(N) if T is None else T
+    stop = np.linalg.solve(T, np.eye(N)[:, [plant.ia, plant.iad]])
+    g1 = plant.g1
+    rec.x[:] = a0 * stop[:, 0]
+    return Plant(recursion=rec, sense=np.array([plant.cV @ T, plant.cW @ T, T[plant.ia]]),
+                 sense_f=np.array([plant.cV @ g1 + plant.DV, plant.cW @ g1 + plant.DW,
+                                   g1[plant.ia]]),
+                 rate=np.ascontiguousarray(T[plant.iad]), rate_f=float(g1[plant.iad]),
+                 stop_a=stop[:, 0].copy(), stop_ad=stop[:, 1].copy(), T=T,
+                 alpha=float(plant.alpha), beta=float(plant.beta), h=float(plant.h),
+                 n_sub=int(n_sub))
 
 
 class Actuator(NamedTuple):
@@ -222,8 +244,8 @@ def bouc_wen_jump(h0, du, alpha_g, beta, gamma):  # pragma: no cover - compiled
 
 
 @kernel(entry=True, inline=True)
-def _advance(plant, act, contact, demand, k, f, v_drive, in_contact, counts,
-             user_contact=None):  # pragma: no cover - compiled
+def advance_plant(plant, act, contact, demand, k, f, v_drive, in_contact, counts,
+                  user_contact=None):  # pragma: no cover - compiled
     """The plant sub-steps of controller period k (docs/theory.md section 8.7):
     exact for the stage and the beam with the drive held, the force linear
     over each sub-step and solved implicitly at its end; hard stops clip the
@@ -273,7 +295,7 @@ def _stop(plant, s, f, da, side):  # pragma: no cover - compiled
         s[i] += plant.stop_a[i] * da + plant.stop_ad[i] * dr
 
 
-_advance_python = python(_advance)  # the same sub-steps with a Python contact law
+advance_plant_python = python(advance_plant)  # the same sub-steps with a Python contact law
 
 
 @kernel(inline=True)
@@ -419,11 +441,11 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, u0, rec,
         n_nocontact += (demand.fd[k] > 0.0) & (f <= 0.0)
         # ---- plant sub-steps -------------------------------------------
         if user_contact is None:
-            f, in_contact = _advance(plant, act, contact, demand, k, f, v_drive, in_contact,
-                                     counts)
+            f, in_contact = advance_plant(plant, act, contact, demand, k, f, v_drive,
+                                          in_contact, counts)
         else:
-            f, in_contact = _advance_python(plant, act, contact, demand, k, f, v_drive,
-                                            in_contact, counts, user_contact)
+            f, in_contact = advance_plant_python(plant, act, contact, demand, k, f, v_drive,
+                                                 in_contact, counts, user_contact)
         if not _finite(x, f, fh):
             diverged = k
             break
