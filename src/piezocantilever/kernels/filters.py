@@ -302,15 +302,14 @@ def step(rec, u0, u1):  # pragma: no cover - compiled
 
 @kernel(inline=True)
 def modal_advance(M, x, u0, u1):  # pragma: no cover - compiled
-    """The post-update variant of :func:`modal_step` for three outputs (the
-    closed loop's plant): the same update, then returns (y_0, y_1, y_2) =
-    C x + D u of the updated state, accumulated as the states are updated
-    (D u first, then the states in order). No missing-sample rule: the
-    plant's inputs are always finite."""
+    """The post-update variant of :func:`modal_step` for two outputs (the
+    closed loop's plant): the same update, then returns (y_0, y_1) = C x + D u
+    of the updated state, accumulated as the states are updated (D u first,
+    then the states in order). No missing-sample rule: the plant's inputs
+    are always finite."""
     n = x.shape[0]
     y0 = M[n, n] * u0 + M[n, n + 1] * u1
     y1 = M[n + 1, n] * u0 + M[n + 1, n + 1] * u1
-    y2 = M[n + 2, n] * u0 + M[n + 2, n + 1] * u1
     prev = 0.0
     for r in range(n):
         cur = x[r]
@@ -323,15 +322,14 @@ def modal_advance(M, x, u0, u1):  # pragma: no cover - compiled
         x[r] = acc
         y0 += M[n, r] * acc
         y1 += M[n + 1, r] * acc
-        y2 += M[n + 2, r] * acc
-    return y0, y1, y2
+    return y0, y1
 
 
 @kernel
 def dense_advance(M, x, u0, u1, y, xn):  # pragma: no cover - compiled
     """:func:`modal_advance` in the dense form: the update of
-    :func:`dense_step`, then the three outputs of the updated state, summed
-    as there (also left in y). Not inlined: inlined, the rarely taken branch
+    :func:`dense_step`, then the two outputs of the updated state, summed as
+    there (also left in y). Not inlined: inlined, the rarely taken branch
     slows the plant's sub-step loop."""
     dense_step(M, x, u0, u1, y, xn)  # (the outputs of the state before, overwritten)
     n = x.shape[0]
@@ -340,7 +338,7 @@ def dense_advance(M, x, u0, u1, y, xn):  # pragma: no cover - compiled
         for i in range(n):
             acc += M[n + j, i] * x[i]
         y[j] = acc
-    return y[0], y[1], y[2]
+    return y[0], y[1]
 
 
 @kernel

@@ -42,7 +42,9 @@ class Plant(NamedTuple):
     the realised coordinates s of :func:`.filters.build` (p = T s; the
     physical state is x = T s + g1 f), with the rows that read s."""
 
-    recursion: Recursion  # inputs [drive, force]; y = [a, w_L, d'* + z_s'] after the update
+    recursion: Recursion  # inputs [drive, force]; y = [a, w_L] after the update
+    slip: np.ndarray  # (N,) d'* + z_s' of s after the update (a rate-dependent law's input)
+    slip_f: float  # its term per newton of the force the update took
     sense: np.ndarray  # (3, N) voltage, tip deflection and advance of s
     sense_f: np.ndarray  # (3,) their terms per newton of the present force
     rate: np.ndarray  # (N,) the advance rate a' of s
@@ -61,13 +63,15 @@ def plant_record(plant, n_sub: int, a0: float) -> Plant:
     with ``n_sub`` sub-steps a period, at rest at the advance ``a0`` [m] with
     no force: its predicted-state recursion in the one realisation
     (:func:`.filters.build`, p = T s) and the rows that read x = T s + g1 f."""
-    rec, T = build(*plant.predicted())
+    Ad, Bd, C, D, slip, slip_f = plant.predicted()
+    rec, T = build(Ad, Bd, C, D)
     N = plant.Phi.shape[0]
     T = np.eye(N) if T is None else T
     stop = np.linalg.solve(T, np.eye(N)[:, [plant.ia, plant.iad]])
     g1 = plant.g1
     rec.x[:] = a0 * stop[:, 0]
-    return Plant(recursion=rec, sense=np.array([plant.cV @ T, plant.cW @ T, T[plant.ia]]),
+    return Plant(recursion=rec, slip=slip @ T, slip_f=float(slip_f),
+                 sense=np.array([plant.cV @ T, plant.cW @ T, T[plant.ia]]),
                  sense_f=np.array([plant.cV @ g1 + plant.DV, plant.cW @ g1 + plant.DW,
                                    g1[plant.ia]]),
                  rate=np.ascontiguousarray(T[plant.iad]), rate_f=float(g1[plant.iad]),
@@ -257,11 +261,16 @@ def advance_plant(plant, act, contact, demand, k, f, v_drive, in_contact, counts
     for j in range(n_sub):
         m = k * n_sub + j
         if modal:
-            a, w, r = modal_advance(rec.M, rec.x, v_drive, f)
+            a, w = modal_advance(rec.M, rec.x, v_drive, f)
         else:
-            a, w, r = dense_advance(rec.M, rec.x, v_drive, f, rec.y, rec.xn)
+            a, w = dense_advance(rec.M, rec.x, v_drive, f, rec.y, rec.xn)
         dstar = a - demand.zs[m + 1] - w
-        rstar = r - demand.zsd[m + 1]
+        rstar = 0.0  # read by the rate-dependent laws only
+        if user_contact is not None or contact.law == KELVIN_VOIGT:
+            rstar = plant.slip_f * f
+            for i in range(rec.x.shape[0]):
+                rstar += plant.slip[i] * rec.x[i]
+            rstar -= demand.zsd[m + 1]
         if user_contact is None:
             f_new = solve_contact(contact.law, contact.p0, contact.p1, dstar, rstar,
                                   plant.alpha, plant.beta)
