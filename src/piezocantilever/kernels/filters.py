@@ -302,14 +302,22 @@ def step(rec, u0, u1):  # pragma: no cover - compiled
 
 @kernel(inline=True)
 def modal_advance(M, x, u0, u1):  # pragma: no cover - compiled
-    """The post-update variant of :func:`modal_step` for two outputs (the
-    closed loop's plant): the same update, then returns (y_0, y_1) = C x + D u
-    of the updated state, accumulated as the states are updated (D u first,
-    then the states in order). No missing-sample rule: the plant's inputs
-    are always finite."""
+    """:func:`modal_step` for the closed loop's plant: two outputs, the
+    second input's term added last, y_j = (D_j0 u0 + C_j x) + D_j1 u1 (the
+    states in order), returned as (y_0, y_1); then the same update. The
+    plant packs C Ad and C Bd + D as its output rows, so these are the
+    outputs of the state after the update
+    (:meth:`piezocantilever.models.plant.LoopPlant.predicted`), and the
+    force, solved from them, reaches the next outputs through one product.
+    No missing-sample rule: the plant's inputs are always finite."""
     n = x.shape[0]
-    y0 = M[n, n] * u0 + M[n, n + 1] * u1
-    y1 = M[n + 1, n] * u0 + M[n + 1, n + 1] * u1
+    y0 = M[n, n] * u0
+    y1 = M[n + 1, n] * u0
+    for i in range(n):
+        y0 += M[n, i] * x[i]
+        y1 += M[n + 1, i] * x[i]
+    y0 += M[n, n + 1] * u1
+    y1 += M[n + 1, n + 1] * u1
     prev = 0.0
     for r in range(n):
         cur = x[r]
@@ -320,24 +328,15 @@ def modal_advance(M, x, u0, u1):  # pragma: no cover - compiled
             acc += M[r, 2] * x[r + 1]
         prev = cur
         x[r] = acc
-        y0 += M[n, r] * acc
-        y1 += M[n + 1, r] * acc
     return y0, y1
 
 
 @kernel
 def dense_advance(M, x, u0, u1, y, xn):  # pragma: no cover - compiled
-    """:func:`modal_advance` in the dense form: the update of
-    :func:`dense_step`, then the two outputs of the updated state, summed as
-    there (also left in y). Not inlined: inlined, the rarely taken branch
+    """:func:`modal_advance` in the dense form, on :func:`dense_step` (the
+    outputs summed as there). Not inlined: inlined, the rarely taken branch
     slows the plant's sub-step loop."""
-    dense_step(M, x, u0, u1, y, xn)  # (the outputs of the state before, overwritten)
-    n = x.shape[0]
-    for j in range(y.shape[0]):
-        acc = M[n + j, n] * u0 + M[n + j, n + 1] * u1
-        for i in range(n):
-            acc += M[n + j, i] * x[i]
-        y[j] = acc
+    dense_step(M, x, u0, u1, y, xn)
     return y[0], y[1]
 
 

@@ -222,25 +222,27 @@ class LoopPlant:
 
     def predicted(self):
         """(Ad, Bd, C, D, rate, rate_f): the sub-step as one recursion
-        x+ = Ad x + Bd u, y = C x + D u of the *predicted* state p = x - g1 f
-        (the state before the contact correction), inputs u = [v, f] with f
-        the force at the start of the sub-step (the end force of the one
-        before), and the row ``rate . p + rate_f f`` read beside it.
+        x+ = Ad x + Bd u of the *predicted* state p = x - g1 f (the state
+        before the contact correction), inputs u = [v, f] with f the force at
+        the start of the sub-step (the end force of the one before), whose
+        outputs y = C x + D u of the state before the update are those of
+        the state after it (C Ad, C Bd as the output rows); and the row
+        ``rate . p + rate_f f`` of the state after the update.
 
         From ``x1 = Phi x0 + gv v + g0 f0 + g1 f1`` and x0 = p0 + g1 f0:
         ``p1 = Phi p0 + gv v + (Phi g1 + g0) f0``, so the correction folds
-        into the force column. The outputs of p1 (after the update) are the
-        advance a and the tip deflection w_L, so that the implicit contact's
+        into the force column. The outputs are the advance a and the tip
+        deflection w_L of p1, so that the implicit contact's
         d* = a - z_s - w_L; the row gives d'* + z_s' = a' + DW f0 / h - w_L'
         (docs/theory.md section 8.3), which only a rate-dependent law reads.
         """
+        Bd = np.column_stack([self.gv, self.Phi @ self.g1 + self.g0])
         C = np.zeros((2, self.Phi.shape[0]))
         C[0, self.ia] = 1.0
         C[1] = self.cW
         rate = -self.cWd
         rate[self.iad] += 1.0
-        return (self.Phi, np.column_stack([self.gv, self.Phi @ self.g1 + self.g0]), C,
-                np.zeros((2, 2)), rate, self.DW / self.h)
+        return self.Phi, Bd, C @ self.Phi, C @ Bd, rate, self.DW / self.h
 
 
 def stage_and_beam(sensor: Sensor, stage, *, n_modes: int) -> LinearModel:
