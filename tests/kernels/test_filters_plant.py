@@ -43,7 +43,8 @@ def _substep(rec, *, travel, v):
     demand = kloop.Demand(fd=np.zeros(1), fd1=np.zeros(1), fd2=np.zeros(1),
                           zs=np.full(2, 1.0), zsd=np.zeros(2))
     counts = np.zeros(2, dtype=np.int64)
-    f, touching = kloop.advance_plant(rec, act, contact, demand, 0, 0.0, v, False, counts)
+    f, touching, _, _ = kloop.advance_plant(rec, act, contact, demand, 0, rec.recursion.x,
+                                            0.0, v, False, counts)
     assert f == 0.0 and not touching and counts[0] == 0
     return rec.T @ rec.recursion.x, counts[1]
 

@@ -45,8 +45,10 @@ class Plant(NamedTuple):
     recursion: Recursion  # inputs [drive, force]; y = [a, w_L] after the update
     slip: np.ndarray  # (N,) d'* + z_s' of s after the update (a rate-dependent law's input)
     slip_f: float  # its term per newton of the force the update took
-    sense: np.ndarray  # (3, N) voltage, tip deflection and advance of s
-    sense_f: np.ndarray  # (3,) their terms per newton of the present force
+    volt: np.ndarray  # (N,) the voltage of s
+    volt_f: float  # its term per newton of the present force
+    a_f: float  # the advance's term per newton of the present force (g1[ia])
+    w_f: float  # the tip deflection's (cW g1 + DW)
     rate: np.ndarray  # (N,) the advance rate a' of s
     rate_f: float  # its term per newton of the present force
     stop_a: np.ndarray  # (N,) the s of a unit advance (T^-1 e_a)
@@ -71,9 +73,8 @@ def plant_record(plant, n_sub: int, a0: float) -> Plant:
     g1 = plant.g1
     rec.x[:] = a0 * stop[:, 0]
     return Plant(recursion=rec, slip=slip @ T, slip_f=float(slip_f),
-                 sense=np.array([plant.cV @ T, plant.cW @ T, T[plant.ia]]),
-                 sense_f=np.array([plant.cV @ g1 + plant.DV, plant.cW @ g1 + plant.DW,
-                                   g1[plant.ia]]),
+                 volt=plant.cV @ T, volt_f=float(plant.cV @ g1 + plant.DV),
+                 a_f=float(g1[plant.ia]), w_f=float(plant.cW @ g1 + plant.DW),
                  rate=np.ascontiguousarray(T[plant.iad]), rate_f=float(g1[plant.iad]),
                  stop_a=stop[:, 0].copy(), stop_ad=stop[:, 1].copy(), T=T,
                  alpha=float(plant.alpha), beta=float(plant.beta), h=float(plant.h),
@@ -248,28 +249,30 @@ def bouc_wen_jump(h0, du, alpha_g, beta, gamma):  # pragma: no cover - compiled
 
 
 @kernel(entry=True, inline=True)
-def advance_plant(plant, act, contact, demand, k, f, v_drive, in_contact, counts,
+def advance_plant(plant, act, contact, demand, k, x, f, v_drive, in_contact, counts,
                   user_contact=None):  # pragma: no cover - compiled
     """The plant sub-steps of controller period k (docs/theory.md section 8.7):
     exact for the stage and the beam with the drive held, the force linear
     over each sub-step and solved implicitly at its end; hard stops clip the
-    advance. The state ``plant.recursion.x`` is updated in place; counts =
-    [contact losses, travel hits] is incremented. Returns (f, in_contact)."""
+    advance. The realised state ``x`` is updated in place; counts =
+    [contact losses, travel hits] is incremented. Returns (f, in_contact,
+    advance, tip deflection) at the end of the period."""
     rec = plant.recursion
     modal = rec.form == MODAL  # (tested here, not inside the loop, which that slows)
     n_sub = plant.n_sub
+    a = w = 0.0
     for j in range(n_sub):
         m = k * n_sub + j
         if modal:
-            a, w = modal_advance(rec.M, rec.x, v_drive, f)
+            a, w = modal_advance(rec.M, x, v_drive, f)
         else:
-            a, w = dense_advance(rec.M, rec.x, v_drive, f, rec.y, rec.xn)
+            a, w = dense_advance(rec.M, x, v_drive, f, rec.y, rec.xn)
         dstar = a - demand.zs[m + 1] - w
         rstar = 0.0  # read by the rate-dependent laws only
         if user_contact is not None or contact.law == KELVIN_VOIGT:
             rstar = plant.slip_f * f
-            for i in range(rec.x.shape[0]):
-                rstar += plant.slip[i] * rec.x[i]
+            for i in range(x.shape[0]):
+                rstar += plant.slip[i] * x[i]
             rstar -= demand.zsd[m + 1]
         if user_contact is None:
             f_new = solve_contact(contact.law, contact.p0, contact.p1, dstar, rstar,
@@ -280,14 +283,16 @@ def advance_plant(plant, act, contact, demand, k, f, v_drive, in_contact, counts
             counts[0] += 1
         in_contact = f_new > 0.0
         f = f_new
-        a += plant.sense_f[2] * f
+        a += plant.a_f * f
         if a > act.travel_hi:
-            _stop(plant, rec.x, f, act.travel_hi - a, 1.0)
+            _stop(plant, x, f, act.travel_hi - a, 1.0)
+            a = act.travel_hi
             counts[1] += 1
         elif a < act.travel_lo:
-            _stop(plant, rec.x, f, act.travel_lo - a, -1.0)
+            _stop(plant, x, f, act.travel_lo - a, -1.0)
+            a = act.travel_lo
             counts[1] += 1
-    return f, in_contact
+    return f, in_contact, a, w + plant.w_f * f
 
 
 @kernel(entry=True)
@@ -316,17 +321,13 @@ def _quantised(value, lsb):  # pragma: no cover - compiled
 
 
 @kernel(entry=True, inline=True)
-def _sample(plant, sensors, k, x, f, v_hold, a_hold):  # pragma: no cover - compiled
-    """The sensors at t_k: (true voltage, tip deflection and advance, measured
-    voltage and advance, whether each is missing); a missing one is the last
-    valid sample (``v_hold``, ``a_hold``)."""
-    vtrue = plant.sense_f[0] * f
-    wl = plant.sense_f[1] * f
-    a = plant.sense_f[2] * f
+def _sample(plant, sensors, k, x, f, a, v_hold, a_hold):  # pragma: no cover - compiled
+    """The sensors at t_k, the true advance being ``a``: (true voltage,
+    measured voltage and advance, whether each is missing); a missing one is
+    the last valid sample (``v_hold``, ``a_hold``)."""
+    vtrue = plant.volt_f * f
     for i in range(x.shape[0]):
-        vtrue += plant.sense[0, i] * x[i]
-        wl += plant.sense[1, i] * x[i]
-        a += plant.sense[2, i] * x[i]
+        vtrue += plant.volt[i] * x[i]
     vm = _quantised(vtrue + sensors.v_noise[k], sensors.v_lsb)
     am = _quantised(a + sensors.a_noise[k], sensors.a_lsb)
     v_missing = sensors.drop_v[k] or not math.isfinite(vm)
@@ -335,7 +336,7 @@ def _sample(plant, sensors, k, x, f, v_hold, a_hold):  # pragma: no cover - comp
         vm = v_hold
     if a_missing:
         am = a_hold
-    return vtrue, wl, a, vm, am, v_missing, a_missing
+    return vtrue, vm, am, v_missing, a_missing
 
 
 @kernel(entry=True, inline=True)
@@ -375,7 +376,9 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, u0, rec,
     """
     n_steps = demand.fd.shape[0]
     dt = plant.h * plant.n_sub
-    x = plant.recursion.x  # at rest at the advance ref.base_ref, no force
+    # the state as a local copy (an array the compiler knows no other aliases),
+    # at rest at the advance ref.base_ref with no force; returned to the record
+    x = plant.recursion.x.copy()
     obs1 = np.zeros(2)
     obs2 = np.zeros(2)
     counts = np.zeros(2, dtype=np.int64)  # contact losses, travel-limit sub-steps
@@ -393,15 +396,17 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, u0, rec,
     cs[2] = ref.surface
     n_hold = 0
     v_hold = 0.0  # the last valid voltage and position samples
-    a_hold = ref.base_ref
-    obs1[0] = ref.base_ref
+    a_true = ref.base_ref  # the advance and the tip deflection at t_k
+    wl = 0.0
+    a_hold = a_true
+    obs1[0] = a_true
     in_contact = False
     diverged = -1
     comp = 1.0 / ref.k_assumed + 1.0 / ref.k_c
     for k in range(n_steps):
         # ---- sample the sensors at t_k (the last valid sample where one is missing) ----
-        vtrue, wl, a_true, vm, am, v_missing, a_missing = _sample(plant, sensors, k, x, f,
-                                                                  v_hold, a_hold)
+        vtrue, vm, am, v_missing, a_missing = _sample(plant, sensors, k, x, f, a_true, v_hold,
+                                                      a_hold)
         v_hold = vm
         a_hold = am
         n_vdrop += v_missing
@@ -450,13 +455,15 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, u0, rec,
         n_nocontact += (demand.fd[k] > 0.0) & (f <= 0.0)
         # ---- plant sub-steps -------------------------------------------
         if user_contact is None:
-            f, in_contact = advance_plant(plant, act, contact, demand, k, f, v_drive,
-                                          in_contact, counts)
+            f, in_contact, a_true, wl = advance_plant(plant, act, contact, demand, k, x, f,
+                                                      v_drive, in_contact, counts)
         else:
-            f, in_contact = advance_plant_python(plant, act, contact, demand, k, f, v_drive,
-                                                 in_contact, counts, user_contact)
+            f, in_contact, a_true, wl = advance_plant_python(plant, act, contact, demand, k, x,
+                                                             f, v_drive, in_contact, counts,
+                                                             user_contact)
         if not _finite(x, f, fh):
             diverged = k
             break
+    plant.recursion.x[:] = x
     return Events(n_clip, counts[1], n_vdrop, n_adrop, counts[0], n_nocontact, diverged,
                   n_frozen, n_hold)
