@@ -60,13 +60,14 @@ class Plant(NamedTuple):
     n_sub: int  # sub-steps per controller period
 
 
-def plant_record(plant, n_sub: int, a0: float) -> Plant:
+def plant_record(plant, n_sub: int, a0: float, *, form: str = "auto") -> Plant:
     """The :class:`Plant` of a :class:`~piezocantilever.models.plant.LoopPlant`
     with ``n_sub`` sub-steps a period, at rest at the advance ``a0`` [m] with
     no force: its predicted-state recursion in the one realisation
-    (:func:`.filters.build`, p = T s) and the rows that read x = T s + g1 f."""
+    (:func:`.filters.build` with ``form``, p = T s) and the rows that read
+    x = T s + g1 f."""
     Ad, Bd, C, D, slip, slip_f = plant.predicted()
-    rec, T = build(Ad, Bd, C, D)
+    rec, T = build(Ad, Bd, C, D, form=form)
     N = plant.Phi.shape[0]
     T = np.eye(N) if T is None else T
     stop = np.linalg.solve(T, np.eye(N)[:, [plant.ia, plant.iad]])
@@ -250,20 +251,21 @@ def bouc_wen_jump(h0, du, alpha_g, beta, gamma):  # pragma: no cover - compiled
 
 @kernel(entry=True, inline=True)
 def advance_plant(plant, act, contact, demand, k, x, f, v_drive, in_contact, counts,
-                  user_contact=None):  # pragma: no cover - compiled
+                  user_contact=None, dense=None):  # pragma: no cover - compiled
     """The plant sub-steps of controller period k (docs/theory.md section 8.7):
     exact for the stage and the beam with the drive held, the force linear
     over each sub-step and solved implicitly at its end; hard stops clip the
     advance. The realised state ``x`` is updated in place; counts =
     [contact losses, travel hits] is incremented. Returns (f, in_contact,
-    advance, tip deflection) at the end of the period."""
+    advance, tip deflection) at the end of the period. ``dense`` is None for
+    the modal form, else True: a type, so that the compiled loop holds one
+    form only (a test of the form inside it slows it)."""
     rec = plant.recursion
-    modal = rec.form == MODAL  # (tested here, not inside the loop, which that slows)
     n_sub = plant.n_sub
     a = w = 0.0
     for j in range(n_sub):
         m = k * n_sub + j
-        if modal:
+        if dense is None:
             a, w = modal_advance(rec.M, x, v_drive, f)
         else:
             a, w = dense_advance(rec.M, x, v_drive, f, rec.y, rec.xn)
@@ -379,6 +381,7 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, u0, rec,
     # the state as a local copy (an array the compiler knows no other aliases),
     # at rest at the advance ref.base_ref with no force; returned to the record
     x = plant.recursion.x.copy()
+    modal = plant.recursion.form == MODAL
     obs1 = np.zeros(2)
     obs2 = np.zeros(2)
     counts = np.zeros(2, dtype=np.int64)  # contact losses, travel-limit sub-steps
@@ -454,13 +457,16 @@ def run_loop(plant, act, contact, sensors, demand, ref, ctrl, est, u0, rec,
         rec.safe_hold[k] = on_hold
         n_nocontact += (demand.fd[k] > 0.0) & (f <= 0.0)
         # ---- plant sub-steps -------------------------------------------
-        if user_contact is None:
+        if user_contact is not None:
+            f, in_contact, a_true, wl = advance_plant_python(
+                plant, act, contact, demand, k, x, f, v_drive, in_contact, counts, user_contact,
+                None if modal else True)
+        elif modal:
             f, in_contact, a_true, wl = advance_plant(plant, act, contact, demand, k, x, f,
                                                       v_drive, in_contact, counts)
         else:
-            f, in_contact, a_true, wl = advance_plant_python(plant, act, contact, demand, k, x,
-                                                             f, v_drive, in_contact, counts,
-                                                             user_contact)
+            f, in_contact, a_true, wl = advance_plant(plant, act, contact, demand, k, x, f,
+                                                      v_drive, in_contact, counts, None, True)
         if not _finite(x, f, fh):
             diverged = k
             break
