@@ -12,9 +12,8 @@ through :func:`step` and :func:`run`, on one :class:`Recursion` record per
 filter with inputs u = [voltage, base], so that a streaming estimator, its
 batch call and the closed loop agree sample for sample. The closed loop's
 plant is one more such record, inputs [drive, force], stepped by
-:func:`modal_advance` (or :func:`dense_advance`), which form the outputs
-after the update
-(:mod:`piezocantilever.kernels.loop`). The packed layout has
+:func:`modal_advance` (or :func:`dense_advance`) in
+:mod:`piezocantilever.kernels.loop`. The packed layout has
 shape (n + p, w), the output rows ``[C_j, D_j0, D_j1]`` below the state rows:
 
 ``DENSE``
@@ -333,9 +332,8 @@ def modal_advance(M, x, u0, u1):  # pragma: no cover - compiled
 
 @kernel
 def dense_advance(M, x, u0, u1, y, xn):  # pragma: no cover - compiled
-    """:func:`modal_advance` in the dense form, on :func:`dense_step` (the
-    outputs summed as there). Not inlined: inlined, the rarely taken branch
-    slows the plant's sub-step loop."""
+    """:func:`modal_advance` in the dense form: :func:`dense_step`, its
+    outputs summed as there (D u first)."""
     dense_step(M, x, u0, u1, y, xn)
     return y[0], y[1]
 
