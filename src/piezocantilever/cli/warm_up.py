@@ -61,10 +61,11 @@ def _closed_loop() -> None:
 
 def _characterization() -> None:
     from ..characterization import FitOptions, identify_arrays
-    # a Hertz contact on a drifting baseline, approach and retract: every
-    # stage runs, so every kernel of kernels.indentation is compiled
+    # a Hertz contact on a drifting baseline, approach and retract, long
+    # enough for the block means: every stage runs, so every kernel of
+    # kernels.indentation and kernels.regression is compiled
     rng = np.random.default_rng(0)
-    a = np.r_[np.linspace(0.0, 4e-6, 200), np.linspace(4e-6, 0.0, 200)]
+    a = np.r_[np.linspace(0.0, 4e-6, 2100), np.linspace(4e-6, 0.0, 2100)]
     f = 4e3 / 3 * np.sqrt(5e-6) * np.maximum(a - 2.4e-6, 0.0) ** 1.5
     f += 1e-14 * np.arange(a.size) + rng.normal(0.0, 1e-13, a.size)
     for model in ("hertz", "sneddon-sphere"):  # a power law and a law that is not one
