@@ -58,8 +58,12 @@ def test_one_vocabulary(name):
         assert form.default == "static-correction" and "classical" in form.help
     if "--modes" in flags:
         modes = next(a for a in p._actions if "--modes" in a.option_strings)
-        with pytest.raises(argparse.ArgumentTypeError, match="more than"):
-            modes.type("1000000000")
+        if modes.dest in NOISE_KEYS:  # a [noise] key's flag: checked as the table's value
+            assert main([name, "--preset", "prc400", "--band", "1:1e3", "--modes",
+                         "1000000000"]) == 2
+        else:
+            with pytest.raises(argparse.ArgumentTypeError, match="more than"):
+                modes.type("1000000000")
 
 
 @pytest.mark.parametrize("name", ["noise", "design"])

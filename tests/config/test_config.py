@@ -250,13 +250,12 @@ READOUT = {"resistor_width": 1e-5, "junction_depth": 3e-7, "sheet_resistance": 3
 
 @pytest.mark.parametrize("key", sorted(NOISE_KEYS))
 def test_the_flags_hold_the_library_s_noise_ranges(key):
-    import argparse
-
+    # the flag's text reaches the config as an override (cli.common.load_description)
     from piezocantilever.cli.main import build_parser
     from piezocantilever.config import noise_range, noise_readout
     lo, hi, inclusive = noise_range(key)
     parser = next(a for a in build_parser()._actions if a.dest == "command").choices["noise"]
-    flag = next(a for a in parser._actions if a.dest == key)
+    flag = next(a for a in parser._actions if a.dest == key).option_strings[0]
     whole = NOISE_KEYS[key] == "int"
     above = hi + 1 if whole else hi * (1 + 1e-9)
     below = lo - 1 if whole else (lo * (1 - 1e-9) if lo > 0 else -1e-300)
@@ -265,9 +264,11 @@ def test_the_flags_hold_the_library_s_noise_ranges(key):
     for v, ok in ((hi, True), (above, False), (below, False), (lo, inclusive)):
         value = int(v) if whole else float(v)
         try:
-            flag.type(str(value) if whole else repr(value))
+            noise_readout(presets.prc400(), table, labels={key: flag},
+                          overrides={key: str(value) if whole else repr(value)})
             by_flag = True
-        except argparse.ArgumentTypeError:
+        except ConfigError as exc:
+            assert f"{flag} = " in str(exc)
             by_flag = False
         try:
             noise_readout(presets.prc400(), dict(table, **{key: value}))

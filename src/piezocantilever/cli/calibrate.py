@@ -11,7 +11,7 @@ from ..io import parse_units_option
 from ..calibration.data import (FRF_KINDS, STATIC, THERMAL, frf_schema, read_frf, read_static,
                                 read_thermal)
 from ._data import add_columns_argument, data_inputs, file_columns
-from .common import (add_modes_argument, add_output_arguments, command, commit, count,
+from .common import (add_flags, add_modes_argument, add_output_arguments, command, commit, count,
                      declare_outputs, finish, load_description, note, quantity)
 
 
@@ -35,8 +35,7 @@ def register(sub) -> None:
     p.add_argument("--temperature", type=quantity("K", what="--temperature"), default=None,
                    help="temperature of the thermal spectrum [K] (default: the config's "
                         "[noise] temperature, else 300)")
-    p.add_argument("--units", default=None, metavar="COL=UNIT,...",
-                   help="units of bare-named columns, e.g. force=nN,voltage=mV")
+    add_flags(p, "--units")
     add_modes_argument(p, default=4, help="modes of the DPM fitted to the data")
     add_output_arguments(p, out="write the fitted cantilever as a config (TOML) that every "
                                 "command reads; the config's [noise] table is kept",

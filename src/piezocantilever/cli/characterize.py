@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from ._data import add_columns_argument, file_columns, read_trajectory, trajectory_columns
-from .common import (TABLE_SUFFIXES, add_quantity, command, config_dict, declare_outputs,
+from .common import (TABLE_SUFFIXES, add_flags, add_output_arguments, add_quantity, command, config_dict, declare_outputs,
                      emit_json, load_sensor, save_plot, wrote)
 from .loop import add_loop_arguments, loop_setup
 
@@ -73,14 +73,11 @@ def register(sub) -> None:
                    help="-1: the voltage (or force) column is recorded with the other sign")
     add_quantity(p, "--spring-constant", "N/m", "cantilever stiffness for the force route "
                  "(default: the file's, else the sensor's)", metavar="N/M")
-    p.add_argument("--units", default=None, metavar="COL=UNIT,...",
-                   help="units of record columns if not SI, e.g. voltage=mV,base_position=nm")
+    add_flags(p, "--units")
     add_columns_argument(p)
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="processes on this machine for a folder (default: the CPUs available)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="run a folder's curves on the Dask cluster at ADDRESS "
-                        "(tcp://host:8786; needs piezocantilever[dask])")
+    add_flags(p, "--scheduler")
     p.add_argument("--resume", action="store_true",
                    help="continue a folder run that stopped: keep the curves OUT/"
                         "curves.partial.csv (or curves.csv) holds for unchanged files and "
@@ -100,12 +97,11 @@ def register(sub) -> None:
                  "start touching the surface)", metavar="M")
     add_quantity(p, "--approach-speed", "m/s", "simulated probing: the approach's speed [m/s] "
                  "(default 100e-6)", default=100e-6, metavar="M/S")
-    p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--report", default=None, metavar="HTML",
                    help="with --data: also write the force-map report, one self-contained "
                         "HTML file (map, histogram, table of curves, each curve's fit; needs "
                         "piezocantilever[report])")
-    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    add_output_arguments(p, out="output folder", out_required=True, metavar="OUT")
 
 
 def _options(args):

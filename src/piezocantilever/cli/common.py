@@ -91,6 +91,44 @@ def add_quantity(parser, flag: str, unit: str, help: str, *, minimum: float | No
 
 MODES_WHY = "the modal numerics are checked up to there (piezocantilever.limits.MAX_MODES)"
 
+# -- the flags several commands take: one definition and one help each -------------------
+
+#: flag -> (the SI unit of a quantity flag, or None; its add_argument keywords)
+FLAGS = {
+    "--sample": (None, dict(metavar="SPEC", help=(
+        "the sample (export: of the controller's test record): spring:K, kelvin-voigt:K:C or hertz:E_STAR:RADIUS (SI units); its "
+        "stiffness at 100 nN is the one the controller assumes unless --assumed-stiffness "
+        "is given"))),
+    "--surface": ("m", dict(minimum=None, default=2e-6, metavar="M", help=(
+        "surface position along the stage advance at start [m] (default 2e-6)"))),
+    "--assumed-stiffness": ("N/m", dict(metavar="N/M", help=(
+        "sample stiffness the controller assumes [N/m] (default: the sample's at 100 nN)"))),
+    "--integral-rate": ("rad/s", dict(inclusive=True, metavar="RAD/S", help=(
+        "outer force-integral crossover [rad/s] (default 2 pi 20; 0: off)"))),
+    "--rate": ("Hz", dict(default=100e3, metavar="HZ", help=(
+        "sample rate of the controller and its estimator [Hz] (default 100e3)"))),
+    "--duration": ("s", dict(required=True, help="length [s] ('2 ms' or 2e-3)")),
+    "--bandwidth": ("Hz", dict(metavar="HZ", help=(
+        "estimation band limit [Hz] (the estimator's default if omitted)"))),
+    "--seed": (None, dict(type=count(limit=2 ** 32 - 1, minimum=0, why="a 32-bit seed"),
+                          default=0)),  # its help names what it seeds
+    "--units": (None, dict(default=None, metavar="COL=UNIT,...", help=(
+        "units of bare-named columns if not SI, e.g. voltage=mV,force=nN"))),
+    "--scheduler": (None, dict(default=None, metavar="ADDRESS", help=(
+        "run on the Dask cluster at ADDRESS (tcp://host:8786; needs piezocantilever[dask])"))),
+}
+
+
+def add_flags(parser, *flags: str, **changes) -> None:
+    """Each flag of :data:`FLAGS`, its keywords updated with ``changes`` (``required``)."""
+    for flag in flags:
+        unit, kw = FLAGS[flag]
+        kw = {**kw, **changes}
+        if unit is None:
+            parser.add_argument(flag, **kw)
+        else:
+            add_quantity(parser, flag, unit, **kw)
+
 
 def add_modes_argument(parser, *, default: int, help: str, flag: str = "--modes") -> None:
     """A mode count (``--modes``), capped at :data:`piezocantilever.limits.MAX_MODES`."""

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ParameterError
-from .common import add_output_arguments, command, commit, count, declare_outputs, finish, note
+from .common import (add_flags, add_output_arguments, command, commit, count, declare_outputs,
+                     finish, note)
 from .noise import add_band_argument, add_noise_arguments, band_readout
 
 
@@ -31,8 +32,7 @@ def register(sub) -> None:
     p.add_argument("--starts", type=count(limit=MAX_STARTS, why="each start is a full "
                                           "optimisation"), default=6,
                    help=f"optimiser starts (default 6, at most {MAX_STARTS})")
-    p.add_argument("--seed", type=count(limit=2 ** 32 - 1, minimum=0, why="a 32-bit seed"),
-                   default=0, help="seed of the random starts (default 0)")
+    add_flags(p, "--seed", help="seed of the random starts (default 0)")
     add_noise_arguments(p)
     add_output_arguments(p, out="write the optimal design as a config (TOML) that every "
                                 "command reads", plot="draw the optima against the nominal "

@@ -16,7 +16,7 @@ import numpy as np
 from ..errors import ParameterError, ResourceError
 from ..estimation.recorded import RECORDING
 from ._data import add_columns_argument, data_inputs, file_columns, read_recording
-from .common import (add_modes_argument, add_output_arguments, add_quantity, command, commit,
+from .common import (add_flags, add_modes_argument, add_output_arguments, add_quantity, command, commit,
                      declare_outputs, finish, load_description, note)
 
 METHOD_NAMES = ("kalman", "inverse", "offline", "observer", "lpm")
@@ -34,8 +34,7 @@ def register(sub) -> None:
     p.add_argument("--method", choices=METHOD_NAMES, default="kalman",
                    help="estimator (default kalman); every DPM-based estimator inverts the "
                         "static-correction form")
-    p.add_argument("--units", default=None, metavar="COL=UNIT,...",
-                   help="units of bare-named columns if not SI, e.g. voltage=mV,base_position=nm")
+    add_flags(p, "--units")
     add_columns_argument(p)
     p.add_argument("--base-column", choices=("auto", "position", "acceleration", "none"),
                    default="auto", help="which base column to use (auto: base_acceleration if "
@@ -48,8 +47,7 @@ def register(sub) -> None:
                  "[m or m/s^2] (default: the config's base_displacement_noise or "
                  "base_acceleration_noise over the Nyquist band; if that is zero, 0.1 nm for a "
                  "position, 0 for an acceleration)", inclusive=True, metavar="VALUE")
-    add_quantity(p, "--bandwidth", "Hz", "estimation band limit [Hz] (method default if "
-                 "omitted)", metavar="HZ")
+    add_flags(p, "--bandwidth")
     add_output_arguments(p, out="write a CSV: time_s, force_n[, force_std_n]",
                          plot="draw the voltage and the recovered force, over the true "
                               "force and with the error when the recording has a force "

@@ -14,7 +14,7 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
-from .common import (add_modes_argument, add_output_arguments, add_quantity, command, config_dict,
+from .common import (add_flags, add_modes_argument, add_output_arguments, command, config_dict,
                      emit_json, load_description, load_sensor, note)
 
 ESTIMATORS = ("kalman", "inverse", "lpm", "observer", "offline")
@@ -27,25 +27,14 @@ def register(sub) -> None:
                    help="force estimator (default kalman; offline has no causal step and is "
                         "refused)")
     add_modes_argument(p, default=4, help="modes of the estimator's DPM (ignored by lpm)")
-    add_quantity(p, "--rate", "Hz", "sample rate [Hz] (default 100e3)", default=100e3,
-                 metavar="HZ")
+    add_flags(p, "--rate")
     p.add_argument("--base-input", choices=("position", "acceleration"), default="position",
                    help="the estimator's base signal (default position; a controller reads "
                         "the stage position)")
-    add_quantity(p, "--bandwidth", "Hz", "estimation band limit [Hz] (the estimator's default "
-                 "if omitted)", metavar="HZ")
+    add_flags(p, "--bandwidth")
     p.add_argument("--controller", choices=("mrcpe", "pi"), default=None,
                    help="export the whole force controller with this stage law")
-    p.add_argument("--sample", default=None, metavar="SPEC",
-                   help="sample of the controller's test record: spring:K, kelvin-voigt:K:C "
-                        "or hertz:E_STAR:RADIUS (SI); its stiffness at 100 nN is the assumed "
-                        "k_a unless --assumed-stiffness is given")
-    add_quantity(p, "--surface", "m", "surface position along the stage advance at start [m] "
-                 "(default 2e-6)", minimum=None, default=2e-6, metavar="M")
-    add_quantity(p, "--assumed-stiffness", "N/m", "sample stiffness the controller assumes "
-                 "[N/m]", metavar="N/M")
-    add_quantity(p, "--integral-rate", "rad/s", "outer force-integral crossover [rad/s] "
-                 "(default 2 pi 20; 0: off)", inclusive=True, metavar="RAD/S")
+    add_flags(p, "--sample", "--surface", "--assumed-stiffness", "--integral-rate")
     p.add_argument("--target", type=lambda text: [t.strip() for t in text.split(",") if t.strip()],
                    default=["c"], metavar="c|json|mat",
                    help="what to write: c, json, mat, or several separated by commas "

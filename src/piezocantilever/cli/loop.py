@@ -17,8 +17,9 @@ from ..limits import check_memory
 from ..signals import SPEC_HELP
 from ..io.naming import snake_keys
 from ._data import add_columns_argument, data_inputs, read_trajectory, trajectory_columns
-from .common import (TABLE_SUFFIXES, add_modes_argument, add_output_arguments, add_quantity,
-                     command, commit, count, declare_outputs, finish, load_sensor, note, quantity)
+from .common import (TABLE_SUFFIXES, add_flags, add_modes_argument, add_output_arguments,
+                     add_quantity, command, commit, declare_outputs, finish, load_sensor, note,
+                     quantity)
 
 _SIGNALS = 20  # recorded signals per controller step, with the loop's working arrays
 MAX_PLANT_STEPS = 2e9  # plant sub-steps of 1 us: half an hour of simulated time
@@ -35,15 +36,14 @@ def _window(text: str) -> tuple[float, float]:
 
 def add_loop_arguments(p, *, sample_required: bool = True) -> None:
     """Options the loop and characterize commands share."""
-    p.add_argument("--sample", required=sample_required, metavar="SPEC",
-                   help="spring:K, kelvin-voigt:K:C or hertz:E_STAR:RADIUS (SI units)")
+    add_flags(p, "--sample", required=sample_required)
     p.add_argument("--controller", default="mrcpe", choices=["mrcpe", "pi"],
                    help="stage controller (default mrcpe)")
     p.add_argument("--estimator", default="kalman",
                    choices=["kalman", "lpm", "inverse", "observer"],
                    help="force estimator (default kalman; the DPM-based ones invert the "
                         "static-correction form)")
-    add_quantity(p, "--rate", "Hz", "controller rate [Hz] (default 100e3)", default=100e3)
+    add_flags(p, "--rate")
     add_modes_argument(p, flag="--plant-modes", default=8,
                        help="modes of the simulated cantilever (the plant)")
     add_modes_argument(p, default=4, help="modes of the estimator's DPM")
@@ -51,18 +51,13 @@ def add_loop_arguments(p, *, sample_required: bool = True) -> None:
     p.add_argument("--no-noise", action="store_true", help="noiseless sensors")
     add_quantity(p, "--noise-scale", "", "multiply both sensor noises (fault injection; "
                  "default 1)", inclusive=True, default=1.0)
-    add_quantity(p, "--surface", "m", "surface position along the stage advance [m] (default "
-                 "2e-6)", minimum=None, default=2e-6)
+    add_flags(p, "--surface")
     p.add_argument("--drift", default=None, metavar="SPEC",
                    help="surface drift signal [m], e.g. ramp:1e-8 (10 nm/s)")
-    add_quantity(p, "--assumed-stiffness", "N/m", "sample stiffness the controller assumes "
-                 "[N/m] (default: the true one)")
-    add_quantity(p, "--integral-rate", "1/s", "outer force-integral crossover [rad/s] (default "
-                 "2 pi 20; 0: off)", inclusive=True)
+    add_flags(p, "--assumed-stiffness", "--integral-rate")
     p.add_argument("--dropout", type=_window, action="append", default=[],
                    metavar="START:STOP", help="voltage sensor returns NaN in this window [s]")
-    p.add_argument("--seed", type=count(limit=2 ** 32 - 1, minimum=0, why="a 32-bit seed"),
-                   default=0, help="noise seed (default 0)")
+    add_flags(p, "--seed", help="noise seed (default 0)")
 
 
 def loop_setup(args, duration: float) -> dict:
@@ -104,7 +99,7 @@ def register(sub) -> None:
     p.add_argument("--trajectory", required=True, metavar="SPEC",
                    help=f"desired force [N]: {SPEC_HELP}; or a file (.csv, .h5, .npy) with "
                         "time and force columns")
-    add_quantity(p, "--duration", "s", "length [s]", required=True)
+    add_flags(p, "--duration")
     add_quantity(p, "--metrics-start", "s", "judge the tracking from this time on [s] (default: "
                  "after the 10 ms settling window, counted from the step of a step trajectory; "
                  "docs/theory.md section 21)", inclusive=True)

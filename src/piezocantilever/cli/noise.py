@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ParameterError
-from .common import (MODES_WHY, add_output_arguments, add_quantity, command, commit, count,
-                     declare_outputs, finish, load_description, note, quantity)
+from .common import (add_output_arguments, command, commit, declare_outputs, finish,
+                     load_description, note, quantity)
 
 
 def add_band_argument(p) -> None:
@@ -43,19 +43,13 @@ def add_noise_arguments(p) -> None:
     p.set_defaults(noise_flags=True)
     g = p.add_argument_group("noise model (SI numbers or quoted with units; each also read "
                              "from the config's [noise] table, the flag winning)")
-    for key, unit in NOISE_KEYS.items():
-        # help, default and the range the library holds a value to: the schema's (one home)
-        k, flag = schema_key("noise", key), "--" + key.replace("_", "-")
-        (lo, hi), default = k.bounds, k.value
-        text = k.help + ("" if k.unit in ("int", "number") else f" [{k.unit}]") + (
-            "" if default is UNSET else f" (default {default:g})")
-        if unit == "int":
-            g.add_argument(flag, dest=key, default=None, metavar="N", help=text,
-                           type=count(limit=hi, minimum=lo, why=MODES_WHY if key == "modes"
-                                      else "a resistor of more strips is not modelled"))
-        else:
-            add_quantity(g, flag, unit, text, dest=key, default=None, metavar="VALUE",
-                         minimum=lo, inclusive=not k.above_lowest, maximum=hi)
+    for key in NOISE_KEYS:
+        # help and default the schema's; the value checked as the table's (config.describe)
+        k = schema_key("noise", key)
+        g.add_argument("--" + key.replace("_", "-"), dest=key, default=None,
+                       metavar="N" if k.unit == "int" else "VALUE", help=k.help + (
+                           "" if k.unit in ("int", "number") else f" [{k.unit}]") + (
+                           "" if k.value is UNSET else f" (default {k.value:g})"))
 
 
 def band_readout(args):

@@ -20,7 +20,7 @@ from ..signals import SPEC_HELP
 from ..limits import check_memory
 from ._data import (add_columns_argument, data_inputs, file_columns, read_signal,
                     signal_schema)
-from .common import (add_model_arguments, add_output_arguments, add_quantity, command, count,
+from .common import (add_flags, add_model_arguments, add_output_arguments, add_quantity, command,
                      csv_signal_path, declare_outputs, finish, load_description, model_from_args,
                      note, save_plot)
 
@@ -47,13 +47,12 @@ def register(sub) -> None:
                            "from a file)")
     base.add_argument("--base-acceleration", default=None, metavar="SPEC",
                       help="base acceleration S'' [m/s^2] instead of --base")
-    add_quantity(p, "--duration", "s", "length [s] ('2 ms' or 2e-3)", required=True)
+    add_flags(p, "--duration")
     add_quantity(p, "--rate", "Hz", "sample rate [Hz] ('10 MHz' or 10e6)", required=True)
     p.add_argument("--noise", action="store_true",
                    help="add the config's readout noise ([noise] table: Johnson, Hooge, "
                         "amplifier, thermomechanical and base-sensor noise) to voltage_v")
-    p.add_argument("--seed", type=count(limit=2 ** 32 - 1, minimum=0, why="a numpy seed"),
-                   default=0, help="seed of the --noise draw (default 0)")
+    add_flags(p, "--seed", help="seed of the --noise draw (default 0)")
     add_columns_argument(p)
     add_output_arguments(p, out="the record: .csv, or .h5 / .npy for long runs, streamed "
                                 "to disk in chunks (built-in signals only)",

@@ -15,7 +15,7 @@ from ..design.sweep import parse_grid, sweep
 from ..limits import MAX_MODES
 from ..io.naming import key
 from ..io.tables import column_name
-from .common import (MODES_WHY, add_output_arguments, command, commit, count, declare_outputs,
+from .common import (MODES_WHY, add_flags, add_output_arguments, command, commit, count, declare_outputs,
                      finish, load_sensor)
 
 
@@ -34,9 +34,7 @@ def register(sub) -> None:
                    help="what --plot shows: stiffness, f1_hz.., fluid_f1_hz.., "
                         "quality_factor_1.., sensitivity, rhp_zero, rhp_zero_ratio, "
                         "tip_mass_ratio (default sensitivity)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="run on the Dask cluster at ADDRESS (tcp://host:8786); needs the "
-                        "optional 'dask' extra")
+    add_flags(p, "--scheduler")
     p.add_argument("--chunk", type=count(limit=10 ** 7, why="designs per task"), default=None,
                    help="designs per task (default 20000 locally, 50000 on Dask)")
     add_output_arguments(p, out="write a CSV, one row per design (unit-suffixed columns)",

@@ -12,7 +12,7 @@ import warnings
 
 import numpy as np
 
-from .common import command, emit_json
+from .common import add_output_arguments, command, emit_json
 
 
 def _simulation() -> None:
@@ -96,8 +96,7 @@ def register(sub) -> None:
     p = command(sub, "warm-up", run, config=False, help="compile every simulation kernel once "
                                                         "(numba's disk cache), so that no later "
                                                         "command waits for it")
-    p.add_argument("--json", action="store_true",
-                   help="print what was done as one JSON object on stdout")
+    add_output_arguments(p, out=None)
 
 
 def run(args) -> int:

@@ -97,8 +97,8 @@ def check_range(key: Key, value, where: str):
 
 def _int_text(text: str, where: str) -> int:
     t = text.strip()
-    if not (t.isascii() and t.isdigit() and len(t) <= 7):
-        raise ConfigError(f"{where} = {text!r} must be a whole number from 1 to 1000000")
+    if not (t.isascii() and t.isdigit() and len(t) <= 12):
+        raise ConfigError(f"{where} = {text!r} must be a whole number")
     return int(t)
 
 
