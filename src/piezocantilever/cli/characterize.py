@@ -17,8 +17,8 @@ import sys
 from pathlib import Path
 
 from ._data import add_columns_argument, file_columns, read_trajectory, trajectory_columns
-from .common import (TABLE_SUFFIXES, add_flags, add_output_arguments, add_quantity, command, config_dict, declare_outputs,
-                     emit_json, load_sensor, save_plot, wrote)
+from .common import (TABLE_SUFFIXES, add_flags, add_output_arguments, add_quantity, command,
+                     conclude, config_dict, declare_outputs, load_sensor, save_plot, wrote)
 from .loop import add_loop_arguments, loop_setup
 
 
@@ -259,13 +259,8 @@ def _write_batch(res, outs, folder, config, report) -> tuple[dict, list[str]]:
 
 def _done(args, doc, folder, names, text) -> int:
     """The run's JSON on stdout, or its summary (``text()``) and the files it wrote."""
-    if args.json:
-        emit_json(doc)
-    else:
-        text()
-        for n in names:
-            print(f"wrote {Path(folder) / n}")
-    return 0
+    return conclude(args, doc, text=lambda: (text(), print("\n".join(
+        f"wrote {Path(folder) / n}" for n in names))))
 
 
 def _write_report(tx, target, batch, config) -> None:
@@ -316,8 +311,4 @@ def _simulated(args) -> int:
         tx.write_csv(folder / "probing.csv", res.loop.columns(), res.loop.column_units())
         _write_identification(tx, folder, res.identification, summary)
     wrote(*(folder / n for n in ("probing.csv", *IDENTIFICATION)))
-    if args.json:
-        emit_json(summary)
-    else:
-        _print_identification(res.identification)
-    return 0
+    return conclude(args, summary, text=lambda: _print_identification(res.identification))

@@ -364,15 +364,22 @@ def note(*messages: str, prefix: str = "") -> None:
         print(f"{prefix}{m}", file=sys.stderr, flush=True)
 
 
-def finish(args, body: dict, *, sensor=None, out=None, plot=None, text=None) -> int:
-    """The end of a run that produced data: ``body`` (with ``out``, ``plot`` and the
-    configuration) as JSON under ``--json``, else ``text()``; then the files written
-    named on stderr. Returns the exit status, 0."""
-    body = dict(body, out=out, plot=plot)
+def conclude(args, body: dict, *, config: dict | None = None, text=None) -> int:
+    """The end of a run: ``body`` (with ``config``) as JSON under ``--json``, else
+    ``text()``. Returns the exit status, 0."""
     if args.json:
-        emit_json(body, config=None if sensor is None else config_dict(args, sensor))
+        emit_json(body, config=config)
     elif text is not None:
         text()
+    return 0
+
+
+def finish(args, body: dict, *, sensor=None, out=None, plot=None, text=None) -> int:
+    """The end of a run that produced data: :func:`conclude` of ``body`` with ``out``,
+    ``plot`` and the configuration of ``sensor``; then the files written named on
+    stderr. Returns the exit status, 0."""
+    conclude(args, dict(body, out=out, plot=plot), text=text,
+           config=None if sensor is None else config_dict(args, sensor))
     wrote(out, plot)
     return 0
 

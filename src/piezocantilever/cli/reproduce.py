@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from ..studies.reproduce import STUDIES
 from ..io.naming import snake_keys
-from .common import add_output_arguments, command, declare_outputs, emit_json, note
+from .common import add_output_arguments, command, conclude, declare_outputs, note
 
 
 def register(sub) -> None:
@@ -33,10 +33,7 @@ def run(args) -> int:
         stage = tx.path(Path(out) / "summary.json").parent
         summary = reproduce(stage, quick=args.quick, only=args.only)
     summary = snake_keys(summary)
-    if args.json:
-        emit_json(summary)
-    else:
-        for name, s in summary.items():
-            print(f"{name:<14} {s['elapsed_s']:>8.3g} s")
+    conclude(args, summary, text=lambda: print("\n".join(
+        f"{name:<14} {s['elapsed_s']:>8.3g} s" for name, s in summary.items())))
     note(f"wrote {Path(out) / 'summary.json'} and {len(summary)} study folders")
     return 0

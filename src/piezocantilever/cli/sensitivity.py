@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .common import (add_model_arguments, add_output_arguments, command, config_dict, emit_json,
+from .common import (add_model_arguments, add_output_arguments, command, conclude, config_dict,
                      load_sensor, model_from_args, model_label)
 
 
@@ -21,10 +21,7 @@ def run(args) -> int:
     else:
         vpn = model_from_args(sensor, args).sensitivity()
     dpm = args.model == "dpm"
-    if args.json:
-        emit_json({"sensitivity_v_per_n": vpn, "model": args.model,
-                   "modes": args.modes if dpm else None, "form": args.form if dpm else None},
-                  config=config_dict(args, sensor))
-    else:
-        print(f"{model_label(args)}: {vpn:.6g} V/N = {vpn * 1e-3:.6g} mV/uN")
-    return 0
+    return conclude(args, {"sensitivity_v_per_n": vpn, "model": args.model,
+                         "modes": args.modes if dpm else None, "form": args.form if dpm else None},
+                  config=config_dict(args, sensor), text=lambda: print(
+                      f"{model_label(args)}: {vpn:.6g} V/N = {vpn * 1e-3:.6g} mV/uN"))

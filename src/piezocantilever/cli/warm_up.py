@@ -12,7 +12,7 @@ import warnings
 
 import numpy as np
 
-from .common import add_output_arguments, command, emit_json
+from .common import add_output_arguments, command, conclude
 
 
 def _simulation() -> None:
@@ -112,9 +112,6 @@ def run(args) -> int:
     loaded = [k.__name__ for k in entries if sum(k.stats.cache_hits.values())]
     body = {"kernels": [k.__name__ for k in entries], "compiled": compiled, "loaded": loaded,
             "seconds": round(seconds, 3), "jobs": [name for name, _ in JOBS]}
-    if args.json:
-        emit_json(body)
-    else:
-        print(f"{len(entries)} kernels ready in {seconds:.1f} s ({len(compiled)} compiled, "
-              f"{len(loaded)} loaded from numba's cache)")
-    return 0
+    return conclude(args, body, text=lambda: print(
+        f"{len(entries)} kernels ready in {seconds:.1f} s ({len(compiled)} compiled, "
+        f"{len(loaded)} loaded from numba's cache)"))
