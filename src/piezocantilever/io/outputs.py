@@ -183,8 +183,6 @@ class Outputs:
             self._check_parent(real, flag, shown)
         elif not os.access(real, os.W_OK | os.X_OK):
             raise OutputError(f"{flag} {shown}: the folder is not writable (permission denied)")
-        if real in self._inputs:
-            raise OutputError(f"{flag} {shown} is also an input of this run")
         self._check_not_input(real, flag, shown)
         self._targets[real] = _Target("folder", flag, shown, real)
         return p
