@@ -1,47 +1,6 @@
-"""The criterion of single precision for an export (docs/theory.md sections
-14.5 and 14.7).
-
-Single precision. Every stored coefficient is rounded by a relative u =
-2^-24 (float32 unit roundoff), and every product and sum of the step once
-more. For a recursion x <- A x + B u, y = C x + D u, write at a frequency
-on the unit circle z = e^{j w} h_j = (zI - A)^{-1} B_j (the state's response
-to input j) and g = C (zI - A)^{-1} (the output's response to an error
-injected into each state). A relative perturbation d of every coefficient
-changes the transfer G_j = C h_j + D_j, to first order, by
-dG = g dA h_j + g dB_j + dC h_j + dD_j. Each coefficient is rounded
-independently, by up to u of itself, and so is each product summed in the
-state update and in the output (up to u of the term); independent errors
-add in quadrature, so
-
-    |dG_j(z)|^2 ~ 2 u^2 ( sum_rs |g_r|^2 A_rs^2 |h_js|^2 + sum_r |g_r|^2 B_rj^2
-                          + sum_r C_r^2 |h_jr|^2 + D_j^2 )
-
-(the worst case, every error of the same sign, adds the magnitudes instead
-and is reached only by accident). The error relative to the output's full
-scale is taken as
-
-    r = max_j max_w |dG_j| / max_w |G_j|,
-
-the largest over the inputs and over w in [0, pi] (a grid plus the angle of
-every pole, where |g| and |h| peak). Near a pole p close to the unit
-circle |g| |h| grows like 1 / (1 - |p|)^2 and |G| like 1 / (1 - |p|), so
-r ~ u kappa / (1 - |p|): the pole's margin 1 - |p| set against float
-epsilon times the condition kappa of the realisation, here in the only
-form that does not change when the states are rescaled (a rescaling costs
-nothing in floating point) and that weighs each mode by how much the
-output sees it. The report gives kappa = r (1 - |p|) / u for the pole
-closest to the unit circle.
-
-Single precision is declared not enough when r exceeds ``SINGLE_TOLERANCE``
-(1e-4 of full scale, the resolution of a 13-bit converter), that is when
-1 - |p| < u kappa / 1e-4. The recursions are the estimator's filter, the
-linear parts of the observers (their switching term is exact in any
-precision) and the complementary filter; the pure integrators of the
-controller (the outer force integral, the PI integrator, the time-delay
-form of the MRC-PE law) are bounded by feedback and anti-windup instead and
-are left out, as is the Kalman prediction step, which runs only for the
-samples of a dropout: the measured error (``verify``) is what counts for
-them.
+"""The criterion of single precision for an export: the expected float32
+error of each recursion of the step, relative to its output's full scale
+(docs/theory.md sections 14.5, 14.7 and 14.8).
 """
 
 from __future__ import annotations
@@ -58,7 +17,7 @@ FLOAT32_UNIT_ROUNDOFF = 2.0 ** -24
 
 
 def rounding_sensitivity(A, B, C, D, *, n_freq: int = 1024) -> dict:
-    """r and the worst pole of one recursion (module docstring).
+    """r and the worst pole of one recursion (docs/theory.md section 14.8).
 
     ``A`` (n, n), ``B`` (n, m), ``C`` (n,) one output row, ``D`` (m,).
     Returns ``relative_error`` r, ``margin`` 1 - |p| and ``pole`` [re, im]
@@ -96,7 +55,7 @@ def rounding_sensitivity(A, B, C, D, *, n_freq: int = 1024) -> dict:
 
 def single_precision_criterion(recursions, *, tolerance: float = SINGLE_TOLERANCE,
                                integrators: int = 0) -> dict:
-    """The expected float32 error of the step (module docstring).
+    """The expected float32 error of the step (docs/theory.md section 14.8).
 
     Parameters
     ----------

@@ -1,35 +1,7 @@
 """Test vectors of an export: a representative record of the step's inputs and
-the outputs Python computes for them (docs/theory.md section 14).
-
-Estimator record (``n`` samples at the design's rate, times as fractions of
-the record length T). The truth is DPM-(n + 4) in its static-correction
-form (more modes than the estimator's, so the record is not the
-estimator's own model) driven by a ZOH force and the acceleration of a base
-motion S = 20 nm (1 - cos 2 pi f_b t), f_b = min(2 kHz, fs / 50). The
-force rises smoothly (raised cosine over 0.02 T) to 100 nN at 0.1 T, carries
-a 30 nN sine at min(5 kHz, fs / 20) from 0.3 T, and a 2 uN contact pulse
-(half sine, 0.7-0.75 T) drives the bridge voltage beyond the converter's
-range: the measured V_o is clipped at the voltage of 1 uN (a saturated
-input). V_o carries the bridge's Johnson noise (variance e_n^2 / (2 dt)),
-the base 0.1 nm rms (position) or 1 mm/s^2 rms (acceleration). Dropouts:
-the voltage is NaN for 10 samples from 0.4 T, the base for 3 samples from
-0.55 T, both at 0.6 T. The reference output is the Python streaming
-estimator, :meth:`update` sample by sample from its initial state.
-
-Controller record: :func:`~piezocantilever.control.simulate_loop` with the
-design's estimator and controller objects, on the design's sample, over
-``n`` controller periods, with the desired force of :class:`TestTrajectory`
-(a smooth rise, a sine with its analytic derivatives, then a step up of 12 uN
-and back, which drives the amplifier into both of its limits) and a dropout
-of both sensors for 20 periods at 0.3 T and 5 at 0.62 T. The inputs are the
-loop's own recorded measured voltage and position (NaN where the loop saw a
-dropout) and the desired force with its two derivatives; the references
-are the loop's recorded force estimate and stage command.
-
-CSV: a header row of column names with their SI unit as a suffix
-(``time_s``, ``voltage_v``, ...) and ``%.17g`` numbers (they read back to
-the same doubles), ``nan`` for a missing sample; no comment lines, so that
-``pandas.read_csv(path)`` reads it as it is.
+the outputs Python computes for them (docs/theory.md section 14.6). The
+estimator's and the controller's records and the CSV they are written as are
+specified in docs/theory.md section 14.9; their length in section 14.7.
 """
 
 from __future__ import annotations
@@ -102,7 +74,7 @@ def _raised(t, t0, w, d):
 
 
 class TestTrajectory:
-    """The controller record's desired force f_d(t) [N] (module docstring).
+    """The controller record's desired force f_d(t) [N] (docs/theory.md section 14.9).
 
     ``trajectory(t, derivative)`` for derivative 0, 1, 2 [N, N/s, N/s^2], as
     :func:`~piezocantilever.control.simulate_loop` calls it. Over a record
@@ -129,7 +101,7 @@ class TestTrajectory:
 
 
 def estimator_record(design: Design, *, n: int = N_SAMPLES, seed: int = 7) -> dict:
-    """Inputs and Python outputs of an estimator export (module docstring).
+    """Inputs and Python outputs of an estimator export (docs/theory.md section 14.9).
 
     Returns
     -------
@@ -168,7 +140,7 @@ def estimator_record(design: Design, *, n: int = N_SAMPLES, seed: int = 7) -> di
 
 def controller_record(design: Design, *, n: int = N_SAMPLES,
                       seed: int = 11) -> tuple[dict, object]:
-    """Inputs and the loop's outputs of a controller export (module docstring).
+    """Inputs and the loop's outputs of a controller export (docs/theory.md section 14.9).
 
     Returns
     -------
@@ -216,7 +188,7 @@ def record(design: Design, *, n: int = N_SAMPLES) -> dict:
 
 
 def write_vectors(path, columns: dict) -> Path:
-    """Write the columns as CSV (module docstring) through the project's CSV
+    """Write the columns as CSV (docs/theory.md section 14.9) through the project's CSV
     writer (:func:`piezocantilever.io.tables.write_csv`); returns the path."""
     return write_csv(path, {c: np.asarray(v, dtype=float) for c, v in columns.items()})
 
