@@ -1,21 +1,14 @@
 """AFM force-curve files, read by the optional ``afmformats`` package
-(docs/theory.md sections 13.7 and 18).
+(docs/theory.md sections 13.7, 13.13 and 18).
 
 afmformats gives each curve's force, measured height, segment and
-metadata (spring constant, grid position). Two things are handled here:
-
-* its errors derive from ``BaseException`` (not ``Exception``), and a
-  damaged file raises what the libraries under it raise (``zlib.error``,
-  ``zipfile.BadZipFile``, ``struct.error``...); every one of them becomes
-  one :class:`~piezocantilever.errors.InputError` naming the file, and the
-  traceback afmformats logs on its way is kept off stderr;
-* speed. A JPK file (a zip of Java ``.properties`` files and binary
-  channels) named by its suffix is loaded by afmformats' JPK loader
-  directly, its properties parsed once by :func:`load_properties`, which
-  reads the syntax of java.util.Properties (``key=value``, ``key:value`` or
-  ``key value``, ``#``/``!`` comments, backslash escapes and continued
-  lines) in a fraction of jprops' time. The values afmformats computes are
-  unchanged (a test compares them).
+metadata (spring constant, grid position). Around it this module turns
+every error of a damaged file into one
+:class:`~piezocantilever.errors.InputError` naming the file, and loads a
+JPK file with its properties parsed by :func:`load_properties` (the syntax
+of java.util.Properties) and its segments' properties resolved as
+afmformats resolves them, faster and with the same values (a test compares
+them): docs/theory.md section 13.13.
 """
 
 from __future__ import annotations
@@ -49,8 +42,9 @@ _active = [0]
 
 
 def load_properties(fh, mapping=dict):
-    """The key -> value pairs of a Java ``.properties`` file (module
-    docstring); ``fh`` is a binary or text file object."""
+    """The key -> value pairs of a Java ``.properties`` file (the syntax of
+    java.util.Properties, docs/theory.md section 13.13); ``fh`` is a binary
+    or text file object."""
     data = fh.read()
     text = data.decode("latin-1") if isinstance(data, bytes) else data
     if not _OTHER_BREAKS.search(text) and not _CONTINUED.search(text):
@@ -162,13 +156,9 @@ def _cached_metadata(get_metadata):
 def _segment_properties(reader, index, segment):
     """The properties of one curve's segment, as afmformats' own
     ``JPKReader._get_index_segment_properties`` gives them (a test compares
-    them): the curve's header and the segment's, each ``lcd-info`` or
-    ``force-segment-header-info`` reference (``KEY.MEDIATOR.*`` = N)
-    replaced by the shared properties ``MEDIATOR.N.VAR`` under ``KEY.VAR``,
-    the general header, numbers as floats (NaN dropped) and the user's
-    spring constant and sensitivity. The curve's header is parsed once for
-    all its segments, the shared properties are looked up by their prefix,
-    and each distinct text is converted to a number once."""
+    them), by the rules of docs/theory.md section 13.13: the headers, the
+    shared properties in place of their references, numbers as floats and
+    the user's spring constant and sensitivity."""
     from afmformats.formats.fmt_jpk import jpk_meta, jpk_reader
     prop = dict(_index_header(reader, index))
     if segment is not None:

@@ -1,51 +1,12 @@
-"""The force baseline of a curve and a first contact estimate (docs/theory.md section 13.3).
+"""The force baseline of a curve and a first contact estimate (docs/theory.md
+sections 13.3 and 13.9).
 
-Before contact the force is modelled as
-
-    f = b_app [approach] + b_ret [retract] + b_t (t - t_c) + b_x (a - a_c)
-        + c v / (h + h_eff):
-
-offsets of the approach and the retract (the bridge imbalance), a drift in
-time t (the bridge's thermal drift), a term in the advance a (long-range or
-optical artefacts), t_c and a_c at the first contact estimate, and a viscous
-drag on the lever proportional to the segment's signed stage speed v that
-grows toward the sample as 1 / (h + h_eff), h = a_c - a (the drag near a
-wall; Alcaraz et al., Langmuir 18, 716, 2002). On one segment t and a rise
-together and the two slopes cannot be told apart; over the parts out of
-contact of both segments they can, the advance reversing while time does
-not. The drag, which would pass for a drift, grows toward the sample with
-opposite signs on the two segments, unlike a repulsion before contact (one
-sign) or adhesion (the retract alone): it is kept only when each segment
-shows it (three standard errors) and its coefficient exceeds five, h_eff
-the best of 16 values from 0.003 to 3 times the span of h
-(:func:`_fit_out_of_contact`). The fit is robust (Huber's M-estimate,
-tuning constant 1.345 of the residual scale, by Newton's method on its
-objective; Huber, Ann. Math. Statist. 35, 73, 1964), so that an adhesion
-tether or a spike does not carry it, on means of consecutive blocks of
-samples (at most 2000 blocks per segment).
-
-What is removed before the contact law is fitted (``baseline``): ``drift``
-(default) the term in time (the sensor's drift; the terms in position and
-the drag are left, as an established AFM analysis leaves them, and a tilt
-larger than the noise is flagged; without a usable retract the approach's
-slope is taken as drift); ``slope`` both linear terms (the drag is left);
-``offset`` and ``none`` nothing (an offset is still fitted with the law, or,
-with ``none``, not). A slope within two standard errors of zero is not
-removed (mostly noise, it would bias the law more than the drift it stands
-for; a note says so). The trend is fixed before the law is fitted, so that
-the fit cannot trade a baseline slope against the modulus.
-
-The first contact estimate (:func:`contact_estimate`) starts from the hinge
-of least squared residual of f = b0 + b1 a + c max(a - a_h, 0)^(3/2) (c > 0,
-|b1| at most a tenth of the lever's stiffness) over 100 trial hinges, which
-a baseline slope does not mislead, then moves (twice) to where the force,
-less a line fitted robustly to nine tenths of the part before the estimate,
-last comes up from zero before staying above it to the deepest point, in a
-running mean of m = n / 200 samples (1 to 25). A segment has no contact
-estimate when the mean of its k deepest samples rises less than five
-standard errors (sigma / sqrt(k)) above that line for each of k = 1, 3, 10
-and 30 (:func:`end_rise`): a contact shows as a few samples far above the
-noise or as many a little above it.
+The model of the non-contact force (offsets per segment, a drift in time, a
+term in the advance, a drag near the wall), its robust fit, what each
+``baseline`` option removes, and the first contact estimate with its
+end-rise test (:func:`contact_estimate`, :func:`end_rise`) are specified in
+docs/theory.md section 13.9; the trend's uncertainty enters the covariance
+as section 13.4 says.
 """
 
 from __future__ import annotations
@@ -98,7 +59,7 @@ def _median(x: np.ndarray) -> float:
 def robust_lstsq(X: np.ndarray, y: np.ndarray, *, scale: float | None = None,
                  covariance: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
     """Huber regression of ``y`` (n,) on the columns of ``X`` (n, p)
-    (module docstring; :func:`~piezocantilever.kernels.regression.huber_irls`)
+    (docs/theory.md section 13.9; :func:`~piezocantilever.kernels.regression.huber_irls`)
     at the residual ``scale`` (default: the 1.4826 MAD of each pass's
     residuals), at most 30 passes; (coef (p,), its covariance (p, p) or None without
     ``covariance``), the covariance the sandwich A^-1 B A^-1, A = X^T W X,
@@ -169,7 +130,7 @@ def end_rise(fc: np.ndarray, sigma: float) -> float:
 
 def contact_estimate(f: np.ndarray, a: np.ndarray, sigma: float, *,
                      stiffness: float) -> int | None:
-    """Index of the first contact estimate (module docstring) on a segment of
+    """Index of the first contact estimate (docs/theory.md section 13.9) on a segment of
     forces ``f`` [N] and advances ``a`` [m], far to deepest, with noise level
     ``sigma`` [N], or None when the force does not rise. A baseline slope
     steeper than a tenth of the lever's ``stiffness`` k [N/m] is taken for
@@ -208,7 +169,7 @@ def contact_estimate(f: np.ndarray, a: np.ndarray, sigma: float, *,
 
 @dataclass(frozen=True)
 class Trend:
-    """The baseline trend removed before the fit (module docstring)."""
+    """The baseline trend removed before the fit (docs/theory.md section 13.9)."""
 
     form: str  # the ``baseline`` option
     drift: float = 0.0  # b_t [N/s] removed (0 when not)
@@ -261,16 +222,8 @@ def _segment_speed(t: np.ndarray, a: np.ndarray) -> float:
 def _fit_out_of_contact(X: np.ndarray, y: np.ndarray, speed: np.ndarray, on_app: np.ndarray,
                         h: np.ndarray, sigma: float):
     """Huber fit of ``y`` on ``X``, with the drag column ``speed / (h + h_eff)``
-    added when the data show a drag (module docstring). Returns (coef, cov,
-    h_eff or None).
-
-    Each segment first gets its own column 1 / (h + h_eff), for the h_eff of
-    least (3-sigma truncated) squared residual: a drag shows as two
-    significant coefficients (three standard errors) whose ratio per unit
-    speed has one sign, unlike a repulsion before contact (the same sign on
-    both segments) or adhesion on the retract alone. The single drag column
-    is then kept when its coefficient exceeds five standard errors.
-    """
+    added when the data show a drag, by the tests of docs/theory.md section
+    13.9. Returns (coef, cov, h_eff or None)."""
     scale = sigma if sigma > 0 else None
     coef, cov = robust_lstsq(X, y, scale=scale)
     span = float(np.max(h)) if h.size else 0.0
@@ -303,7 +256,7 @@ def _fit_out_of_contact(X: np.ndarray, y: np.ndarray, speed: np.ndarray, on_app:
 def estimate_trend(form: str, *, f: np.ndarray, a: np.ndarray, t: np.ndarray,
                    approach: np.ndarray, retract: np.ndarray, a_nc: float, t_ref: float,
                    a_ref: float, sigma: float, a_nc_retract: float | None = None) -> Trend:
-    """Fit the non-contact force (module docstring) and return what ``form`` removes.
+    """Fit the non-contact force (docs/theory.md section 13.9) and return what ``form`` removes.
 
     ``f``, ``a``, ``t`` are the whole record's force [N], advance [m] and
     time [s]; ``approach``, ``retract`` the indices of the two segments, out
@@ -343,7 +296,7 @@ def estimate_trend(form: str, *, f: np.ndarray, a: np.ndarray, t: np.ndarray,
 
 
 def _both_segments(f, a, t, app, ret, t_ref, a_ref, sigma, form) -> dict:
-    """The non-contact fit over approach and retract (module docstring)."""
+    """The non-contact fit over approach and retract (docs/theory.md section 13.9)."""
     # block means of m samples: the trend is smooth, and its fit then costs
     # the same for any record length (the noise of a mean is sigma / sqrt(m))
     m = max(1, int(math.ceil(max(app.size, ret.size) / _MAX_BLOCKS)))

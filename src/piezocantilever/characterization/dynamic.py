@@ -1,17 +1,11 @@
 """Kelvin-Voigt identification from a dynamic protocol (docs/theory.md
-sections 13.2 and 13.4).
+sections 13.2, 13.4 and 13.12).
 
-f = k_s (x - x0) + c_s x': the record is passed through a state-variable
-filter F(s) = w_f^2 / (s^2 + 2 zeta w_f s + w_f^2) (zeta = 1/sqrt(2); Young,
-Automatica 17, 23, 1981), so that F f = k_s F x + c_s (s F x) - k_s x0 is
-linear in (k_s, c_s, k_s x0). The points kept are those past the filter's
-start-up transient with a filtered force above 3 % of its largest (in
-contact). Residuals of a filtered record are correlated over about
-1 / (w_f dt) samples; the covariance is inflated by that count, or by the
-residuals' integrated autocorrelation time when it is longer. The filter
-is discretised with the triangle hold, exact for a record piecewise linear
-between samples; the model error of a force estimated through the same
-hold is added in quadrature (:func:`_hold_error`, section 13.4).
+f = k_s (x - x0) + c_s x', identified through a state-variable filter F(s)
+applied to force and position, in which the law is linear in (k_s, c_s,
+k_s x0) (section 13.2). The points kept, the covariance's inflation for the
+filter's correlation and the triangle hold's model error added in
+quadrature (:func:`_hold_error`) are docs/theory.md section 13.12.
 """
 
 from __future__ import annotations
@@ -46,7 +40,7 @@ def _svf(x: np.ndarray, dt: float, wf: float):
 
 def identify_kelvin_voigt(curve: Curve, options, *, truth=None, filter_hz: float = 2e3,
                           contact_fraction: float = 0.03):
-    """Identify k_s, c_s and x0 of a Kelvin-Voigt sample (module docstring).
+    """Identify k_s, c_s and x0 of a Kelvin-Voigt sample (docs/theory.md section 13.12).
 
     ``curve.t`` must be uniform; the tip deflection is the curve's own
     (dynamic or measured) or f / k.
@@ -84,7 +78,7 @@ def identify_kelvin_voigt(curve: Curve, options, *, truth=None, filter_hz: float
     k, c, kx0 = (float(v) for v in coef)
     x0 = kx0 / k
     # the force estimated through the sampled model's triangle hold
-    # (module docstring): its gain and phase errors, (omega dt)^2 / 12 each
+    # (docs/theory.md section 13.4): its gain and phase errors, (omega dt)^2 / 12 each
     omega, eps, sd_model = _hold_error(Fx[m], sFx[m], dt, k, c) \
         if curve.force_estimate == "dynamic" else (math.nan, 0.0, (0.0, 0.0))
     units = units_for("kelvin-voigt", None, None)

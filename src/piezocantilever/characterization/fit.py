@@ -1,54 +1,19 @@
 """Identification of a contact law from one force curve (docs/theory.md section 13).
 
-The measured force on a segment is modelled as
-
-    f_i = T(t_i, a_i) + b0 + M g(x_i - x0),
-
-with a the stage advance, x = a - w_L the tip position along the advance
-(w_L the tip deflection, from the corrected force: w_L = (f - T - b0) / k, or
-the dynamic model's or a measured deflection less (T + b0) / k), x0 the
-contact point, M g the contact law (:mod:`piezocantilever.contact`), b0 the
-force offset and T the baseline trend
-(:mod:`~piezocantilever.characterization.baseline`). The pipeline, one
-stage per function:
-
-1. :func:`_segment`: the segment from the file's labels or the stage's
-   motion (:mod:`~piezocantilever.characterization.segments`), cut at its
-   deepest point, and its noise level;
-2. :func:`_baseline`: a first contact estimate
-   (:func:`~piezocantilever.characterization.search.first_contact`) bounds
-   the parts out of contact; the trend T fitted to them and removed (fixed
-   from here on; with a dwell between approach and retract, from the
-   segment alone: no drift is carried across a dwell);
-3. :func:`_fit`: the contact search in the tip position
-   (:mod:`~piezocantilever.characterization.search`), unweighted, then with
-   the contact-point weighting held at each pass's contact point; unless
-   the deflection is measured, finished with the lever in series
-   (:class:`~piezocantilever.characterization.problem.SeriesProblem`,
-   docs/theory.md section 13.1: errors in variables);
-4. :func:`~piezocantilever.characterization.quality.verdict`: the modulus
-   is reported only when the data determine it (docs/theory.md section
-   13.6), else the curve is refused with the reason;
-5. :func:`_report`: uncertainties
-   (:func:`~piezocantilever.characterization.problem.covariance`), flags and
-   the result.
-
-Contact-point weighting (the nanite package's ``weight_cp``): residual i is
-weighted by w_i = min(|x_i - x0| / delta_w, 1), held at the previous pass's
-x0; delta_w is a tenth of the fitted indentation depth unless
-``contact_weight`` fixes it (0: off), and the weighted modulus is tested
-against the unweighted one (Hausman, Econometrica 46, 1251, 1978): docs/theory.md
-sections 13.4 and 13.6, flags ``weighting_dependent`` and
-``weighting_spans_contact``; the width used is ``method.contact_weight_m``.
-
-Fit range: by default the whole segment, from the baseline to the deepest
-indentation; ``fit_range`` = (lo, hi) in indentation d = x - x0 relative to
-the contact point (refitted three times, as the contact point moves) or,
-with ``absolute``, in the tip position x.
-
-Quality flags: :func:`~piezocantilever.characterization.quality.flags_of`
-and docs/theory.md section 13.6 (``hysteresis``: the retract's work departs
-from the approach's by more than 20 %; not judged across a dwell).
+The model of the force on a segment and the pipeline, one stage per
+function (:func:`_segment`, :func:`_baseline`, :func:`_fit`,
+:func:`~piezocantilever.characterization.quality.verdict`, :func:`_report`),
+are docs/theory.md section 13.11; the contact laws are
+:mod:`piezocantilever.contact`, the trend
+:mod:`~piezocantilever.characterization.baseline`, the contact search
+:mod:`~piezocantilever.characterization.search`, the lever in series
+:class:`~piezocantilever.characterization.problem.SeriesProblem` (section
+13.1). The contact-point weighting (the nanite package's ``weight_cp``),
+its default width and its Hausman test are sections 13.4 and 13.6 (flags
+``weighting_dependent`` and ``weighting_spans_contact``; the width used is
+``method.contact_weight_m``); the fit range and the ``hysteresis`` flag are
+section 13.11, the other quality flags section 13.6
+(:func:`~piezocantilever.characterization.quality.flags_of`).
 """
 
 from __future__ import annotations
@@ -122,7 +87,7 @@ class _Fit:
 
 def identify_curve(curve: Curve, options: FitOptions, *, truth: dict | None = None,
                    raise_on_failure: bool = False) -> Identification:
-    """Identify the contact law of one curve (module docstring); ``truth``
+    """Identify the contact law of one curve (docs/theory.md section 13.11); ``truth``
     (true parameters) is reported beside the identified ones, and
     ``raise_on_failure`` raises :class:`IdentificationError` with the reason
     instead of returning a failed :class:`Identification`.
@@ -174,7 +139,7 @@ def _identify_law(curve: Curve, opts: FitOptions) -> Identification:
 
 
 def _segment(curve: Curve, opts: FitOptions, info: dict, notes: list):
-    """Stage 1 (module docstring): a :class:`_Segment` or a failed result."""
+    """Stage 1 (docs/theory.md section 13.11): a :class:`_Segment` or a failed result."""
     t_all = curve.t if curve.t is not None else np.arange(curve.n, dtype=float)
     if curve.t is None and opts.baseline == "drift":
         notes.append("no time column: the sample index stands for time in the drift")
@@ -199,7 +164,7 @@ def _segment(curve: Curve, opts: FitOptions, info: dict, notes: list):
 
 
 def _baseline(curve: Curve, opts: FitOptions, law, seg: _Segment, info: dict, notes: list):
-    """Stage 2 (module docstring): a :class:`_Base` or a failed result."""
+    """Stage 2 (docs/theory.md section 13.11): a :class:`_Base` or a failed result."""
     f_raw, a, sigma = seg.f_raw, seg.a, seg.sigma
     c = first_contact(law, opts.contact, f_raw, a, sigma, curve.stiffness)
     if c is None:
@@ -252,7 +217,7 @@ def _select(x: np.ndarray, x0: float, opts: FitOptions) -> np.ndarray:
 
 def _weighting_z(prob: TipProblem, p: np.ndarray, width: float, lo: float, hi: float):
     """Hausman's z of the weighted estimate ``p`` against the unweighted fit
-    near it (module docstring), in the stated uncertainties (correlated
+    near it (docs/theory.md section 13.6), in the stated uncertainties (correlated
     residuals inflate both)."""
     if not (width > 0 and p[0] > 0):
         return 0.0
@@ -287,7 +252,7 @@ def _tip_fit(opts: FitOptions, law, base: _Base):
 
 
 def _fit(curve: Curve, opts: FitOptions, law, seg: _Segment, base: _Base, info: dict):
-    """Stage 3 (module docstring): a :class:`_Fit` or a failed result."""
+    """Stage 3 (docs/theory.md section 13.11): a :class:`_Fit` or a failed result."""
     tip = _tip_fit(opts, law, base)
     n_in = int(np.sum(tip[3] & (base.x > tip[1][1]))) if tip is not None else 0
     if tip is None or n_in < 10:
@@ -388,7 +353,7 @@ def _trend_sd(cv, seg: _Segment, base: _Base, fit: _Fit) -> np.ndarray:
 
 
 def _report(curve, opts, law, seg: _Segment, base: _Base, fit: _Fit, info, notes):
-    """Stage 5 (module docstring): the rule of 13.6, uncertainties, flags, result."""
+    """Stage 5 (docs/theory.md section 13.11): the rule of 13.6, uncertainties, flags, result."""
     cv = covariance(fit.prob, fit.p)
     d_fit = fit.prob.x_at(fit.p) - fit.x0
     fc_fit = fit.prob.f - (fit.b0 if base.offset else 0.0)

@@ -1,5 +1,5 @@
 """The least-squares problems of one segment and their solution
-(docs/theory.md sections 13.1 and 13.4).
+(docs/theory.md sections 13.1, 13.4 and 13.11).
 
 Two problems share one protocol (``model``, ``residual``, ``jac_model``,
 ``jac_residual``, ``point_weights``, ``x_at``):
@@ -12,16 +12,10 @@ Two problems share one protocol (``model``, ``residual``, ``jac_model``,
     the lever in series (section 13.1): f_i = b0 + M g(d_i), d_i solving
     M g(d) + k d = k (u_i - x0) at each sample's advance u_i.
 
-Both weigh residual i by a weight w_i held fixed during a fit (the
-contact-point weighting at the previous iterate's contact point,
-:mod:`~piezocantilever.characterization.fit`): held weights cost precision
-but bring no bias (section 13.4).
-
-Uncertainties (:func:`covariance`): the sandwich A^-1 J^T W^2 Sigma W^2 J A^-1,
-A = J^T W^2 J, Sigma = s^2 I with s^2 the weighted variance of the force
-residuals, multiplied by the integrated autocorrelation time of the
-residuals when their lag-1 correlation is significant (initial positive
-sequence; Geyer, Stat. Sci. 7, 473, 1992). The per-sample loops of the
+Both weigh residual i by a weight w_i held fixed during a fit (section
+13.4). Uncertainties (:func:`covariance`): the sandwich covariance,
+inflated by the residuals' integrated autocorrelation time
+(:func:`autocorr_time`), of section 13.11. The per-sample loops of the
 power laws are compiled (:mod:`piezocantilever.kernels.indentation`,
 section 13.7).
 """
@@ -75,7 +69,7 @@ def contact_weights(x: np.ndarray, x0: float, width: float) -> np.ndarray:
 
 @dataclass
 class TipProblem(_Weighted):
-    """f = b0 + M g(x - x0) at the tip positions ``x`` (module docstring).
+    """f = b0 + M g(x - x0) at the tip positions ``x`` (docs/theory.md section 13.11).
 
     ``offset``: whether b0 is a fitted parameter (else ``f`` has it removed);
     ``w``: the held weights (n,), None for ones.
@@ -180,7 +174,7 @@ class TipProblem(_Weighted):
 
 @dataclass
 class SeriesProblem(_Weighted):
-    """The lever in series (module docstring; d_hat = u - x0 < 0 out of
+    """The lever in series (docs/theory.md section 13.1; d_hat = u - x0 < 0 out of
     contact). ``u`` is the advance less the dynamic part of the tip
     deflection (zero for the static deflection); ``f`` the force [N], its
     offset removed unless ``offset`` (then b0 is the third parameter); ``w``
@@ -350,7 +344,7 @@ class Covariance:
 
 
 def covariance(prob, p, *, correlated: bool = True) -> Covariance:
-    """The covariance of the estimate ``p`` (module docstring); without
+    """The covariance of the estimate ``p`` (docs/theory.md section 13.11); without
     ``correlated`` the residuals are taken as independent (tau = 1)."""
     resid = prob.f - prob.model(p)
     J = np.ascontiguousarray(prob.jac_model(p))

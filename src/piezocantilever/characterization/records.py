@@ -1,34 +1,14 @@
-"""Force curves from recorded files (docs/theory.md sections 6, 13.1 and 13.6).
+"""Force curves from recorded files (docs/theory.md sections 6, 13.1, 13.6 and 13.8).
 
 Two routes lead to a :class:`Curve`, the force on the tip f [N] and the
-stage advance a [m] toward the sample at each sample:
-
-voltage route
-    columns ``time`` [s], ``voltage`` [V], ``base_position`` [m] (the
-    stage's position sensor), optional ``deflection`` [m] (measured) and
-    ``segment`` (a record written by ``loop``: its measured
-    ``voltage_measured`` and ``base_measured``, as an experiment would have
-    them). The force is quasi-static, f = V / S_static, or the offline
-    exact inversion of the distributed-parameter model (section 6.6), whose
-    sampled model also gives the tip deflection. ``auto`` takes the
-    quasi-static estimate when the first mode lies at least five times
-    above the Nyquist frequency, or when the first mode's correction to it
-    (:func:`_first_mode_correction`) stays below the force noise: the
-    inversion of a record whose force holds nothing near the first mode
-    would only filter its noise. The time must be uniform (within 1 %): a
-    gap, a duplicate or a missing row is refused, naming the first bad row.
-force route
-    a ``force`` column [N] in place of ``voltage``; time is optional and may
-    be non-uniform. The tip deflection is f / k with k the cantilever's
-    stiffness (the file's spring constant where it has one).
-
-Orientation (:func:`orient`): a record starts away from the sample. A
-position that turns at an interior maximum advances as recorded, one that
-turns at an interior minimum is read flipped (saying so), one that only
-moves is an approach; ``base_sign`` = +1 or -1 forces a convention and
-refuses a record that contradicts it. A record whose force falls where the
-stage is deepest has its voltage (or force) sign flipped and is refused
-(section 13.6, *Sign*), unless ``force_sign`` = -1 says so.
+stage advance a [m] toward the sample at each sample: the voltage route
+(columns ``time`` [s], ``voltage`` [V], ``base_position`` [m], optional
+``deflection`` [m] and ``segment``; a quasi-static or an offline dynamic
+force estimate, ``auto`` choosing by :func:`_first_mode_correction`) and
+the force route (a ``force`` column [N], time optional). The routes, the
+choice of the estimate, the uniform-time rule and the orientation
+(:func:`orient`, ``base_sign``; a flipped force sign refused unless
+``force_sign`` = -1) are docs/theory.md section 13.8.
 """
 
 from __future__ import annotations
@@ -149,7 +129,7 @@ def _segment_labels(raw: RawCurve) -> np.ndarray | None:
 
 def _direction(position: np.ndarray) -> int:
     """+1 when the stage advances with the recorded position, -1 against it, 0
-    unknown (module docstring: from the time order)."""
+    unknown (docs/theory.md section 13.8: from the time order)."""
     n = position.size
     s = scipy.ndimage.uniform_filter1d(np.asarray(position, float), 5 if n >= 50 else 3,
                                        mode="nearest")
@@ -228,7 +208,7 @@ def _check_force_sign(force: np.ndarray, a: np.ndarray, *, source: str, t=None) 
 def prepare_curve(raw: RawCurve, sensor=None, *, force_estimate: str = "auto",
                   base_sign="auto", force_sign: int = 1, n_modes: int = 4,
                   spring_constant: float | None = None) -> Curve:
-    """The voltage or force route (module docstring) for one read curve.
+    """The voltage or force route (docs/theory.md section 13.8) for one read curve.
 
     ``sensor`` (the cantilever) is needed by the voltage route, and by the
     force route when the file carries no spring constant; ``force_estimate``
@@ -305,7 +285,7 @@ def _force_route(raw, sensor, *, force_sign, base_sign, spring_constant, notes, 
 
 
 def _force_choice(choice, f_qs, a, dt, f1, sensor, notes) -> str:
-    """The force estimate ``auto`` stands for (module docstring), noted."""
+    """The force estimate ``auto`` stands for (docs/theory.md section 13.8), noted."""
     nyquist = 0.5 / dt
     if choice == "auto":
         if f1 >= STATIC_RATIO * nyquist:
@@ -364,14 +344,9 @@ def _voltage_route(raw, sensor, *, vname, bname, force_sign, base_sign, force_es
 
 def _first_mode_correction(f: np.ndarray, a: np.ndarray, dt: float, f1: float,
                            k: float) -> tuple[float, float]:
-    """(largest first-mode correction [N], force noise [N]) of a quasi-static estimate.
-
-    With the lever as its first mode (docs/theory.md section 5), the force
-    the static estimate misses is about (f'' / k + a'') k / omega_1^2: the
-    inertia of the deflecting lever and of the base motion. The second
-    derivatives are taken of copies smoothed over five samples (running
-    mean), so that the noise's own second difference does not dominate.
-    """
+    """(largest first-mode correction [N], force noise [N]) of a quasi-static
+    estimate: (f'' / k + a'') k / omega_1^2 from five-sample running means
+    (docs/theory.md section 13.8)."""
     w1 = 2.0 * math.pi * f1
     fs_ = scipy.ndimage.uniform_filter1d(f, 5, mode="nearest")
     as_ = scipy.ndimage.uniform_filter1d(a, 5, mode="nearest")
@@ -381,15 +356,8 @@ def _first_mode_correction(f: np.ndarray, a: np.ndarray, dt: float, f1: float,
 
 
 def _dynamic(sensor, t, v, a, dt, n_modes):
-    """Offline force estimate and the deflection of the same sampled model.
-
-    The estimator's sampled model takes the force as piecewise linear
-    through the samples (a triangle hold), so its estimate is the force at
-    the sample instants; the tip deflection is that model's response to
-    the estimate and the base position (low-passed with zero phase at
-    min(5 kHz, 0.1 / dt), since its noise would dominate S''), so force and
-    deflection are consistent at the samples (docs/theory.md section 6 (a)).
-    """
+    """Offline force estimate and the deflection of the same sampled model,
+    consistent at the samples (docs/theory.md sections 6.6 and 13.8)."""
     import scipy.signal
 
     from ..models.plant import sensor_plant

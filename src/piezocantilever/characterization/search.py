@@ -1,14 +1,12 @@
-"""The search for the contact point (docs/theory.md sections 13.3 and 13.6).
+"""The search for the contact point (docs/theory.md sections 13.3, 13.6 and 13.11).
 
-The law is linear in M and b0, so for a trial contact point x0 they follow
-from weighted linear least squares (variable projection; Golub and
-Pereyra, SIAM J. Numer. Anal. 10, 413, 1973): the profile over x0 is a set
-of sums per trial (:meth:`~piezocantilever.characterization.problem.TipProblem.profile`),
-searched on a grid of 200 trial contact points over the segment (its least
-is global) and refined (:func:`profile_fit`). With held weights the
-profile's least is the least-squares estimate itself. The contact-point
-weighting is iterated with the weights held (:func:`weighted_fit`,
-docs/theory.md section 13.4).
+For a trial contact point x0 the law's scale M and the offset b0 follow from
+weighted linear least squares (variable projection), so the profile over x0
+is a set of sums per trial
+(:meth:`~piezocantilever.characterization.problem.TipProblem.profile`),
+searched on a grid and refined (:func:`profile_fit`; docs/theory.md section
+13.11). The contact-point weighting is iterated with the weights held
+(:func:`weighted_fit`, docs/theory.md section 13.4).
 """
 
 from __future__ import annotations
@@ -28,11 +26,9 @@ _PASSES = 6
 
 def profile_fit(prob: TipProblem, lo: float, hi: float, *, n_grid: int = _GRID
                  ) -> tuple[np.ndarray, bool]:
-    """The profile's least over x0 in [lo, hi] (module docstring): a grid of
-    ``n_grid`` trials, twice a finer grid of 17 between the best's neighbours,
-    then the vertex of the parabola through the best three when it scores no
-    worse; (p, at a bound). A power law runs these steps compiled
-    (:meth:`TipProblem.least`)."""
+    """The profile's least over x0 in [lo, hi] by the grid, its refinements
+    and the parabola's vertex (docs/theory.md section 13.11); (p, at a
+    bound). A power law runs these steps compiled (:meth:`TipProblem.least`)."""
     compiled = prob.least(lo, hi, n_grid)
     if compiled is not None:
         return compiled
@@ -72,7 +68,7 @@ def profile_fit(prob: TipProblem, lo: float, hi: float, *, n_grid: int = _GRID
 def weighted_fit(prob: TipProblem, x0: float, width_of, lo: float, hi: float
                  ) -> tuple[np.ndarray, bool, float]:
     """The fit with the contact-point weights held at the previous pass's x0
-    (module docstring), from the contact estimate ``x0``; ``width_of(depth)``
+    (docs/theory.md section 13.4), from the contact estimate ``x0``; ``width_of(depth)``
     gives delta_w for a fit reaching ``depth`` [m]. (p, at a bound, delta_w);
     the first pass searches the whole range, the others near the last x0."""
     x_max = float(np.max(prob.x))
@@ -132,15 +128,8 @@ def first_contact(law, method: str, f, a, sigma, stiffness) -> int | None:
 
 def law_over_line(law, x: np.ndarray, f: np.ndarray, a: np.ndarray, k: float,
                   sigma: float) -> float:
-    """How much better the law fits than a straight baseline, in noise variances:
-    (SSE of a line in the advance - SSE of the law with an offset, unweighted,
-    least over its contact point) / sigma^2.
-
-    The line's slope is held within a tenth of the lever's stiffness k, as
-    that of a baseline; the law's contact point is the best of 50 over the
-    fitted range. A force that rises no more sharply than a drift or a tilt
-    would is no contact.
-    """
+    """How much better the law fits than a straight baseline, in noise
+    variances (docs/theory.md section 13.11, *Law against line*)."""
     if not sigma > 0:
         return math.inf
     u = a - a.mean()

@@ -2,22 +2,10 @@
 *Segments*).
 
 A ``segment`` column given with the record takes precedence; without one
-the segments come from the stage advance a (toward the sample) alone. The
-turnaround is fitted, not picked: around the end of the approach's last
-fast run the advance is modelled as a reversal at t_c seen through a
-first-order lag tau (tau = 0: a sharp corner),
-
-    a'(t) = v_a                                       for t <= t_c,
-    a'(t) = v_r + (v_a - v_r) exp(-(t - t_c) / tau)   for t > t_c,
-
-which is linear in its offset and the two speeds for given (t_c, tau), so
-that these two follow from a grid search of linear least-squares fits over
-a window of the record around the turn (:func:`turnaround`). The approach
-ends at t_c: the samples of the turnaround itself, where a lagging position
-sensor reads a stage that has already begun to reverse and the force starts
-to relax, are not part of it, as they are not part of the approach segment
-an AFM records. The runs that end the approach and start the retract, the
-dwell, and the record that does not come back (by more than
+the segments come from the stage advance a (toward the sample) alone, the
+end of the approach at the fitted turnaround (:func:`turnaround`, a
+reversal seen through a first-order lag: docs/theory.md section 13.10); the
+runs, the dwell and the record that does not come back (by more than
 ``RETURN_SHARE`` of its travel) follow section 13.6.
 """
 
@@ -73,7 +61,7 @@ class Segments:
 
 def _lag_columns(t: np.ndarray, tc: np.ndarray, tau: np.ndarray):
     """The two ramp columns of the lagged turnaround for each row (tc[j], tau[j]),
-    each of shape (k, m) (module docstring)."""
+    each of shape (k, m) (docs/theory.md section 13.10)."""
     s = np.maximum(t[None, :] - tc[:, None], 0.0)
     tau_ = tau[:, None]
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
@@ -109,14 +97,10 @@ def _sse_grid(t: np.ndarray, y: np.ndarray, tc: np.ndarray, tau: np.ndarray) -> 
 
 def turnaround(a: np.ndarray, i_peak: int, *, window: int,
                tc_max: int | None = None) -> tuple[float, float, float, float]:
-    """(t_c, tau, v_a, v_r) of the lagged turnaround (module docstring) fitted
+    """(t_c, tau, v_a, v_r) of the lagged turnaround (docs/theory.md section 13.10) fitted
     to ``a[i_peak - window : i_peak + window + 1]``: t_c and tau in samples,
-    the speeds in advance per sample; t_c at most ``tc_max`` (default ``i_peak``).
-
-    The reversal t_c is searched on whole samples up to ``i_peak``, then on
-    quarter samples around the best; tau on a logarithmic grid from a
-    quarter sample to ``window`` (and 0, a sharp corner), then refined. Each
-    trial is a linear least-squares fit of the offset and the two speeds.
+    the speeds in advance per sample; t_c at most ``tc_max`` (default
+    ``i_peak``); the grids searched are docs/theory.md section 13.10.
     """
     n = a.size
     tc_max = i_peak if tc_max is None else int(tc_max)
@@ -173,7 +157,7 @@ def _run(mask: np.ndarray, weight: np.ndarray, *, last: bool,
 def split_segments(advance: np.ndarray, labels: np.ndarray | None = None, *,
                    source: str = "record") -> Segments:
     """Split a curve of stage advance toward the sample [m] (n,) into approach,
-    dwell and retract (module docstring), by the ``labels`` (approach / dwell
+    dwell and retract (docs/theory.md section 13.6), by the ``labels`` (approach / dwell
     / retract per sample) when given; ``source`` names the record in messages.
     """
     a = np.asarray(advance, float)
