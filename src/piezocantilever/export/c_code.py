@@ -13,12 +13,9 @@ path ``kernels.observers.paper_run``, and the controller part of
 shipped with the package (:mod:`.templates`); :mod:`.c_steps` renders the
 recursions and the step functions, :mod:`.c_host` the host tools.
 
-A C99 compiler without ``-ffast-math`` never reassociates sums; a product and
-a sum fused into one rounding (contraction) would change the last bits,
-which ISO C mode (``-std=c99``) leaves off in gcc and the ``FP_CONTRACT``
-pragma turns off in clang. With both, the double-precision step reproduces
-Python to the last bit on IEEE-754 hardware, and to round-off elsewhere. The
-pair refuses to compile under ``-ffast-math`` (``#error`` on ``__FAST_MATH__``).
+The floating-point rules that make the double-precision step reproduce
+Python to the last bit (no reassociation, no contraction; ``#error`` under
+``-ffast-math``) are docs/theory.md section 14.10.
 """
 
 from __future__ import annotations
