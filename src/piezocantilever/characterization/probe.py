@@ -1,6 +1,6 @@
 """Probing a simulated sample: push on it with a force-controlled protocol
 and identify its law from the record an experiment would have (the purpose
-the paper names, section IV; docs/theory.md sections 8 and 13).
+the paper names, section IV; docs/theory.md sections 8 and 13.14).
 
 The loop (:func:`piezocantilever.control.simulate_loop`) records the
 measured bridge voltage and the stage's position sensor, identified as a
@@ -77,24 +77,17 @@ def characterize(sensor, *, sample: Sample, protocol="staircase:0:500e-9:10",
                  poisson: float | None = None, **loop_options) -> CharacterizationResult:
     """Probe a simulated ``sample`` with the force ``protocol`` (a signal spec or
     a trajectory object :func:`piezocantilever.control.simulate_loop` takes)
-    under closed loop (options passed on) and identify it from the recorded
-    voltage and base position (dynamic force estimate; the record holds no
-    bridge offset or drift, so the baseline is an offset alone). The
-    residuals near the contact point are not faded out: the simulated sample
-    follows its law up to the contact point, with none of the surface layers
-    and roughness the weighting of real curves guards against.
+    under closed loop (``loop_options`` passed on) and identify it from the
+    recorded voltage and base position (docs/theory.md section 13.14: the
+    dynamic force estimate, an offset baseline, no contact-point weighting).
 
     ``approach`` [m], when given, starts the probe that far off the surface
-    and closes the gap at ``approach_speed`` [m/s], pressing on at that
-    speed to the protocol's first force
-    (:class:`~piezocantilever.control.Approach`), then the protocol (a spec
-    laid out over the rest of the run, a trajectory object shifted by the
-    approach): the record then holds the out-of-contact baseline of a real
-    force curve, labelled one approach when the demand never falls.
-    Without it the run starts touching the surface. With an approach the
-    default ``reference`` is the sample's own stiffness at 100 nN with the
-    outer integral off (it would integrate the retraction as force error
-    and hold the stage back from the surface).
+    and closes the gap at ``approach_speed`` [m/s]
+    (:class:`~piezocantilever.control.Approach`) before the protocol, so that
+    the record holds an out-of-contact baseline, with the default
+    ``reference`` of section 13.14; without it the run starts touching the
+    surface. ``tip_radius`` [m] overrides the sample's for the fit;
+    ``poisson`` reports E beside E*.
 
     Raises
     ------
@@ -113,9 +106,7 @@ def characterize(sensor, *, sample: Sample, protocol="staircase:0:500e-9:10",
         raise IdentificationError("the probing run diverged; nothing to identify")
     opts = FitOptions(model=model, tip_radius=radius, poisson=poisson, baseline="offset",
                       contact_weight=0.0)
-    # a demand that never falls presses all the way: the instrument knows its
-    # record is one approach (as an AFM labels its segments), which the
-    # turnaround search would have to guess from a staircase's settling
+    # a demand that never falls: one approach (docs/theory.md section 13.14)
     fd = r["desired_force"]
     segment = np.full(fd.size, "approach", dtype=object) \
         if approach is not None and np.all(np.diff(fd) >= 0) else None
