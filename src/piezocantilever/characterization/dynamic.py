@@ -110,11 +110,8 @@ def identify_kelvin_voigt(curve: Curve, options, *, truth=None, filter_hz: float
 
 def _hold_error(Fx: np.ndarray, sFx: np.ndarray, dt: float, k: float, c: float):
     """(omega, eps, (sd_k, sd_c)): the model error of a force estimated
-    through a triangle hold (docs/theory.md section 13.4): omega [rad/s] the
-    rms frequency sqrt(sum (s F x)^2 / sum (F x - mean)^2) of the fitted
-    points, eps = (omega dt)^2 / 12, sd_k = eps sqrt(k^2 + (omega c)^2) and
-    sd_c = eps sqrt(c^2 + (k / omega)^2).
-    """
+    through a triangle hold, from the fitted points' filtered motion
+    (docs/theory.md sections 13.4 and 13.12)."""
     xc = Fx - np.mean(Fx)
     vc = sFx - np.mean(sFx)
     den = float(xc @ xc)

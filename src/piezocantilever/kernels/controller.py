@@ -85,11 +85,8 @@ def controller_period(ctrl, act, ref, fd, fd1, fd2, fh, am, position_missing, u,
     8.4-8.6 and 14.3): :func:`desired_motion`, the observers a -> a' -> a'',
     :func:`stage_law`. ``cs`` = [outer integral, PI integrator, last a_d,
     a', a'']. ``external``: the command is ``u_ext`` (software in the loop);
-    the blocks still run for the record.
-
-    Safe state (theory 14.3): on a missing position sample or a non-finite
-    demand (f_d, f_d' or f_d'') the command is held at ``u``, nothing
-    integrates and the observers are not stepped; the step says so.
+    the blocks still run for the record. A missing position sample or a
+    non-finite demand enters the safe state of section 14.3 (``held``).
 
     Returns (u, frozen, clipped, held).
     """
