@@ -132,10 +132,8 @@ def contact_estimate(f: np.ndarray, a: np.ndarray, sigma: float, *,
                      stiffness: float) -> int | None:
     """Index of the first contact estimate (docs/theory.md section 13.9) on a segment of
     forces ``f`` [N] and advances ``a`` [m], far to deepest, with noise level
-    ``sigma`` [N], or None when the force does not rise. A baseline slope
-    steeper than a tenth of the lever's ``stiffness`` k [N/m] is taken for
-    contact (a lever pressed on a stiff sample from the first sample on
-    gives a force linear in the advance at a slope near k).
+    ``sigma`` [N], or None when the force does not rise; ``stiffness`` is
+    the lever's k [N/m], which bounds a baseline's slope.
     """
     max_slope = 0.1 * stiffness
     n = f.size

@@ -193,10 +193,9 @@ class SeriesProblem(_Weighted):
     def solve(self, M: float, x0: float):
         """(f_hat, d_hat, dd/dM, dd/dx0, g(d_hat), g'(d_hat)), each (n,).
 
-        psi(d) = M g(d) + k d - k h (h = u - x0 > 0) rises with d (psi' >=
-        k > 0) and is convex for every law here, so Newton's method,
-        clipped to [0, h], converges from any start; each solve starts from
-        the last one's indentation. A power law through the compiled solve
+        Newton's method on psi(d) = M g(d) + k d - k (u - x0), clipped to
+        [0, u - x0], which converges from any start (docs/theory.md section
+        13.1); each solve starts from the last one's indentation. A power law through the compiled solve
         (:func:`~piezocantilever.kernels.indentation.series_solve`, each
         sample to its own tolerance); another law by arrays (:meth:`_newton`).
         """

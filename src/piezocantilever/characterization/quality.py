@@ -34,7 +34,7 @@ _LIGHT = ("hysteresis", "deep_indentation", "weighting_dependent", "weighting_sp
 def verdict(*, law, M: float, sd_M: float, d: np.ndarray, f: np.ndarray,
             x: np.ndarray, a: np.ndarray, fc: np.ndarray, k: float, sigma: float,
             n_contact: int) -> tuple[str, str] | None:
-    """(flag, reason) of the first rule (module docstring) the fit breaks, or None.
+    """(flag, reason) of the first rule (docs/theory.md section 13.6) the fit breaks, or None.
 
     ``d``, ``f``, ``x`` and ``a`` are the fitted points' indentations, forces,
     tip positions and advances; ``fc`` the segment's force less the fitted
