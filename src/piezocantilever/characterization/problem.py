@@ -195,7 +195,8 @@ class SeriesProblem(_Weighted):
 
         Newton's method on psi(d) = M g(d) + k d - k (u - x0), clipped to
         [0, u - x0], which converges from any start (docs/theory.md section
-        13.1); each solve starts from the last one's indentation. A power law through the compiled solve
+        13.1); each solve starts from the last one's indentation. A power
+        law through the compiled solve
         (:func:`~piezocantilever.kernels.indentation.series_solve`, each
         sample to its own tolerance); another law by arrays (:meth:`_newton`).
         """
