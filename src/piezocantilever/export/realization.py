@@ -167,12 +167,8 @@ def structural_zeros(a, groups=None) -> np.ndarray:
     zeros (docs/theory.md section 14.7), so the step never multiplies them.
 
     An entry is a residue when it is at most ``ROUND_OFF`` times the largest
-    magnitude of its group: entries of one unit, the whole array, or the
-    columns listed in each of ``groups`` (a matrix whose columns carry
-    different units, such as an input matrix, is compared column group by
-    column group). A product with a relative weight of 8 eps changes no
-    digit of a double result; the Python recursion keeps the residue, and the
-    port agrees with it to that relative 8 eps.
+    magnitude of its group: the whole array, or the columns listed in each
+    of ``groups`` (docs/theory.md section 14.10).
     """
     out = np.array(a, dtype=float)
     for g in [slice(None)] if groups is None or out.ndim < 2 else groups:
