@@ -7,10 +7,8 @@ deviations, quality score and flags, points fitted, grid position [m]
 (NaN where the record has none), fit range [m] and ``input_hash``: enough
 to draw the fitted law, not the points themselves
 (:meth:`~piezocantilever.characterization.batch.BatchResult.identification`).
-The results file is a CSV (``pandas.read_csv`` loads it) written one file's
-lines at a time with a single ``write`` on a file opened for appending,
-synced at least every ``SYNC_SECONDS``; a last line without its newline is
-dropped when read back and cut off before a resumed run appends.
+The results file is a CSV (``pandas.read_csv`` loads it), appended to and
+synced (``SYNC_SECONDS``) by the rules of docs/theory.md section 18.3.
 """
 
 from __future__ import annotations
