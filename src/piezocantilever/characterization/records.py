@@ -146,8 +146,8 @@ def _direction(position: np.ndarray) -> int:
 
 def orient(force: np.ndarray, position: np.ndarray, *, source: str, t=None,
            base_sign="auto") -> tuple[int, str | None]:
-    """(sign of the position toward the sample, note) of a record (module
-    docstring); :class:`IdentificationError` when ``base_sign`` contradicts
+    """(sign of the position toward the sample, note) of a record
+    (docs/theory.md section 13.8); :class:`IdentificationError` when ``base_sign`` contradicts
     the time order, or the force falls where the stage is deepest."""
     found = _direction(position)
     note = None
