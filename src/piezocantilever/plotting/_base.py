@@ -50,8 +50,10 @@ PALETTE = {
 COLORS = tuple(PALETTE[k] for k in ("blue", "orange", "bluish green", "vermillion",
                                     "reddish purple", "sky blue", "yellow"))
 
-#: Style of the reference curve of a figure (exact model, true signal).
+#: Style of the reference curve of a figure (exact model, true signal), and of
+#: a reference drawn dashed over other curves (desired or true force, median).
 REFERENCE = {"color": PALETTE["black"], "lw": 1.8, "ls": "-"}
+DASHED = dict(REFERENCE, lw=1.2, ls="--")
 
 _LINESTYLES = ("-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)), (0, (1, 1)), (0, (8, 2)))
 _MARKERS = ("o", "s", "^", "v", "D", "P", "X")
@@ -68,16 +70,16 @@ def series_style(i: int, *, markers: bool = False, markevery=None) -> dict:
     return kw
 
 
-def readable_log_ticks(axis) -> None:
-    """Plain numbers (``4.5``, ``6``) on a log ``axis`` (``ax.yaxis``) that spans less
+def readable_log_ticks(ax) -> None:
+    """Plain numbers (``4.5``, ``6``) on each log axis of ``ax`` that spans less
     than a decade, where matplotlib would label minor ticks ``4.5x10^0``."""
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
-    lo, hi = sorted(axis.get_view_interval())
-    if not (lo > 0 and hi / lo < 10):
-        return
-    axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 3.0, 5.0)))
-    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.3g}"))
-    axis.set_minor_formatter(NullFormatter())
+    for axis in (ax.xaxis, ax.yaxis):
+        lo, hi = sorted(axis.get_view_interval())
+        if axis.get_scale() == "log" and lo > 0 and hi / lo < 10:
+            axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 3.0, 5.0)))
+            axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.3g}"))
+            axis.set_minor_formatter(NullFormatter())
 
 
 def integer_ticks(axis) -> None:
@@ -86,16 +88,30 @@ def integer_ticks(axis) -> None:
     axis.set_major_locator(MaxNLocator(integer=True))
 
 
+def panel_title(ax, text: str) -> None:
+    """The small left-aligned title of one panel: ``"(a) static gain"``."""
+    ax.set_title(text, fontsize=9, loc="left")
+
+
+def zero_line(ax) -> None:
+    """The thin black line at zero of an error or residual panel."""
+    ax.axhline(0.0, **dict(REFERENCE, lw=0.8))
+
+
 # -- figures ---------------------------------------------------------------------
-def subplots(nrows: int = 1, ncols: int = 1, *, figsize=(7.0, 4.5), **kw):
-    """``pyplot.subplots`` with constrained layout and the palette as the
-    colour cycle of every axes; returns ``(fig, axes)`` as pyplot does."""
+def subplots(nrows: int = 1, ncols: int = 1, *, figsize=(7.0, 4.5), grid: str = "major",
+             **kw):
+    """``pyplot.subplots`` with constrained layout, the palette as the colour
+    cycle of every axes and its ``grid``: ``"major"`` lines, ``"both"`` (log
+    axes) or ``"y"`` (bar charts: rows only); returns ``(fig, axes)`` as
+    pyplot does."""
     plt = pyplot()
     from cycler import cycler
     fig, axes = plt.subplots(nrows, ncols, figsize=figsize, layout="constrained", **kw)
     for ax in np.atleast_1d(axes).ravel():
         ax.set_prop_cycle(cycler(color=COLORS))
-        ax.grid(alpha=0.3, which="major")
+        ax.grid(alpha=0.3, which="major" if grid == "major" else "both",
+                axis="y" if grid == "y" else "both")
     return fig, axes
 
 

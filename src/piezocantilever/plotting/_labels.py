@@ -118,6 +118,31 @@ SIGNALS = {
 }
 
 
+#: Sample parameters: name -> (quantity in words, symbol, SI unit).
+PARAMETERS = {
+    "stiffness": ("sample stiffness", "k_s", "N/m"),
+    "damping": ("sample damping", "c_s", "N s/m"),
+    "reduced_modulus": ("reduced modulus", "E^*", "Pa"),
+    "modulus": ("reduced modulus", "E^*", "Pa"),
+    "youngs_modulus": ("Young's modulus", "E", "Pa"),
+    "contact_point": ("contact point", r"\delta_0", "m"),
+    "tip_radius": ("tip radius", "R", "m"),
+}
+
+#: Contact laws: model name -> its name in words.
+LAWS = {"spring": "spring", "kelvin-voigt": "Kelvin-Voigt", "hertz": "Hertz paraboloid",
+        "sneddon-sphere": "Sneddon sphere", "cone": "cone", "pyramid": "four-sided pyramid"}
+
+
+def values_text(values: dict, units: dict, uncertainties: dict | None = None) -> str:
+    """``"$E^*$ = 2.040 ± 0.007 MPa, $\\delta_0$ = ..."``: the :data:`PARAMETERS`
+    among ``values`` (others, such as the baseline terms, left out) with their
+    unit (``units``, else the table's) and 1 sigma."""
+    return ", ".join(f"${PARAMETERS[k][1]}$ = " + format_value(
+        v, units.get(k, PARAMETERS[k][2]), uncertainty=(uncertainties or {}).get(k))
+        for k, v in values.items() if k in PARAMETERS and v is not None)
+
+
 def signal_label(name: str, shown_unit: str) -> str:
     """Axis label of a named signal (:data:`SIGNALS`), or of a field point
     ``"w@X"`` (deflection at x = X m), with its displayed unit."""

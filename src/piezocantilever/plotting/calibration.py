@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._base import (axis_label, describe_model, format_value, legend_outside, series_style,
-                    set_caption, si_scale, subplots)
+from ._base import (COLORS, axis_label, describe_model, format_value, legend_outside,
+                    readable_log_ticks, series_style, set_caption, si_scale, subplots)
 
 __all__ = ["plot_calibration"]
 
@@ -28,30 +28,12 @@ def _parameter(p) -> str:
     return f"{name} = {format_value(p.value, unit, uncertainty=p.std)}"
 
 
-def _data_style(i: int, n: int) -> dict:
-    """Markers of measured points: open circles, or dots when there are many."""
-    many = {"marker": ".", "ms": 2.5} if n > 100 else {"marker": "o", "ms": 3.5, "mfc": "none"}
-    return dict(ls="none", **many, color=series_style(i)["color"])
-
-
-def _plain_log_ticks(ax) -> None:
-    """Plain numbers on a logarithmic axis that spans less than a decade, where
-    the default labels would read ``2 x 10^1``, ``3 x 10^1``."""
-    from matplotlib.ticker import NullFormatter, ScalarFormatter
-    for axis, (lo, hi) in ((ax.xaxis, ax.get_xlim()), (ax.yaxis, ax.get_ylim())):
-        if axis.get_scale() == "log" and lo > 0 and hi / lo < 10:
-            for which in ("major", "minor"):
-                fmt = ScalarFormatter()
-                fmt.set_scientific(False)
-                getattr(axis, f"set_{which}_formatter")(fmt)
-            if hi / lo < 1.5:  # a few minor ticks only: labels would crowd
-                axis.set_minor_formatter(NullFormatter())
-
-
-def _draw(a, c, xf, data, model, label: str, i: int = 0, draw: str = "plot") -> None:
-    """The measured points of the data set ``c`` and the fitted model, on ``a``."""
-    getattr(a, draw)(c["x"] * xf, data, label=label, **_data_style(i, c["x"].size))
-    getattr(a, draw)(c["model_x"] * xf, model, label="fitted model", lw=1.2, **series_style(1))
+def _phases(c) -> tuple[np.ndarray, np.ndarray]:
+    """The unwrapped phases [°] of the FRF data and model; a phase near +-180
+    degrees unwraps to either side: the data are drawn on the model's turn."""
+    data, model = (np.degrees(np.unwrap(np.angle(c[k]))) for k in ("data", "model"))
+    turn = np.interp(c["x"], c["model_x"], model) - data
+    return data + 360.0 * np.round(np.median(turn) / 360.0), model
 
 
 def plot_calibration(result, *, title: str | None = None):
@@ -64,47 +46,35 @@ def plot_calibration(result, *, title: str | None = None):
     their one-sigma uncertainty and the DPM are in the caption; ``title`` is
     its first line (say there when the data are synthetic)."""
     curves = result.model_curves()
-    panels = [p for k in ("static", "frf", "thermal") if k in curves
-              for p in (("frf", "phase") if k == "frf" else (k,))]
-    fig, axes = subplots(len(panels), 1, squeeze=False,
+    symbol, unit = _FRF[curves["frf"]["kind"]] if "frf" in curves else ("", "")
+    # panel -> (data set, its data and model drawn, their unit, label, legend, colour)
+    spec = {"static": ("static", lambda c: (c["data"], c["model"]), "V",
+                       ("bridge output", "V_o"), "static data", 0),
+            "frf": ("frf", lambda c: (np.abs(c["data"]), np.abs(c["model"])), unit,
+                    ("response per base acceleration", f"|{symbol}|"), "FRF data", 0),
+            "phase": ("frf", _phases, "deg", ("phase", rf"\angle({symbol})"), "FRF data", 0),
+            "thermal": ("thermal", lambda c: (np.sqrt(c["data"]), np.sqrt(c["model"])),
+                        "V/sqrt(Hz)", ("output noise density", r"\sqrt{S_V}"),
+                        "thermal spectrum", 2)}
+    panels = [p for p, v in spec.items() if v[0] in curves]
+    fig, axes = subplots(len(panels), 1, squeeze=False, grid="both",
                          figsize=(7.5, 1.0 + 2.6 * len(panels)))
-    ax = dict(zip(panels, axes[:, 0]))
-    if "static" in ax:
-        c, a = curves["static"], ax["static"]
-        xf, xu = si_scale(np.concatenate([c["x"], c["model_x"]]), "N")
-        yf, yu = si_scale(np.concatenate([c["data"], c["model"]]), "V")
-        _draw(a, c, xf, c["data"] * yf, c["model"] * yf, "static data")
-        a.set_xlabel(axis_label("reference force", "f", xu))
-        a.set_ylabel(axis_label("bridge output", "V_o", yu))
-    if "frf" in ax:
-        c = curves["frf"]
-        symbol, unit = _FRF[c["kind"]]
-        ff, fu = si_scale(np.concatenate([c["x"], c["model_x"]]), "Hz", log=True)
-        gf, gu = si_scale(np.abs(np.concatenate([c["data"], c["model"]])), unit)
-        _draw(ax["frf"], c, ff, np.abs(c["data"]) * gf, np.abs(c["model"]) * gf, "FRF data",
-              draw="loglog")
-        ax["frf"].set_ylabel(axis_label("response per base acceleration", f"|{symbol}|", gu))
-        model_phase = np.degrees(np.unwrap(np.angle(c["model"])))
-        data_phase = np.degrees(np.unwrap(np.angle(c["data"])))
-        # a phase near +-180 degrees unwraps to either side: the data are drawn on
-        # the model's turn
-        turn = np.interp(c["x"], c["model_x"], model_phase) - data_phase
-        data_phase = data_phase + 360.0 * np.round(np.median(turn) / 360.0)
-        _draw(ax["phase"], c, ff, data_phase, model_phase, "FRF data", draw="semilogx")
-        ax["phase"].set_ylabel(axis_label("phase", rf"\angle({symbol})", "\u00b0"))
-        for a in (ax["frf"], ax["phase"]):
-            a.set_xlabel(axis_label("frequency", "f", fu))
-    if "thermal" in ax:
-        c, a = curves["thermal"], ax["thermal"]
-        ff, fu = si_scale(np.concatenate([c["x"], c["model_x"]]), "Hz", log=True)
-        data, model = np.sqrt(c["data"]), np.sqrt(c["model"])
-        df, du = si_scale(np.concatenate([data, model]), "V/sqrt(Hz)", log=True)
-        _draw(a, c, ff, data * df, model * df, "thermal spectrum", 2, draw="loglog")
-        a.set_xlabel(axis_label("frequency", "f", fu))
-        a.set_ylabel(axis_label("output noise density", r"\sqrt{S_V}", du))
-    for a in ax.values():
-        a.grid(alpha=0.3, which="both")
-        _plain_log_ticks(a)
+    for a, p in zip(axes[:, 0], panels):
+        kind, drawn, yunit, (words, sym), label, i = spec[p]
+        c, static = curves[kind], p == "static"
+        data, model = drawn(c)
+        xf, xu = si_scale(np.concatenate([c["x"], c["model_x"]]), "N" if static else "Hz",
+                          log=not static)
+        yf, yu = si_scale(np.concatenate([data, model]), yunit, log=p == "thermal")
+        draw = {"static": a.plot, "phase": a.semilogx}.get(p, a.loglog)
+        many = {"marker": ".", "ms": 2.5} if c["x"].size > 100 else {
+            "marker": "o", "ms": 3.5, "mfc": "none"}  # dots when there are many points
+        draw(c["x"] * xf, data * yf, label=label, ls="none", color=COLORS[i], **many)
+        draw(c["model_x"] * xf, model * yf, label="fitted model", lw=1.2, **series_style(1))
+        a.set_xlabel(axis_label("reference force", "f", xu) if static
+                     else axis_label("frequency", "f", xu))
+        a.set_ylabel(axis_label(words, sym, yu))
+        readable_log_ticks(a)
         legend_outside(a)
     model = describe_model(f"DPM-{result.n_modes}", form="static-correction")
     what = {"static": "static data: the exact static gain $C_{pz} D_2$ and a bridge offset",

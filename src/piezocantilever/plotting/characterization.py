@@ -7,26 +7,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._base import (COLORS, REFERENCE, axis_label, format_value, integer_ticks, legend_outside,
-                    series_style, set_caption, si_scale, subplots)
+from ._base import (COLORS, DASHED, REFERENCE, axis_label, format_value, integer_ticks,
+                    legend_outside, series_style, set_caption, si_scale, subplots, zero_line)
+from ._labels import LAWS, PARAMETERS, values_text
 
 __all__ = ["plot_identification", "plot_batch_histogram", "plot_batch_map"]
 
 _SEGMENTS = (("approach", 0), ("dwell", 5), ("retract", 1))
-_NAMES = {"spring": "spring", "kelvin-voigt": "Kelvin-Voigt", "hertz": "Hertz paraboloid",
-          "sneddon-sphere": "Sneddon sphere", "cone": "cone", "pyramid": "four-sided pyramid"}
-_SYMBOLS = {"stiffness": "$k_s$", "damping": "$c_s$", "reduced_modulus": "$E^*$",
-            "youngs_modulus": "$E$", "contact_point": r"$\delta_0$"}
-_QUANTITY_WORDS = {"stiffness": ("sample stiffness", "k_s"),
-                   "reduced_modulus": ("reduced modulus", "E^*"),
-                   "youngs_modulus": ("Young's modulus", "E")}
-
-
-def _values_text(ident) -> str:
-    """``E* = 2.040 ± 0.007 MPa, delta_0 = ...``: the fitted values with their 1 sigma."""
-    return ", ".join(f"{sym} = " + format_value(ident.values[k], ident.units.get(k, ""),
-                                                uncertainty=ident.uncertainties.get(k))
-                     for k, sym in _SYMBOLS.items() if ident.values.get(k) is not None)
 
 
 def _segments(ax, c, force, scale, kind: str = "", **style) -> None:
@@ -58,21 +45,21 @@ def plot_identification(ident):
     else:
         ax[0].plot(ident.indentation * d_f, ident.force * f_f, ".", ms=2, alpha=0.4,
                    color=COLORS[0], label=kind)
-    law = _NAMES.get(ident.model, ident.model)
+    law = LAWS.get(ident.model, ident.model)
     if c and "law_indentation" in c:
         ax[0].plot(c["law_indentation"] * d_f, c["law_force"] * f_f, label=f"fit: {law}",
                    **dict(series_style(3), lw=1.6))
     elif ident.fitted.size:
         ax[0].plot(ident.indentation * d_f, ident.fitted * f_f, ".", ms=1, color=COLORS[3],
                    label=f"fit: {law}")
-    ax[0].axvline(0.0, **dict(REFERENCE, lw=0.8, ls="--"), label=r"contact point $\delta_0$")
+    ax[0].axvline(0.0, **dict(DASHED, lw=0.8), label=r"contact point $\delta_0$")
     ax[0].axhline(0.0, color=REFERENCE["color"], lw=0.5)
     ax[0].set_ylabel(axis_label("force less baseline", "f - f_b", f_u))
     ax[0].set_xlabel(axis_label("indentation", r"d = \delta - \delta_0", d_u))
     legend_outside(ax[0], markerscale=4)
     _zoom_to_contact(ax[0], ident, d_f)
     r_f, r_u = si_scale(ident.residuals, "N")
-    ax[1].axhline(0.0, **dict(REFERENCE, lw=0.8))
+    zero_line(ax[1])
     ax[1].plot(ident.indentation * d_f, ident.residuals * r_f, ".", ms=1.5, alpha=0.5,
                color=COLORS[0], label="fitted points")
     ax[1].set_ylabel(axis_label("residual", None, r_u))
@@ -84,16 +71,15 @@ def plot_identification(ident):
         _segments(ax[2], c, raw, (d_f, b_f), ms=1.2)
         ax[2].plot(c["indentation"] * d_f, c["baseline"] * b_f, label="baseline",
                    **dict(REFERENCE, lw=1.0))
-        ax[2].axvline(0.0, **dict(REFERENCE, lw=0.8, ls="--"))
+        ax[2].axvline(0.0, **dict(DASHED, lw=0.8))
         ax[2].set_ylabel(axis_label("force as read", "f", b_u))
         ax[2].set_xlabel(axis_label("tip position from the contact point",
                                     r"\delta - \delta_0", d_u))
         legend_outside(ax[2], markerscale=4)
-    for a in ax:
-        a.grid(alpha=0.3)
     flags = ", ".join(ident.quality.get("flags", [])) or "none"
-    model = (f"fitted (1 sigma): {_values_text(ident)}; quality "
-             f"{ident.quality.get('score', 0):.2f}, flags: {flags}") if ident.ok else ident.status
+    model = (f"fitted (1 sigma): {values_text(ident.values, ident.units, ident.uncertainties)}"
+             f"; quality {ident.quality.get('score', 0):.2f}, flags: {flags}"
+             ) if ident.ok else ident.status
     set_caption(fig, f"{ident.source or 'record'}: force against indentation, {law} law, "
                 f"{ident.segment}", model=model)
     return fig
@@ -123,9 +109,9 @@ def _zoom_to_contact(ax, ident, d_f: float) -> None:
     ax.set_xlim(max(left, lo - 0.6 * span), min(right, hi + 0.1 * span))
 
 
-def _label(key: str, unit: str, scale_unit: str) -> str:
-    words, sym = _QUANTITY_WORDS.get(key, (key.replace("_", " "), None))
-    return axis_label(words, sym, scale_unit)
+def _label(key: str, shown: str) -> str:
+    words, sym, _ = PARAMETERS.get(key, (key.replace("_", " "), None, ""))
+    return axis_label(words, sym, shown)
 
 
 def plot_batch_histogram(batch):
@@ -145,16 +131,15 @@ def plot_batch_histogram(batch):
             ax.set_xscale("log")
         else:
             ax.ticklabel_format(axis="x", useOffset=False, style="plain")
-        ax.axvline(mid, **dict(REFERENCE, lw=1.2, ls="--"), label="median")
+        ax.axvline(mid, **DASHED, label="median")
         legend_outside(ax)
-    ax.set_xlabel(_label(key, unit, shown))
+    ax.set_xlabel(_label(key, shown))
     ax.set_ylabel(axis_label("curves", None, "-"))
     integer_ticks(ax.yaxis)
-    ax.grid(alpha=0.3)
     model = batch.options.model if batch.options is not None else ""
     med = format_value(float(np.median(vals)), unit) if vals.size else "none"
     set_caption(fig, f"{vals.size} of {batch.n_curves} curves identified, "
-                f"{key.replace('_', ' ')} median {med}", model=f"{_NAMES.get(model, model)} law")
+                f"{key.replace('_', ' ')} median {med}", model=f"{LAWS.get(model, model)} law")
     return fig
 
 
@@ -169,11 +154,11 @@ def plot_batch_map(batch):
     v_f, v_u = si_scale(v, unit)
     sc = ax.scatter(xy[:, 0] * x_f, xy[:, 1] * x_f, c=v * v_f, s=60, marker="s",
                     cmap="viridis")
-    fig.colorbar(sc, ax=ax, label=_label(key, unit, v_u))
+    fig.colorbar(sc, ax=ax, label=_label(key, v_u))
     ax.set_xlabel(axis_label("position", "x", x_u))
     ax.set_ylabel(axis_label("position", "y", x_u))
     ax.set_aspect("equal", adjustable="datalim")
     model = batch.options.model
     set_caption(fig, f"{key.replace('_', ' ')} over the map, {v.size} curves",
-                model=f"{_NAMES.get(model, model)} law")
+                model=f"{LAWS.get(model, model)} law")
     return fig

@@ -7,20 +7,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._base import (REFERENCE, axis_label, describe_model, format_value, legend_outside,
-                    series_style, set_caption, si_scale, subplots, time_scale)
+from ..io.naming import key
+from ._base import (COLORS, DASHED, REFERENCE, axis_label, describe_model, format_value,
+                    legend_outside, panel_title, series_style, set_caption, si_scale,
+                    subplots, time_scale, zero_line)
+from ._labels import LAWS, PARAMETERS, values_text
 
 __all__ = ["plot_loop", "plot_loop_comparison", "plot_characterization", "loop_caption"]
 
 _CONTROLLERS = {"mrcpe": "MRC-PE", "pi": "PI"}
 _ESTIMATORS = {"kalman": "Kalman", "lpm": "LPM", "inverse": "inverse",
                "observer": "observer-based inverse", "offline": "offline"}
-# sample kind -> (name, its to_dict() keys with symbol and SI unit) in the caption
-_SAMPLE_FIELDS = {
-    "spring": ("spring", (("stiffness_n_per_m", "$k_s$", "N/m"),)),
-    "kelvin-voigt": ("Kelvin-Voigt", (("stiffness_n_per_m", "$k_s$", "N/m"),
-                                      ("damping_n_s_per_m", "$c_s$", "N s/m"))),
-    "hertz": ("Hertz", (("modulus_pa", "$E^*$", "Pa"), ("tip_radius_m", "$R$", "m")))}
+# sample kind -> its parameters (:data:`PARAMETERS`) in the caption
+_SAMPLE_FIELDS = {"spring": ("stiffness",), "kelvin-voigt": ("stiffness", "damping"),
+                  "hertz": ("modulus", "tip_radius")}
 
 
 def _block_mean(x: np.ndarray, w: int) -> np.ndarray:
@@ -31,10 +31,9 @@ def _block_mean(x: np.ndarray, w: int) -> np.ndarray:
 def _sample_text(sample: dict) -> str:
     """A sample's ``to_dict()`` (unit-suffixed SI keys) in words."""
     kind = sample.get("kind", "")
-    name, fields = _SAMPLE_FIELDS.get(kind, (kind, ()))
-    if fields and all(sample.get(k) is not None for k, _, _ in fields):
-        return f"{name} sample " + ", ".join(f"{sym} = {format_value(sample[k], unit)}"
-                                             for k, sym, unit in fields)
+    values = {k: sample.get(key(k, PARAMETERS[k][2])) for k in _SAMPLE_FIELDS.get(kind, ())}
+    if values and None not in values.values():
+        return f"{LAWS[kind]} sample " + values_text(values, {})
     return f"{kind} sample" if kind else "sample"
 
 
@@ -76,15 +75,15 @@ def plot_loop(result):
     ax[0].plot(t * tf, ft * ff, lw=1.0, label="true $f$", **series_style(0))
     ax[0].plot(t * tf, fe * ff, lw=0.7, alpha=0.8, label=r"estimated $\hat f$",
                **series_style(1))
-    ax[0].plot(t * tf, fd * ff, label="desired $f_d$", **dict(REFERENCE, lw=1.2, ls="--"))
+    ax[0].plot(t * tf, fd * ff, label="desired $f_d$", **DASHED)
     ax[0].set_ylabel(axis_label("tip force", None, fu))
     track, est = ft - fd, fe - ft
     ef, eu = si_scale(track, "N")
     w = max(t.size // 100, 1)  # means over 1 % of the record show a bias under the noise
     tb, track_mean, est_mean = (_block_mean(x, w) for x in (t, track, est))
-    ax[1].axhline(0.0, **dict(REFERENCE, lw=0.8))
+    zero_line(ax[1])
     ax[1].plot(t * tf, track * ef, lw=0.5, alpha=0.35, label="tracking $f - f_d$",
-               color=series_style(0)["color"])
+               color=COLORS[0])
     ax[1].plot(tb * tf, track_mean * ef, lw=1.4, label="tracking, mean over\n1 % of the record",
                **series_style(0))
     ax[1].plot(tb * tf, est_mean * ef, lw=1.4, label="estimation $\\hat f - f$,\nsame mean",
@@ -99,11 +98,11 @@ def plot_loop(result):
     ax[2].set_ylabel(axis_label("advance", r"a - z_s(0)", au))
     u = result["stage_command"]
     uf, uu = si_scale(u, "V")
-    ax[3].plot(t * tf, u * uf, lw=0.6, color=series_style(2)["color"])
+    ax[3].plot(t * tf, u * uf, lw=0.6, color=COLORS[2])
     ax[3].set_ylabel(axis_label("stage command", "u", uu))
     ax[3].set_xlabel(axis_label("time", "t", tu))
     for i, a in enumerate(ax):
-        a.set_title(f"({'abcd'[i]})", fontsize=9, loc="left")
+        panel_title(a, f"({'abcd'[i]})")
         if i < 3:
             legend_outside(a)
     fig.align_ylabels(ax)
@@ -121,8 +120,7 @@ def plot_loop_comparison(results: dict, *, title: str = ""):
     fig, ax = subplots(2, 1, sharex=True, figsize=(7.5, 5.8))
     ff, fu = si_scale(first["desired_force"], "N")
     ef, eu = si_scale(np.concatenate([r.error() for r in results.values()]), "N")
-    ax[0].plot(first.t * tf, first["desired_force"] * ff, label="desired $f_d$",
-               **dict(REFERENCE, lw=1.2, ls="--"))
+    ax[0].plot(first.t * tf, first["desired_force"] * ff, label="desired $f_d$", **DASHED)
     for i, (label, r) in enumerate(results.items()):
         st = series_style(i)
         ax[0].plot(r.t * tf, r["true_force"] * ff, lw=0.8, label=label, **st)
@@ -139,12 +137,6 @@ def plot_loop_comparison(results: dict, *, title: str = ""):
 
 _LAWS = {"spring": "$f = k_s d$", "kelvin-voigt": r"$f = k_s d + c_s \dot d$",
          "hertz": r"$f = \frac{4}{3} E^* \sqrt{R}\, d^{3/2}$"}
-# identified parameter -> (symbol, SI unit); the baseline terms are nuisance
-_PARAMETERS = {"stiffness": ("$k_s$", "N/m"), "damping": ("$c_s$", "N s/m"),
-               "modulus": ("$E^*$", "Pa"), "reduced_modulus": ("$E^*$", "Pa"),
-               "youngs_modulus": ("$E$", "Pa"), "contact_point": (r"$\delta_0$", "m")}
-_SAMPLE_NAMES = {"spring": "spring", "kelvin-voigt": "Kelvin-Voigt", "hertz": "Hertz",
-                 "sneddon-sphere": "Sneddon sphere", "cone": "cone", "pyramid": "pyramid"}
 
 
 def plot_characterization(ident, *, force_model: str | None = None):
@@ -159,28 +151,23 @@ def plot_characterization(ident, *, force_model: str | None = None):
     f_f, f_u = si_scale(ident.force, "N")
     r_f, r_u = si_scale(ident.residuals, "N")
     d = ident.indentation * d_f
-    ax[0].plot(d, ident.force * f_f, ".", ms=2, alpha=0.4, label="measured",
-               color=series_style(0)["color"])
-    name = _SAMPLE_NAMES.get(ident.model, ident.model)
+    ax[0].plot(d, ident.force * f_f, ".", ms=2, alpha=0.4, label="measured", color=COLORS[0])
+    name = LAWS.get(ident.model, ident.model)
     law = _LAWS.get(ident.model, f"({name} law)")
     if ident.model == "kelvin-voigt":  # the fit depends on the rate too: a loop, not a curve
-        ax[0].plot(d, ident.fitted * f_f, ".", ms=1, label=f"fit {law}",
-                   color=series_style(3)["color"])
+        ax[0].plot(d, ident.fitted * f_f, ".", ms=1, label=f"fit {law}", color=COLORS[3])
     else:
         order = np.argsort(d)
         ax[0].plot(d[order], ident.fitted[order] * f_f, lw=1.3, label=f"fit {law}",
                    **series_style(3))
     ax[0].set_ylabel(axis_label("estimated tip force", r"\hat f", f_u))
     legend_outside(ax[0], markerscale=4)
-    ax[1].axhline(0.0, **dict(REFERENCE, lw=0.8))
-    ax[1].plot(d, ident.residuals * r_f, ".", ms=2, alpha=0.4, color=series_style(0)["color"])
+    zero_line(ax[1])
+    ax[1].plot(d, ident.residuals * r_f, ".", ms=2, alpha=0.4, color=COLORS[0])
     ax[1].set_ylabel(axis_label("residual", r"\hat f - f_\mathrm{fit}", r_u))
     ax[1].set_xlabel(axis_label("indentation", "d", d_u))
-    units = getattr(ident, "units", None) or {}
-    model = "identified (1 sigma): " + ", ".join(
-        f"{_PARAMETERS[k][0]} = " + format_value(v, units.get(k, _PARAMETERS[k][1]),
-                                                 uncertainty=ident.uncertainties.get(k))
-        for k, v in ident.values.items() if k in _PARAMETERS and v is not None)
+    model = "identified (1 sigma): " + values_text(
+        ident.values, getattr(ident, "units", None) or {}, ident.uncertainties)
     if force_model:
         model += f"; force from {force_model}"
     set_caption(fig, f"{name} sample: force against indentation", model=model)

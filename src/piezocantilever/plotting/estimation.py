@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ParameterError
-from ._base import (REFERENCE, axis_label, describe_model, legend_outside, series_style,
-                    set_caption, si_scale, subplots, time_scale)
+from ._base import (COLORS, DASHED, axis_label, describe_model, legend_outside, series_style,
+                    set_caption, si_scale, subplots, time_scale, zero_line)
 
 __all__ = ["plot_force_estimate", "plot_estimator_comparison", "plot_estimation_errors"]
 
@@ -30,49 +30,46 @@ def plot_force_estimate(estimate, *, voltage=None, true_force=None, title: str |
         ``voltage`` or ``true_force`` does not have the shape of ``estimate.t``.
     """
     t, f_hat = np.asarray(estimate.t, dtype=float), np.asarray(estimate.force, dtype=float)
-    arrays = {}
-    for name, x in (("voltage", voltage), ("true_force", true_force)):
-        if x is not None:
-            x = np.asarray(x, dtype=float)
-            if x.shape != t.shape:
-                raise ParameterError(f"{name} has shape {x.shape}; the estimate's time has "
+    arrays = {name: np.asarray(x, dtype=float) for name, x in
+              (("voltage", voltage), ("true_force", true_force)) if x is not None}
+    for name, x in arrays.items():
+        if x.shape != t.shape:
+            raise ParameterError(f"{name} has shape {x.shape}; the estimate's time has "
                                  f"shape {t.shape}")
-            arrays[name] = x
-    panels = ["voltage"] * ("voltage" in arrays) + ["force"] + ["error"] * ("true_force" in arrays)
-    ratios = {"voltage": 2, "force": 3, "error": 2}
+    truth = arrays.get("true_force")
+    panels = {"voltage": 2} if voltage is not None else {}
+    panels |= {"force": 3, **({"error": 2} if truth is not None else {})}
     fig, axes = subplots(len(panels), 1, sharex=True, squeeze=False,
                          figsize=(7.5, 1.2 + 1.9 * len(panels)),
-                         gridspec_kw={"height_ratios": [ratios[p] for p in panels]})
+                         gridspec_kw={"height_ratios": list(panels.values())})
     ax = dict(zip(panels, axes[:, 0]))
     tf, tu = time_scale(t)
     if "voltage" in ax:
         vf, vu = si_scale(arrays["voltage"], "V")
-        ax["voltage"].plot(t * tf, arrays["voltage"] * vf, lw=0.7, color=series_style(2)["color"])
+        ax["voltage"].plot(t * tf, arrays["voltage"] * vf, lw=0.7, color=COLORS[2])
         ax["voltage"].set_ylabel(axis_label("bridge output", "V_o", vu))
-    ff, fu = si_scale(np.concatenate([f_hat, *([arrays["true_force"]] if "true_force" in arrays
-                                               else [])]), "N")
+    ff, fu = si_scale(np.concatenate([f_hat] + ([] if truth is None else [truth])), "N")
     a = ax["force"]
-    if "true_force" in arrays:
-        a.plot(t * tf, arrays["true_force"] * ff, label="true $f$",
-               **dict(REFERENCE, lw=1.2, ls="--"))
+    if truth is not None:
+        a.plot(t * tf, truth * ff, label="true $f$", **DASHED)
     a.plot(t * tf, f_hat * ff, lw=0.9, label=r"estimated $\hat f$", zorder=3,
            **series_style(0))
     std = getattr(estimate, "force_std", None)
     if std is not None:
         std = np.asarray(std, dtype=float)
         a.fill_between(t * tf, (f_hat - std) * ff, (f_hat + std) * ff, alpha=0.3, lw=0,
-                       color=series_style(0)["color"], label=r"$\hat f \pm 1\sigma$")
+                       color=COLORS[0], label=r"$\hat f \pm 1\sigma$")
     a.set_ylabel(axis_label("tip force", None, fu))
     legend_outside(a)
     if "error" in ax:
-        err = f_hat - arrays["true_force"]
+        err = f_hat - truth
         ef, eu = si_scale(err, "N")
         e = ax["error"]
-        e.axhline(0.0, **dict(REFERENCE, lw=0.8))
+        zero_line(e)
         e.plot(t * tf, err * ef, lw=0.7, label=r"$\hat f - f$", **series_style(0))
         if std is not None:
-            e.fill_between(t * tf, -std * ef, std * ef, alpha=0.25, lw=0,
-                           color=series_style(1)["color"], label=r"$\pm 1\sigma$")
+            e.fill_between(t * tf, -std * ef, std * ef, alpha=0.25, lw=0, color=COLORS[1],
+                           label=r"$\pm 1\sigma$")
         e.set_ylabel(axis_label("estimation error", r"\hat f - f", eu))
         legend_outside(e)
     axes[-1, 0].set_xlabel(axis_label("time", "t", tu))
@@ -110,8 +107,8 @@ def plot_estimator_comparison(t, forces, estimates, *, windows=None, truth: str 
         for i, lb in enumerate(labels):
             a.plot(t[w] * tf, est[lb] * ff, lw=0.9, label=lb, **series_style(i))
             b.plot(t[w] * tf, (est[lb] - f) * ef, lw=0.9, label=lb, **series_style(i))
-        a.plot(t[w] * tf, f * ff, label="true force", **dict(REFERENCE, lw=1.2, ls="--"))
-        b.axhline(0.0, **dict(REFERENCE, lw=0.8))
+        a.plot(t[w] * tf, f * ff, label="true force", **DASHED)
+        zero_line(b)
         a.set_ylabel(axis_label(f"{name}: tip force", "f", fu))
         b.set_ylabel(axis_label("error", r"\hat f - f", eu))
     for a in axes[-1]:
@@ -132,17 +129,15 @@ def plot_estimation_errors(errors, *, title: str | None = None, model: str | Non
     labels = list(next(iter(errors.values())))
     values = np.array([[errors[s][lb] for lb in labels] for s in tests], dtype=float)
     factor, unit = si_scale(values, "N", log=True)
-    fig, ax = subplots(figsize=(8.5, 4.0))
+    fig, ax = subplots(figsize=(8.5, 4.0), grid="y")
     width = 0.8 / len(labels)
     x = np.arange(len(tests))
     for i, lb in enumerate(labels):
         ax.bar(x + (i - (len(labels) - 1) / 2) * width, values[:, i] * factor, width,
-               label=lb, color=series_style(i)["color"])
+               label=lb, color=COLORS[i % len(COLORS)])
     ax.set_xticks(x, tests)
     ax.set_yscale("log")
     ax.set_ylabel(axis_label("rms estimation error", r"(\hat f - f)_\mathrm{rms}", unit))
-    ax.grid(alpha=0.3, axis="y", which="both")
-    ax.grid(False, axis="x")
     legend_outside(ax)
     set_caption(fig, title or "Estimation error of each estimator on each test force",
                 model=model)

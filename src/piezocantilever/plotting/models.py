@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._base import (REFERENCE, axis_label, describe_model, integer_ticks, legend_outside,
-                    series_style, set_caption, si_scale, signal_label, subplots, time_scale)
+from ._base import (COLORS, REFERENCE, axis_label, describe_model, integer_ticks,
+                    legend_outside, panel_title, series_style, set_caption, si_scale,
+                    signal_label, subplots, time_scale)
 
 __all__ = ["plot_simulation", "plot_fig6", "plot_convergence", "plot_bode"]
 
@@ -29,7 +30,7 @@ def plot_simulation(result, *, outputs=None, ax=None):
     tf, tu = time_scale(result.t)
     for a, n in zip(axes, names):
         factor, shown = si_scale(result[n], units.get(n, ""))
-        a.plot(result.t * tf, result[n] * factor, lw=1.0, color=series_style(0)["color"])
+        a.plot(result.t * tf, result[n] * factor, lw=1.0, color=COLORS[0])
         a.set_ylabel(signal_label(n, shown))
     axes[-1].set_xlabel(axis_label("time", "t", tu))
     set_caption(fig, "Simulated response", model=describe_model(result.model_name)
@@ -112,11 +113,11 @@ def _fig6_static(a, b, res, names: list, style: dict) -> None:
         b.plot(res.experiment_forces * ff, (v - exp_exact) * df, **kw)
     a.set_xlabel(axis_label("tip force", "f", fu))
     a.set_ylabel(axis_label("steady-state bridge output", "V_o", vu))
-    a.set_title("(a) steady state against force", fontsize=9, loc="left")
+    panel_title(a, "(a) steady state against force")
     b.set_xlabel(axis_label("tip force", "f", fu))
     b.set_ylabel(axis_label("model minus exact PDE", r"V_o - V_{o,\mathrm{exact}}", du))
-    b.set_title("(b) departure from the exact PDE" + (
-        f" ({', '.join(far)} off scale)" if far else ""), fontsize=9, loc="left")
+    panel_title(b, "(b) departure from the exact PDE"
+                + (f" ({', '.join(far)} off scale)" if far else ""))
 
 
 def _fig6_steps(c, d, res, names: list, style: dict, period: float) -> None:
@@ -139,10 +140,8 @@ def _fig6_steps(c, d, res, names: list, style: dict, period: float) -> None:
                    label="exact PDE, steady state")
         ax.set_xlabel(axis_label("time", "t", tu))
         ax.set_ylabel(axis_label("bridge output", "V_o", su))
-    c.set_title(f"(c) {res.step_force * 1e9:g} nN force step: first oscillations",
-                fontsize=9, loc="left")
-    d.set_title("(d) whole record, envelope over each period of mode 1", fontsize=9,
-                loc="left")
+    panel_title(c, f"(c) {res.step_force * 1e9:g} nN force step: first oscillations")
+    panel_title(d, "(d) whole record, envelope over each period of mode 1")
 
 
 def plot_convergence(res):
@@ -151,7 +150,7 @@ def plot_convergence(res):
     static error |G_n(0) / G(0) - 1|; (b) the largest frequency-response error
     below f_n / 2, relative to the static gain. Values at round-off are drawn
     at 1e-16."""
-    fig, (a, b) = subplots(1, 2, figsize=(11, 4.4))
+    fig, (a, b) = subplots(1, 2, figsize=(11, 4.4), grid="both")
     floor = 1e-16
     for i, (form, err) in enumerate(res.static_error.items()):
         style = series_style(i, markers=True, markevery=1)
@@ -160,11 +159,10 @@ def plot_convergence(res):
     a.set_ylabel(axis_label("static error", r"|G_n(0)/G(0) - 1|", "-"))
     b.set_ylabel(axis_label("frequency-response error",
                             r"\max |G_n - G| / |G(0)|", "-"))
-    a.set_title("(a) static gain", fontsize=9, loc="left")
-    b.set_title("(b) 100 Hz to $f_n/2$", fontsize=9, loc="left")
+    panel_title(a, "(a) static gain")
+    panel_title(b, "(b) 100 Hz to $f_n/2$")
     for ax in (a, b):
         ax.set_xlabel(axis_label("number of modes", "n", "-"))
-        ax.grid(alpha=0.3, which="both")
         integer_ticks(ax.xaxis)
         ax.axhline(floor, color="0.4", lw=0.8, ls=":")
     a.plot([], [], color="0.4", lw=0.8, ls=":", label="round-off floor, 1e-16")
@@ -183,7 +181,7 @@ def plot_bode(res, *, loss_factor: float | None = None):
     default the result's) is stated in the legend and the caption."""
     if loss_factor is None:
         loss_factor = getattr(res, "loss_factor", None)
-    fig, (a, b) = subplots(2, 1, sharex=True, figsize=(7.5, 7.2))
+    fig, (a, b) = subplots(2, 1, sharex=True, figsize=(7.5, 7.2), grid="both")
     fq, fu = si_scale(res.freq_hz, "Hz", log=True)
     models = [k for k in res.response if k != "exact"]
     for k, g in res.response.items():
@@ -197,8 +195,6 @@ def plot_bode(res, *, loss_factor: float | None = None):
     a.set_ylabel(axis_label("gain", r"|G_f| = |V_o / f|", "V/N"))
     b.set_ylabel(axis_label("phase", r"\angle G_f", "\u00b0"))
     b.set_xlabel(axis_label("frequency", "f", fu))
-    for ax in (a, b):
-        ax.grid(alpha=0.3, which="both")
     legend_outside(fig, ncols=6)
     damping = ("DPM-n in the classical form; modal viscous damping for the DPM and LPM, "
                + ("hysteretic damping for the exact PDE" if loss_factor is None else

@@ -7,8 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._base import (REFERENCE, axis_label, describe_model, format_value, legend_outside,
-                    readable_log_ticks, series_style, set_caption, si_scale, subplots)
+from ._base import (COLORS, REFERENCE, axis_label, describe_model, format_value,
+                    legend_outside, readable_log_ticks, series_style, set_caption, si_scale,
+                    subplots)
 
 __all__ = ["plot_noise_budget", "plot_resolution", "plot_mdf_bandwidth", "plot_bias_tradeoff"]
 
@@ -61,7 +62,7 @@ def plot_noise_budget(budget, *, ax=None, title: str | None = None):
         axes[1].loglog(f * ff, fd * nf, label=r"total, referred through $G_f$", **REFERENCE)
         axes[1].set_ylabel(axis_label("force noise density", r"\sqrt{S_V} / |G_f|", nu))
         legend_outside(axes[1])
-        readable_log_ticks(axes[1].yaxis)
+        readable_log_ticks(axes[1])
     axes[-1].set_xlabel(axis_label("frequency", "f", fu))
     for a in axes:
         a.grid(alpha=0.3, which="both")
@@ -84,16 +85,14 @@ def plot_resolution(res):
     names = list(res.rms)
     values = np.array([res.rms[k] for k in names] + [res.total_rms], dtype=float)
     factor, unit = si_scale(values, "V")
-    fig, ax = subplots(figsize=(7.5, 4.2))
-    colors = [series_style(i)["color"] for i in range(len(names))] + [REFERENCE["color"]]
+    fig, ax = subplots(figsize=(7.5, 4.2), grid="y")
+    colors = [COLORS[i % len(COLORS)] for i in range(len(names))] + [REFERENCE["color"]]
     ticks = [_NAMES.get(k, k.replace("_", " ")).replace("thermomechanical", "thermo-\nmechanical")
              for k in names] + ["total"]
     bars = ax.bar(ticks, values * factor, color=colors)
     ax.bar_label(bars, labels=[f"{v * factor:.3g}" for v in values], fontsize=8, padding=2)
     ax.set_ylabel(axis_label("rms output noise over the band", r"V_\mathrm{rms}", unit))
     ax.margins(y=0.15)
-    ax.grid(alpha=0.3, axis="y")
-    ax.grid(False, axis="x")
     mdf = (f"minimum detectable force {format_value(res.mdf_dynamic, 'N')} through $G_f$, "
            f"{format_value(res.mdf_static, 'N')} through the static gain, "
            f"{format_value(res.mdf_lumped, 'N')} through the LPM's gain")
@@ -112,12 +111,11 @@ def plot_mdf_bandwidth(f_hi, curves, *, f_lo: float = 1.0, n_modes: int | None =
     ys = {k: np.asarray(v, dtype=float) for k, v in curves.items()}
     ff, fu = si_scale(f, "Hz", log=True)
     mf, mu = si_scale(np.concatenate(list(ys.values())), "N", log=True)
-    fig, ax = subplots(figsize=(7.5, 4.4))
+    fig, ax = subplots(figsize=(7.5, 4.4), grid="both")
     for i, (label, y) in enumerate(ys.items()):
         ax.loglog(f * ff, y * mf, lw=1.3, label=label, **series_style(i, markers=True))
     ax.set_xlabel(axis_label("upper band edge", r"f_\mathrm{hi}", fu))
     ax.set_ylabel(axis_label("minimum detectable force", r"f_\mathrm{min}", mu))
-    ax.grid(alpha=0.3, which="both")
     legend_outside(ax)
     set_caption(fig, title or f"Minimum detectable force over {format_value(f_lo, 'Hz')} to "
                 "$f_\\mathrm{hi}$", model=_referred(n_modes) + "; the static and lumped "
@@ -134,7 +132,7 @@ def plot_bias_tradeoff(tradeoff, *, band=None):
     vb, mdf, power = (np.asarray(v, dtype=float) for v in (
         tradeoff.bias, tradeoff.mdf_dynamic, tradeoff.power_per_arm))
     band = tradeoff.band if band is None else band
-    fig, ax = subplots(figsize=(7, 4.6))
+    fig, ax = subplots(figsize=(7, 4.6), grid="both")
     mf, mu = si_scale(mdf, "N", log=True)
     pf, pu = si_scale(power, "W", log=True)
     ax.loglog(vb, mdf * mf, lw=1.5, label="minimum detectable force" + (
@@ -143,12 +141,11 @@ def plot_bias_tradeoff(tradeoff, *, band=None):
               label="the same, through the static gain", **series_style(2))
     ax.set_xlabel(axis_label("bridge bias", "V_b", "V"))
     ax.set_ylabel(axis_label("minimum detectable force", r"f_\mathrm{min}", mu),
-                  color=series_style(0)["color"])
-    ax.grid(alpha=0.3, which="both")
+                  color=COLORS[0])
     ax2 = ax.twinx()
     ax2.loglog(vb, power * pf, lw=1.5, label=r"self-heating per arm $V_b^2/(4R)$",
                **series_style(1))
-    ax2.set_ylabel(axis_label("self-heating per arm", "P", pu), color=series_style(1)["color"])
+    ax2.set_ylabel(axis_label("self-heating per arm", "P", pu), color=COLORS[1])
     (h1, l1), (h2, l2) = ax.get_legend_handles_labels(), ax2.get_legend_handles_labels()
     legend_outside(fig, ncols=2, handles=h1 + h2, labels=l1 + l2)
     set_caption(fig, "Bias trade-off: force resolution against self-heating",
