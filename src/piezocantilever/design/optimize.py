@@ -341,26 +341,20 @@ class _Search:
         return min(pool, key=lambda o: o["objective"]), outs, bool(good)
 
 
-def _constraint_rows(cons: tuple, best: dict) -> list[dict]:
-    """Each constraint at the optimum: value, slack, whether active."""
-    vals = [best["eval"][c.quantity] for c in cons]
-    return [{"constraint": c.text or f"{c.quantity}{c.op}{c.limit}", "quantity": c.quantity,
-             "value": v, "limit": c.limit, "unit": _UNITS[c.quantity], "slack": c.slack(v),
-             "active": bool(abs(c.slack(v)) < 1e-3)} for c, v in zip(cons, vals)]
-
-
-def _bound_rows(prob: _Search, best: dict, length: float) -> list[dict]:
-    """The search bounds the optimum sits on, as active constraints (``end`` in
+def _report_rows(prob: _Search, best: dict, length: float) -> list[dict]:
+    """Each constraint at the optimum (value, slack, whether active), then the
+    search bounds the optimum sits on, as active constraints (``end`` in
     metres at the optimum's length ``length``)."""
-    rows = []
+    rows = [{"constraint": c.text or f"{c.quantity}{c.op}{c.limit}", "quantity": c.quantity,
+             "value": v, "limit": c.limit, "unit": _UNITS[c.quantity], "slack": c.slack(v),
+             "active": bool(abs(c.slack(v)) < 1e-3)}
+            for c in prob.cons for v in [best["eval"][c.quantity]]]
     for v, a, b, uv in zip(prob.vary, prob.lo, prob.hi, best["u"]):
         if uv < 1e-4 or uv > 1 - 1e-4:
             side, bound = ("lower", float(a)) if uv < 0.5 else ("upper", float(b))
-            if v == "end":  # searched as L2 / L: reported in metres, at the optimum's L
-                bound *= length
-            rows.append({"constraint": f"{side} bound of {v}", "quantity": v,
-                         "value": bound, "limit": bound, "unit": _UNITS[v], "slack": 0.0,
-                         "active": True})
+            bound *= length if v == "end" else 1.0  # searched as L2 / L
+            rows.append({"constraint": f"{side} bound of {v}", "quantity": v, "value": bound,
+                         "limit": bound, "unit": _UNITS[v], "slack": 0.0, "active": True})
     return rows
 
 
@@ -396,12 +390,12 @@ def optimize_design(sensor: Sensor, noise: NoiseModel, *, band, goal: str = "for
         best, outs, feasible = search.run("mdf_dpm", starts, seed, bar)
         best_l, _, _ = search.run("mdf_lumped", starts, seed, bar)
     sensor_opt, _ = search.design(best["u"])
-    con_rep = _constraint_rows(cons, best) + _bound_rows(search, best,
-                                                         sensor_opt.cantilever.length)
     nominal = evaluate_design(*_apply(sensor, noise, geometry, {}), band=band, points=points)
     return DesignResult(goal=goal, band=band, vary=vary, nominal=nominal,
                         optimum=best["eval"], lumped_optimum=best_l["eval"],
-                        constraints=tuple(con_rep), starts=tuple(
+                        constraints=tuple(_report_rows(search, best,
+                                                       sensor_opt.cantilever.length)),
+                        starts=tuple(
                             {"start": o["start"], "feasible": o["feasible"],
                              key("mdf_dpm", "N"): o["objective"], "iterations": o["iterations"],
                              "message": o["message"]} for o in outs),

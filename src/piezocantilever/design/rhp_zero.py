@@ -1,34 +1,10 @@
 """The real right-half-plane zero of the exact force-to-voltage map, for
-many resistor spans at once (docs/theory.md section 6).
-
-With x = xi L and s = sigma Omega, Omega = sqrt(EI / (m L^4)), the force
-response of the PDE of docs/theory.md section 2 solves W'''' = -sigma^2 W in xi.
-The clamped conditions W(0) = W'(0) = 0 leave W = a U(eps xi) + b V(eps xi)
-in the Krylov-Duncan functions S, T, U, V of eps xi, eps^4 = -sigma^2. The
-tip's bending moment W''(1) = 0 fixes (a, b) up to scale as (T(eps), -S(eps));
-the tip's shear condition (with the tip mass and the force) only sets that
-scale. So the slope difference Y = W'(xi2) - W'(xi1) vanishes where
-
-    T(eps) [T(eps xi2) - T(eps xi1)] - S(eps) [U(eps xi2) - U(eps xi1)] = 0,
-
-independent of the tip mass (the force and the tip inertia act at the same
-point). For real sigma > 0 put eps = kappa (1 + i), kappa = sqrt(sigma / 2):
-then S(eps) = cosh kappa cos kappa, U(p (1 + i)) = i sinh p sin p and
-T(p (1 + i)) = (1 + i) tau(p) / 2 with tau(p) = sinh p cos p + cosh p sin p,
-and the condition is the real equation
-
-    Z(kappa) = tau(kappa) [tau(kappa xi2) - tau(kappa xi1)] / 2
-               - cosh(kappa) cos(kappa) [sinh sin (kappa xi2) - sinh sin (kappa xi1)] = 0.
-
-Z ~ kappa^2 (xi2 - xi1)(2 - xi1 - xi2) > 0 near 0 (the static slope), and
-for large kappa Z ~ e^{kappa (1 + xi2)} sqrt(2) sin(kappa (1 - xi2) + pi/4) / 8,
-so a real zero exists near kappa (1 - xi2) = 3 pi / 4 unless the resistor
-reaches the tip. The zero is s = 2 kappa^2 Omega, and -s is one too (the
-undamped map is even in s). It is evaluated scaled by e^{-kappa (1 + xi2)},
-so it never overflows. Check: xi1 = 0, xi2 = 1/3 gives s = 6.0798 omega_1
-and xi2 = 0.2 gives 4.2151 omega_1 (docs/theory.md section 6: +6.08 and +4.22),
-equal to the sign changes of ``beam.exact.exact_transfer`` on the real axis
-(tested), with and without tip mass.
+many resistor spans at once: the first root kappa of docs/theory.md section
+6.3's Z(kappa) for xi1 = L1/L, xi2 = L2/L, the zero being s = 2 kappa^2 Omega
+(and -s). Z is evaluated scaled by e^{-kappa (1 + xi2)}, so it never
+overflows. For xi1 = 0 and xi2 = 1/3 or 0.2 it gives theory 6.3's 6.080 and
+4.215 omega_1, the sign changes of ``beam.exact.exact_transfer`` on the real
+axis (tested), with and without tip mass.
 """
 
 from __future__ import annotations

@@ -1,20 +1,16 @@
 """Vectorised design sweeps: the figures of merit of many cantilever designs
 at once (arrays of shape (n_designs,) on a
 :class:`~piezocantilever.parameters.SensorArrays`), from the Sensor's own
-closed forms:
-
-- the static tip stiffness k = 3 EI / L^3 (docs/theory.md section 9);
-- the natural frequencies f_i = lambda_i^2 sqrt(EI / (m L^4)) / (2 pi), the
-  lambda_i from the one tip-mass eigenvalue solver
-  (:func:`piezocantilever.beam.modes.eigenvalues`; docs/theory.md section 2);
-- the exact static sensitivity V/N = C_pz D2 (docs/theory.md sections 3-4),
-  which the static-correction DPM-n reproduces for every n;
-- the real right-half-plane zero of force to voltage (docs/theory.md
-  section 6, :mod:`piezocantilever.design.rhp_zero`);
-- in a fluid, Sader's resonance omega_R and quality factor of each mode
-  (docs/theory.md section 16.3), the values ``modes`` reports; f_i and the
-  RHP zero stay those in vacuum (the fluid load is known on the imaginary
-  axis only).
+closed forms: the static tip stiffness k = 3 EI / L^3 (docs/theory.md
+section 9); the natural frequencies f_i = lambda_i^2 sqrt(EI / (m L^4)) /
+(2 pi), the lambda_i from the one tip-mass eigenvalue solver
+(:func:`piezocantilever.beam.modes.eigenvalues`; section 2); the exact static
+sensitivity V/N = C_pz D2 (sections 3-4), which the static-correction DPM-n
+reproduces for every n; the real right-half-plane zero of force to voltage
+(section 6.3, :mod:`piezocantilever.design.rhp_zero`); in a fluid, Sader's
+resonance omega_R and quality factor of each mode (section 16.3), the values
+``modes`` reports, f_i and the RHP zero staying those in vacuum (the fluid
+load is known on the imaginary axis only).
 
 The eigenvalues depend on a design only through mu = m_t / (m L) and the
 zero through L1/L and L2/L, so each root-finding runs once per distinct
@@ -92,20 +88,11 @@ class SweepResult(Result):
         return self.frequencies_hz.shape[1]
 
     def quantity(self, name: str) -> np.ndarray:
-        """A result column by name (``f1_hz`` .. ``fn_hz`` too, and in a fluid
-        ``fluid_f1_hz`` .., ``quality_factor_1`` ..), shape (n_designs,)."""
-        if name in QUANTITIES:
-            return getattr(self, name)
-        for prefix, suffix, values in (("f", "_hz", self.frequencies_hz),
-                                       ("fluid_f", "_hz", self.fluid_frequencies_hz),
-                                       ("quality_factor_", "", self.quality_factors)):
-            digits = name[len(prefix):len(name) - len(suffix)]
-            if values is not None and name.startswith(prefix) and name.endswith(suffix) \
-                    and digits.isdigit() and 1 <= int(digits) <= self.n_modes:
-                return values[:, int(digits) - 1]
-        if name in self.parameters:
-            return self.parameters[name]
-        raise ParameterError(f"quantity {name!r} is not one of {self.quantity_names()}")
+        """A column of :meth:`columns` by name, shape (n_designs,)."""
+        cols = self.columns()
+        if name not in cols:
+            raise ParameterError(f"quantity {name!r} is not one of {list(cols)}")
+        return cols[name]
 
     def _modal_units(self) -> dict[str, str]:
         """The per-mode columns and their units: f_i, then in a fluid f_R,i and Q_i."""
@@ -115,8 +102,7 @@ class SweepResult(Result):
 
     def quantity_names(self) -> list[str]:
         """Names :meth:`quantity` accepts."""
-        return (list(self.parameters) + ["stiffness", *self._modal_units()]
-                + ["sensitivity", "rhp_zero", "rhp_zero_ratio", "tip_mass_ratio"])
+        return list(self.columns())
 
     def grid(self, name: str) -> np.ndarray:
         """A quantity reshaped to the grid, shape ``self.shape``."""
@@ -125,8 +111,14 @@ class SweepResult(Result):
         return self.quantity(name).reshape(self.shape)
 
     def columns(self) -> dict[str, np.ndarray]:
-        """Every column, for CSV: varied parameters, then the quantities."""
-        return {n: self.quantity(n) for n in self.quantity_names()}
+        """Every column, for CSV: the varied parameters, the stiffness, each
+        mode's ``f1_hz`` .. (in a fluid also ``fluid_f1_hz`` .. and
+        ``quality_factor_1`` ..), then the other :data:`QUANTITIES`."""
+        modal = np.concatenate([v for v in (self.frequencies_hz, self.fluid_frequencies_hz,
+                                            self.quality_factors) if v is not None], axis=1)
+        return {**self.parameters, "stiffness": self.stiffness,
+                **dict(zip(self._modal_units(), modal.T)),
+                **{k: getattr(self, k) for k in QUANTITIES if k != "stiffness"}}
 
     def column_units(self) -> dict[str, str]:
         """SI unit of each column of :meth:`columns`."""

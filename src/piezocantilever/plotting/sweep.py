@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from ._base import axis_label, series_style, set_caption, si_scale, subplots
@@ -30,16 +32,18 @@ SWEEP_LABELS = {
     "tip_mass_ratio": ("tip-mass ratio", r"\mu"),
 }
 
+# per-mode columns: pattern -> (quantity in words, symbol), {} the mode number
+_MODAL = ((r"f(\d+)_hz", "natural frequency of mode {}", "f_{{{}}}"),
+          (r"fluid_f(\d+)_hz", "resonance of mode {} in the fluid", "f_{{R,{}}}"),
+          (r"quality_factor_(\d+)", "quality factor of mode {}", "Q_{{{}}}"))
+
 
 def _describe(name: str) -> tuple[str, str | None]:
     if name in SWEEP_LABELS:
         return SWEEP_LABELS[name]
-    if name.startswith("f") and name.endswith("_hz") and name[1:-3].isdigit():
-        return f"natural frequency of mode {name[1:-3]}", f"f_{{{name[1:-3]}}}"
-    if name.startswith("fluid_f") and name.endswith("_hz") and name[7:-3].isdigit():
-        return f"resonance of mode {name[7:-3]} in the fluid", f"f_{{R,{name[7:-3]}}}"
-    if name.startswith("quality_factor_") and name[15:].isdigit():
-        return f"quality factor of mode {name[15:]}", f"Q_{{{name[15:]}}}"
+    for pattern, words, symbol in _MODAL:
+        if m := re.fullmatch(pattern, name):
+            return words.format(m[1]), symbol.format(m[1])
     return name.replace("_", " "), None
 
 
@@ -74,9 +78,8 @@ def plot_sweep(result, quantity: str):
         ax.set_ylabel(alabel)
         ax.grid(False)
     model = "exact Euler-Bernoulli beam with tip mass: static gain and eigenvalues " \
-        "(infinite modes)"
-    if result.fluid_frequencies_hz is not None:
-        model += "; in the fluid, Sader's resonance and Q of each mode"
+        "(infinite modes)" + ("" if result.fluid_frequencies_hz is None else
+                              "; in the fluid, Sader's resonance and Q of each mode")
     set_caption(fig, f"{_describe(quantity)[0].capitalize()} over {result.n_designs} designs",
                 model=model)
     return fig

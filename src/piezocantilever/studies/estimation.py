@@ -88,12 +88,9 @@ def forces(t: np.ndarray) -> dict[str, np.ndarray]:
 
 def base_motion(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """S [m] and S'' [m/s^2] of the study's base motion, each (n_time,)."""
-    S, A = np.zeros_like(t), np.zeros_like(t)
-    for a, f in BASE:
-        w = 2 * math.pi * f
-        S += a * (1 - np.cos(w * t))
-        A += a * w ** 2 * np.cos(w * t)
-    return S, A
+    a, w = (np.array(v)[:, None] for v in zip(*BASE))
+    w = 2 * math.pi * w
+    return (a * (1 - np.cos(w * t))).sum(0), (a * w ** 2 * np.cos(w * t)).sum(0)
 
 
 def scenario(sensor, n_samples: int, *, seed: int = 3) -> dict:
@@ -121,13 +118,10 @@ def _shifted(est: np.ndarray, truth: np.ndarray, d: int) -> tuple[np.ndarray, np
 
 def _delay(est: np.ndarray, truth: np.ndarray, max_lag: int) -> int:
     """Lag d (samples, >= -max_lag) maximising the correlation of est[k + d] with truth[k]."""
-    best, arg = -np.inf, 0
-    for d in range(-max_lag, max_lag + 1):
+    def correlation(d: int) -> float:
         a, b = _shifted(est, truth, d)
-        c = float(np.dot(a - a.mean(), b - b.mean()))
-        if c > best:
-            best, arg = c, d
-    return arg
+        return float(np.dot(a - a.mean(), b - b.mean()))
+    return max(range(-max_lag, max_lag + 1), key=correlation)
 
 
 def metrics(t, est, truth, *, clean=None, signal: str = "", edge: float = EDGE) -> dict:
