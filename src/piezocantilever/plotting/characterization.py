@@ -20,7 +20,8 @@ def _segments(ax, c, force, scale, kind: str = "", **style) -> None:
     """The approach, dwell and retract of the record ``c`` in their colours."""
     for name, i in _SEGMENTS:
         m = c["segment"] == name
-        if _present(m):
+        # a few points at a turnaround are no dwell: no legend entry for them
+        if np.count_nonzero(m) >= max(5, 0.01 * m.size):
             ax.plot(c["indentation"][m] * scale[0], force[m] * scale[1], ".", alpha=0.35,
                     color=COLORS[i], label=f"{name} ({kind})" if kind else name, **style)
 
@@ -35,11 +36,12 @@ def plot_identification(ident):
     fig, ax = subplots(3 if c else 2, 1, figsize=(7.5, 8.5 if c else 6.4),
                        gridspec_kw={"height_ratios": [3, 1, 1.4] if c else [3, 1]})
     # what the points are: a simulated probing run, or a record read from a file
-    kind = "simulated" if _simulated(ident) else "recorded"
-    d_all = c["indentation"] if c else ident.indentation
-    d_f, d_u = si_scale(np.concatenate([np.ravel(d_all), ident.indentation]), "m")
-    f_all = c["force"] if c else ident.force
-    f_f, f_u = si_scale(np.concatenate([np.ravel(f_all), ident.force]), "N")
+    simulated = bool(ident.truth) or (ident.source or "").startswith("probing")
+    kind = "simulated" if simulated else "recorded"
+    d_f, d_u = si_scale(np.concatenate([np.ravel(c["indentation"] if c else ident.indentation),
+                                        ident.indentation]), "m")
+    f_f, f_u = si_scale(np.concatenate([np.ravel(c["force"] if c else ident.force),
+                                        ident.force]), "N")
     if c:
         _segments(ax[0], c, c["force"], (d_f, f_f), kind, ms=1.5)
     else:
@@ -83,17 +85,6 @@ def plot_identification(ident):
     set_caption(fig, f"{ident.source or 'record'}: force against indentation, {law} law, "
                 f"{ident.segment}", model=model)
     return fig
-
-
-def _simulated(ident) -> bool:
-    """A record the package simulated (a probing run), not one read from a file."""
-    return bool(ident.truth) or (ident.source or "").startswith("probing")
-
-
-def _present(mask) -> bool:
-    """A segment worth a legend entry: a few points at a turnaround are no dwell."""
-    n = int(np.count_nonzero(mask))
-    return n >= max(5, 0.01 * mask.size)
 
 
 def _zoom_to_contact(ax, ident, d_f: float) -> None:

@@ -23,11 +23,6 @@ _SAMPLE_FIELDS = {"spring": ("stiffness",), "kelvin-voigt": ("stiffness", "dampi
                   "hertz": ("modulus", "tip_radius")}
 
 
-def _block_mean(x: np.ndarray, w: int) -> np.ndarray:
-    n = (x.size // w) * w
-    return x[:n].reshape(-1, w).mean(axis=1) if n else x
-
-
 def _sample_text(sample: dict) -> str:
     """A sample's ``to_dict()`` (unit-suffixed SI keys) in words."""
     kind = sample.get("kind", "")
@@ -80,7 +75,9 @@ def plot_loop(result):
     track, est = ft - fd, fe - ft
     ef, eu = si_scale(track, "N")
     w = max(t.size // 100, 1)  # means over 1 % of the record show a bias under the noise
-    tb, track_mean, est_mean = (_block_mean(x, w) for x in (t, track, est))
+    n = (t.size // w) * w
+    tb, track_mean, est_mean = (x[:n].reshape(-1, w).mean(axis=1) if n else x
+                                for x in (t, track, est))
     zero_line(ax[1])
     ax[1].plot(t * tf, track * ef, lw=0.5, alpha=0.35, label="tracking $f - f_d$",
                color=COLORS[0])

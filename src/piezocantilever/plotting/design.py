@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ._base import pyplot
+from ._base import subplots
 
 __all__ = ["plot_design"]
 
@@ -11,8 +11,7 @@ def plot_design(result):
     """The minimum detectable force of the nominal design, the DPM optimum and
     the lumped optimum (as the DPM finds it and as the lumped figure claims),
     from a :class:`~piezocantilever.design.optimize.DesignResult`."""
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(7, 3.8))
+    fig, ax = subplots(figsize=(7, 3.8), grid="y")
     labels = ["nominal", "DPM optimum", "lumped optimum\n(DPM figure)",
               "lumped optimum\n(lumped claim)"]
     values = [result.nominal["mdf_dpm"], result.optimum["mdf_dpm"],
@@ -20,5 +19,4 @@ def plot_design(result):
     ax.bar(labels, [v * 1e12 for v in values], color=["0.6", "k", "tab:red", "tab:orange"])
     ax.set_ylabel("minimum detectable force [pN]")
     ax.set_title(f"{result.band[0]:g} Hz .. {result.band[1]:g} Hz")
-    fig.tight_layout()
     return fig

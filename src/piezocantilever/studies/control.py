@@ -17,6 +17,7 @@ loop has reached the trajectory's start value (the sine starts at its
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -68,21 +69,6 @@ def _line(traj: str, label: str, m: dict) -> str:
             + (f", settling {st * 1e3:.3g} ms" if st is not None else ""))
 
 
-def _trajectory_runs(sensor, traj: str, *, quick: bool, progress) -> tuple[dict, list]:
-    """Every controller and estimator on one trajectory: (label -> LoopResult, rows)."""
-    runs, rows = {}, []
-    for ctrl in CONTROLLERS:
-        for est in ESTIMATORS:
-            r, m = run_case(sensor, trajectory=traj, controller=ctrl, estimator=est,
-                            quick=quick)
-            label = f"{ctrl}+{est}"
-            runs[label] = r
-            m.update({"trajectory": traj, "label": label})
-            rows.append(m)
-            progress(_line(traj, label, m))
-    return runs, rows
-
-
 def _table(rows: list) -> dict:
     """The columns of ``control_table.csv``, one row per run."""
     def col(key):
@@ -123,8 +109,13 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
     sensor = presets.prc400()
     rows = []
     for traj in TRAJECTORIES:
-        runs, traj_rows = _trajectory_runs(sensor, traj, quick=quick, progress=progress)
-        rows += traj_rows
+        runs = {}  # every controller and estimator on the trajectory
+        for ctrl, est in itertools.product(CONTROLLERS, ESTIMATORS):
+            label = f"{ctrl}+{est}"
+            runs[label], m = run_case(sensor, trajectory=traj, controller=ctrl, estimator=est,
+                                      quick=quick)
+            rows.append(dict(m, trajectory=traj, label=label))
+            progress(_line(traj, label, rows[-1]))
         write_outputs(out_dir, figures={
             f"tracking_{traj}.png": plot_loop_comparison(
                 runs, title=f"{traj}: true force, 5 N/m spring, hysteresis and noise on"),

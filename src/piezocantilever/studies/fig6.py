@@ -28,7 +28,7 @@ from . import write_outputs
 
 __all__ = ["Fig6Result", "fig6", "run"]
 
-MARKERS = ("*", "+", "o")
+N_SERIES = 3  # synthetic experiment series, one marker each in the figure
 
 
 @dataclass(frozen=True)
@@ -104,7 +104,7 @@ def fig6(sensor: Sensor, *, max_force: float = 1e-6, n_force: int = 51,
     sigma = bridge_johnson_density(sensor) * np.sqrt(bandwidth_hz)
     fx = np.linspace(max_force / (n_points - 1), max_force, n_points - 1)
     fx = np.concatenate([[max_force / (4 * (n_points - 1))], fx])
-    exps = exact * fx[None, :] + sigma * rng.standard_normal((len(MARKERS), len(fx)))
+    exps = exact * fx[None, :] + sigma * rng.standard_normal((N_SERIES, len(fx)))
     # least squares through the origin: slope = sum(f v) / sum(f^2), se = sigma / ||f||
     sl = exps @ fx / (fx @ fx)
     resid = exps - sl[:, None] * fx[None, :]
