@@ -1,11 +1,8 @@
-"""The conventions every figure module shares, as docs/conventions.md states
-them: labels with units (:func:`axis_label`, :data:`SIGNALS`), SI prefixes
-from the data (:func:`si_scale`, :func:`time_scale`), the Okabe-Ito palette
-with black for the reference (:data:`PALETTE`) and series told apart by line
-style and marker (:func:`series_style`), legends outside the data
-(:func:`legend_outside`), the model in a caption (:func:`set_caption`,
-:func:`describe_model`), and saving by suffix (:func:`save_figure`). Labels
-and captions are written by :mod:`piezocantilever.plotting._labels`.
+"""The conventions every figure module shares (docs/conventions.md): the
+Okabe-Ito palette with black for the reference, series told apart by line
+style and marker, legends outside the data, shared panel styles, and saving
+by suffix. Labels, units and captions are written by
+:mod:`piezocantilever.plotting._labels` (re-exported here).
 """
 
 from __future__ import annotations
@@ -18,7 +15,6 @@ import numpy as np
 from ..errors import OutputError
 from ._labels import (SIGNALS, axis_label, describe_model, format_value,  # noqa: F401
                       set_caption, si_scale, signal_label, time_scale)
-
 
 
 def pyplot():
@@ -34,16 +30,9 @@ def pyplot():
 # -- palette ---------------------------------------------------------------------
 #: The Okabe-Ito palette (Okabe and Ito, "Color Universal Design", 2008; Wong,
 #: Nature Methods 8, 441, 2011), name -> hex colour.
-PALETTE = {
-    "black": "#000000",
-    "blue": "#0072B2",
-    "orange": "#E69F00",
-    "bluish green": "#009E73",
-    "vermillion": "#D55E00",
-    "reddish purple": "#CC79A7",
-    "sky blue": "#56B4E9",
-    "yellow": "#F0E442",
-}
+PALETTE = {"black": "#000000", "blue": "#0072B2", "orange": "#E69F00",
+           "bluish green": "#009E73", "vermillion": "#D55E00", "reddish purple": "#CC79A7",
+           "sky blue": "#56B4E9", "yellow": "#F0E442"}
 
 #: The colour cycle of a figure: the palette without black (kept for the
 #: reference line) and with yellow, the faintest on white, last.

@@ -91,9 +91,9 @@ class _Rows:
             return None
 
     def counts(self) -> dict:
-        return {"n-curves": len(self.ids), "n-ok": int(np.sum(self.status != "failed")),
-                "n-failed": int(np.sum(self.status == "failed")),
-                "n-flagged": int(np.sum(self.status == "flagged"))}
+        n = Counter(self.status)
+        return {"n-curves": len(self.ids), "n-ok": len(self.ids) - n["failed"],
+                "n-failed": n["failed"], "n-flagged": n["flagged"]}
 
     def scaled(self, key: str, unit: str):
         """(values of the accepted curves' rows in display units, NaN for
@@ -121,12 +121,12 @@ def _figures(rows: _Rows) -> dict:
 
 def _scales(idents):
     """Display factors of indentation, force and residual over the curves."""
-    def peak(arrays) -> float:
-        return max([0.0] + [float(np.nanmax(np.abs(a))) for a in arrays if np.size(a)])
-    d = peak((c.curve or {}).get("indentation", c.indentation) for c in idents)
-    f = peak((c.curve or {}).get("force", c.force) for c in idents)
-    r = peak(c.residuals for c in idents)
-    return si_scale([d or 1e-6], "m"), si_scale([f or 1e-9], "N"), si_scale([r or 1e-9], "N")
+    def scale(arrays, unit: str, default: float):
+        peak = max([0.0] + [float(np.nanmax(np.abs(a))) for a in arrays if np.size(a)])
+        return si_scale([peak or default], unit)
+    return (scale([(c.curve or {}).get("indentation", c.indentation) for c in idents], "m", 1e-6),
+            scale([(c.curve or {}).get("force", c.force) for c in idents], "N", 1e-9),
+            scale([c.residuals for c in idents], "N", 1e-9))
 
 
 def _curve_text(rows: _Rows, i: int, ident, d_f: float, d_u: str) -> str:
