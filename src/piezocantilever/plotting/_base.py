@@ -77,6 +77,24 @@ def integer_ticks(axis) -> None:
     axis.set_major_locator(MaxNLocator(integer=True))
 
 
+def scale_axis(ax, values, unit: str, quantity: str, symbol: str | None = None, *,
+               axis: str = "y", log: bool = False) -> float:
+    """Label ``ax``'s ``axis`` (``"x"`` or ``"y"``) ``"quantity $symbol$ [unit]"``,
+    the SI ``unit`` prefixed from ``values`` (:func:`si_scale`); returns the
+    factor that puts SI values in that unit."""
+    factor, shown = si_scale(values, unit, log=log)
+    getattr(ax, f"set_{axis}label")(axis_label(quantity, symbol, shown))
+    return factor
+
+
+def time_axis(ax, t) -> float:
+    """Label ``ax``'s x axis ``"time $t$ [unit]"`` in the unit of the record
+    ``t`` [s] (:func:`time_scale`); returns its factor."""
+    factor, shown = time_scale(t)
+    ax.set_xlabel(axis_label("time", "t", shown))
+    return factor
+
+
 def panel_title(ax, text: str) -> None:
     """The small left-aligned title of one panel: ``"(a) static gain"``."""
     ax.set_title(text, fontsize=9, loc="left")

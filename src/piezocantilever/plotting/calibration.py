@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._base import (COLORS, axis_label, describe_model, format_value, legend_outside,
-                    readable_log_ticks, series_style, set_caption, si_scale, subplots)
+from ._base import (COLORS, describe_model, format_value, legend_outside, readable_log_ticks,
+                    scale_axis, series_style, set_caption, subplots)
 
 __all__ = ["plot_calibration"]
 
@@ -63,17 +63,15 @@ def plot_calibration(result, *, title: str | None = None):
         kind, drawn, yunit, (words, sym), label, i = spec[p]
         c, static = curves[kind], p == "static"
         data, model = drawn(c)
-        xf, xu = si_scale(np.concatenate([c["x"], c["model_x"]]), "N" if static else "Hz",
-                          log=not static)
-        yf, yu = si_scale(np.concatenate([data, model]), yunit, log=p == "thermal")
+        xf = scale_axis(a, np.concatenate([c["x"], c["model_x"]]), "N" if static else "Hz",
+                        "reference force" if static else "frequency", "f", axis="x",
+                        log=not static)
+        yf = scale_axis(a, np.concatenate([data, model]), yunit, words, sym, log=p == "thermal")
         draw = {"static": a.plot, "phase": a.semilogx}.get(p, a.loglog)
         many = {"marker": ".", "ms": 2.5} if c["x"].size > 100 else {
             "marker": "o", "ms": 3.5, "mfc": "none"}  # dots when there are many points
         draw(c["x"] * xf, data * yf, label=label, ls="none", color=COLORS[i], **many)
         draw(c["model_x"] * xf, model * yf, label="fitted model", lw=1.2, **series_style(1))
-        a.set_xlabel(axis_label("reference force", "f", xu) if static
-                     else axis_label("frequency", "f", xu))
-        a.set_ylabel(axis_label(words, sym, yu))
         readable_log_ticks(a)
         legend_outside(a)
     model = describe_model(f"DPM-{result.n_modes}", form="static-correction")

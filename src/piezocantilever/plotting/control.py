@@ -8,9 +8,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..io.naming import key
-from ._base import (COLORS, DASHED, REFERENCE, axis_label, describe_model, format_value,
-                    legend_outside, panel_title, series_style, set_caption, si_scale,
-                    subplots, time_scale, zero_line)
+from ._base import (COLORS, DASHED, REFERENCE, describe_model, format_value, legend_outside,
+                    panel_title, scale_axis, series_style, set_caption, subplots, time_axis,
+                    zero_line)
 from ._labels import LAWS, PARAMETERS, values_text
 
 __all__ = ["plot_loop", "plot_loop_comparison", "plot_characterization", "loop_caption"]
@@ -62,18 +62,17 @@ def plot_loop(result):
     under the noise; (c) the stage advance past the surface, a - z_s(0), true
     and desired (docs/theory.md section 8.1); (d) the stage command u."""
     t = result.t
-    tf, tu = time_scale(t)
     fig, ax = subplots(4, 1, sharex=True, figsize=(7.5, 8.2),
                        gridspec_kw={"height_ratios": [3, 2, 2, 2]})
+    tf = time_axis(ax[3], t)
     fd, ft, fe = result["desired_force"], result["true_force"], result["estimated_force"]
-    ff, fu = si_scale(np.concatenate([fd, ft]), "N")
+    ff = scale_axis(ax[0], np.concatenate([fd, ft]), "N", "tip force")
     ax[0].plot(t * tf, ft * ff, lw=1.0, label="true $f$", **series_style(0))
     ax[0].plot(t * tf, fe * ff, lw=0.7, alpha=0.8, label=r"estimated $\hat f$",
                **series_style(1))
     ax[0].plot(t * tf, fd * ff, label="desired $f_d$", **DASHED)
-    ax[0].set_ylabel(axis_label("tip force", None, fu))
     track, est = ft - fd, fe - ft
-    ef, eu = si_scale(track, "N")
+    ef = scale_axis(ax[1], track, "N", "force error")
     w = max(t.size // 100, 1)  # means over 1 % of the record show a bias under the noise
     n = (t.size // w) * w
     tb, track_mean, est_mean = (x[:n].reshape(-1, w).mean(axis=1) if n else x
@@ -85,19 +84,15 @@ def plot_loop(result):
                **series_style(0))
     ax[1].plot(tb * tf, est_mean * ef, lw=1.4, label="estimation $\\hat f - f$,\nsame mean",
                **series_style(1))
-    ax[1].set_ylabel(axis_label("force error", None, eu))
     z0 = result.info["surface_position_m"]
     adv, adv_d = result["base_position"] - z0, result["base_desired"] - z0
-    af, au = si_scale(np.concatenate([adv, adv_d]), "m")
+    af = scale_axis(ax[2], np.concatenate([adv, adv_d]), "m", "advance", r"a - z_s(0)")
     # the desired advance under the true one, dashed, so that both show where they agree
     ax[2].plot(t * tf, adv_d * af, label="desired $a_d$", **dict(REFERENCE, lw=1.6, ls="--"))
     ax[2].plot(t * tf, adv * af, lw=0.9, label="true $a$", **series_style(0))
-    ax[2].set_ylabel(axis_label("advance", r"a - z_s(0)", au))
     u = result["stage_command"]
-    uf, uu = si_scale(u, "V")
-    ax[3].plot(t * tf, u * uf, lw=0.6, color=COLORS[2])
-    ax[3].set_ylabel(axis_label("stage command", "u", uu))
-    ax[3].set_xlabel(axis_label("time", "t", tu))
+    ax[3].plot(t * tf, u * scale_axis(ax[3], u, "V", "stage command", "u"), lw=0.6,
+               color=COLORS[2])
     for i, a in enumerate(ax):
         panel_title(a, f"({'abcd'[i]})")
         if i < 3:
@@ -113,18 +108,16 @@ def plot_loop_comparison(results: dict, *, title: str = ""):
     LoopResult), the first one's desired force as the reference; ``title`` is
     the caption's first line."""
     first = next(iter(results.values()))
-    tf, tu = time_scale(first.t)
     fig, ax = subplots(2, 1, sharex=True, figsize=(7.5, 5.8))
-    ff, fu = si_scale(first["desired_force"], "N")
-    ef, eu = si_scale(np.concatenate([r.error() for r in results.values()]), "N")
+    tf = time_axis(ax[1], first.t)
+    ff = scale_axis(ax[0], first["desired_force"], "N", "true tip force", "f")
+    ef = scale_axis(ax[1], np.concatenate([r.error() for r in results.values()]), "N",
+                    "tracking error", "f - f_d")
     ax[0].plot(first.t * tf, first["desired_force"] * ff, label="desired $f_d$", **DASHED)
     for i, (label, r) in enumerate(results.items()):
         st = series_style(i)
         ax[0].plot(r.t * tf, r["true_force"] * ff, lw=0.8, label=label, **st)
         ax[1].plot(r.t * tf, r.error() * ef, lw=0.6, **st)
-    ax[0].set_ylabel(axis_label("true tip force", "f", fu))
-    ax[1].set_ylabel(axis_label("tracking error", "f - f_d", eu))
-    ax[1].set_xlabel(axis_label("time", "t", tu))
     legend_outside(fig, ncols=3)
     set_caption(fig, title or "Force control: runs compared",
                 model=loop_caption({k: v for k, v in first.info.items()
@@ -144,10 +137,10 @@ def plot_characterization(ident, *, force_model: str | None = None):
     ``force_model``, how the force was obtained."""
     fig, ax = subplots(2, 1, sharex=True, figsize=(7, 6),
                        gridspec_kw={"height_ratios": [3, 1.3]})
-    d_f, d_u = si_scale(ident.indentation, "m")
-    f_f, f_u = si_scale(ident.force, "N")
-    r_f, r_u = si_scale(ident.residuals, "N")
-    d = ident.indentation * d_f
+    d = ident.indentation * scale_axis(ax[1], ident.indentation, "m", "indentation", "d",
+                                       axis="x")
+    f_f = scale_axis(ax[0], ident.force, "N", "estimated tip force", r"\hat f")
+    r_f = scale_axis(ax[1], ident.residuals, "N", "residual", r"\hat f - f_\mathrm{fit}")
     ax[0].plot(d, ident.force * f_f, ".", ms=2, alpha=0.4, label="measured", color=COLORS[0])
     name = LAWS.get(ident.model, ident.model)
     law = _LAWS.get(ident.model, f"({name} law)")
@@ -157,12 +150,9 @@ def plot_characterization(ident, *, force_model: str | None = None):
         order = np.argsort(d)
         ax[0].plot(d[order], ident.fitted[order] * f_f, lw=1.3, label=f"fit {law}",
                    **series_style(3))
-    ax[0].set_ylabel(axis_label("estimated tip force", r"\hat f", f_u))
     legend_outside(ax[0], markerscale=4)
     zero_line(ax[1])
     ax[1].plot(d, ident.residuals * r_f, ".", ms=2, alpha=0.4, color=COLORS[0])
-    ax[1].set_ylabel(axis_label("residual", r"\hat f - f_\mathrm{fit}", r_u))
-    ax[1].set_xlabel(axis_label("indentation", "d", d_u))
     model = "identified (1 sigma): " + values_text(
         ident.values, getattr(ident, "units", None) or {}, ident.uncertainties)
     if force_model:

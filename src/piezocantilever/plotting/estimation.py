@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ParameterError
-from ._base import (COLORS, DASHED, axis_label, describe_model, legend_outside, series_style,
-                    set_caption, si_scale, subplots, time_scale, zero_line)
+from ._base import (COLORS, DASHED, describe_model, legend_outside, scale_axis, series_style,
+                    set_caption, subplots, time_axis, zero_line)
 
 __all__ = ["plot_force_estimate", "plot_estimator_comparison", "plot_estimation_errors"]
 
@@ -43,13 +43,14 @@ def plot_force_estimate(estimate, *, voltage=None, true_force=None, title: str |
                          figsize=(7.5, 1.2 + 1.9 * len(panels)),
                          gridspec_kw={"height_ratios": list(panels.values())})
     ax = dict(zip(panels, axes[:, 0]))
-    tf, tu = time_scale(t)
+    tf = time_axis(axes[-1, 0], t)
     if "voltage" in ax:
-        vf, vu = si_scale(arrays["voltage"], "V")
-        ax["voltage"].plot(t * tf, arrays["voltage"] * vf, lw=0.7, color=COLORS[2])
-        ax["voltage"].set_ylabel(axis_label("bridge output", "V_o", vu))
-    ff, fu = si_scale(np.concatenate([f_hat] + ([] if truth is None else [truth])), "N")
+        v = arrays["voltage"]
+        ax["voltage"].plot(t * tf, v * scale_axis(ax["voltage"], v, "V", "bridge output", "V_o"),
+                           lw=0.7, color=COLORS[2])
     a = ax["force"]
+    ff = scale_axis(a, np.concatenate([f_hat] + ([] if truth is None else [truth])), "N",
+                    "tip force")
     if truth is not None:
         a.plot(t * tf, truth * ff, label="true $f$", **DASHED)
     a.plot(t * tf, f_hat * ff, lw=0.9, label=r"estimated $\hat f$", zorder=3,
@@ -59,20 +60,16 @@ def plot_force_estimate(estimate, *, voltage=None, true_force=None, title: str |
         std = np.asarray(std, dtype=float)
         a.fill_between(t * tf, (f_hat - std) * ff, (f_hat + std) * ff, alpha=0.3, lw=0,
                        color=COLORS[0], label=r"$\hat f \pm 1\sigma$")
-    a.set_ylabel(axis_label("tip force", None, fu))
     legend_outside(a)
     if "error" in ax:
-        err = f_hat - truth
-        ef, eu = si_scale(err, "N")
-        e = ax["error"]
+        err, e = f_hat - truth, ax["error"]
+        ef = scale_axis(e, err, "N", "estimation error", r"\hat f - f")
         zero_line(e)
         e.plot(t * tf, err * ef, lw=0.7, label=r"$\hat f - f$", **series_style(0))
         if std is not None:
             e.fill_between(t * tf, -std * ef, std * ef, alpha=0.25, lw=0, color=COLORS[1],
                            label=r"$\pm 1\sigma$")
-        e.set_ylabel(axis_label("estimation error", r"\hat f - f", eu))
         legend_outside(e)
-    axes[-1, 0].set_xlabel(axis_label("time", "t", tu))
     model = (estimate.metadata or {}).get("model") if hasattr(estimate, "metadata") else None
     set_caption(fig, title or "Tip force recovered from the bridge output",
                 model=f"{_METHODS.get(estimate.method, estimate.method)}"
@@ -96,23 +93,19 @@ def plot_estimator_comparison(t, forces, estimates, *, windows=None, truth: str 
     t, names, windows = np.asarray(t, dtype=float), list(forces), dict(windows or {})
     labels = list(next(iter(estimates.values())))
     fig, axes = subplots(len(names), 2, squeeze=False, figsize=(9.0, 1.2 + 2.0 * len(names)))
-    tf, tu = time_scale(t)
-    for row, name in zip(axes, names):
+    tf, _ = (time_axis(a, t) for a in axes[-1])  # both columns of the last row
+    for (a, b), name in zip(axes, names):
         w = windows.get(name, slice(None))
         f = np.asarray(forces[name], dtype=float)[w]
         est = {lb: np.asarray(estimates[name][lb], dtype=float)[w] for lb in labels}
-        ff, fu = si_scale(np.concatenate([f, *est.values()]), "N")
-        ef, eu = si_scale(np.concatenate([e - f for e in est.values()]), "N")
-        a, b = row
+        ff = scale_axis(a, np.concatenate([f, *est.values()]), "N", f"{name}: tip force", "f")
+        ef = scale_axis(b, np.concatenate([e - f for e in est.values()]), "N", "error",
+                        r"\hat f - f")
         for i, lb in enumerate(labels):
             a.plot(t[w] * tf, est[lb] * ff, lw=0.9, label=lb, **series_style(i))
             b.plot(t[w] * tf, (est[lb] - f) * ef, lw=0.9, label=lb, **series_style(i))
         a.plot(t[w] * tf, f * ff, label="true force", **DASHED)
         zero_line(b)
-        a.set_ylabel(axis_label(f"{name}: tip force", "f", fu))
-        b.set_ylabel(axis_label("error", r"\hat f - f", eu))
-    for a in axes[-1]:
-        a.set_xlabel(axis_label("time", "t", tu))
     legend_outside(fig, ncols=min(4, len(labels) + 1))
     model = "; ".join(([f"record: {describe_model(truth)}"] if truth else []) + (
         [f"estimators on the {describe_model(estimator_model)}"] if estimator_model else []))
@@ -128,8 +121,9 @@ def plot_estimation_errors(errors, *, title: str | None = None, model: str | Non
     tests = list(errors)
     labels = list(next(iter(errors.values())))
     values = np.array([[errors[s][lb] for lb in labels] for s in tests], dtype=float)
-    factor, unit = si_scale(values, "N", log=True)
     fig, ax = subplots(figsize=(8.5, 4.0), grid="y")
+    factor = scale_axis(ax, values, "N", "rms estimation error", r"(\hat f - f)_\mathrm{rms}",
+                        log=True)
     width = 0.8 / len(labels)
     x = np.arange(len(tests))
     for i, lb in enumerate(labels):
@@ -137,7 +131,6 @@ def plot_estimation_errors(errors, *, title: str | None = None, model: str | Non
                label=lb, color=COLORS[i % len(COLORS)])
     ax.set_xticks(x, tests)
     ax.set_yscale("log")
-    ax.set_ylabel(axis_label("rms estimation error", r"(\hat f - f)_\mathrm{rms}", unit))
     legend_outside(ax)
     set_caption(fig, title or "Estimation error of each estimator on each test force",
                 model=model)

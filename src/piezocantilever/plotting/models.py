@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ._base import (COLORS, REFERENCE, axis_label, describe_model, integer_ticks,
-                    legend_outside, panel_title, series_style, set_caption, si_scale,
-                    signal_label, subplots, time_scale)
+                    legend_outside, panel_title, scale_axis, series_style, set_caption,
+                    si_scale, signal_label, subplots, time_axis)
 
 __all__ = ["plot_simulation", "plot_fig6", "plot_convergence", "plot_bode"]
 
@@ -27,12 +27,11 @@ def plot_simulation(result, *, outputs=None, ax=None):
     fig = axes[0].figure
     units = dict(zip(result.output_names, result.output_units or ())) | dict(
         zip(result.input_names, result.input_units or ()))
-    tf, tu = time_scale(result.t)
+    tf = time_axis(axes[-1], result.t)
     for a, n in zip(axes, names):
         factor, shown = si_scale(result[n], units.get(n, ""))
         a.plot(result.t * tf, result[n] * factor, lw=1.0, color=COLORS[0])
         a.set_ylabel(signal_label(n, shown))
-    axes[-1].set_xlabel(axis_label("time", "t", tu))
     set_caption(fig, "Simulated response", model=describe_model(result.model_name)
                 if result.model_name else None)
     return fig
@@ -91,14 +90,16 @@ def plot_fig6(res):
 def _fig6_static(a, b, res, names: list, style: dict) -> None:
     """Panels (a), the steady state against force, and (b), its departure
     from the exact PDE for the models (a) cannot tell from the exact line."""
-    ff, fu = si_scale(res.force, "N")
-    vf, vu = si_scale(res.voltage["exact"], "V")
+    for ax in (a, b):
+        ff = scale_axis(ax, res.force, "N", "tip force", "f", axis="x")
+    vf = scale_axis(a, res.voltage["exact"], "V", "steady-state bridge output", "V_o")
     a.plot(res.force * ff, res.voltage["exact"] * vf, label="exact PDE", **REFERENCE,
            zorder=3)
     dev = {k: res.voltage[k] - res.voltage["exact"] for k in names}
     close = [k for k in names if abs(res.errors[k]) < _CLOSE] or names
     far = [k for k in names if k not in close]
-    df, du = si_scale(np.concatenate([dev[k] for k in close]), "V")
+    df = scale_axis(b, np.concatenate([dev[k] for k in close]), "V", "model minus exact PDE",
+                    r"V_o - V_{o,\mathrm{exact}}")
     b.axhline(0.0, **REFERENCE)
     for k in names:
         a.plot(res.force * ff, res.voltage[k] * vf, label=f"{k} ({res.errors[k]:+.2%})", lw=1.1,
@@ -111,11 +112,7 @@ def _fig6_static(a, b, res, names: list, style: dict) -> None:
         kw = dict(marker=("*", "+", "x")[i % 3], ls="none", ms=7, color="0.35")
         a.plot(res.experiment_forces * ff, v * vf, label=f"synthetic experiment {i + 1}", **kw)
         b.plot(res.experiment_forces * ff, (v - exp_exact) * df, **kw)
-    a.set_xlabel(axis_label("tip force", "f", fu))
-    a.set_ylabel(axis_label("steady-state bridge output", "V_o", vu))
     panel_title(a, "(a) steady state against force")
-    b.set_xlabel(axis_label("tip force", "f", fu))
-    b.set_ylabel(axis_label("model minus exact PDE", r"V_o - V_{o,\mathrm{exact}}", du))
     panel_title(b, "(b) departure from the exact PDE"
                 + (f" ({', '.join(far)} off scale)" if far else ""))
 
@@ -123,10 +120,10 @@ def _fig6_static(a, b, res, names: list, style: dict) -> None:
 def _fig6_steps(c, d, res, names: list, style: dict, period: float) -> None:
     """Panels (c), the first oscillations of the step response, and (d), the
     whole record as its envelope over each ``period``."""
-    t = res.step_time
-    tf, tu = time_scale(t)
-    steps = res.step_response
-    sf, su = si_scale(np.concatenate(list(steps.values())), "V")
+    t, steps = res.step_time, res.step_response
+    for ax in (c, d):  # one time unit and one voltage unit for both
+        tf = time_axis(ax, t)
+        sf = scale_axis(ax, np.concatenate(list(steps.values())), "V", "bridge output", "V_o")
     v_ss = res.slopes["exact"] * res.step_force
     zoom = t <= t[0] + 6 * period
     for k in (k for k in names if k in steps):
@@ -138,8 +135,6 @@ def _fig6_steps(c, d, res, names: list, style: dict, period: float) -> None:
     for ax in (c, d):
         ax.axhline(v_ss * sf, color=REFERENCE["color"], lw=1.2, ls=":",
                    label="exact PDE, steady state")
-        ax.set_xlabel(axis_label("time", "t", tu))
-        ax.set_ylabel(axis_label("bridge output", "V_o", su))
     panel_title(c, f"(c) {res.step_force * 1e9:g} nN force step: first oscillations")
     panel_title(d, "(d) whole record, envelope over each period of mode 1")
 
@@ -182,7 +177,7 @@ def plot_bode(res, *, loss_factor: float | None = None):
     if loss_factor is None:
         loss_factor = getattr(res, "loss_factor", None)
     fig, (a, b) = subplots(2, 1, sharex=True, figsize=(7.5, 7.2), grid="both")
-    fq, fu = si_scale(res.freq_hz, "Hz", log=True)
+    fq = scale_axis(b, res.freq_hz, "Hz", "frequency", "f", axis="x", log=True)
     models = [k for k in res.response if k != "exact"]
     for k, g in res.response.items():
         # the exact curve underneath, wider: the models that match it stay visible on top
@@ -194,7 +189,6 @@ def plot_bode(res, *, loss_factor: float | None = None):
         b.semilogx(res.freq_hz * fq, np.degrees(np.unwrap(np.angle(g))), **kw)
     a.set_ylabel(axis_label("gain", r"|G_f| = |V_o / f|", "V/N"))
     b.set_ylabel(axis_label("phase", r"\angle G_f", "\u00b0"))
-    b.set_xlabel(axis_label("frequency", "f", fu))
     legend_outside(fig, ncols=6)
     damping = ("DPM-n in the classical form; modal viscous damping for the DPM and LPM, "
                + ("hysteretic damping for the exact PDE" if loss_factor is None else

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._base import (COLORS, REFERENCE, axis_label, describe_model, format_value,
-                    legend_outside, readable_log_ticks, series_style, set_caption, si_scale,
+                    legend_outside, readable_log_ticks, scale_axis, series_style, set_caption,
                     subplots)
 
 __all__ = ["plot_noise_budget", "plot_resolution", "plot_mdf_bandwidth", "plot_bias_tradeoff"]
@@ -39,9 +39,9 @@ def plot_noise_budget(budget, *, ax=None, title: str | None = None):
     axes = np.atleast_1d(ax)
     fig = axes[0].figure
     f = np.asarray(budget.freq, dtype=float)
-    ff, fu = si_scale(f, "Hz", log=True)
+    ff = scale_axis(axes[-1], f, "Hz", "frequency", "f", axis="x", log=True)
     vd = np.asarray(budget.voltage_density, dtype=float)
-    vf, vu = si_scale(vd, "V/sqrt(Hz)", log=True)
+    vf = scale_axis(axes[0], vd, "V/sqrt(Hz)", "output noise density", r"\sqrt{S_V}", log=True)
     shown = [k for k, v in budget.sources.items() if np.any(np.asarray(v) > 0)]
     for i, k in enumerate(shown):
         axes[0].loglog(f * ff, np.sqrt(budget.sources[k]) * vf, lw=1.1, label=_NAMES[k],
@@ -54,16 +54,14 @@ def plot_noise_budget(budget, *, ax=None, title: str | None = None):
                            + [vd])
     lowest = max(float(np.min(drawn[drawn > 0])), float(np.min(vd[vd > 0])) * 1e-4)
     axes[0].set_ylim(bottom=lowest * vf / 1.5)
-    axes[0].set_ylabel(axis_label("output noise density", r"\sqrt{S_V}", vu))
     legend_outside(axes[0])
     if len(axes) > 1:
         fd = np.asarray(budget.force_density, dtype=float)
-        nf, nu = si_scale(fd, "N/sqrt(Hz)", log=True)
+        nf = scale_axis(axes[1], fd, "N/sqrt(Hz)", "force noise density",
+                        r"\sqrt{S_V} / |G_f|", log=True)
         axes[1].loglog(f * ff, fd * nf, label=r"total, referred through $G_f$", **REFERENCE)
-        axes[1].set_ylabel(axis_label("force noise density", r"\sqrt{S_V} / |G_f|", nu))
         legend_outside(axes[1])
         readable_log_ticks(axes[1])
-    axes[-1].set_xlabel(axis_label("frequency", "f", fu))
     for a in axes:
         a.grid(alpha=0.3, which="both")
     model = _referred(getattr(budget, "n_modes", None))
@@ -84,14 +82,13 @@ def plot_resolution(res):
     forces in the caption, from a :class:`~piezocantilever.readout.noise.Resolution`."""
     names = list(res.rms)
     values = np.array([res.rms[k] for k in names] + [res.total_rms], dtype=float)
-    factor, unit = si_scale(values, "V")
     fig, ax = subplots(figsize=(7.5, 4.2), grid="y")
+    factor = scale_axis(ax, values, "V", "rms output noise over the band", r"V_\mathrm{rms}")
     colors = [COLORS[i % len(COLORS)] for i in range(len(names))] + [REFERENCE["color"]]
     ticks = [_NAMES.get(k, k.replace("_", " ")).replace("thermomechanical", "thermo-\nmechanical")
              for k in names] + ["total"]
     bars = ax.bar(ticks, values * factor, color=colors)
     ax.bar_label(bars, labels=[f"{v * factor:.3g}" for v in values], fontsize=8, padding=2)
-    ax.set_ylabel(axis_label("rms output noise over the band", r"V_\mathrm{rms}", unit))
     ax.margins(y=0.15)
     mdf = (f"minimum detectable force {format_value(res.mdf_dynamic, 'N')} through $G_f$, "
            f"{format_value(res.mdf_static, 'N')} through the static gain, "
@@ -109,13 +106,12 @@ def plot_mdf_bandwidth(f_hi, curves, *, f_lo: float = 1.0, n_modes: int | None =
     DPM the noise is referred through) and ``f_lo`` go into the caption."""
     f = np.asarray(f_hi, dtype=float)
     ys = {k: np.asarray(v, dtype=float) for k, v in curves.items()}
-    ff, fu = si_scale(f, "Hz", log=True)
-    mf, mu = si_scale(np.concatenate(list(ys.values())), "N", log=True)
     fig, ax = subplots(figsize=(7.5, 4.4), grid="both")
+    ff = scale_axis(ax, f, "Hz", "upper band edge", r"f_\mathrm{hi}", axis="x", log=True)
+    mf = scale_axis(ax, np.concatenate(list(ys.values())), "N", "minimum detectable force",
+                    r"f_\mathrm{min}", log=True)
     for i, (label, y) in enumerate(ys.items()):
         ax.loglog(f * ff, y * mf, lw=1.3, label=label, **series_style(i, markers=True))
-    ax.set_xlabel(axis_label("upper band edge", r"f_\mathrm{hi}", fu))
-    ax.set_ylabel(axis_label("minimum detectable force", r"f_\mathrm{min}", mu))
     legend_outside(ax)
     set_caption(fig, title or f"Minimum detectable force over {format_value(f_lo, 'Hz')} to "
                 "$f_\\mathrm{hi}$", model=_referred(n_modes) + "; the static and lumped "
@@ -133,19 +129,18 @@ def plot_bias_tradeoff(tradeoff, *, band=None):
         tradeoff.bias, tradeoff.mdf_dynamic, tradeoff.power_per_arm))
     band = tradeoff.band if band is None else band
     fig, ax = subplots(figsize=(7, 4.6), grid="both")
-    mf, mu = si_scale(mdf, "N", log=True)
-    pf, pu = si_scale(power, "W", log=True)
+    ax2 = ax.twinx()
+    mf = scale_axis(ax, mdf, "N", "minimum detectable force", r"f_\mathrm{min}", log=True)
+    pf = scale_axis(ax2, power, "W", "self-heating per arm", "P", log=True)
     ax.loglog(vb, mdf * mf, lw=1.5, label="minimum detectable force" + (
         "" if band is None else f" over {_band(band)}") + ", through $G_f$", **series_style(0))
     ax.loglog(vb, np.asarray(tradeoff.mdf_static, dtype=float) * mf, lw=1.2,
               label="the same, through the static gain", **series_style(2))
     ax.set_xlabel(axis_label("bridge bias", "V_b", "V"))
-    ax.set_ylabel(axis_label("minimum detectable force", r"f_\mathrm{min}", mu),
-                  color=COLORS[0])
-    ax2 = ax.twinx()
     ax2.loglog(vb, power * pf, lw=1.5, label=r"self-heating per arm $V_b^2/(4R)$",
                **series_style(1))
-    ax2.set_ylabel(axis_label("self-heating per arm", "P", pu), color=COLORS[1])
+    ax.yaxis.label.set_color(COLORS[0])
+    ax2.yaxis.label.set_color(COLORS[1])
     (h1, l1), (h2, l2) = ax.get_legend_handles_labels(), ax2.get_legend_handles_labels()
     legend_outside(fig, ncols=2, handles=h1 + h2, labels=l1 + l2)
     set_caption(fig, "Bias trade-off: force resolution against self-heating",
