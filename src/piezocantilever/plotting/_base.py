@@ -27,7 +27,6 @@ def pyplot():
     return plt
 
 
-# -- palette ---------------------------------------------------------------------
 #: The Okabe-Ito palette (Okabe and Ito, "Color Universal Design", 2008; Wong,
 #: Nature Methods 8, 441, 2011), name -> hex colour.
 PALETTE = {"black": "#000000", "blue": "#0072B2", "orange": "#E69F00",
@@ -105,7 +104,6 @@ def zero_line(ax) -> None:
     ax.axhline(0.0, **dict(REFERENCE, lw=0.8))
 
 
-# -- figures ---------------------------------------------------------------------
 def subplots(nrows: int = 1, ncols: int = 1, *, figsize=(7.0, 4.5), grid: str = "major",
              **kw):
     """``pyplot.subplots`` with constrained layout, the palette as the colour

@@ -12,7 +12,6 @@ import numpy as np
 
 
 
-# -- units -----------------------------------------------------------------------
 _PREFIXES = {-15: "f", -12: "p", -9: "n", -6: "\u00b5", -3: "m", 0: "", 3: "k", 6: "M",
              9: "G"}
 # units a prefix may be put on, as written in the package (SI, ASCII)
@@ -180,7 +179,6 @@ def format_value(value: float, unit: str, *, uncertainty: float | None = None,
     return f"{text} {shown}".rstrip()
 
 
-# -- models ----------------------------------------------------------------------
 _DPM = re.compile(r"^DPM-(\d+)")
 
 

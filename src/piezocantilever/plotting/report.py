@@ -49,7 +49,6 @@ _NAMES = {"youngs_modulus": "Young's modulus E", "reduced_modulus": "reduced mod
           "baseline_slope": "baseline slope b1", "quality_score": "quality score"}
 
 
-# -- the rows -------------------------------------------------------------------------
 class _Rows:
     """The batch's table (:attr:`BatchResult.rows`, the rows of curves.csv),
     with the words the page needs, and each curve's kept identification."""
@@ -104,7 +103,6 @@ class _Rows:
         return v * f, shown
 
 
-# -- the parts of the page ------------------------------------------------------------
 def _figures(rows: _Rows) -> dict:
     import plotly.io as pio
     layout = map_layout(rows.px, rows.py)

@@ -49,7 +49,6 @@ def _plotly():
     return go, make_subplots
 
 
-# -- packing --------------------------------------------------------------------------
 def pack(values) -> list | None:
     """``[offset, step, base64]``: an array as 16-bit steps above its least value.
 
@@ -73,7 +72,6 @@ def _spread(n: int, m: int) -> np.ndarray:
     return np.arange(n) if n <= m else np.unique(np.rint(np.linspace(0, n - 1, m)).astype(int))
 
 
-# -- the map --------------------------------------------------------------------------
 @dataclass
 class MapLayout:
     """Where each curve sits on the map, in display units."""
@@ -215,7 +213,6 @@ def histogram_figure(values, *, label: str, unit: str):
     return fig
 
 
-# -- the curve view -------------------------------------------------------------------
 def curve_figure(*, d_unit: str, f_unit: str, r_unit: str, model: str):
     """The empty curve view: force less baseline against indentation with the
     fitted law and the contact point; the residuals; the force as read with
