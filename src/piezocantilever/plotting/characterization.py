@@ -79,7 +79,8 @@ def plot_identification(ident):
                                     r"\delta - \delta_0", d_u))
         legend_outside(ax[2], markerscale=4)
     flags = ", ".join(ident.quality.get("flags", [])) or "none"
-    model = (f"fitted (1 sigma): {values_text(ident.values, ident.units, ident.uncertainties)}"
+    values = {k: ident.values.get(k) for k in PARAMETERS}  # in the table's order
+    model = (f"fitted (1 sigma): {values_text(values, ident.units, ident.uncertainties)}"
              f"; quality {ident.quality.get('score', 0):.2f}, flags: {flags}"
              ) if ident.ok else ident.status
     set_caption(fig, f"{ident.source or 'record'}: force against indentation, {law} law, "

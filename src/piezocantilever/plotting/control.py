@@ -18,6 +18,7 @@ __all__ = ["plot_loop", "plot_loop_comparison", "plot_characterization", "loop_c
 _CONTROLLERS = {"mrcpe": "MRC-PE", "pi": "PI"}
 _ESTIMATORS = {"kalman": "Kalman", "lpm": "LPM", "inverse": "inverse",
                "observer": "observer-based inverse", "offline": "offline"}
+_NAMES = {**LAWS, "hertz": "Hertz", "pyramid": "pyramid"}  # the loop's samples, in short
 # sample kind -> its parameters (:data:`PARAMETERS`) in the caption
 _SAMPLE_FIELDS = {"spring": ("stiffness",), "kelvin-voigt": ("stiffness", "damping"),
                   "hertz": ("modulus", "tip_radius")}
@@ -28,7 +29,7 @@ def _sample_text(sample: dict) -> str:
     kind = sample.get("kind", "")
     values = {k: sample.get(key(k, PARAMETERS[k][2])) for k in _SAMPLE_FIELDS.get(kind, ())}
     if values and None not in values.values():
-        return f"{LAWS[kind]} sample " + values_text(values, {})
+        return f"{_NAMES[kind]} sample " + values_text(values, {})
     return f"{kind} sample" if kind else "sample"
 
 
@@ -142,7 +143,7 @@ def plot_characterization(ident, *, force_model: str | None = None):
     f_f = scale_axis(ax[0], ident.force, "N", "estimated tip force", r"\hat f")
     r_f = scale_axis(ax[1], ident.residuals, "N", "residual", r"\hat f - f_\mathrm{fit}")
     ax[0].plot(d, ident.force * f_f, ".", ms=2, alpha=0.4, label="measured", color=COLORS[0])
-    name = LAWS.get(ident.model, ident.model)
+    name = _NAMES.get(ident.model, ident.model)
     law = _LAWS.get(ident.model, f"({name} law)")
     if ident.model == "kelvin-voigt":  # the fit depends on the rate too: a loop, not a curve
         ax[0].plot(d, ident.fitted * f_f, ".", ms=1, label=f"fit {law}", color=COLORS[3])
