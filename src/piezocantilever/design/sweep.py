@@ -114,10 +114,11 @@ class SweepResult(Result):
         """Every column, for CSV: the varied parameters, the stiffness, each
         mode's ``f1_hz`` .. (in a fluid also ``fluid_f1_hz`` .. and
         ``quality_factor_1`` ..), then the other :data:`QUANTITIES`."""
-        modal = np.concatenate([v for v in (self.frequencies_hz, self.fluid_frequencies_hz,
-                                            self.quality_factors) if v is not None], axis=1)
+        modal = [v[:, i] for v in (self.frequencies_hz, self.fluid_frequencies_hz,
+                                   self.quality_factors) if v is not None
+                 for i in range(self.n_modes)]  # views, in the order of _modal_units
         return {**self.parameters, "stiffness": self.stiffness,
-                **dict(zip(self._modal_units(), modal.T)),
+                **dict(zip(self._modal_units(), modal)),
                 **{k: getattr(self, k) for k in QUANTITIES if k != "stiffness"}}
 
     def column_units(self) -> dict[str, str]:
