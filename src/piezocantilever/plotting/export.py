@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._base import (axis_label, legend_outside, series_style, set_caption, si_scale, subplots,
-                    time_scale)
+                    time_axis)
 
 __all__ = ["plot_test_record", "plot_replay"]
 
@@ -23,13 +23,14 @@ def _split(column: str) -> tuple[str, str]:
     return column.replace("_", " "), "-"
 
 
-def _time(columns: dict, n: int) -> tuple[np.ndarray, str]:
-    """The time axis of a record in display units, and its label."""
+def _time(axes, columns: dict, n: int) -> np.ndarray:
+    """The time of a record in display units, labelled on each of ``axes``."""
     t = columns.get("time_s")
     if t is None:
-        return np.arange(n, dtype=float), "sample index"
-    factor, unit = time_scale(t)
-    return np.asarray(t, dtype=float) * factor, axis_label("time", "t", unit)
+        for ax in axes:
+            ax.set_xlabel("sample index")
+        return np.arange(n, dtype=float)
+    return np.asarray(t, dtype=float) * [time_axis(ax, t) for ax in axes][0]
 
 
 def plot_test_record(columns: dict, *, name: str = "", title: str | None = None):
@@ -37,15 +38,14 @@ def plot_test_record(columns: dict, *, name: str = "", title: str | None = None)
     one panel per signal, inputs first, dropouts (NaN) left as gaps."""
     signals = [c for c in columns if c != "time_s"]
     n = len(next(iter(columns.values()))) if columns else 0
-    t, tlabel = _time(columns, n)
     fig, axes = subplots(len(signals), 1, sharex=True, squeeze=False,
                          figsize=(7.0, 1.6 + 1.3 * len(signals)))
+    t = _time(axes[-1], columns, n)
     for i, (ax, c) in enumerate(zip(axes[:, 0], signals)):
         quantity, unit = _split(c)
         factor, shown = si_scale(columns[c], unit)
         ax.plot(t, np.asarray(columns[c]) * factor, **series_style(i))
         ax.set_ylabel(axis_label(quantity, unit=shown), fontsize=8)
-    axes[-1, 0].set_xlabel(tlabel)
     set_caption(fig, title or f"Test record of the export {name}".rstrip())
     return fig
 
@@ -55,9 +55,9 @@ def plot_replay(report, *, title: str | None = None):
     their difference, from a :class:`~piezocantilever.export.VerifyReport`."""
     cols = report.columns()
     outputs = list(report.outputs)
-    t, tlabel = _time(cols, report.samples)
     fig, axes = subplots(len(outputs), 2, sharex=True, squeeze=False,
                          figsize=(9.0, 1.8 + 1.8 * len(outputs)))
+    t = _time(axes[-1], cols, report.samples)
     for row, c in zip(axes, outputs):
         quantity, unit = _split(c)
         factor, shown = si_scale(cols[f"{c}_python"], unit)
@@ -69,8 +69,6 @@ def plot_replay(report, *, title: str | None = None):
         row[1].plot(t, cols[f"{c}_error"] * efactor, **series_style(2))
         row[1].set_ylabel(axis_label(f"C - Python, {quantity}", unit=eshown), fontsize=8)
     legend_outside(axes[0, 0])
-    for ax in axes[-1]:
-        ax.set_xlabel(tlabel)
     set_caption(fig, title or (f"Replay of {report.name} in {report.precision} precision: "
                                f"largest error {report.max_rel_error:.3g} of full scale"))
     return fig
