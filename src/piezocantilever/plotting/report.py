@@ -219,19 +219,6 @@ def _table(rows: _Rows) -> str:
             f"<tbody>{''.join(body)}</tbody></table>")
 
 
-def _filters(rows: _Rows) -> str:
-    flags = sorted({f for fl in rows.flags for f in fl})
-    st = "".join(f"<option value='{v}'>{t}</option>" for v, t in (
-        ("", "every status"), ("accepted", "accepted (ok and flagged)"), ("ok", "ok, no flag"),
-        ("flagged", "flagged"), ("failed", "failed")))
-    fl = "<option value=''>any flag</option>" + "".join(
-        f"<option value='{html.escape(f)}'>{html.escape(f)}</option>" for f in flags)
-    return (f"<label>status <select id='filter-status'>{st}</select></label> "
-            f"<label>flag <select id='filter-flag'>{fl}</select></label> "
-            f"<label>curve <input id='filter-text' type='search' placeholder='file name'>"
-            f"</label> <span id='table-count'></span>")
-
-
 def _reasons(rows: _Rows) -> list:
     """(reason, count) of the failed curves, most frequent first. A reason is
     counted by its first clause (``no contact reached``), without the
@@ -245,31 +232,27 @@ def _reasons(rows: _Rows) -> list:
     return sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))
 
 
-def _summary(batch, rows: _Rows, settings) -> str:
-    """The run: counts, failures by reason, flags, options, version."""
+def _summary(batch, rows: _Rows, settings) -> dict:
+    """The run's part of the page: counts, failures by reason, flags, options,
+    version (the template's ``run-summary``)."""
     from .. import __version__
     e = html.escape
     counts = rows.counts()
-    s = batch.summary()
-    attrs = " ".join(f"data-{k}='{v}'" for k, v in counts.items())
     lines = [f"<tr><th>{h}</th><td>{counts[k]}</td></tr>" for h, k in (
         ("curves", "n-curves"), ("accepted (fitted)", "n-ok"),
         ("of which flagged", "n-flagged"), ("failed", "n-failed"))]
     lines += [f"<tr class='reason'><th>failed: {e(reason)}</th><td>{n}</td></tr>"
               for reason, n in _reasons(rows)]
-    lines += [f"<tr class='flag'><th>flag: {e(str(flag))}</th><td>{n}</td></tr>"
-              for flag, n in sorted(s.get("flags", {}).items(), key=lambda kv: -kv[1])]
-    opts = "".join(f"<tr><th>{e(k)}</th><td>{e(json.dumps(v))}</td></tr>"
-                   for k, v in asdict(batch.options).items())
-    extra = "" if not settings else (
-        f"<details><summary>settings of the run</summary><pre>"
-        f"{e(json.dumps(settings, indent=1, default=str))}</pre></details>")
-    return (f"<section id='run-summary' {attrs}><h2>The run</h2>"
-            f"<p>piezocantilever {e(__version__)}, {e(batch.options.model)} law, "
-            f"{e(batch.options.segment)} segment</p><div class='cols'>"
-            f"<table class='counts'>{''.join(lines)}</table>"
-            f"<table class='options'><tr><th colspan='2'>fit options</th></tr>{opts}</table>"
-            f"</div>{extra}</section>")
+    lines += [f"<tr class='flag'><th>flag: {e(str(flag))}</th><td>{n}</td></tr>" for flag, n
+              in sorted(batch.summary().get("flags", {}).items(), key=lambda kv: -kv[1])]
+    return {"counts": " ".join(f"data-{k}='{v}'" for k, v in counts.items()),
+            "version": e(__version__), "model": e(batch.options.model),
+            "segment": e(batch.options.segment), "count_rows": "".join(lines),
+            "options": "".join(f"<tr><th>{e(k)}</th><td>{e(json.dumps(v))}</td></tr>"
+                               for k, v in asdict(batch.options).items()),
+            "settings": "" if not settings else (
+                f"<details><summary>settings of the run</summary><pre>"
+                f"{e(json.dumps(settings, indent=1, default=str))}</pre></details>")}
 
 
 def _asset(name: str) -> str:
@@ -293,10 +276,12 @@ def report_html(batch, *, settings: dict | None = None, title: str | None = None
     # JSON safe inside a <script> element
     script = json.dumps(data, separators=(",", ":"), allow_nan=False, default=float)
     page = Template("".join(_asset("report.html").splitlines()))
+    flags = "".join(f"<option value='{html.escape(f)}'>{html.escape(f)}</option>"
+                    for f in sorted({f for fl in rows.flags for f in fl}))
     return "<!DOCTYPE html>\n" + page.substitute(
         title=title, css=_asset("report.css"), plotly=get_plotlyjs(), keys=keys,
-        summary=_summary(batch, rows, settings), map_note=html.escape(data["map_note"]),
-        filters=_filters(rows), table=_table(rows),
+        **_summary(batch, rows, settings), map_note=html.escape(data["map_note"]),
+        flags=flags, table=_table(rows),
         data=script.replace("</", "<\\/").replace("<!--", "<\\!--"),
         js=_asset("report.js")) + "\n"
 

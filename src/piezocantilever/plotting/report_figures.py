@@ -1,12 +1,7 @@
-"""The Plotly figures of the force-map report (:mod:`~piezocantilever.plotting.report`):
-the map of a quantity, its histogram, and the curve view with each curve's
-data packed for it.
-
-Every figure is built here, in Python, by Plotly; the page's script only
-hands them to Plotly.js and swaps the data of the curve view. The data are
-the batch's own (:class:`~piezocantilever.characterization.BatchResult`):
-nothing is fitted again. A curve's record is shown at about
-:data:`CURVE_POINTS` points, evenly spaced in its sample index.
+"""The Plotly figures of the force-map report (:mod:`~piezocantilever.plotting.report`),
+all built here from the batch's own numbers: the map of a quantity, its
+histogram, and the curve view with each curve's record packed for the page
+at about :data:`CURVE_POINTS` points, evenly spaced in its sample index.
 """
 
 from __future__ import annotations
