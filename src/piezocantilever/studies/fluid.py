@@ -129,36 +129,33 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
     base = presets.prc400()
     media = fluid_media()
     summary: dict = {"temperature_k": TEMPERATURE, "media": {}}
+    tables, figures = {}, {}
     for name, fl in media.items():
         modes, band, resp = _modes_and_response(base.with_fluid(fl), 60 if quick else 200)
         modes["piezod"] = piezod_resonance(base, name)
         summary["media"][name] = modes
-        cols = {"frequency_hz": band}
+        cols = tables[f"frf_{name}.csv"] = {"frequency_hz": band}
         for k, g in resp.items():
             tag = k.lower().replace("-", "")
             cols[f"{tag}_real_v_per_n"], cols[f"{tag}_imag_v_per_n"] = g.real, g.imag
-        write_outputs(out_dir, {f"frf_{name}.csv": cols})
         progress(f"[fluid] {name}: f1 = {modes['fluid_frequency_hz'][0] / 1e3:.4g} kHz, "
                  f"Q1 = {modes['quality_factor'][0]:.3g}")
     f = np.geomspace(1e3, 400e3, 300 if quick else 1200)
-    wide = {name: exact_frequency_response(base.with_fluid(fl), f, loss_factor=1 / 160)
-            for name, fl in media.items()}
-    write_outputs(out_dir, figures={"frf_media.png": plot_fluid_responses(f, wide)})
-
+    figures["frf_media.png"] = plot_fluid_responses(f, {
+        name: exact_frequency_response(base.with_fluid(fl), f, loss_factor=1 / 160)
+        for name, fl in media.items()})
     step = kalman_step(base, base.with_fluid(media["water"]))
-    write_outputs(out_dir, {"kalman_step_water.csv": {
+    tables["kalman_step_water.csv"] = {
         "time_s": step["t"], "force_n": step["force"],
-        **{f"estimate_{k.split()[-1]}_n": v for k, v in step["estimates"].items()}}},
-        {"kalman_step_water.png": plot_fluid_step(step["t"], step["force"], step["estimates"])})
+        **{f"estimate_{k.split()[-1]}_n": v for k, v in step["estimates"].items()}}
+    figures["kalman_step_water.png"] = plot_fluid_step(step["t"], step["force"],
+                                                       step["estimates"])
     summary["kalman_step_water"] = step["errors"]
-
-    cols, heat = _heating(base, media, (0.5, 1.0, 2.0, 4.0))
-    write_outputs(out_dir, {"temperature_profiles.csv": cols}, {
-        "temperature_profiles.png": plot_self_heating({f"{name}, 2 V": self_heating(
-            base.with_fluid(fl)) for name, fl in media.items()})})
-    summary["self_heating"] = heat
-    summary["figures"] = ["frf_media.png", "kalman_step_water.png", "temperature_profiles.png"]
-    summary["tables"] = [f"frf_{n}.csv" for n in media] + ["kalman_step_water.csv",
-                                                             "temperature_profiles.csv"]
+    tables["temperature_profiles.csv"], summary["self_heating"] = _heating(
+        base, media, (0.5, 1.0, 2.0, 4.0))
+    figures["temperature_profiles.png"] = plot_self_heating(
+        {f"{name}, 2 V": self_heating(base.with_fluid(fl)) for name, fl in media.items()})
+    write_outputs(out_dir, tables, figures)
+    summary["figures"], summary["tables"] = list(figures), list(tables)
     summary["piezod_available"] = summary["media"]["air"]["piezod"] is not None
     return summary

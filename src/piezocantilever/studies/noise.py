@@ -57,28 +57,26 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
     f = np.unique(np.concatenate([np.geomspace(0.1, 300e3, 400 if quick else 1500),
                                   band_grid(sensor, (0.1, 300e3), points=50)]))
     budget = noise_budget(sensor, nm, f)
-    from ..plotting.noise import plot_bias_tradeoff, plot_mdf_bandwidth
-    write_outputs(out_dir, {"noise_psd.csv": budget.columns()}, {"noise_psd.png": budget.plot(
-        title="Noise budget of the PRC-400-like sensor, representative readout noise")})
-
     highs = np.geomspace(10.0, 100e3, 12 if quick else 40)
     rs = [resolution(sensor, nm, band=(1.0, fh), points=300 if quick else 1500) for fh in highs]
-    cols = {"f_hi_hz": highs, "mdf_dpm_n": [r.mdf_dynamic for r in rs],
-            "mdf_static_n": [r.mdf_static for r in rs],
-            "mdf_lumped_n": [r.mdf_lumped for r in rs],
+    cols = {"f_hi_hz": highs, **{f"mdf_{k}_n": [getattr(r, f"mdf_{a}") for r in rs] for k, a in
+                                 (("dpm", "dynamic"), ("static", "static"), ("lumped", "lumped"))},
             "mdf_johnson_only_n": [resolution(sensor, johnson_only, band=(1.0, fh),
                                               points=200).mdf_static for fh in highs]}
-    write_outputs(out_dir, {"mdf_vs_bandwidth.csv": cols}, {
+    tr = bias_tradeoff(sensor, nm, band=(1.0, 10e3),
+                       biases=np.geomspace(0.25, 10.0, 8 if quick else 25))
+    from ..plotting.noise import plot_bias_tradeoff, plot_mdf_bandwidth
+    tables = {"noise_psd.csv": budget.columns(), "mdf_vs_bandwidth.csv": cols,
+              "bias_tradeoff.csv": tr.columns()}
+    figures = {"noise_psd.png": budget.plot(
+        title="Noise budget of the PRC-400-like sensor, representative readout noise"),
         "mdf_vs_bandwidth.png": plot_mdf_bandwidth(highs, {
             "DPM, noise referred through $G_f$": cols["mdf_dpm_n"],
             "static gain": cols["mdf_static_n"], "lumped (LPM gain)": cols["mdf_lumped_n"],
             "Johnson noise alone, static gain": cols["mdf_johnson_only_n"]},
-            f_lo=1.0, n_modes=nm.n_modes)})
-
-    tr = bias_tradeoff(sensor, nm, band=(1.0, 10e3),
-                       biases=np.geomspace(0.25, 10.0, 8 if quick else 25))
-    write_outputs(out_dir, {"bias_tradeoff.csv": tr.columns()},
-                  {"bias_tradeoff.png": plot_bias_tradeoff(tr)})
+            f_lo=1.0, n_modes=nm.n_modes),
+        "bias_tradeoff.png": plot_bias_tradeoff(tr)}
+    write_outputs(out_dir, tables, figures)
 
     r10 = resolution(sensor, nm, band=(1.0, 10e3))
     j10 = resolution(sensor, johnson_only, band=(1.0, 10e3))
@@ -98,6 +96,5 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
         "carrier_count": nm.carrier_count,
         "sources": list(SOURCES),
         "bias_for_2_mw_per_arm_v": float(np.sqrt(4 * sensor.piezoresistor.resistance * 2e-3)),
-        "figures": ["noise_psd.png", "mdf_vs_bandwidth.png", "bias_tradeoff.png"],
-        "tables": ["noise_psd.csv", "mdf_vs_bandwidth.csv", "bias_tradeoff.csv"],
+        "figures": list(figures), "tables": list(tables),
     }
