@@ -36,18 +36,14 @@ _SS = "state r per state c"  # the unit of a state matrix
 
 @dataclass(frozen=True)
 class Constant:
-    """One constant of the exported step.
-
-    ``value`` is a float64 array (0-d for a scalar); ``unit`` its SI unit;
-    ``meaning`` one sentence; ``labels`` name the rows of a matrix (states)
-    or the entries of a vector, for the comments of the C code.
-    """
+    """One constant of the exported step."""
 
     name: str
-    value: np.ndarray
-    unit: str
-    meaning: str
-    labels: tuple[str, ...] = ()
+    value: np.ndarray  # float64, 0-d for a scalar
+    unit: str  # its SI unit
+    meaning: str  # one sentence
+    labels: tuple[str, ...] = ()  # the rows of a matrix (states) or the entries of a
+    # vector, for the comments of the C code
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -74,59 +70,28 @@ def const(name, value, unit, meaning, labels=()) -> Constant:
 
 @dataclass(frozen=True)
 class Design:
-    """Everything one export writes: the step's constants and its description.
+    """Everything one export writes: the step's constants and its description."""
 
-    Attributes
-    ----------
-    kind : {"estimator", "controller"}
-    estimator : {"kalman", "inverse", "lpm", "observer"}
-    controller : {"mrcpe", "pi"} or None
-    form : {"modal", "dense", "paper"}
-        How the estimator's filter is realised in the step.
-    predictor : bool
-        A Kalman prediction step runs on a missing voltage sample.
-    base_input : {"position", "acceleration"}
-        The estimator's base signal (a controller reads the stage position).
-    dt : float
-        Sample time [s].
-    n_states : int
-        States of the estimator's filter (0 for none).
-    constants : tuple of Constant
-        What the C step uses, in the order of the C file.
-    extra : tuple of Constant
-        Further matrices for the JSON/MAT targets only (all outputs, the
-        filter in its own coordinates, the modal basis).
-    info : dict
-        JSON-ready description: the estimator's notes and info, the hold
-        assumptions, the controller, the criterion for single precision.
-    sensor : Sensor
-    options : dict
-        The arguments that made the design (provenance).
-    estimator_object, loop : object, dict
-        The Python estimator (and, for a controller, the keyword arguments
-        of :func:`~piezocantilever.control.simulate_loop`) that produce the
-        reference outputs of the test vectors.
-    precision_model : list of (str, A, B, C, D)
-        The linear recursions the step runs, for the criterion of single
-        precision (module docstring).
-    """
-
-    kind: str
-    estimator: str
-    controller: str | None
-    form: str
-    predictor: bool
-    base_input: str
-    dt: float
-    n_states: int
-    constants: tuple[Constant, ...]
-    extra: tuple[Constant, ...]
-    info: dict
+    kind: str  # "estimator" or "controller"
+    estimator: str  # "kalman", "inverse", "lpm" or "observer"
+    controller: str | None  # "mrcpe", "pi", or None for an estimator
+    form: str  # how the estimator's filter is realised in the step: "modal", "dense", "paper"
+    predictor: bool  # a Kalman prediction step runs on a missing voltage sample
+    base_input: str  # the estimator's base signal, "position" or "acceleration" (a
+    # controller reads the stage position)
+    dt: float  # sample time [s]
+    n_states: int  # states of the estimator's filter (0 for none)
+    constants: tuple[Constant, ...]  # what the C step uses, in the order of the C file
+    extra: tuple[Constant, ...]  # further matrices for the JSON/MAT targets only (all
+    # outputs, the filter in its own coordinates, the modal basis)
+    info: dict  # JSON-ready description: the estimator's notes and info, the hold
+    # assumptions, the controller, the criterion for single precision
     sensor: Sensor
-    options: dict
+    options: dict  # the arguments that made the design (provenance)
+    # the Python estimator (and, for a controller, the keyword arguments of
+    # control.simulate_loop) that produce the reference outputs of the test vectors
     estimator_object: object = field(repr=False, default=None)
     loop: dict | None = field(repr=False, default=None)
-    precision_model: list | None = field(repr=False, default=None)
 
     def constant(self, name: str) -> Constant:
         for c in self.constants + self.extra:
@@ -143,11 +108,6 @@ class Design:
 
 # ---------------------------------------------------------------------------
 # estimators
-
-def _estimator_units(base_input: str) -> tuple[str, str]:
-    return ("m", "base position S") if base_input == "position" else \
-        ("m/s^2", "base acceleration S''")
-
 
 def _modes(m) -> str:
     return "modes " + ", ".join(map(str, m)) if m else "no mode"
@@ -215,15 +175,10 @@ def structural_zeros(a, groups=None) -> np.ndarray:
     port agrees with it to that relative 8 eps.
     """
     out = np.array(a, dtype=float)
-    cols = [list(range(out.shape[-1]))] if groups is None or out.ndim < 2 else groups
-    for g in cols:
-        block = out[..., g] if out.ndim >= 2 else out
-        big = np.max(np.abs(block), initial=0.0)
-        block = np.where(np.abs(block) <= ROUND_OFF * big, 0.0, block)
-        if out.ndim >= 2:
-            out[..., g] = block
-        else:
-            out = block
+    for g in [slice(None)] if groups is None or out.ndim < 2 else groups:
+        block = out[..., g]
+        block[np.abs(block) <= ROUND_OFF * np.max(np.abs(block), initial=0.0)] = 0.0
+        out[..., g] = block
     return out
 
 
@@ -301,7 +256,8 @@ def linear_parts(est) -> tuple[str, list, list, list]:
     """
     rec, f = est.recursion, est.discrete_filter()
     n = f.Ad.shape[0]
-    bu, bname = _estimator_units(est.base_input)
+    bu, bname = ("m", "base position S") if est.base_input == "position" else \
+        ("m/s^2", "base acceleration S''")
     names = tuple(getattr(est, "output_names", ("force",)))
     outs = ", ".join(names)
     states = tuple(f"state {i}" for i in range(n))
@@ -350,8 +306,9 @@ def linear_parts(est) -> tuple[str, list, list, list]:
     return form, consts, extra, [("estimator filter", A, B, C[0], D[0])]
 
 
-def paper_parts(est) -> tuple[list, list, dict]:
-    """The paper path's constants as ``kernels.observers.paper_run`` uses them."""
+def paper_parts(est) -> tuple[str, list, list, list]:
+    """The paper path's constants as ``kernels.observers.paper_run`` uses them:
+    ("paper", constants, no extra matrices, its precision model)."""
     par, filt = est.paper_path, est.inverse_filter
     dt, eps = float(par.dt), float(par.eps)
     states = tuple(f"state {i}" for i in range(filt.Ad.shape[0]))
@@ -386,4 +343,4 @@ def paper_parts(est) -> tuple[list, list, dict]:
     rec.append(("complementary filter", np.array([[1.0 / den]]),
                 np.array([[dt / den, eps * dt / den]]), np.array([1.0 / den]),
                 np.array([dt / den, eps * dt / den])))
-    return c, [], rec
+    return "paper", c, [], rec
