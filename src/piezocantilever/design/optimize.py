@@ -25,10 +25,9 @@ feasible result wins. A constraint is active when its slack is below 0.1 %.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import minimize
@@ -123,7 +122,7 @@ def _apply(sensor: Sensor, noise: NoiseModel, geometry, vals: dict):
     s = design.sensor(0).with_piezoresistor(resistance=R)
     if pr.offset is None:  # the default z = h / 2 stays the default
         s = s.with_piezoresistor(offset=None)
-    nm = dataclasses.replace(noise, carrier_count=N) if N is not None else noise
+    nm = replace(noise, carrier_count=N) if N is not None else noise
     return s, nm
 
 

@@ -43,6 +43,9 @@ COLORS = tuple(PALETTE[k] for k in ("blue", "orange", "bluish green", "vermillio
 REFERENCE = {"color": PALETTE["black"], "lw": 1.8, "ls": "-"}
 DASHED = dict(REFERENCE, lw=1.2, ls="--")
 
+#: The segments of a force curve and the index of their colour in :data:`COLORS`.
+SEGMENTS = (("approach", 0), ("dwell", 5), ("retract", 1))
+
 _LINESTYLES = ("-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)), (0, (1, 1)), (0, (8, 2)))
 _MARKERS = ("o", "s", "^", "v", "D", "P", "X")
 

@@ -7,18 +7,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._base import (COLORS, DASHED, REFERENCE, axis_label, format_value, integer_ticks,
-                    legend_outside, series_style, set_caption, si_scale, subplots, zero_line)
+from ._base import (COLORS, DASHED, REFERENCE, SEGMENTS, axis_label, format_value,
+                    integer_ticks, legend_outside, series_style, set_caption, si_scale, subplots,
+                    zero_line)
 from ._labels import LAWS, PARAMETERS, values_text
 
 __all__ = ["plot_identification", "plot_batch_histogram", "plot_batch_map"]
 
-_SEGMENTS = (("approach", 0), ("dwell", 5), ("retract", 1))
 
 
 def _segments(ax, c, force, scale, kind: str = "", **style) -> None:
     """The approach, dwell and retract of the record ``c`` in their colours."""
-    for name, i in _SEGMENTS:
+    for name, i in SEGMENTS:
         m = c["segment"] == name
         # a few points at a turnaround are no dwell: no legend entry for them
         if np.count_nonzero(m) >= max(5, 0.01 * m.size):

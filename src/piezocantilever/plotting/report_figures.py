@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._base import COLORS, PALETTE, si_scale
+from ._base import COLORS, PALETTE, SEGMENTS, si_scale
 
 __all__ = ["CURVE_POINTS", "MapLayout", "map_layout", "map_figure", "histogram_figure",
            "curve_figure", "curve_traces", "pack", "require_report"]
@@ -21,7 +21,6 @@ __all__ = ["CURVE_POINTS", "MapLayout", "map_layout", "map_figure", "histogram_f
 CURVE_POINTS = 500
 _LAW_POINTS = 100
 _RESIDUAL_POINTS = 250
-_SEGMENTS = (("approach", 0), ("dwell", 5), ("retract", 1))
 _FAILED = PALETTE["vermillion"]
 _FLAGGED = PALETTE["black"]
 
@@ -214,9 +213,9 @@ def curve_figure(*, d_unit: str, f_unit: str, r_unit: str, model: str):
     its baseline. :func:`curve_traces` gives each curve's data, trace by trace."""
     go, make_subplots = _plotly()
     fig = make_subplots(rows=3, cols=1, vertical_spacing=0.09, row_heights=[0.5, 0.2, 0.3])
-    traces = ([(f"{s} (measured)", 1, COLORS[i]) for s, i in _SEGMENTS]
+    traces = ([(f"{s} (measured)", 1, COLORS[i]) for s, i in SEGMENTS]
               + [("fit", 1, COLORS[3]), ("residual", 2, COLORS[0])]
-              + [(f"{s} (as read)", 3, COLORS[i]) for s, i in _SEGMENTS]
+              + [(f"{s} (as read)", 3, COLORS[i]) for s, i in SEGMENTS]
               + [("baseline", 3, PALETTE["black"])])
     for name, row, color in traces:
         line = name in ("fit", "baseline")
@@ -256,7 +255,7 @@ def curve_traces(ident, *, d_f: float, f_f: float, r_f: float) -> list:
         f = np.asarray(c["force"], float)[idx] * f_f
         base = np.asarray(c["baseline"], float)[idx] * f_f
         seg = np.asarray(c["segment"], dtype=object)[idx]
-        masks = [seg == name for name, _ in _SEGMENTS]
+        masks = [seg == name for name, _ in SEGMENTS]
     else:
         d = ident.indentation * d_f
         f, base = ident.force * f_f, np.zeros(ident.force.size)
