@@ -1,21 +1,16 @@
 """One row per curve: the batch table, and the results file streamed as a
-batch runs (docs/theory.md section 18).
+batch runs (docs/theory.md sections 18.2 and 18.3).
 
 A row holds a curve's id (``FILE:INDEX``, :mod:`.sources`), file and index,
 status (``ok`` or ``failed: reason``), fitted values and their standard
 deviations, quality score and flags, points fitted, grid position [m]
-(NaN where the record has none), fit range [m] and ``input_hash`` (the run's
-options with the file's size and modification time). With the contact
-point and the baseline among the values, a row is enough to draw the
-fitted law; the points themselves are not in it (:meth:`BatchResult.identification
-<piezocantilever.characterization.batch.BatchResult.identification>`).
-
-The results file is a CSV (``pandas.read_csv`` loads it): a header, then one
-line per finished curve, each written with a single ``write`` on a file
-opened for appending, so a run that is killed leaves every line it wrote
-whole; it is synced to the disk at least once a second and when the run
-ends. A last line without its newline (power lost mid-write) is dropped
-when the file is read back, and cut off before a resumed run appends.
+(NaN where the record has none), fit range [m] and ``input_hash``: enough
+to draw the fitted law, not the points themselves
+(:meth:`~piezocantilever.characterization.batch.BatchResult.identification`).
+The results file is a CSV (``pandas.read_csv`` loads it) written one file's
+lines at a time with a single ``write`` on a file opened for appending,
+synced at least every ``SYNC_SECONDS``; a last line without its newline is
+dropped when read back and cut off before a resumed run appends.
 """
 
 from __future__ import annotations
@@ -32,8 +27,8 @@ import numpy as np
 from ..errors import InputError, OutputError
 from ..io.naming import key, unit_suffix
 
-__all__ = ["TEXT_COLUMNS", "row_of", "failed_row", "row_units", "ResultsWriter",
-           "read_results", "header_of"]
+__all__ = ["TEXT_COLUMNS", "row_of", "row_units", "ResultsWriter", "read_results",
+           "column_kind"]
 
 TEXT_COLUMNS = ("curve_id", "file", "source", "status", "flags", "input_hash")
 _BEFORE = ("curve_id", "file", "curve_index", "source", "status")
@@ -54,19 +49,16 @@ def row_units(value_units: dict) -> dict:
     return out
 
 
-def header_of(units: dict) -> list[str]:
-    """The CSV header of rows with these column units."""
-    return [key(n, u) for n, u in units.items()]
-
-
 def _num(v) -> float:
     return math.nan if v is None else float(v)
 
 
 def row_of(ident, *, curve_id: str, file: str, index: int, position=None,
            input_hash: str = "") -> dict:
-    """The row of one :class:`~piezocantilever.characterization.fit.Identification`."""
+    """The row of one :class:`~piezocantilever.characterization.fit.Identification`
+    (a failed one for a curve that could not be read or prepared)."""
     pos = position if position is not None else ident.info.get("position_m")
+    pos = (None, None) if pos is None else pos
     lo, hi = (tuple(ident.fit_range_m) + (None, None))[:2]
     row = {"curve_id": curve_id, "file": file, "curve_index": int(index),
            "source": ident.source or curve_id, "status": ident.status}
@@ -75,25 +67,15 @@ def row_of(ident, *, curve_id: str, file: str, index: int, position=None,
         row[f"{k}_sd"] = _num(ident.uncertainties.get(k))
     row.update(quality_score=float(ident.quality.get("score", 0.0)),
                flags=";".join(ident.quality.get("flags", [])) or "none",
-               n_points=int(ident.n_points),
-               position_x=_num(pos[0]) if pos is not None else math.nan,
-               position_y=_num(pos[1]) if pos is not None else math.nan,
+               n_points=int(ident.n_points), position_x=_num(pos[0]), position_y=_num(pos[1]),
                fit_range_lo=_num(lo), fit_range_hi=_num(hi), input_hash=input_hash)
     return row
 
 
-def failed_row(value_units: dict, *, curve_id: str, file: str, index: int, source: str,
-               reason: str, position=None, input_hash: str = "") -> dict:
-    """The row of a curve that could not be read or prepared."""
-    row = {"curve_id": curve_id, "file": file, "curve_index": int(index), "source": source,
-           "status": f"failed: {reason}"}
-    for k in value_units:
-        row[k] = row[f"{k}_sd"] = math.nan
-    row.update(quality_score=0.0, flags="none", n_points=0,
-               position_x=_num(position[0]) if position is not None else math.nan,
-               position_y=_num(position[1]) if position is not None else math.nan,
-               fit_range_lo=math.nan, fit_range_hi=math.nan, input_hash=input_hash)
-    return row
+def column_kind(name: str):
+    """The dtype of a table column: object for text, int for counts, else float."""
+    return object if name in TEXT_COLUMNS else int if name in ("curve_index", "n_points") \
+        else float
 
 
 def _cell(v) -> str:
@@ -116,21 +98,14 @@ def _line(cells) -> bytes:
 
 class ResultsWriter:
     """Append rows to a results file (module docstring); a context manager.
-
-    Parameters
-    ----------
-    path : path-like
-    units : dict
-        Column -> unit (:func:`row_units`); the header of a new file.
-    append : bool
-        Continue an existing file (a resumed run): its header must match,
-        and a last line cut short is removed first.
-    """
+    ``units``: column -> unit (:func:`row_units`), the header of a new file;
+    ``append``: continue an existing file (a resumed run), whose header must
+    match, a last line cut short removed first."""
 
     def __init__(self, path, units: dict, *, append: bool = False) -> None:
         self.path = Path(path)
         self.names = list(units)
-        header = _line(header_of(units))
+        header = _line([key(n, u) for n, u in units.items()])
         try:
             if append and self.path.is_file() and self.path.stat().st_size:
                 _trim_partial_line(self.path, header)
@@ -177,25 +152,16 @@ class ResultsWriter:
 
 
 def _trim_partial_line(path: Path, header: bytes) -> None:
+    """Check the header of a file to continue and cut off a last line without
+    its newline (the file is read whole, as :func:`read_results` reads it)."""
     with open(path, "rb+") as fh:
-        first = fh.readline()
+        data = fh.read()
+        first = data[:data.find(b"\n") + 1] or data
         if first != header:
             raise OutputError(f"{path}: its header {first.decode(errors='replace').strip()!r} "
                               "is not that of this run's rows (another model or version); "
                               "give another --out or run without --resume")
-        fh.seek(0, os.SEEK_END)
-        size = fh.tell()
-        tail = min(size, 1 << 16)
-        while tail <= size:
-            fh.seek(size - tail)
-            chunk = fh.read(tail)
-            cut = chunk.rfind(b"\n")
-            if cut >= 0:
-                fh.truncate(size - tail + cut + 1)
-                return
-            if tail == size:
-                return
-            tail = min(size, tail * 2)
+        fh.truncate(data.rfind(b"\n") + 1)
 
 
 def _split(h: str) -> tuple[str, str]:
@@ -229,8 +195,7 @@ def read_results(path) -> tuple[dict, dict]:
     cols, units = {}, {}
     for j, (name, unit) in enumerate(names_units):
         cells = [r[j] for r in body]
-        kind = object if name in TEXT_COLUMNS else (
-            int if name in ("curve_index", "n_points") else float)
+        kind = column_kind(name)
         try:
             cols[name] = np.array(cells if kind is object else [kind(c) for c in cells],
                                   dtype=kind)

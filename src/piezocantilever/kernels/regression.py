@@ -85,37 +85,16 @@ def spd_inverse(A):  # pragma: no cover - compiled
 @kernel(entry=True)
 def cross(J, K):  # pragma: no cover - compiled
     """J^T K for ``J`` (n, p) and ``K`` (n, q), summed over the rows in order
-    (no BLAS threads for these thin products); shape (p, q). Up to three
-    columns each, the sums are held in scalars."""
+    (no BLAS threads for these thin products); shape (p, q)."""
     n, p = J.shape
     q = K.shape[1]
-    if p > 3 or q > 3:
-        out = np.zeros((p, q))
-        for i in range(n):
-            for a in range(p):
-                ja = J[i, a]
-                for b in range(q):
-                    out[a, b] += ja * K[i, b]
-        return out
-    s00 = s01 = s02 = s10 = s11 = s12 = s20 = s21 = s22 = 0.0
+    out = np.zeros((p, q))
     for i in range(n):
-        j0 = J[i, 0]
-        j1 = J[i, 1] if p > 1 else 0.0
-        j2 = J[i, 2] if p > 2 else 0.0
-        k0 = K[i, 0]
-        k1 = K[i, 1] if q > 1 else 0.0
-        k2 = K[i, 2] if q > 2 else 0.0
-        s00 += j0 * k0
-        s01 += j0 * k1
-        s02 += j0 * k2
-        s10 += j1 * k0
-        s11 += j1 * k1
-        s12 += j1 * k2
-        s20 += j2 * k0
-        s21 += j2 * k1
-        s22 += j2 * k2
-    full = np.array([[s00, s01, s02], [s10, s11, s12], [s20, s21, s22]])
-    return full[:p, :q].copy()
+        for a in range(p):
+            ja = J[i, a]
+            for b in range(q):
+                out[a, b] += ja * K[i, b]
+    return out
 
 
 @kernel(entry=True)
@@ -177,18 +156,13 @@ def _accumulate(G, rhs, XsT, y, i, wi):  # pragma: no cover - compiled
 def huber_irls(XsT, y, scale, tuning, iterations, sandwich):  # pragma: no cover - compiled
     """Huber regression of ``y`` (n,) on the rows of ``XsT`` (p, n): the
     minimum of sum rho(r_i), rho(r) = r^2 / 2 for |r| <= t and t |r| - t^2 / 2
-    beyond, t = ``tuning`` s.
-
-    With the scale s = ``scale`` given, by Newton's method from the least
-    squares fit (:func:`_huber_newton`: exact once the set of residuals
-    within t settles); when it is 0, s is the 1.4826 MAD of each pass's
-    residuals, by iteratively reweighted least squares (:func:`_irls`).
-    Each uses at most ``iterations`` passes. Returns (coef (p,), weights (n,),
-    solved, A, B): the weights w = min(1, t / |r|) at the end; ``solved``
-    False when the normal equations were singular (coef then NaN); with
-    ``sandwich`` the pieces of the covariance A = sum w x x^T and
-    B = sum (w r)^2 x x^T at the final weights and residuals (p, p), else
-    zeros. The normal equations carry a ridge of 1e-12 of their trace."""
+    beyond, t = ``tuning`` s (docs/theory.md section 13.7): by Newton's
+    method at the given ``scale`` s (:func:`_huber_newton`), or, when it is 0,
+    by iteratively reweighted least squares with s the 1.4826 MAD of each
+    pass's residuals (:func:`_irls`); at most ``iterations`` passes, a ridge
+    of 1e-12 of the trace. Returns (coef (p,), weights w = min(1, t / |r|)
+    (n,), solved (False: singular, coef NaN), A, B): with ``sandwich``
+    A = sum w x x^T and B = sum (w r)^2 x x^T at the end (p, p), else zeros."""
     p, n = XsT.shape
     G = np.zeros((p, p))
     rhs = np.zeros(p)
@@ -234,9 +208,8 @@ def _ridged(G):  # pragma: no cover - compiled
 
 
 @kernel(inline=True)
-def _huber_residuals(XsT, y, c, t, r):  # pragma: no cover - compiled
-    """The residuals of ``c`` into ``r`` (along contiguous rows) and the
-    Huber objective sum rho(r_i) at threshold ``t``."""
+def _residuals(XsT, y, c, r):  # pragma: no cover - compiled
+    """The residuals y - c XsT of ``c`` into ``r``, along contiguous rows."""
     p, n = XsT.shape
     r[:] = y
     for a in range(p):
@@ -244,8 +217,15 @@ def _huber_residuals(XsT, y, c, t, r):  # pragma: no cover - compiled
         xa = XsT[a]
         for i in range(n):
             r[i] -= ca * xa[i]
+
+
+@kernel(inline=True)
+def _huber_residuals(XsT, y, c, t, r):  # pragma: no cover - compiled
+    """The residuals of ``c`` into ``r`` and the Huber objective sum
+    rho(r_i) at threshold ``t``."""
+    _residuals(XsT, y, c, r)
     total = 0.0
-    for i in range(n):
+    for i in range(r.size):
         ar = abs(r[i])
         total += 0.5 * ar * ar if ar <= t else t * ar - 0.5 * t * t
     return total
@@ -254,14 +234,11 @@ def _huber_residuals(XsT, y, c, t, r):  # pragma: no cover - compiled
 @kernel(inline=True)
 def _huber_newton(XsT, y, t, iterations, G, rhs):  # pragma: no cover - compiled
     """:func:`huber_irls` at the fixed threshold ``t`` by Newton's method on
-    the convex Huber objective from the least squares fit (``G`` (lower
-    triangle), ``rhs``: its normal equations): the step solves
-    H d = sum psi(r_i) x_i, H the normal equations of the residuals within t
-    and psi(r) = r clipped to [-t, t], halved until the objective does not
-    rise. A full step whose set of residuals within t is the set it was
-    computed from is the exact minimum. Returns (coef, weights, solved,
-    residuals); not solved when a step's equations are singular (too few
-    residuals within t)."""
+    the Huber objective from the least squares fit of the normal equations
+    ``G`` (lower triangle) and ``rhs`` (docs/theory.md section 13.7: H d =
+    sum psi(r_i) x_i, psi(r) = r clipped to [-t, t], the step halved until
+    the objective does not rise). Returns (coef, weights, solved, residuals);
+    not solved when a step's equations are singular."""
     p, n = XsT.shape
     r = np.empty(n)
     w = np.ones(n)
@@ -346,23 +323,10 @@ def _irls(XsT, y, scale, tuning, iterations, G, rhs):  # pragma: no cover - comp
     coef = np.zeros(p)
     r = np.empty(n)
     for _ in range(iterations):
-        A = G.copy()
-        tr = 0.0
-        for a in range(p):
-            tr += A[a, a]
-        for a in range(p):
-            for b in range(a):
-                A[b, a] = A[a, b]
-            A[a, a] += 1e-12 * tr
-        c, ok = solve_spd(A, rhs)
+        c, ok = solve_spd(_ridged(G), rhs)
         if not ok:
             return c, w, False, r
-        r[:] = y
-        for a in range(p):  # along contiguous rows: the same sums, vectorised
-            ca = c[a]
-            xa = XsT[a]
-            for i in range(n):
-                r[i] -= ca * xa[i]
+        _residuals(XsT, y, c, r)
         s = scale
         if not scale > 0.0:
             s = 1.4826 * np.median(np.abs(r - np.median(r)))
@@ -407,27 +371,21 @@ def drag_losses(X, y, on_app, h, span, h_effs, scale, tuning, iterations,
     losses = np.empty(h_effs.size)
     solved = np.ones(h_effs.size, np.bool_)
     XsT = np.empty((p, n))
-    colscale = np.empty(p)
     for a in range(p0):
-        _scale_column(X, XsT, colscale, a)
+        XsT[a] = X[:, a]
+        _unit_rms(XsT[a])
     G0 = np.zeros((p0, p0))
     rhs0 = np.zeros(p0)
     for i in range(n):
         _accumulate(G0, rhs0, XsT, y, i, 1.0)  # the rows of X alone: p0 = rhs0.size
     qa, qr = XsT[p0], XsT[p0 + 1]
     for t in range(h_effs.size):
-        sa = sr = 0.0
         for i in range(n):
             q = span / (h[i] + h_effs[t])
             qa[i] = q if on_app[i] else 0.0
             qr[i] = 0.0 if on_app[i] else q
-            sa += qa[i] * qa[i]
-            sr += qr[i] * qr[i]
-        ca, cr = math.sqrt(sa / n), math.sqrt(sr / n)
-        ca, cr = (ca if ca != 0.0 else 1.0), (cr if cr != 0.0 else 1.0)
-        for i in range(n):
-            qa[i] /= ca
-            qr[i] /= cr
+        _unit_rms(qa)
+        _unit_rms(qr)
         G = np.zeros((p, p))
         G[:p0, :p0] = G0
         rhs = np.zeros(p)
@@ -451,18 +409,16 @@ def drag_losses(X, y, on_app, h, span, h_effs, scale, tuning, iterations,
 
 
 @kernel(inline=True)
-def _scale_column(X, XsT, colscale, a):  # pragma: no cover - compiled
-    """Column ``a`` of ``X`` over its root mean square (1 when zero) into row
-    ``a`` of ``XsT``."""
-    n = X.shape[0]
+def _unit_rms(v):  # pragma: no cover - compiled
+    """``v`` (n,) over its root mean square (1 when zero), in place."""
     s = 0.0
-    for i in range(n):
-        s += X[i, a] * X[i, a]
-    colscale[a] = math.sqrt(s / n)
-    if colscale[a] == 0.0:
-        colscale[a] = 1.0
-    for i in range(n):
-        XsT[a, i] = X[i, a] / colscale[a]
+    for i in range(v.size):
+        s += v[i] * v[i]
+    sc = math.sqrt(s / v.size)
+    if sc == 0.0:
+        sc = 1.0
+    for i in range(v.size):
+        v[i] /= sc
 
 
 @kernel(entry=True)
