@@ -436,14 +436,14 @@ def test_calibration_figure_of_static_and_thermal_data(sensor):
 
 
 def test_estimate_force_plot_overlays_the_true_force(tmp_path, capsys, monkeypatch):
-    from piezocantilever.cli import estimate_force
+    from piezocantilever.cli import common
     from piezocantilever.cli.main import main
     run = tmp_path / "run.csv"
     assert main(["simulate", "--preset", "prc400", "--modes", "3", "--force",
                  "step:1e-7:2e-4", "--duration", "1e-3", "--rate", "2e6", "--out",
                  str(run)]) == 0
     figs = []
-    monkeypatch.setattr(estimate_force, "save_plot", lambda tx, target, fig: figs.append(fig))
+    monkeypatch.setattr(common, "save_plot", lambda tx, target, fig: figs.append(fig))
     assert main(["estimate-force", "--preset", "prc400", "--data", str(run), "--modes", "3",
                  "--plot", str(tmp_path / "f.png")]) == 0
     fig, = figs
