@@ -8,8 +8,8 @@ from __future__ import annotations
 import numpy as np
 
 from ._base import (COLORS, DASHED, REFERENCE, SEGMENTS, axis_label, format_value,
-                    integer_ticks, legend_outside, series_style, set_caption, si_scale, subplots,
-                    zero_line)
+                    integer_ticks, legend_outside, scale_axis, series_style, set_caption, si_scale,
+                    subplots, zero_line)
 from ._labels import LAWS, PARAMETERS, values_text
 
 __all__ = ["plot_identification", "plot_batch_histogram", "plot_batch_map"]
@@ -40,8 +40,8 @@ def plot_identification(ident):
     kind = "simulated" if simulated else "recorded"
     d_f, d_u = si_scale(np.concatenate([np.ravel(c["indentation"] if c else ident.indentation),
                                         ident.indentation]), "m")
-    f_f, f_u = si_scale(np.concatenate([np.ravel(c["force"] if c else ident.force),
-                                        ident.force]), "N")
+    f_f = scale_axis(ax[0], np.concatenate([np.ravel(c["force"] if c else ident.force),
+                                            ident.force]), "N", "force less baseline", "f - f_b")
     if c:
         _segments(ax[0], c, c["force"], (d_f, f_f), kind, ms=1.5)
     else:
@@ -56,25 +56,22 @@ def plot_identification(ident):
                    label=f"fit: {law}")
     ax[0].axvline(0.0, **dict(DASHED, lw=0.8), label=r"contact point $\delta_0$")
     ax[0].axhline(0.0, color=REFERENCE["color"], lw=0.5)
-    ax[0].set_ylabel(axis_label("force less baseline", "f - f_b", f_u))
     ax[0].set_xlabel(axis_label("indentation", r"d = \delta - \delta_0", d_u))
     legend_outside(ax[0], markerscale=4)
     _zoom_to_contact(ax[0], ident, d_f)
-    r_f, r_u = si_scale(ident.residuals, "N")
+    r_f = scale_axis(ax[1], ident.residuals, "N", "residual")
     zero_line(ax[1])
     ax[1].plot(ident.indentation * d_f, ident.residuals * r_f, ".", ms=1.5, alpha=0.5,
                color=COLORS[0], label="fitted points")
-    ax[1].set_ylabel(axis_label("residual", None, r_u))
     ax[1].set_xlabel(axis_label("indentation", "d", d_u))
     legend_outside(ax[1], markerscale=4)
     if c:
         raw = c["force"] + c["baseline"]
-        b_f, b_u = si_scale(raw, "N")
+        b_f = scale_axis(ax[2], raw, "N", "force as read", "f")
         _segments(ax[2], c, raw, (d_f, b_f), ms=1.2)
         ax[2].plot(c["indentation"] * d_f, c["baseline"] * b_f, label="baseline",
                    **dict(REFERENCE, lw=1.0))
         ax[2].axvline(0.0, **dict(DASHED, lw=0.8))
-        ax[2].set_ylabel(axis_label("force as read", "f", b_u))
         ax[2].set_xlabel(axis_label("tip position from the contact point",
                                     r"\delta - \delta_0", d_u))
         legend_outside(ax[2], markerscale=4)
