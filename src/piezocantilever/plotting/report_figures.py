@@ -1,12 +1,7 @@
-"""The Plotly figures of the force-map report (:mod:`~piezocantilever.plotting.report`):
-the map of a quantity, its histogram, and the curve view with each curve's
-data packed for it.
-
-Every figure is built here, in Python, by Plotly; the page's script only
-hands them to Plotly.js and swaps the data of the curve view. The data are
-the batch's own (:class:`~piezocantilever.characterization.BatchResult`):
-nothing is fitted again. A curve's record is shown at about
-:data:`CURVE_POINTS` points, evenly spaced in its sample index.
+"""The Plotly figures of the force-map report (:mod:`~piezocantilever.plotting.report`),
+all built here from the batch's own numbers: the map of a quantity, its
+histogram, and the curve view with each curve's record packed for the page
+at about :data:`CURVE_POINTS` points, evenly spaced in its sample index.
 """
 
 from __future__ import annotations
@@ -17,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._base import COLORS, PALETTE, si_scale
+from ._base import COLORS, PALETTE, SEGMENTS, si_scale
 
 __all__ = ["CURVE_POINTS", "MapLayout", "map_layout", "map_figure", "histogram_figure",
            "curve_figure", "curve_traces", "pack", "require_report"]
@@ -26,7 +21,6 @@ __all__ = ["CURVE_POINTS", "MapLayout", "map_layout", "map_figure", "histogram_f
 CURVE_POINTS = 500
 _LAW_POINTS = 100
 _RESIDUAL_POINTS = 250
-_SEGMENTS = (("approach", 0), ("dwell", 5), ("retract", 1))
 _FAILED = PALETTE["vermillion"]
 _FLAGGED = PALETTE["black"]
 
@@ -49,7 +43,6 @@ def _plotly():
     return go, make_subplots
 
 
-# -- packing --------------------------------------------------------------------------
 def pack(values) -> list | None:
     """``[offset, step, base64]``: an array as 16-bit steps above its least value.
 
@@ -73,7 +66,6 @@ def _spread(n: int, m: int) -> np.ndarray:
     return np.arange(n) if n <= m else np.unique(np.rint(np.linspace(0, n - 1, m)).astype(int))
 
 
-# -- the map --------------------------------------------------------------------------
 @dataclass
 class MapLayout:
     """Where each curve sits on the map, in display units."""
@@ -215,16 +207,15 @@ def histogram_figure(values, *, label: str, unit: str):
     return fig
 
 
-# -- the curve view -------------------------------------------------------------------
 def curve_figure(*, d_unit: str, f_unit: str, r_unit: str, model: str):
     """The empty curve view: force less baseline against indentation with the
     fitted law and the contact point; the residuals; the force as read with
     its baseline. :func:`curve_traces` gives each curve's data, trace by trace."""
     go, make_subplots = _plotly()
     fig = make_subplots(rows=3, cols=1, vertical_spacing=0.09, row_heights=[0.5, 0.2, 0.3])
-    traces = ([(f"{s} (measured)", 1, COLORS[i]) for s, i in _SEGMENTS]
+    traces = ([(f"{s} (measured)", 1, COLORS[i]) for s, i in SEGMENTS]
               + [("fit", 1, COLORS[3]), ("residual", 2, COLORS[0])]
-              + [(f"{s} (as read)", 3, COLORS[i]) for s, i in _SEGMENTS]
+              + [(f"{s} (as read)", 3, COLORS[i]) for s, i in SEGMENTS]
               + [("baseline", 3, PALETTE["black"])])
     for name, row, color in traces:
         line = name in ("fit", "baseline")
@@ -264,7 +255,7 @@ def curve_traces(ident, *, d_f: float, f_f: float, r_f: float) -> list:
         f = np.asarray(c["force"], float)[idx] * f_f
         base = np.asarray(c["baseline"], float)[idx] * f_f
         seg = np.asarray(c["segment"], dtype=object)[idx]
-        masks = [seg == name for name, _ in _SEGMENTS]
+        masks = [seg == name for name, _ in SEGMENTS]
     else:
         d = ident.indentation * d_f
         f, base = ident.force * f_f, np.zeros(ident.force.size)
