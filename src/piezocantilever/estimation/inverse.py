@@ -2,36 +2,15 @@
 reflected, and a stated band limit (docs/theory.md section 6, choice (b)).
 
 The sampled DPM-n (static-correction realisation, ZOH in the force;
-:mod:`piezocantilever.models.plant`) gives, from force to voltage,
-
-    G(z) = D_res prod_j (z - lambda_j) / prod_i (z - pi_i),
-
-biproper because D_res != 0, so the inverse needs no derivative of V_o:
-f = G^{-1}(z) (V - G_b(z) b). Its poles are the zeros lambda_j of G, the
-eigenvalues of Ad - B_f C / D_res. For a resistor near the root one of them
-is real and outside the unit circle (the continuous zero near +6.1 omega_1,
-docs/theory.md section 6), and for a few modes a complex pair too: the exact
-causal inverse diverges.
-
-Stabilisation (what this estimator does). Every zero outside the unit
-circle is reflected to 1/conj(lambda), and the gain is set so that the
-static gain is unchanged:
-
-    G_mp(z) = K prod_j (z - lambda~_j) / prod_i (z - pi_i),
-    K = G(1) prod (1 - pi_i) / prod (1 - lambda~_j).
-
-On the unit circle |z - 1/conj(l)| = |z - l| / |l|, so |G_mp| = |G| at
-every frequency: G = G_mp A with A an all-pass, A(1) = 1. The estimate
-f^ = L(z) G_mp^{-1}(z) (V - G_b b) is then exact in magnitude and static
-gain and carries the all-pass phase of A (a delay of about 2 / z_0 for a
-real zero z_0: 1.7 us for PRC-400) and the low-pass L. L is a Butterworth
-filter (bilinear, unit static gain): without it the inverse's high-frequency
-gain 1 / D_res (about 0.35 N/V) would pass the Johnson noise as ~1 uN rms.
-
-G_mp^{-1} is built by partial fractions, H(z) = 1/K + sum_j r_j / (z - l~_j)
-with r_j = prod_i (l~_j - pi_i) / (K prod_{k != j} (l~_j - l~_k)); the base
-channel -G_b H has the same poles (the modal poles of G_b cancel H's zeros
-exactly) and residues -G_b(l~_j) r_j, direct term -D_b / K.
+:mod:`piezocantilever.models.plant`) is biproper from force to voltage
+(D_res != 0), so its inverse needs no derivative of V_o; its poles are the
+zeros lambda_j of G, the eigenvalues of Ad - B_f C / D_res, and some lie
+outside the unit circle (the continuous zero near +6.1 omega_1, docs/theory.md
+section 6.3). Each of those is reflected to 1/conj(lambda) with the static gain
+kept, which leaves |G| unchanged and adds an all-pass phase, and the inverse is
+band-limited by a Butterworth low-pass L (bilinear, unit static gain): the
+reflected causal inverse of docs/theory.md section 6.5, built there from partial
+fractions, f^ = L(z) G_mp^{-1}(z) (V - G_b(z) b).
 """
 
 from __future__ import annotations
@@ -49,6 +28,7 @@ from ..models.plant import sensor_plant
 from ..errors import EstimationError
 from .base import LinearFilterEstimator
 from .checks import band_limit, check_design, nyquist_warning
+from .edges import frequency_response
 
 __all__ = ["PartialFractions", "inverse_partial_fractions", "InverseEstimator",
            "series", "butterworth", "modal_realization", "frequency_response",
@@ -107,10 +87,8 @@ def _residues(Ad, Bb, c, db, pi, lt, K):
     """The residues of the voltage and base channels at the poles ``lt`` (module
     docstring)."""
     n = Ad.shape[0]
-    r = np.empty(n, complex)
-    for j in range(n):
-        others = np.delete(lt, j)
-        r[j] = np.prod(lt[j] - pi) / (K * np.prod(lt[j] - others))
+    r = np.array([np.prod(lj - pi) / (K * np.prod(lj - np.delete(lt, j)))
+                  for j, lj in enumerate(lt)], complex)
     # base residues: -G_b(l_j) r_j. Where the force path cancels a pole (the base
     # memory state of a position input, a pole and zero at z = 0), G_b is infinite
     # and r_j zero; there the product is formed from the numerator of G_b,
@@ -208,28 +186,11 @@ def butterworth(order: int, cutoff_hz: float, dt: float) -> DiscreteModel:
 
 def series(first: DiscreteModel, second: DiscreteModel) -> DiscreteModel:
     """``second`` driven by output 0 of ``first`` (inputs of ``first``)."""
-    A1, B1, C1, D1 = first.Ad, first.Bd, first.C[[0]], first.D[[0]]
-    A2, B2, C2, D2 = second.Ad, second.Bd, second.C, second.D
-    n1, n2 = A1.shape[0], A2.shape[0]
-    A = np.zeros((n1 + n2, n1 + n2))
-    A[:n1, :n1] = A1
-    A[n1:, :n1] = B2 @ C1
-    A[n1:, n1:] = A2
-    B = np.vstack([B1, B2 @ D1])
-    C = np.hstack([D2 @ C1, C2])
-    D = D2 @ D1
-    return DiscreteModel(Ad=A, Bd=B, C=C, D=D, dt=first.dt)
-
-
-def frequency_response(dm: DiscreteModel, freq_hz, *, output: int = 0) -> np.ndarray:
-    """Discrete transfer at e^{i 2 pi f dt}, shape (n_inputs, n_freq)."""
-    f = np.atleast_1d(np.asarray(freq_hz, float))
-    z = np.exp(2j * np.pi * f * dm.dt)
-    n = dm.Ad.shape[0]
-    out = np.empty((dm.Bd.shape[1], len(f)), complex)
-    for k, zk in enumerate(z):
-        out[:, k] = dm.C[output] @ np.linalg.solve(zk * np.eye(n) - dm.Ad, dm.Bd) + dm.D[output]
-    return out
+    C1, D1 = first.C[[0]], first.D[[0]]
+    A = np.block([[first.Ad, np.zeros((first.Ad.shape[0], second.Ad.shape[0]))],
+                  [second.Bd @ C1, second.Ad]])
+    return DiscreteModel(Ad=A, Bd=np.vstack([first.Bd, second.Bd @ D1]),
+                         C=np.hstack([second.D @ C1, second.C]), D=second.D @ D1, dt=first.dt)
 
 
 def error_bandwidth(pf: PartialFractions, plant: DiscreteModel, lowpass: DiscreteModel, *,

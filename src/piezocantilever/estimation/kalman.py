@@ -1,38 +1,23 @@
 """Kalman force estimator: DPM-n with the tip force as a random-walk state
-(docs/theory.md section 6, choice (c): input estimation, no derivative of V_o).
+(docs/theory.md section 6.7, choice (c): input estimation, no derivative of V_o).
 
-Model, sampled at dt (:mod:`piezocantilever.models.plant`)::
-
-    x[k+1] = Ad x[k] + Bf f[k] + Bb b[k] + Bb n_b[k]      (b = S or S'')
-    f[k+1] = f[k] + w[k]                                   (random walk), or
-    f[k+1] = f[k] + dt r[k] + ..., r[k+1] = r[k] + ...     (integrated random walk)
-    V[k]   = C x[k] + D_res f[k] + Db b[k] + Db n_b[k] + e[k]
-
-Noise levels. e is the bridge's Johnson noise: with one-sided density e_n
-[V/sqrt(Hz)] (:func:`piezocantilever.readout.noise.bridge_johnson_density`)
-the sampled white noise has variance e_n^2 / (2 dt). n_b is the base
-sensor's noise (default 0.1 nm rms for a position input). Its cross-correlation
-between process and measurement (it enters both through Bb and Db) is
-neglected: it is a second-order effect at these levels (0.1 nm of base noise
-gives about 0.1 uV of V_o, against 2.6 uV rms of Johnson noise at 1 MHz).
-
-The force's random-walk intensity q [N^2/s] sets the trade-off between
-noise and speed. It is chosen from a requested bandwidth f_c: a static
-sensor y = S f + e with a random-walk f has the steady-state Kalman-Bucy
-bandwidth omega_c = |S| sqrt(q / r_c), r_c = e_n^2 / 2 the two-sided noise
-density, so q = (omega_c / S)^2 r_c; for the integrated random walk
-omega_c = (q S^2 / r_c)^(1/4) (a Butterworth pair), q = omega_c^4 r_c / S^2
-[N^2/s^3]. (Both are the classical steady-state results for these two
-signal models, e.g. Brown and Hwang, Introduction to Random Signals and
-Applied Kalman Filtering, 4th ed., ch. 8.)
+The sampled model (:mod:`piezocantilever.models.plant`) is augmented by the
+force as a random walk or an integrated random walk. The measurement noise is
+the bridge's Johnson noise (:func:`piezocantilever.readout.noise.bridge_johnson_density`,
+variance e_n^2 / (2 dt) per sample), the base sensor's noise n_b defaults to
+0.1 nm rms for a position input, and the cross-correlation n_b creates is
+neglected (section 6.7). The random-walk intensity q [N^2/s] follows from a
+requested bandwidth f_c by the classical steady-state results (section 6.7;
+Brown and Hwang, Introduction to Random Signals and Applied Kalman Filtering,
+4th ed., ch. 8): q = (omega_c / S)^2 r_c, or omega_c^4 r_c / S^2 [N^2/s^3] for
+the integrated walk, r_c = e_n^2 / 2.
 
 The filter runs with its steady-state gain (the stabilising solution of the
-filter Riccati equation, by structure-preserving doubling),
-so it is one LTI filter (:meth:`ForceEstimator.discrete_filter`). A NaN
-voltage skips the measurement update: that sample is a prediction only
-(:attr:`predicted`; the recursion's prediction step,
-:mod:`piezocantilever.kernels.filters`), and the reported force standard
-deviation grows over the gap.
+filter Riccati equation, by structure-preserving doubling), so it is one LTI
+filter (:meth:`ForceEstimator.discrete_filter`). A NaN voltage skips the
+measurement update: that sample is a prediction only (:attr:`predicted`; the
+recursion's prediction step, :mod:`piezocantilever.kernels.filters`), and the
+reported force standard deviation grows over the gap.
 """
 
 from __future__ import annotations
@@ -111,15 +96,23 @@ class KalmanEstimator(LinearFilterEstimator):
                  voltage_noise_density: float | None = None,
                  base_noise_std: float | None = None, temperature: float = 300.0,
                  warn_nyquist: bool = True) -> None:
-        d = _design(sensor, dt=dt, n_modes=n_modes, base_input=base_input,
-                    bandwidth_hz=bandwidth_hz, force_model=force_model,
-                    process_noise=process_noise, voltage_noise_density=voltage_noise_density,
-                    base_noise_std=base_noise_std, temperature=temperature,
-                    warn_nyquist=warn_nyquist, default_hz=self.default_bandwidth_hz)
+        dt, n_modes, base_input = check_design(sensor, dt, n_modes, base_input)
+        if force_model not in FORCE_MODELS:
+            raise EstimationError(f"force_model = {force_model!r} must be one of "
+                                  f"{list(FORCE_MODELS)}")
+        bandwidth_hz = band_limit(bandwidth_hz, where="bandwidth_hz", dt=dt,
+                                  default_hz=self.default_bandwidth_hz)
+        en, sb = _noise_levels(sensor, base_input, voltage_noise_density=voltage_noise_density,
+                               base_noise_std=base_noise_std, temperature=temperature)
+        plant = sensor_plant(sensor, n_modes=n_modes, base_input=base_input, dt=dt)
+        if warn_nyquist:
+            nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
+        d = _design(plant, n_modes=n_modes, bandwidth_hz=bandwidth_hz, force_model=force_model,
+                    process_noise=process_noise, en=en, sb=sb)
         super().__init__(name=self.name, filt=d["filt"], base_input=base_input,
                          output_names=d["names"], notes=d["notes"], info=d["info"],
                          predictor=d["pred"])
-        self.n_modes = int(n_modes)
+        self.n_modes = n_modes
         # continuous equivalents of the poles; the base-position memory state's pole at
         # z = 0 is a pure one-sample delay with none, and is left out
         zp = self.poles
@@ -297,20 +290,10 @@ def _lti_form(F, Gb, K, ImKH, Hfull, Db, *, nx: int, irw: bool, dt: float):
     return filt, pred, names
 
 
-def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, force_model, process_noise,
-            voltage_noise_density, base_noise_std, temperature, warn_nyquist,
-            default_hz) -> dict:
-    """The filter, its predictor, covariances, notes and info (module docstring)."""
-    dt, n_modes, base_input = check_design(sensor, dt, n_modes, base_input)
-    if force_model not in FORCE_MODELS:
-        raise EstimationError(f"force_model = {force_model!r} must be one of "
-                              f"{list(FORCE_MODELS)}")
-    bandwidth_hz = band_limit(bandwidth_hz, where="bandwidth_hz", dt=dt, default_hz=default_hz)
-    en, sb = _noise_levels(sensor, base_input, voltage_noise_density=voltage_noise_density,
-                           base_noise_std=base_noise_std, temperature=temperature)
-    plant = sensor_plant(sensor, n_modes=n_modes, base_input=base_input, dt=dt)
-    if warn_nyquist:
-        nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
+def _design(plant, *, n_modes, bandwidth_hz, force_model, process_noise, en, sb) -> dict:
+    """The filter, its predictor, covariances, notes and info (module docstring) on
+    ``plant``, with the V_o density ``en`` and the base noise per sample ``sb``."""
+    dt = plant.discrete.dt
     dm = plant.discrete
     nx = dm.Ad.shape[0]
     S = float(plant.continuous.dc_gain()[0, 0])  # V/N, exact static gain

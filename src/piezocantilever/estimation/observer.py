@@ -1,42 +1,10 @@
 """Derivative observers as reusable blocks: the paper's variable-structure
-observer (eqs. 21-25) and Levant's robust exact differentiator (docs/theory.md
-section 7). Both have a streaming ``update(q)`` and a chunk ``update_many(q)``
-and run in compiled loops (:mod:`piezocantilever.kernels.observers`).
-
-Variable-structure observer (VSO), for a measured q(t), q~ = q - q^::
-
-    q^' = p + k0 q~,     p' = k1 sgn(q~) + k2 q~,     estimate of q' = p + k0 q~
-
-The error dynamics are q~'' + k0 q~' + k2 q~ + k1 sgn(q~) = q''; k0, k2 > 0
-make the linear part Hurwitz. The gain condition checked here, k1 >
-sup |q''| (the paper's), is necessary and not sufficient (docs/theory.md
-section 7.2, and section 15, item 11): it makes the zero error an
-equilibrium for every admissible signal (Filippov: the switching term can
-balance any q'' in [-k1, k1] there), where the derivative estimate is exact.
-It does not give finite-time sliding: the switching acts on q~, whose
-derivative is continuous, so the error crosses q~ = 0 wherever q~' != 0 and
-no sliding motion exists on that line. For a constant q'' the error decays
-to zero asymptotically; for a time-varying q'' it is bounded like the linear
-observer's, whose derivative error follows q'' through s / (s^2 + k0 s + k2)
-(peak gain 1 / k0). Finite-time exactness needs switching on a
-relative-degree-one variable, as in Levant's differentiator below.
-Discrete implementation: explicit Euler at the
-sample time dt. Trade-off: the switching term makes p jump by k1 dt every
-sample (chattering of the derivative estimate of that size, at up to half
-the sample rate), and the linear gains pass measurement noise of rms sigma
-into the derivative roughly as sigma k0; a larger k1 converges for faster
-signals but chatters more. The Euler step is stable only when the
-linear error matrix [[1 - k0 dt, dt], [-k2 dt, 1]] has spectral radius < 1
-(checked).
-
-Levant's differentiator (Levant, Automatica 34, 379-384, 1998), with
-Lipschitz constant Lq of q' (Lq > sup |q''|)::
-
-    z0' = -1.5 sqrt(Lq) |z0 - q|^(1/2) sgn(z0 - q) + z1,  z1' = -1.1 Lq sgn(z0 - q)
-
-estimate of q' = z1. Sampled with step dt its derivative error is of order
-Lq dt without noise and sqrt(Lq eps) with noise of magnitude eps
-(Levant 1998, theorem 2), which is its chattering/noise trade-off.
+observer (VSO, eqs. 21-25; docs/theory.md sections 7.1-7.3: its error dynamics,
+why the gain condition k1 > sup |q''| is necessary and not sufficient, the
+explicit Euler step and its chattering) and Levant's robust exact
+differentiator (Levant, Automatica 34, 379-384, 1998; section 7.4). Both have
+a streaming ``update(q)`` and a chunk ``update_many(q)`` and run in compiled
+loops (:mod:`piezocantilever.kernels.observers`).
 """
 
 from __future__ import annotations
@@ -61,18 +29,25 @@ def vso_gains(*, bandwidth_hz: float, bound: float, margin: float = 1.5) -> dict
     return {"k0": 2 * w, "k1": k1, "k2": w ** 2}
 
 
+def _check_bound(gain: float, bound, message: str) -> None:
+    """Refuse ``gain`` <= ``bound`` (when a bound is given) with ``message``,
+    formatted with both."""
+    if bound is not None:
+        b = nonnegative(bound, where="bound", error=EstimationError)
+        if not gain > b:
+            raise EstimationError(message.format(gain=gain, bound=b))
+
+
 class _Differentiator:
     """Streaming plumbing shared by the two observers: a two-element state
     [estimate of q, estimate of q'], one sample or a chunk per call, run by
-    the subclass's compiled ``_run(q, state, out)``."""
+    the subclass's compiled ``_run(q, out)``."""
 
-    def _init_state(self) -> None:
+    def __init__(self, dt) -> None:
+        self.dt = check_dt(dt)
         self._state = np.zeros(2)
         self._out = np.empty((1, 2))
         self._q1 = np.empty(1)
-
-    def _run(self, q: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
-        raise NotImplementedError
 
     def reset(self, value: float = 0.0) -> None:
         """Restart with q^ = ``value`` and zero derivative."""
@@ -98,12 +73,15 @@ class _Differentiator:
 
 
 class VariableStructureObserver(_Differentiator):
-    """The paper's variable-structure observer of one signal (module docstring).
+    """The paper's variable-structure observer of one signal (docs/theory.md
+    section 7.1): q^' = p + k0 q~, p' = k1 sgn(q~) + k2 q~, q' estimated as
+    p + k0 q~ (q~ = q - q^).
 
     ``dt`` is the sample time [s]; the gains are k0 [1/s] (output injection),
     k1 [units of q / s^2] (switching: must exceed ``bound``, a bound on |q''|,
     when given; necessary, not sufficient, for an exact derivative) and k2
-    [1/s^2] (linear integral).
+    [1/s^2] (linear integral). The explicit Euler step must be stable: the
+    linear error matrix [[1 - k0 dt, dt], [-k2 dt, 1]] has spectral radius < 1.
 
     Examples
     --------
@@ -117,17 +95,13 @@ class VariableStructureObserver(_Differentiator):
 
     def __init__(self, *, dt: float, k0: float, k1: float, k2: float,
                  bound: float | None = None) -> None:
-        self.dt = check_dt(dt)
+        super().__init__(dt)
         self.k0 = positive(k0, where="k0", error=EstimationError)
         self.k1 = nonnegative(k1, where="k1", error=EstimationError)
         self.k2 = positive(k2, where="k2", error=EstimationError)
-        if bound is not None:
-            b = nonnegative(bound, where="bound", error=EstimationError)
-            if not self.k1 > b:
-                raise EstimationError(
-                    f"observer gain k1 = {self.k1!r} does not exceed the bound on |q''| = {b!r}:"
-                    f" the zero error is then not an equilibrium (k1 > sup |q''| is necessary, "
-                    "docs/theory.md section 7.2)")
+        _check_bound(self.k1, bound, "observer gain k1 = {gain!r} does not exceed the bound on "
+                     "|q''| = {bound!r}: the zero error is then not an equilibrium (k1 > sup "
+                     "|q''| is necessary, docs/theory.md section 7.2)")
         E = np.array([[1 - self.k0 * self.dt, self.dt], [-self.k2 * self.dt, 1.0]])
         rho = float(np.max(np.abs(np.linalg.eigvals(E))))
         if rho >= 1.0:
@@ -135,29 +109,23 @@ class VariableStructureObserver(_Differentiator):
                 f"observer gains k0 = {self.k0!r}, k2 = {self.k2!r} are too large for the "
                 f"sample time dt = {self.dt!r} s: the Euler step diverges (spectral radius "
                 f"{rho:.4g} >= 1); lower them below about 1/dt")
-        self._init_state()
 
     def _run(self, q: np.ndarray, out: np.ndarray) -> None:
         observers.vso_run(q, self._state, self.dt, self.k0, self.k1, self.k2, out)
 
 
 class LevantDifferentiator(_Differentiator):
-    """Levant's first-order robust exact differentiator (module docstring).
+    """Levant's first-order robust exact differentiator (docs/theory.md section 7.4).
 
     ``dt`` is the sample time [s], ``lipschitz`` Lq, a bound on |q''| with
     margin [units of q / s^2], which must exceed ``bound`` when given.
     """
 
     def __init__(self, *, dt: float, lipschitz: float, bound: float | None = None) -> None:
-        self.dt = check_dt(dt)
+        super().__init__(dt)
         self.lipschitz = positive(lipschitz, where="lipschitz", error=EstimationError)
-        if bound is not None:
-            b = nonnegative(bound, where="bound", error=EstimationError)
-            if not self.lipschitz > b:
-                raise EstimationError(f"Levant gain Lq = {self.lipschitz!r} does not exceed the "
-                                      f"bound on |q''| = {b!r}: the differentiator cannot "
-                                      f"converge")
-        self._init_state()
+        _check_bound(self.lipschitz, bound, "Levant gain Lq = {gain!r} does not exceed the "
+                     "bound on |q''| = {bound!r}: the differentiator cannot converge")
 
     def _run(self, q: np.ndarray, out: np.ndarray) -> None:
         observers.levant_run(q, self._state, self.dt, self.lipschitz, out)

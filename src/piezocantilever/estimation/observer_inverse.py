@@ -1,38 +1,19 @@
 """The observer-based inverse: the paper's estimation path, made to work
 (paper eqs. 13-25, docs/theory.md sections 6.8 and 7, choice (d)).
 
-The paper differentiates its inverse and feeds it the observer's estimate
-of V_o'. Its printed elimination of f'' divides by C_ss B_4ss, which is zero
-(docs/theory.md section 6), so the inverse used here is the relative-degree one:
-with x' = A x + B_f f + B_S S'', V = C x + D_res f (static-correction DPM-n),
-
-    V' = C A x + C B_S S'' + C B_f f + D_res f' = C A x + D_res f'
-
-(C B = 0: C reads positions, B drives accelerations), so f' = (V' - C A x) /
-D_res: the differentiated inverse takes the observer's V_o' and integrates
-to f. It has two defects, and this is how each is fixed.
-
-1. The integration of V_o' has no anchor: any bias of the observer drifts.
-   It is replaced by a complementary filter that takes the low frequencies
-   from V_o itself: V_c = (V_o' + eps V_o) / (s + eps), equal to V_o when
-   the derivative is exact; sampled by backward Euler,
-   V_c[k] = (V_c[k-1] + dt V_o'[k] + eps dt V_o[k]) / (1 + eps dt), which is
-   exactly V_o for a backward-difference derivative. ``complementary_hz`` =
-   eps / 2 pi.
-2. Its poles are the zeros of G_f, one of them in the right half plane
-   (about +6.1 omega_1): it diverges. The zeros outside the unit circle are
-   reflected and the result band-limited, exactly as in the ``inverse``
-   method (:mod:`piezocantilever.estimation.inverse`), driven by V_c and S''.
-
-V_o' comes from the variable-structure observer (eqs. 21-25) on V_o; S''
-is the measured base acceleration, or, for a position input, the output of
-two VSOs in cascade (S -> S' -> S''), as the paper does. The whole path is
-one compiled loop, so streaming and batch agree sample for sample.
-
-What to expect: with exact derivatives this is the ``inverse`` method; with
-observed ones it can only add the observers' lag, chattering and noise
-gain, and, for a position input, the noise of a twice-differentiated base
-position. The estimation study measures by how much.
+The paper's printed elimination of f'' divides by C_ss B_4ss = 0, so the
+inverse used here is the relative-degree one, f' = (V_o' - C A x) / D_res,
+fed by the variable-structure observer's V_o' (eqs. 21-25). Its two defects
+are fixed as docs/theory.md section 6.8 says: the integration of V_o' is
+anchored to V_o by a complementary filter crossing over at
+``complementary_hz`` (backward Euler, exactly V_o for a backward-difference
+derivative), and its poles, the zeros of G_f, are reflected and band-limited
+as in the ``inverse`` method (:mod:`piezocantilever.estimation.inverse`),
+driven by V_c and S''. S'' is the measured base acceleration or, for a
+position input, the output of two VSOs in cascade (S -> S' -> S''). The whole
+path is one compiled loop, so streaming and batch agree sample for sample.
+With exact derivatives this is the ``inverse`` method; with observed ones it
+can only add the observers' lag, chattering and noise gain.
 """
 
 from __future__ import annotations

@@ -1,26 +1,13 @@
-"""Exact non-causal stable inversion of a whole record (docs/theory.md section 6,
+"""Exact non-causal stable inversion of a whole record (docs/theory.md section 6.6,
 choice (a)): for analysis after an experiment.
 
-The exact inverse of the sampled DPM-n, f = G^{-1}(z) (V - G_b(z) b), is
-written in partial fractions over the zeros lambda_j of G
+The exact inverse of the sampled DPM-n, f = G^{-1}(z) (V - G_b(z) b), in partial
+fractions over the zeros lambda_j of G
 (:func:`piezocantilever.estimation.inverse.inverse_partial_fractions`, no
-reflection). Each term r / (z - lambda) is a first-order recursion
-x[k+1] = lambda x[k] + r u[k]. Where |lambda| < 1 it is run forward from
-x[0] = 0; where |lambda| > 1 the bounded solution of the same recursion is
-x[k] = (x[k+1] - r u[k]) / lambda, run backward in time (the two-sided
-inverse whose region of convergence contains the unit circle). The state
-after the record is unknown: it is taken as the steady value for the last
-input held, x[N] = u[N-1] / (1 - lambda), so a record that ends at rest or
-slowly has no end transient; otherwise the last few hundred samples carry
-one (it decays backward as lambda^-k).
-The sum is the exact inverse of the ZOH model at the samples, with no phase
-error at any frequency.
-
-Band limit. The inverse's high-frequency gain is 1 / D_res, so the record is
-low-passed with zero phase (a Butterworth filter run forward and backward,
-``scipy.signal.sosfiltfilt``; its amplitude response is |B|^2) at
-``bandwidth_hz``. The error a perfect model still makes, the noise floor, is
-given by :func:`noise_floor`.
+reflection): each term runs forward from x[0] = 0 where |lambda| < 1 and backward
+from the steady end state x[N] = u[N-1] / (1 - lambda) where |lambda| > 1. The
+record is then low-passed with zero phase (``scipy.signal.sosfiltfilt``) at
+``bandwidth_hz``; :func:`noise_floor` gives the error a perfect model still makes.
 """
 
 from __future__ import annotations
@@ -35,7 +22,7 @@ from ..models.plant import sensor_plant
 from .edges import Edges, decay_samples, radius
 from ..errors import EstimationError
 from .base import Estimator
-from .checks import band_limit, check_design, nyquist_warning
+from .checks import band_limit, check_design, nyquist_warning, paired_samples
 from .inverse import (check_lowpass_order, conjugate_pairs, frequency_response,
                       inverse_partial_fractions)
 
@@ -144,10 +131,7 @@ class OfflineInverter(Estimator):
         Every sample must be finite (the backward recursion has no way to
         skip one).
         """
-        v = np.asarray(voltage, float).reshape(-1)
-        b = np.asarray(base, float).reshape(-1)
-        if v.shape != b.shape:
-            raise EstimationError(f"voltage has {v.shape[0]} samples but base has {b.shape[0]}")
+        v, b = paired_samples(voltage, base)
         bad = np.flatnonzero(~(np.isfinite(v) & np.isfinite(b)))
         if bad.size:
             raise EstimationError(f"offline inversion cannot use non-finite samples (rows "
