@@ -1,46 +1,19 @@
-"""Fitting the parameters that are never known well to measured data.
+"""Fitting the parameters that are never known well to measured data
+(docs/theory.md section 12).
 
 Parameters that can be fitted (``fit=``) are those of the registry
 :data:`piezocantilever.calibration.parameters.PARAMETERS` (thickness,
 youngs_modulus, offset, gauge, tip_mass) and the modal quality factors q1,
-q2, ... (docs/theory.md section 12).
-
-Models (docs/theory.md sections 3-4 and :mod:`piezocantilever.readout.noise`):
-
-static
-    V_o = G_f(0) F + v_0 with G_f(0) = C_pz D2, exact in the static limit;
-    v_0 (the bridge's imbalance) is a nuisance parameter.
-frf
-    G_S(f) (V_o per S'') or the relative tip deflection per S'', from the
-    DPM-n with its static residual; the noise is taken as proportional to
-    the magnitude of G, so the residuals are ln(abs(G_model / G_meas)) and
-    the phase of G_model / G_meas.
-thermal
-    S_V(f) = thermomechanical PSD (fluctuation-dissipation per mode, at the
-    given temperature) + a white floor (Johnson and amplifier noise: a
-    nuisance parameter); residual ln(S_model / S_meas). An average of K
-    periodograms is S times a Gamma(K, 1/K) variable X, and
-    E[ln X] = psi(K) - ln K (psi the digamma function), so when K is given
-    the log data are shifted by that bias, else a bias of about 1/(2K) in
-    ln S remains.
-
-Each data set's noise level sigma_k is estimated from its own residuals
-(unless ``StaticData.sigma`` gives it), so that data sets of different units
-weigh by their scatter. scipy.optimize.least_squares minimises the weighted
-residuals; the covariance is (J^T J)^-1 of the weighted Jacobian J at the
-solution (taken by central differences), mapped to physical units by the
-Jacobian of the parameter map, and correlations follow from it.
-
-Identifiability: the data cannot determine a direction of parameter space
-along which the singular value of the scaled Jacobian vanishes (relative
-to the largest, below ``rank_tol``); e.g. static data alone fix only
-z / h^3, not z and h apart. The last-named parameter in such a direction is
-held at its nominal value and reported as not identifiable (with the
-parameters it is confounded with), and the fit is repeated. A parameter whose
-relative uncertainty exceeds 1 is likewise reported as not determined, not as
-a number. The parameters that remain are fitted conditionally on the held ones.
-
-The problem (data, parameter map, aligned start) is built by
+q2, ... The models (static, frf, thermal: section 12.2), their log residuals
+(12.3), the Gamma bias of averaged periodograms (12.4), the weights, the
+covariance and the identifiability screen (12.5) are those of docs/theory.md:
+each data set's noise level is estimated from its own residuals (unless
+``StaticData.sigma`` gives it), ``scipy.optimize.least_squares`` minimises the
+weighted residuals, and the last-named parameter of a direction the data
+cannot determine (singular value below ``rank_tol``) is held at its nominal
+value, reported with the parameters it is confounded with, and the fit
+repeated; one whose relative uncertainty exceeds 1 is reported as not
+determined. The problem (data, parameter map, aligned start) is built by
 :mod:`piezocantilever.calibration.problem`.
 """
 

@@ -1,27 +1,12 @@
-"""Noise of the piezoresistive readout and the force resolution it allows.
-
-Every source is a one-sided power spectral density of the bridge output
-voltage after the amplifier [V^2/Hz], as a function of frequency f [Hz]. The
-bridge is the one of docs/theory.md section 4: four arms, the ``n_active`` active
-ones of resistance R (``piezoresistor.resistance``). The active arms and
-their partners in the same half-bridge are R (that is what makes the signal
-``n V_b / 4 dR/R``); for a quarter or half bridge the two arms of the other
-half-bridge, which only set the reference potential, may have another value
-R_c (``NoiseModel.completion_resistance``).
+"""Noise of the piezoresistive readout and the force resolution it allows
+(docs/theory.md section 11).
 
 The parameters are in :mod:`piezocantilever.readout.noise_model`, the sources
-(their formulas and sources) in :mod:`piezocantilever.readout.spectra`; this
-module integrates them over a band. All of their public names are importable
-from here.
-
-Force referred. The force noise density is sqrt(S_V) / |G_f(f)| [N/sqrt(Hz)]
-with G_f the DPM's force -> V_o response (static-correction form, exact at
-DC). The minimum detectable force over [f_lo, f_hi] is given two ways: the
-static textbook figure sqrt(int S_V df) / G_f(0), and the dynamic one
-sqrt(int S_V / |G_f|^2 df), which differ once the band nears a resonance.
-
-Self-heating. Each arm dissipates (V_b / 2)^2 / R = V_b^2 / (4 R): the
-bias that raises the signal linearly raises the heat quadratically.
+in :mod:`piezocantilever.readout.spectra`; this module integrates them over a
+band: the force noise density sqrt(S_V) / |G_f(f)| and the minimum detectable
+force, static (sqrt(int S_V df) / G_f(0)) and dynamic (sqrt(int S_V / |G_f|^2
+df)), as in section 11.6, and the self-heating trade-off of section 11.7. All
+of their public names are importable from here.
 """
 from __future__ import annotations
 

@@ -1,56 +1,17 @@
 """Noise sources of the piezoresistive readout, each a one-sided power spectral
 density of the bridge output voltage after the amplifier [V^2/Hz] against
 frequency f [Hz], and their budget (the bridge and the resistances as in
-:mod:`piezocantilever.readout.noise`).
+:mod:`piezocantilever.readout.noise`; the formulas and their sources in
+docs/theory.md sections 11.1-11.5): Johnson noise of the four arms (Nyquist
+1928), Hooge 1/f noise of the active arms (Hooge 1969; Harley and Kenny,
+J. MEMS 9, 226, 2000), the amplifier's voltage and current noise,
+thermomechanical noise from the fluctuation-dissipation theorem per mode
+(Callen and Welton 1951), and the base sensor's noise through G_S.
 
-Johnson noise (Nyquist 1928). Arm j, a Thevenin source of density
-4 k_B T R_j in series with R_j, reaches the output through the divider it
-forms with its half-bridge partner, R_p / (R_j + R_p) = 1/2 for equal arms.
-Each arm thus adds k_B T R_j, and the four arms together
-
-    S_J = G_a^2 4 k_B T (R / 2 + R_c / 2)
-
-which is 4 k_B T R for four equal arms: the bridge's output resistance.
-
-Hooge 1/f noise (Hooge 1969; for piezoresistive cantilevers Harley and
-Kenny, J. MEMS 9, 226, 2000). A resistor of N carriers has resistance
-fluctuations S_R / R^2 = alpha / (N f). In the bridge the output moves by
-dV = V_b dR / (4 R) for one arm (the same divider), so each active arm adds
-
-    S_H = G_a^2 (V_b^2 / 16) alpha / (N f)
-
-and the n active arms fluctuate independently (their PSDs add). Note: the
-``piezod`` code (piezoD 0.13, the design tool of Doll, Park and Pruitt,
-J. Appl. Phys. 106, 064310, 2009) writes the bridge's Hooge noise as
-alpha V_b^2 n / (4 N f). That is the resistor's own Thevenin 1/f voltage
-(alpha V_R^2 / (N f) with V_R = V_b / 2, Harley and Kenny's form), not yet
-divided by the half-bridge divider that its Johnson term does include; it is
-4 times this module's PSD (2 times in amplitude).
-:func:`hooge_resistor_psd` gives the resistor's own value.
-
-Amplifier. Input voltage noise e_n (1 + f_ce / f) and input current noise
-i_n (1 + f_ci / f) flowing in each input's source resistance, R / 2 for the
-active half-bridge and R_c / 2 for the other:
-
-    S_A = G_a^2 [ e_n^2 (1 + f_ce / f) + i_n^2 (1 + f_ci / f) (R^2 + R_c^2) / 4 ]
-
-Thermomechanical noise (fluctuation-dissipation theorem, Callen and Welton
-1951, applied per mode). With mass-normalised modes the modal damping force
-is 2 zeta_i omega_i q_i', so mode i is driven by an independent thermal force
-of one-sided PSD 4 k_B T (2 zeta_i omega_i), and
-
-    S_TM(f) = sum_i |c_i|^2 8 k_B T zeta_i omega_i / |omega_i^2 - omega^2 + 2 j zeta_i omega_i omega|^2
-
-with c_i = C_pz a_i for V_o and c_i = phi_i(L) for the tip deflection. Each
-term integrates over all f to k_B T c_i^2 / omega_i^2, so the tip-deflection
-variance is k_B T sum phi_i(L)^2 / omega_i^2 -> k_B T g(L) = k_B T / k as the
-number of modes grows (equipartition): resonances show in the PSD.
-
-Base sensor. Force estimation subtracts the base-inertia part of V_o using a
-measured base acceleration S'' (docs/theory.md section 6). Noise n_a in that
-measurement (white acceleration density, or a displacement sensor's white
-density x_n seen as (2 pi f)^2 x_n) enters the output as |G_S(f)|^2 S_a with
-G_S the S'' -> V_o response.
+The ``piezod`` code (piezoD 0.13, Doll, Park and Pruitt, J. Appl. Phys. 106,
+064310, 2009) writes the bridge's Hooge noise as alpha V_b^2 n / (4 N f): the
+resistor's own Thevenin 1/f voltage, 4 times this module's bridge PSD
+(section 11.2); :func:`hooge_resistor_psd` gives the resistor's own value.
 """
 
 from __future__ import annotations
