@@ -2,16 +2,12 @@
 :mod:`piezocantilever.estimation`), the factory that builds them by name, and
 the batch call.
 
-Each returns the tip force [N] along +w (docs/theory.md sections 1-2) from the
-bridge voltage V_o [V] and a base signal: the base displacement S [m] of
-docs/theory.md section 2 (``base_input="position"``) or its acceleration S''
-[m/s^2] (``"acceleration"``), positive along +w. A :class:`ForceEstimator` is
-causal and streaming (``update``, ``update_many``); the offline inverter is not
-(``invert``); both give an :class:`EstimationResult` through
-:meth:`Estimator.estimate`. The linear ones (``inverse``, ``kalman`` at steady
-state, ``lpm``) are one discrete LTI filter, :attr:`LinearFilterEstimator.filter`,
-which a closed loop or an export runs in its own kernel. The shared checks are in
-:mod:`piezocantilever.estimation.checks`, importable from here too.
+Each returns the tip force [N] along +w from the bridge voltage V_o [V] and the
+base displacement S [m] (``base_input="position"``) or acceleration S'' [m/s^2]
+(``"acceleration"``), positive along +w (docs/theory.md sections 1-2). A
+:class:`ForceEstimator` is causal and streaming; the offline inverter is not;
+both give an :class:`EstimationResult` through :meth:`Estimator.estimate`. The
+shared checks are in :mod:`piezocantilever.estimation.checks`.
 """
 
 from __future__ import annotations
@@ -146,7 +142,8 @@ class ForceEstimator(Estimator):
 
 
 class LinearFilterEstimator(ForceEstimator):
-    """An estimator that is one discrete LTI filter (inputs [voltage, base]).
+    """An estimator that is one discrete LTI filter (``inverse``, ``kalman``,
+    ``lpm``), which a closed loop or an export may run in its own kernel.
 
     ``filt`` has inputs [voltage [V], base [m or m/s^2]] and outputs
     ``output_names`` (the force [N] first), and must be stable; ``predictor``
@@ -155,12 +152,10 @@ class LinearFilterEstimator(ForceEstimator):
     filter's discrete poles.
 
     Streaming, batch and the closed loop step the same compiled recursion
-    (:attr:`recursion`, :mod:`piezocantilever.kernels.filters`), in the
-    filter's real modal coordinates (tridiagonal: 2x2 rotation blocks) when
-    they are well-conditioned, else the dense form. A NaN base holds the last
-    output (:attr:`held`) and leaves the state untouched; so does a NaN
-    voltage, unless the estimator has a prediction step (``predictor``, the
-    Kalman filter), which then runs (:attr:`predicted`).
+    (:attr:`recursion`, :mod:`piezocantilever.kernels.filters`, which owns the
+    modal or dense form and the missing-sample rule): a NaN base holds the last
+    output (:attr:`held`); so does a NaN voltage, unless there is a prediction
+    step, which then runs (:attr:`predicted`).
     """
 
     def __init__(self, *, name: str, filt: DiscreteModel, base_input: str,

@@ -2,15 +2,11 @@
 the design arguments, band limits, the Nyquist rule, the time axis of a record
 and the sample arrays the recursions take.
 
-Band limits. Every band limit and observer bandwidth [Hz] is checked by one
-function, :func:`band_limit`: it must lie in (0, fs/2). Left as None, it is
-the estimator's ``default_bandwidth_hz`` capped at ``DEFAULT_BAND_FRACTION``
-= 1/5 of the sampling rate fs (observer bandwidths at 1/10, where the
-explicit Euler step stays free of oscillation, docs/theory.md section 7.3).
-The causal DPM estimators (``kalman``, ``inverse``, ``observer``) default to
-50 kHz; the ``lpm`` baseline to 20 kHz, below its one mode near 30 kHz for the
-preset, which its two derivatives would otherwise amplify; the zero-phase
-``offline`` inversion to 100 kHz, since it adds no lag.
+Every band limit and observer bandwidth [Hz] is checked by :func:`band_limit`.
+The defaults: 50 kHz for the causal DPM estimators, 20 kHz for the ``lpm``
+baseline (below its one mode near 30 kHz for the preset, which its two
+derivatives would amplify), 100 kHz for the zero-phase ``offline`` inversion
+(it adds no lag).
 """
 
 from __future__ import annotations
@@ -54,17 +50,14 @@ def _caller_stacklevel() -> int:
 
 
 def nyquist_warning(omega: np.ndarray, dt: float, *, model: str) -> list[int]:
-    """The one rule for a model mode above the Nyquist frequency (used by
-    every estimator, hence by the loop and the export alike); returns the
-    1-based numbers of the modes above Nyquist.
+    """The one rule for a model mode above the Nyquist frequency (every
+    estimator, hence the loop and the export); returns the 1-based numbers of
+    the modes above Nyquist.
 
-    The sampled model stays exact at the sample instants (ZOH): a higher
-    mode above fs/2 is aliased in the measured V_o, and the model accounts
-    for it there, so it is only listed (the returned numbers). When the
-    *first* mode lies above fs/2, the record cannot resolve the sensor's
-    dynamics at all: a :class:`NyquistWarning`, attributed to the user's call
-    (the first frame outside the package). ``model`` names the model in the
-    message (e.g. ``"DPM-4"``).
+    The sampled model stays exact at the sample instants (ZOH), so a higher
+    mode above fs/2 is only listed. When the *first* mode lies above fs/2 the
+    record cannot resolve the sensor's dynamics: a :class:`NyquistWarning`,
+    attributed to the user's call. ``model`` names the model (``"DPM-4"``).
     """
     fn = 0.5 / dt
     f = np.asarray(omega, dtype=float) / (2 * math.pi)
@@ -85,11 +78,10 @@ def nyquist_warning(omega: np.ndarray, dt: float, *, model: str) -> list[int]:
 def band_limit(value, *, where: str, dt: float, default_hz: float,
                fraction: float = DEFAULT_BAND_FRACTION) -> float:
     """A band limit or bandwidth [Hz] in (0, fs/2): ``value``, or when None
-    ``default_hz`` capped at ``fraction`` x fs (module docstring).
-
-    Raises :class:`~piezocantilever.errors.EstimationError` naming ``where``,
-    the value and the Nyquist frequency.
-    """
+    ``default_hz`` capped at ``fraction`` x fs (1/5 for band limits, 1/10 for
+    observer bandwidths, where the Euler step stays free of oscillation,
+    docs/theory.md section 7.3). Raises
+    :class:`~piezocantilever.errors.EstimationError` naming ``where``."""
     if value is None:
         return float(min(default_hz, fraction / dt))
     return validation.below_nyquist(value, dt, where=where, error=EstimationError)

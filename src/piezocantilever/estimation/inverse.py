@@ -56,8 +56,8 @@ class PartialFractions:
 
 def inverse_partial_fractions(dm: DiscreteModel, *, reflect: bool) -> PartialFractions:
     """Inverse of the voltage row of ``dm`` (inputs [force, base]) as partial
-    fractions (module docstring); ``reflect`` puts zeros outside the unit
-    circle at 1/conj(lambda)."""
+    fractions (docs/theory.md section 6.5); ``reflect`` puts zeros outside the
+    unit circle at 1/conj(lambda)."""
     Ad, Bf, Bb = dm.Ad, dm.Bd[:, 0], dm.Bd[:, 1]
     c, df, db = dm.C[0], float(dm.D[0, 0]), float(dm.D[0, 1])
     if df == 0.0:
@@ -84,27 +84,21 @@ def inverse_partial_fractions(dm: DiscreteModel, *, reflect: bool) -> PartialFra
 
 
 def _residues(Ad, Bb, c, db, pi, lt, K):
-    """The residues of the voltage and base channels at the poles ``lt`` (module
-    docstring)."""
+    """The residues of the voltage and base channels at the poles ``lt``
+    (docs/theory.md section 6.5)."""
     n = Ad.shape[0]
-    r = np.array([np.prod(lj - pi) / (K * np.prod(lj - np.delete(lt, j)))
-                  for j, lj in enumerate(lt)], complex)
-    # base residues: -G_b(l_j) r_j. Where the force path cancels a pole (the base
-    # memory state of a position input, a pole and zero at z = 0), G_b is infinite
-    # and r_j zero; there the product is formed from the numerator of G_b,
-    # det([[zI - Ad, -Bb], [c, db]]), which needs no inverse of (l_j I - Ad).
+    den = np.array([K * np.prod(lj - np.delete(lt, j)) for j, lj in enumerate(lt)], complex)
+    r = np.array([np.prod(lj - pi) for lj in lt], complex) / den
+    # base residues -G_b(l_j) r_j; where the force path cancels a pole (the base memory
+    # state of a position input, a pole and zero at z = 0) G_b is infinite and r_j zero,
+    # and the product is formed from the numerator of G_b, det([[zI - Ad, -Bb], [c, db]])
     rb = np.empty(n, complex)
     for j, lj in enumerate(lt):
         if np.min(np.abs(lj - pi)) > 1e-9 * max(1.0, abs(lj)):
-            gb = c @ np.linalg.solve(lj * np.eye(n) - Ad, Bb.astype(complex)) + db
-            rb[j] = -gb * r[j]
-            continue
-        pencil = np.zeros((n + 1, n + 1), complex)
-        pencil[:n, :n] = lj * np.eye(n) - Ad
-        pencil[:n, n] = -Bb
-        pencil[n, :n] = c
-        pencil[n, n] = db
-        rb[j] = -np.linalg.det(pencil) / (K * np.prod(lt[j] - np.delete(lt, j)))
+            rb[j] = -(c @ np.linalg.solve(lj * np.eye(n) - Ad, Bb.astype(complex)) + db) * r[j]
+        else:
+            rb[j] = -np.linalg.det(np.block([[lj * np.eye(n) - Ad, -Bb[:, None]],
+                                             [c[None, :], np.array([[db]])]])) / den[j]
     return r, rb
 
 
@@ -230,8 +224,8 @@ def check_lowpass_order(order, *, hi: int) -> int:
 
 
 class InverseEstimator(LinearFilterEstimator):
-    """The causal minimum-phase inverse with a Butterworth band limit (module
-    docstring; docs/theory.md section 6.5).
+    """The causal minimum-phase inverse with a Butterworth band limit
+    (docs/theory.md section 6.5).
 
     Parameters
     ----------
@@ -274,19 +268,13 @@ class InverseEstimator(LinearFilterEstimator):
         if warn_nyquist:
             nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
         pf = inverse_partial_fractions(plant.discrete, reflect=True)
-        inv = modal_realization(pf)
         lowpass = butterworth(lowpass_order, bandwidth_hz, dt)
-        filt = series(inv, lowpass)
-        bw = error_bandwidth(pf, plant.discrete, lowpass)
-        notes, info = _describe(pf, bw, n_modes=n_modes, dt=dt,
-                                          bandwidth_hz=bandwidth_hz,
-                                          lowpass_order=lowpass_order,
-                                          w1=float(plant.omega[0]))
-        super().__init__(name=self.name, filt=filt, base_input=base_input,
-                         output_names=("force",), notes=notes, info=info)
-        self.n_modes = n_modes
-        self.reflected = pf.reflected
-        self.bandwidth = bw
+        self.bandwidth = bw = error_bandwidth(pf, plant.discrete, lowpass)
+        notes, info = _describe(pf, bw, n_modes=n_modes, dt=dt, bandwidth_hz=bandwidth_hz,
+                                lowpass_order=lowpass_order, w1=float(plant.omega[0]))
+        super().__init__(name=self.name, filt=series(modal_realization(pf), lowpass),
+                         base_input=base_input, notes=notes, info=info)
+        self.n_modes, self.reflected = n_modes, pf.reflected
 
 
 def _describe(pf, bw, *, n_modes, dt, bandwidth_hz, lowpass_order, w1):
