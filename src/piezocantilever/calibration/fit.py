@@ -87,17 +87,13 @@ class _Residuals:
     """The residuals of every data set (module docstring) and each set's noise level."""
 
     def __init__(self, pb: Problem) -> None:
-        self.pb = pb
-        self.bar = None
-        static, thermal = pb.static, pb.thermal
-        self.sig = {"static": None if static is None else (
-            static.sigma if static.sigma is not None else 1e-3 * pb.vscale),
-            "frf": 0.01, "thermal": 0.1}
-        self.estimate = {"static": static is not None and static.sigma is None, "frf": True,
-                         "thermal": True}
-        self.log_bias = 0.0
-        if thermal is not None and thermal.averages is not None:
-            self.log_bias = float(digamma(thermal.averages) - math.log(thermal.averages))
+        self.pb, self.bar = pb, None
+        static, k = pb.static, None if pb.thermal is None else pb.thermal.averages
+        given = static is not None and static.sigma is not None  # kept, not estimated
+        self.sig = {"static": static.sigma if given else 1e-3 * pb.vscale, "frf": 0.01,
+                    "thermal": 0.1}
+        self.estimate = {"static": not given, "frf": True, "thermal": True}
+        self.log_bias = 0.0 if k is None else float(digamma(k) - math.log(k))
 
     def raw(self, th, free, held) -> dict:
         pb = self.pb
@@ -230,7 +226,7 @@ def _report(pb: Problem, model: _Residuals, st: _FitState) -> CalibrationResult:
     residuals = model.raw(final[idx], free, held) if free else {}
     data = {k: v for k, v in (("static", pb.static), ("frf", pb.frf), ("thermal", pb.thermal))
             if v is not None}
-    sigmas = {k: float(np.mean(model.sig[k])) for k in model.sig if k in data}
+    sigmas = {k: float(np.mean(model.sig[k])) for k in data}
     return CalibrationResult(
         parameters=tuple(params), correlation=sub / np.outer(d, d),
         correlation_names=tuple(n for n in free if n not in nuis), nuisance=nuisance,

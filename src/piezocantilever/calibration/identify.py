@@ -8,35 +8,20 @@ import numpy as np
 
 from .parameters import calibration_parameter
 
-__all__ = ["jacobian", "vague", "screen", "unidentifiable"]
+__all__ = ["jacobian", "screen", "unidentifiable"]
 
 
 def jacobian(fun, x, lb, ub, step: float = 1e-6) -> np.ndarray:
     """Central differences, one-sided at a bound; shape (n_residuals, n_params)."""
     x = np.asarray(x, float)
-    f0 = np.asarray(fun(x))
-    J = np.empty((f0.size, x.size))
+    J = np.empty((np.asarray(fun(x)).size, x.size))
     for j in range(x.size):
         h = step * max(1.0, abs(x[j]))
         up, dn = x.copy(), x.copy()
-        up[j] += h
-        dn[j] -= h
-        if up[j] > ub[j]:
-            up[j] = x[j]
-        if dn[j] < lb[j]:
-            dn[j] = x[j]
+        up[j] = x[j] + h if x[j] + h <= ub[j] else x[j]
+        dn[j] = x[j] - h if x[j] - h >= lb[j] else x[j]
         J[:, j] = (np.asarray(fun(up)) - np.asarray(fun(dn))) / (up[j] - dn[j])
     return J
-
-
-def vague(name: str, theta: float, std: float, nuisance: tuple) -> bool:
-    """True when the uncertainty exceeds the value; a parameter that may be
-    zero (a tip mass) is judged against one theta unit instead."""
-    if name in nuisance:
-        return False
-    if calibration_parameter(name).may_be_zero:
-        return std > max(abs(theta), 1.0)
-    return std > abs(theta)
 
 
 def screen(J, theta, free, nuisance, tol):
@@ -47,9 +32,12 @@ def screen(J, theta, free, nuisance, tol):
         return n, partners, "not identifiable from these data" + (
             f": confounded with {', '.join(partners)}" if partners
             else ": the data do not depend on it")
+    # vague: the uncertainty exceeds the value (one theta unit for a parameter that
+    # may be zero, a tip mass)
     std = np.sqrt(np.diag(np.linalg.inv(J.T @ J)))
     weak = [(n, sd / max(abs(t), 1e-300)) for n, t, sd in zip(free, theta, std)
-            if vague(n, t, sd, nuisance)]
+            if n not in nuisance and sd > (max(abs(t), 1.0)
+                                           if calibration_parameter(n).may_be_zero else abs(t))]
     if weak:
         n, rel = weak[-1]
         return n, [], (f"not determined by these data: its relative uncertainty {rel:.3g} "

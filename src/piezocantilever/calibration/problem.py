@@ -1,11 +1,7 @@
 """The calibration problem: the parameter map theta <-> Sensor, the checked
-fit names and data, the DPM's modes and the aligned starting point of
-:func:`piezocantilever.calibration.calibrate` (docs/theory.md section 12).
-
-Before fitting, the resonance is aligned: a peak in the FRF or thermal data
-sets the starting thickness (or E) so that f_1 matches it, and its
-half-power width the starting Q_1. Without this, a resonance off by more than
-a few widths traps any local least-squares method.
+fit names and data, the DPM's modes and the starting point of
+:func:`piezocantilever.calibration.calibrate`, aligned to a measured resonance
+peak and sensitivity (docs/theory.md section 12.5).
 """
 
 from __future__ import annotations
@@ -28,7 +24,6 @@ from .result import frf_model
 __all__ = ["ParameterMap", "Problem", "build_problem", "resonance_peak"]
 
 
-# -- the parameter map ----------------------------------------------------------
 @dataclass(frozen=True)
 class ParameterMap:
     """theta (dimensionless, ~1) <-> Sensor and physical values, through the
