@@ -102,8 +102,16 @@ class KalmanEstimator(LinearFilterEstimator):
                                   f"{list(FORCE_MODELS)}")
         bandwidth_hz = band_limit(bandwidth_hz, where="bandwidth_hz", dt=dt,
                                   default_hz=self.default_bandwidth_hz)
-        en, sb = _noise_levels(sensor, base_input, voltage_noise_density=voltage_noise_density,
-                               base_noise_std=base_noise_std, temperature=temperature)
+        # the V_o density e_n [V/sqrt(Hz)] and the base noise per sample: as given, or the
+        # bridge's Johnson noise and 0.1 nm for a position input
+        en = bridge_johnson_density(sensor, temperature=validation.positive(
+            temperature, where="temperature", unit="K", error=EstimationError)) \
+            if voltage_noise_density is None else validation.positive(
+                voltage_noise_density, where="voltage_noise_density", unit="V/sqrt(Hz)",
+                error=EstimationError)
+        sb = (0.1e-9 if base_input == "position" else 0.0) if base_noise_std is None \
+            else validation.nonnegative(base_noise_std, where="base_noise_std",
+                                        error=EstimationError)
         plant = sensor_plant(sensor, n_modes=n_modes, base_input=base_input, dt=dt)
         if warn_nyquist:
             nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
@@ -119,7 +127,7 @@ class KalmanEstimator(LinearFilterEstimator):
         poles = np.log(zp[np.abs(zp) > 1e-12].astype(complex)) / self.dt
         self.info["filter_poles_rad_s"] = [[z.real, z.imag] for z in poles]
         self._pred = d["pred"]  # the prediction step as built (the filter's coordinates)
-        self._cov = d["cov"]  # dict: F, Q, H, R, K, P_prior, i_force
+        self._cov = d["cov"]  # dict: F, Q, R, K, ImKH, P_prior, i_force
 
     def discrete_predictor(self) -> DiscreteModel:
         """The prediction step alone (no measurement update), in the coordinates of
@@ -153,8 +161,8 @@ class KalmanEstimator(LinearFilterEstimator):
         std = np.full(n, self.force_std())
         gaps = np.flatnonzero(np.isnan(v))
         c = self._cov
-        F, Q, H, R, K, i, Pss = (c[k] for k in ("F", "Q", "H", "R", "K", "i_force", "P_prior"))
-        ImKH = np.eye(F.shape[0]) - K @ H
+        F, Q, R, K, ImKH, i, Pss = (c[k] for k in ("F", "Q", "R", "K", "ImKH", "i_force",
+                                                    "P_prior"))
         k, P = (int(gaps[0]) if gaps.size else n), Pss.copy()
         while k < n:
             # Joseph form of the measurement update, right for any gain
@@ -222,21 +230,6 @@ def _stationary_covariance(A: np.ndarray, Q: np.ndarray) -> np.ndarray:
     return S
 
 
-def _noise_levels(sensor, base_input, *, voltage_noise_density, base_noise_std,
-                  temperature) -> tuple[float, float]:
-    """(V_o density e_n [V/sqrt(Hz)], base noise per sample): as given, or the
-    bridge's Johnson noise and 0.1 nm for a position input."""
-    en = bridge_johnson_density(sensor, temperature=validation.positive(
-        temperature, where="temperature", unit="K", error=EstimationError)) \
-        if voltage_noise_density is None else validation.positive(
-            voltage_noise_density, where="voltage_noise_density", unit="V/sqrt(Hz)",
-            error=EstimationError)
-    sb = (0.1e-9 if base_input == "position" else 0.0) if base_noise_std is None \
-        else validation.nonnegative(base_noise_std, where="base_noise_std",
-                                    error=EstimationError)
-    return en, sb
-
-
 def _augmented(dm, *, irw: bool, q: float, sb: float, dt: float):
     """The sampled DPM with the force states appended (module docstring):
     (F, Gb the base column, Q, Hfull the voltage and deflection rows)."""
@@ -272,19 +265,14 @@ def _steady_gain(F, H, Q, R, *, n_modes: int, dt: float):
 def _lti_form(F, Gb, K, ImKH, Hfull, Db, *, nx: int, irw: bool, dt: float):
     """The filter with the prior as state, inputs [V, b], outputs on the
     posterior (force, tip deflection, force rate), and its prediction step."""
-    nz = F.shape[0]
-    E = np.zeros((2 + (1 if irw else 0), nz))
-    E[0, nx] = 1.0
-    E[1] = Hfull[1]
-    Eb = np.array([0.0, Db[1]] + ([0.0] if irw else []))
+    names = ("force", "tip_deflection") + (("force_rate",) if irw else ())
+    nz, k = F.shape[0], K[:, 0]
+    E, Eb = np.zeros((len(names), nz)), np.zeros(len(names))
+    E[0, nx], E[1], Eb[1] = 1.0, Hfull[1], Db[1]
     if irw:
         E[2, nx + 1] = 1.0
-    names = ("force", "tip_deflection") + (("force_rate",) if irw else ())
-    Af = F @ ImKH
-    Bf = np.column_stack([F @ K[:, 0], Gb - F @ K[:, 0] * Db[0]])
-    Cf = E @ ImKH
-    Df = np.column_stack([E @ K[:, 0], Eb - E @ K[:, 0] * Db[0]])
-    filt = DiscreteModel(Ad=Af, Bd=Bf, C=Cf, D=Df, dt=dt)
+    filt = DiscreteModel(Ad=F @ ImKH, Bd=np.column_stack([F @ k, Gb - F @ k * Db[0]]),
+                         C=E @ ImKH, D=np.column_stack([E @ k, Eb - E @ k * Db[0]]), dt=dt)
     pred = DiscreteModel(Ad=F, Bd=np.column_stack([np.zeros(nz), Gb]), C=E,
                          D=np.column_stack([np.zeros(len(names)), Eb]), dt=dt)
     return filt, pred, names
@@ -293,8 +281,8 @@ def _lti_form(F, Gb, K, ImKH, Hfull, Db, *, nx: int, irw: bool, dt: float):
 def _design(plant, *, n_modes, bandwidth_hz, force_model, process_noise, en, sb) -> dict:
     """The filter, its predictor, covariances, notes and info (module docstring) on
     ``plant``, with the V_o density ``en`` and the base noise per sample ``sb``."""
-    dt = plant.discrete.dt
     dm = plant.discrete
+    dt = dm.dt
     nx = dm.Ad.shape[0]
     S = float(plant.continuous.dc_gain()[0, 0])  # V/N, exact static gain
     r_c = en ** 2 / 2.0
@@ -328,6 +316,6 @@ def _design(plant, *, n_modes, bandwidth_hz, force_model, process_noise, en, sb)
             "voltage_noise_density": en, "base_noise_std": sb, "force_std": fstd,
             "noise_only_std": noise_std, "static_sensitivity": S,
             "delay_s": low_frequency_delay(filt, plant.discrete)}
-    cov = {"F": F, "Q": Q, "H": H, "R": R[0, 0], "K": K, "P_prior": P, "i_force": nx}
+    cov = {"F": F, "Q": Q, "R": R[0, 0], "K": K, "ImKH": ImKH, "P_prior": P, "i_force": nx}
     return {"filt": filt, "pred": pred, "names": names, "notes": notes, "info": info,
             "cov": cov}
