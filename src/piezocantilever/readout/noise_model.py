@@ -1,7 +1,6 @@
 """The readout's noise parameters: the amplifier, the resistor's cross-section
-and the noise model the sources of :mod:`piezocantilever.readout.spectra` and
-the resolution of :mod:`piezocantilever.readout.noise` take (docs/theory.md
-section 4)."""
+and the noise model the sources and the resolution of
+:mod:`piezocantilever.readout.noise` take (docs/theory.md sections 4 and 11)."""
 
 from __future__ import annotations
 

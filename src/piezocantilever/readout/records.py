@@ -11,7 +11,7 @@ import numpy as np
 from ..beam.modes import max_frequency_hz
 from ..parameters import ParameterError, Sensor
 from .noise_model import NoiseModel, completion_resistance
-from .spectra import johnson_arm_psd, noise_budget
+from .noise import johnson_arm_psd, noise_budget
 
 __all__ = ["white_voltage_density", "base_noise_std", "noise_record"]
 
