@@ -115,19 +115,14 @@ class ObserverEstimator(ForceEstimator):
                     warn_nyquist=warn_nyquist, defaults=(self.default_bandwidth_hz,
                                                          self.default_observer_hz,
                                                          self.default_base_observer_hz))
-        filt = d["filt"]
-        self.dt = float(dt)
-        self.n_modes = int(n_modes)
-        self.base_input = base_input
+        self.dt, self.n_modes, self.base_input = float(dt), int(n_modes), base_input
+        f = self._filt = d["filt"]  # the inverse and its band limit
         self._par = d["par"]  # kernels.observers.PaperPath
-        self._filt = filt
-        self._rec, _ = filters.build(filt.Ad, filt.Bd, filt.C, filt.D, form="dense")
+        self._rec, _ = filters.build(f.Ad, f.Bd, f.C, f.D, form="dense")
         self._obs = np.zeros(7)  # the observers' and the complementary filter's state
         self._v1, self._b1, self._o1 = np.empty(1), np.empty(1), np.empty((1, 4))
-        self._last = 0.0
-        self.notes = tuple(d["notes"])
-        self.info = dict(d["info"])
-        self.held = False
+        self.notes, self.info = tuple(d["notes"]), dict(d["info"])
+        self.reset()
 
     @property
     def inverse_filter(self) -> DiscreteModel:

@@ -32,8 +32,7 @@ __all__ = ["OfflineInverter", "stable_inversion", "noise_floor"]
 def stable_inversion(pf, voltage: np.ndarray, base: np.ndarray) -> np.ndarray:
     """Apply the partial-fraction inverse ``pf`` to a record, stable poles
     forward and anti-stable poles backward (module docstring), shape (n_time,)."""
-    v = np.asarray(voltage, float)
-    b = np.asarray(base, float)
+    v, b = np.asarray(voltage, float), np.asarray(base, float)
     out = pf.d_v * v + pf.d_b * b
     for j, k in conjugate_pairs(pf.poles, range(len(pf.poles)), 1e-12):
         lam = pf.poles[j]  # a pair's conjugate contributes the complex conjugate
@@ -51,13 +50,11 @@ def stable_inversion(pf, voltage: np.ndarray, base: np.ndarray) -> np.ndarray:
 
 
 class OfflineInverter(Estimator):
-    """Whole-record exact inversion (module docstring; docs/theory.md section 6.6).
+    """Whole-record exact inversion (docs/theory.md section 6.6).
 
-    It is non-causal, so it has no streaming form: no ``update``, no
-    ``reset``; :meth:`invert` takes a whole record and :meth:`estimate` wraps
-    it in an :class:`~piezocantilever.estimation.EstimationResult`. For
-    streaming use :class:`~piezocantilever.estimation.kalman.KalmanEstimator`
-    or :class:`~piezocantilever.estimation.inverse.InverseEstimator`.
+    It is non-causal, so it has no streaming form (no ``update``, no ``reset``):
+    :meth:`invert` takes a whole record and :meth:`estimate` wraps it in an
+    :class:`~piezocantilever.estimation.EstimationResult`.
 
     Parameters
     ----------
@@ -109,11 +106,8 @@ class OfflineInverter(Estimator):
         sos = None if bandwidth_hz is None else scipy.signal.butter(
             lowpass_order, bandwidth_hz, fs=1.0 / dt, output="sos")
         n_anti = int(np.sum(np.abs(pf.poles) > 1))
-        self.dt = dt
-        self.n_modes = n_modes
-        self.base_input = base_input
-        self._pf = pf
-        self._sos = sos
+        self.dt, self.n_modes, self.base_input = dt, n_modes, base_input
+        self._pf, self._sos = pf, sos
         self.notes = (
             f"exact inverse of DPM-{n_modes} (static-correction realisation) at the samples; "
             f"{len(pf.poles) - n_anti} stable poles run forward, {n_anti} anti-stable poles "
