@@ -1,22 +1,9 @@
 """Where a force estimate over a record is determined by the data: the
-samples each end of the record leaves unreliable, and the estimate's delay
-(docs/theory.md section 21.3).
-
-Every estimator starts from the zero state. A record that does not start at
-rest leaves a start transient that decays as rho^k, rho the spectral
-radius of the estimator's recursion. The offline inverter also runs its
-anti-stable part backward from an assumed end state: its end transient
-decays as |lambda|^-k over the anti-stable poles lambda. A zero-phase band
-limit run forward and backward adds its own settling at both ends. The
-edge is the number of samples for the slowest of these to fall below
-:data:`EDGE_TOLERANCE` of its initial size. A summary number (the final
-force, the mean) is taken only from the samples between the edges.
-
-The delay is the low-frequency group delay of the estimate behind the force
-sample it models (the force held over [t_k, t_{k+1}) for a ZOH model, the
-force at t_k for a FOH one, docs/theory.md section 6.10): of the estimator
-in series with its own sampled model (:func:`low_frequency_delay`), or of
-its band limit in closed form (:func:`butterworth_delay`).
+samples each end of the record leaves unreliable (a transient from an unknown
+state still above :data:`EDGE_TOLERANCE`), and the estimate's low-frequency
+delay, of the estimator through its own sampled model
+(:func:`low_frequency_delay`) or of its band limit in closed form
+(:func:`butterworth_delay`); docs/theory.md section 21.3.
 """
 
 from __future__ import annotations

@@ -1,23 +1,16 @@
-"""The lumped-parameter baseline the paper improves on (docs/theory.md section 5).
+"""The lumped-parameter baseline the paper improves on (docs/theory.md section 5.3).
 
-The LPM reads the tip deflection from the voltage through its own static
-sensitivity, w_L = V_o / S_v with S_v = C_pz (k L / EI)(L2 - L1), and
-inverts its one-mode dynamics,
-
-    f = m_eff (w_L'' + 2 zeta_1 omega_1 w_L' + omega_1^2 w_L) + m_b S''.
-
-That needs two derivatives, so it is band-limited by a second-order
-Butterworth low-pass L(s) = omega_c^2 / (s^2 + sqrt(2) omega_c s + omega_c^2),
-which makes the filter proper:
+The LPM reads the tip deflection w_L = V_o / S_v through its own static
+sensitivity and inverts its one-mode dynamics. The two derivatives are made
+proper by a second-order Butterworth low-pass L(s) = omega_c^2 / (s^2 +
+sqrt(2) omega_c s + omega_c^2):
 
     f^ = L(s) [ (m_eff / S_v)(s^2 + a_1 s + a_0) V + m_b s^2 S ]
 
-(a_1 = 2 zeta_1 omega_1, a_0 = omega_1^2; the last term is m_b L(s) S'', with
-S'' from the centred second difference of a base position input, as for
-the DPM estimators). It is realised in observable canonical form (both
-inputs share the two states) and sampled with a ZOH. At DC it is
-f^ = k V / S_v: the LPM's over-prediction of V/f (2L / (2L - l_pr), +20 %
-for a resistor on [0, L/3]) becomes an under-estimate of f by the same factor.
+(a_1 = 2 zeta_1 omega_1, a_0 = omega_1^2; S'' from the centred second
+difference of a base position input, as for the DPM estimators), realised in
+observable canonical form (both inputs share the two states) and sampled with a
+ZOH.
 """
 
 from __future__ import annotations
@@ -38,7 +31,7 @@ __all__ = ["LPMEstimator"]
 
 
 class LPMEstimator(LinearFilterEstimator):
-    """The lumped-model baseline (module docstring; docs/theory.md section 5.3).
+    """The lumped-model baseline (docs/theory.md section 5.3).
 
     Parameters
     ----------
@@ -80,17 +73,15 @@ class LPMEstimator(LinearFilterEstimator):
         sv = float(rz.C[rz.output_index("voltage"), 0])  # V per m of tip deflection
         meff = 1.0 / B[1, 1]
         mb = -B[1, 0] * meff
-        a0, a1 = -A[1, 0], -A[1, 1]
         wc = 2 * math.pi * bandwidth_hz
         b0, b1 = wc ** 2, math.sqrt(2) * wc
         dv = meff * wc ** 2 / sv
-        nv1, nv0 = dv * (a1 - b1), dv * (a0 - b0)
-        # the base enters as S''; a position input is turned into it by the centred
-        # second difference (models.plant.position_input), as for the DPM
-        ds, ns1, ns0 = 0.0, 0.0, mb * wc ** 2
+        # observable canonical form; the base enters as S'' (a position input is turned
+        # into it by the centred second difference, models.plant.position_input)
         lm = LinearModel(A=np.array([[0.0, -b0], [1.0, -b1]]),
-                         B=np.array([[nv0, ns0], [nv1, ns1]]), C=np.array([[0.0, 1.0]]),
-                         D=np.array([[dv, ds]]), input_names=("voltage", "base"),
+                         B=np.array([[dv * (-A[1, 0] - b0), mb * wc ** 2],
+                                     [dv * (-A[1, 1] - b1), 0.0]]), C=np.array([[0.0, 1.0]]),
+                         D=np.array([[dv, 0.0]]), input_names=("voltage", "base"),
                          output_names=("force",), state_names=("l1", "l2"), name="LPM inverse")
         k = sensor.stiffness
         notes = ("LPM baseline: w_L = V_o / S_v with the LPM's uniform-stress sensitivity, "
@@ -104,6 +95,6 @@ class LPMEstimator(LinearFilterEstimator):
         filt = lm.discretize(dt)
         if base_input == "position":
             filt = position_input(filt, base_column=1)
-        super().__init__(name=self.name, filt=filt, base_input=base_input,
-                         output_names=("force",), notes=notes, info=info)
+        super().__init__(name=self.name, filt=filt, base_input=base_input, notes=notes,
+                         info=info)
         self.n_modes = 1
