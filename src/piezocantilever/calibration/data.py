@@ -1,36 +1,29 @@
 """Measured data for calibration, read through the project's table reader
-(:func:`piezocantilever.io.read_table`) with one schema per kind of file.
+(:func:`piezocantilever.io.read_table`) with one schema per kind of file
+(CSV, ``.h5`` or ``.npy``; one row per point; other columns are ignored):
 
-File formats (CSV, ``.h5`` or ``.npy``; one row per point; columns the
-schema does not name are ignored):
-
-static (the paper's calibration: V_o against a reference force sensor)
-    ``force`` [N], ``voltage`` [V] and optionally ``voltage_sigma`` [V] (the
-    standard deviation of each voltage reading): :data:`STATIC`.
-frf (base excitation, the response per unit base acceleration S''; or tip force)
-    ``frequency`` [Hz] and either ``magnitude`` and ``phase`` [rad], or
-    ``real`` and ``imag`` (:func:`frf_schema`). For ``kind="base-voltage"``
-    the response is V_o / S'' [V s^2/m] from the bridge; for
-    ``kind="base-tip"`` it is the tip deflection relative to the base per S''
-    [s^2], as a laser vibrometer on the tip and one on the base give it.
-    ``frf --input base-acceleration --out`` writes such a file. For
-    ``kind="force-voltage"`` it is V_o per tip force [V/N], what plain
-    ``frf --out`` writes, and for ``kind="force-tip"`` the tip deflection per
-    tip force [m/N] (``frf --output tip-deflection``): every FRF ``frf``
-    writes. ``kind="auto"`` takes the kind whose unit the column names carry
-    (``real_v_per_n``: force-voltage).
+static (V_o against a reference force sensor, the paper's calibration)
+    ``force`` [N], ``voltage`` [V] and optionally ``voltage_sigma`` [V], the
+    standard deviation of each reading: :data:`STATIC`.
+frf
+    ``frequency`` [Hz] and either ``magnitude`` and ``phase`` [rad], or ``real``
+    and ``imag`` (:func:`frf_schema`), of one of :data:`FRF_KINDS`: V_o per
+    base acceleration S'' (``base-voltage`` [V s^2/m], ``frf --input
+    base-acceleration --out``), the tip deflection relative to the base per
+    S'' (``base-tip`` [s^2], two laser vibrometers), V_o per tip force
+    (``force-voltage`` [V/N], plain ``frf --out``) or the tip deflection per
+    tip force (``force-tip`` [m/N], ``frf --output tip-deflection``).
+    ``kind="auto"`` takes the kind whose unit the column names carry.
 thermal (the spectrum of V_o with no force and no excitation)
     ``frequency`` [Hz] and ``psd`` (one-sided) [V^2/Hz]: :data:`THERMAL`,
     what ``noise --out`` writes.
 
-Units: a header cell reads ``force`` (SI), ``force [nN]`` (any unit of the
-dimension) or ``force_n`` (the SI suffix the project writes); the unit of a
-bare name may be given by ``units={"force": "nN"}`` (the CLI's ``--units
-force=nN``). Phase may be in ``deg`` or ``rad``.
-
-Every refusal is a :class:`CalibrationDataError` (an
-:class:`~piezocantilever.errors.InputError`) naming the file, the data rows
-(1 = the first row below the header) and the column.
+A header cell reads ``force`` (SI), ``force [nN]`` or ``force_n`` (the SI
+suffix the project writes); ``units={"force": "nN"}`` (the CLI's ``--units
+force=nN``) gives the unit of a bare name. Every refusal is a
+:class:`CalibrationDataError` (an :class:`~piezocantilever.errors.InputError`)
+naming the file, the data rows (1 = the first row below the header) and the
+column.
 """
 
 from __future__ import annotations

@@ -1,33 +1,17 @@
-"""The parameters a calibration can fit: one registry of parameter objects.
+"""The parameters a calibration can fit: one registry of parameter objects
+(docs/theory.md section 12.1).
 
-Each :class:`CalibrationParameter` says, in one place, how the fit sees it:
-its name and SI unit, the dimensionless theta ~ 1 the optimiser moves
-(theta = 1 is the nominal value for a scaled parameter), the bounds of theta,
-how theta changes a :class:`~piezocantilever.Sensor`, how its physical value
-is read back, and how it enters the start-value alignment of
+Each :class:`CalibrationParameter` says how the fit sees it: its name and SI
+unit, the dimensionless theta ~ 1 the optimiser moves, its bounds, how theta
+changes a :class:`~piezocantilever.Sensor`, how the physical value is read back,
+and how it enters the start-value alignment of
 :mod:`piezocantilever.calibration.problem`. Adding a parameter is adding one
-entry to :data:`PARAMETERS`.
-
-Fitted sensor parameters (docs/theory.md section 12):
-
-``thickness``
-    beam thickness h [m], theta = h / h_0 (moves both EI = E b h^3 / 12 and
-    m = rho b h)
-``youngs_modulus``
-    E [Pa], theta = E / E_0; with the thickness held, this is the fit of E h^3
-``offset``
-    the resistor's distance z from the neutral axis [m], theta = |z| / (h / 2)
-    in (0, 1] (bounded by the beam's face)
-``gauge``
-    a common scale theta of pi_l and pi_t, reported as the effective gauge
-    factor (dR/R) / eps_bar [-]
-``tip_mass``
-    m_t [kg], theta = m_t / (m L / 10)
-``q1``, ``q2``, ...
-    modal quality factors Q_i [-], theta = Q_i / Q_i,0
-
-The nuisance parameters of the data models (:data:`NUISANCE`) are
-registered the same way, with theta times a data-derived scale.
+entry to :data:`PARAMETERS`. The thetas: ``thickness`` h / h_0 (moves EI and
+m); ``youngs_modulus`` E / E_0; ``offset`` |z| / (h / 2) in (0, 1];
+``gauge`` a common scale of pi_l and pi_t, reported as the effective gauge
+factor (dR/R) / eps_bar [-]; ``tip_mass`` m_t / (m L / 10); ``q1``, ``q2``,
+... Q_i / Q_i,0. The nuisance parameters of the data models (:data:`NUISANCE`)
+are theta times a data-derived scale.
 """
 
 from __future__ import annotations

@@ -1,21 +1,15 @@
 """Force recovery from recorded data: reading and checking a record.
 
 A record is read by :func:`piezocantilever.io.read_table` with the schema
-:data:`RECORDING` (CSV, HDF5 or npy), in SI units:
-
-``time`` [s], ``voltage`` [V], and ``base_position`` [m] or ``base_acceleration`` [m/s^2]
-
-(no base column: a fixed base), and optionally ``force`` [N], the true force
-of a simulated record. Other columns are ignored, so the output of
-``piezocantilever simulate`` is a valid input. Columns in other units are
-declared in the header (``voltage [mV]``) or as ``voltage=mV,base_position=nm``
-(any unit pint knows, of the column's dimension; :mod:`piezocantilever.units`).
-The time must be finite, increasing and uniform to 0.1 %
-(:func:`piezocantilever.io.check_uniform_time`). A voltage may be missing
-(NaN or empty: the ``kalman`` method skips its measurement update); a base
-value may not. Every refusal is one line naming the file, the data row
-(1-based, as a spreadsheet counts them below the header), the column and
-the rule.
+:data:`RECORDING` (CSV, HDF5 or npy; SI units unless the header or ``units``
+says otherwise): ``time`` [s], ``voltage`` [V], ``base_position`` [m] or
+``base_acceleration`` [m/s^2] (none: a fixed base), and optionally ``force``
+[N], the true force of a simulated record; other columns are ignored, so the
+output of ``piezocantilever simulate`` is a valid input. The time must be
+uniform to 0.1 % (:func:`piezocantilever.io.check_uniform_time`). A voltage may
+be missing (NaN or empty: the ``kalman`` method skips its measurement update);
+a base value may not. Every refusal is one line naming the file, the data row
+(1-based below the header), the column and the rule.
 """
 
 from __future__ import annotations
