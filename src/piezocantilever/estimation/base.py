@@ -72,23 +72,21 @@ class Estimator(abc.ABC):
         sample instants ``t`` [s] (uniform, step :attr:`dt`), bridge output
         ``voltage`` V_o [V] and ``base`` position [m] or acceleration [m/s^2] (a
         fixed base if omitted), each of shape (n_time,)."""
-        t = np.asarray(t, dtype=float).reshape(-1)
-        v = np.asarray(voltage, dtype=float).reshape(-1)
+        t, v = (np.asarray(a, dtype=float).reshape(-1) for a in (t, voltage))
         b = np.zeros_like(v) if base is None else np.asarray(base, dtype=float).reshape(-1)
         if v.shape != t.shape or b.shape != t.shape:
             raise EstimationError(f"t, voltage and base must have the same length; got "
                                   f"{t.shape[0]}, {v.shape[0]}, {b.shape[0]}")
-        bad = ~(np.isfinite(b) if self.skips_missing_voltage else
-                np.isfinite(v) & np.isfinite(b))
+        skip = self.skips_missing_voltage
+        bad = ~np.isfinite(b) if skip else ~(np.isfinite(v) & np.isfinite(b))
         if bad.any():
-            what = "a non-finite base" if self.skips_missing_voltage else "NaN"
-            hint = "" if self.skips_missing_voltage else " (the kalman method skips them)"
             raise EstimationError(f"method {self.name!r} cannot use non-finite samples; rows "
-                                  f"{listed_rows(np.flatnonzero(bad))} hold {what}{hint}")
+                                  f"{listed_rows(np.flatnonzero(bad))} hold " + (
+                                      "a non-finite base" if skip else
+                                      "NaN (the kalman method skips them)"))
         force, std = self._whole_record(v, b)
         meta = {"method": self.name, "dt": self.dt, "n_modes": getattr(self, "n_modes", None),
-                "base_input": self.base_input}
-        meta.update(self.info)
+                "base_input": self.base_input, **self.info}
         return EstimationResult(t=t, force=force, force_std=std, method=self.name,
                                 notes=self.notes, metadata=meta, edges=self.edges())
 

@@ -162,13 +162,11 @@ class ObserverEstimator(ForceEstimator):
         self.held = False
 
     def update(self, voltage: float, base: float) -> float:
-        voltage = float(voltage)
-        base = float(base)
+        voltage, base = float(voltage), float(base)
         if not (math.isfinite(voltage) and math.isfinite(base)):
             self.held = True
             return self._last
-        self._v1[0] = voltage
-        self._b1[0] = base
+        self._v1[0], self._b1[0] = voltage, base
         self._run(self._v1, self._b1, self._o1)
         self.held = False
         self._last = float(self._o1[0, 0])
