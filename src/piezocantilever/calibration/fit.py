@@ -1,19 +1,12 @@
 """Fitting the parameters that are never known well to measured data
-(docs/theory.md section 12).
+(docs/theory.md section 12: the models, their log residuals, the Gamma bias
+of averaged periodograms, the weights, the covariance and the
+identifiability screen).
 
-Parameters that can be fitted (``fit=``) are those of the registry
+The parameters that can be fitted (``fit=``) are those of the registry
 :data:`piezocantilever.calibration.parameters.PARAMETERS` (thickness,
 youngs_modulus, offset, gauge, tip_mass) and the modal quality factors q1,
-q2, ... The models (static, frf, thermal: section 12.2), their log residuals
-(12.3), the Gamma bias of averaged periodograms (12.4), the weights, the
-covariance and the identifiability screen (12.5) are those of docs/theory.md:
-each data set's noise level is estimated from its own residuals (unless
-``StaticData.sigma`` gives it), ``scipy.optimize.least_squares`` minimises the
-weighted residuals, and the last-named parameter of a direction the data
-cannot determine (singular value below ``rank_tol``) is held at its nominal
-value, reported with the parameters it is confounded with, and the fit
-repeated; one whose relative uncertainty exceeds 1 is reported as not
-determined. The problem (data, parameter map, aligned start) is built by
+q2, ...; the problem (data, parameter map, aligned start) is built by
 :mod:`piezocantilever.calibration.problem`.
 """
 

@@ -1,16 +1,12 @@
 """Causal inverse of the force-to-voltage map with its unstable zeros
-reflected, and a stated band limit (docs/theory.md section 6, choice (b)).
+reflected, and a stated band limit (docs/theory.md section 6.5, choice (b)).
 
 The sampled DPM-n (static-correction realisation, ZOH in the force;
-:mod:`piezocantilever.models.plant`) is biproper from force to voltage
-(D_res != 0), so its inverse needs no derivative of V_o; its poles are the
-zeros lambda_j of G, the eigenvalues of Ad - B_f C / D_res, and some lie
-outside the unit circle (the continuous zero near +6.1 omega_1, docs/theory.md
-section 6.3). Each of those is reflected to 1/conj(lambda) with the static gain
-kept, which leaves |G| unchanged and adds an all-pass phase, and the inverse is
-band-limited by a Butterworth low-pass L (bilinear, unit static gain): the
-reflected causal inverse of docs/theory.md section 6.5, built there from partial
-fractions, f^ = L(z) G_mp^{-1}(z) (V - G_b(z) b).
+:mod:`piezocantilever.models.plant`) is biproper from force to voltage, so its
+inverse needs no derivative of V_o. Its poles, the zeros of G, partly lie
+outside the unit circle (section 6.3); each is reflected to 1/conj(lambda)
+with the static gain kept, and the inverse, built from partial fractions, is
+band-limited by a Butterworth low-pass.
 """
 
 from __future__ import annotations

@@ -2,21 +2,13 @@
 (docs/theory.md section 6.7, choice (c): input estimation, no derivative of V_o).
 
 The sampled model (:mod:`piezocantilever.models.plant`) is augmented by the
-force as a random walk or an integrated random walk. The measurement noise is
-the bridge's Johnson noise (:func:`piezocantilever.readout.noise.bridge_johnson_density`,
-variance e_n^2 / (2 dt) per sample), the base sensor's noise n_b defaults to
-0.1 nm rms for a position input, and the cross-correlation n_b creates is
-neglected (section 6.7). The random-walk intensity q [N^2/s] follows from a
-requested bandwidth f_c by the classical steady-state results (section 6.7;
-Brown and Hwang, Introduction to Random Signals and Applied Kalman Filtering,
-4th ed., ch. 8): q = (omega_c / S)^2 r_c, or omega_c^4 r_c / S^2 [N^2/s^3] for
-the integrated walk, r_c = e_n^2 / 2.
-
-The filter runs with its steady-state gain (the stabilising solution of the
-filter Riccati equation, by structure-preserving doubling), so it is one LTI
-filter (:meth:`ForceEstimator.discrete_filter`). A NaN voltage skips the
-measurement update: that sample is a prediction only (:attr:`predicted`; the
-recursion's prediction step, :mod:`piezocantilever.kernels.filters`), and the
+force as a random walk or an integrated random walk, whose intensity q follows
+from a requested bandwidth (section 6.7; Brown and Hwang, Introduction to
+Random Signals and Applied Kalman Filtering, 4th ed., ch. 8). The measurement
+noise defaults to the bridge's Johnson noise
+(:func:`piezocantilever.readout.noise.bridge_johnson_density`). The filter runs
+with its steady-state gain, so it is one LTI filter; a NaN voltage skips the
+measurement update (:attr:`predicted`, the recursion's prediction step) and the
 reported force standard deviation grows over the gap.
 """
 

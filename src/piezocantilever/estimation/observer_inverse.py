@@ -1,19 +1,13 @@
 """The observer-based inverse: the paper's estimation path, made to work
 (paper eqs. 13-25, docs/theory.md sections 6.8 and 7, choice (d)).
 
-The paper's printed elimination of f'' divides by C_ss B_4ss = 0, so the
-inverse used here is the relative-degree one, f' = (V_o' - C A x) / D_res,
-fed by the variable-structure observer's V_o' (eqs. 21-25). Its two defects
-are fixed as docs/theory.md section 6.8 says: the integration of V_o' is
-anchored to V_o by a complementary filter crossing over at
-``complementary_hz`` (backward Euler, exactly V_o for a backward-difference
-derivative), and its poles, the zeros of G_f, are reflected and band-limited
-as in the ``inverse`` method (:mod:`piezocantilever.estimation.inverse`),
-driven by V_c and S''. S'' is the measured base acceleration or, for a
-position input, the output of two VSOs in cascade (S -> S' -> S''). The whole
-path is one compiled loop, so streaming and batch agree sample for sample.
-With exact derivatives this is the ``inverse`` method; with observed ones it
-can only add the observers' lag, chattering and noise gain.
+The relative-degree inverse f' = (V_o' - C A x) / D_res takes the
+variable-structure observer's V_o' (eqs. 21-25), anchored to V_o by a
+complementary filter crossing over at ``complementary_hz``, with its poles
+reflected and band-limited as in the ``inverse`` method
+(:mod:`piezocantilever.estimation.inverse`), driven by V_c and S'' (measured,
+or from two cascaded VSOs on a base position). The whole path is one compiled
+loop, so streaming and batch agree sample for sample.
 """
 
 from __future__ import annotations
