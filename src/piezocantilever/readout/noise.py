@@ -250,17 +250,9 @@ def noise_budget(sensor: Sensor, noise: NoiseModel, freq_hz) -> NoiseBudget:
 
 
 def bias_power(sensor: Sensor) -> dict[str, float]:
-    """Self-heating: power per arm V_b^2 / (4 R) and for the whole bridge [W].
-
-    Each arm of an equal-arm half-bridge has V_b / 2 across it. The other
-    half-bridge (R_c) is taken equal to R here.
-
-    Returns
-    -------
-    dict of str -> float
-        ``per_arm_w`` (one arm), ``active_w`` (the active arms) and
-        ``bridge_w`` (all four arms) [W].
-    """
+    """Self-heating (docs/theory.md section 11.7): ``per_arm_w`` V_b^2 / (4 R) (an
+    arm of an equal-arm half-bridge has V_b / 2 across it), ``active_w`` of the
+    active arms and ``bridge_w`` of all four [W], the other half-bridge taken as R."""
     R, Vb = sensor.piezoresistor.resistance, sensor.bridge.bias
     per_arm = Vb ** 2 / (4 * R)
     return {key("per_arm", "W"): per_arm,
@@ -288,8 +280,7 @@ def band_grid(sensor: Sensor, band, *, n_modes: int = 6, points: int = 1500) -> 
         fm = fluid_modes(sensor, n_modes)
         peaks = zip(fm.fluid_frequency_hz, 0.5 / fm.quality_factor)
     for fi, z in peaks:
-        u = np.linspace(-40, 40, 801) * z * fi
-        pts = fi + u
+        pts = fi + np.linspace(-40, 40, 801) * z * fi
         f.append(pts[(pts > lo) & (pts < hi)])
     return np.unique(np.concatenate(f))
 

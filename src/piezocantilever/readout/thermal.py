@@ -112,26 +112,19 @@ def self_heating(sensor: Sensor, *, points: int = 201) -> SelfHeating:
     """
     if isinstance(points, bool) or not isinstance(points, int) or points < 2:
         raise ParameterError(f"points = {points!r} must be an integer >= 2")
+    import scipy.optimize  # loaded on first use: the package imports without it
     c, pr, br = sensor.cantilever, sensor.piezoresistor, sensor.bridge
     x = np.linspace(0.0, c.length, points)
     g, w = np.polynomial.legendre.leggauss(40)
-    xr = pr.start + (g + 1) * pr.length / 2
-    mean = float(fin_temperature(sensor, xr) @ w / 2)
-    peak = _max_rise(sensor)
-    offset = br.gain * br.active_arms * br.bias / 4 * pr.tcr * mean
-    return SelfHeating(x=x, rise=fin_temperature(sensor, x), max_rise=peak,
-                       mean_resistor_rise=mean,
-                       tip_rise=float(fin_temperature(sensor, [c.length])[0]),
-                       thermal_offset=float(offset),
-                       power=br.active_arms * br.bias ** 2 / (4 * pr.resistance))
-
-
-def _max_rise(sensor: Sensor) -> float:
-    """max theta: theta' > 0 up to L1 and theta'' >= 0 beyond L2 with theta'(L) = 0,
-    so the maximum lies in [L1, L2] or at L; found by bounded Brent on [L1, L]."""
-    import scipy.optimize  # loaded on first use: the package imports without it
-    c, pr = sensor.cantilever, sensor.piezoresistor
+    mean = float(fin_temperature(sensor, pr.start + (g + 1) * pr.length / 2) @ w / 2)
+    tip = float(fin_temperature(sensor, [c.length])[0])
+    # theta' > 0 up to L1 and theta'' >= 0 beyond L2 with theta'(L) = 0, so the maximum
+    # lies in [L1, L2] or at L: bounded Brent on [L1, L]
     res = scipy.optimize.minimize_scalar(
         lambda x: -float(fin_temperature(sensor, [x])[0]), bounds=(pr.start, c.length),
         method="bounded", options={"xatol": 1e-12 * c.length})
-    return max(-float(res.fun), float(fin_temperature(sensor, [c.length])[0]))
+    return SelfHeating(x=x, rise=fin_temperature(sensor, x), max_rise=max(-float(res.fun), tip),
+                       mean_resistor_rise=mean, tip_rise=tip,
+                       thermal_offset=float(br.gain * br.active_arms * br.bias / 4 * pr.tcr
+                                            * mean),
+                       power=br.active_arms * br.bias ** 2 / (4 * pr.resistance))
