@@ -62,10 +62,8 @@ class CalibrationParameter:
 
 @dataclass(frozen=True)
 class NuisanceParameter:
-    """A parameter of a data model, not of the Sensor: physical = theta * scale.
-
-    ``scale`` is set per fit from the data (:func:`dataclasses.replace`).
-    """
+    """A parameter of a data model, not of the Sensor: physical = theta * scale,
+    ``scale`` set per fit from the data (:func:`dataclasses.replace`)."""
 
     name: str
     unit: str
@@ -73,7 +71,6 @@ class NuisanceParameter:
     upper: float
     start: float
     scale: float = 1.0
-    may_be_zero: bool = True
 
 
 def _thickness_bounds(nominal: Sensor, names: tuple) -> tuple[float, float]:
@@ -102,10 +99,6 @@ def _apply_gauge(changes: Changes, nominal: Sensor, theta: float, n_modes: int) 
         pi_longitudinal=pr.pi_longitudinal * theta, pi_transverse=pr.pi_transverse * theta)
 
 
-def _tip_mass_unit(nominal: Sensor) -> float:
-    return 0.1 * nominal.beam_mass
-
-
 PARAMETERS: dict[str, CalibrationParameter] = {p.name: p for p in (
     CalibrationParameter(
         "thickness", "m", _set("cantilever", "thickness",
@@ -126,9 +119,9 @@ PARAMETERS: dict[str, CalibrationParameter] = {p.name: p for p in (
         bounds=lambda s, names: (1e-3, 1.0), scales_signal=True),
     CalibrationParameter(
         "tip_mass", "kg", _set("cantilever", "tip_mass",
-                               lambda s, t: t * _tip_mass_unit(s)),
+                               lambda s, t: t * (0.1 * s.beam_mass)),
         value=lambda s: s.cantilever.tip_mass,
-        start=lambda s: s.cantilever.tip_mass / _tip_mass_unit(s),
+        start=lambda s: s.cantilever.tip_mass / (0.1 * s.beam_mass),
         # theta * 0.1 m L over the beam mass of the thinnest beam searched (0.1 h):
         # mu stays within MAX_TIP_MASS_RATIO whatever thickness is fitted with it
         bounds=lambda s, names: (0.0, MAX_TIP_MASS_RATIO), moves_resonance=True,
