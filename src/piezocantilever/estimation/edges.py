@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import EstimationError
 
 __all__ = ["EDGE_TOLERANCE", "Edges", "decay_samples", "butterworth_delay", "radius",
-           "low_frequency_delay", "frequency_response"]
+           "low_frequency_delay"]
 
 EDGE_TOLERANCE = 1e-3  # a transient from an unknown state must fall below this fraction
 
@@ -73,12 +73,11 @@ def butterworth_delay(order: int, cutoff_hz: float) -> float:
     return sum(math.sin((2 * k - 1) * math.pi / (2 * order)) for k in range(1, order + 1)) / wc
 
 
-def frequency_response(dm, freq_hz, *, output: int = 0) -> np.ndarray:
-    """Discrete transfer of a DiscreteModel at e^{i 2 pi f dt}, shape (n_inputs, n_freq)."""
-    f = np.atleast_1d(np.asarray(freq_hz, float))
-    n = dm.Ad.shape[0]
-    return np.column_stack([dm.C[output] @ np.linalg.solve(z * np.eye(n) - dm.Ad, dm.Bd)
-                            + dm.D[output] for z in np.exp(2j * np.pi * f * dm.dt)])
+def _response(A, B, C, D, z: complex, i: int, j: int) -> complex:
+    """H_ij(z) = C (z I - A)^-1 B + D of one output i and input j."""
+    n = A.shape[0]
+    x = np.linalg.solve(z * np.eye(n) - A, B[:, j].astype(complex))
+    return complex(C[i] @ x + D[i, j])
 
 
 def low_frequency_delay(filt, model, *, filt_input: int = 0, fraction: float = 1e-4) -> float:
@@ -90,6 +89,9 @@ def low_frequency_delay(filt, model, *, filt_input: int = 0, fraction: float = 1
     ``fraction`` of the sampling rate (the phase is -omega tau + O(omega^3)).
     Both are DiscreteModels with the same ``dt``.
     """
-    f = fraction / float(filt.dt)
-    T = frequency_response(filt, f)[filt_input, 0] * frequency_response(model, f)[0, 0]
-    return float(-np.angle(T) / (2 * math.pi * f))
+    dt = float(filt.dt)
+    w = 2 * math.pi * fraction / dt
+    z = complex(math.cos(w * dt), math.sin(w * dt))
+    T = (_response(filt.Ad, filt.Bd, filt.C, filt.D, z, 0, filt_input)
+         * _response(model.Ad, model.Bd, model.C, model.D, z, 0, 0))
+    return float(-np.angle(T) / w)

@@ -24,7 +24,6 @@ from ..models.plant import sensor_plant
 from ..errors import EstimationError
 from .base import LinearFilterEstimator
 from .checks import band_limit, check_design, nyquist_warning
-from .edges import frequency_response
 
 __all__ = ["PartialFractions", "inverse_partial_fractions", "InverseEstimator",
            "series", "butterworth", "modal_realization", "frequency_response",
@@ -59,22 +58,17 @@ def inverse_partial_fractions(dm: DiscreteModel, *, reflect: bool) -> PartialFra
     if df == 0.0:
         raise EstimationError("the force-to-voltage map has no feedthrough (D_res = 0): "
                               "its inverse would need derivatives of V_o")
-    n = Ad.shape[0]
     pi = np.linalg.eigvals(Ad)
     lam = np.linalg.eigvals(Ad - np.outer(Bf, c) / df)
-    out = np.abs(lam) > 1.0
-    lt = lam.copy()
+    out = (np.abs(lam) > 1.0) & reflect
     with np.errstate(all="ignore"):  # a design that overflows is refused by _check_inverts
-        if reflect:
-            lt[out] = 1.0 / np.conj(lam[out])
-            G1 = df + c @ np.linalg.solve(np.eye(n) - Ad, Bf)
-            K = G1 * np.prod(1 - pi) / np.prod(1 - lt)
-            K = float(K.real)
-        else:
-            K = df
+        lt = np.where(out, 1.0 / np.conj(lam), lam)
+        # the static gain kept: K = G(1) prod (1 - p_i) / prod (1 - l~_j)
+        K = float(((df + c @ np.linalg.solve(np.eye(Ad.shape[0]) - Ad, Bf)) * np.prod(1 - pi)
+                   / np.prod(1 - lt)).real) if reflect else df
         r, rb = _residues(Ad, Bb, c, db, pi, lt, K)
     pf = PartialFractions(poles=lt, r_v=r, r_b=rb, d_v=1.0 / K, d_b=-db / K, zeros=lam,
-                          reflected=out & reflect, dt=dm.dt)
+                          reflected=out, dt=dm.dt)
     _check_inverts(dm, pf)
     return pf
 
@@ -181,6 +175,14 @@ def series(first: DiscreteModel, second: DiscreteModel) -> DiscreteModel:
                   [second.Bd @ C1, second.Ad]])
     return DiscreteModel(Ad=A, Bd=np.vstack([first.Bd, second.Bd @ D1]),
                          C=np.hstack([second.D @ C1, second.C]), D=second.D @ D1, dt=first.dt)
+
+
+def frequency_response(dm: DiscreteModel, freq_hz, *, output: int = 0) -> np.ndarray:
+    """Discrete transfer at e^{i 2 pi f dt}, shape (n_inputs, n_freq)."""
+    f = np.atleast_1d(np.asarray(freq_hz, float))
+    n = dm.Ad.shape[0]
+    return np.column_stack([dm.C[output] @ np.linalg.solve(z * np.eye(n) - dm.Ad, dm.Bd)
+                            + dm.D[output] for z in np.exp(2j * np.pi * f * dm.dt)])
 
 
 def error_bandwidth(pf: PartialFractions, plant: DiscreteModel, lowpass: DiscreteModel, *,
