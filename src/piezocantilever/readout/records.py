@@ -10,6 +10,7 @@ import numpy as np
 
 from ..beam.modes import max_frequency_hz
 from ..parameters import ParameterError, Sensor
+from ..validation import integer, positive
 from .noise_model import NoiseModel, completion_resistance
 from .noise import johnson_arm_psd, noise_budget
 
@@ -52,11 +53,8 @@ def noise_record(sensor: Sensor, noise: NoiseModel, *, n: int, dt: float,
     frequencies above :func:`~piezocantilever.beam.modes.max_frequency_hz` take
     the PSD at that limit, where no beam model holds.
     """
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
-        raise ParameterError(f"n = {n!r} must be a whole number >= 2")
-    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
-        raise ParameterError(f"dt = {dt!r} s must be positive and finite")
-    f = np.fft.rfftfreq(int(n), dt)[1:]
+    n, dt = integer(n, where="n", lo=2), positive(dt, where="dt", unit="s")
+    f = np.fft.rfftfreq(n, dt)[1:]
     top = max_frequency_hz(sensor) * (1 - 1e-9)
     S = noise_budget(sensor, noise, np.minimum(f, top)).total
     scale = np.sqrt(S * n / (2 * dt))

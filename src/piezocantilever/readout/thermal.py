@@ -39,6 +39,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..parameters import Sensor
 from ..results import Result
+from ..validation import integer
 
 __all__ = ["SelfHeating", "self_heating", "fin_temperature"]
 
@@ -110,8 +111,7 @@ def self_heating(sensor: Sensor, *, points: int = 201) -> SelfHeating:
     >>> r.max_rise == r.tip_rise  # in vacuum the tip is hottest
     True
     """
-    if isinstance(points, bool) or not isinstance(points, int) or points < 2:
-        raise ParameterError(f"points = {points!r} must be an integer >= 2")
+    points = integer(points, where="points", lo=2)
     import scipy.optimize  # loaded on first use: the package imports without it
     c, pr, br = sensor.cantilever, sensor.piezoresistor, sensor.bridge
     x = np.linspace(0.0, c.length, points)
