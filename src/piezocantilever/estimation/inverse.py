@@ -231,8 +231,7 @@ class InverseEstimator(LinearFilterEstimator):
         The arguments every estimator takes (:func:`~.checks.check_design`).
     bandwidth_hz : float, optional
         Cut-off of the Butterworth band limit [Hz], in (0, fs/2); default
-        :attr:`default_bandwidth_hz` = 50 kHz, capped at fs/5
-        (:func:`~piezocantilever.estimation.checks.band_limit`).
+        50 kHz, at most fs/5 (:func:`~.checks.band_limit`).
     lowpass_order : int, default 4
         Its order (1-8); the inverse is biproper, so any order >= 1 bounds
         the noise gain.

@@ -35,8 +35,7 @@ FORCE_MODELS = ("random-walk", "integrated-random-walk")
 
 
 class KalmanEstimator(LinearFilterEstimator):
-    """Steady-state Kalman force estimator (module docstring; docs/theory.md
-    section 6.7).
+    """Steady-state Kalman force estimator (docs/theory.md section 6.7).
 
     Parameters
     ----------
@@ -44,10 +43,8 @@ class KalmanEstimator(LinearFilterEstimator):
         The arguments every estimator takes (:func:`~.checks.check_design`).
     bandwidth_hz : float, optional
         Target estimation bandwidth f_c [Hz], in (0, fs/2), which sets the
-        random-walk intensity (module docstring); default
-        :attr:`default_bandwidth_hz` = 50 kHz, capped at fs/5
-        (:func:`~piezocantilever.estimation.checks.band_limit`). Ignored when
-        ``process_noise`` is given.
+        random-walk intensity; default 50 kHz, at most fs/5
+        (:func:`~.checks.band_limit`). Ignored when ``process_noise`` is given.
     force_model : {"random-walk", "integrated-random-walk"}, default "random-walk"
     process_noise : float, optional
         Random-walk intensity q [N^2/s] (or [N^2/s^3] for the integrated

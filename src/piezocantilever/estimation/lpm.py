@@ -40,8 +40,7 @@ class LPMEstimator(LinearFilterEstimator):
         is accepted and not used: the LPM has one mode.
     bandwidth_hz : float, optional
         Cut-off omega_c / 2 pi of the Butterworth band limit [Hz], in (0, fs/2);
-        default :attr:`default_bandwidth_hz` = 20 kHz, capped at fs/5
-        (:func:`~piezocantilever.estimation.checks.band_limit`).
+        default 20 kHz, at most fs/5 (:func:`~.checks.band_limit`).
 
     Notes
     -----

@@ -40,7 +40,7 @@ class ChatteringWarning(UserWarning):
 
 class ObserverEstimator(ForceEstimator):
     """Observer-estimated V_o' (and S'') into the stabilised differentiated
-    inverse (module docstring; docs/theory.md section 6.8).
+    inverse (docs/theory.md section 6.8).
 
     Parameters
     ----------
@@ -49,8 +49,7 @@ class ObserverEstimator(ForceEstimator):
         For a position input S'' comes from two cascaded observers on S.
     bandwidth_hz : float, optional
         Band limit of the stabilised inverse [Hz], in (0, fs/2), as for
-        :class:`~.inverse.InverseEstimator`; default
-        :attr:`default_bandwidth_hz` = 50 kHz, capped at fs/5.
+        :class:`~.inverse.InverseEstimator`; default 50 kHz, at most fs/5.
     lowpass_order : int, default 4
         Order of its Butterworth band limit (1-8).
     observer_hz : float, optional

@@ -62,9 +62,8 @@ class OfflineInverter(Estimator):
         The arguments every estimator takes (:func:`~.checks.check_design`).
     bandwidth_hz : float, "auto" or None, default "auto"
         Cut-off of the zero-phase Butterworth band limit [Hz], in (0, fs/2);
-        "auto" for :attr:`default_bandwidth_hz` = 100 kHz capped at fs/5
-        (:func:`~piezocantilever.estimation.checks.band_limit`); None for no
-        band limit (the raw exact inverse, noise gain 1 / D_res).
+        "auto" for 100 kHz, at most fs/5 (:func:`~.checks.band_limit`); None
+        for no band limit (the raw exact inverse, noise gain 1 / D_res).
     lowpass_order : int, default 8
         Order of the Butterworth filter (1-12, applied forward and backward).
     force_hold : {"zoh", "foh"}, default "zoh"
