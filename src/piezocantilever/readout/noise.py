@@ -414,12 +414,8 @@ class BiasTradeoff(Result):
 
 
 def bias_tradeoff(sensor: Sensor, noise: NoiseModel, *, band, biases) -> BiasTradeoff:
-    """Minimum detectable force and self-heating against the bridge bias.
-
-    The signal grows as V_b and the Hooge noise as V_b too, Johnson,
-    amplifier and thermomechanical noise do not: the force resolution improves
-    as 1/V_b until 1/f noise dominates, while each arm heats as V_b^2 / (4 R).
-    """
+    """Minimum detectable force and self-heating against the bridge bias
+    (docs/theory.md section 11.7), each of ``biases`` [V] over ``band``."""
     v = np.atleast_1d(np.asarray(biases, dtype=float))
     if v.ndim != 1 or v.size == 0 or np.any(~np.isfinite(v)) or np.any(v <= 0):
         raise ParameterError(f"biases must be positive finite voltages, got {biases!r}")
@@ -427,5 +423,5 @@ def bias_tradeoff(sensor: Sensor, noise: NoiseModel, *, band, biases) -> BiasTra
           for vb in v]
     return BiasTradeoff(band=rs[0].band, bias=v,
                         power_per_arm=np.array([r.power["per_arm_w"] for r in rs]),
-                        mdf_dynamic=np.array([r.mdf_dynamic for r in rs]),
-                        mdf_static=np.array([r.mdf_static for r in rs]))
+                        **{n: np.array([getattr(r, n) for r in rs])
+                           for n in ("mdf_dynamic", "mdf_static")})
