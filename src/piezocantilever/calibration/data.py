@@ -35,7 +35,7 @@ from typing import Mapping
 import numpy as np
 
 from ..errors import InputError
-from ..io import Column, Schema, read_table
+from ..io import Column, Schema, key, read_table
 from ..io.tables import data_rows as _rows
 
 __all__ = ["CalibrationDataError", "StaticData", "FRFData", "ThermalData",
@@ -200,19 +200,17 @@ def read_static(path, *, units: Mapping[str, str] | None = None,
 
 def frf_columns(kind: str) -> str:
     """The columns an FRF of ``kind`` is read from, as the project writes them."""
-    from ..io import key
     u = FRF_UNITS[kind]
     return (f"{key('real', u)} and {key('imag', u)}, or {key('magnitude', u)} and phase_rad "
             f"({kind})")
 
 
-def _auto_kind(path, units, columns=None) -> str:
-    """The kind whose response unit the file's columns carry."""
+def _auto_kind(path, units, columns=None):
+    """The kind whose response unit the file's columns carry, and the table read."""
     errors = []
     for kind in FRF_KINDS:
         try:
-            _table(path, frf_schema(kind), units, columns)
-            return kind
+            return kind, _table(path, frf_schema(kind), units, columns)
         except CalibrationDataError as exc:
             errors.append(str(exc))
     if not all("needs one of the columns" in e for e in errors):
@@ -229,9 +227,8 @@ def read_frf(path, *, kind: str = "auto",
     """Read a measured FRF (:func:`frf_schema`: ``frequency`` and ``magnitude,
     phase`` or ``real, imag``); ``kind`` "auto" (default) takes the kind whose
     unit the columns carry (module docstring)."""
-    if kind == "auto":
-        kind = _auto_kind(path, units, columns)
-    table = _table(path, frf_schema(kind), units, columns)
+    kind, table = _auto_kind(path, units, columns) if kind == "auto" else (
+        kind, _table(path, frf_schema(kind), units, columns))
     need = ["frequency", "real", "imag"] if "real" in table else \
         ["frequency", "magnitude", "phase"]
     missing = [n for n in need if n not in table]
@@ -241,14 +238,11 @@ def read_frf(path, *, kind: str = "auto",
                                    "magnitude and phase")
     with _data_errors():
         table.check_finite(need)
-    if "real" in table:
-        g = table["real"] + 1j * table["imag"]
-    else:
-        negative = table["magnitude"] < 0
-        if negative.any():
-            raise CalibrationDataError(f"{table.source}: {table.rows(negative)}, column "
-                                       "'magnitude': a magnitude is negative")
-        g = table["magnitude"] * np.exp(1j * table["phase"])
+    if "real" not in table and (table["magnitude"] < 0).any():
+        raise CalibrationDataError(f"{table.source}: {table.rows(table['magnitude'] < 0)}, "
+                                   "column 'magnitude': a magnitude is negative")
+    g = table["real"] + 1j * table["imag"] if "real" in table else \
+        table["magnitude"] * np.exp(1j * table["phase"])
     return FRFData(freq=table["frequency"], response=g, kind=kind, source=table.source)
 
 
