@@ -159,9 +159,7 @@ class LinearFilterEstimator(ForceEstimator):
     def __init__(self, *, name: str, filt: DiscreteModel, base_input: str,
                  output_names: tuple[str, ...] = ("force",), notes=(), info=None,
                  predictor: DiscreteModel | None = None) -> None:
-        self.name = name
-        self.dt = float(filt.dt)
-        self.base_input = check_base_input(base_input)
+        self.name, self.dt, self.base_input = name, float(filt.dt), check_base_input(base_input)
         f = self._f = DiscreteModel(*(np.ascontiguousarray(m, dtype=float)
                                       for m in (filt.Ad, filt.Bd, filt.C, filt.D)), dt=self.dt)
         if not np.all(np.isfinite(f.Ad)) or not np.all(np.isfinite(f.Bd)):
@@ -172,12 +170,11 @@ class LinearFilterEstimator(ForceEstimator):
         if not rho < 1.0:
             raise EstimationError(f"{name}: the estimator filter is not stable (spectral "
                                   f"radius {rho!r} >= 1)")
-        self.output_names = tuple(output_names)
-        self.notes = tuple(notes)
+        self.output_names, self.notes = tuple(output_names), tuple(notes)
         self.info = dict(info or {})
-        pred = None if predictor is None else (predictor.Ad, predictor.Bd, predictor.C,
-                                               predictor.D)
-        self._rec, self._T = filters.build(f.Ad, f.Bd, f.C, f.D, predictor=pred)
+        p = predictor
+        self._rec, self._T = filters.build(f.Ad, f.Bd, f.C, f.D, predictor=None if p is None
+                                           else (p.Ad, p.Bd, p.C, p.D))
         self.reset()
 
     @property
