@@ -149,13 +149,9 @@ class _FitState:
 def _screen_start(pb: Problem, model: _Residuals, st: _FitState) -> None:
     """Hold what the data barely see at the starting point (else noise moves it)."""
     while True:
-        idx = [pb.names.index(n) for n in st.free]
-        J0 = model.jacobian(st.x[idx], st.free, st.held)
-        found = screen(J0, st.x[idx], st.free, pb.nuis, pb.rank_tol)
-        if found is None:
-            return
-        n_bad, partners, why = found
-        if not st.hold(pb, n_bad, why, partners):
+        x = st.x[[pb.names.index(n) for n in st.free]]
+        found = screen(model.jacobian(x, st.free, st.held), x, st.free, pb.nuis, pb.rank_tol)
+        if found is None or not st.hold(pb, *found):
             return
 
 
@@ -183,8 +179,7 @@ def _fit_free(pb: Problem, model: _Residuals, st: _FitState) -> None:
         if verdict is None:
             st.result = (res, J, np.linalg.inv(J.T @ J))
             return
-        name, partners, why = verdict
-        if not st.hold(pb, name, why, partners):
+        if not st.hold(pb, *verdict):
             break
     if st.result is None:  # nothing left to fit
         idx = [pb.names.index(n) for n in st.free]
@@ -280,13 +275,13 @@ def jacobian(fun, x, lb, ub, step: float = 1e-6) -> np.ndarray:
 
 
 def screen(J, theta, free, nuisance, tol):
-    """(name, partners, reason) of a parameter to hold, judged from J, or None."""
+    """(name, reason, partners) of a parameter to hold, judged from J, or None."""
     drop = unidentifiable(J, free, nuisance, tol)
     if drop is not None:
         n, partners = drop
-        return n, partners, "not identifiable from these data" + (
+        return n, "not identifiable from these data" + (
             f": confounded with {', '.join(partners)}" if partners
-            else ": the data do not depend on it")
+            else ": the data do not depend on it"), partners
     # vague: the uncertainty exceeds the value (one theta unit for a parameter that
     # may be zero, a tip mass)
     std = np.sqrt(np.diag(np.linalg.inv(J.T @ J)))
@@ -295,8 +290,8 @@ def screen(J, theta, free, nuisance, tol):
                                            if calibration_parameter(n).may_be_zero else abs(t))]
     if weak:
         n, rel = weak[-1]
-        return n, [], (f"not determined by these data: its relative uncertainty {rel:.3g} "
-                       "exceeds 1")
+        return n, (f"not determined by these data: its relative uncertainty {rel:.3g} "
+                   "exceeds 1"), []
     return None
 
 
