@@ -171,9 +171,7 @@ def _modes(sensor, n_modes, qmax: int, frf, thermal) -> int:
 def _align_resonance(mp: ParameterMap, theta, frf, thermal) -> bool:
     """Move the first parameter f_1 depends on (and Q_1) to the measured peak."""
     names = list(mp.names)
-    peak = None
-    if frf is not None:
-        peak = resonance_peak(frf.freq, np.abs(frf.response) ** 2)
+    peak = None if frf is None else resonance_peak(frf.freq, np.abs(frf.response) ** 2)
     if peak is None and thermal is not None:
         peak = resonance_peak(thermal.freq, thermal.psd)
     if peak is None:
@@ -203,8 +201,7 @@ def _align_amplitude(mp: ParameterMap, theta, static, frf, n_modes) -> None:
     s = mp.sensor(theta)
     factor = None
     if static is not None:
-        slope = np.polyfit(static.force, static.voltage, 1)[0]
-        factor = slope / static_sensitivity(s)
+        factor = np.polyfit(static.force, static.voltage, 1)[0] / static_sensitivity(s)
     elif frf is not None:
         factor = abs(frf.response[0]) / abs(frf_model(s, frf, n_modes)[0])
     if factor is not None and math.isfinite(factor) and factor > 0:
