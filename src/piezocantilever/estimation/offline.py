@@ -136,19 +136,15 @@ class OfflineInverter(Estimator):
         return f
 
     def edges(self) -> Edges:
-        """Both ends (:mod:`.edges`): at the start the stable poles run forward
-        from zero, at the end the anti-stable ones backward from the assumed
-        steady state (decaying as |lambda|^-k), each plus the settling of the
-        zero-phase band limit, which runs both ways; no delay (zero phase)."""
+        """Both ends (docs/theory.md section 21.3): the stable poles run forward
+        from zero, the anti-stable ones backward from the assumed end state, each
+        plus the zero-phase band limit's settling; no delay."""
         p = np.asarray(self._pf.poles)
         fwd = decay_samples(radius(p[np.abs(p) < 1.0]))
         anti = p[np.abs(p) > 1.0]
         bwd = decay_samples(1.0 / float(np.min(np.abs(anti)))) if anti.size else 0
-        lp = 0
-        if self._sos is not None:
-            lp = decay_samples(radius(scipy.signal.sos2zpk(self._sos)[1]))
-        return Edges(start_samples=fwd + lp, end_samples=bwd + lp if anti.size else lp,
-                     delay_s=0.0,
+        lp = 0 if self._sos is None else decay_samples(radius(scipy.signal.sos2zpk(self._sos)[1]))
+        return Edges(start_samples=fwd + lp, end_samples=bwd + lp, delay_s=0.0,
                      how="start: the stable poles from the zero state; end: the "
                          "anti-stable poles from the assumed end state; both: the "
                          "zero-phase band limit; zero phase: no delay")
