@@ -13,7 +13,6 @@ q2, ...; the problem (data, parameter map, aligned start) is built by
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -63,34 +62,43 @@ def calibrate(sensor: Sensor, *, static: StaticData | None = None,
     model evaluations while the fit runs.
     """
     problem = build_problem(sensor, static=static, frf=frf, thermal=thermal, fit=fit,
-                                 temperature=temperature, n_modes=n_modes, rank_tol=rank_tol)
-    model = _Residuals(problem)
+                            temperature=temperature, n_modes=n_modes, rank_tol=rank_tol)
     # the work is in the model evaluations (each least-squares step and each column
     # of a Jacobian is one): a bar counts them, as their number is not known ahead
     with progress(desc="calibrate", unit="evaluation") as bar:
-        model.bar = bar
-        state = _FitState(free=list(problem.names), x=problem.theta.copy())
-        _screen_start(problem, model, state)
-        _fit_free(problem, model, state)
-    return _report(problem, model, state)
+        state = _Fit(problem, bar)
+        state.screen_start()
+        state.fit_free()
+    return state.report()
 
 
-class _Residuals:
-    """The residuals of every data set (module docstring) and each set's noise level."""
+class _Fit:
+    """Stage 2 of :func:`calibrate`: the residuals of every data set and each
+    set's noise level, the free and the held parameters (and why each is held)
+    and the current point ``x`` (theta of every name of the problem)."""
 
-    def __init__(self, pb: Problem) -> None:
-        self.pb, self.bar = pb, None
+    def __init__(self, pb: Problem, bar) -> None:
+        self.pb, self.bar = pb, bar
         static, k = pb.static, None if pb.thermal is None else pb.thermal.averages
         given = static is not None and static.sigma is not None  # kept, not estimated
         self.sig = {"static": static.sigma if given else 1e-3 * pb.vscale, "frf": 0.01,
                     "thermal": 0.1}
         self.estimate = {"static": not given, "frf": True, "thermal": True}
         self.log_bias = 0.0 if k is None else float(digamma(k) - math.log(k))
+        self.free, self.x = list(pb.names), pb.theta.copy()
+        self.held, self.reasons, self.partners_of = {}, {}, {}
+        self.result = None
 
-    def raw(self, th, free, held) -> dict:
+    @property
+    def idx(self) -> list:
+        """The positions of the free parameters among the problem's names."""
+        return [self.pb.names.index(n) for n in self.free]
+
+    def raw(self, th) -> dict:
+        """The unweighted residuals of each data set at ``th`` (the free thetas)."""
         pb = self.pb
-        full = dict(held)
-        full.update(zip(free, th))
+        full = dict(self.held)
+        full.update(zip(self.free, th))
         s = pb.mp.sensor(np.array([full[n] for n in pb.names]))
         out = {}
         if pb.static is not None:
@@ -105,39 +113,26 @@ class _Residuals:
                                                    fl) / pb.thermal.psd) + self.log_bias
         return out
 
-    def weighted(self, th, free, held) -> np.ndarray:
+    def weighted(self, th) -> np.ndarray:
         self.bar.update(1)
-        return np.concatenate([r / self.sig[k] for k, r in self.raw(th, free, held).items()])
+        return np.concatenate([r / self.sig[k] for k, r in self.raw(th).items()])
 
-    def jacobian(self, th, free, held) -> np.ndarray:
-        idx = [self.pb.names.index(n) for n in free]
-        return jacobian(lambda t: self.weighted(t, free, held), th, self.pb.lb[idx],
-                        self.pb.ub[idx])
+    def jacobian(self, th) -> np.ndarray:
+        return jacobian(self.weighted, th, self.pb.lb[self.idx], self.pb.ub[self.idx])
 
-    def reweight(self, th, free, held, *, dof: bool) -> None:
+    def reweight(self, th, *, dof: bool) -> None:
         """Each estimated noise level from its own residuals (with the degrees of
         freedom the fit took, when ``dof``)."""
-        rk = self.raw(th, free, held)
+        rk = self.raw(th)
         m_tot = sum(r.size for r in rk.values())
         for k, r in rk.items():
             if self.estimate[k]:
-                n = max(r.size - len(free) * r.size / m_tot, 1.0) if dof else r.size
+                n = max(r.size - len(self.free) * r.size / m_tot, 1.0) if dof else r.size
                 self.sig[k] = max(float(np.sqrt(np.sum(r ** 2) / n)), 1e-300)
 
-
-@dataclass
-class _FitState:
-    """Stage 2: the free and the held parameters, why each is held, the current point."""
-
-    free: list
-    x: np.ndarray
-    held: dict = field(default_factory=dict)
-    reasons: dict = field(default_factory=dict)
-    partners_of: dict = field(default_factory=dict)
-    result: tuple | None = None
-
-    def hold(self, pb: Problem, name: str, reason: str, partners=None) -> bool:
+    def hold(self, name: str, reason: str, partners=None) -> bool:
         """Hold ``name`` at its nominal value; True while physical parameters stay free."""
+        pb = self.pb
         if partners is not None:
             self.partners_of[name] = partners
         self.reasons[name] = reason
@@ -145,108 +140,100 @@ class _FitState:
         self.free.remove(name)
         return bool([n for n in self.free if n not in pb.nuis])
 
+    def screen_start(self) -> None:
+        """Hold what the data barely see at the starting point (else noise moves it)."""
+        while True:
+            x = self.x[self.idx]
+            found = screen(self.jacobian(x), x, self.free, self.pb.nuis, self.pb.rank_tol)
+            if found is None or not self.hold(*found):
+                return
 
-def _screen_start(pb: Problem, model: _Residuals, st: _FitState) -> None:
-    """Hold what the data barely see at the starting point (else noise moves it)."""
-    while True:
-        x = st.x[[pb.names.index(n) for n in st.free]]
-        found = screen(model.jacobian(x, st.free, st.held), x, st.free, pb.nuis, pb.rank_tol)
-        if found is None or not st.hold(pb, *found):
-            return
+    def least_squares(self, x0, **kw):
+        idx = self.idx
+        return least_squares(self.weighted, x0, bounds=(self.pb.lb[idx], self.pb.ub[idx]),
+                             method="trf", **kw)
 
+    def fit_free(self) -> None:
+        """Fit, re-weight, refit; hold the least identifiable parameter and repeat
+        until every free one is determined (docs/theory.md section 12.5)."""
+        pb, tight = self.pb, dict(xtol=1e-12, ftol=1e-12, gtol=1e-12)
+        for _attempt in range(len(pb.names) + 1):
+            if not [n for n in self.free if n not in pb.nuis]:
+                break
+            idx = self.idx
+            for dof, scale in ((False, {"x_scale": 1.0}), (True, {})):  # fit, re-weight, refit
+                res = self.least_squares(self.x[idx], max_nfev=400 * len(idx), **scale, **tight)
+                self.x[idx] = res.x
+                self.reweight(res.x, dof=dof)
+            J = self.jacobian(res.x)
+            verdict = screen(J, res.x, self.free, pb.nuis, pb.rank_tol)
+            if verdict is None:
+                self.result = (res, J, np.linalg.inv(J.T @ J))
+                return
+            if not self.hold(*verdict):
+                break
+        if self.result is None:  # nothing left to fit
+            n = len(self.free)
+            res = self.least_squares(self.x[self.idx]) if self.free else None
+            self.result = (res, np.zeros((0, n)), np.full((n, n), np.nan))
 
-def _least_squares(pb: Problem, model: _Residuals, st: _FitState, x0, **kw):
-    idx = [pb.names.index(n) for n in st.free]
-    return least_squares(model.weighted, x0, args=(st.free, st.held),
-                         bounds=(pb.lb[idx], pb.ub[idx]), method="trf", **kw)
+    def report(self) -> CalibrationResult:
+        """Stage 3: the physical values, their covariance and the result."""
+        pb, (res, _, cov) = self.pb, self.result
+        free, held, names, nuis, idx = self.free, self.held, pb.names, pb.nuis, self.idx
+        final = np.array(self.x)
+        for n, v in held.items():
+            final[names.index(n)] = v
+        if res is not None:
+            final[idx] = res.x
+        # physical covariance: T cov T^T, T = d physical / d theta (free columns)
+        T = jacobian(lambda t: pb.mp.physical(_with(final, idx, t)), final[idx], pb.lb[idx],
+                     pb.ub[idx])
+        pcov = T @ cov @ T.T
+        pval = pb.mp.physical(final)
+        pstd = np.sqrt(np.clip(np.diag(pcov), 0, None))
+        fidx = [free.index(n) for n in free if n not in nuis]
+        sub = pcov[np.ix_(fidx, fidx)]
+        d = np.sqrt(np.clip(np.diag(sub), 1e-300, None))
+        data = {k: v for k, v in (("static", pb.static), ("frf", pb.frf),
+                                  ("thermal", pb.thermal)) if v is not None}
+        return CalibrationResult(
+            parameters=tuple(self.parameters(final, pval, pstd)),
+            correlation=sub / np.outer(d, d),
+            correlation_names=tuple(n for n in free if n not in nuis),
+            nuisance={n: (float(pval[names.index(n)]), float(pstd[free.index(n)]))
+                      for n in nuis if n in free},
+            residuals=self.raw(final[idx]) if free else {},
+            sigma={k: float(np.mean(self.sig[k])) for k in data}, sensor=pb.mp.sensor(final),
+            nominal_sensor=pb.sensor, n_modes=pb.n_modes, temperature=pb.temperature,
+            success=bool(res is not None and res.success),
+            message="no parameter could be determined from these data" if res is None
+            else str(res.message), data=data, notes=tuple(pb.notes))
 
-
-def _fit_free(pb: Problem, model: _Residuals, st: _FitState) -> None:
-    """Fit, re-weight, refit; hold the least identifiable parameter and repeat
-    until every free one is determined (module docstring)."""
-    tight = dict(xtol=1e-12, ftol=1e-12, gtol=1e-12)
-    for _attempt in range(len(pb.names) + 1):
-        if not [n for n in st.free if n not in pb.nuis]:
-            break
-        idx = [pb.names.index(n) for n in st.free]
-        for dof, scale in ((False, {"x_scale": 1.0}), (True, {})):  # fit, re-weight, refit
-            res = _least_squares(pb, model, st, st.x[idx], max_nfev=400 * len(idx), **scale,
-                                 **tight)
-            st.x[idx] = res.x
-            model.reweight(res.x, st.free, st.held, dof=dof)
-        J = model.jacobian(res.x, st.free, st.held)
-        verdict = screen(J, res.x, st.free, pb.nuis, pb.rank_tol)
-        if verdict is None:
-            st.result = (res, J, np.linalg.inv(J.T @ J))
-            return
-        if not st.hold(pb, *verdict):
-            break
-    if st.result is None:  # nothing left to fit
-        idx = [pb.names.index(n) for n in st.free]
-        res = _least_squares(pb, model, st, st.x[idx]) if st.free else None
-        st.result = (res, np.zeros((0, len(st.free))),
-                     np.full((len(st.free), len(st.free)), np.nan))
-
-
-def _report(pb: Problem, model: _Residuals, st: _FitState) -> CalibrationResult:
-    """Stage 3: the physical values, their covariance and the result."""
-    res, J, cov = st.result
-    free, held, names, nuis = st.free, st.held, pb.names, pb.nuis
-    idx = [names.index(n) for n in free]
-    final = np.array(st.x)
-    for n, v in held.items():
-        final[names.index(n)] = v
-    if res is not None:
-        final[idx] = res.x
-    # physical covariance: T cov T^T, T = d physical / d theta (free columns)
-    T = jacobian(lambda t: pb.mp.physical(_with(final, idx, t)), final[idx], pb.lb[idx],
-                 pb.ub[idx])
-    pcov = T @ cov @ T.T
-    pval = pb.mp.physical(final)
-    pstd = np.sqrt(np.clip(np.diag(pcov), 0, None))
-    params = _parameters(pb, st, final, pval, pstd)
-    fidx = [free.index(n) for n in free if n not in nuis]
-    sub = pcov[np.ix_(fidx, fidx)]
-    d = np.sqrt(np.clip(np.diag(sub), 1e-300, None))
-    nuisance = {n: (float(pval[names.index(n)]), float(pstd[free.index(n)]))
-                for n in nuis if n in free}
-    residuals = model.raw(final[idx], free, held) if free else {}
-    data = {k: v for k, v in (("static", pb.static), ("frf", pb.frf), ("thermal", pb.thermal))
-            if v is not None}
-    sigmas = {k: float(np.mean(model.sig[k])) for k in data}
-    return CalibrationResult(
-        parameters=tuple(params), correlation=sub / np.outer(d, d),
-        correlation_names=tuple(n for n in free if n not in nuis), nuisance=nuisance,
-        residuals=residuals, sigma=sigmas, sensor=pb.mp.sensor(final),
-        nominal_sensor=pb.sensor, n_modes=pb.n_modes, temperature=pb.temperature,
-        success=bool(res is not None and res.success),
-        message="no parameter could be determined from these data" if res is None
-        else str(res.message), data=data, notes=tuple(pb.notes))
-
-
-def _parameters(pb: Problem, st: _FitState, final, pval, pstd) -> list:
-    """One :class:`FittedParameter` per asked-for parameter, held ones included."""
-    names, lb, ub = pb.names, pb.lb, pb.ub
-    nominal_phys = pb.mp.physical(pb.theta_nominal)
-    confounded_with_held = {n: [h for h in st.held if n in st.partners_of.get(h, ())]
-                            for n in st.free}
-    params = []
-    for n in pb.phys:
-        i = names.index(n)
-        unit = calibration_parameter(n).unit
-        if n in st.held:
-            params.append(FittedParameter(n, unit, float(nominal_phys[i]), None, None, False,
-                                          st.reasons[n] + "; held at its nominal value"))
-            continue
-        note = ""
-        if confounded_with_held.get(n):
-            note = ("determined only given " + ", ".join(confounded_with_held[n])
-                    + " at the nominal value")
-        if _at_bound(final[i], lb[i]) or _at_bound(final[i], ub[i]):
-            note = (note + "; " if note else "") + "at its bound: uncertainty not meaningful"
-        params.append(FittedParameter(n, unit, float(nominal_phys[i]), float(pval[i]),
-                                      float(pstd[st.free.index(n)]), True, note))
-    return params
+    def parameters(self, final, pval, pstd) -> list:
+        """One :class:`FittedParameter` per asked-for parameter, held ones included."""
+        pb = self.pb
+        nominal_phys = pb.mp.physical(pb.theta_nominal)
+        confounded_with_held = {n: [h for h in self.held if n in self.partners_of.get(h, ())]
+                                for n in self.free}
+        params = []
+        for n in pb.phys:
+            i = pb.names.index(n)
+            unit = calibration_parameter(n).unit
+            if n in self.held:
+                params.append(FittedParameter(n, unit, float(nominal_phys[i]), None, None,
+                                              False, self.reasons[n] + "; held at its nominal "
+                                              "value"))
+                continue
+            note = ""
+            if confounded_with_held.get(n):
+                note = ("determined only given " + ", ".join(confounded_with_held[n])
+                        + " at the nominal value")
+            if _at_bound(final[i], pb.lb[i]) or _at_bound(final[i], pb.ub[i]):
+                note = (note + "; " if note else "") + "at its bound: uncertainty not meaningful"
+            params.append(FittedParameter(n, unit, float(nominal_phys[i]), float(pval[i]),
+                                          float(pstd[self.free.index(n)]), True, note))
+        return params
 
 
 def _at_bound(value: float, bound: float) -> bool:
