@@ -1,5 +1,5 @@
 """AFM force-curve files, read by the optional ``afmformats`` package
-(docs/theory.md section 18).
+(docs/theory.md sections 13.7 and 18).
 
 afmformats gives each curve's force, measured height, segment and
 metadata (spring constant, grid position). Two things are handled here:
@@ -9,16 +9,13 @@ metadata (spring constant, grid position). Two things are handled here:
   ``zipfile.BadZipFile``, ``struct.error``...); every one of them becomes
   one :class:`~piezocantilever.errors.InputError` naming the file, and the
   traceback afmformats logs on its way is kept off stderr;
-* speed. A JPK file is a zip of Java ``.properties`` files (the metadata
-  and the recipes that turn its integers into SI units) and binary
-  channels. Most of afmformats' time goes to parsing those properties, once
-  for its format detection, once for the modality and once to load; a
-  file whose suffix names a JPK format is loaded by afmformats' JPK loader
-  directly (one parse), and the properties are parsed by
-  :func:`load_properties`, which reads the same syntax (java.util.Properties:
-  ``key=value``, ``key:value`` or ``key value``, ``#``/``!`` comments,
-  backslash escapes and continued lines) in a fraction of the time. The
-  values afmformats then computes are unchanged (a test compares them).
+* speed. A JPK file (a zip of Java ``.properties`` files and binary
+  channels) named by its suffix is loaded by afmformats' JPK loader
+  directly, its properties parsed once by :func:`load_properties`, which
+  reads the syntax of java.util.Properties (``key=value``, ``key:value`` or
+  ``key value``, ``#``/``!`` comments, backslash escapes and continued
+  lines) in a fraction of jprops' time. The values afmformats computes are
+  unchanged (a test compares them).
 """
 
 from __future__ import annotations
@@ -30,6 +27,7 @@ import itertools
 import math
 import re
 import threading
+import types
 from pathlib import Path
 
 import numpy as np
@@ -40,12 +38,10 @@ __all__ = ["read_afm", "load_properties", "segment_labels", "JPK_SUFFIXES"]
 
 JPK_SUFFIXES = (".jpk-force", ".jpk-force-map", ".jpk-qi-data", ".jpk-qi-series")
 _SIMPLE = re.compile(r"^[ \t\f]*([^#!\s=:\\][^\s=:\\]*)[ \t\f]*[=:]?[ \t\f]*(.*)$")
-_PAIRS = re.compile(r"^[ \t\f]*([^#!\s=:\\][^\s=:\\]*)[ \t\f]*[=:]?[ \t\f]*(.*)$", re.M)
-_CONTENT = re.compile(r"^[ \t\f]*[^#! \t\f\n]", re.M)  # a line that is not blank or a comment
-_CONTENT_LINE = re.compile(r"^[ \t\f]*([^#! \t\f\n].*)$", re.M)
 _CONTINUED = re.compile(r"\\$", re.M)  # a line ending in a backslash (maybe continued)
 _OTHER_BREAKS = re.compile("[\r\x0b\x0c\x1c\x1d\x1e\x85]")  # line ends of str.splitlines
 _ESCAPES = {"t": "\t", "n": "\n", "r": "\r", "f": "\f"}
+_ESCAPE = re.compile(r"\\(u[0-9a-fA-F]{4}|.)", re.S)
 # the first letters of a word that float() refuses (it takes inf, infinity, nan)
 _WORD_START = frozenset("abcdefghjklmopqrstuvwxyzABCDEFGHJKLMOPQRSTUVWXYZ")
 _lock = threading.Lock()
@@ -57,27 +53,10 @@ def load_properties(fh, mapping=dict):
     docstring); ``fh`` is a binary or text file object."""
     data = fh.read()
     text = data.decode("latin-1") if isinstance(data, bytes) else data
-    if not _OTHER_BREAKS.search(text):
-        escapes = "\\" in text
-        if not escapes or not _CONTINUED.search(text):
-            plain = _plain_pairs(text)
-            if plain is not None:
-                return mapping(plain)
-        if not escapes:
-            # no escapes, no continued lines, lines ended by \n alone: every
-            # line that is not blank or a comment is one pair of _SIMPLE
-            pairs = _PAIRS.findall(text)
-            if len(pairs) == len(_CONTENT.findall(text)):
-                return mapping(pairs)
-        elif not _CONTINUED.search(text):
-            # escapes but no continued lines: the lines that are not blank
-            # or comments, each read on its own
-            out = {}
-            for line in _CONTENT_LINE.findall(text):
-                m = None if "\\" in line else _SIMPLE.match(line)
-                k, v = (m.group(1), m.group(2)) if m is not None else _escaped_pair(line)
-                out[k] = v
-            return mapping(out)
+    if not _OTHER_BREAKS.search(text) and not _CONTINUED.search(text):
+        plain = _plain_pairs(text)
+        if plain is not None:
+            return mapping(plain)
     out = {}
     lines = iter(text.splitlines())
     for line in lines:
@@ -87,11 +66,8 @@ def load_properties(fh, mapping=dict):
         if not stripped or stripped[0] in "#!":
             continue
         m = None if "\\" in stripped else _SIMPLE.match(stripped)
-        if m is not None:
-            out[m.group(1)] = m.group(2)
-        else:
-            k, v = _escaped_pair(stripped)
-            out[k] = v
+        k, v = (m.group(1), m.group(2)) if m is not None else _escaped_pair(stripped)
+        out[k] = v
     return mapping(out)
 
 
@@ -127,39 +103,18 @@ def _continues(line: str) -> bool:
 
 def _escaped_pair(line: str) -> tuple[str, str]:
     """(key, value) of a logical line holding backslash escapes."""
-    key, i, n = [], 0, len(line)
-    while i < n and line[i] not in "=: \t\f":
-        if line[i] == "\\" and i + 1 < n:
-            c, i = _unescape_at(line, i)
-            key.append(c)
-            continue
-        key.append(line[i])
-        i += 1
-    while i < n and line[i] in " \t\f":
-        i += 1
-    if i < n and line[i] in "=:":
-        i += 1
-    while i < n and line[i] in " \t\f":
-        i += 1
-    value, j = [], i
-    while j < n:
-        if line[j] == "\\" and j + 1 < n:
-            c, j = _unescape_at(line, j)
-            value.append(c)
-            continue
-        value.append(line[j])
-        j += 1
-    return "".join(key), "".join(value)
+    i = 0
+    while i < len(line) and line[i] not in "=: \t\f":
+        i += 2 if line[i] == "\\" else 1
+    rest = line[i:].lstrip(" \t\f")
+    if rest[:1] in ("=", ":"):
+        rest = rest[1:].lstrip(" \t\f")
+    return _unescape(line[:i]), _unescape(rest)
 
 
-def _unescape_at(line: str, i: int) -> tuple[str, int]:
-    c = line[i + 1]
-    if c == "u" and i + 6 <= len(line):
-        try:
-            return chr(int(line[i + 2:i + 6], 16)), i + 6
-        except ValueError:
-            pass
-    return _ESCAPES.get(c, c), i + 2
+def _unescape(text: str) -> str:
+    return _ESCAPE.sub(lambda m: chr(int(m[1][1:], 16)) if len(m[1]) == 5
+                       else _ESCAPES.get(m[1], m[1]), text)
 
 
 @contextlib.contextmanager
@@ -172,7 +127,8 @@ def _fast_properties():
         if _active[0] == 0:
             _active.append((jpk_reader.jprops, reader._get_index_segment_properties,
                             reader.get_metadata))
-            jpk_reader.jprops = _Shim()
+            # the one function of jprops that afmformats' JPK reader calls
+            jpk_reader.jprops = types.SimpleNamespace(load_properties=load_properties)
             reader._get_index_segment_properties = _cached_properties()
             reader.get_metadata = _cached_metadata(reader.get_metadata)
         _active[0] += 1
@@ -190,10 +146,7 @@ def _cached_properties():
     """:func:`_segment_properties` kept per (reader, index, segment), however
     the segment is passed (afmformats passes it by position and by name)."""
     cached = functools.lru_cache()(_segment_properties)
-
-    def properties(reader, index, segment=None):
-        return cached(reader, index, segment)
-    return properties
+    return lambda reader, index, segment=None: cached(reader, index, segment)
 
 
 def _cached_metadata(get_metadata):
@@ -202,10 +155,8 @@ def _cached_metadata(get_metadata):
     the earlier segments' durations); nothing it returns is changed in
     place (a curve's merged metadata is built from deep copies)."""
     cached = functools.lru_cache()(get_metadata)
-
-    def metadata(reader, index, segment=None):
-        return get_metadata(reader, index) if segment is None else cached(reader, index, segment)
-    return metadata
+    return lambda reader, index, segment=None: (get_metadata(reader, index) if segment is None
+                                                else cached(reader, index, segment))
 
 
 def _segment_properties(reader, index, segment):
@@ -301,12 +252,6 @@ def _shared_by_prefix(reader):
     return lookup
 
 
-class _Shim:
-    """The one function of jprops that afmformats' JPK reader calls."""
-
-    load_properties = staticmethod(load_properties)
-
-
 def _errors() -> tuple:
     """What afmformats and the libraries under it raise on a file it cannot
     read: its own errors derive from BaseException, not Exception."""
@@ -374,12 +319,9 @@ def _jpk_styles(reader, index: int) -> list[str] | None:
     # afmformats merges a segment's header with the file's shared data (where
     # force maps keep the segment settings); the merged properties are what
     # it has already parsed to read the data
-    merged = getattr(reader, "_get_index_segment_properties", None)
-    if merged is None:
-        return None
     styles = []
     for seg in reader.get_index_segment_numbers(index):
-        prop = merged(index, seg)
+        prop = reader._get_index_segment_properties(index, seg)
         style = (prop.get("force-segment-header.settings.segment-settings.style")
                  or prop.get("force-segment-header.settings.style"))
         if not isinstance(style, str):
@@ -390,15 +332,9 @@ def _jpk_styles(reader, index: int) -> list[str] | None:
 
 def segment_labels(seg: np.ndarray, styles: list[str] | None) -> np.ndarray:
     """approach / dwell / retract per sample from a file's segment numbers
-    ``seg`` and, where the format gives them, each segment's style.
-
-    With styles, the segments up to the last ``extend`` before the first
-    ``retract`` are the approach (a pause before the first extend included:
-    the stage is off the surface), those between it and that retract are the
-    dwell (pauses at force or height, modulations, creep), and the rest the
-    retract. Without styles, the first segment is the approach, the last the
-    retract and any between a dwell. A record with no retract is all
-    approach and dwell (a creep-compliance record)."""
+    ``seg`` and, where the format gives them, each segment's style (the rule
+    of docs/theory.md section 13.6, *Segments*; a record with no retract is
+    all approach and dwell, a creep-compliance record)."""
     seg = np.asarray(seg).astype(np.intp)
     last = int(seg.max()) if seg.size else 0
     if styles is None or len(styles) != last + 1:

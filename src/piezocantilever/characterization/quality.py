@@ -1,27 +1,13 @@
 """When the data determine a modulus, and the quality flags of one that is
 reported (docs/theory.md section 13.6).
 
-A modulus is reported only when all of these hold (:func:`verdict`); else
-the curve is refused with the first rule it breaks as the reason:
-
-1. at least ``MIN_CONTACT`` = 10 fitted samples lie in contact
-   (``too_few_contact_points``);
-2. a positive fitted modulus, the deepest samples rising five standard
-   errors above the fitted baseline (:func:`~piezocantilever.characterization.baseline.end_rise`)
-   and the law lowering the squared residuals of a straight baseline by at
-   least 25 noise variances (``no_contact``);
-3. the fitted law's force at the deepest point at least ``RISE_LEVELS`` = 5
-   noise levels, and at least ``MIN_CONTACT`` samples at one noise level or
-   more (``not_determined``);
-4. the modulus's relative standard error at most ``MAX_RELATIVE_SD`` = 0.2,
-   i.e. the modulus at least five standard errors from zero
-   (``not_determined``).
-
-The noise level is the robust one of the segment
-(:func:`~piezocantilever.characterization.baseline.noise_level`), and at
-least ``NOISE_FLOOR`` = 1e-9 of the segment's force span and of its largest
-force (and 1e-30 N): a record with no noise (a computed one) is judged at
-the resolution of its numbers.
+:func:`verdict` applies the rules of section 13.6 (``MIN_CONTACT`` samples
+in contact, a rise of ``RISE_LEVELS`` noise levels, a relative standard
+error of at most ``MAX_RELATIVE_SD``) and gives the first one a fit breaks
+as the reason it is refused. The noise level is the segment's robust one
+(:func:`~piezocantilever.characterization.baseline.noise_level`), at least
+``NOISE_FLOOR`` of the segment's force span and of its largest force (and
+1e-30 N): a record with no noise is judged at the resolution of its numbers.
 """
 
 from __future__ import annotations
@@ -89,24 +75,18 @@ def flags_of(*, quality: dict, sigma: float, at_bound: bool, n_contact: int, rho
              baseline: tuple | None) -> list:
     """The quality flags of a reported fit (docs/theory.md section 13.6);
     ``baseline`` = (spread, tilt) [N] of the part out of contact, or None."""
-    flags = []
-    if baseline is None:
-        flags.append("short_baseline")
-    elif baseline[0] > 2 * sigma or baseline[1] > RISE_LEVELS * sigma:
-        flags.append("baseline_not_flat")
-    if at_bound:
-        flags.append("fit_at_bound")
-    if n_contact < FEW_CONTACT:
-        flags.append("too_few_contact_points")
-    if rho1 > 2.0 / math.sqrt(max(n_fit, 1)) and quality["residual_rms_n"] > 2 * sigma:
-        flags.append("residual_structure")
-    if deep:
-        flags.append("deep_indentation")
-    if weighting_z > HAUSMAN_Z:
-        flags.append("weighting_dependent")
-    if width > 0 and depth < 3.0 * width:
-        flags.append("weighting_spans_contact")
-    return flags
+    checks = (
+        ("short_baseline", baseline is None),
+        ("baseline_not_flat", baseline is not None
+         and (baseline[0] > 2 * sigma or baseline[1] > RISE_LEVELS * sigma)),
+        ("fit_at_bound", at_bound),
+        ("too_few_contact_points", n_contact < FEW_CONTACT),
+        ("residual_structure", rho1 > 2.0 / math.sqrt(max(n_fit, 1))
+         and quality["residual_rms_n"] > 2 * sigma),
+        ("deep_indentation", deep),
+        ("weighting_dependent", weighting_z > HAUSMAN_Z),
+        ("weighting_spans_contact", width > 0 and depth < 3.0 * width))
+    return [name for name, hit in checks if hit]
 
 
 def score(flags) -> float:

@@ -1,55 +1,48 @@
-"""Force curves from recorded files (docs/theory.md sections 6 and 13).
+"""Force curves from recorded files (docs/theory.md sections 6, 13.1 and 13.6).
 
 Two routes lead to a :class:`Curve`, the force on the tip f [N] and the
 stage advance a [m] toward the sample at each sample:
 
 voltage route
     columns ``time`` [s], ``voltage`` [V], ``base_position`` [m] (the
-    stage's position sensor), optional ``deflection`` [m] (a measured tip
-    deflection) and ``segment``. The force comes from the cantilever model:
-    quasi-static f = V / S_static, or the offline exact inversion of the
-    distributed-parameter model (docs/theory.md section 6 (a)), whose own
+    stage's position sensor), optional ``deflection`` [m] (measured) and
+    ``segment`` (a record written by ``loop``: its measured
+    ``voltage_measured`` and ``base_measured``, as an experiment would have
+    them). The force is quasi-static, f = V / S_static, or the offline
+    exact inversion of the distributed-parameter model (section 6.6), whose
     sampled model also gives the tip deflection. ``auto`` takes the
-    quasi-static estimate when the first mode lies at least five times above
-    the Nyquist frequency, or when the first mode's correction to it
-    (:func:`_first_mode_correction`) stays below the force noise over the
-    whole record: force curves are slow, and the inversion of a record whose
-    force holds nothing near the first mode would only filter its noise. The
-    time must be uniform (within 1 %): a gap, a duplicate or a missing row is
-    refused, naming the first bad row. A record written by ``loop`` is read
-    through its measured signals ``voltage_measured`` and ``base_measured``,
-    as an experiment would have them.
+    quasi-static estimate when the first mode lies at least five times
+    above the Nyquist frequency, or when the first mode's correction to it
+    (:func:`_first_mode_correction`) stays below the force noise: the
+    inversion of a record whose force holds nothing near the first mode
+    would only filter its noise. The time must be uniform (within 1 %): a
+    gap, a duplicate or a missing row is refused, naming the first bad row.
 force route
     a ``force`` column [N] in place of ``voltage``; time is optional and may
     be non-uniform. The tip deflection is f / k with k the cantilever's
     stiffness (the file's spring constant where it has one).
 
-Files are read by :func:`piezocantilever.characterization.reading.read_curves`.
-
-Orientation: a record starts away from the sample (an approach, then
-perhaps a retract). The stage's direction follows from the time order: a
+Orientation (:func:`orient`): a record starts away from the sample. A
 position that turns at an interior maximum advances as recorded, one that
-turns at an interior minimum is recorded with the other sign (and is read
-flipped, saying so); a record that only moves is an approach. ``base_sign``
-= +1 or -1 forces a convention and refuses a record that contradicts it.
-The force must then be greater at the deepest point than out of contact; a
-record whose force falls there has its voltage (or force) sign flipped and
-is refused, unless ``force_sign`` = -1 says so.
+turns at an interior minimum is read flipped (saying so), one that only
+moves is an approach; ``base_sign`` = +1 or -1 forces a convention and
+refuses a record that contradicts it. A record whose force falls where the
+stage is deepest has its voltage (or force) sign flipped and is refused
+(section 13.6, *Sign*), unless ``force_sign`` = -1 says so.
 """
 
 from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.ndimage
 
-from ..errors import InputError, shown
+from ..errors import IdentificationError, InputError, shown
 from ..io import check_uniform_time
 from .baseline import noise_level, robust_lstsq
-from .errors import IdentificationError
 from .reading import RawCurve, read_curves
 
 __all__ = ["Curve", "prepare_curve", "load_curves", "orient"]
@@ -66,34 +59,26 @@ class Curve:
     Attributes
     ----------
     source : str
-    force : ndarray, shape (n,)
-        Tip force f [N] (estimated or given; raw, baseline included).
-    advance : ndarray, shape (n,)
-        Stage advance toward the sample a [m].
+    force, advance : ndarray, shape (n,)
+        Tip force f [N] (estimated or given, baseline included) and stage
+        advance toward the sample a [m].
     stiffness : float
         Cantilever stiffness k [N/m].
-    t : ndarray, shape (n,), or None
-        Sample instants [s].
-    deflection : ndarray, shape (n,), or None
-        Tip deflection w_L [m] from the dynamic model or a measurement; None:
-        w_L = (f - baseline) / k.
-    deflection_kind : str
-        ``"static"`` (f / k), ``"dynamic"`` (model) or ``"measured"``.
+    t, deflection : ndarray, shape (n,), or None
+        Sample instants [s]; tip deflection w_L [m] from the dynamic model or
+        a measurement (None: w_L = (f - baseline) / k).
+    deflection_kind, route, force_estimate : str
+        ``static`` (f / k), ``dynamic`` (model) or ``measured``; ``voltage``
+        or ``force``; ``quasi-static``, ``dynamic`` or ``given``.
     segment : ndarray of str, shape (n,), or None
         ``approach``, ``dwell``, ``retract`` labels given with the record.
-    route : str
-        ``"voltage"`` or ``"force"``.
-    force_estimate : str
-        ``"quasi-static"``, ``"dynamic"`` or ``"given"``.
     base_sign : int
         +1: the recorded position is the advance; -1: it was flipped.
     position : tuple of float, or None
         Grid position (x, y) [m] of a force map.
     noise_scale : float
-        The force noise's standard deviation over its white-noise level
-        from first differences (:func:`~piezocantilever.characterization.baseline.noise_level`):
-        1 for a white estimate, more for the dynamic one, whose band limit
-        correlates its noise (docs/theory.md section 13.5).
+        The force noise's standard deviation over its white level from first
+        differences (1 for a white estimate; docs/theory.md section 13.5).
     notes : tuple of str
     """
 
@@ -117,8 +102,6 @@ class Curve:
         return int(self.force.size)
 
 
-# ---------------------------------------------------------------------------
-# checks, orientation and the two routes
 def _rows(mask: np.ndarray) -> str:
     idx = np.flatnonzero(mask) + 1
     shown = ", ".join(str(int(i)) for i in idx[:8])
@@ -154,17 +137,14 @@ def _segment_labels(raw: RawCurve) -> np.ndarray | None:
     # each distinct label read once (a record holds a handful), then looked up
     vals = np.asarray(seg).tolist()
     lookup = {s: words.get(str(s).strip().lower()) for s in set(vals)}
-    bad = [s for s, w in lookup.items() if w is None]
-    if bad:
+    if None in lookup.values():
         i = next(i for i, s in enumerate(vals) if lookup[s] is None)
         raise IdentificationError(
             f"{raw.source}: column 'segment', data row {i + 1}: {str(vals[i])!r} is not "
             f"approach, dwell or retract (or 0 / 1 for approach / retract)")
     if all(isinstance(s, str) and w == s for s, w in lookup.items()):
         return np.array(seg, dtype=object)  # the words already (an AFM file's labels)
-    out = np.empty(len(vals), dtype=object)
-    out[:] = list(map(lookup.__getitem__, vals))
-    return out
+    return np.array(list(map(lookup.__getitem__, vals)), dtype=object)
 
 
 def _direction(position: np.ndarray) -> int:
@@ -186,14 +166,9 @@ def _direction(position: np.ndarray) -> int:
 
 def orient(force: np.ndarray, position: np.ndarray, *, source: str, t=None,
            base_sign="auto") -> tuple[int, str | None]:
-    """(sign of the position toward the sample, note) of a record (module docstring).
-
-    Raises
-    ------
-    IdentificationError
-        ``base_sign`` contradicts the time order, or the force falls where
-        the stage is deepest (a flipped voltage or force sign).
-    """
+    """(sign of the position toward the sample, note) of a record (module
+    docstring); :class:`IdentificationError` when ``base_sign`` contradicts
+    the time order, or the force falls where the stage is deepest."""
     found = _direction(position)
     note = None
     if base_sign in (1, -1):
@@ -218,15 +193,10 @@ def orient(force: np.ndarray, position: np.ndarray, *, source: str, t=None,
 
 
 def _check_force_sign(force: np.ndarray, a: np.ndarray, *, source: str, t=None) -> None:
-    """Refuse a record whose force falls at the deepest point (module docstring).
-
-    The force out of contact is taken at the record's start and, when the
-    record turns, at its end, and interpolated in time to the deepest
-    point, so that a drift is not read as a fall. A fall that continues the
-    approach's own baseline (a robust line through the far half of the
-    approach, extrapolated to the deepest point) is no contact of either
-    sign: it is left to the fit, which reports no contact.
-    """
+    """Refuse a record whose force falls at the deepest point (docs/theory.md
+    section 13.6, *Sign*), against the force out of contact at the record's
+    start and, when it turns, its end, interpolated in time to the deepest
+    point (so that a drift is not read as a fall)."""
     n = force.size
     t = np.arange(n, dtype=float) if t is None else np.asarray(t, float)
     w = max(3, n // 50)
@@ -260,19 +230,12 @@ def prepare_curve(raw: RawCurve, sensor=None, *, force_estimate: str = "auto",
                   spring_constant: float | None = None) -> Curve:
     """The voltage or force route (module docstring) for one read curve.
 
-    Parameters
-    ----------
-    raw : RawCurve
-    sensor : Sensor, optional
-        The cantilever; needed by the voltage route, and by the force route
-        when the file carries no spring constant.
-    force_estimate : {"auto", "quasi-static", "dynamic"}
-        Voltage route only.
-    base_sign : {"auto", 1, -1}
-    force_sign : {1, -1}
-        -1: the voltage (or force) column is recorded with the other sign.
-    spring_constant : float, optional
-        k [N/m] overriding the sensor's and the file's (force route).
+    ``sensor`` (the cantilever) is needed by the voltage route, and by the
+    force route when the file carries no spring constant; ``force_estimate``
+    ({"auto", "quasi-static", "dynamic"}) is the voltage route's;
+    ``force_sign`` = -1: the voltage (or force) column is recorded with the
+    other sign; ``spring_constant`` [N/m] overrides the sensor's and the
+    file's k (force route).
     """
     if force_sign not in (1, -1):
         raise IdentificationError(f"force_sign = {shown(force_sign)} must be +1 or -1")
@@ -300,32 +263,21 @@ def prepare_curve(raw: RawCurve, sensor=None, *, force_estimate: str = "auto",
 def _route(raw: RawCurve) -> tuple[str, str, str, list]:
     """(route, voltage column, position column, notes), refusing missing columns."""
     cols = raw.columns
-    loop_record = "voltage_measured" in cols and "base_measured" in cols
-    vname = "voltage_measured" if loop_record else "voltage"
-    bname = "base_measured" if loop_record else "base_position"
-    if vname in cols:
-        _need(raw, ("time", vname, bname))
-        notes = ["loop record: its measured voltage and base position are used"] \
-            if loop_record else []
-        return "voltage", vname, bname, notes
-    if "force" in cols:
-        _need(raw, ("force", "base_position"))
-        return "force", vname, bname, []
-    _need(raw, ("time", "voltage", "base_position"))
-    raise AssertionError  # pragma: no cover
+    loop = "voltage_measured" in cols and "base_measured" in cols
+    vname, bname = ("voltage_measured", "base_measured") if loop else ("voltage", "base_position")
+    route = "voltage" if vname in cols or "force" not in cols else "force"
+    _need(raw, ("time", vname, bname) if route == "voltage" else ("force", "base_position"))
+    return route, vname, bname, ["loop record: its measured voltage and base position are "
+                                 "used"] if loop else []
 
 
 def _stiffness(raw: RawCurve, sensor, spring_constant) -> tuple[float, str]:
     """k [N/m] of the force route and the note saying where it came from."""
-    if spring_constant is not None:
-        k_c = float(spring_constant)
-        return k_c, f"cantilever stiffness k = {k_c:.6g} N/m (given)"
-    if "spring_constant" in raw.attrs:
-        k_c = raw.attrs["spring_constant"]
-        return k_c, f"cantilever stiffness k = {k_c:.6g} N/m (from the file)"
-    if sensor is not None:
-        return sensor.stiffness, (f"cantilever stiffness k = {sensor.stiffness:.6g} N/m "
-                                  f"(from the sensor)")
+    for k_c, where in ((spring_constant, "given"),
+                       (raw.attrs.get("spring_constant"), "from the file"),
+                       (None if sensor is None else sensor.stiffness, "from the sensor")):
+        if k_c is not None:
+            return float(k_c), f"cantilever stiffness k = {float(k_c):.6g} N/m ({where})"
     raise IdentificationError(f"{raw.source}: the force route needs the cantilever "
                               f"stiffness: give a sensor (CONFIG or --preset) or "
                               f"--spring-constant")
@@ -345,7 +297,7 @@ def _force_route(raw, sensor, *, force_sign, base_sign, spring_constant, notes, 
     sign, note = orient(f, a0, source=raw.source, t=t, base_sign=base_sign)
     k_c, k_note = _stiffness(raw, sensor, spring_constant)
     notes = notes + ([note] if note else []) + [k_note]
-    return Curve(force=f, advance=sign * np.asarray(a0, float), stiffness=float(k_c), t=t,
+    return Curve(force=f, advance=sign * np.asarray(a0, float), stiffness=k_c, t=t,
                  deflection=None if defl is None else np.asarray(defl, float),
                  deflection_kind="static" if defl is None else "measured",
                  route="force", force_estimate="given", base_sign=sign,
@@ -393,21 +345,18 @@ def _voltage_route(raw, sensor, *, vname, bname, force_sign, base_sign, force_es
     f1 = float(mode_set(sensor, 1).frequencies_hz[0])
     choice = _force_choice(force_estimate, f_qs, a, dt, f1, sensor, notes)
     k_c = sensor.stiffness
-    scale = 1.0
+    f, w, kind, scale = f_qs, None, "static", 1.0
     if choice == "quasi-static":
-        f = f_qs
-        w = None if defl is None else np.asarray(defl, float)
-        kind = "static" if defl is None else "measured"
         notes.append(f"f = V / S_static, S_static = {s_static:.6g} V/N; w_L = f / k, "
                      f"k = {k_c:.6g} N/m")
     else:
-        f, w_dyn, bw = _dynamic(sensor, t, v, a, dt, n_modes)
-        scale = _noise_scale(sensor, float(dt), int(n_modes))
-        w = w_dyn if defl is None else np.asarray(defl, float)
-        kind = "dynamic" if defl is None else "measured"
+        f, w, bw = _dynamic(sensor, t, v, a, dt, n_modes)
+        kind, scale = "dynamic", _noise_scale(sensor, float(dt), int(n_modes))
         notes.append(f"force: offline exact inversion of DPM-{n_modes} (triangle hold, values "
                      f"at the sample instants), zero-phase band limit {bw:.4g} Hz; w_L from "
                      f"the same sampled model")
+    if defl is not None:
+        w, kind = np.asarray(defl, float), "measured"
     return Curve(force=f, advance=a, stiffness=k_c, t=t, deflection=w, deflection_kind=kind,
                  route="voltage", force_estimate=choice, base_sign=sign, noise_scale=scale,
                  notes=tuple(notes), **common)
@@ -494,6 +443,3 @@ def load_curves(path, sensor=None, *, units=None, **options) -> list[Curve]:
     """:func:`read_curves` then :func:`prepare_curve` on each."""
     return [prepare_curve(r, sensor, **options) for r in read_curves(path, units=units)]
 
-
-def with_notes(curve: Curve, *notes: str) -> Curve:
-    return replace(curve, notes=curve.notes + tuple(notes))

@@ -1,15 +1,10 @@
 """Compiled loops of force-curve characterization (docs/theory.md section
-13.7): the sums of the contact search's profile, its fit at each trial and
-the whole search, the first contact estimate's hinge, and the lever in
-series' solve, normal equations and Levenberg-Marquardt steps. The small
-least-squares pieces they share are :mod:`piezocantilever.kernels.regression`.
-
-The contact laws compiled here are the power laws g(d) = c d^n (every law
-of :mod:`piezocantilever.contact` but Sneddon's sphere,
-:meth:`~piezocantilever.contact.base.ContactLaw.power`), named by the
+13.7) for the power laws g(d) = c d^n of :mod:`piezocantilever.contact`
+(:meth:`~piezocantilever.contact.base.ContactLaw.power`), named by the
 exponent's code: :data:`LINEAR` (n = 1), :data:`THREE_HALVES` (1.5),
 :data:`SQUARE` (2). The kernels take the unit shape d^n; the coefficient c
-scales their results.
+scales their results. Their small least-squares pieces are
+:mod:`piezocantilever.kernels.regression`.
 """
 
 from __future__ import annotations
@@ -62,12 +57,9 @@ def _unit_slope(d, code):  # pragma: no cover - compiled
 def power_sums(x, x0s, code, R, n_linear):  # pragma: no cover - compiled
     """Sums over the samples past each trial point (x_i > x0_j) of
     h_ij = (x_i - x0_j)^n times each row of ``R`` (4, n): h for the first
-    ``n_linear`` rows (2 or 3), h^2 for the others; shape (4, k).
-
-    ``x`` (n,), ``x0s`` (k,) ascending. Each sum runs over the samples in
-    their order; the trials below a sample are the leading ones, so that
-    the inner loop runs over trials, independent accumulators.
-    """
+    ``n_linear`` rows (2 or 3), h^2 for the others; shape (4, k). ``x`` (n,),
+    ``x0s`` (k,) ascending; the inner loop runs over the trials below each
+    sample (independent accumulators)."""
     k = x0s.size
     out = np.zeros((4, k))
     o0, o1, o2, o3 = out[0], out[1], out[2], out[3]
@@ -123,12 +115,11 @@ def _profile_at(xs, R, n, totals, offset, code, c, x0s):  # pragma: no cover - c
 
 @kernel(entry=True)
 def profile_search(xs, R, n, totals, offset, code, c, lo, hi, n_grid):  # pragma: no cover
-    """The least of the profile over x0 in [lo, hi] for the law c d^n
+    """The least of the profile over x0 in [lo, hi] for the law c d^n by the
+    steps of :func:`~piezocantilever.characterization.search.profile_fit`
     (``xs`` ascending, ``R`` its rows and ``totals`` (S_w, S_f, S_ff) as
-    :func:`power_sums` and :func:`profile_solution` take them): a grid of
-    ``n_grid`` trials, twice a finer grid of 17 between the best's
-    neighbours, then the vertex of the parabola through the best three when
-    it scores no worse. Returns (p = (M, x0[, b0]), at a bound)."""
+    :func:`power_sums` and :func:`profile_solution` take them). Returns
+    (p = (M, x0[, b0]), at a bound)."""
     grid = np.linspace(lo, hi, n_grid)
     sse, coef = _profile_at(xs, R, n, totals, offset, code, c, grid)
     for _ in range(2):
@@ -301,12 +292,9 @@ def _series_residual(u, f, w, k, c, code, p, offset, d):  # pragma: no cover - c
 @kernel(entry=True)
 def series_polish(u, f, w, k, c, code, offset, p0, lo, hi, iterations,
                   d):  # pragma: no cover - compiled
-    """Levenberg-Marquardt steps on the lever in series for the law c d^n
-    (the steps of :func:`~piezocantilever.characterization.problem.polish`:
-    the normal equations scaled to a unit diagonal, damping from 1e-3, M >= 0
-    and lo <= x0 <= hi, stopped when the cost falls by at most 1e-10 of
-    itself or no parameter moves by more than 1e-9 of itself), each solve
-    started from the last (``d`` updated in place). Returns (p, at a bound,
+    """The steps of :func:`~piezocantilever.characterization.problem.polish`
+    on the lever in series for the law c d^n, each solve started from the
+    last (``d`` updated in place). Returns (p, at a bound,
     :func:`series_solve`'s rows at p)."""
     npar = p0.size
     lb = np.full(npar, -np.inf)
