@@ -128,7 +128,7 @@ def test_bad_options(sensor, kwargs, match):
 
 
 def test_bandwidth_defaults_follow_one_rule(sensor):
-    # the default is the class's preferred band, capped at fs/5 (estimation.base.band_limit)
+    # the default is the class's preferred band, capped at fs/5 (estimation.checks.band_limit)
     for cls in (KalmanEstimator, InverseEstimator, LPMEstimator):
         assert cls(sensor, dt=DT).info["bandwidth_hz"] == cls.default_bandwidth_hz
         assert cls(sensor, dt=1e-4, warn_nyquist=False).info["bandwidth_hz"] == \

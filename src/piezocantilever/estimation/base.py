@@ -22,18 +22,14 @@ from ..errors import EstimationError
 from ..kernels import filters
 from ..models.statespace import DiscreteModel
 from ..parameters import Sensor
-from .checks import (BASE_INPUTS, DEFAULT_BAND_FRACTION, OBSERVER_BAND_FRACTION,  # noqa: F401
-                     NyquistWarning, band_limit, check_base_input, check_design, check_dt,
-                     listed_rows, nyquist_warning, output_buffer, paired_samples,
-                     uniform_time)
+from .checks import (BASE_INPUTS, NyquistWarning, check_base_input, listed_rows,  # noqa: F401
+                     output_buffer, paired_samples, uniform_time)
 from .edges import Edges, decay_samples, radius
 from .result import EstimationResult
 
 __all__ = ["Estimator", "ForceEstimator", "LinearFilterEstimator", "EstimationResult",
            "EstimationError", "NyquistWarning", "METHODS", "BASE_INPUTS", "make_estimator",
-           "estimator_class", "estimate_force", "nyquist_warning", "band_limit",
-           "DEFAULT_BAND_FRACTION", "OBSERVER_BAND_FRACTION", "paired_samples",
-           "uniform_time", "check_design", "check_dt"]
+           "estimator_class", "estimate_force", "paired_samples", "uniform_time"]
 
 # name -> "module:class" (imported on first use: the classes import this module)
 METHODS = {
