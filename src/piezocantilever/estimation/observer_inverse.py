@@ -193,12 +193,10 @@ def _observer_gains(dt, observer_hz, bound, k1, base_observer_hz, base_bounds):
     """(the voltage observer's gains, the two base observers' gains), each
     checked by constructing its observer (k1 > bound, Euler stability)."""
     g = vso_gains(bandwidth_hz=observer_hz, bound=bound)
-    if k1 is not None:
-        g["k1"] = k1
-    VariableStructureObserver(dt=dt, bound=bound, **g)
+    g["k1"] = g["k1"] if k1 is None else k1
     gb = [vso_gains(bandwidth_hz=base_observer_hz, bound=bb) for bb in base_bounds]
-    for gg, bb in zip(gb, base_bounds):
-        VariableStructureObserver(dt=dt, bound=bb, **gg)
+    for gains, bb in zip([g, *gb], [bound, *base_bounds]):
+        VariableStructureObserver(dt=dt, bound=bb, **gains)
     return g, gb
 
 
