@@ -205,7 +205,7 @@ class _Fit:
                       for n in nuis if n in free},
             residuals=self.raw(final[idx]) if free else {},
             sigma={k: float(np.mean(self.sig[k])) for k in data}, sensor=pb.mp.sensor(final),
-            nominal_sensor=pb.sensor, n_modes=pb.n_modes, temperature=pb.temperature,
+            nominal_sensor=pb.mp.nominal, n_modes=pb.n_modes, temperature=pb.temperature,
             success=bool(res is not None and res.success),
             message="no parameter could be determined from these data" if res is None
             else str(res.message), data=data, notes=tuple(pb.notes))

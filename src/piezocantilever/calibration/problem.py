@@ -100,7 +100,6 @@ class Problem:
     """Stage 1 of :func:`piezocantilever.calibration.calibrate`: the data, the
     parameter map and the aligned start."""
 
-    sensor: Sensor
     static: StaticData | None
     frf: FRFData | None
     thermal: ThermalData | None
@@ -150,7 +149,7 @@ def build_problem(sensor, *, static, frf, thermal, fit, temperature, n_modes,
         notes.append("no resonance peak found in the FRF or thermal data to start f_1 from: "
                      "if the nominal f_1 is off by more than a few peak widths the fit may "
                      "have stopped in a local minimum")
-    return Problem(sensor=sensor, static=static, frf=frf, thermal=thermal, phys=phys,
+    return Problem(static=static, frf=frf, thermal=thermal, phys=phys,
                     nuis=nuis, names=names, mp=mp, lb=lb, ub=ub, theta_nominal=theta_nominal,
                     theta=np.clip(theta, lb, ub), n_modes=n_modes, temperature=temperature,
                     rank_tol=rank_tol, vscale=vscale, floor0=floor0, notes=notes)
