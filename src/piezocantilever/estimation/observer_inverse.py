@@ -25,8 +25,8 @@ from ..models.plant import sensor_plant
 from .edges import Edges, decay_samples, low_frequency_delay, radius
 from ..errors import EstimationError
 from .base import ForceEstimator
-from .checks import (OBSERVER_BAND_FRACTION, band_limit, check_design, nyquist_warning,
-                     paired_samples)
+from .checks import (DEFAULT_BAND_FRACTION, OBSERVER_BAND_FRACTION, band_limit, check_design,
+                     nyquist_warning, paired_samples)
 from .inverse import (butterworth, check_lowpass_order, inverse_partial_fractions,
                       modal_realization, series)
 from .observer import VariableStructureObserver, vso_gains
@@ -205,13 +205,12 @@ def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, lowpass_order, obs
             warn_nyquist, defaults) -> dict:
     """The observers' gains, the inverse filter, notes and info (module docstring)."""
     dt, n_modes, base_input = check_design(sensor, dt, n_modes, base_input)
-    bandwidth_hz = band_limit(bandwidth_hz, where="bandwidth_hz", dt=dt, default_hz=defaults[0])
-    observer_hz, base_observer_hz = (
-        band_limit(v, where=w, dt=dt, default_hz=d, fraction=OBSERVER_BAND_FRACTION)
-        for v, w, d in ((observer_hz, "observer_hz", defaults[1]),
-                        (base_observer_hz, "base_observer_hz", defaults[2])))
-    complementary_hz = band_limit(complementary_hz, where="complementary_hz", dt=dt,
-                                  default_hz=1e3)
+    bandwidth_hz, observer_hz, base_observer_hz, complementary_hz = (
+        band_limit(v, where=w, dt=dt, default_hz=d, fraction=fr) for v, w, d, fr in (
+            (bandwidth_hz, "bandwidth_hz", defaults[0], DEFAULT_BAND_FRACTION),
+            (observer_hz, "observer_hz", defaults[1], OBSERVER_BAND_FRACTION),
+            (base_observer_hz, "base_observer_hz", defaults[2], OBSERVER_BAND_FRACTION),
+            (complementary_hz, "complementary_hz", 1e3, DEFAULT_BAND_FRACTION)))
     lowpass_order = check_lowpass_order(lowpass_order, hi=8)
     force_scale = validation.positive(force_scale, where="force_scale", unit="N",
                                       error=EstimationError)
