@@ -53,9 +53,7 @@ def decay_samples(rho: float, tolerance: float = EDGE_TOLERANCE) -> int:
     length of a transient of a recursion whose slowest mode has modulus rho."""
     if not 0.0 <= rho < 1.0:
         raise EstimationError(f"a decaying mode needs 0 <= rho < 1, got {rho!r}")
-    if rho == 0.0:
-        return 1
-    return int(math.ceil(math.log(tolerance) / math.log(rho)))
+    return 1 if rho == 0.0 else int(math.ceil(math.log(tolerance) / math.log(rho)))
 
 
 def radius(poles) -> float:

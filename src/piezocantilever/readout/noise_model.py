@@ -69,9 +69,8 @@ class ResistorGeometry:
     @property
     def sheet(self) -> float:
         """R_s [ohm/sq] (rho_e / t_j when the resistivity was given)."""
-        if self.sheet_resistance is not None:
-            return self.sheet_resistance
-        return self.resistivity / self.junction_depth
+        return self.sheet_resistance if self.sheet_resistance is not None \
+            else self.resistivity / self.junction_depth
 
     def resistance(self, length: float) -> float:
         """R = R_s legs l / w [ohm] for strips of length ``length`` [m]."""
@@ -158,7 +157,5 @@ def with_resistor_geometry(sensor: Sensor, geometry: ResistorGeometry) -> Sensor
 
 def completion_resistance(sensor: Sensor, noise: NoiseModel) -> float:
     """R_c, the arms of the other half-bridge [ohm] (R for a full bridge or when not given)."""
-    R = sensor.piezoresistor.resistance
-    if sensor.bridge.active_arms == 4 or noise.completion_resistance is None:
-        return R
-    return noise.completion_resistance
+    return sensor.piezoresistor.resistance if sensor.bridge.active_arms == 4 \
+        or noise.completion_resistance is None else noise.completion_resistance
