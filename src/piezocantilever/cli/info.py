@@ -4,30 +4,28 @@ from __future__ import annotations
 
 import numpy as np
 
-from .common import (add_config_argument, add_output_arguments, config_dict, emit_json,
-                     load_description)
+from .common import add_output_arguments, command, config_dict, emit_json, load_description
 
 SENSITIVITY_MODES = (1, 2, 3, 4)  # the classical DPM-n whose static V/N info lists
 ZERO_MODES = 16  # DPM used to locate the zeros: converged for the first few
 
 
 def register(sub) -> None:
-    p = sub.add_parser("info", help="summary: stiffness, f1..f4, V/N, the zeros of the "
-                                    "force-to-voltage map")
-    add_config_argument(p)
+    p = command(sub, "info", run, help="summary: stiffness, f1..f4, V/N, the zeros of the "
+                                       "force-to-voltage map")
     add_output_arguments(p, out=None)
-    p.set_defaults(func=run)
 
 
 def summary(sensor, *, temperature: float = 300.0) -> dict:
     """The numbers ``info`` shows, in SI units (the Johnson noise at ``temperature`` [K])."""
     from ..beam import mode_set
+    from ..beam.fluid import fluid_modes
     from ..models import dpm, exact_frequency_response, lpm
     from ..readout.noise import bridge_johnson_density
-    ms = mode_set(sensor, 4)
+    from ..readout.thermal import self_heating
+    ms, fm = mode_set(sensor, 4), fluid_modes(sensor, 4)
     exact = float(exact_frequency_response(sensor, [0.0])[0].real)
-    zmodel = dpm(sensor, ZERO_MODES, form="static-correction")
-    z = zmodel.zeros()
+    z = dpm(sensor, ZERO_MODES, form="static-correction").zeros()
     w1 = float(ms.omega[0])
     low = z[np.abs(z) < 60 * w1]
     zeros_model = f"DPM-{ZERO_MODES} static-correction, zeros below 60 omega_1"
@@ -51,17 +49,10 @@ def summary(sensor, *, temperature: float = 300.0) -> dict:
         "zeros_model": zeros_model,
         "johnson_noise_v_per_rthz": bridge_johnson_density(sensor, temperature=temperature),
         "temperature_k": temperature,
-        **_medium(sensor),
+        # the resonances in the fluid (theory 16.3) and the self-heating (theory 16.6)
+        "fluid_frequencies_hz": fm.fluid_frequency_hz, "quality_factors": fm.quality_factor,
+        **self_heating(sensor).to_dict(),
     }
-
-
-def _medium(sensor) -> dict:
-    """Resonances in the fluid (theory 16.3) and the self-heating (theory 16.6)."""
-    from ..beam.fluid import fluid_modes
-    from ..readout.thermal import self_heating
-    fm = fluid_modes(sensor, 4)
-    return {"fluid_frequencies_hz": fm.fluid_frequency_hz,
-            "quality_factors": fm.quality_factor, **self_heating(sensor).to_dict()}
 
 
 def run(args) -> int:

@@ -17,9 +17,8 @@ from ..limits import check_memory
 from ..signals import SPEC_HELP
 from ..io.naming import snake_keys
 from ._data import add_columns_argument, data_inputs, read_trajectory, trajectory_columns
-from .common import (TABLE_SUFFIXES, add_config_argument, add_modes_argument,
-                     add_output_arguments, add_quantity, commit, count, declare_outputs, finish,
-                     load_sensor, note, quantity)
+from .common import (TABLE_SUFFIXES, add_modes_argument, add_output_arguments, add_quantity,
+                     command, commit, count, declare_outputs, finish, load_sensor, note, quantity)
 
 _SIGNALS = 20  # recorded signals per controller step, with the loop's working arrays
 MAX_PLANT_STEPS = 2e9  # plant sub-steps of 1 us: half an hour of simulated time
@@ -66,22 +65,17 @@ def add_loop_arguments(p, *, sample_required: bool = True) -> None:
                    default=0, help="noise seed (default 0)")
 
 
-def check_size(args, duration: float) -> None:
-    """Refuse a run whose recorded signals or plant steps are beyond the limits."""
-    steps = duration * args.rate
+def loop_setup(args, duration: float) -> dict:
+    """Keyword arguments of :func:`simulate_loop` from the parsed options, a run
+    whose recorded signals or plant steps are beyond the limits refused."""
+    from ..control import Acquisition, Faults, Numerics, Stage, Surface, parse_sample
+    from ..control.sample import parse_drift
+    steps, plant = duration * args.rate, duration / 1e-6
     check_memory(8.0 * _SIGNALS * steps, what=f"{steps:.3g} controller steps of recorded "
                  "signals", flag="--duration", hint="shorten the run or lower --rate")
-    plant = duration / 1e-6
     if plant > MAX_PLANT_STEPS:
         raise ParameterError(f"--duration {duration:g} s is {plant:.3g} plant steps of 1 us, "
                              f"more than {MAX_PLANT_STEPS:.0e} (hours of work); shorten the run")
-
-
-def loop_setup(args, duration: float) -> dict:
-    """Keyword arguments of :func:`simulate_loop` from the parsed options."""
-    from ..control import Acquisition, Faults, Numerics, Stage, Surface, parse_sample
-    from ..control.sample import parse_drift
-    check_size(args, duration)
     sample = parse_sample(args.sample)
     return dict(sample=sample, controller=args.controller, estimator=args.estimator,
                 stage=Stage(hysteresis=None) if args.no_hysteresis else Stage(),
@@ -105,8 +99,7 @@ def force_reference(args, sample):
 
 
 def register(sub) -> None:
-    p = sub.add_parser("loop", help="closed-loop force control on a simulated sample")
-    add_config_argument(p)
+    p = command(sub, "loop", run, help="closed-loop force control on a simulated sample")
     add_loop_arguments(p)
     p.add_argument("--trajectory", required=True, metavar="SPEC",
                    help=f"desired force [N]: {SPEC_HELP}; or a file (.csv, .h5, .npy) with "
@@ -122,14 +115,12 @@ def register(sub) -> None:
                         "contact lost, the stage saturated or the loop diverged")
     add_output_arguments(p, out="write every signal as a CSV", plot="draw the forces, the base "
                                                                     "motion and the command")
-    p.set_defaults(func=run)
 
 
 def run(args) -> int:
     from ..control import simulate_loop
     traj_file = args.trajectory if args.trajectory.lower().endswith(TABLE_SUFFIXES) else None
-    outs, out, plot = declare_outputs(args, inputs=data_inputs(traj_file),
-                                      out_suffixes=(".csv",))
+    outs, out, plot = declare_outputs(args, inputs=data_inputs(traj_file))
     if args.duration < MIN_DURATION:
         raise ParameterError(f"--duration {args.duration:g} s is shorter than "
                              f"{MIN_DURATION:g} s, the window the settling-time figure "
@@ -150,8 +141,7 @@ def run(args) -> int:
     # every signal a column with its unit suffix (``dropout`` is 1 in a dropout)
     commit(outs, out=out, columns=lambda: (res.columns(), res.column_units()), plot=plot,
            figure=res.plot)
-    for message in body["warnings"]:
-        note(f"warning: {message}")
+    note(*body["warnings"], prefix="warning: ")
     return finish(args, body, sensor=sensor, out=out, plot=plot,
                   text=lambda: _print(body, res.diverged))
 

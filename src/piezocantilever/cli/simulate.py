@@ -20,9 +20,9 @@ from ..signals import SPEC_HELP
 from ..limits import check_memory
 from ._data import (add_columns_argument, data_inputs, file_columns, read_signal,
                     signal_schema)
-from .common import (add_config_argument, add_model_arguments, add_output_arguments, add_quantity,
-                     count, csv_signal_path, declare_outputs, finish, load_description,
-                     model_from_args, note, save_plot)
+from .common import (add_model_arguments, add_output_arguments, add_quantity, command, count,
+                     csv_signal_path, declare_outputs, finish, load_description, model_from_args,
+                     note, save_plot)
 
 SUFFIXES = (".csv", ".h5", ".hdf5", ".npy")
 MAX_SAMPLES = 10 ** 12  # a record longer than this is refused whatever the disk
@@ -34,8 +34,8 @@ _ARRAYS = 12
 
 
 def register(sub) -> None:
-    p = sub.add_parser("simulate", help="time response (exact ZOH) to tip force and base motion")
-    add_config_argument(p)
+    p = command(sub, "simulate", run, help="time response (exact ZOH) to tip force and base "
+                                           "motion")
     add_model_arguments(p, exact=False)
     p.add_argument("--force", default="zero", metavar="SPEC",
                    help=f"tip force [N]: {SPEC_HELP}; or FILE:COLUMN (a CSV, .h5 or .npy "
@@ -58,7 +58,6 @@ def register(sub) -> None:
     add_output_arguments(p, out="the record: .csv, or .h5 / .npy for long runs, streamed "
                                 "to disk in chunks (built-in signals only)",
                          plot="draw the voltage and tip deflection (a .csv run)")
-    p.set_defaults(func=run)
 
 
 def _samples(args) -> int:
@@ -96,40 +95,34 @@ def _signal(spec: str, *, what: str, unit: str, duration: float, tabulated_ok: b
     return sig
 
 
-def _refuse_impulsive_base(spec: str) -> None:
-    if spec.split(":")[0] in ("step", "ramp", "staircase", "triangle"):
-        raise ParameterError(f"--base {spec!r}: a base position with jumps or corners "
-                             "has impulsive acceleration; give --base-acceleration, or a "
-                             "smooth sine, chirp or pulse")
-
-
 def _signals(args, streamed: bool):
     """(force, base_acceleration, base_position) as ``sig(t, derivative)``; None where
-    absent. ``--columns`` is split over the FILE:COLUMN signals (a name none of
-    their files has is refused)."""
+    absent. ``--columns`` is split over the FILE:COLUMN signals."""
     specs = [(flag, spec, unit) for flag, spec, unit in (
         ("--force", args.force, "N"), ("--base", args.base, "m"),
         ("--base-acceleration", args.base_acceleration, "m/s^2")) if spec is not None]
     files = [(flag, spec, unit) for flag, spec, unit in specs if csv_signal_path(spec)]
     maps = dict(zip([flag for flag, _, _ in files], file_columns(
         args, [signal_schema(spec, unit=unit, flag=flag) for flag, spec, unit in files])))
-    sig = {}
-    for flag, spec, unit in specs:
-        if flag == "--base":
-            _refuse_impulsive_base(spec)
-        sig[flag] = _signal(spec, what=flag, unit=unit, columns=maps.get(flag),
-                            duration=args.duration, tabulated_ok=not streamed)
+    if args.base is not None and args.base.split(":")[0] in ("step", "ramp", "staircase",
+                                                             "triangle"):
+        raise ParameterError(f"--base {args.base!r}: a base position with jumps or corners "
+                             "has impulsive acceleration; give --base-acceleration, or a "
+                             "smooth sine, chirp or pulse")
+    sig = {flag: _signal(spec, what=flag, unit=unit, columns=maps.get(flag),
+                         duration=args.duration, tabulated_ok=not streamed)
+           for flag, spec, unit in specs}
     pos = sig.get("--base")
     if pos is not None:
         return sig["--force"], lambda t, derivative=0: pos(t, 2 + derivative), pos
     return sig["--force"], sig.get("--base-acceleration"), None
 
 
-def _columns(t, force, acc, pos) -> tuple[list, list]:
-    """Names of the record's input columns, with their values at ``t``."""
-    names = ["force", "base_acceleration"] + ([] if pos is None else ["base_position"])
-    values = [force(t, 0), np.zeros_like(t) if acc is None else acc(t, 0)]
-    return names, values + ([] if pos is None else [pos(t, 0)])
+def _columns(t, force, acc, pos) -> dict:
+    """The record's input columns at ``t``."""
+    cols = {"force": force(t, 0), "base_acceleration": np.zeros_like(t) if acc is None
+            else acc(t, 0)}
+    return cols if pos is None else {**cols, "base_position": pos(t, 0)}
 
 
 _UNITS = {"time": "s", "voltage": "V", "tip_deflection": "m", "force": "N",
@@ -169,11 +162,9 @@ def run(args) -> int:
 
 
 def _check_resources(args, outs, out, plot, fmt, n: int) -> bool:
-    """Whether the run streams to disk; its memory or disk refused up front.
-
-    A short record is held in memory whatever its format, so that it can be
-    drawn and carry noise; a long one to a .h5 / .npy file streams in chunks.
-    """
+    """Whether the run streams to disk (a long record to a .h5 / .npy file; a short
+    one is held in memory, to be drawn and carry noise); its memory or disk
+    refused up front."""
     in_memory = fmt is None or ((plot is not None or args.noise) and n <= MAX_DRAWN)
     if not in_memory and (plot is not None or args.noise):
         what = "--plot draws" if plot is not None else "--noise draws its noise over"
@@ -197,11 +188,10 @@ def _in_memory(tx, args, out, plot, fmt, n: int, model, description, signals) ->
     write and draw it; returns the record's last values."""
     force, acc, pos = signals
     t = np.arange(n) / args.rate
-    in_names, in_values = _columns(t, force, acc, pos)
+    inputs = _columns(t, force, acc, pos)
     # the record's two outputs only; a base left out is zero and not simulated
-    res = model.simulate(t, force=in_values[0],
-                         base_acceleration=None if acc is None else in_values[1],
-                         outputs=["voltage", "tip_deflection"])
+    res = model.simulate(t, force=inputs["force"], outputs=["voltage", "tip_deflection"],
+                         base_acceleration=None if acc is None else inputs["base_acceleration"])
     voltage = res["voltage"]
     if args.noise:
         from ..readout.records import noise_record
@@ -211,12 +201,14 @@ def _in_memory(tx, args, out, plot, fmt, n: int, model, description, signals) ->
         y = res.y.copy()
         y[res.output_names.index("voltage")] = voltage
         res = dataclasses.replace(res, y=y)
-    cols = {"time": t, "voltage": voltage, "tip_deflection": res["tip_deflection"],
-            **dict(zip(in_names, in_values))}
+    cols = {"time": t, "voltage": voltage, "tip_deflection": res["tip_deflection"], **inputs}
     last = {**{k: float(v[-1]) for k, v in cols.items()},
             "max_abs_voltage": float(np.max(np.abs(voltage)))}
-    if out is not None:
-        _write_record(tx, out, fmt, cols, model)
+    if out is not None and fmt is None:
+        tx.write_csv(out, cols, _UNITS)
+    elif out is not None:  # a .h5 / .npy file in one chunk
+        with _writer(tx, out, fmt, list(cols), n, 1.0 / args.rate, model) as writer:
+            writer.write(0, list(cols.values()))
     if plot is not None:
         save_plot(tx, plot, res.plot())
     return last
@@ -230,16 +222,6 @@ def _writer(tx, out, fmt, names, n: int, dt: float, model):
                        sidecar=tx.path(sidecar_path(out)) if fmt == "npy" else None)
 
 
-def _write_record(tx, out, fmt, cols: dict, model) -> None:
-    """The in-memory record to ``out``: a CSV, or a .h5 / .npy file in one chunk."""
-    if fmt is None:
-        tx.write_csv(out, cols, _UNITS)
-        return
-    t = cols["time"]
-    with _writer(tx, out, fmt, list(cols), t.size, float(t[1] - t[0]), model) as writer:
-        writer.write(0, list(cols.values()))
-
-
 def _stream(tx, out, fmt, model, n, dt, force, acc, pos) -> dict:
     """Simulate in chunks of :data:`CHUNK` samples, each appended to ``out``."""
     from ..kernels.modal import Simulator
@@ -248,7 +230,7 @@ def _stream(tx, out, fmt, model, n, dt, force, acc, pos) -> dict:
     real = model.realization
     sim = Simulator.from_discrete(real.discretize(dt))
     inputs = signal_inputs(real, force=force, base_acceleration=acc)
-    names = ["time", *real.output_names, *_columns(np.zeros(1), force, acc, pos)[0]]
+    names = ["time", *real.output_names, *_columns(np.zeros(1), force, acc, pos)]
     peak = 0.0
     with _writer(tx, out, fmt, names, n, dt, model) as writer, \
             progress(total=n, desc="simulate", unit="sample") as bar:
@@ -259,7 +241,7 @@ def _stream(tx, out, fmt, model, n, dt, force, acc, pos) -> dict:
                 raise ParameterError(f"the inputs are not finite at t = "
                                      f"{t[np.argmax(~np.all(np.isfinite(u), axis=0))]:g} s")
             y, _ = sim.run(u)
-            writer.write(k0, [t, *y, *_columns(t, force, acc, pos)[1]])
+            writer.write(k0, [t, *y, *_columns(t, force, acc, pos).values()])
             peak = max(peak, float(np.max(np.abs(y[0]))))
             bar.update(len(t))
     return {"voltage": float(y[0][-1]), "tip_deflection": float(y[1][-1]),

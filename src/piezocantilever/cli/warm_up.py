@@ -1,10 +1,8 @@
 """``piezocantilever warm-up``: compile every simulation kernel once.
 
-numba compiles each loop of :mod:`piezocantilever.kernels` on its first call
-and keeps the object code in its disk cache (``cache=True``), so only the
-first run on a machine pays for it. This command pays it up front: it runs
-each public path that calls a kernel on a tiny job, with a progress bar.
-Run again, it loads everything from the cache in a moment.
+numba compiles each kernel on its first call and keeps it in its disk cache
+(``cache=True``); this command pays that up front, running each public path
+that calls a kernel on a tiny job, with a progress bar.
 """
 
 from __future__ import annotations
@@ -14,9 +12,7 @@ import warnings
 
 import numpy as np
 
-from .common import emit_json
-
-__all__ = ["register", "run", "JOBS", "warm_up"]
+from .common import command, emit_json
 
 
 def _simulation() -> None:
@@ -65,10 +61,11 @@ def _closed_loop() -> None:
 
 def _characterization() -> None:
     from ..characterization import FitOptions, identify_arrays
-    # a Hertz contact on a drifting baseline, approach and retract: every
-    # stage runs, so every kernel of kernels.indentation is compiled
+    # a Hertz contact on a drifting baseline, approach and retract, long
+    # enough for the block means: every stage runs, so every kernel of
+    # kernels.indentation and kernels.regression is compiled
     rng = np.random.default_rng(0)
-    a = np.r_[np.linspace(0.0, 4e-6, 200), np.linspace(4e-6, 0.0, 200)]
+    a = np.r_[np.linspace(0.0, 4e-6, 2100), np.linspace(4e-6, 0.0, 2100)]
     f = 4e3 / 3 * np.sqrt(5e-6) * np.maximum(a - 2.4e-6, 0.0) ** 1.5
     f += 1e-14 * np.arange(a.size) + rng.normal(0.0, 1e-13, a.size)
     for model in ("hertz", "sneddon-sphere"):  # a power law and a law that is not one
@@ -83,9 +80,8 @@ JOBS = (("simulation", _simulation), ("dense simulation", _dense_simulation),
 
 
 def warm_up(*, report=None) -> float:
-    """Run every job of :data:`JOBS`, compiling (or loading from numba's disk
-    cache) every kernel they call; returns the seconds it took.
-    ``report(name)`` is called as each job ends."""
+    """Run every job of :data:`JOBS` (compiling or loading every kernel they call),
+    calling ``report(name)`` as each ends; returns the seconds it took."""
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the tiny jobs' own warnings (sampling rates)
@@ -97,11 +93,11 @@ def warm_up(*, report=None) -> float:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("warm-up", help="compile every simulation kernel once (numba's disk "
-                                       "cache), so that no later command waits for it")
+    p = command(sub, "warm-up", run, config=False, help="compile every simulation kernel once "
+                                                        "(numba's disk cache), so that no later "
+                                                        "command waits for it")
     p.add_argument("--json", action="store_true",
                    help="print what was done as one JSON object on stdout")
-    p.set_defaults(func=run)
 
 
 def run(args) -> int:

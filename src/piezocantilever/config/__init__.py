@@ -1,15 +1,11 @@
 """Reading and writing sensor descriptions as TOML.
 
-Values are SI numbers or strings with units (``"400 um"``, ``"169 GPa"``),
-read by the project's bounded quantity parser (:mod:`piezocantilever.units`)
-and checked for their dimension. Unknown tables or keys are an error, so a
-typo never silently falls back to a default. Every key, its unit, default
-and source are declared once in :mod:`piezocantilever.config.schema`; a
-config is resolved into one sensor (geometry, resistance, noise, medium)
-once, by :mod:`piezocantilever.config.describe` (:func:`load_description`),
-which every command and every loader here goes through (docs/theory.md
-section 20). Presets are the TOML files in ``config/presets/``, found there
-by name.
+Values are SI numbers or strings with units (``"400 um"``), checked for their
+dimension (:mod:`piezocantilever.units`); an unknown table or key is an error.
+Every key is declared once in :mod:`piezocantilever.config.schema`; a config
+is resolved into one sensor once, by :mod:`piezocantilever.config.describe`,
+which every loader here goes through (docs/theory.md section 20). Presets are
+the TOML files in ``config/presets/``.
 """
 
 from __future__ import annotations
@@ -20,22 +16,21 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping
 
-from ..errors import ConfigError, UnitError
+from ..errors import ConfigError
 from ..parameters import Sensor
 from ..readout.noise import NoiseModel, NoiseReadout
-from .describe import SensorDescription, describe, fluid_from_table, parse_key
-from .schema import SCHEMA, TABLES, Key, schema_key, table_keys
+from .describe import SensorDescription, check_table, describe, fluid_from_table
+from .schema import SCHEMA, TABLES, Key, schema_key
 
 try:  # Python >= 3.11
     import tomllib
 except ModuleNotFoundError:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["ConfigError", "load_config", "load_config_text", "load_preset",
-           "load_description", "describe_dict", "SensorDescription", "SCHEMA", "TABLES", "Key",
-           "sensor_from_dict", "sensor_to_dict", "write_config",
-           "load_noise_table", "load_noise_model", "load_readout", "noise_readout",
-           "NOISE_KEYS", "NOISE_RANGES", "noise_range", "PRESETS",
+__all__ = ["ConfigError", "load_config", "load_config_text", "load_preset", "load_description",
+           "SensorDescription", "SCHEMA", "TABLES", "Key", "sensor_from_dict", "sensor_to_dict",
+           "write_config", "load_noise_table", "load_noise_model", "load_readout",
+           "noise_readout", "NOISE_KEYS", "NOISE_RANGES", "noise_range", "PRESETS",
            "fluid_from_table"]
 
 #: names of the TOML files in ``config/presets/`` (a new file there is a new preset)
@@ -48,11 +43,10 @@ _MAX_CONFIG_BYTES = 1 << 20
 NOISE_KEYS: dict[str, str] = {
     k.name: ("" if k.unit == "number" else k.unit) for k in TABLES["noise"]}
 
-#: ``[noise]`` key -> (lowest, highest) value a table or a flag may give, in the
-#: key's SI unit: far beyond any real readout, and near enough that every noise
-#: formula stays finite. The lowest value is allowed, except a zero temperature
-#: or completion resistance (:func:`noise_range`).
+#: ``[noise]`` key -> (lowest, highest) value a table or a flag may give (SI): far
+#: beyond any real readout, near enough that every noise formula stays finite
 NOISE_RANGES: dict[str, tuple[float, float]] = {k.name: k.bounds for k in TABLES["noise"]}
+
 
 def noise_range(key: str) -> tuple[float, float, bool]:
     """(lowest, highest, whether the lowest itself is allowed) of a ``[noise]`` key."""
@@ -60,26 +54,16 @@ def noise_range(key: str) -> tuple[float, float, bool]:
     return k.bounds[0], k.bounds[1], not k.above_lowest
 
 
-def _split_preset(data: Mapping[str, Any], *, source: str):
-    """(the tables, the named preset's tables or None)."""
+def _describe(data: Mapping[str, Any], *, source: str, overrides=None,
+              labels=None) -> SensorDescription:
+    """The :class:`SensorDescription` of a parsed TOML mapping, over its preset's tables."""
     data = dict(data)
     preset = data.pop("preset", None)
-    if preset is None:
-        return data, None
-    if not isinstance(preset, str) or preset not in PRESETS:
+    if preset is not None and (not isinstance(preset, str) or preset not in PRESETS):
         raise ConfigError(f"{source}: preset = {preset!r} is unknown; "
                           f"known presets: {', '.join(PRESETS)}")
-    return data, tomllib.loads(_preset_text(preset))  # the preset's tables, as written
-
-
-def describe_dict(data: Mapping[str, Any], *, source: str = "config",
-                  overrides: Mapping[str, Any] | None = None,
-                  labels: Mapping[str, str] | None = None) -> SensorDescription:
-    """The :class:`SensorDescription` of a parsed TOML mapping
-    (:func:`piezocantilever.config.describe.describe`)."""
-    tables, preset = _split_preset(data, source=source)
-    return describe(tables, preset_values=preset, source=source, overrides=overrides,
-                    labels=labels)
+    return describe(data, preset_values=None if preset is None else tomllib.loads(
+        _preset_text(preset)), source=source, overrides=overrides, labels=labels)
 
 
 def load_description(path: str | os.PathLike | None = None, *, preset: str | None = None,
@@ -98,56 +82,33 @@ def load_description(path: str | os.PathLike | None = None, *, preset: str | Non
         raise ConfigError("give exactly one of a config file or a preset name")
     if preset is not None and preset not in PRESETS:
         raise ConfigError(f"preset {preset!r} is unknown; known presets: {', '.join(PRESETS)}")
-    return describe_dict({"preset": preset} if path is None else _read_toml(path),
-                         source=f"preset {preset}" if path is None else str(path),
-                         overrides=overrides, labels=labels)
+    return _describe({"preset": preset} if path is None else _read_toml(path),
+                     source=f"preset {preset}" if path is None else str(path),
+                     overrides=overrides, labels=labels)
 
 
 def sensor_from_dict(data: Mapping[str, Any], *, source: str = "config") -> Sensor:
     """The :class:`Sensor` of a parsed TOML mapping (its resistance from a
-    ``[noise]`` resistor geometry when one is given); see :func:`describe_dict`."""
-    return describe_dict(data, source=source).sensor
-
-
-def _check_noise_table(table: Any, *, source: str) -> dict[str, Any]:
-    """The [noise] table checked key by key (values keep their text)."""
-    if not isinstance(table, Mapping):
-        raise ConfigError(f"{source}: 'noise' must be a table")
-    names = table_keys("noise")
-    for k, v in table.items():
-        if k not in names:
-            raise ConfigError(f"{source}: unknown key noise.{k}; expected one of "
-                              f"[{', '.join(names)}]")
-        try:
-            parse_key(schema_key("noise", k), v)
-        except (UnitError, ConfigError) as exc:
-            raise ConfigError(f"{source}: {exc}") from None
-    return dict(table)
+    ``[noise]`` resistor geometry when one is given)."""
+    return _describe(data, source=source).sensor
 
 
 def load_noise_table(path: str | os.PathLike | None) -> dict[str, Any]:
     """The ``[noise]`` table of a config file ({} if absent or ``path`` is None),
     values as written (numbers in SI units or strings with units), checked."""
-    return {} if path is None else _check_noise_table(_read_toml(path).get("noise", {}),
-                                                      source=str(path))
+    return {} if path is None else check_table("noise", _read_toml(path).get("noise", {}),
+                                               source=str(path))
 
 
 def noise_readout(sensor: Sensor, table: Mapping[str, Any] | None = None, *,
                   overrides: Mapping[str, Any] | None = None,
                   labels: Mapping[str, str] | None = None,
                   source: str = "config") -> NoiseReadout:
-    """The readout of ``sensor`` that a ``[noise]`` table describes, through the
-    same resolution as a config file (:func:`describe_dict`): the sensor's
-    values stand for the other tables, and a resistor geometry in ``table``
-    sets its resistance. ``overrides`` win over the table (flags; ``labels``
-    names them in messages).
-
-    Raises
-    ------
-    ConfigError
-        On one line, naming the flag or the key.
-    """
-    noise = {} if table is None else _check_noise_table(table, source=source)
+    """The readout of ``sensor`` that a ``[noise]`` table describes, resolved as
+    a config file is (the sensor's values stand for the other tables; a
+    resistor geometry in ``table`` sets its resistance); ``overrides`` (flags,
+    named by ``labels``) win over the table. A ConfigError names the key or flag."""
+    noise = {} if table is None else check_table("noise", table, source=source)
     return describe({"noise": noise}, preset_values=sensor_to_dict(sensor), source=source,
                     overrides=overrides, labels=labels).readout
 
@@ -199,12 +160,16 @@ def _read_toml(path) -> dict:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise ConfigError(f"{where} is not UTF-8 text") from None
+    return _parse_toml(text, source=str(p))
+
+
+def _parse_toml(text: str, *, source: str) -> dict:
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p}: not valid TOML ({exc})") from None
+        raise ConfigError(f"{source}: not valid TOML ({exc})") from None
     except (RecursionError, ValueError) as exc:
-        raise ConfigError(f"{p}: not valid TOML ({type(exc).__name__})") from None
+        raise ConfigError(f"{source}: not valid TOML ({type(exc).__name__})") from None
 
 
 @lru_cache(maxsize=8)
@@ -219,11 +184,7 @@ def load_preset(name: str) -> Sensor:
 
 def load_config_text(text: str, *, source: str = "config") -> Sensor:
     """Parse TOML text into a Sensor."""
-    try:
-        data = tomllib.loads(text.lstrip("\ufeff"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{source}: not valid TOML ({exc})") from None
-    return sensor_from_dict(data, source=source)
+    return sensor_from_dict(_parse_toml(text.lstrip("\ufeff"), source=source), source=source)
 
 
 def load_config(path: str | os.PathLike) -> Sensor:
@@ -232,13 +193,10 @@ def load_config(path: str | os.PathLike) -> Sensor:
 
 
 def sensor_to_dict(sensor: Sensor) -> dict[str, dict[str, Any]]:
-    """A TOML-ready mapping (SI numbers) that :func:`sensor_from_dict` reads back.
-
-    Each value is the field itself, never recomputed, so it is written as the
-    shortest text that reads back to the same float (``0.0004``). An offset
-    left to its default (h / 2) is left out, so that it still follows the
-    thickness when the file is read and changed.
-    """
+    """A TOML-ready mapping (SI numbers) that :func:`sensor_from_dict` reads back:
+    each value the field itself, never recomputed (the shortest text that reads
+    back to the same float); an offset left to its default (h / 2) left out,
+    so that it still follows the thickness."""
     out = {t: {k.name: getattr(getattr(sensor, t), k.name) for k in TABLES[t]}
            for t in ("cantilever", "material", "piezoresistor", "bridge", "damping", "fluid")}
     if out["piezoresistor"]["offset"] is None:
@@ -250,25 +208,16 @@ def sensor_to_dict(sensor: Sensor) -> dict[str, dict[str, Any]]:
 
 def write_config(sensor: Sensor, path: str | os.PathLike, *, header: str = "",
                  noise: Mapping[str, Any] | None = None) -> Path:
-    """Write ``sensor`` as a TOML file (SI units), atomically.
-
-    Parameters
-    ----------
-    sensor : Sensor
-    path : path-like
-    header : str
-        Comment lines written first.
-    noise : mapping, optional
-        A ``[noise]`` table to carry through (keys of :data:`NOISE_KEYS`,
-        values as in a config file, e.g. :func:`load_noise_table` of the
-        input), so that a fitted or optimised config keeps its readout noise.
-    """
+    """Write ``sensor`` as a TOML file (SI units), atomically, after the comment
+    lines of ``header``; ``noise`` is a ``[noise]`` table to carry through (as
+    :func:`load_noise_table` reads it), so that a fitted or optimised config
+    keeps its readout noise."""
     import tomli_w
 
     from ..io import atomic_write_text
     data: dict[str, Any] = sensor_to_dict(sensor)
     if noise:
-        data["noise"] = dict(_check_noise_table(noise, source="noise table to write"))
+        data["noise"] = check_table("noise", noise, source="noise table to write")
         if "sheet_resistance" in noise or "resistivity" in noise:
             # the geometry sets the resistance when the file is read: written once
             del data["piezoresistor"]["resistance"]

@@ -1,29 +1,15 @@
 """Tables in and out: one reader for every CSV, HDF5 and npy input, one CSV writer.
 
 :func:`read_table` reads the columns of a :class:`Schema` (each with its SI
-unit) into a :class:`Table`, in SI units:
-
-CSV
-    One header row, then one row per sample; a UTF-8 byte-order mark, ``#``
-    comment lines, blank lines and CRLF line ends are accepted. A header cell
-    reads ``name`` (SI units, or the unit of ``--units name=UNIT``), ``name
-    [unit]`` (any unit of the right dimension) or ``name_<suffix>`` with the SI
-    suffix (:mod:`piezocantilever.io.naming`: ``time_s``), as the project
-    writes them. Empty cells and ``nan`` become NaN, for the caller to judge.
-HDF5 (``.h5``, ``.hdf5``)
-    One 1-D dataset per column with a ``unit`` attribute; a missing ``time``
-    is built from the attributes ``dt`` and ``t0``; ``group=`` reads one group.
-NumPy (``.npy``)
-    A structured array, one field per column; units and ``dt``/``t0`` in the
-    sidecar ``NAME.npy.json``.
-
-Every refusal is an :class:`~piezocantilever.errors.InputError` naming the
-file and, where it applies, the column, the data row (1 = the first row
-below the header, as a spreadsheet counts) and the rule. Columns the schema
-does not name are ignored, so the output of one command is an input of the
-next. :func:`write_csv` writes unit-suffixed headers and no comment lines,
-so ``pandas.read_csv(path)`` loads it as it is, and floats with 17
-significant digits, so a write and a read give the same numbers.
+unit) into a :class:`Table`, in SI units, by the rules of docs/data-columns.md
+(a header ``name``, ``name_<suffix>`` or ``name [unit]``; ``--units`` and
+``--columns``). Empty cells and ``nan`` become NaN, for the caller to judge;
+columns the schema does not name are ignored. Every refusal is an
+:class:`~piezocantilever.errors.InputError` naming the file and, where it
+applies, the column, the data row (1 = the first row below the header) and
+the rule. :func:`write_csv` writes unit-suffixed headers, no comment lines
+and 17 significant digits, so ``pandas.read_csv(path)`` loads it as it is and
+a write and a read give the same numbers.
 """
 
 from __future__ import annotations
@@ -39,15 +25,14 @@ import numpy as np
 
 from .. import errors
 from ..errors import InputError, UnitError
-from .formats import (MAX_INPUT_BYTES, FallbackColumns, RawColumns, check_readable, data_rows,
-                      read_csv_columns, read_hdf5_columns, read_npy_columns)
+from .formats import (FORMATS, MAX_INPUT_BYTES, FallbackColumns, RawColumns, check_readable,
+                      data_rows, read_csv_columns, read_hdf5_columns, read_npy_columns)
 from .naming import key, unit_suffix
 
 __all__ = ["Column", "Schema", "Table", "read_table", "read_groups", "parse_units_option",
            "parse_columns_option", "split_columns", "FallbackColumns", "data_rows",
            "check_uniform_time", "write_csv", "to_frame", "MAX_INPUT_BYTES", "FORMATS"]
 
-FORMATS = {".csv": "csv", ".txt": "csv", ".h5": "hdf5", ".hdf5": "hdf5", ".npy": "npy"}
 
 
 @dataclass(frozen=True)
@@ -63,11 +48,9 @@ class Column:
 
 @dataclass(frozen=True)
 class Schema:
-    """The columns of one kind of file.
-
-    ``one_of`` lists groups of column names of which at least one must be
-    present (e.g. ``("voltage", "force")``); ``min_rows`` the fewest data rows.
-    """
+    """The columns of one kind of file. ``one_of`` lists groups of column names of which at
+    least one must be present (e.g. ``("voltage", "force")``); ``min_rows`` the fewest data
+    rows."""
 
     name: str
     columns: tuple[Column, ...]
@@ -89,25 +72,12 @@ class Schema:
 
 @dataclass(frozen=True)
 class Table:
-    """Columns read from one file, in SI units.
+    """Columns read from one file, in SI units."""
 
-    Attributes
-    ----------
-    columns : dict of str -> ndarray, each of shape (n_rows,)
-        The schema's columns that the file holds (float64; text columns as
-        arrays of str).
-    units : dict of str -> str
-        SI unit of each column.
-    source : str
-        The file (and group), for messages.
-    attrs : dict
-        Metadata from the file: ``dt`` and ``t0`` [s] of .h5/.npy records,
-        ``header`` (the columns as written), ``other_columns``.
-    """
-
-    columns: dict
-    units: dict
-    source: str
+    columns: dict  # the schema's columns the file holds, each (n_rows,): float64 or str
+    units: dict  # SI unit of each column
+    source: str  # the file (and group), for messages
+    # from the file: dt and t0 [s] of .h5/.npy records, header (as written), other_columns
     attrs: dict = field(default_factory=dict)
 
     def __getitem__(self, name: str) -> np.ndarray:
@@ -150,7 +120,6 @@ class Table:
         return t
 
 
-
 def parse_units_option(text: str | Mapping | None, *, flag: str = "--units") -> dict[str, str]:
     """``"voltage=mV,base_position=nm"`` -> ``{"voltage": "mV", "base_position": "nm"}``."""
     return _pairs(text, flag=flag, example="voltage=mV", what="COLUMN=UNIT")
@@ -186,17 +155,13 @@ def _refuse_unknown(names, schema: Schema, flag: str) -> None:
 
 def parse_columns_option(spec, schema: Schema | None = None, *,
                          flag: str = "--columns") -> dict[str, tuple[str, str | None]]:
-    """Which file column holds which schema column, and its unit.
+    """Which file column holds which schema column, and its unit (docs/data-columns.md).
 
-    ``spec`` reads ``NAME=HEADER,...`` (or is a mapping, or the path of a
-    TOML file whose ``[columns]`` table maps NAME = "HEADER"): NAME is a
-    column the command reads (``time``, ``voltage``, ``base_position``...),
-    HEADER the file's column as written. The unit is the header's own
-    (``voltage=deflection signal [mV]``, where the file's header reads
-    ``deflection signal [mV]``), or given after the header in brackets when
-    the file's header has none (``base_position=z [nm]`` for a header
-    ``z``). Returns NAME -> (HEADER, unit or None), a :class:`FallbackColumns`
-    for one.
+    ``spec`` reads ``NAME=HEADER,...`` (or is a mapping, or a TOML file with a
+    ``[columns]`` table): NAME a column the command reads, HEADER the file's
+    column as written, its unit the header's own (``deflection signal [mV]``)
+    or, for a header without one, given in brackets (``base_position=z [nm]``).
+    Returns NAME -> (HEADER, unit or None), a :class:`FallbackColumns` for one.
     """
     pairs = _column_pairs(spec, flag)
     if schema is not None:
@@ -214,11 +179,10 @@ def parse_columns_option(spec, schema: Schema | None = None, *,
 
 def split_columns(spec, schemas: Sequence[Schema], *,
                   flag: str = "--columns") -> list[dict[str, str]]:
-    """One ``--columns`` spec (:func:`parse_columns_option`) for a run that
-    reads several kinds of file under the one flag: for each of ``schemas``
-    (those of the files the run reads), the part naming its columns, NAME ->
-    HEADER. A name none of them reads is refused, listing theirs, and so is
-    a spec given to a run that reads no file."""
+    """One ``--columns`` spec (:func:`parse_columns_option`) split over the
+    ``schemas`` of the files a run reads: for each, NAME -> HEADER of its
+    columns. A name none of them reads is refused, and so is a spec for a
+    run that reads no file."""
     pairs = _column_pairs(spec, flag)
     if pairs and not schemas:
         raise InputError(f"{flag} is given, but this run reads no file (its signals are "
@@ -248,36 +212,22 @@ def _column_pairs(spec, flag: str) -> dict[str, str]:
 
 def read_table(path, schema: Schema, *, units: str | Mapping | None = None,
                columns=None, group: str | None = None, flag: str = "--units") -> Table:
-    """Read ``path`` (CSV, HDF5 or npy) into the columns of ``schema``, in SI units.
-
-    Parameters
-    ----------
-    path : path-like
-    schema : Schema
-    units : str or mapping, optional
-        Units of bare-named columns, ``"voltage=mV,base_position=nm"``; a
-        name the schema does not read, or the file does not hold, is refused.
-    columns : str, mapping or path, optional
-        Which file column holds which schema column (:func:`parse_columns_option`).
-    group : str, optional
-        For HDF5: the group holding the record.
-    """
+    """Read ``path`` (CSV, HDF5 or npy; module docstring) into the columns of
+    ``schema``, in SI units. ``units`` gives the units of bare-named columns
+    (``"voltage=mV,base_position=nm"``), ``columns`` which file column holds
+    which schema column (:func:`parse_columns_option`), ``group`` the HDF5
+    group of the record."""
     p = Path(path)
     shown = os.fspath(path) + (f":{group}" if group else "")
     check_readable(p)
-    fmt = FORMATS.get(p.suffix.lower(), "csv")
     given = parse_units_option(units, flag=flag)
     _refuse_unknown(given, schema, flag)
-    mapping = parse_columns_option(columns, schema)
-    if fmt == "hdf5":
-        raw = read_hdf5_columns(p, group, schema, mapping, shown)
-    elif fmt == "npy":
-        raw = read_npy_columns(p, schema, mapping, shown)
-    else:
-        if group is not None:
-            raise InputError(f"{shown}: a CSV file has no groups")
-        raw = read_csv_columns(p, schema, mapping, shown)
-    return _assemble(raw, schema, given, shown, flag)
+    read = _READERS[FORMATS.get(p.suffix.lower(), "csv")]
+    return _assemble(read(p, group, schema, parse_columns_option(columns, schema), shown),
+                     schema, given, shown, flag)
+
+
+_READERS = {"csv": read_csv_columns, "hdf5": read_hdf5_columns, "npy": read_npy_columns}
 
 
 def read_groups(path) -> list[str]:
@@ -367,12 +317,9 @@ def _to_si(raw: RawColumns, schema: Schema, given: dict, shown: str) -> tuple[di
 
 def check_uniform_time(t: np.ndarray, *, source: str, rtol: float = 1e-3,
                        column: str = "time") -> float:
-    """The sample time of a uniformly sampled record [s].
-
-    Refuses, naming the first bad data row: a non-finite time, a duplicate
-    time, time going back, and a step that differs from the median step by
-    more than ``rtol`` (a gap, such as a missing row, or jitter).
-    """
+    """The sample time of a uniformly sampled record [s]. Refuses, naming the first bad data
+    row: a non-finite time, a duplicate time, time going back, and a step that differs from
+    the median step by more than ``rtol`` (a gap, such as a missing row, or jitter)."""
     t = np.asarray(t, dtype=float)
     if t.ndim != 1 or t.size < 2:
         raise InputError(f"{source}: needs at least 2 samples in column {column!r}")
@@ -405,18 +352,10 @@ def check_uniform_time(t: np.ndarray, *, source: str, rtol: float = 1e-3,
 
 def write_csv(path, columns: Mapping[str, Sequence], units: Mapping[str, str] | None = None
               ) -> Path:
-    """Write equal-length columns as CSV that ``pandas.read_csv(path)`` loads.
-
-    Parameters
-    ----------
-    path : path-like
-        Where to write (commands pass a staged path from their transaction).
-    columns : mapping of str -> array_like, each of shape (n_rows,)
-        Numbers (written with 17 significant digits) or text labels.
-    units : mapping of str -> str, optional
-        SI unit of each numeric column; the header then reads
-        ``name_<suffix>`` (:mod:`piezocantilever.io.naming`).
-    """
+    """Write equal-length columns (each (n_rows,): numbers, written with 17
+    significant digits, or text labels) as CSV that ``pandas.read_csv`` loads;
+    a column with a unit in ``units`` is headed ``name_<suffix>``
+    (:mod:`piezocantilever.io.naming`)."""
     units = dict(units or {})
     names = list(columns)
     cols = [np.asarray(columns[n]) for n in names]
