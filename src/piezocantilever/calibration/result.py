@@ -93,17 +93,14 @@ class CalibrationResult(Result):
 
     def columns(self) -> dict:
         """One row per fitted parameter: name, unit, nominal, value, std
-        (NaN where not identifiable), identifiable."""
+        (NaN where not identifiable), identifiable; the units differ by row, so
+        :meth:`column_units` is empty and the ``unit`` column gives them."""
         ps = self.parameters
         out = {n: np.array([getattr(p, n) for p in ps]) for n in ("name", "unit")}
         out.update({n: np.array([np.nan if getattr(p, n) is None else getattr(p, n)
                                  for p in ps], float) for n in ("nominal", "value", "std")})
         out["identifiable"] = np.array([p.identifiable for p in ps])
         return out
-
-    def column_units(self) -> dict:
-        """Units differ by row: the ``unit`` column gives them."""
-        return {}
 
     def model_curves(self) -> dict:
         """Each data set with the fitted model over it (what :meth:`plot` draws).
