@@ -105,9 +105,7 @@ class ObserverEstimator(ForceEstimator):
                     observer_hz=observer_hz, voltage_bound=voltage_bound, k1=k1,
                     base_observer_hz=base_observer_hz, base_bounds=base_bounds,
                     complementary_hz=complementary_hz, force_scale=force_scale,
-                    warn_nyquist=warn_nyquist, defaults=(self.default_bandwidth_hz,
-                                                         self.default_observer_hz,
-                                                         self.default_base_observer_hz))
+                    warn_nyquist=warn_nyquist, defaults=self)
         self.dt, self.n_modes, self.base_input = float(dt), int(n_modes), base_input
         f = self._filt = d["filt"]  # the inverse and its band limit
         self._par = d["par"]  # kernels.observers.PaperPath
@@ -203,13 +201,15 @@ def _observer_gains(dt, observer_hz, bound, k1, base_observer_hz, base_bounds):
 def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, lowpass_order, observer_hz,
             voltage_bound, k1, base_observer_hz, base_bounds, complementary_hz, force_scale,
             warn_nyquist, defaults) -> dict:
-    """The observers' gains, the inverse filter, notes and info (module docstring)."""
+    """The observers' gains, the inverse filter, notes and info (module docstring);
+    the default bandwidths are those of the estimator ``defaults``."""
     dt, n_modes, base_input = check_design(sensor, dt, n_modes, base_input)
     bandwidth_hz, observer_hz, base_observer_hz, complementary_hz = (
         band_limit(v, where=w, dt=dt, default_hz=d, fraction=fr) for v, w, d, fr in (
-            (bandwidth_hz, "bandwidth_hz", defaults[0], DEFAULT_BAND_FRACTION),
-            (observer_hz, "observer_hz", defaults[1], OBSERVER_BAND_FRACTION),
-            (base_observer_hz, "base_observer_hz", defaults[2], OBSERVER_BAND_FRACTION),
+            (bandwidth_hz, "bandwidth_hz", defaults.default_bandwidth_hz, DEFAULT_BAND_FRACTION),
+            (observer_hz, "observer_hz", defaults.default_observer_hz, OBSERVER_BAND_FRACTION),
+            (base_observer_hz, "base_observer_hz", defaults.default_base_observer_hz,
+             OBSERVER_BAND_FRACTION),
             (complementary_hz, "complementary_hz", 1e3, DEFAULT_BAND_FRACTION)))
     lowpass_order = check_lowpass_order(lowpass_order, hi=8)
     force_scale = validation.positive(force_scale, where="force_scale", unit="N",
