@@ -1,37 +1,12 @@
 """Causal inverse of the force-to-voltage map with its unstable zeros
-reflected, and a stated band limit (docs/theory.md section 6, choice (b)).
+reflected, and a stated band limit (docs/theory.md section 6.5, choice (b)).
 
 The sampled DPM-n (static-correction realisation, ZOH in the force;
-:mod:`piezocantilever.models.plant`) gives, from force to voltage,
-
-    G(z) = D_res prod_j (z - lambda_j) / prod_i (z - pi_i),
-
-biproper because D_res != 0, so the inverse needs no derivative of V_o:
-f = G^{-1}(z) (V - G_b(z) b). Its poles are the zeros lambda_j of G, the
-eigenvalues of Ad - B_f C / D_res. For a resistor near the root one of them
-is real and outside the unit circle (the continuous zero near +6.1 omega_1,
-docs/theory.md section 6), and for a few modes a complex pair too: the exact
-causal inverse diverges.
-
-Stabilisation (what this estimator does). Every zero outside the unit
-circle is reflected to 1/conj(lambda), and the gain is set so that the
-static gain is unchanged:
-
-    G_mp(z) = K prod_j (z - lambda~_j) / prod_i (z - pi_i),
-    K = G(1) prod (1 - pi_i) / prod (1 - lambda~_j).
-
-On the unit circle |z - 1/conj(l)| = |z - l| / |l|, so |G_mp| = |G| at
-every frequency: G = G_mp A with A an all-pass, A(1) = 1. The estimate
-f^ = L(z) G_mp^{-1}(z) (V - G_b b) is then exact in magnitude and static
-gain and carries the all-pass phase of A (a delay of about 2 / z_0 for a
-real zero z_0: 1.7 us for PRC-400) and the low-pass L. L is a Butterworth
-filter (bilinear, unit static gain): without it the inverse's high-frequency
-gain 1 / D_res (about 0.35 N/V) would pass the Johnson noise as ~1 uN rms.
-
-G_mp^{-1} is built by partial fractions, H(z) = 1/K + sum_j r_j / (z - l~_j)
-with r_j = prod_i (l~_j - pi_i) / (K prod_{k != j} (l~_j - l~_k)); the base
-channel -G_b H has the same poles (the modal poles of G_b cancel H's zeros
-exactly) and residues -G_b(l~_j) r_j, direct term -D_b / K.
+:mod:`piezocantilever.models.plant`) is biproper from force to voltage, so its
+inverse needs no derivative of V_o. Its poles, the zeros of G, partly lie
+outside the unit circle (section 6.3); each is reflected to 1/conj(lambda)
+with the static gain kept, and the inverse, built from partial fractions, is
+band-limited by a Butterworth low-pass.
 """
 
 from __future__ import annotations
@@ -76,57 +51,44 @@ class PartialFractions:
 
 def inverse_partial_fractions(dm: DiscreteModel, *, reflect: bool) -> PartialFractions:
     """Inverse of the voltage row of ``dm`` (inputs [force, base]) as partial
-    fractions (module docstring); ``reflect`` puts zeros outside the unit
-    circle at 1/conj(lambda)."""
+    fractions (docs/theory.md section 6.5); ``reflect`` puts zeros outside the
+    unit circle at 1/conj(lambda)."""
     Ad, Bf, Bb = dm.Ad, dm.Bd[:, 0], dm.Bd[:, 1]
     c, df, db = dm.C[0], float(dm.D[0, 0]), float(dm.D[0, 1])
     if df == 0.0:
         raise EstimationError("the force-to-voltage map has no feedthrough (D_res = 0): "
                               "its inverse would need derivatives of V_o")
-    n = Ad.shape[0]
     pi = np.linalg.eigvals(Ad)
     lam = np.linalg.eigvals(Ad - np.outer(Bf, c) / df)
-    out = np.abs(lam) > 1.0
-    lt = lam.copy()
+    out = (np.abs(lam) > 1.0) & reflect
     with np.errstate(all="ignore"):  # a design that overflows is refused by _check_inverts
-        if reflect:
-            lt[out] = 1.0 / np.conj(lam[out])
-            G1 = df + c @ np.linalg.solve(np.eye(n) - Ad, Bf)
-            K = G1 * np.prod(1 - pi) / np.prod(1 - lt)
-            K = float(K.real)
-        else:
-            K = df
+        lt = np.where(out, 1.0 / np.conj(lam), lam)
+        # the static gain kept: K = G(1) prod (1 - p_i) / prod (1 - l~_j)
+        K = float(((df + c @ np.linalg.solve(np.eye(Ad.shape[0]) - Ad, Bf)) * np.prod(1 - pi)
+                   / np.prod(1 - lt)).real) if reflect else df
         r, rb = _residues(Ad, Bb, c, db, pi, lt, K)
     pf = PartialFractions(poles=lt, r_v=r, r_b=rb, d_v=1.0 / K, d_b=-db / K, zeros=lam,
-                          reflected=out & reflect, dt=dm.dt)
+                          reflected=out, dt=dm.dt)
     _check_inverts(dm, pf)
     return pf
 
 
 def _residues(Ad, Bb, c, db, pi, lt, K):
-    """The residues of the voltage and base channels at the poles ``lt`` (module
-    docstring)."""
+    """The residues of the voltage and base channels at the poles ``lt``
+    (docs/theory.md section 6.5)."""
     n = Ad.shape[0]
-    r = np.empty(n, complex)
-    for j in range(n):
-        others = np.delete(lt, j)
-        r[j] = np.prod(lt[j] - pi) / (K * np.prod(lt[j] - others))
-    # base residues: -G_b(l_j) r_j. Where the force path cancels a pole (the base
-    # memory state of a position input, a pole and zero at z = 0), G_b is infinite
-    # and r_j zero; there the product is formed from the numerator of G_b,
-    # det([[zI - Ad, -Bb], [c, db]]), which needs no inverse of (l_j I - Ad).
+    den = np.array([K * np.prod(lj - np.delete(lt, j)) for j, lj in enumerate(lt)], complex)
+    r = np.array([np.prod(lj - pi) for lj in lt], complex) / den
+    # base residues -G_b(l_j) r_j; where the force path cancels a pole (the base memory
+    # state of a position input, a pole and zero at z = 0) G_b is infinite and r_j zero,
+    # and the product is formed from the numerator of G_b, det([[zI - Ad, -Bb], [c, db]])
     rb = np.empty(n, complex)
     for j, lj in enumerate(lt):
         if np.min(np.abs(lj - pi)) > 1e-9 * max(1.0, abs(lj)):
-            gb = c @ np.linalg.solve(lj * np.eye(n) - Ad, Bb.astype(complex)) + db
-            rb[j] = -gb * r[j]
-            continue
-        pencil = np.zeros((n + 1, n + 1), complex)
-        pencil[:n, :n] = lj * np.eye(n) - Ad
-        pencil[:n, n] = -Bb
-        pencil[n, :n] = c
-        pencil[n, n] = db
-        rb[j] = -np.linalg.det(pencil) / (K * np.prod(lt[j] - np.delete(lt, j)))
+            rb[j] = -(c @ np.linalg.solve(lj * np.eye(n) - Ad, Bb.astype(complex)) + db) * r[j]
+        else:
+            rb[j] = -np.linalg.det(np.block([[lj * np.eye(n) - Ad, -Bb[:, None]],
+                                             [c[None, :], np.array([[db]])]])) / den[j]
     return r, rb
 
 
@@ -208,28 +170,19 @@ def butterworth(order: int, cutoff_hz: float, dt: float) -> DiscreteModel:
 
 def series(first: DiscreteModel, second: DiscreteModel) -> DiscreteModel:
     """``second`` driven by output 0 of ``first`` (inputs of ``first``)."""
-    A1, B1, C1, D1 = first.Ad, first.Bd, first.C[[0]], first.D[[0]]
-    A2, B2, C2, D2 = second.Ad, second.Bd, second.C, second.D
-    n1, n2 = A1.shape[0], A2.shape[0]
-    A = np.zeros((n1 + n2, n1 + n2))
-    A[:n1, :n1] = A1
-    A[n1:, :n1] = B2 @ C1
-    A[n1:, n1:] = A2
-    B = np.vstack([B1, B2 @ D1])
-    C = np.hstack([D2 @ C1, C2])
-    D = D2 @ D1
-    return DiscreteModel(Ad=A, Bd=B, C=C, D=D, dt=first.dt)
+    C1, D1 = first.C[[0]], first.D[[0]]
+    A = np.block([[first.Ad, np.zeros((first.Ad.shape[0], second.Ad.shape[0]))],
+                  [second.Bd @ C1, second.Ad]])
+    return DiscreteModel(Ad=A, Bd=np.vstack([first.Bd, second.Bd @ D1]),
+                         C=np.hstack([second.D @ C1, second.C]), D=second.D @ D1, dt=first.dt)
 
 
 def frequency_response(dm: DiscreteModel, freq_hz, *, output: int = 0) -> np.ndarray:
     """Discrete transfer at e^{i 2 pi f dt}, shape (n_inputs, n_freq)."""
     f = np.atleast_1d(np.asarray(freq_hz, float))
-    z = np.exp(2j * np.pi * f * dm.dt)
     n = dm.Ad.shape[0]
-    out = np.empty((dm.Bd.shape[1], len(f)), complex)
-    for k, zk in enumerate(z):
-        out[:, k] = dm.C[output] @ np.linalg.solve(zk * np.eye(n) - dm.Ad, dm.Bd) + dm.D[output]
-    return out
+    return np.column_stack([dm.C[output] @ np.linalg.solve(z * np.eye(n) - dm.Ad, dm.Bd)
+                            + dm.D[output] for z in np.exp(2j * np.pi * f * dm.dt)])
 
 
 def error_bandwidth(pf: PartialFractions, plant: DiscreteModel, lowpass: DiscreteModel, *,
@@ -269,8 +222,8 @@ def check_lowpass_order(order, *, hi: int) -> int:
 
 
 class InverseEstimator(LinearFilterEstimator):
-    """The causal minimum-phase inverse with a Butterworth band limit (module
-    docstring; docs/theory.md section 6.5).
+    """The causal minimum-phase inverse with a Butterworth band limit
+    (docs/theory.md section 6.5).
 
     Parameters
     ----------
@@ -278,8 +231,7 @@ class InverseEstimator(LinearFilterEstimator):
         The arguments every estimator takes (:func:`~.checks.check_design`).
     bandwidth_hz : float, optional
         Cut-off of the Butterworth band limit [Hz], in (0, fs/2); default
-        :attr:`default_bandwidth_hz` = 50 kHz, capped at fs/5
-        (:func:`~piezocantilever.estimation.checks.band_limit`).
+        50 kHz, at most fs/5 (:func:`~.checks.band_limit`).
     lowpass_order : int, default 4
         Its order (1-8); the inverse is biproper, so any order >= 1 bounds
         the noise gain.
@@ -313,19 +265,13 @@ class InverseEstimator(LinearFilterEstimator):
         if warn_nyquist:
             nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
         pf = inverse_partial_fractions(plant.discrete, reflect=True)
-        inv = modal_realization(pf)
         lowpass = butterworth(lowpass_order, bandwidth_hz, dt)
-        filt = series(inv, lowpass)
-        bw = error_bandwidth(pf, plant.discrete, lowpass)
-        notes, info = _describe(pf, bw, n_modes=n_modes, dt=dt,
-                                          bandwidth_hz=bandwidth_hz,
-                                          lowpass_order=lowpass_order,
-                                          w1=float(plant.omega[0]))
-        super().__init__(name=self.name, filt=filt, base_input=base_input,
-                         output_names=("force",), notes=notes, info=info)
-        self.n_modes = n_modes
-        self.reflected = pf.reflected
-        self.bandwidth = bw
+        self.bandwidth = bw = error_bandwidth(pf, plant.discrete, lowpass)
+        notes, info = _describe(pf, bw, n_modes=n_modes, dt=dt, bandwidth_hz=bandwidth_hz,
+                                lowpass_order=lowpass_order, w1=float(plant.omega[0]))
+        super().__init__(name=self.name, filt=series(modal_realization(pf), lowpass),
+                         base_input=base_input, notes=notes, info=info)
+        self.n_modes, self.reflected = n_modes, pf.reflected
 
 
 def _describe(pf, bw, *, n_modes, dt, bandwidth_hz, lowpass_order, w1):

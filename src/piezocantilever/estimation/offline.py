@@ -1,26 +1,13 @@
-"""Exact non-causal stable inversion of a whole record (docs/theory.md section 6,
+"""Exact non-causal stable inversion of a whole record (docs/theory.md section 6.6,
 choice (a)): for analysis after an experiment.
 
-The exact inverse of the sampled DPM-n, f = G^{-1}(z) (V - G_b(z) b), is
-written in partial fractions over the zeros lambda_j of G
+The exact inverse of the sampled DPM-n, f = G^{-1}(z) (V - G_b(z) b), in partial
+fractions over the zeros lambda_j of G
 (:func:`piezocantilever.estimation.inverse.inverse_partial_fractions`, no
-reflection). Each term r / (z - lambda) is a first-order recursion
-x[k+1] = lambda x[k] + r u[k]. Where |lambda| < 1 it is run forward from
-x[0] = 0; where |lambda| > 1 the bounded solution of the same recursion is
-x[k] = (x[k+1] - r u[k]) / lambda, run backward in time (the two-sided
-inverse whose region of convergence contains the unit circle). The state
-after the record is unknown: it is taken as the steady value for the last
-input held, x[N] = u[N-1] / (1 - lambda), so a record that ends at rest or
-slowly has no end transient; otherwise the last few hundred samples carry
-one (it decays backward as lambda^-k).
-The sum is the exact inverse of the ZOH model at the samples, with no phase
-error at any frequency.
-
-Band limit. The inverse's high-frequency gain is 1 / D_res, so the record is
-low-passed with zero phase (a Butterworth filter run forward and backward,
-``scipy.signal.sosfiltfilt``; its amplitude response is |B|^2) at
-``bandwidth_hz``. The error a perfect model still makes, the noise floor, is
-given by :func:`noise_floor`.
+reflection): each term runs forward from x[0] = 0 where |lambda| < 1 and backward
+from the steady end state x[N] = u[N-1] / (1 - lambda) where |lambda| > 1. The
+record is then low-passed with zero phase (``scipy.signal.sosfiltfilt``) at
+``bandwidth_hz``; :func:`noise_floor` gives the error a perfect model still makes.
 """
 
 from __future__ import annotations
@@ -35,7 +22,7 @@ from ..models.plant import sensor_plant
 from .edges import Edges, decay_samples, radius
 from ..errors import EstimationError
 from .base import Estimator
-from .checks import band_limit, check_design, nyquist_warning
+from .checks import band_limit, check_design, nyquist_warning, paired_samples
 from .inverse import (check_lowpass_order, conjugate_pairs, frequency_response,
                       inverse_partial_fractions)
 
@@ -45,8 +32,7 @@ __all__ = ["OfflineInverter", "stable_inversion", "noise_floor"]
 def stable_inversion(pf, voltage: np.ndarray, base: np.ndarray) -> np.ndarray:
     """Apply the partial-fraction inverse ``pf`` to a record, stable poles
     forward and anti-stable poles backward (module docstring), shape (n_time,)."""
-    v = np.asarray(voltage, float)
-    b = np.asarray(base, float)
+    v, b = np.asarray(voltage, float), np.asarray(base, float)
     out = pf.d_v * v + pf.d_b * b
     for j, k in conjugate_pairs(pf.poles, range(len(pf.poles)), 1e-12):
         lam = pf.poles[j]  # a pair's conjugate contributes the complex conjugate
@@ -64,13 +50,11 @@ def stable_inversion(pf, voltage: np.ndarray, base: np.ndarray) -> np.ndarray:
 
 
 class OfflineInverter(Estimator):
-    """Whole-record exact inversion (module docstring; docs/theory.md section 6.6).
+    """Whole-record exact inversion (docs/theory.md section 6.6).
 
-    It is non-causal, so it has no streaming form: no ``update``, no
-    ``reset``; :meth:`invert` takes a whole record and :meth:`estimate` wraps
-    it in an :class:`~piezocantilever.estimation.EstimationResult`. For
-    streaming use :class:`~piezocantilever.estimation.kalman.KalmanEstimator`
-    or :class:`~piezocantilever.estimation.inverse.InverseEstimator`.
+    It is non-causal, so it has no streaming form (no ``update``, no ``reset``):
+    :meth:`invert` takes a whole record and :meth:`estimate` wraps it in an
+    :class:`~piezocantilever.estimation.EstimationResult`.
 
     Parameters
     ----------
@@ -78,9 +62,8 @@ class OfflineInverter(Estimator):
         The arguments every estimator takes (:func:`~.checks.check_design`).
     bandwidth_hz : float, "auto" or None, default "auto"
         Cut-off of the zero-phase Butterworth band limit [Hz], in (0, fs/2);
-        "auto" for :attr:`default_bandwidth_hz` = 100 kHz capped at fs/5
-        (:func:`~piezocantilever.estimation.checks.band_limit`); None for no
-        band limit (the raw exact inverse, noise gain 1 / D_res).
+        "auto" for 100 kHz, at most fs/5 (:func:`~.checks.band_limit`); None
+        for no band limit (the raw exact inverse, noise gain 1 / D_res).
     lowpass_order : int, default 8
         Order of the Butterworth filter (1-12, applied forward and backward).
     force_hold : {"zoh", "foh"}, default "zoh"
@@ -122,11 +105,8 @@ class OfflineInverter(Estimator):
         sos = None if bandwidth_hz is None else scipy.signal.butter(
             lowpass_order, bandwidth_hz, fs=1.0 / dt, output="sos")
         n_anti = int(np.sum(np.abs(pf.poles) > 1))
-        self.dt = dt
-        self.n_modes = n_modes
-        self.base_input = base_input
-        self._pf = pf
-        self._sos = sos
+        self.dt, self.n_modes, self.base_input = dt, n_modes, base_input
+        self._pf, self._sos = pf, sos
         self.notes = (
             f"exact inverse of DPM-{n_modes} (static-correction realisation) at the samples; "
             f"{len(pf.poles) - n_anti} stable poles run forward, {n_anti} anti-stable poles "
@@ -144,10 +124,7 @@ class OfflineInverter(Estimator):
         Every sample must be finite (the backward recursion has no way to
         skip one).
         """
-        v = np.asarray(voltage, float).reshape(-1)
-        b = np.asarray(base, float).reshape(-1)
-        if v.shape != b.shape:
-            raise EstimationError(f"voltage has {v.shape[0]} samples but base has {b.shape[0]}")
+        v, b = paired_samples(voltage, base)
         bad = np.flatnonzero(~(np.isfinite(v) & np.isfinite(b)))
         if bad.size:
             raise EstimationError(f"offline inversion cannot use non-finite samples (rows "
@@ -159,19 +136,15 @@ class OfflineInverter(Estimator):
         return f
 
     def edges(self) -> Edges:
-        """Both ends (:mod:`.edges`): at the start the stable poles run forward
-        from zero, at the end the anti-stable ones backward from the assumed
-        steady state (decaying as |lambda|^-k), each plus the settling of the
-        zero-phase band limit, which runs both ways; no delay (zero phase)."""
+        """Both ends (docs/theory.md section 21.3): the stable poles run forward
+        from zero, the anti-stable ones backward from the assumed end state, each
+        plus the zero-phase band limit's settling; no delay."""
         p = np.asarray(self._pf.poles)
         fwd = decay_samples(radius(p[np.abs(p) < 1.0]))
         anti = p[np.abs(p) > 1.0]
         bwd = decay_samples(1.0 / float(np.min(np.abs(anti)))) if anti.size else 0
-        lp = 0
-        if self._sos is not None:
-            lp = decay_samples(radius(scipy.signal.sos2zpk(self._sos)[1]))
-        return Edges(start_samples=fwd + lp, end_samples=bwd + lp if anti.size else lp,
-                     delay_s=0.0,
+        lp = 0 if self._sos is None else decay_samples(radius(scipy.signal.sos2zpk(self._sos)[1]))
+        return Edges(start_samples=fwd + lp, end_samples=bwd + lp, delay_s=0.0,
                      how="start: the stable poles from the zero state; end: the "
                          "anti-stable poles from the assumed end state; both: the "
                          "zero-phase band limit; zero phase: no delay")
