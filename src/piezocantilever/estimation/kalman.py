@@ -1,38 +1,15 @@
 """Kalman force estimator: DPM-n with the tip force as a random-walk state
-(docs/theory.md section 6, choice (c): input estimation, no derivative of V_o).
+(docs/theory.md section 6.7, choice (c): input estimation, no derivative of V_o).
 
-Model, sampled at dt (:mod:`piezocantilever.models.plant`)::
-
-    x[k+1] = Ad x[k] + Bf f[k] + Bb b[k] + Bb n_b[k]      (b = S or S'')
-    f[k+1] = f[k] + w[k]                                   (random walk), or
-    f[k+1] = f[k] + dt r[k] + ..., r[k+1] = r[k] + ...     (integrated random walk)
-    V[k]   = C x[k] + D_res f[k] + Db b[k] + Db n_b[k] + e[k]
-
-Noise levels. e is the bridge's Johnson noise: with one-sided density e_n
-[V/sqrt(Hz)] (:func:`piezocantilever.readout.noise.bridge_johnson_density`)
-the sampled white noise has variance e_n^2 / (2 dt). n_b is the base
-sensor's noise (default 0.1 nm rms for a position input). Its cross-correlation
-between process and measurement (it enters both through Bb and Db) is
-neglected: it is a second-order effect at these levels (0.1 nm of base noise
-gives about 0.1 uV of V_o, against 2.6 uV rms of Johnson noise at 1 MHz).
-
-The force's random-walk intensity q [N^2/s] sets the trade-off between
-noise and speed. It is chosen from a requested bandwidth f_c: a static
-sensor y = S f + e with a random-walk f has the steady-state Kalman-Bucy
-bandwidth omega_c = |S| sqrt(q / r_c), r_c = e_n^2 / 2 the two-sided noise
-density, so q = (omega_c / S)^2 r_c; for the integrated random walk
-omega_c = (q S^2 / r_c)^(1/4) (a Butterworth pair), q = omega_c^4 r_c / S^2
-[N^2/s^3]. (Both are the classical steady-state results for these two
-signal models, e.g. Brown and Hwang, Introduction to Random Signals and
-Applied Kalman Filtering, 4th ed., ch. 8.)
-
-The filter runs with its steady-state gain (the stabilising solution of the
-filter Riccati equation, by structure-preserving doubling),
-so it is one LTI filter (:meth:`ForceEstimator.discrete_filter`). A NaN
-voltage skips the measurement update: that sample is a prediction only
-(:attr:`predicted`; the recursion's prediction step,
-:mod:`piezocantilever.kernels.filters`), and the reported force standard
-deviation grows over the gap.
+The sampled model (:mod:`piezocantilever.models.plant`) is augmented by the
+force as a random walk or an integrated random walk, whose intensity q follows
+from a requested bandwidth (section 6.7; Brown and Hwang, Introduction to
+Random Signals and Applied Kalman Filtering, 4th ed., ch. 8). The measurement
+noise defaults to the bridge's Johnson noise
+(:func:`piezocantilever.readout.noise.bridge_johnson_density`). The filter runs
+with its steady-state gain, so it is one LTI filter; a NaN voltage skips the
+measurement update (:attr:`predicted`, the recursion's prediction step) and the
+reported force standard deviation grows over the gap.
 """
 
 from __future__ import annotations
@@ -58,8 +35,7 @@ FORCE_MODELS = ("random-walk", "integrated-random-walk")
 
 
 class KalmanEstimator(LinearFilterEstimator):
-    """Steady-state Kalman force estimator (module docstring; docs/theory.md
-    section 6.7).
+    """Steady-state Kalman force estimator (docs/theory.md section 6.7).
 
     Parameters
     ----------
@@ -67,10 +43,8 @@ class KalmanEstimator(LinearFilterEstimator):
         The arguments every estimator takes (:func:`~.checks.check_design`).
     bandwidth_hz : float, optional
         Target estimation bandwidth f_c [Hz], in (0, fs/2), which sets the
-        random-walk intensity (module docstring); default
-        :attr:`default_bandwidth_hz` = 50 kHz, capped at fs/5
-        (:func:`~piezocantilever.estimation.checks.band_limit`). Ignored when
-        ``process_noise`` is given.
+        random-walk intensity; default 50 kHz, at most fs/5
+        (:func:`~.checks.band_limit`). Ignored when ``process_noise`` is given.
     force_model : {"random-walk", "integrated-random-walk"}, default "random-walk"
     process_noise : float, optional
         Random-walk intensity q [N^2/s] (or [N^2/s^3] for the integrated
@@ -111,22 +85,38 @@ class KalmanEstimator(LinearFilterEstimator):
                  voltage_noise_density: float | None = None,
                  base_noise_std: float | None = None, temperature: float = 300.0,
                  warn_nyquist: bool = True) -> None:
-        d = _design(sensor, dt=dt, n_modes=n_modes, base_input=base_input,
-                    bandwidth_hz=bandwidth_hz, force_model=force_model,
-                    process_noise=process_noise, voltage_noise_density=voltage_noise_density,
-                    base_noise_std=base_noise_std, temperature=temperature,
-                    warn_nyquist=warn_nyquist, default_hz=self.default_bandwidth_hz)
+        dt, n_modes, base_input = check_design(sensor, dt, n_modes, base_input)
+        if force_model not in FORCE_MODELS:
+            raise EstimationError(f"force_model = {force_model!r} must be one of "
+                                  f"{list(FORCE_MODELS)}")
+        bandwidth_hz = band_limit(bandwidth_hz, where="bandwidth_hz", dt=dt,
+                                  default_hz=self.default_bandwidth_hz)
+        # the V_o density e_n [V/sqrt(Hz)] and the base noise per sample: as given, or the
+        # bridge's Johnson noise and 0.1 nm for a position input
+        en = bridge_johnson_density(sensor, temperature=validation.positive(
+            temperature, where="temperature", unit="K", error=EstimationError)) \
+            if voltage_noise_density is None else validation.positive(
+                voltage_noise_density, where="voltage_noise_density", unit="V/sqrt(Hz)",
+                error=EstimationError)
+        sb = (0.1e-9 if base_input == "position" else 0.0) if base_noise_std is None \
+            else validation.nonnegative(base_noise_std, where="base_noise_std",
+                                        error=EstimationError)
+        plant = sensor_plant(sensor, n_modes=n_modes, base_input=base_input, dt=dt)
+        if warn_nyquist:
+            nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
+        d = _design(plant, n_modes=n_modes, bandwidth_hz=bandwidth_hz, force_model=force_model,
+                    process_noise=process_noise, en=en, sb=sb)
         super().__init__(name=self.name, filt=d["filt"], base_input=base_input,
                          output_names=d["names"], notes=d["notes"], info=d["info"],
                          predictor=d["pred"])
-        self.n_modes = int(n_modes)
+        self.n_modes = n_modes
         # continuous equivalents of the poles; the base-position memory state's pole at
         # z = 0 is a pure one-sample delay with none, and is left out
         zp = self.poles
         poles = np.log(zp[np.abs(zp) > 1e-12].astype(complex)) / self.dt
         self.info["filter_poles_rad_s"] = [[z.real, z.imag] for z in poles]
         self._pred = d["pred"]  # the prediction step as built (the filter's coordinates)
-        self._cov = d["cov"]  # dict: F, Q, H, R, K, P_prior, i_force
+        self._cov = d["cov"]  # dict: F, Q, R, K, ImKH, P_prior, i_force
 
     def discrete_predictor(self) -> DiscreteModel:
         """The prediction step alone (no measurement update), in the coordinates of
@@ -160,8 +150,8 @@ class KalmanEstimator(LinearFilterEstimator):
         std = np.full(n, self.force_std())
         gaps = np.flatnonzero(np.isnan(v))
         c = self._cov
-        F, Q, H, R, K, i, Pss = (c[k] for k in ("F", "Q", "H", "R", "K", "i_force", "P_prior"))
-        ImKH = np.eye(F.shape[0]) - K @ H
+        F, Q, R, K, ImKH, i, Pss = (c[k] for k in ("F", "Q", "R", "K", "ImKH", "i_force",
+                                                    "P_prior"))
         k, P = (int(gaps[0]) if gaps.size else n), Pss.copy()
         while k < n:
             # Joseph form of the measurement update, right for any gain
@@ -229,21 +219,6 @@ def _stationary_covariance(A: np.ndarray, Q: np.ndarray) -> np.ndarray:
     return S
 
 
-def _noise_levels(sensor, base_input, *, voltage_noise_density, base_noise_std,
-                  temperature) -> tuple[float, float]:
-    """(V_o density e_n [V/sqrt(Hz)], base noise per sample): as given, or the
-    bridge's Johnson noise and 0.1 nm for a position input."""
-    en = bridge_johnson_density(sensor, temperature=validation.positive(
-        temperature, where="temperature", unit="K", error=EstimationError)) \
-        if voltage_noise_density is None else validation.positive(
-            voltage_noise_density, where="voltage_noise_density", unit="V/sqrt(Hz)",
-            error=EstimationError)
-    sb = (0.1e-9 if base_input == "position" else 0.0) if base_noise_std is None \
-        else validation.nonnegative(base_noise_std, where="base_noise_std",
-                                    error=EstimationError)
-    return en, sb
-
-
 def _augmented(dm, *, irw: bool, q: float, sb: float, dt: float):
     """The sampled DPM with the force states appended (module docstring):
     (F, Gb the base column, Q, Hfull the voltage and deflection rows)."""
@@ -279,39 +254,24 @@ def _steady_gain(F, H, Q, R, *, n_modes: int, dt: float):
 def _lti_form(F, Gb, K, ImKH, Hfull, Db, *, nx: int, irw: bool, dt: float):
     """The filter with the prior as state, inputs [V, b], outputs on the
     posterior (force, tip deflection, force rate), and its prediction step."""
-    nz = F.shape[0]
-    E = np.zeros((2 + (1 if irw else 0), nz))
-    E[0, nx] = 1.0
-    E[1] = Hfull[1]
-    Eb = np.array([0.0, Db[1]] + ([0.0] if irw else []))
+    names = ("force", "tip_deflection") + (("force_rate",) if irw else ())
+    nz, k = F.shape[0], K[:, 0]
+    E, Eb = np.zeros((len(names), nz)), np.zeros(len(names))
+    E[0, nx], E[1], Eb[1] = 1.0, Hfull[1], Db[1]
     if irw:
         E[2, nx + 1] = 1.0
-    names = ("force", "tip_deflection") + (("force_rate",) if irw else ())
-    Af = F @ ImKH
-    Bf = np.column_stack([F @ K[:, 0], Gb - F @ K[:, 0] * Db[0]])
-    Cf = E @ ImKH
-    Df = np.column_stack([E @ K[:, 0], Eb - E @ K[:, 0] * Db[0]])
-    filt = DiscreteModel(Ad=Af, Bd=Bf, C=Cf, D=Df, dt=dt)
+    filt = DiscreteModel(Ad=F @ ImKH, Bd=np.column_stack([F @ k, Gb - F @ k * Db[0]]),
+                         C=E @ ImKH, D=np.column_stack([E @ k, Eb - E @ k * Db[0]]), dt=dt)
     pred = DiscreteModel(Ad=F, Bd=np.column_stack([np.zeros(nz), Gb]), C=E,
                          D=np.column_stack([np.zeros(len(names)), Eb]), dt=dt)
     return filt, pred, names
 
 
-def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, force_model, process_noise,
-            voltage_noise_density, base_noise_std, temperature, warn_nyquist,
-            default_hz) -> dict:
-    """The filter, its predictor, covariances, notes and info (module docstring)."""
-    dt, n_modes, base_input = check_design(sensor, dt, n_modes, base_input)
-    if force_model not in FORCE_MODELS:
-        raise EstimationError(f"force_model = {force_model!r} must be one of "
-                              f"{list(FORCE_MODELS)}")
-    bandwidth_hz = band_limit(bandwidth_hz, where="bandwidth_hz", dt=dt, default_hz=default_hz)
-    en, sb = _noise_levels(sensor, base_input, voltage_noise_density=voltage_noise_density,
-                           base_noise_std=base_noise_std, temperature=temperature)
-    plant = sensor_plant(sensor, n_modes=n_modes, base_input=base_input, dt=dt)
-    if warn_nyquist:
-        nyquist_warning(plant.omega, dt, model=f"DPM-{n_modes}")
+def _design(plant, *, n_modes, bandwidth_hz, force_model, process_noise, en, sb) -> dict:
+    """The filter, its predictor, covariances, notes and info (module docstring) on
+    ``plant``, with the V_o density ``en`` and the base noise per sample ``sb``."""
     dm = plant.discrete
+    dt = dm.dt
     nx = dm.Ad.shape[0]
     S = float(plant.continuous.dc_gain()[0, 0])  # V/N, exact static gain
     r_c = en ** 2 / 2.0
@@ -345,6 +305,6 @@ def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, force_model, proce
             "voltage_noise_density": en, "base_noise_std": sb, "force_std": fstd,
             "noise_only_std": noise_std, "static_sensitivity": S,
             "delay_s": low_frequency_delay(filt, plant.discrete)}
-    cov = {"F": F, "Q": Q, "H": H, "R": R[0, 0], "K": K, "P_prior": P, "i_force": nx}
+    cov = {"F": F, "Q": Q, "R": R[0, 0], "K": K, "ImKH": ImKH, "P_prior": P, "i_force": nx}
     return {"filt": filt, "pred": pred, "names": names, "notes": notes, "info": info,
             "cov": cov}
