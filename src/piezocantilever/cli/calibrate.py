@@ -58,17 +58,14 @@ def _read_data(args, units):
     """(static, frf, thermal) records of the files given, each read with its
     column mapping and units (None where not given)."""
     frf_names = frf_schema("base-voltage" if args.frf_kind == "auto" else args.frf_kind)
-    read = [(f, sch) for f, sch in ((args.static, STATIC), (args.frf, frf_names),
-                                    (args.thermal, THERMAL)) if f]
-    cols = dict(zip((sch.name for _, sch in read),
-                    file_columns(args, [sch for _, sch in read])))
-    static = read_static(args.static, units=units(STATIC), columns=cols[STATIC.name]) \
-        if args.static else None
-    frf = read_frf(args.frf, kind=args.frf_kind, units=units(frf_names),
-                   columns=cols[frf_names.name]) if args.frf else None
-    thermal = read_thermal(args.thermal, units=units(THERMAL), columns=cols[THERMAL.name],
-                           averages=args.thermal_averages) if args.thermal else None
-    return static, frf, thermal
+    files = ((args.static, STATIC, read_static, {}),
+             (args.frf, frf_names, read_frf, {"kind": args.frf_kind}),
+             (args.thermal, THERMAL, read_thermal, {"averages": args.thermal_averages}))
+    given = [f for f in files if f[0]]
+    cols = file_columns(args, [schema for _, schema, _, _ in given])
+    records = {schema.name: read(path, units=units(schema), columns=c, **kw)
+               for (path, schema, read, kw), c in zip(given, cols)}
+    return tuple(records.get(schema.name) for _, schema, _, _ in files)
 
 
 def _header(args, r) -> str:

@@ -259,8 +259,10 @@ def _write_batch(res, outs, folder, config, report) -> tuple[dict, list[str]]:
 
 def _done(args, doc, folder, names, text) -> int:
     """The run's JSON on stdout, or its summary (``text()``) and the files it wrote."""
-    return conclude(args, doc, text=lambda: (text(), print("\n".join(
-        f"wrote {Path(folder) / n}" for n in names))))
+    def summary():
+        text()
+        print("\n".join(f"wrote {Path(folder) / n}" for n in names))
+    return conclude(args, doc, text=summary)
 
 
 def _write_report(tx, target, batch, config) -> None:
