@@ -18,7 +18,8 @@ from typing import Any
 
 from .errors import ParameterError, shown
 
-__all__ = ["fmt", "number", "positive", "nonnegative", "integer", "below_nyquist", "band"]
+__all__ = ["fmt", "number", "positive", "nonnegative", "integer", "choice", "below_nyquist",
+           "band"]
 
 _PREFIXES = [(1e9, "G"), (1e6, "M"), (1e3, "k"), (1.0, ""), (1e-3, "m"), (1e-6, "u"),
              (1e-9, "n"), (1e-12, "p"), (1e-15, "f")]
@@ -90,6 +91,15 @@ def integer(value: Any, *, where: str, lo: int | None = None, hi: int | None = N
     if hi is not None and v > hi:
         raise error(f"{where} = {v} must be <= {hi}")
     return v
+
+
+def choice(value: Any, options, *, where: str, error=ParameterError):
+    """One of ``options``: "{where} = 'x' must be 'a', 'b' or 'c'"."""
+    if value not in options:
+        *head, last = (repr(o) for o in options)
+        raise error(f"{where} = {shown(value)} must be "
+                    + (f"{', '.join(head)} or {last}" if head else last))
+    return value
 
 
 def below_nyquist(freq: Any, dt: float, *, where: str, error=ParameterError) -> float:

@@ -7,9 +7,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from ..errors import LoopError, ParameterError
+from ..validation import choice, fmt, integer, nonnegative, number, positive
 
 __all__ = ["Acquisition", "Faults", "Numerics"]
 
@@ -32,17 +31,14 @@ class Acquisition:
     noise: bool = True  # False: noiseless sensors (both V_o and position)
 
     def __post_init__(self) -> None:
-        r = self.rate_hz
-        if isinstance(r, bool) or not (isinstance(r, (int, float)) and 1e3 <= r <= 1e6):
-            raise LoopError(f"acquisition.rate_hz = {r!r} Hz must lie in [1 kHz, 1 MHz]")
-        object.__setattr__(self, "rate_hz", float(r))
-        d = self.voltage_noise_density
-        if d is not None and not (math.isfinite(d) and d >= 0):
-            raise ParameterError(f"acquisition.voltage_noise_density = {d!r} V/sqrt(Hz) "
-                                 "must be >= 0 and finite")
-        if not (math.isfinite(self.voltage_lsb) and self.voltage_lsb >= 0):
-            raise ParameterError(f"acquisition.voltage_lsb = {self.voltage_lsb!r} V must be "
-                                 ">= 0 and finite")
+        r = number(self.rate_hz, where="acquisition.rate_hz", unit="Hz", error=LoopError)
+        if not 1e3 <= r <= 1e6:
+            raise LoopError(f"acquisition.rate_hz = {fmt(r, 'Hz')} must lie in [1 kHz, 1 MHz]")
+        object.__setattr__(self, "rate_hz", r)
+        if self.voltage_noise_density is not None:
+            nonnegative(self.voltage_noise_density, where="acquisition.voltage_noise_density",
+                        unit="V/sqrt(Hz)")
+        nonnegative(self.voltage_lsb, where="acquisition.voltage_lsb", unit="V")
 
 
 @dataclass(frozen=True)
@@ -67,11 +63,9 @@ class Faults:
                 raise ParameterError(f"faults.dropouts window ({a!r}, {b!r}) s must have "
                                      "0 <= start < stop")
         object.__setattr__(self, "dropouts", wins)
-        if self.dropout_sensor not in ("voltage", "position", "both"):
-            raise ParameterError(f"faults.dropout_sensor = {self.dropout_sensor!r} must be "
-                                 "'voltage', 'position' or 'both'")
-        if not (math.isfinite(self.noise_scale) and self.noise_scale >= 0):
-            raise ParameterError(f"faults.noise_scale = {self.noise_scale!r} must be >= 0")
+        choice(self.dropout_sensor, ("voltage", "position", "both"),
+               where="faults.dropout_sensor")
+        nonnegative(self.noise_scale, where="faults.noise_scale")
 
 
 @dataclass(frozen=True)
@@ -92,15 +86,9 @@ class Numerics:
 
     def __post_init__(self) -> None:
         for name in ("plant_modes", "estimator_modes"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise LoopError(f"numerics.{name} = {v!r} must be an integer >= 1")
-            object.__setattr__(self, name, int(v))
-        h = self.plant_step
-        if isinstance(h, bool) or not (isinstance(h, (int, float)) and math.isfinite(h)
-                                       and h > 0):
-            raise LoopError(f"numerics.plant_step = {h!r} s must be positive")
-        object.__setattr__(self, "plant_step", float(h))
-        if self.engine not in ("auto", "compiled", "python"):
-            raise LoopError(f"numerics.engine = {self.engine!r} must be 'auto', 'compiled' "
-                            "or 'python'")
+            object.__setattr__(self, name, integer(getattr(self, name), where=f"numerics.{name}",
+                                                   lo=1, error=LoopError))
+        object.__setattr__(self, "plant_step", positive(
+            self.plant_step, where="numerics.plant_step", unit="s", error=LoopError))
+        choice(self.engine, ("auto", "compiled", "python"), where="numerics.engine",
+               error=LoopError)

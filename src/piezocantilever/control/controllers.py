@@ -1,46 +1,25 @@
-"""Stage controllers and the desired-motion block of the force loop
-(paper section IV and Fig. 4, docs/theory.md sections 8.4-8.6, where the
-equations are derived).
+"""Stage controllers and the desired-motion block of the force loop (paper
+section IV and Fig. 4), as derived in docs/theory.md sections 8.4-8.6:
 
-Desired base motion (:class:`ForceReference`, section 8.4)
-    ``a_d = z_s0 + f_d / k_a + f_hat / k + z_I``: the desired force through
-    the assumed sample spring k_a, the tip deflection from the force
-    estimate (k = 3 EI / L^3, the lumped tip stiffness, as the paper does)
-    and our addition to Fig. 4, the slow integral
-    ``z_I' = omega_I (f_d - f_hat) / k_a`` that removes the static error of
-    an unknown surface drift or a wrong k_a (omega_I is the crossover of
-    this outer loop; it overshoots by about omega_I x step x rise time,
-    ``benchmarks/bench_loop.py --figures`` prints it). The feed-forward
-    velocity and acceleration are f_d' (1/k_a + 1/k) and f_d'' (1/k_a + 1/k).
-    a_d is clamped to the travel, and z_I frozen (anti-windup) while a_d or
-    the amplifier is clamped or the stage is more than ``tracking_tolerance``
-    from a_d.
-
-MRC-PE (:class:`MRCPE`, section 8.5)
-    Sliding-mode control with perturbation estimation (Elmali and Olgac,
-    Int. J. Control 56, 1992) on a'' = f_n(a, a') + b u + psi(t), with the
-    sliding variable s = e' + lambda e and a' and a'' from two cascaded
-    variable-structure observers (docs/theory.md section 7,
-    :class:`piezocantilever.estimation.observer.VariableStructureObserver`).
-    ``slope`` lambda [1/s] is the position-loop bandwidth (a few times below
-    the observers'); ``gain`` K [m/s^2] must exceed the bound of
-    |psi - psi_hat|; ``boundary`` Phi [m/s] is the boundary layer of sat(s / Phi),
-    |e| <= Phi / lambda at steady state, K/Phi below 1/(2 T) for a stable
-    sampled loop; ``b_hat`` [m/s^2/V] (default the stage's b): the law is the
-    time-delay form, stable for b_hat > b/2.
-
-PI (:class:`PI`, section 8.6)
-    ``u = kp (a_d - a_meas) + ki integral (a_d - a_meas) dt`` with
-    conditional integration, tuned fairly by :func:`tune_pi`: the widest
-    closed-loop bandwidth with gain margin >= 6 dB and phase margin >= 45 deg
-    on the discrete loop, by a grid over (kp, ki).
+- :class:`ForceReference`, the desired base motion
+  ``a_d = z_s0 + f_d / k_a + f_hat / k + z_I`` with the slow integral
+  ``z_I' = omega_I (f_d - f_hat) / k_a`` (our addition to Fig. 4), clamped to
+  the travel with anti-windup (section 8.4);
+- :class:`MRCPE`, sliding-mode control with perturbation estimation (Elmali
+  and Olgac, Int. J. Control 56, 1992), a time-delay law stable for
+  b_hat > b/2, its derivatives from two cascaded variable-structure
+  observers (section 7), designed by :func:`design_mrcpe` (section 8.5);
+- :class:`PI`, the commercial PI servo with conditional integration, tuned
+  fairly by :func:`tune_pi` (section 8.6).
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import warnings
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -90,7 +69,8 @@ class ObserverGains:
 
 @dataclass(frozen=True)
 class MRCPE:
-    """Sliding-mode control with perturbation estimation (module docstring)."""
+    """Sliding-mode control with perturbation estimation; the gains and what
+    they mean: docs/theory.md section 8.5."""
 
     slope: float  # lambda [1/s]
     gain: float  # K [m/s^2]
@@ -112,20 +92,28 @@ class MRCPE:
         """The loop kernel's :class:`~piezocantilever.kernels.loop.Controller`
         record for ``stage`` (``dt`` and ``integrator`` are unused: MRC-PE has
         its own observers and no integrator)."""
-        from ..kernels.loop import MRCPE as LAW, Controller
+        from ..kernels.loop import MRCPE as LAW
         b = stage.input_gain if self.b_hat is None else self.b_hat
-        return Controller(law=LAW, slope=float(self.slope), gain=float(self.gain),
-                          boundary=float(self.boundary), b_hat=float(b),
-                          damp=2 * stage.damping_ratio * stage.omega,
-                          omega_sq=stage.omega ** 2, kp=0.0, ki=0.0, integrator=0.0,
-                          position=self.position_observer.vso(),
-                          velocity=self.velocity_observer.vso())
+        return _record(stage, LAW, self.position_observer, self.velocity_observer,
+                       slope=self.slope, gain=self.gain, boundary=self.boundary, b_hat=b)
 
     def to_dict(self) -> dict:
         return {"name": self.name, "slope_per_s": self.slope, "gain_m_per_s2": self.gain,
                 "boundary_m_per_s": self.boundary, "b_hat": self.b_hat,
                 "position_observer": vars(self.position_observer),
                 "velocity_observer": vars(self.velocity_observer)}
+
+
+def _record(stage: Stage, law: int, position: ObserverGains, velocity: ObserverGains,
+            **gains):
+    """The :class:`~piezocantilever.kernels.loop.Controller` of ``law`` on
+    ``stage``: ``gains`` over the neutral values of the law that has none."""
+    from ..kernels.loop import Controller
+    values = dict(slope=0.0, gain=0.0, boundary=1.0, b_hat=1.0, kp=0.0, ki=0.0,
+                  integrator=0.0) | {k: float(v) for k, v in gains.items()}
+    return Controller(law=law, damp=2 * stage.damping_ratio * stage.omega,
+                      omega_sq=stage.omega ** 2, position=position.vso(),
+                      velocity=velocity.vso(), **values)
 
 
 def _stage_zoh(stage: Stage, dt: float):
@@ -199,7 +187,6 @@ def _noise_gain(stage, M, Bn, dt):
     return math.sqrt(max(P[0, 0], 0.0)) if np.isfinite(P[0, 0]) else math.inf
 
 
-_MRCPE_CACHE: dict = {}
 _SLOW_RADIUS = 0.995
 
 
@@ -211,74 +198,60 @@ def design_mrcpe(stage: Stage, *, dt: float, reject_hz: float = 10.0,
                  max_radius: float = 0.98, max_noise_gain: float = 1.0) -> MRCPE:
     """MRC-PE gains for ``stage`` at controller sample time ``dt`` [s].
 
-    A grid search on the linearised sampled loop (:func:`mrcpe_linear_loop`)
-    over the observer bandwidth omega_o (both observers, double pole,
-    omega_o dt in 0.1-0.8), the slope lambda (omega_o / 2 ... omega_o / 16),
-    the boundary-layer rate K/Phi (0.5-8 lambda) and b_hat (1-128 b). It
-    keeps the designs whose spectral radius is below ``max_radius`` and
-    whose rms position noise does not exceed ``max_noise_gain`` times the
-    sensor's, and picks the one that best rejects a drive disturbance
-    (hysteresis) at ``reject_hz``. The linear design fixes only K/Phi; the
-    boundary layer is then set to Phi = lambda x 50 nm, so that the loop is
-    linear (as designed) for position errors up to about 50 nm and, beyond,
-    reaches the sliding surface at the constant rate K (reaching time
-    |s(0)| / K, which a thin boundary layer makes long).
-    The observers' switching gains are k1 = 1 m/s^2 and 1e4 m/s^3, a few
-    times the accelerations and jerks of a 12 um stage driven at 10-100 Hz.
-
-    With a few-kHz stage, MRC-PE needs a controller rate of about 50 kHz or
-    more to be fast (``benchmarks/bench_loop.py --figures`` prints the
-    designs and their slowest time constants against the rate). When no
-    design meets the radius bound (the resonance close to the Nyquist
-    frequency) the search accepts spectral radius < 0.995 and warns
-    (:class:`SlowDesignWarning`); ParameterError only if even that fails.
+    The grid search of docs/theory.md section 8.5 on the linearised sampled
+    loop (:func:`mrcpe_linear_loop`): the designs of spectral radius below
+    ``max_radius`` and rms position noise at most ``max_noise_gain`` times
+    the sensor's, the best at rejecting a drive disturbance (hysteresis) at
+    ``reject_hz``; boundary layer Phi = lambda x 50 nm, observer switching
+    gains 1 m/s^2 and 1e4 m/s^3. A few-kHz stage needs about 50 kHz or more
+    for a fast loop (``benchmarks/bench_loop.py --figures``). When no design
+    meets the radius bound the search accepts spectral radius < 0.995 and
+    warns (:class:`SlowDesignWarning`); ParameterError only if even that fails.
     """
     positive(dt, where="mrcpe.dt", unit="s")
-    key = (stage.resonance_hz, stage.damping_ratio, stage.gain, float(dt), reject_hz,
-           max_radius, max_noise_gain)  # what the linear design depends on
-    if key in _MRCPE_CACHE:
-        return _MRCPE_CACHE[key]
+    # the linear design depends on these only
+    return _design_mrcpe(stage.resonance_hz, stage.damping_ratio, stage.gain, float(dt),
+                         reject_hz, max_radius, max_noise_gain)
+
+
+@lru_cache(maxsize=None)
+def _design_mrcpe(resonance_hz, damping_ratio, gain, dt, reject_hz, max_radius,
+                  max_noise_gain) -> MRCPE:
+    stage = Stage(resonance_hz=resonance_hz, damping_ratio=damping_ratio, gain=gain)
     zoh = _stage_zoh(stage, dt)
     candidates = []
-    for wof in (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8):
+    for wof, lamf, kf, bf in itertools.product(
+            (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8), (1 / 2, 1 / 3, 1 / 4, 1 / 6, 1 / 8, 1 / 12, 1 / 16),
+            (0.5, 1.0, 2.0, 4.0, 8.0), (1, 1.5, 2, 3, 4, 6, 8, 12, 16, 32, 64, 128)):
         wo = wof / dt
-        for lamf in (1 / 2, 1 / 3, 1 / 4, 1 / 6, 1 / 8, 1 / 12, 1 / 16):
-            lam = wo * lamf
-            for kf in (0.5, 1.0, 2.0, 4.0, 8.0):
-                for bf in (1, 1.5, 2, 3, 4, 6, 8, 12, 16, 32, 64, 128):
-                    phi = lam * 50e-9
-                    c = MRCPE(slope=lam, gain=kf * lam * phi, boundary=phi,
-                              position_observer=ObserverGains.from_bandwidth(wo, 1.0),
-                              velocity_observer=ObserverGains.from_bandwidth(wo, 1e4),
-                              b_hat=bf * stage.input_gain)
-                    M, Bn, Bd = mrcpe_linear_loop(stage, c, dt=dt, _zoh=zoh)
-                    rho, rej = _radius_and_rejection(M, Bd, dt, reject_hz)
-                    if rho < max_radius:
-                        candidates.append((rej, len(candidates), c, M, Bn))
-    best = None
+        lam = wo * lamf
+        phi = lam * 50e-9
+        c = MRCPE(slope=lam, gain=kf * lam * phi, boundary=phi,
+                  position_observer=ObserverGains.from_bandwidth(wo, 1.0),
+                  velocity_observer=ObserverGains.from_bandwidth(wo, 1e4),
+                  b_hat=bf * stage.input_gain)
+        M, Bn, Bd = mrcpe_linear_loop(stage, c, dt=dt, _zoh=zoh)
+        rho, rej = _radius_and_rejection(M, Bd, dt, reject_hz)
+        if rho < max_radius:
+            candidates.append((rej, len(candidates), c, M, Bn))
     for rej, _, c, M, Bn in sorted(candidates, key=lambda r: (r[0], r[1])):
         if _noise_gain(stage, M, Bn, dt) <= max_noise_gain:
-            best = (rej, c)
-            break
-    if best is None and max_radius < _SLOW_RADIUS:
-        # no fast design at this rate: accept a slow one, and say so
-        c = design_mrcpe(stage, dt=dt, reject_hz=reject_hz, max_radius=_SLOW_RADIUS,
-                         max_noise_gain=max_noise_gain)
-        M, _, _ = mrcpe_linear_loop(stage, c, dt=dt)
-        rho = float(np.max(np.abs(np.linalg.eigvals(M))))
-        warnings.warn(
-            f"MRC-PE at {1 / dt:.4g} Hz on a {stage.resonance_hz:.4g} Hz stage: no design "
-            f"reaches spectral radius < {max_radius}; using one with {rho:.4f} (slowest "
-            f"time constant {-dt / math.log(rho) * 1e3:.3g} ms). Sample faster for a fast "
-            "loop (>= 50 kHz for a few-kHz stage).", SlowDesignWarning, stacklevel=2)
-        _MRCPE_CACHE[key] = c
-        return c
-    if best is None:
+            return c
+    if max_radius >= _SLOW_RADIUS:
         raise ParameterError(
             f"no MRC-PE design is stable (spectral radius < {max_radius}) at dt = {dt!r} s "
-            f"for a stage resonance of {stage.resonance_hz!r} Hz; sample faster")
-    _MRCPE_CACHE[key] = best[1]
-    return best[1]
+            f"for a stage resonance of {resonance_hz!r} Hz; sample faster")
+    # no fast design at this rate: accept a slow one, and say so
+    c = _design_mrcpe(resonance_hz, damping_ratio, gain, dt, reject_hz, _SLOW_RADIUS,
+                      max_noise_gain)
+    M, _, _ = mrcpe_linear_loop(stage, c, dt=dt)
+    rho = float(np.max(np.abs(np.linalg.eigvals(M))))
+    warnings.warn(
+        f"MRC-PE at {1 / dt:.4g} Hz on a {resonance_hz:.4g} Hz stage: no design "
+        f"reaches spectral radius < {max_radius}; using one with {rho:.4f} (slowest "
+        f"time constant {-dt / math.log(rho) * 1e3:.3g} ms). Sample faster for a fast "
+        "loop (>= 50 kHz for a few-kHz stage).", SlowDesignWarning, stacklevel=3)
+    return c
 
 
 @dataclass(frozen=True)
@@ -299,12 +272,9 @@ class PI:
         record: kp, ki, the integrator's initial state [V], and the observers
         that give the recorded velocity and acceleration estimates
         (:func:`pi_observers`; the law does not use them)."""
-        from ..kernels.loop import PI as LAW, Controller
-        po, vo = pi_observers(dt)
-        return Controller(law=LAW, slope=0.0, gain=0.0, boundary=1.0, b_hat=1.0,
-                          damp=2 * stage.damping_ratio * stage.omega,
-                          omega_sq=stage.omega ** 2, kp=float(self.kp), ki=float(self.ki),
-                          integrator=float(integrator), position=po.vso(), velocity=vo.vso())
+        from ..kernels.loop import PI as LAW
+        return _record(stage, LAW, *pi_observers(dt), kp=self.kp, ki=self.ki,
+                       integrator=integrator)
 
     def to_dict(self) -> dict:
         return {"name": self.name, "kp_v_per_m": self.kp, "ki_v_per_m_s": self.ki}
@@ -350,35 +320,32 @@ def tune_pi(stage: Stage, *, dt: float, gain_margin_db: float = 6.0,
     C(z) = kp + ki dt z / (z - 1) (the integrator of :class:`PI`).
     """
     positive(dt, where="pi.dt", unit="s")
-    key = (stage.resonance_hz, stage.damping_ratio, stage.gain, float(dt), gain_margin_db,
-           phase_margin_deg)
-    if key in _PI_CACHE:
-        return _PI_CACHE[key]
+    return _tune_pi(stage.resonance_hz, stage.damping_ratio, stage.gain, float(dt),
+                    gain_margin_db, phase_margin_deg)
+
+
+@lru_cache(maxsize=None)
+def _tune_pi(resonance_hz, damping_ratio, gain, dt, gain_margin_db, phase_margin_deg) -> PI:
+    stage = Stage(resonance_hz=resonance_hz, damping_ratio=damping_ratio, gain=gain)
     w = np.geomspace(2 * math.pi * 1.0, math.pi / dt * 0.999, 4000)
     G = _stage_frequency_response(stage, dt, w)
     z = np.exp(1j * w * dt)
-    g = stage.gain
     best = None
-    for kp_frac in np.linspace(0.0, 0.8, 17):
-        for ki_frac in np.geomspace(0.02, 4.0, 80):
-            kp = kp_frac / g
-            ki = ki_frac * 2 * stage.damping_ratio * stage.omega / g
-            L = (kp + ki * dt * z / (z - 1)) * G / z
-            gm, pm = _margins(L)
-            if gm < gain_margin_db or pm < phase_margin_deg:
-                continue
-            T = np.abs(L / (1 + L))
-            below = np.flatnonzero(T < 1 / math.sqrt(2))
-            bw = w[below[0]] if below.size else w[-1]
-            if best is None or bw > best[0]:
-                best = (bw, kp, ki)
+    for kp_frac, ki_frac in itertools.product(np.linspace(0.0, 0.8, 17),
+                                              np.geomspace(0.02, 4.0, 80)):
+        kp = kp_frac / gain
+        ki = ki_frac * 2 * damping_ratio * stage.omega / gain
+        L = (kp + ki * dt * z / (z - 1)) * G / z
+        gm, pm = _margins(L)
+        if gm < gain_margin_db or pm < phase_margin_deg:
+            continue
+        below = np.flatnonzero(np.abs(L / (1 + L)) < 1 / math.sqrt(2))
+        bw = w[below[0]] if below.size else w[-1]
+        if best is None or bw > best[0]:
+            best = (bw, kp, ki)
     if best is None:
         raise ParameterError("no PI gains meet the requested margins on this stage")
-    _PI_CACHE[key] = PI(kp=float(best[1]), ki=float(best[2]))
-    return _PI_CACHE[key]
-
-
-_PI_CACHE: dict = {}
+    return PI(kp=float(best[1]), ki=float(best[2]))
 
 
 @dataclass(frozen=True)

@@ -5,12 +5,14 @@
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..kernels.modal import first_nonuniform
+from ..cluster import dask_client, usable_cores
 from ..errors import ParameterError
+from ..kernels.modal import first_nonuniform
 from ..results import Result
 from .simulate import (UNIFORM, SimulationResult, checked_inputs, output_rows, raise_time,
                        simulator, time_step)
@@ -126,32 +128,18 @@ def simulate_many(models, t, u, *, outputs=None, workers: int | None = None,
     (8, 1, 2000)
     """
     batch = _batch(models, t, u, outputs=outputs, out=out)
-    _check_count("workers", workers)
-    _check_count("records_per_task", records_per_task)
-    result = BatchSimulation(t=batch.t, y=batch.out, output_names=batch.names,
-                             output_units=batch.units,
-                             model_names=tuple(m.name for m in batch.models))
-    n_rec = len(batch.records)
-    if n_rec == 0:
-        return result
-    if scheduler is not None:
-        size = records_per_task or max(1, -(-n_rec // 16))
-        _many_on_dask(scheduler, batch.models, batch.t, batch.records, list(batch.names),
-                      batch.out, size)
-        return result
-    inputs = _record_inputs(batch)
-    if workers is None:
-        from ..cluster import usable_cores
-        workers = usable_cores()
-    workers = min(workers, n_rec)
-    size = records_per_task or max(1, -(-n_rec // (4 * workers)))
-    bad = _run_records(batch, inputs, workers, size)
-    for i, k in bad:
-        if i >= 0:
-            j = next(j for j, r in enumerate(inputs[i]) if not np.isfinite(r[k]))
-            raise ParameterError(f"record {i}: input {batch.models[i].input_names[j]!r} holds "
-                                 f"a non-finite value at sample {k} (t = {batch.t[k]!r} s)")
-    return result
+    for name, value in (("workers", workers), ("records_per_task", records_per_task)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int)
+                                  or value < 1):
+            raise ParameterError(f"{name} = {value!r} must be an integer >= 1")
+    if batch.records and scheduler is not None:
+        _many_on_dask(scheduler, batch, records_per_task
+                      or max(1, -(-len(batch.records) // 16)))
+    elif batch.records:
+        _run_records(batch, workers, records_per_task)
+    return BatchSimulation(t=batch.t, y=batch.out, output_names=batch.names,
+                           output_units=batch.units,
+                           model_names=tuple(m.name for m in batch.models))
 
 
 @dataclass(frozen=True)
@@ -174,12 +162,11 @@ def _batch(models, t, u, *, outputs, out) -> _Batch:
     tol = UNIFORM * dt
     if first_nonuniform(t, dt, tol) >= 0:
         raise_time(t, dt, tol)
-    if isinstance(u, np.ndarray) and u.ndim == 3 or isinstance(u, (list, tuple)):
-        records = list(u)
-    else:
+    if not (isinstance(u, np.ndarray) and u.ndim == 3 or isinstance(u, (list, tuple))):
         raise ParameterError(f"u must be an array of shape (n_records, n_inputs, n_time) or "
                              f"a sequence of records, got {type(u).__name__} of shape "
                              f"{np.shape(u)}")
+    records = list(u)
     model_of = _models_of(models, len(records))
     first = model_of[0] if model_of else _linear(models)
     rows = output_rows(first, outputs)
@@ -212,47 +199,43 @@ def _models_of(models, n_rec: int) -> list:
     return lin
 
 
-def _check_count(name: str, value) -> None:
-    if value is not None and (isinstance(value, bool) or not isinstance(value, int)
-                              or value < 1):
-        raise ParameterError(f"{name} = {value!r} must be an integer >= 1")
-
-
-def _record_inputs(batch: _Batch) -> list:
-    """Each record's inputs as :func:`~.simulate.checked_inputs` gives them."""
+def _run_records(batch: _Batch, workers: int | None, size: int | None) -> None:
+    """Run every record on ``workers`` threads (default: the usable cores),
+    ``size`` records a task (default: four tasks a worker, so that threads
+    finishing early pick up more). One simulator per distinct model; each
+    record runs a fresh copy of it."""
     inputs = []
     for i, r in enumerate(batch.records):
         try:
             inputs.append(checked_inputs(r, batch.models[i].n_inputs, len(batch.t)))
         except ParameterError as exc:
             raise ParameterError(f"record {i}: {exc}") from None
-    return inputs
-
-
-def _run_records(batch: _Batch, inputs: list, workers: int, size: int) -> list:
-    """Run every record on ``workers`` threads, ``size`` records a task; returns
-    (record, sample) of a non-finite input for each task, (-1, -1) if none.
-    One simulator per distinct model; each record runs a fresh copy of it."""
     templates = {}
     for m in batch.models:
         if id(m) not in templates:
             templates[id(m)] = simulator(m, batch.dt, [m.output_index(nm) for nm in batch.names])
-    sims = [templates[id(m)] for m in batch.models]
 
     def run(lo: int, hi: int) -> tuple[int, int]:
         for i in range(lo, hi):
-            bad, _ = sims[i].fresh().advance(inputs[i], batch.out[i])
+            bad, _ = templates[id(batch.models[i])].fresh().advance(inputs[i], batch.out[i])
             if bad >= 0:
                 return i, bad
         return -1, -1
 
     n_rec = len(inputs)
+    workers = min(workers or usable_cores(), n_rec)
+    size = size or max(1, -(-n_rec // (4 * workers)))
     spans = [(lo, min(n_rec, lo + size)) for lo in range(0, n_rec, size)]
     if workers == 1:
-        return [run(lo, hi) for lo, hi in spans]
-    from concurrent.futures import ThreadPoolExecutor
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(lambda span: run(*span), spans))
+        bad = [run(lo, hi) for lo, hi in spans]
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            bad = list(pool.map(lambda span: run(*span), spans))
+    for i, k in bad:
+        if i >= 0:
+            j = next(j for j, r in enumerate(inputs[i]) if not np.isfinite(r[k]))
+            raise ParameterError(f"record {i}: input {batch.models[i].input_names[j]!r} holds "
+                                 f"a non-finite value at sample {k} (t = {batch.t[k]!r} s)")
 
 
 def _many_piece(models, t, records, outputs):
@@ -260,11 +243,11 @@ def _many_piece(models, t, records, outputs):
     return simulate_many(list(models), t, list(records), outputs=outputs).y
 
 
-def _many_on_dask(scheduler, models, t, records, outputs, out, size) -> None:
-    from ..cluster import dask_client
+def _many_on_dask(scheduler, batch: _Batch, size: int) -> None:
+    records, models, out = batch.records, batch.models, batch.out
     with dask_client(scheduler, what="simulate_many") as (_, client):
         spans = [(lo, min(len(records), lo + size)) for lo in range(0, len(records), size)]
-        futures = [client.submit(_many_piece, models[lo:hi], t, records[lo:hi], outputs,
-                                 pure=False) for lo, hi in spans]
+        futures = [client.submit(_many_piece, models[lo:hi], batch.t, records[lo:hi],
+                                 list(batch.names), pure=False) for lo, hi in spans]
         for (lo, hi), part in zip(spans, client.gather(futures)):
             out[lo:hi] = part

@@ -1,11 +1,7 @@
 """Time simulation of cantilever models by exact zero-order-hold
-discretisation (no adaptive ODE solver).
-
-The discrete system x[k+1] = Ad x[k] + Bd u[k] is run in its modal
-coordinates: Ad = V diag(mu) V^{-1}, each modal coordinate a first-order
-recursion z[k+1] = mu z[k] + (V^{-1} Bd u)[k], in a compiled loop
-(:mod:`piezocantilever.kernels`). When V is ill-conditioned (nearly
-coincident modes) the dense recursion runs instead (docs/theory.md section 10).
+discretisation (no adaptive ODE solver): x[k+1] = Ad x[k] + Bd u[k] run in
+its modal coordinates by a compiled loop (:mod:`piezocantilever.kernels`),
+or densely when the modal basis is ill-conditioned (docs/theory.md section 10).
 """
 
 from __future__ import annotations
@@ -81,14 +77,12 @@ class SimulationResult(Result):
         """The run's facts: model, samples, sample time, and each output's
         final value and largest magnitude, in SI units."""
         n = len(self.t)
-        dt = float(self.t[1] - self.t[0]) if n > 1 else None
-        units = dict(zip(self.output_names, self.output_units or ("",) * len(self.output_names)))
-        outputs = {}
-        for i, name in enumerate(self.output_names):
-            y = self.y[i]
-            outputs[name] = {"unit": units[name], "final": float(y[-1]) if n else None,
-                             "max_abs": float(np.max(np.abs(y))) if n else None}
-        return {"model": self.model_name, "n_samples": n, "sample_time_s": dt,
+        units = self.output_units or ("",) * len(self.output_names)
+        outputs = {name: {"unit": unit, "final": float(y[-1]) if n else None,
+                          "max_abs": float(np.max(np.abs(y))) if n else None}
+                   for name, unit, y in zip(self.output_names, units, self.y)}
+        return {"model": self.model_name, "n_samples": n,
+                "sample_time_s": float(self.t[1] - self.t[0]) if n > 1 else None,
                 "duration_s": float(self.t[-1] - self.t[0]) if n else 0.0,
                 "inputs": [name for name, v in zip(self.input_names, self.inputs)
                            if v is not None], "outputs": outputs}
@@ -280,27 +274,23 @@ def simulate(model, t, *, force=None, base_acceleration=None, outputs=None, x0=N
     given = {}
     for name, v in (("base_acceleration", base_acceleration), ("force", force)):
         if v is not None:
-            v = np.asarray(v, dtype=float)
-            if v.ndim == 0:
-                v = np.full(n, float(v))
+            v = np.full(n, float(v)) if np.ndim(v) == 0 else np.asarray(v, dtype=float)
             if v.shape != (n,):
                 raise ParameterError(f"{name} has shape {v.shape}, expected ({n},) like "
                                      "the time vector")
             given[name] = v
+    zeros = np.zeros(n)
     if not given:  # the free response: one zero input keeps the loop's shapes
-        given["force"] = np.zeros(n)
+        given["force"] = zeros
     if outputs is not None and not isinstance(outputs, str):
         outputs = [model.output_key(o) for o in outputs]
-    want_states = return_states or field_points is not None
-    sub = real.select(inputs=list(given))
-    res = simulate_linear(sub, t, list(given.values()), outputs=outputs, x0=x0,
-                          return_states=want_states, out=out)
-    extra = {}
-    if field_points is not None:
-        f = given.get("force") if force is not None else np.zeros(n)
-        extra["w_field"] = model.deflection_field(field_points, res.x, f)
-    inputs = (given.get("base_acceleration"), given.get("force") if force is not None else None)
-    return SimulationResult(t=res.t, y=res.y, inputs=inputs,
+    res = simulate_linear(real.select(inputs=list(given)), t, list(given.values()),
+                          outputs=outputs, x0=x0, out=out,
+                          return_states=return_states or field_points is not None)
+    extra = {} if field_points is None else {"w_field": model.deflection_field(
+        field_points, res.x, given.get("force", zeros))}
+    return SimulationResult(t=res.t, y=res.y, inputs=(given.get("base_acceleration"),
+                                                      force if force is None else given["force"]),
                             x=res.x if return_states else None,
                             output_names=res.output_names, input_names=real.input_names,
                             output_units=res.output_units, input_units=real.input_units,
