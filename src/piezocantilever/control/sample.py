@@ -37,14 +37,19 @@ class Sample:
     """Interface of a sample model (subclasses are frozen dataclasses).
 
     A built-in law (``code`` below :data:`CALLABLE`) gives the compiled loop
-    its two numbers (:meth:`parameters`); ``_keys`` names the fields of
-    :meth:`to_dict`. The defaults below are those of a linear law of
-    ``stiffness`` k_s.
+    its two numbers (:meth:`parameters`); ``_keys`` holds (field, key of
+    :meth:`to_dict`, SI unit: checked positive unless None). The defaults
+    below are those of a linear law of ``stiffness`` k_s.
     """
 
     code: int = CALLABLE
     name: str = "sample"
-    _keys: tuple = ()  # (field, to_dict key)
+    _keys: tuple = ()
+
+    def __post_init__(self) -> None:
+        for f, _, unit in self._keys:
+            if unit is not None:
+                positive(getattr(self, f), where=f"sample {f}", unit=unit)
 
     def force(self, indentation, rate=0.0):
         """Contact force f >= 0 [N] at indentation d [m] and its rate d' [m/s]."""
@@ -85,7 +90,7 @@ class Sample:
         return scipy.optimize.brentq(g, 0.0, hi, xtol=1e-18, rtol=1e-13)
 
     def to_dict(self) -> dict:
-        return {"kind": self.name, **{key: getattr(self, f) for f, key in self._keys}}
+        return {"kind": self.name, **{key: getattr(self, f) for f, key, _ in self._keys}}
 
 
 @dataclass(frozen=True)
@@ -96,17 +101,10 @@ class Spring(Sample):
 
     code = SPRING
     name = "spring"
-    _keys = (("stiffness", "stiffness_n_per_m"),)
-
-    def __post_init__(self) -> None:
-        positive(self.stiffness, where="sample stiffness", unit="N/m")
-
-    @property
-    def law(self) -> contact.Spring:
-        return contact.Spring()
+    _keys = (("stiffness", "stiffness_n_per_m", "N/m"),)
 
     def force(self, indentation, rate=0.0):
-        return self.law.force(indentation, self.stiffness)
+        return contact.Spring().force(indentation, self.stiffness)
 
     def parameters(self) -> np.ndarray:
         return np.array([self.stiffness, 0.0])
@@ -125,11 +123,8 @@ class KelvinVoigt(Sample):
 
     code = KELVIN_VOIGT
     name = "kelvin-voigt"
-    _keys = (("stiffness", "stiffness_n_per_m"), ("damping", "damping_n_s_per_m"))
-
-    def __post_init__(self) -> None:
-        positive(self.stiffness, where="sample stiffness", unit="N/m")
-        positive(self.damping, where="sample damping", unit="N s/m")
+    _keys = (("stiffness", "stiffness_n_per_m", "N/m"),
+             ("damping", "damping_n_s_per_m", "N s/m"))
 
     def force(self, indentation, rate=0.0):
         return contact.kelvin_voigt_force(indentation, rate, self.stiffness, self.damping)
@@ -140,34 +135,24 @@ class KelvinVoigt(Sample):
 
 @dataclass(frozen=True)
 class Hertz(Sample):
-    """Hertz sphere-on-flat contact: f = (4/3) E* sqrt(R) max(d, 0)^(3/2).
-
-    E* is the effective modulus 1/E* = (1 - nu_1^2)/E_1 + (1 - nu_2^2)/E_2
-    (Johnson, Contact Mechanics, 1985, section 4.2) and R the tip radius.
-    """
+    """Hertz sphere-on-flat contact: f = (4/3) E* sqrt(R) max(d, 0)^(3/2)
+    (:class:`piezocantilever.contact.Hertz`), E* the effective modulus and R
+    the tip radius."""
 
     modulus: float  # E* [Pa]
     tip_radius: float  # R [m]
 
     code = HERTZ
     name = "hertz"
-    _keys = (("modulus", "modulus_pa"), ("tip_radius", "tip_radius_m"))
-
-    def __post_init__(self) -> None:
-        positive(self.modulus, where="sample modulus", unit="Pa")
-        positive(self.tip_radius, where="sample tip_radius", unit="m")
-
-    @property
-    def law(self) -> contact.Hertz:
-        return contact.Hertz(tip_radius=self.tip_radius)
+    _keys = (("modulus", "modulus_pa", "Pa"), ("tip_radius", "tip_radius_m", "m"))
 
     @property
     def coefficient(self) -> float:
         """(4/3) E* sqrt(R) [N/m^1.5]."""
-        return self.law.coefficient(self.modulus)
+        return contact.Hertz(tip_radius=self.tip_radius).coefficient(self.modulus)
 
     def force(self, indentation, rate=0.0):
-        return self.law.force(indentation, self.modulus)
+        return contact.Hertz(tip_radius=self.tip_radius).force(indentation, self.modulus)
 
     def parameters(self) -> np.ndarray:
         return np.array([self.coefficient, 0.0])
@@ -196,7 +181,7 @@ class CallableSample(Sample):
 
     code = CALLABLE
     name = "callable"
-    _keys = (("label", "label"),)
+    _keys = (("label", "label", None),)
 
     def __post_init__(self) -> None:
         if not callable(self.function):
@@ -241,24 +226,20 @@ class Surface:
 
 def parse_sample(spec: str, *, name: str = "--sample") -> Sample:
     """``spring:K``, ``kelvin-voigt:K:C`` or ``hertz:E_STAR:RADIUS`` (SI)."""
-    parts = [p.strip() for p in str(spec).split(":")]
-    kind = parts[0]
-    if kind not in _KINDS:
+    kind, *parts = [p.strip() for p in str(spec).split(":")]
+    cls = dict(zip(SAMPLE_KINDS, (Spring, KelvinVoigt, Hertz))).get(kind)
+    if cls is None:
         raise ParameterError(f"{name} = {spec!r}: unknown sample kind {kind!r}; expected "
                              f"one of {', '.join(SAMPLE_KINDS)}")
-    cls, arity = _KINDS[kind]
-    if len(parts) - 1 != arity:
-        raise ParameterError(f"{name} = {spec!r}: {kind} takes {arity} numbers, "
-                             f"got {len(parts) - 1}")
+    if len(parts) != len(cls._keys):
+        raise ParameterError(f"{name} = {spec!r}: {kind} takes {len(cls._keys)} numbers, "
+                             f"got {len(parts)}")
     try:
-        args = [float(p) for p in parts[1:]]
+        args = [float(p) for p in parts]
     except ValueError:
         raise ParameterError(f"{name} = {spec!r}: arguments must be numbers in SI units") \
             from None
     return cls(*args)
-
-
-_KINDS = {"spring": (Spring, 1), "kelvin-voigt": (KelvinVoigt, 2), "hertz": (Hertz, 2)}
 
 
 def parse_drift(spec: str | None, *, duration: float) -> Signal | None:

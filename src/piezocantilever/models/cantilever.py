@@ -83,11 +83,12 @@ class CantileverModel:
         [per m/s^2]; ``output`` is ``"voltage"`` [V], ``"tip-deflection"`` [m]
         or ``"w@x"``.
         """
-        rz = self.realization
-        i = input_column(input)
-        o = rz.output_index(output_key(output))
-        f = check_frequencies(self.sensor, freq_hz)
-        return rz.frequency_response(f)[o, i, :]
+        o, i = self._channel(input, output)
+        return self.realization.frequency_response(check_frequencies(self.sensor, freq_hz))[o, i]
+
+    def _channel(self, input: str, output: str) -> tuple[int, int]:
+        """(output row, input column) of a channel in :attr:`realization`."""
+        return self.realization.output_index(output_key(output)), input_column(input)
 
     def sensitivity(self, *, input: str = "force", output: str = "voltage") -> float:
         """The model's static output per unit constant input (channels as in
@@ -95,17 +96,14 @@ class CantileverModel:
         classical DPM-n and the LPM it differs from the exact C_pz D2
         (:func:`piezocantilever.readout.static_sensitivity`) that the
         static-correction form reproduces."""
-        rz = self.realization
-        return float(rz.dc_gain()[rz.output_index(output_key(output)), input_column(input)])
+        return float(self.realization.dc_gain()[self._channel(input, output)])
 
     def zeros(self, *, input: str = "force", output: str = "voltage") -> np.ndarray:
-        """Transmission zeros [rad/s] of one input-output channel, sorted by |z|.
-
-        Finite generalised eigenvalues of the Rosenbrock pencil
-        [[A, B], [C, D]] - s [[I, 0], [0, 0]].
-        """
+        """Transmission zeros [rad/s] of one input-output channel, sorted by |z|:
+        the finite generalised eigenvalues of the Rosenbrock pencil,
+        balanced first (docs/theory.md section 3.6)."""
         rz = self.realization
-        i, o = input_column(input), rz.output_index(output_key(output))
+        o, i = self._channel(input, output)
         return _siso_zeros(rz.A, rz.B[:, [i]], rz.C[[o]], rz.D[[o]][:, [i]])
 
     def is_minimum_phase(self, **channel) -> bool:
@@ -140,14 +138,10 @@ class CantileverModel:
 
 
 def _siso_zeros(A, B, C, D) -> np.ndarray:
-    """Finite zeros of a SISO state-space model, sorted by magnitude [rad/s].
-
-    The modal states span many decades (q and q' differ by omega_i), which
-    makes the Rosenbrock pencil ill-conditioned; it is first balanced by a
-    diagonal similarity (``scipy.linalg.matrix_balance``), rescaled in time
-    by the largest pole and in B, C to unit norm, none of which moves the
-    zeros except the known time scale.
-    """
+    """Finite zeros of a SISO state-space model, sorted by magnitude [rad/s]:
+    the Rosenbrock pencil balanced (``scipy.linalg.matrix_balance``), rescaled
+    in time by the largest pole and in B, C to unit norm (docs/theory.md
+    section 3.6)."""
     n = A.shape[0]
     Ab, T = scipy.linalg.matrix_balance(A, permute=False, separate=False)
     t = np.diag(T)
@@ -164,33 +158,12 @@ def _siso_zeros(A, B, C, D) -> np.ndarray:
     return z[np.argsort(np.abs(z))]
 
 
-def _modal_A(omega: np.ndarray, zeta: np.ndarray) -> np.ndarray:
-    n = len(omega)
-    A = np.zeros((2 * n, 2 * n))
-    A[:n, n:] = np.eye(n)
-    A[n:, :n] = -np.diag(omega ** 2)
-    A[n:, n:] = -np.diag(2 * zeta * omega)
-    return A
-
-
 def dpm(sensor: Sensor, n_modes: int, *, form: str = "static-correction",
         points=(), base_correction: bool = False, fluid_method: str = "auto") -> CantileverModel:
-    """The assumed-modes model DPM-n (docs/theory.md section 3, paper eqs. 1-12).
-
-    Classical form, w = sum phi_i q_i::
-
-        q_i'' + 2 zeta_i omega_i q_i' + omega_i^2 q_i = -Gamma_i S'' + phi_i(L) f
-        Y = sum a_i q_i
-
-    Static-correction form, w = g f + sum phi_i q_i, psi_i = phi_i(L) / omega_i^2::
-
-        q_i'' + 2 zeta_i omega_i q_i' + omega_i^2 q_i
-            = -Gamma_i S'' - psi_i f'' - 2 zeta_i omega_i psi_i f'
-        Y = sum a_i q_i + D2 f
-
-    with Gamma_i = int m phi_i + m_t phi_i(L), a_i = phi_i'(L2) - phi_i'(L1),
-    D2 = g'(L2) - g'(L1), and V_o = C_pz Y (docs/theory.md section 4); the
-    coefficients are those of :func:`modal_coefficients`.
+    """The assumed-modes model DPM-n (paper eqs. 1-12), in the classical
+    (docs/theory.md section 3.2) or the static-correction form (section 3.3),
+    with the two-input realisation of section 3.4; coefficients from
+    :func:`modal_coefficients`, V_o = C_pz Y (section 4).
 
     Parameters
     ----------
@@ -202,12 +175,11 @@ def dpm(sensor: Sensor, n_modes: int, *, form: str = "static-correction",
     points : sequence of float
         Extra positions x [m] at which w(x) is an output.
     base_correction : bool
-        Also add the static residual of the base-acceleration input, the
-        static flexibility of the modes left out (docs/theory.md section 3,
-        D_res,S = Y_static,S - sum a_i (-Gamma_i) / omega_i^2, and likewise for
-        w_L and w(x)): a feedthrough of S'' in both realisations, which makes
-        the S'' channels exact statically for every n too. Off by default,
-        so that the forms are exactly those of docs/theory.md section 3.
+        Also add the static residual of the base-acceleration input
+        D_res,S (section 3.4), and likewise for w_L and w(x): a feedthrough
+        of S'' in both realisations that makes the S'' channels exact
+        statically for every n too. Off by default, so that the forms are
+        exactly those of section 3.
     fluid_method : {"auto", "rational", "frozen"}
         How the sensor's fluid loads the modes (docs/theory.md section 16.4,
         :mod:`piezocantilever.models.fluid_loading`); unused in vacuum. In a
@@ -227,43 +199,38 @@ def dpm(sensor: Sensor, n_modes: int, *, form: str = "static-correction",
     if not isinstance(base_correction, bool):
         raise ParameterError(f"base_correction = {base_correction!r} must be True or False")
     mc = modal_coefficients(sensor, n_modes, points=points)
-    if not sensor.fluid.is_vacuum:
-        return _fluid_dpm(mc, form=form, base_correction=base_correction, method=fluid_method)
     n = mc.n_modes
-    omega, zeta, psi = mc.omega, mc.zeta, mc.psi
-    A = _modal_A(omega, zeta)
-    Cq = mc.output_coefficients
-    C = np.hstack([Cq, np.zeros_like(Cq)])
-    # two-input realisation: classical states eta, residual feedthrough
-    B2 = np.zeros((2 * n, 2))
-    B2[n:, 0] = -mc.participation
-    B2[n:, 1] = mc.tip
-    D2m = _feedthrough(mc, form, base_correction)
-    B4 = np.zeros((2 * n, 4))
-    D4 = np.zeros((C.shape[0], 4))
-    B4[n:, 0] = -mc.participation
-    D4[:, 0] = D2m[:, 0]
-    if form == "classical":
-        B4[n:, 1] = mc.tip
-    else:
-        B4[n:, 2] = -2 * zeta * omega * psi
-        B4[n:, 3] = -psi
-        D4[:, 1] = mc.static_per_force
-    return _dpm_model(mc, form, A, C, (B2, D2m), (B4, D4), _modal_states(n))
-
-
-def _feedthrough(mc, form: str, base_correction: bool) -> np.ndarray:
-    """D of the two-input realisation: the static residuals of the modes left out."""
-    D = np.zeros((len(mc.static_per_force), 2))
+    states = tuple(f"q{i + 1}" for i in range(n)) + tuple(f"q{i + 1}_dot" for i in range(n))
+    # D of the two-input realisation: the static residuals of the modes left out
+    D2 = np.zeros((len(mc.static_per_force), 2))
     if base_correction:
-        D[:, 0] = mc.base_residual
+        D2[:, 0] = mc.base_residual
     if form == "static-correction":
-        D[:, 1] = mc.force_residual
-    return D
-
-
-def _modal_states(n: int) -> tuple:
-    return tuple(f"q{i + 1}" for i in range(n)) + tuple(f"q{i + 1}_dot" for i in range(n))
+        D2[:, 1] = mc.force_residual
+    if sensor.fluid.is_vacuum:
+        A = np.block([[np.zeros((n, n)), np.eye(n)],
+                      [-np.diag(mc.omega ** 2), -np.diag(2 * mc.zeta * mc.omega)]])
+        B2 = np.zeros((2 * n, 2))
+        B2[n:] = np.column_stack([-mc.participation, mc.tip])
+        B4, D4 = np.zeros((2 * n, 4)), np.zeros((len(D2), 4))
+        B4[n:, 0], D4[:, 0] = -mc.participation, D2[:, 0]
+        if form == "classical":
+            B4[n:, 1] = mc.tip
+        else:
+            B4[n:, 2] = -2 * mc.zeta * mc.omega * mc.psi
+            B4[n:, 3] = -mc.psi
+            D4[:, 1] = mc.static_per_force
+    else:  # the fluid-loaded plant, the vacuum outputs and static residuals
+        loading = fluid_loading(mc, method=fluid_method)
+        A, B2 = fluid_modal_matrices(mc, loading)
+        B4, D4 = np.hstack([B2, np.zeros_like(B2)]), np.hstack([D2, np.zeros_like(D2)])
+        states += tuple(f"q{i + 1}_fluid{k + 1}" for i, fit in enumerate(loading.fits)
+                        for k in range(len(fit.poles)))
+    Cq = mc.output_coefficients
+    C = np.hstack([Cq, np.zeros((Cq.shape[0], A.shape[0] - n))])
+    label = f"DPM-{n}" + ("" if form == "classical" else "-sc")
+    return _model(sensor, "dpm", form, n, mc.points, A, C, (B2, D2), (B4, D4), states, label,
+                  mc)
 
 
 def _model(sensor, kind, form, n, pts, A, C, two, four, states, label, mc=None):
@@ -280,55 +247,21 @@ def _model(sensor, kind, form, n, pts, A, C, two, four, states, label, mc=None):
                            modes=None if mc is None else mc.modes, coefficients=mc)
 
 
-def _dpm_model(mc, form, A, C, two, four, states) -> CantileverModel:
-    label = f"DPM-{mc.n_modes}" + ("" if form == "classical" else "-sc")
-    return _model(mc.sensor, "dpm", form, mc.n_modes, mc.points, A, C, two, four, states,
-                  label, mc)
-
-
-def _fluid_dpm(mc: ModalCoefficients, *, form: str, base_correction: bool,
-               method: str) -> CantileverModel:
-    """DPM-n in the sensor's fluid: the modal plant of
-    :func:`~piezocantilever.models.fluid_loading.fluid_modal_matrices`, the
-    vacuum output coefficients and static residuals (the fluid has no static load)."""
-    loading = fluid_loading(mc, method=method)
-    A, B2 = fluid_modal_matrices(mc, loading)
-    n = mc.n_modes
-    Cq = mc.output_coefficients
-    C = np.hstack([Cq, np.zeros((Cq.shape[0], A.shape[0] - n))])
-    D2m = _feedthrough(mc, form, base_correction)
-    states = _modal_states(n) + tuple(f"q{i + 1}_fluid{k + 1}"
-                                      for i, fit in enumerate(loading.fits)
-                                      for k in range(len(fit.poles)))
-    zeros = np.zeros((A.shape[0], 2)), np.zeros((C.shape[0], 2))
-    return _dpm_model(mc, form, A, C, (B2, D2m),
-                      (np.hstack([B2, zeros[0]]), np.hstack([D2m, zeros[1]])), states)
-
-
 def lumped_sensitivity(sensor: Sensor) -> float:
-    """The LPM's static sensitivity C_pz L (L2 - L1) / EI [V/N] (docs/theory.md section 5).
-
-    The LPM takes the surface stress as uniform over the resistor and equal
-    to its root value for a tip load: Y = (F L / EI)(L2 - L1). Against the
-    exact C_pz D2 it is too high by 2L / (2L - L1 - L2).
-    """
+    """The LPM's static sensitivity C_pz L (L2 - L1) / EI [V/N], too high
+    against the exact C_pz D2 by 2L / (2L - L1 - L2) (docs/theory.md section 5.2)."""
     pr = sensor.piezoresistor
     return float(voltage_per_slope(sensor) * sensor.cantilever.length * pr.length
                  / sensor.bending_stiffness)
 
 
 def lpm(sensor: Sensor, *, points=()) -> CantileverModel:
-    """The lumped-parameter model the paper compares against (docs/theory.md section 5).
-
-    ``m_eff w_L'' + c w_L' + k w_L = f - m_b S''`` with k = 3 EI / L^3,
-    m_eff = k / omega_1^2 (omega_1 with the tip mass), c = m_eff omega_1 / Q_1,
-    m_b = 3 m L / 8 + m_t. The surface stress is taken as uniform over the
-    resistor and equal to its root value for the tip load k w_L:
-    Y_LPM = (k w_L L / EI)(L2 - L1). The deflection elsewhere is the static
-    shape scaled to w_L: w(x) = w_L g(x) / g(L).
-    In a fluid (docs/theory.md section 16.4) omega_1 and Q_1 are Sader's
-    omega_R and combined Q of mode 1, and the base load carries the added
-    mass per length (pi/4) rho_f b^2 Re Gamma(omega_R) with the beam's.
+    """The lumped-parameter model the paper compares against (docs/theory.md
+    section 5.1): ``m_eff w_L'' + c w_L' + k w_L = f - m_b S''``, its readout
+    :func:`lumped_sensitivity` (section 5.2), w(x) = w_L g(x) / g(L). In a
+    fluid (section 16.4) omega_1 and Q_1 are Sader's omega_R and combined Q
+    of mode 1, and the base load carries the added mass per length
+    (pi/4) rho_f b^2 Re Gamma(omega_R) with the beam's.
     """
     pts = check_points(sensor, points)
     k = sensor.stiffness
@@ -385,12 +318,12 @@ def exact_frequency_response(sensor: Sensor, freq_hz, *, input: str = "force",
 
     Same channels and units as :meth:`CantileverModel.frequency_response`.
     """
-    i = input_column(input)
+    force = input_column(input) == 1
     out = output_key(output)
     pts = [float(out[2:])] if out.startswith("w@") else None
     r = exact_response(sensor, freq_hz, loss_factor=loss_factor, points=pts)
     if out == "voltage":
-        return voltage_per_slope(sensor) * (r.slope_f if i == 1 else r.slope_s)
+        return voltage_per_slope(sensor) * (r.slope_f if force else r.slope_s)
     if out == "tip_deflection":
-        return r.tip_f if i == 1 else r.tip_s
-    return (r.w_f if i == 1 else r.w_s)[0]
+        return r.tip_f if force else r.tip_s
+    return (r.w_f if force else r.w_s)[0]
