@@ -118,9 +118,11 @@ def exact_transfer(sensor: Sensor, s, *, loss_factor: float = 0.0, points=None,
     small = np.abs(lam) <= _SWITCH
     for branch, idx in ((_krylov, np.nonzero(small)[0]), (_bounded, np.nonzero(~small)[0])):
         if len(idx):
-            m_ = m[idx] if np.ndim(m) else m
-            s_, t_, w_ = branch(beta[idx], w2[idx], EI, m_, mt, L, L1, L2, pts)
-            slope[idx], tip[idx], w[:, idx] = s_, t_, w_
+            deflection, slope_at = branch(beta[idx], w2[idx], EI, m[idx] if np.ndim(m) else m,
+                                          mt, L)
+            slope[idx], tip[idx] = slope_at(L2) - slope_at(L1), deflection(L)
+            for p, x in enumerate(pts):
+                w[p, idx] = deflection(x)
     freq = s / (2j * np.pi) if _freq_hz is None else _freq_hz
     return ExactResponse(freq_hz=freq, slope_f=slope[:, 0], slope_s=slope[:, 1],
                          tip_f=tip[:, 0], tip_s=tip[:, 1], points=pts,
@@ -139,8 +141,9 @@ def _fluid_mass(sensor: Sensor, s: np.ndarray) -> np.ndarray:
     return out
 
 
-def _krylov(beta, w2, EI, m, mt, L, L1, L2, pts):
-    """Low-frequency branch with series Krylov-Duncan functions."""
+def _krylov(beta, w2, EI, m, mt, L):
+    """Low-frequency branch with series Krylov-Duncan functions: the
+    deflection and slope functions of x, each (n, 2 cases)."""
     b4 = beta ** 4  # = m omega^2 / EI
 
     def fns(x):
@@ -178,14 +181,11 @@ def _krylov(beta, w2, EI, m, mt, L, L1, L2, pts):
         basis = np.stack([x * s1x, x ** 2 * s2x], -1)
         return np.einsum("nk,nkc->nc", basis, ab) + (-g * x ** 3 * s3x)[:, None] * coefA
 
-    slope = slope_at(L2) - slope_at(L1)
-    tip = deflection(L)
-    w = np.stack([deflection(x) for x in pts]) if len(pts) else np.zeros((0, n, 2), complex)
-    return slope, tip, w
+    return deflection, slope_at
 
 
-def _bounded(beta, w2, EI, m, mt, L, L1, L2, pts):
-    """Higher-frequency branch in the bounded basis."""
+def _bounded(beta, w2, EI, m, mt, L):
+    """Higher-frequency branch in the bounded basis (as :func:`_krylov`)."""
     lam = beta * L
     eL = np.exp(-lam)
     c, s = np.cos(lam), np.sin(lam)
@@ -220,7 +220,4 @@ def _bounded(beta, w2, EI, m, mt, L, L1, L2, pts):
                                           -np.exp(-y)], -1)
         return np.einsum("nk,nkc->nc", basis, coef)
 
-    slope = slope_at(L2) - slope_at(L1)
-    tip = deflection(L)
-    w = np.stack([deflection(x) for x in pts]) if len(pts) else np.zeros((0, n, 2), complex)
-    return slope, tip, w
+    return deflection, slope_at

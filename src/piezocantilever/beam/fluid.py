@@ -55,14 +55,9 @@ def vacuum() -> Fluid:
 
 
 def water(temperature: float = 300.0) -> Fluid:
-    """Liquid water at ``temperature`` [K] and 1 atm, 273.15 K to 373.15 K.
-
-    Density from Kell's polynomial (G. S. Kell, J. Chem. Eng. Data 20, 97-105,
-    1975, eq. 16, t in deg C); viscosity from the Vogel fit
-    eta = A 10^(B / (T - C)), A = 2.414e-5 Pa s, B = 247.8 K, C = 140 K, which
-    follows the IAPWS 2008 values (Huber et al., J. Phys. Chem. Ref. Data 38,
-    101, 2009) to about 0.5 % over that range (docs/theory.md section 16.1).
-    """
+    """Liquid water at ``temperature`` [K] and 1 atm, 273.15 K to 373.15 K:
+    Kell's density polynomial (J. Chem. Eng. Data 20, 97, 1975, eq. 16, t in
+    deg C) and the Vogel viscosity fit of docs/theory.md section 16.1."""
     T = _temperature(temperature, 273.15, 373.15, "water")
     t = T - 273.15
     rho = (999.83952 + 16.945176 * t - 7.9870401e-3 * t ** 2 - 46.170461e-6 * t ** 3
@@ -72,12 +67,9 @@ def water(temperature: float = 300.0) -> Fluid:
 
 
 def air(temperature: float = 300.0) -> Fluid:
-    """Dry air at ``temperature`` [K] and 1 atm, 150 K to 1000 K.
-
-    Density from the ideal-gas law p M / (R T); viscosity from Sutherland's
-    law eta = 1.716e-5 Pa s (T / 273.15 K)^1.5 (273.15 + 110.4) / (T + 110.4)
-    (F. M. White, Viscous Fluid Flow, 3rd ed., McGraw-Hill 2006, eq. 1-36).
-    """
+    """Dry air at ``temperature`` [K] and 1 atm, 150 K to 1000 K: the ideal-gas
+    density and Sutherland's viscosity (White, Viscous Fluid Flow, 3rd ed.,
+    2006, eq. 1-36), docs/theory.md section 16.1."""
     T = _temperature(temperature, 150.0, 1000.0, "air")
     rho = _ATMOSPHERE * _AIR_MOLAR_MASS / (_GAS_CONSTANT * T)
     eta = 1.716e-5 * (T / 273.15) ** 1.5 * (273.15 + 110.4) / (T + 110.4)
@@ -117,12 +109,9 @@ def reynolds_number(fluid: Fluid, width: float, omega) -> np.ndarray:
 
 
 def circular_hydrodynamic_function(re) -> np.ndarray:
-    """Gamma_circ(Re) of a circular cylinder, Sader's convention (Im > 0 is loss).
-
-    Evaluated with the exponentially scaled Bessel functions
-    ``scipy.special.kve``, whose common factor cancels in K_1 / K_0, so that
-    large Re does not underflow.
-    """
+    """Gamma_circ(Re) of a circular cylinder, Sader's convention (Im > 0 is
+    loss), from the scaled Bessel functions ``scipy.special.kve`` (their
+    common factor cancels in K_1 / K_0: no underflow at large Re)."""
     import scipy.special  # loaded on first use: the package imports without it
     re = np.asarray(re, dtype=float)
     if np.any(~(re > 0)) or np.any(~np.isfinite(re)):
@@ -133,12 +122,10 @@ def circular_hydrodynamic_function(re) -> np.ndarray:
 
 
 def rectangular_correction(re) -> np.ndarray:
-    """Sader's rational correction Omega(Re) of a thin rectangular section (1998, eq. 21).
-
-    Below :data:`REYNOLDS_RANGE`, where it was fitted, Omega is held at its end
-    value; above it, Omega - 1 decays as Re^(-1/2) from its end value, as the
-    viscous layer thins, so that Omega -> 1 (the inviscid plate has the
-    added mass of its circumscribed cylinder) and the loss vanishes.
+    """Sader's rational correction Omega(Re) of a thin rectangular section
+    (1998, eq. 21): held at its end value below :data:`REYNOLDS_RANGE`; above
+    it Omega - 1 decays as Re^(-1/2) as the viscous layer thins, so that
+    Omega -> 1 (the inviscid plate's circumscribed cylinder) and the loss vanishes.
     """
     re = np.asarray(re, dtype=float)
     lo, hi = (math.log10(v) for v in REYNOLDS_RANGE)
@@ -168,13 +155,9 @@ def hydrodynamic_function(re) -> np.ndarray:
 
 
 def added_mass_per_length(fluid: Fluid, width: float, omega) -> np.ndarray:
-    """The fluid's complex added mass per length [kg/m] in the e^{+j omega t} convention.
-
-    (pi / 4) rho_f b^2 conj(Gamma(omega)): its real part adds inertia, and
-    -omega times its imaginary part is the damping per length, so that
-    -omega^2 (m + m_h) W carries the fluid load exactly (docs/theory.md
-    section 16.2). Zero in vacuum; ``omega`` [rad/s] > 0.
-    """
+    """The fluid's complex added mass per length (pi / 4) rho_f b^2
+    conj(Gamma(omega)) [kg/m], e^{+j omega t} convention (docs/theory.md
+    section 16.2); zero in vacuum; ``omega`` [rad/s] > 0."""
     omega = np.asarray(omega, dtype=float)
     if fluid.is_vacuum:
         return np.zeros(omega.shape, complex)
@@ -202,16 +185,16 @@ class FluidModes(Result):
     def n_modes(self) -> int:
         return len(self.frequency_hz)
 
+    _COLUMNS = (("frequency_hz", "frequency_hz"), ("fluid_frequency_hz", "fluid_frequency_hz"),
+                ("quality_factor", "quality_factor"),
+                ("fluid_quality_factor", "fluid_quality_factor"), ("reynolds_number", "reynolds"))
+
     def columns(self) -> dict:
-        return {"mode": np.arange(1, self.n_modes + 1), "frequency_hz": self.frequency_hz,
-                "fluid_frequency_hz": self.fluid_frequency_hz,
-                "quality_factor": self.quality_factor,
-                "fluid_quality_factor": self.fluid_quality_factor,
-                "reynolds_number": self.reynolds}
+        return {"mode": np.arange(1, self.n_modes + 1),
+                **{name: getattr(self, attr) for name, attr in self._COLUMNS}}
 
     def column_units(self) -> dict:
-        return {"mode": "", "frequency_hz": "Hz", "fluid_frequency_hz": "Hz",
-                "quality_factor": "", "fluid_quality_factor": "", "reynolds_number": ""}
+        return {name: "Hz" if name.endswith("_hz") else "" for name in self.columns()}
 
     def to_dict(self) -> dict:
         """The columns as lists; an infinite Q (vacuum) as None, for strict JSON."""
@@ -227,15 +210,11 @@ class FluidModes(Result):
 
 
 def fluid_modes(sensor, n_modes: int) -> FluidModes:
-    """The first ``n_modes`` resonances and quality factors of ``sensor`` in its fluid.
-
-    Mode i (mass-normalised with the tip mass, docs/theory.md section 2.4)
-    gets the fluid's modal mass c_i conj(Gamma(omega)), c_i = (pi/4) rho_f b^2
-    int_0^L phi_i^2 dx (:func:`~piezocantilever.beam.modes.beam_mass_fraction`;
-    Sader's pi rho_f b / (4 rho_c h) for m_t = 0). The couplings between modes
-    that the fluid adds with a tip mass are left out, as in Sader's
-    definitions; the modal models (:mod:`piezocantilever.models.fluid_loading`)
-    and the exact response (:mod:`piezocantilever.beam.exact`) keep them.
+    """The first ``n_modes`` resonances and quality factors of ``sensor`` in its
+    fluid (docs/theory.md section 16.3): mode i gets the fluid's modal mass
+    c_i conj(Gamma(omega)) (:func:`added_mass_coefficient`), the couplings a
+    tip mass adds left out as in Sader's definitions (the modal models,
+    :mod:`piezocantilever.models.fluid_loading`, and the exact response keep them).
     """
     ms = mode_set(sensor, n_modes)
     q_int = 1.0 / (2.0 * np.array(sensor.damping.zeta(ms.n_modes)))
@@ -270,11 +249,9 @@ def sader_resonance(fluid: Fluid, width, omega_vac, c) -> tuple[np.ndarray, np.n
     Q_fluid = (1/c + Re Gamma) / Im Gamma of modes of vacuum frequency
     ``omega_vac`` [rad/s] and added-mass coefficient ``c``
     (:func:`added_mass_coefficient`), broadcast to one shape (docs/theory.md
-    section 16.3). omega_R, the root of omega - omega_vac (1 + c Re
-    Gamma(omega))^(-1/2) in (0, omega_vac], is bracketed above by its value
-    with Gamma(omega_vac) (Re Gamma falls with omega), below by halving, and
-    found by Chandrupatla's method (``scipy.optimize.elementwise.find_root``)
-    to 4 eps. A mode with c = 0 keeps omega_vac, Gamma = 0 and Q_fluid = inf.
+    section 16.3): omega_R bracketed above by its value with Gamma(omega_vac)
+    (Re Gamma falls with omega), below by halving, found by Chandrupatla's
+    method to 4 eps. A mode with c = 0 keeps omega_vac, Gamma = 0, Q_fluid = inf.
     """
     from scipy.optimize import elementwise  # loaded on first use, as in beam.modes
     b, w0, c = (np.asarray(a, dtype=float) for a in np.broadcast_arrays(width, omega_vac, c))

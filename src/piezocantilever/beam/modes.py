@@ -1,13 +1,8 @@
 """Eigenvalues and mass-orthonormal mode shapes of a clamped-free beam with a
-tip mass (docs/theory.md section 2).
-
-The frequency equation in lambda = beta L and mu = m_t / (m L), divided by
-cosh(lambda) so that it is bounded, ``sech + cos + mu lambda (cos tanh - sin)
-= 0``, has exactly one root in every interval (k pi, (k + 1) pi) (section 2.2);
-all roots, of one beam or of a whole design sweep, come from one vectorised
-bracketing solver (:func:`eigenvalues`). Mode shapes are evaluated in the
-exponential form of section 2.3, without subtracting near-equal numbers, so
-they stay accurate for hundreds of modes.
+tip mass (docs/theory.md section 2): one root of the bounded frequency
+equation in every interval (k pi, (k + 1) pi) (section 2.2), all of them, of
+one beam or a whole design sweep, from one vectorised bracketing solver
+(:func:`eigenvalues`); the shapes in the cancellation-free form of section 2.3.
 """
 
 from __future__ import annotations
@@ -63,30 +58,22 @@ def _roots(mu: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return res.x
 
 
-def _roots_in_intervals(mu: np.ndarray, n: int) -> np.ndarray:
-    k = np.arange(n, dtype=float)
-    shape = (len(mu), n)
-    # lambda = 0 is not a mode; the sign of the equation there is still +1
-    lo = np.broadcast_to(np.maximum(k * math.pi, 1e-12), shape)
-    hi = np.broadcast_to((k + 1) * math.pi, shape)
-    return _roots(mu[:, None], lo, hi)
-
-
 def _eigenvalue_array(mu: np.ndarray, n: int) -> np.ndarray:
+    k = np.arange(n, dtype=float)
+    # lambda = 0 is not a mode; the sign of the equation there is still +1
+    k_lo, k_hi = np.maximum(k * math.pi, 1e-12), (k + 1) * math.pi
     if len(mu) <= 2 * _TABLE or mu.min() == mu.max():
-        return _roots_in_intervals(mu, n)
+        shape = (len(mu), n)
+        return _roots(mu[:, None], np.broadcast_to(k_lo, shape), np.broadcast_to(k_hi, shape))
     grid = np.linspace(mu.min(), mu.max(), _TABLE + 1)
-    table = _roots_in_intervals(grid, n)
+    table = _eigenvalue_array(grid, n)
     i = np.clip(np.searchsorted(grid, mu, side="right") - 1, 0, _TABLE - 1)
     pad = 1e-12 * table[0]
     lo = table[i + 1] - pad  # larger mu: smaller root
     hi = table[i] + pad
-    k = np.arange(n, dtype=float)
     ok = np.sign(frequency_equation(lo, mu[:, None])) * np.sign(
         frequency_equation(hi, mu[:, None])) < 0
-    lo = np.where(ok, lo, np.maximum(k * math.pi, 1e-12))
-    hi = np.where(ok, hi, (k + 1) * math.pi)
-    return _roots(mu[:, None], lo, hi)
+    return _roots(mu[:, None], np.where(ok, lo, k_lo), np.where(ok, hi, k_hi))
 
 
 @lru_cache(maxsize=256)
@@ -135,16 +122,11 @@ def eigenvalues(n: int, mu=0.0) -> np.ndarray:
 
 
 def max_frequency_hz(sensor: Sensor) -> float:
-    """Highest frequency at which the Euler-Bernoulli beam is a valid model [Hz].
-
-    Euler-Bernoulli theory neglects shear deformation and rotary inertia,
-    which is right while the bending wavelength 2 pi / beta is long against
-    the thickness h. Timoshenko's corrections to the response grow as
-    (beta h)^2 and reach about 15 % for silicon at beta h = 1 (Timoshenko, Phil.
-    Mag. 41, 744, 1921; docs/theory.md section 2), the bound taken here: with
-    beta^4 = m omega^2 / EI and EI / m = E h^2 / (12 rho),
-
-        f_max = sqrt(E / (12 rho)) / (2 pi h).
+    """Highest frequency at which the Euler-Bernoulli beam is a valid model [Hz]:
+    beta h = 1, where Timoshenko's shear and rotary-inertia corrections, growing
+    as (beta h)^2, reach about 15 % for silicon (Timoshenko, Phil. Mag. 41,
+    744, 1921); with beta^4 = m omega^2 / EI = 12 rho omega^2 / (E h^2),
+    f_max = sqrt(E / (12 rho)) / (2 pi h).
     """
     mat = sensor.material
     return math.sqrt(mat.youngs_modulus / (12.0 * mat.density)) / (
@@ -179,12 +161,9 @@ def check_frequencies(sensor: Sensor, freq_hz, *, where: str = "frequencies") ->
 
 
 def _scaled_one_minus_sigma(lam: np.ndarray) -> np.ndarray:
-    """(1 - sigma) e^{lambda}, formed without cancellation or overflow.
-
-    1 - sigma = (sin - cos - e^{-lambda}) / (sinh + sin), because
-    sinh - cosh = -e^{-lambda}; and 2 (sinh + sin) e^{-lambda}
-    = 1 - e^{-2 lambda} + 2 sin e^{-lambda}.
-    """
+    """(1 - sigma) e^{lambda}, formed without cancellation or overflow
+    (docs/theory.md section 2.3): 2 (sinh + sin) e^{-lambda}
+    = 1 - e^{-2 lambda} + 2 sin e^{-lambda}."""
     e = np.exp(-lam)
     num = np.sin(lam) - np.cos(lam) - e
     den = 1.0 - e * e + 2.0 * np.sin(lam) * e
@@ -193,11 +172,8 @@ def _scaled_one_minus_sigma(lam: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ModeSet(Result):
-    """Mass-orthonormal modes of one beam (docs/theory.md sections 2-3).
-
-    The shapes satisfy
-    ``int_0^L m phi_i phi_j dx + m_t phi_i(L) phi_j(L) = delta_ij``,
-    so the modal mass matrix is I and the stiffness is diag(omega_i^2).
+    """Mass-orthonormal modes of one beam (docs/theory.md sections 2-3): the
+    modal mass matrix is I (section 2.4), the stiffness diag(omega_i^2).
     Arrays of modal quantities have shape (n_modes,).
     """
 
@@ -257,12 +233,8 @@ class ModeSet(Result):
 
 
 def _unit_shape(lam: np.ndarray, xi: np.ndarray, derivative: int) -> np.ndarray:
-    """Un-normalised shape derivative divided by beta^d, at xi = x / L.
-
-    With E+ = cosh - sigma sinh and E- = sinh - sigma cosh (of beta x):
-    phi = E+ - cos + sigma sin, phi'/beta = E- + sin + sigma cos,
-    phi''/beta^2 = E+ + cos - sigma sin, phi'''/beta^3 = E- - sin - sigma cos.
-    """
+    """Un-normalised shape derivative divided by beta^d, at xi = x / L, in
+    the form of docs/theory.md section 2.3."""
     lam = np.asarray(lam, dtype=float)[:, None]
     y = lam * xi[None, :]
     sigma = _sigma(lam)
@@ -335,12 +307,8 @@ def beam_mass_fraction(lam: np.ndarray, mu: np.ndarray) -> np.ndarray:
 
 
 def mode_set(sensor: Sensor, n_modes: int) -> ModeSet:
-    """The first ``n_modes`` mass-orthonormal modes of ``sensor``'s beam.
-
-    The normalisation integral is evaluated with composite Gauss-Legendre
-    quadrature (20 points on each of max(16, 2 n) panels), exact to round-off
-    for shapes of this smoothness.
-    """
+    """The first ``n_modes`` mass-orthonormal modes of ``sensor``'s beam, the
+    normalisation by composite Gauss-Legendre quadrature (docs/theory.md section 2.4)."""
     lam = eigenvalues(n_modes, sensor.tip_mass_ratio)
     L = sensor.cantilever.length
     m = sensor.mass_per_length

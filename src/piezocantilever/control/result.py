@@ -70,33 +70,26 @@ class LoopResult(Result):
         rate of the command (effort and chatter) and its span [V]."""
         m = self.t >= start
         e = self.error()[m]
-        fd = self.signals["desired_force"][m]
+        fd, u = self.signals["desired_force"][m], self.signals["stage_command"][m]
+        rms = float(np.sqrt(np.mean(e ** 2))) if e.size else 0.0
         rms_fd = float(np.sqrt(np.mean(fd ** 2))) if fd.size else 0.0
-        u = self.signals["stage_command"]
         dt = float(self.t[1] - self.t[0]) if len(self.t) > 1 else 1.0
-        return {"rms_error_n": float(np.sqrt(np.mean(e ** 2))) if e.size else 0.0,
-               "max_error_n": float(np.max(np.abs(e))) if e.size else 0.0,
-               "rms_error_relative": float(np.sqrt(np.mean(e ** 2)) / rms_fd) if rms_fd > 0
-               else None,
-               "settling_time_s": self._settling(band, smoothing),
-               "command_rate_rms_v_per_s": float(np.sqrt(np.mean(np.diff(u[m]) ** 2)) / dt)
-               if m.sum() > 1 else 0.0,
-               "command_range_v": float(np.ptp(u[m])) if m.any() else 0.0,
-               "metrics_start_s": float(start)}
+        return {"rms_error_n": rms, "max_error_n": float(np.max(np.abs(e))) if e.size else 0.0,
+                "rms_error_relative": rms / rms_fd if rms_fd > 0 else None,
+                "settling_time_s": self._settling(band, smoothing),
+                "command_rate_rms_v_per_s": float(np.sqrt(np.mean(np.diff(u) ** 2)) / dt)
+                if u.size > 1 else 0.0,
+                "command_range_v": float(np.ptp(u)) if u.size else 0.0,
+                "metrics_start_s": float(start)}
 
     def _settling(self, band: float, smoothing: float):
-        traj = self.info.get("trajectory_kind")
-        if traj != "step":
+        target = float(self.signals["desired_force"][-1])
+        if self.info.get("trajectory_kind") != "step" or target == 0:
             return None
-        t0 = float(self.info.get("step_time", 0.0))
-        fd = self.signals["desired_force"]
-        target = float(fd[-1])
-        if target == 0:
-            return None
+        t0 = self._demand_start()
         dt = float(self.t[1] - self.t[0])
         w = max(1, int(round(smoothing / dt)))
-        f = self.signals["true_force"]
-        sm = np.convolve(f, np.ones(w) / w, mode="same")
+        sm = np.convolve(self.signals["true_force"], np.ones(w) / w, mode="same")
         valid = (self.t >= t0) & (self.t <= self.t[-1] - smoothing / 2)
         outside = valid & (np.abs(sm - target) > band * abs(target))
         if not valid.any():

@@ -93,18 +93,13 @@ def contact_losses(t: np.ndarray, true_force: np.ndarray,
         touch = np.nan_to_num(true_force, nan=0.0) > 0.0
     starts = np.flatnonzero(touch[:-1] & ~touch[1:] & (desired_force[1:] > 0.0)) + 1
     regain = np.flatnonzero(~touch[:-1] & touch[1:]) + 1
-    out = []
-    for k in starts:
-        j = np.searchsorted(regain, k)
-        end = float(t[regain[j]]) if j < regain.size else None
-        out.append(ContactLoss(start_s=_time(t[k]), end_s=None if end is None else _time(end)))
-    return tuple(out)
+    ends = np.searchsorted(regain, starts)
 
-
-def _time(x) -> float:
-    """An instant [s] to 12 significant digits (k dt carries round-off in its last digits)."""
-    return float(f"{float(x):.12g}")
-
+    def time(x) -> float:  # to 12 digits: k dt carries round-off in its last digits
+        return float(f"{float(x):.12g}")
+    return tuple(ContactLoss(start_s=time(t[k]),
+                             end_s=time(t[regain[j]]) if j < regain.size else None)
+                 for k, j in zip(starts, ends))
 
 
 def _figures(e: np.ndarray, fd: np.ndarray) -> tuple:
@@ -118,11 +113,10 @@ def _figures(e: np.ndarray, fd: np.ndarray) -> tuple:
 
 
 def _limit_warnings(rel_rms, rel_peak, w0: float) -> list[str]:
-    out = []
     if rel_rms is None:
-        out.append(f"the demand is zero over the tracking window (t >= {w0:.4g} s): "
-                   "no relative error is defined")
-        return out
+        return [f"the demand is zero over the tracking window (t >= {w0:.4g} s): "
+                "no relative error is defined"]
+    out = []
     if rel_rms > MAX_RMS_RELATIVE:
         out.append(f"poor tracking: RMS error {100 * rel_rms:.3g} % of the RMS demand over "
                    f"t >= {w0:.4g} s, above the {100 * MAX_RMS_RELATIVE:g} % limit")
@@ -141,12 +135,12 @@ def _event_warnings(losses, w0: float, events: dict) -> list[str]:
         times = "time" if len(late) == 1 else "times"
         out.append(f"the tip lost contact {len(late)} {times} in the tracking window "
                    f"(t >= {w0:.4g} s) while a force was asked, at {first}{more}")
-    if events.get("voltage_limit_steps", 0) > 0:
-        out.append(f"the amplifier clipped the command on {events['voltage_limit_steps']} "
-                   "steps: the controller did not set the force there")
-    if events.get("travel_limit_substeps", 0) > 0:
-        out.append(f"the stage hit a travel stop on {events['travel_limit_substeps']} "
-                   "plant sub-steps")
+    for key, text in (("voltage_limit_steps", "the amplifier clipped the command on {} steps: "
+                                              "the controller did not set the force there"),
+                      ("travel_limit_substeps", "the stage hit a travel stop on {} plant "
+                                                "sub-steps")):
+        if events.get(key, 0) > 0:
+            out.append(text.format(events[key]))
     if events.get("diverged_step", -1) >= 0:
         out.append(f"the run diverged at step {events['diverged_step']}; the signals after "
                    "it are NaN")

@@ -65,6 +65,14 @@ def output_key(name: str) -> str:
     return key
 
 
+# the per-mode columns of ModalCoefficients: (column, attribute, SI unit)
+_COLUMNS = (("omega_rad_per_s", "omega", "rad/s"), ("zeta", "zeta", ""),
+            ("tip_shape_per_rtkg", "tip", "1/kg^0.5"),
+            ("slope_difference_per_m_rtkg", "slope", "1/(m kg^0.5)"),
+            ("participation_rtkg", "participation", "kg^0.5"),
+            ("psi_s2_per_rtkg", "psi", "s^2/kg^0.5"))
+
+
 @dataclass(frozen=True)
 class ModalCoefficients(Result):
     """The coefficients of DPM-n, computed in one place (docs/theory.md sections 3-4),
@@ -146,10 +154,7 @@ class ModalCoefficients(Result):
         if not self.sensor.fluid.is_vacuum:
             return fluid_receptance(self, f)[0]
         H = self.receptance(f)
-        out = np.zeros(H.shape + (self.n_modes,), complex)
-        i = np.arange(self.n_modes)
-        out[:, i, i] = H
-        return out
+        return H[:, :, None] * np.eye(self.n_modes)
 
     def modal_response(self, freq_hz, left, right) -> np.ndarray:
         """sum_ij left_i H_ij(f) right_j, shape (n_freq,), complex.
@@ -185,16 +190,11 @@ class ModalCoefficients(Result):
 
     def columns(self) -> dict:
         """One row per mode: omega_i, zeta_i, phi_i(L), a_i, Gamma_i, psi_i (SI)."""
-        return {"mode": np.arange(1, self.n_modes + 1), "omega_rad_per_s": self.omega,
-                "zeta": self.zeta, "tip_shape_per_rtkg": self.tip,
-                "slope_difference_per_m_rtkg": self.slope,
-                "participation_rtkg": self.participation,
-                "psi_s2_per_rtkg": self.psi}
+        return {"mode": np.arange(1, self.n_modes + 1),
+                **{name: getattr(self, attr) for name, attr, _ in _COLUMNS}}
 
     def column_units(self) -> dict:
-        return {"mode": "", "omega_rad_per_s": "rad/s", "zeta": "",
-                "tip_shape_per_rtkg": "1/kg^0.5", "slope_difference_per_m_rtkg": "1/(m kg^0.5)",
-                "participation_rtkg": "kg^0.5", "psi_s2_per_rtkg": "s^2/kg^0.5"}
+        return {"mode": "", **{name: unit for name, _, unit in _COLUMNS}}
 
     def to_dict(self) -> dict:
         """The scalar coefficients and the residuals of the voltage and tip outputs."""
@@ -237,29 +237,23 @@ def modal_coefficients(sensor: Sensor, n_modes: int, *, points=()) -> ModalCoeff
     """
     pts = check_points(sensor, points)
     ms = mode_set(sensor, n_modes)
-    n = ms.n_modes
     pr = sensor.piezoresistor
-    L = sensor.cantilever.length
-    omega = ms.omega
-    phiL = ms.tip()
+    omega, phiL = ms.omega, ms.tip()
     a = (ms.shape(np.array([pr.end]), 1) - ms.shape(np.array([pr.start]), 1))[:, 0]
-    gamma = -sensor.bending_stiffness * ms.shape(np.array([0.0]), 3)[:, 0] / omega ** 2
     cpz = float(voltage_per_slope(sensor))
     d2 = float(slope_difference_per_force(sensor))
-    x = np.array(pts)
-    phi_pts = ms.shape(x) if pts else np.zeros((n, 0))
-    m, mt = sensor.mass_per_length, sensor.cantilever.tip_mass
-    static_f = np.concatenate([[cpz * d2, tip_load_shape(sensor, L)],
-                               tip_load_shape(sensor, x) if pts else []])
-    static_s = np.concatenate([
-        [cpz * slope_difference_per_base_acceleration(sensor),
-         tip_deflection_per_base_acceleration(sensor)],
-        -m * uniform_load_deflection(sensor, x) - mt * tip_load_shape(sensor, x)
-        if pts else []])
+    x = np.array(pts, dtype=float)
+    static_s = -sensor.mass_per_length * uniform_load_deflection(sensor, x) \
+        - sensor.cantilever.tip_mass * tip_load_shape(sensor, x)
     return ModalCoefficients(
-        sensor=sensor, modes=ms, omega=omega, zeta=np.array(sensor.damping.zeta(n)), tip=phiL,
-        slope=a,
-        participation=gamma, psi=phiL / omega ** 2, voltage_per_slope=cpz,
-        slope_per_force=d2, points=pts,
-        output_coefficients=np.vstack([cpz * a, phiL, phi_pts.T]),
-        static_per_force=static_f, static_per_base=static_s)
+        sensor=sensor, modes=ms, omega=omega, zeta=np.array(sensor.damping.zeta(ms.n_modes)),
+        tip=phiL, slope=a,
+        participation=-sensor.bending_stiffness * ms.shape(np.array([0.0]), 3)[:, 0] / omega ** 2,
+        psi=phiL / omega ** 2, voltage_per_slope=cpz, slope_per_force=d2, points=pts,
+        output_coefficients=np.vstack([cpz * a, phiL, ms.shape(x).T if pts else
+                                       np.zeros((0, ms.n_modes))]),
+        static_per_force=np.concatenate([[cpz * d2, tip_load_shape(
+            sensor, sensor.cantilever.length)], tip_load_shape(sensor, x)]),
+        static_per_base=np.concatenate([[
+            cpz * slope_difference_per_base_acceleration(sensor),
+            tip_deflection_per_base_acceleration(sensor)], static_s]))

@@ -77,8 +77,7 @@ def hold_integrals(A: np.ndarray, B: np.ndarray, dt: float):
 
 def zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact zero-order-hold discretisation (Phi, Gamma1)."""
-    Phi, G1, _ = hold_integrals(A, B, dt)
-    return Phi, G1
+    return hold_integrals(A, B, dt)[:2]
 
 
 @dataclass(frozen=True)
@@ -110,8 +109,8 @@ class LinearModel:
             a.setflags(write=False)
             object.__setattr__(self, name, a)
         n, m, p = self.A.shape[0], self.B.shape[1], self.C.shape[0]
-        if self.A.shape != (n, n) or self.B.shape != (n, m) or self.C.shape != (p, n) \
-                or self.D.shape != (p, m):
+        if (self.A.shape, self.B.shape, self.C.shape, self.D.shape) != ((n, n), (n, m), (p, n),
+                                                                        (p, m)):
             raise ParameterError(
                 f"inconsistent state-space shapes A{self.A.shape} B{self.B.shape} "
                 f"C{self.C.shape} D{self.D.shape}")
@@ -156,11 +155,9 @@ class LinearModel:
         f = np.atleast_1d(np.asarray(freq_hz, dtype=float))
         if np.any(~np.isfinite(f)) or np.any(f < 0):
             raise ParameterError(f"frequencies must be finite and >= 0 Hz, got {f!r}")
-        s = 2j * np.pi * f
-        n = self.n_states
-        eye = np.eye(n)
+        eye = np.eye(self.n_states)
         out = np.empty((self.n_outputs, self.n_inputs, len(f)), complex)
-        for k, sk in enumerate(s):
+        for k, sk in enumerate(2j * np.pi * f):
             out[:, :, k] = self.C @ np.linalg.solve(sk * eye - self.A, self.B) + self.D
         return out
 
@@ -213,12 +210,10 @@ class LinearModel:
         ``"w@0.0002"`` is the signal ``"w@0p0002"``.
         """
         import control
-
-        def names(seq):
-            return [n.replace(".", "p") for n in seq]
-        return control.ss(self.A, self.B, self.C, self.D, inputs=names(self.input_names),
-                          outputs=names(self.output_names), states=names(self.state_names),
-                          name=self.name.replace(".", "p"))
+        names = {k: [n.replace(".", "p") for n in getattr(self, f"{k[:-1]}_names")]
+                 for k in ("inputs", "outputs", "states")}
+        return control.ss(self.A, self.B, self.C, self.D, name=self.name.replace(".", "p"),
+                          **names)
 
     def to_scipy(self):
         """The model as a ``scipy.signal.StateSpace``."""
@@ -228,19 +223,16 @@ class LinearModel:
     def select(self, *, inputs=None, outputs=None) -> "LinearModel":
         """A copy keeping only the named inputs and outputs (same states); the
         model keeps it, with the sampled models it makes in turn."""
-        ii = tuple(self.input_index(n) for n in (inputs or self.input_names))
-        oo = tuple(self.output_index(n) for n in (outputs or self.output_names))
-        key = ("select", ii, oo)
+        ii = [self.input_index(n) for n in (inputs or self.input_names)]
+        oo = [self.output_index(n) for n in (outputs or self.output_names)]
+        key = ("select", tuple(ii), tuple(oo))
         if key not in self._kept:
-            self._keep(key, self._selected(list(ii), list(oo)))
+            iu = self.input_units or ("",) * self.n_inputs
+            ou = self.output_units or ("",) * self.n_outputs
+            self._keep(key, LinearModel(
+                A=self.A, B=self.B[:, ii], C=self.C[oo], D=self.D[np.ix_(oo, ii)],
+                input_names=tuple(self.input_names[i] for i in ii),
+                output_names=tuple(self.output_names[o] for o in oo),
+                state_names=self.state_names, input_units=tuple(iu[i] for i in ii),
+                output_units=tuple(ou[o] for o in oo), name=self.name))
         return self._kept[key]
-
-    def _selected(self, ii: list, oo: list) -> "LinearModel":
-        iu = self.input_units or ("",) * self.n_inputs
-        ou = self.output_units or ("",) * self.n_outputs
-        return LinearModel(A=self.A, B=self.B[:, ii], C=self.C[oo], D=self.D[np.ix_(oo, ii)],
-                           input_names=tuple(self.input_names[i] for i in ii),
-                           output_names=tuple(self.output_names[o] for o in oo),
-                           state_names=self.state_names,
-                           input_units=tuple(iu[i] for i in ii),
-                           output_units=tuple(ou[o] for o in oo), name=self.name)
