@@ -13,12 +13,12 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
+from typing import Mapping
 
 import numpy as np
 
 from .errors import ParameterError
-from .validation import fmt, number, positive
+from .validation import choice, fmt, number, positive
 
 __all__ = ["Material", "Cantilever", "Piezoresistor", "Bridge", "Damping", "Fluid",
            "Sensor", "SensorArrays", "SensorQuantities", "MAX_TIP_MASS_RATIO",
@@ -44,11 +44,9 @@ class Material:
     thermal_conductivity: float = 148.0
 
     def __post_init__(self) -> None:
-        _check("material", positive, (("youngs_modulus", "Pa"), ("density", "kg/m^3")), self)
-        number(self.poisson_ratio, where="material.poisson_ratio")
-        positive(self.thermal_conductivity, where="material.thermal_conductivity",
-                 unit="W/(m K)")
-        if not -1.0 < self.poisson_ratio < 0.5:
+        _check("material", positive, (("youngs_modulus", "Pa"), ("density", "kg/m^3"),
+                                      ("thermal_conductivity", "W/(m K)")), self)
+        if not -1.0 < number(self.poisson_ratio, where="material.poisson_ratio") < 0.5:
             raise ParameterError(
                 f"material.poisson_ratio = {self.poisson_ratio!r} lies outside "
                 "(-1, 0.5), the range of a stable isotropic solid")
@@ -66,8 +64,7 @@ class Cantilever:
     def __post_init__(self) -> None:
         _check("cantilever", positive, (("length", "m"), ("width", "m"), ("thickness", "m")),
                self)
-        number(self.tip_mass, where="cantilever.tip_mass", unit="kg")
-        if self.tip_mass < 0:
+        if number(self.tip_mass, where="cantilever.tip_mass", unit="kg") < 0:
             raise ParameterError(
                 f"cantilever.tip_mass = {self.tip_mass!r} kg must not be negative")
 
@@ -96,7 +93,8 @@ class Piezoresistor:
     tcr: float = 1.372e-3
 
     def __post_init__(self) -> None:
-        _check("piezoresistor", number, (("start", "m"), ("end", "m")), self)
+        _check("piezoresistor", number, (("start", "m"), ("end", "m"), ("pi_longitudinal", "1/Pa"),
+                                         ("pi_transverse", "1/Pa")), self)
         if self.start < 0:
             raise ParameterError(
                 f"piezoresistor start L1 = {fmt(self.start, 'm')} must not be negative")
@@ -104,18 +102,11 @@ class Piezoresistor:
             raise ParameterError(
                 f"piezoresistor start L1 = {fmt(self.start, 'm')} must lie before "
                 f"its end L2 = {fmt(self.end, 'm')}")
-        _check("piezoresistor", number, (("pi_longitudinal", "1/Pa"), ("pi_transverse", "1/Pa")),
-               self)
-        if self.offset is not None:
-            number(self.offset, where="piezoresistor.offset", unit="m")
-            if self.offset == 0:
-                raise ParameterError(
-                    "piezoresistor.offset = 0 m puts the resistor on the neutral axis, "
-                    "where it senses no bending strain")
-        if self.stress_state not in ("narrow", "plate"):
-            raise ParameterError(
-                f"piezoresistor.stress_state = {self.stress_state!r} must be "
-                "'narrow' or 'plate'")
+        if self.offset is not None and number(self.offset, where="piezoresistor.offset",
+                                              unit="m") == 0:
+            raise ParameterError("piezoresistor.offset = 0 m puts the resistor on the neutral "
+                                 "axis, where it senses no bending strain")
+        choice(self.stress_state, ("narrow", "plate"), where="piezoresistor.stress_state")
         if not isinstance(self.geometric_term, bool):
             raise ParameterError(
                 f"piezoresistor.geometric_term = {self.geometric_term!r} must be true or false")
@@ -156,19 +147,19 @@ class Damping:
 
     def __post_init__(self) -> None:
         q = self.quality_factor
-        if isinstance(q, (list, tuple)):
-            if len(q) == 0:
-                raise ParameterError("damping.quality_factor is an empty list")
-            object.__setattr__(self, "quality_factor", tuple(float(v) for v in q))
-            for i, v in enumerate(self.quality_factor):
-                positive(v, where=f"damping.quality_factor[{i}]")
-        else:
+        if not isinstance(q, (list, tuple)):
             positive(q, where="damping.quality_factor")
+            return
+        if len(q) == 0:
+            raise ParameterError("damping.quality_factor is an empty list")
+        object.__setattr__(self, "quality_factor", tuple(float(v) for v in q))
+        for i, v in enumerate(self.quality_factor):
+            positive(v, where=f"damping.quality_factor[{i}]")
 
     def zeta(self, n_modes: int) -> "list[float]":
         """Damping ratios zeta_1..zeta_n [-]."""
         q = self.quality_factor
-        qs: Sequence[float] = q if isinstance(q, tuple) else (q,)
+        qs = q if isinstance(q, tuple) else (q,)
         return [1.0 / (2.0 * qs[min(i, len(qs) - 1)]) for i in range(n_modes)]
 
 
@@ -395,9 +386,8 @@ class SensorArrays(SensorQuantities):
         so a surface resistor stays on the surface) unless it is given itself.
         """
         n = len(next(iter(values.values())))
-        records = {"cantilever": vars(sensor.cantilever), "material": vars(sensor.material),
-                   "piezoresistor": vars(sensor.piezoresistor), "bridge": vars(sensor.bridge)}
-        out = {name: dict(fields) for name, fields in records.items()}
+        out = {name: dict(vars(getattr(sensor, name)))
+               for name in ("cantilever", "material", "piezoresistor", "bridge")}
         for name, (record, _) in SWEEP_FIELDS.items():
             if name in values:
                 v = np.broadcast_to(np.asarray(values[name], dtype=float), (n,))
@@ -443,13 +433,12 @@ class SensorArrays(SensorQuantities):
 
     def sensor(self, d: int) -> Sensor:
         """The validated :class:`Sensor` of design ``d``."""
-        s = self.base
         changes: dict[str, dict[str, float]] = {}
         for name, (record, _) in SWEEP_FIELDS.items():
             changes.setdefault(record, {})[name] = float(self.value(name)[d])
         return dataclasses.replace(
-            s, **{record: dataclasses.replace(getattr(s, record), **fields)
-                  for record, fields in changes.items()})
+            self.base, **{record: dataclasses.replace(getattr(self.base, record), **fields)
+                          for record, fields in changes.items()})
 
 
 def _unvalidated(cls, fields: Mapping[str, object]):

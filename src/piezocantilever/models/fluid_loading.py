@@ -1,23 +1,8 @@
-"""The fluid-loaded modal plant: Sader's load on the modes of DPM-n as a
-finite-dimensional state-space model (docs/theory.md section 16.4, where the
-equations are derived).
-
-Projected on the mass-normalised modes, the load of the fluid at rest is
--G(s) (C q'' + d S''), C_ij = (pi/4) rho_f b^2 int phi_i phi_j dx (full when
-there is a tip mass: the fluid couples the modes, :func:`fluid_mass_matrix`),
-G = conj(Gamma) on s = j omega. Row i takes mode i's realisation of G:
-
-``rational``
-    G(s) ~ G_inf + sum_k r_k / (s + p_k), real poles p_k > 0 and residues
-    r_k >= 0 (passive at every frequency), fitted per mode over
-    [omega_R / 5, 5 omega_R]; one state per pole, whatever the coupling.
-``frozen``
-    Gamma held at the mode's resonance: an added mass and a damping (right
-    in air, not in a liquid, where the load changes across the peak).
-
-The intrinsic loss is the [damping] Q_i taken as a loss factor at the
-resonance, C_i = omega_i^2 / (Q_i omega_R). Statically the fluid adds
-nothing, so the static-correction residuals are the vacuum ones.
+"""The fluid-loaded modal plant: Sader's load -G(s) (C q'' + d S'') on the
+modes of DPM-n as a finite-dimensional state-space model, G in each mode's
+row ``rational`` (fitted, passive: liquids) or ``frozen`` at the mode's
+resonance (air), C full when a tip mass couples the modes; docs/theory.md
+section 16.4 derives it all.
 """
 
 from __future__ import annotations
@@ -60,11 +45,9 @@ class HydrodynamicFit:
 def fit_hydrodynamic_function(fluid, width: float, omega_lo: float, omega_hi: float
                               ) -> HydrodynamicFit:
     """Fit conj(Gamma) on [omega_lo, omega_hi] [rad/s] with fixed, log-spaced real
-    poles and non-negative residues (``scipy.optimize.nnls``, relative weights).
-
-    Poles reach _BELOW decades under the band, because Gamma grows like
-    1/(Re ln^2 Re) towards low Re, and _ABOVE decades over it.
-    """
+    poles and non-negative residues (``scipy.optimize.nnls``, relative weights);
+    the poles reach _BELOW decades under the band, where Gamma grows like
+    1/(Re ln^2 Re), and _ABOVE decades over it."""
     import scipy.optimize  # loaded on first use: vacuum models never need it
     if not 0 < omega_lo < omega_hi:
         raise ParameterError(f"fit band [{omega_lo!r}, {omega_hi!r}] rad/s must be increasing "
@@ -107,14 +90,9 @@ class FluidLoading:
 
 
 def fluid_mass_matrix(mc) -> tuple[np.ndarray, np.ndarray]:
-    """C_ij and d_i of the modal coefficients ``mc`` in their sensor's fluid.
-
-    Mass-orthonormality with the tip mass, int m phi_i phi_j dx
-    + m_t phi_i(L) phi_j(L) = delta_ij, gives the beam-only integral in closed
-    form, C = (pi/4) rho_f b^2 (I - m_t phi(L) phi(L)^T) / m, and likewise
-    d = (pi/4) rho_f b^2 (Gamma - m_t phi(L)) / m with the participation
-    Gamma_i (docs/theory.md section 16.4). Shapes (n_modes, n_modes) and (n_modes,).
-    """
+    """C_ij and d_i of the modal coefficients ``mc`` in their sensor's fluid, in
+    the closed forms of docs/theory.md section 16.4; shapes (n_modes, n_modes)
+    and (n_modes,)."""
     sensor = mc.sensor
     scale = 0.25 * math.pi * sensor.fluid.density * sensor.cantilever.width ** 2 \
         / sensor.mass_per_length
@@ -147,30 +125,20 @@ def fluid_loading(mc, *, method: str = "auto") -> FluidLoading:
 
 def fluid_modal_matrices(mc, loading: FluidLoading) -> tuple[np.ndarray, np.ndarray]:
     """A and B (inputs [S'', f]) of the fluid-loaded modal plant, states
-    [q (n); q' (n); u (n_extra)] (module docstring).
-
-    Row i of the modal equations carries mode i's G (its fit, or its value
-    frozen at omega_R,i) times the coupled load (C q'')_i + d_i S'', so the
-    mass matrix I + diag(G_inf) C is full when C is (a tip mass) and is
-    inverted once; each auxiliary state u_ik filters the combination
-    (C q')_i, one state per pole as without coupling.
-    """
+    [q (n); q' (n); u (n_extra)]: the rows of docs/theory.md section 16.4, the
+    mass matrix I + diag(G_inf) C inverted once, one state u_ik per pole."""
     n = mc.n_modes
     C, d = loading.mass_matrix, loading.base_mass
+    fits = loading.fits  # () when frozen
     if loading.method == "frozen":
-        g = loading.gamma
-        mass = np.eye(n) + g.real[:, None] * C
-        damping = np.diag(loading.intrinsic_damping) + (loading.resonance * g.imag)[:, None] * C
-        base = mc.participation + d * g.real
-        fits: tuple = ()
+        g_inf, g_loss = loading.gamma.real, loading.resonance * loading.gamma.imag
     else:
-        fits = loading.fits
         g_inf = np.array([f.infinity for f in fits])
-        mass = np.eye(n) + g_inf[:, None] * C
-        damping = np.diag(loading.intrinsic_damping) + np.array(
-            [f.residues.sum() for f in fits])[:, None] * C
-        base = mc.participation + d * g_inf
-    m = sum(len(f.poles) for f in fits)
+        g_loss = np.array([f.residues.sum() for f in fits])
+    mass = np.eye(n) + g_inf[:, None] * C
+    damping = np.diag(loading.intrinsic_damping) + g_loss[:, None] * C
+    base = mc.participation + d * g_inf
+    m = loading.n_extra_states
     # rows of q'' before the inverse mass: [q, q', u] and [S'', f]
     force = np.zeros((n, 2 * n + m))
     force[:, :n] = -np.diag(mc.omega ** 2)
@@ -193,16 +161,10 @@ def fluid_modal_matrices(mc, loading: FluidLoading) -> tuple[np.ndarray, np.ndar
 
 
 def fluid_receptance(mc, freq_hz) -> tuple[np.ndarray, np.ndarray]:
-    """The modal receptance matrices and base loads with the exact Gamma.
-
-    H(omega) = (diag(omega_i^2) - omega^2 (I + G(omega) C) + j omega diag(C_i))^-1,
-    shape (n_freq, n_modes, n_modes), symmetric, and the load per unit S''
-    on the modes, -(Gamma_i + d_i G(omega)), shape (n_freq, n_modes), with
-    G = conj(Gamma) and C the full fluid mass matrix (module docstring): the
-    frequency-domain DPM-n in the fluid without a fitted G, its modes
-    coupled through the fluid when there is a tip mass. At f = 0 the load
-    vanishes.
-    """
+    """The modal receptance matrices H(omega) of docs/theory.md section 16.4
+    with the exact Gamma, shape (n_freq, n_modes, n_modes), symmetric, and the
+    load per unit S'' on the modes, -(Gamma_i + d_i G(omega)), shape
+    (n_freq, n_modes); at f = 0 the fluid's part vanishes."""
     loading = fluid_loading(mc, method="frozen")
     sensor = mc.sensor
     C, d = loading.mass_matrix, loading.base_mass
