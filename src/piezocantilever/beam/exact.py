@@ -1,17 +1,9 @@
 """Exact frequency response of the Euler-Bernoulli cantilever with tip mass,
-tip force and base motion: the infinite-mode reference (docs/theory.md section 9.2).
-
-The relative deflection W(x) under a harmonic force F and base acceleration A
-solves EI* W'''' - m omega^2 W = -m A with W(0) = W'(0) = W''(L) = 0 and
-EI* W'''(L) = m_t (A - omega^2 W(L)) - F, EI* = EI (1 + i eta) with an optional
-hysteretic loss factor eta. For |beta L| > 1.5 the homogeneous part is written
-in the bounded basis cos, sin, e^{beta (x - L)}, e^{-beta x} (no e^{beta L}
-growth); for |beta L| <= 1.5 in the Krylov-Duncan functions, each from its
-power series in (beta x)^4, so the static limit is reached without
-cancellation. In a fluid (section 16.2) m becomes the complex
-m + (pi/4) rho_f b^2 conj(Gamma(omega)) of
-:func:`piezocantilever.beam.fluid.added_mass_per_length`, in the inertia and
-the base load alike (the tip mass carries none): exact for Sader's load.
+tip force and base motion: the infinite-mode reference of docs/theory.md
+section 9.2 (its boundary problem, the bounded basis for |beta L| > 1.5 and
+the Krylov-Duncan series below), in a fluid (section 16.2) with the complex
+mass per length m + (pi/4) rho_f b^2 conj(Gamma(omega)) of
+:func:`piezocantilever.beam.fluid.added_mass_per_length`.
 """
 
 from __future__ import annotations

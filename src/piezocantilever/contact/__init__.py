@@ -47,14 +47,11 @@ def make_law(key: str, *, error=None, **geometry) -> ContactLaw:
     cls = LAWS.get(key)
     if cls is None:
         raise err(f"model = {shown(key)} must be one of {list(MODEL_NAMES)}")
-    args = {}
-    for name in cls.info.geometry:
+    for name, unit in zip(cls.info.geometry, cls.info.geometry_units):
         if geometry.get(name) is None:
-            flag = "--" + name.replace("_", "-")
-            unit = dict(zip(cls.info.geometry, cls.info.geometry_units))[name]
-            raise err(f"the {key} model needs the {name.replace('_', ' ')} ({flag} in {unit})")
-        args[name] = geometry[name]
+            raise err(f"the {key} model needs the {name.replace('_', ' ')} "
+                      f"(--{name.replace('_', '-')} in {unit})")
     try:
-        return cls(**args)
+        return cls(**{name: geometry[name] for name in cls.info.geometry})
     except ParameterError as exc:
         raise err(str(exc)) from None

@@ -14,9 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ParameterError, shown
+from ..errors import ParameterError
+from ..validation import fmt, positive
 
-__all__ = ["LawInfo", "ContactLaw", "PowerLaw", "positive_geometry"]
+__all__ = ["LawInfo", "ContactLaw", "PowerLaw"]
 
 
 @dataclass(frozen=True)
@@ -35,21 +36,6 @@ class LawInfo:
     geometry_units: tuple = ()
     code: int | None = None
     description: str = ""
-
-
-def positive_geometry(law: str, name: str, value, unit: str,
-                      upper: float | None = None) -> float:
-    """``value`` as a float, or a ParameterError naming the law's geometry and the rule."""
-    err = ParameterError
-    if value is None:
-        raise err(f"the {law} law needs its {name.replace('_', ' ')} [{unit}]")
-    if isinstance(value, bool):
-        raise err(f"{name} = {shown(value)} {unit} must be a number")
-    v = float(value)
-    if not math.isfinite(v) or v <= 0 or (upper is not None and v >= upper):
-        lim = f" and below {upper:g}" if upper is not None else ""
-        raise err(f"{name} = {shown(value)} {unit} must be positive{lim}")
-    return v
 
 
 class ContactLaw:
@@ -73,9 +59,13 @@ class ContactLaw:
     def __post_init__(self):
         # every geometry parameter is a positive number (an angle below pi/2)
         for name, unit in zip(self.info.geometry, self.info.geometry_units):
-            object.__setattr__(self, name, positive_geometry(
-                self.info.key, name, getattr(self, name), unit,
-                upper=math.pi / 2 if unit == "rad" else None))
+            if getattr(self, name) is None:
+                raise ParameterError(f"the {self.info.key} law needs its "
+                                     f"{name.replace('_', ' ')} [{unit}]")
+            v = positive(getattr(self, name), where=name, unit=unit)
+            if unit == "rad" and v >= math.pi / 2:
+                raise ParameterError(f"{name} = {fmt(v, unit)} must be below pi/2")
+            object.__setattr__(self, name, v)
 
     def shape(self, d: np.ndarray) -> np.ndarray:
         """g(d) [N per unit of M], zero for d <= 0; shape of ``d``."""

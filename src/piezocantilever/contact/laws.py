@@ -1,34 +1,13 @@
 """The contact laws f = M g(d) (docs/theory.md sections 8.3 and 13.2, where
-they and their constants are discussed).
-
-``Spring``
-    f = k_s d.
-``Hertz``
-    Hertz's paraboloid, f = (4/3) E* sqrt(R) d^(3/2) (Hertz 1882; Johnson,
-    *Contact Mechanics*, 1985, section 4.2), valid for d << R; E* the reduced
-    modulus, 1/E* = (1 - nu_1^2)/E_1 + (1 - nu_2^2)/E_2.
-``SneddonSphere``
-    Sneddon's exact rigid sphere (Sneddon, Int. J. Eng. Sci. 3, 47, 1965,
-    section 6), for indentations not small against R: with
-    s = artanh(a / R), a the contact radius, d = R tanh(s) s and
-    f = E* [(R^2 + a^2) s - a R], d(s) solved by Newton's method; the contact
-    stiffness is df/dd = 2 a E*, and for d << R it tends to Hertz.
-``Cone``
-    The rigid cone of half-angle alpha: f = (2 / pi) E* tan(alpha) d^2
-    (Sneddon 1965, section 6).
-``Pyramid``
-    The rigid regular four-sided pyramid, alpha the half-angle between the
-    axis and a face: f = 0.7453 E* tan(alpha) d^2, Bilodeau's approximate
-    solution (J. Appl. Mech. 59, 519, 1992), the value AtomicJ uses
-    (Hermanowicz et al., Rev. Sci. Instrum. 85, 063703, 2014). Other
-    constants in use (Rico et al. 2005: 1 / sqrt(2)) give a scale error of
-    the reported modulus, not included in the uncertainties.
-``kelvin_voigt_force``
-    The Kelvin-Voigt solid, f = max(k_s d + c_s d', 0) while d > 0: it needs
-    the rate as well as the indentation, so it is no law f = M g(d); the loop
-    solves it in closed form (:func:`piezocantilever.kernels.loop.solve_contact`),
-    characterization identifies it from dynamic protocols
-    (:func:`piezocantilever.characterization.dynamic.identify_kelvin_voigt`).
+they and their constants are discussed): ``Spring``, Hertz's paraboloid
+(``Hertz``, d << R), Sneddon's exact rigid sphere (``SneddonSphere``, d(s)
+with s = artanh(a / R) solved by Newton's method, df/dd = 2 a E*), the rigid
+``Cone`` and the four-sided ``Pyramid`` (Bilodeau, J. Appl. Mech. 59, 519,
+1992, the constant AtomicJ uses; others in use give a scale error of the
+modulus, not in the uncertainties), and the Kelvin-Voigt solid
+(:func:`kelvin_voigt_force`: it needs the rate, so it is no law f = M g(d);
+the loop solves it in closed form, characterization identifies it from
+dynamic protocols).
 """
 
 from __future__ import annotations

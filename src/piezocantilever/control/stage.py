@@ -1,17 +1,10 @@
 """The nanopositioning stage that moves the cantilever base (docs/theory.md
-sections 8.1-8.2).
-
-The axis points from the sample toward the cantilever, so a contact force
-f >= 0 acts along +w; the stage *advance* toward the sample is ``a = -S`` (S the
-base displacement of section 2), and every stage quantity here (position,
-travel, hysteresis) is an advance [m]. Model::
-
-    a'' + 2 zeta_s omega_s a' + omega_s^2 a = omega_s^2 (g_s u - h)
-    h'  = alpha g_s u' - beta |u'| h - gamma u' |h|        (Bouc-Wen, optional)
-
-with u the amplifier voltage [V], clipped to its limits, and a held inside
-the travel by hard stops. The defaults are *representative* of a
-flexure-guided PZT stage of the PI P-753 class, not datasheet values.
+sections 8.1-8.2: the axis, the advance a = -S toward the sample, in which
+every stage quantity here is given [m], and the model
+``a'' + 2 zeta_s omega_s a' + omega_s^2 a = omega_s^2 (g_s u - h)`` with the
+Bouc-Wen hysteresis h, the amplifier voltage u clipped to its limits and a
+held inside the travel by hard stops). The defaults are *representative* of
+a flexure-guided PZT stage of the PI P-753 class, not datasheet values.
 """
 
 from __future__ import annotations
@@ -23,20 +16,17 @@ import numpy as np
 
 from ..kernels.loop import bouc_wen_jump
 from ..errors import ParameterError
-from ..validation import nonnegative, positive
+from ..validation import choice, nonnegative, positive
 
 __all__ = ["BoucWen", "PositionSensor", "Stage", "p753_like", "bouc_wen_jump"]
 
 
 @dataclass(frozen=True)
 class BoucWen:
-    """Bouc-Wen hysteresis of a PZT actuator, in metres of stage advance.
-
+    """Bouc-Wen hysteresis of a PZT actuator, in metres of stage advance:
     ``h' = alpha g_s u' - beta |u'| h - gamma u' |h|`` (docs/theory.md section
-    8.2). Under a long monotonic sweep h tends to ``alpha g_s / (beta + gamma)``
-    [m]; ``|gamma| < beta`` keeps every branch a decaying exponential in u. The
-    defaults give a loop width over a 0-120 V cycle in the 10-15 % of the travel
-    typical of PZT stacks (tested).
+    8.2), ``|gamma| < beta``. The defaults give a loop width over a 0-120 V
+    cycle in the 10-15 % of the travel typical of PZT stacks (tested).
     """
 
     alpha: float = 0.24  # [-]
@@ -110,23 +100,19 @@ class Stage:
         [a, a'], output a [m]; input the amplifier voltage u [V] (v = g_s u,
         ``input_="voltage"``) or the drive v [m] itself (``"drive"``)."""
         from ..models.statespace import LinearModel
-        if input_ not in ("voltage", "drive"):
-            raise ParameterError(f"input_ = {input_!r} must be 'voltage' or 'drive'")
+        g, unit = {"voltage": (self.gain, "V"), "drive": (1.0, "m")}[
+            choice(input_, ("voltage", "drive"), where="input_")]
         w, z = self.omega, self.damping_ratio
-        g = self.gain if input_ == "voltage" else 1.0
         return LinearModel(A=np.array([[0.0, 1.0], [-w * w, -2 * z * w]]),
                            B=np.array([[0.0], [w * w * g]]), C=np.array([[1.0, 0.0]]),
                            D=np.zeros((1, 1)), input_names=(input_,),
                            output_names=("advance",), state_names=("advance", "rate"),
-                           input_units=("V" if input_ == "voltage" else "m",),
-                           output_units=("m",), name="stage")
+                           input_units=(unit,), output_units=("m",), name="stage")
 
     def hysteresis_parameters(self) -> tuple[float, float, float]:
         """(alpha g_s [m/V], beta [1/V], gamma [1/V]); zeros without hysteresis."""
-        if self.hysteresis is None:
-            return 0.0, 0.0, 0.0
         hw = self.hysteresis
-        return hw.alpha * self.gain, hw.beta, hw.gamma
+        return (0.0, 0.0, 0.0) if hw is None else (hw.alpha * self.gain, hw.beta, hw.gamma)
 
     def quasi_static(self, voltage) -> np.ndarray:
         """Static advance g_s u - h [m] along a voltage history, shape (n,).

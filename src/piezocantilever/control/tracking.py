@@ -1,15 +1,10 @@
 """How well a closed-loop run tracked its demand, and when that figure is
 valid (docs/theory.md section 21): :func:`assess_tracking` and its record
-:class:`Tracking`.
-
-The figures are those of the TRUE force against the desired force over a
-window after a stated settling window (the approach or a step's rise is not
-error). A run is flagged (a line in :attr:`Tracking.warnings`) when its
-relative RMS error exceeds :data:`MAX_RMS_RELATIVE`, its peak error
-:data:`MAX_PEAK_RELATIVE` of the peak demand, the tip lost contact in the
-window while a force was asked (every loss is listed, :class:`ContactLoss`),
-the amplifier clipped, the stage hit a stop, the run diverged, or the window
-holds fewer than :data:`MIN_WINDOW_STEPS` controller periods.
+:class:`Tracking`, the TRUE force against the demand over a window after a
+settling window, flagged (:attr:`Tracking.warnings`) beyond
+:data:`MAX_RMS_RELATIVE` or :data:`MAX_PEAK_RELATIVE`, on a contact loss
+while a force was asked (:class:`ContactLoss`), clipping, a stop, a
+divergence, or a window shorter than :data:`MIN_WINDOW_STEPS` periods.
 """
 
 from __future__ import annotations

@@ -41,19 +41,12 @@ class TabulatedTrajectory:
 @dataclass(frozen=True)
 class Approach:
     """An approach at constant speed from off the surface, then a force
-    protocol (docs/theory.md section 8.4).
-
-    Read through the desired-motion block's spring k_a (``assumed_stiffness``),
-    the demand ``k_a (v t - gap)`` is a desired advance ``gap`` short of the
-    surface closing at ``speed`` v; the loop starts at rest there. On touching
-    (t_c = gap / v) the force rises at v k_a k / (k_a + k) (k the lever's
-    ``stiffness``) up to the protocol's first value ``then(0)``, reached at
-    :attr:`duration`, after which the demand is ``then(t - duration)``: the
-    stage stops pressing, not touching (a lever brought to rest at zero force
-    on a stiff sample rings off it). The approach is given without its rate
-    (derivatives 0): off the surface the feed-forward f_d' (1/k_a + 1/k) would
-    drive the stage ahead of a_d; without it the stage lags the ramp by the
-    speed over the MRC-PE slope (section 8.5).
+    protocol (docs/theory.md section 8.4, "Start and approach"): the demand
+    ``k_a (v t - gap)`` until contact at t_c = gap / v, then rising at
+    v k_a k / (k_a + k) (k the lever's ``stiffness``, k_a the
+    ``assumed_stiffness``) up to the protocol's first value ``then(0)``,
+    reached at :attr:`duration`, after which it is ``then(t - duration)``;
+    given without its rate (derivatives 0), as the section explains.
     """
 
     gap: float  # [m]

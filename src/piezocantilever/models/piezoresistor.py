@@ -1,21 +1,9 @@
-"""The piezoresistive readout: strain over the resistor to bridge voltage
-(paper eqs. 6-7, docs/theory.md section 4).
-
-The surface strain is eps(x) = z w_xx (z signed: positive on the face that a
-positive tip force stretches, see :class:`~piezocantilever.Piezoresistor`), so
-the mean strain over the resistor is eps_bar = z Y / (L2 - L1) with
-Y = w'(L2) - w'(L1). The relative resistance change is
-
-    dR/R = [ (1 + 2 nu) + pi_l sigma_l / eps + pi_t sigma_t / eps ] eps_bar
-
-with sigma_l = E eps, sigma_t = 0 for a narrow beam and
-sigma_l = E eps / (1 - nu^2), sigma_t = nu E eps / (1 - nu^2) for a wide
-plate. A bridge with n active equal arms, bias V_b and amplifier gain G_a gives
-V_o = G_a n V_b / 4 dR/R = C_pz Y.
-
-Each function takes a :class:`~piezocantilever.Sensor` or a
-:class:`~piezocantilever.parameters.SensorArrays` (design sweeps: results of
-shape (n_designs,)).
+"""The piezoresistive readout, strain over the resistor to bridge voltage
+V_o = C_pz Y with Y = w'(L2) - w'(L1) (paper eqs. 6-7, docs/theory.md
+section 4: the signed offset z, the narrow and plate stress states, the
+bridge of n active arms). Each function takes a :class:`~piezocantilever.Sensor`
+or a :class:`~piezocantilever.parameters.SensorArrays` (design sweeps:
+results of shape (n_designs,)).
 """
 
 from __future__ import annotations
