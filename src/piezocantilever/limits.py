@@ -22,14 +22,8 @@ __all__ = ["memory_limit", "check_memory", "check_count", "DEFAULT_MEMORY", "MAX
 DEFAULT_MEMORY = 8 * 2 ** 30  # bytes
 MAX_MODES = 200  # modes of a DPM-n: see check_count and docs/theory.md section 10
 
-_SIZE = re.compile(r"^\s*([0-9.]+)\s*([kKMGT]?i?B?)?\s*$")
-
-
-def _physical_memory() -> int | None:
-    try:
-        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
-        return None
+# a size: bytes, or a decimal (kB, MB, GB, TB) or binary (KiB, ...) multiple
+_SIZE = re.compile(r"^\s*([0-9.]+)\s*(?:([kKMGT])(iB|B)?|B)?\s*$")
 
 
 def memory_limit() -> int:
@@ -37,15 +31,15 @@ def memory_limit() -> int:
     env = os.environ.get("PIEZOCANTILEVER_MAX_MEMORY")
     if env:
         m = _SIZE.match(env)
-        if m:
-            scale = {"": 1, "B": 1, "K": 1e3, "KB": 1e3, "KIB": 2 ** 10, "M": 1e6, "MB": 1e6,
-                     "MIB": 2 ** 20, "G": 1e9, "GB": 1e9, "GIB": 2 ** 30, "T": 1e12,
-                     "TB": 1e12, "TIB": 2 ** 40}.get((m.group(2) or "").upper())
-            if scale is not None:
-                return int(float(m.group(1)) * scale)
-        raise ResourceError(f"PIEZOCANTILEVER_MAX_MEMORY = {env!r} is not a size such as "
-                            "'16GB' or a number of bytes")
-    phys = _physical_memory()
+        if not m:
+            raise ResourceError(f"PIEZOCANTILEVER_MAX_MEMORY = {env!r} is not a size such as "
+                                "'16GB' or a number of bytes")
+        power = "KMGT".find(m.group(2).upper()) + 1 if m.group(2) else 0
+        return int(float(m.group(1)) * (2 ** 10 if m.group(3) == "iB" else 1e3) ** power)
+    try:
+        phys = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        phys = None
     return int(min(DEFAULT_MEMORY, phys // 2)) if phys else DEFAULT_MEMORY
 
 

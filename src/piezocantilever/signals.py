@@ -31,7 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ParameterError
+from .errors import ParameterError, UnitError
+from .units import parse_quantity
 
 __all__ = ["Signal", "parse_signal", "SIGNAL_KINDS", "SPEC_HELP"]
 
@@ -55,11 +56,8 @@ class Signal:
 
     def __call__(self, t, derivative: int = 0) -> np.ndarray:
         """Value (derivative 0) or time derivative 1 or 2 at times ``t`` [s]."""
-        t = np.asarray(t, dtype=float)
-        fn = getattr(self, f"_{self.kind}")
-        return fn(t, derivative)
+        return getattr(self, f"_{self.kind}")(np.asarray(t, dtype=float), derivative)
 
-    # -- kinds ----------------------------------------------------------------
     def _zero(self, t, d):
         return np.zeros_like(t)
 
@@ -86,22 +84,19 @@ class Signal:
 
     def _chirp(self, t, d):
         amp, f0, f1 = self.args
-        T = self.duration
-        k = (f1 - f0) / T
+        k = (f1 - f0) / self.duration
         ph = 2 * math.pi * (f0 * t + 0.5 * k * t * t)
-        dph = 2 * math.pi * (f0 + k * t)
-        ddph = 2 * math.pi * k
         if d == 0:
             return amp * np.sin(ph)
+        dph = 2 * math.pi * (f0 + k * t)
         if d == 1:
             return amp * dph * np.cos(ph)
-        return amp * (ddph * np.cos(ph) - dph ** 2 * np.sin(ph))
+        return amp * (2 * math.pi * k * np.cos(ph) - dph ** 2 * np.sin(ph))
 
     def _staircase(self, t, d):
         start, end, steps = self.args
         n = int(steps)
-        T = self.duration
-        level = np.clip(np.floor(t / (T / n)), 0, n - 1)
+        level = np.clip(np.floor(t / (self.duration / n)), 0, n - 1)
         vals = start + (end - start) * (level + 1) / n
         return np.where(t >= 0, vals, 0.0) if d == 0 else np.zeros_like(t)
 
@@ -167,8 +162,6 @@ def _argument(text: str, role, unit: str | None, *, name: str, spec: str) -> flo
                                               " in SI units (the signal's unit is not known "
                                               "here)")) from None
     si = {"u": unit, "u/s": f"{unit}/s" if unit else "1/s"}.get(kind, kind)
-    from .errors import UnitError
-    from .units import parse_quantity
     try:
         return parse_quantity(text, si, where=f"{name} {what}", bare="si")
     except UnitError as exc:

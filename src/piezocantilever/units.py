@@ -78,9 +78,7 @@ def _lookup(name: str):
 
 
 def _tokens(text: str, where: str) -> list[tuple[str, str]]:
-    out = []
-    pos = 0
-    text = text.rstrip()
+    out, pos, text = [], 0, text.rstrip()
     while pos < len(text):
         m = _TOKEN.match(text, pos)
         if m is None or m.end() == pos:
@@ -105,9 +103,8 @@ class _Parser:
         return self.t[self.i] if self.i < len(self.t) else (None, None)
 
     def take(self):
-        tok = self.peek()
         self.i += 1
-        return tok
+        return self.t[self.i - 1] if self.i <= len(self.t) else (None, None)
 
     def fail(self, why: str):
         raise UnitError(f"{self.where}: the unit {_shown(self.text)} {why}")
@@ -144,24 +141,21 @@ class _Parser:
 
     def factor(self, depth: int):
         kind, val = self.take()
-        if kind == "name":
-            if val == "sqrt" and self.peek()[0] == "open":
+        sqrt = kind == "name" and val == "sqrt" and self.peek()[0] == "open"
+        if sqrt or kind == "open":
+            if sqrt:
                 self.take()
-                inner = self.expr(depth + 1)
-                if self.take()[0] != "close":
-                    self.fail("misses a closing parenthesis")
-                return inner ** 0.5
+            inner = self.expr(depth + 1)
+            if self.take()[0] != "close":
+                self.fail("misses a closing parenthesis")
+            return inner ** 0.5 if sqrt else inner
+        if kind == "name":
             unit = _lookup(val)  # one unit name through pint (cached)
             if unit is None:
                 raise UnitError(f"{self.where}: unknown unit {val!r}")
             return unit
         if kind == "exp" and val == "1":
             return registry().dimensionless
-        if kind == "open":
-            inner = self.expr(depth + 1)
-            if self.take()[0] != "close":
-                self.fail("misses a closing parenthesis")
-            return inner
         self.fail("is not a product of unit names, powers and quotients")
 
 
@@ -256,10 +250,7 @@ def parse_quantity(value: Any, unit: str, *, where: str, bare: str = "refuse") -
     if m is None:
         raise UnitError(f"{where} = {_shown(value)} is not a number with a unit "
                         "(write e.g. '400 um' or '1.5e-3 N/m')")
-    try:
-        magnitude = float(m.group(0))
-    except (ValueError, OverflowError):  # pragma: no cover - the pattern is a float
-        raise UnitError(f"{where} = {_shown(value)} is not a number") from None
+    magnitude = float(m.group(0))  # the pattern is a float
     if not math.isfinite(magnitude):
         raise UnitError(f"{where} = {_shown(value)}: the number overflows a float")
     rest = text[m.end():].strip()

@@ -1,13 +1,9 @@
 """Closed-loop force control with a piezoresistive cantilever (paper section
-IV, Fig. 4; docs/theory.md section 8): the stage, the sample, the controllers and
-the loop that joins them to the cantilever and a force estimator. The loop's
-plant (stage and cantilever sampled over a sub-step) is
-:mod:`piezocantilever.models.plant`.
-
-Modules: :mod:`.stage`, :mod:`.sample`, :mod:`.controllers` (the blocks),
-:mod:`.trajectory` (desired forces), :mod:`.config` (acquisition, faults),
-:mod:`.loop` (:func:`simulate_loop`), :mod:`.result` (:class:`LoopResult`) and
-:mod:`.tracking` (how well a run tracked its demand, docs/theory.md section 21).
+IV, Fig. 4; docs/theory.md section 8): the blocks (:mod:`.stage`,
+:mod:`.sample`, :mod:`.controllers`), desired forces (:mod:`.trajectory`),
+options (:mod:`.config`), the loop (:mod:`.loop`, its plant in
+:mod:`piezocantilever.models.plant`), its result (:mod:`.result`) and how well
+a run tracked its demand (:mod:`.tracking`, docs/theory.md section 21).
 """
 
 from ..errors import LoopError

@@ -159,13 +159,6 @@ def mrcpe_linear_loop(stage: Stage, ctrl: MRCPE, *, dt: float, _zoh=None):
     return rows[:, :7].copy(), rows[:, 7].copy(), rows[:, 8].copy()
 
 
-def _radius_and_rejection(M, Bd, dt, f_reject):
-    """Spectral radius of M and |error / drive disturbance| at f_reject [Hz]."""
-    rho = float(np.max(np.abs(np.linalg.eigvals(M))))
-    zz = np.exp(2j * math.pi * f_reject * dt)
-    return rho, abs(np.linalg.solve(zz * np.eye(7) - M, Bd)[0])
-
-
 def _noise_gain(stage, M, Bn, dt):
     """RMS true position per RMS position-sensor noise of a stable loop:
     sqrt(P[0, 0]) of the discrete Lyapunov solution P = sum_k M^k Bn Bn' M'^k,
@@ -219,6 +212,7 @@ def _design_mrcpe(resonance_hz, damping_ratio, gain, dt, reject_hz, max_radius,
                   max_noise_gain) -> MRCPE:
     stage = Stage(resonance_hz=resonance_hz, damping_ratio=damping_ratio, gain=gain)
     zoh = _stage_zoh(stage, dt)
+    zz = np.exp(2j * math.pi * reject_hz * dt)
     candidates = []
     for wof, lamf, kf, bf in itertools.product(
             (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8), (1 / 2, 1 / 3, 1 / 4, 1 / 6, 1 / 8, 1 / 12, 1 / 16),
@@ -231,8 +225,9 @@ def _design_mrcpe(resonance_hz, damping_ratio, gain, dt, reject_hz, max_radius,
                   velocity_observer=ObserverGains.from_bandwidth(wo, 1e4),
                   b_hat=bf * stage.input_gain)
         M, Bn, Bd = mrcpe_linear_loop(stage, c, dt=dt, _zoh=zoh)
-        rho, rej = _radius_and_rejection(M, Bd, dt, reject_hz)
-        if rho < max_radius:
+        if float(np.max(np.abs(np.linalg.eigvals(M)))) < max_radius:
+            # |error / drive disturbance| at reject_hz
+            rej = abs(np.linalg.solve(zz * np.eye(7) - M, Bd)[0])
             candidates.append((rej, len(candidates), c, M, Bn))
     for rej, _, c, M, Bn in sorted(candidates, key=lambda r: (r[0], r[1])):
         if _noise_gain(stage, M, Bn, dt) <= max_noise_gain:

@@ -27,15 +27,11 @@ class LoopResult(Result):
     ``t`` (n_steps,) [s]; ``signals`` name -> (n_steps,) array, the units in
     :data:`SIGNAL_UNITS` (``base_position`` is the true advance a,
     ``stage_command`` is held over the next period, ``dropout`` and
-    ``safe_hold`` are 0/1: a missing sample, the controller holding its
-    command, docs/theory.md section 14.3); ``events`` the counts of
-    :class:`piezocantilever.kernels.loop.Events` (``diverged_step`` -1 when
-    the run stayed finite); ``info`` the JSON-ready set-up (controller,
-    estimator, sample, stage, rates, and ``loop_seconds`` and
-    ``loop_cpu_seconds``, the wall and CPU time of the loop itself).
-    How well the run tracked its demand is :meth:`tracking`
-    (docs/theory.md section 21); a run with no :attr:`warnings` met the
-    documented limits.
+    ``safe_hold`` are 0/1, docs/theory.md section 14.3); ``events`` the counts
+    of :class:`piezocantilever.kernels.loop.Events` (``diverged_step`` -1 when
+    the run stayed finite); ``info`` the JSON-ready set-up, with the loop's
+    wall and CPU time ``loop_seconds`` and ``loop_cpu_seconds``. How well
+    the run tracked its demand: :meth:`tracking` (docs/theory.md section 21).
     """
 
     t: np.ndarray

@@ -1,11 +1,8 @@
 """The modal coefficients of DPM-n, computed in one place (docs/theory.md sections 3-4),
-and the frequency-domain DPM built on them: the receptances (coupled through the fluid
-when there is one and a tip mass, docs/theory.md section 16.4) and the transfer
-functions with the static residual of the modes left out. The state-space models
-(:mod:`piezocantilever.models.cantilever`), the noise budget, the calibration fits
-and the design tools read them from here.
-
-Also the naming of the models' inputs and outputs, which the state-space models share.
+and the frequency-domain DPM built on them (receptances, coupled through a fluid with a
+tip mass, section 16.4; transfer functions with the static residual of the modes left
+out), read by the state-space models, the noise budget, the calibration fits and the
+design tools; also the naming of the models' inputs and outputs.
 """
 
 from __future__ import annotations
@@ -75,18 +72,12 @@ _COLUMNS = (("omega_rad_per_s", "omega", "rad/s"), ("zeta", "zeta", ""),
 
 @dataclass(frozen=True)
 class ModalCoefficients(Result):
-    """The coefficients of DPM-n, computed in one place (docs/theory.md sections 3-4),
-    read by the models (:func:`~piezocantilever.models.cantilever.dpm`), the
-    noise budget, the calibration fits and the design tools. Modal arrays have
-    shape (n_modes,), output arrays run over the outputs
-    ``[voltage, tip_deflection, w@x...]`` (n_outputs = 2 + n_points).
-
-    ``participation`` Gamma_i = int_0^L m phi_i dx + m_t phi_i(L) comes from the
-    closed form -EI phi_i'''(0) / omega_i^2 (integrate EI phi'''' = m omega^2 phi
-    over the beam, with the tip condition EI phi'''(L) = -m_t omega^2 phi(L));
-    ``psi`` phi_i(L) / omega_i^2 is the modal static flexibility (sum phi_i(L)
-    psi_i is the static tip compliance); ``static_per_base`` is the output per
-    unit S'', whose d'Alembert load is -m per length and -m_t at the tip.
+    """The coefficients of DPM-n (docs/theory.md sections 3-4). Modal arrays
+    have shape (n_modes,), output arrays run over the outputs
+    ``[voltage, tip_deflection, w@x...]`` (n_outputs = 2 + n_points);
+    ``participation`` Gamma_i is the closed form of section 3.1, ``psi`` the
+    modal static flexibility phi_i(L) / omega_i^2, ``static_per_base`` the
+    output per unit S'' (d'Alembert load -m per length, -m_t at the tip).
     """
 
     sensor: Sensor
