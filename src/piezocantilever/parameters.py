@@ -1,11 +1,8 @@
-"""Physical description of a piezoresistive cantilever sensor, in SI units.
-
-Every input is a frozen dataclass validated at construction, so that an
-impossible design fails here and not three calls later inside a solver.
-Change a field with :func:`dataclasses.replace` or the ``with_*`` helpers of
-:class:`Sensor`. Symbols follow docs/theory.md section 1. Derived quantities
-(EI, m, the frequency scale) must be finite and non-zero, so a geometry
-whose numbers overflow or underflow is refused here.
+"""Physical description of a piezoresistive cantilever sensor, in SI units
+(symbols of docs/theory.md section 1): frozen dataclasses validated at
+construction, derived quantities included (a geometry whose numbers overflow
+or underflow is refused here), changed by :func:`dataclasses.replace` or the
+``with_*`` helpers of :class:`Sensor`.
 """
 
 from __future__ import annotations
@@ -71,13 +68,10 @@ class Cantilever:
 
 @dataclass(frozen=True)
 class Piezoresistor:
-    """The strain-sensing resistor on the beam surface (docs/theory.md section 4).
-
-    ``offset`` is the distance z from the neutral axis to the resistor's
-    mid-plane, signed so that a positive tip force (along +w) puts a resistor
-    with positive offset in tension; a negative offset puts it on the
-    compressed face and flips the sign of V_o. ``None`` means h/2.
-    """
+    """The strain-sensing resistor on the beam surface (docs/theory.md section
+    4): ``offset`` is the signed distance z from the neutral axis to its
+    mid-plane (section 4.4: positive in tension under a positive tip force,
+    negative on the compressed face, flipping V_o), None meaning h/2."""
 
     start: float  # L1, start of the resistor along the beam [m]
     end: float  # L2, end of the resistor along the beam [m]
@@ -137,11 +131,8 @@ class Bridge:
 
 @dataclass(frozen=True)
 class Damping:
-    """Modal damping given as quality factors Q_i (zeta_i = 1 / (2 Q_i)).
-
-    One number applies the same damping ratio to every mode; a sequence gives
-    one Q per mode, and modes beyond its end take its last value.
-    """
+    """Modal damping as quality factors Q_i (zeta_i = 1 / (2 Q_i)): one for
+    every mode, or one per mode with the last for the modes beyond."""
 
     quality_factor: float | tuple[float, ...] = 160.0  # Q [-]
 
@@ -165,12 +156,9 @@ class Damping:
 
 @dataclass(frozen=True)
 class Fluid:
-    """The medium around the beam (docs/theory.md section 16).
-
-    ``density = 0`` is vacuum: no hydrodynamic load. Any other density needs
-    a positive viscosity. The named fluids and their temperature laws are in
-    :mod:`piezocantilever.beam.fluid`.
-    """
+    """The medium around the beam (docs/theory.md section 16): ``density = 0``
+    is vacuum, any other density needs a positive viscosity; the named fluids
+    are in :mod:`piezocantilever.beam.fluid`."""
 
     name: str = "vacuum"  # a label; the values below are what the models use
     density: float = 0.0  # fluid density rho_f [kg/m^3]
@@ -227,14 +215,9 @@ def check_tip_mass_ratio(mu, *, where: str = "tip-mass ratio mu") -> None:
 
 
 class SensorQuantities:
-    """The derived quantities of a sensor (docs/theory.md section 1), written once.
+    """The derived quantities of a sensor (docs/theory.md section 1), written
+    once for :class:`Sensor` and :class:`SensorArrays` (elementwise on arrays)."""
 
-    :class:`Sensor` (scalars) and :class:`SensorArrays` (one design per
-    array element, for sweeps) both inherit them: every formula works
-    elementwise on numbers and on arrays alike.
-    """
-
-    # -- derived mechanical quantities ------------------------------------
     @property
     def mass_per_length(self) -> float:
         """m = rho b h [kg/m]."""
@@ -277,10 +260,8 @@ class SensorQuantities:
 
 @dataclass(frozen=True)
 class Sensor(SensorQuantities):
-    """A complete piezoresistive cantilever sensor.
-
-    Derived quantities follow docs/theory.md section 1: ``m = rho b h``,
-    ``EI = E b h^3 / 12``, ``mu = m_t / (m L)``.
+    """A complete piezoresistive cantilever sensor (derived quantities:
+    :class:`SensorQuantities`).
 
     Examples
     --------
@@ -323,7 +304,6 @@ class Sensor(SensorQuantities):
                 f"piezoresistor.offset = {fmt(pr.offset, 'm')} lies outside the beam, "
                 f"whose half thickness is {fmt(self.cantilever.thickness / 2, 'm')}")
 
-    # -- copies -------------------------------------------------------------
     def _with(record: str):
         def copy(self, **changes) -> "Sensor":
             return dataclasses.replace(
@@ -359,16 +339,13 @@ SWEEP_FIELDS: dict[str, tuple[str, str]] = {
 
 @dataclass(frozen=True)
 class SensorArrays(SensorQuantities):
-    """Many designs at once: the Sensor's records with array-valued fields.
-
-    Each numeric field of :data:`SWEEP_FIELDS` is an array of shape
-    (n_designs,); the other fields (the stress state, the number of active
-    arms, the piezoresistive coefficients, the damping) are the base
+    """Many designs at once: the Sensor's records with each numeric field of
+    :data:`SWEEP_FIELDS` an array of shape (n_designs,), the others the base
     sensor's. The closed forms that take a Sensor (its derived quantities,
     :mod:`piezocantilever.beam.static`, :mod:`piezocantilever.models.piezoresistor`)
-    accept this object too and return arrays of shape (n_designs,). It is
-    not validated: :meth:`invalid` tells which designs would not make a
-    valid :class:`Sensor`, and :meth:`sensor` builds one of them.
+    take it too and return arrays of shape (n_designs,). Not validated:
+    :meth:`invalid` tells which designs :class:`Sensor` would refuse, and
+    :meth:`sensor` builds one of them.
     """
 
     base: Sensor
@@ -380,11 +357,8 @@ class SensorArrays(SensorQuantities):
     @classmethod
     def around(cls, sensor: Sensor, values: Mapping[str, np.ndarray]) -> "SensorArrays":
         """Designs that take ``values`` (name -> (n,) SI array, names of
-        :data:`SWEEP_FIELDS`) and ``sensor``'s other fields.
-
-        The resistor offset follows the thickness in proportion (z / h kept,
-        so a surface resistor stays on the surface) unless it is given itself.
-        """
+        :data:`SWEEP_FIELDS`) and ``sensor``'s other fields; the resistor
+        offset keeps z / h (a surface resistor stays on the surface) unless given."""
         n = len(next(iter(values.values())))
         out = {name: dict(vars(getattr(sensor, name)))
                for name in ("cantilever", "material", "piezoresistor", "bridge")}
@@ -392,8 +366,7 @@ class SensorArrays(SensorQuantities):
             if name in values:
                 v = np.broadcast_to(np.asarray(values[name], dtype=float), (n,))
             elif name == "offset":
-                h0 = sensor.cantilever.thickness
-                v = sensor.offset / h0 * out["cantilever"]["thickness"]
+                v = sensor.offset / sensor.cantilever.thickness * out["cantilever"]["thickness"]
             else:  # a read-only view: no copy per design
                 v = np.broadcast_to(float(out[record][name]), (n,))
             out[record][name] = v
@@ -409,12 +382,8 @@ class SensorArrays(SensorQuantities):
         return getattr(getattr(self, SWEEP_FIELDS[name][0]), name)
 
     def invalid(self) -> np.ndarray:
-        """Boolean (n_designs,): True where :class:`Sensor` would refuse the design.
-
-        The same rules as the records' ``__post_init__`` and
-        :meth:`Sensor.__post_init__`, elementwise; :meth:`sensor` of a flagged
-        design raises the Sensor's own message.
-        """
+        """Boolean (n_designs,): True where :class:`Sensor` would refuse the
+        design (its rules elementwise; :meth:`sensor` raises its message)."""
         c, mat, pr, br = self.cantilever, self.material, self.piezoresistor, self.bridge
         L, h = c.length, c.thickness
         with np.errstate(all="ignore"):
@@ -443,8 +412,7 @@ class SensorArrays(SensorQuantities):
 
 def _unvalidated(cls, fields: Mapping[str, object]):
     """An instance of the record class ``cls`` holding ``fields`` as given,
-    without ``__post_init__`` (arrays of designs, checked by
-    :meth:`SensorArrays.invalid`), so that its properties still apply."""
+    without ``__post_init__`` (arrays: :meth:`SensorArrays.invalid` checks them)."""
     obj = object.__new__(cls)
     for k, v in fields.items():
         object.__setattr__(obj, k, v)

@@ -9,7 +9,7 @@ divergence, or a window shorter than :data:`MIN_WINDOW_STEPS` periods.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -65,10 +65,7 @@ class Tracking:
     def to_dict(self) -> dict:
         """JSON-ready: the figures, the thresholds, the first
         :data:`MAX_LISTED_LOSSES` contact losses and their total."""
-        return {"window_start_s": self.window_start_s, "window_steps": self.window_steps,
-                "rms_error_n": self.rms_error_n, "max_error_n": self.max_error_n,
-                "rms_error_relative": self.rms_error_relative,
-                "max_error_relative": self.max_error_relative,
+        return {**{f.name: getattr(self, f.name) for f in fields(self)[:6]},
                 "max_rms_error_relative": MAX_RMS_RELATIVE,
                 "max_peak_error_relative": MAX_PEAK_RELATIVE,
                 "contact_loss_count": len(self.contact_losses),

@@ -124,12 +124,6 @@ class CantileverModel:
             w = w + mc.force_residual[2:, None] * np.asarray(force)[None, :]
         return w
 
-    @staticmethod
-    def output_key(name: str) -> str:
-        """The output's key in :attr:`realization` (``tip-deflection`` ->
-        ``tip_deflection``; ``voltage``, ``w@X`` as they are)."""
-        return output_key(name)
-
     def simulate(self, t, *, force=None, base_acceleration=None, **options):
         """Time response by exact ZOH discretisation; see
         :func:`piezocantilever.models.simulate.simulate`."""

@@ -15,6 +15,7 @@ import numpy as np
 from ..kernels.modal import Simulator, as_inputs
 from ..errors import ParameterError
 from ..results import Result
+from .modal import output_key
 from .statespace import DiscreteModel, LinearModel
 
 __all__ = ["SimulationResult", "simulate", "simulate_linear", "simulator", "run_discrete",
@@ -283,7 +284,7 @@ def simulate(model, t, *, force=None, base_acceleration=None, outputs=None, x0=N
     if not given:  # the free response: one zero input keeps the loop's shapes
         given["force"] = zeros
     if outputs is not None and not isinstance(outputs, str):
-        outputs = [model.output_key(o) for o in outputs]
+        outputs = [output_key(o) for o in outputs]
     res = simulate_linear(real.select(inputs=list(given)), t, list(given.values()),
                           outputs=outputs, x0=x0, out=out,
                           return_states=return_states or field_points is not None)
@@ -304,16 +305,13 @@ def signal_inputs(model: LinearModel, *, force=None, base_acceleration=None) -> 
     and ``base_acceleration`` (``sig(t, derivative)`` as
     :class:`piezocantilever.signals.Signal`, zero when omitted), for a record
     run in chunks."""
-    forces = ("force", "force_rate", "force_acceleration")
-    plan = []
+    sources = {"base_acceleration": (base_acceleration, 0), "force": (force, 0),
+               "force_rate": (force, 1), "force_acceleration": (force, 2)}
     for name in model.input_names:
-        if name == "base_acceleration":
-            plan.append((base_acceleration, 0))
-        elif name in forces:
-            plan.append((force, forces.index(name)))
-        else:
+        if name not in sources:
             raise ParameterError(f"model input {name!r} has no signal; inputs must be among "
                                  "base_acceleration, force, force_rate, force_acceleration")
+    plan = [sources[name] for name in model.input_names]
 
     def inputs(t: np.ndarray) -> np.ndarray:
         u = np.zeros((len(plan), len(t)))
