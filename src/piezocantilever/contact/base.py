@@ -1,10 +1,7 @@
-"""What every contact law is: a shape g(d) scaled by one modulus-like
-parameter M, and the record that names it (docs/theory.md sections 8.3 and 13).
-
-A law gives the force on the tip f = M g(d) for an indentation d > 0 and
-no force for d <= 0, with M a stiffness k_s [N/m] or the reduced modulus
-E* [Pa] and g fixed by the tip's geometry. Being linear in M, every law
-fits by variable projection (:mod:`piezocantilever.characterization`).
+"""What every contact law is (docs/theory.md sections 8.3 and 13): f = M g(d)
+for an indentation d > 0, none for d <= 0, the shape g fixed by the tip's
+geometry and M a stiffness k_s [N/m] or the reduced modulus E* [Pa] (linear
+in M: every law fits by variable projection), and the record that names it.
 """
 
 from __future__ import annotations

@@ -36,13 +36,10 @@ CONTROLLERS = ("mrcpe", "pi")
 
 @dataclass(frozen=True)
 class ObserverGains:
-    """Gains of one variable-structure observer (docs/theory.md section 7).
-
-    ``q_hat' = p + k0 q~``, ``p' = k1 sgn(q~) + k2 q~``. The linear part has
-    the characteristic polynomial s^2 + k0 s + k2; :meth:`from_bandwidth`
-    places both roots at -omega_o (k0 = 2 omega_o, k2 = omega_o^2). k1 must
-    exceed the bound of |q''|; the larger it is, the larger the discrete
-    chattering (k1 dt per step), so it is kept near that bound.
+    """Gains of one variable-structure observer ``q_hat' = p + k0 q~``,
+    ``p' = k1 sgn(q~) + k2 q~`` (docs/theory.md section 7: k1 above the bound
+    of |q''|, and near it, as the chattering grows as k1 dt);
+    :meth:`from_bandwidth` places both roots of s^2 + k0 s + k2 at -omega_o.
     """
 
     k0: float  # [1/s]
@@ -125,14 +122,12 @@ def _stage_zoh(stage: Stage, dt: float):
 
 def mrcpe_linear_loop(stage: Stage, ctrl: MRCPE, *, dt: float, _zoh=None):
     """The sampled MRC-PE position loop, linearised (sat() inside its
-    boundary layer, observer switching gains k1 = 0, no hysteresis).
-
-    State X = [a, a', q_hat1, p1, q_hat2, p2, u_prev] at the controller
-    instants, the stage sampled exactly (ZOH), the observers and the law as
-    the loop runs them (forward Euler; a_d = 0). Returns (M (7, 7),
-    B_noise (7,), B_drive (7,)): X[k+1] = M X[k] + B_noise n[k] +
-    B_drive d[k] for a position-sensor noise n [m] and a drive disturbance
-    d [m] added to g_s u (hysteresis enters this way, as -h).
+    boundary layer, k1 = 0, no hysteresis): state X = [a, a', q_hat1, p1,
+    q_hat2, p2, u_prev], the stage sampled exactly (ZOH), the observers and
+    the law as the loop runs them (forward Euler; a_d = 0). Returns (M (7, 7),
+    B_noise (7,), B_drive (7,)): X[k+1] = M X[k] + B_noise n[k] + B_drive d[k]
+    for a position-sensor noise n [m] and a drive disturbance d [m] added to
+    g_s u (as hysteresis enters, -h).
     """
     Ps, Gs = _stage_zoh(stage, dt) if _zoh is None else _zoh
     c = ctrl.record(stage, dt=dt)
@@ -161,12 +156,10 @@ def mrcpe_linear_loop(stage: Stage, ctrl: MRCPE, *, dt: float, _zoh=None):
 
 def _noise_gain(stage, M, Bn, dt):
     """RMS true position per RMS position-sensor noise of a stable loop:
-    sqrt(P[0, 0]) of the discrete Lyapunov solution P = sum_k M^k Bn Bn' M'^k,
-    summed by repeated squaring (Smith's doubling: after j steps the first
-    2^j terms). Every term is positive semidefinite, so nothing cancels; the
-    Kronecker-product solve of the same equation is ill-conditioned at fast
-    rates, where the states' scales differ by powers of 1/dt."""
-    # scale the states to comparable sizes first
+    sqrt(P[0, 0]) of P = sum_k M^k Bn Bn' M'^k summed by Smith's doubling
+    (positive semidefinite terms: nothing cancels, unlike the Kronecker solve
+    at fast rates, where the states' scales differ by powers of 1/dt), on
+    states scaled to comparable sizes."""
     T = np.diag([1.0, 1 / dt, 1.0, 1 / dt, 1 / dt, 1 / dt ** 2, 1 / stage.gain])
     A = np.linalg.solve(T, M @ T)
     Bs = np.linalg.solve(T, Bn)

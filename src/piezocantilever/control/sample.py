@@ -1,12 +1,10 @@
-"""Mechanical models of the probed sample (docs/theory.md section 8.3).
-
-The indentation is ``d = a - w_L - z_s(t)`` [m] along the advance axis
-(:mod:`piezocantilever.control.stage`); for d <= 0 there is no force (nothing
-adheres). Every model maps (d, d') to a force f >= 0 [N] on the tip, along +w.
-Inside the loop the plant gives d = d* - alpha f and d' = d'* - beta f for the
-unknown end force f of a sub-step, and :meth:`Sample.solve` returns the f
-that satisfies the law there. The laws live in :mod:`piezocantilever.contact`;
-a sample here is a law with its modulus, known to the compiled loop by its code.
+"""Mechanical models of the probed sample (docs/theory.md section 8.3): each
+maps the indentation d = a - w_L - z_s(t) [m] and its rate to a force
+f >= 0 [N] on the tip (none for d <= 0: nothing adheres), and
+:meth:`Sample.solve` gives the end force of a plant sub-step, where
+d = d* - alpha f and d' = d'* - beta f. The laws live in
+:mod:`piezocantilever.contact`; a sample is a law with its modulus, known to
+the compiled loop by its code.
 """
 
 from __future__ import annotations

@@ -1,15 +1,11 @@
 """The distributed-parameter (DPM-n) and lumped-parameter (LPM) cantilever
-models in state-space form, with the piezoresistor's voltage as output
-(their coefficients: :mod:`piezocantilever.models.modal`).
-
-Each model comes in two realisations with the same outputs
-``[voltage, tip_deflection, w@x...]``: ``derivative_inputs``, with the
-paper's input vector U = [S'', f, f', f''] (eqs. 1-12, docs/theory.md
-section 3) and state [q; q'], for interoperability, and ``realization``, with
-inputs [S'', f] only, what time simulation uses: for the static-correction
-form q_i = eta_i - psi_i f turns the force derivatives into the feedthrough
-D_res = D2 - sum a_i psi_i, so its ZOH discretisation is exact for a
-piecewise-constant force.
+models in state-space form, the piezoresistor's voltage an output (their
+coefficients: :mod:`piezocantilever.models.modal`), each in two realisations
+with the outputs ``[voltage, tip_deflection, w@x...]``: ``derivative_inputs``
+with the paper's inputs U = [S'', f, f', f''] and state [q; q']
+(docs/theory.md sections 3.2-3.3), and ``realization`` with inputs [S'', f],
+exact under ZOH for a piecewise-constant force, which time simulation runs
+(section 3.4).
 """
 
 from __future__ import annotations

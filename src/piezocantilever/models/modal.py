@@ -101,30 +101,21 @@ class ModalCoefficients(Result):
 
     @property
     def force_residual(self) -> np.ndarray:
-        """Static flexibility of the modes left out, per unit force, shape (n_outputs,).
-
-        ``static_per_force - output_coefficients @ psi``; its voltage entry is
-        C_pz D_res with D_res = D2 - sum a_i psi_i (docs/theory.md section 3).
-        """
+        """Static flexibility of the modes left out per unit force, shape
+        (n_outputs,): the voltage entry is C_pz D_res (docs/theory.md section 3.4)."""
         return self.static_per_force - self.output_coefficients @ self.psi
 
     @property
     def base_residual(self) -> np.ndarray:
-        """Likewise per unit base acceleration, shape (n_outputs,):
-        ``static_per_base - output_coefficients @ (-Gamma / omega^2)``; the
-        voltage entry is C_pz D_res,S (docs/theory.md section 3)."""
+        """Likewise per unit base acceleration: C_pz D_res,S (section 3.4)."""
         return self.static_per_base + self.output_coefficients @ (
             self.participation / self.omega ** 2)
 
     def receptance(self, freq_hz) -> np.ndarray:
-        """H_i = 1 / (omega_i^2 - omega^2 + 2 j zeta_i omega_i omega), shape (n_freq, n_modes).
-
-        In a fluid, the diagonal H_ii of the fluid-loaded receptance matrix
-        (:meth:`receptance_matrix`), which with a tip mass couples the modes.
-
-        ``freq_hz`` [Hz], finite, >= 0 and within the beam model's range
-        (:func:`~piezocantilever.beam.modes.check_frequencies`).
-        """
+        """H_i = 1 / (omega_i^2 - omega^2 + 2 j zeta_i omega_i omega), shape
+        (n_freq, n_modes), at ``freq_hz`` [Hz] (as
+        :func:`~piezocantilever.beam.modes.check_frequencies` takes them); in a
+        fluid the diagonal of :meth:`receptance_matrix`."""
         f = check_frequencies(self.sensor, freq_hz)
         if not self.sensor.fluid.is_vacuum:
             return np.diagonal(fluid_receptance(self, f)[0], axis1=1, axis2=2).copy()
@@ -134,13 +125,9 @@ class ModalCoefficients(Result):
                       + 2j * (z * w)[None, :] * om[:, None])
 
     def receptance_matrix(self, freq_hz) -> np.ndarray:
-        """The modal receptance matrix H_ij, shape (n_freq, n_modes, n_modes), symmetric.
-
-        Diagonal in vacuum (:meth:`receptance`); in a fluid the matrix of
-        :func:`~piezocantilever.models.fluid_loading.fluid_receptance` with the
-        exact hydrodynamic function and the full fluid mass matrix C_ij
-        (docs/theory.md section 16.4).
-        """
+        """The modal receptance matrix H_ij, shape (n_freq, n_modes, n_modes),
+        symmetric: diagonal in vacuum, in a fluid that of
+        :func:`~piezocantilever.models.fluid_loading.fluid_receptance`."""
         f = check_frequencies(self.sensor, freq_hz)
         if not self.sensor.fluid.is_vacuum:
             return fluid_receptance(self, f)[0]

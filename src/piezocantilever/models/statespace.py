@@ -1,9 +1,6 @@
-"""A continuous-time linear state-space model with named signals.
-
-    x' = A x + B u,   y = C x + D u
-
-with exports to python-control and scipy, frequency responses, and exact
-zero-order-hold discretisation (docs/theory.md section 10).
+"""A continuous-time linear state-space model x' = A x + B u, y = C x + D u
+with named signals, exports to python-control and scipy, frequency
+responses and exact discretisation (docs/theory.md section 10).
 """
 
 from __future__ import annotations
@@ -166,17 +163,12 @@ class LinearModel:
         return self.D - self.C @ np.linalg.solve(self.A, self.B)
 
     def discretize(self, dt: float, hold="zoh") -> DiscreteModel:
-        """Exact discretisation with sample time ``dt`` [s].
-
-        ``hold`` says how each input moves between samples, one name for all
-        inputs or one per input: ``"zoh"`` held constant over the interval,
-        ``"triangle"`` linear between consecutive samples (the first-order
-        hold of Franklin, Powell and Workman, which is non-causal in the
-        state x; the model returned is in the causal state
-        xi = x - Gamma2 u, with the same outputs). docs/theory.md section 10.
-
-        The model keeps the last few sampled models it made (read-only arrays),
-        so that running it again at the same dt factorises nothing again.
+        """Exact discretisation with sample time ``dt`` [s] (docs/theory.md
+        section 10.1): ``hold`` per input (one name for all, or one each),
+        ``"zoh"`` held over the interval or ``"triangle"`` linear between
+        samples (the first-order hold, returned in the causal state
+        xi = x - Gamma2 u with the same outputs). The model keeps the last few
+        sampled models it made (read-only), so the same dt factorises nothing again.
         """
         holds = _holds(hold, self.n_inputs)
         key = ("discretize", float(dt), holds)
