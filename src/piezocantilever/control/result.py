@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..results import Result
-from .tracking import SETTLE_WINDOW_S, Tracking, assess_tracking
+from .tracking import SETTLE_WINDOW_S, Tracking, assess_tracking, error_figures
 
 __all__ = ["LoopResult", "SIGNAL_UNITS"]
 
@@ -65,13 +65,10 @@ class LoopResult(Result):
         +-``band`` x step around the target; None if it never settled), the RMS
         rate of the command (effort and chatter) and its span [V]."""
         m = self.t >= start
-        e = self.error()[m]
-        fd, u = self.signals["desired_force"][m], self.signals["stage_command"][m]
-        rms = float(np.sqrt(np.mean(e ** 2))) if e.size else 0.0
-        rms_fd = float(np.sqrt(np.mean(fd ** 2))) if fd.size else 0.0
+        rms, peak, rel, _ = error_figures(self.error()[m], self.signals["desired_force"][m])
+        u = self.signals["stage_command"][m]
         dt = float(self.t[1] - self.t[0]) if len(self.t) > 1 else 1.0
-        return {"rms_error_n": rms, "max_error_n": float(np.max(np.abs(e))) if e.size else 0.0,
-                "rms_error_relative": rms / rms_fd if rms_fd > 0 else None,
+        return {"rms_error_n": rms, "max_error_n": peak, "rms_error_relative": rel,
                 "settling_time_s": self._settling(band, smoothing),
                 "command_rate_rms_v_per_s": float(np.sqrt(np.mean(np.diff(u) ** 2)) / dt)
                 if u.size > 1 else 0.0,

@@ -19,7 +19,7 @@ import scipy.optimize
 from .. import contact
 from ..errors import ParameterError
 from ..signals import Signal, parse_signal
-from ..validation import positive
+from ..validation import number, positive
 
 __all__ = ["Sample", "Spring", "KelvinVoigt", "Hertz", "CallableSample", "Surface",
            "parse_sample", "SAMPLE_KINDS"]
@@ -209,8 +209,7 @@ class Surface:
     drift: Signal | None = None
 
     def __post_init__(self) -> None:
-        if not math.isfinite(self.position):
-            raise ParameterError(f"surface position = {self.position!r} m must be finite")
+        number(self.position, where="surface position", unit="m")
         if self.drift is not None and not isinstance(self.drift, Signal):
             raise ParameterError(f"surface drift = {self.drift!r} must be a Signal or None")
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 __all__ = ["SETTLE_WINDOW_S", "MAX_RMS_RELATIVE", "MAX_PEAK_RELATIVE", "MIN_WINDOW_STEPS",
-           "ContactLoss", "Tracking", "assess_tracking", "contact_losses"]
+           "ContactLoss", "Tracking", "assess_tracking", "contact_losses", "error_figures"]
 
 SETTLE_WINDOW_S = 10e-3  # s: the default settling window, from the start or the step
 MAX_RMS_RELATIVE = 0.05  # relative RMS error above which tracking is poor
@@ -94,8 +94,12 @@ def contact_losses(t: np.ndarray, true_force: np.ndarray,
                  for k, j in zip(starts, ends))
 
 
-def _figures(e: np.ndarray, fd: np.ndarray) -> tuple:
-    """(rms, max, rms relative, max relative) of the error e against the demand fd."""
+def error_figures(e: np.ndarray, fd: np.ndarray) -> tuple:
+    """(rms, max, rms relative, max relative) of the error e against the
+    demand fd [N]; a relative figure is None for a zero demand, all are
+    0 or None for no samples."""
+    if not e.size:
+        return 0.0, 0.0, None, None
     rms = float(np.sqrt(np.mean(e ** 2)))
     peak = float(np.max(np.abs(e)))
     rms_fd = float(np.sqrt(np.mean(fd ** 2)))
@@ -168,7 +172,7 @@ def assess_tracking(t: np.ndarray, *, true_force: np.ndarray, desired_force: np.
                         f"controller periods, fewer than {MIN_WINDOW_STEPS} (run longer, or "
                         "start the window earlier)")
         return Tracking(w0, n, None, None, None, None, losses, n_in, tuple(warns))
-    rms, peak, rel_rms, rel_peak = _figures(true_force[m] - desired_force[m],
-                                            desired_force[m])
+    rms, peak, rel_rms, rel_peak = error_figures(true_force[m] - desired_force[m],
+                                                 desired_force[m])
     warns = _limit_warnings(rel_rms, rel_peak, w0) + warns
     return Tracking(w0, n, rms, peak, rel_rms, rel_peak, losses, n_in, tuple(warns))

@@ -66,8 +66,7 @@ class BatchSimulation(Result):
 
 
 def _linear(model) -> LinearModel:
-    real = getattr(model, "realization", None)
-    model = real if real is not None else model
+    model = getattr(model, "realization", None) or model
     if not isinstance(model, LinearModel):
         raise ParameterError(f"a model to simulate must be a LinearModel or a "
                              f"CantileverModel, got {type(model).__name__}")
@@ -190,9 +189,8 @@ def _batch(models, t, u, *, outputs, out) -> _Batch:
 
 def _models_of(models, n_rec: int) -> list:
     """The LinearModel of each record: one for all, or one per record."""
-    if not isinstance(models, (list, tuple)):
-        return [_linear(models)] * n_rec
-    lin = [_linear(m) for m in models]
+    lin = [_linear(m) for m in models] if isinstance(models, (list, tuple)) \
+        else [_linear(models)] * n_rec
     if len(lin) != n_rec:
         raise ParameterError(f"{len(lin)} models for {n_rec} records; give one model, or "
                              "one per record")
