@@ -42,11 +42,9 @@ _GAS_CONSTANT = 8.314462618  # J/(mol K), exact in the 2019 SI (N_A k_B)
 _AIR_MOLAR_MASS = 0.0289647  # kg/mol, dry air (CRC Handbook, "U.S. Standard Atmosphere")
 _ATMOSPHERE = 101325.0  # Pa
 
-# effective convection coefficients of a microcantilever [W/(m^2 K)], from the
-# piezoD design code (Doll and Pruitt, Piezoresistor Design and Applications,
-# Springer 2013), where they fit measured self-heating of such levers
-_H_AIR = 2098.0
-_H_WATER = 49218.0
+# effective convection coefficients of a microcantilever [W/(m^2 K)], the
+# piezoD design code's (docs/theory.md section 16.1)
+_H_AIR, _H_WATER = 2098.0, 49218.0
 
 
 def vacuum() -> Fluid:

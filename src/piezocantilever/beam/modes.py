@@ -263,14 +263,11 @@ def _sigma(lam: np.ndarray) -> np.ndarray:
 def _gauss_nodes(n_modes: int, length: float) -> tuple[np.ndarray, np.ndarray]:
     """Composite Gauss-Legendre nodes and weights on [0, L], enough panels to
     resolve the shortest mode wavelength to machine precision."""
-    panels = max(16, 2 * n_modes)
     g, w = np.polynomial.legendre.leggauss(20)
-    edges = np.linspace(0.0, length, panels + 1)
-    half = 0.5 * np.diff(edges)
-    mid = 0.5 * (edges[1:] + edges[:-1])
-    x = (mid[:, None] + half[:, None] * g[None, :]).ravel()
-    wt = (half[:, None] * w[None, :]).ravel()
-    return x, wt
+    edges = np.linspace(0.0, length, max(16, 2 * n_modes) + 1)
+    half, mid = 0.5 * np.diff(edges), 0.5 * (edges[1:] + edges[:-1])
+    return ((mid[:, None] + half[:, None] * g[None, :]).ravel(),
+            (half[:, None] * w[None, :]).ravel())
 
 
 # above this tip-mass ratio the closed form of beam_mass_fraction cancels (its two
@@ -310,13 +307,9 @@ def mode_set(sensor: Sensor, n_modes: int) -> ModeSet:
     """The first ``n_modes`` mass-orthonormal modes of ``sensor``'s beam, the
     normalisation by composite Gauss-Legendre quadrature (docs/theory.md section 2.4)."""
     lam = eigenvalues(n_modes, sensor.tip_mass_ratio)
-    L = sensor.cantilever.length
-    m = sensor.mass_per_length
-    mt = sensor.cantilever.tip_mass
-    omega = lam ** 2 * sensor.frequency_scale
+    L, m, mt = sensor.cantilever.length, sensor.mass_per_length, sensor.cantilever.tip_mass
     x, wt = _gauss_nodes(n_modes, L)
-    raw = _unit_shape(lam, x / L, 0)
-    raw_tip = _unit_shape(lam, np.array([1.0]), 0)[:, 0]
-    norm = m * (raw ** 2 @ wt) + mt * raw_tip ** 2
-    return ModeSet(length=L, mass_per_length=m, tip_mass=mt, lam=lam, omega=omega,
-                   scale=1.0 / np.sqrt(norm))
+    norm = m * (_unit_shape(lam, x / L, 0) ** 2 @ wt) \
+        + mt * _unit_shape(lam, np.array([1.0]), 0)[:, 0] ** 2
+    return ModeSet(length=L, mass_per_length=m, tip_mass=mt, lam=lam,
+                   omega=lam ** 2 * sensor.frequency_scale, scale=1.0 / np.sqrt(norm))

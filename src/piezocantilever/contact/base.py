@@ -41,17 +41,9 @@ class ContactLaw:
 
     info: LawInfo
 
-    @property
-    def name(self) -> str:
-        return self.info.key
-
-    @property
-    def parameter(self) -> str:
-        return self.info.parameter
-
-    @property
-    def unit(self) -> str:
-        return self.info.unit
+    name = property(lambda self: self.info.key)
+    parameter = property(lambda self: self.info.parameter)
+    unit = property(lambda self: self.info.unit)
 
     def __post_init__(self):
         # every geometry parameter is a positive number (an angle below pi/2)

@@ -207,8 +207,9 @@ def _design_mrcpe(resonance_hz, damping_ratio, gain, dt, reject_hz, max_radius,
     zoh = _stage_zoh(stage, dt)
     zz = np.exp(2j * math.pi * reject_hz * dt)
     candidates = []
-    for wof, lamf, kf, bf in itertools.product(
-            (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8), (1 / 2, 1 / 3, 1 / 4, 1 / 6, 1 / 8, 1 / 12, 1 / 16),
+    for wof, lamf, kf, bf in itertools.product(  # omega_o dt, lambda / omega_o, K / Phi / lambda,
+            (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8),  # b_hat / b
+            (1 / 2, 1 / 3, 1 / 4, 1 / 6, 1 / 8, 1 / 12, 1 / 16),
             (0.5, 1.0, 2.0, 4.0, 8.0), (1, 1.5, 2, 3, 4, 6, 8, 12, 16, 32, 64, 128)):
         wo = wof / dt
         lam = wo * lamf
@@ -277,9 +278,8 @@ def pi_observers(dt: float) -> tuple[ObserverGains, ObserverGains]:
 
 
 def _stage_frequency_response(stage: Stage, dt: float, w: np.ndarray) -> np.ndarray:
-    """ZOH-sampled stage g_s omega^2 / (s^2 + 2 zeta omega s + omega^2) at
-    z = exp(j w dt), shape (n_w,) [m/V]: C (zI - Ad)^-1 Bd of
-    :meth:`.Stage.linear_model` discretised."""
+    """The ZOH-sampled linear stage (:meth:`.Stage.linear_model`) at
+    z = exp(j w dt), shape (n_w,) [m/V]."""
     dm = stage.linear_model(input_="voltage").discretize(dt)
     z = np.exp(1j * np.asarray(w, float) * dt)
     zI = z[:, None, None] * np.eye(2)
@@ -301,12 +301,9 @@ def _margins(L: np.ndarray) -> tuple[float, float]:
 
 def tune_pi(stage: Stage, *, dt: float, gain_margin_db: float = 6.0,
             phase_margin_deg: float = 45.0) -> PI:
-    """The fairly tuned PI baseline (module docstring): widest closed-loop
-    -3 dB bandwidth with both margins met, over a grid of kp and ki.
-
-    The loop is C(z) z^-1 G(z) with G the ZOH-sampled linear stage and
-    C(z) = kp + ki dt z / (z - 1) (the integrator of :class:`PI`).
-    """
+    """The fairly tuned PI baseline: the widest closed-loop -3 dB bandwidth of
+    the discrete loop C(z) z^-1 G(z) with both margins met, over a grid of kp
+    and ki (docs/theory.md section 8.6)."""
     positive(dt, where="pi.dt", unit="s")
     return _tune_pi(stage.resonance_hz, stage.damping_ratio, stage.gain, float(dt),
                     gain_margin_db, phase_margin_deg)
@@ -338,12 +335,9 @@ def _tune_pi(resonance_hz, damping_ratio, gain, dt, gain_margin_db, phase_margin
 
 @dataclass(frozen=True)
 class ForceReference:
-    """The desired-motion block of Fig. 4 (module docstring).
-
-    ``assumed_stiffness`` k_a [N/m] is the sample stiffness the controller
-    believes; ``integral_rate`` omega_I [rad/s] the outer-loop crossover
-    (0 turns the integral off, leaving the paper's pure Fig. 4).
-    """
+    """The desired-motion block of Fig. 4 (docs/theory.md section 8.4): k_a the
+    sample stiffness the controller believes, omega_I the outer-loop crossover
+    (0 turns the integral off, leaving the paper's pure Fig. 4)."""
 
     assumed_stiffness: float  # k_a [N/m]
     integral_rate: float = 2 * math.pi * 20.0  # omega_I [rad/s]

@@ -52,17 +52,12 @@ class SimulationResult(Result):
             if self.input_names else np.zeros((0, len(self.t)))
 
     def __getitem__(self, name: str) -> np.ndarray:
-        """A signal by name (an output, an input, or ``"time"``), shape (n_time,)."""
-        if name == "time":
-            return self.t
-        if name in self.output_names:
-            return self.y[self.output_names.index(name)]
-        if name in self.input_names:
-            return self._input(self.input_names.index(name))
-        if name in self.extra:
-            return self.extra[name]
-        raise KeyError(f"no signal {name!r}; have time, {', '.join(self.output_names)}, "
-                       f"{', '.join(self.input_names)}")
+        """A signal by name (a column of :meth:`columns`), shape (n_time,)."""
+        columns = self.columns()
+        if name not in columns:
+            raise KeyError(f"no signal {name!r}; have time, {', '.join(self.output_names)}, "
+                           f"{', '.join(self.input_names)}")
+        return columns[name]
 
     def columns(self) -> dict[str, np.ndarray]:
         """All signals as named columns: time, outputs, inputs, extras."""
