@@ -15,7 +15,7 @@ from typing import Mapping
 import numpy as np
 
 from .errors import ParameterError
-from .validation import choice, fmt, number, positive
+from .validation import choice, fmt, nonnegative, number, positive
 
 __all__ = ["Material", "Cantilever", "Piezoresistor", "Bridge", "Damping", "Fluid",
            "Sensor", "SensorArrays", "SensorQuantities", "MAX_TIP_MASS_RATIO",
@@ -23,8 +23,8 @@ __all__ = ["Material", "Cantilever", "Piezoresistor", "Bridge", "Damping", "Flui
 
 
 def _check(owner: str, rule, fields, record) -> None:
-    """``rule`` (:func:`~piezocantilever.validation.positive` or ``number``) on
-    each (name, unit) of ``fields`` of ``record``, named ``owner.name``."""
+    """``rule`` (a :mod:`piezocantilever.validation` check) on each (name,
+    unit) of ``fields`` of ``record``, named ``owner.name``."""
     for name, unit in fields:
         rule(getattr(record, name), where=f"{owner}.{name}", unit=unit)
 
@@ -168,12 +168,8 @@ class Fluid:
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise ParameterError(f"fluid.name = {self.name!r} must be a non-empty string")
-        for name, unit in (("density", "kg/m^3"), ("viscosity", "Pa s"),
-                           ("heat_transfer_coefficient", "W/(m^2 K)")):
-            value = getattr(self, name)
-            number(value, where=f"fluid.{name}", unit=unit)
-            if value < 0:
-                raise ParameterError(f"fluid.{name} = {fmt(value, unit)} must not be negative")
+        _check("fluid", nonnegative, (("density", "kg/m^3"), ("viscosity", "Pa s"),
+                                      ("heat_transfer_coefficient", "W/(m^2 K)")), self)
         if self.density > 0 and not self.viscosity > 0:
             raise ParameterError(
                 f"fluid.viscosity = {fmt(self.viscosity, 'Pa s')} must be positive for a "

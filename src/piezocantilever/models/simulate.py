@@ -52,12 +52,17 @@ class SimulationResult(Result):
             if self.input_names else np.zeros((0, len(self.t)))
 
     def __getitem__(self, name: str) -> np.ndarray:
-        """A signal by name (a column of :meth:`columns`), shape (n_time,)."""
-        columns = self.columns()
-        if name not in columns:
-            raise KeyError(f"no signal {name!r}; have time, {', '.join(self.output_names)}, "
-                           f"{', '.join(self.input_names)}")
-        return columns[name]
+        """A signal by name (an output, an input, or ``"time"``), shape (n_time,)."""
+        if name == "time":
+            return self.t
+        if name in self.output_names:
+            return self.y[self.output_names.index(name)]
+        if name in self.input_names:
+            return self._input(self.input_names.index(name))
+        if name in self.extra:
+            return self.extra[name]
+        raise KeyError(f"no signal {name!r}; have time, {', '.join(self.output_names)}, "
+                       f"{', '.join(self.input_names)}")
 
     def columns(self) -> dict[str, np.ndarray]:
         """All signals as named columns: time, outputs, inputs, extras."""
@@ -275,16 +280,15 @@ def simulate(model, t, *, force=None, base_acceleration=None, outputs=None, x0=N
                 raise ParameterError(f"{name} has shape {v.shape}, expected ({n},) like "
                                      "the time vector")
             given[name] = v
-    zeros = np.zeros(n)
     if not given:  # the free response: one zero input keeps the loop's shapes
-        given["force"] = zeros
+        given["force"] = np.zeros(n)
     if outputs is not None and not isinstance(outputs, str):
         outputs = [output_key(o) for o in outputs]
     res = simulate_linear(real.select(inputs=list(given)), t, list(given.values()),
                           outputs=outputs, x0=x0, out=out,
                           return_states=return_states or field_points is not None)
     extra = {} if field_points is None else {"w_field": model.deflection_field(
-        field_points, res.x, given.get("force", zeros))}
+        field_points, res.x, given["force"] if "force" in given else np.zeros(n))}
     return SimulationResult(t=res.t, y=res.y, inputs=(given.get("base_acceleration"),
                                                       force if force is None else given["force"]),
                             x=res.x if return_states else None,
