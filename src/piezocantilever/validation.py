@@ -1,13 +1,9 @@
-"""The checks every constructor and option uses, in one place.
-
-Each check returns the value converted (``float`` or ``int``) or raises an
-error naming the field, the value and the rule, e.g.
-``"cantilever.thickness = -3.5 um must be positive and finite"``. The error
-class defaults to :class:`~piezocantilever.errors.ParameterError`; pass
-``error=`` for a more specific one.
-
-Values are shown through :func:`fmt`, with an engineering prefix and never
-as a numpy repr (``np.float64(-1.0)``).
+"""The checks every constructor and option uses, in one place: each returns
+the value converted (``float`` or ``int``) or raises an error naming the
+field, the value and the rule, e.g. ``"cantilever.thickness = -3.5 um must be
+positive and finite"``, a :class:`~piezocantilever.errors.ParameterError`
+unless ``error=`` gives a more specific class. Values are shown through
+:func:`fmt`, with an engineering prefix and never as a numpy repr.
 """
 
 from __future__ import annotations
@@ -52,28 +48,26 @@ def _real(value: Any, where: str, unit: str, error) -> float:
         raise error(f"{where} = {fmt(value)} is too large for a float") from None
 
 
+def _rule(value, where, unit, error, holds, rule: str) -> float:
+    v = _real(value, where, unit, error)
+    if not (math.isfinite(v) and holds(v)):
+        raise error(f"{where} = {fmt(v, unit)} {rule}")
+    return v
+
+
 def number(value: Any, *, where: str, unit: str = "", error=ParameterError) -> float:
     """A finite real number."""
-    v = _real(value, where, unit, error)
-    if not math.isfinite(v):
-        raise error(f"{where} = {fmt(v, unit)} must be finite")
-    return v
+    return _rule(value, where, unit, error, lambda v: True, "must be finite")
 
 
 def positive(value: Any, *, where: str, unit: str = "", error=ParameterError) -> float:
     """A finite number > 0."""
-    v = _real(value, where, unit, error)
-    if not (math.isfinite(v) and v > 0):
-        raise error(f"{where} = {fmt(v, unit)} must be positive and finite")
-    return v
+    return _rule(value, where, unit, error, lambda v: v > 0, "must be positive and finite")
 
 
 def nonnegative(value: Any, *, where: str, unit: str = "", error=ParameterError) -> float:
     """A finite number >= 0."""
-    v = _real(value, where, unit, error)
-    if not (math.isfinite(v) and v >= 0):
-        raise error(f"{where} = {fmt(v, unit)} must be >= 0 and finite")
-    return v
+    return _rule(value, where, unit, error, lambda v: v >= 0, "must be >= 0 and finite")
 
 
 def integer(value: Any, *, where: str, lo: int | None = None, hi: int | None = None,

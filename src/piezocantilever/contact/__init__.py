@@ -23,13 +23,12 @@ from .laws import (KELVIN_VOIGT_INFO, Cone, Hertz, Pyramid, SneddonSphere, Sprin
 
 __all__ = ["ContactLaw", "LawInfo", "Spring", "Hertz", "SneddonSphere", "Cone", "Pyramid",
            "kelvin_voigt_force", "KELVIN_VOIGT_INFO", "LAWS", "LAW_NAMES", "MODEL_NAMES",
-           "INFOS", "make_law", "SPRING", "KELVIN_VOIGT", "HERTZ"]
+           "make_law", "SPRING", "KELVIN_VOIGT", "HERTZ"]
 
 LAWS = {cls.info.key: cls for cls in (Spring, Hertz, SneddonSphere, Cone, Pyramid)}
 LAW_NAMES = tuple(LAWS)
 # every model a curve can be identified with (Kelvin-Voigt from dynamic protocols)
 MODEL_NAMES = ("spring", "kelvin-voigt") + LAW_NAMES[1:]
-INFOS = {**{k: c.info for k, c in LAWS.items()}, "kelvin-voigt": KELVIN_VOIGT_INFO}
 # codes of the compiled loop (kernels.loop.solve_contact)
 SPRING, KELVIN_VOIGT, HERTZ = Spring.info.code, KELVIN_VOIGT_INFO.code, Hertz.info.code
 

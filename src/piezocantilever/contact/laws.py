@@ -127,7 +127,6 @@ class Pyramid(PowerLaw):
 
     info = LawInfo(key="pyramid", parameter="reduced_modulus", unit="Pa", **_ANGLE,
                    description="rigid four-sided pyramid, f = 0.7453 E* tan(alpha) d^2")
-    coefficient = PYRAMID_COEFFICIENT
 
     def power(self):
         return PYRAMID_COEFFICIENT * math.tan(self.half_angle), 2.0
