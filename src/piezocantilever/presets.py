@@ -7,7 +7,7 @@ cantilever the paper uses; it is not datasheet data (none is public).
 
 from __future__ import annotations
 
-from .config import PRESETS as NAMES
+from .config import PRESETS as NAMES, load_preset
 from .parameters import Sensor
 
 __all__ = ["NAMES", "prc400", "get"]
@@ -18,7 +18,6 @@ NOTE = ("prc400: representative values for a PRC-400-class cantilever, "
 
 def get(name: str) -> Sensor:
     """The preset called ``name`` as a :class:`Sensor`."""
-    from .config import load_preset
     return load_preset(name)
 
 

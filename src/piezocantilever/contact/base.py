@@ -23,8 +23,7 @@ class LawInfo:
     (``hertz``), the ``parameter`` key of M in results (``reduced_modulus``)
     and its SI ``unit``, the tip's ``geometry`` parameters (``("tip_radius",)``)
     and their ``geometry_units``, its ``code`` in the compiled loop
-    (:func:`piezocantilever.kernels.loop.solve_contact`; None: not compiled)
-    and a ``description``."""
+    (:func:`piezocantilever.kernels.loop.solve_contact`; None: not compiled)."""
 
     key: str
     parameter: str
@@ -32,7 +31,6 @@ class LawInfo:
     geometry: tuple = ()
     geometry_units: tuple = ()
     code: int | None = None
-    description: str = ""
 
 
 class ContactLaw:

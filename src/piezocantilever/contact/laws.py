@@ -31,8 +31,7 @@ _ANGLE = dict(geometry=("half_angle",), geometry_units=("rad",))
 class Spring(PowerLaw):
     """f = k_s max(d, 0): M is the stiffness k_s [N/m], g(d) = d."""
 
-    info = LawInfo(key="spring", parameter="stiffness", unit="N/m", code=0,
-                   description="linear spring in unilateral contact, f = k_s d")
+    info = LawInfo(key="spring", parameter="stiffness", unit="N/m", code=0)
 
     def power(self):
         return 1.0, 1.0
@@ -50,8 +49,7 @@ class Hertz(PowerLaw):
 
     tip_radius: float  # R [m]
 
-    info = LawInfo(key="hertz", parameter="reduced_modulus", unit="Pa", code=2, **_RADIUS,
-                   description="Hertz paraboloid, f = (4/3) E* sqrt(R) d^1.5")
+    info = LawInfo(key="hertz", parameter="reduced_modulus", unit="Pa", code=2, **_RADIUS)
 
     def coefficient(self, modulus: float) -> float:
         """(4/3) E* sqrt(R) [N/m^1.5]."""
@@ -77,8 +75,7 @@ class SneddonSphere(ContactLaw):
 
     tip_radius: float  # R [m]
 
-    info = LawInfo(key="sneddon-sphere", parameter="reduced_modulus", unit="Pa", **_RADIUS,
-                   description="Sneddon's rigid sphere (exact), df/dd = 2 a E*")
+    info = LawInfo(key="sneddon-sphere", parameter="reduced_modulus", unit="Pa", **_RADIUS)
 
     def contact_radius(self, d):
         """(a [m], s) at indentations ``d`` [m] (module docstring)."""
@@ -112,8 +109,7 @@ class Cone(PowerLaw):
 
     half_angle: float  # alpha [rad]
 
-    info = LawInfo(key="cone", parameter="reduced_modulus", unit="Pa", **_ANGLE,
-                   description="rigid cone, f = (2/pi) E* tan(alpha) d^2")
+    info = LawInfo(key="cone", parameter="reduced_modulus", unit="Pa", **_ANGLE)
 
     def power(self):
         return 2.0 / math.pi * math.tan(self.half_angle), 2.0
@@ -125,16 +121,13 @@ class Pyramid(PowerLaw):
 
     half_angle: float  # alpha [rad]
 
-    info = LawInfo(key="pyramid", parameter="reduced_modulus", unit="Pa", **_ANGLE,
-                   description="rigid four-sided pyramid, f = 0.7453 E* tan(alpha) d^2")
+    info = LawInfo(key="pyramid", parameter="reduced_modulus", unit="Pa", **_ANGLE)
 
     def power(self):
         return PYRAMID_COEFFICIENT * math.tan(self.half_angle), 2.0
 
 
-KELVIN_VOIGT_INFO = LawInfo(key="kelvin-voigt", parameter="stiffness", unit="N/m", code=1,
-                            description="Kelvin-Voigt solid, f = max(k_s d + c_s d', 0) "
-                                        "while d > 0")
+KELVIN_VOIGT_INFO = LawInfo(key="kelvin-voigt", parameter="stiffness", unit="N/m", code=1)
 
 
 def kelvin_voigt_force(d, rate, stiffness: float, damping: float) -> np.ndarray:
