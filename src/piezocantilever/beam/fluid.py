@@ -216,21 +216,17 @@ def fluid_modes(sensor, n_modes: int) -> FluidModes:
     """
     ms = mode_set(sensor, n_modes)
     q_int = 1.0 / (2.0 * np.array(sensor.damping.zeta(ms.n_modes)))
-    fl = sensor.fluid
-    if fl.is_vacuum:
-        zero = np.zeros(ms.n_modes)
-        return FluidModes(frequency_hz=ms.frequencies_hz, fluid_frequency_hz=ms.frequencies_hz,
-                          added_mass_coefficient=zero, reynolds=zero, gamma=zero.astype(complex),
-                          fluid_quality_factor=np.full(ms.n_modes, np.inf),
-                          intrinsic_quality_factor=q_int, quality_factor=q_int)
-    b = sensor.cantilever.width
+    fl, b = sensor.fluid, sensor.cantilever.width
+    # in vacuum c = 0: the vacuum frequencies, Gamma = 0 and an infinite Q_fluid
     c = added_mass_coefficient(fl, b, sensor.mass_per_length, beam_mass_fraction(
         ms.lam[None, :], np.array([sensor.tip_mass_ratio]))[0])
     omega_r, g, q_fluid = sader_resonance(fl, b, ms.omega, c)
+    vac = fl.is_vacuum
     return FluidModes(frequency_hz=ms.frequencies_hz, fluid_frequency_hz=omega_r / (2 * math.pi),
-                      added_mass_coefficient=c, reynolds=reynolds_number(fl, b, omega_r),
+                      added_mass_coefficient=c,
+                      reynolds=np.zeros(ms.n_modes) if vac else reynolds_number(fl, b, omega_r),
                       gamma=g, fluid_quality_factor=q_fluid, intrinsic_quality_factor=q_int,
-                      quality_factor=1.0 / (1.0 / q_fluid + 1.0 / q_int))
+                      quality_factor=q_int if vac else 1.0 / (1.0 / q_fluid + 1.0 / q_int))
 
 
 def added_mass_coefficient(fluid: Fluid, width, mass_per_length, fraction) -> np.ndarray:

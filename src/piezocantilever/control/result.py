@@ -40,9 +40,7 @@ class LoopResult(Result):
     info: dict
 
     def __getitem__(self, name: str) -> np.ndarray:
-        if name == "time":
-            return self.t
-        return self.signals[name]
+        return self.columns()[name]
 
     @property
     def saturated(self) -> bool:
