@@ -70,7 +70,6 @@ class CantileverModel:
             return "LPM"
         return f"DPM-{self.n_modes}" + ("" if self.form == "classical" else " (static corr.)")
 
-    # -- frequency domain ----------------------------------------------------
     def frequency_response(self, freq_hz, *, input: str = "force",
                            output: str = "voltage") -> np.ndarray:
         """Transfer function at ``freq_hz``, shape (n_freq,), complex.

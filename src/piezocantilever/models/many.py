@@ -12,10 +12,10 @@ import numpy as np
 
 from ..cluster import dask_client, usable_cores
 from ..errors import ParameterError
-from ..kernels.modal import first_nonuniform
+from ..kernels.modal import Simulator, first_nonuniform
 from ..results import Result
 from .simulate import (UNIFORM, SimulationResult, checked_inputs, output_rows, raise_time,
-                       simulator, time_step)
+                       time_step)
 from .statespace import LinearModel
 
 __all__ = ["BatchSimulation", "simulate_many"]
@@ -208,10 +208,11 @@ def _run_records(batch: _Batch, workers: int | None, size: int | None) -> None:
             inputs.append(checked_inputs(r, batch.models[i].n_inputs, len(batch.t)))
         except ParameterError as exc:
             raise ParameterError(f"record {i}: {exc}") from None
-    templates = {}
+    templates = {}  # one simulator per model; Simulator.fresh() runs a record from rest
     for m in batch.models:
         if id(m) not in templates:
-            templates[id(m)] = simulator(m, batch.dt, [m.output_index(nm) for nm in batch.names])
+            templates[id(m)] = Simulator.from_discrete(
+                m.discretize(batch.dt), [m.output_index(nm) for nm in batch.names])
 
     def run(lo: int, hi: int) -> tuple[int, int]:
         for i in range(lo, hi):

@@ -18,7 +18,7 @@ from ..results import Result
 from .modal import output_key
 from .statespace import DiscreteModel, LinearModel
 
-__all__ = ["SimulationResult", "simulate", "simulate_linear", "simulator", "run_discrete",
+__all__ = ["SimulationResult", "simulate", "simulate_linear", "run_discrete",
            "signal_inputs", "checked_inputs", "time_step", "raise_time", "output_rows", "UNIFORM"]
 
 
@@ -165,16 +165,6 @@ def checked_inputs(u, n_inputs: int, n: int) -> list:
     return inputs
 
 
-def simulator(model: LinearModel, dt: float, rows, *, states: bool = False,
-              x0=None) -> Simulator:
-    """A :class:`~piezocantilever.kernels.modal.Simulator` of ``model``
-    sampled every ``dt`` [s], computing the output rows ``rows`` (then the
-    states when ``states``), from ``x0`` (rest when omitted).
-    :meth:`~piezocantilever.kernels.modal.Simulator.fresh` gives more records
-    of the same model without factorising it again."""
-    return Simulator.from_discrete(model.discretize(dt), list(rows), x0=x0, states=states)
-
-
 def simulate_linear(model: LinearModel, t, u, *, outputs=None, x0=None,
                     return_states: bool = False, out=None) -> SimulationResult:
     """Simulate any :class:`LinearModel` on uniform samples ``t`` with ZOH inputs.
@@ -225,7 +215,7 @@ def simulate_linear(model: LinearModel, t, u, *, outputs=None, x0=None,
     n = len(t)
     rows = output_rows(model, outputs)
     inputs = checked_inputs(u, model.n_inputs, n)
-    sim = simulator(model, dt, rows, states=return_states, x0=x0)
+    sim = Simulator.from_discrete(model.discretize(dt), rows, x0=x0, states=return_states)
     y = sim.output_buffer(n, out)
     tol = UNIFORM * dt
     bad_u, bad_t = sim.advance(inputs, y, t=t, dt=dt, tol=tol)
