@@ -23,12 +23,9 @@ stage per function:
 3. :func:`_fit`: the contact search in the tip position
    (:mod:`~piezocantilever.characterization.search`), unweighted, then with
    the contact-point weighting held at each pass's contact point; unless
-   the deflection is measured, the fit with the lever in series
-   (:class:`~piezocantilever.characterization.problem.SeriesProblem`),
-   started from it: where w_L comes from the force, the force noise reaches
-   the tip position as -n / k and a fit of f against x would have noise in
-   its abscissa, which flattens the law of a sample much stiffer than the
-   lever (errors in variables);
+   the deflection is measured, finished with the lever in series
+   (:class:`~piezocantilever.characterization.problem.SeriesProblem`,
+   docs/theory.md section 13.1: errors in variables);
 4. :func:`~piezocantilever.characterization.quality.verdict`: the modulus
    is reported only when the data determine it (docs/theory.md section
    13.6), else the curve is refused with the reason;
@@ -36,37 +33,22 @@ stage per function:
    (:func:`~piezocantilever.characterization.problem.covariance`), flags and
    the result.
 
-Contact-point weighting: residual i is weighted by
-w_i = min(|x_i - x0| / delta_w, 1), which fades out the points within
-delta_w of the contact point, where surface layers, roughness and the
-uncertain contact point make any law a poor description (the nanite
-package's ``weight_cp``). The weights are held at the previous pass's x0
-(:mod:`~piezocantilever.characterization.problem`: held weights bring no
-bias when the law holds). The default delta_w is a tenth of the fitted
-indentation depth, so that nine tenths of the contact carry full weight
-whatever the depth or the tip; ``contact_weight`` fixes it (0: off). The
-modulus with the weighting is compared with the unweighted one: when they
-differ by more than three standard errors of their difference (Hausman's
-test, Econometrica 46, 1251, 1978: var(difference) = var(weighted) -
-var(unweighted)), the law does not hold near the contact point and the
-result is flagged ``weighting_dependent``; a fit reaching less than three
-widths into the sample is flagged ``weighting_spans_contact``. The width
-used is reported (``method.contact_weight_m``).
+Contact-point weighting (the nanite package's ``weight_cp``): residual i is
+weighted by w_i = min(|x_i - x0| / delta_w, 1), held at the previous pass's
+x0; delta_w is a tenth of the fitted indentation depth unless
+``contact_weight`` fixes it (0: off), and the weighted modulus is tested
+against the unweighted one (Hausman, Econometrica 46, 1251, 1978): docs/theory.md
+sections 13.4 and 13.6, flags ``weighting_dependent`` and
+``weighting_spans_contact``; the width used is ``method.contact_weight_m``.
 
 Fit range: by default the whole segment, from the baseline to the deepest
 indentation; ``fit_range`` = (lo, hi) in indentation d = x - x0 relative to
 the contact point (refitted three times, as the contact point moves) or,
 with ``absolute``, in the tip position x.
 
-Quality flags (:func:`~piezocantilever.characterization.quality.flags_of`):
-``baseline_not_flat`` (the non-contact residuals spread more than twice the
-noise, or tilt by more than 5 noise levels), ``short_baseline`` (fewer than
-10 points out of contact), ``fit_at_bound``, ``too_few_contact_points``
-(fewer than 50), ``residual_structure`` (residuals correlated and twice the
-noise), ``deep_indentation`` (Hertz beyond d = R / 10),
-``weighting_dependent``, ``weighting_spans_contact`` (above),
-``hysteresis`` (the retract's work departs from the approach's by more
-than 20 %; not judged across a dwell).
+Quality flags: :func:`~piezocantilever.characterization.quality.flags_of`
+and docs/theory.md section 13.6 (``hysteresis``: the retract's work departs
+from the approach's by more than 20 %; not judged across a dwell).
 """
 
 from __future__ import annotations
@@ -76,9 +58,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..contact import Hertz
-from .baseline import BASELINES, contact_estimate, estimate_trend, line_fit, noise_level
-from .errors import IdentificationError
-from .options import BASELINE_FITS, CONTACT_METHODS, FitOptions, parse_fit_range
+from ..errors import IdentificationError
+from .baseline import contact_estimate, estimate_trend, line_fit, noise_level
+from .options import FitOptions
 from .problem import (SeriesProblem, TipProblem, contact_weights, covariance, polish,
                       sensitivity)
 from .quality import NOISE_FLOOR, RISE_LEVELS, flags_of, hysteresis, score, verdict
@@ -87,8 +69,7 @@ from .result import Identification, failed, units_for
 from .search import first_contact, profile_fit, rise_index, weighted_fit
 from .segments import Segments, split_segments
 
-__all__ = ["FitOptions", "Identification", "identify_curve", "parse_fit_range",
-           "CONTACT_METHODS", "BASELINES", "BASELINE_FITS"]
+__all__ = ["identify_curve"]
 
 # the retract is out of contact this many contact depths before the contact
 # estimate (adhesion holds the tip on the surface past it)
@@ -141,17 +122,10 @@ class _Fit:
 
 def identify_curve(curve: Curve, options: FitOptions, *, truth: dict | None = None,
                    raise_on_failure: bool = False) -> Identification:
-    """Identify the contact law of one curve (module docstring).
-
-    Parameters
-    ----------
-    curve : Curve
-    options : FitOptions
-    truth : dict, optional
-        True parameters, reported beside the identified ones.
-    raise_on_failure : bool
-        Raise :class:`IdentificationError` with the reason instead of
-        returning a failed :class:`Identification`.
+    """Identify the contact law of one curve (module docstring); ``truth``
+    (true parameters) is reported beside the identified ones, and
+    ``raise_on_failure`` raises :class:`IdentificationError` with the reason
+    instead of returning a failed :class:`Identification`.
 
     Examples
     --------
@@ -271,16 +245,9 @@ def _baseline(curve: Curve, opts: FitOptions, law, seg: _Segment, info: dict, no
 
 
 def _select(x: np.ndarray, x0: float, opts: FitOptions) -> np.ndarray:
-    if opts.fit_range is None:
-        return np.ones(x.size, bool)
-    lo, hi = opts.fit_range
-    ref = 0.0 if opts.absolute_range else x0
-    keep = np.ones(x.size, bool)
-    if lo is not None:
-        keep &= x - ref >= lo
-    if hi is not None:
-        keep &= x - ref <= hi
-    return keep
+    lo, hi = opts.fit_range or (None, None)
+    d = x - (0.0 if opts.absolute_range else x0)
+    return (d >= (-np.inf if lo is None else lo)) & (d <= (np.inf if hi is None else hi))
 
 
 def _weighting_z(prob: TipProblem, p: np.ndarray, width: float, lo: float, hi: float):
@@ -327,14 +294,12 @@ def _fit(curve: Curve, opts: FitOptions, law, seg: _Segment, base: _Base, info: 
         return failed(opts, curve, f"too few points in contact: {n_in} in the fit range "
                       f"(at least 10 needed)", info=info, flags=["too_few_contact_points"])
     prob, p, at_bound, keep, width, z = tip
-    info["contact_weight_m"] = width
-    info["weighting_test_z"] = z
+    info["contact_weight_m"], info["weighting_test_z"] = width, z
     b0 = float(p[2]) if base.offset else base.b_init
-    x = base.x
+    fit = _Fit(prob=prob, p=p, at_bound=at_bound, keep=keep, x0=float(p[1]), b0=b0, x=base.x,
+               width=width, weighting_z=z, n_contact=n_in)
     if curve.deflection_kind == "measured" or not p[0] > 0:
-        # the tip position is measured: its noise is not the force's
-        return _Fit(prob=prob, p=p, at_bound=at_bound, keep=keep, x0=float(p[1]), b0=b0,
-                    x=x, width=width, weighting_z=z, n_contact=n_in)
+        return fit  # the tip position is measured: its noise is not the force's
     # the lever in series, in the coordinates of the fitted offset (it moves
     # the tip position by (b0 - b_init) / k)
     k_c = curve.stiffness
@@ -356,10 +321,9 @@ def _fit(curve: Curve, opts: FitOptions, law, seg: _Segment, base: _Base, info: 
         if width <= 0 or moved <= 1e-2 * width:
             break
     b0 = float(p_s[2]) if base.offset else base.b_init
-    x_fit = x + (b0 - base.b_init) / k_c
-    n_in = int(np.sum(sprob.indentation(p_s) > 0))
-    return _Fit(prob=sprob, p=p_s, at_bound=at_bound, keep=keep, x0=float(p_s[1]), b0=b0,
-                x=x_fit, width=width, weighting_z=z, n_contact=n_in)
+    return replace(fit, prob=sprob, p=p_s, at_bound=at_bound, x0=float(p_s[1]), b0=b0,
+                   x=base.x + (b0 - base.b_init) / k_c,
+                   n_contact=int(np.sum(sprob.indentation(p_s) > 0)))
 
 
 def deflection(curve: Curve, idx, f, base):
