@@ -276,18 +276,12 @@ _CLOSED_FORM_MU = 1e3
 
 
 def beam_mass_fraction(lam: np.ndarray, mu: np.ndarray) -> np.ndarray:
-    """The beam's share of each mass-normalised mode's unit modal mass, m int_0^L phi_i^2 dx.
-
-    Equal to 1 - m_t phi_i(L)^2 by orthonormality (docs/theory.md section 2.4),
-    formed without that difference: the unit shape X(xi) solves
-    X^(4) = lambda^4 X on [0, 1] with X(0) = X'(0) = X^(2)(1) = 0 and the tip
-    condition X^(3)(1) = -mu lambda^4 X(1), and integrating X^2 by parts gives
-    int_0^1 X^2 = X(1) (X(1) + mu (2 X'(1) - 3 X(1))) / 4; the share is that
-    over itself plus mu X(1)^2. For mu > 1e3, where the two terms of the
-    closed form cancel, the integral is taken by the quadrature of
-    :func:`mode_set`. ``lam`` (n_mu, n_modes) are the eigenvalues
-    (:func:`eigenvalues`) of the ratios ``mu`` (n_mu,); the result has the
-    shape of ``lam``, in (0, 1].
+    """The beam's share of each mass-normalised mode's unit modal mass,
+    m int_0^L phi_i^2 dx = 1 - m_t phi_i(L)^2, in the closed form of
+    docs/theory.md section 16.3 without that difference (by the quadrature of
+    :func:`mode_set` for mu > 1e3, where its two terms cancel). ``lam``
+    (n_mu, n_modes) are the eigenvalues (:func:`eigenvalues`) of the ratios
+    ``mu`` (n_mu,); the result has the shape of ``lam``, in (0, 1].
     """
     lam = np.asarray(lam, dtype=float)
     mu = np.asarray(mu, dtype=float)[:, None]

@@ -78,11 +78,10 @@ def simulate_many(models, t, u, *, outputs=None, workers: int | None = None,
                   out=None) -> BatchSimulation:
     """Simulate many records, or many sensors, in parallel on all cores.
 
-    Each record is one :func:`simulate_linear` run from rest, by the same
-    compiled loop, which releases the GIL: the records run on a pool of
-    threads, and the results are the same bits whatever the number of
-    workers or tasks (each record is computed alone, in the same order).
-    One model is discretised and diagonalised once for all its records.
+    Each record is one :func:`simulate_linear` run from rest, on a pool of
+    threads (the compiled loop releases the GIL), each model discretised
+    once for all its records; each record computed alone, the results are
+    the same bits whatever the number of workers or tasks.
 
     Parameters
     ----------

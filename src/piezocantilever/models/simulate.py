@@ -169,10 +169,8 @@ def simulate_linear(model: LinearModel, t, u, *, outputs=None, x0=None,
                     return_states: bool = False, out=None) -> SimulationResult:
     """Simulate any :class:`LinearModel` on uniform samples ``t`` with ZOH inputs.
 
-    The model is discretised exactly (docs/theory.md section 10.1) and run
-    in modal coordinates by one compiled loop, which also checks, as it
-    goes, that the inputs are finite and the time steps uniform (no
-    full-size temporaries).
+    Discretised exactly (docs/theory.md section 10.1) and run by one
+    compiled loop, which also checks the inputs finite and the steps uniform.
 
     Parameters
     ----------

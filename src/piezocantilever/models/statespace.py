@@ -12,6 +12,7 @@ import numpy as np
 import scipy.linalg
 
 from ..errors import ParameterError
+from ..validation import choice
 from ..kernels.filters import RealModalForm, modal_realization
 
 __all__ = ["LinearModel", "DiscreteModel", "HOLDS", "hold_integrals", "zoh"]
@@ -44,10 +45,7 @@ def _holds(hold, n_inputs: int) -> tuple[str, ...]:
     holds = (hold,) * n_inputs if isinstance(hold, str) else tuple(hold)
     if len(holds) != n_inputs:
         raise ParameterError(f"hold = {hold!r} names {len(holds)} holds for {n_inputs} inputs")
-    for h in holds:
-        if h not in HOLDS:
-            raise ParameterError(f"hold = {h!r} must be one of {', '.join(HOLDS)}")
-    return holds
+    return tuple(choice(h, HOLDS, where="hold") for h in holds)
 
 
 def _index(names, name: str, what: str) -> int:
