@@ -34,6 +34,8 @@ from decimal import Decimal
 from functools import lru_cache
 from typing import Any
 
+import numpy as np
+
 from .errors import UnitError, shown
 
 __all__ = ["parse_quantity", "parse_unit", "unit_factor", "registry", "MAX_LENGTH",
@@ -195,7 +197,6 @@ def _to(magnitude: str | float, unit, target_text: str, *, where: str, shown: st
         raise UnitError(f"{where} = {shown} has the dimension {q.dimensionality}, expected "
                         f"{expect}")
     try:
-        import numpy as np
         with np.errstate(over="ignore", invalid="ignore"):
             factor = float(q.to(target).magnitude)
     except (OverflowError, pint.errors.PintError, ZeroDivisionError):
