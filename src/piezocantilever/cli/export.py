@@ -1,21 +1,12 @@
 """``piezocantilever export``: a designed force estimator, or the whole force
 controller, as code a real-time target runs (docs/theory.md section 14).
 
-    piezocantilever export --preset prc400 --estimator kalman --modes 4 --rate 100e3 \\
-        --target c --out port/
-    piezocantilever export --preset prc400 --estimator kalman --controller mrcpe \\
-        --sample spring:5 --target c,json --precision single --name pc_loop --out loop/
-    piezocantilever export --verify port/ --json
-
 Writes NAME.h / NAME.c / check.c (``c``), NAME.json (``json``), NAME.mat
 (``mat``), and always test_vectors.csv and manifest.json, all or nothing.
-``--verify DIR`` compiles the C with the system compiler, replays the
-vectors in a child process, runs check.c, and times the step; its exit
-status is 0 when the port agrees (1e-12 of full scale in double precision,
-1e-4 in single; the documented tolerances, never the folder's) and check.c
-passes, 1 when not or when it does not compile or run, 2 for a folder that
-is not an export. Verifying a folder compiles and runs the C code it holds.
-``--strict`` turns an export's warnings into a refusal.
+``--verify DIR`` compiles and runs the C code DIR holds (in a child
+process): status 0 when the port agrees to the documented tolerance and
+check.c passes, 1 when not or when it does not compile or run, 2 for a
+folder that is not an export.
 """
 
 from __future__ import annotations
@@ -23,20 +14,15 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
-from .common import (add_config_argument, add_modes_argument, add_output_arguments,
-                     add_quantity, config_dict, emit_json, load_description, load_sensor, note)
+from .common import (add_modes_argument, add_output_arguments, add_quantity, command, config_dict,
+                     emit_json, load_description, load_sensor, note)
 
 ESTIMATORS = ("kalman", "inverse", "lpm", "observer", "offline")
 
 
-def _targets(text: str) -> list[str]:
-    return [t.strip() for t in text.split(",") if t.strip()]
-
-
 def register(sub) -> None:
-    p = sub.add_parser("export", help="export a force estimator or the force controller to C, "
-                                      "JSON or MAT for a real-time target")
-    add_config_argument(p)
+    p = command(sub, "export", run, help="export a force estimator or the force controller to "
+                                         "C, JSON or MAT for a real-time target")
     p.add_argument("--estimator", choices=ESTIMATORS, default="kalman",
                    help="force estimator (default kalman; offline has no causal step and is "
                         "refused)")
@@ -60,7 +46,8 @@ def register(sub) -> None:
                  "[N/m]", metavar="N/M")
     add_quantity(p, "--integral-rate", "rad/s", "outer force-integral crossover [rad/s] "
                  "(default 2 pi 20; 0: off)", inclusive=True, metavar="RAD/S")
-    p.add_argument("--target", type=_targets, default=["c"], metavar="c|json|mat",
+    p.add_argument("--target", type=lambda text: [t.strip() for t in text.split(",") if t.strip()],
+                   default=["c"], metavar="c|json|mat",
                    help="what to write: c, json, mat, or several separated by commas "
                         "(default c)")
     p.add_argument("--precision", choices=("double", "single"), default="double",
@@ -76,7 +63,6 @@ def register(sub) -> None:
                         "warning: single precision not enough, a test record too short for "
                         "the slowest pole, a first mode above Nyquist")
     add_output_arguments(p, out="output folder (written all or nothing)", metavar="DIR")
-    p.set_defaults(func=run)
 
 
 def _check_arguments(args) -> None:
@@ -145,8 +131,7 @@ def _export(args) -> int:
     res = export(design, out=args.out, targets=args.target, precision=args.precision,
                  name=args.name, inputs=inputs, source=source)
     messages = list(dict.fromkeys(found + res.manifest["warnings"]))
-    for m in messages:
-        note(f"warning: {m}")
+    note(*messages, prefix="warning: ")
     sp = res.manifest["single_precision"]
     if args.json:
         emit_json({**res.to_dict(), "warnings": messages}, config=config_dict(args))
@@ -178,10 +163,8 @@ def _verify(args) -> int:
     except (CompileError, ReplayError) as exc:
         print(f"piezocantilever export: verification failed: {exc}", flush=True)
         return 1
-    for w in rep.warnings:
-        note(f"warning: {w}")
-    for f in rep.failures:
-        note(f"verification failed: {f}")
+    note(*rep.warnings, prefix="warning: ")
+    note(*rep.failures, prefix="verification failed: ")
     if args.json:
         emit_json(rep.to_dict())
     else:

@@ -20,9 +20,11 @@ import numpy as np
 from ..errors import InputError
 from .naming import key, sidecar_path
 
-__all__ = ["RawColumns", "FallbackColumns", "check_readable", "read_csv_columns",
+__all__ = ["FORMATS", "RawColumns", "FallbackColumns", "check_readable", "read_csv_columns",
            "read_hdf5_columns", "read_npy_columns", "data_rows", "MAX_INPUT_BYTES"]
 
+#: the formats a table is read from, by file suffix (another suffix is read as CSV)
+FORMATS = {".csv": "csv", ".txt": "csv", ".h5": "hdf5", ".hdf5": "hdf5", ".npy": "npy"}
 MAX_INPUT_BYTES = 2 * 2 ** 30  # a CSV larger than this is refused (use .h5 or .npy)
 _HEADER = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:\[(.*)\])?\s*$")
 _BRACKET = re.compile(r"\s*\[[^\[\]]*\]\s*$")  # a header's trailing "[unit]"
@@ -39,18 +41,12 @@ def data_rows(idx, limit: int = 10) -> str:
 
 @dataclass
 class RawColumns:
-    """Columns as a file holds them, keyed by the schema's names.
-
-    ``units``: the unit the file states for a column (header, dataset
-    attribute or sidecar); ``stated``: the columns whose unit the file
-    states in its header (a ``--units`` for them is a conflict); ``have``:
-    the file's columns as written, for messages.
-    """
+    """Columns as a file holds them, keyed by the schema's names."""
 
     columns: dict
-    units: dict
-    stated: set
-    have: list
+    units: dict  # the unit the file states for a column (header, attribute or sidecar)
+    stated: set  # the columns whose unit the header states (a --units for them conflicts)
+    have: list  # the file's columns as written, for messages
     attrs: dict
     other: list
 
@@ -122,7 +118,9 @@ def _csv_header(line: str, shown: str) -> list[str]:
     return header
 
 
-def read_csv_columns(p: Path, schema, mapping: dict, shown: str) -> RawColumns:
+def read_csv_columns(p: Path, group, schema, mapping: dict, shown: str) -> RawColumns:
+    if group is not None:
+        raise InputError(f"{shown}: a CSV file has no groups")
     header_line, rows, line_of = _csv_lines(_read_text(p, shown), shown)
     header = _csv_header(header_line, shown)
     names, hunits, stated = _header_names(header, schema, mapping, shown)
@@ -253,18 +251,11 @@ def _suffixed(schema) -> dict:
 
 # -- HDF5 and npy ----------------------------------------------------------------
 def _dataset_names(names, schema, mapping: dict) -> dict:
-    """File column -> (schema name, unit stated by the name or None)."""
-    by_file = {h: (n, u) for n, (h, u) in mapping.items()}
-    out = {}
-    suffixed = _suffixed(schema)
-    for name in names:
-        if name in by_file:
-            out[name] = by_file[name]
-        elif name in schema.names and name not in {n for n, _ in by_file.values()}:
-            out[name] = (name, None)
-        elif name in suffixed:
-            out[name] = (suffixed[name].name, suffixed[name].unit)
-    return out
+    """File column -> (schema name, unit stated by the name or None), as a CSV
+    header cell is named (:func:`_header_name`)."""
+    by_header = {h: (n, u) for n, (h, u) in mapping.items()}
+    return {h: (n, u) for h in names for n, u, _ in [_header_name(h, schema, by_header)]
+            if n is not None}
 
 
 def _raw(chosen: dict, read, have: list, attrs: dict) -> RawColumns:
@@ -320,7 +311,7 @@ def _dataset(ds, shown: str, name: str):
                     None if unit is None else str(unit))
 
 
-def read_npy_columns(p: Path, schema, mapping: dict, shown: str) -> RawColumns:
+def read_npy_columns(p: Path, group, schema, mapping: dict, shown: str) -> RawColumns:
     try:
         arr = np.load(p, mmap_mode="r", allow_pickle=False)
     except (ValueError, OSError) as exc:
