@@ -1,33 +1,17 @@
-"""The parameters a calibration can fit: one registry of parameter objects.
+"""The parameters a calibration can fit: one registry of parameter objects
+(docs/theory.md section 12.1).
 
-Each :class:`CalibrationParameter` says, in one place, how the fit sees it:
-its name and SI unit, the dimensionless theta ~ 1 the optimiser moves
-(theta = 1 is the nominal value for a scaled parameter), the bounds of theta,
-how theta changes a :class:`~piezocantilever.Sensor`, how its physical value
-is read back, and how it enters the start-value alignment of
+Each :class:`CalibrationParameter` says how the fit sees it: its name and SI
+unit, the dimensionless theta ~ 1 the optimiser moves, its bounds, how theta
+changes a :class:`~piezocantilever.Sensor`, how the physical value is read back,
+and how it enters the start-value alignment of
 :mod:`piezocantilever.calibration.problem`. Adding a parameter is adding one
-entry to :data:`PARAMETERS`.
-
-Fitted sensor parameters (docs/theory.md section 12):
-
-``thickness``
-    beam thickness h [m], theta = h / h_0 (moves both EI = E b h^3 / 12 and
-    m = rho b h)
-``youngs_modulus``
-    E [Pa], theta = E / E_0; with the thickness held, this is the fit of E h^3
-``offset``
-    the resistor's distance z from the neutral axis [m], theta = |z| / (h / 2)
-    in (0, 1] (bounded by the beam's face)
-``gauge``
-    a common scale theta of pi_l and pi_t, reported as the effective gauge
-    factor (dR/R) / eps_bar [-]
-``tip_mass``
-    m_t [kg], theta = m_t / (m L / 10)
-``q1``, ``q2``, ...
-    modal quality factors Q_i [-], theta = Q_i / Q_i,0
-
-The nuisance parameters of the data models (:data:`NUISANCE`) are
-registered the same way, with theta times a data-derived scale.
+entry to :data:`PARAMETERS`. The thetas: ``thickness`` h / h_0 (moves EI and
+m); ``youngs_modulus`` E / E_0; ``offset`` |z| / (h / 2) in (0, 1];
+``gauge`` a common scale of pi_l and pi_t, reported as the effective gauge
+factor (dR/R) / eps_bar [-]; ``tip_mass`` m_t / (m L / 10); ``q1``, ``q2``,
+... Q_i / Q_i,0. The nuisance parameters of the data models (:data:`NUISANCE`)
+are theta times a data-derived scale.
 """
 
 from __future__ import annotations
@@ -78,10 +62,8 @@ class CalibrationParameter:
 
 @dataclass(frozen=True)
 class NuisanceParameter:
-    """A parameter of a data model, not of the Sensor: physical = theta * scale.
-
-    ``scale`` is set per fit from the data (:func:`dataclasses.replace`).
-    """
+    """A parameter of a data model, not of the Sensor: physical = theta * scale,
+    ``scale`` set per fit from the data (:func:`dataclasses.replace`)."""
 
     name: str
     unit: str
@@ -89,7 +71,6 @@ class NuisanceParameter:
     upper: float
     start: float
     scale: float = 1.0
-    may_be_zero: bool = True
 
 
 def _thickness_bounds(nominal: Sensor, names: tuple) -> tuple[float, float]:
@@ -118,10 +99,6 @@ def _apply_gauge(changes: Changes, nominal: Sensor, theta: float, n_modes: int) 
         pi_longitudinal=pr.pi_longitudinal * theta, pi_transverse=pr.pi_transverse * theta)
 
 
-def _tip_mass_unit(nominal: Sensor) -> float:
-    return 0.1 * nominal.beam_mass
-
-
 PARAMETERS: dict[str, CalibrationParameter] = {p.name: p for p in (
     CalibrationParameter(
         "thickness", "m", _set("cantilever", "thickness",
@@ -142,9 +119,9 @@ PARAMETERS: dict[str, CalibrationParameter] = {p.name: p for p in (
         bounds=lambda s, names: (1e-3, 1.0), scales_signal=True),
     CalibrationParameter(
         "tip_mass", "kg", _set("cantilever", "tip_mass",
-                               lambda s, t: t * _tip_mass_unit(s)),
+                               lambda s, t: t * (0.1 * s.beam_mass)),
         value=lambda s: s.cantilever.tip_mass,
-        start=lambda s: s.cantilever.tip_mass / _tip_mass_unit(s),
+        start=lambda s: s.cantilever.tip_mass / (0.1 * s.beam_mass),
         # theta * 0.1 m L over the beam mass of the thinnest beam searched (0.1 h):
         # mu stays within MAX_TIP_MASS_RATIO whatever thickness is fitted with it
         bounds=lambda s, names: (0.0, MAX_TIP_MASS_RATIO), moves_resonance=True,

@@ -1,11 +1,7 @@
 """The calibration problem: the parameter map theta <-> Sensor, the checked
-fit names and data, the DPM's modes and the aligned starting point of
-:func:`piezocantilever.calibration.calibrate` (docs/theory.md section 12).
-
-Before fitting, the resonance is aligned: a peak in the FRF or thermal data
-sets the starting thickness (or E) so that f_1 matches it, and its
-half-power width the starting Q_1. Without this, a resonance off by more than
-a few widths traps any local least-squares method.
+fit names and data, the DPM's modes and the starting point of
+:func:`piezocantilever.calibration.calibrate`, aligned to a measured resonance
+peak and sensitivity (docs/theory.md section 12.5).
 """
 
 from __future__ import annotations
@@ -28,7 +24,6 @@ from .result import frf_model
 __all__ = ["ParameterMap", "Problem", "build_problem", "resonance_peak"]
 
 
-# -- the parameter map ----------------------------------------------------------
 @dataclass(frozen=True)
 class ParameterMap:
     """theta (dimensionless, ~1) <-> Sensor and physical values, through the
@@ -105,7 +100,6 @@ class Problem:
     """Stage 1 of :func:`piezocantilever.calibration.calibrate`: the data, the
     parameter map and the aligned start."""
 
-    sensor: Sensor
     static: StaticData | None
     frf: FRFData | None
     thermal: ThermalData | None
@@ -155,7 +149,7 @@ def build_problem(sensor, *, static, frf, thermal, fit, temperature, n_modes,
         notes.append("no resonance peak found in the FRF or thermal data to start f_1 from: "
                      "if the nominal f_1 is off by more than a few peak widths the fit may "
                      "have stopped in a local minimum")
-    return Problem(sensor=sensor, static=static, frf=frf, thermal=thermal, phys=phys,
+    return Problem(static=static, frf=frf, thermal=thermal, phys=phys,
                     nuis=nuis, names=names, mp=mp, lb=lb, ub=ub, theta_nominal=theta_nominal,
                     theta=np.clip(theta, lb, ub), n_modes=n_modes, temperature=temperature,
                     rank_tol=rank_tol, vscale=vscale, floor0=floor0, notes=notes)
@@ -176,9 +170,7 @@ def _modes(sensor, n_modes, qmax: int, frf, thermal) -> int:
 def _align_resonance(mp: ParameterMap, theta, frf, thermal) -> bool:
     """Move the first parameter f_1 depends on (and Q_1) to the measured peak."""
     names = list(mp.names)
-    peak = None
-    if frf is not None:
-        peak = resonance_peak(frf.freq, np.abs(frf.response) ** 2)
+    peak = None if frf is None else resonance_peak(frf.freq, np.abs(frf.response) ** 2)
     if peak is None and thermal is not None:
         peak = resonance_peak(thermal.freq, thermal.psd)
     if peak is None:
@@ -208,8 +200,7 @@ def _align_amplitude(mp: ParameterMap, theta, static, frf, n_modes) -> None:
     s = mp.sensor(theta)
     factor = None
     if static is not None:
-        slope = np.polyfit(static.force, static.voltage, 1)[0]
-        factor = slope / static_sensitivity(s)
+        factor = np.polyfit(static.force, static.voltage, 1)[0] / static_sensitivity(s)
     elif frf is not None:
         factor = abs(frf.response[0]) / abs(frf_model(s, frf, n_modes)[0])
     if factor is not None and math.isfinite(factor) and factor > 0:

@@ -7,34 +7,29 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._base import (REFERENCE, axis_label, describe_model, format_value, legend_outside,
-                    series_style, set_caption, si_scale, subplots, time_scale)
+from ..io.naming import key
+from ._base import (COLORS, DASHED, REFERENCE, describe_model, format_value, legend_outside,
+                    panel_title, scale_axis, series_style, set_caption, subplots, time_axis,
+                    zero_line)
+from ._labels import LAWS, PARAMETERS, values_text
 
 __all__ = ["plot_loop", "plot_loop_comparison", "plot_characterization", "loop_caption"]
 
 _CONTROLLERS = {"mrcpe": "MRC-PE", "pi": "PI"}
 _ESTIMATORS = {"kalman": "Kalman", "lpm": "LPM", "inverse": "inverse",
                "observer": "observer-based inverse", "offline": "offline"}
-# sample kind -> (name, its to_dict() keys with symbol and SI unit) in the caption
-_SAMPLE_FIELDS = {
-    "spring": ("spring", (("stiffness_n_per_m", "$k_s$", "N/m"),)),
-    "kelvin-voigt": ("Kelvin-Voigt", (("stiffness_n_per_m", "$k_s$", "N/m"),
-                                      ("damping_n_s_per_m", "$c_s$", "N s/m"))),
-    "hertz": ("Hertz", (("modulus_pa", "$E^*$", "Pa"), ("tip_radius_m", "$R$", "m")))}
-
-
-def _block_mean(x: np.ndarray, w: int) -> np.ndarray:
-    n = (x.size // w) * w
-    return x[:n].reshape(-1, w).mean(axis=1) if n else x
+_NAMES = {**LAWS, "hertz": "Hertz", "pyramid": "pyramid"}  # the loop's samples, in short
+# sample kind -> its parameters (:data:`PARAMETERS`) in the caption
+_SAMPLE_FIELDS = {"spring": ("stiffness",), "kelvin-voigt": ("stiffness", "damping"),
+                  "hertz": ("modulus", "tip_radius")}
 
 
 def _sample_text(sample: dict) -> str:
     """A sample's ``to_dict()`` (unit-suffixed SI keys) in words."""
     kind = sample.get("kind", "")
-    name, fields = _SAMPLE_FIELDS.get(kind, (kind, ()))
-    if fields and all(sample.get(k) is not None for k, _, _ in fields):
-        return f"{name} sample " + ", ".join(f"{sym} = {format_value(sample[k], unit)}"
-                                             for k, sym, unit in fields)
+    values = {k: sample.get(key(k, PARAMETERS[k][2])) for k in _SAMPLE_FIELDS.get(kind, ())}
+    if values and None not in values.values():
+        return f"{_NAMES[kind]} sample " + values_text(values, {})
     return f"{kind} sample" if kind else "sample"
 
 
@@ -68,42 +63,39 @@ def plot_loop(result):
     under the noise; (c) the stage advance past the surface, a - z_s(0), true
     and desired (docs/theory.md section 8.1); (d) the stage command u."""
     t = result.t
-    tf, tu = time_scale(t)
     fig, ax = subplots(4, 1, sharex=True, figsize=(7.5, 8.2),
                        gridspec_kw={"height_ratios": [3, 2, 2, 2]})
+    tf = time_axis(ax[3], t)
     fd, ft, fe = result["desired_force"], result["true_force"], result["estimated_force"]
-    ff, fu = si_scale(np.concatenate([fd, ft]), "N")
+    ff = scale_axis(ax[0], np.concatenate([fd, ft]), "N", "tip force")
     ax[0].plot(t * tf, ft * ff, lw=1.0, label="true $f$", **series_style(0))
     ax[0].plot(t * tf, fe * ff, lw=0.7, alpha=0.8, label=r"estimated $\hat f$",
                **series_style(1))
-    ax[0].plot(t * tf, fd * ff, label="desired $f_d$", **dict(REFERENCE, lw=1.2, ls="--"))
-    ax[0].set_ylabel(axis_label("tip force", None, fu))
+    ax[0].plot(t * tf, fd * ff, label="desired $f_d$", **DASHED)
     track, est = ft - fd, fe - ft
-    ef, eu = si_scale(track, "N")
+    ef = scale_axis(ax[1], track, "N", "force error")
     w = max(t.size // 100, 1)  # means over 1 % of the record show a bias under the noise
-    tb, track_mean, est_mean = (_block_mean(x, w) for x in (t, track, est))
-    ax[1].axhline(0.0, **dict(REFERENCE, lw=0.8))
+    n = (t.size // w) * w
+    tb, track_mean, est_mean = (x[:n].reshape(-1, w).mean(axis=1) if n else x
+                                for x in (t, track, est))
+    zero_line(ax[1])
     ax[1].plot(t * tf, track * ef, lw=0.5, alpha=0.35, label="tracking $f - f_d$",
-               color=series_style(0)["color"])
+               color=COLORS[0])
     ax[1].plot(tb * tf, track_mean * ef, lw=1.4, label="tracking, mean over\n1 % of the record",
                **series_style(0))
     ax[1].plot(tb * tf, est_mean * ef, lw=1.4, label="estimation $\\hat f - f$,\nsame mean",
                **series_style(1))
-    ax[1].set_ylabel(axis_label("force error", None, eu))
     z0 = result.info["surface_position_m"]
     adv, adv_d = result["base_position"] - z0, result["base_desired"] - z0
-    af, au = si_scale(np.concatenate([adv, adv_d]), "m")
+    af = scale_axis(ax[2], np.concatenate([adv, adv_d]), "m", "advance", r"a - z_s(0)")
     # the desired advance under the true one, dashed, so that both show where they agree
     ax[2].plot(t * tf, adv_d * af, label="desired $a_d$", **dict(REFERENCE, lw=1.6, ls="--"))
     ax[2].plot(t * tf, adv * af, lw=0.9, label="true $a$", **series_style(0))
-    ax[2].set_ylabel(axis_label("advance", r"a - z_s(0)", au))
     u = result["stage_command"]
-    uf, uu = si_scale(u, "V")
-    ax[3].plot(t * tf, u * uf, lw=0.6, color=series_style(2)["color"])
-    ax[3].set_ylabel(axis_label("stage command", "u", uu))
-    ax[3].set_xlabel(axis_label("time", "t", tu))
+    ax[3].plot(t * tf, u * scale_axis(ax[3], u, "V", "stage command", "u"), lw=0.6,
+               color=COLORS[2])
     for i, a in enumerate(ax):
-        a.set_title(f"({'abcd'[i]})", fontsize=9, loc="left")
+        panel_title(a, f"({'abcd'[i]})")
         if i < 3:
             legend_outside(a)
     fig.align_ylabels(ax)
@@ -117,19 +109,16 @@ def plot_loop_comparison(results: dict, *, title: str = ""):
     LoopResult), the first one's desired force as the reference; ``title`` is
     the caption's first line."""
     first = next(iter(results.values()))
-    tf, tu = time_scale(first.t)
     fig, ax = subplots(2, 1, sharex=True, figsize=(7.5, 5.8))
-    ff, fu = si_scale(first["desired_force"], "N")
-    ef, eu = si_scale(np.concatenate([r.error() for r in results.values()]), "N")
-    ax[0].plot(first.t * tf, first["desired_force"] * ff, label="desired $f_d$",
-               **dict(REFERENCE, lw=1.2, ls="--"))
+    tf = time_axis(ax[1], first.t)
+    ff = scale_axis(ax[0], first["desired_force"], "N", "true tip force", "f")
+    ef = scale_axis(ax[1], np.concatenate([r.error() for r in results.values()]), "N",
+                    "tracking error", "f - f_d")
+    ax[0].plot(first.t * tf, first["desired_force"] * ff, label="desired $f_d$", **DASHED)
     for i, (label, r) in enumerate(results.items()):
         st = series_style(i)
         ax[0].plot(r.t * tf, r["true_force"] * ff, lw=0.8, label=label, **st)
         ax[1].plot(r.t * tf, r.error() * ef, lw=0.6, **st)
-    ax[0].set_ylabel(axis_label("true tip force", "f", fu))
-    ax[1].set_ylabel(axis_label("tracking error", "f - f_d", eu))
-    ax[1].set_xlabel(axis_label("time", "t", tu))
     legend_outside(fig, ncols=3)
     set_caption(fig, title or "Force control: runs compared",
                 model=loop_caption({k: v for k, v in first.info.items()
@@ -139,12 +128,6 @@ def plot_loop_comparison(results: dict, *, title: str = ""):
 
 _LAWS = {"spring": "$f = k_s d$", "kelvin-voigt": r"$f = k_s d + c_s \dot d$",
          "hertz": r"$f = \frac{4}{3} E^* \sqrt{R}\, d^{3/2}$"}
-# identified parameter -> (symbol, SI unit); the baseline terms are nuisance
-_PARAMETERS = {"stiffness": ("$k_s$", "N/m"), "damping": ("$c_s$", "N s/m"),
-               "modulus": ("$E^*$", "Pa"), "reduced_modulus": ("$E^*$", "Pa"),
-               "youngs_modulus": ("$E$", "Pa"), "contact_point": (r"$\delta_0$", "m")}
-_SAMPLE_NAMES = {"spring": "spring", "kelvin-voigt": "Kelvin-Voigt", "hertz": "Hertz",
-                 "sneddon-sphere": "Sneddon sphere", "cone": "cone", "pyramid": "pyramid"}
 
 
 def plot_characterization(ident, *, force_model: str | None = None):
@@ -155,32 +138,24 @@ def plot_characterization(ident, *, force_model: str | None = None):
     ``force_model``, how the force was obtained."""
     fig, ax = subplots(2, 1, sharex=True, figsize=(7, 6),
                        gridspec_kw={"height_ratios": [3, 1.3]})
-    d_f, d_u = si_scale(ident.indentation, "m")
-    f_f, f_u = si_scale(ident.force, "N")
-    r_f, r_u = si_scale(ident.residuals, "N")
-    d = ident.indentation * d_f
-    ax[0].plot(d, ident.force * f_f, ".", ms=2, alpha=0.4, label="measured",
-               color=series_style(0)["color"])
-    name = _SAMPLE_NAMES.get(ident.model, ident.model)
+    d = ident.indentation * scale_axis(ax[1], ident.indentation, "m", "indentation", "d",
+                                       axis="x")
+    f_f = scale_axis(ax[0], ident.force, "N", "estimated tip force", r"\hat f")
+    r_f = scale_axis(ax[1], ident.residuals, "N", "residual", r"\hat f - f_\mathrm{fit}")
+    ax[0].plot(d, ident.force * f_f, ".", ms=2, alpha=0.4, label="measured", color=COLORS[0])
+    name = _NAMES.get(ident.model, ident.model)
     law = _LAWS.get(ident.model, f"({name} law)")
     if ident.model == "kelvin-voigt":  # the fit depends on the rate too: a loop, not a curve
-        ax[0].plot(d, ident.fitted * f_f, ".", ms=1, label=f"fit {law}",
-                   color=series_style(3)["color"])
+        ax[0].plot(d, ident.fitted * f_f, ".", ms=1, label=f"fit {law}", color=COLORS[3])
     else:
         order = np.argsort(d)
         ax[0].plot(d[order], ident.fitted[order] * f_f, lw=1.3, label=f"fit {law}",
                    **series_style(3))
-    ax[0].set_ylabel(axis_label("estimated tip force", r"\hat f", f_u))
     legend_outside(ax[0], markerscale=4)
-    ax[1].axhline(0.0, **dict(REFERENCE, lw=0.8))
-    ax[1].plot(d, ident.residuals * r_f, ".", ms=2, alpha=0.4, color=series_style(0)["color"])
-    ax[1].set_ylabel(axis_label("residual", r"\hat f - f_\mathrm{fit}", r_u))
-    ax[1].set_xlabel(axis_label("indentation", "d", d_u))
-    units = getattr(ident, "units", None) or {}
-    model = "identified (1 sigma): " + ", ".join(
-        f"{_PARAMETERS[k][0]} = " + format_value(v, units.get(k, _PARAMETERS[k][1]),
-                                                 uncertainty=ident.uncertainties.get(k))
-        for k, v in ident.values.items() if k in _PARAMETERS and v is not None)
+    zero_line(ax[1])
+    ax[1].plot(d, ident.residuals * r_f, ".", ms=2, alpha=0.4, color=COLORS[0])
+    model = "identified (1 sigma): " + values_text(
+        ident.values, getattr(ident, "units", None) or {}, ident.uncertainties)
     if force_model:
         model += f"; force from {force_model}"
     set_caption(fig, f"{name} sample: force against indentation", model=model)
