@@ -1,13 +1,8 @@
 """Eigenvalues and mass-orthonormal mode shapes of a clamped-free beam with a
-tip mass (docs/theory.md section 2).
-
-The frequency equation in lambda = beta L and mu = m_t / (m L), divided by
-cosh(lambda) so that it is bounded, ``sech + cos + mu lambda (cos tanh - sin)
-= 0``, has exactly one root in every interval (k pi, (k + 1) pi) (section 2.2);
-all roots, of one beam or of a whole design sweep, come from one vectorised
-bracketing solver (:func:`eigenvalues`). Mode shapes are evaluated in the
-exponential form of section 2.3, without subtracting near-equal numbers, so
-they stay accurate for hundreds of modes.
+tip mass (docs/theory.md section 2): one root of the bounded frequency
+equation in every interval (k pi, (k + 1) pi) (section 2.2), all of them, of
+one beam or a whole design sweep, from one vectorised bracketing solver
+(:func:`eigenvalues`); the shapes in the cancellation-free form of section 2.3.
 """
 
 from __future__ import annotations
@@ -63,30 +58,22 @@ def _roots(mu: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return res.x
 
 
-def _roots_in_intervals(mu: np.ndarray, n: int) -> np.ndarray:
-    k = np.arange(n, dtype=float)
-    shape = (len(mu), n)
-    # lambda = 0 is not a mode; the sign of the equation there is still +1
-    lo = np.broadcast_to(np.maximum(k * math.pi, 1e-12), shape)
-    hi = np.broadcast_to((k + 1) * math.pi, shape)
-    return _roots(mu[:, None], lo, hi)
-
-
 def _eigenvalue_array(mu: np.ndarray, n: int) -> np.ndarray:
+    k = np.arange(n, dtype=float)
+    # lambda = 0 is not a mode; the sign of the equation there is still +1
+    k_lo, k_hi = np.maximum(k * math.pi, 1e-12), (k + 1) * math.pi
     if len(mu) <= 2 * _TABLE or mu.min() == mu.max():
-        return _roots_in_intervals(mu, n)
+        shape = (len(mu), n)
+        return _roots(mu[:, None], np.broadcast_to(k_lo, shape), np.broadcast_to(k_hi, shape))
     grid = np.linspace(mu.min(), mu.max(), _TABLE + 1)
-    table = _roots_in_intervals(grid, n)
+    table = _eigenvalue_array(grid, n)
     i = np.clip(np.searchsorted(grid, mu, side="right") - 1, 0, _TABLE - 1)
     pad = 1e-12 * table[0]
     lo = table[i + 1] - pad  # larger mu: smaller root
     hi = table[i] + pad
-    k = np.arange(n, dtype=float)
     ok = np.sign(frequency_equation(lo, mu[:, None])) * np.sign(
         frequency_equation(hi, mu[:, None])) < 0
-    lo = np.where(ok, lo, np.maximum(k * math.pi, 1e-12))
-    hi = np.where(ok, hi, (k + 1) * math.pi)
-    return _roots(mu[:, None], lo, hi)
+    return _roots(mu[:, None], np.where(ok, lo, k_lo), np.where(ok, hi, k_hi))
 
 
 @lru_cache(maxsize=256)
@@ -135,16 +122,11 @@ def eigenvalues(n: int, mu=0.0) -> np.ndarray:
 
 
 def max_frequency_hz(sensor: Sensor) -> float:
-    """Highest frequency at which the Euler-Bernoulli beam is a valid model [Hz].
-
-    Euler-Bernoulli theory neglects shear deformation and rotary inertia,
-    which is right while the bending wavelength 2 pi / beta is long against
-    the thickness h. Timoshenko's corrections to the response grow as
-    (beta h)^2 and reach about 15 % for silicon at beta h = 1 (Timoshenko, Phil.
-    Mag. 41, 744, 1921; docs/theory.md section 2), the bound taken here: with
-    beta^4 = m omega^2 / EI and EI / m = E h^2 / (12 rho),
-
-        f_max = sqrt(E / (12 rho)) / (2 pi h).
+    """Highest frequency at which the Euler-Bernoulli beam is a valid model [Hz]:
+    beta h = 1, where Timoshenko's shear and rotary-inertia corrections, growing
+    as (beta h)^2, reach about 15 % for silicon (Timoshenko, Phil. Mag. 41,
+    744, 1921); with beta^4 = m omega^2 / EI = 12 rho omega^2 / (E h^2),
+    f_max = sqrt(E / (12 rho)) / (2 pi h).
     """
     mat = sensor.material
     return math.sqrt(mat.youngs_modulus / (12.0 * mat.density)) / (
@@ -179,12 +161,9 @@ def check_frequencies(sensor: Sensor, freq_hz, *, where: str = "frequencies") ->
 
 
 def _scaled_one_minus_sigma(lam: np.ndarray) -> np.ndarray:
-    """(1 - sigma) e^{lambda}, formed without cancellation or overflow.
-
-    1 - sigma = (sin - cos - e^{-lambda}) / (sinh + sin), because
-    sinh - cosh = -e^{-lambda}; and 2 (sinh + sin) e^{-lambda}
-    = 1 - e^{-2 lambda} + 2 sin e^{-lambda}.
-    """
+    """(1 - sigma) e^{lambda}, formed without cancellation or overflow
+    (docs/theory.md section 2.3): 2 (sinh + sin) e^{-lambda}
+    = 1 - e^{-2 lambda} + 2 sin e^{-lambda}."""
     e = np.exp(-lam)
     num = np.sin(lam) - np.cos(lam) - e
     den = 1.0 - e * e + 2.0 * np.sin(lam) * e
@@ -193,11 +172,8 @@ def _scaled_one_minus_sigma(lam: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ModeSet(Result):
-    """Mass-orthonormal modes of one beam (docs/theory.md sections 2-3).
-
-    The shapes satisfy
-    ``int_0^L m phi_i phi_j dx + m_t phi_i(L) phi_j(L) = delta_ij``,
-    so the modal mass matrix is I and the stiffness is diag(omega_i^2).
+    """Mass-orthonormal modes of one beam (docs/theory.md sections 2-3): the
+    modal mass matrix is I (section 2.4), the stiffness diag(omega_i^2).
     Arrays of modal quantities have shape (n_modes,).
     """
 
@@ -257,12 +233,8 @@ class ModeSet(Result):
 
 
 def _unit_shape(lam: np.ndarray, xi: np.ndarray, derivative: int) -> np.ndarray:
-    """Un-normalised shape derivative divided by beta^d, at xi = x / L.
-
-    With E+ = cosh - sigma sinh and E- = sinh - sigma cosh (of beta x):
-    phi = E+ - cos + sigma sin, phi'/beta = E- + sin + sigma cos,
-    phi''/beta^2 = E+ + cos - sigma sin, phi'''/beta^3 = E- - sin - sigma cos.
-    """
+    """Un-normalised shape derivative divided by beta^d, at xi = x / L, in
+    the form of docs/theory.md section 2.3."""
     lam = np.asarray(lam, dtype=float)[:, None]
     y = lam * xi[None, :]
     sigma = _sigma(lam)
@@ -291,14 +263,11 @@ def _sigma(lam: np.ndarray) -> np.ndarray:
 def _gauss_nodes(n_modes: int, length: float) -> tuple[np.ndarray, np.ndarray]:
     """Composite Gauss-Legendre nodes and weights on [0, L], enough panels to
     resolve the shortest mode wavelength to machine precision."""
-    panels = max(16, 2 * n_modes)
     g, w = np.polynomial.legendre.leggauss(20)
-    edges = np.linspace(0.0, length, panels + 1)
-    half = 0.5 * np.diff(edges)
-    mid = 0.5 * (edges[1:] + edges[:-1])
-    x = (mid[:, None] + half[:, None] * g[None, :]).ravel()
-    wt = (half[:, None] * w[None, :]).ravel()
-    return x, wt
+    edges = np.linspace(0.0, length, max(16, 2 * n_modes) + 1)
+    half, mid = 0.5 * np.diff(edges), 0.5 * (edges[1:] + edges[:-1])
+    return ((mid[:, None] + half[:, None] * g[None, :]).ravel(),
+            (half[:, None] * w[None, :]).ravel())
 
 
 # above this tip-mass ratio the closed form of beam_mass_fraction cancels (its two
@@ -307,18 +276,12 @@ _CLOSED_FORM_MU = 1e3
 
 
 def beam_mass_fraction(lam: np.ndarray, mu: np.ndarray) -> np.ndarray:
-    """The beam's share of each mass-normalised mode's unit modal mass, m int_0^L phi_i^2 dx.
-
-    Equal to 1 - m_t phi_i(L)^2 by orthonormality (docs/theory.md section 2.4),
-    formed without that difference: the unit shape X(xi) solves
-    X^(4) = lambda^4 X on [0, 1] with X(0) = X'(0) = X^(2)(1) = 0 and the tip
-    condition X^(3)(1) = -mu lambda^4 X(1), and integrating X^2 by parts gives
-    int_0^1 X^2 = X(1) (X(1) + mu (2 X'(1) - 3 X(1))) / 4; the share is that
-    over itself plus mu X(1)^2. For mu > 1e3, where the two terms of the
-    closed form cancel, the integral is taken by the quadrature of
-    :func:`mode_set`. ``lam`` (n_mu, n_modes) are the eigenvalues
-    (:func:`eigenvalues`) of the ratios ``mu`` (n_mu,); the result has the
-    shape of ``lam``, in (0, 1].
+    """The beam's share of each mass-normalised mode's unit modal mass,
+    m int_0^L phi_i^2 dx = 1 - m_t phi_i(L)^2, in the closed form of
+    docs/theory.md section 16.3 without that difference (by the quadrature of
+    :func:`mode_set` for mu > 1e3, where its two terms cancel). ``lam``
+    (n_mu, n_modes) are the eigenvalues (:func:`eigenvalues`) of the ratios
+    ``mu`` (n_mu,); the result has the shape of ``lam``, in (0, 1].
     """
     lam = np.asarray(lam, dtype=float)
     mu = np.asarray(mu, dtype=float)[:, None]
@@ -335,20 +298,12 @@ def beam_mass_fraction(lam: np.ndarray, mu: np.ndarray) -> np.ndarray:
 
 
 def mode_set(sensor: Sensor, n_modes: int) -> ModeSet:
-    """The first ``n_modes`` mass-orthonormal modes of ``sensor``'s beam.
-
-    The normalisation integral is evaluated with composite Gauss-Legendre
-    quadrature (20 points on each of max(16, 2 n) panels), exact to round-off
-    for shapes of this smoothness.
-    """
+    """The first ``n_modes`` mass-orthonormal modes of ``sensor``'s beam, the
+    normalisation by composite Gauss-Legendre quadrature (docs/theory.md section 2.4)."""
     lam = eigenvalues(n_modes, sensor.tip_mass_ratio)
-    L = sensor.cantilever.length
-    m = sensor.mass_per_length
-    mt = sensor.cantilever.tip_mass
-    omega = lam ** 2 * sensor.frequency_scale
+    L, m, mt = sensor.cantilever.length, sensor.mass_per_length, sensor.cantilever.tip_mass
     x, wt = _gauss_nodes(n_modes, L)
-    raw = _unit_shape(lam, x / L, 0)
-    raw_tip = _unit_shape(lam, np.array([1.0]), 0)[:, 0]
-    norm = m * (raw ** 2 @ wt) + mt * raw_tip ** 2
-    return ModeSet(length=L, mass_per_length=m, tip_mass=mt, lam=lam, omega=omega,
-                   scale=1.0 / np.sqrt(norm))
+    norm = m * (_unit_shape(lam, x / L, 0) ** 2 @ wt) \
+        + mt * _unit_shape(lam, np.array([1.0]), 0)[:, 0] ** 2
+    return ModeSet(length=L, mass_per_length=m, tip_mass=mt, lam=lam,
+                   omega=lam ** 2 * sensor.frequency_scale, scale=1.0 / np.sqrt(norm))

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..results import Result
-from .tracking import SETTLE_WINDOW_S, Tracking, assess_tracking
+from .tracking import SETTLE_WINDOW_S, Tracking, assess_tracking, error_figures
 
 __all__ = ["LoopResult", "SIGNAL_UNITS"]
 
@@ -27,15 +27,11 @@ class LoopResult(Result):
     ``t`` (n_steps,) [s]; ``signals`` name -> (n_steps,) array, the units in
     :data:`SIGNAL_UNITS` (``base_position`` is the true advance a,
     ``stage_command`` is held over the next period, ``dropout`` and
-    ``safe_hold`` are 0/1: a missing sample, the controller holding its
-    command, docs/theory.md section 14.3); ``events`` the counts of
-    :class:`piezocantilever.kernels.loop.Events` (``diverged_step`` -1 when
-    the run stayed finite); ``info`` the JSON-ready set-up (controller,
-    estimator, sample, stage, rates, and ``loop_seconds`` and
-    ``loop_cpu_seconds``, the wall and CPU time of the loop itself).
-    How well the run tracked its demand is :meth:`tracking`
-    (docs/theory.md section 21); a run with no :attr:`warnings` met the
-    documented limits.
+    ``safe_hold`` are 0/1, docs/theory.md section 14.3); ``events`` the counts
+    of :class:`piezocantilever.kernels.loop.Events` (``diverged_step`` -1 when
+    the run stayed finite); ``info`` the JSON-ready set-up, with the loop's
+    wall and CPU time ``loop_seconds`` and ``loop_cpu_seconds``. How well
+    the run tracked its demand: :meth:`tracking` (docs/theory.md section 21).
     """
 
     t: np.ndarray
@@ -44,9 +40,7 @@ class LoopResult(Result):
     info: dict
 
     def __getitem__(self, name: str) -> np.ndarray:
-        if name == "time":
-            return self.t
-        return self.signals[name]
+        return self.columns()[name]
 
     @property
     def saturated(self) -> bool:
@@ -69,34 +63,24 @@ class LoopResult(Result):
         +-``band`` x step around the target; None if it never settled), the RMS
         rate of the command (effort and chatter) and its span [V]."""
         m = self.t >= start
-        e = self.error()[m]
-        fd = self.signals["desired_force"][m]
-        rms_fd = float(np.sqrt(np.mean(fd ** 2))) if fd.size else 0.0
-        u = self.signals["stage_command"]
+        rms, peak, rel, _ = error_figures(self.error()[m], self.signals["desired_force"][m])
+        u = self.signals["stage_command"][m]
         dt = float(self.t[1] - self.t[0]) if len(self.t) > 1 else 1.0
-        return {"rms_error_n": float(np.sqrt(np.mean(e ** 2))) if e.size else 0.0,
-               "max_error_n": float(np.max(np.abs(e))) if e.size else 0.0,
-               "rms_error_relative": float(np.sqrt(np.mean(e ** 2)) / rms_fd) if rms_fd > 0
-               else None,
-               "settling_time_s": self._settling(band, smoothing),
-               "command_rate_rms_v_per_s": float(np.sqrt(np.mean(np.diff(u[m]) ** 2)) / dt)
-               if m.sum() > 1 else 0.0,
-               "command_range_v": float(np.ptp(u[m])) if m.any() else 0.0,
-               "metrics_start_s": float(start)}
+        return {"rms_error_n": rms, "max_error_n": peak, "rms_error_relative": rel,
+                "settling_time_s": self._settling(band, smoothing),
+                "command_rate_rms_v_per_s": float(np.sqrt(np.mean(np.diff(u) ** 2)) / dt)
+                if u.size > 1 else 0.0,
+                "command_range_v": float(np.ptp(u)) if u.size else 0.0,
+                "metrics_start_s": float(start)}
 
     def _settling(self, band: float, smoothing: float):
-        traj = self.info.get("trajectory_kind")
-        if traj != "step":
+        target = float(self.signals["desired_force"][-1])
+        if self.info.get("trajectory_kind") != "step" or target == 0:
             return None
-        t0 = float(self.info.get("step_time", 0.0))
-        fd = self.signals["desired_force"]
-        target = float(fd[-1])
-        if target == 0:
-            return None
+        t0 = self._demand_start()
         dt = float(self.t[1] - self.t[0])
         w = max(1, int(round(smoothing / dt)))
-        f = self.signals["true_force"]
-        sm = np.convolve(f, np.ones(w) / w, mode="same")
+        sm = np.convolve(self.signals["true_force"], np.ones(w) / w, mode="same")
         valid = (self.t >= t0) & (self.t <= self.t[-1] - smoothing / 2)
         outside = valid & (np.abs(sm - target) > band * abs(target))
         if not valid.any():

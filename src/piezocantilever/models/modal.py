@@ -1,11 +1,8 @@
 """The modal coefficients of DPM-n, computed in one place (docs/theory.md sections 3-4),
-and the frequency-domain DPM built on them: the receptances (coupled through the fluid
-when there is one and a tip mass, docs/theory.md section 16.4) and the transfer
-functions with the static residual of the modes left out. The state-space models
-(:mod:`piezocantilever.models.cantilever`), the noise budget, the calibration fits
-and the design tools read them from here.
-
-Also the naming of the models' inputs and outputs, which the state-space models share.
+and the frequency-domain DPM built on them (receptances, coupled through a fluid with a
+tip mass, section 16.4; transfer functions with the static residual of the modes left
+out), read by the state-space models, the noise budget, the calibration fits and the
+design tools; also the naming of the models' inputs and outputs.
 """
 
 from __future__ import annotations
@@ -65,20 +62,22 @@ def output_key(name: str) -> str:
     return key
 
 
+# the per-mode columns of ModalCoefficients: (column, attribute, SI unit)
+_COLUMNS = (("omega_rad_per_s", "omega", "rad/s"), ("zeta", "zeta", ""),
+            ("tip_shape_per_rtkg", "tip", "1/kg^0.5"),
+            ("slope_difference_per_m_rtkg", "slope", "1/(m kg^0.5)"),
+            ("participation_rtkg", "participation", "kg^0.5"),
+            ("psi_s2_per_rtkg", "psi", "s^2/kg^0.5"))
+
+
 @dataclass(frozen=True)
 class ModalCoefficients(Result):
-    """The coefficients of DPM-n, computed in one place (docs/theory.md sections 3-4),
-    read by the models (:func:`~piezocantilever.models.cantilever.dpm`), the
-    noise budget, the calibration fits and the design tools. Modal arrays have
-    shape (n_modes,), output arrays run over the outputs
-    ``[voltage, tip_deflection, w@x...]`` (n_outputs = 2 + n_points).
-
-    ``participation`` Gamma_i = int_0^L m phi_i dx + m_t phi_i(L) comes from the
-    closed form -EI phi_i'''(0) / omega_i^2 (integrate EI phi'''' = m omega^2 phi
-    over the beam, with the tip condition EI phi'''(L) = -m_t omega^2 phi(L));
-    ``psi`` phi_i(L) / omega_i^2 is the modal static flexibility (sum phi_i(L)
-    psi_i is the static tip compliance); ``static_per_base`` is the output per
-    unit S'', whose d'Alembert load is -m per length and -m_t at the tip.
+    """The coefficients of DPM-n (docs/theory.md sections 3-4). Modal arrays
+    have shape (n_modes,), output arrays run over the outputs
+    ``[voltage, tip_deflection, w@x...]`` (n_outputs = 2 + n_points);
+    ``participation`` Gamma_i is the closed form of section 3.1, ``psi`` the
+    modal static flexibility phi_i(L) / omega_i^2, ``static_per_base`` the
+    output per unit S'' (d'Alembert load -m per length, -m_t at the tip).
     """
 
     sensor: Sensor
@@ -102,30 +101,21 @@ class ModalCoefficients(Result):
 
     @property
     def force_residual(self) -> np.ndarray:
-        """Static flexibility of the modes left out, per unit force, shape (n_outputs,).
-
-        ``static_per_force - output_coefficients @ psi``; its voltage entry is
-        C_pz D_res with D_res = D2 - sum a_i psi_i (docs/theory.md section 3).
-        """
+        """Static flexibility of the modes left out per unit force, shape
+        (n_outputs,): the voltage entry is C_pz D_res (docs/theory.md section 3.4)."""
         return self.static_per_force - self.output_coefficients @ self.psi
 
     @property
     def base_residual(self) -> np.ndarray:
-        """Likewise per unit base acceleration, shape (n_outputs,):
-        ``static_per_base - output_coefficients @ (-Gamma / omega^2)``; the
-        voltage entry is C_pz D_res,S (docs/theory.md section 3)."""
+        """Likewise per unit base acceleration: C_pz D_res,S (section 3.4)."""
         return self.static_per_base + self.output_coefficients @ (
             self.participation / self.omega ** 2)
 
     def receptance(self, freq_hz) -> np.ndarray:
-        """H_i = 1 / (omega_i^2 - omega^2 + 2 j zeta_i omega_i omega), shape (n_freq, n_modes).
-
-        In a fluid, the diagonal H_ii of the fluid-loaded receptance matrix
-        (:meth:`receptance_matrix`), which with a tip mass couples the modes.
-
-        ``freq_hz`` [Hz], finite, >= 0 and within the beam model's range
-        (:func:`~piezocantilever.beam.modes.check_frequencies`).
-        """
+        """H_i = 1 / (omega_i^2 - omega^2 + 2 j zeta_i omega_i omega), shape
+        (n_freq, n_modes), at ``freq_hz`` [Hz] (as
+        :func:`~piezocantilever.beam.modes.check_frequencies` takes them); in a
+        fluid the diagonal of :meth:`receptance_matrix`."""
         f = check_frequencies(self.sensor, freq_hz)
         if not self.sensor.fluid.is_vacuum:
             return np.diagonal(fluid_receptance(self, f)[0], axis1=1, axis2=2).copy()
@@ -135,21 +125,14 @@ class ModalCoefficients(Result):
                       + 2j * (z * w)[None, :] * om[:, None])
 
     def receptance_matrix(self, freq_hz) -> np.ndarray:
-        """The modal receptance matrix H_ij, shape (n_freq, n_modes, n_modes), symmetric.
-
-        Diagonal in vacuum (:meth:`receptance`); in a fluid the matrix of
-        :func:`~piezocantilever.models.fluid_loading.fluid_receptance` with the
-        exact hydrodynamic function and the full fluid mass matrix C_ij
-        (docs/theory.md section 16.4).
-        """
+        """The modal receptance matrix H_ij, shape (n_freq, n_modes, n_modes),
+        symmetric: diagonal in vacuum, in a fluid that of
+        :func:`~piezocantilever.models.fluid_loading.fluid_receptance`."""
         f = check_frequencies(self.sensor, freq_hz)
         if not self.sensor.fluid.is_vacuum:
             return fluid_receptance(self, f)[0]
         H = self.receptance(f)
-        out = np.zeros(H.shape + (self.n_modes,), complex)
-        i = np.arange(self.n_modes)
-        out[:, i, i] = H
-        return out
+        return H[:, :, None] * np.eye(self.n_modes)
 
     def modal_response(self, freq_hz, left, right) -> np.ndarray:
         """sum_ij left_i H_ij(f) right_j, shape (n_freq,), complex.
@@ -185,16 +168,11 @@ class ModalCoefficients(Result):
 
     def columns(self) -> dict:
         """One row per mode: omega_i, zeta_i, phi_i(L), a_i, Gamma_i, psi_i (SI)."""
-        return {"mode": np.arange(1, self.n_modes + 1), "omega_rad_per_s": self.omega,
-                "zeta": self.zeta, "tip_shape_per_rtkg": self.tip,
-                "slope_difference_per_m_rtkg": self.slope,
-                "participation_rtkg": self.participation,
-                "psi_s2_per_rtkg": self.psi}
+        return {"mode": np.arange(1, self.n_modes + 1),
+                **{name: getattr(self, attr) for name, attr, _ in _COLUMNS}}
 
     def column_units(self) -> dict:
-        return {"mode": "", "omega_rad_per_s": "rad/s", "zeta": "",
-                "tip_shape_per_rtkg": "1/kg^0.5", "slope_difference_per_m_rtkg": "1/(m kg^0.5)",
-                "participation_rtkg": "kg^0.5", "psi_s2_per_rtkg": "s^2/kg^0.5"}
+        return {"mode": "", **{name: unit for name, _, unit in _COLUMNS}}
 
     def to_dict(self) -> dict:
         """The scalar coefficients and the residuals of the voltage and tip outputs."""
@@ -237,29 +215,23 @@ def modal_coefficients(sensor: Sensor, n_modes: int, *, points=()) -> ModalCoeff
     """
     pts = check_points(sensor, points)
     ms = mode_set(sensor, n_modes)
-    n = ms.n_modes
     pr = sensor.piezoresistor
-    L = sensor.cantilever.length
-    omega = ms.omega
-    phiL = ms.tip()
+    omega, phiL = ms.omega, ms.tip()
     a = (ms.shape(np.array([pr.end]), 1) - ms.shape(np.array([pr.start]), 1))[:, 0]
-    gamma = -sensor.bending_stiffness * ms.shape(np.array([0.0]), 3)[:, 0] / omega ** 2
     cpz = float(voltage_per_slope(sensor))
     d2 = float(slope_difference_per_force(sensor))
-    x = np.array(pts)
-    phi_pts = ms.shape(x) if pts else np.zeros((n, 0))
-    m, mt = sensor.mass_per_length, sensor.cantilever.tip_mass
-    static_f = np.concatenate([[cpz * d2, tip_load_shape(sensor, L)],
-                               tip_load_shape(sensor, x) if pts else []])
-    static_s = np.concatenate([
-        [cpz * slope_difference_per_base_acceleration(sensor),
-         tip_deflection_per_base_acceleration(sensor)],
-        -m * uniform_load_deflection(sensor, x) - mt * tip_load_shape(sensor, x)
-        if pts else []])
+    x = np.array(pts, dtype=float)
+    static_s = -sensor.mass_per_length * uniform_load_deflection(sensor, x) \
+        - sensor.cantilever.tip_mass * tip_load_shape(sensor, x)
     return ModalCoefficients(
-        sensor=sensor, modes=ms, omega=omega, zeta=np.array(sensor.damping.zeta(n)), tip=phiL,
-        slope=a,
-        participation=gamma, psi=phiL / omega ** 2, voltage_per_slope=cpz,
-        slope_per_force=d2, points=pts,
-        output_coefficients=np.vstack([cpz * a, phiL, phi_pts.T]),
-        static_per_force=static_f, static_per_base=static_s)
+        sensor=sensor, modes=ms, omega=omega, zeta=np.array(sensor.damping.zeta(ms.n_modes)),
+        tip=phiL, slope=a,
+        participation=-sensor.bending_stiffness * ms.shape(np.array([0.0]), 3)[:, 0] / omega ** 2,
+        psi=phiL / omega ** 2, voltage_per_slope=cpz, slope_per_force=d2, points=pts,
+        output_coefficients=np.vstack([cpz * a, phiL, ms.shape(x).T if pts else
+                                       np.zeros((0, ms.n_modes))]),
+        static_per_force=np.concatenate([[cpz * d2, tip_load_shape(
+            sensor, sensor.cantilever.length)], tip_load_shape(sensor, x)]),
+        static_per_base=np.concatenate([[
+            cpz * slope_difference_per_base_acceleration(sensor),
+            tip_deflection_per_base_acceleration(sensor)], static_s]))
