@@ -1,18 +1,7 @@
 """The control study of the paper's section IV (Fig. 4): force tracking on a
-5 N/m spring with the PRC-400 preset, stage hysteresis on, sensor noise on.
-
-Grid: trajectories {100 nN step, ramp 10 -> 500 nN, 10 Hz sine between 10
-and 500 nN} x controllers {MRC-PE, tuned PI} x force feedback {DPM-based
-Kalman estimate (DPM-4), LPM-based estimate}; the plant cantilever is
-DPM-8, the controller runs at 100 kHz. For each run the table gives the
-RMS and peak error of the TRUE force, the relative RMS error, the static
-gain true/desired (least squares over the window), the settling time
-(steps) and the control effort (RMS command rate, command span).
-
-Error windows: the step is judged from t = 0 (its settling time from the
-step instant, 5 ms); the ramp and the sine from t = 20 ms on, after the
-loop has reached the trajectory's start value (the sine starts at its
-255 nN offset, the ramp at 10 nN, from zero force).
+5 N/m spring with the PRC-400 preset, stage hysteresis and sensor noise on,
+over trajectories x controllers x force feedbacks, with the true force's
+tracking figures. Grid, figures and error windows: docs/theory.md section 8.9.
 """
 
 from __future__ import annotations

@@ -1,38 +1,8 @@
 """The force-estimation study: every estimator side by side on the PRC-400
-preset (issue 3; docs/theory.md sections 6-7).
-
-Set-up. Sampled at 1 MHz. The "truth" is DPM-12 in its static-correction
-form (more modes than the estimators' DPM-4, so they face model error), fed
-with a ZOH force and the base acceleration of a base motion that itself
-excites the cantilever,
-
-    S(t) = 20 nm (1 - cos 2 pi 2 kHz t) + 2 nm (1 - cos 2 pi 25 kHz t)
-
-(S(0) = S'(0) = 0, so the beam starts at rest; the 25 kHz part sits near the
-30 kHz first mode). Measured: V_o plus the bridge's Johnson noise (white, one-
-sided density e_n from :func:`~piezocantilever.readout.noise.bridge_johnson_density`,
-variance e_n^2 / (2 dt) per sample), and S plus 0.1 nm rms of white noise.
-The estimators get the measured S (``base_input="position"``).
-
-Forces (100 nN): a step, a ramp (over the middle half of the run), a 5 kHz
-sine, a 0-50 kHz linear chirp over the run, a contact-like half-sine pulse
-of 20 us.
-
-Metrics, over the run less 0.3 ms at each end (where estimators start up and
-the offline inversion meets its unknown end state): RMS and peak error;
-delay, the lag of the estimate that best correlates with the truth; RMS
-error after removing that delay; for the step, the settling time to 5 % of
-the step (the last sample outside the band, before the end margin), from a
-noise-free run of the same estimator (with noise, 5 nN is within a few
-sigma of the noise, and the "last exceedance" would measure the noise, not
-the estimator), and the static error, the mean of the
-estimate over the last 30 % of the run against 100 nN.
-
-Noise floor (for the offline method on the chirp): the RMS error of a
-perfect-model inversion with the same zero-phase band limit, computed from
-the truth's own sampled model (DPM-12) by
-:func:`piezocantilever.estimation.offline.noise_floor`: the integral of
-|B|^4 (e_n^2 / |G_f|^2 + 2 dt sigma_b^2 |G_b / G_f|^2) over 0..fs/2.
+preset (issue 3): a DPM-12 truth with base motion and sensor noise, five
+100 nN forces, error, delay, settling and static-error metrics and the
+offline method's noise floor. Set-up, metrics and their reasons:
+docs/theory.md section 6.11.
 """
 
 from __future__ import annotations
@@ -125,7 +95,7 @@ def _delay(est: np.ndarray, truth: np.ndarray, max_lag: int) -> int:
 
 
 def metrics(t, est, truth, *, clean=None, signal: str = "", edge: float = EDGE) -> dict:
-    """Error metrics of one estimate (module docstring); forces in N, times in s.
+    """Error metrics of one estimate (docs/theory.md section 6.11); forces in N, times in s.
 
     Returns rms, peak, delay, rms after the delay, and for a step the
     settling time (from ``clean``, the noise-free estimate) and static error.
@@ -154,7 +124,7 @@ def metrics(t, est, truth, *, clean=None, signal: str = "", edge: float = EDGE) 
 
 
 def run(out_dir: Path, *, quick: bool = False, progress=print) -> dict:
-    """Run the study into ``out_dir``; returns the summary (module docstring)."""
+    """Run the study into ``out_dir``; returns the summary (docs/theory.md section 6.11)."""
     sensor = prc400()
     n = 2500 if quick else 8000
     sc = scenario(sensor, n)

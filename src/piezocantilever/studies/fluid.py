@@ -1,18 +1,7 @@
-"""Fluid study: the PRC-400-like lever in vacuum, air and water
-(docs/theory.md section 16).
-
-- The first two modes in each medium: Sader's resonance and Q, the exact
-  fluid-loaded PDE response and the fluid-loaded DPM-8 against it over
-  0.2 to 2 times the first resonance in the medium.
-- The same figures from piezoD (``piezod`` on PyPI, Doll and Pruitt) on the
-  same geometry, when it can be imported (its pure-Python wheel unpacked on
-  the path, as ``benchmarks/compare_piezod.py`` explains); piezoD reports
-  the first mode only, with its own fluid values and the Brumley-Willcox-
-  Sader Gamma of the finite-thickness section, and ours is evaluated with
-  its fluid values for the comparison.
-- A 10 nN force step in water, estimated by Kalman filters designed for
-  water and for vacuum, on a record simulated with the water-loaded DPM-10.
-- The self-heating profile in each medium for several bridge biases.
+"""Fluid study: the PRC-400-like lever in vacuum, air and water (modes, the
+exact and DPM responses, the comparison with piezoD, a force step estimated
+by filters designed for water and vacuum, self-heating profiles); what each
+part computes and why: docs/theory.md section 16.8.
 """
 
 from __future__ import annotations
@@ -124,7 +113,7 @@ def _heating(sensor, media: dict, biases) -> tuple[dict, dict]:
 
 
 def run(out_dir: Path, *, quick: bool, progress) -> dict:
-    """Write the figures and tables of the module docstring; return the numbers."""
+    """Write the figures and tables of docs/theory.md section 16.8; return the numbers."""
     from ..plotting.fluid import plot_fluid_responses, plot_fluid_step, plot_self_heating
     base = presets.prc400()
     media = fluid_media()

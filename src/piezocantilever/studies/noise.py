@@ -1,23 +1,7 @@
-"""Noise study: the PSD of every noise source of the PRC-400-like sensor and
-its minimum detectable force against bandwidth.
-
-The readout values beyond the Sensor are representative, not datasheet
-data: a U-shaped resistor (2 legs of L2 - L1, 10 um wide, 0.3 um deep, 30
-ohm/sq, so R = 800 ohm as in the preset), p = 1e19 cm^-3 carriers, Hooge
-alpha = 1e-5 (inside the 1e-7..1e-3 range Harley and Kenny, J. MEMS 9, 226,
-2000, report for implanted resistors), a low-noise instrumentation amplifier
-with e_n = 4 nV/sqrt(Hz) (1/f corner 10 Hz) and i_n = 0.4 pA/sqrt(Hz), and a
-base position sensor of 20 pm/sqrt(Hz) seen through the base-acceleration
-channel. A Johnson-only budget is computed alongside, which is docs/theory.md
-section 4's check (about 0.3 nN over 10 kHz).
-
-A third figure states the bias trade-off: the force resolution improves as
-1/V_b until 1/f noise dominates, while each arm heats as V_b^2 / (4 R).
-
-The minimum detectable force is given three ways over [1 Hz, f_hi]: the
-DPM figure (noise referred through the DPM's G_f), the static one (total
-noise over the static V/N) and the lumped one (total noise over the LPM's
-V/N, which is 20 % too high for a resistor on [0, L/3]).
+"""Noise study: the PSD of every noise source of the PRC-400-like sensor, its
+minimum detectable force against bandwidth (DPM, static and lumped) and the
+bias trade-off. The representative readout values and the three figures:
+docs/theory.md section 11.8.
 """
 
 from __future__ import annotations
@@ -40,7 +24,7 @@ REPRESENTATIVE_GEOMETRY = ResistorGeometry(width=10e-6, junction_depth=0.3e-6, l
 
 
 def representative_noise(sensor=None) -> NoiseModel:
-    """The representative readout noise of the module docstring."""
+    """The representative readout noise of docs/theory.md section 11.8."""
     sensor = sensor or presets.prc400()
     return NoiseModel.from_geometry(
         sensor, REPRESENTATIVE_GEOMETRY, hooge_alpha=1e-5,
