@@ -1,32 +1,6 @@
 """Self-heating of the beam by the bridge bias: the steady 1-D fin
-(docs/theory.md section 16.6).
-
-With theta = T - T_ambient along the beam::
-
-    k A theta'' - h_c P theta + q(x) = 0,   theta(0) = 0,   theta'(L) = 0,
-
-A = b h, P = 2 (b + h), k the beam's thermal conductivity
-(``material.thermal_conductivity``), h_c the convection coefficient of the
-fluid (``fluid.heat_transfer_coefficient``, 0 in vacuum) and q the heat per
-length, uniform over the resistor [L1, L2]: each active arm dissipates
-V_b^2 / (4 R), so q = n_a V_b^2 / (4 R (L2 - L1)).
-
-With m^2 = h_c P / (k A), the Green's function of the operator with these
-boundary conditions is G(x, xi) = sinh(m x<) cosh(m (L - x>)) / (m cosh(m L))
-(x< and x> the smaller and larger of x, xi), so
-theta(x) = (q / k A) int_{L1}^{L2} G(x, xi) dxi in closed form::
-
-    theta = q / (k A m^2 cosh mL) [ cosh(m (L - x)) 2 sinh(m (a1 + b1) / 2) sinh(m (b1 - a1) / 2)
-                                    + sinh(m x) 2 cosh(m (2L - a2 - b2) / 2) sinh(m (b2 - a2) / 2) ]
-
-with [a1, b1] = [L1, min(x, L2)] (sources behind x) and [a2, b2] = [max(x, L1), L2]
-(sources ahead of x), each empty when reversed; the products of sinh are the
-differences cosh - cosh and sinh - sinh written without cancellation. In
-vacuum (m = 0) G = min(x, xi) and theta = (q / k A) [(b1^2 - a1^2) / 2 + x (b2 - a2)].
-
-The resistance changes by tcr theta, so the heated arms offset the bridge by
-G_a n_a (V_b / 4) tcr theta_mean (the signal formula of docs/theory.md section
-4.3 with dR/R = tcr theta_mean), when the completion arms stay at ambient.
+theta = T - T_ambient with the bridge's heat on the resistor, its closed form
+and the bridge offset it causes (docs/theory.md sections 16.6 and 16.7).
 """
 
 from __future__ import annotations
@@ -45,7 +19,8 @@ __all__ = ["SelfHeating", "self_heating", "fin_temperature"]
 
 
 def fin_temperature(sensor: Sensor, x) -> np.ndarray:
-    """The temperature rise theta(x) [K] at positions ``x`` [m] (module docstring)."""
+    """The temperature rise theta(x) [K] at positions ``x`` [m], shape of ``x``
+    (closed form of docs/theory.md section 16.7)."""
     c, br, pr = sensor.cantilever, sensor.bridge, sensor.piezoresistor
     x = np.asarray(x, dtype=float)
     if np.any(~np.isfinite(x)) or np.any(x < 0) or np.any(x > c.length * (1 + 1e-12)):
@@ -98,11 +73,9 @@ class SelfHeating(Result):
 
 
 def self_heating(sensor: Sensor, *, points: int = 201) -> SelfHeating:
-    """The self-heating of ``sensor`` in its fluid, on ``points`` positions.
-
-    The maximum is located to round-off (the profile's one interior maximum
-    lies on the resistor or at the tip); the resistor mean uses 40-point
-    Gauss-Legendre quadrature, exact for this smooth profile.
+    """The self-heating of ``sensor`` in its fluid, the profile on ``points``
+    (>= 2) equally spaced positions over the beam; the maximum and the resistor
+    mean as docs/theory.md section 16.7 states.
 
     Examples
     --------
@@ -118,8 +91,7 @@ def self_heating(sensor: Sensor, *, points: int = 201) -> SelfHeating:
     g, w = np.polynomial.legendre.leggauss(40)
     mean = float(fin_temperature(sensor, pr.start + (g + 1) * pr.length / 2) @ w / 2)
     tip = float(fin_temperature(sensor, [c.length])[0])
-    # theta' > 0 up to L1 and theta'' >= 0 beyond L2 with theta'(L) = 0, so the maximum
-    # lies in [L1, L2] or at L: bounded Brent on [L1, L]
+    # the maximum lies in [L1, L2] or at L (docs/theory.md section 16.7)
     res = scipy.optimize.minimize_scalar(
         lambda x: -float(fin_temperature(sensor, [x])[0]), bounds=(pr.start, c.length),
         method="bounded", options={"xatol": 1e-12 * c.length})
