@@ -1,26 +1,12 @@
 """Constrained optimisation of a cantilever design over geometry and bias.
 
-Goal ``force-resolution``: minimise the minimum detectable force over a band
-through the DPM (:func:`piezocantilever.readout.noise.resolution`,
-``mdf_dynamic``). The same search is repeated with the static lumped figure
-a designer would use without the DPM (the piezoD-style figure: the LPM
-sensitivity, docs/theory.md section 5, 2L / (2L - l_pr) too high, and the
-thermomechanical noise taken as white at 4 k_B T k / (omega_1 Q_1),
-Gabrielson 1993), and the two answers are compared.
-
-Variables (:data:`VARIABLES`; ``end``, the resistor's end L2, is searched as
-the fraction L2 / L so that it stays on the beam). With a
-:class:`~piezocantilever.readout.noise.ResistorGeometry` the resistance and
-the carrier count follow the resistor length; otherwise the resistance
-scales with it (R L_p0 / L_p) and the carrier count (if any) with its volume.
-Constraints (:data:`CONSTRAINTS`, SI units; ``f1`` the first resonance with
-tip mass in the sensor's fluid, ``power`` the self-heating of one arm
-V_b^2 / (4 R), ``temperature`` the largest rise along the beam,
-docs/theory.md section 16.6) are written ``"f1>=20kHz"`` and parsed with pint.
-
-Search: each variable in log scale on [0, 1] within its bounds; SLSQP from
-the nominal design and ``starts - 1`` seeded random points; the best
-feasible result wins. A constraint is active when its slack is below 0.1 %.
+Goal ``force-resolution``: the DPM's minimum detectable force over a band
+(:func:`piezocantilever.readout.noise.resolution`, ``mdf_dynamic``), searched
+again under the static lumped figure for comparison. Variables are
+:data:`VARIABLES` (``end`` as the fraction L2 / L), constraints
+:data:`CONSTRAINTS` written like ``"f1>=20kHz"``. The two figures, how the
+resistor follows the variables, the constraints and the search:
+docs/theory.md section 11.9.
 """
 
 from __future__ import annotations
@@ -100,7 +86,7 @@ def parse_constraint(text: str) -> Constraint:
 
 
 def _apply(sensor: Sensor, noise: NoiseModel, geometry, vals: dict):
-    """The design with ``vals`` (module docstring): the resistor's start moves
+    """The design with ``vals`` (docs/theory.md section 11.9): the resistor's start moves
     with the length, its end is the fraction ``end`` of it, the offset follows
     the thickness (:meth:`SensorArrays.around`), and the resistance and the
     carrier count follow the resistor's length."""
@@ -130,7 +116,7 @@ def evaluate_design(sensor: Sensor, noise: NoiseModel, *, band, points: int = 40
     """The quantities a design is judged by, in SI units.
 
     ``mdf_dpm`` [N] is the DPM figure (``mdf_dynamic``); ``mdf_lumped`` [N]
-    the static lumped one (module docstring).
+    the static lumped one (docs/theory.md section 11.9).
     """
     lo, hi = check_band(sensor, band)
     r = resolution(sensor, noise, band=(lo, hi), points=points)

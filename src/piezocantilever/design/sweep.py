@@ -1,21 +1,10 @@
 """Vectorised design sweeps: the figures of merit of many cantilever designs
 at once (arrays of shape (n_designs,) on a
-:class:`~piezocantilever.parameters.SensorArrays`), from the Sensor's own
-closed forms: the static tip stiffness k = 3 EI / L^3 (docs/theory.md
-section 9); the natural frequencies f_i = lambda_i^2 sqrt(EI / (m L^4)) /
-(2 pi), the lambda_i from the one tip-mass eigenvalue solver
-(:func:`piezocantilever.beam.modes.eigenvalues`; section 2); the exact static
-sensitivity V/N = C_pz D2 (sections 3-4), which the static-correction DPM-n
-reproduces for every n; the real right-half-plane zero of force to voltage
-(section 6.3, :mod:`piezocantilever.design.rhp_zero`); in a fluid, Sader's
-resonance omega_R and quality factor of each mode (section 16.3), the values
-``modes`` reports, f_i and the RHP zero staying those in vacuum (the fluid
-load is known on the imaginary axis only).
-
-The eigenvalues depend on a design only through mu = m_t / (m L) and the
-zero through L1/L and L2/L, so each root-finding runs once per distinct
-group: a grid over thickness and resistor end solves for 100 resistor
-placements, not 10 000 designs.
+:class:`~piezocantilever.parameters.SensorArrays`) from the Sensor's closed
+forms: stiffness, natural frequencies (:func:`piezocantilever.beam.modes.eigenvalues`),
+static sensitivity, the real RHP zero (:mod:`piezocantilever.design.rhp_zero`)
+and, in a fluid, Sader's resonances and quality factors; each root-finding
+once per distinct group of designs (docs/theory.md section 11.9).
 """
 
 from __future__ import annotations
