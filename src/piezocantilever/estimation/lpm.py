@@ -1,16 +1,7 @@
-"""The lumped-parameter baseline the paper improves on (docs/theory.md section 5.3).
-
-The LPM reads the tip deflection w_L = V_o / S_v through its own static
-sensitivity and inverts its one-mode dynamics. The two derivatives are made
-proper by a second-order Butterworth low-pass L(s) = omega_c^2 / (s^2 +
-sqrt(2) omega_c s + omega_c^2):
-
-    f^ = L(s) [ (m_eff / S_v)(s^2 + a_1 s + a_0) V + m_b s^2 S ]
-
-(a_1 = 2 zeta_1 omega_1, a_0 = omega_1^2; S'' from the centred second
-difference of a base position input, as for the DPM estimators), realised in
-observable canonical form (both inputs share the two states) and sampled with a
-ZOH.
+"""The lumped-parameter baseline the paper improves on: the LPM's static
+sensitivity and one-mode dynamics inverted, made proper by a second-order
+Butterworth low-pass and sampled with a ZOH (docs/theory.md sections 5.3
+and 5.4).
 """
 
 from __future__ import annotations

@@ -1,12 +1,10 @@
 """Exact non-causal stable inversion of a whole record (docs/theory.md section 6.6,
 choice (a)): for analysis after an experiment.
 
-The exact inverse of the sampled DPM-n, f = G^{-1}(z) (V - G_b(z) b), in partial
-fractions over the zeros lambda_j of G
+The partial fractions of the exact inverse of the sampled DPM-n
 (:func:`piezocantilever.estimation.inverse.inverse_partial_fractions`, no
-reflection): each term runs forward from x[0] = 0 where |lambda| < 1 and backward
-from the steady end state x[N] = u[N-1] / (1 - lambda) where |lambda| > 1. The
-record is then low-passed with zero phase (``scipy.signal.sosfiltfilt``) at
+reflection) run forward or backward in time by the rule of section 6.6, then
+the record is low-passed with zero phase (``scipy.signal.sosfiltfilt``) at
 ``bandwidth_hz``; :func:`noise_floor` gives the error a perfect model still makes.
 """
 
@@ -31,7 +29,7 @@ __all__ = ["OfflineInverter", "stable_inversion", "noise_floor"]
 
 def stable_inversion(pf, voltage: np.ndarray, base: np.ndarray) -> np.ndarray:
     """Apply the partial-fraction inverse ``pf`` to a record, stable poles
-    forward and anti-stable poles backward (module docstring), shape (n_time,)."""
+    forward and anti-stable poles backward (docs/theory.md section 6.6), shape (n_time,)."""
     v, b = np.asarray(voltage, float), np.asarray(base, float)
     out = pf.d_v * v + pf.d_b * b
     for j, k in conjugate_pairs(pf.poles, range(len(pf.poles)), 1e-12):
@@ -40,8 +38,7 @@ def stable_inversion(pf, voltage: np.ndarray, base: np.ndarray) -> np.ndarray:
         if abs(lam) < 1.0:
             x = scipy.signal.lfilter([0.0, 1.0], [1.0, -lam], u)
         else:
-            # end state: the steady value for the last input held, x = u / (1 - lambda),
-            # instead of 0: removes the end transient for a record that ends slowly
+            # end state: the steady value for the last input held (docs/theory.md section 6.6)
             x_end = u[-1] / (1.0 - lam) if u.size else 0.0
             x = scipy.signal.lfilter([-1.0 / lam], [1.0, -1.0 / lam], u[::-1],
                                      zi=np.array([x_end / lam]))[0][::-1]
