@@ -6,12 +6,8 @@ unit, the dimensionless theta ~ 1 the optimiser moves, its bounds, how theta
 changes a :class:`~piezocantilever.Sensor`, how the physical value is read back,
 and how it enters the start-value alignment of
 :mod:`piezocantilever.calibration.problem`. Adding a parameter is adding one
-entry to :data:`PARAMETERS`. The thetas: ``thickness`` h / h_0 (moves EI and
-m); ``youngs_modulus`` E / E_0; ``offset`` |z| / (h / 2) in (0, 1];
-``gauge`` a common scale of pi_l and pi_t, reported as the effective gauge
-factor (dR/R) / eps_bar [-]; ``tip_mass`` m_t / (m L / 10); ``q1``, ``q2``,
-... Q_i / Q_i,0. The nuisance parameters of the data models (:data:`NUISANCE`)
-are theta times a data-derived scale.
+entry to :data:`PARAMETERS`; each theta, its bounds and the nuisance
+parameters' data-derived scales (:data:`NUISANCE`): docs/theory.md section 12.6.
 """
 
 from __future__ import annotations
@@ -37,7 +33,7 @@ Changes = dict
 
 @dataclass(frozen=True)
 class CalibrationParameter:
-    """One fittable parameter of the Sensor (module docstring).
+    """One fittable parameter of the Sensor (docs/theory.md section 12.6).
 
     ``apply(changes, nominal, theta, n_modes)`` records in ``changes`` what theta
     does to the ``nominal`` Sensor; parameters are applied in registry order, so

@@ -1,7 +1,7 @@
 """The calibration problem: the parameter map theta <-> Sensor, the checked
 fit names and data, the DPM's modes and the starting point of
 :func:`piezocantilever.calibration.calibrate`, aligned to a measured resonance
-peak and sensitivity (docs/theory.md section 12.5).
+peak and sensitivity (docs/theory.md sections 12.5 and 12.6).
 """
 
 from __future__ import annotations
@@ -70,13 +70,8 @@ def _check_fit_names(fit) -> tuple[str, ...]:
 
 
 def resonance_peak(freq, y) -> tuple[float, float] | None:
-    """Peak frequency and half-power width of an interior resonance, or None.
-
-    The data are smoothed over 5 points and the median taken as the floor
-    (a resonance is narrow against the measured span), so that a thermal peak
-    only a few times above the electrical floor is still found; the width is
-    that of the excess over the floor.
-    """
+    """Peak frequency and half-power width [Hz] of an interior resonance of
+    ``y`` over ``freq``, or None (the detection rule of docs/theory.md section 12.6)."""
     y = np.asarray(y, float)
     if y.size < 7:
         return None
@@ -139,7 +134,7 @@ def build_problem(sensor, *, static, frf, thermal, fit, temperature, n_modes,
     lb, ub = mp.bounds()
     theta_nominal = np.clip(mp.theta0(), lb, ub)
     # starting values: f_1 and Q_1 from a measured peak, the sensitivity from the static
-    # slope or the low-frequency FRF (module docstring)
+    # slope or the low-frequency FRF (docs/theory.md section 12.6)
     theta = theta_nominal.copy()
     aligned = _align_resonance(mp, theta, frf, thermal)
     _align_amplitude(mp, theta, static, frf, n_modes)
@@ -175,8 +170,7 @@ def _align_resonance(mp: ParameterMap, theta, frf, thermal) -> bool:
         peak = resonance_peak(thermal.freq, thermal.psd)
     if peak is None:
         return False
-    # the first fitted parameter, in registry order, with f_1 ~ theta^p; in a fluid
-    # Sader's f_R (docs/theory.md section 16.3) is no power of it: a few such steps
+    # f_1 ~ theta^p: one step in vacuum, a few in a fluid (docs/theory.md section 12.6)
     tuner = next((p for n, p in PARAMETERS.items() if n in names and p.f1_power), None)
     for _ in range(0 if tuner is None else 1 if mp.nominal.fluid.is_vacuum else 4):
         ratio = peak[0] / fluid_modes(mp.sensor(theta), 1).fluid_frequency_hz[0]
