@@ -1,12 +1,8 @@
 """The MEMS sample characterisation study (the purpose the paper names,
-section IV; docs/theory.md sections 8 and 13): springs, Kelvin-Voigt solids
-and Hertz samples probed in closed loop and identified from the recorded
-curves by :func:`piezocantilever.characterization.probe.characterize`.
-Springs and Hertz samples are probed by a staircase after an approach at
-constant speed from :data:`APPROACH` off the surface, so that each record
-holds the out-of-contact baseline of a real force curve; Kelvin-Voigt
-samples by a sine (a staircase excites the dashpot only during its few
-transients), identified from the whole record in contact.
+section IV): springs, Kelvin-Voigt solids and Hertz samples probed in closed
+loop and identified from the recorded curves by
+:func:`piezocantilever.characterization.probe.characterize`. The samples,
+the protocols and their reasons: docs/theory.md section 13.15.
 """
 
 from __future__ import annotations
@@ -26,18 +22,10 @@ MODELS = ("spring", "kelvin-voigt", "hertz")
 
 
 def _study_samples():
-    # springs and Hertz samples from 0.35 to 14 times as stiff as the lever;
-    # not 35 times (50 N/m): the loop touching such a sample at nearly zero
-    # force, as an approach does, can fall into chattering on it (the tip
-    # deflection fed back at k_s / (k_s + k) = 0.97 of the force)
+    # the samples and the reasons for their values: docs/theory.md section 13.15
     springs = [0.5, 5.0, 20.0]
-    # Kelvin-Voigt, probed in contact from the start, up to 50 N/m: retardation
-    # time c/k = 40 us, visible at the loop's speed
-    kv = [(k, 4e-5 * k) for k in (0.5, 5.0, 50.0)]
-    # Hertz with a 20 um colloidal probe (the deepest indentation, about
-    # 1.2 um for the softest, stays below R / 10, where Hertz holds): E*
-    # giving tangent stiffness of about 0.5, 5 and 20 N/m at 250 nN
-    # (k_t = 1.5 c^(2/3) f^(1/3), c = (4/3) E* sqrt(R))
+    kv = [(k, 4e-5 * k) for k in (0.5, 5.0, 50.0)]  # retardation time c/k = 40 us
+    # Hertz: E* giving a tangent stiffness k_t = 1.5 c^(2/3) f^(1/3) at 250 nN
     R = HERTZ_TIP_RADIUS
     hz = [(kt / (1.5 * 250e-9 ** (1 / 3))) ** 1.5 / (4 / 3 * math.sqrt(R)) for kt in springs]
     return [Spring(k) for k in springs] + [KelvinVoigt(k, c) for k, c in kv] + \
