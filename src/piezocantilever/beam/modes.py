@@ -36,10 +36,7 @@ def frequency_equation(lam: np.ndarray | float, mu: float) -> np.ndarray:
             + mu * lam * (np.cos(lam) * np.tanh(lam) - np.sin(lam)))
 
 
-# Brackets narrower than (k pi, (k + 1) pi) from a table of ratios: the
-# table holds the roots at _TABLE + 1 ratios spanning the data, and since
-# every lambda_k falls as mu grows (more tip mass, lower frequencies), the
-# table values at a ratio's two neighbours bracket its root.
+# brackets narrowed by a table of roots at _TABLE + 1 ratios (docs/theory.md section 2.5)
 _TABLE = 256
 _XRTOL = 4 * np.finfo(float).eps
 
@@ -86,10 +83,8 @@ def _eigenvalues_cached(n: int, mu: float) -> np.ndarray:
 def eigenvalues(n: int, mu=0.0) -> np.ndarray:
     """The first ``n`` roots lambda_i of the frequency equation.
 
-    The one eigenvalue solver of the package: Chandrupatla's bracketing
-    method (``scipy.optimize.elementwise.find_root``), vectorised over modes
-    and tip-mass ratios, each root to 4 eps relative in its interval
-    (k pi, (k + 1) pi) (module docstring).
+    The one eigenvalue solver of the package, vectorised over modes and
+    tip-mass ratios, each root to 4 eps relative (docs/theory.md section 2.5).
 
     Parameters
     ----------
@@ -122,12 +117,9 @@ def eigenvalues(n: int, mu=0.0) -> np.ndarray:
 
 
 def max_frequency_hz(sensor: Sensor) -> float:
-    """Highest frequency at which the Euler-Bernoulli beam is a valid model [Hz]:
-    beta h = 1, where Timoshenko's shear and rotary-inertia corrections, growing
-    as (beta h)^2, reach about 15 % for silicon (Timoshenko, Phil. Mag. 41,
-    744, 1921); with beta^4 = m omega^2 / EI = 12 rho omega^2 / (E h^2),
-    f_max = sqrt(E / (12 rho)) / (2 pi h).
-    """
+    """Highest frequency at which the Euler-Bernoulli beam is a valid model [Hz],
+    f_max = sqrt(E / (12 rho)) / (2 pi h), where beta h = 1 (docs/theory.md
+    section 2.5)."""
     mat = sensor.material
     return math.sqrt(mat.youngs_modulus / (12.0 * mat.density)) / (
         2 * math.pi * sensor.cantilever.thickness)
