@@ -98,12 +98,8 @@ INVERSE_TOLERANCE = 1e-6  # |H G| may differ from 1 by this much at the check fr
 def _check_inverts(dm: DiscreteModel, pf: PartialFractions) -> None:
     """Refuse an inverse that does not invert: |H G| = 1 on the unit circle
     (exactly for the exact inverse, in magnitude for the reflected one,
-    docs/theory.md section 6.5), checked at a few frequencies up to 0.9 fs/2.
-
-    With many modes the 2n zeros of the sampled model, and the residues formed
-    from products over them, lose their digits (the modes far above fs/2 have
-    poles at the origin to working precision, and their zeros are the roots of
-    a nearly singular pencil): the design is then numerically meaningless.
+    docs/theory.md section 6.5), checked at a few frequencies up to 0.9 fs/2;
+    why a design can fail it: docs/theory.md section 6.12.
     """
     n = dm.Ad.shape[0]
     fn = 0.5 / dm.dt
@@ -190,14 +186,10 @@ def error_bandwidth(pf: PartialFractions, plant: DiscreteModel, lowpass: Discret
     """Frequencies [Hz] up to which the estimate of a force tone is within
     ``tolerance`` of the truth, on the estimator's own model.
 
-    ``complex``: |F^/F - 1| < tol (amplitude and phase); ``magnitude``:
-    ||F^/F| - 1| < tol; also the group delay at low frequency [s].
-
-    The estimate of a force tone is F^/F = L(z) A(z) (module docstring), with
-    L the band limit ``lowpass`` and A = G / G_mp the all-pass of the
-    reflected zeros, A(z) = (D_res / K) prod_reflected (z - lambda_j) /
-    (z - 1/conj(lambda_j)): a product over the few reflected zeros at each
-    frequency, not a linear solve of the whole model.
+    ``pf`` the inverse, ``plant`` its sampled model, ``lowpass`` its band
+    limit. Returns ``complex_hz`` (|F^/F - 1| < tol, amplitude and phase),
+    ``magnitude_hz`` (||F^/F| - 1| < tol) and ``low_frequency_delay_s``
+    (docs/theory.md section 6.12).
     """
     fn = 0.5 / plant.dt
     f = np.geomspace(1.0, fn * 0.999, 1500)

@@ -1,11 +1,6 @@
-"""Convergence of DPM-n to the exact PDE solution, for both forms
-(docs/theory.md section 3): the static V/f error, and the frequency-response error
-below the n-th mode.
-
-The frequency-response comparison is made without damping (the PDE has none
-of the modal kind), on 200 log-spaced frequencies from 100 Hz to half the
-n-th natural frequency, and the error is measured relative to the static
-gain, |G_n - G| / |G(0)|, so that it stays meaningful near the zeros of G.
+"""Convergence of DPM-n to the exact PDE solution, for both forms: the static
+V/f error, and the frequency-response error below the n-th mode
+(docs/theory.md sections 3 and 3.7, which states the comparison's set-up).
 """
 
 from __future__ import annotations

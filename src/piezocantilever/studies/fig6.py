@@ -1,14 +1,7 @@
 """The paper's Fig. 6: steady-state voltage against tip force, LPM against
-DPM-1..4 (classical form, the paper's DPM-i), judged against the exact PDE.
-
-The paper's experimental points cannot be had; three synthetic "experiment"
-series are drawn instead from the exact model plus the bridge's Johnson
-noise in a stated measurement bandwidth (the noise is white, so its standard
-deviation is e_n sqrt(B)). The figure says so.
-
-Each model's steady state is its static gain D - C A^{-1} B; the study also
-simulates a 100 nN force step with each model and checks that the response
-settles to that gain, which is what the paper's experiment measured.
+DPM-1..4 (classical form, the paper's DPM-i), judged against the exact PDE,
+with synthetic "experiment" points and a force-step check of each model's
+static gain (docs/theory.md section 5.5).
 """
 
 from __future__ import annotations
