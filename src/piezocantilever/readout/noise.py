@@ -3,21 +3,12 @@
 :mod:`piezocantilever.readout.noise_model`, importable from here too).
 
 Every source is a one-sided power spectral density of the bridge output voltage
-after the amplifier [V^2/Hz] against frequency f [Hz]: Johnson noise of the four
-arms (Nyquist 1928), Hooge 1/f noise of the active arms (Hooge 1969; Harley and
-Kenny, J. MEMS 9, 226, 2000), the amplifier's voltage and current noise,
-thermomechanical noise from the fluctuation-dissipation theorem per mode
-(Callen and Welton 1951), and the base sensor's noise through G_S (sections
-11.1-11.5). The ``piezod`` code (piezoD 0.13, Doll, Park and Pruitt, J. Appl.
-Phys. 106, 064310, 2009) writes the bridge's Hooge noise as
-alpha V_b^2 n / (4 N f): the resistor's own Thevenin 1/f voltage, 4 times this
-module's bridge PSD (section 11.2); :func:`hooge_resistor_psd` gives the
-resistor's own value.
-
-Over a band the sources give the force noise density sqrt(S_V) / |G_f(f)| and
-the minimum detectable force, static (sqrt(int S_V df) / G_f(0)) and dynamic
-(sqrt(int S_V / |G_f|^2 df)) (section 11.6), and the self-heating trade-off of
-section 11.7.
+after the amplifier [V^2/Hz] against frequency f [Hz]: Johnson, Hooge 1/f,
+amplifier, thermomechanical per mode and base-sensor noise (sections
+11.1-11.5; :func:`hooge_resistor_psd` gives piezoD's resistor-level Hooge
+value, section 11.2). Over a band they give the force noise density and the
+static and dynamic minimum detectable forces (section 11.6), and the
+self-heating trade-off of section 11.7.
 """
 
 from __future__ import annotations
