@@ -2,11 +2,8 @@
 the design arguments, band limits, the Nyquist rule, the time axis of a record
 and the sample arrays the recursions take.
 
-Every band limit and observer bandwidth [Hz] is checked by :func:`band_limit`.
-The defaults: 50 kHz for the causal DPM estimators, 20 kHz for the ``lpm``
-baseline (below its one mode near 30 kHz for the preset, which its two
-derivatives would amplify), 100 kHz for the zero-phase ``offline`` inversion
-(it adds no lag).
+Every band limit and observer bandwidth [Hz] is checked by :func:`band_limit`;
+the defaults and their reasons: docs/theory.md section 6.13.
 """
 
 from __future__ import annotations
