@@ -1,11 +1,8 @@
-"""Physical description of a piezoresistive cantilever sensor, in SI units.
-
-Every input is a frozen dataclass validated at construction, so that an
-impossible design fails here and not three calls later inside a solver.
-Change a field with :func:`dataclasses.replace` or the ``with_*`` helpers of
-:class:`Sensor`. Symbols follow docs/theory.md section 1. Derived quantities
-(EI, m, the frequency scale) must be finite and non-zero, so a geometry
-whose numbers overflow or underflow is refused here.
+"""Physical description of a piezoresistive cantilever sensor, in SI units
+(symbols of docs/theory.md section 1): frozen dataclasses validated at
+construction, derived quantities included (a geometry whose numbers overflow
+or underflow is refused here), changed by :func:`dataclasses.replace` or the
+``with_*`` helpers of :class:`Sensor`.
 """
 
 from __future__ import annotations
@@ -13,12 +10,12 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
+from typing import Mapping
 
 import numpy as np
 
 from .errors import ParameterError
-from .validation import fmt, number, positive
+from .validation import choice, fmt, nonnegative, number, positive
 
 __all__ = ["Material", "Cantilever", "Piezoresistor", "Bridge", "Damping", "Fluid",
            "Sensor", "SensorArrays", "SensorQuantities", "MAX_TIP_MASS_RATIO",
@@ -26,8 +23,8 @@ __all__ = ["Material", "Cantilever", "Piezoresistor", "Bridge", "Damping", "Flui
 
 
 def _check(owner: str, rule, fields, record) -> None:
-    """``rule`` (:func:`~piezocantilever.validation.positive` or ``number``) on
-    each (name, unit) of ``fields`` of ``record``, named ``owner.name``."""
+    """``rule`` (a :mod:`piezocantilever.validation` check) on each (name,
+    unit) of ``fields`` of ``record``, named ``owner.name``."""
     for name, unit in fields:
         rule(getattr(record, name), where=f"{owner}.{name}", unit=unit)
 
@@ -44,11 +41,9 @@ class Material:
     thermal_conductivity: float = 148.0
 
     def __post_init__(self) -> None:
-        _check("material", positive, (("youngs_modulus", "Pa"), ("density", "kg/m^3")), self)
-        number(self.poisson_ratio, where="material.poisson_ratio")
-        positive(self.thermal_conductivity, where="material.thermal_conductivity",
-                 unit="W/(m K)")
-        if not -1.0 < self.poisson_ratio < 0.5:
+        _check("material", positive, (("youngs_modulus", "Pa"), ("density", "kg/m^3"),
+                                      ("thermal_conductivity", "W/(m K)")), self)
+        if not -1.0 < number(self.poisson_ratio, where="material.poisson_ratio") < 0.5:
             raise ParameterError(
                 f"material.poisson_ratio = {self.poisson_ratio!r} lies outside "
                 "(-1, 0.5), the range of a stable isotropic solid")
@@ -66,21 +61,17 @@ class Cantilever:
     def __post_init__(self) -> None:
         _check("cantilever", positive, (("length", "m"), ("width", "m"), ("thickness", "m")),
                self)
-        number(self.tip_mass, where="cantilever.tip_mass", unit="kg")
-        if self.tip_mass < 0:
+        if number(self.tip_mass, where="cantilever.tip_mass", unit="kg") < 0:
             raise ParameterError(
                 f"cantilever.tip_mass = {self.tip_mass!r} kg must not be negative")
 
 
 @dataclass(frozen=True)
 class Piezoresistor:
-    """The strain-sensing resistor on the beam surface (docs/theory.md section 4).
-
-    ``offset`` is the distance z from the neutral axis to the resistor's
-    mid-plane, signed so that a positive tip force (along +w) puts a resistor
-    with positive offset in tension; a negative offset puts it on the
-    compressed face and flips the sign of V_o. ``None`` means h/2.
-    """
+    """The strain-sensing resistor on the beam surface (docs/theory.md section
+    4): ``offset`` is the signed distance z from the neutral axis to its
+    mid-plane (section 4.4: positive in tension under a positive tip force,
+    negative on the compressed face, flipping V_o), None meaning h/2."""
 
     start: float  # L1, start of the resistor along the beam [m]
     end: float  # L2, end of the resistor along the beam [m]
@@ -96,7 +87,8 @@ class Piezoresistor:
     tcr: float = 1.372e-3
 
     def __post_init__(self) -> None:
-        _check("piezoresistor", number, (("start", "m"), ("end", "m")), self)
+        _check("piezoresistor", number, (("start", "m"), ("end", "m"), ("pi_longitudinal", "1/Pa"),
+                                         ("pi_transverse", "1/Pa")), self)
         if self.start < 0:
             raise ParameterError(
                 f"piezoresistor start L1 = {fmt(self.start, 'm')} must not be negative")
@@ -104,18 +96,11 @@ class Piezoresistor:
             raise ParameterError(
                 f"piezoresistor start L1 = {fmt(self.start, 'm')} must lie before "
                 f"its end L2 = {fmt(self.end, 'm')}")
-        _check("piezoresistor", number, (("pi_longitudinal", "1/Pa"), ("pi_transverse", "1/Pa")),
-               self)
-        if self.offset is not None:
-            number(self.offset, where="piezoresistor.offset", unit="m")
-            if self.offset == 0:
-                raise ParameterError(
-                    "piezoresistor.offset = 0 m puts the resistor on the neutral axis, "
-                    "where it senses no bending strain")
-        if self.stress_state not in ("narrow", "plate"):
-            raise ParameterError(
-                f"piezoresistor.stress_state = {self.stress_state!r} must be "
-                "'narrow' or 'plate'")
+        if self.offset is not None and number(self.offset, where="piezoresistor.offset",
+                                              unit="m") == 0:
+            raise ParameterError("piezoresistor.offset = 0 m puts the resistor on the neutral "
+                                 "axis, where it senses no bending strain")
+        choice(self.stress_state, ("narrow", "plate"), where="piezoresistor.stress_state")
         if not isinstance(self.geometric_term, bool):
             raise ParameterError(
                 f"piezoresistor.geometric_term = {self.geometric_term!r} must be true or false")
@@ -146,40 +131,34 @@ class Bridge:
 
 @dataclass(frozen=True)
 class Damping:
-    """Modal damping given as quality factors Q_i (zeta_i = 1 / (2 Q_i)).
-
-    One number applies the same damping ratio to every mode; a sequence gives
-    one Q per mode, and modes beyond its end take its last value.
-    """
+    """Modal damping as quality factors Q_i (zeta_i = 1 / (2 Q_i)): one for
+    every mode, or one per mode with the last for the modes beyond."""
 
     quality_factor: float | tuple[float, ...] = 160.0  # Q [-]
 
     def __post_init__(self) -> None:
         q = self.quality_factor
-        if isinstance(q, (list, tuple)):
-            if len(q) == 0:
-                raise ParameterError("damping.quality_factor is an empty list")
-            object.__setattr__(self, "quality_factor", tuple(float(v) for v in q))
-            for i, v in enumerate(self.quality_factor):
-                positive(v, where=f"damping.quality_factor[{i}]")
-        else:
+        if not isinstance(q, (list, tuple)):
             positive(q, where="damping.quality_factor")
+            return
+        if len(q) == 0:
+            raise ParameterError("damping.quality_factor is an empty list")
+        object.__setattr__(self, "quality_factor", tuple(float(v) for v in q))
+        for i, v in enumerate(self.quality_factor):
+            positive(v, where=f"damping.quality_factor[{i}]")
 
     def zeta(self, n_modes: int) -> "list[float]":
         """Damping ratios zeta_1..zeta_n [-]."""
         q = self.quality_factor
-        qs: Sequence[float] = q if isinstance(q, tuple) else (q,)
+        qs = q if isinstance(q, tuple) else (q,)
         return [1.0 / (2.0 * qs[min(i, len(qs) - 1)]) for i in range(n_modes)]
 
 
 @dataclass(frozen=True)
 class Fluid:
-    """The medium around the beam (docs/theory.md section 16).
-
-    ``density = 0`` is vacuum: no hydrodynamic load. Any other density needs
-    a positive viscosity. The named fluids and their temperature laws are in
-    :mod:`piezocantilever.beam.fluid`.
-    """
+    """The medium around the beam (docs/theory.md section 16): ``density = 0``
+    is vacuum, any other density needs a positive viscosity; the named fluids
+    are in :mod:`piezocantilever.beam.fluid`."""
 
     name: str = "vacuum"  # a label; the values below are what the models use
     density: float = 0.0  # fluid density rho_f [kg/m^3]
@@ -189,12 +168,8 @@ class Fluid:
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise ParameterError(f"fluid.name = {self.name!r} must be a non-empty string")
-        for name, unit in (("density", "kg/m^3"), ("viscosity", "Pa s"),
-                           ("heat_transfer_coefficient", "W/(m^2 K)")):
-            value = getattr(self, name)
-            number(value, where=f"fluid.{name}", unit=unit)
-            if value < 0:
-                raise ParameterError(f"fluid.{name} = {fmt(value, unit)} must not be negative")
+        _check("fluid", nonnegative, (("density", "kg/m^3"), ("viscosity", "Pa s"),
+                                      ("heat_transfer_coefficient", "W/(m^2 K)")), self)
         if self.density > 0 and not self.viscosity > 0:
             raise ParameterError(
                 f"fluid.viscosity = {fmt(self.viscosity, 'Pa s')} must be positive for a "
@@ -236,14 +211,9 @@ def check_tip_mass_ratio(mu, *, where: str = "tip-mass ratio mu") -> None:
 
 
 class SensorQuantities:
-    """The derived quantities of a sensor (docs/theory.md section 1), written once.
+    """The derived quantities of a sensor (docs/theory.md section 1), written
+    once for :class:`Sensor` and :class:`SensorArrays` (elementwise on arrays)."""
 
-    :class:`Sensor` (scalars) and :class:`SensorArrays` (one design per
-    array element, for sweeps) both inherit them: every formula works
-    elementwise on numbers and on arrays alike.
-    """
-
-    # -- derived mechanical quantities ------------------------------------
     @property
     def mass_per_length(self) -> float:
         """m = rho b h [kg/m]."""
@@ -286,10 +256,8 @@ class SensorQuantities:
 
 @dataclass(frozen=True)
 class Sensor(SensorQuantities):
-    """A complete piezoresistive cantilever sensor.
-
-    Derived quantities follow docs/theory.md section 1: ``m = rho b h``,
-    ``EI = E b h^3 / 12``, ``mu = m_t / (m L)``.
+    """A complete piezoresistive cantilever sensor (derived quantities:
+    :class:`SensorQuantities`).
 
     Examples
     --------
@@ -332,7 +300,6 @@ class Sensor(SensorQuantities):
                 f"piezoresistor.offset = {fmt(pr.offset, 'm')} lies outside the beam, "
                 f"whose half thickness is {fmt(self.cantilever.thickness / 2, 'm')}")
 
-    # -- copies -------------------------------------------------------------
     def _with(record: str):
         def copy(self, **changes) -> "Sensor":
             return dataclasses.replace(
@@ -368,16 +335,13 @@ SWEEP_FIELDS: dict[str, tuple[str, str]] = {
 
 @dataclass(frozen=True)
 class SensorArrays(SensorQuantities):
-    """Many designs at once: the Sensor's records with array-valued fields.
-
-    Each numeric field of :data:`SWEEP_FIELDS` is an array of shape
-    (n_designs,); the other fields (the stress state, the number of active
-    arms, the piezoresistive coefficients, the damping) are the base
+    """Many designs at once: the Sensor's records with each numeric field of
+    :data:`SWEEP_FIELDS` an array of shape (n_designs,), the others the base
     sensor's. The closed forms that take a Sensor (its derived quantities,
     :mod:`piezocantilever.beam.static`, :mod:`piezocantilever.models.piezoresistor`)
-    accept this object too and return arrays of shape (n_designs,). It is
-    not validated: :meth:`invalid` tells which designs would not make a
-    valid :class:`Sensor`, and :meth:`sensor` builds one of them.
+    take it too and return arrays of shape (n_designs,). Not validated:
+    :meth:`invalid` tells which designs :class:`Sensor` would refuse, and
+    :meth:`sensor` builds one of them.
     """
 
     base: Sensor
@@ -389,21 +353,16 @@ class SensorArrays(SensorQuantities):
     @classmethod
     def around(cls, sensor: Sensor, values: Mapping[str, np.ndarray]) -> "SensorArrays":
         """Designs that take ``values`` (name -> (n,) SI array, names of
-        :data:`SWEEP_FIELDS`) and ``sensor``'s other fields.
-
-        The resistor offset follows the thickness in proportion (z / h kept,
-        so a surface resistor stays on the surface) unless it is given itself.
-        """
+        :data:`SWEEP_FIELDS`) and ``sensor``'s other fields; the resistor
+        offset keeps z / h (a surface resistor stays on the surface) unless given."""
         n = len(next(iter(values.values())))
-        records = {"cantilever": vars(sensor.cantilever), "material": vars(sensor.material),
-                   "piezoresistor": vars(sensor.piezoresistor), "bridge": vars(sensor.bridge)}
-        out = {name: dict(fields) for name, fields in records.items()}
+        out = {name: dict(vars(getattr(sensor, name)))
+               for name in ("cantilever", "material", "piezoresistor", "bridge")}
         for name, (record, _) in SWEEP_FIELDS.items():
             if name in values:
                 v = np.broadcast_to(np.asarray(values[name], dtype=float), (n,))
             elif name == "offset":
-                h0 = sensor.cantilever.thickness
-                v = sensor.offset / h0 * out["cantilever"]["thickness"]
+                v = sensor.offset / sensor.cantilever.thickness * out["cantilever"]["thickness"]
             else:  # a read-only view: no copy per design
                 v = np.broadcast_to(float(out[record][name]), (n,))
             out[record][name] = v
@@ -419,12 +378,8 @@ class SensorArrays(SensorQuantities):
         return getattr(getattr(self, SWEEP_FIELDS[name][0]), name)
 
     def invalid(self) -> np.ndarray:
-        """Boolean (n_designs,): True where :class:`Sensor` would refuse the design.
-
-        The same rules as the records' ``__post_init__`` and
-        :meth:`Sensor.__post_init__`, elementwise; :meth:`sensor` of a flagged
-        design raises the Sensor's own message.
-        """
+        """Boolean (n_designs,): True where :class:`Sensor` would refuse the
+        design (its rules elementwise; :meth:`sensor` raises its message)."""
         c, mat, pr, br = self.cantilever, self.material, self.piezoresistor, self.bridge
         L, h = c.length, c.thickness
         with np.errstate(all="ignore"):
@@ -443,19 +398,17 @@ class SensorArrays(SensorQuantities):
 
     def sensor(self, d: int) -> Sensor:
         """The validated :class:`Sensor` of design ``d``."""
-        s = self.base
         changes: dict[str, dict[str, float]] = {}
         for name, (record, _) in SWEEP_FIELDS.items():
             changes.setdefault(record, {})[name] = float(self.value(name)[d])
         return dataclasses.replace(
-            s, **{record: dataclasses.replace(getattr(s, record), **fields)
-                  for record, fields in changes.items()})
+            self.base, **{record: dataclasses.replace(getattr(self.base, record), **fields)
+                          for record, fields in changes.items()})
 
 
 def _unvalidated(cls, fields: Mapping[str, object]):
     """An instance of the record class ``cls`` holding ``fields`` as given,
-    without ``__post_init__`` (arrays of designs, checked by
-    :meth:`SensorArrays.invalid`), so that its properties still apply."""
+    without ``__post_init__`` (arrays: :meth:`SensorArrays.invalid` checks them)."""
     obj = object.__new__(cls)
     for k, v in fields.items():
         object.__setattr__(obj, k, v)

@@ -1,17 +1,9 @@
 """Exact frequency response of the Euler-Bernoulli cantilever with tip mass,
-tip force and base motion: the infinite-mode reference (docs/theory.md section 9.2).
-
-The relative deflection W(x) under a harmonic force F and base acceleration A
-solves EI* W'''' - m omega^2 W = -m A with W(0) = W'(0) = W''(L) = 0 and
-EI* W'''(L) = m_t (A - omega^2 W(L)) - F, EI* = EI (1 + i eta) with an optional
-hysteretic loss factor eta. For |beta L| > 1.5 the homogeneous part is written
-in the bounded basis cos, sin, e^{beta (x - L)}, e^{-beta x} (no e^{beta L}
-growth); for |beta L| <= 1.5 in the Krylov-Duncan functions, each from its
-power series in (beta x)^4, so the static limit is reached without
-cancellation. In a fluid (section 16.2) m becomes the complex
-m + (pi/4) rho_f b^2 conj(Gamma(omega)) of
-:func:`piezocantilever.beam.fluid.added_mass_per_length`, in the inertia and
-the base load alike (the tip mass carries none): exact for Sader's load.
+tip force and base motion: the infinite-mode reference of docs/theory.md
+section 9.2 (its boundary problem, the bounded basis for |beta L| > 1.5 and
+the Krylov-Duncan series below), in a fluid (section 16.2) with the complex
+mass per length m + (pi/4) rho_f b^2 conj(Gamma(omega)) of
+:func:`piezocantilever.beam.fluid.added_mass_per_length`.
 """
 
 from __future__ import annotations
@@ -118,9 +110,11 @@ def exact_transfer(sensor: Sensor, s, *, loss_factor: float = 0.0, points=None,
     small = np.abs(lam) <= _SWITCH
     for branch, idx in ((_krylov, np.nonzero(small)[0]), (_bounded, np.nonzero(~small)[0])):
         if len(idx):
-            m_ = m[idx] if np.ndim(m) else m
-            s_, t_, w_ = branch(beta[idx], w2[idx], EI, m_, mt, L, L1, L2, pts)
-            slope[idx], tip[idx], w[:, idx] = s_, t_, w_
+            deflection, slope_at = branch(beta[idx], w2[idx], EI, m[idx] if np.ndim(m) else m,
+                                          mt, L)
+            slope[idx], tip[idx] = slope_at(L2) - slope_at(L1), deflection(L)
+            for p, x in enumerate(pts):
+                w[p, idx] = deflection(x)
     freq = s / (2j * np.pi) if _freq_hz is None else _freq_hz
     return ExactResponse(freq_hz=freq, slope_f=slope[:, 0], slope_s=slope[:, 1],
                          tip_f=tip[:, 0], tip_s=tip[:, 1], points=pts,
@@ -139,8 +133,9 @@ def _fluid_mass(sensor: Sensor, s: np.ndarray) -> np.ndarray:
     return out
 
 
-def _krylov(beta, w2, EI, m, mt, L, L1, L2, pts):
-    """Low-frequency branch with series Krylov-Duncan functions."""
+def _krylov(beta, w2, EI, m, mt, L):
+    """Low-frequency branch with series Krylov-Duncan functions: the
+    deflection and slope functions of x, each (n, 2 cases)."""
     b4 = beta ** 4  # = m omega^2 / EI
 
     def fns(x):
@@ -178,14 +173,11 @@ def _krylov(beta, w2, EI, m, mt, L, L1, L2, pts):
         basis = np.stack([x * s1x, x ** 2 * s2x], -1)
         return np.einsum("nk,nkc->nc", basis, ab) + (-g * x ** 3 * s3x)[:, None] * coefA
 
-    slope = slope_at(L2) - slope_at(L1)
-    tip = deflection(L)
-    w = np.stack([deflection(x) for x in pts]) if len(pts) else np.zeros((0, n, 2), complex)
-    return slope, tip, w
+    return deflection, slope_at
 
 
-def _bounded(beta, w2, EI, m, mt, L, L1, L2, pts):
-    """Higher-frequency branch in the bounded basis."""
+def _bounded(beta, w2, EI, m, mt, L):
+    """Higher-frequency branch in the bounded basis (as :func:`_krylov`)."""
     lam = beta * L
     eL = np.exp(-lam)
     c, s = np.cos(lam), np.sin(lam)
@@ -220,7 +212,4 @@ def _bounded(beta, w2, EI, m, mt, L, L1, L2, pts):
                                           -np.exp(-y)], -1)
         return np.einsum("nk,nkc->nc", basis, coef)
 
-    slope = slope_at(L2) - slope_at(L1)
-    tip = deflection(L)
-    w = np.stack([deflection(x) for x in pts]) if len(pts) else np.zeros((0, n, 2), complex)
-    return slope, tip, w
+    return deflection, slope_at

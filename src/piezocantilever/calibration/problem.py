@@ -1,11 +1,7 @@
 """The calibration problem: the parameter map theta <-> Sensor, the checked
-fit names and data, the DPM's modes and the aligned starting point of
-:func:`piezocantilever.calibration.calibrate` (docs/theory.md section 12).
-
-Before fitting, the resonance is aligned: a peak in the FRF or thermal data
-sets the starting thickness (or E) so that f_1 matches it, and its
-half-power width the starting Q_1. Without this, a resonance off by more than
-a few widths traps any local least-squares method.
+fit names and data, the DPM's modes and the starting point of
+:func:`piezocantilever.calibration.calibrate`, aligned to a measured resonance
+peak and sensitivity (docs/theory.md sections 12.5 and 12.6).
 """
 
 from __future__ import annotations
@@ -28,7 +24,6 @@ from .result import frf_model
 __all__ = ["ParameterMap", "Problem", "build_problem", "resonance_peak"]
 
 
-# -- the parameter map ----------------------------------------------------------
 @dataclass(frozen=True)
 class ParameterMap:
     """theta (dimensionless, ~1) <-> Sensor and physical values, through the
@@ -75,13 +70,8 @@ def _check_fit_names(fit) -> tuple[str, ...]:
 
 
 def resonance_peak(freq, y) -> tuple[float, float] | None:
-    """Peak frequency and half-power width of an interior resonance, or None.
-
-    The data are smoothed over 5 points and the median taken as the floor
-    (a resonance is narrow against the measured span), so that a thermal peak
-    only a few times above the electrical floor is still found; the width is
-    that of the excess over the floor.
-    """
+    """Peak frequency and half-power width [Hz] of an interior resonance of
+    ``y`` over ``freq``, or None (the detection rule of docs/theory.md section 12.6)."""
     y = np.asarray(y, float)
     if y.size < 7:
         return None
@@ -105,7 +95,6 @@ class Problem:
     """Stage 1 of :func:`piezocantilever.calibration.calibrate`: the data, the
     parameter map and the aligned start."""
 
-    sensor: Sensor
     static: StaticData | None
     frf: FRFData | None
     thermal: ThermalData | None
@@ -145,7 +134,7 @@ def build_problem(sensor, *, static, frf, thermal, fit, temperature, n_modes,
     lb, ub = mp.bounds()
     theta_nominal = np.clip(mp.theta0(), lb, ub)
     # starting values: f_1 and Q_1 from a measured peak, the sensitivity from the static
-    # slope or the low-frequency FRF (module docstring)
+    # slope or the low-frequency FRF (docs/theory.md section 12.6)
     theta = theta_nominal.copy()
     aligned = _align_resonance(mp, theta, frf, thermal)
     _align_amplitude(mp, theta, static, frf, n_modes)
@@ -155,7 +144,7 @@ def build_problem(sensor, *, static, frf, thermal, fit, temperature, n_modes,
         notes.append("no resonance peak found in the FRF or thermal data to start f_1 from: "
                      "if the nominal f_1 is off by more than a few peak widths the fit may "
                      "have stopped in a local minimum")
-    return Problem(sensor=sensor, static=static, frf=frf, thermal=thermal, phys=phys,
+    return Problem(static=static, frf=frf, thermal=thermal, phys=phys,
                     nuis=nuis, names=names, mp=mp, lb=lb, ub=ub, theta_nominal=theta_nominal,
                     theta=np.clip(theta, lb, ub), n_modes=n_modes, temperature=temperature,
                     rank_tol=rank_tol, vscale=vscale, floor0=floor0, notes=notes)
@@ -176,15 +165,12 @@ def _modes(sensor, n_modes, qmax: int, frf, thermal) -> int:
 def _align_resonance(mp: ParameterMap, theta, frf, thermal) -> bool:
     """Move the first parameter f_1 depends on (and Q_1) to the measured peak."""
     names = list(mp.names)
-    peak = None
-    if frf is not None:
-        peak = resonance_peak(frf.freq, np.abs(frf.response) ** 2)
+    peak = None if frf is None else resonance_peak(frf.freq, np.abs(frf.response) ** 2)
     if peak is None and thermal is not None:
         peak = resonance_peak(thermal.freq, thermal.psd)
     if peak is None:
         return False
-    # the first fitted parameter, in registry order, with f_1 ~ theta^p; in a fluid
-    # Sader's f_R (docs/theory.md section 16.3) is no power of it: a few such steps
+    # f_1 ~ theta^p: one step in vacuum, a few in a fluid (docs/theory.md section 12.6)
     tuner = next((p for n, p in PARAMETERS.items() if n in names and p.f1_power), None)
     for _ in range(0 if tuner is None else 1 if mp.nominal.fluid.is_vacuum else 4):
         ratio = peak[0] / fluid_modes(mp.sensor(theta), 1).fluid_frequency_hz[0]
@@ -208,8 +194,7 @@ def _align_amplitude(mp: ParameterMap, theta, static, frf, n_modes) -> None:
     s = mp.sensor(theta)
     factor = None
     if static is not None:
-        slope = np.polyfit(static.force, static.voltage, 1)[0]
-        factor = slope / static_sensitivity(s)
+        factor = np.polyfit(static.force, static.voltage, 1)[0] / static_sensitivity(s)
     elif frf is not None:
         factor = abs(frf.response[0]) / abs(frf_model(s, frf, n_modes)[0])
     if factor is not None and math.isfinite(factor) and factor > 0:

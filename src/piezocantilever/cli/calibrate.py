@@ -11,7 +11,7 @@ from ..io import parse_units_option
 from ..calibration.data import (FRF_KINDS, STATIC, THERMAL, frf_schema, read_frf, read_static,
                                 read_thermal)
 from ._data import add_columns_argument, data_inputs, file_columns
-from .common import (add_modes_argument, add_output_arguments, command, commit, count,
+from .common import (add_flags, add_modes_argument, add_output_arguments, command, commit, count,
                      declare_outputs, finish, load_description, note, quantity)
 
 
@@ -35,8 +35,7 @@ def register(sub) -> None:
     p.add_argument("--temperature", type=quantity("K", what="--temperature"), default=None,
                    help="temperature of the thermal spectrum [K] (default: the config's "
                         "[noise] temperature, else 300)")
-    p.add_argument("--units", default=None, metavar="COL=UNIT,...",
-                   help="units of bare-named columns, e.g. force=nN,voltage=mV")
+    add_flags(p, "--units")
     add_modes_argument(p, default=4, help="modes of the DPM fitted to the data")
     add_output_arguments(p, out="write the fitted cantilever as a config (TOML) that every "
                                 "command reads; the config's [noise] table is kept",
@@ -59,17 +58,14 @@ def _read_data(args, units):
     """(static, frf, thermal) records of the files given, each read with its
     column mapping and units (None where not given)."""
     frf_names = frf_schema("base-voltage" if args.frf_kind == "auto" else args.frf_kind)
-    read = [(f, sch) for f, sch in ((args.static, STATIC), (args.frf, frf_names),
-                                    (args.thermal, THERMAL)) if f]
-    cols = dict(zip((sch.name for _, sch in read),
-                    file_columns(args, [sch for _, sch in read])))
-    static = read_static(args.static, units=units(STATIC), columns=cols[STATIC.name]) \
-        if args.static else None
-    frf = read_frf(args.frf, kind=args.frf_kind, units=units(frf_names),
-                   columns=cols[frf_names.name]) if args.frf else None
-    thermal = read_thermal(args.thermal, units=units(THERMAL), columns=cols[THERMAL.name],
-                           averages=args.thermal_averages) if args.thermal else None
-    return static, frf, thermal
+    files = ((args.static, STATIC, read_static, {}),
+             (args.frf, frf_names, read_frf, {"kind": args.frf_kind}),
+             (args.thermal, THERMAL, read_thermal, {"averages": args.thermal_averages}))
+    given = [f for f in files if f[0]]
+    cols = file_columns(args, [schema for _, schema, _, _ in given])
+    records = {schema.name: read(path, units=units(schema), columns=c, **kw)
+               for (path, schema, read, kw), c in zip(given, cols)}
+    return tuple(records.get(schema.name) for _, schema, _, _ in files)
 
 
 def _header(args, r) -> str:

@@ -12,7 +12,7 @@ import warnings
 
 import numpy as np
 
-from .common import command, emit_json
+from .common import add_output_arguments, command, conclude
 
 
 def _simulation() -> None:
@@ -61,10 +61,11 @@ def _closed_loop() -> None:
 
 def _characterization() -> None:
     from ..characterization import FitOptions, identify_arrays
-    # a Hertz contact on a drifting baseline, approach and retract: every
-    # stage runs, so every kernel of kernels.indentation is compiled
+    # a Hertz contact on a drifting baseline, approach and retract, long
+    # enough for the block means: every stage runs, so every kernel of
+    # kernels.indentation and kernels.regression is compiled
     rng = np.random.default_rng(0)
-    a = np.r_[np.linspace(0.0, 4e-6, 200), np.linspace(4e-6, 0.0, 200)]
+    a = np.r_[np.linspace(0.0, 4e-6, 2100), np.linspace(4e-6, 0.0, 2100)]
     f = 4e3 / 3 * np.sqrt(5e-6) * np.maximum(a - 2.4e-6, 0.0) ** 1.5
     f += 1e-14 * np.arange(a.size) + rng.normal(0.0, 1e-13, a.size)
     for model in ("hertz", "sneddon-sphere"):  # a power law and a law that is not one
@@ -95,8 +96,7 @@ def register(sub) -> None:
     p = command(sub, "warm-up", run, config=False, help="compile every simulation kernel once "
                                                         "(numba's disk cache), so that no later "
                                                         "command waits for it")
-    p.add_argument("--json", action="store_true",
-                   help="print what was done as one JSON object on stdout")
+    add_output_arguments(p, out=None)
 
 
 def run(args) -> int:
@@ -112,9 +112,6 @@ def run(args) -> int:
     loaded = [k.__name__ for k in entries if sum(k.stats.cache_hits.values())]
     body = {"kernels": [k.__name__ for k in entries], "compiled": compiled, "loaded": loaded,
             "seconds": round(seconds, 3), "jobs": [name for name, _ in JOBS]}
-    if args.json:
-        emit_json(body)
-    else:
-        print(f"{len(entries)} kernels ready in {seconds:.1f} s ({len(compiled)} compiled, "
-              f"{len(loaded)} loaded from numba's cache)")
-    return 0
+    return conclude(args, body, text=lambda: print(
+        f"{len(entries)} kernels ready in {seconds:.1f} s ({len(compiled)} compiled, "
+        f"{len(loaded)} loaded from numba's cache)"))

@@ -23,13 +23,12 @@ from .laws import (KELVIN_VOIGT_INFO, Cone, Hertz, Pyramid, SneddonSphere, Sprin
 
 __all__ = ["ContactLaw", "LawInfo", "Spring", "Hertz", "SneddonSphere", "Cone", "Pyramid",
            "kelvin_voigt_force", "KELVIN_VOIGT_INFO", "LAWS", "LAW_NAMES", "MODEL_NAMES",
-           "INFOS", "make_law", "SPRING", "KELVIN_VOIGT", "HERTZ"]
+           "make_law", "SPRING", "KELVIN_VOIGT", "HERTZ"]
 
 LAWS = {cls.info.key: cls for cls in (Spring, Hertz, SneddonSphere, Cone, Pyramid)}
 LAW_NAMES = tuple(LAWS)
 # every model a curve can be identified with (Kelvin-Voigt from dynamic protocols)
 MODEL_NAMES = ("spring", "kelvin-voigt") + LAW_NAMES[1:]
-INFOS = {**{k: c.info for k, c in LAWS.items()}, "kelvin-voigt": KELVIN_VOIGT_INFO}
 # codes of the compiled loop (kernels.loop.solve_contact)
 SPRING, KELVIN_VOIGT, HERTZ = Spring.info.code, KELVIN_VOIGT_INFO.code, Hertz.info.code
 
@@ -47,14 +46,11 @@ def make_law(key: str, *, error=None, **geometry) -> ContactLaw:
     cls = LAWS.get(key)
     if cls is None:
         raise err(f"model = {shown(key)} must be one of {list(MODEL_NAMES)}")
-    args = {}
-    for name in cls.info.geometry:
+    for name, unit in zip(cls.info.geometry, cls.info.geometry_units):
         if geometry.get(name) is None:
-            flag = "--" + name.replace("_", "-")
-            unit = dict(zip(cls.info.geometry, cls.info.geometry_units))[name]
-            raise err(f"the {key} model needs the {name.replace('_', ' ')} ({flag} in {unit})")
-        args[name] = geometry[name]
+            raise err(f"the {key} model needs the {name.replace('_', ' ')} "
+                      f"(--{name.replace('_', '-')} in {unit})")
     try:
-        return cls(**args)
+        return cls(**{name: geometry[name] for name in cls.info.geometry})
     except ParameterError as exc:
         raise err(str(exc)) from None

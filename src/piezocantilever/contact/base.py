@@ -1,10 +1,7 @@
-"""What every contact law is: a shape g(d) scaled by one modulus-like
-parameter M, and the record that names it (docs/theory.md sections 8.3 and 13).
-
-A law gives the force on the tip f = M g(d) for an indentation d > 0 and
-no force for d <= 0, with M a stiffness k_s [N/m] or the reduced modulus
-E* [Pa] and g fixed by the tip's geometry. Being linear in M, every law
-fits by variable projection (:mod:`piezocantilever.characterization`).
+"""What every contact law is (docs/theory.md sections 8.3 and 13): f = M g(d)
+for an indentation d > 0, none for d <= 0, the shape g fixed by the tip's
+geometry and M a stiffness k_s [N/m] or the reduced modulus E* [Pa] (linear
+in M: every law fits by variable projection), and the record that names it.
 """
 
 from __future__ import annotations
@@ -14,9 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ParameterError, shown
+from ..errors import ParameterError
+from ..validation import fmt, positive
 
-__all__ = ["LawInfo", "ContactLaw", "PowerLaw", "positive_geometry"]
+__all__ = ["LawInfo", "ContactLaw", "PowerLaw"]
 
 
 @dataclass(frozen=True)
@@ -25,8 +23,7 @@ class LawInfo:
     (``hertz``), the ``parameter`` key of M in results (``reduced_modulus``)
     and its SI ``unit``, the tip's ``geometry`` parameters (``("tip_radius",)``)
     and their ``geometry_units``, its ``code`` in the compiled loop
-    (:func:`piezocantilever.kernels.loop.solve_contact`; None: not compiled)
-    and a ``description``."""
+    (:func:`piezocantilever.kernels.loop.solve_contact`; None: not compiled)."""
 
     key: str
     parameter: str
@@ -34,22 +31,6 @@ class LawInfo:
     geometry: tuple = ()
     geometry_units: tuple = ()
     code: int | None = None
-    description: str = ""
-
-
-def positive_geometry(law: str, name: str, value, unit: str,
-                      upper: float | None = None) -> float:
-    """``value`` as a float, or a ParameterError naming the law's geometry and the rule."""
-    err = ParameterError
-    if value is None:
-        raise err(f"the {law} law needs its {name.replace('_', ' ')} [{unit}]")
-    if isinstance(value, bool):
-        raise err(f"{name} = {shown(value)} {unit} must be a number")
-    v = float(value)
-    if not math.isfinite(v) or v <= 0 or (upper is not None and v >= upper):
-        lim = f" and below {upper:g}" if upper is not None else ""
-        raise err(f"{name} = {shown(value)} {unit} must be positive{lim}")
-    return v
 
 
 class ContactLaw:
@@ -58,24 +39,20 @@ class ContactLaw:
 
     info: LawInfo
 
-    @property
-    def name(self) -> str:
-        return self.info.key
-
-    @property
-    def parameter(self) -> str:
-        return self.info.parameter
-
-    @property
-    def unit(self) -> str:
-        return self.info.unit
+    name = property(lambda self: self.info.key)
+    parameter = property(lambda self: self.info.parameter)
+    unit = property(lambda self: self.info.unit)
 
     def __post_init__(self):
         # every geometry parameter is a positive number (an angle below pi/2)
         for name, unit in zip(self.info.geometry, self.info.geometry_units):
-            object.__setattr__(self, name, positive_geometry(
-                self.info.key, name, getattr(self, name), unit,
-                upper=math.pi / 2 if unit == "rad" else None))
+            if getattr(self, name) is None:
+                raise ParameterError(f"the {self.info.key} law needs its "
+                                     f"{name.replace('_', ' ')} [{unit}]")
+            v = positive(getattr(self, name), where=name, unit=unit)
+            if unit == "rad" and v >= math.pi / 2:
+                raise ParameterError(f"{name} = {fmt(v, unit)} must be below pi/2")
+            object.__setattr__(self, name, v)
 
     def shape(self, d: np.ndarray) -> np.ndarray:
         """g(d) [N per unit of M], zero for d <= 0; shape of ``d``."""

@@ -1,25 +1,20 @@
 """How well a closed-loop run tracked its demand, and when that figure is
 valid (docs/theory.md section 21): :func:`assess_tracking` and its record
-:class:`Tracking`.
-
-The figures are those of the TRUE force against the desired force over a
-window after a stated settling window (the approach or a step's rise is not
-error). A run is flagged (a line in :attr:`Tracking.warnings`) when its
-relative RMS error exceeds :data:`MAX_RMS_RELATIVE`, its peak error
-:data:`MAX_PEAK_RELATIVE` of the peak demand, the tip lost contact in the
-window while a force was asked (every loss is listed, :class:`ContactLoss`),
-the amplifier clipped, the stage hit a stop, the run diverged, or the window
-holds fewer than :data:`MIN_WINDOW_STEPS` controller periods.
+:class:`Tracking`, the TRUE force against the demand over a window after a
+settling window, flagged (:attr:`Tracking.warnings`) beyond
+:data:`MAX_RMS_RELATIVE` or :data:`MAX_PEAK_RELATIVE`, on a contact loss
+while a force was asked (:class:`ContactLoss`), clipping, a stop, a
+divergence, or a window shorter than :data:`MIN_WINDOW_STEPS` periods.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 __all__ = ["SETTLE_WINDOW_S", "MAX_RMS_RELATIVE", "MAX_PEAK_RELATIVE", "MIN_WINDOW_STEPS",
-           "ContactLoss", "Tracking", "assess_tracking", "contact_losses"]
+           "ContactLoss", "Tracking", "assess_tracking", "contact_losses", "error_figures"]
 
 SETTLE_WINDOW_S = 10e-3  # s: the default settling window, from the start or the step
 MAX_RMS_RELATIVE = 0.05  # relative RMS error above which tracking is poor
@@ -70,10 +65,7 @@ class Tracking:
     def to_dict(self) -> dict:
         """JSON-ready: the figures, the thresholds, the first
         :data:`MAX_LISTED_LOSSES` contact losses and their total."""
-        return {"window_start_s": self.window_start_s, "window_steps": self.window_steps,
-                "rms_error_n": self.rms_error_n, "max_error_n": self.max_error_n,
-                "rms_error_relative": self.rms_error_relative,
-                "max_error_relative": self.max_error_relative,
+        return {**{f.name: getattr(self, f.name) for f in fields(self)[:6]},
                 "max_rms_error_relative": MAX_RMS_RELATIVE,
                 "max_peak_error_relative": MAX_PEAK_RELATIVE,
                 "contact_loss_count": len(self.contact_losses),
@@ -93,22 +85,21 @@ def contact_losses(t: np.ndarray, true_force: np.ndarray,
         touch = np.nan_to_num(true_force, nan=0.0) > 0.0
     starts = np.flatnonzero(touch[:-1] & ~touch[1:] & (desired_force[1:] > 0.0)) + 1
     regain = np.flatnonzero(~touch[:-1] & touch[1:]) + 1
-    out = []
-    for k in starts:
-        j = np.searchsorted(regain, k)
-        end = float(t[regain[j]]) if j < regain.size else None
-        out.append(ContactLoss(start_s=_time(t[k]), end_s=None if end is None else _time(end)))
-    return tuple(out)
+    ends = np.searchsorted(regain, starts)
+
+    def time(x) -> float:  # to 12 digits: k dt carries round-off in its last digits
+        return float(f"{float(x):.12g}")
+    return tuple(ContactLoss(start_s=time(t[k]),
+                             end_s=time(t[regain[j]]) if j < regain.size else None)
+                 for k, j in zip(starts, ends))
 
 
-def _time(x) -> float:
-    """An instant [s] to 12 significant digits (k dt carries round-off in its last digits)."""
-    return float(f"{float(x):.12g}")
-
-
-
-def _figures(e: np.ndarray, fd: np.ndarray) -> tuple:
-    """(rms, max, rms relative, max relative) of the error e against the demand fd."""
+def error_figures(e: np.ndarray, fd: np.ndarray) -> tuple:
+    """(rms, max, rms relative, max relative) of the error e against the
+    demand fd [N]; a relative figure is None for a zero demand, all are
+    0 or None for no samples."""
+    if not e.size:
+        return 0.0, 0.0, None, None
     rms = float(np.sqrt(np.mean(e ** 2)))
     peak = float(np.max(np.abs(e)))
     rms_fd = float(np.sqrt(np.mean(fd ** 2)))
@@ -118,11 +109,10 @@ def _figures(e: np.ndarray, fd: np.ndarray) -> tuple:
 
 
 def _limit_warnings(rel_rms, rel_peak, w0: float) -> list[str]:
-    out = []
     if rel_rms is None:
-        out.append(f"the demand is zero over the tracking window (t >= {w0:.4g} s): "
-                   "no relative error is defined")
-        return out
+        return [f"the demand is zero over the tracking window (t >= {w0:.4g} s): "
+                "no relative error is defined"]
+    out = []
     if rel_rms > MAX_RMS_RELATIVE:
         out.append(f"poor tracking: RMS error {100 * rel_rms:.3g} % of the RMS demand over "
                    f"t >= {w0:.4g} s, above the {100 * MAX_RMS_RELATIVE:g} % limit")
@@ -141,12 +131,12 @@ def _event_warnings(losses, w0: float, events: dict) -> list[str]:
         times = "time" if len(late) == 1 else "times"
         out.append(f"the tip lost contact {len(late)} {times} in the tracking window "
                    f"(t >= {w0:.4g} s) while a force was asked, at {first}{more}")
-    if events.get("voltage_limit_steps", 0) > 0:
-        out.append(f"the amplifier clipped the command on {events['voltage_limit_steps']} "
-                   "steps: the controller did not set the force there")
-    if events.get("travel_limit_substeps", 0) > 0:
-        out.append(f"the stage hit a travel stop on {events['travel_limit_substeps']} "
-                   "plant sub-steps")
+    for key, text in (("voltage_limit_steps", "the amplifier clipped the command on {} steps: "
+                                              "the controller did not set the force there"),
+                      ("travel_limit_substeps", "the stage hit a travel stop on {} plant "
+                                                "sub-steps")):
+        if events.get(key, 0) > 0:
+            out.append(text.format(events[key]))
     if events.get("diverged_step", -1) >= 0:
         out.append(f"the run diverged at step {events['diverged_step']}; the signals after "
                    "it are NaN")
@@ -182,7 +172,7 @@ def assess_tracking(t: np.ndarray, *, true_force: np.ndarray, desired_force: np.
                         f"controller periods, fewer than {MIN_WINDOW_STEPS} (run longer, or "
                         "start the window earlier)")
         return Tracking(w0, n, None, None, None, None, losses, n_in, tuple(warns))
-    rms, peak, rel_rms, rel_peak = _figures(true_force[m] - desired_force[m],
-                                            desired_force[m])
+    rms, peak, rel_rms, rel_peak = error_figures(true_force[m] - desired_force[m],
+                                                 desired_force[m])
     warns = _limit_warnings(rel_rms, rel_peak, w0) + warns
     return Tracking(w0, n, rms, peak, rel_rms, rel_peak, losses, n_in, tuple(warns))

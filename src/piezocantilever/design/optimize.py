@@ -1,34 +1,19 @@
 """Constrained optimisation of a cantilever design over geometry and bias.
 
-Goal ``force-resolution``: minimise the minimum detectable force over a band
-through the DPM (:func:`piezocantilever.readout.noise.resolution`,
-``mdf_dynamic``). The same search is repeated with the static lumped figure
-a designer would use without the DPM (the piezoD-style figure: the LPM
-sensitivity, docs/theory.md section 5, 2L / (2L - l_pr) too high, and the
-thermomechanical noise taken as white at 4 k_B T k / (omega_1 Q_1),
-Gabrielson 1993), and the two answers are compared.
-
-Variables (:data:`VARIABLES`; ``end``, the resistor's end L2, is searched as
-the fraction L2 / L so that it stays on the beam). With a
-:class:`~piezocantilever.readout.noise.ResistorGeometry` the resistance and
-the carrier count follow the resistor length; otherwise the resistance
-scales with it (R L_p0 / L_p) and the carrier count (if any) with its volume.
-Constraints (:data:`CONSTRAINTS`, SI units; ``f1`` the first resonance with
-tip mass in the sensor's fluid, ``power`` the self-heating of one arm
-V_b^2 / (4 R), ``temperature`` the largest rise along the beam,
-docs/theory.md section 16.6) are written ``"f1>=20kHz"`` and parsed with pint.
-
-Search: each variable in log scale on [0, 1] within its bounds; SLSQP from
-the nominal design and ``starts - 1`` seeded random points; the best
-feasible result wins. A constraint is active when its slack is below 0.1 %.
+Goal ``force-resolution``: the DPM's minimum detectable force over a band
+(:func:`piezocantilever.readout.noise.resolution`, ``mdf_dynamic``), searched
+again under the static lumped figure for comparison. Variables are
+:data:`VARIABLES` (``end`` as the fraction L2 / L), constraints
+:data:`CONSTRAINTS` written like ``"f1>=20kHz"``. The two figures, how the
+resistor follows the variables, the constraints and the search:
+docs/theory.md section 11.9.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import minimize
@@ -101,7 +86,7 @@ def parse_constraint(text: str) -> Constraint:
 
 
 def _apply(sensor: Sensor, noise: NoiseModel, geometry, vals: dict):
-    """The design with ``vals`` (module docstring): the resistor's start moves
+    """The design with ``vals`` (docs/theory.md section 11.9): the resistor's start moves
     with the length, its end is the fraction ``end`` of it, the offset follows
     the thickness (:meth:`SensorArrays.around`), and the resistance and the
     carrier count follow the resistor's length."""
@@ -123,7 +108,7 @@ def _apply(sensor: Sensor, noise: NoiseModel, geometry, vals: dict):
     s = design.sensor(0).with_piezoresistor(resistance=R)
     if pr.offset is None:  # the default z = h / 2 stays the default
         s = s.with_piezoresistor(offset=None)
-    nm = dataclasses.replace(noise, carrier_count=N) if N is not None else noise
+    nm = replace(noise, carrier_count=N) if N is not None else noise
     return s, nm
 
 
@@ -131,7 +116,7 @@ def evaluate_design(sensor: Sensor, noise: NoiseModel, *, band, points: int = 40
     """The quantities a design is judged by, in SI units.
 
     ``mdf_dpm`` [N] is the DPM figure (``mdf_dynamic``); ``mdf_lumped`` [N]
-    the static lumped one (module docstring).
+    the static lumped one (docs/theory.md section 11.9).
     """
     lo, hi = check_band(sensor, band)
     r = resolution(sensor, noise, band=(lo, hi), points=points)
@@ -341,26 +326,20 @@ class _Search:
         return min(pool, key=lambda o: o["objective"]), outs, bool(good)
 
 
-def _constraint_rows(cons: tuple, best: dict) -> list[dict]:
-    """Each constraint at the optimum: value, slack, whether active."""
-    vals = [best["eval"][c.quantity] for c in cons]
-    return [{"constraint": c.text or f"{c.quantity}{c.op}{c.limit}", "quantity": c.quantity,
-             "value": v, "limit": c.limit, "unit": _UNITS[c.quantity], "slack": c.slack(v),
-             "active": bool(abs(c.slack(v)) < 1e-3)} for c, v in zip(cons, vals)]
-
-
-def _bound_rows(prob: _Search, best: dict, length: float) -> list[dict]:
-    """The search bounds the optimum sits on, as active constraints (``end`` in
+def _report_rows(prob: _Search, best: dict, length: float) -> list[dict]:
+    """Each constraint at the optimum (value, slack, whether active), then the
+    search bounds the optimum sits on, as active constraints (``end`` in
     metres at the optimum's length ``length``)."""
-    rows = []
+    rows = [{"constraint": c.text or f"{c.quantity}{c.op}{c.limit}", "quantity": c.quantity,
+             "value": v, "limit": c.limit, "unit": _UNITS[c.quantity], "slack": c.slack(v),
+             "active": bool(abs(c.slack(v)) < 1e-3)}
+            for c in prob.cons for v in [best["eval"][c.quantity]]]
     for v, a, b, uv in zip(prob.vary, prob.lo, prob.hi, best["u"]):
         if uv < 1e-4 or uv > 1 - 1e-4:
             side, bound = ("lower", float(a)) if uv < 0.5 else ("upper", float(b))
-            if v == "end":  # searched as L2 / L: reported in metres, at the optimum's L
-                bound *= length
-            rows.append({"constraint": f"{side} bound of {v}", "quantity": v,
-                         "value": bound, "limit": bound, "unit": _UNITS[v], "slack": 0.0,
-                         "active": True})
+            bound *= length if v == "end" else 1.0  # searched as L2 / L
+            rows.append({"constraint": f"{side} bound of {v}", "quantity": v, "value": bound,
+                         "limit": bound, "unit": _UNITS[v], "slack": 0.0, "active": True})
     return rows
 
 
@@ -396,12 +375,12 @@ def optimize_design(sensor: Sensor, noise: NoiseModel, *, band, goal: str = "for
         best, outs, feasible = search.run("mdf_dpm", starts, seed, bar)
         best_l, _, _ = search.run("mdf_lumped", starts, seed, bar)
     sensor_opt, _ = search.design(best["u"])
-    con_rep = _constraint_rows(cons, best) + _bound_rows(search, best,
-                                                         sensor_opt.cantilever.length)
     nominal = evaluate_design(*_apply(sensor, noise, geometry, {}), band=band, points=points)
     return DesignResult(goal=goal, band=band, vary=vary, nominal=nominal,
                         optimum=best["eval"], lumped_optimum=best_l["eval"],
-                        constraints=tuple(con_rep), starts=tuple(
+                        constraints=tuple(_report_rows(search, best,
+                                                       sensor_opt.cantilever.length)),
+                        starts=tuple(
                             {"start": o["start"], "feasible": o["feasible"],
                              key("mdf_dpm", "N"): o["objective"], "iterations": o["iterations"],
                              "message": o["message"]} for o in outs),

@@ -2,16 +2,12 @@
 :mod:`piezocantilever.estimation`), the factory that builds them by name, and
 the batch call.
 
-Each returns the tip force [N] along +w (docs/theory.md sections 1-2) from the
-bridge voltage V_o [V] and a base signal: the base displacement S [m] of
-docs/theory.md section 2 (``base_input="position"``) or its acceleration S''
-[m/s^2] (``"acceleration"``), positive along +w. A :class:`ForceEstimator` is
-causal and streaming (``update``, ``update_many``); the offline inverter is not
-(``invert``); both give an :class:`EstimationResult` through
-:meth:`Estimator.estimate`. The linear ones (``inverse``, ``kalman`` at steady
-state, ``lpm``) are one discrete LTI filter, :attr:`LinearFilterEstimator.filter`,
-which a closed loop or an export runs in its own kernel. The shared checks are in
-:mod:`piezocantilever.estimation.checks`, importable from here too.
+Each returns the tip force [N] along +w from the bridge voltage V_o [V] and the
+base displacement S [m] (``base_input="position"``) or acceleration S'' [m/s^2]
+(``"acceleration"``), positive along +w (docs/theory.md sections 1-2). A
+:class:`ForceEstimator` is causal and streaming; the offline inverter is not;
+both give an :class:`EstimationResult` through :meth:`Estimator.estimate`. The
+shared checks are in :mod:`piezocantilever.estimation.checks`.
 """
 
 from __future__ import annotations
@@ -26,18 +22,14 @@ from ..errors import EstimationError
 from ..kernels import filters
 from ..models.statespace import DiscreteModel
 from ..parameters import Sensor
-from .checks import (BASE_INPUTS, DEFAULT_BAND_FRACTION, OBSERVER_BAND_FRACTION,  # noqa: F401
-                     NyquistWarning, band_limit, check_base_input, check_design, check_dt,
-                     listed_rows, nyquist_warning, output_buffer, paired_samples,
-                     uniform_time)
+from .checks import (BASE_INPUTS, NyquistWarning, check_base_input, listed_rows,  # noqa: F401
+                     output_buffer, paired_samples, uniform_time)
 from .edges import Edges, decay_samples, radius
 from .result import EstimationResult
 
 __all__ = ["Estimator", "ForceEstimator", "LinearFilterEstimator", "EstimationResult",
            "EstimationError", "NyquistWarning", "METHODS", "BASE_INPUTS", "make_estimator",
-           "estimator_class", "estimate_force", "nyquist_warning", "band_limit",
-           "DEFAULT_BAND_FRACTION", "OBSERVER_BAND_FRACTION", "paired_samples",
-           "uniform_time", "check_design", "check_dt"]
+           "estimator_class", "estimate_force", "paired_samples", "uniform_time"]
 
 # name -> "module:class" (imported on first use: the classes import this module)
 METHODS = {
@@ -76,23 +68,21 @@ class Estimator(abc.ABC):
         sample instants ``t`` [s] (uniform, step :attr:`dt`), bridge output
         ``voltage`` V_o [V] and ``base`` position [m] or acceleration [m/s^2] (a
         fixed base if omitted), each of shape (n_time,)."""
-        t = np.asarray(t, dtype=float).reshape(-1)
-        v = np.asarray(voltage, dtype=float).reshape(-1)
+        t, v = (np.asarray(a, dtype=float).reshape(-1) for a in (t, voltage))
         b = np.zeros_like(v) if base is None else np.asarray(base, dtype=float).reshape(-1)
         if v.shape != t.shape or b.shape != t.shape:
             raise EstimationError(f"t, voltage and base must have the same length; got "
                                   f"{t.shape[0]}, {v.shape[0]}, {b.shape[0]}")
-        bad = ~(np.isfinite(b) if self.skips_missing_voltage else
-                np.isfinite(v) & np.isfinite(b))
+        skip = self.skips_missing_voltage
+        bad = ~np.isfinite(b) if skip else ~(np.isfinite(v) & np.isfinite(b))
         if bad.any():
-            what = "a non-finite base" if self.skips_missing_voltage else "NaN"
-            hint = "" if self.skips_missing_voltage else " (the kalman method skips them)"
             raise EstimationError(f"method {self.name!r} cannot use non-finite samples; rows "
-                                  f"{listed_rows(np.flatnonzero(bad))} hold {what}{hint}")
+                                  f"{listed_rows(np.flatnonzero(bad))} hold " + (
+                                      "a non-finite base" if skip else
+                                      "NaN (the kalman method skips them)"))
         force, std = self._whole_record(v, b)
         meta = {"method": self.name, "dt": self.dt, "n_modes": getattr(self, "n_modes", None),
-                "base_input": self.base_input}
-        meta.update(self.info)
+                "base_input": self.base_input, **self.info}
         return EstimationResult(t=t, force=force, force_std=std, method=self.name,
                                 notes=self.notes, metadata=meta, edges=self.edges())
 
@@ -146,7 +136,8 @@ class ForceEstimator(Estimator):
 
 
 class LinearFilterEstimator(ForceEstimator):
-    """An estimator that is one discrete LTI filter (inputs [voltage, base]).
+    """An estimator that is one discrete LTI filter (``inverse``, ``kalman``,
+    ``lpm``), which a closed loop or an export may run in its own kernel.
 
     ``filt`` has inputs [voltage [V], base [m or m/s^2]] and outputs
     ``output_names`` (the force [N] first), and must be stable; ``predictor``
@@ -155,20 +146,16 @@ class LinearFilterEstimator(ForceEstimator):
     filter's discrete poles.
 
     Streaming, batch and the closed loop step the same compiled recursion
-    (:attr:`recursion`, :mod:`piezocantilever.kernels.filters`), in the
-    filter's real modal coordinates (tridiagonal: 2x2 rotation blocks) when
-    they are well-conditioned, else the dense form. A NaN base holds the last
-    output (:attr:`held`) and leaves the state untouched; so does a NaN
-    voltage, unless the estimator has a prediction step (``predictor``, the
-    Kalman filter), which then runs (:attr:`predicted`).
+    (:attr:`recursion`, :mod:`piezocantilever.kernels.filters`, which owns the
+    modal or dense form and the missing-sample rule): a NaN base holds the last
+    output (:attr:`held`); so does a NaN voltage, unless there is a prediction
+    step, which then runs (:attr:`predicted`).
     """
 
     def __init__(self, *, name: str, filt: DiscreteModel, base_input: str,
                  output_names: tuple[str, ...] = ("force",), notes=(), info=None,
                  predictor: DiscreteModel | None = None) -> None:
-        self.name = name
-        self.dt = float(filt.dt)
-        self.base_input = check_base_input(base_input)
+        self.name, self.dt, self.base_input = name, float(filt.dt), check_base_input(base_input)
         f = self._f = DiscreteModel(*(np.ascontiguousarray(m, dtype=float)
                                       for m in (filt.Ad, filt.Bd, filt.C, filt.D)), dt=self.dt)
         if not np.all(np.isfinite(f.Ad)) or not np.all(np.isfinite(f.Bd)):
@@ -179,12 +166,11 @@ class LinearFilterEstimator(ForceEstimator):
         if not rho < 1.0:
             raise EstimationError(f"{name}: the estimator filter is not stable (spectral "
                                   f"radius {rho!r} >= 1)")
-        self.output_names = tuple(output_names)
-        self.notes = tuple(notes)
+        self.output_names, self.notes = tuple(output_names), tuple(notes)
         self.info = dict(info or {})
-        pred = None if predictor is None else (predictor.Ad, predictor.Bd, predictor.C,
-                                               predictor.D)
-        self._rec, self._T = filters.build(f.Ad, f.Bd, f.C, f.D, predictor=pred)
+        p = predictor
+        self._rec, self._T = filters.build(f.Ad, f.Bd, f.C, f.D, predictor=None if p is None
+                                           else (p.Ad, p.Bd, p.C, p.D))
         self.reset()
 
     @property

@@ -1,38 +1,13 @@
 """The observer-based inverse: the paper's estimation path, made to work
 (paper eqs. 13-25, docs/theory.md sections 6.8 and 7, choice (d)).
 
-The paper differentiates its inverse and feeds it the observer's estimate
-of V_o'. Its printed elimination of f'' divides by C_ss B_4ss, which is zero
-(docs/theory.md section 6), so the inverse used here is the relative-degree one:
-with x' = A x + B_f f + B_S S'', V = C x + D_res f (static-correction DPM-n),
-
-    V' = C A x + C B_S S'' + C B_f f + D_res f' = C A x + D_res f'
-
-(C B = 0: C reads positions, B drives accelerations), so f' = (V' - C A x) /
-D_res: the differentiated inverse takes the observer's V_o' and integrates
-to f. It has two defects, and this is how each is fixed.
-
-1. The integration of V_o' has no anchor: any bias of the observer drifts.
-   It is replaced by a complementary filter that takes the low frequencies
-   from V_o itself: V_c = (V_o' + eps V_o) / (s + eps), equal to V_o when
-   the derivative is exact; sampled by backward Euler,
-   V_c[k] = (V_c[k-1] + dt V_o'[k] + eps dt V_o[k]) / (1 + eps dt), which is
-   exactly V_o for a backward-difference derivative. ``complementary_hz`` =
-   eps / 2 pi.
-2. Its poles are the zeros of G_f, one of them in the right half plane
-   (about +6.1 omega_1): it diverges. The zeros outside the unit circle are
-   reflected and the result band-limited, exactly as in the ``inverse``
-   method (:mod:`piezocantilever.estimation.inverse`), driven by V_c and S''.
-
-V_o' comes from the variable-structure observer (eqs. 21-25) on V_o; S''
-is the measured base acceleration, or, for a position input, the output of
-two VSOs in cascade (S -> S' -> S''), as the paper does. The whole path is
-one compiled loop, so streaming and batch agree sample for sample.
-
-What to expect: with exact derivatives this is the ``inverse`` method; with
-observed ones it can only add the observers' lag, chattering and noise
-gain, and, for a position input, the noise of a twice-differentiated base
-position. The estimation study measures by how much.
+The relative-degree inverse f' = (V_o' - C A x) / D_res takes the
+variable-structure observer's V_o' (eqs. 21-25), anchored to V_o by a
+complementary filter crossing over at ``complementary_hz``, with its poles
+reflected and band-limited as in the ``inverse`` method
+(:mod:`piezocantilever.estimation.inverse`), driven by V_c and S'' (measured,
+or from two cascaded VSOs on a base position). The whole path is one compiled
+loop, so streaming and batch agree sample for sample.
 """
 
 from __future__ import annotations
@@ -50,8 +25,8 @@ from ..models.plant import sensor_plant
 from .edges import Edges, decay_samples, low_frequency_delay, radius
 from ..errors import EstimationError
 from .base import ForceEstimator
-from .checks import (OBSERVER_BAND_FRACTION, band_limit, check_design, nyquist_warning,
-                     paired_samples)
+from .checks import (DEFAULT_BAND_FRACTION, OBSERVER_BAND_FRACTION, band_limit, check_design,
+                     nyquist_warning, paired_samples)
 from .inverse import (butterworth, check_lowpass_order, inverse_partial_fractions,
                       modal_realization, series)
 from .observer import VariableStructureObserver, vso_gains
@@ -65,7 +40,7 @@ class ChatteringWarning(UserWarning):
 
 class ObserverEstimator(ForceEstimator):
     """Observer-estimated V_o' (and S'') into the stabilised differentiated
-    inverse (module docstring; docs/theory.md section 6.8).
+    inverse (docs/theory.md section 6.8).
 
     Parameters
     ----------
@@ -74,8 +49,7 @@ class ObserverEstimator(ForceEstimator):
         For a position input S'' comes from two cascaded observers on S.
     bandwidth_hz : float, optional
         Band limit of the stabilised inverse [Hz], in (0, fs/2), as for
-        :class:`~.inverse.InverseEstimator`; default
-        :attr:`default_bandwidth_hz` = 50 kHz, capped at fs/5.
+        :class:`~.inverse.InverseEstimator`; default 50 kHz, at most fs/5.
     lowpass_order : int, default 4
         Order of its Butterworth band limit (1-8).
     observer_hz : float, optional
@@ -131,22 +105,15 @@ class ObserverEstimator(ForceEstimator):
                     observer_hz=observer_hz, voltage_bound=voltage_bound, k1=k1,
                     base_observer_hz=base_observer_hz, base_bounds=base_bounds,
                     complementary_hz=complementary_hz, force_scale=force_scale,
-                    warn_nyquist=warn_nyquist, defaults=(self.default_bandwidth_hz,
-                                                         self.default_observer_hz,
-                                                         self.default_base_observer_hz))
-        filt = d["filt"]
-        self.dt = float(dt)
-        self.n_modes = int(n_modes)
-        self.base_input = base_input
+                    warn_nyquist=warn_nyquist, defaults=self)
+        self.dt, self.n_modes, self.base_input = float(dt), int(n_modes), base_input
+        f = self._filt = d["filt"]  # the inverse and its band limit
         self._par = d["par"]  # kernels.observers.PaperPath
-        self._filt = filt
-        self._rec, _ = filters.build(filt.Ad, filt.Bd, filt.C, filt.D, form="dense")
+        self._rec, _ = filters.build(f.Ad, f.Bd, f.C, f.D, form="dense")
         self._obs = np.zeros(7)  # the observers' and the complementary filter's state
         self._v1, self._b1, self._o1 = np.empty(1), np.empty(1), np.empty((1, 4))
-        self._last = 0.0
-        self.notes = tuple(d["notes"])
-        self.info = dict(d["info"])
-        self.held = False
+        self.notes, self.info = tuple(d["notes"]), dict(d["info"])
+        self.reset()
 
     @property
     def inverse_filter(self) -> DiscreteModel:
@@ -186,13 +153,11 @@ class ObserverEstimator(ForceEstimator):
         self.held = False
 
     def update(self, voltage: float, base: float) -> float:
-        voltage = float(voltage)
-        base = float(base)
+        voltage, base = float(voltage), float(base)
         if not (math.isfinite(voltage) and math.isfinite(base)):
             self.held = True
             return self._last
-        self._v1[0] = voltage
-        self._b1[0] = base
+        self._v1[0], self._b1[0] = voltage, base
         self._run(self._v1, self._b1, self._o1)
         self.held = False
         self._last = float(self._o1[0, 0])
@@ -226,27 +191,26 @@ def _observer_gains(dt, observer_hz, bound, k1, base_observer_hz, base_bounds):
     """(the voltage observer's gains, the two base observers' gains), each
     checked by constructing its observer (k1 > bound, Euler stability)."""
     g = vso_gains(bandwidth_hz=observer_hz, bound=bound)
-    if k1 is not None:
-        g["k1"] = k1
-    VariableStructureObserver(dt=dt, bound=bound, **g)
+    g["k1"] = g["k1"] if k1 is None else k1
     gb = [vso_gains(bandwidth_hz=base_observer_hz, bound=bb) for bb in base_bounds]
-    for gg, bb in zip(gb, base_bounds):
-        VariableStructureObserver(dt=dt, bound=bb, **gg)
+    for gains, bb in zip([g, *gb], [bound, *base_bounds]):
+        VariableStructureObserver(dt=dt, bound=bb, **gains)
     return g, gb
 
 
 def _design(sensor, *, dt, n_modes, base_input, bandwidth_hz, lowpass_order, observer_hz,
             voltage_bound, k1, base_observer_hz, base_bounds, complementary_hz, force_scale,
             warn_nyquist, defaults) -> dict:
-    """The observers' gains, the inverse filter, notes and info (module docstring)."""
+    """The observers' gains, the inverse filter, notes and info (module docstring);
+    the default bandwidths are those of the estimator ``defaults``."""
     dt, n_modes, base_input = check_design(sensor, dt, n_modes, base_input)
-    bandwidth_hz = band_limit(bandwidth_hz, where="bandwidth_hz", dt=dt, default_hz=defaults[0])
-    observer_hz, base_observer_hz = (
-        band_limit(v, where=w, dt=dt, default_hz=d, fraction=OBSERVER_BAND_FRACTION)
-        for v, w, d in ((observer_hz, "observer_hz", defaults[1]),
-                        (base_observer_hz, "base_observer_hz", defaults[2])))
-    complementary_hz = band_limit(complementary_hz, where="complementary_hz", dt=dt,
-                                  default_hz=1e3)
+    bandwidth_hz, observer_hz, base_observer_hz, complementary_hz = (
+        band_limit(v, where=w, dt=dt, default_hz=d, fraction=fr) for v, w, d, fr in (
+            (bandwidth_hz, "bandwidth_hz", defaults.default_bandwidth_hz, DEFAULT_BAND_FRACTION),
+            (observer_hz, "observer_hz", defaults.default_observer_hz, OBSERVER_BAND_FRACTION),
+            (base_observer_hz, "base_observer_hz", defaults.default_base_observer_hz,
+             OBSERVER_BAND_FRACTION),
+            (complementary_hz, "complementary_hz", 1e3, DEFAULT_BAND_FRACTION)))
     lowpass_order = check_lowpass_order(lowpass_order, hi=8)
     force_scale = validation.positive(force_scale, where="force_scale", unit="N",
                                       error=EstimationError)

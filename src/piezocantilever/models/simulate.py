@@ -1,11 +1,7 @@
 """Time simulation of cantilever models by exact zero-order-hold
-discretisation (no adaptive ODE solver).
-
-The discrete system x[k+1] = Ad x[k] + Bd u[k] is run in its modal
-coordinates: Ad = V diag(mu) V^{-1}, each modal coordinate a first-order
-recursion z[k+1] = mu z[k] + (V^{-1} Bd u)[k], in a compiled loop
-(:mod:`piezocantilever.kernels`). When V is ill-conditioned (nearly
-coincident modes) the dense recursion runs instead (docs/theory.md section 10).
+discretisation (no adaptive ODE solver): x[k+1] = Ad x[k] + Bd u[k] run in
+its modal coordinates by a compiled loop (:mod:`piezocantilever.kernels`),
+or densely when the modal basis is ill-conditioned (docs/theory.md section 10).
 """
 
 from __future__ import annotations
@@ -19,9 +15,10 @@ import numpy as np
 from ..kernels.modal import Simulator, as_inputs
 from ..errors import ParameterError
 from ..results import Result
+from .modal import output_key
 from .statespace import DiscreteModel, LinearModel
 
-__all__ = ["SimulationResult", "simulate", "simulate_linear", "simulator", "run_discrete",
+__all__ = ["SimulationResult", "simulate", "simulate_linear", "run_discrete",
            "signal_inputs", "checked_inputs", "time_step", "raise_time", "output_rows", "UNIFORM"]
 
 
@@ -81,14 +78,12 @@ class SimulationResult(Result):
         """The run's facts: model, samples, sample time, and each output's
         final value and largest magnitude, in SI units."""
         n = len(self.t)
-        dt = float(self.t[1] - self.t[0]) if n > 1 else None
-        units = dict(zip(self.output_names, self.output_units or ("",) * len(self.output_names)))
-        outputs = {}
-        for i, name in enumerate(self.output_names):
-            y = self.y[i]
-            outputs[name] = {"unit": units[name], "final": float(y[-1]) if n else None,
-                             "max_abs": float(np.max(np.abs(y))) if n else None}
-        return {"model": self.model_name, "n_samples": n, "sample_time_s": dt,
+        units = self.output_units or ("",) * len(self.output_names)
+        outputs = {name: {"unit": unit, "final": float(y[-1]) if n else None,
+                          "max_abs": float(np.max(np.abs(y))) if n else None}
+                   for name, unit, y in zip(self.output_names, units, self.y)}
+        return {"model": self.model_name, "n_samples": n,
+                "sample_time_s": float(self.t[1] - self.t[0]) if n > 1 else None,
                 "duration_s": float(self.t[-1] - self.t[0]) if n else 0.0,
                 "inputs": [name for name, v in zip(self.input_names, self.inputs)
                            if v is not None], "outputs": outputs}
@@ -170,24 +165,12 @@ def checked_inputs(u, n_inputs: int, n: int) -> list:
     return inputs
 
 
-def simulator(model: LinearModel, dt: float, rows, *, states: bool = False,
-              x0=None) -> Simulator:
-    """A :class:`~piezocantilever.kernels.modal.Simulator` of ``model``
-    sampled every ``dt`` [s], computing the output rows ``rows`` (then the
-    states when ``states``), from ``x0`` (rest when omitted).
-    :meth:`~piezocantilever.kernels.modal.Simulator.fresh` gives more records
-    of the same model without factorising it again."""
-    return Simulator.from_discrete(model.discretize(dt), list(rows), x0=x0, states=states)
-
-
 def simulate_linear(model: LinearModel, t, u, *, outputs=None, x0=None,
                     return_states: bool = False, out=None) -> SimulationResult:
     """Simulate any :class:`LinearModel` on uniform samples ``t`` with ZOH inputs.
 
-    The model is discretised exactly (docs/theory.md section 10.1) and run
-    in modal coordinates by one compiled loop, which also checks, as it
-    goes, that the inputs are finite and the time steps uniform (no
-    full-size temporaries).
+    Discretised exactly (docs/theory.md section 10.1) and run by one
+    compiled loop, which also checks the inputs finite and the steps uniform.
 
     Parameters
     ----------
@@ -230,7 +213,7 @@ def simulate_linear(model: LinearModel, t, u, *, outputs=None, x0=None,
     n = len(t)
     rows = output_rows(model, outputs)
     inputs = checked_inputs(u, model.n_inputs, n)
-    sim = simulator(model, dt, rows, states=return_states, x0=x0)
+    sim = Simulator.from_discrete(model.discretize(dt), rows, x0=x0, states=return_states)
     y = sim.output_buffer(n, out)
     tol = UNIFORM * dt
     bad_u, bad_t = sim.advance(inputs, y, t=t, dt=dt, tol=tol)
@@ -280,9 +263,7 @@ def simulate(model, t, *, force=None, base_acceleration=None, outputs=None, x0=N
     given = {}
     for name, v in (("base_acceleration", base_acceleration), ("force", force)):
         if v is not None:
-            v = np.asarray(v, dtype=float)
-            if v.ndim == 0:
-                v = np.full(n, float(v))
+            v = np.full(n, float(v)) if np.ndim(v) == 0 else np.asarray(v, dtype=float)
             if v.shape != (n,):
                 raise ParameterError(f"{name} has shape {v.shape}, expected ({n},) like "
                                      "the time vector")
@@ -290,17 +271,14 @@ def simulate(model, t, *, force=None, base_acceleration=None, outputs=None, x0=N
     if not given:  # the free response: one zero input keeps the loop's shapes
         given["force"] = np.zeros(n)
     if outputs is not None and not isinstance(outputs, str):
-        outputs = [model.output_key(o) for o in outputs]
-    want_states = return_states or field_points is not None
-    sub = real.select(inputs=list(given))
-    res = simulate_linear(sub, t, list(given.values()), outputs=outputs, x0=x0,
-                          return_states=want_states, out=out)
-    extra = {}
-    if field_points is not None:
-        f = given.get("force") if force is not None else np.zeros(n)
-        extra["w_field"] = model.deflection_field(field_points, res.x, f)
-    inputs = (given.get("base_acceleration"), given.get("force") if force is not None else None)
-    return SimulationResult(t=res.t, y=res.y, inputs=inputs,
+        outputs = [output_key(o) for o in outputs]
+    res = simulate_linear(real.select(inputs=list(given)), t, list(given.values()),
+                          outputs=outputs, x0=x0, out=out,
+                          return_states=return_states or field_points is not None)
+    extra = {} if field_points is None else {"w_field": model.deflection_field(
+        field_points, res.x, given["force"] if "force" in given else np.zeros(n))}
+    return SimulationResult(t=res.t, y=res.y, inputs=(given.get("base_acceleration"),
+                                                      force if force is None else given["force"]),
                             x=res.x if return_states else None,
                             output_names=res.output_names, input_names=real.input_names,
                             output_units=res.output_units, input_units=real.input_units,
@@ -314,16 +292,13 @@ def signal_inputs(model: LinearModel, *, force=None, base_acceleration=None) -> 
     and ``base_acceleration`` (``sig(t, derivative)`` as
     :class:`piezocantilever.signals.Signal`, zero when omitted), for a record
     run in chunks."""
-    forces = ("force", "force_rate", "force_acceleration")
-    plan = []
+    sources = {"base_acceleration": (base_acceleration, 0), "force": (force, 0),
+               "force_rate": (force, 1), "force_acceleration": (force, 2)}
     for name in model.input_names:
-        if name == "base_acceleration":
-            plan.append((base_acceleration, 0))
-        elif name in forces:
-            plan.append((force, forces.index(name)))
-        else:
+        if name not in sources:
             raise ParameterError(f"model input {name!r} has no signal; inputs must be among "
                                  "base_acceleration, force, force_rate, force_acceleration")
+    plan = [sources[name] for name in model.input_names]
 
     def inputs(t: np.ndarray) -> np.ndarray:
         u = np.zeros((len(plan), len(t)))

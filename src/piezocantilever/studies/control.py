@@ -1,22 +1,12 @@
 """The control study of the paper's section IV (Fig. 4): force tracking on a
-5 N/m spring with the PRC-400 preset, stage hysteresis on, sensor noise on.
-
-Grid: trajectories {100 nN step, ramp 10 -> 500 nN, 10 Hz sine between 10
-and 500 nN} x controllers {MRC-PE, tuned PI} x force feedback {DPM-based
-Kalman estimate (DPM-4), LPM-based estimate}; the plant cantilever is
-DPM-8, the controller runs at 100 kHz. For each run the table gives the
-RMS and peak error of the TRUE force, the relative RMS error, the static
-gain true/desired (least squares over the window), the settling time
-(steps) and the control effort (RMS command rate, command span).
-
-Error windows: the step is judged from t = 0 (its settling time from the
-step instant, 5 ms); the ramp and the sine from t = 20 ms on, after the
-loop has reached the trajectory's start value (the sine starts at its
-255 nN offset, the ramp at 10 nN, from zero force).
+5 N/m spring with the PRC-400 preset, stage hysteresis and sensor noise on,
+over trajectories x controllers x force feedbacks, with the true force's
+tracking figures. Grid, figures and error windows: docs/theory.md section 8.9.
 """
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -68,21 +58,6 @@ def _line(traj: str, label: str, m: dict) -> str:
             + (f", settling {st * 1e3:.3g} ms" if st is not None else ""))
 
 
-def _trajectory_runs(sensor, traj: str, *, quick: bool, progress) -> tuple[dict, list]:
-    """Every controller and estimator on one trajectory: (label -> LoopResult, rows)."""
-    runs, rows = {}, []
-    for ctrl in CONTROLLERS:
-        for est in ESTIMATORS:
-            r, m = run_case(sensor, trajectory=traj, controller=ctrl, estimator=est,
-                            quick=quick)
-            label = f"{ctrl}+{est}"
-            runs[label] = r
-            m.update({"trajectory": traj, "label": label})
-            rows.append(m)
-            progress(_line(traj, label, m))
-    return runs, rows
-
-
 def _table(rows: list) -> dict:
     """The columns of ``control_table.csv``, one row per run."""
     def col(key):
@@ -123,8 +98,13 @@ def run(out_dir: Path, *, quick: bool, progress) -> dict:
     sensor = presets.prc400()
     rows = []
     for traj in TRAJECTORIES:
-        runs, traj_rows = _trajectory_runs(sensor, traj, quick=quick, progress=progress)
-        rows += traj_rows
+        runs = {}  # every controller and estimator on the trajectory
+        for ctrl, est in itertools.product(CONTROLLERS, ESTIMATORS):
+            label = f"{ctrl}+{est}"
+            runs[label], m = run_case(sensor, trajectory=traj, controller=ctrl, estimator=est,
+                                      quick=quick)
+            rows.append(dict(m, trajectory=traj, label=label))
+            progress(_line(traj, label, rows[-1]))
         write_outputs(out_dir, figures={
             f"tracking_{traj}.png": plot_loop_comparison(
                 runs, title=f"{traj}: true force, 5 N/m spring, hysteresis and noise on"),

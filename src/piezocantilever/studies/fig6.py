@@ -1,14 +1,7 @@
 """The paper's Fig. 6: steady-state voltage against tip force, LPM against
-DPM-1..4 (classical form, the paper's DPM-i), judged against the exact PDE.
-
-The paper's experimental points cannot be had; three synthetic "experiment"
-series are drawn instead from the exact model plus the bridge's Johnson
-noise in a stated measurement bandwidth (the noise is white, so its standard
-deviation is e_n sqrt(B)). The figure says so.
-
-Each model's steady state is its static gain D - C A^{-1} B; the study also
-simulates a 100 nN force step with each model and checks that the response
-settles to that gain, which is what the paper's experiment measured.
+DPM-1..4 (classical form, the paper's DPM-i), judged against the exact PDE,
+with synthetic "experiment" points and a force-step check of each model's
+static gain (docs/theory.md section 5.5).
 """
 
 from __future__ import annotations
@@ -28,7 +21,7 @@ from . import write_outputs
 
 __all__ = ["Fig6Result", "fig6", "run"]
 
-MARKERS = ("*", "+", "o")
+N_SERIES = 3  # synthetic experiment series, one marker each in the figure
 
 
 @dataclass(frozen=True)
@@ -104,7 +97,7 @@ def fig6(sensor: Sensor, *, max_force: float = 1e-6, n_force: int = 51,
     sigma = bridge_johnson_density(sensor) * np.sqrt(bandwidth_hz)
     fx = np.linspace(max_force / (n_points - 1), max_force, n_points - 1)
     fx = np.concatenate([[max_force / (4 * (n_points - 1))], fx])
-    exps = exact * fx[None, :] + sigma * rng.standard_normal((len(MARKERS), len(fx)))
+    exps = exact * fx[None, :] + sigma * rng.standard_normal((N_SERIES, len(fx)))
     # least squares through the origin: slope = sum(f v) / sum(f^2), se = sigma / ||f||
     sl = exps @ fx / (fx @ fx)
     resid = exps - sl[:, None] * fx[None, :]
