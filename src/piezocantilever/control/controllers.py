@@ -24,6 +24,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..errors import ParameterError
+from ..estimation.kalman import stationary_covariance
 from ..validation import nonnegative, positive
 from .stage import Stage
 
@@ -156,21 +157,13 @@ def mrcpe_linear_loop(stage: Stage, ctrl: MRCPE, *, dt: float, _zoh=None):
 
 def _noise_gain(stage, M, Bn, dt):
     """RMS true position per RMS position-sensor noise of a stable loop:
-    sqrt(P[0, 0]) of P = sum_k M^k Bn Bn' M'^k summed by Smith's doubling
-    (positive semidefinite terms: nothing cancels, unlike the Kronecker solve
-    at fast rates, where the states' scales differ by powers of 1/dt), on
-    states scaled to comparable sizes."""
+    sqrt(P[0, 0]) of P = sum_k M^k Bn Bn' M'^k (:func:`stationary_covariance`;
+    at fast rates the states' scales differ by powers of 1/dt), on states
+    scaled to comparable sizes."""
     T = np.diag([1.0, 1 / dt, 1.0, 1 / dt, 1 / dt, 1 / dt ** 2, 1 / stage.gain])
-    A = np.linalg.solve(T, M @ T)
     Bs = np.linalg.solve(T, Bn)
-    P = np.outer(Bs, Bs)
-    for _ in range(64):  # 2^64 terms: converged for any spectral radius < 1 - 1e-18
-        step = A @ P @ A.T
-        P = P + step
-        if not np.all(np.isfinite(P)) or np.max(np.abs(step)) <= 1e-17 * np.max(np.abs(P)):
-            break
-        A = A @ A
-    return math.sqrt(max(P[0, 0], 0.0)) if np.isfinite(P[0, 0]) else math.inf
+    P00 = stationary_covariance(np.linalg.solve(T, M @ T), np.outer(Bs, Bs))[0, 0]
+    return math.sqrt(max(P00, 0.0)) if np.isfinite(P00) else math.inf
 
 
 _SLOW_RADIUS = 0.995

@@ -205,18 +205,19 @@ def _filter_riccati(F: np.ndarray, H: np.ndarray, Q: np.ndarray, R: np.ndarray,
     return None
 
 
-def _stationary_covariance(A: np.ndarray, Q: np.ndarray) -> np.ndarray:
-    """Sigma = sum_k A^k Q A^k^T by doubling (Smith's method): Sigma_2k = Sigma_k +
-    A_k Sigma_k A_k^T, A_2k = A_k^2. The direct Kronecker solve is ill-conditioned
-    here (states span many decades); doubling only multiplies matrices."""
-    S = Q.copy()
-    Ak = A.copy()
-    for _ in range(60):
-        S = S + Ak @ S @ Ak.T
-        Ak = Ak @ Ak
-        if np.max(np.abs(Ak)) < 1e-18:
+def stationary_covariance(A: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """Sigma = sum_k A^k Q A^k^T (Sigma = A Sigma A^T + Q, A stable) by Smith's
+    doubling: Sigma_2k = Sigma_k + A_k Sigma_k A_k^T, A_2k = A_k^2, until a step
+    leaves Sigma unchanged or is not finite. The Kronecker or bilinear solve is
+    ill-conditioned when the states span many decades; doubling only multiplies
+    matrices and adds positive semidefinite terms, so nothing cancels."""
+    S, Ak = np.array(Q, dtype=float), np.array(A, dtype=float)
+    for _ in range(64):  # 2^64 terms: converged for any spectral radius < 1 - 1e-18
+        Sn = S + Ak @ S @ Ak.T
+        if np.array_equal(Sn, S) or not np.all(np.isfinite(Sn)):
             break
-    return S
+        S, Ak = Sn, Ak @ Ak
+    return Sn
 
 
 def _augmented(dm, *, irw: bool, q: float, sb: float, dt: float):
@@ -292,7 +293,7 @@ def _design(plant, *, n_modes, bandwidth_hz, force_model, process_noise, en, sb)
     # scatter of the estimate from the measurement noise alone (a constant force):
     # stationary covariance of the filter driven by white V and base noise
     Wn = np.diag([en ** 2 / (2 * dt), sb ** 2])
-    Sig = _stationary_covariance(filt.Ad, filt.Bd @ Wn @ filt.Bd.T)
+    Sig = stationary_covariance(filt.Ad, filt.Bd @ Wn @ filt.Bd.T)
     noise_std = math.sqrt(float(filt.C[0] @ Sig @ filt.C[0] + filt.D[0] @ Wn @ filt.D[0]))
     notes = (f"Kalman filter on DPM-{n_modes} (static-correction realisation) with the force "
              f"as a {force_model} state; steady-state gain.",
