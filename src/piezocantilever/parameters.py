@@ -22,11 +22,61 @@ __all__ = ["Material", "Cantilever", "Piezoresistor", "Bridge", "Damping", "Flui
            "check_tip_mass_ratio", "SWEEP_FIELDS"]
 
 
-def _check(owner: str, rule, fields, record) -> None:
-    """``rule`` (a :mod:`piezocantilever.validation` check) on each (name,
-    unit) of ``fields`` of ``record``, named ``owner.name``."""
-    for name, unit in fields:
-        rule(getattr(record, name), where=f"{owner}.{name}", unit=unit)
+def _optional_number(value, *, where: str, unit: str = ""):
+    """None, or :func:`~piezocantilever.validation.number`."""
+    return None if value is None else number(value, where=where, unit=unit)
+
+
+# The rules of the numeric fields, read by each record's __post_init__ (scalar
+# checks, the first broken rule raises) and elementwise by SensorArrays.invalid:
+# record -> (field, unit, check[, bound, message]). ``check`` is a
+# piezocantilever.validation helper, applied first to every field as
+# ``check(value, where="record.field", unit=unit)``; then ``bound(value, record)``
+# must hold (written to work on numpy arrays too), else ``message(value,
+# record)`` is the error.
+_RULES = {
+    "material": (
+        ("youngs_modulus", "Pa", positive), ("density", "kg/m^3", positive),
+        ("thermal_conductivity", "W/(m K)", positive),
+        ("poisson_ratio", "", number, lambda v, r: (-1.0 < v) & (v < 0.5),
+         lambda v, r: f"material.poisson_ratio = {v!r} lies outside (-1, 0.5), the range of "
+                      "a stable isotropic solid")),
+    "cantilever": (
+        ("length", "m", positive), ("width", "m", positive), ("thickness", "m", positive),
+        ("tip_mass", "kg", number, lambda v, r: v >= 0,
+         lambda v, r: f"cantilever.tip_mass = {v!r} kg must not be negative")),
+    "piezoresistor": (
+        ("start", "m", number, lambda v, r: v >= 0,
+         lambda v, r: f"piezoresistor start L1 = {fmt(v, 'm')} must not be negative"),
+        ("end", "m", number, lambda v, r: r.start < v,
+         lambda v, r: f"piezoresistor start L1 = {fmt(r.start, 'm')} must lie before its "
+                      f"end L2 = {fmt(v, 'm')}"),
+        ("pi_longitudinal", "1/Pa", number), ("pi_transverse", "1/Pa", number),
+        ("offset", "m", _optional_number, lambda v, r: v is None or v != 0,
+         lambda v, r: "piezoresistor.offset = 0 m puts the resistor on the neutral axis, "
+                      "where it senses no bending strain"),
+        ("resistance", "ohm", positive), ("tcr", "1/K", number)),
+    "bridge": (("bias", "V", positive), ("gain", "", positive)),
+    "fluid": (
+        ("density", "kg/m^3", nonnegative),
+        ("viscosity", "Pa s", nonnegative, lambda v, r: (r.density <= 0) | (v > 0),
+         lambda v, r: f"fluid.viscosity = {fmt(v, 'Pa s')} must be positive for a fluid of "
+                      f"density {fmt(r.density, 'kg/m^3')} (only vacuum, density 0, has none)"),
+        ("heat_transfer_coefficient", "W/(m^2 K)", nonnegative)),
+}
+# each check as an elementwise test (on finite values)
+_HOLDS = {number: lambda v: True, _optional_number: lambda v: True,
+          positive: lambda v: v > 0, nonnegative: lambda v: v >= 0}
+
+
+def _check(record: str, obj) -> None:
+    """The :data:`_RULES` of ``record`` on the record ``obj``."""
+    rules = _RULES[record]
+    for name, unit, check, *_ in rules:
+        check(getattr(obj, name), where=f"{record}.{name}", unit=unit)
+    for name, _, _, *bound in rules:
+        if bound and not bound[0](getattr(obj, name), obj):
+            raise ParameterError(bound[1](getattr(obj, name), obj))
 
 
 @dataclass(frozen=True)
@@ -41,12 +91,7 @@ class Material:
     thermal_conductivity: float = 148.0
 
     def __post_init__(self) -> None:
-        _check("material", positive, (("youngs_modulus", "Pa"), ("density", "kg/m^3"),
-                                      ("thermal_conductivity", "W/(m K)")), self)
-        if not -1.0 < number(self.poisson_ratio, where="material.poisson_ratio") < 0.5:
-            raise ParameterError(
-                f"material.poisson_ratio = {self.poisson_ratio!r} lies outside "
-                "(-1, 0.5), the range of a stable isotropic solid")
+        _check("material", self)
 
 
 @dataclass(frozen=True)
@@ -59,11 +104,7 @@ class Cantilever:
     tip_mass: float = 0.0  # point mass at x = L, m_t [kg]
 
     def __post_init__(self) -> None:
-        _check("cantilever", positive, (("length", "m"), ("width", "m"), ("thickness", "m")),
-               self)
-        if number(self.tip_mass, where="cantilever.tip_mass", unit="kg") < 0:
-            raise ParameterError(
-                f"cantilever.tip_mass = {self.tip_mass!r} kg must not be negative")
+        _check("cantilever", self)
 
 
 @dataclass(frozen=True)
@@ -87,25 +128,11 @@ class Piezoresistor:
     tcr: float = 1.372e-3
 
     def __post_init__(self) -> None:
-        _check("piezoresistor", number, (("start", "m"), ("end", "m"), ("pi_longitudinal", "1/Pa"),
-                                         ("pi_transverse", "1/Pa")), self)
-        if self.start < 0:
-            raise ParameterError(
-                f"piezoresistor start L1 = {fmt(self.start, 'm')} must not be negative")
-        if not self.start < self.end:
-            raise ParameterError(
-                f"piezoresistor start L1 = {fmt(self.start, 'm')} must lie before "
-                f"its end L2 = {fmt(self.end, 'm')}")
-        if self.offset is not None and number(self.offset, where="piezoresistor.offset",
-                                              unit="m") == 0:
-            raise ParameterError("piezoresistor.offset = 0 m puts the resistor on the neutral "
-                                 "axis, where it senses no bending strain")
+        _check("piezoresistor", self)
         choice(self.stress_state, ("narrow", "plate"), where="piezoresistor.stress_state")
         if not isinstance(self.geometric_term, bool):
             raise ParameterError(
                 f"piezoresistor.geometric_term = {self.geometric_term!r} must be true or false")
-        positive(self.resistance, where="piezoresistor.resistance", unit="ohm")
-        number(self.tcr, where="piezoresistor.tcr", unit="1/K")
 
     @property
     def length(self) -> float:
@@ -122,11 +149,10 @@ class Bridge:
     gain: float = 1.0  # amplifier gain G_a [-]
 
     def __post_init__(self) -> None:
-        positive(self.bias, where="bridge.bias", unit="V")
+        _check("bridge", self)
         if self.active_arms not in (1, 2, 4) or isinstance(self.active_arms, bool):
             raise ParameterError(
                 f"bridge.active_arms = {self.active_arms!r} must be 1, 2 or 4")
-        positive(self.gain, where="bridge.gain")
 
 
 @dataclass(frozen=True)
@@ -168,13 +194,7 @@ class Fluid:
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise ParameterError(f"fluid.name = {self.name!r} must be a non-empty string")
-        _check("fluid", nonnegative, (("density", "kg/m^3"), ("viscosity", "Pa s"),
-                                      ("heat_transfer_coefficient", "W/(m^2 K)")), self)
-        if self.density > 0 and not self.viscosity > 0:
-            raise ParameterError(
-                f"fluid.viscosity = {fmt(self.viscosity, 'Pa s')} must be positive for a "
-                f"fluid of density {fmt(self.density, 'kg/m^3')} (only vacuum, density 0, "
-                "has none)")
+        _check("fluid", self)
 
     @property
     def is_vacuum(self) -> bool:
@@ -194,20 +214,27 @@ MAX_TIP_MASS_RATIO = 1e12
 _MU_LIMIT = MAX_TIP_MASS_RATIO * (1 + 1e-9)  # a ratio computed from m_t = mu m L may round up
 
 
+def _mu_ok(mu):
+    """Elementwise: is the tip-mass ratio within [0, MAX_TIP_MASS_RATIO]?"""
+    return np.isfinite(mu) & (mu >= 0) & (mu <= _MU_LIMIT)
+
+
+def _mu_message(v: float, where: str = "tip-mass ratio mu") -> str:
+    if math.isfinite(v) and v > _MU_LIMIT:
+        return (f"{where} = m_t / (m L) = {v:.6g} exceeds {MAX_TIP_MASS_RATIO:.0e}: beyond it "
+                "the first eigenvalue comes from cancelling terms and the DPM loses its "
+                "accuracy (the beam is then a point mass on a massless spring: use the LPM)")
+    return f"{where} = {v!r} must be finite and >= 0"
+
+
 def check_tip_mass_ratio(mu, *, where: str = "tip-mass ratio mu") -> None:
     """Refuse tip-mass ratios outside [0, :data:`MAX_TIP_MASS_RATIO`]; ``mu``
     may be an array (the first bad value is named)."""
     mu = np.asarray(mu, dtype=float)
-    bad = ~(np.isfinite(mu) & (mu >= 0) & (mu <= _MU_LIMIT))
-    if not np.any(bad):
-        return
-    v = float(mu[bad].flat[0]) if mu.ndim else float(mu)
-    if math.isfinite(v) and v > _MU_LIMIT:
-        raise ParameterError(
-            f"{where} = m_t / (m L) = {v:.6g} exceeds {MAX_TIP_MASS_RATIO:.0e}: beyond it the "
-            "first eigenvalue comes from cancelling terms and the DPM loses its accuracy "
-            "(the beam is then a point mass on a massless spring: use the LPM)")
-    raise ParameterError(f"{where} = {v!r} must be finite and >= 0")
+    bad = ~_mu_ok(mu)
+    if np.any(bad):
+        raise ParameterError(_mu_message(float(mu[bad].flat[0]) if mu.ndim else float(mu),
+                                         where))
 
 
 class SensorQuantities:
@@ -275,30 +302,9 @@ class Sensor(SensorQuantities):
     fluid: Fluid = field(default_factory=Fluid)  # the medium; vacuum by default
 
     def __post_init__(self) -> None:
-        L = self.cantilever.length
-        pr = self.piezoresistor
-        if pr.end > L * (1 + 1e-12):
-            raise ParameterError(
-                f"piezoresistor end L2 = {fmt(pr.end, 'm')} lies beyond the beam "
-                f"length L = {fmt(L, 'm')}")
-        for what, attr, unit in (("bending stiffness EI", "bending_stiffness", "N m^2"),
-                                 ("mass per length m", "mass_per_length", "kg/m"),
-                                 ("frequency scale sqrt(EI / (m L^4))", "frequency_scale",
-                                  "rad/s"),
-                                 ("tip stiffness 3 EI / L^3", "stiffness", "N/m")):
-            try:
-                value = getattr(self, attr)
-            except (ZeroDivisionError, OverflowError):
-                value = math.nan
-            if not (math.isfinite(value) and value > 0):
-                raise ParameterError(
-                    f"the derived {what} = {fmt(value, unit)} is not a positive finite number: "
-                    "the geometry and material numbers overflow or underflow (check their units)")
-        check_tip_mass_ratio(self.tip_mass_ratio)
-        if pr.offset is not None and abs(pr.offset) > self.cantilever.thickness / 2 * (1 + 1e-12):
-            raise ParameterError(
-                f"piezoresistor.offset = {fmt(pr.offset, 'm')} lies outside the beam, "
-                f"whose half thickness is {fmt(self.cantilever.thickness / 2, 'm')}")
+        for holds, message in _SENSOR_RULES:
+            if not holds(self):
+                raise ParameterError(message(self))
 
     def _with(record: str):
         def copy(self, **changes) -> "Sensor":
@@ -324,6 +330,38 @@ class Sensor(SensorQuantities):
         return dataclasses.replace(self, fluid=fluid)
 
 
+def _derived(s, name: str):
+    """The derived quantity ``name`` of ``s``, NaN where it overflows or divides by 0."""
+    try:
+        return getattr(s, name)
+    except (ZeroDivisionError, OverflowError):
+        return math.nan
+
+
+def _derived_rule(what: str, name: str, unit: str):
+    return (lambda s: np.isfinite(v := _derived(s, name)) & (v > 0),
+            lambda s: f"the derived {what} = {fmt(_derived(s, name), unit)} is not a positive "
+                      "finite number: the geometry and material numbers overflow or underflow "
+                      "(check their units)")
+
+
+# The rules across records, (holds(sensor), message(sensor)): read by
+# Sensor.__post_init__ and, elementwise, by SensorArrays.invalid.
+_SENSOR_RULES = (
+    (lambda s: s.piezoresistor.end <= s.cantilever.length * (1 + 1e-12),
+     lambda s: f"piezoresistor end L2 = {fmt(s.piezoresistor.end, 'm')} lies beyond the beam "
+               f"length L = {fmt(s.cantilever.length, 'm')}"),
+    _derived_rule("bending stiffness EI", "bending_stiffness", "N m^2"),
+    _derived_rule("mass per length m", "mass_per_length", "kg/m"),
+    _derived_rule("frequency scale sqrt(EI / (m L^4))", "frequency_scale", "rad/s"),
+    _derived_rule("tip stiffness 3 EI / L^3", "stiffness", "N/m"),
+    (lambda s: _mu_ok(s.tip_mass_ratio), lambda s: _mu_message(float(s.tip_mass_ratio))),
+    (lambda s: s.piezoresistor.offset is None
+     or np.abs(s.piezoresistor.offset) <= s.cantilever.thickness / 2 * (1 + 1e-12),
+     lambda s: f"piezoresistor.offset = {fmt(s.piezoresistor.offset, 'm')} lies outside the "
+               f"beam, whose half thickness is {fmt(s.cantilever.thickness / 2, 'm')}"))
+
+
 # the numeric fields a design sweep may vary: name -> (record of the Sensor, SI unit)
 SWEEP_FIELDS: dict[str, tuple[str, str]] = {
     **{name: ("cantilever", "m") for name in ("length", "width", "thickness")},
@@ -331,6 +369,7 @@ SWEEP_FIELDS: dict[str, tuple[str, str]] = {
     "end": ("piezoresistor", "m"), "offset": ("piezoresistor", "m"),
     "youngs_modulus": ("material", "Pa"), "density": ("material", "kg/m^3"),
     "poisson_ratio": ("material", ""), "bias": ("bridge", "V"), "gain": ("bridge", "")}
+_SWEPT_RECORDS = ("cantilever", "material", "piezoresistor", "bridge")
 
 
 @dataclass(frozen=True)
@@ -356,8 +395,7 @@ class SensorArrays(SensorQuantities):
         :data:`SWEEP_FIELDS`) and ``sensor``'s other fields; the resistor
         offset keeps z / h (a surface resistor stays on the surface) unless given."""
         n = len(next(iter(values.values())))
-        out = {name: dict(vars(getattr(sensor, name)))
-               for name in ("cantilever", "material", "piezoresistor", "bridge")}
+        out = {name: dict(vars(getattr(sensor, name))) for name in _SWEPT_RECORDS}
         for name, (record, _) in SWEEP_FIELDS.items():
             if name in values:
                 v = np.broadcast_to(np.asarray(values[name], dtype=float), (n,))
@@ -380,20 +418,15 @@ class SensorArrays(SensorQuantities):
     def invalid(self) -> np.ndarray:
         """Boolean (n_designs,): True where :class:`Sensor` would refuse the
         design (its rules elementwise; :meth:`sensor` raises its message)."""
-        c, mat, pr, br = self.cantilever, self.material, self.piezoresistor, self.bridge
-        L, h = c.length, c.thickness
         with np.errstate(all="ignore"):
-            ok = (L > 0) & (c.width > 0) & (h > 0) & (c.tip_mass >= 0) \
-                & (pr.start >= 0) & (pr.start < pr.end) & (pr.end <= L * (1 + 1e-12)) \
-                & (pr.offset != 0) & (np.abs(pr.offset) <= h / 2 * (1 + 1e-12)) \
-                & (mat.youngs_modulus > 0) & (mat.density > 0) \
-                & (mat.poisson_ratio > -1) & (mat.poisson_ratio < 0.5) \
-                & (br.bias > 0) & (br.gain > 0)
-            for derived in (self.bending_stiffness, self.mass_per_length,
-                            self.frequency_scale, self.stiffness):
-                ok &= np.isfinite(derived) & (derived > 0)
-            mu = self.tip_mass_ratio
-            ok &= np.isfinite(mu) & (mu <= _MU_LIMIT)
+            ok = np.ones(self.n_designs, dtype=bool)
+            for record in _SWEPT_RECORDS:
+                r = getattr(self, record)
+                for name, _, check, *bound in _RULES[record]:
+                    v = getattr(r, name)
+                    ok &= np.isfinite(v) & _HOLDS[check](v) & (bound[0](v, r) if bound else True)
+            for holds, _ in _SENSOR_RULES:
+                ok &= holds(self)
         return ~ok
 
     def sensor(self, d: int) -> Sensor:
