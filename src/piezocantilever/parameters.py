@@ -27,13 +27,11 @@ def _optional_number(value, *, where: str, unit: str = ""):
     return None if value is None else number(value, where=where, unit=unit)
 
 
-# The rules of the numeric fields, read by each record's __post_init__ (scalar
-# checks, the first broken rule raises) and elementwise by SensorArrays.invalid:
-# record -> (field, unit, check[, bound, message]). ``check`` is a
-# piezocantilever.validation helper, applied first to every field as
-# ``check(value, where="record.field", unit=unit)``; then ``bound(value, record)``
-# must hold (written to work on numpy arrays too), else ``message(value,
-# record)`` is the error.
+# The rules of the numeric fields, record -> (field, unit, check[, bound,
+# message]), read by each record's __post_init__ and elementwise by
+# SensorArrays.invalid: ``check`` (a validation helper) on every field, then
+# ``bound(value, record)`` (numpy-elementwise) must hold, else
+# ``message(value, record)`` is the error.
 _RULES = {
     "material": (
         ("youngs_modulus", "Pa", positive), ("density", "kg/m^3", positive),
@@ -64,9 +62,8 @@ _RULES = {
                       f"density {fmt(r.density, 'kg/m^3')} (only vacuum, density 0, has none)"),
         ("heat_transfer_coefficient", "W/(m^2 K)", nonnegative)),
 }
-# each check as an elementwise test (on finite values)
-_HOLDS = {number: lambda v: True, _optional_number: lambda v: True,
-          positive: lambda v: v > 0, nonnegative: lambda v: v >= 0}
+# the checks beyond finiteness, elementwise
+_HOLDS = {positive: lambda v: v > 0, nonnegative: lambda v: v >= 0}
 
 
 def _check(record: str, obj) -> None:
@@ -424,7 +421,8 @@ class SensorArrays(SensorQuantities):
                 r = getattr(self, record)
                 for name, _, check, *bound in _RULES[record]:
                     v = getattr(r, name)
-                    ok &= np.isfinite(v) & _HOLDS[check](v) & (bound[0](v, r) if bound else True)
+                    ok &= np.isfinite(v) & _HOLDS.get(check, np.isfinite)(v) \
+                        & (bound[0](v, r) if bound else True)
             for holds, _ in _SENSOR_RULES:
                 ok &= holds(self)
         return ~ok
