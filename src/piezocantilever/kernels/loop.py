@@ -297,7 +297,7 @@ def advance_plant(plant, act, contact, demand, k, x, f, v_drive, in_contact, cou
     return f, in_contact, a, w + plant.w_f * f
 
 
-@kernel(entry=True)
+@kernel
 def _stop(plant, s, f, da, side):  # pragma: no cover - compiled
     """A hard stop on ``side`` (+1 the upper travel limit, -1 the lower):
     move the advance by ``da`` onto the limit and zero its rate if it points
