@@ -58,10 +58,6 @@ class _Job:
     input_hash: str
 
 
-def _value_units(options: FitOptions) -> dict:
-    return failed(options, None, "").units
-
-
 def _one_file(job: _Job, run: Run) -> list[tuple[dict, Identification | None]]:
     """Every curve of one file as (row, identification or None)."""
     try:
@@ -428,7 +424,7 @@ def identify_many(path, sensor, options: FitOptions, *, units=None, columns=None
     order = {sources.name(p): i for i, p in enumerate(sources.files)}
     extra = {"n_files": len(sources.files), "workers": workers if scheduler is None else "dask",
              "resumed_files": len(sources.files) - len(jobs), "data": str(path), "prep": prep}
-    units_row = row_units(_value_units(options))
+    units_row = row_units(failed(options, None, "").units)
     kept, rows = [], []
     with (ResultsWriter(results, units_row, append=resume) if results is not None
           else contextlib.nullcontext()) as writer, _progress(len(jobs), show_progress) as done:

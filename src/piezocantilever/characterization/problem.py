@@ -60,6 +60,11 @@ class _Weighted:
         return -self.point_weights()[:, None] * self.jac_model(p)
 
 
+def _jacobian(d_M, d_x0, offset: bool) -> np.ndarray:
+    """The columns d/dM, d/dx0 and, with ``offset``, d/db0 = 1: shape (n, n_p)."""
+    return np.column_stack([d_M, d_x0] + ([np.ones_like(d_M)] if offset else []))
+
+
 def contact_weights(x: np.ndarray, x0: float, width: float) -> np.ndarray:
     """w_i = min(|x_i - x0| / delta_w, 1) (n,); ones when ``width`` is 0."""
     if width <= 0:
@@ -166,10 +171,7 @@ class TipProblem(_Weighted):
     def jac_model(self, p):
         """d model / d p, shape (n, n_p)."""
         d = self.x - p[1]
-        cols = [self.law.shape(d), -p[0] * self.law.slope(d)]
-        if self.offset:
-            cols.append(np.ones_like(d))
-        return np.column_stack(cols)
+        return _jacobian(self.law.shape(d), -p[0] * self.law.slope(d), self.offset)
 
 
 @dataclass
@@ -264,10 +266,7 @@ class SeriesProblem(_Weighted):
         with D = M g'(d) + k."""
         M = p[0]
         _, _, dd_dM, dd_dx0, g, gp = self.solve(M, p[1])
-        cols = [g + M * gp * dd_dM, M * gp * dd_dx0]
-        if self.offset:
-            cols.append(np.ones_like(g))
-        return np.column_stack(cols)
+        return _jacobian(g + M * gp * dd_dM, M * gp * dd_dx0, self.offset)
 
     def x_at(self, p) -> np.ndarray:
         """The measured tip positions u - (f - b0) / k (n,) [m] at the fitted offset."""
