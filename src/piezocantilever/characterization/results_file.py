@@ -13,6 +13,7 @@ synced (``SYNC_SECONDS``) by the rules of docs/theory.md section 18.3.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import math
@@ -94,7 +95,7 @@ def _line(cells) -> bytes:
     return (",".join(_cell(c) for c in cells) + "\n").encode("utf-8")
 
 
-class ResultsWriter:
+class ResultsWriter(contextlib.AbstractContextManager):
     """Append rows to a results file (module docstring); a context manager.
     ``units``: column -> unit (:func:`row_units`), the header of a new file;
     ``append``: continue an existing file (a resumed run), whose header must
@@ -141,9 +142,6 @@ class ResultsWriter:
             finally:
                 os.close(self._fd)
                 self._fd = None
-
-    def __enter__(self):
-        return self
 
     def __exit__(self, *exc):
         self.close()
