@@ -62,7 +62,7 @@ class Signal:
         return np.zeros_like(t)
 
     def _step(self, t, d):
-        amp, t0 = self.args[0], (self.args[1] if len(self.args) > 1 else 0.0)
+        amp, t0 = (*self.args, 0.0)[:2]
         return np.where(t >= t0, amp, 0.0) if d == 0 else np.zeros_like(t)
 
     def _ramp(self, t, d):
@@ -76,8 +76,7 @@ class Signal:
         return [start + rate * tt, np.where(inside, rate, 0.0), np.zeros_like(t)][d]
 
     def _sine(self, t, d):
-        amp, freq = self.args[:2]
-        off = self.args[2] if len(self.args) > 2 else 0.0
+        amp, freq, off = (*self.args, 0.0)[:3]
         w = 2 * math.pi * freq
         return [off + amp * np.sin(w * t), amp * w * np.cos(w * t),
                 -amp * w * w * np.sin(w * t)][d]
@@ -112,8 +111,7 @@ class Signal:
         return np.zeros_like(t)
 
     def _pulse(self, t, d):
-        amp, width = self.args[:2]
-        t0 = self.args[2] if len(self.args) > 2 else 0.0
+        amp, width, t0 = (*self.args, 0.0)[:3]
         w = math.pi / width
         inside = (t >= t0) & (t <= t0 + width)
         x = w * (t - t0)

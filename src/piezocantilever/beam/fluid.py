@@ -183,13 +183,10 @@ class FluidModes(Result):
     def n_modes(self) -> int:
         return len(self.frequency_hz)
 
-    _COLUMNS = (("frequency_hz", "frequency_hz"), ("fluid_frequency_hz", "fluid_frequency_hz"),
-                ("quality_factor", "quality_factor"),
-                ("fluid_quality_factor", "fluid_quality_factor"), ("reynolds_number", "reynolds"))
-
     def columns(self) -> dict:
-        return {"mode": np.arange(1, self.n_modes + 1),
-                **{name: getattr(self, attr) for name, attr in self._COLUMNS}}
+        return {"mode": np.arange(1, self.n_modes + 1), **{n: getattr(self, n) for n in (
+            "frequency_hz", "fluid_frequency_hz", "quality_factor", "fluid_quality_factor")},
+                "reynolds_number": self.reynolds}
 
     def column_units(self) -> dict:
         return {name: "Hz" if name.endswith("_hz") else "" for name in self.columns()}

@@ -144,14 +144,9 @@ def mrcpe_linear_loop(stage: Stage, ctrl: MRCPE, *, dt: float, _zoh=None):
     acc = e[ip2] + k0b * e2
     u = e[iu] + (-acc - lam * vel - kphi * (vel + lam * y)) / bh
     drive = stage.gain * u + e[i_d]
-    rows = np.empty((7, 9))
-    rows[0] = Ps[0, 0] * e[ia] + Ps[0, 1] * e[iad] + Gs[0] * drive
-    rows[1] = Ps[1, 0] * e[ia] + Ps[1, 1] * e[iad] + Gs[1] * drive
-    rows[2] = e[iq1] + dt * vel
-    rows[3] = e[ip1] + dt * k2a * e1
-    rows[4] = e[iq2] + dt * acc
-    rows[5] = e[ip2] + dt * k2b * e2
-    rows[6] = u
+    rows = np.vstack([Ps[:, :1] * e[ia] + Ps[:, 1:] * e[iad] + Gs[:, None] * drive,
+                      e[iq1] + dt * vel, e[ip1] + dt * k2a * e1, e[iq2] + dt * acc,
+                      e[ip2] + dt * k2b * e2, u])
     return rows[:, :7].copy(), rows[:, 7].copy(), rows[:, 8].copy()
 
 

@@ -174,8 +174,7 @@ class LinearModel:
         if dm is None:
             Phi, G1, G2 = hold_integrals(self.A, self.B, dt)
             tri = np.array([h == "triangle" for h in holds])
-            Bd = G1.copy()
-            D = self.D.copy()
+            Bd, D = G1.copy(), self.D.copy()
             if tri.any():
                 Bd[:, tri] += (Phi - np.eye(self.n_states)) @ G2[:, tri]
                 D[:, tri] += self.C @ G2[:, tri]
