@@ -192,15 +192,12 @@ class DesignResult(Result):
 
     def columns(self) -> dict:
         """One row per quantity: its unit and its value at the nominal design,
-        the DPM optimum and the lumped optimum (SI)."""
+        the DPM optimum and the lumped optimum (SI); the units differ by row, so
+        :meth:`column_units` is empty and the ``unit`` column gives them."""
         names, units = list(self.optimum), self.quantity_units()
         return {"quantity": np.array(names), "unit": np.array([units[n] for n in names]),
                 **{k: np.array([getattr(self, k)[n] for n in names], float)
                    for k in ("nominal", "optimum", "lumped_optimum")}}
-
-    def column_units(self) -> dict:
-        """Units differ by row: the ``unit`` column gives them."""
-        return {}
 
     def plot(self):
         """Minimum detectable forces compared

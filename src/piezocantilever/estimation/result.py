@@ -62,10 +62,8 @@ class EstimationResult(Result):
 
     def columns(self) -> dict[str, np.ndarray]:
         """``time``, ``force`` and (when present) ``force_std`` columns."""
-        cols = {"time": self.t, "force": self.force}
-        if self.force_std is not None:
-            cols["force_std"] = self.force_std
-        return cols
+        return {"time": self.t, "force": self.force,
+                **({} if self.force_std is None else {"force_std": self.force_std})}
 
     def column_units(self) -> dict:
         return {"time": "s", "force": "N", "force_std": "N"}
