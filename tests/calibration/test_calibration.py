@@ -189,6 +189,26 @@ def test_plot_has_a_panel_per_data_set(nominal, true_sensor):
     plt.close(fig)
 
 
+
+def test_force_tip_frf_fits_the_compliance_and_is_drawn_per_tip_force(nominal, true_sensor):
+    # an AFM-style compliance FRF: tip deflection per tip force [m/N]; below
+    # the first mode it is the static compliance L^3 / (3 E I) of the beam
+    rng = np.random.default_rng(11)
+    f = np.geomspace(1e3, 6e4, 300)
+    g = modal_coefficients(true_sensor, 6).transfer(f, input="force", output="tip-deflection")
+    c = true_sensor.cantilever
+    k = true_sensor.material.youngs_modulus * c.width * c.thickness ** 3 / (4 * c.length ** 3)
+    assert abs(g[0]) == pytest.approx(1 / k, rel=1e-2)
+    g = g * np.exp(rng.normal(0, 0.01, f.size) + 1j * rng.normal(0, 0.01, f.size))
+    r = calibrate(nominal, frf=FRFData(freq=f, response=g, kind="force-tip"),
+                  fit="thickness")
+    assert r.parameter("thickness").value == pytest.approx(3.3e-6, rel=2e-3)
+    fig = r.plot()
+    label = fig.axes[0].get_ylabel()
+    assert label.startswith("response per tip force") and "m/N" in label
+    import matplotlib.pyplot as plt
+    plt.close(fig)
+
 # -- CSV inputs --------------------------------------------------------------------
 def write(path, text):
     path.write_text(text)

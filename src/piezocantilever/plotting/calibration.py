@@ -14,8 +14,11 @@ __all__ = ["plot_calibration"]
 _NAMES = {"thickness": ("thickness", "h"), "youngs_modulus": ("Young's modulus", "E"),
           "offset": ("resistor offset", "z"), "gauge": ("gauge factor scale", None),
           "tip_mass": ("tip mass", "m_t")}
-# the response per base acceleration of each FRF kind: (symbol, SI unit)
-_FRF = {"base-voltage": (r"V_o / \ddot S", "V s^2/m"), "base-tip": (r"w_L / \ddot S", "s^2")}
+# the response of each FRF kind (calibration.data.FRF_KINDS): (symbol, SI unit, what per what)
+_FRF = {"base-voltage": (r"V_o / \ddot S", "V s^2/m", "response per base acceleration"),
+        "base-tip": (r"w_L / \ddot S", "s^2", "response per base acceleration"),
+        "force-voltage": (r"V_o / f", "V/N", "response per tip force"),
+        "force-tip": (r"w_L / f", "m/N", "response per tip force")}
 
 
 def _parameter(p) -> str:
@@ -41,17 +44,18 @@ def plot_calibration(result, *, title: str | None = None):
     against the fitted model (its ``model_curves``), one panel each, top to
     bottom: static bridge output against the reference force; the FRF's
     magnitude (:math:`|V_o/\\ddot S|` [V s²/m] for ``base-voltage`` data,
-    :math:`|w_L/\\ddot S|` [s²] for ``base-tip``) and its phase [°]; the
+    :math:`|w_L/\\ddot S|` [s²] for ``base-tip``, :math:`|V_o/f|` [V/N] and
+    :math:`|w_L/f|` [m/N] for ``force-voltage`` and ``force-tip``) and its phase [°]; the
     output noise density of the thermal spectrum. The fitted parameters with
     their one-sigma uncertainty and the DPM are in the caption; ``title`` is
     its first line (say there when the data are synthetic)."""
     curves = result.model_curves()
-    symbol, unit = _FRF[curves["frf"]["kind"]] if "frf" in curves else ("", "")
+    symbol, unit, per = _FRF[curves["frf"]["kind"]] if "frf" in curves else ("", "", "")
     # panel -> (data set, its data and model drawn, their unit, label, legend, colour)
     spec = {"static": ("static", lambda c: (c["data"], c["model"]), "V",
                        ("bridge output", "V_o"), "static data", 0),
             "frf": ("frf", lambda c: (np.abs(c["data"]), np.abs(c["model"])), unit,
-                    ("response per base acceleration", f"|{symbol}|"), "FRF data", 0),
+                    (per, f"|{symbol}|"), "FRF data", 0),
             "phase": ("frf", _phases, "deg", ("phase", rf"\angle({symbol})"), "FRF data", 0),
             "thermal": ("thermal", lambda c: (np.sqrt(c["data"]), np.sqrt(c["model"])),
                         "V/sqrt(Hz)", ("output noise density", r"\sqrt{S_V}"),
