@@ -36,6 +36,14 @@ def _filter(poles):
         RNG.standard_normal((2, 2))
 
 
+def _atol(A, ref):
+    """The tolerance against dlsim: both recursions round in the basis they run
+    in, so their difference grows with the condition number of A's eigenvector
+    matrix (the random mixing basis of :func:`_filter`), from 1e-12 of the
+    largest output for a well-conditioned one."""
+    return 1e-12 * max(1.0, np.linalg.cond(np.linalg.eig(A)[1])) * np.max(np.abs(ref))
+
+
 def _dlsim(A, B, C, D, v, b):
     _, y, _ = scipy.signal.dlsim((A, B, C, D, 1.0), np.column_stack([v, b]))
     return y
@@ -54,7 +62,7 @@ def test_both_forms_reproduce_dlsim(form):
     y = np.empty((3000, 2))
     filters.run(*rec, v, b, y)
     ref = _dlsim(A, B, C, D, v, b)
-    np.testing.assert_allclose(y, ref, rtol=0, atol=1e-12 * np.max(np.abs(ref)))
+    np.testing.assert_allclose(y, ref, rtol=0, atol=_atol(A, ref))
 
 
 def test_nearly_coincident_poles_run_dense():
@@ -99,7 +107,7 @@ def test_a_missing_sample_holds_the_output_and_the_state():
     filters.run(*rec, v, b, y)
     keep = np.isfinite(v) & np.isfinite(b)
     ref = _dlsim(A, B, C, D, v[keep], b[keep])
-    np.testing.assert_allclose(y[keep], ref, rtol=0, atol=1e-12 * np.max(np.abs(ref)))
+    np.testing.assert_allclose(y[keep], ref, rtol=0, atol=_atol(A, ref))
     np.testing.assert_array_equal(y[100], y[99])
     np.testing.assert_array_equal(y[252], y[249])
 
@@ -168,7 +176,7 @@ def test_the_batch_loop_steps_like_single_samples(form, poles, length):
     np.testing.assert_array_equal(batch.y, single.y)
     if length:
         ref = _dlsim(A, B, C, D, v, b)
-        np.testing.assert_allclose(y_step, ref, rtol=0, atol=1e-12 * np.max(np.abs(ref)))
+        np.testing.assert_allclose(y_step, ref, rtol=0, atol=_atol(A, ref))
         y_all = np.empty((length, 2))
         again, _ = filters.build(A, B, C, D, form=form)
         filters.run(*again, v, b, y_all)
